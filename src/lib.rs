@@ -1,0 +1,47 @@
+//! # skidlab
+//!
+//! Seeded, parallel robustness studies of trajectory-tracking controllers for a four-wheel
+//! skid-steering robot: the paper's full dynamic model (Jun, Hua, Benamar) in closed loop with
+//! its Lyapunov/backstepping controller or Caracciolo et al.'s dynamic feedback linearization,
+//! under measurement noise, zero-order hold, control delay, actuator limits and model errors.
+//!
+//! Data flows one way:
+//! ```text
+//! experiment file (TOML) ─parse─▶ ExperimentFile ─validate─▶ Plan (expands lazily to runs by id)
+//!   ─runner (rayon)─▶ RunRecord per run [core: no I/O] ─sink─▶ Parquet parts + manifest
+//!   ─summary─▶ tables and figures
+//! ```
+//! The simulation core — [`model`], [`reference`], [`control`], [`integrate`], [`sim`] — does
+//! no I/O: it takes parameters and returns data. See `../shared/MODEL.md` (copied in spirit in
+//! the README) for the equations and conventions.
+
+#![warn(missing_debug_implementations)]
+
+pub mod control;
+pub mod integrate;
+pub mod model;
+pub mod reference;
+pub mod seeds;
+pub mod sim;
+
+/// A parameter that is out of range, with the parameter's name and what is allowed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{param}: {message}")]
+pub struct ParamError {
+    /// Dotted name of the parameter, e.g. `sampling.hold_s`.
+    pub param: String,
+    /// What is wrong and what is allowed.
+    pub message: String,
+}
+
+impl ParamError {
+    /// A new error for `param`.
+    pub fn new(param: impl Into<String>, message: impl Into<String>) -> Self {
+        ParamError { param: param.into(), message: message.into() }
+    }
+
+    /// The same error, with `prefix.` in front of the parameter name.
+    pub fn prefixed(self, prefix: &str) -> Self {
+        ParamError { param: format!("{prefix}.{}", self.param), message: self.message }
+    }
+}

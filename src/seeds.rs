@@ -1,0 +1,64 @@
+//! Random streams. Every stream derives only from a 64-bit seed and a purpose, so adding an axis
+//! or a noise source never reshuffles another's numbers, and nothing depends on threads, chunks
+//! or shards.
+//!
+//! A run's seed is `run_seed(master_seed, run_id)`; its streams are ChaCha8 keyed by that seed
+//! (via `seed_from_u64`) with the purpose as the ChaCha stream number.
+
+use rand::rngs::ChaCha8Rng;
+use rand::SeedableRng;
+
+/// What a stream is used for (its ChaCha stream id).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[repr(u64)]
+pub enum Purpose {
+    /// Measurement noise of the sampled loop.
+    MeasurementNoise = 1,
+    /// Sampling of random experiment axes.
+    AxisSampling = 2,
+}
+
+/// The stream for `purpose` under `seed`.
+pub fn stream(seed: u64, purpose: Purpose) -> ChaCha8Rng {
+    let mut r = ChaCha8Rng::seed_from_u64(seed);
+    r.set_stream(purpose as u64);
+    r
+}
+
+/// A run's seed from the master seed and its run id: SplitMix64 finalisation of the pair, so
+/// neighbouring ids give unrelated seeds.
+pub fn run_seed(master_seed: u64, run_id: u64) -> u64 {
+    splitmix64(master_seed ^ splitmix64(run_id.wrapping_add(0x9E37_79B9_7F4A_7C15)))
+}
+
+/// SplitMix64's output function (Steele, Lea, Flood 2014).
+pub fn splitmix64(mut z: u64) -> u64 {
+    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::RngExt;
+
+    #[test]
+    fn streams_differ_by_purpose_and_seed_and_repeat() {
+        let a: u64 = stream(1, Purpose::MeasurementNoise).random();
+        let b: u64 = stream(1, Purpose::AxisSampling).random();
+        let c: u64 = stream(2, Purpose::MeasurementNoise).random();
+        let a2: u64 = stream(1, Purpose::MeasurementNoise).random();
+        assert_eq!(a, a2);
+        assert_ne!(a, b);
+        assert_ne!(a, c);
+    }
+
+    #[test]
+    fn run_seeds_are_distinct_for_neighbouring_ids() {
+        let s: std::collections::HashSet<u64> = (0..10_000).map(|i| run_seed(42, i)).collect();
+        assert_eq!(s.len(), 10_000);
+        assert_ne!(run_seed(42, 0), run_seed(43, 0));
+    }
+}

@@ -1,0 +1,243 @@
+//! Everything that defines one closed-loop run, and its validation into a [`PreparedRun`] whose
+//! integer step counts the hot loop uses without re-checking.
+
+use crate::control::ControllerSpec;
+use crate::integrate::Integrator;
+use crate::model::RobotParams;
+use crate::reference::{check_min_speed, BuiltinReference};
+use crate::ParamError;
+use serde::{Deserialize, Serialize};
+
+/// The paper's measurement-noise standard deviations for (X, Y, θ, Ẋ, Ẏ, θ̇):
+/// (0.02 m, 0.02 m, 0.01 rad, 0.08 m/s, 0.08 m/s, 0.01 rad/s).
+pub const PAPER_SIGMA: [f64; 6] = [0.02, 0.02, 0.01, 0.08, 0.08, 0.01];
+
+/// The paper's initial state (§IV): X = 8, Y = 5, θ = π/2, and `(ẋo, ẏo, θ̇o) = (0.5, 0.5, 0.1)`
+/// read as inertial `(Ẋ, Ẏ, θ̇)` (MODEL.md §1).
+pub const PAPER_INITIAL_STATE: [f64; 6] = [8.0, 5.0, std::f64::consts::FRAC_PI_2, 0.5, 0.5, 0.1];
+
+/// Which model is simulated as the plant.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PlantModel {
+    /// The full dynamic model (MODEL.md §1). Default.
+    #[default]
+    Full,
+    /// The reduced model `η̇ = u` (MODEL.md §4): for checks of the control design itself. The
+    /// initial state is projected onto the constraint (η1 = ẋ, η2 = −d0 θ̇), and torque limits
+    /// and torque metrics do not apply (torque metrics are NaN).
+    Reduced,
+}
+
+/// The sampled control loop (MODEL.md §3).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LoopParams {
+    /// Integration step `h`, s. Default 0.005.
+    pub step_s: f64,
+    /// Zero-order-hold period: the controller runs at t = 0, hold, 2·hold, …; a multiple of
+    /// `step_s`. s. Default 0.005.
+    pub hold_s: f64,
+    /// Control delay: a command computed at step i applies from step i + delay/h on; a multiple
+    /// of `step_s` (0 allowed), independent of `hold_s`. s. Default 0.
+    pub delay_s: f64,
+    /// Standard deviation of the Gaussian noise added to each measured component
+    /// (X, Y, θ, Ẋ, Ẏ, θ̇), in m, m, rad, m/s, m/s, rad/s; drawn fresh at each update.
+    /// Default: zero (no noise). [`PAPER_SIGMA`] is the paper's.
+    pub noise_sigma: [f64; 6],
+    /// Integration method. Default Dormand–Prince 5.
+    pub integrator: Integrator,
+}
+
+impl Default for LoopParams {
+    fn default() -> Self {
+        LoopParams { step_s: 0.005, hold_s: 0.005, delay_s: 0.0, noise_sigma: [0.0; 6], integrator: Integrator::DormandPrince5 }
+    }
+}
+
+/// How a run is scored (MODEL.md §8).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MetricParams {
+    /// Simulated horizon `T`, s; a multiple of the step. Default 40.
+    pub horizon_s: f64,
+    /// Start of the scoring window `t_skip`, s (the first step at or after it). Default 5.
+    pub t_skip_s: f64,
+    /// Failure threshold `e_fail` on the control-point error for t ≥ t_skip, m. Default 1.
+    pub e_fail_m: f64,
+    /// Stop a run at its first failure (saves time in sweeps); metrics then cover what was
+    /// simulated. Default true.
+    pub stop_on_failure: bool,
+    /// Yaw rate below which the ICR `x_ICR = −ẏ/θ̇` is not evaluated (counts as inside), rad/s.
+    /// Default 1e-3.
+    pub icr_min_rate_radps: f64,
+    /// `δr` of Assumption 1: the Lyapunov controller rejects references slower than this, m/s.
+    /// Default 1e-3.
+    pub reference_min_speed_mps: f64,
+}
+
+impl Default for MetricParams {
+    fn default() -> Self {
+        MetricParams { horizon_s: 40.0, t_skip_s: 5.0, e_fail_m: 1.0, stop_on_failure: true, icr_min_rate_radps: 1e-3, reference_min_speed_mps: 1e-3 }
+    }
+}
+
+/// One closed-loop run, completely specified (with a seed for the noise).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RunConfig {
+    /// The simulated robot.
+    pub plant: RobotParams,
+    /// The controller's nominal model (torque map, d0). Equal to `plant` unless a study sets
+    /// them apart.
+    pub nominal: RobotParams,
+    /// Which model is the plant.
+    pub plant_model: PlantModel,
+    pub controller: ControllerSpec,
+    pub reference: BuiltinReference,
+    pub sampling: LoopParams,
+    pub metrics: MetricParams,
+    /// Initial state `(X, Y, θ, Ẋ, Ẏ, θ̇)`. Default [`PAPER_INITIAL_STATE`].
+    pub initial_state: [f64; 6],
+}
+
+impl RunConfig {
+    /// The paper's setting for `controller` on `reference`: default plant = nominal, no noise,
+    /// no delay, hold = step = 5 ms, 40 s.
+    pub fn paper(controller: ControllerSpec, reference: BuiltinReference) -> Self {
+        RunConfig {
+            plant: RobotParams::default(),
+            nominal: RobotParams::default(),
+            plant_model: PlantModel::Full,
+            controller,
+            reference,
+            sampling: LoopParams::default(),
+            metrics: MetricParams::default(),
+            initial_state: PAPER_INITIAL_STATE,
+        }
+    }
+
+    /// Check everything once and fold it into integer step counts. Errors name the parameter
+    /// (`sampling.hold_s`, `plant.mass_kg`, …) and what is allowed.
+    pub fn prepare(&self) -> Result<PreparedRun, ParamError> {
+        self.plant.validate().map_err(|e| e.prefixed("plant"))?;
+        self.nominal.validate().map_err(|e| e.prefixed("nominal"))?;
+        self.controller.validate().map_err(|e| e.prefixed("controller"))?;
+        let l = &self.sampling;
+        let m = &self.metrics;
+        if !(l.step_s.is_finite() && l.step_s > 0.0) {
+            return Err(ParamError::new("sampling.step_s", format!("must be a positive number of seconds, got {}", l.step_s)));
+        }
+        let hold_steps = multiple_of_step("sampling.hold_s", l.hold_s, l.step_s)?;
+        if hold_steps == 0 {
+            return Err(ParamError::new("sampling.hold_s", format!("must be at least one step ({} s), got {}", l.step_s, l.hold_s)));
+        }
+        let delay_steps = multiple_of_step("sampling.delay_s", l.delay_s, l.step_s)?;
+        for (i, s) in l.noise_sigma.iter().enumerate() {
+            if !(s.is_finite() && *s >= 0.0) {
+                return Err(ParamError::new(
+                    format!("sampling.noise_sigma[{i}]"),
+                    format!("a standard deviation must be finite and ≥ 0, got {s}"),
+                ));
+            }
+        }
+        let steps = multiple_of_step("metrics.horizon_s", m.horizon_s, l.step_s)?;
+        if steps == 0 {
+            return Err(ParamError::new("metrics.horizon_s", "must be positive"));
+        }
+        if !(m.t_skip_s.is_finite() && m.t_skip_s >= 0.0 && m.t_skip_s <= m.horizon_s) {
+            return Err(ParamError::new("metrics.t_skip_s", format!("must lie in [0, horizon_s = {}], got {}", m.horizon_s, m.t_skip_s)));
+        }
+        if !(m.e_fail_m.is_finite() && m.e_fail_m > 0.0) {
+            return Err(ParamError::new("metrics.e_fail_m", format!("must be positive, got {}", m.e_fail_m)));
+        }
+        if !(m.icr_min_rate_radps >= 0.0 && m.icr_min_rate_radps.is_finite()) {
+            return Err(ParamError::new("metrics.icr_min_rate_radps", format!("must be ≥ 0, got {}", m.icr_min_rate_radps)));
+        }
+        if self.initial_state.iter().any(|v| !v.is_finite()) {
+            return Err(ParamError::new("initial_state", "all six components must be finite"));
+        }
+        if self.controller.kind == crate::control::ControllerKind::Lyapunov {
+            if !(m.reference_min_speed_mps > 0.0) {
+                return Err(ParamError::new("metrics.reference_min_speed_mps", "δr must be positive"));
+            }
+            check_min_speed(&self.reference, m.horizon_s, l.step_s.max(1e-3), m.reference_min_speed_mps)?;
+        }
+        let skip_steps = ((m.t_skip_s / l.step_s) - 1e-9).ceil().max(0.0) as u64;
+        Ok(PreparedRun { config: *self, steps, hold_steps, delay_steps, skip_steps })
+    }
+}
+
+/// `value / step` as an integer, or an error naming `param` if it is not a whole multiple
+/// (to 1e-9 relative) or is negative.
+fn multiple_of_step(param: &str, value: f64, step: f64) -> Result<u64, ParamError> {
+    if !(value.is_finite() && value >= 0.0) {
+        return Err(ParamError::new(param, format!("must be a finite number of seconds ≥ 0, got {value}")));
+    }
+    let k = (value / step).round();
+    if (k * step - value).abs() > 1e-9 * value.max(step) {
+        return Err(ParamError::new(
+            param,
+            format!("{value} s is not a multiple of the integration step {step} s; use e.g. {} or {} s", (k.max(1.0)) * step, (k + 1.0) * step),
+        ));
+    }
+    Ok(k as u64)
+}
+
+/// A validated run: the configuration and its step counts.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PreparedRun {
+    pub config: RunConfig,
+    /// Integration steps to the horizon.
+    pub steps: u64,
+    /// Steps per controller update.
+    pub hold_steps: u64,
+    /// Steps between computing a command and applying it.
+    pub delay_steps: u64,
+    /// First step index of the scoring window.
+    pub skip_steps: u64,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::control::ControllerKind;
+
+    fn base() -> RunConfig {
+        RunConfig::paper(ControllerSpec::paper(ControllerKind::Lyapunov), BuiltinReference::parse("circle").unwrap())
+    }
+
+    #[test]
+    fn paper_run_has_8000_steps() {
+        let p = base().prepare().unwrap();
+        assert_eq!((p.steps, p.hold_steps, p.delay_steps, p.skip_steps), (8000, 1, 0, 1000));
+    }
+
+    #[test]
+    fn hold_and_delay_must_be_multiples_of_the_step() {
+        let mut c = base();
+        c.sampling.hold_s = 0.007;
+        assert_eq!(c.prepare().unwrap_err().param, "sampling.hold_s");
+        let mut c = base();
+        c.sampling.delay_s = 0.0125;
+        assert_eq!(c.prepare().unwrap_err().param, "sampling.delay_s");
+        let mut c = base();
+        c.sampling.hold_s = 0.01;
+        c.sampling.delay_s = 0.015;
+        let p = c.prepare().unwrap();
+        assert_eq!((p.hold_steps, p.delay_steps), (2, 3));
+    }
+
+    #[test]
+    fn negative_sigma_is_rejected_by_component() {
+        let mut c = base();
+        c.sampling.noise_sigma[4] = -0.1;
+        assert_eq!(c.prepare().unwrap_err().param, "sampling.noise_sigma[4]");
+    }
+
+    #[test]
+    fn nested_parameter_errors_are_prefixed() {
+        let mut c = base();
+        c.nominal.mass_kg = 0.0;
+        assert_eq!(c.prepare().unwrap_err().param, "nominal.mass_kg");
+    }
+}

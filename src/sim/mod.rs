@@ -1,0 +1,13 @@
+//! The sampled closed loop, one run at a time: configuration, loop, metrics and trace.
+//! No I/O here: a run takes a [`PreparedRun`] and a seed and returns [`RunMetrics`].
+
+pub mod config;
+pub mod metrics;
+pub mod run;
+mod sampled_loop;
+pub mod trace;
+
+pub use config::{LoopParams, MetricParams, PlantModel, PreparedRun, RunConfig, PAPER_INITIAL_STATE, PAPER_SIGMA};
+pub use metrics::{FailureReason, RunMetrics};
+pub use run::{run, run_observed, run_traced};
+pub use trace::{Observer, Trace, TraceSample};
