@@ -1,1 +1,20 @@
-fn main(){}
+//! `cargo bench`: single-thread runs/second of the paper's hardest scenario for each controller
+//! (the same measurement as `skidlab bench`).
+
+use skidlab::control::ControllerKind;
+
+fn main() {
+    // `cargo test --benches` passes no --bench flag; do a tiny run then.
+    let runs = if std::env::args().any(|a| a == "--bench") {
+        500
+    } else {
+        2
+    };
+    for kind in [ControllerKind::Lyapunov, ControllerKind::Dfl] {
+        let (rps, ms) = skidlab::perf::single_thread_runs_per_sec(kind, runs);
+        println!(
+            "{:<9} {rps:>8.1} runs/s  {ms:>6.3} ms/run  ({runs} runs, one thread)",
+            kind.name()
+        );
+    }
+}

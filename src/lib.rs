@@ -16,13 +16,21 @@
 //! the README) for the equations and conventions.
 
 #![warn(missing_debug_implementations)]
+// `!(x > 0.0)` is deliberate throughout: unlike `x <= 0.0` it also rejects NaN.
+#![allow(clippy::neg_cmp_op_on_partial_ord, clippy::nonminimal_bool)]
 
 pub mod control;
 pub mod integrate;
 pub mod model;
+pub mod output;
+pub mod paper;
+pub mod perf;
+pub mod plot;
 pub mod reference;
+pub mod runner;
 pub mod seeds;
 pub mod sim;
+pub mod summary;
 
 /// A parameter that is out of range, with the parameter's name and what is allowed.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -37,11 +45,17 @@ pub struct ParamError {
 impl ParamError {
     /// A new error for `param`.
     pub fn new(param: impl Into<String>, message: impl Into<String>) -> Self {
-        ParamError { param: param.into(), message: message.into() }
+        ParamError {
+            param: param.into(),
+            message: message.into(),
+        }
     }
 
     /// The same error, with `prefix.` in front of the parameter name.
     pub fn prefixed(self, prefix: &str) -> Self {
-        ParamError { param: format!("{prefix}.{}", self.param), message: self.message }
+        ParamError {
+            param: format!("{prefix}.{}", self.param),
+            message: self.message,
+        }
     }
 }

@@ -6,7 +6,10 @@ use skidlab::reference::BuiltinReference;
 use skidlab::sim::{run, run_traced, PlantModel, RunConfig, PAPER_SIGMA};
 
 fn config(kind: ControllerKind, reference: &str, plant: PlantModel) -> RunConfig {
-    let mut c = RunConfig::paper(ControllerSpec::paper(kind), BuiltinReference::parse(reference).unwrap());
+    let mut c = RunConfig::paper(
+        ControllerSpec::paper(kind),
+        BuiltinReference::parse(reference).unwrap(),
+    );
     c.plant_model = plant;
     c.metrics.stop_on_failure = false;
     c
@@ -15,7 +18,12 @@ fn config(kind: ControllerKind, reference: &str, plant: PlantModel) -> RunConfig
 /// Largest error over t ≥ t0 from a trace.
 fn max_error_after(c: &RunConfig, t0: f64) -> f64 {
     let (_, trace) = run_traced(&c.prepare().unwrap(), 0);
-    trace.samples.iter().filter(|s| s.t >= t0).map(|s| s.error[0].hypot(s.error[1])).fold(0.0, f64::max)
+    trace
+        .samples
+        .iter()
+        .filter(|s| s.t >= t0)
+        .map(|s| s.error[0].hypot(s.error[1]))
+        .fold(0.0, f64::max)
 }
 
 /// MODEL.md §9: on the reduced model from the projected paper initial state, both controllers
@@ -49,10 +57,17 @@ fn reduced_model_circle_error_vanishes() {
 #[test]
 fn full_model_circle_both_track_within_centimetres() {
     for kind in [ControllerKind::Lyapunov, ControllerKind::Dfl] {
-        let m = run(&config(kind, "circle", PlantModel::Full).prepare().unwrap(), 0);
+        let m = run(
+            &config(kind, "circle", PlantModel::Full).prepare().unwrap(),
+            0,
+        );
         assert!(!m.failed, "{kind:?}: {m:?}");
         assert!(m.rms_error < 0.03, "{kind:?}: rms {}", m.rms_error);
-        assert!(m.rms_error > 1e-3, "{kind:?}: the full model should not converge exactly, rms {}", m.rms_error);
+        assert!(
+            m.rms_error > 1e-3,
+            "{kind:?}: the full model should not converge exactly, rms {}",
+            m.rms_error
+        );
     }
 }
 
@@ -67,7 +82,10 @@ fn full_model_delay_and_hold_lyapunov_tracks_dfl_fails() {
         c.sampling.hold_s = 0.01;
         c.sampling.delay_s = 0.01;
         let m = run(&c.prepare().unwrap(), 0);
-        assert!(!m.failed && m.rms_error > lo && m.rms_error < hi, "Lyapunov on {r}: {m:?}");
+        assert!(
+            !m.failed && m.rms_error > lo && m.rms_error < hi,
+            "Lyapunov on {r}: {m:?}"
+        );
         c.controller = ControllerSpec::paper(ControllerKind::Dfl);
         let m = run(&c.prepare().unwrap(), 0);
         assert!(m.failed, "DFL on {r} with delay+hold should fail: {m:?}");

@@ -20,7 +20,10 @@ fn bits(m: &RunMetrics) -> Vec<u64> {
 }
 
 fn noisy(kind: ControllerKind) -> RunConfig {
-    let mut c = RunConfig::paper(ControllerSpec::paper(kind), BuiltinReference::parse("lissajous").unwrap());
+    let mut c = RunConfig::paper(
+        ControllerSpec::paper(kind),
+        BuiltinReference::parse("lissajous").unwrap(),
+    );
     c.sampling.noise_sigma = PAPER_SIGMA;
     c.sampling.hold_s = 0.01;
     c.sampling.delay_s = 0.01;
@@ -49,12 +52,23 @@ fn different_seeds_give_different_noise() {
     let (_, t2) = run_traced(&p, 2);
     assert_ne!(t1.samples[0].measurement, t2.samples[0].measurement);
     // Noise is zero-mean with the configured σ: check the first component's sample std.
-    let d: Vec<f64> = t1.samples.iter().step_by(2).map(|s| s.measurement[0] - s.state[0]).collect();
+    let d: Vec<f64> = t1
+        .samples
+        .iter()
+        .step_by(2)
+        .map(|s| s.measurement[0] - s.state[0])
+        .collect();
     let n = d.len() as f64;
     let mean = d.iter().sum::<f64>() / n;
     let sd = (d.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
-    assert!((sd - PAPER_SIGMA[0]).abs() < 0.1 * PAPER_SIGMA[0], "sample sd {sd}");
-    assert!(mean.abs() < 4.0 * PAPER_SIGMA[0] / n.sqrt(), "sample mean {mean}");
+    assert!(
+        (sd - PAPER_SIGMA[0]).abs() < 0.1 * PAPER_SIGMA[0],
+        "sample sd {sd}"
+    );
+    assert!(
+        mean.abs() < 4.0 * PAPER_SIGMA[0] / n.sqrt(),
+        "sample mean {mean}"
+    );
     assert_ne!(bits(&run(&p, 1)), bits(&run(&p, 2)));
 }
 
@@ -65,8 +79,17 @@ fn different_seeds_give_different_noise() {
 fn golden_metrics() {
     let p = noisy(ControllerKind::Lyapunov).prepare().unwrap();
     let m = run(&p, 7);
-    println!("golden rms_error bits: {:#x} ({})", m.rms_error.to_bits(), m.rms_error);
-    assert_eq!(m.rms_error.to_bits(), GOLDEN_LYAPUNOV_RMS_BITS, "rms_error = {}", m.rms_error);
+    println!(
+        "golden rms_error bits: {:#x} ({})",
+        m.rms_error.to_bits(),
+        m.rms_error
+    );
+    assert_eq!(
+        m.rms_error.to_bits(),
+        GOLDEN_LYAPUNOV_RMS_BITS,
+        "rms_error = {}",
+        m.rms_error
+    );
 }
 
 const GOLDEN_LYAPUNOV_RMS_BITS: u64 = 0x3fb3280f8cdad2f5;

@@ -30,7 +30,13 @@ impl Dfl {
     /// With validated gains, nominal `d0` (m) and the singularity guard `eta_min` (m/s).
     /// ζ(0) = 0.
     pub fn new(gains: DflGains, d0_m: f64, eta_min_mps: f64) -> Self {
-        Dfl { gains, d0: d0_m, eta_min: eta_min_mps, zeta: 0.0, guard_hits: 0 }
+        Dfl {
+            gains,
+            d0: d0_m,
+            eta_min: eta_min_mps,
+            zeta: 0.0,
+            guard_hits: 0,
+        }
     }
 
     /// Updates at which |η1| < eta_min and the guard was used.
@@ -57,7 +63,10 @@ impl Dfl {
         let xidd = [cs * b1 - sn * b2, sn * b1 + cs * b2];
         let mut nu = [0.0; 2];
         for i in 0..2 {
-            nu[i] = r.j[i] + g.ka[i] * (r.a[i] - xidd[i]) + g.kv[i] * (r.v[i] - xid[i]) + g.kp[i] * (r.p[i] - xi[i]);
+            nu[i] = r.j[i]
+                + g.ka[i] * (r.a[i] - xidd[i])
+                + g.kv[i] * (r.v[i] - xid[i])
+                + g.kp[i] * (r.p[i] - xi[i]);
         }
         let n1 = cs * nu[0] + sn * nu[1];
         let n2 = -sn * nu[0] + cs * nu[1];

@@ -25,17 +25,38 @@ pub struct LyapunovGains {
 
 impl Default for LyapunovGains {
     fn default() -> Self {
-        LyapunovGains { k1: 3.0, k2: 15.8, kappa3: 7.95, k4: 1.0, kappa5: 0.0005, k6: 5.0, kappa7: 4.05 }
+        LyapunovGains {
+            k1: 3.0,
+            k2: 15.8,
+            kappa3: 7.95,
+            k4: 1.0,
+            kappa5: 0.0005,
+            k6: 5.0,
+            kappa7: 4.05,
+        }
     }
 }
 
 impl LyapunovGains {
     /// Gains from the longitudinal poles `(λ1, λ2)` with `k1`, and the yaw poles `(λ̄1, λ̄2, λ̄3)`
     /// with `k2`. The paper's gains are `from_poles([-4, -4], 3, [-4, -4, -4], 15.8)`.
-    pub fn from_poles(long_poles: [f64; 2], k1: f64, yaw_poles: [f64; 3], k2: f64) -> Result<Self, ParamError> {
+    pub fn from_poles(
+        long_poles: [f64; 2],
+        k1: f64,
+        yaw_poles: [f64; 3],
+        k2: f64,
+    ) -> Result<Self, ParamError> {
         let (k4, k6) = tune_longitudinal(long_poles, k1)?;
         let (kappa3, kappa5, kappa7) = tune_yaw(yaw_poles, k2)?;
-        Ok(LyapunovGains { k1, k2, kappa3, k4, kappa5, k6, kappa7 })
+        Ok(LyapunovGains {
+            k1,
+            k2,
+            kappa3,
+            k4,
+            kappa5,
+            k6,
+            kappa7,
+        })
     }
 
     /// All gains must be positive and finite (the Lyapunov argument needs it).
@@ -50,7 +71,10 @@ impl LyapunovGains {
             ("kappa7", self.kappa7),
         ] {
             if !(v.is_finite() && v > 0.0) {
-                return Err(ParamError::new(name, format!("Lyapunov gain must be positive and finite, got {v}")));
+                return Err(ParamError::new(
+                    name,
+                    format!("Lyapunov gain must be positive and finite, got {v}"),
+                ));
             }
         }
         Ok(())
@@ -62,11 +86,17 @@ impl LyapunovGains {
 pub fn tune_longitudinal(poles: [f64; 2], k1: f64) -> Result<(f64, f64), ParamError> {
     let [l1, l2] = poles;
     if !(l1 < 0.0 && l2 < 0.0) || !l1.is_finite() || !l2.is_finite() {
-        return Err(ParamError::new("long_poles", format!("both poles must be negative and finite, got ({l1}, {l2})")));
+        return Err(ParamError::new(
+            "long_poles",
+            format!("both poles must be negative and finite, got ({l1}, {l2})"),
+        ));
     }
     let bound = -l1.max(l2);
     if !(k1 > 0.0 && k1 < bound) {
-        return Err(ParamError::new("k1", format!("needs 0 < k1 < −max(λ1, λ2) = {bound}, got {k1}")));
+        return Err(ParamError::new(
+            "k1",
+            format!("needs 0 < k1 < −max(λ1, λ2) = {bound}, got {k1}"),
+        ));
     }
     Ok(((k1 + l1) * (k1 + l2), -l1 - l2 - k1))
 }
@@ -77,7 +107,10 @@ pub fn tune_longitudinal(poles: [f64; 2], k1: f64) -> Result<(f64, f64), ParamEr
 pub fn tune_yaw(poles: [f64; 3], k2: f64) -> Result<(f64, f64, f64), ParamError> {
     let [a, b, c] = poles;
     if !(a < 0.0 && b < 0.0 && c < 0.0) || !(a.is_finite() && b.is_finite() && c.is_finite()) {
-        return Err(ParamError::new("yaw_poles", format!("all three poles must be negative and finite, got ({a}, {b}, {c})")));
+        return Err(ParamError::new(
+            "yaw_poles",
+            format!("all three poles must be negative and finite, got ({a}, {b}, {c})"),
+        ));
     }
     if !(k2 > 0.0 && k2.is_finite()) {
         return Err(ParamError::new("k2", format!("must be positive, got {k2}")));
@@ -116,17 +149,31 @@ pub struct DflGains {
 
 impl Default for DflGains {
     fn default() -> Self {
-        DflGains { kp: [325.0, 580.0], kv: [131.0, 210.0], ka: [20.0, 67.0] }
+        DflGains {
+            kp: [325.0, 580.0],
+            kv: [131.0, 210.0],
+            ka: [20.0, 67.0],
+        }
     }
 }
 
 impl DflGains {
     /// Gains placing each axis's three poles: `s³ + ka s² + kv s + kp = Π (s − λ)`.
     pub fn from_poles(x_poles: [f64; 3], y_poles: [f64; 3]) -> Result<Self, ParamError> {
-        let coeffs = |p: [f64; 3]| (-(p[0] + p[1] + p[2]), p[0] * p[1] + p[0] * p[2] + p[1] * p[2], -p[0] * p[1] * p[2]);
+        let coeffs = |p: [f64; 3]| {
+            (
+                -(p[0] + p[1] + p[2]),
+                p[0] * p[1] + p[0] * p[2] + p[1] * p[2],
+                -p[0] * p[1] * p[2],
+            )
+        };
         let (ax, vx, px) = coeffs(x_poles);
         let (ay, vy, py) = coeffs(y_poles);
-        let g = DflGains { kp: [px, py], kv: [vx, vy], ka: [ax, ay] };
+        let g = DflGains {
+            kp: [px, py],
+            kv: [vx, vy],
+            ka: [ax, ay],
+        };
         g.validate()?;
         Ok(g)
     }
@@ -135,8 +182,13 @@ impl DflGains {
     pub fn validate(&self) -> Result<(), ParamError> {
         for (i, axis) in ["x", "y"].iter().enumerate() {
             let (kp, kv, ka) = (self.kp[i], self.kv[i], self.ka[i]);
-            if !(kp > 0.0 && kv > 0.0 && ka > 0.0) || !(kp.is_finite() && kv.is_finite() && ka.is_finite()) {
-                return Err(ParamError::new("dfl gains", format!("axis {axis}: kp, kv, ka must all be positive, got ({kp}, {kv}, {ka})")));
+            if !(kp > 0.0 && kv > 0.0 && ka > 0.0)
+                || !(kp.is_finite() && kv.is_finite() && ka.is_finite())
+            {
+                return Err(ParamError::new(
+                    "dfl gains",
+                    format!("axis {axis}: kp, kv, ka must all be positive, got ({kp}, {kv}, {ka})"),
+                ));
             }
             if !(ka * kv > kp) {
                 return Err(ParamError::new(
@@ -168,18 +220,34 @@ mod tests {
 
     #[test]
     fn tuning_names_the_violated_condition() {
-        assert_eq!(tune_longitudinal([-4.0, -4.0], 5.0).unwrap_err().param, "k1");
-        assert_eq!(tune_longitudinal([-4.0, 1.0], 1.0).unwrap_err().param, "long_poles");
+        assert_eq!(
+            tune_longitudinal([-4.0, -4.0], 5.0).unwrap_err().param,
+            "k1"
+        );
+        assert_eq!(
+            tune_longitudinal([-4.0, 1.0], 1.0).unwrap_err().param,
+            "long_poles"
+        );
         // Large k2 makes κ5's bracket negative.
-        assert_eq!(tune_yaw([-4.0, -4.0, -4.0], 20.0).unwrap_err().param, "kappa5");
+        assert_eq!(
+            tune_yaw([-4.0, -4.0, -4.0], 20.0).unwrap_err().param,
+            "kappa5"
+        );
         // Tiny k2 makes κ7 huge and κ3 negative.
-        assert_eq!(tune_yaw([-4.0, -4.0, -4.0], 1.0).unwrap_err().param, "kappa3");
+        assert_eq!(
+            tune_yaw([-4.0, -4.0, -4.0], 1.0).unwrap_err().param,
+            "kappa3"
+        );
     }
 
     #[test]
     fn dfl_hurwitz_check() {
         assert!(DflGains::default().validate().is_ok());
-        let bad = DflGains { kp: [325.0, 580.0], kv: [131.0, 8.0], ka: [20.0, 67.0] };
+        let bad = DflGains {
+            kp: [325.0, 580.0],
+            kv: [131.0, 8.0],
+            ka: [20.0, 67.0],
+        };
         let e = bad.validate().unwrap_err();
         assert!(e.message.contains("axis y"), "{e}");
         let g = DflGains::from_poles([-5.0, -5.0, -5.0], [-1.0, -2.0, -3.0]).unwrap();

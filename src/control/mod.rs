@@ -39,7 +39,9 @@ impl ControllerKind {
         match s.trim().to_ascii_lowercase().as_str() {
             "lyapunov" => Ok(ControllerKind::Lyapunov),
             "dfl" => Ok(ControllerKind::Dfl),
-            other => Err(format!("unknown controller '{other}'; allowed: lyapunov, dfl")),
+            other => Err(format!(
+                "unknown controller '{other}'; allowed: lyapunov, dfl"
+            )),
         }
     }
 }
@@ -69,7 +71,12 @@ fn default_eta_min() -> f64 {
 impl ControllerSpec {
     /// The law with the paper's gains.
     pub fn paper(kind: ControllerKind) -> Self {
-        ControllerSpec { kind, lyapunov: LyapunovGains::default(), dfl: DflGains::default(), eta_min_mps: default_eta_min() }
+        ControllerSpec {
+            kind,
+            lyapunov: LyapunovGains::default(),
+            dfl: DflGains::default(),
+            eta_min_mps: default_eta_min(),
+        }
     }
 
     /// Validate the gains of the chosen law.
@@ -79,7 +86,10 @@ impl ControllerSpec {
             ControllerKind::Dfl => {
                 self.dfl.validate()?;
                 if !(self.eta_min_mps > 0.0 && self.eta_min_mps.is_finite()) {
-                    return Err(crate::ParamError::new("eta_min_mps", format!("must be positive, got {}", self.eta_min_mps)));
+                    return Err(crate::ParamError::new(
+                        "eta_min_mps",
+                        format!("must be positive, got {}", self.eta_min_mps),
+                    ));
                 }
                 Ok(())
             }

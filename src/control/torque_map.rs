@@ -45,7 +45,10 @@ impl TorqueMap {
         let (rx, fy, mr) = self.res.forces(eta1, eta2, w);
         let w1 = self.m * u[0] - self.m * w * eta2 + rx;
         let w2 = self.m_yaw * u[1] + self.m * w * eta1 + fy - mr * self.inv_d0;
-        [self.half_r * w1 - self.r_d0_2t * w2, self.half_r * w1 + self.r_d0_2t * w2]
+        [
+            self.half_r * w1 - self.r_d0_2t * w2,
+            self.half_r * w1 + self.r_d0_2t * w2,
+        ]
     }
 }
 
@@ -59,27 +62,51 @@ mod tests {
     /// τ(u) has body longitudinal acceleration u1 exactly and Nᵀ M (q̈ − N u − Ṅ η) = 0.
     #[test]
     fn torque_map_realises_u_on_the_constraint() {
-        let p = RobotParams { rolling_friction: 0.0, lateral_friction: 0.0, ..RobotParams::default() };
+        let p = RobotParams {
+            rolling_friction: 0.0,
+            lateral_friction: 0.0,
+            ..RobotParams::default()
+        };
         let plant = SkidSteerPlant::new(&p);
         let map = TorqueMap::new(&p);
         let (m, i, d0) = (p.mass_kg, p.inertia_kgm2, p.d0_m);
         let mut rng = rand::rngs::ChaCha8Rng::seed_from_u64(7);
         for _ in 0..1000 {
             let th: f64 = rng.random_range(-4.0..4.0);
-            let (eta1, eta2): (f64, f64) = (rng.random_range(-2.0..2.0), rng.random_range(-0.5..0.5));
+            let (eta1, eta2): (f64, f64) =
+                (rng.random_range(-2.0..2.0), rng.random_range(-0.5..0.5));
             let u = [rng.random_range(-3.0..3.0), rng.random_range(-3.0..3.0)];
             let (s, c) = th.sin_cos();
             let omega = -eta2 / d0;
-            let x = [rng.random_range(-5.0..5.0), rng.random_range(-5.0..5.0), th, c * eta1 - s * eta2, s * eta1 + c * eta2, omega];
+            let x = [
+                rng.random_range(-5.0..5.0),
+                rng.random_range(-5.0..5.0),
+                th,
+                c * eta1 - s * eta2,
+                s * eta1 + c * eta2,
+                omega,
+            ];
             let tau = map.torque(u, &x);
             let qdd = plant.acceleration(&x, &tau);
             // Body longitudinal acceleration: d/dt(cosθ Ẋ + sinθ Ẏ) = cosθ Ẍ + sinθ Ÿ + θ̇ ẏ.
             let ax = c * qdd[0] + s * qdd[1] + omega * eta2;
-            assert!((ax - u[0]).abs() < 1e-12 * (1.0 + u[0].abs()), "{ax} vs {}", u[0]);
+            assert!(
+                (ax - u[0]).abs() < 1e-12 * (1.0 + u[0].abs()),
+                "{ax} vs {}",
+                u[0]
+            );
             // r = q̈ − N u − Ṅ η, with Ṅ η = θ̇ (−s η1 − c η2, c η1 − s η2, 0).
             let nu = [c * u[0] - s * u[1], s * u[0] + c * u[1], -u[1] / d0];
-            let ndot = [omega * (-s * eta1 - c * eta2), omega * (c * eta1 - s * eta2), 0.0];
-            let r = [qdd[0] - nu[0] - ndot[0], qdd[1] - nu[1] - ndot[1], qdd[2] - nu[2] - ndot[2]];
+            let ndot = [
+                omega * (-s * eta1 - c * eta2),
+                omega * (c * eta1 - s * eta2),
+                0.0,
+            ];
+            let r = [
+                qdd[0] - nu[0] - ndot[0],
+                qdd[1] - nu[1] - ndot[1],
+                qdd[2] - nu[2] - ndot[2],
+            ];
             let mr = [m * r[0], m * r[1], i * r[2]];
             let nt = [c * mr[0] + s * mr[1], -s * mr[0] + c * mr[1] - mr[2] / d0];
             assert!(nt[0].abs() < 1e-9 && nt[1].abs() < 1e-9, "Nᵀ M r = {nt:?}");

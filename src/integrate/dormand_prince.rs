@@ -42,7 +42,12 @@ impl FixedStep for DormandPrince5 {
         let k3 = f(&axpy_sum(x, h, [A31, A32], [&k1, &k2]));
         let k4 = f(&axpy_sum(x, h, [A41, A42, A43], [&k1, &k2, &k3]));
         let k5 = f(&axpy_sum(x, h, [A51, A52, A53, A54], [&k1, &k2, &k3, &k4]));
-        let k6 = f(&axpy_sum(x, h, [A61, A62, A63, A64, A65], [&k1, &k2, &k3, &k4, &k5]));
+        let k6 = f(&axpy_sum(
+            x,
+            h,
+            [A61, A62, A63, A64, A65],
+            [&k1, &k2, &k3, &k4, &k5],
+        ));
         axpy_sum(x, h, [B1, B3, B4, B5, B6], [&k1, &k3, &k4, &k5, &k6])
     }
 }
@@ -55,7 +60,13 @@ mod tests {
     /// a mistyped coefficient breaks one of these.
     #[test]
     fn tableau_is_consistent() {
-        let rows = [A21, A31 + A32, A41 + A42 + A43, A51 + A52 + A53 + A54, A61 + A62 + A63 + A64 + A65];
+        let rows = [
+            A21,
+            A31 + A32,
+            A41 + A42 + A43,
+            A51 + A52 + A53 + A54,
+            A61 + A62 + A63 + A64 + A65,
+        ];
         let c = [0.2, 0.3, 0.8, 8.0 / 9.0, 1.0];
         for (r, c) in rows.iter().zip(c) {
             assert!((r - c).abs() < 1e-14, "{r} vs {c}");

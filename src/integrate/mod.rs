@@ -33,7 +33,12 @@ pub enum Integrator {
 
 impl Integrator {
     /// One step with the chosen method (convenience; hot loops dispatch once on the enum instead).
-    pub fn step<const N: usize, F: Fn(&[f64; N]) -> [f64; N]>(self, f: &F, x: &[f64; N], h: f64) -> [f64; N] {
+    pub fn step<const N: usize, F: Fn(&[f64; N]) -> [f64; N]>(
+        self,
+        f: &F,
+        x: &[f64; N],
+        h: f64,
+    ) -> [f64; N] {
         match self {
             Integrator::DormandPrince5 => DormandPrince5::step(f, x, h),
             Integrator::Rk4 => Rk4::step(f, x, h),
@@ -43,7 +48,12 @@ impl Integrator {
 
 /// `x + h Σ b_j k_j` without allocation.
 #[inline(always)]
-pub(crate) fn axpy_sum<const N: usize, const S: usize>(x: &[f64; N], h: f64, b: [f64; S], k: [&[f64; N]; S]) -> [f64; N] {
+pub(crate) fn axpy_sum<const N: usize, const S: usize>(
+    x: &[f64; N],
+    h: f64,
+    b: [f64; S],
+    k: [&[f64; N]; S],
+) -> [f64; N] {
     let mut out = *x;
     for i in 0..N {
         let mut acc = 0.0;
@@ -82,7 +92,10 @@ pub(crate) mod order_tests {
 
     /// Least-squares slope of log(error) against log(h) over step halvings.
     pub(crate) fn measured_order(method: Integrator, ns: &[usize]) -> f64 {
-        let pts: Vec<(f64, f64)> = ns.iter().map(|&n| ((T_END / n as f64).ln(), global_error(method, n).ln())).collect();
+        let pts: Vec<(f64, f64)> = ns
+            .iter()
+            .map(|&n| ((T_END / n as f64).ln(), global_error(method, n).ln()))
+            .collect();
         let mx = pts.iter().map(|p| p.0).sum::<f64>() / pts.len() as f64;
         let my = pts.iter().map(|p| p.1).sum::<f64>() / pts.len() as f64;
         let num: f64 = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();

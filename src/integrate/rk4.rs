@@ -15,6 +15,11 @@ impl FixedStep for Rk4 {
         let k2 = f(&axpy_sum(x, h, [0.5], [&k1]));
         let k3 = f(&axpy_sum(x, h, [0.5], [&k2]));
         let k4 = f(&axpy_sum(x, h, [1.0], [&k3]));
-        axpy_sum(x, h, [1.0 / 6.0, 1.0 / 3.0, 1.0 / 3.0, 1.0 / 6.0], [&k1, &k2, &k3, &k4])
+        axpy_sum(
+            x,
+            h,
+            [1.0 / 6.0, 1.0 / 3.0, 1.0 / 3.0, 1.0 / 6.0],
+            [&k1, &k2, &k3, &k4],
+        )
     }
 }

@@ -4,19 +4,14 @@
 use serde::{Deserialize, Serialize};
 
 /// Which `sgn` the friction forces use (MODEL.md §1).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case", tag = "law")]
 pub enum FrictionLaw {
     /// `sgn(v)` with `sgn(0) = 0`: the paper's model. Default.
+    #[default]
     Coulomb,
     /// `tanh(v / epsilon_mps)`; `epsilon_mps > 0` is the velocity scale of the transition, m/s.
     Smooth { epsilon_mps: f64 },
-}
-
-impl Default for FrictionLaw {
-    fn default() -> Self {
-        FrictionLaw::Coulomb
-    }
 }
 
 impl FrictionLaw {
@@ -44,16 +39,19 @@ impl FrictionLaw {
             return Ok(FrictionLaw::Coulomb);
         }
         if let Some(eps) = s.strip_prefix("smooth:") {
-            let e: f64 = eps
-                .trim()
-                .parse()
-                .map_err(|_| format!("'{eps}' is not a number; use smooth:<epsilon in m/s>, e.g. smooth:0.01"))?;
+            let e: f64 = eps.trim().parse().map_err(|_| {
+                format!("'{eps}' is not a number; use smooth:<epsilon in m/s>, e.g. smooth:0.01")
+            })?;
             if !(e.is_finite() && e > 0.0) {
-                return Err(format!("epsilon must be a positive finite number of m/s, got {e}"));
+                return Err(format!(
+                    "epsilon must be a positive finite number of m/s, got {e}"
+                ));
             }
             return Ok(FrictionLaw::Smooth { epsilon_mps: e });
         }
-        Err(format!("unknown friction law '{s}'; allowed: coulomb, smooth:<epsilon_mps>"))
+        Err(format!(
+            "unknown friction law '{s}'; allowed: coulomb, smooth:<epsilon_mps>"
+        ))
     }
 
     /// The spelling [`FrictionLaw::parse`] accepts.

@@ -68,7 +68,12 @@ impl RobotParams {
     /// The alternative set used for this robot in public implementations of the Caracciolo
     /// scheme: fr = 0.12, μ = 0.88, τmax = 250 N·m (MODEL.md §1).
     pub fn atrv2_alternative() -> Self {
-        RobotParams { rolling_friction: 0.12, lateral_friction: 0.88, torque_limit_nm: Some(250.0), ..Self::atrv2() }
+        RobotParams {
+            rolling_friction: 0.12,
+            lateral_friction: 0.88,
+            torque_limit_nm: Some(250.0),
+            ..Self::atrv2()
+        }
     }
 
     /// Check every field; the error names the field and what is allowed.
@@ -78,14 +83,20 @@ impl RobotParams {
             if v.is_finite() && v > 0.0 {
                 Ok(())
             } else {
-                Err(E::new(name, format!("must be a positive finite number, got {v}")))
+                Err(E::new(
+                    name,
+                    format!("must be a positive finite number, got {v}"),
+                ))
             }
         };
         let nonneg = |name: &'static str, v: f64| {
             if v.is_finite() && v >= 0.0 {
                 Ok(())
             } else {
-                Err(E::new(name, format!("must be a finite number ≥ 0, got {v}")))
+                Err(E::new(
+                    name,
+                    format!("must be a finite number ≥ 0, got {v}"),
+                ))
             }
         };
         pos("mass_kg", self.mass_kg)?;
@@ -166,14 +177,28 @@ mod tests {
     #[test]
     fn defaults_are_the_papers_atrv2() {
         let p = RobotParams::default();
-        assert_eq!((p.mass_kg, p.inertia_kgm2, p.a_m, p.b_m, p.t_m, p.wheel_radius_m, p.d0_m), (116.0, 20.0, 0.37, 0.55, 0.315, 0.2, 0.18));
+        assert_eq!(
+            (
+                p.mass_kg,
+                p.inertia_kgm2,
+                p.a_m,
+                p.b_m,
+                p.t_m,
+                p.wheel_radius_m,
+                p.d0_m
+            ),
+            (116.0, 20.0, 0.37, 0.55, 0.315, 0.2, 0.18)
+        );
         assert_eq!(p.torque_limit_nm, Some(150.0));
         assert!(p.validate().is_ok());
     }
 
     #[test]
     fn validation_names_the_field() {
-        let p = RobotParams { inertia_kgm2: -1.0, ..RobotParams::default() };
+        let p = RobotParams {
+            inertia_kgm2: -1.0,
+            ..RobotParams::default()
+        };
         let e = p.validate().unwrap_err();
         assert_eq!(e.param, "inertia_kgm2");
     }
@@ -199,6 +224,8 @@ mod tests {
         let mr = p.lateral_friction * a * b * mg / (a + b) * (sg(vy + a * w) - sg(vy - b * w))
             + p.rolling_friction * t * mg / 2.0 * (sg(vx + t * w) - sg(vx - t * w));
         let got = p.resistance().forces(vx, vy, w);
-        assert!((got.0 - rx).abs() < 1e-9 && (got.1 - fy).abs() < 1e-9 && (got.2 - mr).abs() < 1e-9);
+        assert!(
+            (got.0 - rx).abs() < 1e-9 && (got.1 - fy).abs() < 1e-9 && (got.2 - mr).abs() < 1e-9
+        );
     }
 }

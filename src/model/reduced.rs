@@ -28,12 +28,25 @@ impl Plant<5> for ReducedPlant {
     #[inline(always)]
     fn rhs(&self, x: &[f64; 5], u: &[f64; 2]) -> [f64; 5] {
         let (s, c) = x[2].sin_cos();
-        [c * x[3] - s * x[4], s * x[3] + c * x[4], -x[4] / self.d0_m, u[0], u[1]]
+        [
+            c * x[3] - s * x[4],
+            s * x[3] + c * x[4],
+            -x[4] / self.d0_m,
+            u[0],
+            u[1],
+        ]
     }
 
     #[inline(always)]
     fn kinematics(&self, x: &[f64; 5]) -> Kinematics {
         let (s, c) = x[2].sin_cos();
-        [x[0], x[1], x[2], c * x[3] - s * x[4], s * x[3] + c * x[4], -x[4] / self.d0_m]
+        [
+            x[0],
+            x[1],
+            x[2],
+            c * x[3] - s * x[4],
+            s * x[3] + c * x[4],
+            -x[4] / self.d0_m,
+        ]
     }
 }

@@ -18,7 +18,11 @@ pub struct Circle {
 
 impl Default for Circle {
     fn default() -> Self {
-        Circle { center_m: [5.0, 5.0], radius_m: 5.0, rate_radps: 0.2 }
+        Circle {
+            center_m: [5.0, 5.0],
+            radius_m: 5.0,
+            rate_radps: 0.2,
+        }
     }
 }
 
@@ -38,6 +42,9 @@ impl Reference for Circle {
     #[inline(always)]
     fn position(&self, t: f64) -> [f64; 2] {
         let (s, c) = (self.rate_radps * t).sin_cos();
-        [self.center_m[0] + self.radius_m * c, self.center_m[1] + self.radius_m * s]
+        [
+            self.center_m[0] + self.radius_m * c,
+            self.center_m[1] + self.radius_m * s,
+        ]
     }
 }

@@ -19,7 +19,11 @@ pub struct Lissajous {
 impl Default for Lissajous {
     fn default() -> Self {
         let w = 0.4f64.sqrt();
-        Lissajous { center_m: [5.0, 5.0], amplitude_m: [5.0, 5.0], freq_radps: [w, w / 2.0] }
+        Lissajous {
+            center_m: [5.0, 5.0],
+            amplitude_m: [5.0, 5.0],
+            freq_radps: [w, w / 2.0],
+        }
     }
 }
 

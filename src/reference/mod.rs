@@ -34,7 +34,12 @@ pub trait Reference {
 
 /// Paper Assumption 1: `|ξ̇r(t)| ≥ δr > 0`. Checks it on a grid of spacing `dt_s` over
 /// `[0, horizon_s]` and returns the smallest speed seen, or an error naming the time it fails.
-pub fn check_min_speed<R: Reference + ?Sized>(r: &R, horizon_s: f64, dt_s: f64, delta_r_mps: f64) -> Result<f64, crate::ParamError> {
+pub fn check_min_speed<R: Reference + ?Sized>(
+    r: &R,
+    horizon_s: f64,
+    dt_s: f64,
+    delta_r_mps: f64,
+) -> Result<f64, crate::ParamError> {
     let n = (horizon_s / dt_s).ceil() as usize;
     let mut min = f64::INFINITY;
     for k in 0..=n {
@@ -68,7 +73,9 @@ impl BuiltinReference {
         match s.trim().to_ascii_lowercase().as_str() {
             "circle" => Ok(BuiltinReference::Circle(Circle::default())),
             "lissajous" => Ok(BuiltinReference::Lissajous(Lissajous::default())),
-            other => Err(format!("unknown reference '{other}'; allowed: circle, lissajous")),
+            other => Err(format!(
+                "unknown reference '{other}'; allowed: circle, lissajous"
+            )),
         }
     }
 
@@ -112,9 +119,21 @@ pub(crate) mod derivative_tests {
                 let d1 = (p.p[i] - m.p[i]) / (2.0 * h);
                 let d2 = (p.v[i] - m.v[i]) / (2.0 * h);
                 let d3 = (p.a[i] - m.a[i]) / (2.0 * h);
-                assert!((d1 - c.v[i]).abs() < 1e-7, "v[{i}] at t={t}: {d1} vs {}", c.v[i]);
-                assert!((d2 - c.a[i]).abs() < 1e-7, "a[{i}] at t={t}: {d2} vs {}", c.a[i]);
-                assert!((d3 - c.j[i]).abs() < 1e-7, "j[{i}] at t={t}: {d3} vs {}", c.j[i]);
+                assert!(
+                    (d1 - c.v[i]).abs() < 1e-7,
+                    "v[{i}] at t={t}: {d1} vs {}",
+                    c.v[i]
+                );
+                assert!(
+                    (d2 - c.a[i]).abs() < 1e-7,
+                    "a[{i}] at t={t}: {d2} vs {}",
+                    c.a[i]
+                );
+                assert!(
+                    (d3 - c.j[i]).abs() < 1e-7,
+                    "j[{i}] at t={t}: {d3} vs {}",
+                    c.j[i]
+                );
             }
             assert_eq!(r.position(t), c.p);
         }
@@ -133,7 +152,10 @@ pub(crate) mod derivative_tests {
         assert!(s > 1.0, "{s}");
         let c = BuiltinReference::parse("circle").unwrap();
         assert!((check_min_speed(&c, 40.0, 0.01, 1e-3).unwrap() - 1.0).abs() < 1e-12);
-        let still = BuiltinReference::Circle(Circle { rate_radps: 0.0, ..Circle::default() });
+        let still = BuiltinReference::Circle(Circle {
+            rate_radps: 0.0,
+            ..Circle::default()
+        });
         let e = check_min_speed(&still, 40.0, 0.01, 1e-3).unwrap_err();
         assert_eq!(e.param, "reference");
     }

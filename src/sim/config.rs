@@ -51,7 +51,13 @@ pub struct LoopParams {
 
 impl Default for LoopParams {
     fn default() -> Self {
-        LoopParams { step_s: 0.005, hold_s: 0.005, delay_s: 0.0, noise_sigma: [0.0; 6], integrator: Integrator::DormandPrince5 }
+        LoopParams {
+            step_s: 0.005,
+            hold_s: 0.005,
+            delay_s: 0.0,
+            noise_sigma: [0.0; 6],
+            integrator: Integrator::DormandPrince5,
+        }
     }
 }
 
@@ -78,7 +84,14 @@ pub struct MetricParams {
 
 impl Default for MetricParams {
     fn default() -> Self {
-        MetricParams { horizon_s: 40.0, t_skip_s: 5.0, e_fail_m: 1.0, stop_on_failure: true, icr_min_rate_radps: 1e-3, reference_min_speed_mps: 1e-3 }
+        MetricParams {
+            horizon_s: 40.0,
+            t_skip_s: 5.0,
+            e_fail_m: 1.0,
+            stop_on_failure: true,
+            icr_min_rate_radps: 1e-3,
+            reference_min_speed_mps: 1e-3,
+        }
     }
 }
 
@@ -121,15 +134,26 @@ impl RunConfig {
     pub fn prepare(&self) -> Result<PreparedRun, ParamError> {
         self.plant.validate().map_err(|e| e.prefixed("plant"))?;
         self.nominal.validate().map_err(|e| e.prefixed("nominal"))?;
-        self.controller.validate().map_err(|e| e.prefixed("controller"))?;
+        self.controller
+            .validate()
+            .map_err(|e| e.prefixed("controller"))?;
         let l = &self.sampling;
         let m = &self.metrics;
         if !(l.step_s.is_finite() && l.step_s > 0.0) {
-            return Err(ParamError::new("sampling.step_s", format!("must be a positive number of seconds, got {}", l.step_s)));
+            return Err(ParamError::new(
+                "sampling.step_s",
+                format!("must be a positive number of seconds, got {}", l.step_s),
+            ));
         }
         let hold_steps = multiple_of_step("sampling.hold_s", l.hold_s, l.step_s)?;
         if hold_steps == 0 {
-            return Err(ParamError::new("sampling.hold_s", format!("must be at least one step ({} s), got {}", l.step_s, l.hold_s)));
+            return Err(ParamError::new(
+                "sampling.hold_s",
+                format!(
+                    "must be at least one step ({} s), got {}",
+                    l.step_s, l.hold_s
+                ),
+            ));
         }
         let delay_steps = multiple_of_step("sampling.delay_s", l.delay_s, l.step_s)?;
         for (i, s) in l.noise_sigma.iter().enumerate() {
@@ -145,25 +169,54 @@ impl RunConfig {
             return Err(ParamError::new("metrics.horizon_s", "must be positive"));
         }
         if !(m.t_skip_s.is_finite() && m.t_skip_s >= 0.0 && m.t_skip_s <= m.horizon_s) {
-            return Err(ParamError::new("metrics.t_skip_s", format!("must lie in [0, horizon_s = {}], got {}", m.horizon_s, m.t_skip_s)));
+            return Err(ParamError::new(
+                "metrics.t_skip_s",
+                format!(
+                    "must lie in [0, horizon_s = {}], got {}",
+                    m.horizon_s, m.t_skip_s
+                ),
+            ));
         }
         if !(m.e_fail_m.is_finite() && m.e_fail_m > 0.0) {
-            return Err(ParamError::new("metrics.e_fail_m", format!("must be positive, got {}", m.e_fail_m)));
+            return Err(ParamError::new(
+                "metrics.e_fail_m",
+                format!("must be positive, got {}", m.e_fail_m),
+            ));
         }
         if !(m.icr_min_rate_radps >= 0.0 && m.icr_min_rate_radps.is_finite()) {
-            return Err(ParamError::new("metrics.icr_min_rate_radps", format!("must be ≥ 0, got {}", m.icr_min_rate_radps)));
+            return Err(ParamError::new(
+                "metrics.icr_min_rate_radps",
+                format!("must be ≥ 0, got {}", m.icr_min_rate_radps),
+            ));
         }
         if self.initial_state.iter().any(|v| !v.is_finite()) {
-            return Err(ParamError::new("initial_state", "all six components must be finite"));
+            return Err(ParamError::new(
+                "initial_state",
+                "all six components must be finite",
+            ));
         }
         if self.controller.kind == crate::control::ControllerKind::Lyapunov {
             if !(m.reference_min_speed_mps > 0.0) {
-                return Err(ParamError::new("metrics.reference_min_speed_mps", "δr must be positive"));
+                return Err(ParamError::new(
+                    "metrics.reference_min_speed_mps",
+                    "δr must be positive",
+                ));
             }
-            check_min_speed(&self.reference, m.horizon_s, l.step_s.max(1e-3), m.reference_min_speed_mps)?;
+            check_min_speed(
+                &self.reference,
+                m.horizon_s,
+                l.step_s.max(1e-3),
+                m.reference_min_speed_mps,
+            )?;
         }
         let skip_steps = ((m.t_skip_s / l.step_s) - 1e-9).ceil().max(0.0) as u64;
-        Ok(PreparedRun { config: *self, steps, hold_steps, delay_steps, skip_steps })
+        Ok(PreparedRun {
+            config: *self,
+            steps,
+            hold_steps,
+            delay_steps,
+            skip_steps,
+        })
     }
 }
 
@@ -171,13 +224,20 @@ impl RunConfig {
 /// (to 1e-9 relative) or is negative.
 fn multiple_of_step(param: &str, value: f64, step: f64) -> Result<u64, ParamError> {
     if !(value.is_finite() && value >= 0.0) {
-        return Err(ParamError::new(param, format!("must be a finite number of seconds ≥ 0, got {value}")));
+        return Err(ParamError::new(
+            param,
+            format!("must be a finite number of seconds ≥ 0, got {value}"),
+        ));
     }
     let k = (value / step).round();
     if (k * step - value).abs() > 1e-9 * value.max(step) {
         return Err(ParamError::new(
             param,
-            format!("{value} s is not a multiple of the integration step {step} s; use e.g. {} or {} s", (k.max(1.0)) * step, (k + 1.0) * step),
+            format!(
+                "{value} s is not a multiple of the integration step {step} s; use e.g. {} or {} s",
+                (k.max(1.0)) * step,
+                (k + 1.0) * step
+            ),
         ));
     }
     Ok(k as u64)
@@ -203,13 +263,19 @@ mod tests {
     use crate::control::ControllerKind;
 
     fn base() -> RunConfig {
-        RunConfig::paper(ControllerSpec::paper(ControllerKind::Lyapunov), BuiltinReference::parse("circle").unwrap())
+        RunConfig::paper(
+            ControllerSpec::paper(ControllerKind::Lyapunov),
+            BuiltinReference::parse("circle").unwrap(),
+        )
     }
 
     #[test]
     fn paper_run_has_8000_steps() {
         let p = base().prepare().unwrap();
-        assert_eq!((p.steps, p.hold_steps, p.delay_steps, p.skip_steps), (8000, 1, 0, 1000));
+        assert_eq!(
+            (p.steps, p.hold_steps, p.delay_steps, p.skip_steps),
+            (8000, 1, 0, 1000)
+        );
     }
 
     #[test]

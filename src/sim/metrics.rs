@@ -99,7 +99,11 @@ impl MetricsAccumulator {
             self.sum_sq += e * e;
             self.n_window += 1;
             // `max` ignores NaN on one side; an unset max starts as NaN.
-            self.max_e = if self.max_e.is_nan() { e } else { self.max_e.max(e) };
+            self.max_e = if self.max_e.is_nan() {
+                e
+            } else {
+                self.max_e.max(e)
+            };
             if omega.abs() > self.icr_min_rate {
                 let x_icr = -vy_body / omega;
                 if !(x_icr >= -self.icr_b && x_icr <= self.icr_a) {
@@ -130,16 +134,34 @@ impl MetricsAccumulator {
         guard_hits: u64,
         simulated_s: f64,
     ) -> RunMetrics {
-        let frac = |a: u64, b: u64| if b == 0 { f64::NAN } else { a as f64 / b as f64 };
+        let frac = |a: u64, b: u64| {
+            if b == 0 {
+                f64::NAN
+            } else {
+                a as f64 / b as f64
+            }
+        };
         RunMetrics {
-            rms_error: if self.n_window == 0 { f64::NAN } else { (self.sum_sq / self.n_window as f64).sqrt() },
+            rms_error: if self.n_window == 0 {
+                f64::NAN
+            } else {
+                (self.sum_sq / self.n_window as f64).sqrt()
+            },
             max_error: self.max_e,
             final_error: self.last_e,
             failed: failure.is_some(),
             failure_reason: failure.map(|f| f.0),
             failure_time_s: failure.map(|f| f.1),
-            peak_torque_nm: if torque_applies { self.peak_tau } else { f64::NAN },
-            mean_abs_torque_nm: if torque_applies { frac_f(self.sum_abs_tau, self.n_tau) } else { f64::NAN },
+            peak_torque_nm: if torque_applies {
+                self.peak_tau
+            } else {
+                f64::NAN
+            },
+            mean_abs_torque_nm: if torque_applies {
+                frac_f(self.sum_abs_tau, self.n_tau)
+            } else {
+                f64::NAN
+            },
             saturated_fraction: frac(self.saturated, self.updates),
             icr_outside_fraction: frac(self.icr_out, self.n_window),
             dfl_guard_hits: guard_hits,

@@ -7,7 +7,9 @@ pub mod run;
 mod sampled_loop;
 pub mod trace;
 
-pub use config::{LoopParams, MetricParams, PlantModel, PreparedRun, RunConfig, PAPER_INITIAL_STATE, PAPER_SIGMA};
+pub use config::{
+    LoopParams, MetricParams, PlantModel, PreparedRun, RunConfig, PAPER_INITIAL_STATE, PAPER_SIGMA,
+};
 pub use metrics::{FailureReason, RunMetrics};
 pub use run::{run, run_observed, run_traced};
 pub use trace::{Observer, Trace, TraceSample};

@@ -17,7 +17,9 @@ pub fn run(run: &PreparedRun, seed: u64) -> RunMetrics {
 
 /// [`run`], recording every step.
 pub fn run_traced(run: &PreparedRun, seed: u64) -> (RunMetrics, Trace) {
-    let mut trace = Trace { samples: Vec::with_capacity(run.steps as usize + 1) };
+    let mut trace = Trace {
+        samples: Vec::with_capacity(run.steps as usize + 1),
+    };
     let m = run_observed(run, seed, &mut trace);
     (m, trace)
 }
@@ -30,18 +32,38 @@ pub fn run_observed<O: Observer>(run: &PreparedRun, seed: u64, obs: &mut O) -> R
     let torque_map = TorqueMap::new(&cfg.nominal);
     match cfg.plant_model {
         PlantModel::Full => {
-            let parts = LoopParts { run, plant: SkidSteerPlant::new(&cfg.plant), reference: cfg.reference, controller, torque_map, noise };
+            let parts = LoopParts {
+                run,
+                plant: SkidSteerPlant::new(&cfg.plant),
+                reference: cfg.reference,
+                controller,
+                torque_map,
+                noise,
+            };
             match cfg.sampling.integrator {
-                Integrator::DormandPrince5 => simulate::<6, _, DormandPrince5, _, _>(parts, cfg.initial_state, obs),
+                Integrator::DormandPrince5 => {
+                    simulate::<6, _, DormandPrince5, _, _>(parts, cfg.initial_state, obs)
+                }
                 Integrator::Rk4 => simulate::<6, _, Rk4, _, _>(parts, cfg.initial_state, obs),
             }
         }
         PlantModel::Reduced => {
-            let plant = ReducedPlant { d0_m: cfg.plant.d0_m };
+            let plant = ReducedPlant {
+                d0_m: cfg.plant.d0_m,
+            };
             let x0 = plant.project(&cfg.initial_state);
-            let parts = LoopParts { run, plant, reference: cfg.reference, controller, torque_map, noise };
+            let parts = LoopParts {
+                run,
+                plant,
+                reference: cfg.reference,
+                controller,
+                torque_map,
+                noise,
+            };
             match cfg.sampling.integrator {
-                Integrator::DormandPrince5 => simulate::<5, _, DormandPrince5, _, _>(parts, x0, obs),
+                Integrator::DormandPrince5 => {
+                    simulate::<5, _, DormandPrince5, _, _>(parts, x0, obs)
+                }
                 Integrator::Rk4 => simulate::<5, _, Rk4, _, _>(parts, x0, obs),
             }
         }

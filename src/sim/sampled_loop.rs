@@ -38,13 +38,24 @@ pub(crate) fn simulate<const N: usize, P: Plant<N>, S: FixedStep, R: Reference, 
     x0: [f64; N],
     obs: &mut O,
 ) -> RunMetrics {
-    let LoopParts { run, plant, reference, mut controller, torque_map, mut noise } = parts;
+    let LoopParts {
+        run,
+        plant,
+        reference,
+        mut controller,
+        torque_map,
+        mut noise,
+    } = parts;
     let cfg = &run.config;
     let h = cfg.sampling.step_s;
     let hold_s = cfg.sampling.hold_s;
     let sigma = cfg.sampling.noise_sigma;
     let noisy = sigma.iter().any(|s| *s != 0.0);
-    let limit = if P::TAKES_TORQUE { cfg.plant.torque_limit_nm } else { None };
+    let limit = if P::TAKES_TORQUE {
+        cfg.plant.torque_limit_nm
+    } else {
+        None
+    };
     // The tracked point is the controller's control point (nominal d0): on the full plant d0 is a
     // design choice, not a physical parameter.
     let d0 = cfg.nominal.d0_m;
@@ -52,7 +63,8 @@ pub(crate) fn simulate<const N: usize, P: Plant<N>, S: FixedStep, R: Reference, 
     let stop_on_failure = cfg.metrics.stop_on_failure;
     let (hold, delay, steps, skip) = (run.hold_steps, run.delay_steps, run.steps, run.skip_steps);
 
-    let mut acc = MetricsAccumulator::new(cfg.plant.a_m, cfg.plant.b_m, cfg.metrics.icr_min_rate_radps);
+    let mut acc =
+        MetricsAccumulator::new(cfg.plant.a_m, cfg.plant.b_m, cfg.metrics.icr_min_rate_radps);
     let mut queue: VecDeque<(u64, [f64; 2])> = VecDeque::with_capacity((delay / hold + 2) as usize);
     let mut input = [0.0f64; 2];
     let mut meas = [0.0f64; 6];
@@ -76,7 +88,15 @@ pub(crate) fn simulate<const N: usize, P: Plant<N>, S: FixedStep, R: Reference, 
         }
         if i == steps || (failure.is_some() && stop_on_failure) {
             if O::ACTIVE {
-                obs.on_step(&TraceSample { t, state: kin, reference: xr, control_point: xi, measurement: meas, input, error: err });
+                obs.on_step(&TraceSample {
+                    t,
+                    state: kin,
+                    reference: xr,
+                    control_point: xi,
+                    measurement: meas,
+                    input,
+                    error: err,
+                });
             }
             break;
         }
@@ -91,7 +111,11 @@ pub(crate) fn simulate<const N: usize, P: Plant<N>, S: FixedStep, R: Reference, 
             }
             let rs = reference.sample(t);
             let u = controller.update(&meas, &rs, hold_s);
-            let mut cmd = if P::TAKES_TORQUE { torque_map.torque(u, &meas) } else { u };
+            let mut cmd = if P::TAKES_TORQUE {
+                torque_map.torque(u, &meas)
+            } else {
+                u
+            };
             let mut sat = false;
             if let Some(l) = limit {
                 for c in cmd.iter_mut() {
@@ -119,7 +143,15 @@ pub(crate) fn simulate<const N: usize, P: Plant<N>, S: FixedStep, R: Reference, 
             acc.torque(&input);
         }
         if O::ACTIVE {
-            obs.on_step(&TraceSample { t, state: kin, reference: xr, control_point: xi, measurement: meas, input, error: err });
+            obs.on_step(&TraceSample {
+                t,
+                state: kin,
+                reference: xr,
+                control_point: xi,
+                measurement: meas,
+                input,
+                error: err,
+            });
         }
 
         let held = input;
@@ -132,5 +164,10 @@ pub(crate) fn simulate<const N: usize, P: Plant<N>, S: FixedStep, R: Reference, 
             break;
         }
     }
-    acc.finish(P::TAKES_TORQUE, failure, controller.guard_hits(), i as f64 * h)
+    acc.finish(
+        P::TAKES_TORQUE,
+        failure,
+        controller.guard_hits(),
+        i as f64 * h,
+    )
 }

@@ -1,0 +1,302 @@
+//! One function per subcommand: resolve the arguments into validated library types, run, print.
+//! The only place that uses `anyhow`.
+
+use crate::cli::*;
+use anyhow::{Context, Result};
+use skidlab::control::{ControllerKind, ControllerSpec};
+use skidlab::integrate::Integrator;
+use skidlab::model::RobotParams;
+use skidlab::paper::SCENARIOS;
+use skidlab::reference::BuiltinReference;
+use skidlab::sim::{self, PlantModel, RunConfig, RunMetrics, PAPER_SIGMA};
+use skidlab::summary::render::{Align, Table};
+
+/// Invalid input from the user (exit code 2).
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct UsageError(pub String);
+
+/// The exit code for an error: 2 for invalid input, 1 otherwise.
+pub fn exit_code(e: &anyhow::Error) -> u8 {
+    if e.chain().any(|c| c.is::<UsageError>()) {
+        2
+    } else {
+        1
+    }
+}
+
+/// Dispatch a subcommand.
+pub fn run(cli: Cli) -> Result<()> {
+    match cli.command {
+        Command::Simulate(a) => simulate(a),
+        Command::Paper(a) => paper(a),
+        Command::Bench(a) => bench(a),
+    }
+}
+
+fn controller_kind(c: ControllerArg) -> ControllerKind {
+    match c {
+        ControllerArg::Lyapunov => ControllerKind::Lyapunov,
+        ControllerArg::Dfl => ControllerKind::Dfl,
+    }
+}
+
+fn robot(r: RobotArg) -> RobotParams {
+    match r {
+        RobotArg::Default => RobotParams::atrv2(),
+        RobotArg::Alternative => RobotParams::atrv2_alternative(),
+    }
+}
+
+/// The command-line flag that sets a run parameter, for error messages.
+fn flag_for(param: &str) -> &'static str {
+    match param {
+        p if p.starts_with("sampling.hold_s") => "--hold",
+        p if p.starts_with("sampling.delay_s") => "--delay",
+        p if p.starts_with("sampling.step_s") => "--step",
+        p if p.starts_with("sampling.noise_sigma") => "--noise",
+        p if p.starts_with("metrics.horizon_s") => "--horizon",
+        p if p.ends_with("torque_limit_nm") => "--torque-limit",
+        p if p.contains("friction_law") => "--friction",
+        p if p.starts_with("reference") => "--reference",
+        _ => "a parameter",
+    }
+}
+
+fn prepare_cli(cfg: &RunConfig) -> Result<sim::PreparedRun> {
+    cfg.prepare().map_err(|e| {
+        UsageError(format!(
+            "invalid value for {}: {} ({})",
+            flag_for(&e.param),
+            e.message,
+            e.param
+        ))
+        .into()
+    })
+}
+
+fn simulate(a: SimulateArgs) -> Result<()> {
+    let reference = match a.reference {
+        ReferenceArg::Circle => BuiltinReference::parse("circle"),
+        ReferenceArg::Lissajous => BuiltinReference::parse("lissajous"),
+    }
+    .map_err(UsageError)?;
+    let mut plant = robot(a.robot);
+    plant.friction_law = a.friction;
+    if let Some(TorqueLimit(l)) = a.torque_limit {
+        plant.torque_limit_nm = l;
+    }
+    let mut cfg = RunConfig::paper(
+        ControllerSpec::paper(controller_kind(a.controller)),
+        reference,
+    );
+    cfg.plant = plant;
+    cfg.nominal = plant;
+    cfg.plant_model = match a.plant {
+        PlantArg::Full => PlantModel::Full,
+        PlantArg::Reduced => PlantModel::Reduced,
+    };
+    cfg.sampling.integrator = match a.integrator {
+        IntegratorArg::Dp5 => Integrator::DormandPrince5,
+        IntegratorArg::Rk4 => Integrator::Rk4,
+    };
+    cfg.sampling.noise_sigma = PAPER_SIGMA.map(|s| s * a.noise);
+    cfg.sampling.hold_s = a.hold;
+    cfg.sampling.delay_s = a.delay;
+    cfg.sampling.step_s = a.step;
+    cfg.metrics.horizon_s = a.horizon;
+    cfg.metrics.t_skip_s = cfg.metrics.t_skip_s.min(a.horizon.max(0.0));
+    let prepared = prepare_cli(&cfg)?;
+    let want_trace = a.trace.is_some() || a.plots.is_some();
+    let (m, trace) = if want_trace {
+        let (m, t) = sim::run_traced(&prepared, a.seed);
+        (m, Some(t))
+    } else {
+        (sim::run(&prepared, a.seed), None)
+    };
+    if let (Some(path), Some(t)) = (&a.trace, &trace) {
+        skidlab::output::trace_file::write_trace(path, &t.samples).map_err(|e| match e {
+            skidlab::output::trace_file::TraceFileError::UnknownFormat { .. } => {
+                anyhow::Error::new(UsageError(format!("--trace: {e}")))
+            }
+            other => anyhow::Error::new(other).context("writing --trace"),
+        })?;
+    }
+    if let (Some(dir), Some(t)) = (&a.plots, &trace) {
+        std::fs::create_dir_all(dir)
+            .with_context(|| format!("creating --plots directory {}", dir.display()))?;
+        let k = controller_kind(a.controller).name();
+        skidlab::plot::figures::paper_figures(
+            dir,
+            &format!("{}_{k}", reference.name()),
+            &format!("{k}, {}", reference.name()),
+            &t.samples,
+        )?;
+    }
+    let header = [
+        (
+            "controller",
+            serde_json::Value::from(controller_kind(a.controller).name()),
+        ),
+        ("reference", reference.name().into()),
+        ("seed", a.seed.into()),
+    ];
+    if a.json {
+        let mut obj = serde_json::Map::new();
+        for (k, v) in header {
+            obj.insert(k.into(), v);
+        }
+        obj.extend(metrics_json(&m));
+        println!("{}", serde_json::Value::Object(obj));
+    } else {
+        let mut t = Table::new(&["metric", "value"], &[Align::Left, Align::Right]);
+        for (k, v) in header
+            .into_iter()
+            .map(|(k, v)| (k.to_string(), v))
+            .chain(metrics_json(&m))
+        {
+            let s = match v {
+                serde_json::Value::String(s) => s,
+                serde_json::Value::Null => "-".into(),
+                serde_json::Value::Number(n) if n.is_f64() => format!("{:.6}", n.as_f64().unwrap()),
+                other => other.to_string(),
+            };
+            t.push(vec![k, s]);
+        }
+        print!("{}", t.to_aligned());
+    }
+    Ok(())
+}
+
+/// The metrics as (MODEL.md §8 name, value) pairs; NaN becomes null.
+fn metrics_json(m: &RunMetrics) -> serde_json::Map<String, serde_json::Value> {
+    let f = |v: f64| {
+        if v.is_finite() {
+            serde_json::Value::from(v)
+        } else {
+            serde_json::Value::Null
+        }
+    };
+    let mut o = serde_json::Map::new();
+    o.insert("rms_error".into(), f(m.rms_error));
+    o.insert("max_error".into(), f(m.max_error));
+    o.insert("final_error".into(), f(m.final_error));
+    o.insert("failed".into(), m.failed.into());
+    o.insert(
+        "failure_reason".into(),
+        m.failure_reason
+            .map(|r| serde_json::Value::from(r.as_str()))
+            .unwrap_or(serde_json::Value::Null),
+    );
+    o.insert(
+        "failure_time_s".into(),
+        m.failure_time_s.map(f).unwrap_or(serde_json::Value::Null),
+    );
+    o.insert("peak_torque_nm".into(), f(m.peak_torque_nm));
+    o.insert("mean_abs_torque_nm".into(), f(m.mean_abs_torque_nm));
+    o.insert("saturated_fraction".into(), f(m.saturated_fraction));
+    o.insert("icr_outside_fraction".into(), f(m.icr_outside_fraction));
+    o.insert("dfl_guard_hits".into(), m.dfl_guard_hits.into());
+    o.insert("simulated_s".into(), f(m.simulated_s));
+    o
+}
+
+fn fmt_m(v: f64) -> String {
+    if v.is_finite() {
+        format!("{v:.4}")
+    } else {
+        "-".into()
+    }
+}
+
+fn paper(a: PaperArgs) -> Result<()> {
+    let params = robot(a.robot);
+    if let Some(dir) = &a.plots {
+        std::fs::create_dir_all(dir)
+            .with_context(|| format!("creating --plots directory {}", dir.display()))?;
+    }
+    let mut table = Table::new(
+        &[
+            "scenario",
+            "controller",
+            "RMS error [m]",
+            "max error [m]",
+            "failed",
+            "saturated",
+        ],
+        &[
+            Align::Left,
+            Align::Left,
+            Align::Right,
+            Align::Right,
+            Align::Left,
+            Align::Right,
+        ],
+    );
+    for sc in &SCENARIOS {
+        for kind in [ControllerKind::Lyapunov, ControllerKind::Dfl] {
+            let mut cfg = sc.config(kind, params);
+            // The paper's figures show the whole 40 s, so do not stop at the failure.
+            cfg.metrics.stop_on_failure = false;
+            let p = cfg
+                .prepare()
+                .with_context(|| format!("scenario {}", sc.id))?;
+            let (m, trace) = sim::run_traced(&p, a.seed);
+            if let Some(dir) = &a.plots {
+                skidlab::plot::figures::paper_figures(
+                    dir,
+                    &format!("{}_{}", sc.id, kind.name()),
+                    &format!("{}, {}", kind.name(), sc.title),
+                    &trace.samples,
+                )?;
+            }
+            let failed = match (m.failed, m.failure_time_s) {
+                (true, Some(t)) => format!("yes (t = {t:.2} s)"),
+                _ => "no".into(),
+            };
+            table.push(vec![
+                sc.title.into(),
+                kind.name().into(),
+                fmt_m(m.rms_error),
+                fmt_m(m.max_error),
+                failed,
+                format!("{:.1}%", 100.0 * m.saturated_fraction),
+            ]);
+        }
+    }
+    let title = match a.robot {
+        RobotArg::Default => "fr = 0.05, μ = 0.5, τmax = 150 N·m",
+        RobotArg::Alternative => "fr = 0.12, μ = 0.88, τmax = 250 N·m",
+    };
+    println!("Paper comparison ({title}; seed {}; error metrics over t ∈ [5, 40] s; failure: e > 1 m after 5 s)", a.seed);
+    print!(
+        "{}",
+        if a.markdown {
+            table.to_markdown()
+        } else {
+            table.to_aligned()
+        }
+    );
+    if let Some(dir) = &a.plots {
+        eprintln!("figures written to {}", dir.display());
+    }
+    Ok(())
+}
+
+fn bench(a: BenchArgs) -> Result<()> {
+    if cfg!(debug_assertions) {
+        eprintln!("warning: this is a debug build; measure with `cargo run --release -- bench`");
+    }
+    println!("single thread, paper scenario (Lissajous, paper noise, 10 ms hold, 10 ms delay, 40 s, 5 ms DP5 steps):");
+    for kind in [ControllerKind::Lyapunov, ControllerKind::Dfl] {
+        let (rps, ms) = skidlab::perf::single_thread_runs_per_sec(kind, a.runs);
+        println!(
+            "  {:<9} {:>8.1} runs/s  {:>6.3} ms/run  ({} runs)",
+            kind.name(),
+            rps,
+            ms,
+            a.runs
+        );
+    }
+    Ok(())
+}

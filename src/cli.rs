@@ -1,0 +1,175 @@
+//! Command-line arguments (clap derive only; resolution and validation live in `app`).
+
+use clap::{Args, Parser, Subcommand, ValueEnum};
+use std::path::PathBuf;
+
+/// skidlab: seeded robustness studies of skid-steer trajectory-tracking controllers.
+///
+/// Exit codes: 0 success; 1 a run-time failure (I/O, corrupt output); 2 invalid input (a flag,
+/// an experiment file, an output directory that would be overwritten).
+#[derive(Debug, Parser)]
+#[command(name = "skidlab", version, about, long_about = None)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Simulate one closed-loop run and print its metrics.
+    Simulate(SimulateArgs),
+    /// Reproduce the paper's comparison: four scenarios × both controllers.
+    Paper(PaperArgs),
+    /// Measure single-thread simulation throughput (use a --release build).
+    Bench(BenchArgs),
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum ControllerArg {
+    Lyapunov,
+    Dfl,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum ReferenceArg {
+    Circle,
+    Lissajous,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum PlantArg {
+    /// The paper's full dynamic model.
+    Full,
+    /// The reduced model η̇ = u the controllers are designed on.
+    Reduced,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum IntegratorArg {
+    Dp5,
+    Rk4,
+}
+
+/// Friction/torque-limit set of MODEL.md §1.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum RobotArg {
+    /// fr = 0.05, μ = 0.5, τmax = 150 N·m.
+    Default,
+    /// fr = 0.12, μ = 0.88, τmax = 250 N·m.
+    Alternative,
+}
+
+#[derive(Debug, Args)]
+pub struct SimulateArgs {
+    /// Control law.
+    #[arg(long, value_enum, default_value = "lyapunov")]
+    pub controller: ControllerArg,
+    /// Reference trajectory.
+    #[arg(long, value_enum, default_value = "lissajous")]
+    pub reference: ReferenceArg,
+    /// Measurement noise: none, paper (the paper's σ), or a scale multiplying the paper's σ.
+    #[arg(long, default_value = "none", value_parser = parse_noise, allow_negative_numbers = true)]
+    pub noise: f64,
+    /// Control delay, s (a multiple of --step).
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    pub delay: f64,
+    /// Zero-order-hold period, s (a multiple of --step).
+    #[arg(long, default_value_t = 0.005, allow_negative_numbers = true)]
+    pub hold: f64,
+    /// Per-side torque limit in N·m, or none. Default: that of --robot.
+    #[arg(long, value_parser = parse_torque_limit, allow_negative_numbers = true)]
+    pub torque_limit: Option<TorqueLimit>,
+    /// Friction law for plant and controller: coulomb or smooth:<epsilon m/s>.
+    #[arg(long, default_value = "coulomb", value_parser = parse_friction)]
+    pub friction: skidlab::model::FrictionLaw,
+    /// Friction coefficients and torque limit set.
+    #[arg(long, value_enum, default_value = "default")]
+    pub robot: RobotArg,
+    /// Which model is the plant.
+    #[arg(long, value_enum, default_value = "full")]
+    pub plant: PlantArg,
+    /// Integrator.
+    #[arg(long, value_enum, default_value = "dp5")]
+    pub integrator: IntegratorArg,
+    /// Seed of the measurement-noise stream.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Simulated horizon, s.
+    #[arg(long, default_value_t = 40.0, allow_negative_numbers = true)]
+    pub horizon: f64,
+    /// Integration step, s.
+    #[arg(long, default_value_t = 0.005, allow_negative_numbers = true)]
+    pub step: f64,
+    /// Print the metrics as one JSON object.
+    #[arg(long)]
+    pub json: bool,
+    /// Write the per-step trace to FILE (.parquet or .csv).
+    #[arg(long, value_name = "FILE")]
+    pub trace: Option<PathBuf>,
+    /// Write the tracking and error figures (PNG and SVG) into DIR.
+    #[arg(long, value_name = "DIR")]
+    pub plots: Option<PathBuf>,
+}
+
+#[derive(Debug, Args)]
+pub struct PaperArgs {
+    /// Friction coefficients and torque limit set.
+    #[arg(long, value_enum, default_value = "default")]
+    pub robot: RobotArg,
+    /// Seed of the measurement-noise streams (the same seed for every scenario).
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Print the table as Markdown.
+    #[arg(long)]
+    pub markdown: bool,
+    /// Write the paper's figures (PNG and SVG) into DIR.
+    #[arg(long, value_name = "DIR")]
+    pub plots: Option<PathBuf>,
+}
+
+#[derive(Debug, Args)]
+pub struct BenchArgs {
+    /// Runs per controller.
+    #[arg(long, default_value_t = 400)]
+    pub runs: u64,
+}
+
+/// A per-side torque limit or none.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TorqueLimit(pub Option<f64>);
+
+fn parse_noise(s: &str) -> Result<f64, String> {
+    match s.trim().to_ascii_lowercase().as_str() {
+        "none" => Ok(0.0),
+        "paper" => Ok(1.0),
+        v => {
+            let x: f64 = v.parse().map_err(|_| {
+                format!("'{s}' is not none, paper or a number (a multiple of the paper's σ)")
+            })?;
+            if !(x.is_finite() && x >= 0.0) {
+                return Err(format!("the noise scale must be finite and ≥ 0 (it multiplies standard deviations), got {x}"));
+            }
+            Ok(x)
+        }
+    }
+}
+
+fn parse_torque_limit(s: &str) -> Result<TorqueLimit, String> {
+    if s.trim().eq_ignore_ascii_case("none") {
+        return Ok(TorqueLimit(None));
+    }
+    let x: f64 = s
+        .trim()
+        .parse()
+        .map_err(|_| format!("'{s}' is not a number of N·m or none"))?;
+    if !(x.is_finite() && x > 0.0) {
+        return Err(format!(
+            "the torque limit must be a positive number of N·m or none, got {x}"
+        ));
+    }
+    Ok(TorqueLimit(Some(x)))
+}
+
+fn parse_friction(s: &str) -> Result<skidlab::model::FrictionLaw, String> {
+    skidlab::model::FrictionLaw::parse(s)
+}

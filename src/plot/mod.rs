@@ -1,0 +1,3 @@
+//! Figures with plotters, each written as PNG and SVG.
+
+pub mod figures;

@@ -1,0 +1,3 @@
+//! Running many runs: rayon fan-out, shards, the Parquet sink, manifests and resume.
+
+pub mod sink;

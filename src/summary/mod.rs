@@ -1,0 +1,3 @@
+//! Turning results into tables (and, with `plot`, figures).
+
+pub mod render;
