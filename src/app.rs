@@ -2,14 +2,19 @@
 //! The only place that uses `anyhow`.
 
 use crate::cli::*;
+use crate::progress::SweepProgress;
 use anyhow::{Context, Result};
 use skidlab::control::{ControllerKind, ControllerSpec};
+use skidlab::experiment::Plan;
 use skidlab::integrate::Integrator;
 use skidlab::model::RobotParams;
 use skidlab::paper::SCENARIOS;
 use skidlab::reference::BuiltinReference;
+use skidlab::runner::{RunnerError, Shard, SweepOptions};
 use skidlab::sim::{self, PlantModel, RunConfig, RunMetrics, PAPER_SIGMA};
 use skidlab::summary::render::{Align, Table};
+use std::path::Path;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Invalid input from the user (exit code 2).
 #[derive(Debug, thiserror::Error)]
@@ -30,7 +35,275 @@ pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Simulate(a) => simulate(a),
         Command::Paper(a) => paper(a),
+        Command::Run(a) => run_experiment(a),
+        Command::Plan(a) => plan(a),
         Command::Bench(a) => bench(a),
+    }
+}
+
+/// Read and validate an experiment file (or the built-in default).
+fn load_plan(file: Option<&Path>) -> Result<Plan> {
+    match file {
+        None => Ok(Plan::builtin_default()),
+        Some(p) => {
+            let text = std::fs::read_to_string(p).map_err(|e| {
+                UsageError(format!(
+                    "{}: cannot read the experiment file: {e}",
+                    p.display()
+                ))
+            })?;
+            Plan::from_toml(&text, &p.display().to_string())
+                .map_err(|e| UsageError(e.to_string()).into())
+        }
+    }
+}
+
+/// `--shard K/N`, or `--shard slurm` from the job-array environment.
+fn resolve_shard(arg: Option<&str>) -> Result<Shard> {
+    let Some(s) = arg else { return Ok(Shard::ALL) };
+    if s != "slurm" {
+        return Shard::parse(s).map_err(|e| UsageError(format!("--shard: {e}")).into());
+    }
+    let var = |k: &str| -> Result<u64> {
+        let v = std::env::var(k).map_err(|_| {
+            UsageError(format!(
+                "--shard slurm: {k} is not set (is this a Slurm job array task?)"
+            ))
+        })?;
+        v.trim().parse::<u64>().map_err(|_| {
+            UsageError(format!("--shard slurm: {k} = '{v}' is not a whole number")).into()
+        })
+    };
+    let id = var("SLURM_ARRAY_TASK_ID")?;
+    let min = std::env::var("SLURM_ARRAY_TASK_MIN")
+        .ok()
+        .and_then(|v| v.trim().parse::<u64>().ok())
+        .unwrap_or(0);
+    let count = var("SLURM_ARRAY_TASK_COUNT")?;
+    if id < min {
+        return Err(UsageError(format!(
+            "--shard slurm: SLURM_ARRAY_TASK_ID = {id} is below SLURM_ARRAY_TASK_MIN = {min}"
+        ))
+        .into());
+    }
+    Shard::new(id - min + 1, count).map_err(|e| {
+        UsageError(format!(
+            "--shard slurm: {e} (use a contiguous array such as --array=0-{})",
+            count.saturating_sub(1)
+        ))
+        .into()
+    })
+}
+
+fn run_experiment(a: RunArgs) -> Result<()> {
+    let plan = load_plan(a.file.as_deref())?;
+    let shard = resolve_shard(a.shard.as_deref())?;
+    if a.threads == Some(0) {
+        return Err(UsageError("--threads: needs at least 1".into()).into());
+    }
+    if a.chunk_runs == 0 {
+        return Err(UsageError("--chunk-runs: needs at least 1".into()).into());
+    }
+    if let Some(&bad) = a.traces.iter().find(|&&t| t >= plan.total_runs()) {
+        return Err(UsageError(format!(
+            "--traces: run id {bad} is out of range (the plan has {} runs)",
+            plan.total_runs()
+        ))
+        .into());
+    }
+    let out = a
+        .out
+        .clone()
+        .unwrap_or_else(|| Path::new("out").join(&plan.name));
+    let mut opts = SweepOptions::new(&out);
+    opts.shard = shard;
+    opts.threads = a.threads;
+    opts.resume = a.resume;
+    opts.chunk_runs = a.chunk_runs;
+    opts.traces = a.traces.clone();
+
+    let interrupt = std::sync::Arc::new(AtomicBool::new(false));
+    {
+        let flag = interrupt.clone();
+        // First Ctrl-C: finish the chunk in flight, write it, stop. Second: exit at once (what is
+        // written stays valid; --resume redoes the unfinished chunk).
+        let _ = ctrlc::set_handler(move || {
+            if flag.swap(true, Ordering::SeqCst) {
+                eprintln!("\ninterrupted again: exiting now");
+                std::process::exit(130);
+            }
+            eprintln!(
+                "\ninterrupt: finishing the runs in flight, then stopping (resume with --resume)"
+            );
+        });
+    }
+    let progress = SweepProgress::new(a.quiet);
+    let report =
+        skidlab::runner::run_sweep(&plan, &opts, &progress, &interrupt).map_err(|e| match e {
+            RunnerError::Exists { .. } | RunnerError::Mismatch { .. } => {
+                anyhow::Error::new(UsageError(e.to_string()))
+            }
+            other => anyhow::Error::new(other),
+        })?;
+    progress.finish();
+    let shard_txt = if shard == Shard::ALL {
+        String::new()
+    } else {
+        format!(" (shard {}/{})", shard.index, shard.count)
+    };
+    if report.simulated == 0 && report.complete {
+        println!(
+            "{}: already complete{shard_txt}, {} runs; nothing to do",
+            out.display(),
+            report.shard_runs
+        );
+        return Ok(());
+    }
+    println!(
+        "{}: {} runs simulated{shard_txt} ({} failed) in {:.1} s, {:.0} runs/s{}{}",
+        plan.name,
+        report.simulated,
+        report.failed,
+        report.wall_s,
+        report.simulated as f64 / report.wall_s.max(1e-9),
+        if report.skipped > 0 {
+            format!(", {} already done", report.skipped)
+        } else {
+            String::new()
+        },
+        if report.complete {
+            format!(" → {}", out.display())
+        } else {
+            String::new()
+        },
+    );
+    for t in &report.by_controller {
+        if t.runs > 0 {
+            println!(
+                "  {:<9} {:>7} runs  {:>6.1}% failed  mean RMS error of the rest {} m",
+                t.controller,
+                t.runs,
+                100.0 * t.failures as f64 / t.runs as f64,
+                fmt_m(t.mean_rms())
+            );
+        }
+    }
+    if report.interrupted {
+        eprintln!("stopped before the end: {} of {} runs of this shard are on disk; finish with: skidlab run {} --out {} --resume{}",
+            report.skipped + report.simulated, report.shard_runs,
+            a.file.as_ref().map(|p| p.display().to_string()).unwrap_or_default(), out.display(),
+            a.shard.as_ref().map(|s| format!(" --shard {s}")).unwrap_or_default());
+        std::process::exit(130);
+    }
+    Ok(())
+}
+
+fn plan(a: PlanArgs) -> Result<()> {
+    let plan = load_plan(a.file.as_deref())?;
+    let threads = a
+        .threads
+        .unwrap_or_else(|| {
+            std::thread::available_parallelism()
+                .map(|n| n.get())
+                .unwrap_or(1)
+        })
+        .max(1);
+    let total = plan.total_runs();
+    let steps = (plan.base.metrics.horizon_s / plan.base.sampling.step_s).round();
+    // Measured on the reference 2-core machine (release build): 2.3 ms per 8000-step DP5 run,
+    // about 0.29 µs per step; rows compress to roughly 150 bytes each.
+    let est_s = total as f64 * steps * 0.29e-6 / threads as f64;
+    println!("experiment  {} ({})", plan.name, plan.source_name);
+    println!("hash        {}", plan.hash);
+    println!("seed        {}", plan.seed);
+    println!(
+        "controllers {}",
+        plan.controllers
+            .iter()
+            .map(|c| c.kind.name())
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    println!("reference   {}", plan.base.reference.name());
+    println!(
+        "horizon     {} s in steps of {} s ({} steps per run)",
+        plan.base.metrics.horizon_s, plan.base.sampling.step_s, steps
+    );
+    println!(
+        "grid points {}  × replicates {}  × controllers {}  = {} runs",
+        plan.grid_points(),
+        plan.replicates,
+        plan.controllers.len(),
+        total
+    );
+    let mut t = Table::new(&["axis", "values"], &[Align::Left, Align::Left]);
+    for (k, d) in plan.describe_axes() {
+        t.push(vec![k, d]);
+    }
+    if !t.rows.is_empty() {
+        print!("{}", t.to_aligned());
+    }
+    println!("estimate    {} on {threads} thread(s) (release build, runs that do not stop early), about {} of Parquet",
+        human_duration(est_s), human_bytes(total as f64 * 150.0));
+    if a.list > 0 {
+        let mut t = Table::new(
+            &[
+                "run_id",
+                "controller",
+                "seed",
+                "noise_scale",
+                "hold_s",
+                "delay_s",
+                "mass_kg",
+                "valid",
+            ],
+            &[
+                Align::Right,
+                Align::Left,
+                Align::Right,
+                Align::Right,
+                Align::Right,
+                Align::Right,
+                Align::Right,
+                Align::Left,
+            ],
+        );
+        for id in 0..a.list.min(total) {
+            let r = plan.run_spec(id);
+            let c = &r.config;
+            t.push(vec![
+                id.to_string(),
+                c.controller.kind.name().into(),
+                r.seed.to_string(),
+                format!("{}", r.noise_scale),
+                format!("{}", c.sampling.hold_s),
+                format!("{}", c.sampling.delay_s),
+                format!("{:.3}", c.plant.mass_kg),
+                r.invalid.clone().unwrap_or_else(|| "yes".into()),
+            ]);
+        }
+        print!("{}", t.to_aligned());
+    }
+    Ok(())
+}
+
+fn human_duration(s: f64) -> String {
+    if s < 120.0 {
+        format!("{s:.1} s")
+    } else if s < 7200.0 {
+        format!("{:.1} min", s / 60.0)
+    } else {
+        format!("{:.1} h", s / 3600.0)
+    }
+}
+
+fn human_bytes(b: f64) -> String {
+    if b < 1e6 {
+        format!("{:.0} kB", b / 1e3)
+    } else if b < 1e9 {
+        format!("{:.1} MB", b / 1e6)
+    } else {
+        format!("{:.2} GB", b / 1e9)
     }
 }
 

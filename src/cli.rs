@@ -20,8 +20,52 @@ pub enum Command {
     Simulate(SimulateArgs),
     /// Reproduce the paper's comparison: four scenarios × both controllers.
     Paper(PaperArgs),
-    /// Measure single-thread simulation throughput (use a --release build).
+    /// Run an experiment: thousands of seeded runs across all cores, one Parquet row per run.
+    Run(RunArgs),
+    /// Show what an experiment would run (counts, axes, time and size estimates) without running.
+    Plan(PlanArgs),
+    /// Measure simulation throughput (use a --release build).
     Bench(BenchArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    /// Experiment file (TOML). Without one, the built-in default experiment runs.
+    pub file: Option<PathBuf>,
+    /// Output directory. Default: out/<experiment name>.
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Worker threads (default: all cores).
+    #[arg(long, value_name = "N")]
+    pub threads: Option<usize>,
+    /// Run only shard K of N (1 ≤ K ≤ N), or `slurm` to take K and N from
+    /// SLURM_ARRAY_TASK_ID / SLURM_ARRAY_TASK_MIN / SLURM_ARRAY_TASK_COUNT.
+    #[arg(long, value_name = "K/N")]
+    pub shard: Option<String>,
+    /// Finish an interrupted sweep in --out without redoing finished runs (starts it if absent).
+    #[arg(long)]
+    pub resume: bool,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+    /// Runs per Parquet part file (a new sweep only; resume keeps the manifest's).
+    #[arg(long, default_value_t = 2048, value_name = "N")]
+    pub chunk_runs: u64,
+    /// Also write the time series of these run ids (comma-separated) to DIR/_traces/.
+    #[arg(long, value_delimiter = ',', value_name = "IDS")]
+    pub traces: Vec<u64>,
+}
+
+#[derive(Debug, Args)]
+pub struct PlanArgs {
+    /// Experiment file (TOML). Without one, the built-in default.
+    pub file: Option<PathBuf>,
+    /// Threads to assume in the time estimate (default: all cores).
+    #[arg(long, value_name = "N")]
+    pub threads: Option<usize>,
+    /// Also list the first N runs.
+    #[arg(long, default_value_t = 0, value_name = "N")]
+    pub list: u64,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -129,9 +173,16 @@ pub struct PaperArgs {
 
 #[derive(Debug, Args)]
 pub struct BenchArgs {
-    /// Runs per controller.
+    /// Runs per controller for the single-thread figure.
     #[arg(long, default_value_t = 400)]
     pub runs: u64,
+    /// Runs of the end-to-end sweep figure (all threads, Parquet written to a temporary
+    /// directory); 0 skips it.
+    #[arg(long, default_value_t = 8000)]
+    pub sweep_runs: u64,
+    /// Threads of the end-to-end figure (default: all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
 }
 
 /// A per-side torque limit or none.

@@ -3,6 +3,7 @@
 
 mod app;
 mod cli;
+mod progress;
 
 use clap::Parser;
 use std::process::ExitCode;

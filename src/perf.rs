@@ -24,3 +24,37 @@ pub fn single_thread_runs_per_sec(controller: ControllerKind, runs: u64) -> (f64
     std::hint::black_box(sink);
     (runs as f64 / dt, dt / runs as f64 * 1e3)
 }
+
+/// The end-to-end benchmark sweep: paper-length runs (40 s, 5 ms DP5 steps), paper noise,
+/// 10 ms hold, 10 ms delay, half each controller, every run to the horizon.
+pub fn bench_plan(runs: u64) -> crate::experiment::Plan {
+    let text = format!(
+        "name = \"bench\"\nseed = 7\nhorizon_s = 40.0\ncontrollers = [\"lyapunov\", \"dfl\"]\nreference = \"lissajous\"\nreplicates = {}\n[loop]\nnoise_scale = 1.0\nhold_s = 0.01\ndelay_s = 0.01\n[metrics]\nstop_on_failure = false\n",
+        runs.div_ceil(2).max(1)
+    );
+    crate::experiment::Plan::from_toml(&text, "<bench>").expect("the bench plan is valid")
+}
+
+/// End-to-end runs per second of [`bench_plan`] with `threads` workers, Parquet parts written
+/// to a fresh temporary directory (removed afterwards).
+pub fn sweep_runs_per_sec(
+    runs: u64,
+    threads: Option<usize>,
+) -> Result<f64, crate::runner::RunnerError> {
+    let plan = bench_plan(runs);
+    let dir = std::env::temp_dir().join(format!(
+        "skidlab-bench-{}-{}",
+        std::process::id(),
+        threads.unwrap_or(0)
+    ));
+    let _ = std::fs::remove_dir_all(&dir);
+    let mut opts = crate::runner::SweepOptions::new(&dir);
+    opts.threads = threads;
+    let stop = std::sync::atomic::AtomicBool::new(false);
+    let t0 = Instant::now();
+    let report = crate::runner::run_sweep(&plan, &opts, &crate::runner::Quiet, &stop);
+    let dt = t0.elapsed().as_secs_f64();
+    let _ = std::fs::remove_dir_all(&dir);
+    let report = report?;
+    Ok(report.simulated as f64 / dt)
+}

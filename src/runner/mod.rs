@@ -1,3 +1,480 @@
-//! Running many runs: rayon fan-out, shards, the Parquet sink, manifests and resume.
+//! Running a plan: rayon fan-out over runs, deterministic shards, Parquet part files written as
+//! the sweep goes (bounded memory), manifests, resume and clean interruption.
+//!
+//! A shard `K/N` owns the run ids `r` with `r mod N = K − 1`. Its runs are cut, in id order, into
+//! chunks of `chunk_runs`; chunk `c` becomes the part file `part-sKKKKofNNNN-cCCCCCC.parquet` once
+//! all its runs are done. A part file exists only complete (atomic rename), so `--resume` redoes
+//! exactly the chunks without a file: every run ends up exactly once. A run's numbers depend only
+//! on the plan and its run id, never on threads, chunks or shards.
 
+pub mod manifest;
+pub mod record;
 pub mod sink;
+
+use crate::experiment::Plan;
+use crate::sim;
+use manifest::{now_unix_s, Manifest, ManifestError};
+use rayon::prelude::*;
+use record::RunRecord;
+use sink::SinkError;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+/// Which part of a sweep to run: shard `index` (1-based) of `count`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Shard {
+    pub index: u64,
+    pub count: u64,
+}
+
+impl Shard {
+    /// The whole sweep.
+    pub const ALL: Shard = Shard { index: 1, count: 1 };
+
+    /// Parse `K/N` with 1 ≤ K ≤ N.
+    pub fn parse(s: &str) -> Result<Shard, String> {
+        let (k, n) = s
+            .split_once('/')
+            .ok_or_else(|| format!("'{s}' is not K/N (e.g. 3/8)"))?;
+        let k: u64 = k
+            .trim()
+            .parse()
+            .map_err(|_| format!("'{k}' in '{s}' is not a whole number"))?;
+        let n: u64 = n
+            .trim()
+            .parse()
+            .map_err(|_| format!("'{n}' in '{s}' is not a whole number"))?;
+        Shard::new(k, n)
+    }
+
+    /// Shard `index` of `count`, checked.
+    pub fn new(index: u64, count: u64) -> Result<Shard, String> {
+        if count == 0 || index == 0 || index > count {
+            return Err(format!("shard {index}/{count}: needs 1 ≤ K ≤ N"));
+        }
+        Ok(Shard { index, count })
+    }
+
+    /// Runs of a `total`-run sweep in this shard.
+    pub fn runs(&self, total: u64) -> u64 {
+        let first = self.index - 1;
+        if first >= total {
+            0
+        } else {
+            (total - first).div_ceil(self.count)
+        }
+    }
+
+    /// The j-th run id of this shard.
+    pub fn run_id(&self, j: u64) -> u64 {
+        j * self.count + (self.index - 1)
+    }
+}
+
+/// How to run a sweep.
+#[derive(Clone, Debug)]
+pub struct SweepOptions {
+    pub out_dir: PathBuf,
+    pub shard: Shard,
+    /// Worker threads; `None` = all cores.
+    pub threads: Option<usize>,
+    /// Finish an interrupted sweep in `out_dir` (or start it if there is none).
+    pub resume: bool,
+    /// Runs per part file (ignored on resume: the manifest's value is kept).
+    pub chunk_runs: u64,
+    /// Extra run ids to trace (besides the plan's `traces`).
+    pub traces: Vec<u64>,
+}
+
+impl SweepOptions {
+    /// Defaults: whole sweep, all cores, 2048 runs per part.
+    pub fn new(out_dir: impl Into<PathBuf>) -> Self {
+        SweepOptions {
+            out_dir: out_dir.into(),
+            shard: Shard::ALL,
+            threads: None,
+            resume: false,
+            chunk_runs: 2048,
+            traces: vec![],
+        }
+    }
+}
+
+/// Progress callbacks, all optional. Called from worker threads.
+pub trait SweepObserver: Sync {
+    /// Before the first run: this shard's runs and how many are already on disk.
+    fn on_start(&self, _shard_runs: u64, _already_done: u64) {}
+    /// After each run.
+    fn on_run(&self, _failed: bool) {}
+}
+
+/// The no-op observer.
+#[derive(Debug)]
+pub struct Quiet;
+impl SweepObserver for Quiet {}
+
+/// Errors that stop a sweep (a failing run never does).
+#[derive(Debug, thiserror::Error)]
+pub enum RunnerError {
+    #[error("{dir} already holds shard {shard} of experiment \"{name}\" ({status}); pass --resume to finish it, or choose another --out")]
+    Exists {
+        dir: PathBuf,
+        shard: String,
+        name: String,
+        status: String,
+    },
+    #[error("{dir} holds results of a different experiment (\"{name}\", hash {found}; this one is {expected}); choose another --out")]
+    Mismatch {
+        dir: PathBuf,
+        name: String,
+        found: String,
+        expected: String,
+    },
+    #[error("{path}: {message}")]
+    Output { path: PathBuf, message: String },
+    #[error(transparent)]
+    Sink(#[from] SinkError),
+    #[error(transparent)]
+    Manifest(#[from] ManifestError),
+    #[error("creating the thread pool: {0}")]
+    Threads(String),
+}
+
+/// What a sweep did.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct SweepReport {
+    pub shard_runs: u64,
+    /// Runs found already on disk (resume).
+    pub skipped: u64,
+    /// Runs simulated now.
+    pub simulated: u64,
+    /// Failed runs among those simulated now.
+    pub failed: u64,
+    /// Whether the shard is complete.
+    pub complete: bool,
+    /// Stopped early by the interrupt flag.
+    pub interrupted: bool,
+    pub wall_s: f64,
+    /// Per controller, over the runs simulated now: (name, runs, failures, mean RMS error of
+    /// the runs that did not fail).
+    pub by_controller: Vec<ControllerTally>,
+}
+
+/// Running totals for one controller.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ControllerTally {
+    pub controller: String,
+    pub runs: u64,
+    pub failures: u64,
+    pub rms_sum: f64,
+}
+
+impl ControllerTally {
+    /// Mean RMS error of the runs that did not fail (NaN if none).
+    pub fn mean_rms(&self) -> f64 {
+        let ok = self.runs - self.failures;
+        if ok == 0 {
+            f64::NAN
+        } else {
+            self.rms_sum / ok as f64
+        }
+    }
+}
+
+fn part_path(dir: &Path, shard: Shard, chunk: u64) -> PathBuf {
+    dir.join(format!(
+        "{}{chunk:06}.parquet",
+        Manifest::part_prefix(shard.index, shard.count)
+    ))
+}
+
+/// A fresh manifest for `plan`'s shard.
+pub fn new_manifest(plan: &Plan, shard: Shard, chunk_runs: u64) -> Manifest {
+    let total = plan.total_runs();
+    let mut varied: Vec<String> = plan
+        .grid
+        .iter()
+        .map(|g| g.axis)
+        .chain(plan.random.iter().map(|r| r.axis))
+        .map(|a| record::column_of_axis(a).to_string())
+        .collect();
+    varied.sort();
+    varied.dedup();
+    let now = now_unix_s();
+    Manifest {
+        format: manifest::FORMAT.into(),
+        skidlab_version: env!("CARGO_PKG_VERSION").into(),
+        git_revision: option_env!("SKIDLAB_GIT_REVISION").map(String::from),
+        schema_version: record::SCHEMA_VERSION,
+        experiment_name: plan.name.clone(),
+        experiment_source: plan.source_name.clone(),
+        experiment_hash: plan.hash.clone(),
+        experiment_toml: plan.source.clone(),
+        master_seed: plan.seed,
+        total_runs: total,
+        shard_index: shard.index,
+        shard_count: shard.count,
+        shard_runs: shard.runs(total),
+        chunk_runs,
+        varied_columns: varied,
+        controllers: plan
+            .controllers
+            .iter()
+            .map(|c| c.kind.name().to_string())
+            .collect(),
+        status: "running".into(),
+        completed_runs: 0,
+        started_unix_s: now,
+        updated_unix_s: now,
+    }
+}
+
+/// Simulate one run of the plan (the one path every run takes, traced or not).
+pub fn simulate_run(plan: &Plan, run_id: u64, trace: bool) -> (RunRecord, Option<sim::Trace>) {
+    let t0 = Instant::now();
+    let spec = plan.run_spec(run_id);
+    let (metrics, tr) = match &spec.prepared {
+        None => (invalid_metrics(), None),
+        Some(prepared) if trace => {
+            let (m, t) = sim::run_traced(prepared, spec.seed);
+            (m, Some(t))
+        }
+        Some(prepared) => (sim::run(prepared, spec.seed), None),
+    };
+    let wall = t0.elapsed().as_secs_f64();
+    (RunRecord::new(plan, spec, metrics, wall), tr)
+}
+
+fn invalid_metrics() -> sim::RunMetrics {
+    sim::RunMetrics {
+        rms_error: f64::NAN,
+        max_error: f64::NAN,
+        final_error: f64::NAN,
+        failed: true,
+        failure_reason: None,
+        failure_time_s: None,
+        peak_torque_nm: f64::NAN,
+        mean_abs_torque_nm: f64::NAN,
+        saturated_fraction: f64::NAN,
+        icr_outside_fraction: f64::NAN,
+        dfl_guard_hits: 0,
+        simulated_s: 0.0,
+    }
+}
+
+/// Check `dir` against `plan` and return the manifest to continue with.
+fn open_output(plan: &Plan, opts: &SweepOptions) -> Result<Manifest, RunnerError> {
+    let dir = &opts.out_dir;
+    std::fs::create_dir_all(dir).map_err(|e| RunnerError::Output {
+        path: dir.clone(),
+        message: format!("cannot create the output directory: {e}"),
+    })?;
+    let mine = dir.join(Manifest::file_name(opts.shard.index, opts.shard.count));
+    for (_, m) in Manifest::read_all(dir)? {
+        if m.experiment_hash != plan.hash {
+            return Err(RunnerError::Mismatch {
+                dir: dir.clone(),
+                name: m.experiment_name,
+                found: m.experiment_hash,
+                expected: plan.hash.clone(),
+            });
+        }
+    }
+    if mine.exists() {
+        let m = Manifest::read(&mine)?;
+        if !opts.resume {
+            return Err(RunnerError::Exists {
+                dir: dir.clone(),
+                shard: format!("{}/{}", m.shard_index, m.shard_count),
+                name: m.experiment_name,
+                status: m.status,
+            });
+        }
+        return Ok(m);
+    }
+    let m = new_manifest(plan, opts.shard, opts.chunk_runs.max(1));
+    sink::write_bytes_atomic(
+        &mine,
+        &serde_json::to_vec_pretty(&m).expect("manifest serialises"),
+    )?;
+    Ok(m)
+}
+
+/// Run (or resume) `plan`'s shard into `opts.out_dir`. Stops cleanly after the chunk in flight
+/// when `interrupt` becomes true. Never fails because a run diverged: that is a row.
+pub fn run_sweep(
+    plan: &Plan,
+    opts: &SweepOptions,
+    obs: &dyn SweepObserver,
+    interrupt: &AtomicBool,
+) -> Result<SweepReport, RunnerError> {
+    let t0 = Instant::now();
+    let mut manifest = open_output(plan, opts)?;
+    let dir = &opts.out_dir;
+    let shard = opts.shard;
+    let shard_runs = manifest.shard_runs;
+    let chunk = manifest.chunk_runs;
+    let chunks = shard_runs.div_ceil(chunk);
+    let manifest_path = dir.join(Manifest::file_name(shard.index, shard.count));
+
+    // Leftover temporaries of a killed run are garbage; a part file with a readable footer and
+    // the expected row count is done; anything else is redone.
+    let mut done = vec![false; chunks as usize];
+    let mut skipped = 0;
+    for c in 0..chunks {
+        let p = part_path(dir, shard, c);
+        let _ = std::fs::remove_file(sink::temp_name(&p));
+        let expect = chunk.min(shard_runs - c * chunk);
+        if p.exists() {
+            match sink::parquet_rows(&p) {
+                Ok(n) if n == expect => {
+                    done[c as usize] = true;
+                    skipped += n;
+                }
+                _ => {
+                    let _ = std::fs::remove_file(&p);
+                }
+            }
+        }
+    }
+    obs.on_start(shard_runs, skipped);
+
+    let trace_ids: std::collections::BTreeSet<u64> =
+        plan.traces.iter().chain(&opts.traces).copied().collect();
+    let trace_dir = dir.join("_traces");
+    if !trace_ids.is_empty() {
+        std::fs::create_dir_all(&trace_dir).map_err(|e| RunnerError::Output {
+            path: trace_dir.clone(),
+            message: e.to_string(),
+        })?;
+    }
+
+    let pool = {
+        let mut b = rayon::ThreadPoolBuilder::new();
+        if let Some(n) = opts.threads {
+            b = b.num_threads(n);
+        }
+        b.build().map_err(|e| RunnerError::Threads(e.to_string()))?
+    };
+
+    let mut report = SweepReport {
+        shard_runs,
+        skipped,
+        by_controller: plan
+            .controllers
+            .iter()
+            .map(|c| ControllerTally {
+                controller: c.kind.name().into(),
+                ..Default::default()
+            })
+            .collect(),
+        ..Default::default()
+    };
+    let mut completed = skipped;
+    for c in 0..chunks {
+        if done[c as usize] {
+            continue;
+        }
+        if interrupt.load(Ordering::SeqCst) {
+            report.interrupted = true;
+            break;
+        }
+        let lo = c * chunk;
+        let hi = (lo + chunk).min(shard_runs);
+        let results: Vec<(RunRecord, Option<sim::Trace>)> = pool.install(|| {
+            (lo..hi)
+                .into_par_iter()
+                .map(|j| {
+                    let id = shard.run_id(j);
+                    let out = simulate_run(plan, id, trace_ids.contains(&id));
+                    obs.on_run(out.0.metrics.failed || out.0.spec.invalid.is_some());
+                    out
+                })
+                .collect()
+        });
+        let mut records = Vec::with_capacity(results.len());
+        for (rec, tr) in results {
+            if let Some(t) = tr {
+                let p = trace_dir.join(format!("run-{:08}.parquet", rec.spec.run_id));
+                crate::output::trace_file::write_trace(&p, &t.samples).map_err(|e| {
+                    RunnerError::Output {
+                        path: p.clone(),
+                        message: e.to_string(),
+                    }
+                })?;
+            }
+            let failed = rec.metrics.failed || rec.spec.invalid.is_some();
+            report.failed += failed as u64;
+            if let Some(t) = report
+                .by_controller
+                .iter_mut()
+                .find(|t| t.controller == rec.spec.config.controller.kind.name())
+            {
+                t.runs += 1;
+                t.failures += failed as u64;
+                if !failed {
+                    t.rms_sum += rec.metrics.rms_error;
+                }
+            }
+            records.push(rec);
+        }
+        let batch = record::to_batch(&records).map_err(|e| RunnerError::Output {
+            path: dir.clone(),
+            message: e.to_string(),
+        })?;
+        sink::write_atomic(&part_path(dir, shard, c), &batch)?;
+        report.simulated += records.len() as u64;
+        completed += records.len() as u64;
+        manifest.completed_runs = completed;
+        manifest.updated_unix_s = now_unix_s();
+        sink::write_bytes_atomic(
+            &manifest_path,
+            &serde_json::to_vec_pretty(&manifest).expect("manifest serialises"),
+        )?;
+    }
+    report.complete = completed == shard_runs;
+    if report.complete && manifest.status != "complete" {
+        manifest.status = "complete".into();
+        manifest.updated_unix_s = now_unix_s();
+        sink::write_bytes_atomic(
+            &manifest_path,
+            &serde_json::to_vec_pretty(&manifest).expect("manifest serialises"),
+        )?;
+    }
+    report.wall_s = t0.elapsed().as_secs_f64();
+    Ok(report)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shards_partition_the_run_ids() {
+        for total in [0u64, 1, 7, 100] {
+            for n in 1..5 {
+                let mut all: Vec<u64> = (1..=n)
+                    .flat_map(|k| {
+                        let s = Shard::new(k, n).unwrap();
+                        (0..s.runs(total)).map(move |j| s.run_id(j))
+                    })
+                    .collect();
+                all.sort();
+                assert_eq!(
+                    all,
+                    (0..total).collect::<Vec<_>>(),
+                    "total {total}, {n} shards"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn shard_parsing() {
+        assert_eq!(Shard::parse("3/8").unwrap(), Shard { index: 3, count: 8 });
+        assert!(Shard::parse("0/8").is_err());
+        assert!(Shard::parse("9/8").is_err());
+        assert!(Shard::parse("3").is_err());
+    }
+}

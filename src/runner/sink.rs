@@ -1,10 +1,14 @@
-//! Parquet writing.
+//! Parquet writing: every skidlab Parquet file uses the same properties, and part files appear
+//! atomically (written to a hidden temporary, synced, renamed), so a crash or power loss never
+//! leaves a half-written part where readers or `--resume` would take it for a finished one.
 
 use arrow_array::RecordBatch;
 use parquet::arrow::ArrowWriter;
 use parquet::basic::{Compression, ZstdLevel};
 use parquet::errors::ParquetError;
 use parquet::file::properties::WriterProperties;
+use std::fs::File;
+use std::path::{Path, PathBuf};
 
 /// The writer properties every skidlab Parquet file uses: zstd level 3.
 pub fn writer_properties() -> WriterProperties {
@@ -24,4 +28,80 @@ pub fn write_single_batch<W: std::io::Write + Send>(
     w.write(batch)?;
     w.close()?;
     Ok(())
+}
+
+/// Errors of the sink, naming the file.
+#[derive(Debug, thiserror::Error)]
+pub enum SinkError {
+    #[error("{path}: {source}")]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("{path}: {source}")]
+    Parquet { path: PathBuf, source: ParquetError },
+}
+
+/// The hidden temporary name for `path` (readers skip names starting with '.').
+pub fn temp_name(path: &Path) -> PathBuf {
+    let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("part");
+    path.with_file_name(format!(".{name}.tmp"))
+}
+
+/// Write `batch` to `path` atomically: temp file, fsync, rename, fsync of the directory.
+pub fn write_atomic(path: &Path, batch: &RecordBatch) -> Result<(), SinkError> {
+    let tmp = temp_name(path);
+    let io = |p: &Path| {
+        let p = p.to_path_buf();
+        move |source| SinkError::Io { path: p, source }
+    };
+    let file = File::create(&tmp).map_err(io(&tmp))?;
+    write_single_batch(&file, batch).map_err(|source| SinkError::Parquet {
+        path: tmp.clone(),
+        source,
+    })?;
+    file.sync_all().map_err(io(&tmp))?;
+    drop(file);
+    std::fs::rename(&tmp, path).map_err(io(path))?;
+    sync_dir(path.parent().unwrap_or(Path::new(".")));
+    Ok(())
+}
+
+/// Write bytes atomically (for manifests).
+pub fn write_bytes_atomic(path: &Path, bytes: &[u8]) -> Result<(), SinkError> {
+    let tmp = temp_name(path);
+    let io = |p: &Path| {
+        let p = p.to_path_buf();
+        move |source| SinkError::Io { path: p, source }
+    };
+    {
+        use std::io::Write;
+        let mut f = File::create(&tmp).map_err(io(&tmp))?;
+        f.write_all(bytes).map_err(io(&tmp))?;
+        f.sync_all().map_err(io(&tmp))?;
+    }
+    std::fs::rename(&tmp, path).map_err(io(path))?;
+    sync_dir(path.parent().unwrap_or(Path::new(".")));
+    Ok(())
+}
+
+/// Best-effort fsync of a directory so a rename survives power loss (not all filesystems allow it).
+fn sync_dir(dir: &Path) {
+    if let Ok(d) = File::open(dir) {
+        let _ = d.sync_all();
+    }
+}
+
+/// Rows in a Parquet file according to its footer, or an error if the footer is unreadable.
+pub fn parquet_rows(path: &Path) -> Result<u64, SinkError> {
+    use parquet::file::reader::{FileReader, SerializedFileReader};
+    let f = File::open(path).map_err(|source| SinkError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let r = SerializedFileReader::new(f).map_err(|source| SinkError::Parquet {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    Ok(r.metadata().file_metadata().num_rows() as u64)
 }

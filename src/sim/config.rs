@@ -205,7 +205,7 @@ impl RunConfig {
             check_min_speed(
                 &self.reference,
                 m.horizon_s,
-                l.step_s.max(1e-3),
+                (m.horizon_s / 1000.0).max(l.step_s), // 1000 samples: cheap next to the run; references vary over seconds
                 m.reference_min_speed_mps,
             )?;
         }

@@ -1,0 +1,260 @@
+//! Study axes: what can be varied, how each value changes a run, and the random distributions.
+//!
+//! Axes are applied in the order of [`AxisName`]'s declaration (not the file's order), so a run
+//! is the same whatever order the file lists its axes in.
+
+use crate::reference::BuiltinReference;
+use crate::sim::RunConfig;
+use rand::RngExt;
+use rand_distr::{Distribution as _, Normal};
+use serde::Serialize;
+
+macro_rules! axis_names {
+    ($( $(#[$doc:meta])* $variant:ident = $name:literal ),* $(,)?) => {
+        /// Every axis an experiment can vary.
+        #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize)]
+        pub enum AxisName { $( $(#[$doc])* $variant ),* }
+
+        impl AxisName {
+            /// All axes in application order.
+            pub const ALL: &'static [AxisName] = &[$(AxisName::$variant),*];
+            /// The key in `[axes]`, also the name of its output column where it has one.
+            pub fn key(self) -> &'static str {
+                match self { $(AxisName::$variant => $name),* }
+            }
+            /// The axis with key `s`.
+            pub fn from_key(s: &str) -> Option<AxisName> {
+                match s { $($name => Some(AxisName::$variant),)* _ => None }
+            }
+        }
+    };
+}
+
+axis_names! {
+    /// Multiplier of the σ vector (`[loop] noise_sigma`, default the paper's). Applied first.
+    NoiseScale = "noise_scale",
+    /// σ of X, m (overrides the scaled vector's component).
+    SigmaX = "sigma_x_m",
+    /// σ of Y, m.
+    SigmaY = "sigma_y_m",
+    /// σ of θ, rad.
+    SigmaTheta = "sigma_theta_rad",
+    /// σ of Ẋ, m/s.
+    SigmaXdot = "sigma_xdot_mps",
+    /// σ of Ẏ, m/s.
+    SigmaYdot = "sigma_ydot_mps",
+    /// σ of θ̇, rad/s.
+    SigmaThetadot = "sigma_thetadot_radps",
+    /// Zero-order-hold period, s (grid or choice only: must be a multiple of the step).
+    HoldS = "hold_s",
+    /// Control delay, s (grid or choice only).
+    DelayS = "delay_s",
+    /// Controller's (nominal) d0, m.
+    D0 = "d0_m",
+    /// Plant d0, m (only matters when the reduced model is the plant).
+    PlantD0 = "plant_d0_m",
+    /// Plant mass = nominal mass × (1 + mass_error).
+    MassError = "mass_error",
+    /// Plant mass = nominal mass + mass_error_kg.
+    MassErrorKg = "mass_error_kg",
+    /// Plant inertia = nominal inertia × (1 + inertia_error).
+    InertiaError = "inertia_error",
+    /// Rolling-resistance coefficient fr of plant and nominal model alike.
+    RollingFriction = "rolling_friction",
+    /// Lateral friction coefficient μ of plant and nominal model alike.
+    LateralFriction = "lateral_friction",
+    /// fr of the plant only.
+    PlantRollingFriction = "plant_rolling_friction",
+    /// μ of the plant only.
+    PlantLateralFriction = "plant_lateral_friction",
+    /// fr of the controllers' nominal model only.
+    NominalRollingFriction = "nominal_rolling_friction",
+    /// μ of the controllers' nominal model only.
+    NominalLateralFriction = "nominal_lateral_friction",
+    /// Per-side torque limit, N·m; `inf` means none.
+    TorqueLimit = "torque_limit_nm",
+    /// Offset added to the initial X, m.
+    X0Offset = "x0_offset_m",
+    /// Offset added to the initial Y, m.
+    Y0Offset = "y0_offset_m",
+    /// Offset added to the initial θ, rad.
+    Theta0Offset = "theta0_offset_rad",
+    /// Reference trajectory: "circle" or "lissajous" (grid or choice).
+    Reference = "reference",
+}
+
+/// One value of an axis.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(untagged)]
+pub enum AxisValue {
+    Num(f64),
+    Str(String),
+}
+
+impl std::fmt::Display for AxisValue {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            AxisValue::Num(v) => write!(f, "{v}"),
+            AxisValue::Str(s) => write!(f, "{s}"),
+        }
+    }
+}
+
+/// A random axis's distribution, sampled once per sample (grid point × replicate).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub enum Distribution {
+    Uniform(f64, f64),
+    Normal(f64, f64),
+    LogUniform(f64, f64),
+    Choice(Vec<AxisValue>),
+}
+
+impl Distribution {
+    /// One draw.
+    pub fn sample(&self, rng: &mut rand::rngs::ChaCha8Rng) -> AxisValue {
+        match self {
+            Distribution::Uniform(a, b) => AxisValue::Num(a + (b - a) * rng.random::<f64>()),
+            Distribution::Normal(m, s) => {
+                AxisValue::Num(Normal::new(*m, *s).expect("validated sd").sample(rng))
+            }
+            Distribution::LogUniform(a, b) => {
+                AxisValue::Num((a.ln() + (b.ln() - a.ln()) * rng.random::<f64>()).exp())
+            }
+            Distribution::Choice(v) => v[rng.random_range(0..v.len())].clone(),
+        }
+    }
+
+    /// Values whose validity bounds the distribution's (its support's ends, or every choice).
+    pub fn extremes(&self) -> Vec<AxisValue> {
+        match self {
+            Distribution::Uniform(a, b) | Distribution::LogUniform(a, b) => {
+                vec![AxisValue::Num(*a), AxisValue::Num(*b)]
+            }
+            Distribution::Normal(m, _) => vec![AxisValue::Num(*m)],
+            Distribution::Choice(v) => v.clone(),
+        }
+    }
+
+    /// Short description for `plan`.
+    pub fn describe(&self) -> String {
+        match self {
+            Distribution::Uniform(a, b) => format!("uniform [{a}, {b}]"),
+            Distribution::Normal(m, s) => format!("normal (mean {m}, sd {s})"),
+            Distribution::LogUniform(a, b) => format!("log-uniform [{a}, {b}]"),
+            Distribution::Choice(v) => format!(
+                "choice of {}",
+                v.iter()
+                    .map(|x| x.to_string())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
+        }
+    }
+}
+
+impl AxisName {
+    /// Whether the axis takes strings (else numbers).
+    pub fn is_text(self) -> bool {
+        self == AxisName::Reference
+    }
+
+    /// Whether continuous random distributions make sense (hold and delay must be multiples of
+    /// the step; references are names).
+    pub fn allows_continuous(self) -> bool {
+        !matches!(
+            self,
+            AxisName::HoldS | AxisName::DelayS | AxisName::Reference
+        )
+    }
+
+    /// Apply `value` to `cfg`; `unit_sigma` is the σ vector `noise_scale` multiplies, and
+    /// `noise_scale` records the effective scale. Errors say what was wrong with the value.
+    pub fn apply(
+        self,
+        value: &AxisValue,
+        cfg: &mut RunConfig,
+        unit_sigma: &[f64; 6],
+        noise_scale: &mut f64,
+    ) -> Result<(), String> {
+        use AxisName::*;
+        if self.is_text() {
+            let AxisValue::Str(s) = value else {
+                return Err(format!("expects a name, got {value}"));
+            };
+            cfg.reference = BuiltinReference::parse(s)?;
+            return Ok(());
+        }
+        let AxisValue::Num(v) = *value else {
+            return Err(format!("expects a number, got \"{value}\""));
+        };
+        match self {
+            NoiseScale => {
+                *noise_scale = v;
+                cfg.sampling.noise_sigma = unit_sigma.map(|s| s * v);
+            }
+            SigmaX => cfg.sampling.noise_sigma[0] = v,
+            SigmaY => cfg.sampling.noise_sigma[1] = v,
+            SigmaTheta => cfg.sampling.noise_sigma[2] = v,
+            SigmaXdot => cfg.sampling.noise_sigma[3] = v,
+            SigmaYdot => cfg.sampling.noise_sigma[4] = v,
+            SigmaThetadot => cfg.sampling.noise_sigma[5] = v,
+            HoldS => cfg.sampling.hold_s = v,
+            DelayS => cfg.sampling.delay_s = v,
+            D0 => cfg.nominal.d0_m = v,
+            PlantD0 => cfg.plant.d0_m = v,
+            MassError => cfg.plant.mass_kg = cfg.nominal.mass_kg * (1.0 + v),
+            MassErrorKg => cfg.plant.mass_kg = cfg.nominal.mass_kg + v,
+            InertiaError => cfg.plant.inertia_kgm2 = cfg.nominal.inertia_kgm2 * (1.0 + v),
+            RollingFriction => {
+                cfg.plant.rolling_friction = v;
+                cfg.nominal.rolling_friction = v;
+            }
+            LateralFriction => {
+                cfg.plant.lateral_friction = v;
+                cfg.nominal.lateral_friction = v;
+            }
+            PlantRollingFriction => cfg.plant.rolling_friction = v,
+            PlantLateralFriction => cfg.plant.lateral_friction = v,
+            NominalRollingFriction => cfg.nominal.rolling_friction = v,
+            NominalLateralFriction => cfg.nominal.lateral_friction = v,
+            TorqueLimit => {
+                cfg.plant.torque_limit_nm = if v == f64::INFINITY { None } else { Some(v) }
+            }
+            X0Offset => cfg.initial_state[0] += v,
+            Y0Offset => cfg.initial_state[1] += v,
+            Theta0Offset => cfg.initial_state[2] += v,
+            Reference => unreachable!("text axis handled above"),
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn keys_round_trip_and_are_unique() {
+        let mut seen = std::collections::HashSet::new();
+        for a in AxisName::ALL {
+            assert_eq!(AxisName::from_key(a.key()), Some(*a));
+            assert!(seen.insert(a.key()));
+        }
+        assert_eq!(AxisName::from_key("mass"), None);
+    }
+
+    #[test]
+    fn samples_lie_in_their_support() {
+        let mut rng = crate::seeds::stream(1, crate::seeds::Purpose::AxisSampling);
+        for _ in 0..1000 {
+            let AxisValue::Num(u) = Distribution::Uniform(-0.2, 0.2).sample(&mut rng) else {
+                panic!()
+            };
+            assert!((-0.2..0.2).contains(&u));
+            let AxisValue::Num(l) = Distribution::LogUniform(0.01, 1.0).sample(&mut rng) else {
+                panic!()
+            };
+            assert!((0.01..=1.0).contains(&l));
+        }
+    }
+}

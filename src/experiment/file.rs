@@ -1,0 +1,139 @@
+//! The raw experiment file, exactly as written: serde structs with `deny_unknown_fields`, so a
+//! misspelt key is an error that names it. Meaning and validation are in `plan`.
+//!
+//! ```toml
+//! name = "delay-sweep"          # required
+//! seed = 42                     # required: the master seed
+//! horizon_s = 40.0              # default 40
+//! step_s = 0.005                # default 0.005
+//! controllers = ["lyapunov", "dfl"]   # default both
+//! reference = "lissajous"       # circle | lissajous, default lissajous
+//! replicates = 50               # per grid point, default 1
+//! plant_model = "full"          # full | reduced, default full
+//! initial_state = [8, 5, 1.5708, 0.5, 0.5, 0.1]   # default: the paper's
+//! traces = [0, 1]               # run ids whose time series are also written
+//!
+//! [plant]      # overrides of the simulated robot (every RobotParams field; friction = "coulomb"
+//!              # or "smooth:<eps>"; torque_limit_nm = number or "none")
+//! [nominal]    # overrides of the controllers' model; starts equal to the plant
+//! [loop]       # noise_scale (default 0), noise_sigma (default the paper's), hold_s, delay_s,
+//!              # integrator = "dp5" | "rk4"
+//! [metrics]    # t_skip_s, e_fail_m, stop_on_failure, icr_min_rate_radps, reference_min_speed_mps
+//! [gains.lyapunov]        # k1, k2, kappa3, k4, kappa5, k6, kappa7
+//! [gains.lyapunov_poles]  # long = [l1, l2], k1, yaw = [l1, l2, l3], k2 (instead of the above)
+//! [gains.dfl]             # kp, kv, ka (each [x, y]); gains.eta_min_mps
+//! [axes]       # name = { values = [...] } | { linspace = [a, b, n] } | { logspace = [a, b, n] }
+//!              #      | { uniform = [a, b] } | { normal = [mean, sd] } | { log_uniform = [a, b] }
+//!              #      | { choice = [...] }
+//! ```
+
+use serde::Deserialize;
+use std::collections::BTreeMap;
+
+/// A number, or a string (for `reference` values and `torque_limit_nm = "none"`).
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(untagged)]
+pub enum NumOrStr {
+    Num(f64),
+    Str(String),
+}
+
+/// The whole file.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ExperimentFile {
+    pub name: String,
+    pub seed: u64,
+    pub horizon_s: Option<f64>,
+    pub step_s: Option<f64>,
+    pub controllers: Option<Vec<String>>,
+    pub reference: Option<String>,
+    pub replicates: Option<u64>,
+    pub plant_model: Option<String>,
+    pub initial_state: Option<[f64; 6]>,
+    pub traces: Option<Vec<u64>>,
+    pub plant: Option<RobotOverrides>,
+    pub nominal: Option<RobotOverrides>,
+    #[serde(rename = "loop")]
+    pub loop_: Option<LoopOverrides>,
+    pub metrics: Option<MetricOverrides>,
+    pub gains: Option<GainsFile>,
+    #[serde(default)]
+    pub axes: BTreeMap<String, AxisFile>,
+}
+
+/// Overrides of [`crate::model::RobotParams`].
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RobotOverrides {
+    pub mass_kg: Option<f64>,
+    pub inertia_kgm2: Option<f64>,
+    pub a_m: Option<f64>,
+    pub b_m: Option<f64>,
+    pub t_m: Option<f64>,
+    pub wheel_radius_m: Option<f64>,
+    pub d0_m: Option<f64>,
+    pub gravity_mps2: Option<f64>,
+    pub rolling_friction: Option<f64>,
+    pub lateral_friction: Option<f64>,
+    pub friction: Option<String>,
+    pub torque_limit_nm: Option<NumOrStr>,
+    /// "default" (fr 0.05, μ 0.5, τmax 150) or "alternative" (fr 0.12, μ 0.88, τmax 250):
+    /// the starting set the other keys override.
+    pub set: Option<String>,
+}
+
+/// Overrides of [`crate::sim::LoopParams`].
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LoopOverrides {
+    pub noise_scale: Option<f64>,
+    pub noise_sigma: Option<[f64; 6]>,
+    pub hold_s: Option<f64>,
+    pub delay_s: Option<f64>,
+    pub integrator: Option<String>,
+}
+
+/// Overrides of [`crate::sim::MetricParams`] (horizon is top-level).
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MetricOverrides {
+    pub t_skip_s: Option<f64>,
+    pub e_fail_m: Option<f64>,
+    pub stop_on_failure: Option<bool>,
+    pub icr_min_rate_radps: Option<f64>,
+    pub reference_min_speed_mps: Option<f64>,
+}
+
+/// Controller gains.
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GainsFile {
+    pub lyapunov: Option<crate::control::LyapunovGains>,
+    pub lyapunov_poles: Option<LyapunovPoles>,
+    pub dfl: Option<crate::control::DflGains>,
+    pub eta_min_mps: Option<f64>,
+}
+
+/// Lyapunov gains by pole placement (paper §III-B).
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LyapunovPoles {
+    pub long: [f64; 2],
+    pub k1: f64,
+    pub yaw: [f64; 3],
+    pub k2: f64,
+}
+
+/// One axis: exactly one of the keys.
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AxisFile {
+    pub values: Option<Vec<NumOrStr>>,
+    pub linspace: Option<(f64, f64, u64)>,
+    pub logspace: Option<(f64, f64, u64)>,
+    pub uniform: Option<(f64, f64)>,
+    pub normal: Option<(f64, f64)>,
+    pub log_uniform: Option<(f64, f64)>,
+    pub choice: Option<Vec<NumOrStr>>,
+}

@@ -1,0 +1,23 @@
+//! Experiment files: the raw TOML ([`file`]), its axes ([`axes`]), and the validated [`Plan`]
+//! that expands lazily, by run id, into fully specified runs.
+
+pub mod axes;
+pub mod file;
+pub mod plan;
+
+pub use axes::{AxisName, AxisValue, Distribution};
+pub use file::ExperimentFile;
+pub use plan::{ExperimentError, Plan, RunSpec};
+
+/// The built-in default experiment (`skidlab run` with no file): small enough for a quick start.
+pub const DEFAULT_EXPERIMENT: &str = include_str!("../../experiments/default.toml");
+
+/// FNV-1a 64-bit hash (identity of an experiment file's text in manifests; not cryptographic).
+pub fn fnv1a64(bytes: &[u8]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in bytes {
+        h ^= *b as u64;
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    h
+}

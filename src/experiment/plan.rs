@@ -1,0 +1,653 @@
+//! The validated plan: an experiment file resolved into a base run, controllers, axes and
+//! replicates, expanding lazily — by run id — into fully specified runs.
+//!
+//! Run ids: `run_id = (grid_index × replicates + replicate) × n_controllers + controller_index`,
+//! where `grid_index` enumerates grid points in mixed radix over the grid axes in
+//! [`AxisName`] order (the first axis varies slowest). The pair (grid point, replicate) is a
+//! *sample*, `sample_id = grid_index × replicates + replicate`; all controllers of a sample share
+//! its seed, so they see the same noise and the same random-axis draws (common random numbers:
+//! controller comparisons are paired). Seeds derive only from `(master seed, sample_id)`.
+
+use super::axes::{AxisName, AxisValue, Distribution};
+use super::file::{AxisFile, ExperimentFile, NumOrStr, RobotOverrides};
+use crate::control::{ControllerKind, ControllerSpec, LyapunovGains};
+use crate::integrate::Integrator;
+use crate::model::{FrictionLaw, RobotParams};
+use crate::reference::BuiltinReference;
+use crate::seeds;
+use crate::sim::{PlantModel, RunConfig, PAPER_SIGMA};
+use serde::Serialize;
+
+/// A problem with an experiment file: which file, which key, what is allowed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ExperimentError {
+    /// The TOML did not parse or did not fit the schema (unknown key, wrong type); the message
+    /// carries the parser's line and column.
+    #[error("{file}: {message}")]
+    Parse { file: String, message: String },
+    /// A value is out of range or inconsistent.
+    #[error("{file}: key `{key}`: {message}")]
+    Invalid {
+        file: String,
+        key: String,
+        message: String,
+    },
+}
+
+/// A grid axis.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct GridAxis {
+    pub axis: AxisName,
+    pub values: Vec<AxisValue>,
+}
+
+/// A random axis.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct RandomAxis {
+    pub axis: AxisName,
+    pub dist: Distribution,
+}
+
+/// The validated experiment.
+#[derive(Clone, Debug)]
+pub struct Plan {
+    /// Experiment name.
+    pub name: String,
+    /// Master seed.
+    pub seed: u64,
+    /// The file's text, kept for the manifest.
+    pub source: String,
+    /// Where the text came from (a path, or "<built-in default>").
+    pub source_name: String,
+    /// FNV-1a 64 of `source`, hex: the experiment's identity across shards and resumes.
+    pub hash: String,
+    /// Every run starts from this (its controller is replaced per run).
+    pub base: RunConfig,
+    /// σ vector that `noise_scale` multiplies.
+    pub unit_sigma: [f64; 6],
+    /// `noise_scale` of the base run.
+    pub base_noise_scale: f64,
+    pub controllers: Vec<ControllerSpec>,
+    /// Grid axes in application order.
+    pub grid: Vec<GridAxis>,
+    /// Random axes in application order.
+    pub random: Vec<RandomAxis>,
+    pub replicates: u64,
+    /// Run ids to trace.
+    pub traces: Vec<u64>,
+}
+
+/// One run of the plan, fully specified.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RunSpec {
+    pub run_id: u64,
+    pub sample_id: u64,
+    pub grid_index: u64,
+    pub replicate: u64,
+    /// Seed of this run's random streams (shared by the sample's controllers).
+    pub seed: u64,
+    /// Effective noise scale.
+    pub noise_scale: f64,
+    pub config: RunConfig,
+    /// The validated run, unless the axis values made it invalid.
+    pub prepared: Option<crate::sim::PreparedRun>,
+    /// Why the axis values made an invalid run (possible only for unbounded random axes such
+    /// as a normal mass error); the runner records it as a failed run.
+    pub invalid: Option<String>,
+}
+
+impl Plan {
+    /// Parse and validate an experiment's text. `file` names it in errors.
+    pub fn from_toml(text: &str, file: &str) -> Result<Plan, ExperimentError> {
+        let raw: ExperimentFile = toml::from_str(text).map_err(|e| ExperimentError::Parse {
+            file: file.into(),
+            message: e.to_string().trim_end().to_string(),
+        })?;
+        resolve(raw, text, file)
+    }
+
+    /// The built-in default experiment.
+    pub fn builtin_default() -> Plan {
+        Plan::from_toml(super::DEFAULT_EXPERIMENT, "<built-in default>")
+            .expect("the built-in experiment is valid")
+    }
+
+    /// Number of grid points (1 with no grid axes).
+    pub fn grid_points(&self) -> u64 {
+        self.grid.iter().map(|g| g.values.len() as u64).product()
+    }
+
+    /// Total runs.
+    pub fn total_runs(&self) -> u64 {
+        self.grid_points() * self.replicates * self.controllers.len() as u64
+    }
+
+    /// The run with id `run_id` (< `total_runs()`).
+    pub fn run_spec(&self, run_id: u64) -> RunSpec {
+        let nc = self.controllers.len() as u64;
+        let controller = (run_id % nc) as usize;
+        let sample_id = run_id / nc;
+        let replicate = sample_id % self.replicates;
+        let grid_index = sample_id / self.replicates;
+        let seed = seeds::run_seed(self.seed, sample_id);
+        let mut cfg = self.base;
+        cfg.controller = self.controllers[controller];
+        let mut noise_scale = self.base_noise_scale;
+        // Grid coordinates, first axis slowest.
+        let mut coords = vec![0usize; self.grid.len()];
+        let mut rest = grid_index;
+        for (k, g) in self.grid.iter().enumerate().rev() {
+            let n = g.values.len() as u64;
+            coords[k] = (rest % n) as usize;
+            rest /= n;
+        }
+        // Apply grid and random axes together in AxisName order.
+        let mut values: Vec<(AxisName, AxisValue)> = self
+            .grid
+            .iter()
+            .zip(&coords)
+            .map(|(g, &c)| (g.axis, g.values[c].clone()))
+            .collect();
+        for r in &self.random {
+            let mut rng = seeds::stream(
+                seeds::run_seed(seed, seeds::splitmix64(r.axis as u64 + 1)),
+                seeds::Purpose::AxisSampling,
+            );
+            values.push((r.axis, r.dist.sample(&mut rng)));
+        }
+        values.sort_by_key(|(a, _)| *a);
+        let mut invalid = None;
+        for (axis, v) in &values {
+            if let Err(e) = axis.apply(v, &mut cfg, &self.unit_sigma, &mut noise_scale) {
+                invalid = Some(format!("axes.{}: {e}", axis.key()));
+            }
+        }
+        let mut prepared = None;
+        if invalid.is_none() {
+            match cfg.prepare() {
+                Ok(p) => prepared = Some(p),
+                Err(e) => {
+                    invalid = Some(format!(
+                        "{} (from axis values {})",
+                        e,
+                        values
+                            .iter()
+                            .map(|(a, v)| format!("{}={v}", a.key()))
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    ))
+                }
+            }
+        }
+        RunSpec {
+            run_id,
+            sample_id,
+            grid_index,
+            replicate,
+            seed,
+            noise_scale,
+            config: cfg,
+            prepared,
+            invalid,
+        }
+    }
+
+    /// The (axis, value) pairs of the grid, for listing.
+    pub fn describe_axes(&self) -> Vec<(String, String)> {
+        let mut out: Vec<(AxisName, String)> = self
+            .grid
+            .iter()
+            .map(|g| {
+                (
+                    g.axis,
+                    format!(
+                        "grid of {}: {}",
+                        g.values.len(),
+                        g.values
+                            .iter()
+                            .map(|v| v.to_string())
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    ),
+                )
+            })
+            .chain(
+                self.random
+                    .iter()
+                    .map(|r| (r.axis, format!("random, {}", r.dist.describe()))),
+            )
+            .collect();
+        out.sort_by_key(|(a, _)| *a);
+        out.into_iter()
+            .map(|(a, d)| (a.key().to_string(), d))
+            .collect()
+    }
+}
+
+fn invalid(file: &str, key: impl Into<String>, message: impl Into<String>) -> ExperimentError {
+    ExperimentError::Invalid {
+        file: file.into(),
+        key: key.into(),
+        message: message.into(),
+    }
+}
+
+fn apply_robot(
+    base: RobotParams,
+    o: &RobotOverrides,
+    file: &str,
+    table: &str,
+) -> Result<RobotParams, ExperimentError> {
+    let mut p = match o.set.as_deref() {
+        None => base,
+        Some("default") => RobotParams {
+            friction_law: base.friction_law,
+            ..RobotParams::atrv2()
+        },
+        Some("alternative") => RobotParams {
+            friction_law: base.friction_law,
+            ..RobotParams::atrv2_alternative()
+        },
+        Some(other) => {
+            return Err(invalid(
+                file,
+                format!("{table}.set"),
+                format!("unknown set \"{other}\"; allowed: \"default\", \"alternative\""),
+            ))
+        }
+    };
+    macro_rules! set {
+        ($($f:ident),*) => { $( if let Some(v) = o.$f { p.$f = v; } )* };
+    }
+    set!(
+        mass_kg,
+        inertia_kgm2,
+        a_m,
+        b_m,
+        t_m,
+        wheel_radius_m,
+        d0_m,
+        gravity_mps2,
+        rolling_friction,
+        lateral_friction
+    );
+    if let Some(f) = &o.friction {
+        p.friction_law =
+            FrictionLaw::parse(f).map_err(|e| invalid(file, format!("{table}.friction"), e))?;
+    }
+    match &o.torque_limit_nm {
+        None => {}
+        Some(NumOrStr::Num(v)) => p.torque_limit_nm = Some(*v),
+        Some(NumOrStr::Str(s)) if s == "none" => p.torque_limit_nm = None,
+        Some(NumOrStr::Str(s)) => {
+            return Err(invalid(
+                file,
+                format!("{table}.torque_limit_nm"),
+                format!("\"{s}\" is neither a number of N·m nor \"none\""),
+            ))
+        }
+    }
+    p.validate()
+        .map_err(|e| invalid(file, format!("{table}.{}", e.param), e.message))?;
+    Ok(p)
+}
+
+fn to_values(v: &[NumOrStr]) -> Vec<AxisValue> {
+    v.iter()
+        .map(|x| match x {
+            NumOrStr::Num(n) => AxisValue::Num(*n),
+            NumOrStr::Str(s) => AxisValue::Str(s.clone()),
+        })
+        .collect()
+}
+
+enum AxisKind {
+    Grid(Vec<AxisValue>),
+    Random(Distribution),
+}
+
+fn resolve_axis(name: &str, a: &AxisFile, file: &str) -> Result<AxisKind, ExperimentError> {
+    let key = format!("axes.{name}");
+    let set = [
+        a.values.is_some(),
+        a.linspace.is_some(),
+        a.logspace.is_some(),
+        a.uniform.is_some(),
+        a.normal.is_some(),
+        a.log_uniform.is_some(),
+        a.choice.is_some(),
+    ];
+    let n_set = set.iter().filter(|b| **b).count();
+    if n_set != 1 {
+        return Err(invalid(file, key, format!("needs exactly one of values, linspace, logspace, uniform, normal, log_uniform, choice (found {n_set})")));
+    }
+    let finite = |v: f64, what: &str| {
+        if v.is_finite() {
+            Ok(())
+        } else {
+            Err(invalid(
+                file,
+                format!("axes.{name}"),
+                format!("{what} must be finite, got {v}"),
+            ))
+        }
+    };
+    if let Some(v) = &a.values {
+        if v.is_empty() {
+            return Err(invalid(file, key, "empty grid: give at least one value"));
+        }
+        return Ok(AxisKind::Grid(to_values(v)));
+    }
+    if let Some((lo, hi, n)) = a.linspace {
+        finite(lo, "linspace start")?;
+        finite(hi, "linspace end")?;
+        if n == 0 {
+            return Err(invalid(file, key, "linspace = [start, end, n] needs n ≥ 1"));
+        }
+        let vals = (0..n)
+            .map(|i| {
+                if n == 1 {
+                    lo
+                } else {
+                    lo + (hi - lo) * i as f64 / (n - 1) as f64
+                }
+            })
+            .map(AxisValue::Num)
+            .collect();
+        return Ok(AxisKind::Grid(vals));
+    }
+    if let Some((lo, hi, n)) = a.logspace {
+        if !(lo > 0.0 && hi > 0.0 && lo.is_finite() && hi.is_finite()) || n == 0 {
+            return Err(invalid(file, key, "logspace = [first, last, n] needs positive finite first and last (the values themselves, as numpy.geomspace) and n ≥ 1"));
+        }
+        let vals = (0..n)
+            .map(|i| {
+                if n == 1 {
+                    lo
+                } else {
+                    (lo.ln() + (hi.ln() - lo.ln()) * i as f64 / (n - 1) as f64).exp()
+                }
+            })
+            .map(AxisValue::Num)
+            .collect();
+        return Ok(AxisKind::Grid(vals));
+    }
+    if let Some(c) = &a.choice {
+        if c.is_empty() {
+            return Err(invalid(file, key, "empty choice: give at least one value"));
+        }
+        return Ok(AxisKind::Random(Distribution::Choice(to_values(c))));
+    }
+    let axis = AxisName::from_key(name).expect("checked by caller");
+    if !axis.allows_continuous() {
+        return Err(invalid(file, key, format!("`{name}` takes only values, linspace, logspace or choice (hold and delay must be multiples of the step; references are names)")));
+    }
+    if let Some((lo, hi)) = a.uniform {
+        finite(lo, "uniform low")?;
+        finite(hi, "uniform high")?;
+        if !(lo < hi) {
+            return Err(invalid(
+                file,
+                key,
+                format!("uniform = [low, high] needs low < high, got [{lo}, {hi}]"),
+            ));
+        }
+        return Ok(AxisKind::Random(Distribution::Uniform(lo, hi)));
+    }
+    if let Some((m, s)) = a.normal {
+        finite(m, "normal mean")?;
+        if !(s > 0.0 && s.is_finite()) {
+            return Err(invalid(
+                file,
+                key,
+                format!("normal = [mean, sd] needs sd > 0, got {s}"),
+            ));
+        }
+        return Ok(AxisKind::Random(Distribution::Normal(m, s)));
+    }
+    let (lo, hi) = a.log_uniform.expect("one key is set");
+    if !(lo > 0.0 && lo < hi && hi.is_finite()) {
+        return Err(invalid(
+            file,
+            key,
+            format!("log_uniform = [low, high] needs 0 < low < high, got [{lo}, {hi}]"),
+        ));
+    }
+    Ok(AxisKind::Random(Distribution::LogUniform(lo, hi)))
+}
+
+fn resolve(raw: ExperimentFile, text: &str, file: &str) -> Result<Plan, ExperimentError> {
+    if raw.name.trim().is_empty() {
+        return Err(invalid(file, "name", "must not be empty"));
+    }
+    let reference = BuiltinReference::parse(raw.reference.as_deref().unwrap_or("lissajous"))
+        .map_err(|e| invalid(file, "reference", e))?;
+    let plant = apply_robot(
+        RobotParams::default(),
+        raw.plant.as_ref().unwrap_or(&RobotOverrides::default()),
+        file,
+        "plant",
+    )?;
+    let nominal = apply_robot(
+        plant,
+        raw.nominal.as_ref().unwrap_or(&RobotOverrides::default()),
+        file,
+        "nominal",
+    )?;
+
+    let mut base = RunConfig::paper(ControllerSpec::paper(ControllerKind::Lyapunov), reference);
+    base.plant = plant;
+    base.nominal = nominal;
+    base.plant_model = match raw.plant_model.as_deref() {
+        None | Some("full") => PlantModel::Full,
+        Some("reduced") => PlantModel::Reduced,
+        Some(o) => {
+            return Err(invalid(
+                file,
+                "plant_model",
+                format!("unknown model \"{o}\"; allowed: \"full\", \"reduced\""),
+            ))
+        }
+    };
+    if let Some(h) = raw.horizon_s {
+        base.metrics.horizon_s = h;
+    }
+    if let Some(s) = raw.step_s {
+        base.sampling.step_s = s;
+    }
+    if let Some(x0) = raw.initial_state {
+        base.initial_state = x0;
+    }
+    let lp = raw.loop_.clone().unwrap_or_default();
+    let unit_sigma = lp.noise_sigma.unwrap_or(PAPER_SIGMA);
+    let base_noise_scale = lp.noise_scale.unwrap_or(0.0);
+    if !(base_noise_scale >= 0.0 && base_noise_scale.is_finite()) {
+        return Err(invalid(
+            file,
+            "loop.noise_scale",
+            format!("must be finite and ≥ 0, got {base_noise_scale}"),
+        ));
+    }
+    base.sampling.noise_sigma = unit_sigma.map(|s| s * base_noise_scale);
+    if let Some(h) = lp.hold_s {
+        base.sampling.hold_s = h;
+    }
+    if let Some(d) = lp.delay_s {
+        base.sampling.delay_s = d;
+    }
+    if let Some(i) = lp.integrator.as_deref() {
+        base.sampling.integrator = match i {
+            "dp5" => Integrator::DormandPrince5,
+            "rk4" => Integrator::Rk4,
+            o => {
+                return Err(invalid(
+                    file,
+                    "loop.integrator",
+                    format!("unknown integrator \"{o}\"; allowed: \"dp5\", \"rk4\""),
+                ))
+            }
+        };
+    }
+    if let Some(m) = &raw.metrics {
+        macro_rules! set {
+            ($($f:ident),*) => { $( if let Some(v) = m.$f { base.metrics.$f = v; } )* };
+        }
+        set!(
+            t_skip_s,
+            e_fail_m,
+            stop_on_failure,
+            icr_min_rate_radps,
+            reference_min_speed_mps
+        );
+    }
+
+    // Controllers and gains.
+    let gains = raw.gains.clone().unwrap_or_default();
+    let mut lyap = gains.lyapunov.unwrap_or_default();
+    if let Some(p) = &gains.lyapunov_poles {
+        if gains.lyapunov.is_some() {
+            return Err(invalid(
+                file,
+                "gains.lyapunov_poles",
+                "give either [gains.lyapunov] or [gains.lyapunov_poles], not both",
+            ));
+        }
+        lyap = LyapunovGains::from_poles(p.long, p.k1, p.yaw, p.k2)
+            .map_err(|e| invalid(file, format!("gains.lyapunov_poles.{}", e.param), e.message))?;
+    }
+    let names = raw
+        .controllers
+        .clone()
+        .unwrap_or_else(|| vec!["lyapunov".into(), "dfl".into()]);
+    if names.is_empty() {
+        return Err(invalid(
+            file,
+            "controllers",
+            "needs at least one of \"lyapunov\", \"dfl\"",
+        ));
+    }
+    let mut controllers = Vec::new();
+    for n in &names {
+        let kind = ControllerKind::parse(n).map_err(|e| invalid(file, "controllers", e))?;
+        if controllers.iter().any(|c: &ControllerSpec| c.kind == kind) {
+            return Err(invalid(
+                file,
+                "controllers",
+                format!("\"{n}\" is listed twice"),
+            ));
+        }
+        let mut spec = ControllerSpec::paper(kind);
+        spec.lyapunov = lyap;
+        if let Some(d) = gains.dfl {
+            spec.dfl = d;
+        }
+        if let Some(e) = gains.eta_min_mps {
+            spec.eta_min_mps = e;
+        }
+        spec.validate().map_err(|e| {
+            invalid(
+                file,
+                format!("gains.{}.{}", kind.name(), e.param),
+                e.message,
+            )
+        })?;
+        controllers.push(spec);
+    }
+
+    let replicates = raw.replicates.unwrap_or(1);
+    if replicates == 0 {
+        return Err(invalid(file, "replicates", "must be at least 1"));
+    }
+
+    // Axes.
+    let mut grid = Vec::new();
+    let mut random = Vec::new();
+    for (name, a) in &raw.axes {
+        let Some(axis) = AxisName::from_key(name) else {
+            let allowed: Vec<&str> = AxisName::ALL.iter().map(|a| a.key()).collect();
+            return Err(invalid(
+                file,
+                format!("axes.{name}"),
+                format!("unknown axis; allowed: {}", allowed.join(", ")),
+            ));
+        };
+        match resolve_axis(name, a, file)? {
+            AxisKind::Grid(values) => grid.push(GridAxis { axis, values }),
+            AxisKind::Random(dist) => random.push(RandomAxis { axis, dist }),
+        }
+    }
+    grid.sort_by_key(|g| g.axis);
+    random.sort_by_key(|r| r.axis);
+
+    // The base run must be valid for every controller ...
+    for c in &controllers {
+        let mut cfg = base;
+        cfg.controller = *c;
+        cfg.prepare()
+            .map_err(|e| invalid(file, file_key_for(&e.param), e.message))?;
+    }
+    // ... and so must each axis value on its own (random axes: their support's ends).
+    for (axis, vals) in grid
+        .iter()
+        .map(|g| (g.axis, g.values.clone()))
+        .chain(random.iter().map(|r| (r.axis, r.dist.extremes())))
+    {
+        for v in vals {
+            for c in &controllers {
+                let mut cfg = base;
+                cfg.controller = *c;
+                let mut ns = base_noise_scale;
+                let key = format!("axes.{}", axis.key());
+                axis.apply(&v, &mut cfg, &unit_sigma, &mut ns)
+                    .map_err(|e| invalid(file, key.clone(), e))?;
+                cfg.prepare()
+                    .map_err(|e| invalid(file, key.clone(), format!("value {v}: {e}")))?;
+            }
+        }
+    }
+
+    let plan = Plan {
+        name: raw.name.clone(),
+        seed: raw.seed,
+        source: text.to_string(),
+        source_name: file.to_string(),
+        hash: format!("{:016x}", super::fnv1a64(text.as_bytes())),
+        base,
+        unit_sigma,
+        base_noise_scale,
+        controllers,
+        grid,
+        random,
+        replicates,
+        traces: raw.traces.clone().unwrap_or_default(),
+    };
+    if let Some(&bad) = plan.traces.iter().find(|&&t| t >= plan.total_runs()) {
+        return Err(invalid(
+            file,
+            "traces",
+            format!(
+                "run id {bad} is out of range (the plan has {} runs, ids 0..{})",
+                plan.total_runs(),
+                plan.total_runs()
+            ),
+        ));
+    }
+    Ok(plan)
+}
+
+/// The file key for a run parameter named by `RunConfig::prepare`.
+fn file_key_for(param: &str) -> String {
+    if let Some(rest) = param.strip_prefix("sampling.") {
+        if rest == "step_s" {
+            return "step_s".into();
+        }
+        return format!("loop.{rest}");
+    }
+    if param == "metrics.horizon_s" {
+        return "horizon_s".into();
+    }
+    if let Some(rest) = param.strip_prefix("controller.") {
+        return format!("gains.{rest}");
+    }
+    param.to_string()
+}

@@ -1,0 +1,112 @@
+//! The manifest of a sweep's shard: what produced the rows beside it, and how far it got.
+//! Stored as `_manifest-sKKKKofNNNN.json` (the leading underscore keeps pyarrow/pandas dataset
+//! readers from taking it for data).
+
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// Format tag of manifests.
+pub const FORMAT: &str = "skidlab-sweep/1";
+
+/// One shard's manifest.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Manifest {
+    pub format: String,
+    pub skidlab_version: String,
+    /// `git describe`-style revision of the skidlab build, if known.
+    pub git_revision: Option<String>,
+    pub schema_version: u32,
+    pub experiment_name: String,
+    /// Where the experiment came from (path or `<built-in default>`).
+    pub experiment_source: String,
+    /// FNV-1a 64 of the experiment text, hex.
+    pub experiment_hash: String,
+    /// The experiment file's full text.
+    pub experiment_toml: String,
+    pub master_seed: u64,
+    /// Runs in the whole sweep.
+    pub total_runs: u64,
+    /// 1-based shard index.
+    pub shard_index: u64,
+    pub shard_count: u64,
+    /// Runs in this shard.
+    pub shard_runs: u64,
+    /// Runs per part file (resume keeps it).
+    pub chunk_runs: u64,
+    /// Columns of the axes this experiment varies (summaries group by them by default).
+    pub varied_columns: Vec<String>,
+    pub controllers: Vec<String>,
+    /// "running" or "complete".
+    pub status: String,
+    /// Rows written so far by this shard.
+    pub completed_runs: u64,
+    /// Unix time the shard started and last updated, s.
+    pub started_unix_s: u64,
+    pub updated_unix_s: u64,
+}
+
+impl Manifest {
+    /// File name of shard `index` (1-based) of `count`.
+    pub fn file_name(index: u64, count: u64) -> String {
+        format!("_manifest-s{index:04}of{count:04}.json")
+    }
+
+    /// Part-file prefix of the shard.
+    pub fn part_prefix(index: u64, count: u64) -> String {
+        format!("part-s{index:04}of{count:04}-c")
+    }
+
+    /// Every manifest in `dir`, sorted by file name.
+    pub fn read_all(dir: &Path) -> Result<Vec<(PathBuf, Manifest)>, ManifestError> {
+        let mut out = vec![];
+        let entries = std::fs::read_dir(dir).map_err(|source| ManifestError::Io {
+            path: dir.to_path_buf(),
+            source,
+        })?;
+        for e in entries {
+            let e = e.map_err(|source| ManifestError::Io {
+                path: dir.to_path_buf(),
+                source,
+            })?;
+            let name = e.file_name().to_string_lossy().to_string();
+            if name.starts_with("_manifest-") && name.ends_with(".json") {
+                let p = e.path();
+                out.push((p.clone(), Manifest::read(&p)?));
+            }
+        }
+        out.sort_by(|a, b| a.0.cmp(&b.0));
+        Ok(out)
+    }
+
+    /// Read one manifest.
+    pub fn read(path: &Path) -> Result<Manifest, ManifestError> {
+        let text = std::fs::read_to_string(path).map_err(|source| ManifestError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        serde_json::from_str(&text).map_err(|e| ManifestError::Corrupt {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })
+    }
+}
+
+/// Errors reading manifests.
+#[derive(Debug, thiserror::Error)]
+pub enum ManifestError {
+    #[error("{path}: {source}")]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("{path}: not a skidlab manifest: {message}")]
+    Corrupt { path: PathBuf, message: String },
+}
+
+/// Seconds since the Unix epoch.
+pub fn now_unix_s() -> u64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_secs())
+        .unwrap_or(0)
+}

@@ -1,0 +1,271 @@
+//! One row per run: the record, and the one table that defines its Parquet columns (name, type,
+//! how to read it off a record). The schema test pins it; change it only on purpose and bump
+//! [`SCHEMA_VERSION`].
+
+use crate::experiment::{AxisName, Plan, RunSpec};
+use crate::sim::RunMetrics;
+use arrow_array::builder::{BooleanBuilder, Float64Builder, StringBuilder, UInt64Builder};
+use arrow_array::{ArrayRef, RecordBatch};
+use arrow_schema::{ArrowError, DataType, Field, Schema, SchemaRef};
+use std::sync::Arc;
+
+/// Version of the row schema, recorded in manifests.
+pub const SCHEMA_VERSION: u32 = 1;
+
+/// The outcome of one run with everything needed to write its row.
+#[derive(Clone, Debug)]
+pub struct RunRecord {
+    pub spec: RunSpec,
+    pub metrics: RunMetrics,
+    /// `failure_reason` as stored: the simulation's, or `invalid_parameters`.
+    pub failure_reason: Option<&'static str>,
+    /// Offsets of the initial pose (X, Y, θ) from the plan's base.
+    pub initial_offset: [f64; 3],
+    /// Wall time of the run, s (the only column that differs between identical runs).
+    pub wall_time_s: f64,
+}
+
+impl RunRecord {
+    /// Record a simulated run.
+    pub fn new(plan: &Plan, spec: RunSpec, metrics: RunMetrics, wall_time_s: f64) -> Self {
+        let b = plan.base.initial_state;
+        let x = spec.config.initial_state;
+        let failure_reason = if spec.invalid.is_some() {
+            Some("invalid_parameters")
+        } else {
+            metrics.failure_reason.map(|r| r.as_str())
+        };
+        RunRecord {
+            initial_offset: [x[0] - b[0], x[1] - b[1], x[2] - b[2]],
+            failure_reason,
+            spec,
+            metrics,
+            wall_time_s,
+        }
+    }
+}
+
+enum Get {
+    U64(fn(&RunRecord) -> u64),
+    F64(fn(&RunRecord) -> f64),
+    OptF64(fn(&RunRecord) -> Option<f64>),
+    Str(fn(&RunRecord) -> String),
+    OptStr(fn(&RunRecord) -> Option<String>),
+    Bool(fn(&RunRecord) -> bool),
+}
+
+/// (column name, getter). Units are in the names; metric names follow MODEL.md §8 (errors in m).
+fn columns() -> Vec<(&'static str, Get)> {
+    use Get::*;
+    vec![
+        ("run_id", U64(|r| r.spec.run_id)),
+        ("sample_id", U64(|r| r.spec.sample_id)),
+        ("grid_index", U64(|r| r.spec.grid_index)),
+        ("replicate", U64(|r| r.spec.replicate)),
+        ("seed", U64(|r| r.spec.seed)),
+        (
+            "controller",
+            Str(|r| r.spec.config.controller.kind.name().into()),
+        ),
+        ("reference", Str(|r| r.spec.config.reference.name().into())),
+        (
+            "plant_model",
+            Str(|r| format!("{:?}", r.spec.config.plant_model).to_lowercase()),
+        ),
+        (
+            "integrator",
+            Str(|r| format!("{:?}", r.spec.config.sampling.integrator).to_lowercase()),
+        ),
+        (
+            "friction_law",
+            Str(|r| r.spec.config.plant.friction_law.label()),
+        ),
+        ("noise_scale", F64(|r| r.spec.noise_scale)),
+        ("sigma_x_m", F64(|r| r.spec.config.sampling.noise_sigma[0])),
+        ("sigma_y_m", F64(|r| r.spec.config.sampling.noise_sigma[1])),
+        (
+            "sigma_theta_rad",
+            F64(|r| r.spec.config.sampling.noise_sigma[2]),
+        ),
+        (
+            "sigma_xdot_mps",
+            F64(|r| r.spec.config.sampling.noise_sigma[3]),
+        ),
+        (
+            "sigma_ydot_mps",
+            F64(|r| r.spec.config.sampling.noise_sigma[4]),
+        ),
+        (
+            "sigma_thetadot_radps",
+            F64(|r| r.spec.config.sampling.noise_sigma[5]),
+        ),
+        ("step_s", F64(|r| r.spec.config.sampling.step_s)),
+        ("hold_s", F64(|r| r.spec.config.sampling.hold_s)),
+        ("delay_s", F64(|r| r.spec.config.sampling.delay_s)),
+        ("horizon_s", F64(|r| r.spec.config.metrics.horizon_s)),
+        ("t_skip_s", F64(|r| r.spec.config.metrics.t_skip_s)),
+        ("e_fail_m", F64(|r| r.spec.config.metrics.e_fail_m)),
+        (
+            "torque_limit_nm",
+            OptF64(|r| r.spec.config.plant.torque_limit_nm),
+        ),
+        ("plant_mass_kg", F64(|r| r.spec.config.plant.mass_kg)),
+        ("nominal_mass_kg", F64(|r| r.spec.config.nominal.mass_kg)),
+        (
+            "mass_error",
+            F64(|r| r.spec.config.plant.mass_kg / r.spec.config.nominal.mass_kg - 1.0),
+        ),
+        (
+            "mass_error_kg",
+            F64(|r| r.spec.config.plant.mass_kg - r.spec.config.nominal.mass_kg),
+        ),
+        (
+            "plant_inertia_kgm2",
+            F64(|r| r.spec.config.plant.inertia_kgm2),
+        ),
+        (
+            "nominal_inertia_kgm2",
+            F64(|r| r.spec.config.nominal.inertia_kgm2),
+        ),
+        (
+            "inertia_error",
+            F64(|r| r.spec.config.plant.inertia_kgm2 / r.spec.config.nominal.inertia_kgm2 - 1.0),
+        ),
+        ("plant_d0_m", F64(|r| r.spec.config.plant.d0_m)),
+        ("d0_m", F64(|r| r.spec.config.nominal.d0_m)),
+        (
+            "rolling_friction",
+            F64(|r| r.spec.config.plant.rolling_friction),
+        ),
+        (
+            "lateral_friction",
+            F64(|r| r.spec.config.plant.lateral_friction),
+        ),
+        (
+            "plant_rolling_friction",
+            F64(|r| r.spec.config.plant.rolling_friction),
+        ),
+        (
+            "plant_lateral_friction",
+            F64(|r| r.spec.config.plant.lateral_friction),
+        ),
+        (
+            "nominal_rolling_friction",
+            F64(|r| r.spec.config.nominal.rolling_friction),
+        ),
+        (
+            "nominal_lateral_friction",
+            F64(|r| r.spec.config.nominal.lateral_friction),
+        ),
+        ("x0_offset_m", F64(|r| r.initial_offset[0])),
+        ("y0_offset_m", F64(|r| r.initial_offset[1])),
+        ("theta0_offset_rad", F64(|r| r.initial_offset[2])),
+        ("x0_m", F64(|r| r.spec.config.initial_state[0])),
+        ("y0_m", F64(|r| r.spec.config.initial_state[1])),
+        ("theta0_rad", F64(|r| r.spec.config.initial_state[2])),
+        ("rms_error", F64(|r| r.metrics.rms_error)),
+        ("max_error", F64(|r| r.metrics.max_error)),
+        ("final_error", F64(|r| r.metrics.final_error)),
+        (
+            "failed",
+            Bool(|r| r.metrics.failed || r.spec.invalid.is_some()),
+        ),
+        (
+            "failure_reason",
+            OptStr(|r| r.failure_reason.map(String::from)),
+        ),
+        ("failure_detail", OptStr(|r| r.spec.invalid.clone())),
+        ("failure_time_s", OptF64(|r| r.metrics.failure_time_s)),
+        ("peak_torque_nm", F64(|r| r.metrics.peak_torque_nm)),
+        ("mean_abs_torque_nm", F64(|r| r.metrics.mean_abs_torque_nm)),
+        ("saturated_fraction", F64(|r| r.metrics.saturated_fraction)),
+        (
+            "icr_outside_fraction",
+            F64(|r| r.metrics.icr_outside_fraction),
+        ),
+        ("dfl_guard_hits", U64(|r| r.metrics.dfl_guard_hits)),
+        ("simulated_s", F64(|r| r.metrics.simulated_s)),
+        ("wall_time_s", F64(|r| r.wall_time_s)),
+    ]
+}
+
+/// The Arrow schema of the run table.
+pub fn schema() -> SchemaRef {
+    let fields: Vec<Field> = columns()
+        .into_iter()
+        .map(|(name, g)| match g {
+            Get::U64(_) => Field::new(name, DataType::UInt64, false),
+            Get::F64(_) => Field::new(name, DataType::Float64, false),
+            Get::OptF64(_) => Field::new(name, DataType::Float64, true),
+            Get::Str(_) => Field::new(name, DataType::Utf8, false),
+            Get::OptStr(_) => Field::new(name, DataType::Utf8, true),
+            Get::Bool(_) => Field::new(name, DataType::Boolean, false),
+        })
+        .collect();
+    Arc::new(Schema::new(fields))
+}
+
+/// The column an axis's values appear in (every axis has one).
+pub fn column_of_axis(axis: AxisName) -> &'static str {
+    axis.key()
+}
+
+/// Records as one Arrow batch.
+pub fn to_batch(records: &[RunRecord]) -> Result<RecordBatch, ArrowError> {
+    let n = records.len();
+    let arrays: Vec<ArrayRef> = columns()
+        .into_iter()
+        .map(|(_, g)| -> ArrayRef {
+            match g {
+                Get::U64(f) => {
+                    let mut b = UInt64Builder::with_capacity(n);
+                    records.iter().for_each(|r| b.append_value(f(r)));
+                    Arc::new(b.finish())
+                }
+                Get::F64(f) => {
+                    let mut b = Float64Builder::with_capacity(n);
+                    records.iter().for_each(|r| b.append_value(f(r)));
+                    Arc::new(b.finish())
+                }
+                Get::OptF64(f) => {
+                    let mut b = Float64Builder::with_capacity(n);
+                    records.iter().for_each(|r| b.append_option(f(r)));
+                    Arc::new(b.finish())
+                }
+                Get::Str(f) => {
+                    let mut b = StringBuilder::new();
+                    records.iter().for_each(|r| b.append_value(f(r)));
+                    Arc::new(b.finish())
+                }
+                Get::OptStr(f) => {
+                    let mut b = StringBuilder::new();
+                    records.iter().for_each(|r| b.append_option(f(r)));
+                    Arc::new(b.finish())
+                }
+                Get::Bool(f) => {
+                    let mut b = BooleanBuilder::with_capacity(n);
+                    records.iter().for_each(|r| b.append_value(f(r)));
+                    Arc::new(b.finish())
+                }
+            }
+        })
+        .collect();
+    RecordBatch::try_new(schema(), arrays)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_axis_has_a_column() {
+        let s = schema();
+        for a in AxisName::ALL {
+            assert!(
+                s.field_with_name(column_of_axis(*a)).is_ok(),
+                "no column for axis {}",
+                a.key()
+            );
+        }
+    }
+}
