@@ -571,5 +571,25 @@ fn bench(a: BenchArgs) -> Result<()> {
             a.runs
         );
     }
+    if a.sweep_runs > 0 {
+        let n = a.threads.unwrap_or_else(|| {
+            std::thread::available_parallelism()
+                .map(|n| n.get())
+                .unwrap_or(1)
+        });
+        println!(
+            "end to end (`run`: plan, simulate, write Parquet parts; half each controller, every run to 40 s), {} runs:",
+            a.sweep_runs
+        );
+        let one = skidlab::perf::sweep_runs_per_sec(a.sweep_runs, Some(1))?;
+        println!("  1 thread   {one:>8.1} runs/s");
+        if n > 1 {
+            let all = skidlab::perf::sweep_runs_per_sec(a.sweep_runs, Some(n))?;
+            println!(
+                "  {n} threads  {all:>8.1} runs/s  (parallel efficiency {:.0}%)",
+                100.0 * all / (one * n as f64)
+            );
+        }
+    }
     Ok(())
 }

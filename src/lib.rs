@@ -20,6 +20,7 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord, clippy::nonminimal_bool)]
 
 pub mod control;
+pub mod dataset;
 pub mod experiment;
 pub mod integrate;
 pub mod model;

@@ -92,4 +92,4 @@ fn golden_metrics() {
     );
 }
 
-const GOLDEN_LYAPUNOV_RMS_BITS: u64 = 0x3fb3280f8cdad2f5;
+const GOLDEN_LYAPUNOV_RMS_BITS: u64 = 0x3fb3280f8cdad2f4;

@@ -186,13 +186,13 @@ impl DflGains {
                 || !(kp.is_finite() && kv.is_finite() && ka.is_finite())
             {
                 return Err(ParamError::new(
-                    "dfl gains",
+                    "dfl",
                     format!("axis {axis}: kp, kv, ka must all be positive, got ({kp}, {kv}, {ka})"),
                 ));
             }
             if !(ka * kv > kp) {
                 return Err(ParamError::new(
-                    "dfl gains",
+                    "dfl",
                     format!("axis {axis}: s³ + {ka} s² + {kv} s + {kp} is not Hurwitz (needs ka·kv = {} > kp = {kp})", ka * kv),
                 ));
             }

@@ -292,6 +292,12 @@ fn apply_robot(
     Ok(p)
 }
 
+/// Round a generated grid value to 12 significant digits, so that `linspace = [-0.3, 0.3, 7]`
+/// gives 0.1 rather than 0.09999999999999998 and notebooks can select values by their decimals.
+fn tidy(v: f64) -> f64 {
+    format!("{v:.11e}").parse().unwrap_or(v)
+}
+
 fn to_values(v: &[NumOrStr]) -> Vec<AxisValue> {
     v.iter()
         .map(|x| match x {
@@ -352,7 +358,7 @@ fn resolve_axis(name: &str, a: &AxisFile, file: &str) -> Result<AxisKind, Experi
                     lo + (hi - lo) * i as f64 / (n - 1) as f64
                 }
             })
-            .map(AxisValue::Num)
+            .map(|v| AxisValue::Num(tidy(v)))
             .collect();
         return Ok(AxisKind::Grid(vals));
     }
@@ -368,7 +374,7 @@ fn resolve_axis(name: &str, a: &AxisFile, file: &str) -> Result<AxisKind, Experi
                     (lo.ln() + (hi.ln() - lo.ln()) * i as f64 / (n - 1) as f64).exp()
                 }
             })
-            .map(AxisValue::Num)
+            .map(|v| AxisValue::Num(tidy(v)))
             .collect();
         return Ok(AxisKind::Grid(vals));
     }
@@ -460,6 +466,17 @@ fn resolve(raw: ExperimentFile, text: &str, file: &str) -> Result<Plan, Experime
     }
     let lp = raw.loop_.clone().unwrap_or_default();
     let unit_sigma = lp.noise_sigma.unwrap_or(PAPER_SIGMA);
+    if let Some((i, s)) = unit_sigma
+        .iter()
+        .enumerate()
+        .find(|(_, s)| !(s.is_finite() && **s >= 0.0))
+    {
+        return Err(invalid(
+            file,
+            format!("loop.noise_sigma[{i}]"),
+            format!("a standard deviation must be finite and ≥ 0, got {s}"),
+        ));
+    }
     let base_noise_scale = lp.noise_scale.unwrap_or(0.0);
     if !(base_noise_scale >= 0.0 && base_noise_scale.is_finite()) {
         return Err(invalid(
@@ -545,11 +562,13 @@ fn resolve(raw: ExperimentFile, text: &str, file: &str) -> Result<Plan, Experime
             spec.eta_min_mps = e;
         }
         spec.validate().map_err(|e| {
-            invalid(
-                file,
-                format!("gains.{}.{}", kind.name(), e.param),
-                e.message,
-            )
+            // Per-law conditions (e.g. DFL's Hurwitz test) name the law itself.
+            let key = if e.param == kind.name() {
+                format!("gains.{}", e.param)
+            } else {
+                format!("gains.{}.{}", kind.name(), e.param)
+            };
+            invalid(file, key, e.message)
         })?;
         controllers.push(spec);
     }

@@ -79,7 +79,9 @@ pub(crate) fn simulate<const N: usize, P: Plant<N>, S: FixedStep, R: Reference, 
         let xi = [kin[0] + d0 * cs, kin[1] + d0 * sn];
         let xr = reference.position(t);
         let err = [xi[0] - xr[0], xi[1] - xr[1]];
-        let e = err[0].hypot(err[1]);
+        // sqrt(x² + y²) rather than hypot: errors are metres, far from overflow, and hypot costs
+        // ~5% of a run.
+        let e = (err[0] * err[0] + err[1] * err[1]).sqrt();
         let in_window = i >= skip;
         let (_, vy) = body_velocity(cs, sn, kin[3], kin[4]);
         acc.error(e, in_window, vy, kin[5]);

@@ -1,0 +1,171 @@
+//! Reading a sweep's output back: its part files, batch by batch (bounded memory), or as cells.
+
+use arrow_array::{Array, BooleanArray, Float64Array, RecordBatch, StringArray, UInt64Array};
+use arrow_schema::DataType;
+use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+use parquet::arrow::ProjectionMask;
+use std::path::{Path, PathBuf};
+
+/// Errors reading a dataset, naming the file.
+#[derive(Debug, thiserror::Error)]
+pub enum DatasetError {
+    #[error("{path}: {message}")]
+    Read { path: PathBuf, message: String },
+    #[error("{path}: column `{column}` is missing")]
+    MissingColumn { path: PathBuf, column: String },
+}
+
+/// The run part files in `dir` (`part-*.parquet`), sorted by name.
+pub fn part_files(dir: &Path) -> Result<Vec<PathBuf>, DatasetError> {
+    let rd = std::fs::read_dir(dir).map_err(|e| DatasetError::Read {
+        path: dir.to_path_buf(),
+        message: e.to_string(),
+    })?;
+    let mut v: Vec<PathBuf> = rd
+        .filter_map(|e| e.ok())
+        .map(|e| e.path())
+        .filter(|p| {
+            p.file_name()
+                .and_then(|n| n.to_str())
+                .is_some_and(|n| n.starts_with("part-") && n.ends_with(".parquet"))
+        })
+        .collect();
+    v.sort();
+    Ok(v)
+}
+
+/// Call `f` with every record batch of `file`, reading only `columns` (all if `None`).
+pub fn for_each_batch(
+    file: &Path,
+    columns: Option<&[&str]>,
+    mut f: impl FnMut(&RecordBatch) -> Result<(), DatasetError>,
+) -> Result<(), DatasetError> {
+    let err = |m: String| DatasetError::Read {
+        path: file.to_path_buf(),
+        message: m,
+    };
+    let fh = std::fs::File::open(file).map_err(|e| err(e.to_string()))?;
+    let mut builder =
+        ParquetRecordBatchReaderBuilder::try_new(fh).map_err(|e| err(e.to_string()))?;
+    if let Some(cols) = columns {
+        let schema = builder.parquet_schema();
+        let mut idx = vec![];
+        for c in cols {
+            let i = (0..schema.num_columns())
+                .find(|&i| schema.column(i).name() == *c)
+                .ok_or_else(|| DatasetError::MissingColumn {
+                    path: file.to_path_buf(),
+                    column: c.to_string(),
+                })?;
+            idx.push(i);
+        }
+        let mask = ProjectionMask::leaves(schema, idx);
+        builder = builder.with_projection(mask);
+    }
+    let reader = builder
+        .with_batch_size(8192)
+        .build()
+        .map_err(|e| err(e.to_string()))?;
+    for b in reader {
+        let b = b.map_err(|e| err(e.to_string()))?;
+        f(&b)?;
+    }
+    Ok(())
+}
+
+/// One value of a run table.
+#[derive(Clone, Debug)]
+pub enum Cell {
+    Null,
+    U64(u64),
+    F64(f64),
+    Str(String),
+    Bool(bool),
+}
+
+impl PartialEq for Cell {
+    /// Floats compare by bits (NaN equals NaN): "bit-identical" is the contract.
+    fn eq(&self, other: &Self) -> bool {
+        match (self, other) {
+            (Cell::F64(a), Cell::F64(b)) => a.to_bits() == b.to_bits(),
+            (Cell::Null, Cell::Null) => true,
+            (Cell::U64(a), Cell::U64(b)) => a == b,
+            (Cell::Str(a), Cell::Str(b)) => a == b,
+            (Cell::Bool(a), Cell::Bool(b)) => a == b,
+            _ => false,
+        }
+    }
+}
+
+/// Cell `row` of `col`.
+pub fn cell(col: &dyn Array, row: usize) -> Cell {
+    if col.is_null(row) {
+        return Cell::Null;
+    }
+    match col.data_type() {
+        DataType::UInt64 => Cell::U64(
+            col.as_any()
+                .downcast_ref::<UInt64Array>()
+                .expect("u64")
+                .value(row),
+        ),
+        DataType::Float64 => Cell::F64(
+            col.as_any()
+                .downcast_ref::<Float64Array>()
+                .expect("f64")
+                .value(row),
+        ),
+        DataType::Utf8 => Cell::Str(
+            col.as_any()
+                .downcast_ref::<StringArray>()
+                .expect("utf8")
+                .value(row)
+                .to_string(),
+        ),
+        DataType::Boolean => Cell::Bool(
+            col.as_any()
+                .downcast_ref::<BooleanArray>()
+                .expect("bool")
+                .value(row),
+        ),
+        other => Cell::Str(format!("<{other}>")),
+    }
+}
+
+/// Every row of every part in `dirs` as (column names, rows), sorted by `run_id`. For tests and
+/// small sweeps; summaries stream with [`for_each_batch`] instead.
+pub fn read_rows(dirs: &[PathBuf]) -> Result<(Vec<String>, Vec<Vec<Cell>>), DatasetError> {
+    let mut names: Vec<String> = vec![];
+    let mut rows = vec![];
+    for d in dirs {
+        for f in part_files(d)? {
+            for_each_batch(&f, None, |b| {
+                if names.is_empty() {
+                    names = b
+                        .schema()
+                        .fields()
+                        .iter()
+                        .map(|f| f.name().clone())
+                        .collect();
+                }
+                for r in 0..b.num_rows() {
+                    rows.push(
+                        b.columns()
+                            .iter()
+                            .map(|c| cell(c.as_ref(), r))
+                            .collect::<Vec<_>>(),
+                    );
+                }
+                Ok(())
+            })?;
+        }
+    }
+    let id = names.iter().position(|n| n == "run_id");
+    if let Some(i) = id {
+        rows.sort_by_key(|r| match r[i] {
+            Cell::U64(v) => v,
+            _ => u64::MAX,
+        });
+    }
+    Ok((names, rows))
+}

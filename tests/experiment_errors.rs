@@ -1,0 +1,108 @@
+//! Bad experiment files: each gives an error naming the file, the key, and what is allowed.
+
+use skidlab::experiment::{ExperimentError, Plan};
+
+const BASE: &str = "name = 'x'\nseed = 1\n";
+
+/// (file text, expected key or parse-message fragment, fragment of the explanation).
+const CASES: &[(&str, &str, &str)] = &[
+    ("seed = 1\n", "missing field `name`", "name"),
+    ("name='x'\nseed=1\nseeds = 2\n", "unknown field `seeds`", "line 3"),
+    ("name='x'\nseed=1\nreplicates = 'ten'\n", "replicates", "line 3"),
+    ("name='x'\nseed=1\n[loop]\nnoise_sigma = [-0.1, 0, 0, 0, 0, 0]\n", "loop.noise_sigma[0]", "≥ 0"),
+    ("name='x'\nseed=1\n[loop]\nhold_s = 0.007\n", "loop.hold_s", "not a multiple"),
+    ("name='x'\nseed=1\n[loop]\nnoise_scale = -1\n", "loop.noise_scale", "≥ 0"),
+    ("name='x'\nseed=1\n[loop]\nintegrator = 'euler'\n", "loop.integrator", "dp5"),
+    ("name='x'\nseed=1\nstep_s = -0.005\n", "step_s", "positive"),
+    ("name='x'\nseed=1\nhorizon_s = 40.001\n", "horizon_s", "multiple"),
+    ("name='x'\nseed=1\n[axes]\ndelay_s = { values = [] }\n", "axes.delay_s", "empty grid"),
+    ("name='x'\nseed=1\n[axes]\nmass = { values = [1] }\n", "axes.mass", "allowed: noise_scale"),
+    ("name='x'\nseed=1\n[axes]\nmass_error = { values = [0.1], uniform = [0, 1] }\n", "axes.mass_error", "exactly one"),
+    ("name='x'\nseed=1\n[axes]\nhold_s = { uniform = [0.005, 0.02] }\n", "axes.hold_s", "multiples of the step"),
+    ("name='x'\nseed=1\n[axes]\ndelay_s = { values = [0.0, 0.0125] }\n", "axes.delay_s", "value 0.0125"),
+    ("name='x'\nseed=1\n[axes]\nmass_error = { uniform = [0.2, -0.2] }\n", "axes.mass_error", "low < high"),
+    ("name='x'\nseed=1\n[axes]\nmass_error = { uniform = [-1.5, 0.0] }\n", "axes.mass_error", "mass_kg"),
+    ("name='x'\nseed=1\n[axes]\nnoise_scale = { values = [1, -2] }\n", "axes.noise_scale", "noise_sigma"),
+    ("name='x'\nseed=1\n[axes]\nmass_error = { normal = [0, 0] }\n", "axes.mass_error", "sd > 0"),
+    ("name='x'\nseed=1\n[axes]\nreference = { values = ['square'] }\n", "axes.reference", "circle, lissajous"),
+    ("name='x'\nseed=1\n[axes]\nreference = { values = [1.0] }\n", "axes.reference", "expects a name"),
+    ("name='x'\nseed=1\n[axes]\nlinspace_typo = { linspace = [0, 1, 0] }\n", "axes.linspace_typo", "unknown axis"),
+    ("name='x'\nseed=1\n[axes]\nd0_m = { linspace = [0.1, 0.2, 0] }\n", "axes.d0_m", "n ≥ 1"),
+    ("name='x'\nseed=1\ncontrollers = ['pid']\n", "controllers", "lyapunov, dfl"),
+    ("name='x'\nseed=1\ncontrollers = []\n", "controllers", "at least one"),
+    ("name='x'\nseed=1\nreplicates = 0\n", "replicates", "at least 1"),
+    ("name='x'\nseed=1\n[plant]\nmass_kg = -3\n", "plant.mass_kg", "positive"),
+    ("name='x'\nseed=1\n[plant]\ntorque_limit_nm = 'lots'\n", "plant.torque_limit_nm", "none"),
+    ("name='x'\nseed=1\n[plant]\nfriction = 'sticky'\n", "plant.friction", "coulomb"),
+    ("name='x'\nseed=1\n[plant]\nset = 'heavy'\n", "plant.set", "alternative"),
+    ("name='x'\nseed=1\n[plant]\nmas_kg = 3\n", "unknown field `mas_kg`", "mass_kg"),
+    ("name='x'\nseed=1\n[gains.lyapunov_poles]\nlong = [-4, -4]\nk1 = 3\nyaw = [-4, -4, -4]\nk2 = 20\n", "gains.lyapunov_poles.kappa5", "not positive"),
+    ("name='x'\nseed=1\n[gains.dfl]\nkp = [325, 580]\nkv = [131, 1]\nka = [20, 67]\n", "gains.dfl", "Hurwitz"),
+    ("name='x'\nseed=1\ntraces = [5]\n", "traces", "out of range"),
+    ("name='x'\nseed=1\nreference = 'square'\n", "reference", "circle, lissajous"),
+    ("name='x'\nseed=1\nplant_model = 'kinematic'\n", "plant_model", "reduced"),
+];
+
+#[test]
+fn every_bad_file_gives_its_documented_error() {
+    assert!(Plan::from_toml(BASE, "ok.toml").is_ok());
+    let mut wrong = vec![];
+    for (text, key, why) in CASES {
+        let Err(err) = Plan::from_toml(text, "bad.toml") else {
+            wrong.push(format!("accepted: {text:?}"));
+            continue;
+        };
+        let msg = err.to_string();
+        let key_ok = match &err {
+            ExperimentError::Invalid { key: k, .. } => k == key,
+            ExperimentError::Parse { .. } => msg.contains(key),
+        };
+        if !(msg.starts_with("bad.toml: ") && key_ok && msg.contains(why)) {
+            wrong.push(format!(
+                "{text:?}: expected key '{key}' and '{why}', got: {msg}"
+            ));
+        }
+    }
+    assert!(wrong.is_empty(), "{}", wrong.join("\n"));
+}
+
+#[test]
+fn shipped_experiments_are_valid() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("experiments");
+    let mut n = 0;
+    for e in std::fs::read_dir(&dir).unwrap() {
+        let p = e.unwrap().path();
+        if p.extension().is_some_and(|x| x == "toml") {
+            let text = std::fs::read_to_string(&p).unwrap();
+            let plan =
+                Plan::from_toml(&text, &p.display().to_string()).unwrap_or_else(|e| panic!("{e}"));
+            assert!(plan.total_runs() > 0);
+            n += 1;
+        }
+    }
+    assert!(n >= 6, "expected the shipped sweeps, found {n}");
+}
+
+#[test]
+fn cli_reports_bad_files_with_exit_code_2() {
+    let t = tempfile::tempdir().unwrap();
+    let f = t.path().join("bad.toml");
+    std::fs::write(&f, "name='x'\nseed=1\n[loop]\nhold_s = 0.007\n").unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_skidlab"))
+        .args(["run", f.to_str().unwrap(), "--out"])
+        .arg(t.path().join("o"))
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("bad.toml") && err.contains("loop.hold_s"),
+        "{err}"
+    );
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_skidlab"))
+        .args(["plan", "/nonexistent.toml"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("/nonexistent.toml"));
+}
