@@ -1,0 +1,123 @@
+//! `skidlab run` as a process: killed with SIGKILL part-way and resumed, it ends with every run
+//! exactly once and the same rows as an uninterrupted run.
+
+use skidlab::dataset::{read_rows, Cell};
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+const SWEEP: &str = "name = 'kill'\nseed = 5\nhorizon_s = 10.0\nreplicates = 200\n[loop]\nnoise_scale = 1.0\n[metrics]\nt_skip_s = 2.0\n[axes]\ndelay_s = { values = [0.0, 0.01] }\n";
+
+fn rows(dir: &Path) -> Vec<Vec<Cell>> {
+    let (names, mut rows) = read_rows(&[dir.to_path_buf()]).unwrap();
+    let w = names.iter().position(|n| n == "wall_time_s").unwrap();
+    for r in &mut rows {
+        r[w] = Cell::Null;
+    }
+    rows
+}
+
+fn skidlab() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_skidlab"))
+}
+
+#[test]
+fn kill_9_then_resume_equals_an_uninterrupted_run() {
+    let t = tempfile::tempdir().unwrap();
+    let file = t.path().join("kill.toml");
+    std::fs::write(&file, SWEEP).unwrap();
+    let full: PathBuf = t.path().join("full");
+    let st = skidlab()
+        .args([
+            "run",
+            file.to_str().unwrap(),
+            "--quiet",
+            "--chunk-runs",
+            "40",
+            "--out",
+        ])
+        .arg(&full)
+        .status()
+        .unwrap();
+    assert!(st.success());
+
+    let part = t.path().join("part");
+    let mut child = skidlab()
+        .args([
+            "run",
+            file.to_str().unwrap(),
+            "--quiet",
+            "--threads",
+            "1",
+            "--chunk-runs",
+            "40",
+            "--out",
+        ])
+        .arg(&part)
+        .spawn()
+        .unwrap();
+    // Wait for the first finished part, then kill without warning.
+    let t0 = Instant::now();
+    loop {
+        let n = skidlab::dataset::part_files(&part)
+            .map(|v| v.len())
+            .unwrap_or(0);
+        if n >= 1 || t0.elapsed() > Duration::from_secs(60) {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    child.kill().unwrap();
+    let status = child.wait().unwrap();
+    let written = skidlab::dataset::part_files(&part).unwrap().len();
+    if status.success() {
+        // Finished before the kill (very fast machine): nothing to resume, still must match.
+        assert_eq!(rows(&full), rows(&part));
+        return;
+    }
+    assert!(
+        written >= 1 && written < 20,
+        "{written} parts before the kill"
+    );
+
+    // Without --resume: refused, exit code 2, nothing touched.
+    let out = skidlab()
+        .args(["run", file.to_str().unwrap(), "--quiet", "--out"])
+        .arg(&part)
+        .output()
+        .unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(2),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--resume"));
+
+    let out = skidlab()
+        .args([
+            "run",
+            file.to_str().unwrap(),
+            "--quiet",
+            "--resume",
+            "--out",
+        ])
+        .arg(&part)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(String::from_utf8_lossy(&out.stdout).contains("already done"));
+    let (a, b) = (rows(&full), rows(&part));
+    assert_eq!(a.len(), 800);
+    let ids: Vec<&Cell> = b.iter().map(|r| &r[0]).collect();
+    let unique: std::collections::BTreeSet<u64> = ids
+        .iter()
+        .map(|c| if let Cell::U64(v) = c { *v } else { panic!() })
+        .collect();
+    assert_eq!(unique.len(), b.len(), "a run id appears twice");
+    assert!(a == b, "resumed rows differ from the uninterrupted run");
+}
