@@ -9,10 +9,13 @@ use skidlab::experiment::Plan;
 use skidlab::integrate::Integrator;
 use skidlab::model::RobotParams;
 use skidlab::paper::SCENARIOS;
+use skidlab::plot::figures;
 use skidlab::reference::BuiltinReference;
 use skidlab::runner::{RunnerError, Shard, SweepOptions};
 use skidlab::sim::{self, PlantModel, RunConfig, RunMetrics, PAPER_SIGMA};
 use skidlab::summary::render::{Align, Table};
+use skidlab::summary::report;
+use skidlab::summary::sweep_set::{SweepSet, SweepSetError};
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -23,7 +26,9 @@ pub struct UsageError(pub String);
 
 /// The exit code for an error: 2 for invalid input, 1 otherwise.
 pub fn exit_code(e: &anyhow::Error) -> u8 {
-    if e.chain().any(|c| c.is::<UsageError>()) {
+    if e.chain().any(|c| c.is::<Incomplete>()) {
+        3
+    } else if e.chain().any(|c| c.is::<UsageError>()) {
         2
     } else {
         1
@@ -37,8 +42,206 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Paper(a) => paper(a),
         Command::Run(a) => run_experiment(a),
         Command::Plan(a) => plan(a),
+        Command::Summarize(a) => summarize(a),
+        Command::Check(a) => check(a),
         Command::Bench(a) => bench(a),
     }
+}
+
+/// `check` found the sweep incomplete (exit code 3).
+#[derive(Debug, thiserror::Error)]
+#[error("the sweep is incomplete")]
+pub struct Incomplete;
+
+fn open_set(dirs: &[std::path::PathBuf]) -> Result<SweepSet> {
+    SweepSet::open(dirs).map_err(|e| match e {
+        SweepSetError::Different(_) | SweepSetError::NotASweep(_) => {
+            anyhow::Error::new(UsageError(e.to_string()))
+        }
+        other => anyhow::Error::new(other),
+    })
+}
+
+fn check(a: CheckArgs) -> Result<()> {
+    let set = open_set(&a.dirs)?;
+    let m = set.manifest();
+    let c = set.completeness()?;
+    println!(
+        "experiment \"{}\" (hash {}): {} rows for {} runs in {} shard manifest(s) of {}",
+        m.experiment_name,
+        m.experiment_hash,
+        c.rows,
+        c.total_runs,
+        set.manifests.len(),
+        c.shard_count
+    );
+    let problems = c.problems();
+    if problems.is_empty() && c.missing_shards.is_empty() && c.incomplete_shards.is_empty() {
+        println!("complete: every run id is present exactly once");
+        return Ok(());
+    }
+    for p in problems {
+        println!("  {p}");
+    }
+    Err(Incomplete.into())
+}
+
+fn summarize(a: SummarizeArgs) -> Result<()> {
+    let set = open_set(&a.dirs)?;
+    let m = set.manifest().clone();
+    let c = set.completeness()?;
+    for p in c.problems() {
+        eprintln!("warning: {p}");
+    }
+    let schema = skidlab::runner::record::schema();
+    let check_col = |name: &str, flag: &str| -> Result<()> {
+        if schema.field_with_name(name).is_err() {
+            let names: Vec<&str> = schema.fields().iter().map(|f| f.name().as_str()).collect();
+            return Err(UsageError(format!(
+                "{flag}: no column `{name}`; columns are: {}",
+                names.join(", ")
+            ))
+            .into());
+        }
+        Ok(())
+    };
+    let by: Vec<String> = if a.by.is_empty() {
+        std::iter::once("controller".to_string())
+            .chain(
+                m.varied_columns
+                    .iter()
+                    .filter(|c| *c != "controller")
+                    .cloned(),
+            )
+            .collect()
+    } else {
+        a.by.clone()
+    };
+    for b in &by {
+        check_col(b, "--by")?;
+    }
+    if !(a.threshold > 0.0 && a.threshold < 1.0) {
+        return Err(UsageError(format!(
+            "--threshold: needs a failure rate in (0, 1), got {}",
+            a.threshold
+        ))
+        .into());
+    }
+    let summary = skidlab::summary::group::summarize(&set, &by)?;
+    let mut text = match a.format {
+        FormatArg::Table => report::readable_table(&summary).to_aligned(),
+        FormatArg::Markdown => report::readable_table(&summary).to_markdown(),
+        FormatArg::Csv => report::long_table(&summary).to_csv(),
+        FormatArg::Parquet => {
+            let Some(out) = &a.out else {
+                return Err(UsageError("--format parquet needs --out FILE".into()).into());
+            };
+            let batch = report::to_batch(&summary)?;
+            let f = std::fs::File::create(out)
+                .with_context(|| format!("creating --out {}", out.display()))?;
+            skidlab::runner::sink::write_single_batch(f, &batch)
+                .with_context(|| format!("writing {}", out.display()))?;
+            String::new()
+        }
+    };
+    if let Some(axis) = &a.boundary {
+        check_col(axis, "--boundary")?;
+        let s =
+            skidlab::summary::group::summarize(&set, &["controller".to_string(), axis.clone()])?;
+        let bs = skidlab::summary::group::boundaries(&s, a.threshold);
+        let t = report::boundary_table(&bs);
+        text.push_str(&format!(
+            "\nRobustness boundary along {axis} (failure rate < {}%):\n",
+            100.0 * a.threshold
+        ));
+        text.push_str(&match a.format {
+            FormatArg::Markdown => t.to_markdown(),
+            FormatArg::Csv => t.to_csv(),
+            _ => t.to_aligned(),
+        });
+    }
+    match (&a.out, a.format) {
+        (_, FormatArg::Parquet) => {}
+        (Some(out), _) => std::fs::write(out, &text)
+            .with_context(|| format!("writing --out {}", out.display()))?,
+        (None, _) => print!("{text}"),
+    }
+    if let Some(dir) = &a.plots {
+        std::fs::create_dir_all(dir)
+            .with_context(|| format!("creating --plots directory {}", dir.display()))?;
+        let varied: Vec<String> = m
+            .varied_columns
+            .iter()
+            .filter(|c| *c != "controller")
+            .cloned()
+            .collect();
+        let heat: Option<(String, String)> = match &a.heatmap {
+            Some(s) => {
+                let (x, y) = s
+                    .split_once(',')
+                    .ok_or_else(|| UsageError(format!("--heatmap: '{s}' is not X,Y")))?;
+                check_col(x, "--heatmap")?;
+                check_col(y, "--heatmap")?;
+                Some((x.to_string(), y.to_string()))
+            }
+            None if varied.len() >= 2 => Some((varied[0].clone(), varied[1].clone())),
+            None => None,
+        };
+        let mut written = vec![];
+        if let Some((x, y)) = heat {
+            let s = skidlab::summary::group::summarize(
+                &set,
+                &["controller".into(), x.clone(), y.clone()],
+            )?;
+            written.extend(figures::save_png_and_svg(
+                &dir.join(format!("failure_heatmap_{x}_{y}")),
+                (1000, 480),
+                &figures::FailureHeatmap { summary: &s },
+            )?);
+        }
+        let rms_axis = match &a.rms_vs {
+            Some(x) => {
+                check_col(x, "--rms-vs")?;
+                Some(x.clone())
+            }
+            None => varied.iter().find(|c| *c != "reference").cloned(),
+        };
+        if let Some(x) = rms_axis {
+            let s = skidlab::summary::group::summarize(&set, &["controller".into(), x.clone()])?;
+            written.extend(figures::save_png_and_svg(
+                &dir.join(format!("rms_vs_{x}")),
+                (800, 480),
+                &figures::RmsVsAxis { summary: &s },
+            )?);
+        }
+        for d in &set.dirs {
+            let tdir = d.join("_traces");
+            let Ok(rd) = std::fs::read_dir(&tdir) else {
+                continue;
+            };
+            let mut files: Vec<_> = rd
+                .filter_map(|e| e.ok())
+                .map(|e| e.path())
+                .filter(|p| p.extension().is_some_and(|x| x == "parquet"))
+                .collect();
+            files.sort();
+            for f in files {
+                let samples = skidlab::output::trace_file::read_trace(&f)?;
+                let stem = f
+                    .file_stem()
+                    .and_then(|s| s.to_str())
+                    .unwrap_or("trace")
+                    .to_string();
+                written.extend(figures::paper_figures(dir, &stem, &stem, &samples)?);
+            }
+        }
+        eprintln!(
+            "{} figure files written to {}",
+            written.len(),
+            dir.display()
+        );
+    }
+    Ok(())
 }
 
 /// Read and validate an experiment file (or the built-in default).

@@ -6,7 +6,8 @@ use std::path::PathBuf;
 /// skidlab: seeded robustness studies of skid-steer trajectory-tracking controllers.
 ///
 /// Exit codes: 0 success; 1 a run-time failure (I/O, corrupt output); 2 invalid input (a flag,
-/// an experiment file, an output directory that would be overwritten).
+/// an experiment file, an output directory that would be overwritten); 3 `check` found the
+/// sweep incomplete; 130 interrupted (finish with `run --resume`).
 #[derive(Debug, Parser)]
 #[command(name = "skidlab", version, about, long_about = None)]
 pub struct Cli {
@@ -24,8 +25,63 @@ pub enum Command {
     Run(RunArgs),
     /// Show what an experiment would run (counts, axes, time and size estimates) without running.
     Plan(PlanArgs),
+    /// Tables (and figures) of failure rates and RMS errors from one or more sweep outputs.
+    Summarize(SummarizeArgs),
+    /// Check that a set of output directories (e.g. a sweep's shards) is one complete sweep.
+    Check(CheckArgs),
     /// Measure simulation throughput (use a --release build).
     Bench(BenchArgs),
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum FormatArg {
+    /// Aligned text, controllers side by side.
+    Table,
+    /// Markdown, controllers side by side.
+    Markdown,
+    /// One row per group, full precision.
+    Csv,
+    /// One row per group, typed columns (needs --out).
+    Parquet,
+}
+
+#[derive(Debug, Args)]
+pub struct SummarizeArgs {
+    /// Output directories of `skidlab run` (all shards of one sweep may be given together).
+    #[arg(required = true)]
+    pub dirs: Vec<PathBuf>,
+    /// Group by these columns (comma-separated). Default: controller and every varied axis.
+    #[arg(long, value_delimiter = ',')]
+    pub by: Vec<String>,
+    /// Output format.
+    #[arg(long, value_enum, default_value = "table")]
+    pub format: FormatArg,
+    /// Write the table to FILE instead of standard output.
+    #[arg(long, value_name = "FILE")]
+    pub out: Option<PathBuf>,
+    /// Also report each controller's robustness boundary along this axis.
+    #[arg(long, value_name = "AXIS")]
+    pub boundary: Option<String>,
+    /// Failure-rate threshold of the boundary.
+    #[arg(long, default_value_t = 0.05)]
+    pub threshold: f64,
+    /// Write figures (PNG and SVG) into DIR: failure heatmap, RMS vs axis, and the paper's
+    /// figures for every trace in the outputs' _traces/.
+    #[arg(long, value_name = "DIR")]
+    pub plots: Option<PathBuf>,
+    /// Axes of the heatmap, X,Y (default: the first two varied axes).
+    #[arg(long, value_name = "X,Y")]
+    pub heatmap: Option<String>,
+    /// Axis of the RMS figure (default: the first numeric varied axis).
+    #[arg(long, value_name = "AXIS")]
+    pub rms_vs: Option<String>,
+}
+
+#[derive(Debug, Args)]
+pub struct CheckArgs {
+    /// Output directories of `skidlab run` (typically one per shard, or one shared).
+    #[arg(required = true)]
+    pub dirs: Vec<PathBuf>,
 }
 
 #[derive(Debug, Args)]

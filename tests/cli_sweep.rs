@@ -76,7 +76,7 @@ fn kill_9_then_resume_equals_an_uninterrupted_run() {
         return;
     }
     assert!(
-        written >= 1 && written < 20,
+        (1..20).contains(&written),
         "{written} parts before the kill"
     );
 

@@ -243,7 +243,7 @@ fn interrupted_and_killed_sweeps_resume_to_exactly_the_full_result() {
     assert_eq!(r.simulated, 16);
     assert!(!part.join(".part-s0001of0001-c000004.parquet.tmp").exists());
     let a = rows_without_wall_time(&[full]);
-    let b = rows_without_wall_time(&[part.clone()]);
+    let b = rows_without_wall_time(std::slice::from_ref(&part));
     assert!(
         a.1 == b.1,
         "resumed sweep differs from the uninterrupted one"

@@ -7,7 +7,7 @@
 //! error `err_x_m, err_y_m, err_m`.
 
 use crate::sim::TraceSample;
-use arrow_array::{ArrayRef, Float64Array, RecordBatch};
+use arrow_array::{Array, ArrayRef, Float64Array, RecordBatch};
 use arrow_schema::{DataType, Field, Schema};
 use std::io::Write;
 use std::path::Path;
@@ -115,4 +115,38 @@ pub fn write_trace(path: &Path, samples: &[TraceSample]) -> Result<(), TraceFile
         }
         _ => Err(TraceFileError::UnknownFormat { path: p }),
     }
+}
+
+/// Read a trace written by [`write_trace`] as Parquet.
+pub fn read_trace(path: &Path) -> Result<Vec<TraceSample>, crate::dataset::DatasetError> {
+    let mut out = vec![];
+    crate::dataset::for_each_batch(path, None, |b| {
+        let cols: Vec<&Float64Array> = (0..b.num_columns())
+            .map(|j| b.column(j).as_any().downcast_ref::<Float64Array>())
+            .collect::<Option<Vec<_>>>()
+            .ok_or_else(|| crate::dataset::DatasetError::Read {
+                path: path.to_path_buf(),
+                message: "not a skidlab trace (non-float columns)".into(),
+            })?;
+        if cols.len() != column_names().len() {
+            return Err(crate::dataset::DatasetError::Read {
+                path: path.to_path_buf(),
+                message: format!("not a skidlab trace ({} columns)", cols.len()),
+            });
+        }
+        for r in 0..b.num_rows() {
+            let v = |j: usize| cols[j].value(r);
+            out.push(TraceSample {
+                t: v(0),
+                state: [v(1), v(2), v(3), v(4), v(5), v(6)],
+                reference: [v(7), v(8)],
+                control_point: [v(9), v(10)],
+                measurement: [v(11), v(12), v(13), v(14), v(15), v(16)],
+                input: [v(17), v(18)],
+                error: [v(19), v(20)],
+            });
+        }
+        Ok(())
+    })?;
+    Ok(out)
 }

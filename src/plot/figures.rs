@@ -217,3 +217,170 @@ impl Figure for TraceFigure<'_> {
         }
     }
 }
+
+/// Failure-rate heatmap over two axes, one panel per controller, from a summary grouped by
+/// `[controller, x, y]`. Cells are coloured from white (0 %) to red (100 %) and labelled.
+#[derive(Debug)]
+pub struct FailureHeatmap<'a> {
+    pub summary: &'a crate::summary::group::Summary,
+}
+
+impl Figure for FailureHeatmap<'_> {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult
+    where
+        DB::ErrorType: 'static,
+    {
+        use crate::summary::group::Key;
+        root.fill(&WHITE)?;
+        let s = self.summary;
+        let uniq = |i: usize| {
+            let mut v: Vec<Key> = s.rows.iter().map(|r| r.key[i].clone()).collect();
+            v.sort();
+            v.dedup();
+            v
+        };
+        let (ctrls, xs, ys) = (uniq(0), uniq(1), uniq(2));
+        let panels = root.split_evenly((1, ctrls.len().max(1)));
+        for (panel, c) in panels.iter().zip(&ctrls) {
+            let mut chart = ChartBuilder::on(panel)
+                .caption(format!("failure rate — {c}"), ("sans-serif", 18))
+                .margin(10)
+                .x_label_area_size(40)
+                .y_label_area_size(60)
+                .build_cartesian_2d(0f64..xs.len() as f64, 0f64..ys.len() as f64)?;
+            let xl = |v: &f64| {
+                xs.get(v.floor() as usize)
+                    .map(|k| k.to_string())
+                    .unwrap_or_default()
+            };
+            let yl = |v: &f64| {
+                ys.get(v.floor() as usize)
+                    .map(|k| k.to_string())
+                    .unwrap_or_default()
+            };
+            chart
+                .configure_mesh()
+                .disable_mesh()
+                .x_desc(s.by[1].as_str())
+                .y_desc(s.by[2].as_str())
+                .x_labels(xs.len() * 2 + 1)
+                .y_labels(ys.len() * 2 + 1)
+                .x_label_formatter(&|v| {
+                    if (v.fract() - 0.5).abs() < 1e-6 {
+                        xl(v)
+                    } else {
+                        String::new()
+                    }
+                })
+                .y_label_formatter(&|v| {
+                    if (v.fract() - 0.5).abs() < 1e-6 {
+                        yl(v)
+                    } else {
+                        String::new()
+                    }
+                })
+                .draw()?;
+            for r in s.rows.iter().filter(|r| &r.key[0] == c) {
+                let i = xs.iter().position(|k| *k == r.key[1]).unwrap_or(0) as f64;
+                let j = ys.iter().position(|k| *k == r.key[2]).unwrap_or(0) as f64;
+                let f = r.failure_rate.clamp(0.0, 1.0);
+                let g = (255.0 * (1.0 - f)) as u8;
+                chart.draw_series(std::iter::once(Rectangle::new(
+                    [(i, j), (i + 1.0, j + 1.0)],
+                    RGBColor(255, g, g).filled(),
+                )))?;
+                chart.draw_series(std::iter::once(Text::new(
+                    format!("{:.0}%", 100.0 * f),
+                    (i + 0.35, j + 0.6),
+                    ("sans-serif", 13).into_font(),
+                )))?;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// RMS error against one axis, both controllers on one chart: median line with the
+/// interquartile band, from a summary grouped by `[controller, axis]` (non-failed runs).
+#[derive(Debug)]
+pub struct RmsVsAxis<'a> {
+    pub summary: &'a crate::summary::group::Summary,
+}
+
+impl Figure for RmsVsAxis<'_> {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult
+    where
+        DB::ErrorType: 'static,
+    {
+        root.fill(&WHITE)?;
+        let s = self.summary;
+        let pts: Vec<(String, f64, f64, f64, f64)> = s
+            .rows
+            .iter()
+            .filter_map(|r| {
+                Some((
+                    r.key[0].to_string(),
+                    r.key[1].as_f64()?,
+                    r.rms_median,
+                    r.rms_p25,
+                    r.rms_p75,
+                ))
+            })
+            .filter(|p| p.1.is_finite() && p.2.is_finite())
+            .collect();
+        let (x0, x1) = bounds(pts.iter().map(|p| p.1));
+        let (_, y1) = bounds(pts.iter().map(|p| p.4));
+        let mut chart = ChartBuilder::on(root)
+            .caption(
+                format!(
+                    "RMS error vs {} (median, interquartile band; runs that did not fail)",
+                    s.by[1]
+                ),
+                ("sans-serif", 18),
+            )
+            .margin(10)
+            .x_label_area_size(40)
+            .y_label_area_size(60)
+            .build_cartesian_2d(x0..x1, 0.0..y1)?;
+        chart
+            .configure_mesh()
+            .x_desc(s.by[1].as_str())
+            .y_desc("RMS error [m]")
+            .draw()?;
+        let mut ctrls: Vec<String> = pts.iter().map(|p| p.0.clone()).collect();
+        ctrls.dedup();
+        ctrls.sort();
+        ctrls.dedup();
+        for (k, c) in ctrls.iter().enumerate() {
+            let color = Palette99::pick(k).to_rgba();
+            let mut line: Vec<&(String, f64, f64, f64, f64)> =
+                pts.iter().filter(|p| &p.0 == c).collect();
+            line.sort_by(|a, b| a.1.total_cmp(&b.1));
+            let band: Vec<(f64, f64)> = line
+                .iter()
+                .map(|p| (p.1, p.4))
+                .chain(line.iter().rev().map(|p| (p.1, p.3)))
+                .collect();
+            chart.draw_series(std::iter::once(Polygon::new(band, color.mix(0.2).filled())))?;
+            chart
+                .draw_series(LineSeries::new(
+                    line.iter().map(|p| (p.1, p.2)),
+                    color.stroke_width(2),
+                ))?
+                .label(c.as_str())
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
+                });
+            chart.draw_series(
+                line.iter()
+                    .map(|p| Circle::new((p.1, p.2), 3, color.filled())),
+            )?;
+        }
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .draw()?;
+        Ok(())
+    }
+}

@@ -1,3 +1,7 @@
 //! Turning results into tables (and, with `plot`, figures).
 
+pub mod group;
 pub mod render;
+pub mod report;
+pub mod stats;
+pub mod sweep_set;

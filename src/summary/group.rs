@@ -1,0 +1,310 @@
+//! Grouping a sweep's rows and computing each group's statistics, streaming over the part files
+//! (memory: the group keys plus one f64 per non-failed run for the quantiles).
+
+use super::stats::{mean_interval, quantile_sorted, wilson, Z95};
+use super::sweep_set::{SweepSet, SweepSetError};
+use crate::dataset::{self, Cell};
+use std::collections::BTreeMap;
+
+/// A group-key value with a total order (numbers numerically, NaN last).
+#[derive(Clone, Debug, PartialEq)]
+pub enum Key {
+    Null,
+    Bool(bool),
+    U64(u64),
+    F64(f64),
+    Str(String),
+}
+
+impl Key {
+    fn from_cell(c: Cell) -> Key {
+        match c {
+            Cell::Null => Key::Null,
+            Cell::Bool(b) => Key::Bool(b),
+            Cell::U64(v) => Key::U64(v),
+            Cell::F64(v) => Key::F64(v),
+            Cell::Str(s) => Key::Str(s),
+        }
+    }
+
+    fn rank(&self) -> u8 {
+        match self {
+            Key::Null => 0,
+            Key::Bool(_) => 1,
+            Key::U64(_) => 2,
+            Key::F64(_) => 3,
+            Key::Str(_) => 4,
+        }
+    }
+
+    /// The value as a number, if it is one.
+    pub fn as_f64(&self) -> Option<f64> {
+        match self {
+            Key::U64(v) => Some(*v as f64),
+            Key::F64(v) => Some(*v),
+            _ => None,
+        }
+    }
+}
+
+impl Eq for Key {}
+
+impl Ord for Key {
+    fn cmp(&self, other: &Self) -> std::cmp::Ordering {
+        match (self, other) {
+            (Key::Bool(a), Key::Bool(b)) => a.cmp(b),
+            (Key::U64(a), Key::U64(b)) => a.cmp(b),
+            (Key::F64(a), Key::F64(b)) => a.total_cmp(b),
+            (Key::Str(a), Key::Str(b)) => a.cmp(b),
+            _ => self.rank().cmp(&other.rank()),
+        }
+    }
+}
+
+impl PartialOrd for Key {
+    fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(other))
+    }
+}
+
+impl std::fmt::Display for Key {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Key::Null => write!(f, "none"),
+            Key::Bool(b) => write!(f, "{b}"),
+            Key::U64(v) => write!(f, "{v}"),
+            Key::F64(v) if v.is_infinite() && *v > 0.0 => write!(f, "inf"),
+            Key::F64(v) => write!(f, "{v}"),
+            Key::Str(s) => write!(f, "{s}"),
+        }
+    }
+}
+
+#[derive(Debug, Default)]
+struct Acc {
+    runs: u64,
+    failures: u64,
+    rms: Vec<f64>,
+    max_error_max: f64,
+    // Kept (not summed on the fly) so that sums are taken in sorted order: the summary of a
+    // sweep is then bit-identical however its rows are split across files and shards.
+    peak_torque: Vec<f64>,
+    mean_abs_torque: Vec<f64>,
+    saturated: Vec<f64>,
+    effort_n: u64,
+}
+
+/// Mean of the values summed in ascending order (independent of the input order).
+fn ordered_mean(v: &mut [f64]) -> f64 {
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v.sort_by(f64::total_cmp);
+    v.iter().sum::<f64>() / v.len() as f64
+}
+
+/// One group's statistics. Error and effort statistics are over the runs that did not fail.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GroupRow {
+    pub key: Vec<Key>,
+    pub runs: u64,
+    pub failures: u64,
+    pub failure_rate: f64,
+    /// 95 % Wilson interval of the failure rate.
+    pub failure_rate_lo: f64,
+    pub failure_rate_hi: f64,
+    pub rms_mean: f64,
+    /// 95 % t interval of the mean RMS error.
+    pub rms_mean_lo: f64,
+    pub rms_mean_hi: f64,
+    pub rms_median: f64,
+    pub rms_p25: f64,
+    pub rms_p75: f64,
+    pub rms_p95: f64,
+    pub max_error_max: f64,
+    pub peak_torque_mean_nm: f64,
+    pub mean_abs_torque_mean_nm: f64,
+    pub saturated_fraction_mean: f64,
+}
+
+/// A grouped summary.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Summary {
+    pub by: Vec<String>,
+    pub rows: Vec<GroupRow>,
+}
+
+/// Columns read besides the group columns.
+const METRIC_COLUMNS: [&str; 6] = [
+    "failed",
+    "rms_error",
+    "max_error",
+    "peak_torque_nm",
+    "mean_abs_torque_nm",
+    "saturated_fraction",
+];
+
+/// Group every row of `set` by the columns `by` and summarise each group.
+pub fn summarize(set: &SweepSet, by: &[String]) -> Result<Summary, SweepSetError> {
+    let mut cols: Vec<&str> = by.iter().map(|s| s.as_str()).collect();
+    for m in METRIC_COLUMNS {
+        if !cols.contains(&m) {
+            cols.push(m);
+        }
+    }
+    let pos = |name: &str| {
+        cols.iter()
+            .position(|c| *c == name)
+            .expect("requested column")
+    };
+    let (i_failed, i_rms, i_max, i_peak, i_mean, i_sat) = (
+        pos("failed"),
+        pos("rms_error"),
+        pos("max_error"),
+        pos("peak_torque_nm"),
+        pos("mean_abs_torque_nm"),
+        pos("saturated_fraction"),
+    );
+    let mut groups: BTreeMap<Vec<Key>, Acc> = BTreeMap::new();
+    for f in set.part_files()? {
+        dataset::for_each_batch(&f, Some(&cols), |b| {
+            // The projection keeps file order; find each requested column by name.
+            let arrays: Vec<_> = cols
+                .iter()
+                .map(|c| b.column_by_name(c).expect("projected").clone())
+                .collect();
+            let num = |i: usize, r: usize| match dataset::cell(arrays[i].as_ref(), r) {
+                Cell::F64(v) => v,
+                Cell::U64(v) => v as f64,
+                _ => f64::NAN,
+            };
+            for r in 0..b.num_rows() {
+                let key: Vec<Key> = (0..by.len())
+                    .map(|i| Key::from_cell(dataset::cell(arrays[i].as_ref(), r)))
+                    .collect();
+                let failed = matches!(
+                    dataset::cell(arrays[i_failed].as_ref(), r),
+                    Cell::Bool(true)
+                );
+                let acc = groups.entry(key).or_default();
+                acc.runs += 1;
+                if failed {
+                    acc.failures += 1;
+                    continue;
+                }
+                let rms = num(i_rms, r);
+                if rms.is_finite() {
+                    acc.rms.push(rms);
+                }
+                let mx = num(i_max, r);
+                acc.max_error_max = if acc.effort_n == 0 {
+                    mx
+                } else {
+                    acc.max_error_max.max(mx)
+                };
+                acc.peak_torque.push(num(i_peak, r));
+                acc.mean_abs_torque.push(num(i_mean, r));
+                acc.saturated.push(num(i_sat, r));
+                acc.effort_n += 1;
+            }
+            Ok(())
+        })?;
+    }
+    let rows = groups
+        .into_iter()
+        .map(|(key, mut a)| {
+            let (lo, hi) = wilson(a.failures, a.runs, Z95);
+            a.rms.sort_by(f64::total_cmp);
+            let (mean, mlo, mhi) = mean_interval(&a.rms);
+            GroupRow {
+                key,
+                runs: a.runs,
+                failures: a.failures,
+                failure_rate: a.failures as f64 / a.runs as f64,
+                failure_rate_lo: lo,
+                failure_rate_hi: hi,
+                rms_mean: mean,
+                rms_mean_lo: mlo,
+                rms_mean_hi: mhi,
+                rms_median: quantile_sorted(&a.rms, 0.5),
+                rms_p25: quantile_sorted(&a.rms, 0.25),
+                rms_p75: quantile_sorted(&a.rms, 0.75),
+                rms_p95: quantile_sorted(&a.rms, 0.95),
+                max_error_max: if a.effort_n == 0 {
+                    f64::NAN
+                } else {
+                    a.max_error_max
+                },
+                peak_torque_mean_nm: ordered_mean(&mut a.peak_torque),
+                mean_abs_torque_mean_nm: ordered_mean(&mut a.mean_abs_torque),
+                saturated_fraction_mean: ordered_mean(&mut a.saturated),
+            }
+        })
+        .collect();
+    Ok(Summary {
+        by: by.to_vec(),
+        rows,
+    })
+}
+
+/// The robustness boundary of one controller along one axis.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Boundary {
+    pub controller: String,
+    pub axis: String,
+    /// Largest axis value such that it and every smaller value have failure rate < threshold
+    /// (scanning up from the smallest value); `None` if even the smallest fails.
+    pub last_ok: Option<Key>,
+    /// The next axis value (where the rate first reaches the threshold); `None` if none does.
+    pub first_failing: Option<Key>,
+    /// Like `last_ok` but requiring the Wilson upper bound below the threshold: the value up to
+    /// which the failure rate is known, at 95 %, to be below it.
+    pub last_confident: Option<Key>,
+    pub threshold: f64,
+}
+
+/// Robustness boundaries along `axis` per controller, from a summary grouped by exactly
+/// `[controller, axis]`.
+pub fn boundaries(summary: &Summary, threshold: f64) -> Vec<Boundary> {
+    assert_eq!(
+        summary.by.len(),
+        2,
+        "boundaries need a summary by [controller, axis]"
+    );
+    let mut by_ctrl: BTreeMap<String, Vec<&GroupRow>> = BTreeMap::new();
+    for r in &summary.rows {
+        by_ctrl.entry(r.key[0].to_string()).or_default().push(r);
+    }
+    by_ctrl
+        .into_iter()
+        .map(|(controller, mut rows)| {
+            rows.sort_by(|a, b| a.key[1].cmp(&b.key[1]));
+            let mut last_ok = None;
+            let mut first_failing = None;
+            for r in &rows {
+                if r.failure_rate < threshold {
+                    last_ok = Some(r.key[1].clone());
+                } else {
+                    first_failing = Some(r.key[1].clone());
+                    break;
+                }
+            }
+            let mut last_confident = None;
+            for r in &rows {
+                if r.failure_rate_hi < threshold {
+                    last_confident = Some(r.key[1].clone());
+                } else {
+                    break;
+                }
+            }
+            Boundary {
+                controller,
+                axis: summary.by[1].clone(),
+                last_ok,
+                first_failing,
+                last_confident,
+                threshold,
+            }
+        })
+        .collect()
+}

@@ -1,0 +1,324 @@
+//! A [`Summary`] as tables: long (one row per group; CSV and Parquet keep the group columns'
+//! names and name the statistics `runs`, `failures`, `failure_rate`, …), or wide with the
+//! controllers side by side (terminal and Markdown).
+
+use super::group::{Boundary, Key, Summary};
+use super::render::{Align, Table};
+use arrow_array::builder::{BooleanBuilder, Float64Builder, StringBuilder, UInt64Builder};
+use arrow_array::{ArrayRef, RecordBatch};
+use arrow_schema::{ArrowError, DataType, Field, Schema};
+use std::sync::Arc;
+
+/// Names of the statistics columns, in order.
+pub const STAT_COLUMNS: [&str; 17] = [
+    "runs",
+    "failures",
+    "failure_rate",
+    "failure_rate_lo",
+    "failure_rate_hi",
+    "rms_mean",
+    "rms_mean_lo",
+    "rms_mean_hi",
+    "rms_median",
+    "rms_p25",
+    "rms_p75",
+    "rms_p95",
+    "max_error_max",
+    "peak_torque_mean_nm",
+    "mean_abs_torque_mean_nm",
+    "saturated_fraction_mean",
+    "successes",
+];
+
+/// Indices of the integer statistics in [`STAT_COLUMNS`].
+const INTEGER_STATS: [usize; 3] = [0, 1, 16];
+
+fn stats_of(r: &super::group::GroupRow) -> [f64; 17] {
+    [
+        r.runs as f64,
+        r.failures as f64,
+        r.failure_rate,
+        r.failure_rate_lo,
+        r.failure_rate_hi,
+        r.rms_mean,
+        r.rms_mean_lo,
+        r.rms_mean_hi,
+        r.rms_median,
+        r.rms_p25,
+        r.rms_p75,
+        r.rms_p95,
+        r.max_error_max,
+        r.peak_torque_mean_nm,
+        r.mean_abs_torque_mean_nm,
+        r.saturated_fraction_mean,
+        (r.runs - r.failures) as f64,
+    ]
+}
+
+/// Full precision, empty for NaN (what CSV readers take as missing).
+fn precise(v: f64) -> String {
+    if v.is_nan() {
+        String::new()
+    } else {
+        format!("{v}")
+    }
+}
+
+/// One row per group, every statistic at full precision (for CSV).
+pub fn long_table(s: &Summary) -> Table {
+    let headers: Vec<&str> =
+        s.by.iter()
+            .map(|b| b.as_str())
+            .chain(STAT_COLUMNS)
+            .collect();
+    let align: Vec<Align> =
+        s.by.iter()
+            .map(|_| Align::Left)
+            .chain(STAT_COLUMNS.iter().map(|_| Align::Right))
+            .collect();
+    let mut t = Table::new(&headers, &align);
+    for r in &s.rows {
+        let mut row: Vec<String> = r.key.iter().map(|k| k.to_string()).collect();
+        row.extend(stats_of(r).iter().enumerate().map(|(i, v)| {
+            if INTEGER_STATS.contains(&i) {
+                format!("{}", *v as u64)
+            } else {
+                precise(*v)
+            }
+        }));
+        t.push(row);
+    }
+    t
+}
+
+fn pct(v: f64) -> String {
+    if v.is_nan() {
+        "-".into()
+    } else {
+        format!("{:.1}", 100.0 * v)
+    }
+}
+
+fn m4(v: f64) -> String {
+    if v.is_nan() {
+        "-".into()
+    } else {
+        format!("{v:.4}")
+    }
+}
+
+/// For people: controllers side by side when the summary is by controller and has several;
+/// otherwise one row per group. Failure rates in % with their 95 % Wilson interval; RMS error
+/// (m) of the runs that did not fail: median, and mean with its 95 % interval.
+pub fn readable_table(s: &Summary) -> Table {
+    let ci = s.by.iter().position(|b| b == "controller");
+    let controllers: Vec<String> = {
+        let mut v: Vec<String> = ci
+            .map(|i| s.rows.iter().map(|r| r.key[i].to_string()).collect())
+            .unwrap_or_default();
+        v.sort();
+        v.dedup();
+        v
+    };
+    let fail = |r: &super::group::GroupRow| {
+        format!(
+            "{}/{} = {}% [{}, {}]",
+            r.failures,
+            r.runs,
+            pct(r.failure_rate),
+            pct(r.failure_rate_lo),
+            pct(r.failure_rate_hi)
+        )
+    };
+    let rms = |r: &super::group::GroupRow| {
+        format!(
+            "{} [{}, {}]",
+            m4(r.rms_mean),
+            m4(r.rms_mean_lo),
+            m4(r.rms_mean_hi)
+        )
+    };
+    if let (Some(ci), true) = (ci, controllers.len() > 1) {
+        let others: Vec<&String> =
+            s.by.iter()
+                .enumerate()
+                .filter(|(i, _)| *i != ci)
+                .map(|(_, b)| b)
+                .collect();
+        let mut headers: Vec<String> = others.iter().map(|s| s.to_string()).collect();
+        let mut align: Vec<Align> = others.iter().map(|_| Align::Left).collect();
+        for c in &controllers {
+            headers.extend([
+                format!("{c} failed (%, 95% CI)"),
+                format!("{c} RMS median [m]"),
+                format!("{c} RMS mean [95% CI]"),
+            ]);
+            align.extend([Align::Right, Align::Right, Align::Right]);
+        }
+        let hdr: Vec<&str> = headers.iter().map(|h| h.as_str()).collect();
+        let mut t = Table::new(&hdr, &align);
+        let mut rows: std::collections::BTreeMap<Vec<Key>, Vec<Option<&super::group::GroupRow>>> =
+            Default::default();
+        for r in &s.rows {
+            let k: Vec<Key> = r
+                .key
+                .iter()
+                .enumerate()
+                .filter(|(i, _)| *i != ci)
+                .map(|(_, k)| k.clone())
+                .collect();
+            let slot = controllers
+                .iter()
+                .position(|c| *c == r.key[ci].to_string())
+                .expect("listed");
+            rows.entry(k)
+                .or_insert_with(|| vec![None; controllers.len()])[slot] = Some(r);
+        }
+        for (k, per) in rows {
+            let mut row: Vec<String> = k.iter().map(|x| x.to_string()).collect();
+            for p in per {
+                match p {
+                    Some(r) => row.extend([fail(r), m4(r.rms_median), rms(r)]),
+                    None => row.extend(["-".into(), "-".into(), "-".into()]),
+                }
+            }
+            t.push(row);
+        }
+        return t;
+    }
+    let mut headers: Vec<&str> = s.by.iter().map(|b| b.as_str()).collect();
+    headers.extend([
+        "failed (%, 95% CI)",
+        "RMS median [m]",
+        "RMS mean [95% CI]",
+        "RMS p95 [m]",
+        "max error [m]",
+    ]);
+    let align: Vec<Align> =
+        s.by.iter()
+            .map(|_| Align::Left)
+            .chain([Align::Right; 5])
+            .collect();
+    let mut t = Table::new(&headers, &align);
+    for r in &s.rows {
+        let mut row: Vec<String> = r.key.iter().map(|k| k.to_string()).collect();
+        row.extend([
+            fail(r),
+            m4(r.rms_median),
+            rms(r),
+            m4(r.rms_p95),
+            m4(r.max_error_max),
+        ]);
+        t.push(row);
+    }
+    t
+}
+
+/// The long table as an Arrow batch: group columns typed as in the runs table, statistics as
+/// UInt64 (`runs`, `failures`, `successes`) and Float64.
+pub fn to_batch(s: &Summary) -> Result<RecordBatch, ArrowError> {
+    let mut fields = vec![];
+    let mut arrays: Vec<ArrayRef> = vec![];
+    for (i, name) in s.by.iter().enumerate() {
+        let kind = s
+            .rows
+            .iter()
+            .map(|r| &r.key[i])
+            .find(|k| !matches!(k, Key::Null));
+        match kind {
+            Some(Key::F64(_)) | None => {
+                let mut b = Float64Builder::new();
+                s.rows
+                    .iter()
+                    .for_each(|r| b.append_option(r.key[i].as_f64()));
+                fields.push(Field::new(name, DataType::Float64, true));
+                arrays.push(Arc::new(b.finish()));
+            }
+            Some(Key::U64(_)) => {
+                let mut b = UInt64Builder::new();
+                s.rows.iter().for_each(|r| {
+                    b.append_option(if let Key::U64(v) = r.key[i] {
+                        Some(v)
+                    } else {
+                        None
+                    })
+                });
+                fields.push(Field::new(name, DataType::UInt64, true));
+                arrays.push(Arc::new(b.finish()));
+            }
+            Some(Key::Bool(_)) => {
+                let mut b = BooleanBuilder::new();
+                s.rows.iter().for_each(|r| {
+                    b.append_option(if let Key::Bool(v) = r.key[i] {
+                        Some(v)
+                    } else {
+                        None
+                    })
+                });
+                fields.push(Field::new(name, DataType::Boolean, true));
+                arrays.push(Arc::new(b.finish()));
+            }
+            Some(Key::Str(_)) | Some(Key::Null) => {
+                let mut b = StringBuilder::new();
+                s.rows.iter().for_each(|r| {
+                    b.append_option(if let Key::Str(v) = &r.key[i] {
+                        Some(v.clone())
+                    } else {
+                        None
+                    })
+                });
+                fields.push(Field::new(name, DataType::Utf8, true));
+                arrays.push(Arc::new(b.finish()));
+            }
+        }
+    }
+    for (j, name) in STAT_COLUMNS.iter().enumerate() {
+        if INTEGER_STATS.contains(&j) {
+            let mut b = UInt64Builder::new();
+            s.rows
+                .iter()
+                .for_each(|r| b.append_value(stats_of(r)[j] as u64));
+            fields.push(Field::new(*name, DataType::UInt64, false));
+            arrays.push(Arc::new(b.finish()));
+        } else {
+            let mut b = Float64Builder::new();
+            s.rows.iter().for_each(|r| b.append_value(stats_of(r)[j]));
+            fields.push(Field::new(*name, DataType::Float64, false));
+            arrays.push(Arc::new(b.finish()));
+        }
+    }
+    RecordBatch::try_new(Arc::new(Schema::new(fields)), arrays)
+}
+
+/// Robustness boundaries as a table.
+pub fn boundary_table(bs: &[Boundary]) -> Table {
+    let thr = bs.first().map(|b| b.threshold).unwrap_or(0.05);
+    let axis = bs.first().map(|b| b.axis.clone()).unwrap_or_default();
+    let h1 = format!("largest {axis} with failure rate < {}%", 100.0 * thr);
+    let h3 = "known to lie in".to_string();
+    let h4 = format!("largest {axis} with 95% upper bound < {}%", 100.0 * thr);
+    let mut t = Table::new(
+        &["controller", &h1, &h3, &h4],
+        &[Align::Left, Align::Right, Align::Left, Align::Right],
+    );
+    let show = |k: &Option<Key>| {
+        k.as_ref()
+            .map(|k| k.to_string())
+            .unwrap_or_else(|| "-".into())
+    };
+    for b in bs {
+        let interval = match (&b.last_ok, &b.first_failing) {
+            (Some(a), Some(c)) => format!("[{a}, {c})"),
+            (Some(a), None) => format!("≥ {a} (no tested value fails)"),
+            (None, Some(c)) => format!("< {c} (the smallest tested value fails)"),
+            (None, None) => "-".into(),
+        };
+        t.push(vec![
+            b.controller.clone(),
+            show(&b.last_ok),
+            interval,
+            show(&b.last_confident),
+        ]);
+    }
+    t
+}

@@ -1,0 +1,356 @@
+//! `summarize` and `check`: grouping and statistics, snapshots, shard merging, figures.
+
+use arrow_array::{ArrayRef, BooleanArray, Float64Array, RecordBatch, StringArray, UInt64Array};
+use arrow_schema::{DataType, Field, Schema};
+use skidlab::experiment::Plan;
+use skidlab::runner::{run_sweep, Quiet, Shard, SweepOptions};
+use skidlab::summary::group::{boundaries, summarize, Key};
+use skidlab::summary::report;
+use skidlab::summary::sweep_set::SweepSet;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::atomic::AtomicBool;
+use std::sync::Arc;
+
+/// A hand-made "sweep": 8 rows, manifest included.
+fn handmade(dir: &Path) {
+    std::fs::create_dir_all(dir).unwrap();
+    let plan = Plan::from_toml(
+        "name='hand'\nseed=1\nreplicates=4\ncontrollers=['lyapunov','dfl']\n",
+        "hand.toml",
+    )
+    .unwrap();
+    let mut m = skidlab::runner::new_manifest(&plan, Shard::ALL, 100);
+    m.status = "complete".into();
+    m.varied_columns = vec!["delay_s".into()];
+    std::fs::write(
+        dir.join("_manifest-s0001of0001.json"),
+        serde_json::to_vec(&m).unwrap(),
+    )
+    .unwrap();
+    let f64s = |v: Vec<f64>| Arc::new(Float64Array::from(v)) as ArrayRef;
+    let cols: Vec<(&str, ArrayRef)> = vec![
+        (
+            "run_id",
+            Arc::new(UInt64Array::from((0..8).collect::<Vec<u64>>())),
+        ),
+        (
+            "controller",
+            Arc::new(StringArray::from(vec![
+                "lyapunov", "dfl", "lyapunov", "dfl", "lyapunov", "dfl", "lyapunov", "dfl",
+            ])),
+        ),
+        (
+            "delay_s",
+            f64s(vec![0.0, 0.0, 0.0, 0.0, 0.01, 0.01, 0.01, 0.01]),
+        ),
+        (
+            "failed",
+            Arc::new(BooleanArray::from(vec![
+                false, false, false, true, false, true, false, true,
+            ])),
+        ),
+        (
+            "rms_error",
+            f64s(vec![0.1, 0.2, 0.3, 5.0, 0.5, 9.0, 0.7, 9.0]),
+        ),
+        (
+            "max_error",
+            f64s(vec![0.2, 0.4, 0.6, 9.0, 1.0, 9.0, 0.9, 9.0]),
+        ),
+        (
+            "peak_torque_nm",
+            f64s(vec![100.0, 150.0, 120.0, 150.0, 150.0, 150.0, 150.0, 150.0]),
+        ),
+        (
+            "mean_abs_torque_nm",
+            f64s(vec![10.0, 20.0, 30.0, 0.0, 50.0, 0.0, 70.0, 0.0]),
+        ),
+        (
+            "saturated_fraction",
+            f64s(vec![0.0, 0.1, 0.2, 1.0, 0.4, 1.0, 0.6, 1.0]),
+        ),
+    ];
+    let schema = Schema::new(
+        cols.iter()
+            .map(|(n, a)| Field::new(*n, a.data_type().clone(), false))
+            .collect::<Vec<_>>(),
+    );
+    let batch =
+        RecordBatch::try_new(Arc::new(schema), cols.into_iter().map(|c| c.1).collect()).unwrap();
+    skidlab::runner::sink::write_atomic(&dir.join("part-s0001of0001-c000000.parquet"), &batch)
+        .unwrap();
+    let _ = DataType::Utf8;
+}
+
+#[test]
+fn grouping_a_hand_made_table() {
+    let t = tempfile::tempdir().unwrap();
+    handmade(t.path());
+    let set = SweepSet::open(&[t.path().to_path_buf()]).unwrap();
+    let s = summarize(&set, &["controller".into(), "delay_s".into()]).unwrap();
+    assert_eq!(s.rows.len(), 4);
+    // Sorted by key: dfl before lyapunov, delays ascending.
+    let r = &s.rows[0];
+    assert_eq!(r.key, vec![Key::Str("dfl".into()), Key::F64(0.0)]);
+    assert_eq!((r.runs, r.failures), (2, 1));
+    assert_eq!(r.failure_rate, 0.5);
+    assert_eq!(r.rms_median, 0.2, "only the run that did not fail counts");
+    assert_eq!(r.max_error_max, 0.4);
+    let r = &s.rows[1];
+    assert_eq!((r.runs, r.failures), (2, 2));
+    assert!(r.rms_median.is_nan() && r.max_error_max.is_nan());
+    let r = &s.rows[2];
+    assert_eq!(r.key, vec![Key::Str("lyapunov".into()), Key::F64(0.0)]);
+    assert_eq!((r.runs, r.failures, r.failure_rate_lo), (2, 0, 0.0));
+    assert!((r.rms_mean - 0.2).abs() < 1e-15 && (r.rms_median - 0.2).abs() < 1e-15);
+    assert!((r.rms_p95 - 0.29).abs() < 1e-12, "{}", r.rms_p95);
+    // mean ± t(1) · s/√2 with s = √0.02: half width 12.706 · 0.1.
+    assert!((r.rms_mean_hi - r.rms_mean - 12.706_204_736 * 0.1).abs() < 1e-9);
+    assert_eq!(r.peak_torque_mean_nm, 110.0);
+    assert!((r.saturated_fraction_mean - 0.1).abs() < 1e-15);
+    // Grouping by controller alone pools the delays.
+    let s = summarize(&set, &["controller".into()]).unwrap();
+    assert_eq!(
+        s.rows
+            .iter()
+            .map(|r| (r.runs, r.failures))
+            .collect::<Vec<_>>(),
+        vec![(4, 3), (4, 0)]
+    );
+    // Boundaries: lyapunov never fails; dfl fails at the smallest delay already (50% ≥ 5%).
+    let s = summarize(&set, &["controller".into(), "delay_s".into()]).unwrap();
+    let b = boundaries(&s, 0.05);
+    assert_eq!(
+        (
+            b[0].controller.as_str(),
+            b[0].last_ok.clone(),
+            b[0].first_failing.clone()
+        ),
+        ("dfl", None, Some(Key::F64(0.0)))
+    );
+    assert_eq!(
+        (b[1].last_ok.clone(), b[1].first_failing.clone()),
+        (Some(Key::F64(0.01)), None)
+    );
+    // With only 2 runs per cell the 95% upper bound never gets below 5%.
+    assert_eq!(b[1].last_confident, None);
+}
+
+const TINY: &str = "name = 'tiny'\nseed = 11\nhorizon_s = 8.0\nreplicates = 4\n[loop]\nnoise_scale = 1.0\nhold_s = 0.01\n[metrics]\nt_skip_s = 2.0\n[axes]\ndelay_s = { values = [0.0, 0.01] }\n";
+
+fn tiny_sweep(dir: &Path, shard: Shard) {
+    let p = Plan::from_toml(TINY, "tiny.toml").unwrap();
+    let mut o = SweepOptions::new(dir);
+    o.shard = shard;
+    assert!(
+        run_sweep(&p, &o, &Quiet, &AtomicBool::new(false))
+            .unwrap()
+            .complete
+    );
+}
+
+/// Snapshot of the Markdown table of a small fixed sweep. Deterministic to the bit; re-mint only
+/// when the model, loop, seeds or table layout change on purpose.
+#[test]
+fn markdown_snapshot_of_a_small_sweep() {
+    let t = tempfile::tempdir().unwrap();
+    tiny_sweep(t.path(), Shard::ALL);
+    let set = SweepSet::open(&[t.path().to_path_buf()]).unwrap();
+    let s = summarize(&set, &["controller".into(), "delay_s".into()]).unwrap();
+    let md = report::readable_table(&s).to_markdown();
+    println!("{md}");
+    assert_eq!(md, SNAPSHOT);
+}
+
+const SNAPSHOT: &str = concat!(
+    "| delay_s |   dfl failed (%, 95% CI) | dfl RMS median [m] | dfl RMS mean [95% CI] | lyapunov failed (%, 95% CI) | lyapunov RMS median [m] | lyapunov RMS mean [95% CI] |\n",
+    "| :------ | -----------------------: | -----------------: | --------------------: | --------------------------: | ----------------------: | -------------------------: |\n",
+    "| 0       | 3/4 = 75.0% [30.1, 95.4] |             0.2556 |         0.2556 [-, -] |      0/4 = 0.0% [0.0, 49.0] |                  0.0923 |    0.0925 [0.0896, 0.0954] |\n",
+    "| 0.01    | 3/4 = 75.0% [30.1, 95.4] |             0.2518 |         0.2518 [-, -] |      0/4 = 0.0% [0.0, 49.0] |                  0.0912 |    0.0906 [0.0865, 0.0946] |\n",
+);
+
+#[test]
+fn merging_shards_equals_the_unsharded_summary() {
+    let t = tempfile::tempdir().unwrap();
+    let whole = t.path().join("whole");
+    tiny_sweep(&whole, Shard::ALL);
+    let shards: Vec<PathBuf> = (1..=3)
+        .map(|k| {
+            let d = t.path().join(format!("s{k}"));
+            tiny_sweep(&d, Shard::new(k, 3).unwrap());
+            d
+        })
+        .collect();
+    let by = ["controller".to_string(), "delay_s".to_string()];
+    let a = summarize(&SweepSet::open(&[whole]).unwrap(), &by).unwrap();
+    let set = SweepSet::open(&shards).unwrap();
+    assert!(set.completeness().unwrap().is_complete());
+    let b = summarize(&set, &by).unwrap();
+    assert_eq!(
+        report::long_table(&a).to_csv(),
+        report::long_table(&b).to_csv()
+    );
+    // Without one shard: incomplete, and the shard is named.
+    let c = SweepSet::open(&shards[..2])
+        .unwrap()
+        .completeness()
+        .unwrap();
+    assert!(!c.is_complete());
+    assert_eq!(c.missing_shards, vec![3]);
+    assert_eq!(c.shards_with_missing, vec![3]);
+    // Duplicated: a copy of shard 1 under another name.
+    let copy = t.path().join("s1copy");
+    std::fs::create_dir_all(&copy).unwrap();
+    for e in std::fs::read_dir(&shards[0]).unwrap() {
+        let p = e.unwrap().path();
+        std::fs::copy(&p, copy.join(p.file_name().unwrap())).unwrap();
+    }
+    let mut dirs = shards.clone();
+    dirs.push(copy);
+    let d = SweepSet::open(&dirs).unwrap().completeness().unwrap();
+    assert!(!d.is_complete());
+    assert_eq!(d.duplicated.len(), 6, "shard 1 of 3 holds 6 of the 16 runs");
+    assert!(d
+        .problems()
+        .iter()
+        .any(|p| p.contains("appear more than once")));
+}
+
+#[test]
+fn different_experiments_are_not_merged() {
+    let t = tempfile::tempdir().unwrap();
+    let a = t.path().join("a");
+    let b = t.path().join("b");
+    tiny_sweep(&a, Shard::ALL);
+    handmade(&b);
+    let err = SweepSet::open(&[a, b]).unwrap_err();
+    assert!(err.to_string().contains("different experiments"), "{err}");
+}
+
+fn skidlab(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_skidlab"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn cli_formats_figures_and_check() {
+    let t = tempfile::tempdir().unwrap();
+    let d = t.path().join("run");
+    let file = t.path().join("tiny.toml");
+    std::fs::write(&file, TINY).unwrap();
+    let out = skidlab(&[
+        "run",
+        file.to_str().unwrap(),
+        "--quiet",
+        "--traces",
+        "0",
+        "--out",
+        d.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let ds = d.to_str().unwrap();
+    // CSV keeps the group columns and names the statistics.
+    let out = skidlab(&["summarize", ds, "--format", "csv"]);
+    let csv = String::from_utf8(out.stdout).unwrap();
+    let header = csv.lines().next().unwrap();
+    for c in [
+        "controller",
+        "delay_s",
+        "runs",
+        "failures",
+        "failure_rate",
+        "failure_rate_lo",
+        "failure_rate_hi",
+        "rms_mean",
+        "rms_median",
+        "rms_p95",
+        "rms_mean_lo",
+        "rms_mean_hi",
+        "max_error_max",
+    ] {
+        assert!(
+            header.split(',').any(|h| h == c),
+            "{c} missing from {header}"
+        );
+    }
+    assert_eq!(csv.lines().count(), 1 + 4);
+    // Parquet output.
+    let pq = t.path().join("s.parquet");
+    assert!(skidlab(&[
+        "summarize",
+        ds,
+        "--format",
+        "parquet",
+        "--out",
+        pq.to_str().unwrap()
+    ])
+    .status
+    .success());
+    assert_eq!(skidlab::runner::sink::parquet_rows(&pq).unwrap(), 4);
+    // Unknown column: usage error naming the flag.
+    let out = skidlab(&["summarize", ds, "--by", "controller,massive"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--by"));
+    // Figures.
+    let figs = t.path().join("figs");
+    let out = skidlab(&[
+        "summarize",
+        ds,
+        "--plots",
+        figs.to_str().unwrap(),
+        "--heatmap",
+        "delay_s,controller",
+        "--boundary",
+        "delay_s",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(String::from_utf8_lossy(&out.stdout).contains("Robustness boundary along delay_s"));
+    for name in [
+        "failure_heatmap_delay_s_controller",
+        "rms_vs_delay_s",
+        "run-00000000_tracking",
+        "run-00000000_error",
+    ] {
+        let png = std::fs::read(figs.join(format!("{name}.png"))).unwrap();
+        assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n", "{name}");
+        let w = u32::from_be_bytes(png[16..20].try_into().unwrap());
+        assert!(
+            w >= 640 && png.len() > 5_000,
+            "{name}: width {w}, {} bytes",
+            png.len()
+        );
+        let svg = std::fs::read_to_string(figs.join(format!("{name}.svg"))).unwrap();
+        assert!(
+            svg.trim_start().starts_with("<svg") && svg.trim_end().ends_with("</svg>"),
+            "{name}"
+        );
+    }
+    // check: complete → 0; a part deleted → 3 with the run ids named.
+    assert!(skidlab(&["check", ds]).status.success());
+    let part = skidlab::dataset::part_files(&d).unwrap()[0].clone();
+    std::fs::remove_file(part).unwrap();
+    let out = skidlab(&["check", ds]);
+    assert_eq!(out.status.code(), Some(3));
+    assert!(
+        String::from_utf8_lossy(&out.stdout).contains("runs missing: run ids 0, 1, 2"),
+        "{}",
+        String::from_utf8_lossy(&out.stdout)
+    );
+    let out = skidlab(&["summarize", ds]);
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("warning: 16 of 16 runs missing"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
