@@ -210,7 +210,10 @@ fn merging_shards_equals_the_unsharded_summary() {
     dirs.push(copy);
     let d = SweepSet::open(&dirs).unwrap().completeness().unwrap();
     assert!(!d.is_complete());
-    assert_eq!(d.duplicated.len(), 6, "shard 1 of 3 holds 6 of the 16 runs");
+    assert_eq!(
+        d.duplicated.len() as u64,
+        Shard::new(1, 3).unwrap().runs(16)
+    );
     assert!(d
         .problems()
         .iter()

@@ -1,7 +1,10 @@
 //! Running a plan: rayon fan-out over runs, deterministic shards, Parquet part files written as
 //! the sweep goes (bounded memory), manifests, resume and clean interruption.
 //!
-//! A shard `K/N` owns the run ids `r` with `r mod N = K − 1`. Its runs are cut, in id order, into
+//! A shard `K/N` owns the run ids `r = q·N + p` with `(p + q) mod N = K − 1` (a diagonal, Latin-
+//! square assignment: each block of N consecutive ids gives one run to every shard, and which
+//! position it takes rotates, so shards get both controllers and every grid region evenly even
+//! when N is a multiple of the number of controllers). Its runs are cut, in id order, into
 //! chunks of `chunk_runs`; chunk `c` becomes the part file `part-sKKKKofNNNN-cCCCCCC.parquet` once
 //! all its runs are done. A part file exists only complete (atomic rename), so `--resume` redoes
 //! exactly the chunks without a file: every run ends up exactly once. A run's numbers depend only
@@ -58,17 +61,22 @@ impl Shard {
 
     /// Runs of a `total`-run sweep in this shard.
     pub fn runs(&self, total: u64) -> u64 {
-        let first = self.index - 1;
-        if first >= total {
-            0
-        } else {
-            (total - first).div_ceil(self.count)
-        }
+        let (n, k) = (self.count, self.index - 1);
+        let (full, rem) = (total / n, total % n);
+        // The partial last block gives this shard a run if its position there is < rem.
+        let p_last = (k + n - full % n) % n;
+        full + (p_last < rem) as u64
     }
 
-    /// The j-th run id of this shard.
+    /// The j-th run id of this shard (ascending in j).
     pub fn run_id(&self, j: u64) -> u64 {
-        j * self.count + (self.index - 1)
+        let (n, k) = (self.count, self.index - 1);
+        j * n + (k + n - j % n) % n
+    }
+
+    /// The shard (1-based index) of `count` that owns `run_id`.
+    pub fn owner(run_id: u64, count: u64) -> u64 {
+        (run_id % count + run_id / count) % count + 1
     }
 }
 
@@ -467,6 +475,16 @@ mod tests {
                     "total {total}, {n} shards"
                 );
             }
+        }
+    }
+
+    /// With two controllers (ids alternate) and two shards, each shard gets both controllers.
+    #[test]
+    fn shards_balance_controllers() {
+        for k in 1..=2 {
+            let s = Shard::new(k, 2).unwrap();
+            let even = (0..s.runs(100)).filter(|&j| s.run_id(j) % 2 == 0).count();
+            assert_eq!(even, 25);
         }
     }
 

@@ -119,8 +119,10 @@ impl SweepSet {
             .map(|(_, m)| m.shard_index)
             .collect();
         // Shards to resubmit: any that own a missing run id.
-        let shards_with_missing: BTreeSet<u64> =
-            missing.iter().map(|id| id % shard_count + 1).collect();
+        let shards_with_missing: BTreeSet<u64> = missing
+            .iter()
+            .map(|&id| crate::runner::Shard::owner(id, shard_count))
+            .collect();
         Ok(Completeness {
             total_runs: total,
             rows,

@@ -1,0 +1,101 @@
+"""CI check: the notebook-side recomputation (polars) equals `skidlab summarize` for the same
+sweep, and the run table opens in pyarrow, polars and DuckDB with the right types.
+
+Usage: python analysis/check_against_summarize.py [SKIDLAB_BINARY]
+Exits non-zero on any mismatch.
+"""
+from __future__ import annotations
+
+import io
+import math
+import os
+import subprocess
+import sys
+import tempfile
+
+import duckdb
+import pandas as pd
+import polars as pl
+import pyarrow.dataset as ds
+
+sys.path.insert(0, os.path.dirname(__file__))
+import sweep_tables as st  # noqa: E402
+
+EXPERIMENT = """
+name = "analysis-check"
+seed = 99
+horizon_s = 10.0
+replicates = 12
+[loop]
+noise_scale = 1.0
+hold_s = 0.01
+[metrics]
+t_skip_s = 2.0
+[axes]
+delay_s = { values = [0.0, 0.01] }
+mass_error = { uniform = [-0.2, 0.2] }
+torque_limit_nm = { values = [100.0, inf] }
+"""
+
+
+def main() -> int:
+    binary = sys.argv[1] if len(sys.argv) > 1 else os.path.join("target", "debug", "skidlab")
+    tmp = tempfile.mkdtemp(prefix="skidlab-analysis-")
+    exp = os.path.join(tmp, "exp.toml")
+    with open(exp, "w") as f:
+        f.write(EXPERIMENT)
+    out_a, out_b = os.path.join(tmp, "s1"), os.path.join(tmp, "s2")
+    # Two shards, so the check also covers merging.
+    for k, out in ((1, out_a), (2, out_b)):
+        subprocess.run([binary, "run", exp, "--quiet", "--shard", f"{k}/2", "--out", out], check=True)
+    dirs = [out_a, out_b]
+    by = ["controller", "delay_s", "torque_limit_nm"]
+    csv = subprocess.run([binary, "summarize", *dirs, "--by", ",".join(by), "--format", "csv"], check=True, capture_output=True, text=True).stdout
+    theirs = pd.read_csv(io.StringIO(csv))
+    ours = st.summary(st.load_polars(dirs), by)
+    failures = []
+    if len(theirs) != len(ours):
+        failures.append(f"group count: skidlab {len(theirs)} vs python {len(ours)}")
+    theirs = theirs.sort_values(by).reset_index(drop=True)
+    for col in ["runs", "failures", "failure_rate", "failure_rate_lo", "failure_rate_hi", "rms_mean", "rms_mean_lo", "rms_mean_hi", "rms_median", "rms_p95", "max_error_max"]:
+        for i in range(len(ours)):
+            a, b = float(theirs[col][i]), float(ours[col][i])
+            if not ((math.isnan(a) and math.isnan(b)) or math.isclose(a, b, rel_tol=1e-9, abs_tol=1e-12)):
+                failures.append(f"row {i} ({dict(ours.loc[i, by])}) {col}: skidlab {a!r} vs python {b!r}")
+
+    # Types as seen by each reader.
+    pl_df = st.load_polars(dirs)
+    expect_pl = {"run_id": pl.UInt64, "seed": pl.UInt64, "controller": pl.Utf8, "delay_s": pl.Float64, "failed": pl.Boolean, "rms_error": pl.Float64, "failure_reason": pl.Utf8, "dfl_guard_hits": pl.UInt64}
+    for c, t in expect_pl.items():
+        if pl_df.schema[c] != t:
+            failures.append(f"polars type of {c}: {pl_df.schema[c]} (want {t})")
+    duck = duckdb.sql(f"SELECT * FROM read_parquet({st.part_files(dirs)!r})")
+    duck_types = dict(zip(duck.columns, [str(t) for t in duck.types]))
+    for c, t in {"run_id": "UBIGINT", "controller": "VARCHAR", "failed": "BOOLEAN", "rms_error": "DOUBLE"}.items():
+        if duck_types[c] != t:
+            failures.append(f"duckdb type of {c}: {duck_types[c]} (want {t})")
+    n_duck = duckdb.sql(f"SELECT count(*) FROM read_parquet({st.part_files(dirs)!r})").fetchall()[0][0]
+    arrow_rows = sum(ds.dataset(d, format="parquet").count_rows() for d in dirs)
+    pandas_rows = len(st.load_pandas(dirs))
+    total = 2 * 2 * 12 * 2
+    for name, n in (("polars", pl_df.height), ("duckdb", n_duck), ("pyarrow", arrow_rows), ("pandas", pandas_rows)):
+        if n != total:
+            failures.append(f"{name} reads {n} rows (want {total})")
+    if sorted(pl_df["run_id"].to_list()) != list(range(total)):
+        failures.append("run ids are not 0..N exactly once")
+
+    fig = os.path.join(tmp, "failure_rate.png")
+    st.figure(ours, "delay_s", fig)
+    with open(fig, "rb") as f:
+        if f.read(8) != b"\x89PNG\r\n\x1a\n":
+            failures.append("figure is not a PNG")
+
+    for f in failures:
+        print("MISMATCH:", f)
+    checks = len(ours) * 11 + 8 + 4 + 4 + 2
+    print(f"analysis check: {checks - len(failures)} passed, {len(failures)} failed")
+    return 1 if failures else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
