@@ -1,0 +1,182 @@
+#!/usr/bin/env bash
+# A real single-node Slurm cluster on loopback runs a skidlab sweep as a 4-task job array,
+# one task is requeued while it runs, a dependent job checks and summarises, and the merged rows
+# must equal a local unsharded run bit for bit (wall time aside).
+#
+#   tests/slurm/cluster_test.sh SKIDLAB_BINARY
+#
+# Installs Slurm from Debian's packages if needed. Everything runs inside a private network
+# namespace that has only the loopback interface, so nothing can listen beyond 127.0.0.1, and
+# every daemon started here is stopped by PID on exit, pass or fail.
+set -euo pipefail
+here=$(cd "$(dirname "$0")" && pwd)
+repo=$(cd "$here/../.." && pwd)
+bin=$(realpath "${1:?usage: cluster_test.sh SKIDLAB_BINARY}")
+
+if ! command -v slurmctld >/dev/null || ! command -v slurmd >/dev/null || ! command -v sbatch >/dev/null || ! command -v ip >/dev/null; then
+  echo "installing Slurm from Debian's packages"
+  apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends slurmctld slurmd slurm-client iproute2 > /dev/null
+fi
+
+if [ -z "${SKIDLAB_IN_NETNS:-}" ]; then
+  # Re-run inside a fresh network namespace (loopback only).
+  exec env SKIDLAB_IN_NETNS=1 unshare --net -- "$0" "$bin"
+fi
+ip link set lo up
+# glibc's getaddrinfo(AI_ADDRCONFIG), which Slurm uses to open its listening sockets, finds
+# nothing when the only IPv4 address is 127.0.0.1; a second loopback address satisfies it.
+ip addr add 127.0.0.2/8 dev lo
+
+work=$(mktemp -d /tmp/skidlab-slurm.XXXXXX)
+pids=()
+cleanup() {
+  local rc=$?
+  for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done
+  for p in "${pids[@]}"; do
+    for _ in $(seq 50); do kill -0 "$p" 2>/dev/null || break; sleep 0.1; done
+    kill -9 "$p" 2>/dev/null || true
+  done
+  if [ "$rc" -ne 0 ]; then
+    echo "--- slurmctld log (tail) ---"; tail -n 30 "$work/slurmctld.log" 2>/dev/null || true
+    echo "--- slurmd log (tail) ---"; tail -n 30 "$work/slurmd.log" 2>/dev/null || true
+    for f in "$work"/jobs/*.out; do [ -f "$f" ] && { echo "--- $f ---"; tail -n 20 "$f"; }; done
+  fi
+  rm -rf "$work"
+  exit "$rc"
+}
+trap cleanup EXIT
+
+host=$(hostname -s)
+node=$(slurmd -C | head -n 1 | sed -e "s/^NodeName=[^ ]*/NodeName=$host/" -e 's/ RealMemory=[0-9]*//')
+mkdir -p "$work/state" "$work/spool" "$work/jobs"
+export SLURM_CONF="$work/slurm.conf"
+cat > "$SLURM_CONF" <<CONF
+ClusterName=skidlab-ci
+SlurmctldHost=$host(127.0.0.1)
+SlurmUser=root
+SlurmdUser=root
+AuthType=auth/none
+CredType=cred/none
+ProctrackType=proctrack/linuxproc
+TaskPlugin=task/none
+SelectType=select/cons_tres
+SelectTypeParameters=CR_Core
+SchedulerParameters=batch_sched_delay=0
+MpiDefault=none
+ReturnToService=2
+StateSaveLocation=$work/state
+SlurmdSpoolDir=$work/spool
+SlurmctldPidFile=$work/slurmctld.pid
+SlurmdPidFile=$work/slurmd.pid
+SlurmctldLogFile=$work/slurmctld.log
+SlurmdLogFile=$work/slurmd.log
+AccountingStorageType=accounting_storage/none
+JobCompType=jobcomp/none
+JobAcctGatherType=jobacct_gather/none
+MinJobAge=300
+$node NodeAddr=127.0.0.1 State=UNKNOWN
+PartitionName=ci Nodes=$host Default=YES MaxTime=INFINITE State=UP
+CONF
+
+slurmctld -D -c -f "$SLURM_CONF" > "$work/slurmctld.stdout" 2>&1 &
+pids+=($!)
+slurmd -D -f "$SLURM_CONF" > "$work/slurmd.stdout" 2>&1 &
+pids+=($!)
+ready=""
+for _ in $(seq 100); do
+  for p in "${pids[@]}"; do kill -0 "$p" 2>/dev/null || { echo "FAIL: a Slurm daemon exited at start"; exit 1; }; done
+  if sinfo -h -o %T 2>/dev/null | grep -Eq '^(idle|mixed|allocated)'; then ready=1; break; fi
+  sleep 0.2
+done
+[ -n "$ready" ] || { echo "FAIL: the node never became idle"; sinfo; exit 1; }
+sinfo -h -o '%P %T %C' | sed 's/^/cluster: /'
+
+# The sweep: 4 shards of a few seconds each.
+exp="$work/sweep.toml"
+cat > "$exp" <<TOML
+name = "slurm-ci"
+seed = 2026
+horizon_s = 20.0
+replicates = 600
+[loop]
+noise_scale = 1.0
+hold_s = 0.01
+[metrics]
+stop_on_failure = false
+[axes]
+delay_s = { values = [0.0, 0.01] }
+mass_error = { uniform = [-0.2, 0.2] }
+TOML
+out="$work/cluster-out"
+cd "$work/jobs"
+start=$(date +%s)
+submitted=$(SKIDLAB="$bin" SKIDLAB_RUN_ARGS="--chunk-runs 40" "$repo/experiments/slurm/submit.sh" "$exp" "$out" 4 --chdir="$work/jobs" --output="$work/jobs/%x-%A_%a.out")
+echo "$submitted"
+array=$(echo "$submitted" | sed -E 's/^array job ([0-9]+).*/\1/')
+summary=$(echo "$submitted" | sed -E 's/.*summary job ([0-9]+).*/\1/')
+
+# Requeue one task while it runs, once it has written part of its shard.
+requeued=""
+for _ in $(seq 600); do
+  running=$(squeue -h -j "$array" -t RUNNING -o %i 2>/dev/null | head -n 1)
+  if [ -n "$running" ]; then
+    task=${running##*_}
+    m="$out/_manifest-s$(printf %04d $((task + 1)))of0004.json"
+    done_runs=$(grep -Eo '"completed_runs": [0-9]+' "$m" 2>/dev/null | grep -Eo '[0-9]+$' || echo 0)
+    if [ "$done_runs" -gt 0 ] && [ "$done_runs" -lt 500 ]; then
+      scontrol requeue "$running"
+      requeued=$running
+      # A requeued job waits out a begin-time delay (about two minutes) before it is eligible
+      # again; clear it so the test does not idle.
+      for _ in $(seq 200); do
+        if [ "$(squeue -h -j "$running" -o %r 2>/dev/null)" = "BeginTime" ]; then
+          scontrol update JobId="$running" StartTime=now
+          break
+        fi
+        sleep 0.05
+      done
+      echo "requeued $running while it ran, after $done_runs of its 600 runs"
+      break
+    fi
+  fi
+  sleep 0.05
+done
+[ -n "$requeued" ] || { echo "FAIL: never caught a task running to requeue"; exit 1; }
+
+# Wait for the array and the dependent summary job to finish.
+for _ in $(seq 1200); do
+  [ -z "$(squeue -h -j "$array,$summary" -o %i 2>/dev/null)" ] && break
+  sleep 0.25
+done
+[ -z "$(squeue -h -j "$array,$summary" -o %i 2>/dev/null)" ] || { echo "FAIL: jobs still queued"; squeue; exit 1; }
+for t in 0 1 2 3; do
+  st=$(scontrol show job "${array}_$t" | grep -Eo 'JobState=[A-Z]+' | head -n 1)
+  rs=$(scontrol show job "${array}_$t" | grep -Eo 'Restarts=[0-9]+' | head -n 1)
+  echo "task $t: $st $rs"
+  [ "$st" = "JobState=COMPLETED" ] || { echo "FAIL: task $t is $st"; exit 1; }
+done
+scontrol show job "$requeued" | grep -q 'Restarts=[1-9]' || { echo "FAIL: $requeued shows no restart"; exit 1; }
+grep -q "restart 1" "$work"/jobs/*_"${requeued##*_}".out || { echo "FAIL: the requeued task's log shows no second start"; exit 1; }
+grep -q "already done" "$work"/jobs/*_"${requeued##*_}".out || { echo "FAIL: the requeued task did not resume its shard"; exit 1; }
+echo "array and summary finished in $(( $(date +%s) - start )) s"
+st=$(scontrol show job "$summary" | grep -Eo 'JobState=[A-Z]+' | head -n 1)
+[ "$st" = "JobState=COMPLETED" ] || { echo "FAIL: summary job is $st"; exit 1; }
+test -s "$out/summary.md" || { echo "FAIL: no summary written"; exit 1; }
+
+# The same sweep locally, unsharded; rows and summaries must match.
+"$bin" run "$exp" --quiet --out "$work/local" > /dev/null
+"$bin" check "$out"
+python3 "$here/compare_rows.py" "$work/local" --vs "$out"
+"$bin" summarize "$work/local" --format markdown --out "$work/local-summary.md"
+cmp "$work/local-summary.md" "$out/summary.md" && echo "cluster summary equals the local summary"
+
+# A shard deleted on purpose is reported missing.
+rm -f "$out"/part-s0003of0004-*.parquet "$out"/_manifest-s0003of0004.json
+set +e
+report=$("$bin" check "$out")
+rc=$?
+set -e
+echo "$report"
+[ "$rc" -eq 3 ] && echo "$report" | grep -q "missing shards (of 4): 3" || { echo "FAIL: check did not report shard 3 missing (exit $rc)"; exit 1; }
+echo "slurm cluster test: 1 passed, 0 failed"
