@@ -108,7 +108,7 @@ fn summarize(a: SummarizeArgs) -> Result<()> {
     let by: Vec<String> = if a.by.is_empty() {
         std::iter::once("controller".to_string())
             .chain(
-                m.varied_columns
+                m.grid_columns
                     .iter()
                     .filter(|c| *c != "controller")
                     .cloned(),
@@ -148,7 +148,7 @@ fn summarize(a: SummarizeArgs) -> Result<()> {
         check_col(axis, "--boundary")?;
         let s =
             skidlab::summary::group::summarize(&set, &["controller".to_string(), axis.clone()])?;
-        let bs = skidlab::summary::group::boundaries(&s, a.threshold);
+        let bs = skidlab::summary::group::boundaries(&s, a.threshold, a.descending);
         let t = report::boundary_table(&bs);
         text.push_str(&format!(
             "\nRobustness boundary along {axis} (failure rate < {}%):\n",
@@ -170,7 +170,7 @@ fn summarize(a: SummarizeArgs) -> Result<()> {
         std::fs::create_dir_all(dir)
             .with_context(|| format!("creating --plots directory {}", dir.display()))?;
         let varied: Vec<String> = m
-            .varied_columns
+            .grid_columns
             .iter()
             .filter(|c| *c != "controller")
             .cloned()

@@ -65,6 +65,10 @@ pub struct SummarizeArgs {
     /// Failure-rate threshold of the boundary.
     #[arg(long, default_value_t = 0.05)]
     pub threshold: f64,
+    /// The boundary axis gets harder as it decreases (e.g. torque_limit_nm): scan from the
+    /// largest value down and report the smallest value that stays under the threshold.
+    #[arg(long)]
+    pub descending: bool,
     /// Write figures (PNG and SVG) into DIR: failure heatmap, RMS vs axis, and the paper's
     /// figures for every trace in the outputs' _traces/.
     #[arg(long, value_name = "DIR")]

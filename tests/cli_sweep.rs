@@ -121,3 +121,56 @@ fn kill_9_then_resume_equals_an_uninterrupted_run() {
     assert_eq!(unique.len(), b.len(), "a run id appears twice");
     assert!(a == b, "resumed rows differ from the uninterrupted run");
 }
+
+#[test]
+fn shard_from_the_slurm_environment() {
+    let t = tempfile::tempdir().unwrap();
+    let file = t.path().join("s.toml");
+    std::fs::write(
+        &file,
+        "name='s'\nseed=1\nhorizon_s=2.0\nreplicates=5\n[metrics]\nt_skip_s=1.0\n",
+    )
+    .unwrap();
+    let out = t.path().join("o");
+    let st = skidlab()
+        .args([
+            "run",
+            file.to_str().unwrap(),
+            "--quiet",
+            "--shard",
+            "slurm",
+            "--out",
+        ])
+        .arg(&out)
+        .env("SLURM_ARRAY_TASK_ID", "12")
+        .env("SLURM_ARRAY_TASK_MIN", "10")
+        .env("SLURM_ARRAY_TASK_COUNT", "4")
+        .output()
+        .unwrap();
+    assert!(
+        st.status.success(),
+        "{}",
+        String::from_utf8_lossy(&st.stderr)
+    );
+    let m =
+        skidlab::runner::manifest::Manifest::read(&out.join("_manifest-s0003of0004.json")).unwrap();
+    assert_eq!(
+        (m.shard_index, m.shard_count, m.shard_runs),
+        (3, 4, skidlab::runner::Shard::new(3, 4).unwrap().runs(10))
+    );
+    let st = skidlab()
+        .args([
+            "run",
+            file.to_str().unwrap(),
+            "--quiet",
+            "--shard",
+            "slurm",
+            "--out",
+        ])
+        .arg(t.path().join("p"))
+        .env_remove("SLURM_ARRAY_TASK_ID")
+        .output()
+        .unwrap();
+    assert_eq!(st.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&st.stderr).contains("SLURM_ARRAY_TASK_ID"));
+}

@@ -120,7 +120,7 @@ fn grouping_a_hand_made_table() {
     );
     // Boundaries: lyapunov never fails; dfl fails at the smallest delay already (50% ≥ 5%).
     let s = summarize(&set, &["controller".into(), "delay_s".into()]).unwrap();
-    let b = boundaries(&s, 0.05);
+    let b = boundaries(&s, 0.05, false);
     assert_eq!(
         (
             b[0].controller.as_str(),
@@ -135,6 +135,21 @@ fn grouping_a_hand_made_table() {
     );
     // With only 2 runs per cell the 95% upper bound never gets below 5%.
     assert_eq!(b[1].last_confident, None);
+    // Descending (an axis that gets harder as it decreases): scan from the largest value down.
+    let b = boundaries(&s, 0.6, true);
+    assert_eq!(
+        (b[0].last_ok.clone(), b[0].first_failing.clone()),
+        (None, Some(Key::F64(0.01)))
+    );
+    assert_eq!(
+        (b[1].last_ok.clone(), b[1].first_failing.clone()),
+        (Some(Key::F64(0.0)), None)
+    );
+    let b = boundaries(&s, 0.6, false);
+    assert_eq!(
+        (b[0].last_ok.clone(), b[0].first_failing.clone()),
+        (Some(Key::F64(0.0)), Some(Key::F64(0.01)))
+    );
 }
 
 const TINY: &str = "name = 'tiny'\nseed = 11\nhorizon_s = 8.0\nreplicates = 4\n[loop]\nnoise_scale = 1.0\nhold_s = 0.01\n[metrics]\nt_skip_s = 2.0\n[axes]\ndelay_s = { values = [0.0, 0.01] }\n";

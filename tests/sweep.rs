@@ -347,7 +347,7 @@ fn output_schema_is_pinned() {
     ] {
         want.push(f(n));
     }
-    want.push(("torque_limit_nm".into(), Float64, true));
+    want.push(f("torque_limit_nm"));
     for n in [
         "plant_mass_kg",
         "nominal_mass_kg",

@@ -94,6 +94,21 @@ pub struct RunSpec {
     /// Why the axis values made an invalid run (possible only for unbounded random axes such
     /// as a normal mass error); the runner records it as a failed run.
     pub invalid: Option<String>,
+    /// The axis values of this run, in application order (as written or drawn).
+    pub axis_values: Vec<(AxisName, AxisValue)>,
+}
+
+impl RunSpec {
+    /// The value this run took on numeric `axis`, if the plan varies it.
+    pub fn axis_number(&self, axis: AxisName) -> Option<f64> {
+        self.axis_values
+            .iter()
+            .find(|(a, _)| *a == axis)
+            .and_then(|(_, v)| match v {
+                AxisValue::Num(x) => Some(*x),
+                AxisValue::Str(_) => None,
+            })
+    }
 }
 
 impl Plan {
@@ -189,6 +204,7 @@ impl Plan {
             config: cfg,
             prepared,
             invalid,
+            axis_values: values,
         }
     }
 

@@ -33,8 +33,12 @@ pub struct Manifest {
     pub shard_runs: u64,
     /// Runs per part file (resume keeps it).
     pub chunk_runs: u64,
-    /// Columns of the axes this experiment varies (summaries group by them by default).
+    /// Columns of every axis this experiment varies (grid and random).
     pub varied_columns: Vec<String>,
+    /// Columns of its grid axes: what summaries group by by default (random axes take a new
+    /// value in every sample, so they are averaged over, not grouped by).
+    #[serde(default)]
+    pub grid_columns: Vec<String>,
     pub controllers: Vec<String>,
     /// "running" or "complete".
     pub status: String,

@@ -209,6 +209,11 @@ pub fn new_manifest(plan: &Plan, shard: Shard, chunk_runs: u64) -> Manifest {
         .collect();
     varied.sort();
     varied.dedup();
+    let grid: Vec<String> = plan
+        .grid
+        .iter()
+        .map(|g| record::column_of_axis(g.axis).to_string())
+        .collect();
     let now = now_unix_s();
     Manifest {
         format: manifest::FORMAT.into(),
@@ -226,6 +231,7 @@ pub fn new_manifest(plan: &Plan, shard: Shard, chunk_runs: u64) -> Manifest {
         shard_runs: shard.runs(total),
         chunk_runs,
         varied_columns: varied,
+        grid_columns: grid,
         controllers: plan
             .controllers
             .iter()

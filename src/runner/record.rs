@@ -11,6 +11,7 @@ use std::sync::Arc;
 
 /// Version of the row schema, recorded in manifests.
 pub const SCHEMA_VERSION: u32 = 1;
+// torque_limit_nm: +inf when unlimited (sorts above every finite limit; no nulls).
 
 /// The outcome of one run with everything needed to write its row.
 #[derive(Clone, Debug)]
@@ -43,6 +44,12 @@ impl RunRecord {
             wall_time_s,
         }
     }
+}
+
+/// A relative axis (mass error, offsets) as the value written in the experiment, so that
+/// `mass_error = 0.1` reads back as 0.1 and not as 127.6/116 − 1; else the effective value.
+fn axis_or(r: &RunRecord, axis: AxisName, effective: f64) -> f64 {
+    r.spec.axis_number(axis).unwrap_or(effective)
 }
 
 enum Get {
@@ -107,17 +114,29 @@ fn columns() -> Vec<(&'static str, Get)> {
         ("e_fail_m", F64(|r| r.spec.config.metrics.e_fail_m)),
         (
             "torque_limit_nm",
-            OptF64(|r| r.spec.config.plant.torque_limit_nm),
+            F64(|r| r.spec.config.plant.torque_limit_nm.unwrap_or(f64::INFINITY)),
         ),
         ("plant_mass_kg", F64(|r| r.spec.config.plant.mass_kg)),
         ("nominal_mass_kg", F64(|r| r.spec.config.nominal.mass_kg)),
         (
             "mass_error",
-            F64(|r| r.spec.config.plant.mass_kg / r.spec.config.nominal.mass_kg - 1.0),
+            F64(|r| {
+                axis_or(
+                    r,
+                    AxisName::MassError,
+                    r.spec.config.plant.mass_kg / r.spec.config.nominal.mass_kg - 1.0,
+                )
+            }),
         ),
         (
             "mass_error_kg",
-            F64(|r| r.spec.config.plant.mass_kg - r.spec.config.nominal.mass_kg),
+            F64(|r| {
+                axis_or(
+                    r,
+                    AxisName::MassErrorKg,
+                    r.spec.config.plant.mass_kg - r.spec.config.nominal.mass_kg,
+                )
+            }),
         ),
         (
             "plant_inertia_kgm2",
@@ -129,7 +148,13 @@ fn columns() -> Vec<(&'static str, Get)> {
         ),
         (
             "inertia_error",
-            F64(|r| r.spec.config.plant.inertia_kgm2 / r.spec.config.nominal.inertia_kgm2 - 1.0),
+            F64(|r| {
+                axis_or(
+                    r,
+                    AxisName::InertiaError,
+                    r.spec.config.plant.inertia_kgm2 / r.spec.config.nominal.inertia_kgm2 - 1.0,
+                )
+            }),
         ),
         ("plant_d0_m", F64(|r| r.spec.config.plant.d0_m)),
         ("d0_m", F64(|r| r.spec.config.nominal.d0_m)),
@@ -157,9 +182,18 @@ fn columns() -> Vec<(&'static str, Get)> {
             "nominal_lateral_friction",
             F64(|r| r.spec.config.nominal.lateral_friction),
         ),
-        ("x0_offset_m", F64(|r| r.initial_offset[0])),
-        ("y0_offset_m", F64(|r| r.initial_offset[1])),
-        ("theta0_offset_rad", F64(|r| r.initial_offset[2])),
+        (
+            "x0_offset_m",
+            F64(|r| axis_or(r, AxisName::X0Offset, r.initial_offset[0])),
+        ),
+        (
+            "y0_offset_m",
+            F64(|r| axis_or(r, AxisName::Y0Offset, r.initial_offset[1])),
+        ),
+        (
+            "theta0_offset_rad",
+            F64(|r| axis_or(r, AxisName::Theta0Offset, r.initial_offset[2])),
+        ),
         ("x0_m", F64(|r| r.spec.config.initial_state[0])),
         ("y0_m", F64(|r| r.spec.config.initial_state[1])),
         ("theta0_rad", F64(|r| r.spec.config.initial_state[2])),

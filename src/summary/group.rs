@@ -253,7 +253,8 @@ pub struct Boundary {
     pub controller: String,
     pub axis: String,
     /// Largest axis value such that it and every smaller value have failure rate < threshold
-    /// (scanning up from the smallest value); `None` if even the smallest fails.
+    /// (scanning up from the smallest value; the smallest such value when `descending`);
+    /// `None` if even the easiest value fails.
     pub last_ok: Option<Key>,
     /// The next axis value (where the rate first reaches the threshold); `None` if none does.
     pub first_failing: Option<Key>,
@@ -261,11 +262,16 @@ pub struct Boundary {
     /// which the failure rate is known, at 95 %, to be below it.
     pub last_confident: Option<Key>,
     pub threshold: f64,
+    /// Scanned from the largest value down.
+    pub descending: bool,
 }
 
 /// Robustness boundaries along `axis` per controller, from a summary grouped by exactly
-/// `[controller, axis]`.
-pub fn boundaries(summary: &Summary, threshold: f64) -> Vec<Boundary> {
+/// `[controller, axis]`. The scan starts at the easiest end: the smallest value (delay, noise,
+/// model error), or with `descending` the largest (torque limit, where `inf` = unlimited); the
+/// boundary is then the last value, going towards the hard end, whose failure rate stays below
+/// the threshold with every easier value also below it.
+pub fn boundaries(summary: &Summary, threshold: f64, descending: bool) -> Vec<Boundary> {
     assert_eq!(
         summary.by.len(),
         2,
@@ -279,6 +285,9 @@ pub fn boundaries(summary: &Summary, threshold: f64) -> Vec<Boundary> {
         .into_iter()
         .map(|(controller, mut rows)| {
             rows.sort_by(|a, b| a.key[1].cmp(&b.key[1]));
+            if descending {
+                rows.reverse();
+            }
             let mut last_ok = None;
             let mut first_failing = None;
             for r in &rows {
@@ -304,6 +313,7 @@ pub fn boundaries(summary: &Summary, threshold: f64) -> Vec<Boundary> {
                 first_failing,
                 last_confident,
                 threshold,
+                descending,
             }
         })
         .collect()

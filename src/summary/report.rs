@@ -294,9 +294,14 @@ pub fn to_batch(s: &Summary) -> Result<RecordBatch, ArrowError> {
 pub fn boundary_table(bs: &[Boundary]) -> Table {
     let thr = bs.first().map(|b| b.threshold).unwrap_or(0.05);
     let axis = bs.first().map(|b| b.axis.clone()).unwrap_or_default();
-    let h1 = format!("largest {axis} with failure rate < {}%", 100.0 * thr);
-    let h3 = "known to lie in".to_string();
-    let h4 = format!("largest {axis} with 95% upper bound < {}%", 100.0 * thr);
+    let word = if bs.first().is_some_and(|b| b.descending) {
+        "smallest"
+    } else {
+        "largest"
+    };
+    let h1 = format!("{word} {axis} with failure rate < {}%", 100.0 * thr);
+    let h3 = "boundary lies in".to_string();
+    let h4 = format!("{word} {axis} with 95% upper bound < {}%", 100.0 * thr);
     let mut t = Table::new(
         &["controller", &h1, &h3, &h4],
         &[Align::Left, Align::Right, Align::Left, Align::Right],
@@ -307,11 +312,14 @@ pub fn boundary_table(bs: &[Boundary]) -> Table {
             .unwrap_or_else(|| "-".into())
     };
     for b in bs {
-        let interval = match (&b.last_ok, &b.first_failing) {
-            (Some(a), Some(c)) => format!("[{a}, {c})"),
-            (Some(a), None) => format!("≥ {a} (no tested value fails)"),
-            (None, Some(c)) => format!("< {c} (the smallest tested value fails)"),
-            (None, None) => "-".into(),
+        let interval = match (&b.last_ok, &b.first_failing, b.descending) {
+            (Some(a), Some(c), false) => format!("[{a}, {c})"),
+            (Some(a), Some(c), true) => format!("({c}, {a}]"),
+            (Some(a), None, false) => format!("≥ {a} (no tested value fails)"),
+            (Some(a), None, true) => format!("≤ {a} (no tested value fails)"),
+            (None, Some(c), false) => format!("< {c} (the smallest tested value fails)"),
+            (None, Some(c), true) => format!("> {c} (the largest tested value fails)"),
+            (None, None, _) => "-".into(),
         };
         t.push(vec![
             b.controller.clone(),
