@@ -146,3 +146,37 @@ fn torque_limit_is_enforced() {
     assert!(m.peak_torque_nm > 150.0, "{}", m.peak_torque_nm);
     assert_eq!(m.saturated_fraction, 0.0);
 }
+
+/// MODEL.md §3 timing: a command computed at step i applies from step i + delay/h; before the
+/// first arrives τ = (0, 0); with hold = 2 steps the applied input changes only every 2 steps.
+#[test]
+fn delay_and_hold_timing() {
+    let mut c = config(ControllerKind::Lyapunov, "lissajous", PlantModel::Full);
+    c.metrics.horizon_s = 0.2;
+    c.metrics.t_skip_s = 0.0;
+    c.metrics.e_fail_m = 100.0;
+    c.sampling.hold_s = 0.01;
+    c.sampling.delay_s = 0.015; // 3 steps, longer than the hold
+    c.plant.torque_limit_nm = None; // saturated commands would repeat ±τmax and hide the timing
+    let (_, delayed) = run_traced(&c.prepare().unwrap(), 0);
+    c.sampling.delay_s = 0.0;
+    let (_, prompt) = run_traced(&c.prepare().unwrap(), 0);
+    let s = &delayed.samples;
+    for k in 0..3 {
+        assert_eq!(s[k].input, [0.0, 0.0], "step {k}: nothing has arrived yet");
+    }
+    // The first command was computed at step 0 from the same state in both runs, so it is the
+    // same command, arriving 3 steps later.
+    assert_eq!(s[3].input, prompt.samples[0].input);
+    assert_ne!(s[3].input, [0.0, 0.0]);
+    // Commands computed at steps 0, 2, 4, … arrive at 3, 5, 7, …: the input is constant over
+    // each pair of steps (3, 4), (5, 6), … and changes between them.
+    for k in (3..30).step_by(2) {
+        assert_eq!(s[k].input, s[k + 1].input, "held over steps {k}, {}", k + 1);
+        assert_ne!(s[k + 1].input, s[k + 2].input, "a new command arrives at step {}", k + 2);
+    }
+    // Without delay the input changes exactly at multiples of the hold.
+    let p = &prompt.samples;
+    assert_eq!(p[0].input, p[1].input);
+    assert_ne!(p[1].input, p[2].input);
+}

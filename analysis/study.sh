@@ -1,0 +1,25 @@
+#!/usr/bin/env bash
+# Regenerate the README's study tables: run every shipped sweep (about 2 minutes on 2 cores,
+# release build) and write the summaries the README quotes into analysis/study/.
+#   bash analysis/study.sh [OUT_ROOT]
+set -euo pipefail
+cd "$(dirname "$0")/.."
+root=${1:-out/study}
+cargo build --release --locked --quiet
+S=target/release/skidlab
+for f in paper delay_hold noise_scale d0_error mass_error torque_limit friction; do
+  [ -f "$root/$f/_manifest-s0001of0001.json" ] && grep -q '"status": "complete"' "$root/$f/_manifest-s0001of0001.json" \
+    || $S run "experiments/$f.toml" --quiet --out "$root/$f" --resume
+done
+o=analysis/study
+$S paper --markdown > "$o/paper_default.md"
+$S paper --markdown --robot alternative > "$o/paper_alternative.md"
+$S summarize "$root/paper" --format markdown --by controller,reference,noise_scale,hold_s,delay_s > "$o/paper_sweep.md"
+$S summarize "$root/delay_hold" --format markdown --boundary delay_s > "$o/delay_hold.md"
+$S summarize "$root/noise_scale" --format markdown --boundary noise_scale > "$o/noise_scale.md"
+$S summarize "$root/torque_limit" --format markdown --boundary torque_limit_nm --descending > "$o/torque_limit.md"
+$S summarize "$root/friction" --format markdown > "$o/friction.md"
+$S summarize "$root/mass_error" --format markdown --boundary mass_error > "$o/mass_error.md"
+$S summarize "$root/d0_error" --format markdown > "$o/d0_error.md"
+$S summarize "$root/delay_hold" --plots "$o/figures" --heatmap delay_s,hold_s --rms-vs delay_s > /dev/null
+echo "tables in $o/"
