@@ -162,8 +162,12 @@ fn delay_and_hold_timing() {
     c.sampling.delay_s = 0.0;
     let (_, prompt) = run_traced(&c.prepare().unwrap(), 0);
     let s = &delayed.samples;
-    for k in 0..3 {
-        assert_eq!(s[k].input, [0.0, 0.0], "step {k}: nothing has arrived yet");
+    for (k, sample) in s.iter().take(3).enumerate() {
+        assert_eq!(
+            sample.input,
+            [0.0, 0.0],
+            "step {k}: nothing has arrived yet"
+        );
     }
     // The first command was computed at step 0 from the same state in both runs, so it is the
     // same command, arriving 3 steps later.
@@ -173,7 +177,12 @@ fn delay_and_hold_timing() {
     // each pair of steps (3, 4), (5, 6), … and changes between them.
     for k in (3..30).step_by(2) {
         assert_eq!(s[k].input, s[k + 1].input, "held over steps {k}, {}", k + 1);
-        assert_ne!(s[k + 1].input, s[k + 2].input, "a new command arrives at step {}", k + 2);
+        assert_ne!(
+            s[k + 1].input,
+            s[k + 2].input,
+            "a new command arrives at step {}",
+            k + 2
+        );
     }
     // Without delay the input changes exactly at multiples of the hold.
     let p = &prompt.samples;

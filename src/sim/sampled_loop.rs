@@ -88,17 +88,19 @@ pub(crate) fn simulate<const N: usize, P: Plant<N>, S: FixedStep, R: Reference, 
         if failure.is_none() && in_window && !(e <= e_fail) {
             failure = Some((FailureReason::ErrorExceeded, t));
         }
+        // What an observer sees of this step; measurement and input are updated below.
+        let mut sample = TraceSample {
+            t,
+            state: kin,
+            reference: xr,
+            control_point: xi,
+            measurement: meas,
+            input,
+            error: err,
+        };
         if i == steps || (failure.is_some() && stop_on_failure) {
             if O::ACTIVE {
-                obs.on_step(&TraceSample {
-                    t,
-                    state: kin,
-                    reference: xr,
-                    control_point: xi,
-                    measurement: meas,
-                    input,
-                    error: err,
-                });
+                obs.on_step(&sample);
             }
             break;
         }
@@ -145,15 +147,9 @@ pub(crate) fn simulate<const N: usize, P: Plant<N>, S: FixedStep, R: Reference, 
             acc.torque(&input);
         }
         if O::ACTIVE {
-            obs.on_step(&TraceSample {
-                t,
-                state: kin,
-                reference: xr,
-                control_point: xi,
-                measurement: meas,
-                input,
-                error: err,
-            });
+            sample.measurement = meas;
+            sample.input = input;
+            obs.on_step(&sample);
         }
 
         let held = input;
