@@ -174,3 +174,76 @@ fn shard_from_the_slurm_environment() {
     assert_eq!(st.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&st.stderr).contains("SLURM_ARRAY_TASK_ID"));
 }
+
+/// Ctrl-C (SIGINT): the sweep finishes the chunk in flight, writes it, exits 130 and says how to
+/// resume; resuming completes it with the same rows as an uninterrupted run.
+#[test]
+fn sigint_stops_cleanly_and_resume_completes() {
+    let t = tempfile::tempdir().unwrap();
+    let file = t.path().join("kill.toml");
+    std::fs::write(&file, SWEEP).unwrap();
+    let part = t.path().join("int");
+    let mut child = skidlab()
+        .args([
+            "run",
+            file.to_str().unwrap(),
+            "--quiet",
+            "--threads",
+            "1",
+            "--chunk-runs",
+            "40",
+            "--out",
+        ])
+        .arg(&part)
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let t0 = Instant::now();
+    while skidlab::dataset::part_files(&part)
+        .map(|v| v.len())
+        .unwrap_or(0)
+        < 1
+        && t0.elapsed() < Duration::from_secs(60)
+    {
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let _ = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status();
+    let out = child.wait_with_output().unwrap();
+    if out.status.success() {
+        return; // finished before the signal arrived
+    }
+    assert_eq!(
+        out.status.code(),
+        Some(130),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("--resume"), "{err}");
+    // Every part on disk is complete and readable.
+    for p in skidlab::dataset::part_files(&part).unwrap() {
+        assert_eq!(skidlab::runner::sink::parquet_rows(&p).unwrap(), 40);
+    }
+    let st = skidlab()
+        .args([
+            "run",
+            file.to_str().unwrap(),
+            "--quiet",
+            "--resume",
+            "--out",
+        ])
+        .arg(&part)
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let full = t.path().join("full");
+    assert!(skidlab()
+        .args(["run", file.to_str().unwrap(), "--quiet", "--out"])
+        .arg(&full)
+        .status()
+        .unwrap()
+        .success());
+    assert!(rows(&full) == rows(&part));
+}
