@@ -183,7 +183,7 @@ fn sigint_stops_cleanly_and_resume_completes() {
     let file = t.path().join("kill.toml");
     std::fs::write(&file, SWEEP).unwrap();
     let part = t.path().join("int");
-    let mut child = skidlab()
+    let child = skidlab()
         .args([
             "run",
             file.to_str().unwrap(),
