@@ -21,6 +21,37 @@ fn skidlab() -> Command {
     Command::new(env!("CARGO_BIN_EXE_skidlab"))
 }
 
+/// Start a one-thread sweep of `file` into `out` in 40-run chunks and return once its first part
+/// file exists (or after 60 s).
+fn spawn_until_first_part(file: &Path, out: &Path) -> std::process::Child {
+    let child = skidlab()
+        .args([
+            "run",
+            file.to_str().unwrap(),
+            "--quiet",
+            "--threads",
+            "1",
+            "--chunk-runs",
+            "40",
+            "--out",
+        ])
+        .arg(out)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let t0 = Instant::now();
+    while skidlab::dataset::part_files(out)
+        .map(|v| v.len())
+        .unwrap_or(0)
+        < 1
+        && t0.elapsed() < Duration::from_secs(60)
+    {
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    child
+}
+
 #[test]
 fn kill_9_then_resume_equals_an_uninterrupted_run() {
     let t = tempfile::tempdir().unwrap();
@@ -42,31 +73,8 @@ fn kill_9_then_resume_equals_an_uninterrupted_run() {
     assert!(st.success());
 
     let part = t.path().join("part");
-    let mut child = skidlab()
-        .args([
-            "run",
-            file.to_str().unwrap(),
-            "--quiet",
-            "--threads",
-            "1",
-            "--chunk-runs",
-            "40",
-            "--out",
-        ])
-        .arg(&part)
-        .spawn()
-        .unwrap();
     // Wait for the first finished part, then kill without warning.
-    let t0 = Instant::now();
-    loop {
-        let n = skidlab::dataset::part_files(&part)
-            .map(|v| v.len())
-            .unwrap_or(0);
-        if n >= 1 || t0.elapsed() > Duration::from_secs(60) {
-            break;
-        }
-        std::thread::sleep(Duration::from_millis(5));
-    }
+    let mut child = spawn_until_first_part(&file, &part);
     child.kill().unwrap();
     let status = child.wait().unwrap();
     let written = skidlab::dataset::part_files(&part).unwrap().len();
@@ -183,30 +191,7 @@ fn sigint_stops_cleanly_and_resume_completes() {
     let file = t.path().join("kill.toml");
     std::fs::write(&file, SWEEP).unwrap();
     let part = t.path().join("int");
-    let child = skidlab()
-        .args([
-            "run",
-            file.to_str().unwrap(),
-            "--quiet",
-            "--threads",
-            "1",
-            "--chunk-runs",
-            "40",
-            "--out",
-        ])
-        .arg(&part)
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
-    let t0 = Instant::now();
-    while skidlab::dataset::part_files(&part)
-        .map(|v| v.len())
-        .unwrap_or(0)
-        < 1
-        && t0.elapsed() < Duration::from_secs(60)
-    {
-        std::thread::sleep(Duration::from_millis(5));
-    }
+    let child = spawn_until_first_part(&file, &part);
     let _ = Command::new("kill")
         .args(["-INT", &child.id().to_string()])
         .status();
