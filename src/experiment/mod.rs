@@ -1,4 +1,4 @@
-//! Experiment files: the raw TOML ([`file`]), its axes ([`axes`]), and the validated [`Plan`]
+//! Experiment files: the raw TOML ([`file`](mod@file)), its axes ([`axes`]), and the validated [`Plan`]
 //! that expands lazily, by run id, into fully specified runs.
 
 pub mod axes;

@@ -57,7 +57,7 @@ pub struct Plan {
     pub seed: u64,
     /// The file's text, kept for the manifest.
     pub source: String,
-    /// Where the text came from (a path, or "<built-in default>").
+    /// Where the text came from (a path, or `<built-in default>`).
     pub source_name: String,
     /// FNV-1a 64 of `source`, hex: the experiment's identity across shards and resumes.
     pub hash: String,
