@@ -41,6 +41,8 @@ const CASES: &[(&str, &str, &str)] = &[
     ("name='x'\nseed=1\ntraces = [5]\n", "traces", "out of range"),
     ("name='x'\nseed=1\nreference = 'square'\n", "reference", "circle, lissajous"),
     ("name='x'\nseed=1\nplant_model = 'kinematic'\n", "plant_model", "reduced"),
+    ("name='x'\nseed=1\nreplicates = 9223372036854775807\n", "replicates", "2^53"),
+    ("name='x'\nseed=1\nreplicates = 9000000000000000000\n[axes]\ndelay_s = { values = [0.0, 0.005, 0.01] }\n", "replicates", "2^53"),
 ];
 
 #[test]

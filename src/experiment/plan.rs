@@ -656,6 +656,22 @@ fn resolve(raw: ExperimentFile, text: &str, file: &str) -> Result<Plan, Experime
         replicates,
         traces: raw.traces.clone().unwrap_or_default(),
     };
+    // Run ids are u64 and every count multiplies: refuse sweeps whose size overflows.
+    let total = plan
+        .grid
+        .iter()
+        .try_fold(plan.replicates, |acc, g| {
+            acc.checked_mul(g.values.len() as u64)
+        })
+        .and_then(|n| n.checked_mul(plan.controllers.len() as u64));
+    // 2^53: counts stay exact as f64 in summaries and notebooks.
+    if total.is_none_or(|n| n > 1 << 53) {
+        return Err(invalid(
+            file,
+            "replicates",
+            "grid points × replicates × controllers exceeds 2^53 runs; split the sweep into smaller experiments",
+        ));
+    }
     if let Some(&bad) = plan.traces.iter().find(|&&t| t >= plan.total_runs()) {
         return Err(invalid(
             file,
