@@ -50,36 +50,40 @@ pub fn temp_name(path: &Path) -> PathBuf {
 
 /// Write `batch` to `path` atomically: temp file, fsync, rename, fsync of the directory.
 pub fn write_atomic(path: &Path, batch: &RecordBatch) -> Result<(), SinkError> {
+    atomically(path, |file, tmp| {
+        write_single_batch(file, batch).map_err(|source| SinkError::Parquet {
+            path: tmp.to_path_buf(),
+            source,
+        })
+    })
+}
+
+/// Write bytes atomically (for manifests).
+pub fn write_bytes_atomic(path: &Path, bytes: &[u8]) -> Result<(), SinkError> {
+    atomically(path, |mut file, tmp| {
+        use std::io::Write;
+        file.write_all(bytes).map_err(|source| SinkError::Io {
+            path: tmp.to_path_buf(),
+            source,
+        })
+    })
+}
+
+/// Create the hidden temporary for `path`, let `write` fill it, fsync it, rename it over `path`
+/// and fsync the directory: readers see the old file or the whole new one, never a part.
+fn atomically(
+    path: &Path,
+    write: impl FnOnce(&File, &Path) -> Result<(), SinkError>,
+) -> Result<(), SinkError> {
     let tmp = temp_name(path);
     let io = |p: &Path| {
         let p = p.to_path_buf();
         move |source| SinkError::Io { path: p, source }
     };
     let file = File::create(&tmp).map_err(io(&tmp))?;
-    write_single_batch(&file, batch).map_err(|source| SinkError::Parquet {
-        path: tmp.clone(),
-        source,
-    })?;
+    write(&file, &tmp)?;
     file.sync_all().map_err(io(&tmp))?;
     drop(file);
-    std::fs::rename(&tmp, path).map_err(io(path))?;
-    sync_dir(path.parent().unwrap_or(Path::new(".")));
-    Ok(())
-}
-
-/// Write bytes atomically (for manifests).
-pub fn write_bytes_atomic(path: &Path, bytes: &[u8]) -> Result<(), SinkError> {
-    let tmp = temp_name(path);
-    let io = |p: &Path| {
-        let p = p.to_path_buf();
-        move |source| SinkError::Io { path: p, source }
-    };
-    {
-        use std::io::Write;
-        let mut f = File::create(&tmp).map_err(io(&tmp))?;
-        f.write_all(bytes).map_err(io(&tmp))?;
-        f.sync_all().map_err(io(&tmp))?;
-    }
     std::fs::rename(&tmp, path).map_err(io(path))?;
     sync_dir(path.parent().unwrap_or(Path::new(".")));
     Ok(())
