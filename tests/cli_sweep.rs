@@ -21,6 +21,17 @@ fn skidlab() -> Command {
     Command::new(env!("CARGO_BIN_EXE_skidlab"))
 }
 
+/// `skidlab run FILE --quiet EXTRA… --out OUT`, waited for.
+fn run_sweep(file: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
+    skidlab()
+        .args(["run", file.to_str().unwrap(), "--quiet"])
+        .args(extra)
+        .arg("--out")
+        .arg(out)
+        .output()
+        .unwrap()
+}
+
 /// Start a one-thread sweep of `file` into `out` in 40-run chunks and return once its first part
 /// file exists (or after 60 s).
 fn spawn_until_first_part(file: &Path, out: &Path) -> std::process::Child {
@@ -58,19 +69,9 @@ fn kill_9_then_resume_equals_an_uninterrupted_run() {
     let file = t.path().join("kill.toml");
     std::fs::write(&file, SWEEP).unwrap();
     let full: PathBuf = t.path().join("full");
-    let st = skidlab()
-        .args([
-            "run",
-            file.to_str().unwrap(),
-            "--quiet",
-            "--chunk-runs",
-            "40",
-            "--out",
-        ])
-        .arg(&full)
-        .status()
-        .unwrap();
-    assert!(st.success());
+    assert!(run_sweep(&file, &full, &["--chunk-runs", "40"])
+        .status
+        .success());
 
     let part = t.path().join("part");
     // Wait for the first finished part, then kill without warning.
@@ -89,11 +90,7 @@ fn kill_9_then_resume_equals_an_uninterrupted_run() {
     );
 
     // Without --resume: refused, exit code 2, nothing touched.
-    let out = skidlab()
-        .args(["run", file.to_str().unwrap(), "--quiet", "--out"])
-        .arg(&part)
-        .output()
-        .unwrap();
+    let out = run_sweep(&file, &part, &[]);
     assert_eq!(
         out.status.code(),
         Some(2),
@@ -102,17 +99,7 @@ fn kill_9_then_resume_equals_an_uninterrupted_run() {
     );
     assert!(String::from_utf8_lossy(&out.stderr).contains("--resume"));
 
-    let out = skidlab()
-        .args([
-            "run",
-            file.to_str().unwrap(),
-            "--quiet",
-            "--resume",
-            "--out",
-        ])
-        .arg(&part)
-        .output()
-        .unwrap();
+    let out = run_sweep(&file, &part, &["--resume"]);
     assert!(
         out.status.success(),
         "{}",
@@ -211,24 +198,8 @@ fn sigint_stops_cleanly_and_resume_completes() {
     for p in skidlab::dataset::part_files(&part).unwrap() {
         assert_eq!(skidlab::runner::sink::parquet_rows(&p).unwrap(), 40);
     }
-    let st = skidlab()
-        .args([
-            "run",
-            file.to_str().unwrap(),
-            "--quiet",
-            "--resume",
-            "--out",
-        ])
-        .arg(&part)
-        .status()
-        .unwrap();
-    assert!(st.success());
+    assert!(run_sweep(&file, &part, &["--resume"]).status.success());
     let full = t.path().join("full");
-    assert!(skidlab()
-        .args(["run", file.to_str().unwrap(), "--quiet", "--out"])
-        .arg(&full)
-        .status()
-        .unwrap()
-        .success());
+    assert!(run_sweep(&file, &full, &[]).status.success());
     assert!(rows(&full) == rows(&part));
 }
