@@ -11,7 +11,7 @@
 //!   ─runner (rayon)─▶ RunRecord per run [core: no I/O] ─sink─▶ Parquet parts + manifest
 //!   ─summary─▶ tables and figures
 //! ```
-//! The simulation core — [`model`], [`reference`](mod@reference), [`control`], [`integrate`], [`sim`] — does
+//! The simulation core — [`numeric`], [`model`], [`reference`](mod@reference), [`control`], [`integrate`], [`sim`] — does
 //! no I/O: it takes parameters and returns data. See `../shared/MODEL.md` (copied in spirit in
 //! the README) for the equations and conventions.
 
@@ -24,6 +24,7 @@ pub mod dataset;
 pub mod experiment;
 pub mod integrate;
 pub mod model;
+pub mod numeric;
 pub mod output;
 pub mod paper;
 pub mod perf;

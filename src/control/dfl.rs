@@ -14,16 +14,20 @@
 
 use super::gains::DflGains;
 use crate::model::{body_velocity, Kinematics};
+use crate::numeric::{gather, Real};
 use crate::reference::RefSample;
 
-/// DFL controller with its compensator state.
+/// DFL controller with its compensator state. `T`: one run or a batch's lanes.
 #[derive(Clone, Copy, Debug)]
-pub struct Dfl {
-    gains: DflGains,
-    d0: f64,
-    eta_min: f64,
-    zeta: f64,
-    guard_hits: u64,
+pub struct Dfl<T = f64> {
+    kp: [T; 2],
+    kv: [T; 2],
+    ka: [T; 2],
+    d0: T,
+    eta_min: T,
+    zeta: T,
+    /// Guard hits, counted in a float so that lanes count without branches (exact to 2⁵³).
+    guard_hits: T,
 }
 
 impl Dfl {
@@ -31,28 +35,52 @@ impl Dfl {
     /// ζ(0) = 0.
     pub fn new(gains: DflGains, d0_m: f64, eta_min_mps: f64) -> Self {
         Dfl {
-            gains,
+            kp: gains.kp,
+            kv: gains.kv,
+            ka: gains.ka,
             d0: d0_m,
             eta_min: eta_min_mps,
             zeta: 0.0,
-            guard_hits: 0,
+            guard_hits: 0.0,
         }
     }
 
     /// Updates at which |η1| < eta_min and the guard was used.
     pub fn guard_hits(&self) -> u64 {
-        self.guard_hits
+        self.guard_hits as u64
     }
 
     /// Compensator state ζ, m/s².
     pub fn zeta(&self) -> f64 {
         self.zeta
     }
+}
+
+impl<T: Real> Dfl<T> {
+    /// One lane per run.
+    pub fn gather(lanes: &[Dfl]) -> Self {
+        let pair = |f: fn(&Dfl) -> [f64; 2]| -> [T; 2] {
+            [gather(lanes, |c| f(c)[0]), gather(lanes, |c| f(c)[1])]
+        };
+        Dfl {
+            kp: pair(|c| c.kp),
+            kv: pair(|c| c.kv),
+            ka: pair(|c| c.ka),
+            d0: gather(lanes, |c| c.d0),
+            eta_min: gather(lanes, |c| c.eta_min),
+            zeta: gather(lanes, |c| c.zeta),
+            guard_hits: gather(lanes, |c| c.guard_hits),
+        }
+    }
+
+    /// Guard hits of lane `i`.
+    pub fn guard_hits_lane(&self, i: usize) -> u64 {
+        self.guard_hits.lane(i) as u64
+    }
 
     /// `u = (ζ, u2)` for the coming hold period, then `ζ ← ζ + hold_s · w1`.
-    #[inline]
-    pub fn update(&mut self, kin: &Kinematics, r: &RefSample, hold_s: f64) -> [f64; 2] {
-        let g = &self.gains;
+    #[inline(always)]
+    pub fn update(&mut self, kin: &Kinematics<T>, r: &RefSample<T>, hold_s: f64) -> [T; 2] {
         let (sn, cs) = kin[2].sin_cos();
         let (eta1, _) = body_velocity(cs, sn, kin[3], kin[4]);
         let w = kin[5];
@@ -61,28 +89,22 @@ impl Dfl {
         let xid = [eta1 * cs, eta1 * sn];
         let (b1, b2) = (zeta, eta1 * w);
         let xidd = [cs * b1 - sn * b2, sn * b1 + cs * b2];
-        let mut nu = [0.0; 2];
-        for i in 0..2 {
-            nu[i] = r.j[i]
-                + g.ka[i] * (r.a[i] - xidd[i])
-                + g.kv[i] * (r.v[i] - xid[i])
-                + g.kp[i] * (r.p[i] - xi[i]);
-        }
+        let nu: [T; 2] = std::array::from_fn(|i| {
+            r.j[i]
+                + self.ka[i] * (r.a[i] - xidd[i])
+                + self.kv[i] * (r.v[i] - xid[i])
+                + self.kp[i] * (r.p[i] - xi[i])
+        });
         let n1 = cs * nu[0] + sn * nu[1];
         let n2 = -sn * nu[0] + cs * nu[1];
         let w1 = n1 + eta1 * w * w;
-        let eta1_safe = if eta1.abs() < self.eta_min {
-            self.guard_hits += 1;
-            if eta1 < 0.0 {
-                -self.eta_min
-            } else {
-                self.eta_min
-            }
-        } else {
-            eta1
-        };
-        let u2bar = (n2 - 2.0 * zeta * w) / eta1_safe;
-        self.zeta = zeta + hold_s * w1;
+        // |η1| < η_min → ±η_min keeping the sign (+η_min at 0 and −0).
+        let guarded = eta1.abs().lt(self.eta_min);
+        let clamped = T::select(eta1.lt(T::splat(0.0)), -self.eta_min, self.eta_min);
+        let eta1_safe = T::select(guarded, clamped, eta1);
+        self.guard_hits = self.guard_hits + T::select(guarded, T::splat(1.0), T::splat(0.0));
+        let u2bar = (n2 - zeta * 2.0 * w) / eta1_safe;
+        self.zeta = zeta + w1 * hold_s;
         [zeta, -self.d0 * u2bar]
     }
 }

@@ -13,32 +13,64 @@
 
 use super::gains::LyapunovGains;
 use crate::model::{body_velocity, Kinematics};
+use crate::numeric::{gather, Real};
 use crate::reference::RefSample;
 
-/// The Lyapunov controller; stateless between updates.
+/// The Lyapunov controller; stateless between updates. `T`: one run or a batch's lanes.
 #[derive(Clone, Copy, Debug)]
-pub struct Lyapunov {
-    gains: LyapunovGains,
-    d0: f64,
+pub struct Lyapunov<T = f64> {
+    k1: T,
+    k2: T,
+    kappa3: T,
+    k4: T,
+    kappa5: T,
+    k6: T,
+    kappa7: T,
+    d0: T,
 }
 
 impl Lyapunov {
     /// With validated gains and the nominal `d0` (m).
-    pub fn new(gains: LyapunovGains, d0_m: f64) -> Self {
-        Lyapunov { gains, d0: d0_m }
+    pub fn new(g: LyapunovGains, d0_m: f64) -> Self {
+        Lyapunov {
+            k1: g.k1,
+            k2: g.k2,
+            kappa3: g.kappa3,
+            k4: g.k4,
+            kappa5: g.kappa5,
+            k6: g.k6,
+            kappa7: g.kappa7,
+            d0: d0_m,
+        }
+    }
+}
+
+impl<T: Real> Lyapunov<T> {
+    /// One lane per run.
+    pub fn gather(lanes: &[Lyapunov]) -> Self {
+        Lyapunov {
+            k1: gather(lanes, |c| c.k1),
+            k2: gather(lanes, |c| c.k2),
+            kappa3: gather(lanes, |c| c.kappa3),
+            k4: gather(lanes, |c| c.k4),
+            kappa5: gather(lanes, |c| c.kappa5),
+            k6: gather(lanes, |c| c.k6),
+            kappa7: gather(lanes, |c| c.kappa7),
+            d0: gather(lanes, |c| c.d0),
+        }
     }
 
     /// Pseudo-acceleration `u = (u1, u2)` from a measurement and the reference sample.
-    #[inline]
-    pub fn update(&self, kin: &Kinematics, r: &RefSample) -> [f64; 2] {
-        let g = &self.gains;
+    #[inline(always)]
+    pub fn update(&self, kin: &Kinematics<T>, r: &RefSample<T>) -> [T; 2] {
+        let g = self;
         let (sn, cs) = kin[2].sin_cos();
         let (eta1, _) = body_velocity(cs, sn, kin[3], kin[4]);
         let w = kin[5];
         let xi = [kin[0] + self.d0 * cs, kin[1] + self.d0 * sn];
         let (ex, ey) = (xi[0] - r.p[0], xi[1] - r.p[1]);
         // Rᵀ applied to inertial vectors.
-        let rt = |x: f64, y: f64| (cs * x + sn * y, -sn * x + cs * y);
+        let rt = |x: T, y: T| (cs * x + sn * y, -sn * x + cs * y);
         let (xb1, xb2) = rt(ex, ey);
         let (v1, v2) = rt(r.v[0], r.v[1]);
         let (a1, a2) = rt(r.a[0], r.a[1]);
@@ -52,7 +84,7 @@ impl Lyapunov {
         let sd = dot / s;
         let cross = r.v[0] * r.a[1] - r.v[1] * r.a[0];
         let wr = cross / s2;
-        let wrd = (r.v[0] * r.j[1] - r.v[1] * r.j[0]) / s2 - 2.0 * cross * dot / (s2 * s2);
+        let wrd = (r.v[0] * r.j[1] - r.v[1] * r.j[0]) / s2 - cross * 2.0 * dot / (s2 * s2);
         let eta1_d = v1 - g.k1 * xb1;
         let eta1_dd = v1d - g.k1 * xb1d;
         let wd = wr - g.k2 * s * xb2 + g.kappa3 * v2;

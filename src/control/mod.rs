@@ -12,6 +12,7 @@ pub use lyapunov::Lyapunov;
 pub use torque_map::TorqueMap;
 
 use crate::model::Kinematics;
+use crate::numeric::Real;
 use crate::reference::RefSample;
 use serde::{Deserialize, Serialize};
 
@@ -105,28 +106,48 @@ impl ControllerSpec {
     }
 }
 
-/// A running controller (enum, so the loop has no dynamic dispatch).
+/// A running controller (enum, so the loop has no dynamic dispatch). `T`: one run or a batch's
+/// lanes, all with the same law.
 #[derive(Clone, Copy, Debug)]
-pub enum Controller {
-    Lyapunov(Lyapunov),
-    Dfl(Dfl),
+pub enum Controller<T = f64> {
+    Lyapunov(Lyapunov<T>),
+    Dfl(Dfl<T>),
 }
 
-impl Controller {
+impl<T: Real> Controller<T> {
+    /// One lane per run; `None` unless all use the same law.
+    pub fn gather(lanes: &[Controller]) -> Option<Self> {
+        let mut lyap = Vec::new();
+        let mut dfl = Vec::new();
+        for c in lanes {
+            match c {
+                Controller::Lyapunov(l) => lyap.push(*l),
+                Controller::Dfl(d) => dfl.push(*d),
+            }
+        }
+        if lyap.len() == lanes.len() {
+            Some(Controller::Lyapunov(Lyapunov::gather(&lyap)))
+        } else if dfl.len() == lanes.len() {
+            Some(Controller::Dfl(Dfl::gather(&dfl)))
+        } else {
+            None
+        }
+    }
+
     /// Pseudo-acceleration `u` for the next hold period of `hold_s` seconds.
-    #[inline]
-    pub fn update(&mut self, kin: &Kinematics, r: &RefSample, hold_s: f64) -> [f64; 2] {
+    #[inline(always)]
+    pub fn update(&mut self, kin: &Kinematics<T>, r: &RefSample<T>, hold_s: f64) -> [T; 2] {
         match self {
             Controller::Lyapunov(c) => c.update(kin, r),
             Controller::Dfl(c) => c.update(kin, r, hold_s),
         }
     }
 
-    /// DFL singularity-guard hits so far (0 for Lyapunov).
-    pub fn guard_hits(&self) -> u64 {
+    /// DFL singularity-guard hits so far of lane `i` (0 for Lyapunov).
+    pub fn guard_hits(&self, i: usize) -> u64 {
         match self {
             Controller::Lyapunov(_) => 0,
-            Controller::Dfl(c) => c.guard_hits(),
+            Controller::Dfl(c) => c.guard_hits_lane(i),
         }
     }
 }

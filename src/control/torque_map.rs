@@ -9,16 +9,17 @@
 
 use crate::model::params::{Resistance, RobotParams};
 use crate::model::{body_velocity, Kinematics};
+use crate::numeric::{gather, Real};
 
-/// The torque map with the nominal model's constants folded.
+/// The torque map with the nominal model's constants folded. `T`: one run or a batch's lanes.
 #[derive(Clone, Copy, Debug)]
-pub struct TorqueMap {
-    m: f64,
-    m_yaw: f64,
-    inv_d0: f64,
-    half_r: f64,
-    r_d0_2t: f64,
-    res: Resistance,
+pub struct TorqueMap<T = f64> {
+    m: T,
+    m_yaw: T,
+    inv_d0: T,
+    half_r: T,
+    r_d0_2t: T,
+    res: Resistance<T>,
 }
 
 impl TorqueMap {
@@ -35,10 +36,26 @@ impl TorqueMap {
         }
     }
 
+}
+
+impl<T: Real> TorqueMap<T> {
+    /// One lane per run (all with the same nominal friction law).
+    pub fn gather(lanes: &[TorqueMap]) -> Self {
+        let res: Vec<Resistance> = lanes.iter().map(|m| m.res).collect();
+        TorqueMap {
+            m: gather(lanes, |m| m.m),
+            m_yaw: gather(lanes, |m| m.m_yaw),
+            inv_d0: gather(lanes, |m| m.inv_d0),
+            half_r: gather(lanes, |m| m.half_r),
+            r_d0_2t: gather(lanes, |m| m.r_d0_2t),
+            res: Resistance::gather(&res),
+        }
+    }
+
     /// Wheel torques `(τ1, τ2)`, N·m, realising pseudo-acceleration `u` at kinematics `kin`
     /// (η1 = body longitudinal velocity, η2 = body lateral velocity, θ̇ = yaw rate).
     #[inline(always)]
-    pub fn torque(&self, u: [f64; 2], kin: &Kinematics) -> [f64; 2] {
+    pub fn torque(&self, u: [T; 2], kin: &Kinematics<T>) -> [T; 2] {
         let (s, c) = kin[2].sin_cos();
         let (eta1, eta2) = body_velocity(c, s, kin[3], kin[4]);
         let w = kin[5];

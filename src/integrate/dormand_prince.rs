@@ -6,6 +6,7 @@
 //! method does not need, so a step costs 6 evaluations.
 
 use super::{axpy_sum, FixedStep};
+use crate::numeric::Real;
 
 /// Dormand–Prince 5th order, 6 stages.
 #[derive(Clone, Copy, Debug, Default)]
@@ -36,7 +37,7 @@ impl FixedStep for DormandPrince5 {
     const STAGES: usize = 6;
 
     #[inline(always)]
-    fn step<const N: usize, F: Fn(&[f64; N]) -> [f64; N]>(f: &F, x: &[f64; N], h: f64) -> [f64; N] {
+    fn step<T: Real, const N: usize, F: Fn(&[T; N]) -> [T; N]>(f: &F, x: &[T; N], h: f64) -> [T; N] {
         let k1 = f(x);
         let k2 = f(&axpy_sum(x, h, [A21], [&k1]));
         let k3 = f(&axpy_sum(x, h, [A31, A32], [&k1, &k2]));

@@ -10,12 +10,13 @@ pub mod rk4;
 pub use dormand_prince::DormandPrince5;
 pub use rk4::Rk4;
 
+use crate::numeric::Real;
 use serde::{Deserialize, Serialize};
 
-/// One explicit fixed step `x(t) → x(t + h)`.
+/// One explicit fixed step `x(t) → x(t + h)`, for one run (`T = f64`) or a batch in lock-step.
 pub trait FixedStep {
     /// Advance `x` by `h` under `ẋ = f(x)`.
-    fn step<const N: usize, F: Fn(&[f64; N]) -> [f64; N]>(f: &F, x: &[f64; N], h: f64) -> [f64; N];
+    fn step<T: Real, const N: usize, F: Fn(&[T; N]) -> [T; N]>(f: &F, x: &[T; N], h: f64) -> [T; N];
     /// Right-hand-side evaluations per step.
     const STAGES: usize;
 }
@@ -33,12 +34,12 @@ pub enum Integrator {
 
 impl Integrator {
     /// One step with the chosen method (convenience; hot loops dispatch once on the enum instead).
-    pub fn step<const N: usize, F: Fn(&[f64; N]) -> [f64; N]>(
+    pub fn step<T: Real, const N: usize, F: Fn(&[T; N]) -> [T; N]>(
         self,
         f: &F,
-        x: &[f64; N],
+        x: &[T; N],
         h: f64,
-    ) -> [f64; N] {
+    ) -> [T; N] {
         match self {
             Integrator::DormandPrince5 => DormandPrince5::step(f, x, h),
             Integrator::Rk4 => Rk4::step(f, x, h),
@@ -46,21 +47,21 @@ impl Integrator {
     }
 }
 
-/// `x + h Σ b_j k_j` without allocation.
+/// `x + h Σ b_j k_j` without allocation, summed in `j` order from `b_1 k_1`.
 #[inline(always)]
-pub(crate) fn axpy_sum<const N: usize, const S: usize>(
-    x: &[f64; N],
+pub(crate) fn axpy_sum<T: Real, const N: usize, const S: usize>(
+    x: &[T; N],
     h: f64,
     b: [f64; S],
-    k: [&[f64; N]; S],
-) -> [f64; N] {
+    k: [&[T; N]; S],
+) -> [T; N] {
     let mut out = *x;
     for i in 0..N {
-        let mut acc = 0.0;
-        for j in 0..S {
-            acc += b[j] * k[j][i];
+        let mut acc = k[0][i] * b[0];
+        for j in 1..S {
+            acc = acc + k[j][i] * b[j];
         }
-        out[i] += h * acc;
+        out[i] = out[i] + acc * h;
     }
     out
 }
@@ -74,7 +75,7 @@ pub(crate) mod order_tests {
     const T_END: f64 = 4.0;
 
     fn f(x: &[f64; 2]) -> [f64; 2] {
-        [1.0, x[1] * x[0].cos()]
+        [1.0, x[1] * Real::sin_cos(x[0]).1]
     }
 
     fn exact(t: f64) -> [f64; 2] {
@@ -118,7 +119,7 @@ pub(crate) mod order_tests {
 
     #[test]
     fn both_methods_are_exact_on_a_constant_field() {
-        let g = |_: &[f64; 1]| [2.0];
+        let g = |_: &[f64; 1]| [2.0f64];
         // Weights sum to one up to rounding of the rational tableau.
         assert!((Integrator::DormandPrince5.step(&g, &[1.0], 0.5)[0] - 2.0).abs() < 1e-15);
         assert!((Integrator::Rk4.step(&g, &[1.0], 0.5)[0] - 2.0).abs() < 1e-15);

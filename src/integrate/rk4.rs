@@ -1,6 +1,7 @@
 //! The classical 4th-order Runge–Kutta method (an option; DP5 is the default).
 
 use super::{axpy_sum, FixedStep};
+use crate::numeric::Real;
 
 /// Classical RK4, 4 stages.
 #[derive(Clone, Copy, Debug, Default)]
@@ -10,7 +11,7 @@ impl FixedStep for Rk4 {
     const STAGES: usize = 4;
 
     #[inline(always)]
-    fn step<const N: usize, F: Fn(&[f64; N]) -> [f64; N]>(f: &F, x: &[f64; N], h: f64) -> [f64; N] {
+    fn step<T: Real, const N: usize, F: Fn(&[T; N]) -> [T; N]>(f: &F, x: &[T; N], h: f64) -> [T; N] {
         let k1 = f(x);
         let k2 = f(&axpy_sum(x, h, [0.5], [&k1]));
         let k3 = f(&axpy_sum(x, h, [0.5], [&k2]));

@@ -1,6 +1,7 @@
 //! The sign function of the friction forces: the paper's discontinuous Coulomb law, or a smooth
 //! `tanh(v/ε)` regularisation for smooth-ODE checks and studies (never the silent default).
 
+use crate::numeric::Real;
 use serde::{Deserialize, Serialize};
 
 /// Which `sgn` the friction forces use (MODEL.md §1).
@@ -15,18 +16,17 @@ pub enum FrictionLaw {
 }
 
 impl FrictionLaw {
-    /// The law's `sgn(v)`.
+    /// The law's `sgn(v)` (lane-wise; NaN gives 0 under Coulomb, NaN under the smooth law).
     #[inline(always)]
-    pub fn sgn(self, v: f64) -> f64 {
+    pub fn sgn<T: Real>(self, v: T) -> T {
         match self {
             FrictionLaw::Coulomb => {
-                if v > 0.0 {
-                    1.0
-                } else if v < 0.0 {
-                    -1.0
-                } else {
-                    0.0
-                }
+                let zero = T::splat(0.0);
+                T::select(
+                    v.gt(zero),
+                    T::splat(1.0),
+                    T::select(v.lt(zero), T::splat(-1.0), zero),
+                )
             }
             FrictionLaw::Smooth { epsilon_mps } => (v / epsilon_mps).tanh(),
         }
@@ -73,15 +73,17 @@ mod tests {
         assert_eq!(c.sgn(0.0), 0.0);
         assert_eq!(c.sgn(1e-300), 1.0);
         assert_eq!(c.sgn(-2.0), -1.0);
+        let l = c.sgn(crate::numeric::Lanes([2.0, 0.0, -3.0, -0.0]));
+        assert_eq!(l.0, [1.0, 0.0, -1.0, 0.0]);
     }
 
     #[test]
     fn smooth_law_approaches_coulomb() {
         let s = FrictionLaw::Smooth { epsilon_mps: 1e-3 };
-        assert!((s.sgn(0.05) - 1.0).abs() < 1e-12);
-        assert!((s.sgn(-0.05) + 1.0).abs() < 1e-12);
-        assert_eq!(s.sgn(0.0), 0.0);
-        assert!((s.sgn(1e-3) - 1f64.tanh()).abs() < 1e-15);
+        assert!((s.sgn(0.05f64) - 1.0).abs() < 1e-12);
+        assert!((s.sgn(-0.05f64) + 1.0).abs() < 1e-12);
+        assert_eq!(s.sgn(0.0f64), 0.0);
+        assert!((s.sgn(1e-3f64) - 1f64.tanh()).abs() < 1e-15);
     }
 
     #[test]

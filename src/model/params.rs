@@ -2,6 +2,7 @@
 //! for a controller's nominal model (they are equal by default; a study may set them apart).
 
 use super::friction::FrictionLaw;
+use crate::numeric::{gather, Real};
 use serde::{Deserialize, Serialize};
 
 /// Physical parameters of the four-wheel skid-steering robot (MODEL.md §1).
@@ -138,27 +139,45 @@ impl RobotParams {
 
 /// The resistive forces of MODEL.md §1 with their constants folded, so that evaluating them costs
 /// four `sgn`s and a few multiply-adds. Shared by the plant and the controllers' torque map.
+/// `T` is one run's `f64` or a batch's lanes (see [`Resistance::gather`]).
 #[derive(Clone, Copy, Debug)]
-pub struct Resistance {
+pub struct Resistance<T = f64> {
     law: FrictionLaw,
-    t: f64,
-    a: f64,
-    b: f64,
-    rx_k: f64,
-    fy_kb: f64,
-    fy_ka: f64,
-    mr_lat: f64,
-    mr_roll: f64,
+    t: T,
+    a: T,
+    b: T,
+    rx_k: T,
+    fy_kb: T,
+    fy_ka: T,
+    mr_lat: T,
+    mr_roll: T,
 }
 
-impl Resistance {
+impl<T: Real> Resistance<T> {
+    /// One lane per run. All must share the friction law (a batch's invariant).
+    pub fn gather(lanes: &[Resistance]) -> Self {
+        let first = &lanes[0];
+        debug_assert!(lanes.iter().all(|r| r.law == first.law));
+        Resistance {
+            law: first.law,
+            t: gather(lanes, |r| r.t),
+            a: gather(lanes, |r| r.a),
+            b: gather(lanes, |r| r.b),
+            rx_k: gather(lanes, |r| r.rx_k),
+            fy_kb: gather(lanes, |r| r.fy_kb),
+            fy_ka: gather(lanes, |r| r.fy_ka),
+            mr_lat: gather(lanes, |r| r.mr_lat),
+            mr_roll: gather(lanes, |r| r.mr_roll),
+        }
+    }
+
     /// `(Rx, Fy, Mr)` from the body velocities `(ẋ, ẏ)` and yaw rate `θ̇`:
     ///
     /// `Rx = fr (mg/2)(sgn ẋ1 + sgn ẋ2)`, `Fy = μ (mg/(a+b))(b sgn ẏ1 + a sgn ẏ3)`,
     /// `Mr = μ (abmg/(a+b))(sgn ẏ1 − sgn ẏ3) + fr (tmg/2)(sgn ẋ2 − sgn ẋ1)`,
     /// with `ẋ1 = ẋ − tθ̇`, `ẋ2 = ẋ + tθ̇`, `ẏ1 = ẏ + aθ̇`, `ẏ3 = ẏ − bθ̇`.
     #[inline(always)]
-    pub fn forces(&self, vx: f64, vy: f64, omega: f64) -> (f64, f64, f64) {
+    pub fn forces(&self, vx: T, vy: T, omega: T) -> (T, T, T) {
         let s1 = self.law.sgn(vx - self.t * omega);
         let s2 = self.law.sgn(vx + self.t * omega);
         let l1 = self.law.sgn(vy + self.a * omega);

@@ -2,18 +2,22 @@
 
 use super::params::{Resistance, RobotParams};
 use super::{body_velocity, Kinematics, Plant};
+use crate::numeric::{gather, Real};
 
 /// The full skid-steer plant with state `x = (X, Y, θ, Ẋ, Ẏ, θ̇)` (inertial velocities) and input
 /// `τ = (τ1, τ2)` in N·m. By E's third row, τ1 is the side whose torque yaws the robot positively
 /// (counter-clockwise); the paper's "τ_i = 2 r F_xi" side labelling is inconsistent with E, and
 /// skidlab follows E everywhere.
+///
+/// `T` is `f64` for one run, or [`Lanes`](crate::numeric::Lanes) for a batch
+/// ([`SkidSteerPlant::gather`]).
 #[derive(Clone, Copy, Debug)]
-pub struct SkidSteerPlant {
-    inv_m: f64,
-    inv_i: f64,
-    inv_r: f64,
-    t_over_r: f64,
-    res: Resistance,
+pub struct SkidSteerPlant<T = f64> {
+    inv_m: T,
+    inv_i: T,
+    inv_r: T,
+    t_over_r: T,
+    res: Resistance<T>,
 }
 
 impl SkidSteerPlant {
@@ -27,10 +31,24 @@ impl SkidSteerPlant {
             res: params.resistance(),
         }
     }
+}
+
+impl<T: Real> SkidSteerPlant<T> {
+    /// One lane per run (all with the same friction law).
+    pub fn gather(lanes: &[SkidSteerPlant]) -> Self {
+        let res: Vec<Resistance> = lanes.iter().map(|p| p.res).collect();
+        SkidSteerPlant {
+            inv_m: gather(lanes, |p| p.inv_m),
+            inv_i: gather(lanes, |p| p.inv_i),
+            inv_r: gather(lanes, |p| p.inv_r),
+            t_over_r: gather(lanes, |p| p.t_over_r),
+            res: Resistance::gather(&res),
+        }
+    }
 
     /// Generalised acceleration `q̈ = M⁻¹ (E τ − c)` at state `x`.
     #[inline(always)]
-    pub fn acceleration(&self, x: &[f64; 6], tau: &[f64; 2]) -> [f64; 3] {
+    pub fn acceleration(&self, x: &[T; 6], tau: &[T; 2]) -> [T; 3] {
         let (s, c) = x[2].sin_cos();
         let (vx, vy) = body_velocity(c, s, x[3], x[4]);
         let (rx, fy, mr) = self.res.forces(vx, vy, x[5]);
@@ -43,17 +61,17 @@ impl SkidSteerPlant {
     }
 }
 
-impl Plant<6> for SkidSteerPlant {
+impl<T: Real> Plant<T, 6> for SkidSteerPlant<T> {
     const TAKES_TORQUE: bool = true;
 
     #[inline(always)]
-    fn rhs(&self, x: &[f64; 6], tau: &[f64; 2]) -> [f64; 6] {
+    fn rhs(&self, x: &[T; 6], tau: &[T; 2]) -> [T; 6] {
         let q = self.acceleration(x, tau);
         [x[3], x[4], x[5], q[0], q[1], q[2]]
     }
 
     #[inline(always)]
-    fn kinematics(&self, x: &[f64; 6]) -> Kinematics {
+    fn kinematics(&self, x: &[T; 6]) -> Kinematics<T> {
         *x
     }
 }

@@ -2,6 +2,7 @@
 //! radius 5 m, rate 0.2 rad/s.
 
 use super::{RefSample, Reference};
+use crate::numeric::sincos::sin_cos;
 use serde::{Deserialize, Serialize};
 
 /// A circle traversed at constant angular rate.
@@ -30,7 +31,7 @@ impl Reference for Circle {
     #[inline(always)]
     fn sample(&self, t: f64) -> RefSample {
         let w = self.rate_radps;
-        let (s, c) = (w * t).sin_cos();
+        let (s, c) = sin_cos(w * t);
         let r = self.radius_m;
         RefSample {
             p: [self.center_m[0] + r * c, self.center_m[1] + r * s],
@@ -41,7 +42,7 @@ impl Reference for Circle {
     }
     #[inline(always)]
     fn position(&self, t: f64) -> [f64; 2] {
-        let (s, c) = (self.rate_radps * t).sin_cos();
+        let (s, c) = sin_cos(self.rate_radps * t);
         [
             self.center_m[0] + self.radius_m * c,
             self.center_m[1] + self.radius_m * s,

@@ -2,6 +2,7 @@
 //! `ξr = (cx + Ax sin(ωx t), cy + Ay sin(ωy t))`, default `(5(1 + sin(√0.4 t)), 5(1 + sin(√0.4 t/2)))`.
 
 use super::{RefSample, Reference};
+use crate::numeric::sincos::sin_cos;
 use serde::{Deserialize, Serialize};
 
 /// A Lissajous curve with independent sine frequencies per axis.
@@ -33,7 +34,7 @@ impl Reference for Lissajous {
         let mut out = RefSample::default();
         for i in 0..2 {
             let (w, a) = (self.freq_radps[i], self.amplitude_m[i]);
-            let (s, c) = (w * t).sin_cos();
+            let (s, c) = sin_cos(w * t);
             out.p[i] = self.center_m[i] + a * s;
             out.v[i] = a * w * c;
             out.a[i] = -a * w * w * s;
@@ -44,8 +45,8 @@ impl Reference for Lissajous {
     #[inline(always)]
     fn position(&self, t: f64) -> [f64; 2] {
         [
-            self.center_m[0] + self.amplitude_m[0] * (self.freq_radps[0] * t).sin(),
-            self.center_m[1] + self.amplitude_m[1] * (self.freq_radps[1] * t).sin(),
+            self.center_m[0] + self.amplitude_m[0] * sin_cos(self.freq_radps[0] * t).0,
+            self.center_m[1] + self.amplitude_m[1] * sin_cos(self.freq_radps[1] * t).0,
         ]
     }
 }

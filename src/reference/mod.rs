@@ -10,15 +10,33 @@ pub mod lissajous;
 pub use circle::Circle;
 pub use lissajous::Lissajous;
 
+use crate::numeric::Real;
 use serde::{Deserialize, Serialize};
 
 /// `ξr(t)` and its first three time derivatives, inertial frame (m, m/s, m/s², m/s³).
+///
+/// The reference is a function of time only, so the runs of a batch share it: a batch evaluates
+/// it once and [`RefSample::splat`]s it to its lanes.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct RefSample {
-    pub p: [f64; 2],
-    pub v: [f64; 2],
-    pub a: [f64; 2],
-    pub j: [f64; 2],
+pub struct RefSample<T = f64> {
+    pub p: [T; 2],
+    pub v: [T; 2],
+    pub a: [T; 2],
+    pub j: [T; 2],
+}
+
+impl RefSample {
+    /// The same sample in every lane of `T`.
+    #[inline(always)]
+    pub fn splat<T: Real>(&self) -> RefSample<T> {
+        let s = |v: [f64; 2]| [T::splat(v[0]), T::splat(v[1])];
+        RefSample {
+            p: s(self.p),
+            v: s(self.v),
+            a: s(self.a),
+            j: s(self.j),
+        }
+    }
 }
 
 /// A reference trajectory with analytic derivatives.

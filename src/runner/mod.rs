@@ -14,7 +14,7 @@ pub mod manifest;
 pub mod record;
 pub mod sink;
 
-use crate::experiment::Plan;
+use crate::experiment::{Plan, RunSpec};
 use crate::sim;
 use manifest::{now_unix_s, Manifest, ManifestError};
 use rayon::prelude::*;
@@ -244,7 +244,7 @@ pub fn new_manifest(plan: &Plan, shard: Shard, chunk_runs: u64) -> Manifest {
     }
 }
 
-/// Simulate one run of the plan (the one path every run takes, traced or not).
+/// Simulate one run of the plan on its own (the path traced runs take).
 pub fn simulate_run(plan: &Plan, run_id: u64, trace: bool) -> (RunRecord, Option<sim::Trace>) {
     let t0 = Instant::now();
     let spec = plan.run_spec(run_id);
@@ -258,6 +258,43 @@ pub fn simulate_run(plan: &Plan, run_id: u64, trace: bool) -> (RunRecord, Option
     };
     let wall = t0.elapsed().as_secs_f64();
     (RunRecord::new(plan, spec, metrics, wall), tr)
+}
+
+/// Runs handed to one worker at a time: enough for full batches of each controller.
+const RUNS_PER_TASK: usize = 64;
+
+/// Simulate the runs `run_ids` of the plan, batching those that can share SIMD lanes
+/// ([`sim::run_batch`]); runs in `traced` go alone and bring their trace. Results are in
+/// `run_ids`' order and do not depend on the batching. A batched run's wall time is its
+/// batch's wall time divided by the runs in it.
+pub fn simulate_runs(
+    plan: &Plan,
+    run_ids: &[u64],
+    traced: &std::collections::BTreeSet<u64>,
+) -> Vec<(RunRecord, Option<sim::Trace>)> {
+    let t0 = Instant::now();
+    let specs: Vec<RunSpec> = run_ids.iter().map(|&id| plan.run_spec(id)).collect();
+    let batched: Vec<usize> = (0..specs.len())
+        .filter(|&i| specs[i].prepared.is_some() && !traced.contains(&specs[i].run_id))
+        .collect();
+    let jobs: Vec<(&sim::PreparedRun, u64)> = batched
+        .iter()
+        .map(|&i| (specs[i].prepared.as_ref().expect("filtered"), specs[i].seed))
+        .collect();
+    let metrics = sim::run_batch(&jobs);
+    let batch_wall = t0.elapsed().as_secs_f64() / batched.len().max(1) as f64;
+    let mut by_index: Vec<Option<sim::RunMetrics>> = vec![None; specs.len()];
+    for (&i, m) in batched.iter().zip(metrics) {
+        by_index[i] = Some(m);
+    }
+    specs
+        .into_iter()
+        .zip(by_index)
+        .map(|(spec, m)| match m {
+            Some(m) => (RunRecord::new(plan, spec, m, batch_wall), None),
+            None => simulate_run(plan, spec.run_id, traced.contains(&spec.run_id)),
+        })
+        .collect()
 }
 
 fn invalid_metrics() -> sim::RunMetrics {
@@ -396,13 +433,14 @@ pub fn run_sweep(
         }
         let lo = c * chunk;
         let hi = (lo + chunk).min(shard_runs);
+        let ids: Vec<u64> = (lo..hi).map(|j| shard.run_id(j)).collect();
         let results: Vec<(RunRecord, Option<sim::Trace>)> = pool.install(|| {
-            (lo..hi)
-                .into_par_iter()
-                .map(|j| {
-                    let id = shard.run_id(j);
-                    let out = simulate_run(plan, id, trace_ids.contains(&id));
-                    obs.on_run(out.0.metrics.failed || out.0.spec.invalid.is_some());
+            ids.par_chunks(RUNS_PER_TASK)
+                .flat_map_iter(|task| {
+                    let out = simulate_runs(plan, task, &trace_ids);
+                    for (rec, _) in &out {
+                        obs.on_run(rec.metrics.failed || rec.spec.invalid.is_some());
+                    }
                     out
                 })
                 .collect()

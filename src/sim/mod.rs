@@ -1,6 +1,8 @@
-//! The sampled closed loop, one run at a time: configuration, loop, metrics and trace.
+//! The sampled closed loop, one run at a time or a batch in lock-step: configuration, loop,
+//! metrics and trace.
 //! No I/O here: a run takes a [`PreparedRun`] and a seed and returns [`RunMetrics`].
 
+pub mod batch;
 pub mod config;
 pub mod metrics;
 pub mod run;
@@ -11,5 +13,6 @@ pub use config::{
     LoopParams, MetricParams, PlantModel, PreparedRun, RunConfig, PAPER_INITIAL_STATE, PAPER_SIGMA,
 };
 pub use metrics::{FailureReason, RunMetrics};
+pub use batch::{run_batch, BatchKey, BATCH_LANES};
 pub use run::{run, run_observed, run_traced};
 pub use trace::{Observer, Trace, TraceSample};

@@ -1,12 +1,15 @@
-//! One run: pick the monomorphic loop for the configuration and go.
+//! One run, or a batch of runs in lock-step: pick the monomorphic loop for the configuration and
+//! go.
 
+use super::batch::BatchKey;
 use super::config::{PlantModel, PreparedRun};
 use super::metrics::RunMetrics;
 use super::sampled_loop::{simulate, LoopParts};
 use super::trace::{Observer, Trace};
-use crate::control::TorqueMap;
+use crate::control::{Controller, TorqueMap};
 use crate::integrate::{DormandPrince5, Integrator, Rk4};
 use crate::model::{ReducedPlant, SkidSteerPlant};
+use crate::numeric::{gather, Real};
 use crate::seeds;
 
 /// Simulate `run` with measurement noise from `seed`'s noise stream. Deterministic: the same
@@ -26,15 +29,52 @@ pub fn run_traced(run: &PreparedRun, seed: u64) -> (RunMetrics, Trace) {
 
 /// [`run`] with any observer.
 pub fn run_observed<O: Observer>(run: &PreparedRun, seed: u64, obs: &mut O) -> RunMetrics {
-    let cfg = &run.config;
-    let noise = seeds::stream(seed, seeds::Purpose::MeasurementNoise);
-    let controller = cfg.controller.build(cfg.nominal.d0_m);
-    let torque_map = TorqueMap::new(&cfg.nominal);
+    run_lanes::<f64, O>(&[run], &[seed], obs)[0]
+}
+
+/// Simulate `runs` (with their noise seeds) in lock-step, `T::LANES` of them: the runs must share
+/// one [`BatchKey`]. Lane `i`'s metrics are bit-identical to `run(runs[i], seeds[i])`.
+///
+/// # Panics
+/// If the lengths differ from `T::LANES` or the runs do not share a key (a caller's bug: group
+/// with [`BatchKey`] first).
+#[inline(always)]
+pub(crate) fn run_lanes<T: Real, O: Observer>(
+    runs: &[&PreparedRun],
+    seeds: &[u64],
+    obs: &mut O,
+) -> Vec<RunMetrics> {
+    assert!(runs.len() == T::LANES && seeds.len() == T::LANES);
+    let key = BatchKey::of(runs[0]);
+    assert!(
+        runs.iter().all(|r| BatchKey::of(r) == key),
+        "a batch's runs share their batch key"
+    );
+    let cfg = &runs[0].config;
+    let noise = seeds
+        .iter()
+        .map(|s| seeds::stream(*s, seeds::Purpose::MeasurementNoise))
+        .collect();
+    let controllers: Vec<Controller> = runs
+        .iter()
+        .map(|r| r.config.controller.build(r.config.nominal.d0_m))
+        .collect();
+    let controller = Controller::<T>::gather(&controllers).expect("one law per batch");
+    let maps: Vec<TorqueMap> = runs
+        .iter()
+        .map(|r| TorqueMap::new(&r.config.nominal))
+        .collect();
+    let torque_map = TorqueMap::<T>::gather(&maps);
+    let initial: [T; 6] = std::array::from_fn(|k| gather(runs, |r| r.config.initial_state[k]));
     match cfg.plant_model {
         PlantModel::Full => {
+            let plants: Vec<SkidSteerPlant> = runs
+                .iter()
+                .map(|r| SkidSteerPlant::new(&r.config.plant))
+                .collect();
             let parts = LoopParts {
-                run,
-                plant: SkidSteerPlant::new(&cfg.plant),
+                runs,
+                plant: SkidSteerPlant::<T>::gather(&plants),
                 reference: cfg.reference,
                 controller,
                 torque_map,
@@ -42,18 +82,18 @@ pub fn run_observed<O: Observer>(run: &PreparedRun, seed: u64, obs: &mut O) -> R
             };
             match cfg.sampling.integrator {
                 Integrator::DormandPrince5 => {
-                    simulate::<6, _, DormandPrince5, _, _>(parts, cfg.initial_state, obs)
+                    simulate::<T, 6, _, DormandPrince5, _, _>(parts, initial, obs)
                 }
-                Integrator::Rk4 => simulate::<6, _, Rk4, _, _>(parts, cfg.initial_state, obs),
+                Integrator::Rk4 => simulate::<T, 6, _, Rk4, _, _>(parts, initial, obs),
             }
         }
         PlantModel::Reduced => {
             let plant = ReducedPlant {
-                d0_m: cfg.plant.d0_m,
+                d0_m: gather::<T, _>(runs, |r| r.config.plant.d0_m),
             };
-            let x0 = plant.project(&cfg.initial_state);
+            let x0 = plant.project(&initial);
             let parts = LoopParts {
-                run,
+                runs,
                 plant,
                 reference: cfg.reference,
                 controller,
@@ -62,9 +102,9 @@ pub fn run_observed<O: Observer>(run: &PreparedRun, seed: u64, obs: &mut O) -> R
             };
             match cfg.sampling.integrator {
                 Integrator::DormandPrince5 => {
-                    simulate::<5, _, DormandPrince5, _, _>(parts, x0, obs)
+                    simulate::<T, 5, _, DormandPrince5, _, _>(parts, x0, obs)
                 }
-                Integrator::Rk4 => simulate::<5, _, Rk4, _, _>(parts, x0, obs),
+                Integrator::Rk4 => simulate::<T, 5, _, Rk4, _, _>(parts, x0, obs),
             }
         }
     }

@@ -1,5 +1,6 @@
-//! The sampled closed loop of MODEL.md §3, generic over plant, integrator, reference and
-//! observer so that each combination compiles to its own allocation-free step loop.
+//! The sampled closed loop of MODEL.md §3, generic over the number type (one run, or a batch of
+//! runs in lock-step), plant, integrator, reference and observer, so that each combination
+//! compiles to its own allocation-free step loop.
 //!
 //! At integration step i (t = i·h), in this order:
 //! 1. score the true state (error, ICR) and check for failure;
@@ -9,6 +10,11 @@
 //! 3. apply every queued command whose time has come (the latest wins), τ = (0, 0) before the
 //!    first;
 //! 4. take one integration step with that input held.
+//!
+//! A batch's lanes share everything that decides the loop's control flow (step, hold, delay,
+//! horizon, scoring window, early stop: see [`super::batch::BatchKey`]); everything else is
+//! per lane. A lane that has finished keeps being advanced with its initial state and zero
+//! input (so it stays finite and cheap) until the last lane finishes; its metrics are frozen.
 
 use super::config::PreparedRun;
 use super::metrics::{FailureReason, MetricsAccumulator, RunMetrics};
@@ -16,59 +22,93 @@ use super::trace::{Observer, TraceSample};
 use crate::control::{Controller, TorqueMap};
 use crate::integrate::FixedStep;
 use crate::model::{body_velocity, Plant};
+use crate::numeric::Real;
 use crate::reference::Reference;
 use rand::rngs::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 use std::collections::VecDeque;
 
-/// Everything the loop needs, built once per run.
-pub(crate) struct LoopParts<'a, P, R> {
-    pub run: &'a PreparedRun,
+/// Everything the loop needs, built once per run (or batch: one entry of `runs`/`noise` per
+/// lane).
+pub(crate) struct LoopParts<'a, T, P, R> {
+    pub runs: &'a [&'a PreparedRun],
     pub plant: P,
     pub reference: R,
-    pub controller: Controller,
-    pub torque_map: TorqueMap,
-    pub noise: ChaCha8Rng,
+    pub controller: Controller<T>,
+    pub torque_map: TorqueMap<T>,
+    pub noise: Vec<ChaCha8Rng>,
 }
 
-/// Run the loop from `x0` to the horizon (or the first failure, if asked), reporting steps to
-/// `obs`. Never panics on divergence: a non-finite state ends the run as a failure.
-pub(crate) fn simulate<const N: usize, P: Plant<N>, S: FixedStep, R: Reference, O: Observer>(
-    parts: LoopParts<'_, P, R>,
-    x0: [f64; N],
+/// Run the loop from `x0` to the horizon (or each lane's first failure, if asked), reporting
+/// lane 0's steps to `obs`. Never panics on divergence: a non-finite state ends that lane's run
+/// as a failure. Returns one [`RunMetrics`] per lane.
+#[inline(always)]
+pub(crate) fn simulate<
+    T: Real,
+    const N: usize,
+    P: Plant<T, N>,
+    S: FixedStep,
+    R: Reference,
+    O: Observer,
+>(
+    parts: LoopParts<'_, T, P, R>,
+    x0: [T; N],
     obs: &mut O,
-) -> RunMetrics {
+) -> Vec<RunMetrics> {
     let LoopParts {
-        run,
+        runs,
         plant,
         reference,
         mut controller,
         torque_map,
         mut noise,
     } = parts;
-    let cfg = &run.config;
+    let lanes = T::LANES;
+    assert_eq!(runs.len(), lanes, "one run per lane");
+    let first = runs[0];
+    let cfg = &first.config;
     let h = cfg.sampling.step_s;
     let hold_s = cfg.sampling.hold_s;
-    let sigma = cfg.sampling.noise_sigma;
-    let noisy = sigma.iter().any(|s| *s != 0.0);
-    let limit = if P::TAKES_TORQUE {
-        cfg.plant.torque_limit_nm
-    } else {
-        None
-    };
+    let stop_on_failure = cfg.metrics.stop_on_failure;
+    let (hold, delay, steps, skip) = (
+        first.hold_steps,
+        first.delay_steps,
+        first.steps,
+        first.skip_steps,
+    );
+    let lane = |f: &dyn Fn(&PreparedRun) -> f64| T::from_fn(|l| f(runs[l]));
+    let sigma: [T; 6] = std::array::from_fn(|k| lane(&|r| r.config.sampling.noise_sigma[k]));
+    let noisy: Vec<bool> = runs
+        .iter()
+        .map(|r| r.config.sampling.noise_sigma.iter().any(|s| *s != 0.0))
+        .collect();
+    // An unlimited actuator is a limit of +∞: no finite command and no NaN compares above it.
+    let limit = lane(&|r| match r.config.plant.torque_limit_nm {
+        Some(l) if P::TAKES_TORQUE => l,
+        _ => f64::INFINITY,
+    });
     // The tracked point is the controller's control point (nominal d0): on the full plant d0 is a
     // design choice, not a physical parameter.
-    let d0 = cfg.nominal.d0_m;
-    let e_fail = cfg.metrics.e_fail_m;
-    let stop_on_failure = cfg.metrics.stop_on_failure;
-    let (hold, delay, steps, skip) = (run.hold_steps, run.delay_steps, run.steps, run.skip_steps);
+    let d0 = lane(&|r| r.config.nominal.d0_m);
+    let e_fail: Vec<f64> = runs.iter().map(|r| r.config.metrics.e_fail_m).collect();
 
-    let mut acc =
-        MetricsAccumulator::new(cfg.plant.a_m, cfg.plant.b_m, cfg.metrics.icr_min_rate_radps);
-    let mut queue: VecDeque<(u64, [f64; 2])> = VecDeque::with_capacity((delay / hold + 2) as usize);
-    let mut input = [0.0f64; 2];
-    let mut meas = [0.0f64; 6];
-    let mut failure: Option<(FailureReason, f64)> = None;
+    let mut acc: Vec<MetricsAccumulator> = runs
+        .iter()
+        .map(|r| {
+            let c = &r.config;
+            MetricsAccumulator::new(c.plant.a_m, c.plant.b_m, c.metrics.icr_min_rate_radps)
+        })
+        .collect();
+    let mut failure: Vec<Option<(FailureReason, f64)>> = vec![None; lanes];
+    let mut out: Vec<Option<RunMetrics>> = vec![None; lanes];
+    let mut live = lanes;
+    // Lanes that have finished (set once, then constant).
+    let mut done = T::gt(T::splat(0.0), T::splat(0.0));
+    let zero = T::splat(0.0);
+
+    let mut queue: VecDeque<(u64, [T; 2])> = VecDeque::with_capacity((delay / hold + 2) as usize);
+    let mut input = [zero; 2];
+    let mut meas = [zero; 6];
     let mut x = x0;
     let mut i: u64 = 0;
 
@@ -84,56 +124,64 @@ pub(crate) fn simulate<const N: usize, P: Plant<N>, S: FixedStep, R: Reference, 
         let e = (err[0] * err[0] + err[1] * err[1]).sqrt();
         let in_window = i >= skip;
         let (_, vy) = body_velocity(cs, sn, kin[3], kin[4]);
-        acc.error(e, in_window, vy, kin[5]);
-        if failure.is_none() && in_window && !(e <= e_fail) {
-            failure = Some((FailureReason::ErrorExceeded, t));
+        for l in 0..lanes {
+            if out[l].is_some() {
+                continue;
+            }
+            let el = e.lane(l);
+            acc[l].error(el, in_window, vy.lane(l), kin[5].lane(l));
+            if failure[l].is_none() && in_window && !(el <= e_fail[l]) {
+                failure[l] = Some((FailureReason::ErrorExceeded, t));
+            }
+            if i == steps || (failure[l].is_some() && stop_on_failure) {
+                out[l] = Some(acc[l].finish(
+                    P::TAKES_TORQUE,
+                    failure[l],
+                    controller.guard_hits(l),
+                    t,
+                ));
+                live -= 1;
+            }
         }
-        // What an observer sees of this step; measurement and input are updated below.
-        let mut sample = TraceSample {
-            t,
-            state: kin,
-            reference: xr,
-            control_point: xi,
-            measurement: meas,
-            input,
-            error: err,
-        };
-        if i == steps || (failure.is_some() && stop_on_failure) {
+        if live < lanes {
+            done = T::gt(T::from_fn(|l| out[l].is_some() as u8 as f64), zero);
+        }
+        if live == 0 {
             if O::ACTIVE {
-                obs.on_step(&sample);
+                obs.on_step(&trace_sample(t, &kin, xr, &xi, &meas, &input, &err));
             }
             break;
         }
 
         if i % hold == 0 {
             meas = kin;
-            if noisy {
-                for k in 0..6 {
-                    let z: f64 = StandardNormal.sample(&mut noise);
-                    meas[k] += sigma[k] * z;
+            for l in 0..lanes {
+                if noisy[l] && out[l].is_none() {
+                    for k in 0..6 {
+                        let z: f64 = StandardNormal.sample(&mut noise[l]);
+                        meas[k].set_lane(l, meas[k].lane(l) + sigma[k].lane(l) * z);
+                    }
                 }
             }
-            let rs = reference.sample(t);
+            let rs = reference.sample(t).splat::<T>();
             let u = controller.update(&meas, &rs, hold_s);
             let mut cmd = if P::TAKES_TORQUE {
                 torque_map.torque(u, &meas)
             } else {
                 u
             };
-            let mut sat = false;
-            if let Some(l) = limit {
-                for c in cmd.iter_mut() {
-                    // NaN stays NaN (and the state then fails as non-finite), never clipped to a bound.
-                    if *c > l {
-                        *c = l;
-                        sat = true;
-                    } else if *c < -l {
-                        *c = -l;
-                        sat = true;
-                    }
+            // NaN stays NaN (and the state then fails as non-finite), never clipped to a bound.
+            let mut sat = done & !done;
+            for c in cmd.iter_mut() {
+                let (hi, lo) = (c.gt(limit), c.lt(-limit));
+                *c = T::select(hi, limit, T::select(lo, -limit, *c));
+                sat = sat | hi | lo;
+            }
+            for l in 0..lanes {
+                if out[l].is_none() {
+                    acc[l].update(T::mask_lane(sat, l));
                 }
             }
-            acc.update(sat);
             queue.push_back((i + delay, cmd));
         }
         while let Some(&(at, cmd)) = queue.front() {
@@ -143,29 +191,72 @@ pub(crate) fn simulate<const N: usize, P: Plant<N>, S: FixedStep, R: Reference, 
             input = cmd;
             queue.pop_front();
         }
+        if live < lanes {
+            input = input.map(|c| T::select(done, zero, c));
+        }
         if P::TAKES_TORQUE {
-            acc.torque(&input);
+            for l in 0..lanes {
+                if out[l].is_none() {
+                    acc[l].torque(&[input[0].lane(l), input[1].lane(l)]);
+                }
+            }
         }
         if O::ACTIVE {
-            sample.measurement = meas;
-            sample.input = input;
-            obs.on_step(&sample);
+            obs.on_step(&trace_sample(t, &kin, xr, &xi, &meas, &input, &err));
         }
 
         let held = input;
-        x = S::step(&|s: &[f64; N]| plant.rhs(s, &held), &x, h);
+        x = S::step(&|s: &[T; N]| plant.rhs(s, &held), &x, h);
         i += 1;
-        if x.iter().any(|v| !v.is_finite()) {
-            if failure.is_none() {
-                failure = Some((FailureReason::NonFiniteState, i as f64 * h));
+        let mut finite = x[0].finite();
+        for v in &x[1..] {
+            finite = finite & v.finite();
+        }
+        for l in 0..lanes {
+            if out[l].is_none() && !T::mask_lane(finite, l) {
+                if failure[l].is_none() {
+                    failure[l] = Some((FailureReason::NonFiniteState, i as f64 * h));
+                }
+                out[l] = Some(acc[l].finish(
+                    P::TAKES_TORQUE,
+                    failure[l],
+                    controller.guard_hits(l),
+                    i as f64 * h,
+                ));
+                live -= 1;
             }
+        }
+        if live == 0 {
             break;
         }
+        if live < lanes {
+            done = T::gt(T::from_fn(|l| out[l].is_some() as u8 as f64), zero);
+            x = std::array::from_fn(|k| T::select(done, x0[k], x[k]));
+        }
     }
-    acc.finish(
-        P::TAKES_TORQUE,
-        failure,
-        controller.guard_hits(),
-        i as f64 * h,
-    )
+    out.into_iter()
+        .map(|m| m.expect("every lane finishes before the loop ends"))
+        .collect()
+}
+
+/// Lane 0 of a step, as an observer sees it (observers watch single runs).
+#[inline(always)]
+fn trace_sample<T: Real>(
+    t: f64,
+    kin: &[T; 6],
+    xr: [f64; 2],
+    xi: &[T; 2],
+    meas: &[T; 6],
+    input: &[T; 2],
+    err: &[T; 2],
+) -> TraceSample {
+    TraceSample {
+        t,
+        state: kin.map(|v| v.lane(0)),
+        reference: xr,
+        control_point: xi.map(|v| v.lane(0)),
+        measurement: meas.map(|v| v.lane(0)),
+        input: input.map(|v| v.lane(0)),
+        error: err.map(|v| v.lane(0)),
+    }
 }

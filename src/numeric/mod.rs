@@ -1,0 +1,139 @@
+//! The number type of the simulation core: one `f64`, or several runs' `f64`s advanced in
+//! lock-step ([`Lanes`]).
+//!
+//! The model, controllers, integrators and loop are written once, generic over [`Real`]. Every
+//! operation on [`Lanes`] is the same IEEE-754 operation applied lane by lane (no fused
+//! multiply-add, no reassociation, the same [`sincos`] kernel), so lane `i` of a batch is
+//! bit-identical to the same run simulated alone with `f64` — a contract the tests pin.
+
+pub mod lanes;
+pub mod sincos;
+
+pub use lanes::{Lanes, LanesMask};
+
+use std::fmt::Debug;
+use std::ops::{Add, BitAnd, BitOr, Div, Mul, Neg, Not, Sub};
+
+/// A lane-wise real number: `f64` (one lane) or [`Lanes`].
+///
+/// Arithmetic with a plain `f64` on the right (`x * 2.0`) applies the constant to every lane.
+/// Comparisons return a [`Real::Mask`], and [`Real::select`] replaces branches, so the same code
+/// serves one run and a batch.
+pub trait Real:
+    Copy
+    + Debug
+    + PartialEq
+    + Add<Output = Self>
+    + Sub<Output = Self>
+    + Mul<Output = Self>
+    + Div<Output = Self>
+    + Neg<Output = Self>
+    + Add<f64, Output = Self>
+    + Sub<f64, Output = Self>
+    + Mul<f64, Output = Self>
+    + Div<f64, Output = Self>
+{
+    /// One boolean per lane.
+    type Mask: Copy + Debug + BitAnd<Output = Self::Mask> + BitOr<Output = Self::Mask> + Not<Output = Self::Mask>;
+    /// Number of lanes.
+    const LANES: usize;
+
+    /// Every lane `v`.
+    fn splat(v: f64) -> Self;
+    /// Lane `i` is `f(i)`.
+    fn from_fn(f: impl FnMut(usize) -> f64) -> Self;
+    /// Lane `i`.
+    fn lane(self, i: usize) -> f64;
+    /// Set lane `i`.
+    fn set_lane(&mut self, i: usize, v: f64);
+    fn sqrt(self) -> Self;
+    fn abs(self) -> Self;
+    fn tanh(self) -> Self;
+    /// `(sin, cos)` by [`sincos::sin_cos`].
+    fn sin_cos(self) -> (Self, Self);
+    /// Lane-wise `self > o` (false where either is NaN).
+    fn gt(self, o: Self) -> Self::Mask;
+    /// Lane-wise `self < o` (false where either is NaN).
+    fn lt(self, o: Self) -> Self::Mask;
+    /// Lane-wise `is_finite`.
+    fn finite(self) -> Self::Mask;
+    /// Lane-wise `if m { a } else { b }`.
+    fn select(m: Self::Mask, a: Self, b: Self) -> Self;
+    /// Lane `i` of a mask.
+    fn mask_lane(m: Self::Mask, i: usize) -> bool;
+}
+
+impl Real for f64 {
+    type Mask = bool;
+    const LANES: usize = 1;
+
+    #[inline(always)]
+    fn splat(v: f64) -> Self {
+        v
+    }
+    #[inline(always)]
+    fn from_fn(mut f: impl FnMut(usize) -> f64) -> Self {
+        f(0)
+    }
+    #[inline(always)]
+    fn lane(self, _i: usize) -> f64 {
+        self
+    }
+    #[inline(always)]
+    fn set_lane(&mut self, _i: usize, v: f64) {
+        *self = v;
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        f64::sqrt(self)
+    }
+    #[inline(always)]
+    fn abs(self) -> Self {
+        f64::abs(self)
+    }
+    #[inline(always)]
+    fn tanh(self) -> Self {
+        f64::tanh(self)
+    }
+    #[inline(always)]
+    fn sin_cos(self) -> (Self, Self) {
+        sincos::sin_cos(self)
+    }
+    #[inline(always)]
+    fn gt(self, o: Self) -> bool {
+        self > o
+    }
+    #[inline(always)]
+    fn lt(self, o: Self) -> bool {
+        self < o
+    }
+    #[inline(always)]
+    fn finite(self) -> bool {
+        self.is_finite()
+    }
+    #[inline(always)]
+    fn select(m: bool, a: Self, b: Self) -> Self {
+        if m {
+            a
+        } else {
+            b
+        }
+    }
+    #[inline(always)]
+    fn mask_lane(m: bool, _i: usize) -> bool {
+        m
+    }
+}
+
+/// `Σ` lanes of a mask that are set.
+#[inline(always)]
+pub fn count<T: Real>(m: T::Mask) -> usize {
+    (0..T::LANES).filter(|&i| T::mask_lane(m, i)).count()
+}
+
+/// Lane `i` is `f(&items[i])`: builds a batch's parameter from its runs' scalar ones.
+#[inline]
+pub fn gather<T: Real, S>(items: &[S], f: impl Fn(&S) -> f64) -> T {
+    debug_assert_eq!(items.len(), T::LANES);
+    T::from_fn(|i| f(&items[i]))
+}

@@ -1,0 +1,138 @@
+//! A deterministic, branch-free `sin`/`cos` pair, so that a run's numbers do not depend on the
+//! platform's libm and so that the same code vectorises across the lanes of a batch.
+//!
+//! Method (fdlibm, as in FreeBSD's `k_sin.c`/`k_cos.c`): `x = k·π/2 + r` with `k` the nearest
+//! integer to `x·2/π` (rounded by adding and subtracting `1.5·2⁵²`, ties to even), `r` by a
+//! three-part Cody–Waite reduction (`π/2 = P1 + P2 + P2T`, `P1` and `P2` of 33 bits, so `k·P1`
+//! and `k·P2` are exact for `|k| < 2²⁰`), then the minimax polynomials on `[−π/4, π/4]`
+//!
+//! ```text
+//! sin r ≈ r + r³ (S1 + r² (S2 + … + r² S6)),   cos r ≈ 1 − r²/2 + r⁴ (C1 + … + r² C6)
+//! ```
+//!
+//! and the quadrant `k mod 4` (the low bits of the rounded sum) swaps and negates them. For
+//! `|x| > KERNEL_LIMIT` (or non-finite `x`) it defers to the standard library: no simulated angle
+//! gets there in practice (10⁵ rad is ~16 000 turns), and a lane that does still gets the same
+//! answer in a batch as in a single run.
+//!
+//! Accuracy: within 2⁻⁵² (absolute) of the correctly rounded value on `|x| ≤ KERNEL_LIMIT`; the
+//! tests compare against the standard library and check the symmetries exactly.
+
+/// Beyond this |x| (rad) the reduction falls back to the standard library.
+pub const KERNEL_LIMIT: f64 = 1.0e5;
+
+const MAGIC: f64 = 6_755_399_441_055_744.0; // 1.5 · 2^52
+const FRAC_2_PI: f64 = std::f64::consts::FRAC_2_PI;
+const P1: f64 = 1.570_796_326_734_125_614_17e+00; // 0x3FF921FB_54400000
+const P2: f64 = 6.077_100_506_303_965_976_60e-11; // 0x3DD0B461_1A600000
+const P2T: f64 = 2.022_266_248_795_950_631_54e-21;
+
+const S1: f64 = -1.666_666_666_666_663_243_48e-01;
+const S2: f64 = 8.333_333_333_322_489_461_24e-03;
+const S3: f64 = -1.984_126_982_985_794_931_34e-04;
+const S4: f64 = 2.755_731_370_707_006_767_89e-06;
+const S5: f64 = -2.505_076_025_340_686_341_95e-08;
+const S6: f64 = 1.589_690_995_211_550_102_21e-10;
+
+const C1: f64 = 4.166_666_666_666_660_190_37e-02;
+const C2: f64 = -1.388_888_888_887_410_957_49e-03;
+const C3: f64 = 2.480_158_728_947_672_941_78e-05;
+const C4: f64 = -2.755_731_435_139_066_330_35e-07;
+const C5: f64 = 2.087_572_321_298_174_827_90e-09;
+const C6: f64 = -1.135_964_755_778_819_482_65e-11;
+
+/// `(sin x, cos x)` by the reduction and polynomials alone, valid for `|x| ≤ KERNEL_LIMIT`
+/// (garbage beyond: callers check). Branch-free, so a loop over lanes vectorises.
+#[inline(always)]
+pub fn sin_cos_kernel(x: f64) -> (f64, f64) {
+    let t = x * FRAC_2_PI + MAGIC;
+    let q = t.to_bits();
+    let k = t - MAGIC;
+    let r = ((x - k * P1) - k * P2) - k * P2T;
+    let z = r * r;
+    let s = r + r * z * (S1 + z * (S2 + z * (S3 + z * (S4 + z * (S5 + z * S6)))));
+    let hz = 0.5 * z;
+    let w = 1.0 - hz;
+    let c = w + (((1.0 - w) - hz) + z * z * (C1 + z * (C2 + z * (C3 + z * (C4 + z * (C5 + z * C6))))));
+    // Quadrant k mod 4 = the low bits of t: 0 → (s, c), 1 → (c, −s), 2 → (−s, −c), 3 → (−c, s).
+    let (s1, c1) = if q & 1 != 0 { (c, -s) } else { (s, c) };
+    if q & 2 != 0 {
+        (-s1, -c1)
+    } else {
+        (s1, c1)
+    }
+}
+
+/// Whether `x` is outside the kernel's range (large or non-finite).
+#[inline(always)]
+pub fn needs_fallback(x: f64) -> bool {
+    !(x.abs() <= KERNEL_LIMIT)
+}
+
+/// `(sin x, cos x)` for any `x`.
+#[inline(always)]
+pub fn sin_cos(x: f64) -> (f64, f64) {
+    if needs_fallback(x) {
+        x.sin_cos()
+    } else {
+        sin_cos_kernel(x)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{RngExt, SeedableRng};
+
+    /// 2⁻⁵², the bound of the docs: one ulp at 1, two at 0.5.
+    const TOL: f64 = f64::EPSILON;
+
+    fn check(x: f64) {
+        let (s, c) = sin_cos(x);
+        let (sr, cr) = x.sin_cos();
+        assert!(
+            (s - sr).abs() <= TOL && (c - cr).abs() <= TOL,
+            "x = {x:e}: ({s:e}, {c:e}) vs std ({sr:e}, {cr:e})"
+        );
+    }
+
+    #[test]
+    fn agrees_with_std_over_the_kernel_range() {
+        let mut rng = rand::rngs::ChaCha8Rng::seed_from_u64(11);
+        for _ in 0..200_000 {
+            check(rng.random_range(-10.0..10.0));
+        }
+        for _ in 0..100_000 {
+            check(rng.random_range(-KERNEL_LIMIT..KERNEL_LIMIT));
+        }
+        // Near multiples of π/4 (quadrant and polynomial-range edges) and tiny arguments.
+        for k in -400..=400 {
+            let m = k as f64 * std::f64::consts::FRAC_PI_4;
+            for d in [-1e-9, -1e-15, 0.0, 1e-15, 1e-9] {
+                check(m + d);
+            }
+        }
+        for x in [0.0, 1e-300, 5e-324, 1e-8, 0.5, 1.0, KERNEL_LIMIT, -KERNEL_LIMIT] {
+            check(x);
+            check(-x);
+        }
+    }
+
+    #[test]
+    fn exact_symmetries_and_special_values() {
+        let mut rng = rand::rngs::ChaCha8Rng::seed_from_u64(12);
+        for _ in 0..100_000 {
+            let x: f64 = rng.random_range(0.0..1000.0);
+            let (s, c) = sin_cos(x);
+            let (sm, cm) = sin_cos(-x);
+            assert_eq!(sm.to_bits(), (-s).to_bits(), "sin(-x) at {x}");
+            assert_eq!(cm.to_bits(), c.to_bits(), "cos(-x) at {x}");
+            assert!((s * s + c * c - 1.0).abs() <= 2.0 * f64::EPSILON);
+        }
+        assert_eq!(sin_cos(0.0), (0.0, 1.0));
+        assert_eq!(sin_cos(-0.0).0.to_bits(), (-0.0f64).to_bits());
+        assert!(sin_cos(f64::NAN).0.is_nan() && sin_cos(f64::INFINITY).1.is_nan());
+        // Beyond the kernel range, the standard library's answer exactly.
+        assert_eq!(sin_cos(1e6), 1e6f64.sin_cos());
+    }
+}
