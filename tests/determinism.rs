@@ -92,4 +92,69 @@ fn golden_metrics() {
     );
 }
 
-const GOLDEN_LYAPUNOV_RMS_BITS: u64 = 0x3fb3280f8cdad2f4;
+const GOLDEN_LYAPUNOV_RMS_BITS: u64 = 0x3fb3280f8cdb338e;
+
+/// A batch's lanes are the runs simulated alone, bit for bit, whatever their neighbours: lanes
+/// differ in seed, noise (including none), plant mass, torque limit (including none), d0, initial
+/// pose and failure threshold; some fail early (and stop) while others run on; jobs of several
+/// batch keys are interleaved; and the portable and AVX2 code paths agree.
+#[test]
+fn batched_runs_equal_single_runs_bit_for_bit() {
+    use skidlab::integrate::Integrator;
+    use skidlab::model::FrictionLaw;
+    use skidlab::sim::{run_batch_with, PlantModel, PreparedRun, Simd};
+    let mut configs = Vec::new();
+    for k in 0..12u32 {
+        for kind in [ControllerKind::Lyapunov, ControllerKind::Dfl] {
+            let mut c = noisy(kind);
+            let f = k as f64;
+            c.sampling.noise_sigma = PAPER_SIGMA.map(|s| s * (k % 3) as f64);
+            c.plant.mass_kg *= 1.0 + 0.03 * (f - 5.0);
+            c.plant.torque_limit_nm = match k % 4 {
+                0 => None,
+                1 => Some(60.0),
+                _ => Some(150.0 + 10.0 * f),
+            };
+            c.nominal.d0_m = 0.15 + 0.01 * f;
+            c.initial_state[0] += 0.1 * f;
+            c.initial_state[2] -= 0.05 * f;
+            c.metrics.e_fail_m = if k == 5 { 0.05 } else { 1.0 };
+            c.metrics.horizon_s = 12.0;
+            configs.push(c);
+        }
+    }
+    // A second key: reduced plant, RK4, circle, smooth friction, no early stop.
+    for k in 0..5u32 {
+        let mut c = RunConfig::paper(
+            ControllerSpec::paper(ControllerKind::Dfl),
+            BuiltinReference::parse("circle").unwrap(),
+        );
+        c.plant_model = PlantModel::Reduced;
+        c.sampling.integrator = Integrator::Rk4;
+        c.plant.friction_law = FrictionLaw::Smooth { epsilon_mps: 0.01 };
+        c.nominal.friction_law = FrictionLaw::Smooth { epsilon_mps: 0.01 };
+        c.sampling.noise_sigma = PAPER_SIGMA;
+        c.metrics.stop_on_failure = false;
+        c.metrics.horizon_s = 6.0;
+        c.initial_state[1] += 0.2 * k as f64;
+        configs.push(c);
+    }
+    let prepared: Vec<PreparedRun> = configs.iter().map(|c| c.prepare().unwrap()).collect();
+    let jobs: Vec<(&PreparedRun, u64)> = prepared
+        .iter()
+        .enumerate()
+        .map(|(i, p)| (p, 1000 + i as u64))
+        .collect();
+    let alone: Vec<Vec<u64>> = jobs.iter().map(|(p, s)| bits(&run(p, *s))).collect();
+    let failed = jobs.iter().filter(|(p, s)| run(p, *s).failed).count();
+    assert!(
+        failed > 0 && failed < jobs.len(),
+        "{failed} failures: want a mix"
+    );
+    for simd in [Simd::Best, Simd::Baseline] {
+        let batched: Vec<Vec<u64>> = run_batch_with(&jobs, simd).iter().map(bits).collect();
+        for (i, (a, b)) in alone.iter().zip(&batched).enumerate() {
+            assert_eq!(a, b, "job {i} ({simd:?}) differs batched");
+        }
+    }
+}

@@ -35,7 +35,6 @@ impl TorqueMap {
             res: nominal.resistance(),
         }
     }
-
 }
 
 impl<T: Real> TorqueMap<T> {

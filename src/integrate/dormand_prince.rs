@@ -37,7 +37,11 @@ impl FixedStep for DormandPrince5 {
     const STAGES: usize = 6;
 
     #[inline(always)]
-    fn step<T: Real, const N: usize, F: Fn(&[T; N]) -> [T; N]>(f: &F, x: &[T; N], h: f64) -> [T; N] {
+    fn step<T: Real, const N: usize, F: Fn(&[T; N]) -> [T; N]>(
+        f: &F,
+        x: &[T; N],
+        h: f64,
+    ) -> [T; N] {
         let k1 = f(x);
         let k2 = f(&axpy_sum(x, h, [A21], [&k1]));
         let k3 = f(&axpy_sum(x, h, [A31, A32], [&k1, &k2]));

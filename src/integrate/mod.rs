@@ -16,7 +16,8 @@ use serde::{Deserialize, Serialize};
 /// One explicit fixed step `x(t) → x(t + h)`, for one run (`T = f64`) or a batch in lock-step.
 pub trait FixedStep {
     /// Advance `x` by `h` under `ẋ = f(x)`.
-    fn step<T: Real, const N: usize, F: Fn(&[T; N]) -> [T; N]>(f: &F, x: &[T; N], h: f64) -> [T; N];
+    fn step<T: Real, const N: usize, F: Fn(&[T; N]) -> [T; N]>(f: &F, x: &[T; N], h: f64)
+        -> [T; N];
     /// Right-hand-side evaluations per step.
     const STAGES: usize;
 }

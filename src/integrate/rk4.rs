@@ -11,7 +11,11 @@ impl FixedStep for Rk4 {
     const STAGES: usize = 4;
 
     #[inline(always)]
-    fn step<T: Real, const N: usize, F: Fn(&[T; N]) -> [T; N]>(f: &F, x: &[T; N], h: f64) -> [T; N] {
+    fn step<T: Real, const N: usize, F: Fn(&[T; N]) -> [T; N]>(
+        f: &F,
+        x: &[T; N],
+        h: f64,
+    ) -> [T; N] {
         let k1 = f(x);
         let k2 = f(&axpy_sum(x, h, [0.5], [&k1]));
         let k3 = f(&axpy_sum(x, h, [0.5], [&k2]));

@@ -34,7 +34,11 @@ pub trait Real:
     + Div<f64, Output = Self>
 {
     /// One boolean per lane.
-    type Mask: Copy + Debug + BitAnd<Output = Self::Mask> + BitOr<Output = Self::Mask> + Not<Output = Self::Mask>;
+    type Mask: Copy
+        + Debug
+        + BitAnd<Output = Self::Mask>
+        + BitOr<Output = Self::Mask>
+        + Not<Output = Self::Mask>;
     /// Number of lanes.
     const LANES: usize;
 

@@ -96,6 +96,20 @@ impl BatchKey {
 /// order of appearance, [`BATCH_LANES`] at a time; a group's remainder runs alone). The result
 /// is in `jobs`' order and equals `jobs.iter().map(|(r, s)| run(r, *s))` bit for bit.
 pub fn run_batch(jobs: &[(&PreparedRun, u64)]) -> Vec<RunMetrics> {
+    run_batch_with(jobs, Simd::Best)
+}
+
+/// Which instruction set a batch may use.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Simd {
+    /// AVX2 where the CPU has it, else the baseline (SSE2 on x86-64).
+    Best,
+    /// The target's baseline only (for tests that compare the two).
+    Baseline,
+}
+
+/// [`run_batch`] with a chosen instruction set; the results are the same bits for either.
+pub fn run_batch_with(jobs: &[(&PreparedRun, u64)], simd: Simd) -> Vec<RunMetrics> {
     let mut groups: Vec<(BatchKey, Vec<usize>)> = Vec::new();
     for (i, (r, _)) in jobs.iter().enumerate() {
         let k = BatchKey::of(r);
@@ -115,7 +129,7 @@ pub fn run_batch(jobs: &[(&PreparedRun, u64)]) -> Vec<RunMetrics> {
             }
             let runs: Vec<&PreparedRun> = lanes.iter().map(|&i| jobs[i].0).collect();
             let seeds: Vec<u64> = lanes.iter().map(|&i| jobs[i].1).collect();
-            for (&i, m) in lanes.iter().zip(simulate_lanes(&runs, &seeds)) {
+            for (&i, m) in lanes.iter().zip(simulate_lanes(&runs, &seeds, simd)) {
                 out[i] = Some(m);
             }
         }
@@ -127,10 +141,10 @@ pub fn run_batch(jobs: &[(&PreparedRun, u64)]) -> Vec<RunMetrics> {
 
 /// One full batch, with AVX2 where the CPU has it (the same IEEE operations, so the same bits:
 /// no FMA is enabled).
-fn simulate_lanes(runs: &[&PreparedRun], seeds: &[u64]) -> Vec<RunMetrics> {
+fn simulate_lanes(runs: &[&PreparedRun], seeds: &[u64], simd: Simd) -> Vec<RunMetrics> {
     #[cfg(target_arch = "x86_64")]
     {
-        if std::arch::is_x86_feature_detected!("avx2") {
+        if simd == Simd::Best && std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU supports AVX2, checked just above.
             return unsafe { simulate_lanes_avx2(runs, seeds) };
         }

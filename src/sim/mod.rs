@@ -9,10 +9,10 @@ pub mod run;
 mod sampled_loop;
 pub mod trace;
 
+pub use batch::{run_batch, run_batch_with, BatchKey, Simd, BATCH_LANES};
 pub use config::{
     LoopParams, MetricParams, PlantModel, PreparedRun, RunConfig, PAPER_INITIAL_STATE, PAPER_SIGMA,
 };
 pub use metrics::{FailureReason, RunMetrics};
-pub use batch::{run_batch, BatchKey, BATCH_LANES};
 pub use run::{run, run_observed, run_traced};
 pub use trace::{Observer, Trace, TraceSample};

@@ -134,12 +134,8 @@ pub(crate) fn simulate<
                 failure[l] = Some((FailureReason::ErrorExceeded, t));
             }
             if i == steps || (failure[l].is_some() && stop_on_failure) {
-                out[l] = Some(acc[l].finish(
-                    P::TAKES_TORQUE,
-                    failure[l],
-                    controller.guard_hits(l),
-                    t,
-                ));
+                out[l] =
+                    Some(acc[l].finish(P::TAKES_TORQUE, failure[l], controller.guard_hits(l), t));
                 live -= 1;
             }
         }
