@@ -9,6 +9,7 @@ use skidlab::experiment::Plan;
 use skidlab::integrate::Integrator;
 use skidlab::model::RobotParams;
 use skidlab::paper::SCENARIOS;
+use skidlab::perf::Mode;
 use skidlab::plot::figures;
 use skidlab::reference::BuiltinReference;
 use skidlab::runner::{RunnerError, Shard, SweepOptions};
@@ -413,9 +414,10 @@ fn plan(a: PlanArgs) -> Result<()> {
         .max(1);
     let total = plan.total_runs();
     let steps = (plan.base.metrics.horizon_s / plan.base.sampling.step_s).round();
-    // Measured on the reference 2-core machine (release build): 2.3 ms per 8000-step DP5 run,
-    // about 0.29 µs per step; rows compress to roughly 150 bytes each.
-    let est_s = total as f64 * steps * 0.29e-6 / threads as f64;
+    // Measured on the reference 2-core machine (release build, `skidlab bench`): about 1.0 ms
+    // per 8000-step DP5 run in SIMD batches, 0.125 µs per step; an upper bound, since failing
+    // runs stop early. Rows compress to roughly 150 bytes each.
+    let est_s = total as f64 * steps * 0.125e-6 / threads as f64;
     println!("experiment  {} ({})", plan.name, plan.source_name);
     println!("hash        {}", plan.hash);
     println!("seed        {}", plan.seed);
@@ -765,14 +767,20 @@ fn bench(a: BenchArgs) -> Result<()> {
     }
     println!("single thread, paper scenario (Lissajous, paper noise, 10 ms hold, 10 ms delay, 40 s, 5 ms DP5 steps):");
     for kind in [ControllerKind::Lyapunov, ControllerKind::Dfl] {
-        let (rps, ms) = skidlab::perf::single_thread_runs_per_sec(kind, a.runs);
-        println!(
-            "  {:<9} {:>8.1} runs/s  {:>6.3} ms/run  ({} runs)",
-            kind.name(),
-            rps,
-            ms,
-            a.runs
-        );
+        for (mode, label) in [
+            (Mode::Alone, "alone".to_string()),
+            (
+                Mode::Batched,
+                format!("{} lanes", skidlab::sim::BATCH_LANES),
+            ),
+        ] {
+            let (rps, ms) = skidlab::perf::single_thread_runs_per_sec(kind, a.runs, mode);
+            println!(
+                "  {:<9} {label:<8} {rps:>8.1} runs/s  {ms:>6.3} ms/run  ({} runs)",
+                kind.name(),
+                a.runs
+            );
+        }
     }
     if a.sweep_runs > 0 {
         let n = a.threads.unwrap_or_else(|| {

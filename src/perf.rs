@@ -3,23 +3,40 @@
 use crate::control::ControllerKind;
 use crate::model::RobotParams;
 use crate::paper::SCENARIOS;
-use crate::sim::run;
+use crate::sim::{run, run_batch};
 use std::time::Instant;
 
+/// How the single-thread figure simulates its runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Mode {
+    /// One run at a time (`sim::run`: the path of traced runs).
+    Alone,
+    /// [`crate::sim::BATCH_LANES`] runs in lock-step (`sim::run_batch`: the path sweeps take).
+    Batched,
+}
+
 /// Single-thread runs per second of the paper's hardest scenario (Lissajous, paper noise,
-/// 10 ms hold, 10 ms delay; 40 s of 5 ms steps) for `controller`, over `runs` seeds.
-/// Failing runs are simulated to the horizon (no early stop), so the figure is the full cost.
-pub fn single_thread_runs_per_sec(controller: ControllerKind, runs: u64) -> (f64, f64) {
+/// 10 ms hold, 10 ms delay; 40 s of 5 ms steps) for `controller`, over `runs` seeds, and the
+/// milliseconds per run. Failing runs are simulated to the horizon (no early stop), so the
+/// figure is the full cost.
+pub fn single_thread_runs_per_sec(controller: ControllerKind, runs: u64, mode: Mode) -> (f64, f64) {
     let mut cfg = SCENARIOS[3].config(controller, RobotParams::default());
     cfg.metrics.stop_on_failure = false;
     let p = cfg.prepare().expect("paper scenario is valid");
+    let seeds: Vec<u64> = (0..runs).collect();
+    let simulate = |seeds: &[u64]| -> f64 {
+        match mode {
+            Mode::Alone => seeds.iter().map(|&s| run(&p, s).rms_error).sum(),
+            Mode::Batched => {
+                let jobs: Vec<_> = seeds.iter().map(|&s| (&p, s)).collect();
+                run_batch(&jobs).iter().map(|m| m.rms_error).sum()
+            }
+        }
+    };
     // Warm-up.
-    let mut sink = 0.0;
-    sink += run(&p, u64::MAX).rms_error;
+    let mut sink = simulate(&[u64::MAX - 3, u64::MAX - 2, u64::MAX - 1, u64::MAX]);
     let t0 = Instant::now();
-    for s in 0..runs {
-        sink += run(&p, s).rms_error;
-    }
+    sink += simulate(&seeds);
     let dt = t0.elapsed().as_secs_f64();
     std::hint::black_box(sink);
     (runs as f64 / dt, dt / runs as f64 * 1e3)

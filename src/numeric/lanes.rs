@@ -160,19 +160,13 @@ impl<const L: usize> Real for Lanes<L> {
     }
     #[inline(always)]
     fn finite(self) -> LanesMask<L> {
-        let mut r = [false; L];
-        for i in 0..L {
-            r[i] = self.0[i].is_finite();
-        }
-        LanesMask(r)
+        LanesMask(self.0.map(f64::is_finite))
     }
     #[inline(always)]
     fn select(m: LanesMask<L>, a: Self, b: Self) -> Self {
-        let mut o = [0.0; L];
-        for i in 0..L {
-            o[i] = if m.0[i] { a.0[i] } else { b.0[i] };
-        }
-        Lanes(o)
+        Lanes(std::array::from_fn(
+            |i| if m.0[i] { a.0[i] } else { b.0[i] },
+        ))
     }
     #[inline(always)]
     fn mask_lane(m: LanesMask<L>, i: usize) -> bool {

@@ -264,15 +264,14 @@ pub fn simulate_run(plan: &Plan, run_id: u64, trace: bool) -> (RunRecord, Option
 const RUNS_PER_TASK: usize = 64;
 
 /// Simulate the runs `run_ids` of the plan, batching those that can share SIMD lanes
-/// ([`sim::run_batch`]); runs in `traced` go alone and bring their trace. Results are in
+/// ([`sim::run_batch_timed`]); runs in `traced` go alone and bring their trace. Results are in
 /// `run_ids`' order and do not depend on the batching. A batched run's wall time is its
-/// batch's wall time divided by the runs in it.
+/// batch's wall time divided by its lanes.
 pub fn simulate_runs(
     plan: &Plan,
     run_ids: &[u64],
     traced: &std::collections::BTreeSet<u64>,
 ) -> Vec<(RunRecord, Option<sim::Trace>)> {
-    let t0 = Instant::now();
     let specs: Vec<RunSpec> = run_ids.iter().map(|&id| plan.run_spec(id)).collect();
     let batched: Vec<usize> = (0..specs.len())
         .filter(|&i| specs[i].prepared.is_some() && !traced.contains(&specs[i].run_id))
@@ -281,17 +280,15 @@ pub fn simulate_runs(
         .iter()
         .map(|&i| (specs[i].prepared.as_ref().expect("filtered"), specs[i].seed))
         .collect();
-    let metrics = sim::run_batch(&jobs);
-    let batch_wall = t0.elapsed().as_secs_f64() / batched.len().max(1) as f64;
-    let mut by_index: Vec<Option<sim::RunMetrics>> = vec![None; specs.len()];
-    for (&i, m) in batched.iter().zip(metrics) {
+    let mut by_index: Vec<Option<(sim::RunMetrics, f64)>> = vec![None; specs.len()];
+    for (&i, m) in batched.iter().zip(sim::run_batch_timed(&jobs)) {
         by_index[i] = Some(m);
     }
     specs
         .into_iter()
         .zip(by_index)
         .map(|(spec, m)| match m {
-            Some(m) => (RunRecord::new(plan, spec, m, batch_wall), None),
+            Some((m, wall)) => (RunRecord::new(plan, spec, m, wall), None),
             None => simulate_run(plan, spec.run_id, traced.contains(&spec.run_id)),
         })
         .collect()

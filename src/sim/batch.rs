@@ -14,6 +14,7 @@ use crate::integrate::Integrator;
 use crate::model::FrictionLaw;
 use crate::numeric::Lanes;
 use crate::reference::BuiltinReference;
+use std::time::Instant;
 
 /// Runs per batch: four `f64` lanes fill an AVX2 register (two SSE2 registers without AVX2).
 pub const BATCH_LANES: usize = 4;
@@ -99,6 +100,12 @@ pub fn run_batch(jobs: &[(&PreparedRun, u64)]) -> Vec<RunMetrics> {
     run_batch_with(jobs, Simd::Best)
 }
 
+/// [`run_batch`] with each run's wall time, s: a batched run's is its batch's divided by the
+/// lanes (the lanes run together, so nothing finer exists).
+pub fn run_batch_timed(jobs: &[(&PreparedRun, u64)]) -> Vec<(RunMetrics, f64)> {
+    batch_jobs(jobs, Simd::Best)
+}
+
 /// Which instruction set a batch may use.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Simd {
@@ -110,6 +117,10 @@ pub enum Simd {
 
 /// [`run_batch`] with a chosen instruction set; the results are the same bits for either.
 pub fn run_batch_with(jobs: &[(&PreparedRun, u64)], simd: Simd) -> Vec<RunMetrics> {
+    batch_jobs(jobs, simd).into_iter().map(|(m, _)| m).collect()
+}
+
+fn batch_jobs(jobs: &[(&PreparedRun, u64)], simd: Simd) -> Vec<(RunMetrics, f64)> {
     let mut groups: Vec<(BatchKey, Vec<usize>)> = Vec::new();
     for (i, (r, _)) in jobs.iter().enumerate() {
         let k = BatchKey::of(r);
@@ -118,19 +129,24 @@ pub fn run_batch_with(jobs: &[(&PreparedRun, u64)], simd: Simd) -> Vec<RunMetric
             None => groups.push((k, vec![i])),
         }
     }
-    let mut out: Vec<Option<RunMetrics>> = vec![None; jobs.len()];
+    let mut out: Vec<Option<(RunMetrics, f64)>> = vec![None; jobs.len()];
     for (_, members) in &groups {
         for lanes in members.chunks(BATCH_LANES) {
+            let t0 = Instant::now();
             if lanes.len() < BATCH_LANES {
                 for &i in lanes {
-                    out[i] = Some(run(jobs[i].0, jobs[i].1));
+                    let t0 = Instant::now();
+                    let m = run(jobs[i].0, jobs[i].1);
+                    out[i] = Some((m, t0.elapsed().as_secs_f64()));
                 }
                 continue;
             }
             let runs: Vec<&PreparedRun> = lanes.iter().map(|&i| jobs[i].0).collect();
             let seeds: Vec<u64> = lanes.iter().map(|&i| jobs[i].1).collect();
-            for (&i, m) in lanes.iter().zip(simulate_lanes(&runs, &seeds, simd)) {
-                out[i] = Some(m);
+            let metrics = simulate_lanes(&runs, &seeds, simd);
+            let wall = t0.elapsed().as_secs_f64() / BATCH_LANES as f64;
+            for (&i, m) in lanes.iter().zip(metrics) {
+                out[i] = Some((m, wall));
             }
         }
     }

@@ -9,7 +9,7 @@ pub mod run;
 mod sampled_loop;
 pub mod trace;
 
-pub use batch::{run_batch, run_batch_with, BatchKey, Simd, BATCH_LANES};
+pub use batch::{run_batch, run_batch_timed, run_batch_with, BatchKey, Simd, BATCH_LANES};
 pub use config::{
     LoopParams, MetricParams, PlantModel, PreparedRun, RunConfig, PAPER_INITIAL_STATE, PAPER_SIGMA,
 };
