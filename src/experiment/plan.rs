@@ -16,6 +16,7 @@ use crate::model::{FrictionLaw, RobotParams};
 use crate::reference::BuiltinReference;
 use crate::seeds;
 use crate::sim::{PlantModel, RunConfig, PAPER_SIGMA};
+use crate::ParamError;
 use serde::Serialize;
 
 /// A problem with an experiment file: which file, which key, what is allowed.
@@ -75,6 +76,9 @@ pub struct Plan {
     pub replicates: u64,
     /// Run ids to trace.
     pub traces: Vec<u64>,
+    /// Assumption 1 for every reference a run can have (the base one and the built-ins the
+    /// `reference` axis names), checked once with the base horizon, step and δr.
+    reference_checks: Vec<(BuiltinReference, Result<(), ParamError>)>,
 }
 
 /// One run of the plan, fully specified.
@@ -179,7 +183,7 @@ impl Plan {
         }
         let mut prepared = None;
         if invalid.is_none() {
-            match cfg.prepare() {
+            match cfg.prepare_with(&|c| self.check_reference(c)) {
                 Ok(p) => prepared = Some(p),
                 Err(e) => {
                     invalid = Some(format!(
@@ -206,6 +210,24 @@ impl Plan {
             invalid,
             axis_values: values,
         }
+    }
+
+    /// `c.check_reference()`, from the plan's cache when it holds the answer.
+    fn check_reference(&self, c: &RunConfig) -> Result<(), ParamError> {
+        let b = &self.base;
+        let same_window = c.metrics.horizon_s == b.metrics.horizon_s
+            && c.sampling.step_s == b.sampling.step_s
+            && c.metrics.reference_min_speed_mps == b.metrics.reference_min_speed_mps;
+        if c.controller.kind == ControllerKind::Lyapunov && same_window {
+            if let Some((_, r)) = self
+                .reference_checks
+                .iter()
+                .find(|(r, _)| *r == c.reference)
+            {
+                return r.clone();
+            }
+        }
+        c.check_reference()
     }
 
     /// The (axis, value) pairs of the grid, for listing.
@@ -655,6 +677,7 @@ fn resolve(raw: ExperimentFile, text: &str, file: &str) -> Result<Plan, Experime
         random,
         replicates,
         traces: raw.traces.clone().unwrap_or_default(),
+        reference_checks: reference_checks(&base),
     };
     // Run ids are u64 and every count multiplies: refuse sweeps whose size overflows.
     let total = plan
@@ -701,4 +724,23 @@ fn file_key_for(param: &str) -> String {
         return format!("gains.{rest}");
     }
     param.to_string()
+}
+
+/// Assumption 1 for the base reference and for each built-in, as a Lyapunov run of `base`.
+fn reference_checks(base: &RunConfig) -> Vec<(BuiltinReference, Result<(), ParamError>)> {
+    let mut cfg = *base;
+    cfg.controller.kind = ControllerKind::Lyapunov;
+    let mut refs = vec![base.reference];
+    for name in ["circle", "lissajous"] {
+        let r = BuiltinReference::parse(name).expect("built-in reference");
+        if !refs.contains(&r) {
+            refs.push(r);
+        }
+    }
+    refs.into_iter()
+        .map(|r| {
+            cfg.reference = r;
+            (r, cfg.check_reference())
+        })
+        .collect()
 }

@@ -260,8 +260,9 @@ pub fn simulate_run(plan: &Plan, run_id: u64, trace: bool) -> (RunRecord, Option
     (RunRecord::new(plan, spec, metrics, wall), tr)
 }
 
-/// Runs handed to one worker at a time: enough for full batches of each controller.
-const RUNS_PER_TASK: usize = 64;
+/// Runs handed to one worker at a time: enough for full batches of each controller, few enough
+/// that the workers finish a chunk together.
+const RUNS_PER_TASK: usize = 32;
 
 /// Simulate the runs `run_ids` of the plan, batching those that can share SIMD lanes
 /// ([`sim::run_batch_timed`]); runs in `traced` go alone and bring their trace. Results are in
@@ -349,6 +350,51 @@ fn open_output(plan: &Plan, opts: &SweepOptions) -> Result<Manifest, RunnerError
     Ok(m)
 }
 
+/// A simulated chunk on its way to disk.
+struct Pending {
+    chunk: u64,
+    records: Vec<RunRecord>,
+    traces: Vec<(u64, sim::Trace)>,
+}
+
+/// The writer side of [`run_sweep`]: for each chunk, its traces, its part file, then the
+/// manifest counting it. Returns the manifest and the runs completed (including `skipped`).
+fn write_chunks(
+    rx: std::sync::mpsc::Receiver<Pending>,
+    mut manifest: Manifest,
+    skipped: u64,
+    dir: &Path,
+    shard: Shard,
+    trace_dir: &Path,
+) -> Result<(Manifest, u64), RunnerError> {
+    let manifest_path = dir.join(Manifest::file_name(shard.index, shard.count));
+    let mut completed = skipped;
+    for p in rx {
+        for (id, t) in &p.traces {
+            let path = trace_dir.join(format!("run-{id:08}.parquet"));
+            crate::output::trace_file::write_trace(&path, &t.samples).map_err(|e| {
+                RunnerError::Output {
+                    path: path.clone(),
+                    message: e.to_string(),
+                }
+            })?;
+        }
+        let batch = record::to_batch(&p.records).map_err(|e| RunnerError::Output {
+            path: dir.to_path_buf(),
+            message: e.to_string(),
+        })?;
+        sink::write_atomic(&part_path(dir, shard, p.chunk), &batch)?;
+        completed += p.records.len() as u64;
+        manifest.completed_runs = completed;
+        manifest.updated_unix_s = now_unix_s();
+        sink::write_bytes_atomic(
+            &manifest_path,
+            &serde_json::to_vec_pretty(&manifest).expect("manifest serialises"),
+        )?;
+    }
+    Ok((manifest, completed))
+}
+
 /// Run (or resume) `plan`'s shard into `opts.out_dir`. Stops cleanly after the chunk in flight
 /// when `interrupt` becomes true. Never fails because a run diverged: that is a row.
 pub fn run_sweep(
@@ -358,7 +404,7 @@ pub fn run_sweep(
     interrupt: &AtomicBool,
 ) -> Result<SweepReport, RunnerError> {
     let t0 = Instant::now();
-    let mut manifest = open_output(plan, opts)?;
+    let manifest = open_output(plan, opts)?;
     let dir = &opts.out_dir;
     let shard = opts.shard;
     let shard_runs = manifest.shard_runs;
@@ -419,69 +465,68 @@ pub fn run_sweep(
             .collect(),
         ..Default::default()
     };
-    let mut completed = skipped;
-    for c in 0..chunks {
-        if done[c as usize] {
-            continue;
-        }
-        if interrupt.load(Ordering::SeqCst) {
-            report.interrupted = true;
-            break;
-        }
-        let lo = c * chunk;
-        let hi = (lo + chunk).min(shard_runs);
-        let ids: Vec<u64> = (lo..hi).map(|j| shard.run_id(j)).collect();
-        let results: Vec<(RunRecord, Option<sim::Trace>)> = pool.install(|| {
-            ids.par_chunks(RUNS_PER_TASK)
-                .flat_map_iter(|task| {
-                    let out = simulate_runs(plan, task, &trace_ids);
-                    for (rec, _) in &out {
-                        obs.on_run(rec.metrics.failed || rec.spec.invalid.is_some());
-                    }
-                    out
-                })
-                .collect()
-        });
-        let mut records = Vec::with_capacity(results.len());
-        for (rec, tr) in results {
-            if let Some(t) = tr {
-                let p = trace_dir.join(format!("run-{:08}.parquet", rec.spec.run_id));
-                crate::output::trace_file::write_trace(&p, &t.samples).map_err(|e| {
-                    RunnerError::Output {
-                        path: p.clone(),
-                        message: e.to_string(),
-                    }
-                })?;
+    // Simulation and output overlap: a writer thread writes chunk c (traces, part file, then
+    // the manifest that counts it) while the pool simulates chunk c + 1. At most one finished
+    // chunk waits in the channel, so memory stays bounded by two chunks.
+    let (manifest_out, written) = std::thread::scope(|scope| {
+        let (tx, rx) = std::sync::mpsc::sync_channel::<Pending>(1);
+        let writer = scope.spawn(|| write_chunks(rx, manifest, skipped, dir, shard, &trace_dir));
+        for c in 0..chunks {
+            if done[c as usize] {
+                continue;
             }
-            let failed = rec.metrics.failed || rec.spec.invalid.is_some();
-            report.failed += failed as u64;
-            if let Some(t) = report
-                .by_controller
-                .iter_mut()
-                .find(|t| t.controller == rec.spec.config.controller.kind.name())
-            {
-                t.runs += 1;
-                t.failures += failed as u64;
-                if !failed {
-                    t.rms_sum += rec.metrics.rms_error;
+            if interrupt.load(Ordering::SeqCst) {
+                report.interrupted = true;
+                break;
+            }
+            let lo = c * chunk;
+            let hi = (lo + chunk).min(shard_runs);
+            let ids: Vec<u64> = (lo..hi).map(|j| shard.run_id(j)).collect();
+            let results: Vec<(RunRecord, Option<sim::Trace>)> = pool.install(|| {
+                ids.par_chunks(RUNS_PER_TASK)
+                    .flat_map_iter(|task| {
+                        let out = simulate_runs(plan, task, &trace_ids);
+                        for (rec, _) in &out {
+                            obs.on_run(rec.metrics.failed || rec.spec.invalid.is_some());
+                        }
+                        out
+                    })
+                    .collect()
+            });
+            let mut pending = Pending {
+                chunk: c,
+                records: Vec::with_capacity(results.len()),
+                traces: Vec::new(),
+            };
+            for (rec, tr) in results {
+                if let Some(t) = tr {
+                    pending.traces.push((rec.spec.run_id, t));
                 }
+                let failed = rec.metrics.failed || rec.spec.invalid.is_some();
+                report.failed += failed as u64;
+                if let Some(t) = report
+                    .by_controller
+                    .iter_mut()
+                    .find(|t| t.controller == rec.spec.config.controller.kind.name())
+                {
+                    t.runs += 1;
+                    t.failures += failed as u64;
+                    if !failed {
+                        t.rms_sum += rec.metrics.rms_error;
+                    }
+                }
+                pending.records.push(rec);
             }
-            records.push(rec);
+            if tx.send(pending).is_err() {
+                break; // the writer stopped on an error, which join returns
+            }
         }
-        let batch = record::to_batch(&records).map_err(|e| RunnerError::Output {
-            path: dir.clone(),
-            message: e.to_string(),
-        })?;
-        sink::write_atomic(&part_path(dir, shard, c), &batch)?;
-        report.simulated += records.len() as u64;
-        completed += records.len() as u64;
-        manifest.completed_runs = completed;
-        manifest.updated_unix_s = now_unix_s();
-        sink::write_bytes_atomic(
-            &manifest_path,
-            &serde_json::to_vec_pretty(&manifest).expect("manifest serialises"),
-        )?;
-    }
+        drop(tx);
+        writer.join().expect("the writer thread does not panic")
+    })?;
+    let mut manifest = manifest_out;
+    let completed = written;
+    report.simulated = completed - skipped;
     report.complete = completed == shard_runs;
     if report.complete && manifest.status != "complete" {
         manifest.status = "complete".into();

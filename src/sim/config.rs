@@ -132,6 +132,38 @@ impl RunConfig {
     /// Check everything once and fold it into integer step counts. Errors name the parameter
     /// (`sampling.hold_s`, `plant.mass_kg`, …) and what is allowed.
     pub fn prepare(&self) -> Result<PreparedRun, ParamError> {
+        self.prepare_with(&RunConfig::check_reference)
+    }
+
+    /// Paper Assumption 1 for a Lyapunov run: `δr > 0` and the reference's speed stays at or
+    /// above it over the horizon (1000 samples). Always `Ok` for DFL.
+    pub fn check_reference(&self) -> Result<(), ParamError> {
+        let m = &self.metrics;
+        if self.controller.kind == crate::control::ControllerKind::Lyapunov {
+            if !(m.reference_min_speed_mps > 0.0) {
+                return Err(ParamError::new(
+                    "metrics.reference_min_speed_mps",
+                    "δr must be positive",
+                ));
+            }
+            check_min_speed(
+                &self.reference,
+                m.horizon_s,
+                // 1000 samples: references vary over seconds.
+                (m.horizon_s / 1000.0).max(self.sampling.step_s),
+                m.reference_min_speed_mps,
+            )?;
+        }
+        Ok(())
+    }
+
+    /// [`RunConfig::prepare`] with the reference check supplied by the caller: a sweep checks
+    /// each of its few references once instead of once per run (1000 reference samples cost
+    /// a few percent of a batched run).
+    pub fn prepare_with(
+        &self,
+        check_reference: &dyn Fn(&RunConfig) -> Result<(), ParamError>,
+    ) -> Result<PreparedRun, ParamError> {
         self.plant.validate().map_err(|e| e.prefixed("plant"))?;
         self.nominal.validate().map_err(|e| e.prefixed("nominal"))?;
         self.controller
@@ -195,20 +227,7 @@ impl RunConfig {
                 "all six components must be finite",
             ));
         }
-        if self.controller.kind == crate::control::ControllerKind::Lyapunov {
-            if !(m.reference_min_speed_mps > 0.0) {
-                return Err(ParamError::new(
-                    "metrics.reference_min_speed_mps",
-                    "δr must be positive",
-                ));
-            }
-            check_min_speed(
-                &self.reference,
-                m.horizon_s,
-                (m.horizon_s / 1000.0).max(l.step_s), // 1000 samples: cheap next to the run; references vary over seconds
-                m.reference_min_speed_mps,
-            )?;
-        }
+        check_reference(self)?;
         let skip_steps = ((m.t_skip_s / l.step_s) - 1e-9).ceil().max(0.0) as u64;
         Ok(PreparedRun {
             config: *self,
