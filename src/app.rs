@@ -792,15 +792,34 @@ fn bench(a: BenchArgs) -> Result<()> {
             "end to end (`run`: plan, simulate, write Parquet parts; half each controller, every run to 40 s), {} runs:",
             a.sweep_runs
         );
-        let one = skidlab::perf::sweep_runs_per_sec(a.sweep_runs, Some(1))?;
-        println!("  1 thread   {one:>8.1} runs/s");
+        let (mut one, mut all) = (Vec::new(), Vec::new());
+        for _ in 0..a.repeat {
+            one.push(skidlab::perf::sweep_runs_per_sec(a.sweep_runs, Some(1))?);
+            if n > 1 {
+                all.push(skidlab::perf::sweep_runs_per_sec(a.sweep_runs, Some(n))?);
+            }
+        }
+        let spread = |v: &[f64]| {
+            let lo = v.iter().copied().fold(f64::INFINITY, f64::min);
+            let hi = v.iter().copied().fold(0.0, f64::max);
+            format!("median of {}; range {lo:.0}–{hi:.0}", v.len())
+        };
+        let one_m = median(&mut one);
+        println!("  1 thread   {one_m:>8.1} runs/s  ({})", spread(&one));
         if n > 1 {
-            let all = skidlab::perf::sweep_runs_per_sec(a.sweep_runs, Some(n))?;
+            let all_m = median(&mut all);
             println!(
-                "  {n} threads  {all:>8.1} runs/s  (parallel efficiency {:.0}%)",
-                100.0 * all / (one * n as f64)
+                "  {n} threads  {all_m:>8.1} runs/s  ({}; parallel efficiency {:.0}%)",
+                spread(&all),
+                100.0 * all_m / (one_m * n as f64)
             );
         }
     }
     Ok(())
+}
+
+/// Median of a non-empty sample (sorts it).
+fn median(v: &mut [f64]) -> f64 {
+    v.sort_by(f64::total_cmp);
+    skidlab::summary::stats::quantile_sorted(v, 0.5)
 }

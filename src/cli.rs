@@ -243,6 +243,10 @@ pub struct BenchArgs {
     /// Threads of the end-to-end figure (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
+    /// Repetitions of the end-to-end figure, alternating one thread and all threads so that a
+    /// machine's drifting speed hits both alike; the medians are reported.
+    #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u64).range(1..))]
+    pub repeat: u64,
 }
 
 /// A per-side torque limit or none.

@@ -157,3 +157,42 @@ fn paper_plots_are_written_and_decodable() {
         4 * 2 * 2 * 2
     );
 }
+
+/// `bench` measures both simulation paths and the end-to-end sweep, and rejects `--repeat 0`.
+#[test]
+fn bench_reports_alone_batched_and_end_to_end_figures() {
+    let out = skidlab(&[
+        "bench",
+        "--runs",
+        "4",
+        "--sweep-runs",
+        "8",
+        "--repeat",
+        "1",
+        "--threads",
+        "2",
+    ]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{text}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for want in [
+        "lyapunov  alone",
+        "dfl       4 lanes",
+        "1 thread",
+        "2 threads",
+    ] {
+        assert!(text.contains(want), "missing {want:?} in:\n{text}");
+    }
+    let rates: Vec<f64> = text
+        .split_whitespace()
+        .zip(text.split_whitespace().skip(1))
+        .filter(|(_, unit)| *unit == "runs/s")
+        .map(|(v, _)| v.parse().expect("a rate"))
+        .collect();
+    assert_eq!(rates.len(), 6, "{text}");
+    assert!(rates.iter().all(|r| r.is_finite() && *r > 0.0), "{rates:?}");
+    assert_usage_error(&["bench", "--repeat", "0"], "--repeat");
+}
