@@ -398,3 +398,29 @@ fn output_schema_is_pinned() {
     let (names, _) = read_rows(&[t.path().to_path_buf()]).unwrap();
     assert_eq!(names, want.iter().map(|w| w.0.clone()).collect::<Vec<_>>());
 }
+
+/// The runner simulates in SIMD batches; every run's record equals the run simulated alone
+/// (only the wall time differs).
+#[test]
+fn batched_records_equal_runs_simulated_alone() {
+    use skidlab::runner::{simulate_run, simulate_runs};
+    let p = small();
+    let ids: Vec<u64> = (0..p.total_runs()).collect();
+    let batched = simulate_runs(&p, &ids, &Default::default());
+    assert_eq!(batched.len(), ids.len());
+    for (id, (rec, trace)) in ids.iter().zip(batched) {
+        assert!(trace.is_none());
+        let (alone, _) = simulate_run(&p, *id, false);
+        assert_eq!(rec.spec.run_id, *id);
+        let bits = |m: &skidlab::sim::RunMetrics| {
+            format!(
+                "{:?}",
+                [m.rms_error, m.max_error, m.final_error, m.peak_torque_nm]
+            ) + &format!(
+                "{:?}",
+                (m.failed, m.failure_time_s, m.dfl_guard_hits, m.simulated_s)
+            )
+        };
+        assert_eq!(bits(&rec.metrics), bits(&alone.metrics), "run {id}");
+    }
+}

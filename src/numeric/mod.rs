@@ -129,12 +129,6 @@ impl Real for f64 {
     }
 }
 
-/// `Σ` lanes of a mask that are set.
-#[inline(always)]
-pub fn count<T: Real>(m: T::Mask) -> usize {
-    (0..T::LANES).filter(|&i| T::mask_lane(m, i)).count()
-}
-
 /// Lane `i` is `f(&items[i])`: builds a batch's parameter from its runs' scalar ones.
 #[inline]
 pub fn gather<T: Real, S>(items: &[S], f: impl Fn(&S) -> f64) -> T {
