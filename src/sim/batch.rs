@@ -165,6 +165,7 @@ fn simulate_lanes(runs: &[&PreparedRun], seeds: &[u64], simd: Simd) -> Vec<RunMe
             return unsafe { simulate_lanes_avx2(runs, seeds) };
         }
     }
+    let _ = simd; // only x86-64 has a second instruction set to choose
     run_lanes::<Lanes<BATCH_LANES>, ()>(runs, seeds, &mut ())
 }
 
