@@ -96,15 +96,17 @@ const GOLDEN_LYAPUNOV_RMS_BITS: u64 = 0x3fb3280f8cdb338e;
 
 /// A batch's lanes are the runs simulated alone, bit for bit, whatever their neighbours: lanes
 /// differ in seed, noise (including none), plant mass, torque limit (including none), d0, initial
-/// pose and failure threshold; some fail early (and stop) while others run on; jobs of several
-/// batch keys are interleaved; and the portable and AVX2 code paths agree.
+/// pose and failure threshold; some fail early (and stop) while others run on; jobs of three
+/// batch keys are interleaved and make full batches, padded batches and a run alone; and the
+/// portable and AVX2 code paths agree.
 #[test]
 fn batched_runs_equal_single_runs_bit_for_bit() {
     use skidlab::integrate::Integrator;
     use skidlab::model::FrictionLaw;
     use skidlab::sim::{run_batch_with, PlantModel, PreparedRun, Simd};
     let mut configs = Vec::new();
-    for k in 0..12u32 {
+    // 13 per controller: three full batches and a run alone.
+    for k in 0..13u32 {
         for kind in [ControllerKind::Lyapunov, ControllerKind::Dfl] {
             let mut c = noisy(kind);
             let f = k as f64;
@@ -123,8 +125,9 @@ fn batched_runs_equal_single_runs_bit_for_bit() {
             configs.push(c);
         }
     }
-    // A second key: reduced plant, RK4, circle, smooth friction, no early stop.
-    for k in 0..5u32 {
+    // A second key: reduced plant, RK4, circle, smooth friction, no early stop; seven runs: a
+    // full batch and a padded one of three.
+    for k in 0..7u32 {
         let mut c = RunConfig::paper(
             ControllerSpec::paper(ControllerKind::Dfl),
             BuiltinReference::parse("circle").unwrap(),
@@ -137,6 +140,14 @@ fn batched_runs_equal_single_runs_bit_for_bit() {
         c.metrics.stop_on_failure = false;
         c.metrics.horizon_s = 6.0;
         c.initial_state[1] += 0.2 * k as f64;
+        configs.push(c);
+    }
+    // A third key, two runs: one padded batch.
+    for k in 0..2u32 {
+        let mut c = noisy(ControllerKind::Lyapunov);
+        c.reference = BuiltinReference::parse("circle").unwrap();
+        c.metrics.horizon_s = 6.0;
+        c.initial_state[0] -= k as f64;
         configs.push(c);
     }
     let prepared: Vec<PreparedRun> = configs.iter().map(|c| c.prepare().unwrap()).collect();

@@ -267,7 +267,7 @@ const RUNS_PER_TASK: usize = 32;
 /// Simulate the runs `run_ids` of the plan, batching those that can share SIMD lanes
 /// ([`sim::run_batch_timed`]); runs in `traced` go alone and bring their trace. Results are in
 /// `run_ids`' order and do not depend on the batching. A batched run's wall time is its
-/// batch's wall time divided by its lanes.
+/// batch's wall time divided by the runs in it.
 pub fn simulate_runs(
     plan: &Plan,
     run_ids: &[u64],

@@ -23,7 +23,7 @@ pub struct RunRecord {
     /// Offsets of the initial pose (X, Y, θ) from the plan's base.
     pub initial_offset: [f64; 3],
     /// Wall time of the run, s (the only column that differs between identical runs); for a
-    /// run simulated in a SIMD batch, the batch's wall time divided by its lanes.
+    /// run simulated in a SIMD batch, the batch's wall time divided by the runs in it.
     pub wall_time_s: f64,
 }
 

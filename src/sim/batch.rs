@@ -94,14 +94,15 @@ impl BatchKey {
 }
 
 /// Simulate every `(run, noise seed)` of `jobs`, batching runs that share a [`BatchKey`] (in
-/// order of appearance, [`BATCH_LANES`] at a time; a group's remainder runs alone). The result
+/// order of appearance, [`BATCH_LANES`] at a time; a remainder of two or three fills a padded
+/// batch, a remainder of one runs alone). The result
 /// is in `jobs`' order and equals `jobs.iter().map(|(r, s)| run(r, *s))` bit for bit.
 pub fn run_batch(jobs: &[(&PreparedRun, u64)]) -> Vec<RunMetrics> {
     run_batch_with(jobs, Simd::Best)
 }
 
 /// [`run_batch`] with each run's wall time, s: a batched run's is its batch's divided by the
-/// lanes (the lanes run together, so nothing finer exists).
+/// runs in it (the lanes run together, so nothing finer exists).
 pub fn run_batch_timed(jobs: &[(&PreparedRun, u64)]) -> Vec<(RunMetrics, f64)> {
     batch_jobs(jobs, Simd::Best)
 }
@@ -133,18 +134,18 @@ fn batch_jobs(jobs: &[(&PreparedRun, u64)], simd: Simd) -> Vec<(RunMetrics, f64)
     for (_, members) in &groups {
         for lanes in members.chunks(BATCH_LANES) {
             let t0 = Instant::now();
-            if lanes.len() < BATCH_LANES {
-                for &i in lanes {
-                    let t0 = Instant::now();
-                    let m = run(jobs[i].0, jobs[i].1);
-                    out[i] = Some((m, t0.elapsed().as_secs_f64()));
-                }
+            if lanes.len() == 1 {
+                let i = lanes[0];
+                out[i] = Some((run(jobs[i].0, jobs[i].1), t0.elapsed().as_secs_f64()));
                 continue;
             }
-            let runs: Vec<&PreparedRun> = lanes.iter().map(|&i| jobs[i].0).collect();
-            let seeds: Vec<u64> = lanes.iter().map(|&i| jobs[i].1).collect();
+            // Two or three runs: a batch padded with copies of the last (whose results are
+            // dropped) still costs less than running them one by one.
+            let padded = |k: usize| lanes[k.min(lanes.len() - 1)];
+            let runs: Vec<&PreparedRun> = (0..BATCH_LANES).map(|k| jobs[padded(k)].0).collect();
+            let seeds: Vec<u64> = (0..BATCH_LANES).map(|k| jobs[padded(k)].1).collect();
             let metrics = simulate_lanes(&runs, &seeds, simd);
-            let wall = t0.elapsed().as_secs_f64() / BATCH_LANES as f64;
+            let wall = t0.elapsed().as_secs_f64() / lanes.len() as f64;
             for (&i, m) in lanes.iter().zip(metrics) {
                 out[i] = Some((m, wall));
             }
