@@ -102,9 +102,12 @@ pub(crate) fn simulate<
     let mut failure: Vec<Option<(FailureReason, f64)>> = vec![None; lanes];
     let mut out: Vec<Option<RunMetrics>> = vec![None; lanes];
     let mut live = lanes;
-    // Lanes that have finished (set once, then constant).
-    let mut done = T::gt(T::splat(0.0), T::splat(0.0));
     let zero = T::splat(0.0);
+    // Lanes that have finished; rebuilt only when `live` drops below `done_live`.
+    let mut done = T::gt(zero, zero);
+    let mut done_live = lanes;
+    let done_of =
+        |out: &[Option<RunMetrics>]| T::gt(T::from_fn(|l| out[l].is_some() as u8 as f64), zero);
 
     let mut queue: VecDeque<(u64, [T; 2])> = VecDeque::with_capacity((delay / hold + 2) as usize);
     let mut input = [zero; 2];
@@ -139,8 +142,9 @@ pub(crate) fn simulate<
                 live -= 1;
             }
         }
-        if live < lanes {
-            done = T::gt(T::from_fn(|l| out[l].is_some() as u8 as f64), zero);
+        if live < done_live {
+            done = done_of(&out);
+            done_live = live;
         }
         if live == 0 {
             if O::ACTIVE {
@@ -225,8 +229,11 @@ pub(crate) fn simulate<
         if live == 0 {
             break;
         }
+        if live < done_live {
+            done = done_of(&out);
+            done_live = live;
+        }
         if live < lanes {
-            done = T::gt(T::from_fn(|l| out[l].is_some() as u8 as f64), zero);
             x = std::array::from_fn(|k| T::select(done, x0[k], x[k]));
         }
     }
