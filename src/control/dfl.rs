@@ -14,7 +14,7 @@
 
 use super::gains::DflGains;
 use crate::model::{body_velocity, Kinematics};
-use crate::numeric::{gather, Real};
+use crate::numeric::{gather_lanes, Real};
 use crate::reference::RefSample;
 
 /// DFL controller with its compensator state. `T`: one run or a batch's lanes.
@@ -56,23 +56,12 @@ impl Dfl {
     }
 }
 
-impl<T: Real> Dfl<T> {
-    /// One lane per run.
-    pub fn gather(lanes: &[Dfl]) -> Self {
-        let pair = |f: fn(&Dfl) -> [f64; 2]| -> [T; 2] {
-            [gather(lanes, |c| f(c)[0]), gather(lanes, |c| f(c)[1])]
-        };
-        Dfl {
-            kp: pair(|c| c.kp),
-            kv: pair(|c| c.kv),
-            ka: pair(|c| c.ka),
-            d0: gather(lanes, |c| c.d0),
-            eta_min: gather(lanes, |c| c.eta_min),
-            zeta: gather(lanes, |c| c.zeta),
-            guard_hits: gather(lanes, |c| c.guard_hits),
-        }
-    }
+gather_lanes!(Dfl {
+    lanes: [d0, eta_min, zeta, guard_hits],
+    pairs: [kp, kv, ka],
+});
 
+impl<T: Real> Dfl<T> {
     /// Guard hits of lane `i`.
     pub fn guard_hits_lane(&self, i: usize) -> u64 {
         self.guard_hits.lane(i) as u64

@@ -13,7 +13,7 @@
 
 use super::gains::LyapunovGains;
 use crate::model::{body_velocity, Kinematics};
-use crate::numeric::{gather, Real};
+use crate::numeric::{gather_lanes, Real};
 use crate::reference::RefSample;
 
 /// The Lyapunov controller; stateless between updates. `T`: one run or a batch's lanes.
@@ -45,21 +45,11 @@ impl Lyapunov {
     }
 }
 
-impl<T: Real> Lyapunov<T> {
-    /// One lane per run.
-    pub fn gather(lanes: &[Lyapunov]) -> Self {
-        Lyapunov {
-            k1: gather(lanes, |c| c.k1),
-            k2: gather(lanes, |c| c.k2),
-            kappa3: gather(lanes, |c| c.kappa3),
-            k4: gather(lanes, |c| c.k4),
-            kappa5: gather(lanes, |c| c.kappa5),
-            k6: gather(lanes, |c| c.k6),
-            kappa7: gather(lanes, |c| c.kappa7),
-            d0: gather(lanes, |c| c.d0),
-        }
-    }
+gather_lanes!(Lyapunov {
+    lanes: [k1, k2, kappa3, k4, kappa5, k6, kappa7, d0],
+});
 
+impl<T: Real> Lyapunov<T> {
     /// Pseudo-acceleration `u = (u1, u2)` from a measurement and the reference sample.
     #[inline(always)]
     pub fn update(&self, kin: &Kinematics<T>, r: &RefSample<T>) -> [T; 2] {

@@ -9,7 +9,7 @@
 
 use crate::model::params::{Resistance, RobotParams};
 use crate::model::{body_velocity, Kinematics};
-use crate::numeric::{gather, Real};
+use crate::numeric::{gather_lanes, Real};
 
 /// The torque map with the nominal model's constants folded. `T`: one run or a batch's lanes.
 #[derive(Clone, Copy, Debug)]
@@ -37,20 +37,12 @@ impl TorqueMap {
     }
 }
 
-impl<T: Real> TorqueMap<T> {
-    /// One lane per run (all with the same nominal friction law).
-    pub fn gather(lanes: &[TorqueMap]) -> Self {
-        let res: Vec<Resistance> = lanes.iter().map(|m| m.res).collect();
-        TorqueMap {
-            m: gather(lanes, |m| m.m),
-            m_yaw: gather(lanes, |m| m.m_yaw),
-            inv_d0: gather(lanes, |m| m.inv_d0),
-            half_r: gather(lanes, |m| m.half_r),
-            r_d0_2t: gather(lanes, |m| m.r_d0_2t),
-            res: Resistance::gather(&res),
-        }
-    }
+gather_lanes!(TorqueMap {
+    lanes: [m, m_yaw, inv_d0, half_r, r_d0_2t],
+    nested: [res: Resistance],
+});
 
+impl<T: Real> TorqueMap<T> {
     /// Wheel torques `(τ1, τ2)`, N·m, realising pseudo-acceleration `u` at kinematics `kin`
     /// (η1 = body longitudinal velocity, η2 = body lateral velocity, θ̇ = yaw rate).
     #[inline(always)]

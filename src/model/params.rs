@@ -2,7 +2,7 @@
 //! for a controller's nominal model (they are equal by default; a study may set them apart).
 
 use super::friction::FrictionLaw;
-use crate::numeric::{gather, Real};
+use crate::numeric::{gather_lanes, Real};
 use serde::{Deserialize, Serialize};
 
 /// Physical parameters of the four-wheel skid-steering robot (MODEL.md §1).
@@ -153,24 +153,12 @@ pub struct Resistance<T = f64> {
     mr_roll: T,
 }
 
-impl<T: Real> Resistance<T> {
-    /// One lane per run. All must share the friction law (a batch's invariant).
-    pub fn gather(lanes: &[Resistance]) -> Self {
-        let first = &lanes[0];
-        debug_assert!(lanes.iter().all(|r| r.law == first.law));
-        Resistance {
-            law: first.law,
-            t: gather(lanes, |r| r.t),
-            a: gather(lanes, |r| r.a),
-            b: gather(lanes, |r| r.b),
-            rx_k: gather(lanes, |r| r.rx_k),
-            fy_kb: gather(lanes, |r| r.fy_kb),
-            fy_ka: gather(lanes, |r| r.fy_ka),
-            mr_lat: gather(lanes, |r| r.mr_lat),
-            mr_roll: gather(lanes, |r| r.mr_roll),
-        }
-    }
+gather_lanes!(Resistance {
+    lanes: [t, a, b, rx_k, fy_kb, fy_ka, mr_lat, mr_roll],
+    shared: [law],
+});
 
+impl<T: Real> Resistance<T> {
     /// `(Rx, Fy, Mr)` from the body velocities `(ẋ, ẏ)` and yaw rate `θ̇`:
     ///
     /// `Rx = fr (mg/2)(sgn ẋ1 + sgn ẋ2)`, `Fy = μ (mg/(a+b))(b sgn ẏ1 + a sgn ẏ3)`,

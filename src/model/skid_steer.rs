@@ -2,7 +2,7 @@
 
 use super::params::{Resistance, RobotParams};
 use super::{body_velocity, Kinematics, Plant};
-use crate::numeric::{gather, Real};
+use crate::numeric::{gather_lanes, Real};
 
 /// The full skid-steer plant with state `x = (X, Y, θ, Ẋ, Ẏ, θ̇)` (inertial velocities) and input
 /// `τ = (τ1, τ2)` in N·m. By E's third row, τ1 is the side whose torque yaws the robot positively
@@ -33,19 +33,12 @@ impl SkidSteerPlant {
     }
 }
 
-impl<T: Real> SkidSteerPlant<T> {
-    /// One lane per run (all with the same friction law).
-    pub fn gather(lanes: &[SkidSteerPlant]) -> Self {
-        let res: Vec<Resistance> = lanes.iter().map(|p| p.res).collect();
-        SkidSteerPlant {
-            inv_m: gather(lanes, |p| p.inv_m),
-            inv_i: gather(lanes, |p| p.inv_i),
-            inv_r: gather(lanes, |p| p.inv_r),
-            t_over_r: gather(lanes, |p| p.t_over_r),
-            res: Resistance::gather(&res),
-        }
-    }
+gather_lanes!(SkidSteerPlant {
+    lanes: [inv_m, inv_i, inv_r, t_over_r],
+    nested: [res: Resistance],
+});
 
+impl<T: Real> SkidSteerPlant<T> {
     /// Generalised acceleration `q̈ = M⁻¹ (E τ − c)` at state `x`.
     #[inline(always)]
     pub fn acceleration(&self, x: &[T; 6], tau: &[T; 2]) -> [T; 3] {

@@ -135,3 +135,35 @@ pub fn gather<T: Real, S>(items: &[S], f: impl Fn(&S) -> f64) -> T {
     debug_assert_eq!(items.len(), T::LANES);
     T::from_fn(|i| f(&items[i]))
 }
+
+/// Generates `gather(lanes: &[S<f64>]) -> S<T>` for a struct `S<T>` of the core: one run per
+/// lane. Fields are listed by kind: `lanes` (`T`), `pairs` (`[T; 2]`), `nested` (`name: Type`,
+/// a struct with its own `gather`) and `shared` (`Copy` values every lane must agree on, such
+/// as a friction law: the batch key guarantees it; checked in debug builds).
+macro_rules! gather_lanes {
+    ($ty:ident {
+        lanes: [$($f:ident),* $(,)?]
+        $(, pairs: [$($p:ident),* $(,)?])?
+        $(, nested: [$($n:ident: $nty:ident),* $(,)?])?
+        $(, shared: [$($c:ident),* $(,)?])?
+        $(,)?
+    }) => {
+        impl<T: $crate::numeric::Real> $ty<T> {
+            /// One lane per run (the runs of one batch).
+            pub fn gather(lanes: &[$ty]) -> Self {
+                let lane = |f: &dyn Fn(&$ty) -> f64| $crate::numeric::gather::<T, _>(lanes, f);
+                $($(debug_assert!(
+                    lanes.iter().all(|s| s.$c == lanes[0].$c),
+                    concat!("a batch shares ", stringify!($c))
+                );)*)?
+                $ty {
+                    $($f: lane(&|s| s.$f),)*
+                    $($($p: [lane(&|s| s.$p[0]), lane(&|s| s.$p[1])],)*)?
+                    $($($n: $nty::gather(&lanes.iter().map(|s| s.$n).collect::<Vec<_>>()),)*)?
+                    $($($c: lanes[0].$c,)*)?
+                }
+            }
+        }
+    };
+}
+pub(crate) use gather_lanes;
