@@ -12,13 +12,13 @@ use skidlab::paper::SCENARIOS;
 use skidlab::perf::Mode;
 use skidlab::plot::figures;
 use skidlab::reference::BuiltinReference;
+use skidlab::runner::integrity::Verify;
 use skidlab::runner::{RunnerError, Shard, SweepOptions};
 use skidlab::sim::{self, PlantModel, RunConfig, RunMetrics, PAPER_SIGMA};
 use skidlab::summary::render::{Align, Table};
 use skidlab::summary::report;
 use skidlab::summary::sweep_set::{SweepSet, SweepSetError};
 use std::path::Path;
-use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Invalid input from the user (exit code 2).
 #[derive(Debug, thiserror::Error)]
@@ -63,12 +63,18 @@ fn open_set(dirs: &[std::path::PathBuf]) -> Result<SweepSet> {
     })
 }
 
+/// Some part files failed verification (exit code 1: corrupt output).
+#[derive(Debug, thiserror::Error)]
+#[error("{0} part file(s) failed verification (corrupt, foreign or not skidlab's; see above): `skidlab run … --resume` moves them aside into _corrupt/ and redoes their runs")]
+pub struct CorruptParts(usize);
+
 fn check(a: CheckArgs) -> Result<()> {
-    let set = open_set(&a.dirs)?;
+    let mut set = open_set(&a.dirs)?;
+    let mode = if a.fast { Verify::Fast } else { Verify::Full };
+    let c = set.verify(mode)?;
     let m = set.manifest();
-    let c = set.completeness()?;
     println!(
-        "experiment \"{}\" (hash {}): {} rows for {} runs in {} shard manifest(s) of {}",
+        "experiment \"{}\" (hash {}): {} verified rows for {} runs in {} shard manifest(s) of {}",
         m.experiment_name,
         m.experiment_hash,
         c.rows,
@@ -76,24 +82,46 @@ fn check(a: CheckArgs) -> Result<()> {
         set.manifests.len(),
         c.shard_count
     );
+    if c.unhashed_parts > 0 {
+        println!("note: {} part(s) were written by schema 1, before checksums; their run ids were checked instead", c.unhashed_parts);
+    }
+    if a.fast {
+        println!("note: --fast: footers and identities were checked, contents not hashed");
+    }
     let problems = c.problems();
-    if problems.is_empty() && c.missing_shards.is_empty() && c.incomplete_shards.is_empty() {
-        println!("complete: every run id is present exactly once");
+    if problems.is_empty() {
+        println!(
+            "complete: every run id is present exactly once, in parts that passed verification"
+        );
         return Ok(());
     }
     for p in problems {
         println!("  {p}");
     }
+    if c.is_corrupt() {
+        return Err(CorruptParts(c.bad_parts.len()).into());
+    }
     Err(Incomplete.into())
 }
 
-fn summarize(a: SummarizeArgs) -> Result<()> {
-    let set = open_set(&a.dirs)?;
-    let m = set.manifest().clone();
-    let c = set.completeness()?;
-    for p in c.problems() {
-        eprintln!("warning: {p}");
+/// The columns `summarize --boundary` accepts: grid axes with at least two values, read from
+/// the experiment text the manifest carries (falling back to the manifest's grid columns).
+fn boundary_axes(m: &skidlab::runner::manifest::Manifest) -> Vec<String> {
+    match Plan::from_toml(&m.experiment_toml, &m.experiment_source) {
+        Ok(plan) => plan
+            .grid
+            .iter()
+            .filter(|g| g.values.len() >= 2)
+            .map(|g| skidlab::runner::record::column_of_axis(g.axis).to_string())
+            .collect(),
+        Err(_) => m.grid_columns.clone(),
     }
+}
+
+fn summarize(a: SummarizeArgs) -> Result<()> {
+    let mut set = open_set(&a.dirs)?;
+    let m = set.manifest().clone();
+    // Every flag is checked before anything is read or written.
     let schema = skidlab::runner::record::schema();
     let check_col = |name: &str, flag: &str| -> Result<()> {
         if schema.field_with_name(name).is_err() {
@@ -128,15 +156,71 @@ fn summarize(a: SummarizeArgs) -> Result<()> {
         ))
         .into());
     }
+    if let Some(axis) = &a.boundary {
+        let allowed = boundary_axes(&m);
+        if !allowed.contains(axis) {
+            return Err(UsageError(format!(
+                "--boundary: `{axis}` is not a grid axis with two or more values; {}",
+                if allowed.is_empty() {
+                    "this sweep has none, so it has no boundary to report".to_string()
+                } else {
+                    format!("use one of: {}", allowed.join(", "))
+                }
+            ))
+            .into());
+        }
+    }
+    if a.format == FormatArg::Parquet && a.out.is_none() {
+        return Err(UsageError("--format parquet needs --out FILE".into()).into());
+    }
+    let varied: Vec<String> = m
+        .grid_columns
+        .iter()
+        .filter(|c| *c != "controller")
+        .cloned()
+        .collect();
+    let heat: Option<(String, String)> = match &a.heatmap {
+        Some(s) => {
+            let (x, y) = s
+                .split_once(',')
+                .ok_or_else(|| UsageError(format!("--heatmap: '{s}' is not X,Y")))?;
+            check_col(x, "--heatmap")?;
+            check_col(y, "--heatmap")?;
+            if x == y {
+                return Err(
+                    UsageError(format!("--heatmap: needs two different columns, got {s}")).into(),
+                );
+            }
+            Some((x.to_string(), y.to_string()))
+        }
+        None if varied.len() >= 2 => Some((varied[0].clone(), varied[1].clone())),
+        None => None,
+    };
+    let rms_axis = match &a.rms_vs {
+        Some(x) => {
+            check_col(x, "--rms-vs")?;
+            Some(x.clone())
+        }
+        None => varied.iter().find(|c| *c != "reference").cloned(),
+    };
+    // Only parts that pass verification are summarised; a corrupt one is an error.
+    let c = set.verify(Verify::Full)?;
+    if c.is_corrupt() {
+        for (f, why) in &c.bad_parts {
+            eprintln!("error: {}: {why}", f.display());
+        }
+        return Err(CorruptParts(c.bad_parts.len()).into());
+    }
+    for p in c.problems() {
+        eprintln!("warning: {p}");
+    }
     let summary = skidlab::summary::group::summarize(&set, &by)?;
     let mut text = match a.format {
         FormatArg::Table => report::readable_table(&summary).to_aligned(),
         FormatArg::Markdown => report::readable_table(&summary).to_markdown(),
         FormatArg::Csv => report::long_table(&summary).to_csv(),
         FormatArg::Parquet => {
-            let Some(out) = &a.out else {
-                return Err(UsageError("--format parquet needs --out FILE".into()).into());
-            };
+            let out = a.out.as_ref().expect("checked above");
             let batch = report::to_batch(&summary)?;
             let f = std::fs::File::create(out)
                 .with_context(|| format!("creating --out {}", out.display()))?;
@@ -146,7 +230,6 @@ fn summarize(a: SummarizeArgs) -> Result<()> {
         }
     };
     if let Some(axis) = &a.boundary {
-        check_col(axis, "--boundary")?;
         let s =
             skidlab::summary::group::summarize(&set, &["controller".to_string(), axis.clone()])?;
         let bs = skidlab::summary::group::boundaries(&s, a.threshold, a.descending);
@@ -170,24 +253,6 @@ fn summarize(a: SummarizeArgs) -> Result<()> {
     if let Some(dir) = &a.plots {
         std::fs::create_dir_all(dir)
             .with_context(|| format!("creating --plots directory {}", dir.display()))?;
-        let varied: Vec<String> = m
-            .grid_columns
-            .iter()
-            .filter(|c| *c != "controller")
-            .cloned()
-            .collect();
-        let heat: Option<(String, String)> = match &a.heatmap {
-            Some(s) => {
-                let (x, y) = s
-                    .split_once(',')
-                    .ok_or_else(|| UsageError(format!("--heatmap: '{s}' is not X,Y")))?;
-                check_col(x, "--heatmap")?;
-                check_col(y, "--heatmap")?;
-                Some((x.to_string(), y.to_string()))
-            }
-            None if varied.len() >= 2 => Some((varied[0].clone(), varied[1].clone())),
-            None => None,
-        };
         let mut written = vec![];
         if let Some((x, y)) = heat {
             let s = skidlab::summary::group::summarize(
@@ -200,13 +265,6 @@ fn summarize(a: SummarizeArgs) -> Result<()> {
                 &figures::FailureHeatmap { summary: &s },
             )?);
         }
-        let rms_axis = match &a.rms_vs {
-            Some(x) => {
-                check_col(x, "--rms-vs")?;
-                Some(x.clone())
-            }
-            None => varied.iter().find(|c| *c != "reference").cloned(),
-        };
         if let Some(x) = rms_axis {
             let s = skidlab::summary::group::summarize(&set, &["controller".into(), x.clone()])?;
             written.extend(figures::save_png_and_svg(
@@ -299,12 +357,42 @@ fn resolve_shard(arg: Option<&str>) -> Result<Shard> {
     })
 }
 
+/// The most worker threads `--threads` may ask for: 4 × the logical CPUs, or
+/// `SKIDLAB_MAX_THREADS` where set (oversubscription past that only thrashes the machine).
+fn max_threads() -> usize {
+    std::env::var("SKIDLAB_MAX_THREADS")
+        .ok()
+        .and_then(|v| v.trim().parse::<usize>().ok())
+        .filter(|&n| n > 0)
+        .unwrap_or_else(|| 4 * logical_cpus())
+}
+
+fn logical_cpus() -> usize {
+    std::thread::available_parallelism()
+        .map(|n| n.get())
+        .unwrap_or(1)
+}
+
+/// `--threads N`, checked: at least 1, at most [`max_threads`].
+fn resolve_threads(arg: Option<usize>) -> Result<Option<usize>> {
+    match arg {
+        Some(0) => Err(UsageError("--threads: needs at least 1".into()).into()),
+        Some(n) if n > max_threads() => Err(UsageError(format!(
+            "--threads: {n} is more than {} (4 × the {} logical CPUs here); more threads than that only thrash the machine. Set SKIDLAB_MAX_THREADS to raise the bound",
+            max_threads(),
+            logical_cpus()
+        ))
+        .into()),
+        other => Ok(other),
+    }
+}
+
 fn run_experiment(a: RunArgs) -> Result<()> {
+    // Signals first, so that Ctrl-C or a scheduler's SIGTERM works at every stage.
+    let interrupt = crate::interrupt::Interrupt::install();
     let plan = load_plan(a.file.as_deref())?;
     let shard = resolve_shard(a.shard.as_deref())?;
-    if a.threads == Some(0) {
-        return Err(UsageError("--threads: needs at least 1".into()).into());
-    }
+    let threads = resolve_threads(a.threads)?;
     if a.chunk_runs == 0 {
         return Err(UsageError("--chunk-runs: needs at least 1".into()).into());
     }
@@ -321,35 +409,29 @@ fn run_experiment(a: RunArgs) -> Result<()> {
         .unwrap_or_else(|| Path::new("out").join(&plan.name));
     let mut opts = SweepOptions::new(&out);
     opts.shard = shard;
-    opts.threads = a.threads;
+    opts.threads = threads;
     opts.resume = a.resume;
     opts.chunk_runs = a.chunk_runs;
     opts.traces = a.traces.clone();
 
-    let interrupt = std::sync::Arc::new(AtomicBool::new(false));
-    {
-        let flag = interrupt.clone();
-        // First Ctrl-C: finish the chunk in flight, write it, stop. Second: exit at once (what is
-        // written stays valid; --resume redoes the unfinished chunk).
-        let _ = ctrlc::set_handler(move || {
-            if flag.swap(true, Ordering::SeqCst) {
-                eprintln!("\ninterrupted again: exiting now");
-                std::process::exit(130);
-            }
-            eprintln!(
-                "\ninterrupt: finishing the runs in flight, then stopping (resume with --resume)"
-            );
-        });
-    }
     let progress = SweepProgress::new(a.quiet);
-    let report =
-        skidlab::runner::run_sweep(&plan, &opts, &progress, &interrupt).map_err(|e| match e {
-            RunnerError::Exists { .. } | RunnerError::Mismatch { .. } => {
+    let report = skidlab::runner::run_sweep(&plan, &opts, &progress, &interrupt.flag).map_err(
+        |e: RunnerError| {
+            if e.is_usage() {
                 anyhow::Error::new(UsageError(e.to_string()))
+            } else {
+                anyhow::Error::new(e)
             }
-            other => anyhow::Error::new(other),
-        })?;
+        },
+    )?;
     progress.finish();
+    for (from, to, why) in &report.moved_aside {
+        eprintln!(
+            "warning: {}: {why}; moved to {} and its runs redone",
+            from.display(),
+            to.display()
+        );
+    }
     let shard_txt = if shard == Shard::ALL {
         String::new()
     } else {
@@ -397,21 +479,14 @@ fn run_experiment(a: RunArgs) -> Result<()> {
             report.skipped + report.simulated, report.shard_runs,
             a.file.as_ref().map(|p| p.display().to_string()).unwrap_or_default(), out.display(),
             a.shard.as_ref().map(|s| format!(" --shard {s}")).unwrap_or_default());
-        std::process::exit(130);
+        std::process::exit(interrupt.exit_code());
     }
     Ok(())
 }
 
 fn plan(a: PlanArgs) -> Result<()> {
     let plan = load_plan(a.file.as_deref())?;
-    let threads = a
-        .threads
-        .unwrap_or_else(|| {
-            std::thread::available_parallelism()
-                .map(|n| n.get())
-                .unwrap_or(1)
-        })
-        .max(1);
+    let threads = resolve_threads(a.threads)?.unwrap_or_else(logical_cpus);
     let total = plan.total_runs();
     let steps = (plan.base.metrics.horizon_s / plan.base.sampling.step_s).round();
     // Measured on the reference 2-core machine (release build, `skidlab bench`): about 1.0 ms
@@ -534,6 +609,7 @@ fn flag_for(param: &str) -> &'static str {
         p if p.starts_with("sampling.step_s") => "--step",
         p if p.starts_with("sampling.noise_sigma") => "--noise",
         p if p.starts_with("metrics.horizon_s") => "--horizon",
+        p if p.starts_with("metrics.t_skip_s") => "--t-skip",
         p if p.ends_with("torque_limit_nm") => "--torque-limit",
         p if p.contains("friction_law") => "--friction",
         p if p.starts_with("reference") => "--reference",
@@ -583,7 +659,7 @@ fn simulate(a: SimulateArgs) -> Result<()> {
     cfg.sampling.delay_s = a.delay;
     cfg.sampling.step_s = a.step;
     cfg.metrics.horizon_s = a.horizon;
-    cfg.metrics.t_skip_s = cfg.metrics.t_skip_s.min(a.horizon.max(0.0));
+    cfg.metrics.t_skip_s = a.t_skip;
     let prepared = prepare_cli(&cfg)?;
     let want_trace = a.trace.is_some() || a.plots.is_some();
     let (m, trace) = if want_trace {
@@ -782,12 +858,9 @@ fn bench(a: BenchArgs) -> Result<()> {
             );
         }
     }
+    let threads = resolve_threads(a.threads)?;
     if a.sweep_runs > 0 {
-        let n = a.threads.unwrap_or_else(|| {
-            std::thread::available_parallelism()
-                .map(|n| n.get())
-                .unwrap_or(1)
-        });
+        let n = threads.unwrap_or_else(logical_cpus);
         println!(
             "end to end (`run`: plan, simulate, write Parquet parts; half each controller, every run to 40 s), {} runs:",
             a.sweep_runs

@@ -6,8 +6,9 @@ use std::path::PathBuf;
 /// skidlab: seeded robustness studies of skid-steer trajectory-tracking controllers.
 ///
 /// Exit codes: 0 success; 1 a run-time failure (I/O, corrupt output); 2 invalid input (a flag,
-/// an experiment file, an output directory that would be overwritten); 3 `check` found the
-/// sweep incomplete; 130 interrupted (finish with `run --resume`).
+/// an experiment file, an output directory that would be overwritten or is in use); 3 `check`
+/// found the sweep incomplete; 128 + the signal when stopped by one (130 Ctrl-C, 143 SIGTERM,
+/// 129 SIGHUP; finish with `run --resume`).
 #[derive(Debug, Parser)]
 #[command(name = "skidlab", version, about, long_about = None)]
 pub struct Cli {
@@ -86,6 +87,9 @@ pub struct CheckArgs {
     /// Output directories of `skidlab run` (typically one per shard, or one shared).
     #[arg(required = true)]
     pub dirs: Vec<PathBuf>,
+    /// Skip hashing every part (footers and identities are still checked).
+    #[arg(long)]
+    pub fast: bool,
 }
 
 #[derive(Debug, Args)]
@@ -204,6 +208,9 @@ pub struct SimulateArgs {
     /// Integration step, s.
     #[arg(long, default_value_t = 0.005, allow_negative_numbers = true)]
     pub step: f64,
+    /// Start of the scoring window, s (must lie in [0, --horizon]; as `t_skip_s` in files).
+    #[arg(long, default_value_t = 5.0, allow_negative_numbers = true)]
+    pub t_skip: f64,
     /// Print the metrics as one JSON object.
     #[arg(long)]
     pub json: bool,

@@ -3,6 +3,7 @@
 
 mod app;
 mod cli;
+mod interrupt;
 mod progress;
 
 use clap::Parser;
@@ -13,9 +14,16 @@ fn main() -> ExitCode {
     match app::run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e}");
+            // Each cause once: wrappers often repeat their source's text ("Read-only file
+            // system" twice), which says nothing new.
+            let mut printed = e.to_string();
+            eprintln!("error: {printed}");
             for cause in e.chain().skip(1) {
-                eprintln!("  caused by: {cause}");
+                let c = cause.to_string();
+                if !printed.contains(&c) {
+                    eprintln!("  caused by: {c}");
+                    printed.push_str(&c);
+                }
             }
             ExitCode::from(app::exit_code(&e))
         }

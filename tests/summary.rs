@@ -6,6 +6,7 @@ use skidlab::experiment::Plan;
 use skidlab::runner::{run_sweep, Quiet, Shard, SweepOptions};
 use skidlab::summary::group::{boundaries, summarize, Key};
 use skidlab::summary::report;
+use skidlab::runner::integrity::Verify;
 use skidlab::summary::sweep_set::SweepSet;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -199,8 +200,8 @@ fn merging_shards_equals_the_unsharded_summary() {
         .collect();
     let by = ["controller".to_string(), "delay_s".to_string()];
     let a = summarize(&SweepSet::open(&[whole]).unwrap(), &by).unwrap();
-    let set = SweepSet::open(&shards).unwrap();
-    assert!(set.completeness().unwrap().is_complete());
+    let mut set = SweepSet::open(&shards).unwrap();
+    assert!(set.verify(Verify::Full).unwrap().is_complete());
     let b = summarize(&set, &by).unwrap();
     assert_eq!(
         report::long_table(&a).to_csv(),
@@ -209,7 +210,7 @@ fn merging_shards_equals_the_unsharded_summary() {
     // Without one shard: incomplete, and the shard is named.
     let c = SweepSet::open(&shards[..2])
         .unwrap()
-        .completeness()
+        .verify(Verify::Full)
         .unwrap();
     assert!(!c.is_complete());
     assert_eq!(c.missing_shards, vec![3]);
@@ -223,11 +224,11 @@ fn merging_shards_equals_the_unsharded_summary() {
     }
     let mut dirs = shards.clone();
     dirs.push(copy);
-    let d = SweepSet::open(&dirs).unwrap().completeness().unwrap();
+    let d = SweepSet::open(&dirs).unwrap().verify(Verify::Full).unwrap();
     assert!(!d.is_complete());
     assert_eq!(
-        d.duplicated.len() as u64,
-        Shard::new(1, 3).unwrap().runs(16)
+        d.duplicated_parts.len(),
+        skidlab::dataset::part_files(&shards[0]).unwrap().len()
     );
     assert!(d
         .problems()

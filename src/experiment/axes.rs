@@ -167,6 +167,61 @@ impl AxisName {
         )
     }
 
+    /// The run parameters this axis writes, by name. Two axes that write the same parameter
+    /// would silently give rows that disagree with themselves (one value applied, both
+    /// recorded), so a plan refuses them. `noise_scale` writes the scale, which multiplies the
+    /// σ vector; a per-component `sigma_*` axis overrides that component on purpose (documented
+    /// layering, recorded as effective values), so they do not conflict.
+    pub fn writes(self) -> &'static [&'static str] {
+        use AxisName::*;
+        match self {
+            NoiseScale => &["noise_scale"],
+            SigmaX => &["noise_sigma[0]"],
+            SigmaY => &["noise_sigma[1]"],
+            SigmaTheta => &["noise_sigma[2]"],
+            SigmaXdot => &["noise_sigma[3]"],
+            SigmaYdot => &["noise_sigma[4]"],
+            SigmaThetadot => &["noise_sigma[5]"],
+            HoldS => &["hold_s"],
+            DelayS => &["delay_s"],
+            D0 => &["nominal.d0_m"],
+            PlantD0 => &["plant.d0_m"],
+            MassError | MassErrorKg => &["plant.mass_kg"],
+            InertiaError => &["plant.inertia_kgm2"],
+            RollingFriction => &["plant.rolling_friction", "nominal.rolling_friction"],
+            LateralFriction => &["plant.lateral_friction", "nominal.lateral_friction"],
+            PlantRollingFriction => &["plant.rolling_friction"],
+            PlantLateralFriction => &["plant.lateral_friction"],
+            NominalRollingFriction => &["nominal.rolling_friction"],
+            NominalLateralFriction => &["nominal.lateral_friction"],
+            TorqueLimit => &["plant.torque_limit_nm"],
+            X0Offset => &["initial_state[0]"],
+            Y0Offset => &["initial_state[1]"],
+            Theta0Offset => &["initial_state[2]"],
+            Reference => &["reference"],
+        }
+    }
+
+    /// Whether varying this axis changes anything on `plant_model`: the reduced plant
+    /// (η̇ = u) has no mass, inertia, friction or torque limit, and the full plant no d0 (the
+    /// control point is the controllers' `d0_m`). An axis that cannot change a run would fill
+    /// a table with identical cells that look like a finding.
+    pub fn affects(self, plant_model: crate::sim::PlantModel) -> bool {
+        use AxisName::*;
+        match plant_model {
+            crate::sim::PlantModel::Full => self != PlantD0,
+            crate::sim::PlantModel::Reduced => !matches!(
+                self,
+                MassError
+                    | MassErrorKg
+                    | InertiaError
+                    | PlantRollingFriction
+                    | PlantLateralFriction
+                    | TorqueLimit
+            ),
+        }
+    }
+
     /// Apply `value` to `cfg`; `unit_sigma` is the σ vector `noise_scale` multiplies, and
     /// `noise_scale` records the effective scale. Errors say what was wrong with the value.
     pub fn apply(

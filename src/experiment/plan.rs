@@ -35,6 +35,36 @@ pub enum ExperimentError {
     },
 }
 
+/// The most values one grid axis may have. Grid values are held in memory and every one is
+/// validated at plan time, so a typo such as `linspace = [0, 1, 1e12]` must be an error, not an
+/// allocation; a million values is far beyond any grid a study can fill with replicates.
+pub const MAX_GRID_VALUES: u64 = 1_000_000;
+
+/// The longest experiment name, in bytes.
+pub const MAX_NAME_LEN: usize = 100;
+
+/// Whether `name` can be an experiment's name: it becomes the default output directory
+/// `out/<name>`, so it must be one path component of safe characters (letters, digits, `.`,
+/// `_`, `-`, starting with a letter or digit), never `..`, `/` or an absolute path.
+pub fn check_name(name: &str) -> Result<(), String> {
+    let ok_char = |c: char| c.is_ascii_alphanumeric() || matches!(c, '.' | '_' | '-');
+    if name.is_empty() {
+        return Err("must not be empty".into());
+    }
+    if name.len() > MAX_NAME_LEN {
+        return Err(format!(
+            "is {} bytes long; at most {MAX_NAME_LEN}",
+            name.len()
+        ));
+    }
+    if !name.starts_with(|c: char| c.is_ascii_alphanumeric()) || !name.chars().all(ok_char) {
+        return Err(format!(
+            "\"{name}\" is not allowed: the name becomes the directory out/<name>, so use letters, digits, '.', '_' and '-', starting with a letter or digit (e.g. \"delay-sweep\")"
+        ));
+    }
+    Ok(())
+}
+
 /// A grid axis.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct GridAxis {
@@ -120,7 +150,7 @@ impl Plan {
     pub fn from_toml(text: &str, file: &str) -> Result<Plan, ExperimentError> {
         let raw: ExperimentFile = toml::from_str(text).map_err(|e| ExperimentError::Parse {
             file: file.into(),
-            message: e.to_string().trim_end().to_string(),
+            message: readable_parse_message(e.to_string().trim_end()),
         })?;
         resolve(raw, text, file)
     }
@@ -262,6 +292,49 @@ impl Plan {
     }
 }
 
+/// serde names the Rust type it wanted ("expected struct LoopOverrides"); a user wrote TOML,
+/// so say which TOML shape it should have been.
+fn readable_parse_message(msg: &str) -> String {
+    const SHAPES: &[(&str, &str)] = &[
+        ("struct ExperimentFile", "an experiment file (a TOML table)"),
+        (
+            "struct RobotOverrides",
+            "a table of robot parameters, e.g. [plant] with mass_kg = 116.0",
+        ),
+        (
+            "struct LoopOverrides",
+            "a table, e.g. [loop] with hold_s = 0.01",
+        ),
+        (
+            "struct MetricOverrides",
+            "a table, e.g. [metrics] with t_skip_s = 5.0",
+        ),
+        (
+            "struct GainsFile",
+            "a table of gain tables, e.g. [gains.dfl]",
+        ),
+        (
+            "struct LyapunovPoles",
+            "a table with long = [l1, l2], k1, yaw = [l1, l2, l3], k2",
+        ),
+        (
+            "struct LyapunovGains",
+            "a table with k1, k2, kappa3, k4, kappa5, k6, kappa7",
+        ),
+        ("struct DflGains", "a table with kp, kv, ka (each [x, y])"),
+        (
+            "struct AxisFile",
+            "an axis table, e.g. { values = [0.0, 0.01] }",
+        ),
+        ("untagged enum NumOrStr", "a number or a string"),
+    ];
+    let mut out = msg.to_string();
+    for (rust, toml) in SHAPES {
+        out = out.replace(rust, toml);
+    }
+    out
+}
+
 fn invalid(file: &str, key: impl Into<String>, message: impl Into<String>) -> ExperimentError {
     ExperimentError::Invalid {
         file: file.into(),
@@ -382,12 +455,27 @@ fn resolve_axis(name: &str, a: &AxisFile, file: &str) -> Result<AxisKind, Experi
         }
         return Ok(AxisKind::Grid(to_values(v)));
     }
+    let bounded = |n: u64, what: &str| {
+        if n > MAX_GRID_VALUES {
+            Err(invalid(
+                file,
+                format!("axes.{name}"),
+                format!("{what} asks for {n} values; a grid axis takes at most {MAX_GRID_VALUES} (use a random axis, e.g. uniform = [a, b], for dense sampling)"),
+            ))
+        } else {
+            Ok(())
+        }
+    };
+    if let Some(v) = a.values.as_ref().or(a.choice.as_ref()) {
+        bounded(v.len() as u64, "the list")?;
+    }
     if let Some((lo, hi, n)) = a.linspace {
         finite(lo, "linspace start")?;
         finite(hi, "linspace end")?;
         if n == 0 {
             return Err(invalid(file, key, "linspace = [start, end, n] needs n ≥ 1"));
         }
+        bounded(n, "linspace")?;
         let vals = (0..n)
             .map(|i| {
                 if n == 1 {
@@ -404,6 +492,7 @@ fn resolve_axis(name: &str, a: &AxisFile, file: &str) -> Result<AxisKind, Experi
         if !(lo > 0.0 && hi > 0.0 && lo.is_finite() && hi.is_finite()) || n == 0 {
             return Err(invalid(file, key, "logspace = [first, last, n] needs positive finite first and last (the values themselves, as numpy.geomspace) and n ≥ 1"));
         }
+        bounded(n, "logspace")?;
         let vals = (0..n)
             .map(|i| {
                 if n == 1 {
@@ -461,9 +550,7 @@ fn resolve_axis(name: &str, a: &AxisFile, file: &str) -> Result<AxisKind, Experi
 }
 
 fn resolve(raw: ExperimentFile, text: &str, file: &str) -> Result<Plan, ExperimentError> {
-    if raw.name.trim().is_empty() {
-        return Err(invalid(file, "name", "must not be empty"));
-    }
+    check_name(&raw.name).map_err(|e| invalid(file, "name", e))?;
     let reference = BuiltinReference::parse(raw.reference.as_deref().unwrap_or("lissajous"))
         .map_err(|e| invalid(file, "reference", e))?;
     let plant = apply_robot(
@@ -635,6 +722,7 @@ fn resolve(raw: ExperimentFile, text: &str, file: &str) -> Result<Plan, Experime
     }
     grid.sort_by_key(|g| g.axis);
     random.sort_by_key(|r| r.axis);
+    check_axes_independent(&grid, &random, base.plant_model, file)?;
 
     // The base run must be valid for every controller ...
     for c in &controllers {
@@ -707,6 +795,48 @@ fn resolve(raw: ExperimentFile, text: &str, file: &str) -> Result<Plan, Experime
         ));
     }
     Ok(plan)
+}
+
+/// Refuse axes that write the same run parameter (one would silently win while both are
+/// recorded), and axes that cannot change a run on the chosen plant model.
+fn check_axes_independent(
+    grid: &[GridAxis],
+    random: &[RandomAxis],
+    plant_model: PlantModel,
+    file: &str,
+) -> Result<(), ExperimentError> {
+    let mut axes: Vec<AxisName> = grid
+        .iter()
+        .map(|g| g.axis)
+        .chain(random.iter().map(|r| r.axis))
+        .collect();
+    axes.sort();
+    for (i, a) in axes.iter().enumerate() {
+        if !a.affects(plant_model) {
+            let model = match plant_model {
+                PlantModel::Full => "full",
+                PlantModel::Reduced => "reduced",
+            };
+            return Err(invalid(
+                file,
+                format!("axes.{}", a.key()),
+                format!("has no effect on the {model} plant (plant_model = \"{model}\"): every run would be the same; remove the axis or change plant_model"),
+            ));
+        }
+        for b in &axes[i + 1..] {
+            if let Some(p) = a.writes().iter().find(|p| b.writes().contains(p)) {
+                return Err(invalid(
+                    file,
+                    format!("axes.{}", b.key()),
+                    format!(
+                        "sets `{p}`, which axes.{} also sets; one would silently override the other while rows record both; keep one of them",
+                        a.key()
+                    ),
+                ));
+            }
+        }
+    }
+    Ok(())
 }
 
 /// The file key for a run parameter named by `RunConfig::prepare`.

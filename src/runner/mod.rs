@@ -10,12 +10,14 @@
 //! exactly the chunks without a file: every run ends up exactly once. A run's numbers depend only
 //! on the plan and its run id, never on threads, chunks or shards.
 
+pub mod integrity;
 pub mod manifest;
 pub mod record;
 pub mod sink;
 
 use crate::experiment::{Plan, RunSpec};
 use crate::sim;
+use integrity::{FileLock, LedgerEntry, LockAttempt, PartIdentity, Verify};
 use manifest::{now_unix_s, Manifest, ManifestError};
 use rayon::prelude::*;
 use record::RunRecord;
@@ -139,6 +141,31 @@ pub enum RunnerError {
         found: String,
         expected: String,
     },
+    #[error("{dir} holds a sweep split into {found} shard(s) ({example}); one directory holds one shard count: run with --shard K/{found} (K = 1..{found}), or choose another --out")]
+    ShardCount {
+        dir: PathBuf,
+        found: u64,
+        example: String,
+    },
+    #[error("{dir} holds part files that no manifest accounts for (e.g. {example}); they may be another sweep's rows and are never adopted: move them away, or choose another --out")]
+    Orphans { dir: PathBuf, example: String },
+    #[error("{path}: the manifest's `{field}` is {found}, but the experiment and --shard give {expected}; the manifest does not describe this sweep (nothing was changed): restore it, or choose another --out")]
+    ManifestDisagrees {
+        path: PathBuf,
+        field: &'static str,
+        found: String,
+        expected: String,
+    },
+    #[error("{path}: written by skidlab {found} (schema {schema}); this is skidlab {ours} (schema {ours_schema}), and one sweep's rows must come from one version: finish it with skidlab {found}, or start afresh in another --out (`check` and `summarize` still read it)")]
+    Version {
+        path: PathBuf,
+        found: String,
+        schema: u32,
+        ours: String,
+        ours_schema: u32,
+    },
+    #[error("{path} is held by {holder}: another skidlab is writing this shard; wait for it, or stop it first")]
+    Locked { path: PathBuf, holder: String },
     #[error("{path}: {message}")]
     Output { path: PathBuf, message: String },
     #[error(transparent)]
@@ -147,6 +174,23 @@ pub enum RunnerError {
     Manifest(#[from] ManifestError),
     #[error("creating the thread pool: {0}")]
     Threads(String),
+}
+
+impl RunnerError {
+    /// Whether the error is the user's to fix (an output directory that does not fit the
+    /// command), as opposed to a failure while running.
+    pub fn is_usage(&self) -> bool {
+        matches!(
+            self,
+            RunnerError::Exists { .. }
+                | RunnerError::Mismatch { .. }
+                | RunnerError::ShardCount { .. }
+                | RunnerError::Orphans { .. }
+                | RunnerError::ManifestDisagrees { .. }
+                | RunnerError::Version { .. }
+                | RunnerError::Locked { .. }
+        )
+    }
 }
 
 /// What a sweep did.
@@ -167,6 +211,9 @@ pub struct SweepReport {
     /// Per controller, over the runs simulated now: (name, runs, failures, mean RMS error of
     /// the runs that did not fail).
     pub by_controller: Vec<ControllerTally>,
+    /// Parts that failed verification on resume and were moved aside (then redone): (from,
+    /// to, why).
+    pub moved_aside: Vec<(PathBuf, PathBuf, String)>,
 }
 
 /// Running totals for one controller.
@@ -312,25 +359,138 @@ fn invalid_metrics() -> sim::RunMetrics {
     }
 }
 
-/// Check `dir` against `plan` and return the manifest to continue with.
-fn open_output(plan: &Plan, opts: &SweepOptions) -> Result<Manifest, RunnerError> {
+/// Take the lock at `path`, or say who holds it.
+fn lock(path: PathBuf) -> Result<FileLock, RunnerError> {
+    FileLock::try_acquire(&path).map_err(|e| match e {
+        LockAttempt::Held(h) => RunnerError::Locked { path, holder: h.0 },
+        LockAttempt::Io(e) => RunnerError::Output {
+            path,
+            message: format!("cannot take the lock: {e}"),
+        },
+    })
+}
+
+/// The lock file of shard `shard` in `dir`, held for the whole run.
+pub fn shard_lock_path(dir: &Path, shard: Shard) -> PathBuf {
+    dir.join(format!(".lock-s{:04}of{:04}", shard.index, shard.count))
+}
+
+/// Check that manifest `m` describes `plan`'s shard `shard`, field by field. A disagreement is
+/// an error naming the field, never a reason to touch data.
+fn check_manifest(m: &Manifest, path: &Path, plan: &Plan, shard: Shard) -> Result<(), RunnerError> {
+    if m.schema_version != record::SCHEMA_VERSION || m.skidlab_version != env!("CARGO_PKG_VERSION")
+    {
+        return Err(RunnerError::Version {
+            path: path.to_path_buf(),
+            found: m.skidlab_version.clone(),
+            schema: m.schema_version,
+            ours: env!("CARGO_PKG_VERSION").into(),
+            ours_schema: record::SCHEMA_VERSION,
+        });
+    }
+    let total = plan.total_runs();
+    let checks: [(&'static str, u64, u64); 5] = [
+        ("master_seed", m.master_seed, plan.seed),
+        ("total_runs", m.total_runs, total),
+        ("shard_index", m.shard_index, shard.index),
+        ("shard_count", m.shard_count, shard.count),
+        ("shard_runs", m.shard_runs, shard.runs(total)),
+    ];
+    for (field, found, expected) in checks {
+        if found != expected {
+            return Err(RunnerError::ManifestDisagrees {
+                path: path.to_path_buf(),
+                field,
+                found: found.to_string(),
+                expected: expected.to_string(),
+            });
+        }
+    }
+    if m.chunk_runs == 0 {
+        return Err(RunnerError::ManifestDisagrees {
+            path: path.to_path_buf(),
+            field: "chunk_runs",
+            found: "0".into(),
+            expected: "at least 1".into(),
+        });
+    }
+    Ok(())
+}
+
+/// Check `dir` against `plan`, lock this shard, and return the manifest to continue with.
+/// A directory holds one experiment at one shard count; part files no manifest accounts for
+/// are refused, never adopted or overwritten.
+fn open_output(plan: &Plan, opts: &SweepOptions) -> Result<(Manifest, FileLock), RunnerError> {
     let dir = &opts.out_dir;
     std::fs::create_dir_all(dir).map_err(|e| RunnerError::Output {
         path: dir.clone(),
         message: format!("cannot create the output directory: {e}"),
     })?;
+    let shard_lock = lock(shard_lock_path(dir, opts.shard))?;
+    // Shards of one sweep may start together in one directory (a job array): deciding what
+    // the directory holds and registering this shard's manifest happen under a directory lock,
+    // so two different experiments cannot both find it empty.
+    let dir_lock_path = dir.join(".lock");
+    let dir_lock = std::fs::OpenOptions::new()
+        .create(true)
+        .truncate(false)
+        .write(true)
+        .open(&dir_lock_path)
+        .and_then(|f| f.lock().map(|()| f))
+        .map_err(|e| RunnerError::Output {
+            path: dir_lock_path.clone(),
+            message: format!("cannot take the directory lock: {e}"),
+        })?;
     let mine = dir.join(Manifest::file_name(opts.shard.index, opts.shard.count));
-    for (_, m) in Manifest::read_all(dir)? {
+    let manifests = Manifest::read_all(dir)?;
+    for (_, m) in &manifests {
         if m.experiment_hash != plan.hash {
             return Err(RunnerError::Mismatch {
                 dir: dir.clone(),
-                name: m.experiment_name,
-                found: m.experiment_hash,
+                name: m.experiment_name.clone(),
+                found: m.experiment_hash.clone(),
                 expected: plan.hash.clone(),
             });
         }
     }
-    if mine.exists() {
+    if let Some((p, m)) = manifests
+        .iter()
+        .find(|(_, m)| m.shard_count != opts.shard.count)
+    {
+        return Err(RunnerError::ShardCount {
+            dir: dir.clone(),
+            found: m.shard_count,
+            example: p
+                .file_name()
+                .unwrap_or_default()
+                .to_string_lossy()
+                .into_owned(),
+        });
+    }
+    let registered: std::collections::BTreeSet<(u64, u64)> = manifests
+        .iter()
+        .map(|(_, m)| (m.shard_index, m.shard_count))
+        .collect();
+    let mine_registered = registered.contains(&(opts.shard.index, opts.shard.count));
+    for f in crate::dataset::part_files(dir).map_err(|e| RunnerError::Output {
+        path: dir.clone(),
+        message: e.to_string(),
+    })? {
+        let name = f
+            .file_name()
+            .unwrap_or_default()
+            .to_string_lossy()
+            .into_owned();
+        let known =
+            integrity::parse_part_name(&name).is_some_and(|(k, n, _)| registered.contains(&(k, n)));
+        if !known {
+            return Err(RunnerError::Orphans {
+                dir: dir.clone(),
+                example: name,
+            });
+        }
+    }
+    let m = if mine_registered {
         let m = Manifest::read(&mine)?;
         if !opts.resume {
             return Err(RunnerError::Exists {
@@ -340,14 +500,70 @@ fn open_output(plan: &Plan, opts: &SweepOptions) -> Result<Manifest, RunnerError
                 status: m.status,
             });
         }
-        return Ok(m);
+        check_manifest(&m, &mine, plan, opts.shard)?;
+        m
+    } else {
+        let m = new_manifest(plan, opts.shard, opts.chunk_runs.max(1));
+        sink::write_bytes_atomic(
+            &mine,
+            &serde_json::to_vec_pretty(&m).expect("manifest serialises"),
+        )?;
+        m
+    };
+    drop(dir_lock);
+    Ok((m, shard_lock))
+}
+
+/// The chunks of this shard already on disk and verified, with their rows. Start-up work is
+/// proportional to the files present, not to the chunks planned: the directory is listed once.
+/// Stale temporaries of this shard (from a killed writer; this process holds the shard's lock,
+/// so no live writer owns them) are removed; parts that fail verification are moved aside into
+/// `_corrupt/` and redone. Returns `None` if interrupted.
+fn verified_chunks(
+    dir: &Path,
+    m: &Manifest,
+    interrupt: &AtomicBool,
+    moved: &mut Vec<(PathBuf, PathBuf, String)>,
+) -> Result<Option<std::collections::BTreeMap<u64, u64>>, RunnerError> {
+    let io = |e: std::io::Error| RunnerError::Output {
+        path: dir.to_path_buf(),
+        message: e.to_string(),
+    };
+    let part_prefix = Manifest::part_prefix(m.shard_index, m.shard_count);
+    let manifest_name = Manifest::file_name(m.shard_index, m.shard_count);
+    let mut candidates = vec![];
+    for (i, e) in std::fs::read_dir(dir).map_err(io)?.enumerate() {
+        if i % 4096 == 0 && interrupt.load(Ordering::SeqCst) {
+            return Ok(None);
+        }
+        let e = e.map_err(io)?;
+        let name = e.file_name().to_string_lossy().into_owned();
+        if sink::is_temp_for(&name, &part_prefix) || sink::is_temp_for(&name, &manifest_name) {
+            let _ = std::fs::remove_file(e.path());
+        } else if let Some((k, n, c)) = integrity::parse_part_name(&name) {
+            if (k, n) == (m.shard_index, m.shard_count) {
+                candidates.push((c, e.path()));
+            }
+        }
     }
-    let m = new_manifest(plan, opts.shard, opts.chunk_runs.max(1));
-    sink::write_bytes_atomic(
-        &mine,
-        &serde_json::to_vec_pretty(&m).expect("manifest serialises"),
-    )?;
-    Ok(m)
+    candidates.sort();
+    let ledger = integrity::read_ledger(dir, m.shard_index, m.shard_count).map_err(io)?;
+    let mut done = std::collections::BTreeMap::new();
+    for (c, path) in candidates {
+        if interrupt.load(Ordering::SeqCst) {
+            return Ok(None);
+        }
+        match integrity::verify_part(&path, m, c, &ledger, Verify::Full) {
+            Ok(rows) => {
+                done.insert(c, rows);
+            }
+            Err(why) => {
+                let to = integrity::move_aside(&path).map_err(io)?;
+                moved.push((path, to, why));
+            }
+        }
+    }
+    Ok(Some(done))
 }
 
 /// A simulated chunk on its way to disk.
@@ -383,7 +599,32 @@ fn write_chunks(
             path: dir.to_path_buf(),
             message: e.to_string(),
         })?;
-        sink::write_atomic(&part_path(dir, shard, p.chunk), &batch)?;
+        // Identity in the file; its hash in the ledger, synced before the file takes its name,
+        // so that every part on disk has been recorded.
+        let path = part_path(dir, shard, p.chunk);
+        let id = PartIdentity::expected(&manifest, p.chunk)
+            .expect("the runner writes only its own chunks");
+        debug_assert_eq!(id.rows, p.records.len() as u64);
+        let kv = id.to_key_values(&manifest.experiment_toml, manifest.git_revision.as_deref());
+        let tmp = sink::TempPart::write(&path, &batch, kv)?;
+        let entry = LedgerEntry {
+            chunk: p.chunk,
+            file: path
+                .file_name()
+                .unwrap_or_default()
+                .to_string_lossy()
+                .into_owned(),
+            sha256: tmp.sha256.clone(),
+            bytes: tmp.bytes,
+            rows: id.rows,
+        };
+        integrity::append_ledger(dir, shard.index, shard.count, &entry).map_err(|e| {
+            RunnerError::Output {
+                path: dir.join(integrity::ledger_name(shard.index, shard.count)),
+                message: e.to_string(),
+            }
+        })?;
+        tmp.commit(&path)?;
         completed += p.records.len() as u64;
         manifest.completed_runs = completed;
         manifest.updated_unix_s = now_unix_s();
@@ -404,7 +645,7 @@ pub fn run_sweep(
     interrupt: &AtomicBool,
 ) -> Result<SweepReport, RunnerError> {
     let t0 = Instant::now();
-    let manifest = open_output(plan, opts)?;
+    let (manifest, _shard_lock) = open_output(plan, opts)?;
     let dir = &opts.out_dir;
     let shard = opts.shard;
     let shard_runs = manifest.shard_runs;
@@ -412,26 +653,17 @@ pub fn run_sweep(
     let chunks = shard_runs.div_ceil(chunk);
     let manifest_path = dir.join(Manifest::file_name(shard.index, shard.count));
 
-    // Leftover temporaries of a killed run are garbage; a part file with a readable footer and
-    // the expected row count is done; anything else is redone.
-    let mut done = vec![false; chunks as usize];
-    let mut skipped = 0;
-    for c in 0..chunks {
-        let p = part_path(dir, shard, c);
-        let _ = std::fs::remove_file(sink::temp_name(&p));
-        let expect = chunk.min(shard_runs - c * chunk);
-        if p.exists() {
-            match sink::parquet_rows(&p) {
-                Ok(n) if n == expect => {
-                    done[c as usize] = true;
-                    skipped += n;
-                }
-                _ => {
-                    let _ = std::fs::remove_file(&p);
-                }
-            }
-        }
-    }
+    let mut moved_aside = vec![];
+    let Some(done) = verified_chunks(dir, &manifest, interrupt, &mut moved_aside)? else {
+        return Ok(SweepReport {
+            shard_runs,
+            interrupted: true,
+            moved_aside,
+            wall_s: t0.elapsed().as_secs_f64(),
+            ..Default::default()
+        });
+    };
+    let skipped: u64 = done.values().sum();
     obs.on_start(shard_runs, skipped);
 
     let trace_ids: std::collections::BTreeSet<u64> =
@@ -455,6 +687,7 @@ pub fn run_sweep(
     let mut report = SweepReport {
         shard_runs,
         skipped,
+        moved_aside,
         by_controller: plan
             .controllers
             .iter()
@@ -472,7 +705,7 @@ pub fn run_sweep(
         let (tx, rx) = std::sync::mpsc::sync_channel::<Pending>(1);
         let writer = scope.spawn(|| write_chunks(rx, manifest, skipped, dir, shard, &trace_dir));
         for c in 0..chunks {
-            if done[c as usize] {
+            if done.contains_key(&c) {
                 continue;
             }
             if interrupt.load(Ordering::SeqCst) {

@@ -9,8 +9,15 @@ use arrow_array::{ArrayRef, RecordBatch};
 use arrow_schema::{ArrowError, DataType, Field, Schema, SchemaRef};
 use std::sync::Arc;
 
-/// Version of the row schema, recorded in manifests.
-pub const SCHEMA_VERSION: u32 = 1;
+/// Version of the output format, recorded in manifests and in every part's metadata.
+///
+/// - 1: the columns below, manifests.
+/// - 2: the same columns; every part carries its identity and provenance in its key-value
+///   metadata (`skidlab.*`: experiment hash, name and TOML text, master seed, shard, chunk,
+///   run-id range, rows, skidlab version and revision, schema version) and declares `run_id`
+///   as its sort order; each shard keeps a ledger of its parts' SHA-256
+///   (`_checksums-sKKKKofNNNN.jsonl`). `check` and `summarize` read both versions.
+pub const SCHEMA_VERSION: u32 = 2;
 // torque_limit_nm: +inf when unlimited (sorts above every finite limit; no nulls).
 
 /// The outcome of one run with everything needed to write its row.

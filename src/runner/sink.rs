@@ -42,10 +42,83 @@ pub enum SinkError {
     Parquet { path: PathBuf, source: ParquetError },
 }
 
-/// The hidden temporary name for `path` (readers skip names starting with '.').
+/// A hidden temporary name for `path`, unique to this process and call (readers skip names
+/// starting with '.'; two writers never share a temporary): `.<name>.<pid>-<n>.tmp`.
 pub fn temp_name(path: &Path) -> PathBuf {
+    static COUNTER: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+    let n = COUNTER.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("part");
-    path.with_file_name(format!(".{name}.tmp"))
+    path.with_file_name(format!(".{name}.{}-{n}.tmp", std::process::id()))
+}
+
+/// Whether `file_name` is a temporary that [`temp_name`] made for a file whose name starts
+/// with `prefix` (by any process).
+pub fn is_temp_for(file_name: &str, prefix: &str) -> bool {
+    file_name
+        .strip_prefix('.')
+        .is_some_and(|n| n.starts_with(prefix) && n.ends_with(".tmp"))
+}
+
+/// A run part written to its temporary, synced and hashed, waiting for [`TempPart::commit`].
+#[derive(Debug)]
+pub struct TempPart {
+    tmp: PathBuf,
+    /// SHA-256 (hex) of the file's bytes.
+    pub sha256: String,
+    pub bytes: u64,
+}
+
+impl TempPart {
+    /// Write `batch` with `metadata` (and `run_id` declared as the sort order) to a temporary
+    /// beside `path`, hashing it as it is written, and sync it.
+    pub fn write(
+        path: &Path,
+        batch: &RecordBatch,
+        metadata: Vec<parquet::file::metadata::KeyValue>,
+    ) -> Result<TempPart, SinkError> {
+        let tmp = temp_name(path);
+        let io = |p: &Path| {
+            let p = p.to_path_buf();
+            move |source| SinkError::Io { path: p, source }
+        };
+        let file = File::create(&tmp).map_err(io(&tmp))?;
+        let props = WriterProperties::builder()
+            .set_compression(Compression::ZSTD(
+                ZstdLevel::try_new(3).expect("3 is a valid zstd level"),
+            ))
+            .set_key_value_metadata(Some(metadata))
+            .set_sorting_columns(Some(vec![parquet::file::metadata::SortingColumn {
+                column_idx: 0,
+                descending: false,
+                nulls_first: false,
+            }]))
+            .build();
+        let pq = |source| SinkError::Parquet {
+            path: tmp.clone(),
+            source,
+        };
+        let mut w = ArrowWriter::try_new(
+            crate::runner::integrity::HashingWriter::new(file),
+            batch.schema(),
+            Some(props),
+        )
+        .map_err(pq)?;
+        w.write(batch).map_err(pq)?;
+        let hw = w.into_inner().map_err(pq)?;
+        let (file, sha256, bytes) = hw.finish();
+        file.sync_all().map_err(io(&tmp))?;
+        Ok(TempPart { tmp, sha256, bytes })
+    }
+
+    /// Rename the temporary over `path` and sync the directory.
+    pub fn commit(self, path: &Path) -> Result<(), SinkError> {
+        std::fs::rename(&self.tmp, path).map_err(|source| SinkError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        sync_dir(path.parent().unwrap_or(Path::new(".")));
+        Ok(())
+    }
 }
 
 /// Write `batch` to `path` atomically: temp file, fsync, rename, fsync of the directory.

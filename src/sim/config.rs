@@ -8,6 +8,14 @@ use crate::reference::{check_min_speed, BuiltinReference};
 use crate::ParamError;
 use serde::{Deserialize, Serialize};
 
+/// The most integration steps one run may take (horizon / step). At about 0.1 µs per step in a
+/// batch that is minutes per run; anything beyond is a typo (`step_s = 1e-300`), not a study.
+pub const MAX_STEPS_PER_RUN: u64 = 1_000_000_000;
+
+/// The most commands a run's delay line may hold at once (delay / hold): bounds its memory
+/// (one entry per pending command) at a few tens of MB for a batch.
+pub const MAX_COMMANDS_IN_FLIGHT: u64 = 1_000_000;
+
 /// The paper's measurement-noise standard deviations for (X, Y, θ, Ẋ, Ẏ, θ̇):
 /// (0.02 m, 0.02 m, 0.01 rad, 0.08 m/s, 0.08 m/s, 0.01 rad/s).
 pub const PAPER_SIGMA: [f64; 6] = [0.02, 0.02, 0.01, 0.08, 0.08, 0.01];
@@ -177,6 +185,35 @@ impl RunConfig {
                 format!("must be a positive number of seconds, got {}", l.step_s),
             ));
         }
+        // Bounds that keep a run finite in time and memory, checked before anything is sized
+        // by them: the step count (time) and the commands in flight in the delay line (memory).
+        if !(m.horizon_s.is_finite() && m.horizon_s > 0.0) {
+            return Err(ParamError::new(
+                "metrics.horizon_s",
+                format!("must be a positive number of seconds, got {}", m.horizon_s),
+            ));
+        }
+        let step_count = m.horizon_s / l.step_s;
+        if !(step_count <= MAX_STEPS_PER_RUN as f64) {
+            return Err(ParamError::new(
+                "sampling.step_s",
+                format!(
+                    "{:?} s in steps of {:?} s is {step_count:.3e} steps per run, above the bound of {MAX_STEPS_PER_RUN:.0e}; use a larger step or a shorter horizon",
+                    m.horizon_s, l.step_s
+                ),
+            ));
+        }
+        for (param, v) in [
+            ("sampling.hold_s", l.hold_s),
+            ("sampling.delay_s", l.delay_s),
+        ] {
+            if v > m.horizon_s {
+                return Err(ParamError::new(
+                    param,
+                    format!("{v:?} s is longer than the horizon ({:?} s)", m.horizon_s),
+                ));
+            }
+        }
         let hold_steps = multiple_of_step("sampling.hold_s", l.hold_s, l.step_s)?;
         if hold_steps == 0 {
             return Err(ParamError::new(
@@ -188,6 +225,17 @@ impl RunConfig {
             ));
         }
         let delay_steps = multiple_of_step("sampling.delay_s", l.delay_s, l.step_s)?;
+        if delay_steps / hold_steps > MAX_COMMANDS_IN_FLIGHT {
+            return Err(ParamError::new(
+                "sampling.delay_s",
+                format!(
+                    "a delay of {} s is {} hold periods of {} s, more commands in flight than the bound of {MAX_COMMANDS_IN_FLIGHT}; use a longer hold or a shorter delay",
+                    l.delay_s,
+                    delay_steps / hold_steps,
+                    l.hold_s
+                ),
+            ));
+        }
         for (i, s) in l.noise_sigma.iter().enumerate() {
             if !(s.is_finite() && *s >= 0.0) {
                 return Err(ParamError::new(
@@ -250,12 +298,20 @@ fn multiple_of_step(param: &str, value: f64, step: f64) -> Result<u64, ParamErro
     }
     let k = (value / step).round();
     if (k * step - value).abs() > 1e-9 * value.max(step) {
+        // The multiples on either side (only the upper one when the lower is zero), printed to
+        // 12 significant digits so that 3 × 0.005 reads 0.015.
+        let below = (value / step).floor() * step;
+        let above = below + step;
+        let tidy = |v: f64| format!("{v:.11e}").parse::<f64>().unwrap_or(v);
+        let hint = if below > 0.0 {
+            format!("{} or {} s", tidy(below), tidy(above))
+        } else {
+            format!("{} s", tidy(above))
+        };
         return Err(ParamError::new(
             param,
             format!(
-                "{value} s is not a multiple of the integration step {step} s; use e.g. {} or {} s",
-                (k.max(1.0)) * step,
-                (k + 1.0) * step
+                "{value} s is not a multiple of the integration step {step} s; use e.g. {hint}"
             ),
         ));
     }

@@ -2,9 +2,10 @@
 //! checked to belong together, and the completeness check behind `skidlab check` and the
 //! warnings of `summarize`.
 
-use crate::dataset::{self, Cell, DatasetError};
+use crate::dataset::{self, DatasetError};
+use crate::runner::integrity::{self, Verify};
 use crate::runner::manifest::{Manifest, ManifestError};
-use std::collections::BTreeSet;
+use std::collections::{BTreeMap, BTreeSet};
 use std::path::PathBuf;
 
 /// Errors opening a set of sweep outputs.
@@ -26,6 +27,8 @@ pub struct SweepSet {
     pub dirs: Vec<PathBuf>,
     /// Every manifest found, with its path.
     pub manifests: Vec<(PathBuf, Manifest)>,
+    /// The parts that passed [`SweepSet::verify`], once it has run.
+    verified: Option<Vec<PathBuf>>,
 }
 
 impl SweepSet {
@@ -53,6 +56,7 @@ impl SweepSet {
         Ok(SweepSet {
             dirs: dirs.to_vec(),
             manifests,
+            verified: None,
         })
     }
 
@@ -61,8 +65,11 @@ impl SweepSet {
         &self.manifests[0].1
     }
 
-    /// All part files.
+    /// All part files of the directories (verified or not; see [`SweepSet::verify`]).
     pub fn part_files(&self) -> Result<Vec<PathBuf>, SweepSetError> {
+        if let Some(v) = &self.verified {
+            return Ok(v.clone());
+        }
         let mut v = vec![];
         for d in &self.dirs {
             v.extend(dataset::part_files(d)?);
@@ -72,63 +79,147 @@ impl SweepSet {
         Ok(v)
     }
 
-    /// Read every run id and compare against the sweep's run count.
-    pub fn completeness(&self) -> Result<Completeness, SweepSetError> {
-        let m = self.manifest();
+    /// Verify every part file against its shard's manifest and ledger (identity, and with
+    /// [`Verify::Full`] the SHA-256 of every byte), and work out which runs are missing. From
+    /// then on [`SweepSet::part_files`] returns only the parts that passed, once each.
+    /// Memory is proportional to the parts present, not to the runs planned.
+    pub fn verify(&mut self, mode: Verify) -> Result<Completeness, SweepSetError> {
+        let m = self.manifest().clone();
         let total = m.total_runs;
-        let mut seen = vec![0u8; total as usize];
-        let mut out_of_range = 0u64;
-        let mut rows = 0u64;
-        for f in self.part_files()? {
-            dataset::for_each_batch(&f, Some(&["run_id"]), |b| {
-                let col = b.column(0);
-                for r in 0..b.num_rows() {
-                    rows += 1;
-                    if let Cell::U64(id) = dataset::cell(col.as_ref(), r) {
-                        if id < total {
-                            seen[id as usize] = seen[id as usize].saturating_add(1);
-                        } else {
-                            out_of_range += 1;
-                        }
-                    }
-                }
-                Ok(())
-            })?;
+        let counts: BTreeSet<u64> = self.manifests.iter().map(|(_, m)| m.shard_count).collect();
+        if counts.len() > 1 {
+            let list: Vec<String> = self
+                .manifests
+                .iter()
+                .map(|(p, m)| format!("{} ({} shards)", p.display(), m.shard_count))
+                .collect();
+            return Err(SweepSetError::Different(format!(
+                "they split the sweep into different shard counts: {}",
+                list.join(", ")
+            )));
         }
-        let missing: Vec<u64> = (0..total).filter(|&i| seen[i as usize] == 0).collect();
-        let duplicated: Vec<u64> = (0..total).filter(|&i| seen[i as usize] > 1).collect();
-        // Shards: by the shard count most manifests use.
-        let mut counts: Vec<u64> = self.manifests.iter().map(|(_, m)| m.shard_count).collect();
-        counts.sort();
-        let shard_count = counts
-            .iter()
-            .copied()
-            .max_by_key(|c| counts.iter().filter(|x| *x == c).count())
-            .unwrap_or(1);
-        let present: BTreeSet<u64> = self
-            .manifests
-            .iter()
-            .filter(|(_, m)| m.shard_count == shard_count)
-            .map(|(_, m)| m.shard_index)
+        let shard_count = *counts.iter().next().unwrap_or(&1);
+        // (shard index) → (manifest, chunks verified with their rows)
+        let mut shards: BTreeMap<u64, (Manifest, BTreeMap<u64, u64>)> = BTreeMap::new();
+        let mut bad_parts = vec![];
+        let mut duplicated_parts = vec![];
+        let mut unhashed_parts = 0u64;
+        let mut verified = vec![];
+        let mut seen_dirs = BTreeSet::new();
+        for dir in &self.dirs {
+            if !seen_dirs.insert(dir.clone()) {
+                continue;
+            }
+            let here: Vec<&Manifest> = self
+                .manifests
+                .iter()
+                .filter(|(p, _)| p.parent() == Some(dir.as_path()))
+                .map(|(_, m)| m)
+                .collect();
+            let mut ledgers = BTreeMap::new();
+            for m in &here {
+                let l = integrity::read_ledger(dir, m.shard_index, m.shard_count).map_err(|e| {
+                    DatasetError::Read {
+                        path: dir.join(integrity::ledger_name(m.shard_index, m.shard_count)),
+                        message: e.to_string(),
+                    }
+                })?;
+                ledgers.insert(m.shard_index, l);
+            }
+            for f in dataset::part_files(dir)? {
+                let name = f
+                    .file_name()
+                    .unwrap_or_default()
+                    .to_string_lossy()
+                    .into_owned();
+                let Some((k, n, c)) = integrity::parse_part_name(&name) else {
+                    bad_parts.push((
+                        f,
+                        "its name is not part-sKKKKofNNNN-cCCCCCC.parquet: not a skidlab part"
+                            .into(),
+                    ));
+                    continue;
+                };
+                let Some(pm) = here
+                    .iter()
+                    .find(|m| (m.shard_index, m.shard_count) == (k, n))
+                else {
+                    bad_parts.push((f, format!("no manifest in its directory accounts for shard {k}/{n}: it may be another sweep's")));
+                    continue;
+                };
+                let entry = shards
+                    .entry(k)
+                    .or_insert_with(|| ((*pm).clone(), BTreeMap::new()));
+                if entry.1.contains_key(&c) {
+                    duplicated_parts.push(f);
+                    continue;
+                }
+                match integrity::verify_part(&f, pm, c, &ledgers[&k], mode) {
+                    Ok(rows) => {
+                        entry.1.insert(c, rows);
+                        if pm.schema_version < 2 {
+                            unhashed_parts += 1;
+                        }
+                        verified.push(f);
+                    }
+                    Err(why) => bad_parts.push((f, why)),
+                }
+            }
+            for m in &here {
+                shards
+                    .entry(m.shard_index)
+                    .or_insert_with(|| ((*m).clone(), BTreeMap::new()));
+            }
+        }
+        verified.sort();
+        let mut rows = 0u64;
+        let mut missing_runs = 0u64;
+        let mut missing_examples = vec![];
+        let mut shards_with_missing = BTreeSet::new();
+        for k in 1..=shard_count {
+            let shard = crate::runner::Shard::new(k, shard_count).expect("1 ≤ k ≤ count");
+            let Some((sm, chunks)) = shards.get(&k) else {
+                missing_runs += shard.runs(total);
+                shards_with_missing.insert(k);
+                if missing_examples.len() < 10 {
+                    missing_examples
+                        .extend((0..shard.runs(total).min(10)).map(|j| shard.run_id(j)));
+                }
+                continue;
+            };
+            let present: u64 = chunks.values().sum();
+            rows += present;
+            if present < sm.shard_runs {
+                missing_runs += sm.shard_runs - present;
+                shards_with_missing.insert(k);
+                // The first missing chunk's first run ids, as examples.
+                let cr = sm.chunk_runs.max(1);
+                let first = (0..).find(|c| !chunks.contains_key(c)).unwrap_or(0);
+                let lo = first * cr;
+                let hi = (lo + cr).min(sm.shard_runs);
+                missing_examples.extend((lo..hi).take(10).map(|j| shard.run_id(j)));
+            }
+        }
+        missing_examples.sort();
+        missing_examples.truncate(10);
+        let missing_shards: Vec<u64> = (1..=shard_count)
+            .filter(|k| !self.manifests.iter().any(|(_, m)| m.shard_index == *k))
             .collect();
-        let missing_shards: Vec<u64> = (1..=shard_count).filter(|k| !present.contains(k)).collect();
         let incomplete_shards: BTreeSet<u64> = self
             .manifests
             .iter()
-            .filter(|(_, m)| m.shard_count == shard_count && m.status != "complete")
+            .filter(|(_, m)| m.status != "complete")
             .map(|(_, m)| m.shard_index)
             .collect();
-        // Shards to resubmit: any that own a missing run id.
-        let shards_with_missing: BTreeSet<u64> = missing
-            .iter()
-            .map(|&id| crate::runner::Shard::owner(id, shard_count))
-            .collect();
+        self.verified = Some(verified);
         Ok(Completeness {
             total_runs: total,
             rows,
-            missing,
-            duplicated,
-            out_of_range,
+            missing_runs,
+            missing_examples,
+            duplicated_parts,
+            bad_parts,
+            unhashed_parts,
             shard_count,
             missing_shards,
             incomplete_shards: incomplete_shards.into_iter().collect(),
@@ -137,19 +228,23 @@ impl SweepSet {
     }
 }
 
-/// Whether a set of outputs is one complete sweep.
+/// Whether a set of outputs is one complete, intact sweep.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Completeness {
     pub total_runs: u64,
-    /// Rows found.
+    /// Rows in the parts that passed verification.
     pub rows: u64,
-    /// Run ids with no row.
-    pub missing: Vec<u64>,
-    /// Run ids with more than one row.
-    pub duplicated: Vec<u64>,
-    /// Rows whose run id is beyond the sweep's.
-    pub out_of_range: u64,
-    /// Shard count of the manifests (the most common one).
+    /// Runs with no verified row.
+    pub missing_runs: u64,
+    /// Up to ten of the missing run ids, ascending.
+    pub missing_examples: Vec<u64>,
+    /// Part files that repeat a shard's chunk already seen in another directory.
+    pub duplicated_parts: Vec<PathBuf>,
+    /// Part files that failed verification, and why: corrupt, foreign, or not skidlab's.
+    pub bad_parts: Vec<(PathBuf, String)>,
+    /// Verified parts without a checksum (written by schema 1, before ledgers existed).
+    pub unhashed_parts: u64,
+    /// Shard count of the manifests.
     pub shard_count: u64,
     /// Shards (1-based) with no manifest.
     pub missing_shards: Vec<u64>,
@@ -160,9 +255,14 @@ pub struct Completeness {
 }
 
 impl Completeness {
-    /// Every run exactly once.
+    /// Every run exactly once, in parts that passed verification, and nothing else.
     pub fn is_complete(&self) -> bool {
-        self.missing.is_empty() && self.duplicated.is_empty() && self.out_of_range == 0
+        self.missing_runs == 0 && self.duplicated_parts.is_empty() && self.bad_parts.is_empty()
+    }
+
+    /// Whether some part failed verification (corrupt, foreign, not skidlab's).
+    pub fn is_corrupt(&self) -> bool {
+        !self.bad_parts.is_empty()
     }
 
     /// Human-readable problems, one per line (empty when complete).
@@ -176,6 +276,9 @@ impl Completeness {
             }
         };
         let mut p = vec![];
+        for (f, why) in &self.bad_parts {
+            p.push(format!("{}: {why}", f.display()));
+        }
         if !self.missing_shards.is_empty() {
             p.push(format!(
                 "missing shards (of {}): {}",
@@ -190,12 +293,17 @@ impl Completeness {
                 ids(&self.incomplete_shards)
             ));
         }
-        if !self.missing.is_empty() {
+        if self.missing_runs > 0 {
+            let more = if self.missing_runs > self.missing_examples.len() as u64 {
+                ", …"
+            } else {
+                ""
+            };
             p.push(format!(
-                "{} of {} runs missing: run ids {}",
-                self.missing.len(),
+                "{} of {} runs missing: run ids {}{more}",
+                self.missing_runs,
                 self.total_runs,
-                ids(&self.missing)
+                ids(&self.missing_examples)
             ));
             p.push(format!(
                 "resubmit shards (of {}): {}",
@@ -203,17 +311,16 @@ impl Completeness {
                 ids(&self.shards_with_missing)
             ));
         }
-        if !self.duplicated.is_empty() {
+        if !self.duplicated_parts.is_empty() {
             p.push(format!(
-                "{} run ids appear more than once: {}",
-                self.duplicated.len(),
-                ids(&self.duplicated)
-            ));
-        }
-        if self.out_of_range > 0 {
-            p.push(format!(
-                "{} rows have run ids beyond the sweep's {} runs",
-                self.out_of_range, self.total_runs
+                "{} part files repeat a chunk already present (their runs would appear more than once): {}",
+                self.duplicated_parts.len(),
+                self.duplicated_parts
+                    .iter()
+                    .take(5)
+                    .map(|f| f.display().to_string())
+                    .collect::<Vec<_>>()
+                    .join(", ")
             ));
         }
         p

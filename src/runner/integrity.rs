@@ -1,0 +1,636 @@
+//! The integrity of an output directory: what each part file says it is (its identity, in its
+//! Parquet key-value metadata), what its shard's checksum ledger says its bytes hash to, the
+//! checks that `check`, `summarize` and `--resume` make before they trust a part, and the locks
+//! that keep two writers out of one shard.
+//!
+//! A part is trusted only when all of these hold:
+//! - its name parses as `part-sKKKKofNNNN-cCCCCCC.parquet` with a chunk inside its shard;
+//! - (schema ≥ 2) the shard's ledger `_checksums-sKKKKofNNNN.jsonl` records a SHA-256 for it and
+//!   the file's bytes hash to exactly that (skipped by `check --fast`);
+//! - its footer reads, and its `skidlab.*` metadata (experiment hash, master seed, shard,
+//!   chunk, run-id range, rows, skidlab and schema versions) equals what the manifest implies;
+//! - (schema 1, written before identities existed) its `run_id` column is exactly the chunk's
+//!   run ids.
+//!
+//! The ledger line is appended and synced *before* the part's atomic rename, so every part file
+//! that exists was recorded first; a crash between the two leaves a ledger line with no file,
+//! which only means the chunk is redone. The Parquet writer (parquet-rs 60) does not write page
+//! CRCs, so the file hash is the only checksum.
+
+use super::manifest::Manifest;
+use super::Shard;
+use parquet::file::metadata::KeyValue;
+use sha2::{Digest, Sha256};
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::{BufRead, Read, Write};
+use std::path::{Path, PathBuf};
+
+/// Prefix of every key skidlab writes into a part's key-value metadata.
+pub const KEY_PREFIX: &str = "skidlab.";
+
+/// What a part file says it is.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct PartIdentity {
+    pub schema_version: u32,
+    pub skidlab_version: String,
+    pub experiment_name: String,
+    pub experiment_hash: String,
+    pub master_seed: u64,
+    pub total_runs: u64,
+    pub shard_index: u64,
+    pub shard_count: u64,
+    pub chunk_index: u64,
+    pub chunk_runs: u64,
+    pub run_id_first: u64,
+    pub run_id_last: u64,
+    pub rows: u64,
+}
+
+impl PartIdentity {
+    /// The identity chunk `chunk` of `m`'s shard must have, or `None` if the shard has no such
+    /// chunk.
+    pub fn expected(m: &Manifest, chunk: u64) -> Option<PartIdentity> {
+        let chunk_runs = m.chunk_runs.max(1);
+        let lo = chunk.checked_mul(chunk_runs)?;
+        if lo >= m.shard_runs {
+            return None;
+        }
+        let hi = (lo + chunk_runs).min(m.shard_runs);
+        let shard = Shard::new(m.shard_index, m.shard_count).ok()?;
+        Some(PartIdentity {
+            schema_version: m.schema_version,
+            skidlab_version: m.skidlab_version.clone(),
+            experiment_name: m.experiment_name.clone(),
+            experiment_hash: m.experiment_hash.clone(),
+            master_seed: m.master_seed,
+            total_runs: m.total_runs,
+            shard_index: m.shard_index,
+            shard_count: m.shard_count,
+            chunk_index: chunk,
+            chunk_runs,
+            run_id_first: shard.run_id(lo),
+            run_id_last: shard.run_id(hi - 1),
+            rows: hi - lo,
+        })
+    }
+
+    /// The key-value metadata of a part: this identity, plus the provenance a notebook holding
+    /// only the file needs (`skidlab.experiment_toml`, `skidlab.git_revision`).
+    pub fn to_key_values(
+        &self,
+        experiment_toml: &str,
+        git_revision: Option<&str>,
+    ) -> Vec<KeyValue> {
+        let kv = |k: &str, v: String| KeyValue::new(format!("{KEY_PREFIX}{k}"), v);
+        let mut out = vec![
+            kv("schema_version", self.schema_version.to_string()),
+            kv("skidlab_version", self.skidlab_version.clone()),
+            kv("experiment_name", self.experiment_name.clone()),
+            kv("experiment_hash", self.experiment_hash.clone()),
+            kv("master_seed", self.master_seed.to_string()),
+            kv("total_runs", self.total_runs.to_string()),
+            kv("shard_index", self.shard_index.to_string()),
+            kv("shard_count", self.shard_count.to_string()),
+            kv("chunk_index", self.chunk_index.to_string()),
+            kv("chunk_runs", self.chunk_runs.to_string()),
+            kv("run_id_first", self.run_id_first.to_string()),
+            kv("run_id_last", self.run_id_last.to_string()),
+            kv("rows", self.rows.to_string()),
+            kv("experiment_toml", experiment_toml.to_string()),
+        ];
+        if let Some(r) = git_revision {
+            out.push(kv("git_revision", r.to_string()));
+        }
+        out
+    }
+
+    /// Read an identity back from key-value metadata: `Ok(None)` when the file carries no
+    /// skidlab keys at all (not a skidlab part, or one from before identities existed).
+    pub fn from_key_values(kvs: Option<&Vec<KeyValue>>) -> Result<Option<PartIdentity>, String> {
+        let map: BTreeMap<&str, &str> = kvs
+            .into_iter()
+            .flatten()
+            .filter_map(|kv| {
+                let k = kv.key.strip_prefix(KEY_PREFIX)?;
+                Some((k, kv.value.as_deref().unwrap_or("")))
+            })
+            .collect();
+        if map.is_empty() {
+            return Ok(None);
+        }
+        let text = |k: &str| -> Result<String, String> {
+            map.get(k)
+                .map(|v| v.to_string())
+                .ok_or_else(|| format!("its metadata lacks `{KEY_PREFIX}{k}`"))
+        };
+        let num = |k: &str| -> Result<u64, String> {
+            text(k)?
+                .parse()
+                .map_err(|_| format!("its metadata `{KEY_PREFIX}{k}` is not a whole number"))
+        };
+        Ok(Some(PartIdentity {
+            schema_version: num("schema_version")? as u32,
+            skidlab_version: text("skidlab_version")?,
+            experiment_name: text("experiment_name")?,
+            experiment_hash: text("experiment_hash")?,
+            master_seed: num("master_seed")?,
+            total_runs: num("total_runs")?,
+            shard_index: num("shard_index")?,
+            shard_count: num("shard_count")?,
+            chunk_index: num("chunk_index")?,
+            chunk_runs: num("chunk_runs")?,
+            run_id_first: num("run_id_first")?,
+            run_id_last: num("run_id_last")?,
+            rows: num("rows")?,
+        }))
+    }
+
+    /// The fields where `self` (found) differs from `want`, as "field: found X, expected Y".
+    pub fn differences(&self, want: &PartIdentity) -> Vec<String> {
+        let mut d = vec![];
+        macro_rules! cmp {
+            ($($f:ident),*) => {$(
+                if self.$f != want.$f {
+                    d.push(format!("{}: the part has {}, expected {}", stringify!($f), self.$f, want.$f));
+                }
+            )*};
+        }
+        cmp!(
+            experiment_hash,
+            experiment_name,
+            master_seed,
+            total_runs,
+            shard_index,
+            shard_count,
+            chunk_index,
+            chunk_runs,
+            run_id_first,
+            run_id_last,
+            rows,
+            schema_version,
+            skidlab_version
+        );
+        d
+    }
+}
+
+/// The shard and chunk a part file's name claims: `part-sKKKKofNNNN-cCCCCCC.parquet`.
+pub fn parse_part_name(name: &str) -> Option<(u64, u64, u64)> {
+    let rest = name.strip_prefix("part-s")?.strip_suffix(".parquet")?;
+    let (k, rest) = rest.split_once("of")?;
+    let (n, c) = rest.split_once("-c")?;
+    let digits = |s: &str| !s.is_empty() && s.bytes().all(|b| b.is_ascii_digit());
+    if !(digits(k) && digits(n) && digits(c)) {
+        return None;
+    }
+    Some((k.parse().ok()?, n.parse().ok()?, c.parse().ok()?))
+}
+
+/// One line of a shard's checksum ledger.
+#[derive(Clone, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct LedgerEntry {
+    pub chunk: u64,
+    pub file: String,
+    /// SHA-256 of the whole file, lowercase hex.
+    pub sha256: String,
+    pub bytes: u64,
+    pub rows: u64,
+}
+
+/// File name of shard `index` of `count`'s checksum ledger.
+pub fn ledger_name(index: u64, count: u64) -> String {
+    format!("_checksums-s{index:04}of{count:04}.jsonl")
+}
+
+/// The ledger of a shard, by chunk (a later line for the same chunk replaces an earlier one: a
+/// redone chunk). A missing ledger is empty; a torn last line (a crash mid-append) is ignored.
+pub fn read_ledger(
+    dir: &Path,
+    index: u64,
+    count: u64,
+) -> std::io::Result<BTreeMap<u64, LedgerEntry>> {
+    let path = dir.join(ledger_name(index, count));
+    let f = match File::open(&path) {
+        Ok(f) => f,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(BTreeMap::new()),
+        Err(e) => return Err(e),
+    };
+    let mut out = BTreeMap::new();
+    for line in std::io::BufReader::new(f).lines() {
+        let line = line?;
+        if let Ok(e) = serde_json::from_str::<LedgerEntry>(&line) {
+            out.insert(e.chunk, e);
+        }
+    }
+    Ok(out)
+}
+
+/// Append `entry` to the shard's ledger and sync it to disk.
+pub fn append_ledger(
+    dir: &Path,
+    index: u64,
+    count: u64,
+    entry: &LedgerEntry,
+) -> std::io::Result<()> {
+    let mut f = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(dir.join(ledger_name(index, count)))?;
+    let mut line = serde_json::to_string(entry).expect("ledger entries serialise");
+    line.push('\n');
+    f.write_all(line.as_bytes())?;
+    f.sync_all()
+}
+
+/// A writer that hashes what passes through it (so a part is hashed as it is written, not
+/// read back).
+#[derive(Debug)]
+pub struct HashingWriter<W> {
+    inner: W,
+    hasher: Sha256,
+    bytes: u64,
+}
+
+impl<W> HashingWriter<W> {
+    pub fn new(inner: W) -> Self {
+        HashingWriter {
+            inner,
+            hasher: Sha256::new(),
+            bytes: 0,
+        }
+    }
+
+    /// The SHA-256 (hex) and length of everything written.
+    pub fn finish(self) -> (W, String, u64) {
+        (self.inner, hex(&self.hasher.finalize()), self.bytes)
+    }
+}
+
+impl<W: Write> Write for HashingWriter<W> {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        let n = self.inner.write(buf)?;
+        self.hasher.update(&buf[..n]);
+        self.bytes += n as u64;
+        Ok(n)
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.inner.flush()
+    }
+}
+
+fn hex(bytes: &[u8]) -> String {
+    bytes.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// SHA-256 (hex) and length of a file.
+pub fn sha256_file(path: &Path) -> std::io::Result<(String, u64)> {
+    let mut f = File::open(path)?;
+    let mut h = Sha256::new();
+    let mut buf = vec![0u8; 1 << 20];
+    let mut n_total = 0u64;
+    loop {
+        let n = f.read(&mut buf)?;
+        if n == 0 {
+            break;
+        }
+        h.update(&buf[..n]);
+        n_total += n as u64;
+    }
+    Ok((hex(&h.finalize()), n_total))
+}
+
+/// How thoroughly to verify parts.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Verify {
+    /// Hash every byte and compare the identity (the default of `check`, `summarize`, resume).
+    Full,
+    /// Footer and identity only (`check --fast`).
+    Fast,
+}
+
+/// Verify the part file `path`, claimed to be chunk `chunk` of `m`'s shard, against the
+/// manifest and (schema ≥ 2) the ledger. Returns its rows, or what is wrong with it.
+pub fn verify_part(
+    path: &Path,
+    m: &Manifest,
+    chunk: u64,
+    ledger: &BTreeMap<u64, LedgerEntry>,
+    mode: Verify,
+) -> Result<u64, String> {
+    let Some(want) = PartIdentity::expected(m, chunk) else {
+        return Err(format!(
+            "chunk {chunk} does not exist in shard {}/{} ({} runs in chunks of {})",
+            m.shard_index, m.shard_count, m.shard_runs, m.chunk_runs
+        ));
+    };
+    if m.schema_version >= 2 && mode == Verify::Full {
+        let Some(entry) = ledger.get(&chunk) else {
+            return Err(format!(
+                "no checksum is recorded for it in {}: this sweep's writer did not write it",
+                ledger_name(m.shard_index, m.shard_count)
+            ));
+        };
+        let (sha, bytes) = sha256_file(path).map_err(|e| format!("cannot read it: {e}"))?;
+        if sha != entry.sha256 || bytes != entry.bytes {
+            return Err(format!(
+                "its content does not match the SHA-256 recorded when it was written (corrupt or replaced: {bytes} bytes hash to {}…, the ledger has {} bytes, {}…)",
+                &sha[..12],
+                entry.bytes,
+                &entry.sha256[..entry.sha256.len().min(12)]
+            ));
+        }
+    }
+    let (kvs, rows, created_by) = read_footer(path)?;
+    match PartIdentity::from_key_values(kvs.as_ref())? {
+        Some(found) => {
+            let d = found.differences(&want);
+            if !d.is_empty() {
+                return Err(format!(
+                    "its identity differs from the manifest's: {}",
+                    d.join("; ")
+                ));
+            }
+        }
+        None if m.schema_version >= 2 => {
+            return Err(format!(
+                "not a skidlab part file: it carries no skidlab identity (written by {created_by})"
+            ))
+        }
+        None => {}
+    }
+    if rows != want.rows {
+        return Err(format!(
+            "it holds {rows} rows; chunk {chunk} has {}",
+            want.rows
+        ));
+    }
+    if m.schema_version < 2 && mode == Verify::Full {
+        check_run_ids(path, m, chunk)?;
+    }
+    Ok(rows)
+}
+
+/// Key-value metadata, row count and `created_by` of a Parquet file's footer.
+fn read_footer(path: &Path) -> Result<(Option<Vec<KeyValue>>, u64, String), String> {
+    use parquet::file::reader::{FileReader, SerializedFileReader};
+    let f = File::open(path).map_err(|e| format!("cannot open it: {e}"))?;
+    let r = SerializedFileReader::new(f)
+        .map_err(|e| format!("not a readable Parquet file (torn, corrupt or not Parquet): {e}"))?;
+    let fm = r.metadata().file_metadata();
+    Ok((
+        fm.key_value_metadata().cloned(),
+        fm.num_rows().max(0) as u64,
+        fm.created_by().unwrap_or("an unknown writer").to_string(),
+    ))
+}
+
+/// Schema-1 parts carry no identity: their `run_id` column must be exactly the chunk's ids.
+fn check_run_ids(path: &Path, m: &Manifest, chunk: u64) -> Result<(), String> {
+    let shard = Shard::new(m.shard_index, m.shard_count).map_err(|e| e.to_string())?;
+    let mut j = chunk * m.chunk_runs.max(1);
+    let mut bad = None;
+    crate::dataset::for_each_batch(path, Some(&["run_id"]), |b| {
+        for r in 0..b.num_rows() {
+            let got = crate::dataset::cell(b.column(0).as_ref(), r);
+            if bad.is_none() && got != crate::dataset::Cell::U64(shard.run_id(j)) {
+                bad = Some(format!(
+                    "row {r} has run id {got:?}; expected {}",
+                    shard.run_id(j)
+                ));
+            }
+            j += 1;
+        }
+        Ok(())
+    })
+    .map_err(|e| not_a_part_message(&e.to_string()))?;
+    bad.map_or(Ok(()), Err)
+}
+
+/// Reading a file that is not a skidlab part fails in ways that name Parquet internals
+/// ("Disabled feature at compile time: snap"); say what it means.
+pub fn not_a_part_message(err: &str) -> String {
+    if err.contains("Disabled feature") {
+        format!("not a skidlab part file: it uses a Parquet feature skidlab never writes ({err})")
+    } else {
+        format!("cannot read it: {err}")
+    }
+}
+
+/// Move a part that failed verification out of the readers' way, into `DIR/_corrupt/` as
+/// `<name>.corrupt` (`<name>.2.corrupt`, … if taken). Never deletes anything. Returns the new
+/// path.
+pub fn move_aside(path: &Path) -> std::io::Result<PathBuf> {
+    let dir = path.parent().unwrap_or(Path::new(".")).join("_corrupt");
+    std::fs::create_dir_all(&dir)?;
+    let name = path
+        .file_name()
+        .and_then(|n| n.to_str())
+        .unwrap_or("part")
+        .to_string();
+    let mut target = dir.join(format!("{name}.corrupt"));
+    let mut k = 2;
+    while target.exists() {
+        target = dir.join(format!("{name}.{k}.corrupt"));
+        k += 1;
+    }
+    std::fs::rename(path, &target)?;
+    Ok(target)
+}
+
+/// An exclusive advisory lock (`flock`) on a file, held while the value lives; the file names
+/// its holder (PID, host, start time) for whoever finds it taken. The OS releases it when the
+/// process ends, however it ends.
+#[derive(Debug)]
+pub struct FileLock {
+    _file: File,
+    pub path: PathBuf,
+}
+
+/// Who holds a lock, as its file says.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct LockHolder(pub String);
+
+impl FileLock {
+    /// Take the lock at `path` without waiting, or say who holds it.
+    pub fn try_acquire(path: &Path) -> Result<FileLock, LockAttempt> {
+        let mut file = std::fs::OpenOptions::new()
+            .create(true)
+            .truncate(false)
+            .read(true)
+            .write(true)
+            .open(path)
+            .map_err(LockAttempt::Io)?;
+        match file.try_lock() {
+            Ok(()) => {}
+            Err(std::fs::TryLockError::WouldBlock) => {
+                let mut s = String::new();
+                let _ = file.read_to_string(&mut s);
+                let s = s.trim();
+                return Err(LockAttempt::Held(LockHolder(if s.is_empty() {
+                    "another process (it has not written its PID yet)".into()
+                } else {
+                    s.to_string()
+                })));
+            }
+            Err(std::fs::TryLockError::Error(e)) => return Err(LockAttempt::Io(e)),
+        }
+        let holder = format!(
+            "PID {} on host {} since unix time {}",
+            std::process::id(),
+            hostname(),
+            super::manifest::now_unix_s()
+        );
+        file.set_len(0).map_err(LockAttempt::Io)?;
+        file.write_all(holder.as_bytes()).map_err(LockAttempt::Io)?;
+        Ok(FileLock {
+            _file: file,
+            path: path.to_path_buf(),
+        })
+    }
+}
+
+/// Why a lock was not taken.
+#[derive(Debug)]
+pub enum LockAttempt {
+    Held(LockHolder),
+    Io(std::io::Error),
+}
+
+/// This machine's host name (for lock holders), or "unknown".
+pub fn hostname() -> String {
+    std::fs::read_to_string("/proc/sys/kernel/hostname")
+        .ok()
+        .or_else(|| std::env::var("HOSTNAME").ok())
+        .map(|s| s.trim().to_string())
+        .filter(|s| !s.is_empty())
+        .unwrap_or_else(|| "unknown".into())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn part_names_parse_and_reject_lookalikes() {
+        assert_eq!(
+            parse_part_name("part-s0002of0016-c000031.parquet"),
+            Some((2, 16, 31))
+        );
+        assert_eq!(
+            parse_part_name("part-s12345of20000-c1234567.parquet"),
+            Some((12345, 20000, 1234567))
+        );
+        for bad in [
+            "part-s1of2-c3.parq",
+            "part-sXof0002-c000001.parquet",
+            "part-s0001of0002.parquet",
+            "x.parquet",
+        ] {
+            assert_eq!(parse_part_name(bad), None, "{bad}");
+        }
+    }
+
+    #[test]
+    fn identity_round_trips_through_key_values_and_names_differences() {
+        let id = PartIdentity {
+            schema_version: 2,
+            skidlab_version: "0.1.0".into(),
+            experiment_name: "x".into(),
+            experiment_hash: "00ff".into(),
+            master_seed: 7,
+            total_runs: 100,
+            shard_index: 1,
+            shard_count: 2,
+            chunk_index: 3,
+            chunk_runs: 10,
+            run_id_first: 60,
+            run_id_last: 79,
+            rows: 10,
+        };
+        let kv = id.to_key_values("name = 'x'", Some("abc"));
+        let back = PartIdentity::from_key_values(Some(&kv)).unwrap().unwrap();
+        assert_eq!(back, id);
+        assert_eq!(PartIdentity::from_key_values(None).unwrap(), None);
+        let mut other = id.clone();
+        other.master_seed = 8;
+        other.chunk_index = 4;
+        let d = other.differences(&id);
+        assert_eq!(d.len(), 2, "{d:?}");
+        assert!(
+            d[0].contains("master_seed: the part has 8, expected 7"),
+            "{d:?}"
+        );
+    }
+
+    #[test]
+    fn hashing_writer_equals_the_file_hash() {
+        let t = tempfile::tempdir().unwrap();
+        let p = t.path().join("f");
+        let mut w = HashingWriter::new(File::create(&p).unwrap());
+        w.write_all(b"abc").unwrap();
+        let (_, sha, n) = w.finish();
+        assert_eq!(n, 3);
+        // SHA-256("abc"), FIPS 180-2 appendix B.1.
+        assert_eq!(
+            sha,
+            "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad"
+        );
+        assert_eq!(sha256_file(&p).unwrap(), (sha, 3));
+    }
+
+    #[test]
+    fn ledger_keeps_the_last_line_per_chunk_and_ignores_a_torn_tail() {
+        let t = tempfile::tempdir().unwrap();
+        let e = |chunk, sha: &str| LedgerEntry {
+            chunk,
+            file: format!("c{chunk}"),
+            sha256: sha.into(),
+            bytes: 1,
+            rows: 1,
+        };
+        append_ledger(t.path(), 1, 1, &e(0, "aa")).unwrap();
+        append_ledger(t.path(), 1, 1, &e(1, "bb")).unwrap();
+        append_ledger(t.path(), 1, 1, &e(0, "cc")).unwrap();
+        let mut f = std::fs::OpenOptions::new()
+            .append(true)
+            .open(t.path().join(ledger_name(1, 1)))
+            .unwrap();
+        f.write_all(b"{\"chunk\":2,\"fi").unwrap();
+        let l = read_ledger(t.path(), 1, 1).unwrap();
+        assert_eq!(l.len(), 2);
+        assert_eq!(l[&0].sha256, "cc");
+        assert_eq!(read_ledger(t.path(), 2, 2).unwrap().len(), 0);
+    }
+
+    #[test]
+    fn a_second_lock_names_the_holder() {
+        let t = tempfile::tempdir().unwrap();
+        let p = t.path().join(".lock");
+        let held = FileLock::try_acquire(&p).unwrap();
+        match FileLock::try_acquire(&p) {
+            Err(LockAttempt::Held(LockHolder(h))) => {
+                assert!(h.contains(&format!("PID {}", std::process::id())), "{h}")
+            }
+            other => panic!("second lock: {other:?}"),
+        }
+        drop(held);
+        assert!(FileLock::try_acquire(&p).is_ok());
+    }
+
+    #[test]
+    fn moving_aside_never_overwrites() {
+        let t = tempfile::tempdir().unwrap();
+        for k in 0..3 {
+            let p = t.path().join("part-s0001of0001-c000000.parquet");
+            std::fs::write(&p, format!("{k}")).unwrap();
+            move_aside(&p).unwrap();
+        }
+        let mut names: Vec<String> = std::fs::read_dir(t.path().join("_corrupt"))
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        names.sort();
+        assert_eq!(names.len(), 3, "{names:?}");
+    }
+}
