@@ -357,14 +357,24 @@ fn resolve_shard(arg: Option<&str>) -> Result<Shard> {
     })
 }
 
-/// The most worker threads `--threads` may ask for: 4 × the logical CPUs, or
-/// `SKIDLAB_MAX_THREADS` where set (oversubscription past that only thrashes the machine).
-fn max_threads() -> usize {
-    std::env::var("SKIDLAB_MAX_THREADS")
+/// The most worker threads `--threads` may ask for, and where the bound comes from: 4 × the
+/// logical CPUs, or `SKIDLAB_MAX_THREADS` where set (oversubscription past that only thrashes
+/// the machine: `--threads 100000` once brought one to a load average of 3 000).
+fn max_threads() -> (usize, String) {
+    match std::env::var("SKIDLAB_MAX_THREADS")
         .ok()
         .and_then(|v| v.trim().parse::<usize>().ok())
         .filter(|&n| n > 0)
-        .unwrap_or_else(|| 4 * logical_cpus())
+    {
+        Some(n) => (n, "set by SKIDLAB_MAX_THREADS".into()),
+        None => (
+            4 * logical_cpus(),
+            format!(
+                "4 × the {} logical CPUs here; set SKIDLAB_MAX_THREADS to raise it",
+                logical_cpus()
+            ),
+        ),
+    }
 }
 
 fn logical_cpus() -> usize {
@@ -375,12 +385,11 @@ fn logical_cpus() -> usize {
 
 /// `--threads N`, checked: at least 1, at most [`max_threads`].
 fn resolve_threads(arg: Option<usize>) -> Result<Option<usize>> {
+    let (max, why) = max_threads();
     match arg {
         Some(0) => Err(UsageError("--threads: needs at least 1".into()).into()),
-        Some(n) if n > max_threads() => Err(UsageError(format!(
-            "--threads: {n} is more than {} (4 × the {} logical CPUs here); more threads than that only thrash the machine. Set SKIDLAB_MAX_THREADS to raise the bound",
-            max_threads(),
-            logical_cpus()
+        Some(n) if n > max => Err(UsageError(format!(
+            "--threads: {n} is more than {max}, the bound ({why})"
         ))
         .into()),
         other => Ok(other),
@@ -838,6 +847,7 @@ fn paper(a: PaperArgs) -> Result<()> {
 }
 
 fn bench(a: BenchArgs) -> Result<()> {
+    let threads = resolve_threads(a.threads)?;
     if cfg!(debug_assertions) {
         eprintln!("warning: this is a debug build; measure with `cargo run --release -- bench`");
     }
@@ -858,7 +868,6 @@ fn bench(a: BenchArgs) -> Result<()> {
             );
         }
     }
-    let threads = resolve_threads(a.threads)?;
     if a.sweep_runs > 0 {
         let n = threads.unwrap_or_else(logical_cpus);
         println!(

@@ -35,7 +35,15 @@ fn invalid_values_name_the_flag() {
     assert_usage_error(&["simulate", "--torque-limit", "-5"], "--torque-limit");
     assert_usage_error(&["simulate", "--friction", "smooth:0"], "--friction");
     assert_usage_error(
-        &["simulate", "--horizon", "1", "--t-skip", "0.5", "--trace", "/tmp/x.txt"],
+        &[
+            "simulate",
+            "--horizon",
+            "1",
+            "--t-skip",
+            "0.5",
+            "--trace",
+            "/tmp/x.txt",
+        ],
         "--trace",
     );
 }
@@ -98,7 +106,15 @@ fn trace_files_are_written_as_csv_and_parquet() {
     let csv = dir.path().join("t.csv");
     let pq = dir.path().join("t.parquet");
     for p in [&csv, &pq] {
-        let out = skidlab(&["simulate", "--horizon", "2", "--t-skip", "1", "--trace", p.to_str().unwrap()]);
+        let out = skidlab(&[
+            "simulate",
+            "--horizon",
+            "2",
+            "--t-skip",
+            "1",
+            "--trace",
+            p.to_str().unwrap(),
+        ]);
         assert!(
             out.status.success(),
             "{}",

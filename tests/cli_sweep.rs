@@ -170,17 +170,17 @@ fn shard_from_the_slurm_environment() {
     assert!(String::from_utf8_lossy(&st.stderr).contains("SLURM_ARRAY_TASK_ID"));
 }
 
-/// Ctrl-C (SIGINT): the sweep finishes the chunk in flight, writes it, exits 130 and says how to
-/// resume; resuming completes it with the same rows as an uninterrupted run.
-#[test]
-fn sigint_stops_cleanly_and_resume_completes() {
+/// Stop a sweep with `signal` once its first part is written: it finishes the chunk in flight,
+/// writes it, exits with 128 + the signal and says how to resume; resuming completes it with
+/// the same rows as an uninterrupted run.
+fn signal_stops_cleanly_and_resume_completes(signal: &str, code: i32) {
     let t = tempfile::tempdir().unwrap();
     let file = t.path().join("kill.toml");
     std::fs::write(&file, SWEEP).unwrap();
     let part = t.path().join("int");
     let child = spawn_until_first_part(&file, &part);
     let _ = Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
+        .args([&format!("-{signal}"), &child.id().to_string()])
         .status();
     let out = child.wait_with_output().unwrap();
     if out.status.success() {
@@ -188,8 +188,8 @@ fn sigint_stops_cleanly_and_resume_completes() {
     }
     assert_eq!(
         out.status.code(),
-        Some(130),
-        "{}",
+        Some(code),
+        "SIG{signal}: {}",
         String::from_utf8_lossy(&out.stderr)
     );
     let err = String::from_utf8_lossy(&out.stderr);
@@ -202,4 +202,22 @@ fn sigint_stops_cleanly_and_resume_completes() {
     let full = t.path().join("full");
     assert!(run_sweep(&file, &full, &[]).status.success());
     assert!(rows(&full) == rows(&part));
+}
+
+/// Ctrl-C.
+#[test]
+fn sigint_stops_cleanly_and_resume_completes() {
+    signal_stops_cleanly_and_resume_completes("INT", 130);
+}
+
+/// What Slurm sends on scancel, preemption and time limits.
+#[test]
+fn sigterm_stops_cleanly_and_resume_completes() {
+    signal_stops_cleanly_and_resume_completes("TERM", 143);
+}
+
+/// A closed terminal (nohup-less ssh session).
+#[test]
+fn sighup_stops_cleanly_and_resume_completes() {
+    signal_stops_cleanly_and_resume_completes("HUP", 129);
 }

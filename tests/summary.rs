@@ -3,10 +3,10 @@
 use arrow_array::{ArrayRef, BooleanArray, Float64Array, RecordBatch, StringArray, UInt64Array};
 use arrow_schema::{DataType, Field, Schema};
 use skidlab::experiment::Plan;
+use skidlab::runner::integrity::Verify;
 use skidlab::runner::{run_sweep, Quiet, Shard, SweepOptions};
 use skidlab::summary::group::{boundaries, summarize, Key};
 use skidlab::summary::report;
-use skidlab::runner::integrity::Verify;
 use skidlab::summary::sweep_set::SweepSet;
 use std::path::{Path, PathBuf};
 use std::process::Command;

@@ -802,7 +802,9 @@ mod tests {
     fn shards_balance_controllers() {
         for k in 1..=2 {
             let s = Shard::new(k, 2).unwrap();
-            let even = (0..s.runs(100)).filter(|&j| s.run_id(j) % 2 == 0).count();
+            let even = (0..s.runs(100))
+                .filter(|&j| s.run_id(j).is_multiple_of(2))
+                .count();
             assert_eq!(even, 25);
         }
     }

@@ -153,6 +153,9 @@ pub(crate) fn simulate<
             break;
         }
 
+        // `%` rather than `is_multiple_of`: hold ≥ 1 is validated, and the hot loop needs no
+        // zero check.
+        #[allow(clippy::manual_is_multiple_of)]
         if i % hold == 0 {
             meas = kin;
             for l in 0..lanes {

@@ -1,0 +1,256 @@
+//! Hostile but fair input, table-driven through the binary: every case must exit 2 with a
+//! message naming the key or flag, never panic, and never write what it refused.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+/// A small sweep with a two-value grid axis, a one-value grid axis and a random axis: the
+/// directory the `summarize` cases point at.
+const TINY: &str = "name = 'tiny'\nseed = 3\nhorizon_s = 2.0\nreplicates = 2\n[metrics]\nt_skip_s = 1.0\n[axes]\ndelay_s = { values = [0.0, 0.01] }\nhold_s = { values = [0.01] }\nmass_error = { uniform = [-0.1, 0.1] }\n";
+
+const OK: &str = "name = 'ok'\nseed = 1\nhorizon_s = 2.0\n[metrics]\nt_skip_s = 1.0\n";
+
+struct Case {
+    what: &'static str,
+    args: Vec<String>,
+    env: Vec<(&'static str, &'static str)>,
+    /// Text the error must contain (the key or flag, and the fix where there is one).
+    expect: Vec<&'static str>,
+    /// Text it must not contain (internal type names, duplicated hints).
+    forbid: Vec<&'static str>,
+    /// Paths that must not exist afterwards (nothing written for a refused command).
+    absent: Vec<PathBuf>,
+}
+
+fn case(what: &'static str, args: &[&str], expect: &[&'static str]) -> Case {
+    Case {
+        what,
+        args: args.iter().map(|s| s.to_string()).collect(),
+        env: vec![],
+        expect: expect.to_vec(),
+        forbid: vec![],
+        absent: vec![],
+    }
+}
+
+fn skidlab() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_skidlab"))
+}
+
+/// Write an experiment file `name` into `dir` and return its path as a string.
+fn file(dir: &Path, name: &str, text: &str) -> String {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p.to_str().unwrap().to_string()
+}
+
+fn plan_file(dir: &Path, what: &'static str, body: &str, expect: &[&'static str]) -> Case {
+    let f = file(
+        dir,
+        &format!("{}.toml", what.replace(' ', "_")),
+        &format!("seed = 1\n{body}"),
+    );
+    case(what, &["plan", &f], expect)
+}
+
+#[test]
+fn every_hostile_input_is_a_clear_usage_error() {
+    let t = tempfile::tempdir().unwrap();
+    let d = t.path();
+    let s = |p: &Path| p.to_str().unwrap().to_string();
+    // Fixtures: a finished tiny sweep; a directory holding a lookalike part and no manifest; a
+    // sweep whose manifest was edited; a sweep split 1 way.
+    let tiny = file(d, "tiny.toml", TINY);
+    let sweep = d.join("sweep");
+    let st = skidlab()
+        .args(["run", &tiny, "--quiet", "--out", &s(&sweep)])
+        .output()
+        .unwrap();
+    assert!(
+        st.status.success(),
+        "{}",
+        String::from_utf8_lossy(&st.stderr)
+    );
+    let lookalike = d.join("lookalike");
+    std::fs::create_dir_all(&lookalike).unwrap();
+    std::fs::write(
+        lookalike.join("part-s0001of0001-c000000.parquet"),
+        b"PAR1 not really",
+    )
+    .unwrap();
+    let edited = d.join("edited");
+    assert!(skidlab()
+        .args(["run", &tiny, "--quiet", "--out", &s(&edited)])
+        .status()
+        .unwrap()
+        .success());
+    let mpath = edited.join("_manifest-s0001of0001.json");
+    let m = std::fs::read_to_string(&mpath).unwrap();
+    std::fs::write(&mpath, m.replace("\"shard_runs\": 8", "\"shard_runs\": 4")).unwrap();
+    let ok = file(d, "ok.toml", OK);
+    let nd = |n: &str| s(&d.join(n));
+
+    let mut cases = vec![
+        // Experiment names are one safe path component (item 12).
+        plan_file(d, "name traversal", "name = '../../etc/evil'\n", &["key `name`", "out/<name>"]),
+        plan_file(d, "name absolute", "name = '/tmp/evil'\n", &["key `name`"]),
+        plan_file(d, "name with space", "name = 'my sweep'\n", &["key `name`"]),
+        plan_file(d, "name empty", "name = ''\n", &["key `name`"]),
+        plan_file(d, "name dotdot", "name = '..'\n", &["key `name`"]),
+        // Grids stay bounded (item 7).
+        plan_file(d, "linspace 1e12", "name = 'x'\n[axes]\nnoise_scale = { linspace = [0.0, 1.0, 1000000000000] }\n", &["axes.noise_scale", "at most 1000000"]),
+        plan_file(d, "logspace 1e9", "name = 'x'\n[axes]\nd0_m = { logspace = [0.1, 0.3, 1000000000] }\n", &["axes.d0_m", "at most"]),
+        plan_file(d, "replicates beyond 2^53", "name = 'x'\nreplicates = 9007199254740993\n", &["replicates", "2^53"]),
+        // Delay and hold above the horizon (item 6); plan rejects what run rejects.
+        plan_file(d, "loop delay 1e9", "name = 'x'\n[loop]\ndelay_s = 1e9\n", &["loop.delay_s", "longer than the horizon"]),
+        plan_file(d, "axis delay 1e9", "name = 'x'\n[axes]\ndelay_s = { values = [0.0, 1e9] }\n", &["axes.delay_s", "longer than the horizon"]),
+        plan_file(d, "loop hold 1e9", "name = 'x'\n[loop]\nhold_s = 1e9\n", &["loop.hold_s", "longer than the horizon"]),
+        // Step counts are bounded (item 10).
+        plan_file(d, "step 1e-300", "name = 'x'\nstep_s = 1e-300\n", &["step_s", "steps per run", "1e9"]),
+        plan_file(d, "horizon 1e300", "name = 'x'\nhorizon_s = 1e300\n", &["step_s", "shorter horizon"]),
+        // Axes that write the same parameter, or cannot change a run (item 4).
+        plan_file(d, "mass twice", "name = 'x'\n[axes]\nmass_error = { values = [0.1] }\nmass_error_kg = { values = [5.0] }\n", &["axes.mass_error_kg", "plant.mass_kg", "axes.mass_error"]),
+        plan_file(d, "rolling twice", "name = 'x'\n[axes]\nrolling_friction = { values = [0.05] }\nplant_rolling_friction = { values = [0.1] }\n", &["axes.rolling_friction", "plant.rolling_friction"]),
+        plan_file(d, "lateral twice", "name = 'x'\n[axes]\nlateral_friction = { values = [0.5] }\nnominal_lateral_friction = { uniform = [0.4, 0.6] }\n", &["nominal.lateral_friction"]),
+        plan_file(d, "plant d0 on full", "name = 'x'\n[axes]\nplant_d0_m = { values = [0.1, 0.2] }\n", &["axes.plant_d0_m", "no effect"]),
+        plan_file(d, "torque on reduced", "name = 'x'\nplant_model = 'reduced'\n[axes]\ntorque_limit_nm = { values = [100.0, 150.0] }\n", &["axes.torque_limit_nm", "no effect"]),
+        // Messages say what TOML shape was wanted (item 16).
+        plan_file(d, "loop is a number", "name = 'x'\nloop = 5\n", &["expected a table", "[loop]"]),
+        plan_file(d, "axis is a number", "name = 'x'\n[axes]\ndelay_s = 5\n", &["axis table"]),
+        plan_file(d, "t_skip beyond horizon", "name = 'x'\nhorizon_s = 2.0\n", &["metrics.t_skip_s"]),
+        plan_file(d, "unknown controller", "name = 'x'\ncontrollers = ['pid']\n", &["controllers", "lyapunov"]),
+        plan_file(d, "hold below one step", "name = 'x'\n[loop]\nhold_s = 0.001\n", &["loop.hold_s", "use e.g. 0.005 s"]),
+        // Flags (items 6, 9, 10, 16, 17).
+        case("simulate delay 1e9", &["simulate", "--delay", "1e9"], &["--delay", "longer than the horizon"]),
+        case("simulate hold 1e9", &["simulate", "--hold", "1e9"], &["--hold"]),
+        case("simulate step 1e-300", &["simulate", "--step", "1e-300"], &["--step", "steps per run"]),
+        case("simulate short horizon", &["simulate", "--horizon", "2"], &["--t-skip", "[0, horizon_s = 2]"]),
+        case("simulate zero horizon", &["simulate", "--horizon", "0"], &["--horizon"]),
+        case("simulate t-skip negative", &["simulate", "--t-skip", "-1"], &["--t-skip"]),
+        case("run threads 100000", &["run", &ok, "--threads", "100000", "--out", &nd("t1")], &["--threads", "is more than", "SKIDLAB_MAX_THREADS"]),
+        case("run threads 0", &["run", &ok, "--threads", "0", "--out", &nd("t0")], &["--threads", "at least 1"]),
+        case("plan threads 0", &["plan", &ok, "--threads", "0"], &["--threads", "at least 1"]),
+        case("plan threads 100000", &["plan", &ok, "--threads", "100000"], &["--threads"]),
+        case("bench threads 0", &["bench", "--threads", "0", "--runs", "1", "--sweep-runs", "0"], &["--threads"]),
+        case("run chunk-runs 0", &["run", &ok, "--chunk-runs", "0", "--out", &nd("c0")], &["--chunk-runs"]),
+        case("run shard 0/2", &["run", &ok, "--shard", "0/2", "--out", &nd("s0")], &["--shard"]),
+        case("run shard 3/2", &["run", &ok, "--shard", "3/2", "--out", &nd("s3")], &["--shard"]),
+        case("run traces out of range", &["run", &ok, "--traces", "999999", "--out", &nd("tr")], &["--traces", "out of range"]),
+        // summarize: only grid axes with two or more values have a boundary (item 15).
+        case("boundary on controller", &["summarize", &s(&sweep), "--boundary", "controller"], &["--boundary", "delay_s"]),
+        case("boundary on failed", &["summarize", &s(&sweep), "--boundary", "failed"], &["--boundary", "use one of: delay_s"]),
+        case("boundary on seed", &["summarize", &s(&sweep), "--boundary", "seed"], &["--boundary"]),
+        case("boundary on a metric", &["summarize", &s(&sweep), "--boundary", "rms_error"], &["--boundary"]),
+        case("boundary on a random axis", &["summarize", &s(&sweep), "--boundary", "mass_error"], &["--boundary", "use one of: delay_s"]),
+        case("boundary on a constant", &["summarize", &s(&sweep), "--boundary", "hold_s"], &["--boundary", "two or more values"]),
+        case("threshold 2", &["summarize", &s(&sweep), "--threshold", "2"], &["--threshold"]),
+        // Output directories that do not fit the command (items 1, 3, 5, 13).
+        case("another shard count", &["run", &tiny, "--quiet", "--resume", "--shard", "1/2", "--out", &s(&sweep)], &["--shard K/1", "one shard count"]),
+        case("lookalike part, no manifest", &["run", &ok, "--quiet", "--out", &s(&lookalike)], &["no manifest accounts for", "part-s0001of0001-c000000.parquet"]),
+        case("manifest edited", &["run", &tiny, "--quiet", "--resume", "--out", &s(&edited)], &["`shard_runs`", "is 4", "8"]),
+        case("another experiment", &["run", &ok, "--quiet", "--out", &s(&sweep)], &["different experiment"]),
+        case("exists without resume", &["run", &tiny, "--quiet", "--out", &s(&sweep)], &["--resume"]),
+    ];
+    // Validation happens before any output is written.
+    let mut c = case(
+        "heatmap column unknown",
+        &[
+            "summarize",
+            &s(&sweep),
+            "--heatmap",
+            "delay_s,nope",
+            "--plots",
+            &nd("figs1"),
+            "--out",
+            &nd("table1.txt"),
+        ],
+        &["--heatmap", "nope"],
+    );
+    c.absent = vec![d.join("figs1"), d.join("table1.txt")];
+    cases.push(c);
+    let mut c = case(
+        "rms-vs column unknown",
+        &[
+            "summarize",
+            &s(&sweep),
+            "--rms-vs",
+            "nope",
+            "--plots",
+            &nd("figs2"),
+            "--out",
+            &nd("table2.txt"),
+        ],
+        &["--rms-vs"],
+    );
+    c.absent = vec![d.join("figs2"), d.join("table2.txt")];
+    cases.push(c);
+    let mut c = case(
+        "max threads from the environment",
+        &["plan", &ok, "--threads", "3"],
+        &["--threads", "more than 2"],
+    );
+    c.env = vec![("SKIDLAB_MAX_THREADS", "2")];
+    cases.push(c);
+    let mut c = case(
+        "no duplicated hint",
+        &["simulate", "--hold", "0.001"],
+        &["use e.g. 0.005 s"],
+    );
+    c.forbid = vec!["0.005 or 0.005"];
+    cases.push(c);
+    for c in &mut cases {
+        c.forbid
+            .extend(["panicked", "RUST_BACKTRACE", "struct ", "Overrides"]);
+    }
+    assert!(cases.len() >= 40, "{} cases", cases.len());
+
+    let mut failures = vec![];
+    for c in &cases {
+        let out = skidlab()
+            .args(&c.args)
+            .envs(c.env.iter().copied())
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        let mut why = vec![];
+        if out.status.code() != Some(2) {
+            why.push(format!("exit {:?}", out.status.code()));
+        }
+        for e in &c.expect {
+            if !err.contains(e) {
+                why.push(format!("no `{e}`"));
+            }
+        }
+        for f in &c.forbid {
+            if err.contains(f) {
+                why.push(format!("contains `{f}`"));
+            }
+        }
+        for p in &c.absent {
+            if p.exists() {
+                why.push(format!("wrote {}", p.display()));
+            }
+        }
+        if !why.is_empty() {
+            failures.push(format!("{}: {} — stderr: {err}", c.what, why.join(", ")));
+        }
+    }
+    assert!(
+        failures.is_empty(),
+        "{} of {} cases:\n{}",
+        failures.len(),
+        cases.len(),
+        failures.join("\n")
+    );
+    // Nothing refused touched the existing outputs.
+    assert_eq!(
+        std::fs::read(lookalike.join("part-s0001of0001-c000000.parquet")).unwrap(),
+        b"PAR1 not really"
+    );
+    assert_eq!(skidlab::dataset::part_files(&edited).unwrap().len(), 1);
+    assert!(skidlab()
+        .args(["check", &s(&sweep)])
+        .status()
+        .unwrap()
+        .success());
+}

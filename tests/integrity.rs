@@ -1,0 +1,472 @@
+//! Output directories that cannot be silently wrong: foreign parts are never adopted, flipped
+//! bits are found, a manifest that disagrees deletes nothing, old directories stay readable,
+//! and two writers never share a shard. Each test drives the binary as a user would.
+
+use skidlab::dataset::{read_rows, Cell};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::time::{Duration, Instant};
+
+fn skidlab() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_skidlab"))
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+/// A 64-run sweep in 4 chunks of 16: experiments `a` and `b` differ only in name and seed, so
+/// they have the same chunk layout.
+fn experiment(dir: &Path, name: &str, seed: u64) -> PathBuf {
+    let p = dir.join(format!("{name}.toml"));
+    std::fs::write(
+        &p,
+        format!("name = '{name}'\nseed = {seed}\nhorizon_s = 3.0\nreplicates = 16\n[loop]\nnoise_scale = 1.0\n[metrics]\nt_skip_s = 1.0\n[axes]\ndelay_s = {{ values = [0.0, 0.01] }}\n"),
+    )
+    .unwrap();
+    p
+}
+
+fn run(file: &Path, out: &Path, extra: &[&str]) -> Output {
+    skidlab()
+        .args([
+            "run",
+            s(file),
+            "--quiet",
+            "--chunk-runs",
+            "16",
+            "--out",
+            s(out),
+        ])
+        .args(extra)
+        .output()
+        .unwrap()
+}
+
+fn ok(o: &Output) -> &Output {
+    assert!(
+        o.status.success(),
+        "exit {:?}\nstdout: {}\nstderr: {}",
+        o.status.code(),
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    o
+}
+
+fn text(o: &Output) -> String {
+    format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
+
+/// Every row, by run id, wall time blanked (the one column that differs between runs).
+fn rows(dir: &Path) -> Vec<Vec<Cell>> {
+    let (names, mut rows) = read_rows(&[dir.to_path_buf()]).unwrap();
+    let w = names.iter().position(|n| n == "wall_time_s").unwrap();
+    for r in &mut rows {
+        r[w] = Cell::Null;
+    }
+    rows
+}
+
+fn copy_dir(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for e in std::fs::read_dir(from).unwrap() {
+        let e = e.unwrap();
+        if e.file_type().unwrap().is_file() {
+            std::fs::copy(e.path(), to.join(e.file_name())).unwrap();
+        }
+    }
+}
+
+fn part(dir: &Path, chunk: u64) -> PathBuf {
+    dir.join(format!("part-s0001of0001-c{chunk:06}.parquet"))
+}
+
+/// `check` fails naming `file`, `summarize` refuses it, and `--resume` moves it aside and
+/// restores rows equal to `pristine`'s.
+fn assert_detected_and_repaired(exp: &Path, dir: &Path, file: &Path, pristine: &Path, what: &str) {
+    let c = skidlab().args(["check", s(dir)]).output().unwrap();
+    assert_eq!(c.status.code(), Some(1), "{what}: check: {}", text(&c));
+    let name = file.file_name().unwrap().to_str().unwrap();
+    assert!(
+        text(&c).contains(name),
+        "{what}: check names the file: {}",
+        text(&c)
+    );
+    let sm = skidlab().args(["summarize", s(dir)]).output().unwrap();
+    assert_eq!(
+        sm.status.code(),
+        Some(1),
+        "{what}: summarize: {}",
+        text(&sm)
+    );
+    assert!(text(&sm).contains(name), "{what}: {}", text(&sm));
+    let r = ok(&run(exp, dir, &["--resume"])).clone();
+    assert!(text(&r).contains("moved to"), "{what}: {}", text(&r));
+    assert!(
+        dir.join("_corrupt")
+            .join(format!("{name}.corrupt"))
+            .exists(),
+        "{what}: kept aside"
+    );
+    ok(&skidlab().args(["check", s(dir)]).output().unwrap());
+    assert!(rows(dir) == rows(pristine), "{what}: resumed rows differ");
+}
+
+#[test]
+fn foreign_parts_are_never_adopted() {
+    let t = tempfile::tempdir().unwrap();
+    let (a, b) = (experiment(t.path(), "a", 1), experiment(t.path(), "b", 2));
+    let (da, db) = (t.path().join("a"), t.path().join("b"));
+    ok(&run(&a, &da, &[]));
+    ok(&run(&b, &db, &[]));
+
+    // A's manifest deleted: running B into it is refused; the parts are untouched.
+    let orphaned = t.path().join("orphaned");
+    copy_dir(&da, &orphaned);
+    std::fs::remove_file(orphaned.join("_manifest-s0001of0001.json")).unwrap();
+    let before = std::fs::read(part(&orphaned, 0)).unwrap();
+    let o = run(&b, &orphaned, &["--resume"]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(
+        text(&o).contains("no manifest accounts for"),
+        "{}",
+        text(&o)
+    );
+    assert_eq!(std::fs::read(part(&orphaned, 0)).unwrap(), before);
+
+    // One part of B copied over a part of A.
+    let swapped = t.path().join("swapped");
+    copy_dir(&da, &swapped);
+    std::fs::copy(part(&db, 1), part(&swapped, 1)).unwrap();
+    assert_detected_and_repaired(&a, &swapped, &part(&swapped, 1), &da, "B's part over A's");
+
+    // The same, with the ledger forged to B's hash: the identity still gives it away.
+    let forged = t.path().join("forged");
+    copy_dir(&da, &forged);
+    std::fs::copy(part(&db, 2), part(&forged, 2)).unwrap();
+    let lb = std::fs::read_to_string(db.join("_checksums-s0001of0001.jsonl")).unwrap();
+    let line_b = lb.lines().find(|l| l.contains("\"chunk\":2,")).unwrap();
+    let mut la = std::fs::OpenOptions::new()
+        .append(true)
+        .open(forged.join("_checksums-s0001of0001.jsonl"))
+        .unwrap();
+    use std::io::Write;
+    writeln!(la, "{line_b}").unwrap();
+    drop(la);
+    let c = skidlab().args(["check", s(&forged)]).output().unwrap();
+    assert_eq!(c.status.code(), Some(1), "{}", text(&c));
+    assert!(
+        text(&c).contains("experiment_hash: the part has"),
+        "{}",
+        text(&c)
+    );
+    assert_detected_and_repaired(&a, &forged, &part(&forged, 2), &da, "forged ledger");
+}
+
+/// Byte offsets inside a part: (label, offset) for the first page header, the run_id data, a
+/// float column's data, the `failed` column's data and the footer.
+fn offsets(path: &Path) -> Vec<(&'static str, u64)> {
+    use parquet::file::reader::{FileReader, SerializedFileReader};
+    let r = SerializedFileReader::new(std::fs::File::open(path).unwrap()).unwrap();
+    let rg = r.metadata().row_group(0);
+    let col = |name: &str| {
+        (0..rg.num_columns())
+            .find(|&i| rg.column(i).column_path().string() == name)
+            .map(|i| rg.column(i))
+            .unwrap_or_else(|| panic!("no column {name}"))
+    };
+    let middle = |name: &str| {
+        let c = col(name);
+        let start = c.dictionary_page_offset().unwrap_or(c.data_page_offset()) as u64;
+        start + c.compressed_size() as u64 * 3 / 4
+    };
+    let len = std::fs::metadata(path).unwrap().len();
+    vec![
+        ("page header", col("run_id").data_page_offset() as u64 + 1),
+        ("run_id data", middle("run_id")),
+        ("rms_error data", middle("rms_error")),
+        ("failed data", middle("failed")),
+        ("footer", len - 40),
+    ]
+}
+
+#[test]
+fn flipped_bytes_are_found_and_resume_restores_the_rows() {
+    let t = tempfile::tempdir().unwrap();
+    let a = experiment(t.path(), "a", 1);
+    let pristine = t.path().join("pristine");
+    ok(&run(&a, &pristine, &[]));
+    for (label, at) in offsets(&part(&pristine, 1)) {
+        let dir = t.path().join(label.replace(' ', "_"));
+        copy_dir(&pristine, &dir);
+        let p = part(&dir, 1);
+        let mut bytes = std::fs::read(&p).unwrap();
+        bytes[at as usize] ^= 0x5a;
+        std::fs::write(&p, bytes).unwrap();
+        assert_detected_and_repaired(&a, &dir, &p, &pristine, label);
+    }
+}
+
+#[test]
+fn a_manifest_that_disagrees_is_an_error_and_deletes_nothing() {
+    let t = tempfile::tempdir().unwrap();
+    let a = experiment(t.path(), "a", 1);
+    let dir = t.path().join("a");
+    ok(&run(&a, &dir, &[]));
+    // An interrupted shard: its last two chunks are not on disk yet.
+    std::fs::remove_file(part(&dir, 3)).unwrap();
+    std::fs::remove_file(part(&dir, 2)).unwrap();
+    let listing = |d: &Path| {
+        let mut v: Vec<(String, Vec<u8>)> = std::fs::read_dir(d)
+            .unwrap()
+            .map(|e| e.unwrap())
+            .filter(|e| e.file_type().unwrap().is_file())
+            .map(|e| {
+                (
+                    e.file_name().to_string_lossy().into_owned(),
+                    std::fs::read(e.path()).unwrap(),
+                )
+            })
+            .filter(|(n, _)| n.ends_with(".parquet"))
+            .collect();
+        v.sort();
+        v
+    };
+    let before = listing(&dir);
+    let m = dir.join("_manifest-s0001of0001.json");
+    let text0 = std::fs::read_to_string(&m).unwrap();
+    for (field, from, to) in [
+        ("shard_runs", "\"shard_runs\": 64", "\"shard_runs\": 32"),
+        ("total_runs", "\"total_runs\": 64", "\"total_runs\": 128"),
+        ("master_seed", "\"master_seed\": 1,", "\"master_seed\": 9,"),
+    ] {
+        assert!(text0.contains(from), "{from}");
+        std::fs::write(&m, text0.replace(from, to)).unwrap();
+        let o = run(&a, &dir, &["--resume"]);
+        assert_eq!(o.status.code(), Some(2), "{field}: {}", text(&o));
+        assert!(
+            text(&o).contains(&format!("`{field}`")),
+            "{field}: {}",
+            text(&o)
+        );
+        assert!(listing(&dir) == before, "{field}: part files changed");
+    }
+    // Restored, it resumes and completes.
+    std::fs::write(&m, &text0).unwrap();
+    ok(&run(&a, &dir, &["--resume"]));
+    ok(&skidlab().args(["check", s(&dir)]).output().unwrap());
+}
+
+#[test]
+fn schema_1_directories_stay_readable_and_are_not_resumed_by_a_newer_format() {
+    let t = tempfile::tempdir().unwrap();
+    let fixtures = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures");
+    let dir = t.path().join("schema1");
+    copy_dir(&fixtures.join("schema1"), &dir);
+    let c = ok(&skidlab().args(["check", s(&dir)]).output().unwrap()).clone();
+    assert!(text(&c).contains("schema 1"), "{}", text(&c));
+    let sm = ok(&skidlab()
+        .args(["summarize", s(&dir), "--format", "csv"])
+        .output()
+        .unwrap())
+    .clone();
+    assert!(
+        String::from_utf8_lossy(&sm.stdout).lines().count() >= 5,
+        "{}",
+        text(&sm)
+    );
+    // A schema-1 part whose run ids are not its chunk's is caught by content.
+    let other = t.path().join("swapped1");
+    copy_dir(&dir, &other);
+    std::fs::copy(
+        other.join("part-s0001of0001-c000000.parquet"),
+        other.join("part-s0001of0001-c000001.parquet"),
+    )
+    .unwrap();
+    let c = skidlab().args(["check", s(&other)]).output().unwrap();
+    assert_eq!(c.status.code(), Some(1), "{}", text(&c));
+    assert!(text(&c).contains("c000001"), "{}", text(&c));
+    // Resuming it with this version is refused with what to do.
+    let o = skidlab()
+        .args([
+            "run",
+            s(&fixtures.join("legacy.toml")),
+            "--quiet",
+            "--resume",
+            "--out",
+            s(&dir),
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(
+        text(&o).contains("schema 1") && text(&o).contains("another --out"),
+        "{}",
+        text(&o)
+    );
+}
+
+/// A slow one-thread sweep (for the concurrency tests).
+fn slow(dir: &Path) -> PathBuf {
+    let p = dir.join("slow.toml");
+    std::fs::write(&p, "name = 'slow'\nseed = 5\nhorizon_s = 10.0\nreplicates = 200\n[loop]\nnoise_scale = 1.0\n[metrics]\nt_skip_s = 2.0\n[axes]\ndelay_s = { values = [0.0, 0.01] }\n").unwrap();
+    p
+}
+
+fn wait_for(cond: impl Fn() -> bool) {
+    let t0 = Instant::now();
+    while !cond() && t0.elapsed() < Duration::from_secs(60) {
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
+#[test]
+fn a_second_writer_of_a_shard_is_refused_naming_the_holder() {
+    let t = tempfile::tempdir().unwrap();
+    let exp = slow(t.path());
+    let dir = t.path().join("out");
+    let first = skidlab()
+        .args([
+            "run",
+            s(&exp),
+            "--quiet",
+            "--resume",
+            "--threads",
+            "1",
+            "--chunk-runs",
+            "40",
+            "--out",
+            s(&dir),
+        ])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    wait_for(|| dir.join("_manifest-s0001of0001.json").exists());
+    let second = skidlab()
+        .args(["run", s(&exp), "--quiet", "--resume", "--out", s(&dir)])
+        .output()
+        .unwrap();
+    let pid = first.id();
+    let done = first.wait_with_output().unwrap();
+    ok(&done);
+    if text(&done).contains("already complete") {
+        return; // a very fast machine finished before the second started
+    }
+    assert_eq!(second.status.code(), Some(2), "{}", text(&second));
+    assert!(
+        text(&second).contains(&format!("PID {pid} on host")),
+        "{}",
+        text(&second)
+    );
+    assert!(!text(&second).contains("No such file"), "{}", text(&second));
+    let full = t.path().join("full");
+    ok(&skidlab()
+        .args([
+            "run",
+            s(&exp),
+            "--quiet",
+            "--chunk-runs",
+            "40",
+            "--out",
+            s(&full),
+        ])
+        .output()
+        .unwrap());
+    assert!(rows(&dir) == rows(&full));
+}
+
+#[test]
+fn two_shards_write_one_directory_at_once() {
+    let t = tempfile::tempdir().unwrap();
+    let exp = slow(t.path());
+    let dir = t.path().join("shared");
+    let spawn = |k: u64| {
+        skidlab()
+            .args([
+                "run",
+                s(&exp),
+                "--quiet",
+                "--resume",
+                "--threads",
+                "1",
+                "--chunk-runs",
+                "40",
+                "--shard",
+                &format!("{k}/2"),
+                "--out",
+                s(&dir),
+            ])
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap()
+    };
+    let (a, b) = (spawn(1), spawn(2));
+    ok(&a.wait_with_output().unwrap());
+    ok(&b.wait_with_output().unwrap());
+    ok(&skidlab().args(["check", s(&dir)]).output().unwrap());
+    let full = t.path().join("full");
+    ok(&skidlab()
+        .args(["run", s(&exp), "--quiet", "--out", s(&full)])
+        .output()
+        .unwrap());
+    assert!(rows(&dir) == rows(&full));
+}
+
+/// A plan of 2^52 runs starts writing at once (start-up work follows the files present, not the
+/// chunks planned), holds bounded memory, and stops on Ctrl-C with its first parts intact.
+#[test]
+fn a_huge_plan_starts_at_once_and_stops_on_ctrl_c() {
+    let t = tempfile::tempdir().unwrap();
+    let exp = t.path().join("huge.toml");
+    std::fs::write(&exp, "name = 'huge'\nseed = 1\nhorizon_s = 0.05\nreplicates = 2251799813685248\n[metrics]\nt_skip_s = 0.0\n").unwrap();
+    let dir = t.path().join("huge");
+    let child = skidlab()
+        .args([
+            "run",
+            s(&exp),
+            "--quiet",
+            "--threads",
+            "1",
+            "--chunk-runs",
+            "64",
+            "--out",
+            s(&dir),
+        ])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    wait_for(|| {
+        skidlab::dataset::part_files(&dir)
+            .map(|v| !v.is_empty())
+            .unwrap_or(false)
+    });
+    assert!(
+        !skidlab::dataset::part_files(&dir).unwrap().is_empty(),
+        "no part within 60 s"
+    );
+    Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    let out = child.wait_with_output().unwrap();
+    assert_eq!(out.status.code(), Some(130), "{}", text(&out));
+    // check reports progress without allocating per planned run.
+    let c = skidlab()
+        .args(["check", "--fast", s(&dir)])
+        .output()
+        .unwrap();
+    assert_eq!(c.status.code(), Some(3), "{}", text(&c));
+    assert!(
+        text(&c).contains("of 4503599627370496 runs missing"),
+        "{}",
+        text(&c)
+    );
+}
