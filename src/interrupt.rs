@@ -2,11 +2,15 @@
 //! what Slurm sends on `scancel`, preemption and time limits (SIGTERM, then SIGKILL after
 //! KillWait, 30 s by default), so all three are handled alike: the first finishes and writes
 //! the chunk in flight and the process exits with 128 + the signal; a second exits at once
-//! (whatever is on disk stays valid, and `--resume` redoes the unfinished chunk).
+//! (whatever is on disk stays valid, and `--resume` redoes the unfinished chunk), except that a
+//! SIGTERM or SIGHUP repeated within 3 s counts as the first (schedulers deliver them twice).
 
 use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM};
 use std::sync::atomic::{AtomicBool, AtomicI32, Ordering};
 use std::sync::Arc;
+
+/// A SIGTERM or SIGHUP repeated within this window is the same request (Ctrl-C twice is not).
+const REPEAT_WINDOW: std::time::Duration = std::time::Duration::from_secs(3);
 
 /// The flag the runner polls, and the signal that set it.
 #[derive(Debug, Clone)]
@@ -28,11 +32,21 @@ impl Interrupt {
         };
         let (flag, signal) = (it.flag.clone(), it.signal.clone());
         std::thread::spawn(move || {
+            let mut first: Option<(i32, std::time::Instant)> = None;
             for sig in signals.forever() {
+                if let Some((s0, t0)) = first {
+                    // A scheduler may deliver one SIGTERM twice (to the job's processes and,
+                    // through the batch script, again): within a few seconds that is the same
+                    // request, not a second one.
+                    if sig == s0 && sig != SIGINT && t0.elapsed() < REPEAT_WINDOW {
+                        continue;
+                    }
+                }
                 if flag.swap(true, Ordering::SeqCst) {
                     eprintln!("\n{} again: exiting now", name(sig));
                     std::process::exit(128 + sig);
                 }
+                first = Some((sig, std::time::Instant::now()));
                 signal.store(sig, Ordering::SeqCst);
                 eprintln!(
                     "\n{}: finishing the runs in flight, then stopping (resume with --resume)",

@@ -10,6 +10,15 @@
 #SBATCH --requeue
 #SBATCH --open-mode=append
 #SBATCH --output=skidlab-sweep-%A_%a.out
+# SIGTERM to this script 120 s before the time limit: the task writes its chunk in flight and
+# requeues itself (below), so a shard longer than the limit continues in the next allocation.
+#SBATCH --signal=B:TERM@120
+#
+# Stopping and requeueing: SIGTERM or SIGHUP (`scancel --signal=TERM`, preemption, the time-limit
+# warning above) makes skidlab write the chunk in flight and exit with 128 + the signal; this
+# script then requeues the task while it is still RUNNING, and the next start resumes the shard.
+# A real `scancel JOBID` cancels (the job is CANCELLING, not requeued); set SKIDLAB_NO_REQUEUE=1
+# to never requeue from here.
 set -euo pipefail
 exp=${1:?usage: sbatch --array=0-N-1 sweep.sbatch EXPERIMENT.toml OUT_DIR}
 out=${2:?usage: sbatch --array=0-N-1 sweep.sbatch EXPERIMENT.toml OUT_DIR}
@@ -17,4 +26,25 @@ skidlab=${SKIDLAB:-skidlab}
 echo "task ${SLURM_ARRAY_TASK_ID:-?} of ${SLURM_ARRAY_TASK_COUNT:-?} (restart ${SLURM_RESTART_COUNT:-0}) on $(hostname)"
 # SKIDLAB_RUN_ARGS: extra `skidlab run` flags, e.g. "--chunk-runs 500".
 # shellcheck disable=SC2086
-exec "$skidlab" run "$exp" --out "$out" --shard slurm --resume --quiet --threads "${SLURM_CPUS_PER_TASK:-1}" ${SKIDLAB_RUN_ARGS:-}
+"$skidlab" run "$exp" --out "$out" --shard slurm --resume --quiet --threads "${SLURM_CPUS_PER_TASK:-1}" ${SKIDLAB_RUN_ARGS:-} &
+pid=$!
+# Slurm may signal only this shell (`scancel --batch`, `--signal=B:`): pass the signal on. (When
+# it signals every process of the job, skidlab takes the repeated SIGTERM as the same request.)
+trap 'kill -TERM "$pid" 2>/dev/null || true' TERM
+trap 'kill -HUP "$pid" 2>/dev/null || true' HUP
+trap 'kill -INT "$pid" 2>/dev/null || true' INT
+set +e
+while :; do
+  wait "$pid"
+  rc=$?
+  kill -0 "$pid" 2>/dev/null || break # `wait` returns early when a trapped signal arrives
+done
+set -e
+if { [ "$rc" -eq 143 ] || [ "$rc" -eq 129 ]; } && [ -z "${SKIDLAB_NO_REQUEUE:-}" ] && [ -n "${SLURM_JOB_ID:-}" ]; then
+  state=$(scontrol show job "$SLURM_JOB_ID" 2>/dev/null | grep -Eo 'JobState=[A-Z_]+' | head -n 1 || true)
+  if [ "$state" = "JobState=RUNNING" ]; then
+    echo "skidlab stopped by a signal (exit $rc) after writing its chunk in flight; requeueing task ${SLURM_ARRAY_TASK_ID:-?} to resume"
+    scontrol requeue "$SLURM_JOB_ID" || true
+  fi
+fi
+exit "$rc"

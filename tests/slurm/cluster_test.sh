@@ -98,7 +98,7 @@ cat > "$exp" <<TOML
 name = "slurm-ci"
 seed = 2026
 horizon_s = 20.0
-replicates = 600
+replicates = 1200
 [loop]
 noise_scale = 1.0
 hold_s = 0.01
@@ -124,7 +124,7 @@ for _ in $(seq 600); do
     task=${running##*_}
     m="$out/_manifest-s$(printf %04d $((task + 1)))of0004.json"
     done_runs=$(grep -Eo '"completed_runs": [0-9]+' "$m" 2>/dev/null | grep -Eo '[0-9]+$' || echo 0)
-    if [ "$done_runs" -gt 0 ] && [ "$done_runs" -lt 500 ]; then
+    if [ "$done_runs" -gt 0 ] && [ "$done_runs" -lt 1000 ]; then
       scontrol requeue "$running"
       requeued=$running
       # A requeued job waits out a begin-time delay (about two minutes) before it is eligible
@@ -136,13 +136,45 @@ for _ in $(seq 600); do
         fi
         sleep 0.05
       done
-      echo "requeued $running while it ran, after $done_runs of its 600 runs"
+      echo "requeued $running while it ran, after $done_runs of its 1200 runs"
       break
     fi
   fi
   sleep 0.05
 done
 [ -n "$requeued" ] || { echo "FAIL: never caught a task running to requeue"; exit 1; }
+
+# Stop another task with SIGTERM, as scancel, preemption and time limits do: it must write the
+# chunk in flight and exit 143 (128 + SIGTERM). Requeued after it stopped, it resumes its shard.
+termed=""
+for _ in $(seq 1200); do
+  for id in $(squeue -h -j "$array" -t RUNNING -o %i 2>/dev/null); do
+    [ "$id" = "$requeued" ] && continue
+    task=${id##*_}
+    m="$out/_manifest-s$(printf %04d $((task + 1)))of0004.json"
+    done_runs=$(grep -Eo '"completed_runs": [0-9]+' "$m" 2>/dev/null | grep -Eo '[0-9]+$' || echo 0)
+    if [ "$done_runs" -gt 0 ] && [ "$done_runs" -lt 1000 ]; then
+      scancel --batch --signal=TERM "$id"
+      termed=$id
+      echo "sent SIGTERM to $id after $done_runs of its 1200 runs"
+      break 2
+    fi
+  done
+  sleep 0.05
+done
+[ -n "$termed" ] || { echo "FAIL: never caught a second task running to stop with SIGTERM"; exit 1; }
+# It requeues itself (sweep.sbatch): wait for its second start.
+for _ in $(seq 1200); do
+  scontrol show job "$termed" | grep -q 'Restarts=[1-9]' && break
+  sleep 0.05
+done
+for _ in $(seq 200); do
+  if [ "$(squeue -h -j "$termed" -o %r 2>/dev/null)" = "BeginTime" ]; then
+    scontrol update JobId="$termed" StartTime=now
+    break
+  fi
+  sleep 0.05
+done
 
 # Wait for the array and the dependent summary job to finish.
 for _ in $(seq 1200); do
@@ -156,7 +188,13 @@ for t in 0 1 2 3; do
   echo "task $t: $st $rs"
   [ "$st" = "JobState=COMPLETED" ] || { echo "FAIL: task $t is $st"; exit 1; }
 done
-scontrol show job "$requeued" | grep -q 'Restarts=[1-9]' || { echo "FAIL: $requeued shows no restart"; exit 1; }
+log_termed=$(ls "$work"/jobs/*_"${termed##*_}".out)
+grep -q "terminate (SIGTERM)" "$log_termed" || { echo "FAIL: the stopped task's log does not show the SIGTERM"; exit 1; }
+grep -q "stopped by a signal (exit 143)" "$log_termed" || { echo "FAIL: the stopped task did not exit 143 and requeue itself"; exit 1; }
+for j in "$requeued" "$termed"; do
+  scontrol show job "$j" | grep -q 'Restarts=[1-9]' || { echo "FAIL: $j shows no restart"; exit 1; }
+  grep -q "already done" "$work"/jobs/*_"${j##*_}".out || { echo "FAIL: $j did not resume its shard"; exit 1; }
+done
 grep -q "restart 1" "$work"/jobs/*_"${requeued##*_}".out || { echo "FAIL: the requeued task's log shows no second start"; exit 1; }
 grep -q "already done" "$work"/jobs/*_"${requeued##*_}".out || { echo "FAIL: the requeued task did not resume its shard"; exit 1; }
 echo "array and summary finished in $(( $(date +%s) - start )) s"
