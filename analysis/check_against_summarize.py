@@ -13,10 +13,13 @@ import subprocess
 import sys
 import tempfile
 
+import shutil
+
 import duckdb
 import pandas as pd
 import polars as pl
 import pyarrow.dataset as ds
+import pyarrow.parquet as pq
 
 sys.path.insert(0, os.path.dirname(__file__))
 import sweep_tables as st  # noqa: E402
@@ -40,7 +43,34 @@ torque_limit_nm = { values = [100.0, inf] }
 
 def main() -> int:
     binary = sys.argv[1] if len(sys.argv) > 1 else os.path.join("target", "debug", "skidlab")
-    tmp = tempfile.mkdtemp(prefix="skidlab-analysis-")
+    with tempfile.TemporaryDirectory(prefix="skidlab-analysis-") as tmp:
+        return check(binary, tmp)
+
+
+def foreign_file_checks(binary: str, tmp: str, out_a: str) -> list[str]:
+    """A pandas-written (snappy) file posing as a part is named as not skidlab's, by check and
+    by check --fast, in a current directory and in a schema-1 one."""
+    failures = []
+    fake = pd.DataFrame({"run_id": pd.array(range(5), dtype="uint64"), "x": [1.0] * 5})
+    cur = os.path.join(tmp, "foreign")
+    shutil.copytree(out_a, cur)
+    fake.to_parquet(os.path.join(cur, "part-s0001of0002-c000000.parquet"), compression="snappy")
+    legacy = os.path.join(tmp, "foreign-schema1")
+    shutil.copytree(os.path.join(os.path.dirname(__file__), "..", "tests", "fixtures", "schema1"), legacy)
+    fake.to_parquet(os.path.join(legacy, "part-s0001of0001-c000001.parquet"), compression="snappy")
+    for d, args, want in (
+        (cur, [], "does not match the SHA-256"),
+        (cur, ["--fast"], "not a skidlab part file"),
+        (legacy, [], "not a skidlab part file"),
+    ):
+        r = subprocess.run([binary, "check", *args, d], capture_output=True, text=True)
+        text = r.stdout + r.stderr
+        if r.returncode != 1 or want not in text or "Disabled feature at compile time" in text.split("(")[0]:
+            failures.append(f"check {' '.join(args)} on a pandas file posing as a part: exit {r.returncode}, {text!r}")
+    return failures
+
+
+def check(binary: str, tmp: str) -> int:
     exp = os.path.join(tmp, "exp.toml")
     with open(exp, "w") as f:
         f.write(EXPERIMENT)
@@ -84,6 +114,16 @@ def main() -> int:
     if sorted(pl_df["run_id"].to_list()) != list(range(total)):
         failures.append("run ids are not 0..N exactly once")
 
+    # Provenance: a notebook holding one part file knows where it came from.
+    f0 = st.part_files([out_a])[0]
+    meta = pq.read_metadata(f0).metadata
+    manifest = open(os.path.join(out_a, "_manifest-s0001of0002.json")).read()
+    if meta.get(b"skidlab.experiment_toml", b"").decode() != EXPERIMENT:
+        failures.append("part metadata lacks the experiment's TOML text")
+    if meta.get(b"skidlab.experiment_hash", b"").decode() not in manifest or meta.get(b"skidlab.shard_index") != b"1":
+        failures.append(f"part metadata identity: {meta.get(b'skidlab.experiment_hash')!r}, shard {meta.get(b'skidlab.shard_index')!r}")
+    failures.extend(foreign_file_checks(binary, tmp, out_a))
+
     fig = os.path.join(tmp, "failure_rate.png")
     st.figure(ours, "delay_s", fig)
     with open(fig, "rb") as f:
@@ -92,7 +132,7 @@ def main() -> int:
 
     for f in failures:
         print("MISMATCH:", f)
-    checks = len(ours) * 11 + 8 + 4 + 4 + 2
+    checks = len(ours) * 11 + 8 + 4 + 4 + 2 + 2 + 3
     print(f"analysis check: {checks - len(failures)} passed, {len(failures)} failed")
     return 1 if failures else 0
 

@@ -1,25 +1,15 @@
 //! `skidlab run` as a process: killed with SIGKILL part-way and resumed, it ends with every run
 //! exactly once and the same rows as an uninterrupted run.
 
-use skidlab::dataset::{read_rows, Cell};
+mod common;
+
+use common::{rows, skidlab};
+use skidlab::dataset::Cell;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::{Duration, Instant};
 
 const SWEEP: &str = "name = 'kill'\nseed = 5\nhorizon_s = 10.0\nreplicates = 200\n[loop]\nnoise_scale = 1.0\n[metrics]\nt_skip_s = 2.0\n[axes]\ndelay_s = { values = [0.0, 0.01] }\n";
-
-fn rows(dir: &Path) -> Vec<Vec<Cell>> {
-    let (names, mut rows) = read_rows(&[dir.to_path_buf()]).unwrap();
-    let w = names.iter().position(|n| n == "wall_time_s").unwrap();
-    for r in &mut rows {
-        r[w] = Cell::Null;
-    }
-    rows
-}
-
-fn skidlab() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_skidlab"))
-}
 
 /// `skidlab run FILE --quiet EXTRA… --out OUT`, waited for.
 fn run_sweep(file: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
@@ -35,22 +25,17 @@ fn run_sweep(file: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
 /// Start a one-thread sweep of `file` into `out` in 40-run chunks and return once its first part
 /// file exists (or after 60 s).
 fn spawn_until_first_part(file: &Path, out: &Path) -> std::process::Child {
-    let child = skidlab()
-        .args([
-            "run",
-            file.to_str().unwrap(),
-            "--quiet",
-            "--threads",
-            "1",
-            "--chunk-runs",
-            "40",
-            "--out",
-        ])
-        .arg(out)
-        .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
+    let child = common::spawn(&[
+        "run",
+        file.to_str().unwrap(),
+        "--quiet",
+        "--threads",
+        "1",
+        "--chunk-runs",
+        "40",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     let t0 = Instant::now();
     while skidlab::dataset::part_files(out)
         .map(|v| v.len())

@@ -1,8 +1,10 @@
 //! Hostile but fair input, table-driven through the binary: every case must exit 2 with a
 //! message naming the key or flag, never panic, and never write what it refused.
 
+mod common;
+
+use common::skidlab;
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 /// A small sweep with a two-value grid axis, a one-value grid axis and a random axis: the
 /// directory the `summarize` cases point at.
@@ -31,10 +33,6 @@ fn case(what: &'static str, args: &[&str], expect: &[&'static str]) -> Case {
         forbid: vec![],
         absent: vec![],
     }
-}
-
-fn skidlab() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_skidlab"))
 }
 
 /// Write an experiment file `name` into `dir` and return its path as a string.

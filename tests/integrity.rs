@@ -2,14 +2,12 @@
 //! bits are found, a manifest that disagrees deletes nothing, old directories stay readable,
 //! and two writers never share a shard. Each test drives the binary as a user would.
 
-use skidlab::dataset::{read_rows, Cell};
+mod common;
+
+use common::{rows, skidlab, spawn, text};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::time::{Duration, Instant};
-
-fn skidlab() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_skidlab"))
-}
 
 fn s(p: &Path) -> &str {
     p.to_str().unwrap()
@@ -52,24 +50,6 @@ fn ok(o: &Output) -> &Output {
         String::from_utf8_lossy(&o.stderr)
     );
     o
-}
-
-fn text(o: &Output) -> String {
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
-}
-
-/// Every row, by run id, wall time blanked (the one column that differs between runs).
-fn rows(dir: &Path) -> Vec<Vec<Cell>> {
-    let (names, mut rows) = read_rows(&[dir.to_path_buf()]).unwrap();
-    let w = names.iter().position(|n| n == "wall_time_s").unwrap();
-    for r in &mut rows {
-        r[w] = Cell::Null;
-    }
-    rows
 }
 
 fn copy_dir(from: &Path, to: &Path) {
@@ -318,6 +298,24 @@ fn slow(dir: &Path) -> PathBuf {
     p
 }
 
+/// `run --resume` of the slow sweep on one thread in 40-run chunks, started in the background.
+fn spawn_slow(exp: &Path, dir: &Path, extra: &[&str]) -> std::process::Child {
+    let mut args = vec![
+        "run",
+        s(exp),
+        "--quiet",
+        "--resume",
+        "--threads",
+        "1",
+        "--chunk-runs",
+        "40",
+        "--out",
+        s(dir),
+    ];
+    args.extend_from_slice(extra);
+    spawn(&args)
+}
+
 fn wait_for(cond: impl Fn() -> bool) {
     let t0 = Instant::now();
     while !cond() && t0.elapsed() < Duration::from_secs(60) {
@@ -330,23 +328,7 @@ fn a_second_writer_of_a_shard_is_refused_naming_the_holder() {
     let t = tempfile::tempdir().unwrap();
     let exp = slow(t.path());
     let dir = t.path().join("out");
-    let first = skidlab()
-        .args([
-            "run",
-            s(&exp),
-            "--quiet",
-            "--resume",
-            "--threads",
-            "1",
-            "--chunk-runs",
-            "40",
-            "--out",
-            s(&dir),
-        ])
-        .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
+    let first = spawn_slow(&exp, &dir, &[]);
     wait_for(|| dir.join("_manifest-s0001of0001.json").exists());
     let second = skidlab()
         .args(["run", s(&exp), "--quiet", "--resume", "--out", s(&dir)])
@@ -386,27 +368,7 @@ fn two_shards_write_one_directory_at_once() {
     let t = tempfile::tempdir().unwrap();
     let exp = slow(t.path());
     let dir = t.path().join("shared");
-    let spawn = |k: u64| {
-        skidlab()
-            .args([
-                "run",
-                s(&exp),
-                "--quiet",
-                "--resume",
-                "--threads",
-                "1",
-                "--chunk-runs",
-                "40",
-                "--shard",
-                &format!("{k}/2"),
-                "--out",
-                s(&dir),
-            ])
-            .stdout(std::process::Stdio::piped())
-            .stderr(std::process::Stdio::piped())
-            .spawn()
-            .unwrap()
-    };
+    let spawn = |k: u64| spawn_slow(&exp, &dir, &["--shard", &format!("{k}/2")]);
     let (a, b) = (spawn(1), spawn(2));
     ok(&a.wait_with_output().unwrap());
     ok(&b.wait_with_output().unwrap());
@@ -427,22 +389,17 @@ fn a_huge_plan_starts_at_once_and_stops_on_ctrl_c() {
     let exp = t.path().join("huge.toml");
     std::fs::write(&exp, "name = 'huge'\nseed = 1\nhorizon_s = 0.05\nreplicates = 2251799813685248\n[metrics]\nt_skip_s = 0.0\n").unwrap();
     let dir = t.path().join("huge");
-    let child = skidlab()
-        .args([
-            "run",
-            s(&exp),
-            "--quiet",
-            "--threads",
-            "1",
-            "--chunk-runs",
-            "64",
-            "--out",
-            s(&dir),
-        ])
-        .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
+    let child = spawn(&[
+        "run",
+        s(&exp),
+        "--quiet",
+        "--threads",
+        "1",
+        "--chunk-runs",
+        "64",
+        "--out",
+        s(&dir),
+    ]);
     wait_for(|| {
         skidlab::dataset::part_files(&dir)
             .map(|v| !v.is_empty())

@@ -410,10 +410,16 @@ fn check_run_ids(path: &Path, m: &Manifest, chunk: u64) -> Result<(), String> {
 /// Reading a file that is not a skidlab part fails in ways that name Parquet internals
 /// ("Disabled feature at compile time: snap"); say what it means.
 pub fn not_a_part_message(err: &str) -> String {
-    if err.contains("Disabled feature") {
-        format!("not a skidlab part file: it uses a Parquet feature skidlab never writes ({err})")
-    } else {
-        format!("cannot read it: {err}")
+    const DISABLED: &str = "Disabled feature at compile time: ";
+    match err.find(DISABLED) {
+        Some(i) => {
+            let feature = err[i + DISABLED.len()..]
+                .split_whitespace()
+                .next()
+                .unwrap_or("?");
+            format!("not a skidlab part file: it uses a Parquet feature skidlab never writes ({feature} compression)")
+        }
+        None => format!("cannot read it: {err}"),
     }
 }
 

@@ -116,26 +116,34 @@ echo "$submitted"
 array=$(echo "$submitted" | sed -E 's/^array job ([0-9]+).*/\1/')
 summary=$(echo "$submitted" | sed -E 's/.*summary job ([0-9]+).*/\1/')
 
+# Runs array task $1 has on disk, from its shard's manifest.
+completed_runs() {
+  local m="$out/_manifest-s$(printf %04d $(($1 + 1)))of0004.json"
+  grep -Eo '"completed_runs": [0-9]+' "$m" 2>/dev/null | grep -Eo '[0-9]+$' || echo 0
+}
+# A requeued job waits out a begin-time delay (about two minutes) before it is eligible again;
+# clear it so the test does not idle.
+start_now() {
+  for _ in $(seq 200); do
+    if [ "$(squeue -h -j "$1" -o %r 2>/dev/null)" = "BeginTime" ]; then
+      scontrol update JobId="$1" StartTime=now
+      return
+    fi
+    sleep 0.05
+  done
+}
+
 # Requeue one task while it runs, once it has written part of its shard.
 requeued=""
 for _ in $(seq 600); do
   running=$(squeue -h -j "$array" -t RUNNING -o %i 2>/dev/null | head -n 1)
   if [ -n "$running" ]; then
     task=${running##*_}
-    m="$out/_manifest-s$(printf %04d $((task + 1)))of0004.json"
-    done_runs=$(grep -Eo '"completed_runs": [0-9]+' "$m" 2>/dev/null | grep -Eo '[0-9]+$' || echo 0)
+    done_runs=$(completed_runs "$task")
     if [ "$done_runs" -gt 0 ] && [ "$done_runs" -lt 1000 ]; then
       scontrol requeue "$running"
       requeued=$running
-      # A requeued job waits out a begin-time delay (about two minutes) before it is eligible
-      # again; clear it so the test does not idle.
-      for _ in $(seq 200); do
-        if [ "$(squeue -h -j "$running" -o %r 2>/dev/null)" = "BeginTime" ]; then
-          scontrol update JobId="$running" StartTime=now
-          break
-        fi
-        sleep 0.05
-      done
+      start_now "$running"
       echo "requeued $running while it ran, after $done_runs of its 1200 runs"
       break
     fi
@@ -151,8 +159,7 @@ for _ in $(seq 1200); do
   for id in $(squeue -h -j "$array" -t RUNNING -o %i 2>/dev/null); do
     [ "$id" = "$requeued" ] && continue
     task=${id##*_}
-    m="$out/_manifest-s$(printf %04d $((task + 1)))of0004.json"
-    done_runs=$(grep -Eo '"completed_runs": [0-9]+' "$m" 2>/dev/null | grep -Eo '[0-9]+$' || echo 0)
+    done_runs=$(completed_runs "$task")
     if [ "$done_runs" -gt 0 ] && [ "$done_runs" -lt 1000 ]; then
       scancel --batch --signal=TERM "$id"
       termed=$id
@@ -168,13 +175,7 @@ for _ in $(seq 1200); do
   scontrol show job "$termed" | grep -q 'Restarts=[1-9]' && break
   sleep 0.05
 done
-for _ in $(seq 200); do
-  if [ "$(squeue -h -j "$termed" -o %r 2>/dev/null)" = "BeginTime" ]; then
-    scontrol update JobId="$termed" StartTime=now
-    break
-  fi
-  sleep 0.05
-done
+start_now "$termed"
 
 # Wait for the array and the dependent summary job to finish.
 for _ in $(seq 1200); do
