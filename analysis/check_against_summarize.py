@@ -54,7 +54,7 @@ def foreign_file_checks(binary: str, tmp: str, out_a: str) -> list[str]:
     fake = pd.DataFrame({"run_id": pd.array(range(5), dtype="uint64"), "x": [1.0] * 5})
     cur = os.path.join(tmp, "foreign")
     shutil.copytree(out_a, cur)
-    fake.to_parquet(os.path.join(cur, "part-s0001of0002-c000000.parquet"), compression="snappy")
+    fake.to_parquet(os.path.join(cur, "runs", "part-s0001of0002-c000000.parquet"), compression="snappy")
     legacy = os.path.join(tmp, "foreign-schema1")
     shutil.copytree(os.path.join(os.path.dirname(__file__), "..", "tests", "fixtures", "schema1"), legacy)
     fake.to_parquet(os.path.join(legacy, "part-s0001of0001-c000001.parquet"), compression="snappy")
@@ -95,17 +95,17 @@ def check(binary: str, tmp: str) -> int:
 
     # Types as seen by each reader.
     pl_df = st.load_polars(dirs)
-    expect_pl = {"run_id": pl.UInt64, "seed": pl.UInt64, "controller": pl.Utf8, "delay_s": pl.Float64, "failed": pl.Boolean, "rms_error": pl.Float64, "failure_reason": pl.Utf8, "dfl_guard_hits": pl.UInt64}
+    expect_pl = {"run_id": pl.UInt64, "seed": pl.UInt64, "controller": pl.String, "delay_s": pl.Float64, "failed": pl.Boolean, "rms_error_m": pl.Float64, "failure_reason": pl.String, "dfl_guard_hits": pl.UInt64}
     for c, t in expect_pl.items():
         if pl_df.schema[c] != t:
             failures.append(f"polars type of {c}: {pl_df.schema[c]} (want {t})")
     duck = duckdb.sql(f"SELECT * FROM read_parquet({st.part_files(dirs)!r})")
     duck_types = dict(zip(duck.columns, [str(t) for t in duck.types]))
-    for c, t in {"run_id": "UBIGINT", "controller": "VARCHAR", "failed": "BOOLEAN", "rms_error": "DOUBLE"}.items():
+    for c, t in {"run_id": "UBIGINT", "controller": "VARCHAR", "failed": "BOOLEAN", "rms_error_m": "DOUBLE"}.items():
         if duck_types[c] != t:
             failures.append(f"duckdb type of {c}: {duck_types[c]} (want {t})")
     n_duck = duckdb.sql(f"SELECT count(*) FROM read_parquet({st.part_files(dirs)!r})").fetchall()[0][0]
-    arrow_rows = sum(ds.dataset(d, format="parquet").count_rows() for d in dirs)
+    arrow_rows = sum(ds.dataset(st.runs_dir(d), format="parquet").count_rows() for d in dirs)
     pandas_rows = len(st.load_pandas(dirs))
     total = 2 * 2 * 12 * 2
     for name, n in (("polars", pl_df.height), ("duckdb", n_duck), ("pyarrow", arrow_rows), ("pandas", pandas_rows)):

@@ -54,12 +54,28 @@ def manifests(dirs: list[str]) -> list[dict]:
     return out
 
 
+def runs_dir(d: str) -> str:
+    """Where a sweep directory keeps its run rows: DIR/runs (schema 2), or DIR itself (schema 1)."""
+    r = os.path.join(d, "runs")
+    return r if os.path.isdir(r) else d
+
+
 def part_files(dirs: list[str]) -> list[str]:
-    return sorted(f for d in dirs for f in glob.glob(os.path.join(d, "part-*.parquet")))
+    return sorted(f for d in dirs for f in glob.glob(os.path.join(runs_dir(d), "part-*.parquet")))
+
+
+# Columns renamed in schema 2: old name → new name.
+LEGACY = {"rms_error": "rms_error_m", "max_error": "max_error_m", "final_error": "final_error_m"}
 
 
 def load_polars(dirs: list[str]) -> pl.DataFrame:
-    return pl.concat([pl.read_parquet(f) for f in part_files(dirs)])
+    """Every run row, categories as plain strings (so groups sort by name, as skidlab's do)."""
+    frames = []
+    for f in part_files(dirs):
+        df = pl.read_parquet(f)
+        df = df.rename({k: v for k, v in LEGACY.items() if k in df.columns})
+        frames.append(df.with_columns(pl.col(pl.Categorical).cast(pl.String)))
+    return pl.concat(frames)
 
 
 def load_duckdb(dirs: list[str]) -> pd.DataFrame:
@@ -68,8 +84,8 @@ def load_duckdb(dirs: list[str]) -> pd.DataFrame:
 
 
 def load_pandas(dirs: list[str]) -> pd.DataFrame:
-    # pyarrow's dataset reader skips the _manifest-*.json and _traces/ (leading underscore).
-    return pd.concat([pd.read_parquet(d) for d in dirs], ignore_index=True)
+    # DIR/runs holds nothing but run parts: pandas opens it as a directory.
+    return pd.concat([pd.read_parquet(runs_dir(d)) for d in dirs], ignore_index=True)
 
 
 def summary(df: pl.DataFrame, by: list[str]) -> pd.DataFrame:
@@ -79,7 +95,7 @@ def summary(df: pl.DataFrame, by: list[str]) -> pd.DataFrame:
         n = g.height
         k = int(g["failed"].sum())
         ok = g.filter(~pl.col("failed"))
-        rms = np.sort(ok["rms_error"].drop_nans().drop_nulls().to_numpy())
+        rms = np.sort(ok["rms_error_m"].drop_nans().drop_nulls().to_numpy())
         lo, hi = wilson(k, n)
         mean = float(np.mean(rms)) if len(rms) else math.nan
         if len(rms) >= 2:
@@ -99,7 +115,7 @@ def summary(df: pl.DataFrame, by: list[str]) -> pd.DataFrame:
                 "rms_mean_hi": mean + half,
                 "rms_median": float(np.quantile(rms, 0.5)) if len(rms) else math.nan,
                 "rms_p95": float(np.quantile(rms, 0.95)) if len(rms) else math.nan,
-                "max_error_max": float(ok["max_error"].max()) if ok.height else math.nan,
+                "max_error_max": float(ok["max_error_m"].max()) if ok.height else math.nan,
             }
         )
     return pd.DataFrame(rows).sort_values(by).reset_index(drop=True)

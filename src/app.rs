@@ -274,16 +274,7 @@ fn summarize(a: SummarizeArgs) -> Result<()> {
             )?);
         }
         for d in &set.dirs {
-            let tdir = d.join("_traces");
-            let Ok(rd) = std::fs::read_dir(&tdir) else {
-                continue;
-            };
-            let mut files: Vec<_> = rd
-                .filter_map(|e| e.ok())
-                .map(|e| e.path())
-                .filter(|p| p.extension().is_some_and(|x| x == "parquet"))
-                .collect();
-            files.sort();
+            let files = skidlab::dataset::trace_files(d);
             for f in files {
                 let samples = skidlab::output::trace_file::read_trace(&f)?;
                 let stem = f
@@ -678,7 +669,11 @@ fn simulate(a: SimulateArgs) -> Result<()> {
         (sim::run(&prepared, a.seed), None)
     };
     if let (Some(path), Some(t)) = (&a.trace, &trace) {
-        skidlab::output::trace_file::write_trace(path, &t.samples).map_err(|e| match e {
+        let info = skidlab::output::trace_file::TraceInfo {
+            run_id: None,
+            plant: cfg.plant_model,
+        };
+        skidlab::output::trace_file::write_trace(path, &t.samples, info).map_err(|e| match e {
             skidlab::output::trace_file::TraceFileError::UnknownFormat { .. } => {
                 anyhow::Error::new(UsageError(format!("--trace: {e}")))
             }

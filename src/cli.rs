@@ -71,7 +71,7 @@ pub struct SummarizeArgs {
     #[arg(long)]
     pub descending: bool,
     /// Write figures (PNG and SVG) into DIR: failure heatmap, RMS vs axis, and the paper's
-    /// figures for every trace in the outputs' _traces/.
+    /// figures for every trace in the outputs' traces/.
     #[arg(long, value_name = "DIR")]
     pub plots: Option<PathBuf>,
     /// Axes of the heatmap, X,Y (default: the first two varied axes).
@@ -115,7 +115,7 @@ pub struct RunArgs {
     /// Runs per Parquet part file (a new sweep only; resume keeps the manifest's).
     #[arg(long, default_value_t = 2048, value_name = "N")]
     pub chunk_runs: u64,
-    /// Also write the time series of these run ids (comma-separated) to DIR/_traces/.
+    /// Also write the time series of these run ids (comma-separated) to DIR/traces/.
     #[arg(long, value_delimiter = ',', value_name = "IDS")]
     pub traces: Vec<u64>,
 }

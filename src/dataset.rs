@@ -1,5 +1,6 @@
 //! Reading a sweep's output back: its part files, batch by batch (bounded memory), or as cells.
 
+use arrow_array::cast::AsArray;
 use arrow_array::{Array, BooleanArray, Float64Array, RecordBatch, StringArray, UInt64Array};
 use arrow_schema::DataType;
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
@@ -15,13 +16,33 @@ pub enum DatasetError {
     MissingColumn { path: PathBuf, column: String },
 }
 
-/// The run part files in `dir` (`part-*.parquet`), sorted by name.
+/// The subdirectory of a sweep directory that holds its run parts (schema ≥ 2), and nothing
+/// else, so that every reader can open it as a directory of run rows.
+pub const RUNS_DIR: &str = "runs";
+
+/// The subdirectory of a sweep directory that holds its traces (schema ≥ 2; `_traces` in
+/// schema 1).
+pub const TRACES_DIR: &str = "traces";
+
+/// The run part files of the sweep directory `dir` (`runs/part-*.parquet`, and
+/// `part-*.parquet` directly in `dir` as schema 1 wrote them), sorted by name.
 pub fn part_files(dir: &Path) -> Result<Vec<PathBuf>, DatasetError> {
+    let mut v = parts_in(dir)?;
+    let runs = dir.join(RUNS_DIR);
+    if runs.is_dir() {
+        v.extend(parts_in(&runs)?);
+    }
+    v.sort();
+    Ok(v)
+}
+
+/// `part-*.parquet` files directly in `dir`.
+fn parts_in(dir: &Path) -> Result<Vec<PathBuf>, DatasetError> {
     let rd = std::fs::read_dir(dir).map_err(|e| DatasetError::Read {
         path: dir.to_path_buf(),
         message: e.to_string(),
     })?;
-    let mut v: Vec<PathBuf> = rd
+    Ok(rd
         .filter_map(|e| e.ok())
         .map(|e| e.path())
         .filter(|p| {
@@ -29,9 +50,21 @@ pub fn part_files(dir: &Path) -> Result<Vec<PathBuf>, DatasetError> {
                 .and_then(|n| n.to_str())
                 .is_some_and(|n| n.starts_with("part-") && n.ends_with(".parquet"))
         })
+        .collect())
+}
+
+/// The trace files of the sweep directory `dir` (`traces/` and schema 1's `_traces/`).
+pub fn trace_files(dir: &Path) -> Vec<PathBuf> {
+    let mut v: Vec<PathBuf> = [TRACES_DIR, "_traces"]
+        .iter()
+        .filter_map(|d| std::fs::read_dir(dir.join(d)).ok())
+        .flatten()
+        .filter_map(|e| e.ok())
+        .map(|e| e.path())
+        .filter(|p| p.extension().is_some_and(|x| x == "parquet"))
         .collect();
     v.sort();
-    Ok(v)
+    v
 }
 
 /// Call `f` with every record batch of `file`, reading only `columns` (all if `None`).
@@ -47,16 +80,31 @@ pub fn for_each_batch(
     let fh = std::fs::File::open(file).map_err(|e| err(e.to_string()))?;
     let mut builder =
         ParquetRecordBatchReaderBuilder::try_new(fh).map_err(|e| err(e.to_string()))?;
+    // Schema-1 parts hold some columns under their old names: read those under the new ones.
+    let mut renames: Vec<(&str, &str)> = vec![];
     if let Some(cols) = columns {
         let schema = builder.parquet_schema();
+        let find =
+            |name: &str| (0..schema.num_columns()).find(|&i| schema.column(i).name() == name);
         let mut idx = vec![];
         for c in cols {
-            let i = (0..schema.num_columns())
-                .find(|&i| schema.column(i).name() == *c)
-                .ok_or_else(|| DatasetError::MissingColumn {
-                    path: file.to_path_buf(),
-                    column: c.to_string(),
-                })?;
+            let i = match find(c) {
+                Some(i) => i,
+                None => {
+                    let legacy = crate::runner::record::LEGACY_COLUMNS
+                        .iter()
+                        .find(|(new, _)| new == c)
+                        .map(|(_, old)| *old);
+                    let i = legacy
+                        .and_then(find)
+                        .ok_or_else(|| DatasetError::MissingColumn {
+                            path: file.to_path_buf(),
+                            column: c.to_string(),
+                        })?;
+                    renames.push((legacy.expect("found"), c));
+                    i
+                }
+            };
             idx.push(i);
         }
         let mask = ProjectionMask::leaves(schema, idx);
@@ -68,7 +116,27 @@ pub fn for_each_batch(
         .map_err(|e| err(e.to_string()))?;
     for b in reader {
         let b = b.map_err(|e| err(e.to_string()))?;
-        f(&b)?;
+        if renames.is_empty() {
+            f(&b)?;
+        } else {
+            let fields: Vec<arrow_schema::Field> = b
+                .schema()
+                .fields()
+                .iter()
+                .map(
+                    |fl| match renames.iter().find(|(old, _)| old == fl.name()) {
+                        Some((_, new)) => fl.as_ref().clone().with_name(*new),
+                        None => fl.as_ref().clone(),
+                    },
+                )
+                .collect();
+            let renamed = RecordBatch::try_new(
+                std::sync::Arc::new(arrow_schema::Schema::new(fields)),
+                b.columns().to_vec(),
+            )
+            .map_err(|e| err(e.to_string()))?;
+            f(&renamed)?;
+        }
     }
     Ok(())
 }
@@ -122,6 +190,10 @@ pub fn cell(col: &dyn Array, row: usize) -> Cell {
                 .value(row)
                 .to_string(),
         ),
+        DataType::Dictionary(k, _) if **k == DataType::Int32 => {
+            let d = col.as_dictionary::<arrow_array::types::Int32Type>();
+            cell(d.values().as_ref(), d.keys().value(row) as usize)
+        }
         DataType::Boolean => Cell::Bool(
             col.as_any()
                 .downcast_ref::<BooleanArray>()

@@ -141,7 +141,10 @@ fn trace_files_are_written_as_csv_and_parquet() {
         .iter()
         .map(|c| c.name().to_string())
         .collect();
-    assert_eq!(names, skidlab::output::trace_file::column_names());
+    assert_eq!(
+        names,
+        skidlab::output::trace_file::column_names(skidlab::sim::PlantModel::Full)
+    );
 }
 
 #[test]

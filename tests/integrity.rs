@@ -52,18 +52,21 @@ fn ok(o: &Output) -> &Output {
     o
 }
 
+/// Copy a directory tree (a sweep directory with its `runs/`).
 fn copy_dir(from: &Path, to: &Path) {
     std::fs::create_dir_all(to).unwrap();
     for e in std::fs::read_dir(from).unwrap() {
         let e = e.unwrap();
-        if e.file_type().unwrap().is_file() {
+        if e.file_type().unwrap().is_dir() {
+            copy_dir(&e.path(), &to.join(e.file_name()));
+        } else {
             std::fs::copy(e.path(), to.join(e.file_name())).unwrap();
         }
     }
 }
 
 fn part(dir: &Path, chunk: u64) -> PathBuf {
-    dir.join(format!("part-s0001of0001-c{chunk:06}.parquet"))
+    dir.join(format!("runs/part-s0001of0001-c{chunk:06}.parquet"))
 }
 
 /// `check` fails naming `file`, `summarize` refuses it, and `--resume` moves it aside and
@@ -169,7 +172,7 @@ fn offsets(path: &Path) -> Vec<(&'static str, u64)> {
     vec![
         ("page header", col("run_id").data_page_offset() as u64 + 1),
         ("run_id data", middle("run_id")),
-        ("rms_error data", middle("rms_error")),
+        ("rms_error_m data", middle("rms_error_m")),
         ("failed data", middle("failed")),
         ("footer", len - 40),
     ]

@@ -217,10 +217,14 @@ fn merging_shards_equals_the_unsharded_summary() {
     assert_eq!(c.shards_with_missing, vec![3]);
     // Duplicated: a copy of shard 1 under another name.
     let copy = t.path().join("s1copy");
-    std::fs::create_dir_all(&copy).unwrap();
-    for e in std::fs::read_dir(&shards[0]).unwrap() {
-        let p = e.unwrap().path();
-        std::fs::copy(&p, copy.join(p.file_name().unwrap())).unwrap();
+    for sub in ["", "runs"] {
+        std::fs::create_dir_all(copy.join(sub)).unwrap();
+        for e in std::fs::read_dir(shards[0].join(sub)).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_file() {
+                std::fs::copy(&p, copy.join(sub).join(p.file_name().unwrap())).unwrap();
+            }
+        }
     }
     let mut dirs = shards.clone();
     dirs.push(copy);

@@ -296,11 +296,11 @@ fn traces_of_chosen_runs_are_written() {
     let mut o = SweepOptions::new(t.path());
     o.traces = vec![3];
     run_sweep(&small(), &o, &Quiet, &AtomicBool::new(false)).unwrap();
-    let f = t.path().join("_traces/run-00000003.parquet");
+    let f = t.path().join("traces/run-00000003.parquet");
     assert!(f.exists());
     // The traced run's row equals what an untraced run gives.
     let (names, rows) = rows_without_wall_time(&[t.path().to_path_buf()]);
-    let rms = names.iter().position(|n| n == "rms_error").unwrap();
+    let rms = names.iter().position(|n| n == "rms_error_m").unwrap();
     let spec = small().run_spec(3);
     let m = skidlab::sim::run(spec.prepared.as_ref().unwrap(), spec.seed);
     assert_eq!(rows[3][rms], Cell::F64(m.rms_error));
@@ -318,17 +318,19 @@ fn output_schema_is_pinned() {
         .map(|f| (f.name().clone(), f.data_type().clone(), f.is_nullable()))
         .collect();
     let f = |n: &str| (n.to_string(), Float64, false);
+    // Categories: dictionary-encoded strings with 32-bit keys (pandas `category`).
+    let cat = Dictionary(Box::new(Int32), Box::new(Utf8));
     let mut want = vec![
         ("run_id".to_string(), UInt64, false),
         ("sample_id".into(), UInt64, false),
         ("grid_index".into(), UInt64, false),
         ("replicate".into(), UInt64, false),
         ("seed".into(), UInt64, false),
-        ("controller".into(), Utf8, false),
-        ("reference".into(), Utf8, false),
-        ("plant_model".into(), Utf8, false),
-        ("integrator".into(), Utf8, false),
-        ("friction_law".into(), Utf8, false),
+        ("controller".into(), cat.clone(), false),
+        ("reference".into(), cat.clone(), false),
+        ("plant_model".into(), cat.clone(), false),
+        ("integrator".into(), cat.clone(), false),
+        ("friction_law".into(), cat.clone(), false),
     ];
     for n in [
         "noise_scale",
@@ -370,14 +372,14 @@ fn output_schema_is_pinned() {
         "x0_m",
         "y0_m",
         "theta0_rad",
-        "rms_error",
-        "max_error",
-        "final_error",
+        "rms_error_m",
+        "max_error_m",
+        "final_error_m",
     ] {
         want.push(f(n));
     }
     want.push(("failed".into(), Boolean, false));
-    want.push(("failure_reason".into(), Utf8, true));
+    want.push(("failure_reason".into(), cat.clone(), true));
     want.push(("failure_detail".into(), Utf8, true));
     want.push(("failure_time_s".into(), Float64, true));
     for n in [

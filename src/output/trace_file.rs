@@ -1,10 +1,11 @@
 //! A run's trace as a table: Parquet (zstd) or CSV, chosen by the file's extension.
 //!
-//! Columns (SI units in the names): `t_s`, the true state `x_m, y_m, theta_rad, xdot_mps,
-//! ydot_mps, thetadot_radps`, the reference `ref_x_m, ref_y_m`, the control point
-//! `xi_x_m, xi_y_m`, the measurement `meas_*` (same six), the applied input `input_1, input_2`
-//! (τ1, τ2 in N·m on the full plant — τ1 yaws positively — or u on the reduced plant), and the
-//! error `err_x_m, err_y_m, err_m`.
+//! Columns (SI units in every name): `run_id` (for a sweep's traces), `t_s`, the true state
+//! `x_m, y_m, theta_rad, xdot_mps, ydot_mps, thetadot_radps`, the reference `ref_x_m, ref_y_m`,
+//! the control point `xi_x_m, xi_y_m`, the measurement `meas_*` (same six), the applied input
+//! (`tau_1_nm, tau_2_nm` on the full plant — τ1 yaws positively — or `u_1_mps2, u_2_mps2` on
+//! the reduced one), and the error `err_x_m, err_y_m, err_m`. Traces written before schema 2
+//! (`input_1, input_2`, no `run_id`) still read.
 
 use crate::sim::TraceSample;
 use arrow_array::{Array, ArrayRef, Float64Array, RecordBatch};
@@ -41,13 +42,27 @@ const STATE: [&str; 6] = [
     "thetadot_radps",
 ];
 
-/// Column names in order.
-pub fn column_names() -> Vec<String> {
+/// What a trace file says about its run besides the samples.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct TraceInfo {
+    /// The run's id in its sweep (none for `simulate`).
+    pub run_id: Option<u64>,
+    /// The plant model, which decides what the input columns hold.
+    pub plant: crate::sim::PlantModel,
+}
+
+/// Names of the float columns in order.
+pub fn column_names(plant: crate::sim::PlantModel) -> Vec<String> {
+    let input = match plant {
+        crate::sim::PlantModel::Full => ["tau_1_nm", "tau_2_nm"],
+        crate::sim::PlantModel::Reduced => ["u_1_mps2", "u_2_mps2"],
+    };
     let mut c = vec!["t_s".to_string()];
     c.extend(STATE.iter().map(|s| s.to_string()));
     c.extend(["ref_x_m", "ref_y_m", "xi_x_m", "xi_y_m"].map(String::from));
     c.extend(STATE.iter().map(|s| format!("meas_{s}")));
-    c.extend(["input_1", "input_2", "err_x_m", "err_y_m", "err_m"].map(String::from));
+    c.extend(input.map(String::from));
+    c.extend(["err_x_m", "err_y_m", "err_m"].map(String::from));
     c
 }
 
@@ -63,26 +78,41 @@ fn row(s: &TraceSample) -> Vec<f64> {
     r
 }
 
-/// The trace as an Arrow record batch (all columns Float64).
-pub fn to_record_batch(samples: &[TraceSample]) -> Result<RecordBatch, arrow_schema::ArrowError> {
-    let names = column_names();
+/// The trace as an Arrow record batch: `run_id` (UInt64) where known, then Float64 columns.
+pub fn to_record_batch(
+    samples: &[TraceSample],
+    info: TraceInfo,
+) -> Result<RecordBatch, arrow_schema::ArrowError> {
+    let names = column_names(info.plant);
     let rows: Vec<Vec<f64>> = samples.iter().map(row).collect();
-    let fields: Vec<Field> = names
-        .iter()
-        .map(|n| Field::new(n, DataType::Float64, false))
-        .collect();
-    let cols: Vec<ArrayRef> = (0..names.len())
-        .map(|j| {
-            Arc::new(Float64Array::from(
-                rows.iter().map(|r| r[j]).collect::<Vec<_>>(),
-            )) as ArrayRef
-        })
-        .collect();
+    let mut fields: Vec<Field> = vec![];
+    let mut cols: Vec<ArrayRef> = vec![];
+    if let Some(id) = info.run_id {
+        fields.push(Field::new("run_id", DataType::UInt64, false));
+        cols.push(Arc::new(arrow_array::UInt64Array::from(vec![
+            id;
+            samples.len()
+        ])));
+    }
+    fields.extend(
+        names
+            .iter()
+            .map(|n| Field::new(n, DataType::Float64, false)),
+    );
+    cols.extend((0..names.len()).map(|j| {
+        Arc::new(Float64Array::from(
+            rows.iter().map(|r| r[j]).collect::<Vec<_>>(),
+        )) as ArrayRef
+    }));
     RecordBatch::try_new(Arc::new(Schema::new(fields)), cols)
 }
 
 /// Write `samples` to `path` (`.parquet` or `.csv`).
-pub fn write_trace(path: &Path, samples: &[TraceSample]) -> Result<(), TraceFileError> {
+pub fn write_trace(
+    path: &Path,
+    samples: &[TraceSample],
+    info: TraceInfo,
+) -> Result<(), TraceFileError> {
     let p = path.display().to_string();
     let ext = path
         .extension()
@@ -94,7 +124,7 @@ pub fn write_trace(path: &Path, samples: &[TraceSample]) -> Result<(), TraceFile
     };
     match ext.as_deref() {
         Some("parquet") => {
-            let batch = to_record_batch(samples)?;
+            let batch = to_record_batch(samples, info)?;
             let file = std::fs::File::create(path).map_err(io)?;
             crate::runner::sink::write_single_batch(file, &batch).map_err(|source| {
                 TraceFileError::Parquet {
@@ -106,10 +136,12 @@ pub fn write_trace(path: &Path, samples: &[TraceSample]) -> Result<(), TraceFile
         Some("csv") => {
             let file = std::fs::File::create(path).map_err(io)?;
             let mut w = std::io::BufWriter::new(file);
-            writeln!(w, "{}", column_names().join(",")).map_err(io)?;
+            let id_col = info.run_id.map(|_| "run_id,").unwrap_or("");
+            writeln!(w, "{id_col}{}", column_names(info.plant).join(",")).map_err(io)?;
+            let id = info.run_id.map(|i| format!("{i},")).unwrap_or_default();
             for s in samples {
                 let r: Vec<String> = row(s).iter().map(|v| format!("{v:e}")).collect();
-                writeln!(w, "{}", r.join(",")).map_err(io)?;
+                writeln!(w, "{id}{}", r.join(",")).map_err(io)?;
             }
             w.flush().map_err(io)
         }
@@ -122,13 +154,14 @@ pub fn read_trace(path: &Path) -> Result<Vec<TraceSample>, crate::dataset::Datas
     let mut out = vec![];
     crate::dataset::for_each_batch(path, None, |b| {
         let cols: Vec<&Float64Array> = (0..b.num_columns())
+            .filter(|&j| b.schema().field(j).name() != "run_id")
             .map(|j| b.column(j).as_any().downcast_ref::<Float64Array>())
             .collect::<Option<Vec<_>>>()
             .ok_or_else(|| crate::dataset::DatasetError::Read {
                 path: path.to_path_buf(),
                 message: "not a skidlab trace (non-float columns)".into(),
             })?;
-        if cols.len() != column_names().len() {
+        if cols.len() != column_names(crate::sim::PlantModel::Full).len() {
             return Err(crate::dataset::DatasetError::Read {
                 path: path.to_path_buf(),
                 message: format!("not a skidlab trace ({} columns)", cols.len()),

@@ -423,11 +423,11 @@ pub fn not_a_part_message(err: &str) -> String {
     }
 }
 
-/// Move a part that failed verification out of the readers' way, into `DIR/_corrupt/` as
-/// `<name>.corrupt` (`<name>.2.corrupt`, … if taken). Never deletes anything. Returns the new
-/// path.
-pub fn move_aside(path: &Path) -> std::io::Result<PathBuf> {
-    let dir = path.parent().unwrap_or(Path::new(".")).join("_corrupt");
+/// Move a part that failed verification out of the readers' way, into the sweep directory's
+/// `_corrupt/` as `<name>.corrupt` (`<name>.2.corrupt`, … if taken). Never deletes anything.
+/// Returns the new path.
+pub fn move_aside(path: &Path, sweep_dir: &Path) -> std::io::Result<PathBuf> {
+    let dir = sweep_dir.join("_corrupt");
     std::fs::create_dir_all(&dir)?;
     let name = path
         .file_name()
@@ -630,7 +630,7 @@ mod tests {
         for k in 0..3 {
             let p = t.path().join("part-s0001of0001-c000000.parquet");
             std::fs::write(&p, format!("{k}")).unwrap();
-            move_aside(&p).unwrap();
+            move_aside(&p, t.path()).unwrap();
         }
         let mut names: Vec<String> = std::fs::read_dir(t.path().join("_corrupt"))
             .unwrap()

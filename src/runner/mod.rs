@@ -237,8 +237,9 @@ impl ControllerTally {
     }
 }
 
-fn part_path(dir: &Path, shard: Shard, chunk: u64) -> PathBuf {
-    dir.join(format!(
+/// Where chunk `chunk` of `shard` lives: `DIR/runs/part-sKKKKofNNNN-cCCCCCC.parquet`.
+pub fn part_path(dir: &Path, shard: Shard, chunk: u64) -> PathBuf {
+    dir.join(crate::dataset::RUNS_DIR).join(format!(
         "{}{chunk:06}.parquet",
         Manifest::part_prefix(shard.index, shard.count)
     ))
@@ -443,7 +444,18 @@ fn open_output(plan: &Plan, opts: &SweepOptions) -> Result<(Manifest, FileLock),
         })?;
     let mine = dir.join(Manifest::file_name(opts.shard.index, opts.shard.count));
     let manifests = Manifest::read_all(dir)?;
-    for (_, m) in &manifests {
+    for (p, m) in &manifests {
+        if m.schema_version != record::SCHEMA_VERSION
+            || m.skidlab_version != env!("CARGO_PKG_VERSION")
+        {
+            return Err(RunnerError::Version {
+                path: p.clone(),
+                found: m.skidlab_version.clone(),
+                schema: m.schema_version,
+                ours: env!("CARGO_PKG_VERSION").into(),
+                ours_schema: record::SCHEMA_VERSION,
+            });
+        }
         if m.experiment_hash != plan.hash {
             return Err(RunnerError::Mismatch {
                 dir: dir.clone(),
@@ -481,8 +493,11 @@ fn open_output(plan: &Plan, opts: &SweepOptions) -> Result<(Manifest, FileLock),
             .unwrap_or_default()
             .to_string_lossy()
             .into_owned();
-        let known =
-            integrity::parse_part_name(&name).is_some_and(|(k, n, _)| registered.contains(&(k, n)));
+        // This version writes parts only into runs/: one directly in DIR is not its own.
+        let in_runs = f.parent() == Some(dir.join(crate::dataset::RUNS_DIR).as_path());
+        let known = in_runs
+            && integrity::parse_part_name(&name)
+                .is_some_and(|(k, n, _)| registered.contains(&(k, n)));
         if !known {
             return Err(RunnerError::Orphans {
                 dir: dir.clone(),
@@ -490,6 +505,11 @@ fn open_output(plan: &Plan, opts: &SweepOptions) -> Result<(Manifest, FileLock),
             });
         }
     }
+    let runs = dir.join(crate::dataset::RUNS_DIR);
+    std::fs::create_dir_all(&runs).map_err(|e| RunnerError::Output {
+        path: runs.clone(),
+        message: format!("cannot create the runs directory: {e}"),
+    })?;
     let m = if mine_registered {
         let m = Manifest::read(&mine)?;
         if !opts.resume {
@@ -532,17 +552,22 @@ fn verified_chunks(
     let part_prefix = Manifest::part_prefix(m.shard_index, m.shard_count);
     let manifest_name = Manifest::file_name(m.shard_index, m.shard_count);
     let mut candidates = vec![];
-    for (i, e) in std::fs::read_dir(dir).map_err(io)?.enumerate() {
-        if i % 4096 == 0 && interrupt.load(Ordering::SeqCst) {
-            return Ok(None);
-        }
-        let e = e.map_err(io)?;
-        let name = e.file_name().to_string_lossy().into_owned();
-        if sink::is_temp_for(&name, &part_prefix) || sink::is_temp_for(&name, &manifest_name) {
-            let _ = std::fs::remove_file(e.path());
-        } else if let Some((k, n, c)) = integrity::parse_part_name(&name) {
-            if (k, n) == (m.shard_index, m.shard_count) {
-                candidates.push((c, e.path()));
+    // Temporaries live in DIR (never in runs/, which readers open as a directory); parts in
+    // DIR/runs.
+    let runs = dir.join(crate::dataset::RUNS_DIR);
+    for scan in [dir, runs.as_path()] {
+        for (i, e) in std::fs::read_dir(scan).map_err(io)?.enumerate() {
+            if i % 4096 == 0 && interrupt.load(Ordering::SeqCst) {
+                return Ok(None);
+            }
+            let e = e.map_err(io)?;
+            let name = e.file_name().to_string_lossy().into_owned();
+            if sink::is_temp_for(&name, &part_prefix) || sink::is_temp_for(&name, &manifest_name) {
+                let _ = std::fs::remove_file(e.path());
+            } else if let Some((k, n, c)) = integrity::parse_part_name(&name) {
+                if (k, n) == (m.shard_index, m.shard_count) && scan == runs {
+                    candidates.push((c, e.path()));
+                }
             }
         }
     }
@@ -558,7 +583,7 @@ fn verified_chunks(
                 done.insert(c, rows);
             }
             Err(why) => {
-                let to = integrity::move_aside(&path).map_err(io)?;
+                let to = integrity::move_aside(&path, dir).map_err(io)?;
                 moved.push((path, to, why));
             }
         }
@@ -570,7 +595,7 @@ fn verified_chunks(
 struct Pending {
     chunk: u64,
     records: Vec<RunRecord>,
-    traces: Vec<(u64, sim::Trace)>,
+    traces: Vec<(u64, sim::PlantModel, sim::Trace)>,
 }
 
 /// The writer side of [`run_sweep`]: for each chunk, its traces, its part file, then the
@@ -586,9 +611,13 @@ fn write_chunks(
     let manifest_path = dir.join(Manifest::file_name(shard.index, shard.count));
     let mut completed = skipped;
     for p in rx {
-        for (id, t) in &p.traces {
+        for (id, plant, t) in &p.traces {
             let path = trace_dir.join(format!("run-{id:08}.parquet"));
-            crate::output::trace_file::write_trace(&path, &t.samples).map_err(|e| {
+            let info = crate::output::trace_file::TraceInfo {
+                run_id: Some(*id),
+                plant: *plant,
+            };
+            crate::output::trace_file::write_trace(&path, &t.samples, info).map_err(|e| {
                 RunnerError::Output {
                     path: path.clone(),
                     message: e.to_string(),
@@ -606,7 +635,7 @@ fn write_chunks(
             .expect("the runner writes only its own chunks");
         debug_assert_eq!(id.rows, p.records.len() as u64);
         let kv = id.to_key_values(&manifest.experiment_toml, manifest.git_revision.as_deref());
-        let tmp = sink::TempPart::write(&path, &batch, kv)?;
+        let tmp = sink::TempPart::write(&path, dir, &batch, kv)?;
         let entry = LedgerEntry {
             chunk: p.chunk,
             file: path
@@ -668,7 +697,7 @@ pub fn run_sweep(
 
     let trace_ids: std::collections::BTreeSet<u64> =
         plan.traces.iter().chain(&opts.traces).copied().collect();
-    let trace_dir = dir.join("_traces");
+    let trace_dir = dir.join(crate::dataset::TRACES_DIR);
     if !trace_ids.is_empty() {
         std::fs::create_dir_all(&trace_dir).map_err(|e| RunnerError::Output {
             path: trace_dir.clone(),
@@ -733,7 +762,9 @@ pub fn run_sweep(
             };
             for (rec, tr) in results {
                 if let Some(t) = tr {
-                    pending.traces.push((rec.spec.run_id, t));
+                    pending
+                        .traces
+                        .push((rec.spec.run_id, rec.spec.config.plant_model, t));
                 }
                 let failed = rec.metrics.failed || rec.spec.invalid.is_some();
                 report.failed += failed as u64;

@@ -4,7 +4,10 @@
 
 use crate::experiment::{AxisName, Plan, RunSpec};
 use crate::sim::RunMetrics;
-use arrow_array::builder::{BooleanBuilder, Float64Builder, StringBuilder, UInt64Builder};
+use arrow_array::builder::{
+    BooleanBuilder, Float64Builder, StringBuilder, StringDictionaryBuilder, UInt64Builder,
+};
+use arrow_array::types::Int32Type;
 use arrow_array::{ArrayRef, RecordBatch};
 use arrow_schema::{ArrowError, DataType, Field, Schema, SchemaRef};
 use std::sync::Arc;
@@ -12,13 +15,25 @@ use std::sync::Arc;
 /// Version of the output format, recorded in manifests and in every part's metadata.
 ///
 /// - 1: the columns below, manifests.
-/// - 2: the same columns; every part carries its identity and provenance in its key-value
-///   metadata (`skidlab.*`: experiment hash, name and TOML text, master seed, shard, chunk,
-///   run-id range, rows, skidlab version and revision, schema version) and declares `run_id`
-///   as its sort order; each shard keeps a ledger of its parts' SHA-256
-///   (`_checksums-sKKKKofNNNN.jsonl`). `check` and `summarize` read both versions.
+/// - 2: run parts in `DIR/runs/`, traces in `DIR/traces/` (so every reader opens `DIR/runs` as
+///   a directory of run rows); the error metrics carry their unit (`rms_error_m`,
+///   `max_error_m`, `final_error_m`); categorical strings (`controller`, `reference`,
+///   `plant_model`, `integrator`, `friction_law`, `failure_reason`) are dictionary columns;
+///   every part carries its identity and provenance in its key-value metadata (`skidlab.*`:
+///   experiment hash, name and TOML text, master seed, shard, chunk, run-id range, rows,
+///   skidlab version and revision, schema version) and declares `run_id` as its sort order;
+///   each shard keeps a ledger of its parts' SHA-256 (`_checksums-sKKKKofNNNN.jsonl`).
+///   `check` and `summarize` read both versions ([`LEGACY_COLUMNS`] maps the renamed ones).
 pub const SCHEMA_VERSION: u32 = 2;
 // torque_limit_nm: +inf when unlimited (sorts above every finite limit; no nulls).
+
+/// Columns renamed in schema 2: (new name, schema-1 name). Readers of schema-1 parts ask for
+/// the new name and get the old column under it.
+pub const LEGACY_COLUMNS: &[(&str, &str)] = &[
+    ("rms_error_m", "rms_error"),
+    ("max_error_m", "max_error"),
+    ("final_error_m", "final_error"),
+];
 
 /// The outcome of one run with everything needed to write its row.
 #[derive(Clone, Debug)]
@@ -64,9 +79,18 @@ enum Get {
     U64(fn(&RunRecord) -> u64),
     F64(fn(&RunRecord) -> f64),
     OptF64(fn(&RunRecord) -> Option<f64>),
-    Str(fn(&RunRecord) -> String),
+    /// Free text.
     OptStr(fn(&RunRecord) -> Option<String>),
+    /// A category (few distinct values): an Arrow dictionary column, `category` in pandas.
+    Cat(fn(&RunRecord) -> String),
+    OptCat(fn(&RunRecord) -> Option<String>),
     Bool(fn(&RunRecord) -> bool),
+}
+
+/// The Arrow type of category columns: dictionary-encoded strings with 32-bit keys (what
+/// pandas, polars and DuckDB read as categorical).
+pub fn category_type() -> DataType {
+    DataType::Dictionary(Box::new(DataType::Int32), Box::new(DataType::Utf8))
 }
 
 /// (column name, getter). Units are in the names; metric names follow MODEL.md §8 (errors in m).
@@ -80,20 +104,20 @@ fn columns() -> Vec<(&'static str, Get)> {
         ("seed", U64(|r| r.spec.seed)),
         (
             "controller",
-            Str(|r| r.spec.config.controller.kind.name().into()),
+            Cat(|r| r.spec.config.controller.kind.name().into()),
         ),
-        ("reference", Str(|r| r.spec.config.reference.name().into())),
+        ("reference", Cat(|r| r.spec.config.reference.name().into())),
         (
             "plant_model",
-            Str(|r| format!("{:?}", r.spec.config.plant_model).to_lowercase()),
+            Cat(|r| format!("{:?}", r.spec.config.plant_model).to_lowercase()),
         ),
         (
             "integrator",
-            Str(|r| format!("{:?}", r.spec.config.sampling.integrator).to_lowercase()),
+            Cat(|r| format!("{:?}", r.spec.config.sampling.integrator).to_lowercase()),
         ),
         (
             "friction_law",
-            Str(|r| r.spec.config.plant.friction_law.label()),
+            Cat(|r| r.spec.config.plant.friction_law.label()),
         ),
         ("noise_scale", F64(|r| r.spec.noise_scale)),
         ("sigma_x_m", F64(|r| r.spec.config.sampling.noise_sigma[0])),
@@ -205,16 +229,16 @@ fn columns() -> Vec<(&'static str, Get)> {
         ("x0_m", F64(|r| r.spec.config.initial_state[0])),
         ("y0_m", F64(|r| r.spec.config.initial_state[1])),
         ("theta0_rad", F64(|r| r.spec.config.initial_state[2])),
-        ("rms_error", F64(|r| r.metrics.rms_error)),
-        ("max_error", F64(|r| r.metrics.max_error)),
-        ("final_error", F64(|r| r.metrics.final_error)),
+        ("rms_error_m", F64(|r| r.metrics.rms_error)),
+        ("max_error_m", F64(|r| r.metrics.max_error)),
+        ("final_error_m", F64(|r| r.metrics.final_error)),
         (
             "failed",
             Bool(|r| r.metrics.failed || r.spec.invalid.is_some()),
         ),
         (
             "failure_reason",
-            OptStr(|r| r.failure_reason.map(String::from)),
+            OptCat(|r| r.failure_reason.map(String::from)),
         ),
         ("failure_detail", OptStr(|r| r.spec.invalid.clone())),
         ("failure_time_s", OptF64(|r| r.metrics.failure_time_s)),
@@ -239,8 +263,9 @@ pub fn schema() -> SchemaRef {
             Get::U64(_) => Field::new(name, DataType::UInt64, false),
             Get::F64(_) => Field::new(name, DataType::Float64, false),
             Get::OptF64(_) => Field::new(name, DataType::Float64, true),
-            Get::Str(_) => Field::new(name, DataType::Utf8, false),
             Get::OptStr(_) => Field::new(name, DataType::Utf8, true),
+            Get::Cat(_) => Field::new(name, category_type(), false),
+            Get::OptCat(_) => Field::new(name, category_type(), true),
             Get::Bool(_) => Field::new(name, DataType::Boolean, false),
         })
         .collect();
@@ -274,9 +299,16 @@ pub fn to_batch(records: &[RunRecord]) -> Result<RecordBatch, ArrowError> {
                     records.iter().for_each(|r| b.append_option(f(r)));
                     Arc::new(b.finish())
                 }
-                Get::Str(f) => {
-                    let mut b = StringBuilder::new();
-                    records.iter().for_each(|r| b.append_value(f(r)));
+                Get::Cat(f) => {
+                    let mut b = StringDictionaryBuilder::<Int32Type>::new();
+                    records.iter().for_each(|r| {
+                        b.append_value(f(r));
+                    });
+                    Arc::new(b.finish())
+                }
+                Get::OptCat(f) => {
+                    let mut b = StringDictionaryBuilder::<Int32Type>::new();
+                    records.iter().for_each(|r| b.append_option(f(r)));
                     Arc::new(b.finish())
                 }
                 Get::OptStr(f) => {

@@ -70,13 +70,15 @@ pub struct TempPart {
 
 impl TempPart {
     /// Write `batch` with `metadata` (and `run_id` declared as the sort order) to a temporary
-    /// beside `path`, hashing it as it is written, and sync it.
+    /// in `tmp_dir` (on the same file system as `path`, but not in the directory readers open),
+    /// hashing it as it is written, and sync it.
     pub fn write(
         path: &Path,
+        tmp_dir: &Path,
         batch: &RecordBatch,
         metadata: Vec<parquet::file::metadata::KeyValue>,
     ) -> Result<TempPart, SinkError> {
-        let tmp = temp_name(path);
+        let tmp = tmp_dir.join(temp_name(path).file_name().expect("a file name"));
         let io = |p: &Path| {
             let p = p.to_path_buf();
             move |source| SinkError::Io { path: p, source }

@@ -137,8 +137,8 @@ pub struct Summary {
 /// Columns read besides the group columns.
 const METRIC_COLUMNS: [&str; 6] = [
     "failed",
-    "rms_error",
-    "max_error",
+    "rms_error_m",
+    "max_error_m",
     "peak_torque_nm",
     "mean_abs_torque_nm",
     "saturated_fraction",
@@ -159,8 +159,8 @@ pub fn summarize(set: &SweepSet, by: &[String]) -> Result<Summary, SweepSetError
     };
     let (i_failed, i_rms, i_max, i_peak, i_mean, i_sat) = (
         pos("failed"),
-        pos("rms_error"),
-        pos("max_error"),
+        pos("rms_error_m"),
+        pos("max_error_m"),
         pos("peak_torque_nm"),
         pos("mean_abs_torque_nm"),
         pos("saturated_fraction"),

@@ -147,6 +147,19 @@ impl SweepSet {
                     bad_parts.push((f, format!("no manifest in its directory accounts for shard {k}/{n}: it may be another sweep's")));
                     continue;
                 };
+                if pm.schema_version >= 2
+                    && f.parent() != Some(dir.join(dataset::RUNS_DIR).as_path())
+                {
+                    bad_parts.push((
+                        f,
+                        format!(
+                            "it lies outside {}/, where schema {} keeps its parts: not this sweep's",
+                            dataset::RUNS_DIR,
+                            pm.schema_version
+                        ),
+                    ));
+                    continue;
+                }
                 let entry = shards
                     .entry(k)
                     .or_insert_with(|| ((*pm).clone(), BTreeMap::new()));

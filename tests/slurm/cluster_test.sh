@@ -211,7 +211,7 @@ python3 "$here/compare_rows.py" "$work/local" --vs "$out"
 cmp "$work/local-summary.md" "$out/summary.md" && echo "cluster summary equals the local summary"
 
 # A shard deleted on purpose is reported missing.
-rm -f "$out"/part-s0003of0004-*.parquet "$out"/_manifest-s0003of0004.json
+rm -f "$out"/runs/part-s0003of0004-*.parquet "$out"/_manifest-s0003of0004.json
 set +e
 report=$("$bin" check "$out")
 rc=$?

@@ -9,8 +9,11 @@ import pyarrow.parquet as pq
 
 
 def load(dirs):
-    files = sorted(f for d in dirs for f in glob.glob(os.path.join(d, "part-*.parquet")))
+    files = sorted(f for d in dirs for f in glob.glob(os.path.join(d, "runs", "part-*.parquet")))
     t = pa.concat_tables([pq.read_table(f) for f in files]).drop(["wall_time_s"])
+    # Category columns: compare values, not each file's dictionary order.
+    cols = [c.cast(c.type.value_type) if pa.types.is_dictionary(c.type) else c for c in t.columns]
+    t = pa.table(cols, names=t.column_names)
     return t.sort_by("run_id")
 
 
