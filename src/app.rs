@@ -68,40 +68,120 @@ fn open_set(dirs: &[std::path::PathBuf]) -> Result<SweepSet> {
 #[error("{0} part file(s) failed verification (corrupt, foreign or not skidlab's; see above): `skidlab run … --resume` moves them aside into _corrupt/ and redoes their runs")]
 pub struct CorruptParts(usize);
 
+/// One shard's state for `check`: what its manifest says and whether a writer holds it now.
+fn shard_report(
+    set: &SweepSet,
+    c: &skidlab::summary::sweep_set::Completeness,
+) -> Vec<serde_json::Value> {
+    let mut out = vec![];
+    for (path, m) in &set.manifests {
+        let dir = path.parent().unwrap_or(Path::new("."));
+        let shard = Shard {
+            index: m.shard_index,
+            count: m.shard_count,
+        };
+        let writer =
+            skidlab::runner::integrity::lock_holder(&skidlab::runner::shard_lock_path(dir, shard));
+        let verified = c
+            .shard_rows
+            .iter()
+            .find(|(k, _)| *k == m.shard_index)
+            .map(|(_, n)| *n)
+            .unwrap_or(0);
+        let last = chrono::DateTime::from_timestamp(m.updated_unix_s as i64, 0)
+            .map(|t| t.to_rfc3339_opts(chrono::SecondsFormat::Secs, true));
+        out.push(serde_json::json!({
+            "index": m.shard_index,
+            "count": m.shard_count,
+            "directory": dir.display().to_string(),
+            "runs": m.shard_runs,
+            "verified_runs": verified,
+            "status": m.status,
+            "last_write": last,
+            "last_write_unix_s": m.updated_unix_s,
+            "writer": writer.map(|h| h.0),
+        }));
+    }
+    out
+}
+
 fn check(a: CheckArgs) -> Result<()> {
     let mut set = open_set(&a.dirs)?;
     let mode = if a.fast { Verify::Fast } else { Verify::Full };
     let c = set.verify(mode)?;
-    let m = set.manifest();
-    println!(
-        "experiment \"{}\" (hash {}): {} verified rows for {} runs in {} shard manifest(s) of {}",
-        m.experiment_name,
-        m.experiment_hash,
-        c.rows,
-        c.total_runs,
-        set.manifests.len(),
-        c.shard_count
-    );
-    if c.unhashed_parts > 0 {
-        println!("note: {} part(s) were written by schema 1, before checksums; their run ids were checked instead", c.unhashed_parts);
-    }
-    if a.fast {
-        println!("note: --fast: footers and identities were checked, contents not hashed");
-    }
+    let m = set.manifest().clone();
+    let shards = shard_report(&set, &c);
     let problems = c.problems();
-    if problems.is_empty() {
+    if a.format == CheckFormat::Json {
+        let v = serde_json::json!({
+            "experiment": {"name": m.experiment_name, "hash": m.experiment_hash, "source": m.experiment_source},
+            "schema_version": m.schema_version,
+            "total_runs": c.total_runs,
+            "verified_runs": c.rows,
+            "complete": problems.is_empty(),
+            "corrupt": c.is_corrupt(),
+            "hashed": mode == Verify::Full,
+            "missing_runs": c.missing_runs,
+            "missing_run_ids_first": c.missing_examples,
+            "bad_parts": c.bad_parts.iter().map(|(f, why)| serde_json::json!({"file": f.display().to_string(), "problem": why})).collect::<Vec<_>>(),
+            "duplicated_parts": c.duplicated_parts.iter().map(|f| f.display().to_string()).collect::<Vec<_>>(),
+            "unhashed_parts": c.unhashed_parts,
+            "shard_count": c.shard_count,
+            "missing_shards": c.missing_shards,
+            "shards_to_resubmit": c.shards_with_missing,
+            "shards": shards,
+        });
         println!(
-            "complete: every run id is present exactly once, in parts that passed verification"
+            "{}",
+            serde_json::to_string_pretty(&v).expect("JSON serialises")
         );
-        return Ok(());
+    } else {
+        println!(
+            "experiment \"{}\" (hash {}): {} verified rows for {} runs in {} shard manifest(s) of {}",
+            m.experiment_name,
+            m.experiment_hash,
+            c.rows,
+            c.total_runs,
+            set.manifests.len(),
+            c.shard_count
+        );
+        for s in &shards {
+            println!(
+                "  shard {}/{}: {}/{} runs verified ({}), last write {}, {}",
+                s["index"],
+                s["count"],
+                s["verified_runs"],
+                s["runs"],
+                s["status"].as_str().unwrap_or("?"),
+                s["last_write"].as_str().unwrap_or("?"),
+                match s["writer"].as_str() {
+                    Some(h) => format!("being written now by {h}"),
+                    None => "no writer now".to_string(),
+                }
+            );
+        }
+        if c.unhashed_parts > 0 {
+            println!("note: {} part(s) were written by schema 1, before checksums; their run ids were checked instead", c.unhashed_parts);
+        }
+        if a.fast {
+            println!("note: --fast: footers and identities were checked, contents not hashed");
+        }
+        if problems.is_empty() {
+            println!(
+                "complete: every run id is present exactly once, in parts that passed verification"
+            );
+        }
+        for p in &problems {
+            println!("  {p}");
+        }
     }
-    for p in problems {
-        println!("  {p}");
+    if problems.is_empty() {
+        Ok(())
+    } else if c.is_corrupt() {
+        Err(CorruptParts(c.bad_parts.len()).into())
+    } else {
+        Err(Incomplete.into())
     }
-    if c.is_corrupt() {
-        return Err(CorruptParts(c.bad_parts.len()).into());
-    }
-    Err(Incomplete.into())
 }
 
 /// The columns `summarize --boundary` accepts: grid axes with at least two values, read from
@@ -414,7 +494,27 @@ fn run_experiment(a: RunArgs) -> Result<()> {
     opts.chunk_runs = a.chunk_runs;
     opts.traces = a.traces.clone();
 
-    let progress = SweepProgress::new(a.quiet);
+    if !(a.log_every.is_finite() && a.log_every >= 0.0) {
+        return Err(UsageError(format!(
+            "--log-every: needs a number of seconds ≥ 0 (0 = no periodic lines), got {}",
+            a.log_every
+        ))
+        .into());
+    }
+    let threads_used = threads.unwrap_or_else(logical_cpus);
+    let progress = SweepProgress::new(crate::progress::ProgressOptions {
+        quiet: a.quiet,
+        log_every: (a.log_every > 0.0).then(|| std::time::Duration::from_secs_f64(a.log_every)),
+        headline: format!(
+            "skidlab run {} → {} (shard {}/{} of {} runs), {threads_used} thread(s), estimate {} (release build)",
+            plan.name,
+            out.display(),
+            shard.index,
+            shard.count,
+            plan.total_runs(),
+            human_duration(estimate_s(&plan, shard.runs(plan.total_runs()), threads_used)),
+        ),
+    });
     let report = skidlab::runner::run_sweep(&plan, &opts, &progress, &interrupt.flag).map_err(
         |e: RunnerError| {
             if e.is_usage() {
@@ -489,10 +589,7 @@ fn plan(a: PlanArgs) -> Result<()> {
     let threads = resolve_threads(a.threads)?.unwrap_or_else(logical_cpus);
     let total = plan.total_runs();
     let steps = (plan.base.metrics.horizon_s / plan.base.sampling.step_s).round();
-    // Measured on the reference 2-core machine (release build, `skidlab bench`): about 1.0 ms
-    // per 8000-step DP5 run in SIMD batches, 0.125 µs per step; an upper bound, since failing
-    // runs stop early. Rows compress to roughly 150 bytes each.
-    let est_s = total as f64 * steps * 0.125e-6 / threads as f64;
+    let est_s = estimate_s(&plan, total, threads);
     println!("experiment  {} ({})", plan.name, plan.source_name);
     println!("hash        {}", plan.hash);
     println!("seed        {}", plan.seed);
@@ -565,6 +662,14 @@ fn plan(a: PlanArgs) -> Result<()> {
         print!("{}", t.to_aligned());
     }
     Ok(())
+}
+
+/// Wall time of `runs` runs of `plan` on `threads` threads. Measured on the reference 2-core
+/// machine (release build, `skidlab bench`): about 1.0 ms per 8000-step DP5 run in SIMD
+/// batches, 0.125 µs per step; an upper bound, since failing runs stop early.
+fn estimate_s(plan: &Plan, runs: u64, threads: usize) -> f64 {
+    let steps = (plan.base.metrics.horizon_s / plan.base.sampling.step_s).round();
+    runs as f64 * steps * 0.125e-6 / threads.max(1) as f64
 }
 
 fn human_duration(s: f64) -> String {

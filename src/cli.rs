@@ -90,6 +90,17 @@ pub struct CheckArgs {
     /// Skip hashing every part (footers and identities are still checked).
     #[arg(long)]
     pub fast: bool,
+    /// Output format: a readable report, or one JSON object.
+    #[arg(long, value_enum, default_value = "table")]
+    pub format: CheckFormat,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum CheckFormat {
+    /// A readable report.
+    Table,
+    /// One JSON object (see `skidlab check --help`).
+    Json,
 }
 
 #[derive(Debug, Args)]
@@ -109,9 +120,14 @@ pub struct RunArgs {
     /// Finish an interrupted sweep in --out without redoing finished runs (starts it if absent).
     #[arg(long)]
     pub resume: bool,
-    /// No progress bar.
+    /// No progress bar and no log lines.
     #[arg(long)]
     pub quiet: bool,
+    /// Off a terminal (nohup, Slurm, `2> log`), print a progress line every SECONDS; 0 turns
+    /// the periodic lines off (the start line, a line per part when parts are rarer, and the
+    /// last line stay).
+    #[arg(long, default_value_t = 60.0, value_name = "SECONDS")]
+    pub log_every: f64,
     /// Runs per Parquet part file (a new sweep only; resume keeps the manifest's).
     #[arg(long, default_value_t = 2048, value_name = "N")]
     pub chunk_runs: u64,

@@ -1,52 +1,227 @@
-//! The one progress-bar factory: an indicatif bar on stderr with rate, ETA and failures so far,
-//! hidden when stderr is not a terminal or with `--quiet`.
+//! Progress of a sweep, for the two places it is watched:
+//!
+//! - on a terminal, one indicatif bar on stderr;
+//! - off a terminal (nohup, Slurm, `2> log`), plain lines on stderr a log can hold: one at the
+//!   start, one every `--log-every` seconds, and one at each completed part when parts are
+//!   rarer than that, each with an RFC 3339 timestamp, done/total, %, runs/s, ETA, failures so
+//!   far per controller and the elapsed time.
+//!
+//! The rate and the ETA count only the runs simulated by this process (a resumed sweep's runs
+//! already on disk would otherwise read as millions of runs per second), and no ETA is shown
+//! before the first batch has finished. Failure counts cover the whole shard, resumed runs
+//! included. `--quiet` silences both.
 
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use skidlab::runner::SweepObserver;
+use skidlab::runner::{StartInfo, SweepObserver};
 use std::io::IsTerminal;
 use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
 
-/// A sweep's progress bar.
+/// How the sweep's progress is shown.
+#[derive(Clone, Debug)]
+pub struct ProgressOptions {
+    /// Nothing at all.
+    pub quiet: bool,
+    /// Seconds between log lines off a terminal (`None`: no periodic lines).
+    pub log_every: Option<Duration>,
+    /// What the start line says about the sweep (name, shard, threads, estimate).
+    pub headline: String,
+}
+
+/// Counters shared by the bar, the log lines and the ticker thread.
+#[derive(Debug)]
+struct Counters {
+    t0: Instant,
+    /// When the runs started (after start-up and the verification of a resumed shard): the
+    /// rate's clock.
+    runs_t0: Mutex<Instant>,
+    shard_runs: AtomicU64,
+    already_done: AtomicU64,
+    done_now: AtomicU64,
+    /// Failures per controller, on disk and now.
+    failed: Mutex<Vec<(String, u64)>>,
+    last_part: Mutex<Instant>,
+}
+
+impl Counters {
+    /// "1,234/8,000 runs (15.4%), 987 runs/s, ETA 7 s, failed: lyapunov 0, dfl 12, elapsed 1.3 s"
+    fn line(&self) -> String {
+        let total = self.shard_runs.load(Ordering::Relaxed);
+        let before = self.already_done.load(Ordering::Relaxed);
+        let now = self.done_now.load(Ordering::Relaxed);
+        let done = before + now;
+        let elapsed = self.t0.elapsed().as_secs_f64();
+        let running = self
+            .runs_t0
+            .lock()
+            .expect("not poisoned")
+            .elapsed()
+            .as_secs_f64();
+        let pct = if total == 0 {
+            100.0
+        } else {
+            100.0 * done as f64 / total as f64
+        };
+        let (rate, eta) = if now == 0 || running <= 0.0 {
+            ("-".to_string(), "-".to_string())
+        } else {
+            let r = now as f64 / running;
+            (
+                format!("{r:.0}"),
+                human(total.saturating_sub(done) as f64 / r),
+            )
+        };
+        let failed: Vec<String> = self
+            .failed
+            .lock()
+            .expect("not poisoned")
+            .iter()
+            .map(|(c, n)| format!("{c} {n}"))
+            .collect();
+        format!(
+            "{done}/{total} runs ({pct:.1}%), {rate} runs/s, ETA {eta}, failed: {}, elapsed {}",
+            if failed.is_empty() {
+                "-".to_string()
+            } else {
+                failed.join(", ")
+            },
+            human(elapsed)
+        )
+    }
+}
+
+/// "4.2 s", "12 min", "3.1 h".
+fn human(s: f64) -> String {
+    if !s.is_finite() {
+        "-".into()
+    } else if s < 120.0 {
+        format!("{s:.1} s")
+    } else if s < 7200.0 {
+        format!("{:.0} min", s / 60.0)
+    } else {
+        format!("{:.1} h", s / 3600.0)
+    }
+}
+
+/// RFC 3339 time, UTC, to the second.
+fn timestamp() -> String {
+    chrono::Utc::now().to_rfc3339_opts(chrono::SecondsFormat::Secs, true)
+}
+
+/// The one progress factory: a bar on a terminal, log lines elsewhere, nothing with `--quiet`.
 pub struct SweepProgress {
-    bar: ProgressBar,
-    failures: AtomicU64,
+    bar: Option<ProgressBar>,
+    log: Option<ProgressOptions>,
+    counters: Arc<Counters>,
+    ticker: Mutex<Option<(std::sync::mpsc::Sender<()>, std::thread::JoinHandle<()>)>>,
 }
 
 impl SweepProgress {
-    /// A bar that draws only on an interactive stderr and when not `quiet`.
-    pub fn new(quiet: bool) -> Self {
-        let bar = ProgressBar::hidden();
-        if !quiet && std::io::stderr().is_terminal() {
-            bar.set_draw_target(ProgressDrawTarget::stderr());
-        }
-        let style = ProgressStyle::with_template("{spinner} [{elapsed_precise}] {wide_bar} {pos}/{len} runs  {per_sec}  ETA {eta}  {msg}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar());
-        bar.set_style(style);
+    pub fn new(opts: ProgressOptions) -> Self {
+        let tty = std::io::stderr().is_terminal();
+        let bar = (!opts.quiet && tty).then(|| {
+            let bar = ProgressBar::with_draw_target(Some(0), ProgressDrawTarget::stderr());
+            bar.set_style(
+                ProgressStyle::with_template("{spinner} [{elapsed_precise}] {wide_bar} {msg}")
+                    .unwrap_or_else(|_| ProgressStyle::default_bar()),
+            );
+            bar
+        });
+        let log = (!opts.quiet && !tty).then_some(opts);
         SweepProgress {
             bar,
-            failures: AtomicU64::new(0),
+            log,
+            counters: Arc::new(Counters {
+                t0: Instant::now(),
+                runs_t0: Mutex::new(Instant::now()),
+                shard_runs: AtomicU64::new(0),
+                already_done: AtomicU64::new(0),
+                done_now: AtomicU64::new(0),
+                failed: Mutex::new(vec![]),
+                last_part: Mutex::new(Instant::now()),
+            }),
+            ticker: Mutex::new(None),
         }
     }
 
-    /// Remove the bar.
+    /// Remove the bar, stop the log lines (printing a last one).
     pub fn finish(&self) {
-        self.bar.finish_and_clear();
+        if let Some(b) = &self.bar {
+            b.finish_and_clear();
+        }
+        if let Some((stop, handle)) = self.ticker.lock().expect("not poisoned").take() {
+            drop(stop);
+            let _ = handle.join();
+        }
+        if self.log.is_some() {
+            eprintln!("{} finished: {}", timestamp(), self.counters.line());
+        }
     }
 }
 
 impl SweepObserver for SweepProgress {
-    fn on_start(&self, shard_runs: u64, already_done: u64) {
-        self.bar.set_length(shard_runs);
-        self.bar.set_position(already_done);
-        self.bar.reset_eta();
-        self.bar.set_message("0 failed");
+    fn on_start(&self, info: &StartInfo) {
+        let c = &self.counters;
+        *c.runs_t0.lock().expect("not poisoned") = Instant::now();
+        c.shard_runs.store(info.shard_runs, Ordering::Relaxed);
+        c.already_done.store(info.already_done, Ordering::Relaxed);
+        *c.failed.lock().expect("not poisoned") = info.failed_on_disk.clone();
+        if let Some(b) = &self.bar {
+            // The bar counts this process's runs only, so its rate and ETA are this process's.
+            b.set_length(info.shard_runs - info.already_done);
+            b.set_position(0);
+            b.reset_eta();
+            b.set_message(c.line());
+        }
+        let Some(opts) = &self.log else { return };
+        eprintln!(
+            "{} start: {}; {} runs in this shard, {} already done",
+            timestamp(),
+            opts.headline,
+            info.shard_runs,
+            info.already_done
+        );
+        let Some(every) = opts.log_every else { return };
+        let (tx, rx) = std::sync::mpsc::channel::<()>();
+        let counters = self.counters.clone();
+        let handle = std::thread::spawn(move || {
+            // Until `finish` drops the sender.
+            while let Err(std::sync::mpsc::RecvTimeoutError::Timeout) = rx.recv_timeout(every) {
+                eprintln!("{} progress: {}", timestamp(), counters.line());
+            }
+        });
+        *self.ticker.lock().expect("not poisoned") = Some((tx, handle));
     }
 
-    fn on_run(&self, failed: bool) {
+    fn on_run(&self, controller: &str, failed: bool) {
+        let c = &self.counters;
+        c.done_now.fetch_add(1, Ordering::Relaxed);
         if failed {
-            let n = self.failures.fetch_add(1, Ordering::Relaxed) + 1;
-            self.bar.set_message(format!("{n} failed"));
+            let mut f = c.failed.lock().expect("not poisoned");
+            match f.iter_mut().find(|(n, _)| n == controller) {
+                Some(t) => t.1 += 1,
+                None => f.push((controller.to_string(), 1)),
+            }
         }
-        self.bar.inc(1);
+        if let Some(b) = &self.bar {
+            b.inc(1);
+            b.set_message(c.line());
+        }
+    }
+
+    fn on_part(&self, chunk: u64, rows: u64) {
+        let Some(opts) = &self.log else { return };
+        let mut last = self.counters.last_part.lock().expect("not poisoned");
+        // A line per part only when parts are rarer than the periodic lines.
+        let rare = opts.log_every.is_none_or(|every| last.elapsed() >= every);
+        *last = Instant::now();
+        if rare {
+            eprintln!(
+                "{} part {chunk} written ({rows} runs): {}",
+                timestamp(),
+                self.counters.line()
+            );
+        }
     }
 }

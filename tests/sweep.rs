@@ -188,7 +188,7 @@ struct StopAfter<'a> {
 }
 
 impl SweepObserver for StopAfter<'_> {
-    fn on_run(&self, _failed: bool) {
+    fn on_run(&self, _controller: &str, _failed: bool) {
         if self.seen.fetch_add(1, Ordering::SeqCst) + 1 >= self.after {
             self.flag.store(true, Ordering::SeqCst);
         }

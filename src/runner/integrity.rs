@@ -496,6 +496,28 @@ impl FileLock {
     }
 }
 
+/// Who holds the lock at `path` now, if anyone. Probes with a shared lock, released at once,
+/// and never writes the file.
+pub fn lock_holder(path: &Path) -> Option<LockHolder> {
+    let mut f = File::open(path).ok()?;
+    match f.try_lock_shared() {
+        Ok(()) => {
+            let _ = f.unlock();
+            None
+        }
+        Err(std::fs::TryLockError::WouldBlock) => {
+            let mut s = String::new();
+            let _ = f.read_to_string(&mut s);
+            Some(LockHolder(if s.trim().is_empty() {
+                "another process".into()
+            } else {
+                s.trim().to_string()
+            }))
+        }
+        Err(std::fs::TryLockError::Error(_)) => None,
+    }
+}
+
 /// Why a lock was not taken.
 #[derive(Debug)]
 pub enum LockAttempt {
@@ -620,7 +642,9 @@ mod tests {
             }
             other => panic!("second lock: {other:?}"),
         }
+        assert!(lock_holder(&p).is_some_and(|h| h.0.contains("PID")));
         drop(held);
+        assert_eq!(lock_holder(&p), None);
         assert!(FileLock::try_acquire(&p).is_ok());
     }
 

@@ -111,12 +111,26 @@ impl SweepOptions {
     }
 }
 
-/// Progress callbacks, all optional. Called from worker threads.
+/// What a shard holds when its runs start.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct StartInfo {
+    /// Runs in this shard.
+    pub shard_runs: u64,
+    /// Runs already on disk (resume), verified.
+    pub already_done: u64,
+    /// Failed runs among those, per controller (every controller of the plan, in its order).
+    pub failed_on_disk: Vec<(String, u64)>,
+}
+
+/// Progress callbacks, all optional with no-op defaults (argmin's observers are the model).
+/// `on_run` is called from worker threads, `on_part` from the writer thread.
 pub trait SweepObserver: Sync {
-    /// Before the first run: this shard's runs and how many are already on disk.
-    fn on_start(&self, _shard_runs: u64, _already_done: u64) {}
-    /// After each run.
-    fn on_run(&self, _failed: bool) {}
+    /// Before the first run.
+    fn on_start(&self, _info: &StartInfo) {}
+    /// After each run simulated now.
+    fn on_run(&self, _controller: &str, _failed: bool) {}
+    /// After part `chunk` (of `rows` runs) is on disk.
+    fn on_part(&self, _chunk: u64, _rows: u64) {}
 }
 
 /// The no-op observer.
@@ -534,6 +548,36 @@ fn open_output(plan: &Plan, opts: &SweepOptions) -> Result<(Manifest, FileLock),
     Ok((m, shard_lock))
 }
 
+/// A chunk already on disk.
+struct DoneChunk {
+    rows: u64,
+    /// Failed runs in it, per controller.
+    failed: Vec<(String, u64)>,
+}
+
+/// Failed runs in a part, per controller (for progress that covers the whole sweep on resume).
+fn failures_by_controller(path: &Path) -> Result<Vec<(String, u64)>, crate::dataset::DatasetError> {
+    use crate::dataset::{cell, for_each_batch, Cell};
+    let mut out: Vec<(String, u64)> = vec![];
+    for_each_batch(path, Some(&["controller", "failed"]), |b| {
+        let (c, f) = (
+            b.column_by_name("controller").expect("projected"),
+            b.column_by_name("failed").expect("projected"),
+        );
+        for r in 0..b.num_rows() {
+            if let (Cell::Str(name), Cell::Bool(true)) = (cell(c.as_ref(), r), cell(f.as_ref(), r))
+            {
+                match out.iter_mut().find(|(n, _)| *n == name) {
+                    Some(t) => t.1 += 1,
+                    None => out.push((name, 1)),
+                }
+            }
+        }
+        Ok(())
+    })?;
+    Ok(out)
+}
+
 /// The chunks of this shard already on disk and verified, with their rows. Start-up work is
 /// proportional to the files present, not to the chunks planned: the directory is listed once.
 /// Stale temporaries of this shard (from a killed writer; this process holds the shard's lock,
@@ -544,7 +588,7 @@ fn verified_chunks(
     m: &Manifest,
     interrupt: &AtomicBool,
     moved: &mut Vec<(PathBuf, PathBuf, String)>,
-) -> Result<Option<std::collections::BTreeMap<u64, u64>>, RunnerError> {
+) -> Result<Option<std::collections::BTreeMap<u64, DoneChunk>>, RunnerError> {
     let io = |e: std::io::Error| RunnerError::Output {
         path: dir.to_path_buf(),
         message: e.to_string(),
@@ -580,7 +624,11 @@ fn verified_chunks(
         }
         match integrity::verify_part(&path, m, c, &ledger, Verify::Full) {
             Ok(rows) => {
-                done.insert(c, rows);
+                let failed = failures_by_controller(&path).map_err(|e| RunnerError::Output {
+                    path: path.clone(),
+                    message: e.to_string(),
+                })?;
+                done.insert(c, DoneChunk { rows, failed });
             }
             Err(why) => {
                 let to = integrity::move_aside(&path, dir).map_err(io)?;
@@ -605,9 +653,10 @@ fn write_chunks(
     mut manifest: Manifest,
     skipped: u64,
     dir: &Path,
-    shard: Shard,
     trace_dir: &Path,
+    obs: &dyn SweepObserver,
 ) -> Result<(Manifest, u64), RunnerError> {
+    let shard = Shard::new(manifest.shard_index, manifest.shard_count).expect("a checked manifest");
     let manifest_path = dir.join(Manifest::file_name(shard.index, shard.count));
     let mut completed = skipped;
     for p in rx {
@@ -654,6 +703,7 @@ fn write_chunks(
             }
         })?;
         tmp.commit(&path)?;
+        obs.on_part(p.chunk, id.rows);
         completed += p.records.len() as u64;
         manifest.completed_runs = completed;
         manifest.updated_unix_s = now_unix_s();
@@ -692,8 +742,24 @@ pub fn run_sweep(
             ..Default::default()
         });
     };
-    let skipped: u64 = done.values().sum();
-    obs.on_start(shard_runs, skipped);
+    let skipped: u64 = done.values().map(|d| d.rows).sum();
+    let mut failed_on_disk: Vec<(String, u64)> = plan
+        .controllers
+        .iter()
+        .map(|c| (c.kind.name().to_string(), 0))
+        .collect();
+    for d in done.values() {
+        for (name, n) in &d.failed {
+            if let Some(t) = failed_on_disk.iter_mut().find(|(c, _)| c == name) {
+                t.1 += n;
+            }
+        }
+    }
+    obs.on_start(&StartInfo {
+        shard_runs,
+        already_done: skipped,
+        failed_on_disk,
+    });
 
     let trace_ids: std::collections::BTreeSet<u64> =
         plan.traces.iter().chain(&opts.traces).copied().collect();
@@ -732,7 +798,7 @@ pub fn run_sweep(
     // chunk waits in the channel, so memory stays bounded by two chunks.
     let (manifest_out, written) = std::thread::scope(|scope| {
         let (tx, rx) = std::sync::mpsc::sync_channel::<Pending>(1);
-        let writer = scope.spawn(|| write_chunks(rx, manifest, skipped, dir, shard, &trace_dir));
+        let writer = scope.spawn(|| write_chunks(rx, manifest, skipped, dir, &trace_dir, obs));
         for c in 0..chunks {
             if done.contains_key(&c) {
                 continue;
@@ -749,7 +815,10 @@ pub fn run_sweep(
                     .flat_map_iter(|task| {
                         let out = simulate_runs(plan, task, &trace_ids);
                         for (rec, _) in &out {
-                            obs.on_run(rec.metrics.failed || rec.spec.invalid.is_some());
+                            obs.on_run(
+                                rec.spec.config.controller.kind.name(),
+                                rec.metrics.failed || rec.spec.invalid.is_some(),
+                            );
                         }
                         out
                     })

@@ -189,6 +189,7 @@ impl SweepSet {
         let mut missing_runs = 0u64;
         let mut missing_examples = vec![];
         let mut shards_with_missing = BTreeSet::new();
+        let mut shard_rows = vec![];
         for k in 1..=shard_count {
             let shard = crate::runner::Shard::new(k, shard_count).expect("1 ≤ k ≤ count");
             let Some((sm, chunks)) = shards.get(&k) else {
@@ -202,6 +203,7 @@ impl SweepSet {
             };
             let present: u64 = chunks.values().sum();
             rows += present;
+            shard_rows.push((k, present));
             if present < sm.shard_runs {
                 missing_runs += sm.shard_runs - present;
                 shards_with_missing.insert(k);
@@ -234,6 +236,7 @@ impl SweepSet {
             bad_parts,
             unhashed_parts,
             shard_count,
+            shard_rows,
             missing_shards,
             incomplete_shards: incomplete_shards.into_iter().collect(),
             shards_with_missing: shards_with_missing.into_iter().collect(),
@@ -259,6 +262,8 @@ pub struct Completeness {
     pub unhashed_parts: u64,
     /// Shard count of the manifests.
     pub shard_count: u64,
+    /// (shard index, verified rows) for every shard with a manifest.
+    pub shard_rows: Vec<(u64, u64)>,
     /// Shards (1-based) with no manifest.
     pub missing_shards: Vec<u64>,
     /// Shards whose manifest is not "complete".
