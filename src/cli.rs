@@ -30,8 +30,27 @@ pub enum Command {
     Summarize(SummarizeArgs),
     /// Check that a set of output directories (e.g. a sweep's shards) is one complete sweep.
     Check(CheckArgs),
+    /// Re-simulate one row of a sweep from its manifest alone and check it bit for bit.
+    Replay(ReplayArgs),
     /// Measure simulation throughput (use a --release build).
     Bench(BenchArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct ReplayArgs {
+    /// Output directory of `skidlab run` holding the run's shard.
+    pub dir: PathBuf,
+    /// The run id (the row's `run_id`).
+    pub run_id: u64,
+    /// Also write the replayed run's time series to FILE (.parquet or .csv).
+    #[arg(long, value_name = "FILE")]
+    pub trace: Option<PathBuf>,
+    /// Also write its tracking and error figures (PNG and SVG) into DIR.
+    #[arg(long, value_name = "DIR")]
+    pub plots: Option<PathBuf>,
+    /// Print one JSON object instead of a table.
+    #[arg(long)]
+    pub json: bool,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]

@@ -13,6 +13,7 @@
 pub mod integrity;
 pub mod manifest;
 pub mod record;
+pub mod replay;
 pub mod sink;
 
 use crate::experiment::{Plan, RunSpec};

@@ -1,0 +1,194 @@
+//! Replay one row of a sweep: re-simulate its run from the directory's manifest alone (the
+//! experiment's text is in it) and compare every column with the stored row, bit for bit.
+//!
+//! A run's numbers depend only on the plan and its run id (never on threads, chunks, shards or
+//! the SIMD batch it ran in), so a replay by the same skidlab reproduces the row exactly; a
+//! difference means another skidlab version or a changed model, and names the columns.
+
+use super::integrity::{self, Verify};
+use super::manifest::Manifest;
+use super::record::{self, RunRecord};
+use super::Shard;
+use crate::dataset::{self, Cell};
+use crate::experiment::Plan;
+use crate::sim;
+use std::path::{Path, PathBuf};
+
+/// Errors of a replay, naming the file or the run.
+#[derive(Debug, thiserror::Error)]
+pub enum ReplayError {
+    #[error("{0}: no skidlab manifest (_manifest-*.json) here; is this a `skidlab run` output directory?")]
+    NotASweep(PathBuf),
+    #[error("run id {run_id} is out of range: the sweep has {total} runs (ids 0..{total})")]
+    OutOfRange { run_id: u64, total: u64 },
+    #[error("{path}: the manifest's experiment no longer parses with this skidlab: {message}")]
+    Experiment { path: PathBuf, message: String },
+    #[error("run {run_id} is not on disk: {why}")]
+    NotOnDisk { run_id: u64, why: String },
+    #[error(transparent)]
+    Manifest(#[from] super::manifest::ManifestError),
+    #[error(transparent)]
+    Dataset(#[from] dataset::DatasetError),
+}
+
+/// One column of a replayed row.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ColumnReplay {
+    pub column: String,
+    pub stored: Cell,
+    pub replayed: Cell,
+}
+
+impl ColumnReplay {
+    /// Equal bit for bit (floats by their bits, so NaN equals NaN and −0 ≠ +0).
+    pub fn matches(&self) -> bool {
+        self.stored == self.replayed
+    }
+
+    /// replayed − stored, for numbers.
+    pub fn difference(&self) -> Option<f64> {
+        let num = |c: &Cell| match c {
+            Cell::F64(v) => Some(*v),
+            Cell::U64(v) => Some(*v as f64),
+            _ => None,
+        };
+        Some(num(&self.replayed)? - num(&self.stored)?)
+    }
+}
+
+/// The result of replaying one run.
+#[derive(Debug)]
+pub struct Replay {
+    pub run_id: u64,
+    /// The part file the stored row came from.
+    pub part: PathBuf,
+    /// Every column but `wall_time_s` (the one that differs between identical runs).
+    pub columns: Vec<ColumnReplay>,
+    /// The replayed run's record and, if asked for, its trace.
+    pub record: RunRecord,
+    pub trace: Option<sim::Trace>,
+}
+
+impl Replay {
+    /// The columns that differ.
+    pub fn mismatches(&self) -> Vec<&ColumnReplay> {
+        self.columns.iter().filter(|c| !c.matches()).collect()
+    }
+}
+
+/// Replay run `run_id` of the sweep in `dir` (one directory holding the run's shard).
+pub fn replay(dir: &Path, run_id: u64, trace: bool) -> Result<Replay, ReplayError> {
+    let manifests = Manifest::read_all(dir)?;
+    let Some((mpath, any)) = manifests.first() else {
+        return Err(ReplayError::NotASweep(dir.to_path_buf()));
+    };
+    if run_id >= any.total_runs {
+        return Err(ReplayError::OutOfRange {
+            run_id,
+            total: any.total_runs,
+        });
+    }
+    let plan = Plan::from_toml(&any.experiment_toml, &any.experiment_source).map_err(|e| {
+        ReplayError::Experiment {
+            path: mpath.clone(),
+            message: e.to_string(),
+        }
+    })?;
+    // The shard that owns the run, its position there, and its part.
+    let owner = Shard::owner(run_id, any.shard_count);
+    let Some((_, m)) = manifests.iter().find(|(_, m)| m.shard_index == owner) else {
+        return Err(ReplayError::NotOnDisk {
+            run_id,
+            why: format!(
+                "its shard {owner}/{} has no manifest in {}",
+                any.shard_count,
+                dir.display()
+            ),
+        });
+    };
+    let j = run_id / m.shard_count; // Shard::run_id(j) lies in block j
+    let chunk = j / m.chunk_runs.max(1);
+    let shard = Shard::new(m.shard_index, m.shard_count).expect("a manifest's shard");
+    let part = [super::part_path(dir, shard, chunk), {
+        let p = super::part_path(dir, shard, chunk);
+        dir.join(p.file_name().expect("a file name")) // schema 1 kept parts in DIR
+    }]
+    .into_iter()
+    .find(|p| p.exists())
+    .ok_or_else(|| ReplayError::NotOnDisk {
+        run_id,
+        why: format!(
+            "its part (chunk {chunk} of shard {owner}/{}) is missing",
+            m.shard_count
+        ),
+    })?;
+    let ledger = integrity::read_ledger(dir, m.shard_index, m.shard_count).map_err(|e| {
+        ReplayError::NotOnDisk {
+            run_id,
+            why: e.to_string(),
+        }
+    })?;
+    integrity::verify_part(&part, m, chunk, &ledger, Verify::Full).map_err(|why| {
+        ReplayError::NotOnDisk {
+            run_id,
+            why: format!("{}: {why}", part.display()),
+        }
+    })?;
+    let stored = stored_row(&part, run_id)?;
+
+    let (rec, tr) = super::simulate_run(&plan, run_id, trace);
+    let batch = record::to_batch(std::slice::from_ref(&rec)).expect("one record makes a batch");
+    let mut columns = vec![];
+    for (i, field) in batch.schema().fields().iter().enumerate() {
+        let name = field.name();
+        if name == "wall_time_s" {
+            continue;
+        }
+        let legacy = record::LEGACY_COLUMNS
+            .iter()
+            .find(|(new, _)| new == name)
+            .map(|(_, old)| *old);
+        let stored_cell = stored
+            .iter()
+            .find(|(n, _)| n == name || Some(n.as_str()) == legacy)
+            .map(|(_, c)| c.clone())
+            .unwrap_or(Cell::Null);
+        columns.push(ColumnReplay {
+            column: name.clone(),
+            stored: stored_cell,
+            replayed: dataset::cell(batch.column(i).as_ref(), 0),
+        });
+    }
+    Ok(Replay {
+        run_id,
+        part,
+        columns,
+        record: rec,
+        trace: tr,
+    })
+}
+
+/// The row of `run_id` in `part`, as (column, cell).
+fn stored_row(part: &Path, run_id: u64) -> Result<Vec<(String, Cell)>, ReplayError> {
+    let mut found = None;
+    dataset::for_each_batch(part, None, |b| {
+        let ids = b.column_by_name("run_id").expect("every part has run_id");
+        for r in 0..b.num_rows() {
+            if dataset::cell(ids.as_ref(), r) == Cell::U64(run_id) {
+                found = Some(
+                    b.schema()
+                        .fields()
+                        .iter()
+                        .enumerate()
+                        .map(|(i, f)| (f.name().clone(), dataset::cell(b.column(i).as_ref(), r)))
+                        .collect(),
+                );
+            }
+        }
+        Ok(())
+    })?;
+    found.ok_or_else(|| ReplayError::NotOnDisk {
+        run_id,
+        why: format!("{} has no row for it", part.display()),
+    })
+}
