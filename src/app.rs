@@ -47,6 +47,16 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Check(a) => check(a),
         Command::Replay(a) => replay(a),
         Command::Bench(a) => bench(a),
+        Command::Completions(a) => {
+            use clap::CommandFactory;
+            clap_complete::generate(
+                a.shell,
+                &mut Cli::command(),
+                "skidlab",
+                &mut std::io::stdout(),
+            );
+            Ok(())
+        }
     }
 }
 

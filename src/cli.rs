@@ -12,8 +12,31 @@ use std::path::PathBuf;
 #[derive(Debug, Parser)]
 #[command(name = "skidlab", version, about, long_about = None)]
 pub struct Cli {
+    /// Colour in messages: auto (a terminal, unless NO_COLOR is set), always or never.
+    #[arg(
+        long,
+        global = true,
+        value_enum,
+        default_value = "auto",
+        value_name = "WHEN"
+    )]
+    pub color: ColorArg,
     #[command(subcommand)]
     pub command: Command,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum ColorArg {
+    Auto,
+    Always,
+    Never,
+}
+
+#[derive(Debug, Args)]
+pub struct CompletionsArgs {
+    /// The shell.
+    #[arg(value_enum)]
+    pub shell: clap_complete::Shell,
 }
 
 #[derive(Debug, Subcommand)]
@@ -34,6 +57,8 @@ pub enum Command {
     Replay(ReplayArgs),
     /// Measure simulation throughput (use a --release build).
     Bench(BenchArgs),
+    /// Print a shell completion script (e.g. `skidlab completions bash > ~/.local/share/bash-completion/completions/skidlab`).
+    Completions(CompletionsArgs),
 }
 
 #[derive(Debug, Args)]
@@ -77,7 +102,7 @@ pub struct SummarizeArgs {
     #[arg(long, value_enum, default_value = "table")]
     pub format: FormatArg,
     /// Write the table to FILE instead of standard output.
-    #[arg(long, value_name = "FILE")]
+    #[arg(short, long, value_name = "FILE")]
     pub out: Option<PathBuf>,
     /// Also report each controller's robustness boundary along this axis.
     #[arg(long, value_name = "AXIS")]
@@ -127,10 +152,10 @@ pub struct RunArgs {
     /// Experiment file (TOML). Without one, the built-in default experiment runs.
     pub file: Option<PathBuf>,
     /// Output directory. Default: out/<experiment name>.
-    #[arg(long, value_name = "DIR")]
+    #[arg(short, long, value_name = "DIR")]
     pub out: Option<PathBuf>,
     /// Worker threads (default: all cores).
-    #[arg(long, value_name = "N")]
+    #[arg(short = 'j', long, value_name = "N")]
     pub threads: Option<usize>,
     /// Run only shard K of N (1 ≤ K ≤ N), or `slurm` to take K and N from
     /// SLURM_ARRAY_TASK_ID / SLURM_ARRAY_TASK_MIN / SLURM_ARRAY_TASK_COUNT.
@@ -140,7 +165,7 @@ pub struct RunArgs {
     #[arg(long)]
     pub resume: bool,
     /// No progress bar and no log lines.
-    #[arg(long)]
+    #[arg(short, long)]
     pub quiet: bool,
     /// Off a terminal (nohup, Slurm, `2> log`), print a progress line every SECONDS; 0 turns
     /// the periodic lines off (the start line, a line per part when parts are rarer, and the
@@ -160,7 +185,7 @@ pub struct PlanArgs {
     /// Experiment file (TOML). Without one, the built-in default.
     pub file: Option<PathBuf>,
     /// Threads to assume in the time estimate (default: all cores).
-    #[arg(long, value_name = "N")]
+    #[arg(short = 'j', long, value_name = "N")]
     pub threads: Option<usize>,
     /// Also list the first N runs.
     #[arg(long, default_value_t = 0, value_name = "N")]
@@ -283,7 +308,7 @@ pub struct BenchArgs {
     #[arg(long, default_value_t = 8000)]
     pub sweep_runs: u64,
     /// Threads of the end-to-end figure (default: all cores).
-    #[arg(long)]
+    #[arg(short = 'j', long)]
     pub threads: Option<usize>,
     /// Repetitions of the end-to-end figure, alternating one thread and all threads so that a
     /// machine's drifting speed hits both alike; the medians are reported.

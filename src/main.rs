@@ -6,19 +6,61 @@ mod cli;
 mod interrupt;
 mod progress;
 
-use clap::Parser;
+use clap::{CommandFactory, FromArgMatches};
 use std::process::ExitCode;
 
 fn main() -> ExitCode {
-    let cli = cli::Cli::parse();
+    // `--version` names the revision, compiler and instruction set (known only at run time).
+    let long: &'static str = Box::leak(skidlab::build_info::long_version().into_boxed_str());
+    // `--color` must reach clap before it parses (its own errors are coloured too).
+    let color = color_choice(std::env::args());
+    let matches = cli::Cli::command()
+        .long_version(long)
+        .color(color)
+        .get_matches();
+    let cli = match cli::Cli::from_arg_matches(&matches) {
+        Ok(c) => c,
+        Err(e) => e.exit(),
+    };
     match app::run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
+            let styled = match color {
+                clap::ColorChoice::Always => true,
+                clap::ColorChoice::Never => false,
+                clap::ColorChoice::Auto => {
+                    use std::io::IsTerminal;
+                    std::io::stderr().is_terminal() && std::env::var_os("NO_COLOR").is_none()
+                }
+            };
             for line in error_lines(&e) {
-                eprintln!("{line}");
+                match line.strip_prefix("error:") {
+                    // Bold red, as clap's own `error:`.
+                    Some(rest) if styled => eprintln!("\x1b[1;31merror:\x1b[0m{rest}"),
+                    _ => eprintln!("{line}"),
+                }
             }
             ExitCode::from(app::exit_code(&e))
         }
+    }
+}
+
+/// `--color WHEN` (or `--color=WHEN`) from the raw arguments; `auto` honours NO_COLOR.
+fn color_choice(args: impl Iterator<Item = String>) -> clap::ColorChoice {
+    let args: Vec<String> = args.collect();
+    let mut when = None;
+    for (i, a) in args.iter().enumerate() {
+        if let Some(v) = a.strip_prefix("--color=") {
+            when = Some(v.to_string());
+        } else if a == "--color" {
+            when = args.get(i + 1).cloned();
+        }
+    }
+    match when.as_deref() {
+        Some("always") => clap::ColorChoice::Always,
+        Some("never") => clap::ColorChoice::Never,
+        _ if std::env::var_os("NO_COLOR").is_some() => clap::ColorChoice::Never,
+        _ => clap::ColorChoice::Auto,
     }
 }
 

@@ -215,3 +215,127 @@ fn bench_reports_alone_batched_and_end_to_end_figures() {
     assert!(rates.iter().all(|r| r.is_finite() && *r > 0.0), "{rates:?}");
     assert_usage_error(&["bench", "--repeat", "0"], "--repeat");
 }
+
+#[test]
+fn version_names_revision_compiler_and_instruction_set() {
+    let out = skidlab(&["--version"]);
+    assert!(out.status.success());
+    let v = String::from_utf8_lossy(&out.stdout);
+    for field in [
+        "skidlab 0.1.0",
+        "revision: ",
+        "rustc: rustc 1.",
+        "target: ",
+        "SIMD: ",
+    ] {
+        assert!(v.contains(field), "--version lacks {field}: {v}");
+    }
+    // The manifest records the same provenance.
+    let t = tempfile::tempdir().unwrap();
+    let f = t.path().join("v.toml");
+    std::fs::write(
+        &f,
+        "name='v'\nseed=1\nhorizon_s=1.0\n[metrics]\nt_skip_s=0.5\n",
+    )
+    .unwrap();
+    let d = t.path().join("o");
+    assert!(skidlab(&[
+        "run",
+        f.to_str().unwrap(),
+        "-q",
+        "-j",
+        "1",
+        "-o",
+        d.to_str().unwrap()
+    ])
+    .status
+    .success());
+    let m: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(d.join("_manifest-s0001of0001.json")).unwrap(),
+    )
+    .unwrap();
+    let simd = v.lines().find_map(|l| l.strip_prefix("SIMD: ")).unwrap();
+    assert_eq!(m["simd"], simd);
+    assert!(m["rustc_version"].as_str().unwrap().starts_with("rustc 1."));
+    let rev = v
+        .lines()
+        .find_map(|l| l.strip_prefix("revision: "))
+        .unwrap();
+    if !rev.starts_with("unknown") {
+        assert_eq!(m["git_revision"], rev);
+    }
+}
+
+#[test]
+fn short_flags_completions_and_colour() {
+    // -o, -j, -q where the long forms exist.
+    let t = tempfile::tempdir().unwrap();
+    let f = t.path().join("s.toml");
+    std::fs::write(
+        &f,
+        "name='s'\nseed=1\nhorizon_s=1.0\n[metrics]\nt_skip_s=0.5\n",
+    )
+    .unwrap();
+    let d = t.path().join("o");
+    let out = skidlab(&[
+        "run",
+        f.to_str().unwrap(),
+        "-q",
+        "-j",
+        "1",
+        "-o",
+        d.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(d.join("runs").is_dir());
+    assert!(skidlab(&["plan", f.to_str().unwrap(), "-j", "1"])
+        .status
+        .success());
+    let table = t.path().join("t.csv");
+    assert!(skidlab(&[
+        "summarize",
+        d.to_str().unwrap(),
+        "--format",
+        "csv",
+        "-o",
+        table.to_str().unwrap()
+    ])
+    .status
+    .success());
+    assert!(std::fs::read_to_string(&table)
+        .unwrap()
+        .contains("controller"));
+    // Completion scripts for four shells, naming the subcommands.
+    for shell in ["bash", "zsh", "fish", "powershell"] {
+        let out = skidlab(&["completions", shell]);
+        assert!(out.status.success(), "{shell}");
+        let text = String::from_utf8_lossy(&out.stdout);
+        assert!(
+            text.contains("summarize") && text.contains("replay"),
+            "{shell}: {text}"
+        );
+    }
+    // --color: always colours skidlab's own error line, never and NO_COLOR do not.
+    let bad = ["run", "--threads", "0"];
+    let colored = |args: &[&str], env: Option<(&str, &str)>| {
+        let mut c = Command::new(env!("CARGO_BIN_EXE_skidlab"));
+        c.args(args);
+        if let Some((k, v)) = env {
+            c.env(k, v);
+        }
+        let o = c.output().unwrap();
+        assert_eq!(o.status.code(), Some(2));
+        String::from_utf8_lossy(&o.stderr).contains("\x1b[")
+    };
+    assert!(colored(&[&["--color", "always"][..], &bad].concat(), None));
+    assert!(!colored(&[&["--color", "never"][..], &bad].concat(), None));
+    assert!(!colored(
+        &[&["--color=auto"][..], &bad].concat(),
+        Some(("NO_COLOR", "1"))
+    ));
+    assert!(!colored(&bad, None), "not a terminal: no colour by default");
+}

@@ -13,8 +13,16 @@ pub const FORMAT: &str = "skidlab-sweep/1";
 pub struct Manifest {
     pub format: String,
     pub skidlab_version: String,
-    /// `git describe`-style revision of the skidlab build, if known.
+    /// `git describe --dirty` revision of the skidlab build, if known.
     pub git_revision: Option<String>,
+    /// `rustc --version` of the build.
+    #[serde(default)]
+    pub rustc_version: Option<String>,
+    /// Target triple and the SIMD instruction set batched runs used where the shard started.
+    #[serde(default)]
+    pub target: Option<String>,
+    #[serde(default)]
+    pub simd: Option<String>,
     pub schema_version: u32,
     pub experiment_name: String,
     /// Where the experiment came from (path or `<built-in default>`).

@@ -281,7 +281,10 @@ pub fn new_manifest(plan: &Plan, shard: Shard, chunk_runs: u64) -> Manifest {
     Manifest {
         format: manifest::FORMAT.into(),
         skidlab_version: env!("CARGO_PKG_VERSION").into(),
-        git_revision: option_env!("SKIDLAB_GIT_REVISION").map(String::from),
+        git_revision: crate::build_info::GIT_REVISION.map(String::from),
+        rustc_version: crate::build_info::RUSTC_VERSION.map(String::from),
+        target: crate::build_info::TARGET.map(String::from),
+        simd: Some(crate::build_info::simd()),
         schema_version: record::SCHEMA_VERSION,
         experiment_name: plan.name.clone(),
         experiment_source: plan.source_name.clone(),

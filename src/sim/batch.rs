@@ -156,6 +156,21 @@ fn batch_jobs(jobs: &[(&PreparedRun, u64)], simd: Simd) -> Vec<(RunMetrics, f64)
         .collect()
 }
 
+/// The instruction set [`Simd::Best`] picks on this CPU: "avx2", or the target's baseline.
+pub fn instruction_set() -> &'static str {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx2") {
+            return "avx2";
+        }
+        "sse2 (x86-64 baseline)"
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        "the target's baseline"
+    }
+}
+
 /// One full batch, with AVX2 where the CPU has it (the same IEEE operations, so the same bits:
 /// no FMA is enabled).
 fn simulate_lanes(runs: &[&PreparedRun], seeds: &[u64], simd: Simd) -> Vec<RunMetrics> {
