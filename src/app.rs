@@ -905,13 +905,34 @@ fn simulate(a: SimulateArgs) -> Result<()> {
     cfg.sampling.step_s = a.step;
     cfg.metrics.horizon_s = a.horizon;
     cfg.metrics.t_skip_s = a.t_skip;
+    let mut seed = a.seed;
+    if let Some(path) = &a.from_json {
+        // Everything from a `simulate --json` object: the run's parameters and seed.
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| UsageError(format!("--from-json {}: {e}", path.display())))?;
+        let v: serde_json::Value = serde_json::from_str(&text)
+            .map_err(|e| UsageError(format!("--from-json {}: not JSON: {e}", path.display())))?;
+        cfg = serde_json::from_value(v["parameters"].clone()).map_err(|e| {
+            UsageError(format!(
+                "--from-json {}: key `parameters`: {e} (expected the object `simulate --json` prints)",
+                path.display()
+            ))
+        })?;
+        seed = v["seed"].as_u64().ok_or_else(|| {
+            UsageError(format!(
+                "--from-json {}: key `seed`: needs a whole number",
+                path.display()
+            ))
+        })?;
+    }
+    let reference = cfg.reference;
     let prepared = prepare_cli(&cfg)?;
     let want_trace = a.trace.is_some() || a.plots.is_some();
     let (m, trace) = if want_trace {
-        let (m, t) = sim::run_traced(&prepared, a.seed);
+        let (m, t) = sim::run_traced(&prepared, seed);
         (m, Some(t))
     } else {
-        (sim::run(&prepared, a.seed), None)
+        (sim::run(&prepared, seed), None)
     };
     if let (Some(path), Some(t)) = (&a.trace, &trace) {
         let info = skidlab::output::trace_file::TraceInfo {
@@ -928,7 +949,7 @@ fn simulate(a: SimulateArgs) -> Result<()> {
     if let (Some(dir), Some(t)) = (&a.plots, &trace) {
         std::fs::create_dir_all(dir)
             .with_context(|| format!("creating --plots directory {}", dir.display()))?;
-        let k = controller_kind(a.controller).name();
+        let k = cfg.controller.kind.name();
         skidlab::plot::figures::paper_figures(
             dir,
             &format!("{}_{k}", reference.name()),
@@ -939,16 +960,22 @@ fn simulate(a: SimulateArgs) -> Result<()> {
     let header = [
         (
             "controller",
-            serde_json::Value::from(controller_kind(a.controller).name()),
+            serde_json::Value::from(cfg.controller.kind.name()),
         ),
         ("reference", reference.name().into()),
-        ("seed", a.seed.into()),
+        ("seed", seed.into()),
     ];
     if a.json {
         let mut obj = serde_json::Map::new();
         for (k, v) in header {
             obj.insert(k.into(), v);
         }
+        // The effective parameters: with the seed, enough to rerun it
+        // (`skidlab simulate --from-json FILE`).
+        obj.insert(
+            "parameters".into(),
+            serde_json::to_value(cfg).expect("a run's parameters serialise"),
+        );
         obj.extend(metrics_json(&m));
         println!("{}", serde_json::Value::Object(obj));
     } else {

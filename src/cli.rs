@@ -271,9 +271,13 @@ pub struct SimulateArgs {
     /// Start of the scoring window, s (must lie in [0, --horizon]; as `t_skip_s` in files).
     #[arg(long, default_value_t = 5.0, allow_negative_numbers = true)]
     pub t_skip: f64,
-    /// Print the metrics as one JSON object.
+    /// Print the metrics as one JSON object, with the run's effective `parameters` and `seed`.
     #[arg(long)]
     pub json: bool,
+    /// Rerun the run a `simulate --json` object describes (its `parameters` and `seed`; the
+    /// other run flags are ignored).
+    #[arg(long, value_name = "FILE")]
+    pub from_json: Option<std::path::PathBuf>,
     /// Write the per-step trace to FILE (.parquet or .csv).
     #[arg(long, value_name = "FILE")]
     pub trace: Option<PathBuf>,

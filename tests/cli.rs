@@ -339,3 +339,59 @@ fn short_flags_completions_and_colour() {
     ));
     assert!(!colored(&bad, None), "not a terminal: no colour by default");
 }
+
+/// `simulate --json` carries the run's effective parameters and seed: one object is enough to
+/// rerun it, and the rerun gives the same object.
+#[test]
+fn simulate_json_is_enough_to_rerun_the_run() {
+    let out = skidlab(&[
+        "simulate",
+        "--controller",
+        "dfl",
+        "--noise",
+        "paper",
+        "--hold",
+        "0.01",
+        "--seed",
+        "4",
+        "--horizon",
+        "10",
+        "--t-skip",
+        "2",
+        "--json",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let p = &v["parameters"];
+    assert_eq!(p["sampling"]["hold_s"], 0.01);
+    assert_eq!(p["metrics"]["horizon_s"], 10.0);
+    assert_eq!(v["seed"], 4);
+    let t = tempfile::tempdir().unwrap();
+    let f = t.path().join("run.json");
+    std::fs::write(&f, &out.stdout).unwrap();
+    // Other run flags are ignored in favour of the file's.
+    let again = skidlab(&[
+        "simulate",
+        "--from-json",
+        f.to_str().unwrap(),
+        "--controller",
+        "lyapunov",
+        "--json",
+    ]);
+    assert!(
+        again.status.success(),
+        "{}",
+        String::from_utf8_lossy(&again.stderr)
+    );
+    let w: serde_json::Value = serde_json::from_slice(&again.stdout).unwrap();
+    assert_eq!(v, w);
+    std::fs::write(&f, "{\"seed\": 1}").unwrap();
+    assert_usage_error(
+        &["simulate", "--from-json", f.to_str().unwrap()],
+        "parameters",
+    );
+}
