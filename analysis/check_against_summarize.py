@@ -70,6 +70,41 @@ def foreign_file_checks(binary: str, tmp: str, out_a: str) -> list[str]:
     return failures
 
 
+def reader_checks(dirs: list[str], total: int) -> list[str]:
+    """Each reader opens a sweep's runs/ directory as a directory: the row count, the dtypes a
+    notebook wants, and row-group pruning by statistics."""
+    failures = []
+    for d in dirs:
+        runs = st.runs_dir(d)
+        want = sum(pq.read_metadata(f).num_rows for f in st.part_files([d]))
+        pdf = pd.read_parquet(runs)
+        counts = {
+            "pandas": len(pdf),
+            "polars read": pl.read_parquet(runs).height,
+            "polars scan": pl.scan_parquet(runs).select(pl.len()).collect().item(),
+            "pyarrow.dataset": ds.dataset(runs, format="parquet").count_rows(),
+            "duckdb": duckdb.sql(f"SELECT count(*) FROM read_parquet('{runs}/**/*.parquet')").fetchall()[0][0],
+        }
+        for reader, n in counts.items():
+            if n != want:
+                failures.append(f"{reader} opens {runs} as {n} rows (want {want})")
+        for col, dtype in {"controller": "category", "reference": "category", "failure_reason": "category", "failed": "bool", "rms_error_m": "float64", "delay_s": "float64"}.items():
+            if str(pdf[col].dtype) != dtype:
+                failures.append(f"pandas dtype of {col}: {pdf[col].dtype} (want {dtype})")
+        # Pruning: a filter on run_id reads only the row groups whose statistics may match.
+        dataset = ds.dataset(runs, format="parquet")
+        cut = 8
+        expr = ds.field("run_id") < cut
+        kept = sum(len(frag.split_by_row_group(expr)) for frag in dataset.get_fragments())
+        expect = sum(1 for f in st.part_files([d]) if int(pq.read_metadata(f).metadata[b"skidlab.run_id_first"]) < cut)
+        groups = sum(pq.read_metadata(f).num_row_groups for f in st.part_files([d]))
+        if not (0 < kept == expect < groups):
+            failures.append(f"pyarrow pruning on run_id < {cut} kept {kept} of {groups} row groups (want {expect})")
+        if dataset.to_table(filter=expr).num_rows != sum(1 for i in pdf["run_id"] if i < cut):
+            failures.append("pyarrow filter on run_id returned the wrong rows")
+    return failures
+
+
 def check(binary: str, tmp: str) -> int:
     exp = os.path.join(tmp, "exp.toml")
     with open(exp, "w") as f:
@@ -77,7 +112,7 @@ def check(binary: str, tmp: str) -> int:
     out_a, out_b = os.path.join(tmp, "s1"), os.path.join(tmp, "s2")
     # Two shards, so the check also covers merging.
     for k, out in ((1, out_a), (2, out_b)):
-        subprocess.run([binary, "run", exp, "--quiet", "--shard", f"{k}/2", "--out", out], check=True)
+        subprocess.run([binary, "run", exp, "--quiet", "--shard", f"{k}/2", "--chunk-runs", "8", "--out", out], check=True)
     dirs = [out_a, out_b]
     by = ["controller", "delay_s", "torque_limit_nm"]
     csv = subprocess.run([binary, "summarize", *dirs, "--by", ",".join(by), "--format", "csv"], check=True, capture_output=True, text=True).stdout
@@ -114,6 +149,8 @@ def check(binary: str, tmp: str) -> int:
     if sorted(pl_df["run_id"].to_list()) != list(range(total)):
         failures.append("run ids are not 0..N exactly once")
 
+    failures.extend(reader_checks(dirs, total))
+
     # Provenance: a notebook holding one part file knows where it came from.
     f0 = st.part_files([out_a])[0]
     meta = pq.read_metadata(f0).metadata
@@ -132,7 +169,7 @@ def check(binary: str, tmp: str) -> int:
 
     for f in failures:
         print("MISMATCH:", f)
-    checks = len(ours) * 11 + 8 + 4 + 4 + 2 + 2 + 3
+    checks = len(ours) * 11 + 8 + 4 + 4 + 2 + 2 + 3 + 2 * 13
     print(f"analysis check: {checks - len(failures)} passed, {len(failures)} failed")
     return 1 if failures else 0
 
