@@ -19,7 +19,9 @@ import duckdb
 import pandas as pd
 import polars as pl
 import pyarrow.dataset as ds
+import pyarrow.compute as pc
 import pyarrow.parquet as pq
+import pyarrow.types as pa_types
 
 sys.path.insert(0, os.path.dirname(__file__))
 import sweep_tables as st  # noqa: E402
@@ -67,6 +69,31 @@ def foreign_file_checks(binary: str, tmp: str, out_a: str) -> list[str]:
         text = r.stdout + r.stderr
         if r.returncode != 1 or want not in text or "Disabled feature at compile time" in text.split("(")[0]:
             failures.append(f"check {' '.join(args)} on a pandas file posing as a part: exit {r.returncode}, {text!r}")
+    return failures
+
+
+def summary_file_checks(binary: str, tmp: str, dirs: list[str]) -> list[str]:
+    """Summary tables keep float axes as floats, and a missing value is empty in CSV and null in
+    Parquet, never NaN."""
+    failures = []
+    csv = subprocess.run([binary, "summarize", *dirs, "--by", "controller,delay_s,torque_limit_nm", "--format", "csv"], check=True, capture_output=True, text=True).stdout
+    df = pd.read_csv(io.StringIO(csv))
+    for c in ("delay_s", "failure_rate", "peak_torque_mean_nm"):
+        if str(df[c].dtype) != "float64":
+            failures.append(f"summary CSV column {c} reads as {df[c].dtype} (want float64)")
+    out = os.path.join(tmp, "summary.parquet")
+    subprocess.run([binary, "summarize", *dirs, "--by", "controller,delay_s,torque_limit_nm", "--format", "parquet", "--out", out], check=True)
+    t = pq.read_table(out)
+    for name in t.column_names:
+        col = t[name]
+        if pa_types.is_floating(col.type) and pc.sum(pc.is_nan(col)).as_py():
+            failures.append(f"summary Parquet column {name} holds NaN (want null)")
+    csv_missing = {c: int(df[c].isna().sum()) for c in df.columns}
+    pq_missing = {c: t[c].null_count for c in t.column_names}
+    if not any(csv_missing.values()):
+        failures.append("no group with a missing statistic (every run failed) to check")
+    if csv_missing != pq_missing:
+        failures.append(f"missing values differ between CSV and Parquet: {csv_missing} vs {pq_missing}")
     return failures
 
 
@@ -150,6 +177,7 @@ def check(binary: str, tmp: str) -> int:
         failures.append("run ids are not 0..N exactly once")
 
     failures.extend(reader_checks(dirs, total))
+    failures.extend(summary_file_checks(binary, tmp, dirs))
 
     # Provenance: a notebook holding one part file knows where it came from.
     f0 = st.part_files([out_a])[0]
@@ -169,7 +197,7 @@ def check(binary: str, tmp: str) -> int:
 
     for f in failures:
         print("MISMATCH:", f)
-    checks = len(ours) * 11 + 8 + 4 + 4 + 2 + 2 + 3 + 2 * 13
+    checks = len(ours) * 11 + 8 + 4 + 4 + 2 + 2 + 3 + 2 * 13 + 5
     print(f"analysis check: {checks - len(failures)} passed, {len(failures)} failed")
     return 1 if failures else 0
 

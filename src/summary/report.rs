@@ -56,11 +56,29 @@ fn stats_of(r: &super::group::GroupRow) -> [f64; 17] {
 }
 
 /// Full precision, empty for NaN (what CSV readers take as missing).
+/// A statistic for CSV: full precision, always with a decimal point or exponent (`0.0`, not `0`,
+/// so that readers infer a float column); a missing value (NaN inside skidlab) is empty, as it
+/// is null in Parquet.
 fn precise(v: f64) -> String {
     if v.is_nan() {
         String::new()
+    } else if v.is_infinite() {
+        if v > 0.0 {
+            "inf".into()
+        } else {
+            "-inf".into()
+        }
     } else {
-        format!("{v}")
+        format!("{v:?}")
+    }
+}
+
+/// A group key for CSV: float axes keep their decimal point (`0.0`), like [`precise`].
+fn csv_key(k: &Key) -> String {
+    match k {
+        Key::F64(v) => precise(*v),
+        Key::Null => String::new(),
+        other => other.to_string(),
     }
 }
 
@@ -78,7 +96,7 @@ pub fn long_table(s: &Summary) -> Table {
             .collect();
     let mut t = Table::new(&headers, &align);
     for r in &s.rows {
-        let mut row: Vec<String> = r.key.iter().map(|k| k.to_string()).collect();
+        let mut row: Vec<String> = r.key.iter().map(csv_key).collect();
         row.extend(stats_of(r).iter().enumerate().map(|(i, v)| {
             if INTEGER_STATS.contains(&i) {
                 format!("{}", *v as u64)
@@ -281,9 +299,13 @@ pub fn to_batch(s: &Summary) -> Result<RecordBatch, ArrowError> {
             fields.push(Field::new(*name, DataType::UInt64, false));
             arrays.push(Arc::new(b.finish()));
         } else {
+            // Missing (NaN inside skidlab, e.g. the RMS of a group where every run failed) is
+            // null, as it is empty in CSV.
             let mut b = Float64Builder::new();
-            s.rows.iter().for_each(|r| b.append_value(stats_of(r)[j]));
-            fields.push(Field::new(*name, DataType::Float64, false));
+            s.rows
+                .iter()
+                .for_each(|r| b.append_option(Some(stats_of(r)[j]).filter(|v| !v.is_nan())));
+            fields.push(Field::new(*name, DataType::Float64, true));
             arrays.push(Arc::new(b.finish()));
         }
     }
