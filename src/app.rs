@@ -117,13 +117,14 @@ fn shard_report(
 }
 
 fn check(a: CheckArgs) -> Result<()> {
+    check_format(a.format, &[FormatArg::Table, FormatArg::Json], "check")?;
     let mut set = open_set(&a.dirs)?;
     let mode = if a.fast { Verify::Fast } else { Verify::Full };
     let c = set.verify(mode)?;
     let m = set.manifest().clone();
     let shards = shard_report(&set, &c);
     let problems = c.problems();
-    if a.format == CheckFormat::Json {
+    if a.format == FormatArg::Json {
         let v = serde_json::json!({
             "experiment": {"name": m.experiment_name, "hash": m.experiment_hash, "source": m.experiment_source},
             "schema_version": m.schema_version,
@@ -219,6 +220,8 @@ fn cell_json(c: &skidlab::dataset::Cell) -> serde_json::Value {
 
 fn replay(a: ReplayArgs) -> Result<()> {
     use skidlab::runner::replay::{self, ReplayError};
+    let format = if a.json { FormatArg::Json } else { a.format };
+    check_format(format, &[FormatArg::Table, FormatArg::Json], "replay")?;
     let want_trace = a.trace.is_some() || a.plots.is_some();
     let r = replay::replay(&a.dir, a.run_id, want_trace).map_err(|e| match e {
         ReplayError::NotASweep(_) | ReplayError::OutOfRange { .. } => {
@@ -251,7 +254,7 @@ fn replay(a: ReplayArgs) -> Result<()> {
         )?;
     }
     let bad = r.mismatches();
-    if a.json {
+    if format == FormatArg::Json {
         let cols: Vec<serde_json::Value> = r
             .columns
             .iter()
@@ -439,6 +442,7 @@ fn summarize(a: SummarizeArgs) -> Result<()> {
         FormatArg::Table => report::readable_table(&summary).to_aligned(),
         FormatArg::Markdown => report::readable_table(&summary).to_markdown(),
         FormatArg::Csv => report::long_table(&summary).to_csv(),
+        FormatArg::Json => String::new(), // built below, with the boundary
         FormatArg::Parquet => {
             let out = a.out.as_ref().expect("checked above");
             let batch = report::to_batch(&summary)?;
@@ -449,20 +453,38 @@ fn summarize(a: SummarizeArgs) -> Result<()> {
             String::new()
         }
     };
+    let mut boundary_json = serde_json::Value::Null;
     if let Some(axis) = &a.boundary {
         let s =
             skidlab::summary::group::summarize(&set, &["controller".to_string(), axis.clone()])?;
         let bs = skidlab::summary::group::boundaries(&s, a.threshold, a.descending);
         let t = report::boundary_table(&bs);
-        text.push_str(&format!(
-            "\nRobustness boundary along {axis} (failure rate < {}%):\n",
-            100.0 * a.threshold
-        ));
-        text.push_str(&match a.format {
-            FormatArg::Markdown => t.to_markdown(),
-            FormatArg::Csv => t.to_csv(),
-            _ => t.to_aligned(),
+        boundary_json = serde_json::json!({
+            "axis": axis,
+            "threshold": a.threshold,
+            "descending": a.descending,
+            "rows": t.to_json(),
         });
+        if a.format != FormatArg::Json {
+            text.push_str(&format!(
+                "\nRobustness boundary along {axis} (failure rate < {}%):\n",
+                100.0 * a.threshold
+            ));
+            text.push_str(&match a.format {
+                FormatArg::Markdown => t.to_markdown(),
+                FormatArg::Csv => t.to_csv(),
+                _ => t.to_aligned(),
+            });
+        }
+    }
+    if a.format == FormatArg::Json {
+        let v = serde_json::json!({
+            "experiment": {"name": m.experiment_name, "hash": m.experiment_hash},
+            "by": by,
+            "groups": report::long_table(&summary).to_json(),
+            "boundary": boundary_json,
+        });
+        text = serde_json::to_string_pretty(&v).expect("JSON serialises") + "\n";
     }
     match (&a.out, a.format) {
         (_, FormatArg::Parquet) => {}
@@ -724,23 +746,105 @@ fn run_experiment(a: RunArgs) -> Result<()> {
     Ok(())
 }
 
+/// `--format` for `command`, one of `allowed`, or a usage error listing them.
+fn check_format(f: FormatArg, allowed: &[FormatArg], command: &str) -> Result<()> {
+    if allowed.contains(&f) {
+        return Ok(());
+    }
+    Err(UsageError(format!(
+        "--format: `{command}` prints {}, not {}",
+        allowed
+            .iter()
+            .map(|f| f.name())
+            .collect::<Vec<_>>()
+            .join(", "),
+        f.name()
+    ))
+    .into())
+}
+
+/// Print `v` as pretty JSON.
+fn print_json(v: &serde_json::Value) {
+    println!(
+        "{}",
+        serde_json::to_string_pretty(v).expect("JSON serialises")
+    );
+}
+
 fn plan(a: PlanArgs) -> Result<()> {
+    check_format(a.format, &[FormatArg::Table, FormatArg::Json], "plan")?;
     let plan = load_plan(a.file.as_deref())?;
     let threads = resolve_threads(a.threads)?.unwrap_or_else(logical_cpus);
     let total = plan.total_runs();
     let steps = (plan.base.metrics.horizon_s / plan.base.sampling.step_s).round();
     let est_s = estimate_s(&plan, total, threads);
+    let controllers: Vec<&str> = plan.controllers.iter().map(|c| c.kind.name()).collect();
+    let mut axes = Table::new(&["axis", "values"], &[Align::Left, Align::Left]);
+    for (k, d) in plan.describe_axes() {
+        axes.push(vec![k, d]);
+    }
+    let mut runs = Table::new(
+        &[
+            "run_id",
+            "controller",
+            "seed",
+            "noise_scale",
+            "hold_s",
+            "delay_s",
+            "mass_kg",
+            "valid",
+        ],
+        &[
+            Align::Right,
+            Align::Left,
+            Align::Right,
+            Align::Right,
+            Align::Right,
+            Align::Right,
+            Align::Right,
+            Align::Left,
+        ],
+    );
+    for id in 0..a.list.min(total) {
+        let r = plan.run_spec(id);
+        let c = &r.config;
+        runs.push(vec![
+            id.to_string(),
+            c.controller.kind.name().into(),
+            r.seed.to_string(),
+            format!("{}", r.noise_scale),
+            format!("{}", c.sampling.hold_s),
+            format!("{}", c.sampling.delay_s),
+            format!("{:.3}", c.plant.mass_kg),
+            r.invalid.clone().unwrap_or_else(|| "yes".into()),
+        ]);
+    }
+    if a.format == FormatArg::Json {
+        print_json(&serde_json::json!({
+            "experiment": plan.name,
+            "source": plan.source_name,
+            "hash": plan.hash,
+            "seed": plan.seed,
+            "controllers": controllers,
+            "reference": plan.base.reference.name(),
+            "horizon_s": plan.base.metrics.horizon_s,
+            "step_s": plan.base.sampling.step_s,
+            "steps_per_run": steps,
+            "grid_points": plan.grid_points(),
+            "replicates": plan.replicates,
+            "total_runs": total,
+            "axes": axes.to_json(),
+            "threads": threads,
+            "estimate_s": est_s,
+            "estimate_bytes": total as f64 * 150.0,
+            "runs": runs.to_json(),
+        }));
+        return Ok(());
+    }
     println!("experiment  {} ({})", plan.name, plan.source_name);
     println!("hash        {}", plan.hash);
     println!("seed        {}", plan.seed);
-    println!(
-        "controllers {}",
-        plan.controllers
-            .iter()
-            .map(|c| c.kind.name())
-            .collect::<Vec<_>>()
-            .join(", ")
-    );
+    println!("controllers {}", controllers.join(", "));
     println!("reference   {}", plan.base.reference.name());
     println!(
         "horizon     {} s in steps of {} s ({} steps per run)",
@@ -753,53 +857,13 @@ fn plan(a: PlanArgs) -> Result<()> {
         plan.controllers.len(),
         total
     );
-    let mut t = Table::new(&["axis", "values"], &[Align::Left, Align::Left]);
-    for (k, d) in plan.describe_axes() {
-        t.push(vec![k, d]);
-    }
-    if !t.rows.is_empty() {
-        print!("{}", t.to_aligned());
+    if !axes.rows.is_empty() {
+        print!("{}", axes.to_aligned());
     }
     println!("estimate    {} on {threads} thread(s) (release build, runs that do not stop early), about {} of Parquet",
         human_duration(est_s), human_bytes(total as f64 * 150.0));
-    if a.list > 0 {
-        let mut t = Table::new(
-            &[
-                "run_id",
-                "controller",
-                "seed",
-                "noise_scale",
-                "hold_s",
-                "delay_s",
-                "mass_kg",
-                "valid",
-            ],
-            &[
-                Align::Right,
-                Align::Left,
-                Align::Right,
-                Align::Right,
-                Align::Right,
-                Align::Right,
-                Align::Right,
-                Align::Left,
-            ],
-        );
-        for id in 0..a.list.min(total) {
-            let r = plan.run_spec(id);
-            let c = &r.config;
-            t.push(vec![
-                id.to_string(),
-                c.controller.kind.name().into(),
-                r.seed.to_string(),
-                format!("{}", r.noise_scale),
-                format!("{}", c.sampling.hold_s),
-                format!("{}", c.sampling.delay_s),
-                format!("{:.3}", c.plant.mass_kg),
-                r.invalid.clone().unwrap_or_else(|| "yes".into()),
-            ]);
-        }
-        print!("{}", t.to_aligned());
+    if !runs.rows.is_empty() {
+        print!("{}", runs.to_aligned());
     }
     Ok(())
 }
@@ -875,6 +939,8 @@ fn prepare_cli(cfg: &RunConfig) -> Result<sim::PreparedRun> {
 }
 
 fn simulate(a: SimulateArgs) -> Result<()> {
+    let format = if a.json { FormatArg::Json } else { a.format };
+    check_format(format, &[FormatArg::Table, FormatArg::Json], "simulate")?;
     let reference = match a.reference {
         ReferenceArg::Circle => BuiltinReference::parse("circle"),
         ReferenceArg::Lissajous => BuiltinReference::parse("lissajous"),
@@ -965,7 +1031,7 @@ fn simulate(a: SimulateArgs) -> Result<()> {
         ("reference", reference.name().into()),
         ("seed", seed.into()),
     ];
-    if a.json {
+    if format == FormatArg::Json {
         let mut obj = serde_json::Map::new();
         for (k, v) in header {
             obj.insert(k.into(), v);
@@ -1040,7 +1106,23 @@ fn fmt_m(v: f64) -> String {
 }
 
 fn paper(a: PaperArgs) -> Result<()> {
+    let format = if a.markdown {
+        FormatArg::Markdown
+    } else {
+        a.format
+    };
+    check_format(
+        format,
+        &[
+            FormatArg::Table,
+            FormatArg::Markdown,
+            FormatArg::Csv,
+            FormatArg::Json,
+        ],
+        "paper",
+    )?;
     let params = robot(a.robot);
+    let mut rows_json = vec![];
     if let Some(dir) = &a.plots {
         std::fs::create_dir_all(dir)
             .with_context(|| format!("creating --plots directory {}", dir.display()))?;
@@ -1084,6 +1166,17 @@ fn paper(a: PaperArgs) -> Result<()> {
                 (true, Some(t)) => format!("yes (t = {t:.2} s)"),
                 _ => "no".into(),
             };
+            let num = |v: f64| v.is_finite().then_some(v);
+            rows_json.push(serde_json::json!({
+                "scenario": sc.id,
+                "title": sc.title,
+                "controller": kind.name(),
+                "rms_error_m": num(m.rms_error),
+                "max_error_m": num(m.max_error),
+                "failed": m.failed,
+                "failure_time_s": m.failure_time_s,
+                "saturated_fraction": num(m.saturated_fraction),
+            }));
             table.push(vec![
                 sc.title.into(),
                 kind.name().into(),
@@ -1098,15 +1191,27 @@ fn paper(a: PaperArgs) -> Result<()> {
         RobotArg::Default => "fr = 0.05, μ = 0.5, τmax = 150 N·m",
         RobotArg::Alternative => "fr = 0.12, μ = 0.88, τmax = 250 N·m",
     };
-    println!("Paper comparison ({title}; seed {}; error metrics over t ∈ [5, 40] s; failure: e > 1 m after 5 s)", a.seed);
-    print!(
-        "{}",
-        if a.markdown {
-            table.to_markdown()
-        } else {
-            table.to_aligned()
+    match format {
+        FormatArg::Json => print_json(&serde_json::json!({
+            "robot": title,
+            "seed": a.seed,
+            "t_skip_s": 5.0,
+            "e_fail_m": 1.0,
+            "rows": rows_json,
+        })),
+        FormatArg::Csv => print!("{}", table.to_csv()),
+        _ => {
+            println!("Paper comparison ({title}; seed {}; error metrics over t ∈ [5, 40] s; failure: e > 1 m after 5 s)", a.seed);
+            print!(
+                "{}",
+                if format == FormatArg::Markdown {
+                    table.to_markdown()
+                } else {
+                    table.to_aligned()
+                }
+            );
         }
-    );
+    }
     if let Some(dir) = &a.plots {
         eprintln!("figures written to {}", dir.display());
     }
@@ -1114,11 +1219,19 @@ fn paper(a: PaperArgs) -> Result<()> {
 }
 
 fn bench(a: BenchArgs) -> Result<()> {
+    check_format(a.format, &[FormatArg::Table, FormatArg::Json], "bench")?;
     let threads = resolve_threads(a.threads)?;
+    let json = a.format == FormatArg::Json;
+    let say = |line: String| {
+        if !json {
+            println!("{line}");
+        }
+    };
     if cfg!(debug_assertions) {
         eprintln!("warning: this is a debug build; measure with `cargo run --release -- bench`");
     }
-    println!("single thread, paper scenario (Lissajous, paper noise, 10 ms hold, 10 ms delay, 40 s, 5 ms DP5 steps):");
+    say("single thread, paper scenario (Lissajous, paper noise, 10 ms hold, 10 ms delay, 40 s, 5 ms DP5 steps):".into());
+    let mut single = vec![];
     for kind in [ControllerKind::Lyapunov, ControllerKind::Dfl] {
         for (mode, label) in [
             (Mode::Alone, "alone".to_string()),
@@ -1128,19 +1241,24 @@ fn bench(a: BenchArgs) -> Result<()> {
             ),
         ] {
             let (rps, ms) = skidlab::perf::single_thread_runs_per_sec(kind, a.runs, mode);
-            println!(
+            say(format!(
                 "  {:<9} {label:<8} {rps:>8.1} runs/s  {ms:>6.3} ms/run  ({} runs)",
                 kind.name(),
                 a.runs
-            );
+            ));
+            single.push(serde_json::json!({
+                "controller": kind.name(), "path": label, "runs": a.runs,
+                "runs_per_s": rps, "ms_per_run": ms,
+            }));
         }
     }
+    let mut end_to_end = serde_json::Value::Null;
     if a.sweep_runs > 0 {
         let n = threads.unwrap_or_else(logical_cpus);
-        println!(
+        say(format!(
             "end to end (`run`: plan, simulate, write Parquet parts; half each controller, every run to 40 s), {} runs:",
             a.sweep_runs
-        );
+        ));
         let (mut one, mut all) = (Vec::new(), Vec::new());
         for _ in 0..a.repeat {
             one.push(skidlab::perf::sweep_runs_per_sec(a.sweep_runs, Some(1))?);
@@ -1148,21 +1266,47 @@ fn bench(a: BenchArgs) -> Result<()> {
                 all.push(skidlab::perf::sweep_runs_per_sec(a.sweep_runs, Some(n))?);
             }
         }
+        let lo_hi = |v: &[f64]| {
+            (
+                v.iter().copied().fold(f64::INFINITY, f64::min),
+                v.iter().copied().fold(0.0, f64::max),
+            )
+        };
         let spread = |v: &[f64]| {
-            let lo = v.iter().copied().fold(f64::INFINITY, f64::min);
-            let hi = v.iter().copied().fold(0.0, f64::max);
+            let (lo, hi) = lo_hi(v);
             format!("median of {}; range {lo:.0}–{hi:.0}", v.len())
         };
         let one_m = median(&mut one);
-        println!("  1 thread   {one_m:>8.1} runs/s  ({})", spread(&one));
+        say(format!(
+            "  1 thread   {one_m:>8.1} runs/s  ({})",
+            spread(&one)
+        ));
+        let stats = |m: f64, v: &[f64]| {
+            let (lo, hi) = lo_hi(v);
+            serde_json::json!({"median_runs_per_s": m, "min": lo, "max": hi, "samples": v})
+        };
+        let mut e = serde_json::json!({"runs": a.sweep_runs, "one_thread": stats(one_m, &one)});
         if n > 1 {
             let all_m = median(&mut all);
-            println!(
+            let eff = all_m / (one_m * n as f64);
+            say(format!(
                 "  {n} threads  {all_m:>8.1} runs/s  ({}; parallel efficiency {:.0}%)",
                 spread(&all),
-                100.0 * all_m / (one_m * n as f64)
-            );
+                100.0 * eff
+            ));
+            e["all_threads"] = stats(all_m, &all);
+            e["threads"] = n.into();
+            e["parallel_efficiency"] = eff.into();
         }
+        end_to_end = e;
+    }
+    if json {
+        print_json(&serde_json::json!({
+            "release_build": !cfg!(debug_assertions),
+            "simd": skidlab::build_info::simd(),
+            "single_thread": single,
+            "end_to_end": end_to_end,
+        }));
     }
     Ok(())
 }

@@ -73,21 +73,40 @@ pub struct ReplayArgs {
     /// Also write its tracking and error figures (PNG and SVG) into DIR.
     #[arg(long, value_name = "DIR")]
     pub plots: Option<PathBuf>,
-    /// Print one JSON object instead of a table.
+    /// Output format: table or json.
+    #[arg(long, value_enum, default_value = "table")]
+    pub format: FormatArg,
+    /// The same as --format json.
     #[arg(long)]
     pub json: bool,
 }
 
+/// The output format of every command that prints a result (each accepts those that make
+/// sense for it and names them otherwise).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum FormatArg {
-    /// Aligned text, controllers side by side.
+    /// Aligned text for people (controllers side by side in summaries).
     Table,
-    /// Markdown, controllers side by side.
+    /// Markdown tables.
     Markdown,
-    /// One row per group, full precision.
+    /// One row per record, full precision.
     Csv,
-    /// One row per group, typed columns (needs --out).
+    /// One JSON value, stable keys (documented in the README).
+    Json,
+    /// Typed columns (summarize, needs --out).
     Parquet,
+}
+
+impl FormatArg {
+    pub fn name(self) -> &'static str {
+        match self {
+            FormatArg::Table => "table",
+            FormatArg::Markdown => "markdown",
+            FormatArg::Csv => "csv",
+            FormatArg::Json => "json",
+            FormatArg::Parquet => "parquet",
+        }
+    }
 }
 
 #[derive(Debug, Args)]
@@ -98,7 +117,7 @@ pub struct SummarizeArgs {
     /// Group by these columns (comma-separated). Default: controller and every varied axis.
     #[arg(long, value_delimiter = ',')]
     pub by: Vec<String>,
-    /// Output format.
+    /// Output format: table, markdown, csv, json or parquet (needs --out).
     #[arg(long, value_enum, default_value = "table")]
     pub format: FormatArg,
     /// Write the table to FILE instead of standard output.
@@ -134,17 +153,9 @@ pub struct CheckArgs {
     /// Skip hashing every part (footers and identities are still checked).
     #[arg(long)]
     pub fast: bool,
-    /// Output format: a readable report, or one JSON object.
+    /// Output format: table or json.
     #[arg(long, value_enum, default_value = "table")]
-    pub format: CheckFormat,
-}
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum CheckFormat {
-    /// A readable report.
-    Table,
-    /// One JSON object (see `skidlab check --help`).
-    Json,
+    pub format: FormatArg,
 }
 
 #[derive(Debug, Args)]
@@ -190,6 +201,9 @@ pub struct PlanArgs {
     /// Also list the first N runs.
     #[arg(long, default_value_t = 0, value_name = "N")]
     pub list: u64,
+    /// Output format: table or json.
+    #[arg(long, value_enum, default_value = "table")]
+    pub format: FormatArg,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -271,7 +285,11 @@ pub struct SimulateArgs {
     /// Start of the scoring window, s (must lie in [0, --horizon]; as `t_skip_s` in files).
     #[arg(long, default_value_t = 5.0, allow_negative_numbers = true)]
     pub t_skip: f64,
-    /// Print the metrics as one JSON object, with the run's effective `parameters` and `seed`.
+    /// Output format: table or json (one object: the metrics, the run's effective `parameters`
+    /// and `seed`).
+    #[arg(long, value_enum, default_value = "table")]
+    pub format: FormatArg,
+    /// The same as --format json.
     #[arg(long)]
     pub json: bool,
     /// Rerun the run a `simulate --json` object describes (its `parameters` and `seed`; the
@@ -294,7 +312,10 @@ pub struct PaperArgs {
     /// Seed of the measurement-noise streams (the same seed for every scenario).
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Print the table as Markdown.
+    /// Output format: table, markdown, csv or json.
+    #[arg(long, value_enum, default_value = "table")]
+    pub format: FormatArg,
+    /// The same as --format markdown.
     #[arg(long)]
     pub markdown: bool,
     /// Write the paper's figures (PNG and SVG) into DIR.
@@ -318,6 +339,9 @@ pub struct BenchArgs {
     /// machine's drifting speed hits both alike; the medians are reported.
     #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u64).range(1..))]
     pub repeat: u64,
+    /// Output format: table or json.
+    #[arg(long, value_enum, default_value = "table")]
+    pub format: FormatArg,
 }
 
 /// A per-side torque limit or none.

@@ -1,0 +1,106 @@
+//! One `--format` on every command that prints a result, with JSON outputs parsed as a
+//! notebook or a script would, and the old `--json`/`--markdown` flags kept as aliases.
+
+mod common;
+
+use common::{skidlab, text};
+
+fn json(args: &[&str]) -> serde_json::Value {
+    let o = skidlab().args(args).output().unwrap();
+    assert!(o.status.success(), "{args:?}: {}", text(&o));
+    serde_json::from_slice(&o.stdout)
+        .unwrap_or_else(|e| panic!("{args:?}: not JSON ({e}): {}", text(&o)))
+}
+
+#[test]
+fn every_command_prints_json_with_stable_keys() {
+    let t = tempfile::tempdir().unwrap();
+    let f = t.path().join("f.toml");
+    std::fs::write(&f, "name = 'f'\nseed = 2\nhorizon_s = 3.0\nreplicates = 3\n[metrics]\nt_skip_s = 1.0\n[axes]\ndelay_s = { values = [0.0, 0.01] }\n").unwrap();
+    let (fs, d) = (f.to_str().unwrap(), t.path().join("o"));
+    let ds = d.to_str().unwrap();
+
+    let p = json(&["plan", fs, "--format", "json", "--list", "3"]);
+    assert_eq!(p["total_runs"], 12);
+    assert_eq!(p["grid_points"], 2);
+    assert_eq!(p["controllers"], serde_json::json!(["lyapunov", "dfl"]));
+    assert_eq!(p["runs"].as_array().unwrap().len(), 3);
+    assert_eq!(p["runs"][1]["controller"], "dfl");
+
+    assert!(skidlab()
+        .args(["run", fs, "-q", "-o", ds])
+        .status()
+        .unwrap()
+        .success());
+    let c = json(&["check", ds, "--format", "json"]);
+    assert_eq!(
+        (c["complete"].clone(), c["verified_runs"].clone()),
+        (true.into(), 12.into())
+    );
+
+    let s = json(&["summarize", ds, "--format", "json", "--boundary", "delay_s"]);
+    assert_eq!(s["by"], serde_json::json!(["controller", "delay_s"]));
+    let groups = s["groups"].as_array().unwrap();
+    assert_eq!(groups.len(), 4);
+    assert!(groups
+        .iter()
+        .all(|g| g["runs"] == 3 && g["failure_rate"].is_number()));
+    assert_eq!(s["boundary"]["axis"], "delay_s");
+    assert_eq!(s["boundary"]["rows"].as_array().unwrap().len(), 2);
+
+    let pa = json(&["paper", "--format", "json"]);
+    let rows = pa["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 8);
+    assert!(rows
+        .iter()
+        .all(|r| r["rms_error_m"].is_number() && r["failed"].is_boolean()));
+
+    let b = json(&[
+        "bench",
+        "--runs",
+        "2",
+        "--sweep-runs",
+        "0",
+        "--format",
+        "json",
+    ]);
+    assert_eq!(b["single_thread"].as_array().unwrap().len(), 4);
+    assert!(b["single_thread"][0]["runs_per_s"].as_f64().unwrap() > 0.0);
+
+    // Aliases, and formats a command does not print.
+    let a = json(&["simulate", "--json", "--horizon", "2", "--t-skip", "1"]);
+    let b = json(&[
+        "simulate",
+        "--format",
+        "json",
+        "--horizon",
+        "2",
+        "--t-skip",
+        "1",
+    ]);
+    assert_eq!(a, b);
+    let md = skidlab().args(["paper", "--markdown"]).output().unwrap();
+    assert!(
+        String::from_utf8_lossy(&md.stdout).contains("| :---"),
+        "{}",
+        text(&md)
+    );
+    let csv = skidlab()
+        .args(["paper", "--format", "csv"])
+        .output()
+        .unwrap();
+    assert!(String::from_utf8_lossy(&csv.stdout).starts_with("scenario,controller,"));
+    for (args, name) in [
+        (vec!["plan", fs, "--format", "parquet"], "plan"),
+        (vec!["simulate", "--format", "csv"], "simulate"),
+        (vec!["check", ds, "--format", "markdown"], "check"),
+    ] {
+        let o = skidlab().args(&args).output().unwrap();
+        assert_eq!(o.status.code(), Some(2), "{args:?}");
+        assert!(
+            text(&o).contains(&format!("`{name}` prints table")),
+            "{}",
+            text(&o)
+        );
+    }
+}
