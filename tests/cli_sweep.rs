@@ -7,7 +7,6 @@ use common::{rows, skidlab};
 use skidlab::dataset::Cell;
 use std::path::{Path, PathBuf};
 use std::process::Command;
-use std::time::{Duration, Instant};
 
 const SWEEP: &str = "name = 'kill'\nseed = 5\nhorizon_s = 10.0\nreplicates = 200\n[loop]\nnoise_scale = 1.0\n[metrics]\nt_skip_s = 2.0\n[axes]\ndelay_s = { values = [0.0, 0.01] }\n";
 
@@ -22,32 +21,6 @@ fn run_sweep(file: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
         .unwrap()
 }
 
-/// Start a one-thread sweep of `file` into `out` in 40-run chunks and return once its first part
-/// file exists (or after 60 s).
-fn spawn_until_first_part(file: &Path, out: &Path) -> std::process::Child {
-    let child = common::spawn(&[
-        "run",
-        file.to_str().unwrap(),
-        "--quiet",
-        "--threads",
-        "1",
-        "--chunk-runs",
-        "40",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    let t0 = Instant::now();
-    while skidlab::dataset::part_files(out)
-        .map(|v| v.len())
-        .unwrap_or(0)
-        < 1
-        && t0.elapsed() < Duration::from_secs(60)
-    {
-        std::thread::sleep(Duration::from_millis(5));
-    }
-    child
-}
-
 #[test]
 fn kill_9_then_resume_equals_an_uninterrupted_run() {
     let t = tempfile::tempdir().unwrap();
@@ -60,7 +33,7 @@ fn kill_9_then_resume_equals_an_uninterrupted_run() {
 
     let part = t.path().join("part");
     // Wait for the first finished part, then kill without warning.
-    let mut child = spawn_until_first_part(&file, &part);
+    let mut child = common::spawn_until_first_part(&file, &part);
     child.kill().unwrap();
     let status = child.wait().unwrap();
     let written = skidlab::dataset::part_files(&part).unwrap().len();
@@ -163,7 +136,7 @@ fn signal_stops_cleanly_and_resume_completes(signal: &str, code: i32) {
     let file = t.path().join("kill.toml");
     std::fs::write(&file, SWEEP).unwrap();
     let part = t.path().join("int");
-    let child = spawn_until_first_part(&file, &part);
+    let child = common::spawn_until_first_part(&file, &part);
     let _ = Command::new("kill")
         .args([&format!("-{signal}"), &child.id().to_string()])
         .status();

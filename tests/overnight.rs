@@ -4,9 +4,8 @@
 
 mod common;
 
-use common::{skidlab, spawn, text};
+use common::{skidlab, text};
 use std::path::{Path, PathBuf};
-use std::time::{Duration, Instant};
 
 const SLOW: &str = "name = 'night'\nseed = 5\nhorizon_s = 10.0\nreplicates = 200\n[loop]\nnoise_scale = 1.0\n[metrics]\nt_skip_s = 2.0\n[axes]\ndelay_s = { values = [0.0, 0.01] }\n";
 
@@ -163,25 +162,7 @@ fn off_a_terminal_run_prints_timestamped_progress_lines() {
 /// Interrupt a sweep after its first part; return the directory.
 fn interrupted(t: &Path, e: &Path) -> PathBuf {
     let dir = t.join("resumed");
-    let child = spawn(&[
-        "run",
-        s(e),
-        "--quiet",
-        "--threads",
-        "1",
-        "--chunk-runs",
-        "40",
-        "--out",
-        s(&dir),
-    ]);
-    let t0 = Instant::now();
-    while skidlab::dataset::part_files(&dir)
-        .map(|v| v.is_empty())
-        .unwrap_or(true)
-        && t0.elapsed() < Duration::from_secs(60)
-    {
-        std::thread::sleep(Duration::from_millis(2));
-    }
+    let child = common::spawn_until_first_part(e, &dir);
     std::process::Command::new("kill")
         .args(["-INT", &child.id().to_string()])
         .status()
@@ -291,25 +272,7 @@ fn check_reports_a_running_sweep_and_its_writer_as_json() {
     let t = tempfile::tempdir().unwrap();
     let e = exp(t.path());
     let dir = t.path().join("running");
-    let child = spawn(&[
-        "run",
-        s(&e),
-        "--quiet",
-        "--threads",
-        "1",
-        "--chunk-runs",
-        "40",
-        "--out",
-        s(&dir),
-    ]);
-    let t0 = Instant::now();
-    while skidlab::dataset::part_files(&dir)
-        .map(|v| v.is_empty())
-        .unwrap_or(true)
-        && t0.elapsed() < Duration::from_secs(60)
-    {
-        std::thread::sleep(Duration::from_millis(2));
-    }
+    let child = common::spawn_until_first_part(&e, &dir);
     let o = skidlab()
         .args(["check", "--fast", "--format", "json", s(&dir)])
         .output()

@@ -4,6 +4,7 @@
 use skidlab::dataset::{read_rows, Cell};
 use std::path::Path;
 use std::process::{Child, Command, Output, Stdio};
+use std::time::{Duration, Instant};
 
 /// The binary under test.
 pub fn skidlab() -> Command {
@@ -38,4 +39,30 @@ pub fn text(o: &Output) -> String {
         String::from_utf8_lossy(&o.stdout),
         String::from_utf8_lossy(&o.stderr)
     )
+}
+
+/// Start a one-thread sweep of `file` into `out` in 40-run chunks and return once its first part
+/// file exists (or after 60 s).
+pub fn spawn_until_first_part(file: &Path, out: &Path) -> std::process::Child {
+    let child = spawn(&[
+        "run",
+        file.to_str().unwrap(),
+        "--quiet",
+        "--threads",
+        "1",
+        "--chunk-runs",
+        "40",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let t0 = Instant::now();
+    while skidlab::dataset::part_files(out)
+        .map(|v| v.len())
+        .unwrap_or(0)
+        < 1
+        && t0.elapsed() < Duration::from_secs(60)
+    {
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    child
 }
