@@ -739,7 +739,8 @@ fn run_experiment(a: RunArgs) -> Result<()> {
     if report.interrupted {
         let on_disk = if report.skipped + report.simulated == 0 {
             // Stopped while checking the parts already there: they are untouched.
-            "stopped during start-up, before any run; the parts already on disk are untouched".to_string()
+            "stopped during start-up, before any run; the parts already on disk are untouched"
+                .to_string()
         } else {
             format!(
                 "stopped before the end: {} of {} runs of this shard are on disk",
@@ -747,9 +748,18 @@ fn run_experiment(a: RunArgs) -> Result<()> {
                 report.shard_runs
             )
         };
-        eprintln!("{on_disk}; finish with: skidlab run {} --out {} --resume{}",
-            a.file.as_ref().map(|p| p.display().to_string()).unwrap_or_default(), out.display(),
-            a.shard.as_ref().map(|s| format!(" --shard {s}")).unwrap_or_default());
+        eprintln!(
+            "{on_disk}; finish with: skidlab run {} --out {} --resume{}",
+            a.file
+                .as_ref()
+                .map(|p| p.display().to_string())
+                .unwrap_or_default(),
+            out.display(),
+            a.shard
+                .as_ref()
+                .map(|s| format!(" --shard {s}"))
+                .unwrap_or_default()
+        );
         std::process::exit(interrupt.exit_code());
     }
     Ok(())
