@@ -895,8 +895,11 @@ fn estimate_s(plan: &Plan, runs: u64, threads: usize) -> f64 {
     runs as f64 * steps * 0.125e-6 / threads.max(1) as f64
 }
 
-fn human_duration(s: f64) -> String {
-    if s < 120.0 {
+/// "4.2 s", "12.5 min", "3.1 h" ("-" when unknown).
+pub(crate) fn human_duration(s: f64) -> String {
+    if !s.is_finite() {
+        "-".into()
+    } else if s < 120.0 {
         format!("{s:.1} s")
     } else if s < 7200.0 {
         format!("{:.1} min", s / 60.0)

@@ -11,6 +11,7 @@
 //! before the first batch has finished. Failure counts cover the whole shard, resumed runs
 //! included. `--quiet` silences both.
 
+use crate::app::human_duration;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use skidlab::runner::{StartInfo, SweepObserver};
 use std::io::IsTerminal;
@@ -69,7 +70,7 @@ impl Counters {
             let r = now as f64 / running;
             (
                 format!("{r:.0}"),
-                human(total.saturating_sub(done) as f64 / r),
+                human_duration(total.saturating_sub(done) as f64 / r),
             )
         };
         let failed: Vec<String> = self
@@ -86,21 +87,8 @@ impl Counters {
             } else {
                 failed.join(", ")
             },
-            human(elapsed)
+            human_duration(elapsed)
         )
-    }
-}
-
-/// "4.2 s", "12 min", "3.1 h".
-fn human(s: f64) -> String {
-    if !s.is_finite() {
-        "-".into()
-    } else if s < 120.0 {
-        format!("{s:.1} s")
-    } else if s < 7200.0 {
-        format!("{:.0} min", s / 60.0)
-    } else {
-        format!("{:.1} h", s / 3600.0)
     }
 }
 

@@ -5,10 +5,11 @@
 //! square assignment: each block of N consecutive ids gives one run to every shard, and which
 //! position it takes rotates, so shards get both controllers and every grid region evenly even
 //! when N is a multiple of the number of controllers). Its runs are cut, in id order, into
-//! chunks of `chunk_runs`; chunk `c` becomes the part file `part-sKKKKofNNNN-cCCCCCC.parquet` once
-//! all its runs are done. A part file exists only complete (atomic rename), so `--resume` redoes
-//! exactly the chunks without a file: every run ends up exactly once. A run's numbers depend only
-//! on the plan and its run id, never on threads, chunks or shards.
+//! chunks of `chunk_runs`; chunk `c` becomes the part file `runs/part-sKKKKofNNNN-cCCCCCC.parquet`
+//! once all its runs are done. A part file exists only complete (atomic rename, its hash in the
+//! ledger first), and `--resume` keeps exactly the parts that pass [`integrity::verify_part`]
+//! and redoes the rest: every run ends up exactly once. A run's numbers depend only on the plan
+//! and its run id, never on threads, chunks or shards.
 
 pub mod integrity;
 pub mod manifest;
@@ -394,19 +395,25 @@ pub fn shard_lock_path(dir: &Path, shard: Shard) -> PathBuf {
     dir.join(format!(".lock-s{:04}of{:04}", shard.index, shard.count))
 }
 
-/// Check that manifest `m` describes `plan`'s shard `shard`, field by field. A disagreement is
-/// an error naming the field, never a reason to touch data.
-fn check_manifest(m: &Manifest, path: &Path, plan: &Plan, shard: Shard) -> Result<(), RunnerError> {
-    if m.schema_version != record::SCHEMA_VERSION || m.skidlab_version != env!("CARGO_PKG_VERSION")
+/// One sweep's rows come from one skidlab and one schema: refuse a manifest of another.
+fn check_version(m: &Manifest, path: &Path) -> Result<(), RunnerError> {
+    if m.schema_version == record::SCHEMA_VERSION && m.skidlab_version == env!("CARGO_PKG_VERSION")
     {
-        return Err(RunnerError::Version {
-            path: path.to_path_buf(),
-            found: m.skidlab_version.clone(),
-            schema: m.schema_version,
-            ours: env!("CARGO_PKG_VERSION").into(),
-            ours_schema: record::SCHEMA_VERSION,
-        });
+        return Ok(());
     }
+    Err(RunnerError::Version {
+        path: path.to_path_buf(),
+        found: m.skidlab_version.clone(),
+        schema: m.schema_version,
+        ours: env!("CARGO_PKG_VERSION").into(),
+        ours_schema: record::SCHEMA_VERSION,
+    })
+}
+
+/// Check that manifest `m` describes `plan`'s shard `shard`, field by field (its version is
+/// checked with every manifest's in [`open_output`]). A disagreement is an error naming the
+/// field, never a reason to touch data.
+fn check_manifest(m: &Manifest, path: &Path, plan: &Plan, shard: Shard) -> Result<(), RunnerError> {
     let total = plan.total_runs();
     let checks: [(&'static str, u64, u64); 5] = [
         ("master_seed", m.master_seed, plan.seed),
@@ -463,17 +470,7 @@ fn open_output(plan: &Plan, opts: &SweepOptions) -> Result<(Manifest, FileLock),
     let mine = dir.join(Manifest::file_name(opts.shard.index, opts.shard.count));
     let manifests = Manifest::read_all(dir)?;
     for (p, m) in &manifests {
-        if m.schema_version != record::SCHEMA_VERSION
-            || m.skidlab_version != env!("CARGO_PKG_VERSION")
-        {
-            return Err(RunnerError::Version {
-                path: p.clone(),
-                found: m.skidlab_version.clone(),
-                schema: m.schema_version,
-                ours: env!("CARGO_PKG_VERSION").into(),
-                ours_schema: record::SCHEMA_VERSION,
-            });
-        }
+        check_version(m, p)?;
         if m.experiment_hash != plan.hash {
             return Err(RunnerError::Mismatch {
                 dir: dir.clone(),

@@ -12,11 +12,14 @@ use std::path::{Path, PathBuf};
 
 /// The writer properties every skidlab Parquet file uses: zstd level 3.
 pub fn writer_properties() -> WriterProperties {
-    WriterProperties::builder()
-        .set_compression(Compression::ZSTD(
-            ZstdLevel::try_new(3).expect("3 is a valid zstd level"),
-        ))
-        .build()
+    properties_builder().build()
+}
+
+/// [`writer_properties`], still open for additions (a part's metadata and sort order).
+fn properties_builder() -> parquet::file::properties::WriterPropertiesBuilder {
+    WriterProperties::builder().set_compression(Compression::ZSTD(
+        ZstdLevel::try_new(3).expect("3 is a valid zstd level"),
+    ))
 }
 
 /// Write one batch as a whole Parquet file to `out`.
@@ -42,13 +45,14 @@ pub enum SinkError {
     Parquet { path: PathBuf, source: ParquetError },
 }
 
-/// A hidden temporary name for `path`, unique to this process and call (readers skip names
-/// starting with '.'; two writers never share a temporary): `.<name>.<pid>-<n>.tmp`.
-pub fn temp_name(path: &Path) -> PathBuf {
+/// A hidden temporary in `dir` for the file `path`, unique to this process and call (readers
+/// skip names starting with '.'; two writers never share a temporary):
+/// `dir/.<name>.<pid>-<n>.tmp`.
+pub fn temp_name(dir: &Path, path: &Path) -> PathBuf {
     static COUNTER: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
     let n = COUNTER.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("part");
-    path.with_file_name(format!(".{name}.{}-{n}.tmp", std::process::id()))
+    dir.join(format!(".{name}.{}-{n}.tmp", std::process::id()))
 }
 
 /// Whether `file_name` is a temporary that [`temp_name`] made for a file whose name starts
@@ -78,16 +82,13 @@ impl TempPart {
         batch: &RecordBatch,
         metadata: Vec<parquet::file::metadata::KeyValue>,
     ) -> Result<TempPart, SinkError> {
-        let tmp = tmp_dir.join(temp_name(path).file_name().expect("a file name"));
+        let tmp = temp_name(tmp_dir, path);
         let io = |p: &Path| {
             let p = p.to_path_buf();
             move |source| SinkError::Io { path: p, source }
         };
         let file = File::create(&tmp).map_err(io(&tmp))?;
-        let props = WriterProperties::builder()
-            .set_compression(Compression::ZSTD(
-                ZstdLevel::try_new(3).expect("3 is a valid zstd level"),
-            ))
+        let props = properties_builder()
             .set_key_value_metadata(Some(metadata))
             .set_sorting_columns(Some(vec![parquet::file::metadata::SortingColumn {
                 column_idx: 0,
@@ -150,7 +151,7 @@ fn atomically(
     path: &Path,
     write: impl FnOnce(&File, &Path) -> Result<(), SinkError>,
 ) -> Result<(), SinkError> {
-    let tmp = temp_name(path);
+    let tmp = temp_name(path.parent().unwrap_or(Path::new(".")), path);
     let io = |p: &Path| {
         let p = p.to_path_buf();
         move |source| SinkError::Io { path: p, source }
