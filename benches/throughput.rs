@@ -1,8 +1,8 @@
 //! `cargo bench`: single-thread runs/second of the paper's hardest scenario for each controller,
 //! one run at a time and in SIMD batches (the same measurement as `skidlab bench`).
 
-use skidlab::control::ControllerKind;
 use skidlab::perf::Mode;
+use skidlab::sim::ControllerSpec;
 
 fn main() {
     // `cargo test --benches` passes no --bench flag; do a tiny run then.
@@ -11,9 +11,9 @@ fn main() {
     } else {
         2
     };
-    for kind in [ControllerKind::Lyapunov, ControllerKind::Dfl] {
+    for kind in [ControllerSpec::lyapunov(), ControllerSpec::dfl()] {
         for (mode, label) in [(Mode::Alone, "alone"), (Mode::Batched, "batched")] {
-            let (rps, ms) = skidlab::perf::single_thread_runs_per_sec(kind, runs, mode);
+            let (rps, ms) = skidlab::perf::single_thread_runs_per_sec(&kind, runs, mode);
             println!(
                 "{:<9} {label:<8} {rps:>8.1} runs/s  {ms:>6.3} ms/run  ({runs} runs, one thread)",
                 kind.name()

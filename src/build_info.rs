@@ -14,7 +14,7 @@ pub const TARGET: Option<&str> = option_env!("SKIDLAB_TARGET");
 pub fn simd() -> String {
     format!(
         "{} ({} lanes per batch; the same bits as the baseline)",
-        crate::sim::batch::instruction_set(),
+        crate::sim::instruction_set(),
         crate::sim::BATCH_LANES
     )
 }

@@ -67,6 +67,29 @@ pub fn trace_files(dir: &Path) -> Vec<PathBuf> {
     v
 }
 
+/// The column names of a part file, as readers see them (schema-1 names mapped to today's).
+pub fn column_names(file: &Path) -> Result<Vec<String>, DatasetError> {
+    let err = |m: String| DatasetError::Read {
+        path: file.to_path_buf(),
+        message: m,
+    };
+    let fh = std::fs::File::open(file).map_err(|e| err(e.to_string()))?;
+    let builder = ParquetRecordBatchReaderBuilder::try_new(fh).map_err(|e| err(e.to_string()))?;
+    Ok(builder
+        .schema()
+        .fields()
+        .iter()
+        .map(|f| {
+            let n = f.name().as_str();
+            crate::runner::record::LEGACY_COLUMNS
+                .iter()
+                .find(|(_, old)| *old == n)
+                .map_or(n, |(new, _)| new)
+                .to_string()
+        })
+        .collect())
+}
+
 /// Call `f` with every record batch of `file`, reading only `columns` (all if `None`).
 pub fn for_each_batch(
     file: &Path,

@@ -20,6 +20,7 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord, clippy::nonminimal_bool)]
 
 pub mod build_info;
+pub mod cli;
 pub mod control;
 pub mod dataset;
 pub mod experiment;
@@ -31,10 +32,13 @@ pub mod paper;
 pub mod perf;
 pub mod plot;
 pub mod reference;
+pub mod registry;
 pub mod runner;
 pub mod seeds;
 pub mod sim;
 pub mod summary;
+
+pub use registry::Registry;
 
 /// A parameter that is out of range, with the parameter's name and what is allowed.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

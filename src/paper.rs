@@ -1,9 +1,8 @@
 //! The paper's comparison (§IV): four scenarios × both controllers.
 
-use crate::control::{ControllerKind, ControllerSpec};
 use crate::model::RobotParams;
 use crate::reference::BuiltinReference;
-use crate::sim::{RunConfig, PAPER_SIGMA};
+use crate::sim::{ControllerSpec, RunConfig, PAPER_SIGMA};
 
 /// One of the paper's scenarios.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -57,9 +56,9 @@ pub const SCENARIOS: [Scenario; 4] = [
 
 impl Scenario {
     /// The run configuration for `controller` on robot `robot` (plant = nominal).
-    pub fn config(&self, controller: ControllerKind, robot: RobotParams) -> RunConfig {
+    pub fn config(&self, controller: &ControllerSpec, robot: RobotParams) -> RunConfig {
         let reference = BuiltinReference::parse(self.reference).expect("built-in reference name");
-        let mut c = RunConfig::paper(ControllerSpec::paper(controller), reference);
+        let mut c = RunConfig::paper(controller.clone(), reference);
         c.plant = robot;
         c.nominal = robot;
         c.sampling.noise_sigma = PAPER_SIGMA.map(|s| s * self.noise_scale);

@@ -1,9 +1,8 @@
 //! Throughput measurement shared by `skidlab bench` and `cargo bench`.
 
-use crate::control::ControllerKind;
 use crate::model::RobotParams;
 use crate::paper::SCENARIOS;
-use crate::sim::{run, run_batch};
+use crate::sim::{run, run_batch, ControllerSpec};
 use std::time::Instant;
 
 /// How the single-thread figure simulates its runs.
@@ -19,7 +18,11 @@ pub enum Mode {
 /// 10 ms hold, 10 ms delay; 40 s of 5 ms steps) for `controller`, over `runs` seeds, and the
 /// milliseconds per run. Failing runs are simulated to the horizon (no early stop), so the
 /// figure is the full cost.
-pub fn single_thread_runs_per_sec(controller: ControllerKind, runs: u64, mode: Mode) -> (f64, f64) {
+pub fn single_thread_runs_per_sec(
+    controller: &ControllerSpec,
+    runs: u64,
+    mode: Mode,
+) -> (f64, f64) {
     let mut cfg = SCENARIOS[3].config(controller, RobotParams::default());
     cfg.metrics.stop_on_failure = false;
     let p = cfg.prepare().expect("paper scenario is valid");

@@ -1,15 +1,12 @@
 //! Closed-loop behaviour of both controllers: MODEL.md §9 on the reduced model, and the full
 //! model's outcomes with and without delay/hold.
 
-use skidlab::control::{ControllerKind, ControllerSpec};
 use skidlab::reference::BuiltinReference;
+use skidlab::sim::ControllerSpec;
 use skidlab::sim::{run, run_traced, PlantModel, RunConfig, PAPER_SIGMA};
 
-fn config(kind: ControllerKind, reference: &str, plant: PlantModel) -> RunConfig {
-    let mut c = RunConfig::paper(
-        ControllerSpec::paper(kind),
-        BuiltinReference::parse(reference).unwrap(),
-    );
+fn config(kind: ControllerSpec, reference: &str, plant: PlantModel) -> RunConfig {
+    let mut c = RunConfig::paper(kind, BuiltinReference::parse(reference).unwrap());
     c.plant_model = plant;
     c.metrics.stop_on_failure = false;
     c
@@ -32,9 +29,9 @@ fn max_error_after(c: &RunConfig, t0: f64) -> f64 {
 /// a steady error far above that on the Lissajous, whose curvature changes continuously.
 #[test]
 fn reduced_model_both_controllers_converge() {
-    for kind in [ControllerKind::Lyapunov, ControllerKind::Dfl] {
+    for kind in [ControllerSpec::lyapunov(), ControllerSpec::dfl()] {
         for r in ["circle", "lissajous"] {
-            let c = config(kind, r, PlantModel::Reduced);
+            let c = config(kind.clone(), r, PlantModel::Reduced);
             let e = max_error_after(&c, 20.0);
             assert!(e < 5e-3, "{kind:?} on {r}: max error after 20 s = {e}");
         }
@@ -45,8 +42,8 @@ fn reduced_model_both_controllers_converge() {
 /// designs promise for the model they are designed on.
 #[test]
 fn reduced_model_circle_error_vanishes() {
-    for kind in [ControllerKind::Lyapunov, ControllerKind::Dfl] {
-        let e = max_error_after(&config(kind, "circle", PlantModel::Reduced), 30.0);
+    for kind in [ControllerSpec::lyapunov(), ControllerSpec::dfl()] {
+        let e = max_error_after(&config(kind.clone(), "circle", PlantModel::Reduced), 30.0);
         assert!(e < 1e-9, "{kind:?}: {e}");
     }
 }
@@ -56,9 +53,11 @@ fn reduced_model_circle_error_vanishes() {
 /// constraint force).
 #[test]
 fn full_model_circle_both_track_within_centimetres() {
-    for kind in [ControllerKind::Lyapunov, ControllerKind::Dfl] {
+    for kind in [ControllerSpec::lyapunov(), ControllerSpec::dfl()] {
         let m = run(
-            &config(kind, "circle", PlantModel::Full).prepare().unwrap(),
+            &config(kind.clone(), "circle", PlantModel::Full)
+                .prepare()
+                .unwrap(),
             0,
         );
         assert!(!m.failed, "{kind:?}: {m:?}");
@@ -78,7 +77,7 @@ fn full_model_circle_both_track_within_centimetres() {
 #[test]
 fn full_model_delay_and_hold_lyapunov_tracks_dfl_fails() {
     for (r, lo, hi) in [("circle", 0.005, 0.02), ("lissajous", 0.05, 0.10)] {
-        let mut c = config(ControllerKind::Lyapunov, r, PlantModel::Full);
+        let mut c = config(ControllerSpec::lyapunov(), r, PlantModel::Full);
         c.sampling.hold_s = 0.01;
         c.sampling.delay_s = 0.01;
         let m = run(&c.prepare().unwrap(), 0);
@@ -86,7 +85,7 @@ fn full_model_delay_and_hold_lyapunov_tracks_dfl_fails() {
             !m.failed && m.rms_error > lo && m.rms_error < hi,
             "Lyapunov on {r}: {m:?}"
         );
-        c.controller = ControllerSpec::paper(ControllerKind::Dfl);
+        c.controller = ControllerSpec::dfl();
         let m = run(&c.prepare().unwrap(), 0);
         assert!(m.failed, "DFL on {r} with delay+hold should fail: {m:?}");
         assert_eq!(m.failure_reason.unwrap().as_str(), "error_exceeded");
@@ -97,8 +96,8 @@ fn full_model_delay_and_hold_lyapunov_tracks_dfl_fails() {
 /// Without delay, a 10 ms hold alone is harmless to both on the full model.
 #[test]
 fn full_model_hold_alone_both_track() {
-    for kind in [ControllerKind::Lyapunov, ControllerKind::Dfl] {
-        let mut c = config(kind, "lissajous", PlantModel::Full);
+    for kind in [ControllerSpec::lyapunov(), ControllerSpec::dfl()] {
+        let mut c = config(kind.clone(), "lissajous", PlantModel::Full);
         c.sampling.hold_s = 0.01;
         let m = run(&c.prepare().unwrap(), 0);
         assert!(!m.failed && m.rms_error < 0.25, "{kind:?}: {m:?}");
@@ -108,7 +107,7 @@ fn full_model_hold_alone_both_track() {
 /// With the paper's noise on the Lissajous, the Lyapunov law keeps tracking for every seed tried.
 #[test]
 fn full_model_noise_lyapunov_tracks_across_seeds() {
-    let mut c = config(ControllerKind::Lyapunov, "lissajous", PlantModel::Full);
+    let mut c = config(ControllerSpec::lyapunov(), "lissajous", PlantModel::Full);
     c.sampling.noise_sigma = PAPER_SIGMA;
     let p = c.prepare().unwrap();
     for seed in 0..8 {
@@ -121,7 +120,7 @@ fn full_model_noise_lyapunov_tracks_across_seeds() {
 /// failure time lies inside the horizon.
 #[test]
 fn diverging_run_is_a_failure_with_a_time() {
-    let mut c = config(ControllerKind::Dfl, "circle", PlantModel::Reduced);
+    let mut c = config(ControllerSpec::dfl(), "circle", PlantModel::Reduced);
     c.sampling.hold_s = 0.01;
     c.sampling.delay_s = 0.01;
     c.metrics.stop_on_failure = true;
@@ -136,7 +135,7 @@ fn diverging_run_is_a_failure_with_a_time() {
 /// updates are clipped; with none the peak exceeds 150 N·m at the start.
 #[test]
 fn torque_limit_is_enforced() {
-    let mut c = config(ControllerKind::Lyapunov, "circle", PlantModel::Full);
+    let mut c = config(ControllerSpec::lyapunov(), "circle", PlantModel::Full);
     c.plant.torque_limit_nm = Some(50.0);
     let m = run(&c.prepare().unwrap(), 0);
     assert_eq!(m.peak_torque_nm, 50.0);
@@ -151,7 +150,7 @@ fn torque_limit_is_enforced() {
 /// first arrives τ = (0, 0); with hold = 2 steps the applied input changes only every 2 steps.
 #[test]
 fn delay_and_hold_timing() {
-    let mut c = config(ControllerKind::Lyapunov, "lissajous", PlantModel::Full);
+    let mut c = config(ControllerSpec::lyapunov(), "lissajous", PlantModel::Full);
     c.metrics.horizon_s = 0.2;
     c.metrics.t_skip_s = 0.0;
     c.metrics.e_fail_m = 100.0;

@@ -1,7 +1,7 @@
 //! Determinism is a contract: the same configuration and seed give bit-identical metrics.
 
-use skidlab::control::{ControllerKind, ControllerSpec};
 use skidlab::reference::BuiltinReference;
+use skidlab::sim::ControllerSpec;
 use skidlab::sim::{run, run_traced, RunConfig, RunMetrics, PAPER_SIGMA};
 
 fn bits(m: &RunMetrics) -> Vec<u64> {
@@ -13,17 +13,14 @@ fn bits(m: &RunMetrics) -> Vec<u64> {
         m.mean_abs_torque_nm.to_bits(),
         m.saturated_fraction.to_bits(),
         m.icr_outside_fraction.to_bits(),
-        m.dfl_guard_hits,
+        m.counters[0],
         m.failed as u64,
         m.simulated_s.to_bits(),
     ]
 }
 
-fn noisy(kind: ControllerKind) -> RunConfig {
-    let mut c = RunConfig::paper(
-        ControllerSpec::paper(kind),
-        BuiltinReference::parse("lissajous").unwrap(),
-    );
+fn noisy(kind: ControllerSpec) -> RunConfig {
+    let mut c = RunConfig::paper(kind, BuiltinReference::parse("lissajous").unwrap());
     c.sampling.noise_sigma = PAPER_SIGMA;
     c.sampling.hold_s = 0.01;
     c.sampling.delay_s = 0.01;
@@ -32,8 +29,8 @@ fn noisy(kind: ControllerKind) -> RunConfig {
 
 #[test]
 fn same_seed_is_bit_identical_and_tracing_does_not_change_results() {
-    for kind in [ControllerKind::Lyapunov, ControllerKind::Dfl] {
-        let p = noisy(kind).prepare().unwrap();
+    for kind in [ControllerSpec::lyapunov(), ControllerSpec::dfl()] {
+        let p = noisy(kind.clone()).prepare().unwrap();
         let a = run(&p, 12345);
         let b = run(&p, 12345);
         assert_eq!(bits(&a), bits(&b));
@@ -47,7 +44,7 @@ fn same_seed_is_bit_identical_and_tracing_does_not_change_results() {
 
 #[test]
 fn different_seeds_give_different_noise() {
-    let p = noisy(ControllerKind::Lyapunov).prepare().unwrap();
+    let p = noisy(ControllerSpec::lyapunov()).prepare().unwrap();
     let (_, t1) = run_traced(&p, 1);
     let (_, t2) = run_traced(&p, 2);
     assert_ne!(t1.samples[0].measurement, t2.samples[0].measurement);
@@ -77,7 +74,7 @@ fn different_seeds_give_different_noise() {
 /// test pass: `cargo test --test determinism -- --nocapture golden` prints the new values.
 #[test]
 fn golden_metrics() {
-    let p = noisy(ControllerKind::Lyapunov).prepare().unwrap();
+    let p = noisy(ControllerSpec::lyapunov()).prepare().unwrap();
     let m = run(&p, 7);
     println!(
         "golden rms_error bits: {:#x} ({})",
@@ -107,8 +104,8 @@ fn batched_runs_equal_single_runs_bit_for_bit() {
     let mut configs = Vec::new();
     // 13 per controller: three full batches and a run alone.
     for k in 0..13u32 {
-        for kind in [ControllerKind::Lyapunov, ControllerKind::Dfl] {
-            let mut c = noisy(kind);
+        for kind in [ControllerSpec::lyapunov(), ControllerSpec::dfl()] {
+            let mut c = noisy(kind.clone());
             let f = k as f64;
             c.sampling.noise_sigma = PAPER_SIGMA.map(|s| s * (k % 3) as f64);
             c.plant.mass_kg *= 1.0 + 0.03 * (f - 5.0);
@@ -129,7 +126,7 @@ fn batched_runs_equal_single_runs_bit_for_bit() {
     // full batch and a padded one of three.
     for k in 0..7u32 {
         let mut c = RunConfig::paper(
-            ControllerSpec::paper(ControllerKind::Dfl),
+            ControllerSpec::dfl(),
             BuiltinReference::parse("circle").unwrap(),
         );
         c.plant_model = PlantModel::Reduced;
@@ -144,7 +141,7 @@ fn batched_runs_equal_single_runs_bit_for_bit() {
     }
     // A third key, two runs: one padded batch.
     for k in 0..2u32 {
-        let mut c = noisy(ControllerKind::Lyapunov);
+        let mut c = noisy(ControllerSpec::lyapunov());
         c.reference = BuiltinReference::parse("circle").unwrap();
         c.metrics.horizon_s = 6.0;
         c.initial_state[0] -= k as f64;

@@ -55,7 +55,7 @@ fn expansion_counts_ids_and_paired_samples() {
     let b = p.run_spec(11);
     assert_eq!(a.sample_id, 5);
     assert_eq!(a.sample_id, b.sample_id);
-    assert_ne!(a.config.controller.kind, b.config.controller.kind);
+    assert_ne!(a.config.controller.name(), b.config.controller.name());
     assert_eq!(a.seed, b.seed);
     assert_eq!(
         a.config.plant.mass_kg.to_bits(),
@@ -311,7 +311,7 @@ fn traces_of_chosen_runs_are_written() {
 #[test]
 fn output_schema_is_pinned() {
     use arrow_schema::DataType::*;
-    let s = skidlab::runner::record::schema();
+    let s = skidlab::runner::record::schema_of(&skidlab::experiment::Plan::builtin_default());
     let got: Vec<(String, arrow_schema::DataType, bool)> = s
         .fields()
         .iter()
@@ -420,7 +420,7 @@ fn batched_records_equal_runs_simulated_alone() {
                 [m.rms_error, m.max_error, m.final_error, m.peak_torque_nm]
             ) + &format!(
                 "{:?}",
-                (m.failed, m.failure_time_s, m.dfl_guard_hits, m.simulated_s)
+                (m.failed, m.failure_time_s, m.counters, m.simulated_s)
             )
         };
         assert_eq!(bits(&rec.metrics), bits(&alone.metrics), "run {id}");

@@ -13,9 +13,53 @@
 //! The compensator integrates by forward Euler over the hold: `ζ ← ζ + hold · w1`.
 
 use super::gains::DflGains;
+use super::law::{params_from_table, Controller, ControllerLanes, LaneSetup, MAX_COUNTERS};
 use crate::model::{body_velocity, Kinematics};
 use crate::numeric::{gather_lanes, Real};
 use crate::reference::RefSample;
+use crate::ParamError;
+use serde::{Deserialize, Serialize};
+
+/// The DFL law's parameters, `[gains.dfl]`: the paper's gains and the singularity guard.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DflParams {
+    /// Position gains (x, y), 1/s³. Paper: (325, 580).
+    pub kp: [f64; 2],
+    /// Velocity gains (x, y), 1/s². Paper: (131, 210).
+    pub kv: [f64; 2],
+    /// Acceleration gains (x, y), 1/s. Paper: (20, 67).
+    pub ka: [f64; 2],
+    /// Guard: |η1| is clamped to at least this in the decoupling division, m/s. Default 1e-3.
+    pub eta_min_mps: f64,
+}
+
+impl Default for DflParams {
+    fn default() -> Self {
+        DflParams::from_gains(DflGains::default())
+    }
+}
+
+impl DflParams {
+    /// Gains with the default guard.
+    pub fn from_gains(g: DflGains) -> Self {
+        DflParams {
+            kp: g.kp,
+            kv: g.kv,
+            ka: g.ka,
+            eta_min_mps: 1e-3,
+        }
+    }
+
+    /// The per-axis gains.
+    pub fn gains(&self) -> DflGains {
+        DflGains {
+            kp: self.kp,
+            kv: self.kv,
+            ka: self.ka,
+        }
+    }
+}
 
 /// DFL controller with its compensator state. `T`: one run or a batch's lanes.
 #[derive(Clone, Copy, Debug)]
@@ -60,6 +104,72 @@ gather_lanes!(Dfl {
     lanes: [d0, eta_min, zeta, guard_hits],
     pairs: [kp, kv, ka],
 });
+
+impl Controller for Dfl {
+    const NAME: &'static str = "dfl";
+    const COUNTERS: &'static [&'static str] = &["guard_hits"];
+    const STATE: &'static [&'static str] = &["zeta_mps2"];
+    const GAIN_KEYS: &'static [&'static str] = &["eta_min_mps"];
+    type Params = DflParams;
+    type Lanes<T: Real> = Dfl<T>;
+
+    /// The Hurwitz test per axis (the error names the law: `dfl`), and a positive guard.
+    fn validate(p: &DflParams) -> Result<(), ParamError> {
+        p.gains().validate()?;
+        if !(p.eta_min_mps > 0.0 && p.eta_min_mps.is_finite()) {
+            return Err(ParamError::new(
+                "eta_min_mps",
+                format!("must be positive, got {}", p.eta_min_mps),
+            ));
+        }
+        Ok(())
+    }
+
+    fn build<T: Real>(lanes: &[LaneSetup<'_, DflParams>]) -> Dfl<T> {
+        let runs: Vec<Dfl> = lanes
+            .iter()
+            .map(|s| Dfl::new(s.params.gains(), s.nominal.d0_m, s.params.eta_min_mps))
+            .collect();
+        Dfl::gather(&runs)
+    }
+
+    /// `[gains.dfl]`; the guard may also be given as `gains.eta_min_mps` (schema-1 files).
+    fn params_from_gains(gains: &toml::Table) -> Result<DflParams, ParamError> {
+        let mut p = params_from_table::<DflParams>(gains, "dfl")?;
+        if let Some(v) = gains.get("eta_min_mps") {
+            let in_table = gains
+                .get("dfl")
+                .and_then(|d| d.as_table())
+                .is_some_and(|t| t.contains_key("eta_min_mps"));
+            if in_table {
+                return Err(ParamError::new(
+                    "eta_min_mps",
+                    "give the guard once: gains.eta_min_mps or gains.dfl.eta_min_mps",
+                ));
+            }
+            p.eta_min_mps = v
+                .as_float()
+                .or_else(|| v.as_integer().map(|i| i as f64))
+                .ok_or_else(|| ParamError::new("eta_min_mps", "needs a number of m/s"))?;
+        }
+        Ok(p)
+    }
+}
+
+impl<T: Real> ControllerLanes<T> for Dfl<T> {
+    #[inline(always)]
+    fn update(&mut self, kin: &Kinematics<T>, r: &RefSample<T>, hold_s: f64) -> [T; 2] {
+        Dfl::update(self, kin, r, hold_s)
+    }
+
+    fn counters(&self, lane: usize) -> [u64; MAX_COUNTERS] {
+        [self.guard_hits_lane(lane), 0, 0, 0]
+    }
+
+    fn state(&self, lane: usize) -> Vec<f64> {
+        vec![self.zeta.lane(lane)]
+    }
+}
 
 impl<T: Real> Dfl<T> {
     /// Guard hits of lane `i`.

@@ -12,9 +12,11 @@
 //! ```
 
 use super::gains::LyapunovGains;
+use super::law::{params_from_table, Controller, ControllerLanes, LaneSetup};
 use crate::model::{body_velocity, Kinematics};
 use crate::numeric::{gather_lanes, Real};
 use crate::reference::RefSample;
+use crate::ParamError;
 
 /// The Lyapunov controller; stateless between updates. `T`: one run or a batch's lanes.
 #[derive(Clone, Copy, Debug)]
@@ -48,6 +50,63 @@ impl Lyapunov {
 gather_lanes!(Lyapunov {
     lanes: [k1, k2, kappa3, k4, kappa5, k6, kappa7, d0],
 });
+
+impl Controller for Lyapunov {
+    const NAME: &'static str = "lyapunov";
+    const NEEDS_MOVING_REFERENCE: bool = true;
+    const GAIN_KEYS: &'static [&'static str] = &["lyapunov_poles"];
+    type Params = LyapunovGains;
+    type Lanes<T: Real> = Lyapunov<T>;
+
+    fn validate(params: &LyapunovGains) -> Result<(), ParamError> {
+        params.validate()
+    }
+
+    fn build<T: Real>(lanes: &[LaneSetup<'_, LyapunovGains>]) -> Lyapunov<T> {
+        let runs: Vec<Lyapunov> = lanes
+            .iter()
+            .map(|s| Lyapunov::new(*s.params, s.nominal.d0_m))
+            .collect();
+        Lyapunov::gather(&runs)
+    }
+
+    /// `[gains.lyapunov]`, or the gains placed by `[gains.lyapunov_poles]` (`long`, `k1`,
+    /// `yaw`, `k2`: paper §III-B), not both.
+    fn params_from_gains(gains: &toml::Table) -> Result<LyapunovGains, ParamError> {
+        let direct = params_from_table::<LyapunovGains>(gains, "lyapunov")?;
+        let Some(poles) = gains.get("lyapunov_poles") else {
+            return Ok(direct);
+        };
+        if gains.contains_key("lyapunov") {
+            return Err(ParamError::new(
+                "lyapunov_poles",
+                "give either [gains.lyapunov] or [gains.lyapunov_poles], not both",
+            ));
+        }
+        let p: LyapunovPoles = poles.clone().try_into().map_err(|e: toml::de::Error| {
+            ParamError::new("lyapunov_poles", e.message().trim().to_string())
+        })?;
+        LyapunovGains::from_poles(p.long, p.k1, p.yaw, p.k2)
+            .map_err(|e| e.prefixed("lyapunov_poles"))
+    }
+}
+
+/// Lyapunov gains by pole placement (paper §III-B): `[gains.lyapunov_poles]`.
+#[derive(Clone, Debug, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct LyapunovPoles {
+    long: [f64; 2],
+    k1: f64,
+    yaw: [f64; 3],
+    k2: f64,
+}
+
+impl<T: Real> ControllerLanes<T> for Lyapunov<T> {
+    #[inline(always)]
+    fn update(&mut self, kin: &Kinematics<T>, r: &RefSample<T>, _hold_s: f64) -> [T; 2] {
+        Lyapunov::update(self, kin, r)
+    }
+}
 
 impl<T: Real> Lyapunov<T> {
     /// Pseudo-acceleration `u = (u1, u2)` from a measurement and the reference sample.

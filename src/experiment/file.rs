@@ -21,7 +21,8 @@
 //! [metrics]    # t_skip_s, e_fail_m, stop_on_failure, icr_min_rate_radps, reference_min_speed_mps
 //! [gains.lyapunov]        # k1, k2, kappa3, k4, kappa5, k6, kappa7
 //! [gains.lyapunov_poles]  # long = [l1, l2], k1, yaw = [l1, l2, l3], k2 (instead of the above)
-//! [gains.dfl]             # kp, kv, ka (each [x, y]); gains.eta_min_mps
+//! [gains.dfl]             # kp, kv, ka (each [x, y]), eta_min_mps
+//! [gains.<law>]           # a registered law's parameters (see `skidlab::Registry`)
 //! [axes]       # name = { values = [...] } | { linspace = [a, b, n] } | { logspace = [a, b, n] }
 //!              #      | { uniform = [a, b] } | { normal = [mean, sd] } | { log_uniform = [a, b] }
 //!              #      | { choice = [...] }
@@ -57,7 +58,8 @@ pub struct ExperimentFile {
     #[serde(rename = "loop")]
     pub loop_: Option<LoopOverrides>,
     pub metrics: Option<MetricOverrides>,
-    pub gains: Option<GainsFile>,
+    /// `[gains.<law>]` tables (and legacy forms a law accepts), resolved by the registry.
+    pub gains: Option<toml::Table>,
     #[serde(default)]
     pub axes: BTreeMap<String, AxisFile>,
 }
@@ -103,26 +105,6 @@ pub struct MetricOverrides {
     pub stop_on_failure: Option<bool>,
     pub icr_min_rate_radps: Option<f64>,
     pub reference_min_speed_mps: Option<f64>,
-}
-
-/// Controller gains.
-#[derive(Clone, Debug, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct GainsFile {
-    pub lyapunov: Option<crate::control::LyapunovGains>,
-    pub lyapunov_poles: Option<LyapunovPoles>,
-    pub dfl: Option<crate::control::DflGains>,
-    pub eta_min_mps: Option<f64>,
-}
-
-/// Lyapunov gains by pole placement (paper §III-B).
-#[derive(Clone, Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct LyapunovPoles {
-    pub long: [f64; 2],
-    pub k1: f64,
-    pub yaw: [f64; 3],
-    pub k2: f64,
 }
 
 /// One axis: exactly one of the keys.

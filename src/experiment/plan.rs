@@ -10,11 +10,12 @@
 
 use super::axes::{AxisName, AxisValue, Distribution};
 use super::file::{AxisFile, ExperimentFile, NumOrStr, RobotOverrides};
-use crate::control::{ControllerKind, ControllerSpec, LyapunovGains};
 use crate::integrate::Integrator;
 use crate::model::{FrictionLaw, RobotParams};
 use crate::reference::BuiltinReference;
+use crate::registry::Registry;
 use crate::seeds;
+use crate::sim::ControllerSpec;
 use crate::sim::{PlantModel, RunConfig, PAPER_SIGMA};
 use crate::ParamError;
 use serde::Serialize;
@@ -146,13 +147,37 @@ impl RunSpec {
 }
 
 impl Plan {
-    /// Parse and validate an experiment's text. `file` names it in errors.
+    /// Parse and validate an experiment's text with the built-in laws. `file` names it in
+    /// errors.
     pub fn from_toml(text: &str, file: &str) -> Result<Plan, ExperimentError> {
+        Plan::from_toml_with(text, file, &Registry::builtin())
+    }
+
+    /// [`Plan::from_toml`], resolving controller names through `registry`.
+    pub fn from_toml_with(
+        text: &str,
+        file: &str,
+        registry: &Registry,
+    ) -> Result<Plan, ExperimentError> {
         let raw: ExperimentFile = toml::from_str(text).map_err(|e| ExperimentError::Parse {
             file: file.into(),
             message: readable_parse_message(e.to_string().trim_end()),
         })?;
-        resolve(raw, text, file)
+        resolve(raw, text, file, registry)
+    }
+
+    /// The per-run counter columns of the plan's laws: `(column, law, index)`, with column
+    /// `<law>_<counter>`, in the order of `controllers`.
+    pub fn counter_columns(&self) -> Vec<(String, &'static str, usize)> {
+        self.controllers
+            .iter()
+            .flat_map(|c| {
+                c.counters()
+                    .iter()
+                    .enumerate()
+                    .map(|(i, k)| (format!("{}_{k}", c.name()), c.name(), i))
+            })
+            .collect()
     }
 
     /// The built-in default experiment.
@@ -179,8 +204,8 @@ impl Plan {
         let replicate = sample_id % self.replicates;
         let grid_index = sample_id / self.replicates;
         let seed = seeds::run_seed(self.seed, sample_id);
-        let mut cfg = self.base;
-        cfg.controller = self.controllers[controller];
+        let mut cfg = self.base.clone();
+        cfg.controller = self.controllers[controller].clone();
         let mut noise_scale = self.base_noise_scale;
         // Grid coordinates, first axis slowest.
         let mut coords = vec![0usize; self.grid.len()];
@@ -248,7 +273,7 @@ impl Plan {
         let same_window = c.metrics.horizon_s == b.metrics.horizon_s
             && c.sampling.step_s == b.sampling.step_s
             && c.metrics.reference_min_speed_mps == b.metrics.reference_min_speed_mps;
-        if c.controller.kind == ControllerKind::Lyapunov && same_window {
+        if c.controller.needs_moving_reference() && same_window {
             if let Some((_, r)) = self
                 .reference_checks
                 .iter()
@@ -549,7 +574,12 @@ fn resolve_axis(name: &str, a: &AxisFile, file: &str) -> Result<AxisKind, Experi
     Ok(AxisKind::Random(Distribution::LogUniform(lo, hi)))
 }
 
-fn resolve(raw: ExperimentFile, text: &str, file: &str) -> Result<Plan, ExperimentError> {
+fn resolve(
+    raw: ExperimentFile,
+    text: &str,
+    file: &str,
+    registry: &Registry,
+) -> Result<Plan, ExperimentError> {
     check_name(&raw.name).map_err(|e| invalid(file, "name", e))?;
     let reference = BuiltinReference::parse(raw.reference.as_deref().unwrap_or("lissajous"))
         .map_err(|e| invalid(file, "reference", e))?;
@@ -566,7 +596,7 @@ fn resolve(raw: ExperimentFile, text: &str, file: &str) -> Result<Plan, Experime
         "nominal",
     )?;
 
-    let mut base = RunConfig::paper(ControllerSpec::paper(ControllerKind::Lyapunov), reference);
+    let mut base = RunConfig::paper(ControllerSpec::lyapunov(), reference);
     base.plant = plant;
     base.nominal = nominal;
     base.plant_model = match raw.plant_model.as_deref() {
@@ -643,60 +673,7 @@ fn resolve(raw: ExperimentFile, text: &str, file: &str) -> Result<Plan, Experime
         );
     }
 
-    // Controllers and gains.
-    let gains = raw.gains.clone().unwrap_or_default();
-    let mut lyap = gains.lyapunov.unwrap_or_default();
-    if let Some(p) = &gains.lyapunov_poles {
-        if gains.lyapunov.is_some() {
-            return Err(invalid(
-                file,
-                "gains.lyapunov_poles",
-                "give either [gains.lyapunov] or [gains.lyapunov_poles], not both",
-            ));
-        }
-        lyap = LyapunovGains::from_poles(p.long, p.k1, p.yaw, p.k2)
-            .map_err(|e| invalid(file, format!("gains.lyapunov_poles.{}", e.param), e.message))?;
-    }
-    let names = raw
-        .controllers
-        .clone()
-        .unwrap_or_else(|| vec!["lyapunov".into(), "dfl".into()]);
-    if names.is_empty() {
-        return Err(invalid(
-            file,
-            "controllers",
-            "needs at least one of \"lyapunov\", \"dfl\"",
-        ));
-    }
-    let mut controllers = Vec::new();
-    for n in &names {
-        let kind = ControllerKind::parse(n).map_err(|e| invalid(file, "controllers", e))?;
-        if controllers.iter().any(|c: &ControllerSpec| c.kind == kind) {
-            return Err(invalid(
-                file,
-                "controllers",
-                format!("\"{n}\" is listed twice"),
-            ));
-        }
-        let mut spec = ControllerSpec::paper(kind);
-        spec.lyapunov = lyap;
-        if let Some(d) = gains.dfl {
-            spec.dfl = d;
-        }
-        if let Some(e) = gains.eta_min_mps {
-            spec.eta_min_mps = e;
-        }
-        spec.validate().map_err(|e| {
-            // Per-law conditions (e.g. DFL's Hurwitz test) name the law itself.
-            let key = if e.param == kind.name() {
-                format!("gains.{}", e.param)
-            } else {
-                format!("gains.{}.{}", kind.name(), e.param)
-            };
-            invalid(file, key, e.message)
-        })?;
-        controllers.push(spec);
-    }
+    let controllers = resolve_controllers(&raw, registry, file)?;
 
     let replicates = raw.replicates.unwrap_or(1);
     if replicates == 0 {
@@ -726,8 +703,8 @@ fn resolve(raw: ExperimentFile, text: &str, file: &str) -> Result<Plan, Experime
 
     // The base run must be valid for every controller ...
     for c in &controllers {
-        let mut cfg = base;
-        cfg.controller = *c;
+        let mut cfg = base.clone();
+        cfg.controller = c.clone();
         cfg.prepare()
             .map_err(|e| invalid(file, file_key_for(&e.param), e.message))?;
     }
@@ -739,8 +716,8 @@ fn resolve(raw: ExperimentFile, text: &str, file: &str) -> Result<Plan, Experime
     {
         for v in vals {
             for c in &controllers {
-                let mut cfg = base;
-                cfg.controller = *c;
+                let mut cfg = base.clone();
+                cfg.controller = c.clone();
                 let mut ns = base_noise_scale;
                 let key = format!("axes.{}", axis.key());
                 axis.apply(&v, &mut cfg, &unit_sigma, &mut ns)
@@ -757,6 +734,7 @@ fn resolve(raw: ExperimentFile, text: &str, file: &str) -> Result<Plan, Experime
         source: text.to_string(),
         source_name: file.to_string(),
         hash: format!("{:016x}", super::fnv1a64(text.as_bytes())),
+        reference_checks: reference_checks(&base),
         base,
         unit_sigma,
         base_noise_scale,
@@ -765,7 +743,6 @@ fn resolve(raw: ExperimentFile, text: &str, file: &str) -> Result<Plan, Experime
         random,
         replicates,
         traces: raw.traces.clone().unwrap_or_default(),
-        reference_checks: reference_checks(&base),
     };
     // Run ids are u64 and every count multiplies: refuse sweeps whose size overflows.
     let total = plan
@@ -857,9 +834,88 @@ fn file_key_for(param: &str) -> String {
 }
 
 /// Assumption 1 for the base reference and for each built-in, as a Lyapunov run of `base`.
+/// The laws of `controllers = [...]` (default: the built-in two), with their parameters from
+/// `[gains]`. Every key of `[gains]` must belong to a registered law, and each law's table is
+/// checked even when the law is not listed, so a typo never passes silently.
+fn resolve_controllers(
+    raw: &ExperimentFile,
+    registry: &Registry,
+    file: &str,
+) -> Result<Vec<ControllerSpec>, ExperimentError> {
+    let gains = raw.gains.clone().unwrap_or_default();
+    let gains_error = |e: ParamError| invalid(file, format!("gains.{}", e.param), e.message);
+    let mut laws_with_gains: Vec<&'static str> = Vec::new();
+    for key in gains.keys() {
+        match registry.law_of_gain_key(key) {
+            Some(law) if !laws_with_gains.contains(&law) => laws_with_gains.push(law),
+            Some(_) => {}
+            None => {
+                return Err(invalid(
+                    file,
+                    format!("gains.{key}"),
+                    format!(
+                        "unknown key; [gains] holds tables of the registered controllers: {}",
+                        registry.gain_keys().join(", ")
+                    ),
+                ))
+            }
+        }
+    }
+    for law in laws_with_gains {
+        registry
+            .controller_from_gains(law, &gains)
+            .map_err(gains_error)?;
+    }
+    let names = raw
+        .controllers
+        .clone()
+        .unwrap_or_else(|| vec!["lyapunov".into(), "dfl".into()]);
+    if names.is_empty() {
+        return Err(invalid(
+            file,
+            "controllers",
+            format!(
+                "needs at least one of {}",
+                registry
+                    .controller_names()
+                    .iter()
+                    .map(|n| format!("\"{n}\""))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
+        ));
+    }
+    let mut controllers: Vec<ControllerSpec> = Vec::new();
+    for n in &names {
+        let name = n.trim().to_ascii_lowercase();
+        if controllers.iter().any(|c| c.name() == name) {
+            return Err(invalid(
+                file,
+                "controllers",
+                format!("\"{n}\" is listed twice"),
+            ));
+        }
+        let spec = registry
+            .controller_from_gains(&name, &gains)
+            .map_err(gains_error)?
+            .ok_or_else(|| {
+                invalid(
+                    file,
+                    "controllers",
+                    format!(
+                        "unknown controller '{name}'; registered: {}",
+                        registry.controller_names().join(", ")
+                    ),
+                )
+            })?;
+        controllers.push(spec);
+    }
+    Ok(controllers)
+}
+
 fn reference_checks(base: &RunConfig) -> Vec<(BuiltinReference, Result<(), ParamError>)> {
-    let mut cfg = *base;
-    cfg.controller.kind = ControllerKind::Lyapunov;
+    let mut cfg = base.clone();
+    cfg.controller = ControllerSpec::lyapunov();
     let mut refs = vec![base.reference];
     for name in ["circle", "lissajous"] {
         let r = BuiltinReference::parse(name).expect("built-in reference");

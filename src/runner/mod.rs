@@ -302,7 +302,7 @@ pub fn new_manifest(plan: &Plan, shard: Shard, chunk_runs: u64) -> Manifest {
         controllers: plan
             .controllers
             .iter()
-            .map(|c| c.kind.name().to_string())
+            .map(|c| c.name().to_string())
             .collect(),
         status: "running".into(),
         completed_runs: 0,
@@ -374,7 +374,7 @@ fn invalid_metrics() -> sim::RunMetrics {
         mean_abs_torque_nm: f64::NAN,
         saturated_fraction: f64::NAN,
         icr_outside_fraction: f64::NAN,
-        dfl_guard_hits: 0,
+        counters: [0; crate::control::MAX_COUNTERS],
         simulated_s: 0.0,
     }
 }
@@ -651,6 +651,7 @@ struct Pending {
 /// manifest counting it. Returns the manifest and the runs completed (including `skipped`).
 fn write_chunks(
     rx: std::sync::mpsc::Receiver<Pending>,
+    counters: &[record::CounterColumn],
     mut manifest: Manifest,
     skipped: u64,
     dir: &Path,
@@ -674,7 +675,7 @@ fn write_chunks(
                 }
             })?;
         }
-        let batch = record::to_batch(&p.records).map_err(|e| RunnerError::Output {
+        let batch = record::to_batch(counters, &p.records).map_err(|e| RunnerError::Output {
             path: dir.to_path_buf(),
             message: e.to_string(),
         })?;
@@ -747,7 +748,7 @@ pub fn run_sweep(
     let mut failed_on_disk: Vec<(String, u64)> = plan
         .controllers
         .iter()
-        .map(|c| (c.kind.name().to_string(), 0))
+        .map(|c| (c.name().to_string(), 0))
         .collect();
     for d in done.values() {
         for (name, n) in &d.failed {
@@ -788,7 +789,7 @@ pub fn run_sweep(
             .controllers
             .iter()
             .map(|c| ControllerTally {
-                controller: c.kind.name().into(),
+                controller: c.name().into(),
                 ..Default::default()
             })
             .collect(),
@@ -797,9 +798,11 @@ pub fn run_sweep(
     // Simulation and output overlap: a writer thread writes chunk c (traces, part file, then
     // the manifest that counts it) while the pool simulates chunk c + 1. At most one finished
     // chunk waits in the channel, so memory stays bounded by two chunks.
+    let counters = plan.counter_columns();
     let (manifest_out, written) = std::thread::scope(|scope| {
         let (tx, rx) = std::sync::mpsc::sync_channel::<Pending>(1);
-        let writer = scope.spawn(|| write_chunks(rx, manifest, skipped, dir, &trace_dir, obs));
+        let writer =
+            scope.spawn(|| write_chunks(rx, &counters, manifest, skipped, dir, &trace_dir, obs));
         for c in 0..chunks {
             if done.contains_key(&c) {
                 continue;
@@ -817,7 +820,7 @@ pub fn run_sweep(
                         let out = simulate_runs(plan, task, &trace_ids);
                         for (rec, _) in &out {
                             obs.on_run(
-                                rec.spec.config.controller.kind.name(),
+                                rec.spec.config.controller.name(),
                                 rec.metrics.failed || rec.spec.invalid.is_some(),
                             );
                         }
@@ -841,7 +844,7 @@ pub fn run_sweep(
                 if let Some(t) = report
                     .by_controller
                     .iter_mut()
-                    .find(|t| t.controller == rec.spec.config.controller.kind.name())
+                    .find(|t| t.controller == rec.spec.config.controller.name())
                 {
                     t.runs += 1;
                     t.failures += failed as u64;

@@ -85,7 +85,16 @@ enum Get {
     Cat(fn(&RunRecord) -> String),
     OptCat(fn(&RunRecord) -> Option<String>),
     Bool(fn(&RunRecord) -> bool),
+    /// Counter `index` of law `law` (0 in rows of other laws).
+    Counter {
+        law: &'static str,
+        index: usize,
+    },
 }
+
+/// A law's per-run counter column: `(column name, law, counter index)`, as
+/// [`Plan::counter_columns`] lists them.
+pub type CounterColumn = (String, &'static str, usize);
 
 /// The Arrow type of category columns: dictionary-encoded strings with 32-bit keys (what
 /// pandas, polars and DuckDB read as categorical).
@@ -94,7 +103,23 @@ pub fn category_type() -> DataType {
 }
 
 /// (column name, getter). Units are in the names; metric names follow MODEL.md §8 (errors in m).
-fn columns() -> Vec<(&'static str, Get)> {
+/// The laws' counters (`dfl_guard_hits`, …) come before `simulated_s` and `wall_time_s`.
+fn columns(counters: &[CounterColumn]) -> Vec<(String, Get)> {
+    let mut cols: Vec<(String, Get)> = fixed_columns()
+        .into_iter()
+        .map(|(n, g)| (n.to_string(), g))
+        .collect();
+    let tail = cols.split_off(cols.len() - 2);
+    cols.extend(
+        counters
+            .iter()
+            .map(|(name, law, index)| (name.clone(), Get::Counter { law, index: *index })),
+    );
+    cols.extend(tail);
+    cols
+}
+
+fn fixed_columns() -> Vec<(&'static str, Get)> {
     use Get::*;
     vec![
         ("run_id", U64(|r| r.spec.run_id)),
@@ -104,7 +129,7 @@ fn columns() -> Vec<(&'static str, Get)> {
         ("seed", U64(|r| r.spec.seed)),
         (
             "controller",
-            Cat(|r| r.spec.config.controller.kind.name().into()),
+            Cat(|r| r.spec.config.controller.name().into()),
         ),
         ("reference", Cat(|r| r.spec.config.reference.name().into())),
         (
@@ -249,17 +274,22 @@ fn columns() -> Vec<(&'static str, Get)> {
             "icr_outside_fraction",
             F64(|r| r.metrics.icr_outside_fraction),
         ),
-        ("dfl_guard_hits", U64(|r| r.metrics.dfl_guard_hits)),
         ("simulated_s", F64(|r| r.metrics.simulated_s)),
         ("wall_time_s", F64(|r| r.wall_time_s)),
     ]
 }
 
-/// The Arrow schema of the run table.
-pub fn schema() -> SchemaRef {
-    let fields: Vec<Field> = columns()
+/// The Arrow schema of the run table of `plan`.
+pub fn schema_of(plan: &Plan) -> SchemaRef {
+    schema(&plan.counter_columns())
+}
+
+/// The Arrow schema of the run table, with the given laws' counter columns.
+pub fn schema(counters: &[CounterColumn]) -> SchemaRef {
+    let fields: Vec<Field> = columns(counters)
         .into_iter()
         .map(|(name, g)| match g {
+            Get::Counter { .. } => Field::new(name, DataType::UInt64, false),
             Get::U64(_) => Field::new(name, DataType::UInt64, false),
             Get::F64(_) => Field::new(name, DataType::Float64, false),
             Get::OptF64(_) => Field::new(name, DataType::Float64, true),
@@ -277,13 +307,24 @@ pub fn column_of_axis(axis: AxisName) -> &'static str {
     axis.key()
 }
 
-/// Records as one Arrow batch.
-pub fn to_batch(records: &[RunRecord]) -> Result<RecordBatch, ArrowError> {
+/// Records as one Arrow batch, with the given laws' counter columns.
+pub fn to_batch(
+    counters: &[CounterColumn],
+    records: &[RunRecord],
+) -> Result<RecordBatch, ArrowError> {
     let n = records.len();
-    let arrays: Vec<ArrayRef> = columns()
+    let arrays: Vec<ArrayRef> = columns(counters)
         .into_iter()
         .map(|(_, g)| -> ArrayRef {
             match g {
+                Get::Counter { law, index } => {
+                    let mut b = UInt64Builder::with_capacity(n);
+                    records.iter().for_each(|r| {
+                        let own = r.spec.config.controller.name() == law;
+                        b.append_value(if own { r.metrics.counters[index] } else { 0 })
+                    });
+                    Arc::new(b.finish())
+                }
                 Get::U64(f) => {
                     let mut b = UInt64Builder::with_capacity(n);
                     records.iter().for_each(|r| b.append_value(f(r)));
@@ -324,7 +365,7 @@ pub fn to_batch(records: &[RunRecord]) -> Result<RecordBatch, ArrowError> {
             }
         })
         .collect();
-    RecordBatch::try_new(schema(), arrays)
+    RecordBatch::try_new(schema(counters), arrays)
 }
 
 #[cfg(test)]
@@ -333,7 +374,7 @@ mod tests {
 
     #[test]
     fn every_axis_has_a_column() {
-        let s = schema();
+        let s = schema(&[]);
         for a in AxisName::ALL {
             assert!(
                 s.field_with_name(column_of_axis(*a)).is_ok(),

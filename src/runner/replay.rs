@@ -137,7 +137,8 @@ pub fn replay(dir: &Path, run_id: u64, trace: bool) -> Result<Replay, ReplayErro
     let stored = stored_row(&part, run_id)?;
 
     let (rec, tr) = super::simulate_run(&plan, run_id, trace);
-    let batch = record::to_batch(std::slice::from_ref(&rec)).expect("one record makes a batch");
+    let batch = record::to_batch(&plan.counter_columns(), std::slice::from_ref(&rec))
+        .expect("one record makes a batch");
     let mut columns = vec![];
     for (i, field) in batch.schema().fields().iter().enumerate() {
         let name = field.name();

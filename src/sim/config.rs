@@ -1,7 +1,7 @@
 //! Everything that defines one closed-loop run, and its validation into a [`PreparedRun`] whose
 //! integer step counts the hot loop uses without re-checking.
 
-use crate::control::ControllerSpec;
+use super::ControllerSpec;
 use crate::integrate::Integrator;
 use crate::model::RobotParams;
 use crate::reference::{check_min_speed, BuiltinReference};
@@ -104,7 +104,10 @@ impl Default for MetricParams {
 }
 
 /// One closed-loop run, completely specified (with a seed for the noise).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+///
+/// Serialises completely; deserialising needs the registry that knows the law
+/// ([`crate::Registry::run_config_from_json`]), since plain serde cannot name a user's law.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RunConfig {
     /// The simulated robot.
     pub plant: RobotParams,
@@ -113,6 +116,9 @@ pub struct RunConfig {
     pub nominal: RobotParams,
     /// Which model is the plant.
     pub plant_model: PlantModel,
+    /// The law and its parameters. Plain serde leaves the Lyapunov law here; use
+    /// [`crate::Registry::run_config_from_json`], which reads it.
+    #[serde(skip_deserializing, default = "ControllerSpec::lyapunov")]
     pub controller: ControllerSpec,
     pub reference: BuiltinReference,
     pub sampling: LoopParams,
@@ -143,11 +149,12 @@ impl RunConfig {
         self.prepare_with(&RunConfig::check_reference)
     }
 
-    /// Paper Assumption 1 for a Lyapunov run: `δr > 0` and the reference's speed stays at or
-    /// above it over the horizon (1000 samples). Always `Ok` for DFL.
+    /// Paper Assumption 1, for a law that needs it (the Lyapunov law): `δr > 0` and the
+    /// reference's speed stays at or above it over the horizon (1000 samples). Always `Ok` for
+    /// other laws.
     pub fn check_reference(&self) -> Result<(), ParamError> {
         let m = &self.metrics;
-        if self.controller.kind == crate::control::ControllerKind::Lyapunov {
+        if self.controller.needs_moving_reference() {
             if !(m.reference_min_speed_mps > 0.0) {
                 return Err(ParamError::new(
                     "metrics.reference_min_speed_mps",
@@ -174,9 +181,6 @@ impl RunConfig {
     ) -> Result<PreparedRun, ParamError> {
         self.plant.validate().map_err(|e| e.prefixed("plant"))?;
         self.nominal.validate().map_err(|e| e.prefixed("nominal"))?;
-        self.controller
-            .validate()
-            .map_err(|e| e.prefixed("controller"))?;
         let l = &self.sampling;
         let m = &self.metrics;
         if !(l.step_s.is_finite() && l.step_s > 0.0) {
@@ -278,7 +282,7 @@ impl RunConfig {
         check_reference(self)?;
         let skip_steps = ((m.t_skip_s / l.step_s) - 1e-9).ceil().max(0.0) as u64;
         Ok(PreparedRun {
-            config: *self,
+            config: self.clone(),
             steps,
             hold_steps,
             delay_steps,
@@ -319,7 +323,7 @@ fn multiple_of_step(param: &str, value: f64, step: f64) -> Result<u64, ParamErro
 }
 
 /// A validated run: the configuration and its step counts.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct PreparedRun {
     pub config: RunConfig,
     /// Integration steps to the horizon.
@@ -335,11 +339,9 @@ pub struct PreparedRun {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::control::ControllerKind;
-
     fn base() -> RunConfig {
         RunConfig::paper(
-            ControllerSpec::paper(ControllerKind::Lyapunov),
+            ControllerSpec::lyapunov(),
             BuiltinReference::parse("circle").unwrap(),
         )
     }

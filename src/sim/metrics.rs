@@ -48,8 +48,9 @@ pub struct RunMetrics {
     pub saturated_fraction: f64,
     /// Fraction of window steps with `|θ̇| > icr_min_rate` and `x_ICR = −ẏ/θ̇` outside `[−b, a]`.
     pub icr_outside_fraction: f64,
-    /// DFL updates that hit the |η1| ≥ η_min guard (0 for Lyapunov).
-    pub dfl_guard_hits: u64,
+    /// The law's counters, in [`crate::control::Controller::COUNTERS`]' order (DFL's: the
+    /// updates that hit its |η1| ≥ η_min guard); unused entries 0.
+    pub counters: [u64; crate::control::MAX_COUNTERS],
     /// Simulated time, s (T unless the run stopped early).
     pub simulated_s: f64,
 }
@@ -131,7 +132,7 @@ impl MetricsAccumulator {
         &self,
         torque_applies: bool,
         failure: Option<(FailureReason, f64)>,
-        guard_hits: u64,
+        counters: [u64; crate::control::MAX_COUNTERS],
         simulated_s: f64,
     ) -> RunMetrics {
         let frac = |a: u64, b: u64| {
@@ -164,7 +165,7 @@ impl MetricsAccumulator {
             },
             saturated_fraction: frac(self.saturated, self.updates),
             icr_outside_fraction: frac(self.icr_out, self.n_window),
-            dfl_guard_hits: guard_hits,
+            counters,
             simulated_s,
         }
     }
@@ -188,7 +189,7 @@ mod tests {
         m.error(10.0, false, 0.0, 0.0);
         m.error(3.0, true, 0.0, 0.0);
         m.error(4.0, true, 0.0, 0.0);
-        let r = m.finish(true, None, 0, 1.0);
+        let r = m.finish(true, None, [0; 4], 1.0);
         assert!((r.rms_error - (12.5f64).sqrt()).abs() < 1e-15);
         assert_eq!(r.max_error, 4.0);
         assert_eq!(r.final_error, 4.0);
@@ -202,7 +203,7 @@ mod tests {
         m.error(0.0, true, -0.5, 1.0); // x_ICR = 0.5 > a: outside
         m.error(0.0, true, 1.0, 1e-6); // not turning
         m.error(0.0, true, 0.6, 1.0); // x_ICR = -0.6 < -b: outside
-        let r = m.finish(true, None, 0, 1.0);
+        let r = m.finish(true, None, [0; 4], 1.0);
         assert_eq!(r.icr_outside_fraction, 0.5);
     }
 
@@ -213,11 +214,16 @@ mod tests {
         m.torque(&[0.0, 0.0]);
         m.update(true);
         m.update(false);
-        let r = m.finish(true, Some((FailureReason::ErrorExceeded, 7.0)), 3, 7.0);
+        let r = m.finish(
+            true,
+            Some((FailureReason::ErrorExceeded, 7.0)),
+            [3, 0, 0, 0],
+            7.0,
+        );
         assert_eq!(r.peak_torque_nm, 30.0);
         assert_eq!(r.mean_abs_torque_nm, 10.0);
         assert_eq!(r.saturated_fraction, 0.5);
         assert!(r.failed && r.failure_reason == Some(FailureReason::ErrorExceeded));
-        assert!(m.finish(false, None, 0, 1.0).peak_torque_nm.is_nan());
+        assert!(m.finish(false, None, [0; 4], 1.0).peak_torque_nm.is_nan());
     }
 }

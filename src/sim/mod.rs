@@ -4,15 +4,20 @@
 
 pub mod batch;
 pub mod config;
+mod controller_spec;
+mod lanes;
 pub mod metrics;
 pub mod run;
 mod sampled_loop;
 pub mod trace;
 
-pub use batch::{run_batch, run_batch_timed, run_batch_with, BatchKey, Simd, BATCH_LANES};
+pub use batch::{run_batch, run_batch_timed, run_batch_with, BATCH_LANES};
 pub use config::{
     LoopParams, MetricParams, PlantModel, PreparedRun, RunConfig, PAPER_INITIAL_STATE, PAPER_SIGMA,
 };
+pub(crate) use controller_spec::spec_from_json;
+pub use controller_spec::ControllerSpec;
+pub use lanes::{instruction_set, BatchKey, Simd};
 pub use metrics::{FailureReason, RunMetrics};
 pub use run::{run, run_observed, run_traced};
 pub use trace::{Observer, Trace, TraceSample};

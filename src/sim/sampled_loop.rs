@@ -19,7 +19,7 @@
 use super::config::PreparedRun;
 use super::metrics::{FailureReason, MetricsAccumulator, RunMetrics};
 use super::trace::{Observer, TraceSample};
-use crate::control::{Controller, TorqueMap};
+use crate::control::{ControllerLanes, TorqueMap};
 use crate::integrate::FixedStep;
 use crate::model::{body_velocity, Plant};
 use crate::numeric::Real;
@@ -30,11 +30,11 @@ use std::collections::VecDeque;
 
 /// Everything the loop needs, built once per run (or batch: one entry of `runs`/`noise` per
 /// lane).
-pub(crate) struct LoopParts<'a, T, P, R> {
+pub(crate) struct LoopParts<'a, T, P, R, C> {
     pub runs: &'a [&'a PreparedRun],
     pub plant: P,
     pub reference: R,
-    pub controller: Controller<T>,
+    pub controller: C,
     pub torque_map: TorqueMap<T>,
     pub noise: Vec<ChaCha8Rng>,
 }
@@ -49,9 +49,10 @@ pub(crate) fn simulate<
     P: Plant<T, N>,
     S: FixedStep,
     R: Reference,
+    C: ControllerLanes<T>,
     O: Observer,
 >(
-    parts: LoopParts<'_, T, P, R>,
+    parts: LoopParts<'_, T, P, R, C>,
     x0: [T; N],
     obs: &mut O,
 ) -> Vec<RunMetrics> {
@@ -138,7 +139,7 @@ pub(crate) fn simulate<
             }
             if i == steps || (failure[l].is_some() && stop_on_failure) {
                 out[l] =
-                    Some(acc[l].finish(P::TAKES_TORQUE, failure[l], controller.guard_hits(l), t));
+                    Some(acc[l].finish(P::TAKES_TORQUE, failure[l], controller.counters(l), t));
                 live -= 1;
             }
         }
@@ -223,7 +224,7 @@ pub(crate) fn simulate<
                 out[l] = Some(acc[l].finish(
                     P::TAKES_TORQUE,
                     failure[l],
-                    controller.guard_hits(l),
+                    controller.counters(l),
                     i as f64 * h,
                 ));
                 live -= 1;

@@ -11,9 +11,9 @@
 //! before the first batch has finished. Failure counts cover the whole shard, resumed runs
 //! included. `--quiet` silences both.
 
-use crate::app::human_duration;
+use super::common::human_duration;
+use crate::runner::{StartInfo, SweepObserver};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use skidlab::runner::{StartInfo, SweepObserver};
 use std::io::IsTerminal;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};

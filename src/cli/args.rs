@@ -207,12 +207,6 @@ pub struct PlanArgs {
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum ControllerArg {
-    Lyapunov,
-    Dfl,
-}
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum ReferenceArg {
     Circle,
     Lissajous,
@@ -243,9 +237,10 @@ pub enum RobotArg {
 
 #[derive(Debug, Args)]
 pub struct SimulateArgs {
-    /// Control law.
-    #[arg(long, value_enum, default_value = "lyapunov")]
-    pub controller: ControllerArg,
+    /// Control law: a registered controller's name (lyapunov, dfl, or a downstream binary's
+    /// own), with its default parameters.
+    #[arg(long, default_value = "lyapunov", value_name = "NAME")]
+    pub controller: String,
     /// Reference trajectory.
     #[arg(long, value_enum, default_value = "lissajous")]
     pub reference: ReferenceArg,
@@ -263,7 +258,7 @@ pub struct SimulateArgs {
     pub torque_limit: Option<TorqueLimit>,
     /// Friction law for plant and controller: coulomb or smooth:<epsilon m/s>.
     #[arg(long, default_value = "coulomb", value_parser = parse_friction)]
-    pub friction: skidlab::model::FrictionLaw,
+    pub friction: crate::model::FrictionLaw,
     /// Friction coefficients and torque limit set.
     #[arg(long, value_enum, default_value = "default")]
     pub robot: RobotArg,
@@ -380,6 +375,6 @@ fn parse_torque_limit(s: &str) -> Result<TorqueLimit, String> {
     Ok(TorqueLimit(Some(x)))
 }
 
-fn parse_friction(s: &str) -> Result<skidlab::model::FrictionLaw, String> {
-    skidlab::model::FrictionLaw::parse(s)
+fn parse_friction(s: &str) -> Result<crate::model::FrictionLaw, String> {
+    crate::model::FrictionLaw::parse(s)
 }

@@ -1,0 +1,122 @@
+//! `skidlab paper`: the paper's four scenarios with every law, against its numbers.
+
+use super::super::args::*;
+use super::super::common::*;
+use crate::paper::SCENARIOS;
+use crate::registry::Registry;
+use crate::sim::{self};
+use crate::summary::render::{Align, Table};
+use anyhow::{Context, Result};
+
+pub(crate) fn paper(a: PaperArgs, reg: &Registry) -> Result<()> {
+    let format = if a.markdown {
+        FormatArg::Markdown
+    } else {
+        a.format
+    };
+    check_format(
+        format,
+        &[
+            FormatArg::Table,
+            FormatArg::Markdown,
+            FormatArg::Csv,
+            FormatArg::Json,
+        ],
+        "paper",
+    )?;
+    let params = robot(a.robot);
+    let mut rows_json = vec![];
+    if let Some(dir) = &a.plots {
+        std::fs::create_dir_all(dir)
+            .with_context(|| format!("creating --plots directory {}", dir.display()))?;
+    }
+    let mut table = Table::new(
+        &[
+            "scenario",
+            "controller",
+            "RMS error [m]",
+            "max error [m]",
+            "failed",
+            "saturated",
+        ],
+        &[
+            Align::Left,
+            Align::Left,
+            Align::Right,
+            Align::Right,
+            Align::Left,
+            Align::Right,
+        ],
+    );
+    for sc in &SCENARIOS {
+        for law in reg.default_controllers() {
+            let mut cfg = sc.config(&law, params);
+            // The paper's figures show the whole 40 s, so do not stop at the failure.
+            cfg.metrics.stop_on_failure = false;
+            let p = cfg
+                .prepare()
+                .with_context(|| format!("scenario {}", sc.id))?;
+            let (m, trace) = sim::run_traced(&p, a.seed);
+            if let Some(dir) = &a.plots {
+                crate::plot::figures::paper_figures(
+                    dir,
+                    &format!("{}_{}", sc.id, law.name()),
+                    &format!("{}, {}", law.name(), sc.title),
+                    &trace.samples,
+                )?;
+            }
+            let failed = match (m.failed, m.failure_time_s) {
+                (true, Some(t)) => format!("yes (t = {t:.2} s)"),
+                _ => "no".into(),
+            };
+            let num = |v: f64| v.is_finite().then_some(v);
+            rows_json.push(serde_json::json!({
+                "scenario": sc.id,
+                "title": sc.title,
+                "controller": law.name(),
+                "rms_error_m": num(m.rms_error),
+                "max_error_m": num(m.max_error),
+                "failed": m.failed,
+                "failure_time_s": m.failure_time_s,
+                "saturated_fraction": num(m.saturated_fraction),
+            }));
+            table.push(vec![
+                sc.title.into(),
+                law.name().into(),
+                fmt_m(m.rms_error),
+                fmt_m(m.max_error),
+                failed,
+                format!("{:.1}%", 100.0 * m.saturated_fraction),
+            ]);
+        }
+    }
+    let title = match a.robot {
+        RobotArg::Default => "fr = 0.05, μ = 0.5, τmax = 150 N·m",
+        RobotArg::Alternative => "fr = 0.12, μ = 0.88, τmax = 250 N·m",
+    };
+    match format {
+        FormatArg::Json => print_json(&serde_json::json!({
+            "robot": title,
+            "seed": a.seed,
+            "t_skip_s": 5.0,
+            "e_fail_m": 1.0,
+            "rows": rows_json,
+        })),
+        FormatArg::Csv => print!("{}", table.to_csv()),
+        _ => {
+            println!("Paper comparison ({title}; seed {}; error metrics over t ∈ [5, 40] s; failure: e > 1 m after 5 s)", a.seed);
+            print!(
+                "{}",
+                if format == FormatArg::Markdown {
+                    table.to_markdown()
+                } else {
+                    table.to_aligned()
+                }
+            );
+        }
+    }
+    if let Some(dir) = &a.plots {
+        eprintln!("figures written to {}", dir.display());
+    }
+    Ok(())
+}

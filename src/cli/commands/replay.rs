@@ -1,0 +1,126 @@
+//! `skidlab replay`: re-simulate one stored run and compare it with its row.
+
+use super::super::args::*;
+use super::super::common::*;
+use crate::plot::figures;
+use crate::registry::Registry;
+use crate::summary::render::{Align, Table};
+use anyhow::{Context, Result};
+
+/// A replayed run differs from its stored row (exit code 1).
+#[derive(Debug, thiserror::Error)]
+#[error("run {run_id}: {n} column(s) differ from the stored row: {names} (another skidlab version or a changed model?)")]
+pub struct ReplayMismatch {
+    run_id: u64,
+    n: usize,
+    names: String,
+}
+
+pub(crate) fn replay(a: ReplayArgs, _reg: &Registry) -> Result<()> {
+    use crate::runner::replay::{self, ReplayError};
+    let format = if a.json { FormatArg::Json } else { a.format };
+    check_format(format, &[FormatArg::Table, FormatArg::Json], "replay")?;
+    let want_trace = a.trace.is_some() || a.plots.is_some();
+    let r = replay::replay(&a.dir, a.run_id, want_trace).map_err(|e| match e {
+        ReplayError::NotASweep(_) | ReplayError::OutOfRange { .. } => {
+            anyhow::Error::new(UsageError(e.to_string()))
+        }
+        other => anyhow::Error::new(other),
+    })?;
+    let spec = &r.record.spec;
+    if let (Some(path), Some(t)) = (&a.trace, &r.trace) {
+        let info = crate::output::trace_file::TraceInfo {
+            run_id: Some(r.run_id),
+            plant: spec.config.plant_model,
+        };
+        crate::output::trace_file::write_trace(path, &t.samples, info).map_err(|e| match e {
+            crate::output::trace_file::TraceFileError::UnknownFormat { .. } => {
+                anyhow::Error::new(UsageError(format!("--trace: {e}")))
+            }
+            other => anyhow::Error::new(other).context("writing --trace"),
+        })?;
+    }
+    if let (Some(dir), Some(t)) = (&a.plots, &r.trace) {
+        std::fs::create_dir_all(dir)
+            .with_context(|| format!("creating --plots directory {}", dir.display()))?;
+        let k = spec.config.controller.name();
+        figures::paper_figures(
+            dir,
+            &format!("run-{:08}", r.run_id),
+            &format!("{k}, {}, run {}", spec.config.reference.name(), r.run_id),
+            &t.samples,
+        )?;
+    }
+    let bad = r.mismatches();
+    if format == FormatArg::Json {
+        let cols: Vec<serde_json::Value> = r
+            .columns
+            .iter()
+            .map(|c| {
+                serde_json::json!({
+                    "column": c.column,
+                    "stored": cell_json(&c.stored),
+                    "replayed": cell_json(&c.replayed),
+                    "match": c.matches(),
+                    "difference": c.difference().filter(|d| d.is_finite()),
+                })
+            })
+            .collect();
+        let v = serde_json::json!({
+            "run_id": r.run_id,
+            "part": r.part.display().to_string(),
+            "matches": bad.is_empty(),
+            "mismatched": bad.iter().map(|c| c.column.clone()).collect::<Vec<_>>(),
+            "columns": cols,
+        });
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&v).expect("JSON serialises")
+        );
+    } else {
+        let mut t = Table::new(
+            &["column", "stored", "replayed", ""],
+            &[Align::Left, Align::Right, Align::Right, Align::Left],
+        );
+        let show = |c: &crate::dataset::Cell| match cell_json(c) {
+            serde_json::Value::Null => "-".to_string(),
+            serde_json::Value::String(s) => s,
+            v => v.to_string(),
+        };
+        for c in &r.columns {
+            let mark = match (c.matches(), c.difference()) {
+                (true, _) => "=".to_string(),
+                (false, Some(d)) => format!("differs by {d:e}"),
+                (false, None) => "differs".to_string(),
+            };
+            t.push(vec![
+                c.column.clone(),
+                show(&c.stored),
+                show(&c.replayed),
+                mark,
+            ]);
+        }
+        print!("{}", t.to_aligned());
+        if bad.is_empty() {
+            println!(
+                "run {}: all {} columns equal the stored row in {} bit for bit (wall_time_s aside)",
+                r.run_id,
+                r.columns.len(),
+                r.part.display()
+            );
+        }
+    }
+    if !bad.is_empty() {
+        return Err(ReplayMismatch {
+            run_id: r.run_id,
+            n: bad.len(),
+            names: bad
+                .iter()
+                .map(|c| c.column.as_str())
+                .collect::<Vec<_>>()
+                .join(", "),
+        }
+        .into());
+    }
+    Ok(())
+}

@@ -1,0 +1,145 @@
+//! `skidlab run`: a sweep (or one shard of it) to Parquet, resumable.
+
+use super::super::args::*;
+use super::super::common::*;
+use super::super::progress::SweepProgress;
+use crate::registry::Registry;
+use crate::runner::{RunnerError, Shard, SweepOptions};
+use anyhow::Result;
+use std::path::Path;
+
+pub(crate) fn run_experiment(a: RunArgs, _reg: &Registry) -> Result<()> {
+    // Signals first, so that Ctrl-C or a scheduler's SIGTERM works at every stage.
+    let interrupt = super::super::interrupt::Interrupt::install();
+    let plan = load_plan(a.file.as_deref())?;
+    let shard = resolve_shard(a.shard.as_deref())?;
+    let threads = resolve_threads(a.threads)?;
+    if a.chunk_runs == 0 {
+        return Err(UsageError("--chunk-runs: needs at least 1".into()).into());
+    }
+    if let Some(&bad) = a.traces.iter().find(|&&t| t >= plan.total_runs()) {
+        return Err(UsageError(format!(
+            "--traces: run id {bad} is out of range (the plan has {} runs)",
+            plan.total_runs()
+        ))
+        .into());
+    }
+    let out = a
+        .out
+        .clone()
+        .unwrap_or_else(|| Path::new("out").join(&plan.name));
+    let mut opts = SweepOptions::new(&out);
+    opts.shard = shard;
+    opts.threads = threads;
+    opts.resume = a.resume;
+    opts.chunk_runs = a.chunk_runs;
+    opts.traces = a.traces.clone();
+
+    if !(a.log_every.is_finite() && a.log_every >= 0.0) {
+        return Err(UsageError(format!(
+            "--log-every: needs a number of seconds ≥ 0 (0 = no periodic lines), got {}",
+            a.log_every
+        ))
+        .into());
+    }
+    let threads_used = threads.unwrap_or_else(logical_cpus);
+    let progress = SweepProgress::new(super::super::progress::ProgressOptions {
+        quiet: a.quiet,
+        log_every: (a.log_every > 0.0).then(|| std::time::Duration::from_secs_f64(a.log_every)),
+        headline: format!(
+            "skidlab run {} → {} (shard {}/{} of {} runs), {threads_used} thread(s), estimate {} (release build)",
+            plan.name,
+            out.display(),
+            shard.index,
+            shard.count,
+            plan.total_runs(),
+            human_duration(estimate_s(&plan, shard.runs(plan.total_runs()), threads_used)),
+        ),
+    });
+    let report = crate::runner::run_sweep(&plan, &opts, &progress, &interrupt.flag).map_err(
+        |e: RunnerError| {
+            if e.is_usage() {
+                anyhow::Error::new(UsageError(e.to_string()))
+            } else {
+                anyhow::Error::new(e)
+            }
+        },
+    )?;
+    progress.finish();
+    for (from, to, why) in &report.moved_aside {
+        eprintln!(
+            "warning: {}: {why}; moved to {} and its runs redone",
+            from.display(),
+            to.display()
+        );
+    }
+    let shard_txt = if shard == Shard::ALL {
+        String::new()
+    } else {
+        format!(" (shard {}/{})", shard.index, shard.count)
+    };
+    if report.simulated == 0 && report.complete {
+        println!(
+            "{}: already complete{shard_txt}, {} runs; nothing to do",
+            out.display(),
+            report.shard_runs
+        );
+        return Ok(());
+    }
+    println!(
+        "{}: {} runs simulated{shard_txt} ({} failed) in {:.1} s, {:.0} runs/s{}{}",
+        plan.name,
+        report.simulated,
+        report.failed,
+        report.wall_s,
+        report.simulated as f64 / report.wall_s.max(1e-9),
+        if report.skipped > 0 {
+            format!(", {} already done", report.skipped)
+        } else {
+            String::new()
+        },
+        if report.complete {
+            format!(" → {}", out.display())
+        } else {
+            String::new()
+        },
+    );
+    for t in &report.by_controller {
+        if t.runs > 0 {
+            println!(
+                "  {:<9} {:>7} runs  {:>6.1}% failed  mean RMS error of the rest {} m",
+                t.controller,
+                t.runs,
+                100.0 * t.failures as f64 / t.runs as f64,
+                fmt_m(t.mean_rms())
+            );
+        }
+    }
+    if report.interrupted {
+        let on_disk = if report.skipped + report.simulated == 0 {
+            // Stopped while checking the parts already there: they are untouched.
+            "stopped during start-up, before any run; the parts already on disk are untouched"
+                .to_string()
+        } else {
+            format!(
+                "stopped before the end: {} of {} runs of this shard are on disk",
+                report.skipped + report.simulated,
+                report.shard_runs
+            )
+        };
+        eprintln!(
+            "{on_disk}; finish with: skidlab run {} --out {} --resume{}",
+            a.file
+                .as_ref()
+                .map(|p| p.display().to_string())
+                .unwrap_or_default(),
+            out.display(),
+            a.shard
+                .as_ref()
+                .map(|s| format!(" --shard {s}"))
+                .unwrap_or_default()
+        );
+        std::process::exit(interrupt.exit_code());
+    }
+    Ok(())
+}

@@ -1,0 +1,236 @@
+//! `skidlab summarize`: tables, boundaries and figures of one or more sweep directories.
+
+use super::super::args::*;
+use super::super::common::*;
+use crate::experiment::Plan;
+use crate::plot::figures;
+use crate::registry::Registry;
+use crate::runner::integrity::Verify;
+use crate::summary::report;
+use crate::summary::sweep_set::SweepSet;
+use anyhow::{Context, Result};
+
+/// The columns `summarize --boundary` accepts: grid axes with at least two values, read from
+/// the experiment text the manifest carries (falling back to the manifest's grid columns).
+pub(crate) fn boundary_axes(m: &crate::runner::manifest::Manifest) -> Vec<String> {
+    match Plan::from_toml(&m.experiment_toml, &m.experiment_source) {
+        Ok(plan) => plan
+            .grid
+            .iter()
+            .filter(|g| g.values.len() >= 2)
+            .map(|g| crate::runner::record::column_of_axis(g.axis).to_string())
+            .collect(),
+        Err(_) => m.grid_columns.clone(),
+    }
+}
+
+pub(crate) fn summarize(a: SummarizeArgs, _reg: &Registry) -> Result<()> {
+    let mut set = open_set(&a.dirs)?;
+    let m = set.manifest().clone();
+    // Every flag is checked before anything is read or written.
+    let names = column_names(&set)?;
+    let check_col = |name: &str, flag: &str| -> Result<()> {
+        if !names.iter().any(|n| n == name) {
+            return Err(UsageError(format!(
+                "{flag}: no column `{name}`; columns are: {}",
+                names.join(", ")
+            ))
+            .into());
+        }
+        Ok(())
+    };
+    let by: Vec<String> = if a.by.is_empty() {
+        std::iter::once("controller".to_string())
+            .chain(
+                m.grid_columns
+                    .iter()
+                    .filter(|c| *c != "controller")
+                    .cloned(),
+            )
+            .collect()
+    } else {
+        a.by.clone()
+    };
+    for b in &by {
+        check_col(b, "--by")?;
+    }
+    if !(a.threshold > 0.0 && a.threshold < 1.0) {
+        return Err(UsageError(format!(
+            "--threshold: needs a failure rate in (0, 1), got {}",
+            a.threshold
+        ))
+        .into());
+    }
+    if let Some(axis) = &a.boundary {
+        let allowed = boundary_axes(&m);
+        if !allowed.contains(axis) {
+            return Err(UsageError(format!(
+                "--boundary: `{axis}` is not a grid axis with two or more values; {}",
+                if allowed.is_empty() {
+                    "this sweep has none, so it has no boundary to report".to_string()
+                } else {
+                    format!("use one of: {}", allowed.join(", "))
+                }
+            ))
+            .into());
+        }
+    }
+    if a.format == FormatArg::Parquet && a.out.is_none() {
+        return Err(UsageError("--format parquet needs --out FILE".into()).into());
+    }
+    let varied: Vec<String> = m
+        .grid_columns
+        .iter()
+        .filter(|c| *c != "controller")
+        .cloned()
+        .collect();
+    let heat: Option<(String, String)> = match &a.heatmap {
+        Some(s) => {
+            let (x, y) = s
+                .split_once(',')
+                .ok_or_else(|| UsageError(format!("--heatmap: '{s}' is not X,Y")))?;
+            check_col(x, "--heatmap")?;
+            check_col(y, "--heatmap")?;
+            if x == y {
+                return Err(
+                    UsageError(format!("--heatmap: needs two different columns, got {s}")).into(),
+                );
+            }
+            Some((x.to_string(), y.to_string()))
+        }
+        None if varied.len() >= 2 => Some((varied[0].clone(), varied[1].clone())),
+        None => None,
+    };
+    let rms_axis = match &a.rms_vs {
+        Some(x) => {
+            check_col(x, "--rms-vs")?;
+            Some(x.clone())
+        }
+        None => varied.iter().find(|c| *c != "reference").cloned(),
+    };
+    // Only parts that pass verification are summarised; a corrupt one is an error.
+    let c = set.verify(Verify::Full)?;
+    if c.is_corrupt() {
+        for (f, why) in &c.bad_parts {
+            eprintln!("error: {}: {why}", f.display());
+        }
+        return Err(CorruptParts(c.bad_parts.len()).into());
+    }
+    for p in c.problems() {
+        eprintln!("warning: {p}");
+    }
+    let summary = crate::summary::group::summarize(&set, &by)?;
+    let mut text = match a.format {
+        FormatArg::Table => report::readable_table(&summary).to_aligned(),
+        FormatArg::Markdown => report::readable_table(&summary).to_markdown(),
+        FormatArg::Csv => report::long_table(&summary).to_csv(),
+        FormatArg::Json => String::new(), // built below, with the boundary
+        FormatArg::Parquet => {
+            let out = a.out.as_ref().expect("checked above");
+            let batch = report::to_batch(&summary)?;
+            let f = std::fs::File::create(out)
+                .with_context(|| format!("creating --out {}", out.display()))?;
+            crate::runner::sink::write_single_batch(f, &batch)
+                .with_context(|| format!("writing {}", out.display()))?;
+            String::new()
+        }
+    };
+    let mut boundary_json = serde_json::Value::Null;
+    if let Some(axis) = &a.boundary {
+        let s = crate::summary::group::summarize(&set, &["controller".to_string(), axis.clone()])?;
+        let bs = crate::summary::group::boundaries(&s, a.threshold, a.descending);
+        let t = report::boundary_table(&bs);
+        boundary_json = serde_json::json!({
+            "axis": axis,
+            "threshold": a.threshold,
+            "descending": a.descending,
+            "rows": t.to_json(),
+        });
+        if a.format != FormatArg::Json {
+            text.push_str(&format!(
+                "\nRobustness boundary along {axis} (failure rate < {}%):\n",
+                100.0 * a.threshold
+            ));
+            text.push_str(&match a.format {
+                FormatArg::Markdown => t.to_markdown(),
+                FormatArg::Csv => t.to_csv(),
+                _ => t.to_aligned(),
+            });
+        }
+    }
+    if a.format == FormatArg::Json {
+        let v = serde_json::json!({
+            "experiment": {"name": m.experiment_name, "hash": m.experiment_hash},
+            "by": by,
+            "groups": report::long_table(&summary).to_json(),
+            "boundary": boundary_json,
+        });
+        text = serde_json::to_string_pretty(&v).expect("JSON serialises") + "\n";
+    }
+    match (&a.out, a.format) {
+        (_, FormatArg::Parquet) => {}
+        (Some(out), _) => std::fs::write(out, &text)
+            .with_context(|| format!("writing --out {}", out.display()))?,
+        (None, _) => print!("{text}"),
+    }
+    if let Some(dir) = &a.plots {
+        std::fs::create_dir_all(dir)
+            .with_context(|| format!("creating --plots directory {}", dir.display()))?;
+        let mut written = vec![];
+        if let Some((x, y)) = heat {
+            let s = crate::summary::group::summarize(
+                &set,
+                &["controller".into(), x.clone(), y.clone()],
+            )?;
+            written.extend(figures::save_png_and_svg(
+                &dir.join(format!("failure_heatmap_{x}_{y}")),
+                (1000, 480),
+                &figures::FailureHeatmap { summary: &s },
+            )?);
+        }
+        if let Some(x) = rms_axis {
+            let s = crate::summary::group::summarize(&set, &["controller".into(), x.clone()])?;
+            written.extend(figures::save_png_and_svg(
+                &dir.join(format!("rms_vs_{x}")),
+                (800, 480),
+                &figures::RmsVsAxis { summary: &s },
+            )?);
+        }
+        for d in &set.dirs {
+            let files = crate::dataset::trace_files(d);
+            for f in files {
+                let samples = crate::output::trace_file::read_trace(&f)?;
+                let stem = f
+                    .file_stem()
+                    .and_then(|s| s.to_str())
+                    .unwrap_or("trace")
+                    .to_string();
+                written.extend(figures::paper_figures(dir, &stem, &stem, &samples)?);
+            }
+        }
+        eprintln!(
+            "{} figure files written to {}",
+            written.len(),
+            dir.display()
+        );
+    }
+    Ok(())
+}
+
+/// The run table's columns: today's fixed ones, and those of the first part on disk (which add
+/// the laws' counters, whatever binary wrote them).
+fn column_names(set: &SweepSet) -> Result<Vec<String>> {
+    let mut names: Vec<String> = crate::runner::record::schema(&[])
+        .fields()
+        .iter()
+        .map(|f| f.name().to_string())
+        .collect();
+    if let Some(first) = set.part_files()?.first() {
+        for n in crate::dataset::column_names(first)? {
+            if !names.contains(&n) {
+                names.push(n);
+            }
+        }
+    }
+    Ok(names)
+}

@@ -1,0 +1,295 @@
+//! What several commands share: error kinds and exit codes, resolving flags (shard, threads,
+//! formats), loading plans, and number formatting.
+
+use super::args::*;
+use crate::experiment::Plan;
+use crate::model::RobotParams;
+use crate::runner::Shard;
+use crate::sim::{self, ControllerSpec, RunConfig, RunMetrics};
+use crate::summary::sweep_set::{SweepSet, SweepSetError};
+use anyhow::Result;
+use std::path::Path;
+
+/// Invalid input from the user (exit code 2).
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct UsageError(pub String);
+
+/// The exit code for an error: 2 for invalid input, 1 otherwise.
+pub(crate) fn exit_code(e: &anyhow::Error) -> u8 {
+    if e.chain().any(|c| c.is::<Incomplete>()) {
+        3
+    } else if e.chain().any(|c| c.is::<UsageError>()) {
+        2
+    } else {
+        1
+    }
+}
+
+/// `check` found the sweep incomplete (exit code 3).
+#[derive(Debug, thiserror::Error)]
+#[error("the sweep is incomplete")]
+pub struct Incomplete;
+
+pub(crate) fn open_set(dirs: &[std::path::PathBuf]) -> Result<SweepSet> {
+    SweepSet::open(dirs).map_err(|e| match e {
+        SweepSetError::Different(_) | SweepSetError::NotASweep(_) => {
+            anyhow::Error::new(UsageError(e.to_string()))
+        }
+        other => anyhow::Error::new(other),
+    })
+}
+
+/// Some part files failed verification (exit code 1: corrupt output).
+#[derive(Debug, thiserror::Error)]
+#[error("{0} part file(s) failed verification (corrupt, foreign or not skidlab's; see above): `skidlab run … --resume` moves them aside into _corrupt/ and redoes their runs")]
+pub(crate) struct CorruptParts(pub(crate) usize);
+
+/// Read and validate an experiment file (or the built-in default).
+pub(crate) fn load_plan(file: Option<&Path>) -> Result<Plan> {
+    match file {
+        None => Ok(Plan::builtin_default()),
+        Some(p) => {
+            let text = std::fs::read_to_string(p).map_err(|e| {
+                UsageError(format!(
+                    "{}: cannot read the experiment file: {e}",
+                    p.display()
+                ))
+            })?;
+            Plan::from_toml(&text, &p.display().to_string())
+                .map_err(|e| UsageError(e.to_string()).into())
+        }
+    }
+}
+
+/// `--shard K/N`, or `--shard slurm` from the job-array environment.
+pub(crate) fn resolve_shard(arg: Option<&str>) -> Result<Shard> {
+    let Some(s) = arg else { return Ok(Shard::ALL) };
+    if s != "slurm" {
+        return Shard::parse(s).map_err(|e| UsageError(format!("--shard: {e}")).into());
+    }
+    let var = |k: &str| -> Result<u64> {
+        let v = std::env::var(k).map_err(|_| {
+            UsageError(format!(
+                "--shard slurm: {k} is not set (is this a Slurm job array task?)"
+            ))
+        })?;
+        v.trim().parse::<u64>().map_err(|_| {
+            UsageError(format!("--shard slurm: {k} = '{v}' is not a whole number")).into()
+        })
+    };
+    let id = var("SLURM_ARRAY_TASK_ID")?;
+    let min = std::env::var("SLURM_ARRAY_TASK_MIN")
+        .ok()
+        .and_then(|v| v.trim().parse::<u64>().ok())
+        .unwrap_or(0);
+    let count = var("SLURM_ARRAY_TASK_COUNT")?;
+    if id < min {
+        return Err(UsageError(format!(
+            "--shard slurm: SLURM_ARRAY_TASK_ID = {id} is below SLURM_ARRAY_TASK_MIN = {min}"
+        ))
+        .into());
+    }
+    Shard::new(id - min + 1, count).map_err(|e| {
+        UsageError(format!(
+            "--shard slurm: {e} (use a contiguous array such as --array=0-{})",
+            count.saturating_sub(1)
+        ))
+        .into()
+    })
+}
+
+/// The most worker threads `--threads` may ask for, and where the bound comes from: 4 × the
+/// logical CPUs, or `SKIDLAB_MAX_THREADS` where set (oversubscription past that only thrashes
+/// the machine: `--threads 100000` once brought one to a load average of 3 000).
+pub(crate) fn max_threads() -> (usize, String) {
+    match std::env::var("SKIDLAB_MAX_THREADS")
+        .ok()
+        .and_then(|v| v.trim().parse::<usize>().ok())
+        .filter(|&n| n > 0)
+    {
+        Some(n) => (n, "set by SKIDLAB_MAX_THREADS".into()),
+        None => (
+            4 * logical_cpus(),
+            format!(
+                "4 × the {} logical CPUs here; set SKIDLAB_MAX_THREADS to raise it",
+                logical_cpus()
+            ),
+        ),
+    }
+}
+
+pub(crate) fn logical_cpus() -> usize {
+    std::thread::available_parallelism()
+        .map(|n| n.get())
+        .unwrap_or(1)
+}
+
+/// `--threads N`, checked: at least 1, at most [`max_threads`].
+pub(crate) fn resolve_threads(arg: Option<usize>) -> Result<Option<usize>> {
+    let (max, why) = max_threads();
+    match arg {
+        Some(0) => Err(UsageError("--threads: needs at least 1".into()).into()),
+        Some(n) if n > max => Err(UsageError(format!(
+            "--threads: {n} is more than {max}, the bound ({why})"
+        ))
+        .into()),
+        other => Ok(other),
+    }
+}
+
+/// `--format` for `command`, one of `allowed`, or a usage error listing them.
+pub(crate) fn check_format(f: FormatArg, allowed: &[FormatArg], command: &str) -> Result<()> {
+    if allowed.contains(&f) {
+        return Ok(());
+    }
+    Err(UsageError(format!(
+        "--format: `{command}` prints {}, not {}",
+        allowed
+            .iter()
+            .map(|f| f.name())
+            .collect::<Vec<_>>()
+            .join(", "),
+        f.name()
+    ))
+    .into())
+}
+
+/// Print `v` as pretty JSON.
+pub(crate) fn print_json(v: &serde_json::Value) {
+    println!(
+        "{}",
+        serde_json::to_string_pretty(v).expect("JSON serialises")
+    );
+}
+
+/// Wall time of `runs` runs of `plan` on `threads` threads. Measured on the reference 2-core
+/// machine (release build, `skidlab bench`): about 1.0 ms per 8000-step DP5 run in SIMD
+/// batches, 0.125 µs per step; an upper bound, since failing runs stop early.
+pub(crate) fn estimate_s(plan: &Plan, runs: u64, threads: usize) -> f64 {
+    let steps = (plan.base.metrics.horizon_s / plan.base.sampling.step_s).round();
+    runs as f64 * steps * 0.125e-6 / threads.max(1) as f64
+}
+
+/// "4.2 s", "12.5 min", "3.1 h" ("-" when unknown).
+pub(crate) fn human_duration(s: f64) -> String {
+    if !s.is_finite() {
+        "-".into()
+    } else if s < 120.0 {
+        format!("{s:.1} s")
+    } else if s < 7200.0 {
+        format!("{:.1} min", s / 60.0)
+    } else {
+        format!("{:.1} h", s / 3600.0)
+    }
+}
+
+pub(crate) fn human_bytes(b: f64) -> String {
+    if b < 1e6 {
+        format!("{:.0} kB", b / 1e3)
+    } else if b < 1e9 {
+        format!("{:.1} MB", b / 1e6)
+    } else {
+        format!("{:.2} GB", b / 1e9)
+    }
+}
+
+pub(crate) fn robot(r: RobotArg) -> RobotParams {
+    match r {
+        RobotArg::Default => RobotParams::atrv2(),
+        RobotArg::Alternative => RobotParams::atrv2_alternative(),
+    }
+}
+
+/// The command-line flag that sets a run parameter, for error messages.
+pub(crate) fn flag_for(param: &str) -> &'static str {
+    match param {
+        p if p.starts_with("sampling.hold_s") => "--hold",
+        p if p.starts_with("sampling.delay_s") => "--delay",
+        p if p.starts_with("sampling.step_s") => "--step",
+        p if p.starts_with("sampling.noise_sigma") => "--noise",
+        p if p.starts_with("metrics.horizon_s") => "--horizon",
+        p if p.starts_with("metrics.t_skip_s") => "--t-skip",
+        p if p.ends_with("torque_limit_nm") => "--torque-limit",
+        p if p.contains("friction_law") => "--friction",
+        p if p.starts_with("reference") => "--reference",
+        _ => "a parameter",
+    }
+}
+
+pub(crate) fn prepare_cli(cfg: &RunConfig) -> Result<sim::PreparedRun> {
+    cfg.prepare().map_err(|e| {
+        UsageError(format!(
+            "invalid value for {}: {} ({})",
+            flag_for(&e.param),
+            e.message,
+            e.param
+        ))
+        .into()
+    })
+}
+
+/// The metrics as (MODEL.md §8 name, value) pairs; NaN becomes null.
+pub(crate) fn metrics_json(
+    m: &RunMetrics,
+    law: &ControllerSpec,
+) -> serde_json::Map<String, serde_json::Value> {
+    let f = |v: f64| {
+        if v.is_finite() {
+            serde_json::Value::from(v)
+        } else {
+            serde_json::Value::Null
+        }
+    };
+    let mut o = serde_json::Map::new();
+    o.insert("rms_error".into(), f(m.rms_error));
+    o.insert("max_error".into(), f(m.max_error));
+    o.insert("final_error".into(), f(m.final_error));
+    o.insert("failed".into(), m.failed.into());
+    o.insert(
+        "failure_reason".into(),
+        m.failure_reason
+            .map(|r| serde_json::Value::from(r.as_str()))
+            .unwrap_or(serde_json::Value::Null),
+    );
+    o.insert(
+        "failure_time_s".into(),
+        m.failure_time_s.map(f).unwrap_or(serde_json::Value::Null),
+    );
+    o.insert("peak_torque_nm".into(), f(m.peak_torque_nm));
+    o.insert("mean_abs_torque_nm".into(), f(m.mean_abs_torque_nm));
+    o.insert("saturated_fraction".into(), f(m.saturated_fraction));
+    o.insert("icr_outside_fraction".into(), f(m.icr_outside_fraction));
+    for (i, name) in law.counters().iter().enumerate() {
+        o.insert(format!("{}_{name}", law.name()), m.counters[i].into());
+    }
+    o.insert("simulated_s".into(), f(m.simulated_s));
+    o
+}
+
+pub(crate) fn fmt_m(v: f64) -> String {
+    if v.is_finite() {
+        format!("{v:.4}")
+    } else {
+        "-".into()
+    }
+}
+
+/// Median of a non-empty sample (sorts it).
+pub(crate) fn median(v: &mut [f64]) -> f64 {
+    v.sort_by(f64::total_cmp);
+    crate::summary::stats::quantile_sorted(v, 0.5)
+}
+
+/// A cell as JSON: non-finite floats as strings ("NaN", "inf"), since JSON has no such number.
+pub(crate) fn cell_json(c: &crate::dataset::Cell) -> serde_json::Value {
+    use crate::dataset::Cell;
+    match c {
+        Cell::Null => serde_json::Value::Null,
+        Cell::U64(v) => (*v).into(),
+        Cell::F64(v) if v.is_finite() => (*v).into(),
+        Cell::F64(v) => v.to_string().into(),
+        Cell::Str(s) => s.clone().into(),
+        Cell::Bool(b) => (*b).into(),
+    }
+}

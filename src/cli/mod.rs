@@ -1,0 +1,150 @@
+//! The `skidlab` command line, as a library so that a downstream crate gets all of it with its
+//! own laws added ([`main_with`]). `main` reads as the pipeline: parse the arguments ([`args`]),
+//! resolve them into validated library types and run one subcommand ([`commands`]), print any
+//! error once with its cause chain, exit with the documented code.
+//!
+//! Nothing in the simulation core depends on this module; it is the only user of `anyhow`.
+
+pub mod args;
+mod commands;
+mod common;
+mod interrupt;
+mod progress;
+
+pub use args::Cli;
+pub use common::UsageError;
+
+use crate::registry::Registry;
+use args::Command;
+use clap::{CommandFactory, FromArgMatches};
+use std::process::ExitCode;
+
+/// The complete skidlab command line with the laws of `registry`: what the `skidlab` binary
+/// runs with [`Registry::builtin`], and what a downstream binary runs with its own law added.
+/// Parses `std::env::args`, runs the subcommand, prints any error once with its cause chain, and
+/// returns the documented exit code (see [`Cli`]).
+///
+/// ```no_run
+/// use skidlab::Registry;
+/// fn main() -> std::process::ExitCode {
+///     skidlab::cli::main_with(Registry::builtin())
+/// }
+/// ```
+pub fn main_with(registry: Registry) -> ExitCode {
+    // `--version` names the revision, compiler and instruction set (known only at run time).
+    let long: &'static str = Box::leak(crate::build_info::long_version().into_boxed_str());
+    // `--color` must reach clap before it parses (its own errors are coloured too).
+    let color = color_choice(std::env::args());
+    let matches = Cli::command().long_version(long).color(color).get_matches();
+    let cli = match Cli::from_arg_matches(&matches) {
+        Ok(c) => c,
+        Err(e) => e.exit(),
+    };
+    match dispatch(cli, &registry) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            let styled = match color {
+                clap::ColorChoice::Always => true,
+                clap::ColorChoice::Never => false,
+                clap::ColorChoice::Auto => {
+                    use std::io::IsTerminal;
+                    std::io::stderr().is_terminal() && std::env::var_os("NO_COLOR").is_none()
+                }
+            };
+            for line in error_lines(&e) {
+                match line.strip_prefix("error:") {
+                    // Bold red, as clap's own `error:`.
+                    Some(rest) if styled => eprintln!("\x1b[1;31merror:\x1b[0m{rest}"),
+                    _ => eprintln!("{line}"),
+                }
+            }
+            ExitCode::from(common::exit_code(&e))
+        }
+    }
+}
+
+/// `--color WHEN` (or `--color=WHEN`) from the raw arguments; `auto` honours NO_COLOR.
+fn color_choice(args: impl Iterator<Item = String>) -> clap::ColorChoice {
+    let args: Vec<String> = args.collect();
+    let mut when = None;
+    for (i, a) in args.iter().enumerate() {
+        if let Some(v) = a.strip_prefix("--color=") {
+            when = Some(v.to_string());
+        } else if a == "--color" {
+            when = args.get(i + 1).cloned();
+        }
+    }
+    match when.as_deref() {
+        Some("always") => clap::ColorChoice::Always,
+        Some("never") => clap::ColorChoice::Never,
+        _ if std::env::var_os("NO_COLOR").is_some() => clap::ColorChoice::Never,
+        _ => clap::ColorChoice::Auto,
+    }
+}
+
+/// The error and its causes, each once: wrappers often repeat their source's text ("…: Read-only
+/// file system" caused by "Read-only file system"), which says nothing new.
+fn error_lines(e: &anyhow::Error) -> Vec<String> {
+    let mut printed = e.to_string();
+    let mut lines = vec![format!("error: {printed}")];
+    for cause in e.chain().skip(1) {
+        let c = cause.to_string();
+        if !printed.contains(&c) {
+            lines.push(format!("  caused by: {c}"));
+            printed.push_str(&c);
+        }
+    }
+    lines
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_cause_already_in_the_message_is_not_repeated() {
+        let io = std::io::Error::from_raw_os_error(30); // EROFS
+        #[derive(Debug, thiserror::Error)]
+        #[error("out/x/_manifest.json: {source}")]
+        struct Wrapped {
+            source: std::io::Error,
+        }
+        let e = anyhow::Error::new(Wrapped { source: io }).context("writing the manifest");
+        let lines = error_lines(&e);
+        assert_eq!(
+            lines,
+            vec![
+                "error: writing the manifest".to_string(),
+                format!(
+                    "  caused by: out/x/_manifest.json: {}",
+                    std::io::Error::from_raw_os_error(30)
+                ),
+            ],
+            "the OS error appears once"
+        );
+    }
+}
+
+/// Run one parsed command line.
+fn dispatch(cli: Cli, reg: &Registry) -> anyhow::Result<()> {
+    match cli.command {
+        Command::Simulate(a) => commands::simulate::simulate(a, reg),
+        Command::Paper(a) => commands::paper::paper(a, reg),
+        Command::Run(a) => commands::run::run_experiment(a, reg),
+        Command::Plan(a) => commands::plan::plan(a, reg),
+        Command::Summarize(a) => commands::summarize::summarize(a, reg),
+        Command::Check(a) => commands::check::check(a, reg),
+        Command::Replay(a) => commands::replay::replay(a, reg),
+        Command::Bench(a) => commands::bench::bench(a, reg),
+        Command::Completions(a) => {
+            use clap::CommandFactory;
+            clap_complete::generate(
+                a.shell,
+                &mut Cli::command(),
+                "skidlab",
+                &mut std::io::stdout(),
+            );
+            Ok(())
+        }
+    }
+}

@@ -1,0 +1,230 @@
+//! Runs in lock-step: what a batch's runs must share ([`BatchKey`]), and the monomorphic loop
+//! for a law, a plant model and an integrator, over one run (`f64`) or a batch's lanes.
+//!
+//! Dependencies point one way: [`super::run`] and [`super::batch`] call into this module (through
+//! [`super::ControllerSpec`], which knows the law's type); this module calls only the loop.
+
+use super::config::{PlantModel, PreparedRun};
+use super::metrics::RunMetrics;
+use super::sampled_loop::{simulate, LoopParts};
+use super::trace::Observer;
+use crate::control::{Controller, LaneSetup, TorqueMap};
+use crate::integrate::{DormandPrince5, Integrator, Rk4};
+use crate::model::{FrictionLaw, ReducedPlant, SkidSteerPlant};
+use crate::numeric::{gather, Lanes, Real};
+use crate::reference::BuiltinReference;
+use crate::seeds;
+use std::any::TypeId;
+
+/// Runs per batch: four `f64` lanes fill an AVX2 register (two SSE2 registers without AVX2).
+pub const BATCH_LANES: usize = 4;
+
+/// What the runs of one batch must share (floats compared by their bits).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct BatchKey {
+    controller: TypeId,
+    plant_model: PlantModel,
+    integrator: Integrator,
+    plant_friction: (u8, u64),
+    nominal_friction: (u8, u64),
+    reference: (u8, [u64; 6]),
+    step_s: u64,
+    hold_s: u64,
+    steps: u64,
+    hold_steps: u64,
+    delay_steps: u64,
+    skip_steps: u64,
+    stop_on_failure: bool,
+}
+
+fn friction_bits(law: FrictionLaw) -> (u8, u64) {
+    match law {
+        FrictionLaw::Coulomb => (0, 0),
+        FrictionLaw::Smooth { epsilon_mps } => (1, epsilon_mps.to_bits()),
+    }
+}
+
+fn reference_bits(r: &BuiltinReference) -> (u8, [u64; 6]) {
+    match r {
+        BuiltinReference::Circle(c) => (
+            0,
+            [
+                c.center_m[0].to_bits(),
+                c.center_m[1].to_bits(),
+                c.radius_m.to_bits(),
+                c.rate_radps.to_bits(),
+                0,
+                0,
+            ],
+        ),
+        BuiltinReference::Lissajous(l) => (
+            1,
+            [
+                l.center_m[0].to_bits(),
+                l.center_m[1].to_bits(),
+                l.amplitude_m[0].to_bits(),
+                l.amplitude_m[1].to_bits(),
+                l.freq_radps[0].to_bits(),
+                l.freq_radps[1].to_bits(),
+            ],
+        ),
+    }
+}
+
+impl BatchKey {
+    /// The key of a prepared run.
+    pub fn of(run: &PreparedRun) -> BatchKey {
+        let c = &run.config;
+        BatchKey {
+            controller: c.controller.law(),
+            plant_model: c.plant_model,
+            integrator: c.sampling.integrator,
+            plant_friction: friction_bits(c.plant.friction_law),
+            nominal_friction: friction_bits(c.nominal.friction_law),
+            reference: reference_bits(&c.reference),
+            step_s: c.sampling.step_s.to_bits(),
+            hold_s: c.sampling.hold_s.to_bits(),
+            steps: run.steps,
+            hold_steps: run.hold_steps,
+            delay_steps: run.delay_steps,
+            skip_steps: run.skip_steps,
+            stop_on_failure: c.metrics.stop_on_failure,
+        }
+    }
+}
+
+/// Which instruction set a batch may use.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Simd {
+    /// AVX2 where the CPU has it, else the baseline (SSE2 on x86-64).
+    Best,
+    /// The target's baseline only (for tests that compare the two).
+    Baseline,
+}
+
+/// Simulate `runs` (with their noise seeds) in lock-step under law `C`, `T::LANES` of them: the
+/// runs must share one [`BatchKey`]. Lane `i`'s metrics are bit-identical to the run alone.
+///
+/// # Panics
+/// If the lengths differ from `T::LANES`, the runs do not share a key, or a run's law is not `C`
+/// (a caller's bug: group with [`BatchKey`] first).
+#[inline(always)]
+pub(crate) fn run_lanes<T: Real, C: Controller, O: Observer>(
+    runs: &[&PreparedRun],
+    seeds: &[u64],
+    obs: &mut O,
+) -> Vec<RunMetrics> {
+    assert!(runs.len() == T::LANES && seeds.len() == T::LANES);
+    let key = BatchKey::of(runs[0]);
+    assert!(
+        runs.iter().all(|r| BatchKey::of(r) == key),
+        "a batch's runs share their batch key"
+    );
+    let cfg = &runs[0].config;
+    let noise = seeds
+        .iter()
+        .map(|s| seeds::stream(*s, seeds::Purpose::MeasurementNoise))
+        .collect();
+    let setups: Vec<LaneSetup<'_, C::Params>> = runs
+        .iter()
+        .map(|r| LaneSetup {
+            params: r
+                .config
+                .controller
+                .params::<C>()
+                .expect("a batch's runs share their law"),
+            nominal: &r.config.nominal,
+        })
+        .collect();
+    let controller = C::build::<T>(&setups);
+    let maps: Vec<TorqueMap> = runs
+        .iter()
+        .map(|r| TorqueMap::new(&r.config.nominal))
+        .collect();
+    let torque_map = TorqueMap::<T>::gather(&maps);
+    let initial: [T; 6] = std::array::from_fn(|k| gather(runs, |r| r.config.initial_state[k]));
+    match cfg.plant_model {
+        PlantModel::Full => {
+            let plants: Vec<SkidSteerPlant> = runs
+                .iter()
+                .map(|r| SkidSteerPlant::new(&r.config.plant))
+                .collect();
+            let parts = LoopParts {
+                runs,
+                plant: SkidSteerPlant::<T>::gather(&plants),
+                reference: cfg.reference,
+                controller,
+                torque_map,
+                noise,
+            };
+            match cfg.sampling.integrator {
+                Integrator::DormandPrince5 => {
+                    simulate::<T, 6, _, DormandPrince5, _, _, _>(parts, initial, obs)
+                }
+                Integrator::Rk4 => simulate::<T, 6, _, Rk4, _, _, _>(parts, initial, obs),
+            }
+        }
+        PlantModel::Reduced => {
+            let plant = ReducedPlant {
+                d0_m: gather::<T, _>(runs, |r| r.config.plant.d0_m),
+            };
+            let x0 = plant.project(&initial);
+            let parts = LoopParts {
+                runs,
+                plant,
+                reference: cfg.reference,
+                controller,
+                torque_map,
+                noise,
+            };
+            match cfg.sampling.integrator {
+                Integrator::DormandPrince5 => {
+                    simulate::<T, 5, _, DormandPrince5, _, _, _>(parts, x0, obs)
+                }
+                Integrator::Rk4 => simulate::<T, 5, _, Rk4, _, _, _>(parts, x0, obs),
+            }
+        }
+    }
+}
+
+/// The instruction set [`Simd::Best`] picks on this CPU: "avx2", or the target's baseline.
+pub fn instruction_set() -> &'static str {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx2") {
+            return "avx2";
+        }
+        "sse2 (x86-64 baseline)"
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        "the target's baseline"
+    }
+}
+
+/// One full batch, with AVX2 where the CPU has it (the same IEEE operations, so the same bits:
+/// no FMA is enabled).
+pub(crate) fn simulate_batch<C: Controller>(
+    runs: &[&PreparedRun],
+    seeds: &[u64],
+    simd: Simd,
+) -> Vec<RunMetrics> {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if simd == Simd::Best && std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2, checked just above.
+            return unsafe { simulate_batch_avx2::<C>(runs, seeds) };
+        }
+    }
+    let _ = simd; // only x86-64 has a second instruction set to choose
+    run_lanes::<Lanes<BATCH_LANES>, C, ()>(runs, seeds, &mut ())
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn simulate_batch_avx2<C: Controller>(
+    runs: &[&PreparedRun],
+    seeds: &[u64],
+) -> Vec<RunMetrics> {
+    run_lanes::<Lanes<BATCH_LANES>, C, ()>(runs, seeds, &mut ())
+}
