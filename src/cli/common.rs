@@ -4,6 +4,7 @@
 use super::args::*;
 use crate::experiment::Plan;
 use crate::model::RobotParams;
+use crate::registry::Registry;
 use crate::runner::Shard;
 use crate::sim::{self, ControllerSpec, RunConfig, RunMetrics};
 use crate::summary::sweep_set::{SweepSet, SweepSetError};
@@ -46,7 +47,7 @@ pub(crate) fn open_set(dirs: &[std::path::PathBuf]) -> Result<SweepSet> {
 pub(crate) struct CorruptParts(pub(crate) usize);
 
 /// Read and validate an experiment file (or the built-in default).
-pub(crate) fn load_plan(file: Option<&Path>) -> Result<Plan> {
+pub(crate) fn load_plan(file: Option<&Path>, reg: &Registry) -> Result<Plan> {
     match file {
         None => Ok(Plan::builtin_default()),
         Some(p) => {
@@ -56,7 +57,7 @@ pub(crate) fn load_plan(file: Option<&Path>) -> Result<Plan> {
                     p.display()
                 ))
             })?;
-            Plan::from_toml(&text, &p.display().to_string())
+            Plan::from_toml_with(&text, &p.display().to_string(), reg)
                 .map_err(|e| UsageError(e.to_string()).into())
         }
     }

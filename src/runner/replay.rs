@@ -77,7 +77,14 @@ impl Replay {
 }
 
 /// Replay run `run_id` of the sweep in `dir` (one directory holding the run's shard).
-pub fn replay(dir: &Path, run_id: u64, trace: bool) -> Result<Replay, ReplayError> {
+/// Re-simulate run `run_id` of the sweep in `dir` (its laws resolved through `registry`) and
+/// compare it with its stored row.
+pub fn replay(
+    dir: &Path,
+    run_id: u64,
+    trace: bool,
+    registry: &crate::Registry,
+) -> Result<Replay, ReplayError> {
     let manifests = Manifest::read_all(dir)?;
     let Some((mpath, any)) = manifests.first() else {
         return Err(ReplayError::NotASweep(dir.to_path_buf()));
@@ -88,12 +95,11 @@ pub fn replay(dir: &Path, run_id: u64, trace: bool) -> Result<Replay, ReplayErro
             total: any.total_runs,
         });
     }
-    let plan = Plan::from_toml(&any.experiment_toml, &any.experiment_source).map_err(|e| {
-        ReplayError::Experiment {
+    let plan = Plan::from_toml_with(&any.experiment_toml, &any.experiment_source, registry)
+        .map_err(|e| ReplayError::Experiment {
             path: mpath.clone(),
             message: e.to_string(),
-        }
-    })?;
+        })?;
     // The shard that owns the run, its position there, and its part.
     let owner = Shard::owner(run_id, any.shard_count);
     let Some((_, m)) = manifests.iter().find(|(_, m)| m.shard_index == owner) else {

@@ -3,7 +3,11 @@
 # one task is requeued while it runs, a dependent job checks and summarises, and the merged rows
 # must equal a local unsharded run bit for bit (wall time aside).
 #
-#   tests/slurm/cluster_test.sh SKIDLAB_BINARY
+#   tests/slurm/cluster_test.sh SKIDLAB_BINARY [EXAMPLE_BINARY]
+#
+# With EXAMPLE_BINARY (examples/custom_controller.rs built), a second, small array runs a
+# three-law sweep through the same scripts with that binary, and its rows must equal the
+# example's local run: a user's own law needs no change to the Slurm path.
 #
 # Installs Slurm from Debian's packages if needed. Everything runs inside a private network
 # namespace that has only the loopback interface, so nothing can listen beyond 127.0.0.1, and
@@ -11,7 +15,8 @@
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
 repo=$(cd "$here/../.." && pwd)
-bin=$(realpath "${1:?usage: cluster_test.sh SKIDLAB_BINARY}")
+bin=$(realpath "${1:?usage: cluster_test.sh SKIDLAB_BINARY [EXAMPLE_BINARY]}")
+example=${2:+$(realpath "$2")}
 
 if ! command -v slurmctld >/dev/null || ! command -v slurmd >/dev/null || ! command -v sbatch >/dev/null || ! command -v ip >/dev/null; then
   echo "installing Slurm from Debian's packages"
@@ -21,7 +26,7 @@ fi
 
 if [ -z "${SKIDLAB_IN_NETNS:-}" ]; then
   # Re-run inside a fresh network namespace (loopback only).
-  exec env SKIDLAB_IN_NETNS=1 unshare --net -- "$0" "$bin"
+  exec env SKIDLAB_IN_NETNS=1 unshare --net -- "$0" "$bin" ${example:+"$example"}
 fi
 ip link set lo up
 # glibc's getaddrinfo(AI_ADDRCONFIG), which Slurm uses to open its listening sockets, finds
@@ -218,4 +223,37 @@ rc=$?
 set -e
 echo "$report"
 [ "$rc" -eq 3 ] && echo "$report" | grep -q "missing shards (of 4): 3" || { echo "FAIL: check did not report shard 3 missing (exit $rc)"; exit 1; }
-echo "slurm cluster test: 1 passed, 0 failed"
+passed=1
+
+# A user's own law through the unchanged scripts: the example binary as SKIDLAB.
+if [ -n "$example" ]; then
+  exp3="$work/three.toml"
+  cat > "$exp3" <<TOML
+name = "slurm-three"
+seed = 11
+horizon_s = 10.0
+controllers = ["lyapunov", "dfl", "kanayama"]
+replicates = 40
+[loop]
+noise_scale = 1.0
+[axes]
+delay_s = { values = [0.0, 0.01] }
+TOML
+  out3="$work/three-out"
+  submitted=$(SKIDLAB="$example" "$repo/experiments/slurm/submit.sh" "$exp3" "$out3" 2 --chdir="$work/jobs" --output="$work/jobs/%x-%A_%a.out")
+  echo "$submitted"
+  array3=$(echo "$submitted" | sed -E 's/^array job ([0-9]+).*/\1/')
+  summary3=$(echo "$submitted" | sed -E 's/.*summary job ([0-9]+).*/\1/')
+  for _ in $(seq 1200); do
+    [ -z "$(squeue -h -j "$array3,$summary3" -o %i 2>/dev/null)" ] && break
+    sleep 0.25
+  done
+  st=$(scontrol show job "$summary3" | grep -Eo 'JobState=[A-Z]+' | head -n 1)
+  [ "$st" = "JobState=COMPLETED" ] || { echo "FAIL: the three-law summary job is $st"; exit 1; }
+  "$example" run "$exp3" --quiet --out "$work/three-local" > /dev/null
+  python3 "$here/compare_rows.py" "$work/three-local" --vs "$out3"
+  grep -q kanayama "$out3/summary.md" || { echo "FAIL: the three-law summary lacks the third law"; exit 1; }
+  echo "three-law array (the example binary) equals its local run"
+  passed=2
+fi
+echo "slurm cluster test: $passed passed, 0 failed"

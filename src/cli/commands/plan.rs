@@ -6,9 +6,9 @@ use crate::registry::Registry;
 use crate::summary::render::{Align, Table};
 use anyhow::Result;
 
-pub(crate) fn plan(a: PlanArgs, _reg: &Registry) -> Result<()> {
+pub(crate) fn plan(a: PlanArgs, reg: &Registry) -> Result<()> {
     check_format(a.format, &[FormatArg::Table, FormatArg::Json], "plan")?;
-    let plan = load_plan(a.file.as_deref())?;
+    let plan = load_plan(a.file.as_deref(), reg)?;
     let threads = resolve_threads(a.threads)?.unwrap_or_else(logical_cpus);
     let total = plan.total_runs();
     let steps = (plan.base.metrics.horizon_s / plan.base.sampling.step_s).round();

@@ -16,12 +16,12 @@ pub struct ReplayMismatch {
     names: String,
 }
 
-pub(crate) fn replay(a: ReplayArgs, _reg: &Registry) -> Result<()> {
+pub(crate) fn replay(a: ReplayArgs, reg: &Registry) -> Result<()> {
     use crate::runner::replay::{self, ReplayError};
     let format = if a.json { FormatArg::Json } else { a.format };
     check_format(format, &[FormatArg::Table, FormatArg::Json], "replay")?;
     let want_trace = a.trace.is_some() || a.plots.is_some();
-    let r = replay::replay(&a.dir, a.run_id, want_trace).map_err(|e| match e {
+    let r = replay::replay(&a.dir, a.run_id, want_trace, reg).map_err(|e| match e {
         ReplayError::NotASweep(_) | ReplayError::OutOfRange { .. } => {
             anyhow::Error::new(UsageError(e.to_string()))
         }

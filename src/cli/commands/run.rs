@@ -8,10 +8,10 @@ use crate::runner::{RunnerError, Shard, SweepOptions};
 use anyhow::Result;
 use std::path::Path;
 
-pub(crate) fn run_experiment(a: RunArgs, _reg: &Registry) -> Result<()> {
+pub(crate) fn run_experiment(a: RunArgs, reg: &Registry) -> Result<()> {
     // Signals first, so that Ctrl-C or a scheduler's SIGTERM works at every stage.
     let interrupt = super::super::interrupt::Interrupt::install();
-    let plan = load_plan(a.file.as_deref())?;
+    let plan = load_plan(a.file.as_deref(), reg)?;
     let shard = resolve_shard(a.shard.as_deref())?;
     let threads = resolve_threads(a.threads)?;
     if a.chunk_runs == 0 {

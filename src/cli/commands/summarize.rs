@@ -12,8 +12,8 @@ use anyhow::{Context, Result};
 
 /// The columns `summarize --boundary` accepts: grid axes with at least two values, read from
 /// the experiment text the manifest carries (falling back to the manifest's grid columns).
-pub(crate) fn boundary_axes(m: &crate::runner::manifest::Manifest) -> Vec<String> {
-    match Plan::from_toml(&m.experiment_toml, &m.experiment_source) {
+pub(crate) fn boundary_axes(m: &crate::runner::manifest::Manifest, reg: &Registry) -> Vec<String> {
+    match Plan::from_toml_with(&m.experiment_toml, &m.experiment_source, reg) {
         Ok(plan) => plan
             .grid
             .iter()
@@ -24,7 +24,7 @@ pub(crate) fn boundary_axes(m: &crate::runner::manifest::Manifest) -> Vec<String
     }
 }
 
-pub(crate) fn summarize(a: SummarizeArgs, _reg: &Registry) -> Result<()> {
+pub(crate) fn summarize(a: SummarizeArgs, reg: &Registry) -> Result<()> {
     let mut set = open_set(&a.dirs)?;
     let m = set.manifest().clone();
     // Every flag is checked before anything is read or written.
@@ -62,7 +62,7 @@ pub(crate) fn summarize(a: SummarizeArgs, _reg: &Registry) -> Result<()> {
         .into());
     }
     if let Some(axis) = &a.boundary {
-        let allowed = boundary_axes(&m);
+        let allowed = boundary_axes(&m, reg);
         if !allowed.contains(axis) {
             return Err(UsageError(format!(
                 "--boundary: `{axis}` is not a grid axis with two or more values; {}",
