@@ -1,7 +1,7 @@
 //! The paper's comparison (§IV): four scenarios × both controllers.
 
 use crate::model::RobotParams;
-use crate::reference::BuiltinReference;
+use crate::reference::ReferenceSpec;
 use crate::sim::{ControllerSpec, RunConfig, PAPER_SIGMA};
 
 /// One of the paper's scenarios.
@@ -57,7 +57,7 @@ pub const SCENARIOS: [Scenario; 4] = [
 impl Scenario {
     /// The run configuration for `controller` on robot `robot` (plant = nominal).
     pub fn config(&self, controller: &ControllerSpec, robot: RobotParams) -> RunConfig {
-        let reference = BuiltinReference::parse(self.reference).expect("built-in reference name");
+        let reference = ReferenceSpec::parse(self.reference).expect("built-in reference name");
         let mut c = RunConfig::paper(controller.clone(), reference);
         c.plant = robot;
         c.nominal = robot;

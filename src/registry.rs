@@ -1,4 +1,4 @@
-//! The laws (and, in time, references) an experiment file may name: the built-in ones plus a
+//! The laws and reference kinds an experiment file may name: the built-in ones plus a
 //! downstream crate's own. The command line, plans, sweeps, summaries and replay all resolve
 //! names through one [`Registry`], so a law added here works everywhere without other changes.
 //!
@@ -12,6 +12,7 @@
 //! ```
 
 use crate::control::{Controller, Dfl, Lyapunov};
+use crate::reference::{Circle, Fourier, Lissajous, ReferenceKind, ReferenceSpec};
 use crate::sim::{spec_from_json, ControllerSpec, RunConfig};
 use crate::ParamError;
 
@@ -47,10 +48,46 @@ fn from_gains<C: Controller>(gains: &toml::Table) -> Result<ControllerSpec, Para
     })
 }
 
-/// The controllers (by name) a run can use.
+/// One registered reference kind, type-erased.
+#[derive(Clone, Copy)]
+struct ReferenceEntry {
+    kind: &'static str,
+    /// `(name, parameters without `kind`)` → the named reference.
+    from_table: fn(&str, &toml::Table) -> Result<ReferenceSpec, ParamError>,
+    from_json: fn(&str, serde_json::Value) -> Result<ReferenceSpec, String>,
+}
+
+impl std::fmt::Debug for ReferenceEntry {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ReferenceEntry")
+            .field("kind", &self.kind)
+            .finish_non_exhaustive()
+    }
+}
+
+fn reference_from_table<R: ReferenceKind>(
+    name: &str,
+    table: &toml::Table,
+) -> Result<ReferenceSpec, ParamError> {
+    let r: R = toml::Value::Table(table.clone())
+        .try_into()
+        .map_err(|e: toml::de::Error| ParamError::new(R::KIND, e.message().trim().to_string()))?;
+    ReferenceSpec::new(name, r)
+}
+
+fn reference_from_json<R: ReferenceKind>(
+    name: &str,
+    v: serde_json::Value,
+) -> Result<ReferenceSpec, String> {
+    let r: R = serde_json::from_value(v).map_err(|e| e.to_string())?;
+    ReferenceSpec::new(name, r).map_err(|e| e.to_string())
+}
+
+/// The controllers and reference kinds (by name) a run can use.
 #[derive(Clone, Debug)]
 pub struct Registry {
     controllers: Vec<ControllerEntry>,
+    references: Vec<ReferenceEntry>,
 }
 
 impl Default for Registry {
@@ -60,13 +97,114 @@ impl Default for Registry {
 }
 
 impl Registry {
-    /// The paper's Lyapunov law and Caracciolo et al.'s DFL.
+    /// The paper's Lyapunov law and Caracciolo et al.'s DFL; the circle, Lissajous and Fourier
+    /// reference kinds.
     pub fn builtin() -> Self {
         Registry {
             controllers: Vec::new(),
+            references: Vec::new(),
         }
         .with_controller::<Lyapunov>()
         .with_controller::<Dfl>()
+        .with_reference::<Circle>()
+        .with_reference::<Lissajous>()
+        .with_reference::<Fourier>()
+    }
+
+    /// This registry with reference kind `R` added.
+    ///
+    /// # Panics
+    /// If a kind of that name is registered already (a mistake in the downstream binary).
+    pub fn with_reference<R: ReferenceKind>(mut self) -> Self {
+        assert!(
+            self.reference_entry(R::KIND).is_none(),
+            "reference kind {:?} is registered twice",
+            R::KIND
+        );
+        self.references.push(ReferenceEntry {
+            kind: R::KIND,
+            from_table: reference_from_table::<R>,
+            from_json: reference_from_json::<R>,
+        });
+        self
+    }
+
+    fn reference_entry(&self, kind: &str) -> Option<&ReferenceEntry> {
+        self.references.iter().find(|e| e.kind == kind)
+    }
+
+    /// Registered reference kinds, in registration order.
+    pub fn reference_kinds(&self) -> Vec<&'static str> {
+        self.references.iter().map(|e| e.kind).collect()
+    }
+
+    /// Kind `kind` with its default parameters, named after the kind (`reference = "circle"`).
+    pub fn default_reference(&self, kind: &str) -> Result<ReferenceSpec, String> {
+        let e = self.reference_entry(kind).ok_or_else(|| {
+            format!(
+                "unknown reference '{kind}'; built-in and registered kinds: {}",
+                self.reference_kinds().join(", ")
+            )
+        })?;
+        (e.from_table)(kind, &toml::Table::new()).map_err(|e| e.to_string())
+    }
+
+    /// A named reference from its table `[references.<name>]`: `kind = "..."` and the kind's
+    /// parameters. Errors name the key within the table.
+    pub fn reference(&self, name: &str, table: &toml::Table) -> Result<ReferenceSpec, ParamError> {
+        let kind = match table.get("kind") {
+            Some(toml::Value::String(k)) => k.as_str(),
+            Some(_) => return Err(ParamError::new("kind", "needs a string")),
+            None => {
+                return Err(ParamError::new(
+                    "kind",
+                    format!("missing; one of {}", self.reference_kinds().join(", ")),
+                ))
+            }
+        };
+        let e = self.reference_entry(kind).ok_or_else(|| {
+            ParamError::new(
+                "kind",
+                format!(
+                    "unknown reference kind '{kind}'; registered: {}",
+                    self.reference_kinds().join(", ")
+                ),
+            )
+        })?;
+        let mut params = table.clone();
+        params.remove("kind");
+        (e.from_table)(name, &params).map_err(|err| {
+            // Parse errors carry the kind as their key; the message names the field.
+            if err.param == kind {
+                ParamError::new("", err.message)
+            } else {
+                err
+            }
+        })
+    }
+
+    /// A reference as [`ReferenceSpec`] serialises it: `{"name", "kind", "params"}`.
+    pub fn reference_from_json(&self, v: &serde_json::Value) -> Result<ReferenceSpec, String> {
+        let kind = v["kind"]
+            .as_str()
+            .ok_or("key `kind`: needs the reference's kind")?;
+        let name = v["name"].as_str().unwrap_or(kind);
+        // Schema 1 wrote the parameters beside `kind`, without `name` and `params`.
+        let params = match v.get("params") {
+            Some(p) => p.clone(),
+            None => {
+                let mut o = v.as_object().cloned().unwrap_or_default();
+                o.remove("kind");
+                serde_json::Value::Object(o)
+            }
+        };
+        let e = self.reference_entry(kind).ok_or_else(|| {
+            format!(
+                "unknown reference kind '{kind}'; registered: {}",
+                self.reference_kinds().join(", ")
+            )
+        })?;
+        (e.from_json)(name, params).map_err(|err| format!("key `params`: {err}"))
     }
 
     /// This registry with law `C` added.
@@ -173,11 +311,14 @@ impl Registry {
 
     /// A controller as [`ControllerSpec`] serialises it: `{"name": ..., "params": {...}}`.
     pub fn controller_from_json(&self, v: &serde_json::Value) -> Result<ControllerSpec, String> {
-        let name = v["name"]
-            .as_str()
-            .ok_or("key `name`: needs the controller's name")?;
+        // Schema 1 (skidlab 0.1 before the registry) wrote `{"kind": law, law: {gains}, …}`.
+        let (name, params) = match (v["name"].as_str(), v["kind"].as_str()) {
+            (Some(n), _) => (n, v["params"].clone()),
+            (None, Some(k)) => (k, v[k].clone()),
+            (None, None) => return Err("key `name`: needs the controller's name".into()),
+        };
         let e = self.entry(name).ok_or_else(|| self.unknown(name))?;
-        (e.from_json)(v["params"].clone()).map_err(|err| format!("key `params`: {err}"))
+        (e.from_json)(params).map_err(|err| format!("key `params`: {err}"))
     }
 
     /// A run's configuration as it serialises (`simulate --json` prints it under
@@ -187,6 +328,9 @@ impl Registry {
         cfg.controller = self
             .controller_from_json(&v["controller"])
             .map_err(|e| format!("controller: {e}"))?;
+        cfg.reference = self
+            .reference_from_json(&v["reference"])
+            .map_err(|e| format!("reference: {e}"))?;
         Ok(cfg)
     }
 }

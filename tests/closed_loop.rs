@@ -1,12 +1,12 @@
 //! Closed-loop behaviour of both controllers: MODEL.md §9 on the reduced model, and the full
 //! model's outcomes with and without delay/hold.
 
-use skidlab::reference::BuiltinReference;
+use skidlab::reference::ReferenceSpec;
 use skidlab::sim::ControllerSpec;
 use skidlab::sim::{run, run_traced, PlantModel, RunConfig, PAPER_SIGMA};
 
 fn config(kind: ControllerSpec, reference: &str, plant: PlantModel) -> RunConfig {
-    let mut c = RunConfig::paper(kind, BuiltinReference::parse(reference).unwrap());
+    let mut c = RunConfig::paper(kind, ReferenceSpec::parse(reference).unwrap());
     c.plant_model = plant;
     c.metrics.stop_on_failure = false;
     c

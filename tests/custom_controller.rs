@@ -3,6 +3,10 @@
 
 mod common;
 
+#[allow(dead_code)]
+#[path = "../examples/custom_controller.rs"]
+mod custom_controller;
+
 use common::{rows, text};
 use skidlab::dataset::{read_rows, Cell};
 use std::path::PathBuf;
@@ -150,5 +154,48 @@ fn the_plain_binary_refuses_an_unknown_law_and_lists_the_registered_ones() {
         t.contains("controllers")
             && t.contains("unknown controller 'kanayama'; registered: lyapunov, dfl"),
         "{t}"
+    );
+}
+
+#[test]
+fn the_third_law_is_bit_identical_batched_and_alone() {
+    use skidlab::sim::{run, run_batch_with, ControllerSpec, RunConfig, Simd, PAPER_SIGMA};
+    let law = ControllerSpec::paper::<custom_controller::Kanayama>();
+    let jobs: Vec<(skidlab::sim::PreparedRun, u64)> = (0..6u64)
+        .map(|k| {
+            let mut c =
+                RunConfig::paper(law.clone(), skidlab::reference::ReferenceSpec::lissajous());
+            c.metrics.horizon_s = 6.0;
+            c.metrics.t_skip_s = 1.0;
+            c.sampling.noise_sigma = PAPER_SIGMA.map(|s| s * (k as f64) * 0.5);
+            c.initial_state[0] += 0.1 * k as f64;
+            (c.prepare().unwrap(), 100 + k)
+        })
+        .collect();
+    let refs: Vec<_> = jobs.iter().map(|(p, s)| (p, *s)).collect();
+    let bits = |m: &skidlab::sim::RunMetrics| {
+        (
+            m.rms_error.to_bits(),
+            m.max_error.to_bits(),
+            m.peak_torque_nm.to_bits(),
+            m.counters,
+        )
+    };
+    for simd in [Simd::Best, Simd::Baseline] {
+        let batched = run_batch_with(&refs, simd);
+        for ((p, s), b) in jobs.iter().zip(&batched) {
+            assert_eq!(bits(&run(p, *s)), bits(b), "seed {s}, {simd:?}");
+        }
+    }
+    // Its parameters are validated with the key named.
+    let bad = custom_controller::KanayamaParams {
+        kv: -1.0,
+        ..Default::default()
+    };
+    assert_eq!(
+        ControllerSpec::new::<custom_controller::Kanayama>(bad)
+            .unwrap_err()
+            .param,
+        "kv"
     );
 }

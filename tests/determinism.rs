@@ -1,6 +1,6 @@
 //! Determinism is a contract: the same configuration and seed give bit-identical metrics.
 
-use skidlab::reference::BuiltinReference;
+use skidlab::reference::ReferenceSpec;
 use skidlab::sim::ControllerSpec;
 use skidlab::sim::{run, run_traced, RunConfig, RunMetrics, PAPER_SIGMA};
 
@@ -20,7 +20,7 @@ fn bits(m: &RunMetrics) -> Vec<u64> {
 }
 
 fn noisy(kind: ControllerSpec) -> RunConfig {
-    let mut c = RunConfig::paper(kind, BuiltinReference::parse("lissajous").unwrap());
+    let mut c = RunConfig::paper(kind, ReferenceSpec::parse("lissajous").unwrap());
     c.sampling.noise_sigma = PAPER_SIGMA;
     c.sampling.hold_s = 0.01;
     c.sampling.delay_s = 0.01;
@@ -127,7 +127,7 @@ fn batched_runs_equal_single_runs_bit_for_bit() {
     for k in 0..7u32 {
         let mut c = RunConfig::paper(
             ControllerSpec::dfl(),
-            BuiltinReference::parse("circle").unwrap(),
+            ReferenceSpec::parse("circle").unwrap(),
         );
         c.plant_model = PlantModel::Reduced;
         c.sampling.integrator = Integrator::Rk4;
@@ -142,7 +142,7 @@ fn batched_runs_equal_single_runs_bit_for_bit() {
     // A third key, two runs: one padded batch.
     for k in 0..2u32 {
         let mut c = noisy(ControllerSpec::lyapunov());
-        c.reference = BuiltinReference::parse("circle").unwrap();
+        c.reference = ReferenceSpec::parse("circle").unwrap();
         c.metrics.horizon_s = 6.0;
         c.initial_state[0] -= k as f64;
         configs.push(c);

@@ -2,6 +2,11 @@
 
 use skidlab::experiment::{ExperimentError, Plan};
 
+/// The example's third law, so that the shipped file that uses it is checked too.
+#[allow(dead_code)]
+#[path = "../examples/custom_controller.rs"]
+mod custom_controller;
+
 const BASE: &str = "name = 'x'\nseed = 1\n";
 
 /// (file text, expected key or parse-message fragment, fragment of the explanation).
@@ -24,11 +29,11 @@ const CASES: &[(&str, &str, &str)] = &[
     ("name='x'\nseed=1\n[axes]\nmass_error = { uniform = [-1.5, 0.0] }\n", "axes.mass_error", "mass_kg"),
     ("name='x'\nseed=1\n[axes]\nnoise_scale = { values = [1, -2] }\n", "axes.noise_scale", "noise_sigma"),
     ("name='x'\nseed=1\n[axes]\nmass_error = { normal = [0, 0] }\n", "axes.mass_error", "sd > 0"),
-    ("name='x'\nseed=1\n[axes]\nreference = { values = ['square'] }\n", "axes.reference", "circle, lissajous"),
+    ("name='x'\nseed=1\n[axes]\nreference = { values = ['square'] }\n", "axes.reference", "circle, lissajous, fourier"),
     ("name='x'\nseed=1\n[axes]\nreference = { values = [1.0] }\n", "axes.reference", "expects a name"),
     ("name='x'\nseed=1\n[axes]\nlinspace_typo = { linspace = [0, 1, 0] }\n", "axes.linspace_typo", "unknown axis"),
     ("name='x'\nseed=1\n[axes]\nd0_m = { linspace = [0.1, 0.2, 0] }\n", "axes.d0_m", "n ≥ 1"),
-    ("name='x'\nseed=1\ncontrollers = ['pid']\n", "controllers", "lyapunov, dfl"),
+    ("name='x'\nseed=1\ncontrollers = ['pid']\n", "controllers", "unknown controller 'pid'; registered: lyapunov, dfl"),
     ("name='x'\nseed=1\ncontrollers = []\n", "controllers", "at least one"),
     ("name='x'\nseed=1\nreplicates = 0\n", "replicates", "at least 1"),
     ("name='x'\nseed=1\n[plant]\nmass_kg = -3\n", "plant.mass_kg", "positive"),
@@ -39,6 +44,17 @@ const CASES: &[(&str, &str, &str)] = &[
     ("name='x'\nseed=1\n[gains.lyapunov_poles]\nlong = [-4, -4]\nk1 = 3\nyaw = [-4, -4, -4]\nk2 = 20\n", "gains.lyapunov_poles.kappa5", "not positive"),
     ("name='x'\nseed=1\n[gains.dfl]\nkp = [325, 580]\nkv = [131, 1]\nka = [20, 67]\n", "gains.dfl", "Hurwitz"),
     ("name='x'\nseed=1\ntraces = [5]\n", "traces", "out of range"),
+    ("name='x'\nseed=1\n[gains.pid]\nkp = 1\n", "gains.pid", "lyapunov, lyapunov_poles, dfl"),
+    ("name='x'\nseed=1\n[gains.dfl]\nkq = [1, 2]\n", "gains.dfl", "unknown field `kq`"),
+    ("name='x'\nseed=1\neta_min_mps = 1\n", "unknown field `eta_min_mps`", "name"),
+    ("name='x'\nseed=1\n[gains]\neta_min_mps = -1\n", "gains.dfl.eta_min_mps", "positive"),
+    ("name='x'\nseed=1\n[references.e]\nkind = 'spline'\n", "references.e.kind", "circle, lissajous, fourier"),
+    ("name='x'\nseed=1\n[references.e]\nbase_freq_radps = 1\n", "references.e.kind", "missing"),
+    ("name='x'\nseed=1\n[references.e]\nkind = 'fourier'\nx = { cos = [1], tan = [2] }\n", "references.e", "unknown field `tan`"),
+    ("name='x'\nseed=1\n[references.e]\nkind = 'fourier'\nbase_freq_radps = 0\n", "references.e.base_freq_radps", "positive"),
+    ("name='x'\nseed=1\n[references.e]\nkind = 'fourier'\ny = { sin = [0] }\n", "references.e.y", "nonzero"),
+    ("name='x'\nseed=1\n[references.circle]\nkind = 'fourier'\n", "references.circle", "built-in reference kind"),
+    ("name='x'\nseed=1\nreference = 'still'\n[references.still]\nkind = 'circle'\nrate_radps = 0\n", "reference", "Assumption 1"),
     ("name='x'\nseed=1\nreference = 'square'\n", "reference", "circle, lissajous"),
     ("name='x'\nseed=1\nplant_model = 'kinematic'\n", "plant_model", "reduced"),
     ("name='x'\nseed=1\nreplicates = 9223372036854775807\n", "replicates", "2^53"),
@@ -76,8 +92,16 @@ fn shipped_experiments_are_valid() {
         let p = e.unwrap().path();
         if p.extension().is_some_and(|x| x == "toml") {
             let text = std::fs::read_to_string(&p).unwrap();
+            let name = p.display().to_string();
+            let registry =
+                skidlab::Registry::builtin().with_controller::<custom_controller::Kanayama>();
             let plan =
-                Plan::from_toml(&text, &p.display().to_string()).unwrap_or_else(|e| panic!("{e}"));
+                Plan::from_toml_with(&text, &name, &registry).unwrap_or_else(|e| panic!("{e}"));
+            if plan.controllers.iter().any(|c| c.name() == "kanayama") {
+                // The plain binary's registry refuses it, naming the unknown law's table.
+                let e = Plan::from_toml(&text, &name).unwrap_err().to_string();
+                assert!(e.contains("gains.kanayama"), "{e}");
+            }
             assert!(plan.total_runs() > 0);
             n += 1;
         }

@@ -207,12 +207,6 @@ pub struct PlanArgs {
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum ReferenceArg {
-    Circle,
-    Lissajous,
-}
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum PlantArg {
     /// The paper's full dynamic model.
     Full,
@@ -241,9 +235,10 @@ pub struct SimulateArgs {
     /// own), with its default parameters.
     #[arg(long, default_value = "lyapunov", value_name = "NAME")]
     pub controller: String,
-    /// Reference trajectory.
-    #[arg(long, value_enum, default_value = "lissajous")]
-    pub reference: ReferenceArg,
+    /// Reference trajectory: a reference kind with its defaults (circle, lissajous, fourier
+    /// = the Lissajous as a Fourier series, or a downstream binary's own kind).
+    #[arg(long, default_value = "lissajous", value_name = "KIND")]
+    pub reference: String,
     /// Measurement noise: none, paper (the paper's σ), or a scale multiplying the paper's σ.
     #[arg(long, default_value = "none", value_parser = parse_noise, allow_negative_numbers = true)]
     pub noise: f64,

@@ -3,7 +3,7 @@
 //! Axes are applied in the order of [`AxisName`]'s declaration (not the file's order), so a run
 //! is the same whatever order the file lists its axes in.
 
-use crate::reference::BuiltinReference;
+use crate::reference::ReferenceSpec;
 use crate::sim::RunConfig;
 use rand::RngExt;
 use rand_distr::{Distribution as _, Normal};
@@ -79,7 +79,8 @@ axis_names! {
     Y0Offset = "y0_offset_m",
     /// Offset added to the initial θ, rad.
     Theta0Offset = "theta0_offset_rad",
-    /// Reference trajectory: "circle" or "lissajous" (grid or choice).
+    /// Reference trajectory by name: a built-in kind ("circle", "lissajous", "fourier", with
+    /// the paper's parameters) or a `[references.<name>]` of the file (grid or choice).
     Reference = "reference",
 }
 
@@ -223,20 +224,29 @@ impl AxisName {
     }
 
     /// Apply `value` to `cfg`; `unit_sigma` is the σ vector `noise_scale` multiplies, and
-    /// `noise_scale` records the effective scale. Errors say what was wrong with the value.
+    /// `noise_scale` records the effective scale; `references` are the names a `reference`
+    /// value may take. Errors say what was wrong with the value.
     pub fn apply(
         self,
         value: &AxisValue,
         cfg: &mut RunConfig,
         unit_sigma: &[f64; 6],
         noise_scale: &mut f64,
+        references: &[ReferenceSpec],
     ) -> Result<(), String> {
         use AxisName::*;
         if self.is_text() {
             let AxisValue::Str(s) = value else {
                 return Err(format!("expects a name, got {value}"));
             };
-            cfg.reference = BuiltinReference::parse(s)?;
+            let r = references.iter().find(|r| r.name() == s).ok_or_else(|| {
+                let names: Vec<&str> = references.iter().map(|r| r.name()).collect();
+                format!(
+                    "unknown reference '{s}'; the built-in kinds and the file's [references]: {}",
+                    names.join(", ")
+                )
+            })?;
+            cfg.reference = r.clone();
             return Ok(());
         }
         let AxisValue::Num(v) = *value else {

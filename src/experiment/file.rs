@@ -7,7 +7,7 @@
 //! horizon_s = 40.0              # default 40
 //! step_s = 0.005                # default 0.005
 //! controllers = ["lyapunov", "dfl"]   # default both
-//! reference = "lissajous"       # circle | lissajous, default lissajous
+//! reference = "lissajous"       # circle | lissajous | fourier | a [references] name; default lissajous
 //! replicates = 50               # per grid point, default 1
 //! plant_model = "full"          # full | reduced, default full
 //! initial_state = [8, 5, 1.5708, 0.5, 0.5, 0.1]   # default: the paper's
@@ -23,6 +23,7 @@
 //! [gains.lyapunov_poles]  # long = [l1, l2], k1, yaw = [l1, l2, l3], k2 (instead of the above)
 //! [gains.dfl]             # kp, kv, ka (each [x, y]), eta_min_mps
 //! [gains.<law>]           # a registered law's parameters (see `skidlab::Registry`)
+//! [references.eight]    # kind = "fourier", base_freq_radps, center_m, x = { cos = [...], sin = [...] }, y
 //! [axes]       # name = { values = [...] } | { linspace = [a, b, n] } | { logspace = [a, b, n] }
 //!              #      | { uniform = [a, b] } | { normal = [mean, sd] } | { log_uniform = [a, b] }
 //!              #      | { choice = [...] }
@@ -60,6 +61,10 @@ pub struct ExperimentFile {
     pub metrics: Option<MetricOverrides>,
     /// `[gains.<law>]` tables (and legacy forms a law accepts), resolved by the registry.
     pub gains: Option<toml::Table>,
+    /// Named reference paths, `[references.<name>]` with `kind = "fourier"` (or another
+    /// registered kind) and its parameters.
+    #[serde(default)]
+    pub references: BTreeMap<String, toml::Table>,
     #[serde(default)]
     pub axes: BTreeMap<String, AxisFile>,
 }

@@ -12,7 +12,7 @@ use super::axes::{AxisName, AxisValue, Distribution};
 use super::file::{AxisFile, ExperimentFile, NumOrStr, RobotOverrides};
 use crate::integrate::Integrator;
 use crate::model::{FrictionLaw, RobotParams};
-use crate::reference::BuiltinReference;
+use crate::reference::ReferenceSpec;
 use crate::registry::Registry;
 use crate::seeds;
 use crate::sim::ControllerSpec;
@@ -107,9 +107,12 @@ pub struct Plan {
     pub replicates: u64,
     /// Run ids to trace.
     pub traces: Vec<u64>,
-    /// Assumption 1 for every reference a run can have (the base one and the built-ins the
-    /// `reference` axis names), checked once with the base horizon, step and δr.
-    reference_checks: Vec<(BuiltinReference, Result<(), ParamError>)>,
+    /// Every reference a run can name: each registered kind with its defaults (under the
+    /// kind's name), then the file's `[references]`.
+    pub references: Vec<ReferenceSpec>,
+    /// Assumption 1 for every reference a run can have, checked once with the base horizon,
+    /// step and δr.
+    reference_checks: Vec<(ReferenceSpec, Result<(), ParamError>)>,
 }
 
 /// One run of the plan, fully specified.
@@ -232,7 +235,13 @@ impl Plan {
         values.sort_by_key(|(a, _)| *a);
         let mut invalid = None;
         for (axis, v) in &values {
-            if let Err(e) = axis.apply(v, &mut cfg, &self.unit_sigma, &mut noise_scale) {
+            if let Err(e) = axis.apply(
+                v,
+                &mut cfg,
+                &self.unit_sigma,
+                &mut noise_scale,
+                &self.references,
+            ) {
                 invalid = Some(format!("axes.{}: {e}", axis.key()));
             }
         }
@@ -581,8 +590,23 @@ fn resolve(
     registry: &Registry,
 ) -> Result<Plan, ExperimentError> {
     check_name(&raw.name).map_err(|e| invalid(file, "name", e))?;
-    let reference = BuiltinReference::parse(raw.reference.as_deref().unwrap_or("lissajous"))
-        .map_err(|e| invalid(file, "reference", e))?;
+    let references = resolve_references(&raw, registry, file)?;
+    let base_name = raw.reference.as_deref().unwrap_or("lissajous");
+    let reference = references
+        .iter()
+        .find(|r| r.name() == base_name)
+        .cloned()
+        .ok_or_else(|| {
+            let names: Vec<&str> = references.iter().map(|r| r.name()).collect();
+            invalid(
+                file,
+                "reference",
+                format!(
+                    "unknown reference '{base_name}'; the built-in kinds and the file's [references]: {}",
+                    names.join(", ")
+                ),
+            )
+        })?;
     let plant = apply_robot(
         RobotParams::default(),
         raw.plant.as_ref().unwrap_or(&RobotOverrides::default()),
@@ -720,7 +744,7 @@ fn resolve(
                 cfg.controller = c.clone();
                 let mut ns = base_noise_scale;
                 let key = format!("axes.{}", axis.key());
-                axis.apply(&v, &mut cfg, &unit_sigma, &mut ns)
+                axis.apply(&v, &mut cfg, &unit_sigma, &mut ns, &references)
                     .map_err(|e| invalid(file, key.clone(), e))?;
                 cfg.prepare()
                     .map_err(|e| invalid(file, key.clone(), format!("value {v}: {e}")))?;
@@ -734,7 +758,8 @@ fn resolve(
         source: text.to_string(),
         source_name: file.to_string(),
         hash: format!("{:016x}", super::fnv1a64(text.as_bytes())),
-        reference_checks: reference_checks(&base),
+        reference_checks: reference_checks(&base, &references),
+        references,
         base,
         unit_sigma,
         base_noise_scale,
@@ -833,7 +858,6 @@ fn file_key_for(param: &str) -> String {
     param.to_string()
 }
 
-/// Assumption 1 for the base reference and for each built-in, as a Lyapunov run of `base`.
 /// The laws of `controllers = [...]` (default: the built-in two), with their parameters from
 /// `[gains]`. Every key of `[gains]` must belong to a registered law, and each law's table is
 /// checked even when the law is not listed, so a typo never passes silently.
@@ -913,20 +937,57 @@ fn resolve_controllers(
     Ok(controllers)
 }
 
-fn reference_checks(base: &RunConfig) -> Vec<(BuiltinReference, Result<(), ParamError>)> {
+/// Assumption 1 for every reference of the plan, as a run of `base` by a law that needs it.
+fn reference_checks(
+    base: &RunConfig,
+    references: &[ReferenceSpec],
+) -> Vec<(ReferenceSpec, Result<(), ParamError>)> {
     let mut cfg = base.clone();
     cfg.controller = ControllerSpec::lyapunov();
-    let mut refs = vec![base.reference];
-    for name in ["circle", "lissajous"] {
-        let r = BuiltinReference::parse(name).expect("built-in reference");
-        if !refs.contains(&r) {
-            refs.push(r);
-        }
-    }
-    refs.into_iter()
+    references
+        .iter()
         .map(|r| {
-            cfg.reference = r;
-            (r, cfg.check_reference())
+            cfg.reference = r.clone();
+            (r.clone(), cfg.check_reference())
         })
         .collect()
+}
+
+/// The references a file can name: each registered kind with its defaults, then the file's
+/// `[references.<name>]` tables (whose names may not shadow a kind's).
+fn resolve_references(
+    raw: &ExperimentFile,
+    registry: &Registry,
+    file: &str,
+) -> Result<Vec<ReferenceSpec>, ExperimentError> {
+    let mut out: Vec<ReferenceSpec> = registry
+        .reference_kinds()
+        .iter()
+        .map(|k| {
+            registry
+                .default_reference(k)
+                .expect("a kind's defaults are valid")
+        })
+        .collect();
+    for (name, table) in &raw.references {
+        let key = format!("references.{name}");
+        check_name(name).map_err(|e| invalid(file, key.clone(), e))?;
+        if out.iter().any(|r| r.name() == name) {
+            return Err(invalid(
+                file,
+                key,
+                format!("`{name}` is a built-in reference kind; give the path another name"),
+            ));
+        }
+        let r = registry.reference(name, table).map_err(|e| {
+            let k = if e.param.is_empty() {
+                key.clone()
+            } else {
+                format!("{key}.{}", e.param)
+            };
+            invalid(file, k, e.message)
+        })?;
+        out.push(r);
+    }
+    Ok(out)
 }

@@ -4,7 +4,7 @@
 use super::ControllerSpec;
 use crate::integrate::Integrator;
 use crate::model::RobotParams;
-use crate::reference::{check_min_speed, BuiltinReference};
+use crate::reference::{check_min_speed, ReferenceSpec};
 use crate::ParamError;
 use serde::{Deserialize, Serialize};
 
@@ -120,7 +120,10 @@ pub struct RunConfig {
     /// [`crate::Registry::run_config_from_json`], which reads it.
     #[serde(skip_deserializing, default = "ControllerSpec::lyapunov")]
     pub controller: ControllerSpec,
-    pub reference: BuiltinReference,
+    /// The reference path. Plain serde leaves the Lissajous here; use
+    /// [`crate::Registry::run_config_from_json`], which reads it.
+    #[serde(skip_deserializing, default = "ReferenceSpec::lissajous")]
+    pub reference: ReferenceSpec,
     pub sampling: LoopParams,
     pub metrics: MetricParams,
     /// Initial state `(X, Y, θ, Ẋ, Ẏ, θ̇)`. Default [`PAPER_INITIAL_STATE`].
@@ -130,7 +133,7 @@ pub struct RunConfig {
 impl RunConfig {
     /// The paper's setting for `controller` on `reference`: default plant = nominal, no noise,
     /// no delay, hold = step = 5 ms, 40 s.
-    pub fn paper(controller: ControllerSpec, reference: BuiltinReference) -> Self {
+    pub fn paper(controller: ControllerSpec, reference: ReferenceSpec) -> Self {
         RunConfig {
             plant: RobotParams::default(),
             nominal: RobotParams::default(),
@@ -342,7 +345,7 @@ mod tests {
     fn base() -> RunConfig {
         RunConfig::paper(
             ControllerSpec::lyapunov(),
-            BuiltinReference::parse("circle").unwrap(),
+            ReferenceSpec::parse("circle").unwrap(),
         )
     }
 

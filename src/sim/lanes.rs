@@ -12,7 +12,7 @@ use crate::control::{Controller, LaneSetup, TorqueMap};
 use crate::integrate::{DormandPrince5, Integrator, Rk4};
 use crate::model::{FrictionLaw, ReducedPlant, SkidSteerPlant};
 use crate::numeric::{gather, Lanes, Real};
-use crate::reference::BuiltinReference;
+use crate::reference::ReferenceSpec;
 use crate::seeds;
 use std::any::TypeId;
 
@@ -20,14 +20,15 @@ use std::any::TypeId;
 pub const BATCH_LANES: usize = 4;
 
 /// What the runs of one batch must share (floats compared by their bits).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct BatchKey {
     controller: TypeId,
     plant_model: PlantModel,
     integrator: Integrator,
     plant_friction: (u8, u64),
     nominal_friction: (u8, u64),
-    reference: (u8, [u64; 6]),
+    /// Evaluated once per step for all lanes.
+    reference: ReferenceSpec,
     step_s: u64,
     hold_s: u64,
     steps: u64,
@@ -44,33 +45,6 @@ fn friction_bits(law: FrictionLaw) -> (u8, u64) {
     }
 }
 
-fn reference_bits(r: &BuiltinReference) -> (u8, [u64; 6]) {
-    match r {
-        BuiltinReference::Circle(c) => (
-            0,
-            [
-                c.center_m[0].to_bits(),
-                c.center_m[1].to_bits(),
-                c.radius_m.to_bits(),
-                c.rate_radps.to_bits(),
-                0,
-                0,
-            ],
-        ),
-        BuiltinReference::Lissajous(l) => (
-            1,
-            [
-                l.center_m[0].to_bits(),
-                l.center_m[1].to_bits(),
-                l.amplitude_m[0].to_bits(),
-                l.amplitude_m[1].to_bits(),
-                l.freq_radps[0].to_bits(),
-                l.freq_radps[1].to_bits(),
-            ],
-        ),
-    }
-}
-
 impl BatchKey {
     /// The key of a prepared run.
     pub fn of(run: &PreparedRun) -> BatchKey {
@@ -81,7 +55,7 @@ impl BatchKey {
             integrator: c.sampling.integrator,
             plant_friction: friction_bits(c.plant.friction_law),
             nominal_friction: friction_bits(c.nominal.friction_law),
-            reference: reference_bits(&c.reference),
+            reference: c.reference.clone(),
             step_s: c.sampling.step_s.to_bits(),
             hold_s: c.sampling.hold_s.to_bits(),
             steps: run.steps,
@@ -152,7 +126,7 @@ pub(crate) fn run_lanes<T: Real, C: Controller, O: Observer>(
             let parts = LoopParts {
                 runs,
                 plant: SkidSteerPlant::<T>::gather(&plants),
-                reference: cfg.reference,
+                reference: cfg.reference.clone(),
                 controller,
                 torque_map,
                 noise,
@@ -172,7 +146,7 @@ pub(crate) fn run_lanes<T: Real, C: Controller, O: Observer>(
             let parts = LoopParts {
                 runs,
                 plant,
-                reference: cfg.reference,
+                reference: cfg.reference.clone(),
                 controller,
                 torque_map,
                 noise,

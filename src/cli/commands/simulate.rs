@@ -3,7 +3,6 @@
 use super::super::args::*;
 use super::super::common::*;
 use crate::integrate::Integrator;
-use crate::reference::BuiltinReference;
 use crate::registry::Registry;
 use crate::sim::{self, PlantModel, RunConfig, PAPER_SIGMA};
 use crate::summary::render::{Align, Table};
@@ -12,11 +11,9 @@ use anyhow::{Context, Result};
 pub(crate) fn simulate(a: SimulateArgs, reg: &Registry) -> Result<()> {
     let format = if a.json { FormatArg::Json } else { a.format };
     check_format(format, &[FormatArg::Table, FormatArg::Json], "simulate")?;
-    let reference = match a.reference {
-        ReferenceArg::Circle => BuiltinReference::parse("circle"),
-        ReferenceArg::Lissajous => BuiltinReference::parse("lissajous"),
-    }
-    .map_err(UsageError)?;
+    let reference = reg
+        .default_reference(&a.reference)
+        .map_err(|e| UsageError(format!("--reference: {e}")))?;
     let mut plant = robot(a.robot);
     plant.friction_law = a.friction;
     if let Some(TorqueLimit(l)) = a.torque_limit {
@@ -63,7 +60,7 @@ pub(crate) fn simulate(a: SimulateArgs, reg: &Registry) -> Result<()> {
             ))
         })?;
     }
-    let reference = cfg.reference;
+    let reference = cfg.reference.clone();
     let prepared = prepare_cli(&cfg)?;
     let want_trace = a.trace.is_some() || a.plots.is_some();
     let (m, trace) = if want_trace {
