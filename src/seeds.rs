@@ -4,6 +4,10 @@
 //!
 //! A run's seed is `run_seed(master_seed, run_id)`; its streams are ChaCha8 keyed by that seed
 //! (via `seed_from_u64`) with the purpose as the ChaCha stream number.
+//!
+//! ChaCha8 comes from rand's `chacha` feature rather than the rand_chacha crate the design
+//! card names: the two give the same stream for the same seed and stream number (tested
+//! against rand_chacha, a dev-dependency only), and the feature builds one crate fewer.
 
 use rand::rngs::ChaCha8Rng;
 use rand::SeedableRng;
@@ -53,6 +57,22 @@ mod tests {
         assert_eq!(a, a2);
         assert_ne!(a, b);
         assert_ne!(a, c);
+    }
+
+    /// rand's ChaCha8 (the `chacha` feature) is rand_chacha's ChaCha8, stream for stream.
+    #[test]
+    fn rands_chacha8_is_rand_chachas_stream() {
+        use rand::Rng;
+        for seed in [0u64, 1, 42, u64::MAX] {
+            for purpose in [Purpose::MeasurementNoise, Purpose::AxisSampling] {
+                let mut ours = stream(seed, purpose);
+                let mut theirs = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+                theirs.set_stream(purpose as u64);
+                for _ in 0..1000 {
+                    assert_eq!(ours.next_u64(), theirs.next_u64());
+                }
+            }
+        }
     }
 
     #[test]

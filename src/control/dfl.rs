@@ -14,10 +14,12 @@
 
 use super::gains::DflGains;
 use super::law::{params_from_table, Controller, ControllerLanes, LaneSetup, MAX_COUNTERS};
+use crate::model::matrices::rotation;
 use crate::model::{body_velocity, Kinematics};
 use crate::numeric::{gather_lanes, Real};
 use crate::reference::RefSample;
 use crate::ParamError;
+use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 
 /// The DFL law's parameters, `[gains.dfl]`: the paper's gains and the singularity guard.
@@ -187,15 +189,16 @@ impl<T: Real> Dfl<T> {
         let xi = [kin[0] + self.d0 * cs, kin[1] + self.d0 * sn];
         let xid = [eta1 * cs, eta1 * sn];
         let (b1, b2) = (zeta, eta1 * w);
-        let xidd = [cs * b1 - sn * b2, sn * b1 + cs * b2];
+        let rot = rotation(cs, sn);
+        let xidd = rot * Vector2::new(b1, b2);
         let nu: [T; 2] = std::array::from_fn(|i| {
             r.j[i]
                 + self.ka[i] * (r.a[i] - xidd[i])
                 + self.kv[i] * (r.v[i] - xid[i])
                 + self.kp[i] * (r.p[i] - xi[i])
         });
-        let n1 = cs * nu[0] + sn * nu[1];
-        let n2 = -sn * nu[0] + cs * nu[1];
+        let n = rot.transpose() * Vector2::from(nu);
+        let (n1, n2) = (n[0], n[1]);
         let w1 = n1 + eta1 * w * w;
         // |η1| < η_min → ±η_min keeping the sign (+η_min at 0 and −0).
         let guarded = eta1.abs().lt(self.eta_min);

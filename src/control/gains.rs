@@ -1,7 +1,26 @@
 //! Controller gains and their tuning by pole placement (paper §III-B, MODEL.md §6–§7).
 
 use crate::ParamError;
+use nalgebra::{Complex, DMatrix};
 use serde::{Deserialize, Serialize};
+
+/// Roots of the monic polynomial `sⁿ + c₀ sⁿ⁻¹ + … + cₙ₋₁`, as the eigenvalues of its companion
+/// matrix (ones on the subdiagonal, `−c` reversed in the last column), sorted by real then
+/// imaginary part. A root of multiplicity m is found to about ε^(1/m) relative (≈ 6e-6 for the
+/// paper's triple poles): the companion matrix is then defective.
+pub fn polynomial_roots(c: &[f64]) -> Vec<Complex<f64>> {
+    let n = c.len();
+    let mut m = DMatrix::<f64>::zeros(n, n);
+    for i in 1..n {
+        m[(i, i - 1)] = 1.0;
+    }
+    for (i, ci) in c.iter().rev().enumerate() {
+        m[(i, n - 1)] = -ci;
+    }
+    let mut roots: Vec<Complex<f64>> = m.complex_eigenvalues().iter().copied().collect();
+    roots.sort_by(|a, b| a.re.total_cmp(&b.re).then(a.im.total_cmp(&b.im)));
+    roots
+}
 
 /// Gains of the Lyapunov/backstepping law (MODEL.md §6). Defaults: the paper's rounded gains.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -57,6 +76,20 @@ impl LyapunovGains {
             k6,
             kappa7,
         })
+    }
+
+    /// The closed-loop poles of the design (paper §III-B, MODEL.md §6): the roots of the
+    /// longitudinal `s² + (k1 + k6) s + (k4 + k1 k6)` and of the yaw
+    /// `s³ + (κ3 + κ7) s² + (κ5/k2 + κ3 κ7 + k2) s + k2 κ7` characteristic polynomials, which
+    /// [`LyapunovGains::from_poles`] places. Returns `(longitudinal, yaw)`.
+    pub fn closed_loop_poles(&self) -> (Vec<Complex<f64>>, Vec<Complex<f64>>) {
+        let long = polynomial_roots(&[self.k1 + self.k6, self.k4 + self.k1 * self.k6]);
+        let yaw = polynomial_roots(&[
+            self.kappa3 + self.kappa7,
+            self.kappa5 / self.k2 + self.kappa3 * self.kappa7 + self.k2,
+            self.k2 * self.kappa7,
+        ]);
+        (long, yaw)
     }
 
     /// All gains must be positive and finite (the Lyapunov argument needs it).
@@ -178,6 +211,11 @@ impl DflGains {
         Ok(g)
     }
 
+    /// The closed-loop poles of each axis's error dynamics `s³ + ka s² + kv s + kp`, `[x, y]`.
+    pub fn closed_loop_poles(&self) -> [Vec<Complex<f64>>; 2] {
+        [0, 1].map(|i| polynomial_roots(&[self.ka[i], self.kv[i], self.kp[i]]))
+    }
+
     /// Routh–Hurwitz for a cubic: all coefficients positive and `ka kv > kp`, per axis.
     pub fn validate(&self) -> Result<(), ParamError> {
         for (i, axis) in ["x", "y"].iter().enumerate() {
@@ -238,6 +276,60 @@ mod tests {
             tune_yaw([-4.0, -4.0, -4.0], 1.0).unwrap_err().param,
             "kappa3"
         );
+    }
+
+    fn close(got: &[Complex<f64>], want: &[f64], tol: f64) -> bool {
+        got.len() == want.len()
+            && got
+                .iter()
+                .zip(want)
+                .all(|(g, w)| (g.re - w).abs() < tol * w.abs().max(1.0) && g.im.abs() < tol * 10.0)
+    }
+
+    /// Gains placed from poles have those poles: companion-matrix eigenvalues of the
+    /// characteristic polynomials (triple roots to ε^(1/3), hence 1e-4).
+    #[test]
+    fn designed_poles_are_the_closed_loop_eigenvalues() {
+        let g = LyapunovGains::from_poles([-4.0, -4.0], 3.0, [-4.0, -4.0, -4.0], 15.8).unwrap();
+        let (long, yaw) = g.closed_loop_poles();
+        assert!(close(&long, &[-4.0, -4.0], 1e-6), "{long:?}");
+        assert!(close(&yaw, &[-4.0, -4.0, -4.0], 1e-4), "{yaw:?}");
+        let g = LyapunovGains::from_poles([-6.0, -2.0], 1.5, [-5.0, -3.0, -1.0], 2.0).unwrap();
+        let (long, yaw) = g.closed_loop_poles();
+        assert!(close(&long, &[-6.0, -2.0], 1e-10), "{long:?}");
+        assert!(close(&yaw, &[-5.0, -3.0, -1.0], 1e-10), "{yaw:?}");
+        let d = DflGains::from_poles([-7.0, -5.0, -3.0], [-2.0, -2.0, -9.0]).unwrap();
+        let [x, y] = d.closed_loop_poles();
+        assert!(close(&x, &[-7.0, -5.0, -3.0], 1e-10), "{x:?}");
+        assert!(close(&y, &[-9.0, -2.0, -2.0], 1e-6), "{y:?}");
+        // The paper's rounded gains sit next to their designed poles.
+        let (long, yaw) = LyapunovGains::default().closed_loop_poles();
+        assert!(
+            long.iter().chain(&yaw).all(|p| (p.re + 4.0).abs() < 0.1),
+            "{long:?} {yaw:?}"
+        );
+    }
+
+    /// Routh–Hurwitz and the eigenvalues agree on stability, for gains on both sides of it.
+    #[test]
+    fn hurwitz_test_agrees_with_the_eigenvalues() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand::rngs::ChaCha8Rng::seed_from_u64(3);
+        let mut seen = [0; 2];
+        for _ in 0..2000 {
+            let g = DflGains {
+                kp: [rng.random_range(0.1..600.0); 2],
+                kv: [rng.random_range(0.1..60.0); 2],
+                ka: [rng.random_range(0.1..30.0); 2],
+            };
+            let stable = g.closed_loop_poles()[0].iter().all(|p| p.re < 0.0);
+            let margin = (g.ka[0] * g.kv[0] - g.kp[0]).abs() / g.kp[0];
+            if margin > 1e-6 {
+                assert_eq!(g.validate().is_ok(), stable, "{g:?}");
+                seen[stable as usize] += 1;
+            }
+        }
+        assert!(seen[0] > 100 && seen[1] > 100, "{seen:?}");
     }
 
     #[test]

@@ -4,8 +4,13 @@
 //! `τ1 = (r/2) w1 − (r d0/(2t)) w2`, `τ2 = (r/2) w1 + (r d0/(2t)) w2`,
 //! `w1 = m u1 − m θ̇ η2 + Rx`, `w2 = (m + I/d0²) u2 + m θ̇ η1 + Fy − Mr/d0`.
 //!
-//! Both controllers go through this one map, evaluated on the measurement with the controller's
-//! own nominal parameters.
+//! Every controller goes through this one map, evaluated on the measurement with the
+//! controller's own nominal parameters.
+//!
+//! Folded by hand rather than solved with nalgebra as written ([`crate::model::matrices::
+//! torque_by_solve`], which the tests hold it equal to): 20.7 ns against 89.1 ns per call on this
+//! machine (`cargo bench`), at one call per controller update, i.e. about 0.28 ms of a 2.6 ms
+//! paper-length run alone.
 
 use crate::model::params::{Resistance, RobotParams};
 use crate::model::{body_velocity, Kinematics};

@@ -2,6 +2,7 @@
 //! model (MODEL.md §4) as plants.
 
 pub mod friction;
+pub mod matrices;
 pub mod params;
 pub mod reduced;
 pub mod skid_steer;
@@ -19,11 +20,12 @@ use crate::numeric::Real;
 /// Units: m, m, rad, m/s, m/s, rad/s.
 pub type Kinematics<T = f64> = [T; 6];
 
-/// Body-frame velocities `(ẋ, ẏ)` from inertial ones: `ẋ = cosθ Ẋ + sinθ Ẏ`,
+/// Body-frame velocities `(ẋ, ẏ) = Rᵀ(θ) (Ẋ, Ẏ)`: `ẋ = cosθ Ẋ + sinθ Ẏ`,
 /// `ẏ = −sinθ Ẋ + cosθ Ẏ`.
 #[inline(always)]
 pub fn body_velocity<T: Real>(cos_t: T, sin_t: T, xd: T, yd: T) -> (T, T) {
-    (cos_t * xd + sin_t * yd, -sin_t * xd + cos_t * yd)
+    let v = matrices::rotation(cos_t, sin_t).transpose() * nalgebra::Vector2::new(xd, yd);
+    (v[0], v[1])
 }
 
 /// A simulated robot: an ODE in its own state, driven by a two-component input held over a step.

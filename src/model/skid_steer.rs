@@ -1,8 +1,10 @@
 //! The full dynamic model of the paper, eq. (1): `M q̈ + c(q, q̇) = E(q) τ` (MODEL.md §1).
 
+use super::matrices::rotation;
 use super::params::{Resistance, RobotParams};
 use super::{body_velocity, Kinematics, Plant};
 use crate::numeric::{gather_lanes, Real};
+use nalgebra::Vector2;
 
 /// The full skid-steer plant with state `x = (X, Y, θ, Ẋ, Ẏ, θ̇)` (inertial velocities) and input
 /// `τ = (τ1, τ2)` in N·m. By E's third row, τ1 is the side whose torque yaws the robot positively
@@ -46,9 +48,11 @@ impl<T: Real> SkidSteerPlant<T> {
         let (vx, vy) = body_velocity(c, s, x[3], x[4]);
         let (rx, fy, mr) = self.res.forces(vx, vy, x[5]);
         let sum = (tau[0] + tau[1]) * self.inv_r;
+        // The resistance in the inertial frame, R(θ) (Rx, Fy).
+        let f = rotation(c, s) * Vector2::new(rx, fy);
         [
-            (c * sum - (rx * c - fy * s)) * self.inv_m,
-            (s * sum - (rx * s + fy * c)) * self.inv_m,
+            (c * sum - f[0]) * self.inv_m,
+            (s * sum - f[1]) * self.inv_m,
             (self.t_over_r * (tau[0] - tau[1]) - mr) * self.inv_i,
         ]
     }

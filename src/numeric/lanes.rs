@@ -3,7 +3,7 @@
 //! lanes per SSE2 register, four per AVX2 register) without changing any result.
 
 use super::{sincos, Real};
-use std::ops::{Add, BitAnd, BitOr, Div, Mul, Neg, Not, Sub};
+use std::ops::{Add, AddAssign, BitAnd, BitOr, Div, Mul, MulAssign, Neg, Not, Sub, SubAssign};
 
 /// `L` lanes of `f64`.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -54,6 +54,38 @@ binop!(Add, add, +);
 binop!(Sub, sub, -);
 binop!(Mul, mul, *);
 binop!(Div, div, /);
+
+// What nalgebra's fixed-size matrices need of a scalar (`x += y` is `x = x + y`, lane by lane).
+macro_rules! assignop {
+    ($tr:ident, $m:ident, $op:tt) => {
+        impl<const L: usize> $tr for Lanes<L> {
+            #[inline(always)]
+            fn $m(&mut self, o: Self) {
+                *self = *self $op o;
+            }
+        }
+    };
+}
+assignop!(AddAssign, add_assign, +);
+assignop!(SubAssign, sub_assign, -);
+assignop!(MulAssign, mul_assign, *);
+
+impl<const L: usize> num_traits::Zero for Lanes<L> {
+    #[inline(always)]
+    fn zero() -> Self {
+        Lanes([0.0; L])
+    }
+    fn is_zero(&self) -> bool {
+        self.0.iter().all(|v| *v == 0.0)
+    }
+}
+
+impl<const L: usize> num_traits::One for Lanes<L> {
+    #[inline(always)]
+    fn one() -> Self {
+        Lanes([1.0; L])
+    }
+}
 
 impl<const L: usize> Neg for Lanes<L> {
     type Output = Self;

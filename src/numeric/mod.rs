@@ -12,17 +12,24 @@ pub mod sincos;
 pub use lanes::{Lanes, LanesMask};
 
 use std::fmt::Debug;
-use std::ops::{Add, BitAnd, BitOr, Div, Mul, Neg, Not, Sub};
+use std::ops::{Add, AddAssign, BitAnd, BitOr, Div, Mul, MulAssign, Neg, Not, Sub, SubAssign};
 
 /// A lane-wise real number: `f64` (one lane) or [`Lanes`].
 ///
 /// Arithmetic with a plain `f64` on the right (`x * 2.0`) applies the constant to every lane.
 /// Comparisons return a [`Real::Mask`], and [`Real::select`] replaces branches, so the same code
-/// serves one run and a batch.
+/// serves one run and a batch. A `Real` is also a scalar of nalgebra's fixed-size matrices
+/// (`nalgebra::Matrix2<T>`), whose products are the same lane-wise IEEE operations.
 pub trait Real:
     Copy
     + Debug
     + PartialEq
+    + 'static
+    + num_traits::Zero
+    + num_traits::One
+    + AddAssign
+    + SubAssign
+    + MulAssign
     + Add<Output = Self>
     + Sub<Output = Self>
     + Mul<Output = Self>
