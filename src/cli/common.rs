@@ -294,3 +294,19 @@ pub(crate) fn cell_json(c: &crate::dataset::Cell) -> serde_json::Value {
         Cell::Bool(b) => (*b).into(),
     }
 }
+
+/// `--trace FILE`: the time series in the format its extension names (an unknown extension is
+/// a usage error).
+pub(crate) fn write_trace_file(
+    path: &Path,
+    samples: &[crate::sim::TraceSample],
+    info: crate::output::trace_file::TraceInfo,
+) -> Result<()> {
+    use crate::output::trace_file::{write_trace, TraceFileError};
+    write_trace(path, samples, info).map_err(|e| match e {
+        TraceFileError::UnknownFormat { .. } => {
+            anyhow::Error::new(UsageError(format!("--trace: {e}")))
+        }
+        other => anyhow::Error::new(other).context("writing --trace"),
+    })
+}

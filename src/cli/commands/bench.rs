@@ -38,54 +38,11 @@ pub(crate) fn bench(a: BenchArgs, _reg: &Registry) -> Result<()> {
             }));
         }
     }
-    let mut end_to_end = serde_json::Value::Null;
-    if a.sweep_runs > 0 {
-        let n = threads.unwrap_or_else(logical_cpus);
-        say(format!(
-            "end to end (`run`: plan, simulate, write Parquet parts; half each controller, every run to 40 s), {} runs:",
-            a.sweep_runs
-        ));
-        let (mut one, mut all) = (Vec::new(), Vec::new());
-        for _ in 0..a.repeat {
-            one.push(crate::perf::sweep_runs_per_sec(a.sweep_runs, Some(1))?);
-            if n > 1 {
-                all.push(crate::perf::sweep_runs_per_sec(a.sweep_runs, Some(n))?);
-            }
-        }
-        let lo_hi = |v: &[f64]| {
-            (
-                v.iter().copied().fold(f64::INFINITY, f64::min),
-                v.iter().copied().fold(0.0, f64::max),
-            )
-        };
-        let spread = |v: &[f64]| {
-            let (lo, hi) = lo_hi(v);
-            format!("median of {}; range {lo:.0}–{hi:.0}", v.len())
-        };
-        let one_m = median(&mut one);
-        say(format!(
-            "  1 thread   {one_m:>8.1} runs/s  ({})",
-            spread(&one)
-        ));
-        let stats = |m: f64, v: &[f64]| {
-            let (lo, hi) = lo_hi(v);
-            serde_json::json!({"median_runs_per_s": m, "min": lo, "max": hi, "samples": v})
-        };
-        let mut e = serde_json::json!({"runs": a.sweep_runs, "one_thread": stats(one_m, &one)});
-        if n > 1 {
-            let all_m = median(&mut all);
-            let eff = all_m / (one_m * n as f64);
-            say(format!(
-                "  {n} threads  {all_m:>8.1} runs/s  ({}; parallel efficiency {:.0}%)",
-                spread(&all),
-                100.0 * eff
-            ));
-            e["all_threads"] = stats(all_m, &all);
-            e["threads"] = n.into();
-            e["parallel_efficiency"] = eff.into();
-        }
-        end_to_end = e;
-    }
+    let end_to_end = if a.sweep_runs > 0 {
+        end_to_end(&a, threads.unwrap_or_else(logical_cpus), &say)?
+    } else {
+        serde_json::Value::Null
+    };
     if json {
         print_json(&serde_json::json!({
             "release_build": !cfg!(debug_assertions),
@@ -95,4 +52,53 @@ pub(crate) fn bench(a: BenchArgs, _reg: &Registry) -> Result<()> {
         }));
     }
     Ok(())
+}
+
+/// The end-to-end figure: `--repeat` alternations of one thread and `n` threads, medians and
+/// ranges, and the parallel efficiency.
+fn end_to_end(a: &BenchArgs, n: usize, say: &dyn Fn(String)) -> Result<serde_json::Value> {
+    say(format!(
+        "end to end (`run`: plan, simulate, write Parquet parts; half each controller, every run to 40 s), {} runs:",
+        a.sweep_runs
+    ));
+    let (mut one, mut all) = (Vec::new(), Vec::new());
+    for _ in 0..a.repeat {
+        one.push(crate::perf::sweep_runs_per_sec(a.sweep_runs, Some(1))?);
+        if n > 1 {
+            all.push(crate::perf::sweep_runs_per_sec(a.sweep_runs, Some(n))?);
+        }
+    }
+    let lo_hi = |v: &[f64]| {
+        (
+            v.iter().copied().fold(f64::INFINITY, f64::min),
+            v.iter().copied().fold(0.0, f64::max),
+        )
+    };
+    let spread = |v: &[f64]| {
+        let (lo, hi) = lo_hi(v);
+        format!("median of {}; range {lo:.0}–{hi:.0}", v.len())
+    };
+    let stats = |m: f64, v: &[f64]| {
+        let (lo, hi) = lo_hi(v);
+        serde_json::json!({"median_runs_per_s": m, "min": lo, "max": hi, "samples": v})
+    };
+    let one_m = median(&mut one);
+    say(format!(
+        "  1 thread   {one_m:>8.1} runs/s  ({})",
+        spread(&one)
+    ));
+    let mut e = serde_json::json!({"runs": a.sweep_runs, "one_thread": stats(one_m, &one)});
+    if n > 1 {
+        let all_m = median(&mut all);
+        let eff = all_m / (one_m * n as f64);
+        say(format!(
+            "  {n} threads  {all_m:>8.1} runs/s  ({}; parallel efficiency {:.0}%)",
+            spread(&all),
+            100.0 * eff
+        ));
+        e["all_threads"] = stats(all_m, &all);
+        e["threads"] = n.into();
+        e["parallel_efficiency"] = eff.into();
+    }
+    Ok(e)
 }

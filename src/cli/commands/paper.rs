@@ -24,12 +24,47 @@ pub(crate) fn paper(a: PaperArgs, reg: &Registry) -> Result<()> {
         ],
         "paper",
     )?;
-    let params = robot(a.robot);
-    let mut rows_json = vec![];
     if let Some(dir) = &a.plots {
         std::fs::create_dir_all(dir)
             .with_context(|| format!("creating --plots directory {}", dir.display()))?;
     }
+    let (table, rows_json) = simulate_scenarios(&a, reg)?;
+    let title = match a.robot {
+        RobotArg::Default => "fr = 0.05, μ = 0.5, τmax = 150 N·m",
+        RobotArg::Alternative => "fr = 0.12, μ = 0.88, τmax = 250 N·m",
+    };
+    match format {
+        FormatArg::Json => print_json(&serde_json::json!({
+            "robot": title,
+            "seed": a.seed,
+            "t_skip_s": 5.0,
+            "e_fail_m": 1.0,
+            "rows": rows_json,
+        })),
+        FormatArg::Csv => print!("{}", table.to_csv()),
+        _ => {
+            println!("Paper comparison ({title}; seed {}; error metrics over t ∈ [5, 40] s; failure: e > 1 m after 5 s)", a.seed);
+            print!(
+                "{}",
+                if format == FormatArg::Markdown {
+                    table.to_markdown()
+                } else {
+                    table.to_aligned()
+                }
+            );
+        }
+    }
+    if let Some(dir) = &a.plots {
+        eprintln!("figures written to {}", dir.display());
+    }
+    Ok(())
+}
+
+/// Every scenario with every registered law (the figures to `--plots`): the table and its rows
+/// as JSON.
+fn simulate_scenarios(a: &PaperArgs, reg: &Registry) -> Result<(Table, Vec<serde_json::Value>)> {
+    let params = robot(a.robot);
+    let mut rows_json = vec![];
     let mut table = Table::new(
         &[
             "scenario",
@@ -90,33 +125,5 @@ pub(crate) fn paper(a: PaperArgs, reg: &Registry) -> Result<()> {
             ]);
         }
     }
-    let title = match a.robot {
-        RobotArg::Default => "fr = 0.05, μ = 0.5, τmax = 150 N·m",
-        RobotArg::Alternative => "fr = 0.12, μ = 0.88, τmax = 250 N·m",
-    };
-    match format {
-        FormatArg::Json => print_json(&serde_json::json!({
-            "robot": title,
-            "seed": a.seed,
-            "t_skip_s": 5.0,
-            "e_fail_m": 1.0,
-            "rows": rows_json,
-        })),
-        FormatArg::Csv => print!("{}", table.to_csv()),
-        _ => {
-            println!("Paper comparison ({title}; seed {}; error metrics over t ∈ [5, 40] s; failure: e > 1 m after 5 s)", a.seed);
-            print!(
-                "{}",
-                if format == FormatArg::Markdown {
-                    table.to_markdown()
-                } else {
-                    table.to_aligned()
-                }
-            );
-        }
-    }
-    if let Some(dir) = &a.plots {
-        eprintln!("figures written to {}", dir.display());
-    }
-    Ok(())
+    Ok((table, rows_json))
 }

@@ -18,42 +18,7 @@ pub(crate) fn plan(a: PlanArgs, reg: &Registry) -> Result<()> {
     for (k, d) in plan.describe_axes() {
         axes.push(vec![k, d]);
     }
-    let mut runs = Table::new(
-        &[
-            "run_id",
-            "controller",
-            "seed",
-            "noise_scale",
-            "hold_s",
-            "delay_s",
-            "mass_kg",
-            "valid",
-        ],
-        &[
-            Align::Right,
-            Align::Left,
-            Align::Right,
-            Align::Right,
-            Align::Right,
-            Align::Right,
-            Align::Right,
-            Align::Left,
-        ],
-    );
-    for id in 0..a.list.min(total) {
-        let r = plan.run_spec(id);
-        let c = &r.config;
-        runs.push(vec![
-            id.to_string(),
-            c.controller.name().into(),
-            r.seed.to_string(),
-            format!("{}", r.noise_scale),
-            format!("{}", c.sampling.hold_s),
-            format!("{}", c.sampling.delay_s),
-            format!("{:.3}", c.plant.mass_kg),
-            r.invalid.clone().unwrap_or_else(|| "yes".into()),
-        ]);
-    }
+    let runs = first_runs(&plan, a.list.min(total));
     if a.format == FormatArg::Json {
         print_json(&serde_json::json!({
             "experiment": plan.name,
@@ -101,4 +66,45 @@ pub(crate) fn plan(a: PlanArgs, reg: &Registry) -> Result<()> {
         print!("{}", runs.to_aligned());
     }
     Ok(())
+}
+
+/// The first `n` runs as a table: id, law, seed and the parameters axes most often vary.
+fn first_runs(plan: &crate::experiment::Plan, n: u64) -> Table {
+    let mut runs = Table::new(
+        &[
+            "run_id",
+            "controller",
+            "seed",
+            "noise_scale",
+            "hold_s",
+            "delay_s",
+            "mass_kg",
+            "valid",
+        ],
+        &[
+            Align::Right,
+            Align::Left,
+            Align::Right,
+            Align::Right,
+            Align::Right,
+            Align::Right,
+            Align::Right,
+            Align::Left,
+        ],
+    );
+    for id in 0..n {
+        let r = plan.run_spec(id);
+        let c = &r.config;
+        runs.push(vec![
+            id.to_string(),
+            c.controller.name().into(),
+            r.seed.to_string(),
+            format!("{}", r.noise_scale),
+            format!("{}", c.sampling.hold_s),
+            format!("{}", c.sampling.delay_s),
+            format!("{:.3}", c.plant.mass_kg),
+            r.invalid.clone().unwrap_or_else(|| "yes".into()),
+        ]);
+    }
+    runs
 }

@@ -27,89 +27,15 @@ pub(crate) fn replay(a: ReplayArgs, reg: &Registry) -> Result<()> {
         }
         other => anyhow::Error::new(other),
     })?;
-    let spec = &r.record.spec;
-    if let (Some(path), Some(t)) = (&a.trace, &r.trace) {
-        let info = crate::output::trace_file::TraceInfo {
-            run_id: Some(r.run_id),
-            plant: spec.config.plant_model,
-        };
-        crate::output::trace_file::write_trace(path, &t.samples, info).map_err(|e| match e {
-            crate::output::trace_file::TraceFileError::UnknownFormat { .. } => {
-                anyhow::Error::new(UsageError(format!("--trace: {e}")))
-            }
-            other => anyhow::Error::new(other).context("writing --trace"),
-        })?;
+    if let Some(t) = &r.trace {
+        write_trace_outputs(&a, &r, t)?;
     }
-    if let (Some(dir), Some(t)) = (&a.plots, &r.trace) {
-        std::fs::create_dir_all(dir)
-            .with_context(|| format!("creating --plots directory {}", dir.display()))?;
-        let k = spec.config.controller.name();
-        figures::paper_figures(
-            dir,
-            &format!("run-{:08}", r.run_id),
-            &format!("{k}, {}, run {}", spec.config.reference.name(), r.run_id),
-            &t.samples,
-        )?;
+    if format == FormatArg::Json {
+        print_json(&replay_json(&r));
+    } else {
+        print_table(&r);
     }
     let bad = r.mismatches();
-    if format == FormatArg::Json {
-        let cols: Vec<serde_json::Value> = r
-            .columns
-            .iter()
-            .map(|c| {
-                serde_json::json!({
-                    "column": c.column,
-                    "stored": cell_json(&c.stored),
-                    "replayed": cell_json(&c.replayed),
-                    "match": c.matches(),
-                    "difference": c.difference().filter(|d| d.is_finite()),
-                })
-            })
-            .collect();
-        let v = serde_json::json!({
-            "run_id": r.run_id,
-            "part": r.part.display().to_string(),
-            "matches": bad.is_empty(),
-            "mismatched": bad.iter().map(|c| c.column.clone()).collect::<Vec<_>>(),
-            "columns": cols,
-        });
-        println!(
-            "{}",
-            serde_json::to_string_pretty(&v).expect("JSON serialises")
-        );
-    } else {
-        let mut t = Table::new(
-            &["column", "stored", "replayed", ""],
-            &[Align::Left, Align::Right, Align::Right, Align::Left],
-        );
-        let show = |c: &crate::dataset::Cell| match cell_json(c) {
-            serde_json::Value::Null => "-".to_string(),
-            serde_json::Value::String(s) => s,
-            v => v.to_string(),
-        };
-        for c in &r.columns {
-            let mark = match (c.matches(), c.difference()) {
-                (true, _) => "=".to_string(),
-                (false, Some(d)) => format!("differs by {d:e}"),
-                (false, None) => "differs".to_string(),
-            };
-            t.push(vec![
-                c.column.clone(),
-                show(&c.stored),
-                show(&c.replayed),
-                mark,
-            ]);
-        }
-        print!("{}", t.to_aligned());
-        if bad.is_empty() {
-            println!(
-                "run {}: all {} columns equal the stored row in {} bit for bit (wall_time_s aside)",
-                r.run_id,
-                r.columns.len(),
-                r.part.display()
-            );
-        }
-    }
     if !bad.is_empty() {
         return Err(ReplayMismatch {
             run_id: r.run_id,
@@ -123,4 +49,92 @@ pub(crate) fn replay(a: ReplayArgs, reg: &Registry) -> Result<()> {
         .into());
     }
     Ok(())
+}
+
+/// `--trace FILE` and `--plots DIR` of the replayed run.
+fn write_trace_outputs(
+    a: &ReplayArgs,
+    r: &crate::runner::replay::Replay,
+    t: &crate::sim::Trace,
+) -> Result<()> {
+    let cfg = &r.record.spec.config;
+    if let Some(path) = &a.trace {
+        let info = crate::output::trace_file::TraceInfo {
+            run_id: Some(r.run_id),
+            plant: cfg.plant_model,
+        };
+        write_trace_file(path, &t.samples, info)?;
+    }
+    if let Some(dir) = &a.plots {
+        std::fs::create_dir_all(dir)
+            .with_context(|| format!("creating --plots directory {}", dir.display()))?;
+        let k = cfg.controller.name();
+        figures::paper_figures(
+            dir,
+            &format!("run-{:08}", r.run_id),
+            &format!("{k}, {}, run {}", cfg.reference.name(), r.run_id),
+            &t.samples,
+        )?;
+    }
+    Ok(())
+}
+
+/// Every column, stored against replayed, as JSON.
+fn replay_json(r: &crate::runner::replay::Replay) -> serde_json::Value {
+    let bad = r.mismatches();
+    let cols: Vec<serde_json::Value> = r
+        .columns
+        .iter()
+        .map(|c| {
+            serde_json::json!({
+                "column": c.column,
+                "stored": cell_json(&c.stored),
+                "replayed": cell_json(&c.replayed),
+                "match": c.matches(),
+                "difference": c.difference().filter(|d| d.is_finite()),
+            })
+        })
+        .collect();
+    serde_json::json!({
+        "run_id": r.run_id,
+        "part": r.part.display().to_string(),
+        "matches": bad.is_empty(),
+        "mismatched": bad.iter().map(|c| c.column.clone()).collect::<Vec<_>>(),
+        "columns": cols,
+    })
+}
+
+/// Every column, stored against replayed, as an aligned table.
+fn print_table(r: &crate::runner::replay::Replay) {
+    let mut t = Table::new(
+        &["column", "stored", "replayed", ""],
+        &[Align::Left, Align::Right, Align::Right, Align::Left],
+    );
+    let show = |c: &crate::dataset::Cell| match cell_json(c) {
+        serde_json::Value::Null => "-".to_string(),
+        serde_json::Value::String(s) => s,
+        v => v.to_string(),
+    };
+    for c in &r.columns {
+        let mark = match (c.matches(), c.difference()) {
+            (true, _) => "=".to_string(),
+            (false, Some(d)) => format!("differs by {d:e}"),
+            (false, None) => "differs".to_string(),
+        };
+        t.push(vec![
+            c.column.clone(),
+            show(&c.stored),
+            show(&c.replayed),
+            mark,
+        ]);
+    }
+    print!("{}", t.to_aligned());
+    if r.mismatches().is_empty() {
+        println!(
+            "run {}: all {} columns equal the stored row in {} bit for bit (wall_time_s aside)",
+            r.run_id,
+            r.columns.len(),
+            r.part.display()
+        );
+    }
 }

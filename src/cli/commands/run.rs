@@ -12,37 +12,9 @@ pub(crate) fn run_experiment(a: RunArgs, reg: &Registry) -> Result<()> {
     // Signals first, so that Ctrl-C or a scheduler's SIGTERM works at every stage.
     let interrupt = super::super::interrupt::Interrupt::install();
     let plan = load_plan(a.file.as_deref(), reg)?;
-    let shard = resolve_shard(a.shard.as_deref())?;
-    let threads = resolve_threads(a.threads)?;
-    if a.chunk_runs == 0 {
-        return Err(UsageError("--chunk-runs: needs at least 1".into()).into());
-    }
-    if let Some(&bad) = a.traces.iter().find(|&&t| t >= plan.total_runs()) {
-        return Err(UsageError(format!(
-            "--traces: run id {bad} is out of range (the plan has {} runs)",
-            plan.total_runs()
-        ))
-        .into());
-    }
-    let out = a
-        .out
-        .clone()
-        .unwrap_or_else(|| Path::new("out").join(&plan.name));
-    let mut opts = SweepOptions::new(&out);
-    opts.shard = shard;
-    opts.threads = threads;
-    opts.resume = a.resume;
-    opts.chunk_runs = a.chunk_runs;
-    opts.traces = a.traces.clone();
-
-    if !(a.log_every.is_finite() && a.log_every >= 0.0) {
-        return Err(UsageError(format!(
-            "--log-every: needs a number of seconds ≥ 0 (0 = no periodic lines), got {}",
-            a.log_every
-        ))
-        .into());
-    }
-    let threads_used = threads.unwrap_or_else(logical_cpus);
+    let opts = options(&a, &plan)?;
+    let threads_used = opts.threads.unwrap_or_else(logical_cpus);
+    let (shard, out) = (opts.shard, opts.out_dir.clone());
     let progress = SweepProgress::new(super::super::progress::ProgressOptions {
         quiet: a.quiet,
         log_every: (a.log_every > 0.0).then(|| std::time::Duration::from_secs_f64(a.log_every)),
@@ -66,6 +38,55 @@ pub(crate) fn run_experiment(a: RunArgs, reg: &Registry) -> Result<()> {
         },
     )?;
     progress.finish();
+    print_report(&plan, &report, &out, shard);
+    if report.interrupted {
+        eprintln!("{}", resume_hint(&a, &report, &out));
+        std::process::exit(interrupt.exit_code());
+    }
+    Ok(())
+}
+
+/// The flags as the runner's options, checked.
+fn options(a: &RunArgs, plan: &crate::experiment::Plan) -> Result<SweepOptions> {
+    let shard = resolve_shard(a.shard.as_deref())?;
+    let threads = resolve_threads(a.threads)?;
+    if a.chunk_runs == 0 {
+        return Err(UsageError("--chunk-runs: needs at least 1".into()).into());
+    }
+    if let Some(&bad) = a.traces.iter().find(|&&t| t >= plan.total_runs()) {
+        return Err(UsageError(format!(
+            "--traces: run id {bad} is out of range (the plan has {} runs)",
+            plan.total_runs()
+        ))
+        .into());
+    }
+    if !(a.log_every.is_finite() && a.log_every >= 0.0) {
+        return Err(UsageError(format!(
+            "--log-every: needs a number of seconds ≥ 0 (0 = no periodic lines), got {}",
+            a.log_every
+        ))
+        .into());
+    }
+    let out = a
+        .out
+        .clone()
+        .unwrap_or_else(|| Path::new("out").join(&plan.name));
+    let mut opts = SweepOptions::new(&out);
+    opts.shard = shard;
+    opts.threads = threads;
+    opts.resume = a.resume;
+    opts.chunk_runs = a.chunk_runs;
+    opts.traces = a.traces.clone();
+    Ok(opts)
+}
+
+/// What the sweep did: parts moved aside, runs and rate, and each law's failures.
+fn print_report(
+    plan: &crate::experiment::Plan,
+    report: &crate::runner::SweepReport,
+    out: &Path,
+    shard: Shard,
+) {
     for (from, to, why) in &report.moved_aside {
         eprintln!(
             "warning: {}: {why}; moved to {} and its runs redone",
@@ -84,7 +105,7 @@ pub(crate) fn run_experiment(a: RunArgs, reg: &Registry) -> Result<()> {
             out.display(),
             report.shard_runs
         );
-        return Ok(());
+        return;
     }
     println!(
         "{}: {} runs simulated{shard_txt} ({} failed) in {:.1} s, {:.0} runs/s{}{}",
@@ -104,42 +125,40 @@ pub(crate) fn run_experiment(a: RunArgs, reg: &Registry) -> Result<()> {
             String::new()
         },
     );
-    for t in &report.by_controller {
-        if t.runs > 0 {
-            println!(
-                "  {:<9} {:>7} runs  {:>6.1}% failed  mean RMS error of the rest {} m",
-                t.controller,
-                t.runs,
-                100.0 * t.failures as f64 / t.runs as f64,
-                fmt_m(t.mean_rms())
-            );
-        }
-    }
-    if report.interrupted {
-        let on_disk = if report.skipped + report.simulated == 0 {
-            // Stopped while checking the parts already there: they are untouched.
-            "stopped during start-up, before any run; the parts already on disk are untouched"
-                .to_string()
-        } else {
-            format!(
-                "stopped before the end: {} of {} runs of this shard are on disk",
-                report.skipped + report.simulated,
-                report.shard_runs
-            )
-        };
-        eprintln!(
-            "{on_disk}; finish with: skidlab run {} --out {} --resume{}",
-            a.file
-                .as_ref()
-                .map(|p| p.display().to_string())
-                .unwrap_or_default(),
-            out.display(),
-            a.shard
-                .as_ref()
-                .map(|s| format!(" --shard {s}"))
-                .unwrap_or_default()
+    for t in report.by_controller.iter().filter(|t| t.runs > 0) {
+        println!(
+            "  {:<9} {:>7} runs  {:>6.1}% failed  mean RMS error of the rest {} m",
+            t.controller,
+            t.runs,
+            100.0 * t.failures as f64 / t.runs as f64,
+            fmt_m(t.mean_rms())
         );
-        std::process::exit(interrupt.exit_code());
     }
-    Ok(())
+}
+
+/// How far an interrupted sweep got, and the command that finishes it.
+fn resume_hint(a: &RunArgs, report: &crate::runner::SweepReport, out: &Path) -> String {
+    let on_disk = if report.skipped + report.simulated == 0 {
+        // Stopped while checking the parts already there: they are untouched.
+        "stopped during start-up, before any run; the parts already on disk are untouched"
+            .to_string()
+    } else {
+        format!(
+            "stopped before the end: {} of {} runs of this shard are on disk",
+            report.skipped + report.simulated,
+            report.shard_runs
+        )
+    };
+    format!(
+        "{on_disk}; finish with: skidlab run {} --out {} --resume{}",
+        a.file
+            .as_ref()
+            .map(|p| p.display().to_string())
+            .unwrap_or_default(),
+        out.display(),
+        a.shard
+            .as_ref()
+            .map(|s| format!(" --shard {s}"))
+            .unwrap_or_default()
+    )
 }

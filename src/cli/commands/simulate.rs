@@ -11,19 +11,74 @@ use anyhow::{Context, Result};
 pub(crate) fn simulate(a: SimulateArgs, reg: &Registry) -> Result<()> {
     let format = if a.json { FormatArg::Json } else { a.format };
     check_format(format, &[FormatArg::Table, FormatArg::Json], "simulate")?;
+    let (cfg, seed) = match &a.from_json {
+        Some(path) => from_json(path, reg)?,
+        None => (from_flags(&a, reg)?, a.seed),
+    };
+    let prepared = prepare_cli(&cfg)?;
+    let want_trace = a.trace.is_some() || a.plots.is_some();
+    let (m, trace) = if want_trace {
+        let (m, t) = sim::run_traced(&prepared, seed);
+        (m, Some(t))
+    } else {
+        (sim::run(&prepared, seed), None)
+    };
+    if let Some(t) = &trace {
+        write_trace_outputs(&a, &cfg, t)?;
+    }
+    let header = [
+        ("controller", serde_json::Value::from(cfg.controller.name())),
+        ("reference", cfg.reference.name().into()),
+        ("seed", seed.into()),
+    ];
+    if format == FormatArg::Json {
+        let mut obj = serde_json::Map::new();
+        for (k, v) in header {
+            obj.insert(k.into(), v);
+        }
+        // The effective parameters: with the seed, enough to rerun it
+        // (`skidlab simulate --from-json FILE`).
+        obj.insert(
+            "parameters".into(),
+            serde_json::to_value(&cfg).expect("a run's parameters serialise"),
+        );
+        obj.extend(metrics_json(&m, &cfg.controller));
+        println!("{}", serde_json::Value::Object(obj));
+        return Ok(());
+    }
+    let mut t = Table::new(&["metric", "value"], &[Align::Left, Align::Right]);
+    for (k, v) in header
+        .into_iter()
+        .map(|(k, v)| (k.to_string(), v))
+        .chain(metrics_json(&m, &cfg.controller))
+    {
+        let s = match v {
+            serde_json::Value::String(s) => s,
+            serde_json::Value::Null => "-".into(),
+            serde_json::Value::Number(n) if n.is_f64() => format!("{:.6}", n.as_f64().unwrap()),
+            other => other.to_string(),
+        };
+        t.push(vec![k, s]);
+    }
+    print!("{}", t.to_aligned());
+    Ok(())
+}
+
+/// The run the flags describe: the law and reference with their defaults, the robot, noise,
+/// hold, delay, step and horizon.
+fn from_flags(a: &SimulateArgs, reg: &Registry) -> Result<RunConfig> {
     let reference = reg
         .default_reference(&a.reference)
         .map_err(|e| UsageError(format!("--reference: {e}")))?;
+    let controller = reg
+        .controller(&a.controller, &toml::Table::new())
+        .map_err(|e| UsageError(format!("--controller: {e}")))?;
     let mut plant = robot(a.robot);
     plant.friction_law = a.friction;
     if let Some(TorqueLimit(l)) = a.torque_limit {
         plant.torque_limit_nm = l;
     }
-    let mut cfg = RunConfig::paper(
-        reg.controller(&a.controller, &toml::Table::new())
-            .map_err(|e| UsageError(format!("--controller: {e}")))?,
-        reference,
-    );
+    let mut cfg = RunConfig::paper(controller, reference);
     cfg.plant = plant;
     cfg.nominal = plant;
     cfg.plant_model = match a.plant {
@@ -40,92 +95,49 @@ pub(crate) fn simulate(a: SimulateArgs, reg: &Registry) -> Result<()> {
     cfg.sampling.step_s = a.step;
     cfg.metrics.horizon_s = a.horizon;
     cfg.metrics.t_skip_s = a.t_skip;
-    let mut seed = a.seed;
-    if let Some(path) = &a.from_json {
-        // Everything from a `simulate --json` object: the run's parameters and seed.
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| UsageError(format!("--from-json {}: {e}", path.display())))?;
-        let v: serde_json::Value = serde_json::from_str(&text)
-            .map_err(|e| UsageError(format!("--from-json {}: not JSON: {e}", path.display())))?;
-        cfg = reg.run_config_from_json(&v["parameters"]).map_err(|e| {
-            UsageError(format!(
-                "--from-json {}: key `parameters`: {e} (expected the object `simulate --json` prints)",
-                path.display()
-            ))
-        })?;
-        seed = v["seed"].as_u64().ok_or_else(|| {
-            UsageError(format!(
-                "--from-json {}: key `seed`: needs a whole number",
-                path.display()
-            ))
-        })?;
-    }
-    let reference = cfg.reference.clone();
-    let prepared = prepare_cli(&cfg)?;
-    let want_trace = a.trace.is_some() || a.plots.is_some();
-    let (m, trace) = if want_trace {
-        let (m, t) = sim::run_traced(&prepared, seed);
-        (m, Some(t))
-    } else {
-        (sim::run(&prepared, seed), None)
-    };
-    if let (Some(path), Some(t)) = (&a.trace, &trace) {
+    Ok(cfg)
+}
+
+/// Everything from a `simulate --json` object: the run's parameters and seed.
+fn from_json(path: &std::path::Path, reg: &Registry) -> Result<(RunConfig, u64)> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| UsageError(format!("--from-json {}: {e}", path.display())))?;
+    let v: serde_json::Value = serde_json::from_str(&text)
+        .map_err(|e| UsageError(format!("--from-json {}: not JSON: {e}", path.display())))?;
+    let cfg = reg.run_config_from_json(&v["parameters"]).map_err(|e| {
+        UsageError(format!(
+            "--from-json {}: key `parameters`: {e} (expected the object `simulate --json` prints)",
+            path.display()
+        ))
+    })?;
+    let seed = v["seed"].as_u64().ok_or_else(|| {
+        UsageError(format!(
+            "--from-json {}: key `seed`: needs a whole number",
+            path.display()
+        ))
+    })?;
+    Ok((cfg, seed))
+}
+
+/// `--trace FILE` and `--plots DIR`.
+fn write_trace_outputs(a: &SimulateArgs, cfg: &RunConfig, t: &sim::Trace) -> Result<()> {
+    if let Some(path) = &a.trace {
         let info = crate::output::trace_file::TraceInfo {
             run_id: None,
             plant: cfg.plant_model,
         };
-        crate::output::trace_file::write_trace(path, &t.samples, info).map_err(|e| match e {
-            crate::output::trace_file::TraceFileError::UnknownFormat { .. } => {
-                anyhow::Error::new(UsageError(format!("--trace: {e}")))
-            }
-            other => anyhow::Error::new(other).context("writing --trace"),
-        })?;
+        write_trace_file(path, &t.samples, info)?;
     }
-    if let (Some(dir), Some(t)) = (&a.plots, &trace) {
+    if let Some(dir) = &a.plots {
         std::fs::create_dir_all(dir)
             .with_context(|| format!("creating --plots directory {}", dir.display()))?;
-        let k = cfg.controller.name();
+        let (k, r) = (cfg.controller.name(), cfg.reference.name());
         crate::plot::figures::paper_figures(
             dir,
-            &format!("{}_{k}", reference.name()),
-            &format!("{k}, {}", reference.name()),
+            &format!("{r}_{k}"),
+            &format!("{k}, {r}"),
             &t.samples,
         )?;
-    }
-    let header = [
-        ("controller", serde_json::Value::from(cfg.controller.name())),
-        ("reference", reference.name().into()),
-        ("seed", seed.into()),
-    ];
-    if format == FormatArg::Json {
-        let mut obj = serde_json::Map::new();
-        for (k, v) in header {
-            obj.insert(k.into(), v);
-        }
-        // The effective parameters: with the seed, enough to rerun it
-        // (`skidlab simulate --from-json FILE`).
-        obj.insert(
-            "parameters".into(),
-            serde_json::to_value(&cfg).expect("a run's parameters serialise"),
-        );
-        obj.extend(metrics_json(&m, &cfg.controller));
-        println!("{}", serde_json::Value::Object(obj));
-    } else {
-        let mut t = Table::new(&["metric", "value"], &[Align::Left, Align::Right]);
-        for (k, v) in header
-            .into_iter()
-            .map(|(k, v)| (k.to_string(), v))
-            .chain(metrics_json(&m, &cfg.controller))
-        {
-            let s = match v {
-                serde_json::Value::String(s) => s,
-                serde_json::Value::Null => "-".into(),
-                serde_json::Value::Number(n) if n.is_f64() => format!("{:.6}", n.as_f64().unwrap()),
-                other => other.to_string(),
-            };
-            t.push(vec![k, s]);
-        }
-        print!("{}", t.to_aligned());
     }
     Ok(())
 }

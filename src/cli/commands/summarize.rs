@@ -24,11 +24,63 @@ pub(crate) fn boundary_axes(m: &crate::runner::manifest::Manifest, reg: &Registr
     }
 }
 
+/// What the flags resolve to, all checked before anything is read or written.
+struct Resolved {
+    /// Grouping columns.
+    by: Vec<String>,
+    /// Heatmap axes (x, y), if one is drawn.
+    heat: Option<(String, String)>,
+    /// The axis of the RMS figure, if one is drawn.
+    rms_axis: Option<String>,
+}
+
 pub(crate) fn summarize(a: SummarizeArgs, reg: &Registry) -> Result<()> {
     let mut set = open_set(&a.dirs)?;
     let m = set.manifest().clone();
-    // Every flag is checked before anything is read or written.
-    let names = column_names(&set)?;
+    let r = resolve(&a, &set, &m, reg)?;
+    // Only parts that pass verification are summarised; a corrupt one is an error.
+    let c = set.verify(Verify::Full)?;
+    if c.is_corrupt() {
+        for (f, why) in &c.bad_parts {
+            eprintln!("error: {}: {why}", f.display());
+        }
+        return Err(CorruptParts(c.bad_parts.len()).into());
+    }
+    for p in c.problems() {
+        eprintln!("warning: {p}");
+    }
+    let summary = crate::summary::group::summarize(&set, &r.by)?;
+    let mut text = render(&a, &summary)?;
+    let boundary_json = boundary(&a, &set, &mut text)?;
+    if a.format == FormatArg::Json {
+        let v = serde_json::json!({
+            "experiment": {"name": m.experiment_name, "hash": m.experiment_hash},
+            "by": r.by,
+            "groups": report::long_table(&summary).to_json(),
+            "boundary": boundary_json,
+        });
+        text = serde_json::to_string_pretty(&v).expect("JSON serialises") + "\n";
+    }
+    match (&a.out, a.format) {
+        (_, FormatArg::Parquet) => {}
+        (Some(out), _) => std::fs::write(out, &text)
+            .with_context(|| format!("writing --out {}", out.display()))?,
+        (None, _) => print!("{text}"),
+    }
+    if let Some(dir) = &a.plots {
+        write_figures(dir, &set, &r)?;
+    }
+    Ok(())
+}
+
+/// Check every flag against the sweep's columns and grid, and fill in the defaults.
+fn resolve(
+    a: &SummarizeArgs,
+    set: &SweepSet,
+    m: &crate::runner::manifest::Manifest,
+    reg: &Registry,
+) -> Result<Resolved> {
+    let names = column_names(set)?;
     let check_col = |name: &str, flag: &str| -> Result<()> {
         if !names.iter().any(|n| n == name) {
             return Err(UsageError(format!(
@@ -39,14 +91,15 @@ pub(crate) fn summarize(a: SummarizeArgs, reg: &Registry) -> Result<()> {
         }
         Ok(())
     };
+    let varied: Vec<String> = m
+        .grid_columns
+        .iter()
+        .filter(|c| *c != "controller")
+        .cloned()
+        .collect();
     let by: Vec<String> = if a.by.is_empty() {
         std::iter::once("controller".to_string())
-            .chain(
-                m.grid_columns
-                    .iter()
-                    .filter(|c| *c != "controller")
-                    .cloned(),
-            )
+            .chain(varied.iter().cloned())
             .collect()
     } else {
         a.by.clone()
@@ -54,37 +107,11 @@ pub(crate) fn summarize(a: SummarizeArgs, reg: &Registry) -> Result<()> {
     for b in &by {
         check_col(b, "--by")?;
     }
-    if !(a.threshold > 0.0 && a.threshold < 1.0) {
-        return Err(UsageError(format!(
-            "--threshold: needs a failure rate in (0, 1), got {}",
-            a.threshold
-        ))
-        .into());
-    }
-    if let Some(axis) = &a.boundary {
-        let allowed = boundary_axes(&m, reg);
-        if !allowed.contains(axis) {
-            return Err(UsageError(format!(
-                "--boundary: `{axis}` is not a grid axis with two or more values; {}",
-                if allowed.is_empty() {
-                    "this sweep has none, so it has no boundary to report".to_string()
-                } else {
-                    format!("use one of: {}", allowed.join(", "))
-                }
-            ))
-            .into());
-        }
-    }
+    check_threshold_and_boundary(a, m, reg)?;
     if a.format == FormatArg::Parquet && a.out.is_none() {
         return Err(UsageError("--format parquet needs --out FILE".into()).into());
     }
-    let varied: Vec<String> = m
-        .grid_columns
-        .iter()
-        .filter(|c| *c != "controller")
-        .cloned()
-        .collect();
-    let heat: Option<(String, String)> = match &a.heatmap {
+    let heat = match &a.heatmap {
         Some(s) => {
             let (x, y) = s
                 .split_once(',')
@@ -108,112 +135,126 @@ pub(crate) fn summarize(a: SummarizeArgs, reg: &Registry) -> Result<()> {
         }
         None => varied.iter().find(|c| *c != "reference").cloned(),
     };
-    // Only parts that pass verification are summarised; a corrupt one is an error.
-    let c = set.verify(Verify::Full)?;
-    if c.is_corrupt() {
-        for (f, why) in &c.bad_parts {
-            eprintln!("error: {}: {why}", f.display());
+    Ok(Resolved { by, heat, rms_axis })
+}
+
+/// `--threshold` is a rate in (0, 1); `--boundary` names a grid axis with two or more values.
+fn check_threshold_and_boundary(
+    a: &SummarizeArgs,
+    m: &crate::runner::manifest::Manifest,
+    reg: &Registry,
+) -> Result<()> {
+    if !(a.threshold > 0.0 && a.threshold < 1.0) {
+        return Err(UsageError(format!(
+            "--threshold: needs a failure rate in (0, 1), got {}",
+            a.threshold
+        ))
+        .into());
+    }
+    let Some(axis) = &a.boundary else {
+        return Ok(());
+    };
+    let allowed = boundary_axes(m, reg);
+    if allowed.contains(axis) {
+        return Ok(());
+    }
+    Err(UsageError(format!(
+        "--boundary: `{axis}` is not a grid axis with two or more values; {}",
+        if allowed.is_empty() {
+            "this sweep has none, so it has no boundary to report".to_string()
+        } else {
+            format!("use one of: {}", allowed.join(", "))
         }
-        return Err(CorruptParts(c.bad_parts.len()).into());
-    }
-    for p in c.problems() {
-        eprintln!("warning: {p}");
-    }
-    let summary = crate::summary::group::summarize(&set, &by)?;
-    let mut text = match a.format {
-        FormatArg::Table => report::readable_table(&summary).to_aligned(),
-        FormatArg::Markdown => report::readable_table(&summary).to_markdown(),
-        FormatArg::Csv => report::long_table(&summary).to_csv(),
-        FormatArg::Json => String::new(), // built below, with the boundary
+    ))
+    .into())
+}
+
+/// The summary in the chosen text format (empty for JSON, built later with the boundary; and
+/// for Parquet, written to `--out` here).
+fn render(a: &SummarizeArgs, summary: &crate::summary::group::Summary) -> Result<String> {
+    Ok(match a.format {
+        FormatArg::Table => report::readable_table(summary).to_aligned(),
+        FormatArg::Markdown => report::readable_table(summary).to_markdown(),
+        FormatArg::Csv => report::long_table(summary).to_csv(),
+        FormatArg::Json => String::new(),
         FormatArg::Parquet => {
-            let out = a.out.as_ref().expect("checked above");
-            let batch = report::to_batch(&summary)?;
+            let out = a.out.as_ref().expect("checked in resolve");
+            let batch = report::to_batch(summary)?;
             let f = std::fs::File::create(out)
                 .with_context(|| format!("creating --out {}", out.display()))?;
             crate::runner::sink::write_single_batch(f, &batch)
                 .with_context(|| format!("writing {}", out.display()))?;
             String::new()
         }
+    })
+}
+
+/// The `--boundary` table: appended to `text` in text formats, returned as JSON.
+fn boundary(a: &SummarizeArgs, set: &SweepSet, text: &mut String) -> Result<serde_json::Value> {
+    let Some(axis) = &a.boundary else {
+        return Ok(serde_json::Value::Null);
     };
-    let mut boundary_json = serde_json::Value::Null;
-    if let Some(axis) = &a.boundary {
-        let s = crate::summary::group::summarize(&set, &["controller".to_string(), axis.clone()])?;
-        let bs = crate::summary::group::boundaries(&s, a.threshold, a.descending);
-        let t = report::boundary_table(&bs);
-        boundary_json = serde_json::json!({
-            "axis": axis,
-            "threshold": a.threshold,
-            "descending": a.descending,
-            "rows": t.to_json(),
+    let s = crate::summary::group::summarize(set, &["controller".to_string(), axis.clone()])?;
+    let bs = crate::summary::group::boundaries(&s, a.threshold, a.descending);
+    let t = report::boundary_table(&bs);
+    if a.format != FormatArg::Json {
+        text.push_str(&format!(
+            "\nRobustness boundary along {axis} (failure rate < {}%):\n",
+            100.0 * a.threshold
+        ));
+        text.push_str(&match a.format {
+            FormatArg::Markdown => t.to_markdown(),
+            FormatArg::Csv => t.to_csv(),
+            _ => t.to_aligned(),
         });
-        if a.format != FormatArg::Json {
-            text.push_str(&format!(
-                "\nRobustness boundary along {axis} (failure rate < {}%):\n",
-                100.0 * a.threshold
-            ));
-            text.push_str(&match a.format {
-                FormatArg::Markdown => t.to_markdown(),
-                FormatArg::Csv => t.to_csv(),
-                _ => t.to_aligned(),
-            });
+    }
+    Ok(serde_json::json!({
+        "axis": axis,
+        "threshold": a.threshold,
+        "descending": a.descending,
+        "rows": t.to_json(),
+    }))
+}
+
+/// `--plots DIR`: the failure heatmap, RMS against an axis, and the paper figures of every
+/// stored trace.
+fn write_figures(dir: &std::path::Path, set: &SweepSet, r: &Resolved) -> Result<()> {
+    std::fs::create_dir_all(dir)
+        .with_context(|| format!("creating --plots directory {}", dir.display()))?;
+    let mut written = vec![];
+    if let Some((x, y)) = &r.heat {
+        let s =
+            crate::summary::group::summarize(set, &["controller".into(), x.clone(), y.clone()])?;
+        written.extend(figures::save_png_and_svg(
+            &dir.join(format!("failure_heatmap_{x}_{y}")),
+            (1000, 480),
+            &figures::FailureHeatmap { summary: &s },
+        )?);
+    }
+    if let Some(x) = &r.rms_axis {
+        let s = crate::summary::group::summarize(set, &["controller".into(), x.clone()])?;
+        written.extend(figures::save_png_and_svg(
+            &dir.join(format!("rms_vs_{x}")),
+            (800, 480),
+            &figures::RmsVsAxis { summary: &s },
+        )?);
+    }
+    for d in &set.dirs {
+        for f in crate::dataset::trace_files(d) {
+            let samples = crate::output::trace_file::read_trace(&f)?;
+            let stem = f
+                .file_stem()
+                .and_then(|s| s.to_str())
+                .unwrap_or("trace")
+                .to_string();
+            written.extend(figures::paper_figures(dir, &stem, &stem, &samples)?);
         }
     }
-    if a.format == FormatArg::Json {
-        let v = serde_json::json!({
-            "experiment": {"name": m.experiment_name, "hash": m.experiment_hash},
-            "by": by,
-            "groups": report::long_table(&summary).to_json(),
-            "boundary": boundary_json,
-        });
-        text = serde_json::to_string_pretty(&v).expect("JSON serialises") + "\n";
-    }
-    match (&a.out, a.format) {
-        (_, FormatArg::Parquet) => {}
-        (Some(out), _) => std::fs::write(out, &text)
-            .with_context(|| format!("writing --out {}", out.display()))?,
-        (None, _) => print!("{text}"),
-    }
-    if let Some(dir) = &a.plots {
-        std::fs::create_dir_all(dir)
-            .with_context(|| format!("creating --plots directory {}", dir.display()))?;
-        let mut written = vec![];
-        if let Some((x, y)) = heat {
-            let s = crate::summary::group::summarize(
-                &set,
-                &["controller".into(), x.clone(), y.clone()],
-            )?;
-            written.extend(figures::save_png_and_svg(
-                &dir.join(format!("failure_heatmap_{x}_{y}")),
-                (1000, 480),
-                &figures::FailureHeatmap { summary: &s },
-            )?);
-        }
-        if let Some(x) = rms_axis {
-            let s = crate::summary::group::summarize(&set, &["controller".into(), x.clone()])?;
-            written.extend(figures::save_png_and_svg(
-                &dir.join(format!("rms_vs_{x}")),
-                (800, 480),
-                &figures::RmsVsAxis { summary: &s },
-            )?);
-        }
-        for d in &set.dirs {
-            let files = crate::dataset::trace_files(d);
-            for f in files {
-                let samples = crate::output::trace_file::read_trace(&f)?;
-                let stem = f
-                    .file_stem()
-                    .and_then(|s| s.to_str())
-                    .unwrap_or("trace")
-                    .to_string();
-                written.extend(figures::paper_figures(dir, &stem, &stem, &samples)?);
-            }
-        }
-        eprintln!(
-            "{} figure files written to {}",
-            written.len(),
-            dir.display()
-        );
-    }
+    eprintln!(
+        "{} figure files written to {}",
+        written.len(),
+        dir.display()
+    );
     Ok(())
 }
 
