@@ -2,8 +2,9 @@
 //!
 //! Seeded, parallel robustness studies of trajectory-tracking controllers for a four-wheel
 //! skid-steering robot: the paper's full dynamic model (Jun, Hua, Benamar) in closed loop with
-//! its Lyapunov/backstepping controller or Caracciolo et al.'s dynamic feedback linearization,
-//! under measurement noise, zero-order hold, control delay, actuator limits and model errors.
+//! its Lyapunov/backstepping controller, Caracciolo et al.'s dynamic feedback linearization, or
+//! a law of your own, under measurement noise, zero-order hold, control delay, actuator limits
+//! and model errors.
 //!
 //! Data flows one way:
 //! ```text
@@ -11,9 +12,126 @@
 //!   ─runner (rayon)─▶ RunRecord per run [core: no I/O] ─sink─▶ Parquet parts + manifest
 //!   ─summary─▶ tables and figures
 //! ```
-//! The simulation core — [`numeric`], [`model`], [`reference`](mod@reference), [`control`], [`integrate`], [`sim`] — does
-//! no I/O: it takes parameters and returns data. See `../shared/MODEL.md` (copied in spirit in
-//! the README) for the equations and conventions.
+//! The simulation core — [`numeric`], [`model`], [`reference`](mod@reference), [`control`],
+//! [`integrate`], [`sim`] — does no I/O: it takes parameters and returns data. See
+//! `../shared/MODEL.md` (copied in spirit in the README) for the equations and conventions.
+//! [`cli`] is the command line, as a library so that a downstream binary can add its own laws.
+//!
+//! ## Simulate one run
+//!
+//! A run is a [`sim::RunConfig`]: the paper's setting by default, with a law
+//! ([`sim::ControllerSpec`]) and a reference ([`reference::ReferenceSpec`]). Preparing it
+//! validates every parameter (the error names it); simulating it returns the metrics of
+//! MODEL.md §8. The same configuration and seed give the same bits, alone or in a batch.
+//!
+//! ```
+//! use skidlab::reference::ReferenceSpec;
+//! use skidlab::sim::{self, ControllerSpec, RunConfig, PAPER_SIGMA};
+//!
+//! let mut cfg = RunConfig::paper(ControllerSpec::lyapunov(), ReferenceSpec::lissajous());
+//! cfg.sampling.noise_sigma = PAPER_SIGMA; // the paper's measurement noise
+//! cfg.metrics.horizon_s = 10.0;
+//! let run = cfg.prepare()?;
+//! let m = sim::run(&run, 42);
+//! assert!(!m.failed && m.rms_error < 0.2, "{m:?}");
+//! assert_eq!(sim::run(&run, 42).rms_error.to_bits(), m.rms_error.to_bits());
+//! # Ok::<(), skidlab::ParamError>(())
+//! ```
+//!
+//! ## Run a small sweep from Rust and read its rows
+//!
+//! An experiment file becomes a [`experiment::Plan`]; [`runner::run_sweep`] simulates it on all
+//! cores into Parquet parts (one row per run) that [`dataset`], pandas, polars and DuckDB read.
+//!
+//! ```
+//! use skidlab::dataset::{read_rows, Cell};
+//! use skidlab::experiment::Plan;
+//! use skidlab::runner::{run_sweep, Quiet, SweepOptions};
+//!
+//! let plan = Plan::from_toml(
+//!     r#"
+//!     name = "tiny"
+//!     seed = 7
+//!     horizon_s = 6.0
+//!     replicates = 2
+//!     [metrics]
+//!     t_skip_s = 1.0
+//!     [axes]
+//!     delay_s = { values = [0.0, 0.01] }
+//!     "#,
+//!     "tiny.toml",
+//! )?;
+//! assert_eq!(plan.total_runs(), 8); // 2 delays × 2 replicates × 2 laws
+//! let dir = tempfile::tempdir()?;
+//! let stop = std::sync::atomic::AtomicBool::new(false);
+//! let report = run_sweep(&plan, &SweepOptions::new(dir.path()), &Quiet, &stop)?;
+//! assert!(report.complete);
+//! let (columns, rows) = read_rows(&[dir.path().to_path_buf()])?;
+//! let law = columns.iter().position(|c| c == "controller").unwrap();
+//! assert_eq!(rows.len(), 8);
+//! assert_eq!(rows[0][law], Cell::Str("lyapunov".into()));
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+//!
+//! ## Add a controller
+//!
+//! Implement [`control::Controller`] (a name, a serde parameter struct read from
+//! `[gains.<name>]`, a constructor from the nominal model) and [`control::ControllerLanes`] (the
+//! update, written once over the lane type so that it runs batched, bit-identical to a run
+//! alone), register it, and every part of skidlab uses it: plans, sweeps, records (its counters
+//! become columns), summaries, replay, and the whole command line through
+//! [`cli::main_with`]. `examples/custom_controller.rs` is a complete law from the literature.
+//!
+//! ```
+//! use skidlab::control::{Controller, ControllerLanes, LaneSetup};
+//! use skidlab::experiment::Plan;
+//! use skidlab::model::Kinematics;
+//! use skidlab::numeric::Real;
+//! use skidlab::reference::RefSample;
+//!
+//! /// A PD law on the control point's error, in the inertial frame, rotated into the body.
+//! #[derive(Clone, Copy, Debug)]
+//! struct Pd<T = f64> { kp: T, kd: T, d0: T }
+//!
+//! #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+//! #[serde(deny_unknown_fields, default)]
+//! struct PdParams { kp: f64, kd: f64 }
+//! impl Default for PdParams {
+//!     fn default() -> Self { PdParams { kp: 4.0, kd: 4.0 } }
+//! }
+//!
+//! impl Controller for Pd {
+//!     const NAME: &'static str = "pd";
+//!     type Params = PdParams;
+//!     type Lanes<T: Real> = Pd<T>;
+//!     fn build<T: Real>(lanes: &[LaneSetup<'_, PdParams>]) -> Pd<T> {
+//!         Pd {
+//!             kp: T::from_fn(|l| lanes[l].params.kp),
+//!             kd: T::from_fn(|l| lanes[l].params.kd),
+//!             d0: T::from_fn(|l| lanes[l].nominal.d0_m),
+//!         }
+//!     }
+//! }
+//!
+//! impl<T: Real> ControllerLanes<T> for Pd<T> {
+//!     fn update(&mut self, k: &Kinematics<T>, r: &RefSample<T>, _hold_s: f64) -> [T; 2] {
+//!         let (s, c) = k[2].sin_cos();
+//!         let e = [r.p[0] - (k[0] + self.d0 * c), r.p[1] - (k[1] + self.d0 * s)];
+//!         let a = [0, 1].map(|i| r.a[i] + self.kp * e[i] + self.kd * (r.v[i] - k[3 + i]));
+//!         // Body-frame components: longitudinal, and lateral as −d0·θ̈'s share.
+//!         [c * a[0] + s * a[1], -s * a[0] + c * a[1]]
+//!     }
+//! }
+//!
+//! let registry = skidlab::Registry::builtin().with_controller::<Pd>();
+//! let text = "name = 'pd'\nseed = 1\ncontrollers = ['pd', 'lyapunov']\n[gains.pd]\nkp = 9.0\n";
+//! let plan = Plan::from_toml_with(text, "pd.toml", &registry)?;
+//! assert_eq!(plan.controllers[0].name(), "pd");
+//! // The plain registry names the laws it has instead.
+//! let e = Plan::from_toml(text, "pd.toml").unwrap_err().to_string();
+//! assert!(e.contains("gains.pd"), "{e}");
+//! # Ok::<(), skidlab::experiment::ExperimentError>(())
+//! ```
 
 #![warn(missing_debug_implementations)]
 // `!(x > 0.0)` is deliberate throughout: unlike `x <= 0.0` it also rejects NaN.

@@ -162,7 +162,7 @@ pub struct CheckArgs {
 pub struct RunArgs {
     /// Experiment file (TOML). Without one, the built-in default experiment runs.
     pub file: Option<PathBuf>,
-    /// Output directory. Default: out/<experiment name>.
+    /// Output directory. Default: `out/<experiment name>`.
     #[arg(short, long, value_name = "DIR")]
     pub out: Option<PathBuf>,
     /// Worker threads (default: all cores).

@@ -1,6 +1,6 @@
 //! The `skidlab` command line, as a library so that a downstream crate gets all of it with its
 //! own laws added ([`main_with`]). `main` reads as the pipeline: parse the arguments ([`args`]),
-//! resolve them into validated library types and run one subcommand ([`commands`]), print any
+//! resolve them into validated library types and run one subcommand (`commands`), print any
 //! error once with its cause chain, exit with the documented code.
 //!
 //! Nothing in the simulation core depends on this module; it is the only user of `anyhow`.

@@ -210,3 +210,45 @@ impl<T: Real> Dfl<T> {
         [zeta, -self.d0 * u2bar]
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::RobotParams;
+    use crate::numeric::Lanes;
+
+    /// The law declares its compensator state and its counter, and reports them per lane:
+    /// ζ advances by hold · w1 at each update (u1 is the ζ held before it), and an update at
+    /// η1 = 0 counts a guard hit.
+    #[test]
+    fn declared_state_and_counter_are_reported_per_lane() {
+        assert_eq!(<Dfl as Controller>::STATE, ["zeta_mps2"]);
+        assert_eq!(<Dfl as Controller>::COUNTERS, ["guard_hits"]);
+        let p = DflParams::default();
+        let nominal = RobotParams::default();
+        let setup = [LaneSetup {
+            params: &p,
+            nominal: &nominal,
+        }; 2];
+        let mut law = <Dfl as Controller>::build::<Lanes<2>>(&setup);
+        let z = Lanes([0.0, 0.0]);
+        let r = RefSample {
+            p: [Lanes([1.0, 1.0]), z],
+            v: [Lanes([0.5, 0.5]), z],
+            a: [z, z],
+            j: [z, z],
+        };
+        // Lane 0 moves forward (η1 = 0.5), lane 1 stands still (η1 = 0: the guard).
+        let kin = [z, z, z, Lanes([0.5, 0.0]), z, z];
+        let u = ControllerLanes::update(&mut law, &kin, &r, 0.01);
+        assert_eq!(u[0], z, "u1 is ζ before the update");
+        assert_eq!(ControllerLanes::<Lanes<2>>::counters(&law, 0), [0, 0, 0, 0]);
+        assert_eq!(ControllerLanes::<Lanes<2>>::counters(&law, 1), [1, 0, 0, 0]);
+        let zeta: Vec<f64> = (0..2)
+            .map(|l| ControllerLanes::<Lanes<2>>::state(&law, l)[0])
+            .collect();
+        assert!(zeta.iter().all(|z| z.is_finite() && *z != 0.0), "{zeta:?}");
+        let u = ControllerLanes::update(&mut law, &kin, &r, 0.01);
+        assert_eq!([u[0].lane(0), u[0].lane(1)], [zeta[0], zeta[1]]);
+    }
+}
