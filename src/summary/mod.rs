@@ -3,5 +3,6 @@
 pub mod group;
 pub mod render;
 pub mod report;
+pub mod sequential;
 pub mod stats;
 pub mod sweep_set;
