@@ -1,0 +1,164 @@
+//! `cargo bench --bench stages`: the cost of each stage of a batched paper-length run, in ns per
+//! call on one core, and what it adds up to per run (the profile behind the README's
+//! performance notes). A run of the paper's hardest scenario is 8 000 DP5 steps (6 plant
+//! evaluations each, so 48 000), 4 000 controller updates and torque maps (10 ms hold), and
+//! 24 000 normals (6 per update); a batch advances 4 runs.
+//!
+//! Sweeps run batches with AVX2 (chosen at run time); to time the stages as sweeps run them,
+//! build the bench for it: `RUSTFLAGS="-C target-feature=+avx2" cargo bench --bench stages`
+//! (no FMA: the results stay the scalar IEEE operations).
+
+use skidlab::control::{Controller, ControllerLanes, Dfl, LaneSetup, Lyapunov, TorqueMap};
+use skidlab::integrate::{DormandPrince5, FixedStep};
+use skidlab::model::{Plant, RobotParams, SkidSteerPlant};
+use skidlab::numeric::{Lanes, Real};
+use skidlab::reference::{Reference, ReferenceSpec};
+use std::hint::black_box;
+use std::time::Instant;
+
+type L4 = Lanes<4>;
+
+/// ns per call of `f`, over `n` calls (after a warm-up of n/10).
+fn ns(n: u64, mut f: impl FnMut(u64)) -> f64 {
+    for i in 0..n / 10 {
+        f(i);
+    }
+    let t0 = Instant::now();
+    for i in 0..n {
+        f(i);
+    }
+    t0.elapsed().as_secs_f64() / n as f64 * 1e9
+}
+
+#[inline(never)]
+fn rhs_batched(p: &SkidSteerPlant<L4>, x: &[L4; 6], tau: &[L4; 2]) -> [L4; 6] {
+    p.rhs(x, tau)
+}
+
+#[inline(never)]
+fn dp5_batched(p: &SkidSteerPlant<L4>, x: &[L4; 6], tau: &[L4; 2]) -> [L4; 6] {
+    DormandPrince5::step(&|s: &[L4; 6]| p.rhs(s, tau), x, 0.005)
+}
+
+fn main() {
+    let n: u64 = if std::env::args().any(|a| a == "--bench") {
+        2_000_000
+    } else {
+        1_000
+    };
+    let params = RobotParams::default();
+    let plant = SkidSteerPlant::<L4>::gather(&[SkidSteerPlant::new(&params); 4]);
+    // States precomputed, so that the timings hold only the stage itself.
+    let table: Vec<[L4; 6]> = (0..1024)
+        .map(|i| {
+            let t = i as f64 * 0.01;
+            [
+                L4::splat(t.sin()),
+                L4::splat(t.cos()),
+                L4::from_fn(|l| t + l as f64),
+                L4::splat(0.5),
+                L4::splat(0.3),
+                L4::splat(0.1),
+            ]
+        })
+        .collect();
+    let state = |i: u64| table[(i % 1024) as usize];
+    let tau = [L4::splat(10.0), L4::splat(-5.0)];
+    let rhs = ns(n, |i| {
+        black_box(rhs_batched(&plant, black_box(&state(i)), &tau));
+    });
+    let dp5 = ns(n, |i| {
+        black_box(dp5_batched(&plant, black_box(&state(i)), &tau));
+    });
+    let r = ReferenceSpec::lissajous();
+    let refs = ns(n, |i| {
+        black_box(r.sample(black_box(i as f64 * 1e-3)));
+    });
+    let (lg, dp) = (
+        skidlab::control::LyapunovGains::default(),
+        skidlab::control::DflParams::default(),
+    );
+    let setup_l = [LaneSetup {
+        params: &lg,
+        nominal: &params,
+    }; 4];
+    let mut lyap = <Lyapunov as Controller>::build::<L4>(&setup_l);
+    let rs = r.sample(3.0).splat::<L4>();
+    let lyap_ns = ns(n, |i| {
+        black_box(ControllerLanes::update(
+            &mut lyap,
+            black_box(&state(i)),
+            &rs,
+            0.01,
+        ));
+    });
+    let setup_d = [LaneSetup {
+        params: &dp,
+        nominal: &params,
+    }; 4];
+    let mut dfl = <Dfl as Controller>::build::<L4>(&setup_d);
+    let dfl_ns = ns(n, |i| {
+        black_box(ControllerLanes::update(
+            &mut dfl,
+            black_box(&state(i)),
+            &rs,
+            0.01,
+        ));
+    });
+    let map = TorqueMap::<L4>::gather(&[TorqueMap::new(&params); 4]);
+    let map_ns = ns(n, |i| {
+        black_box(map.torque([L4::splat(0.2), L4::splat(-0.1)], black_box(&state(i))));
+    });
+    let mut rng = skidlab::seeds::stream(1, skidlab::seeds::Purpose::MeasurementNoise);
+    let normal_ns = ns(n, |_| {
+        use rand_distr::Distribution;
+        let z: f64 = rand_distr::StandardNormal.sample(&mut rng);
+        black_box(z);
+    });
+    println!("per call, one core (a batch of 4 runs where batched):");
+    println!("  plant RHS (4 lanes)          {rhs:>7.1} ns");
+    println!(
+        "  DP5 step (4 lanes)           {dp5:>7.1} ns  (6 RHS = {:.1} ns; bookkeeping {:.1} ns)",
+        6.0 * rhs,
+        dp5 - 6.0 * rhs
+    );
+    println!("  reference sample             {refs:>7.1} ns");
+    println!("  Lyapunov update (4 lanes)    {lyap_ns:>7.1} ns");
+    println!("  DFL update (4 lanes)         {dfl_ns:>7.1} ns");
+    println!("  torque map (4 lanes)         {map_ns:>7.1} ns");
+    println!("  one normal (scalar ziggurat) {normal_ns:>7.1} ns");
+    // Per run: a batch's costs over its 4 runs.
+    let per_run = [
+        ("plant RHS (48 000 per run)", 48_000.0 * rhs / 4.0),
+        (
+            "DP5 bookkeeping (8 000 steps)",
+            8_000.0 * (dp5 - 6.0 * rhs) / 4.0,
+        ),
+        (
+            "controller, Lyapunov (4 000 updates)",
+            4_000.0 * lyap_ns / 4.0,
+        ),
+        ("torque map (4 000)", 4_000.0 * map_ns / 4.0),
+        ("reference (4 000 samples)", 4_000.0 * refs / 4.0),
+        ("noise (24 000 normals)", 24_000.0 * normal_ns),
+    ];
+    let sum: f64 = per_run.iter().map(|(_, v)| v).sum();
+    println!("per run (batched), paper's hardest scenario, Lyapunov:");
+    for (name, v) in per_run {
+        println!(
+            "  {name:<38} {:>8.1} µs  {:>5.1} %",
+            v / 1e3,
+            100.0 * v / sum
+        );
+    }
+    println!(
+        "  {:<38} {:>8.1} µs  (the loop's scoring and queue are the rest of a measured run)",
+        "sum of the stages",
+        sum / 1e3
+    );
+    println!(
+        "floor from the plant alone: {:.1} µs per run = {:.0} runs/s per core",
+        48_000.0 * rhs / 4.0 / 1e3,
+        1e9 / (48_000.0 * rhs / 4.0)
+    );
+}
