@@ -40,11 +40,17 @@ while :; do
   kill -0 "$pid" 2>/dev/null || break # `wait` returns early when a trapped signal arrives
 done
 set -e
-if { [ "$rc" -eq 143 ] || [ "$rc" -eq 129 ]; } && [ -z "${SKIDLAB_NO_REQUEUE:-}" ] && [ -n "${SLURM_JOB_ID:-}" ]; then
-  state=$(scontrol show job "$SLURM_JOB_ID" 2>/dev/null | grep -Eo 'JobState=[A-Z_]+' | head -n 1 || true)
+# This task's own id: `ARRAYID_TASK`. Not $SLURM_JOB_ID, which for one task of every array (the
+# one whose job id is the array's) names the whole array, so requeueing it would requeue them all.
+self_id=${SLURM_JOB_ID:-}
+if [ -n "${SLURM_ARRAY_JOB_ID:-}" ] && [ -n "${SLURM_ARRAY_TASK_ID:-}" ]; then
+  self_id="${SLURM_ARRAY_JOB_ID}_${SLURM_ARRAY_TASK_ID}"
+fi
+if { [ "$rc" -eq 143 ] || [ "$rc" -eq 129 ]; } && [ -z "${SKIDLAB_NO_REQUEUE:-}" ] && [ -n "$self_id" ]; then
+  state=$(scontrol show job "$self_id" 2>/dev/null | grep -Eo 'JobState=[A-Z_]+' | head -n 1 || true)
   if [ "$state" = "JobState=RUNNING" ]; then
-    echo "skidlab stopped by a signal (exit $rc) after writing its chunk in flight; requeueing task ${SLURM_ARRAY_TASK_ID:-?} to resume"
-    scontrol requeue "$SLURM_JOB_ID" || true
+    echo "skidlab stopped by a signal (exit $rc) after writing its chunk in flight; requeueing task ${SLURM_ARRAY_TASK_ID:-?} ($self_id) to resume"
+    scontrol requeue "$self_id" || true
   fi
 fi
 exit "$rc"

@@ -159,16 +159,23 @@ done
 
 # Stop another task with SIGTERM, as scancel, preemption and time limits do: it must write the
 # chunk in flight and exit 143 (128 + SIGTERM). Requeued after it stopped, it resumes its shard.
+# Prefer the task whose job id is the array's own: its $SLURM_JOB_ID names the whole array, so a
+# self-requeue by that id would requeue every task (a bug sweep.sbatch once had).
+master=$(scontrol -o show job "$array" | grep -E "^JobId=$array " | grep -Eo 'ArrayTaskId=[0-9]+' | cut -d= -f2 || true)
 termed=""
-for _ in $(seq 1200); do
-  for id in $(squeue -h -j "$array" -t RUNNING -o %i 2>/dev/null); do
+for _ in $(seq 2400); do
+  running_ids=$(squeue -h -j "$array" -t RUNNING -o %i 2>/dev/null)
+  if [ -n "$master" ] && [ "${array}_$master" != "$requeued" ]; then
+    running_ids=$(echo "$running_ids" | grep -x "${array}_$master" || true)
+  fi
+  for id in $running_ids; do
     [ "$id" = "$requeued" ] && continue
     task=${id##*_}
     done_runs=$(completed_runs "$task")
     if [ "$done_runs" -gt 0 ] && [ "$done_runs" -lt 1000 ]; then
       scancel --batch --signal=TERM "$id"
       termed=$id
-      echo "sent SIGTERM to $id after $done_runs of its 1200 runs"
+      echo "sent SIGTERM to $id after $done_runs of its 1200 runs (the array's own job id is task ${master:-?})"
       break 2
     fi
   done
@@ -193,6 +200,10 @@ for t in 0 1 2 3; do
   rs=$(scontrol show job "${array}_$t" | grep -Eo 'Restarts=[0-9]+' | head -n 1)
   echo "task $t: $st $rs"
   [ "$st" = "JobState=COMPLETED" ] || { echo "FAIL: task $t is $st"; exit 1; }
+  # A self-requeue restarts only its own task, never its siblings.
+  if [ "${array}_$t" != "$requeued" ] && [ "${array}_$t" != "$termed" ] && [ "$rs" != "Restarts=0" ]; then
+    echo "FAIL: task $t restarted ($rs) though only ${requeued##*_} and ${termed##*_} were stopped"; exit 1
+  fi
 done
 log_termed=$(ls "$work"/jobs/*_"${termed##*_}".out)
 grep -q "terminate (SIGTERM)" "$log_termed" || { echo "FAIL: the stopped task's log does not show the SIGTERM"; exit 1; }
