@@ -22,4 +22,10 @@ $S summarize "$root/friction" --format markdown > "$o/friction.md"
 $S summarize "$root/mass_error" --format markdown --boundary mass_error > "$o/mass_error.md"
 $S summarize "$root/d0_error" --format markdown > "$o/d0_error.md"
 $S summarize "$root/delay_hold" --plots "$o/figures" --heatmap delay_s,hold_s --rms-vs delay_s > /dev/null
+# The paper's cells with the example's third law (examples/custom_controller.rs).
+cargo build --release --locked --quiet --example custom_controller
+E=target/release/examples/custom_controller
+[ -f "$root/three_laws/_manifest-s0001of0001.json" ] && grep -q '"status": "complete"' "$root/three_laws/_manifest-s0001of0001.json" \
+  || $E run experiments/three_laws.toml --quiet --out "$root/three_laws" --resume
+$E summarize "$root/three_laws" --format markdown --by controller,reference,noise_scale,hold_s,delay_s > "$o/three_laws.md"
 echo "tables in $o/"
