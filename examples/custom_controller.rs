@@ -126,7 +126,7 @@ impl<T: Real> ControllerLanes<T> for Kanayama<T> {
         let (cos_e, sin_e) = (ct * cs + st * sn, st * cs - ct * sn);
         let one = T::splat(1.0);
         let zero = T::splat(0.0);
-        self.reversed = self.reversed + T::select(cos_e.lt(zero), one, zero);
+        self.reversed += T::select(cos_e.lt(zero), one, zero);
         let v_c = vr * cos_e + kx * ex;
         let w_c = wr + vr * (ky * ey + kth * sin_e);
         [kv * (v_c - eta1), -self.d0 * (kw * (w_c - w))]

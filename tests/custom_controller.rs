@@ -64,7 +64,7 @@ fn a_third_law_runs_through_every_command_and_is_deterministic() {
 
     // Rows are well-formed: 8 cells × 3 replicates × 3 laws, each law a third, its counter a
     // column of its own that other laws' rows hold 0 in.
-    let (names, all) = read_rows(&[a.clone()]).unwrap();
+    let (names, all) = read_rows(std::slice::from_ref(&a)).unwrap();
     assert_eq!(all.len(), 72);
     let col = |n: &str| {
         names

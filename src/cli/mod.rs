@@ -97,6 +97,30 @@ fn error_lines(e: &anyhow::Error) -> Vec<String> {
     lines
 }
 
+/// Run one parsed command line.
+fn dispatch(cli: Cli, reg: &Registry) -> anyhow::Result<()> {
+    match cli.command {
+        Command::Simulate(a) => commands::simulate::simulate(a, reg),
+        Command::Paper(a) => commands::paper::paper(a, reg),
+        Command::Run(a) => commands::run::run_experiment(a, reg),
+        Command::Plan(a) => commands::plan::plan(a, reg),
+        Command::Summarize(a) => commands::summarize::summarize(a, reg),
+        Command::Check(a) => commands::check::check(a, reg),
+        Command::Replay(a) => commands::replay::replay(a, reg),
+        Command::Bench(a) => commands::bench::bench(a, reg),
+        Command::Completions(a) => {
+            use clap::CommandFactory;
+            clap_complete::generate(
+                a.shell,
+                &mut Cli::command(),
+                "skidlab",
+                &mut std::io::stdout(),
+            );
+            Ok(())
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -122,29 +146,5 @@ mod tests {
             ],
             "the OS error appears once"
         );
-    }
-}
-
-/// Run one parsed command line.
-fn dispatch(cli: Cli, reg: &Registry) -> anyhow::Result<()> {
-    match cli.command {
-        Command::Simulate(a) => commands::simulate::simulate(a, reg),
-        Command::Paper(a) => commands::paper::paper(a, reg),
-        Command::Run(a) => commands::run::run_experiment(a, reg),
-        Command::Plan(a) => commands::plan::plan(a, reg),
-        Command::Summarize(a) => commands::summarize::summarize(a, reg),
-        Command::Check(a) => commands::check::check(a, reg),
-        Command::Replay(a) => commands::replay::replay(a, reg),
-        Command::Bench(a) => commands::bench::bench(a, reg),
-        Command::Completions(a) => {
-            use clap::CommandFactory;
-            clap_complete::generate(
-                a.shell,
-                &mut Cli::command(),
-                "skidlab",
-                &mut std::io::stdout(),
-            );
-            Ok(())
-        }
     }
 }

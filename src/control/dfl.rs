@@ -204,7 +204,7 @@ impl<T: Real> Dfl<T> {
         let guarded = eta1.abs().lt(self.eta_min);
         let clamped = T::select(eta1.lt(T::splat(0.0)), -self.eta_min, self.eta_min);
         let eta1_safe = T::select(guarded, clamped, eta1);
-        self.guard_hits = self.guard_hits + T::select(guarded, T::splat(1.0), T::splat(0.0));
+        self.guard_hits += T::select(guarded, T::splat(1.0), T::splat(0.0));
         let u2bar = (n2 - zeta * 2.0 * w) / eta1_safe;
         self.zeta = zeta + w1 * hold_s;
         [zeta, -self.d0 * u2bar]

@@ -60,9 +60,9 @@ pub(crate) fn axpy_sum<T: Real, const N: usize, const S: usize>(
     for i in 0..N {
         let mut acc = k[0][i] * b[0];
         for j in 1..S {
-            acc = acc + k[j][i] * b[j];
+            acc += k[j][i] * b[j];
         }
-        out[i] = out[i] + acc * h;
+        out[i] += acc * h;
     }
     out
 }

@@ -150,9 +150,9 @@ mod tests {
         let (s, c) = Lanes(th).sin_cos();
         let v = Vector2::new(Lanes([1.0, -2.0, 0.5, 7.0]), Lanes([0.25, 3.0, -1.0, 0.0]));
         let w = rotation(c, s).transpose() * v;
-        for l in 0..4 {
+        for (l, &t) in th.iter().enumerate() {
             // The in-crate kernel, as the lanes use (not std's sin_cos).
-            let (sl, cl) = Real::sin_cos(th[l]);
+            let (sl, cl) = Real::sin_cos(t);
             let scalar = rotation(cl, sl).transpose() * Vector2::new(v[0].lane(l), v[1].lane(l));
             assert_eq!(w[0].lane(l).to_bits(), scalar[0].to_bits());
             assert_eq!(w[1].lane(l).to_bits(), scalar[1].to_bits());
