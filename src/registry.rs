@@ -71,7 +71,7 @@ fn reference_from_table<R: ReferenceKind>(
 ) -> Result<ReferenceSpec, ParamError> {
     let r: R = toml::Value::Table(table.clone())
         .try_into()
-        .map_err(|e: toml::de::Error| ParamError::new(R::KIND, e.message().trim().to_string()))?;
+        .map_err(|e: toml::de::Error| ParamError::new("", e.message().trim().to_string()))?;
     ReferenceSpec::new(name, r)
 }
 
@@ -133,6 +133,13 @@ impl Registry {
         self.references.iter().find(|e| e.kind == kind)
     }
 
+    fn unknown_kind(&self, kind: &str) -> String {
+        format!(
+            "unknown reference kind '{kind}'; registered: {}",
+            self.reference_kinds().join(", ")
+        )
+    }
+
     /// Registered reference kinds, in registration order.
     pub fn reference_kinds(&self) -> Vec<&'static str> {
         self.references.iter().map(|e| e.kind).collect()
@@ -140,12 +147,9 @@ impl Registry {
 
     /// Kind `kind` with its default parameters, named after the kind (`reference = "circle"`).
     pub fn default_reference(&self, kind: &str) -> Result<ReferenceSpec, String> {
-        let e = self.reference_entry(kind).ok_or_else(|| {
-            format!(
-                "unknown reference '{kind}'; built-in and registered kinds: {}",
-                self.reference_kinds().join(", ")
-            )
-        })?;
+        let e = self
+            .reference_entry(kind)
+            .ok_or_else(|| self.unknown_kind(kind))?;
         (e.from_table)(kind, &toml::Table::new()).map_err(|e| e.to_string())
     }
 
@@ -162,25 +166,12 @@ impl Registry {
                 ))
             }
         };
-        let e = self.reference_entry(kind).ok_or_else(|| {
-            ParamError::new(
-                "kind",
-                format!(
-                    "unknown reference kind '{kind}'; registered: {}",
-                    self.reference_kinds().join(", ")
-                ),
-            )
-        })?;
+        let e = self
+            .reference_entry(kind)
+            .ok_or_else(|| ParamError::new("kind", self.unknown_kind(kind)))?;
         let mut params = table.clone();
         params.remove("kind");
-        (e.from_table)(name, &params).map_err(|err| {
-            // Parse errors carry the kind as their key; the message names the field.
-            if err.param == kind {
-                ParamError::new("", err.message)
-            } else {
-                err
-            }
-        })
+        (e.from_table)(name, &params)
     }
 
     /// A reference as [`ReferenceSpec`] serialises it: `{"name", "kind", "params"}`.
@@ -198,12 +189,9 @@ impl Registry {
                 serde_json::Value::Object(o)
             }
         };
-        let e = self.reference_entry(kind).ok_or_else(|| {
-            format!(
-                "unknown reference kind '{kind}'; registered: {}",
-                self.reference_kinds().join(", ")
-            )
-        })?;
+        let e = self
+            .reference_entry(kind)
+            .ok_or_else(|| self.unknown_kind(kind))?;
         (e.from_json)(name, params).map_err(|err| format!("key `params`: {err}"))
     }
 
@@ -266,7 +254,8 @@ impl Registry {
         self.entry(name).map(|e| e.counters).unwrap_or(&[])
     }
 
-    fn unknown(&self, name: &str) -> String {
+    /// The error for a law `name` that is not registered: it lists the ones that are.
+    pub fn unknown_controller(&self, name: &str) -> String {
         format!(
             "unknown controller '{name}'; registered: {}",
             self.controller_names().join(", ")
@@ -276,7 +265,9 @@ impl Registry {
     /// Law `name` with its parameters from an experiment's whole `[gains]` table. The error of
     /// an unknown name lists the registered ones.
     pub fn controller(&self, name: &str, gains: &toml::Table) -> Result<ControllerSpec, String> {
-        let e = self.entry(name).ok_or_else(|| self.unknown(name))?;
+        let e = self
+            .entry(name)
+            .ok_or_else(|| self.unknown_controller(name))?;
         (e.from_gains)(gains).map_err(|e| format!("gains.{e}"))
     }
 
@@ -317,7 +308,9 @@ impl Registry {
             (None, Some(k)) => (k, v[k].clone()),
             (None, None) => return Err("key `name`: needs the controller's name".into()),
         };
-        let e = self.entry(name).ok_or_else(|| self.unknown(name))?;
+        let e = self
+            .entry(name)
+            .ok_or_else(|| self.unknown_controller(name))?;
         (e.from_json)(params).map_err(|err| format!("key `params`: {err}"))
     }
 

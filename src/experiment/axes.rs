@@ -239,14 +239,7 @@ impl AxisName {
             let AxisValue::Str(s) = value else {
                 return Err(format!("expects a name, got {value}"));
             };
-            let r = references.iter().find(|r| r.name() == s).ok_or_else(|| {
-                let names: Vec<&str> = references.iter().map(|r| r.name()).collect();
-                format!(
-                    "unknown reference '{s}'; the built-in kinds and the file's [references]: {}",
-                    names.join(", ")
-                )
-            })?;
-            cfg.reference = r.clone();
+            cfg.reference = crate::reference::find_named(references, s)?.clone();
             return Ok(());
         }
         let AxisValue::Num(v) = *value else {

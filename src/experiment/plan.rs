@@ -592,21 +592,9 @@ fn resolve(
     check_name(&raw.name).map_err(|e| invalid(file, "name", e))?;
     let references = resolve_references(&raw, registry, file)?;
     let base_name = raw.reference.as_deref().unwrap_or("lissajous");
-    let reference = references
-        .iter()
-        .find(|r| r.name() == base_name)
-        .cloned()
-        .ok_or_else(|| {
-            let names: Vec<&str> = references.iter().map(|r| r.name()).collect();
-            invalid(
-                file,
-                "reference",
-                format!(
-                    "unknown reference '{base_name}'; the built-in kinds and the file's [references]: {}",
-                    names.join(", ")
-                ),
-            )
-        })?;
+    let reference = crate::reference::find_named(&references, base_name)
+        .map_err(|e| invalid(file, "reference", e))?
+        .clone();
     let plant = apply_robot(
         RobotParams::default(),
         raw.plant.as_ref().unwrap_or(&RobotOverrides::default()),
@@ -885,10 +873,13 @@ fn resolve_controllers(
             }
         }
     }
+    // Each law whose tables are present, parsed and validated once.
+    let mut parsed: Vec<ControllerSpec> = Vec::new();
     for law in laws_with_gains {
-        registry
+        let spec = registry
             .controller_from_gains(law, &gains)
             .map_err(gains_error)?;
+        parsed.extend(spec);
     }
     let names = raw
         .controllers
@@ -919,19 +910,13 @@ fn resolve_controllers(
                 format!("\"{n}\" is listed twice"),
             ));
         }
-        let spec = registry
-            .controller_from_gains(&name, &gains)
-            .map_err(gains_error)?
-            .ok_or_else(|| {
-                invalid(
-                    file,
-                    "controllers",
-                    format!(
-                        "unknown controller '{name}'; registered: {}",
-                        registry.controller_names().join(", ")
-                    ),
-                )
-            })?;
+        let spec = match parsed.iter().find(|c| c.name() == name) {
+            Some(c) => c.clone(),
+            None => registry
+                .controller_from_gains(&name, &gains)
+                .map_err(gains_error)?
+                .ok_or_else(|| invalid(file, "controllers", registry.unknown_controller(&name)))?,
+        };
         controllers.push(spec);
     }
     Ok(controllers)

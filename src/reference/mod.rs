@@ -250,6 +250,21 @@ impl ReferenceSpec {
     }
 }
 
+/// The reference named `name` among `references` (a plan's: the kinds' defaults and the file's
+/// `[references]`); the error lists the names there are.
+pub fn find_named<'a>(
+    references: &'a [ReferenceSpec],
+    name: &str,
+) -> Result<&'a ReferenceSpec, String> {
+    references.iter().find(|r| r.name() == name).ok_or_else(|| {
+        let names: Vec<&str> = references.iter().map(|r| r.name()).collect();
+        format!(
+            "unknown reference '{name}'; the built-in kinds and the file's [references]: {}",
+            names.join(", ")
+        )
+    })
+}
+
 impl PartialEq for ReferenceSpec {
     fn eq(&self, o: &Self) -> bool {
         if self.name != o.name {

@@ -109,7 +109,11 @@ fn columns(counters: &[CounterColumn]) -> Vec<(String, Get)> {
         .into_iter()
         .map(|(n, g)| (n.to_string(), g))
         .collect();
-    let tail = cols.split_off(cols.len() - 2);
+    let at = cols
+        .iter()
+        .position(|(n, _)| n == "simulated_s")
+        .expect("simulated_s is a column");
+    let tail = cols.split_off(at);
     cols.extend(
         counters
             .iter()

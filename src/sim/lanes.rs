@@ -8,9 +8,9 @@ use super::config::{PlantModel, PreparedRun};
 use super::metrics::RunMetrics;
 use super::sampled_loop::{simulate, LoopParts};
 use super::trace::Observer;
-use crate::control::{Controller, LaneSetup, TorqueMap};
+use crate::control::{Controller, ControllerLanes, LaneSetup, TorqueMap};
 use crate::integrate::{DormandPrince5, Integrator, Rk4};
-use crate::model::{FrictionLaw, ReducedPlant, SkidSteerPlant};
+use crate::model::{FrictionLaw, Plant, ReducedPlant, SkidSteerPlant};
 use crate::numeric::{gather, Lanes, Real};
 use crate::reference::ReferenceSpec;
 use crate::seeds;
@@ -131,12 +131,7 @@ pub(crate) fn run_lanes<T: Real, C: Controller, O: Observer>(
                 torque_map,
                 noise,
             };
-            match cfg.sampling.integrator {
-                Integrator::DormandPrince5 => {
-                    simulate::<T, 6, _, DormandPrince5, _, _, _>(parts, initial, obs)
-                }
-                Integrator::Rk4 => simulate::<T, 6, _, Rk4, _, _, _>(parts, initial, obs),
-            }
+            integrate(cfg.sampling.integrator, parts, initial, obs)
         }
         PlantModel::Reduced => {
             let plant = ReducedPlant {
@@ -151,13 +146,22 @@ pub(crate) fn run_lanes<T: Real, C: Controller, O: Observer>(
                 torque_map,
                 noise,
             };
-            match cfg.sampling.integrator {
-                Integrator::DormandPrince5 => {
-                    simulate::<T, 5, _, DormandPrince5, _, _, _>(parts, x0, obs)
-                }
-                Integrator::Rk4 => simulate::<T, 5, _, Rk4, _, _, _>(parts, x0, obs),
-            }
+            integrate(cfg.sampling.integrator, parts, x0, obs)
         }
+    }
+}
+
+/// The loop with the chosen integrator, monomorphised for it.
+#[inline(always)]
+fn integrate<T: Real, const N: usize, P: Plant<T, N>, C: ControllerLanes<T>, O: Observer>(
+    integrator: Integrator,
+    parts: LoopParts<'_, T, P, ReferenceSpec, C>,
+    x0: [T; N],
+    obs: &mut O,
+) -> Vec<RunMetrics> {
+    match integrator {
+        Integrator::DormandPrince5 => simulate::<T, N, _, DormandPrince5, _, _, _>(parts, x0, obs),
+        Integrator::Rk4 => simulate::<T, N, _, Rk4, _, _, _>(parts, x0, obs),
     }
 }
 
