@@ -127,11 +127,12 @@ completed_runs() {
   grep -Eo '"completed_runs": [0-9]+' "$m" 2>/dev/null | grep -Eo '[0-9]+$' || echo 0
 }
 # A requeued job waits out a begin-time delay (about two minutes) before it is eligible again;
-# clear it so the test does not idle.
+# shorten it so the test does not idle, but not to zero: slurmd refuses a job whose credential
+# is from the same second as its revocation ("Job credential revoked"), so restart 2 s later.
 start_now() {
   for _ in $(seq 200); do
     if [ "$(squeue -h -j "$1" -o %r 2>/dev/null)" = "BeginTime" ]; then
-      scontrol update JobId="$1" StartTime=now
+      scontrol update JobId="$1" StartTime=now+2
       return
     fi
     sleep 0.05
