@@ -137,6 +137,7 @@
 // `!(x > 0.0)` is deliberate throughout: unlike `x <= 0.0` it also rejects NaN.
 #![allow(clippy::neg_cmp_op_on_partial_ord, clippy::nonminimal_bool)]
 
+pub mod adaptive;
 pub mod build_info;
 pub mod cli;
 pub mod control;

@@ -21,7 +21,7 @@ fn handmade(dir: &Path) {
         "hand.toml",
     )
     .unwrap();
-    let mut m = skidlab::runner::new_manifest(&plan, Shard::ALL, 100);
+    let mut m = skidlab::runner::new_manifest(&plan, Shard::ALL, 100, None);
     m.status = "complete".into();
     m.varied_columns = vec!["delay_s".into()];
     std::fs::write(

@@ -325,6 +325,7 @@ fn output_schema_is_pinned() {
         ("sample_id".into(), UInt64, false),
         ("grid_index".into(), UInt64, false),
         ("replicate".into(), UInt64, false),
+        ("round".into(), UInt64, false),
         ("seed".into(), UInt64, false),
         ("controller".into(), cat.clone(), false),
         ("reference".into(), cat.clone(), false),

@@ -27,6 +27,8 @@
 //! [axes]       # name = { values = [...] } | { linspace = [a, b, n] } | { logspace = [a, b, n] }
 //!              #      | { uniform = [a, b] } | { normal = [mean, sd] } | { log_uniform = [a, b] }
 //!              #      | { choice = [...] }
+//! [adaptive]   # round_replicates, max_replicates, decide = { threshold, confidence } | halfwidth,
+//!              # refine = { axis, tolerance }  (see skidlab::adaptive::settings)
 //! ```
 
 use serde::Deserialize;
@@ -67,6 +69,9 @@ pub struct ExperimentFile {
     pub references: BTreeMap<String, toml::Table>,
     #[serde(default)]
     pub axes: BTreeMap<String, AxisFile>,
+    /// `[adaptive]`: run the grid in rounds, stopping each cell when decided (see
+    /// [`crate::adaptive::settings`]).
+    pub adaptive: Option<crate::adaptive::AdaptiveFile>,
 }
 
 /// Overrides of [`crate::model::RobotParams`].

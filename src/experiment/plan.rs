@@ -110,6 +110,10 @@ pub struct Plan {
     /// Every reference a run can name: each registered kind with its defaults (under the
     /// kind's name), then the file's `[references]`.
     pub references: Vec<ReferenceSpec>,
+    /// The adaptive design, if the file has an `[adaptive]` section: its grid's refined axis
+    /// then holds the whole lattice, and `replicates` is `max_replicates` (the run-id layout),
+    /// while rounds decide which of those runs happen.
+    pub adaptive: Option<crate::adaptive::Design>,
     /// Assumption 1 for every reference a run can have, checked once with the base horizon,
     /// step and δr.
     reference_checks: Vec<(ReferenceSpec, Result<(), ParamError>)>,
@@ -740,6 +744,20 @@ fn resolve(
         }
     }
 
+    let adaptive = match &raw.adaptive {
+        None => None,
+        Some(a) => Some(resolve_adaptive(
+            a,
+            &raw,
+            &mut grid,
+            controllers.len(),
+            file,
+        )?),
+    };
+    let replicates = adaptive
+        .as_ref()
+        .map_or(replicates, |d| d.settings.max_replicates);
+
     let plan = Plan {
         name: raw.name.clone(),
         seed: raw.seed,
@@ -756,6 +774,7 @@ fn resolve(
         random,
         replicates,
         traces: raw.traces.clone().unwrap_or_default(),
+        adaptive,
     };
     // Run ids are u64 and every count multiplies: refuse sweeps whose size overflows.
     let total = plan
@@ -785,6 +804,70 @@ fn resolve(
         ));
     }
     Ok(plan)
+}
+
+/// Validate `[adaptive]` and, for a boundary search, put the refined axis on its lattice.
+fn resolve_adaptive(
+    a: &crate::adaptive::AdaptiveFile,
+    raw: &ExperimentFile,
+    grid: &mut [GridAxis],
+    controllers: usize,
+    file: &str,
+) -> Result<crate::adaptive::Design, ExperimentError> {
+    use crate::adaptive::{AdaptiveSettings, Design, RefinedAxis};
+    let settings = AdaptiveSettings::resolve(a).map_err(|(k, m)| invalid(file, k, m))?;
+    if raw.replicates.is_some() {
+        return Err(invalid(
+            file,
+            "replicates",
+            "an [adaptive] sweep sets its replicates with adaptive.round_replicates and adaptive.max_replicates; remove `replicates`",
+        ));
+    }
+    let mut refined = None;
+    if let Some(r) = &settings.refine {
+        let key = "adaptive.refine.axis";
+        let Some(index) = grid.iter().position(|g| g.axis.key() == r.axis) else {
+            let names: Vec<&str> = grid.iter().map(|g| g.axis.key()).collect();
+            return Err(invalid(
+                file,
+                key,
+                format!(
+                    "\"{}\" is not a grid axis of [axes] (grid axes: {}); refine one of them",
+                    r.axis,
+                    if names.is_empty() {
+                        "none".to_string()
+                    } else {
+                        names.join(", ")
+                    }
+                ),
+            ));
+        };
+        let coarse: Vec<f64> = grid[index]
+            .values
+            .iter()
+            .map(|v| match v {
+                AxisValue::Num(x) => Ok(*x),
+                AxisValue::Str(_) => Err(invalid(
+                    file,
+                    key,
+                    format!(
+                        "axis \"{}\" has named values; refine a numeric axis",
+                        r.axis
+                    ),
+                )),
+            })
+            .collect::<Result<_, _>>()?;
+        let lattice = RefinedAxis::new(index, coarse, r.tolerance, tidy)
+            .map_err(|m| invalid(file, format!("axes.{}", r.axis), m))?;
+        grid[index].values = lattice.values.iter().map(|&v| AxisValue::Num(v)).collect();
+        refined = Some(lattice);
+    }
+    Ok(Design {
+        settings,
+        controllers: controllers as u64,
+        axis_lengths: grid.iter().map(|g| g.values.len() as u64).collect(),
+        refine: refined,
+    })
 }
 
 /// Refuse axes that write the same run parameter (one would silently win while both are

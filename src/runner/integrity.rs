@@ -17,8 +17,7 @@
 //! which only means the chunk is redone. The Parquet writer (parquet-rs 60) does not write page
 //! CRCs, so the file hash is the only checksum.
 
-use super::manifest::Manifest;
-use super::Shard;
+use super::manifest::{Manifest, ShardName};
 use parquet::file::metadata::KeyValue;
 use sha2::{Digest, Sha256};
 use std::collections::BTreeMap;
@@ -40,6 +39,8 @@ pub struct PartIdentity {
     pub total_runs: u64,
     pub shard_index: u64,
     pub shard_count: u64,
+    /// The round of an adaptive sweep (`skidlab.round`; absent in a plain sweep).
+    pub round: Option<u64>,
     pub chunk_index: u64,
     pub chunk_runs: u64,
     pub run_id_first: u64,
@@ -57,7 +58,6 @@ impl PartIdentity {
             return None;
         }
         let hi = (lo + chunk_runs).min(m.shard_runs);
-        let shard = Shard::new(m.shard_index, m.shard_count).ok()?;
         Some(PartIdentity {
             schema_version: m.schema_version,
             skidlab_version: m.skidlab_version.clone(),
@@ -67,10 +67,11 @@ impl PartIdentity {
             total_runs: m.total_runs,
             shard_index: m.shard_index,
             shard_count: m.shard_count,
+            round: m.round.as_ref().map(|r| r.round),
             chunk_index: chunk,
             chunk_runs,
-            run_id_first: shard.run_id(lo),
-            run_id_last: shard.run_id(hi - 1),
+            run_id_first: m.run_id(lo)?,
+            run_id_last: m.run_id(hi - 1)?,
             rows: hi - lo,
         })
     }
@@ -99,6 +100,9 @@ impl PartIdentity {
             kv("rows", self.rows.to_string()),
             kv("experiment_toml", experiment_toml.to_string()),
         ];
+        if let Some(r) = self.round {
+            out.push(kv("round", r.to_string()));
+        }
         if let Some(r) = git_revision {
             out.push(kv("git_revision", r.to_string()));
         }
@@ -138,6 +142,10 @@ impl PartIdentity {
             total_runs: num("total_runs")?,
             shard_index: num("shard_index")?,
             shard_count: num("shard_count")?,
+            round: match map.get("round") {
+                None => None,
+                Some(_) => Some(num("round")?),
+            },
             chunk_index: num("chunk_index")?,
             chunk_runs: num("chunk_runs")?,
             run_id_first: num("run_id_first")?,
@@ -171,20 +179,28 @@ impl PartIdentity {
             schema_version,
             skidlab_version
         );
+        if self.round != want.round {
+            let show = |r: Option<u64>| r.map_or("none".to_string(), |r| r.to_string());
+            d.push(format!(
+                "round: the part has {}, expected {}",
+                show(self.round),
+                show(want.round)
+            ));
+        }
         d
     }
 }
 
-/// The shard and chunk a part file's name claims: `part-sKKKKofNNNN-cCCCCCC.parquet`.
-pub fn parse_part_name(name: &str) -> Option<(u64, u64, u64)> {
-    let rest = name.strip_prefix("part-s")?.strip_suffix(".parquet")?;
-    let (k, rest) = rest.split_once("of")?;
-    let (n, c) = rest.split_once("-c")?;
-    let digits = |s: &str| !s.is_empty() && s.bytes().all(|b| b.is_ascii_digit());
-    if !(digits(k) && digits(n) && digits(c)) {
+/// The shard (and round) and chunk a part file's name claims:
+/// `part-sKKKKofNNNN-cCCCCCC.parquet`, or `part-rRRRR-sKKKKofNNNN-cCCCCCC.parquet` in a round.
+pub fn parse_part_name(name: &str) -> Option<(ShardName, u64)> {
+    let rest = name.strip_prefix("part-")?.strip_suffix(".parquet")?;
+    let (shard, rest) = ShardName::parse_stem(rest)?;
+    let c = rest.strip_prefix("-c")?;
+    if c.is_empty() || !c.bytes().all(|b| b.is_ascii_digit()) {
         return None;
     }
-    Some((k.parse().ok()?, n.parse().ok()?, c.parse().ok()?))
+    Some((shard, c.parse().ok()?))
 }
 
 /// One line of a shard's checksum ledger.
@@ -198,19 +214,10 @@ pub struct LedgerEntry {
     pub rows: u64,
 }
 
-/// File name of shard `index` of `count`'s checksum ledger.
-pub fn ledger_name(index: u64, count: u64) -> String {
-    format!("_checksums-s{index:04}of{count:04}.jsonl")
-}
-
 /// The ledger of a shard, by chunk (a later line for the same chunk replaces an earlier one: a
 /// redone chunk). A missing ledger is empty; a torn last line (a crash mid-append) is ignored.
-pub fn read_ledger(
-    dir: &Path,
-    index: u64,
-    count: u64,
-) -> std::io::Result<BTreeMap<u64, LedgerEntry>> {
-    let path = dir.join(ledger_name(index, count));
+pub fn read_ledger(dir: &Path, shard: &ShardName) -> std::io::Result<BTreeMap<u64, LedgerEntry>> {
+    let path = dir.join(shard.ledger_file());
     let f = match File::open(&path) {
         Ok(f) => f,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(BTreeMap::new()),
@@ -227,16 +234,11 @@ pub fn read_ledger(
 }
 
 /// Append `entry` to the shard's ledger and sync it to disk.
-pub fn append_ledger(
-    dir: &Path,
-    index: u64,
-    count: u64,
-    entry: &LedgerEntry,
-) -> std::io::Result<()> {
+pub fn append_ledger(dir: &Path, shard: &ShardName, entry: &LedgerEntry) -> std::io::Result<()> {
     let mut f = std::fs::OpenOptions::new()
         .create(true)
         .append(true)
-        .open(dir.join(ledger_name(index, count)))?;
+        .open(dir.join(shard.ledger_file()))?;
     let mut line = serde_json::to_string(entry).expect("ledger entries serialise");
     line.push('\n');
     f.write_all(line.as_bytes())?;
@@ -320,15 +322,17 @@ pub fn verify_part(
 ) -> Result<u64, String> {
     let Some(want) = PartIdentity::expected(m, chunk) else {
         return Err(format!(
-            "chunk {chunk} does not exist in shard {}/{} ({} runs in chunks of {})",
-            m.shard_index, m.shard_count, m.shard_runs, m.chunk_runs
+            "chunk {chunk} does not exist in shard {} ({} runs in chunks of {})",
+            m.shard_name().describe(),
+            m.shard_runs,
+            m.chunk_runs
         ));
     };
     if m.schema_version >= 2 && mode == Verify::Full {
         let Some(entry) = ledger.get(&chunk) else {
             return Err(format!(
                 "no checksum is recorded for it in {}: this sweep's writer did not write it",
-                ledger_name(m.shard_index, m.shard_count)
+                m.shard_name().ledger_file()
             ));
         };
         let (sha, bytes) = sha256_file(path).map_err(|e| format!("cannot read it: {e}"))?;
@@ -387,17 +391,14 @@ fn read_footer(path: &Path) -> Result<(Option<Vec<KeyValue>>, u64, String), Stri
 
 /// Schema-1 parts carry no identity: their `run_id` column must be exactly the chunk's ids.
 fn check_run_ids(path: &Path, m: &Manifest, chunk: u64) -> Result<(), String> {
-    let shard = Shard::new(m.shard_index, m.shard_count).map_err(|e| e.to_string())?;
     let mut j = chunk * m.chunk_runs.max(1);
     let mut bad = None;
     crate::dataset::for_each_batch(path, Some(&["run_id"]), |b| {
         for r in 0..b.num_rows() {
             let got = crate::dataset::cell(b.column(0).as_ref(), r);
-            if bad.is_none() && got != crate::dataset::Cell::U64(shard.run_id(j)) {
-                bad = Some(format!(
-                    "row {r} has run id {got:?}; expected {}",
-                    shard.run_id(j)
-                ));
+            let want = m.run_id(j).unwrap_or(u64::MAX);
+            if bad.is_none() && got != crate::dataset::Cell::U64(want) {
+                bad = Some(format!("row {r} has run id {got:?}; expected {want}"));
             }
             j += 1;
         }
@@ -543,16 +544,32 @@ mod tests {
     fn part_names_parse_and_reject_lookalikes() {
         assert_eq!(
             parse_part_name("part-s0002of0016-c000031.parquet"),
-            Some((2, 16, 31))
+            Some((ShardName::plain(2, 16), 31))
         );
         assert_eq!(
             parse_part_name("part-s12345of20000-c1234567.parquet"),
-            Some((12345, 20000, 1234567))
+            Some((ShardName::plain(12345, 20000), 1234567))
+        );
+        let in_round = ShardName {
+            round: Some(7),
+            index: 1,
+            count: 3,
+        };
+        assert_eq!(
+            parse_part_name("part-r0007-s0001of0003-c000002.parquet"),
+            Some((in_round, 2))
+        );
+        assert_eq!(
+            parse_part_name(&format!("{}000002.parquet", in_round.part_prefix())),
+            Some((in_round, 2))
         );
         for bad in [
             "part-s1of2-c3.parq",
             "part-sXof0002-c000001.parquet",
             "part-s0001of0002.parquet",
+            "part-r-s0001of0002-c000001.parquet",
+            "part-rx1-s0001of0002-c000001.parquet",
+            "part-r0001s0001of0002-c000001.parquet",
             "x.parquet",
         ] {
             assert_eq!(parse_part_name(bad), None, "{bad}");
@@ -570,6 +587,7 @@ mod tests {
             total_runs: 100,
             shard_index: 1,
             shard_count: 2,
+            round: Some(4),
             chunk_index: 3,
             chunk_runs: 10,
             run_id_first: 60,
@@ -587,6 +605,12 @@ mod tests {
         assert_eq!(d.len(), 2, "{d:?}");
         assert!(
             d[0].contains("master_seed: the part has 8, expected 7"),
+            "{d:?}"
+        );
+        other.round = None;
+        let d = other.differences(&id);
+        assert!(
+            d[2].contains("round: the part has none, expected 4"),
             "{d:?}"
         );
     }
@@ -617,18 +641,30 @@ mod tests {
             bytes: 1,
             rows: 1,
         };
-        append_ledger(t.path(), 1, 1, &e(0, "aa")).unwrap();
-        append_ledger(t.path(), 1, 1, &e(1, "bb")).unwrap();
-        append_ledger(t.path(), 1, 1, &e(0, "cc")).unwrap();
+        let one = ShardName::plain(1, 1);
+        append_ledger(t.path(), &one, &e(0, "aa")).unwrap();
+        append_ledger(t.path(), &one, &e(1, "bb")).unwrap();
+        append_ledger(t.path(), &one, &e(0, "cc")).unwrap();
         let mut f = std::fs::OpenOptions::new()
             .append(true)
-            .open(t.path().join(ledger_name(1, 1)))
+            .open(t.path().join(one.ledger_file()))
             .unwrap();
         f.write_all(b"{\"chunk\":2,\"fi").unwrap();
-        let l = read_ledger(t.path(), 1, 1).unwrap();
+        let l = read_ledger(t.path(), &one).unwrap();
         assert_eq!(l.len(), 2);
         assert_eq!(l[&0].sha256, "cc");
-        assert_eq!(read_ledger(t.path(), 2, 2).unwrap().len(), 0);
+        assert_eq!(
+            read_ledger(t.path(), &ShardName::plain(2, 2))
+                .unwrap()
+                .len(),
+            0
+        );
+        // A round's shard keeps its own ledger.
+        let in_round = ShardName {
+            round: Some(0),
+            ..one
+        };
+        assert_eq!(read_ledger(t.path(), &in_round).unwrap().len(), 0);
     }
 
     #[test]

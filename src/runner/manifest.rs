@@ -55,17 +55,118 @@ pub struct Manifest {
     /// Unix time the shard started and last updated, s.
     pub started_unix_s: u64,
     pub updated_unix_s: u64,
+    /// In an adaptive sweep: the round this shard belongs to and the runs that round plans
+    /// (the shard's runs are the plan's, split as a plain sweep's ids are). Absent otherwise.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub round: Option<crate::adaptive::RoundPlan>,
+}
+
+/// Which shard of which round (rounds only in adaptive sweeps): what a shard's files are named
+/// after, `sKKKKofNNNN` or `rRRRR-sKKKKofNNNN`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct ShardName {
+    pub round: Option<u64>,
+    pub index: u64,
+    pub count: u64,
+}
+
+impl ShardName {
+    /// Shard `index` of `count` of a plain sweep.
+    pub fn plain(index: u64, count: u64) -> ShardName {
+        ShardName {
+            round: None,
+            index,
+            count,
+        }
+    }
+
+    /// `sKKKKofNNNN`, with `rRRRR-` in front in a round.
+    pub fn stem(&self) -> String {
+        let s = format!("s{:04}of{:04}", self.index, self.count);
+        match self.round {
+            None => s,
+            Some(r) => format!("r{r:04}-{s}"),
+        }
+    }
+
+    /// `K/N`, or `K/N of round R`.
+    pub fn describe(&self) -> String {
+        match self.round {
+            None => format!("{}/{}", self.index, self.count),
+            Some(r) => format!("{}/{} of round {r}", self.index, self.count),
+        }
+    }
+
+    /// The manifest's file name.
+    pub fn manifest_file(&self) -> String {
+        format!("_manifest-{}.json", self.stem())
+    }
+
+    /// The part files' prefix.
+    pub fn part_prefix(&self) -> String {
+        format!("part-{}-c", self.stem())
+    }
+
+    /// The checksum ledger's file name.
+    pub fn ledger_file(&self) -> String {
+        format!("_checksums-{}.jsonl", self.stem())
+    }
+
+    /// The shard lock's file name.
+    pub fn lock_file(&self) -> String {
+        format!(".lock-{}", self.stem())
+    }
+
+    /// Parse a stem followed by `rest` (e.g. `-c000001.parquet`): `(name, what follows)`.
+    pub fn parse_stem(s: &str) -> Option<(ShardName, &str)> {
+        let digits = |s: &str| !s.is_empty() && s.bytes().all(|b| b.is_ascii_digit());
+        let (round, s) = match s.strip_prefix('r') {
+            Some(rest) => {
+                let (r, rest) = rest.split_once("-s")?;
+                if !digits(r) {
+                    return None;
+                }
+                (Some(r.parse().ok()?), rest)
+            }
+            None => (None, s.strip_prefix('s')?),
+        };
+        let (k, rest) = s.split_once("of")?;
+        let end = rest
+            .find(|c: char| !c.is_ascii_digit())
+            .unwrap_or(rest.len());
+        let (n, rest) = rest.split_at(end);
+        if !(digits(k) && digits(n)) {
+            return None;
+        }
+        Some((
+            ShardName {
+                round,
+                index: k.parse().ok()?,
+                count: n.parse().ok()?,
+            },
+            rest,
+        ))
+    }
 }
 
 impl Manifest {
-    /// File name of shard `index` (1-based) of `count`.
-    pub fn file_name(index: u64, count: u64) -> String {
-        format!("_manifest-s{index:04}of{count:04}.json")
+    /// The shard (and round) this manifest describes.
+    pub fn shard_name(&self) -> ShardName {
+        ShardName {
+            round: self.round.as_ref().map(|r| r.round),
+            index: self.shard_index,
+            count: self.shard_count,
+        }
     }
 
-    /// Part-file prefix of the shard.
-    pub fn part_prefix(index: u64, count: u64) -> String {
-        format!("part-s{index:04}of{count:04}-c")
+    /// The id of the shard's `j`-th run: [`super::Shard::run_id`] over the sweep's ids, or,
+    /// in a round, over the positions of the round's run list.
+    pub fn run_id(&self, j: u64) -> Option<u64> {
+        let shard = super::Shard::new(self.shard_index, self.shard_count).ok()?;
+        match &self.round {
+            None => Some(shard.run_id(j)),
+            Some(r) => r.run_id(shard.run_id(j)),
+        }
     }
 
     /// Every manifest in `dir`, sorted by file name.

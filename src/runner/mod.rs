@@ -11,6 +11,7 @@
 //! and redoes the rest: every run ends up exactly once. A run's numbers depend only on the plan
 //! and its run id, never on threads, chunks or shards.
 
+pub mod adaptive;
 pub mod integrity;
 pub mod manifest;
 pub mod record;
@@ -20,7 +21,7 @@ pub mod sink;
 use crate::experiment::{Plan, RunSpec};
 use crate::sim;
 use integrity::{FileLock, LedgerEntry, LockAttempt, PartIdentity, Verify};
-use manifest::{now_unix_s, Manifest, ManifestError};
+use manifest::{now_unix_s, Manifest, ManifestError, ShardName};
 use rayon::prelude::*;
 use record::RunRecord;
 use sink::SinkError;
@@ -97,6 +98,8 @@ pub struct SweepOptions {
     pub chunk_runs: u64,
     /// Extra run ids to trace (besides the plan's `traces`).
     pub traces: Vec<u64>,
+    /// In an adaptive sweep: the round to run, whose planned runs replace the plan's ids.
+    pub round: Option<crate::adaptive::RoundPlan>,
 }
 
 impl SweepOptions {
@@ -109,7 +112,24 @@ impl SweepOptions {
             resume: false,
             chunk_runs: 2048,
             traces: vec![],
+            round: None,
         }
+    }
+
+    /// The name of the shard these options run.
+    pub fn shard_name(&self) -> ShardName {
+        ShardName {
+            round: self.round.as_ref().map(|r| r.round),
+            index: self.shard.index,
+            count: self.shard.count,
+        }
+    }
+
+    /// Runs of the sweep (or of the round) these options run, before sharding.
+    pub fn total_runs(&self, plan: &Plan) -> u64 {
+        self.round
+            .as_ref()
+            .map_or_else(|| plan.total_runs(), |r| r.runs())
     }
 }
 
@@ -253,17 +273,21 @@ impl ControllerTally {
     }
 }
 
-/// Where chunk `chunk` of `shard` lives: `DIR/runs/part-sKKKKofNNNN-cCCCCCC.parquet`.
-pub fn part_path(dir: &Path, shard: Shard, chunk: u64) -> PathBuf {
-    dir.join(crate::dataset::RUNS_DIR).join(format!(
-        "{}{chunk:06}.parquet",
-        Manifest::part_prefix(shard.index, shard.count)
-    ))
+/// Where chunk `chunk` of `shard` lives: `DIR/runs/part-sKKKKofNNNN-cCCCCCC.parquet` (with
+/// `rRRRR-` before the shard in a round).
+pub fn part_path(dir: &Path, shard: &ShardName, chunk: u64) -> PathBuf {
+    dir.join(crate::dataset::RUNS_DIR)
+        .join(format!("{}{chunk:06}.parquet", shard.part_prefix()))
 }
 
-/// A fresh manifest for `plan`'s shard.
-pub fn new_manifest(plan: &Plan, shard: Shard, chunk_runs: u64) -> Manifest {
-    let total = plan.total_runs();
+/// A fresh manifest for `plan`'s shard (of `round`, in an adaptive sweep).
+pub fn new_manifest(
+    plan: &Plan,
+    shard: Shard,
+    chunk_runs: u64,
+    round: Option<&crate::adaptive::RoundPlan>,
+) -> Manifest {
+    let total = round.map_or_else(|| plan.total_runs(), |r| r.runs());
     let mut varied: Vec<String> = plan
         .grid
         .iter()
@@ -308,6 +332,7 @@ pub fn new_manifest(plan: &Plan, shard: Shard, chunk_runs: u64) -> Manifest {
         completed_runs: 0,
         started_unix_s: now,
         updated_unix_s: now,
+        round: round.cloned(),
     }
 }
 
@@ -391,8 +416,8 @@ fn lock(path: PathBuf) -> Result<FileLock, RunnerError> {
 }
 
 /// The lock file of shard `shard` in `dir`, held for the whole run.
-pub fn shard_lock_path(dir: &Path, shard: Shard) -> PathBuf {
-    dir.join(format!(".lock-s{:04}of{:04}", shard.index, shard.count))
+pub fn shard_lock_path(dir: &Path, shard: &ShardName) -> PathBuf {
+    dir.join(shard.lock_file())
 }
 
 /// One sweep's rows come from one skidlab and one schema: refuse a manifest of another.
@@ -413,8 +438,13 @@ fn check_version(m: &Manifest, path: &Path) -> Result<(), RunnerError> {
 /// Check that manifest `m` describes `plan`'s shard `shard`, field by field (its version is
 /// checked with every manifest's in [`open_output`]). A disagreement is an error naming the
 /// field, never a reason to touch data.
-fn check_manifest(m: &Manifest, path: &Path, plan: &Plan, shard: Shard) -> Result<(), RunnerError> {
-    let total = plan.total_runs();
+fn check_manifest(
+    m: &Manifest,
+    path: &Path,
+    plan: &Plan,
+    opts: &SweepOptions,
+) -> Result<(), RunnerError> {
+    let (shard, total) = (opts.shard, opts.total_runs(plan));
     let checks: [(&'static str, u64, u64); 5] = [
         ("master_seed", m.master_seed, plan.seed),
         ("total_runs", m.total_runs, total),
@@ -431,6 +461,18 @@ fn check_manifest(m: &Manifest, path: &Path, plan: &Plan, shard: Shard) -> Resul
                 expected: expected.to_string(),
             });
         }
+    }
+    if m.round != opts.round {
+        return Err(RunnerError::ManifestDisagrees {
+            path: path.to_path_buf(),
+            field: "round",
+            found: m.round.as_ref().map_or("none".into(), |r| {
+                format!("round {} of {} runs", r.round, r.runs())
+            }),
+            expected: opts.round.as_ref().map_or("none".into(), |r| {
+                format!("round {} of {} runs", r.round, r.runs())
+            }),
+        });
     }
     if m.chunk_runs == 0 {
         return Err(RunnerError::ManifestDisagrees {
@@ -452,7 +494,8 @@ fn open_output(plan: &Plan, opts: &SweepOptions) -> Result<(Manifest, FileLock),
         path: dir.clone(),
         message: format!("cannot create the output directory: {e}"),
     })?;
-    let shard_lock = lock(shard_lock_path(dir, opts.shard))?;
+    let me = opts.shard_name();
+    let shard_lock = lock(shard_lock_path(dir, &me))?;
     // Shards of one sweep may start together in one directory (a job array): deciding what
     // the directory holds and registering this shard's manifest happen under a directory lock,
     // so two different experiments cannot both find it empty.
@@ -467,7 +510,7 @@ fn open_output(plan: &Plan, opts: &SweepOptions) -> Result<(Manifest, FileLock),
             path: dir_lock_path.clone(),
             message: format!("cannot take the directory lock: {e}"),
         })?;
-    let mine = dir.join(Manifest::file_name(opts.shard.index, opts.shard.count));
+    let mine = dir.join(me.manifest_file());
     let manifests = Manifest::read_all(dir)?;
     for (p, m) in &manifests {
         check_version(m, p)?;
@@ -480,9 +523,10 @@ fn open_output(plan: &Plan, opts: &SweepOptions) -> Result<(Manifest, FileLock),
             });
         }
     }
+    // One shard count per round (rounds of an adaptive sweep may differ).
     if let Some((p, m)) = manifests
         .iter()
-        .find(|(_, m)| m.shard_count != opts.shard.count)
+        .find(|(_, m)| m.shard_name().round == me.round && m.shard_count != opts.shard.count)
     {
         return Err(RunnerError::ShardCount {
             dir: dir.clone(),
@@ -494,11 +538,9 @@ fn open_output(plan: &Plan, opts: &SweepOptions) -> Result<(Manifest, FileLock),
                 .into_owned(),
         });
     }
-    let registered: std::collections::BTreeSet<(u64, u64)> = manifests
-        .iter()
-        .map(|(_, m)| (m.shard_index, m.shard_count))
-        .collect();
-    let mine_registered = registered.contains(&(opts.shard.index, opts.shard.count));
+    let registered: std::collections::BTreeSet<ShardName> =
+        manifests.iter().map(|(_, m)| m.shard_name()).collect();
+    let mine_registered = registered.contains(&me);
     for f in crate::dataset::part_files(dir).map_err(|e| RunnerError::Output {
         path: dir.clone(),
         message: e.to_string(),
@@ -512,7 +554,7 @@ fn open_output(plan: &Plan, opts: &SweepOptions) -> Result<(Manifest, FileLock),
         let in_runs = f.parent() == Some(dir.join(crate::dataset::RUNS_DIR).as_path());
         let known = in_runs
             && integrity::parse_part_name(&name)
-                .is_some_and(|(k, n, _)| registered.contains(&(k, n)));
+                .is_some_and(|(name, _)| registered.contains(&name));
         if !known {
             return Err(RunnerError::Orphans {
                 dir: dir.clone(),
@@ -535,10 +577,15 @@ fn open_output(plan: &Plan, opts: &SweepOptions) -> Result<(Manifest, FileLock),
                 status: m.status,
             });
         }
-        check_manifest(&m, &mine, plan, opts.shard)?;
+        check_manifest(&m, &mine, plan, opts)?;
         m
     } else {
-        let m = new_manifest(plan, opts.shard, opts.chunk_runs.max(1));
+        let m = new_manifest(
+            plan,
+            opts.shard,
+            opts.chunk_runs.max(1),
+            opts.round.as_ref(),
+        );
         sink::write_bytes_atomic(
             &mine,
             &serde_json::to_vec_pretty(&m).expect("manifest serialises"),
@@ -594,8 +641,8 @@ fn verified_chunks(
         path: dir.to_path_buf(),
         message: e.to_string(),
     };
-    let part_prefix = Manifest::part_prefix(m.shard_index, m.shard_count);
-    let manifest_name = Manifest::file_name(m.shard_index, m.shard_count);
+    let me = m.shard_name();
+    let (part_prefix, manifest_name) = (me.part_prefix(), me.manifest_file());
     let mut candidates = vec![];
     // Temporaries live in DIR (never in runs/, which readers open as a directory); parts in
     // DIR/runs.
@@ -609,15 +656,15 @@ fn verified_chunks(
             let name = e.file_name().to_string_lossy().into_owned();
             if sink::is_temp_for(&name, &part_prefix) || sink::is_temp_for(&name, &manifest_name) {
                 let _ = std::fs::remove_file(e.path());
-            } else if let Some((k, n, c)) = integrity::parse_part_name(&name) {
-                if (k, n) == (m.shard_index, m.shard_count) && scan == runs {
+            } else if let Some((name, c)) = integrity::parse_part_name(&name) {
+                if name == me && scan == runs {
                     candidates.push((c, e.path()));
                 }
             }
         }
     }
     candidates.sort();
-    let ledger = integrity::read_ledger(dir, m.shard_index, m.shard_count).map_err(io)?;
+    let ledger = integrity::read_ledger(dir, &me).map_err(io)?;
     let mut done = std::collections::BTreeMap::new();
     for (c, path) in candidates {
         if interrupt.load(Ordering::SeqCst) {
@@ -658,8 +705,8 @@ fn write_chunks(
     trace_dir: &Path,
     obs: &dyn SweepObserver,
 ) -> Result<(Manifest, u64), RunnerError> {
-    let shard = Shard::new(manifest.shard_index, manifest.shard_count).expect("a checked manifest");
-    let manifest_path = dir.join(Manifest::file_name(shard.index, shard.count));
+    let shard = manifest.shard_name();
+    let manifest_path = dir.join(shard.manifest_file());
     let mut completed = skipped;
     for p in rx {
         for (id, plant, t) in &p.traces {
@@ -681,7 +728,7 @@ fn write_chunks(
         })?;
         // Identity in the file; its hash in the ledger, synced before the file takes its name,
         // so that every part on disk has been recorded.
-        let path = part_path(dir, shard, p.chunk);
+        let path = part_path(dir, &shard, p.chunk);
         let id = PartIdentity::expected(&manifest, p.chunk)
             .expect("the runner writes only its own chunks");
         debug_assert_eq!(id.rows, p.records.len() as u64);
@@ -698,11 +745,9 @@ fn write_chunks(
             bytes: tmp.bytes,
             rows: id.rows,
         };
-        integrity::append_ledger(dir, shard.index, shard.count, &entry).map_err(|e| {
-            RunnerError::Output {
-                path: dir.join(integrity::ledger_name(shard.index, shard.count)),
-                message: e.to_string(),
-            }
+        integrity::append_ledger(dir, &shard, &entry).map_err(|e| RunnerError::Output {
+            path: dir.join(shard.ledger_file()),
+            message: e.to_string(),
         })?;
         tmp.commit(&path)?;
         obs.on_part(p.chunk, id.rows);
@@ -732,7 +777,14 @@ pub fn run_sweep(
     let shard_runs = manifest.shard_runs;
     let chunk = manifest.chunk_runs;
     let chunks = shard_runs.div_ceil(chunk);
-    let manifest_path = dir.join(Manifest::file_name(shard.index, shard.count));
+    let manifest_path = dir.join(opts.shard_name().manifest_file());
+    // A round's runs are its plan's ids at the positions a plain shard would take.
+    let round_ids = opts.round.as_ref().map(|r| r.run_ids());
+    let round_index = opts.round.as_ref().map_or(0, |r| r.round);
+    let id_at = |j: u64| match &round_ids {
+        None => shard.run_id(j),
+        Some(ids) => ids[shard.run_id(j) as usize],
+    };
 
     let mut moved_aside = vec![];
     let Some(done) = verified_chunks(dir, &manifest, interrupt, &mut moved_aside)? else {
@@ -813,7 +865,7 @@ pub fn run_sweep(
             }
             let lo = c * chunk;
             let hi = (lo + chunk).min(shard_runs);
-            let ids: Vec<u64> = (lo..hi).map(|j| shard.run_id(j)).collect();
+            let ids: Vec<u64> = (lo..hi).map(id_at).collect();
             let results: Vec<(RunRecord, Option<sim::Trace>)> = pool.install(|| {
                 ids.par_chunks(RUNS_PER_TASK)
                     .flat_map_iter(|task| {
@@ -833,7 +885,8 @@ pub fn run_sweep(
                 records: Vec::with_capacity(results.len()),
                 traces: Vec::new(),
             };
-            for (rec, tr) in results {
+            for (mut rec, tr) in results {
+                rec.round = round_index;
                 if let Some(t) = tr {
                     pending
                         .traces

@@ -24,7 +24,12 @@ use std::sync::Arc;
 ///   skidlab version and revision, schema version) and declares `run_id` as its sort order;
 ///   each shard keeps a ledger of its parts' SHA-256 (`_checksums-sKKKKofNNNN.jsonl`).
 ///   `check` and `summarize` read both versions ([`LEGACY_COLUMNS`] maps the renamed ones).
-pub const SCHEMA_VERSION: u32 = 2;
+/// - 3: a `round` column (the round of an adaptive sweep that ran the row; 0 in a plain
+///   sweep); an adaptive sweep's shards are named per round (`_manifest-rRRRR-sKKKKofNNNN.json`,
+///   `part-rRRRR-sKKKKofNNNN-cCCCCCC.parquet`), their manifests carry the round's plan and
+///   their parts `skidlab.round`; `_adaptive.json` records the settings and every round.
+///   Readers take schema 2 parts as round 0.
+pub const SCHEMA_VERSION: u32 = 3;
 // torque_limit_nm: +inf when unlimited (sorts above every finite limit; no nulls).
 
 /// Columns renamed in schema 2: (new name, schema-1 name). Readers of schema-1 parts ask for
@@ -47,6 +52,8 @@ pub struct RunRecord {
     /// Wall time of the run, s (the only column that differs between identical runs); for a
     /// run simulated in a SIMD batch, the batch's wall time divided by the runs in it.
     pub wall_time_s: f64,
+    /// The adaptive round that ran it (0 in a plain sweep).
+    pub round: u64,
 }
 
 impl RunRecord {
@@ -65,6 +72,7 @@ impl RunRecord {
             spec,
             metrics,
             wall_time_s,
+            round: 0,
         }
     }
 }
@@ -130,6 +138,7 @@ fn fixed_columns() -> Vec<(&'static str, Get)> {
         ("sample_id", U64(|r| r.spec.sample_id)),
         ("grid_index", U64(|r| r.spec.grid_index)),
         ("replicate", U64(|r| r.spec.replicate)),
+        ("round", U64(|r| r.round)),
         ("seed", U64(|r| r.spec.seed)),
         (
             "controller",

@@ -89,7 +89,7 @@ pub fn replay(
     let Some((mpath, any)) = manifests.first() else {
         return Err(ReplayError::NotASweep(dir.to_path_buf()));
     };
-    if run_id >= any.total_runs {
+    if any.round.is_none() && run_id >= any.total_runs {
         return Err(ReplayError::OutOfRange {
             run_id,
             total: any.total_runs,
@@ -100,23 +100,38 @@ pub fn replay(
             path: mpath.clone(),
             message: e.to_string(),
         })?;
-    // The shard that owns the run, its position there, and its part.
-    let owner = Shard::owner(run_id, any.shard_count);
-    let Some((_, m)) = manifests.iter().find(|(_, m)| m.shard_index == owner) else {
-        return Err(ReplayError::NotOnDisk {
-            run_id,
-            why: format!(
-                "its shard {owner}/{} has no manifest in {}",
-                any.shard_count,
+    // The run's position in its sweep's (or its round's) id list, the shard that owns that
+    // position, and its chunk there.
+    let position = |m: &Manifest| match &m.round {
+        None => Some(run_id),
+        Some(r) => r.run_ids().binary_search(&run_id).ok().map(|p| p as u64),
+    };
+    let owner_of = |m: &Manifest| position(m).map(|p| (Shard::owner(p, m.shard_count), p));
+    let Some((m, pos)) = manifests.iter().find_map(|(_, m)| {
+        owner_of(m).and_then(|(owner, p)| (owner == m.shard_index).then_some((m, p)))
+    }) else {
+        let why = match manifests
+            .iter()
+            .find_map(|(_, m)| owner_of(m).map(|o| (m, o.0)))
+        {
+            Some((m, owner)) => format!(
+                "its shard {} has no manifest in {}",
+                crate::runner::manifest::ShardName {
+                    index: owner,
+                    ..m.shard_name()
+                }
+                .describe(),
                 dir.display()
             ),
-        });
+            None => format!("no round of the adaptive sweep in {} ran it", dir.display()),
+        };
+        return Err(ReplayError::NotOnDisk { run_id, why });
     };
-    let j = run_id / m.shard_count; // Shard::run_id(j) lies in block j
+    let j = pos / m.shard_count; // Shard::run_id(j) lies in block j
     let chunk = j / m.chunk_runs.max(1);
-    let shard = Shard::new(m.shard_index, m.shard_count).expect("a manifest's shard");
-    let part = [super::part_path(dir, shard, chunk), {
-        let p = super::part_path(dir, shard, chunk);
+    let shard = m.shard_name();
+    let part = [super::part_path(dir, &shard, chunk), {
+        let p = super::part_path(dir, &shard, chunk);
         dir.join(p.file_name().expect("a file name")) // schema 1 kept parts in DIR
     }]
     .into_iter()
@@ -124,15 +139,13 @@ pub fn replay(
     .ok_or_else(|| ReplayError::NotOnDisk {
         run_id,
         why: format!(
-            "its part (chunk {chunk} of shard {owner}/{}) is missing",
-            m.shard_count
+            "its part (chunk {chunk} of shard {}) is missing",
+            shard.describe()
         ),
     })?;
-    let ledger = integrity::read_ledger(dir, m.shard_index, m.shard_count).map_err(|e| {
-        ReplayError::NotOnDisk {
-            run_id,
-            why: e.to_string(),
-        }
+    let ledger = integrity::read_ledger(dir, &shard).map_err(|e| ReplayError::NotOnDisk {
+        run_id,
+        why: e.to_string(),
     })?;
     integrity::verify_part(&part, m, chunk, &ledger, Verify::Full).map_err(|why| {
         ReplayError::NotOnDisk {
@@ -142,7 +155,8 @@ pub fn replay(
     })?;
     let stored = stored_row(&part, run_id)?;
 
-    let (rec, tr) = super::simulate_run(&plan, run_id, trace);
+    let (mut rec, tr) = super::simulate_run(&plan, run_id, trace);
+    rec.round = m.round.as_ref().map_or(0, |r| r.round);
     let batch = record::to_batch(&plan.counter_columns(), std::slice::from_ref(&rec))
         .expect("one record makes a batch");
     let mut columns = vec![];
@@ -159,7 +173,12 @@ pub fn replay(
             .iter()
             .find(|(n, _)| n == name || Some(n.as_str()) == legacy)
             .map(|(_, c)| c.clone())
-            .unwrap_or(Cell::Null);
+            // Parts before schema 3 have no `round`: a plain sweep's rows are round 0.
+            .unwrap_or(if name == "round" {
+                Cell::U64(0)
+            } else {
+                Cell::Null
+            });
         columns.push(ColumnReplay {
             column: name.clone(),
             stored: stored_cell,

@@ -10,24 +10,70 @@ pub fn wilson(k: u64, n: u64, z: f64) -> (f64, f64) {
     if n == 0 {
         return (f64::NAN, f64::NAN);
     }
+    let (lo, hi) = wilson_at(k as f64 / n as f64, n, z);
+    // Clamp rounding at the ends (k = 0 gives exactly 0, k = n exactly 1).
+    let lo = if k == 0 { 0.0 } else { lo.max(0.0) };
+    let hi = if k == n { 1.0 } else { hi.min(1.0) };
+    (lo, hi)
+}
+
+/// The Wilson score interval around an observed rate `p` after `n` trials (unclamped).
+pub fn wilson_at(p: f64, n: u64, z: f64) -> (f64, f64) {
     let n_f = n as f64;
-    let p = k as f64 / n_f;
     let z2 = z * z;
     let denom = 1.0 + z2 / n_f;
     let centre = (p + z2 / (2.0 * n_f)) / denom;
     let half = z * (p * (1.0 - p) / n_f + z2 / (4.0 * n_f * n_f)).sqrt() / denom;
-    // Clamp rounding at the ends (k = 0 gives exactly 0, k = n exactly 1).
-    let lo = if k == 0 {
-        0.0
-    } else {
-        (centre - half).max(0.0)
+    (centre - half, centre + half)
+}
+
+/// The standard normal quantile Φ⁻¹(q), 0 < q < 1 (P. J. Acklam's rational approximation,
+/// relative error below 1.2·10⁻⁹: ample for interval widths).
+pub fn normal_quantile(q: f64) -> f64 {
+    const A: [f64; 6] = [
+        -3.969_683_028_665_376e1,
+        2.209_460_984_245_205e2,
+        -2.759_285_104_469_687e2,
+        1.383_577_518_672_69e2,
+        -3.066_479_806_614_716e1,
+        2.506_628_277_459_239,
+    ];
+    const B: [f64; 5] = [
+        -5.447_609_879_822_406e1,
+        1.615_858_368_580_409e2,
+        -1.556_989_798_598_866e2,
+        6.680_131_188_771_972e1,
+        -1.328_068_155_288_572e1,
+    ];
+    const C: [f64; 6] = [
+        -7.784_894_002_430_293e-3,
+        -3.223_964_580_411_365e-1,
+        -2.400_758_277_161_838,
+        -2.549_732_539_343_734,
+        4.374_664_141_464_968,
+        2.938_163_982_698_783,
+    ];
+    const D: [f64; 4] = [
+        7.784_695_709_041_462e-3,
+        3.224_671_290_700_398e-1,
+        2.445_134_137_142_996,
+        3.754_408_661_907_416,
+    ];
+    let tail = |q: f64| {
+        let t = (-2.0 * q.ln()).sqrt();
+        (((((C[0] * t + C[1]) * t + C[2]) * t + C[3]) * t + C[4]) * t + C[5])
+            / ((((D[0] * t + D[1]) * t + D[2]) * t + D[3]) * t + 1.0)
     };
-    let hi = if k == n {
-        1.0
+    if q < 0.02425 {
+        tail(q)
+    } else if q > 1.0 - 0.02425 {
+        -tail(1.0 - q)
     } else {
-        (centre + half).min(1.0)
-    };
-    (lo, hi)
+        let u = q - 0.5;
+        let r = u * u;
+        (((((A[0] * r + A[1]) * r + A[2]) * r + A[3]) * r + A[4]) * r + A[5]) * u
+            / (((((B[0] * r + B[1]) * r + B[2]) * r + B[3]) * r + B[4]) * r + 1.0)
+    }
 }
 
 /// Quantile `q ∈ [0, 1]` of sorted data by linear interpolation between order statistics
@@ -134,6 +180,15 @@ mod tests {
         let (lo, hi) = wilson(20, 20, Z95);
         assert!((lo - 0.838_874_9).abs() < 1e-6 && hi == 1.0, "{lo}");
         assert!(wilson(0, 0, Z95).0.is_nan());
+    }
+
+    #[test]
+    fn normal_quantile_matches_known_values() {
+        // Φ⁻¹ at 0.975, 0.995, 0.5 and a far tail (tables; R's qnorm).
+        assert!((normal_quantile(0.975) - Z95).abs() < 1e-8);
+        assert!((normal_quantile(0.995) - 2.575_829_303_548_901).abs() < 1e-8);
+        assert_eq!(normal_quantile(0.5), 0.0);
+        assert!((normal_quantile(1e-6) + 4.753_424_308_822_899).abs() < 1e-7);
     }
 
     #[test]

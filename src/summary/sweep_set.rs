@@ -84,12 +84,75 @@ impl SweepSet {
     /// then on [`SweepSet::part_files`] returns only the parts that passed, once each.
     /// Memory is proportional to the parts present, not to the runs planned.
     pub fn verify(&mut self, mode: Verify) -> Result<Completeness, SweepSetError> {
-        let m = self.manifest().clone();
+        let rounds: BTreeSet<Option<u64>> = self
+            .manifests
+            .iter()
+            .map(|(_, m)| m.shard_name().round)
+            .collect();
+        let mut verified = vec![];
+        let mut parts: Vec<(Option<u64>, Completeness)> = vec![];
+        for (i, &round) in rounds.iter().enumerate() {
+            let c = self.verify_round(round, &rounds, i == 0, mode, &mut verified)?;
+            parts.push((round, c));
+        }
+        verified.sort();
+        self.verified = Some(verified);
+        if parts.len() == 1 && parts[0].0.is_none() {
+            return Ok(parts.pop().expect("one").1);
+        }
+        // An adaptive sweep: the rounds' counts add up; problems are listed per round.
+        let mut all = Completeness {
+            total_runs: 0,
+            rows: 0,
+            missing_runs: 0,
+            missing_examples: vec![],
+            duplicated_parts: vec![],
+            bad_parts: vec![],
+            unhashed_parts: 0,
+            shard_count: 0,
+            shard_rows: vec![],
+            missing_shards: vec![],
+            incomplete_shards: vec![],
+            shards_with_missing: vec![],
+            by_round: vec![],
+        };
+        for (round, c) in parts {
+            all.total_runs += c.total_runs;
+            all.rows += c.rows;
+            all.missing_runs += c.missing_runs;
+            all.missing_examples.extend(&c.missing_examples);
+            all.duplicated_parts
+                .extend(c.duplicated_parts.iter().cloned());
+            all.bad_parts.extend(c.bad_parts.iter().cloned());
+            all.unhashed_parts += c.unhashed_parts;
+            all.shard_count = all.shard_count.max(c.shard_count);
+            all.by_round.push((round.unwrap_or(0), c));
+        }
+        all.missing_examples.sort();
+        all.missing_examples.truncate(10);
+        Ok(all)
+    }
+
+    /// [`SweepSet::verify`] for the shards of one round (`None`: a plain sweep). Parts of an
+    /// unknown round are refused with the first group.
+    fn verify_round(
+        &self,
+        round: Option<u64>,
+        rounds: &BTreeSet<Option<u64>>,
+        first: bool,
+        mode: Verify,
+        verified: &mut Vec<PathBuf>,
+    ) -> Result<Completeness, SweepSetError> {
+        let ours: Vec<&(PathBuf, Manifest)> = self
+            .manifests
+            .iter()
+            .filter(|(_, m)| m.shard_name().round == round)
+            .collect();
+        let m = ours[0].1.clone();
         let total = m.total_runs;
-        let counts: BTreeSet<u64> = self.manifests.iter().map(|(_, m)| m.shard_count).collect();
+        let counts: BTreeSet<u64> = ours.iter().map(|(_, m)| m.shard_count).collect();
         if counts.len() > 1 {
-            let list: Vec<String> = self
-                .manifests
+            let list: Vec<String> = ours
                 .iter()
                 .map(|(p, m)| format!("{} ({} shards)", p.display(), m.shard_count))
                 .collect();
@@ -104,23 +167,21 @@ impl SweepSet {
         let mut bad_parts = vec![];
         let mut duplicated_parts = vec![];
         let mut unhashed_parts = 0u64;
-        let mut verified = vec![];
         let mut seen_dirs = BTreeSet::new();
         for dir in &self.dirs {
             if !seen_dirs.insert(dir.clone()) {
                 continue;
             }
-            let here: Vec<&Manifest> = self
-                .manifests
+            let here: Vec<&Manifest> = ours
                 .iter()
                 .filter(|(p, _)| p.parent() == Some(dir.as_path()))
                 .map(|(_, m)| m)
                 .collect();
             let mut ledgers = BTreeMap::new();
             for m in &here {
-                let l = integrity::read_ledger(dir, m.shard_index, m.shard_count).map_err(|e| {
+                let l = integrity::read_ledger(dir, &m.shard_name()).map_err(|e| {
                     DatasetError::Read {
-                        path: dir.join(integrity::ledger_name(m.shard_index, m.shard_count)),
+                        path: dir.join(m.shard_name().ledger_file()),
                         message: e.to_string(),
                     }
                 })?;
@@ -132,7 +193,17 @@ impl SweepSet {
                     .unwrap_or_default()
                     .to_string_lossy()
                     .into_owned();
-                let Some((k, n, c)) = integrity::parse_part_name(&name) else {
+                let parsed = integrity::parse_part_name(&name);
+                // Another round's part is that round's to verify (an unknown round's, the
+                // first group's to refuse).
+                if let Some((sn, _)) = parsed {
+                    if sn.round != round && (rounds.contains(&sn.round) || !first) {
+                        continue;
+                    }
+                } else if !first {
+                    continue;
+                }
+                let Some((sn, c)) = parsed else {
                     bad_parts.push((
                         f,
                         "its name is not part-sKKKKofNNNN-cCCCCCC.parquet: not a skidlab part"
@@ -140,11 +211,9 @@ impl SweepSet {
                     ));
                     continue;
                 };
-                let Some(pm) = here
-                    .iter()
-                    .find(|m| (m.shard_index, m.shard_count) == (k, n))
-                else {
-                    bad_parts.push((f, format!("no manifest in its directory accounts for shard {k}/{n}: it may be another sweep's")));
+                let k = sn.index;
+                let Some(pm) = here.iter().find(|m| m.shard_name() == sn) else {
+                    bad_parts.push((f, format!("no manifest in its directory accounts for shard {}: it may be another sweep's", sn.describe())));
                     continue;
                 };
                 if pm.schema_version >= 2
@@ -218,15 +287,13 @@ impl SweepSet {
         missing_examples.sort();
         missing_examples.truncate(10);
         let missing_shards: Vec<u64> = (1..=shard_count)
-            .filter(|k| !self.manifests.iter().any(|(_, m)| m.shard_index == *k))
+            .filter(|k| !ours.iter().any(|(_, m)| m.shard_index == *k))
             .collect();
-        let incomplete_shards: BTreeSet<u64> = self
-            .manifests
+        let incomplete_shards: BTreeSet<u64> = ours
             .iter()
             .filter(|(_, m)| m.status != "complete")
             .map(|(_, m)| m.shard_index)
             .collect();
-        self.verified = Some(verified);
         Ok(Completeness {
             total_runs: total,
             rows,
@@ -240,6 +307,7 @@ impl SweepSet {
             missing_shards,
             incomplete_shards: incomplete_shards.into_iter().collect(),
             shards_with_missing: shards_with_missing.into_iter().collect(),
+            by_round: vec![],
         })
     }
 }
@@ -270,6 +338,9 @@ pub struct Completeness {
     pub incomplete_shards: Vec<u64>,
     /// Shards (1-based) owning at least one missing run id: the ones to resubmit.
     pub shards_with_missing: Vec<u64>,
+    /// In an adaptive sweep, each round's own account (the shard fields above are then empty
+    /// and the counts the rounds' sums).
+    pub by_round: Vec<(u64, Completeness)>,
 }
 
 impl Completeness {
@@ -294,6 +365,12 @@ impl Completeness {
             }
         };
         let mut p = vec![];
+        if !self.by_round.is_empty() {
+            for (r, c) in &self.by_round {
+                p.extend(c.problems().into_iter().map(|x| format!("round {r}: {x}")));
+            }
+            return p;
+        }
         for (f, why) in &self.bad_parts {
             p.push(format!("{}: {why}", f.display()));
         }

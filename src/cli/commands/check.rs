@@ -4,7 +4,6 @@ use super::super::args::*;
 use super::super::common::*;
 use crate::registry::Registry;
 use crate::runner::integrity::Verify;
-use crate::runner::Shard;
 use crate::summary::sweep_set::SweepSet;
 use anyhow::Result;
 use std::path::Path;
@@ -17,12 +16,19 @@ pub(crate) fn shard_report(
     let mut out = vec![];
     for (path, m) in &set.manifests {
         let dir = path.parent().unwrap_or(Path::new("."));
-        let shard = Shard {
-            index: m.shard_index,
-            count: m.shard_count,
+        let writer = crate::runner::integrity::lock_holder(&crate::runner::shard_lock_path(
+            dir,
+            &m.shard_name(),
+        ));
+        // An adaptive sweep accounts for each round's shards apart.
+        let c = match m.shard_name().round {
+            Some(r) => c
+                .by_round
+                .iter()
+                .find(|(k, _)| *k == r)
+                .map_or(c, |(_, c)| c),
+            None => c,
         };
-        let writer =
-            crate::runner::integrity::lock_holder(&crate::runner::shard_lock_path(dir, shard));
         let verified = c
             .shard_rows
             .iter()
@@ -34,6 +40,7 @@ pub(crate) fn shard_report(
         out.push(serde_json::json!({
             "index": m.shard_index,
             "count": m.shard_count,
+            "round": m.shard_name().round,
             "directory": dir.display().to_string(),
             "runs": m.shard_runs,
             "verified_runs": verified,
