@@ -189,6 +189,15 @@ pub struct RunArgs {
     /// Also write the time series of these run ids (comma-separated) to DIR/traces/.
     #[arg(long, value_delimiter = ',', value_name = "IDS")]
     pub traces: Vec<u64>,
+    /// Adaptive sweeps: run only round R (with --shard, one task of that round's job array);
+    /// rounds before R must be complete in --out.
+    #[arg(long, value_name = "R")]
+    pub round: Option<u64>,
+    /// Adaptive sweeps: plan the next round from the rows in --out, record it in
+    /// _adaptive.json, print `round=R runs=M` (or `done`) and run nothing (a scheduler's
+    /// planning job).
+    #[arg(long, conflicts_with_all = ["round", "shard"])]
+    pub plan_next: bool,
 }
 
 #[derive(Debug, Args)]

@@ -441,11 +441,7 @@ fn apply_robot(
     Ok(p)
 }
 
-/// Round a generated grid value to 12 significant digits, so that `linspace = [-0.3, 0.3, 7]`
-/// gives 0.1 rather than 0.09999999999999998 and notebooks can select values by their decimals.
-fn tidy(v: f64) -> f64 {
-    format!("{v:.11e}").parse().unwrap_or(v)
-}
+use super::tidy;
 
 fn to_values(v: &[NumOrStr]) -> Vec<AxisValue> {
     v.iter()

@@ -1,1 +1,387 @@
-//! Running an adaptive sweep.
+//! Running an adaptive sweep: each round is an ordinary sweep of the runs the planner gives it
+//! ([`crate::adaptive::Design::plan_round`]), written into the same directory under the round's
+//! own shard names, so it is sharded, verified and resumed exactly as a plain sweep is.
+//!
+//! The plan of round `k` is computed from the rows of rounds `0..k` on disk (verified in full),
+//! never from memory: a process killed at any point, a `--resume`, or a Slurm job that plans
+//! the next round all derive the same plan, and the round's manifests record it (a resume
+//! whose plan would differ is refused). `_adaptive.json` keeps the settings, each round's
+//! size, and — once no round is needed — the boundary table.
+
+use super::manifest::{Manifest, ShardName};
+use super::{run_sweep, RunnerError, SweepObserver, SweepOptions, SweepReport};
+use crate::adaptive::{AdaptiveSettings, Boundary, Design, RoundPlan, Tallies};
+use crate::dataset::{cell, for_each_batch, Cell};
+use crate::experiment::Plan;
+use crate::runner::integrity::Verify;
+use crate::summary::sweep_set::SweepSet;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeSet;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicBool;
+
+/// The adaptive state file in a sweep directory.
+pub const STATE_FILE: &str = "_adaptive.json";
+
+/// Format tag of [`STATE_FILE`].
+pub const STATE_FORMAT: &str = "skidlab-adaptive/1";
+
+/// What `_adaptive.json` holds.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct AdaptiveState {
+    pub format: String,
+    pub experiment_name: String,
+    pub experiment_hash: String,
+    pub settings: AdaptiveSettings,
+    /// Every round planned so far.
+    pub rounds: Vec<RoundSummary>,
+    /// "running" or "complete" (no round is needed).
+    pub status: String,
+    /// Runs over all rounds planned so far.
+    pub planned_runs: u64,
+    /// The boundaries found, once complete (refined sweeps only).
+    #[serde(default)]
+    pub boundaries: Vec<Boundary>,
+}
+
+/// One round in [`AdaptiveState`].
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RoundSummary {
+    pub round: u64,
+    /// Cells given runs.
+    pub cells: u64,
+    /// Cells new in this round (coarse points in round 0, midpoints after).
+    pub new_cells: u64,
+    pub runs: u64,
+}
+
+/// What comes next in a directory.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Next {
+    /// Round `plan.round` is to run (or to finish).
+    Round(RoundPlan),
+    /// Every cell is final and no bracket needs a midpoint.
+    Done,
+}
+
+/// Errors of the adaptive driver.
+#[derive(Debug, thiserror::Error)]
+pub enum AdaptiveError {
+    #[error("the experiment has no [adaptive] section; run it as a plain sweep (without --round)")]
+    NotAdaptive,
+    #[error("{dir}: round {round} cannot be planned yet: round {missing} is not complete ({why}); finish it first (skidlab run … --round {missing} --resume, every shard)")]
+    EarlierRound {
+        dir: PathBuf,
+        round: u64,
+        missing: u64,
+        why: String,
+    },
+    #[error("{dir}: {message}")]
+    Read { dir: PathBuf, message: String },
+    #[error(transparent)]
+    Runner(#[from] RunnerError),
+}
+
+impl AdaptiveError {
+    /// Whether the user can fix it by changing the command.
+    pub fn is_usage(&self) -> bool {
+        match self {
+            AdaptiveError::Runner(e) => e.is_usage(),
+            AdaptiveError::NotAdaptive | AdaptiveError::EarlierRound { .. } => true,
+            AdaptiveError::Read { .. } => false,
+        }
+    }
+}
+
+fn design(plan: &Plan) -> Result<&Design, AdaptiveError> {
+    plan.adaptive.as_ref().ok_or(AdaptiveError::NotAdaptive)
+}
+
+/// What a directory holds of an adaptive sweep: each round with a manifest, whether it is
+/// complete (every shard's manifest says so and every run is in a part verified in full),
+/// and the tallies of its rows.
+#[derive(Debug, Default)]
+struct Scan {
+    rounds: Vec<(u64, Result<(), String>)>,
+    tallies: std::collections::BTreeMap<u64, Tallies>,
+}
+
+impl Scan {
+    /// The tallies of rounds `0..before`, summed.
+    fn before(&self, before: u64) -> Tallies {
+        let mut out = Tallies::new();
+        for (_, t) in self.tallies.range(..before) {
+            for (k, v) in t {
+                let e = out.entry(*k).or_default();
+                e.runs += v.runs;
+                e.failures += v.failures;
+            }
+        }
+        out
+    }
+}
+
+fn scan(plan: &Plan, dir: &Path) -> Result<Scan, AdaptiveError> {
+    let read = |e: &dyn std::fmt::Display| AdaptiveError::Read {
+        dir: dir.to_path_buf(),
+        message: e.to_string(),
+    };
+    if !dir.is_dir() || Manifest::read_all(dir).map_err(|e| read(&e))?.is_empty() {
+        return Ok(Scan::default());
+    }
+    let mut set = SweepSet::open(&[dir.to_path_buf()]).map_err(|e| read(&e))?;
+    let c = set.verify(Verify::Full).map_err(|e| read(&e))?;
+    let rounds: BTreeSet<u64> = set
+        .manifests
+        .iter()
+        .filter_map(|(_, m)| m.shard_name().round)
+        .collect();
+    let mut out = Scan::default();
+    for r in rounds {
+        let state = match c.by_round.iter().find(|(k, _)| *k == r) {
+            Some((_, rc)) if rc.is_complete() && rc.incomplete_shards.is_empty() => Ok(()),
+            Some((_, rc)) => Err(rc.problems().join("; ")),
+            None => Err("no account of it".into()),
+        };
+        out.rounds.push((r, state));
+    }
+    let names: Vec<&str> = plan.controllers.iter().map(|c| c.name()).collect();
+    for part in set.part_files().map_err(|e| read(&e))? {
+        let name = part.file_name().unwrap_or_default().to_string_lossy();
+        let Some(round) = super::integrity::parse_part_name(&name).and_then(|(sn, _)| sn.round)
+        else {
+            continue;
+        };
+        let t = out.tallies.entry(round).or_default();
+        let cols = ["grid_index", "controller", "failed"];
+        for_each_batch(&part, Some(&cols), |b| {
+            let (g, c, f) = (
+                b.column_by_name("grid_index").expect("projected"),
+                b.column_by_name("controller").expect("projected"),
+                b.column_by_name("failed").expect("projected"),
+            );
+            for r in 0..b.num_rows() {
+                let (Cell::U64(g), Cell::Str(c), Cell::Bool(f)) = (
+                    cell(g.as_ref(), r),
+                    cell(c.as_ref(), r),
+                    cell(f.as_ref(), r),
+                ) else {
+                    continue;
+                };
+                let Some(ci) = names.iter().position(|n| *n == c) else {
+                    continue;
+                };
+                let e = t.entry((g, ci as u64)).or_default();
+                e.runs += 1;
+                e.failures += f as u64;
+            }
+            Ok(())
+        })
+        .map_err(|e| read(&e))?;
+    }
+    Ok(out)
+}
+
+/// The tallies of rounds `0..before` from the verified parts in `dir`.
+pub fn tallies(plan: &Plan, dir: &Path, before: u64) -> Result<Tallies, AdaptiveError> {
+    Ok(scan(plan, dir)?.before(before))
+}
+
+/// Round `round`'s plan from a scan; rounds `0..round` must be complete.
+fn plan_from(plan: &Plan, dir: &Path, s: &Scan, round: u64) -> Result<Next, AdaptiveError> {
+    let d = design(plan)?;
+    for k in 0..round {
+        let why = match s.rounds.iter().find(|(r, _)| *r == k) {
+            None => "it has not started".to_string(),
+            Some((_, Err(why))) => why.clone(),
+            Some((_, Ok(()))) => continue,
+        };
+        return Err(AdaptiveError::EarlierRound {
+            dir: dir.to_path_buf(),
+            round,
+            missing: k,
+            why,
+        });
+    }
+    let rp = d.plan_round(round, &s.before(round));
+    Ok(if rp.cells.is_empty() {
+        Next::Done
+    } else {
+        Next::Round(rp)
+    })
+}
+
+/// The plan of round `round`, which needs rounds `0..round` complete in `dir`.
+pub fn plan_round(plan: &Plan, dir: &Path, round: u64) -> Result<Next, AdaptiveError> {
+    plan_from(plan, dir, &scan(plan, dir)?, round)
+}
+
+/// The round `dir` is at: the first unfinished round, else the one after the last complete
+/// round (0 in a fresh directory).
+fn current_round(s: &Scan) -> u64 {
+    match s.rounds.iter().find(|(_, st)| st.is_err()) {
+        Some((r, _)) => *r,
+        None => s.rounds.last().map_or(0, |(r, _)| r + 1),
+    }
+}
+
+/// The next round in `dir`: the one in progress if a round is unfinished, else the one after
+/// the last complete round (round 0 in a fresh directory), or [`Next::Done`].
+pub fn next_round(plan: &Plan, dir: &Path) -> Result<Next, AdaptiveError> {
+    design(plan)?;
+    let s = scan(plan, dir)?;
+    plan_from(plan, dir, &s, current_round(&s))
+}
+
+/// Write `_adaptive.json`: every round planned up to the current one (each re-planned from
+/// the rows on disk, so the file is a pure function of them), with the boundary table when no
+/// round is needed. Returns the state and what comes next.
+pub fn write_state(plan: &Plan, dir: &Path) -> Result<(AdaptiveState, Next), AdaptiveError> {
+    let d = design(plan)?;
+    let s = scan(plan, dir)?;
+    let current = current_round(&s);
+    let next = plan_from(plan, dir, &s, current)?;
+    let mut rounds = vec![];
+    let mut seen: BTreeSet<(u64, u64)> = BTreeSet::new();
+    let mut planned = 0;
+    let upto = current + matches!(next, Next::Round(_)) as u64;
+    for k in 0..upto {
+        let rp = match &next {
+            Next::Round(rp) if rp.round == k => rp.clone(),
+            _ => d.plan_round(k, &s.before(k)),
+        };
+        let new_cells = rp
+            .cells
+            .iter()
+            .filter(|c| seen.insert((c.grid_index, c.controller)))
+            .count() as u64;
+        planned += rp.runs();
+        rounds.push(RoundSummary {
+            round: k,
+            cells: rp.cells.len() as u64,
+            new_cells,
+            runs: rp.runs(),
+        });
+    }
+    let done = next == Next::Done;
+    let state = AdaptiveState {
+        format: STATE_FORMAT.into(),
+        experiment_name: plan.name.clone(),
+        experiment_hash: plan.hash.clone(),
+        settings: d.settings.clone(),
+        rounds,
+        status: if done { "complete" } else { "running" }.into(),
+        planned_runs: planned,
+        boundaries: if done {
+            d.boundaries(&s.before(current))
+        } else {
+            vec![]
+        },
+    };
+    std::fs::create_dir_all(dir).map_err(|e| AdaptiveError::Read {
+        dir: dir.to_path_buf(),
+        message: e.to_string(),
+    })?;
+    super::sink::write_bytes_atomic(
+        &dir.join(STATE_FILE),
+        &serde_json::to_vec_pretty(&state).expect("the state serialises"),
+    )
+    .map_err(RunnerError::from)?;
+    Ok((state, next))
+}
+
+/// Read `_adaptive.json`, if the directory has one.
+pub fn read_state(dir: &Path) -> Result<Option<AdaptiveState>, AdaptiveError> {
+    let path = dir.join(STATE_FILE);
+    match std::fs::read_to_string(&path) {
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
+        Err(e) => Err(AdaptiveError::Read {
+            dir: dir.to_path_buf(),
+            message: format!("{}: {e}", path.display()),
+        }),
+        Ok(text) => serde_json::from_str(&text)
+            .map(Some)
+            .map_err(|e| AdaptiveError::Read {
+                dir: dir.to_path_buf(),
+                message: format!("{}: not an adaptive state file: {e}", path.display()),
+            }),
+    }
+}
+
+/// Refuse, unless `--resume`, a directory that holds a sweep already.
+pub fn check_fresh(plan: &Plan, opts: &SweepOptions) -> Result<(), AdaptiveError> {
+    let dir = &opts.out_dir;
+    if opts.resume || !dir.is_dir() {
+        return Ok(());
+    }
+    let manifests = Manifest::read_all(dir).map_err(RunnerError::from)?;
+    if let Some((_, m)) = manifests.first() {
+        return Err(RunnerError::Exists {
+            dir: dir.clone(),
+            shard: m.shard_name().describe(),
+            name: plan.name.clone(),
+            status: m.status.clone(),
+        }
+        .into());
+    }
+    Ok(())
+}
+
+/// One step of an adaptive sweep: plan the next round in `opts.out_dir` (or round `round`),
+/// record it in `_adaptive.json`, and run `opts.shard` of it. `Ok(None)` when no round is
+/// needed (the state file then holds the boundaries).
+pub fn run_round(
+    plan: &Plan,
+    opts: &SweepOptions,
+    round: Option<u64>,
+    obs: &dyn SweepObserver,
+    interrupt: &AtomicBool,
+) -> Result<Option<(RoundPlan, SweepReport)>, AdaptiveError> {
+    let next = match round {
+        // A job array's task: the planner job keeps the state file.
+        Some(r) => plan_round(plan, &opts.out_dir, r)?,
+        None => write_state(plan, &opts.out_dir)?.1,
+    };
+    let Next::Round(rp) = next else {
+        return Ok(None);
+    };
+    let o = SweepOptions {
+        round: Some(rp.clone()),
+        ..opts.clone()
+    };
+    // Rounds after the first always find earlier rounds on disk: resuming is the normal case.
+    let report = run_sweep(plan, &SweepOptions { resume: true, ..o }, obs, interrupt)?;
+    Ok(Some((rp, report)))
+}
+
+/// Run (or resume) a whole adaptive sweep into `opts.out_dir`, round after round, until no
+/// round is needed or `interrupt` is set. Returns each round's plan and report.
+pub fn run_adaptive(
+    plan: &Plan,
+    opts: &SweepOptions,
+    obs: &dyn SweepObserver,
+    interrupt: &AtomicBool,
+) -> Result<Vec<(RoundPlan, SweepReport)>, AdaptiveError> {
+    design(plan)?;
+    check_fresh(plan, opts)?;
+    let mut out = vec![];
+    while let Some((rp, report)) = run_round(plan, opts, None, obs, interrupt)? {
+        let stop = report.interrupted || !report.complete;
+        out.push((rp, report));
+        if stop {
+            break;
+        }
+    }
+    Ok(out)
+}
+
+/// The shard names of round `round` of `count` shards (for scripts and messages).
+pub fn round_shards(round: u64, count: u64) -> Vec<ShardName> {
+    (1..=count)
+        .map(|index| ShardName {
+            round: Some(round),
+            index,
+            count,
+        })
+        .collect()
+}

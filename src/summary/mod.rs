@@ -1,5 +1,6 @@
 //! Turning results into tables (and, with `plot`, figures).
 
+pub mod adaptive;
 pub mod group;
 pub mod render;
 pub mod report;

@@ -96,7 +96,10 @@ pub(crate) fn check(a: CheckArgs, _reg: &Registry) -> Result<()> {
         );
         for s in &shards {
             println!(
-                "  shard {}/{}: {}/{} runs verified ({}), last write {}, {}",
+                "  {}shard {}/{}: {}/{} runs verified ({}), last write {}, {}",
+                s["round"]
+                    .as_u64()
+                    .map_or(String::new(), |r| format!("round {r} ")),
                 s["index"],
                 s["count"],
                 s["verified_runs"],

@@ -12,6 +12,17 @@ pub(crate) fn run_experiment(a: RunArgs, reg: &Registry) -> Result<()> {
     // Signals first, so that Ctrl-C or a scheduler's SIGTERM works at every stage.
     let interrupt = super::super::interrupt::Interrupt::install();
     let plan = load_plan(a.file.as_deref(), reg)?;
+    if plan.adaptive.is_some() {
+        return run_adaptive(a, &plan, &interrupt);
+    }
+    if a.round.is_some() || a.plan_next {
+        return Err(UsageError(format!(
+            "--{}: only for an experiment with an [adaptive] section; {} has none",
+            if a.plan_next { "plan-next" } else { "round" },
+            plan.source_name
+        ))
+        .into());
+    }
     let opts = options(&a, &plan)?;
     let threads_used = opts.threads.unwrap_or_else(logical_cpus);
     let (shard, out) = (opts.shard, opts.out_dir.clone());
@@ -42,6 +53,110 @@ pub(crate) fn run_experiment(a: RunArgs, reg: &Registry) -> Result<()> {
     if report.interrupted {
         eprintln!("{}", resume_hint(&a, &report, &out));
         std::process::exit(interrupt.exit_code());
+    }
+    Ok(())
+}
+
+fn usage_or_not(e: crate::runner::adaptive::AdaptiveError) -> anyhow::Error {
+    if e.is_usage() {
+        anyhow::Error::new(UsageError(e.to_string()))
+    } else {
+        anyhow::Error::new(e)
+    }
+}
+
+/// An adaptive sweep: round after round until decided (or one round's shard, `--round`, or
+/// only the next round's plan, `--plan-next`).
+fn run_adaptive(
+    a: RunArgs,
+    plan: &crate::experiment::Plan,
+    interrupt: &super::super::interrupt::Interrupt,
+) -> Result<()> {
+    use crate::runner::adaptive;
+    let opts = options(&a, plan)?;
+    let out = opts.out_dir.clone();
+    if a.plan_next {
+        let (state, next) = adaptive::write_state(plan, &out).map_err(usage_or_not)?;
+        match next {
+            adaptive::Next::Done => println!(
+                "done rounds={} runs={}",
+                state.rounds.len(),
+                state.planned_runs
+            ),
+            adaptive::Next::Round(rp) => println!("round={} runs={}", rp.round, rp.runs()),
+        }
+        return Ok(());
+    }
+    if a.round.is_none() {
+        adaptive::check_fresh(plan, &opts).map_err(usage_or_not)?;
+    }
+    let threads_used = opts.threads.unwrap_or_else(logical_cpus);
+    loop {
+        let progress = SweepProgress::new(super::super::progress::ProgressOptions {
+            quiet: a.quiet,
+            log_every: (a.log_every > 0.0).then(|| std::time::Duration::from_secs_f64(a.log_every)),
+            headline: format!(
+                "skidlab run {} → {} (adaptive, shard {}/{}), {threads_used} thread(s)",
+                plan.name,
+                out.display(),
+                opts.shard.index,
+                opts.shard.count
+            ),
+        });
+        let step = adaptive::run_round(plan, &opts, a.round, &progress, &interrupt.flag)
+            .map_err(usage_or_not)?;
+        progress.finish();
+        let Some((rp, report)) = step else {
+            print_adaptive_done(plan, &out, a.round)?;
+            return Ok(());
+        };
+        if !a.quiet {
+            eprintln!(
+                "round {}: {} cells, {} runs",
+                rp.round,
+                rp.cells.len(),
+                rp.runs()
+            );
+        }
+        print_report(plan, &report, &out, opts.shard);
+        if report.interrupted {
+            eprintln!("{}", resume_hint(&a, &report, &out));
+            std::process::exit(interrupt.exit_code());
+        }
+        if a.round.is_some() {
+            return Ok(());
+        }
+    }
+}
+
+/// The end of an adaptive sweep: its rounds, runs and boundaries.
+fn print_adaptive_done(
+    plan: &crate::experiment::Plan,
+    out: &Path,
+    round: Option<u64>,
+) -> Result<()> {
+    if let Some(r) = round {
+        println!(
+            "{}: round {r} is not needed: the sweep was decided before it",
+            out.display()
+        );
+        return Ok(());
+    }
+    let Some(state) = crate::runner::adaptive::read_state(out).map_err(usage_or_not)? else {
+        return Ok(());
+    };
+    println!(
+        "{}: adaptive sweep complete: {} rounds, {} runs → {}",
+        plan.name,
+        state.rounds.len(),
+        state.planned_runs,
+        out.display()
+    );
+    if plan.adaptive.as_ref().is_some_and(|d| d.refine.is_some()) {
+        print!(
+            "{}",
+            crate::summary::adaptive::boundary_table(plan, &state.boundaries).to_aligned()
+        );
     }
     Ok(())
 }

@@ -52,12 +52,14 @@ pub(crate) fn summarize(a: SummarizeArgs, reg: &Registry) -> Result<()> {
     let summary = crate::summary::group::summarize(&set, &r.by)?;
     let mut text = render(&a, &summary)?;
     let boundary_json = boundary(&a, &set, &mut text)?;
+    let adaptive_json = adaptive_tables(&a, &set, reg, &mut text)?;
     if a.format == FormatArg::Json {
         let v = serde_json::json!({
             "experiment": {"name": m.experiment_name, "hash": m.experiment_hash},
             "by": r.by,
             "groups": report::long_table(&summary).to_json(),
             "boundary": boundary_json,
+            "adaptive": adaptive_json,
         });
         text = serde_json::to_string_pretty(&v).expect("JSON serialises") + "\n";
     }
@@ -213,6 +215,64 @@ fn boundary(a: &SummarizeArgs, set: &SweepSet, text: &mut String) -> Result<serd
         "threshold": a.threshold,
         "descending": a.descending,
         "rows": t.to_json(),
+    }))
+}
+
+/// An adaptive sweep's cells with their decisions and, for a boundary search, its brackets:
+/// appended to `text` in text formats, returned as JSON (null for a plain sweep).
+fn adaptive_tables(
+    a: &SummarizeArgs,
+    set: &SweepSet,
+    reg: &Registry,
+    text: &mut String,
+) -> Result<serde_json::Value> {
+    use crate::runner::adaptive;
+    let m = set.manifest();
+    if m.round.is_none() {
+        return Ok(serde_json::Value::Null);
+    }
+    let plan = Plan::from_toml_with(&m.experiment_toml, &m.experiment_source, reg)?;
+    let Some(d) = &plan.adaptive else {
+        return Ok(serde_json::Value::Null);
+    };
+    let dir = &set.dirs[0];
+    let tallies = adaptive::tallies(&plan, dir, u64::MAX)?;
+    let state = adaptive::read_state(dir)?;
+    let done = state.as_ref().is_some_and(|s| s.status == "complete");
+    if !done {
+        eprintln!(
+            "warning: {}: the adaptive sweep is not finished; cells marked open will get more runs (finish with skidlab run … --resume)",
+            dir.display()
+        );
+    }
+    let cells = crate::summary::adaptive::cell_table(&plan, &tallies);
+    let bounds = d
+        .refine
+        .as_ref()
+        .map(|_| crate::summary::adaptive::boundary_table(&plan, &d.boundaries(&tallies)));
+    let render = |t: &crate::summary::render::Table| match a.format {
+        FormatArg::Markdown => t.to_markdown(),
+        FormatArg::Csv => t.to_csv(),
+        _ => t.to_aligned(),
+    };
+    if a.format != FormatArg::Json && a.format != FormatArg::Parquet {
+        text.push_str(&format!(
+            "\nAdaptive cells ({} rounds, {}):\n",
+            state.as_ref().map_or(0, |s| s.rounds.len()),
+            if done { "complete" } else { "running" }
+        ));
+        text.push_str(&render(&cells));
+        if let Some(b) = &bounds {
+            text.push_str("\nBoundaries found by the search:\n");
+            text.push_str(&render(b));
+        }
+    }
+    Ok(serde_json::json!({
+        "status": if done { "complete" } else { "running" },
+        "settings": d.settings,
+        "rounds": state.map(|s| s.rounds),
+        "cells": cells.to_json(),
+        "boundaries": bounds.map(|b| b.to_json()),
     }))
 }
 

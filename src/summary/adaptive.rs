@@ -1,0 +1,181 @@
+//! Tables of an adaptive sweep: each cell's tally and decision, and the boundary search's
+//! brackets with the runs they cost against a uniform grid of the same resolution.
+
+use super::render::{Align, Table};
+use crate::adaptive::{fixed_n_to_decide, Boundary, BoundaryKind, CellState, StopRule, Tallies};
+use crate::experiment::Plan;
+use crate::runner::record::column_of_axis;
+use crate::summary::sequential::ConfidenceSequence;
+
+/// Rates as percentages with one decimal.
+fn pct(x: f64) -> String {
+    format!("{:.1}", 100.0 * x)
+}
+
+/// The value of grid axis `k` at coordinate `c`, as written.
+fn grid_value(plan: &Plan, k: usize, c: usize) -> String {
+    plan.grid[k].values[c].to_string()
+}
+
+/// One row per cell with runs: its grid values, runs, failures, the failure rate with its
+/// anytime-valid interval (the one the stopping rule used) and its state.
+pub fn cell_table(plan: &Plan, tallies: &Tallies) -> Table {
+    let d = plan.adaptive.as_ref().expect("an adaptive plan");
+    let cs = ConfidenceSequence::new(d.settings.rule.confidence()).expect("validated");
+    let conf = pct(d.settings.rule.confidence());
+    let mut headers: Vec<String> = vec!["controller".into()];
+    headers.extend(plan.grid.iter().map(|g| column_of_axis(g.axis).to_string()));
+    let lo_h = format!("{conf}% anytime lo [%]");
+    let hi_h = format!("{conf}% anytime hi [%]");
+    for h in [
+        "runs",
+        "failures",
+        "failure rate [%]",
+        &lo_h,
+        &hi_h,
+        "decision",
+    ] {
+        headers.push(h.to_string());
+    }
+    let mut align = vec![Align::Left];
+    align.extend(plan.grid.iter().map(|_| Align::Right));
+    align.extend([Align::Right; 5]);
+    align.push(Align::Left);
+    let h: Vec<&str> = headers.iter().map(|s| s.as_str()).collect();
+    let mut t = Table::new(&h, &align);
+    let mut keys: Vec<&(u64, u64)> = tallies.keys().collect();
+    keys.sort_by_key(|(g, c)| (*c, *g));
+    for &(g, c) in keys {
+        let tl = tallies[&(g, c)];
+        let (lo, hi) = cs.interval(tl.failures, tl.runs);
+        let mut row = vec![plan.controllers[c as usize].name().to_string()];
+        row.extend(
+            d.coords(g)
+                .iter()
+                .enumerate()
+                .map(|(k, &i)| grid_value(plan, k, i)),
+        );
+        row.extend([
+            tl.runs.to_string(),
+            tl.failures.to_string(),
+            pct(tl.failures as f64 / tl.runs.max(1) as f64),
+            pct(lo),
+            pct(hi),
+            d.state(tl).label().to_string(),
+        ]);
+        t.push(row);
+    }
+    t
+}
+
+/// The runs a uniform grid needs to give boundary `b` the same bracket: the grid's points at
+/// the tolerance's resolution over the axis's range, each with the replicates a fixed-n
+/// Wilson interval needs to decide the harder of the bracket's two ends at the same
+/// confidence (the grid holds both ends as neighbours). `None` for a line without a decided
+/// cell.
+pub fn uniform_grid_runs(plan: &Plan, b: &Boundary) -> Option<u64> {
+    let d = plan.adaptive.as_ref()?;
+    let r = d.refine.as_ref()?;
+    let tol = d.settings.refine.as_ref()?.tolerance;
+    let StopRule::Decide {
+        threshold,
+        confidence,
+    } = d.settings.rule
+    else {
+        return None;
+    };
+    let range = r.coarse.last()? - r.coarse.first()?;
+    let points = (range / tol - 1e-9).ceil() as u64 + 1;
+    let n = [b.lo_tally, b.hi_tally]
+        .iter()
+        .filter(|t| t.runs > 0)
+        .filter_map(|t| {
+            let p = t.failures as f64 / t.runs as f64;
+            fixed_n_to_decide(p, threshold, confidence, 1 << 24)
+        })
+        .max()?;
+    Some(points * n)
+}
+
+/// The boundary search's result: per controller and combination of the other grid axes, the
+/// bracket on the refined axis and the runs spent, beside a uniform grid's cost.
+pub fn boundary_table(plan: &Plan, boundaries: &[Boundary]) -> Table {
+    let d = plan.adaptive.as_ref().expect("an adaptive plan");
+    let r = d.refine.as_ref().expect("a refined plan");
+    let axis = column_of_axis(plan.grid[r.index].axis);
+    let threshold = match d.settings.rule {
+        StopRule::Decide { threshold, .. } => threshold,
+        StopRule::Halfwidth { .. } => f64::NAN,
+    };
+    let others: Vec<usize> = (0..plan.grid.len()).filter(|&k| k != r.index).collect();
+    let mut headers: Vec<String> = vec!["controller".into()];
+    headers.extend(
+        others
+            .iter()
+            .map(|&k| column_of_axis(plan.grid[k].axis).to_string()),
+    );
+    let t_pct = pct(threshold);
+    for h in [
+        format!("last {axis} below {t_pct}%"),
+        format!("first {axis} above {t_pct}%"),
+        "bracket".to_string(),
+        "undecided between".to_string(),
+        "runs".to_string(),
+        "uniform grid runs".to_string(),
+    ] {
+        headers.push(h);
+    }
+    let mut align = vec![Align::Left];
+    align.extend(others.iter().map(|_| Align::Right));
+    align.extend([Align::Right, Align::Right, Align::Left, Align::Left]);
+    align.extend([Align::Right, Align::Right]);
+    let h: Vec<&str> = headers.iter().map(|s| s.as_str()).collect();
+    let mut t = Table::new(&h, &align);
+    let num = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v}"));
+    for b in boundaries {
+        let coords = d.coords(b.line_base);
+        let mut row = vec![plan.controllers[b.controller as usize].name().to_string()];
+        row.extend(others.iter().map(|&k| grid_value(plan, k, coords[k])));
+        let (below, above, bracket) = match b.kind {
+            BoundaryKind::Bracket if b.from_state == CellState::Below => (
+                num(b.lo),
+                num(b.hi),
+                format!(
+                    "width {}",
+                    num(b.hi.zip(b.lo).map(|(h, l)| crate::experiment::tidy(h - l)))
+                ),
+            ),
+            BoundaryKind::Bracket => (
+                num(b.hi),
+                num(b.lo),
+                "falling: above, then below".to_string(),
+            ),
+            BoundaryKind::AllBelow => (
+                num(b.hi),
+                "-".into(),
+                "none found: every decided value is below".to_string(),
+            ),
+            BoundaryKind::AllAbove => (
+                "-".into(),
+                num(b.lo),
+                "none found: every decided value is above (none safe)".to_string(),
+            ),
+            BoundaryKind::NoDecision => ("-".into(), "-".into(), "no cell decided".to_string()),
+            BoundaryKind::Running => ("-".into(), "-".into(), "still running".to_string()),
+        };
+        row.extend([below, above, bracket]);
+        row.push(if b.undecided_between.is_empty() {
+            "-".to_string()
+        } else {
+            b.undecided_between
+                .iter()
+                .map(|v| v.to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        });
+        row.push(b.line_runs.to_string());
+        row.push(uniform_grid_runs(plan, b).map_or("-".to_string(), |n| n.to_string()));
+        t.push(row);
+    }
+    t
+}
