@@ -15,7 +15,7 @@
 //! scheduled the run. Replicate `r` of a point has one seed for every controller (paired).
 
 use super::settings::{AdaptiveSettings, StopRule};
-use crate::summary::sequential::{ConfidenceSequence, Decision};
+use crate::summary::sequential::Decision;
 use serde::{Deserialize, Serialize};
 use std::collections::{BTreeMap, BTreeSet};
 
@@ -188,7 +188,7 @@ impl Design {
     /// The state of a cell with `t`.
     pub fn state(&self, t: Tally) -> CellState {
         let s = &self.settings;
-        let cs = ConfidenceSequence::new(s.rule.confidence()).expect("validated confidence");
+        let cs = s.sequence();
         let decided = match s.rule {
             StopRule::Decide { threshold, .. } => match cs.decide(t.failures, t.runs, threshold) {
                 Decision::Below => Some(CellState::Below),
@@ -454,4 +454,207 @@ pub struct Boundary {
     pub hi_tally: Tally,
     /// Runs spent on the whole line.
     pub line_runs: u64,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::adaptive::settings::Refine;
+
+    /// A design along one axis 0.0, 0.1, …, 0.8 (refined to `tol`), one or two controllers.
+    fn design(tol: f64, max: u64, controllers: u64) -> Design {
+        let coarse: Vec<f64> = (0..9).map(|i| i as f64 / 10.0).collect();
+        let r = RefinedAxis::new(0, coarse, tol, crate::experiment::tidy).unwrap();
+        Design {
+            settings: AdaptiveSettings {
+                round_replicates: 32,
+                max_replicates: max,
+                rule: StopRule::Decide {
+                    threshold: 0.05,
+                    confidence: 0.95,
+                },
+                refine: Some(Refine {
+                    axis: "delay_s".into(),
+                    tolerance: tol,
+                }),
+                prior: [0.5, 9.5],
+            },
+            controllers,
+            axis_lengths: vec![r.values.len() as u64],
+            refine: Some(r),
+        }
+    }
+
+    /// Run the planner to the end with every run's outcome given by `fails(x, controller,
+    /// replicate)`; returns the tallies and the rounds' plans.
+    fn drive(d: &Design, fails: impl Fn(f64, u64, u64) -> bool) -> (Tallies, Vec<RoundPlan>) {
+        let mut t = Tallies::new();
+        let mut plans = vec![];
+        for k in 0..1000 {
+            let p = d.plan_round(k, &t);
+            if p.cells.is_empty() {
+                return (t, plans);
+            }
+            for c in &p.cells {
+                let x = d.refine.as_ref().unwrap().values[c.grid_index as usize];
+                let e = t.entry((c.grid_index, c.controller)).or_default();
+                assert_eq!(e.runs, c.from, "a cell's runs continue where they stopped");
+                for r in c.from..c.to {
+                    e.runs += 1;
+                    e.failures += fails(x, c.controller, r) as u64;
+                }
+            }
+            plans.push(p);
+        }
+        panic!("the search did not end");
+    }
+
+    #[test]
+    fn the_lattice_holds_the_coarse_values_and_reaches_the_tolerance() {
+        let r = RefinedAxis::new(0, vec![0.0, 0.01, 0.05], 0.001, crate::experiment::tidy).unwrap();
+        // The widest interval, 0.04, needs 2^6 = 64 steps to get within 0.001 (2^5 gives 0.00125).
+        assert_eq!(r.depth, 6);
+        assert_eq!(r.values.len(), 2 * 64 + 1);
+        assert_eq!(
+            (r.values[0], r.values[64], r.values[128]),
+            (0.0, 0.01, 0.05)
+        );
+        assert_eq!(r.values[96], 0.03);
+        assert!(r.values.windows(2).all(|w| w[1] > w[0]));
+        for bad in [vec![0.0], vec![0.0, 0.0], vec![0.2, 0.1]] {
+            assert!(RefinedAxis::new(0, bad, 0.01, |v| v).is_err());
+        }
+        assert!(RefinedAxis::new(0, vec![0.0, 1.0], 1e-9, |v| v).is_err());
+    }
+
+    #[test]
+    fn a_sharp_boundary_is_bracketed_within_the_tolerance() {
+        // Every run fails at x ≥ 0.3371 for controller 0, at x ≥ 0.61 for controller 1.
+        let d = design(0.01, 1024, 2);
+        let edge = [0.3371, 0.61];
+        let (t, plans) = drive(&d, |x, c, _| x >= edge[c as usize]);
+        let b = d.boundaries(&t);
+        assert_eq!(b.len(), 2, "{b:?}");
+        for bd in &b {
+            assert_eq!(bd.kind, BoundaryKind::Bracket);
+            assert_eq!(bd.from_state, CellState::Below);
+            let (lo, hi) = (bd.lo.unwrap(), bd.hi.unwrap());
+            let e = edge[bd.controller as usize];
+            assert!(lo < e && e <= hi, "[{lo}, {hi}] misses {e}");
+            assert!(
+                hi - lo <= 0.01 + 1e-12,
+                "[{lo}, {hi}] wider than the tolerance"
+            );
+            assert!(bd.undecided_between.is_empty());
+        }
+        // A cell that always fails decides in one round of 32, one that never fails in three
+        // (81 runs at this prior): at most (9 coarse + 5 midpoints) × 96 runs per law.
+        let runs: u64 = plans.iter().map(|p| p.runs()).sum();
+        assert!(runs <= 2 * 14 * 96, "{runs} runs");
+        // No run is planned twice.
+        let ids: Vec<u64> = plans.iter().flat_map(|p| p.run_ids()).collect();
+        let unique: BTreeSet<u64> = ids.iter().copied().collect();
+        assert_eq!(unique.len(), ids.len());
+    }
+
+    #[test]
+    fn a_rate_at_the_threshold_stays_undecided_and_is_never_guessed() {
+        // Failure rate exactly 5 % (every 20th replicate) on [0.3, 0.5), 0 below, 100 % above.
+        let d = design(0.01, 256, 1);
+        let (t, _) = drive(&d, |x, _, r| {
+            if x < 0.3 {
+                false
+            } else if x < 0.5 {
+                r % 20 == 19
+            } else {
+                true
+            }
+        });
+        let b = d.boundaries(&t);
+        assert_eq!(b.len(), 1, "{b:?}");
+        let b = &b[0];
+        // The cells at 0.3 and 0.4 end undecided at max_replicates; the bracket spans them.
+        assert_eq!(b.kind, BoundaryKind::Bracket);
+        assert_eq!((b.lo, b.hi), (Some(0.2), Some(0.5)));
+        assert_eq!(b.undecided_between, vec![0.3, 0.4]);
+        for x in [0.3, 0.4] {
+            let g = d
+                .refine
+                .as_ref()
+                .unwrap()
+                .values
+                .iter()
+                .position(|v| *v == x)
+                .unwrap();
+            let tl = t[&(g as u64, 0)];
+            assert_eq!(tl.runs, 256);
+            assert_eq!(d.state(tl), CellState::Undecided);
+        }
+    }
+
+    #[test]
+    fn plans_are_a_pure_function_of_the_tallies() {
+        let d = design(0.01, 512, 2);
+        let fails = |x: f64, c: u64, r: u64| (x * 1000.0) as u64 % 7 + c + r % 3 > 6;
+        let (t, plans) = drive(&d, fails);
+        assert_eq!(drive(&d, fails), (t, plans.clone()));
+        // Re-planning round k from the tallies of rounds before k alone gives the same plan,
+        // whatever order those rounds' runs are tallied in.
+        let mut before = Tallies::new();
+        for p in &plans {
+            assert_eq!(&d.plan_round(p.round, &before), p);
+            for c in p.cells.iter().rev() {
+                let x = d.refine.as_ref().unwrap().values[c.grid_index as usize];
+                let e = before.entry((c.grid_index, c.controller)).or_default();
+                for r in (c.from..c.to).rev() {
+                    e.runs += 1;
+                    e.failures += fails(x, c.controller, r) as u64;
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_halfwidth_rule_stops_at_the_width_asked_for() {
+        let mut d = design(0.1, 4096, 1);
+        d.settings.rule = StopRule::Halfwidth {
+            halfwidth: 0.05,
+            confidence: 0.95,
+        };
+        d.settings.refine = None;
+        d.refine = None;
+        d.settings.prior = [1.0, 1.0];
+        d.axis_lengths = vec![3];
+        let mut t = Tallies::new();
+        for k in 0..200 {
+            let p = d.plan_round(k, &t);
+            if p.cells.is_empty() {
+                break;
+            }
+            for c in &p.cells {
+                let e = t.entry((c.grid_index, c.controller)).or_default();
+                for r in c.from..c.to {
+                    e.runs += 1;
+                    // Rates 0 %, 10 % and 50 % at the three points.
+                    e.failures += match c.grid_index {
+                        0 => false,
+                        1 => r % 10 == 0,
+                        _ => r % 2 == 0,
+                    } as u64;
+                }
+            }
+        }
+        let cs = d.settings.sequence();
+        let mut runs = vec![];
+        for g in 0..3 {
+            let tl = t[&(g, 0)];
+            assert_eq!(d.state(tl), CellState::Narrow);
+            let (lo, hi) = cs.interval(tl.failures, tl.runs);
+            let p = tl.failures as f64 / tl.runs as f64;
+            assert!((p - lo).max(hi - p) <= 0.05);
+            runs.push(tl.runs);
+        }
+        // A rate near 1/2 needs the most runs, 0 % the fewest.
+        assert!(runs[0] < runs[1] && runs[1] < runs[2], "{runs:?}");
+    }
 }

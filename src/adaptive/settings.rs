@@ -8,6 +8,7 @@
 //! # halfwidth = 0.02           # … or: stop when the interval is at most ±0.02
 //! # confidence = 0.95          # level of the halfwidth rule (default 0.95)
 //! refine = { axis = "delay_s", tolerance = 0.001 }   # boundary search (needs `decide`)
+//! # prior = [0.5, 9.5]         # Beta prior of the confidence sequence (see `prior`)
 //! ```
 
 use serde::{Deserialize, Serialize};
@@ -22,6 +23,8 @@ pub struct AdaptiveFile {
     pub halfwidth: Option<f64>,
     pub confidence: Option<f64>,
     pub refine: Option<RefineFile>,
+    /// `prior = [a, b]`: the Beta prior of the confidence sequence's mixture.
+    pub prior: Option<[f64; 2]>,
 }
 
 /// `decide = { threshold, confidence }`.
@@ -79,6 +82,12 @@ pub struct AdaptiveSettings {
     pub max_replicates: u64,
     pub rule: StopRule,
     pub refine: Option<Refine>,
+    /// Beta(a, b) prior of the mixture: any prior keeps the guarantee; one with its mass near
+    /// the rates that matter decides sooner. Default: with `decide`, mean at the threshold and
+    /// a prior sample size of 10 (`a = 10·threshold`, `b = 10·(1 − threshold)`; at 5 % a cell
+    /// with no failure is decided below after 81 runs, against 158 with the uniform prior);
+    /// with `halfwidth`, the uniform Beta(1, 1).
+    pub prior: [f64; 2],
 }
 
 /// Default runs per cell and round.
@@ -186,11 +195,37 @@ impl AdaptiveSettings {
                 })
             }
         };
+        let prior = match (raw.prior, rule) {
+            (Some(p), _) => {
+                if !p.iter().all(|v| *v > 0.0 && v.is_finite()) {
+                    return err(
+                        "prior",
+                        format!("a Beta prior needs two positive numbers [a, b], got {p:?}"),
+                    );
+                }
+                p
+            }
+            (None, StopRule::Decide { threshold, .. }) => {
+                [10.0 * threshold, 10.0 * (1.0 - threshold)]
+            }
+            (None, StopRule::Halfwidth { .. }) => [1.0, 1.0],
+        };
         Ok(AdaptiveSettings {
             round_replicates: rr,
             max_replicates: max,
             rule,
             refine,
+            prior,
         })
+    }
+
+    /// The confidence sequence cells are decided with.
+    pub fn sequence(&self) -> crate::summary::sequential::ConfidenceSequence {
+        crate::summary::sequential::ConfidenceSequence::with_prior(
+            self.rule.confidence(),
+            self.prior[0],
+            self.prior[1],
+        )
+        .expect("validated settings")
     }
 }

@@ -5,7 +5,6 @@ use super::render::{Align, Table};
 use crate::adaptive::{fixed_n_to_decide, Boundary, BoundaryKind, CellState, StopRule, Tallies};
 use crate::experiment::Plan;
 use crate::runner::record::column_of_axis;
-use crate::summary::sequential::ConfidenceSequence;
 
 /// Rates as percentages with one decimal.
 fn pct(x: f64) -> String {
@@ -21,7 +20,7 @@ fn grid_value(plan: &Plan, k: usize, c: usize) -> String {
 /// anytime-valid interval (the one the stopping rule used) and its state.
 pub fn cell_table(plan: &Plan, tallies: &Tallies) -> Table {
     let d = plan.adaptive.as_ref().expect("an adaptive plan");
-    let cs = ConfidenceSequence::new(d.settings.rule.confidence()).expect("validated");
+    let cs = d.settings.sequence();
     let conf = pct(d.settings.rule.confidence());
     let mut headers: Vec<String> = vec!["controller".into()];
     headers.extend(plan.grid.iter().map(|g| column_of_axis(g.axis).to_string()));

@@ -266,12 +266,19 @@ mod tests {
     #[test]
     fn sequential_decisions_are_wrong_at_most_alpha_of_the_time() {
         let (threshold, streams) = (0.05, 10_000);
-        let cs = ConfidenceSequence::new(0.95).unwrap();
         let bound = 0.05 + 3.0 * (0.05 * 0.95 / streams as f64).sqrt();
-        for p in [0.04, 0.05, 0.06] {
-            let r = wrong_rate(p, threshold, streams, &|k, n| cs.decide(k, n, threshold));
-            println!("confidence sequence, p = {p}: wrong decisions {r}");
-            assert!(r <= bound, "p = {p}: wrong decisions {r} > {bound}");
+        // The uniform prior, and the adaptive sweeps' default: Beta centred on the threshold
+        // with a prior sample size of 10.
+        for (a, b) in [(1.0, 1.0), (0.5, 9.5)] {
+            let cs = ConfidenceSequence::with_prior(0.95, a, b).unwrap();
+            for p in [0.04, 0.05, 0.06] {
+                let r = wrong_rate(p, threshold, streams, &|k, n| cs.decide(k, n, threshold));
+                println!("confidence sequence, Beta({a}, {b}), p = {p}: wrong decisions {r}");
+                assert!(
+                    r <= bound,
+                    "Beta({a}, {b}), p = {p}: wrong decisions {r} > {bound}"
+                );
+            }
         }
     }
 
@@ -294,5 +301,31 @@ mod tests {
         let r = wrong_rate(threshold, threshold, streams, &naive);
         println!("naive Wilson, p = {threshold}: wrong decisions {r}");
         assert!(r > bound, "naive Wilson: wrong decisions {r} ≤ {bound}");
+    }
+}
+
+#[cfg(test)]
+mod prior_tests {
+    use super::*;
+
+    /// Runs without a failure a cell needs before it is decided below `threshold`.
+    fn runs_to_clear(cs: &ConfidenceSequence, threshold: f64) -> u64 {
+        (1..100_000)
+            .find(|&n| cs.decide(0, n, threshold) == Decision::Below)
+            .unwrap()
+    }
+
+    /// The adaptive sweeps' default prior (mean at the threshold, prior sample size 10) clears
+    /// a failure-free cell at 5 % in about half the runs of the uniform prior; the fixed-n
+    /// Wilson bound needs 73 (3.84 · 19), which no anytime-valid sequence can beat by much.
+    #[test]
+    fn a_prior_at_the_threshold_clears_failure_free_cells_sooner() {
+        let uniform = runs_to_clear(&ConfidenceSequence::new(0.95).unwrap(), 0.05);
+        let tuned = runs_to_clear(
+            &ConfidenceSequence::with_prior(0.95, 0.5, 9.5).unwrap(),
+            0.05,
+        );
+        println!("runs to clear a failure-free cell at 5 %: uniform {uniform}, tuned {tuned}");
+        assert_eq!((uniform, tuned), (158, 81));
     }
 }

@@ -1,0 +1,306 @@
+//! Adaptive sweeps as a user runs them: rows that depend only on the experiment (not on
+//! threads, chunking, sharding, or a kill -9 and `--resume`), paired seeds, round-by-round
+//! sharded runs equal to a local run, and summaries that count each cell over its rounds.
+
+mod common;
+use common::{rows, skidlab, spawn, text};
+use skidlab::dataset::{read_rows, Cell};
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+/// Both laws along a delay axis at the paper's noise, short runs: DFL's failure rate crosses
+/// 20 % inside the range, so the search refines.
+const EXP: &str = r#"
+name = "adapt"
+seed = 7
+horizon_s = 10.0
+controllers = ["lyapunov", "dfl"]
+[loop]
+noise_scale = 1.0
+hold_s = 0.01
+[axes]
+delay_s = { values = [0.0, 0.02, 0.04, 0.08] }
+[adaptive]
+round_replicates = 16
+max_replicates = 256
+decide = { threshold = 0.2, confidence = 0.9 }
+refine = { axis = "delay_s", tolerance = 0.005 }
+"#;
+
+fn setup() -> (tempfile::TempDir, PathBuf) {
+    let t = tempfile::tempdir().unwrap();
+    let f = t.path().join("adapt.toml");
+    std::fs::write(&f, EXP).unwrap();
+    (t, f)
+}
+
+fn run(file: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
+    let o = skidlab()
+        .args(["run", file.to_str().unwrap(), "--quiet", "--out"])
+        .arg(out)
+        .args(extra)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    o
+}
+
+fn col(dir: &Path, name: &str) -> Vec<Cell> {
+    let (names, rows) = read_rows(&[dir.to_path_buf()]).unwrap();
+    let i = names.iter().position(|n| n == name).unwrap();
+    rows.into_iter().map(|r| r[i].clone()).collect()
+}
+
+fn u(c: &Cell) -> u64 {
+    match c {
+        Cell::U64(v) => *v,
+        o => panic!("not a u64: {o:?}"),
+    }
+}
+
+#[test]
+fn rows_do_not_depend_on_threads_or_chunking() {
+    let (t, f) = setup();
+    let a = t.path().join("a");
+    let b = t.path().join("b");
+    let o = run(&f, &a, &["-j", "1"]);
+    assert!(text(&o).contains("adaptive sweep complete"), "{}", text(&o));
+    run(&f, &b, &["-j", "2", "--chunk-runs", "7"]);
+    let (ra, rb) = (rows(&a), rows(&b));
+    assert!(ra.len() > 300, "{} rows", ra.len());
+    assert!(ra == rb, "rows differ between -j1 and -j2 --chunk-runs 7");
+    // More than one round ran, and the search added points between the coarse values.
+    let rounds: BTreeSet<u64> = col(&a, "round").iter().map(u).collect();
+    assert!(rounds.len() > 3, "{rounds:?}");
+    let delays: BTreeSet<String> = col(&a, "delay_s")
+        .iter()
+        .map(|c| format!("{c:?}"))
+        .collect();
+    assert!(delays.len() > 4, "no refined points: {delays:?}");
+    let st: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(a.join("_adaptive.json")).unwrap()).unwrap();
+    assert_eq!(st["status"], "complete");
+    assert_eq!(st["planned_runs"].as_u64().unwrap(), ra.len() as u64);
+}
+
+#[test]
+fn a_sample_has_one_seed_for_both_laws_and_run_ids_are_unique() {
+    let (t, f) = setup();
+    let a = t.path().join("a");
+    run(&f, &a, &[]);
+    let (ids, seeds, g, rep) = (
+        col(&a, "run_id"),
+        col(&a, "seed"),
+        col(&a, "grid_index"),
+        col(&a, "replicate"),
+    );
+    let unique: BTreeSet<u64> = ids.iter().map(u).collect();
+    assert_eq!(unique.len(), ids.len(), "a run id appears twice");
+    let mut by_sample: BTreeMap<(u64, u64), BTreeSet<u64>> = BTreeMap::new();
+    for i in 0..ids.len() {
+        by_sample
+            .entry((u(&g[i]), u(&rep[i])))
+            .or_default()
+            .insert(u(&seeds[i]));
+    }
+    assert!(by_sample.values().all(|s| s.len() == 1), "unpaired seeds");
+    // Both laws ran some samples (the coarse grid), so pairing was exercised.
+    let ctl = col(&a, "controller");
+    let paired = (0..ids.len())
+        .filter(|&i| ctl[i] == Cell::Str("lyapunov".into()))
+        .filter(|&i| {
+            (0..ids.len())
+                .any(|j| ctl[j] == Cell::Str("dfl".into()) && g[j] == g[i] && rep[j] == rep[i])
+        })
+        .count();
+    assert!(paired >= 64, "{paired} paired samples");
+}
+
+#[test]
+fn kill_9_mid_sweep_then_resume_equals_an_uninterrupted_run() {
+    let (t, f) = setup();
+    let full = t.path().join("full");
+    run(&f, &full, &["--chunk-runs", "8"]);
+    let part = t.path().join("part");
+    let mut child = spawn(&[
+        "run",
+        f.to_str().unwrap(),
+        "--quiet",
+        "-j",
+        "1",
+        "--chunk-runs",
+        "8",
+        "--out",
+        part.to_str().unwrap(),
+    ]);
+    // Kill once a part of round 2 exists: rounds 0 and 1 are on disk, round 2 is in flight.
+    let t0 = Instant::now();
+    let in_round = |r: &str| {
+        skidlab::dataset::part_files(&part)
+            .unwrap_or_default()
+            .iter()
+            .any(|p| p.to_string_lossy().contains(r))
+    };
+    while !in_round("part-r0002") && t0.elapsed() < Duration::from_secs(60) {
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    child.kill().unwrap();
+    let status = child.wait().unwrap();
+    if !status.success() {
+        // Refused without --resume (exit 2, naming it), finished with it.
+        let o = skidlab()
+            .args(["run", f.to_str().unwrap(), "--quiet", "--out"])
+            .arg(&part)
+            .output()
+            .unwrap();
+        assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+        assert!(text(&o).contains("--resume"), "{}", text(&o));
+        run(&f, &part, &["--resume"]);
+    }
+    assert!(
+        rows(&full) == rows(&part),
+        "resumed rows differ from the uninterrupted run"
+    );
+    let st = |d: &Path| std::fs::read_to_string(d.join("_adaptive.json")).unwrap();
+    assert_eq!(st(&full), st(&part));
+}
+
+#[test]
+fn rounds_run_shard_by_shard_equal_a_local_run() {
+    let (t, f) = setup();
+    let local = t.path().join("local");
+    run(&f, &local, &[]);
+    let split = t.path().join("split");
+    // What a scheduler does: plan, run each round's shards as separate processes, repeat.
+    for _ in 0..100 {
+        let o = run(&f, &split, &["--plan-next"]);
+        let line = String::from_utf8_lossy(&o.stdout).trim().to_string();
+        if line.starts_with("done") {
+            break;
+        }
+        let round = line
+            .strip_prefix("round=")
+            .and_then(|r| r.split_whitespace().next())
+            .unwrap_or_else(|| panic!("unexpected plan line {line:?}"))
+            .to_string();
+        for k in ["2/3", "1/3", "3/3"] {
+            run(&f, &split, &["--round", &round, "--shard", k, "-j", "1"]);
+        }
+    }
+    assert!(rows(&local) == rows(&split), "sharded rounds differ");
+    let st = |d: &Path| std::fs::read_to_string(d.join("_adaptive.json")).unwrap();
+    assert_eq!(st(&local), st(&split));
+    let o = skidlab().arg("check").arg(&split).output().unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    // A round whose predecessor is unfinished cannot run: the error names it.
+    let o = skidlab()
+        .args(["run", f.to_str().unwrap(), "--quiet", "--out"])
+        .arg(t.path().join("fresh"))
+        .args(["--round", "1", "--shard", "1/2"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("round 0 is not complete"), "{}", text(&o));
+}
+
+#[test]
+fn summarize_counts_each_cell_over_its_rounds_and_shows_its_decision() {
+    let (t, f) = setup();
+    let a = t.path().join("a");
+    run(&f, &a, &[]);
+    let o = skidlab()
+        .args(["summarize", "--format", "json"])
+        .arg(&a)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let cells = v["adaptive"]["cells"].as_array().unwrap();
+    // Runs per (controller, delay) counted from the rows themselves.
+    let (names, rows) = read_rows(std::slice::from_ref(&a)).unwrap();
+    let (ci, di) = (
+        names.iter().position(|n| n == "controller").unwrap(),
+        names.iter().position(|n| n == "delay_s").unwrap(),
+    );
+    let mut counted: BTreeMap<(String, u64), u64> = BTreeMap::new();
+    for r in &rows {
+        let (Cell::Str(c), Cell::F64(d)) = (&r[ci], &r[di]) else {
+            panic!("types")
+        };
+        *counted.entry((c.clone(), d.to_bits())).or_default() += 1;
+    }
+    assert_eq!(cells.len(), counted.len());
+    let mut counts = BTreeSet::new();
+    for c in cells {
+        let key = (
+            c["controller"].as_str().unwrap().to_string(),
+            c["delay_s"].as_f64().unwrap().to_bits(),
+        );
+        let runs = c["runs"].as_u64().unwrap();
+        assert_eq!(counted[&key], runs, "{key:?}");
+        counts.insert(runs);
+        let d = c["decision"].as_str().unwrap();
+        assert!(["below", "above", "undecided"].contains(&d), "{d}");
+    }
+    assert!(counts.len() >= 3, "cells should differ in runs: {counts:?}");
+    // The grouped table counts the same runs (it pools rounds by cell).
+    let groups = v["groups"].as_array().unwrap();
+    let total: u64 = groups.iter().map(|g| g["runs"].as_u64().unwrap()).sum();
+    assert_eq!(total, rows.len() as u64);
+    let b = v["adaptive"]["boundaries"].as_array().unwrap();
+    assert!(!b.is_empty());
+}
+
+#[test]
+fn adaptive_flags_and_keys_are_checked() {
+    let t = tempfile::tempdir().unwrap();
+    let plain = t.path().join("plain.toml");
+    std::fs::write(
+        &plain,
+        "name='p'\nseed=1\nhorizon_s=2.0\n[metrics]\nt_skip_s=1.0\n",
+    )
+    .unwrap();
+    let o = skidlab()
+        .args(["run", plain.to_str().unwrap(), "--round", "0", "--out"])
+        .arg(t.path().join("o"))
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("[adaptive]"), "{}", text(&o));
+    for (bad, key) in [
+        (
+            EXP.replace("axis = \"delay_s\"", "axis = \"hold_s\""),
+            "adaptive.refine.axis",
+        ),
+        (
+            EXP.replace("max_replicates = 256", "max_replicates = 8"),
+            "adaptive.max_replicates",
+        ),
+        (
+            EXP.replace(
+                "decide = { threshold = 0.2, confidence = 0.9 }",
+                "halfwidth = 0.05",
+            ),
+            "adaptive.refine",
+        ),
+        (
+            EXP.replace("threshold = 0.2", "threshold = 1.5"),
+            "adaptive.decide.threshold",
+        ),
+        (
+            EXP.replace("seed = 7", "seed = 7\nreplicates = 3"),
+            "replicates",
+        ),
+    ] {
+        let f = t.path().join("bad.toml");
+        std::fs::write(&f, &bad).unwrap();
+        let o = skidlab()
+            .args(["plan", f.to_str().unwrap()])
+            .output()
+            .unwrap();
+        assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+        assert!(text(&o).contains(key), "{key}: {}", text(&o));
+        assert!(text(&o).contains("bad.toml"), "{}", text(&o));
+    }
+}
