@@ -212,6 +212,48 @@ impl Design {
         }
     }
 
+    /// Runs a cell without failures takes to become final (whole rounds, at most
+    /// `max_replicates`): what a cell far below the threshold costs.
+    pub fn clear_runs(&self) -> u64 {
+        let s = &self.settings;
+        let mut n = s.round_replicates;
+        while n < s.max_replicates
+            && !self
+                .state(Tally {
+                    runs: n,
+                    failures: 0,
+                })
+                .is_final()
+        {
+            n += s.round_replicates;
+        }
+        n.min(s.max_replicates)
+    }
+
+    /// What a sweep may cost, in runs: `(worst, typical)`. Worst: every coarse cell and, on
+    /// each line, one boundary's `depth` midpoints, all reaching `max_replicates`. Typical: each
+    /// coarse cell costs what a failure-free one does ([`Design::clear_runs`]), each midpoint
+    /// halfway between that and `max_replicates` (the last ones sit near the threshold).
+    pub fn estimate_runs(&self) -> (u64, u64) {
+        let max = self.settings.max_replicates;
+        let clear = self.clear_runs();
+        let (coarse, depth) = match &self.refine {
+            None => (self.points(), 0),
+            Some(r) => (
+                self.points() / self.axis_lengths[r.index] * r.coarse.len() as u64,
+                r.depth as u64,
+            ),
+        };
+        let lines = match &self.refine {
+            None => 0,
+            Some(r) => coarse / r.coarse.len() as u64,
+        };
+        let nc = self.controllers;
+        let worst = nc * (coarse + lines * depth) * max;
+        let typical = nc * (coarse * clear + lines * depth * (clear + max) / 2);
+        (worst, typical)
+    }
+
     /// Grid points of the design (on the lattice).
     pub fn points(&self) -> u64 {
         self.axis_lengths.iter().product()
@@ -507,6 +549,20 @@ mod tests {
             plans.push(p);
         }
         panic!("the search did not end");
+    }
+
+    #[test]
+    fn estimates_bound_what_a_search_spends() {
+        let d = design(0.01, 1024, 2);
+        // 9 coarse points, depth 4 (0.1 / 16 < 0.01), one line per law; a failure-free cell
+        // at 5 % clears in 96 runs (three rounds of 32).
+        assert_eq!(d.clear_runs(), 96);
+        let (worst, typical) = d.estimate_runs();
+        assert_eq!(worst, 2 * (9 + 4) * 1024);
+        assert_eq!(typical, 2 * (9 * 96 + 4 * (96 + 1024) / 2));
+        let (_, plans) = drive(&d, |x, c, _| x >= [0.3371, 0.61][c as usize]);
+        let spent: u64 = plans.iter().map(|p| p.runs()).sum();
+        assert!(spent <= worst, "{spent} > {worst}");
     }
 
     #[test]

@@ -300,22 +300,31 @@ impl Plan {
 
     /// The (axis, value) pairs of the grid, for listing.
     pub fn describe_axes(&self) -> Vec<(String, String)> {
+        let refined = self
+            .adaptive
+            .as_ref()
+            .and_then(|d| d.refine.as_ref())
+            .map(|r| (r.index, r));
         let mut out: Vec<(AxisName, String)> = self
             .grid
             .iter()
-            .map(|g| {
-                (
-                    g.axis,
-                    format!(
+            .enumerate()
+            .map(|(k, g)| {
+                let list = |v: &mut dyn Iterator<Item = String>| v.collect::<Vec<_>>().join(", ");
+                let text = match refined {
+                    Some((i, r)) if i == k => format!(
+                        "search between {} values: {} (a lattice of {} for the midpoints)",
+                        r.coarse.len(),
+                        list(&mut r.coarse.iter().map(|v| v.to_string())),
+                        g.values.len()
+                    ),
+                    _ => format!(
                         "grid of {}: {}",
                         g.values.len(),
-                        g.values
-                            .iter()
-                            .map(|v| v.to_string())
-                            .collect::<Vec<_>>()
-                            .join(", ")
+                        list(&mut g.values.iter().map(|v| v.to_string()))
                     ),
-                )
+                };
+                (g.axis, text)
             })
             .chain(
                 self.random

@@ -10,7 +10,10 @@ pub(crate) fn plan(a: PlanArgs, reg: &Registry) -> Result<()> {
     check_format(a.format, &[FormatArg::Table, FormatArg::Json], "plan")?;
     let plan = load_plan(a.file.as_deref(), reg)?;
     let threads = resolve_threads(a.threads)?.unwrap_or_else(logical_cpus);
-    let total = plan.total_runs();
+    // An adaptive sweep's runs depend on its results: estimate the typical case (and say the
+    // worst) instead of the run-id space.
+    let estimate = plan.adaptive.as_ref().map(|d| d.estimate_runs());
+    let total = estimate.map_or_else(|| plan.total_runs(), |e| e.1);
     let steps = (plan.base.metrics.horizon_s / plan.base.sampling.step_s).round();
     let est_s = estimate_s(&plan, total, threads);
     let controllers: Vec<&str> = plan.controllers.iter().map(|c| c.name()).collect();
@@ -18,7 +21,7 @@ pub(crate) fn plan(a: PlanArgs, reg: &Registry) -> Result<()> {
     for (k, d) in plan.describe_axes() {
         axes.push(vec![k, d]);
     }
-    let runs = first_runs(&plan, a.list.min(total));
+    let runs = first_runs(&plan, a.list.min(plan.total_runs()));
     if a.format == FormatArg::Json {
         print_json(&serde_json::json!({
             "experiment": plan.name,
@@ -38,6 +41,12 @@ pub(crate) fn plan(a: PlanArgs, reg: &Registry) -> Result<()> {
             "estimate_s": est_s,
             "estimate_bytes": total as f64 * 150.0,
             "runs": runs.to_json(),
+            "adaptive": plan.adaptive.as_ref().zip(estimate).map(|(d, (worst, typical))| serde_json::json!({
+                "settings": d.settings,
+                "worst_case_runs": worst,
+                "typical_runs": typical,
+                "clear_cell_runs": d.clear_runs(),
+            })),
         }));
         return Ok(());
     }
@@ -50,13 +59,16 @@ pub(crate) fn plan(a: PlanArgs, reg: &Registry) -> Result<()> {
         "horizon     {} s in steps of {} s ({} steps per run)",
         plan.base.metrics.horizon_s, plan.base.sampling.step_s, steps
     );
-    println!(
-        "grid points {}  × replicates {}  × controllers {}  = {} runs",
-        plan.grid_points(),
-        plan.replicates,
-        plan.controllers.len(),
-        total
-    );
+    match (&plan.adaptive, estimate) {
+        (Some(d), Some((worst, typical))) => print_adaptive(&plan, d, worst, typical),
+        _ => println!(
+            "grid points {}  × replicates {}  × controllers {}  = {} runs",
+            plan.grid_points(),
+            plan.replicates,
+            plan.controllers.len(),
+            total
+        ),
+    }
     if !axes.rows.is_empty() {
         print!("{}", axes.to_aligned());
     }
@@ -66,6 +78,52 @@ pub(crate) fn plan(a: PlanArgs, reg: &Registry) -> Result<()> {
         print!("{}", runs.to_aligned());
     }
     Ok(())
+}
+
+/// An adaptive plan's rounds, stopping rule and cost.
+fn print_adaptive(
+    plan: &crate::experiment::Plan,
+    d: &crate::adaptive::Design,
+    worst: u64,
+    typical: u64,
+) {
+    let s = &d.settings;
+    let rule = match s.rule {
+        crate::adaptive::StopRule::Decide {
+            threshold,
+            confidence,
+        } => format!(
+            "decide each cell below or above {}% failures at {}% confidence",
+            100.0 * threshold,
+            100.0 * confidence
+        ),
+        crate::adaptive::StopRule::Halfwidth {
+            halfwidth,
+            confidence,
+        } => format!(
+            "stop each cell at ±{}% ({}% confidence)",
+            100.0 * halfwidth,
+            100.0 * confidence
+        ),
+    };
+    println!(
+        "adaptive    rounds of {} runs per undecided cell, at most {}; {rule} (anytime-valid, Beta({}, {}) mixture)",
+        s.round_replicates, s.max_replicates, s.prior[0], s.prior[1]
+    );
+    if let (Some(r), Some(f)) = (&d.refine, &s.refine) {
+        println!(
+            "search      {} refined between its {} values to brackets ≤ {} ({} levels of midpoints)",
+            f.axis,
+            r.coarse.len(),
+            f.tolerance,
+            r.depth
+        );
+    }
+    println!(
+        "runs        typical {typical} (a clear cell takes {}), worst case {worst}; {} controllers",
+        d.clear_runs(),
+        plan.controllers.len()
+    );
 }
 
 /// The first `n` runs as a table: id, law, seed and the parameters axes most often vary.
