@@ -5,6 +5,8 @@
 # shard from SLURM_ARRAY_TASK_ID/_MIN/_COUNT (`--shard slurm`), and always passes --resume, so a
 # task that Slurm requeues (node failure, preemption, `scontrol requeue`) continues its shard
 # instead of starting over. Results do not depend on the number of tasks or threads.
+# In an adaptive chain (submit.sh --adaptive), SKIDLAB_ROUND=R makes the array one round's
+# shards (`--round R`); adaptive_plan.sbatch submits it.
 #SBATCH --job-name=skidlab-sweep
 #SBATCH --cpus-per-task=1
 #SBATCH --requeue
@@ -23,10 +25,12 @@ set -euo pipefail
 exp=${1:?usage: sbatch --array=0-N-1 sweep.sbatch EXPERIMENT.toml OUT_DIR}
 out=${2:?usage: sbatch --array=0-N-1 sweep.sbatch EXPERIMENT.toml OUT_DIR}
 skidlab=${SKIDLAB:-skidlab}
-echo "task ${SLURM_ARRAY_TASK_ID:-?} of ${SLURM_ARRAY_TASK_COUNT:-?} (restart ${SLURM_RESTART_COUNT:-0}) on $(hostname)"
+echo "task ${SLURM_ARRAY_TASK_ID:-?} of ${SLURM_ARRAY_TASK_COUNT:-?}${SKIDLAB_ROUND:+ of round $SKIDLAB_ROUND} (restart ${SLURM_RESTART_COUNT:-0}) on $(hostname)"
+round_args=()
+[ -n "${SKIDLAB_ROUND:-}" ] && round_args=(--round "$SKIDLAB_ROUND")
 # SKIDLAB_RUN_ARGS: extra `skidlab run` flags, e.g. "--chunk-runs 500".
 # shellcheck disable=SC2086
-"$skidlab" run "$exp" --out "$out" --shard slurm --resume --quiet --threads "${SLURM_CPUS_PER_TASK:-1}" ${SKIDLAB_RUN_ARGS:-} &
+"$skidlab" run "$exp" --out "$out" --shard slurm --resume --quiet --threads "${SLURM_CPUS_PER_TASK:-1}" "${round_args[@]}" ${SKIDLAB_RUN_ARGS:-} &
 pid=$!
 # Slurm may signal only this shell (`scancel --batch`, `--signal=B:`): pass the signal on. (When
 # it signals every process of the job, skidlab takes the repeated SIGTERM as the same request.)

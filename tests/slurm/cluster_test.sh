@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # A real single-node Slurm cluster on loopback runs a skidlab sweep as a 4-task job array,
 # one task is requeued while it runs, a dependent job checks and summarises, and the merged rows
-# must equal a local unsharded run bit for bit (wall time aside).
+# must equal a local unsharded run bit for bit (wall time aside). Then an adaptive sweep runs as
+# a chain of per-round arrays and planning jobs, and must equal its local run too.
 #
 #   tests/slurm/cluster_test.sh SKIDLAB_BINARY [EXAMPLE_BINARY]
 #
@@ -237,6 +238,45 @@ echo "$report"
 [ "$rc" -eq 3 ] && echo "$report" | grep -q "missing shards (of 4): 3" || { echo "FAIL: check did not report shard 3 missing (exit $rc)"; exit 1; }
 passed=1
 
+# An adaptive sweep as a Slurm chain: a planning job per round submits that round's job array
+# and, after it, the next planning job, until no round is needed; then it summarises. Rows and
+# _adaptive.json must equal a local adaptive run.
+expa="$work/adaptive.toml"
+cat > "$expa" <<TOML
+name = "slurm-adaptive"
+seed = 99
+horizon_s = 10.0
+controllers = ["lyapunov", "dfl"]
+[loop]
+noise_scale = 1.0
+hold_s = 0.01
+[axes]
+delay_s = { values = [0.0, 0.04, 0.08] }
+[adaptive]
+round_replicates = 48
+max_replicates = 192
+decide = { threshold = 0.2, confidence = 0.9 }
+refine = { axis = "delay_s", tolerance = 0.02 }
+TOML
+outa="$work/adaptive-out"
+starta=$(date +%s)
+SKIDLAB="$bin" "$repo/experiments/slurm/submit.sh" --adaptive "$expa" "$outa" 3 --chdir="$work/jobs" --output="$work/jobs/%x-%A_%a.out"
+for _ in $(seq 2400); do
+  grep -q '^done' "$outa/_slurm_chain.log" 2>/dev/null && break
+  sleep 0.25
+done
+cat "$outa/_slurm_chain.log" 2>/dev/null || true
+grep -q '^done' "$outa/_slurm_chain.log" 2>/dev/null || { echo "FAIL: the adaptive chain did not finish"; squeue; exit 1; }
+rounds=$(grep -c '^round' "$outa/_slurm_chain.log")
+[ "$rounds" -ge 3 ] || { echo "FAIL: the chain ran $rounds rounds, expected at least 3"; exit 1; }
+echo "adaptive chain: $rounds rounds in $(( $(date +%s) - starta )) s"
+"$bin" run "$expa" --quiet --out "$work/adaptive-local" > /dev/null
+python3 "$here/compare_rows.py" "$work/adaptive-local" --vs "$outa"
+cmp "$work/adaptive-local/_adaptive.json" "$outa/_adaptive.json" || { echo "FAIL: the chain's _adaptive.json differs from the local run's"; exit 1; }
+grep -q "Boundaries found by the search" "$outa/summary.md" || { echo "FAIL: the chain's summary lacks the boundary table"; exit 1; }
+echo "adaptive Slurm chain equals the local adaptive run"
+passed=$((passed + 1))
+
 # A user's own law through the unchanged scripts: the example binary as SKIDLAB.
 if [ -n "$example" ]; then
   exp3="$work/three.toml"
@@ -266,6 +306,6 @@ TOML
   python3 "$here/compare_rows.py" "$work/three-local" --vs "$out3"
   grep -q kanayama "$out3/summary.md" || { echo "FAIL: the three-law summary lacks the third law"; exit 1; }
   echo "three-law array (the example binary) equals its local run"
-  passed=2
+  passed=$((passed + 1))
 fi
 echo "slurm cluster test: $passed passed, 0 failed"
