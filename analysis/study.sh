@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Regenerate the README's study tables: run every shipped sweep (about 2 minutes on 2 cores,
+# Regenerate the README's study tables: run every shipped sweep (about 6 minutes on 2 cores,
 # release build) and write the summaries the README quotes into analysis/study/.
 #   bash analysis/study.sh [OUT_ROOT]
 set -euo pipefail
@@ -22,6 +22,18 @@ $S summarize "$root/friction" --format markdown > "$o/friction.md"
 $S summarize "$root/mass_error" --format markdown --boundary mass_error > "$o/mass_error.md"
 $S summarize "$root/d0_error" --format markdown > "$o/d0_error.md"
 $S summarize "$root/delay_hold" --plots "$o/figures" --heatmap delay_s,hold_s --rms-vs delay_s > /dev/null
+# Adaptive sweeps: the noise and delay margins found by the boundary search, and the uniform
+# grid that gives one of them the same resolution (analysis/margins_grid_check.py compares).
+for f in margins_noise margins_delay; do
+  [ -f "$root/$f/_adaptive.json" ] && grep -q '"status": "complete"' "$root/$f/_adaptive.json" \
+    || $S run "experiments/$f.toml" --quiet --out "$root/$f" --resume
+  $S summarize "$root/$f" --format markdown > "$o/$f.md"
+done
+[ -f "$root/margins_delay_grid/_manifest-s0001of0001.json" ] && grep -q '"status": "complete"' "$root/margins_delay_grid/_manifest-s0001of0001.json" \
+  || $S run experiments/margins_delay_grid.toml --quiet --out "$root/margins_delay_grid" --resume
+$S summarize "$root/margins_delay_grid" --format csv > "$root/margins_delay_grid.csv"
+$S summarize "$root/margins_delay" --format json > "$root/margins_delay.json"
+python3 analysis/margins_grid_check.py "$root/margins_delay_grid.csv" "$root/margins_delay.json" lyapunov 0.005 > "$o/margins_grid_check.md"
 # The paper's cells with the example's third law (examples/custom_controller.rs).
 cargo build --release --locked --quiet --example custom_controller
 E=target/release/examples/custom_controller

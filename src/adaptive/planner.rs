@@ -7,7 +7,10 @@
 //! [`Design`]): along each *line* (a controller and one combination of the other grid axes),
 //! wherever two neighbouring points are decided on opposite sides of the threshold and lie more
 //! than the tolerance apart, their midpoint joins the line with `round_replicates` runs.
-//! A midpoint that ends undecided stays so: the bracket around it is reported, never guessed.
+//! A midpoint that ends undecided (at `max_replicates`) stays so: it is reported, never
+//! guessed, and the search goes on between it and its decided neighbours, so the table gives
+//! the last value decided below and the first decided above as close to the boundary as
+//! `max_replicates` can decide, with the undecided values between them.
 //!
 //! Run ids and seeds are those of [`crate::experiment::Plan::run_spec`] with the lattice as the
 //! axis's values and `max_replicates` replicates per point, so they are a pure function of a
@@ -231,7 +234,8 @@ impl Design {
     }
 
     /// What a sweep may cost, in runs: `(worst, typical)`. Worst: every coarse cell and, on
-    /// each line, one boundary's `depth` midpoints, all reaching `max_replicates`. Typical: each
+    /// each line, one boundary's `depth` midpoints and `depth` more on either side of an
+    /// undecided one, all reaching `max_replicates`. Typical: each
     /// coarse cell costs what a failure-free one does ([`Design::clear_runs`]), each midpoint
     /// halfway between that and `max_replicates` (the last ones sit near the threshold).
     pub fn estimate_runs(&self) -> (u64, u64) {
@@ -249,7 +253,7 @@ impl Design {
             Some(r) => coarse / r.coarse.len() as u64,
         };
         let nc = self.controllers;
-        let worst = nc * (coarse + lines * depth) * max;
+        let worst = nc * (coarse + 3 * lines * depth) * max;
         let typical = nc * (coarse * clear + lines * depth * (clear + max) / 2);
         (worst, typical)
     }
@@ -341,12 +345,8 @@ impl Design {
                     self.state(tally(self.point_at(base, a), c)),
                     self.state(tally(self.point_at(base, b), c)),
                 );
-                let opposite = matches!(
-                    (sa, sb),
-                    (CellState::Below, CellState::Above) | (CellState::Above, CellState::Below)
-                );
                 let wide = r.values[b as usize] - r.values[a as usize] > tol * (1.0 + 1e-9);
-                if opposite && wide && b - a >= 2 {
+                if brackets(sa, sb) && wide && b - a >= 2 {
                     cells.push(RoundCell {
                         grid_index: self.point_at(base, (a + b) / 2),
                         controller: c,
@@ -457,6 +457,18 @@ impl Design {
     }
 }
 
+/// Whether neighbours in states `a`, `b` leave a bracket worth a midpoint: decided on opposite
+/// sides, or a decided cell beside one that ended undecided (the midpoint then narrows the
+/// last value decided on that side towards the boundary; two undecided neighbours say
+/// nothing a midpoint could decide).
+fn brackets(a: CellState, b: CellState) -> bool {
+    use CellState::*;
+    matches!(
+        (a, b),
+        (Below, Above) | (Above, Below) | (Below | Above, Undecided) | (Undecided, Below | Above)
+    )
+}
+
 /// What a line's search found.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -558,7 +570,7 @@ mod tests {
         // at 5 % clears in 96 runs (three rounds of 32).
         assert_eq!(d.clear_runs(), 96);
         let (worst, typical) = d.estimate_runs();
-        assert_eq!(worst, 2 * (9 + 4) * 1024);
+        assert_eq!(worst, 2 * (9 + 3 * 4) * 1024);
         assert_eq!(typical, 2 * (9 * 96 + 4 * (96 + 1024) / 2));
         let (_, plans) = drive(&d, |x, c, _| x >= [0.3371, 0.61][c as usize]);
         let spent: u64 = plans.iter().map(|p| p.runs()).sum();
@@ -629,23 +641,23 @@ mod tests {
         let b = d.boundaries(&t);
         assert_eq!(b.len(), 1, "{b:?}");
         let b = &b[0];
-        // The cells at 0.3 and 0.4 end undecided at max_replicates; the bracket spans them.
+        // The cells at 0.3 and 0.4 end undecided at max_replicates; the search closes in on
+        // the plateau from both sides (to within a lattice step of 0.00625) and reports every
+        // value on it as undecided.
         assert_eq!(b.kind, BoundaryKind::Bracket);
-        assert_eq!((b.lo, b.hi), (Some(0.2), Some(0.5)));
-        assert_eq!(b.undecided_between, vec![0.3, 0.4]);
-        for x in [0.3, 0.4] {
-            let g = d
-                .refine
-                .as_ref()
-                .unwrap()
-                .values
-                .iter()
-                .position(|v| *v == x)
-                .unwrap();
+        let (lo, hi) = (b.lo.unwrap(), b.hi.unwrap());
+        assert!(lo < 0.3 && 0.3 - lo <= 0.01, "last below {lo}");
+        assert_eq!(hi, 0.5);
+        assert!(b.undecided_between.contains(&0.3) && b.undecided_between.contains(&0.4));
+        let values = &d.refine.as_ref().unwrap().values;
+        for &x in &b.undecided_between {
+            assert!((0.3..0.5).contains(&x), "{x} is off the plateau");
+            let g = values.iter().position(|v| *v == x).unwrap();
             let tl = t[&(g as u64, 0)];
             assert_eq!(tl.runs, 256);
             assert_eq!(d.state(tl), CellState::Undecided);
         }
+        assert!(0.5 - b.undecided_between.last().unwrap() <= 0.01);
     }
 
     #[test]

@@ -729,7 +729,22 @@ fn resolve(
         cfg.prepare()
             .map_err(|e| invalid(file, file_key_for(&e.param), e.message))?;
     }
-    // ... and so must each axis value on its own (random axes: their support's ends).
+    let adaptive = match &raw.adaptive {
+        None => None,
+        Some(a) => Some(resolve_adaptive(
+            a,
+            &raw,
+            &mut grid,
+            controllers.len(),
+            file,
+        )?),
+    };
+    let refined_axis = adaptive
+        .as_ref()
+        .and_then(|d| d.refine.as_ref())
+        .map(|r| grid[r.index].axis);
+    // ... and so must each axis value on its own (random axes: their support's ends; a
+    // boundary search: every value of its lattice, so that no midpoint is an invalid run).
     for (axis, vals) in grid
         .iter()
         .map(|g| (g.axis, g.values.clone()))
@@ -743,22 +758,21 @@ fn resolve(
                 let key = format!("axes.{}", axis.key());
                 axis.apply(&v, &mut cfg, &unit_sigma, &mut ns, &references)
                     .map_err(|e| invalid(file, key.clone(), e))?;
-                cfg.prepare()
-                    .map_err(|e| invalid(file, key.clone(), format!("value {v}: {e}")))?;
+                cfg.prepare().map_err(|e| match refined_axis {
+                    Some(a) if a == axis => invalid(
+                        file,
+                        "adaptive.refine.tolerance",
+                        format!(
+                            "the search along {} would try {v}, which is not a valid value: {e}; choose grid values and a tolerance whose midpoints are valid (for a delay or hold: coarse steps of step_s × 2^k)",
+                            axis.key()
+                        ),
+                    ),
+                    _ => invalid(file, key.clone(), format!("value {v}: {e}")),
+                })?;
             }
         }
     }
 
-    let adaptive = match &raw.adaptive {
-        None => None,
-        Some(a) => Some(resolve_adaptive(
-            a,
-            &raw,
-            &mut grid,
-            controllers.len(),
-            file,
-        )?),
-    };
     let replicates = adaptive
         .as_ref()
         .map_or(replicates, |d| d.settings.max_replicates);

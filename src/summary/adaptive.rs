@@ -67,11 +67,15 @@ pub fn cell_table(plan: &Plan, tallies: &Tallies) -> Table {
     t
 }
 
+/// The probability with which the uniform grid of [`uniform_grid_runs`] decides each
+/// bracket end (a design's power).
+pub const GRID_POWER: f64 = 0.9;
+
 /// The runs a uniform grid needs to give boundary `b` the same bracket: the grid's points at
 /// the tolerance's resolution over the axis's range, each with the replicates a fixed-n
 /// Wilson interval needs to decide the harder of the bracket's two ends at the same
-/// confidence (the grid holds both ends as neighbours). `None` for a line without a decided
-/// cell.
+/// confidence with probability [`GRID_POWER`], at the rates the search estimated there (the
+/// grid holds both ends as neighbours). `None` for a line without a decided cell.
 pub fn uniform_grid_runs(plan: &Plan, b: &Boundary) -> Option<u64> {
     let d = plan.adaptive.as_ref()?;
     let r = d.refine.as_ref()?;
@@ -90,7 +94,7 @@ pub fn uniform_grid_runs(plan: &Plan, b: &Boundary) -> Option<u64> {
         .filter(|t| t.runs > 0)
         .filter_map(|t| {
             let p = t.failures as f64 / t.runs as f64;
-            fixed_n_to_decide(p, threshold, confidence, 1 << 24)
+            fixed_n_to_decide(p, threshold, confidence, GRID_POWER, 1 << 20)
         })
         .max()?;
     Some(points * n)
@@ -177,4 +181,22 @@ pub fn boundary_table(plan: &Plan, boundaries: &[Boundary]) -> Table {
         t.push(row);
     }
     t
+}
+
+/// The search's runs against the uniform grid's, over every line with a decided cell: each
+/// line's runs once, and its grid once (the largest of its boundaries' grids, since one grid
+/// serves all of a line's brackets). `(search, grid)`.
+pub fn search_vs_grid(plan: &Plan, boundaries: &[Boundary]) -> (u64, u64) {
+    let mut lines: std::collections::BTreeMap<(u64, u64), (u64, u64)> = Default::default();
+    for b in boundaries {
+        if let Some(g) = uniform_grid_runs(plan, b) {
+            let e = lines
+                .entry((b.controller, b.line_base))
+                .or_insert((b.line_runs, 0));
+            e.1 = e.1.max(g);
+        }
+    }
+    lines
+        .values()
+        .fold((0, 0), |(s, g), (ls, lg)| (s + ls, g + lg))
 }

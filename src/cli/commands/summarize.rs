@@ -246,10 +246,12 @@ fn adaptive_tables(
         );
     }
     let cells = crate::summary::adaptive::cell_table(&plan, &tallies);
+    let found = d.boundaries(&tallies);
     let bounds = d
         .refine
         .as_ref()
-        .map(|_| crate::summary::adaptive::boundary_table(&plan, &d.boundaries(&tallies)));
+        .map(|_| crate::summary::adaptive::boundary_table(&plan, &found));
+    let (search, grid) = crate::summary::adaptive::search_vs_grid(&plan, &found);
     let render = |t: &crate::summary::render::Table| match a.format {
         FormatArg::Markdown => t.to_markdown(),
         FormatArg::Csv => t.to_csv(),
@@ -265,6 +267,13 @@ fn adaptive_tables(
         if let Some(b) = &bounds {
             text.push_str("\nBoundaries found by the search:\n");
             text.push_str(&render(b));
+            if grid > 0 {
+                text.push_str(&format!(
+                    "\nThe search spent {search} runs; a uniform grid at the tolerance's resolution needs {grid} ({:.1}× as many) to decide the same bracket ends with {:.0} % probability each.\n",
+                    grid as f64 / search as f64,
+                    100.0 * crate::summary::adaptive::GRID_POWER
+                ));
+            }
         }
     }
     Ok(serde_json::json!({
@@ -273,6 +282,8 @@ fn adaptive_tables(
         "rounds": state.map(|s| s.rounds),
         "cells": cells.to_json(),
         "boundaries": bounds.map(|b| b.to_json()),
+        "search_runs": search,
+        "uniform_grid_runs": grid,
     }))
 }
 
