@@ -20,7 +20,7 @@ controllers = ["lyapunov", "dfl"]
 noise_scale = 1.0
 hold_s = 0.01
 [axes]
-delay_s = { values = [0.0, 0.02, 0.04, 0.08] }
+delay_s = { values = [0.0, 0.02, 0.04, 0.06, 0.08] }
 [adaptive]
 round_replicates = 16
 max_replicates = 256
