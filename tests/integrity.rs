@@ -294,6 +294,50 @@ fn schema_1_directories_stay_readable_and_are_not_resumed_by_a_newer_format() {
     );
 }
 
+/// A directory written by the previous format (schema 2, before rounds: made with skidlab at
+/// 2fc3dc8 from `fixtures/legacy.toml`, one trace) is checked, summarised and replayed bit for
+/// bit by this version (its rows are round 0), and never resumed by it.
+#[test]
+fn schema_2_directories_stay_readable_and_replayable() {
+    let t = tempfile::tempdir().unwrap();
+    let fixtures = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures");
+    let dir = t.path().join("schema2");
+    copy_dir(&fixtures.join("schema2"), &dir);
+    let c = ok(&skidlab().args(["check", s(&dir)]).output().unwrap()).clone();
+    assert!(text(&c).contains("complete"), "{}", text(&c));
+    let sm = ok(&skidlab()
+        .args(["summarize", s(&dir), "--format", "csv"])
+        .output()
+        .unwrap())
+    .clone();
+    assert_eq!(String::from_utf8_lossy(&sm.stdout).lines().count(), 5, "{}", text(&sm));
+    for id in 0..12 {
+        let r = ok(&skidlab()
+            .args(["replay", s(&dir), &id.to_string()])
+            .output()
+            .unwrap())
+        .clone();
+        assert!(
+            text(&r).contains("all 59 columns equal the stored row"),
+            "run {id}: {}",
+            text(&r)
+        );
+    }
+    let o = skidlab()
+        .args([
+            "run",
+            s(&fixtures.join("legacy.toml")),
+            "--quiet",
+            "--resume",
+            "--out",
+            s(&dir),
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("schema 2"), "{}", text(&o));
+}
+
 /// A slow one-thread sweep (for the concurrency tests).
 fn slow(dir: &Path) -> PathBuf {
     let p = dir.join("slow.toml");
