@@ -82,6 +82,14 @@ fn rows_do_not_depend_on_threads_or_chunking() {
         serde_json::from_slice(&std::fs::read(a.join("_adaptive.json")).unwrap()).unwrap();
     assert_eq!(st["status"], "complete");
     assert_eq!(st["planned_runs"].as_u64().unwrap(), ra.len() as u64);
+    // Each round's manifest records its plan and the settings.
+    let m: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(a.join("_manifest-r0001-s0001of0001.json")).unwrap())
+            .unwrap();
+    assert_eq!(m["round"]["round"], 1);
+    assert!(!m["round"]["cells"].as_array().unwrap().is_empty());
+    assert_eq!(m["adaptive"]["max_replicates"], 256);
+    assert_eq!(m["schema_version"], 3);
 }
 
 #[test]

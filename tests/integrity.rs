@@ -310,7 +310,12 @@ fn schema_2_directories_stay_readable_and_replayable() {
         .output()
         .unwrap())
     .clone();
-    assert_eq!(String::from_utf8_lossy(&sm.stdout).lines().count(), 5, "{}", text(&sm));
+    assert_eq!(
+        String::from_utf8_lossy(&sm.stdout).lines().count(),
+        5,
+        "{}",
+        text(&sm)
+    );
     for id in 0..12 {
         let r = ok(&skidlab()
             .args(["replay", s(&dir), &id.to_string()])

@@ -121,7 +121,15 @@ impl Scan {
     }
 }
 
-fn scan(plan: &Plan, dir: &Path) -> Result<Scan, AdaptiveError> {
+/// What one process already knows of a directory: the tallies of the rounds it verified
+/// complete, so that a long adaptive run verifies (hashes) each round's parts once, not once
+/// per later round. Start with `ScanCache::default()`; pass the same one to every step.
+#[derive(Debug, Default)]
+pub struct ScanCache {
+    complete: std::collections::BTreeMap<u64, Tallies>,
+}
+
+fn scan(plan: &Plan, dir: &Path, cache: &mut ScanCache) -> Result<Scan, AdaptiveError> {
     let read = |e: &dyn std::fmt::Display| AdaptiveError::Read {
         dir: dir.to_path_buf(),
         message: e.to_string(),
@@ -130,7 +138,10 @@ fn scan(plan: &Plan, dir: &Path) -> Result<Scan, AdaptiveError> {
         return Ok(Scan::default());
     }
     let mut set = SweepSet::open(&[dir.to_path_buf()]).map_err(|e| read(&e))?;
-    let c = set.verify(Verify::Full).map_err(|e| read(&e))?;
+    let known: BTreeSet<u64> = cache.complete.keys().copied().collect();
+    let c = set
+        .verify_except(&known, Verify::Full)
+        .map_err(|e| read(&e))?;
     let rounds: BTreeSet<u64> = set
         .manifests
         .iter()
@@ -138,6 +149,11 @@ fn scan(plan: &Plan, dir: &Path) -> Result<Scan, AdaptiveError> {
         .collect();
     let mut out = Scan::default();
     for r in rounds {
+        if let Some(t) = cache.complete.get(&r) {
+            out.rounds.push((r, Ok(())));
+            out.tallies.insert(r, t.clone());
+            continue;
+        }
         let state = match c.by_round.iter().find(|(k, _)| *k == r) {
             Some((_, rc)) if rc.is_complete() && rc.incomplete_shards.is_empty() => Ok(()),
             Some((_, rc)) => Err(rc.problems().join("; ")),
@@ -179,12 +195,18 @@ fn scan(plan: &Plan, dir: &Path) -> Result<Scan, AdaptiveError> {
         })
         .map_err(|e| read(&e))?;
     }
+    for (r, state) in &out.rounds {
+        if state.is_ok() && !cache.complete.contains_key(r) {
+            let t = out.tallies.get(r).cloned().unwrap_or_default();
+            cache.complete.insert(*r, t);
+        }
+    }
     Ok(out)
 }
 
 /// The tallies of rounds `0..before` from the verified parts in `dir`.
 pub fn tallies(plan: &Plan, dir: &Path, before: u64) -> Result<Tallies, AdaptiveError> {
-    Ok(scan(plan, dir)?.before(before))
+    Ok(scan(plan, dir, &mut ScanCache::default())?.before(before))
 }
 
 /// Round `round`'s plan from a scan; rounds `0..round` must be complete.
@@ -213,7 +235,12 @@ fn plan_from(plan: &Plan, dir: &Path, s: &Scan, round: u64) -> Result<Next, Adap
 
 /// The plan of round `round`, which needs rounds `0..round` complete in `dir`.
 pub fn plan_round(plan: &Plan, dir: &Path, round: u64) -> Result<Next, AdaptiveError> {
-    plan_from(plan, dir, &scan(plan, dir)?, round)
+    plan_from(
+        plan,
+        dir,
+        &scan(plan, dir, &mut ScanCache::default())?,
+        round,
+    )
 }
 
 /// The round `dir` is at: the first unfinished round, else the one after the last complete
@@ -229,16 +256,20 @@ fn current_round(s: &Scan) -> u64 {
 /// the last complete round (round 0 in a fresh directory), or [`Next::Done`].
 pub fn next_round(plan: &Plan, dir: &Path) -> Result<Next, AdaptiveError> {
     design(plan)?;
-    let s = scan(plan, dir)?;
+    let s = scan(plan, dir, &mut ScanCache::default())?;
     plan_from(plan, dir, &s, current_round(&s))
 }
 
 /// Write `_adaptive.json`: every round planned up to the current one (each re-planned from
 /// the rows on disk, so the file is a pure function of them), with the boundary table when no
 /// round is needed. Returns the state and what comes next.
-pub fn write_state(plan: &Plan, dir: &Path) -> Result<(AdaptiveState, Next), AdaptiveError> {
+pub fn write_state(
+    plan: &Plan,
+    dir: &Path,
+    cache: &mut ScanCache,
+) -> Result<(AdaptiveState, Next), AdaptiveError> {
     let d = design(plan)?;
-    let s = scan(plan, dir)?;
+    let s = scan(plan, dir, cache)?;
     let current = current_round(&s);
     let next = plan_from(plan, dir, &s, current)?;
     let mut rounds = vec![];
@@ -334,13 +365,14 @@ pub fn run_round(
     plan: &Plan,
     opts: &SweepOptions,
     round: Option<u64>,
+    cache: &mut ScanCache,
     obs: &dyn SweepObserver,
     interrupt: &AtomicBool,
 ) -> Result<Option<(RoundPlan, SweepReport)>, AdaptiveError> {
     let next = match round {
         // A job array's task: the planner job keeps the state file.
         Some(r) => plan_round(plan, &opts.out_dir, r)?,
-        None => write_state(plan, &opts.out_dir)?.1,
+        None => write_state(plan, &opts.out_dir, cache)?.1,
     };
     let Next::Round(rp) = next else {
         return Ok(None);
@@ -365,7 +397,8 @@ pub fn run_adaptive(
     design(plan)?;
     check_fresh(plan, opts)?;
     let mut out = vec![];
-    while let Some((rp, report)) = run_round(plan, opts, None, obs, interrupt)? {
+    let mut cache = ScanCache::default();
+    while let Some((rp, report)) = run_round(plan, opts, None, &mut cache, obs, interrupt)? {
         let stop = report.interrupted || !report.complete;
         out.push((rp, report));
         if stop {

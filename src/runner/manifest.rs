@@ -59,6 +59,10 @@ pub struct Manifest {
     /// (the shard's runs are the plan's, split as a plain sweep's ids are). Absent otherwise.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub round: Option<crate::adaptive::RoundPlan>,
+    /// In an adaptive sweep: its settings (also in `experiment_toml`; here for readers of the
+    /// manifest alone).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub adaptive: Option<crate::adaptive::AdaptiveSettings>,
 }
 
 /// Which shard of which round (rounds only in adaptive sweeps): what a shard's files are named

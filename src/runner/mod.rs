@@ -333,6 +333,9 @@ pub fn new_manifest(
         started_unix_s: now,
         updated_unix_s: now,
         round: round.cloned(),
+        adaptive: round
+            .and(plan.adaptive.as_ref())
+            .map(|d| d.settings.clone()),
     }
 }
 

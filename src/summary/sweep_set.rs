@@ -84,6 +84,17 @@ impl SweepSet {
     /// then on [`SweepSet::part_files`] returns only the parts that passed, once each.
     /// Memory is proportional to the parts present, not to the runs planned.
     pub fn verify(&mut self, mode: Verify) -> Result<Completeness, SweepSetError> {
+        self.verify_except(&BTreeSet::new(), mode)
+    }
+
+    /// [`SweepSet::verify`], leaving out the rounds of an adaptive sweep in `known` (ones the
+    /// caller verified complete before): their parts are neither checked nor returned by
+    /// [`SweepSet::part_files`], and the counts are the other rounds'.
+    pub fn verify_except(
+        &mut self,
+        known: &BTreeSet<u64>,
+        mode: Verify,
+    ) -> Result<Completeness, SweepSetError> {
         let rounds: BTreeSet<Option<u64>> = self
             .manifests
             .iter()
@@ -91,7 +102,12 @@ impl SweepSet {
             .collect();
         let mut verified = vec![];
         let mut parts: Vec<(Option<u64>, Completeness)> = vec![];
-        for (i, &round) in rounds.iter().enumerate() {
+        let todo: Vec<Option<u64>> = rounds
+            .iter()
+            .copied()
+            .filter(|r| !r.is_some_and(|r| known.contains(&r)))
+            .collect();
+        for (i, &round) in todo.iter().enumerate() {
             let c = self.verify_round(round, &rounds, i == 0, mode, &mut verified)?;
             parts.push((round, c));
         }

@@ -76,7 +76,8 @@ fn run_adaptive(
     let opts = options(&a, plan)?;
     let out = opts.out_dir.clone();
     if a.plan_next {
-        let (state, next) = adaptive::write_state(plan, &out).map_err(usage_or_not)?;
+        let (state, next) = adaptive::write_state(plan, &out, &mut adaptive::ScanCache::default())
+            .map_err(usage_or_not)?;
         match next {
             adaptive::Next::Done => println!(
                 "done rounds={} runs={}",
@@ -91,6 +92,7 @@ fn run_adaptive(
         adaptive::check_fresh(plan, &opts).map_err(usage_or_not)?;
     }
     let threads_used = opts.threads.unwrap_or_else(logical_cpus);
+    let mut cache = adaptive::ScanCache::default();
     loop {
         let progress = SweepProgress::new(super::super::progress::ProgressOptions {
             quiet: a.quiet,
@@ -103,22 +105,39 @@ fn run_adaptive(
                 opts.shard.count
             ),
         });
-        let step = adaptive::run_round(plan, &opts, a.round, &progress, &interrupt.flag)
-            .map_err(usage_or_not)?;
+        let step =
+            adaptive::run_round(plan, &opts, a.round, &mut cache, &progress, &interrupt.flag)
+                .map_err(usage_or_not)?;
         progress.finish();
         let Some((rp, report)) = step else {
             print_adaptive_done(plan, &out, a.round)?;
             return Ok(());
         };
-        if !a.quiet {
+        for (from, to, why) in &report.moved_aside {
             eprintln!(
-                "round {}: {} cells, {} runs",
-                rp.round,
-                rp.cells.len(),
-                rp.runs()
+                "warning: {}: {why}; moved to {} and its runs redone",
+                from.display(),
+                to.display()
             );
         }
-        print_report(plan, &report, &out, opts.shard);
+        // One line per round (a search may take a hundred; none with --quiet); the totals and
+        // the boundaries at the end.
+        if !a.quiet {
+            println!(
+                "round {}: {} cells, {} runs ({} simulated now, {} failed) in {:.1} s{}",
+                rp.round,
+                rp.cells.len(),
+                rp.runs(),
+                report.simulated,
+                report.failed,
+                report.wall_s,
+                if report.skipped > 0 {
+                    format!(", {} already done", report.skipped)
+                } else {
+                    String::new()
+                }
+            );
+        }
         if report.interrupted {
             eprintln!("{}", resume_hint(&a, &report, &out));
             std::process::exit(interrupt.exit_code());
