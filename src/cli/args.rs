@@ -73,6 +73,10 @@ pub struct ReplayArgs {
     /// Also write its tracking and error figures (PNG and SVG) into DIR.
     #[arg(long, value_name = "DIR")]
     pub plots: Option<PathBuf>,
+    /// Resolution of the PNG figures, dots per inch (recorded in the file; sizes and line
+    /// widths scale with it): 150 for screens, 300 for print. SVGs stay vector.
+    #[arg(long, default_value_t = 150.0, value_name = "DPI")]
+    pub dpi: f64,
     /// Output format: table or json.
     #[arg(long, value_enum, default_value = "table")]
     pub format: FormatArg,
@@ -137,6 +141,10 @@ pub struct SummarizeArgs {
     /// figures for every trace in the outputs' traces/.
     #[arg(long, value_name = "DIR")]
     pub plots: Option<PathBuf>,
+    /// Resolution of the PNG figures, dots per inch (recorded in the file; sizes and line
+    /// widths scale with it): 150 for screens, 300 for print. SVGs stay vector.
+    #[arg(long, default_value_t = 150.0, value_name = "DPI")]
+    pub dpi: f64,
     /// Axes of the heatmap, X,Y (default: the first two varied axes).
     #[arg(long, value_name = "X,Y")]
     pub heatmap: Option<String>,
@@ -301,6 +309,10 @@ pub struct SimulateArgs {
     /// Write the tracking and error figures (PNG and SVG) into DIR.
     #[arg(long, value_name = "DIR")]
     pub plots: Option<PathBuf>,
+    /// Resolution of the PNG figures, dots per inch (recorded in the file; sizes and line
+    /// widths scale with it): 150 for screens, 300 for print. SVGs stay vector.
+    #[arg(long, default_value_t = 150.0, value_name = "DPI")]
+    pub dpi: f64,
 }
 
 #[derive(Debug, Args)]
@@ -320,6 +332,10 @@ pub struct PaperArgs {
     /// Write the paper's figures (PNG and SVG) into DIR.
     #[arg(long, value_name = "DIR")]
     pub plots: Option<PathBuf>,
+    /// Resolution of the PNG figures, dots per inch (recorded in the file; sizes and line
+    /// widths scale with it): 150 for screens, 300 for print. SVGs stay vector.
+    #[arg(long, default_value_t = 150.0, value_name = "DPI")]
+    pub dpi: f64,
 }
 
 #[derive(Debug, Args)]

@@ -310,3 +310,14 @@ pub(crate) fn write_trace_file(
         other => anyhow::Error::new(other).context("writing --trace"),
     })
 }
+
+/// `--dpi`, checked: the figures' scale.
+pub(crate) fn scale(dpi: f64) -> anyhow::Result<crate::plot::style::Scale> {
+    if !(dpi.is_finite() && (50.0..=1200.0).contains(&dpi)) {
+        return Err(UsageError(format!(
+            "--dpi: needs dots per inch between 50 and 1200 (150 for screens, 300 for print), got {dpi}"
+        ))
+        .into());
+    }
+    Ok(crate::plot::style::Scale { dpi })
+}

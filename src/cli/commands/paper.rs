@@ -93,11 +93,14 @@ fn simulate_scenarios(a: &PaperArgs, reg: &Registry) -> Result<(Table, Vec<serde
                 .with_context(|| format!("scenario {}", sc.id))?;
             let (m, trace) = sim::run_traced(&p, a.seed);
             if let Some(dir) = &a.plots {
+                let mut ctx = crate::plot::figures::TraceContext::of(&cfg, None, m.failure_time_s);
+                ctx.title = format!("{}, {}", law.name(), sc.title);
                 crate::plot::figures::paper_figures(
                     dir,
                     &format!("{}_{}", sc.id, law.name()),
-                    &format!("{}, {}", law.name(), sc.title),
+                    &ctx,
                     &trace.samples,
+                    &scale(a.dpi)?,
                 )?;
             }
             let failed = match (m.failed, m.failure_time_s) {

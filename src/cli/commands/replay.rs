@@ -68,12 +68,12 @@ fn write_trace_outputs(
     if let Some(dir) = &a.plots {
         std::fs::create_dir_all(dir)
             .with_context(|| format!("creating --plots directory {}", dir.display()))?;
-        let k = cfg.controller.name();
         figures::paper_figures(
             dir,
             &format!("run-{:08}", r.run_id),
-            &format!("{k}, {}, run {}", cfg.reference.name(), r.run_id),
+            &figures::TraceContext::of(cfg, Some(r.run_id), r.record.metrics.failure_time_s),
             &t.samples,
+            &scale(a.dpi)?,
         )?;
     }
     Ok(())

@@ -24,7 +24,7 @@ pub(crate) fn simulate(a: SimulateArgs, reg: &Registry) -> Result<()> {
         (sim::run(&prepared, seed), None)
     };
     if let Some(t) = &trace {
-        write_trace_outputs(&a, &cfg, t)?;
+        write_trace_outputs(&a, &cfg, t, m.failure_time_s)?;
     }
     let header = [
         ("controller", serde_json::Value::from(cfg.controller.name())),
@@ -120,7 +120,12 @@ fn from_json(path: &std::path::Path, reg: &Registry) -> Result<(RunConfig, u64)>
 }
 
 /// `--trace FILE` and `--plots DIR`.
-fn write_trace_outputs(a: &SimulateArgs, cfg: &RunConfig, t: &sim::Trace) -> Result<()> {
+fn write_trace_outputs(
+    a: &SimulateArgs,
+    cfg: &RunConfig,
+    t: &sim::Trace,
+    failure_time_s: Option<f64>,
+) -> Result<()> {
     if let Some(path) = &a.trace {
         let info = crate::output::trace_file::TraceInfo {
             run_id: None,
@@ -135,8 +140,9 @@ fn write_trace_outputs(a: &SimulateArgs, cfg: &RunConfig, t: &sim::Trace) -> Res
         crate::plot::figures::paper_figures(
             dir,
             &format!("{r}_{k}"),
-            &format!("{k}, {r}"),
+            &crate::plot::figures::TraceContext::of(cfg, None, failure_time_s),
             &t.samples,
+            &scale(a.dpi)?,
         )?;
     }
     Ok(())

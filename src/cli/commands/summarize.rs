@@ -25,7 +25,7 @@ pub(crate) fn boundary_axes(m: &crate::runner::manifest::Manifest, reg: &Registr
 }
 
 /// What the flags resolve to, all checked before anything is read or written.
-struct Resolved {
+pub(crate) struct Resolved {
     /// Grouping columns.
     by: Vec<String>,
     /// Heatmap axes (x, y), if one is drawn.
@@ -70,7 +70,7 @@ pub(crate) fn summarize(a: SummarizeArgs, reg: &Registry) -> Result<()> {
         (None, _) => print!("{text}"),
     }
     if let Some(dir) = &a.plots {
-        write_figures(dir, &set, &r)?;
+        write_figures(dir, &set, &r, &a, reg)?;
     }
     Ok(())
 }
@@ -287,29 +287,204 @@ fn adaptive_tables(
     }))
 }
 
-/// `--plots DIR`: the failure heatmap, RMS against an axis, and the paper figures of every
-/// stored trace.
-fn write_figures(dir: &std::path::Path, set: &SweepSet, r: &Resolved) -> Result<()> {
+/// `--plots DIR`: the failure heatmaps, failure rate and RMS error against an axis, the RMS
+/// error's CDF, and the paper figures of every stored trace.
+fn write_figures(
+    dir: &std::path::Path,
+    set: &SweepSet,
+    r: &Resolved,
+    a: &SummarizeArgs,
+    reg: &Registry,
+) -> Result<()> {
     std::fs::create_dir_all(dir)
         .with_context(|| format!("creating --plots directory {}", dir.display()))?;
+    let sc = scale(a.dpi)?;
     let mut written = vec![];
+    for (stem, fig) in sweep_figures(set, r, a.threshold)? {
+        written.extend(fig.save(&dir.join(stem), &sc)?);
+    }
+    for (stem, ctx, samples) in trace_figures(set, reg)? {
+        written.extend(figures::paper_figures(dir, &stem, &ctx, &samples, &sc)?);
+    }
+    eprintln!(
+        "{} figure files written to {}",
+        written.len(),
+        dir.display()
+    );
+    Ok(())
+}
+
+/// One sweep figure, whichever kind.
+pub(crate) enum SweepFigure {
+    Heatmap(crate::summary::group::Summary, Vec<String>),
+    Rms(crate::summary::group::Summary, Vec<String>),
+    Failure(
+        crate::summary::group::Summary,
+        Vec<String>,
+        f64,
+        Vec<(String, f64)>,
+    ),
+    Cdf(figures::RmsCdf),
+}
+
+impl SweepFigure {
+    fn save(
+        &self,
+        stem: &std::path::Path,
+        sc: &crate::plot::style::Scale,
+    ) -> Result<Vec<std::path::PathBuf>> {
+        Ok(match self {
+            SweepFigure::Heatmap(s, p) => figures::save_png_and_svg(
+                stem,
+                &figures::FailureHeatmap {
+                    summary: s,
+                    pooled: p.clone(),
+                },
+                sc,
+            )?,
+            SweepFigure::Rms(s, p) => figures::save_png_and_svg(
+                stem,
+                &figures::RmsVsAxis {
+                    summary: s,
+                    pooled: p.clone(),
+                },
+                sc,
+            )?,
+            SweepFigure::Failure(s, p, t, b) => figures::save_png_and_svg(
+                stem,
+                &figures::FailureVsAxis {
+                    summary: s,
+                    pooled: p.clone(),
+                    threshold: *t,
+                    boundaries: b.clone(),
+                },
+                sc,
+            )?,
+            SweepFigure::Cdf(f) => figures::save_png_and_svg(stem, f, sc)?,
+        })
+    }
+
+    /// The figure as inline SVG.
+    pub(crate) fn svg(&self, sc: &crate::plot::style::Scale) -> Result<String> {
+        let e = |e: Box<dyn std::error::Error>| anyhow::anyhow!("drawing a figure: {e}");
+        match self {
+            SweepFigure::Heatmap(s, p) => figures::render_svg(
+                &figures::FailureHeatmap {
+                    summary: s,
+                    pooled: p.clone(),
+                },
+                sc,
+            )
+            .map_err(e),
+            SweepFigure::Rms(s, p) => figures::render_svg(
+                &figures::RmsVsAxis {
+                    summary: s,
+                    pooled: p.clone(),
+                },
+                sc,
+            )
+            .map_err(e),
+            SweepFigure::Failure(s, p, t, b) => figures::render_svg(
+                &figures::FailureVsAxis {
+                    summary: s,
+                    pooled: p.clone(),
+                    threshold: *t,
+                    boundaries: b.clone(),
+                },
+                sc,
+            )
+            .map_err(e),
+            SweepFigure::Cdf(f) => figures::render_svg(f, sc).map_err(e),
+        }
+    }
+}
+
+/// The grid columns a figure grouped by `by` pools over.
+fn pooled(set: &SweepSet, by: &[String]) -> Vec<String> {
+    set.manifest()
+        .grid_columns
+        .iter()
+        .filter(|c| !by.contains(c))
+        .cloned()
+        .collect()
+}
+
+/// The sweep figures the resolved flags ask for, with their file stems.
+pub(crate) fn sweep_figures(
+    set: &SweepSet,
+    r: &Resolved,
+    threshold: f64,
+) -> Result<Vec<(String, SweepFigure)>> {
+    use crate::summary::group::summarize;
+    let mut out = vec![];
     if let Some((x, y)) = &r.heat {
-        let s =
-            crate::summary::group::summarize(set, &["controller".into(), x.clone(), y.clone()])?;
-        written.extend(figures::save_png_and_svg(
-            &dir.join(format!("failure_heatmap_{x}_{y}")),
-            (1000, 480),
-            &figures::FailureHeatmap { summary: &s },
-        )?);
+        let by = vec!["controller".to_string(), x.clone(), y.clone()];
+        let s = summarize(set, &by)?;
+        out.push((
+            format!("failure_heatmap_{x}_{y}"),
+            SweepFigure::Heatmap(s, pooled(set, &by)),
+        ));
     }
     if let Some(x) = &r.rms_axis {
-        let s = crate::summary::group::summarize(set, &["controller".into(), x.clone()])?;
-        written.extend(figures::save_png_and_svg(
-            &dir.join(format!("rms_vs_{x}")),
-            (800, 480),
-            &figures::RmsVsAxis { summary: &s },
-        )?);
+        let by = vec!["controller".to_string(), x.clone()];
+        let s = summarize(set, &by)?;
+        let bs: Vec<(String, f64)> = crate::summary::group::boundaries(&s, threshold, false)
+            .into_iter()
+            .filter_map(|b| Some((b.controller.clone(), b.last_ok.as_ref()?.as_f64()?)))
+            .collect();
+        out.push((
+            format!("failure_vs_{x}"),
+            SweepFigure::Failure(s.clone(), pooled(set, &by), threshold, bs),
+        ));
+        out.push((format!("rms_vs_{x}"), SweepFigure::Rms(s, pooled(set, &by))));
     }
+    out.push(("rms_cdf".into(), SweepFigure::Cdf(rms_cdf(set)?)));
+    Ok(out)
+}
+
+/// Every non-failed run's RMS error, per controller, sorted; and each one's failed runs.
+fn rms_cdf(set: &SweepSet) -> Result<figures::RmsCdf> {
+    use crate::dataset::{cell, for_each_batch, Cell};
+    let mut by: std::collections::BTreeMap<String, (Vec<f64>, u64)> = Default::default();
+    for part in set.part_files()? {
+        for_each_batch(&part, Some(&["controller", "rms_error_m", "failed"]), |b| {
+            let (c, r, f) = (
+                b.column_by_name("controller").expect("projected"),
+                b.column_by_name("rms_error_m").expect("projected"),
+                b.column_by_name("failed").expect("projected"),
+            );
+            for i in 0..b.num_rows() {
+                if let Cell::Str(name) = cell(c.as_ref(), i) {
+                    let e = by.entry(name).or_default();
+                    match (cell(f.as_ref(), i), cell(r.as_ref(), i)) {
+                        (Cell::Bool(false), Cell::F64(v)) if v.is_finite() => e.0.push(v),
+                        _ => e.1 += 1,
+                    }
+                }
+            }
+            Ok(())
+        })?;
+    }
+    Ok(figures::RmsCdf {
+        series: by
+            .into_iter()
+            .map(|(c, (mut v, f))| {
+                v.sort_by(f64::total_cmp);
+                (c, v, f)
+            })
+            .collect(),
+    })
+}
+
+/// Every stored trace with its run's context (title from the run's parameters, t_skip, and
+/// the failure time when the trace stops before the horizon).
+pub(crate) fn trace_figures(
+    set: &SweepSet,
+    reg: &Registry,
+) -> Result<Vec<(String, figures::TraceContext, Vec<crate::sim::TraceSample>)>> {
+    let m = set.manifest();
+    let plan = Plan::from_toml_with(&m.experiment_toml, &m.experiment_source, reg).ok();
+    let mut out = vec![];
     for d in &set.dirs {
         for f in crate::dataset::trace_files(d) {
             let samples = crate::output::trace_file::read_trace(&f)?;
@@ -318,15 +493,26 @@ fn write_figures(dir: &std::path::Path, set: &SweepSet, r: &Resolved) -> Result<
                 .and_then(|s| s.to_str())
                 .unwrap_or("trace")
                 .to_string();
-            written.extend(figures::paper_figures(dir, &stem, &stem, &samples)?);
+            let id = stem
+                .strip_prefix("run-")
+                .and_then(|n| n.parse::<u64>().ok());
+            let ctx = match (&plan, id) {
+                (Some(p), Some(id)) => {
+                    let spec = p.run_spec(id);
+                    let horizon = spec.config.metrics.horizon_s;
+                    let end = samples.last().map_or(horizon, |s| s.t);
+                    let failed = (end < horizon - spec.config.sampling.step_s).then_some(end);
+                    figures::TraceContext::of(&spec.config, Some(id), failed)
+                }
+                _ => figures::TraceContext {
+                    title: stem.clone(),
+                    ..Default::default()
+                },
+            };
+            out.push((stem, ctx, samples));
         }
     }
-    eprintln!(
-        "{} figure files written to {}",
-        written.len(),
-        dir.display()
-    );
-    Ok(())
+    Ok(out)
 }
 
 /// The run table's columns: today's fixed ones, and those of the first part on disk (which add
