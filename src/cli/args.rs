@@ -53,6 +53,9 @@ pub enum Command {
     Summarize(SummarizeArgs),
     /// Check that a set of output directories (e.g. a sweep's shards) is one complete sweep.
     Check(CheckArgs),
+    /// One self-contained HTML file of a sweep (provenance, tables, boundaries, figures, traces,
+    /// how to reproduce) that opens offline.
+    Report(ReportArgs),
     /// Re-simulate one row of a sweep from its manifest alone and check it bit for bit.
     Replay(ReplayArgs),
     /// Measure simulation throughput (use a --release build).
@@ -149,6 +152,36 @@ pub struct SummarizeArgs {
     #[arg(long, value_name = "X,Y")]
     pub heatmap: Option<String>,
     /// Axis of the RMS figure (default: the first numeric varied axis).
+    #[arg(long, value_name = "AXIS")]
+    pub rms_vs: Option<String>,
+}
+
+#[derive(Debug, Args)]
+pub struct ReportArgs {
+    /// Output directories of one sweep (e.g. its shards).
+    #[arg(required = true)]
+    pub dirs: Vec<PathBuf>,
+    /// The HTML file to write.
+    #[arg(short, long, value_name = "FILE", default_value = "report.html")]
+    pub out: PathBuf,
+    /// Leave out the generation time, the one line that differs between two reports of the
+    /// same directories (for tests and diffs).
+    #[arg(long)]
+    pub no_timestamp: bool,
+    /// Group the tables by these columns (default: controller + grid axes).
+    #[arg(long, value_delimiter = ',')]
+    pub by: Vec<String>,
+    /// Report the robustness boundary along AXIS (default: every grid axis with two or more
+    /// values).
+    #[arg(long, value_name = "AXIS")]
+    pub boundary: Option<String>,
+    /// Failure-rate threshold of the boundaries and figures.
+    #[arg(long, default_value_t = 0.05)]
+    pub threshold: f64,
+    /// Heatmap axes X,Y (default: the first two grid axes).
+    #[arg(long, value_name = "X,Y")]
+    pub heatmap: Option<String>,
+    /// Axis of the failure-rate and RMS figures (default: the first grid axis).
     #[arg(long, value_name = "AXIS")]
     pub rms_vs: Option<String>,
 }

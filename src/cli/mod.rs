@@ -106,6 +106,7 @@ fn dispatch(cli: Cli, reg: &Registry) -> anyhow::Result<()> {
         Command::Plan(a) => commands::plan::plan(a, reg),
         Command::Summarize(a) => commands::summarize::summarize(a, reg),
         Command::Check(a) => commands::check::check(a, reg),
+        Command::Report(a) => commands::report::report(a, reg),
         Command::Replay(a) => commands::replay::replay(a, reg),
         Command::Bench(a) => commands::bench::bench(a, reg),
         Command::Completions(a) => {

@@ -139,7 +139,7 @@ pub fn equal_aspect(x: (f64, f64), y: (f64, f64), (w, h): (u32, u32)) -> ((f64, 
 }
 
 /// Title and subtitle on `root`; returns the area below them.
-fn titled<'a, DB: DrawingBackend>(
+fn titled<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     s: &Scale,
     title: &str,

@@ -63,6 +63,9 @@ pub struct Manifest {
     /// manifest alone).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub adaptive: Option<crate::adaptive::AdaptiveSettings>,
+    /// Worker threads of the last process that wrote this shard.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub threads: Option<u64>,
 }
 
 /// Which shard of which round (rounds only in adaptive sweeps): what a shard's files are named

@@ -336,6 +336,7 @@ pub fn new_manifest(
         adaptive: round
             .and(plan.adaptive.as_ref())
             .map(|d| d.settings.clone()),
+        threads: None,
     }
 }
 
@@ -854,6 +855,8 @@ pub fn run_sweep(
     // the manifest that counts it) while the pool simulates chunk c + 1. At most one finished
     // chunk waits in the channel, so memory stays bounded by two chunks.
     let counters = plan.counter_columns();
+    let mut manifest = manifest;
+    manifest.threads = Some(pool.current_num_threads() as u64);
     let (manifest_out, written) = std::thread::scope(|scope| {
         let (tx, rx) = std::sync::mpsc::sync_channel::<Pending>(1);
         let writer =

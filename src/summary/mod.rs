@@ -2,6 +2,7 @@
 
 pub mod adaptive;
 pub mod group;
+pub mod html;
 pub mod render;
 pub mod report;
 pub mod sequential;

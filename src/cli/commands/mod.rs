@@ -6,6 +6,7 @@ pub(crate) mod check;
 pub(crate) mod paper;
 pub(crate) mod plan;
 pub(crate) mod replay;
+pub(crate) mod report;
 pub(crate) mod run;
 pub(crate) mod simulate;
 pub(crate) mod summarize;

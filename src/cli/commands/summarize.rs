@@ -27,7 +27,7 @@ pub(crate) fn boundary_axes(m: &crate::runner::manifest::Manifest, reg: &Registr
 /// What the flags resolve to, all checked before anything is read or written.
 pub(crate) struct Resolved {
     /// Grouping columns.
-    by: Vec<String>,
+    pub(crate) by: Vec<String>,
     /// Heatmap axes (x, y), if one is drawn.
     heat: Option<(String, String)>,
     /// The axis of the RMS figure, if one is drawn.
@@ -76,7 +76,7 @@ pub(crate) fn summarize(a: SummarizeArgs, reg: &Registry) -> Result<()> {
 }
 
 /// Check every flag against the sweep's columns and grid, and fill in the defaults.
-fn resolve(
+pub(crate) fn resolve(
     a: &SummarizeArgs,
     set: &SweepSet,
     m: &crate::runner::manifest::Manifest,
@@ -220,7 +220,7 @@ fn boundary(a: &SummarizeArgs, set: &SweepSet, text: &mut String) -> Result<serd
 
 /// An adaptive sweep's cells with their decisions and, for a boundary search, its brackets:
 /// appended to `text` in text formats, returned as JSON (null for a plain sweep).
-fn adaptive_tables(
+pub(crate) fn adaptive_tables(
     a: &SummarizeArgs,
     set: &SweepSet,
     reg: &Registry,

@@ -1,0 +1,327 @@
+//! `skidlab report`: one self-contained HTML file of a sweep. Provenance, the summary tables
+//! (the very tables `summarize` prints, and its CSV numbers), boundaries, the sweep figures
+//! and the paper figures of every stored trace as inline SVG, and how to reproduce it. No
+//! network, no scripts; byte-identical for the same directories but for one timestamp line.
+
+use super::super::args::*;
+use super::super::common::*;
+use super::summarize;
+use crate::experiment::Plan;
+use crate::plot::style::Scale;
+use crate::registry::Registry;
+use crate::runner::integrity::Verify;
+use crate::summary::html::{escape, table, CSS};
+use crate::summary::report as tables;
+use anyhow::{Context, Result};
+use std::fmt::Write as _;
+
+pub(crate) fn report(a: ReportArgs, reg: &Registry) -> Result<()> {
+    check_threshold(a.threshold)?;
+    let mut set = open_set(&a.dirs)?;
+    let m = set.manifest().clone();
+    let sa = SummarizeArgs {
+        dirs: a.dirs.clone(),
+        by: a.by.clone(),
+        format: FormatArg::Table,
+        out: None,
+        boundary: a.boundary.clone(),
+        threshold: a.threshold,
+        descending: false,
+        plots: None,
+        dpi: Scale::DEFAULT_DPI,
+        heatmap: a.heatmap.clone(),
+        rms_vs: a.rms_vs.clone(),
+    };
+    let r = summarize::resolve(&sa, &set, &m, reg)?;
+    let c = set.verify(Verify::Full)?;
+    if c.is_corrupt() {
+        for (f, why) in &c.bad_parts {
+            eprintln!("error: {}: {why}", f.display());
+        }
+        return Err(CorruptParts(c.bad_parts.len()).into());
+    }
+    let summary = crate::summary::group::summarize(&set, &r.by)?;
+    let mut html = String::new();
+    let title = format!("skidlab report — {}", m.experiment_name);
+    let _ = write!(
+        html,
+        "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>{}</title>\n<style>{CSS}</style>\n</head>\n<body>\n<h1>{}</h1>\n",
+        escape(&title),
+        escape(&title)
+    );
+    if !a.no_timestamp {
+        let now = chrono::Utc::now().to_rfc3339_opts(chrono::SecondsFormat::Secs, true);
+        let _ = writeln!(html, "<p class=\"note\">generated {now}</p>");
+    }
+    html.push_str(&provenance(&set, &c));
+    if !c.problems().is_empty() {
+        html.push_str("<h2>Warnings</h2>\n<ul>\n");
+        for p in c.problems() {
+            let _ = writeln!(html, "<li>{}</li>", escape(&p));
+        }
+        html.push_str("</ul>\n");
+    }
+    html.push_str("<h2>Summary</h2>\n");
+    let _ = writeln!(
+        html,
+        "<p class=\"note\">Grouped by {}; failure rates with 95 % Wilson intervals, RMS errors over the runs that did not fail with 95 % t intervals — the table <code>skidlab summarize</code> prints.</p>",
+        escape(&r.by.join(", "))
+    );
+    html.push_str(&table(&tables::readable_table(&summary), "summary"));
+    html.push_str("<details><summary>Every statistic (the numbers of <code>summarize --format csv</code>)</summary>\n");
+    html.push_str(&table(&tables::long_table(&summary), "summary-csv"));
+    html.push_str("</details>\n");
+    html.push_str(&boundaries(&a, &set, reg)?);
+    html.push_str(&figures(&set, &r, a.threshold, reg)?);
+    html.push_str(&reproduce(&a, &m));
+    html.push_str("</body>\n</html>\n");
+    crate::runner::sink::write_bytes_atomic(&a.out, html.as_bytes())
+        .with_context(|| format!("writing --out {}", a.out.display()))?;
+    eprintln!("report written to {}", a.out.display());
+    Ok(())
+}
+
+fn check_threshold(t: f64) -> Result<()> {
+    if t > 0.0 && t < 1.0 {
+        return Ok(());
+    }
+    Err(UsageError(format!(
+        "--threshold: needs a failure rate in (0, 1), got {t}"
+    ))
+    .into())
+}
+
+/// What produced the rows: the experiment, the builds, the counts, the shards, the time.
+fn provenance(
+    set: &crate::summary::sweep_set::SweepSet,
+    c: &crate::summary::sweep_set::Completeness,
+) -> String {
+    let m = set.manifest();
+    let ms = &set.manifests;
+    let set_of = |f: &dyn Fn(&crate::runner::manifest::Manifest) -> Option<String>| {
+        let mut v: Vec<String> = ms.iter().filter_map(|(_, m)| f(m)).collect();
+        v.sort();
+        v.dedup();
+        if v.is_empty() {
+            "unknown".to_string()
+        } else {
+            v.join(", ")
+        }
+    };
+    let started = ms.iter().map(|(_, m)| m.started_unix_s).min().unwrap_or(0);
+    let updated = ms.iter().map(|(_, m)| m.updated_unix_s).max().unwrap_or(0);
+    let busy: u64 = ms
+        .iter()
+        .map(|(_, m)| m.updated_unix_s.saturating_sub(m.started_unix_s))
+        .sum();
+    let time = |s: u64| {
+        chrono::DateTime::from_timestamp(s as i64, 0)
+            .map(|t| t.to_rfc3339_opts(chrono::SecondsFormat::Secs, true))
+            .unwrap_or_default()
+    };
+    let rounds: std::collections::BTreeSet<u64> = ms
+        .iter()
+        .filter_map(|(_, m)| m.shard_name().round)
+        .collect();
+    let shards = if rounds.is_empty() {
+        format!("{} of {}", ms.len(), m.shard_count)
+    } else {
+        format!("{} shard manifests over {} rounds", ms.len(), rounds.len())
+    };
+    let rows: Vec<(&str, String)> = vec![
+        (
+            "experiment",
+            format!("{} ({})", m.experiment_name, m.experiment_source),
+        ),
+        ("experiment hash", m.experiment_hash.clone()),
+        ("master seed", m.master_seed.to_string()),
+        ("skidlab", set_of(&|m| Some(m.skidlab_version.clone()))),
+        ("revision", set_of(&|m| m.git_revision.clone())),
+        ("rustc", set_of(&|m| m.rustc_version.clone())),
+        (
+            "target, SIMD",
+            set_of(&|m| Some(format!("{}, {}", m.target.clone()?, m.simd.clone()?))),
+        ),
+        ("schema", set_of(&|m| Some(m.schema_version.to_string()))),
+        (
+            "runs",
+            format!("{} verified of {} planned", c.rows, c.total_runs),
+        ),
+        ("shards", shards),
+        ("threads", set_of(&|m| m.threads.map(|t| t.to_string()))),
+        (
+            "started, last write",
+            format!("{}, {}", time(started), time(updated)),
+        ),
+        (
+            "wall time",
+            format!("{busy} s summed over shards (from first start to last write of each)"),
+        ),
+    ];
+    let mut out = String::from("<h2>Provenance</h2>\n<table class=\"meta\">\n");
+    for (k, v) in rows {
+        let _ = writeln!(
+            out,
+            "<tr><td>{}</td><td>{}</td></tr>",
+            escape(k),
+            escape(&v)
+        );
+    }
+    out.push_str("</table>\n<details open><summary>Experiment file</summary>\n<pre>");
+    out.push_str(&escape(&m.experiment_toml));
+    out.push_str("</pre></details>\n");
+    out
+}
+
+/// The boundary tables: `--boundary AXIS` or every grid axis with two or more values, and an
+/// adaptive sweep's cells and brackets.
+fn boundaries(
+    a: &ReportArgs,
+    set: &crate::summary::sweep_set::SweepSet,
+    reg: &Registry,
+) -> Result<String> {
+    let m = set.manifest();
+    let axes = match &a.boundary {
+        Some(x) => vec![x.clone()],
+        None => summarize::boundary_axes(m, reg),
+    };
+    let mut out = String::from("<h2>Robustness boundaries</h2>\n");
+    if m.round.is_none() {
+        for axis in axes.iter().filter(|x| *x != "reference") {
+            let s =
+                crate::summary::group::summarize(set, &["controller".to_string(), axis.clone()])?;
+            let bs = crate::summary::group::boundaries(&s, a.threshold, false);
+            let _ = writeln!(
+                out,
+                "<p>Along {} (failure rate &lt; {} %; other axes pooled):</p>",
+                escape(&crate::plot::labels::axis_label(axis)),
+                100.0 * a.threshold
+            );
+            out.push_str(&table(&tables::boundary_table(&bs), "boundary"));
+        }
+    }
+    let sa = SummarizeArgs {
+        dirs: a.dirs.clone(),
+        by: vec![],
+        format: FormatArg::Json,
+        out: None,
+        boundary: None,
+        threshold: a.threshold,
+        descending: false,
+        plots: None,
+        dpi: Scale::DEFAULT_DPI,
+        heatmap: None,
+        rms_vs: None,
+    };
+    let mut ignored = String::new();
+    let v = summarize::adaptive_tables(&sa, set, reg, &mut ignored)?;
+    if !v.is_null() {
+        let plan = Plan::from_toml_with(&m.experiment_toml, &m.experiment_source, reg)?;
+        if let Some(d) = &plan.adaptive {
+            let t = crate::runner::adaptive::tallies(&plan, &set.dirs[0], u64::MAX)?;
+            let found = d.boundaries(&t);
+            if d.refine.is_some() {
+                out.push_str("<p>Found by the adaptive search (anytime-valid decisions):</p>\n");
+                out.push_str(&table(
+                    &crate::summary::adaptive::boundary_table(&plan, &found),
+                    "adaptive-boundary",
+                ));
+                let (search, grid) = crate::summary::adaptive::search_vs_grid(&plan, &found);
+                if grid > 0 {
+                    let _ = writeln!(
+                        out,
+                        "<p class=\"note\">The search spent {search} runs; a uniform grid at the same resolution needs {grid} ({:.1}×).</p>",
+                        grid as f64 / search as f64
+                    );
+                }
+            }
+            out.push_str("<details><summary>Every adaptive cell and its decision</summary>\n");
+            out.push_str(&table(
+                &crate::summary::adaptive::cell_table(&plan, &t),
+                "adaptive-cells",
+            ));
+            out.push_str("</details>\n");
+        }
+    }
+    Ok(out)
+}
+
+/// The sweep figures and the paper figures of every stored trace, inline.
+fn figures(
+    set: &crate::summary::sweep_set::SweepSet,
+    r: &summarize::Resolved,
+    threshold: f64,
+    reg: &Registry,
+) -> Result<String> {
+    let sc = Scale::default();
+    let mut out = String::from("<h2>Figures</h2>\n");
+    for (stem, fig) in summarize::sweep_figures(set, r, threshold)? {
+        let _ = writeln!(
+            out,
+            "<figure id=\"{}\">\n{}\n<figcaption>{}</figcaption></figure>",
+            escape(&stem),
+            svg_body(&fig.svg(&sc)?),
+            escape(&stem)
+        );
+    }
+    let traces = summarize::trace_figures(set, reg)?;
+    if !traces.is_empty() {
+        out.push_str("<h2>Stored traces</h2>\n");
+    }
+    for (stem, ctx, samples) in traces {
+        for kind in [
+            crate::plot::figures::TraceFigureKind::Tracking,
+            crate::plot::figures::TraceFigureKind::Error,
+        ] {
+            let fig = crate::plot::figures::TraceFigure {
+                kind,
+                context: &ctx,
+                samples: &samples,
+            };
+            let svg = crate::plot::figures::render_svg(&fig, &sc)
+                .map_err(|e| anyhow::anyhow!("drawing {stem}: {e}"))?;
+            let _ = writeln!(
+                out,
+                "<figure id=\"{}-{:?}\">\n{}\n<figcaption>{}</figcaption></figure>",
+                escape(&stem),
+                kind,
+                svg_body(&svg),
+                escape(&ctx.title)
+            );
+        }
+    }
+    Ok(out)
+}
+
+/// An SVG document as an inline element (without its XML declaration).
+fn svg_body(svg: &str) -> &str {
+    match svg.find("<svg") {
+        Some(i) => &svg[i..],
+        None => svg,
+    }
+}
+
+/// The commands that rebuild the directory and this report.
+fn reproduce(a: &ReportArgs, m: &crate::runner::manifest::Manifest) -> String {
+    let dir = a.dirs[0].display().to_string();
+    let rev = m
+        .git_revision
+        .clone()
+        .unwrap_or_else(|| "the same version".into());
+    let file = format!("{}.toml", m.experiment_name);
+    let run = if m.shard_count > 1 {
+        format!(
+            "experiments/slurm/submit.sh {file} {dir} {}   # or: skidlab run {file} --out {dir} --shard K/{} for K = 1..{}",
+            m.shard_count, m.shard_count, m.shard_count
+        )
+    } else {
+        format!("skidlab run {file} --out {dir}")
+    };
+    format!(
+        "<h2>How to reproduce</h2>\n<p>Same experiment file and seed, same rows, bit for bit, on any thread count or split. With skidlab at revision {} (<code>git checkout {}</code>, <code>cargo build --release</code>), save the experiment file above as <code>{}</code>, then:</p>\n<pre>{}\nskidlab check {dir}\nskidlab summarize {dir}\nskidlab report {dir} --out report.html</pre>\n",
+        escape(&rev),
+        escape(rev.trim_end_matches("-dirty")),
+        escape(&file),
+        escape(&run),
+    )
+}

@@ -1,0 +1,119 @@
+//! `skidlab report` as a user runs it: one self-contained, deterministic HTML file, also for a
+//! sweep where every run failed, whose figures have the structure asked of them.
+
+mod common;
+use common::{skidlab, text};
+use std::path::Path;
+
+fn sweep(dir: &Path, toml: &str) -> std::path::PathBuf {
+    let f = dir.join("e.toml");
+    std::fs::write(&f, toml).unwrap();
+    let out = dir.join("out");
+    let o = skidlab()
+        .args([
+            "run",
+            f.to_str().unwrap(),
+            "--quiet",
+            "--traces",
+            "0,3",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    out
+}
+
+fn report(dir: &Path, name: &str, extra: &[&str]) -> String {
+    let out = dir.join(name);
+    let o = skidlab()
+        .arg("report")
+        .arg(dir.join("out"))
+        .args(["--no-timestamp", "--out"])
+        .arg(&out)
+        .args(extra)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    std::fs::read_to_string(out).unwrap()
+}
+
+const GRID: &str = "name = 'rep'\nseed = 3\nhorizon_s = 6.0\nreplicates = 6\n[loop]\nnoise_scale = 1.0\n[metrics]\nt_skip_s = 2.0\n[axes]\ndelay_s = { values = [0.0, 0.02, 0.04] }\nhold_s = { values = [0.005, 0.01] }\n";
+
+#[test]
+fn the_report_is_self_contained_deterministic_and_complete() {
+    let t = tempfile::tempdir().unwrap();
+    sweep(t.path(), GRID);
+    let a = report(t.path(), "a.html", &[]);
+    let b = report(t.path(), "b.html", &[]);
+    assert_eq!(a, b, "two reports of one directory differ");
+    // Nothing to fetch: no scripts, no links to load, no remote references.
+    for bad in [
+        "<script",
+        "<link",
+        "src=\"http",
+        "href=\"http",
+        "@import",
+        "url(",
+    ] {
+        assert!(!a.contains(bad), "the report holds {bad:?}");
+    }
+    for section in [
+        "<h2>Provenance</h2>",
+        "<h2>Summary</h2>",
+        "<h2>Robustness boundaries</h2>",
+        "<h2>Figures</h2>",
+        "<h2>Stored traces</h2>",
+        "<h2>How to reproduce</h2>",
+        "master seed",
+        "name = &#39;rep&#39;",
+        "class=\"summary-csv\"",
+    ] {
+        assert!(a.contains(section), "no {section:?}");
+    }
+    // Heatmaps (with the colour bar), failure rate and RMS against an axis, the CDF, and two
+    // figures per stored trace: 4 + 2 × 2 inline SVGs.
+    assert_eq!(a.matches("<svg").count(), 8, "figures");
+    assert!(
+        a.contains("failure rate") && a.contains("100%"),
+        "no colour bar"
+    );
+    assert!(
+        a.contains("delay [ms]") && a.contains("hold [ms]"),
+        "axis labels"
+    );
+    // The timestamp is the one difference without --no-timestamp.
+    let o = skidlab()
+        .arg("report")
+        .arg(t.path().join("out"))
+        .arg("--out")
+        .arg(t.path().join("c.html"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let c = std::fs::read_to_string(t.path().join("c.html")).unwrap();
+    let extra: Vec<&str> = c.lines().filter(|l| !a.lines().any(|x| x == *l)).collect();
+    assert_eq!(extra.len(), 1, "{extra:?}");
+    assert!(extra[0].contains("generated 20"), "{extra:?}");
+}
+
+#[test]
+fn a_sweep_where_every_run_failed_still_reports() {
+    let t = tempfile::tempdir().unwrap();
+    // A 1 mm failure threshold: every run fails.
+    sweep(
+        t.path(),
+        "name = 'allfail'\nseed = 3\nhorizon_s = 4.0\nreplicates = 3\n[metrics]\nt_skip_s = 0.0\ne_fail_m = 0.001\n[axes]\ndelay_s = { values = [0.0, 0.01] }\n",
+    );
+    let a = report(t.path(), "a.html", &[]);
+    assert!(
+        a.contains("100.0%"),
+        "the rates should show every run failed"
+    );
+    assert!(
+        a.contains("every run failed"),
+        "all-failed groups must be shown, not dropped"
+    );
+    assert!(a.matches("<svg").count() >= 3);
+}
