@@ -21,7 +21,9 @@ $S summarize "$root/torque_limit" --format markdown --boundary torque_limit_nm -
 $S summarize "$root/friction" --format markdown > "$o/friction.md"
 $S summarize "$root/mass_error" --format markdown --boundary mass_error > "$o/mass_error.md"
 $S summarize "$root/d0_error" --format markdown > "$o/d0_error.md"
+rm -f "$o"/figures/*
 $S summarize "$root/delay_hold" --plots "$o/figures" --heatmap delay_s,hold_s --rms-vs delay_s > /dev/null
+$S report "$root/delay_hold" --out "$o/report.html"
 # Adaptive sweeps: the noise and delay margins found by the boundary search, and the uniform
 # grid that gives one of them the same resolution (analysis/margins_grid_check.py compares).
 for f in margins_noise margins_delay; do

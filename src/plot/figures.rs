@@ -125,6 +125,25 @@ fn bounds(it: impl Iterator<Item = f64>) -> (f64, f64) {
     (lo - pad, hi + pad)
 }
 
+/// At most `max` points of a polyline, evenly strided, first and last kept: a 40 s trace has
+/// 8 000 samples, and a thick line drawn through thousands of sub-pixel segments shows their
+/// outlines (the "doubled" look) instead of one stroke.
+fn thin(points: Vec<(f64, f64)>, max: usize) -> Vec<(f64, f64)> {
+    if points.len() <= max {
+        return points;
+    }
+    let stride = points.len().div_ceil(max);
+    let last = *points.last().expect("non-empty");
+    let mut out: Vec<(f64, f64)> = points.into_iter().step_by(stride).collect();
+    if out.last() != Some(&last) {
+        out.push(last);
+    }
+    out
+}
+
+/// Points per drawn polyline.
+const MAX_POINTS: usize = 1200;
+
 /// Ranges holding `x` and `y` with one data unit the same number of pixels on both axes of a
 /// `w × h` pixel plotting area: the tighter range is widened about its centre.
 pub fn equal_aspect(x: (f64, f64), y: (f64, f64), (w, h): (u32, u32)) -> ((f64, f64), (f64, f64)) {
@@ -397,20 +416,25 @@ where
         .iter()
         .map(|p| (p.reference[0], p.reference[1]))
         .collect();
-    for seg in refs.chunks(12).step_by(2) {
+    // The robot under, the reference dashed over it (so both stay visible where they meet).
+    chart.draw_series(std::iter::once(PathElement::new(
+        thin(
+            samples
+                .iter()
+                .filter(|p| p.control_point.iter().all(|v| v.is_finite()))
+                .map(|p| (p.control_point[0], p.control_point[1]))
+                .collect::<Vec<_>>(),
+            MAX_POINTS,
+        ),
+        blue.stroke_width(s.line()),
+    )))?;
+    let refs = thin(refs, MAX_POINTS);
+    for seg in refs.chunks(8).step_by(2) {
         chart.draw_series(std::iter::once(PathElement::new(
             seg.to_vec(),
             black.stroke_width(s.px(1.0)),
         )))?;
     }
-    chart.draw_series(std::iter::once(PathElement::new(
-        samples
-            .iter()
-            .filter(|p| p.control_point.iter().all(|v| v.is_finite()))
-            .map(|p| (p.control_point[0], p.control_point[1]))
-            .collect::<Vec<_>>(),
-        blue.stroke_width(s.line()),
-    )))?;
     if let Some(p0) = samples.first() {
         let at = in_area(
             &plot,
@@ -473,11 +497,14 @@ where
     let colors = [OKABE_ITO[0], OKABE_ITO[3]];
     for (k, c) in colors.iter().enumerate() {
         chart.draw_series(std::iter::once(PathElement::new(
-            samples
-                .iter()
-                .filter(|p| p.error[k].is_finite())
-                .map(|p| (p.t, p.error[k]))
-                .collect::<Vec<_>>(),
+            thin(
+                samples
+                    .iter()
+                    .filter(|p| p.error[k].is_finite())
+                    .map(|p| (p.t, p.error[k]))
+                    .collect::<Vec<_>>(),
+                MAX_POINTS,
+            ),
             c.stroke_width(s.line()),
         )))?;
     }
@@ -487,10 +514,18 @@ where
     ];
     let grey = RGBColor(110, 110, 110);
     if let Some(ts) = ctx.t_skip_s.filter(|t| *t > 0.0 && *t < t1) {
-        chart.draw_series(std::iter::once(PathElement::new(
-            vec![(ts, e0), (ts, e1)],
-            grey.stroke_width(s.px(1.0)),
-        )))?;
+        // Dashed, so a failure at t_skip (where scoring starts) still shows both.
+        let n = 24;
+        for k in (0..n).step_by(2) {
+            let (a, b) = (
+                e0 + (e1 - e0) * k as f64 / n as f64,
+                e0 + (e1 - e0) * (k + 1) as f64 / n as f64,
+            );
+            chart.draw_series(std::iter::once(PathElement::new(
+                vec![(ts, a), (ts, b)],
+                grey.stroke_width(s.px(1.5)),
+            )))?;
+        }
         entries.push((
             format!("t_skip = {} s", crate::experiment::tidy(ts)),
             Swatch::Line(grey, true),
@@ -500,7 +535,7 @@ where
         let red = OKABE_ITO[1];
         chart.draw_series(std::iter::once(PathElement::new(
             vec![(tf, e0), (tf, e1)],
-            red.stroke_width(s.line()),
+            red.stroke_width(s.px(1.0)),
         )))?;
         entries.push((format!("failed at {tf:.2} s"), Swatch::Line(red, false)));
     }

@@ -1,5 +1,5 @@
 //! How a column is named on an axis: one table, so every figure (and the report) says "delay
-//! [ms]" for `delay_s`, with the value scaled to the unit shown.
+//! \[ms\]" for `delay_s`, with the value scaled to the unit shown.
 
 /// `(column, label, unit, factor)`: a value `v` of the column is shown as `v × factor` in
 /// `unit`. Columns not listed are shown by name.
@@ -31,7 +31,7 @@ fn find(column: &str) -> Option<&'static (&'static str, &'static str, &'static s
     LABELS.iter().find(|l| l.0 == column)
 }
 
-/// The axis label of `column`: "delay [ms]", "noise scale (× paper σ)".
+/// The axis label of `column`: `delay [ms]`, `noise scale (× paper σ)`.
 pub fn axis_label(column: &str) -> String {
     match find(column) {
         None => column.to_string(),

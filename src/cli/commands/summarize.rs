@@ -430,6 +430,8 @@ pub(crate) fn sweep_figures(
         let s = summarize(set, &by)?;
         let bs: Vec<(String, f64)> = crate::summary::group::boundaries(&s, threshold, false)
             .into_iter()
+            // Only where the axis has a failing value beyond it: a boundary, not the range's end.
+            .filter(|b| b.first_failing.is_some())
             .filter_map(|b| Some((b.controller.clone(), b.last_ok.as_ref()?.as_f64()?)))
             .collect();
         out.push((
