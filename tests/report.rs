@@ -117,3 +117,54 @@ fn a_sweep_where_every_run_failed_still_reports() {
     );
     assert!(a.matches("<svg").count() >= 3);
 }
+
+/// Figures pinned by structure, not pixels (robust to fonts): the series a figure holds, its
+/// axis labels, the heatmap's colour bar.
+#[test]
+fn figures_have_their_series_labels_and_colour_bar() {
+    let t = tempfile::tempdir().unwrap();
+    let out = sweep(t.path(), GRID);
+    let plots = t.path().join("plots");
+    let o = skidlab()
+        .arg("summarize")
+        .arg(&out)
+        .args(["--rms-vs", "delay_s", "--plots"])
+        .arg(&plots)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let svg = |n: &str| std::fs::read_to_string(plots.join(n)).unwrap();
+    let f = svg("failure_vs_delay_s.svg");
+    // Lyapunov: blue circles, one per delay (3) plus its legend swatch.
+    let blue_circles = f
+        .split("<circle")
+        .skip(1)
+        .filter(|c| c.split("/>").next().unwrap_or("").contains("#0072B2"))
+        .count();
+    assert_eq!(blue_circles, 3 + 1, "Lyapunov's markers");
+    for label in [
+        "delay [ms]",
+        "failure rate [%]",
+        "pooled over hold",
+        "threshold 5 %",
+        "dfl",
+        "lyapunov",
+    ] {
+        assert!(f.contains(label), "failure_vs_delay_s.svg lacks {label:?}");
+    }
+    let h = svg("failure_heatmap_hold_s_delay_s.svg");
+    for label in [
+        "delay [ms]",
+        "hold [ms]",
+        "failure rate",
+        "0%",
+        "100%",
+        "(paired seeds)",
+    ] {
+        assert!(h.contains(label), "the heatmap lacks {label:?}");
+    }
+    let r = svg("rms_vs_delay_s.svg");
+    assert!(r.contains("RMS error [m]") && r.contains("runs that did not fail"));
+    let tr = svg("run-00000000_tracking.svg");
+    assert!(tr.contains("X [m]") && tr.contains("start") && tr.contains("run 0"));
+}
