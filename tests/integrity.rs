@@ -245,19 +245,29 @@ fn a_manifest_that_disagrees_is_an_error_and_deletes_nothing() {
     ok(&skidlab().args(["check", s(&dir)]).output().unwrap());
 }
 
-#[test]
-fn schema_1_directories_stay_readable_and_are_not_resumed_by_a_newer_format() {
-    let t = tempfile::tempdir().unwrap();
+/// A copy of fixture directory `name` in `tmp`, with `check` and `summarize --format csv` of
+/// it (both must succeed): (fixtures, the copy, check's output, summarize's output).
+fn old_format(
+    tmp: &Path,
+    name: &str,
+) -> (PathBuf, PathBuf, std::process::Output, std::process::Output) {
     let fixtures = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures");
-    let dir = t.path().join("schema1");
-    copy_dir(&fixtures.join("schema1"), &dir);
+    let dir = tmp.join(name);
+    copy_dir(&fixtures.join(name), &dir);
     let c = ok(&skidlab().args(["check", s(&dir)]).output().unwrap()).clone();
-    assert!(text(&c).contains("schema 1"), "{}", text(&c));
     let sm = ok(&skidlab()
         .args(["summarize", s(&dir), "--format", "csv"])
         .output()
         .unwrap())
     .clone();
+    (fixtures, dir, c, sm)
+}
+
+#[test]
+fn schema_1_directories_stay_readable_and_are_not_resumed_by_a_newer_format() {
+    let t = tempfile::tempdir().unwrap();
+    let (fixtures, dir, c, sm) = old_format(t.path(), "schema1");
+    assert!(text(&c).contains("schema 1"), "{}", text(&c));
     assert!(
         String::from_utf8_lossy(&sm.stdout).lines().count() >= 5,
         "{}",
@@ -300,16 +310,8 @@ fn schema_1_directories_stay_readable_and_are_not_resumed_by_a_newer_format() {
 #[test]
 fn schema_2_directories_stay_readable_and_replayable() {
     let t = tempfile::tempdir().unwrap();
-    let fixtures = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures");
-    let dir = t.path().join("schema2");
-    copy_dir(&fixtures.join("schema2"), &dir);
-    let c = ok(&skidlab().args(["check", s(&dir)]).output().unwrap()).clone();
+    let (fixtures, dir, c, sm) = old_format(t.path(), "schema2");
     assert!(text(&c).contains("complete"), "{}", text(&c));
-    let sm = ok(&skidlab()
-        .args(["summarize", s(&dir), "--format", "csv"])
-        .output()
-        .unwrap())
-    .clone();
     assert_eq!(
         String::from_utf8_lossy(&sm.stdout).lines().count(),
         5,

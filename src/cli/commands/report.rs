@@ -9,7 +9,6 @@ use super::summarize;
 use crate::experiment::Plan;
 use crate::plot::style::Scale;
 use crate::registry::Registry;
-use crate::runner::integrity::Verify;
 use crate::summary::html::{escape, table, CSS};
 use crate::summary::report as tables;
 use anyhow::{Context, Result};
@@ -33,13 +32,7 @@ pub(crate) fn report(a: ReportArgs, reg: &Registry) -> Result<()> {
         rms_vs: a.rms_vs.clone(),
     };
     let r = summarize::resolve(&sa, &set, &m, reg)?;
-    let c = set.verify(Verify::Full)?;
-    if c.is_corrupt() {
-        for (f, why) in &c.bad_parts {
-            eprintln!("error: {}: {why}", f.display());
-        }
-        return Err(CorruptParts(c.bad_parts.len()).into());
-    }
+    let c = summarize::verified(&mut set)?;
     let summary = crate::summary::group::summarize(&set, &r.by)?;
     let mut html = String::new();
     let title = format!("skidlab report — {}", m.experiment_name);
@@ -200,22 +193,8 @@ fn boundaries(
             out.push_str(&table(&tables::boundary_table(&bs), "boundary"));
         }
     }
-    let sa = SummarizeArgs {
-        dirs: a.dirs.clone(),
-        by: vec![],
-        format: FormatArg::Json,
-        out: None,
-        boundary: None,
-        threshold: a.threshold,
-        descending: false,
-        plots: None,
-        dpi: Scale::DEFAULT_DPI,
-        heatmap: None,
-        rms_vs: None,
-    };
-    let mut ignored = String::new();
-    let v = summarize::adaptive_tables(&sa, set, reg, &mut ignored)?;
-    if !v.is_null() {
+    // An adaptive sweep's rounds: its brackets and every cell's decision.
+    if m.round.is_some() {
         let plan = Plan::from_toml_with(&m.experiment_toml, &m.experiment_source, reg)?;
         if let Some(d) = &plan.adaptive {
             let t = crate::runner::adaptive::tallies(&plan, &set.dirs[0], u64::MAX)?;

@@ -38,14 +38,7 @@ pub(crate) fn summarize(a: SummarizeArgs, reg: &Registry) -> Result<()> {
     let mut set = open_set(&a.dirs)?;
     let m = set.manifest().clone();
     let r = resolve(&a, &set, &m, reg)?;
-    // Only parts that pass verification are summarised; a corrupt one is an error.
-    let c = set.verify(Verify::Full)?;
-    if c.is_corrupt() {
-        for (f, why) in &c.bad_parts {
-            eprintln!("error: {}: {why}", f.display());
-        }
-        return Err(CorruptParts(c.bad_parts.len()).into());
-    }
+    let c = verified(&mut set)?;
     for p in c.problems() {
         eprintln!("warning: {p}");
     }
@@ -73,6 +66,19 @@ pub(crate) fn summarize(a: SummarizeArgs, reg: &Registry) -> Result<()> {
         write_figures(dir, &set, &r, &a, reg)?;
     }
     Ok(())
+}
+
+/// Verify every part in full: only parts that pass are summarised, and a corrupt one is an
+/// error (each named once).
+pub(crate) fn verified(set: &mut SweepSet) -> Result<crate::summary::sweep_set::Completeness> {
+    let c = set.verify(Verify::Full)?;
+    if c.is_corrupt() {
+        for (f, why) in &c.bad_parts {
+            eprintln!("error: {}: {why}", f.display());
+        }
+        return Err(CorruptParts(c.bad_parts.len()).into());
+    }
+    Ok(c)
 }
 
 /// Check every flag against the sweep's columns and grid, and fill in the defaults.
@@ -327,75 +333,57 @@ pub(crate) enum SweepFigure {
     Cdf(figures::RmsCdf),
 }
 
+/// Build the concrete figure of a [`SweepFigure`] as `$f` and evaluate `$body` with it (the
+/// figure trait's methods are generic, so one match serves every use).
+macro_rules! with_figure {
+    ($fig:expr, |$f:ident| $body:expr) => {
+        match $fig {
+            SweepFigure::Heatmap(s, p) => {
+                let $f = &figures::FailureHeatmap {
+                    summary: s,
+                    pooled: p.clone(),
+                };
+                $body
+            }
+            SweepFigure::Rms(s, p) => {
+                let $f = &figures::RmsVsAxis {
+                    summary: s,
+                    pooled: p.clone(),
+                };
+                $body
+            }
+            SweepFigure::Failure(s, p, t, b) => {
+                let $f = &figures::FailureVsAxis {
+                    summary: s,
+                    pooled: p.clone(),
+                    threshold: *t,
+                    boundaries: b.clone(),
+                };
+                $body
+            }
+            SweepFigure::Cdf(c) => {
+                let $f = c;
+                $body
+            }
+        }
+    };
+}
+
 impl SweepFigure {
     fn save(
         &self,
         stem: &std::path::Path,
         sc: &crate::plot::style::Scale,
     ) -> Result<Vec<std::path::PathBuf>> {
-        Ok(match self {
-            SweepFigure::Heatmap(s, p) => figures::save_png_and_svg(
-                stem,
-                &figures::FailureHeatmap {
-                    summary: s,
-                    pooled: p.clone(),
-                },
-                sc,
-            )?,
-            SweepFigure::Rms(s, p) => figures::save_png_and_svg(
-                stem,
-                &figures::RmsVsAxis {
-                    summary: s,
-                    pooled: p.clone(),
-                },
-                sc,
-            )?,
-            SweepFigure::Failure(s, p, t, b) => figures::save_png_and_svg(
-                stem,
-                &figures::FailureVsAxis {
-                    summary: s,
-                    pooled: p.clone(),
-                    threshold: *t,
-                    boundaries: b.clone(),
-                },
-                sc,
-            )?,
-            SweepFigure::Cdf(f) => figures::save_png_and_svg(stem, f, sc)?,
-        })
+        Ok(with_figure!(self, |f| figures::save_png_and_svg(
+            stem, f, sc
+        )?))
     }
 
     /// The figure as inline SVG.
     pub(crate) fn svg(&self, sc: &crate::plot::style::Scale) -> Result<String> {
-        let e = |e: Box<dyn std::error::Error>| anyhow::anyhow!("drawing a figure: {e}");
-        match self {
-            SweepFigure::Heatmap(s, p) => figures::render_svg(
-                &figures::FailureHeatmap {
-                    summary: s,
-                    pooled: p.clone(),
-                },
-                sc,
-            )
-            .map_err(e),
-            SweepFigure::Rms(s, p) => figures::render_svg(
-                &figures::RmsVsAxis {
-                    summary: s,
-                    pooled: p.clone(),
-                },
-                sc,
-            )
-            .map_err(e),
-            SweepFigure::Failure(s, p, t, b) => figures::render_svg(
-                &figures::FailureVsAxis {
-                    summary: s,
-                    pooled: p.clone(),
-                    threshold: *t,
-                    boundaries: b.clone(),
-                },
-                sc,
-            )
-            .map_err(e),
-            SweepFigure::Cdf(f) => figures::render_svg(f, sc).map_err(e),
-        }
+        with_figure!(self, |f| figures::render_svg(f, sc))
+            .map_err(|e| anyhow::anyhow!("drawing a figure: {e}"))
     }
 }
 
