@@ -5,7 +5,7 @@
 //! The 7th (FSAL) stage only feeds the embedded 4th-order error estimate, which a fixed-step
 //! method does not need, so a step costs 6 evaluations.
 
-use super::{axpy_sum, FixedStep};
+use super::{axpy_sum, FixedStep, Rhs};
 use crate::numeric::Real;
 
 /// Dormand–Prince 5th order, 6 stages.
@@ -37,17 +37,13 @@ impl FixedStep for DormandPrince5 {
     const STAGES: usize = 6;
 
     #[inline(always)]
-    fn step<T: Real, const N: usize, F: Fn(&[T; N]) -> [T; N]>(
-        f: &F,
-        x: &[T; N],
-        h: f64,
-    ) -> [T; N] {
-        let k1 = f(x);
-        let k2 = f(&axpy_sum(x, h, [A21], [&k1]));
-        let k3 = f(&axpy_sum(x, h, [A31, A32], [&k1, &k2]));
-        let k4 = f(&axpy_sum(x, h, [A41, A42, A43], [&k1, &k2, &k3]));
-        let k5 = f(&axpy_sum(x, h, [A51, A52, A53, A54], [&k1, &k2, &k3, &k4]));
-        let k6 = f(&axpy_sum(
+    fn step<T: Real, const N: usize, F: Rhs<T, N>>(f: &F, x: &[T; N], h: f64) -> [T; N] {
+        let k1 = f.eval(x);
+        let k2 = f.eval(&axpy_sum(x, h, [A21], [&k1]));
+        let k3 = f.eval(&axpy_sum(x, h, [A31, A32], [&k1, &k2]));
+        let k4 = f.eval(&axpy_sum(x, h, [A41, A42, A43], [&k1, &k2, &k3]));
+        let k5 = f.eval(&axpy_sum(x, h, [A51, A52, A53, A54], [&k1, &k2, &k3, &k4]));
+        let k6 = f.eval(&axpy_sum(
             x,
             h,
             [A61, A62, A63, A64, A65],

@@ -13,11 +13,26 @@ pub use rk4::Rk4;
 use crate::numeric::Real;
 use serde::{Deserialize, Serialize};
 
+/// A right-hand side `ẋ = f(x)`: any closure `Fn(&[T; N]) -> [T; N]`, or a type whose
+/// evaluation must be inlined into the step (the sampled loop's plant with its held input:
+/// a closure that big stays an out-of-line call, and its arguments go through memory at every
+/// stage).
+pub trait Rhs<T, const N: usize> {
+    /// `f(x)`.
+    fn eval(&self, x: &[T; N]) -> [T; N];
+}
+
+impl<T, const N: usize, F: Fn(&[T; N]) -> [T; N]> Rhs<T, N> for F {
+    #[inline(always)]
+    fn eval(&self, x: &[T; N]) -> [T; N] {
+        self(x)
+    }
+}
+
 /// One explicit fixed step `x(t) → x(t + h)`, for one run (`T = f64`) or a batch in lock-step.
 pub trait FixedStep {
     /// Advance `x` by `h` under `ẋ = f(x)`.
-    fn step<T: Real, const N: usize, F: Fn(&[T; N]) -> [T; N]>(f: &F, x: &[T; N], h: f64)
-        -> [T; N];
+    fn step<T: Real, const N: usize, F: Rhs<T, N>>(f: &F, x: &[T; N], h: f64) -> [T; N];
     /// Right-hand-side evaluations per step.
     const STAGES: usize;
 }
@@ -35,12 +50,7 @@ pub enum Integrator {
 
 impl Integrator {
     /// One step with the chosen method (convenience; hot loops dispatch once on the enum instead).
-    pub fn step<T: Real, const N: usize, F: Fn(&[T; N]) -> [T; N]>(
-        self,
-        f: &F,
-        x: &[T; N],
-        h: f64,
-    ) -> [T; N] {
+    pub fn step<T: Real, const N: usize, F: Rhs<T, N>>(self, f: &F, x: &[T; N], h: f64) -> [T; N] {
         match self {
             Integrator::DormandPrince5 => DormandPrince5::step(f, x, h),
             Integrator::Rk4 => Rk4::step(f, x, h),

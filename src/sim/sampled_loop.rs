@@ -20,7 +20,7 @@ use super::config::PreparedRun;
 use super::metrics::{FailureReason, MetricsAccumulator, RunMetrics};
 use super::trace::{Observer, TraceSample};
 use crate::control::{ControllerLanes, TorqueMap};
-use crate::integrate::FixedStep;
+use crate::integrate::{FixedStep, Rhs};
 use crate::model::{body_velocity, Plant};
 use crate::numeric::Real;
 use crate::reference::Reference;
@@ -209,8 +209,14 @@ pub(crate) fn simulate<
             obs.on_step(&trace_sample(t, &kin, xr, &xi, &meas, &input, &err));
         }
 
-        let held = input;
-        x = S::step(&|s: &[T; N]| plant.rhs(s, &held), &x, h);
+        x = S::step(
+            &Held {
+                plant: &plant,
+                input,
+            },
+            &x,
+            h,
+        );
         i += 1;
         let mut finite = x[0].finite();
         for v in &x[1..] {
@@ -244,6 +250,19 @@ pub(crate) fn simulate<
     out.into_iter()
         .map(|m| m.expect("every lane finishes before the loop ends"))
         .collect()
+}
+
+/// The plant with its input held over a step, inlined into every stage of the step.
+struct Held<'p, T, P> {
+    plant: &'p P,
+    input: [T; 2],
+}
+
+impl<T: Real, const N: usize, P: Plant<T, N>> Rhs<T, N> for Held<'_, T, P> {
+    #[inline(always)]
+    fn eval(&self, x: &[T; N]) -> [T; N] {
+        self.plant.rhs(x, &self.input)
+    }
 }
 
 /// Lane 0 of a step, as an observer sees it (observers watch single runs).
