@@ -20,14 +20,7 @@ impl FrictionLaw {
     #[inline(always)]
     pub fn sgn<T: Real>(self, v: T) -> T {
         match self {
-            FrictionLaw::Coulomb => {
-                let zero = T::splat(0.0);
-                T::select(
-                    v.gt(zero),
-                    T::splat(1.0),
-                    T::select(v.lt(zero), T::splat(-1.0), zero),
-                )
-            }
+            FrictionLaw::Coulomb => v.sign(),
             FrictionLaw::Smooth { epsilon_mps } => (v / epsilon_mps).tanh(),
         }
     }
@@ -75,6 +68,10 @@ mod tests {
         assert_eq!(c.sgn(-2.0), -1.0);
         let l = c.sgn(crate::numeric::Lanes([2.0, 0.0, -3.0, -0.0]));
         assert_eq!(l.0, [1.0, 0.0, -1.0, 0.0]);
+        // +0 for both zeros and for NaN, bit for bit (what the selects it replaced gave).
+        for v in [0.0, -0.0, f64::NAN] {
+            assert_eq!(c.sgn(v).to_bits(), 0.0f64.to_bits());
+        }
     }
 
     #[test]

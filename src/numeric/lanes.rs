@@ -191,6 +191,22 @@ impl<const L: usize> Real for Lanes<L> {
         cmp(self.0, o.0, |a, b| a < b)
     }
     #[inline(always)]
+    fn ge(self, o: Self) -> LanesMask<L> {
+        cmp(self.0, o.0, |a, b| a >= b)
+    }
+    #[inline(always)]
+    fn le(self, o: Self) -> LanesMask<L> {
+        cmp(self.0, o.0, |a, b| a <= b)
+    }
+    #[inline(always)]
+    fn is_nan(self) -> LanesMask<L> {
+        LanesMask(self.0.map(f64::is_nan))
+    }
+    #[inline(always)]
+    fn sign(self) -> Self {
+        map(self.0, super::sign)
+    }
+    #[inline(always)]
     fn finite(self) -> LanesMask<L> {
         LanesMask(self.0.map(f64::is_finite))
     }
@@ -229,6 +245,10 @@ mod tests {
             assert_eq!((bits(s.0[i]), bits(c.0[i])), (bits(ss), bits(cs)));
             assert_eq!(Lanes::mask_lane(x.gt(y), i), a[i] > b[i]);
             assert_eq!(Lanes::mask_lane(x.lt(y), i), a[i] < b[i]);
+            assert_eq!(Lanes::mask_lane(x.ge(y), i), a[i] >= b[i]);
+            assert_eq!(Lanes::mask_lane(x.le(y), i), a[i] <= b[i]);
+            assert_eq!(Lanes::mask_lane(x.is_nan(), i), a[i].is_nan());
+            assert_eq!(bits(x.sign().0[i]), bits(Real::sign(a[i])));
             let sel = Lanes::select(x.gt(y), x, y);
             assert_eq!(bits(sel.0[i]), bits(if a[i] > b[i] { a[i] } else { b[i] }));
         }

@@ -7,6 +7,7 @@
 //! bit-identical to the same run simulated alone with `f64` — a contract the tests pin.
 
 pub mod lanes;
+pub mod ln;
 pub mod sincos;
 
 pub use lanes::{Lanes, LanesMask};
@@ -66,6 +67,15 @@ pub trait Real:
     fn gt(self, o: Self) -> Self::Mask;
     /// Lane-wise `self < o` (false where either is NaN).
     fn lt(self, o: Self) -> Self::Mask;
+    /// Lane-wise `self >= o` (false where either is NaN).
+    fn ge(self, o: Self) -> Self::Mask;
+    /// Lane-wise `self <= o` (false where either is NaN).
+    fn le(self, o: Self) -> Self::Mask;
+    /// Lane-wise `is_nan`.
+    fn is_nan(self) -> Self::Mask;
+    /// Lane-wise sign with `sgn(±0) = 0` (and 0 for NaN): `(x > 0) − (x < 0)`, two compares
+    /// and a subtraction rather than two selects.
+    fn sign(self) -> Self;
     /// Lane-wise `is_finite`.
     fn finite(self) -> Self::Mask;
     /// Lane-wise `if m { a } else { b }`.
@@ -119,6 +129,22 @@ impl Real for f64 {
         self < o
     }
     #[inline(always)]
+    fn ge(self, o: Self) -> bool {
+        self >= o
+    }
+    #[inline(always)]
+    fn le(self, o: Self) -> bool {
+        self <= o
+    }
+    #[inline(always)]
+    fn is_nan(self) -> bool {
+        f64::is_nan(self)
+    }
+    #[inline(always)]
+    fn sign(self) -> Self {
+        sign(self)
+    }
+    #[inline(always)]
     fn finite(self) -> bool {
         self.is_finite()
     }
@@ -134,6 +160,12 @@ impl Real for f64 {
     fn mask_lane(m: bool, _i: usize) -> bool {
         m
     }
+}
+
+/// `(x > 0) − (x < 0)`: 1, −1, or +0 for ±0 and NaN (the scalar operation of [`Real::sign`]).
+#[inline(always)]
+pub fn sign(x: f64) -> f64 {
+    f64::from(u8::from(x > 0.0)) - f64::from(u8::from(x < 0.0))
 }
 
 /// Lane `i` is `f(&items[i])`: builds a batch's parameter from its runs' scalar ones.

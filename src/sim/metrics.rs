@@ -1,5 +1,6 @@
 //! Per-run metrics, accumulated on the fly (MODEL.md §8): nothing of the trajectory is kept.
 
+use crate::numeric::Real;
 use serde::{Deserialize, Serialize};
 
 /// Why a run failed.
@@ -55,37 +56,43 @@ pub struct RunMetrics {
     pub simulated_s: f64,
 }
 
-/// The on-the-fly accumulator behind [`RunMetrics`].
+/// The on-the-fly accumulator behind [`RunMetrics`], for one run (`T = f64`) or a batch's
+/// lanes: per-lane sums, extremes and counts (counts as exact `f64`s, < 2⁵³), and the step
+/// counts every lane shares (lanes step together; a finished lane's metrics are read off at its
+/// end, so what accumulates in its lane afterwards is never read). Branch-free, so a batch
+/// updates all its lanes with a few vector operations per step.
 #[derive(Clone, Copy, Debug)]
-pub(crate) struct MetricsAccumulator {
-    sum_sq: f64,
+pub(crate) struct MetricsAccumulator<T = f64> {
+    sum_sq: T,
+    max_e: T,
+    last_e: T,
+    icr_out: T,
+    peak_tau: T,
+    sum_abs_tau: T,
+    saturated: T,
     n_window: u64,
-    max_e: f64,
-    last_e: f64,
-    icr_out: u64,
-    peak_tau: f64,
-    sum_abs_tau: f64,
     n_tau: u64,
     updates: u64,
-    saturated: u64,
-    icr_a: f64,
-    icr_b: f64,
-    icr_min_rate: f64,
+    icr_a: T,
+    icr_b: T,
+    icr_min_rate: T,
 }
 
-impl MetricsAccumulator {
-    pub(crate) fn new(a_m: f64, b_m: f64, icr_min_rate: f64) -> Self {
+impl<T: Real> MetricsAccumulator<T> {
+    /// Per lane: the plant's `a`, `b` (m) and the ICR metric's minimum yaw rate (rad/s).
+    pub(crate) fn new(a_m: T, b_m: T, icr_min_rate: T) -> Self {
+        let zero = T::splat(0.0);
         MetricsAccumulator {
-            sum_sq: 0.0,
+            sum_sq: zero,
+            max_e: T::splat(f64::NAN),
+            last_e: T::splat(f64::NAN),
+            icr_out: zero,
+            peak_tau: zero,
+            sum_abs_tau: zero,
+            saturated: zero,
             n_window: 0,
-            max_e: f64::NAN,
-            last_e: f64::NAN,
-            icr_out: 0,
-            peak_tau: 0.0,
-            sum_abs_tau: 0.0,
             n_tau: 0,
             updates: 0,
-            saturated: 0,
             icr_a: a_m,
             icr_b: b_m,
             icr_min_rate,
@@ -94,88 +101,80 @@ impl MetricsAccumulator {
 
     /// Error at a step; `in_window` when t ≥ t_skip. `vy_body` and `omega` feed the ICR metric.
     #[inline(always)]
-    pub(crate) fn error(&mut self, e: f64, in_window: bool, vy_body: f64, omega: f64) {
+    pub(crate) fn error(&mut self, e: T, in_window: bool, vy_body: T, omega: T) {
         self.last_e = e;
         if in_window {
             self.sum_sq += e * e;
             self.n_window += 1;
-            // `max` ignores NaN on one side; an unset max starts as NaN.
-            self.max_e = if self.max_e.is_nan() {
-                e
-            } else {
-                self.max_e.max(e)
-            };
-            if omega.abs() > self.icr_min_rate {
-                let x_icr = -vy_body / omega;
-                if !(x_icr >= -self.icr_b && x_icr <= self.icr_a) {
-                    self.icr_out += 1;
-                }
-            }
+            // An unset max starts as NaN; a NaN error never replaces a max (as `f64::max`).
+            self.max_e = T::select(
+                self.max_e.is_nan(),
+                e,
+                T::select(e.gt(self.max_e), e, self.max_e),
+            );
+            let x_icr = -vy_body / omega;
+            let turning = omega.abs().gt(self.icr_min_rate);
+            let inside = x_icr.ge(-self.icr_b) & x_icr.le(self.icr_a);
+            self.icr_out += T::select(turning & !inside, T::splat(1.0), T::splat(0.0));
         }
     }
 
+    /// The torque applied over a step.
     #[inline(always)]
-    pub(crate) fn torque(&mut self, tau: &[f64; 2]) {
+    pub(crate) fn torque(&mut self, tau: &[T; 2]) {
         let (a, b) = (tau[0].abs(), tau[1].abs());
-        self.peak_tau = self.peak_tau.max(a).max(b);
-        self.sum_abs_tau += 0.5 * (a + b);
+        // As `peak.max(a).max(b)` (the peak starts at 0 and is never NaN).
+        let peak = T::select(a.gt(self.peak_tau), a, self.peak_tau);
+        self.peak_tau = T::select(b.gt(peak), b, peak);
+        self.sum_abs_tau += (a + b) * 0.5;
         self.n_tau += 1;
     }
 
+    /// A controller update, saturated on at least one side in the lanes of `saturated`.
     #[inline(always)]
-    pub(crate) fn update(&mut self, saturated: bool) {
+    pub(crate) fn update(&mut self, saturated: T::Mask) {
         self.updates += 1;
-        self.saturated += saturated as u64;
+        self.saturated += T::select(saturated, T::splat(1.0), T::splat(0.0));
     }
 
+    /// Lane `lane`'s metrics now.
     pub(crate) fn finish(
         &self,
+        lane: usize,
         torque_applies: bool,
         failure: Option<(FailureReason, f64)>,
         counters: [u64; crate::control::MAX_COUNTERS],
         simulated_s: f64,
     ) -> RunMetrics {
-        let frac = |a: u64, b: u64| {
+        let frac = |a: f64, b: u64| {
             if b == 0 {
                 f64::NAN
             } else {
-                a as f64 / b as f64
+                a / b as f64
             }
         };
         RunMetrics {
-            rms_error: if self.n_window == 0 {
-                f64::NAN
-            } else {
-                (self.sum_sq / self.n_window as f64).sqrt()
-            },
-            max_error: self.max_e,
-            final_error: self.last_e,
+            rms_error: frac(self.sum_sq.lane(lane), self.n_window).sqrt(),
+            max_error: self.max_e.lane(lane),
+            final_error: self.last_e.lane(lane),
             failed: failure.is_some(),
             failure_reason: failure.map(|f| f.0),
             failure_time_s: failure.map(|f| f.1),
             peak_torque_nm: if torque_applies {
-                self.peak_tau
+                self.peak_tau.lane(lane)
             } else {
                 f64::NAN
             },
             mean_abs_torque_nm: if torque_applies {
-                frac_f(self.sum_abs_tau, self.n_tau)
+                frac(self.sum_abs_tau.lane(lane), self.n_tau)
             } else {
                 f64::NAN
             },
-            saturated_fraction: frac(self.saturated, self.updates),
-            icr_outside_fraction: frac(self.icr_out, self.n_window),
+            saturated_fraction: frac(self.saturated.lane(lane), self.updates),
+            icr_outside_fraction: frac(self.icr_out.lane(lane), self.n_window),
             counters,
             simulated_s,
         }
-    }
-}
-
-fn frac_f(a: f64, n: u64) -> f64 {
-    if n == 0 {
-        f64::NAN
-    } else {
-        a / n as f64
     }
 }
 
@@ -185,11 +184,11 @@ mod tests {
 
     #[test]
     fn rms_and_max_use_only_the_window() {
-        let mut m = MetricsAccumulator::new(0.37, 0.55, 1e-3);
+        let mut m = MetricsAccumulator::<f64>::new(0.37, 0.55, 1e-3);
         m.error(10.0, false, 0.0, 0.0);
         m.error(3.0, true, 0.0, 0.0);
         m.error(4.0, true, 0.0, 0.0);
-        let r = m.finish(true, None, [0; 4], 1.0);
+        let r = m.finish(0, true, None, [0; 4], 1.0);
         assert!((r.rms_error - (12.5f64).sqrt()).abs() < 1e-15);
         assert_eq!(r.max_error, 4.0);
         assert_eq!(r.final_error, 4.0);
@@ -198,23 +197,24 @@ mod tests {
 
     #[test]
     fn icr_outside_counts_only_turning_steps_out_of_range() {
-        let mut m = MetricsAccumulator::new(0.37, 0.55, 1e-3);
+        let mut m = MetricsAccumulator::<f64>::new(0.37, 0.55, 1e-3);
         m.error(0.0, true, -0.18 * 1.0, 1.0); // x_ICR = 0.18: inside
         m.error(0.0, true, -0.5, 1.0); // x_ICR = 0.5 > a: outside
         m.error(0.0, true, 1.0, 1e-6); // not turning
         m.error(0.0, true, 0.6, 1.0); // x_ICR = -0.6 < -b: outside
-        let r = m.finish(true, None, [0; 4], 1.0);
+        let r = m.finish(0, true, None, [0; 4], 1.0);
         assert_eq!(r.icr_outside_fraction, 0.5);
     }
 
     #[test]
     fn torque_statistics() {
-        let mut m = MetricsAccumulator::new(0.37, 0.55, 1e-3);
+        let mut m = MetricsAccumulator::<f64>::new(0.37, 0.55, 1e-3);
         m.torque(&[10.0, -30.0]);
         m.torque(&[0.0, 0.0]);
         m.update(true);
         m.update(false);
         let r = m.finish(
+            0,
             true,
             Some((FailureReason::ErrorExceeded, 7.0)),
             [3, 0, 0, 0],
@@ -224,6 +224,6 @@ mod tests {
         assert_eq!(r.mean_abs_torque_nm, 10.0);
         assert_eq!(r.saturated_fraction, 0.5);
         assert!(r.failed && r.failure_reason == Some(FailureReason::ErrorExceeded));
-        assert!(m.finish(false, None, [0; 4], 1.0).peak_torque_nm.is_nan());
+        assert!(m.finish(0, false, None, [0; 4], 1.0).peak_torque_nm.is_nan());
     }
 }

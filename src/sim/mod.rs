@@ -8,6 +8,7 @@ mod controller_spec;
 mod lanes;
 pub mod metrics;
 pub mod run;
+mod noise;
 mod sampled_loop;
 pub mod trace;
 

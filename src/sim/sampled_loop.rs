@@ -24,8 +24,8 @@ use crate::integrate::{FixedStep, Rhs};
 use crate::model::{body_velocity, Plant};
 use crate::numeric::Real;
 use crate::reference::Reference;
+use super::noise::LaneNormals;
 use rand::rngs::ChaCha8Rng;
-use rand_distr::{Distribution, StandardNormal};
 use std::collections::VecDeque;
 
 /// Everything the loop needs, built once per run (or batch: one entry of `runs`/`noise` per
@@ -83,6 +83,11 @@ pub(crate) fn simulate<
         .iter()
         .map(|r| r.config.sampling.noise_sigma.iter().any(|s| *s != 0.0))
         .collect();
+    // Every lane reads its normals whenever any lane is noisy (see `noise`); a noiseless
+    // batch draws none.
+    let mut normals = noisy
+        .contains(&true)
+        .then(|| LaneNormals::<T>::new(std::mem::take(&mut noise)));
     // An unlimited actuator is a limit of +∞: no finite command and no NaN compares above it.
     let limit = lane(&|r| match r.config.plant.torque_limit_nm {
         Some(l) if P::TAKES_TORQUE => l,
@@ -93,13 +98,11 @@ pub(crate) fn simulate<
     let d0 = lane(&|r| r.config.nominal.d0_m);
     let e_fail: Vec<f64> = runs.iter().map(|r| r.config.metrics.e_fail_m).collect();
 
-    let mut acc: Vec<MetricsAccumulator> = runs
-        .iter()
-        .map(|r| {
-            let c = &r.config;
-            MetricsAccumulator::new(c.plant.a_m, c.plant.b_m, c.metrics.icr_min_rate_radps)
-        })
-        .collect();
+    let mut acc = MetricsAccumulator::<T>::new(
+        lane(&|r| r.config.plant.a_m),
+        lane(&|r| r.config.plant.b_m),
+        lane(&|r| r.config.metrics.icr_min_rate_radps),
+    );
     let mut failure: Vec<Option<(FailureReason, f64)>> = vec![None; lanes];
     let mut out: Vec<Option<RunMetrics>> = vec![None; lanes];
     let mut live = lanes;
@@ -107,8 +110,9 @@ pub(crate) fn simulate<
     // Lanes that have finished; rebuilt only when `live` drops below `done_live`.
     let mut done = T::gt(zero, zero);
     let mut done_live = lanes;
-    let done_of =
-        |out: &[Option<RunMetrics>]| T::gt(T::from_fn(|l| out[l].is_some() as u8 as f64), zero);
+    let mask_of = |on: &dyn Fn(usize) -> bool| T::gt(T::from_fn(|l| on(l) as u8 as f64), zero);
+    let done_of = |out: &[Option<RunMetrics>]| mask_of(&|l| out[l].is_some());
+    let noisy_mask = mask_of(&|l| noisy[l]);
 
     let mut queue: VecDeque<(u64, [T; 2])> = VecDeque::with_capacity((delay / hold + 2) as usize);
     let mut input = [zero; 2];
@@ -128,18 +132,22 @@ pub(crate) fn simulate<
         let e = (err[0] * err[0] + err[1] * err[1]).sqrt();
         let in_window = i >= skip;
         let (_, vy) = body_velocity(cs, sn, kin[3], kin[4]);
+        acc.error(e, in_window, vy, kin[5]);
         for l in 0..lanes {
             if out[l].is_some() {
                 continue;
             }
-            let el = e.lane(l);
-            acc[l].error(el, in_window, vy.lane(l), kin[5].lane(l));
-            if failure[l].is_none() && in_window && !(el <= e_fail[l]) {
+            if failure[l].is_none() && in_window && !(e.lane(l) <= e_fail[l]) {
                 failure[l] = Some((FailureReason::ErrorExceeded, t));
             }
             if i == steps || (failure[l].is_some() && stop_on_failure) {
-                out[l] =
-                    Some(acc[l].finish(P::TAKES_TORQUE, failure[l], controller.counters(l), t));
+                out[l] = Some(acc.finish(
+                    l,
+                    P::TAKES_TORQUE,
+                    failure[l],
+                    controller.counters(l),
+                    t,
+                ));
                 live -= 1;
             }
         }
@@ -159,12 +167,10 @@ pub(crate) fn simulate<
         #[allow(clippy::manual_is_multiple_of)]
         if i % hold == 0 {
             meas = kin;
-            for l in 0..lanes {
-                if noisy[l] && out[l].is_none() {
-                    for k in 0..6 {
-                        let z: f64 = StandardNormal.sample(&mut noise[l]);
-                        meas[k].set_lane(l, meas[k].lane(l) + sigma[k].lane(l) * z);
-                    }
+            if let Some(normals) = normals.as_mut() {
+                let z = normals.update();
+                for k in 0..6 {
+                    meas[k] = T::select(noisy_mask, kin[k] + sigma[k] * z[k], kin[k]);
                 }
             }
             let rs = reference.sample(t).splat::<T>();
@@ -181,11 +187,7 @@ pub(crate) fn simulate<
                 *c = T::select(hi, limit, T::select(lo, -limit, *c));
                 sat = sat | hi | lo;
             }
-            for l in 0..lanes {
-                if out[l].is_none() {
-                    acc[l].update(T::mask_lane(sat, l));
-                }
-            }
+            acc.update(sat);
             queue.push_back((i + delay, cmd));
         }
         while let Some(&(at, cmd)) = queue.front() {
@@ -199,11 +201,7 @@ pub(crate) fn simulate<
             input = input.map(|c| T::select(done, zero, c));
         }
         if P::TAKES_TORQUE {
-            for l in 0..lanes {
-                if out[l].is_none() {
-                    acc[l].torque(&[input[0].lane(l), input[1].lane(l)]);
-                }
-            }
+            acc.torque(&input);
         }
         if O::ACTIVE {
             obs.on_step(&trace_sample(t, &kin, xr, &xi, &meas, &input, &err));
@@ -227,7 +225,8 @@ pub(crate) fn simulate<
                 if failure[l].is_none() {
                     failure[l] = Some((FailureReason::NonFiniteState, i as f64 * h));
                 }
-                out[l] = Some(acc[l].finish(
+                out[l] = Some(acc.finish(
+                    l,
                     P::TAKES_TORQUE,
                     failure[l],
                     controller.counters(l),
