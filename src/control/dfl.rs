@@ -14,12 +14,11 @@
 
 use super::gains::DflGains;
 use super::law::{params_from_table, Controller, ControllerLanes, LaneSetup, MAX_COUNTERS};
-use crate::model::matrices::rotation;
+use crate::model::matrices::{rotate, rotate_back};
 use crate::model::{body_velocity, Kinematics};
 use crate::numeric::{gather_lanes, Real};
 use crate::reference::RefSample;
 use crate::ParamError;
-use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 
 /// The DFL law's parameters, `[gains.dfl]`: the paper's gains and the singularity guard.
@@ -189,15 +188,17 @@ impl<T: Real> Dfl<T> {
         let xi = [kin[0] + self.d0 * cs, kin[1] + self.d0 * sn];
         let xid = [eta1 * cs, eta1 * sn];
         let (b1, b2) = (zeta, eta1 * w);
-        let rot = rotation(cs, sn);
-        let xidd = rot * Vector2::new(b1, b2);
-        let nu: [T; 2] = std::array::from_fn(|i| {
-            r.j[i]
+        let xidd = rotate(cs, sn, [b1, b2]);
+        // A loop rather than `array::from_fn`, whose closure the compiler leaves out of line
+        // (and so out of the batch's AVX2 code).
+        let mut nu = [T::splat(0.0); 2];
+        for i in 0..2 {
+            nu[i] = r.j[i]
                 + self.ka[i] * (r.a[i] - xidd[i])
                 + self.kv[i] * (r.v[i] - xid[i])
-                + self.kp[i] * (r.p[i] - xi[i])
-        });
-        let n = rot.transpose() * Vector2::from(nu);
+                + self.kp[i] * (r.p[i] - xi[i]);
+        }
+        let n = rotate_back(cs, sn, nu);
         let (n1, n2) = (n[0], n[1]);
         let w1 = n1 + eta1 * w * w;
         // |η1| < η_min → ±η_min keeping the sign (+η_min at 0 and −0).

@@ -13,12 +13,11 @@
 
 use super::gains::LyapunovGains;
 use super::law::{params_from_table, Controller, ControllerLanes, LaneSetup};
-use crate::model::matrices::rotation;
+use crate::model::matrices::rotate_back;
 use crate::model::{body_velocity, Kinematics};
 use crate::numeric::{gather_lanes, Real};
 use crate::reference::RefSample;
 use crate::ParamError;
-use nalgebra::Vector2;
 
 /// The Lyapunov controller; stateless between updates. `T`: one run or a batch's lanes.
 #[derive(Clone, Copy, Debug)]
@@ -121,9 +120,8 @@ impl<T: Real> Lyapunov<T> {
         let xi = [kin[0] + self.d0 * cs, kin[1] + self.d0 * sn];
         let (ex, ey) = (xi[0] - r.p[0], xi[1] - r.p[1]);
         // Rᵀ(θ) applied to inertial vectors.
-        let r_t = rotation(cs, sn).transpose();
         let rt = |x: T, y: T| {
-            let b = r_t * Vector2::new(x, y);
+            let b = rotate_back(cs, sn, [x, y]);
             (b[0], b[1])
         };
         let (xb1, xb2) = rt(ex, ey);

@@ -22,6 +22,21 @@ pub fn rotation<T: Real>(cos_t: T, sin_t: T) -> Matrix2<T> {
     Matrix2::new(cos_t, -sin_t, sin_t, cos_t)
 }
 
+/// `R(θ) v`, exactly as nalgebra computes `rotation(c, s) * v` (`y_i = m_i0 v_0 + m_i1 v_1`),
+/// written out: the hot loop's product must inline under every lane type, and nalgebra's
+/// generic `gemv` stays an out-of-line call there (with AVX2 lanes, a call per operation).
+/// The tests hold the two bit-equal.
+#[inline(always)]
+pub fn rotate<T: Real>(cos_t: T, sin_t: T, v: [T; 2]) -> [T; 2] {
+    [cos_t * v[0] + (-sin_t) * v[1], sin_t * v[0] + cos_t * v[1]]
+}
+
+/// `Rᵀ(θ) v`, as nalgebra computes `rotation(c, s).transpose() * v` (see [`rotate`]).
+#[inline(always)]
+pub fn rotate_back<T: Real>(cos_t: T, sin_t: T, v: [T; 2]) -> [T; 2] {
+    [cos_t * v[0] + sin_t * v[1], (-sin_t) * v[0] + cos_t * v[1]]
+}
+
 /// `M = diag(m, m, I)`.
 pub fn inertia(p: &RobotParams) -> Matrix3<f64> {
     Matrix3::from_diagonal(&Vector3::new(p.mass_kg, p.mass_kg, p.inertia_kgm2))
@@ -159,5 +174,28 @@ mod tests {
         }
         let r = rotation(0.6f64.cos(), 0.6f64.sin());
         assert!((r.transpose() * r - Matrix2::identity()).norm() < 1e-15);
+    }
+
+    /// The written-out products are nalgebra's, bit for bit (signed zeros, NaN and ∞ included).
+    #[test]
+    fn written_out_rotations_are_nalgebras_products() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand::rngs::ChaCha8Rng::seed_from_u64(31);
+        let special = [0.0, -0.0, 1.0, -1.0, f64::NAN, f64::INFINITY, 1e-310];
+        let mut pick = |rng: &mut rand::rngs::ChaCha8Rng| {
+            if rng.random_range(0..4) == 0 {
+                special[rng.random_range(0..special.len())]
+            } else {
+                rng.random_range(-10.0..10.0)
+            }
+        };
+        let bits = |v: [f64; 2]| v.map(f64::to_bits);
+        for _ in 0..100_000 {
+            let (c, s, v0, v1) = (pick(&mut rng), pick(&mut rng), pick(&mut rng), pick(&mut rng));
+            let fwd = rotation(c, s) * Vector2::new(v0, v1);
+            let back = rotation(c, s).transpose() * Vector2::new(v0, v1);
+            assert_eq!(bits(rotate(c, s, [v0, v1])), bits([fwd[0], fwd[1]]));
+            assert_eq!(bits(rotate_back(c, s, [v0, v1])), bits([back[0], back[1]]));
+        }
     }
 }

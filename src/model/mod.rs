@@ -24,7 +24,7 @@ pub type Kinematics<T = f64> = [T; 6];
 /// `ẏ = −sinθ Ẋ + cosθ Ẏ`.
 #[inline(always)]
 pub fn body_velocity<T: Real>(cos_t: T, sin_t: T, xd: T, yd: T) -> (T, T) {
-    let v = matrices::rotation(cos_t, sin_t).transpose() * nalgebra::Vector2::new(xd, yd);
+    let v = matrices::rotate_back(cos_t, sin_t, [xd, yd]);
     (v[0], v[1])
 }
 

@@ -1,10 +1,9 @@
 //! The full dynamic model of the paper, eq. (1): `M q̈ + c(q, q̇) = E(q) τ` (MODEL.md §1).
 
-use super::matrices::rotation;
+use super::matrices::rotate;
 use super::params::{Resistance, RobotParams};
 use super::{body_velocity, Kinematics, Plant};
 use crate::numeric::{gather_lanes, Real};
-use nalgebra::Vector2;
 
 /// The full skid-steer plant with state `x = (X, Y, θ, Ẋ, Ẏ, θ̇)` (inertial velocities) and input
 /// `τ = (τ1, τ2)` in N·m. By E's third row, τ1 is the side whose torque yaws the robot positively
@@ -49,7 +48,7 @@ impl<T: Real> SkidSteerPlant<T> {
         let (rx, fy, mr) = self.res.forces(vx, vy, x[5]);
         let sum = (tau[0] + tau[1]) * self.inv_r;
         // The resistance in the inertial frame, R(θ) (Rx, Fy).
-        let f = rotation(c, s) * Vector2::new(rx, fy);
+        let f = rotate(c, s, [rx, fy]);
         [
             (c * sum - f[0]) * self.inv_m,
             (s * sum - f[1]) * self.inv_m,

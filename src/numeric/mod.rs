@@ -6,7 +6,10 @@
 //! multiply-add, no reassociation, the same [`sincos`] kernel), so lane `i` of a batch is
 //! bit-identical to the same run simulated alone with `f64` — a contract the tests pin.
 
+#[cfg(target_arch = "x86_64")]
+pub mod avx2;
 pub mod lanes;
+pub mod pair;
 pub mod ln;
 pub mod sincos;
 

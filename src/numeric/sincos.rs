@@ -26,25 +26,29 @@
 /// Beyond this |x| (rad) the reduction falls back to the standard library.
 pub const KERNEL_LIMIT: f64 = 1.0e5;
 
-const MAGIC: f64 = 6_755_399_441_055_744.0; // 1.5 · 2^52
-const FRAC_2_PI: f64 = std::f64::consts::FRAC_2_PI;
-// fdlibm's constants, by their bit patterns (decimal in the comments).
-const P1: f64 = f64::from_bits(0x3FF921FB_54400000); // 1.57079632673412561417e+00
-const P1T: f64 = f64::from_bits(0x3DD0B461_1A626331); // 6.07710050650619224932e-11
+/// The kernel's constants (shared with the AVX2 lane type's copy of the kernel).
+pub(crate) mod consts {
+    pub const MAGIC: f64 = 6_755_399_441_055_744.0; // 1.5 · 2^52
+    pub const FRAC_2_PI: f64 = std::f64::consts::FRAC_2_PI;
+    // fdlibm's constants, by their bit patterns (decimal in the comments).
+    pub const P1: f64 = f64::from_bits(0x3FF921FB_54400000); // 1.57079632673412561417e+00
+    pub const P1T: f64 = f64::from_bits(0x3DD0B461_1A626331); // 6.07710050650619224932e-11
 
-const S1: f64 = f64::from_bits(0xBFC55555_55555549); // -1.66666666666666324348e-01
-const S2: f64 = f64::from_bits(0x3F811111_1110F8A6); // 8.33333333332248946124e-03
-const S3: f64 = f64::from_bits(0xBF2A01A0_19C161D5); // -1.98412698298579493134e-04
-const S4: f64 = f64::from_bits(0x3EC71DE3_57B1FE7D); // 2.75573137070700676789e-06
-const S5: f64 = f64::from_bits(0xBE5AE5E6_8A2B9CEB); // -2.50507602534068634195e-08
-const S6: f64 = f64::from_bits(0x3DE5D93A_5ACFD57C); // 1.58969099521155010221e-10
+    pub const S1: f64 = f64::from_bits(0xBFC55555_55555549); // -1.66666666666666324348e-01
+    pub const S2: f64 = f64::from_bits(0x3F811111_1110F8A6); // 8.33333333332248946124e-03
+    pub const S3: f64 = f64::from_bits(0xBF2A01A0_19C161D5); // -1.98412698298579493134e-04
+    pub const S4: f64 = f64::from_bits(0x3EC71DE3_57B1FE7D); // 2.75573137070700676789e-06
+    pub const S5: f64 = f64::from_bits(0xBE5AE5E6_8A2B9CEB); // -2.50507602534068634195e-08
+    pub const S6: f64 = f64::from_bits(0x3DE5D93A_5ACFD57C); // 1.58969099521155010221e-10
 
-const C1: f64 = f64::from_bits(0x3FA55555_5555554C); // 4.16666666666666019037e-02
-const C2: f64 = f64::from_bits(0xBF56C16C_16C15177); // -1.38888888888741095749e-03
-const C3: f64 = f64::from_bits(0x3EFA01A0_19CB1590); // 2.48015872894767294178e-05
-const C4: f64 = f64::from_bits(0xBE927E4F_809C52AD); // -2.75573143513906633035e-07
-const C5: f64 = f64::from_bits(0x3E21EE9E_BDB4B1C4); // 2.08757232129817482790e-09
-const C6: f64 = f64::from_bits(0xBDA8FAE9_BE8838D4); // -1.13596475577881948265e-11
+    pub const C1: f64 = f64::from_bits(0x3FA55555_5555554C); // 4.16666666666666019037e-02
+    pub const C2: f64 = f64::from_bits(0xBF56C16C_16C15177); // -1.38888888888741095749e-03
+    pub const C3: f64 = f64::from_bits(0x3EFA01A0_19CB1590); // 2.48015872894767294178e-05
+    pub const C4: f64 = f64::from_bits(0xBE927E4F_809C52AD); // -2.75573143513906633035e-07
+    pub const C5: f64 = f64::from_bits(0x3E21EE9E_BDB4B1C4); // 2.08757232129817482790e-09
+    pub const C6: f64 = f64::from_bits(0xBDA8FAE9_BE8838D4); // -1.13596475577881948265e-11
+}
+use consts::*;
 
 /// `(sin x, cos x)` by the reduction and polynomials alone, valid for `|x| ≤ KERNEL_LIMIT`
 /// (garbage beyond: callers check). Branch-free, so a loop over lanes vectorises.

@@ -16,8 +16,9 @@ use crate::reference::ReferenceSpec;
 use crate::seeds;
 use std::any::TypeId;
 
-/// Runs per batch: four `f64` lanes fill an AVX2 register (two SSE2 registers without AVX2).
-pub const BATCH_LANES: usize = 4;
+/// Runs per batch: two AVX2 registers of four `f64` lanes (two independent chains: see
+/// [`crate::numeric::pair`]); without AVX2, eight lanes of the baseline.
+pub const BATCH_LANES: usize = 8;
 
 /// What the runs of one batch must share (floats compared by their bits).
 #[derive(Clone, Debug, PartialEq)]
@@ -204,5 +205,8 @@ unsafe fn simulate_batch_avx2<C: Controller>(
     runs: &[&PreparedRun],
     seeds: &[u64],
 ) -> Vec<RunMetrics> {
-    run_lanes::<Lanes<BATCH_LANES>, C, ()>(runs, seeds, &mut ())
+    // Explicit AVX2 registers: the compiler does not vectorise `Lanes` in the loop.
+    const _: () = assert!(BATCH_LANES == 8, "two F64x4 hold eight lanes");
+    use crate::numeric::{avx2::F64x4, pair::Pair};
+    run_lanes::<Pair<F64x4>, C, ()>(runs, seeds, &mut ())
 }

@@ -74,7 +74,8 @@ impl<T: Real> LaneNormals<T> {
         if self.next == BLOCK {
             self.refill();
         }
-        let z = std::array::from_fn(|c| self.block[self.next + c]);
+        let mut z = [T::splat(0.0); PER_UPDATE];
+        z.copy_from_slice(&self.block[self.next..self.next + PER_UPDATE]);
         self.next += PER_UPDATE;
         z
     }
@@ -106,14 +107,8 @@ fn box_muller(lanes: usize, words: &[u64], out: &mut [f64]) {
     debug_assert_eq!(words.len() * 4, out.len() * 3);
     match lanes {
         1 => box_muller_baseline::<1>(words, out),
-        4 => {
-            #[cfg(target_arch = "x86_64")]
-            if std::arch::is_x86_feature_detected!("avx2") {
-                // SAFETY: the CPU supports AVX2, checked just above.
-                return unsafe { box_muller_avx2::<4>(words, out) };
-            }
-            box_muller_baseline::<4>(words, out)
-        }
+        4 => box_muller_best::<4>(words, out),
+        8 => box_muller_best::<8>(words, out),
         _ => {
             for (w, o) in words.chunks_exact(3 * lanes).zip(out.chunks_exact_mut(4 * lanes)) {
                 for l in 0..lanes {
@@ -125,6 +120,17 @@ fn box_muller(lanes: usize, words: &[u64], out: &mut [f64]) {
             }
         }
     }
+}
+
+/// With AVX2 where the CPU has it.
+#[inline(always)]
+fn box_muller_best<const L: usize>(words: &[u64], out: &mut [f64]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2, checked just above.
+        return unsafe { box_muller_avx2::<L>(words, out) };
+    }
+    box_muller_baseline::<L>(words, out)
 }
 
 // Out of line: inlined into the loop's big function, the compiler turns the quadrant selects

@@ -198,7 +198,9 @@ pub(crate) fn simulate<
             queue.pop_front();
         }
         if live < lanes {
-            input = input.map(|c| T::select(done, zero, c));
+            for c in input.iter_mut() {
+                *c = T::select(done, zero, *c);
+            }
         }
         if P::TAKES_TORQUE {
             acc.torque(&input);
@@ -243,7 +245,10 @@ pub(crate) fn simulate<
             done_live = live;
         }
         if live < lanes {
-            x = std::array::from_fn(|k| T::select(done, x0[k], x[k]));
+            // A loop, not `array::from_fn`: its closure stays out of line (out of AVX2 code).
+            for k in 0..N {
+                x[k] = T::select(done, x0[k], x[k]);
+            }
         }
     }
     out.into_iter()
