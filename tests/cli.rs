@@ -199,7 +199,7 @@ fn bench_reports_alone_batched_and_end_to_end_figures() {
     );
     for want in [
         "lyapunov  alone",
-        "dfl       4 lanes",
+        "dfl       8 lanes",
         "1 thread",
         "2 threads",
     ] {
@@ -222,7 +222,7 @@ fn version_names_revision_compiler_and_instruction_set() {
     assert!(out.status.success());
     let v = String::from_utf8_lossy(&out.stdout);
     for field in [
-        "skidlab 0.1.0",
+        "skidlab 0.2.0",
         "revision: ",
         "rustc: rustc 1.",
         "target: ",

@@ -69,17 +69,32 @@ fn different_seeds_give_different_noise() {
     assert_ne!(bits(&run(&p, 1)), bits(&run(&p, 2)));
 }
 
-/// Golden values: the paper's Lissajous + noise + delay + hold for seed 7, pinned to the bit.
-/// Re-mint only on purpose (a deliberate change of model, loop or stream), never to make a
-/// test pass: `cargo test --test determinism -- --nocapture golden` prints the new values.
+/// Golden values: the paper's Lissajous + noise + delay + hold for seed 7, pinned to the bit,
+/// and the same without noise for both laws. Re-mint only on purpose (a deliberate change of
+/// model, loop or stream), never to make a test pass: `cargo test --test determinism --
+/// --nocapture golden` prints the new values. History: the noisy value was re-minted when the
+/// measurement noise moved from rand_distr's scalar ziggurat to Box–Muller in lanes (issue
+/// 14); the noiseless values were minted then from the code before that change and did not
+/// move with the AVX2 registers, the eight-lane batches or the vectorised metrics.
 #[test]
 fn golden_metrics() {
     let p = noisy(ControllerSpec::lyapunov()).prepare().unwrap();
     let m = run(&p, 7);
+    let quiet = |kind| {
+        let mut c = noisy(kind);
+        c.sampling.noise_sigma = [0.0; 6];
+        run(&c.prepare().unwrap(), 7).rms_error
+    };
+    let (ql, qd) = (
+        quiet(ControllerSpec::lyapunov()),
+        quiet(ControllerSpec::dfl()),
+    );
     println!(
-        "golden rms_error bits: {:#x} ({})",
+        "golden rms_error bits: {:#x} ({}); noiseless lyapunov {:#x} ({ql}), dfl {:#x} ({qd})",
         m.rms_error.to_bits(),
-        m.rms_error
+        m.rms_error,
+        ql.to_bits(),
+        qd.to_bits(),
     );
     assert_eq!(
         m.rms_error.to_bits(),
@@ -87,9 +102,13 @@ fn golden_metrics() {
         "rms_error = {}",
         m.rms_error
     );
+    assert_eq!(ql.to_bits(), GOLDEN_NOISELESS_LYAPUNOV_RMS_BITS, "{ql}");
+    assert_eq!(qd.to_bits(), GOLDEN_NOISELESS_DFL_RMS_BITS, "{qd}");
 }
 
-const GOLDEN_LYAPUNOV_RMS_BITS: u64 = 0x3fb3280f8cdb338e;
+const GOLDEN_LYAPUNOV_RMS_BITS: u64 = 0x3fb2ecaa932daedf;
+const GOLDEN_NOISELESS_LYAPUNOV_RMS_BITS: u64 = 0x3fb2225f25897201;
+const GOLDEN_NOISELESS_DFL_RMS_BITS: u64 = 0x401ada5c2eaa5ccf;
 
 /// A batch's lanes are the runs simulated alone, bit for bit, whatever their neighbours: lanes
 /// differ in seed, noise (including none), plant mass, torque limit (including none), d0, initial

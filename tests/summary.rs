@@ -167,7 +167,8 @@ fn tiny_sweep(dir: &Path, shard: Shard) {
 }
 
 /// Snapshot of the Markdown table of a small fixed sweep. Deterministic to the bit; re-mint only
-/// when the model, loop, seeds or table layout change on purpose.
+/// when the model, loop, seeds or table layout change on purpose (last: the noise generator,
+/// issue 14).
 #[test]
 fn markdown_snapshot_of_a_small_sweep() {
     let t = tempfile::tempdir().unwrap();
@@ -180,10 +181,10 @@ fn markdown_snapshot_of_a_small_sweep() {
 }
 
 const SNAPSHOT: &str = concat!(
-    "| delay_s |   dfl failed (%, 95% CI) | dfl RMS median [m] | dfl RMS mean [95% CI] | lyapunov failed (%, 95% CI) | lyapunov RMS median [m] | lyapunov RMS mean [95% CI] |\n",
-    "| :------ | -----------------------: | -----------------: | --------------------: | --------------------------: | ----------------------: | -------------------------: |\n",
-    "| 0       | 3/4 = 75.0% [30.1, 95.4] |             0.2556 |         0.2556 [-, -] |      0/4 = 0.0% [0.0, 49.0] |                  0.0923 |    0.0925 [0.0896, 0.0954] |\n",
-    "| 0.01    | 3/4 = 75.0% [30.1, 95.4] |             0.2518 |         0.2518 [-, -] |      0/4 = 0.0% [0.0, 49.0] |                  0.0912 |    0.0906 [0.0865, 0.0946] |\n",
+    "| delay_s |     dfl failed (%, 95% CI) | dfl RMS median [m] |   dfl RMS mean [95% CI] | lyapunov failed (%, 95% CI) | lyapunov RMS median [m] | lyapunov RMS mean [95% CI] |\n",
+    "| :------ | -------------------------: | -----------------: | ----------------------: | --------------------------: | ----------------------: | -------------------------: |\n",
+    "| 0       |   2/4 = 50.0% [15.0, 85.0] |             0.2535 | 0.2535 [0.1441, 0.3629] |      0/4 = 0.0% [0.0, 49.0] |                  0.0918 |    0.0916 [0.0910, 0.0922] |\n",
+    "| 0.01    | 4/4 = 100.0% [51.0, 100.0] |                  - |                - [-, -] |      0/4 = 0.0% [0.0, 49.0] |                  0.0905 |    0.0904 [0.0898, 0.0910] |\n",
 );
 
 #[test]

@@ -191,7 +191,12 @@ mod tests {
         };
         let bits = |v: [f64; 2]| v.map(f64::to_bits);
         for _ in 0..100_000 {
-            let (c, s, v0, v1) = (pick(&mut rng), pick(&mut rng), pick(&mut rng), pick(&mut rng));
+            let (c, s, v0, v1) = (
+                pick(&mut rng),
+                pick(&mut rng),
+                pick(&mut rng),
+                pick(&mut rng),
+            );
             let fwd = rotation(c, s) * Vector2::new(v0, v1);
             let back = rotation(c, s).transpose() * Vector2::new(v0, v1);
             assert_eq!(bits(rotate(c, s, [v0, v1])), bits([fwd[0], fwd[1]]));

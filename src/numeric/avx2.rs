@@ -343,7 +343,12 @@ mod tests {
                     assert_eq!(bits(x.abs().lane(i)), bits(a[i].abs()));
                     assert_eq!(bits(x.sign().lane(i)), bits(Real::sign(a[i])));
                     let (ss, cs) = Real::sin_cos(a[i]);
-                    assert_eq!((bits(s.lane(i)), bits(c.lane(i))), (bits(ss), bits(cs)), "{}", a[i]);
+                    assert_eq!(
+                        (bits(s.lane(i)), bits(c.lane(i))),
+                        (bits(ss), bits(cs)),
+                        "{}",
+                        a[i]
+                    );
                     assert_eq!(F64x4::mask_lane(x.gt(y), i), a[i] > b[i]);
                     assert_eq!(F64x4::mask_lane(x.lt(y), i), a[i] < b[i]);
                     assert_eq!(F64x4::mask_lane(x.ge(y), i), a[i] >= b[i]);
@@ -354,7 +359,10 @@ mod tests {
                     let e = a[i] > b[i] && !b[i].is_nan() || a[i] < b[i];
                     assert_eq!(F64x4::mask_lane(m, i), e);
                     let sel = F64x4::select(x.gt(y), x, y);
-                    assert_eq!(bits(sel.lane(i)), bits(if a[i] > b[i] { a[i] } else { b[i] }));
+                    assert_eq!(
+                        bits(sel.lane(i)),
+                        bits(if a[i] > b[i] { a[i] } else { b[i] })
+                    );
                 }
             }
         }
@@ -364,7 +372,11 @@ mod tests {
             let (s, c) = F64x4::from_array(a).sin_cos();
             for (i, x) in a.iter().enumerate() {
                 let (ss, cs) = sincos::sin_cos(*x);
-                assert_eq!((bits(s.lane(i)), bits(c.lane(i))), (bits(ss), bits(cs)), "{x}");
+                assert_eq!(
+                    (bits(s.lane(i)), bits(c.lane(i))),
+                    (bits(ss), bits(cs)),
+                    "{x}"
+                );
             }
         }
     }

@@ -9,8 +9,8 @@
 #[cfg(target_arch = "x86_64")]
 pub mod avx2;
 pub mod lanes;
-pub mod pair;
 pub mod ln;
+pub mod pair;
 pub mod sincos;
 
 pub use lanes::{Lanes, LanesMask};

@@ -224,6 +224,9 @@ mod tests {
         assert_eq!(r.mean_abs_torque_nm, 10.0);
         assert_eq!(r.saturated_fraction, 0.5);
         assert!(r.failed && r.failure_reason == Some(FailureReason::ErrorExceeded));
-        assert!(m.finish(0, false, None, [0; 4], 1.0).peak_torque_nm.is_nan());
+        assert!(m
+            .finish(0, false, None, [0; 4], 1.0)
+            .peak_torque_nm
+            .is_nan());
     }
 }

@@ -7,8 +7,8 @@ pub mod config;
 mod controller_spec;
 mod lanes;
 pub mod metrics;
-pub mod run;
 mod noise;
+pub mod run;
 mod sampled_loop;
 pub mod trace;
 

@@ -110,7 +110,10 @@ fn box_muller(lanes: usize, words: &[u64], out: &mut [f64]) {
         4 => box_muller_best::<4>(words, out),
         8 => box_muller_best::<8>(words, out),
         _ => {
-            for (w, o) in words.chunks_exact(3 * lanes).zip(out.chunks_exact_mut(4 * lanes)) {
+            for (w, o) in words
+                .chunks_exact(3 * lanes)
+                .zip(out.chunks_exact_mut(4 * lanes))
+            {
                 for l in 0..lanes {
                     let z = four_normals(w[l], w[lanes + l], w[2 * lanes + l]);
                     for (k, z) in z.into_iter().enumerate() {
@@ -182,6 +185,7 @@ mod tests {
     use super::*;
     use crate::numeric::Lanes;
     use crate::seeds::{run_seed, stream, Purpose};
+    use rand::Rng;
 
     /// Φ(x) from the complementary error function (Numerical Recipes' erfcc, |error| < 1.2e-7):
     /// accurate enough for a KS test on 10⁷ draws, whose critical distance is about 6e-4.
@@ -248,7 +252,9 @@ mod tests {
             .enumerate()
             .map(|(i, &x)| {
                 let c = phi(x);
-                (c - i as f64 / nf).abs().max(((i + 1) as f64 / nf - c).abs())
+                (c - i as f64 / nf)
+                    .abs()
+                    .max(((i + 1) as f64 / nf - c).abs())
             })
             .fold(0.0, f64::max);
         (d >= 1.95 / nf.sqrt()).then(|| format!("KS distance {d:.2e}"))

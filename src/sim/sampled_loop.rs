@@ -18,13 +18,13 @@
 
 use super::config::PreparedRun;
 use super::metrics::{FailureReason, MetricsAccumulator, RunMetrics};
+use super::noise::LaneNormals;
 use super::trace::{Observer, TraceSample};
 use crate::control::{ControllerLanes, TorqueMap};
 use crate::integrate::{FixedStep, Rhs};
 use crate::model::{body_velocity, Plant};
 use crate::numeric::Real;
 use crate::reference::Reference;
-use super::noise::LaneNormals;
 use rand::rngs::ChaCha8Rng;
 use std::collections::VecDeque;
 
@@ -141,13 +141,8 @@ pub(crate) fn simulate<
                 failure[l] = Some((FailureReason::ErrorExceeded, t));
             }
             if i == steps || (failure[l].is_some() && stop_on_failure) {
-                out[l] = Some(acc.finish(
-                    l,
-                    P::TAKES_TORQUE,
-                    failure[l],
-                    controller.counters(l),
-                    t,
-                ));
+                out[l] =
+                    Some(acc.finish(l, P::TAKES_TORQUE, failure[l], controller.counters(l), t));
                 live -= 1;
             }
         }
