@@ -2,7 +2,7 @@
 //! call on one core, and what it adds up to per run (the profile behind the README's
 //! performance notes). A run of the paper's hardest scenario is 8 000 DP5 steps (6 plant
 //! evaluations each, so 48 000), 4 000 controller updates and torque maps (10 ms hold), and
-//! 24 000 normals (6 per update); a batch advances 4 runs.
+//! 24 000 normals (6 per update); a batch advances `BATCH_LANES` (8) runs.
 //!
 //! Sweeps run batches with AVX2 (chosen at run time); to time the stages as sweeps run them,
 //! build the bench for it: `RUSTFLAGS="-C target-feature=+avx2" cargo bench --bench stages`
@@ -16,7 +16,14 @@ use skidlab::reference::{Reference, ReferenceSpec};
 use std::hint::black_box;
 use std::time::Instant;
 
-type L4 = Lanes<4>;
+/// The batch type sweeps use: two AVX2 registers where compiled for AVX2, else the baseline's
+/// eight lanes.
+#[cfg(target_feature = "avx2")]
+type L4 = skidlab::numeric::pair::Pair<skidlab::numeric::avx2::F64x4>;
+#[cfg(not(target_feature = "avx2"))]
+type L4 = Lanes<8>;
+const LANES: usize = skidlab::sim::BATCH_LANES;
+const LF: f64 = LANES as f64;
 
 /// ns per call of `f`, over `n` calls (after a warm-up of n/10).
 fn ns(n: u64, mut f: impl FnMut(u64)) -> f64 {
@@ -47,7 +54,7 @@ fn main() {
         1_000
     };
     let params = RobotParams::default();
-    let plant = SkidSteerPlant::<L4>::gather(&[SkidSteerPlant::new(&params); 4]);
+    let plant = SkidSteerPlant::<L4>::gather(&[SkidSteerPlant::new(&params); LANES]);
     // States precomputed, so that the timings hold only the stage itself.
     let table: Vec<[L4; 6]> = (0..1024)
         .map(|i| {
@@ -81,7 +88,7 @@ fn main() {
     let setup_l = [LaneSetup {
         params: &lg,
         nominal: &params,
-    }; 4];
+    }; LANES];
     let mut lyap = <Lyapunov as Controller>::build::<L4>(&setup_l);
     let rs = r.sample(3.0).splat::<L4>();
     let lyap_ns = ns(n, |i| {
@@ -95,7 +102,7 @@ fn main() {
     let setup_d = [LaneSetup {
         params: &dp,
         nominal: &params,
-    }; 4];
+    }; LANES];
     let mut dfl = <Dfl as Controller>::build::<L4>(&setup_d);
     let dfl_ns = ns(n, |i| {
         black_box(ControllerLanes::update(
@@ -105,41 +112,43 @@ fn main() {
             0.01,
         ));
     });
-    let map = TorqueMap::<L4>::gather(&[TorqueMap::new(&params); 4]);
+    let map = TorqueMap::<L4>::gather(&[TorqueMap::new(&params); LANES]);
     let map_ns = ns(n, |i| {
         black_box(map.torque([L4::splat(0.2), L4::splat(-0.1)], black_box(&state(i))));
     });
-    let mut rng = skidlab::seeds::stream(1, skidlab::seeds::Purpose::MeasurementNoise);
+    let streams = (0..LANES as u64)
+        .map(|s| skidlab::seeds::stream(s, skidlab::seeds::Purpose::MeasurementNoise))
+        .collect();
+    let mut normals = skidlab::sim::noise::LaneNormals::<L4>::new(streams);
+    // One update's six normals of every lane, per normal.
     let normal_ns = ns(n, |_| {
-        use rand_distr::Distribution;
-        let z: f64 = rand_distr::StandardNormal.sample(&mut rng);
-        black_box(z);
-    });
-    println!("per call, one core (a batch of 4 runs where batched):");
-    println!("  plant RHS (4 lanes)          {rhs:>7.1} ns");
+        black_box(normals.update());
+    }) / (6.0 * LF);
+    println!("per call, one core (a batch of {LANES} runs where batched):");
+    println!("  plant RHS (batch)            {rhs:>7.1} ns");
     println!(
-        "  DP5 step (4 lanes)           {dp5:>7.1} ns  (6 RHS = {:.1} ns; bookkeeping {:.1} ns)",
+        "  DP5 step (batch)             {dp5:>7.1} ns  (6 RHS = {:.1} ns; bookkeeping {:.1} ns)",
         6.0 * rhs,
         dp5 - 6.0 * rhs
     );
     println!("  reference sample             {refs:>7.1} ns");
-    println!("  Lyapunov update (4 lanes)    {lyap_ns:>7.1} ns");
-    println!("  DFL update (4 lanes)         {dfl_ns:>7.1} ns");
-    println!("  torque map (4 lanes)         {map_ns:>7.1} ns");
-    println!("  one normal (scalar ziggurat) {normal_ns:>7.1} ns");
-    // Per run: a batch's costs over its 4 runs.
+    println!("  Lyapunov update (batch)      {lyap_ns:>7.1} ns");
+    println!("  DFL update (batch)           {dfl_ns:>7.1} ns");
+    println!("  torque map (batch)           {map_ns:>7.1} ns");
+    println!("  one normal (Box–Muller, lanes) {normal_ns:>6.1} ns");
+    // Per run: a batch's costs over its runs.
     let per_run = [
-        ("plant RHS (48 000 per run)", 48_000.0 * rhs / 4.0),
+        ("plant RHS (48 000 per run)", 48_000.0 * rhs / LF),
         (
             "DP5 bookkeeping (8 000 steps)",
-            8_000.0 * (dp5 - 6.0 * rhs) / 4.0,
+            8_000.0 * (dp5 - 6.0 * rhs) / LF,
         ),
         (
             "controller, Lyapunov (4 000 updates)",
-            4_000.0 * lyap_ns / 4.0,
+            4_000.0 * lyap_ns / LF,
         ),
-        ("torque map (4 000)", 4_000.0 * map_ns / 4.0),
-        ("reference (4 000 samples)", 4_000.0 * refs / 4.0),
+        ("torque map (4 000)", 4_000.0 * map_ns / LF),
+        ("reference (4 000 samples)", 4_000.0 * refs / LF),
         ("noise (24 000 normals)", 24_000.0 * normal_ns),
     ];
     let sum: f64 = per_run.iter().map(|(_, v)| v).sum();
@@ -158,7 +167,7 @@ fn main() {
     );
     println!(
         "floor from the plant alone: {:.1} µs per run = {:.0} runs/s per core",
-        48_000.0 * rhs / 4.0 / 1e3,
-        1e9 / (48_000.0 * rhs / 4.0)
+        48_000.0 * rhs / LF / 1e3,
+        1e9 / (48_000.0 * rhs / LF)
     );
 }

@@ -182,7 +182,7 @@ mod tests {
         use rand::{RngExt, SeedableRng};
         let mut rng = rand::rngs::ChaCha8Rng::seed_from_u64(31);
         let special = [0.0, -0.0, 1.0, -1.0, f64::NAN, f64::INFINITY, 1e-310];
-        let mut pick = |rng: &mut rand::rngs::ChaCha8Rng| {
+        let pick = |rng: &mut rand::rngs::ChaCha8Rng| {
             if rng.random_range(0..4) == 0 {
                 special[rng.random_range(0..special.len())]
             } else {

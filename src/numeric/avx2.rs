@@ -368,7 +368,7 @@ mod tests {
         }
         // The kernel over many angles, against the scalar kernel.
         for k in -4000..4000 {
-            let a: [f64; 4] = std::array::from_fn(|l| k as f64 * 0.0123 + l as f64 * 0.7853981);
+            let a: [f64; 4] = std::array::from_fn(|l| k as f64 * 0.0123 + l as f64 * 0.77);
             let (s, c) = F64x4::from_array(a).sin_cos();
             for (i, x) in a.iter().enumerate() {
                 let (ss, cs) = sincos::sin_cos(*x);

@@ -7,7 +7,7 @@ pub mod config;
 mod controller_spec;
 mod lanes;
 pub mod metrics;
-mod noise;
+pub mod noise;
 pub mod run;
 mod sampled_loop;
 pub mod trace;

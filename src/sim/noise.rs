@@ -41,7 +41,7 @@ const TWO_PI: f64 = 2.0 * std::f64::consts::PI;
 
 /// The normals of a batch's lanes (one lane for a run alone).
 #[derive(Debug)]
-pub(crate) struct LaneNormals<T> {
+pub struct LaneNormals<T> {
     rngs: Vec<ChaCha8Rng>,
     /// One lane's next words.
     lane_words: [u64; WORDS],
@@ -315,7 +315,7 @@ mod tests {
                 .map(|s| stream(*s, Purpose::MeasurementNoise))
                 .collect(),
         );
-        let mut lanes = vec![Vec::with_capacity(n); 4];
+        let mut lanes: Vec<Vec<f64>> = (0..4).map(|_| Vec::with_capacity(n)).collect();
         while lanes[0].len() < n {
             for z in batch.update() {
                 for (l, v) in lanes.iter_mut().enumerate() {
