@@ -395,3 +395,39 @@ fn simulate_json_is_enough_to_rerun_the_run() {
         "parameters",
     );
 }
+
+/// Output into a pipe whose reader has gone (`skidlab … | head -1`) ends the process quietly:
+/// no panic message, and (on Unix) death by SIGPIPE, as `cat` would.
+#[test]
+fn a_closed_pipe_ends_quietly() {
+    use std::io::Read;
+    use std::process::Stdio;
+    let mut child = Command::new(env!("CARGO_BIN_EXE_skidlab"))
+        .args(["completions", "bash"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Close the read end before the child writes its (long) completion script.
+    drop(child.stdout.take());
+    let status = child.wait().unwrap();
+    let mut err = String::new();
+    child
+        .stderr
+        .take()
+        .unwrap()
+        .read_to_string(&mut err)
+        .unwrap();
+    assert!(!err.contains("panicked"), "stderr: {err}");
+    // Killed by SIGPIPE (13 on Linux and the BSDs), or done before the pipe closed; never the
+    // panic's exit code 101.
+    #[cfg(unix)]
+    {
+        use std::os::unix::process::ExitStatusExt;
+        assert!(
+            status.signal() == Some(13) || status.success(),
+            "{status:?}, stderr: {err}"
+        );
+    }
+    assert_ne!(status.code(), Some(101), "stderr: {err}");
+}

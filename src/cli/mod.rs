@@ -31,6 +31,7 @@ use std::process::ExitCode;
 /// }
 /// ```
 pub fn main_with(registry: Registry) -> ExitCode {
+    restore_sigpipe();
     // `--version` names the revision, compiler and instruction set (known only at run time).
     let long: &'static str = Box::leak(crate::build_info::long_version().into_boxed_str());
     // `--color` must reach clap before it parses (its own errors are coloured too).
@@ -119,6 +120,17 @@ fn dispatch(cli: Cli, reg: &Registry) -> anyhow::Result<()> {
             );
             Ok(())
         }
+    }
+}
+
+/// Rust starts with SIGPIPE ignored, so printing to a closed pipe (`skidlab summarize … | head`)
+/// would panic; a command-line tool ends quietly instead, as Unix tools do. Nothing is lost: a
+/// sweep's rows are on disk before `run` prints its summary, and its progress goes to stderr.
+fn restore_sigpipe() {
+    #[cfg(unix)]
+    // SAFETY: resetting a signal's disposition to its default at start-up, before any thread.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
 }
 
