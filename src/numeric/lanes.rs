@@ -1,6 +1,9 @@
 //! `L` runs' numbers side by side: a fixed array whose every operation is the scalar operation per
-//! lane. Written as plain loops over `[f64; L]`, which LLVM turns into SIMD instructions (two
-//! lanes per SSE2 register, four per AVX2 register) without changing any result.
+//! lane, written as plain loops over `[f64; L]`. The portable batch type (the baseline, and every
+//! target without AVX2). The compiler may vectorise those loops in small functions, but in the
+//! loop's big function it keeps them as scalars (measured: four `vmulsd` per multiplication);
+//! the lanes then still overlap as independent instruction chains. With AVX2 the batches use
+//! explicit registers instead ([`super::avx2`]).
 
 use super::{sincos, Real};
 use std::ops::{Add, AddAssign, BitAnd, BitOr, Div, Mul, MulAssign, Neg, Not, Sub, SubAssign};
