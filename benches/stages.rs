@@ -19,9 +19,9 @@ use std::time::Instant;
 /// The batch type sweeps use: two AVX2 registers where compiled for AVX2, else the baseline's
 /// eight lanes.
 #[cfg(target_feature = "avx2")]
-type L4 = skidlab::numeric::pair::Pair<skidlab::numeric::avx2::F64x4>;
+type B = skidlab::numeric::pair::Pair<skidlab::numeric::avx2::F64x4>;
 #[cfg(not(target_feature = "avx2"))]
-type L4 = Lanes<8>;
+type B = Lanes<8>;
 const LANES: usize = skidlab::sim::BATCH_LANES;
 const LF: f64 = LANES as f64;
 
@@ -38,13 +38,13 @@ fn ns(n: u64, mut f: impl FnMut(u64)) -> f64 {
 }
 
 #[inline(never)]
-fn rhs_batched(p: &SkidSteerPlant<L4>, x: &[L4; 6], tau: &[L4; 2]) -> [L4; 6] {
+fn rhs_batched(p: &SkidSteerPlant<B>, x: &[B; 6], tau: &[B; 2]) -> [B; 6] {
     p.rhs(x, tau)
 }
 
 #[inline(never)]
-fn dp5_batched(p: &SkidSteerPlant<L4>, x: &[L4; 6], tau: &[L4; 2]) -> [L4; 6] {
-    DormandPrince5::step(&|s: &[L4; 6]| p.rhs(s, tau), x, 0.005)
+fn dp5_batched(p: &SkidSteerPlant<B>, x: &[B; 6], tau: &[B; 2]) -> [B; 6] {
+    DormandPrince5::step(&|s: &[B; 6]| p.rhs(s, tau), x, 0.005)
 }
 
 fn main() {
@@ -54,23 +54,23 @@ fn main() {
         1_000
     };
     let params = RobotParams::default();
-    let plant = SkidSteerPlant::<L4>::gather(&[SkidSteerPlant::new(&params); LANES]);
+    let plant = SkidSteerPlant::<B>::gather(&[SkidSteerPlant::new(&params); LANES]);
     // States precomputed, so that the timings hold only the stage itself.
-    let table: Vec<[L4; 6]> = (0..1024)
+    let table: Vec<[B; 6]> = (0..1024)
         .map(|i| {
             let t = i as f64 * 0.01;
             [
-                L4::splat(t.sin()),
-                L4::splat(t.cos()),
-                L4::from_fn(|l| t + l as f64),
-                L4::splat(0.5),
-                L4::splat(0.3),
-                L4::splat(0.1),
+                B::splat(t.sin()),
+                B::splat(t.cos()),
+                B::from_fn(|l| t + l as f64),
+                B::splat(0.5),
+                B::splat(0.3),
+                B::splat(0.1),
             ]
         })
         .collect();
     let state = |i: u64| table[(i % 1024) as usize];
-    let tau = [L4::splat(10.0), L4::splat(-5.0)];
+    let tau = [B::splat(10.0), B::splat(-5.0)];
     let rhs = ns(n, |i| {
         black_box(rhs_batched(&plant, black_box(&state(i)), &tau));
     });
@@ -89,8 +89,8 @@ fn main() {
         params: &lg,
         nominal: &params,
     }; LANES];
-    let mut lyap = <Lyapunov as Controller>::build::<L4>(&setup_l);
-    let rs = r.sample(3.0).splat::<L4>();
+    let mut lyap = <Lyapunov as Controller>::build::<B>(&setup_l);
+    let rs = r.sample(3.0).splat::<B>();
     let lyap_ns = ns(n, |i| {
         black_box(ControllerLanes::update(
             &mut lyap,
@@ -103,7 +103,7 @@ fn main() {
         params: &dp,
         nominal: &params,
     }; LANES];
-    let mut dfl = <Dfl as Controller>::build::<L4>(&setup_d);
+    let mut dfl = <Dfl as Controller>::build::<B>(&setup_d);
     let dfl_ns = ns(n, |i| {
         black_box(ControllerLanes::update(
             &mut dfl,
@@ -112,14 +112,14 @@ fn main() {
             0.01,
         ));
     });
-    let map = TorqueMap::<L4>::gather(&[TorqueMap::new(&params); LANES]);
+    let map = TorqueMap::<B>::gather(&[TorqueMap::new(&params); LANES]);
     let map_ns = ns(n, |i| {
-        black_box(map.torque([L4::splat(0.2), L4::splat(-0.1)], black_box(&state(i))));
+        black_box(map.torque([B::splat(0.2), B::splat(-0.1)], black_box(&state(i))));
     });
     let streams = (0..LANES as u64)
         .map(|s| skidlab::seeds::stream(s, skidlab::seeds::Purpose::MeasurementNoise))
         .collect();
-    let mut normals = skidlab::sim::noise::LaneNormals::<L4>::new(streams);
+    let mut normals = skidlab::sim::noise::LaneNormals::<B>::new(streams);
     // One update's six normals of every lane, per normal.
     let normal_ns = ns(n, |_| {
         black_box(normals.update());

@@ -285,17 +285,7 @@ fn schema_1_directories_stay_readable_and_are_not_resumed_by_a_newer_format() {
     assert_eq!(c.status.code(), Some(1), "{}", text(&c));
     assert!(text(&c).contains("c000001"), "{}", text(&c));
     // Resuming it with this version is refused with what to do.
-    let o = skidlab()
-        .args([
-            "run",
-            s(&fixtures.join("legacy.toml")),
-            "--quiet",
-            "--resume",
-            "--out",
-            s(&dir),
-        ])
-        .output()
-        .unwrap();
+    let o = resume_legacy(&fixtures, &dir);
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     assert!(
         text(&o).contains("schema 1") && text(&o).contains("another --out"),
@@ -330,19 +320,24 @@ fn schema_2_directories_stay_readable_and_replayable() {
             text(&r)
         );
     }
-    let o = skidlab()
+    let o = resume_legacy(&fixtures, &dir);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("schema 2"), "{}", text(&o));
+}
+
+/// `run fixtures/legacy.toml --resume --out dir` (which this version must refuse).
+fn resume_legacy(fixtures: &Path, dir: &Path) -> std::process::Output {
+    skidlab()
         .args([
             "run",
             s(&fixtures.join("legacy.toml")),
             "--quiet",
             "--resume",
             "--out",
-            s(&dir),
+            s(dir),
         ])
         .output()
-        .unwrap();
-    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
-    assert!(text(&o).contains("schema 2"), "{}", text(&o));
+        .unwrap()
 }
 
 /// A slow one-thread sweep (for the concurrency tests).

@@ -67,19 +67,7 @@ impl F64x4 {
     /// `|x| ≤ KERNEL_LIMIT`).
     #[inline(always)]
     fn sin_cos_kernel(self) -> (Self, Self) {
-        use sincos::consts::*;
-        let x = self;
-        let t = x * FRAC_2_PI + MAGIC;
-        let k = t - MAGIC;
-        let r = (x - k * P1) - k * P1T;
-        let z = r * r;
-        let w = z * z;
-        let ps = F64x4::splat(S2) + z * (z * S4 + S3) + z * w * (z * S6 + S5);
-        let s = r + r * z * (z * ps + S1);
-        let pc = z * (z * (z * C3 + C2) + C1) + w * w * (z * (z * C6 + C5) + C4);
-        let hz = z * 0.5;
-        let v = F64x4::splat(1.0) - hz;
-        let c = v + (((F64x4::splat(1.0) - v) - hz) + z * pc);
+        let (t, s, c) = sincos::reduce_and_evaluate(self);
         // Quadrant n = the low bits of t: odd n swaps (s, c); sin is negated for n ∈ {2, 3},
         // cos for n ∈ {1, 2}: sign-bit flips, exactly IEEE negation.
         unsafe {

@@ -23,11 +23,13 @@
 //! Accuracy: within 2⁻⁵² (absolute) of the correctly rounded value on `|x| ≤ KERNEL_LIMIT`; the
 //! tests compare against the standard library and check the symmetries exactly.
 
+use super::Real;
+
 /// Beyond this |x| (rad) the reduction falls back to the standard library.
 pub const KERNEL_LIMIT: f64 = 1.0e5;
 
-/// The kernel's constants (shared with the AVX2 lane type's copy of the kernel).
-pub(crate) mod consts {
+/// The kernel's constants.
+mod consts {
     pub const MAGIC: f64 = 6_755_399_441_055_744.0; // 1.5 · 2^52
     pub const FRAC_2_PI: f64 = std::f64::consts::FRAC_2_PI;
     // fdlibm's constants, by their bit patterns (decimal in the comments).
@@ -50,25 +52,35 @@ pub(crate) mod consts {
 }
 use consts::*;
 
-/// `(sin x, cos x)` by the reduction and polynomials alone, valid for `|x| ≤ KERNEL_LIMIT`
-/// (garbage beyond: callers check). Branch-free, so a loop over lanes vectorises.
+/// The reduction and both polynomials, for any lane type: `(t, sin r, cos r)` with
+/// `x = k·π/2 + r`, the quadrant `k mod 4` being the low bits of `t`. The one copy of the
+/// kernel's arithmetic: the scalar path ([`sin_cos_kernel`]) and the AVX2 lanes
+/// ([`super::avx2::F64x4`]) differ only in how they apply the quadrant.
 #[inline(always)]
-pub fn sin_cos_kernel(x: f64) -> (f64, f64) {
+pub(crate) fn reduce_and_evaluate<T: Real>(x: T) -> (T, T, T) {
+    let c = T::splat;
     let t = x * FRAC_2_PI + MAGIC;
-    let q = t.to_bits();
     let k = t - MAGIC;
     let r = (x - k * P1) - k * P1T;
     let z = r * r;
     let w = z * z;
     // k_sin.c: sin r = r + r z (S1 + z (S2 + z (S3 + z S4) + z w (S5 + z S6))).
-    let ps = S2 + z * (S3 + z * S4) + z * w * (S5 + z * S6);
-    let s = r + r * z * (S1 + z * ps);
+    let ps = c(S2) + z * (c(S3) + z * S4) + z * w * (c(S5) + z * S6);
+    let s = r + r * z * (c(S1) + z * ps);
     // k_cos.c: cos r = 1 − z/2 + z (C1 + z (C2 + z C3)) z + w² (C4 + z (C5 + z C6)), with the
     // 1 − z/2 rounding error carried.
-    let pc = z * (C1 + z * (C2 + z * C3)) + w * w * (C4 + z * (C5 + z * C6));
-    let hz = 0.5 * z;
-    let v = 1.0 - hz;
-    let c = v + (((1.0 - v) - hz) + z * pc);
+    let pc = z * (c(C1) + z * (c(C2) + z * C3)) + w * w * (c(C4) + z * (c(C5) + z * C6));
+    let hz = z * 0.5;
+    let v = c(1.0) - hz;
+    (t, s, v + (((c(1.0) - v) - hz) + z * pc))
+}
+
+/// `(sin x, cos x)` by the reduction and polynomials alone, valid for `|x| ≤ KERNEL_LIMIT`
+/// (garbage beyond: callers check).
+#[inline(always)]
+pub fn sin_cos_kernel(x: f64) -> (f64, f64) {
+    let (t, s, c) = reduce_and_evaluate(x);
+    let q = t.to_bits();
     // Quadrant k mod 4 = the low bits of t: 0 → (s, c), 1 → (c, −s), 2 → (−s, −c), 3 → (−c, s).
     let (s1, c1) = if q & 1 != 0 { (c, -s) } else { (s, c) };
     if q & 2 != 0 {
