@@ -98,12 +98,14 @@ done
 [ -n "$ready" ] || { echo "FAIL: the node never became idle"; sinfo; exit 1; }
 sinfo -h -o '%P %T %C' | sed 's/^/cluster: /'
 
-# The sweep: 4 shards of a few seconds each.
+# The sweep: 4 shards of a few seconds each (long enough for the loops below to catch a task
+# mid-shard: at 0.2.0's speed a 20 s horizon at 5 ms steps finished a shard in half a second).
 exp="$work/sweep.toml"
 cat > "$exp" <<TOML
 name = "slurm-ci"
 seed = 2026
-horizon_s = 20.0
+horizon_s = 40.0
+step_s = 0.0025
 replicates = 1200
 [loop]
 noise_scale = 1.0
