@@ -14,7 +14,7 @@
 //! ```
 //! The simulation core — [`numeric`], [`model`], [`reference`](mod@reference), [`control`],
 //! [`integrate`], [`sim`] — does no I/O: it takes parameters and returns data. See
-//! `../shared/MODEL.md` (copied in spirit in the README) for the equations and conventions.
+//! `docs/MODEL.md` (in the repository) for the equations and conventions.
 //! [`cli`] is the command line, as a library so that a downstream binary can add its own laws.
 //!
 //! ## Simulate one run
@@ -44,9 +44,9 @@
 //! cores into Parquet parts (one row per run) that [`dataset`], pandas, polars and DuckDB read.
 //!
 //! ```
-//! use skidlab::dataset::{read_rows, Cell};
+//! use skidlab::store::dataset::{read_rows, Cell};
 //! use skidlab::experiment::Plan;
-//! use skidlab::runner::{run_sweep, Quiet, SweepOptions};
+//! use skidlab::exec::{run_sweep, Quiet, SweepOptions};
 //!
 //! let plan = Plan::from_toml(
 //!     r#"
@@ -134,28 +134,29 @@
 //! ```
 
 #![warn(missing_debug_implementations)]
+#![deny(clippy::undocumented_unsafe_blocks)]
 // `!(x > 0.0)` is deliberate throughout: unlike `x <= 0.0` it also rejects NaN.
 #![allow(clippy::neg_cmp_op_on_partial_ord, clippy::nonminimal_bool)]
 
 pub mod adaptive;
+pub mod analysis;
 pub mod build_info;
 pub mod cli;
 pub mod control;
-pub mod dataset;
+pub mod exec;
 pub mod experiment;
 pub mod integrate;
 pub mod model;
 pub mod numeric;
-pub mod output;
 pub mod paper;
 pub mod perf;
-pub mod plot;
 pub mod reference;
 pub mod registry;
-pub mod runner;
 pub mod seeds;
 pub mod sim;
-pub mod summary;
+pub mod stats;
+pub mod store;
+pub mod text;
 
 pub use registry::Registry;
 

@@ -60,7 +60,7 @@ pub fn bench_plan(runs: u64) -> crate::experiment::Plan {
 pub fn sweep_runs_per_sec(
     runs: u64,
     threads: Option<usize>,
-) -> Result<f64, crate::runner::RunnerError> {
+) -> Result<f64, crate::exec::RunnerError> {
     let plan = bench_plan(runs);
     let dir = std::env::temp_dir().join(format!(
         "skidlab-bench-{}-{}",
@@ -68,11 +68,11 @@ pub fn sweep_runs_per_sec(
         threads.unwrap_or(0)
     ));
     let _ = std::fs::remove_dir_all(&dir);
-    let mut opts = crate::runner::SweepOptions::new(&dir);
+    let mut opts = crate::exec::SweepOptions::new(&dir);
     opts.threads = threads;
     let stop = std::sync::atomic::AtomicBool::new(false);
     let t0 = Instant::now();
-    let report = crate::runner::run_sweep(&plan, &opts, &crate::runner::Quiet, &stop);
+    let report = crate::exec::run_sweep(&plan, &opts, &crate::exec::Quiet, &stop);
     let dt = t0.elapsed().as_secs_f64();
     let _ = std::fs::remove_dir_all(&dir);
     let report = report?;

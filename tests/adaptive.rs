@@ -4,7 +4,7 @@
 
 mod common;
 use common::{rows, skidlab, spawn, text};
-use skidlab::dataset::{read_rows, Cell};
+use skidlab::store::dataset::{read_rows, Cell};
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
@@ -145,7 +145,7 @@ fn kill_9_mid_sweep_then_resume_equals_an_uninterrupted_run() {
     // Kill once a part of round 2 exists: rounds 0 and 1 are on disk, round 2 is in flight.
     let t0 = Instant::now();
     let in_round = |r: &str| {
-        skidlab::dataset::part_files(&part)
+        skidlab::store::dataset::part_files(&part)
             .unwrap_or_default()
             .iter()
             .any(|p| p.to_string_lossy().contains(r))

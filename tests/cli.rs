@@ -143,7 +143,7 @@ fn trace_files_are_written_as_csv_and_parquet() {
         .collect();
     assert_eq!(
         names,
-        skidlab::output::trace_file::column_names(skidlab::sim::PlantModel::Full)
+        skidlab::store::trace_file::column_names(skidlab::sim::PlantModel::Full)
     );
 }
 

@@ -4,7 +4,7 @@
 mod common;
 
 use common::{rows, skidlab};
-use skidlab::dataset::Cell;
+use skidlab::store::dataset::Cell;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -36,7 +36,7 @@ fn kill_9_then_resume_equals_an_uninterrupted_run() {
     let mut child = common::spawn_until_first_part(&file, &part);
     child.kill().unwrap();
     let status = child.wait().unwrap();
-    let written = skidlab::dataset::part_files(&part).unwrap().len();
+    let written = skidlab::store::dataset::part_files(&part).unwrap().len();
     if status.success() {
         // Finished before the kill (very fast machine): nothing to resume, still must match.
         assert_eq!(rows(&full), rows(&part));
@@ -106,10 +106,10 @@ fn shard_from_the_slurm_environment() {
         String::from_utf8_lossy(&st.stderr)
     );
     let m =
-        skidlab::runner::manifest::Manifest::read(&out.join("_manifest-s0003of0004.json")).unwrap();
+        skidlab::store::manifest::Manifest::read(&out.join("_manifest-s0003of0004.json")).unwrap();
     assert_eq!(
         (m.shard_index, m.shard_count, m.shard_runs),
-        (3, 4, skidlab::runner::Shard::new(3, 4).unwrap().runs(10))
+        (3, 4, skidlab::store::Shard::new(3, 4).unwrap().runs(10))
     );
     let st = skidlab()
         .args([
@@ -153,8 +153,8 @@ fn signal_stops_cleanly_and_resume_completes(signal: &str, code: i32) {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("--resume"), "{err}");
     // Every part on disk is complete and readable.
-    for p in skidlab::dataset::part_files(&part).unwrap() {
-        assert_eq!(skidlab::runner::sink::parquet_rows(&p).unwrap(), 40);
+    for p in skidlab::store::dataset::part_files(&part).unwrap() {
+        assert_eq!(skidlab::store::sink::parquet_rows(&p).unwrap(), 40);
     }
     assert!(run_sweep(&file, &part, &["--resume"]).status.success());
     let full = t.path().join("full");

@@ -8,7 +8,7 @@ mod common;
 mod custom_controller;
 
 use common::{rows, text};
-use skidlab::dataset::{read_rows, Cell};
+use skidlab::store::dataset::{read_rows, Cell};
 use std::path::PathBuf;
 use std::process::Command;
 

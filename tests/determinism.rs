@@ -110,6 +110,50 @@ const GOLDEN_LYAPUNOV_RMS_BITS: u64 = 0x3fb2ecaa932daedf;
 const GOLDEN_NOISELESS_LYAPUNOV_RMS_BITS: u64 = 0x3fb2225f25897201;
 const GOLDEN_NOISELESS_DFL_RMS_BITS: u64 = 0x401ada5c2eaa5ccf;
 
+/// The experiment file whose random-axis draws [`golden_random_axis_draws`] pins: one axis of
+/// each distribution kind, on axes from the start, middle and end of `AxisName`'s list.
+const RANDOM_AXES_PLAN: &str = r#"
+name = "draws"
+seed = 2024
+replicates = 6
+[axes]
+noise_scale = { uniform = [0.0, 3.0] }
+sigma_theta_rad = { normal = [0.001, 0.0002] }
+mass_error = { uniform = [-0.2, 0.2] }
+d0_m = { log_uniform = [0.1, 0.3] }
+plant_lateral_friction = { choice = [0.4, 0.5, 0.6] }
+theta0_offset_rad = { normal = [0.0, 0.05] }
+delay_s = { values = [0.0, 0.01] }
+"#;
+
+/// Golden random-axis draws: the bits of every drawn value of 24 runs, hashed. A seed means the
+/// same plant and noise across versions only if this holds; it pins the axis stream ids
+/// (`AxisName::stream_id`) and the samplers. Minted from 0.2.0's code (identical rows from the
+/// binary before the stream ids were written out). Re-mint only on purpose.
+#[test]
+fn golden_random_axis_draws() {
+    let plan = skidlab::experiment::Plan::from_toml(RANDOM_AXES_PLAN, "draws.toml").unwrap();
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    let mut drawn = 0;
+    for id in 0..plan.total_runs() {
+        for (axis, v) in plan.run_spec(id).axis_values {
+            let bits = match v {
+                skidlab::experiment::AxisValue::Num(x) => x.to_bits(),
+                skidlab::experiment::AxisValue::Str(s) => s.len() as u64,
+            };
+            for b in axis.key().bytes().chain(bits.to_le_bytes()) {
+                h = (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3);
+            }
+            drawn += 1;
+        }
+    }
+    println!("golden random-axis draws: {h:#x} over {drawn} values");
+    assert_eq!(drawn, 24 * 7, "every run carries its seven axis values");
+    assert_eq!(h, GOLDEN_RANDOM_AXIS_DRAWS, "random-axis draws changed");
+}
+
+const GOLDEN_RANDOM_AXIS_DRAWS: u64 = 0x1ede2ca56617eedd;
+
 /// A batch's lanes are the runs simulated alone, bit for bit, whatever their neighbours: lanes
 /// differ in seed, noise (including none), plant mass, torque limit (including none), d0, initial
 /// pose and failure threshold; some fail early (and stop) while others run on; jobs of three

@@ -450,12 +450,12 @@ fn a_huge_plan_starts_at_once_and_stops_on_ctrl_c() {
         s(&dir),
     ]);
     wait_for(|| {
-        skidlab::dataset::part_files(&dir)
+        skidlab::store::dataset::part_files(&dir)
             .map(|v| !v.is_empty())
             .unwrap_or(false)
     });
     assert!(
-        !skidlab::dataset::part_files(&dir).unwrap().is_empty(),
+        !skidlab::store::dataset::part_files(&dir).unwrap().is_empty(),
         "no part within 60 s"
     );
     Command::new("kill")

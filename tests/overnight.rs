@@ -36,14 +36,14 @@ fn starts_with_rfc3339(line: &str) -> bool {
 
 /// Failures per controller over every row of a sweep directory.
 fn failures(dir: &Path) -> Vec<(String, u64)> {
-    let (names, rows) = skidlab::dataset::read_rows(&[dir.to_path_buf()]).unwrap();
+    let (names, rows) = skidlab::store::dataset::read_rows(&[dir.to_path_buf()]).unwrap();
     let (c, f) = (
         names.iter().position(|n| n == "controller").unwrap(),
         names.iter().position(|n| n == "failed").unwrap(),
     );
     let mut out: Vec<(String, u64)> = vec![("lyapunov".into(), 0), ("dfl".into(), 0)];
     for r in rows {
-        if let (skidlab::dataset::Cell::Str(name), skidlab::dataset::Cell::Bool(true)) =
+        if let (skidlab::store::dataset::Cell::Str(name), skidlab::store::dataset::Cell::Bool(true)) =
             (&r[c], &r[f])
         {
             out.iter_mut().find(|(n, _)| n == name).unwrap().1 += 1;
@@ -178,7 +178,7 @@ fn on_resume_the_log_counts_failures_of_the_whole_shard_and_rates_of_this_proces
     let e = exp(t.path());
     let dir = interrupted(t.path(), &e);
     let before = failures(&dir);
-    let on_disk: u64 = skidlab::dataset::read_rows(std::slice::from_ref(&dir))
+    let on_disk: u64 = skidlab::store::dataset::read_rows(std::slice::from_ref(&dir))
         .unwrap()
         .1
         .len() as u64;

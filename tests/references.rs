@@ -2,7 +2,7 @@
 //! the `reference` axis sweeping over named paths with no code.
 
 use skidlab::experiment::Plan;
-use skidlab::runner::simulate_runs;
+use skidlab::exec::simulate_runs;
 
 /// The paper's two references and the same two written as Fourier series, side by side.
 fn plan() -> Plan {
@@ -52,7 +52,7 @@ fn fourier_paths_reproduce_circle_and_lissajous_bit_for_bit() {
         .map(|(r, _)| r)
         .collect();
     let point = |g: u64| &recs[(g * per_point) as usize..((g + 1) * per_point) as usize];
-    let bits = |r: &skidlab::runner::record::RunRecord| {
+    let bits = |r: &skidlab::exec::record::RunRecord| {
         let m = &r.metrics;
         (
             m.rms_error.to_bits(),
@@ -89,15 +89,15 @@ fn fourier_paths_reproduce_circle_and_lissajous_bit_for_bit() {
 fn the_reference_column_holds_the_paths_names() {
     let p = plan();
     let t = tempfile::tempdir().unwrap();
-    let opts = skidlab::runner::SweepOptions::new(t.path());
+    let opts = skidlab::exec::SweepOptions::new(t.path());
     let stop = std::sync::atomic::AtomicBool::new(false);
-    skidlab::runner::run_sweep(&p, &opts, &skidlab::runner::Quiet, &stop).unwrap();
-    let (names, rows) = skidlab::dataset::read_rows(&[t.path().to_path_buf()]).unwrap();
+    skidlab::exec::run_sweep(&p, &opts, &skidlab::exec::Quiet, &stop).unwrap();
+    let (names, rows) = skidlab::store::dataset::read_rows(&[t.path().to_path_buf()]).unwrap();
     let col = names.iter().position(|n| n == "reference").unwrap();
     let mut seen: Vec<String> = rows
         .iter()
         .map(|r| match &r[col] {
-            skidlab::dataset::Cell::Str(s) => s.clone(),
+            skidlab::store::dataset::Cell::Str(s) => s.clone(),
             c => panic!("{c:?}"),
         })
         .collect();

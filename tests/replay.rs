@@ -5,7 +5,7 @@
 mod common;
 
 use common::{skidlab, text};
-use skidlab::dataset::{read_rows, Cell};
+use skidlab::store::dataset::{read_rows, Cell};
 use std::path::Path;
 
 fn s(p: &Path) -> &str {
@@ -114,7 +114,7 @@ fn a_row_that_differs_exits_1_naming_the_columns() {
     // so only replay can tell.
     let part = dir.join("part-s0001of0001-c000000.parquet");
     let mut batches = vec![];
-    skidlab::dataset::for_each_batch(&part, None, |b| {
+    skidlab::store::dataset::for_each_batch(&part, None, |b| {
         batches.push(b.clone());
         Ok(())
     })
@@ -134,7 +134,7 @@ fn a_row_that_differs_exits_1_naming_the_columns() {
     let mut cols: Vec<ArrayRef> = b.columns().to_vec();
     cols[i] = std::sync::Arc::new(new);
     let changed = RecordBatch::try_new(b.schema(), cols).unwrap();
-    skidlab::runner::sink::write_single_batch(std::fs::File::create(&part).unwrap(), &changed)
+    skidlab::store::sink::write_single_batch(std::fs::File::create(&part).unwrap(), &changed)
         .unwrap();
     let o = skidlab().args(["replay", s(&dir), "3"]).output().unwrap();
     assert_eq!(o.status.code(), Some(1), "{}", text(&o));

@@ -3,11 +3,11 @@
 use arrow_array::{ArrayRef, BooleanArray, Float64Array, RecordBatch, StringArray, UInt64Array};
 use arrow_schema::{DataType, Field, Schema};
 use skidlab::experiment::Plan;
-use skidlab::runner::integrity::Verify;
-use skidlab::runner::{run_sweep, Quiet, Shard, SweepOptions};
-use skidlab::summary::group::{boundaries, summarize, Key};
-use skidlab::summary::report;
-use skidlab::summary::sweep_set::SweepSet;
+use skidlab::store::integrity::Verify;
+use skidlab::exec::{run_sweep, Quiet, Shard, SweepOptions};
+use skidlab::analysis::group::{boundaries, summarize, Key};
+use skidlab::analysis::report;
+use skidlab::store::sweep_set::SweepSet;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::atomic::AtomicBool;
@@ -21,7 +21,7 @@ fn handmade(dir: &Path) {
         "hand.toml",
     )
     .unwrap();
-    let mut m = skidlab::runner::new_manifest(&plan, Shard::ALL, 100, None);
+    let mut m = skidlab::exec::new_manifest(&plan, Shard::ALL, 100, None);
     m.status = "complete".into();
     m.varied_columns = vec!["delay_s".into()];
     std::fs::write(
@@ -79,7 +79,7 @@ fn handmade(dir: &Path) {
     );
     let batch =
         RecordBatch::try_new(Arc::new(schema), cols.into_iter().map(|c| c.1).collect()).unwrap();
-    skidlab::runner::sink::write_atomic(&dir.join("part-s0001of0001-c000000.parquet"), &batch)
+    skidlab::store::sink::write_atomic(&dir.join("part-s0001of0001-c000000.parquet"), &batch)
         .unwrap();
     let _ = DataType::Utf8;
 }
@@ -233,7 +233,7 @@ fn merging_shards_equals_the_unsharded_summary() {
     assert!(!d.is_complete());
     assert_eq!(
         d.duplicated_parts.len(),
-        skidlab::dataset::part_files(&shards[0]).unwrap().len()
+        skidlab::store::dataset::part_files(&shards[0]).unwrap().len()
     );
     assert!(d
         .problems()
@@ -317,7 +317,7 @@ fn cli_formats_figures_and_check() {
     ])
     .status
     .success());
-    assert_eq!(skidlab::runner::sink::parquet_rows(&pq).unwrap(), 4);
+    assert_eq!(skidlab::store::sink::parquet_rows(&pq).unwrap(), 4);
     // Unknown column: usage error naming the flag.
     let out = skidlab(&["summarize", ds, "--by", "controller,massive"]);
     assert_eq!(out.status.code(), Some(2));
@@ -362,7 +362,7 @@ fn cli_formats_figures_and_check() {
     }
     // check: complete → 0; a part deleted → 3 with the run ids named.
     assert!(skidlab(&["check", ds]).status.success());
-    let part = skidlab::dataset::part_files(&d).unwrap()[0].clone();
+    let part = skidlab::store::dataset::part_files(&d).unwrap()[0].clone();
     std::fs::remove_file(part).unwrap();
     let out = skidlab(&["check", ds]);
     assert_eq!(out.status.code(), Some(3));

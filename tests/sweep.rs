@@ -1,8 +1,8 @@
 //! The runner: expansion, determinism across threads and shards, resume, output schema.
 
-use skidlab::dataset::{read_rows, Cell};
+use skidlab::store::dataset::{read_rows, Cell};
 use skidlab::experiment::{AxisValue, Plan};
-use skidlab::runner::{run_sweep, Quiet, Shard, SweepObserver, SweepOptions};
+use skidlab::exec::{run_sweep, Quiet, Shard, SweepObserver, SweepOptions};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 
@@ -221,7 +221,7 @@ fn interrupted_and_killed_sweeps_resume_to_exactly_the_full_result() {
     assert!(r.interrupted && !r.complete);
     assert_eq!(r.simulated, 12, "stops after the chunk in flight");
     // Simulate a kill -9 mid-write and a torn file: a stray temporary and a truncated part.
-    let parts = skidlab::dataset::part_files(&part).unwrap();
+    let parts = skidlab::store::dataset::part_files(&part).unwrap();
     std::fs::write(
         part.join(".part-s0001of0001-c000004.parquet.tmp"),
         b"half a file",
@@ -311,7 +311,7 @@ fn traces_of_chosen_runs_are_written() {
 #[test]
 fn output_schema_is_pinned() {
     use arrow_schema::DataType::*;
-    let s = skidlab::runner::record::schema_of(&skidlab::experiment::Plan::builtin_default());
+    let s = skidlab::exec::record::schema_of(&skidlab::experiment::Plan::builtin_default());
     let got: Vec<(String, arrow_schema::DataType, bool)> = s
         .fields()
         .iter()
@@ -406,7 +406,7 @@ fn output_schema_is_pinned() {
 /// (only the wall time differs).
 #[test]
 fn batched_records_equal_runs_simulated_alone() {
-    use skidlab::runner::{simulate_run, simulate_runs};
+    use skidlab::exec::{simulate_run, simulate_runs};
     let p = small();
     let ids: Vec<u64> = (0..p.total_runs()).collect();
     let batched = simulate_runs(&p, &ids, &Default::default());

@@ -7,10 +7,10 @@
 //!   boundary table.
 //!
 //! Decisions use the anytime-valid confidence sequence of
-//! [`crate::summary::sequential::ConfidenceSequence`] (Robbins' beta-binomial mixture), so
+//! [`crate::stats::sequential::ConfidenceSequence`] (Robbins' beta-binomial mixture), so
 //! looking after every round and stopping early keeps the error rate of each decision at most
 //! `1 − confidence`. Running the rounds (local, resumable, or one Slurm job array per round) is
-//! the runner's: [`crate::runner::adaptive`].
+//! the runner's: [`crate::exec::adaptive`].
 
 pub mod planner;
 pub mod settings;
@@ -34,7 +34,7 @@ pub fn fixed_n_to_decide(
     power: f64,
     limit: u64,
 ) -> Option<u64> {
-    use crate::summary::stats::{normal_quantile, wilson};
+    use crate::stats::{normal_quantile, wilson};
     let z = normal_quantile(0.5 + confidence / 2.0);
     // P(the interval excludes the threshold) at n: the binomial mass of the k that do.
     let decided = |n: u64| -> f64 {

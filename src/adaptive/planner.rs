@@ -18,7 +18,7 @@
 //! scheduled the run. Replicate `r` of a point has one seed for every controller (paired).
 
 use super::settings::{AdaptiveSettings, StopRule};
-use crate::summary::sequential::Decision;
+use crate::stats::sequential::Decision;
 use serde::{Deserialize, Serialize};
 use std::collections::{BTreeMap, BTreeSet};
 
@@ -518,7 +518,7 @@ mod tests {
     /// A design along one axis 0.0, 0.1, …, 0.8 (refined to `tol`), one or two controllers.
     fn design(tol: f64, max: u64, controllers: u64) -> Design {
         let coarse: Vec<f64> = (0..9).map(|i| i as f64 / 10.0).collect();
-        let r = RefinedAxis::new(0, coarse, tol, crate::experiment::tidy).unwrap();
+        let r = RefinedAxis::new(0, coarse, tol, crate::text::tidy).unwrap();
         Design {
             settings: AdaptiveSettings {
                 round_replicates: 32,
@@ -579,7 +579,7 @@ mod tests {
 
     #[test]
     fn the_lattice_holds_the_coarse_values_and_reaches_the_tolerance() {
-        let r = RefinedAxis::new(0, vec![0.0, 0.01, 0.05], 0.001, crate::experiment::tidy).unwrap();
+        let r = RefinedAxis::new(0, vec![0.0, 0.01, 0.05], 0.001, crate::text::tidy).unwrap();
         // The widest interval, 0.04, needs 2^6 = 64 steps to get within 0.001 (2^5 gives 0.00125).
         assert_eq!(r.depth, 6);
         assert_eq!(r.values.len(), 2 * 64 + 1);

@@ -220,8 +220,8 @@ impl AdaptiveSettings {
     }
 
     /// The confidence sequence cells are decided with.
-    pub fn sequence(&self) -> crate::summary::sequential::ConfidenceSequence {
-        crate::summary::sequential::ConfidenceSequence::with_prior(
+    pub fn sequence(&self) -> crate::stats::sequential::ConfidenceSequence {
+        crate::stats::sequential::ConfidenceSequence::with_prior(
             self.rule.confidence(),
             self.prior[0],
             self.prior[1],

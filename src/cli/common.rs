@@ -5,9 +5,9 @@ use super::args::*;
 use crate::experiment::Plan;
 use crate::model::RobotParams;
 use crate::registry::Registry;
-use crate::runner::Shard;
+use crate::store::Shard;
 use crate::sim::{self, ControllerSpec, RunConfig, RunMetrics};
-use crate::summary::sweep_set::{SweepSet, SweepSetError};
+use crate::store::sweep_set::{SweepSet, SweepSetError};
 use anyhow::Result;
 use std::path::Path;
 
@@ -279,12 +279,12 @@ pub(crate) fn fmt_m(v: f64) -> String {
 /// Median of a non-empty sample (sorts it).
 pub(crate) fn median(v: &mut [f64]) -> f64 {
     v.sort_by(f64::total_cmp);
-    crate::summary::stats::quantile_sorted(v, 0.5)
+    crate::stats::quantile_sorted(v, 0.5)
 }
 
 /// A cell as JSON: non-finite floats as strings ("NaN", "inf"), since JSON has no such number.
-pub(crate) fn cell_json(c: &crate::dataset::Cell) -> serde_json::Value {
-    use crate::dataset::Cell;
+pub(crate) fn cell_json(c: &crate::store::dataset::Cell) -> serde_json::Value {
+    use crate::store::dataset::Cell;
     match c {
         Cell::Null => serde_json::Value::Null,
         Cell::U64(v) => (*v).into(),
@@ -300,9 +300,9 @@ pub(crate) fn cell_json(c: &crate::dataset::Cell) -> serde_json::Value {
 pub(crate) fn write_trace_file(
     path: &Path,
     samples: &[crate::sim::TraceSample],
-    info: crate::output::trace_file::TraceInfo,
+    info: crate::store::trace_file::TraceInfo,
 ) -> Result<()> {
-    use crate::output::trace_file::{write_trace, TraceFileError};
+    use crate::store::trace_file::{write_trace, TraceFileError};
     write_trace(path, samples, info).map_err(|e| match e {
         TraceFileError::UnknownFormat { .. } => {
             anyhow::Error::new(UsageError(format!("--trace: {e}")))
@@ -312,12 +312,12 @@ pub(crate) fn write_trace_file(
 }
 
 /// `--dpi`, checked: the figures' scale.
-pub(crate) fn scale(dpi: f64) -> anyhow::Result<crate::plot::style::Scale> {
+pub(crate) fn scale(dpi: f64) -> anyhow::Result<crate::analysis::plot::style::Scale> {
     if !(dpi.is_finite() && (50.0..=1200.0).contains(&dpi)) {
         return Err(UsageError(format!(
             "--dpi: needs dots per inch between 50 and 1200 (150 for screens, 300 for print), got {dpi}"
         ))
         .into());
     }
-    Ok(crate::plot::style::Scale { dpi })
+    Ok(crate::analysis::plot::style::Scale { dpi })
 }

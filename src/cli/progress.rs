@@ -12,7 +12,7 @@
 //! included. `--quiet` silences both.
 
 use super::common::human_duration;
-use crate::runner::{StartInfo, SweepObserver};
+use crate::exec::{StartInfo, SweepObserver};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::io::IsTerminal;
 use std::sync::atomic::{AtomicU64, Ordering};

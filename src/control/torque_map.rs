@@ -68,8 +68,32 @@ impl<T: Real> TorqueMap<T> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::model::matrices::{tests::random_kin, torque_by_solve};
     use crate::model::SkidSteerPlant;
     use rand::{RngExt, SeedableRng};
+
+    /// The folded torque map equals the LU solve of `(NᵀE) τ = NᵀMNu + NᵀMṄη + Nᵀc`, off the
+    /// constraint too (the map is applied to noisy measurements).
+    #[test]
+    fn torque_map_is_the_solve_as_written() {
+        let mut rng = rand::rngs::ChaCha8Rng::seed_from_u64(12);
+        for p in [RobotParams::default(), RobotParams::atrv2_alternative()] {
+            let map = TorqueMap::new(&p);
+            for _ in 0..1000 {
+                let x = random_kin(&mut rng);
+                let u = [rng.random_range(-3.0..3.0), rng.random_range(-3.0..3.0)];
+                let folded = map.torque(u, &x);
+                let solved = torque_by_solve(&p, u, &x).expect("NᵀE is regular");
+                for k in 0..2 {
+                    let tol = 1e-9 * (1.0 + solved[k].abs());
+                    assert!(
+                        (folded[k] - solved[k]).abs() < tol,
+                        "{folded:?} vs {solved}"
+                    );
+                }
+            }
+        }
+    }
 
     /// For random states on the constraint (q̇ = Nη) and zero friction, the full model driven by
     /// τ(u) has body longitudinal acceleration u1 exactly and Nᵀ M (q̈ − N u − Ṅ η) = 0.

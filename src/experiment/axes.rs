@@ -10,7 +10,7 @@ use rand_distr::{Distribution as _, Normal};
 use serde::Serialize;
 
 macro_rules! axis_names {
-    ($( $(#[$doc:meta])* $variant:ident = $name:literal ),* $(,)?) => {
+    ($( $(#[$doc:meta])* $variant:ident = $name:literal, stream $stream:literal; )*) => {
         /// Every axis an experiment can vary.
         #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize)]
         pub enum AxisName { $( $(#[$doc])* $variant ),* }
@@ -26,62 +26,69 @@ macro_rules! axis_names {
             pub fn from_key(s: &str) -> Option<AxisName> {
                 match s { $($name => Some(AxisName::$variant),)* _ => None }
             }
+            /// The axis's random-stream id: a random axis's draws come from the stream keyed by
+            /// this number (see [`crate::experiment::Plan`]). Written out per axis, never derived
+            /// from the declaration order, so that a new axis anywhere in the list changes no
+            /// other axis's draws. An id, once given, is never changed or reused.
+            pub const fn stream_id(self) -> u64 {
+                match self { $(AxisName::$variant => $stream),* }
+            }
         }
     };
 }
 
 axis_names! {
     /// Multiplier of the σ vector (`[loop] noise_sigma`, default the paper's). Applied first.
-    NoiseScale = "noise_scale",
+    NoiseScale = "noise_scale", stream 1;
     /// σ of X, m (overrides the scaled vector's component).
-    SigmaX = "sigma_x_m",
+    SigmaX = "sigma_x_m", stream 2;
     /// σ of Y, m.
-    SigmaY = "sigma_y_m",
+    SigmaY = "sigma_y_m", stream 3;
     /// σ of θ, rad.
-    SigmaTheta = "sigma_theta_rad",
+    SigmaTheta = "sigma_theta_rad", stream 4;
     /// σ of Ẋ, m/s.
-    SigmaXdot = "sigma_xdot_mps",
+    SigmaXdot = "sigma_xdot_mps", stream 5;
     /// σ of Ẏ, m/s.
-    SigmaYdot = "sigma_ydot_mps",
+    SigmaYdot = "sigma_ydot_mps", stream 6;
     /// σ of θ̇, rad/s.
-    SigmaThetadot = "sigma_thetadot_radps",
+    SigmaThetadot = "sigma_thetadot_radps", stream 7;
     /// Zero-order-hold period, s (grid or choice only: must be a multiple of the step).
-    HoldS = "hold_s",
+    HoldS = "hold_s", stream 8;
     /// Control delay, s (grid or choice only).
-    DelayS = "delay_s",
+    DelayS = "delay_s", stream 9;
     /// Controller's (nominal) d0, m.
-    D0 = "d0_m",
+    D0 = "d0_m", stream 10;
     /// Plant d0, m (only matters when the reduced model is the plant).
-    PlantD0 = "plant_d0_m",
+    PlantD0 = "plant_d0_m", stream 11;
     /// Plant mass = nominal mass × (1 + mass_error).
-    MassError = "mass_error",
+    MassError = "mass_error", stream 12;
     /// Plant mass = nominal mass + mass_error_kg.
-    MassErrorKg = "mass_error_kg",
+    MassErrorKg = "mass_error_kg", stream 13;
     /// Plant inertia = nominal inertia × (1 + inertia_error).
-    InertiaError = "inertia_error",
+    InertiaError = "inertia_error", stream 14;
     /// Rolling-resistance coefficient fr of plant and nominal model alike.
-    RollingFriction = "rolling_friction",
+    RollingFriction = "rolling_friction", stream 15;
     /// Lateral friction coefficient μ of plant and nominal model alike.
-    LateralFriction = "lateral_friction",
+    LateralFriction = "lateral_friction", stream 16;
     /// fr of the plant only.
-    PlantRollingFriction = "plant_rolling_friction",
+    PlantRollingFriction = "plant_rolling_friction", stream 17;
     /// μ of the plant only.
-    PlantLateralFriction = "plant_lateral_friction",
+    PlantLateralFriction = "plant_lateral_friction", stream 18;
     /// fr of the controllers' nominal model only.
-    NominalRollingFriction = "nominal_rolling_friction",
+    NominalRollingFriction = "nominal_rolling_friction", stream 19;
     /// μ of the controllers' nominal model only.
-    NominalLateralFriction = "nominal_lateral_friction",
+    NominalLateralFriction = "nominal_lateral_friction", stream 20;
     /// Per-side torque limit, N·m; `inf` means none.
-    TorqueLimit = "torque_limit_nm",
+    TorqueLimit = "torque_limit_nm", stream 21;
     /// Offset added to the initial X, m.
-    X0Offset = "x0_offset_m",
+    X0Offset = "x0_offset_m", stream 22;
     /// Offset added to the initial Y, m.
-    Y0Offset = "y0_offset_m",
+    Y0Offset = "y0_offset_m", stream 23;
     /// Offset added to the initial θ, rad.
-    Theta0Offset = "theta0_offset_rad",
+    Theta0Offset = "theta0_offset_rad", stream 24;
     /// Reference trajectory by name: a built-in kind ("circle", "lissajous", "fourier", with
     /// the paper's parameters) or a `[references.<name>]` of the file (grid or choice).
-    Reference = "reference",
+    Reference = "reference", stream 25;
 }
 
 /// One value of an axis.
@@ -291,6 +298,47 @@ impl AxisName {
 mod tests {
     use super::*;
 
+
+    /// Random-axis stream ids are part of what a seed means: pinned here, so that changing one,
+    /// reusing one, or deriving them from the declaration order again fails this test. (These
+    /// equal the ids of 0.2.0, which were the declaration index + 1.)
+    #[test]
+    fn random_axis_stream_ids_are_pinned() {
+        let pinned: [(&str, u64); 25] = [
+            ("noise_scale", 1),
+            ("sigma_x_m", 2),
+            ("sigma_y_m", 3),
+            ("sigma_theta_rad", 4),
+            ("sigma_xdot_mps", 5),
+            ("sigma_ydot_mps", 6),
+            ("sigma_thetadot_radps", 7),
+            ("hold_s", 8),
+            ("delay_s", 9),
+            ("d0_m", 10),
+            ("plant_d0_m", 11),
+            ("mass_error", 12),
+            ("mass_error_kg", 13),
+            ("inertia_error", 14),
+            ("rolling_friction", 15),
+            ("lateral_friction", 16),
+            ("plant_rolling_friction", 17),
+            ("plant_lateral_friction", 18),
+            ("nominal_rolling_friction", 19),
+            ("nominal_lateral_friction", 20),
+            ("torque_limit_nm", 21),
+            ("x0_offset_m", 22),
+            ("y0_offset_m", 23),
+            ("theta0_offset_rad", 24),
+            ("reference", 25),
+        ];
+        assert_eq!(pinned.len(), AxisName::ALL.len(), "a new axis needs a new, unused id here");
+        let mut seen = std::collections::BTreeSet::new();
+        for (key, id) in pinned {
+            let axis = AxisName::from_key(key).unwrap();
+            assert_eq!(axis.stream_id(), id, "{key}'s stream id changed");
+            assert!(seen.insert(id), "stream id {id} used twice");
+        }
+    }
     #[test]
     fn keys_round_trip_and_are_unique() {
         let mut seen = std::collections::HashSet::new();

@@ -12,12 +12,6 @@ pub use plan::{ExperimentError, Plan, RunSpec};
 /// The built-in default experiment (`skidlab run` with no file): small enough for a quick start.
 pub const DEFAULT_EXPERIMENT: &str = include_str!("../../experiments/default.toml");
 
-/// Round a generated grid value to 12 significant digits, so that `linspace = [-0.3, 0.3, 7]`
-/// gives 0.1 rather than 0.09999999999999998 and notebooks can select values by their decimals.
-pub fn tidy(v: f64) -> f64 {
-    format!("{v:.11e}").parse().unwrap_or(v)
-}
-
 /// FNV-1a 64-bit hash (identity of an experiment file's text in manifests; not cryptographic).
 pub fn fnv1a64(bytes: &[u8]) -> u64 {
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;

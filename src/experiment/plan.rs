@@ -231,7 +231,7 @@ impl Plan {
             .collect();
         for r in &self.random {
             let mut rng = seeds::stream(
-                seeds::run_seed(seed, seeds::splitmix64(r.axis as u64 + 1)),
+                seeds::run_seed(seed, seeds::splitmix64(r.axis.stream_id())),
                 seeds::Purpose::AxisSampling,
             );
             values.push((r.axis, r.dist.sample(&mut rng)));
@@ -450,7 +450,7 @@ fn apply_robot(
     Ok(p)
 }
 
-use super::tidy;
+use crate::text::tidy;
 
 fn to_values(v: &[NumOrStr]) -> Vec<AxisValue> {
     v.iter()

@@ -8,7 +8,7 @@
 //!
 //! [`rotation`] is generic over the lane type and serves the hot path. The rest are `f64` and
 //! evaluated as written (an LU solve for the torque map): they are the reference the hand-folded
-//! hot versions ([`super::SkidSteerPlant::acceleration`], [`crate::control::TorqueMap`]) are tested
+//! hot versions ([`super::SkidSteerPlant::acceleration`], and the control layer's torque map) are tested
 //! against, because folding the constants is measurably faster (the figures are in
 //! `cargo bench`: the torque map by LU solve against folded, per call).
 
@@ -95,14 +95,14 @@ pub fn torque_by_solve(p: &RobotParams, u: [f64; 2], kin: &[f64; 6]) -> Option<V
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
-    use crate::control::TorqueMap;
     use crate::model::SkidSteerPlant;
     use crate::numeric::Lanes;
     use rand::{RngExt, SeedableRng};
 
-    fn random_kin(rng: &mut rand::rngs::ChaCha8Rng) -> [f64; 6] {
+    /// A random state, off the constraint (shared with the torque map's tests).
+    pub(crate) fn random_kin(rng: &mut rand::rngs::ChaCha8Rng) -> [f64; 6] {
         std::array::from_fn(|k| match k {
             2 => rng.random_range(-4.0..4.0),
             5 => rng.random_range(-1.5..1.5),
@@ -129,29 +129,6 @@ mod tests {
                     assert!(
                         (folded[k] - written[k]).abs() < tol,
                         "{k}: {folded:?} vs {written}"
-                    );
-                }
-            }
-        }
-    }
-
-    /// The folded torque map equals the LU solve of `(NᵀE) τ = NᵀMNu + NᵀMṄη + Nᵀc`, off the
-    /// constraint too (the map is applied to noisy measurements).
-    #[test]
-    fn torque_map_is_the_solve_as_written() {
-        let mut rng = rand::rngs::ChaCha8Rng::seed_from_u64(12);
-        for p in [RobotParams::default(), RobotParams::atrv2_alternative()] {
-            let map = TorqueMap::new(&p);
-            for _ in 0..1000 {
-                let x = random_kin(&mut rng);
-                let u = [rng.random_range(-3.0..3.0), rng.random_range(-3.0..3.0)];
-                let folded = map.torque(u, &x);
-                let solved = torque_by_solve(&p, u, &x).expect("NᵀE is regular");
-                for k in 0..2 {
-                    let tol = 1e-9 * (1.0 + solved[k].abs());
-                    assert!(
-                        (folded[k] - solved[k]).abs() < tol,
-                        "{folded:?} vs {solved}"
                     );
                 }
             }

@@ -11,9 +11,15 @@
 //! # Safety
 //! An `F64x4` exists only inside code running on a CPU with AVX2: the loop is instantiated with
 //! it only in `sim::lanes::simulate_batch_avx2`, which is called after
-//! `is_x86_feature_detected!("avx2")`. The methods are `#[inline(always)]`, so they compile into
+//! `is_x86_feature_detected!("avx2")`; outside the crate the module is visible only in builds
+//! compiled for AVX2 (`-C target-feature=+avx2`), whose every function may use AVX2 anyway, so
+//! safe code elsewhere cannot run these instructions on a CPU without them. The methods are `#[inline(always)]`, so they compile into
 //! that `#[target_feature(enable = "avx2")]` function (a method left out of line would still be
 //! correct: its intrinsics are compiled for AVX2 and run on the same CPU).
+
+// One SAFETY note (before the first `impl`) for every `unsafe` block of this file, rather than
+// clippy's per-block comment repeated some thirty times, also inside macros.
+#![allow(clippy::undocumented_unsafe_blocks)]
 
 use super::{sincos, Real};
 use std::arch::x86_64::*;

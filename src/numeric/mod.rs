@@ -6,8 +6,13 @@
 //! multiply-add, no reassociation, the same [`sincos`] kernel), so lane `i` of a batch is
 //! bit-identical to the same run simulated alone with `f64` — a contract the tests pin.
 
-#[cfg(target_arch = "x86_64")]
+// `F64x4` executes AVX2 instructions in safe functions, so it may be public only where the
+// build itself already assumes AVX2 (`-C target-feature=+avx2`, as the stage bench is built);
+// otherwise it is the crate's own, used only behind the loop's runtime AVX2 check.
+#[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
 pub mod avx2;
+#[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
+pub(crate) mod avx2;
 pub mod lanes;
 pub mod ln;
 pub mod pair;

@@ -199,6 +199,11 @@ pub(crate) fn simulate_batch<C: Controller>(
     run_lanes::<Lanes<BATCH_LANES>, C, ()>(runs, seeds, &mut ())
 }
 
+/// The batch in explicit AVX2 registers.
+///
+/// # Safety
+/// The CPU must support AVX2 (`is_x86_feature_detected!("avx2")`): the function is compiled
+/// for it and executes AVX2 instructions.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 unsafe fn simulate_batch_avx2<C: Controller>(

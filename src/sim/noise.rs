@@ -144,6 +144,9 @@ fn box_muller_baseline<const L: usize>(words: &[u64], out: &mut [f64]) {
 }
 
 /// [`box_muller_lanes`] compiled with AVX2 (the same IEEE operations, so the same bits).
+///
+/// # Safety
+/// The CPU must support AVX2 (`is_x86_feature_detected!("avx2")`).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 #[inline(never)]

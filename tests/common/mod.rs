@@ -1,7 +1,7 @@
 //! Helpers shared by the tests that drive the `skidlab` binary.
 #![allow(dead_code)] // each test file uses its own subset
 
-use skidlab::dataset::{read_rows, Cell};
+use skidlab::store::dataset::{read_rows, Cell};
 use std::path::Path;
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
@@ -56,7 +56,7 @@ pub fn spawn_until_first_part(file: &Path, out: &Path) -> std::process::Child {
         out.to_str().unwrap(),
     ]);
     let t0 = Instant::now();
-    while skidlab::dataset::part_files(out)
+    while skidlab::store::dataset::part_files(out)
         .map(|v| v.len())
         .unwrap_or(0)
         < 1

@@ -3,20 +3,20 @@
 use super::super::args::*;
 use super::super::common::*;
 use crate::registry::Registry;
-use crate::runner::integrity::Verify;
-use crate::summary::sweep_set::SweepSet;
+use crate::store::integrity::Verify;
+use crate::store::sweep_set::SweepSet;
 use anyhow::Result;
 use std::path::Path;
 
 /// One shard's state for `check`: what its manifest says and whether a writer holds it now.
 pub(crate) fn shard_report(
     set: &SweepSet,
-    c: &crate::summary::sweep_set::Completeness,
+    c: &crate::store::sweep_set::Completeness,
 ) -> Vec<serde_json::Value> {
     let mut out = vec![];
     for (path, m) in &set.manifests {
         let dir = path.parent().unwrap_or(Path::new("."));
-        let writer = crate::runner::integrity::lock_holder(&crate::runner::shard_lock_path(
+        let writer = crate::store::integrity::lock_holder(&crate::exec::shard_lock_path(
             dir,
             &m.shard_name(),
         ));

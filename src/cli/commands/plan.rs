@@ -3,7 +3,7 @@
 use super::super::args::*;
 use super::super::common::*;
 use crate::registry::Registry;
-use crate::summary::render::{Align, Table};
+use crate::analysis::render::{Align, Table};
 use anyhow::Result;
 
 pub(crate) fn plan(a: PlanArgs, reg: &Registry) -> Result<()> {

@@ -2,9 +2,9 @@
 
 use super::super::args::*;
 use super::super::common::*;
-use crate::plot::figures;
+use crate::analysis::plot::figures;
 use crate::registry::Registry;
-use crate::summary::render::{Align, Table};
+use crate::analysis::render::{Align, Table};
 use anyhow::{Context, Result};
 
 /// A replayed run differs from its stored row (exit code 1).
@@ -17,7 +17,7 @@ pub struct ReplayMismatch {
 }
 
 pub(crate) fn replay(a: ReplayArgs, reg: &Registry) -> Result<()> {
-    use crate::runner::replay::{self, ReplayError};
+    use crate::exec::replay::{self, ReplayError};
     let format = if a.json { FormatArg::Json } else { a.format };
     check_format(format, &[FormatArg::Table, FormatArg::Json], "replay")?;
     let want_trace = a.trace.is_some() || a.plots.is_some();
@@ -54,12 +54,12 @@ pub(crate) fn replay(a: ReplayArgs, reg: &Registry) -> Result<()> {
 /// `--trace FILE` and `--plots DIR` of the replayed run.
 fn write_trace_outputs(
     a: &ReplayArgs,
-    r: &crate::runner::replay::Replay,
+    r: &crate::exec::replay::Replay,
     t: &crate::sim::Trace,
 ) -> Result<()> {
     let cfg = &r.record.spec.config;
     if let Some(path) = &a.trace {
-        let info = crate::output::trace_file::TraceInfo {
+        let info = crate::store::trace_file::TraceInfo {
             run_id: Some(r.run_id),
             plant: cfg.plant_model,
         };
@@ -80,7 +80,7 @@ fn write_trace_outputs(
 }
 
 /// Every column, stored against replayed, as JSON.
-fn replay_json(r: &crate::runner::replay::Replay) -> serde_json::Value {
+fn replay_json(r: &crate::exec::replay::Replay) -> serde_json::Value {
     let bad = r.mismatches();
     let cols: Vec<serde_json::Value> = r
         .columns
@@ -105,12 +105,12 @@ fn replay_json(r: &crate::runner::replay::Replay) -> serde_json::Value {
 }
 
 /// Every column, stored against replayed, as an aligned table.
-fn print_table(r: &crate::runner::replay::Replay) {
+fn print_table(r: &crate::exec::replay::Replay) {
     let mut t = Table::new(
         &["column", "stored", "replayed", ""],
         &[Align::Left, Align::Right, Align::Right, Align::Left],
     );
-    let show = |c: &crate::dataset::Cell| match cell_json(c) {
+    let show = |c: &crate::store::dataset::Cell| match cell_json(c) {
         serde_json::Value::Null => "-".to_string(),
         serde_json::Value::String(s) => s,
         v => v.to_string(),

@@ -7,10 +7,10 @@ use super::super::args::*;
 use super::super::common::*;
 use super::summarize;
 use crate::experiment::Plan;
-use crate::plot::style::Scale;
+use crate::analysis::plot::style::Scale;
 use crate::registry::Registry;
-use crate::summary::html::{escape, table, CSS};
-use crate::summary::report as tables;
+use crate::analysis::html::{escape, table, CSS};
+use crate::analysis::report as tables;
 use anyhow::{Context, Result};
 use std::fmt::Write as _;
 
@@ -33,7 +33,7 @@ pub(crate) fn report(a: ReportArgs, reg: &Registry) -> Result<()> {
     };
     let r = summarize::resolve(&sa, &set, &m, reg)?;
     let c = summarize::verified(&mut set)?;
-    let summary = crate::summary::group::summarize(&set, &r.by)?;
+    let summary = crate::analysis::group::summarize(&set, &r.by)?;
     let mut html = String::new();
     let title = format!("skidlab report — {}", m.experiment_name);
     let _ = write!(
@@ -68,7 +68,7 @@ pub(crate) fn report(a: ReportArgs, reg: &Registry) -> Result<()> {
     html.push_str(&figures(&set, &r, a.threshold, reg)?);
     html.push_str(&reproduce(&a, &m));
     html.push_str("</body>\n</html>\n");
-    crate::runner::sink::write_bytes_atomic(&a.out, html.as_bytes())
+    crate::store::sink::write_bytes_atomic(&a.out, html.as_bytes())
         .with_context(|| format!("writing --out {}", a.out.display()))?;
     eprintln!("report written to {}", a.out.display());
     Ok(())
@@ -86,12 +86,12 @@ fn check_threshold(t: f64) -> Result<()> {
 
 /// What produced the rows: the experiment, the builds, the counts, the shards, the time.
 fn provenance(
-    set: &crate::summary::sweep_set::SweepSet,
-    c: &crate::summary::sweep_set::Completeness,
+    set: &crate::store::sweep_set::SweepSet,
+    c: &crate::store::sweep_set::Completeness,
 ) -> String {
     let m = set.manifest();
     let ms = &set.manifests;
-    let set_of = |f: &dyn Fn(&crate::runner::manifest::Manifest) -> Option<String>| {
+    let set_of = |f: &dyn Fn(&crate::store::manifest::Manifest) -> Option<String>| {
         let mut v: Vec<String> = ms.iter().filter_map(|(_, m)| f(m)).collect();
         v.sort();
         v.dedup();
@@ -170,7 +170,7 @@ fn provenance(
 /// adaptive sweep's cells and brackets.
 fn boundaries(
     a: &ReportArgs,
-    set: &crate::summary::sweep_set::SweepSet,
+    set: &crate::store::sweep_set::SweepSet,
     reg: &Registry,
 ) -> Result<String> {
     let m = set.manifest();
@@ -182,12 +182,12 @@ fn boundaries(
     if m.round.is_none() {
         for axis in axes.iter().filter(|x| *x != "reference") {
             let s =
-                crate::summary::group::summarize(set, &["controller".to_string(), axis.clone()])?;
-            let bs = crate::summary::group::boundaries(&s, a.threshold, false);
+                crate::analysis::group::summarize(set, &["controller".to_string(), axis.clone()])?;
+            let bs = crate::analysis::group::boundaries(&s, a.threshold, false);
             let _ = writeln!(
                 out,
                 "<p>Along {} (failure rate &lt; {} %; other axes pooled):</p>",
-                escape(&crate::plot::labels::axis_label(axis)),
+                escape(&crate::analysis::plot::labels::axis_label(axis)),
                 100.0 * a.threshold
             );
             out.push_str(&table(&tables::boundary_table(&bs), "boundary"));
@@ -197,15 +197,15 @@ fn boundaries(
     if m.round.is_some() {
         let plan = Plan::from_toml_with(&m.experiment_toml, &m.experiment_source, reg)?;
         if let Some(d) = &plan.adaptive {
-            let t = crate::runner::adaptive::tallies(&plan, &set.dirs[0], u64::MAX)?;
+            let t = crate::exec::adaptive::tallies(&plan, &set.dirs[0], u64::MAX)?;
             let found = d.boundaries(&t);
             if d.refine.is_some() {
                 out.push_str("<p>Found by the adaptive search (anytime-valid decisions):</p>\n");
                 out.push_str(&table(
-                    &crate::summary::adaptive::boundary_table(&plan, &found),
+                    &crate::analysis::adaptive::boundary_table(&plan, &found),
                     "adaptive-boundary",
                 ));
-                let (search, grid) = crate::summary::adaptive::search_vs_grid(&plan, &found);
+                let (search, grid) = crate::analysis::adaptive::search_vs_grid(&plan, &found);
                 if grid > 0 {
                     let _ = writeln!(
                         out,
@@ -216,7 +216,7 @@ fn boundaries(
             }
             out.push_str("<details><summary>Every adaptive cell and its decision</summary>\n");
             out.push_str(&table(
-                &crate::summary::adaptive::cell_table(&plan, &t),
+                &crate::analysis::adaptive::cell_table(&plan, &t),
                 "adaptive-cells",
             ));
             out.push_str("</details>\n");
@@ -227,7 +227,7 @@ fn boundaries(
 
 /// The sweep figures and the paper figures of every stored trace, inline.
 fn figures(
-    set: &crate::summary::sweep_set::SweepSet,
+    set: &crate::store::sweep_set::SweepSet,
     r: &summarize::Resolved,
     threshold: f64,
     reg: &Registry,
@@ -249,15 +249,15 @@ fn figures(
     }
     for (stem, ctx, samples) in traces {
         for kind in [
-            crate::plot::figures::TraceFigureKind::Tracking,
-            crate::plot::figures::TraceFigureKind::Error,
+            crate::analysis::plot::figures::TraceFigureKind::Tracking,
+            crate::analysis::plot::figures::TraceFigureKind::Error,
         ] {
-            let fig = crate::plot::figures::TraceFigure {
+            let fig = crate::analysis::plot::figures::TraceFigure {
                 kind,
                 context: &ctx,
                 samples: &samples,
             };
-            let svg = crate::plot::figures::render_svg(&fig, &sc)
+            let svg = crate::analysis::plot::figures::render_svg(&fig, &sc)
                 .map_err(|e| anyhow::anyhow!("drawing {stem}: {e}"))?;
             let _ = writeln!(
                 out,
@@ -281,7 +281,7 @@ fn svg_body(svg: &str) -> &str {
 }
 
 /// The commands that rebuild the directory and this report.
-fn reproduce(a: &ReportArgs, m: &crate::runner::manifest::Manifest) -> String {
+fn reproduce(a: &ReportArgs, m: &crate::store::manifest::Manifest) -> String {
     let dir = a.dirs[0].display().to_string();
     let rev = m
         .git_revision

@@ -4,7 +4,7 @@ use super::super::args::*;
 use super::super::common::*;
 use super::super::progress::SweepProgress;
 use crate::registry::Registry;
-use crate::runner::{RunnerError, Shard, SweepOptions};
+use crate::exec::{RunnerError, Shard, SweepOptions};
 use anyhow::Result;
 use std::path::Path;
 
@@ -39,7 +39,7 @@ pub(crate) fn run_experiment(a: RunArgs, reg: &Registry) -> Result<()> {
             human_duration(estimate_s(&plan, shard.runs(plan.total_runs()), threads_used)),
         ),
     });
-    let report = crate::runner::run_sweep(&plan, &opts, &progress, &interrupt.flag).map_err(
+    let report = crate::exec::run_sweep(&plan, &opts, &progress, &interrupt.flag).map_err(
         |e: RunnerError| {
             if e.is_usage() {
                 anyhow::Error::new(UsageError(e.to_string()))
@@ -57,7 +57,7 @@ pub(crate) fn run_experiment(a: RunArgs, reg: &Registry) -> Result<()> {
     Ok(())
 }
 
-fn usage_or_not(e: crate::runner::adaptive::AdaptiveError) -> anyhow::Error {
+fn usage_or_not(e: crate::exec::adaptive::AdaptiveError) -> anyhow::Error {
     if e.is_usage() {
         anyhow::Error::new(UsageError(e.to_string()))
     } else {
@@ -72,7 +72,7 @@ fn run_adaptive(
     plan: &crate::experiment::Plan,
     interrupt: &super::super::interrupt::Interrupt,
 ) -> Result<()> {
-    use crate::runner::adaptive;
+    use crate::exec::adaptive;
     let opts = options(&a, plan)?;
     let out = opts.out_dir.clone();
     if a.plan_next {
@@ -161,7 +161,7 @@ fn print_adaptive_done(
         );
         return Ok(());
     }
-    let Some(state) = crate::runner::adaptive::read_state(out).map_err(usage_or_not)? else {
+    let Some(state) = crate::exec::adaptive::read_state(out).map_err(usage_or_not)? else {
         return Ok(());
     };
     println!(
@@ -174,7 +174,7 @@ fn print_adaptive_done(
     if plan.adaptive.as_ref().is_some_and(|d| d.refine.is_some()) {
         print!(
             "{}",
-            crate::summary::adaptive::boundary_table(plan, &state.boundaries).to_aligned()
+            crate::analysis::adaptive::boundary_table(plan, &state.boundaries).to_aligned()
         );
     }
     Ok(())
@@ -217,7 +217,7 @@ fn options(a: &RunArgs, plan: &crate::experiment::Plan) -> Result<SweepOptions> 
 /// What the sweep did: parts moved aside, runs and rate, and each law's failures.
 fn print_report(
     plan: &crate::experiment::Plan,
-    report: &crate::runner::SweepReport,
+    report: &crate::exec::SweepReport,
     out: &Path,
     shard: Shard,
 ) {
@@ -271,7 +271,7 @@ fn print_report(
 }
 
 /// How far an interrupted sweep got, and the command that finishes it.
-fn resume_hint(a: &RunArgs, report: &crate::runner::SweepReport, out: &Path) -> String {
+fn resume_hint(a: &RunArgs, report: &crate::exec::SweepReport, out: &Path) -> String {
     let on_disk = if report.skipped + report.simulated == 0 {
         // Stopped while checking the parts already there: they are untouched.
         "stopped during start-up, before any run; the parts already on disk are untouched"

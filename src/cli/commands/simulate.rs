@@ -5,7 +5,7 @@ use super::super::common::*;
 use crate::integrate::Integrator;
 use crate::registry::Registry;
 use crate::sim::{self, PlantModel, RunConfig, PAPER_SIGMA};
-use crate::summary::render::{Align, Table};
+use crate::analysis::render::{Align, Table};
 use anyhow::{Context, Result};
 
 pub(crate) fn simulate(a: SimulateArgs, reg: &Registry) -> Result<()> {
@@ -127,7 +127,7 @@ fn write_trace_outputs(
     failure_time_s: Option<f64>,
 ) -> Result<()> {
     if let Some(path) = &a.trace {
-        let info = crate::output::trace_file::TraceInfo {
+        let info = crate::store::trace_file::TraceInfo {
             run_id: None,
             plant: cfg.plant_model,
         };
@@ -137,10 +137,10 @@ fn write_trace_outputs(
         std::fs::create_dir_all(dir)
             .with_context(|| format!("creating --plots directory {}", dir.display()))?;
         let (k, r) = (cfg.controller.name(), cfg.reference.name());
-        crate::plot::figures::paper_figures(
+        crate::analysis::plot::figures::paper_figures(
             dir,
             &format!("{r}_{k}"),
-            &crate::plot::figures::TraceContext::of(cfg, None, failure_time_s),
+            &crate::analysis::plot::figures::TraceContext::of(cfg, None, failure_time_s),
             &t.samples,
             &scale(a.dpi)?,
         )?;

@@ -3,22 +3,22 @@
 use super::super::args::*;
 use super::super::common::*;
 use crate::experiment::Plan;
-use crate::plot::figures;
+use crate::analysis::plot::figures;
 use crate::registry::Registry;
-use crate::runner::integrity::Verify;
-use crate::summary::report;
-use crate::summary::sweep_set::SweepSet;
+use crate::store::integrity::Verify;
+use crate::analysis::report;
+use crate::store::sweep_set::SweepSet;
 use anyhow::{Context, Result};
 
 /// The columns `summarize --boundary` accepts: grid axes with at least two values, read from
 /// the experiment text the manifest carries (falling back to the manifest's grid columns).
-pub(crate) fn boundary_axes(m: &crate::runner::manifest::Manifest, reg: &Registry) -> Vec<String> {
+pub(crate) fn boundary_axes(m: &crate::store::manifest::Manifest, reg: &Registry) -> Vec<String> {
     match Plan::from_toml_with(&m.experiment_toml, &m.experiment_source, reg) {
         Ok(plan) => plan
             .grid
             .iter()
             .filter(|g| g.values.len() >= 2)
-            .map(|g| crate::runner::record::column_of_axis(g.axis).to_string())
+            .map(|g| crate::exec::record::column_of_axis(g.axis).to_string())
             .collect(),
         Err(_) => m.grid_columns.clone(),
     }
@@ -42,7 +42,7 @@ pub(crate) fn summarize(a: SummarizeArgs, reg: &Registry) -> Result<()> {
     for p in c.problems() {
         eprintln!("warning: {p}");
     }
-    let summary = crate::summary::group::summarize(&set, &r.by)?;
+    let summary = crate::analysis::group::summarize(&set, &r.by)?;
     let mut text = render(&a, &summary)?;
     let boundary_json = boundary(&a, &set, &mut text)?;
     let adaptive_json = adaptive_tables(&a, &set, reg, &mut text)?;
@@ -70,7 +70,7 @@ pub(crate) fn summarize(a: SummarizeArgs, reg: &Registry) -> Result<()> {
 
 /// Verify every part in full: only parts that pass are summarised, and a corrupt one is an
 /// error (each named once).
-pub(crate) fn verified(set: &mut SweepSet) -> Result<crate::summary::sweep_set::Completeness> {
+pub(crate) fn verified(set: &mut SweepSet) -> Result<crate::store::sweep_set::Completeness> {
     let c = set.verify(Verify::Full)?;
     if c.is_corrupt() {
         for (f, why) in &c.bad_parts {
@@ -85,7 +85,7 @@ pub(crate) fn verified(set: &mut SweepSet) -> Result<crate::summary::sweep_set::
 pub(crate) fn resolve(
     a: &SummarizeArgs,
     set: &SweepSet,
-    m: &crate::runner::manifest::Manifest,
+    m: &crate::store::manifest::Manifest,
     reg: &Registry,
 ) -> Result<Resolved> {
     let names = column_names(set)?;
@@ -149,7 +149,7 @@ pub(crate) fn resolve(
 /// `--threshold` is a rate in (0, 1); `--boundary` names a grid axis with two or more values.
 fn check_threshold_and_boundary(
     a: &SummarizeArgs,
-    m: &crate::runner::manifest::Manifest,
+    m: &crate::store::manifest::Manifest,
     reg: &Registry,
 ) -> Result<()> {
     if !(a.threshold > 0.0 && a.threshold < 1.0) {
@@ -179,7 +179,7 @@ fn check_threshold_and_boundary(
 
 /// The summary in the chosen text format (empty for JSON, built later with the boundary; and
 /// for Parquet, written to `--out` here).
-fn render(a: &SummarizeArgs, summary: &crate::summary::group::Summary) -> Result<String> {
+fn render(a: &SummarizeArgs, summary: &crate::analysis::group::Summary) -> Result<String> {
     Ok(match a.format {
         FormatArg::Table => report::readable_table(summary).to_aligned(),
         FormatArg::Markdown => report::readable_table(summary).to_markdown(),
@@ -190,7 +190,7 @@ fn render(a: &SummarizeArgs, summary: &crate::summary::group::Summary) -> Result
             let batch = report::to_batch(summary)?;
             let f = std::fs::File::create(out)
                 .with_context(|| format!("creating --out {}", out.display()))?;
-            crate::runner::sink::write_single_batch(f, &batch)
+            crate::store::sink::write_single_batch(f, &batch)
                 .with_context(|| format!("writing {}", out.display()))?;
             String::new()
         }
@@ -202,8 +202,8 @@ fn boundary(a: &SummarizeArgs, set: &SweepSet, text: &mut String) -> Result<serd
     let Some(axis) = &a.boundary else {
         return Ok(serde_json::Value::Null);
     };
-    let s = crate::summary::group::summarize(set, &["controller".to_string(), axis.clone()])?;
-    let bs = crate::summary::group::boundaries(&s, a.threshold, a.descending);
+    let s = crate::analysis::group::summarize(set, &["controller".to_string(), axis.clone()])?;
+    let bs = crate::analysis::group::boundaries(&s, a.threshold, a.descending);
     let t = report::boundary_table(&bs);
     if a.format != FormatArg::Json {
         text.push_str(&format!(
@@ -232,7 +232,7 @@ pub(crate) fn adaptive_tables(
     reg: &Registry,
     text: &mut String,
 ) -> Result<serde_json::Value> {
-    use crate::runner::adaptive;
+    use crate::exec::adaptive;
     let m = set.manifest();
     if m.round.is_none() {
         return Ok(serde_json::Value::Null);
@@ -251,14 +251,14 @@ pub(crate) fn adaptive_tables(
             dir.display()
         );
     }
-    let cells = crate::summary::adaptive::cell_table(&plan, &tallies);
+    let cells = crate::analysis::adaptive::cell_table(&plan, &tallies);
     let found = d.boundaries(&tallies);
     let bounds = d
         .refine
         .as_ref()
-        .map(|_| crate::summary::adaptive::boundary_table(&plan, &found));
-    let (search, grid) = crate::summary::adaptive::search_vs_grid(&plan, &found);
-    let render = |t: &crate::summary::render::Table| match a.format {
+        .map(|_| crate::analysis::adaptive::boundary_table(&plan, &found));
+    let (search, grid) = crate::analysis::adaptive::search_vs_grid(&plan, &found);
+    let render = |t: &crate::analysis::render::Table| match a.format {
         FormatArg::Markdown => t.to_markdown(),
         FormatArg::Csv => t.to_csv(),
         _ => t.to_aligned(),
@@ -277,7 +277,7 @@ pub(crate) fn adaptive_tables(
                 text.push_str(&format!(
                     "\nThe search spent {search} runs; a uniform grid at the tolerance's resolution needs {grid} ({:.1}× as many) to decide the same bracket ends with {:.0} % probability each.\n",
                     grid as f64 / search as f64,
-                    100.0 * crate::summary::adaptive::GRID_POWER
+                    100.0 * crate::analysis::adaptive::GRID_POWER
                 ));
             }
         }
@@ -322,10 +322,10 @@ fn write_figures(
 
 /// One sweep figure, whichever kind.
 pub(crate) enum SweepFigure {
-    Heatmap(crate::summary::group::Summary, Vec<String>),
-    Rms(crate::summary::group::Summary, Vec<String>),
+    Heatmap(crate::analysis::group::Summary, Vec<String>),
+    Rms(crate::analysis::group::Summary, Vec<String>),
     Failure(
-        crate::summary::group::Summary,
+        crate::analysis::group::Summary,
         Vec<String>,
         f64,
         Vec<(String, f64)>,
@@ -373,7 +373,7 @@ impl SweepFigure {
     fn save(
         &self,
         stem: &std::path::Path,
-        sc: &crate::plot::style::Scale,
+        sc: &crate::analysis::plot::style::Scale,
     ) -> Result<Vec<std::path::PathBuf>> {
         Ok(with_figure!(self, |f| figures::save_png_and_svg(
             stem, f, sc
@@ -381,7 +381,7 @@ impl SweepFigure {
     }
 
     /// The figure as inline SVG.
-    pub(crate) fn svg(&self, sc: &crate::plot::style::Scale) -> Result<String> {
+    pub(crate) fn svg(&self, sc: &crate::analysis::plot::style::Scale) -> Result<String> {
         with_figure!(self, |f| figures::render_svg(f, sc))
             .map_err(|e| anyhow::anyhow!("drawing a figure: {e}"))
     }
@@ -403,7 +403,7 @@ pub(crate) fn sweep_figures(
     r: &Resolved,
     threshold: f64,
 ) -> Result<Vec<(String, SweepFigure)>> {
-    use crate::summary::group::summarize;
+    use crate::analysis::group::summarize;
     let mut out = vec![];
     if let Some((x, y)) = &r.heat {
         let by = vec!["controller".to_string(), x.clone(), y.clone()];
@@ -416,7 +416,7 @@ pub(crate) fn sweep_figures(
     if let Some(x) = &r.rms_axis {
         let by = vec!["controller".to_string(), x.clone()];
         let s = summarize(set, &by)?;
-        let bs: Vec<(String, f64)> = crate::summary::group::boundaries(&s, threshold, false)
+        let bs: Vec<(String, f64)> = crate::analysis::group::boundaries(&s, threshold, false)
             .into_iter()
             // Only where the axis has a failing value beyond it: a boundary, not the range's end.
             .filter(|b| b.first_failing.is_some())
@@ -434,7 +434,7 @@ pub(crate) fn sweep_figures(
 
 /// Every non-failed run's RMS error, per controller, sorted; and each one's failed runs.
 fn rms_cdf(set: &SweepSet) -> Result<figures::RmsCdf> {
-    use crate::dataset::{cell, for_each_batch, Cell};
+    use crate::store::dataset::{cell, for_each_batch, Cell};
     let mut by: std::collections::BTreeMap<String, (Vec<f64>, u64)> = Default::default();
     for part in set.part_files()? {
         for_each_batch(&part, Some(&["controller", "rms_error_m", "failed"]), |b| {
@@ -476,8 +476,8 @@ pub(crate) fn trace_figures(
     let plan = Plan::from_toml_with(&m.experiment_toml, &m.experiment_source, reg).ok();
     let mut out = vec![];
     for d in &set.dirs {
-        for f in crate::dataset::trace_files(d) {
-            let samples = crate::output::trace_file::read_trace(&f)?;
+        for f in crate::store::dataset::trace_files(d) {
+            let samples = crate::store::trace_file::read_trace(&f)?;
             let stem = f
                 .file_stem()
                 .and_then(|s| s.to_str())
@@ -508,13 +508,13 @@ pub(crate) fn trace_figures(
 /// The run table's columns: today's fixed ones, and those of the first part on disk (which add
 /// the laws' counters, whatever binary wrote them).
 fn column_names(set: &SweepSet) -> Result<Vec<String>> {
-    let mut names: Vec<String> = crate::runner::record::schema(&[])
+    let mut names: Vec<String> = crate::exec::record::schema(&[])
         .fields()
         .iter()
         .map(|f| f.name().to_string())
         .collect();
     if let Some(first) = set.part_files()?.first() {
-        for n in crate::dataset::column_names(first)? {
+        for n in crate::store::dataset::column_names(first)? {
             if !names.contains(&n) {
                 names.push(n);
             }

@@ -48,7 +48,7 @@ pub fn factor(column: &str) -> f64 {
 
 /// A value of `column` as its label's unit shows it, tidied (`0.005` s → "5").
 pub fn show(column: &str, v: f64) -> String {
-    let x = crate::experiment::tidy(v * factor(column));
+    let x = crate::text::tidy(v * factor(column));
     if v.is_infinite() {
         "none".into()
     } else {

@@ -1,9 +1,9 @@
 //! Grouping a sweep's rows and computing each group's statistics, streaming over the part files
 //! (memory: the group keys plus one f64 per non-failed run for the quantiles).
 
-use super::stats::{mean_interval, quantile_sorted, wilson, Z95};
-use super::sweep_set::{SweepSet, SweepSetError};
-use crate::dataset::{self, Cell};
+use crate::stats::{mean_interval, quantile_sorted, wilson, Z95};
+use crate::store::sweep_set::{SweepSet, SweepSetError};
+use crate::store::dataset::{self, Cell};
 use std::collections::BTreeMap;
 
 /// A group-key value with a total order (numbers numerically, NaN last).

@@ -393,11 +393,11 @@ fn read_footer(path: &Path) -> Result<(Option<Vec<KeyValue>>, u64, String), Stri
 fn check_run_ids(path: &Path, m: &Manifest, chunk: u64) -> Result<(), String> {
     let mut j = chunk * m.chunk_runs.max(1);
     let mut bad = None;
-    crate::dataset::for_each_batch(path, Some(&["run_id"]), |b| {
+    crate::store::dataset::for_each_batch(path, Some(&["run_id"]), |b| {
         for r in 0..b.num_rows() {
-            let got = crate::dataset::cell(b.column(0).as_ref(), r);
+            let got = crate::store::dataset::cell(b.column(0).as_ref(), r);
             let want = m.run_id(j).unwrap_or(u64::MAX);
-            if bad.is_none() && got != crate::dataset::Cell::U64(want) {
+            if bad.is_none() && got != crate::store::dataset::Cell::U64(want) {
                 bad = Some(format!("row {r} has run id {got:?}; expected {want}"));
             }
             j += 1;

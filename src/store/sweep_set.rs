@@ -2,9 +2,9 @@
 //! checked to belong together, and the completeness check behind `skidlab check` and the
 //! warnings of `summarize`.
 
-use crate::dataset::{self, DatasetError};
-use crate::runner::integrity::{self, Verify};
-use crate::runner::manifest::{Manifest, ManifestError};
+use crate::store::dataset::{self, DatasetError};
+use crate::store::integrity::{self, Verify};
+use crate::store::manifest::{Manifest, ManifestError};
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::PathBuf;
 
@@ -276,7 +276,7 @@ impl SweepSet {
         let mut shards_with_missing = BTreeSet::new();
         let mut shard_rows = vec![];
         for k in 1..=shard_count {
-            let shard = crate::runner::Shard::new(k, shard_count).expect("1 ≤ k ≤ count");
+            let shard = crate::store::Shard::new(k, shard_count).expect("1 ≤ k ≤ count");
             let Some((sm, chunks)) = shards.get(&k) else {
                 missing_runs += shard.runs(total);
                 shards_with_missing.insert(k);

@@ -5,11 +5,11 @@
 //! the SIMD batch it ran in), so a replay by the same skidlab reproduces the row exactly; a
 //! difference means another skidlab version or a changed model, and names the columns.
 
-use super::integrity::{self, Verify};
-use super::manifest::Manifest;
+use crate::store::integrity::{self, Verify};
+use crate::store::manifest::Manifest;
 use super::record::{self, RunRecord};
-use super::Shard;
-use crate::dataset::{self, Cell};
+use crate::store::Shard;
+use crate::store::dataset::{self, Cell};
 use crate::experiment::Plan;
 use crate::sim;
 use std::path::{Path, PathBuf};
@@ -26,7 +26,7 @@ pub enum ReplayError {
     #[error("run {run_id} is not on disk: {why}")]
     NotOnDisk { run_id: u64, why: String },
     #[error(transparent)]
-    Manifest(#[from] super::manifest::ManifestError),
+    Manifest(#[from] crate::store::manifest::ManifestError),
     #[error(transparent)]
     Dataset(#[from] dataset::DatasetError),
 }
@@ -116,7 +116,7 @@ pub fn replay(
         {
             Some((m, owner)) => format!(
                 "its shard {} has no manifest in {}",
-                crate::runner::manifest::ShardName {
+                crate::store::manifest::ShardName {
                     index: owner,
                     ..m.shard_name()
                 }

@@ -8,7 +8,7 @@
 use super::labels::{axis_label, factor, show};
 use super::style::{controller_style, text_on, viridis, Marker, Scale, OKABE_ITO};
 use crate::sim::TraceSample;
-use crate::summary::group::{GroupRow, Key, Summary};
+use crate::analysis::group::{GroupRow, Key, Summary};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};
@@ -319,7 +319,7 @@ impl TraceContext {
             "{}, {}, noise {} × σ, hold {} ms, delay {} ms",
             cfg.controller.name(),
             cfg.reference.name(),
-            crate::experiment::tidy(noise),
+            crate::text::tidy(noise),
             show("hold_s", cfg.sampling.hold_s),
             show("delay_s", cfg.sampling.delay_s)
         );
@@ -527,7 +527,7 @@ where
             )))?;
         }
         entries.push((
-            format!("t_skip = {} s", crate::experiment::tidy(ts)),
+            format!("t_skip = {} s", crate::text::tidy(ts)),
             Swatch::Line(grey, true),
         ));
     }
@@ -907,7 +907,7 @@ where
             BLACK.stroke_width(s.px(1.0)),
         )))?;
         entries.push((
-            format!("threshold {} %", crate::experiment::tidy(t)),
+            format!("threshold {} %", crate::text::tidy(t)),
             Swatch::Line(BLACK, false),
         ));
     }

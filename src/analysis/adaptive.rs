@@ -4,7 +4,7 @@
 use super::render::{Align, Table};
 use crate::adaptive::{fixed_n_to_decide, Boundary, BoundaryKind, CellState, StopRule, Tallies};
 use crate::experiment::Plan;
-use crate::runner::record::column_of_axis;
+use crate::exec::record::column_of_axis;
 
 /// Rates as percentages with one decimal.
 fn pct(x: f64) -> String {
@@ -145,7 +145,7 @@ pub fn boundary_table(plan: &Plan, boundaries: &[Boundary]) -> Table {
                 num(b.hi),
                 format!(
                     "width {}",
-                    num(b.hi.zip(b.lo).map(|(h, l)| crate::experiment::tidy(h - l)))
+                    num(b.hi.zip(b.lo).map(|(h, l)| crate::text::tidy(h - l)))
                 ),
             ),
             BoundaryKind::Bracket => (

@@ -12,78 +12,20 @@
 //! and its run id, never on threads, chunks or shards.
 
 pub mod adaptive;
-pub mod integrity;
-pub mod manifest;
 pub mod record;
 pub mod replay;
-pub mod sink;
 
 use crate::experiment::{Plan, RunSpec};
 use crate::sim;
-use integrity::{FileLock, LedgerEntry, LockAttempt, PartIdentity, Verify};
-use manifest::{now_unix_s, Manifest, ManifestError, ShardName};
+use crate::store::integrity::{self, FileLock, LedgerEntry, LockAttempt, PartIdentity, Verify};
+use crate::store::manifest::{self, now_unix_s, Manifest, ManifestError, ShardName};
 use rayon::prelude::*;
 use record::RunRecord;
-use sink::SinkError;
+use crate::store::sink::{self, SinkError};
+pub use crate::store::Shard;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
-
-/// Which part of a sweep to run: shard `index` (1-based) of `count`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct Shard {
-    pub index: u64,
-    pub count: u64,
-}
-
-impl Shard {
-    /// The whole sweep.
-    pub const ALL: Shard = Shard { index: 1, count: 1 };
-
-    /// Parse `K/N` with 1 ≤ K ≤ N.
-    pub fn parse(s: &str) -> Result<Shard, String> {
-        let (k, n) = s
-            .split_once('/')
-            .ok_or_else(|| format!("'{s}' is not K/N (e.g. 3/8)"))?;
-        let k: u64 = k
-            .trim()
-            .parse()
-            .map_err(|_| format!("'{k}' in '{s}' is not a whole number"))?;
-        let n: u64 = n
-            .trim()
-            .parse()
-            .map_err(|_| format!("'{n}' in '{s}' is not a whole number"))?;
-        Shard::new(k, n)
-    }
-
-    /// Shard `index` of `count`, checked.
-    pub fn new(index: u64, count: u64) -> Result<Shard, String> {
-        if count == 0 || index == 0 || index > count {
-            return Err(format!("shard {index}/{count}: needs 1 ≤ K ≤ N"));
-        }
-        Ok(Shard { index, count })
-    }
-
-    /// Runs of a `total`-run sweep in this shard.
-    pub fn runs(&self, total: u64) -> u64 {
-        let (n, k) = (self.count, self.index - 1);
-        let (full, rem) = (total / n, total % n);
-        // The partial last block gives this shard a run if its position there is < rem.
-        let p_last = (k + n - full % n) % n;
-        full + (p_last < rem) as u64
-    }
-
-    /// The j-th run id of this shard (ascending in j).
-    pub fn run_id(&self, j: u64) -> u64 {
-        let (n, k) = (self.count, self.index - 1);
-        j * n + (k + n - j % n) % n
-    }
-
-    /// The shard (1-based index) of `count` that owns `run_id`.
-    pub fn owner(run_id: u64, count: u64) -> u64 {
-        (run_id % count + run_id / count) % count + 1
-    }
-}
 
 /// How to run a sweep.
 #[derive(Clone, Debug)]
@@ -276,7 +218,7 @@ impl ControllerTally {
 /// Where chunk `chunk` of `shard` lives: `DIR/runs/part-sKKKKofNNNN-cCCCCCC.parquet` (with
 /// `rRRRR-` before the shard in a round).
 pub fn part_path(dir: &Path, shard: &ShardName, chunk: u64) -> PathBuf {
-    dir.join(crate::dataset::RUNS_DIR)
+    dir.join(crate::store::dataset::RUNS_DIR)
         .join(format!("{}{chunk:06}.parquet", shard.part_prefix()))
 }
 
@@ -545,7 +487,7 @@ fn open_output(plan: &Plan, opts: &SweepOptions) -> Result<(Manifest, FileLock),
     let registered: std::collections::BTreeSet<ShardName> =
         manifests.iter().map(|(_, m)| m.shard_name()).collect();
     let mine_registered = registered.contains(&me);
-    for f in crate::dataset::part_files(dir).map_err(|e| RunnerError::Output {
+    for f in crate::store::dataset::part_files(dir).map_err(|e| RunnerError::Output {
         path: dir.clone(),
         message: e.to_string(),
     })? {
@@ -555,7 +497,7 @@ fn open_output(plan: &Plan, opts: &SweepOptions) -> Result<(Manifest, FileLock),
             .to_string_lossy()
             .into_owned();
         // This version writes parts only into runs/: one directly in DIR is not its own.
-        let in_runs = f.parent() == Some(dir.join(crate::dataset::RUNS_DIR).as_path());
+        let in_runs = f.parent() == Some(dir.join(crate::store::dataset::RUNS_DIR).as_path());
         let known = in_runs
             && integrity::parse_part_name(&name)
                 .is_some_and(|(name, _)| registered.contains(&name));
@@ -566,7 +508,7 @@ fn open_output(plan: &Plan, opts: &SweepOptions) -> Result<(Manifest, FileLock),
             });
         }
     }
-    let runs = dir.join(crate::dataset::RUNS_DIR);
+    let runs = dir.join(crate::store::dataset::RUNS_DIR);
     std::fs::create_dir_all(&runs).map_err(|e| RunnerError::Output {
         path: runs.clone(),
         message: format!("cannot create the runs directory: {e}"),
@@ -608,8 +550,8 @@ struct DoneChunk {
 }
 
 /// Failed runs in a part, per controller (for progress that covers the whole sweep on resume).
-fn failures_by_controller(path: &Path) -> Result<Vec<(String, u64)>, crate::dataset::DatasetError> {
-    use crate::dataset::{cell, for_each_batch, Cell};
+fn failures_by_controller(path: &Path) -> Result<Vec<(String, u64)>, crate::store::dataset::DatasetError> {
+    use crate::store::dataset::{cell, for_each_batch, Cell};
     let mut out: Vec<(String, u64)> = vec![];
     for_each_batch(path, Some(&["controller", "failed"]), |b| {
         let (c, f) = (
@@ -650,7 +592,7 @@ fn verified_chunks(
     let mut candidates = vec![];
     // Temporaries live in DIR (never in runs/, which readers open as a directory); parts in
     // DIR/runs.
-    let runs = dir.join(crate::dataset::RUNS_DIR);
+    let runs = dir.join(crate::store::dataset::RUNS_DIR);
     for scan in [dir, runs.as_path()] {
         for (i, e) in std::fs::read_dir(scan).map_err(io)?.enumerate() {
             if i % 4096 == 0 && interrupt.load(Ordering::SeqCst) {
@@ -715,11 +657,11 @@ fn write_chunks(
     for p in rx {
         for (id, plant, t) in &p.traces {
             let path = trace_dir.join(format!("run-{id:08}.parquet"));
-            let info = crate::output::trace_file::TraceInfo {
+            let info = crate::store::trace_file::TraceInfo {
                 run_id: Some(*id),
                 plant: *plant,
             };
-            crate::output::trace_file::write_trace(&path, &t.samples, info).map_err(|e| {
+            crate::store::trace_file::write_trace(&path, &t.samples, info).map_err(|e| {
                 RunnerError::Output {
                     path: path.clone(),
                     message: e.to_string(),
@@ -821,7 +763,7 @@ pub fn run_sweep(
 
     let trace_ids: std::collections::BTreeSet<u64> =
         plan.traces.iter().chain(&opts.traces).copied().collect();
-    let trace_dir = dir.join(crate::dataset::TRACES_DIR);
+    let trace_dir = dir.join(crate::store::dataset::TRACES_DIR);
     if !trace_ids.is_empty() {
         std::fs::create_dir_all(&trace_dir).map_err(|e| RunnerError::Output {
             path: trace_dir.clone(),

@@ -81,7 +81,7 @@ pub fn column_names(file: &Path) -> Result<Vec<String>, DatasetError> {
         .iter()
         .map(|f| {
             let n = f.name().as_str();
-            crate::runner::record::LEGACY_COLUMNS
+            crate::exec::record::LEGACY_COLUMNS
                 .iter()
                 .find(|(_, old)| *old == n)
                 .map_or(n, |(new, _)| new)
@@ -114,7 +114,7 @@ pub fn for_each_batch(
             let i = match find(c) {
                 Some(i) => i,
                 None => {
-                    let legacy = crate::runner::record::LEGACY_COLUMNS
+                    let legacy = crate::exec::record::LEGACY_COLUMNS
                         .iter()
                         .find(|(new, _)| new == c)
                         .map(|(_, old)| *old);

@@ -8,13 +8,13 @@
 //! whose plan would differ is refused). `_adaptive.json` keeps the settings, each round's
 //! size, and — once no round is needed — the boundary table.
 
-use super::manifest::{Manifest, ShardName};
+use crate::store::manifest::{Manifest, ShardName};
 use super::{run_sweep, RunnerError, SweepObserver, SweepOptions, SweepReport};
 use crate::adaptive::{AdaptiveSettings, Boundary, Design, RoundPlan, Tallies};
-use crate::dataset::{cell, for_each_batch, Cell};
+use crate::store::dataset::{cell, for_each_batch, Cell};
 use crate::experiment::Plan;
-use crate::runner::integrity::Verify;
-use crate::summary::sweep_set::SweepSet;
+use crate::store::integrity::Verify;
+use crate::store::sweep_set::SweepSet;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
@@ -164,7 +164,7 @@ fn scan(plan: &Plan, dir: &Path, cache: &mut ScanCache) -> Result<Scan, Adaptive
     let names: Vec<&str> = plan.controllers.iter().map(|c| c.name()).collect();
     for part in set.part_files().map_err(|e| read(&e))? {
         let name = part.file_name().unwrap_or_default().to_string_lossy();
-        let Some(round) = super::integrity::parse_part_name(&name).and_then(|(sn, _)| sn.round)
+        let Some(round) = crate::store::integrity::parse_part_name(&name).and_then(|(sn, _)| sn.round)
         else {
             continue;
         };
@@ -313,7 +313,7 @@ pub fn write_state(
         dir: dir.to_path_buf(),
         message: e.to_string(),
     })?;
-    super::sink::write_bytes_atomic(
+    crate::store::sink::write_bytes_atomic(
         &dir.join(STATE_FILE),
         &serde_json::to_vec_pretty(&state).expect("the state serialises"),
     )

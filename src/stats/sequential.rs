@@ -167,7 +167,7 @@ fn ln_gamma(x: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::summary::stats::wilson;
+    use crate::stats::wilson;
     use rand::SeedableRng;
     use rand_distr::{Binomial, Distribution};
 

@@ -126,7 +126,7 @@ pub fn write_trace(
         Some("parquet") => {
             let batch = to_record_batch(samples, info)?;
             let file = std::fs::File::create(path).map_err(io)?;
-            crate::runner::sink::write_single_batch(file, &batch).map_err(|source| {
+            crate::store::sink::write_single_batch(file, &batch).map_err(|source| {
                 TraceFileError::Parquet {
                     path: p.clone(),
                     source,
@@ -150,19 +150,19 @@ pub fn write_trace(
 }
 
 /// Read a trace written by [`write_trace`] as Parquet.
-pub fn read_trace(path: &Path) -> Result<Vec<TraceSample>, crate::dataset::DatasetError> {
+pub fn read_trace(path: &Path) -> Result<Vec<TraceSample>, crate::store::dataset::DatasetError> {
     let mut out = vec![];
-    crate::dataset::for_each_batch(path, None, |b| {
+    crate::store::dataset::for_each_batch(path, None, |b| {
         let cols: Vec<&Float64Array> = (0..b.num_columns())
             .filter(|&j| b.schema().field(j).name() != "run_id")
             .map(|j| b.column(j).as_any().downcast_ref::<Float64Array>())
             .collect::<Option<Vec<_>>>()
-            .ok_or_else(|| crate::dataset::DatasetError::Read {
+            .ok_or_else(|| crate::store::dataset::DatasetError::Read {
                 path: path.to_path_buf(),
                 message: "not a skidlab trace (non-float columns)".into(),
             })?;
         if cols.len() != column_names(crate::sim::PlantModel::Full).len() {
-            return Err(crate::dataset::DatasetError::Read {
+            return Err(crate::store::dataset::DatasetError::Read {
                 path: path.to_path_buf(),
                 message: format!("not a skidlab trace ({} columns)", cols.len()),
             });

@@ -101,7 +101,7 @@ impl TempPart {
             source,
         };
         let mut w = ArrowWriter::try_new(
-            crate::runner::integrity::HashingWriter::new(file),
+            crate::store::integrity::HashingWriter::new(file),
             batch.schema(),
             Some(props),
         )

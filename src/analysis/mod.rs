@@ -1,0 +1,9 @@
+//! Turning verified rows into tables and figures: grouping, boundaries, the adaptive search's
+//! tables, rendering and the HTML report.
+
+pub mod adaptive;
+pub mod group;
+pub mod html;
+pub mod plot;
+pub mod render;
+pub mod report;

@@ -1,0 +1,13 @@
+//! The sweep on disk, in both directions, and nothing else: file names, manifests, Parquet parts
+//! (atomic writes, identity, reading), the ledger, locks, verification, multi-directory sets and
+//! trace files. It knows the plan (to name what a directory must hold) but not how runs are made.
+
+pub mod dataset;
+pub mod integrity;
+pub mod manifest;
+pub mod shard;
+pub mod sink;
+pub mod sweep_set;
+pub mod trace_file;
+
+pub use shard::Shard;

@@ -1,0 +1,172 @@
+//! The crate's layering is a tested contract: every top-level module of `src/` sits in one layer
+//! of [`LAYERS`], and may use only modules of layers below its own. So dependencies run one way
+//! (no module imports one above it, no two modules import each other), and a new back edge fails
+//! this test with the file and line that made it.
+//!
+//! `cargo test --test architecture -- --nocapture` prints the import graph.
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::{Path, PathBuf};
+
+/// Bottom to top. A module may use modules of lower layers only (not its own layer's).
+const LAYERS: &[(&str, &[&str])] = &[
+    ("leaves", &["numeric", "seeds", "stats", "text"]),
+    ("model", &["model", "reference", "integrate", "adaptive"]),
+    ("control laws", &["control"]),
+    ("closed loop", &["sim"]),
+    ("registry", &["registry", "paper", "build_info"]),
+    ("experiment", &["experiment"]),
+    ("columns", &["columns"]),
+    ("store", &["store"]),
+    ("execution", &["exec"]),
+    ("analysis", &["analysis", "perf"]),
+    ("operations", &["ops"]),
+    ("command line", &["cli"]),
+];
+
+fn layer_of(module: &str) -> Option<usize> {
+    LAYERS.iter().position(|(_, ms)| ms.contains(&module))
+}
+
+/// Every `.rs` file under `dir`.
+fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
+    for e in std::fs::read_dir(dir).unwrap() {
+        let p = e.unwrap().path();
+        if p.is_dir() {
+            rust_files(&p, out);
+        } else if p.extension().is_some_and(|x| x == "rs") {
+            out.push(p);
+        }
+    }
+}
+
+/// The code of a line without its `//` comment (doc links name modules without using them).
+fn code(line: &str) -> &str {
+    match line.find("//") {
+        Some(i) => &line[..i],
+        None => line,
+    }
+}
+
+/// Top-level modules a piece of code names through `crate::` paths, including grouped imports
+/// (`use crate::{a::X, b}`), with the line of each.
+fn named_modules(text: &str) -> Vec<(usize, String)> {
+    // Comments out, lines joined (a group may span lines), each byte's line remembered.
+    let mut joined = String::new();
+    let mut line_of = Vec::new();
+    for (n, raw) in text.lines().enumerate() {
+        let c = code(raw);
+        joined.push_str(c);
+        joined.push(' ');
+        line_of.extend(std::iter::repeat_n(n + 1, c.len() + 1));
+    }
+    let ident = |s: &str| -> String {
+        s.trim_start()
+            .chars()
+            .take_while(|c| c.is_alphanumeric() || *c == '_')
+            .collect()
+    };
+    let mut found = Vec::new();
+    for (i, _) in joined.match_indices("crate::") {
+        let after = &joined[i + 7..];
+        let Some(group) = after.strip_prefix('{') else {
+            found.push((line_of[i], ident(after)));
+            continue;
+        };
+        // The group's top-level items: split at commas outside nested braces.
+        let (mut depth, mut item_start) = (0usize, 0usize);
+        for (j, c) in group.char_indices() {
+            match c {
+                '{' => depth += 1,
+                '}' if depth == 0 => {
+                    found.push((line_of[i], ident(&group[item_start..j])));
+                    break;
+                }
+                '}' => depth -= 1,
+                ',' if depth == 0 => {
+                    found.push((line_of[i], ident(&group[item_start..j])));
+                    item_start = j + 1;
+                }
+                _ => {}
+            }
+        }
+    }
+    found.retain(|(_, n)| !n.is_empty());
+    found
+}
+
+/// `module → (used module → first place it is used)`.
+fn graph() -> BTreeMap<String, BTreeMap<String, String>> {
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
+    let mut g: BTreeMap<String, BTreeMap<String, String>> = BTreeMap::new();
+    let mut files = Vec::new();
+    rust_files(&src, &mut files);
+    files.sort();
+    for f in files {
+        let rel = f.strip_prefix(&src).unwrap();
+        let first = rel.components().next().unwrap().as_os_str().to_string_lossy();
+        let module = first.trim_end_matches(".rs").to_string();
+        if module == "lib" || module == "main" {
+            continue;
+        }
+        let text = std::fs::read_to_string(&f).unwrap();
+        let entry = g.entry(module.clone()).or_default();
+        for (line, used) in named_modules(&text) {
+            if used != module && layer_of(&used).is_some() {
+                entry
+                    .entry(used)
+                    .or_insert_with(|| format!("src/{}:{line}", rel.display()));
+            }
+        }
+    }
+    g
+}
+
+#[test]
+fn every_module_has_a_layer() {
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
+    let mut missing = BTreeSet::new();
+    for e in std::fs::read_dir(&src).unwrap() {
+        let name = e.unwrap().file_name().to_string_lossy().into_owned();
+        let module = name.trim_end_matches(".rs");
+        if module != "lib" && module != "main" && layer_of(module).is_none() {
+            missing.insert(module.to_string());
+        }
+    }
+    assert!(
+        missing.is_empty(),
+        "top-level modules without a layer in tests/architecture.rs: {missing:?}"
+    );
+}
+
+#[test]
+fn dependencies_run_one_way() {
+    let g = graph();
+    let mut back_edges = Vec::new();
+    for (module, uses) in &g {
+        println!("{module} → {}", uses.keys().cloned().collect::<Vec<_>>().join(", "));
+        let Some(here) = layer_of(module) else { continue };
+        for (used, at) in uses {
+            let there = layer_of(used).unwrap();
+            if there >= here {
+                back_edges.push(format!(
+                    "{module} (layer '{}') uses {used} (layer '{}') at {at}",
+                    LAYERS[here].0, LAYERS[there].0
+                ));
+            }
+        }
+    }
+    assert!(
+        back_edges.is_empty(),
+        "imports that run up or sideways:\n  {}",
+        back_edges.join("\n  ")
+    );
+}
+
+/// The scanner itself: grouped imports and plain paths are both seen, comments are not.
+#[test]
+fn the_scanner_sees_grouped_and_plain_paths() {
+    let text = "use crate::{store::Shard, exec};\n// crate::cli is a doc mention\nlet x = crate::stats::wilson(1, 2, 3.0);\nuse crate::{\n    analysis::group::{Key, Summary},\n    text,\n};\n";
+    let names: Vec<String> = named_modules(text).into_iter().map(|(_, n)| n).collect();
+    assert_eq!(names, ["store", "exec", "stats", "analysis", "text"]);
+}
