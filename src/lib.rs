@@ -142,6 +142,7 @@ pub mod adaptive;
 pub mod analysis;
 pub mod build_info;
 pub mod cli;
+pub mod columns;
 pub mod control;
 pub mod exec;
 pub mod experiment;

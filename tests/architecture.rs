@@ -104,7 +104,12 @@ fn graph() -> BTreeMap<String, BTreeMap<String, String>> {
     files.sort();
     for f in files {
         let rel = f.strip_prefix(&src).unwrap();
-        let first = rel.components().next().unwrap().as_os_str().to_string_lossy();
+        let first = rel
+            .components()
+            .next()
+            .unwrap()
+            .as_os_str()
+            .to_string_lossy();
         let module = first.trim_end_matches(".rs").to_string();
         if module == "lib" || module == "main" {
             continue;
@@ -144,8 +149,13 @@ fn dependencies_run_one_way() {
     let g = graph();
     let mut back_edges = Vec::new();
     for (module, uses) in &g {
-        println!("{module} → {}", uses.keys().cloned().collect::<Vec<_>>().join(", "));
-        let Some(here) = layer_of(module) else { continue };
+        println!(
+            "{module} → {}",
+            uses.keys().cloned().collect::<Vec<_>>().join(", ")
+        );
+        let Some(here) = layer_of(module) else {
+            continue;
+        };
         for (used, at) in uses {
             let there = layer_of(used).unwrap();
             if there >= here {

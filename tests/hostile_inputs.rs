@@ -245,7 +245,10 @@ fn every_hostile_input_is_a_clear_usage_error() {
         std::fs::read(lookalike.join("part-s0001of0001-c000000.parquet")).unwrap(),
         b"PAR1 not really"
     );
-    assert_eq!(skidlab::store::dataset::part_files(&edited).unwrap().len(), 1);
+    assert_eq!(
+        skidlab::store::dataset::part_files(&edited).unwrap().len(),
+        1
+    );
     assert!(skidlab()
         .args(["check", &s(&sweep)])
         .status()

@@ -455,7 +455,9 @@ fn a_huge_plan_starts_at_once_and_stops_on_ctrl_c() {
             .unwrap_or(false)
     });
     assert!(
-        !skidlab::store::dataset::part_files(&dir).unwrap().is_empty(),
+        !skidlab::store::dataset::part_files(&dir)
+            .unwrap()
+            .is_empty(),
         "no part within 60 s"
     );
     Command::new("kill")

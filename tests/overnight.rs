@@ -43,8 +43,10 @@ fn failures(dir: &Path) -> Vec<(String, u64)> {
     );
     let mut out: Vec<(String, u64)> = vec![("lyapunov".into(), 0), ("dfl".into(), 0)];
     for r in rows {
-        if let (skidlab::store::dataset::Cell::Str(name), skidlab::store::dataset::Cell::Bool(true)) =
-            (&r[c], &r[f])
+        if let (
+            skidlab::store::dataset::Cell::Str(name),
+            skidlab::store::dataset::Cell::Bool(true),
+        ) = (&r[c], &r[f])
         {
             out.iter_mut().find(|(n, _)| n == name).unwrap().1 += 1;
         }

@@ -1,8 +1,8 @@
 //! References from the experiment file: a `fourier` path defined in `[references.<name>]`, and
 //! the `reference` axis sweeping over named paths with no code.
 
-use skidlab::experiment::Plan;
 use skidlab::exec::simulate_runs;
+use skidlab::experiment::Plan;
 
 /// The paper's two references and the same two written as Fourier series, side by side.
 fn plan() -> Plan {

@@ -2,11 +2,11 @@
 
 use arrow_array::{ArrayRef, BooleanArray, Float64Array, RecordBatch, StringArray, UInt64Array};
 use arrow_schema::{DataType, Field, Schema};
-use skidlab::experiment::Plan;
-use skidlab::store::integrity::Verify;
-use skidlab::exec::{run_sweep, Quiet, Shard, SweepOptions};
 use skidlab::analysis::group::{boundaries, summarize, Key};
 use skidlab::analysis::report;
+use skidlab::exec::{run_sweep, Quiet, Shard, SweepOptions};
+use skidlab::experiment::Plan;
+use skidlab::store::integrity::Verify;
 use skidlab::store::sweep_set::SweepSet;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -233,7 +233,9 @@ fn merging_shards_equals_the_unsharded_summary() {
     assert!(!d.is_complete());
     assert_eq!(
         d.duplicated_parts.len(),
-        skidlab::store::dataset::part_files(&shards[0]).unwrap().len()
+        skidlab::store::dataset::part_files(&shards[0])
+            .unwrap()
+            .len()
     );
     assert!(d
         .problems()

@@ -1,8 +1,8 @@
 //! The runner: expansion, determinism across threads and shards, resume, output schema.
 
-use skidlab::store::dataset::{read_rows, Cell};
-use skidlab::experiment::{AxisValue, Plan};
 use skidlab::exec::{run_sweep, Quiet, Shard, SweepObserver, SweepOptions};
+use skidlab::experiment::{AxisValue, Plan};
+use skidlab::store::dataset::{read_rows, Cell};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 

@@ -3,8 +3,8 @@
 
 use super::render::{Align, Table};
 use crate::adaptive::{fixed_n_to_decide, Boundary, BoundaryKind, CellState, StopRule, Tallies};
+use crate::columns::of_axis as column_of_axis;
 use crate::experiment::Plan;
-use crate::exec::record::column_of_axis;
 
 /// Rates as percentages with one decimal.
 fn pct(x: f64) -> String {

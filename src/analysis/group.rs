@@ -2,8 +2,8 @@
 //! (memory: the group keys plus one f64 per non-failed run for the quantiles).
 
 use crate::stats::{mean_interval, quantile_sorted, wilson, Z95};
-use crate::store::sweep_set::{SweepSet, SweepSetError};
 use crate::store::dataset::{self, Cell};
+use crate::store::sweep_set::{SweepSet, SweepSetError};
 use std::collections::BTreeMap;
 
 /// A group-key value with a total order (numbers numerically, NaN last).

@@ -5,9 +5,9 @@ use super::args::*;
 use crate::experiment::Plan;
 use crate::model::RobotParams;
 use crate::registry::Registry;
-use crate::store::Shard;
 use crate::sim::{self, ControllerSpec, RunConfig, RunMetrics};
 use crate::store::sweep_set::{SweepSet, SweepSetError};
+use crate::store::Shard;
 use anyhow::Result;
 use std::path::Path;
 

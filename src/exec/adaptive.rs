@@ -8,12 +8,12 @@
 //! whose plan would differ is refused). `_adaptive.json` keeps the settings, each round's
 //! size, and — once no round is needed — the boundary table.
 
-use crate::store::manifest::{Manifest, ShardName};
 use super::{run_sweep, RunnerError, SweepObserver, SweepOptions, SweepReport};
 use crate::adaptive::{AdaptiveSettings, Boundary, Design, RoundPlan, Tallies};
-use crate::store::dataset::{cell, for_each_batch, Cell};
 use crate::experiment::Plan;
+use crate::store::dataset::{cell, for_each_batch, Cell};
 use crate::store::integrity::Verify;
+use crate::store::manifest::{Manifest, ShardName};
 use crate::store::sweep_set::SweepSet;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeSet;
@@ -164,7 +164,8 @@ fn scan(plan: &Plan, dir: &Path, cache: &mut ScanCache) -> Result<Scan, Adaptive
     let names: Vec<&str> = plan.controllers.iter().map(|c| c.name()).collect();
     for part in set.part_files().map_err(|e| read(&e))? {
         let name = part.file_name().unwrap_or_default().to_string_lossy();
-        let Some(round) = crate::store::integrity::parse_part_name(&name).and_then(|(sn, _)| sn.round)
+        let Some(round) =
+            crate::store::integrity::parse_part_name(&name).and_then(|(sn, _)| sn.round)
         else {
             continue;
         };

@@ -19,10 +19,10 @@ use crate::experiment::{Plan, RunSpec};
 use crate::sim;
 use crate::store::integrity::{self, FileLock, LedgerEntry, LockAttempt, PartIdentity, Verify};
 use crate::store::manifest::{self, now_unix_s, Manifest, ManifestError, ShardName};
-use rayon::prelude::*;
-use record::RunRecord;
 use crate::store::sink::{self, SinkError};
 pub use crate::store::Shard;
+use rayon::prelude::*;
+use record::RunRecord;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
@@ -235,14 +235,14 @@ pub fn new_manifest(
         .iter()
         .map(|g| g.axis)
         .chain(plan.random.iter().map(|r| r.axis))
-        .map(|a| record::column_of_axis(a).to_string())
+        .map(|a| crate::columns::of_axis(a).to_string())
         .collect();
     varied.sort();
     varied.dedup();
     let grid: Vec<String> = plan
         .grid
         .iter()
-        .map(|g| record::column_of_axis(g.axis).to_string())
+        .map(|g| crate::columns::of_axis(g.axis).to_string())
         .collect();
     let now = now_unix_s();
     Manifest {
@@ -550,7 +550,9 @@ struct DoneChunk {
 }
 
 /// Failed runs in a part, per controller (for progress that covers the whole sweep on resume).
-fn failures_by_controller(path: &Path) -> Result<Vec<(String, u64)>, crate::store::dataset::DatasetError> {
+fn failures_by_controller(
+    path: &Path,
+) -> Result<Vec<(String, u64)>, crate::store::dataset::DatasetError> {
     use crate::store::dataset::{cell, for_each_batch, Cell};
     let mut out: Vec<(String, u64)> = vec![];
     for_each_batch(path, Some(&["controller", "failed"]), |b| {

@@ -5,13 +5,13 @@
 //! the SIMD batch it ran in), so a replay by the same skidlab reproduces the row exactly; a
 //! difference means another skidlab version or a changed model, and names the columns.
 
-use crate::store::integrity::{self, Verify};
-use crate::store::manifest::Manifest;
 use super::record::{self, RunRecord};
-use crate::store::Shard;
-use crate::store::dataset::{self, Cell};
 use crate::experiment::Plan;
 use crate::sim;
+use crate::store::dataset::{self, Cell};
+use crate::store::integrity::{self, Verify};
+use crate::store::manifest::Manifest;
+use crate::store::Shard;
 use std::path::{Path, PathBuf};
 
 /// Errors of a replay, naming the file or the run.
@@ -165,10 +165,7 @@ pub fn replay(
         if name == "wall_time_s" {
             continue;
         }
-        let legacy = record::LEGACY_COLUMNS
-            .iter()
-            .find(|(new, _)| new == name)
-            .map(|(_, old)| *old);
+        let legacy = crate::columns::legacy_name_of(name);
         let stored_cell = stored
             .iter()
             .find(|(n, _)| n == name || Some(n.as_str()) == legacy)

@@ -298,7 +298,6 @@ impl AxisName {
 mod tests {
     use super::*;
 
-
     /// Random-axis stream ids are part of what a seed means: pinned here, so that changing one,
     /// reusing one, or deriving them from the declaration order again fails this test. (These
     /// equal the ids of 0.2.0, which were the declaration index + 1.)
@@ -331,7 +330,11 @@ mod tests {
             ("theta0_offset_rad", 24),
             ("reference", 25),
         ];
-        assert_eq!(pinned.len(), AxisName::ALL.len(), "a new axis needs a new, unused id here");
+        assert_eq!(
+            pinned.len(),
+            AxisName::ALL.len(),
+            "a new axis needs a new, unused id here"
+        );
         let mut seen = std::collections::BTreeSet::new();
         for (key, id) in pinned {
             let axis = AxisName::from_key(key).unwrap();

@@ -81,8 +81,7 @@ pub fn column_names(file: &Path) -> Result<Vec<String>, DatasetError> {
         .iter()
         .map(|f| {
             let n = f.name().as_str();
-            crate::exec::record::LEGACY_COLUMNS
-                .iter()
+            crate::columns::legacy_names()
                 .find(|(_, old)| *old == n)
                 .map_or(n, |(new, _)| new)
                 .to_string()
@@ -114,10 +113,7 @@ pub fn for_each_batch(
             let i = match find(c) {
                 Some(i) => i,
                 None => {
-                    let legacy = crate::exec::record::LEGACY_COLUMNS
-                        .iter()
-                        .find(|(new, _)| new == c)
-                        .map(|(_, old)| *old);
+                    let legacy = crate::columns::legacy_name_of(c);
                     let i = legacy
                         .and_then(find)
                         .ok_or_else(|| DatasetError::MissingColumn {

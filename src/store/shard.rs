@@ -56,4 +56,3 @@ impl Shard {
         (run_id % count + run_id / count) % count + 1
     }
 }
-

@@ -7,8 +7,8 @@
 
 use super::labels::{axis_label, factor, show};
 use super::style::{controller_style, text_on, viridis, Marker, Scale, OKABE_ITO};
-use crate::sim::TraceSample;
 use crate::analysis::group::{GroupRow, Key, Summary};
+use crate::sim::TraceSample;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};

@@ -2,10 +2,10 @@
 
 use super::super::args::*;
 use super::super::common::*;
+use crate::analysis::render::{Align, Table};
 use crate::paper::SCENARIOS;
 use crate::registry::Registry;
 use crate::sim::{self};
-use crate::analysis::render::{Align, Table};
 use anyhow::{Context, Result};
 
 pub(crate) fn paper(a: PaperArgs, reg: &Registry) -> Result<()> {
@@ -93,7 +93,8 @@ fn simulate_scenarios(a: &PaperArgs, reg: &Registry) -> Result<(Table, Vec<serde
                 .with_context(|| format!("scenario {}", sc.id))?;
             let (m, trace) = sim::run_traced(&p, a.seed);
             if let Some(dir) = &a.plots {
-                let mut ctx = crate::analysis::plot::figures::TraceContext::of(&cfg, None, m.failure_time_s);
+                let mut ctx =
+                    crate::analysis::plot::figures::TraceContext::of(&cfg, None, m.failure_time_s);
                 ctx.title = format!("{}, {}", law.name(), sc.title);
                 crate::analysis::plot::figures::paper_figures(
                     dir,

@@ -2,8 +2,8 @@
 
 use super::super::args::*;
 use super::super::common::*;
-use crate::registry::Registry;
 use crate::analysis::render::{Align, Table};
+use crate::registry::Registry;
 use anyhow::Result;
 
 pub(crate) fn plan(a: PlanArgs, reg: &Registry) -> Result<()> {

@@ -3,8 +3,8 @@
 use super::super::args::*;
 use super::super::common::*;
 use crate::analysis::plot::figures;
-use crate::registry::Registry;
 use crate::analysis::render::{Align, Table};
+use crate::registry::Registry;
 use anyhow::{Context, Result};
 
 /// A replayed run differs from its stored row (exit code 1).

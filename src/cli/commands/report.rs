@@ -6,11 +6,11 @@
 use super::super::args::*;
 use super::super::common::*;
 use super::summarize;
-use crate::experiment::Plan;
-use crate::analysis::plot::style::Scale;
-use crate::registry::Registry;
 use crate::analysis::html::{escape, table, CSS};
+use crate::analysis::plot::style::Scale;
 use crate::analysis::report as tables;
+use crate::experiment::Plan;
+use crate::registry::Registry;
 use anyhow::{Context, Result};
 use std::fmt::Write as _;
 

@@ -3,8 +3,8 @@
 use super::super::args::*;
 use super::super::common::*;
 use super::super::progress::SweepProgress;
-use crate::registry::Registry;
 use crate::exec::{RunnerError, Shard, SweepOptions};
+use crate::registry::Registry;
 use anyhow::Result;
 use std::path::Path;
 

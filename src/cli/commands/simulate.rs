@@ -2,10 +2,10 @@
 
 use super::super::args::*;
 use super::super::common::*;
+use crate::analysis::render::{Align, Table};
 use crate::integrate::Integrator;
 use crate::registry::Registry;
 use crate::sim::{self, PlantModel, RunConfig, PAPER_SIGMA};
-use crate::analysis::render::{Align, Table};
 use anyhow::{Context, Result};
 
 pub(crate) fn simulate(a: SimulateArgs, reg: &Registry) -> Result<()> {

@@ -2,11 +2,11 @@
 
 use super::super::args::*;
 use super::super::common::*;
-use crate::experiment::Plan;
 use crate::analysis::plot::figures;
+use crate::analysis::report;
+use crate::experiment::Plan;
 use crate::registry::Registry;
 use crate::store::integrity::Verify;
-use crate::analysis::report;
 use crate::store::sweep_set::SweepSet;
 use anyhow::{Context, Result};
 
@@ -18,7 +18,7 @@ pub(crate) fn boundary_axes(m: &crate::store::manifest::Manifest, reg: &Registry
             .grid
             .iter()
             .filter(|g| g.values.len() >= 2)
-            .map(|g| crate::exec::record::column_of_axis(g.axis).to_string())
+            .map(|g| crate::columns::of_axis(g.axis).to_string())
             .collect(),
         Err(_) => m.grid_columns.clone(),
     }
