@@ -2,7 +2,7 @@
 //! whose rate and ETA are this process's on resume, and `check` reporting a sweep in progress
 //! (also as JSON).
 
-mod common;
+use crate::common;
 
 use common::{skidlab, text};
 use std::path::{Path, PathBuf};

@@ -1,10 +1,10 @@
 //! The extension point end to end: `examples/custom_controller.rs` registers a third law, and
 //! the unchanged commands (run, summarize, check, replay, plan, simulate) work for it.
 
-mod common;
+use crate::common;
 
 #[allow(dead_code)]
-#[path = "../examples/custom_controller.rs"]
+#[path = "../../examples/custom_controller.rs"]
 mod custom_controller;
 
 use common::{rows, text};

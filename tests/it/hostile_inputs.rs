@@ -1,7 +1,7 @@
 //! Hostile but fair input, table-driven through the binary: every case must exit 2 with a
 //! message naming the key or flag, never panic, and never write what it refused.
 
-mod common;
+use crate::common;
 
 use common::skidlab;
 use std::path::{Path, PathBuf};

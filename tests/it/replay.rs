@@ -2,7 +2,7 @@
 //! the stored row bit for bit (both controllers, a failed run, runs that were simulated in SIMD
 //! batches); a row that differs exits 1 naming the columns.
 
-mod common;
+use crate::common;
 
 use common::{skidlab, text};
 use skidlab::store::dataset::{read_rows, Cell};

@@ -2,7 +2,7 @@
 //! bits are found, a manifest that disagrees deletes nothing, old directories stay readable,
 //! and two writers never share a shard. Each test drives the binary as a user would.
 
-mod common;
+use crate::common;
 
 use common::{rows, skidlab, spawn, text};
 use std::path::{Path, PathBuf};

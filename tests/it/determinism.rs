@@ -71,8 +71,8 @@ fn different_seeds_give_different_noise() {
 
 /// Golden values: the paper's Lissajous + noise + delay + hold for seed 7, pinned to the bit,
 /// and the same without noise for both laws. Re-mint only on purpose (a deliberate change of
-/// model, loop or stream), never to make a test pass: `cargo test --test determinism --
-/// --nocapture golden` prints the new values. History: the noisy value was re-minted when the
+/// model, loop or stream), never to make a test pass: `cargo test --test it determinism::golden
+/// -- --nocapture` prints the new values. History: the noisy value was re-minted when the
 /// measurement noise moved from rand_distr's scalar ziggurat to Box–Muller in lanes (issue
 /// 14); the noiseless values were minted then from the code before that change and did not
 /// move with the AVX2 registers, the eight-lane batches or the vectorised metrics.

@@ -4,7 +4,7 @@ use skidlab::experiment::{ExperimentError, Plan};
 
 /// The example's third law, so that the shipped file that uses it is checked too.
 #[allow(dead_code)]
-#[path = "../examples/custom_controller.rs"]
+#[path = "../../examples/custom_controller.rs"]
 mod custom_controller;
 
 const BASE: &str = "name = 'x'\nseed = 1\n";

@@ -1,7 +1,7 @@
 //! `skidlab run` as a process: killed with SIGKILL part-way and resumed, it ends with every run
 //! exactly once and the same rows as an uninterrupted run.
 
-mod common;
+use crate::common;
 
 use common::{rows, skidlab};
 use skidlab::store::dataset::Cell;

@@ -3,7 +3,7 @@
 //! (no module imports one above it, no two modules import each other), and a new back edge fails
 //! this test with the file and line that made it.
 //!
-//! `cargo test --test architecture -- --nocapture` prints the import graph.
+//! `cargo test --test it architecture:: -- --nocapture` prints the import graph.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};

@@ -1,7 +1,7 @@
 //! `skidlab report` as a user runs it: one self-contained, deterministic HTML file, also for a
 //! sweep where every run failed, whose figures have the structure asked of them.
 
-mod common;
+use crate::common;
 use common::{skidlab, text};
 use std::path::Path;
 

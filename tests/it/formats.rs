@@ -1,7 +1,7 @@
 //! One `--format` on every command that prints a result, with JSON outputs parsed as a
 //! notebook or a script would, and the old `--json`/`--markdown` flags kept as aliases.
 
-mod common;
+use crate::common;
 
 use common::{skidlab, text};
 

@@ -2,7 +2,7 @@
 //! threads, chunking, sharding, or a kill -9 and `--resume`), paired seeds, round-by-round
 //! sharded runs equal to a local run, and summaries that count each cell over its rounds.
 
-mod common;
+use crate::common;
 use common::{rows, skidlab, spawn, text};
 use skidlab::store::dataset::{read_rows, Cell};
 use std::collections::{BTreeMap, BTreeSet};

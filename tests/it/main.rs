@@ -1,0 +1,23 @@
+//! The integration tests, one binary (one link against the library and its dependencies,
+//! instead of one per file): each file is a module, named as the file was when it was its own
+//! test crate, so `cargo test --test it determinism::` runs what `--test determinism` ran.
+
+mod common;
+mod adaptive;
+mod architecture;
+mod cli;
+mod cli_sweep;
+mod closed_loop;
+mod custom_controller;
+mod determinism;
+mod experiment_errors;
+mod formats;
+mod fuzz_experiment;
+mod hostile_inputs;
+mod integrity;
+mod overnight;
+mod references;
+mod replay;
+mod report;
+mod summary;
+mod sweep;
