@@ -16,14 +16,54 @@ use std::path::Path;
 #[error("{0}")]
 pub struct UsageError(pub String);
 
-/// The exit code for an error: 2 for invalid input, 1 otherwise.
-pub(crate) fn exit_code(e: &anyhow::Error) -> u8 {
-    if e.chain().any(|c| c.is::<Incomplete>()) {
-        3
-    } else if e.chain().any(|c| c.is::<UsageError>()) {
-        2
-    } else {
-        1
+/// A signal stopped a sweep before its end: what is on disk and the command that finishes it
+/// (printed as it is, not as an error), and the exit code, 128 + the signal.
+#[derive(Debug, thiserror::Error)]
+#[error("{hint}")]
+pub struct Interrupted {
+    pub hint: String,
+    pub code: i32,
+}
+
+/// What kind of failure an error is: the one table from errors to exit codes (see [`Cli`]'s
+/// documentation for the codes).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum ErrorKind {
+    /// A run-time failure: I/O, corrupt output (1).
+    Failure,
+    /// Invalid input: a flag, an experiment file, an output directory in use (2).
+    Usage,
+    /// `check` found the sweep incomplete (3).
+    Incomplete,
+    /// Stopped by a signal (128 + the signal).
+    Interrupted(i32),
+}
+
+impl ErrorKind {
+    /// The kind of `e`, from the first cause in its chain that has one.
+    pub(crate) fn of(e: &anyhow::Error) -> ErrorKind {
+        for c in e.chain() {
+            if let Some(i) = c.downcast_ref::<Interrupted>() {
+                return ErrorKind::Interrupted(i.code);
+            }
+            if c.is::<Incomplete>() {
+                return ErrorKind::Incomplete;
+            }
+            if c.is::<UsageError>() {
+                return ErrorKind::Usage;
+            }
+        }
+        ErrorKind::Failure
+    }
+
+    /// The process's exit code.
+    pub(crate) fn exit_code(self) -> u8 {
+        match self {
+            ErrorKind::Failure => 1,
+            ErrorKind::Usage => 2,
+            ErrorKind::Incomplete => 3,
+            ErrorKind::Interrupted(code) => u8::try_from(code).unwrap_or(1),
+        }
     }
 }
 

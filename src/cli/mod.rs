@@ -44,6 +44,12 @@ pub fn main_with(registry: Registry) -> ExitCode {
     match dispatch(cli, &registry) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
+            let kind = common::ErrorKind::of(&e);
+            if let common::ErrorKind::Interrupted(_) = kind {
+                // Not a failure: what is on disk and how to finish, as it is.
+                eprintln!("{e}");
+                return ExitCode::from(kind.exit_code());
+            }
             let styled = match color {
                 clap::ColorChoice::Always => true,
                 clap::ColorChoice::Never => false,
@@ -59,7 +65,7 @@ pub fn main_with(registry: Registry) -> ExitCode {
                     _ => eprintln!("{line}"),
                 }
             }
-            ExitCode::from(common::exit_code(&e))
+            ExitCode::from(kind.exit_code())
         }
     }
 }

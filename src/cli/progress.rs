@@ -99,7 +99,10 @@ fn timestamp() -> String {
 
 /// The one progress factory: a bar on a terminal, log lines elsewhere, nothing with `--quiet`.
 pub struct SweepProgress {
-    bar: Option<ProgressBar>,
+    /// On a terminal, without `--quiet`: made at each `on_start` (an adaptive sweep's rounds
+    /// each get one), removed by `finish`.
+    bar: Mutex<Option<ProgressBar>>,
+    tty_bar: bool,
     log: Option<ProgressOptions>,
     counters: Arc<Counters>,
     ticker: Mutex<Option<(std::sync::mpsc::Sender<()>, std::thread::JoinHandle<()>)>>,
@@ -108,17 +111,11 @@ pub struct SweepProgress {
 impl SweepProgress {
     pub fn new(opts: ProgressOptions) -> Self {
         let tty = std::io::stderr().is_terminal();
-        let bar = (!opts.quiet && tty).then(|| {
-            let bar = ProgressBar::with_draw_target(Some(0), ProgressDrawTarget::stderr());
-            bar.set_style(
-                ProgressStyle::with_template("{spinner} [{elapsed_precise}] {wide_bar} {msg}")
-                    .unwrap_or_else(|_| ProgressStyle::default_bar()),
-            );
-            bar
-        });
+        let tty_bar = !opts.quiet && tty;
         let log = (!opts.quiet && !tty).then_some(opts);
         SweepProgress {
-            bar,
+            bar: Mutex::new(None),
+            tty_bar,
             log,
             counters: Arc::new(Counters {
                 t0: Instant::now(),
@@ -135,7 +132,7 @@ impl SweepProgress {
 
     /// Remove the bar, stop the log lines (printing a last one).
     pub fn finish(&self) {
-        if let Some(b) = &self.bar {
+        if let Some(b) = self.bar.lock().expect("not poisoned").take() {
             b.finish_and_clear();
         }
         if let Some((stop, handle)) = self.ticker.lock().expect("not poisoned").take() {
@@ -154,13 +151,20 @@ impl SweepObserver for SweepProgress {
         *c.runs_t0.lock().expect("not poisoned") = Instant::now();
         c.shard_runs.store(info.shard_runs, Ordering::Relaxed);
         c.already_done.store(info.already_done, Ordering::Relaxed);
+        c.done_now.store(0, Ordering::Relaxed);
         *c.failed.lock().expect("not poisoned") = info.failed_on_disk.clone();
-        if let Some(b) = &self.bar {
+        if self.tty_bar {
             // The bar counts this process's runs only, so its rate and ETA are this process's.
-            b.set_length(info.shard_runs - info.already_done);
-            b.set_position(0);
-            b.reset_eta();
+            let b = ProgressBar::with_draw_target(
+                Some(info.shard_runs - info.already_done),
+                ProgressDrawTarget::stderr(),
+            );
+            b.set_style(
+                ProgressStyle::with_template("{spinner} [{elapsed_precise}] {wide_bar} {msg}")
+                    .unwrap_or_else(|_| ProgressStyle::default_bar()),
+            );
             b.set_message(c.line());
+            *self.bar.lock().expect("not poisoned") = Some(b);
         }
         let Some(opts) = &self.log else { return };
         eprintln!(
@@ -192,7 +196,7 @@ impl SweepObserver for SweepProgress {
                 None => f.push((controller.to_string(), 1)),
             }
         }
-        if let Some(b) = &self.bar {
+        if let Some(b) = self.bar.lock().expect("not poisoned").as_ref() {
             b.inc(1);
             b.set_message(c.line());
         }

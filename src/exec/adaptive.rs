@@ -13,7 +13,7 @@ use crate::adaptive::{AdaptiveSettings, Boundary, Design, RoundPlan, Tallies};
 use crate::experiment::Plan;
 use crate::store::dataset::{cell, for_each_batch, Cell};
 use crate::store::integrity::Verify;
-use crate::store::manifest::{Manifest, ShardName};
+use crate::store::manifest::Manifest;
 use crate::store::sweep_set::SweepSet;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeSet;
@@ -21,7 +21,7 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 
 /// The adaptive state file in a sweep directory.
-pub const STATE_FILE: &str = "_adaptive.json";
+pub use crate::store::layout::ADAPTIVE_STATE_FILE as STATE_FILE;
 
 /// Format tag of [`STATE_FILE`].
 pub const STATE_FORMAT: &str = "skidlab-adaptive/1";
@@ -253,14 +253,6 @@ fn current_round(s: &Scan) -> u64 {
     }
 }
 
-/// The next round in `dir`: the one in progress if a round is unfinished, else the one after
-/// the last complete round (round 0 in a fresh directory), or [`Next::Done`].
-pub fn next_round(plan: &Plan, dir: &Path) -> Result<Next, AdaptiveError> {
-    design(plan)?;
-    let s = scan(plan, dir, &mut ScanCache::default())?;
-    plan_from(plan, dir, &s, current_round(&s))
-}
-
 /// Write `_adaptive.json`: every round planned up to the current one (each re-planned from
 /// the rows on disk, so the file is a pure function of them), with the boundary table when no
 /// round is needed. Returns the state and what comes next.
@@ -315,7 +307,7 @@ pub fn write_state(
         message: e.to_string(),
     })?;
     crate::store::sink::write_bytes_atomic(
-        &dir.join(STATE_FILE),
+        &crate::store::layout::adaptive_state_path(dir),
         &serde_json::to_vec_pretty(&state).expect("the state serialises"),
     )
     .map_err(RunnerError::from)?;
@@ -324,7 +316,7 @@ pub fn write_state(
 
 /// Read `_adaptive.json`, if the directory has one.
 pub fn read_state(dir: &Path) -> Result<Option<AdaptiveState>, AdaptiveError> {
-    let path = dir.join(STATE_FILE);
+    let path = crate::store::layout::adaptive_state_path(dir);
     match std::fs::read_to_string(&path) {
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
         Err(e) => Err(AdaptiveError::Read {
@@ -387,35 +379,56 @@ pub fn run_round(
     Ok(Some((rp, report)))
 }
 
-/// Run (or resume) a whole adaptive sweep into `opts.out_dir`, round after round, until no
-/// round is needed or `interrupt` is set. Returns each round's plan and report.
+/// What [`run_adaptive`] did.
+#[derive(Debug)]
+pub struct AdaptiveRun {
+    /// Each round run now, with its report (in order).
+    pub rounds: Vec<(RoundPlan, SweepReport)>,
+    /// No round is needed any more: the search is decided (the state file holds the
+    /// boundaries). False when stopped, or after the one round asked for.
+    pub decided: bool,
+}
+
+impl AdaptiveRun {
+    /// Whether a signal stopped the last round.
+    pub fn interrupted(&self) -> bool {
+        self.rounds.last().is_some_and(|(_, r)| r.interrupted)
+    }
+}
+
+/// The one round loop of an adaptive sweep: run (or resume) it into `opts.out_dir`, round after
+/// round, until no round is needed or `interrupt` is set; or, with `only_round`, run
+/// `opts.shard` of that round alone (a job array's task). After each round the observer's
+/// [`SweepObserver::on_round`] sees its plan and report.
 pub fn run_adaptive(
     plan: &Plan,
     opts: &SweepOptions,
+    only_round: Option<u64>,
     obs: &dyn SweepObserver,
     interrupt: &AtomicBool,
-) -> Result<Vec<(RoundPlan, SweepReport)>, AdaptiveError> {
+) -> Result<AdaptiveRun, AdaptiveError> {
     design(plan)?;
-    check_fresh(plan, opts)?;
-    let mut out = vec![];
+    if only_round.is_none() {
+        check_fresh(plan, opts)?;
+    }
+    let mut rounds = vec![];
     let mut cache = ScanCache::default();
-    while let Some((rp, report)) = run_round(plan, opts, None, &mut cache, obs, interrupt)? {
-        let stop = report.interrupted || !report.complete;
-        out.push((rp, report));
+    loop {
+        let Some((rp, report)) = run_round(plan, opts, only_round, &mut cache, obs, interrupt)?
+        else {
+            return Ok(AdaptiveRun {
+                rounds,
+                decided: true,
+            });
+        };
+        obs.on_round(&rp, &report);
+        let stop = report.interrupted || !report.complete || only_round.is_some();
+        rounds.push((rp, report));
         if stop {
-            break;
+            return Ok(AdaptiveRun {
+                rounds,
+                decided: false,
+            });
         }
     }
-    Ok(out)
-}
-
-/// The shard names of round `round` of `count` shards (for scripts and messages).
-pub fn round_shards(round: u64, count: u64) -> Vec<ShardName> {
-    (1..=count)
-        .map(|index| ShardName {
-            round: Some(round),
-            index,
-            count,
-        })
-        .collect()
 }

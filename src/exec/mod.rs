@@ -95,6 +95,9 @@ pub trait SweepObserver: Sync {
     fn on_run(&self, _controller: &str, _failed: bool) {}
     /// After part `chunk` (of `rows` runs) is on disk.
     fn on_part(&self, _chunk: u64, _rows: u64) {}
+    /// After a round of an adaptive sweep ran (or was stopped), with its report: once per round
+    /// of [`adaptive::run_adaptive`], after that round's `on_start`, `on_run`s and `on_part`s.
+    fn on_round(&self, _round: &crate::adaptive::RoundPlan, _report: &SweepReport) {}
 }
 
 /// The no-op observer.
@@ -215,12 +218,7 @@ impl ControllerTally {
     }
 }
 
-/// Where chunk `chunk` of `shard` lives: `DIR/runs/part-sKKKKofNNNN-cCCCCCC.parquet` (with
-/// `rRRRR-` before the shard in a round).
-pub fn part_path(dir: &Path, shard: &ShardName, chunk: u64) -> PathBuf {
-    dir.join(crate::store::dataset::RUNS_DIR)
-        .join(format!("{}{chunk:06}.parquet", shard.part_prefix()))
-}
+pub use crate::store::layout::{part_path, shard_lock_path};
 
 /// A fresh manifest for `plan`'s shard (of `round`, in an adaptive sweep).
 pub fn new_manifest(
@@ -361,11 +359,6 @@ fn lock(path: PathBuf) -> Result<FileLock, RunnerError> {
     })
 }
 
-/// The lock file of shard `shard` in `dir`, held for the whole run.
-pub fn shard_lock_path(dir: &Path, shard: &ShardName) -> PathBuf {
-    dir.join(shard.lock_file())
-}
-
 /// One sweep's rows come from one skidlab and one schema: refuse a manifest of another.
 fn check_version(m: &Manifest, path: &Path) -> Result<(), RunnerError> {
     if m.schema_version == record::SCHEMA_VERSION && m.skidlab_version == env!("CARGO_PKG_VERSION")
@@ -445,7 +438,7 @@ fn open_output(plan: &Plan, opts: &SweepOptions) -> Result<(Manifest, FileLock),
     // Shards of one sweep may start together in one directory (a job array): deciding what
     // the directory holds and registering this shard's manifest happen under a directory lock,
     // so two different experiments cannot both find it empty.
-    let dir_lock_path = dir.join(".lock");
+    let dir_lock_path = crate::store::layout::dir_lock_path(dir);
     let dir_lock = std::fs::OpenOptions::new()
         .create(true)
         .truncate(false)
@@ -650,7 +643,6 @@ fn write_chunks(
     mut manifest: Manifest,
     skipped: u64,
     dir: &Path,
-    trace_dir: &Path,
     obs: &dyn SweepObserver,
 ) -> Result<(Manifest, u64), RunnerError> {
     let shard = manifest.shard_name();
@@ -658,7 +650,7 @@ fn write_chunks(
     let mut completed = skipped;
     for p in rx {
         for (id, plant, t) in &p.traces {
-            let path = trace_dir.join(format!("run-{id:08}.parquet"));
+            let path = crate::store::layout::trace_path(dir, *id);
             let info = crate::store::trace_file::TraceInfo {
                 run_id: Some(*id),
                 plant: *plant,
@@ -803,8 +795,7 @@ pub fn run_sweep(
     manifest.threads = Some(pool.current_num_threads() as u64);
     let (manifest_out, written) = std::thread::scope(|scope| {
         let (tx, rx) = std::sync::mpsc::sync_channel::<Pending>(1);
-        let writer =
-            scope.spawn(|| write_chunks(rx, &counters, manifest, skipped, dir, &trace_dir, obs));
+        let writer = scope.spawn(|| write_chunks(rx, &counters, manifest, skipped, dir, obs));
         for c in 0..chunks {
             if done.contains_key(&c) {
                 continue;

@@ -16,13 +16,7 @@ pub enum DatasetError {
     MissingColumn { path: PathBuf, column: String },
 }
 
-/// The subdirectory of a sweep directory that holds its run parts (schema ≥ 2), and nothing
-/// else, so that every reader can open it as a directory of run rows.
-pub const RUNS_DIR: &str = "runs";
-
-/// The subdirectory of a sweep directory that holds its traces (schema ≥ 2; `_traces` in
-/// schema 1).
-pub const TRACES_DIR: &str = "traces";
+pub use super::layout::{RUNS_DIR, TRACES_DIR};
 
 /// The run part files of the sweep directory `dir` (`runs/part-*.parquet`, and
 /// `part-*.parquet` directly in `dir` as schema 1 wrote them), sorted by name.
@@ -48,14 +42,14 @@ fn parts_in(dir: &Path) -> Result<Vec<PathBuf>, DatasetError> {
         .filter(|p| {
             p.file_name()
                 .and_then(|n| n.to_str())
-                .is_some_and(|n| n.starts_with("part-") && n.ends_with(".parquet"))
+                .is_some_and(super::layout::is_part_file_name)
         })
         .collect())
 }
 
 /// The trace files of the sweep directory `dir` (`traces/` and schema 1's `_traces/`).
 pub fn trace_files(dir: &Path) -> Vec<PathBuf> {
-    let mut v: Vec<PathBuf> = [TRACES_DIR, "_traces"]
+    let mut v: Vec<PathBuf> = [TRACES_DIR, super::layout::SCHEMA1_TRACES_DIR]
         .iter()
         .filter_map(|d| std::fs::read_dir(dir.join(d)).ok())
         .flatten()

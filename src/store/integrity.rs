@@ -191,17 +191,7 @@ impl PartIdentity {
     }
 }
 
-/// The shard (and round) and chunk a part file's name claims:
-/// `part-sKKKKofNNNN-cCCCCCC.parquet`, or `part-rRRRR-sKKKKofNNNN-cCCCCCC.parquet` in a round.
-pub fn parse_part_name(name: &str) -> Option<(ShardName, u64)> {
-    let rest = name.strip_prefix("part-")?.strip_suffix(".parquet")?;
-    let (shard, rest) = ShardName::parse_stem(rest)?;
-    let c = rest.strip_prefix("-c")?;
-    if c.is_empty() || !c.bytes().all(|b| b.is_ascii_digit()) {
-        return None;
-    }
-    Some((shard, c.parse().ok()?))
-}
+pub use super::layout::parse_part_name;
 
 /// One line of a shard's checksum ledger.
 #[derive(Clone, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -428,7 +418,7 @@ pub fn not_a_part_message(err: &str) -> String {
 /// `_corrupt/` as `<name>.corrupt` (`<name>.2.corrupt`, … if taken). Never deletes anything.
 /// Returns the new path.
 pub fn move_aside(path: &Path, sweep_dir: &Path) -> std::io::Result<PathBuf> {
-    let dir = sweep_dir.join("_corrupt");
+    let dir = super::layout::corrupt_dir(sweep_dir);
     std::fs::create_dir_all(&dir)?;
     let name = path
         .file_name()

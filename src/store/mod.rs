@@ -4,6 +4,7 @@
 
 pub mod dataset;
 pub mod integrity;
+pub mod layout;
 pub mod manifest;
 pub mod shard;
 pub mod sink;

@@ -45,23 +45,7 @@ pub enum SinkError {
     Parquet { path: PathBuf, source: ParquetError },
 }
 
-/// A hidden temporary in `dir` for the file `path`, unique to this process and call (readers
-/// skip names starting with '.'; two writers never share a temporary):
-/// `dir/.<name>.<pid>-<n>.tmp`.
-pub fn temp_name(dir: &Path, path: &Path) -> PathBuf {
-    static COUNTER: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
-    let n = COUNTER.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-    let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("part");
-    dir.join(format!(".{name}.{}-{n}.tmp", std::process::id()))
-}
-
-/// Whether `file_name` is a temporary that [`temp_name`] made for a file whose name starts
-/// with `prefix` (by any process).
-pub fn is_temp_for(file_name: &str, prefix: &str) -> bool {
-    file_name
-        .strip_prefix('.')
-        .is_some_and(|n| n.starts_with(prefix) && n.ends_with(".tmp"))
-}
+pub use super::layout::{is_temp_for, temp_name};
 
 /// A run part written to its temporary, synced and hashed, waiting for [`TempPart::commit`].
 #[derive(Debug)]

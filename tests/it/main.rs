@@ -2,12 +2,12 @@
 //! instead of one per file): each file is a module, named as the file was when it was its own
 //! test crate, so `cargo test --test it determinism::` runs what `--test determinism` ran.
 
-mod common;
 mod adaptive;
 mod architecture;
 mod cli;
 mod cli_sweep;
 mod closed_loop;
+mod common;
 mod custom_controller;
 mod determinism;
 mod experiment_errors;

@@ -70,7 +70,7 @@ fn write_trace_outputs(
             .with_context(|| format!("creating --plots directory {}", dir.display()))?;
         figures::paper_figures(
             dir,
-            &format!("run-{:08}", r.run_id),
+            &crate::store::layout::trace_file_stem(r.run_id),
             &figures::TraceContext::of(cfg, Some(r.run_id), r.record.metrics.failure_time_s),
             &t.samples,
             &scale(a.dpi)?,

@@ -51,8 +51,11 @@ pub(crate) fn run_experiment(a: RunArgs, reg: &Registry) -> Result<()> {
     progress.finish();
     print_report(&plan, &report, &out, shard);
     if report.interrupted {
-        eprintln!("{}", resume_hint(&a, &report, &out));
-        std::process::exit(interrupt.exit_code());
+        return Err(Interrupted {
+            hint: resume_hint(&a, &report, &out),
+            code: interrupt.exit_code(),
+        }
+        .into());
     }
     Ok(())
 }
@@ -88,13 +91,9 @@ fn run_adaptive(
         }
         return Ok(());
     }
-    if a.round.is_none() {
-        adaptive::check_fresh(plan, &opts).map_err(usage_or_not)?;
-    }
     let threads_used = opts.threads.unwrap_or_else(logical_cpus);
-    let mut cache = adaptive::ScanCache::default();
-    loop {
-        let progress = SweepProgress::new(super::super::progress::ProgressOptions {
+    let progress = RoundProgress {
+        progress: SweepProgress::new(super::super::progress::ProgressOptions {
             quiet: a.quiet,
             log_every: (a.log_every > 0.0).then(|| std::time::Duration::from_secs_f64(a.log_every)),
             headline: format!(
@@ -104,15 +103,44 @@ fn run_adaptive(
                 opts.shard.index,
                 opts.shard.count
             ),
-        });
-        let step =
-            adaptive::run_round(plan, &opts, a.round, &mut cache, &progress, &interrupt.flag)
-                .map_err(usage_or_not)?;
-        progress.finish();
-        let Some((rp, report)) = step else {
-            print_adaptive_done(plan, &out, a.round)?;
-            return Ok(());
-        };
+        }),
+        quiet: a.quiet,
+    };
+    let done = adaptive::run_adaptive(plan, &opts, a.round, &progress, &interrupt.flag)
+        .map_err(usage_or_not)?;
+    progress.progress.finish();
+    if let Some((_, last)) = done.rounds.last().filter(|_| done.interrupted()) {
+        return Err(Interrupted {
+            hint: resume_hint(&a, last, &out),
+            code: interrupt.exit_code(),
+        }
+        .into());
+    }
+    if done.decided {
+        print_adaptive_done(plan, &out, a.round)?;
+    }
+    Ok(())
+}
+
+/// An adaptive sweep's progress: a bar (or log lines) per round, then one result line per
+/// round (a search may take a hundred; none with --quiet), and the warnings of each.
+struct RoundProgress {
+    progress: SweepProgress,
+    quiet: bool,
+}
+
+impl crate::exec::SweepObserver for RoundProgress {
+    fn on_start(&self, info: &crate::exec::StartInfo) {
+        self.progress.on_start(info)
+    }
+    fn on_run(&self, controller: &str, failed: bool) {
+        self.progress.on_run(controller, failed)
+    }
+    fn on_part(&self, chunk: u64, rows: u64) {
+        self.progress.on_part(chunk, rows)
+    }
+    fn on_round(&self, rp: &crate::adaptive::RoundPlan, report: &crate::exec::SweepReport) {
+        self.progress.finish();
         for (from, to, why) in &report.moved_aside {
             eprintln!(
                 "warning: {}: {why}; moved to {} and its runs redone",
@@ -120,9 +148,7 @@ fn run_adaptive(
                 to.display()
             );
         }
-        // One line per round (a search may take a hundred; none with --quiet); the totals and
-        // the boundaries at the end.
-        if !a.quiet {
+        if !self.quiet {
             println!(
                 "round {}: {} cells, {} runs ({} simulated now, {} failed) in {:.1} s{}",
                 rp.round,
@@ -137,13 +163,6 @@ fn run_adaptive(
                     String::new()
                 }
             );
-        }
-        if report.interrupted {
-            eprintln!("{}", resume_hint(&a, &report, &out));
-            std::process::exit(interrupt.exit_code());
-        }
-        if a.round.is_some() {
-            return Ok(());
         }
     }
 }

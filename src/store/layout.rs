@@ -1,0 +1,198 @@
+//! Every name in a sweep directory, in one place: what a writer creates and what a reader,
+//! `check` and `--resume` look for.
+//!
+//! ```text
+//! DIR/
+//!   _manifest-sKKKKofNNNN.json          one per shard (rRRRR-sKKKKofNNNN in an adaptive round)
+//!   _checksums-sKKKKofNNNN.jsonl        the shard's ledger of part hashes
+//!   _adaptive.json                      an adaptive sweep's settings and rounds
+//!   .lock, .lock-sKKKKofNNNN            the directory's and the shard's advisory locks
+//!   runs/part-sKKKKofNNNN-cCCCCCC.parquet   run rows, one file per chunk (only these)
+//!   traces/run-IIIIIIII.parquet         one trace per traced run
+//!   _corrupt/                           parts that failed verification, moved aside
+//!   .<name>.<pid>-<n>.tmp               a file being written (renamed into place when whole)
+//! ```
+//! Schema 1 wrote parts directly in `DIR` and traces in `_traces/`; readers still find them.
+
+use std::path::{Path, PathBuf};
+
+/// The subdirectory of a sweep directory that holds its run parts (schema ≥ 2), and nothing
+/// else, so that every reader can open it as a directory of run rows.
+pub const RUNS_DIR: &str = "runs";
+
+/// The subdirectory of a sweep directory that holds its traces (schema ≥ 2; `_traces` in
+/// schema 1).
+pub const TRACES_DIR: &str = "traces";
+
+/// Schema 1's trace directory (read, never written).
+pub const SCHEMA1_TRACES_DIR: &str = "_traces";
+
+/// Where parts that failed verification are moved (never deleted).
+pub const CORRUPT_DIR: &str = "_corrupt";
+
+/// An adaptive sweep's state: its settings and every round's plan.
+pub const ADAPTIVE_STATE_FILE: &str = "_adaptive.json";
+
+/// The directory lock, held while a process opens or creates shards in it.
+pub const DIR_LOCK_FILE: &str = ".lock";
+
+/// Which shard of which round (rounds only in adaptive sweeps): what a shard's files are named
+/// after, `sKKKKofNNNN` or `rRRRR-sKKKKofNNNN`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct ShardName {
+    pub round: Option<u64>,
+    pub index: u64,
+    pub count: u64,
+}
+
+impl ShardName {
+    /// Shard `index` of `count` of a plain sweep.
+    pub fn plain(index: u64, count: u64) -> ShardName {
+        ShardName {
+            round: None,
+            index,
+            count,
+        }
+    }
+
+    /// `sKKKKofNNNN`, with `rRRRR-` in front in a round.
+    pub fn stem(&self) -> String {
+        let s = format!("s{:04}of{:04}", self.index, self.count);
+        match self.round {
+            None => s,
+            Some(r) => format!("r{r:04}-{s}"),
+        }
+    }
+
+    /// `K/N`, or `K/N of round R`.
+    pub fn describe(&self) -> String {
+        match self.round {
+            None => format!("{}/{}", self.index, self.count),
+            Some(r) => format!("{}/{} of round {r}", self.index, self.count),
+        }
+    }
+
+    /// The manifest's file name.
+    pub fn manifest_file(&self) -> String {
+        format!("_manifest-{}.json", self.stem())
+    }
+
+    /// The part files' prefix.
+    pub fn part_prefix(&self) -> String {
+        format!("part-{}-c", self.stem())
+    }
+
+    /// The checksum ledger's file name.
+    pub fn ledger_file(&self) -> String {
+        format!("_checksums-{}.jsonl", self.stem())
+    }
+
+    /// The shard lock's file name.
+    pub fn lock_file(&self) -> String {
+        format!(".lock-{}", self.stem())
+    }
+
+    /// Parse a stem followed by `rest` (e.g. `-c000001.parquet`): `(name, what follows)`.
+    pub fn parse_stem(s: &str) -> Option<(ShardName, &str)> {
+        let digits = |s: &str| !s.is_empty() && s.bytes().all(|b| b.is_ascii_digit());
+        let (round, s) = match s.strip_prefix('r') {
+            Some(rest) => {
+                let (r, rest) = rest.split_once("-s")?;
+                if !digits(r) {
+                    return None;
+                }
+                (Some(r.parse().ok()?), rest)
+            }
+            None => (None, s.strip_prefix('s')?),
+        };
+        let (k, rest) = s.split_once("of")?;
+        let end = rest
+            .find(|c: char| !c.is_ascii_digit())
+            .unwrap_or(rest.len());
+        let (n, rest) = rest.split_at(end);
+        if !(digits(k) && digits(n)) {
+            return None;
+        }
+        Some((
+            ShardName {
+                round,
+                index: k.parse().ok()?,
+                count: n.parse().ok()?,
+            },
+            rest,
+        ))
+    }
+}
+
+/// Where chunk `chunk` of `shard` lives: `DIR/runs/part-sKKKKofNNNN-cCCCCCC.parquet` (with
+/// `rRRRR-` before the shard in a round).
+pub fn part_path(dir: &Path, shard: &ShardName, chunk: u64) -> PathBuf {
+    dir.join(RUNS_DIR)
+        .join(format!("{}{chunk:06}.parquet", shard.part_prefix()))
+}
+
+/// The shard (and round) and chunk a part file's name claims:
+/// `part-sKKKKofNNNN-cCCCCCC.parquet`, or `part-rRRRR-sKKKKofNNNN-cCCCCCC.parquet` in a round.
+pub fn parse_part_name(name: &str) -> Option<(ShardName, u64)> {
+    let rest = name.strip_prefix("part-")?.strip_suffix(".parquet")?;
+    let (shard, rest) = ShardName::parse_stem(rest)?;
+    let c = rest.strip_prefix("-c")?;
+    if c.is_empty() || !c.bytes().all(|b| b.is_ascii_digit()) {
+        return None;
+    }
+    Some((shard, c.parse().ok()?))
+}
+
+/// Whether `name` looks like a run part's file name (`part-*.parquet`), valid or not.
+pub fn is_part_file_name(name: &str) -> bool {
+    name.starts_with("part-") && name.ends_with(".parquet")
+}
+
+/// The trace file of run `run_id`: `DIR/traces/run-IIIIIIII.parquet`.
+pub fn trace_path(dir: &Path, run_id: u64) -> PathBuf {
+    dir.join(TRACES_DIR)
+        .join(trace_file_stem(run_id) + ".parquet")
+}
+
+/// `run-IIIIIIII`: a trace file's name without its extension (also the stem of figures of it).
+pub fn trace_file_stem(run_id: u64) -> String {
+    format!("run-{run_id:08}")
+}
+
+/// The lock file of shard `shard` in `dir`, held for the whole run.
+pub fn shard_lock_path(dir: &Path, shard: &ShardName) -> PathBuf {
+    dir.join(shard.lock_file())
+}
+
+/// The directory lock of `dir`.
+pub fn dir_lock_path(dir: &Path) -> PathBuf {
+    dir.join(DIR_LOCK_FILE)
+}
+
+/// The directory that parts failing verification are moved into.
+pub fn corrupt_dir(dir: &Path) -> PathBuf {
+    dir.join(CORRUPT_DIR)
+}
+
+/// An adaptive sweep's state file in `dir`.
+pub fn adaptive_state_path(dir: &Path) -> PathBuf {
+    dir.join(ADAPTIVE_STATE_FILE)
+}
+
+/// A hidden temporary in `dir` for the file `path`, unique to this process and call (readers
+/// skip names starting with '.'; two writers never share a temporary):
+/// `dir/.<name>.<pid>-<n>.tmp`.
+pub fn temp_name(dir: &Path, path: &Path) -> PathBuf {
+    static COUNTER: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+    let n = COUNTER.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("part");
+    dir.join(format!(".{name}.{}-{n}.tmp", std::process::id()))
+}
+
+/// Whether `file_name` is a temporary that [`temp_name`] made for a file whose name starts
+/// with `prefix` (by any process).
+pub fn is_temp_for(file_name: &str, prefix: &str) -> bool {
+    file_name
+        .strip_prefix('.')
+        .is_some_and(|n| n.starts_with(prefix) && n.ends_with(".tmp"))
+}
