@@ -3,9 +3,7 @@
 
 use crate::common;
 
-#[allow(dead_code)]
-#[path = "../../examples/custom_controller.rs"]
-mod custom_controller;
+use crate::example_law as example;
 
 use common::{rows, text};
 use skidlab::store::dataset::{read_rows, Cell};
@@ -160,7 +158,7 @@ fn the_plain_binary_refuses_an_unknown_law_and_lists_the_registered_ones() {
 #[test]
 fn the_third_law_is_bit_identical_batched_and_alone() {
     use skidlab::sim::{run, run_batch_with, ControllerSpec, RunConfig, Simd, PAPER_SIGMA};
-    let law = ControllerSpec::paper::<custom_controller::Kanayama>();
+    let law = ControllerSpec::paper::<example::Kanayama>();
     let jobs: Vec<(skidlab::sim::PreparedRun, u64)> = (0..6u64)
         .map(|k| {
             let mut c =
@@ -188,12 +186,12 @@ fn the_third_law_is_bit_identical_batched_and_alone() {
         }
     }
     // Its parameters are validated with the key named.
-    let bad = custom_controller::KanayamaParams {
+    let bad = example::KanayamaParams {
         kv: -1.0,
         ..Default::default()
     };
     assert_eq!(
-        ControllerSpec::new::<custom_controller::Kanayama>(bad)
+        ControllerSpec::new::<example::Kanayama>(bad)
             .unwrap_err()
             .param,
         "kv"

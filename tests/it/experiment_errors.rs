@@ -2,10 +2,7 @@
 
 use skidlab::experiment::{ExperimentError, Plan};
 
-/// The example's third law, so that the shipped file that uses it is checked too.
-#[allow(dead_code)]
-#[path = "../../examples/custom_controller.rs"]
-mod custom_controller;
+use crate::example_law as custom_controller;
 
 const BASE: &str = "name = 'x'\nseed = 1\n";
 

@@ -10,6 +10,11 @@ mod closed_loop;
 mod common;
 mod custom_controller;
 mod determinism;
+/// The example's third law (`examples/custom_controller.rs`), for the tests of the extension
+/// point and of the shipped experiment file that uses it.
+#[allow(dead_code)]
+#[path = "../../examples/custom_controller.rs"]
+mod example_law;
 mod experiment_errors;
 mod formats;
 mod fuzz_experiment;
