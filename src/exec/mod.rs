@@ -147,8 +147,22 @@ pub enum RunnerError {
     },
     #[error("{path} is held by {holder}: another skidlab is writing this shard; wait for it, or stop it first")]
     Locked { path: PathBuf, holder: String },
-    #[error("{path}: {message}")]
-    Output { path: PathBuf, message: String },
+    /// An I/O failure on the output, naming what was being done.
+    #[error("{what} {path}")]
+    Io {
+        what: &'static str,
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error(transparent)]
+    Dataset(#[from] crate::store::dataset::DatasetError),
+    #[error(transparent)]
+    Trace(#[from] crate::store::trace_file::TraceFileError),
+    #[error("building the rows of {path}")]
+    Batch {
+        path: PathBuf,
+        source: arrow_schema::ArrowError,
+    },
     #[error(transparent)]
     Sink(#[from] SinkError),
     #[error(transparent)]
@@ -352,9 +366,10 @@ fn invalid_metrics() -> sim::RunMetrics {
 fn lock(path: PathBuf) -> Result<FileLock, RunnerError> {
     FileLock::try_acquire(&path).map_err(|e| match e {
         LockAttempt::Held(h) => RunnerError::Locked { path, holder: h.0 },
-        LockAttempt::Io(e) => RunnerError::Output {
+        LockAttempt::Io(source) => RunnerError::Io {
+            what: "cannot take the lock",
             path,
-            message: format!("cannot take the lock: {e}"),
+            source,
         },
     })
 }
@@ -429,9 +444,10 @@ fn check_manifest(
 /// are refused, never adopted or overwritten.
 fn open_output(plan: &Plan, opts: &SweepOptions) -> Result<(Manifest, FileLock), RunnerError> {
     let dir = &opts.out_dir;
-    std::fs::create_dir_all(dir).map_err(|e| RunnerError::Output {
+    std::fs::create_dir_all(dir).map_err(|source| RunnerError::Io {
+        what: "cannot create the output directory",
         path: dir.clone(),
-        message: format!("cannot create the output directory: {e}"),
+        source,
     })?;
     let me = opts.shard_name();
     let shard_lock = lock(shard_lock_path(dir, &me))?;
@@ -445,9 +461,10 @@ fn open_output(plan: &Plan, opts: &SweepOptions) -> Result<(Manifest, FileLock),
         .write(true)
         .open(&dir_lock_path)
         .and_then(|f| f.lock().map(|()| f))
-        .map_err(|e| RunnerError::Output {
+        .map_err(|source| RunnerError::Io {
+            what: "cannot take the directory lock",
             path: dir_lock_path.clone(),
-            message: format!("cannot take the directory lock: {e}"),
+            source,
         })?;
     let mine = dir.join(me.manifest_file());
     let manifests = Manifest::read_all(dir)?;
@@ -480,10 +497,7 @@ fn open_output(plan: &Plan, opts: &SweepOptions) -> Result<(Manifest, FileLock),
     let registered: std::collections::BTreeSet<ShardName> =
         manifests.iter().map(|(_, m)| m.shard_name()).collect();
     let mine_registered = registered.contains(&me);
-    for f in crate::store::dataset::part_files(dir).map_err(|e| RunnerError::Output {
-        path: dir.clone(),
-        message: e.to_string(),
-    })? {
+    for f in crate::store::dataset::part_files(dir)? {
         let name = f
             .file_name()
             .unwrap_or_default()
@@ -502,9 +516,10 @@ fn open_output(plan: &Plan, opts: &SweepOptions) -> Result<(Manifest, FileLock),
         }
     }
     let runs = dir.join(crate::store::dataset::RUNS_DIR);
-    std::fs::create_dir_all(&runs).map_err(|e| RunnerError::Output {
+    std::fs::create_dir_all(&runs).map_err(|source| RunnerError::Io {
+        what: "cannot create the runs directory",
         path: runs.clone(),
-        message: format!("cannot create the runs directory: {e}"),
+        source,
     })?;
     let m = if mine_registered {
         let m = Manifest::read(&mine)?;
@@ -578,9 +593,10 @@ fn verified_chunks(
     interrupt: &AtomicBool,
     moved: &mut Vec<(PathBuf, PathBuf, String)>,
 ) -> Result<Option<std::collections::BTreeMap<u64, DoneChunk>>, RunnerError> {
-    let io = |e: std::io::Error| RunnerError::Output {
+    let io = |source: std::io::Error| RunnerError::Io {
+        what: "reading the shard's parts in",
         path: dir.to_path_buf(),
-        message: e.to_string(),
+        source,
     };
     let me = m.shard_name();
     let (part_prefix, manifest_name) = (me.part_prefix(), me.manifest_file());
@@ -613,10 +629,7 @@ fn verified_chunks(
         }
         match integrity::verify_part(&path, m, c, &ledger, Verify::Full) {
             Ok(rows) => {
-                let failed = failures_by_controller(&path).map_err(|e| RunnerError::Output {
-                    path: path.clone(),
-                    message: e.to_string(),
-                })?;
+                let failed = failures_by_controller(&path)?;
                 done.insert(c, DoneChunk { rows, failed });
             }
             Err(why) => {
@@ -655,17 +668,13 @@ fn write_chunks(
                 run_id: Some(*id),
                 plant: *plant,
             };
-            crate::store::trace_file::write_trace(&path, &t.samples, info).map_err(|e| {
-                RunnerError::Output {
-                    path: path.clone(),
-                    message: e.to_string(),
-                }
-            })?;
+            crate::store::trace_file::write_trace(&path, &t.samples, info)?;
         }
-        let batch = record::to_batch(counters, &p.records).map_err(|e| RunnerError::Output {
-            path: dir.to_path_buf(),
-            message: e.to_string(),
-        })?;
+        let batch =
+            record::to_batch(counters, &p.records).map_err(|source| RunnerError::Batch {
+                path: dir.to_path_buf(),
+                source,
+            })?;
         // Identity in the file; its hash in the ledger, synced before the file takes its name,
         // so that every part on disk has been recorded.
         let path = part_path(dir, &shard, p.chunk);
@@ -685,9 +694,10 @@ fn write_chunks(
             bytes: tmp.bytes,
             rows: id.rows,
         };
-        integrity::append_ledger(dir, &shard, &entry).map_err(|e| RunnerError::Output {
+        integrity::append_ledger(dir, &shard, &entry).map_err(|source| RunnerError::Io {
+            what: "appending to the ledger",
             path: dir.join(shard.ledger_file()),
-            message: e.to_string(),
+            source,
         })?;
         tmp.commit(&path)?;
         obs.on_part(p.chunk, id.rows);
@@ -759,9 +769,10 @@ pub fn run_sweep(
         plan.traces.iter().chain(&opts.traces).copied().collect();
     let trace_dir = dir.join(crate::store::dataset::TRACES_DIR);
     if !trace_ids.is_empty() {
-        std::fs::create_dir_all(&trace_dir).map_err(|e| RunnerError::Output {
+        std::fs::create_dir_all(&trace_dir).map_err(|source| RunnerError::Io {
+            what: "cannot create the traces directory",
             path: trace_dir.clone(),
-            message: e.to_string(),
+            source,
         })?;
     }
 

@@ -10,8 +10,15 @@ use std::path::{Path, PathBuf};
 /// Errors reading a dataset, naming the file.
 #[derive(Debug, thiserror::Error)]
 pub enum DatasetError {
+    /// The file (or directory) could not be read: I/O, or not readable Parquet.
+    #[error("reading {path}")]
+    Read {
+        path: PathBuf,
+        source: Box<dyn std::error::Error + Send + Sync>,
+    },
+    /// The file reads, but does not hold what a skidlab file holds.
     #[error("{path}: {message}")]
-    Read { path: PathBuf, message: String },
+    Invalid { path: PathBuf, message: String },
     #[error("{path}: column `{column}` is missing")]
     MissingColumn { path: PathBuf, column: String },
 }
@@ -30,12 +37,19 @@ pub fn part_files(dir: &Path) -> Result<Vec<PathBuf>, DatasetError> {
     Ok(v)
 }
 
+/// The error for a failed read of `path`, with its cause as the source.
+fn read_error<E: std::error::Error + Send + Sync + 'static>(
+    path: &Path,
+) -> impl FnOnce(E) -> DatasetError + '_ {
+    move |e| DatasetError::Read {
+        path: path.to_path_buf(),
+        source: Box::new(e),
+    }
+}
+
 /// `part-*.parquet` files directly in `dir`.
 fn parts_in(dir: &Path) -> Result<Vec<PathBuf>, DatasetError> {
-    let rd = std::fs::read_dir(dir).map_err(|e| DatasetError::Read {
-        path: dir.to_path_buf(),
-        message: e.to_string(),
-    })?;
+    let rd = std::fs::read_dir(dir).map_err(read_error(dir))?;
     Ok(rd
         .filter_map(|e| e.ok())
         .map(|e| e.path())
@@ -63,12 +77,8 @@ pub fn trace_files(dir: &Path) -> Vec<PathBuf> {
 
 /// The column names of a part file, as readers see them (schema-1 names mapped to today's).
 pub fn column_names(file: &Path) -> Result<Vec<String>, DatasetError> {
-    let err = |m: String| DatasetError::Read {
-        path: file.to_path_buf(),
-        message: m,
-    };
-    let fh = std::fs::File::open(file).map_err(|e| err(e.to_string()))?;
-    let builder = ParquetRecordBatchReaderBuilder::try_new(fh).map_err(|e| err(e.to_string()))?;
+    let fh = std::fs::File::open(file).map_err(read_error(file))?;
+    let builder = ParquetRecordBatchReaderBuilder::try_new(fh).map_err(read_error(file))?;
     Ok(builder
         .schema()
         .fields()
@@ -89,13 +99,8 @@ pub fn for_each_batch(
     columns: Option<&[&str]>,
     mut f: impl FnMut(&RecordBatch) -> Result<(), DatasetError>,
 ) -> Result<(), DatasetError> {
-    let err = |m: String| DatasetError::Read {
-        path: file.to_path_buf(),
-        message: m,
-    };
-    let fh = std::fs::File::open(file).map_err(|e| err(e.to_string()))?;
-    let mut builder =
-        ParquetRecordBatchReaderBuilder::try_new(fh).map_err(|e| err(e.to_string()))?;
+    let fh = std::fs::File::open(file).map_err(read_error(file))?;
+    let mut builder = ParquetRecordBatchReaderBuilder::try_new(fh).map_err(read_error(file))?;
     // Schema-1 parts hold some columns under their old names: read those under the new ones.
     let mut renames: Vec<(&str, &str)> = vec![];
     if let Some(cols) = columns {
@@ -126,9 +131,9 @@ pub fn for_each_batch(
     let reader = builder
         .with_batch_size(8192)
         .build()
-        .map_err(|e| err(e.to_string()))?;
+        .map_err(read_error(file))?;
     for b in reader {
-        let b = b.map_err(|e| err(e.to_string()))?;
+        let b = b.map_err(read_error(file))?;
         if renames.is_empty() {
             f(&b)?;
         } else {
@@ -147,7 +152,7 @@ pub fn for_each_batch(
                 std::sync::Arc::new(arrow_schema::Schema::new(fields)),
                 b.columns().to_vec(),
             )
-            .map_err(|e| err(e.to_string()))?;
+            .map_err(read_error(file))?;
             f(&renamed)?;
         }
     }

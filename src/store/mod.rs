@@ -11,4 +11,4 @@ pub mod sink;
 pub mod sweep_set;
 pub mod trace_file;
 
-pub use shard::Shard;
+pub use shard::{Shard, ShardError};

@@ -1,6 +1,17 @@
 //! Which runs a process owns: shard `K/N` of a sweep, by run id (see [`crate::exec`] for the
 //! assignment's rationale).
 
+/// A shard that cannot be: what `K/N` must look like.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum ShardError {
+    #[error("'{0}' is not K/N (e.g. 3/8)")]
+    NotKOfN(String),
+    #[error("'{part}' in '{text}' is not a whole number")]
+    NotANumber { part: String, text: String },
+    #[error("shard {index}/{count}: needs 1 ≤ K ≤ N")]
+    OutOfRange { index: u64, count: u64 },
+}
+
 /// Which part of a sweep to run: shard `index` (1-based) of `count`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Shard {
@@ -13,25 +24,23 @@ impl Shard {
     pub const ALL: Shard = Shard { index: 1, count: 1 };
 
     /// Parse `K/N` with 1 ≤ K ≤ N.
-    pub fn parse(s: &str) -> Result<Shard, String> {
+    pub fn parse(s: &str) -> Result<Shard, ShardError> {
         let (k, n) = s
             .split_once('/')
-            .ok_or_else(|| format!("'{s}' is not K/N (e.g. 3/8)"))?;
-        let k: u64 = k
-            .trim()
-            .parse()
-            .map_err(|_| format!("'{k}' in '{s}' is not a whole number"))?;
-        let n: u64 = n
-            .trim()
-            .parse()
-            .map_err(|_| format!("'{n}' in '{s}' is not a whole number"))?;
-        Shard::new(k, n)
+            .ok_or_else(|| ShardError::NotKOfN(s.to_string()))?;
+        let number = |x: &str| {
+            x.trim().parse::<u64>().map_err(|_| ShardError::NotANumber {
+                part: x.to_string(),
+                text: s.to_string(),
+            })
+        };
+        Shard::new(number(k)?, number(n)?)
     }
 
     /// Shard `index` of `count`, checked.
-    pub fn new(index: u64, count: u64) -> Result<Shard, String> {
+    pub fn new(index: u64, count: u64) -> Result<Shard, ShardError> {
         if count == 0 || index == 0 || index > count {
-            return Err(format!("shard {index}/{count}: needs 1 ≤ K ≤ N"));
+            return Err(ShardError::OutOfRange { index, count });
         }
         Ok(Shard { index, count })
     }

@@ -36,12 +36,12 @@ pub fn write_single_batch<W: std::io::Write + Send>(
 /// Errors of the sink, naming the file.
 #[derive(Debug, thiserror::Error)]
 pub enum SinkError {
-    #[error("{path}: {source}")]
+    #[error("writing {path}")]
     Io {
         path: PathBuf,
         source: std::io::Error,
     },
-    #[error("{path}: {source}")]
+    #[error("writing {path} as Parquet")]
     Parquet { path: PathBuf, source: ParquetError },
 }
 

@@ -198,7 +198,7 @@ impl SweepSet {
                 let l = integrity::read_ledger(dir, &m.shard_name()).map_err(|e| {
                     DatasetError::Read {
                         path: dir.join(m.shard_name().ledger_file()),
-                        message: e.to_string(),
+                        source: Box::new(e),
                     }
                 })?;
                 ledgers.insert(m.shard_index, l);

@@ -19,17 +19,17 @@ use std::sync::Arc;
 pub enum TraceFileError {
     #[error("{path}: unknown trace format; use a .parquet or .csv extension")]
     UnknownFormat { path: String },
-    #[error("{path}: {source}")]
+    #[error("trace file {path}")]
     Io {
         path: String,
         source: std::io::Error,
     },
-    #[error("{path}: {source}")]
+    #[error("trace file {path} (Parquet)")]
     Parquet {
         path: String,
         source: parquet::errors::ParquetError,
     },
-    #[error("building the trace table: {0}")]
+    #[error("building the trace table")]
     Arrow(#[from] arrow_schema::ArrowError),
 }
 
@@ -157,12 +157,12 @@ pub fn read_trace(path: &Path) -> Result<Vec<TraceSample>, crate::store::dataset
             .filter(|&j| b.schema().field(j).name() != "run_id")
             .map(|j| b.column(j).as_any().downcast_ref::<Float64Array>())
             .collect::<Option<Vec<_>>>()
-            .ok_or_else(|| crate::store::dataset::DatasetError::Read {
+            .ok_or_else(|| crate::store::dataset::DatasetError::Invalid {
                 path: path.to_path_buf(),
                 message: "not a skidlab trace (non-float columns)".into(),
             })?;
         if cols.len() != column_names(crate::sim::PlantModel::Full).len() {
-            return Err(crate::store::dataset::DatasetError::Read {
+            return Err(crate::store::dataset::DatasetError::Invalid {
                 path: path.to_path_buf(),
                 message: format!("not a skidlab trace ({} columns)", cols.len()),
             });
