@@ -221,6 +221,17 @@ pub struct ControllerTally {
 }
 
 impl ControllerTally {
+    /// An empty tally per controller of `plan`.
+    pub fn for_plan(plan: &Plan) -> Vec<ControllerTally> {
+        plan.controllers
+            .iter()
+            .map(|c| ControllerTally {
+                controller: c.name().into(),
+                ..Default::default()
+            })
+            .collect()
+    }
+
     /// Mean RMS error of the runs that did not fail (NaN if none).
     pub fn mean_rms(&self) -> f64 {
         let ok = self.runs - self.failures;
@@ -721,93 +732,50 @@ pub fn run_sweep(
     interrupt: &AtomicBool,
 ) -> Result<SweepReport, RunnerError> {
     let t0 = Instant::now();
-    let (manifest, _shard_lock) = open_output(plan, opts)?;
+    let (mut manifest, _shard_lock) = open_output(plan, opts)?;
     let dir = &opts.out_dir;
-    let shard = opts.shard;
     let shard_runs = manifest.shard_runs;
     let chunk = manifest.chunk_runs;
-    let chunks = shard_runs.div_ceil(chunk);
-    let manifest_path = dir.join(opts.shard_name().manifest_file());
-    // A round's runs are its plan's ids at the positions a plain shard would take.
-    let round_ids = opts.round.as_ref().map(|r| r.run_ids());
     let round_index = opts.round.as_ref().map_or(0, |r| r.round);
-    let id_at = |j: u64| match &round_ids {
-        None => shard.run_id(j),
-        Some(ids) => ids[shard.run_id(j) as usize],
-    };
+    let id_at = shard_run_ids(opts);
 
     let mut moved_aside = vec![];
     let Some(done) = verified_chunks(dir, &manifest, interrupt, &mut moved_aside)? else {
+        // Stopped while verifying the parts already there.
+        let wall_s = t0.elapsed().as_secs_f64();
+        let interrupted = true;
         return Ok(SweepReport {
             shard_runs,
-            interrupted: true,
+            interrupted,
             moved_aside,
-            wall_s: t0.elapsed().as_secs_f64(),
+            wall_s,
             ..Default::default()
         });
     };
     let skipped: u64 = done.values().map(|d| d.rows).sum();
-    let mut failed_on_disk: Vec<(String, u64)> = plan
-        .controllers
-        .iter()
-        .map(|c| (c.name().to_string(), 0))
-        .collect();
-    for d in done.values() {
-        for (name, n) in &d.failed {
-            if let Some(t) = failed_on_disk.iter_mut().find(|(c, _)| c == name) {
-                t.1 += n;
-            }
-        }
-    }
     obs.on_start(&StartInfo {
         shard_runs,
         already_done: skipped,
-        failed_on_disk,
+        failed_on_disk: failed_on_disk(plan, &done),
     });
-
-    let trace_ids: std::collections::BTreeSet<u64> =
-        plan.traces.iter().chain(&opts.traces).copied().collect();
-    let trace_dir = dir.join(crate::store::dataset::TRACES_DIR);
-    if !trace_ids.is_empty() {
-        std::fs::create_dir_all(&trace_dir).map_err(|source| RunnerError::Io {
-            what: "cannot create the traces directory",
-            path: trace_dir.clone(),
-            source,
-        })?;
-    }
-
-    let pool = {
-        let mut b = rayon::ThreadPoolBuilder::new();
-        if let Some(n) = opts.threads {
-            b = b.num_threads(n);
-        }
-        b.build().map_err(|e| RunnerError::Threads(e.to_string()))?
-    };
-
+    let trace_ids = trace_ids(plan, opts)?;
+    let pool = thread_pool(opts)?;
     let mut report = SweepReport {
         shard_runs,
         skipped,
         moved_aside,
-        by_controller: plan
-            .controllers
-            .iter()
-            .map(|c| ControllerTally {
-                controller: c.name().into(),
-                ..Default::default()
-            })
-            .collect(),
+        by_controller: ControllerTally::for_plan(plan),
         ..Default::default()
     };
     // Simulation and output overlap: a writer thread writes chunk c (traces, part file, then
     // the manifest that counts it) while the pool simulates chunk c + 1. At most one finished
     // chunk waits in the channel, so memory stays bounded by two chunks.
     let counters = plan.counter_columns();
-    let mut manifest = manifest;
     manifest.threads = Some(pool.current_num_threads() as u64);
     let (manifest_out, written) = std::thread::scope(|scope| {
         let (tx, rx) = std::sync::mpsc::sync_channel::<Pending>(1);
         let writer = scope.spawn(|| write_chunks(rx, &counters, manifest, skipped, dir, obs));
-        for c in 0..chunks {
+        for c in 0..shard_runs.div_ceil(chunk) {
             if done.contains_key(&c) {
                 continue;
             }
@@ -817,48 +785,9 @@ pub fn run_sweep(
             }
             let lo = c * chunk;
             let hi = (lo + chunk).min(shard_runs);
-            let ids: Vec<u64> = (lo..hi).map(id_at).collect();
-            let results: Vec<(RunRecord, Option<sim::Trace>)> = pool.install(|| {
-                ids.par_chunks(RUNS_PER_TASK)
-                    .flat_map_iter(|task| {
-                        let out = simulate_runs(plan, task, &trace_ids);
-                        for (rec, _) in &out {
-                            obs.on_run(
-                                rec.spec.config.controller.name(),
-                                rec.metrics.failed || rec.spec.invalid.is_some(),
-                            );
-                        }
-                        out
-                    })
-                    .collect()
-            });
-            let mut pending = Pending {
-                chunk: c,
-                records: Vec::with_capacity(results.len()),
-                traces: Vec::new(),
-            };
-            for (mut rec, tr) in results {
-                rec.round = round_index;
-                if let Some(t) = tr {
-                    pending
-                        .traces
-                        .push((rec.spec.run_id, rec.spec.config.plant_model, t));
-                }
-                let failed = rec.metrics.failed || rec.spec.invalid.is_some();
-                report.failed += failed as u64;
-                if let Some(t) = report
-                    .by_controller
-                    .iter_mut()
-                    .find(|t| t.controller == rec.spec.config.controller.name())
-                {
-                    t.runs += 1;
-                    t.failures += failed as u64;
-                    if !failed {
-                        t.rms_sum += rec.metrics.rms_error;
-                    }
-                }
-                pending.records.push(rec);
-            }
+            let ids: Vec<u64> = (lo..hi).map(&id_at).collect();
+            let results = pool.install(|| simulate_chunk(plan, &ids, &trace_ids, obs));
+            let pending = tally_chunk(c, results, round_index, &mut report);
             if tx.send(pending).is_err() {
                 break; // the writer stopped on an error, which join returns
             }
@@ -866,20 +795,144 @@ pub fn run_sweep(
         drop(tx);
         writer.join().expect("the writer thread does not panic")
     })?;
-    let mut manifest = manifest_out;
-    let completed = written;
-    report.simulated = completed - skipped;
-    report.complete = completed == shard_runs;
-    if report.complete && manifest.status != "complete" {
-        manifest.status = "complete".into();
-        manifest.updated_unix_s = now_unix_s();
-        sink::write_bytes_atomic(
-            &manifest_path,
-            &serde_json::to_vec_pretty(&manifest).expect("manifest serialises"),
-        )?;
+    report.simulated = written - skipped;
+    report.complete = written == shard_runs;
+    if report.complete {
+        mark_complete(manifest_out, &dir.join(opts.shard_name().manifest_file()))?;
     }
     report.wall_s = t0.elapsed().as_secs_f64();
     Ok(report)
+}
+
+/// The run id at position `j` of the shard: a plain shard's, or in a round, the round's ids at
+/// the positions a plain shard would take.
+fn shard_run_ids(opts: &SweepOptions) -> impl Fn(u64) -> u64 + '_ {
+    let round_ids = opts.round.as_ref().map(|r| r.run_ids());
+    let shard = opts.shard;
+    move |j| match &round_ids {
+        None => shard.run_id(j),
+        Some(ids) => ids[shard.run_id(j) as usize],
+    }
+}
+
+/// The runs to trace (the plan's and `--trace`'s), with the traces directory made for them.
+fn trace_ids(
+    plan: &Plan,
+    opts: &SweepOptions,
+) -> Result<std::collections::BTreeSet<u64>, RunnerError> {
+    let ids: std::collections::BTreeSet<u64> =
+        plan.traces.iter().chain(&opts.traces).copied().collect();
+    if !ids.is_empty() {
+        let trace_dir = opts.out_dir.join(crate::store::layout::TRACES_DIR);
+        std::fs::create_dir_all(&trace_dir).map_err(|source| RunnerError::Io {
+            what: "cannot create the traces directory",
+            path: trace_dir,
+            source,
+        })?;
+    }
+    Ok(ids)
+}
+
+/// Record in the manifest that every run of its shard is on disk.
+fn mark_complete(mut manifest: Manifest, path: &Path) -> Result<(), RunnerError> {
+    if manifest.status != "complete" {
+        manifest.status = "complete".into();
+        manifest.updated_unix_s = now_unix_s();
+        sink::write_bytes_atomic(
+            path,
+            &serde_json::to_vec_pretty(&manifest).expect("manifest serialises"),
+        )?;
+    }
+    Ok(())
+}
+
+/// The failures per controller in the parts already on disk.
+fn failed_on_disk(
+    plan: &Plan,
+    done: &std::collections::BTreeMap<u64, DoneChunk>,
+) -> Vec<(String, u64)> {
+    let mut failed: Vec<(String, u64)> = plan
+        .controllers
+        .iter()
+        .map(|c| (c.name().to_string(), 0))
+        .collect();
+    for d in done.values() {
+        for (name, n) in &d.failed {
+            if let Some(t) = failed.iter_mut().find(|(c, _)| c == name) {
+                t.1 += n;
+            }
+        }
+    }
+    failed
+}
+
+/// The sweep's worker pool (`opts.threads`, or rayon's default of one per logical CPU).
+fn thread_pool(opts: &SweepOptions) -> Result<rayon::ThreadPool, RunnerError> {
+    let mut b = rayon::ThreadPoolBuilder::new();
+    if let Some(n) = opts.threads {
+        b = b.num_threads(n);
+    }
+    b.build().map_err(|e| RunnerError::Threads(e.to_string()))
+}
+
+/// Simulate the runs `ids` on the current pool, in tasks of [`RUNS_PER_TASK`], telling the
+/// observer of each; the records come back in id order.
+fn simulate_chunk(
+    plan: &Plan,
+    ids: &[u64],
+    trace_ids: &std::collections::BTreeSet<u64>,
+    obs: &dyn SweepObserver,
+) -> Vec<(RunRecord, Option<sim::Trace>)> {
+    ids.par_chunks(RUNS_PER_TASK)
+        .flat_map_iter(|task| {
+            let out = simulate_runs(plan, task, trace_ids);
+            for (rec, _) in &out {
+                obs.on_run(
+                    rec.spec.config.controller.name(),
+                    rec.metrics.failed || rec.spec.invalid.is_some(),
+                );
+            }
+            out
+        })
+        .collect()
+}
+
+/// Chunk `chunk`'s simulated runs as the writer's next job (its records stamped with the
+/// round), counted into the report.
+fn tally_chunk(
+    chunk: u64,
+    results: Vec<(RunRecord, Option<sim::Trace>)>,
+    round: u64,
+    report: &mut SweepReport,
+) -> Pending {
+    let mut pending = Pending {
+        chunk,
+        records: Vec::with_capacity(results.len()),
+        traces: Vec::new(),
+    };
+    for (mut rec, tr) in results {
+        rec.round = round;
+        if let Some(t) = tr {
+            pending
+                .traces
+                .push((rec.spec.run_id, rec.spec.config.plant_model, t));
+        }
+        let failed = rec.metrics.failed || rec.spec.invalid.is_some();
+        report.failed += failed as u64;
+        if let Some(t) = report
+            .by_controller
+            .iter_mut()
+            .find(|t| t.controller == rec.spec.config.controller.name())
+        {
+            t.runs += 1;
+            t.failures += failed as u64;
+            if !failed {
+                t.rms_sum += rec.metrics.rms_error;
+            }
+        }
+        pending.records.push(rec);
+    }
+    pending
 }
 
 #[cfg(test)]

@@ -600,8 +600,66 @@ fn resolve(
 ) -> Result<Plan, ExperimentError> {
     check_name(&raw.name).map_err(|e| invalid(file, "name", e))?;
     let references = resolve_references(&raw, registry, file)?;
+    let (base, unit_sigma, base_noise_scale) = resolve_base(&raw, &references, file)?;
+    let controllers = resolve_controllers(&raw, registry, file)?;
+    let replicates = raw.replicates.unwrap_or(1);
+    if replicates == 0 {
+        return Err(invalid(file, "replicates", "must be at least 1"));
+    }
+    let (mut grid, random) = resolve_axes(&raw, base.plant_model, file)?;
+    // The base run must be valid for every controller ...
+    for c in &controllers {
+        let mut cfg = base.clone();
+        cfg.controller = c.clone();
+        cfg.prepare()
+            .map_err(|e| invalid(file, file_key_for(&e.param), e.message))?;
+    }
+    let adaptive = match &raw.adaptive {
+        None => None,
+        Some(a) => Some(resolve_adaptive(
+            a,
+            &raw,
+            &mut grid,
+            controllers.len(),
+            file,
+        )?),
+    };
+    let replicates = adaptive
+        .as_ref()
+        .map_or(replicates, |d| d.settings.max_replicates);
+    let plan = Plan {
+        name: raw.name.clone(),
+        seed: raw.seed,
+        source: text.to_string(),
+        source_name: file.to_string(),
+        hash: format!("{:016x}", super::fnv1a64(text.as_bytes())),
+        reference_checks: reference_checks(&base, &references),
+        references,
+        base,
+        unit_sigma,
+        base_noise_scale,
+        controllers,
+        grid,
+        random,
+        replicates,
+        traces: raw.traces.clone().unwrap_or_default(),
+        adaptive,
+    };
+    // The size first: it is cheap, and checking every value of a huge grid is not.
+    check_size(&plan, file)?;
+    check_axis_values(&plan, file)?;
+    Ok(plan)
+}
+
+/// The base run of the file: robot, plant model, horizon, step, initial state, the loop and
+/// the metrics. Returns it with the unit σ vector and the base noise scale.
+fn resolve_base(
+    raw: &ExperimentFile,
+    references: &[ReferenceSpec],
+    file: &str,
+) -> Result<(RunConfig, [f64; 6], f64), ExperimentError> {
     let base_name = raw.reference.as_deref().unwrap_or("lissajous");
-    let reference = crate::reference::find_named(&references, base_name)
+    let reference = crate::reference::find_named(references, base_name)
         .map_err(|e| invalid(file, "reference", e))?
         .clone();
     let plant = apply_robot(
@@ -616,7 +674,6 @@ fn resolve(
         file,
         "nominal",
     )?;
-
     let mut base = RunConfig::paper(ControllerSpec::lyapunov(), reference);
     base.plant = plant;
     base.nominal = nominal;
@@ -640,6 +697,28 @@ fn resolve(
     if let Some(x0) = raw.initial_state {
         base.initial_state = x0;
     }
+    let (unit_sigma, base_noise_scale) = resolve_loop(&mut base, raw, file)?;
+    if let Some(m) = &raw.metrics {
+        macro_rules! set {
+            ($($f:ident),*) => { $( if let Some(v) = m.$f { base.metrics.$f = v; } )* };
+        }
+        set!(
+            t_skip_s,
+            e_fail_m,
+            stop_on_failure,
+            icr_min_rate_radps,
+            reference_min_speed_mps
+        );
+    }
+    Ok((base, unit_sigma, base_noise_scale))
+}
+
+/// `[loop]` onto `base`: noise (unit σ and scale), hold, delay, integrator.
+fn resolve_loop(
+    base: &mut RunConfig,
+    raw: &ExperimentFile,
+    file: &str,
+) -> Result<([f64; 6], f64), ExperimentError> {
     let lp = raw.loop_.clone().unwrap_or_default();
     let unit_sigma = lp.noise_sigma.unwrap_or(PAPER_SIGMA);
     if let Some((i, s)) = unit_sigma
@@ -681,27 +760,15 @@ fn resolve(
             }
         };
     }
-    if let Some(m) = &raw.metrics {
-        macro_rules! set {
-            ($($f:ident),*) => { $( if let Some(v) = m.$f { base.metrics.$f = v; } )* };
-        }
-        set!(
-            t_skip_s,
-            e_fail_m,
-            stop_on_failure,
-            icr_min_rate_radps,
-            reference_min_speed_mps
-        );
-    }
+    Ok((unit_sigma, base_noise_scale))
+}
 
-    let controllers = resolve_controllers(&raw, registry, file)?;
-
-    let replicates = raw.replicates.unwrap_or(1);
-    if replicates == 0 {
-        return Err(invalid(file, "replicates", "must be at least 1"));
-    }
-
-    // Axes.
+/// `[axes]`: grid and random axes, each in `AxisName` order, checked independent.
+fn resolve_axes(
+    raw: &ExperimentFile,
+    plant_model: PlantModel,
+    file: &str,
+) -> Result<(Vec<GridAxis>, Vec<RandomAxis>), ExperimentError> {
     let mut grid = Vec::new();
     let mut random = Vec::new();
     for (name, a) in &raw.axes {
@@ -720,43 +787,32 @@ fn resolve(
     }
     grid.sort_by_key(|g| g.axis);
     random.sort_by_key(|r| r.axis);
-    check_axes_independent(&grid, &random, base.plant_model, file)?;
+    check_axes_independent(&grid, &random, plant_model, file)?;
+    Ok((grid, random))
+}
 
-    // The base run must be valid for every controller ...
-    for c in &controllers {
-        let mut cfg = base.clone();
-        cfg.controller = c.clone();
-        cfg.prepare()
-            .map_err(|e| invalid(file, file_key_for(&e.param), e.message))?;
-    }
-    let adaptive = match &raw.adaptive {
-        None => None,
-        Some(a) => Some(resolve_adaptive(
-            a,
-            &raw,
-            &mut grid,
-            controllers.len(),
-            file,
-        )?),
-    };
-    let refined_axis = adaptive
+/// Each axis value must make a valid run on its own, for every controller (random axes: their
+/// support's ends; a boundary search: every value of its lattice, so that no midpoint is an
+/// invalid run).
+fn check_axis_values(plan: &Plan, file: &str) -> Result<(), ExperimentError> {
+    let refined_axis = plan
+        .adaptive
         .as_ref()
         .and_then(|d| d.refine.as_ref())
-        .map(|r| grid[r.index].axis);
-    // ... and so must each axis value on its own (random axes: their support's ends; a
-    // boundary search: every value of its lattice, so that no midpoint is an invalid run).
-    for (axis, vals) in grid
+        .map(|r| plan.grid[r.index].axis);
+    for (axis, vals) in plan
+        .grid
         .iter()
         .map(|g| (g.axis, g.values.clone()))
-        .chain(random.iter().map(|r| (r.axis, r.dist.extremes())))
+        .chain(plan.random.iter().map(|r| (r.axis, r.dist.extremes())))
     {
         for v in vals {
-            for c in &controllers {
-                let mut cfg = base.clone();
+            for c in &plan.controllers {
+                let mut cfg = plan.base.clone();
                 cfg.controller = c.clone();
-                let mut ns = base_noise_scale;
+                let mut ns = plan.base_noise_scale;
                 let key = format!("axes.{}", axis.key());
-                axis.apply(&v, &mut cfg, &unit_sigma, &mut ns, &references)
+                axis.apply(&v, &mut cfg, &plan.unit_sigma, &mut ns, &plan.references)
                     .map_err(|e| invalid(file, key.clone(), e))?;
                 cfg.prepare().map_err(|e| match refined_axis {
                     Some(a) if a == axis => invalid(
@@ -772,30 +828,12 @@ fn resolve(
             }
         }
     }
+    Ok(())
+}
 
-    let replicates = adaptive
-        .as_ref()
-        .map_or(replicates, |d| d.settings.max_replicates);
-
-    let plan = Plan {
-        name: raw.name.clone(),
-        seed: raw.seed,
-        source: text.to_string(),
-        source_name: file.to_string(),
-        hash: format!("{:016x}", super::fnv1a64(text.as_bytes())),
-        reference_checks: reference_checks(&base, &references),
-        references,
-        base,
-        unit_sigma,
-        base_noise_scale,
-        controllers,
-        grid,
-        random,
-        replicates,
-        traces: raw.traces.clone().unwrap_or_default(),
-        adaptive,
-    };
-    // Run ids are u64 and every count multiplies: refuse sweeps whose size overflows.
+/// Run ids are u64 and every count multiplies: refuse sweeps whose size overflows 2^53 (so
+/// that counts stay exact as f64 in summaries and notebooks), and traces of runs it lacks.
+fn check_size(plan: &Plan, file: &str) -> Result<(), ExperimentError> {
     let total = plan
         .grid
         .iter()
@@ -803,7 +841,6 @@ fn resolve(
             acc.checked_mul(g.values.len() as u64)
         })
         .and_then(|n| n.checked_mul(plan.controllers.len() as u64));
-    // 2^53: counts stay exact as f64 in summaries and notebooks.
     if total.is_none_or(|n| n > 1 << 53) {
         return Err(invalid(
             file,
@@ -822,7 +859,7 @@ fn resolve(
             ),
         ));
     }
-    Ok(plan)
+    Ok(())
 }
 
 /// Validate `[adaptive]` and, for a boundary search, put the refined axis on its lattice.
