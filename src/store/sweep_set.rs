@@ -6,7 +6,7 @@ use crate::store::dataset::{self, DatasetError};
 use crate::store::integrity::{self, Verify};
 use crate::store::manifest::{Manifest, ManifestError};
 use std::collections::{BTreeMap, BTreeSet};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// Errors opening a set of sweep outputs.
 #[derive(Debug, thiserror::Error)]
@@ -164,112 +164,159 @@ impl SweepSet {
             .iter()
             .filter(|(_, m)| m.shard_name().round == round)
             .collect();
-        let m = ours[0].1.clone();
-        let total = m.total_runs;
-        let counts: BTreeSet<u64> = ours.iter().map(|(_, m)| m.shard_count).collect();
-        if counts.len() > 1 {
-            let list: Vec<String> = ours
-                .iter()
-                .map(|(p, m)| format!("{} ({} shards)", p.display(), m.shard_count))
-                .collect();
-            return Err(SweepSetError::Different(format!(
-                "they split the sweep into different shard counts: {}",
-                list.join(", ")
-            )));
-        }
-        let shard_count = *counts.iter().next().unwrap_or(&1);
-        // (shard index) → (manifest, chunks verified with their rows)
-        let mut shards: BTreeMap<u64, (Manifest, BTreeMap<u64, u64>)> = BTreeMap::new();
-        let mut bad_parts = vec![];
-        let mut duplicated_parts = vec![];
-        let mut unhashed_parts = 0u64;
+        let total = ours[0].1.total_runs;
+        let shard_count = one_shard_count(&ours)?;
+        let mut walk = Walk::default();
         let mut seen_dirs = BTreeSet::new();
         for dir in &self.dirs {
-            if !seen_dirs.insert(dir.clone()) {
-                continue;
-            }
-            let here: Vec<&Manifest> = ours
-                .iter()
-                .filter(|(p, _)| p.parent() == Some(dir.as_path()))
-                .map(|(_, m)| m)
-                .collect();
-            let mut ledgers = BTreeMap::new();
-            for m in &here {
-                let l = integrity::read_ledger(dir, &m.shard_name()).map_err(|e| {
-                    DatasetError::Read {
-                        path: dir.join(m.shard_name().ledger_file()),
-                        source: Box::new(e),
-                    }
-                })?;
-                ledgers.insert(m.shard_index, l);
-            }
-            for f in dataset::part_files(dir)? {
-                let name = f
-                    .file_name()
-                    .unwrap_or_default()
-                    .to_string_lossy()
-                    .into_owned();
-                let parsed = integrity::parse_part_name(&name);
-                // Another round's part is that round's to verify (an unknown round's, the
-                // first group's to refuse).
-                if let Some((sn, _)) = parsed {
-                    if sn.round != round && (rounds.contains(&sn.round) || !first) {
-                        continue;
-                    }
-                } else if !first {
-                    continue;
-                }
-                let Some((sn, c)) = parsed else {
-                    bad_parts.push((
-                        f,
-                        "its name is not part-sKKKKofNNNN-cCCCCCC.parquet: not a skidlab part"
-                            .into(),
-                    ));
-                    continue;
-                };
-                let k = sn.index;
-                let Some(pm) = here.iter().find(|m| m.shard_name() == sn) else {
-                    bad_parts.push((f, format!("no manifest in its directory accounts for shard {}: it may be another sweep's", sn.describe())));
-                    continue;
-                };
-                if pm.schema_version >= 2
-                    && f.parent() != Some(dir.join(dataset::RUNS_DIR).as_path())
-                {
-                    bad_parts.push((
-                        f,
-                        format!(
-                            "it lies outside {}/, where schema {} keeps its parts: not this sweep's",
-                            dataset::RUNS_DIR,
-                            pm.schema_version
-                        ),
-                    ));
-                    continue;
-                }
-                let entry = shards
-                    .entry(k)
-                    .or_insert_with(|| ((*pm).clone(), BTreeMap::new()));
-                if entry.1.contains_key(&c) {
-                    duplicated_parts.push(f);
-                    continue;
-                }
-                match integrity::verify_part(&f, pm, c, &ledgers[&k], mode) {
-                    Ok(rows) => {
-                        entry.1.insert(c, rows);
-                        if pm.schema_version < 2 {
-                            unhashed_parts += 1;
-                        }
-                        verified.push(f);
-                    }
-                    Err(why) => bad_parts.push((f, why)),
-                }
-            }
-            for m in &here {
-                shards
-                    .entry(m.shard_index)
-                    .or_insert_with(|| ((*m).clone(), BTreeMap::new()));
+            if seen_dirs.insert(dir.clone()) {
+                walk.dir(dir, &ours, round, rounds, first, mode)?;
             }
         }
+        verified.extend(std::mem::take(&mut walk.verified));
         verified.sort();
+        let mut c = walk.completeness(shard_count, total);
+        c.missing_shards = (1..=shard_count)
+            .filter(|k| !ours.iter().any(|(_, m)| m.shard_index == *k))
+            .collect();
+        let incomplete: BTreeSet<u64> = ours
+            .iter()
+            .filter(|(_, m)| m.status != "complete")
+            .map(|(_, m)| m.shard_index)
+            .collect();
+        c.incomplete_shards = incomplete.into_iter().collect();
+        Ok(c)
+    }
+}
+
+/// The one shard count of a round's manifests (they must agree).
+fn one_shard_count(ours: &[&(PathBuf, Manifest)]) -> Result<u64, SweepSetError> {
+    let counts: BTreeSet<u64> = ours.iter().map(|(_, m)| m.shard_count).collect();
+    if counts.len() > 1 {
+        let list: Vec<String> = ours
+            .iter()
+            .map(|(p, m)| format!("{} ({} shards)", p.display(), m.shard_count))
+            .collect();
+        return Err(SweepSetError::Different(format!(
+            "they split the sweep into different shard counts: {}",
+            list.join(", ")
+        )));
+    }
+    Ok(*counts.iter().next().unwrap_or(&1))
+}
+
+/// What the verification of one round's directories found so far.
+#[derive(Default)]
+struct Walk {
+    /// (shard index) → (manifest, chunks verified with their rows).
+    shards: BTreeMap<u64, (Manifest, BTreeMap<u64, u64>)>,
+    bad_parts: Vec<(PathBuf, String)>,
+    duplicated_parts: Vec<PathBuf>,
+    unhashed_parts: u64,
+    verified: Vec<PathBuf>,
+}
+
+impl Walk {
+    /// Verify the parts of round `round` in `dir` against the manifests there.
+    fn dir(
+        &mut self,
+        dir: &Path,
+        ours: &[&(PathBuf, Manifest)],
+        round: Option<u64>,
+        rounds: &BTreeSet<Option<u64>>,
+        first: bool,
+        mode: Verify,
+    ) -> Result<(), SweepSetError> {
+        let here: Vec<&Manifest> = ours
+            .iter()
+            .filter(|(p, _)| p.parent() == Some(dir))
+            .map(|(_, m)| m)
+            .collect();
+        let mut ledgers = BTreeMap::new();
+        for m in &here {
+            let l =
+                integrity::read_ledger(dir, &m.shard_name()).map_err(|e| DatasetError::Read {
+                    path: dir.join(m.shard_name().ledger_file()),
+                    source: Box::new(e),
+                })?;
+            ledgers.insert(m.shard_index, l);
+        }
+        for f in dataset::part_files(dir)? {
+            let name = f
+                .file_name()
+                .unwrap_or_default()
+                .to_string_lossy()
+                .into_owned();
+            let parsed = integrity::parse_part_name(&name);
+            // Another round's part is that round's to verify (an unknown round's, the first
+            // group's to refuse).
+            let theirs = match parsed {
+                Some((sn, _)) => sn.round != round && (rounds.contains(&sn.round) || !first),
+                None => !first,
+            };
+            if theirs {
+                continue;
+            }
+            match self.claim(&f, parsed, &here, dir) {
+                Err(why) => self.bad_parts.push((f, why)),
+                Ok(None) => self.duplicated_parts.push(f),
+                Ok(Some((pm, c))) => {
+                    match integrity::verify_part(&f, pm, c, &ledgers[&pm.shard_index], mode) {
+                        Ok(rows) => {
+                            let entry = self.shards.get_mut(&pm.shard_index).expect("claimed");
+                            entry.1.insert(c, rows);
+                            self.unhashed_parts += (pm.schema_version < 2) as u64;
+                            self.verified.push(f);
+                        }
+                        Err(why) => self.bad_parts.push((f, why)),
+                    }
+                }
+            }
+        }
+        for m in &here {
+            self.shards
+                .entry(m.shard_index)
+                .or_insert_with(|| ((*m).clone(), BTreeMap::new()));
+        }
+        Ok(())
+    }
+
+    /// Which manifest and chunk the part `f` belongs to (`Ok(None)`: that chunk is verified
+    /// already, this is a copy), or why it belongs to none.
+    fn claim<'m>(
+        &mut self,
+        f: &Path,
+        parsed: Option<(crate::store::manifest::ShardName, u64)>,
+        here: &[&'m Manifest],
+        dir: &Path,
+    ) -> Result<Option<(&'m Manifest, u64)>, String> {
+        let Some((sn, c)) = parsed else {
+            return Err(
+                "its name is not part-sKKKKofNNNN-cCCCCCC.parquet: not a skidlab part".into(),
+            );
+        };
+        let Some(pm) = here.iter().find(|m| m.shard_name() == sn) else {
+            return Err(format!(
+                "no manifest in its directory accounts for shard {}: it may be another sweep's",
+                sn.describe()
+            ));
+        };
+        if pm.schema_version >= 2 && f.parent() != Some(dir.join(dataset::RUNS_DIR).as_path()) {
+            return Err(format!(
+                "it lies outside {}/, where schema {} keeps its parts: not this sweep's",
+                dataset::RUNS_DIR,
+                pm.schema_version
+            ));
+        }
+        let entry = self
+            .shards
+            .entry(sn.index)
+            .or_insert_with(|| ((*pm).clone(), BTreeMap::new()));
+        Ok((!entry.1.contains_key(&c)).then_some((*pm, c)))
+    }
+
+    /// Rows and missing runs per shard of `shard_count` (of a `total`-run sweep).
+    fn completeness(self, shard_count: u64, total: u64) -> Completeness {
         let mut rows = 0u64;
         let mut missing_runs = 0u64;
         let mut missing_examples = vec![];
@@ -277,7 +324,7 @@ impl SweepSet {
         let mut shard_rows = vec![];
         for k in 1..=shard_count {
             let shard = crate::store::Shard::new(k, shard_count).expect("1 ≤ k ≤ count");
-            let Some((sm, chunks)) = shards.get(&k) else {
+            let Some((sm, chunks)) = self.shards.get(&k) else {
                 missing_runs += shard.runs(total);
                 shards_with_missing.insert(k);
                 if missing_examples.len() < 10 {
@@ -302,29 +349,21 @@ impl SweepSet {
         }
         missing_examples.sort();
         missing_examples.truncate(10);
-        let missing_shards: Vec<u64> = (1..=shard_count)
-            .filter(|k| !ours.iter().any(|(_, m)| m.shard_index == *k))
-            .collect();
-        let incomplete_shards: BTreeSet<u64> = ours
-            .iter()
-            .filter(|(_, m)| m.status != "complete")
-            .map(|(_, m)| m.shard_index)
-            .collect();
-        Ok(Completeness {
+        Completeness {
             total_runs: total,
             rows,
             missing_runs,
             missing_examples,
-            duplicated_parts,
-            bad_parts,
-            unhashed_parts,
+            duplicated_parts: self.duplicated_parts,
+            bad_parts: self.bad_parts,
+            unhashed_parts: self.unhashed_parts,
             shard_count,
             shard_rows,
-            missing_shards,
-            incomplete_shards: incomplete_shards.into_iter().collect(),
+            missing_shards: vec![],
+            incomplete_shards: vec![],
             shards_with_missing: shards_with_missing.into_iter().collect(),
             by_round: vec![],
-        })
+        }
     }
 }
 
