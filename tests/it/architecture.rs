@@ -180,3 +180,118 @@ fn the_scanner_sees_grouped_and_plain_paths() {
     let names: Vec<String> = named_modules(text).into_iter().map(|(_, n)| n).collect();
     assert_eq!(names, ["store", "exec", "stats", "analysis", "text"]);
 }
+
+/// The longest a function in `src/` may be, in lines (signature to closing brace).
+const MAX_FUNCTION_LINES: usize = 80;
+
+/// Functions allowed to be longer, with the most lines each may have: the hot loop (one
+/// function on purpose: the compiler keeps its state in registers), and those still to be
+/// split, which may shrink but never grow. Remove an entry when its function is split.
+const LONG_FUNCTIONS: &[(&str, &str, usize)] = &[
+    ("src/sim/sampled_loop.rs", "simulate", 210),
+    ("src/experiment/plan.rs", "resolve_axis", 125),
+    ("src/adaptive/settings.rs", "resolve", 121),
+    ("src/sim/config.rs", "prepare_with", 114),
+    ("src/analysis/plot/figures.rs", "statistic_vs_axis", 112),
+    ("src/exec/replay.rs", "replay", 111),
+    ("src/exec/mod.rs", "open_output", 107),
+    ("src/analysis/report.rs", "readable_table", 103),
+    ("src/analysis/plot/figures.rs", "draw", 103),
+    ("src/analysis/group.rs", "summarize", 101),
+    ("src/analysis/plot/figures.rs", "tracking_xy", 94),
+    ("src/cli/commands/check.rs", "check", 82),
+];
+
+/// `(file, function, lines)` of every `fn` with a body in `text`: from the line of `fn` to the
+/// closing brace at the same indentation (rustfmt's layout).
+fn function_lengths(file: &str, text: &str) -> Vec<(String, String, usize)> {
+    let lines: Vec<&str> = text.lines().collect();
+    let mut out = Vec::new();
+    let mut i = 0;
+    while i < lines.len() {
+        let l = lines[i];
+        let trimmed = l.trim_start();
+        let indent = l.len() - trimmed.len();
+        let after_vis = ["pub(crate) ", "pub(super) ", "pub "]
+            .iter()
+            .find_map(|p| trimmed.strip_prefix(p))
+            .unwrap_or(trimmed);
+        let after_quals = ["const ", "unsafe ", "async "]
+            .iter()
+            .fold(after_vis, |s, q| s.strip_prefix(q).unwrap_or(s));
+        let Some(rest) = after_quals.strip_prefix("fn ") else {
+            i += 1;
+            continue;
+        };
+        let name: String = rest
+            .chars()
+            .take_while(|c| c.is_alphanumeric() || *c == '_')
+            .collect();
+        // The body opens on the signature's last line; a declaration without one ends in `;`.
+        let mut j = i;
+        while j < lines.len() && !lines[j].trim_end().ends_with('{') {
+            if lines[j].trim_end().ends_with(';') {
+                break;
+            }
+            j += 1;
+        }
+        if j >= lines.len() || !lines[j].trim_end().ends_with('{') {
+            i = j + 1;
+            continue;
+        }
+        let close = format!("{}}}", " ".repeat(indent));
+        let mut k = j + 1;
+        while k < lines.len() && !lines[k].starts_with(&close) {
+            k += 1;
+        }
+        out.push((file.to_string(), name, k - i + 1));
+        i = j + 1; // nested functions are measured too
+    }
+    out
+}
+
+#[test]
+fn no_function_grows_past_the_limit() {
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
+    let mut files = Vec::new();
+    rust_files(&src, &mut files);
+    let mut too_long = Vec::new();
+    for f in files {
+        let rel = format!(
+            "src/{}",
+            f.strip_prefix(&src)
+                .unwrap()
+                .display()
+                .to_string()
+                .replace('\\', "/")
+        );
+        let text = std::fs::read_to_string(&f).unwrap();
+        for (file, name, n) in function_lengths(&rel, &text) {
+            let allowed = LONG_FUNCTIONS
+                .iter()
+                .find(|(f, fun, _)| *f == file && *fun == name)
+                .map_or(MAX_FUNCTION_LINES, |e| e.2);
+            if n > allowed {
+                too_long.push(format!(
+                    "{file}: fn {name} is {n} lines (at most {allowed})"
+                ));
+            }
+        }
+    }
+    assert!(
+        too_long.is_empty(),
+        "split these functions (or, for a table, say why in LONG_FUNCTIONS):\n  {}",
+        too_long.join("\n  ")
+    );
+}
+
+/// The measure itself, on a known text.
+#[test]
+fn function_lengths_count_signature_to_brace() {
+    let text = "pub fn a(\n    x: u8,\n) -> u8 {\n    x\n}\nfn decl();\nimpl T {\n    pub(crate) fn b() {\n        let _ = 1;\n    }\n}\n";
+    let got: Vec<(String, usize)> = function_lengths("f.rs", text)
+        .into_iter()
+        .map(|(_, n, l)| (n, l))
+        .collect();
+    assert_eq!(got, [("a".to_string(), 5), ("b".to_string(), 3)]);
+}
