@@ -20,7 +20,7 @@ use crate::sim::RunMetrics;
 ///   experiment hash, name and TOML text, master seed, shard, chunk, run-id range, rows,
 ///   skidlab version and revision, schema version) and declares `run_id` as its sort order;
 ///   each shard keeps a ledger of its parts' SHA-256 (`_checksums-sKKKKofNNNN.jsonl`).
-///   `check` and `summarize` read both versions ([`LEGACY_COLUMNS`] maps the renamed ones).
+///   `check` and `summarize` read both versions ([`legacy_names`] maps the renamed ones).
 /// - 3: a `round` column (the round of an adaptive sweep that ran the row; 0 in a plain
 ///   sweep); an adaptive sweep's shards are named per round (`_manifest-rRRRR-sKKKKofNNNN.json`,
 ///   `part-rRRRR-sKKKKofNNNN-cCCCCCC.parquet`), their manifests carry the round's plan and

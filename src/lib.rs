@@ -9,8 +9,8 @@
 //! Data flows one way:
 //! ```text
 //! experiment file (TOML) ─parse─▶ ExperimentFile ─validate─▶ Plan (expands lazily to runs by id)
-//!   ─runner (rayon)─▶ RunRecord per run [core: no I/O] ─sink─▶ Parquet parts + manifest
-//!   ─summary─▶ tables and figures
+//!   ─exec (rayon)─▶ RunRecord per run [core: no I/O] ─store─▶ Parquet parts + manifest
+//!   ─analysis─▶ tables and figures
 //! ```
 //! The simulation core — [`numeric`], [`model`], [`reference`](mod@reference), [`control`],
 //! [`integrate`], [`sim`] — does no I/O: it takes parameters and returns data. See
@@ -40,8 +40,8 @@
 //!
 //! ## Run a small sweep from Rust and read its rows
 //!
-//! An experiment file becomes a [`experiment::Plan`]; [`runner::run_sweep`] simulates it on all
-//! cores into Parquet parts (one row per run) that [`dataset`], pandas, polars and DuckDB read.
+//! An experiment file becomes a [`experiment::Plan`]; [`exec::run_sweep`] simulates it on all
+//! cores into Parquet parts (one row per run) that [`store::dataset`], pandas, polars and DuckDB read.
 //!
 //! ```
 //! use skidlab::store::dataset::{read_rows, Cell};

@@ -3,7 +3,7 @@
 //! target without AVX2). The compiler may vectorise those loops in small functions, but in the
 //! loop's big function it keeps them as scalars (measured: four `vmulsd` per multiplication);
 //! the lanes then still overlap as independent instruction chains. With AVX2 the batches use
-//! explicit registers instead ([`super::avx2`]).
+//! explicit registers instead (`numeric::avx2`, the crate's own).
 
 use super::{sincos, Real};
 use std::ops::{Add, AddAssign, BitAnd, BitOr, Div, Mul, MulAssign, Neg, Not, Sub, SubAssign};
