@@ -1,5 +1,5 @@
 """Student-t 0.975 quantile without SciPy: the same table and Cornish–Fisher expansion as
-skidlab's src/summary/stats.rs, so both sides compute identical intervals."""
+skidlab's src/stats/intervals.rs, so both sides compute identical intervals."""
 
 Z95 = 1.959963984540054
 _TABLE = [

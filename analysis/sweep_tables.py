@@ -9,7 +9,7 @@ group: runs, failures, the failure rate with its 95 % Wilson interval, and the R
 runs that did not fail (mean with a 95 % t interval, median, 95th percentile). With --figure it
 draws the failure rate of each controller against the first grouping axis.
 
-The statistics are defined exactly as in `skidlab summarize` (see src/summary/stats.rs):
+The statistics are defined exactly as in `skidlab summarize` (see src/stats/intervals.rs):
 Wilson score interval at z = 1.959963984540054, numpy's default (linear) quantiles, and
 mean ± t(0.975, n−1)·s/√n.
 """
