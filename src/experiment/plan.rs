@@ -466,8 +466,36 @@ enum AxisKind {
     Random(Distribution),
 }
 
+/// Where an axis's errors point: the file and `axes.<name>`.
+struct AxisSite<'a> {
+    name: &'a str,
+    file: &'a str,
+}
+
+impl AxisSite<'_> {
+    fn err(&self, message: impl Into<String>) -> ExperimentError {
+        invalid(self.file, format!("axes.{}", self.name), message)
+    }
+
+    fn finite(&self, v: f64, what: &str) -> Result<(), ExperimentError> {
+        if v.is_finite() {
+            Ok(())
+        } else {
+            Err(self.err(format!("{what} must be finite, got {v}")))
+        }
+    }
+
+    fn bounded(&self, n: u64, what: &str) -> Result<(), ExperimentError> {
+        if n > MAX_GRID_VALUES {
+            Err(self.err(format!("{what} asks for {n} values; a grid axis takes at most {MAX_GRID_VALUES} (use a random axis, e.g. uniform = [a, b], for dense sampling)")))
+        } else {
+            Ok(())
+        }
+    }
+}
+
 fn resolve_axis(name: &str, a: &AxisFile, file: &str) -> Result<AxisKind, ExperimentError> {
-    let key = format!("axes.{name}");
+    let site = AxisSite { name, file };
     let set = [
         a.values.is_some(),
         a.linspace.is_some(),
@@ -479,117 +507,89 @@ fn resolve_axis(name: &str, a: &AxisFile, file: &str) -> Result<AxisKind, Experi
     ];
     let n_set = set.iter().filter(|b| **b).count();
     if n_set != 1 {
-        return Err(invalid(file, key, format!("needs exactly one of values, linspace, logspace, uniform, normal, log_uniform, choice (found {n_set})")));
+        return Err(site.err(format!("needs exactly one of values, linspace, logspace, uniform, normal, log_uniform, choice (found {n_set})")));
     }
-    let finite = |v: f64, what: &str| {
-        if v.is_finite() {
-            Ok(())
-        } else {
-            Err(invalid(
-                file,
-                format!("axes.{name}"),
-                format!("{what} must be finite, got {v}"),
-            ))
-        }
-    };
+    match grid_axis(&site, a)? {
+        Some(values) => Ok(AxisKind::Grid(values)),
+        None => random_axis(&site, a).map(AxisKind::Random),
+    }
+}
+
+/// The values of a grid axis (`values`, `linspace`, `logspace`), or `None` for a random one.
+fn grid_axis(site: &AxisSite, a: &AxisFile) -> Result<Option<Vec<AxisValue>>, ExperimentError> {
     if let Some(v) = &a.values {
         if v.is_empty() {
-            return Err(invalid(file, key, "empty grid: give at least one value"));
+            return Err(site.err("empty grid: give at least one value"));
         }
-        return Ok(AxisKind::Grid(to_values(v)));
-    }
-    let bounded = |n: u64, what: &str| {
-        if n > MAX_GRID_VALUES {
-            Err(invalid(
-                file,
-                format!("axes.{name}"),
-                format!("{what} asks for {n} values; a grid axis takes at most {MAX_GRID_VALUES} (use a random axis, e.g. uniform = [a, b], for dense sampling)"),
-            ))
-        } else {
-            Ok(())
-        }
-    };
-    if let Some(v) = a.values.as_ref().or(a.choice.as_ref()) {
-        bounded(v.len() as u64, "the list")?;
+        return Ok(Some(to_values(v)));
     }
     if let Some((lo, hi, n)) = a.linspace {
-        finite(lo, "linspace start")?;
-        finite(hi, "linspace end")?;
+        site.finite(lo, "linspace start")?;
+        site.finite(hi, "linspace end")?;
         if n == 0 {
-            return Err(invalid(file, key, "linspace = [start, end, n] needs n ≥ 1"));
+            return Err(site.err("linspace = [start, end, n] needs n ≥ 1"));
         }
-        bounded(n, "linspace")?;
+        site.bounded(n, "linspace")?;
+        let at = |i: u64| lo + (hi - lo) * i as f64 / (n - 1) as f64;
         let vals = (0..n)
-            .map(|i| {
-                if n == 1 {
-                    lo
-                } else {
-                    lo + (hi - lo) * i as f64 / (n - 1) as f64
-                }
-            })
+            .map(|i| if n == 1 { lo } else { at(i) })
             .map(|v| AxisValue::Num(tidy(v)))
             .collect();
-        return Ok(AxisKind::Grid(vals));
+        return Ok(Some(vals));
     }
     if let Some((lo, hi, n)) = a.logspace {
         if !(lo > 0.0 && hi > 0.0 && lo.is_finite() && hi.is_finite()) || n == 0 {
-            return Err(invalid(file, key, "logspace = [first, last, n] needs positive finite first and last (the values themselves, as numpy.geomspace) and n ≥ 1"));
+            return Err(site.err("logspace = [first, last, n] needs positive finite first and last (the values themselves, as numpy.geomspace) and n ≥ 1"));
         }
-        bounded(n, "logspace")?;
+        site.bounded(n, "logspace")?;
+        let at = |i: u64| (lo.ln() + (hi.ln() - lo.ln()) * i as f64 / (n - 1) as f64).exp();
         let vals = (0..n)
-            .map(|i| {
-                if n == 1 {
-                    lo
-                } else {
-                    (lo.ln() + (hi.ln() - lo.ln()) * i as f64 / (n - 1) as f64).exp()
-                }
-            })
+            .map(|i| if n == 1 { lo } else { at(i) })
             .map(|v| AxisValue::Num(tidy(v)))
             .collect();
-        return Ok(AxisKind::Grid(vals));
+        return Ok(Some(vals));
     }
+    Ok(None)
+}
+
+/// The distribution of a random axis (`choice`, `uniform`, `normal`, `log_uniform`).
+fn random_axis(site: &AxisSite, a: &AxisFile) -> Result<Distribution, ExperimentError> {
     if let Some(c) = &a.choice {
+        site.bounded(c.len() as u64, "the list")?;
         if c.is_empty() {
-            return Err(invalid(file, key, "empty choice: give at least one value"));
+            return Err(site.err("empty choice: give at least one value"));
         }
-        return Ok(AxisKind::Random(Distribution::Choice(to_values(c))));
+        return Ok(Distribution::Choice(to_values(c)));
     }
+    let name = site.name;
     let axis = AxisName::from_key(name).expect("checked by caller");
     if !axis.allows_continuous() {
-        return Err(invalid(file, key, format!("`{name}` takes only values, linspace, logspace or choice (hold and delay must be multiples of the step; references are names)")));
+        return Err(site.err(format!("`{name}` takes only values, linspace, logspace or choice (hold and delay must be multiples of the step; references are names)")));
     }
     if let Some((lo, hi)) = a.uniform {
-        finite(lo, "uniform low")?;
-        finite(hi, "uniform high")?;
+        site.finite(lo, "uniform low")?;
+        site.finite(hi, "uniform high")?;
         if !(lo < hi) {
-            return Err(invalid(
-                file,
-                key,
-                format!("uniform = [low, high] needs low < high, got [{lo}, {hi}]"),
-            ));
+            return Err(site.err(format!(
+                "uniform = [low, high] needs low < high, got [{lo}, {hi}]"
+            )));
         }
-        return Ok(AxisKind::Random(Distribution::Uniform(lo, hi)));
+        return Ok(Distribution::Uniform(lo, hi));
     }
     if let Some((m, s)) = a.normal {
-        finite(m, "normal mean")?;
+        site.finite(m, "normal mean")?;
         if !(s > 0.0 && s.is_finite()) {
-            return Err(invalid(
-                file,
-                key,
-                format!("normal = [mean, sd] needs sd > 0, got {s}"),
-            ));
+            return Err(site.err(format!("normal = [mean, sd] needs sd > 0, got {s}")));
         }
-        return Ok(AxisKind::Random(Distribution::Normal(m, s)));
+        return Ok(Distribution::Normal(m, s));
     }
     let (lo, hi) = a.log_uniform.expect("one key is set");
     if !(lo > 0.0 && lo < hi && hi.is_finite()) {
-        return Err(invalid(
-            file,
-            key,
-            format!("log_uniform = [low, high] needs 0 < low < high, got [{lo}, {hi}]"),
-        ));
+        return Err(site.err(format!(
+            "log_uniform = [low, high] needs 0 < low < high, got [{lo}, {hi}]"
+        )));
     }
-    Ok(AxisKind::Random(Distribution::LogUniform(lo, hi)))
+    Ok(Distribution::LogUniform(lo, hi))
 }
 
 fn resolve(
