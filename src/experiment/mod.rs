@@ -2,8 +2,10 @@
 //! that expands lazily, by run id, into fully specified runs.
 
 pub mod axes;
+mod axis_file;
 pub mod file;
 pub mod plan;
+mod resolve;
 
 pub use axes::{AxisName, AxisValue, Distribution};
 pub use file::ExperimentFile;

@@ -65,3 +65,48 @@ impl Shard {
         (run_id % count + run_id / count) % count + 1
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shards_partition_the_run_ids() {
+        for total in [0u64, 1, 7, 100] {
+            for n in 1..5 {
+                let mut all: Vec<u64> = (1..=n)
+                    .flat_map(|k| {
+                        let s = Shard::new(k, n).unwrap();
+                        (0..s.runs(total)).map(move |j| s.run_id(j))
+                    })
+                    .collect();
+                all.sort();
+                assert_eq!(
+                    all,
+                    (0..total).collect::<Vec<_>>(),
+                    "total {total}, {n} shards"
+                );
+            }
+        }
+    }
+
+    /// With two controllers (ids alternate) and two shards, each shard gets both controllers.
+    #[test]
+    fn shards_balance_controllers() {
+        for k in 1..=2 {
+            let s = Shard::new(k, 2).unwrap();
+            let even = (0..s.runs(100))
+                .filter(|&j| s.run_id(j).is_multiple_of(2))
+                .count();
+            assert_eq!(even, 25);
+        }
+    }
+
+    #[test]
+    fn shard_parsing() {
+        assert_eq!(Shard::parse("3/8").unwrap(), Shard { index: 3, count: 8 });
+        assert!(Shard::parse("0/8").is_err());
+        assert!(Shard::parse("9/8").is_err());
+        assert!(Shard::parse("3").is_err());
+    }
+}

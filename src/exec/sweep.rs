@@ -1,0 +1,361 @@
+//! The sweep itself: options, the observer, the report, and [`run_sweep`], which overlaps
+//! simulating chunk c + 1 with writing chunk c.
+
+use super::error::RunnerError;
+use super::output::{open_output, verified_chunks, write_chunks, DoneChunk, Pending};
+use super::record::RunRecord;
+use super::simulate::{simulate_runs, RUNS_PER_TASK};
+use crate::experiment::Plan;
+use crate::sim;
+use crate::store::manifest::{now_unix_s, Manifest, ShardName};
+use crate::store::sink;
+use crate::store::Shard;
+use rayon::prelude::*;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+/// How to run a sweep.
+#[derive(Clone, Debug)]
+pub struct SweepOptions {
+    pub out_dir: PathBuf,
+    pub shard: Shard,
+    /// Worker threads; `None` = all cores.
+    pub threads: Option<usize>,
+    /// Finish an interrupted sweep in `out_dir` (or start it if there is none).
+    pub resume: bool,
+    /// Runs per part file (ignored on resume: the manifest's value is kept).
+    pub chunk_runs: u64,
+    /// Extra run ids to trace (besides the plan's `traces`).
+    pub traces: Vec<u64>,
+    /// In an adaptive sweep: the round to run, whose planned runs replace the plan's ids.
+    pub round: Option<crate::adaptive::RoundPlan>,
+}
+
+impl SweepOptions {
+    /// Defaults: whole sweep, all cores, 2048 runs per part.
+    pub fn new(out_dir: impl Into<PathBuf>) -> Self {
+        SweepOptions {
+            out_dir: out_dir.into(),
+            shard: Shard::ALL,
+            threads: None,
+            resume: false,
+            chunk_runs: 2048,
+            traces: vec![],
+            round: None,
+        }
+    }
+
+    /// The name of the shard these options run.
+    pub fn shard_name(&self) -> ShardName {
+        ShardName {
+            round: self.round.as_ref().map(|r| r.round),
+            index: self.shard.index,
+            count: self.shard.count,
+        }
+    }
+
+    /// Runs of the sweep (or of the round) these options run, before sharding.
+    pub fn total_runs(&self, plan: &Plan) -> u64 {
+        self.round
+            .as_ref()
+            .map_or_else(|| plan.total_runs(), |r| r.runs())
+    }
+}
+
+/// What a shard holds when its runs start.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct StartInfo {
+    /// Runs in this shard.
+    pub shard_runs: u64,
+    /// Runs already on disk (resume), verified.
+    pub already_done: u64,
+    /// Failed runs among those, per controller (every controller of the plan, in its order).
+    pub failed_on_disk: Vec<(String, u64)>,
+}
+
+/// Progress callbacks, all optional with no-op defaults (argmin's observers are the model).
+/// `on_run` is called from worker threads, `on_part` from the writer thread.
+pub trait SweepObserver: Sync {
+    /// Before the first run.
+    fn on_start(&self, _info: &StartInfo) {}
+    /// After each run simulated now.
+    fn on_run(&self, _controller: &str, _failed: bool) {}
+    /// After part `chunk` (of `rows` runs) is on disk.
+    fn on_part(&self, _chunk: u64, _rows: u64) {}
+    /// After a round of an adaptive sweep ran (or was stopped), with its report: once per round
+    /// of [`adaptive::run_adaptive`], after that round's `on_start`, `on_run`s and `on_part`s.
+    fn on_round(&self, _round: &crate::adaptive::RoundPlan, _report: &SweepReport) {}
+}
+
+/// The no-op observer.
+#[derive(Debug)]
+pub struct Quiet;
+impl SweepObserver for Quiet {}
+
+/// What a sweep did.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct SweepReport {
+    pub shard_runs: u64,
+    /// Runs found already on disk (resume).
+    pub skipped: u64,
+    /// Runs simulated now.
+    pub simulated: u64,
+    /// Failed runs among those simulated now.
+    pub failed: u64,
+    /// Whether the shard is complete.
+    pub complete: bool,
+    /// Stopped early by the interrupt flag.
+    pub interrupted: bool,
+    pub wall_s: f64,
+    /// Per controller, over the runs simulated now: (name, runs, failures, mean RMS error of
+    /// the runs that did not fail).
+    pub by_controller: Vec<ControllerTally>,
+    /// Parts that failed verification on resume and were moved aside (then redone): (from,
+    /// to, why).
+    pub moved_aside: Vec<(PathBuf, PathBuf, String)>,
+}
+
+/// Running totals for one controller.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ControllerTally {
+    pub controller: String,
+    pub runs: u64,
+    pub failures: u64,
+    pub rms_sum: f64,
+}
+
+impl ControllerTally {
+    /// An empty tally per controller of `plan`.
+    pub fn for_plan(plan: &Plan) -> Vec<ControllerTally> {
+        plan.controllers
+            .iter()
+            .map(|c| ControllerTally {
+                controller: c.name().into(),
+                ..Default::default()
+            })
+            .collect()
+    }
+
+    /// Mean RMS error of the runs that did not fail (NaN if none).
+    pub fn mean_rms(&self) -> f64 {
+        let ok = self.runs - self.failures;
+        if ok == 0 {
+            f64::NAN
+        } else {
+            self.rms_sum / ok as f64
+        }
+    }
+}
+
+/// Run (or resume) `plan`'s shard into `opts.out_dir`. Stops cleanly after the chunk in flight
+/// when `interrupt` becomes true. Never fails because a run diverged: that is a row.
+pub fn run_sweep(
+    plan: &Plan,
+    opts: &SweepOptions,
+    obs: &dyn SweepObserver,
+    interrupt: &AtomicBool,
+) -> Result<SweepReport, RunnerError> {
+    let t0 = Instant::now();
+    let (mut manifest, _shard_lock) = open_output(plan, opts)?;
+    let dir = &opts.out_dir;
+    let shard_runs = manifest.shard_runs;
+    let chunk = manifest.chunk_runs;
+    let round_index = opts.round.as_ref().map_or(0, |r| r.round);
+    let id_at = shard_run_ids(opts);
+
+    let mut moved_aside = vec![];
+    let Some(done) = verified_chunks(dir, &manifest, interrupt, &mut moved_aside)? else {
+        // Stopped while verifying the parts already there.
+        let wall_s = t0.elapsed().as_secs_f64();
+        let interrupted = true;
+        return Ok(SweepReport {
+            shard_runs,
+            interrupted,
+            moved_aside,
+            wall_s,
+            ..Default::default()
+        });
+    };
+    let skipped: u64 = done.values().map(|d| d.rows).sum();
+    obs.on_start(&StartInfo {
+        shard_runs,
+        already_done: skipped,
+        failed_on_disk: failed_on_disk(plan, &done),
+    });
+    let trace_ids = trace_ids(plan, opts)?;
+    let pool = thread_pool(opts)?;
+    let mut report = SweepReport {
+        shard_runs,
+        skipped,
+        moved_aside,
+        by_controller: ControllerTally::for_plan(plan),
+        ..Default::default()
+    };
+    // Simulation and output overlap: a writer thread writes chunk c (traces, part file, then
+    // the manifest that counts it) while the pool simulates chunk c + 1. At most one finished
+    // chunk waits in the channel, so memory stays bounded by two chunks.
+    let counters = plan.counter_columns();
+    manifest.threads = Some(pool.current_num_threads() as u64);
+    let (manifest_out, written) = std::thread::scope(|scope| {
+        let (tx, rx) = std::sync::mpsc::sync_channel::<Pending>(1);
+        let writer = scope.spawn(|| write_chunks(rx, &counters, manifest, skipped, dir, obs));
+        for c in 0..shard_runs.div_ceil(chunk) {
+            if done.contains_key(&c) {
+                continue;
+            }
+            if interrupt.load(Ordering::SeqCst) {
+                report.interrupted = true;
+                break;
+            }
+            let lo = c * chunk;
+            let hi = (lo + chunk).min(shard_runs);
+            let ids: Vec<u64> = (lo..hi).map(&id_at).collect();
+            let results = pool.install(|| simulate_chunk(plan, &ids, &trace_ids, obs));
+            let pending = tally_chunk(c, results, round_index, &mut report);
+            if tx.send(pending).is_err() {
+                break; // the writer stopped on an error, which join returns
+            }
+        }
+        drop(tx);
+        writer.join().expect("the writer thread does not panic")
+    })?;
+    report.simulated = written - skipped;
+    report.complete = written == shard_runs;
+    if report.complete {
+        mark_complete(manifest_out, &dir.join(opts.shard_name().manifest_file()))?;
+    }
+    report.wall_s = t0.elapsed().as_secs_f64();
+    Ok(report)
+}
+
+/// The run id at position `j` of the shard: a plain shard's, or in a round, the round's ids at
+/// the positions a plain shard would take.
+fn shard_run_ids(opts: &SweepOptions) -> impl Fn(u64) -> u64 + '_ {
+    let round_ids = opts.round.as_ref().map(|r| r.run_ids());
+    let shard = opts.shard;
+    move |j| match &round_ids {
+        None => shard.run_id(j),
+        Some(ids) => ids[shard.run_id(j) as usize],
+    }
+}
+
+/// The runs to trace (the plan's and `--trace`'s), with the traces directory made for them.
+fn trace_ids(
+    plan: &Plan,
+    opts: &SweepOptions,
+) -> Result<std::collections::BTreeSet<u64>, RunnerError> {
+    let ids: std::collections::BTreeSet<u64> =
+        plan.traces.iter().chain(&opts.traces).copied().collect();
+    if !ids.is_empty() {
+        let trace_dir = opts.out_dir.join(crate::store::layout::TRACES_DIR);
+        std::fs::create_dir_all(&trace_dir).map_err(|source| RunnerError::Io {
+            what: "cannot create the traces directory",
+            path: trace_dir,
+            source,
+        })?;
+    }
+    Ok(ids)
+}
+
+/// Record in the manifest that every run of its shard is on disk.
+fn mark_complete(mut manifest: Manifest, path: &Path) -> Result<(), RunnerError> {
+    if manifest.status != "complete" {
+        manifest.status = "complete".into();
+        manifest.updated_unix_s = now_unix_s();
+        sink::write_bytes_atomic(
+            path,
+            &serde_json::to_vec_pretty(&manifest).expect("manifest serialises"),
+        )?;
+    }
+    Ok(())
+}
+
+/// The failures per controller in the parts already on disk.
+fn failed_on_disk(
+    plan: &Plan,
+    done: &std::collections::BTreeMap<u64, DoneChunk>,
+) -> Vec<(String, u64)> {
+    let mut failed: Vec<(String, u64)> = plan
+        .controllers
+        .iter()
+        .map(|c| (c.name().to_string(), 0))
+        .collect();
+    for d in done.values() {
+        for (name, n) in &d.failed {
+            if let Some(t) = failed.iter_mut().find(|(c, _)| c == name) {
+                t.1 += n;
+            }
+        }
+    }
+    failed
+}
+
+/// The sweep's worker pool (`opts.threads`, or rayon's default of one per logical CPU).
+fn thread_pool(opts: &SweepOptions) -> Result<rayon::ThreadPool, RunnerError> {
+    let mut b = rayon::ThreadPoolBuilder::new();
+    if let Some(n) = opts.threads {
+        b = b.num_threads(n);
+    }
+    b.build().map_err(|e| RunnerError::Threads(e.to_string()))
+}
+
+/// Simulate the runs `ids` on the current pool, in tasks of [`RUNS_PER_TASK`], telling the
+/// observer of each; the records come back in id order.
+fn simulate_chunk(
+    plan: &Plan,
+    ids: &[u64],
+    trace_ids: &std::collections::BTreeSet<u64>,
+    obs: &dyn SweepObserver,
+) -> Vec<(RunRecord, Option<sim::Trace>)> {
+    ids.par_chunks(RUNS_PER_TASK)
+        .flat_map_iter(|task| {
+            let out = simulate_runs(plan, task, trace_ids);
+            for (rec, _) in &out {
+                obs.on_run(
+                    rec.spec.config.controller.name(),
+                    rec.metrics.failed || rec.spec.invalid.is_some(),
+                );
+            }
+            out
+        })
+        .collect()
+}
+
+/// Chunk `chunk`'s simulated runs as the writer's next job (its records stamped with the
+/// round), counted into the report.
+fn tally_chunk(
+    chunk: u64,
+    results: Vec<(RunRecord, Option<sim::Trace>)>,
+    round: u64,
+    report: &mut SweepReport,
+) -> Pending {
+    let mut pending = Pending {
+        chunk,
+        records: Vec::with_capacity(results.len()),
+        traces: Vec::new(),
+    };
+    for (mut rec, tr) in results {
+        rec.round = round;
+        if let Some(t) = tr {
+            pending
+                .traces
+                .push((rec.spec.run_id, rec.spec.config.plant_model, t));
+        }
+        let failed = rec.metrics.failed || rec.spec.invalid.is_some();
+        report.failed += failed as u64;
+        if let Some(t) = report
+            .by_controller
+            .iter_mut()
+            .find(|t| t.controller == rec.spec.config.controller.name())
+        {
+            t.runs += 1;
+            t.failures += failed as u64;
+            if !failed {
+                t.rms_sum += rec.metrics.rms_error;
+            }
+        }
+        pending.records.push(rec);
+    }
+    pending
+}

@@ -1,0 +1,152 @@
+//! One `[axes]` entry of an experiment file resolved into a grid axis (its values) or a random
+//! axis (its distribution), with errors naming `axes.<name>`.
+
+use super::axes::{AxisName, AxisValue, Distribution};
+use super::file::{AxisFile, NumOrStr};
+use super::plan::{ExperimentError, MAX_GRID_VALUES};
+use super::resolve::invalid;
+use crate::text::tidy;
+
+fn to_values(v: &[NumOrStr]) -> Vec<AxisValue> {
+    v.iter()
+        .map(|x| match x {
+            NumOrStr::Num(n) => AxisValue::Num(*n),
+            NumOrStr::Str(s) => AxisValue::Str(s.clone()),
+        })
+        .collect()
+}
+
+pub(super) enum AxisKind {
+    Grid(Vec<AxisValue>),
+    Random(Distribution),
+}
+
+/// Where an axis's errors point: the file and `axes.<name>`.
+struct AxisSite<'a> {
+    name: &'a str,
+    file: &'a str,
+}
+
+impl AxisSite<'_> {
+    fn err(&self, message: impl Into<String>) -> ExperimentError {
+        invalid(self.file, format!("axes.{}", self.name), message)
+    }
+
+    fn finite(&self, v: f64, what: &str) -> Result<(), ExperimentError> {
+        if v.is_finite() {
+            Ok(())
+        } else {
+            Err(self.err(format!("{what} must be finite, got {v}")))
+        }
+    }
+
+    fn bounded(&self, n: u64, what: &str) -> Result<(), ExperimentError> {
+        if n > MAX_GRID_VALUES {
+            Err(self.err(format!("{what} asks for {n} values; a grid axis takes at most {MAX_GRID_VALUES} (use a random axis, e.g. uniform = [a, b], for dense sampling)")))
+        } else {
+            Ok(())
+        }
+    }
+}
+
+pub(super) fn resolve_axis(
+    name: &str,
+    a: &AxisFile,
+    file: &str,
+) -> Result<AxisKind, ExperimentError> {
+    let site = AxisSite { name, file };
+    let set = [
+        a.values.is_some(),
+        a.linspace.is_some(),
+        a.logspace.is_some(),
+        a.uniform.is_some(),
+        a.normal.is_some(),
+        a.log_uniform.is_some(),
+        a.choice.is_some(),
+    ];
+    let n_set = set.iter().filter(|b| **b).count();
+    if n_set != 1 {
+        return Err(site.err(format!("needs exactly one of values, linspace, logspace, uniform, normal, log_uniform, choice (found {n_set})")));
+    }
+    match grid_axis(&site, a)? {
+        Some(values) => Ok(AxisKind::Grid(values)),
+        None => random_axis(&site, a).map(AxisKind::Random),
+    }
+}
+
+/// The values of a grid axis (`values`, `linspace`, `logspace`), or `None` for a random one.
+fn grid_axis(site: &AxisSite, a: &AxisFile) -> Result<Option<Vec<AxisValue>>, ExperimentError> {
+    if let Some(v) = &a.values {
+        if v.is_empty() {
+            return Err(site.err("empty grid: give at least one value"));
+        }
+        return Ok(Some(to_values(v)));
+    }
+    if let Some((lo, hi, n)) = a.linspace {
+        site.finite(lo, "linspace start")?;
+        site.finite(hi, "linspace end")?;
+        if n == 0 {
+            return Err(site.err("linspace = [start, end, n] needs n ≥ 1"));
+        }
+        site.bounded(n, "linspace")?;
+        let at = |i: u64| lo + (hi - lo) * i as f64 / (n - 1) as f64;
+        let vals = (0..n)
+            .map(|i| if n == 1 { lo } else { at(i) })
+            .map(|v| AxisValue::Num(tidy(v)))
+            .collect();
+        return Ok(Some(vals));
+    }
+    if let Some((lo, hi, n)) = a.logspace {
+        if !(lo > 0.0 && hi > 0.0 && lo.is_finite() && hi.is_finite()) || n == 0 {
+            return Err(site.err("logspace = [first, last, n] needs positive finite first and last (the values themselves, as numpy.geomspace) and n ≥ 1"));
+        }
+        site.bounded(n, "logspace")?;
+        let at = |i: u64| (lo.ln() + (hi.ln() - lo.ln()) * i as f64 / (n - 1) as f64).exp();
+        let vals = (0..n)
+            .map(|i| if n == 1 { lo } else { at(i) })
+            .map(|v| AxisValue::Num(tidy(v)))
+            .collect();
+        return Ok(Some(vals));
+    }
+    Ok(None)
+}
+
+/// The distribution of a random axis (`choice`, `uniform`, `normal`, `log_uniform`).
+fn random_axis(site: &AxisSite, a: &AxisFile) -> Result<Distribution, ExperimentError> {
+    if let Some(c) = &a.choice {
+        site.bounded(c.len() as u64, "the list")?;
+        if c.is_empty() {
+            return Err(site.err("empty choice: give at least one value"));
+        }
+        return Ok(Distribution::Choice(to_values(c)));
+    }
+    let name = site.name;
+    let axis = AxisName::from_key(name).expect("checked by caller");
+    if !axis.allows_continuous() {
+        return Err(site.err(format!("`{name}` takes only values, linspace, logspace or choice (hold and delay must be multiples of the step; references are names)")));
+    }
+    if let Some((lo, hi)) = a.uniform {
+        site.finite(lo, "uniform low")?;
+        site.finite(hi, "uniform high")?;
+        if !(lo < hi) {
+            return Err(site.err(format!(
+                "uniform = [low, high] needs low < high, got [{lo}, {hi}]"
+            )));
+        }
+        return Ok(Distribution::Uniform(lo, hi));
+    }
+    if let Some((m, s)) = a.normal {
+        site.finite(m, "normal mean")?;
+        if !(s > 0.0 && s.is_finite()) {
+            return Err(site.err(format!("normal = [mean, sd] needs sd > 0, got {s}")));
+        }
+        return Ok(Distribution::Normal(m, s));
+    }
+    let (lo, hi) = a.log_uniform.expect("one key is set");
+    if !(lo > 0.0 && lo < hi && hi.is_finite()) {
+        return Err(site.err(format!(
+            "log_uniform = [low, high] needs 0 < low < high, got [{lo}, {hi}]"
+        )));
+    }
+    Ok(Distribution::LogUniform(lo, hi))
+}
