@@ -121,25 +121,14 @@ pub struct SummarizeArgs {
     /// Output directories of `skidlab run` (all shards of one sweep may be given together).
     #[arg(required = true)]
     pub dirs: Vec<PathBuf>,
-    /// Group by these columns (comma-separated). Default: controller and every varied axis.
-    #[arg(long, value_delimiter = ',')]
-    pub by: Vec<String>,
+    #[command(flatten)]
+    pub view: ViewArgs,
     /// Output format: table, markdown, csv, json or parquet (needs --out).
     #[arg(long, value_enum, default_value = "table")]
     pub format: FormatArg,
     /// Write the table to FILE instead of standard output.
     #[arg(short, long, value_name = "FILE")]
     pub out: Option<PathBuf>,
-    /// Also report each controller's robustness boundary along this axis.
-    #[arg(long, value_name = "AXIS")]
-    pub boundary: Option<String>,
-    /// Failure-rate threshold of the boundary.
-    #[arg(long, default_value_t = 0.05)]
-    pub threshold: f64,
-    /// The boundary axis gets harder as it decreases (e.g. torque_limit_nm): scan from the
-    /// largest value down and report the smallest value that stays under the threshold.
-    #[arg(long)]
-    pub descending: bool,
     /// Write figures (PNG and SVG) into DIR: failure heatmap, RMS vs axis, and the paper's
     /// figures for every trace in the outputs' traces/.
     #[arg(long, value_name = "DIR")]
@@ -148,10 +137,30 @@ pub struct SummarizeArgs {
     /// widths scale with it): 150 for screens, 300 for print. SVGs stay vector.
     #[arg(long, default_value_t = 150.0, value_name = "DPI")]
     pub dpi: f64,
-    /// Axes of the heatmap, X,Y (default: the first two varied axes).
+}
+
+/// How `summarize` and `report` look at a sweep: grouping, boundaries and the figures' axes
+/// (one flag group, so that both commands read the same flags the same way).
+#[derive(Clone, Debug, Args)]
+pub struct ViewArgs {
+    /// Group by these columns (comma-separated). Default: controller and every grid axis.
+    #[arg(long, value_delimiter = ',')]
+    pub by: Vec<String>,
+    /// Report each controller's robustness boundary along this axis (`report`'s default:
+    /// every grid axis with two or more values; `summarize`'s: none).
+    #[arg(long, value_name = "AXIS")]
+    pub boundary: Option<String>,
+    /// Failure-rate threshold of the boundaries and figures.
+    #[arg(long, default_value_t = 0.05)]
+    pub threshold: f64,
+    /// The boundary axis gets harder as it decreases (e.g. torque_limit_nm): scan from the
+    /// largest value down and report the smallest value that stays under the threshold.
+    #[arg(long)]
+    pub descending: bool,
+    /// Axes of the heatmap, X,Y (default: the first two grid axes).
     #[arg(long, value_name = "X,Y")]
     pub heatmap: Option<String>,
-    /// Axis of the RMS figure (default: the first numeric varied axis).
+    /// Axis of the failure-rate and RMS figures (default: the first numeric grid axis).
     #[arg(long, value_name = "AXIS")]
     pub rms_vs: Option<String>,
 }
@@ -168,22 +177,8 @@ pub struct ReportArgs {
     /// same directories (for tests and diffs).
     #[arg(long)]
     pub no_timestamp: bool,
-    /// Group the tables by these columns (default: controller + grid axes).
-    #[arg(long, value_delimiter = ',')]
-    pub by: Vec<String>,
-    /// Report the robustness boundary along AXIS (default: every grid axis with two or more
-    /// values).
-    #[arg(long, value_name = "AXIS")]
-    pub boundary: Option<String>,
-    /// Failure-rate threshold of the boundaries and figures.
-    #[arg(long, default_value_t = 0.05)]
-    pub threshold: f64,
-    /// Heatmap axes X,Y (default: the first two grid axes).
-    #[arg(long, value_name = "X,Y")]
-    pub heatmap: Option<String>,
-    /// Axis of the failure-rate and RMS figures (default: the first grid axis).
-    #[arg(long, value_name = "AXIS")]
-    pub rms_vs: Option<String>,
+    #[command(flatten)]
+    pub view: ViewArgs,
 }
 
 #[derive(Debug, Args)]

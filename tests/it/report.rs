@@ -168,3 +168,25 @@ fn figures_have_their_series_labels_and_colour_bar() {
     let tr = svg("run-00000000_tracking.svg");
     assert!(tr.contains("X [m]") && tr.contains("start") && tr.contains("run 0"));
 }
+
+/// `report` and `summarize` share one flag group (`--by`, `--boundary`, `--threshold`,
+/// `--descending`, `--heatmap`, `--rms-vs`): `report` takes `--descending` too, so the flags
+/// are accepted and the command gets as far as reading the (missing) directory.
+#[test]
+fn report_and_summarize_take_the_same_view_flags() {
+    let dir = tempfile::tempdir().unwrap();
+    let missing = dir.path().join("no-sweep");
+    let out = dir.path().join("r.html");
+    for cmd in ["report", "summarize"] {
+        let mut args = vec![cmd, missing.to_str().unwrap()];
+        args.extend(["--descending", "--threshold", "0.1", "--by", "controller"]);
+        if cmd == "report" {
+            args.extend(["--out", out.to_str().unwrap()]);
+        }
+        let o = skidlab().args(&args).output().unwrap();
+        let t = text(&o);
+        assert!(!t.contains("unexpected argument"), "{cmd}: {t}");
+        assert_eq!(o.status.code(), Some(1), "{cmd}: {t}");
+        assert!(t.contains("no-sweep"), "{cmd}: {t}");
+    }
+}

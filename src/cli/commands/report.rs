@@ -15,23 +15,10 @@ use anyhow::{Context, Result};
 use std::fmt::Write as _;
 
 pub(crate) fn report(a: ReportArgs, reg: &Registry) -> Result<()> {
-    check_threshold(a.threshold)?;
+    check_threshold(a.view.threshold)?;
     let mut set = open_set(&a.dirs)?;
     let m = set.manifest().clone();
-    let sa = SummarizeArgs {
-        dirs: a.dirs.clone(),
-        by: a.by.clone(),
-        format: FormatArg::Table,
-        out: None,
-        boundary: a.boundary.clone(),
-        threshold: a.threshold,
-        descending: false,
-        plots: None,
-        dpi: Scale::DEFAULT_DPI,
-        heatmap: a.heatmap.clone(),
-        rms_vs: a.rms_vs.clone(),
-    };
-    let r = summarize::resolve(&sa, &set, &m, reg)?;
+    let r = summarize::resolve(&a.view, &set, &m, reg)?;
     let c = summarize::verified(&mut set)?;
     let summary = crate::analysis::group::summarize(&set, &r.by)?;
     let mut html = String::new();
@@ -65,7 +52,7 @@ pub(crate) fn report(a: ReportArgs, reg: &Registry) -> Result<()> {
     html.push_str(&table(&tables::long_table(&summary), "summary-csv"));
     html.push_str("</details>\n");
     html.push_str(&boundaries(&a, &set, reg)?);
-    html.push_str(&figures(&set, &r, a.threshold, reg)?);
+    html.push_str(&figures(&set, &r, a.view.threshold, reg)?);
     html.push_str(&reproduce(&a, &m));
     html.push_str("</body>\n</html>\n");
     crate::store::sink::write_bytes_atomic(&a.out, html.as_bytes())
@@ -174,7 +161,7 @@ fn boundaries(
     reg: &Registry,
 ) -> Result<String> {
     let m = set.manifest();
-    let axes = match &a.boundary {
+    let axes = match &a.view.boundary {
         Some(x) => vec![x.clone()],
         None => summarize::boundary_axes(m, reg),
     };
@@ -183,12 +170,12 @@ fn boundaries(
         for axis in axes.iter().filter(|x| *x != "reference") {
             let s =
                 crate::analysis::group::summarize(set, &["controller".to_string(), axis.clone()])?;
-            let bs = crate::analysis::group::boundaries(&s, a.threshold, false);
+            let bs = crate::analysis::group::boundaries(&s, a.view.threshold, a.view.descending);
             let _ = writeln!(
                 out,
                 "<p>Along {} (failure rate &lt; {} %; other axes pooled):</p>",
                 escape(&crate::analysis::plot::labels::axis_label(axis)),
-                100.0 * a.threshold
+                100.0 * a.view.threshold
             );
             out.push_str(&table(&tables::boundary_table(&bs), "boundary"));
         }

@@ -37,7 +37,10 @@ pub(crate) struct Resolved {
 pub(crate) fn summarize(a: SummarizeArgs, reg: &Registry) -> Result<()> {
     let mut set = open_set(&a.dirs)?;
     let m = set.manifest().clone();
-    let r = resolve(&a, &set, &m, reg)?;
+    let r = resolve(&a.view, &set, &m, reg)?;
+    if a.format == FormatArg::Parquet && a.out.is_none() {
+        return Err(UsageError("--format parquet needs --out FILE".into()).into());
+    }
     let c = verified(&mut set)?;
     for p in c.problems() {
         eprintln!("warning: {p}");
@@ -83,7 +86,7 @@ pub(crate) fn verified(set: &mut SweepSet) -> Result<crate::store::sweep_set::Co
 
 /// Check every flag against the sweep's columns and grid, and fill in the defaults.
 pub(crate) fn resolve(
-    a: &SummarizeArgs,
+    a: &ViewArgs,
     set: &SweepSet,
     m: &crate::store::manifest::Manifest,
     reg: &Registry,
@@ -116,9 +119,6 @@ pub(crate) fn resolve(
         check_col(b, "--by")?;
     }
     check_threshold_and_boundary(a, m, reg)?;
-    if a.format == FormatArg::Parquet && a.out.is_none() {
-        return Err(UsageError("--format parquet needs --out FILE".into()).into());
-    }
     let heat = match &a.heatmap {
         Some(s) => {
             let (x, y) = s
@@ -148,7 +148,7 @@ pub(crate) fn resolve(
 
 /// `--threshold` is a rate in (0, 1); `--boundary` names a grid axis with two or more values.
 fn check_threshold_and_boundary(
-    a: &SummarizeArgs,
+    a: &ViewArgs,
     m: &crate::store::manifest::Manifest,
     reg: &Registry,
 ) -> Result<()> {
@@ -199,16 +199,16 @@ fn render(a: &SummarizeArgs, summary: &crate::analysis::group::Summary) -> Resul
 
 /// The `--boundary` table: appended to `text` in text formats, returned as JSON.
 fn boundary(a: &SummarizeArgs, set: &SweepSet, text: &mut String) -> Result<serde_json::Value> {
-    let Some(axis) = &a.boundary else {
+    let Some(axis) = &a.view.boundary else {
         return Ok(serde_json::Value::Null);
     };
     let s = crate::analysis::group::summarize(set, &["controller".to_string(), axis.clone()])?;
-    let bs = crate::analysis::group::boundaries(&s, a.threshold, a.descending);
+    let bs = crate::analysis::group::boundaries(&s, a.view.threshold, a.view.descending);
     let t = report::boundary_table(&bs);
     if a.format != FormatArg::Json {
         text.push_str(&format!(
             "\nRobustness boundary along {axis} (failure rate < {}%):\n",
-            100.0 * a.threshold
+            100.0 * a.view.threshold
         ));
         text.push_str(&match a.format {
             FormatArg::Markdown => t.to_markdown(),
@@ -218,8 +218,8 @@ fn boundary(a: &SummarizeArgs, set: &SweepSet, text: &mut String) -> Result<serd
     }
     Ok(serde_json::json!({
         "axis": axis,
-        "threshold": a.threshold,
-        "descending": a.descending,
+        "threshold": a.view.threshold,
+        "descending": a.view.descending,
         "rows": t.to_json(),
     }))
 }
@@ -306,7 +306,7 @@ fn write_figures(
         .with_context(|| format!("creating --plots directory {}", dir.display()))?;
     let sc = scale(a.dpi)?;
     let mut written = vec![];
-    for (stem, fig) in sweep_figures(set, r, a.threshold)? {
+    for (stem, fig) in sweep_figures(set, r, a.view.threshold)? {
         written.extend(fig.save(&dir.join(stem), &sc)?);
     }
     for (stem, ctx, samples) in trace_figures(set, reg)? {
