@@ -149,6 +149,7 @@ pub mod experiment;
 pub mod integrate;
 pub mod model;
 pub mod numeric;
+pub mod ops;
 pub mod paper;
 pub mod perf;
 pub mod reference;

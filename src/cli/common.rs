@@ -52,6 +52,20 @@ impl ErrorKind {
             if c.is::<UsageError>() {
                 return ErrorKind::Usage;
             }
+            // Library errors that are the user's input (a directory in use, sweeps that do
+            // not belong together), wherever in the chain they are.
+            if let Some(e) = c.downcast_ref::<SweepSetError>() {
+                if matches!(e, SweepSetError::Different(_) | SweepSetError::NotASweep(_)) {
+                    return ErrorKind::Usage;
+                }
+            }
+            if c.downcast_ref::<crate::exec::RunnerError>()
+                .is_some_and(|e| e.is_usage())
+                || c.downcast_ref::<crate::exec::adaptive::AdaptiveError>()
+                    .is_some_and(|e| e.is_usage())
+            {
+                return ErrorKind::Usage;
+            }
         }
         ErrorKind::Failure
     }
@@ -72,13 +86,9 @@ impl ErrorKind {
 #[error("the sweep is incomplete")]
 pub struct Incomplete;
 
+/// The sweep set of `dirs` (a set of different sweeps is a usage error, see [`ErrorKind`]).
 pub(crate) fn open_set(dirs: &[std::path::PathBuf]) -> Result<SweepSet> {
-    SweepSet::open(dirs).map_err(|e| match e {
-        SweepSetError::Different(_) | SweepSetError::NotASweep(_) => {
-            anyhow::Error::new(UsageError(e.to_string()))
-        }
-        other => anyhow::Error::new(other),
-    })
+    Ok(SweepSet::open(dirs)?)
 }
 
 /// Some part files failed verification (exit code 1: corrupt output).

@@ -197,7 +197,6 @@ const LONG_FUNCTIONS: &[(&str, &str, usize)] = &[
     ("src/analysis/plot/figures.rs", "draw", 103),
     ("src/analysis/group.rs", "summarize", 101),
     ("src/analysis/plot/figures.rs", "tracking_xy", 94),
-    ("src/cli/commands/check.rs", "check", 82),
 ];
 
 /// `(file, function, lines)` of every `fn` with a body in `text`: from the line of `fn` to the

@@ -3,7 +3,7 @@
 use super::super::args::*;
 use super::super::common::*;
 use super::super::progress::SweepProgress;
-use crate::exec::{RunnerError, Shard, SweepOptions};
+use crate::exec::{Shard, SweepOptions};
 use crate::registry::Registry;
 use anyhow::Result;
 use std::path::Path;
@@ -39,15 +39,7 @@ pub(crate) fn run_experiment(a: RunArgs, reg: &Registry) -> Result<()> {
             human_duration(estimate_s(&plan, shard.runs(plan.total_runs()), threads_used)),
         ),
     });
-    let report = crate::exec::run_sweep(&plan, &opts, &progress, &interrupt.flag).map_err(
-        |e: RunnerError| {
-            if e.is_usage() {
-                anyhow::Error::new(UsageError(e.to_string()))
-            } else {
-                anyhow::Error::new(e)
-            }
-        },
-    )?;
+    let report = crate::exec::run_sweep(&plan, &opts, &progress, &interrupt.flag)?;
     progress.finish();
     print_report(&plan, &report, &out, shard);
     if report.interrupted {
@@ -58,14 +50,6 @@ pub(crate) fn run_experiment(a: RunArgs, reg: &Registry) -> Result<()> {
         .into());
     }
     Ok(())
-}
-
-fn usage_or_not(e: crate::exec::adaptive::AdaptiveError) -> anyhow::Error {
-    if e.is_usage() {
-        anyhow::Error::new(UsageError(e.to_string()))
-    } else {
-        anyhow::Error::new(e)
-    }
 }
 
 /// An adaptive sweep: round after round until decided (or one round's shard, `--round`, or
@@ -79,8 +63,7 @@ fn run_adaptive(
     let opts = options(&a, plan)?;
     let out = opts.out_dir.clone();
     if a.plan_next {
-        let (state, next) = adaptive::write_state(plan, &out, &mut adaptive::ScanCache::default())
-            .map_err(usage_or_not)?;
+        let (state, next) = adaptive::write_state(plan, &out, &mut adaptive::ScanCache::default())?;
         match next {
             adaptive::Next::Done => println!(
                 "done rounds={} runs={}",
@@ -106,8 +89,7 @@ fn run_adaptive(
         }),
         quiet: a.quiet,
     };
-    let done = adaptive::run_adaptive(plan, &opts, a.round, &progress, &interrupt.flag)
-        .map_err(usage_or_not)?;
+    let done = adaptive::run_adaptive(plan, &opts, a.round, &progress, &interrupt.flag)?;
     progress.progress.finish();
     if let Some((_, last)) = done.rounds.last().filter(|_| done.interrupted()) {
         return Err(Interrupted {
@@ -180,7 +162,7 @@ fn print_adaptive_done(
         );
         return Ok(());
     }
-    let Some(state) = crate::exec::adaptive::read_state(out).map_err(usage_or_not)? else {
+    let Some(state) = crate::exec::adaptive::read_state(out)? else {
         return Ok(());
     };
     println!(

@@ -1,0 +1,204 @@
+//! `check`: is a sweep complete and intact? Verifies every part (or, `Verify::Fast`, footers
+//! and identities only) and reports each shard's state.
+
+use crate::store::integrity::Verify;
+use crate::store::sweep_set::{Completeness, SweepSet, SweepSetError};
+use serde::Serialize;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// What `check` found.
+#[derive(Clone, Debug, Serialize)]
+pub struct CheckReport {
+    pub experiment: Experiment,
+    pub schema_version: u32,
+    pub total_runs: u64,
+    pub verified_runs: u64,
+    /// Every run id is present exactly once, in parts that passed verification.
+    pub complete: bool,
+    /// Some part failed verification.
+    pub corrupt: bool,
+    /// Parts were hashed (not `--fast`).
+    pub hashed: bool,
+    pub missing_runs: u64,
+    /// The first (up to ten) missing run ids.
+    pub missing_run_ids_first: Vec<u64>,
+    pub bad_parts: Vec<BadPart>,
+    pub duplicated_parts: Vec<String>,
+    /// Schema-1 parts, written before checksums (their run ids were checked instead).
+    pub unhashed_parts: u64,
+    pub shard_count: u64,
+    pub missing_shards: Vec<u64>,
+    pub shards_to_resubmit: Vec<u64>,
+    pub shards: Vec<ShardState>,
+    /// What is wrong, one sentence each (empty when complete).
+    #[serde(skip)]
+    pub problems: Vec<String>,
+    /// Shard manifests found.
+    #[serde(skip)]
+    pub manifests: usize,
+}
+
+/// The experiment a sweep belongs to.
+#[derive(Clone, Debug, Serialize)]
+pub struct Experiment {
+    pub name: String,
+    pub hash: String,
+    pub source: String,
+}
+
+/// A part that failed verification, and why.
+#[derive(Clone, Debug, Serialize)]
+pub struct BadPart {
+    pub file: String,
+    pub problem: String,
+}
+
+/// One shard's state: what its manifest says and whether a writer holds it now.
+#[derive(Clone, Debug, Serialize)]
+pub struct ShardState {
+    pub index: u64,
+    pub count: u64,
+    pub round: Option<u64>,
+    pub directory: String,
+    pub runs: u64,
+    pub verified_runs: u64,
+    pub status: String,
+    /// RFC 3339, UTC.
+    pub last_write: Option<String>,
+    pub last_write_unix_s: u64,
+    /// Who holds the shard's lock now (PID, host, start), if anyone.
+    pub writer: Option<String>,
+}
+
+/// Check the sweep in `dirs` (one sweep's directories, e.g. its shards).
+pub fn check(dirs: &[PathBuf], mode: Verify) -> Result<CheckReport, SweepSetError> {
+    let mut set = SweepSet::open(dirs)?;
+    let c = set.verify(mode)?;
+    let m = set.manifest().clone();
+    let problems = c.problems();
+    Ok(CheckReport {
+        experiment: Experiment {
+            name: m.experiment_name,
+            hash: m.experiment_hash,
+            source: m.experiment_source,
+        },
+        schema_version: m.schema_version,
+        total_runs: c.total_runs,
+        verified_runs: c.rows,
+        complete: problems.is_empty(),
+        corrupt: c.is_corrupt(),
+        hashed: mode == Verify::Full,
+        missing_runs: c.missing_runs,
+        missing_run_ids_first: c.missing_examples.clone(),
+        bad_parts: c
+            .bad_parts
+            .iter()
+            .map(|(f, why)| BadPart {
+                file: f.display().to_string(),
+                problem: why.clone(),
+            })
+            .collect(),
+        duplicated_parts: c
+            .duplicated_parts
+            .iter()
+            .map(|f| f.display().to_string())
+            .collect(),
+        unhashed_parts: c.unhashed_parts,
+        shard_count: c.shard_count,
+        missing_shards: c.missing_shards.clone(),
+        shards_to_resubmit: c.shards_with_missing.clone(),
+        shards: shard_states(&set, &c),
+        problems,
+        manifests: set.manifests.len(),
+    })
+}
+
+/// Each shard's state, in manifest order.
+pub fn shard_states(set: &SweepSet, c: &Completeness) -> Vec<ShardState> {
+    set.manifests
+        .iter()
+        .map(|(path, m)| {
+            let dir = path.parent().unwrap_or(Path::new("."));
+            let writer = crate::store::integrity::lock_holder(
+                &crate::store::layout::shard_lock_path(dir, &m.shard_name()),
+            );
+            // An adaptive sweep accounts for each round's shards apart.
+            let c = match m.shard_name().round {
+                Some(r) => c
+                    .by_round
+                    .iter()
+                    .find(|(k, _)| *k == r)
+                    .map_or(c, |(_, c)| c),
+                None => c,
+            };
+            let verified_runs = c
+                .shard_rows
+                .iter()
+                .find(|(k, _)| *k == m.shard_index)
+                .map_or(0, |(_, n)| *n);
+            ShardState {
+                index: m.shard_index,
+                count: m.shard_count,
+                round: m.shard_name().round,
+                directory: dir.display().to_string(),
+                runs: m.shard_runs,
+                verified_runs,
+                status: m.status.clone(),
+                last_write: chrono::DateTime::from_timestamp(m.updated_unix_s as i64, 0)
+                    .map(|t| t.to_rfc3339_opts(chrono::SecondsFormat::Secs, true)),
+                last_write_unix_s: m.updated_unix_s,
+                writer: writer.map(|h| h.0),
+            }
+        })
+        .collect()
+}
+
+impl CheckReport {
+    /// The report as `check` prints it.
+    pub fn to_text(&self) -> String {
+        let mut s = String::new();
+        let _ = writeln!(
+            s,
+            "experiment \"{}\" (hash {}): {} verified rows for {} runs in {} shard manifest(s) of {}",
+            self.experiment.name,
+            self.experiment.hash,
+            self.verified_runs,
+            self.total_runs,
+            self.manifests,
+            self.shard_count
+        );
+        for sh in &self.shards {
+            let _ = writeln!(
+                s,
+                "  {}shard {}/{}: {}/{} runs verified ({}), last write {}, {}",
+                sh.round.map_or(String::new(), |r| format!("round {r} ")),
+                sh.index,
+                sh.count,
+                sh.verified_runs,
+                sh.runs,
+                sh.status,
+                sh.last_write.as_deref().unwrap_or("?"),
+                match &sh.writer {
+                    Some(h) => format!("being written now by {h}"),
+                    None => "no writer now".to_string(),
+                }
+            );
+        }
+        if self.unhashed_parts > 0 {
+            let _ = writeln!(s, "note: {} part(s) were written by schema 1, before checksums; their run ids were checked instead", self.unhashed_parts);
+        }
+        if !self.hashed {
+            s.push_str("note: --fast: footers and identities were checked, contents not hashed\n");
+        }
+        if self.complete {
+            s.push_str(
+                "complete: every run id is present exactly once, in parts that passed verification\n",
+            );
+        }
+        for p in &self.problems {
+            let _ = writeln!(s, "  {p}");
+        }
+        s
+    }
+}
