@@ -144,6 +144,59 @@ const METRIC_COLUMNS: [&str; 6] = [
     "saturated_fraction",
 ];
 
+impl Acc {
+    /// One run: failed, or its `[rms, max error, peak torque, mean |torque|, saturated]`.
+    fn add(&mut self, failed: bool, [rms, mx, peak, mean, sat]: [f64; 5]) {
+        self.runs += 1;
+        if failed {
+            self.failures += 1;
+            return;
+        }
+        if rms.is_finite() {
+            self.rms.push(rms);
+        }
+        self.max_error_max = if self.effort_n == 0 {
+            mx
+        } else {
+            self.max_error_max.max(mx)
+        };
+        self.peak_torque.push(peak);
+        self.mean_abs_torque.push(mean);
+        self.saturated.push(sat);
+        self.effort_n += 1;
+    }
+
+    /// The group's row of the summary.
+    fn row(mut self, key: Vec<Key>) -> GroupRow {
+        let (lo, hi) = wilson(self.failures, self.runs, Z95);
+        self.rms.sort_by(f64::total_cmp);
+        let (mean, mlo, mhi) = mean_interval(&self.rms);
+        GroupRow {
+            key,
+            runs: self.runs,
+            failures: self.failures,
+            failure_rate: self.failures as f64 / self.runs as f64,
+            failure_rate_lo: lo,
+            failure_rate_hi: hi,
+            rms_mean: mean,
+            rms_mean_lo: mlo,
+            rms_mean_hi: mhi,
+            rms_median: quantile_sorted(&self.rms, 0.5),
+            rms_p25: quantile_sorted(&self.rms, 0.25),
+            rms_p75: quantile_sorted(&self.rms, 0.75),
+            rms_p95: quantile_sorted(&self.rms, 0.95),
+            max_error_max: if self.effort_n == 0 {
+                f64::NAN
+            } else {
+                self.max_error_max
+            },
+            peak_torque_mean_nm: ordered_mean(&mut self.peak_torque),
+            mean_abs_torque_mean_nm: ordered_mean(&mut self.mean_abs_torque),
+            saturated_fraction_mean: ordered_mean(&mut self.saturated),
+        }
+    }
+}
+
 /// Group every row of `set` by the columns `by` and summarise each group.
 pub fn summarize(set: &SweepSet, by: &[String]) -> Result<Summary, SweepSetError> {
     let mut cols: Vec<&str> = by.iter().map(|s| s.as_str()).collect();
@@ -186,61 +239,13 @@ pub fn summarize(set: &SweepSet, by: &[String]) -> Result<Summary, SweepSetError
                     dataset::cell(arrays[i_failed].as_ref(), r),
                     Cell::Bool(true)
                 );
-                let acc = groups.entry(key).or_default();
-                acc.runs += 1;
-                if failed {
-                    acc.failures += 1;
-                    continue;
-                }
-                let rms = num(i_rms, r);
-                if rms.is_finite() {
-                    acc.rms.push(rms);
-                }
-                let mx = num(i_max, r);
-                acc.max_error_max = if acc.effort_n == 0 {
-                    mx
-                } else {
-                    acc.max_error_max.max(mx)
-                };
-                acc.peak_torque.push(num(i_peak, r));
-                acc.mean_abs_torque.push(num(i_mean, r));
-                acc.saturated.push(num(i_sat, r));
-                acc.effort_n += 1;
+                let metrics = [i_rms, i_max, i_peak, i_mean, i_sat].map(|i| num(i, r));
+                groups.entry(key).or_default().add(failed, metrics);
             }
             Ok(())
         })?;
     }
-    let rows = groups
-        .into_iter()
-        .map(|(key, mut a)| {
-            let (lo, hi) = wilson(a.failures, a.runs, Z95);
-            a.rms.sort_by(f64::total_cmp);
-            let (mean, mlo, mhi) = mean_interval(&a.rms);
-            GroupRow {
-                key,
-                runs: a.runs,
-                failures: a.failures,
-                failure_rate: a.failures as f64 / a.runs as f64,
-                failure_rate_lo: lo,
-                failure_rate_hi: hi,
-                rms_mean: mean,
-                rms_mean_lo: mlo,
-                rms_mean_hi: mhi,
-                rms_median: quantile_sorted(&a.rms, 0.5),
-                rms_p25: quantile_sorted(&a.rms, 0.25),
-                rms_p75: quantile_sorted(&a.rms, 0.75),
-                rms_p95: quantile_sorted(&a.rms, 0.95),
-                max_error_max: if a.effort_n == 0 {
-                    f64::NAN
-                } else {
-                    a.max_error_max
-                },
-                peak_torque_mean_nm: ordered_mean(&mut a.peak_torque),
-                mean_abs_torque_mean_nm: ordered_mean(&mut a.mean_abs_torque),
-                saturated_fraction_mean: ordered_mean(&mut a.saturated),
-            }
-        })
-        .collect();
+    let rows = groups.into_iter().map(|(key, a)| a.row(key)).collect();
     Ok(Summary {
         by: by.to_vec(),
         rows,

@@ -100,8 +100,39 @@ pub fn replay(
             path: mpath.clone(),
             message: e.to_string(),
         })?;
-    // The run's position in its sweep's (or its round's) id list, the shard that owns that
-    // position, and its chunk there.
+    let (m, part, chunk) = locate(dir, &manifests, run_id)?;
+    let ledger =
+        integrity::read_ledger(dir, &m.shard_name()).map_err(|e| ReplayError::NotOnDisk {
+            run_id,
+            why: e.to_string(),
+        })?;
+    integrity::verify_part(&part, m, chunk, &ledger, Verify::Full).map_err(|why| {
+        ReplayError::NotOnDisk {
+            run_id,
+            why: format!("{}: {why}", part.display()),
+        }
+    })?;
+    let stored = stored_row(&part, run_id)?;
+    let (mut rec, tr) = super::simulate_run(&plan, run_id, trace);
+    rec.round = m.round.as_ref().map_or(0, |r| r.round);
+    let columns = compare(&plan, &rec, &stored);
+    Ok(Replay {
+        run_id,
+        part,
+        columns,
+        record: rec,
+        trace: tr,
+    })
+}
+
+/// The manifest of the shard that owns `run_id`, the part holding it and its chunk: the run's
+/// position in its sweep's (or its round's) id list, the shard that owns that position, and
+/// its chunk there.
+fn locate<'m>(
+    dir: &Path,
+    manifests: &'m [(PathBuf, Manifest)],
+    run_id: u64,
+) -> Result<(&'m Manifest, PathBuf, u64), ReplayError> {
     let position = |m: &Manifest| match &m.round {
         None => Some(run_id),
         Some(r) => r.run_ids().binary_search(&run_id).ok().map(|p| p as u64),
@@ -130,34 +161,25 @@ pub fn replay(
     let j = pos / m.shard_count; // Shard::run_id(j) lies in block j
     let chunk = j / m.chunk_runs.max(1);
     let shard = m.shard_name();
-    let part = [super::part_path(dir, &shard, chunk), {
-        let p = super::part_path(dir, &shard, chunk);
-        dir.join(p.file_name().expect("a file name")) // schema 1 kept parts in DIR
-    }]
-    .into_iter()
-    .find(|p| p.exists())
-    .ok_or_else(|| ReplayError::NotOnDisk {
-        run_id,
-        why: format!(
-            "its part (chunk {chunk} of shard {}) is missing",
-            shard.describe()
-        ),
-    })?;
-    let ledger = integrity::read_ledger(dir, &shard).map_err(|e| ReplayError::NotOnDisk {
-        run_id,
-        why: e.to_string(),
-    })?;
-    integrity::verify_part(&part, m, chunk, &ledger, Verify::Full).map_err(|why| {
-        ReplayError::NotOnDisk {
+    let in_runs = super::part_path(dir, &shard, chunk);
+    // Schema 1 kept parts in DIR.
+    let in_dir = dir.join(in_runs.file_name().expect("a file name"));
+    let part = [in_runs, in_dir]
+        .into_iter()
+        .find(|p| p.exists())
+        .ok_or_else(|| ReplayError::NotOnDisk {
             run_id,
-            why: format!("{}: {why}", part.display()),
-        }
-    })?;
-    let stored = stored_row(&part, run_id)?;
+            why: format!(
+                "its part (chunk {chunk} of shard {}) is missing",
+                shard.describe()
+            ),
+        })?;
+    Ok((m, part, chunk))
+}
 
-    let (mut rec, tr) = super::simulate_run(&plan, run_id, trace);
-    rec.round = m.round.as_ref().map_or(0, |r| r.round);
-    let batch = record::to_batch(&plan.counter_columns(), std::slice::from_ref(&rec))
+/// Each column of the replayed record beside the stored row's (but the wall time).
+fn compare(plan: &Plan, rec: &RunRecord, stored: &[(String, Cell)]) -> Vec<ColumnReplay> {
+    let batch = record::to_batch(&plan.counter_columns(), std::slice::from_ref(rec))
         .expect("one record makes a batch");
     let mut columns = vec![];
     for (i, field) in batch.schema().fields().iter().enumerate() {
@@ -182,13 +204,7 @@ pub fn replay(
             replayed: dataset::cell(batch.column(i).as_ref(), 0),
         });
     }
-    Ok(Replay {
-        run_id,
-        part,
-        columns,
-        record: rec,
-        trace: tr,
-    })
+    columns
 }
 
 /// The row of `run_id` in `part`, as (column, cell).

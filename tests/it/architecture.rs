@@ -192,10 +192,8 @@ const LONG_FUNCTIONS: &[(&str, &str, usize)] = &[
     ("src/adaptive/settings.rs", "resolve", 121),
     ("src/sim/config.rs", "prepare_with", 114),
     ("src/analysis/plot/figures.rs", "statistic_vs_axis", 112),
-    ("src/exec/replay.rs", "replay", 111),
     ("src/analysis/report.rs", "readable_table", 103),
     ("src/analysis/plot/figures.rs", "draw", 103),
-    ("src/analysis/group.rs", "summarize", 101),
     ("src/analysis/plot/figures.rs", "tracking_xy", 94),
 ];
 
