@@ -98,7 +98,6 @@ pub const DEFAULT_MAX_REPLICATES: u64 = 1024;
 impl AdaptiveSettings {
     /// Validate `[adaptive]`; an error is `(key under adaptive., message)`.
     pub fn resolve(raw: &AdaptiveFile) -> Result<AdaptiveSettings, (String, String)> {
-        let err = |k: &str, m: String| Err((format!("adaptive.{k}"), m));
         let rr = raw.round_replicates.unwrap_or(DEFAULT_ROUND_REPLICATES);
         let max = raw.max_replicates.unwrap_or(DEFAULT_MAX_REPLICATES.max(rr));
         if rr == 0 {
@@ -113,103 +112,9 @@ impl AdaptiveSettings {
         if max > 1 << 32 {
             return err("max_replicates", format!("{max} exceeds 2^32"));
         }
-        let level = |k: &str, c: Option<f64>| -> Result<f64, (String, String)> {
-            let c = c.unwrap_or(0.95);
-            if c > 0.0 && c < 1.0 {
-                Ok(c)
-            } else {
-                Err((
-                    format!("adaptive.{k}"),
-                    format!("must lie strictly between 0 and 1 (e.g. 0.95), got {c}"),
-                ))
-            }
-        };
-        let rule = match (&raw.decide, raw.halfwidth) {
-            (Some(_), Some(_)) => {
-                return err(
-                    "halfwidth",
-                    "give one stopping rule: `decide` or `halfwidth`, not both".into(),
-                )
-            }
-            (None, None) => {
-                return err(
-                    "decide",
-                    "an [adaptive] sweep needs a stopping rule: decide = { threshold = 0.05, confidence = 0.95 } or halfwidth = 0.02".into(),
-                )
-            }
-            (Some(d), None) => {
-                if raw.confidence.is_some() {
-                    return err(
-                        "confidence",
-                        "belongs to the halfwidth rule; with `decide`, write decide = { threshold = …, confidence = … }".into(),
-                    );
-                }
-                if !(d.threshold > 0.0 && d.threshold < 1.0) {
-                    return err(
-                        "decide.threshold",
-                        format!(
-                            "a failure-rate threshold must lie strictly between 0 and 1 (e.g. 0.05), got {}",
-                            d.threshold
-                        ),
-                    );
-                }
-                StopRule::Decide {
-                    threshold: d.threshold,
-                    confidence: level("decide.confidence", d.confidence)?,
-                }
-            }
-            (None, Some(h)) => {
-                if !(h > 0.0 && h < 0.5) {
-                    return err(
-                        "halfwidth",
-                        format!("must lie strictly between 0 and 0.5 (e.g. 0.02), got {h}"),
-                    );
-                }
-                StopRule::Halfwidth {
-                    halfwidth: h,
-                    confidence: level("confidence", raw.confidence)?,
-                }
-            }
-        };
-        let refine = match &raw.refine {
-            None => None,
-            Some(r) => {
-                if !matches!(rule, StopRule::Decide { .. }) {
-                    return err(
-                        "refine",
-                        "a boundary search needs cells decided below or above a threshold: use decide = { threshold = … } with it".into(),
-                    );
-                }
-                if !(r.tolerance > 0.0 && r.tolerance.is_finite()) {
-                    return err(
-                        "refine.tolerance",
-                        format!(
-                            "must be a positive width in the axis's unit, got {}",
-                            r.tolerance
-                        ),
-                    );
-                }
-                Some(Refine {
-                    axis: r.axis.clone(),
-                    tolerance: r.tolerance,
-                })
-            }
-        };
-        let prior = match (raw.prior, rule) {
-            (Some(p), _) => {
-                if !p.iter().all(|v| *v > 0.0 && v.is_finite()) {
-                    return err(
-                        "prior",
-                        format!("a Beta prior needs two positive numbers [a, b], got {p:?}"),
-                    );
-                }
-                p
-            }
-            (None, StopRule::Decide { threshold, .. }) => {
-                [10.0 * threshold, 10.0 * (1.0 - threshold)]
-            }
-            (None, StopRule::Halfwidth { .. }) => [1.0, 1.0],
-        };
+        let rule = stop_rule(raw)?;
+        let refine = refine(raw, rule)?;
+        let prior = prior(raw, rule)?;
         Ok(AdaptiveSettings {
             round_replicates: rr,
             max_replicates: max,
@@ -228,4 +133,117 @@ impl AdaptiveSettings {
         )
         .expect("validated settings")
     }
+}
+
+/// An error at `adaptive.<k>`.
+fn err<T>(k: &str, m: String) -> Result<T, (String, String)> {
+    Err((format!("adaptive.{k}"), m))
+}
+
+/// The stopping rule: `decide` or `halfwidth`, exactly one.
+fn stop_rule(raw: &AdaptiveFile) -> Result<StopRule, (String, String)> {
+    let level = |k: &str, c: Option<f64>| -> Result<f64, (String, String)> {
+        let c = c.unwrap_or(0.95);
+        if c > 0.0 && c < 1.0 {
+            Ok(c)
+        } else {
+            Err((
+                format!("adaptive.{k}"),
+                format!("must lie strictly between 0 and 1 (e.g. 0.95), got {c}"),
+            ))
+        }
+    };
+    Ok(match (&raw.decide, raw.halfwidth) {
+        (Some(_), Some(_)) => {
+            return err(
+                "halfwidth",
+                "give one stopping rule: `decide` or `halfwidth`, not both".into(),
+            )
+        }
+        (None, None) => {
+            return err(
+                "decide",
+                "an [adaptive] sweep needs a stopping rule: decide = { threshold = 0.05, confidence = 0.95 } or halfwidth = 0.02".into(),
+            )
+        }
+        (Some(d), None) => {
+            if raw.confidence.is_some() {
+                return err(
+                    "confidence",
+                    "belongs to the halfwidth rule; with `decide`, write decide = { threshold = …, confidence = … }".into(),
+                );
+            }
+            if !(d.threshold > 0.0 && d.threshold < 1.0) {
+                return err(
+                    "decide.threshold",
+                    format!(
+                        "a failure-rate threshold must lie strictly between 0 and 1 (e.g. 0.05), got {}",
+                        d.threshold
+                    ),
+                );
+            }
+            StopRule::Decide {
+                threshold: d.threshold,
+                confidence: level("decide.confidence", d.confidence)?,
+            }
+        }
+        (None, Some(h)) => {
+            if !(h > 0.0 && h < 0.5) {
+                return err(
+                    "halfwidth",
+                    format!("must lie strictly between 0 and 0.5 (e.g. 0.02), got {h}"),
+                );
+            }
+            StopRule::Halfwidth {
+                halfwidth: h,
+                confidence: level("confidence", raw.confidence)?,
+            }
+        }
+    })
+}
+
+/// A boundary search's refinement, checked against the rule.
+fn refine(raw: &AdaptiveFile, rule: StopRule) -> Result<Option<Refine>, (String, String)> {
+    Ok(match &raw.refine {
+        None => None,
+        Some(r) => {
+            if !matches!(rule, StopRule::Decide { .. }) {
+                return err(
+                    "refine",
+                    "a boundary search needs cells decided below or above a threshold: use decide = { threshold = … } with it".into(),
+                );
+            }
+            if !(r.tolerance > 0.0 && r.tolerance.is_finite()) {
+                return err(
+                    "refine.tolerance",
+                    format!(
+                        "must be a positive width in the axis's unit, got {}",
+                        r.tolerance
+                    ),
+                );
+            }
+            Some(Refine {
+                axis: r.axis.clone(),
+                tolerance: r.tolerance,
+            })
+        }
+    })
+}
+
+/// The Beta prior: given, or by default one worth ten runs centred on the threshold (a
+/// uniform one for the halfwidth rule).
+fn prior(raw: &AdaptiveFile, rule: StopRule) -> Result<[f64; 2], (String, String)> {
+    Ok(match (raw.prior, rule) {
+        (Some(p), _) => {
+            if !p.iter().all(|v| *v > 0.0 && v.is_finite()) {
+                return err(
+                    "prior",
+                    format!("a Beta prior needs two positive numbers [a, b], got {p:?}"),
+                );
+            }
+            p
+        }
+        (None, StopRule::Decide { threshold, .. }) => [10.0 * threshold, 10.0 * (1.0 - threshold)],
+        (None, StopRule::Halfwidth { .. }) => [1.0, 1.0],
+    })
 }

@@ -2,7 +2,7 @@
 //! names and name the statistics `runs`, `failures`, `failure_rate`, …), or wide with the
 //! controllers side by side (terminal and Markdown).
 
-use super::group::{Boundary, Key, Summary};
+use super::group::{Boundary, GroupRow, Key, Summary};
 use super::render::{Align, Table};
 use arrow_array::builder::{BooleanBuilder, Float64Builder, StringBuilder, UInt64Builder};
 use arrow_array::{ArrayRef, RecordBatch};
@@ -138,72 +138,85 @@ pub fn readable_table(s: &Summary) -> Table {
         v.dedup();
         v
     };
-    let fail = |r: &super::group::GroupRow| {
-        format!(
-            "{}/{} = {}% [{}, {}]",
-            r.failures,
-            r.runs,
-            pct(r.failure_rate),
-            pct(r.failure_rate_lo),
-            pct(r.failure_rate_hi)
-        )
-    };
-    let rms = |r: &super::group::GroupRow| {
-        format!(
-            "{} [{}, {}]",
-            m4(r.rms_mean),
-            m4(r.rms_mean_lo),
-            m4(r.rms_mean_hi)
-        )
-    };
-    if let (Some(ci), true) = (ci, controllers.len() > 1) {
-        let others: Vec<&String> =
-            s.by.iter()
-                .enumerate()
-                .filter(|(i, _)| *i != ci)
-                .map(|(_, b)| b)
-                .collect();
-        let mut headers: Vec<String> = others.iter().map(|s| s.to_string()).collect();
-        let mut align: Vec<Align> = others.iter().map(|_| Align::Left).collect();
-        for c in &controllers {
-            headers.extend([
-                format!("{c} failed (%, 95% CI)"),
-                format!("{c} RMS median [m]"),
-                format!("{c} RMS mean [95% CI]"),
-            ]);
-            align.extend([Align::Right, Align::Right, Align::Right]);
-        }
-        let hdr: Vec<&str> = headers.iter().map(|h| h.as_str()).collect();
-        let mut t = Table::new(&hdr, &align);
-        let mut rows: std::collections::BTreeMap<Vec<Key>, Vec<Option<&super::group::GroupRow>>> =
-            Default::default();
-        for r in &s.rows {
-            let k: Vec<Key> = r
-                .key
-                .iter()
-                .enumerate()
-                .filter(|(i, _)| *i != ci)
-                .map(|(_, k)| k.clone())
-                .collect();
-            let slot = controllers
-                .iter()
-                .position(|c| *c == r.key[ci].to_string())
-                .expect("listed");
-            rows.entry(k)
-                .or_insert_with(|| vec![None; controllers.len()])[slot] = Some(r);
-        }
-        for (k, per) in rows {
-            let mut row: Vec<String> = k.iter().map(|x| x.to_string()).collect();
-            for p in per {
-                match p {
-                    Some(r) => row.extend([fail(r), m4(r.rms_median), rms(r)]),
-                    None => row.extend(["-".into(), "-".into(), "-".into()]),
-                }
-            }
-            t.push(row);
-        }
-        return t;
+    match ci {
+        Some(ci) if controllers.len() > 1 => side_by_side(s, ci, &controllers),
+        _ => one_row_per_group(s),
     }
+}
+
+/// "k/n = p% [lo, hi]".
+fn failed_cell(r: &GroupRow) -> String {
+    format!(
+        "{}/{} = {}% [{}, {}]",
+        r.failures,
+        r.runs,
+        pct(r.failure_rate),
+        pct(r.failure_rate_lo),
+        pct(r.failure_rate_hi)
+    )
+}
+
+/// "mean [lo, hi]" of the RMS error.
+fn rms_cell(r: &GroupRow) -> String {
+    format!(
+        "{} [{}, {}]",
+        m4(r.rms_mean),
+        m4(r.rms_mean_lo),
+        m4(r.rms_mean_hi)
+    )
+}
+
+/// The readable table with the controllers (key column `ci`) side by side.
+fn side_by_side(s: &Summary, ci: usize, controllers: &[String]) -> Table {
+    let others: Vec<&String> =
+        s.by.iter()
+            .enumerate()
+            .filter(|(i, _)| *i != ci)
+            .map(|(_, b)| b)
+            .collect();
+    let mut headers: Vec<String> = others.iter().map(|s| s.to_string()).collect();
+    let mut align: Vec<Align> = others.iter().map(|_| Align::Left).collect();
+    for c in controllers {
+        headers.extend([
+            format!("{c} failed (%, 95% CI)"),
+            format!("{c} RMS median [m]"),
+            format!("{c} RMS mean [95% CI]"),
+        ]);
+        align.extend([Align::Right, Align::Right, Align::Right]);
+    }
+    let hdr: Vec<&str> = headers.iter().map(|h| h.as_str()).collect();
+    let mut t = Table::new(&hdr, &align);
+    let mut rows: std::collections::BTreeMap<Vec<Key>, Vec<Option<&GroupRow>>> = Default::default();
+    for r in &s.rows {
+        let k: Vec<Key> = r
+            .key
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| *i != ci)
+            .map(|(_, k)| k.clone())
+            .collect();
+        let slot = controllers
+            .iter()
+            .position(|c| *c == r.key[ci].to_string())
+            .expect("listed");
+        rows.entry(k)
+            .or_insert_with(|| vec![None; controllers.len()])[slot] = Some(r);
+    }
+    for (k, per) in rows {
+        let mut row: Vec<String> = k.iter().map(|x| x.to_string()).collect();
+        for p in per {
+            match p {
+                Some(r) => row.extend([failed_cell(r), m4(r.rms_median), rms_cell(r)]),
+                None => row.extend(["-".into(), "-".into(), "-".into()]),
+            }
+        }
+        t.push(row);
+    }
+    t
+}
+
+/// The readable table with one row per group.
+fn one_row_per_group(s: &Summary) -> Table {
     let mut headers: Vec<&str> = s.by.iter().map(|b| b.as_str()).collect();
     headers.extend([
         "failed (%, 95% CI)",
@@ -221,9 +234,9 @@ pub fn readable_table(s: &Summary) -> Table {
     for r in &s.rows {
         let mut row: Vec<String> = r.key.iter().map(|k| k.to_string()).collect();
         row.extend([
-            fail(r),
+            failed_cell(r),
             m4(r.rms_median),
-            rms(r),
+            rms_cell(r),
             m4(r.rms_p95),
             m4(r.max_error_max),
         ]);
