@@ -184,6 +184,29 @@ impl RunConfig {
     ) -> Result<PreparedRun, ParamError> {
         self.plant.validate().map_err(|e| e.prefixed("plant"))?;
         self.nominal.validate().map_err(|e| e.prefixed("nominal"))?;
+        let (hold_steps, delay_steps) = self.sampling_steps()?;
+        let steps = self.metric_steps()?;
+        if self.initial_state.iter().any(|v| !v.is_finite()) {
+            return Err(ParamError::new(
+                "initial_state",
+                "all six components must be finite",
+            ));
+        }
+        let (l, m) = (&self.sampling, &self.metrics);
+        check_reference(self)?;
+        let skip_steps = ((m.t_skip_s / l.step_s) - 1e-9).ceil().max(0.0) as u64;
+        Ok(PreparedRun {
+            config: self.clone(),
+            steps,
+            hold_steps,
+            delay_steps,
+            skip_steps,
+        })
+    }
+
+    /// The loop's timing and noise checked: step, horizon (bounded in steps), hold and delay
+    /// (whole steps, bounded in commands in flight), σ. Returns (hold, delay) in steps.
+    fn sampling_steps(&self) -> Result<(u64, u64), ParamError> {
         let l = &self.sampling;
         let m = &self.metrics;
         if !(l.step_s.is_finite() && l.step_s > 0.0) {
@@ -251,6 +274,13 @@ impl RunConfig {
                 ));
             }
         }
+        Ok((hold_steps, delay_steps))
+    }
+
+    /// The scoring checked: horizon in whole steps, t_skip, e_fail, the ICR rate. Returns the
+    /// run's steps.
+    fn metric_steps(&self) -> Result<u64, ParamError> {
+        let (l, m) = (&self.sampling, &self.metrics);
         let steps = multiple_of_step("metrics.horizon_s", m.horizon_s, l.step_s)?;
         if steps == 0 {
             return Err(ParamError::new("metrics.horizon_s", "must be positive"));
@@ -276,21 +306,7 @@ impl RunConfig {
                 format!("must be ≥ 0, got {}", m.icr_min_rate_radps),
             ));
         }
-        if self.initial_state.iter().any(|v| !v.is_finite()) {
-            return Err(ParamError::new(
-                "initial_state",
-                "all six components must be finite",
-            ));
-        }
-        check_reference(self)?;
-        let skip_steps = ((m.t_skip_s / l.step_s) - 1e-9).ceil().max(0.0) as u64;
-        Ok(PreparedRun {
-            config: self.clone(),
-            steps,
-            hold_steps,
-            delay_steps,
-            skip_steps,
-        })
+        Ok(steps)
     }
 }
 

@@ -189,7 +189,6 @@ const MAX_FUNCTION_LINES: usize = 80;
 /// split, which may shrink but never grow. Remove an entry when its function is split.
 const LONG_FUNCTIONS: &[(&str, &str, usize)] = &[
     ("src/sim/sampled_loop.rs", "simulate", 210),
-    ("src/sim/config.rs", "prepare_with", 114),
     ("src/analysis/plot/figures.rs", "statistic_vs_axis", 112),
     ("src/analysis/plot/figures.rs", "draw", 103),
     ("src/analysis/plot/figures.rs", "tracking_xy", 94),
