@@ -7,7 +7,7 @@
 //! when N is a multiple of the number of controllers). Its runs are cut, in id order, into
 //! chunks of `chunk_runs`; chunk `c` becomes the part file `runs/part-sKKKKofNNNN-cCCCCCC.parquet`
 //! once all its runs are done. A part file exists only complete (atomic rename, its hash in the
-//! ledger first), and `--resume` keeps exactly the parts that pass [`integrity::verify_part`]
+//! ledger first), and `--resume` keeps exactly the parts that pass [`verify_part`](crate::store::integrity::verify_part)
 //! and redoes the rest: every run ends up exactly once. A run's numbers depend only on the plan
 //! and its run id, never on threads, chunks or shards.
 

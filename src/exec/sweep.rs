@@ -84,7 +84,7 @@ pub trait SweepObserver: Sync {
     /// After part `chunk` (of `rows` runs) is on disk.
     fn on_part(&self, _chunk: u64, _rows: u64) {}
     /// After a round of an adaptive sweep ran (or was stopped), with its report: once per round
-    /// of [`adaptive::run_adaptive`], after that round's `on_start`, `on_run`s and `on_part`s.
+    /// of [`run_adaptive`](super::adaptive::run_adaptive), after that round's `on_start`, `on_run`s and `on_part`s.
     fn on_round(&self, _round: &crate::adaptive::RoundPlan, _report: &SweepReport) {}
 }
 

@@ -189,9 +189,9 @@ const MAX_FUNCTION_LINES: usize = 80;
 /// split, which may shrink but never grow. Remove an entry when its function is split.
 const LONG_FUNCTIONS: &[(&str, &str, usize)] = &[
     ("src/sim/sampled_loop.rs", "simulate", 210),
-    ("src/analysis/plot/figures.rs", "statistic_vs_axis", 112),
-    ("src/analysis/plot/figures.rs", "draw", 103),
-    ("src/analysis/plot/figures.rs", "tracking_xy", 94),
+    ("src/analysis/plot/vs_axis.rs", "statistic_vs_axis", 112),
+    ("src/analysis/plot/heatmap.rs", "draw", 103),
+    ("src/analysis/plot/trace.rs", "tracking_xy", 94),
 ];
 
 /// `(file, function, lines)` of every `fn` with a body in `text`: from the line of `fn` to the
