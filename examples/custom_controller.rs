@@ -40,7 +40,11 @@ pub struct Kanayama<T = f64> {
 
 /// `[gains.kanayama]`: every gain positive.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(deny_unknown_fields, default)]
+#[serde(
+    deny_unknown_fields,
+    default,
+    expecting = "a table with kx, ky, ktheta, kv, kw"
+)]
 pub struct KanayamaParams {
     /// Longitudinal error gain, 1/s. Default 2.
     pub kx: f64,

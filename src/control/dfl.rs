@@ -23,7 +23,11 @@ use serde::{Deserialize, Serialize};
 
 /// The DFL law's parameters, `[gains.dfl]`: the paper's gains and the singularity guard.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
+#[serde(
+    deny_unknown_fields,
+    default,
+    expecting = "a table with kp, kv, ka (each [x, y]) and eta_min_mps"
+)]
 pub struct DflParams {
     /// Position gains (x, y), 1/s³. Paper: (325, 580).
     pub kp: [f64; 2],

@@ -24,7 +24,11 @@ pub fn polynomial_roots(c: &[f64]) -> Vec<Complex<f64>> {
 
 /// Gains of the Lyapunov/backstepping law (MODEL.md §6). Defaults: the paper's rounded gains.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
+#[serde(
+    deny_unknown_fields,
+    default,
+    expecting = "a table with k1, k2, kappa3, k4, kappa5, k6, kappa7"
+)]
 pub struct LyapunovGains {
     /// Longitudinal position-error gain `k1`, 1/s. Paper: 3.
     pub k1: f64,
@@ -170,7 +174,11 @@ pub fn tune_yaw(poles: [f64; 3], k2: f64) -> Result<(f64, f64, f64), ParamError>
 /// `s³ + ka_i s² + kv_i s + kp_i`. Defaults: the paper's `kp = (325, 580)`, `kv = (131, 210)`,
 /// `ka = (20, 67)` for (x, y).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
+#[serde(
+    deny_unknown_fields,
+    default,
+    expecting = "a table with kp, kv, ka (each [x, y])"
+)]
 pub struct DflGains {
     /// Position gains (x, y), 1/s³.
     pub kp: [f64; 2],

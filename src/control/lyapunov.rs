@@ -94,7 +94,10 @@ impl Controller for Lyapunov {
 
 /// Lyapunov gains by pole placement (paper §III-B): `[gains.lyapunov_poles]`.
 #[derive(Clone, Debug, serde::Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(
+    deny_unknown_fields,
+    expecting = "a table with long = [l1, l2], k1, yaw = [l1, l2, l3], k2"
+)]
 struct LyapunovPoles {
     long: [f64; 2],
     k1: f64,

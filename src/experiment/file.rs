@@ -36,7 +36,7 @@ use std::collections::BTreeMap;
 
 /// A number, or a string (for `reference` values and `torque_limit_nm = "none"`).
 #[derive(Clone, Debug, PartialEq, Deserialize)]
-#[serde(untagged)]
+#[serde(untagged, expecting = "expected a number or a string")]
 pub enum NumOrStr {
     Num(f64),
     Str(String),
@@ -44,7 +44,7 @@ pub enum NumOrStr {
 
 /// The whole file.
 #[derive(Clone, Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, expecting = "an experiment file (a TOML table)")]
 pub struct ExperimentFile {
     pub name: String,
     pub seed: u64,
@@ -76,7 +76,10 @@ pub struct ExperimentFile {
 
 /// Overrides of [`crate::model::RobotParams`].
 #[derive(Clone, Debug, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(
+    deny_unknown_fields,
+    expecting = "a table of robot parameters, e.g. [plant] with mass_kg = 116.0"
+)]
 pub struct RobotOverrides {
     pub mass_kg: Option<f64>,
     pub inertia_kgm2: Option<f64>,
@@ -97,7 +100,10 @@ pub struct RobotOverrides {
 
 /// Overrides of [`crate::sim::LoopParams`].
 #[derive(Clone, Debug, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(
+    deny_unknown_fields,
+    expecting = "a table, e.g. [loop] with hold_s = 0.01"
+)]
 pub struct LoopOverrides {
     pub noise_scale: Option<f64>,
     pub noise_sigma: Option<[f64; 6]>,
@@ -108,7 +114,10 @@ pub struct LoopOverrides {
 
 /// Overrides of [`crate::sim::MetricParams`] (horizon is top-level).
 #[derive(Clone, Debug, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(
+    deny_unknown_fields,
+    expecting = "a table, e.g. [metrics] with t_skip_s = 5.0"
+)]
 pub struct MetricOverrides {
     pub t_skip_s: Option<f64>,
     pub e_fail_m: Option<f64>,
@@ -119,7 +128,10 @@ pub struct MetricOverrides {
 
 /// One axis: exactly one of the keys.
 #[derive(Clone, Debug, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(
+    deny_unknown_fields,
+    expecting = "an axis table, e.g. { values = [0.0, 0.01] }"
+)]
 pub struct AxisFile {
     pub values: Option<Vec<NumOrStr>>,
     pub linspace: Option<(f64, f64, u64)>,

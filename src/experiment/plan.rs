@@ -166,7 +166,9 @@ impl Plan {
     ) -> Result<Plan, ExperimentError> {
         let raw: ExperimentFile = toml::from_str(text).map_err(|e| ExperimentError::Parse {
             file: file.into(),
-            message: readable_parse_message(e.to_string().trim_end()),
+            // Each file type names the TOML shape it wants (`#[serde(expecting)]`), not its Rust
+            // name.
+            message: e.to_string().trim_end().to_string(),
         })?;
         super::resolve::resolve(raw, text, file, registry)
     }
@@ -335,49 +337,6 @@ impl Plan {
             .map(|(a, d)| (a.key().to_string(), d))
             .collect()
     }
-}
-
-/// serde names the Rust type it wanted ("expected struct LoopOverrides"); a user wrote TOML,
-/// so say which TOML shape it should have been.
-fn readable_parse_message(msg: &str) -> String {
-    const SHAPES: &[(&str, &str)] = &[
-        ("struct ExperimentFile", "an experiment file (a TOML table)"),
-        (
-            "struct RobotOverrides",
-            "a table of robot parameters, e.g. [plant] with mass_kg = 116.0",
-        ),
-        (
-            "struct LoopOverrides",
-            "a table, e.g. [loop] with hold_s = 0.01",
-        ),
-        (
-            "struct MetricOverrides",
-            "a table, e.g. [metrics] with t_skip_s = 5.0",
-        ),
-        (
-            "struct GainsFile",
-            "a table of gain tables, e.g. [gains.dfl]",
-        ),
-        (
-            "struct LyapunovPoles",
-            "a table with long = [l1, l2], k1, yaw = [l1, l2, l3], k2",
-        ),
-        (
-            "struct LyapunovGains",
-            "a table with k1, k2, kappa3, k4, kappa5, k6, kappa7",
-        ),
-        ("struct DflGains", "a table with kp, kv, ka (each [x, y])"),
-        (
-            "struct AxisFile",
-            "an axis table, e.g. { values = [0.0, 0.01] }",
-        ),
-        ("untagged enum NumOrStr", "a number or a string"),
-    ];
-    let mut out = msg.to_string();
-    for (rust, toml) in SHAPES {
-        out = out.replace(rust, toml);
-    }
-    out
 }
 
 #[cfg(test)]

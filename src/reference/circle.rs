@@ -7,7 +7,11 @@ use serde::{Deserialize, Serialize};
 
 /// A circle traversed at constant angular rate.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
+#[serde(
+    deny_unknown_fields,
+    default,
+    expecting = "a circle table with center_m = [x, y], radius_m, rate_radps"
+)]
 pub struct Circle {
     /// Centre, m. Default (5, 5).
     pub center_m: [f64; 2],

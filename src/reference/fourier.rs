@@ -17,7 +17,11 @@ use serde::{Deserialize, Serialize};
 
 /// One axis: cosine and sine coefficients of harmonics 1, 2, …, m.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
+#[serde(
+    deny_unknown_fields,
+    default,
+    expecting = "a Fourier axis table with cos = [...] and sin = [...]"
+)]
 pub struct FourierAxis {
     /// `aₖ`, m: `cos[0]` multiplies cos(ω₀ t).
     pub cos: Vec<f64>,
@@ -27,7 +31,11 @@ pub struct FourierAxis {
 
 /// The path. Default: the paper's Lissajous.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
+#[serde(
+    deny_unknown_fields,
+    default,
+    expecting = "a Fourier table with center_m, base_freq_radps, x = { cos, sin } and y = { cos, sin }"
+)]
 pub struct Fourier {
     /// `(cx, cy)`, m. Default (5, 5).
     pub center_m: [f64; 2],

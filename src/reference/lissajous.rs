@@ -7,7 +7,11 @@ use serde::{Deserialize, Serialize};
 
 /// A Lissajous curve with independent sine frequencies per axis.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
+#[serde(
+    deny_unknown_fields,
+    default,
+    expecting = "a Lissajous table with center_m, amplitude_m, freq_radps (each [x, y])"
+)]
 pub struct Lissajous {
     /// Centre (cx, cy), m. Default (5, 5).
     pub center_m: [f64; 2],

@@ -129,3 +129,42 @@ fn cli_reports_bad_files_with_exit_code_2() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("/nonexistent.toml"));
 }
+
+/// A parse error says which TOML shape was expected, never the Rust type that reads it
+/// (`#[serde(expecting)]` on every file type).
+#[test]
+fn parse_errors_name_toml_shapes_not_rust_types() {
+    let cases = [
+        ("loop = 3\n", "[loop] with hold_s"),
+        ("plant = 3\n", "[plant] with mass_kg"),
+        ("metrics = 3\n", "[metrics] with t_skip_s"),
+        ("[gains]\nlyapunov = 3\n", "k1, k2, kappa3"),
+        ("[gains]\ndfl = 3\n", "kp, kv, ka"),
+        ("[gains]\nlyapunov_poles = 3\n", "long = [l1, l2]"),
+        (
+            "[references.r]\nkind = 'circle'\ncenter_m = 3\n",
+            "an array of length 2",
+        ),
+        ("[axes]\ndelay_s = 3\n", "{ values = [0.0, 0.01] }"),
+        (
+            "[axes]\ndelay_s = { values = [true] }\n",
+            "a number or a string",
+        ),
+    ];
+    for (tail, shape) in cases {
+        let text = format!("{BASE}{tail}");
+        let e = Plan::from_toml(&text, "x.toml").unwrap_err().to_string();
+        assert!(e.contains(shape), "{tail:?}: {e}");
+        for rust in [
+            "struct ",
+            "enum ",
+            "Overrides",
+            "NumOrStr",
+            "AxisFile",
+            "Gains",
+            "Params",
+        ] {
+            assert!(!e.contains(rust), "{tail:?} names a Rust type: {e}");
+        }
+    }
+}
