@@ -369,7 +369,7 @@ pub(super) fn verified_chunks(
             }
             Err(why) => {
                 let to = integrity::move_aside(&path, dir).map_err(io)?;
-                moved.push((path, to, why));
+                moved.push((path, to, why.to_string()));
             }
         }
     }

@@ -111,7 +111,9 @@ impl PartIdentity {
 
     /// Read an identity back from key-value metadata: `Ok(None)` when the file carries no
     /// skidlab keys at all (not a skidlab part, or one from before identities existed).
-    pub fn from_key_values(kvs: Option<&Vec<KeyValue>>) -> Result<Option<PartIdentity>, String> {
+    pub fn from_key_values(
+        kvs: Option<&Vec<KeyValue>>,
+    ) -> Result<Option<PartIdentity>, PartProblem> {
         let map: BTreeMap<&str, &str> = kvs
             .into_iter()
             .flatten()
@@ -123,15 +125,15 @@ impl PartIdentity {
         if map.is_empty() {
             return Ok(None);
         }
-        let text = |k: &str| -> Result<String, String> {
+        let text = |k: &str| -> Result<String, PartProblem> {
             map.get(k)
                 .map(|v| v.to_string())
-                .ok_or_else(|| format!("its metadata lacks `{KEY_PREFIX}{k}`"))
+                .ok_or_else(|| PartProblem::IdentityKeyMissing { key: k.to_string() })
         };
-        let num = |k: &str| -> Result<u64, String> {
+        let num = |k: &str| -> Result<u64, PartProblem> {
             text(k)?
                 .parse()
-                .map_err(|_| format!("its metadata `{KEY_PREFIX}{k}` is not a whole number"))
+                .map_err(|_| PartProblem::IdentityKeyNotANumber { key: k.to_string() })
         };
         Ok(Some(PartIdentity {
             schema_version: num("schema_version")? as u32,
@@ -292,6 +294,47 @@ pub fn sha256_file(path: &Path) -> std::io::Result<(String, u64)> {
     Ok((hex(&h.finalize()), n_total))
 }
 
+/// Why a part file cannot be trusted: the verdict of [`verify_part`], one sentence each, in
+/// the words `check`, `summarize` and `--resume` print.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum PartProblem {
+    #[error("chunk {chunk} does not exist in shard {shard} ({shard_runs} runs in chunks of {chunk_runs})")]
+    NoSuchChunk {
+        chunk: u64,
+        shard: String,
+        shard_runs: u64,
+        chunk_runs: u64,
+    },
+    #[error("no checksum is recorded for it in {ledger}: this sweep's writer did not write it")]
+    NoChecksum { ledger: String },
+    #[error("its content does not match the SHA-256 recorded when it was written (corrupt or replaced: {bytes} bytes hash to {sha_prefix}…, the ledger has {ledger_bytes} bytes, {ledger_sha_prefix}…)")]
+    ContentMismatch {
+        bytes: u64,
+        sha_prefix: String,
+        ledger_bytes: u64,
+        ledger_sha_prefix: String,
+    },
+    /// It cannot be opened or read (the OS's or the reader's words).
+    #[error("cannot {what} it: {detail}")]
+    Unreadable { what: &'static str, detail: String },
+    #[error("not a readable Parquet file (torn, corrupt or not Parquet): {detail}")]
+    NotParquet { detail: String },
+    #[error("not a skidlab part file: it uses a Parquet feature skidlab never writes ({feature} compression)")]
+    ForeignFeature { feature: String },
+    #[error("not a skidlab part file: it carries no skidlab identity (written by {created_by})")]
+    NoIdentity { created_by: String },
+    #[error("its metadata lacks `{KEY_PREFIX}{key}`")]
+    IdentityKeyMissing { key: String },
+    #[error("its metadata `{KEY_PREFIX}{key}` is not a whole number")]
+    IdentityKeyNotANumber { key: String },
+    #[error("its identity differs from the manifest's: {}", .differences.join("; "))]
+    IdentityDiffers { differences: Vec<String> },
+    #[error("it holds {rows} rows; chunk {chunk} has {want}")]
+    WrongRows { rows: u64, chunk: u64, want: u64 },
+    #[error("row {row} has run id {got}; expected {want}")]
+    WrongRunId { row: usize, got: String, want: u64 },
+}
+
 /// How thoroughly to verify parts.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Verify {
@@ -309,55 +352,51 @@ pub fn verify_part(
     chunk: u64,
     ledger: &BTreeMap<u64, LedgerEntry>,
     mode: Verify,
-) -> Result<u64, String> {
+) -> Result<u64, PartProblem> {
     let Some(want) = PartIdentity::expected(m, chunk) else {
-        return Err(format!(
-            "chunk {chunk} does not exist in shard {} ({} runs in chunks of {})",
-            m.shard_name().describe(),
-            m.shard_runs,
-            m.chunk_runs
-        ));
+        return Err(PartProblem::NoSuchChunk {
+            chunk,
+            shard: m.shard_name().describe(),
+            shard_runs: m.shard_runs,
+            chunk_runs: m.chunk_runs,
+        });
     };
     if m.schema_version >= 2 && mode == Verify::Full {
         let Some(entry) = ledger.get(&chunk) else {
-            return Err(format!(
-                "no checksum is recorded for it in {}: this sweep's writer did not write it",
-                m.shard_name().ledger_file()
-            ));
+            return Err(PartProblem::NoChecksum {
+                ledger: m.shard_name().ledger_file(),
+            });
         };
-        let (sha, bytes) = sha256_file(path).map_err(|e| format!("cannot read it: {e}"))?;
+        let (sha, bytes) = sha256_file(path).map_err(|e| PartProblem::Unreadable {
+            what: "read",
+            detail: e.to_string(),
+        })?;
         if sha != entry.sha256 || bytes != entry.bytes {
-            return Err(format!(
-                "its content does not match the SHA-256 recorded when it was written (corrupt or replaced: {bytes} bytes hash to {}…, the ledger has {} bytes, {}…)",
-                &sha[..12],
-                entry.bytes,
-                &entry.sha256[..entry.sha256.len().min(12)]
-            ));
+            return Err(PartProblem::ContentMismatch {
+                bytes,
+                sha_prefix: sha[..12].to_string(),
+                ledger_bytes: entry.bytes,
+                ledger_sha_prefix: entry.sha256[..entry.sha256.len().min(12)].to_string(),
+            });
         }
     }
     let (kvs, rows, created_by) = read_footer(path)?;
     match PartIdentity::from_key_values(kvs.as_ref())? {
         Some(found) => {
-            let d = found.differences(&want);
-            if !d.is_empty() {
-                return Err(format!(
-                    "its identity differs from the manifest's: {}",
-                    d.join("; ")
-                ));
+            let differences = found.differences(&want);
+            if !differences.is_empty() {
+                return Err(PartProblem::IdentityDiffers { differences });
             }
         }
-        None if m.schema_version >= 2 => {
-            return Err(format!(
-                "not a skidlab part file: it carries no skidlab identity (written by {created_by})"
-            ))
-        }
+        None if m.schema_version >= 2 => return Err(PartProblem::NoIdentity { created_by }),
         None => {}
     }
     if rows != want.rows {
-        return Err(format!(
-            "it holds {rows} rows; chunk {chunk} has {}",
-            want.rows
-        ));
+        return Err(PartProblem::WrongRows {
+            rows,
+            chunk,
+            want: want.rows,
+        });
     }
     if m.schema_version < 2 && mode == Verify::Full {
         check_run_ids(path, m, chunk)?;
@@ -366,11 +405,15 @@ pub fn verify_part(
 }
 
 /// Key-value metadata, row count and `created_by` of a Parquet file's footer.
-fn read_footer(path: &Path) -> Result<(Option<Vec<KeyValue>>, u64, String), String> {
+fn read_footer(path: &Path) -> Result<(Option<Vec<KeyValue>>, u64, String), PartProblem> {
     use parquet::file::reader::{FileReader, SerializedFileReader};
-    let f = File::open(path).map_err(|e| format!("cannot open it: {e}"))?;
-    let r = SerializedFileReader::new(f)
-        .map_err(|e| format!("not a readable Parquet file (torn, corrupt or not Parquet): {e}"))?;
+    let f = File::open(path).map_err(|e| PartProblem::Unreadable {
+        what: "open",
+        detail: e.to_string(),
+    })?;
+    let r = SerializedFileReader::new(f).map_err(|e| PartProblem::NotParquet {
+        detail: e.to_string(),
+    })?;
     let fm = r.metadata().file_metadata();
     Ok((
         fm.key_value_metadata().cloned(),
@@ -380,7 +423,7 @@ fn read_footer(path: &Path) -> Result<(Option<Vec<KeyValue>>, u64, String), Stri
 }
 
 /// Schema-1 parts carry no identity: their `run_id` column must be exactly the chunk's ids.
-fn check_run_ids(path: &Path, m: &Manifest, chunk: u64) -> Result<(), String> {
+fn check_run_ids(path: &Path, m: &Manifest, chunk: u64) -> Result<(), PartProblem> {
     let mut j = chunk * m.chunk_runs.max(1);
     let mut bad = None;
     crate::store::dataset::for_each_batch(path, Some(&["run_id"]), |b| {
@@ -388,29 +431,43 @@ fn check_run_ids(path: &Path, m: &Manifest, chunk: u64) -> Result<(), String> {
             let got = crate::store::dataset::cell(b.column(0).as_ref(), r);
             let want = m.run_id(j).unwrap_or(u64::MAX);
             if bad.is_none() && got != crate::store::dataset::Cell::U64(want) {
-                bad = Some(format!("row {r} has run id {got:?}; expected {want}"));
+                bad = Some(PartProblem::WrongRunId {
+                    row: r,
+                    got: format!("{got:?}"),
+                    want,
+                });
             }
             j += 1;
         }
         Ok(())
     })
-    .map_err(|e| not_a_part_message(&e.to_string()))?;
+    .map_err(|e| not_a_part(&e))?;
     bad.map_or(Ok(()), Err)
 }
 
 /// Reading a file that is not a skidlab part fails in ways that name Parquet internals
 /// ("Disabled feature at compile time: snap"); say what it means.
-pub fn not_a_part_message(err: &str) -> String {
+fn not_a_part(e: &crate::store::dataset::DatasetError) -> PartProblem {
     const DISABLED: &str = "Disabled feature at compile time: ";
-    match err.find(DISABLED) {
-        Some(i) => {
-            let feature = err[i + DISABLED.len()..]
+    // The whole cause chain: the reader's words are in the error's source.
+    let mut text = e.to_string();
+    let mut cause = std::error::Error::source(e);
+    while let Some(c) = cause {
+        text = format!("{text}: {c}");
+        cause = c.source();
+    }
+    match text.find(DISABLED) {
+        Some(i) => PartProblem::ForeignFeature {
+            feature: text[i + DISABLED.len()..]
                 .split_whitespace()
                 .next()
-                .unwrap_or("?");
-            format!("not a skidlab part file: it uses a Parquet feature skidlab never writes ({feature} compression)")
-        }
-        None => format!("cannot read it: {err}"),
+                .unwrap_or("?")
+                .to_string(),
+        },
+        None => PartProblem::Unreadable {
+            what: "read",
+            detail: text,
+        },
     }
 }
 

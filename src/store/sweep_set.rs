@@ -268,7 +268,7 @@ impl Walk {
                             self.unhashed_parts += (pm.schema_version < 2) as u64;
                             self.verified.push(f);
                         }
-                        Err(why) => self.bad_parts.push((f, why)),
+                        Err(why) => self.bad_parts.push((f, why.to_string())),
                     }
                 }
             }
