@@ -190,3 +190,47 @@ fn report_and_summarize_take_the_same_view_flags() {
         assert!(t.contains("no-sweep"), "{cmd}: {t}");
     }
 }
+
+/// A sweep with a manifest and no parts yet (a Slurm shard that has just started): `report`
+/// and `summarize --plots` say there are no rows, they do not panic (issue 21, item 7).
+#[test]
+fn a_sweep_without_rows_yet_has_no_figures_and_no_panic() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = sweep(
+        dir.path(),
+        "name = 'norows'\nseed = 1\nhorizon_s = 2.0\nreplicates = 2\n[metrics]\nt_skip_s = 1.0\n[axes]\ndelay_s = { values = [0.0, 0.01] }\nhold_s = { values = [0.005, 0.01] }\n",
+    );
+    for f in std::fs::read_dir(out.join("runs")).unwrap() {
+        std::fs::remove_file(f.unwrap().path()).unwrap();
+    }
+    let html = dir.path().join("r.html");
+    let o = skidlab()
+        .args([
+            "report",
+            out.to_str().unwrap(),
+            "--out",
+            html.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    let t = text(&o);
+    assert!(o.status.success() && !t.contains("panicked"), "{t}");
+    let page = std::fs::read_to_string(&html).unwrap();
+    assert!(
+        page.contains("no rows yet"),
+        "the report says why it has no figures"
+    );
+    let figs = dir.path().join("figs");
+    let o = skidlab()
+        .args([
+            "summarize",
+            out.to_str().unwrap(),
+            "--plots",
+            figs.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    let t = text(&o);
+    assert!(o.status.success() && !t.contains("panicked"), "{t}");
+    assert!(t.contains("no rows yet"), "{t}");
+}

@@ -221,7 +221,11 @@ fn figures(
 ) -> Result<String> {
     let sc = Scale::default();
     let mut out = String::from("<h2>Figures</h2>\n");
-    for (stem, fig) in summarize::sweep_figures(set, r, threshold)? {
+    let sweep = summarize::sweep_figures(set, r, threshold)?;
+    if sweep.is_empty() {
+        out.push_str("<p class=\"note\">No figures: the sweep has no rows yet.</p>\n");
+    }
+    for (stem, fig) in sweep {
         let _ = writeln!(
             out,
             "<figure id=\"{}\">\n{}\n<figcaption>{}</figcaption></figure>",

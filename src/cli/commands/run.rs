@@ -28,7 +28,7 @@ pub(crate) fn run_experiment(a: RunArgs, reg: &Registry) -> Result<()> {
     let (shard, out) = (opts.shard, opts.out_dir.clone());
     let progress = SweepProgress::new(super::super::progress::ProgressOptions {
         quiet: a.quiet,
-        log_every: (a.log_every > 0.0).then(|| std::time::Duration::from_secs_f64(a.log_every)),
+        log_every: log_every(&a)?,
         headline: format!(
             "skidlab run {} → {} (shard {}/{} of {} runs), {threads_used} thread(s), estimate {} (release build)",
             plan.name,
@@ -78,7 +78,7 @@ fn run_adaptive(
     let progress = RoundProgress {
         progress: SweepProgress::new(super::super::progress::ProgressOptions {
             quiet: a.quiet,
-            log_every: (a.log_every > 0.0).then(|| std::time::Duration::from_secs_f64(a.log_every)),
+            log_every: log_every(&a)?,
             headline: format!(
                 "skidlab run {} → {} (adaptive, shard {}/{}), {threads_used} thread(s)",
                 plan.name,
@@ -181,6 +181,20 @@ fn print_adaptive_done(
     Ok(())
 }
 
+/// `--log-every` as a period (`None` for 0: no periodic lines), checked: finite, ≥ 0 and at
+/// most a year (beyond that no line would ever be printed; a `Duration` cannot hold 1e300 s).
+fn log_every(a: &RunArgs) -> Result<Option<std::time::Duration>> {
+    const MAX_S: f64 = 366.0 * 86_400.0;
+    if !(a.log_every.is_finite() && (0.0..=MAX_S).contains(&a.log_every)) {
+        return Err(UsageError(format!(
+            "--log-every: needs a number of seconds from 0 (no periodic lines) to {MAX_S} (a year), got {}",
+            a.log_every
+        ))
+        .into());
+    }
+    Ok((a.log_every > 0.0).then(|| std::time::Duration::from_secs_f64(a.log_every)))
+}
+
 /// The flags as the runner's options, checked.
 fn options(a: &RunArgs, plan: &crate::experiment::Plan) -> Result<SweepOptions> {
     let shard = resolve_shard(a.shard.as_deref())?;
@@ -195,13 +209,7 @@ fn options(a: &RunArgs, plan: &crate::experiment::Plan) -> Result<SweepOptions> 
         ))
         .into());
     }
-    if !(a.log_every.is_finite() && a.log_every >= 0.0) {
-        return Err(UsageError(format!(
-            "--log-every: needs a number of seconds ≥ 0 (0 = no periodic lines), got {}",
-            a.log_every
-        ))
-        .into());
-    }
+    log_every(&a)?;
     let out = a
         .out
         .clone()

@@ -306,7 +306,11 @@ fn write_figures(
         .with_context(|| format!("creating --plots directory {}", dir.display()))?;
     let sc = scale(a.dpi)?;
     let mut written = vec![];
-    for (stem, fig) in sweep_figures(set, r, a.view.threshold)? {
+    let sweep = sweep_figures(set, r, a.view.threshold)?;
+    if sweep.is_empty() {
+        eprintln!("note: no sweep figures: the sweep has no rows yet");
+    }
+    for (stem, fig) in sweep {
         written.extend(fig.save(&dir.join(stem), &sc)?);
     }
     for (stem, ctx, samples) in trace_figures(set, reg)? {
@@ -405,6 +409,10 @@ pub(crate) fn sweep_figures(
 ) -> Result<Vec<(String, SweepFigure)>> {
     use crate::analysis::group::summarize;
     let mut out = vec![];
+    if set.part_files()?.is_empty() {
+        // No rows yet (a shard that has just started): nothing to draw a sweep figure of.
+        return Ok(out);
+    }
     if let Some((x, y)) = &r.heat {
         let by = vec!["controller".to_string(), x.clone(), y.clone()];
         let s = summarize(set, &by)?;
