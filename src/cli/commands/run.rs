@@ -209,7 +209,7 @@ fn options(a: &RunArgs, plan: &crate::experiment::Plan) -> Result<SweepOptions> 
         ))
         .into());
     }
-    log_every(&a)?;
+    log_every(a)?;
     let out = a
         .out
         .clone()
