@@ -153,20 +153,28 @@ pub(crate) fn resolve_shard(arg: Option<&str>) -> Result<Shard> {
 /// The most worker threads `--threads` may ask for, and where the bound comes from: 4 × the
 /// logical CPUs, or `SKIDLAB_MAX_THREADS` where set (oversubscription past that only thrashes
 /// the machine: `--threads 100000` once brought one to a load average of 3 000).
-pub(crate) fn max_threads() -> (usize, String) {
-    match std::env::var("SKIDLAB_MAX_THREADS")
-        .ok()
-        .and_then(|v| v.trim().parse::<usize>().ok())
-        .filter(|&n| n > 0)
-    {
-        Some(n) => (n, "set by SKIDLAB_MAX_THREADS".into()),
-        None => (
+pub(crate) fn max_threads() -> Result<(usize, String)> {
+    match std::env::var("SKIDLAB_MAX_THREADS") {
+        Err(std::env::VarError::NotPresent) => Ok((
             4 * logical_cpus(),
             format!(
                 "4 × the {} logical CPUs here; set SKIDLAB_MAX_THREADS to raise it",
                 logical_cpus()
             ),
-        ),
+        )),
+        // Set but not a positive whole number: say so, rather than use the default silently.
+        Ok(v) if v.trim().parse::<usize>().is_ok_and(|n| n > 0) => Ok((
+            v.trim().parse().expect("checked"),
+            "set by SKIDLAB_MAX_THREADS".into(),
+        )),
+        Ok(v) => Err(UsageError(format!(
+            "SKIDLAB_MAX_THREADS: needs a whole number ≥ 1, got {v:?}; unset it for the default (4 × the logical CPUs)"
+        ))
+        .into()),
+        Err(std::env::VarError::NotUnicode(v)) => Err(UsageError(format!(
+            "SKIDLAB_MAX_THREADS: needs a whole number ≥ 1, got {v:?}"
+        ))
+        .into()),
     }
 }
 
@@ -178,7 +186,7 @@ pub(crate) fn logical_cpus() -> usize {
 
 /// `--threads N`, checked: at least 1, at most [`max_threads`].
 pub(crate) fn resolve_threads(arg: Option<usize>) -> Result<Option<usize>> {
-    let (max, why) = max_threads();
+    let (max, why) = max_threads()?;
     match arg {
         Some(0) => Err(UsageError("--threads: needs at least 1".into()).into()),
         Some(n) if n > max => Err(UsageError(format!(

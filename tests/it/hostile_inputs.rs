@@ -192,6 +192,17 @@ fn every_hostile_input_is_a_clear_usage_error() {
     );
     c.env = vec![("SKIDLAB_MAX_THREADS", "2")];
     cases.push(c);
+    // A bound that is set but not a positive whole number is an error, not ignored (issue 21,
+    // item 15).
+    for bad in ["abc", "0", "-1", ""] {
+        let mut c = case(
+            "bad max threads",
+            &["plan", &ok, "--threads", "1"],
+            &["SKIDLAB_MAX_THREADS", "whole number"],
+        );
+        c.env = vec![("SKIDLAB_MAX_THREADS", bad)];
+        cases.push(c);
+    }
     let mut c = case(
         "no duplicated hint",
         &["simulate", "--hold", "0.001"],
