@@ -80,7 +80,16 @@ fn grid_axis(site: &AxisSite, a: &AxisFile) -> Result<Option<Vec<AxisValue>>, Ex
         if v.is_empty() {
             return Err(site.err("empty grid: give at least one value"));
         }
-        return Ok(Some(to_values(v)));
+        let values = to_values(v);
+        // A value twice would make two grid points of one setting, each with its own seeds:
+        // twice the runs, and groups that pool them.
+        if let Some(i) = (1..values.len()).find(|&i| values[..i].contains(&values[i])) {
+            return Err(site.err(format!(
+                "the value {} is listed twice; list each value once (use more replicates for more runs)",
+                values[i]
+            )));
+        }
+        return Ok(Some(values));
     }
     if let Some((lo, hi, n)) = a.linspace {
         site.finite(lo, "linspace start")?;

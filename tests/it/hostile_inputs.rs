@@ -98,6 +98,9 @@ fn every_hostile_input_is_a_clear_usage_error() {
         // A log period a Duration cannot hold is a usage error, not a panic (issue 21, item 9).
         case("log every 1e300", &["run", &tiny, "--out", &nd("log1e300"), "--log-every", "1e300"], &["--log-every", "a year"]),
         case("log every inf", &["run", &tiny, "--out", &nd("loginf"), "--log-every", "inf"], &["--log-every"]),
+        // A column or a grid value given twice is refused (issue 21, item 15).
+        case("by twice", &["summarize", &s(&sweep), "--by", "controller,controller"], &["--by", "`controller` is given twice"]),
+        plan_file(d, "grid value twice", "name = 'x'\n[axes]\ndelay_s = { values = [0.0, 0.01, 0.0] }\n", &["axes.delay_s", "listed twice"]),
         // Grids stay bounded (item 7).
         plan_file(d, "linspace 1e12", "name = 'x'\n[axes]\nnoise_scale = { linspace = [0.0, 1.0, 1000000000000] }\n", &["axes.noise_scale", "at most 1000000"]),
         plan_file(d, "logspace 1e9", "name = 'x'\n[axes]\nd0_m = { logspace = [0.1, 0.3, 1000000000] }\n", &["axes.d0_m", "at most"]),

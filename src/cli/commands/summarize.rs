@@ -115,8 +115,13 @@ pub(crate) fn resolve(
     } else {
         a.by.clone()
     };
-    for b in &by {
+    for (i, b) in by.iter().enumerate() {
         check_col(b, "--by")?;
+        if by[..i].contains(b) {
+            return Err(
+                UsageError(format!("--by: `{b}` is given twice; name each column once")).into(),
+            );
+        }
     }
     check_threshold_and_boundary(a, m, reg)?;
     let heat = match &a.heatmap {
