@@ -478,3 +478,27 @@ fn a_huge_plan_starts_at_once_and_stops_on_ctrl_c() {
         text(&c)
     );
 }
+
+/// A pandas-written (snappy) file posing as chunk 1 of a schema-1 directory: its run ids cannot
+/// be read with the features skidlab builds, and `check` says it is not a skidlab part (the
+/// reader's "Disabled feature" is in the error's cause chain, which the verdict must look
+/// through; a regression the analysis check caught once).
+#[test]
+fn a_foreign_snappy_file_in_a_schema_1_directory_is_named_not_a_part() {
+    let t = tempfile::tempdir().unwrap();
+    let fixtures = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures");
+    let dir = t.path().join("schema1");
+    copy_dir(&fixtures.join("schema1"), &dir);
+    std::fs::copy(
+        fixtures.join("foreign/pandas-snappy.parquet"),
+        dir.join("part-s0001of0001-c000001.parquet"),
+    )
+    .unwrap();
+    let o = skidlab().args(["check", s(&dir)]).output().unwrap();
+    let out = text(&o);
+    assert_eq!(o.status.code(), Some(1), "{out}");
+    assert!(
+        out.contains("c000001.parquet: not a skidlab part file: it uses a Parquet feature skidlab never writes (snap compression)"),
+        "{out}"
+    );
+}
