@@ -8,7 +8,9 @@
 //! assert_eq!(r.controller_names(), ["lyapunov", "dfl"]);
 //! let spec = r.controller("dfl", &toml::Table::new()).unwrap();
 //! assert_eq!(spec.name(), "dfl");
-//! assert!(r.controller("pid", &toml::Table::new()).unwrap_err().contains("lyapunov, dfl"));
+//! let e = r.controller("pid", &toml::Table::new()).unwrap_err();
+//! assert_eq!(e.param, "controller");
+//! assert!(e.message.contains("lyapunov, dfl"), "{e}");
 //! ```
 
 use crate::control::{Controller, Dfl, Lyapunov};
@@ -23,7 +25,7 @@ struct ControllerEntry {
     counters: &'static [&'static str],
     gain_keys: &'static [&'static str],
     from_gains: fn(&toml::Table) -> Result<ControllerSpec, ParamError>,
-    from_json: fn(serde_json::Value) -> Result<ControllerSpec, String>,
+    from_json: fn(serde_json::Value) -> Result<ControllerSpec, ParamError>,
 }
 
 impl std::fmt::Debug for ControllerEntry {
@@ -54,7 +56,7 @@ struct ReferenceEntry {
     kind: &'static str,
     /// `(name, parameters without `kind`)` → the named reference.
     from_table: fn(&str, &toml::Table) -> Result<ReferenceSpec, ParamError>,
-    from_json: fn(&str, serde_json::Value) -> Result<ReferenceSpec, String>,
+    from_json: fn(&str, serde_json::Value) -> Result<ReferenceSpec, ParamError>,
 }
 
 impl std::fmt::Debug for ReferenceEntry {
@@ -78,9 +80,9 @@ fn reference_from_table<R: ReferenceKind>(
 fn reference_from_json<R: ReferenceKind>(
     name: &str,
     v: serde_json::Value,
-) -> Result<ReferenceSpec, String> {
-    let r: R = serde_json::from_value(v).map_err(|e| e.to_string())?;
-    ReferenceSpec::new(name, r).map_err(|e| e.to_string())
+) -> Result<ReferenceSpec, ParamError> {
+    let r: R = serde_json::from_value(v).map_err(|e| ParamError::new("params", e.to_string()))?;
+    ReferenceSpec::new(name, r).map_err(|e| e.prefixed("params"))
 }
 
 /// The controllers and reference kinds (by name) a run can use.
@@ -146,11 +148,11 @@ impl Registry {
     }
 
     /// Kind `kind` with its default parameters, named after the kind (`reference = "circle"`).
-    pub fn default_reference(&self, kind: &str) -> Result<ReferenceSpec, String> {
+    pub fn default_reference(&self, kind: &str) -> Result<ReferenceSpec, ParamError> {
         let e = self
             .reference_entry(kind)
-            .ok_or_else(|| self.unknown_kind(kind))?;
-        (e.from_table)(kind, &toml::Table::new()).map_err(|e| e.to_string())
+            .ok_or_else(|| ParamError::new("reference", self.unknown_kind(kind)))?;
+        (e.from_table)(kind, &toml::Table::new())
     }
 
     /// A named reference from its table `[references.<name>]`: `kind = "..."` and the kind's
@@ -175,10 +177,10 @@ impl Registry {
     }
 
     /// A reference as [`ReferenceSpec`] serialises it: `{"name", "kind", "params"}`.
-    pub fn reference_from_json(&self, v: &serde_json::Value) -> Result<ReferenceSpec, String> {
+    pub fn reference_from_json(&self, v: &serde_json::Value) -> Result<ReferenceSpec, ParamError> {
         let kind = v["kind"]
             .as_str()
-            .ok_or("key `kind`: needs the reference's kind")?;
+            .ok_or_else(|| ParamError::new("kind", "needs the reference's kind"))?;
         let name = v["name"].as_str().unwrap_or(kind);
         // Schema 1 wrote the parameters beside `kind`, without `name` and `params`.
         let params = match v.get("params") {
@@ -191,8 +193,8 @@ impl Registry {
         };
         let e = self
             .reference_entry(kind)
-            .ok_or_else(|| self.unknown_kind(kind))?;
-        (e.from_json)(name, params).map_err(|err| format!("key `params`: {err}"))
+            .ok_or_else(|| ParamError::new("kind", self.unknown_kind(kind)))?;
+        (e.from_json)(name, params)
     }
 
     /// This registry with law `C` added.
@@ -264,11 +266,15 @@ impl Registry {
 
     /// Law `name` with its parameters from an experiment's whole `[gains]` table. The error of
     /// an unknown name lists the registered ones.
-    pub fn controller(&self, name: &str, gains: &toml::Table) -> Result<ControllerSpec, String> {
+    pub fn controller(
+        &self,
+        name: &str,
+        gains: &toml::Table,
+    ) -> Result<ControllerSpec, ParamError> {
         let e = self
             .entry(name)
-            .ok_or_else(|| self.unknown_controller(name))?;
-        (e.from_gains)(gains).map_err(|e| format!("gains.{e}"))
+            .ok_or_else(|| ParamError::new("controller", self.unknown_controller(name)))?;
+        (e.from_gains)(gains).map_err(|e| e.prefixed("gains"))
     }
 
     /// Law `name` with its parameters from an experiment's `[gains]`, the error as a
@@ -301,29 +307,35 @@ impl Registry {
     }
 
     /// A controller as [`ControllerSpec`] serialises it: `{"name": ..., "params": {...}}`.
-    pub fn controller_from_json(&self, v: &serde_json::Value) -> Result<ControllerSpec, String> {
+    pub fn controller_from_json(
+        &self,
+        v: &serde_json::Value,
+    ) -> Result<ControllerSpec, ParamError> {
         // Schema 1 (skidlab 0.1 before the registry) wrote `{"kind": law, law: {gains}, …}`.
         let (name, params) = match (v["name"].as_str(), v["kind"].as_str()) {
             (Some(n), _) => (n, v["params"].clone()),
             (None, Some(k)) => (k, v[k].clone()),
-            (None, None) => return Err("key `name`: needs the controller's name".into()),
+            (None, None) => return Err(ParamError::new("name", "needs the controller's name")),
         };
         let e = self
             .entry(name)
-            .ok_or_else(|| self.unknown_controller(name))?;
-        (e.from_json)(params).map_err(|err| format!("key `params`: {err}"))
+            .ok_or_else(|| ParamError::new("name", self.unknown_controller(name)))?;
+        (e.from_json)(params)
     }
 
     /// A run's configuration as it serialises (`simulate --json` prints it under
     /// `parameters`), its law resolved through this registry.
-    pub fn run_config_from_json(&self, v: &serde_json::Value) -> Result<RunConfig, String> {
-        let mut cfg: RunConfig = serde_json::from_value(v.clone()).map_err(|e| e.to_string())?;
+    /// Errors name the key within `v`.
+    pub fn run_config_from_json(&self, v: &serde_json::Value) -> Result<RunConfig, ParamError> {
+        let mut cfg: RunConfig = serde_json::from_value(v.clone())
+            // The object itself (serde names the field it missed): an empty key.
+            .map_err(|e| ParamError::new("", e.to_string()))?;
         cfg.controller = self
             .controller_from_json(&v["controller"])
-            .map_err(|e| format!("controller: {e}"))?;
+            .map_err(|e| e.prefixed("controller"))?;
         cfg.reference = self
             .reference_from_json(&v["reference"])
-            .map_err(|e| format!("reference: {e}"))?;
+            .map_err(|e| e.prefixed("reference"))?;
         Ok(cfg)
     }
 }

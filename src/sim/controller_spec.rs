@@ -180,7 +180,8 @@ impl Serialize for ControllerSpec {
 /// Parameters of law `C` from JSON (as [`ControllerSpec`] serialises them).
 pub(crate) fn spec_from_json<C: Controller>(
     params: serde_json::Value,
-) -> Result<ControllerSpec, String> {
-    let p: C::Params = serde_json::from_value(params).map_err(|e| e.to_string())?;
-    ControllerSpec::new::<C>(p).map_err(|e| e.to_string())
+) -> Result<ControllerSpec, crate::ParamError> {
+    let p: C::Params = serde_json::from_value(params)
+        .map_err(|e| crate::ParamError::new("params", e.to_string()))?;
+    ControllerSpec::new::<C>(p).map_err(|e| e.prefixed("params"))
 }

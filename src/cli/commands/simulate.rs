@@ -69,10 +69,10 @@ pub(crate) fn simulate(a: SimulateArgs, reg: &Registry) -> Result<()> {
 fn from_flags(a: &SimulateArgs, reg: &Registry) -> Result<RunConfig> {
     let reference = reg
         .default_reference(&a.reference)
-        .map_err(|e| UsageError(format!("--reference: {e}")))?;
+        .map_err(|e| UsageError(format!("--reference: {}", e.message)))?;
     let controller = reg
         .controller(&a.controller, &toml::Table::new())
-        .map_err(|e| UsageError(format!("--controller: {e}")))?;
+        .map_err(|e| UsageError(format!("--controller: {}", e.message)))?;
     let mut plant = robot(a.robot);
     plant.friction_law = a.friction;
     if let Some(TorqueLimit(l)) = a.torque_limit {
@@ -106,8 +106,14 @@ fn from_json(path: &std::path::Path, reg: &Registry) -> Result<(RunConfig, u64)>
         .map_err(|e| UsageError(format!("--from-json {}: not JSON: {e}", path.display())))?;
     let cfg = reg.run_config_from_json(&v["parameters"]).map_err(|e| {
         UsageError(format!(
-            "--from-json {}: key `parameters`: {e} (expected the object `simulate --json` prints)",
-            path.display()
+            "--from-json {}: key `{}`: {} (expected the object `simulate --json` prints)",
+            path.display(),
+            if e.param.is_empty() {
+                "parameters".to_string()
+            } else {
+                format!("parameters.{}", e.param)
+            },
+            e.message
         ))
     })?;
     let seed = v["seed"].as_u64().ok_or_else(|| {
