@@ -103,6 +103,9 @@ pub struct SweepProgress {
     /// each get one), removed by `finish`.
     bar: Mutex<Option<ProgressBar>>,
     tty_bar: bool,
+    /// `on_start` came and `finish` has not yet: so each round (or sweep) is finished once,
+    /// and a search decided before any round runs prints no empty "finished: 0/0" line.
+    started: std::sync::atomic::AtomicBool,
     log: Option<ProgressOptions>,
     counters: Arc<Counters>,
     ticker: Mutex<Option<(std::sync::mpsc::Sender<()>, std::thread::JoinHandle<()>)>>,
@@ -116,6 +119,7 @@ impl SweepProgress {
         SweepProgress {
             bar: Mutex::new(None),
             tty_bar,
+            started: std::sync::atomic::AtomicBool::new(false),
             log,
             counters: Arc::new(Counters {
                 t0: Instant::now(),
@@ -132,6 +136,9 @@ impl SweepProgress {
 
     /// Remove the bar, stop the log lines (printing a last one).
     pub fn finish(&self) {
+        if !self.started.swap(false, Ordering::SeqCst) {
+            return;
+        }
         if let Some(b) = self.bar.lock().expect("not poisoned").take() {
             b.finish_and_clear();
         }
@@ -147,6 +154,7 @@ impl SweepProgress {
 
 impl SweepObserver for SweepProgress {
     fn on_start(&self, info: &StartInfo) {
+        self.started.store(true, Ordering::SeqCst);
         let c = &self.counters;
         *c.runs_t0.lock().expect("not poisoned") = Instant::now();
         c.shard_runs.store(info.shard_runs, Ordering::Relaxed);

@@ -312,3 +312,28 @@ fn adaptive_flags_and_keys_are_checked() {
         assert!(text(&o).contains("bad.toml"), "{}", text(&o));
     }
 }
+
+/// Off a terminal, an adaptive sweep logs each round's start and finish once, and no empty
+/// "finished: 0/0 runs" line when the search is decided; its stdout has one line per round.
+#[test]
+fn each_round_is_logged_once_and_nothing_after_the_search_is_decided() {
+    let (t, f) = setup();
+    let out = t.path().join("out");
+    let o = skidlab()
+        .args(["run", f.to_str().unwrap(), "--log-every", "0", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let (stdout, stderr) = (
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr),
+    );
+    let rounds = stdout.lines().filter(|l| l.starts_with("round ")).count();
+    let starts = stderr.lines().filter(|l| l.contains(" start: ")).count();
+    let finished = stderr.lines().filter(|l| l.contains(" finished: ")).count();
+    assert!(rounds >= 2, "{stdout}");
+    assert_eq!(starts, rounds, "{stderr}");
+    assert_eq!(finished, rounds, "{stderr}");
+    assert!(!stderr.contains("finished: 0/0"), "{stderr}");
+}
