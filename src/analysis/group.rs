@@ -145,13 +145,14 @@ const METRIC_COLUMNS: [&str; 6] = [
 ];
 
 impl Acc {
-    /// One run: failed, or its `[rms, max error, peak torque, mean |torque|, saturated]`.
-    fn add(&mut self, failed: bool, [rms, mx, peak, mean, sat]: [f64; 5]) {
+    /// One run: failed (`None`), or its `[rms, max error, peak torque, mean |torque|,
+    /// saturated]`.
+    fn add(&mut self, metrics: Option<[f64; 5]>) {
         self.runs += 1;
-        if failed {
+        let Some([rms, mx, peak, mean, sat]) = metrics else {
             self.failures += 1;
             return;
-        }
+        };
         if rms.is_finite() {
             self.rms.push(rms);
         }
@@ -239,8 +240,10 @@ pub fn summarize(set: &SweepSet, by: &[String]) -> Result<Summary, SweepSetError
                     dataset::cell(arrays[i_failed].as_ref(), r),
                     Cell::Bool(true)
                 );
-                let metrics = [i_rms, i_max, i_peak, i_mean, i_sat].map(|i| num(i, r));
-                groups.entry(key).or_default().add(failed, metrics);
+                // A failed run's metrics are not read: they count only towards the rate.
+                let metrics =
+                    (!failed).then(|| [i_rms, i_max, i_peak, i_mean, i_sat].map(|i| num(i, r)));
+                groups.entry(key).or_default().add(metrics);
             }
             Ok(())
         })?;
