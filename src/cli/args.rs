@@ -143,6 +143,11 @@ pub struct SummarizeArgs {
 /// (one flag group, so that both commands read the same flags the same way).
 #[derive(Clone, Debug, Args)]
 pub struct ViewArgs {
+    /// Where directories hold some run twice (a shard written twice, at one chunk size or at
+    /// two), keep the copy of the directory named first instead of refusing the set; what
+    /// was left out is reported.
+    #[arg(long)]
+    pub dedupe: bool,
     /// Group by these columns (comma-separated). Default: controller and every grid axis.
     #[arg(long, value_delimiter = ',')]
     pub by: Vec<String>,
@@ -189,6 +194,10 @@ pub struct CheckArgs {
     /// Skip hashing every part (footers and identities are still checked).
     #[arg(long)]
     pub fast: bool,
+    /// Where directories hold some run twice (a shard written twice), keep the copy of the
+    /// directory named first instead of refusing the set; what was left out is reported.
+    #[arg(long)]
+    pub dedupe: bool,
     /// Output format: table or json.
     #[arg(long, value_enum, default_value = "table")]
     pub format: FormatArg,

@@ -86,9 +86,10 @@ impl ErrorKind {
 #[error("the sweep is incomplete")]
 pub struct Incomplete;
 
-/// The sweep set of `dirs` (a set of different sweeps is a usage error, see [`ErrorKind`]).
-pub(crate) fn open_set(dirs: &[std::path::PathBuf]) -> Result<SweepSet> {
-    Ok(SweepSet::open(dirs)?)
+/// The sweep set of `dirs` (a set of different sweeps is a usage error, see [`ErrorKind`]),
+/// keeping one copy of runs held twice if `dedupe`.
+pub(crate) fn open_set(dirs: &[std::path::PathBuf], dedupe: bool) -> Result<SweepSet> {
+    Ok(SweepSet::open(dirs)?.dedupe(dedupe))
 }
 
 /// Some part files failed verification (exit code 1: corrupt output).

@@ -24,7 +24,12 @@ pub struct CheckReport {
     /// The first (up to ten) missing run ids.
     pub missing_run_ids_first: Vec<u64>,
     pub bad_parts: Vec<BadPart>,
-    pub duplicated_parts: Vec<String>,
+    /// Some run is held by two parts (a shard written twice) and no copy was chosen.
+    pub over_complete: bool,
+    /// Parts left out because a part verified before them holds some of their runs.
+    pub overlapping_parts: Vec<OverlappingPart>,
+    /// `--dedupe`: one copy of each run was kept on purpose.
+    pub deduplicated: bool,
     /// Schema-1 parts, written before checksums (their run ids were checked instead).
     pub unhashed_parts: u64,
     pub shard_count: u64,
@@ -54,6 +59,14 @@ pub struct BadPart {
     pub problem: String,
 }
 
+/// A part holding runs that a kept part holds too.
+#[derive(Clone, Debug, Serialize)]
+pub struct OverlappingPart {
+    pub file: String,
+    /// The kept part it overlaps.
+    pub overlaps: String,
+}
+
 /// One shard's state: what its manifest says and whether a writer holds it now.
 #[derive(Clone, Debug, Serialize)]
 pub struct ShardState {
@@ -72,8 +85,9 @@ pub struct ShardState {
 }
 
 /// Check the sweep in `dirs` (one sweep's directories, e.g. its shards).
-pub fn check(dirs: &[PathBuf], mode: Verify) -> Result<CheckReport, SweepSetError> {
-    let mut set = SweepSet::open(dirs)?;
+/// With `dedupe`, runs held twice are kept once ([`SweepSet::dedupe`]).
+pub fn check(dirs: &[PathBuf], mode: Verify, dedupe: bool) -> Result<CheckReport, SweepSetError> {
+    let mut set = SweepSet::open(dirs)?.dedupe(dedupe);
     let c = set.verify(mode)?;
     let m = set.manifest().clone();
     let problems = c.problems();
@@ -86,7 +100,7 @@ pub fn check(dirs: &[PathBuf], mode: Verify) -> Result<CheckReport, SweepSetErro
         schema_version: m.schema_version,
         total_runs: c.total_runs,
         verified_runs: c.rows,
-        complete: problems.is_empty(),
+        complete: c.is_complete() && problems.is_empty(),
         corrupt: c.is_corrupt(),
         hashed: mode == Verify::Full,
         missing_runs: c.missing_runs,
@@ -99,17 +113,22 @@ pub fn check(dirs: &[PathBuf], mode: Verify) -> Result<CheckReport, SweepSetErro
                 problem: why.clone(),
             })
             .collect(),
-        duplicated_parts: c
-            .duplicated_parts
+        over_complete: c.is_over_complete(),
+        overlapping_parts: c
+            .overlapping_parts
             .iter()
-            .map(|f| f.display().to_string())
+            .map(|o| OverlappingPart {
+                file: o.part.display().to_string(),
+                overlaps: o.kept.display().to_string(),
+            })
             .collect(),
+        deduplicated: c.deduplicated,
         unhashed_parts: c.unhashed_parts,
         shard_count: c.shard_count,
         missing_shards: c.missing_shards.clone(),
         shards_to_resubmit: c.shards_with_missing.clone(),
         shards: shard_states(&set, &c),
-        problems,
+        problems: problems.into_iter().chain(c.dedupe_notes()).collect(),
         manifests: set.manifests.len(),
     })
 }

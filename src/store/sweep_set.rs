@@ -29,13 +29,22 @@ pub struct SweepSet {
     pub manifests: Vec<(PathBuf, Manifest)>,
     /// The parts that passed [`SweepSet::verify`], once it has run.
     verified: Option<Vec<PathBuf>>,
+    /// Keep one copy of runs held twice (see [`SweepSet::dedupe`]).
+    dedupe: bool,
 }
 
 impl SweepSet {
     /// Open `dirs`, refusing outputs of different experiments (manifest hashes differ).
+    /// A directory named twice (`A` and `./A`, or through a symlink) is read once.
     pub fn open(dirs: &[PathBuf]) -> Result<SweepSet, SweepSetError> {
         let mut manifests = vec![];
-        for d in dirs {
+        let mut canonical = BTreeSet::new();
+        let dirs: Vec<PathBuf> = dirs
+            .iter()
+            .filter(|d| canonical.insert(std::fs::canonicalize(d).unwrap_or_else(|_| (*d).clone())))
+            .cloned()
+            .collect();
+        for d in &dirs {
             let m = Manifest::read_all(d)?;
             if m.is_empty() {
                 return Err(SweepSetError::NotASweep(d.clone()));
@@ -54,10 +63,21 @@ impl SweepSet {
             return Err(SweepSetError::Different(list.join(" vs ")));
         }
         Ok(SweepSet {
-            dirs: dirs.to_vec(),
+            dirs,
             manifests,
             verified: None,
+            dedupe: false,
         })
+    }
+
+    /// Where the directories hold some run more than once (the same shard written twice, at
+    /// one or at two chunk sizes), keep one copy instead of refusing the set: directories in
+    /// the order given, parts in name order within each, a part is kept unless one of its runs
+    /// is held by a part kept before it. The dropped parts are listed in
+    /// [`Completeness::overlapping_parts`].
+    pub fn dedupe(mut self, yes: bool) -> SweepSet {
+        self.dedupe = yes;
+        self
     }
 
     /// The first manifest (all describe the same experiment).
@@ -122,7 +142,8 @@ impl SweepSet {
             rows: 0,
             missing_runs: 0,
             missing_examples: vec![],
-            duplicated_parts: vec![],
+            overlapping_parts: vec![],
+            deduplicated: self.dedupe,
             bad_parts: vec![],
             unhashed_parts: 0,
             shard_count: 0,
@@ -137,8 +158,8 @@ impl SweepSet {
             all.rows += c.rows;
             all.missing_runs += c.missing_runs;
             all.missing_examples.extend(&c.missing_examples);
-            all.duplicated_parts
-                .extend(c.duplicated_parts.iter().cloned());
+            all.overlapping_parts
+                .extend(c.overlapping_parts.iter().cloned());
             all.bad_parts.extend(c.bad_parts.iter().cloned());
             all.unhashed_parts += c.unhashed_parts;
             all.shard_count = all.shard_count.max(c.shard_count);
@@ -175,7 +196,7 @@ impl SweepSet {
         }
         verified.extend(std::mem::take(&mut walk.verified));
         verified.sort();
-        let mut c = walk.completeness(shard_count, total);
+        let mut c = walk.completeness(shard_count, total, self.dedupe);
         c.missing_shards = (1..=shard_count)
             .filter(|k| !ours.iter().any(|(_, m)| m.shard_index == *k))
             .collect();
@@ -208,12 +229,34 @@ fn one_shard_count(ours: &[&(PathBuf, Manifest)]) -> Result<u64, SweepSetError> 
 /// What the verification of one round's directories found so far.
 #[derive(Default)]
 struct Walk {
-    /// (shard index) → (manifest, chunks verified with their rows).
-    shards: BTreeMap<u64, (Manifest, BTreeMap<u64, u64>)>,
+    /// (shard index) → its first manifest and the runs held by verified parts.
+    shards: BTreeMap<u64, (Manifest, Spans)>,
     bad_parts: Vec<(PathBuf, String)>,
-    duplicated_parts: Vec<PathBuf>,
+    overlapping_parts: Vec<Overlap>,
     unhashed_parts: u64,
     verified: Vec<PathBuf>,
+}
+
+/// The runs of one shard held by verified parts: shard-local run indices `lo..hi` → (hi, the
+/// part). Disjoint, so a run is counted once whatever chunk sizes the parts were written at.
+type Spans = BTreeMap<u64, (u64, PathBuf)>;
+
+/// A part holding runs that another, kept, part holds too.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Overlap {
+    /// The part left out.
+    pub part: PathBuf,
+    /// The kept part it overlaps (the first such).
+    pub kept: PathBuf,
+}
+
+/// The kept part whose runs overlap `lo..hi`, if any.
+fn overlapping(spans: &Spans, lo: u64, hi: u64) -> Option<&PathBuf> {
+    spans
+        .range(..hi)
+        .next_back()
+        .filter(|(_, (end, _))| *end > lo)
+        .map(|(_, (_, part))| part)
 }
 
 impl Walk {
@@ -259,12 +302,14 @@ impl Walk {
             }
             match self.claim(&f, parsed, &here, dir) {
                 Err(why) => self.bad_parts.push((f, why)),
-                Ok(None) => self.duplicated_parts.push(f),
-                Ok(Some((pm, c))) => {
+                Ok(Claim::Overlaps(kept)) => self.overlapping_parts.push(Overlap { part: f, kept }),
+                Ok(Claim::Verify(pm, c, span)) => {
                     match integrity::verify_part(&f, pm, c, &ledgers[&pm.shard_index], mode) {
-                        Ok(rows) => {
+                        Ok(_rows) => {
                             let entry = self.shards.get_mut(&pm.shard_index).expect("claimed");
-                            entry.1.insert(c, rows);
+                            if let Some((lo, hi)) = span {
+                                entry.1.insert(lo, (hi, f.clone()));
+                            }
                             self.unhashed_parts += (pm.schema_version < 2) as u64;
                             self.verified.push(f);
                         }
@@ -281,15 +326,15 @@ impl Walk {
         Ok(())
     }
 
-    /// Which manifest and chunk the part `f` belongs to (`Ok(None)`: that chunk is verified
-    /// already, this is a copy), or why it belongs to none.
+    /// Which manifest and chunk the part `f` belongs to, with its shard-local runs (or the kept
+    /// part that holds some of them already), or why it belongs to none.
     fn claim<'m>(
         &mut self,
         f: &Path,
         parsed: Option<(crate::store::manifest::ShardName, u64)>,
         here: &[&'m Manifest],
         dir: &Path,
-    ) -> Result<Option<(&'m Manifest, u64)>, String> {
+    ) -> Result<Claim<'m>, String> {
         let Some((sn, c)) = parsed else {
             return Err(
                 "its name is not part-sKKKKofNNNN-cCCCCCC.parquet: not a skidlab part".into(),
@@ -312,11 +357,20 @@ impl Walk {
             .shards
             .entry(sn.index)
             .or_insert_with(|| ((*pm).clone(), BTreeMap::new()));
-        Ok((!entry.1.contains_key(&c)).then_some((*pm, c)))
+        // The runs it must hold by its own manifest's chunk size (`None`: no such chunk, which
+        // verification reports).
+        let span = integrity::PartIdentity::expected(pm, c).map(|id| {
+            let lo = c * id.chunk_runs;
+            (lo, lo + id.rows)
+        });
+        if let Some(kept) = span.and_then(|(lo, hi)| overlapping(&entry.1, lo, hi)) {
+            return Ok(Claim::Overlaps(kept.clone()));
+        }
+        Ok(Claim::Verify(*pm, c, span))
     }
 
     /// Rows and missing runs per shard of `shard_count` (of a `total`-run sweep).
-    fn completeness(self, shard_count: u64, total: u64) -> Completeness {
+    fn completeness(self, shard_count: u64, total: u64, deduplicated: bool) -> Completeness {
         let mut rows = 0u64;
         let mut missing_runs = 0u64;
         let mut missing_examples = vec![];
@@ -324,7 +378,7 @@ impl Walk {
         let mut shard_rows = vec![];
         for k in 1..=shard_count {
             let shard = crate::store::Shard::new(k, shard_count).expect("1 ≤ k ≤ count");
-            let Some((sm, chunks)) = self.shards.get(&k) else {
+            let Some((sm, spans)) = self.shards.get(&k) else {
                 missing_runs += shard.runs(total);
                 shards_with_missing.insert(k);
                 if missing_examples.len() < 10 {
@@ -333,17 +387,21 @@ impl Walk {
                 }
                 continue;
             };
-            let present: u64 = chunks.values().sum();
+            let present: u64 = spans.iter().map(|(lo, (hi, _))| hi - lo).sum();
             rows += present;
             shard_rows.push((k, present));
             if present < sm.shard_runs {
                 missing_runs += sm.shard_runs - present;
                 shards_with_missing.insert(k);
-                // The first missing chunk's first run ids, as examples.
-                let cr = sm.chunk_runs.max(1);
-                let first = (0..).find(|c| !chunks.contains_key(c)).unwrap_or(0);
-                let lo = first * cr;
-                let hi = (lo + cr).min(sm.shard_runs);
+                // The first gap's first run ids, as examples.
+                let mut lo = 0;
+                for (a, (b, _)) in spans {
+                    if *a > lo {
+                        break;
+                    }
+                    lo = *b;
+                }
+                let hi = spans.range(lo..).next().map_or(sm.shard_runs, |(a, _)| *a);
                 missing_examples.extend((lo..hi).take(10).map(|j| shard.run_id(j)));
             }
         }
@@ -354,7 +412,8 @@ impl Walk {
             rows,
             missing_runs,
             missing_examples,
-            duplicated_parts: self.duplicated_parts,
+            overlapping_parts: self.overlapping_parts,
+            deduplicated,
             bad_parts: self.bad_parts,
             unhashed_parts: self.unhashed_parts,
             shard_count,
@@ -367,6 +426,14 @@ impl Walk {
     }
 }
 
+/// What [`Walk::claim`] decided for a part.
+enum Claim<'m> {
+    /// Verify it as chunk `.1` of `.0`'s shard, holding shard-local runs `.2`.
+    Verify(&'m Manifest, u64, Option<(u64, u64)>),
+    /// Some of its runs are held by this kept part already.
+    Overlaps(PathBuf),
+}
+
 /// Whether a set of outputs is one complete, intact sweep.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Completeness {
@@ -377,8 +444,12 @@ pub struct Completeness {
     pub missing_runs: u64,
     /// Up to ten of the missing run ids, ascending.
     pub missing_examples: Vec<u64>,
-    /// Part files that repeat a shard's chunk already seen in another directory.
-    pub duplicated_parts: Vec<PathBuf>,
+    /// Part files holding runs that a part verified before them holds too (a shard written
+    /// twice, at one chunk size or at two): left out of the rows.
+    pub overlapping_parts: Vec<Overlap>,
+    /// The set was opened with [`SweepSet::dedupe`]: overlapping parts were left out on
+    /// purpose and do not make it incomplete.
+    pub deduplicated: bool,
     /// Part files that failed verification, and why: corrupt, foreign, or not skidlab's.
     pub bad_parts: Vec<(PathBuf, String)>,
     /// Verified parts without a checksum (written by schema 1, before ledgers existed).
@@ -399,9 +470,55 @@ pub struct Completeness {
 }
 
 impl Completeness {
-    /// Every run exactly once, in parts that passed verification, and nothing else.
+    /// Every run exactly once, in parts that passed verification, and nothing else (or, with
+    /// [`SweepSet::dedupe`], one chosen copy of each).
     pub fn is_complete(&self) -> bool {
-        self.missing_runs == 0 && self.duplicated_parts.is_empty() && self.bad_parts.is_empty()
+        self.missing_runs == 0 && !self.is_over_complete() && self.bad_parts.is_empty()
+    }
+
+    /// Some run is held more than once and no copy was chosen ([`SweepSet::dedupe`]): the
+    /// set cannot be summarised as it is.
+    pub fn is_over_complete(&self) -> bool {
+        !self.deduplicated && !self.overlapping_parts.is_empty()
+    }
+
+    /// Which directories hold runs another holds too: (left-out part's directory, kept part's
+    /// directory, parts), in order of first appearance.
+    pub fn overlapping_dirs(&self) -> Vec<(PathBuf, PathBuf, usize)> {
+        let sweep_dir = |p: &Path| {
+            let d = p.parent().unwrap_or(Path::new("."));
+            if d.file_name().is_some_and(|n| n == dataset::RUNS_DIR) {
+                d.parent().unwrap_or(d).to_path_buf()
+            } else {
+                d.to_path_buf()
+            }
+        };
+        let mut v: Vec<(PathBuf, PathBuf, usize)> = vec![];
+        for o in &self.overlapping_parts {
+            let key = (sweep_dir(&o.part), sweep_dir(&o.kept));
+            match v.iter_mut().find(|(a, b, _)| (a, b) == (&key.0, &key.1)) {
+                Some(e) => e.2 += 1,
+                None => v.push((key.0, key.1, 1)),
+            }
+        }
+        v
+    }
+
+    /// What `--dedupe` left out, one line per pair of directories (empty without it).
+    pub fn dedupe_notes(&self) -> Vec<String> {
+        if !self.deduplicated {
+            return vec![];
+        }
+        self.overlapping_dirs()
+            .into_iter()
+            .map(|(a, b, n)| {
+                format!(
+                    "--dedupe: left out {n} part file(s) of {} whose runs {} holds (first directory named wins)",
+                    a.display(),
+                    b.display()
+                )
+            })
+            .collect()
     }
 
     /// Whether some part failed verification (corrupt, foreign, not skidlab's).
@@ -425,6 +542,24 @@ impl Completeness {
                 p.extend(c.problems().into_iter().map(|x| format!("round {r}: {x}")));
             }
             return p;
+        }
+        if self.is_over_complete() {
+            let pairs: Vec<String> = self
+                .overlapping_dirs()
+                .into_iter()
+                .map(|(a, b, n)| {
+                    format!(
+                        "{} repeats runs of {} ({n} part files)",
+                        a.display(),
+                        b.display()
+                    )
+                })
+                .collect();
+            p.push(format!(
+                "over-complete: {} part files hold runs already present in another part, so those runs would be counted twice: {}; name each shard's directory once, or pass --dedupe to keep the copy of the directory named first",
+                self.overlapping_parts.len(),
+                pairs.join("; ")
+            ));
         }
         for (f, why) in &self.bad_parts {
             p.push(format!("{}: {why}", f.display()));
@@ -459,18 +594,6 @@ impl Completeness {
                 "resubmit shards (of {}): {}",
                 self.shard_count,
                 ids(&self.shards_with_missing)
-            ));
-        }
-        if !self.duplicated_parts.is_empty() {
-            p.push(format!(
-                "{} part files repeat a chunk already present (their runs would appear more than once): {}",
-                self.duplicated_parts.len(),
-                self.duplicated_parts
-                    .iter()
-                    .take(5)
-                    .map(|f| f.display().to_string())
-                    .collect::<Vec<_>>()
-                    .join(", ")
             ));
         }
         p

@@ -502,3 +502,94 @@ fn a_foreign_snappy_file_in_a_schema_1_directory_is_named_not_a_part() {
         "{out}"
     );
 }
+
+/// Issue 21 item 1: the same shard written at two chunk sizes holds its runs twice in parts
+/// whose chunk indices differ. Duplicates are found by run, not chunk index: `summarize`,
+/// `report` and `check` refuse the set (exit 2, naming the directories), and `--dedupe` keeps
+/// the first directory's copy, with every cell's count as in the plain set.
+#[test]
+fn a_shard_written_at_two_chunk_sizes_is_not_counted_twice() {
+    let t = tempfile::tempdir().unwrap();
+    let exp = experiment(t.path(), "a", 5);
+    let shard = |k: u64, chunk: &str, name: &str| {
+        let out = t.path().join(name);
+        let o = skidlab()
+            .args([
+                "run",
+                s(&exp),
+                "--quiet",
+                "--chunk-runs",
+                chunk,
+                "--out",
+                s(&out),
+            ])
+            .args(["--shard", &format!("{k}/3")])
+            .output()
+            .unwrap();
+        ok(&o);
+        out
+    };
+    let sh1 = shard(1, "7", "SH1");
+    let sh1alt = shard(1, "5", "SH1alt");
+    let sh2 = shard(2, "7", "SH2");
+    let sh3 = shard(3, "7", "SH3");
+    let set = [&sh1, &sh1alt, &sh2, &sh3].map(|p| s(p).to_string());
+    for cmd in [
+        vec!["summarize"],
+        vec!["check"],
+        vec!["report", "--out", s(&t.path().join("r.html"))],
+    ] {
+        let o = skidlab().args(&cmd).args(&set).output().unwrap();
+        assert_eq!(o.status.code(), Some(2), "{cmd:?}: {}", text(&o));
+        let msg = text(&o);
+        assert!(
+            msg.contains("over-complete") && msg.contains("SH1alt") && msg.contains("--dedupe"),
+            "{cmd:?}: {msg}"
+        );
+    }
+    assert!(!t.path().join("r.html").exists());
+    let plain = skidlab()
+        .args(["summarize", "--format", "csv", s(&sh1), s(&sh2), s(&sh3)])
+        .output()
+        .unwrap();
+    ok(&plain);
+    let deduped = skidlab()
+        .args(["summarize", "--format", "csv", "--dedupe"])
+        .args(&set)
+        .output()
+        .unwrap();
+    ok(&deduped);
+    assert_eq!(
+        plain.stdout, deduped.stdout,
+        "one copy of each run, the same cells"
+    );
+    assert!(String::from_utf8_lossy(&deduped.stderr).contains("--dedupe: left out"));
+    let o = skidlab()
+        .args(["check", "--dedupe", "--format", "json"])
+        .args(&set)
+        .output()
+        .unwrap();
+    ok(&o);
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["complete"], true);
+    assert_eq!(v["verified_runs"], 64);
+    assert_eq!(v["deduplicated"], true);
+    assert!(!v["overlapping_parts"].as_array().unwrap().is_empty());
+    // Named the other way round, SH1alt's copy is kept: still every run once.
+    let o = skidlab()
+        .args([
+            "check",
+            "--dedupe",
+            "--format",
+            "json",
+            s(&sh1alt),
+            s(&sh1),
+            s(&sh2),
+            s(&sh3),
+        ])
+        .output()
+        .unwrap();
+    ok(&o);
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["verified_runs"], 64);
+}

@@ -231,16 +231,45 @@ fn merging_shards_equals_the_unsharded_summary() {
     dirs.push(copy);
     let d = SweepSet::open(&dirs).unwrap().verify(Verify::Full).unwrap();
     assert!(!d.is_complete());
+    assert!(d.is_over_complete());
     assert_eq!(
-        d.duplicated_parts.len(),
+        d.overlapping_parts.len(),
         skidlab::store::dataset::part_files(&shards[0])
             .unwrap()
             .len()
     );
-    assert!(d
-        .problems()
-        .iter()
-        .any(|p| p.contains("appear more than once")));
+    assert_eq!(d.rows, d.total_runs, "each run counted once");
+    assert!(
+        d.problems()[0].contains("over-complete"),
+        "{:?}",
+        d.problems()
+    );
+    // With --dedupe: complete, the copy left out, and the choice reported.
+    let mut set = SweepSet::open(&dirs).unwrap().dedupe(true);
+    let e = set.verify(Verify::Full).unwrap();
+    assert!(e.is_complete() && !e.is_over_complete());
+    assert!(
+        e.dedupe_notes()[0].contains("s1copy"),
+        "{:?}",
+        e.dedupe_notes()
+    );
+    let b2 = summarize(&set, &by).unwrap();
+    assert_eq!(
+        report::long_table(&a).to_csv(),
+        report::long_table(&b2).to_csv()
+    );
+    // The same directory named twice (once through `.`) is one directory.
+    let twice = vec![
+        shards[0].clone(),
+        shards[0].join("."),
+        shards[1].clone(),
+        shards[2].clone(),
+    ];
+    assert!(SweepSet::open(&twice)
+        .unwrap()
+        .verify(Verify::Full)
+        .unwrap()
+        .is_complete());
 }
 
 #[test]

@@ -9,7 +9,7 @@ use anyhow::Result;
 pub(crate) fn check(a: CheckArgs, _reg: &Registry) -> Result<()> {
     check_format(a.format, &[FormatArg::Table, FormatArg::Json], "check")?;
     let mode = if a.fast { Verify::Fast } else { Verify::Full };
-    let r = crate::ops::check::check(&a.dirs, mode)?;
+    let r = crate::ops::check::check(&a.dirs, mode, a.dedupe)?;
     if a.format == FormatArg::Json {
         println!(
             "{}",
@@ -20,6 +20,8 @@ pub(crate) fn check(a: CheckArgs, _reg: &Registry) -> Result<()> {
     }
     if r.complete {
         Ok(())
+    } else if r.over_complete {
+        Err(UsageError("over-complete: some runs are held twice (see above); name each shard's directory once, or pass --dedupe".into()).into())
     } else if r.corrupt {
         Err(CorruptParts(r.bad_parts.len()).into())
     } else {

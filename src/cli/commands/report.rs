@@ -16,7 +16,7 @@ use std::fmt::Write as _;
 
 pub(crate) fn report(a: ReportArgs, reg: &Registry) -> Result<()> {
     check_threshold(a.view.threshold)?;
-    let mut set = open_set(&a.dirs)?;
+    let mut set = open_set(&a.dirs, a.view.dedupe)?;
     let m = set.manifest().clone();
     let r = summarize::resolve(&a.view, &set, &m, reg)?;
     let c = summarize::verified(&mut set)?;

@@ -35,7 +35,7 @@ pub(crate) struct Resolved {
 }
 
 pub(crate) fn summarize(a: SummarizeArgs, reg: &Registry) -> Result<()> {
-    let mut set = open_set(&a.dirs)?;
+    let mut set = open_set(&a.dirs, a.view.dedupe)?;
     let m = set.manifest().clone();
     let r = resolve(&a.view, &set, &m, reg)?;
     if a.format == FormatArg::Parquet && a.out.is_none() {
@@ -80,6 +80,12 @@ pub(crate) fn verified(set: &mut SweepSet) -> Result<crate::store::sweep_set::Co
             eprintln!("error: {}: {why}", f.display());
         }
         return Err(CorruptParts(c.bad_parts.len()).into());
+    }
+    if c.is_over_complete() {
+        return Err(UsageError(c.problems().remove(0)).into());
+    }
+    for note in c.dedupe_notes() {
+        eprintln!("note: {note}");
     }
     Ok(c)
 }
