@@ -49,7 +49,7 @@ h1{font-size:1.6em;margin-bottom:0.2em}h2{font-size:1.25em;margin-top:2em;border
 table{border-collapse:collapse;margin:0.8em 0;font-size:0.9em}th,td{border:1px solid #ddd;padding:0.25em 0.6em;text-align:left}
 th{background:#f3f3f3}td.num{text-align:right;font-variant-numeric:tabular-nums}tbody tr:nth-child(even){background:#fafafa}
 pre{background:#f6f6f6;padding:0.8em;overflow-x:auto;font-size:0.85em}figure{margin:1.5em 0}figure svg{max-width:100%;height:auto;border:1px solid #eee}
-figcaption{font-size:0.9em;color:#555}.meta td:first-child{font-weight:600}details{margin:0.6em 0}.note{color:#555;font-size:0.9em}
+figcaption{font-size:0.9em;color:#555}.meta td:first-child{font-weight:600}details{margin:0.6em 0}.note{color:#555;font-size:0.9em}.provisional{color:#b35900;font-weight:600;font-size:0.8em}
 @media print{body{max-width:none}figure{break-inside:avoid}}";
 
 #[cfg(test)]

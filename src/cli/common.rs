@@ -54,7 +54,13 @@ impl ErrorKind {
             }
             // Library errors that are the user's input (a directory in use, sweeps that do
             // not belong together), wherever in the chain they are.
-            if let Some(e) = c.downcast_ref::<SweepSetError>() {
+            let set_error = c.downcast_ref::<SweepSetError>().or_else(|| {
+                match c.downcast_ref::<crate::ops::check::CheckError>() {
+                    Some(crate::ops::check::CheckError::Set(e)) => Some(e),
+                    _ => None,
+                }
+            });
+            if let Some(e) = set_error {
                 if matches!(e, SweepSetError::Different(_) | SweepSetError::NotASweep(_)) {
                     return ErrorKind::Usage;
                 }

@@ -314,6 +314,75 @@ pub fn write_state(
     Ok((state, next))
 }
 
+/// Where an adaptive sweep stands, worked out from the verified rows on disk (not from
+/// `_adaptive.json`, which a kill between rounds leaves behind): what `check` reports and
+/// what marks `summarize`'s and `report`'s tables provisional.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Progress {
+    /// Rounds whose every run is present in verified parts.
+    pub rounds_complete: u64,
+    /// The round to run (or to finish) next, with its cells and runs; `None` once the search
+    /// is done.
+    pub next_round: Option<NextRound>,
+    /// Cells with runs whose state is final (decided, narrow enough, or at `max_replicates`).
+    pub final_cells: u64,
+    /// Cells with runs that will get more.
+    pub open_cells: u64,
+    /// No round is needed: every cell is final and no bracket needs a midpoint.
+    pub done: bool,
+}
+
+/// The round an unfinished adaptive sweep runs next.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct NextRound {
+    pub round: u64,
+    /// Cells given runs in it.
+    pub cells: u64,
+    /// Its runs (all of them, whether some are on disk already or not).
+    pub runs: u64,
+}
+
+impl Progress {
+    /// One line, as `check` and the warnings print it.
+    pub fn describe(&self) -> String {
+        let cells = format!("{} cells final, {} open", self.final_cells, self.open_cells);
+        match &self.next_round {
+            None => format!(
+                "adaptive search done after {} rounds ({cells})",
+                self.rounds_complete
+            ),
+            Some(n) => format!(
+                "adaptive search not finished: {} rounds complete, round {} to run next ({} cells, {} runs); {cells}; finish with `skidlab run … --resume`",
+                self.rounds_complete, n.round, n.cells, n.runs
+            ),
+        }
+    }
+}
+
+/// Where the adaptive sweep in `dir` stands (see [`Progress`]).
+pub fn progress(plan: &Plan, dir: &Path) -> Result<Progress, AdaptiveError> {
+    let d = design(plan)?;
+    let s = scan(plan, dir, &mut ScanCache::default())?;
+    let current = current_round(&s);
+    let next = plan_from(plan, dir, &s, current)?;
+    let all = s.before(u64::MAX);
+    let final_cells = all.values().filter(|t| d.state(**t).is_final()).count() as u64;
+    Ok(Progress {
+        rounds_complete: s.rounds.iter().filter(|(_, st)| st.is_ok()).count() as u64,
+        next_round: match &next {
+            Next::Done => None,
+            Next::Round(rp) => Some(NextRound {
+                round: rp.round,
+                cells: rp.cells.len() as u64,
+                runs: rp.runs(),
+            }),
+        },
+        final_cells,
+        open_cells: all.len() as u64 - final_cells,
+        done: next == Next::Done,
+    })
+}
+
 /// Read `_adaptive.json`, if the directory has one.
 pub fn read_state(dir: &Path) -> Result<Option<AdaptiveState>, AdaptiveError> {
     let path = crate::store::layout::adaptive_state_path(dir);

@@ -36,6 +36,9 @@ pub struct CheckReport {
     pub missing_shards: Vec<u64>,
     pub shards_to_resubmit: Vec<u64>,
     pub shards: Vec<ShardState>,
+    /// An adaptive sweep's state: rounds done, the next round, final and open cells (`null`
+    /// for a plain sweep). The sweep is complete only once the search is done.
+    pub adaptive: Option<crate::exec::adaptive::Progress>,
     /// What is wrong, one sentence each (empty when complete).
     #[serde(skip)]
     pub problems: Vec<String>,
@@ -85,12 +88,22 @@ pub struct ShardState {
 }
 
 /// Check the sweep in `dirs` (one sweep's directories, e.g. its shards).
-/// With `dedupe`, runs held twice are kept once ([`SweepSet::dedupe`]).
-pub fn check(dirs: &[PathBuf], mode: Verify, dedupe: bool) -> Result<CheckReport, SweepSetError> {
+/// With `dedupe`, runs held twice are kept once ([`SweepSet::dedupe`]). An adaptive sweep's
+/// experiment is read with `reg`'s laws.
+pub fn check(
+    dirs: &[PathBuf],
+    mode: Verify,
+    dedupe: bool,
+    reg: &crate::registry::Registry,
+) -> Result<CheckReport, CheckError> {
     let mut set = SweepSet::open(dirs)?.dedupe(dedupe);
     let c = set.verify(mode)?;
     let m = set.manifest().clone();
-    let problems = c.problems();
+    let mut problems = c.problems();
+    let adaptive = adaptive_progress(&set, reg)?;
+    if let Some(p) = adaptive.as_ref().filter(|p| !p.done) {
+        problems.push(p.describe());
+    }
     Ok(CheckReport {
         experiment: Experiment {
             name: m.experiment_name,
@@ -128,9 +141,46 @@ pub fn check(dirs: &[PathBuf], mode: Verify, dedupe: bool) -> Result<CheckReport
         missing_shards: c.missing_shards.clone(),
         shards_to_resubmit: c.shards_with_missing.clone(),
         shards: shard_states(&set, &c),
+        adaptive,
         problems: problems.into_iter().chain(c.dedupe_notes()).collect(),
         manifests: set.manifests.len(),
     })
+}
+
+/// Why `check` could not report.
+#[derive(Debug, thiserror::Error)]
+pub enum CheckError {
+    #[error(transparent)]
+    Set(#[from] SweepSetError),
+    #[error(transparent)]
+    Adaptive(#[from] crate::exec::adaptive::AdaptiveError),
+    #[error("{source_name}: the experiment text in the manifest no longer reads")]
+    Experiment {
+        source_name: String,
+        #[source]
+        source: crate::experiment::ExperimentError,
+    },
+}
+
+/// The adaptive state of `set`'s sweep (`None` for a plain sweep).
+pub fn adaptive_progress(
+    set: &SweepSet,
+    reg: &crate::registry::Registry,
+) -> Result<Option<crate::exec::adaptive::Progress>, CheckError> {
+    let m = set.manifest();
+    if m.round.is_none() {
+        return Ok(None);
+    }
+    let plan =
+        crate::experiment::Plan::from_toml_with(&m.experiment_toml, &m.experiment_source, reg)
+            .map_err(|source| CheckError::Experiment {
+                source_name: m.experiment_source.clone(),
+                source,
+            })?;
+    if plan.adaptive.is_none() {
+        return Ok(None);
+    }
+    Ok(Some(crate::exec::adaptive::progress(&plan, &set.dirs[0])?))
 }
 
 /// Each shard's state, in manifest order.
@@ -209,6 +259,9 @@ impl CheckReport {
         }
         if !self.hashed {
             s.push_str("note: --fast: footers and identities were checked, contents not hashed\n");
+        }
+        if let Some(p) = self.adaptive.as_ref().filter(|p| p.done) {
+            let _ = writeln!(s, "{}", p.describe());
         }
         if self.complete {
             s.push_str(

@@ -337,3 +337,66 @@ fn each_round_is_logged_once_and_nothing_after_the_search_is_decided() {
     assert_eq!(finished, rounds, "{stderr}");
     assert!(!stderr.contains("finished: 0/0"), "{stderr}");
 }
+
+/// Issue 21 item 2: after round 0 only, the sweep is not complete: `check` says where the
+/// search stands and exits 3, its JSON says `"complete": false` with the next round, and
+/// `report` marks its tables and figures provisional. Finished, `check` passes and says done.
+#[test]
+fn an_unfinished_adaptive_sweep_is_not_reported_complete() {
+    let (t, f) = setup();
+    let a = t.path().join("a");
+    run(&f, &a, &["--round", "0"]);
+    let o = skidlab().arg("check").arg(&a).output().unwrap();
+    assert_eq!(o.status.code(), Some(3), "{}", text(&o));
+    assert!(
+        text(&o).contains("adaptive search not finished: 1 rounds complete, round 1 to run next"),
+        "{}",
+        text(&o)
+    );
+    assert!(!text(&o).contains("complete: every run"), "{}", text(&o));
+    let o = skidlab()
+        .args(["check", "--format", "json"])
+        .arg(&a)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(3));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["complete"], false);
+    assert_eq!(v["adaptive"]["done"], false);
+    assert_eq!(v["adaptive"]["next_round"]["round"], 1);
+    assert!(v["adaptive"]["open_cells"].as_u64().unwrap() > 0);
+    let html = t.path().join("r.html");
+    let o = skidlab()
+        .args(["report", "--no-timestamp", "--out"])
+        .arg(&html)
+        .arg(&a)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let h = std::fs::read_to_string(&html).unwrap();
+    for heading in ["Summary", "Robustness boundaries", "Figures"] {
+        assert!(
+            h.contains(&format!("<h2>{heading} <span class=\"provisional\">")),
+            "{heading} not marked"
+        );
+    }
+    assert!(h.contains("adaptive search not finished"));
+    run(&f, &a, &["--resume"]);
+    let o = skidlab().args(["check"]).arg(&a).output().unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(
+        text(&o).contains("adaptive search done after"),
+        "{}",
+        text(&o)
+    );
+    let o = skidlab()
+        .args(["report", "--no-timestamp", "--out"])
+        .arg(&html)
+        .arg(&a)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(!std::fs::read_to_string(&html)
+        .unwrap()
+        .contains("<span class=\"provisional\">"));
+}

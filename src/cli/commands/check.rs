@@ -6,10 +6,10 @@ use crate::registry::Registry;
 use crate::store::integrity::Verify;
 use anyhow::Result;
 
-pub(crate) fn check(a: CheckArgs, _reg: &Registry) -> Result<()> {
+pub(crate) fn check(a: CheckArgs, reg: &Registry) -> Result<()> {
     check_format(a.format, &[FormatArg::Table, FormatArg::Json], "check")?;
     let mode = if a.fast { Verify::Fast } else { Verify::Full };
-    let r = crate::ops::check::check(&a.dirs, mode, a.dedupe)?;
+    let r = crate::ops::check::check(&a.dirs, mode, a.dedupe, reg)?;
     if a.format == FormatArg::Json {
         println!(
             "{}",

@@ -34,14 +34,30 @@ pub(crate) fn report(a: ReportArgs, reg: &Registry) -> Result<()> {
         let _ = writeln!(html, "<p class=\"note\">generated {now}</p>");
     }
     html.push_str(&provenance(&set, &c));
-    if !c.problems().is_empty() {
+    let progress = crate::ops::check::adaptive_progress(&set, reg)?;
+    let unfinished = progress.as_ref().filter(|p| !p.done);
+    // Every table and figure of an unfinished adaptive search is marked.
+    let mark = if unfinished.is_some() {
+        " <span class=\"provisional\">(provisional: the adaptive search is not finished)</span>"
+    } else {
+        ""
+    };
+    let warnings: Vec<String> = c
+        .problems()
+        .into_iter()
+        .chain(unfinished.map(|p| {
+            format!("{}. Every table and figure below is provisional: cells still open will get more runs.", p.describe())
+        }))
+        .chain(c.dedupe_notes())
+        .collect();
+    if !warnings.is_empty() {
         html.push_str("<h2>Warnings</h2>\n<ul>\n");
-        for p in c.problems() {
+        for p in warnings {
             let _ = writeln!(html, "<li>{}</li>", escape(&p));
         }
         html.push_str("</ul>\n");
     }
-    html.push_str("<h2>Summary</h2>\n");
+    let _ = writeln!(html, "<h2>Summary{mark}</h2>");
     let _ = writeln!(
         html,
         "<p class=\"note\">Grouped by {}; failure rates with 95 % Wilson intervals, RMS errors over the runs that did not fail with 95 % t intervals — the table <code>skidlab summarize</code> prints.</p>",
@@ -51,8 +67,8 @@ pub(crate) fn report(a: ReportArgs, reg: &Registry) -> Result<()> {
     html.push_str("<details><summary>Every statistic (the numbers of <code>summarize --format csv</code>)</summary>\n");
     html.push_str(&table(&tables::long_table(&summary), "summary-csv"));
     html.push_str("</details>\n");
-    html.push_str(&boundaries(&a, &set, reg)?);
-    html.push_str(&figures(&set, &r, a.view.threshold, reg)?);
+    html.push_str(&boundaries(&a, &set, reg)?.replacen("</h2>", &format!("{mark}</h2>"), 1));
+    html.push_str(&figures(&set, &r, a.view.threshold, reg, mark)?);
     html.push_str(&reproduce(&a, &m));
     html.push_str("</body>\n</html>\n");
     crate::store::sink::write_bytes_atomic(&a.out, html.as_bytes())
@@ -218,9 +234,10 @@ fn figures(
     r: &summarize::Resolved,
     threshold: f64,
     reg: &Registry,
+    mark: &str,
 ) -> Result<String> {
     let sc = Scale::default();
-    let mut out = String::from("<h2>Figures</h2>\n");
+    let mut out = format!("<h2>Figures{mark}</h2>\n");
     let sweep = summarize::sweep_figures(set, r, threshold)?;
     if sweep.is_empty() {
         out.push_str("<p class=\"note\">No figures: the sweep has no rows yet.</p>\n");
@@ -228,7 +245,7 @@ fn figures(
     for (stem, fig) in sweep {
         let _ = writeln!(
             out,
-            "<figure id=\"{}\">\n{}\n<figcaption>{}</figcaption></figure>",
+            "<figure id=\"{}\">\n{}\n<figcaption>{}{mark}</figcaption></figure>",
             escape(&stem),
             svg_body(&fig.svg(&sc)?),
             escape(&stem)

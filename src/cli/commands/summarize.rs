@@ -255,11 +255,13 @@ pub(crate) fn adaptive_tables(
     let dir = &set.dirs[0];
     let tallies = adaptive::tallies(&plan, dir, u64::MAX)?;
     let state = adaptive::read_state(dir)?;
-    let done = state.as_ref().is_some_and(|s| s.status == "complete");
+    let progress = adaptive::progress(&plan, dir)?;
+    let done = progress.done;
     if !done {
         eprintln!(
-            "warning: {}: the adaptive sweep is not finished; cells marked open will get more runs (finish with skidlab run … --resume)",
-            dir.display()
+            "warning: {}: {}; every table is provisional: cells marked open will get more runs",
+            dir.display(),
+            progress.describe()
         );
     }
     let cells = crate::analysis::adaptive::cell_table(&plan, &tallies);
@@ -295,6 +297,7 @@ pub(crate) fn adaptive_tables(
     }
     Ok(serde_json::json!({
         "status": if done { "complete" } else { "running" },
+        "progress": progress,
         "settings": d.settings,
         "rounds": state.map(|s| s.rounds),
         "cells": cells.to_json(),
