@@ -11,6 +11,47 @@ use crate::store::Shard;
 use anyhow::Result;
 use std::path::Path;
 
+/// Write `text` to standard output, flushed: a full device or a closed descriptor is an
+/// error naming standard output (exit code 1), never a panic.
+pub(crate) fn write_stdout(text: &str) -> Result<()> {
+    use std::io::Write;
+    let mut o = std::io::stdout().lock();
+    o.write_all(text.as_bytes())
+        .and_then(|()| o.flush())
+        .map_err(|e| anyhow::Error::new(e).context("writing to standard output"))
+}
+
+/// Write a file the user named with `flag` (`--out`, `--trace`): `-` is standard output; a
+/// regular or new file is replaced atomically, a device or FIFO written through, and a path
+/// inside a sweep's own files refused (a usage error). See [`crate::store::sink::write_user_file`].
+pub(crate) fn write_out(path: &Path, bytes: &[u8], flag: &str) -> Result<()> {
+    use crate::store::sink::{write_user_file, SinkError};
+    if path.as_os_str() == "-" {
+        use std::io::Write;
+        let mut o = std::io::stdout().lock();
+        return o
+            .write_all(bytes)
+            .and_then(|()| o.flush())
+            .map_err(|e| anyhow::Error::new(e).context("writing to standard output"));
+    }
+    write_user_file(path, bytes).map_err(|e| match e {
+        SinkError::Refused { .. } => UsageError(format!("{flag}: {e}")).into(),
+        other => anyhow::Error::new(other).context(format!("writing {flag} {}", path.display())),
+    })
+}
+
+/// `print!` that returns an error instead of panicking (see [`write_stdout`]).
+macro_rules! out {
+    ($($t:tt)*) => { $crate::cli::common::write_stdout(&format!($($t)*)) };
+}
+
+/// `println!` that returns an error instead of panicking (see [`write_stdout`]).
+macro_rules! outln {
+    () => { $crate::cli::common::write_stdout("\n") };
+    ($($t:tt)*) => { $crate::cli::common::write_stdout(&format!("{}\n", format_args!($($t)*))) };
+}
+pub(crate) use {out, outln};
+
 /// Invalid input from the user (exit code 2).
 #[derive(Debug, thiserror::Error)]
 #[error("{0}")]
@@ -222,11 +263,11 @@ pub(crate) fn check_format(f: FormatArg, allowed: &[FormatArg], command: &str) -
 }
 
 /// Print `v` as pretty JSON.
-pub(crate) fn print_json(v: &serde_json::Value) {
-    println!(
+pub(crate) fn print_json(v: &serde_json::Value) -> Result<()> {
+    outln!(
         "{}",
         serde_json::to_string_pretty(v).expect("JSON serialises")
-    );
+    )
 }
 
 /// Wall time of `runs` runs of `plan` on `threads` threads. Measured on the reference 2-core
@@ -367,13 +408,14 @@ pub(crate) fn write_trace_file(
     samples: &[crate::sim::TraceSample],
     info: crate::store::trace_file::TraceInfo,
 ) -> Result<()> {
-    use crate::store::trace_file::{write_trace, TraceFileError};
-    write_trace(path, samples, info).map_err(|e| match e {
+    use crate::store::trace_file::{encode_trace, TraceFileError};
+    let bytes = encode_trace(path, samples, info).map_err(|e| match e {
         TraceFileError::UnknownFormat { .. } => {
             anyhow::Error::new(UsageError(format!("--trace: {e}")))
         }
         other => anyhow::Error::new(other).context("writing --trace"),
-    })
+    })?;
+    write_out(path, &bytes, "--trace")
 }
 
 /// `--dpi`, checked: the figures' scale.

@@ -118,13 +118,9 @@ fn dispatch(cli: Cli, reg: &Registry) -> anyhow::Result<()> {
         Command::Bench(a) => commands::bench::bench(a, reg),
         Command::Completions(a) => {
             use clap::CommandFactory;
-            clap_complete::generate(
-                a.shell,
-                &mut Cli::command(),
-                "skidlab",
-                &mut std::io::stdout(),
-            );
-            Ok(())
+            let mut script = vec![];
+            clap_complete::generate(a.shell, &mut Cli::command(), "skidlab", &mut script);
+            common::write_stdout(&String::from_utf8_lossy(&script))
         }
     }
 }

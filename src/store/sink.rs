@@ -43,6 +43,16 @@ pub enum SinkError {
     },
     #[error("writing {path} as Parquet")]
     Parquet { path: PathBuf, source: ParquetError },
+    /// The directory could not be synced after a rename into it: the new file is in place but
+    /// may not survive a crash or power loss.
+    #[error("syncing directory {dir} after renaming {file} into it (the write may not survive a crash; rerun the command, or `--resume` a sweep)")]
+    SyncDir {
+        dir: PathBuf,
+        file: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("{path}: {why}")]
+    Refused { path: PathBuf, why: String },
 }
 
 pub use super::layout::{is_temp_for, temp_name};
@@ -72,6 +82,21 @@ impl TempPart {
             move |source| SinkError::Io { path: p, source }
         };
         let file = File::create(&tmp).map_err(io(&tmp))?;
+        let written = Self::fill(file, &tmp, batch, metadata);
+        if written.is_err() {
+            let _ = std::fs::remove_file(&tmp);
+        }
+        let (sha256, bytes) = written?;
+        Ok(TempPart { tmp, sha256, bytes })
+    }
+
+    /// Write the part into the temporary `file` and sync it: its SHA-256 and size.
+    fn fill(
+        file: File,
+        tmp: &Path,
+        batch: &RecordBatch,
+        metadata: Vec<parquet::file::metadata::KeyValue>,
+    ) -> Result<(String, u64), SinkError> {
         let props = properties_builder()
             .set_key_value_metadata(Some(metadata))
             .set_sorting_columns(Some(vec![parquet::file::metadata::SortingColumn {
@@ -81,7 +106,7 @@ impl TempPart {
             }]))
             .build();
         let pq = |source| SinkError::Parquet {
-            path: tmp.clone(),
+            path: tmp.to_path_buf(),
             source,
         };
         let mut w = ArrowWriter::try_new(
@@ -93,8 +118,11 @@ impl TempPart {
         w.write(batch).map_err(pq)?;
         let hw = w.into_inner().map_err(pq)?;
         let (file, sha256, bytes) = hw.finish();
-        file.sync_all().map_err(io(&tmp))?;
-        Ok(TempPart { tmp, sha256, bytes })
+        file.sync_all().map_err(|source| SinkError::Io {
+            path: tmp.to_path_buf(),
+            source,
+        })?;
+        Ok((sha256, bytes))
     }
 
     /// Rename the temporary over `path` and sync the directory.
@@ -103,8 +131,7 @@ impl TempPart {
             path: path.to_path_buf(),
             source,
         })?;
-        sync_dir(path.parent().unwrap_or(Path::new(".")));
-        Ok(())
+        sync_dir(path)
     }
 }
 
@@ -130,7 +157,8 @@ pub fn write_bytes_atomic(path: &Path, bytes: &[u8]) -> Result<(), SinkError> {
 }
 
 /// Create the hidden temporary for `path`, let `write` fill it, fsync it, rename it over `path`
-/// and fsync the directory: readers see the old file or the whole new one, never a part.
+/// and fsync the directory: readers see the old file or the whole new one, never a part. The
+/// temporary is removed on every error.
 fn atomically(
     path: &Path,
     write: impl FnOnce(&File, &Path) -> Result<(), SinkError>,
@@ -141,19 +169,126 @@ fn atomically(
         move |source| SinkError::Io { path: p, source }
     };
     let file = File::create(&tmp).map_err(io(&tmp))?;
-    write(&file, &tmp)?;
-    file.sync_all().map_err(io(&tmp))?;
-    drop(file);
-    std::fs::rename(&tmp, path).map_err(io(path))?;
-    sync_dir(path.parent().unwrap_or(Path::new(".")));
-    Ok(())
+    let filled = write(&file, &tmp)
+        .and_then(|()| file.sync_all().map_err(io(&tmp)))
+        .and_then(|()| {
+            drop(file);
+            std::fs::rename(&tmp, path).map_err(io(path))
+        });
+    if let Err(e) = filled {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(e);
+    }
+    sync_dir(path)
 }
 
-/// Best-effort fsync of a directory so a rename survives power loss (not all filesystems allow it).
-fn sync_dir(dir: &Path) {
-    if let Ok(d) = File::open(dir) {
-        let _ = d.sync_all();
+/// Fsync the directory of `file` after a rename into it, so the rename survives power loss.
+/// A file system that cannot sync directories (`EINVAL`, as some network and FUSE file
+/// systems answer) is accepted; any other failure (`EIO`) is an error naming the directory.
+pub fn sync_dir(file: &Path) -> Result<(), SinkError> {
+    let dir = match file.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    let err = |source| SinkError::SyncDir {
+        dir: dir.to_path_buf(),
+        file: file.to_path_buf(),
+        source,
+    };
+    let d = File::open(dir).map_err(err)?;
+    match d.sync_all() {
+        Err(e) if e.raw_os_error() == Some(libc::EINVAL) => Ok(()),
+        r => r.map_err(err),
     }
+}
+
+/// Write `bytes` to a file the user named (`--out`, `--trace`). A regular file or a new one
+/// is replaced atomically (through a symbolic link: the link stays and its target is
+/// replaced); a device, FIFO or other special file is written through, never replaced (so
+/// `/dev/stdout` or a named pipe works, and `/dev/full` gives an error); a directory, a
+/// dangling link, or a path inside a sweep directory's own `runs/`, `traces/` or `_corrupt/`
+/// (or a file name a sweep directory reserves) is refused.
+pub fn write_user_file(path: &Path, bytes: &[u8]) -> Result<(), SinkError> {
+    use std::io::Write;
+    refuse_inside_sweep(path)?;
+    let refused = |why: &str| SinkError::Refused {
+        path: path.to_path_buf(),
+        why: why.to_string(),
+    };
+    let io = |source| SinkError::Io {
+        path: path.to_path_buf(),
+        source,
+    };
+    match std::fs::metadata(path) {
+        Ok(m) if m.is_dir() => Err(refused("is a directory; name a file")),
+        Ok(m) if m.is_file() => {
+            let target = std::fs::canonicalize(path).map_err(io)?;
+            refuse_inside_sweep(&target)?;
+            write_bytes_atomic(&target, bytes)
+        }
+        Ok(_) => {
+            let mut f = std::fs::OpenOptions::new()
+                .write(true)
+                .open(path)
+                .map_err(io)?;
+            f.write_all(bytes).and_then(|()| f.flush()).map_err(io)
+        }
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            if std::fs::symlink_metadata(path).is_ok() {
+                return Err(refused(
+                    "is a symbolic link to a file that does not exist; name the file itself",
+                ));
+            }
+            write_bytes_atomic(path, bytes)
+        }
+        Err(e) => Err(io(e)),
+    }
+}
+
+/// Refuse an output path that lies in a sweep directory's own subdirectories, or that takes
+/// a name a sweep directory reserves (a manifest, ledger, part, lock or state file): writing
+/// there would make `check` fail or be taken for the sweep's own files.
+pub fn refuse_inside_sweep(path: &Path) -> Result<(), SinkError> {
+    use super::layout;
+    let Some(parent) = path.parent() else {
+        return Ok(());
+    };
+    let parent = if parent.as_os_str().is_empty() {
+        Path::new(".")
+    } else {
+        parent
+    };
+    let parent = std::fs::canonicalize(parent).unwrap_or_else(|_| parent.to_path_buf());
+    let is_sweep = |d: &Path| super::manifest::Manifest::read_all(d).is_ok_and(|m| !m.is_empty());
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let sub = parent
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let own = [
+        layout::RUNS_DIR,
+        layout::TRACES_DIR,
+        layout::SCHEMA1_TRACES_DIR,
+        layout::CORRUPT_DIR,
+    ];
+    if own.contains(&sub.as_str()) && parent.parent().is_some_and(is_sweep) {
+        return Err(SinkError::Refused {
+            path: path.to_path_buf(),
+            why: format!("lies inside the sweep directory's own {sub}/, which holds only the sweep's files; write it outside the sweep directory"),
+        });
+    }
+    let reserved =
+        name.starts_with('_') || name == layout::DIR_LOCK_FILE || layout::is_part_file_name(&name);
+    if reserved && is_sweep(&parent) {
+        return Err(SinkError::Refused {
+            path: path.to_path_buf(),
+            why: "is a name the sweep directory it lies in reserves for its own files; choose another name".into(),
+        });
+    }
+    Ok(())
 }
 
 /// Rows in a Parquet file according to its footer, or an error if the footer is unreadable.

@@ -10,7 +10,6 @@
 use crate::sim::TraceSample;
 use arrow_array::{Array, ArrayRef, Float64Array, RecordBatch};
 use arrow_schema::{DataType, Field, Schema};
-use std::io::Write;
 use std::path::Path;
 use std::sync::Arc;
 
@@ -19,11 +18,8 @@ use std::sync::Arc;
 pub enum TraceFileError {
     #[error("{path}: unknown trace format; use a .parquet or .csv extension")]
     UnknownFormat { path: String },
-    #[error("trace file {path}")]
-    Io {
-        path: String,
-        source: std::io::Error,
-    },
+    #[error(transparent)]
+    Sink(crate::store::sink::SinkError),
     #[error("trace file {path} (Parquet)")]
     Parquet {
         path: String,
@@ -107,43 +103,50 @@ pub fn to_record_batch(
     RecordBatch::try_new(Arc::new(Schema::new(fields)), cols)
 }
 
-/// Write `samples` to `path` (`.parquet` or `.csv`).
+/// Write `samples` to `path` (`.parquet` or `.csv`), atomically.
 pub fn write_trace(
     path: &Path,
     samples: &[TraceSample],
     info: TraceInfo,
 ) -> Result<(), TraceFileError> {
+    let bytes = encode_trace(path, samples, info)?;
+    crate::store::sink::write_bytes_atomic(path, &bytes).map_err(TraceFileError::Sink)
+}
+
+/// `samples` in the format `path`'s extension names (`.parquet` or `.csv`). CSV numbers are
+/// the shortest decimals that read back to the same `f64` ([`crate::text::shortest`]).
+pub fn encode_trace(
+    path: &Path,
+    samples: &[TraceSample],
+    info: TraceInfo,
+) -> Result<Vec<u8>, TraceFileError> {
     let p = path.display().to_string();
     let ext = path
         .extension()
         .and_then(|e| e.to_str())
         .map(|e| e.to_ascii_lowercase());
-    let io = |source| TraceFileError::Io {
-        path: p.clone(),
-        source,
-    };
     match ext.as_deref() {
         Some("parquet") => {
             let batch = to_record_batch(samples, info)?;
-            let file = std::fs::File::create(path).map_err(io)?;
-            crate::store::sink::write_single_batch(file, &batch).map_err(|source| {
+            let mut bytes = vec![];
+            crate::store::sink::write_single_batch(&mut bytes, &batch).map_err(|source| {
                 TraceFileError::Parquet {
                     path: p.clone(),
                     source,
                 }
-            })
+            })?;
+            Ok(bytes)
         }
         Some("csv") => {
-            let file = std::fs::File::create(path).map_err(io)?;
-            let mut w = std::io::BufWriter::new(file);
+            let mut w = String::new();
             let id_col = info.run_id.map(|_| "run_id,").unwrap_or("");
-            writeln!(w, "{id_col}{}", column_names(info.plant).join(",")).map_err(io)?;
+            w.push_str(&format!("{id_col}{}\n", column_names(info.plant).join(",")));
             let id = info.run_id.map(|i| format!("{i},")).unwrap_or_default();
             for s in samples {
-                let r: Vec<String> = row(s).iter().map(|v| format!("{v:e}")).collect();
-                writeln!(w, "{id}{}", r.join(",")).map_err(io)?;
+                let r: Vec<String> = row(s).iter().map(|v| crate::text::shortest(*v)).collect();
+                w.push_str(&format!("{id}{}\n", r.join(",")));
             }
-            w.flush().map_err(io)
+            Ok(w.into_bytes())
         }
         _ => Err(TraceFileError::UnknownFormat { path: p }),
     }

@@ -66,3 +66,64 @@ pub fn spawn_until_first_part(file: &Path, out: &Path) -> std::process::Child {
     }
     child
 }
+
+/// A fault-injection library for `LD_PRELOAD`, built once with the C compiler: with
+/// `SKIDLAB_FAIL_FSYNC=PATTERN` an `fsync` of a descriptor whose path matches fails with EIO;
+/// with `SKIDLAB_FAIL_WRITE=PATTERN` a `write` fails with ENOSPC (a full disk). A pattern
+/// matches a path that contains it, or with a trailing `$`, a path that ends with it.
+pub fn fault_shim() -> &'static Path {
+    static SHIM: std::sync::OnceLock<std::path::PathBuf> = std::sync::OnceLock::new();
+    SHIM.get_or_init(|| {
+        let dir = std::env::temp_dir().join(format!("skidlab-shim-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let src = dir.join("shim.c");
+        std::fs::write(&src, FAULT_SHIM_C).unwrap();
+        let lib = dir.join("libfault.so");
+        let o = Command::new("gcc")
+            .args(["-shared", "-fPIC", "-O1", "-o"])
+            .arg(&lib)
+            .arg(&src)
+            .arg("-ldl")
+            .output()
+            .expect("gcc builds the fault shim");
+        assert!(o.status.success(), "{}", text(&o));
+        lib
+    })
+}
+
+const FAULT_SHIM_C: &str = r#"
+#define _GNU_SOURCE
+#include <dlfcn.h>
+#include <errno.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+static int matches(int fd, const char *var) {
+    const char *pat = getenv(var);
+    if (!pat || !*pat) return 0;
+    char link[64], path[4096];
+    snprintf(link, sizeof link, "/proc/self/fd/%d", fd);
+    ssize_t n = readlink(link, path, sizeof path - 1);
+    if (n < 0) return 0;
+    path[n] = 0;
+    size_t lp = strlen(pat);
+    if (pat[lp - 1] == '$') {
+        lp--;
+        return (size_t)n >= lp && strncmp(path + n - lp, pat, lp) == 0;
+    }
+    return strstr(path, pat) != NULL;
+}
+int fsync(int fd) {
+    static int (*real)(int);
+    if (!real) real = dlsym(RTLD_NEXT, "fsync");
+    if (matches(fd, "SKIDLAB_FAIL_FSYNC")) { errno = EIO; return -1; }
+    return real(fd);
+}
+ssize_t write(int fd, const void *buf, size_t n) {
+    static ssize_t (*real)(int, const void *, size_t);
+    if (!real) real = dlsym(RTLD_NEXT, "write");
+    if (matches(fd, "SKIDLAB_FAIL_WRITE")) { errno = ENOSPC; return -1; }
+    return real(fd, buf, n);
+}
+"#;

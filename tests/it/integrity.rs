@@ -593,3 +593,162 @@ fn a_shard_written_at_two_chunk_sizes_is_not_counted_twice() {
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(v["verified_runs"], 64);
 }
+
+/// Issue 21 item 3: an EIO on the fsync of `runs/` after a part's rename, or of the sweep
+/// directory after the manifest's, is an error naming the directory (it was ignored), and
+/// `--resume` then finishes with the rows of an uninterrupted run.
+#[test]
+fn a_failed_directory_fsync_is_an_error_and_resumable() {
+    let t = tempfile::tempdir().unwrap();
+    let exp = experiment(t.path(), "a", 5);
+    let clean = t.path().join("clean");
+    ok(&run(&exp, &clean, &[]));
+    for (name, pattern) in [("r", "/r/runs$"), ("m", "/m$")] {
+        let out = t.path().join(name);
+        let o = skidlab()
+            .args([
+                "run",
+                s(&exp),
+                "--quiet",
+                "--chunk-runs",
+                "16",
+                "--out",
+                s(&out),
+            ])
+            .env("LD_PRELOAD", common::fault_shim())
+            .env("SKIDLAB_FAIL_FSYNC", pattern)
+            .output()
+            .unwrap();
+        assert_eq!(o.status.code(), Some(1), "{pattern}: {}", text(&o));
+        let dir = pattern.trim_end_matches('$').trim_start_matches('/');
+        assert!(
+            text(&o).contains("syncing directory") && text(&o).contains(dir),
+            "{pattern}: {}",
+            text(&o)
+        );
+        ok(&run(&exp, &out, &["--resume"]));
+        assert!(rows(&out) == rows(&clean), "{pattern}: resumed rows differ");
+    }
+}
+
+/// Issue 21 items 4, 5, 6 and 8: user-named outputs. A full disk while writing
+/// `summarize --out` leaves the old summary whole and no temporary behind; `report --out`
+/// through a symlink keeps the link, into a FIFO writes through it, `-` is stdout; a path in a
+/// sweep's own `runs/` is refused (exit 2); a full stdout is an error (exit 1), not a panic.
+#[test]
+fn user_named_outputs_are_atomic_write_through_and_never_inside_a_sweep() {
+    let t = tempfile::tempdir().unwrap();
+    let exp = experiment(t.path(), "a", 5);
+    let a = t.path().join("A");
+    ok(&run(&exp, &a, &[]));
+    let outs = t.path().join("outs");
+    std::fs::create_dir(&outs).unwrap();
+    let summary = outs.join("summary.txt");
+    std::fs::write(&summary, "the old summary\n").unwrap();
+    let o = skidlab()
+        .args(["summarize", s(&a), "--out", s(&summary)])
+        .env("LD_PRELOAD", common::fault_shim())
+        .env("SKIDLAB_FAIL_WRITE", "summary.txt")
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert_eq!(
+        std::fs::read_to_string(&summary).unwrap(),
+        "the old summary\n"
+    );
+    let left: Vec<_> = std::fs::read_dir(&outs)
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert_eq!(left.len(), 1, "temporaries left: {left:?}");
+    // Through a symlink: the link stays, its target gets the report.
+    let target = outs.join("target.html");
+    std::fs::write(&target, "old").unwrap();
+    let link = outs.join("link.html");
+    std::os::unix::fs::symlink(&target, &link).unwrap();
+    ok(&skidlab()
+        .args(["report", s(&a), "--out", s(&link)])
+        .output()
+        .unwrap());
+    assert!(std::fs::symlink_metadata(&link)
+        .unwrap()
+        .file_type()
+        .is_symlink());
+    assert!(std::fs::read_to_string(&target)
+        .unwrap()
+        .starts_with("<!DOCTYPE html>"));
+    // Into a FIFO: written through, the FIFO stays a FIFO.
+    let fifo = outs.join("fifo");
+    assert!(Command::new("mkfifo")
+        .arg(&fifo)
+        .status()
+        .unwrap()
+        .success());
+    let reader = {
+        let fifo = fifo.clone();
+        std::thread::spawn(move || std::fs::read_to_string(fifo).unwrap())
+    };
+    ok(&skidlab()
+        .args(["report", s(&a), "--out", s(&fifo)])
+        .output()
+        .unwrap());
+    assert!(reader.join().unwrap().starts_with("<!DOCTYPE html>"));
+    use std::os::unix::fs::FileTypeExt;
+    assert!(std::fs::symlink_metadata(&fifo)
+        .unwrap()
+        .file_type()
+        .is_fifo());
+    // `-` is standard output.
+    let o = skidlab()
+        .args(["report", s(&a), "--out", "-"])
+        .output()
+        .unwrap();
+    ok(&o);
+    assert!(o.stdout.starts_with(b"<!DOCTYPE html>"));
+    // Inside the sweep's own files: refused, nothing written.
+    let inside = a.join("runs").join("x.csv");
+    for args in [
+        vec!["summarize", s(&a), "--out", s(&inside)],
+        vec!["report", s(&a), "--out", s(&inside)],
+        vec!["simulate", "--trace", s(&inside)],
+    ] {
+        let o = skidlab().args(&args).output().unwrap();
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", text(&o));
+        assert!(
+            text(&o).contains("inside the sweep directory"),
+            "{}",
+            text(&o)
+        );
+        assert!(!inside.exists());
+    }
+    let o = skidlab()
+        .args([
+            "summarize",
+            s(&a),
+            "--out",
+            s(&a.join("_manifest-s0001of0001.json")),
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    // A full standard output.
+    for args in [
+        vec!["summarize", s(&a)],
+        vec!["check", s(&a)],
+        vec!["plan"],
+        vec!["completions", "bash"],
+    ] {
+        let full = std::fs::OpenOptions::new()
+            .write(true)
+            .open("/dev/full")
+            .unwrap();
+        let o = skidlab().args(&args).stdout(full).output().unwrap();
+        assert_eq!(o.status.code(), Some(1), "{args:?}: {}", text(&o));
+        assert!(
+            text(&o).contains("writing to standard output"),
+            "{args:?}: {}",
+            text(&o)
+        );
+        assert!(!text(&o).contains("panicked"), "{args:?}: {}", text(&o));
+    }
+}

@@ -11,15 +11,16 @@ pub(crate) fn bench(a: BenchArgs, _reg: &Registry) -> Result<()> {
     check_format(a.format, &[FormatArg::Table, FormatArg::Json], "bench")?;
     let threads = resolve_threads(a.threads)?;
     let json = a.format == FormatArg::Json;
-    let say = |line: String| {
+    let say = |line: String| -> Result<()> {
         if !json {
-            println!("{line}");
+            outln!("{line}")?;
         }
+        Ok(())
     };
     if cfg!(debug_assertions) {
         eprintln!("warning: this is a debug build; measure with `cargo run --release -- bench`");
     }
-    say("single thread, paper scenario (Lissajous, paper noise, 10 ms hold, 10 ms delay, 40 s, 5 ms DP5 steps):".into());
+    say("single thread, paper scenario (Lissajous, paper noise, 10 ms hold, 10 ms delay, 40 s, 5 ms DP5 steps):".into())?;
     let mut single = vec![];
     for law in [ControllerSpec::lyapunov(), ControllerSpec::dfl()] {
         for (mode, label) in [
@@ -31,7 +32,7 @@ pub(crate) fn bench(a: BenchArgs, _reg: &Registry) -> Result<()> {
                 "  {:<9} {label:<8} {rps:>8.1} runs/s  {ms:>6.3} ms/run  ({} runs)",
                 law.name(),
                 a.runs
-            ));
+            ))?;
             single.push(serde_json::json!({
                 "controller": law.name(), "path": label, "runs": a.runs,
                 "runs_per_s": rps, "ms_per_run": ms,
@@ -49,18 +50,22 @@ pub(crate) fn bench(a: BenchArgs, _reg: &Registry) -> Result<()> {
             "simd": crate::build_info::simd(),
             "single_thread": single,
             "end_to_end": end_to_end,
-        }));
+        }))?;
     }
     Ok(())
 }
 
 /// The end-to-end figure: `--repeat` alternations of one thread and `n` threads, medians and
 /// ranges, and the parallel efficiency.
-fn end_to_end(a: &BenchArgs, n: usize, say: &dyn Fn(String)) -> Result<serde_json::Value> {
+fn end_to_end(
+    a: &BenchArgs,
+    n: usize,
+    say: &dyn Fn(String) -> Result<()>,
+) -> Result<serde_json::Value> {
     say(format!(
         "end to end (`run`: plan, simulate, write Parquet parts; half each controller, every run to 40 s), {} runs:",
         a.sweep_runs
-    ));
+    ))?;
     let (mut one, mut all) = (Vec::new(), Vec::new());
     for _ in 0..a.repeat {
         one.push(crate::perf::sweep_runs_per_sec(a.sweep_runs, Some(1))?);
@@ -86,7 +91,7 @@ fn end_to_end(a: &BenchArgs, n: usize, say: &dyn Fn(String)) -> Result<serde_jso
     say(format!(
         "  1 thread   {one_m:>8.1} runs/s  ({})",
         spread(&one)
-    ));
+    ))?;
     let mut e = serde_json::json!({"runs": a.sweep_runs, "one_thread": stats(one_m, &one)});
     if n > 1 {
         let all_m = median(&mut all);
@@ -95,7 +100,7 @@ fn end_to_end(a: &BenchArgs, n: usize, say: &dyn Fn(String)) -> Result<serde_jso
             "  {n} threads  {all_m:>8.1} runs/s  ({}; parallel efficiency {:.0}%)",
             spread(&all),
             100.0 * eff
-        ));
+        ))?;
         e["all_threads"] = stats(all_m, &all);
         e["threads"] = n.into();
         e["parallel_efficiency"] = eff.into();

@@ -11,12 +11,12 @@ pub(crate) fn check(a: CheckArgs, reg: &Registry) -> Result<()> {
     let mode = if a.fast { Verify::Fast } else { Verify::Full };
     let r = crate::ops::check::check(&a.dirs, mode, a.dedupe, reg)?;
     if a.format == FormatArg::Json {
-        println!(
+        outln!(
             "{}",
             serde_json::to_string_pretty(&r).expect("JSON serialises")
-        );
+        )?;
     } else {
-        print!("{}", r.to_text());
+        out!("{}", r.to_text())?;
     }
     if r.complete {
         Ok(())

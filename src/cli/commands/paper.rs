@@ -40,18 +40,18 @@ pub(crate) fn paper(a: PaperArgs, reg: &Registry) -> Result<()> {
             "t_skip_s": 5.0,
             "e_fail_m": 1.0,
             "rows": rows_json,
-        })),
-        FormatArg::Csv => print!("{}", table.to_csv()),
+        }))?,
+        FormatArg::Csv => out!("{}", table.to_csv())?,
         _ => {
-            println!("Paper comparison ({title}; seed {}; error metrics over t ∈ [5, 40] s; failure: e > 1 m after 5 s)", a.seed);
-            print!(
+            outln!("Paper comparison ({title}; seed {}; error metrics over t ∈ [5, 40] s; failure: e > 1 m after 5 s)", a.seed)?;
+            out!(
                 "{}",
                 if format == FormatArg::Markdown {
                     table.to_markdown()
                 } else {
                     table.to_aligned()
                 }
-            );
+            )?;
         }
     }
     if let Some(dir) = &a.plots {

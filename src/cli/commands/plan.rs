@@ -47,35 +47,37 @@ pub(crate) fn plan(a: PlanArgs, reg: &Registry) -> Result<()> {
                 "typical_runs": typical,
                 "clear_cell_runs": d.clear_runs(),
             })),
-        }));
+        }))?;
         return Ok(());
     }
-    println!("experiment  {} ({})", plan.name, plan.source_name);
-    println!("hash        {}", plan.hash);
-    println!("seed        {}", plan.seed);
-    println!("controllers {}", controllers.join(", "));
-    println!("reference   {}", plan.base.reference.name());
-    println!(
+    outln!("experiment  {} ({})", plan.name, plan.source_name)?;
+    outln!("hash        {}", plan.hash)?;
+    outln!("seed        {}", plan.seed)?;
+    outln!("controllers {}", controllers.join(", "))?;
+    outln!("reference   {}", plan.base.reference.name())?;
+    outln!(
         "horizon     {} s in steps of {} s ({} steps per run)",
-        plan.base.metrics.horizon_s, plan.base.sampling.step_s, steps
-    );
+        plan.base.metrics.horizon_s,
+        plan.base.sampling.step_s,
+        steps
+    )?;
     match (&plan.adaptive, estimate) {
-        (Some(d), Some((worst, typical))) => print_adaptive(&plan, d, worst, typical),
-        _ => println!(
+        (Some(d), Some((worst, typical))) => print_adaptive(&plan, d, worst, typical)?,
+        _ => outln!(
             "grid points {}  × replicates {}  × controllers {}  = {} runs",
             plan.grid_points(),
             plan.replicates,
             plan.controllers.len(),
             total
-        ),
+        )?,
     }
     if !axes.rows.is_empty() {
-        print!("{}", axes.to_aligned());
+        out!("{}", axes.to_aligned())?;
     }
-    println!("estimate    {} on {threads} thread(s) (release build, runs that do not stop early), about {} of Parquet",
-        human_duration(est_s), human_bytes(total as f64 * 150.0));
+    outln!("estimate    {} on {threads} thread(s) (release build, runs that do not stop early), about {} of Parquet",
+        human_duration(est_s), human_bytes(total as f64 * 150.0))?;
     if !runs.rows.is_empty() {
-        print!("{}", runs.to_aligned());
+        out!("{}", runs.to_aligned())?;
     }
     Ok(())
 }
@@ -86,7 +88,7 @@ fn print_adaptive(
     d: &crate::adaptive::Design,
     worst: u64,
     typical: u64,
-) {
+) -> Result<()> {
     let s = &d.settings;
     let rule = match s.rule {
         crate::adaptive::StopRule::Decide {
@@ -106,24 +108,24 @@ fn print_adaptive(
             100.0 * confidence
         ),
     };
-    println!(
+    outln!(
         "adaptive    rounds of {} runs per undecided cell, at most {}; {rule} (anytime-valid, Beta({}, {}) mixture)",
         s.round_replicates, s.max_replicates, s.prior[0], s.prior[1]
-    );
+    )?;
     if let (Some(r), Some(f)) = (&d.refine, &s.refine) {
-        println!(
+        outln!(
             "search      {} refined between its {} values to brackets ≤ {} ({} levels of midpoints)",
             f.axis,
             r.coarse.len(),
             f.tolerance,
             r.depth
-        );
+        )?;
     }
-    println!(
+    outln!(
         "runs        typical {typical} (a clear cell takes {}), worst case {worst}; {} controllers",
         d.clear_runs(),
         plan.controllers.len()
-    );
+    )
 }
 
 /// The first `n` runs as a table: id, law, seed and the parameters axes most often vary.

@@ -31,9 +31,9 @@ pub(crate) fn replay(a: ReplayArgs, reg: &Registry) -> Result<()> {
         write_trace_outputs(&a, &r, t)?;
     }
     if format == FormatArg::Json {
-        print_json(&replay_json(&r));
+        print_json(&replay_json(&r))?;
     } else {
-        print_table(&r);
+        print_table(&r)?;
     }
     let bad = r.mismatches();
     if !bad.is_empty() {
@@ -105,7 +105,7 @@ fn replay_json(r: &crate::exec::replay::Replay) -> serde_json::Value {
 }
 
 /// Every column, stored against replayed, as an aligned table.
-fn print_table(r: &crate::exec::replay::Replay) {
+fn print_table(r: &crate::exec::replay::Replay) -> Result<()> {
     let mut t = Table::new(
         &["column", "stored", "replayed", ""],
         &[Align::Left, Align::Right, Align::Right, Align::Left],
@@ -128,13 +128,14 @@ fn print_table(r: &crate::exec::replay::Replay) {
             mark,
         ]);
     }
-    print!("{}", t.to_aligned());
+    out!("{}", t.to_aligned())?;
     if r.mismatches().is_empty() {
-        println!(
+        outln!(
             "run {}: all {} columns equal the stored row in {} bit for bit (wall_time_s aside)",
             r.run_id,
             r.columns.len(),
             r.part.display()
-        );
+        )?;
     }
+    Ok(())
 }

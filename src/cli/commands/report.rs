@@ -11,7 +11,7 @@ use crate::analysis::plot::style::Scale;
 use crate::analysis::report as tables;
 use crate::experiment::Plan;
 use crate::registry::Registry;
-use anyhow::{Context, Result};
+use anyhow::Result;
 use std::fmt::Write as _;
 
 pub(crate) fn report(a: ReportArgs, reg: &Registry) -> Result<()> {
@@ -71,9 +71,10 @@ pub(crate) fn report(a: ReportArgs, reg: &Registry) -> Result<()> {
     html.push_str(&figures(&set, &r, a.view.threshold, reg, mark)?);
     html.push_str(&reproduce(&a, &m));
     html.push_str("</body>\n</html>\n");
-    crate::store::sink::write_bytes_atomic(&a.out, html.as_bytes())
-        .with_context(|| format!("writing --out {}", a.out.display()))?;
-    eprintln!("report written to {}", a.out.display());
+    write_out(&a.out, html.as_bytes(), "--out")?;
+    if a.out.as_os_str() != "-" {
+        eprintln!("report written to {}", a.out.display());
+    }
     Ok(())
 }
 

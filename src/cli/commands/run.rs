@@ -41,7 +41,7 @@ pub(crate) fn run_experiment(a: RunArgs, reg: &Registry) -> Result<()> {
     });
     let report = crate::exec::run_sweep(&plan, &opts, &progress, &interrupt.flag)?;
     progress.finish();
-    print_report(&plan, &report, &out, shard);
+    print_report(&plan, &report, &out, shard)?;
     if report.interrupted {
         return Err(Interrupted {
             hint: resume_hint(&a, &report, &out),
@@ -65,12 +65,12 @@ fn run_adaptive(
     if a.plan_next {
         let (state, next) = adaptive::write_state(plan, &out, &mut adaptive::ScanCache::default())?;
         match next {
-            adaptive::Next::Done => println!(
+            adaptive::Next::Done => outln!(
                 "done rounds={} runs={}",
                 state.rounds.len(),
                 state.planned_runs
-            ),
-            adaptive::Next::Round(rp) => println!("round={} runs={}", rp.round, rp.runs()),
+            )?,
+            adaptive::Next::Round(rp) => outln!("round={} runs={}", rp.round, rp.runs())?,
         }
         return Ok(());
     }
@@ -131,7 +131,8 @@ impl crate::exec::SweepObserver for RoundProgress {
             );
         }
         if !self.quiet {
-            println!(
+            // A full or closed stdout must not stop the sweep: the rows are what matters.
+            let _ = outln!(
                 "round {}: {} cells, {} runs ({} simulated now, {} failed) in {:.1} s{}",
                 rp.round,
                 rp.cells.len(),
@@ -156,27 +157,27 @@ fn print_adaptive_done(
     round: Option<u64>,
 ) -> Result<()> {
     if let Some(r) = round {
-        println!(
+        outln!(
             "{}: round {r} is not needed: the sweep was decided before it",
             out.display()
-        );
+        )?;
         return Ok(());
     }
     let Some(state) = crate::exec::adaptive::read_state(out)? else {
         return Ok(());
     };
-    println!(
+    outln!(
         "{}: adaptive sweep complete: {} rounds, {} runs → {}",
         plan.name,
         state.rounds.len(),
         state.planned_runs,
         out.display()
-    );
+    )?;
     if plan.adaptive.as_ref().is_some_and(|d| d.refine.is_some()) {
-        print!(
+        out!(
             "{}",
             crate::analysis::adaptive::boundary_table(plan, &state.boundaries).to_aligned()
-        );
+        )?;
     }
     Ok(())
 }
@@ -229,7 +230,7 @@ fn print_report(
     report: &crate::exec::SweepReport,
     out: &Path,
     shard: Shard,
-) {
+) -> Result<()> {
     for (from, to, why) in &report.moved_aside {
         eprintln!(
             "warning: {}: {why}; moved to {} and its runs redone",
@@ -243,14 +244,14 @@ fn print_report(
         format!(" (shard {}/{})", shard.index, shard.count)
     };
     if report.simulated == 0 && report.complete {
-        println!(
+        outln!(
             "{}: already complete{shard_txt}, {} runs; nothing to do",
             out.display(),
             report.shard_runs
-        );
-        return;
+        )?;
+        return Ok(());
     }
-    println!(
+    outln!(
         "{}: {} runs simulated{shard_txt} ({} failed) in {:.1} s, {:.0} runs/s{}{}",
         plan.name,
         report.simulated,
@@ -267,16 +268,17 @@ fn print_report(
         } else {
             String::new()
         },
-    );
+    )?;
     for t in report.by_controller.iter().filter(|t| t.runs > 0) {
-        println!(
+        outln!(
             "  {:<9} {:>7} runs  {:>6.1}% failed  mean RMS error of the rest {} m",
             t.controller,
             t.runs,
             100.0 * t.failures as f64 / t.runs as f64,
             fmt_m(t.mean_rms())
-        );
+        )?;
     }
+    Ok(())
 }
 
 /// How far an interrupted sweep got, and the command that finishes it.

@@ -43,7 +43,7 @@ pub(crate) fn simulate(a: SimulateArgs, reg: &Registry) -> Result<()> {
             serde_json::to_value(&cfg).expect("a run's parameters serialise"),
         );
         obj.extend(metrics_json(&m, &cfg.controller));
-        println!("{}", serde_json::Value::Object(obj));
+        outln!("{}", serde_json::Value::Object(obj))?;
         return Ok(());
     }
     let mut t = Table::new(&["metric", "value"], &[Align::Left, Align::Right]);
@@ -60,7 +60,7 @@ pub(crate) fn simulate(a: SimulateArgs, reg: &Registry) -> Result<()> {
         };
         t.push(vec![k, s]);
     }
-    print!("{}", t.to_aligned());
+    out!("{}", t.to_aligned())?;
     Ok(())
 }
 

@@ -61,9 +61,8 @@ pub(crate) fn summarize(a: SummarizeArgs, reg: &Registry) -> Result<()> {
     }
     match (&a.out, a.format) {
         (_, FormatArg::Parquet) => {}
-        (Some(out), _) => std::fs::write(out, &text)
-            .with_context(|| format!("writing --out {}", out.display()))?,
-        (None, _) => print!("{text}"),
+        (Some(out), _) => write_out(out, text.as_bytes(), "--out")?,
+        (None, _) => out!("{text}")?,
     }
     if let Some(dir) = &a.plots {
         write_figures(dir, &set, &r, &a, reg)?;
@@ -199,10 +198,10 @@ fn render(a: &SummarizeArgs, summary: &crate::analysis::group::Summary) -> Resul
         FormatArg::Parquet => {
             let out = a.out.as_ref().expect("checked in resolve");
             let batch = report::to_batch(summary)?;
-            let f = std::fs::File::create(out)
-                .with_context(|| format!("creating --out {}", out.display()))?;
-            crate::store::sink::write_single_batch(f, &batch)
-                .with_context(|| format!("writing {}", out.display()))?;
+            let mut bytes = vec![];
+            crate::store::sink::write_single_batch(&mut bytes, &batch)
+                .with_context(|| format!("encoding --out {} as Parquet", out.display()))?;
+            write_out(out, &bytes, "--out")?;
             String::new()
         }
     })
