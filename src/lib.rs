@@ -144,6 +144,7 @@ pub mod build_info;
 pub mod cli;
 pub mod columns;
 pub mod control;
+pub mod design;
 pub mod exec;
 pub mod experiment;
 pub mod integrate;

@@ -20,6 +20,8 @@ pub enum Purpose {
     MeasurementNoise = 1,
     /// Sampling of random experiment axes.
     AxisSampling = 2,
+    /// Scrambles and permutations of a sampling design (Sobol', Latin hypercube).
+    Design = 3,
 }
 
 /// The stream for `purpose` under `seed`.

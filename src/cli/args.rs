@@ -60,8 +60,36 @@ pub enum Command {
     Replay(ReplayArgs),
     /// Measure simulation throughput (use a --release build).
     Bench(BenchArgs),
+    /// Print the points of a sampling design in the unit hypercube as CSV (one row per point),
+    /// e.g. to compare with scipy.stats.qmc or to look at a design before a sweep uses it.
+    Design(DesignArgs),
     /// Print a shell completion script (e.g. `skidlab completions bash > ~/.local/share/bash-completion/completions/skidlab`).
     Completions(CompletionsArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct DesignArgs {
+    /// The design: sobol or lhs.
+    #[arg(long, value_enum, default_value = "sobol")]
+    pub kind: DesignKindArg,
+    /// Dimensions (random axes).
+    #[arg(long, default_value_t = 2)]
+    pub dims: usize,
+    /// Points.
+    #[arg(long, default_value_t = 16)]
+    pub points: u64,
+    /// Scramble (Sobol') or permute (Latin hypercube) with this seed, as an experiment with
+    /// `seed = SEED` does. Without it a Sobol' sequence is printed unscrambled, as
+    /// `scipy.stats.qmc.Sobol(d, scramble=False)` gives it.
+    #[arg(long)]
+    pub seed: Option<u64>,
+}
+
+/// A design `skidlab design` prints.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum DesignKindArg {
+    Sobol,
+    Lhs,
 }
 
 #[derive(Debug, Args)]

@@ -116,6 +116,7 @@ fn dispatch(cli: Cli, reg: &Registry) -> anyhow::Result<()> {
         Command::Report(a) => commands::report::report(a, reg),
         Command::Replay(a) => commands::replay::replay(a, reg),
         Command::Bench(a) => commands::bench::bench(a, reg),
+        Command::Design(a) => commands::design::design(a),
         Command::Completions(a) => {
             use clap::CommandFactory;
             let mut script = vec![];

@@ -132,6 +132,19 @@ impl Distribution {
         }
     }
 
+    /// The value at unit coordinate `u` ∈ (0, 1): the quantile function (inverse CDF), which
+    /// maps a design's points ([`crate::design`]) to the distribution.
+    pub fn quantile(&self, u: f64) -> AxisValue {
+        match self {
+            Distribution::Uniform(a, b) => AxisValue::Num(a + (b - a) * u),
+            Distribution::Normal(m, s) => AxisValue::Num(m + s * crate::stats::normal_quantile(u)),
+            Distribution::LogUniform(a, b) => {
+                AxisValue::Num((a.ln() + (b.ln() - a.ln()) * u).exp())
+            }
+            Distribution::Choice(v) => v[((u * v.len() as f64) as usize).min(v.len() - 1)].clone(),
+        }
+    }
+
     /// Values whose validity bounds the distribution's (its support's ends, or every choice).
     pub fn extremes(&self) -> Vec<AxisValue> {
         match self {

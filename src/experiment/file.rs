@@ -72,6 +72,9 @@ pub struct ExperimentFile {
     /// `[adaptive]`: run the grid in rounds, stopping each cell when decided (see
     /// [`crate::adaptive::settings`]).
     pub adaptive: Option<crate::adaptive::AdaptiveFile>,
+    /// How random axes are sampled: `"iid"` (default), `"lhs"` or `"sobol"` (see
+    /// [`crate::design`]).
+    pub design: Option<crate::design::DesignKind>,
 }
 
 /// Overrides of [`crate::model::RobotParams`].

@@ -112,6 +112,10 @@ pub struct Plan {
     /// then holds the whole lattice, and `replicates` is `max_replicates` (the run-id layout),
     /// while rounds decide which of those runs happen.
     pub adaptive: Option<crate::adaptive::Design>,
+    /// How the random axes are sampled (`design` in the file; i.i.d. by default).
+    pub design: crate::design::RandomDesign,
+    /// The design's name as the file gave it.
+    pub design_kind: crate::design::DesignKind,
     /// Assumption 1 for every reference a run can have, checked once with the base horizon,
     /// step and δr.
     pub(super) reference_checks: Vec<(ReferenceSpec, Result<(), ParamError>)>,
@@ -229,12 +233,16 @@ impl Plan {
             .zip(&coords)
             .map(|(g, &c)| (g.axis, g.values[c].clone()))
             .collect();
-        for r in &self.random {
+        for (k, r) in self.random.iter().enumerate() {
             let mut rng = seeds::stream(
                 seeds::run_seed(seed, seeds::splitmix64(r.axis.stream_id())),
                 seeds::Purpose::AxisSampling,
             );
-            values.push((r.axis, r.dist.sample(&mut rng)));
+            let v = match self.design.unit(replicate, k, r.axis.stream_id(), &mut rng) {
+                None => r.dist.sample(&mut rng),
+                Some(u) => r.dist.quantile(u),
+            };
+            values.push((r.axis, v));
         }
         values.sort_by_key(|(a, _)| *a);
         let mut invalid = None;

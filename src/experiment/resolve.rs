@@ -121,6 +121,23 @@ pub(super) fn resolve(
     let replicates = adaptive
         .as_ref()
         .map_or(replicates, |d| d.settings.max_replicates);
+    let design_kind = raw.design.unwrap_or_default();
+    if adaptive.is_some() && design_kind != crate::design::DesignKind::Iid {
+        return Err(invalid(
+            file,
+            "design",
+            format!("`{}` fixes the replicates in advance, while [adaptive] adds them round by round; use design = \"iid\" (the default) with [adaptive]", design_kind.name()),
+        ));
+    }
+    let design = crate::design::RandomDesign::new(design_kind, random.len(), replicates, raw.seed)
+        .map_err(|e| {
+            let key = match e {
+                crate::design::DesignError::NotPowerOfTwo { .. }
+                | crate::design::DesignError::TooManyPoints(_) => "replicates",
+                _ => "design",
+            };
+            invalid(file, key, e.to_string())
+        })?;
     let plan = Plan {
         name: raw.name.clone(),
         seed: raw.seed,
@@ -138,6 +155,8 @@ pub(super) fn resolve(
         replicates,
         traces: raw.traces.clone().unwrap_or_default(),
         adaptive,
+        design,
+        design_kind,
     };
     // The size first: it is cheap, and checking every value of a huge grid is not.
     check_size(&plan, file)?;

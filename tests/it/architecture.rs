@@ -11,7 +11,10 @@ use std::path::{Path, PathBuf};
 /// Bottom to top. A module may use modules of lower layers only (not its own layer's).
 const LAYERS: &[(&str, &[&str])] = &[
     ("leaves", &["numeric", "seeds", "stats", "text"]),
-    ("model", &["model", "reference", "integrate", "adaptive"]),
+    (
+        "model",
+        &["model", "reference", "integrate", "adaptive", "design"],
+    ),
     ("control laws", &["control"]),
     ("closed loop", &["sim"]),
     ("registry", &["registry", "paper", "build_info"]),

@@ -427,3 +427,86 @@ fn batched_records_equal_runs_simulated_alone() {
         assert_eq!(bits(&rec.metrics), bits(&alone.metrics), "run {id}");
     }
 }
+
+/// Designs (issue 23 item 1): a Sobol' or Latin hypercube sweep gives the same rows on one and
+/// two threads, in three shards and after an interrupted run is resumed; and each grid point's
+/// replicates are the design's points (one per stratum of every random axis).
+#[test]
+fn designed_sweeps_are_deterministic_and_stratified() {
+    for (design, replicates) in [("sobol", 4u64), ("lhs", 3)] {
+        let text = SMALL
+            .replace(
+                "replicates = 3",
+                &format!("replicates = {replicates}\ndesign = \"{design}\""),
+            )
+            .replace(
+                "mass_error = { uniform = [-0.2, 0.2] }",
+                "mass_error = { uniform = [-0.2, 0.2] }\ninertia_error = { normal = [0.0, 0.1] }",
+            );
+        let p = Plan::from_toml(&text, "designed.toml").unwrap();
+        let t = tempfile::tempdir().unwrap();
+        let one = t.path().join("one");
+        sweep(&p, &one, Shard::ALL, 1, 7);
+        let two = t.path().join("two");
+        sweep(&p, &two, Shard::ALL, 2, 5);
+        let shards: Vec<PathBuf> = (1..=3)
+            .map(|k| {
+                let d = t.path().join(format!("s{k}"));
+                sweep(&p, &d, Shard::new(k, 3).unwrap(), 2, 4);
+                d
+            })
+            .collect();
+        let part = t.path().join("part");
+        let flag = AtomicBool::new(false);
+        let mut o = SweepOptions::new(&part);
+        o.chunk_runs = 4;
+        let stop = StopAfter {
+            after: 5,
+            seen: AtomicU64::new(0),
+            flag: &flag,
+        };
+        assert!(run_sweep(&p, &o, &stop, &flag).unwrap().interrupted);
+        o.resume = true;
+        assert!(
+            run_sweep(&p, &o, &Quiet, &AtomicBool::new(false))
+                .unwrap()
+                .complete
+        );
+        let (names, a) = rows_without_wall_time(&[one]);
+        for other in [vec![two], shards, vec![part]] {
+            assert!(
+                rows_without_wall_time(&other).1 == a,
+                "{design}: rows differ"
+            );
+        }
+        // Per grid point, the replicates' mass errors fall one per stratum of [-0.2, 0.2].
+        let col = |n: &str| names.iter().position(|c| c == n).unwrap();
+        let (g, m, c) = (col("grid_index"), col("mass_error"), col("controller"));
+        let mut by_point: std::collections::BTreeMap<u64, Vec<f64>> = Default::default();
+        for r in a.iter().filter(|r| r[c] == Cell::Str("lyapunov".into())) {
+            let (Cell::U64(gi), Cell::F64(v)) = (&r[g], &r[m]) else {
+                panic!("types")
+            };
+            by_point.entry(*gi).or_default().push(*v);
+        }
+        for (gi, vs) in &by_point {
+            let mut strata: Vec<u64> = vs
+                .iter()
+                .map(|v| ((v + 0.2) / 0.4 * replicates as f64) as u64)
+                .collect();
+            strata.sort();
+            assert_eq!(
+                strata,
+                (0..replicates).collect::<Vec<_>>(),
+                "{design}, grid point {gi}: {vs:?}"
+            );
+        }
+    }
+    // A Sobol' design needs a power of two; the error names the key and the fix.
+    let bad = SMALL.replace("replicates = 3", "replicates = 3\ndesign = \"sobol\"");
+    let e = Plan::from_toml(&bad, "bad.toml").unwrap_err().to_string();
+    assert!(
+        e.contains("`replicates`") && e.contains("use 2 or 4"),
+        "{e}"
+    );
+}
