@@ -22,6 +22,8 @@ pub enum Purpose {
     AxisSampling = 2,
     /// Scrambles and permutations of a sampling design (Sobol', Latin hypercube).
     Design = 3,
+    /// Bootstrap resampling of an estimator's rows (sensitivity intervals).
+    Bootstrap = 4,
 }
 
 /// The stream for `purpose` under `seed`.
