@@ -26,7 +26,10 @@ use crate::sim::RunMetrics;
 ///   `part-rRRRR-sKKKKofNNNN-cCCCCCC.parquet`), their manifests carry the round's plan and
 ///   their parts `skidlab.round`; `_adaptive.json` records the settings and every round.
 ///   Readers take schema 2 parts as round 0.
-pub const SCHEMA_VERSION: u32 = 3;
+/// - 4: `sa_matrix` and `sa_base`, the Saltelli matrix (`A`, `B`, `AB:<factor>`) and base row
+///   of a `[sensitivity]` sweep's run (null in other sweeps). Readers take older parts as
+///   having nulls there.
+pub const SCHEMA_VERSION: u32 = 4;
 // torque_limit_nm: +inf when unlimited (sorts above every finite limit; no nulls).
 
 /// The outcome of one run with everything needed to write its row.
@@ -78,6 +81,7 @@ pub enum Get {
     U64(fn(&RunRecord) -> u64),
     F64(fn(&RunRecord) -> f64),
     OptF64(fn(&RunRecord) -> Option<f64>),
+    OptU64(fn(&RunRecord) -> Option<u64>),
     /// Free text.
     OptStr(fn(&RunRecord) -> Option<String>),
     /// A category (few distinct values): an Arrow dictionary column, `category` in pandas.
@@ -150,6 +154,20 @@ pub static RUN_COLUMNS: &[Column] = &[
         label: None,
         legacy: None,
         since: 3,
+    },
+    Column {
+        name: "sa_matrix",
+        get: Get::OptCat(|r| r.spec.saltelli.as_ref().map(|s| s.0.clone())),
+        label: None,
+        legacy: None,
+        since: 4,
+    },
+    Column {
+        name: "sa_base",
+        get: Get::OptU64(|r| r.spec.saltelli.as_ref().map(|s| s.1)),
+        label: None,
+        legacy: None,
+        since: 4,
     },
     Column {
         name: "seed",

@@ -2,9 +2,10 @@
 //! tables, rendering and the HTML report.
 
 pub mod adaptive;
-pub mod sobol_indices;
 pub mod group;
 pub mod html;
 pub mod plot;
 pub mod render;
 pub mod report;
+pub mod sensitivity;
+pub mod sobol_indices;

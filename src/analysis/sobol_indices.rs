@@ -42,11 +42,7 @@ impl SaltelliOutputs {
     /// The indices of the rows `rows` (base-row indices, repeats allowed: a bootstrap sample).
     fn indices_of(&self, rows: &[usize]) -> Indices {
         let n = rows.len() as f64;
-        let mean = rows
-            .iter()
-            .map(|&j| self.f_a[j] + self.f_b[j])
-            .sum::<f64>()
-            / (2.0 * n);
+        let mean = rows.iter().map(|&j| self.f_a[j] + self.f_b[j]).sum::<f64>() / (2.0 * n);
         let var = rows
             .iter()
             .map(|&j| (self.f_a[j] - mean).powi(2) + (self.f_b[j] - mean).powi(2))
@@ -184,7 +180,10 @@ mod tests {
                 (ix.first[i], ci.first[i], truth.first[i], "S1"),
                 (ix.total[i], ci.total[i], truth.total[i], "ST"),
             ] {
-                assert!(lo <= t && t <= hi, "{what}[{i}] = {est}: [{lo}, {hi}] misses {t}");
+                assert!(
+                    lo <= t && t <= hi,
+                    "{what}[{i}] = {est}: [{lo}, {hi}] misses {t}"
+                );
                 assert!((est - t).abs() < 0.02, "{what}[{i}] = {est}, truth {t}");
             }
         }
@@ -203,6 +202,7 @@ mod tests {
         for rep in 0..reps {
             let o = outputs(1 << 12, 1000 + rep);
             let ci = o.bootstrap(200, 0.95, rep);
+            #[allow(clippy::needless_range_loop)] // i indexes four parallel tables
             for i in 0..4 {
                 let (lo, hi) = ci.first[i];
                 covered[0][i] += (lo <= truth.first[i] && truth.first[i] <= hi) as u32;

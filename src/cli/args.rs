@@ -60,11 +60,36 @@ pub enum Command {
     Replay(ReplayArgs),
     /// Measure simulation throughput (use a --release build).
     Bench(BenchArgs),
+    /// Sobol' sensitivity indices (first and total order, with bootstrap intervals) of a sweep
+    /// whose experiment has a [sensitivity] section.
+    Sensitivity(SensitivityArgs),
     /// Print the points of a sampling design in the unit hypercube as CSV (one row per point),
     /// e.g. to compare with scipy.stats.qmc or to look at a design before a sweep uses it.
     Design(DesignArgs),
     /// Print a shell completion script (e.g. `skidlab completions bash > ~/.local/share/bash-completion/completions/skidlab`).
     Completions(CompletionsArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct SensitivityArgs {
+    /// Output directories of `skidlab run` (all shards of one sweep may be given together).
+    #[arg(required = true)]
+    pub dirs: Vec<PathBuf>,
+    /// Keep one copy of runs held twice (see `summarize --dedupe`).
+    #[arg(long)]
+    pub dedupe: bool,
+    /// Bootstrap resamples of the base rows for the intervals (0: none).
+    #[arg(long, default_value_t = 1000)]
+    pub resamples: usize,
+    /// Confidence of the bootstrap intervals.
+    #[arg(long, default_value_t = 0.95)]
+    pub confidence: f64,
+    /// Output format: table, markdown, csv or json.
+    #[arg(long, value_enum, default_value = "table")]
+    pub format: FormatArg,
+    /// Write the table to FILE instead of standard output (`-`: standard output).
+    #[arg(short, long, value_name = "FILE")]
+    pub out: Option<PathBuf>,
 }
 
 #[derive(Debug, Args)]

@@ -65,6 +65,7 @@ pub fn schema(counters: &[CounterColumn]) -> SchemaRef {
                 Get::U64(_) => Field::new(name, DataType::UInt64, false),
                 Get::F64(_) => Field::new(name, DataType::Float64, false),
                 Get::OptF64(_) => Field::new(name, DataType::Float64, true),
+                Get::OptU64(_) => Field::new(name, DataType::UInt64, true),
                 Get::OptStr(_) => Field::new(name, DataType::Utf8, true),
                 Get::Cat(_) => Field::new(name, category_type(), false),
                 Get::OptCat(_) => Field::new(name, category_type(), true),
@@ -116,6 +117,11 @@ fn fixed_array(g: Get, records: &[RunRecord]) -> ArrayRef {
         }
         Get::OptF64(f) => {
             let mut b = Float64Builder::with_capacity(n);
+            records.iter().for_each(|r| b.append_option(f(r)));
+            Arc::new(b.finish())
+        }
+        Get::OptU64(f) => {
+            let mut b = UInt64Builder::with_capacity(n);
             records.iter().for_each(|r| b.append_option(f(r)));
             Arc::new(b.finish())
         }

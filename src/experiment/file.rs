@@ -75,6 +75,9 @@ pub struct ExperimentFile {
     /// How random axes are sampled: `"iid"` (default), `"lhs"` or `"sobol"` (see
     /// [`crate::design`]).
     pub design: Option<crate::design::DesignKind>,
+    /// `[sensitivity]`: a Saltelli design for Sobol' indices (see
+    /// [`crate::experiment::saltelli`]).
+    pub sensitivity: Option<crate::experiment::saltelli::SensitivityFile>,
 }
 
 /// Overrides of [`crate::model::RobotParams`].

@@ -6,6 +6,7 @@ mod axis_file;
 pub mod file;
 pub mod plan;
 mod resolve;
+pub mod saltelli;
 
 pub use axes::{AxisName, AxisValue, Distribution};
 pub use file::ExperimentFile;

@@ -116,6 +116,8 @@ pub struct Plan {
     pub design: crate::design::RandomDesign,
     /// The design's name as the file gave it.
     pub design_kind: crate::design::DesignKind,
+    /// `[sensitivity]`: the replicates are a Saltelli design's matrices.
+    pub sensitivity: Option<super::saltelli::Saltelli>,
     /// Assumption 1 for every reference a run can have, checked once with the base horizon,
     /// step and δr.
     pub(super) reference_checks: Vec<(ReferenceSpec, Result<(), ParamError>)>,
@@ -140,6 +142,8 @@ pub struct RunSpec {
     pub invalid: Option<String>,
     /// The axis values of this run, in application order (as written or drawn).
     pub axis_values: Vec<(AxisName, AxisValue)>,
+    /// In a `[sensitivity]` sweep, the Saltelli matrix's name and the base row.
+    pub saltelli: Option<(String, u64)>,
 }
 
 impl RunSpec {
@@ -214,37 +218,19 @@ impl Plan {
         let sample_id = run_id / nc;
         let replicate = sample_id % self.replicates;
         let grid_index = sample_id / self.replicates;
-        let seed = seeds::run_seed(self.seed, sample_id);
+        let saltelli = self.sensitivity.as_ref().map(|s| (s, s.cell(replicate)));
+        let seed = match saltelli {
+            // A and B rows draw their noise from two seeds per grid point and base row.
+            Some((s, (m, j))) if s.noise => seeds::run_seed(
+                self.seed,
+                ((grid_index * s.base_samples + j) << 1) | s.noise_from_b(m) as u64,
+            ),
+            _ => seeds::run_seed(self.seed, sample_id),
+        };
         let mut cfg = self.base.clone();
         cfg.controller = self.controllers[controller].clone();
         let mut noise_scale = self.base_noise_scale;
-        // Grid coordinates, first axis slowest.
-        let mut coords = vec![0usize; self.grid.len()];
-        let mut rest = grid_index;
-        for (k, g) in self.grid.iter().enumerate().rev() {
-            let n = g.values.len() as u64;
-            coords[k] = (rest % n) as usize;
-            rest /= n;
-        }
-        // Apply grid and random axes together in AxisName order.
-        let mut values: Vec<(AxisName, AxisValue)> = self
-            .grid
-            .iter()
-            .zip(&coords)
-            .map(|(g, &c)| (g.axis, g.values[c].clone()))
-            .collect();
-        for (k, r) in self.random.iter().enumerate() {
-            let mut rng = seeds::stream(
-                seeds::run_seed(seed, seeds::splitmix64(r.axis.stream_id())),
-                seeds::Purpose::AxisSampling,
-            );
-            let v = match self.design.unit(replicate, k, r.axis.stream_id(), &mut rng) {
-                None => r.dist.sample(&mut rng),
-                Some(u) => r.dist.quantile(u),
-            };
-            values.push((r.axis, v));
-        }
-        values.sort_by_key(|(a, _)| *a);
+        let values = self.axis_values(grid_index, replicate, seed);
         let mut invalid = None;
         for (axis, v) in &values {
             if let Err(e) = axis.apply(
@@ -285,7 +271,50 @@ impl Plan {
             prepared,
             invalid,
             axis_values: values,
+            saltelli: saltelli.map(|(s, (m, j))| (s.matrix_name(m), j)),
         }
+    }
+
+    /// The grid and random axis values of replicate `replicate` at grid point `grid_index`
+    /// (random draws keyed by the sample's `seed`), in `AxisName` order, the order they apply.
+    fn axis_values(
+        &self,
+        grid_index: u64,
+        replicate: u64,
+        seed: u64,
+    ) -> Vec<(AxisName, AxisValue)> {
+        // Grid coordinates, first axis slowest.
+        let mut coords = vec![0usize; self.grid.len()];
+        let mut rest = grid_index;
+        for (k, g) in self.grid.iter().enumerate().rev() {
+            let n = g.values.len() as u64;
+            coords[k] = (rest % n) as usize;
+            rest /= n;
+        }
+        let mut values: Vec<(AxisName, AxisValue)> = self
+            .grid
+            .iter()
+            .zip(&coords)
+            .map(|(g, &c)| (g.axis, g.values[c].clone()))
+            .collect();
+        let saltelli = self.sensitivity.as_ref().map(|s| (s, s.cell(replicate)));
+        for (k, r) in self.random.iter().enumerate() {
+            let mut rng = seeds::stream(
+                seeds::run_seed(seed, seeds::splitmix64(r.axis.stream_id())),
+                seeds::Purpose::AxisSampling,
+            );
+            let unit = match saltelli {
+                Some((s, (m, j))) => Some(s.unit(m, j, k)),
+                None => self.design.unit(replicate, k, r.axis.stream_id(), &mut rng),
+            };
+            let v = match unit {
+                None => r.dist.sample(&mut rng),
+                Some(u) => r.dist.quantile(u),
+            };
+            values.push((r.axis, v));
+        }
+        values.sort_by_key(|(a, _)| *a);
+        values
     }
 
     /// `c.check_reference()`, from the plan's cache when it holds the answer.

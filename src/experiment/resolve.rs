@@ -121,6 +121,8 @@ pub(super) fn resolve(
     let replicates = adaptive
         .as_ref()
         .map_or(replicates, |d| d.settings.max_replicates);
+    let sensitivity = resolve_sensitivity(&raw, &random, adaptive.is_some(), file)?;
+    let replicates = sensitivity.as_ref().map_or(replicates, |s| s.replicates());
     let design_kind = raw.design.unwrap_or_default();
     if adaptive.is_some() && design_kind != crate::design::DesignKind::Iid {
         return Err(invalid(
@@ -157,11 +159,41 @@ pub(super) fn resolve(
         adaptive,
         design,
         design_kind,
+        sensitivity,
     };
     // The size first: it is cheap, and checking every value of a huge grid is not.
     check_size(&plan, file)?;
     check_axis_values(&plan, file)?;
     Ok(plan)
+}
+
+/// `[sensitivity]`: a Saltelli design over the random axes (and the noise), which fixes the
+/// replicates itself.
+fn resolve_sensitivity(
+    raw: &ExperimentFile,
+    random: &[super::plan::RandomAxis],
+    adaptive: bool,
+    file: &str,
+) -> Result<Option<super::saltelli::Saltelli>, ExperimentError> {
+    let Some(s) = &raw.sensitivity else {
+        return Ok(None);
+    };
+    if adaptive {
+        return Err(invalid(file, "sensitivity", "cannot be combined with [adaptive] (rounds add replicates; a Saltelli design fixes them); run them as two experiments"));
+    }
+    if raw.replicates.is_some() {
+        return Err(invalid(file, "replicates", "[sensitivity] sets the runs per grid point itself (base_samples × (factors + 2)); remove `replicates`"));
+    }
+    if raw
+        .design
+        .is_some_and(|d| d != crate::design::DesignKind::Iid)
+    {
+        return Err(invalid(file, "design", "[sensitivity] samples its own Saltelli design on a scrambled Sobol' sequence; remove `design`"));
+    }
+    let axes = random.iter().map(|r| r.axis.key().to_string()).collect();
+    super::saltelli::Saltelli::new(s, axes, raw.seed)
+        .map(Some)
+        .map_err(|(key, message)| invalid(file, key, message))
 }
 
 /// The base run of the file: robot, plant model, horizon, step, initial state, the loop and

@@ -4,3 +4,4 @@
 //! once, in the type.
 
 pub mod check;
+pub mod sensitivity;

@@ -30,7 +30,9 @@ pub fn wilson_at(p: f64, n: u64, z: f64) -> (f64, f64) {
 /// The standard normal quantile Φ⁻¹(q), 0 < q < 1: Wichura's algorithm AS 241 (PPND16,
 /// Applied Statistics 37, 477–484, 1988), accurate to about 1 part in 10¹⁶, so that a design
 /// point mapped to a normal axis is the normal value to the last bit that matters. ±∞ at 0
-/// and 1, NaN outside [0, 1].
+/// and 1, NaN outside [0, 1]. The coefficients are written as published (more digits than an
+/// f64 holds), so a reader can check them against the paper.
+#[allow(clippy::excessive_precision)]
 pub fn normal_quantile(q: f64) -> f64 {
     const A: [f64; 8] = [
         3.387_132_872_796_366_608,

@@ -366,7 +366,7 @@ impl Walk {
         if let Some(kept) = span.and_then(|(lo, hi)| overlapping(&entry.1, lo, hi)) {
             return Ok(Claim::Overlaps(kept.clone()));
         }
-        Ok(Claim::Verify(*pm, c, span))
+        Ok(Claim::Verify(pm, c, span))
     }
 
     /// Rows and missing runs per shard of `shard_count` (of a `total`-run sweep).

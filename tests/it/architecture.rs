@@ -195,6 +195,9 @@ const LONG_FUNCTIONS: &[(&str, &str, usize)] = &[
     ("src/analysis/plot/vs_axis.rs", "statistic_vs_axis", 112),
     ("src/analysis/plot/heatmap.rs", "draw", 103),
     ("src/analysis/plot/trace.rs", "tracking_xy", 94),
+    // Six tables of published coefficients (AS 241), one polynomial each: splitting them from
+    // the three lines that use them would only scatter the algorithm.
+    ("src/stats/intervals.rs", "normal_quantile", 90),
 ];
 
 /// `(file, function, lines)` of every `fn` with a body in `text`: from the line of `fn` to the

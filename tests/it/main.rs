@@ -24,5 +24,6 @@ mod overnight;
 mod references;
 mod replay;
 mod report;
+mod sensitivity;
 mod summary;
 mod sweep;

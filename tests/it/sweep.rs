@@ -326,6 +326,8 @@ fn output_schema_is_pinned() {
         ("grid_index".into(), UInt64, false),
         ("replicate".into(), UInt64, false),
         ("round".into(), UInt64, false),
+        ("sa_matrix".into(), cat.clone(), true),
+        ("sa_base".into(), UInt64, true),
         ("seed".into(), UInt64, false),
         ("controller".into(), cat.clone(), false),
         ("reference".into(), cat.clone(), false),

@@ -1,0 +1,311 @@
+//! Sobol' indices of a `[sensitivity]` sweep: its rows regrouped into each cell's Saltelli
+//! matrices (by `sa_matrix` and `sa_base`), and the estimators of [`super::sobol_indices`]
+//! applied per controller and grid point to the RMS error, the max error and the failure
+//! indicator.
+//!
+//! A failed run's error metrics cover what was simulated before it stopped; a base row whose
+//! metric is NaN in any of its F + 2 runs (a run that failed before the scoring window) is
+//! left out of that metric's indices, and the rows used are reported. The failure indicator
+//! (0 or 1) uses every row.
+
+use super::render::{Align, Table};
+use super::sobol_indices::SaltelliOutputs;
+use crate::experiment::Plan;
+use crate::store::dataset::{self, Cell};
+use crate::store::sweep_set::{SweepSet, SweepSetError};
+use serde::Serialize;
+use std::collections::BTreeMap;
+
+/// The outputs whose indices are estimated.
+pub const METRICS: [&str; 3] = ["rms_error_m", "max_error_m", "failed"];
+
+/// One factor's indices in one cell.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct FactorIndices {
+    pub factor: String,
+    /// First-order index S_i (Saltelli 2010).
+    pub first: f64,
+    pub first_lo: f64,
+    pub first_hi: f64,
+    /// Total-order index S_Ti (Jansen 1999).
+    pub total: f64,
+    pub total_lo: f64,
+    pub total_hi: f64,
+}
+
+/// The indices of one metric for one controller at one grid point.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct CellIndices {
+    pub controller: String,
+    /// The grid point's axis values (column, value as text).
+    pub grid: Vec<(String, String)>,
+    pub grid_index: u64,
+    pub metric: &'static str,
+    /// Base rows used (of `base_samples`).
+    pub base_rows: u64,
+    /// Mean and variance of the output over A and B.
+    pub mean: f64,
+    pub variance: f64,
+    pub factors: Vec<FactorIndices>,
+}
+
+/// Options of the estimate.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Options {
+    /// Bootstrap resamples (0: no intervals; NaN bounds).
+    pub resamples: usize,
+    /// Confidence of the intervals.
+    pub confidence: f64,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Options {
+            resamples: 1000,
+            confidence: 0.95,
+        }
+    }
+}
+
+/// Why the indices cannot be computed.
+#[derive(Debug, thiserror::Error)]
+pub enum SensitivityError {
+    #[error("the experiment has no [sensitivity] section: its rows are not a Saltelli design (add [sensitivity] with base_samples = N and run it)")]
+    NotADesign,
+    #[error(transparent)]
+    Set(#[from] SweepSetError),
+    #[error(transparent)]
+    Dataset(#[from] dataset::DatasetError),
+}
+
+/// Per (controller, grid index): each matrix's outputs per base row, one slot per metric.
+type Cells = BTreeMap<(String, u64), Vec<Vec<[f64; 3]>>>;
+
+/// Every cell's rows, read from the verified parts of `set`.
+fn read_cells(set: &SweepSet, plan: &Plan) -> Result<Cells, SensitivityError> {
+    let s = plan
+        .sensitivity
+        .as_ref()
+        .ok_or(SensitivityError::NotADesign)?;
+    let names: Vec<String> = (0..s.matrices()).map(|m| s.matrix_name(m)).collect();
+    let n = s.base_samples as usize;
+    let mut cells: Cells = BTreeMap::new();
+    let cols = [
+        "controller",
+        "grid_index",
+        "sa_matrix",
+        "sa_base",
+        METRICS[0],
+        METRICS[1],
+        METRICS[2],
+    ];
+    for f in set.part_files()? {
+        dataset::for_each_batch(&f, Some(&cols), |b| {
+            let col = |c: &str| b.column_by_name(c).expect("projected").clone();
+            let arrays: Vec<_> = cols.iter().map(|c| col(c)).collect();
+            for r in 0..b.num_rows() {
+                let get = |i: usize| dataset::cell(arrays[i].as_ref(), r);
+                let (Cell::Str(c), Cell::U64(g), Cell::Str(m), Cell::U64(j)) =
+                    (get(0), get(1), get(2), get(3))
+                else {
+                    continue;
+                };
+                let Some(mi) = names.iter().position(|x| *x == m) else {
+                    continue;
+                };
+                let num = |i: usize| match get(i) {
+                    Cell::F64(v) => v,
+                    Cell::Bool(v) => v as u8 as f64,
+                    _ => f64::NAN,
+                };
+                let e = cells
+                    .entry((c, g))
+                    .or_insert_with(|| vec![vec![[f64::NAN; 3]; n]; names.len()]);
+                if let Some(slot) = e[mi].get_mut(j as usize) {
+                    *slot = [num(4), num(5), num(6)];
+                }
+            }
+            Ok(())
+        })?;
+    }
+    Ok(cells)
+}
+
+/// The indices of every cell and metric of a `[sensitivity]` sweep.
+pub fn sensitivity(
+    set: &SweepSet,
+    plan: &Plan,
+    opts: Options,
+) -> Result<Vec<CellIndices>, SensitivityError> {
+    let s = plan
+        .sensitivity
+        .as_ref()
+        .ok_or(SensitivityError::NotADesign)?;
+    let cells = read_cells(set, plan)?;
+    let nc = plan.controllers.len() as u64;
+    let mut out = vec![];
+    for ((controller, g), m) in &cells {
+        let spec = plan.run_spec(g * plan.replicates * nc);
+        let grid: Vec<(String, String)> = plan
+            .grid
+            .iter()
+            .filter_map(|ax| {
+                spec.axis_values
+                    .iter()
+                    .find(|(a, _)| *a == ax.axis)
+                    .map(|(a, v)| (a.key().to_string(), v.to_string()))
+            })
+            .collect();
+        for (k, metric) in METRICS.iter().enumerate() {
+            let rows: Vec<usize> = (0..s.base_samples as usize)
+                .filter(|&j| m.iter().all(|mat| mat[j][k].is_finite()))
+                .collect();
+            let pick = |mat: &Vec<[f64; 3]>| rows.iter().map(|&j| mat[j][k]).collect::<Vec<_>>();
+            let o = SaltelliOutputs {
+                f_a: pick(&m[0]),
+                f_b: pick(&m[1]),
+                f_ab: m[2..].iter().map(pick).collect(),
+            };
+            out.push(cell_indices(
+                s,
+                controller,
+                *g,
+                grid.clone(),
+                metric,
+                &o,
+                opts,
+                plan.seed,
+            ));
+        }
+    }
+    // The plan's controller order, then grid points (the metrics stay in METRICS order).
+    let law = |c: &CellIndices| {
+        plan.controllers
+            .iter()
+            .position(|k| k.name() == c.controller)
+    };
+    out.sort_by_key(|c| (law(c), c.grid_index));
+    Ok(out)
+}
+
+/// The indices and intervals of one cell's outputs.
+#[allow(clippy::too_many_arguments)]
+fn cell_indices(
+    s: &crate::experiment::saltelli::Saltelli,
+    controller: &str,
+    grid_index: u64,
+    grid: Vec<(String, String)>,
+    metric: &'static str,
+    o: &SaltelliOutputs,
+    opts: Options,
+    master_seed: u64,
+) -> CellIndices {
+    let n = o.n();
+    let all: Vec<f64> = o.f_a.iter().chain(&o.f_b).copied().collect();
+    let mean = all.iter().sum::<f64>() / all.len().max(1) as f64;
+    let variance = all.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / all.len().max(1) as f64;
+    let (ix, ci) = if n >= 2 {
+        let seed = crate::seeds::splitmix64(
+            master_seed
+                ^ crate::seeds::splitmix64(grid_index)
+                ^ crate::experiment::fnv1a64(format!("{controller}/{metric}").as_bytes()),
+        );
+        let ix = o.indices();
+        let ci = (opts.resamples > 0).then(|| o.bootstrap(opts.resamples, opts.confidence, seed));
+        (Some(ix), ci)
+    } else {
+        (None, None)
+    };
+    let nan = f64::NAN;
+    let factors = s
+        .factors
+        .iter()
+        .enumerate()
+        .map(|(i, f)| {
+            let (first, total) = ix
+                .as_ref()
+                .map_or((nan, nan), |ix| (ix.first[i], ix.total[i]));
+            let ((first_lo, first_hi), (total_lo, total_hi)) = ci
+                .as_ref()
+                .map_or(((nan, nan), (nan, nan)), |c| (c.first[i], c.total[i]));
+            FactorIndices {
+                factor: f.clone(),
+                first,
+                first_lo,
+                first_hi,
+                total,
+                total_lo,
+                total_hi,
+            }
+        })
+        .collect();
+    CellIndices {
+        controller: controller.to_string(),
+        grid,
+        grid_index,
+        metric,
+        base_rows: n as u64,
+        mean,
+        variance,
+        factors,
+    }
+}
+
+/// The indices as one table: a row per cell, metric and factor.
+pub fn table(cells: &[CellIndices], confidence: f64) -> Table {
+    let grid_cols: Vec<String> = cells
+        .first()
+        .map(|c| c.grid.iter().map(|(k, _)| k.clone()).collect())
+        .unwrap_or_default();
+    let pct = format!("{:.0}%", 100.0 * confidence);
+    let mut headers: Vec<String> = vec!["controller".into()];
+    headers.extend(grid_cols.iter().cloned());
+    for h in [
+        "output",
+        "factor",
+        "S1",
+        &format!("S1 {pct} CI"),
+        "ST",
+        &format!("ST {pct} CI"),
+        "base rows",
+    ] {
+        headers.push(h.to_string());
+    }
+    let mut align = vec![Align::Left];
+    align.extend(grid_cols.iter().map(|_| Align::Right));
+    align.extend([
+        Align::Left,
+        Align::Left,
+        Align::Right,
+        Align::Right,
+        Align::Right,
+        Align::Right,
+        Align::Right,
+    ]);
+    let h: Vec<&str> = headers.iter().map(|s| s.as_str()).collect();
+    let mut t = Table::new(&h, &align);
+    let f = |v: f64| {
+        if v.is_finite() {
+            format!("{v:.3}")
+        } else {
+            "-".into()
+        }
+    };
+    for c in cells {
+        for x in &c.factors {
+            let mut row = vec![c.controller.clone()];
+            row.extend(c.grid.iter().map(|(_, v)| v.clone()));
+            row.extend([
+                c.metric.to_string(),
+                x.factor.clone(),
+                f(x.first),
+                format!("[{}, {}]", f(x.first_lo), f(x.first_hi)),
+                f(x.total),
+                format!("[{}, {}]", f(x.total_lo), f(x.total_hi)),
+                c.base_rows.to_string(),
+            ]);
+            t.push(row);
+        }
+    }
+    t
+}

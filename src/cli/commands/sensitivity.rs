@@ -1,0 +1,68 @@
+//! `skidlab sensitivity`: Sobol' indices of a `[sensitivity]` sweep.
+
+use super::super::args::*;
+use super::super::common::*;
+use crate::analysis::sensitivity::Options;
+use crate::registry::Registry;
+use anyhow::Result;
+
+pub(crate) fn sensitivity(a: SensitivityArgs, reg: &Registry) -> Result<()> {
+    check_format(
+        a.format,
+        &[
+            FormatArg::Table,
+            FormatArg::Markdown,
+            FormatArg::Csv,
+            FormatArg::Json,
+        ],
+        "sensitivity",
+    )?;
+    if !(a.confidence > 0.0 && a.confidence < 1.0) {
+        return Err(UsageError(format!(
+            "--confidence: needs a level in (0, 1), e.g. 0.95; got {}",
+            a.confidence
+        ))
+        .into());
+    }
+    if a.resamples > 100_000 {
+        return Err(UsageError(format!(
+            "--resamples: at most 100000 (1000 give intervals to about ±0.01); got {}",
+            a.resamples
+        ))
+        .into());
+    }
+    let mut set = open_set(&a.dirs, a.dedupe)?;
+    let c = super::summarize::verified(&mut set)?;
+    for p in c.problems() {
+        eprintln!("warning: {p}");
+    }
+    let opts = Options {
+        resamples: a.resamples,
+        confidence: a.confidence,
+    };
+    let r = crate::ops::sensitivity::sensitivity(&set, reg, opts).map_err(|e| match e {
+        crate::ops::sensitivity::SensitivityOpError::Estimate(
+            crate::analysis::sensitivity::SensitivityError::NotADesign,
+        ) => anyhow::Error::new(UsageError(e.to_string())),
+        other => anyhow::Error::new(other),
+    })?;
+    let t = crate::analysis::sensitivity::table(&r.cells, a.confidence);
+    let text = match a.format {
+        FormatArg::Json => serde_json::to_string_pretty(&r).expect("JSON serialises") + "\n",
+        FormatArg::Csv => t.to_csv(),
+        FormatArg::Markdown => t.to_markdown(),
+        _ => format!(
+            "Sobol' indices of \"{}\": {} base rows × ({} factors + 2) runs per cell; S1 Saltelli 2010, ST Jansen 1999, {:.0} % bootstrap intervals over {} resamples of the base rows\n{}",
+            r.experiment,
+            r.base_samples,
+            r.factors.len(),
+            100.0 * r.confidence,
+            r.resamples,
+            t.to_aligned()
+        ),
+    };
+    match &a.out {
+        Some(out) => write_out(out, text.as_bytes(), "--out"),
+        None => write_stdout(&text),
+    }
+}

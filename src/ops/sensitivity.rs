@@ -1,0 +1,69 @@
+//! `sensitivity`: Sobol' indices of a `[sensitivity]` sweep (see
+//! [`crate::analysis::sensitivity`]), with what the estimate rests on.
+
+use crate::analysis::sensitivity::{self, CellIndices, Options, SensitivityError};
+use crate::experiment::Plan;
+use crate::store::sweep_set::SweepSet;
+use serde::Serialize;
+
+/// What `sensitivity` found.
+#[derive(Clone, Debug, Serialize)]
+pub struct SensitivityReport {
+    pub experiment: String,
+    /// N, the Saltelli design's base rows.
+    pub base_samples: u64,
+    /// The factors, in the design's order.
+    pub factors: Vec<String>,
+    /// Whether the measurement noise is a factor (its seed, grouped).
+    pub noise_factor: bool,
+    pub resamples: usize,
+    pub confidence: f64,
+    /// Estimators used, for the record.
+    pub first_order: &'static str,
+    pub total_order: &'static str,
+    pub cells: Vec<CellIndices>,
+}
+
+/// Why `sensitivity` could not report.
+#[derive(Debug, thiserror::Error)]
+pub enum SensitivityOpError {
+    #[error(transparent)]
+    Estimate(#[from] SensitivityError),
+    #[error("{source_name}: the experiment text in the manifest no longer reads")]
+    Experiment {
+        source_name: String,
+        #[source]
+        source: crate::experiment::ExperimentError,
+    },
+}
+
+/// The indices of the verified rows of `set` (its experiment read with `reg`'s laws).
+pub fn sensitivity(
+    set: &SweepSet,
+    reg: &crate::registry::Registry,
+    opts: Options,
+) -> Result<SensitivityReport, SensitivityOpError> {
+    let m = set.manifest();
+    let plan =
+        Plan::from_toml_with(&m.experiment_toml, &m.experiment_source, reg).map_err(|source| {
+            SensitivityOpError::Experiment {
+                source_name: m.experiment_source.clone(),
+                source,
+            }
+        })?;
+    let s = plan
+        .sensitivity
+        .as_ref()
+        .ok_or(SensitivityError::NotADesign)?;
+    Ok(SensitivityReport {
+        experiment: plan.name.clone(),
+        base_samples: s.base_samples,
+        factors: s.factors.clone(),
+        noise_factor: s.noise,
+        resamples: opts.resamples,
+        confidence: opts.confidence,
+        first_order: "Saltelli et al. 2010 (scipy saltelli_2010)",
+        total_order: "Jansen 1999",
+        cells: sensitivity::sensitivity(set, &plan, opts)?,
+    })
+}
