@@ -47,6 +47,12 @@ pub(crate) fn plan(a: PlanArgs, reg: &Registry) -> Result<()> {
                 "typical_runs": typical,
                 "clear_cell_runs": d.clear_runs(),
             })),
+            "design": plan.design_kind.name(),
+            "sensitivity": plan.sensitivity.as_ref().map(|s| serde_json::json!({
+                "base_samples": s.base_samples,
+                "factors": s.factors,
+                "matrices": s.matrices(),
+            })),
         }))?;
         return Ok(());
     }
@@ -73,6 +79,19 @@ pub(crate) fn plan(a: PlanArgs, reg: &Registry) -> Result<()> {
     }
     if !axes.rows.is_empty() {
         out!("{}", axes.to_aligned())?;
+    }
+    if let Some(s) = &plan.sensitivity {
+        outln!(
+            "sensitivity Saltelli design: {} base rows × {} matrices (A, B, one AB per factor) per grid point and law; factors {}",
+            s.base_samples,
+            s.matrices(),
+            s.factors.join(", ")
+        )?;
+    } else if plan.design_kind != crate::design::DesignKind::Iid {
+        outln!(
+            "design      {}: the replicates of each grid point are the design's points",
+            plan.design_kind.name()
+        )?;
     }
     outln!("estimate    {} on {threads} thread(s) (release build, runs that do not stop early), about {} of Parquet",
         human_duration(est_s), human_bytes(total as f64 * 150.0))?;
