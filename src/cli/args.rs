@@ -90,6 +90,12 @@ pub struct SensitivityArgs {
     /// Write the table to FILE instead of standard output (`-`: standard output).
     #[arg(short, long, value_name = "FILE")]
     pub out: Option<PathBuf>,
+    /// Write bar figures of the indices (PNG and SVG) into DIR: one per output and grid point.
+    #[arg(long, value_name = "DIR")]
+    pub plots: Option<PathBuf>,
+    /// Resolution of the PNG figures, dots per inch.
+    #[arg(long, default_value_t = 150.0, value_name = "DPI")]
+    pub dpi: f64,
 }
 
 #[derive(Debug, Args)]

@@ -126,6 +126,32 @@ fn a_sensitivity_sweep_is_a_saltelli_design_and_its_indices_are_reproducible() {
     }
     let refs: Vec<&Path> = shards.iter().map(|p| p.as_path()).collect();
     assert_eq!(indices(&refs), v);
+    // The report's section: the table and one bar figure per output; `--plots` writes them.
+    let html = t.path().join("r.html");
+    let o = skidlab()
+        .args(["report", "--no-timestamp", "--out", s(&html), s(&whole)])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let h = std::fs::read_to_string(&html).unwrap();
+    assert!(h.contains("<h2>Sensitivity: Sobol' indices</h2>"));
+    for m in ["rms_error_m", "max_error_m", "failed"] {
+        assert!(h.contains(&format!("<figure id=\"sobol_{m}\">")), "{m}");
+    }
+    let figs = t.path().join("figs");
+    let o = skidlab()
+        .args([
+            "sensitivity",
+            s(&whole),
+            "--resamples",
+            "50",
+            "--plots",
+            s(&figs),
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    assert_eq!(std::fs::read_dir(&figs).unwrap().count(), 6);
     // A sweep without [sensitivity] is refused, naming the section.
     let plain = t.path().join("plain.toml");
     std::fs::write(

@@ -214,6 +214,11 @@ where
     match kind {
         Marker::Circle => area.draw(&Circle::new((x, y), r, style))?,
         Marker::Square => area.draw(&Rectangle::new([(x - r, y - r), (x + r, y + r)], style))?,
+        // plotters fills every `Polygon`: a hollow triangle is its closed outline.
+        Marker::Triangle if !filled => area.draw(&PathElement::new(
+            vec![(x, y - r), (x - r, y + r), (x + r, y + r), (x, y - r)],
+            style,
+        ))?,
         Marker::Triangle => area.draw(&Polygon::new(
             vec![(x, y - r), (x - r, y + r), (x + r, y + r)],
             style,
@@ -242,6 +247,8 @@ pub(super) enum Swatch {
     Line(RGBColor, bool),
     Marker(RGBColor, Marker, bool),
     Band(RGBColor),
+    /// A bar: filled, or its outline.
+    Bar(RGBColor, bool),
 }
 
 /// A legend in its own strip beside the data (never over it).
@@ -280,6 +287,14 @@ where
             Swatch::Band(c) => area.draw(&Rectangle::new(
                 [(x0, y - lh / 4), (x0 + sw, y + lh / 4)],
                 c.mix(0.25).filled(),
+            ))?,
+            Swatch::Bar(c, filled) => area.draw(&Rectangle::new(
+                [(x0 + sw / 4, y - lh / 3), (x0 + 3 * sw / 4, y + lh / 3)],
+                if filled {
+                    c.filled()
+                } else {
+                    c.stroke_width(s.line())
+                },
             ))?,
         }
         area.draw(&Text::new(

@@ -23,38 +23,14 @@ pub(crate) fn plan(a: PlanArgs, reg: &Registry) -> Result<()> {
     }
     let runs = first_runs(&plan, a.list.min(plan.total_runs()));
     if a.format == FormatArg::Json {
-        print_json(&serde_json::json!({
-            "experiment": plan.name,
-            "source": plan.source_name,
-            "hash": plan.hash,
-            "seed": plan.seed,
-            "controllers": controllers,
-            "reference": plan.base.reference.name(),
-            "horizon_s": plan.base.metrics.horizon_s,
-            "step_s": plan.base.sampling.step_s,
-            "steps_per_run": steps,
-            "grid_points": plan.grid_points(),
-            "replicates": plan.replicates,
-            "total_runs": total,
-            "axes": axes.to_json(),
-            "threads": threads,
-            "estimate_s": est_s,
-            "estimate_bytes": total as f64 * 150.0,
-            "runs": runs.to_json(),
-            "adaptive": plan.adaptive.as_ref().zip(estimate).map(|(d, (worst, typical))| serde_json::json!({
-                "settings": d.settings,
-                "worst_case_runs": worst,
-                "typical_runs": typical,
-                "clear_cell_runs": d.clear_runs(),
-            })),
-            "design": plan.design_kind.name(),
-            "sensitivity": plan.sensitivity.as_ref().map(|s| serde_json::json!({
-                "base_samples": s.base_samples,
-                "factors": s.factors,
-                "matrices": s.matrices(),
-            })),
-        }))?;
-        return Ok(());
+        let est = Estimate {
+            total,
+            threads,
+            est_s,
+            steps,
+            estimate,
+        };
+        return print_json(&plan_json(&plan, &est, &axes, &runs));
     }
     outln!("experiment  {} ({})", plan.name, plan.source_name)?;
     outln!("hash        {}", plan.hash)?;
@@ -99,6 +75,59 @@ pub(crate) fn plan(a: PlanArgs, reg: &Registry) -> Result<()> {
         out!("{}", runs.to_aligned())?;
     }
     Ok(())
+}
+
+/// What `plan` estimates, as both formats print it.
+struct Estimate {
+    total: u64,
+    threads: usize,
+    est_s: f64,
+    steps: f64,
+    /// An adaptive plan's (worst, typical) runs.
+    estimate: Option<(u64, u64)>,
+}
+
+/// `plan --format json`.
+fn plan_json(
+    plan: &crate::experiment::Plan,
+    e: &Estimate,
+    axes: &Table,
+    runs: &Table,
+) -> serde_json::Value {
+    let controllers: Vec<&str> = plan.controllers.iter().map(|c| c.name()).collect();
+    let (total, threads, est_s, steps, estimate) =
+        (e.total, e.threads, e.est_s, e.steps, e.estimate);
+    serde_json::json!({
+        "experiment": plan.name,
+        "source": plan.source_name,
+        "hash": plan.hash,
+        "seed": plan.seed,
+        "controllers": controllers,
+        "reference": plan.base.reference.name(),
+        "horizon_s": plan.base.metrics.horizon_s,
+        "step_s": plan.base.sampling.step_s,
+        "steps_per_run": steps,
+        "grid_points": plan.grid_points(),
+        "replicates": plan.replicates,
+        "total_runs": total,
+        "axes": axes.to_json(),
+        "threads": threads,
+        "estimate_s": est_s,
+        "estimate_bytes": total as f64 * 150.0,
+        "runs": runs.to_json(),
+        "adaptive": plan.adaptive.as_ref().zip(estimate).map(|(d, (worst, typical))| serde_json::json!({
+            "settings": d.settings,
+            "worst_case_runs": worst,
+            "typical_runs": typical,
+            "clear_cell_runs": d.clear_runs(),
+        })),
+        "design": plan.design_kind.name(),
+        "sensitivity": plan.sensitivity.as_ref().map(|s| serde_json::json!({
+            "base_samples": s.base_samples,
+            "factors": s.factors,
+            "matrices": s.matrices(),
+        })),
+    })
 }
 
 /// An adaptive plan's rounds, stopping rule and cost.

@@ -69,6 +69,7 @@ pub(crate) fn report(a: ReportArgs, reg: &Registry) -> Result<()> {
     html.push_str("</details>\n");
     html.push_str(&boundaries(&a, &set, reg)?.replacen("</h2>", &format!("{mark}</h2>"), 1));
     html.push_str(&figures(&set, &r, a.view.threshold, reg, mark)?);
+    html.push_str(&sensitivity_section(&set, reg)?);
     html.push_str(&reproduce(&a, &m));
     html.push_str("</body>\n</html>\n");
     write_out(&a.out, html.as_bytes(), "--out")?;
@@ -225,6 +226,52 @@ fn boundaries(
             ));
             out.push_str("</details>\n");
         }
+    }
+    Ok(out)
+}
+
+/// A `[sensitivity]` sweep's Sobol' indices: the table `skidlab sensitivity` prints and its
+/// bar figures (nothing for other sweeps).
+fn sensitivity_section(set: &crate::store::sweep_set::SweepSet, reg: &Registry) -> Result<String> {
+    let opts = crate::analysis::sensitivity::Options::default();
+    let r = match crate::ops::sensitivity::sensitivity(set, reg, opts) {
+        Err(crate::ops::sensitivity::SensitivityOpError::Estimate(
+            crate::analysis::sensitivity::SensitivityError::NotADesign,
+        )) => return Ok(String::new()),
+        other => other?,
+    };
+    let mut out = String::from("<h2>Sensitivity: Sobol' indices</h2>\n");
+    let _ = writeln!(
+        out,
+        "<p class=\"note\">Saltelli design with {} base rows × ({} factors + 2) runs per law and grid point; first-order indices S1 (Saltelli 2010), total-order ST (Jansen 1999), {:.0} % bootstrap intervals over {} resamples of the base rows — the table <code>skidlab sensitivity</code> prints.</p>",
+        r.base_samples,
+        r.factors.len(),
+        100.0 * r.confidence,
+        r.resamples
+    );
+    out.push_str(&table(
+        &crate::analysis::sensitivity::table(&r.cells, r.confidence),
+        "sensitivity",
+    ));
+    let sc = Scale::default();
+    for (stem, fig) in crate::analysis::plot::sobol::SobolBars::all(
+        &r.cells,
+        r.confidence,
+        super::sensitivity::MAX_FIGURES,
+    ) {
+        let _ = writeln!(
+            out,
+            "<figure id=\"{}\">\n{}\n<figcaption>{}</figcaption></figure>",
+            escape(&stem),
+            svg_body(
+                &crate::analysis::plot::figure::render_svg(&fig, &sc)
+                    .map_err(|e| anyhow::anyhow!("{stem}: {e}"))?
+            ),
+            escape(&format!(
+                "Sobol' indices of {} (S1 filled, ST outlined, with intervals)",
+                fig.metric
+            ))
+        );
     }
     Ok(out)
 }

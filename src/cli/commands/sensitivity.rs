@@ -62,7 +62,24 @@ pub(crate) fn sensitivity(a: SensitivityArgs, reg: &Registry) -> Result<()> {
         ),
     };
     match &a.out {
-        Some(out) => write_out(out, text.as_bytes(), "--out"),
-        None => write_stdout(&text),
+        Some(out) => write_out(out, text.as_bytes(), "--out")?,
+        None => write_stdout(&text)?,
     }
+    if let Some(dir) = &a.plots {
+        let sc = scale(a.dpi)?;
+        crate::store::sink::refuse_inside_sweep(&dir.join("x"))
+            .map_err(|e| UsageError(format!("--plots: {e}")))?;
+        std::fs::create_dir_all(dir)
+            .map_err(|e| anyhow::anyhow!("creating --plots directory {}: {e}", dir.display()))?;
+        let figs =
+            crate::analysis::plot::sobol::SobolBars::all(&r.cells, a.confidence, MAX_FIGURES);
+        for (stem, fig) in &figs {
+            crate::analysis::plot::figure::save_png_and_svg(&dir.join(stem), fig, &sc)?;
+        }
+        eprintln!("{} figures written to {}", 2 * figs.len(), dir.display());
+    }
+    Ok(())
 }
+
+/// The most figures `--plots` and the report draw (one per output and grid point).
+pub(crate) const MAX_FIGURES: usize = 12;
