@@ -293,3 +293,26 @@ fn function_lengths_count_signature_to_brace() {
         .collect();
     assert_eq!(got, [("a".to_string(), 5), ("b".to_string(), 3)]);
 }
+
+/// The repository carries what Cargo.toml declares and what a citation needs, and keeps build
+/// and example outputs out (issue 22 item 17).
+#[test]
+fn licences_citation_and_ignored_outputs() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let cargo = std::fs::read_to_string(root.join("Cargo.toml")).unwrap();
+    assert!(cargo.contains(r#"license = "MIT OR Apache-2.0""#));
+    let mit = std::fs::read_to_string(root.join("LICENSE-MIT")).unwrap();
+    assert!(mit.contains("Permission is hereby granted"));
+    let apache = std::fs::read_to_string(root.join("LICENSE-APACHE")).unwrap();
+    assert!(apache.contains("Apache License") && apache.contains("Version 2.0"));
+    let cff = std::fs::read_to_string(root.join("CITATION.cff")).unwrap();
+    for needle in ["cff-version:", "Jun", "Caracciolo", "A robust trajectory tracking controller"] {
+        assert!(cff.contains(needle), "CITATION.cff lacks {needle}");
+    }
+    let ignore = std::fs::read_to_string(root.join(".gitignore")).unwrap();
+    for pattern in ["*.egg-info/", "/figures/", "/*.html", "/out"] {
+        assert!(ignore.lines().any(|l| l == pattern), ".gitignore lacks {pattern}");
+    }
+    let req = std::fs::read_to_string(root.join("analysis/requirements.txt")).unwrap();
+    assert!(req.contains("ipykernel") && req.contains("nbclient"));
+}
