@@ -386,7 +386,12 @@ pub fn progress(plan: &Plan, dir: &Path) -> Result<Progress, AdaptiveError> {
 /// Read `_adaptive.json`, if the directory has one.
 pub fn read_state(dir: &Path) -> Result<Option<AdaptiveState>, AdaptiveError> {
     let path = crate::store::layout::adaptive_state_path(dir);
-    match std::fs::read_to_string(&path) {
+    let read = |p: &Path| -> std::io::Result<String> {
+        let mut s = String::new();
+        std::io::Read::read_to_string(&mut crate::store::layout::open_regular(p)?, &mut s)?;
+        Ok(s)
+    };
+    match read(&path) {
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
         Err(e) => Err(AdaptiveError::Read {
             dir: dir.to_path_buf(),

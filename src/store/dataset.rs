@@ -77,7 +77,7 @@ pub fn trace_files(dir: &Path) -> Vec<PathBuf> {
 
 /// The column names of a part file, as readers see them (schema-1 names mapped to today's).
 pub fn column_names(file: &Path) -> Result<Vec<String>, DatasetError> {
-    let fh = std::fs::File::open(file).map_err(read_error(file))?;
+    let fh = super::layout::open_regular(file).map_err(read_error(file))?;
     let builder = ParquetRecordBatchReaderBuilder::try_new(fh).map_err(read_error(file))?;
     Ok(builder
         .schema()
@@ -99,7 +99,7 @@ pub fn for_each_batch(
     columns: Option<&[&str]>,
     mut f: impl FnMut(&RecordBatch) -> Result<(), DatasetError>,
 ) -> Result<(), DatasetError> {
-    let fh = std::fs::File::open(file).map_err(read_error(file))?;
+    let fh = super::layout::open_regular(file).map_err(read_error(file))?;
     let mut builder = ParquetRecordBatchReaderBuilder::try_new(fh).map_err(read_error(file))?;
     // Schema-1 parts hold some columns under their old names: read those under the new ones.
     let mut renames: Vec<(&str, &str)> = vec![];

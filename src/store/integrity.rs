@@ -210,7 +210,7 @@ pub struct LedgerEntry {
 /// redone chunk). A missing ledger is empty; a torn last line (a crash mid-append) is ignored.
 pub fn read_ledger(dir: &Path, shard: &ShardName) -> std::io::Result<BTreeMap<u64, LedgerEntry>> {
     let path = dir.join(shard.ledger_file());
-    let f = match File::open(&path) {
+    let f = match super::layout::open_regular(&path) {
         Ok(f) => f,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(BTreeMap::new()),
         Err(e) => return Err(e),
@@ -279,7 +279,7 @@ fn hex(bytes: &[u8]) -> String {
 
 /// SHA-256 (hex) and length of a file.
 pub fn sha256_file(path: &Path) -> std::io::Result<(String, u64)> {
-    let mut f = File::open(path)?;
+    let mut f = super::layout::open_regular(path)?;
     let mut h = Sha256::new();
     let mut buf = vec![0u8; 1 << 20];
     let mut n_total = 0u64;
@@ -407,7 +407,7 @@ pub fn verify_part(
 /// Key-value metadata, row count and `created_by` of a Parquet file's footer.
 fn read_footer(path: &Path) -> Result<(Option<Vec<KeyValue>>, u64, String), PartProblem> {
     use parquet::file::reader::{FileReader, SerializedFileReader};
-    let f = File::open(path).map_err(|e| PartProblem::Unreadable {
+    let f = super::layout::open_regular(path).map_err(|e| PartProblem::Unreadable {
         what: "open",
         detail: e.to_string(),
     })?;
@@ -547,7 +547,7 @@ impl FileLock {
 /// Who holds the lock at `path` now, if anyone. Probes with a shared lock, released at once,
 /// and never writes the file.
 pub fn lock_holder(path: &Path) -> Option<LockHolder> {
-    let mut f = File::open(path).ok()?;
+    let mut f = super::layout::open_regular(path).ok()?;
     match f.try_lock_shared() {
         Ok(()) => {
             let _ = f.unlock();

@@ -196,3 +196,34 @@ pub fn is_temp_for(file_name: &str, prefix: &str) -> bool {
         .strip_prefix('.')
         .is_some_and(|n| n.starts_with(prefix) && n.ends_with(".tmp"))
 }
+
+/// Open `path` for reading only if it is a regular file: opened without blocking (a FIFO named
+/// like a part, ledger or manifest would otherwise hang the reader in `open`), then checked,
+/// so nothing but a file's bytes is ever read as a sweep's.
+pub fn open_regular(path: &std::path::Path) -> std::io::Result<std::fs::File> {
+    use std::os::unix::fs::OpenOptionsExt;
+    let f = std::fs::OpenOptions::new()
+        .read(true)
+        .custom_flags(libc::O_NONBLOCK)
+        .open(path)?;
+    let kind = f.metadata()?.file_type();
+    if kind.is_file() {
+        return Ok(f);
+    }
+    use std::os::unix::fs::FileTypeExt;
+    let what = if kind.is_fifo() {
+        "a FIFO"
+    } else if kind.is_dir() {
+        "a directory"
+    } else if kind.is_char_device() || kind.is_block_device() {
+        "a device"
+    } else if kind.is_socket() {
+        "a socket"
+    } else {
+        "not a file"
+    };
+    Err(std::io::Error::new(
+        std::io::ErrorKind::InvalidInput,
+        format!("not a regular file ({what})"),
+    ))
+}

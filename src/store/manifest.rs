@@ -114,10 +114,16 @@ impl Manifest {
 
     /// Read one manifest.
     pub fn read(path: &Path) -> Result<Manifest, ManifestError> {
-        let text = std::fs::read_to_string(path).map_err(|source| ManifestError::Io {
+        let io = |source| ManifestError::Io {
             path: path.to_path_buf(),
             source,
-        })?;
+        };
+        let mut text = String::new();
+        std::io::Read::read_to_string(
+            &mut super::layout::open_regular(path).map_err(io)?,
+            &mut text,
+        )
+        .map_err(io)?;
         serde_json::from_str(&text).map_err(|e| ManifestError::Corrupt {
             path: path.to_path_buf(),
             message: e.to_string(),

@@ -294,7 +294,7 @@ pub fn refuse_inside_sweep(path: &Path) -> Result<(), SinkError> {
 /// Rows in a Parquet file according to its footer, or an error if the footer is unreadable.
 pub fn parquet_rows(path: &Path) -> Result<u64, SinkError> {
     use parquet::file::reader::{FileReader, SerializedFileReader};
-    let f = File::open(path).map_err(|source| SinkError::Io {
+    let f = super::layout::open_regular(path).map_err(|source| SinkError::Io {
         path: path.to_path_buf(),
         source,
     })?;

@@ -306,12 +306,20 @@ fn licences_citation_and_ignored_outputs() {
     let apache = std::fs::read_to_string(root.join("LICENSE-APACHE")).unwrap();
     assert!(apache.contains("Apache License") && apache.contains("Version 2.0"));
     let cff = std::fs::read_to_string(root.join("CITATION.cff")).unwrap();
-    for needle in ["cff-version:", "Jun", "Caracciolo", "A robust trajectory tracking controller"] {
+    for needle in [
+        "cff-version:",
+        "Jun",
+        "Caracciolo",
+        "A robust trajectory tracking controller",
+    ] {
         assert!(cff.contains(needle), "CITATION.cff lacks {needle}");
     }
     let ignore = std::fs::read_to_string(root.join(".gitignore")).unwrap();
     for pattern in ["*.egg-info/", "/figures/", "/*.html", "/out"] {
-        assert!(ignore.lines().any(|l| l == pattern), ".gitignore lacks {pattern}");
+        assert!(
+            ignore.lines().any(|l| l == pattern),
+            ".gitignore lacks {pattern}"
+        );
     }
     let req = std::fs::read_to_string(root.join("analysis/requirements.txt")).unwrap();
     assert!(req.contains("ipykernel") && req.contains("nbclient"));

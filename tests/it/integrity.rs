@@ -752,3 +752,77 @@ fn user_named_outputs_are_atomic_write_through_and_never_inside_a_sweep() {
         assert!(!text(&o).contains("panicked"), "{args:?}: {}", text(&o));
     }
 }
+
+/// Issue 21 item 10: a FIFO named like a part, a ledger or a manifest never hangs `check`,
+/// `summarize` or `--resume`: a FIFO part is a bad part (moved aside by `--resume`, its runs
+/// redone), a FIFO ledger or manifest an error naming it.
+#[test]
+fn fifos_named_like_sweep_files_never_hang() {
+    let t = tempfile::tempdir().unwrap();
+    let exp = experiment(t.path(), "a", 5);
+    let a = t.path().join("A");
+    ok(&run(&exp, &a, &[]));
+    let clean = rows(&a);
+    let mkfifo = |p: &Path| assert!(Command::new("mkfifo").arg(p).status().unwrap().success());
+    // Within 20 s, or it hangs.
+    let within = |args: &[&str]| {
+        let mut c = spawn(args);
+        let t0 = Instant::now();
+        while c.try_wait().unwrap().is_none() {
+            if t0.elapsed() > Duration::from_secs(20) {
+                let _ = c.kill();
+                panic!("{args:?} hangs");
+            }
+            std::thread::sleep(Duration::from_millis(50));
+        }
+        c.wait_with_output().unwrap()
+    };
+    let part = part(&a, 1);
+    std::fs::remove_file(&part).unwrap();
+    mkfifo(&part);
+    for cmd in [
+        vec!["check", s(&a)],
+        vec!["check", "--fast", s(&a)],
+        vec!["summarize", s(&a)],
+    ] {
+        let o = within(&cmd);
+        assert_eq!(o.status.code(), Some(1), "{cmd:?}: {}", text(&o));
+        assert!(
+            text(&o).contains("not a regular file (a FIFO)"),
+            "{cmd:?}: {}",
+            text(&o)
+        );
+    }
+    let o = within(&[
+        "run",
+        s(&exp),
+        "--quiet",
+        "--chunk-runs",
+        "16",
+        "--out",
+        s(&a),
+        "--resume",
+    ]);
+    ok(&o);
+    assert!(rows(&a) == clean, "resumed rows differ");
+    // A FIFO ledger or manifest: an error that names it, at once.
+    let ledger = a.join("_checksums-s0001of0001.jsonl");
+    std::fs::rename(&ledger, t.path().join("ledger")).unwrap();
+    mkfifo(&ledger);
+    let o = within(&["check", s(&a)]);
+    assert_ne!(o.status.code(), Some(0), "{}", text(&o));
+    assert!(
+        text(&o).contains("_checksums-s0001of0001.jsonl"),
+        "{}",
+        text(&o)
+    );
+    std::fs::remove_file(&ledger).unwrap();
+    mkfifo(&a.join("_manifest-s0002of0002.json"));
+    let o = within(&["check", s(&a)]);
+    assert_ne!(o.status.code(), Some(0), "{}", text(&o));
+    assert!(
+        text(&o).contains("_manifest-s0002of0002.json"),
+        "{}",
+        text(&o)
+    );
+}
