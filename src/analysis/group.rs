@@ -326,3 +326,25 @@ pub fn boundaries(summary: &Summary, threshold: f64, descending: bool) -> Vec<Bo
         })
         .collect()
 }
+
+/// The distinct values of `column` over the verified parts of `set`, counted up to `cap + 1`
+/// (a figure's axis with more values than it can show is refused before it is drawn).
+pub fn count_distinct(set: &SweepSet, column: &str, cap: usize) -> Result<usize, SweepSetError> {
+    let mut seen: std::collections::BTreeSet<Key> = std::collections::BTreeSet::new();
+    for f in set.part_files()? {
+        dataset::for_each_batch(&f, Some(&[column]), |b| {
+            let a = b.column_by_name(column).expect("projected").clone();
+            for r in 0..b.num_rows() {
+                if seen.len() > cap {
+                    break;
+                }
+                seen.insert(Key::from_cell(dataset::cell(a.as_ref(), r)));
+            }
+            Ok(())
+        })?;
+        if seen.len() > cap {
+            break;
+        }
+    }
+    Ok(seen.len())
+}

@@ -826,3 +826,32 @@ fn fifos_named_like_sweep_files_never_hang() {
         text(&o)
     );
 }
+
+/// Issue 21 item 12: a figure axis with more distinct values than the figure can show (a run
+/// id, a seed) is refused at once with the flag, the column and what to do, before anything is
+/// drawn; a grid axis is accepted.
+#[test]
+fn high_cardinality_figure_axes_are_refused() {
+    let t = tempfile::tempdir().unwrap();
+    let exp = experiment(t.path(), "a", 5);
+    let a = t.path().join("A");
+    ok(&run(&exp, &a, &[]));
+    let plots = t.path().join("plots");
+    for (flag, value) in [("--heatmap", "seed,run_id"), ("--rms-vs", "wall_time_s")] {
+        let o = skidlab()
+            .args(["summarize", s(&a), "--plots", s(&plots), flag, value])
+            .output()
+            .unwrap();
+        if flag == "--rms-vs" {
+            // 64 distinct wall times are fewer than the 200 a line shows: accepted.
+            ok(&o);
+            continue;
+        }
+        assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+        assert!(text(&o).contains("--heatmap: `run_id` has more than 60 distinct values"), "{}", text(&o));
+    }
+    ok(&skidlab()
+        .args(["summarize", s(&a), "--plots", s(&plots), "--heatmap", "delay_s,controller"])
+        .output()
+        .unwrap());
+}

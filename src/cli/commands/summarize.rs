@@ -141,6 +141,9 @@ pub(crate) fn resolve(
                     UsageError(format!("--heatmap: needs two different columns, got {s}")).into(),
                 );
             }
+            for c in [x, y] {
+                check_cardinality(set, c, "--heatmap", MAX_HEATMAP_VALUES)?;
+            }
             Some((x.to_string(), y.to_string()))
         }
         None if varied.len() >= 2 => Some((varied[0].clone(), varied[1].clone())),
@@ -149,11 +152,32 @@ pub(crate) fn resolve(
     let rms_axis = match &a.rms_vs {
         Some(x) => {
             check_col(x, "--rms-vs")?;
+            check_cardinality(set, x, "--rms-vs", MAX_AXIS_VALUES)?;
             Some(x.clone())
         }
         None => varied.iter().find(|c| *c != "reference").cloned(),
     };
     Ok(Resolved { by, heat, rms_axis })
+}
+
+/// The most distinct values a heatmap axis shows (a cell each).
+const MAX_HEATMAP_VALUES: usize = 60;
+
+/// The most distinct values the x axis of a figure against a column shows (a point each).
+const MAX_AXIS_VALUES: usize = 200;
+
+/// Refuse a figure axis `column` with more than `cap` distinct values (a seed, a run id, a
+/// random axis's draws): it would not finish, or make a figure no one can read.
+fn check_cardinality(set: &SweepSet, column: &str, flag: &str, cap: usize) -> Result<()> {
+    let n = crate::analysis::group::count_distinct(set, column, cap)?;
+    if n > cap {
+        return Err(UsageError(format!(
+            "{flag}: `{column}` has more than {cap} distinct values, more than the figure can show (one {} each); choose a grid axis, or bin the column in a notebook",
+            if flag == "--heatmap" { "cell" } else { "point" }
+        ))
+        .into());
+    }
+    Ok(())
 }
 
 /// `--threshold` is a rate in (0, 1); `--boundary` names a grid axis with two or more values.
