@@ -74,7 +74,7 @@ impl std::fmt::Display for Key {
             Key::Bool(b) => write!(f, "{b}"),
             Key::U64(v) => write!(f, "{v}"),
             Key::F64(v) if v.is_infinite() && *v > 0.0 => write!(f, "inf"),
-            Key::F64(v) => write!(f, "{v}"),
+            Key::F64(v) => write!(f, "{}", crate::text::shortest(*v)),
             Key::Str(s) => write!(f, "{s}"),
         }
     }

@@ -102,7 +102,12 @@ impl ErrorKind {
                 }
             });
             if let Some(e) = set_error {
-                if matches!(e, SweepSetError::Different(_) | SweepSetError::NotASweep(_)) {
+                if matches!(
+                    e,
+                    SweepSetError::Different(_)
+                        | SweepSetError::ShardCounts(_)
+                        | SweepSetError::NotASweep(_)
+                ) {
                     return ErrorKind::Usage;
                 }
             }

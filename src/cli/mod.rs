@@ -92,16 +92,30 @@ fn color_choice(args: impl Iterator<Item = String>) -> clap::ColorChoice {
 /// The error and its causes, each once: wrappers often repeat their source's text ("…: Read-only
 /// file system" caused by "Read-only file system"), which says nothing new.
 fn error_lines(e: &anyhow::Error) -> Vec<String> {
-    let mut printed = e.to_string();
+    let mut printed = escape_controls(&e.to_string());
     let mut lines = vec![format!("error: {printed}")];
     for cause in e.chain().skip(1) {
-        let c = cause.to_string();
+        let c = escape_controls(&cause.to_string());
         if !printed.contains(&c) {
             lines.push(format!("  caused by: {c}"));
             printed.push_str(&c);
         }
     }
     lines
+}
+
+/// `s` with its control characters escaped (`\u{1b}`), so that a name or path in a message
+/// can never move the cursor or clear the terminal; line breaks are kept.
+pub(crate) fn escape_controls(s: &str) -> String {
+    s.chars()
+        .map(|c| {
+            if c.is_control() && c != '\n' {
+                c.escape_unicode().to_string()
+            } else {
+                c.to_string()
+            }
+        })
+        .collect()
 }
 
 /// Run one parsed command line.

@@ -102,7 +102,7 @@ pub enum AxisValue {
 impl std::fmt::Display for AxisValue {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            AxisValue::Num(v) => write!(f, "{v}"),
+            AxisValue::Num(v) => write!(f, "{}", crate::text::shortest(*v)),
             AxisValue::Str(s) => write!(f, "{s}"),
         }
     }

@@ -476,6 +476,15 @@ fn not_a_part(e: &crate::store::dataset::DatasetError) -> PartProblem {
 /// Returns the new path.
 pub fn move_aside(path: &Path, sweep_dir: &Path) -> std::io::Result<PathBuf> {
     let dir = super::layout::corrupt_dir(sweep_dir);
+    if std::fs::symlink_metadata(&dir).is_ok_and(|m| !m.is_dir()) {
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::AlreadyExists,
+            format!(
+                "{} exists but is not a directory, so bad parts cannot be moved into it: rename or remove it, then rerun",
+                dir.display()
+            ),
+        ));
+    }
     std::fs::create_dir_all(&dir)?;
     let name = path
         .file_name()

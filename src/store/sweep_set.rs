@@ -15,6 +15,9 @@ pub enum SweepSetError {
     NotASweep(PathBuf),
     #[error("these outputs are of different experiments and cannot be merged: {0}")]
     Different(String),
+    /// The same experiment split two ways: its shards cannot be put together.
+    #[error("these outputs are of one experiment split into different shard counts, so their shards do not fit together: {0}; summarize the directories of one split (or rerun the missing shards with the same --shard K/N)")]
+    ShardCounts(String),
     #[error(transparent)]
     Manifest(#[from] ManifestError),
     #[error(transparent)]
@@ -218,10 +221,7 @@ fn one_shard_count(ours: &[&(PathBuf, Manifest)]) -> Result<u64, SweepSetError> 
             .iter()
             .map(|(p, m)| format!("{} ({} shards)", p.display(), m.shard_count))
             .collect();
-        return Err(SweepSetError::Different(format!(
-            "they split the sweep into different shard counts: {}",
-            list.join(", ")
-        )));
+        return Err(SweepSetError::ShardCounts(list.join(", ")));
     }
     Ok(*counts.iter().next().unwrap_or(&1))
 }

@@ -272,3 +272,54 @@ fn every_hostile_input_is_a_clear_usage_error() {
         .unwrap()
         .success());
 }
+
+/// Issue 21 item 15 (part): extreme numbers print short (shortest round trip, exponent form
+/// outside [1e-5, 1e16)), control characters in a name or path never reach the terminal raw,
+/// and `_corrupt` being a file is named, with the fix.
+#[test]
+fn numbers_print_short_controls_are_escaped_and_a_file_named_corrupt_is_explained() {
+    let t = tempfile::tempdir().unwrap();
+    let f = file(
+        t.path(),
+        "num.toml",
+        "name = 'n'\nseed = 1\nhorizon_s = 10.0\n[axes]\nnoise_scale = { values = [5e-324, 1e-300, 1e15] }\n",
+    );
+    let o = skidlab().args(["plan", &f]).output().unwrap();
+    assert!(o.status.success());
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(out.contains("5e-324, 1e-300, 1000000000000000"), "{out}");
+    assert!(out.lines().all(|l| l.len() < 200), "{out}");
+    // A path with an escape sequence (it would clear the screen).
+    let odd = t.path().join("a\u{1b}[2Jb");
+    std::fs::create_dir(&odd).unwrap();
+    let o = skidlab().arg("check").arg(&odd).output().unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        !o.stderr.contains(&0x1b),
+        "{:?}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(String::from_utf8_lossy(&o.stderr).contains("\\u{1b}[2Jb"));
+    // `_corrupt` is a file: the resume that would move a bad part there says so.
+    let exp = file(t.path(), "ok.toml", OK);
+    let out = t.path().join("out");
+    let run = |extra: &[&str]| {
+        skidlab()
+            .args(["run", &exp, "--quiet", "--out", out.to_str().unwrap()])
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    assert!(run(&[]).status.success());
+    let part = skidlab::store::dataset::part_files(&out).unwrap()[0].clone();
+    std::fs::write(&part, b"not parquet").unwrap();
+    std::fs::write(out.join("_corrupt"), b"").unwrap();
+    let o = run(&["--resume"]);
+    assert_ne!(o.status.code(), Some(0));
+    let msg = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        msg.contains("_corrupt exists but is not a directory")
+            && msg.contains("rename or remove it"),
+        "{msg}"
+    );
+}

@@ -848,10 +848,44 @@ fn high_cardinality_figure_axes_are_refused() {
             continue;
         }
         assert_eq!(o.status.code(), Some(2), "{}", text(&o));
-        assert!(text(&o).contains("--heatmap: `run_id` has more than 60 distinct values"), "{}", text(&o));
+        assert!(
+            text(&o).contains("--heatmap: `run_id` has more than 60 distinct values"),
+            "{}",
+            text(&o)
+        );
     }
     ok(&skidlab()
-        .args(["summarize", s(&a), "--plots", s(&plots), "--heatmap", "delay_s,controller"])
+        .args([
+            "summarize",
+            s(&a),
+            "--plots",
+            s(&plots),
+            "--heatmap",
+            "delay_s,controller",
+        ])
         .output()
         .unwrap());
+}
+
+/// Issue 21 item 15 (part): shards of one experiment split two ways are a usage error (exit
+/// 2) that says so, not "different experiments".
+#[test]
+fn mixed_shard_counts_say_what_differs() {
+    let t = tempfile::tempdir().unwrap();
+    let exp = experiment(t.path(), "a", 5);
+    let (x, y) = (t.path().join("x"), t.path().join("y"));
+    ok(&run(&exp, &x, &["--shard", "1/2"]));
+    ok(&run(&exp, &y, &["--shard", "2/3"]));
+    for cmd in ["check", "summarize"] {
+        let o = skidlab().args([cmd, s(&x), s(&y)]).output().unwrap();
+        assert_eq!(o.status.code(), Some(2), "{cmd}: {}", text(&o));
+        let msg = text(&o);
+        assert!(
+            msg.contains("one experiment split into different shard counts")
+                && msg.contains("(2 shards)")
+                && msg.contains("(3 shards)"),
+            "{msg}"
+        );
+        assert!(!msg.contains("different experiments"), "{msg}");
+    }
 }

@@ -67,7 +67,7 @@ pub fn show(column: &str, v: f64) -> String {
     if v.is_infinite() {
         "none".into()
     } else {
-        format!("{x}")
+        crate::text::shortest(x)
     }
 }
 
