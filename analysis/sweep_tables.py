@@ -98,7 +98,9 @@ def summary(df: pl.DataFrame, by: list[str]) -> pd.DataFrame:
         rms = np.sort(ok["rms_error_m"].drop_nans().drop_nulls().to_numpy())
         lo, hi = wilson(k, n)
         mean = float(np.mean(rms)) if len(rms) else math.nan
-        if len(rms) >= 2:
+        # skidlab's convention: a t interval of the mean from 3 surviving runs, intersected
+        # with [0, inf) (an RMS error is positive).
+        if len(rms) >= 3:
             half = t975(len(rms) - 1) * float(np.std(rms, ddof=1)) / math.sqrt(len(rms))
         else:
             half = math.nan
@@ -111,7 +113,7 @@ def summary(df: pl.DataFrame, by: list[str]) -> pd.DataFrame:
                 "failure_rate_lo": lo,
                 "failure_rate_hi": hi,
                 "rms_mean": mean,
-                "rms_mean_lo": mean - half,
+                "rms_mean_lo": max(mean - half, 0.0) if not math.isnan(half) else math.nan,
                 "rms_mean_hi": mean + half,
                 "rms_median": float(np.quantile(rms, 0.5)) if len(rms) else math.nan,
                 "rms_p95": float(np.quantile(rms, 0.95)) if len(rms) else math.nan,

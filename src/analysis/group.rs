@@ -1,7 +1,7 @@
 //! Grouping a sweep's rows and computing each group's statistics, streaming over the part files
 //! (memory: the group keys plus one f64 per non-failed run for the quantiles).
 
-use crate::stats::{mean_interval, quantile_sorted, wilson, Z95};
+use crate::stats::{positive_mean_interval, quantile_sorted, wilson, Z95};
 use crate::store::dataset::{self, Cell};
 use crate::store::sweep_set::{SweepSet, SweepSetError};
 use std::collections::BTreeMap;
@@ -114,7 +114,8 @@ pub struct GroupRow {
     pub failure_rate_lo: f64,
     pub failure_rate_hi: f64,
     pub rms_mean: f64,
-    /// 95 % t interval of the mean RMS error.
+    /// 95 % t interval of the mean RMS error, intersected with [0, ∞); NaN for fewer than 3
+    /// surviving runs ([`crate::stats::positive_mean_interval`]).
     pub rms_mean_lo: f64,
     pub rms_mean_hi: f64,
     pub rms_median: f64,
@@ -171,7 +172,7 @@ impl Acc {
     fn row(mut self, key: Vec<Key>) -> GroupRow {
         let (lo, hi) = wilson(self.failures, self.runs, Z95);
         self.rms.sort_by(f64::total_cmp);
-        let (mean, mlo, mhi) = mean_interval(&self.rms);
+        let (mean, mlo, mhi) = positive_mean_interval(&self.rms);
         GroupRow {
             key,
             runs: self.runs,

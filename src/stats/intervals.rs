@@ -203,9 +203,38 @@ pub fn mean_interval(values: &[f64]) -> (f64, f64, f64) {
     (mean, mean - half, mean + half)
 }
 
+/// The fewest values [`positive_mean_interval`] gives an interval for: with two, the t
+/// interval's 12.7 standard errors span far beyond any plot and say nothing.
+pub const MIN_VALUES_FOR_INTERVAL: usize = 3;
+
+/// Mean of positive values (an RMS error) and its 95 % t interval intersected with [0, ∞),
+/// where the mean must lie: the intersection keeps the interval's coverage and never shows a
+/// negative error. The interval is NaN for fewer than [`MIN_VALUES_FOR_INTERVAL`] values.
+pub fn positive_mean_interval(values: &[f64]) -> (f64, f64, f64) {
+    let (mean, lo, hi) = mean_interval(values);
+    if values.len() < MIN_VALUES_FOR_INTERVAL {
+        return (mean, f64::NAN, f64::NAN);
+    }
+    (mean, lo.max(0.0), hi)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Two values give no interval; a skewed sample's lower bound stops at 0, the upper is the
+    /// t interval's.
+    #[test]
+    fn positive_means_have_positive_intervals() {
+        let (m, lo, hi) = positive_mean_interval(&[0.27, 0.2703]);
+        assert!(m > 0.0 && lo.is_nan() && hi.is_nan());
+        let v = [0.01, 0.01, 0.02, 2.0];
+        let (_, tlo, thi) = mean_interval(&v);
+        let (_, lo, hi) = positive_mean_interval(&v);
+        assert!(tlo < 0.0 && lo == 0.0 && hi == thi);
+        let (_, lo, _) = positive_mean_interval(&[1.0, 2.0, 3.0]);
+        assert!(lo > 0.0);
+    }
 
     #[test]
     fn wilson_matches_known_values() {

@@ -106,8 +106,8 @@ fn grouping_a_hand_made_table() {
     assert_eq!((r.runs, r.failures, r.failure_rate_lo), (2, 0, 0.0));
     assert!((r.rms_mean - 0.2).abs() < 1e-15 && (r.rms_median - 0.2).abs() < 1e-15);
     assert!((r.rms_p95 - 0.29).abs() < 1e-12, "{}", r.rms_p95);
-    // mean ± t(1) · s/√2 with s = √0.02: half width 12.706 · 0.1.
-    assert!((r.rms_mean_hi - r.rms_mean - 12.706_204_736 * 0.1).abs() < 1e-9);
+    // Two surviving runs: no interval (t(1) would give ± 12.706 · 0.1, far below 0).
+    assert!(r.rms_mean_lo.is_nan() && r.rms_mean_hi.is_nan());
     assert_eq!(r.peak_torque_mean_nm, 110.0);
     assert!((r.saturated_fraction_mean - 0.1).abs() < 1e-15);
     // Grouping by controller alone pools the delays.
@@ -168,7 +168,7 @@ fn tiny_sweep(dir: &Path, shard: Shard) {
 
 /// Snapshot of the Markdown table of a small fixed sweep. Deterministic to the bit; re-mint only
 /// when the model, loop, seeds or table layout change on purpose (last: the noise generator,
-/// issue 14).
+/// issue 14; then no RMS interval from fewer than 3 surviving runs, issue 22).
 #[test]
 fn markdown_snapshot_of_a_small_sweep() {
     let t = tempfile::tempdir().unwrap();
@@ -181,10 +181,10 @@ fn markdown_snapshot_of_a_small_sweep() {
 }
 
 const SNAPSHOT: &str = concat!(
-    "| delay_s |     dfl failed (%, 95% CI) | dfl RMS median [m] |   dfl RMS mean [95% CI] | lyapunov failed (%, 95% CI) | lyapunov RMS median [m] | lyapunov RMS mean [95% CI] |\n",
-    "| :------ | -------------------------: | -----------------: | ----------------------: | --------------------------: | ----------------------: | -------------------------: |\n",
-    "| 0       |   2/4 = 50.0% [15.0, 85.0] |             0.2535 | 0.2535 [0.1441, 0.3629] |      0/4 = 0.0% [0.0, 49.0] |                  0.0918 |    0.0916 [0.0910, 0.0922] |\n",
-    "| 0.01    | 4/4 = 100.0% [51.0, 100.0] |                  - |                - [-, -] |      0/4 = 0.0% [0.0, 49.0] |                  0.0905 |    0.0904 [0.0898, 0.0910] |\n",
+    "| delay_s |     dfl failed (%, 95% CI) | dfl RMS median [m] | dfl RMS mean [95% CI] | lyapunov failed (%, 95% CI) | lyapunov RMS median [m] | lyapunov RMS mean [95% CI] |\n",
+    "| :------ | -------------------------: | -----------------: | --------------------: | --------------------------: | ----------------------: | -------------------------: |\n",
+    "| 0       |   2/4 = 50.0% [15.0, 85.0] |             0.2535 |         0.2535 [-, -] |      0/4 = 0.0% [0.0, 49.0] |                  0.0918 |    0.0916 [0.0910, 0.0922] |\n",
+    "| 0.01    | 4/4 = 100.0% [51.0, 100.0] |                  - |              - [-, -] |      0/4 = 0.0% [0.0, 49.0] |                  0.0905 |    0.0904 [0.0898, 0.0910] |\n",
 );
 
 #[test]

@@ -60,7 +60,7 @@ pub(crate) fn report(a: ReportArgs, reg: &Registry) -> Result<()> {
     let _ = writeln!(html, "<h2>Summary{mark}</h2>");
     let _ = writeln!(
         html,
-        "<p class=\"note\">Grouped by {}; failure rates with 95 % Wilson intervals, RMS errors over the runs that did not fail with 95 % t intervals — the table <code>skidlab summarize</code> prints.</p>",
+        "<p class=\"note\">Grouped by {}; failure rates with 95 % Wilson intervals, RMS errors over the runs that did not fail with 95 % t intervals of the mean, bounded below by 0 (an RMS error is positive) and shown from 3 surviving runs — the table <code>skidlab summarize</code> prints.</p>",
         escape(&r.by.join(", "))
     );
     html.push_str(&table(&tables::readable_table(&summary), "summary"));
