@@ -6,6 +6,7 @@ Exits non-zero on any mismatch.
 """
 from __future__ import annotations
 
+import glob
 import io
 import math
 import os
@@ -31,6 +32,7 @@ name = "analysis-check"
 seed = 99
 horizon_s = 10.0
 replicates = 12
+traces = [0, 1, 5]
 [loop]
 noise_scale = 1.0
 hold_s = 0.01
@@ -112,6 +114,15 @@ def reader_checks(dirs: list[str], total: int) -> list[str]:
             "pyarrow.dataset": ds.dataset(runs, format="parquet").count_rows(),
             "duckdb": duckdb.sql(f"SELECT count(*) FROM read_parquet('{runs}/**/*.parquet')").fetchall()[0][0],
         }
+        # The sweep directory itself: pandas and pyarrow skip `_traces/`, `_manifest-*` and
+        # the ledgers (names starting with `_` or `.`), so it reads as exactly its run rows.
+        whole = pd.read_parquet(d)
+        counts["pandas on DIR"] = len(whole)
+        counts["pyarrow.dataset on DIR"] = ds.dataset(d, format="parquet").count_rows()
+        if str(whole["failed"].dtype) != "bool":
+            failures.append(f"pandas on {d}: failed is {whole['failed'].dtype}, not bool (trace rows mixed in?)")
+        if not glob.glob(os.path.join(d, "_traces", "*.parquet")):
+            failures.append(f"{d} has no traces to leave out: the DIR check proves nothing")
         for reader, n in counts.items():
             if n != want:
                 failures.append(f"{reader} opens {runs} as {n} rows (want {want})")

@@ -27,8 +27,9 @@ use crate::sim::RunMetrics;
 ///   their parts `skidlab.round`; `_adaptive.json` records the settings and every round.
 ///   Readers take schema 2 parts as round 0.
 /// - 4: `sa_matrix` and `sa_base`, the Saltelli matrix (`A`, `B`, `AB:<factor>`) and base row
-///   of a `[sensitivity]` sweep's run (null in other sweeps). Readers take older parts as
-///   having nulls there.
+///   of a `[sensitivity]` sweep's run (null in other sweeps); `margin_m`, the failure margin
+///   e_fail − max error (see [`margin`]); traces in `DIR/_traces/` (skipped by pyarrow's
+///   discovery, so `pd.read_parquet(DIR)` reads only run rows; schema 2 and 3 wrote `traces/`).
 pub const SCHEMA_VERSION: u32 = 4;
 // torque_limit_nm: +inf when unlimited (sorts above every finite limit; no nulls).
 
@@ -67,6 +68,21 @@ impl RunRecord {
             round: 0,
         }
     }
+}
+
+/// The failure margin g = e_fail − max_{t ≥ t_skip} e(t), positive when safe: the failure
+/// event is g ≤ 0 (for the default rule, `e > e_fail`, g < 0 exactly when the run failed).
+/// A run that stops on failure records the margin at the step it stopped (its first
+/// exceedance, not how far it would have gone); a non-finite state gives −∞; a run never
+/// simulated (invalid parameters) NaN.
+fn margin(r: &RunRecord) -> f64 {
+    if r.spec.invalid.is_some() {
+        return f64::NAN;
+    }
+    if r.metrics.failure_reason == Some(crate::sim::FailureReason::NonFiniteState) {
+        return f64::NEG_INFINITY;
+    }
+    r.spec.config.metrics.e_fail_m - r.metrics.max_error
 }
 
 /// A relative axis (mass error, offsets) as the value written in the experiment, so that
@@ -562,6 +578,17 @@ pub static RUN_COLUMNS: &[Column] = &[
         label: None,
         legacy: Some("final_error"),
         since: 2,
+    },
+    Column {
+        name: "margin_m",
+        get: Get::F64(margin),
+        label: Some(Label {
+            text: "failure margin",
+            unit: "m",
+            factor: 1.0,
+        }),
+        legacy: None,
+        since: 4,
     },
     Column {
         name: "failed",

@@ -134,7 +134,7 @@ pub fn boundary_table(plan: &Plan, boundaries: &[Boundary]) -> Table {
     align.extend([Align::Right, Align::Right]);
     let h: Vec<&str> = headers.iter().map(|s| s.as_str()).collect();
     let mut t = Table::new(&h, &align);
-    let num = |v: Option<f64>| v.map_or("-".to_string(), |v| crate::text::shortest(v));
+    let num = |v: Option<f64>| v.map_or("-".to_string(), crate::text::shortest);
     for b in boundaries {
         let coords = d.coords(b.line_base);
         let mut row = vec![plan.controllers[b.controller as usize].name().to_string()];

@@ -188,16 +188,17 @@ fn compare(plan: &Plan, rec: &RunRecord, stored: &[(String, Cell)]) -> Vec<Colum
             continue;
         }
         let legacy = crate::columns::legacy_name_of(name);
-        let stored_cell = stored
+        let found = stored
             .iter()
             .find(|(n, _)| n == name || Some(n.as_str()) == legacy)
-            .map(|(_, c)| c.clone())
+            .map(|(_, c)| c.clone());
+        let stored_cell = match found {
+            Some(c) => c,
             // Parts before schema 3 have no `round`: a plain sweep's rows are round 0.
-            .unwrap_or(if name == "round" {
-                Cell::U64(0)
-            } else {
-                Cell::Null
-            });
+            None if name == "round" => Cell::U64(0),
+            // A column added after the part was written: nothing stored to compare.
+            None => continue,
+        };
         columns.push(ColumnReplay {
             column: name.clone(),
             stored: stored_cell,

@@ -232,7 +232,7 @@ mod tests {
         let (_, tlo, thi) = mean_interval(&v);
         let (_, lo, hi) = positive_mean_interval(&v);
         assert!(tlo < 0.0 && lo == 0.0 && hi == thi);
-        let (_, lo, _) = positive_mean_interval(&[1.0, 2.0, 3.0]);
+        let (_, lo, _) = positive_mean_interval(&[1.0, 1.1, 1.2, 0.9]);
         assert!(lo > 0.0);
     }
 

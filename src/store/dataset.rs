@@ -63,7 +63,7 @@ fn parts_in(dir: &Path) -> Result<Vec<PathBuf>, DatasetError> {
 
 /// The trace files of the sweep directory `dir` (`traces/` and schema 1's `_traces/`).
 pub fn trace_files(dir: &Path) -> Vec<PathBuf> {
-    let mut v: Vec<PathBuf> = [TRACES_DIR, super::layout::SCHEMA1_TRACES_DIR]
+    let mut v: Vec<PathBuf> = [TRACES_DIR, super::layout::SCHEMA2_TRACES_DIR]
         .iter()
         .filter_map(|d| std::fs::read_dir(dir.join(d)).ok())
         .flatten()

@@ -510,6 +510,14 @@ pub struct FileLock {
     pub path: PathBuf,
 }
 
+impl Drop for FileLock {
+    /// Forget the holder before the lock goes (the OS releases it as the file closes), so a
+    /// finished sweep's lock file names no one.
+    fn drop(&mut self) {
+        let _ = self._file.set_len(0);
+    }
+}
+
 /// Who holds a lock, as its file says.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct LockHolder(pub String);
@@ -538,11 +546,15 @@ impl FileLock {
             }
             Err(std::fs::TryLockError::Error(e)) => return Err(LockAttempt::Io(e)),
         }
+        let now = super::manifest::now_unix_s();
+        let since = chrono::DateTime::from_timestamp(now as i64, 0)
+            .map_or(format!("unix time {now}"), |t| {
+                t.to_rfc3339_opts(chrono::SecondsFormat::Secs, true)
+            });
         let holder = format!(
-            "PID {} on host {} since unix time {}",
+            "PID {} on host {} since {since}",
             std::process::id(),
             hostname(),
-            super::manifest::now_unix_s()
         );
         file.set_len(0).map_err(LockAttempt::Io)?;
         file.write_all(holder.as_bytes()).map_err(LockAttempt::Io)?;
@@ -730,7 +742,9 @@ mod tests {
         let held = FileLock::try_acquire(&p).unwrap();
         match FileLock::try_acquire(&p) {
             Err(LockAttempt::Held(LockHolder(h))) => {
-                assert!(h.contains(&format!("PID {}", std::process::id())), "{h}")
+                assert!(h.contains(&format!("PID {}", std::process::id())), "{h}");
+                // The start as RFC 3339 (UTC), not a raw epoch.
+                assert!(h.contains(" since 20") && h.ends_with('Z'), "{h}")
             }
             other => panic!("second lock: {other:?}"),
         }

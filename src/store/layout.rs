@@ -20,12 +20,14 @@ use std::path::{Path, PathBuf};
 /// else, so that every reader can open it as a directory of run rows.
 pub const RUNS_DIR: &str = "runs";
 
-/// The subdirectory of a sweep directory that holds its traces (schema ≥ 2; `_traces` in
-/// schema 1).
-pub const TRACES_DIR: &str = "traces";
+/// The subdirectory of a sweep directory that holds its traces (schema 1 and ≥ 4). Its leading
+/// `_` makes pyarrow's and pandas' dataset discovery skip it, so `pd.read_parquet(DIR)` reads
+/// exactly the run rows.
+pub const TRACES_DIR: &str = "_traces";
 
-/// Schema 1's trace directory (read, never written).
-pub const SCHEMA1_TRACES_DIR: &str = "_traces";
+/// Schema 2 and 3's trace directory (read, never written): `pd.read_parquet(DIR)` mixed its
+/// traces into the run rows.
+pub const SCHEMA2_TRACES_DIR: &str = "traces";
 
 /// Where parts that failed verification are moved (never deleted).
 pub const CORRUPT_DIR: &str = "_corrupt";

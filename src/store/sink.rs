@@ -271,7 +271,7 @@ pub fn refuse_inside_sweep(path: &Path) -> Result<(), SinkError> {
     let own = [
         layout::RUNS_DIR,
         layout::TRACES_DIR,
-        layout::SCHEMA1_TRACES_DIR,
+        layout::SCHEMA2_TRACES_DIR,
         layout::CORRUPT_DIR,
     ];
     if own.contains(&sub.as_str()) && parent.parent().is_some_and(is_sweep) {

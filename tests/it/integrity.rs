@@ -315,7 +315,7 @@ fn schema_2_directories_stay_readable_and_replayable() {
             .unwrap())
         .clone();
         assert!(
-            text(&r).contains("all 61 columns equal the stored row"),
+            text(&r).contains("all 59 columns equal the stored row"),
             "run {id}: {}",
             text(&r)
         );

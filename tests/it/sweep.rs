@@ -296,7 +296,7 @@ fn traces_of_chosen_runs_are_written() {
     let mut o = SweepOptions::new(t.path());
     o.traces = vec![3];
     run_sweep(&small(), &o, &Quiet, &AtomicBool::new(false)).unwrap();
-    let f = t.path().join("traces/run-00000003.parquet");
+    let f = t.path().join("_traces/run-00000003.parquet");
     assert!(f.exists());
     // The traced run's row equals what an untraced run gives.
     let (names, rows) = rows_without_wall_time(&[t.path().to_path_buf()]);
@@ -378,6 +378,7 @@ fn output_schema_is_pinned() {
         "rms_error_m",
         "max_error_m",
         "final_error_m",
+        "margin_m",
     ] {
         want.push(f(n));
     }
@@ -511,4 +512,42 @@ fn designed_sweeps_are_deterministic_and_stratified() {
         e.contains("`replicates`") && e.contains("use 2 or 4"),
         "{e}"
     );
+}
+
+/// Issue 24 item 1: the failure margin g = e_fail − max error is a column, negative exactly
+/// for the runs that failed by their error, −∞ for a non-finite state, NaN for a run never
+/// simulated; positive for every run that did not fail.
+#[test]
+fn the_failure_margin_is_negative_exactly_when_a_run_fails() {
+    let p = small();
+    let t = tempfile::tempdir().unwrap();
+    sweep(&p, t.path(), Shard::ALL, 2, 8);
+    let (names, rows) = rows_without_wall_time(&[t.path().to_path_buf()]);
+    let col = |n: &str| names.iter().position(|x| x == n).unwrap();
+    let f = |r: &Vec<Cell>, n: &str| match r[col(n)] {
+        Cell::F64(v) => v,
+        ref o => panic!("{n}: {o:?}"),
+    };
+    let (mut failed, mut ok) = (0, 0);
+    for r in &rows {
+        let g = f(r, "margin_m");
+        let reason = &r[col("failure_reason")];
+        match reason {
+            Cell::Str(s) if s == "non_finite_state" => assert_eq!(g, f64::NEG_INFINITY),
+            Cell::Str(s) if s == "invalid_parameters" => assert!(g.is_nan()),
+            Cell::Str(_) => {
+                failed += 1;
+                assert!(g < 0.0, "a failed run has g = {g}");
+            }
+            _ => {
+                ok += 1;
+                assert!(g > 0.0, "a run that did not fail has g = {g}");
+                assert_eq!(
+                    g.to_bits(),
+                    (f(r, "e_fail_m") - f(r, "max_error_m")).to_bits()
+                );
+            }
+        }
+    }
+    assert!(failed > 0 && ok > 0, "{failed} failed, {ok} not");
 }
