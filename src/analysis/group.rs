@@ -17,7 +17,7 @@ pub enum Key {
 }
 
 impl Key {
-    fn from_cell(c: Cell) -> Key {
+    pub(crate) fn from_cell(c: Cell) -> Key {
         match c {
             Cell::Null => Key::Null,
             Cell::Bool(b) => Key::Bool(b),

@@ -63,6 +63,9 @@ pub enum Command {
     /// Sobol' sensitivity indices (first and total order, with bootstrap intervals) of a sweep
     /// whose experiment has a [sensitivity] section.
     Sensitivity(SensitivityArgs),
+    /// Two sweeps side by side, cell by cell: failure rates and RMS errors with their
+    /// differences (paired by seed where both hold the same runs, else independent).
+    Compare(CompareArgs),
     /// Print the points of a sampling design in the unit hypercube as CSV (one row per point),
     /// e.g. to compare with scipy.stats.qmc or to look at a design before a sweep uses it.
     Design(DesignArgs),
@@ -96,6 +99,24 @@ pub struct SensitivityArgs {
     /// Resolution of the PNG figures, dots per inch.
     #[arg(long, default_value_t = 150.0, value_name = "DPI")]
     pub dpi: f64,
+}
+
+#[derive(Debug, Args)]
+pub struct CompareArgs {
+    /// The first sweep's output directory (A).
+    pub a: PathBuf,
+    /// The second sweep's output directory (B): differences are B − A.
+    pub b: PathBuf,
+    /// The cell columns (comma-separated). Default: controller and every grid axis the two
+    /// sweeps share.
+    #[arg(long, value_delimiter = ',')]
+    pub by: Vec<String>,
+    /// Output format: table, markdown, csv or json.
+    #[arg(long, value_enum, default_value = "table")]
+    pub format: FormatArg,
+    /// Write the table to FILE instead of standard output (`-`: standard output).
+    #[arg(short, long, value_name = "FILE")]
+    pub out: Option<PathBuf>,
 }
 
 #[derive(Debug, Args)]

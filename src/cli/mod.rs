@@ -131,6 +131,7 @@ fn dispatch(cli: Cli, reg: &Registry) -> anyhow::Result<()> {
         Command::Replay(a) => commands::replay::replay(a, reg),
         Command::Bench(a) => commands::bench::bench(a, reg),
         Command::Design(a) => commands::design::design(a),
+        Command::Compare(a) => commands::compare::compare(a),
         Command::Sensitivity(a) => commands::sensitivity::sensitivity(a, reg),
         Command::Completions(a) => {
             use clap::CommandFactory;

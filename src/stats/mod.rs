@@ -4,5 +4,6 @@
 
 pub mod intervals;
 pub mod sequential;
+pub mod two_sample;
 
 pub use intervals::*;

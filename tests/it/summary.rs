@@ -409,3 +409,69 @@ fn cli_formats_figures_and_check() {
         String::from_utf8_lossy(&out.stderr)
     );
 }
+
+/// `compare` (issue 23 item 4): a sweep against a rerun of itself is paired run for run and
+/// differs by exactly 0; against another master seed its runs are independent (Newcombe).
+#[test]
+fn compare_pairs_runs_by_seed_and_finds_no_difference_in_a_rerun() {
+    use crate::common::{skidlab, text};
+    let t = tempfile::tempdir().unwrap();
+    let (a, b, c) = (t.path().join("a"), t.path().join("b"), t.path().join("c"));
+    tiny_sweep(&a, Shard::ALL);
+    tiny_sweep(&b, Shard::ALL);
+    let p = Plan::from_toml(&TINY.replace("seed = 11", "seed = 12"), "tiny.toml").unwrap();
+    let mut o = SweepOptions::new(&c);
+    o.shard = Shard::ALL;
+    assert!(
+        run_sweep(&p, &o, &Quiet, &AtomicBool::new(false))
+            .unwrap()
+            .complete
+    );
+    let cells = |x: &Path, y: &Path| -> Vec<serde_json::Value> {
+        let o = skidlab()
+            .args(["compare", "--format", "json"])
+            .arg(x)
+            .arg(y)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", text(&o));
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        v["cells"].as_array().unwrap().clone()
+    };
+    let same = cells(&a, &b);
+    assert_eq!(same.len(), 4, "two laws × two delays");
+    for cell in &same {
+        assert_eq!(cell["method"], "paired", "{cell}");
+        assert_eq!(cell["pairs"], cell["runs_a"]);
+        for k in [
+            "failure_rate_diff",
+            "failure_rate_diff_lo",
+            "failure_rate_diff_hi",
+        ] {
+            assert_eq!(cell[k].as_f64(), Some(0.0), "{k}: {cell}");
+        }
+        assert_eq!(
+            (
+                cell["failed_a_only"].as_u64(),
+                cell["failed_b_only"].as_u64()
+            ),
+            (Some(0), Some(0))
+        );
+    }
+    for cell in cells(&a, &c) {
+        assert_eq!(cell["method"], "independent", "{cell}");
+        let (lo, d, hi) = (
+            cell["failure_rate_diff_lo"].as_f64().unwrap(),
+            cell["failure_rate_diff"].as_f64().unwrap(),
+            cell["failure_rate_diff_hi"].as_f64().unwrap(),
+        );
+        assert!(lo <= d && d <= hi && lo >= -1.0 && hi <= 1.0, "{cell}");
+    }
+    let o = skidlab()
+        .args(["compare", "--by", "nope"])
+        .arg(&a)
+        .arg(&b)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+}

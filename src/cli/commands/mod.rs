@@ -3,6 +3,7 @@
 
 pub(crate) mod bench;
 pub(crate) mod check;
+pub(crate) mod compare;
 pub(crate) mod design;
 pub(crate) mod paper;
 pub(crate) mod plan;

@@ -552,7 +552,7 @@ pub(crate) fn trace_figures(
 
 /// The run table's columns: today's fixed ones, and those of the first part on disk (which add
 /// the laws' counters, whatever binary wrote them).
-fn column_names(set: &SweepSet) -> Result<Vec<String>> {
+pub(crate) fn column_names(set: &SweepSet) -> Result<Vec<String>> {
     let mut names: Vec<String> = crate::exec::record::schema(&[])
         .fields()
         .iter()

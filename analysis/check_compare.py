@@ -1,0 +1,100 @@
+#!/usr/bin/env python3
+"""`skidlab compare` against scipy and statsmodels on the same rows.
+
+Runs one experiment twice (delay 0 vs 20 ms: the same seeds, so paired) and once more with
+another master seed (independent), and checks every cell of `skidlab compare --format json`:
+
+- the cell counts and rates equal those computed from the rows with pyarrow;
+- paired cells: the discordant counts from the rows, and the interval equal to McNemar's exact
+  conditional interval built from scipy's Clopper-Pearson (`binomtest(...).proportion_ci(
+  method='exact')`) on the discordant pairs, to 1e-9; the paired RMS interval equal to scipy's
+  t interval of the differences;
+- independent cells: Newcombe's interval equal to statsmodels'
+  `confint_proportions_2indep(method='newcomb')`, to 1e-9.
+
+usage: check_compare.py path/to/skidlab
+"""
+import json
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import pyarrow.dataset as ds
+from scipy import stats
+from statsmodels.stats.proportion import confint_proportions_2indep
+
+EXP = """
+name = "cmp"
+seed = {seed}
+horizon_s = 10.0
+replicates = 60
+controllers = ["lyapunov", "dfl"]
+[loop]
+noise_scale = 1.0
+hold_s = 0.01
+delay_s = {delay}
+[metrics]
+t_skip_s = 2.0
+"""
+
+
+def run(exe, tmp, name, seed, delay):
+    f = tmp / f"{name}.toml"
+    f.write_text(EXP.format(seed=seed, delay=delay))
+    subprocess.run([exe, "run", str(f), "--out", str(tmp / name), "--quiet"], check=True)
+    return ds.dataset(tmp / name / "runs", format="parquet").to_table().to_pandas()
+
+
+def compare(exe, tmp, a, b):
+    out = subprocess.run([exe, "compare", str(tmp / a), str(tmp / b), "--format", "json"], check=True, capture_output=True, text=True).stdout
+    return json.loads(out)["cells"]
+
+
+def close(x, y, tol=1e-9):
+    return (x is None and (y is None or np.isnan(y))) or abs(x - y) <= tol
+
+
+def main():
+    exe = sys.argv[1]
+    tmp = Path(tempfile.mkdtemp())
+    rows = {"a": run(exe, tmp, "a", 5, 0.0), "b": run(exe, tmp, "b", 5, 0.02), "c": run(exe, tmp, "c", 6, 0.02)}
+    checked = 0
+    for other, method in (("b", "paired"), ("c", "independent")):
+        for cell in compare(exe, tmp, "a", other):
+            law = dict(cell["cell"])["controller"] if isinstance(cell["cell"], list) and cell["cell"] and isinstance(cell["cell"][0], list) else cell["cell"][0][1]
+            ra = rows["a"][rows["a"].controller == law].sort_values(["replicate", "seed"])
+            rb = rows[other][rows[other].controller == law].sort_values(["replicate", "seed"])
+            if cell["method"] != method:
+                sys.exit(f"{law} a vs {other}: method {cell['method']}, want {method}")
+            ka, kb, n = int(ra.failed.sum()), int(rb.failed.sum()), len(ra)
+            if (cell["runs_a"], cell["runs_b"]) != (n, len(rb)) or not close(cell["failure_rate_a"], ka / n):
+                sys.exit(f"{law}: counts differ from the rows")
+            if method == "paired":
+                fa, fb = ra.failed.to_numpy(), rb.failed.to_numpy()
+                a_only, b_only = int((fa & ~fb).sum()), int((~fa & fb).sum())
+                if (cell["failed_a_only"], cell["failed_b_only"]) != (a_only, b_only):
+                    sys.exit(f"{law}: discordant pairs {cell['failed_a_only']},{cell['failed_b_only']} vs rows {a_only},{b_only}")
+                m = a_only + b_only
+                if m:
+                    ci = stats.binomtest(b_only, m).proportion_ci(confidence_level=0.95, method="exact")
+                    lo, hi = (m / n) * (2 * ci.low - 1), (m / n) * (2 * ci.high - 1)
+                else:
+                    lo = hi = 0.0
+                ok = ~fa & ~fb
+                d = (rb.rms_error_m.to_numpy() - ra.rms_error_m.to_numpy())[ok]
+                if len(d) >= 2:
+                    t = stats.t.ppf(0.975, len(d) - 1) * d.std(ddof=1) / np.sqrt(len(d))
+                    if not (close(cell["rms_diff_lo_m"], d.mean() - t) and close(cell["rms_diff_hi_m"], d.mean() + t)):
+                        sys.exit(f"{law}: paired RMS interval differs from scipy's t interval")
+            else:
+                lo, hi = confint_proportions_2indep(kb, len(rb), ka, n, method="newcomb", compare="diff")
+            if not (close(cell["failure_rate_diff_lo"], lo) and close(cell["failure_rate_diff_hi"], hi)):
+                sys.exit(f"{law} a vs {other} ({method}): interval [{cell['failure_rate_diff_lo']}, {cell['failure_rate_diff_hi']}] vs [{lo}, {hi}]")
+            checked += 1
+    print(f"compare: {checked} cells equal scipy's exact McNemar interval and statsmodels' Newcombe interval (1e-9)")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,269 @@
+//! Two sweeps side by side: per cell (the `by` columns' values), each sweep's failure rate and
+//! mean RMS error and their difference B − A. Where every run of a cell in one sweep has a
+//! partner in the other with the same cell, replicate and seed (two gain sets, two plant
+//! models or two skidlab versions of one experiment), the runs are paired: McNemar's exact
+//! conditional interval for the failure-rate difference, a t interval of the paired RMS
+//! differences (over pairs where neither run failed). Otherwise they are independent:
+//! Newcombe's hybrid score interval, and Welch's t interval for the RMS means.
+
+use crate::stats::two_sample::{mcnemar_difference, newcombe_difference};
+use crate::stats::{mean_interval, t975, Z95};
+use crate::store::dataset::{self, Cell};
+use crate::store::sweep_set::{SweepSet, SweepSetError};
+use serde::Serialize;
+use std::collections::{BTreeMap, HashMap};
+
+/// One cell of the comparison.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct CompareRow {
+    /// The `by` columns and the cell's values.
+    pub cell: Vec<(String, String)>,
+    /// "paired" (McNemar exact, paired t) or "independent" (Newcombe, Welch).
+    pub method: &'static str,
+    pub runs_a: u64,
+    pub runs_b: u64,
+    /// Runs with a partner (same cell, replicate and seed) in the other sweep.
+    pub pairs: u64,
+    pub failure_rate_a: f64,
+    pub failure_rate_b: f64,
+    /// p_B − p_A and its 95 % interval.
+    pub failure_rate_diff: f64,
+    pub failure_rate_diff_lo: f64,
+    pub failure_rate_diff_hi: f64,
+    /// Paired: pairs where only A's run failed, and only B's.
+    pub failed_a_only: u64,
+    pub failed_b_only: u64,
+    /// Mean RMS error of the runs that did not fail.
+    pub rms_mean_a_m: f64,
+    pub rms_mean_b_m: f64,
+    /// Mean of B − A (paired: over pairs where neither failed) and its 95 % interval.
+    pub rms_diff_m: f64,
+    pub rms_diff_lo_m: f64,
+    pub rms_diff_hi_m: f64,
+}
+
+/// A run as the comparison needs it.
+#[derive(Clone, Copy, Debug)]
+struct Run {
+    failed: bool,
+    rms: f64,
+}
+
+/// (cell values, replicate, seed) → run, for every verified part of `set`.
+fn runs(
+    set: &SweepSet,
+    by: &[String],
+) -> Result<HashMap<(Vec<String>, u64, u64), Run>, SweepSetError> {
+    let mut cols: Vec<&str> = by.iter().map(|s| s.as_str()).collect();
+    cols.extend(["replicate", "seed", "failed", "rms_error_m"]);
+    let mut out = HashMap::new();
+    for f in set.part_files()? {
+        dataset::for_each_batch(&f, Some(&cols), |b| {
+            let arrays: Vec<_> = cols
+                .iter()
+                .map(|c| b.column_by_name(c).expect("projected").clone())
+                .collect();
+            let nb = by.len();
+            for r in 0..b.num_rows() {
+                let get = |i: usize| dataset::cell(arrays[i].as_ref(), r);
+                let key: Vec<String> = (0..nb)
+                    .map(|i| super::group::Key::from_cell(get(i)).to_string())
+                    .collect();
+                let (Cell::U64(rep), Cell::U64(seed), Cell::Bool(failed)) =
+                    (get(nb), get(nb + 1), get(nb + 2))
+                else {
+                    continue;
+                };
+                let rms = match get(nb + 3) {
+                    Cell::F64(v) => v,
+                    _ => f64::NAN,
+                };
+                out.insert((key, rep, seed), Run { failed, rms });
+            }
+            Ok(())
+        })?;
+    }
+    Ok(out)
+}
+
+/// Compare sweep `b` with sweep `a`, cell by cell over the `by` columns (both must have them).
+pub fn compare(
+    a: &SweepSet,
+    b: &SweepSet,
+    by: &[String],
+) -> Result<Vec<CompareRow>, SweepSetError> {
+    let (ra, rb) = (runs(a, by)?, runs(b, by)?);
+    let mut cells: BTreeMap<Vec<String>, (Vec<Run>, Vec<Run>, Vec<(Run, Run)>)> = BTreeMap::new();
+    for (k, r) in &ra {
+        let e = cells.entry(k.0.clone()).or_default();
+        e.0.push(*r);
+        if let Some(other) = rb.get(k) {
+            e.2.push((*r, *other));
+        }
+    }
+    for (k, r) in &rb {
+        cells.entry(k.0.clone()).or_default().1.push(*r);
+    }
+    Ok(cells
+        .into_iter()
+        .map(|(key, (xa, xb, pairs))| row(by, key, &xa, &xb, &pairs))
+        .collect())
+}
+
+/// One cell's comparison.
+fn row(
+    by: &[String],
+    key: Vec<String>,
+    xa: &[Run],
+    xb: &[Run],
+    pairs: &[(Run, Run)],
+) -> CompareRow {
+    let rate = |x: &[Run]| x.iter().filter(|r| r.failed).count() as f64 / x.len().max(1) as f64;
+    let ok_rms = |x: &[Run]| -> Vec<f64> {
+        x.iter()
+            .filter(|r| !r.failed && r.rms.is_finite())
+            .map(|r| r.rms)
+            .collect()
+    };
+    let (rms_a, rms_b) = (ok_rms(xa), ok_rms(xb));
+    let mean = |v: &[f64]| mean_interval(v).0;
+    let paired = !pairs.is_empty() && pairs.len() == xa.len() && pairs.len() == xb.len();
+    let fails = |x: &[Run]| x.iter().filter(|r| r.failed).count() as u64;
+    let (a_only, b_only) = (
+        pairs.iter().filter(|(p, q)| p.failed && !q.failed).count() as u64,
+        pairs.iter().filter(|(p, q)| !p.failed && q.failed).count() as u64,
+    );
+    let ((d, lo, hi), (rd, rlo, rhi)) = if paired {
+        let diffs: Vec<f64> = pairs
+            .iter()
+            .filter(|(p, q)| !p.failed && !q.failed && p.rms.is_finite() && q.rms.is_finite())
+            .map(|(p, q)| q.rms - p.rms)
+            .collect();
+        (
+            mcnemar_difference(a_only, b_only, pairs.len() as u64, 0.95),
+            mean_interval(&diffs),
+        )
+    } else {
+        (
+            newcombe_difference(fails(xa), xa.len() as u64, fails(xb), xb.len() as u64, Z95),
+            welch(&rms_a, &rms_b),
+        )
+    };
+    CompareRow {
+        cell: by.iter().cloned().zip(key).collect(),
+        method: if paired { "paired" } else { "independent" },
+        runs_a: xa.len() as u64,
+        runs_b: xb.len() as u64,
+        pairs: pairs.len() as u64,
+        failure_rate_a: rate(xa),
+        failure_rate_b: rate(xb),
+        failure_rate_diff: d,
+        failure_rate_diff_lo: lo,
+        failure_rate_diff_hi: hi,
+        failed_a_only: a_only,
+        failed_b_only: b_only,
+        rms_mean_a_m: mean(&rms_a),
+        rms_mean_b_m: mean(&rms_b),
+        rms_diff_m: rd,
+        rms_diff_lo_m: rlo,
+        rms_diff_hi_m: rhi,
+    }
+}
+
+/// Welch's 95 % interval for mean(b) − mean(a), with the Welch–Satterthwaite degrees of
+/// freedom rounded down (a slightly wider interval).
+fn welch(a: &[f64], b: &[f64]) -> (f64, f64, f64) {
+    let stats = |v: &[f64]| {
+        let n = v.len() as f64;
+        let m = v.iter().sum::<f64>() / n;
+        let s2 = v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0);
+        (n, m, s2)
+    };
+    if a.len() < 2 || b.len() < 2 {
+        let d = mean_interval(b).0 - mean_interval(a).0;
+        return (d, f64::NAN, f64::NAN);
+    }
+    let ((na, ma, va), (nb, mb, vb)) = (stats(a), stats(b));
+    let se2 = va / na + vb / nb;
+    let dof = se2 * se2 / ((va / na).powi(2) / (na - 1.0) + (vb / nb).powi(2) / (nb - 1.0));
+    let half = t975(dof.floor().max(1.0) as u64) * se2.sqrt();
+    let d = mb - ma;
+    (d, d - half, d + half)
+}
+
+/// The comparison as a table.
+pub fn table(rows: &[CompareRow]) -> super::render::Table {
+    use super::render::{Align, Table};
+    let by: Vec<String> = rows
+        .first()
+        .map(|r| r.cell.iter().map(|c| c.0.clone()).collect())
+        .unwrap_or_default();
+    let mut headers: Vec<String> = by.clone();
+    for h in [
+        "method",
+        "runs A",
+        "runs B",
+        "failed A [%]",
+        "failed B [%]",
+        "B − A [%, 95% CI]",
+        "RMS A [m]",
+        "RMS B [m]",
+        "RMS B − A [m, 95% CI]",
+    ] {
+        headers.push(h.into());
+    }
+    let mut align: Vec<Align> = by.iter().map(|_| Align::Left).collect();
+    align.extend([
+        Align::Left,
+        Align::Right,
+        Align::Right,
+        Align::Right,
+        Align::Right,
+        Align::Right,
+        Align::Right,
+        Align::Right,
+        Align::Right,
+    ]);
+    let h: Vec<&str> = headers.iter().map(|s| s.as_str()).collect();
+    let mut t = Table::new(&h, &align);
+    let pct = |v: f64| {
+        if v.is_finite() {
+            format!("{:.1}", 100.0 * v)
+        } else {
+            "-".into()
+        }
+    };
+    let m = |v: f64| {
+        if v.is_finite() {
+            format!("{v:.4}")
+        } else {
+            "-".into()
+        }
+    };
+    for r in rows {
+        let mut row: Vec<String> = r.cell.iter().map(|c| c.1.clone()).collect();
+        row.extend([
+            r.method.to_string(),
+            r.runs_a.to_string(),
+            r.runs_b.to_string(),
+            pct(r.failure_rate_a),
+            pct(r.failure_rate_b),
+            format!(
+                "{} [{}, {}]",
+                pct(r.failure_rate_diff),
+                pct(r.failure_rate_diff_lo),
+                pct(r.failure_rate_diff_hi)
+            ),
+            m(r.rms_mean_a_m),
+            m(r.rms_mean_b_m),
+            format!(
+                "{} [{}, {}]",
+                m(r.rms_diff_m),
+                m(r.rms_diff_lo_m),
+                m(r.rms_diff_hi_m)
+            ),
+        ]);
+        t.push(row);
+    }
+    t
+}
