@@ -49,11 +49,14 @@ struct Run {
     rms: f64,
 }
 
+/// A run's identity across two sweeps: its cell's values, its replicate and its seed.
+type RunKey = (Vec<String>, u64, u64);
+
+/// One cell's runs in A, in B, and the pairs (A's run, B's run with the same key).
+type CellRuns = (Vec<Run>, Vec<Run>, Vec<(Run, Run)>);
+
 /// (cell values, replicate, seed) → run, for every verified part of `set`.
-fn runs(
-    set: &SweepSet,
-    by: &[String],
-) -> Result<HashMap<(Vec<String>, u64, u64), Run>, SweepSetError> {
+fn runs(set: &SweepSet, by: &[String]) -> Result<HashMap<RunKey, Run>, SweepSetError> {
     let mut cols: Vec<&str> = by.iter().map(|s| s.as_str()).collect();
     cols.extend(["replicate", "seed", "failed", "rms_error_m"]);
     let mut out = HashMap::new();
@@ -93,7 +96,7 @@ pub fn compare(
     by: &[String],
 ) -> Result<Vec<CompareRow>, SweepSetError> {
     let (ra, rb) = (runs(a, by)?, runs(b, by)?);
-    let mut cells: BTreeMap<Vec<String>, (Vec<Run>, Vec<Run>, Vec<(Run, Run)>)> = BTreeMap::new();
+    let mut cells: BTreeMap<Vec<String>, CellRuns> = BTreeMap::new();
     for (k, r) in &ra {
         let e = cells.entry(k.0.clone()).or_default();
         e.0.push(*r);
