@@ -92,16 +92,27 @@ where
             .flat_map(|l| l.points.iter().map(|p| p.3))
             .chain(threshold.map(|t| t * y_scale)),
     );
-    let y1 = y1.max(1e-9) * 1.08;
+    // A failure rate (the plot with a threshold) runs over exactly 0–100 %, integer ticks.
+    let rate = threshold.is_some();
+    let y1 = if rate { y_scale } else { y1.max(1e-9) * 1.08 };
     let mut chart = ChartBuilder::on(&plot)
         .margin(s.px(8.0))
         .x_label_area_size(s.px(28.0))
         .y_label_area_size(s.px(44.0))
         .build_cartesian_2d(x0..x1, 0.0..y1)?;
+    let tick = |v: &f64| {
+        if rate {
+            format!("{v:.0}")
+        } else {
+            crate::text::shortest(crate::text::tidy(*v))
+        }
+    };
     chart
         .configure_mesh()
         .light_line_style(RGBColor(235, 235, 235))
         .label_style(("sans-serif", s.text()))
+        .y_labels(if rate { 11 } else { 10 })
+        .y_label_formatter(&tick)
         .x_desc(axis_label(&sm.by[1]))
         .y_desc(y_label)
         .draw()?;
@@ -158,15 +169,19 @@ where
             Swatch::Line(BLACK, false),
         ));
     }
+    // Each law's boundary: a short mark on the threshold line (not a full-height line that
+    // reads as an error bar), in the law's colour, as its legend entry shows.
+    let on = threshold.map_or(0.0, |t| t * y_scale);
     for (label, x) in marks {
         let (c, _) = controller_style(label, &names);
         chart.draw_series(std::iter::once(PathElement::new(
-            vec![(*x, 0.0), (*x, y1)],
-            c.stroke_width(s.px(1.0)),
+            vec![
+                (*x, (on - 0.04 * y1).max(0.0)),
+                (*x, (on + 0.04 * y1).min(y1)),
+            ],
+            c.stroke_width(s.px(3.0)),
         )))?;
-    }
-    if !marks.is_empty() {
-        entries.push(("boundary".into(), Swatch::Line(RGBColor(90, 90, 90), false)));
+        entries.push((format!("{label} boundary"), Swatch::Line(c, false)));
     }
     legend(&side, s, &entries)?;
     Ok(())
