@@ -192,6 +192,11 @@ pub(super) fn open_output(
             });
         }
         check_manifest(&m, &mine, plan, opts)?;
+        let mut m = m;
+        if m.status != "complete" {
+            // Resumed: running again (an `interrupted` shard's writer is back).
+            m.status = "running".into();
+        }
         m
     } else {
         let m = new_manifest(

@@ -222,8 +222,12 @@ pub fn run_sweep(
     })?;
     report.simulated = written - skipped;
     report.complete = written == shard_runs;
+    let path = dir.join(opts.shard_name().manifest_file());
     if report.complete {
-        mark_complete(manifest_out, &dir.join(opts.shard_name().manifest_file()))?;
+        mark_status(manifest_out, &path, "complete")?;
+    } else if report.interrupted {
+        // Stopped by a signal: no writer will come back on its own (`--resume` finishes it).
+        mark_status(manifest_out, &path, "interrupted")?;
     }
     report.wall_s = t0.elapsed().as_secs_f64();
     Ok(report)
@@ -258,10 +262,11 @@ fn trace_ids(
     Ok(ids)
 }
 
-/// Record in the manifest that every run of its shard is on disk.
-fn mark_complete(mut manifest: Manifest, path: &Path) -> Result<(), RunnerError> {
-    if manifest.status != "complete" {
-        manifest.status = "complete".into();
+/// Record the shard's state in its manifest: `complete` (every run on disk) or `interrupted`
+/// (stopped by a signal before its end).
+fn mark_status(mut manifest: Manifest, path: &Path, status: &str) -> Result<(), RunnerError> {
+    if manifest.status != status {
+        manifest.status = status.into();
         manifest.updated_unix_s = now_unix_s();
         sink::write_bytes_atomic(
             path,

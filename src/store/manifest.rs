@@ -48,7 +48,7 @@ pub struct Manifest {
     #[serde(default)]
     pub grid_columns: Vec<String>,
     pub controllers: Vec<String>,
-    /// "running" or "complete".
+    /// "running", "interrupted" (stopped by a signal; finish with `--resume`) or "complete".
     pub status: String,
     /// Rows written so far by this shard.
     pub completed_runs: u64,

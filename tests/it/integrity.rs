@@ -477,6 +477,14 @@ fn a_huge_plan_starts_at_once_and_stops_on_ctrl_c() {
         "{}",
         text(&c)
     );
+    // The manifest records the stop (issue 22 item 10): not "running" with no writer.
+    let m = std::fs::read_to_string(dir.join("_manifest-s0001of0001.json")).unwrap();
+    assert!(m.contains(r#""status": "interrupted""#), "{m}");
+    assert!(
+        text(&c).contains("(interrupted)") && text(&c).contains("unfinished shards"),
+        "{}",
+        text(&c)
+    );
 }
 
 /// A pandas-written (snappy) file posing as chunk 1 of a schema-1 directory: its run ids cannot

@@ -486,13 +486,28 @@ fn failure_axis_is_0_to_100_and_the_cdf_is_unconditional() {
     let d = t.path().join("s");
     tiny_sweep(&d, Shard::ALL);
     let plots = t.path().join("p");
-    let o = skidlab().args(["summarize", "--plots"]).arg(&plots).arg(&d).output().unwrap();
+    let o = skidlab()
+        .args(["summarize", "--plots"])
+        .arg(&plots)
+        .arg(&d)
+        .output()
+        .unwrap();
     assert!(o.status.success(), "{}", text(&o));
     let svg = std::fs::read_to_string(plots.join("failure_vs_delay_s.svg")).unwrap();
     let lines: Vec<&str> = svg.lines().map(|l| l.trim()).collect();
-    assert!(lines.contains(&"100") && lines.contains(&"50"), "integer ticks to 100");
-    assert!(!lines.contains(&"110") && !lines.contains(&"100.0"), "no tick past 100 %");
+    assert!(
+        lines.contains(&"100") && lines.contains(&"50"),
+        "integer ticks to 100"
+    );
+    assert!(
+        !lines.contains(&"110") && !lines.contains(&"100.0"),
+        "no tick past 100 %"
+    );
     let cdf = std::fs::read_to_string(plots.join("rms_cdf.svg")).unwrap();
     // DFL: 2 of 8 runs survive.
-    assert!(cdf.lines().any(|l| l.trim() == "dfl (→ 25 %)"), "{}", cdf.len());
+    assert!(
+        cdf.lines().any(|l| l.trim() == "dfl (→ 25 %)"),
+        "{}",
+        cdf.len()
+    );
 }
