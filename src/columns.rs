@@ -28,7 +28,7 @@ use crate::sim::RunMetrics;
 ///   Readers take schema 2 parts as round 0.
 /// - 4: `sa_matrix` and `sa_base`, the Saltelli matrix (`A`, `B`, `AB:<factor>`) and base row
 ///   of a `[sensitivity]` sweep's run (null in other sweeps); `margin_m`, the failure margin
-///   e_fail − max error (see [`margin`]); traces in `DIR/_traces/` (skipped by pyarrow's
+///   e_fail − max error (positive when safe; −∞ for a non-finite state); traces in `DIR/_traces/` (skipped by pyarrow's
 ///   discovery, so `pd.read_parquet(DIR)` reads only run rows; schema 2 and 3 wrote `traces/`).
 pub const SCHEMA_VERSION: u32 = 4;
 // torque_limit_nm: +inf when unlimited (sorts above every finite limit; no nulls).

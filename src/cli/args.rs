@@ -61,7 +61,7 @@ pub enum Command {
     /// Measure simulation throughput (use a --release build).
     Bench(BenchArgs),
     /// Sobol' sensitivity indices (first and total order, with bootstrap intervals) of a sweep
-    /// whose experiment has a [sensitivity] section.
+    /// whose experiment has a `[sensitivity]` section.
     Sensitivity(SensitivityArgs),
     /// Two sweeps side by side, cell by cell: failure rates and RMS errors with their
     /// differences (paired by seed where both hold the same runs, else independent).
