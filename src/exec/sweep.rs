@@ -222,13 +222,11 @@ pub fn run_sweep(
     })?;
     report.simulated = written - skipped;
     report.complete = written == shard_runs;
-    let path = dir.join(opts.shard_name().manifest_file());
-    if report.complete {
-        mark_status(manifest_out, &path, "complete")?;
-    } else if report.interrupted {
-        // Stopped by a signal: no writer will come back on its own (`--resume` finishes it).
-        mark_status(manifest_out, &path, "interrupted")?;
-    }
+    record_end(
+        manifest_out,
+        &dir.join(opts.shard_name().manifest_file()),
+        &report,
+    )?;
     report.wall_s = t0.elapsed().as_secs_f64();
     Ok(report)
 }
@@ -260,6 +258,18 @@ fn trace_ids(
         })?;
     }
     Ok(ids)
+}
+
+/// Record how the shard ended: `complete`, or `interrupted` when a signal stopped it (no
+/// writer will come back on its own; `--resume` finishes it); a failed write leaves it.
+fn record_end(manifest: Manifest, path: &Path, report: &SweepReport) -> Result<(), RunnerError> {
+    if report.complete {
+        mark_status(manifest, path, "complete")
+    } else if report.interrupted {
+        mark_status(manifest, path, "interrupted")
+    } else {
+        Ok(())
+    }
 }
 
 /// Record the shard's state in its manifest: `complete` (every run on disk) or `interrupted`

@@ -6,6 +6,7 @@ use super::figure::*;
 use super::labels::{axis_label, factor};
 use super::style::{controller_style, Marker, Scale};
 use crate::analysis::group::{GroupRow, Summary};
+use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
@@ -158,8 +159,28 @@ where
             Swatch::Marker(RGBColor(90, 90, 90), Marker::Circle, false),
         ));
     }
-    if let Some(t) = threshold {
-        let t = t * y_scale;
+    let t = threshold.map(|t| t * y_scale);
+    threshold_and_boundaries(&mut chart, s, t, marks, &names, (x0, x1, y1), &mut entries)?;
+    legend(&side, s, &entries)?;
+    Ok(())
+}
+
+/// The threshold line (at `t`, in the plot's unit) and each law's boundary as a short mark on
+/// it (not a full-height line, which reads as an error bar), in the law's colour, as its
+/// legend entry shows.
+fn threshold_and_boundaries<DB: DrawingBackend>(
+    chart: &mut ChartContext<'_, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
+    s: &Scale,
+    t: Option<f64>,
+    marks: &[(String, f64)],
+    names: &[String],
+    (x0, x1, y1): (f64, f64, f64),
+    entries: &mut Vec<(String, Swatch)>,
+) -> DrawResult
+where
+    DB::ErrorType: 'static,
+{
+    if let Some(t) = t {
         chart.draw_series(std::iter::once(PathElement::new(
             vec![(x0, t), (x1, t)],
             BLACK.stroke_width(s.px(1.0)),
@@ -169,11 +190,9 @@ where
             Swatch::Line(BLACK, false),
         ));
     }
-    // Each law's boundary: a short mark on the threshold line (not a full-height line that
-    // reads as an error bar), in the law's colour, as its legend entry shows.
-    let on = threshold.map_or(0.0, |t| t * y_scale);
+    let on = t.unwrap_or(0.0);
     for (label, x) in marks {
-        let (c, _) = controller_style(label, &names);
+        let (c, _) = controller_style(label, names);
         chart.draw_series(std::iter::once(PathElement::new(
             vec![
                 (*x, (on - 0.04 * y1).max(0.0)),
@@ -183,7 +202,6 @@ where
         )))?;
         entries.push((format!("{label} boundary"), Swatch::Line(c, false)));
     }
-    legend(&side, s, &entries)?;
     Ok(())
 }
 
