@@ -216,17 +216,8 @@ pub fn table(rows: &[CompareRow]) -> super::render::Table {
         headers.push(h.into());
     }
     let mut align: Vec<Align> = by.iter().map(|_| Align::Left).collect();
-    align.extend([
-        Align::Left,
-        Align::Right,
-        Align::Right,
-        Align::Right,
-        Align::Right,
-        Align::Right,
-        Align::Right,
-        Align::Right,
-        Align::Right,
-    ]);
+    align.push(Align::Left);
+    align.extend(std::iter::repeat_n(Align::Right, 8));
     let h: Vec<&str> = headers.iter().map(|s| s.as_str()).collect();
     let mut t = Table::new(&h, &align);
     let pct = |v: f64| {

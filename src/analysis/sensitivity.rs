@@ -273,15 +273,8 @@ pub fn table(cells: &[CellIndices], confidence: f64) -> Table {
     }
     let mut align = vec![Align::Left];
     align.extend(grid_cols.iter().map(|_| Align::Right));
-    align.extend([
-        Align::Left,
-        Align::Left,
-        Align::Right,
-        Align::Right,
-        Align::Right,
-        Align::Right,
-        Align::Right,
-    ]);
+    align.extend([Align::Left, Align::Left]);
+    align.extend(std::iter::repeat_n(Align::Right, 5));
     let h: Vec<&str> = headers.iter().map(|s| s.as_str()).collect();
     let mut t = Table::new(&h, &align);
     let f = |v: f64| {
