@@ -14,9 +14,14 @@ use std::path::Path;
 /// Write `text` to standard output, flushed: a full device or a closed descriptor is an
 /// error naming standard output (exit code 1), never a panic.
 pub(crate) fn write_stdout(text: &str) -> Result<()> {
+    write_stdout_bytes(text.as_bytes())
+}
+
+/// [`write_stdout`] for bytes (a Parquet table sent to `--out -`).
+fn write_stdout_bytes(bytes: &[u8]) -> Result<()> {
     use std::io::Write;
     let mut o = std::io::stdout().lock();
-    o.write_all(text.as_bytes())
+    o.write_all(bytes)
         .and_then(|()| o.flush())
         .map_err(|e| anyhow::Error::new(e).context("writing to standard output"))
 }
@@ -27,12 +32,7 @@ pub(crate) fn write_stdout(text: &str) -> Result<()> {
 pub(crate) fn write_out(path: &Path, bytes: &[u8], flag: &str) -> Result<()> {
     use crate::store::sink::{write_user_file, SinkError};
     if path.as_os_str() == "-" {
-        use std::io::Write;
-        let mut o = std::io::stdout().lock();
-        return o
-            .write_all(bytes)
-            .and_then(|()| o.flush())
-            .map_err(|e| anyhow::Error::new(e).context("writing to standard output"));
+        return write_stdout_bytes(bytes);
     }
     write_user_file(path, bytes).map_err(|e| match e {
         SinkError::Refused { .. } => UsageError(format!("{flag}: {e}")).into(),
