@@ -30,7 +30,11 @@ use crate::sim::RunMetrics;
 ///   of a `[sensitivity]` sweep's run (null in other sweeps); `margin_m`, the failure margin
 ///   e_fail − max error (positive when safe; −∞ for a non-finite state); traces in `DIR/_traces/` (skipped by pyarrow's
 ///   discovery, so `pd.read_parquet(DIR)` reads only run rows; schema 2 and 3 wrote `traces/`).
-pub const SCHEMA_VERSION: u32 = 4;
+/// - 5: `ss_level`, `ss_chain`, `ss_step` and `ss_parent`: a `[rare_event]` run's level,
+///   chain and step in subset simulation and the run id its chain moved from (null in other
+///   sweeps and, for `ss_parent`, at level 0); such a sweep keeps `_rare_event.json` (settings,
+///   parts with their SHA-256, each cell's estimate) instead of manifests.
+pub const SCHEMA_VERSION: u32 = 5;
 // torque_limit_nm: +inf when unlimited (sorts above every finite limit; no nulls).
 
 /// The outcome of one run with everything needed to write its row.
@@ -75,7 +79,7 @@ impl RunRecord {
 /// A run that stops on failure records the margin at the step it stopped (its first
 /// exceedance, not how far it would have gone); a non-finite state gives −∞; a run never
 /// simulated (invalid parameters) NaN.
-fn margin(r: &RunRecord) -> f64 {
+pub fn margin(r: &RunRecord) -> f64 {
     if r.spec.invalid.is_some() {
         return f64::NAN;
     }
@@ -184,6 +188,34 @@ pub static RUN_COLUMNS: &[Column] = &[
         label: None,
         legacy: None,
         since: 4,
+    },
+    Column {
+        name: "ss_level",
+        get: Get::OptU64(|r| r.spec.subset.map(|t| t.level)),
+        label: None,
+        legacy: None,
+        since: 5,
+    },
+    Column {
+        name: "ss_chain",
+        get: Get::OptU64(|r| r.spec.subset.map(|t| t.chain)),
+        label: None,
+        legacy: None,
+        since: 5,
+    },
+    Column {
+        name: "ss_step",
+        get: Get::OptU64(|r| r.spec.subset.map(|t| t.step)),
+        label: None,
+        legacy: None,
+        since: 5,
+    },
+    Column {
+        name: "ss_parent",
+        get: Get::OptU64(|r| r.spec.subset.and_then(|t| t.parent_run)),
+        label: None,
+        legacy: None,
+        since: 5,
     },
     Column {
         name: "seed",

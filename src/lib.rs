@@ -153,6 +153,7 @@ pub mod numeric;
 pub mod ops;
 pub mod paper;
 pub mod perf;
+pub mod rare;
 pub mod reference;
 pub mod registry;
 pub mod seeds;

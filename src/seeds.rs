@@ -24,6 +24,8 @@ pub enum Purpose {
     Design = 3,
     /// Bootstrap resampling of an estimator's rows (sensitivity intervals).
     Bootstrap = 4,
+    /// Subset simulation's cells (the seeds their normals derive from).
+    RareEvent = 5,
 }
 
 /// The stream for `purpose` under `seed`.

@@ -6,6 +6,7 @@ pub mod compare;
 pub mod group;
 pub mod html;
 pub mod plot;
+pub mod rare_event;
 pub mod render;
 pub mod report;
 pub mod sensitivity;

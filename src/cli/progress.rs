@@ -93,7 +93,7 @@ impl Counters {
 }
 
 /// RFC 3339 time, UTC, to the second.
-fn timestamp() -> String {
+pub(crate) fn timestamp() -> String {
     chrono::Utc::now().to_rfc3339_opts(chrono::SecondsFormat::Secs, true)
 }
 

@@ -14,6 +14,7 @@
 pub mod adaptive;
 mod error;
 mod output;
+pub mod rare_event;
 pub mod record;
 pub mod replay;
 mod simulate;

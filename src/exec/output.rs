@@ -76,7 +76,7 @@ pub fn new_manifest(
 }
 
 /// Take the lock at `path`, or say who holds it.
-fn lock(path: PathBuf) -> Result<FileLock, RunnerError> {
+pub(super) fn lock(path: PathBuf) -> Result<FileLock, RunnerError> {
     FileLock::try_acquire(&path).map_err(|e| match e {
         LockAttempt::Held(h) => RunnerError::Locked { path, holder: h.0 },
         LockAttempt::Io(source) => RunnerError::Io {

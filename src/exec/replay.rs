@@ -29,6 +29,8 @@ pub enum ReplayError {
     Manifest(#[from] crate::store::manifest::ManifestError),
     #[error(transparent)]
     Dataset(#[from] dataset::DatasetError),
+    #[error(transparent)]
+    RareEvent(#[from] super::rare_event::RareEventError),
 }
 
 /// One column of a replayed row.
@@ -85,6 +87,9 @@ pub fn replay(
     trace: bool,
     registry: &crate::Registry,
 ) -> Result<Replay, ReplayError> {
+    if let Some(state) = super::rare_event::read_state(dir)? {
+        return replay_rare_event(dir, &state, run_id, trace, registry);
+    }
     let manifests = Manifest::read_all(dir)?;
     let Some((mpath, any)) = manifests.first() else {
         return Err(ReplayError::NotASweep(dir.to_path_buf()));
@@ -123,6 +128,59 @@ pub fn replay(
         record: rec,
         trace: tr,
     })
+}
+
+/// Replay a `[rare_event]` run: its input rebuilt by replaying subset simulation on the rows
+/// before it ([`super::rare_event::point_normals`]), then simulated with those normals.
+fn replay_rare_event(
+    dir: &Path,
+    state: &super::rare_event::RareEventState,
+    run_id: u64,
+    trace: bool,
+    registry: &crate::Registry,
+) -> Result<Replay, ReplayError> {
+    let plan = Plan::from_toml_with(&state.experiment_toml, &state.experiment_name, registry)
+        .map_err(|e| ReplayError::Experiment {
+            path: dir.join(super::rare_event::STATE_FILE),
+            message: e.to_string(),
+        })?;
+    let not_on_disk = |why: String| ReplayError::NotOnDisk { run_id, why };
+    let (spec, z) = super::rare_event::point_normals(&plan, dir, run_id)?.ok_or_else(|| {
+        not_on_disk(format!(
+            "no step of the rare-event run in {} ran it",
+            dir.display()
+        ))
+    })?;
+    let normals = &z[plan.random.len()..];
+    let t0 = std::time::Instant::now();
+    let (metrics, tr) = match &spec.prepared {
+        None => (super::simulate::invalid_metrics(), None),
+        Some(p) if trace => {
+            let (m, t) =
+                sim::run_traced_with_normals(p, normals).map_err(|e| not_on_disk(e.to_string()))?;
+            (m, Some(t))
+        }
+        Some(p) => (
+            sim::run_with_normals(p, normals).map_err(|e| not_on_disk(e.to_string()))?,
+            None,
+        ),
+    };
+    let rec = RunRecord::new(&plan, spec, metrics, t0.elapsed().as_secs_f64());
+    let runs_dir = dir.join(crate::store::layout::RUNS_DIR);
+    for entry in &state.parts {
+        let part = runs_dir.join(&entry.file);
+        if let Ok(stored) = stored_row(&part, run_id) {
+            let columns = compare(&plan, &rec, &stored);
+            return Ok(Replay {
+                run_id,
+                part,
+                columns,
+                record: rec,
+                trace: tr,
+            });
+        }
+    }
+    Err(not_on_disk("no part holds its row".into()))
 }
 
 /// The manifest of the shard that owns `run_id`, the part holding it and its chunk: the run's

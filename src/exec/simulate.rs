@@ -56,7 +56,7 @@ pub fn simulate_runs(
         .collect()
 }
 
-fn invalid_metrics() -> sim::RunMetrics {
+pub(super) fn invalid_metrics() -> sim::RunMetrics {
     sim::RunMetrics {
         rms_error: f64::NAN,
         max_error: f64::NAN,

@@ -308,8 +308,13 @@ fn failed_on_disk(
 
 /// The sweep's worker pool (`opts.threads`, or rayon's default of one per logical CPU).
 fn thread_pool(opts: &SweepOptions) -> Result<rayon::ThreadPool, RunnerError> {
+    thread_pool_of(opts.threads)
+}
+
+/// A worker pool of `threads` (or rayon's default of one per logical CPU).
+pub(super) fn thread_pool_of(threads: Option<usize>) -> Result<rayon::ThreadPool, RunnerError> {
     let mut b = rayon::ThreadPoolBuilder::new();
-    if let Some(n) = opts.threads {
+    if let Some(n) = threads {
         b = b.num_threads(n);
     }
     b.build().map_err(|e| RunnerError::Threads(e.to_string()))

@@ -145,6 +145,15 @@ impl Distribution {
         }
     }
 
+    /// The value at standard normal coordinate `z`: `μ + σz` for a normal axis (exact, no round
+    /// trip through Φ), the quantile of Φ(z) otherwise (what subset simulation's chains move).
+    pub fn from_standard_normal(&self, z: f64) -> AxisValue {
+        match self {
+            Distribution::Normal(m, s) => AxisValue::Num(m + s * z),
+            _ => self.quantile(crate::stats::normal_cdf(z)),
+        }
+    }
+
     /// Values whose validity bounds the distribution's (its support's ends, or every choice).
     pub fn extremes(&self) -> Vec<AxisValue> {
         match self {

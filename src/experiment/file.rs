@@ -78,6 +78,9 @@ pub struct ExperimentFile {
     /// `[sensitivity]`: a Saltelli design for Sobol' indices (see
     /// [`crate::experiment::saltelli`]).
     pub sensitivity: Option<crate::experiment::saltelli::SensitivityFile>,
+    /// `[rare_event]`: each cell's failure probability by subset simulation (see
+    /// [`crate::experiment::rare_event`]).
+    pub rare_event: Option<crate::experiment::rare_event::RareEventFile>,
 }
 
 /// Overrides of [`crate::model::RobotParams`].

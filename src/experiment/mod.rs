@@ -5,6 +5,7 @@ pub mod axes;
 mod axis_file;
 pub mod file;
 pub mod plan;
+pub mod rare_event;
 mod resolve;
 pub mod saltelli;
 

@@ -118,6 +118,9 @@ pub struct Plan {
     pub design_kind: crate::design::DesignKind,
     /// `[sensitivity]`: the replicates are a Saltelli design's matrices.
     pub sensitivity: Option<super::saltelli::Saltelli>,
+    /// `[rare_event]`: subset simulation per cell; `replicates` is then every point index a
+    /// cell can use (the run-id layout), while the algorithm decides which runs happen.
+    pub rare_event: Option<super::rare_event::RareEvent>,
     /// Assumption 1 for every reference a run can have, checked once with the base horizon,
     /// step and δr.
     pub(super) reference_checks: Vec<(ReferenceSpec, Result<(), ParamError>)>,
@@ -144,6 +147,18 @@ pub struct RunSpec {
     pub axis_values: Vec<(AxisName, AxisValue)>,
     /// In a `[sensitivity]` sweep, the Saltelli matrix's name and the base row.
     pub saltelli: Option<(String, u64)>,
+    /// In a `[rare_event]` sweep, where the run sits in subset simulation.
+    pub subset: Option<SubsetTag>,
+}
+
+/// A subset-simulation run's place: its level, chain and step, and the run id of the state
+/// its move started from (none at level 0).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct SubsetTag {
+    pub level: u64,
+    pub chain: u64,
+    pub step: u64,
+    pub parent_run: Option<u64>,
 }
 
 impl RunSpec {
@@ -213,11 +228,8 @@ impl Plan {
 
     /// The run with id `run_id` (< `total_runs()`).
     pub fn run_spec(&self, run_id: u64) -> RunSpec {
-        let nc = self.controllers.len() as u64;
-        let controller = (run_id % nc) as usize;
-        let sample_id = run_id / nc;
-        let replicate = sample_id % self.replicates;
-        let grid_index = sample_id / self.replicates;
+        let (grid_index, replicate, _) = self.place(run_id);
+        let sample_id = run_id / self.controllers.len() as u64;
         let saltelli = self.sensitivity.as_ref().map(|s| (s, s.cell(replicate)));
         let seed = match saltelli {
             // A and B rows draw their noise from two seeds per grid point and base row.
@@ -227,10 +239,56 @@ impl Plan {
             ),
             _ => seeds::run_seed(self.seed, sample_id),
         };
+        let values = self.axis_values(grid_index, replicate, seed);
+        let saltelli = saltelli.map(|(s, (m, j))| (s.matrix_name(m), j));
+        self.spec_from(run_id, seed, values, saltelli, None)
+    }
+
+    /// A `[rare_event]` run: run `run_id`'s grid point and controller with its random axes
+    /// at the standard normal coordinates `z_axes` (one per random axis, in `self.random`'s
+    /// order; see [`Distribution::from_standard_normal`]). `seed` is recorded as the run's
+    /// seed: the seed of the point's own normals (its noise is given explicitly).
+    pub fn rare_event_spec(
+        &self,
+        run_id: u64,
+        z_axes: &[f64],
+        seed: u64,
+        tag: SubsetTag,
+    ) -> RunSpec {
+        debug_assert_eq!(z_axes.len(), self.random.len());
+        let (grid_index, _, _) = self.place(run_id);
+        let mut values = self.grid_values(grid_index);
+        for (r, z) in self.random.iter().zip(z_axes) {
+            values.push((r.axis, r.dist.from_standard_normal(*z)));
+        }
+        values.sort_by_key(|(a, _)| *a);
+        self.spec_from(run_id, seed, values, None, Some(tag))
+    }
+
+    /// (grid index, replicate, controller index) of `run_id` (see the module doc).
+    pub fn place(&self, run_id: u64) -> (u64, u64, usize) {
+        let nc = self.controllers.len() as u64;
+        let sample_id = run_id / nc;
+        (
+            sample_id / self.replicates,
+            sample_id % self.replicates,
+            (run_id % nc) as usize,
+        )
+    }
+
+    /// The run `run_id` with axis values `values` applied to the base, validated.
+    fn spec_from(
+        &self,
+        run_id: u64,
+        seed: u64,
+        values: Vec<(AxisName, AxisValue)>,
+        saltelli: Option<(String, u64)>,
+        subset: Option<SubsetTag>,
+    ) -> RunSpec {
+        let (grid_index, replicate, controller) = self.place(run_id);
         let mut cfg = self.base.clone();
         cfg.controller = self.controllers[controller].clone();
         let mut noise_scale = self.base_noise_scale;
-        let values = self.axis_values(grid_index, replicate, seed);
         let mut invalid = None;
         for (axis, v) in &values {
             if let Err(e) = axis.apply(
@@ -262,7 +320,7 @@ impl Plan {
         }
         RunSpec {
             run_id,
-            sample_id,
+            sample_id: run_id / self.controllers.len() as u64,
             grid_index,
             replicate,
             seed,
@@ -271,7 +329,8 @@ impl Plan {
             prepared,
             invalid,
             axis_values: values,
-            saltelli: saltelli.map(|(s, (m, j))| (s.matrix_name(m), j)),
+            saltelli,
+            subset,
         }
     }
 
@@ -283,20 +342,7 @@ impl Plan {
         replicate: u64,
         seed: u64,
     ) -> Vec<(AxisName, AxisValue)> {
-        // Grid coordinates, first axis slowest.
-        let mut coords = vec![0usize; self.grid.len()];
-        let mut rest = grid_index;
-        for (k, g) in self.grid.iter().enumerate().rev() {
-            let n = g.values.len() as u64;
-            coords[k] = (rest % n) as usize;
-            rest /= n;
-        }
-        let mut values: Vec<(AxisName, AxisValue)> = self
-            .grid
-            .iter()
-            .zip(&coords)
-            .map(|(g, &c)| (g.axis, g.values[c].clone()))
-            .collect();
+        let mut values = self.grid_values(grid_index);
         let saltelli = self.sensitivity.as_ref().map(|s| (s, s.cell(replicate)));
         for (k, r) in self.random.iter().enumerate() {
             let mut rng = seeds::stream(
@@ -315,6 +361,22 @@ impl Plan {
         }
         values.sort_by_key(|(a, _)| *a);
         values
+    }
+
+    /// The grid axis values of grid point `grid_index` (mixed radix, first axis slowest).
+    pub fn grid_values(&self, grid_index: u64) -> Vec<(AxisName, AxisValue)> {
+        let mut coords = vec![0usize; self.grid.len()];
+        let mut rest = grid_index;
+        for (k, g) in self.grid.iter().enumerate().rev() {
+            let n = g.values.len() as u64;
+            coords[k] = (rest % n) as usize;
+            rest /= n;
+        }
+        self.grid
+            .iter()
+            .zip(&coords)
+            .map(|(g, &c)| (g.axis, g.values[c].clone()))
+            .collect()
     }
 
     /// `c.check_reference()`, from the plan's cache when it holds the answer.

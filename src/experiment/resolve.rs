@@ -123,6 +123,13 @@ pub(super) fn resolve(
         .map_or(replicates, |d| d.settings.max_replicates);
     let sensitivity = resolve_sensitivity(&raw, &random, adaptive.is_some(), file)?;
     let replicates = sensitivity.as_ref().map_or(replicates, |s| s.replicates());
+    let rare_event = resolve_rare_event(
+        &raw,
+        &random,
+        adaptive.is_some() || sensitivity.is_some(),
+        file,
+    )?;
+    let replicates = rare_event.as_ref().map_or(replicates, |r| r.replicates());
     let design_kind = raw.design.unwrap_or_default();
     if adaptive.is_some() && design_kind != crate::design::DesignKind::Iid {
         return Err(invalid(
@@ -160,11 +167,46 @@ pub(super) fn resolve(
         design,
         design_kind,
         sensitivity,
+        rare_event,
     };
     // The size first: it is cheap, and checking every value of a huge grid is not.
     check_size(&plan, file)?;
     check_axis_values(&plan, file)?;
     Ok(plan)
+}
+
+/// `[rare_event]`: subset simulation per cell, which sets the run-id layout itself.
+fn resolve_rare_event(
+    raw: &ExperimentFile,
+    random: &[super::plan::RandomAxis],
+    other_design: bool,
+    file: &str,
+) -> Result<Option<super::rare_event::RareEvent>, ExperimentError> {
+    let Some(r) = &raw.rare_event else {
+        return Ok(None);
+    };
+    if random.iter().any(|r| r.axis == super::AxisName::HoldS) {
+        return Err(invalid(file, "axes.hold_s", "cannot be random with [rare_event]: the hold sets how many noise normals a run reads, which must be the same for every point of a cell; make it a grid axis"));
+    }
+    if other_design {
+        return Err(invalid(file, "rare_event", "cannot be combined with [adaptive] or [sensitivity] (each decides which runs happen); run them as separate experiments"));
+    }
+    if raw.replicates.is_some() {
+        return Err(invalid(file, "replicates", "[rare_event] decides the runs per cell itself (samples_per_level per level); remove `replicates`"));
+    }
+    if raw
+        .design
+        .is_some_and(|d| d != crate::design::DesignKind::Iid)
+    {
+        return Err(invalid(
+            file,
+            "design",
+            "[rare_event] moves its random inputs in standard normal space itself; remove `design`",
+        ));
+    }
+    super::rare_event::RareEvent::new(r)
+        .map(Some)
+        .map_err(|(key, message)| invalid(file, &key, message))
 }
 
 /// `[sensitivity]`: a Saltelli design over the random axes (and the noise), which fixes the

@@ -10,7 +10,8 @@ use super::config::PreparedRun;
 pub use super::lanes::BATCH_LANES;
 use super::lanes::{BatchKey, Simd};
 use super::metrics::RunMetrics;
-use super::run::run;
+use super::noise::Noise;
+use crate::ParamError;
 use std::time::Instant;
 
 /// Simulate every `(run, noise seed)` of `jobs`, batching runs that share a [`BatchKey`] (in
@@ -32,7 +33,27 @@ pub fn run_batch_with(jobs: &[(&PreparedRun, u64)], simd: Simd) -> Vec<RunMetric
     batch_jobs(jobs, simd).into_iter().map(|(m, _)| m).collect()
 }
 
+/// [`run_batch`] with explicit measurement noise per run ([`super::run_with_normals`] for
+/// each, bit for bit). Errors, naming the job, if a buffer is shorter than its run reads.
+pub fn run_batch_normals(jobs: &[(&PreparedRun, &[f64])]) -> Result<Vec<RunMetrics>, ParamError> {
+    for (k, (r, z)) in jobs.iter().enumerate() {
+        super::run::check_normals(r, z).map_err(|e| e.prefixed(&format!("jobs[{k}]")))?;
+    }
+    let jobs: Vec<(&PreparedRun, Noise<'_>)> =
+        jobs.iter().map(|(r, z)| (*r, Noise::Normals(z))).collect();
+    Ok(batch_noise(&jobs, Simd::Best)
+        .into_iter()
+        .map(|m| m.0)
+        .collect())
+}
+
 fn batch_jobs(jobs: &[(&PreparedRun, u64)], simd: Simd) -> Vec<(RunMetrics, f64)> {
+    let jobs: Vec<(&PreparedRun, Noise<'_>)> =
+        jobs.iter().map(|(r, s)| (*r, Noise::Seed(*s))).collect();
+    batch_noise(&jobs, simd)
+}
+
+fn batch_noise(jobs: &[(&PreparedRun, Noise<'_>)], simd: Simd) -> Vec<(RunMetrics, f64)> {
     let mut groups: Vec<(BatchKey, Vec<usize>)> = Vec::new();
     for (i, (r, _)) in jobs.iter().enumerate() {
         let k = BatchKey::of(r);
@@ -47,17 +68,19 @@ fn batch_jobs(jobs: &[(&PreparedRun, u64)], simd: Simd) -> Vec<(RunMetrics, f64)
             let t0 = Instant::now();
             if lanes.len() == 1 {
                 let i = lanes[0];
-                out[i] = Some((run(jobs[i].0, jobs[i].1), t0.elapsed().as_secs_f64()));
+                let (r, noise) = jobs[i];
+                let m = r.config.controller.erased().simulate_one(r, noise, None);
+                out[i] = Some((m, t0.elapsed().as_secs_f64()));
                 continue;
             }
             // Two or three runs: a batch padded with copies of the last (whose results are
             // dropped) still costs less than running them one by one.
             let padded = |k: usize| lanes[k.min(lanes.len() - 1)];
             let runs: Vec<&PreparedRun> = (0..BATCH_LANES).map(|k| jobs[padded(k)].0).collect();
-            let seeds: Vec<u64> = (0..BATCH_LANES).map(|k| jobs[padded(k)].1).collect();
+            let noise: Vec<Noise<'_>> = (0..BATCH_LANES).map(|k| jobs[padded(k)].1).collect();
             // One virtual call per batch: the law's loop is monomorphic.
             let law = runs[0].config.controller.erased();
-            let metrics = law.simulate_batch(&runs, &seeds, simd);
+            let metrics = law.simulate_batch(&runs, &noise, simd);
             let wall = t0.elapsed().as_secs_f64() / lanes.len() as f64;
             for (&i, m) in lanes.iter().zip(metrics) {
                 out[i] = Some((m, wall));

@@ -355,6 +355,19 @@ pub struct PreparedRun {
     pub skip_steps: u64,
 }
 
+impl PreparedRun {
+    /// Controller updates over the horizon (at steps 0, hold, 2·hold, … before the last).
+    pub fn updates(&self) -> u64 {
+        self.steps.div_ceil(self.hold_steps)
+    }
+
+    /// Standard normals a noisy run reads: six per update (a noiseless run reads none, but a
+    /// buffer of this length is still what [`crate::sim::run_with_normals`] asks for).
+    pub fn noise_normals(&self) -> usize {
+        (self.updates() as usize) * super::noise::PER_UPDATE
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

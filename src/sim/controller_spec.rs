@@ -5,6 +5,7 @@
 use super::config::PreparedRun;
 use super::lanes::{run_lanes, simulate_batch};
 use super::metrics::RunMetrics;
+use super::noise::Noise;
 use super::trace::{Observer, TraceSample};
 use super::Simd;
 use crate::control::{Controller, Dfl, Lyapunov};
@@ -27,12 +28,17 @@ pub(crate) trait DynController: Send + Sync + 'static {
     fn params_json(&self) -> serde_json::Value;
     fn as_any(&self) -> &dyn Any;
     /// A full batch (`BATCH_LANES` runs sharing this law and a batch key).
-    fn simulate_batch(&self, runs: &[&PreparedRun], seeds: &[u64], simd: Simd) -> Vec<RunMetrics>;
+    fn simulate_batch(
+        &self,
+        runs: &[&PreparedRun],
+        noise: &[Noise<'_>],
+        simd: Simd,
+    ) -> Vec<RunMetrics>;
     /// One run, every step reported to `obs` when given.
     fn simulate_one(
         &self,
         run: &PreparedRun,
-        seed: u64,
+        noise: Noise<'_>,
         obs: Option<&mut dyn FnMut(&TraceSample)>,
     ) -> RunMetrics;
 }
@@ -71,18 +77,23 @@ impl<C: Controller> DynController for Configured<C> {
     fn as_any(&self) -> &dyn Any {
         self
     }
-    fn simulate_batch(&self, runs: &[&PreparedRun], seeds: &[u64], simd: Simd) -> Vec<RunMetrics> {
-        simulate_batch::<C>(runs, seeds, simd)
+    fn simulate_batch(
+        &self,
+        runs: &[&PreparedRun],
+        noise: &[Noise<'_>],
+        simd: Simd,
+    ) -> Vec<RunMetrics> {
+        simulate_batch::<C>(runs, noise, simd)
     }
     fn simulate_one(
         &self,
         run: &PreparedRun,
-        seed: u64,
+        noise: Noise<'_>,
         obs: Option<&mut dyn FnMut(&TraceSample)>,
     ) -> RunMetrics {
         match obs {
-            None => run_lanes::<f64, C, ()>(&[run], &[seed], &mut ())[0],
-            Some(f) => run_lanes::<f64, C, _>(&[run], &[seed], &mut DynObserver(f))[0],
+            None => run_lanes::<f64, C, ()>(&[run], &[noise], &mut ())[0],
+            Some(f) => run_lanes::<f64, C, _>(&[run], &[noise], &mut DynObserver(f))[0],
         }
     }
 }

@@ -6,6 +6,7 @@
 
 use super::config::{PlantModel, PreparedRun};
 use super::metrics::RunMetrics;
+use super::noise::{Noise, Source};
 use super::sampled_loop::{simulate, LoopParts};
 use super::trace::Observer;
 use crate::control::{Controller, ControllerLanes, LaneSetup, TorqueMap};
@@ -13,7 +14,6 @@ use crate::integrate::{DormandPrince5, Integrator, Rk4};
 use crate::model::{FrictionLaw, Plant, ReducedPlant, SkidSteerPlant};
 use crate::numeric::{gather, Lanes, Real};
 use crate::reference::ReferenceSpec;
-use crate::seeds;
 use std::any::TypeId;
 
 /// Runs per batch: two AVX2 registers of four `f64` lanes (two independent chains: see
@@ -77,7 +77,7 @@ pub enum Simd {
     Baseline,
 }
 
-/// Simulate `runs` (with their noise seeds) in lock-step under law `C`, `T::LANES` of them: the
+/// Simulate `runs` (with their noise) in lock-step under law `C`, `T::LANES` of them: the
 /// runs must share one [`BatchKey`]. Lane `i`'s metrics are bit-identical to the run alone.
 ///
 /// # Panics
@@ -86,20 +86,17 @@ pub enum Simd {
 #[inline(always)]
 pub(crate) fn run_lanes<T: Real, C: Controller, O: Observer>(
     runs: &[&PreparedRun],
-    seeds: &[u64],
+    noise: &[Noise<'_>],
     obs: &mut O,
 ) -> Vec<RunMetrics> {
-    assert!(runs.len() == T::LANES && seeds.len() == T::LANES);
+    assert!(runs.len() == T::LANES && noise.len() == T::LANES);
     let key = BatchKey::of(runs[0]);
     assert!(
         runs.iter().all(|r| BatchKey::of(r) == key),
         "a batch's runs share their batch key"
     );
     let cfg = &runs[0].config;
-    let noise = seeds
-        .iter()
-        .map(|s| seeds::stream(*s, seeds::Purpose::MeasurementNoise))
-        .collect();
+    let noise = noise.iter().map(|n| Source::of(*n)).collect();
     let setups: Vec<LaneSetup<'_, C::Params>> = runs
         .iter()
         .map(|r| LaneSetup {
@@ -185,18 +182,18 @@ pub fn instruction_set() -> &'static str {
 /// no FMA is enabled).
 pub(crate) fn simulate_batch<C: Controller>(
     runs: &[&PreparedRun],
-    seeds: &[u64],
+    noise: &[Noise<'_>],
     simd: Simd,
 ) -> Vec<RunMetrics> {
     #[cfg(target_arch = "x86_64")]
     {
         if simd == Simd::Best && std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU supports AVX2, checked just above.
-            return unsafe { simulate_batch_avx2::<C>(runs, seeds) };
+            return unsafe { simulate_batch_avx2::<C>(runs, noise) };
         }
     }
     let _ = simd; // only x86-64 has a second instruction set to choose
-    run_lanes::<Lanes<BATCH_LANES>, C, ()>(runs, seeds, &mut ())
+    run_lanes::<Lanes<BATCH_LANES>, C, ()>(runs, noise, &mut ())
 }
 
 /// The batch in explicit AVX2 registers.
@@ -208,10 +205,10 @@ pub(crate) fn simulate_batch<C: Controller>(
 #[target_feature(enable = "avx2")]
 unsafe fn simulate_batch_avx2<C: Controller>(
     runs: &[&PreparedRun],
-    seeds: &[u64],
+    noise: &[Noise<'_>],
 ) -> Vec<RunMetrics> {
     // Explicit AVX2 registers: the compiler does not vectorise `Lanes` in the loop.
     const _: () = assert!(BATCH_LANES == 8, "two F64x4 hold eight lanes");
     use crate::numeric::{avx2::F64x4, pair::Pair};
-    run_lanes::<Pair<F64x4>, C, ()>(runs, seeds, &mut ())
+    run_lanes::<Pair<F64x4>, C, ()>(runs, noise, &mut ())
 }

@@ -1,6 +1,7 @@
 //! The sampled closed loop, one run at a time or a batch in lock-step: configuration, loop,
 //! metrics and trace.
-//! No I/O here: a run takes a [`PreparedRun`] and a seed and returns [`RunMetrics`].
+//! No I/O here: a run takes a [`PreparedRun`] and a seed (or explicit normals) and returns
+//! [`RunMetrics`].
 
 pub mod batch;
 pub mod config;
@@ -12,7 +13,7 @@ pub mod run;
 mod sampled_loop;
 pub mod trace;
 
-pub use batch::{run_batch, run_batch_timed, run_batch_with, BATCH_LANES};
+pub use batch::{run_batch, run_batch_normals, run_batch_timed, run_batch_with, BATCH_LANES};
 pub use config::{
     LoopParams, MetricParams, PlantModel, PreparedRun, RunConfig, PAPER_INITIAL_STATE, PAPER_SIGMA,
 };
@@ -20,5 +21,6 @@ pub(crate) use controller_spec::spec_from_json;
 pub use controller_spec::ControllerSpec;
 pub use lanes::{instruction_set, BatchKey, Simd};
 pub use metrics::{FailureReason, RunMetrics};
-pub use run::{run, run_observed, run_traced};
+pub use noise::Noise;
+pub use run::{run, run_observed, run_traced, run_traced_with_normals, run_with_normals};
 pub use trace::{Observer, Trace, TraceSample};

@@ -22,6 +22,11 @@
 //! `k`-th normal depends only on its own stream and `k` — not on the block size, the batch or
 //! the other lanes — and every lane reads six per update whether or not it still runs or is
 //! noisy, so a run alone and the same run in a batch read the same numbers.
+//!
+//! A lane may instead read explicit normals ([`Noise::Normals`]): subset simulation moves a
+//! run's noise as a vector in standard normal space, so the vector, not a seed, is the input.
+//! The loop reads them exactly as it reads a stream's: in order, six per update, so a buffer
+//! filled with a stream's normals gives the seeded run's bits.
 
 use crate::numeric::{ln::ln, sincos, Real};
 use rand::rngs::ChaCha8Rng;
@@ -39,10 +44,42 @@ const WORDS: usize = BLOCK / 4 * 3;
 
 const TWO_PI: f64 = 2.0 * std::f64::consts::PI;
 
+/// Where a run's measurement noise comes from.
+#[derive(Clone, Copy, Debug)]
+pub enum Noise<'a> {
+    /// The run's seeded stream ([`crate::seeds::Purpose::MeasurementNoise`] under this seed):
+    /// every sweep's runs.
+    Seed(u64),
+    /// Standard normals read in order, six per update; at least
+    /// [`crate::sim::PreparedRun::noise_normals`] of them (see [`crate::sim::run_with_normals`]).
+    Normals(&'a [f64]),
+}
+
+/// One lane's source of normals.
+#[derive(Debug)]
+pub(crate) enum Source<'a> {
+    Stream(ChaCha8Rng),
+    /// Explicit normals and how many have been read.
+    Buffer(&'a [f64], usize),
+}
+
+impl<'a> Source<'a> {
+    /// The source a [`Noise`] names.
+    pub(crate) fn of(noise: Noise<'a>) -> Self {
+        match noise {
+            Noise::Seed(s) => Source::Stream(crate::seeds::stream(
+                s,
+                crate::seeds::Purpose::MeasurementNoise,
+            )),
+            Noise::Normals(z) => Source::Buffer(z, 0),
+        }
+    }
+}
+
 /// The normals of a batch's lanes (one lane for a run alone).
 #[derive(Debug)]
-pub struct LaneNormals<T> {
-    rngs: Vec<ChaCha8Rng>,
+pub struct LaneNormals<'a, T> {
+    sources: Vec<Source<'a>>,
     /// One lane's next words.
     lane_words: [u64; WORDS],
     /// Word `w` of lane `l` at `w · lanes + l`.
@@ -54,16 +91,23 @@ pub struct LaneNormals<T> {
     next: usize,
 }
 
-impl<T: Real> LaneNormals<T> {
+impl<T: Real> LaneNormals<'static, T> {
     /// Normals from one stream per lane (nothing is drawn until the first [`Self::update`]).
     pub fn new(rngs: Vec<ChaCha8Rng>) -> Self {
-        assert_eq!(rngs.len(), T::LANES, "one noise stream per lane");
+        LaneNormals::from_sources(rngs.into_iter().map(Source::Stream).collect())
+    }
+}
+
+impl<'a, T: Real> LaneNormals<'a, T> {
+    /// Normals from one source per lane.
+    pub(crate) fn from_sources(sources: Vec<Source<'a>>) -> Self {
+        assert_eq!(sources.len(), T::LANES, "one noise source per lane");
         LaneNormals {
             lane_words: [0; WORDS],
             words: vec![0; WORDS * T::LANES],
             scratch: vec![0.0; BLOCK * T::LANES],
             block: vec![T::splat(0.0); BLOCK],
-            rngs,
+            sources,
             next: BLOCK,
         }
     }
@@ -85,18 +129,57 @@ impl<T: Real> LaneNormals<T> {
         let lanes = T::LANES;
         // Each lane's words in one call (the stream's next WORDS 64-bit words, as `next_u64`
         // would return them), then side by side.
-        for (l, rng) in self.rngs.iter_mut().enumerate() {
+        let mut buffers = false;
+        for (l, source) in self.sources.iter_mut().enumerate() {
+            let Source::Stream(rng) = source else {
+                buffers = true;
+                continue;
+            };
             rng.fill(&mut self.lane_words[..]);
             for (w, word) in self.lane_words.iter().enumerate() {
                 self.words[w * lanes + l] = *word;
             }
         }
+        // A buffer lane's words are left as they were (finite normals, overwritten below).
         box_muller(lanes, &self.words, &mut self.scratch);
+        if buffers {
+            self.copy_buffers();
+        }
         for (k, z) in self.block.iter_mut().enumerate() {
             *z = T::from_fn(|l| self.scratch[k * lanes + l]);
         }
         self.next = 0;
     }
+}
+
+impl<T> LaneNormals<'_, T> {
+    /// Each buffer lane's next block (zeros past its end, which a validated run never reads).
+    #[inline(never)]
+    fn copy_buffers(&mut self) {
+        let lanes = self.sources.len();
+        for (l, source) in self.sources.iter_mut().enumerate() {
+            if let Source::Buffer(z, at) = source {
+                for k in 0..BLOCK {
+                    self.scratch[k * lanes + l] = z.get(*at + k).copied().unwrap_or(0.0);
+                }
+                *at += BLOCK;
+            }
+        }
+    }
+}
+
+/// The first `n` normals of seed `seed`'s noise stream, in the order a run reads them: the
+/// buffer with which [`Noise::Normals`] gives [`Noise::Seed`]'s bits, and skidlab's one
+/// generator of standard normals (platform-independent: its own `ln` and sin/cos).
+pub fn stream_normals(seed: u64, n: usize) -> Vec<f64> {
+    let rng = crate::seeds::stream(seed, crate::seeds::Purpose::MeasurementNoise);
+    let mut s = LaneNormals::<f64>::new(vec![rng]);
+    let mut z = Vec::with_capacity(n.next_multiple_of(PER_UPDATE));
+    while z.len() < n {
+        z.extend(s.update());
+    }
+    z.truncate(n);
+    z
 }
 
 /// Normals from words (both laid out `[index · lanes + lane]`), four per three words of a lane
@@ -213,13 +296,7 @@ mod tests {
 
     /// The first `n` normals of run seed `seed`'s noise stream, read as a run alone reads them.
     fn draws(seed: u64, n: usize) -> Vec<f64> {
-        let mut s = LaneNormals::<f64>::new(vec![stream(seed, Purpose::MeasurementNoise)]);
-        let mut z = Vec::with_capacity(n + PER_UPDATE);
-        while z.len() < n {
-            z.extend(s.update());
-        }
-        z.truncate(n);
-        z
+        stream_normals(seed, n)
     }
 
     /// Where `z` departs from N(0, 1), if it does: mean, variance, skewness and excess kurtosis

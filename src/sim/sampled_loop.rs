@@ -18,14 +18,13 @@
 
 use super::config::PreparedRun;
 use super::metrics::{FailureReason, MetricsAccumulator, RunMetrics};
-use super::noise::LaneNormals;
+use super::noise::{LaneNormals, Source};
 use super::trace::{Observer, TraceSample};
 use crate::control::{ControllerLanes, TorqueMap};
 use crate::integrate::{FixedStep, Rhs};
 use crate::model::{body_velocity, Plant};
 use crate::numeric::Real;
 use crate::reference::Reference;
-use rand::rngs::ChaCha8Rng;
 use std::collections::VecDeque;
 
 /// Everything the loop needs, built once per run (or batch: one entry of `runs`/`noise` per
@@ -36,7 +35,7 @@ pub(crate) struct LoopParts<'a, T, P, R, C> {
     pub reference: R,
     pub controller: C,
     pub torque_map: TorqueMap<T>,
-    pub noise: Vec<ChaCha8Rng>,
+    pub noise: Vec<Source<'a>>,
 }
 
 /// Run the loop from `x0` to the horizon (or each lane's first failure, if asked), reporting
@@ -87,7 +86,7 @@ pub(crate) fn simulate<
     // batch draws none.
     let mut normals = noisy
         .contains(&true)
-        .then(|| LaneNormals::<T>::new(std::mem::take(&mut noise)));
+        .then(|| LaneNormals::<T>::from_sources(std::mem::take(&mut noise)));
     // An unlimited actuator is a limit of +∞: no finite command and no NaN compares above it.
     let limit = lane(&|r| match r.config.plant.torque_limit_nm {
         Some(l) if P::TAKES_TORQUE => l,

@@ -27,6 +27,13 @@ pub fn wilson_at(p: f64, n: u64, z: f64) -> (f64, f64) {
     (centre - half, centre + half)
 }
 
+/// The standard normal distribution function Φ(x) = erfc(−x/√2)/2, from musl's `erfc`
+/// (the `libm` crate): relative error about 1e-16 in both tails, and the same bits on every
+/// platform.
+pub fn normal_cdf(x: f64) -> f64 {
+    0.5 * libm::erfc(-x / std::f64::consts::SQRT_2)
+}
+
 /// The standard normal quantile Φ⁻¹(q), 0 < q < 1: Wichura's algorithm AS 241 (PPND16,
 /// Applied Statistics 37, 477–484, 1988), accurate to about 1 part in 10¹⁶, so that a design
 /// point mapped to a normal axis is the normal value to the last bit that matters. ±∞ at 0
@@ -257,6 +264,28 @@ mod tests {
         let (lo, hi) = wilson(20, 20, Z95);
         assert!((lo - 0.838_874_9).abs() < 1e-6 && hi == 1.0, "{lo}");
         assert!(wilson(0, 0, Z95).0.is_nan());
+    }
+
+    /// Φ at known values (glibc's erfc through Python's `math.erfc`, an implementation
+    /// independent of musl's), and Φ⁻¹(Φ(x)) = x.
+    #[test]
+    fn normal_cdf_matches_known_values() {
+        for (x, want) in [
+            (0.0, 0.5),
+            (1.959_963_984_540_054, 0.975),
+            (-3.0, 1.349_898_031_630_095_7e-3),
+            (-5.0, 2.866_515_718_791_946e-7),
+            (-10.0, 7.619_853_024_160_593e-24),
+        ] {
+            let got = normal_cdf(x);
+            assert!(
+                (got - want).abs() <= 1e-14 * want,
+                "Φ({x}) = {got:e}, want {want:e}"
+            );
+        }
+        for x in [-6.0, -2.5, -0.3, 0.7, 3.1] {
+            assert!((normal_quantile(normal_cdf(x)) - x).abs() < 1e-9, "x = {x}");
+        }
     }
 
     #[test]

@@ -17,6 +17,7 @@ const LAYERS: &[(&str, &[&str])] = &[
     ),
     ("control laws", &["control"]),
     ("closed loop", &["sim"]),
+    ("rare events", &["rare"]),
     ("registry", &["registry", "paper", "build_info"]),
     ("experiment", &["experiment"]),
     ("columns", &["columns"]),

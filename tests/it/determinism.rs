@@ -228,4 +228,38 @@ fn batched_runs_equal_single_runs_bit_for_bit() {
             assert_eq!(a, b, "job {i} ({simd:?}) differs batched");
         }
     }
+    explicit_normals_are_the_seeded_stream(&jobs, &alone);
+}
+
+/// Explicit normals (subset simulation's input) holding each seed's stream give the seeded
+/// runs' bits, batched and alone; other normals give other results; a short buffer is an
+/// error naming the job, never a silently noiseless tail.
+fn explicit_normals_are_the_seeded_stream(
+    jobs: &[(&skidlab::sim::PreparedRun, u64)],
+    alone: &[Vec<u64>],
+) {
+    use skidlab::sim::noise::stream_normals;
+    use skidlab::sim::{run_batch_normals, run_with_normals};
+    let buffers: Vec<Vec<f64>> = jobs
+        .iter()
+        .map(|(p, s)| stream_normals(*s, p.noise_normals()))
+        .collect();
+    let with: Vec<(&skidlab::sim::PreparedRun, &[f64])> = jobs
+        .iter()
+        .zip(&buffers)
+        .map(|((p, _), z)| (*p, z.as_slice()))
+        .collect();
+    let batched: Vec<Vec<u64>> = run_batch_normals(&with).unwrap().iter().map(bits).collect();
+    for (i, (a, b)) in alone.iter().zip(&batched).enumerate() {
+        assert_eq!(a, b, "job {i} differs with its stream as explicit normals");
+        let one = run_with_normals(with[i].0, with[i].1).unwrap();
+        assert_eq!(a, &bits(&one), "job {i} alone with explicit normals");
+    }
+    // Negated normals are other noise: a noisy run's error changes.
+    let flipped: Vec<f64> = buffers[0].iter().map(|z| -z).collect();
+    let m = run_with_normals(jobs[0].0, &flipped).unwrap();
+    assert_ne!(bits(&m), alone[0], "the normals are read");
+    let short = &buffers[1][..buffers[1].len() - 1];
+    let err = run_batch_normals(&[with[0], (with[1].0, short)]).unwrap_err();
+    assert_eq!(err.param, "jobs[1].noise", "{err}");
 }

@@ -15,6 +15,9 @@ pub(crate) fn run_experiment(a: RunArgs, reg: &Registry) -> Result<()> {
     if plan.adaptive.is_some() {
         return run_adaptive(a, &plan, &interrupt);
     }
+    if plan.rare_event.is_some() {
+        return run_rare_event(a, &plan, &interrupt);
+    }
     if a.round.is_some() || a.plan_next {
         return Err(UsageError(format!(
             "--{}: only for an experiment with an [adaptive] section; {} has none",
@@ -45,6 +48,77 @@ pub(crate) fn run_experiment(a: RunArgs, reg: &Registry) -> Result<()> {
     if report.interrupted {
         return Err(Interrupted {
             hint: resume_hint(&a, &report, &out),
+            code: interrupt.exit_code(),
+        }
+        .into());
+    }
+    Ok(())
+}
+
+/// A `[rare_event]` experiment: subset simulation in every cell, level after level.
+fn run_rare_event(
+    a: RunArgs,
+    plan: &crate::experiment::Plan,
+    interrupt: &super::super::interrupt::Interrupt,
+) -> Result<()> {
+    use crate::exec::rare_event::{run_rare_event, RareEventObserver, RareEventOptions};
+    if a.shard.is_some() || a.round.is_some() || a.plan_next {
+        return Err(UsageError(format!(
+            "--shard/--round/--plan-next: {} has a [rare_event] section, whose levels depend on each other's runs; run it whole (it uses every core)",
+            plan.source_name
+        ))
+        .into());
+    }
+    let opts = options(&a, plan)?;
+    let out = opts.out_dir.clone();
+    struct Log(bool, std::time::Instant);
+    impl RareEventObserver for Log {
+        fn on_step(&self, runs: u64, open: usize) {
+            if !self.0 {
+                eprintln!(
+                    "{} rare event: {runs} runs, {open} cell(s) running, elapsed {:.1} s",
+                    crate::cli::progress::timestamp(),
+                    self.1.elapsed().as_secs_f64()
+                );
+            }
+        }
+    }
+    let re = plan.rare_event.as_ref().expect("checked");
+    eprintln!(
+        "{} start: skidlab run {} → {} (subset simulation, {} cells, N = {} per level, p0 = {}), {} thread(s)",
+        crate::cli::progress::timestamp(),
+        plan.name,
+        out.display(),
+        plan.grid_points() * plan.controllers.len() as u64,
+        re.settings.samples_per_level,
+        re.settings.level_probability,
+        opts.threads.unwrap_or_else(logical_cpus)
+    );
+    let report = run_rare_event(
+        plan,
+        &RareEventOptions {
+            out_dir: out.clone(),
+            threads: opts.threads,
+            resume: a.resume,
+        },
+        &Log(a.quiet, std::time::Instant::now()),
+        &interrupt.flag,
+    )?;
+    outln!(
+        "{}: {} runs simulated now ({} on disk before) in {:.1} s; summarize with: skidlab summarize {}",
+        plan.name,
+        report.simulated,
+        report.skipped,
+        report.wall_s,
+        out.display()
+    )?;
+    if report.interrupted {
+        return Err(Interrupted {
+            hint: format!(
+                "stopped between steps, every finished step is on disk; finish with: skidlab run {} --out {} --resume",
+                a.file.as_ref().map(|p| p.display().to_string()).unwrap_or_default(),
+                out.display()
+            ),
             code: interrupt.exit_code(),
         }
         .into());

@@ -35,6 +35,11 @@ pub(crate) struct Resolved {
 }
 
 pub(crate) fn summarize(a: SummarizeArgs, reg: &Registry) -> Result<()> {
+    if let [dir] = &a.dirs[..] {
+        if let Some(state) = crate::exec::rare_event::read_state(dir)? {
+            return rare_event(&a, &state);
+        }
+    }
     let mut set = open_set(&a.dirs, a.view.dedupe)?;
     let m = set.manifest().clone();
     let r = resolve(&a.view, &set, &m, reg)?;
@@ -66,6 +71,54 @@ pub(crate) fn summarize(a: SummarizeArgs, reg: &Registry) -> Result<()> {
     }
     if let Some(dir) = &a.plots {
         write_figures(dir, &set, &r, &a, reg)?;
+    }
+    Ok(())
+}
+
+/// A `[rare_event]` directory: its estimates and levels (table, Markdown, CSV or JSON).
+fn rare_event(a: &SummarizeArgs, state: &crate::exec::rare_event::RareEventState) -> Result<()> {
+    use crate::analysis::rare_event::{levels_table, table};
+    let (t, l) = (table(state), levels_table(state));
+    let text = match a.format {
+        FormatArg::Json => {
+            serde_json::to_string_pretty(&serde_json::json!({
+                "experiment": {"name": state.experiment_name, "hash": state.experiment_hash},
+                "status": state.status,
+                "settings": state.settings,
+                "runs": state.runs,
+                "wall_s": state.wall_s,
+                "cells": state.cells,
+            }))
+            .expect("JSON serialises")
+                + "\n"
+        }
+        FormatArg::Markdown => format!("{}\n{}", t.to_markdown(), l.to_markdown()),
+        FormatArg::Csv => t.to_csv(),
+        _ => {
+            let s = &state.settings;
+            format!(
+                "subset simulation of \"{}\": N = {} per level, p0 = {}, ρ = {}, {} runs in {:.1} s ({})\nδ: Au & Beck's coefficient of variation from the chains' correlation; interval p̂·exp(±1.96δ)\n{}\nlevels:\n{}",
+                state.experiment_name,
+                s.samples_per_level,
+                s.level_probability,
+                s.correlation,
+                state.runs,
+                state.wall_s,
+                state.status,
+                t.to_aligned(),
+                l.to_aligned()
+            )
+        }
+    };
+    if state.status != "complete" {
+        eprintln!(
+            "warning: the rare-event run is {}: cells without an estimate are still running; finish with `skidlab run … --resume`",
+            state.status
+        );
+    }
+    match &a.out {
+        Some(out) => write_out(out, text.as_bytes(), "--out")?,
+        None => write_stdout(&text)?,
     }
     Ok(())
 }

@@ -1,0 +1,81 @@
+//! `[rare_event]`: each cell's failure probability by subset simulation ([`crate::rare`]).
+//!
+//! The cells are the grid points × controllers, as in a plain sweep. The random inputs of a
+//! cell are the experiment's random axes, each mapped from a standard normal `z` to its
+//! distribution (a normal axis as `μ + σz`, any other as its quantile of Φ(z)), and, unless
+//! `noise = false`, the measurement noise: the run's six normals per controller update
+//! themselves. A point in standard normal space is then one run, and its margin `margin_m`
+//! (`e_fail − max error`, −∞ for a non-finite state, an invalid run as a failure) is the `g`
+//! the levels condition on; the failure event is `g ≤ 0`, the sweep's own failure rule.
+//!
+//! Run ids keep the plain layout with `replicate` = the point's index in its cell
+//! (`level · N + k`) and `replicates = N · max_levels`, so a row's `grid_index`, `controller`
+//! and axis columns read as in any sweep; `ss_level`, `ss_chain`, `ss_step` and `ss_parent`
+//! place it in the algorithm.
+
+use crate::rare::SubsetSettings;
+use serde::Deserialize;
+
+/// The `[rare_event]` table of an experiment file.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(
+    deny_unknown_fields,
+    expecting = "a [rare_event] table, e.g. method = \"subset\" and samples_per_level = 1000"
+)]
+pub struct RareEventFile {
+    /// Only `"subset"` (subset simulation) for now.
+    pub method: Option<String>,
+    pub level_probability: Option<f64>,
+    pub samples_per_level: Option<u64>,
+    pub max_levels: Option<u32>,
+    pub correlation: Option<f64>,
+    pub target_acceptance: Option<f64>,
+    /// Whether the measurement noise is a random input (default true).
+    pub noise: Option<bool>,
+}
+
+/// A resolved `[rare_event]`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RareEvent {
+    pub settings: SubsetSettings,
+    /// The measurement noise is part of the input (after the random axes' coordinates).
+    pub noise: bool,
+}
+
+/// Why a `[rare_event]` table is refused: the key and the message.
+pub type RareEventError = (String, String);
+
+impl RareEvent {
+    /// Validate the table (the error names the key under `rare_event.`).
+    pub fn new(raw: &RareEventFile) -> Result<RareEvent, RareEventError> {
+        match raw.method.as_deref() {
+            None | Some("subset") => {}
+            Some(m) => {
+                return Err((
+                    "rare_event.method".into(),
+                    format!("\"{m}\" is not a method; use \"subset\" (subset simulation)"),
+                ))
+            }
+        }
+        let d = SubsetSettings::default();
+        let settings = SubsetSettings {
+            level_probability: raw.level_probability.unwrap_or(d.level_probability),
+            samples_per_level: raw.samples_per_level.unwrap_or(d.samples_per_level),
+            max_levels: raw.max_levels.unwrap_or(d.max_levels),
+            correlation: raw.correlation.unwrap_or(d.correlation),
+            target_acceptance: raw.target_acceptance.unwrap_or(d.target_acceptance),
+        };
+        settings
+            .validate()
+            .map_err(|e| (format!("rare_event.{}", e.param), e.message))?;
+        Ok(RareEvent {
+            settings,
+            noise: raw.noise.unwrap_or(true),
+        })
+    }
+
+    /// Replicates in the run-id layout: every index a cell can use.
+    pub fn replicates(&self) -> u64 {
+        self.settings.max_runs()
+    }
+}

@@ -1,0 +1,724 @@
+//! Subset simulation (Au & Beck 2001) with a preconditioned Crank–Nicolson move, as a state
+//! machine: [`Subset::next_batch`] gives the points to evaluate, [`Subset::observe`] takes their
+//! `g`, until [`Subset::estimate`] is final.
+//!
+//! Level 0 is plain Monte Carlo: N points `z ~ N(0, I)`. Its N_c = p₀·N smallest `g` seed
+//! N_c chains, and the threshold `b₁` is the midpoint between the N_c-th and (N_c+1)-th smallest
+//! `g`. Level ℓ ≥ 1 runs each chain N_s = N/N_c steps of the move
+//!
+//! ```text
+//! z' = ρ z + √(1 − ρ²) ξ,   ξ ~ N(0, I);   accept z' iff g(z') ≤ b_ℓ, else stay at z
+//! ```
+//!
+//! which leaves N(0, I) restricted to `g ≤ b_ℓ` invariant (the pCN proposal is reversible with
+//! respect to N(0, I), so the Metropolis–Hastings ratio is the indicator alone; the move works
+//! in any dimension, which the measurement noise's tens of thousands of normals need). A level's
+//! N samples are the chains' states after each step (a rejected step repeats its state). When at
+//! least N_c of a level's samples have `g ≤ 0`, the last conditional probability is their
+//! fraction and
+//!
+//! ```text
+//! p̂ = Π_{ℓ<m} P̂_ℓ · P̂_m,   P̂_ℓ = #{g ≤ b_{ℓ+1}}/N (= p₀ without ties)
+//! ```
+//!
+//! with the coefficient of variation of [`super::estimate`].
+//!
+//! Every number is a pure function of the seed and the `g` values observed: point `k` of a
+//! level draws its normals (a level-0 point, or a chain step's ξ) from the noise stream of
+//! `run_seed(seed, ℓ·N + k)`, so feeding back the `g` of rows on disk replays the algorithm
+//! exactly (resume, replay of one run). Memory is bounded by 3·N_c vectors of `dims` normals:
+//! the chains' states, the batch in flight, and the N_c best samples of the level so far.
+
+use super::estimate::level_cov;
+use crate::seeds::run_seed;
+use crate::sim::noise::stream_normals;
+use crate::ParamError;
+use serde::{Deserialize, Serialize};
+use std::sync::Arc;
+
+/// The algorithm's parameters (`[rare_event]` in an experiment file).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SubsetSettings {
+    /// p₀: the conditional probability of each intermediate level. Default 0.1; in (0, 0.5].
+    #[serde(default = "default_level_probability")]
+    pub level_probability: f64,
+    /// N: samples (runs) per level. Default 1000; N·p₀ must be a whole number ≥ 2 that
+    /// divides N (the chains, each N/(N·p₀) steps long).
+    #[serde(default = "default_samples_per_level")]
+    pub samples_per_level: u64,
+    /// Most levels, level 0 included; a search that has not reached `g ≤ 0` by then reports
+    /// the bound its last level gives. Default 12 (p down to about p₀¹²).
+    #[serde(default = "default_max_levels")]
+    pub max_levels: u32,
+    /// ρ of the pCN move: 0 proposes independent points, values near 1 small steps. Default
+    /// 0.8 (Au & Beck's and Papaioannou et al.'s experience: acceptance of about 0.2–0.5 on
+    /// the intermediate levels, which `acceptance` in each level's summary reports).
+    #[serde(default = "default_correlation")]
+    pub correlation: f64,
+    /// Acceptance rate the move's step adapts to, level by level and step by step (the
+    /// adaptive conditional sampling of Papaioannou, Betz, Zwirglmaier & Straub 2015: after
+    /// each step of the chains, σ = √(1 − ρ²) is multiplied by exp((â − target)/√k), â the
+    /// step's acceptance and k the step's number within the level; σ ∈ [10⁻³, 1]). Default
+    /// 0.44; 0 keeps ρ = `correlation` fixed.
+    #[serde(default = "default_target_acceptance")]
+    pub target_acceptance: f64,
+}
+
+fn default_level_probability() -> f64 {
+    0.1
+}
+fn default_samples_per_level() -> u64 {
+    1000
+}
+fn default_max_levels() -> u32 {
+    12
+}
+fn default_correlation() -> f64 {
+    0.8
+}
+fn default_target_acceptance() -> f64 {
+    0.44
+}
+
+impl Default for SubsetSettings {
+    fn default() -> Self {
+        SubsetSettings {
+            level_probability: default_level_probability(),
+            samples_per_level: default_samples_per_level(),
+            max_levels: default_max_levels(),
+            correlation: default_correlation(),
+            target_acceptance: default_target_acceptance(),
+        }
+    }
+}
+
+impl SubsetSettings {
+    /// Check every parameter; the error names it.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        let p0 = self.level_probability;
+        if !(p0 > 0.0 && p0 <= 0.5) {
+            return Err(ParamError::new(
+                "level_probability",
+                format!("{p0} is outside (0, 0.5]; 0.1 is the usual choice"),
+            ));
+        }
+        let n = self.samples_per_level;
+        let chains = n as f64 * p0;
+        if chains.fract().abs() > 1e-9 || chains < 2.0 || n % (chains.round() as u64) != 0 {
+            return Err(ParamError::new(
+                "samples_per_level",
+                format!("{n} × level_probability {p0} = {chains} chains; it must be a whole number of at least 2 that divides {n} (e.g. 1000 with 0.1)"),
+            ));
+        }
+        if self.max_levels < 1 || self.max_levels > 64 {
+            return Err(ParamError::new(
+                "max_levels",
+                format!("{} is outside 1..=64", self.max_levels),
+            ));
+        }
+        if !(self.correlation >= 0.0 && self.correlation < 1.0) {
+            return Err(ParamError::new(
+                "correlation",
+                format!("{} is outside [0, 1)", self.correlation),
+            ));
+        }
+        if !(self.target_acceptance >= 0.0 && self.target_acceptance < 1.0) {
+            return Err(ParamError::new(
+                "target_acceptance",
+                format!(
+                    "{} is outside [0, 1); 0.44 is the usual target, 0 turns adaptation off",
+                    self.target_acceptance
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    /// N_c: chains per level (= seeds).
+    pub fn chains(&self) -> usize {
+        (self.samples_per_level as f64 * self.level_probability).round() as usize
+    }
+
+    /// N_s: steps per chain.
+    pub fn steps(&self) -> usize {
+        self.samples_per_level as usize / self.chains()
+    }
+
+    /// The most points one cell can use: N per level.
+    pub fn max_runs(&self) -> u64 {
+        self.samples_per_level * self.max_levels as u64
+    }
+}
+
+/// Errors of the state machine (a caller's misuse, reported rather than panicking).
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum SubsetError {
+    #[error(transparent)]
+    Param(#[from] ParamError),
+    #[error("{given} values of g for a batch of {expected} points")]
+    BatchSize { given: usize, expected: usize },
+    #[error("no batch is waiting for its g values")]
+    NoBatch,
+}
+
+/// A point to evaluate.
+#[derive(Clone, Debug)]
+pub struct Point {
+    /// Index within the cell: `level · N + k` (the `run_seed` index of its normals).
+    pub index: u64,
+    pub level: u32,
+    /// The chain (level ≥ 1) or, at level 0, the point's batch slot.
+    pub chain: u32,
+    /// Step within its chain (level ≥ 1), or the batch at level 0.
+    pub step: u32,
+    /// The index of the state the move started from (level ≥ 1).
+    pub parent: Option<u64>,
+    /// The point in standard normal space.
+    pub z: Arc<[f64]>,
+}
+
+/// One level of the estimate.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SubsetLevel {
+    pub level: u32,
+    /// The event the level's samples were drawn in: `g ≤ threshold` (+∞ at level 0).
+    #[serde(with = "super::json::float")]
+    pub threshold: f64,
+    /// The threshold the level's samples estimate the probability of (0 at the last level).
+    pub next_threshold: f64,
+    /// P̂ of `g ≤ next_threshold` given `g ≤ threshold`.
+    pub conditional_probability: f64,
+    /// The chains' correlation factor γ.
+    pub gamma: f64,
+    /// δ of the level's P̂ (∞ when it is 0).
+    #[serde(with = "super::json::float")]
+    pub cov: f64,
+    /// Fraction of chain moves accepted (level ≥ 1; NaN at level 0).
+    #[serde(with = "super::json::float")]
+    pub acceptance: f64,
+    /// ρ of the move, averaged over the level's steps (NaN at level 0).
+    #[serde(with = "super::json::float")]
+    pub correlation: f64,
+    /// Samples with `g ≤ 0` in the level.
+    pub failures: u64,
+    /// Runs spent on the level.
+    pub runs: u64,
+    /// `g` quantiles of the level's samples: 5 %, 25 %, 50 %, 75 %, 95 %.
+    #[serde(with = "super::json::floats")]
+    pub g_quantiles: [f64; 5],
+}
+
+/// The estimate so far (final once [`Subset::is_done`]).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SubsetEstimate {
+    /// p̂ (with an unreached target: the bound Π P̂_ℓ · (failures of the last level)/N, which
+    /// may be 0).
+    pub probability: f64,
+    /// δ = √(Σ δ_ℓ²).
+    #[serde(with = "super::json::float")]
+    pub cov: f64,
+    /// Whether a level reached `g ≤ 0` with at least N_c samples (the estimate is then
+    /// complete); false when `max_levels` ran out or the thresholds stopped falling.
+    pub reached: bool,
+    /// Why the search stopped without reaching the target, if it did.
+    pub stopped: Option<String>,
+    pub levels: Vec<SubsetLevel>,
+    pub runs: u64,
+    /// Runs plain Monte Carlo needs for the same δ: (1 − p̂)/(p̂ δ²).
+    #[serde(with = "super::json::float")]
+    pub monte_carlo_runs: f64,
+}
+
+/// A level's sample: its `g`, the index of the state, its vector.
+#[derive(Clone, Debug)]
+struct Sample {
+    g: f64,
+    index: u64,
+    z: Arc<[f64]>,
+}
+
+/// The state machine (see the module doc).
+#[derive(Debug)]
+pub struct Subset {
+    settings: SubsetSettings,
+    dims: usize,
+    seed: u64,
+    level: u32,
+    /// The event the current level samples in (+∞ at level 0).
+    threshold: f64,
+    /// Batches of the current level observed.
+    batch: usize,
+    /// The chains' current states (level ≥ 1).
+    chains: Vec<Sample>,
+    /// The level's samples' `g`, step-major.
+    level_g: Vec<f64>,
+    /// The level's N_c smallest samples so far, ascending by (g, index).
+    best: Vec<Sample>,
+    accepted: u64,
+    /// σ = √(1 − ρ²) of the move now, and the sum of ρ over the level's steps.
+    sigma: f64,
+    rho_sum: f64,
+    pending: Option<Vec<Point>>,
+    levels: Vec<SubsetLevel>,
+    stopped: Option<(bool, Option<String>)>,
+}
+
+impl Subset {
+    /// The algorithm for `dims` inputs with its normals seeded by `seed`.
+    pub fn new(settings: SubsetSettings, dims: usize, seed: u64) -> Result<Subset, SubsetError> {
+        settings.validate()?;
+        if dims == 0 {
+            return Err(ParamError::new("dims", "no random inputs to move").into());
+        }
+        let rho = settings.correlation;
+        Ok(Subset {
+            sigma: (1.0 - rho * rho).sqrt(),
+            rho_sum: 0.0,
+            best: Vec::with_capacity(settings.chains() + 1),
+            settings,
+            dims,
+            seed,
+            level: 0,
+            threshold: f64::INFINITY,
+            batch: 0,
+            chains: vec![],
+            level_g: vec![],
+            accepted: 0,
+            pending: None,
+            levels: vec![],
+            stopped: None,
+        })
+    }
+
+    pub fn settings(&self) -> &SubsetSettings {
+        &self.settings
+    }
+
+    /// Standard normal inputs per point.
+    pub fn dims(&self) -> usize {
+        self.dims
+    }
+
+    /// The seed the points' normals derive from.
+    pub fn seed(&self) -> u64 {
+        self.seed
+    }
+
+    /// Whether the estimate is final.
+    pub fn is_done(&self) -> bool {
+        self.stopped.is_some()
+    }
+
+    /// The event the current level samples in: `g ≤ threshold` (+∞ at level 0).
+    pub fn threshold(&self) -> f64 {
+        self.threshold
+    }
+
+    /// The next N_c points to evaluate (the same batch again until it is observed); `None`
+    /// once done. Level 0 gives N/N_c batches of independent points, each later level N_s
+    /// batches, one step of every chain each.
+    pub fn next_batch(&mut self) -> Option<&[Point]> {
+        if self.stopped.is_some() {
+            return None;
+        }
+        if self.pending.is_none() {
+            let nc = self.settings.chains();
+            let base = self.level as u64 * self.settings.samples_per_level;
+            let (rho, s) = self.step_coefficients();
+            let points = (0..nc)
+                .map(|c| {
+                    let index = base + (self.batch * nc + c) as u64;
+                    let xi = stream_normals(run_seed(self.seed, index), self.dims);
+                    let (z, parent) = match self.chains.get(c) {
+                        None => (xi, None),
+                        Some(state) => (
+                            state
+                                .z
+                                .iter()
+                                .zip(&xi)
+                                .map(|(z, x)| rho * z + s * x)
+                                .collect(),
+                            Some(state.index),
+                        ),
+                    };
+                    Point {
+                        index,
+                        level: self.level,
+                        chain: c as u32,
+                        step: self.batch as u32,
+                        parent,
+                        z: z.into(),
+                    }
+                })
+                .collect();
+            self.pending = Some(points);
+        }
+        self.pending.as_deref()
+    }
+
+    /// (ρ, σ = √(1 − ρ²)) of the next move.
+    fn step_coefficients(&self) -> (f64, f64) {
+        let s = self.sigma;
+        ((1.0 - s * s).sqrt(), s)
+    }
+
+    /// The `g` of the last batch's points, in its order. A NaN `g` (a run that could not be
+    /// scored) counts as a failure, like `margin_m`'s −∞.
+    pub fn observe(&mut self, g: &[f64]) -> Result<(), SubsetError> {
+        let points = self.pending.take().ok_or(SubsetError::NoBatch)?;
+        if g.len() != points.len() {
+            let expected = points.len();
+            self.pending = Some(points);
+            return Err(SubsetError::BatchSize {
+                given: g.len(),
+                expected,
+            });
+        }
+        let moved = !self.chains.is_empty();
+        let accepted_before = self.accepted;
+        if moved {
+            self.rho_sum += self.step_coefficients().0;
+        }
+        for (c, (p, &g)) in points.into_iter().zip(g).enumerate() {
+            let g = if g.is_nan() { f64::NEG_INFINITY } else { g };
+            let candidate = Sample {
+                g,
+                index: p.index,
+                z: p.z,
+            };
+            let state = match self.chains.get_mut(c) {
+                None => candidate,
+                Some(state) => {
+                    if candidate.g <= self.threshold {
+                        *state = candidate;
+                        self.accepted += 1;
+                    }
+                    state.clone()
+                }
+            };
+            self.level_g.push(state.g);
+            self.keep_best(state);
+        }
+        self.batch += 1;
+        let target = self.settings.target_acceptance;
+        if moved && target > 0.0 {
+            let a = (self.accepted - accepted_before) as f64 / self.settings.chains() as f64;
+            let k = self.batch as f64;
+            self.sigma = (self.sigma * ((a - target) / k.sqrt()).exp()).clamp(1e-3, 1.0);
+        }
+        let n = self.settings.samples_per_level as usize;
+        if self.level_g.len() == n {
+            self.finish_level();
+        }
+        Ok(())
+    }
+
+    /// Keep `s` if it is among the level's N_c smallest (g, index) so far.
+    fn keep_best(&mut self, s: Sample) {
+        let nc = self.settings.chains();
+        let key = |x: &Sample| (x.g, x.index);
+        if self.best.len() == nc
+            && key(&s).partial_cmp(&key(&self.best[nc - 1])) != Some(std::cmp::Ordering::Less)
+        {
+            return;
+        }
+        let at = self
+            .best
+            .partition_point(|b| key(b).partial_cmp(&key(&s)) == Some(std::cmp::Ordering::Less));
+        self.best.insert(at, s);
+        self.best.truncate(nc);
+    }
+
+    /// Close the level: record it, and either stop or seed the next.
+    fn finish_level(&mut self) {
+        let nc = self.settings.chains();
+        let n = self.level_g.len();
+        let mut sorted = self.level_g.clone();
+        sorted.sort_by(f64::total_cmp);
+        let failures = sorted.iter().filter(|g| **g <= 0.0).count();
+        let last_level = self.level + 1 == self.settings.max_levels;
+        let candidate = 0.5 * (sorted[nc - 1] + sorted[nc]);
+        let (next_threshold, stop) = if failures >= nc {
+            (0.0, Some((true, None)))
+        } else if last_level {
+            let why = format!(
+                "max_levels = {} reached before g ≤ 0",
+                self.settings.max_levels
+            );
+            (0.0, Some((false, Some(why))))
+        } else if !(candidate < self.threshold) {
+            let why = format!(
+                "the threshold stopped falling at level {} (b = {candidate}): g does not vary in the event",
+                self.level
+            );
+            (0.0, Some((false, Some(why))))
+        } else {
+            (candidate, None)
+        };
+        let indicators: Vec<bool> = self.level_g.iter().map(|g| *g <= next_threshold).collect();
+        let chains = if self.level == 0 { n } else { nc };
+        let est = level_cov(&indicators, chains);
+        let q = |p: f64| crate::stats::quantile_sorted(&sorted, p);
+        let moves = (n - if self.level == 0 { n } else { 0 }) as f64;
+        self.levels.push(SubsetLevel {
+            level: self.level,
+            threshold: self.threshold,
+            next_threshold,
+            conditional_probability: est.probability,
+            gamma: est.gamma,
+            cov: est.cov,
+            acceptance: self.accepted as f64 / moves,
+            correlation: self.rho_sum / (moves / nc as f64),
+            failures: failures as u64,
+            runs: n as u64,
+            g_quantiles: [q(0.05), q(0.25), q(0.5), q(0.75), q(0.95)],
+        });
+        self.level_g.clear();
+        self.accepted = 0;
+        self.rho_sum = 0.0;
+        self.batch = 0;
+        if let Some(s) = stop {
+            self.stopped = Some(s);
+            self.chains.clear();
+            self.best.clear();
+            return;
+        }
+        self.chains = std::mem::take(&mut self.best);
+        self.threshold = next_threshold;
+        self.level += 1;
+    }
+
+    /// The estimate from the levels closed so far.
+    pub fn estimate(&self) -> SubsetEstimate {
+        let probability: f64 = self
+            .levels
+            .iter()
+            .map(|l| l.conditional_probability)
+            .product();
+        let cov = self
+            .levels
+            .iter()
+            .map(|l| l.cov * l.cov)
+            .sum::<f64>()
+            .sqrt();
+        let (reached, stopped) = self.stopped.clone().unwrap_or((false, None));
+        let runs = self.levels.iter().map(|l| l.runs).sum();
+        SubsetEstimate {
+            probability,
+            cov,
+            reached,
+            stopped,
+            levels: self.levels.clone(),
+            runs,
+            monte_carlo_runs: (1.0 - probability) / (probability * cov * cov),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Run subset simulation on `g` to the end.
+    fn run(
+        settings: &SubsetSettings,
+        dims: usize,
+        seed: u64,
+        g: impl Fn(&[f64]) -> f64,
+    ) -> SubsetEstimate {
+        let mut s = Subset::new(settings.clone(), dims, seed).unwrap();
+        while let Some(batch) = s.next_batch() {
+            let values: Vec<f64> = batch.iter().map(|p| g(&p.z)).collect();
+            s.observe(&values).unwrap();
+        }
+        s.estimate()
+    }
+
+    /// Φ(−β) from libm's erfc (relative error ~1e-15 in the tail).
+    fn tail(beta: f64) -> f64 {
+        0.5 * libm::erfc(beta / std::f64::consts::SQRT_2)
+    }
+
+    /// P(χ²_d > c) for even d: e^{−c/2} Σ_{k<d/2} (c/2)^k / k!.
+    fn chi2_sf_even(c: f64, d: usize) -> f64 {
+        let x = c / 2.0;
+        let mut term = 1.0;
+        let mut sum = 1.0;
+        for k in 1..d / 2 {
+            term *= x / k as f64;
+            sum += term;
+        }
+        (-x).exp() * sum
+    }
+
+    /// The repeated-run validation: over `reps` independent runs, the mean estimate lies within
+    /// 4 standard errors of the truth (a 6·10⁻⁵ false alarm rate per check), and the empirical
+    /// δ within ±30 % of the mean estimated δ (the issue's criterion; the estimate of δ itself
+    /// has a sampling error of about 1/√(2·reps) = 5 %).
+    fn validate(name: &str, truth: f64, estimates: &[SubsetEstimate]) {
+        let reps = estimates.len() as f64;
+        let p: Vec<f64> = estimates.iter().map(|e| e.probability).collect();
+        let mean = p.iter().sum::<f64>() / reps;
+        let sd = (p.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (reps - 1.0)).sqrt();
+        let empirical_cov = sd / truth;
+        let estimated_cov = estimates.iter().map(|e| e.cov).sum::<f64>() / reps;
+        let bias_se = (mean - truth) / (sd / reps.sqrt());
+        let runs = estimates.iter().map(|e| e.runs).sum::<u64>() as f64 / reps;
+        println!(
+            "{name}: truth {truth:.4e}, mean {mean:.4e} ({bias_se:+.2} se), δ empirical {empirical_cov:.3} vs estimated {estimated_cov:.3}, {runs:.0} runs (plain MC for that δ: {:.2e})",
+            (1.0 - truth) / (truth * empirical_cov * empirical_cov)
+        );
+        assert!(
+            estimates.iter().all(|e| e.reached),
+            "{name}: every run reaches g ≤ 0"
+        );
+        assert!(
+            bias_se.abs() < 4.0,
+            "{name}: mean {mean:e} is {bias_se:.2} se from {truth:e}"
+        );
+        let ratio = empirical_cov / estimated_cov;
+        assert!(
+            (0.7..=1.3).contains(&ratio),
+            "{name}: δ empirical/estimated = {ratio:.3}"
+        );
+    }
+
+    /// A linear limit state in 100 dimensions, g = β − Σz/√d (so p = Φ(−β)), for β = 3, 4, 5:
+    /// 200 independent runs each (N = 1000, p₀ = 0.1).
+    #[test]
+    fn linear_limit_state_matches_phi_of_minus_beta() {
+        let settings = SubsetSettings::default();
+        let d = 100;
+        for beta in [3.0, 4.0, 5.0] {
+            let estimates: Vec<SubsetEstimate> = (0..200)
+                .map(|r| {
+                    run(&settings, d, 1000 + r, |z| {
+                        beta - z.iter().sum::<f64>() / (d as f64).sqrt()
+                    })
+                })
+                .collect();
+            validate(&format!("linear β = {beta}"), tail(beta), &estimates);
+        }
+    }
+
+    /// A non-linear one: outside a hypersphere, g = c − Σz² in 10 dimensions, p = P(χ²₁₀ > c),
+    /// at c = 40 (p ≈ 1.7·10⁻⁵).
+    #[test]
+    fn hypersphere_limit_state_matches_chi_square_tail() {
+        let settings = SubsetSettings::default();
+        let (d, c) = (10, 40.0);
+        let estimates: Vec<SubsetEstimate> = (0..200)
+            .map(|r| {
+                run(&settings, d, 5000 + r, |z| {
+                    c - z.iter().map(|v| v * v).sum::<f64>()
+                })
+            })
+            .collect();
+        validate("χ²₁₀ > 40", chi2_sf_even(c, d), &estimates);
+    }
+
+    /// The checks can fail: a probability off by 30 % is rejected.
+    #[test]
+    fn validation_rejects_a_biased_estimate() {
+        let settings = SubsetSettings::default();
+        let estimates: Vec<SubsetEstimate> = (0..50)
+            .map(|r| {
+                run(&settings, 20, r, |z| {
+                    3.0 - z.iter().sum::<f64>() / 20f64.sqrt()
+                })
+            })
+            .collect();
+        let r = std::panic::catch_unwind(|| validate("biased", tail(3.0) * 1.3, &estimates));
+        assert!(r.is_err());
+    }
+
+    /// A pure function of (seed, g values): the same run twice gives the same bits, another
+    /// seed other numbers; points are drawn in the documented index layout.
+    #[test]
+    fn the_estimate_is_a_pure_function_of_the_seed() {
+        let s = SubsetSettings {
+            samples_per_level: 200,
+            ..Default::default()
+        };
+        let g = |z: &[f64]| 3.5 - z[0] - 0.5 * z[1];
+        let a = run(&s, 3, 9, g);
+        let b = run(&s, 3, 9, g);
+        assert_eq!(a.probability.to_bits(), b.probability.to_bits());
+        assert_eq!(a.cov.to_bits(), b.cov.to_bits());
+        assert_ne!(a.probability, run(&s, 3, 10, g).probability);
+        let mut m = Subset::new(s.clone(), 3, 9).unwrap();
+        let first = m.next_batch().unwrap()[0].clone();
+        assert_eq!(first.index, 0);
+        assert_eq!(&first.z[..], &stream_normals(run_seed(9, 0), 3)[..]);
+    }
+
+    /// The level structure: N runs per level, conditional probabilities p₀ before the last (a
+    /// little more when the N_c-th smallest `g` is a state a rejected move repeated: the tie
+    /// sits on the threshold), thresholds falling to 0.
+    #[test]
+    fn levels_are_nested_and_counted() {
+        let s = SubsetSettings::default();
+        let e = run(&s, 5, 3, |z| 4.0 - z[0]);
+        assert!(e.reached);
+        assert!(e.levels.len() >= 4, "{e:?}");
+        for w in e.levels.windows(2) {
+            assert!(w[1].threshold < w[0].threshold);
+            assert_eq!(w[0].next_threshold, w[1].threshold);
+            let p = w[0].conditional_probability;
+            assert!((0.1..0.12).contains(&p), "{p}");
+        }
+        assert_eq!(e.levels.last().unwrap().next_threshold, 0.0);
+        assert_eq!(e.runs, 1000 * e.levels.len() as u64);
+        assert!(e.levels[1..]
+            .iter()
+            .all(|l| l.acceptance > 0.05 && l.acceptance < 0.95));
+    }
+
+    /// An unreachable target stops at max_levels with the bound it gives, and a `g` that does
+    /// not vary stops as stalled; neither panics.
+    #[test]
+    fn unreached_targets_are_reported() {
+        let s = SubsetSettings {
+            max_levels: 2,
+            ..Default::default()
+        };
+        let e = run(&s, 2, 1, |z| 10.0 - z[0]);
+        assert!(!e.reached && e.stopped.as_deref().unwrap().contains("max_levels"));
+        assert_eq!(e.probability, 0.0);
+        let e = run(&SubsetSettings::default(), 2, 1, |z| {
+            if z[0] > 1.0 {
+                1.0
+            } else {
+                2.0
+            }
+        });
+        assert!(!e.reached, "{e:?}");
+        assert!(e.stopped.unwrap().contains("stopped falling"));
+    }
+
+    /// Bad settings and misuse are errors naming the parameter.
+    #[test]
+    fn bad_settings_are_errors() {
+        let bad = |f: fn(&mut SubsetSettings)| {
+            let mut s = SubsetSettings::default();
+            f(&mut s);
+            match Subset::new(s, 3, 1).unwrap_err() {
+                SubsetError::Param(p) => p.param,
+                e => panic!("{e}"),
+            }
+        };
+        assert_eq!(bad(|s| s.level_probability = 0.7), "level_probability");
+        assert_eq!(bad(|s| s.samples_per_level = 15), "samples_per_level");
+        assert_eq!(bad(|s| s.samples_per_level = 10), "samples_per_level");
+        assert_eq!(bad(|s| s.correlation = 1.0), "correlation");
+        assert_eq!(bad(|s| s.max_levels = 0), "max_levels");
+        let mut m = Subset::new(SubsetSettings::default(), 1, 1).unwrap();
+        assert_eq!(m.observe(&[1.0]), Err(SubsetError::NoBatch));
+        m.next_batch();
+        assert!(matches!(
+            m.observe(&[1.0]),
+            Err(SubsetError::BatchSize { .. })
+        ));
+    }
+}
