@@ -84,7 +84,7 @@ pub fn table(state: &RareEventState) -> Table {
             interval,
             e.levels.len().to_string(),
             e.runs.to_string(),
-            if finite {
+            if finite && e.monte_carlo_runs.is_finite() {
                 format!("{:.2e}", e.monte_carlo_runs)
             } else {
                 "-".into()

@@ -21,6 +21,7 @@ mod fuzz_experiment;
 mod hostile_inputs;
 mod integrity;
 mod overnight;
+mod rare_event;
 mod references;
 mod replay;
 mod report;

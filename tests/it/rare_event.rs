@@ -1,0 +1,311 @@
+//! `[rare_event]` experiments as a user runs them: subset simulation that does not depend on
+//! the thread count, resumes bit-identically after an interruption or a kill between a part and
+//! its record, refuses a corrupted part, replays any run bit for bit, and — on the simulator —
+//! agrees with a 10⁶-run brute-force Monte Carlo estimate.
+
+use crate::common::{skidlab, text};
+use skidlab::exec::rare_event::{
+    read_state, run_rare_event, RareEventObserver, RareEventOptions, RareEventState,
+};
+use skidlab::exec::Quiet;
+use skidlab::experiment::Plan;
+use skidlab::store::dataset::{read_rows, Cell};
+use std::path::Path;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+
+/// Two cells (noise ×2 and ×2.5, the mass error random), the Lyapunov law in 8 s runs with a
+/// 30 ms delay: p ≈ 4·10⁻³ and 4·10⁻² at N = 100, three and two levels.
+const EXP: &str = r#"
+name = "rare-t"
+seed = 4
+horizon_s = 8.0
+controllers = ["lyapunov"]
+[loop]
+hold_s = 0.01
+delay_s = 0.03
+[metrics]
+t_skip_s = 2.0
+e_fail_m = 1.0
+[axes]
+noise_scale = { values = [2.0, 2.5] }
+mass_error = { uniform = [-0.2, 0.2] }
+[rare_event]
+samples_per_level = 100
+max_levels = 6
+"#;
+
+fn plan() -> Plan {
+    Plan::from_toml(EXP, "rare.toml").unwrap()
+}
+
+fn opts(dir: &Path, threads: usize, resume: bool) -> RareEventOptions {
+    RareEventOptions {
+        out_dir: dir.to_path_buf(),
+        threads: Some(threads),
+        resume,
+    }
+}
+
+/// The rows by run id, wall time blanked.
+fn rows(dir: &Path) -> Vec<Vec<Cell>> {
+    let (names, mut rows) = read_rows(&[dir.to_path_buf()]).unwrap();
+    let w = names.iter().position(|n| n == "wall_time_s").unwrap();
+    let id = names.iter().position(|n| n == "run_id").unwrap();
+    for r in &mut rows {
+        r[w] = Cell::Null;
+    }
+    rows.sort_by_key(|r| match r[id] {
+        Cell::U64(i) => i,
+        _ => panic!("run ids are u64"),
+    });
+    rows
+}
+
+/// What must not depend on how the run went: the estimates and the parts' rows.
+fn outcome(dir: &Path) -> (Vec<String>, Vec<Vec<Cell>>) {
+    let s: RareEventState = read_state(dir).unwrap().unwrap();
+    assert_eq!(s.status, "complete");
+    let est = s
+        .cells
+        .iter()
+        .map(|c| serde_json::to_string(&c.estimate).unwrap())
+        .collect();
+    (est, rows(dir))
+}
+
+/// Stops the run after `n` steps.
+struct StopAfter<'a>(usize, &'a AtomicBool, AtomicUsize);
+impl RareEventObserver for StopAfter<'_> {
+    fn on_step(&self, _runs: u64, _open: usize) {
+        if self.2.fetch_add(1, Ordering::SeqCst) + 1 == self.0 {
+            self.1.store(true, Ordering::SeqCst);
+        }
+    }
+}
+
+/// One thread or two, in one go or stopped after 4 and after 13 steps and resumed, or with the
+/// state file's last part entry lost (a kill between the part's rename and its record): the
+/// same rows and estimates, bit for bit. The estimates are sane: every cell reached g ≤ 0
+/// through at least two levels, and the rows carry their level, chain and parent.
+#[test]
+fn rare_event_runs_are_deterministic_and_resume_bit_identically() {
+    let plan = plan();
+    let tmp = tempfile::tempdir().unwrap();
+    let never = AtomicBool::new(false);
+    let one = tmp.path().join("one");
+    let r = run_rare_event(&plan, &opts(&one, 1, false), &Quiet, &never).unwrap();
+    assert!(r.complete && r.skipped == 0);
+    let want = outcome(&one);
+    let state = read_state(&one).unwrap().unwrap();
+    for c in &state.cells {
+        let e = c.estimate.as_ref().unwrap();
+        assert!(e.reached && e.levels.len() >= 2, "{e:?}");
+        assert!(e.probability > 1e-4 && e.probability < 0.1, "{e:?}");
+    }
+    let two = tmp.path().join("two");
+    run_rare_event(&plan, &opts(&two, 2, false), &Quiet, &never).unwrap();
+    assert_eq!(outcome(&two), want, "two threads");
+
+    let stopped = tmp.path().join("stopped");
+    for n in [4, 13] {
+        let flag = AtomicBool::new(false);
+        let obs = StopAfter(n - 4 * (n > 4) as usize, &flag, AtomicUsize::new(0));
+        let r = run_rare_event(&plan, &opts(&stopped, 2, n > 4), &obs, &flag).unwrap();
+        assert!(r.interrupted && !r.complete, "stopped after {n}");
+        assert_eq!(read_state(&stopped).unwrap().unwrap().status, "interrupted");
+    }
+    // Without --resume an existing run is refused.
+    let e = run_rare_event(&plan, &opts(&stopped, 1, false), &Quiet, &never).unwrap_err();
+    assert!(e.to_string().contains("--resume"), "{e}");
+    let r = run_rare_event(&plan, &opts(&stopped, 1, true), &Quiet, &never).unwrap();
+    assert!(r.complete && r.skipped > 0);
+    assert_eq!(outcome(&stopped), want, "stopped twice and resumed");
+
+    // The last part on disk but not in the state file: redone and replaced.
+    let lost = tmp.path().join("lost");
+    let flag = AtomicBool::new(false);
+    let obs = StopAfter(6, &flag, AtomicUsize::new(0));
+    run_rare_event(&plan, &opts(&lost, 1, false), &obs, &flag).unwrap();
+    let path = lost.join(skidlab::exec::rare_event::STATE_FILE);
+    let mut s: RareEventState = serde_json::from_slice(&std::fs::read(&path).unwrap()).unwrap();
+    let dropped = s.parts.pop().unwrap();
+    s.runs -= dropped.rows;
+    std::fs::write(&path, serde_json::to_vec(&s).unwrap()).unwrap();
+    assert!(lost.join("runs").join(&dropped.file).exists());
+    run_rare_event(&plan, &opts(&lost, 1, true), &Quiet, &never).unwrap();
+    assert_eq!(outcome(&lost), want, "a part written but not recorded");
+
+    // Level and chain columns: level 0 has no parent, later levels name a run of the level
+    // before or of their own chain.
+    let (names, all) = read_rows(&[one.clone()]).unwrap();
+    let col = |n: &str| names.iter().position(|x| x == n).unwrap();
+    let levels: std::collections::BTreeSet<u64> = all
+        .iter()
+        .map(|r| match r[col("ss_level")] {
+            Cell::U64(l) => l,
+            ref c => panic!("ss_level {c:?}"),
+        })
+        .collect();
+    assert_eq!(levels.len(), 3, "levels 0, 1, 2 of the first cell");
+    for r in &all {
+        let parent = &r[col("ss_parent")];
+        match r[col("ss_level")] {
+            Cell::U64(0) => assert_eq!(*parent, Cell::Null),
+            _ => assert!(
+                matches!(parent, Cell::U64(p) if *p < match r[col("run_id")] { Cell::U64(i) => i, _ => 0 })
+            ),
+        }
+    }
+}
+
+/// A part whose bytes changed is refused on resume, naming the file; nothing is rewritten.
+#[test]
+fn a_corrupted_part_is_refused_on_resume() {
+    let plan = plan();
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("r");
+    let flag = AtomicBool::new(false);
+    let obs = StopAfter(3, &flag, AtomicUsize::new(0));
+    run_rare_event(&plan, &opts(&dir, 1, false), &obs, &flag).unwrap();
+    let part = dir.join("runs").join("part-ss-b000001.parquet");
+    let mut bytes = std::fs::read(&part).unwrap();
+    let mid = bytes.len() / 2;
+    bytes[mid] ^= 0x40;
+    std::fs::write(&part, &bytes).unwrap();
+    let e = run_rare_event(&plan, &opts(&dir, 1, true), &Quiet, &AtomicBool::new(false))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("part-ss-b000001.parquet") && e.contains("SHA-256"),
+        "{e}"
+    );
+    assert_eq!(std::fs::read(&part).unwrap(), bytes);
+}
+
+/// Through the binary: `run` on a `[rare_event]` file, `summarize` (table and JSON) and
+/// `replay` of a level-2 run (its normals rebuilt from the chain) equal to the stored row.
+#[test]
+fn run_summarize_and_replay_through_the_cli() {
+    let tmp = tempfile::tempdir().unwrap();
+    let file = tmp.path().join("rare.toml");
+    std::fs::write(&file, EXP).unwrap();
+    let dir = tmp.path().join("out");
+    let (f, d) = (file.to_str().unwrap(), dir.to_str().unwrap());
+    let o = skidlab()
+        .args(["run", f, "--out", d, "-q"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let o = skidlab().args(["summarize", d]).output().unwrap();
+    let t = text(&o);
+    assert!(o.status.success(), "{t}");
+    assert!(
+        t.contains("noise_scale=2.5") && t.contains("reached g ≤ 0"),
+        "{t}"
+    );
+    let o = skidlab()
+        .args(["summarize", d, "--format", "json"])
+        .output()
+        .unwrap();
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["status"], "complete");
+    assert_eq!(v["cells"][0]["estimate"]["levels"][0]["threshold"], "inf");
+    // A run of the first cell's level 2, from its rows.
+    let (names, all) = read_rows(&[dir.clone()]).unwrap();
+    let col = |n: &str| names.iter().position(|x| x == n).unwrap();
+    let id = all
+        .iter()
+        .find(|r| r[col("ss_level")] == Cell::U64(2))
+        .map(|r| match r[col("run_id")] {
+            Cell::U64(i) => i,
+            _ => unreachable!(),
+        })
+        .unwrap();
+    let o = skidlab()
+        .args(["replay", d, &id.to_string()])
+        .output()
+        .unwrap();
+    let t = text(&o);
+    assert!(o.status.success() && t.contains("bit for bit"), "{t}");
+    // Shards make no sense for dependent levels: refused with the reason.
+    let o = skidlab()
+        .args(["run", f, "--out", d, "--shard", "1/2"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("[rare_event]"));
+}
+
+/// A `[rare_event]` table that cannot work is an error naming the key.
+#[test]
+fn bad_rare_event_tables_name_their_key() {
+    let bad = |extra: &str, key: &str| {
+        let text = format!("name = \"x\"\nseed = 1\n{extra}");
+        let e = Plan::from_toml(&text, "x.toml").unwrap_err().to_string();
+        assert!(e.contains(key), "{extra}: {e}");
+    };
+    bad(
+        "[rare_event]\nsamples_per_level = 15",
+        "rare_event.samples_per_level",
+    );
+    bad(
+        "[rare_event]\nlevel_probability = 0.9",
+        "rare_event.level_probability",
+    );
+    bad("[rare_event]\nmethod = \"importance\"", "rare_event.method");
+    bad("[rare_event]\ncorrelation = 1.5", "rare_event.correlation");
+    bad("[rare_event]\nbogus = 1", "bogus");
+    bad("replicates = 10\n[rare_event]", "replicates");
+    bad(
+        "[axes]\nhold_s = { choice = [0.005, 0.01] }\n[rare_event]",
+        "axes.hold_s",
+    );
+    bad(
+        "[sensitivity]\nbase_samples = 8\n[rare_event]",
+        "rare_event",
+    );
+}
+
+/// The simulator against brute force (the CI-sized version of analysis/study/rare_event.md):
+/// DFL with the paper's noise, 5 ms hold, 50 ms delay, where 10⁶ plain Monte Carlo runs gave
+/// 4154 failures (p = 4.154·10⁻³, Wilson 95 % [4.030, 4.282]·10⁻³). Four independent subset
+/// estimates at N = 1000: their mean lies within 3 standard errors of it, the standard error
+/// taken from the estimates' own δ (inflated by 1.3, the most the repeated analytic tests saw
+/// Au & Beck's δ under-estimate the spread).
+#[test]
+fn subset_simulation_agrees_with_a_million_monte_carlo_runs() {
+    let text = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("experiments/rare_event_dfl.toml"),
+    )
+    .unwrap();
+    let p_mc = 4154.0 / 1e6;
+    let tmp = tempfile::tempdir().unwrap();
+    let mut estimates = vec![];
+    for seed in 101..105 {
+        let t = text.replace("seed = 1\n", &format!("seed = {seed}\n"));
+        let plan = Plan::from_toml(&t, "rare_event_dfl.toml").unwrap();
+        let dir = tmp.path().join(seed.to_string());
+        run_rare_event(
+            &plan,
+            &opts(&dir, 2, false),
+            &Quiet,
+            &AtomicBool::new(false),
+        )
+        .unwrap();
+        let s = read_state(&dir).unwrap().unwrap();
+        estimates.push(s.cells[0].estimate.clone().unwrap());
+    }
+    let k = estimates.len() as f64;
+    let mean = estimates.iter().map(|e| e.probability).sum::<f64>() / k;
+    let cov = estimates.iter().map(|e| e.cov).sum::<f64>() / k;
+    let se = 1.3 * cov * p_mc / k.sqrt();
+    println!(
+        "subset mean {mean:.4e} (δ ≈ {cov:.3}) vs Monte Carlo {p_mc:.4e}: {:+.2} se",
+        (mean - p_mc) / se
+    );
+    assert!(estimates.iter().all(|e| e.reached && e.runs <= 5000));
+    assert!(
+        (mean - p_mc).abs() < 3.0 * se,
+        "mean {mean:e} vs {p_mc:e} (se {se:e})"
+    );
+}
