@@ -74,7 +74,7 @@ pub fn table(state: &RareEventState) -> Table {
             if e.reached || p > 0.0 {
                 format!("{p:.3e}")
             } else {
-                format!("< {:.1e}", bound(e))
+                format!("≤ {:.1e}", bound(e))
             },
             if finite {
                 format!("{d:.3}")
@@ -95,19 +95,17 @@ pub fn table(state: &RareEventState) -> Table {
     t
 }
 
-/// With no failure in the last level: the product of the conditional probabilities reached,
-/// times 3/N (the 95 % upper bound of 0 failures in N samples, by the rule of three), an
-/// approximate upper bound on p.
+/// With no failure in the last level: the estimated probability of the last event reached,
+/// P(g ≤ b) = Π of the levels' conditional probabilities before the last. The failure event
+/// g ≤ 0 lies inside it, so p is at most that (an estimate of a bound, with the levels' δ; no
+/// factor for the last level's zero count is claimed, because a search that stalled had chains
+/// that stopped moving, whose zero is not N independent draws).
 pub fn bound(e: &crate::rare::SubsetEstimate) -> f64 {
     let levels = &e.levels;
-    let Some(last) = levels.last() else {
-        return 1.0;
-    };
-    let reached: f64 = levels[..levels.len() - 1]
+    levels[..levels.len().saturating_sub(1)]
         .iter()
         .map(|l| l.conditional_probability)
-        .product();
-    reached * (3.0 / last.runs as f64).min(1.0)
+        .product()
 }
 
 /// Per level of each cell: threshold, P̂, δ, γ, acceptance and the `g` quantiles.
