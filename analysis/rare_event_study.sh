@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Regenerate analysis/study/rare_event.md's numbers: the 10^6-run Monte Carlo reference (about
+# Regenerate the README's rare-event numbers (analysis/study/rare_event_vs_mc.md, rare_event_lyapunov.md): the 10^6-run Monte Carlo reference (about
 # 16 min on 2 cores), 50 independent subset estimates of the same cell (about 4 min), and the
 # Lyapunov headline (about 1 min).
 #   bash analysis/rare_event_study.sh [OUT_ROOT]

@@ -33,66 +33,63 @@ pub fn table(state: &RareEventState) -> Table {
         ],
     );
     for c in &state.cells {
-        let grid = if c.grid.is_empty() {
-            "-".to_string()
-        } else {
-            c.grid.join(", ")
-        };
-        let Some(e) = &c.estimate else {
-            t.push(vec![
-                c.controller.clone(),
-                grid,
-                "-".into(),
-                "-".into(),
-                "-".into(),
-                "-".into(),
-                "-".into(),
-                "-".into(),
-                "running".into(),
-            ]);
-            continue;
-        };
-        let (p, d) = (e.probability, e.cov);
-        let finite = p > 0.0 && d.is_finite();
-        let interval = if finite {
-            format!(
-                "[{:.2e}, {:.2e}]",
-                p * (-1.96 * d).exp(),
-                p * (1.96 * d).exp()
-            )
-        } else {
-            "-".into()
-        };
-        let state = match (&e.stopped, e.reached) {
-            (_, true) => "reached g ≤ 0".to_string(),
-            (Some(why), false) => format!("not reached: {why}"),
-            (None, false) => "not reached".into(),
-        };
-        t.push(vec![
-            c.controller.clone(),
-            grid,
-            if e.reached || p > 0.0 {
-                format!("{p:.3e}")
-            } else {
-                format!("≤ {:.1e}", bound(e))
-            },
-            if finite {
-                format!("{d:.3}")
-            } else {
-                "-".into()
-            },
-            interval,
-            e.levels.len().to_string(),
-            e.runs.to_string(),
-            if finite && e.monte_carlo_runs.is_finite() {
-                format!("{:.2e}", e.monte_carlo_runs)
-            } else {
-                "-".into()
-            },
-            state,
-        ]);
+        t.push(row(c));
     }
     t
+}
+
+/// One cell's row of [`table`].
+fn row(c: &crate::exec::rare_event::CellState) -> Vec<String> {
+    let grid = if c.grid.is_empty() {
+        "-".to_string()
+    } else {
+        c.grid.join(", ")
+    };
+    let Some(e) = &c.estimate else {
+        let mut r = vec![c.controller.clone(), grid];
+        r.extend(std::iter::repeat_n("-".to_string(), 6));
+        r.push("running".into());
+        return r;
+    };
+    let (p, d) = (e.probability, e.cov);
+    let finite = p > 0.0 && d.is_finite();
+    let interval = if finite {
+        format!(
+            "[{:.2e}, {:.2e}]",
+            p * (-1.96 * d).exp(),
+            p * (1.96 * d).exp()
+        )
+    } else {
+        "-".into()
+    };
+    let state = match (&e.stopped, e.reached) {
+        (_, true) => "reached g ≤ 0".to_string(),
+        (Some(why), false) => format!("not reached: {why}"),
+        (None, false) => "not reached".into(),
+    };
+    vec![
+        c.controller.clone(),
+        grid,
+        if e.reached || p > 0.0 {
+            format!("{p:.3e}")
+        } else {
+            format!("≤ {:.1e}", bound(e))
+        },
+        if finite {
+            format!("{d:.3}")
+        } else {
+            "-".into()
+        },
+        interval,
+        e.levels.len().to_string(),
+        e.runs.to_string(),
+        if finite && e.monte_carlo_runs.is_finite() {
+            format!("{:.2e}", e.monte_carlo_runs)
+        } else {
+            "-".into()
+        },
+        state,
+    ]
 }
 
 /// With no failure in the last level: the estimated probability of the last event reached,

@@ -226,7 +226,7 @@ fn spec_of(plan: &Plan, cell: &CellRun, p: &Point) -> RunSpec {
 }
 
 /// Simulate the points of one step (every open cell's batch), on the pool.
-fn simulate_step(plan: &Plan, jobs: &[(RunSpec, std::sync::Arc<[f64]>, usize)]) -> Vec<RunRecord> {
+fn simulate_step(plan: &Plan, jobs: &[Job]) -> Vec<RunRecord> {
     jobs.par_chunks(super::simulate::RUNS_PER_TASK)
         .flat_map_iter(|task| {
             let t0 = Instant::now();
@@ -360,24 +360,7 @@ pub fn run_rare_event(
         source,
     })?;
     let _lock = lock(dir)?;
-    let mut state = match read_state(dir)? {
-        Some(s) if s.experiment_hash != plan.hash => {
-            return Err(RareEventError::Mismatch {
-                dir: dir.clone(),
-                found: s.experiment_hash,
-                ours: plan.hash.clone(),
-            })
-        }
-        Some(s) if !opts.resume => {
-            return Err(RareEventError::Exists {
-                dir: dir.clone(),
-                name: s.experiment_name,
-                status: s.status,
-            })
-        }
-        Some(s) => s,
-        None => new_state(plan, &re.settings, re.noise, &cells),
-    };
+    let mut state = open_state(plan, opts, &cells)?;
     let skipped = replay_parts(plan, dir, &state, &mut cells)?;
     let pool = super::sweep::thread_pool_of(opts.threads)?;
     let counters = plan.counter_columns();
@@ -400,20 +383,7 @@ pub fn run_rare_event(
             break;
         }
         let t_step = Instant::now();
-        let mut jobs = vec![];
-        let mut owners = vec![];
-        for &i in &open {
-            let cell = &mut cells[i];
-            let points = cell
-                .subset
-                .next_batch()
-                .expect("an open cell has a batch")
-                .to_vec();
-            for p in points {
-                jobs.push((spec_of(plan, &cells[i], &p), p.z.clone(), cells[i].axes));
-                owners.push(i);
-            }
-        }
+        let (jobs, owners) = step_jobs(plan, &mut cells, &open);
         let mut records = pool.install(|| simulate_step(plan, &jobs));
         drop(jobs);
         let g: Vec<f64> = records.iter().map(crate::columns::margin).collect();
@@ -438,6 +408,55 @@ pub fn run_rare_event(
     write_state(dir, &state)?;
     report.wall_s = t0.elapsed().as_secs_f64();
     Ok(report)
+}
+
+/// The runs of one step: each open cell's next batch, cell by cell, with the cell of each.
+fn step_jobs(plan: &Plan, cells: &mut [CellRun], open: &[usize]) -> (Vec<Job>, Vec<usize>) {
+    let mut jobs = vec![];
+    let mut owners = vec![];
+    for &i in open {
+        let points = cells[i]
+            .subset
+            .next_batch()
+            .expect("an open cell has a batch")
+            .to_vec();
+        for p in points {
+            jobs.push((spec_of(plan, &cells[i], &p), p.z.clone(), cells[i].axes));
+            owners.push(i);
+        }
+    }
+    (jobs, owners)
+}
+
+/// A run to simulate: its spec, its point (axes' coordinates, then the noise's normals), and
+/// how many of the point's coordinates are axes.
+type Job = (RunSpec, std::sync::Arc<[f64]>, usize);
+
+/// The state in `opts.out_dir`: this experiment's (with `--resume`), or a fresh one.
+fn open_state(
+    plan: &Plan,
+    opts: &RareEventOptions,
+    cells: &[CellRun],
+) -> Result<RareEventState, RareEventError> {
+    let dir = &opts.out_dir;
+    let re = plan
+        .rare_event
+        .as_ref()
+        .ok_or(RareEventError::NotRareEvent)?;
+    match read_state(dir)? {
+        Some(s) if s.experiment_hash != plan.hash => Err(RareEventError::Mismatch {
+            dir: dir.clone(),
+            found: s.experiment_hash,
+            ours: plan.hash.clone(),
+        }),
+        Some(s) if !opts.resume => Err(RareEventError::Exists {
+            dir: dir.clone(),
+            name: s.experiment_name,
+            status: s.status,
+        }),
+        Some(s) => Ok(s),
+        None => Ok(new_state(plan, &re.settings, re.noise, cells)),
+    }
 }
 
 /// The directory lock (one writer at a time).
@@ -604,6 +623,9 @@ fn read_margins(path: &Path) -> Result<Vec<(u64, f64)>, crate::store::dataset::D
     Ok(out)
 }
 
+/// A run's spec and its point in standard normal space.
+pub type PointRun = (RunSpec, std::sync::Arc<[f64]>);
+
 /// The standard normal input of run `run_id` of the rare-event run in `dir` (random axes'
 /// coordinates, then the noise's normals), rebuilt by replaying the algorithm on the rows on
 /// disk up to it; with the spec to simulate it. `None` if no part holds that run.
@@ -611,7 +633,7 @@ pub fn point_normals(
     plan: &Plan,
     dir: &Path,
     wanted: u64,
-) -> Result<Option<(RunSpec, std::sync::Arc<[f64]>)>, RareEventError> {
+) -> Result<Option<PointRun>, RareEventError> {
     let re = plan
         .rare_event
         .as_ref()
@@ -634,4 +656,53 @@ pub fn point_normals(
         replay_parts(plan, dir, &partial, &mut cells)?;
     }
     Ok(None)
+}
+
+/// What `check` reports of a rare-event directory.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct RareEventCheck {
+    pub experiment_name: String,
+    /// The state file's status ("running", "interrupted", "complete").
+    pub status: String,
+    pub parts: u64,
+    /// Parts whose bytes or rows differ from their record, with why.
+    pub bad_parts: Vec<(String, String)>,
+    pub runs: u64,
+    pub cells: u64,
+    /// Cells whose estimate is final.
+    pub cells_done: u64,
+    /// Every part intact and every cell's estimate final.
+    pub complete: bool,
+}
+
+/// Verify every part of the rare-event run in `dir` against its recorded SHA-256 and rows.
+/// `None` if `dir` holds no rare-event run.
+pub fn check(dir: &Path) -> Result<Option<RareEventCheck>, RareEventError> {
+    let Some(state) = read_state(dir)? else {
+        return Ok(None);
+    };
+    let mut bad = vec![];
+    for e in &state.parts {
+        let path = dir.join(crate::store::layout::RUNS_DIR).join(&e.file);
+        match crate::store::integrity::sha256_file(&path) {
+            Err(err) => bad.push((e.file.clone(), format!("cannot read it: {err}"))),
+            Ok((sha, _)) if sha != e.sha256 => bad.push((
+                e.file.clone(),
+                format!("SHA-256 {sha}, recorded {}", e.sha256),
+            )),
+            Ok(_) => {}
+        }
+    }
+    let cells_done = state.cells.iter().filter(|c| c.estimate.is_some()).count() as u64;
+    let cells = state.cells.len() as u64;
+    Ok(Some(RareEventCheck {
+        experiment_name: state.experiment_name.clone(),
+        complete: bad.is_empty() && cells_done == cells && state.status == "complete",
+        status: state.status,
+        parts: state.parts.len() as u64,
+        bad_parts: bad,
+        runs: state.runs,
+        cells,
+        cells_done,
+    }))
 }

@@ -121,15 +121,8 @@ pub(super) fn resolve(
     let replicates = adaptive
         .as_ref()
         .map_or(replicates, |d| d.settings.max_replicates);
-    let sensitivity = resolve_sensitivity(&raw, &random, adaptive.is_some(), file)?;
-    let replicates = sensitivity.as_ref().map_or(replicates, |s| s.replicates());
-    let rare_event = resolve_rare_event(
-        &raw,
-        &random,
-        adaptive.is_some() || sensitivity.is_some(),
-        file,
-    )?;
-    let replicates = rare_event.as_ref().map_or(replicates, |r| r.replicates());
+    let (sensitivity, rare_event, replicates) =
+        resolve_layouts(&raw, &random, adaptive.is_some(), replicates, file)?;
     let design_kind = raw.design.unwrap_or_default();
     if adaptive.is_some() && design_kind != crate::design::DesignKind::Iid {
         return Err(invalid(
@@ -173,6 +166,29 @@ pub(super) fn resolve(
     check_size(&plan, file)?;
     check_axis_values(&plan, file)?;
     Ok(plan)
+}
+
+/// What `[sensitivity]` or `[rare_event]` resolve to, with the replicates they set.
+type Layouts = (
+    Option<super::saltelli::Saltelli>,
+    Option<super::rare_event::RareEvent>,
+    u64,
+);
+
+/// `[sensitivity]` and `[rare_event]`, each of which sets the replicates (the run-id layout)
+/// itself.
+fn resolve_layouts(
+    raw: &ExperimentFile,
+    random: &[super::plan::RandomAxis],
+    adaptive: bool,
+    replicates: u64,
+    file: &str,
+) -> Result<Layouts, ExperimentError> {
+    let sensitivity = resolve_sensitivity(raw, random, adaptive, file)?;
+    let replicates = sensitivity.as_ref().map_or(replicates, |s| s.replicates());
+    let rare_event = resolve_rare_event(raw, random, adaptive || sensitivity.is_some(), file)?;
+    let replicates = rare_event.as_ref().map_or(replicates, |r| r.replicates());
+    Ok((sensitivity, rare_event, replicates))
 }
 
 /// `[rare_event]`: subset simulation per cell, which sets the run-id layout itself.

@@ -32,7 +32,7 @@ pub struct LevelCov {
 /// independent samples (γ = 0).
 pub fn level_cov(indicators: &[bool], chains: usize) -> LevelCov {
     let n = indicators.len();
-    assert!(chains > 0 && n % chains == 0, "whole chains");
+    assert!(chains > 0 && n.is_multiple_of(chains), "whole chains");
     let steps = n / chains;
     let p = indicators.iter().filter(|i| **i).count() as f64 / n as f64;
     let mut gamma = 0.0;
@@ -96,6 +96,6 @@ mod tests {
         let ind: Vec<bool> = (0..chains * steps).map(|j| (j / chains) % 2 == 0).collect();
         let l = level_cov(&ind, chains);
         assert!(l.gamma < 0.0, "{l:?}");
-        assert!(level_cov(&vec![false; 100], 10).cov.is_infinite());
+        assert!(level_cov(&[false; 100], 10).cov.is_infinite());
     }
 }

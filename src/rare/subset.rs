@@ -105,7 +105,7 @@ impl SubsetSettings {
         }
         let n = self.samples_per_level;
         let chains = n as f64 * p0;
-        if chains.fract().abs() > 1e-9 || chains < 2.0 || n % (chains.round() as u64) != 0 {
+        if chains.fract().abs() > 1e-9 || chains < 2.0 || !n.is_multiple_of(chains.round() as u64) {
             return Err(ParamError::new(
                 "samples_per_level",
                 format!("{n} × level_probability {p0} = {chains} chains; it must be a whole number of at least 2 that divides {n} (e.g. 1000 with 0.1)"),
@@ -722,4 +722,3 @@ mod tests {
         ));
     }
 }
-

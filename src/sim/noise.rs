@@ -56,6 +56,9 @@ pub enum Noise<'a> {
 }
 
 /// One lane's source of normals.
+// One per lane in a Vec, as the streams were before: boxing the stream would only add an
+// indirection to every refill.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug)]
 pub(crate) enum Source<'a> {
     Stream(ChaCha8Rng),

@@ -89,7 +89,7 @@ fn rows_do_not_depend_on_threads_or_chunking() {
     assert_eq!(m["round"]["round"], 1);
     assert!(!m["round"]["cells"].as_array().unwrap().is_empty());
     assert_eq!(m["adaptive"]["max_replicates"], 256);
-    assert_eq!(m["schema_version"], 4);
+    assert_eq!(m["schema_version"], skidlab::exec::record::SCHEMA_VERSION);
 }
 
 #[test]

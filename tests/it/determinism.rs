@@ -256,9 +256,13 @@ fn explicit_normals_are_the_seeded_stream(
         assert_eq!(a, &bits(&one), "job {i} alone with explicit normals");
     }
     // Negated normals are other noise: a noisy run's error changes.
-    let flipped: Vec<f64> = buffers[0].iter().map(|z| -z).collect();
-    let m = run_with_normals(jobs[0].0, &flipped).unwrap();
-    assert_ne!(bits(&m), alone[0], "the normals are read");
+    let k = jobs
+        .iter()
+        .position(|(p, _)| p.config.sampling.noise_sigma.iter().any(|s| *s != 0.0))
+        .expect("a noisy job");
+    let flipped: Vec<f64> = buffers[k].iter().map(|z| -z).collect();
+    let m = run_with_normals(jobs[k].0, &flipped).unwrap();
+    assert_ne!(bits(&m), alone[k], "the normals are read");
     let short = &buffers[1][..buffers[1].len() - 1];
     let err = run_batch_normals(&[with[0], (with[1].0, short)]).unwrap_err();
     assert_eq!(err.param, "jobs[1].noise", "{err}");

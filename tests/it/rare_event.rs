@@ -137,7 +137,7 @@ fn rare_event_runs_are_deterministic_and_resume_bit_identically() {
 
     // Level and chain columns: level 0 has no parent, later levels name a run of the level
     // before or of their own chain.
-    let (names, all) = read_rows(&[one.clone()]).unwrap();
+    let (names, all) = read_rows(std::slice::from_ref(&one)).unwrap();
     let col = |n: &str| names.iter().position(|x| x == n).unwrap();
     let levels: std::collections::BTreeSet<u64> = all
         .iter()
@@ -211,7 +211,7 @@ fn run_summarize_and_replay_through_the_cli() {
     assert_eq!(v["status"], "complete");
     assert_eq!(v["cells"][0]["estimate"]["levels"][0]["threshold"], "inf");
     // A run of the first cell's level 2, from its rows.
-    let (names, all) = read_rows(&[dir.clone()]).unwrap();
+    let (names, all) = read_rows(std::slice::from_ref(&dir)).unwrap();
     let col = |n: &str| names.iter().position(|x| x == n).unwrap();
     let id = all
         .iter()

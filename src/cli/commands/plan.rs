@@ -45,6 +45,7 @@ pub(crate) fn plan(a: PlanArgs, reg: &Registry) -> Result<()> {
     )?;
     match (&plan.adaptive, estimate) {
         (Some(d), Some((worst, typical))) => print_adaptive(&plan, d, worst, typical)?,
+        _ if plan.rare_event.is_some() => print_rare_event(&plan, total)?,
         _ => outln!(
             "grid points {}  × replicates {}  × controllers {}  = {} runs",
             plan.grid_points(),
@@ -215,4 +216,19 @@ fn first_runs(plan: &crate::experiment::Plan, n: u64) -> Table {
         ]);
     }
     runs
+}
+
+/// A `[rare_event]` plan: the cells, N, p0 and the most runs a cell can use.
+fn print_rare_event(plan: &crate::experiment::Plan, total: u64) -> Result<()> {
+    let r = plan.rare_event.as_ref().expect("a [rare_event] plan");
+    let cells = plan.grid_points() * plan.controllers.len() as u64;
+    outln!(
+        "rare event  subset simulation per cell ({cells} cells): N = {} runs per level, p0 = {}, at most {} levels; a cell uses about N·(1 + log(p)/log(p0)) runs, at most {} ({} in all, the bound the estimate below assumes)",
+        r.settings.samples_per_level,
+        r.settings.level_probability,
+        r.settings.max_levels,
+        r.settings.max_runs(),
+        total
+    )?;
+    Ok(())
 }
