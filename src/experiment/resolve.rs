@@ -123,23 +123,8 @@ pub(super) fn resolve(
         .map_or(replicates, |d| d.settings.max_replicates);
     let (sensitivity, rare_event, replicates) =
         resolve_layouts(&raw, &random, adaptive.is_some(), replicates, file)?;
-    let design_kind = raw.design.unwrap_or_default();
-    if adaptive.is_some() && design_kind != crate::design::DesignKind::Iid {
-        return Err(invalid(
-            file,
-            "design",
-            format!("`{}` fixes the replicates in advance, while [adaptive] adds them round by round; use design = \"iid\" (the default) with [adaptive]", design_kind.name()),
-        ));
-    }
-    let design = crate::design::RandomDesign::new(design_kind, random.len(), replicates, raw.seed)
-        .map_err(|e| {
-            let key = match e {
-                crate::design::DesignError::NotPowerOfTwo { .. }
-                | crate::design::DesignError::TooManyPoints(_) => "replicates",
-                _ => "design",
-            };
-            invalid(file, key, e.to_string())
-        })?;
+    let (design_kind, design) =
+        resolve_design(&raw, adaptive.is_some(), random.len(), replicates, file)?;
     let plan = Plan {
         name: raw.name.clone(),
         seed: raw.seed,
@@ -166,6 +151,35 @@ pub(super) fn resolve(
     check_size(&plan, file)?;
     check_axis_values(&plan, file)?;
     Ok(plan)
+}
+
+/// `design`: how the random axes are sampled (refused with `[adaptive]`, which adds replicates
+/// round by round).
+fn resolve_design(
+    raw: &ExperimentFile,
+    adaptive: bool,
+    dims: usize,
+    replicates: u64,
+    file: &str,
+) -> Result<(crate::design::DesignKind, crate::design::RandomDesign), ExperimentError> {
+    let design_kind = raw.design.unwrap_or_default();
+    if adaptive && design_kind != crate::design::DesignKind::Iid {
+        return Err(invalid(
+            file,
+            "design",
+            format!("`{}` fixes the replicates in advance, while [adaptive] adds them round by round; use design = \"iid\" (the default) with [adaptive]", design_kind.name()),
+        ));
+    }
+    let design = crate::design::RandomDesign::new(design_kind, dims, replicates, raw.seed)
+        .map_err(|e| {
+            let key = match e {
+                crate::design::DesignError::NotPowerOfTwo { .. }
+                | crate::design::DesignError::TooManyPoints(_) => "replicates",
+                _ => "design",
+            };
+            invalid(file, key, e.to_string())
+        })?;
+    Ok((design_kind, design))
 }
 
 /// What `[sensitivity]` or `[rare_event]` resolve to, with the replicates they set.
