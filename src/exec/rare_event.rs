@@ -215,13 +215,8 @@ fn spec_of(plan: &Plan, cell: &CellRun, p: &Point) -> RunSpec {
         step: p.step as u64,
         parent_run: p.parent.map(|q| run_id(plan, cell, q)),
     };
-    let seed = seeds::run_seed(
-        cell_seed(
-            plan.seed,
-            cell.grid_index * plan.controllers.len() as u64 + cell.controller as u64,
-        ),
-        p.index,
-    );
+    // The seed of the point's own normals (see `Subset`): its cell's seed and its index.
+    let seed = seeds::run_seed(cell.subset.seed(), p.index);
     plan.rare_event_spec(id, &p.z[..cell.axes], seed, tag)
 }
 
