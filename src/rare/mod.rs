@@ -12,6 +12,7 @@
 //! axis through its distribution's quantile of Φ(z), the measurement noise as the normals
 //! themselves) and returns the margin `g` (positive when safe).
 
+pub mod cmaes;
 pub mod estimate;
 pub mod json;
 pub mod subset;
