@@ -26,6 +26,8 @@ pub enum Purpose {
     Bootstrap = 4,
     /// Subset simulation's cells (the seeds their normals derive from).
     RareEvent = 5,
+    /// Worst-case searches' uniform points and restart means.
+    WorstCase = 6,
 }
 
 /// The stream for `purpose` under `seed`.

@@ -128,6 +128,11 @@ impl CmaEs {
         self.mean.as_slice()
     }
 
+    /// Index of the next generation's first point.
+    pub fn next_index(&self) -> u64 {
+        self.next_index
+    }
+
     /// Generations told.
     pub fn generation(&self) -> u64 {
         self.generation

@@ -16,6 +16,10 @@ pub mod cmaes;
 pub mod estimate;
 pub mod json;
 pub mod subset;
+pub mod worst_case;
 
 pub use estimate::{level_cov, LevelCov};
 pub use subset::{Point, Subset, SubsetError, SubsetEstimate, SubsetLevel, SubsetSettings};
+pub use worst_case::{
+    Candidate, SearchMethod, WorstCase, WorstCaseError, WorstCaseResult, WorstCaseSettings,
+};

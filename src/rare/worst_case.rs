@@ -1,0 +1,555 @@
+//! The worst case in a box: minimise the margin `g` over bounded uncertain parameters, by
+//! CMA-ES ([`super::cmaes`]) or by random search at the same budget, as a state machine
+//! ([`WorstCase::next_batch`] gives the points, [`WorstCase::observe`] takes their `g`).
+//!
+//! The search works in the unit cube `[0, 1]^d`; the caller maps a coordinate `u` to its
+//! parameter (`lo + (hi − lo) u` for `uniform = [lo, hi]`). CMA-ES samples the whole real line
+//! and each coordinate is folded into the cube by reflection at its faces (`u = x mod 2`,
+//! reflected when above 1), so that it can reach a face, where worst cases of monotone effects
+//! lie, without a penalty that would mix units with `g`. It starts at the cube's centre with
+//! `σ₀ = sigma0` (a third of the width by default, pycma's advice for a bounded search) and
+//! restarts with the population doubled (IPOP, Auger & Hansen 2005) from a uniform random
+//! mean when it has converged (its spread below 10⁻⁸) or its values stay flat (within 10⁻¹²
+//! over 10 generations); the best point over all restarts is the result. Random search draws
+//! batches of λ uniform points.
+//!
+//! A search stops when its budget of runs is spent, or at the first `g = −∞` (a state that
+//! became non-finite: nothing is worse). Every number is a pure function of the seed and the
+//! `g` values observed: point `k` draws its numbers from `run_seed(seed, k)`, the mean of
+//! restart `r` from `run_seed(splitmix64(seed), r)`, so feeding back the rows on disk replays
+//! the search exactly.
+
+use super::cmaes::{default_population, ranking, CmaEs};
+use crate::seeds::{self, run_seed, splitmix64};
+use crate::ParamError;
+use rand::RngExt;
+use serde::{Deserialize, Serialize};
+use std::sync::Arc;
+
+/// How to search.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum SearchMethod {
+    /// CMA-ES with reflection at the box's faces and IPOP restarts.
+    Cmaes,
+    /// Independent uniform points.
+    Random,
+}
+
+impl SearchMethod {
+    pub fn name(self) -> &'static str {
+        match self {
+            SearchMethod::Cmaes => "cmaes",
+            SearchMethod::Random => "random",
+        }
+    }
+}
+
+/// The search's parameters (`[worst_case]` in an experiment file).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct WorstCaseSettings {
+    /// Default CMA-ES.
+    pub method: SearchMethod,
+    /// Runs per cell. Default 400.
+    pub budget_runs: u64,
+    /// λ: points per generation (CMA-ES's first population; random search's batch). Default
+    /// `4 + ⌊3 ln d⌋`.
+    pub population: Option<u64>,
+    /// CMA-ES's initial step, in box widths; in (0, 1]. Default 0.3.
+    pub sigma0: f64,
+}
+
+impl Default for WorstCaseSettings {
+    fn default() -> Self {
+        WorstCaseSettings {
+            method: SearchMethod::Cmaes,
+            budget_runs: 400,
+            population: None,
+            sigma0: 0.3,
+        }
+    }
+}
+
+impl WorstCaseSettings {
+    /// Check the values; the error names the field.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        if let Some(l) = self.population {
+            if l < 2 {
+                return Err(ParamError::new(
+                    "population",
+                    format!("{l} points per generation is too few: give 2 or more"),
+                ));
+            }
+            if l > self.budget_runs {
+                return Err(ParamError::new(
+                    "population",
+                    format!(
+                        "{l} points per generation exceed budget_runs = {}: raise the budget or lower the population",
+                        self.budget_runs
+                    ),
+                ));
+            }
+        }
+        if self.budget_runs < 2 {
+            return Err(ParamError::new(
+                "budget_runs",
+                format!("{} runs cannot search: give 2 or more", self.budget_runs),
+            ));
+        }
+        if !(self.sigma0 > 0.0 && self.sigma0 <= 1.0) {
+            return Err(ParamError::new(
+                "sigma0",
+                format!("must be in (0, 1] (box widths), got {}", self.sigma0),
+            ));
+        }
+        Ok(())
+    }
+
+    /// λ in `dims` dimensions.
+    pub fn population_for(&self, dims: usize) -> u64 {
+        self.population
+            .unwrap_or(default_population(dims) as u64)
+            .min(self.budget_runs)
+    }
+}
+
+/// A point to evaluate: its index in the search (0, 1, … in order of asking) and its
+/// coordinates in the unit cube.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Candidate {
+    pub index: u64,
+    pub u: Arc<[f64]>,
+}
+
+/// The best value after a batch.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct BestSoFar {
+    /// Runs spent.
+    pub runs: u64,
+    /// The smallest `g` among them, m.
+    #[serde(with = "super::json::float")]
+    pub g: f64,
+}
+
+/// The search's result.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct WorstCaseResult {
+    pub method: SearchMethod,
+    /// The smallest `g` found, m (−∞: a state became non-finite).
+    #[serde(with = "super::json::float")]
+    pub best_g: f64,
+    /// Its point's index, and its coordinates in the unit cube.
+    pub best_index: u64,
+    pub best_u: Vec<f64>,
+    pub runs: u64,
+    /// Runs spent until the first `g ≤ 0` (a failure), if any.
+    pub runs_to_failure: Option<u64>,
+    /// CMA-ES restarts (0 for random search).
+    pub restarts: u32,
+    /// Why it stopped: "budget" or "non-finite state".
+    pub stopped: String,
+    /// The best `g` after each batch.
+    pub history: Vec<BestSoFar>,
+}
+
+/// Errors of [`WorstCase::observe`].
+#[derive(Debug, thiserror::Error)]
+pub enum WorstCaseError {
+    #[error(transparent)]
+    Param(#[from] ParamError),
+    #[error("observe() without a batch in flight")]
+    NoBatch,
+    #[error("{given} values for a batch of {expected} points")]
+    BatchSize { given: usize, expected: usize },
+}
+
+/// The state machine (see the module doc).
+#[derive(Debug)]
+pub struct WorstCase {
+    settings: WorstCaseSettings,
+    dims: usize,
+    seed: u64,
+    cma: Option<CmaEs>,
+    /// CMA-ES's unfolded points of the batch in flight.
+    pending: Option<(Vec<Candidate>, Vec<Vec<f64>>)>,
+    spent: u64,
+    restarts: u32,
+    /// Best values of the current CMA-ES run's generations (flatness test).
+    recent: Vec<f64>,
+    best: Option<(f64, u64, Arc<[f64]>)>,
+    runs_to_failure: Option<u64>,
+    history: Vec<BestSoFar>,
+    stopped: Option<String>,
+}
+
+/// Generations whose values must stay within [`FLAT_G`] for a restart.
+const FLAT_GENERATIONS: usize = 10;
+const FLAT_G: f64 = 1e-12;
+/// Spread (σ × longest axis, box widths) below which CMA-ES has converged.
+const TOL_SPREAD: f64 = 1e-8;
+
+/// `x` folded into [0, 1] by reflection at 0 and 1.
+pub fn reflect(x: f64) -> f64 {
+    let t = x.rem_euclid(2.0);
+    if t > 1.0 {
+        2.0 - t
+    } else {
+        t
+    }
+}
+
+impl WorstCase {
+    /// A search over `dims ≥ 1` unit coordinates seeded by `seed`.
+    pub fn new(
+        settings: WorstCaseSettings,
+        dims: usize,
+        seed: u64,
+    ) -> Result<WorstCase, ParamError> {
+        settings.validate()?;
+        if dims == 0 {
+            return Err(ParamError::new(
+                "dims",
+                "no bounded parameter to search: give random axes with uniform = [lo, hi]",
+            ));
+        }
+        let cma = match settings.method {
+            SearchMethod::Cmaes => Some(CmaEs::new(
+                &vec![0.5; dims],
+                settings.sigma0,
+                settings.population_for(dims) as usize,
+                seed,
+                0,
+            )),
+            SearchMethod::Random => None,
+        };
+        Ok(WorstCase {
+            settings,
+            dims,
+            seed,
+            cma,
+            pending: None,
+            spent: 0,
+            restarts: 0,
+            recent: vec![],
+            best: None,
+            runs_to_failure: None,
+            history: vec![],
+            stopped: None,
+        })
+    }
+
+    pub fn settings(&self) -> &WorstCaseSettings {
+        &self.settings
+    }
+
+    pub fn dims(&self) -> usize {
+        self.dims
+    }
+
+    pub fn seed(&self) -> u64 {
+        self.seed
+    }
+
+    pub fn is_done(&self) -> bool {
+        self.stopped.is_some()
+    }
+
+    /// The next points (the same batch again until observed); `None` once done. The last
+    /// batch is cut to the budget.
+    pub fn next_batch(&mut self) -> Option<&[Candidate]> {
+        if self.stopped.is_some() {
+            return None;
+        }
+        if self.pending.is_none() {
+            let left = self.settings.budget_runs - self.spent;
+            let (points, raw) = match &mut self.cma {
+                Some(es) => {
+                    let (first, xs) = es.ask();
+                    let points = xs
+                        .iter()
+                        .take(left as usize)
+                        .enumerate()
+                        .map(|(k, x)| Candidate {
+                            index: first + k as u64,
+                            u: x.iter().map(|v| reflect(*v)).collect(),
+                        })
+                        .collect();
+                    (points, xs)
+                }
+                None => {
+                    let n = self.settings.population_for(self.dims).min(left);
+                    let points = (self.spent..self.spent + n)
+                        .map(|index| {
+                            let mut rng = seeds::stream(
+                                run_seed(self.seed, index),
+                                seeds::Purpose::WorstCase,
+                            );
+                            Candidate {
+                                index,
+                                u: (0..self.dims).map(|_| rng.random::<f64>()).collect(),
+                            }
+                        })
+                        .collect();
+                    (points, vec![])
+                }
+            };
+            self.pending = Some((points, raw));
+        }
+        self.pending.as_ref().map(|(p, _)| p.as_slice())
+    }
+
+    /// The `g` of the batch's points, in its order (NaN: a run that could not be scored,
+    /// ranked last).
+    pub fn observe(&mut self, g: &[f64]) -> Result<(), WorstCaseError> {
+        let (points, raw) = self.pending.take().ok_or(WorstCaseError::NoBatch)?;
+        if g.len() != points.len() {
+            let expected = points.len();
+            self.pending = Some((points, raw));
+            return Err(WorstCaseError::BatchSize {
+                given: g.len(),
+                expected,
+            });
+        }
+        for (p, &v) in points.iter().zip(g) {
+            self.spent += 1;
+            if v <= 0.0 && self.runs_to_failure.is_none() {
+                self.runs_to_failure = Some(self.spent);
+            }
+            if self.best.as_ref().is_none_or(|b| v < b.0) {
+                self.best = Some((v, p.index, p.u.clone()));
+            }
+        }
+        let best_g = self.best.as_ref().map_or(f64::NAN, |b| b.0);
+        self.history.push(BestSoFar {
+            runs: self.spent,
+            g: best_g,
+        });
+        if best_g == f64::NEG_INFINITY {
+            self.stopped = Some("non-finite state".into());
+        } else if self.spent >= self.settings.budget_runs {
+            self.stopped = Some("budget".into());
+        } else if self.cma.is_some() {
+            self.tell(g);
+        }
+        Ok(())
+    }
+
+    /// CMA-ES's update, and a restart when it has converged or gone flat.
+    fn tell(&mut self, g: &[f64]) {
+        let es = self.cma.as_mut().expect("CMA-ES");
+        es.tell(g);
+        let best = g[ranking(g)[0]];
+        self.recent.push(best);
+        let flat = self.recent.len() >= FLAT_GENERATIONS && {
+            let tail = &self.recent[self.recent.len() - FLAT_GENERATIONS..];
+            let (lo, hi) = tail
+                .iter()
+                .chain(g)
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+                    (a.min(*v), b.max(*v))
+                });
+            hi - lo <= FLAT_G
+        };
+        if flat || es.spread() < TOL_SPREAD {
+            self.restarts += 1;
+            let lambda = 2 * es.population();
+            let mut rng = seeds::stream(
+                run_seed(splitmix64(self.seed), self.restarts as u64),
+                seeds::Purpose::WorstCase,
+            );
+            let mean: Vec<f64> = (0..self.dims).map(|_| rng.random::<f64>()).collect();
+            let first = es.next_index();
+            self.cma = Some(CmaEs::new(
+                &mean,
+                self.settings.sigma0,
+                lambda,
+                self.seed,
+                first,
+            ));
+            self.recent.clear();
+        }
+    }
+
+    /// The result so far (final once [`Self::is_done`]).
+    pub fn result(&self) -> WorstCaseResult {
+        let (best_g, best_index, best_u) = match &self.best {
+            Some((g, i, u)) => (*g, *i, u.to_vec()),
+            None => (f64::NAN, 0, vec![]),
+        };
+        WorstCaseResult {
+            method: self.settings.method,
+            best_g,
+            best_index,
+            best_u,
+            runs: self.spent,
+            runs_to_failure: self.runs_to_failure,
+            restarts: self.restarts,
+            stopped: self.stopped.clone().unwrap_or_else(|| "running".into()),
+            history: self.history.clone(),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn run(
+        method: SearchMethod,
+        budget: u64,
+        seed: u64,
+        f: impl Fn(&[f64]) -> f64,
+    ) -> WorstCaseResult {
+        let settings = WorstCaseSettings {
+            method,
+            budget_runs: budget,
+            ..Default::default()
+        };
+        let mut s = WorstCase::new(settings, 4, seed).unwrap();
+        while let Some(b) = s.next_batch() {
+            let g: Vec<f64> = b.iter().map(|c| f(&c.u)).collect();
+            s.observe(&g).unwrap();
+        }
+        s.result()
+    }
+
+    /// A smooth margin with its minimum −1 at an interior point, off the diagonal, and a
+    /// rotated, ill-conditioned valley: CMA-ES must find it to 1e-6, random search cannot.
+    fn valley(u: &[f64]) -> f64 {
+        let c = [0.3, 0.7, 0.55, 0.2];
+        let d: Vec<f64> = u.iter().zip(c).map(|(a, b)| a - b).collect();
+        let s = d[0] + d[1];
+        let t = d[0] - d[1];
+        -1.0 + 100.0 * s * s + t * t + 10.0 * d[2] * d[2] + d[3] * d[3]
+    }
+
+    #[test]
+    fn reflection_folds_the_line_into_the_cube() {
+        for (x, u) in [
+            (0.25, 0.25),
+            (1.25, 0.75),
+            (-0.25, 0.25),
+            (2.5, 0.5),
+            (-1.75, 0.25),
+            (1.0, 1.0),
+            (0.0, 0.0),
+        ] {
+            assert!((reflect(x) - u).abs() < 1e-15, "{x} → {}", reflect(x));
+        }
+    }
+
+    #[test]
+    fn cmaes_finds_an_interior_minimum_and_beats_random_search() {
+        let mut wins = 0;
+        for seed in 0..10 {
+            let c = run(SearchMethod::Cmaes, 1200, seed, valley);
+            let r = run(SearchMethod::Random, 1200, seed, valley);
+            assert_eq!((c.runs, r.runs), (1200, 1200));
+            assert!(
+                c.best_g < -1.0 + 1e-6,
+                "seed {seed}: CMA-ES at {}",
+                c.best_g
+            );
+            // The true minimum is −1: nothing found may lie below it.
+            assert!(c.best_g >= -1.0 && r.best_g >= -1.0);
+            wins += (c.best_g < r.best_g) as u32;
+        }
+        assert_eq!(wins, 10);
+    }
+
+    #[test]
+    fn reaches_a_corner_through_reflection() {
+        // Worst at u = (1, 0, 1, 0): a monotone effect per parameter.
+        let corner = |u: &[f64]| u[1] + u[3] - u[0] - u[2];
+        let c = run(SearchMethod::Cmaes, 800, 3, corner);
+        assert!(c.best_g < -2.0 + 1e-4, "{}", c.best_g);
+    }
+
+    #[test]
+    fn budget_is_exact_and_the_search_is_a_function_of_its_seed() {
+        let f = |u: &[f64]| u.iter().map(|v| (v - 0.4).powi(2)).sum::<f64>();
+        let a = run(SearchMethod::Cmaes, 101, 5, f);
+        assert_eq!(a.runs, 101);
+        assert_eq!(a.history.last().unwrap().runs, 101);
+        assert!(
+            a.history.windows(2).all(|w| w[1].g <= w[0].g),
+            "best so far never rises"
+        );
+        let b = run(SearchMethod::Cmaes, 101, 5, f);
+        assert_eq!(format!("{a:?}"), format!("{b:?}"));
+        assert_ne!(a.best_u, run(SearchMethod::Cmaes, 101, 6, f).best_u);
+        let r = run(SearchMethod::Random, 101, 5, f);
+        assert_eq!(r.runs, 101);
+        assert!(r.best_u.iter().all(|u| (0.0..1.0).contains(u)));
+    }
+
+    #[test]
+    fn stops_at_a_non_finite_state_and_counts_runs_to_failure() {
+        let f = |u: &[f64]| {
+            if u[0] > 0.9 {
+                f64::NEG_INFINITY
+            } else {
+                1.0 - u[0]
+            }
+        };
+        let c = run(SearchMethod::Cmaes, 2000, 1, f);
+        assert_eq!(c.best_g, f64::NEG_INFINITY);
+        assert_eq!(c.stopped, "non-finite state");
+        assert!(c.runs < 2000);
+        // g ≤ 0 first happens at the first −∞ here (g > 0.1 elsewhere).
+        assert!(c.runs_to_failure.unwrap() <= c.runs);
+    }
+
+    #[test]
+    fn a_flat_margin_restarts_with_a_doubled_population() {
+        let c = run(SearchMethod::Cmaes, 600, 2, |_| 0.5);
+        assert!(c.restarts >= 2, "{c:?}");
+        assert_eq!(c.runs, 600);
+        assert_eq!(c.best_index, 0, "ties keep the first point");
+    }
+
+    #[test]
+    fn settings_are_checked_by_name() {
+        let bad = [
+            (
+                WorstCaseSettings {
+                    budget_runs: 1,
+                    ..Default::default()
+                },
+                "budget_runs",
+            ),
+            (
+                WorstCaseSettings {
+                    population: Some(1),
+                    ..Default::default()
+                },
+                "population",
+            ),
+            (
+                WorstCaseSettings {
+                    population: Some(500),
+                    ..Default::default()
+                },
+                "population",
+            ),
+            (
+                WorstCaseSettings {
+                    sigma0: 0.0,
+                    ..Default::default()
+                },
+                "sigma0",
+            ),
+            (
+                WorstCaseSettings {
+                    sigma0: 1.5,
+                    ..Default::default()
+                },
+                "sigma0",
+            ),
+        ];
+        for (s, param) in bad {
+            assert_eq!(s.validate().unwrap_err().param, param);
+        }
+        assert!(WorstCase::new(WorstCaseSettings::default(), 0, 1).is_err());
+    }
+}
