@@ -45,7 +45,7 @@ fn row(c: &crate::exec::rare_event::CellState) -> Vec<String> {
     } else {
         c.grid.join(", ")
     };
-    let Some(e) = &c.estimate else {
+    let Some(e) = &c.result else {
         let mut r = vec![c.controller.clone(), grid];
         r.extend(std::iter::repeat_n("-".to_string(), 6));
         r.push("running".into());
@@ -138,7 +138,7 @@ pub fn levels_table(state: &RareEventState) -> Table {
         ],
     );
     for c in &state.cells {
-        let Some(e) = &c.estimate else { continue };
+        let Some(e) = &c.result else { continue };
         for l in &e.levels {
             t.push(vec![
                 c.controller.clone(),

@@ -15,6 +15,8 @@ pub mod adaptive;
 mod error;
 mod output;
 pub mod rare_event;
+pub mod search;
+pub mod worst_case;
 pub mod record;
 pub mod replay;
 mod simulate;

@@ -81,6 +81,9 @@ pub struct ExperimentFile {
     /// `[rare_event]`: each cell's failure probability by subset simulation (see
     /// [`crate::experiment::rare_event`]).
     pub rare_event: Option<crate::experiment::rare_event::RareEventFile>,
+    /// `[worst_case]`: each cell's worst margin over a box of parameters (see
+    /// [`crate::experiment::worst_case`]).
+    pub worst_case: Option<crate::experiment::worst_case::WorstCaseFile>,
 }
 
 /// Overrides of [`crate::model::RobotParams`].

@@ -8,6 +8,7 @@ pub mod plan;
 pub mod rare_event;
 mod resolve;
 pub mod saltelli;
+pub mod worst_case;
 
 pub use axes::{AxisName, AxisValue, Distribution};
 pub use file::ExperimentFile;

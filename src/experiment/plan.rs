@@ -121,6 +121,9 @@ pub struct Plan {
     /// `[rare_event]`: subset simulation per cell; `replicates` is then every point index a
     /// cell can use (the run-id layout), while the algorithm decides which runs happen.
     pub rare_event: Option<super::rare_event::RareEvent>,
+    /// `[worst_case]`: a search per cell; `replicates` is then its budget (the run-id layout),
+    /// while the search decides which runs happen.
+    pub worst_case: Option<super::worst_case::WorstCase>,
     /// Assumption 1 for every reference a run can have, checked once with the base horizon,
     /// step and δr.
     pub(super) reference_checks: Vec<(ReferenceSpec, Result<(), ParamError>)>,
@@ -263,6 +266,19 @@ impl Plan {
         }
         values.sort_by_key(|(a, _)| *a);
         self.spec_from(run_id, seed, values, None, Some(tag))
+    }
+
+    /// A `[worst_case]` run: run `run_id`'s grid point and controller with its random axes at
+    /// the quantiles `u` (a point of the unit cube), and the noise of `seed`.
+    pub fn worst_case_spec(&self, run_id: u64, u: &[f64], seed: u64) -> RunSpec {
+        debug_assert_eq!(u.len(), self.random.len());
+        let (grid_index, _, _) = self.place(run_id);
+        let mut values = self.grid_values(grid_index);
+        for (r, u) in self.random.iter().zip(u) {
+            values.push((r.axis, r.dist.quantile(*u)));
+        }
+        values.sort_by_key(|(a, _)| *a);
+        self.spec_from(run_id, seed, values, None, None)
     }
 
     /// (grid index, replicate, controller index) of `run_id` (see the module doc).

@@ -123,6 +123,11 @@ pub(super) fn resolve(
         .map_or(replicates, |d| d.settings.max_replicates);
     let (sensitivity, rare_event, replicates) =
         resolve_layouts(&raw, &random, adaptive.is_some(), replicates, file)?;
+    let other = adaptive.is_some() || sensitivity.is_some() || rare_event.is_some();
+    let worst_case = resolve_worst_case(&raw, &random, other, file)?;
+    let replicates = worst_case
+        .as_ref()
+        .map_or(replicates, |w| w.settings.budget_runs);
     let (design_kind, design) =
         resolve_design(&raw, adaptive.is_some(), random.len(), replicates, file)?;
     let plan = Plan {
@@ -146,6 +151,7 @@ pub(super) fn resolve(
         design_kind,
         sensitivity,
         rare_event,
+        worst_case,
     };
     // The size first: it is cheap, and checking every value of a huge grid is not.
     check_size(&plan, file)?;
@@ -235,6 +241,44 @@ fn resolve_rare_event(
         ));
     }
     super::rare_event::RareEvent::new(r)
+        .map(Some)
+        .map_err(|(key, message)| invalid(file, &key, message))
+}
+
+/// `[worst_case]`: a search per cell over the box the random axes span, which sets the run-id
+/// layout itself.
+fn resolve_worst_case(
+    raw: &ExperimentFile,
+    random: &[super::plan::RandomAxis],
+    other_design: bool,
+    file: &str,
+) -> Result<Option<super::worst_case::WorstCase>, ExperimentError> {
+    use super::axes::Distribution;
+    let Some(w) = &raw.worst_case else {
+        return Ok(None);
+    };
+    if other_design {
+        return Err(invalid(file, "worst_case", "cannot be combined with [adaptive], [sensitivity] or [rare_event] (each decides which runs happen); run them as separate experiments"));
+    }
+    if raw.replicates.is_some() {
+        return Err(invalid(file, "replicates", "[worst_case] decides the runs per cell itself (budget_runs); remove `replicates`"));
+    }
+    if raw.design.is_some_and(|d| d != crate::design::DesignKind::Iid) {
+        return Err(invalid(file, "design", "[worst_case] places its points itself; remove `design`"));
+    }
+    if random.is_empty() {
+        return Err(invalid(file, "axes", "[worst_case] searches the box its random axes span, and there is none: give e.g. mass_error = { uniform = [-0.2, 0.2] }"));
+    }
+    for r in random {
+        if !matches!(r.dist, Distribution::Uniform(..) | Distribution::LogUniform(..)) {
+            return Err(invalid(
+                file,
+                &format!("axes.{}", r.axis.key()),
+                format!("is {}, which has no box to search; give its bounds as uniform = [lo, hi] (or log_uniform), or make it a grid axis", r.dist.describe()),
+            ));
+        }
+    }
+    super::worst_case::WorstCase::new(w, raw.seed)
         .map(Some)
         .map_err(|(key, message)| invalid(file, &key, message))
 }

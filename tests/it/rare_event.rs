@@ -68,7 +68,7 @@ fn outcome(dir: &Path) -> (Vec<String>, Vec<Vec<Cell>>) {
     let est = s
         .cells
         .iter()
-        .map(|c| serde_json::to_string(&c.estimate).unwrap())
+        .map(|c| serde_json::to_string(&c.result).unwrap())
         .collect();
     (est, rows(dir))
 }
@@ -98,7 +98,7 @@ fn rare_event_runs_are_deterministic_and_resume_bit_identically() {
     let want = outcome(&one);
     let state = read_state(&one).unwrap().unwrap();
     for c in &state.cells {
-        let e = c.estimate.as_ref().unwrap();
+        let e = c.result.as_ref().unwrap();
         assert!(e.reached && e.levels.len() >= 2, "{e:?}");
         assert!(e.probability > 1e-4 && e.probability < 0.1, "{e:?}");
     }
@@ -209,7 +209,7 @@ fn run_summarize_and_replay_through_the_cli() {
         .unwrap();
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(v["status"], "complete");
-    assert_eq!(v["cells"][0]["estimate"]["levels"][0]["threshold"], "inf");
+    assert_eq!(v["cells"][0]["result"]["levels"][0]["threshold"], "inf");
     // A run of the first cell's level 2, from its rows.
     let (names, all) = read_rows(std::slice::from_ref(&dir)).unwrap();
     let col = |n: &str| names.iter().position(|x| x == n).unwrap();
@@ -293,7 +293,7 @@ fn subset_simulation_agrees_with_a_million_monte_carlo_runs() {
         )
         .unwrap();
         let s = read_state(&dir).unwrap().unwrap();
-        estimates.push(s.cells[0].estimate.clone().unwrap());
+        estimates.push(s.cells[0].result.clone().unwrap());
     }
     let k = estimates.len() as f64;
     let mean = estimates.iter().map(|e| e.probability).sum::<f64>() / k;

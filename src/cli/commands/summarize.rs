@@ -84,7 +84,7 @@ fn rare_event(a: &SummarizeArgs, state: &crate::exec::rare_event::RareEventState
             serde_json::to_string_pretty(&serde_json::json!({
                 "experiment": {"name": state.experiment_name, "hash": state.experiment_hash},
                 "status": state.status,
-                "settings": state.settings,
+                "settings": state.method.settings,
                 "runs": state.runs,
                 "wall_s": state.wall_s,
                 "cells": state.cells,
@@ -95,7 +95,7 @@ fn rare_event(a: &SummarizeArgs, state: &crate::exec::rare_event::RareEventState
         FormatArg::Markdown => format!("{}\n{}", t.to_markdown(), l.to_markdown()),
         FormatArg::Csv => t.to_csv(),
         _ => {
-            let s = &state.settings;
+            let s = &state.method.settings;
             format!(
                 "subset simulation of \"{}\": N = {} per level, p0 = {}, ρ = {}, {} runs in {:.1} s ({})\nδ: Au & Beck's coefficient of variation from the chains' correlation; interval p̂·exp(±1.96δ)\n{}\nlevels:\n{}",
                 state.experiment_name,

@@ -1,0 +1,72 @@
+//! `[worst_case]`: in each cell, the smallest margin `g` over a box of uncertain parameters,
+//! by CMA-ES or random search ([`crate::rare::worst_case`]).
+//!
+//! The box is the experiment's random axes, each given as `uniform = [lo, hi]` (or
+//! `log_uniform`): the search moves a point of the unit cube, and coordinate `u` of an axis is
+//! its quantile, `lo + (hi − lo) u`. Grid axes and controllers make cells as in any sweep, so
+//! a hold, a delay or a reference is compared cell by cell. The measurement noise is whatever
+//! the file sets (`[loop] noise_scale`, default 0: none), with one realisation for every run
+//! of the search, that of `noise_seed` (default the master seed): the margin is then a
+//! deterministic function of the parameters, which a search needs.
+//!
+//! Run ids keep the plain layout with `replicate` = the point's index in its cell's search
+//! (0, 1, … in the order evaluated) and `replicates = budget_runs`.
+
+use crate::rare::{SearchMethod, WorstCaseSettings};
+use serde::Deserialize;
+
+/// The `[worst_case]` table of an experiment file.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(
+    deny_unknown_fields,
+    expecting = "a [worst_case] table, e.g. method = \"cmaes\" and budget_runs = 400"
+)]
+pub struct WorstCaseFile {
+    /// `"cmaes"` (default) or `"random"`.
+    pub method: Option<String>,
+    pub budget_runs: Option<u64>,
+    pub population: Option<u64>,
+    pub sigma0: Option<f64>,
+    /// The seed of the one noise realisation all runs share (default the master seed).
+    pub noise_seed: Option<u64>,
+}
+
+/// A resolved `[worst_case]`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct WorstCase {
+    pub settings: WorstCaseSettings,
+    pub noise_seed: u64,
+}
+
+/// Why a `[worst_case]` table is refused: the key and the message.
+pub type WorstCaseError = (String, String);
+
+impl WorstCase {
+    /// Validate the table (the error names the key under `worst_case.`).
+    pub fn new(raw: &WorstCaseFile, master_seed: u64) -> Result<WorstCase, WorstCaseError> {
+        let method = match raw.method.as_deref() {
+            None | Some("cmaes") => SearchMethod::Cmaes,
+            Some("random") => SearchMethod::Random,
+            Some(m) => {
+                return Err((
+                    "worst_case.method".into(),
+                    format!("\"{m}\" is not a method; use \"cmaes\" or \"random\""),
+                ))
+            }
+        };
+        let d = WorstCaseSettings::default();
+        let settings = WorstCaseSettings {
+            method,
+            budget_runs: raw.budget_runs.unwrap_or(d.budget_runs),
+            population: raw.population,
+            sigma0: raw.sigma0.unwrap_or(d.sigma0),
+        };
+        settings
+            .validate()
+            .map_err(|e| (format!("worst_case.{}", e.param), e.message))?;
+        Ok(WorstCase {
+            settings,
+            noise_seed: raw.noise_seed.unwrap_or(master_seed),
+        })
+    }
+}
