@@ -11,3 +11,4 @@ pub mod render;
 pub mod report;
 pub mod sensitivity;
 pub mod sobol_indices;
+pub mod worst_case;

@@ -15,12 +15,12 @@ pub mod adaptive;
 mod error;
 mod output;
 pub mod rare_event;
-pub mod search;
-pub mod worst_case;
 pub mod record;
 pub mod replay;
+pub mod search;
 mod simulate;
 mod sweep;
+pub mod worst_case;
 
 pub use crate::store::layout::{part_path, shard_lock_path};
 pub use crate::store::Shard;

@@ -202,7 +202,7 @@ pub fn point_normals(
     let Some(state) = read_state(dir)? else {
         return Ok(None);
     };
-    let job = search::find_job(plan, dir, &state.parts, cells(plan)?, wanted)?;
+    let job = search::find_job(plan, dir, &state.shard, &state.parts, cells(plan)?, wanted)?;
     Ok(job.map(|j| (j.spec, j.normals.expect("subset runs carry normals").0)))
 }
 

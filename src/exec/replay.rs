@@ -90,6 +90,9 @@ pub fn replay(
     if let Some(state) = super::rare_event::read_state(dir)? {
         return replay_rare_event(dir, &state, run_id, trace, registry);
     }
+    if let Some(state) = super::worst_case::read_state(dir)? {
+        return replay_worst_case(dir, &state, run_id, trace, registry);
+    }
     let manifests = Manifest::read_all(dir)?;
     let Some((mpath, any)) = manifests.first() else {
         return Err(ReplayError::NotASweep(dir.to_path_buf()));
@@ -139,38 +142,96 @@ fn replay_rare_event(
     trace: bool,
     registry: &crate::Registry,
 ) -> Result<Replay, ReplayError> {
-    let plan = Plan::from_toml_with(&state.experiment_toml, &state.experiment_name, registry)
-        .map_err(|e| ReplayError::Experiment {
-            path: dir.join(super::rare_event::STATE_FILE),
-            message: e.to_string(),
-        })?;
+    let plan = search_plan(
+        dir,
+        super::rare_event::STATE_FILE,
+        &state.experiment_toml,
+        &state.experiment_name,
+        registry,
+    )?;
+    let (spec, z) = super::rare_event::point_normals(&plan, dir, run_id)?
+        .ok_or_else(|| not_run(dir, run_id, "rare-event"))?;
+    let normals = z[plan.random.len()..].to_vec();
+    replay_search(dir, &plan, &state.parts, spec, Some(&normals), trace)
+}
+
+/// Replay a `[worst_case]` run: its point rebuilt by replaying the search on the rows before
+/// it ([`super::worst_case::find_run`]), then simulated with the search's noise seed.
+fn replay_worst_case(
+    dir: &Path,
+    state: &super::worst_case::WorstCaseState,
+    run_id: u64,
+    trace: bool,
+    registry: &crate::Registry,
+) -> Result<Replay, ReplayError> {
+    let plan = search_plan(
+        dir,
+        super::worst_case::STATE_FILE,
+        &state.experiment_toml,
+        &state.experiment_name,
+        registry,
+    )?;
+    let spec = super::worst_case::find_run(&plan, dir, run_id)?
+        .ok_or_else(|| not_run(dir, run_id, "worst-case"))?;
+    replay_search(dir, &plan, &state.parts, spec, None, trace)
+}
+
+fn search_plan(
+    dir: &Path,
+    state_file: &str,
+    toml: &str,
+    name: &str,
+    registry: &crate::Registry,
+) -> Result<Plan, ReplayError> {
+    Plan::from_toml_with(toml, name, registry).map_err(|e| ReplayError::Experiment {
+        path: dir.join(state_file),
+        message: e.to_string(),
+    })
+}
+
+fn not_run(dir: &Path, run_id: u64, kind: &str) -> ReplayError {
+    ReplayError::NotOnDisk {
+        run_id,
+        why: format!("no step of the {kind} run in {} ran it", dir.display()),
+    }
+}
+
+/// Simulate a search's run `spec` (with explicit `normals`, or its seed's stream) and compare
+/// it with its row in the parts `parts` of `dir`.
+fn replay_search(
+    dir: &Path,
+    plan: &Plan,
+    parts: &[super::search::PartEntry],
+    spec: crate::experiment::RunSpec,
+    normals: Option<&[f64]>,
+    trace: bool,
+) -> Result<Replay, ReplayError> {
+    let run_id = spec.run_id;
     let not_on_disk = |why: String| ReplayError::NotOnDisk { run_id, why };
-    let (spec, z) = super::rare_event::point_normals(&plan, dir, run_id)?.ok_or_else(|| {
-        not_on_disk(format!(
-            "no step of the rare-event run in {} ran it",
-            dir.display()
-        ))
-    })?;
-    let normals = &z[plan.random.len()..];
     let t0 = std::time::Instant::now();
-    let (metrics, tr) = match &spec.prepared {
-        None => (super::simulate::invalid_metrics(), None),
-        Some(p) if trace => {
+    let (metrics, tr) = match (&spec.prepared, normals) {
+        (None, _) => (super::simulate::invalid_metrics(), None),
+        (Some(p), Some(z)) if trace => {
             let (m, t) =
-                sim::run_traced_with_normals(p, normals).map_err(|e| not_on_disk(e.to_string()))?;
+                sim::run_traced_with_normals(p, z).map_err(|e| not_on_disk(e.to_string()))?;
             (m, Some(t))
         }
-        Some(p) => (
-            sim::run_with_normals(p, normals).map_err(|e| not_on_disk(e.to_string()))?,
+        (Some(p), Some(z)) => (
+            sim::run_with_normals(p, z).map_err(|e| not_on_disk(e.to_string()))?,
             None,
         ),
+        (Some(p), None) if trace => {
+            let (m, t) = sim::run_traced(p, spec.seed);
+            (m, Some(t))
+        }
+        (Some(p), None) => (sim::run(p, spec.seed), None),
     };
-    let rec = RunRecord::new(&plan, spec, metrics, t0.elapsed().as_secs_f64());
+    let rec = RunRecord::new(plan, spec, metrics, t0.elapsed().as_secs_f64());
     let runs_dir = dir.join(crate::store::layout::RUNS_DIR);
-    for entry in &state.parts {
+    for entry in parts {
         let part = runs_dir.join(&entry.file);
         if let Ok(stored) = stored_row(&part, run_id) {
-            let columns = compare(&plan, &rec, &stored);
+            let columns = compare(plan, &rec, &stored);
             return Ok(Replay {
                 run_id,
                 part,

@@ -57,6 +57,10 @@ pub struct SearchState<M, E> {
     pub schema_version: u32,
     /// "running", "interrupted" or "complete".
     pub status: String,
+    /// The shard `K/N` of the cells this directory holds (cell `c` belongs to shard
+    /// `c mod N + 1`); "1/1" for all.
+    #[serde(default = "whole")]
+    pub shard: String,
     #[serde(flatten)]
     pub method: M,
     /// Every part, in the order written (batch step 0, 1, …).
@@ -66,6 +70,10 @@ pub struct SearchState<M, E> {
     pub runs: u64,
     /// Wall time of the runs, s, summed over sessions.
     pub wall_s: f64,
+}
+
+fn whole() -> String {
+    "1/1".into()
 }
 
 /// One part: all cells' points of one batch step.
@@ -81,6 +89,9 @@ pub struct PartEntry {
 /// One cell.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct CellState<E> {
+    /// Its index among the plan's cells (grid-major), which decides its shard.
+    #[serde(default)]
+    pub cell: u64,
     pub grid_index: u64,
     pub controller: String,
     /// Its grid axis values, `key=value`.
@@ -91,6 +102,9 @@ pub struct CellState<E> {
     pub seed: String,
     /// The result, once final.
     pub result: Option<E>,
+    /// The directory it was read from (set by [`read_set`]; not stored).
+    #[serde(skip)]
+    pub dir: Option<PathBuf>,
 }
 
 /// Errors of a search run.
@@ -111,6 +125,20 @@ pub enum SearchError {
         found: String,
         ours: String,
     },
+    #[error(
+        "{dir} holds shard {found} of this experiment, not {ours}; give each shard its own --out"
+    )]
+    OtherShard {
+        dir: PathBuf,
+        found: String,
+        ours: String,
+    },
+    #[error(
+        "{dir} holds no {kind} run, unlike the first directory named; name the shards of one run"
+    )]
+    NotInSet { dir: PathBuf, kind: &'static str },
+    #[error("{message}")]
+    SetShards { message: String },
     #[error("{path}: {message}; the directory cannot be resumed as it is (move the file away to redo that step)")]
     Corrupt { path: PathBuf, message: String },
     #[error("cell {cell}: {message}")]
@@ -235,6 +263,26 @@ pub struct SearchOptions {
     /// Worker threads; `None` = all cores.
     pub threads: Option<usize>,
     pub resume: bool,
+    /// The cells to run: cell `c` (grid-major index) belongs to shard `c mod N + 1`. Cells are
+    /// independent, so a shard's rows and results are those of the whole run's cells.
+    pub shard: crate::store::Shard,
+}
+
+impl SearchOptions {
+    /// All cells into `out_dir`, on every core, fresh.
+    pub fn new(out_dir: &Path) -> SearchOptions {
+        SearchOptions {
+            out_dir: out_dir.to_path_buf(),
+            threads: None,
+            resume: false,
+            shard: crate::store::Shard::ALL,
+        }
+    }
+}
+
+/// Whether `opts`'s shard holds `place`.
+fn owns(plan: &Plan, shard: crate::store::Shard, place: &Place) -> bool {
+    place.index(plan) % shard.count == shard.index - 1
 }
 
 /// Run (or resume) a search of `kind` with settings `method` over `cells` into
@@ -254,6 +302,7 @@ where
     M: Serialize + DeserializeOwned,
 {
     let t0 = Instant::now();
+    cells.retain(|c| owns(plan, opts.shard, &c.place));
     let dir = &opts.out_dir;
     let runs_dir = dir.join(crate::store::layout::RUNS_DIR);
     std::fs::create_dir_all(&runs_dir).map_err(|source| RunnerError::Io {
@@ -356,11 +405,16 @@ fn simulate_step(plan: &Plan, jobs: &[Job]) -> Vec<RunRecord> {
 
 /// The metrics of a task's runnable jobs, in order (a kind's jobs all carry normals or none).
 fn simulate_task(task: &[Job]) -> Vec<sim::RunMetrics> {
-    let runnable = task.iter().filter_map(|j| j.spec.prepared.as_ref().map(|p| (p, j)));
+    let runnable = task
+        .iter()
+        .filter_map(|j| j.spec.prepared.as_ref().map(|p| (p, j)));
     if task.iter().any(|j| j.normals.is_some()) {
         let with: Vec<(&sim::PreparedRun, &[f64])> = runnable
             .map(|(p, j)| {
-                let (z, k) = j.normals.as_ref().expect("every job of a kind carries normals");
+                let (z, k) = j
+                    .normals
+                    .as_ref()
+                    .expect("every job of a kind carries normals");
                 (p, &z[*k..])
             })
             .collect();
@@ -437,6 +491,11 @@ where
             found: s.experiment_hash,
             ours: plan.hash.clone(),
         }),
+        Some(s) if s.shard != opts.shard.describe() => Err(SearchError::OtherShard {
+            dir: dir.clone(),
+            found: s.shard,
+            ours: opts.shard.describe(),
+        }),
         Some(s) if !opts.resume => Err(SearchError::Exists {
             kind: kind.name,
             dir: dir.clone(),
@@ -453,17 +512,20 @@ where
             skidlab_version: env!("CARGO_PKG_VERSION").into(),
             schema_version: record::SCHEMA_VERSION,
             status: "running".into(),
+            shard: opts.shard.describe(),
             method,
             parts: vec![],
             cells: cells
                 .iter()
                 .map(|c| CellState {
+                    cell: c.place.index(plan),
                     grid_index: c.place.grid_index,
                     controller: plan.controllers[c.place.controller].name().into(),
                     grid: grid_labels(plan, c.place.grid_index),
                     dims: c.algo.dims() as u64,
                     seed: c.algo.seed().to_string(),
                     result: None,
+                    dir: None,
                 })
                 .collect(),
             runs: 0,
@@ -525,7 +587,8 @@ fn write_part(
         source,
     })?;
     let path = part_path(dir, kind, step);
-    let kv = |k: &str, v: &str| parquet::file::metadata::KeyValue::new(k.to_string(), v.to_string());
+    let kv =
+        |k: &str, v: &str| parquet::file::metadata::KeyValue::new(k.to_string(), v.to_string());
     let meta = vec![
         kv("skidlab.experiment_hash", &plan.hash),
         kv("skidlab.experiment_name", &plan.name),
@@ -635,15 +698,24 @@ fn read_margins(path: &Path) -> Result<Vec<(u64, f64)>, crate::store::dataset::D
 pub fn find_job<A: Algorithm>(
     plan: &Plan,
     dir: &Path,
+    shard: &str,
     parts: &[PartEntry],
     mut cells: Vec<Cell<A>>,
     wanted: u64,
 ) -> Result<Option<Job>, SearchError> {
+    let shard = crate::store::Shard::parse(shard).map_err(|e| SearchError::Corrupt {
+        path: dir.to_path_buf(),
+        message: format!("its state file's shard: {e}"),
+    })?;
+    cells.retain(|c| owns(plan, shard, &c.place));
     for k in 0..parts.len() {
         for c in cells.iter_mut().filter(|c| !c.algo.is_done()) {
             let place = c.place;
             let indices = c.algo.batch_indices();
-            if let Some(pos) = indices.iter().position(|i| place.run_id(plan, *i) == wanted) {
+            if let Some(pos) = indices
+                .iter()
+                .position(|i| place.run_id(plan, *i) == wanted)
+            {
                 return Ok(c.algo.batch_jobs(plan, place).into_iter().nth(pos));
             }
         }
@@ -674,8 +746,7 @@ pub struct SearchCheck {
 /// Verify every part of the search in `dir` against its recorded SHA-256. `None` if `dir`
 /// holds no search of `kind`.
 pub fn check(dir: &Path, kind: &Kind) -> Result<Option<SearchCheck>, SearchError> {
-    let Some(state) = read_state::<serde::de::IgnoredAny, serde::de::IgnoredAny>(dir, kind)?
-    else {
+    let Some(state) = read_state::<serde::de::IgnoredAny, serde::de::IgnoredAny>(dir, kind)? else {
         return Ok(None);
     };
     let mut bad = vec![];
@@ -703,4 +774,136 @@ pub fn check(dir: &Path, kind: &Kind) -> Result<Option<SearchCheck>, SearchError
         cells,
         cells_done,
     }))
+}
+
+/// The search directories `dirs` (one per shard, or one for all) read as one: their cells in
+/// plan order, runs and wall time summed. `Ok(None)` if the first holds no search of `kind`.
+/// All must be shards of one experiment, each shard once; the merged status is "complete"
+/// only when every shard is there and complete, and names the missing shards otherwise.
+pub fn read_set<M, E>(
+    dirs: &[PathBuf],
+    kind: &Kind,
+) -> Result<Option<SearchState<M, E>>, SearchError>
+where
+    M: DeserializeOwned,
+    E: DeserializeOwned,
+{
+    let mut states = vec![];
+    for (k, dir) in dirs.iter().enumerate() {
+        match read_state::<M, E>(dir, kind)? {
+            Some(mut s) => {
+                for c in &mut s.cells {
+                    c.dir = Some(dir.clone());
+                }
+                states.push((dir, s))
+            }
+            None if k == 0 => return Ok(None),
+            None => {
+                return Err(SearchError::NotInSet {
+                    dir: dir.clone(),
+                    kind: kind.name,
+                })
+            }
+        }
+    }
+    let (first_dir, mut merged) = states.remove(0);
+    if states.is_empty() {
+        return Ok(Some(merged));
+    }
+    let shard_of = |dir: &Path, s: &str| {
+        crate::store::Shard::parse(s).map_err(|e| SearchError::Corrupt {
+            path: dir.join(kind.state_file),
+            message: format!("its shard: {e}"),
+        })
+    };
+    let count = shard_of(first_dir, &merged.shard)?.count;
+    let mut seen = vec![None::<&Path>; count as usize];
+    seen[shard_of(first_dir, &merged.shard)?.index as usize - 1] = Some(first_dir);
+    let mut complete = merged.status == "complete";
+    for (dir, s) in states {
+        if s.experiment_hash != merged.experiment_hash {
+            return Err(SearchError::Mismatch {
+                dir: dir.clone(),
+                found: s.experiment_hash,
+                ours: merged.experiment_hash.clone(),
+            });
+        }
+        let sh = shard_of(dir, &s.shard)?;
+        if sh.count != count {
+            return Err(SearchError::SetShards {
+                message: format!(
+                    "{} holds shard {} but {} holds shard {}: the shards of one run share their N",
+                    dir.display(),
+                    s.shard,
+                    first_dir.display(),
+                    merged.shard
+                ),
+            });
+        }
+        if let Some(other) = seen[sh.index as usize - 1] {
+            return Err(SearchError::SetShards {
+                message: format!(
+                    "{} and {} both hold shard {}: name each shard's directory once",
+                    other.display(),
+                    dir.display(),
+                    s.shard
+                ),
+            });
+        }
+        seen[sh.index as usize - 1] = Some(dir);
+        complete &= s.status == "complete";
+        merged.runs += s.runs;
+        merged.wall_s += s.wall_s;
+        merged.cells.extend(s.cells);
+    }
+    merged.cells.sort_by_key(|c| c.cell);
+    let missing: Vec<String> = (0..count)
+        .filter(|k| seen[*k as usize].is_none())
+        .map(|k| format!("{}/{count}", k + 1))
+        .collect();
+    merged.shard = "1/1".into();
+    merged.parts.clear();
+    merged.status = match (missing.is_empty(), complete) {
+        (true, true) => "complete".into(),
+        (true, false) => "running".into(),
+        (false, _) => format!("incomplete: shard(s) {} missing", missing.join(", ")),
+    };
+    Ok(Some(merged))
+}
+
+/// [`check`] over the shards `dirs` of one search: every part of each, and whether the set
+/// holds every shard once. `None` if the first holds no search of `kind`.
+pub fn check_set(dirs: &[PathBuf], kind: &Kind) -> Result<Option<SearchCheck>, SearchError> {
+    let Some(merged) = read_set::<serde::de::IgnoredAny, serde::de::IgnoredAny>(dirs, kind)? else {
+        return Ok(None);
+    };
+    let mut all: Option<SearchCheck> = None;
+    for dir in dirs {
+        let mut c = check(dir, kind)?.expect("read_set read it");
+        if dirs.len() > 1 {
+            for (f, _) in &mut c.bad_parts {
+                *f = dir
+                    .join(crate::store::layout::RUNS_DIR)
+                    .join(&*f)
+                    .display()
+                    .to_string();
+            }
+        }
+        all = Some(match all {
+            None => c,
+            Some(mut a) => {
+                a.parts += c.parts;
+                a.runs += c.runs;
+                a.cells += c.cells;
+                a.cells_done += c.cells_done;
+                a.bad_parts.extend(c.bad_parts);
+                a.complete &= c.complete;
+                a
+            }
+        });
+    }
+    let mut all = all.expect("at least one directory");
+    all.status = merged.status;
+    all.complete &= all.status == "complete";
+    Ok(Some(all))
 }

@@ -215,7 +215,7 @@ pub fn find_run(plan: &Plan, dir: &Path, wanted: u64) -> Result<Option<RunSpec>,
     let Some(state) = read_state(dir)? else {
         return Ok(None);
     };
-    let job = search::find_job(plan, dir, &state.parts, cells(plan)?, wanted)?;
+    let job = search::find_job(plan, dir, &state.shard, &state.parts, cells(plan)?, wanted)?;
     Ok(job.map(|j| j.spec))
 }
 

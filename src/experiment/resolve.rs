@@ -261,16 +261,30 @@ fn resolve_worst_case(
         return Err(invalid(file, "worst_case", "cannot be combined with [adaptive], [sensitivity] or [rare_event] (each decides which runs happen); run them as separate experiments"));
     }
     if raw.replicates.is_some() {
-        return Err(invalid(file, "replicates", "[worst_case] decides the runs per cell itself (budget_runs); remove `replicates`"));
+        return Err(invalid(
+            file,
+            "replicates",
+            "[worst_case] decides the runs per cell itself (budget_runs); remove `replicates`",
+        ));
     }
-    if raw.design.is_some_and(|d| d != crate::design::DesignKind::Iid) {
-        return Err(invalid(file, "design", "[worst_case] places its points itself; remove `design`"));
+    if raw
+        .design
+        .is_some_and(|d| d != crate::design::DesignKind::Iid)
+    {
+        return Err(invalid(
+            file,
+            "design",
+            "[worst_case] places its points itself; remove `design`",
+        ));
     }
     if random.is_empty() {
         return Err(invalid(file, "axes", "[worst_case] searches the box its random axes span, and there is none: give e.g. mass_error = { uniform = [-0.2, 0.2] }"));
     }
     for r in random {
-        if !matches!(r.dist, Distribution::Uniform(..) | Distribution::LogUniform(..)) {
+        if !matches!(
+            r.dist,
+            Distribution::Uniform(..) | Distribution::LogUniform(..)
+        ) {
             return Err(invalid(
                 file,
                 &format!("axes.{}", r.axis.key()),

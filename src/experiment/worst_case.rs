@@ -27,6 +27,8 @@ pub struct WorstCaseFile {
     pub budget_runs: Option<u64>,
     pub population: Option<u64>,
     pub sigma0: Option<f64>,
+    pub tol_x: Option<f64>,
+    pub initial_samples: Option<u64>,
     /// The seed of the one noise realisation all runs share (default the master seed).
     pub noise_seed: Option<u64>,
 }
@@ -60,6 +62,8 @@ impl WorstCase {
             budget_runs: raw.budget_runs.unwrap_or(d.budget_runs),
             population: raw.population,
             sigma0: raw.sigma0.unwrap_or(d.sigma0),
+            tol_x: raw.tol_x.unwrap_or(d.tol_x),
+            initial_samples: raw.initial_samples.unwrap_or(d.initial_samples),
         };
         settings
             .validate()

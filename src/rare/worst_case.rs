@@ -9,7 +9,7 @@
 //! lie, without a penalty that would mix units with `g`. It starts at the cube's centre with
 //! `σ₀ = sigma0` (a third of the width by default, pycma's advice for a bounded search) and
 //! restarts with the population doubled (IPOP, Auger & Hansen 2005) from a uniform random
-//! mean when it has converged (its spread below 10⁻⁸) or its values stay flat (within 10⁻¹²
+//! mean when it has converged (its spread below `tol_x`, 10⁻³ box widths by default) or its values stay flat (within 10⁻¹²
 //! over 10 generations); the best point over all restarts is the result. Random search draws
 //! batches of λ uniform points.
 //!
@@ -57,6 +57,20 @@ pub struct WorstCaseSettings {
     pub population: Option<u64>,
     /// CMA-ES's initial step, in box widths; in (0, 1]. Default 0.3.
     pub sigma0: f64,
+    /// CMA-ES restarts (IPOP) once its spread, σ times the longest principal axis, falls
+    /// below this many box widths; in (0, 1). Default 10⁻³: a worst case located to 0.1 % of
+    /// each range is located; the rest of the budget is better spent elsewhere in the box.
+    #[serde(default = "default_tol_x")]
+    pub tol_x: f64,
+    /// CMA-ES first spends this many runs on uniform points, then starts at the best of them
+    /// instead of the box's centre (a space-filling start against a margin with several
+    /// basins). Default 0; at most the budget.
+    #[serde(default)]
+    pub initial_samples: u64,
+}
+
+fn default_tol_x() -> f64 {
+    1e-3
 }
 
 impl Default for WorstCaseSettings {
@@ -66,6 +80,8 @@ impl Default for WorstCaseSettings {
             budget_runs: 400,
             population: None,
             sigma0: 0.3,
+            tol_x: default_tol_x(),
+            initial_samples: 0,
         }
     }
 }
@@ -100,6 +116,21 @@ impl WorstCaseSettings {
             return Err(ParamError::new(
                 "sigma0",
                 format!("must be in (0, 1] (box widths), got {}", self.sigma0),
+            ));
+        }
+        if self.initial_samples > self.budget_runs {
+            return Err(ParamError::new(
+                "initial_samples",
+                format!(
+                    "{} exceed budget_runs = {}: give at most the budget",
+                    self.initial_samples, self.budget_runs
+                ),
+            ));
+        }
+        if !(self.tol_x > 0.0 && self.tol_x < 1.0) {
+            return Err(ParamError::new(
+                "tol_x",
+                format!("must be in (0, 1) (box widths), got {}", self.tol_x),
             ));
         }
         Ok(())
@@ -185,8 +216,6 @@ pub struct WorstCase {
 /// Generations whose values must stay within [`FLAT_G`] for a restart.
 const FLAT_GENERATIONS: usize = 10;
 const FLAT_G: f64 = 1e-12;
-/// Spread (σ × longest axis, box widths) below which CMA-ES has converged.
-const TOL_SPREAD: f64 = 1e-8;
 
 /// `x` folded into [0, 1] by reflection at 0 and 1.
 pub fn reflect(x: f64) -> f64 {
@@ -213,14 +242,14 @@ impl WorstCase {
             ));
         }
         let cma = match settings.method {
-            SearchMethod::Cmaes => Some(CmaEs::new(
+            SearchMethod::Cmaes if settings.initial_samples == 0 => Some(CmaEs::new(
                 &vec![0.5; dims],
                 settings.sigma0,
                 settings.population_for(dims) as usize,
                 seed,
                 0,
             )),
-            SearchMethod::Random => None,
+            _ => None,
         };
         Ok(WorstCase {
             settings,
@@ -262,6 +291,14 @@ impl WorstCase {
         }
         if self.pending.is_none() {
             let left = self.settings.budget_runs - self.spent;
+            let cmaes = self.settings.method == SearchMethod::Cmaes;
+            if cmaes && self.cma.is_none() && self.spent >= self.settings.initial_samples {
+                // The initial samples are spent: CMA-ES from the best of them.
+                let start = self.best.as_ref().map_or(vec![0.5; self.dims], |b| b.2.to_vec());
+                let lambda = self.settings.population_for(self.dims) as usize;
+                let es = CmaEs::new(&start, self.settings.sigma0, lambda, self.seed, self.spent);
+                self.cma = Some(es);
+            }
             let (points, raw) = match &mut self.cma {
                 Some(es) => {
                     let (first, xs) = es.ask();
@@ -277,25 +314,29 @@ impl WorstCase {
                     (points, xs)
                 }
                 None => {
-                    let n = self.settings.population_for(self.dims).min(left);
-                    let points = (self.spent..self.spent + n)
-                        .map(|index| {
-                            let mut rng = seeds::stream(
-                                run_seed(self.seed, index),
-                                seeds::Purpose::WorstCase,
-                            );
-                            Candidate {
-                                index,
-                                u: (0..self.dims).map(|_| rng.random::<f64>()).collect(),
-                            }
-                        })
-                        .collect();
-                    (points, vec![])
+                    let mut n = self.settings.population_for(self.dims).min(left);
+                    if cmaes {
+                        n = n.min(self.settings.initial_samples - self.spent);
+                    }
+                    (self.uniform(n), vec![])
                 }
             };
             self.pending = Some((points, raw));
         }
         self.pending.as_ref().map(|(p, _)| p.as_slice())
+    }
+
+    /// `n` uniform points of the unit cube, the next indices.
+    fn uniform(&self, n: u64) -> Vec<Candidate> {
+        (self.spent..self.spent + n)
+            .map(|index| {
+                let mut rng = seeds::stream(run_seed(self.seed, index), seeds::Purpose::WorstCase);
+                Candidate {
+                    index,
+                    u: (0..self.dims).map(|_| rng.random::<f64>()).collect(),
+                }
+            })
+            .collect()
     }
 
     /// The `g` of the batch's points, in its order (NaN: a run that could not be scored,
@@ -328,7 +369,7 @@ impl WorstCase {
             self.stopped = Some("non-finite state".into());
         } else if self.spent >= self.settings.budget_runs {
             self.stopped = Some("budget".into());
-        } else if self.cma.is_some() {
+        } else if self.cma.is_some() && !raw.is_empty() {
             self.tell(g);
         }
         Ok(())
@@ -350,7 +391,7 @@ impl WorstCase {
                 });
             hi - lo <= FLAT_G
         };
-        if flat || es.spread() < TOL_SPREAD {
+        if flat || es.spread() < self.settings.tol_x {
             self.restarts += 1;
             let lambda = 2 * es.population();
             let mut rng = seeds::stream(

@@ -23,6 +23,11 @@ impl Shard {
     /// The whole sweep.
     pub const ALL: Shard = Shard { index: 1, count: 1 };
 
+    /// `K/N`, as [`Shard::parse`] reads it.
+    pub fn describe(&self) -> String {
+        format!("{}/{}", self.index, self.count)
+    }
+
     /// Parse `K/N` with 1 ≤ K ≤ N.
     pub fn parse(s: &str) -> Result<Shard, ShardError> {
         let (k, n) = s

@@ -8,9 +8,12 @@ use anyhow::Result;
 
 pub(crate) fn check(a: CheckArgs, reg: &Registry) -> Result<()> {
     check_format(a.format, &[FormatArg::Table, FormatArg::Json], "check")?;
-    if let [dir] = &a.dirs[..] {
-        if let Some(r) = crate::exec::rare_event::check(dir)? {
-            return rare_event(&a, &r);
+    for kind in [
+        &crate::exec::rare_event::KIND,
+        &crate::exec::worst_case::KIND,
+    ] {
+        if let Some(r) = crate::exec::search::check_set(&a.dirs, kind)? {
+            return search(&a, &r);
         }
     }
     let mode = if a.fast { Verify::Fast } else { Verify::Full };
@@ -34,8 +37,9 @@ pub(crate) fn check(a: CheckArgs, reg: &Registry) -> Result<()> {
     }
 }
 
-/// A `[rare_event]` directory: every part against its recorded hash, and the cells' state.
-fn rare_event(a: &CheckArgs, r: &crate::exec::rare_event::RareEventCheck) -> Result<()> {
+/// A `[rare_event]` or `[worst_case]` directory (or its shards): every part against its
+/// recorded hash, and the cells' state.
+fn search(a: &CheckArgs, r: &crate::exec::search::SearchCheck) -> Result<()> {
     if a.format == FormatArg::Json {
         outln!(
             "{}",
@@ -43,7 +47,8 @@ fn rare_event(a: &CheckArgs, r: &crate::exec::rare_event::RareEventCheck) -> Res
         )?;
     } else {
         outln!(
-            "rare-event run of \"{}\" ({}): {} parts, {} runs; {} of {} cells final",
+            "{} run of \"{}\" ({}): {} parts, {} runs; {} of {} cells final",
+            r.kind,
             r.experiment_name,
             r.status,
             r.parts,
@@ -56,7 +61,7 @@ fn rare_event(a: &CheckArgs, r: &crate::exec::rare_event::RareEventCheck) -> Res
         }
         if r.complete {
             outln!(
-                "complete: every part matches its recorded SHA-256 and every cell has its estimate"
+                "complete: every part matches its recorded SHA-256 and every cell has its result"
             )?;
         }
     }

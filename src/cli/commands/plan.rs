@@ -46,6 +46,7 @@ pub(crate) fn plan(a: PlanArgs, reg: &Registry) -> Result<()> {
     match (&plan.adaptive, estimate) {
         (Some(d), Some((worst, typical))) => print_adaptive(&plan, d, worst, typical)?,
         _ if plan.rare_event.is_some() => print_rare_event(&plan, total)?,
+        _ if plan.worst_case.is_some() => print_worst_case(&plan, total)?,
         _ => outln!(
             "grid points {}  × replicates {}  × controllers {}  = {} runs",
             plan.grid_points(),
@@ -228,6 +229,22 @@ fn print_rare_event(plan: &crate::experiment::Plan, total: u64) -> Result<()> {
         r.settings.level_probability,
         r.settings.max_levels,
         r.settings.max_runs(),
+        total
+    )?;
+    Ok(())
+}
+
+/// A `[worst_case]` plan: the cells, the method, the budget and the box.
+fn print_worst_case(plan: &crate::experiment::Plan, total: u64) -> Result<()> {
+    let w = plan.worst_case.as_ref().expect("a [worst_case] plan");
+    let cells = plan.grid_points() * plan.controllers.len() as u64;
+    let dims = plan.random.len();
+    outln!(
+        "worst case  {} per cell ({cells} cells) over the box of {dims} random axes: {} runs per cell in batches of {}, noise seed {} ({} runs in all at most)",
+        w.settings.method.name(),
+        w.settings.budget_runs,
+        w.settings.population_for(dims),
+        w.noise_seed,
         total
     )?;
     Ok(())

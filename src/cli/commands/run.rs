@@ -15,8 +15,8 @@ pub(crate) fn run_experiment(a: RunArgs, reg: &Registry) -> Result<()> {
     if plan.adaptive.is_some() {
         return run_adaptive(a, &plan, &interrupt);
     }
-    if plan.rare_event.is_some() {
-        return run_rare_event(a, &plan, &interrupt);
+    if plan.rare_event.is_some() || plan.worst_case.is_some() {
+        return run_search(a, &plan, &interrupt);
     }
     if a.round.is_some() || a.plan_next {
         return Err(UsageError(format!(
@@ -55,55 +55,70 @@ pub(crate) fn run_experiment(a: RunArgs, reg: &Registry) -> Result<()> {
     Ok(())
 }
 
-/// A `[rare_event]` experiment: subset simulation in every cell, level after level.
-fn run_rare_event(
+/// A `[rare_event]` or `[worst_case]` experiment: a search in every cell, batch after batch
+/// (or one shard of the cells, `--shard K/N`).
+fn run_search(
     a: RunArgs,
     plan: &crate::experiment::Plan,
     interrupt: &super::super::interrupt::Interrupt,
 ) -> Result<()> {
-    use crate::exec::rare_event::{run_rare_event, RareEventObserver, RareEventOptions};
-    if a.shard.is_some() || a.round.is_some() || a.plan_next {
+    use crate::exec::search::{SearchObserver, SearchOptions};
+    let (section, what) = match (&plan.rare_event, &plan.worst_case) {
+        (Some(re), _) => (
+            "rare_event",
+            format!(
+                "subset simulation, N = {} per level, p0 = {}",
+                re.settings.samples_per_level, re.settings.level_probability
+            ),
+        ),
+        (None, Some(wc)) => (
+            "worst_case",
+            format!(
+                "worst-case search by {}, {} runs per cell",
+                wc.settings.method.name(),
+                wc.settings.budget_runs
+            ),
+        ),
+        (None, None) => unreachable!("dispatched on a search section"),
+    };
+    if a.round.is_some() || a.plan_next {
         return Err(UsageError(format!(
-            "--shard/--round/--plan-next: {} has a [rare_event] section, whose levels depend on each other's runs; run it whole (it uses every core)",
+            "--round/--plan-next: {} has a [{section}] section, not [adaptive]; shard its cells with --shard K/N",
             plan.source_name
         ))
         .into());
     }
-    let opts = options(&a, plan)?;
-    let out = opts.out_dir.clone();
+    let sweep = options(&a, plan)?;
+    let out = sweep.out_dir.clone();
+    let mut opts = SearchOptions::new(&out);
+    (opts.threads, opts.resume, opts.shard) = (sweep.threads, a.resume, sweep.shard);
     struct Log(bool, std::time::Instant);
-    impl RareEventObserver for Log {
+    impl SearchObserver for Log {
         fn on_step(&self, runs: u64, open: usize) {
             if !self.0 {
                 eprintln!(
-                    "{} rare event: {runs} runs, {open} cell(s) running, elapsed {:.1} s",
+                    "{} search: {runs} runs, {open} cell(s) running, elapsed {:.1} s",
                     crate::cli::progress::timestamp(),
                     self.1.elapsed().as_secs_f64()
                 );
             }
         }
     }
-    let re = plan.rare_event.as_ref().expect("checked");
+    let cells = plan.grid_points() * plan.controllers.len() as u64;
     eprintln!(
-        "{} start: skidlab run {} → {} (subset simulation, {} cells, N = {} per level, p0 = {}), {} thread(s)",
+        "{} start: skidlab run {} → {} ({what}; shard {} of {cells} cells), {} thread(s)",
         crate::cli::progress::timestamp(),
         plan.name,
         out.display(),
-        plan.grid_points() * plan.controllers.len() as u64,
-        re.settings.samples_per_level,
-        re.settings.level_probability,
+        opts.shard.describe(),
         opts.threads.unwrap_or_else(logical_cpus)
     );
-    let report = run_rare_event(
-        plan,
-        &RareEventOptions {
-            out_dir: out.clone(),
-            threads: opts.threads,
-            resume: a.resume,
-        },
-        &Log(a.quiet, std::time::Instant::now()),
-        &interrupt.flag,
-    )?;
+    let log = Log(a.quiet, std::time::Instant::now());
+    let report = if plan.rare_event.is_some() {
+        crate::exec::rare_event::run_rare_event(plan, &opts, &log, &interrupt.flag)?
+    } else {
+        crate::exec::worst_case::run_worst_case(plan, &opts, &log, &interrupt.flag)?
+    };
     outln!(
         "{}: {} runs simulated now ({} on disk before) in {:.1} s; summarize with: skidlab summarize {}",
         plan.name,
@@ -115,9 +130,10 @@ fn run_rare_event(
     if report.interrupted {
         return Err(Interrupted {
             hint: format!(
-                "stopped between steps, every finished step is on disk; finish with: skidlab run {} --out {} --resume",
+                "stopped between steps, every finished step is on disk; finish with: skidlab run {} --out {}{} --resume",
                 a.file.as_ref().map(|p| p.display().to_string()).unwrap_or_default(),
-                out.display()
+                out.display(),
+                a.shard.as_ref().map(|s| format!(" --shard {s}")).unwrap_or_default(),
             ),
             code: interrupt.exit_code(),
         }

@@ -35,10 +35,12 @@ pub(crate) struct Resolved {
 }
 
 pub(crate) fn summarize(a: SummarizeArgs, reg: &Registry) -> Result<()> {
-    if let [dir] = &a.dirs[..] {
-        if let Some(state) = crate::exec::rare_event::read_state(dir)? {
-            return rare_event(&a, &state);
-        }
+    use crate::exec::search::read_set;
+    if let Some(state) = read_set(&a.dirs, &crate::exec::rare_event::KIND)? {
+        return rare_event(&a, &state);
+    }
+    if let Some(state) = read_set(&a.dirs, &crate::exec::worst_case::KIND)? {
+        return worst_case(&a, &state);
     }
     let mut set = open_set(&a.dirs, a.view.dedupe)?;
     let m = set.manifest().clone();
@@ -113,6 +115,80 @@ fn rare_event(a: &SummarizeArgs, state: &crate::exec::rare_event::RareEventState
     if state.status != "complete" {
         eprintln!(
             "warning: the rare-event run is {}: cells without an estimate are still running; finish with `skidlab run … --resume`",
+            state.status
+        );
+    }
+    match &a.out {
+        Some(out) => write_out(out, text.as_bytes(), "--out")?,
+        None => write_stdout(&text)?,
+    }
+    Ok(())
+}
+
+/// A `[worst_case]` directory (or its shards): each cell's worst point (table, Markdown, CSV
+/// or JSON, which also holds the best `g` after every batch), with the commands that replay
+/// the worst runs.
+fn worst_case(a: &SummarizeArgs, state: &crate::exec::worst_case::WorstCaseState) -> Result<()> {
+    use crate::analysis::worst_case::table;
+    let t = table(state);
+    let replays: Vec<String> = state
+        .cells
+        .iter()
+        .filter_map(|c| {
+            let r = c.result.as_ref()?;
+            let dir = c.dir.as_ref().unwrap_or(&a.dirs[0]);
+            let id = r.best_run_id;
+            Some(format!(
+                "skidlab replay {} {id} --plots worst-{id}   # {}{}",
+                dir.display(),
+                c.controller,
+                if c.grid.is_empty() {
+                    String::new()
+                } else {
+                    format!(" at {}", c.grid.join(", "))
+                }
+            ))
+        })
+        .collect();
+    let m = &state.method;
+    let text = match a.format {
+        FormatArg::Json => {
+            serde_json::to_string_pretty(&serde_json::json!({
+                "experiment": {"name": state.experiment_name, "hash": state.experiment_hash},
+                "status": state.status,
+                "settings": m.settings,
+                "noise_seed": m.noise_seed,
+                "box": m.bounds,
+                "runs": state.runs,
+                "wall_s": state.wall_s,
+                "cells": state.cells,
+            }))
+            .expect("JSON serialises")
+                + "\n"
+        }
+        FormatArg::Markdown => t.to_markdown(),
+        FormatArg::Csv => t.to_csv(),
+        _ => format!(
+            "worst-case search of \"{}\" by {}: {} runs per cell over {}; noise seed {}; {} runs in {:.1} s ({})\ng: the margin e_fail − max error after t_skip, m (≤ 0: the run fails)\n{}\nreplay the worst runs:\n{}\n",
+            state.experiment_name,
+            m.settings.method.name(),
+            m.settings.budget_runs,
+            m.bounds
+                .iter()
+                .map(|b| format!("{} {}", b.axis, b.bounds))
+                .collect::<Vec<_>>()
+                .join(", "),
+            m.noise_seed,
+            state.runs,
+            state.wall_s,
+            state.status,
+            t.to_aligned(),
+            replays.join("\n")
+        ),
+    };
+    if state.status != "complete" {
+        eprintln!(
+            "warning: the worst-case search is {}: cells without a result are still running; finish with `skidlab run … --resume`",
             state.status
         );
     }
