@@ -807,9 +807,10 @@ where
         }
     }
     let (first_dir, mut merged) = states.remove(0);
-    if states.is_empty() {
+    if states.is_empty() && merged.shard == "1/1" {
         return Ok(Some(merged));
     }
+    let several = !states.is_empty();
     let shard_of = |dir: &Path, s: &str| {
         crate::store::Shard::parse(s).map_err(|e| SearchError::Corrupt {
             path: dir.join(kind.state_file),
@@ -861,8 +862,13 @@ where
         .filter(|k| seen[*k as usize].is_none())
         .map(|k| format!("{}/{count}", k + 1))
         .collect();
-    merged.shard = "1/1".into();
-    merged.parts.clear();
+    if several {
+        // The merged state stands for no one directory's parts.
+        merged.parts.clear();
+    }
+    if missing.is_empty() {
+        merged.shard = "1/1".into();
+    }
     merged.status = match (missing.is_empty(), complete) {
         (true, true) => "complete".into(),
         (true, false) => "running".into(),

@@ -294,7 +294,10 @@ impl WorstCase {
             let cmaes = self.settings.method == SearchMethod::Cmaes;
             if cmaes && self.cma.is_none() && self.spent >= self.settings.initial_samples {
                 // The initial samples are spent: CMA-ES from the best of them.
-                let start = self.best.as_ref().map_or(vec![0.5; self.dims], |b| b.2.to_vec());
+                let start = self
+                    .best
+                    .as_ref()
+                    .map_or(vec![0.5; self.dims], |b| b.2.to_vec());
                 let lambda = self.settings.population_for(self.dims) as usize;
                 let es = CmaEs::new(&start, self.settings.sigma0, lambda, self.seed, self.spent);
                 self.cma = Some(es);

@@ -28,3 +28,4 @@ mod report;
 mod sensitivity;
 mod summary;
 mod sweep;
+mod worst_case;

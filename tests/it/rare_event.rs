@@ -43,6 +43,7 @@ fn opts(dir: &Path, threads: usize, resume: bool) -> RareEventOptions {
         out_dir: dir.to_path_buf(),
         threads: Some(threads),
         resume,
+        shard: skidlab::store::Shard::ALL,
     }
 }
 
@@ -227,13 +228,30 @@ fn run_summarize_and_replay_through_the_cli() {
         .unwrap();
     let t = text(&o);
     assert!(o.status.success() && t.contains("bit for bit"), "{t}");
-    // Shards make no sense for dependent levels: refused with the reason.
-    let o = skidlab()
-        .args(["run", f, "--out", d, "--shard", "1/2"])
-        .output()
-        .unwrap();
-    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
-    assert!(text(&o).contains("[rare_event]"));
+    // The cells split into shards: the same estimates as the whole run, and one shard alone
+    // is incomplete (exit 3).
+    let shards: Vec<String> = (1..=2)
+        .map(|k| tmp.path().join(format!("s{k}")).display().to_string())
+        .collect();
+    for (k, s) in shards.iter().enumerate() {
+        let o = skidlab()
+            .args(["run", f, "--out", s, "--shard", &format!("{}/2", k + 1), "-q"])
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", text(&o));
+    }
+    let json = |dirs: &[&str]| -> serde_json::Value {
+        let mut args = vec!["summarize"];
+        args.extend(dirs);
+        args.extend(["--format", "json"]);
+        serde_json::from_slice(&skidlab().args(&args).output().unwrap().stdout).unwrap()
+    };
+    let whole = json(&[d]);
+    let split = json(&[&shards[0], &shards[1]]);
+    assert_eq!(whole["cells"], split["cells"]);
+    assert_eq!(split["status"], "complete");
+    let o = skidlab().args(["check", &shards[1]]).output().unwrap();
+    assert_eq!(o.status.code(), Some(3), "{}", text(&o));
 }
 
 /// A `[rare_event]` table that cannot work is an error naming the key.
