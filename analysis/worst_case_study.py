@@ -14,7 +14,7 @@ import time
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 EXE = ROOT / "target" / "release" / "skidlab"
-BOXES = ["model", "friction", "initial"]
+BOXES = ["model", "friction", "initial", "all"]
 SEEDS = range(1, 11)
 
 

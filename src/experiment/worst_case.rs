@@ -29,6 +29,7 @@ pub struct WorstCaseFile {
     pub sigma0: Option<f64>,
     pub tol_x: Option<f64>,
     pub initial_samples: Option<u64>,
+    pub tol_g: Option<f64>,
     /// The seed of the one noise realisation all runs share (default the master seed).
     pub noise_seed: Option<u64>,
 }
@@ -64,6 +65,7 @@ impl WorstCase {
             sigma0: raw.sigma0.unwrap_or(d.sigma0),
             tol_x: raw.tol_x.unwrap_or(d.tol_x),
             initial_samples: raw.initial_samples.unwrap_or(d.initial_samples),
+            tol_g: raw.tol_g.unwrap_or(d.tol_g),
         };
         settings
             .validate()

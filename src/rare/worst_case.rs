@@ -9,8 +9,9 @@
 //! lie, without a penalty that would mix units with `g`. It starts at the cube's centre with
 //! `σ₀ = sigma0` (a third of the width by default, pycma's advice for a bounded search) and
 //! restarts with the population doubled (IPOP, Auger & Hansen 2005) from a uniform random
-//! mean when it has converged (its spread below `tol_x`, 10⁻³ box widths by default) or its values stay flat (within 10⁻¹²
-//! over 10 generations); the best point over all restarts is the result. Random search draws
+//! mean when it has converged (its spread below `tol_x`, 10⁻³ box widths by default) or
+//! stagnated (its best `g` improved by less than `tol_g` over the last `10 + ⌈30 d/λ⌉`
+//! generations); the best point over all restarts is the result. Random search draws
 //! batches of λ uniform points.
 //!
 //! A search stops when its budget of runs is spent, or at the first `g = −∞` (a state that
@@ -67,6 +68,14 @@ pub struct WorstCaseSettings {
     /// basins). Default 0; at most the budget.
     #[serde(default)]
     pub initial_samples: u64,
+    /// CMA-ES also restarts when its last `10 + ⌈30 d/λ⌉` generations improved its best `g`
+    /// by less than this, m; ≥ 0. Default 10⁻⁴ (0.1 mm, below what a margin in metres means).
+    #[serde(default = "default_tol_g")]
+    pub tol_g: f64,
+}
+
+fn default_tol_g() -> f64 {
+    1e-4
 }
 
 fn default_tol_x() -> f64 {
@@ -82,6 +91,7 @@ impl Default for WorstCaseSettings {
             sigma0: 0.3,
             tol_x: default_tol_x(),
             initial_samples: 0,
+            tol_g: default_tol_g(),
         }
     }
 }
@@ -125,6 +135,12 @@ impl WorstCaseSettings {
                     "{} exceed budget_runs = {}: give at most the budget",
                     self.initial_samples, self.budget_runs
                 ),
+            ));
+        }
+        if !(self.tol_g >= 0.0 && self.tol_g.is_finite()) {
+            return Err(ParamError::new(
+                "tol_g",
+                format!("must be finite and ≥ 0 (m), got {}", self.tol_g),
             ));
         }
         if !(self.tol_x > 0.0 && self.tol_x < 1.0) {
@@ -205,17 +221,13 @@ pub struct WorstCase {
     pending: Option<(Vec<Candidate>, Vec<Vec<f64>>)>,
     spent: u64,
     restarts: u32,
-    /// Best values of the current CMA-ES run's generations (flatness test).
+    /// Best values of the current CMA-ES run's generations (stagnation test).
     recent: Vec<f64>,
     best: Option<(f64, u64, Arc<[f64]>)>,
     runs_to_failure: Option<u64>,
     history: Vec<BestSoFar>,
     stopped: Option<String>,
 }
-
-/// Generations whose values must stay within [`FLAT_G`] for a restart.
-const FLAT_GENERATIONS: usize = 10;
-const FLAT_G: f64 = 1e-12;
 
 /// `x` folded into [0, 1] by reflection at 0 and 1.
 pub fn reflect(x: f64) -> f64 {
@@ -384,17 +396,22 @@ impl WorstCase {
         es.tell(g);
         let best = g[ranking(g)[0]];
         self.recent.push(best);
-        let flat = self.recent.len() >= FLAT_GENERATIONS && {
-            let tail = &self.recent[self.recent.len() - FLAT_GENERATIONS..];
-            let (lo, hi) = tail
+        // Stagnation (the tutorial's TolHistFun horizon, 10 + ⌈30 n/λ⌉ generations): the last
+        // H generations bettered the run's earlier best by less than `tol_g`.
+        let h = 10 + (30 * self.dims).div_ceil(es.population());
+        let n = self.recent.len();
+        let stagnant = n > h && {
+            let before = self.recent[..n - h]
                 .iter()
-                .chain(g)
-                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
-                    (a.min(*v), b.max(*v))
-                });
-            hi - lo <= FLAT_G
+                .copied()
+                .fold(f64::INFINITY, f64::min);
+            let last = self.recent[n - h..]
+                .iter()
+                .copied()
+                .fold(f64::INFINITY, f64::min);
+            !(last < before - self.settings.tol_g)
         };
-        if flat || es.spread() < self.settings.tol_x {
+        if stagnant || es.spread() < self.settings.tol_x {
             self.restarts += 1;
             let lambda = 2 * es.population();
             let mut rng = seeds::stream(

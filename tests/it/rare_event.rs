@@ -235,7 +235,15 @@ fn run_summarize_and_replay_through_the_cli() {
         .collect();
     for (k, s) in shards.iter().enumerate() {
         let o = skidlab()
-            .args(["run", f, "--out", s, "--shard", &format!("{}/2", k + 1), "-q"])
+            .args([
+                "run",
+                f,
+                "--out",
+                s,
+                "--shard",
+                &format!("{}/2", k + 1),
+                "-q",
+            ])
             .output()
             .unwrap();
         assert!(o.status.success(), "{}", text(&o));
