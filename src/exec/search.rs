@@ -822,36 +822,8 @@ where
     seen[shard_of(first_dir, &merged.shard)?.index as usize - 1] = Some(first_dir);
     let mut complete = merged.status == "complete";
     for (dir, s) in states {
-        if s.experiment_hash != merged.experiment_hash {
-            return Err(SearchError::Mismatch {
-                dir: dir.clone(),
-                found: s.experiment_hash,
-                ours: merged.experiment_hash.clone(),
-            });
-        }
         let sh = shard_of(dir, &s.shard)?;
-        if sh.count != count {
-            return Err(SearchError::SetShards {
-                message: format!(
-                    "{} holds shard {} but {} holds shard {}: the shards of one run share their N",
-                    dir.display(),
-                    s.shard,
-                    first_dir.display(),
-                    merged.shard
-                ),
-            });
-        }
-        if let Some(other) = seen[sh.index as usize - 1] {
-            return Err(SearchError::SetShards {
-                message: format!(
-                    "{} and {} both hold shard {}: name each shard's directory once",
-                    other.display(),
-                    dir.display(),
-                    s.shard
-                ),
-            });
-        }
-        seen[sh.index as usize - 1] = Some(dir);
+        check_member(first_dir, &merged, dir, &s, sh, &mut seen)?;
         complete &= s.status == "complete";
         merged.runs += s.runs;
         merged.wall_s += s.wall_s;
@@ -875,6 +847,48 @@ where
         (false, _) => format!("incomplete: shard(s) {} missing", missing.join(", ")),
     };
     Ok(Some(merged))
+}
+
+/// Whether state `s` (shard `sh`, from `dir`) belongs in the set that `first` (from
+/// `first_dir`) opened: the same experiment and N, a shard not yet seen (marked in `seen`).
+fn check_member<'a, M, E>(
+    first_dir: &Path,
+    first: &SearchState<M, E>,
+    dir: &'a Path,
+    s: &SearchState<M, E>,
+    sh: crate::store::Shard,
+    seen: &mut [Option<&'a Path>],
+) -> Result<(), SearchError> {
+    if s.experiment_hash != first.experiment_hash {
+        return Err(SearchError::Mismatch {
+            dir: dir.to_path_buf(),
+            found: s.experiment_hash.clone(),
+            ours: first.experiment_hash.clone(),
+        });
+    }
+    if sh.count != seen.len() as u64 {
+        return Err(SearchError::SetShards {
+            message: format!(
+                "{} holds shard {} but {} holds shard {}: the shards of one run share their N",
+                dir.display(),
+                s.shard,
+                first_dir.display(),
+                first.shard
+            ),
+        });
+    }
+    if let Some(other) = seen[sh.index as usize - 1] {
+        return Err(SearchError::SetShards {
+            message: format!(
+                "{} and {} both hold shard {}: name each shard's directory once",
+                other.display(),
+                dir.display(),
+                s.shard
+            ),
+        });
+    }
+    seen[sh.index as usize - 1] = Some(dir);
+    Ok(())
 }
 
 /// [`check`] over the shards `dirs` of one search: every part of each, and whether the set

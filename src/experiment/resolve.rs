@@ -287,7 +287,7 @@ fn resolve_worst_case(
         ) {
             return Err(invalid(
                 file,
-                &format!("axes.{}", r.axis.key()),
+                format!("axes.{}", r.axis.key()),
                 format!("is {}, which has no box to search; give its bounds as uniform = [lo, hi] (or log_uniform), or make it a grid axis", r.dist.describe()),
             ));
         }

@@ -287,7 +287,8 @@ mod tests {
     /// sampling error: 21 runs of a spread of about ±10 % give a median within ±15 %.
     #[test]
     fn evaluations_to_target_match_pycma() {
-        let cases: [(&str, fn(&[f64]) -> f64, usize, f64, f64); 4] = [
+        type Case = (&'static str, fn(&[f64]) -> f64, usize, f64, f64);
+        let cases: [Case; 4] = [
             ("sphere", sphere, 10, 0.5, PYCMA_SPHERE_10),
             ("ellipsoid", ellipsoid, 10, 0.5, PYCMA_ELLIPSOID_10),
             ("rosenbrock", rosenbrock, 5, 0.0, PYCMA_ROSENBROCK_5),

@@ -55,15 +55,9 @@ pub(crate) fn run_experiment(a: RunArgs, reg: &Registry) -> Result<()> {
     Ok(())
 }
 
-/// A `[rare_event]` or `[worst_case]` experiment: a search in every cell, batch after batch
-/// (or one shard of the cells, `--shard K/N`).
-fn run_search(
-    a: RunArgs,
-    plan: &crate::experiment::Plan,
-    interrupt: &super::super::interrupt::Interrupt,
-) -> Result<()> {
-    use crate::exec::search::{SearchObserver, SearchOptions};
-    let (section, what) = match (&plan.rare_event, &plan.worst_case) {
+/// A search's section and the headline's description of it.
+fn search_headline(plan: &crate::experiment::Plan) -> (&'static str, String) {
+    match (&plan.rare_event, &plan.worst_case) {
         (Some(re), _) => (
             "rare_event",
             format!(
@@ -80,7 +74,18 @@ fn run_search(
             ),
         ),
         (None, None) => unreachable!("dispatched on a search section"),
-    };
+    }
+}
+
+/// A `[rare_event]` or `[worst_case]` experiment: a search in every cell, batch after batch
+/// (or one shard of the cells, `--shard K/N`).
+fn run_search(
+    a: RunArgs,
+    plan: &crate::experiment::Plan,
+    interrupt: &super::super::interrupt::Interrupt,
+) -> Result<()> {
+    use crate::exec::search::{SearchObserver, SearchOptions};
+    let (section, what) = search_headline(plan);
     if a.round.is_some() || a.plan_next {
         return Err(UsageError(format!(
             "--round/--plan-next: {} has a [{section}] section, not [adaptive]; shard its cells with --shard K/N",
