@@ -174,3 +174,79 @@ pub fn levels_table(state: &RareEventState) -> Table {
     }
     t
 }
+
+/// The levels figure of each cell that has an estimate, from the rows of its directories
+/// (`names`, `rows` as [`crate::store::dataset::read_rows`] gives them). A level's samples
+/// are the chains' states, not the rows: a row of level ℓ ≥ 1 is a proposal, which became the
+/// state if its `g ≤ b_ℓ` and otherwise left the chain at its parent, whose `g` the sample
+/// repeats.
+pub fn levels_figures(
+    state: &RareEventState,
+    names: &[String],
+    rows: &[Vec<crate::store::dataset::Cell>],
+) -> Vec<(String, super::plot::search::Levels)> {
+    use crate::store::dataset::Cell;
+    let col = |n: &str| names.iter().position(|x| x == n);
+    let cols = [
+        "grid_index",
+        "controller",
+        "ss_level",
+        "margin_m",
+        "run_id",
+        "ss_parent",
+    ];
+    let Some(k) = cols.iter().map(|c| col(c)).collect::<Option<Vec<usize>>>() else {
+        return vec![];
+    };
+    let mut out = vec![];
+    for c in &state.cells {
+        let Some(e) = &c.result else { continue };
+        let mine: Vec<&Vec<Cell>> = rows
+            .iter()
+            .filter(|r| {
+                r[k[0]] == Cell::U64(c.grid_index) && r[k[1]] == Cell::Str(c.controller.clone())
+            })
+            .collect();
+        let g_of: std::collections::HashMap<u64, f64> = mine
+            .iter()
+            .filter_map(|r| match (&r[k[4]], &r[k[3]]) {
+                (Cell::U64(id), Cell::F64(g)) => Some((*id, *g)),
+                _ => None,
+            })
+            .collect();
+        let mut levels: Vec<(f64, f64, Vec<f64>)> = vec![];
+        let mut factor = 1.0;
+        for l in &e.levels {
+            levels.push((l.threshold, factor, vec![]));
+            factor *= l.conditional_probability;
+        }
+        for r in &mine {
+            let (Cell::U64(l), Cell::F64(g)) = (&r[k[2]], &r[k[3]]) else {
+                continue;
+            };
+            let Some(level) = levels.get_mut(*l as usize) else {
+                continue;
+            };
+            let sample = match &r[k[5]] {
+                Cell::U64(parent) if !(*g <= level.0) => g_of.get(parent).copied(),
+                _ => Some(*g),
+            };
+            level.2.extend(sample);
+        }
+        let label = if c.grid.is_empty() {
+            c.controller.clone()
+        } else {
+            format!("{} at {}", c.controller, c.grid.join(", "))
+        };
+        let stem = format!("levels_cell{:03}_{}", c.cell, c.controller);
+        out.push((
+            stem,
+            super::plot::search::Levels {
+                cell: label,
+                levels,
+                estimate: e.reached.then_some((e.probability, e.cov)),
+            },
+        ));
+    }
+    out
+}

@@ -109,3 +109,33 @@ fn metres(g: f64) -> String {
         format!("{g:.4}")
     }
 }
+
+/// The best-so-far figure of all cells.
+pub fn best_so_far_figure(state: &WorstCaseState) -> super::plot::search::BestSoFar {
+    super::plot::search::BestSoFar {
+        title: format!(
+            "{}, {} per cell",
+            state.experiment_name,
+            state.method.settings.method.name()
+        ),
+        series: state
+            .cells
+            .iter()
+            .filter_map(|c| {
+                let r = c.result.as_ref()?;
+                let label = if c.grid.is_empty() {
+                    c.controller.clone()
+                } else {
+                    format!("{} at {}", c.controller, c.grid.join(", "))
+                };
+                let pts = r
+                    .search
+                    .history
+                    .iter()
+                    .map(|h| (h.runs as f64, h.g))
+                    .collect();
+                Some((c.controller.clone(), label, pts))
+            })
+            .collect(),
+    }
+}

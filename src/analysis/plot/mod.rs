@@ -6,6 +6,7 @@ pub mod figure;
 pub mod figures;
 pub mod heatmap;
 pub mod labels;
+pub mod search;
 pub mod sobol;
 pub mod style;
 pub mod trace;

@@ -112,6 +112,11 @@ fn rare_event(a: &SummarizeArgs, state: &crate::exec::rare_event::RareEventState
             )
         }
     };
+    if let Some(dir) = &a.plots {
+        let (names, rows) = crate::store::dataset::read_rows(&a.dirs)?;
+        let figs = crate::analysis::rare_event::levels_figures(state, &names, &rows);
+        search_figures(dir, a.dpi, figs)?;
+    }
     if state.status != "complete" {
         eprintln!(
             "warning: the rare-event run is {}: cells without an estimate are still running; finish with `skidlab run … --resume`",
@@ -186,6 +191,10 @@ fn worst_case(a: &SummarizeArgs, state: &crate::exec::worst_case::WorstCaseState
             replays.join("\n")
         ),
     };
+    if let Some(dir) = &a.plots {
+        let fig = crate::analysis::worst_case::best_so_far_figure(state);
+        search_figures(dir, a.dpi, vec![("best_so_far".to_string(), fig)])?;
+    }
     if state.status != "complete" {
         eprintln!(
             "warning: the worst-case search is {}: cells without a result are still running; finish with `skidlab run … --resume`",
@@ -196,6 +205,24 @@ fn worst_case(a: &SummarizeArgs, state: &crate::exec::worst_case::WorstCaseState
         Some(out) => write_out(out, text.as_bytes(), "--out")?,
         None => write_stdout(&text)?,
     }
+    Ok(())
+}
+
+/// Write a search's figures (PNG and SVG) into `dir`.
+fn search_figures<F: crate::analysis::plot::figure::Figure>(
+    dir: &std::path::Path,
+    dpi: f64,
+    figs: Vec<(String, F)>,
+) -> Result<()> {
+    std::fs::create_dir_all(dir)
+        .with_context(|| format!("creating --plots directory {}", dir.display()))?;
+    let sc = scale(dpi)?;
+    let mut written = 0;
+    for (stem, fig) in &figs {
+        written +=
+            crate::analysis::plot::figure::save_png_and_svg(&dir.join(stem), fig, &sc)?.len();
+    }
+    eprintln!("{written} figure files written to {}", dir.display());
     Ok(())
 }
 
