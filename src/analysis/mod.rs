@@ -9,6 +9,7 @@ pub mod plot;
 pub mod rare_event;
 pub mod render;
 pub mod report;
+pub mod search_report;
 pub mod sensitivity;
 pub mod sobol_indices;
 pub mod worst_case;

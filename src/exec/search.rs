@@ -656,7 +656,12 @@ fn replay_parts<A: Algorithm>(
         for id in &expected {
             match rows.binary_search_by_key(id, |r| r.0) {
                 Ok(k) => g.push(rows[k].1),
-                Err(_) => return Err(corrupt(format!("run {id} is missing"))),
+                Err(_) => {
+                    return Err(corrupt(format!(
+                        "run {id} is missing: the part does not hold the points the algorithm asks for at step {} (a part of another step, or written by a skidlab whose algorithm differs from this one's)",
+                        entry.step
+                    )))
+                }
             }
         }
         if rows.len() != expected.len() {

@@ -10,6 +10,7 @@ pub(crate) mod plan;
 pub(crate) mod replay;
 pub(crate) mod report;
 pub(crate) mod run;
+pub(crate) mod search;
 pub(crate) mod sensitivity;
 pub(crate) mod simulate;
 pub(crate) mod summarize;

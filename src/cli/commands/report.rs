@@ -16,6 +16,9 @@ use std::fmt::Write as _;
 
 pub(crate) fn report(a: ReportArgs, reg: &Registry) -> Result<()> {
     check_threshold(a.view.threshold)?;
+    if super::search::report(&a, reg)? {
+        return Ok(());
+    }
     let mut set = open_set(&a.dirs, a.view.dedupe)?;
     let m = set.manifest().clone();
     let r = summarize::resolve(&a.view, &set, &m, reg)?;

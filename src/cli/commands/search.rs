@@ -1,0 +1,336 @@
+//! Search directories (`[rare_event]`, `[worst_case]`, or their shards) for `summarize` and
+//! `report`: their tables, figures and HTML report.
+
+use super::super::args::*;
+use super::super::common::*;
+use crate::analysis::plot::figure::{render_svg, Figure};
+use crate::analysis::search_report::SearchReport;
+use crate::exec::rare_event::RareEventState;
+use crate::exec::search::{read_set, SearchState};
+use crate::exec::worst_case::WorstCaseState;
+use crate::registry::Registry;
+use anyhow::{Context, Result};
+
+/// `summarize` of a search directory set; `false` if `a.dirs` holds none.
+pub(crate) fn summarize(a: &SummarizeArgs) -> Result<bool> {
+    if let Some(state) = read_set(&a.dirs, &crate::exec::rare_event::KIND)? {
+        rare_event(a, &state)?;
+        return Ok(true);
+    }
+    if let Some(state) = read_set(&a.dirs, &crate::exec::worst_case::KIND)? {
+        worst_case(a, &state)?;
+        return Ok(true);
+    }
+    Ok(false)
+}
+
+/// A `[rare_event]` directory: its estimates and levels (table, Markdown, CSV or JSON).
+pub(super) fn rare_event(
+    a: &SummarizeArgs,
+    state: &crate::exec::rare_event::RareEventState,
+) -> Result<()> {
+    use crate::analysis::rare_event::{levels_table, table};
+    let (t, l) = (table(state), levels_table(state));
+    let text = match a.format {
+        FormatArg::Json => {
+            serde_json::to_string_pretty(&serde_json::json!({
+                "experiment": {"name": state.experiment_name, "hash": state.experiment_hash},
+                "status": state.status,
+                "settings": state.method.settings,
+                "runs": state.runs,
+                "wall_s": state.wall_s,
+                "cells": state.cells,
+            }))
+            .expect("JSON serialises")
+                + "\n"
+        }
+        FormatArg::Markdown => format!("{}\n{}", t.to_markdown(), l.to_markdown()),
+        FormatArg::Csv => t.to_csv(),
+        _ => {
+            let s = &state.method.settings;
+            format!(
+                "subset simulation of \"{}\": N = {} per level, p0 = {}, ρ = {}, {} runs in {:.1} s ({})\nδ: Au & Beck's coefficient of variation from the chains' correlation; interval p̂·exp(±1.96δ)\n{}\nlevels:\n{}",
+                state.experiment_name,
+                s.samples_per_level,
+                s.level_probability,
+                s.correlation,
+                state.runs,
+                state.wall_s,
+                state.status,
+                t.to_aligned(),
+                l.to_aligned()
+            )
+        }
+    };
+    if let Some(dir) = &a.plots {
+        let (names, rows) = crate::store::dataset::read_rows(&a.dirs)?;
+        let figs = crate::analysis::rare_event::levels_figures(state, &names, &rows);
+        search_figures(dir, a.dpi, figs)?;
+    }
+    if state.status != "complete" {
+        eprintln!(
+            "warning: the rare-event run is {}: cells without an estimate are still running; finish with `skidlab run … --resume`",
+            state.status
+        );
+    }
+    match &a.out {
+        Some(out) => write_out(out, text.as_bytes(), "--out")?,
+        None => write_stdout(&text)?,
+    }
+    Ok(())
+}
+
+/// A `[worst_case]` directory (or its shards): each cell's worst point (table, Markdown, CSV
+/// or JSON, which also holds the best `g` after every batch), with the commands that replay
+/// the worst runs.
+pub(super) fn worst_case(
+    a: &SummarizeArgs,
+    state: &crate::exec::worst_case::WorstCaseState,
+) -> Result<()> {
+    use crate::analysis::worst_case::table;
+    let t = table(state);
+    let replays: Vec<String> = state
+        .cells
+        .iter()
+        .filter_map(|c| {
+            let r = c.result.as_ref()?;
+            let dir = c.dir.as_ref().unwrap_or(&a.dirs[0]);
+            let id = r.best_run_id;
+            Some(format!(
+                "skidlab replay {} {id} --plots worst-{id}   # {}{}",
+                dir.display(),
+                c.controller,
+                if c.grid.is_empty() {
+                    String::new()
+                } else {
+                    format!(" at {}", c.grid.join(", "))
+                }
+            ))
+        })
+        .collect();
+    let m = &state.method;
+    let text = match a.format {
+        FormatArg::Json => {
+            serde_json::to_string_pretty(&serde_json::json!({
+                "experiment": {"name": state.experiment_name, "hash": state.experiment_hash},
+                "status": state.status,
+                "settings": m.settings,
+                "noise_seed": m.noise_seed,
+                "box": m.bounds,
+                "runs": state.runs,
+                "wall_s": state.wall_s,
+                "cells": state.cells,
+            }))
+            .expect("JSON serialises")
+                + "\n"
+        }
+        FormatArg::Markdown => t.to_markdown(),
+        FormatArg::Csv => t.to_csv(),
+        _ => format!(
+            "worst-case search of \"{}\" by {}: {} runs per cell over {}; noise seed {}; {} runs in {:.1} s ({})\ng: the margin e_fail − max error after t_skip, m (≤ 0: the run fails)\n{}\nreplay the worst runs:\n{}\n",
+            state.experiment_name,
+            m.settings.method.name(),
+            m.settings.budget_runs,
+            m.bounds
+                .iter()
+                .map(|b| format!("{} {}", b.axis, b.bounds))
+                .collect::<Vec<_>>()
+                .join(", "),
+            m.noise_seed,
+            state.runs,
+            state.wall_s,
+            state.status,
+            t.to_aligned(),
+            replays.join("\n")
+        ),
+    };
+    if let Some(dir) = &a.plots {
+        let fig = crate::analysis::worst_case::best_so_far_figure(state);
+        search_figures(dir, a.dpi, vec![("best_so_far".to_string(), fig)])?;
+    }
+    if state.status != "complete" {
+        eprintln!(
+            "warning: the worst-case search is {}: cells without a result are still running; finish with `skidlab run … --resume`",
+            state.status
+        );
+    }
+    match &a.out {
+        Some(out) => write_out(out, text.as_bytes(), "--out")?,
+        None => write_stdout(&text)?,
+    }
+    Ok(())
+}
+
+/// Write a search's figures (PNG and SVG) into `dir`.
+fn search_figures<F: crate::analysis::plot::figure::Figure>(
+    dir: &std::path::Path,
+    dpi: f64,
+    figs: Vec<(String, F)>,
+) -> Result<()> {
+    std::fs::create_dir_all(dir)
+        .with_context(|| format!("creating --plots directory {}", dir.display()))?;
+    let sc = scale(dpi)?;
+    let mut written = 0;
+    for (stem, fig) in &figs {
+        written +=
+            crate::analysis::plot::figure::save_png_and_svg(&dir.join(stem), fig, &sc)?.len();
+    }
+    eprintln!("{written} figure files written to {}", dir.display());
+    Ok(())
+}
+
+/// `report` of a search directory set; `false` if `a.dirs` holds none.
+pub(crate) fn report(a: &ReportArgs, reg: &Registry) -> Result<bool> {
+    let sc = crate::analysis::plot::style::Scale::default();
+    let r = if let Some(state) = read_set::<_, _>(&a.dirs, &crate::exec::rare_event::KIND)? {
+        rare_event_report(a, &state, &sc)?
+    } else if let Some(state) = read_set::<_, _>(&a.dirs, &crate::exec::worst_case::KIND)? {
+        worst_case_report(a, &state, &sc, reg)?
+    } else {
+        return Ok(false);
+    };
+    let now = chrono::Utc::now().to_rfc3339_opts(chrono::SecondsFormat::Secs, true);
+    let html = crate::analysis::search_report::html(&r, (!a.no_timestamp).then_some(now.as_str()));
+    write_out(&a.out, html.as_bytes(), "--out")?;
+    if a.out.as_os_str() != "-" {
+        eprintln!("report written to {}", a.out.display());
+    }
+    Ok(true)
+}
+
+/// The parts every search report shares: title, provenance, experiment, warning, commands.
+fn report_frame<M, E>(a: &ReportArgs, state: &SearchState<M, E>, kind: &str) -> SearchReport {
+    let dirs: Vec<String> = a.dirs.iter().map(|d| d.display().to_string()).collect();
+    let file = format!("{}.toml", state.experiment_name);
+    let run = if dirs.len() > 1 {
+        format!(
+            "skidlab run {file} --out DIR_K --shard K/{n}   # for K = 1..{n}",
+            n = dirs.len()
+        )
+    } else {
+        format!("skidlab run {file} --out {}", dirs[0])
+    };
+    SearchReport {
+        title: format!("skidlab report — {}", state.experiment_name),
+        provenance: vec![
+            (
+                "experiment".into(),
+                format!("{} ({kind})", state.experiment_name),
+            ),
+            ("experiment hash".into(), state.experiment_hash.clone()),
+            ("master seed".into(), state.master_seed.clone()),
+            ("skidlab".into(), state.skidlab_version.clone()),
+            ("schema".into(), state.schema_version.to_string()),
+            ("status".into(), state.status.clone()),
+            ("directories".into(), dirs.join(", ")),
+            ("runs".into(), state.runs.to_string()),
+            (
+                "wall time".into(),
+                format!(
+                    "{:.1} s of simulation, summed over sessions and shards",
+                    state.wall_s
+                ),
+            ),
+        ],
+        experiment_toml: state.experiment_toml.clone(),
+        warnings: if state.status == "complete" {
+            vec![]
+        } else {
+            vec![format!("The {kind} run is {}: cells without a result are still running; every table below is partial.", state.status)]
+        },
+        reproduce: vec![
+            format!("# save the experiment file above as {file}"),
+            run,
+            format!("skidlab check {}", dirs.join(" ")),
+            format!("skidlab summarize {}", dirs.join(" ")),
+            format!("skidlab report {} --out report.html", dirs.join(" ")),
+        ],
+        ..Default::default()
+    }
+}
+
+fn svg_of<F: Figure>(fig: &F, sc: &crate::analysis::plot::style::Scale) -> Result<String> {
+    render_svg(fig, sc).map_err(|e| anyhow::anyhow!("drawing a figure: {e}"))
+}
+
+fn rare_event_report(
+    a: &ReportArgs,
+    state: &RareEventState,
+    sc: &crate::analysis::plot::style::Scale,
+) -> Result<SearchReport> {
+    use crate::analysis::rare_event::{levels_figures, levels_table, table};
+    let mut r = report_frame(a, state, "subset simulation");
+    r.tables.push((
+        "Failure probabilities".into(),
+        "Subset simulation per cell: p̂ with Au & Beck's coefficient of variation δ, the interval p̂·exp(±1.96δ), and the plain Monte Carlo runs the same δ would need.".into(),
+        table(state),
+    ));
+    r.tables.push((
+        "Levels".into(),
+        "Each level's threshold, conditional probability and margin quantiles.".into(),
+        levels_table(state),
+    ));
+    let (names, rows) = crate::store::dataset::read_rows(&a.dirs)?;
+    for (_, fig) in levels_figures(state, &names, &rows) {
+        r.figures.push((
+            "Levels".into(),
+            format!("{}: P(g ≤ x) level by level", fig.cell),
+            svg_of(&fig, sc)?,
+        ));
+    }
+    Ok(r)
+}
+
+fn worst_case_report(
+    a: &ReportArgs,
+    state: &WorstCaseState,
+    sc: &crate::analysis::plot::style::Scale,
+    reg: &Registry,
+) -> Result<SearchReport> {
+    use crate::analysis::plot::figures::{TraceContext, TraceFigure, TraceFigureKind};
+    let mut r = report_frame(a, state, "worst-case search");
+    r.tables.push((
+        "Worst cases".into(),
+        "The smallest margin g = e_fail − max error found per cell (g ≤ 0: the run fails), the runs to the first failure, and the worst point.".into(),
+        crate::analysis::worst_case::table(state),
+    ));
+    let fig = crate::analysis::worst_case::best_so_far_figure(state);
+    r.figures.push((
+        "Search progress".into(),
+        "The smallest g found against runs spent".into(),
+        svg_of(&fig, sc)?,
+    ));
+    for c in &state.cells {
+        let Some(res) = &c.result else { continue };
+        let dir = c.dir.clone().unwrap_or_else(|| a.dirs[0].clone());
+        let id = res.best_run_id;
+        let rep = crate::exec::replay::replay(&dir, id, true, reg)
+            .with_context(|| format!("replaying the worst run {id} of {}", dir.display()))?;
+        if !rep.mismatches().is_empty() {
+            r.warnings.push(format!(
+                "run {id} did not replay bit for bit (another skidlab version?)"
+            ));
+        }
+        let trace = rep.trace.context("a replay with a trace")?;
+        let failed = rep.record.metrics.failure_time_s;
+        let ctx = TraceContext::of(&rep.record.spec.config, Some(id), failed);
+        for kind in [TraceFigureKind::Tracking, TraceFigureKind::Error] {
+            let fig = TraceFigure {
+                kind,
+                context: &ctx,
+                samples: &trace.samples,
+            };
+            r.figures.push((
+                "Worst runs, replayed".into(),
+                format!(
+                    "{}: run {id} at {} (g = {:.4} m)",
+                    c.controller,
+                    res.best_values.join(", "),
+                    res.search.best_g
+                ),
+                svg_of(&fig, sc)?,
+            ));
+        }
+    }
+    Ok(r)
+}
