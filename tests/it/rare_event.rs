@@ -228,6 +228,32 @@ fn run_summarize_and_replay_through_the_cli() {
         .unwrap();
     let t = text(&o);
     assert!(o.status.success() && t.contains("bit for bit"), "{t}");
+    // The report and the levels figures: one per cell.
+    let html = tmp.path().join("r.html");
+    let o = skidlab()
+        .args([
+            "report",
+            d,
+            "--out",
+            html.to_str().unwrap(),
+            "--no-timestamp",
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let h = std::fs::read_to_string(&html).unwrap();
+    assert!(h.contains("<h2>Failure probabilities</h2>") && h.contains("noise_scale=2.5"));
+    assert_eq!(h.matches("<figure>").count(), 2, "a levels figure per cell");
+    let plots = tmp.path().join("plots");
+    let o = skidlab()
+        .args(["summarize", d, "--plots", plots.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(
+        plots.join("levels_cell000_lyapunov.svg").exists()
+            && plots.join("levels_cell001_lyapunov.svg").exists()
+    );
     // The cells split into shards: the same estimates as the whole run, and one shard alone
     // is incomplete (exit 3).
     let shards: Vec<String> = (1..=2)

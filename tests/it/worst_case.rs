@@ -218,6 +218,37 @@ fn run_summarize_check_and_replay_through_the_cli() {
             text(&o)
         );
     }
+    // The report: the table, the progress figure and each cell's worst run replayed (a
+    // tracking and an error figure each); the figures of summarize --plots.
+    let html = tmp.path().join("r.html");
+    let o = skidlab()
+        .args([
+            "report",
+            d,
+            "--out",
+            html.to_str().unwrap(),
+            "--no-timestamp",
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let h = std::fs::read_to_string(&html).unwrap();
+    assert!(
+        h.contains("<h2>Worst cases</h2>") && h.contains("Worst runs, replayed"),
+        "{h}"
+    );
+    assert_eq!(h.matches("<figure>").count(), 1 + 2 * 4);
+    assert!(!h.contains("did not replay bit for bit"));
+    let plots = tmp.path().join("plots");
+    let o = skidlab()
+        .args(["summarize", d, "--plots", plots.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(
+        o.status.success() && plots.join("best_so_far.svg").exists(),
+        "{}",
+        text(&o)
+    );
     // One shard of two: check says incomplete (exit 3) and names the missing shard.
     let s1 = tmp.path().join("s1");
     let o = skidlab()
