@@ -112,9 +112,12 @@ impl Figure for Levels {
 pub struct BestSoFar {
     /// "worst-case-model, cmaes".
     pub title: String,
-    /// (controller, cell label, (runs, best g) after each batch).
-    pub series: Vec<(String, String, Vec<(f64, f64)>)>,
+    /// One line per cell.
+    pub series: Vec<BestSeries>,
 }
+
+/// A cell's line: (controller, cell label, (runs, best g) after each batch).
+pub type BestSeries = (String, String, Vec<(f64, f64)>);
 
 impl Figure for BestSoFar {
     fn size_in(&self) -> (f64, f64) {
