@@ -461,9 +461,13 @@ mod tests {
         seed: u64,
         f: impl Fn(&[f64]) -> f64,
     ) -> WorstCaseResult {
+        // Convergence to 1e-6 is what these problems test: restarts only once converged far
+        // below the simulator's default tolerances, or on a margin that stopped improving.
         let settings = WorstCaseSettings {
             method,
             budget_runs: budget,
+            tol_x: 1e-9,
+            tol_g: 0.0,
             ..Default::default()
         };
         let mut s = WorstCase::new(settings, 4, seed).unwrap();
