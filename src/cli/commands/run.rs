@@ -93,6 +93,13 @@ fn run_search(
         ))
         .into());
     }
+    if !a.traces.is_empty() {
+        return Err(UsageError(format!(
+            "--traces: {} has a [{section}] section, whose runs are chosen as it goes; trace one afterwards with: skidlab replay DIR RUN_ID --trace FILE",
+            plan.source_name
+        ))
+        .into());
+    }
     let sweep = options(&a, plan)?;
     let out = sweep.out_dir.clone();
     let mut opts = SearchOptions::new(&out);
