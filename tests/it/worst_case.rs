@@ -355,3 +355,52 @@ fn cmaes_finds_dfl_failing_in_the_model_box() {
         "{lyap:?}"
     );
 }
+
+/// With noise, every run of a search shares the one realisation of `noise_seed`: the rows'
+/// `seed` is that seed, so `g` is a function of the parameters (the same point, the same g).
+#[test]
+fn noise_is_one_realisation_per_search() {
+    let text = EXP
+        .replace("[loop]\n", "[loop]\nnoise_scale = 1.0\n")
+        .replace("budget_runs = 45", "budget_runs = 12\nnoise_seed = 5");
+    let plan = Plan::from_toml(&text, "wc.toml").unwrap();
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("n");
+    run_worst_case(
+        &plan,
+        &opts(&dir, 2, false, Shard::ALL),
+        &Quiet,
+        &AtomicBool::new(false),
+    )
+    .unwrap();
+    let (names, all) = read_rows(std::slice::from_ref(&dir)).unwrap();
+    let col = |n: &str| names.iter().position(|x| x == n).unwrap();
+    assert_eq!(all.len(), 4 * 12);
+    assert!(all.iter().all(|r| r[col("seed")] == Cell::U64(5)));
+    assert!(all.iter().all(|r| r[col("noise_scale")] == Cell::F64(1.0)));
+    // Another noise seed: the same first point (the search's numbers do not depend on it),
+    // another margin.
+    let plan6 =
+        Plan::from_toml(&text.replace("noise_seed = 5", "noise_seed = 6"), "wc.toml").unwrap();
+    let dir6 = tmp.path().join("n6");
+    run_worst_case(
+        &plan6,
+        &opts(&dir6, 2, false, Shard::ALL),
+        &Quiet,
+        &AtomicBool::new(false),
+    )
+    .unwrap();
+    let first = |d: &Path| {
+        let (names, rows) = read_rows(&[d.to_path_buf()]).unwrap();
+        let c = |n: &str| names.iter().position(|x| x == n).unwrap();
+        let r = rows
+            .iter()
+            .find(|r| r[c("run_id")] == Cell::U64(0))
+            .unwrap()
+            .clone();
+        (r[c("mass_error")].clone(), r[c("margin_m")].clone())
+    };
+    let (a, b) = (first(&dir), first(&dir6));
+    assert_eq!(a.0, b.0);
+    assert_ne!(a.1, b.1);
+}
