@@ -22,9 +22,9 @@ use std::path::Path;
 use std::sync::atomic::AtomicBool;
 
 pub use super::search::{
-    CellState as SearchCell, PartEntry, SearchCheck as RareEventCheck,
-    SearchError as RareEventError, SearchObserver as RareEventObserver,
-    SearchOptions as RareEventOptions, SearchReport as RareEventReport,
+    PartEntry, SearchCheck as RareEventCheck, SearchError as RareEventError,
+    SearchObserver as RareEventObserver, SearchOptions as RareEventOptions,
+    SearchReport as RareEventReport,
 };
 
 /// The state file in a rare-event directory.
@@ -56,7 +56,7 @@ pub struct RareEventMethod {
 pub type RareEventState = search::SearchState<RareEventMethod, SubsetEstimate>;
 
 /// One cell of it.
-pub type CellState = SearchCell<SubsetEstimate>;
+pub type CellState = search::CellState<SubsetEstimate>;
 
 /// Subset simulation in one cell: the algorithm and how many of a point's coordinates are
 /// random axes (the rest are the noise's normals).

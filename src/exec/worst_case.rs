@@ -18,7 +18,7 @@ use std::path::Path;
 use std::sync::atomic::AtomicBool;
 
 pub use super::search::{
-    CellState as SearchCell, SearchCheck as WorstCaseCheck, SearchError as WorstCaseError,
+    SearchCheck as WorstCaseCheck, SearchError as WorstCaseError,
     SearchObserver as WorstCaseObserver, SearchOptions as WorstCaseOptions,
     SearchReport as WorstCaseReport,
 };
@@ -74,7 +74,7 @@ pub struct WorstCaseOutcome {
 pub type WorstCaseState = search::SearchState<WorstCaseMethod, WorstCaseOutcome>;
 
 /// One cell of it.
-pub type CellState = SearchCell<WorstCaseOutcome>;
+pub type CellState = search::CellState<WorstCaseOutcome>;
 
 /// The search in one cell, and the noise seed its runs share.
 #[derive(Debug)]
