@@ -20,9 +20,28 @@ pub fn escape(s: &str) -> String {
     out
 }
 
+/// An SVG document as an inline element: without its XML declaration, and with a `<title>`
+/// (what screen readers and hovering show) right after its opening tag.
+pub fn titled_svg(svg: &str, title: &str) -> String {
+    let body = svg.find("<svg").map_or(svg, |i| &svg[i..]);
+    match body.find('>') {
+        Some(end) => format!(
+            "{}<title>{}</title>{}",
+            &body[..=end],
+            escape(title),
+            &body[end + 1..]
+        ),
+        None => body.to_string(),
+    }
+}
+
 /// A table as HTML, `class` on the `<table>`; numeric columns right-aligned.
 pub fn table(t: &Table, class: &str) -> String {
-    let mut out = format!("<table class=\"{}\">\n<thead><tr>", escape(class));
+    // In a scrolling box: a wide table scrolls rather than wrapping its numbers.
+    let mut out = format!(
+        "<div class=\"wide\"><table class=\"{}\">\n<thead><tr>",
+        escape(class)
+    );
     for h in &t.headers {
         out.push_str(&format!("<th>{}</th>", escape(h)));
     }
@@ -39,7 +58,7 @@ pub fn table(t: &Table, class: &str) -> String {
         }
         out.push_str("</tr>\n");
     }
-    out.push_str("</tbody></table>\n");
+    out.push_str("</tbody></table></div>\n");
     out
 }
 
@@ -50,11 +69,21 @@ table{border-collapse:collapse;margin:0.8em 0;font-size:0.9em}th,td{border:1px s
 th{background:#f3f3f3}td.num{text-align:right;font-variant-numeric:tabular-nums}tbody tr:nth-child(even){background:#fafafa}
 pre{background:#f6f6f6;padding:0.8em;overflow-x:auto;font-size:0.85em}figure{margin:1.5em 0}figure svg{max-width:100%;height:auto;border:1px solid #eee}
 figcaption{font-size:0.9em;color:#555}.meta td:first-child{font-weight:600}details{margin:0.6em 0}.note{color:#555;font-size:0.9em}.provisional{color:#b35900;font-weight:600;font-size:0.8em}
-@media print{body{max-width:none}figure{break-inside:avoid}}";
+table.summary td{white-space:nowrap}.wide{overflow-x:auto}
+@media print{body{max-width:none;margin:0;font-size:10pt}h2{break-after:avoid}table{font-size:8pt;break-inside:auto}tr{break-inside:avoid}figure{break-inside:avoid;margin:0.6em 0}figure svg{max-height:42vh;width:auto;border:none}pre{white-space:pre-wrap}}";
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn an_inline_svg_gets_its_title_and_loses_its_declaration() {
+        let svg = "<?xml version=\"1.0\"?>\n<svg width=\"10\" height=\"5\"><rect/></svg>";
+        assert_eq!(
+            titled_svg(svg, "a < b"),
+            "<svg width=\"10\" height=\"5\"><title>a &lt; b</title><rect/></svg>"
+        );
+    }
 
     #[test]
     fn text_and_tables_are_escaped() {
@@ -66,6 +95,6 @@ mod tests {
             h.contains("<td>&lt;x&gt;</td><td class=\"num\">5</td>"),
             "{h}"
         );
-        assert!(h.starts_with("<table class=\"data\">"));
+        assert!(h.starts_with("<div class=\"wide\"><table class=\"data\">"));
     }
 }

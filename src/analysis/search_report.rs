@@ -110,7 +110,7 @@ mod tests {
         assert!(h.contains("name = &quot;x&quot;") || h.contains("name = \"x\""));
         assert!(h.contains("<li>shard 2/2 missing</li>") && h.contains("-4.0169"));
         assert_eq!(h.matches("<h2>Figures</h2>").count(), 1);
-        assert!(!h.contains("<?xml") && h.contains("<svg>1</svg>"));
+        assert!(!h.contains("<?xml") && h.contains("<svg><title>one</title>1</svg>"));
         assert!(h.contains("skidlab run x.toml --out d") && !h.contains("generated"));
     }
 }

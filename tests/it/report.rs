@@ -75,6 +75,13 @@ fn the_report_is_self_contained_deterministic_and_complete() {
     // Heatmaps (with the colour bar), failure rate and RMS against an axis, the CDF, and two
     // figures per stored trace: 4 + 2 × 2 inline SVGs.
     assert_eq!(a.matches("<svg").count(), 8, "figures");
+    // Every figure has a sentence for a caption (not its file stem) and an SVG <title>.
+    assert_eq!(a.matches("<title>").count(), 1 + 8, "the page's and each figure's title");
+    assert!(
+        a.contains("<figcaption>Failure rate of each controller over hold [ms] × delay [ms], with the paired difference between the laws")
+            && !a.contains("<figcaption>failure_heatmap"),
+        "captions"
+    );
     assert!(
         a.contains("failure rate") && a.contains("100%"),
         "no colour bar"

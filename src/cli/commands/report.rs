@@ -262,18 +262,20 @@ fn sensitivity_section(set: &crate::store::sweep_set::SweepSet, reg: &Registry) 
         r.confidence,
         super::sensitivity::MAX_FIGURES,
     ) {
+        let caption = format!(
+            "Sobol' indices of {}: first order S1 filled, total order ST outlined, with bootstrap intervals.",
+            fig.metric
+        );
         let _ = writeln!(
             out,
             "<figure id=\"{}\">\n{}\n<figcaption>{}</figcaption></figure>",
             escape(&stem),
-            svg_body(
+            crate::analysis::html::titled_svg(
                 &crate::analysis::plot::figure::render_svg(&fig, &sc)
-                    .map_err(|e| anyhow::anyhow!("{stem}: {e}"))?
+                    .map_err(|e| anyhow::anyhow!("{stem}: {e}"))?,
+                &caption
             ),
-            escape(&format!(
-                "Sobol' indices of {} (S1 filled, ST outlined, with intervals)",
-                fig.metric
-            ))
+            escape(&caption)
         );
     }
     Ok(out)
@@ -294,12 +296,13 @@ fn figures(
         out.push_str("<p class=\"note\">No figures: the sweep has no rows yet.</p>\n");
     }
     for (stem, fig) in sweep {
+        let caption = fig.caption();
         let _ = writeln!(
             out,
             "<figure id=\"{}\">\n{}\n<figcaption>{}{mark}</figcaption></figure>",
             escape(&stem),
-            svg_body(&fig.svg(&sc)?),
-            escape(&stem)
+            crate::analysis::html::titled_svg(&fig.svg(&sc)?, &caption),
+            escape(&caption)
         );
     }
     let traces = summarize::trace_figures(set, reg)?;
@@ -323,20 +326,12 @@ fn figures(
                 "<figure id=\"{}-{:?}\">\n{}\n<figcaption>{}</figcaption></figure>",
                 escape(&stem),
                 kind,
-                svg_body(&svg),
+                crate::analysis::html::titled_svg(&svg, &ctx.title),
                 escape(&ctx.title)
             );
         }
     }
     Ok(out)
-}
-
-/// An SVG document as an inline element (without its XML declaration).
-fn svg_body(svg: &str) -> &str {
-    match svg.find("<svg") {
-        Some(i) => &svg[i..],
-        None => svg,
-    }
 }
 
 /// The commands that rebuild the directory and this report.

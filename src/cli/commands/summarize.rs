@@ -424,6 +424,48 @@ impl SweepFigure {
         )?))
     }
 
+    /// A sentence saying what the figure shows (the report's caption and the SVG's title).
+    pub(crate) fn caption(&self) -> String {
+        use crate::analysis::plot::figure::pooled_note;
+        use crate::analysis::plot::labels::axis_label;
+        let axis = |s: &crate::analysis::group::Summary, k: usize| {
+            s.by.get(k).map_or_else(String::new, |c| axis_label(c))
+        };
+        let (text, pooled) = match self {
+            SweepFigure::Heatmap(s, p) => (
+                format!(
+                    "Failure rate of each controller over {} × {}, with the paired difference between the laws",
+                    axis(s, 1),
+                    axis(s, 2)
+                ),
+                p,
+            ),
+            SweepFigure::Failure(s, p, t, _) => (
+                format!(
+                    "Failure rate against {} with 95 % intervals, the {} % threshold and each law's boundary",
+                    axis(s, 1),
+                    crate::text::shortest(100.0 * t)
+                ),
+                p,
+            ),
+            SweepFigure::Rms(s, p) => (
+                format!(
+                    "RMS error of the surviving runs against {}, with 95 % intervals",
+                    axis(s, 1)
+                ),
+                p,
+            ),
+            SweepFigure::Cdf(_) => (
+                "Empirical CDF of the RMS error over all runs, a failed run counting as +∞".to_string(),
+                &vec![],
+            ),
+        };
+        match pooled_note(pooled) {
+            Some(n) => format!("{text} ({n})."),
+            None => format!("{text}."),
+        }
+    }
+
     /// The figure as inline SVG.
     pub(crate) fn svg(&self, sc: &crate::analysis::plot::style::Scale) -> Result<String> {
         with_figure!(self, |f| figures::render_svg(f, sc))
