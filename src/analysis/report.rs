@@ -365,3 +365,41 @@ pub fn boundary_table(bs: &[Boundary]) -> Table {
     }
     t
 }
+
+/// Robustness boundaries as JSON with fixed keys (the table's headers change with the
+/// threshold and its cells are prose): per controller `last_ok`, `first_failing` and
+/// `last_confident` as axis values (numbers, or strings for a text axis; null when absent) and
+/// `bracket`, one of `"between"` (the boundary lies between `last_ok` and `first_failing`),
+/// `"none_fails"` (no tested value fails), `"all_fail"` (even the easiest value fails) or
+/// `"empty"`.
+pub fn boundary_json(bs: &[Boundary]) -> serde_json::Value {
+    let value = |k: &Option<Key>| match k {
+        None | Some(Key::Null) => serde_json::Value::Null,
+        Some(Key::Bool(b)) => serde_json::Value::Bool(*b),
+        Some(Key::U64(v)) => serde_json::json!(v),
+        Some(Key::F64(v)) if v.is_finite() => serde_json::json!(v),
+        Some(k) => serde_json::Value::String(k.to_string()),
+    };
+    serde_json::Value::Array(
+        bs.iter()
+            .map(|b| {
+                let bracket = match (&b.last_ok, &b.first_failing) {
+                    (Some(_), Some(_)) => "between",
+                    (Some(_), None) => "none_fails",
+                    (None, Some(_)) => "all_fail",
+                    (None, None) => "empty",
+                };
+                serde_json::json!({
+                    "controller": b.controller,
+                    "axis": b.axis,
+                    "threshold": b.threshold,
+                    "descending": b.descending,
+                    "last_ok": value(&b.last_ok),
+                    "first_failing": value(&b.first_failing),
+                    "last_confident": value(&b.last_confident),
+                    "bracket": bracket,
+                })
+            })
+            .collect(),
+    )
+}

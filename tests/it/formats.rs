@@ -46,7 +46,24 @@ fn every_command_prints_json_with_stable_keys() {
         .iter()
         .all(|g| g["runs"] == 3 && g["failure_rate"].is_number()));
     assert_eq!(s["boundary"]["axis"], "delay_s");
-    assert_eq!(s["boundary"]["rows"].as_array().unwrap().len(), 2);
+    let rows = s["boundary"]["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 2);
+    // Fixed keys with numbers, whatever the threshold; the kind of bracket as an enum.
+    for r in rows {
+        let kind = r["bracket"].as_str().unwrap();
+        assert!(
+            ["between", "none_fails", "all_fail", "empty"].contains(&kind),
+            "{r}"
+        );
+        for k in ["last_ok", "first_failing", "last_confident"] {
+            assert!(r[k].is_number() || r[k].is_null(), "{k}: {r}");
+        }
+        assert_eq!(
+            kind == "between",
+            r["last_ok"].is_number() && r["first_failing"].is_number()
+        );
+        assert!(r["controller"].is_string() && r["threshold"].is_number());
+    }
 
     let pa = json(&["paper", "--format", "json"]);
     let rows = pa["rows"].as_array().unwrap();

@@ -76,7 +76,11 @@ fn the_report_is_self_contained_deterministic_and_complete() {
     // figures per stored trace: 4 + 2 × 2 inline SVGs.
     assert_eq!(a.matches("<svg").count(), 8, "figures");
     // Every figure has a sentence for a caption (not its file stem) and an SVG <title>.
-    assert_eq!(a.matches("<title>").count(), 1 + 8, "the page's and each figure's title");
+    assert_eq!(
+        a.matches("<title>").count(),
+        1 + 8,
+        "the page's and each figure's title"
+    );
     assert!(
         a.contains("<figcaption>Failure rate of each controller over hold [ms] × delay [ms], with the paired difference between the laws")
             && !a.contains("<figcaption>failure_heatmap"),

@@ -257,7 +257,7 @@ fn boundary(a: &SummarizeArgs, set: &SweepSet, text: &mut String) -> Result<serd
         "axis": axis,
         "threshold": a.view.threshold,
         "descending": a.view.descending,
-        "rows": t.to_json(),
+        "rows": report::boundary_json(&bs),
     }))
 }
 
