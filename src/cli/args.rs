@@ -88,7 +88,7 @@ pub struct SensitivityArgs {
     #[arg(long, default_value_t = 0.95)]
     pub confidence: f64,
     /// Output format: table, markdown, csv or json.
-    #[arg(long, value_enum, default_value = "table")]
+    #[arg(long, value_parser = formats(&["table", "markdown", "csv", "json"]), default_value = "table")]
     pub format: FormatArg,
     /// Write the table to FILE instead of standard output (`-`: standard output).
     #[arg(short, long, value_name = "FILE")]
@@ -112,7 +112,7 @@ pub struct CompareArgs {
     #[arg(long, value_delimiter = ',')]
     pub by: Vec<String>,
     /// Output format: table, markdown, csv or json.
-    #[arg(long, value_enum, default_value = "table")]
+    #[arg(long, value_parser = formats(&["table", "markdown", "csv", "json"]), default_value = "table")]
     pub format: FormatArg,
     /// Write the table to FILE instead of standard output (`-`: standard output).
     #[arg(short, long, value_name = "FILE")]
@@ -161,7 +161,7 @@ pub struct ReplayArgs {
     #[arg(long, default_value_t = 150.0, value_name = "DPI")]
     pub dpi: f64,
     /// Output format: table or json.
-    #[arg(long, value_enum, default_value = "table")]
+    #[arg(long, value_parser = formats(&["table", "json"]), default_value = "table")]
     pub format: FormatArg,
     /// The same as --format json.
     #[arg(long)]
@@ -182,6 +182,16 @@ pub enum FormatArg {
     Json,
     /// Typed columns (summarize, needs --out).
     Parquet,
+}
+
+/// A `--format` parser that accepts (and lists in `--help`) only `names`, the formats a
+/// command prints.
+fn formats(
+    names: &'static [&'static str],
+) -> impl clap::builder::TypedValueParser<Value = FormatArg> {
+    use clap::builder::TypedValueParser;
+    clap::builder::PossibleValuesParser::new(names)
+        .map(|s| FormatArg::from_str(&s, true).expect("every listed name is a format"))
 }
 
 impl FormatArg {
@@ -279,7 +289,7 @@ pub struct CheckArgs {
     #[arg(long)]
     pub dedupe: bool,
     /// Output format: table or json.
-    #[arg(long, value_enum, default_value = "table")]
+    #[arg(long, value_parser = formats(&["table", "json"]), default_value = "table")]
     pub format: FormatArg,
 }
 
@@ -336,7 +346,7 @@ pub struct PlanArgs {
     #[arg(long, default_value_t = 0, value_name = "N")]
     pub list: u64,
     /// Output format: table or json.
-    #[arg(long, value_enum, default_value = "table")]
+    #[arg(long, value_parser = formats(&["table", "json"]), default_value = "table")]
     pub format: FormatArg,
 }
 
@@ -411,7 +421,7 @@ pub struct SimulateArgs {
     pub t_skip: f64,
     /// Output format: table or json (one object: the metrics, the run's effective `parameters`
     /// and `seed`).
-    #[arg(long, value_enum, default_value = "table")]
+    #[arg(long, value_parser = formats(&["table", "json"]), default_value = "table")]
     pub format: FormatArg,
     /// The same as --format json.
     #[arg(long)]
@@ -441,7 +451,7 @@ pub struct PaperArgs {
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
     /// Output format: table, markdown, csv or json.
-    #[arg(long, value_enum, default_value = "table")]
+    #[arg(long, value_parser = formats(&["table", "markdown", "csv", "json"]), default_value = "table")]
     pub format: FormatArg,
     /// The same as --format markdown.
     #[arg(long)]
@@ -472,7 +482,7 @@ pub struct BenchArgs {
     #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u64).range(1..))]
     pub repeat: u64,
     /// Output format: table or json.
-    #[arg(long, value_enum, default_value = "table")]
+    #[arg(long, value_parser = formats(&["table", "json"]), default_value = "table")]
     pub format: FormatArg,
 }
 

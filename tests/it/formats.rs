@@ -107,6 +107,8 @@ fn every_command_prints_json_with_stable_keys() {
         .output()
         .unwrap();
     assert!(String::from_utf8_lossy(&csv.stdout).starts_with("scenario,controller,"));
+    // A format a command does not print is refused by the parser, which lists those it does,
+    // as --help does.
     for (args, name) in [
         (vec!["plan", fs, "--format", "parquet"], "plan"),
         (vec!["simulate", "--format", "csv"], "simulate"),
@@ -115,9 +117,15 @@ fn every_command_prints_json_with_stable_keys() {
         let o = skidlab().args(&args).output().unwrap();
         assert_eq!(o.status.code(), Some(2), "{args:?}");
         assert!(
-            text(&o).contains(&format!("`{name}` prints table")),
+            text(&o).contains("[possible values: table, json]"),
             "{}",
             text(&o)
+        );
+        let help = skidlab().args([name, "--help"]).output().unwrap();
+        assert!(
+            text(&help).contains("[possible values: table, json]"),
+            "{name} --help: {}",
+            text(&help)
         );
     }
 }
