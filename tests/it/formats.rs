@@ -106,7 +106,22 @@ fn every_command_prints_json_with_stable_keys() {
         .args(["paper", "--format", "csv"])
         .output()
         .unwrap();
-    assert!(String::from_utf8_lossy(&csv.stdout).starts_with("scenario,controller,"));
+    // Data, not the display table: full precision, booleans, no percent signs.
+    let csv = String::from_utf8_lossy(&csv.stdout).to_string();
+    assert!(
+        csv.starts_with("scenario,title,controller,rms_error_m,max_error_m,failed,failure_time_s,saturated_fraction\n"),
+        "{csv}"
+    );
+    let first: Vec<&str> = csv.lines().nth(1).unwrap().split(',').collect();
+    assert_eq!(first.len(), 8, "{csv}");
+    let rms: f64 = first[3].parse().unwrap();
+    assert_eq!(
+        rms,
+        pa["rows"][0]["rms_error_m"].as_f64().unwrap(),
+        "the JSON's bits"
+    );
+    assert!(first[5] == "true" || first[5] == "false");
+    assert!(!csv.contains('%') && !csv.contains(",no,"));
     // A format a command does not print is refused by the parser, which lists those it does,
     // as --help does.
     for (args, name) in [

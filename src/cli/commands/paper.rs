@@ -41,7 +41,7 @@ pub(crate) fn paper(a: PaperArgs, reg: &Registry) -> Result<()> {
             "e_fail_m": 1.0,
             "rows": rows_json,
         }))?,
-        FormatArg::Csv => out!("{}", table.to_csv())?,
+        FormatArg::Csv => out!("{}", data_csv(&rows_json))?,
         _ => {
             outln!("Paper comparison ({title}; seed {}; error metrics over t ∈ [5, 40] s; failure: e > 1 m after 5 s)", a.seed)?;
             out!(
@@ -130,4 +130,39 @@ fn simulate_scenarios(a: &PaperArgs, reg: &Registry) -> Result<(Table, Vec<serde
         }
     }
     Ok((table, rows_json))
+}
+
+/// The rows as CSV data: the JSON keys as columns, numbers at full precision (the shortest
+/// decimal that reads back to the same bits), booleans as `true`/`false`, missing as empty.
+fn data_csv(rows: &[serde_json::Value]) -> String {
+    const KEYS: [&str; 8] = [
+        "scenario",
+        "title",
+        "controller",
+        "rms_error_m",
+        "max_error_m",
+        "failed",
+        "failure_time_s",
+        "saturated_fraction",
+    ];
+    let mut out = KEYS.join(",") + "\n";
+    for r in rows {
+        let cells: Vec<String> = KEYS
+            .iter()
+            .map(|k| match &r[*k] {
+                serde_json::Value::Null => String::new(),
+                serde_json::Value::Number(n) => n
+                    .as_f64()
+                    .map_or_else(|| n.to_string(), crate::text::shortest),
+                serde_json::Value::String(s) if s.contains([',', '"', '\n']) => {
+                    format!("\"{}\"", s.replace('"', "\"\""))
+                }
+                serde_json::Value::String(s) => s.clone(),
+                v => v.to_string(),
+            })
+            .collect();
+        out.push_str(&cells.join(","));
+        out.push('\n');
+    }
+    out
 }
