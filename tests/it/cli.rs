@@ -369,7 +369,8 @@ fn simulate_json_is_enough_to_rerun_the_run() {
     let p = &v["parameters"];
     assert_eq!(p["sampling"]["hold_s"], 0.01);
     assert_eq!(p["metrics"]["horizon_s"], 10.0);
-    assert_eq!(v["seed"], 4);
+    // Seeds are strings in JSON (exact above 2⁵³); --from-json reads a string or a number.
+    assert_eq!(v["seed"], "4");
     let t = tempfile::tempdir().unwrap();
     let f = t.path().join("run.json");
     std::fs::write(&f, &out.stdout).unwrap();
@@ -389,6 +390,15 @@ fn simulate_json_is_enough_to_rerun_the_run() {
     );
     let w: serde_json::Value = serde_json::from_slice(&again.stdout).unwrap();
     assert_eq!(v, w);
+    // An older file with the seed as a number reads the same.
+    let mut old = v.clone();
+    old["seed"] = 4.into();
+    std::fs::write(&f, serde_json::to_vec(&old).unwrap()).unwrap();
+    let o = skidlab(&["simulate", "--from-json", f.to_str().unwrap(), "--json"]);
+    assert_eq!(
+        serde_json::from_slice::<serde_json::Value>(&o.stdout).unwrap(),
+        v
+    );
     std::fs::write(&f, "{\"seed\": 1}").unwrap();
     assert_usage_error(
         &["simulate", "--from-json", f.to_str().unwrap()],

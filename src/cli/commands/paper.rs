@@ -36,7 +36,7 @@ pub(crate) fn paper(a: PaperArgs, reg: &Registry) -> Result<()> {
     match format {
         FormatArg::Json => print_json(&serde_json::json!({
             "robot": title,
-            "seed": a.seed,
+            "seed": a.seed.to_string(),
             "t_skip_s": 5.0,
             "e_fail_m": 1.0,
             "rows": rows_json,

@@ -103,7 +103,7 @@ fn plan_json(
         "experiment": plan.name,
         "source": plan.source_name,
         "hash": plan.hash,
-        "seed": plan.seed,
+        "seed": plan.seed.to_string(),
         "controllers": controllers,
         "reference": plan.base.reference.name(),
         "horizon_s": plan.base.metrics.horizon_s,

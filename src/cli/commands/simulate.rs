@@ -29,7 +29,8 @@ pub(crate) fn simulate(a: SimulateArgs, reg: &Registry) -> Result<()> {
     let header = [
         ("controller", serde_json::Value::from(cfg.controller.name())),
         ("reference", cfg.reference.name().into()),
-        ("seed", seed.into()),
+        // As a string: JSON readers outside Rust (JavaScript, jq) lose integers above 2⁵³.
+        ("seed", seed.to_string().into()),
     ];
     if format == FormatArg::Json {
         let mut obj = serde_json::Map::new();
@@ -116,9 +117,14 @@ fn from_json(path: &std::path::Path, reg: &Registry) -> Result<(RunConfig, u64)>
             e.message
         ))
     })?;
-    let seed = v["seed"].as_u64().ok_or_else(|| {
+    // A string (what `simulate --json` writes) or, from older files, a number.
+    let seed = match &v["seed"] {
+        serde_json::Value::String(s) => s.parse::<u64>().ok(),
+        n => n.as_u64(),
+    }
+    .ok_or_else(|| {
         UsageError(format!(
-            "--from-json {}: key `seed`: needs a whole number",
+            "--from-json {}: key `seed`: needs a whole number from 0 to 2^64 − 1 (as a string, e.g. \"42\")",
             path.display()
         ))
     })?;
