@@ -393,11 +393,14 @@ pub(crate) fn median(v: &mut [f64]) -> f64 {
     crate::stats::quantile_sorted(v, 0.5)
 }
 
-/// A cell as JSON: non-finite floats as strings ("NaN", "inf"), since JSON has no such number.
+/// A cell as JSON: non-finite floats as strings ("NaN", "inf"), since JSON has no such number,
+/// and whole numbers above 2⁵³ (run seeds, mostly) as strings, which JSON readers outside Rust
+/// would round.
 pub(crate) fn cell_json(c: &crate::store::dataset::Cell) -> serde_json::Value {
     use crate::store::dataset::Cell;
     match c {
         Cell::Null => serde_json::Value::Null,
+        Cell::U64(v) if *v > 1 << 53 => v.to_string().into(),
         Cell::U64(v) => (*v).into(),
         Cell::F64(v) if v.is_finite() => (*v).into(),
         Cell::F64(v) => v.to_string().into(),

@@ -81,6 +81,10 @@ fn every_kind_of_row_replays_bit_for_bit() {
     let failed_col = cols.iter().find(|c| c["column"] == "failed").unwrap();
     assert_eq!(failed_col["stored"], true);
     assert!(cols.iter().all(|c| c["match"] == true));
+    // A run seed is a 64-bit hash, above 2⁵³: a string, exact.
+    let seed = cols.iter().find(|c| c["column"] == "seed").unwrap();
+    let text_seed = seed["stored"].as_str().expect("a string");
+    assert!(text_seed.parse::<u64>().unwrap() > 1 << 53);
     let reader =
         parquet::file::reader::SerializedFileReader::new(std::fs::File::open(&trace).unwrap())
             .unwrap();
