@@ -6,7 +6,7 @@ use std::path::PathBuf;
 /// skidlab: seeded robustness studies of skid-steer trajectory-tracking controllers.
 ///
 /// Exit codes: 0 success; 1 a run-time failure (I/O, corrupt output); 2 invalid input (a flag,
-/// an experiment file, an output directory that would be overwritten or is in use); 3 `check`
+/// an experiment file, a directory to read that does not exist, an output directory that would be overwritten or is in use); 3 `check`
 /// found the sweep incomplete; 128 + the signal when stopped by one (130 Ctrl-C, 143 SIGTERM,
 /// 129 SIGHUP; finish with `run --resume`).
 #[derive(Debug, Parser)]
@@ -76,7 +76,7 @@ pub enum Command {
 #[derive(Debug, Args)]
 pub struct SensitivityArgs {
     /// Output directories of `skidlab run` (all shards of one sweep may be given together).
-    #[arg(required = true)]
+    #[arg(required = true, value_parser = existing_dir)]
     pub dirs: Vec<PathBuf>,
     /// Keep one copy of runs held twice (see `summarize --dedupe`).
     #[arg(long)]
@@ -104,8 +104,10 @@ pub struct SensitivityArgs {
 #[derive(Debug, Args)]
 pub struct CompareArgs {
     /// The first sweep's output directory (A).
+    #[arg(value_parser = existing_dir)]
     pub a: PathBuf,
     /// The second sweep's output directory (B): differences are B − A.
+    #[arg(value_parser = existing_dir)]
     pub b: PathBuf,
     /// The cell columns (comma-separated). Default: controller and every grid axis the two
     /// sweeps share.
@@ -147,6 +149,7 @@ pub enum DesignKindArg {
 #[derive(Debug, Args)]
 pub struct ReplayArgs {
     /// Output directory of `skidlab run` holding the run's shard.
+    #[arg(value_parser = existing_dir)]
     pub dir: PathBuf,
     /// The run id (the row's `run_id`).
     pub run_id: u64,
@@ -209,7 +212,7 @@ impl FormatArg {
 #[derive(Debug, Args)]
 pub struct SummarizeArgs {
     /// Output directories of `skidlab run` (all shards of one sweep may be given together).
-    #[arg(required = true)]
+    #[arg(required = true, value_parser = existing_dir)]
     pub dirs: Vec<PathBuf>,
     #[command(flatten)]
     pub view: ViewArgs,
@@ -263,7 +266,7 @@ pub struct ViewArgs {
 #[derive(Debug, Args)]
 pub struct ReportArgs {
     /// Output directories of one sweep (e.g. its shards).
-    #[arg(required = true)]
+    #[arg(required = true, value_parser = existing_dir)]
     pub dirs: Vec<PathBuf>,
     /// The HTML file to write.
     #[arg(short, long, value_name = "FILE", default_value = "report.html")]
@@ -279,7 +282,7 @@ pub struct ReportArgs {
 #[derive(Debug, Args)]
 pub struct CheckArgs {
     /// Output directories of `skidlab run` (typically one per shard, or one shared).
-    #[arg(required = true)]
+    #[arg(required = true, value_parser = existing_dir)]
     pub dirs: Vec<PathBuf>,
     /// Skip hashing every part (footers and identities are still checked).
     #[arg(long)]
@@ -524,4 +527,21 @@ fn parse_torque_limit(s: &str) -> Result<TorqueLimit, String> {
 
 fn parse_friction(s: &str) -> Result<crate::model::FrictionLaw, String> {
     crate::model::FrictionLaw::parse(s)
+}
+
+/// A directory argument that must exist: refused while the arguments are parsed (exit 2,
+/// naming the path), before any command reads it.
+fn existing_dir(s: &str) -> Result<PathBuf, String> {
+    let p = PathBuf::from(s);
+    if p.is_dir() {
+        Ok(p)
+    } else if p.exists() {
+        Err(format!(
+            "{s} is not a directory (give the output directory of `skidlab run`)"
+        ))
+    } else {
+        Err(format!(
+            "{s} does not exist (give the output directory of `skidlab run`)"
+        ))
+    }
 }

@@ -111,6 +111,11 @@ impl ErrorKind {
                     return ErrorKind::Usage;
                 }
             }
+            if c.downcast_ref::<crate::exec::search::SearchError>()
+                .is_some_and(|e| e.is_usage())
+            {
+                return ErrorKind::Usage;
+            }
             if c.downcast_ref::<crate::exec::RunnerError>()
                 .is_some_and(|e| e.is_usage())
                 || c.downcast_ref::<crate::exec::adaptive::AdaptiveError>()

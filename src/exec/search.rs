@@ -147,6 +147,23 @@ pub enum SearchError {
     Runner(#[from] RunnerError),
 }
 
+impl SearchError {
+    /// Whether the error is the user's input (a directory in use by another run or shard,
+    /// directories that do not belong together), not a failure of the run.
+    pub fn is_usage(&self) -> bool {
+        match self {
+            SearchError::NoSection(_)
+            | SearchError::Exists { .. }
+            | SearchError::Mismatch { .. }
+            | SearchError::OtherShard { .. }
+            | SearchError::NotInSet { .. }
+            | SearchError::SetShards { .. } => true,
+            SearchError::Corrupt { .. } | SearchError::Cell { .. } => false,
+            SearchError::Runner(e) => e.is_usage(),
+        }
+    }
+}
+
 /// Where a cell sits in the plan.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Place {

@@ -182,7 +182,7 @@ fn figures_have_their_series_labels_and_colour_bar() {
 
 /// `report` and `summarize` share one flag group (`--by`, `--boundary`, `--threshold`,
 /// `--descending`, `--heatmap`, `--rms-vs`): `report` takes `--descending` too, so the flags
-/// are accepted and the command gets as far as reading the (missing) directory.
+/// are accepted and the command gets as far as checking the (missing) directory.
 #[test]
 fn report_and_summarize_take_the_same_view_flags() {
     let dir = tempfile::tempdir().unwrap();
@@ -197,8 +197,12 @@ fn report_and_summarize_take_the_same_view_flags() {
         let o = skidlab().args(&args).output().unwrap();
         let t = text(&o);
         assert!(!t.contains("unexpected argument"), "{cmd}: {t}");
-        assert_eq!(o.status.code(), Some(1), "{cmd}: {t}");
-        assert!(t.contains("no-sweep"), "{cmd}: {t}");
+        // A missing directory is the user's input: refused while parsing, exit 2.
+        assert_eq!(o.status.code(), Some(2), "{cmd}: {t}");
+        assert!(
+            t.contains("no-sweep") && t.contains("does not exist"),
+            "{cmd}: {t}"
+        );
     }
 }
 
