@@ -6,9 +6,9 @@ use std::path::PathBuf;
 /// skidlab: seeded robustness studies of skid-steer trajectory-tracking controllers.
 ///
 /// Exit codes: 0 success; 1 a run-time failure (I/O, corrupt output); 2 invalid input (a flag,
-/// an experiment file, a directory to read that does not exist, an output directory that would be overwritten or is in use); 3 `check`
-/// found the sweep incomplete; 128 + the signal when stopped by one (130 Ctrl-C, 143 SIGTERM,
-/// 129 SIGHUP; finish with `run --resume`).
+/// an experiment file, a directory to read that does not exist, an output directory that
+/// would be overwritten or is in use); 3 `check` found the sweep incomplete; 128 + the signal
+/// when stopped by one (130 Ctrl-C, 143 SIGTERM, 129 SIGHUP; finish with `run --resume`).
 #[derive(Debug, Parser)]
 #[command(name = "skidlab", version, about, long_about = None)]
 pub struct Cli {
