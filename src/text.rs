@@ -19,9 +19,63 @@ pub fn shortest(v: f64) -> String {
     }
 }
 
+/// The candidate closest to `word`, if it is close enough to be what was meant (Jaro–Winkler
+/// similarity ≥ 0.8, the threshold clap uses for its own suggestions; ties: the first).
+pub fn did_you_mean<'a, I>(word: &str, candidates: I) -> Option<&'a str>
+where
+    I: IntoIterator<Item = &'a str>,
+{
+    let mut best: Option<(f64, &str)> = None;
+    for c in candidates {
+        let s = strsim::jaro_winkler(word, c);
+        if s >= 0.8 && best.is_none_or(|(b, _)| s > b) {
+            best = Some((s, c));
+        }
+    }
+    best.map(|(_, c)| c)
+}
+
+/// A serde "unknown field `x`, expected one of `a`, `b`" (or "unknown variant") message with
+/// "; did you mean `a`?" appended when one of the expected names is close to `x`.
+pub fn with_suggestion(message: &str) -> String {
+    let suggestion = (|| {
+        let rest = message
+            .split_once("unknown field `")
+            .or_else(|| message.split_once("unknown variant `"))?
+            .1;
+        let (word, rest) = rest.split_once('`')?;
+        let expected = rest.split_once("expected")?.1;
+        let names: Vec<&str> = expected.split('`').skip(1).step_by(2).collect();
+        did_you_mean(word, names)
+    })();
+    match suggestion {
+        Some(s) => format!("{message}; did you mean `{s}`?"),
+        None => message.to_string(),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn suggests_the_close_name_and_only_a_close_one() {
+        assert_eq!(
+            did_you_mean("horizn_s", ["step_s", "horizon_s"]),
+            Some("horizon_s")
+        );
+        assert_eq!(
+            did_you_mean("delay", ["controller", "delay_s", "seed"]),
+            Some("delay_s")
+        );
+        assert_eq!(did_you_mean("zzz", ["controller", "delay_s"]), None);
+        let m = "unknown field `valus`, expected one of `values`, `linspace`, `logspace`";
+        assert_eq!(with_suggestion(m), format!("{m}; did you mean `values`?"));
+        let far = "unknown field `qqq`, expected one of `values`, `linspace`";
+        assert_eq!(with_suggestion(far), far);
+        let single = "unknown field `kpp`, expected `kp`";
+        assert!(with_suggestion(single).ends_with("did you mean `kp`?"));
+    }
 
     #[test]
     fn shortest_round_trips_and_stays_short() {

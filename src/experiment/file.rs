@@ -24,7 +24,7 @@
 //! [gains.dfl]             # kp, kv, ka (each [x, y]), eta_min_mps
 //! [gains.<law>]           # a registered law's parameters (see `skidlab::Registry`)
 //! [references.eight]    # kind = "fourier", base_freq_radps, center_m, x = { cos = [...], sin = [...] }, y
-//! [axes]       # name = { values = [...] } | { linspace = [a, b, n] } | { logspace = [a, b, n] }
+//! [axes]       # name = [...] | { values = [...] } | { linspace = [a, b, n] } | { logspace = [a, b, n] }
 //!              #      | { uniform = [a, b] } | { normal = [mean, sd] } | { log_uniform = [a, b] }
 //!              #      | { choice = [...] }
 //! [adaptive]   # round_replicates, max_replicates, decide = { threshold, confidence } | halfwidth,
@@ -138,9 +138,14 @@ pub struct MetricOverrides {
     pub reference_min_speed_mps: Option<f64>,
 }
 
-/// One axis: exactly one of the keys.
+/// One axis: exactly one of the keys, or a bare list, shorthand for `{ values = [...] }`.
+///
+/// The table form is read by the derived (`remote = "Self"`) deserializer; the trait impl
+/// below routes a list to `values` and a table to it, so that a list is never read
+/// positionally as the struct's fields (serde's default for a sequence).
 #[derive(Clone, Debug, Default, Deserialize)]
 #[serde(
+    remote = "Self",
     deny_unknown_fields,
     expecting = "an axis table, e.g. { values = [0.0, 0.01] }"
 )]
@@ -152,4 +157,30 @@ pub struct AxisFile {
     pub normal: Option<(f64, f64)>,
     pub log_uniform: Option<(f64, f64)>,
     pub choice: Option<Vec<NumOrStr>>,
+}
+
+impl<'de> Deserialize<'de> for AxisFile {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        use serde::de::value::{MapAccessDeserializer, SeqAccessDeserializer};
+        struct V;
+        impl<'de> serde::de::Visitor<'de> for V {
+            type Value = AxisFile;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str(
+                    "a list of values, e.g. [0.0, 0.01], or an axis table, e.g. { linspace = [0.0, 0.05, 6] }",
+                )
+            }
+            fn visit_seq<A: serde::de::SeqAccess<'de>>(self, seq: A) -> Result<AxisFile, A::Error> {
+                let values = Vec::<NumOrStr>::deserialize(SeqAccessDeserializer::new(seq))?;
+                Ok(AxisFile {
+                    values: Some(values),
+                    ..AxisFile::default()
+                })
+            }
+            fn visit_map<A: serde::de::MapAccess<'de>>(self, map: A) -> Result<AxisFile, A::Error> {
+                AxisFile::deserialize(MapAccessDeserializer::new(map))
+            }
+        }
+        d.deserialize_any(V)
+    }
 }

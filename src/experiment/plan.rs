@@ -194,7 +194,7 @@ impl Plan {
             file: file.into(),
             // Each file type names the TOML shape it wants (`#[serde(expecting)]`), not its Rust
             // name.
-            message: e.to_string().trim_end().to_string(),
+            message: crate::text::with_suggestion(e.to_string().trim_end()),
         })?;
         super::resolve::resolve(raw, text, file, registry)
     }

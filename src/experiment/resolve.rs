@@ -669,7 +669,10 @@ fn resolve_controllers(
     file: &str,
 ) -> Result<Vec<ControllerSpec>, ExperimentError> {
     let gains = raw.gains.clone().unwrap_or_default();
-    let gains_error = |e: ParamError| invalid(file, format!("gains.{}", e.param), e.message);
+    let gains_error = |e: ParamError| {
+        let message = crate::text::with_suggestion(&e.message);
+        invalid(file, format!("gains.{}", e.param), message)
+    };
     let mut laws_with_gains: Vec<&'static str> = Vec::new();
     for key in gains.keys() {
         match registry.law_of_gain_key(key) {

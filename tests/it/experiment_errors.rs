@@ -43,6 +43,10 @@ const CASES: &[(&str, &str, &str)] = &[
     ("name='x'\nseed=1\ntraces = [5]\n", "traces", "out of range"),
     ("name='x'\nseed=1\n[gains.pid]\nkp = 1\n", "gains.pid", "lyapunov, lyapunov_poles, dfl"),
     ("name='x'\nseed=1\n[gains.dfl]\nkq = [1, 2]\n", "gains.dfl", "unknown field `kq`"),
+    ("name='x'\nseed=1\n[gains.dfl]\nkpp = [1, 2]\n", "gains.dfl", "did you mean `kp`?"),
+    ("name='x'\nseed=1\nhorizn_s = 3\n", "unknown field `horizn_s`", "did you mean `horizon_s`?"),
+    ("name='x'\nseed=1\n[axes]\ndelay_s = { valus = [0.0] }\n", "unknown field `valus`", "did you mean `values`?"),
+    ("name='x'\nseed=1\n[axes]\nnoise_scale = [[0.0, 1.0]]\n", "line 4", "expected a number or a string"),
     ("name='x'\nseed=1\neta_min_mps = 1\n", "unknown field `eta_min_mps`", "name"),
     ("name='x'\nseed=1\n[gains]\neta_min_mps = -1\n", "gains.dfl.eta_min_mps", "positive"),
     ("name='x'\nseed=1\n[references.e]\nkind = 'spline'\n", "references.e.kind", "circle, lissajous, fourier"),
@@ -130,6 +134,32 @@ fn cli_reports_bad_files_with_exit_code_2() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("/nonexistent.toml"));
 }
 
+/// A bare list is shorthand for `{ values = [...] }`: the same grid, the same runs.
+#[test]
+fn a_bare_list_is_a_values_axis() {
+    let bare = Plan::from_toml(
+        &format!("{BASE}[axes]\nnoise_scale = [0.0, 1.0]\nreference = ['circle', 'lissajous']\n"),
+        "a.toml",
+    )
+    .unwrap();
+    let table = Plan::from_toml(
+        &format!("{BASE}[axes]\nnoise_scale = {{ values = [0.0, 1.0] }}\nreference = {{ values = ['circle', 'lissajous'] }}\n"),
+        "b.toml",
+    )
+    .unwrap();
+    assert_eq!(bare.total_runs(), 2 * 2 * 2);
+    assert_eq!(bare.total_runs(), table.total_runs());
+    for id in 0..bare.total_runs() {
+        let (a, b) = (bare.run_spec(id), table.run_spec(id));
+        assert_eq!(
+            format!("{:?}", a.axis_values),
+            format!("{:?}", b.axis_values)
+        );
+        assert_eq!(a.noise_scale.to_bits(), b.noise_scale.to_bits());
+        assert_eq!(format!("{:?}", a.config), format!("{:?}", b.config));
+    }
+}
+
 /// A parse error says which TOML shape was expected, never the Rust type that reads it
 /// (`#[serde(expecting)]` on every file type).
 #[test]
@@ -145,7 +175,7 @@ fn parse_errors_name_toml_shapes_not_rust_types() {
             "[references.r]\nkind = 'circle'\ncenter_m = 3\n",
             "an array of length 2",
         ),
-        ("[axes]\ndelay_s = 3\n", "{ values = [0.0, 0.01] }"),
+        ("[axes]\ndelay_s = 3\n", "a list of values, e.g. [0.0, 0.01]"),
         (
             "[axes]\ndelay_s = { values = [true] }\n",
             "a number or a string",

@@ -40,8 +40,11 @@ pub(crate) fn compare(a: CompareArgs) -> Result<()> {
     for (set, which) in [(&sa, &a.a), (&sb, &a.b)] {
         let names = super::summarize::column_names(set)?;
         if let Some(c) = by.iter().find(|c| !names.contains(c)) {
+            let hint = crate::text::did_you_mean(c, names.iter().map(String::as_str))
+                .map(|s| format!("did you mean `{s}`? "))
+                .unwrap_or_default();
             return Err(UsageError(format!(
-                "--by: {} has no column `{c}`; its columns are: {}",
+                "--by: {} has no column `{c}`; {hint}its columns are: {}",
                 which.display(),
                 names.join(", ")
             ))

@@ -102,8 +102,11 @@ pub(crate) fn resolve(
     let names = column_names(set)?;
     let check_col = |name: &str, flag: &str| -> Result<()> {
         if !names.iter().any(|n| n == name) {
+            let hint = crate::text::did_you_mean(name, names.iter().map(String::as_str))
+                .map(|s| format!("did you mean `{s}`? "))
+                .unwrap_or_default();
             return Err(UsageError(format!(
-                "{flag}: no column `{name}`; columns are: {}",
+                "{flag}: no column `{name}`; {hint}columns are: {}",
                 names.join(", ")
             ))
             .into());
