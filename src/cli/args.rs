@@ -378,12 +378,12 @@ pub enum RobotArg {
 
 #[derive(Debug, Args)]
 pub struct SimulateArgs {
-    /// Control law: a registered controller's name (lyapunov, dfl, or a downstream binary's
-    /// own), with its default parameters.
+    /// Control law: a registered controller's name, with its default parameters (the
+    /// possible values are the registry's, so a downstream binary lists its own laws too).
     #[arg(long, default_value = "lyapunov", value_name = "NAME")]
     pub controller: String,
-    /// Reference trajectory: a reference kind with its defaults (circle, lissajous, fourier
-    /// = the Lissajous as a Fourier series, or a downstream binary's own kind).
+    /// Reference trajectory: a registered reference kind with its defaults (fourier = the
+    /// Lissajous as a Fourier series).
     #[arg(long, default_value = "lissajous", value_name = "KIND")]
     pub reference: String,
     /// Measurement noise: none, paper (the paper's σ), or a scale multiplying the paper's σ.

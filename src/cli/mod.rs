@@ -36,7 +36,10 @@ pub fn main_with(registry: Registry) -> ExitCode {
     let long: &'static str = Box::leak(crate::build_info::long_version().into_boxed_str());
     // `--color` must reach clap before it parses (its own errors are coloured too).
     let color = color_choice(std::env::args());
-    let matches = Cli::command().long_version(long).color(color).get_matches();
+    let matches = command(&registry)
+        .long_version(long)
+        .color(color)
+        .get_matches();
     let cli = match Cli::from_arg_matches(&matches) {
         Ok(c) => c,
         Err(e) => e.exit(),
@@ -68,6 +71,23 @@ pub fn main_with(registry: Registry) -> ExitCode {
             ExitCode::from(kind.exit_code())
         }
     }
+}
+
+/// The command line, with the registry's law and reference names as the possible values of
+/// `simulate --controller` and `--reference`: clap then lists them in `--help`, refuses
+/// others with that list, and shell completion offers them (not file names).
+fn command(registry: &Registry) -> clap::Command {
+    use clap::builder::PossibleValuesParser;
+    let laws = registry.controller_names();
+    let kinds = registry.reference_kinds();
+    Cli::command().mut_subcommand("simulate", |s| {
+        s.mut_arg("controller", |a| {
+            a.value_parser(PossibleValuesParser::new(laws))
+        })
+        .mut_arg("reference", |a| {
+            a.value_parser(PossibleValuesParser::new(kinds))
+        })
+    })
 }
 
 /// `--color WHEN` (or `--color=WHEN`) from the raw arguments; `auto` honours NO_COLOR.
@@ -134,9 +154,8 @@ fn dispatch(cli: Cli, reg: &Registry) -> anyhow::Result<()> {
         Command::Compare(a) => commands::compare::compare(a),
         Command::Sensitivity(a) => commands::sensitivity::sensitivity(a, reg),
         Command::Completions(a) => {
-            use clap::CommandFactory;
             let mut script = vec![];
-            clap_complete::generate(a.shell, &mut Cli::command(), "skidlab", &mut script);
+            clap_complete::generate(a.shell, &mut command(reg), "skidlab", &mut script);
             common::write_stdout(&String::from_utf8_lossy(&script))
         }
     }

@@ -32,6 +32,7 @@ fn invalid_values_name_the_flag() {
     assert_usage_error(&["simulate", "--hold", "0.007"], "--hold");
     assert_usage_error(&["simulate", "--delay", "-0.01"], "--delay");
     assert_usage_error(&["simulate", "--controller", "pid"], "--controller");
+    assert_usage_error(&["simulate", "--controller", "pid"], "lyapunov, dfl");
     assert_usage_error(&["simulate", "--torque-limit", "-5"], "--torque-limit");
     assert_usage_error(&["simulate", "--friction", "smooth:0"], "--friction");
     assert_usage_error(
@@ -319,6 +320,17 @@ fn short_flags_completions_and_colour() {
             "{shell}: {text}"
         );
     }
+    // `simulate --controller` completes the registered laws, not file names (issue 22 item 14).
+    let bash = String::from_utf8_lossy(&skidlab(&["completions", "bash"]).stdout).to_string();
+    let at = bash.find("--controller)").expect("a --controller case");
+    let case = &bash[at..at + bash[at..].find(";;").unwrap()];
+    assert!(
+        case.contains("lyapunov dfl") && !case.contains("compgen -f"),
+        "{case}"
+    );
+    let at = bash.find("--reference)").expect("a --reference case");
+    let case = &bash[at..at + bash[at..].find(";;").unwrap()];
+    assert!(case.contains("circle lissajous fourier"), "{case}");
     // --color: always colours skidlab's own error line, never and NO_COLOR do not.
     let bad = ["run", "--threads", "0"];
     let colored = |args: &[&str], env: Option<(&str, &str)>| {

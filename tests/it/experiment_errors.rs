@@ -175,7 +175,10 @@ fn parse_errors_name_toml_shapes_not_rust_types() {
             "[references.r]\nkind = 'circle'\ncenter_m = 3\n",
             "an array of length 2",
         ),
-        ("[axes]\ndelay_s = 3\n", "a list of values, e.g. [0.0, 0.01]"),
+        (
+            "[axes]\ndelay_s = 3\n",
+            "a list of values, e.g. [0.0, 0.01]",
+        ),
         (
             "[axes]\ndelay_s = { values = [true] }\n",
             "a number or a string",

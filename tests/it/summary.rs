@@ -357,7 +357,10 @@ fn cli_formats_figures_and_check() {
     let out = skidlab(&["summarize", ds, "--by", "controler"]);
     let err = String::from_utf8_lossy(&out.stderr).to_string();
     assert_eq!(out.status.code(), Some(2));
-    assert!(err.contains("no column `controler`; did you mean `controller`?"), "{err}");
+    assert!(
+        err.contains("no column `controler`; did you mean `controller`?"),
+        "{err}"
+    );
     let out = skidlab(&["summarize", ds, "--by", "qqq"]);
     let err = String::from_utf8_lossy(&out.stderr).to_string();
     assert!(err.contains("no column `qqq`; columns are:"), "{err}");
@@ -489,7 +492,11 @@ fn compare_pairs_runs_by_seed_and_finds_no_difference_in_a_rerun() {
         .output()
         .unwrap();
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
-    assert!(text(&o).contains("did you mean `controller`?"), "{}", text(&o));
+    assert!(
+        text(&o).contains("did you mean `controller`?"),
+        "{}",
+        text(&o)
+    );
 }
 
 /// Issue 22 items 3 and 4, as the SVGs say: the failure-rate axis runs 0–100 % in integer
