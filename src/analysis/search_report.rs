@@ -65,7 +65,7 @@ pub fn html(r: &SearchReport, generated: Option<&str>) -> String {
             let _ = writeln!(out, "<h2>{}</h2>", escape(heading));
             last = heading;
         }
-        let body = svg.find("<svg").map_or(svg.as_str(), |i| &svg[i..]);
+        let body = super::html::titled_svg(svg, caption);
         let _ = writeln!(
             out,
             "<figure>\n{body}\n<figcaption>{}</figcaption></figure>",

@@ -14,12 +14,14 @@ pub enum RunnerError {
         name: String,
         status: String,
     },
-    #[error("{dir} holds results of a different experiment (\"{name}\", hash {found}; this one is {expected}); choose another --out")]
+    #[error("{dir} holds results of a different experiment (\"{name}\", hash {found}; this one is {expected}){differences}; choose another --out, or restore those values to resume (the text it was run with is in its manifests, `experiment_toml`)")]
     Mismatch {
         dir: PathBuf,
         name: String,
         found: String,
         expected: String,
+        /// ": they differ in …" (empty when the directory's manifests do not say).
+        differences: String,
     },
     #[error("{dir} holds a sweep split into {found} shard(s) ({example}); one directory holds one shard count: run with --shard K/{found} (K = 1..{found}), or choose another --out")]
     ShardCount {

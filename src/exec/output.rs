@@ -49,6 +49,8 @@ pub fn new_manifest(
         experiment_name: plan.name.clone(),
         experiment_source: plan.source_name.clone(),
         experiment_hash: plan.hash.clone(),
+        experiment_text_hash: Some(plan.text_hash.clone()),
+        experiment_identity: Some(plan.identity()),
         experiment_toml: plan.source.clone(),
         master_seed: plan.seed,
         total_runs: total,
@@ -249,6 +251,10 @@ fn check_directory(
                 name: m.experiment_name.clone(),
                 found: m.experiment_hash.clone(),
                 expected: plan.hash.clone(),
+                differences: crate::experiment::identity::describe_differences(
+                    m.experiment_identity.as_ref(),
+                    Some(&plan.identity()),
+                ),
             });
         }
     }

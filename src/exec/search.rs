@@ -49,7 +49,11 @@ pub struct Kind {
 pub struct SearchState<M, E> {
     pub format: String,
     pub experiment_name: String,
+    /// The experiment's identity ([`crate::experiment::Plan::hash`]).
     pub experiment_hash: String,
+    /// What `experiment_hash` hashes: lets a mismatch name the fields that differ.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub experiment_identity: Option<serde_json::Value>,
     pub experiment_toml: String,
     /// As a string: JSON readers outside Rust lose integers above 2⁵³.
     pub master_seed: String,
@@ -119,11 +123,19 @@ pub enum SearchError {
         name: String,
         status: String,
     },
-    #[error("{dir} holds a run of another experiment (hash {found}, this file's is {ours}); choose another --out")]
+    #[error("{dir} holds a run of another experiment (hash {found}, this file's is {ours}){differences}; choose another --out")]
     Mismatch {
         dir: PathBuf,
         found: String,
         ours: String,
+        /// ": they differ in …" (empty when the state does not say).
+        differences: String,
+    },
+    #[error("{dir} was written by skidlab {found}; this is {ours}, which resumes only its own runs (they stay readable); finish it with skidlab {found}, or choose another --out")]
+    Version {
+        dir: PathBuf,
+        found: String,
+        ours: &'static str,
     },
     #[error(
         "{dir} holds shard {found} of this experiment, not {ours}; give each shard its own --out"
@@ -155,6 +167,7 @@ impl SearchError {
             SearchError::NoSection(_)
             | SearchError::Exists { .. }
             | SearchError::Mismatch { .. }
+            | SearchError::Version { .. }
             | SearchError::OtherShard { .. }
             | SearchError::NotInSet { .. }
             | SearchError::SetShards { .. } => true,
@@ -503,8 +516,17 @@ where
 {
     let dir = &opts.out_dir;
     match read_state::<M, E>(dir, kind)? {
+        Some(s) if s.skidlab_version != env!("CARGO_PKG_VERSION") => Err(SearchError::Version {
+            dir: dir.clone(),
+            found: s.skidlab_version,
+            ours: env!("CARGO_PKG_VERSION"),
+        }),
         Some(s) if s.experiment_hash != plan.hash => Err(SearchError::Mismatch {
             dir: dir.clone(),
+            differences: crate::experiment::identity::describe_differences(
+                s.experiment_identity.as_ref(),
+                Some(&plan.identity()),
+            ),
             found: s.experiment_hash,
             ours: plan.hash.clone(),
         }),
@@ -524,6 +546,7 @@ where
             format: kind.format.into(),
             experiment_name: plan.name.clone(),
             experiment_hash: plan.hash.clone(),
+            experiment_identity: Some(plan.identity()),
             experiment_toml: plan.source.clone(),
             master_seed: plan.seed.to_string(),
             skidlab_version: env!("CARGO_PKG_VERSION").into(),
@@ -886,6 +909,10 @@ fn check_member<'a, M, E>(
             dir: dir.to_path_buf(),
             found: s.experiment_hash.clone(),
             ours: first.experiment_hash.clone(),
+            differences: crate::experiment::identity::describe_differences(
+                s.experiment_identity.as_ref(),
+                first.experiment_identity.as_ref(),
+            ),
         });
     }
     if sh.count != seen.len() as u64 {

@@ -4,6 +4,7 @@
 pub mod axes;
 mod axis_file;
 pub mod file;
+pub mod identity;
 pub mod plan;
 pub mod rare_event;
 mod resolve;

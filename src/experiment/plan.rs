@@ -89,8 +89,13 @@ pub struct Plan {
     pub source: String,
     /// Where the text came from (a path, or `<built-in default>`).
     pub source_name: String,
-    /// FNV-1a 64 of `source`, hex: the experiment's identity across shards and resumes.
+    /// The experiment's identity across shards, resumes and replays: the hash of what
+    /// determines its rows ([`Plan::identity`]), not of its text, so that a comment or a
+    /// reordered key changes nothing. 16 hex digits.
     pub hash: String,
+    /// FNV-1a 64 of `source`, hex: which text this was (provenance; the identity of sweeps
+    /// written before 0.x recorded only this, see [`crate::store::manifest::Manifest`]).
+    pub text_hash: String,
     /// Every run starts from this (its controller is replaced per run).
     pub base: RunConfig,
     /// σ vector that `noise_scale` multiplies.
@@ -178,6 +183,11 @@ impl RunSpec {
 }
 
 impl Plan {
+    /// What determines this plan's rows, as JSON (see [`super::identity`]); `hash` is its hash.
+    pub fn identity(&self) -> serde_json::Value {
+        super::identity::identity(self)
+    }
+
     /// Parse and validate an experiment's text with the built-in laws. `file` names it in
     /// errors.
     pub fn from_toml(text: &str, file: &str) -> Result<Plan, ExperimentError> {

@@ -130,12 +130,13 @@ pub(super) fn resolve(
         .map_or(replicates, |w| w.settings.budget_runs);
     let (design_kind, design) =
         resolve_design(&raw, adaptive.is_some(), random.len(), replicates, file)?;
-    let plan = Plan {
+    let mut plan = Plan {
         name: raw.name.clone(),
         seed: raw.seed,
         source: text.to_string(),
         source_name: file.to_string(),
-        hash: format!("{:016x}", super::fnv1a64(text.as_bytes())),
+        hash: String::new(),
+        text_hash: format!("{:016x}", super::fnv1a64(text.as_bytes())),
         reference_checks: reference_checks(&base, &references),
         references,
         base,
@@ -156,6 +157,7 @@ pub(super) fn resolve(
     // The size first: it is cheap, and checking every value of a huge grid is not.
     check_size(&plan, file)?;
     check_axis_values(&plan, file)?;
+    plan.hash = super::identity::identity_hash(&plan, &plan.identity());
     Ok(plan)
 }
 

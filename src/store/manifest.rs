@@ -27,8 +27,17 @@ pub struct Manifest {
     pub experiment_name: String,
     /// Where the experiment came from (path or `<built-in default>`).
     pub experiment_source: String,
-    /// FNV-1a 64 of the experiment text, hex.
+    /// The experiment's identity: the hash of what determines its rows
+    /// ([`crate::experiment::Plan::hash`]), hex. Shards, resumes and merges must agree on it.
+    /// (Before 0.3.0 it was the hash of the text, now `experiment_text_hash`.)
     pub experiment_hash: String,
+    /// FNV-1a 64 of `experiment_toml`, hex: which text this was (provenance only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub experiment_text_hash: Option<String>,
+    /// What `experiment_hash` hashes ([`crate::experiment::Plan::identity`]): lets a mismatch
+    /// name the fields that differ.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub experiment_identity: Option<serde_json::Value>,
     /// The experiment file's full text.
     pub experiment_toml: String,
     pub master_seed: u64,

@@ -54,16 +54,37 @@ impl SweepSet {
             }
             manifests.extend(m);
         }
-        let hashes: BTreeSet<(&str, &str)> = manifests
+        // One experiment: one identity. A manifest from before 0.3.0 names its text's hash
+        // instead; it belongs with a newer one whose text hash that is.
+        let text_hashes: BTreeSet<&str> = manifests
             .iter()
-            .map(|(_, m)| (m.experiment_hash.as_str(), m.experiment_name.as_str()))
+            .filter_map(|(_, m)| m.experiment_text_hash.as_deref())
             .collect();
-        if hashes.len() > 1 {
-            let list: Vec<String> = hashes
+        let mut identities: Vec<&Manifest> = vec![];
+        for (_, m) in &manifests {
+            let legacy_match = m.experiment_text_hash.is_none()
+                && text_hashes.contains(m.experiment_hash.as_str());
+            if !legacy_match
+                && !identities
+                    .iter()
+                    .any(|i| i.experiment_hash == m.experiment_hash)
+            {
+                identities.push(m);
+            }
+        }
+        if identities.len() > 1 {
+            let list: Vec<String> = identities
                 .iter()
-                .map(|(h, n)| format!("\"{n}\" (hash {h})"))
+                .map(|m| format!("\"{}\" (hash {})", m.experiment_name, m.experiment_hash))
                 .collect();
-            return Err(SweepSetError::Different(list.join(" vs ")));
+            let why = crate::experiment::identity::describe_differences(
+                identities[0].experiment_identity.as_ref(),
+                identities[1].experiment_identity.as_ref(),
+            );
+            return Err(SweepSetError::Different(format!(
+                "{}{why}",
+                list.join(" vs ")
+            )));
         }
         Ok(SweepSet {
             dirs,

@@ -279,8 +279,26 @@ fn different_experiments_are_not_merged() {
     let b = t.path().join("b");
     tiny_sweep(&a, Shard::ALL);
     handmade(&b);
-    let err = SweepSet::open(&[a, b]).unwrap_err();
+    let err = SweepSet::open(&[a.clone(), b]).unwrap_err();
     assert!(err.to_string().contains("different experiments"), "{err}");
+    // Both identities known: the message names what differs.
+    assert!(err.to_string().contains(": they differ in `"), "{err}");
+    // A manifest from before 0.3.0 (its hash the text's, no identity) merges with a newer one
+    // of the same text, and not with one of another text.
+    let legacy = t.path().join("legacy");
+    tiny_sweep(&legacy, Shard::ALL);
+    let mpath = legacy.join("_manifest-s0001of0001.json");
+    let mut m: serde_json::Value = serde_json::from_slice(&std::fs::read(&mpath).unwrap()).unwrap();
+    let text_hash = m["experiment_text_hash"].clone();
+    let o = m.as_object_mut().unwrap();
+    o.remove("experiment_text_hash");
+    o.remove("experiment_identity");
+    o.insert("experiment_hash".into(), text_hash);
+    std::fs::write(&mpath, serde_json::to_vec(&m).unwrap()).unwrap();
+    assert!(SweepSet::open(&[a.clone(), legacy.clone()]).is_ok());
+    let other = t.path().join("other");
+    handmade(&other);
+    assert!(SweepSet::open(&[legacy, other]).is_err());
 }
 
 fn skidlab(args: &[&str]) -> std::process::Output {

@@ -262,6 +262,67 @@ fn a_different_experiment_is_refused_in_the_same_directory() {
     o.resume = true;
     let err = run_sweep(&other, &o, &Quiet, &AtomicBool::new(false)).unwrap_err();
     assert!(err.to_string().contains("different experiment"), "{err}");
+    // The message names what differs (issue 22 item 11).
+    assert!(err.to_string().contains("they differ in `seed`"), "{err}");
+    let other = SMALL
+        .replace("replicates = 3", "replicates = 2")
+        .replace("[0.5, 1.5]", "[0.5, 2.5]");
+    let other = Plan::from_toml(&other, "other.toml").unwrap();
+    let err = run_sweep(&other, &o, &Quiet, &AtomicBool::new(false)).unwrap_err();
+    let msg = err.to_string();
+    assert!(
+        msg.contains("`axes.noise_scale.values[1]` and `replicates`"),
+        "{msg}"
+    );
+}
+
+/// The identity is the resolved plan's, not the text's: a comment, a reordered key or a
+/// default spelt out does not block `--resume` (issue 22 item 11), and the rows are those of
+/// the uninterrupted sweep; the manifest keeps the text the shard started with.
+#[test]
+fn an_edited_but_equivalent_file_resumes() {
+    let t = tempfile::tempdir().unwrap();
+    let (full, part) = (t.path().join("full"), t.path().join("part"));
+    sweep(&small(), &full, Shard::ALL, 2, 4);
+    // Part of the shard, then stop (a cancel flag raised by the observer).
+    let flag = AtomicBool::new(false);
+    let mut o = SweepOptions::new(&part);
+    o.chunk_runs = 4;
+    o.threads = Some(2);
+    let stop = StopAfter {
+        after: 9,
+        seen: AtomicU64::new(0),
+        flag: &flag,
+    };
+    let r = run_sweep(&small(), &o, &stop, &flag).unwrap();
+    assert!(r.interrupted && !r.complete);
+    let edited = format!(
+        "# the same sweep, commented\n{}",
+        SMALL
+            .replace(
+                "delay_s = { values = [0.0, 0.01] }",
+                "delay_s = [0.0, 0.01]   # ms grid"
+            )
+            .replace("horizon_s = 8.0", "horizon_s = 8.0\nstep_s = 0.005")
+    );
+    let edited = Plan::from_toml(&edited, "edited.toml").unwrap();
+    assert_ne!(edited.text_hash, small().text_hash);
+    assert_eq!(edited.hash, small().hash);
+    o.resume = true;
+    let r = run_sweep(&edited, &o, &Quiet, &AtomicBool::new(false)).unwrap();
+    assert!(r.complete && r.skipped > 0, "{r:?}");
+    assert_eq!(
+        rows_without_wall_time(&[full]).1,
+        rows_without_wall_time(&[part.clone()]).1
+    );
+    let m = std::fs::read_to_string(part.join("_manifest-s0001of0001.json")).unwrap();
+    assert!(
+        m.contains(&format!(
+            "\"experiment_text_hash\": \"{}\"",
+            small().text_hash
+        )),
+        "{m}"
+    );
 }
 
 #[test]

@@ -33,7 +33,11 @@ pub(crate) fn plan(a: PlanArgs, reg: &Registry) -> Result<()> {
         return print_json(&plan_json(&plan, &est, &axes, &runs));
     }
     outln!("experiment  {} ({})", plan.name, plan.source_name)?;
-    outln!("hash        {}", plan.hash)?;
+    outln!(
+        "hash        {} (identity of the resolved plan; text {})",
+        plan.hash,
+        plan.text_hash
+    )?;
     outln!("seed        {}", plan.seed)?;
     outln!("controllers {}", controllers.join(", "))?;
     outln!("reference   {}", plan.base.reference.name())?;
@@ -103,6 +107,7 @@ fn plan_json(
         "experiment": plan.name,
         "source": plan.source_name,
         "hash": plan.hash,
+        "text_hash": plan.text_hash,
         "seed": plan.seed.to_string(),
         "controllers": controllers,
         "reference": plan.base.reference.name(),
