@@ -313,7 +313,7 @@ fn an_edited_but_equivalent_file_resumes() {
     assert!(r.complete && r.skipped > 0, "{r:?}");
     assert_eq!(
         rows_without_wall_time(&[full]).1,
-        rows_without_wall_time(&[part.clone()]).1
+        rows_without_wall_time(std::slice::from_ref(&part)).1
     );
     let m = std::fs::read_to_string(part.join("_manifest-s0001of0001.json")).unwrap();
     assert!(
