@@ -245,6 +245,8 @@ pub(super) fn in_area<DB: DrawingBackend>(
 #[derive(Clone, Copy, Debug)]
 pub(super) enum Swatch {
     Line(RGBColor, bool),
+    /// A dotted line (a threshold, beside dashed markers of time).
+    Dotted(RGBColor),
     Marker(RGBColor, Marker, bool),
     Band(RGBColor),
     /// A bar: filled, or its outline.
@@ -277,6 +279,15 @@ where
                 } else {
                     area.draw(&PathElement::new(
                         vec![(x0, y), (x0 + sw, y)],
+                        c.stroke_width(s.line()),
+                    ))?;
+                }
+            }
+            Swatch::Dotted(c) => {
+                for k in 0..6 {
+                    let a = x0 + k * sw / 6;
+                    area.draw(&PathElement::new(
+                        vec![(a, y), (a + sw / 12, y)],
                         c.stroke_width(s.line()),
                     ))?;
                 }

@@ -65,6 +65,7 @@ mod tests {
             title: "t".into(),
             t_skip_s: Some(2.0),
             failure_time_s: Some(15.0),
+            e_fail_m: Some(1.0),
         };
         let samples = circle();
         let fig = TraceFigure {
@@ -90,12 +91,15 @@ mod tests {
         }
     }
 
+    /// Issue 22 item 5: |e| (what fails a run) and e_fail are drawn, the failure mark differs
+    /// from t_skip even where they coincide, and no component wears a law's colour.
     #[test]
-    fn the_error_figure_marks_t_skip_and_the_failure() {
+    fn the_error_figure_marks_t_skip_e_fail_and_the_failure() {
         let ctx = TraceContext {
             title: "lyapunov, circle — run 3".into(),
             t_skip_s: Some(2.0),
-            failure_time_s: Some(15.0),
+            failure_time_s: Some(2.0),
+            e_fail_m: Some(1.0),
         };
         let samples = circle();
         let fig = TraceFigure {
@@ -106,14 +110,45 @@ mod tests {
         let svg = render_svg(&fig, &Scale::default()).unwrap();
         for text in [
             "t_skip = 2 s",
-            "failed at 15.00 s",
+            "failed at 2.00 s",
+            "e_fail = 1 m",
+            "|e|",
+            "X error",
+            "Y error",
             "Error — lyapunov, circle — run 3",
             "t [s]",
             "error [m]",
         ] {
             assert!(svg.contains(text), "no {text:?} in the SVG");
         }
+        assert!(
+            !svg.contains("(above)"),
+            "a failed run draws e_fail to scale"
+        );
+        // Neither law's colour (Lyapunov blue, DFL vermillion) on any mark.
+        for law in ["#0072B2", "#D55E00"] {
+            assert!(
+                !svg.to_uppercase().contains(law),
+                "{law} in the error figure"
+            );
+        }
+        // The failure's cross: two black strokes beside the grey t_skip dashes at the same t.
+        assert!(svg.matches("stroke=\"#000000\"").count() >= 4);
         // Real text, not outlines.
         assert!(svg.matches("<text").count() > 10);
+
+        // A run that stays at centimetres: e_fail is named, not drawn (the data keep the plot).
+        let calm = TraceContext {
+            failure_time_s: None,
+            ..ctx
+        };
+        let fig = TraceFigure {
+            kind: TraceFigureKind::Error,
+            context: &calm,
+            samples: &samples,
+        };
+        let svg = render_svg(&fig, &Scale::default()).unwrap();
+        assert!(svg.contains("e_fail = 1 m (above)"), "{svg}");
+        assert!(!svg.contains("failed at"));
     }
 }

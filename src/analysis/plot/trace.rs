@@ -18,6 +18,8 @@ pub struct TraceContext {
     pub t_skip_s: Option<f64>,
     /// When the run failed, if it did.
     pub failure_time_s: Option<f64>,
+    /// The failure threshold on |e| (`[metrics] e_fail_m`), drawn on the error plot.
+    pub e_fail_m: Option<f64>,
 }
 
 impl TraceContext {
@@ -43,6 +45,7 @@ impl TraceContext {
             title,
             t_skip_s: Some(cfg.metrics.t_skip_s),
             failure_time_s,
+            e_fail_m: Some(cfg.metrics.e_fail_m),
         }
     }
 }
@@ -180,7 +183,14 @@ where
     Ok(ratio)
 }
 
-/// The error components ξ − ξr against time, with t_skip and the failure time marked.
+/// The tracking error against time: its norm |e| (what fails the run: |e| > e_fail at any
+/// t ≥ t_skip, MODEL.md §8) and its X and Y components, with t_skip, e_fail and the failure
+/// marked. Colours are neither law's (a trace shows one law; its colour would read as the law):
+/// |e| black, X sky blue, Y reddish purple; t_skip a grey dashed vertical, e_fail a grey dotted
+/// horizontal from t_skip on, the failure a black vertical with a cross where |e| ended, so a failure at
+/// t_skip still shows both. e_fail is drawn to scale when the run failed or came within a
+/// factor 4 of it, and otherwise named in the legend as above the plot (so that a run that
+/// stays at centimetres is not flattened against a 1 m line).
 pub fn error_vs_time<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     s: &Scale,
@@ -193,8 +203,28 @@ where
     let area = titled(root, s, &format!("Error — {}", ctx.title), None)?;
     let (w, _) = area.dim_in_pixel();
     let (plot, side) = area.split_horizontally(w - s.size(LEGEND_IN, 0.0).0);
-    let t1 = samples.last().map(|p| p.t).unwrap_or(1.0).max(1e-3);
-    let (e0, e1) = bounds(samples.iter().flat_map(|p| [p.error[0], p.error[1]]));
+    let t_end = samples.last().map(|p| p.t).unwrap_or(1.0).max(1e-3);
+    // A failed run's trace ends where it failed: a little room beyond, so that the failure
+    // mark (and t_skip, where they coincide) is not hidden in the frame.
+    let t1 = if ctx.failure_time_s.is_some() {
+        t_end * 1.04
+    } else {
+        t_end
+    };
+    let norm = |p: &TraceSample| p.error[0].hypot(p.error[1]);
+    let peak = samples
+        .iter()
+        .map(norm)
+        .filter(|v| v.is_finite())
+        .fold(0.0, f64::max);
+    let e_fail = ctx.e_fail_m.filter(|e| e.is_finite() && *e > 0.0);
+    let e_fail_on_scale = e_fail.filter(|e| ctx.failure_time_s.is_some() || peak >= e / 4.0);
+    let (e0, e1) = bounds(
+        samples
+            .iter()
+            .flat_map(|p| [p.error[0], p.error[1], norm(p)])
+            .chain(e_fail_on_scale),
+    );
     let mut chart = ChartBuilder::on(&plot)
         .margin(s.px(8.0))
         .x_label_area_size(s.px(28.0))
@@ -207,50 +237,87 @@ where
         .x_desc("t [s]")
         .y_desc("error [m]")
         .draw()?;
-    let colors = [OKABE_ITO[0], OKABE_ITO[3]];
-    for (k, c) in colors.iter().enumerate() {
+    let (x_c, y_c, norm_c) = (OKABE_ITO[5], OKABE_ITO[4], BLACK);
+    let series: [(&str, RGBColor, u32, &dyn Fn(&TraceSample) -> f64); 3] = [
+        ("X error", x_c, s.px(1.5), &|p| p.error[0]),
+        ("Y error", y_c, s.px(1.5), &|p| p.error[1]),
+        ("|e|", norm_c, s.line(), &norm),
+    ];
+    let mut entries = vec![];
+    for (label, c, width, f) in series {
+        let pts: Vec<(f64, f64)> = samples
+            .iter()
+            .map(|p| (p.t, f(p)))
+            .filter(|(_, v)| v.is_finite())
+            .collect();
         chart.draw_series(std::iter::once(PathElement::new(
-            thin(
-                samples
-                    .iter()
-                    .filter(|p| p.error[k].is_finite())
-                    .map(|p| (p.t, p.error[k]))
-                    .collect::<Vec<_>>(),
-                MAX_POINTS,
-            ),
-            c.stroke_width(s.line()),
+            thin(pts, MAX_POINTS),
+            c.stroke_width(width),
+        )))?;
+        entries.push((label.to_string(), Swatch::Line(c, false)));
+    }
+    entries.rotate_right(1); // |e| first: it decides.
+    let grey = RGBColor(110, 110, 110);
+    // The failure's vertical under t_skip's dashes: where they coincide, both show.
+    if let Some(tf) = ctx.failure_time_s {
+        chart.draw_series(std::iter::once(PathElement::new(
+            vec![(tf, e0), (tf, e1)],
+            BLACK.stroke_width(s.px(1.0)),
         )))?;
     }
-    let mut entries = vec![
-        ("X error".to_string(), Swatch::Line(colors[0], false)),
-        ("Y error".to_string(), Swatch::Line(colors[1], false)),
-    ];
-    let grey = RGBColor(110, 110, 110);
-    if let Some(ts) = ctx.t_skip_s.filter(|t| *t > 0.0 && *t < t1) {
-        // Dashed, so a failure at t_skip (where scoring starts) still shows both.
-        let n = 24;
+    // A line drawn as `n` short pieces with gaps: dashed (n small) or dotted (n large).
+    let mut broken = |from: (f64, f64), to: (f64, f64), n: usize| -> DrawResult {
         for k in (0..n).step_by(2) {
-            let (a, b) = (
-                e0 + (e1 - e0) * k as f64 / n as f64,
-                e0 + (e1 - e0) * (k + 1) as f64 / n as f64,
-            );
+            let at = |j: usize| {
+                let u = j as f64 / n as f64;
+                (from.0 + (to.0 - from.0) * u, from.1 + (to.1 - from.1) * u)
+            };
             chart.draw_series(std::iter::once(PathElement::new(
-                vec![(ts, a), (ts, b)],
+                vec![at(k), at(k + 1)],
                 grey.stroke_width(s.px(1.5)),
             )))?;
         }
+        Ok(())
+    };
+    let t_skip = ctx.t_skip_s.filter(|t| *t > 0.0 && *t <= t_end);
+    if let Some(ts) = t_skip {
+        broken((ts, e0), (ts, e1), 24)?;
         entries.push((
             format!("t_skip = {} s", crate::text::tidy(ts)),
             Swatch::Line(grey, true),
         ));
     }
+    if let Some(e) = e_fail_on_scale {
+        // From t_skip on: before it, no error fails the run.
+        let from = t_skip.unwrap_or(0.0);
+        broken(
+            (from, e),
+            (t1, e),
+            (160.0 * (t1 - from) / t1).ceil() as usize,
+        )?;
+        entries.push((
+            format!("e_fail = {} m", crate::text::tidy(e)),
+            Swatch::Dotted(grey),
+        ));
+    } else if let Some(e) = e_fail {
+        entries.push((
+            format!("e_fail = {} m (above)", crate::text::tidy(e)),
+            Swatch::Dotted(grey),
+        ));
+    }
     if let Some(tf) = ctx.failure_time_s {
-        let red = OKABE_ITO[1];
-        chart.draw_series(std::iter::once(PathElement::new(
-            vec![(tf, e0), (tf, e1)],
-            red.stroke_width(s.px(1.0)),
-        )))?;
-        entries.push((format!("failed at {tf:.2} s"), Swatch::Line(red, false)));
+        // The cross where |e| was when the run failed (at the plot's top if it left it).
+        let at = samples
+            .iter()
+            .rev()
+            .find(|p| p.t <= tf && norm(p).is_finite())
+            .map_or(e1, |p| norm(p).min(e1));
+        let px = in_area(&plot, chart.backend_coord(&(tf, at)));
+        marker(&plot, px, Marker::Cross, s.marker() as i32 + 1, BLACK, true)?;
+        entries.push((
+            format!("failed at {tf:.2} s"),
+            Swatch::Marker(BLACK, Marker::Cross, true),
+        ));
     }
     legend(&side, s, &entries)?;
     Ok(())
