@@ -238,7 +238,8 @@ where
         .y_desc("error [m]")
         .draw()?;
     let (x_c, y_c, norm_c) = (OKABE_ITO[5], OKABE_ITO[4], BLACK);
-    let series: [(&str, RGBColor, u32, &dyn Fn(&TraceSample) -> f64); 3] = [
+    type Of<'f> = &'f dyn Fn(&TraceSample) -> f64;
+    let series: [(&str, RGBColor, u32, Of); 3] = [
         ("X error", x_c, s.px(1.5), &|p| p.error[0]),
         ("Y error", y_c, s.px(1.5), &|p| p.error[1]),
         ("|e|", norm_c, s.line(), &norm),
