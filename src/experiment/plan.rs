@@ -406,7 +406,7 @@ impl Plan {
     }
 
     /// `c.check_reference()`, from the plan's cache when it holds the answer.
-    fn check_reference(&self, c: &RunConfig) -> Result<(), ParamError> {
+    pub(super) fn check_reference(&self, c: &RunConfig) -> Result<(), ParamError> {
         let b = &self.base;
         let same_window = c.metrics.horizon_s == b.metrics.horizon_s
             && c.sampling.step_s == b.sampling.step_s
@@ -435,7 +435,15 @@ impl Plan {
             .iter()
             .enumerate()
             .map(|(k, g)| {
-                let list = |v: &mut dyn Iterator<Item = String>| v.collect::<Vec<_>>().join(", ");
+                // At most 12 values shown: the first 8, "…", the last 3.
+                let list = |v: &mut dyn Iterator<Item = String>| {
+                    let all: Vec<String> = v.collect();
+                    if all.len() <= 12 {
+                        return all.join(", ");
+                    }
+                    let tail = &all[all.len() - 3..];
+                    format!("{}, …, {}", all[..8].join(", "), tail.join(", "))
+                };
                 let text = match refined {
                     Some((i, r)) if i == k => format!(
                         "search between {} values: {} (a lattice of {} for the midpoints)",

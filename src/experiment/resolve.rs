@@ -491,7 +491,9 @@ fn check_axis_values(plan: &Plan, file: &str) -> Result<(), ExperimentError> {
                 let key = format!("axes.{}", axis.key());
                 axis.apply(&v, &mut cfg, &plan.unit_sigma, &mut ns, &plan.references)
                     .map_err(|e| invalid(file, key.clone(), e))?;
-                cfg.prepare().map_err(|e| match refined_axis {
+                // Assumption 1 from the plan's cache: a 10⁶-value axis is then checked in
+                // seconds, not re-sampling the reference a thousand times per value.
+                cfg.prepare_with(&|c| plan.check_reference(c)).map_err(|e| match refined_axis {
                     Some(a) if a == axis => invalid(
                         file,
                         "adaptive.refine.tolerance",

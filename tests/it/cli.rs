@@ -453,3 +453,30 @@ fn a_closed_pipe_ends_quietly() {
     }
     assert_ne!(status.code(), Some(101), "stderr: {err}");
 }
+
+/// A grid of 10⁶ values is planned from the plan's Assumption-1 cache (not by re-sampling the
+/// reference per value: that took 40 s), and listed in a line, not a 16 MB one (issue 21
+/// item 11).
+#[test]
+fn a_million_value_axis_is_listed_briefly() {
+    let t = tempfile::tempdir().unwrap();
+    let f = t.path().join("big.toml");
+    std::fs::write(
+        &f,
+        "name = 'big'\nseed = 1\n[axes]\nnoise_scale = { linspace = [0.0, 1.0, 1000000] }\n",
+    )
+    .unwrap();
+    let out = skidlab(&["plan", f.to_str().unwrap()]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    let line = text.lines().find(|l| l.starts_with("noise_scale")).unwrap();
+    assert!(
+        line.contains("grid of 1000000: 0, 1.000001e-6") && line.contains(", …, "),
+        "{line}"
+    );
+    assert!(line.ends_with(", 1") && line.len() < 300, "{line}");
+}
