@@ -629,10 +629,9 @@ fn write_part(
     let path = part_path(dir, kind, step);
     let kv =
         |k: &str, v: &str| parquet::file::metadata::KeyValue::new(k.to_string(), v.to_string());
-    let meta = vec![
+    let mut meta = vec![
         kv("skidlab.experiment_hash", &plan.hash),
         kv("skidlab.experiment_name", &plan.name),
-        kv("skidlab.experiment_toml", &plan.source),
         kv("skidlab.master_seed", &plan.seed.to_string()),
         kv(&format!("skidlab.{}_step", kind.section), &step.to_string()),
         kv(
@@ -641,6 +640,12 @@ fn write_part(
         ),
         kv("skidlab.version", env!("CARGO_PKG_VERSION")),
     ];
+    for (k, v) in crate::store::integrity::experiment_text(&plan.source) {
+        meta.push(kv(
+            &format!("{}{k}", crate::store::integrity::KEY_PREFIX),
+            &v,
+        ));
+    }
     let tmp = sink::TempPart::write(&path, dir, &batch, meta).map_err(RunnerError::from)?;
     let entry = PartEntry {
         step,

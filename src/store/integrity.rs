@@ -28,6 +28,27 @@ use std::path::{Path, PathBuf};
 /// Prefix of every key skidlab writes into a part's key-value metadata.
 pub const KEY_PREFIX: &str = "skidlab.";
 
+/// The longest experiment text a part carries in its metadata, bytes. A longer one (a file
+/// with a long comment) would be copied into every part; the shard's manifest keeps it once.
+pub const MAX_TEXT_IN_PART: usize = 64 * 1024;
+
+/// The part metadata that carries the experiment's text (keys without the `skidlab.` prefix):
+/// `experiment_toml` when it is at most [`MAX_TEXT_IN_PART`] bytes, otherwise
+/// `experiment_toml_omitted` saying where it is.
+pub fn experiment_text(text: &str) -> Vec<(&'static str, String)> {
+    if text.len() <= MAX_TEXT_IN_PART {
+        vec![("experiment_toml", text.to_string())]
+    } else {
+        vec![(
+            "experiment_toml_omitted",
+            format!(
+                "{} bytes, more than {MAX_TEXT_IN_PART}: in the directory's manifest or state file (experiment_toml)",
+                text.len()
+            ),
+        )]
+    }
+}
+
 /// What a part file says it is.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct PartIdentity {
@@ -98,8 +119,12 @@ impl PartIdentity {
             kv("run_id_first", self.run_id_first.to_string()),
             kv("run_id_last", self.run_id_last.to_string()),
             kv("rows", self.rows.to_string()),
-            kv("experiment_toml", experiment_toml.to_string()),
         ];
+        out.extend(
+            experiment_text(experiment_toml)
+                .into_iter()
+                .map(|(k, v)| kv(k, v)),
+        );
         if let Some(r) = self.round {
             out.push(kv("round", r.to_string()));
         }

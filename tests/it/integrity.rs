@@ -897,3 +897,80 @@ fn mixed_shard_counts_say_what_differs() {
         assert!(!msg.contains("different experiments"), "{msg}");
     }
 }
+
+/// A part's footer metadata.
+fn footer(path: &Path) -> Vec<(String, Option<String>)> {
+    use parquet::file::reader::{FileReader, SerializedFileReader};
+    let r = SerializedFileReader::new(std::fs::File::open(path).unwrap()).unwrap();
+    r.metadata()
+        .file_metadata()
+        .key_value_metadata()
+        .cloned()
+        .unwrap_or_default()
+        .into_iter()
+        .map(|kv| (kv.key, kv.value))
+        .collect()
+}
+
+/// The experiment text is copied into a part only when short: a file with a long comment is
+/// kept once, in the manifest, and the parts say so (issue 21 item 14). Both sweeps check and
+/// replay.
+#[test]
+fn a_long_experiment_text_is_kept_once_not_in_every_part() {
+    let t = tempfile::tempdir().unwrap();
+    let body = "name = 'long'\nseed = 3\nhorizon_s = 2.0\nreplicates = 2\n[metrics]\nt_skip_s = 1.0\n[axes]\nnoise_scale = [0.0, 1.0]\n";
+    let comment: String = (0..3000)
+        .map(|i| format!("# line {i} of a long note\n"))
+        .collect();
+    for (name, toml, inline) in [
+        ("short", body.to_string(), true),
+        ("long", format!("{comment}{body}"), false),
+    ] {
+        let f = t.path().join(format!("{name}.toml"));
+        std::fs::write(&f, &toml).unwrap();
+        let out = t.path().join(name);
+        let o = sk(&[
+            "run",
+            f.to_str().unwrap(),
+            "--quiet",
+            "--chunk-runs",
+            "2",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", text(&o));
+        let parts = skidlab::store::dataset::part_files(&out).unwrap();
+        assert_eq!(parts.len(), 4);
+        for p in &parts {
+            let kv = footer(p);
+            let get = |k: &str| {
+                kv.iter()
+                    .find(|(key, _)| key == k)
+                    .and_then(|(_, v)| v.clone())
+            };
+            assert_eq!(get("skidlab.experiment_toml").is_some(), inline, "{name}");
+            assert_eq!(
+                get("skidlab.experiment_toml_omitted").is_some(),
+                !inline,
+                "{name}"
+            );
+            if !inline {
+                assert!(get("skidlab.experiment_toml_omitted")
+                    .unwrap()
+                    .contains("manifest"));
+            }
+            // Never more than the cap plus the identity's few hundred bytes.
+            assert!(std::fs::metadata(p).unwrap().len() < 80_000, "{name}");
+        }
+        let m = std::fs::read_to_string(out.join("_manifest-s0001of0001.json")).unwrap();
+        assert!(m.contains("a long note") == !inline);
+        let o = sk(&["check", out.to_str().unwrap()]);
+        assert!(o.status.success(), "{}", text(&o));
+        let o = sk(&["replay", out.to_str().unwrap(), "3"]);
+        assert!(o.status.success(), "{}", text(&o));
+    }
+}
+
+fn sk(args: &[&str]) -> Output {
+    skidlab().args(args).output().unwrap()
+}
