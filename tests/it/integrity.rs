@@ -963,7 +963,7 @@ fn a_long_experiment_text_is_kept_once_not_in_every_part() {
             assert!(std::fs::metadata(p).unwrap().len() < 80_000, "{name}");
         }
         let m = std::fs::read_to_string(out.join("_manifest-s0001of0001.json")).unwrap();
-        assert!(m.contains("a long note") == !inline);
+        assert!(m.contains("a long note") != inline);
         let o = sk(&["check", out.to_str().unwrap()]);
         assert!(o.status.success(), "{}", text(&o));
         let o = sk(&["replay", out.to_str().unwrap(), "3"]);
