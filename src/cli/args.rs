@@ -322,7 +322,7 @@ pub struct RunArgs {
     #[arg(long, default_value_t = 60.0, value_name = "SECONDS")]
     pub log_every: f64,
     /// Runs per Parquet part file (a new sweep only; resume keeps the manifest's).
-    #[arg(long, default_value_t = 2048, value_name = "N")]
+    #[arg(long, default_value_t = crate::exec::DEFAULT_CHUNK_RUNS, value_name = "N")]
     pub chunk_runs: u64,
     /// Also write the time series of these run ids (comma-separated) to DIR/traces/.
     #[arg(long, value_delimiter = ',', value_name = "IDS")]

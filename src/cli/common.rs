@@ -280,14 +280,6 @@ pub(crate) fn print_json(v: &serde_json::Value) -> Result<()> {
     )
 }
 
-/// Wall time of `runs` runs of `plan` on `threads` threads. Measured on the reference 2-core
-/// machine (release build, `skidlab bench`): about 1.0 ms per 8000-step DP5 run in SIMD
-/// batches, 0.125 µs per step; an upper bound, since failing runs stop early.
-pub(crate) fn estimate_s(plan: &Plan, runs: u64, threads: usize) -> f64 {
-    let steps = (plan.base.metrics.horizon_s / plan.base.sampling.step_s).round();
-    runs as f64 * steps * 0.125e-6 / threads.max(1) as f64
-}
-
 /// "4.2 s", "12.5 min", "3.1 h" ("-" when unknown).
 pub(crate) fn human_duration(s: f64) -> String {
     if !s.is_finite() {

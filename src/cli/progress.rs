@@ -26,8 +26,11 @@ pub struct ProgressOptions {
     pub quiet: bool,
     /// Seconds between log lines off a terminal (`None`: no periodic lines).
     pub log_every: Option<Duration>,
-    /// What the start line says about the sweep (name, shard, threads, estimate).
+    /// What the start line says about the sweep (name, shard, threads).
     pub headline: String,
+    /// Measured seconds per run on one thread ([`crate::exec::estimate::calibrate`]) and the
+    /// threads: the start line estimates the runs still to do (all, or what a resume left).
+    pub rate: Option<(f64, usize)>,
 }
 
 /// Counters shared by the bar, the log lines and the ticker thread.
@@ -175,8 +178,15 @@ impl SweepObserver for SweepProgress {
             *self.bar.lock().expect("not poisoned") = Some(b);
         }
         let Some(opts) = &self.log else { return };
+        let remaining = info.shard_runs.saturating_sub(info.already_done);
+        let estimate = opts.rate.map_or(String::new(), |(per_run_s, threads)| {
+            format!(
+                ", estimate {} for the {remaining} to do (release build)",
+                super::common::human_duration(remaining as f64 * per_run_s / threads.max(1) as f64)
+            )
+        });
         eprintln!(
-            "{} start: {}; {} runs in this shard, {} already done",
+            "{} start: {}; {} runs in this shard, {} already done{estimate}",
             timestamp(),
             opts.headline,
             info.shard_runs,

@@ -13,6 +13,7 @@
 
 pub mod adaptive;
 mod error;
+pub mod estimate;
 mod output;
 pub mod rare_event;
 pub mod record;
@@ -29,4 +30,5 @@ pub use output::new_manifest;
 pub use simulate::{simulate_run, simulate_runs};
 pub use sweep::{
     run_sweep, ControllerTally, Quiet, StartInfo, SweepObserver, SweepOptions, SweepReport,
+    DEFAULT_CHUNK_RUNS,
 };

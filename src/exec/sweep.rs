@@ -15,6 +15,9 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
+/// Runs per part file unless told otherwise (`--chunk-runs`).
+pub const DEFAULT_CHUNK_RUNS: u64 = 2048;
+
 /// How to run a sweep.
 #[derive(Clone, Debug)]
 pub struct SweepOptions {
@@ -40,7 +43,7 @@ impl SweepOptions {
             shard: Shard::ALL,
             threads: None,
             resume: false,
-            chunk_runs: 2048,
+            chunk_runs: DEFAULT_CHUNK_RUNS,
             traces: vec![],
             round: None,
         }

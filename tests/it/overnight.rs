@@ -159,6 +159,67 @@ fn off_a_terminal_run_prints_timestamped_progress_lines() {
         .unwrap();
     assert!(o.status.success());
     assert_eq!(String::from_utf8_lossy(&o.stderr), "");
+    // A resume estimates what is left to do, not the whole shard (issue 22 item 12).
+    let o = skidlab()
+        .args([
+            "run",
+            s(&e),
+            "--resume",
+            "--log-every",
+            "0",
+            "--out",
+            s(&dir),
+        ])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    let start = err.lines().next().unwrap_or_default();
+    assert!(
+        start.contains("800 already done, estimate 0.0 s for the 0 to do"),
+        "{start}"
+    );
+}
+
+/// The size estimate counts rows, each part's fixed overhead and the traces: within 2× of what
+/// a sweep with one run per part and two traces writes (issue 21 item 14).
+#[test]
+fn the_size_estimate_counts_parts_and_traces() {
+    let t = tempfile::tempdir().unwrap();
+    let e = exp(t.path());
+    let toml = std::fs::read_to_string(&e).unwrap();
+    let plan = skidlab::experiment::Plan::from_toml(&toml, "e.toml").unwrap();
+    let dir = t.path().join("out");
+    let o = skidlab()
+        .args([
+            "run",
+            s(&e),
+            "--quiet",
+            "--chunk-runs",
+            "20",
+            "--traces",
+            "0,1",
+            "--out",
+            s(&dir),
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let size = |d: &Path| -> u64 {
+        std::fs::read_dir(d)
+            .map(|r| {
+                r.map(|e| std::fs::metadata(e.unwrap().path()).unwrap().len())
+                    .sum()
+            })
+            .unwrap_or(0)
+    };
+    let actual = (size(&dir.join("runs")) + size(&dir.join("_traces"))) as f64;
+    let est = skidlab::exec::estimate::bytes(&plan, plan.total_runs(), 20, 2);
+    assert!(
+        est / actual < 2.0 && actual / est < 2.0,
+        "estimate {est} B, actual {actual} B"
+    );
+    // Rows alone (the earlier estimate) were far short of it.
+    assert!(plan.total_runs() as f64 * skidlab::exec::estimate::ROW_BYTES < actual / 4.0);
 }
 
 /// Interrupt a sweep after its first part; return the directory.

@@ -15,7 +15,11 @@ pub(crate) fn plan(a: PlanArgs, reg: &Registry) -> Result<()> {
     let estimate = plan.adaptive.as_ref().map(|d| d.estimate_runs());
     let total = estimate.map_or_else(|| plan.total_runs(), |e| e.1);
     let steps = (plan.base.metrics.horizon_s / plan.base.sampling.step_s).round();
-    let est_s = estimate_s(&plan, total, threads);
+    let calibration = crate::exec::estimate::calibrate(&plan);
+    let est_s = calibration.map_or(0.0, |c| crate::exec::estimate::seconds(&c, total, threads));
+    let traces = plan.traces.len() as u64;
+    let est_bytes =
+        crate::exec::estimate::bytes(&plan, total, crate::exec::DEFAULT_CHUNK_RUNS, traces);
     let controllers: Vec<&str> = plan.controllers.iter().map(|c| c.name()).collect();
     let mut axes = Table::new(&["axis", "values"], &[Align::Left, Align::Left]);
     for (k, d) in plan.describe_axes() {
@@ -27,6 +31,7 @@ pub(crate) fn plan(a: PlanArgs, reg: &Registry) -> Result<()> {
             total,
             threads,
             est_s,
+            bytes: est_bytes,
             steps,
             estimate,
         };
@@ -75,19 +80,34 @@ pub(crate) fn plan(a: PlanArgs, reg: &Registry) -> Result<()> {
             plan.design_kind.name()
         )?;
     }
-    outln!("estimate    {} on {threads} thread(s) (release build, runs that do not stop early), about {} of Parquet",
-        human_duration(est_s), human_bytes(total as f64 * 150.0))?;
+    outln!(
+        "estimate    {} on {threads} thread(s) (measured on {} of its runs here, release build), about {} of Parquet",
+        human_duration(est_s),
+        calibration.map_or(0, |c| c.sampled),
+        human_bytes(est_bytes)
+    )?;
+    if est_bytes > WARN_BYTES {
+        eprintln!(
+            "warning: this sweep writes about {} (rows, parts and {traces} trace(s)); check the disk, or trace fewer runs",
+            human_bytes(est_bytes)
+        );
+    }
     if !runs.rows.is_empty() {
         out!("{}", runs.to_aligned())?;
     }
     Ok(())
 }
 
+/// Above this many bytes, `plan` warns.
+const WARN_BYTES: f64 = 10e9;
+
 /// What `plan` estimates, as both formats print it.
 struct Estimate {
     total: u64,
     threads: usize,
     est_s: f64,
+    /// Rows, parts' overhead and traces, bytes.
+    bytes: f64,
     steps: f64,
     /// An adaptive plan's (worst, typical) runs.
     estimate: Option<(u64, u64)>,
@@ -120,7 +140,7 @@ fn plan_json(
         "axes": axes.to_json(),
         "threads": threads,
         "estimate_s": est_s,
-        "estimate_bytes": total as f64 * 150.0,
+        "estimate_bytes": e.bytes,
         "runs": runs.to_json(),
         "adaptive": plan.adaptive.as_ref().zip(estimate).map(|(d, (worst, typical))| serde_json::json!({
             "settings": d.settings,

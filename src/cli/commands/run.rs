@@ -33,14 +33,14 @@ pub(crate) fn run_experiment(a: RunArgs, reg: &Registry) -> Result<()> {
         quiet: a.quiet,
         log_every: log_every(&a)?,
         headline: format!(
-            "skidlab run {} → {} (shard {}/{} of {} runs), {threads_used} thread(s), estimate {} (release build)",
+            "skidlab run {} → {} (shard {}/{} of {} runs), {threads_used} thread(s)",
             plan.name,
             out.display(),
             shard.index,
             shard.count,
             plan.total_runs(),
-            human_duration(estimate_s(&plan, shard.runs(plan.total_runs()), threads_used)),
         ),
+        rate: crate::exec::estimate::calibrate(&plan).map(|c| (c.per_run_s, threads_used)),
     });
     let report = crate::exec::run_sweep(&plan, &opts, &progress, &interrupt.flag)?;
     progress.finish();
@@ -188,6 +188,7 @@ fn run_adaptive(
                 opts.shard.index,
                 opts.shard.count
             ),
+            rate: None,
         }),
         quiet: a.quiet,
     };
