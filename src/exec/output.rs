@@ -299,28 +299,39 @@ fn check_directory(
 /// A chunk already on disk.
 pub(super) struct DoneChunk {
     pub(super) rows: u64,
-    /// Failed runs in it, per controller.
-    pub(super) failed: Vec<(String, u64)>,
+    /// Its runs, failures and RMS sums, per controller.
+    pub(super) tallies: Vec<super::ControllerTally>,
 }
 
-/// Failed runs in a part, per controller (for progress that covers the whole sweep on resume).
-fn failures_by_controller(
+/// Runs, failures and the RMS sum of the runs that did not fail, per controller, of a part
+/// (so that progress and the closing summary cover the whole shard on resume).
+fn tallies_of_part(
     path: &Path,
-) -> Result<Vec<(String, u64)>, crate::store::dataset::DatasetError> {
+) -> Result<Vec<super::ControllerTally>, crate::store::dataset::DatasetError> {
     use crate::store::dataset::{cell, for_each_batch, Cell};
-    let mut out: Vec<(String, u64)> = vec![];
-    for_each_batch(path, Some(&["controller", "failed"]), |b| {
-        let (c, f) = (
-            b.column_by_name("controller").expect("projected"),
-            b.column_by_name("failed").expect("projected"),
-        );
+    let mut out: Vec<super::ControllerTally> = vec![];
+    for_each_batch(path, Some(&["controller", "failed", "rms_error_m"]), |b| {
+        let col = |n: &str| b.column_by_name(n).expect("projected");
+        let (c, f, rms) = (col("controller"), col("failed"), col("rms_error_m"));
         for r in 0..b.num_rows() {
-            if let (Cell::Str(name), Cell::Bool(true)) = (cell(c.as_ref(), r), cell(f.as_ref(), r))
-            {
-                match out.iter_mut().find(|(n, _)| *n == name) {
-                    Some(t) => t.1 += 1,
-                    None => out.push((name, 1)),
+            let Cell::Str(name) = cell(c.as_ref(), r) else {
+                continue;
+            };
+            let failed = matches!(cell(f.as_ref(), r), Cell::Bool(true));
+            let t = match out.iter().position(|t| t.controller == name) {
+                Some(i) => &mut out[i],
+                None => {
+                    out.push(super::ControllerTally {
+                        controller: name,
+                        ..Default::default()
+                    });
+                    out.last_mut().expect("just pushed")
                 }
+            };
+            t.runs += 1;
+            t.failures += failed as u64;
+            if let (false, Cell::F64(v)) = (failed, cell(rms.as_ref(), r)) {
+                t.rms_sum += v;
             }
         }
         Ok(())
@@ -375,8 +386,8 @@ pub(super) fn verified_chunks(
         }
         match integrity::verify_part(&path, m, c, &ledger, Verify::Full) {
             Ok(rows) => {
-                let failed = failures_by_controller(&path)?;
-                done.insert(c, DoneChunk { rows, failed });
+                let tallies = tallies_of_part(&path)?;
+                done.insert(c, DoneChunk { rows, tallies });
             }
             Err(why) => {
                 let to = integrity::move_aside(&path, dir).map_err(io)?;

@@ -114,6 +114,8 @@ pub struct SweepReport {
     /// Per controller, over the runs simulated now: (name, runs, failures, mean RMS error of
     /// the runs that did not fail).
     pub by_controller: Vec<ControllerTally>,
+    /// Per controller, over the runs already on disk when it started (resume).
+    pub on_disk: Vec<ControllerTally>,
     /// Parts that failed verification on resume and were moved aside (then redone): (from,
     /// to, why).
     pub moved_aside: Vec<(PathBuf, PathBuf, String)>,
@@ -129,6 +131,22 @@ pub struct ControllerTally {
 }
 
 impl ControllerTally {
+    /// The tallies of `a` and `b` together, by controller (in `a`'s order, then `b`'s others).
+    pub fn sum(a: &[ControllerTally], b: &[ControllerTally]) -> Vec<ControllerTally> {
+        let mut out = a.to_vec();
+        for t in b {
+            match out.iter_mut().find(|o| o.controller == t.controller) {
+                Some(o) => {
+                    o.runs += t.runs;
+                    o.failures += t.failures;
+                    o.rms_sum += t.rms_sum;
+                }
+                None => out.push(t.clone()),
+            }
+        }
+        out
+    }
+
     /// An empty tally per controller of `plan`.
     pub fn for_plan(plan: &Plan) -> Vec<ControllerTally> {
         plan.controllers
@@ -181,10 +199,14 @@ pub fn run_sweep(
         });
     };
     let skipped: u64 = done.values().map(|d| d.rows).sum();
+    let on_disk = tallies_on_disk(plan, &done);
     obs.on_start(&StartInfo {
         shard_runs,
         already_done: skipped,
-        failed_on_disk: failed_on_disk(plan, &done),
+        failed_on_disk: on_disk
+            .iter()
+            .map(|t| (t.controller.clone(), t.failures))
+            .collect(),
     });
     let trace_ids = trace_ids(plan, opts)?;
     let pool = thread_pool(opts)?;
@@ -193,6 +215,7 @@ pub fn run_sweep(
         skipped,
         moved_aside,
         by_controller: ControllerTally::for_plan(plan),
+        on_disk,
         ..Default::default()
     };
     // Simulation and output overlap: a writer thread writes chunk c (traces, part file, then
@@ -290,23 +313,21 @@ fn mark_status(mut manifest: Manifest, path: &Path, status: &str) -> Result<(), 
 }
 
 /// The failures per controller in the parts already on disk.
-fn failed_on_disk(
+fn tallies_on_disk(
     plan: &Plan,
     done: &std::collections::BTreeMap<u64, DoneChunk>,
-) -> Vec<(String, u64)> {
-    let mut failed: Vec<(String, u64)> = plan
-        .controllers
-        .iter()
-        .map(|c| (c.name().to_string(), 0))
-        .collect();
+) -> Vec<ControllerTally> {
+    let mut all = ControllerTally::for_plan(plan);
     for d in done.values() {
-        for (name, n) in &d.failed {
-            if let Some(t) = failed.iter_mut().find(|(c, _)| c == name) {
-                t.1 += n;
+        for t in &d.tallies {
+            if let Some(a) = all.iter_mut().find(|a| a.controller == t.controller) {
+                a.runs += t.runs;
+                a.failures += t.failures;
+                a.rms_sum += t.rms_sum;
             }
         }
     }
-    failed
+    all
 }
 
 /// The sweep's worker pool (`opts.threads`, or rayon's default of one per logical CPU).

@@ -311,6 +311,27 @@ fn an_edited_but_equivalent_file_resumes() {
     o.resume = true;
     let r = run_sweep(&edited, &o, &Quiet, &AtomicBool::new(false)).unwrap();
     assert!(r.complete && r.skipped > 0, "{r:?}");
+    // The closing tallies cover the whole shard: the runs on disk before, and this process's
+    // (issue 22 item 10), equal to an uninterrupted sweep's.
+    let whole = skidlab::exec::ControllerTally::sum(&r.on_disk, &r.by_controller);
+    let fresh = run_sweep(
+        &small(),
+        &SweepOptions::new(t.path().join("fresh")),
+        &Quiet,
+        &AtomicBool::new(false),
+    )
+    .unwrap();
+    assert!(r.on_disk.iter().map(|t| t.runs).sum::<u64>() == r.skipped);
+    for (w, f) in whole.iter().zip(&fresh.by_controller) {
+        assert_eq!(
+            (&w.controller, w.runs, w.failures),
+            (&f.controller, f.runs, f.failures)
+        );
+        assert!(
+            (w.rms_sum - f.rms_sum).abs() <= 1e-12 * f.rms_sum.abs().max(1.0),
+            "{w:?} {f:?}"
+        );
+    }
     assert_eq!(
         rows_without_wall_time(&[full]).1,
         rows_without_wall_time(std::slice::from_ref(&part)).1

@@ -372,9 +372,21 @@ fn print_report(
             String::new()
         },
     )?;
-    for t in report.by_controller.iter().filter(|t| t.runs > 0) {
+    // The whole shard on disk (a resume's earlier runs too), with this process's share beside.
+    let whole = crate::exec::ControllerTally::sum(&report.on_disk, &report.by_controller);
+    for t in whole.iter().filter(|t| t.runs > 0) {
+        let now = report
+            .by_controller
+            .iter()
+            .find(|n| n.controller == t.controller)
+            .map_or(0, |n| n.runs);
+        let share = if report.skipped > 0 {
+            format!(" ({now} this run)")
+        } else {
+            String::new()
+        };
         outln!(
-            "  {:<9} {:>7} runs  {:>6.1}% failed  mean RMS error of the rest {} m",
+            "  {:<9} {:>7} runs  {:>6.1}% failed  mean RMS error of the rest {} m{share}",
             t.controller,
             t.runs,
             100.0 * t.failures as f64 / t.runs as f64,
