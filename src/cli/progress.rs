@@ -110,6 +110,8 @@ pub struct SweepProgress {
     /// and a search decided before any round runs prints no empty "finished: 0/0" line.
     started: std::sync::atomic::AtomicBool,
     log: Option<ProgressOptions>,
+    /// What the start and end lines add about the current round of an adaptive sweep.
+    note: Mutex<String>,
     counters: Arc<Counters>,
     ticker: Mutex<Option<(std::sync::mpsc::Sender<()>, std::thread::JoinHandle<()>)>>,
 }
@@ -124,6 +126,7 @@ impl SweepProgress {
             tty_bar,
             started: std::sync::atomic::AtomicBool::new(false),
             log,
+            note: Mutex::new(String::new()),
             counters: Arc::new(Counters {
                 t0: Instant::now(),
                 runs_t0: Mutex::new(Instant::now()),
@@ -135,6 +138,12 @@ impl SweepProgress {
             }),
             ticker: Mutex::new(None),
         }
+    }
+
+    /// Name the round the next start line (and its end line) belong to: "round 3: 12 cells,
+    /// …" (empty: none).
+    pub fn set_note(&self, note: String) {
+        *self.note.lock().expect("not poisoned") = note;
     }
 
     /// Remove the bar, stop the log lines (printing a last one).
@@ -150,7 +159,10 @@ impl SweepProgress {
             let _ = handle.join();
         }
         if self.log.is_some() {
-            eprintln!("{} finished: {}", timestamp(), self.counters.line());
+            let note = self.note.lock().expect("not poisoned").clone();
+            let of = note.split(':').next().filter(|r| !r.is_empty());
+            let of = of.map(|r| format!(" ({r})")).unwrap_or_default();
+            eprintln!("{} finished{of}: {}", timestamp(), self.counters.line());
         }
     }
 }
@@ -185,8 +197,14 @@ impl SweepObserver for SweepProgress {
                 super::common::human_duration(remaining as f64 * per_run_s / threads.max(1) as f64)
             )
         });
+        let note = self.note.lock().expect("not poisoned").clone();
+        let note = if note.is_empty() {
+            note
+        } else {
+            format!("; {note}")
+        };
         eprintln!(
-            "{} start: {}; {} runs in this shard, {} already done{estimate}",
+            "{} start: {}{note}; {} runs in this shard, {} already done{estimate}",
             timestamp(),
             opts.headline,
             info.shard_runs,

@@ -436,14 +436,30 @@ pub fn run_round(
     obs: &dyn SweepObserver,
     interrupt: &AtomicBool,
 ) -> Result<Option<(RoundPlan, SweepReport)>, AdaptiveError> {
-    let next = match round {
+    let (next, state) = match round {
         // A job array's task: the planner job keeps the state file.
-        Some(r) => plan_round(plan, &opts.out_dir, r)?,
-        None => write_state(plan, &opts.out_dir, cache)?.1,
+        Some(r) => (plan_round(plan, &opts.out_dir, r)?, None),
+        None => {
+            let (state, next) = write_state(plan, &opts.out_dir, cache)?;
+            (next, Some(state))
+        }
     };
     let Next::Round(rp) = next else {
         return Ok(None);
     };
+    if let Some(state) = state {
+        let seen: u64 = state.rounds.iter().map(|r| r.new_cells).sum();
+        let worst = design(plan)?.estimate_runs().0;
+        obs.on_round_start(
+            &rp,
+            &super::RoundOutlook {
+                cells_seen: seen,
+                decided_cells: seen.saturating_sub(rp.cells.len() as u64),
+                planned_runs: state.planned_runs,
+                worst_case_remaining: worst.saturating_sub(state.planned_runs),
+            },
+        );
+    }
     let o = SweepOptions {
         round: Some(rp.clone()),
         ..opts.clone()

@@ -29,6 +29,6 @@ pub use error::RunnerError;
 pub use output::new_manifest;
 pub use simulate::{simulate_run, simulate_runs};
 pub use sweep::{
-    run_sweep, ControllerTally, Quiet, StartInfo, SweepObserver, SweepOptions, SweepReport,
-    DEFAULT_CHUNK_RUNS,
+    run_sweep, ControllerTally, Quiet, RoundOutlook, StartInfo, SweepObserver, SweepOptions,
+    SweepReport, DEFAULT_CHUNK_RUNS,
 };

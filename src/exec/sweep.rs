@@ -89,6 +89,23 @@ pub trait SweepObserver: Sync {
     /// After a round of an adaptive sweep ran (or was stopped), with its report: once per round
     /// of [`run_adaptive`](super::adaptive::run_adaptive), after that round's `on_start`, `on_run`s and `on_part`s.
     fn on_round(&self, _round: &crate::adaptive::RoundPlan, _report: &SweepReport) {}
+    /// Before a round of an adaptive sweep starts (before its `on_start`): its plan and where
+    /// the search stands.
+    fn on_round_start(&self, _round: &crate::adaptive::RoundPlan, _outlook: &RoundOutlook) {}
+}
+
+/// Where an adaptive search stands as a round starts.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct RoundOutlook {
+    /// Cells given runs in some round so far, this one included.
+    pub cells_seen: u64,
+    /// Of those, the cells this round gives no runs: decided.
+    pub decided_cells: u64,
+    /// Runs of every round so far, this one included.
+    pub planned_runs: u64,
+    /// The most runs the rest of the search can still take after this round (its worst case,
+    /// [`crate::adaptive::Design::estimate_runs`], less what is planned).
+    pub worst_case_remaining: u64,
 }
 
 /// The no-op observer.

@@ -400,3 +400,65 @@ fn an_unfinished_adaptive_sweep_is_not_reported_complete() {
         .unwrap()
         .contains("<span class=\"provisional\">"));
 }
+
+/// Off a terminal, each round's start line names the round, its cells and runs, how many of
+/// the cells seen so far are decided and the most runs the search can still take; its end
+/// line names the round (issue 22 item 13).
+#[test]
+fn adaptive_log_lines_say_where_the_search_stands() {
+    let (t, f) = setup();
+    let out = t.path().join("o");
+    let o = skidlab()
+        .args(["run", f.to_str().unwrap(), "--log-every", "0", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let err = String::from_utf8_lossy(&o.stderr);
+    let starts: Vec<&str> = err.lines().filter(|l| l.contains(" start: ")).collect();
+    let ends: Vec<&str> = err
+        .lines()
+        .filter(|l| l.contains(" finished (round "))
+        .collect();
+    assert!(starts.len() >= 2 && starts.len() == ends.len(), "{err}");
+    let state: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("_adaptive.json")).unwrap())
+            .unwrap();
+    let mut remaining = u64::MAX;
+    for (k, line) in starts.iter().enumerate() {
+        let r = &state["rounds"][k];
+        let want = format!(
+            "round {k}: {} cells, {} runs; ",
+            r["cells"].as_u64().unwrap(),
+            r["runs"].as_u64().unwrap()
+        );
+        assert!(line.contains(&want), "{line}\nwanted {want}");
+        assert!(
+            line.contains("cells seen so far decided") && line.contains("at most"),
+            "{line}"
+        );
+        if k == 0 {
+            assert!(
+                line.contains("; 0 of "),
+                "nothing is decided before round 0: {line}"
+            );
+        }
+        // The worst case left never grows.
+        let at_most: u64 = line
+            .split("at most ")
+            .nth(1)
+            .unwrap()
+            .split(' ')
+            .next()
+            .unwrap()
+            .parse()
+            .unwrap();
+        assert!(at_most <= remaining, "{line}");
+        remaining = at_most;
+        assert!(
+            ends[k].contains(&format!("finished (round {k}): ")),
+            "{}",
+            ends[k]
+        );
+    }
+}

@@ -224,6 +224,18 @@ impl crate::exec::SweepObserver for RoundProgress {
     fn on_part(&self, chunk: u64, rows: u64) {
         self.progress.on_part(chunk, rows)
     }
+    fn on_round_start(&self, rp: &crate::adaptive::RoundPlan, o: &crate::exec::RoundOutlook) {
+        self.progress.set_note(format!(
+            "round {}: {} cells, {} runs; {} of {} cells seen so far decided, {} runs planned, at most {} more after this round",
+            rp.round,
+            rp.cells.len(),
+            rp.runs(),
+            o.decided_cells,
+            o.cells_seen,
+            o.planned_runs,
+            o.worst_case_remaining
+        ));
+    }
     fn on_round(&self, rp: &crate::adaptive::RoundPlan, report: &crate::exec::SweepReport) {
         self.progress.finish();
         for (from, to, why) in &report.moved_aside {
