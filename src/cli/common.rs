@@ -338,7 +338,8 @@ pub(crate) fn prepare_cli(cfg: &RunConfig) -> Result<sim::PreparedRun> {
     })
 }
 
-/// The metrics as (MODEL.md §8 name, value) pairs; NaN becomes null.
+/// The metrics as (name, value) pairs, named as the run rows name them (`rms_error_m`, with
+/// its unit); NaN becomes null.
 pub(crate) fn metrics_json(
     m: &RunMetrics,
     law: &ControllerSpec,
@@ -351,9 +352,9 @@ pub(crate) fn metrics_json(
         }
     };
     let mut o = serde_json::Map::new();
-    o.insert("rms_error".into(), f(m.rms_error));
-    o.insert("max_error".into(), f(m.max_error));
-    o.insert("final_error".into(), f(m.final_error));
+    o.insert("rms_error_m".into(), f(m.rms_error));
+    o.insert("max_error_m".into(), f(m.max_error));
+    o.insert("final_error_m".into(), f(m.final_error));
     o.insert("failed".into(), m.failed.into());
     o.insert(
         "failure_reason".into(),

@@ -77,6 +77,33 @@ pub struct StartInfo {
     pub failed_on_disk: Vec<(String, u64)>,
 }
 
+impl StartInfo {
+    fn of(shard_runs: u64, already_done: u64, on_disk: &[ControllerTally]) -> StartInfo {
+        StartInfo {
+            shard_runs,
+            already_done,
+            failed_on_disk: on_disk
+                .iter()
+                .map(|t| (t.controller.clone(), t.failures))
+                .collect(),
+        }
+    }
+}
+
+/// Where an adaptive search stands as a round starts.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct RoundOutlook {
+    /// Cells given runs in some round so far, this one included.
+    pub cells_seen: u64,
+    /// Of those, the cells this round gives no runs: decided.
+    pub decided_cells: u64,
+    /// Runs of every round so far, this one included.
+    pub planned_runs: u64,
+    /// The most runs the rest of the search can still take after this round (its worst case,
+    /// [`crate::adaptive::Design::estimate_runs`], less what is planned).
+    pub worst_case_remaining: u64,
+}
+
 /// Progress callbacks, all optional with no-op defaults (argmin's observers are the model).
 /// `on_run` is called from worker threads, `on_part` from the writer thread.
 pub trait SweepObserver: Sync {
@@ -92,20 +119,6 @@ pub trait SweepObserver: Sync {
     /// Before a round of an adaptive sweep starts (before its `on_start`): its plan and where
     /// the search stands.
     fn on_round_start(&self, _round: &crate::adaptive::RoundPlan, _outlook: &RoundOutlook) {}
-}
-
-/// Where an adaptive search stands as a round starts.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub struct RoundOutlook {
-    /// Cells given runs in some round so far, this one included.
-    pub cells_seen: u64,
-    /// Of those, the cells this round gives no runs: decided.
-    pub decided_cells: u64,
-    /// Runs of every round so far, this one included.
-    pub planned_runs: u64,
-    /// The most runs the rest of the search can still take after this round (its worst case,
-    /// [`crate::adaptive::Design::estimate_runs`], less what is planned).
-    pub worst_case_remaining: u64,
 }
 
 /// The no-op observer.
@@ -217,14 +230,7 @@ pub fn run_sweep(
     };
     let skipped: u64 = done.values().map(|d| d.rows).sum();
     let on_disk = tallies_on_disk(plan, &done);
-    obs.on_start(&StartInfo {
-        shard_runs,
-        already_done: skipped,
-        failed_on_disk: on_disk
-            .iter()
-            .map(|t| (t.controller.clone(), t.failures))
-            .collect(),
-    });
+    obs.on_start(&StartInfo::of(shard_runs, skipped, &on_disk));
     let trace_ids = trace_ids(plan, opts)?;
     let pool = thread_pool(opts)?;
     let mut report = SweepReport {

@@ -331,7 +331,10 @@ fn each_round_is_logged_once_and_nothing_after_the_search_is_decided() {
     );
     let rounds = stdout.lines().filter(|l| l.starts_with("round ")).count();
     let starts = stderr.lines().filter(|l| l.contains(" start: ")).count();
-    let finished = stderr.lines().filter(|l| l.contains(" finished: ")).count();
+    let finished = stderr
+        .lines()
+        .filter(|l| l.contains(" finished (round "))
+        .count();
     assert!(rounds >= 2, "{stdout}");
     assert_eq!(starts, rounds, "{stderr}");
     assert_eq!(finished, rounds, "{stderr}");

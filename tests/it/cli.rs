@@ -73,10 +73,11 @@ fn json_output_has_the_model_metric_names() {
         String::from_utf8_lossy(&out.stderr)
     );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON object");
+    // Named as the run rows name them (issue 22 item 8).
     for k in [
-        "rms_error",
-        "max_error",
-        "final_error",
+        "rms_error_m",
+        "max_error_m",
+        "final_error_m",
         "failed",
         "failure_reason",
         "peak_torque_nm",

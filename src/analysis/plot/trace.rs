@@ -5,6 +5,7 @@ use super::figure::*;
 use super::labels::show;
 use super::style::{Marker, Scale, OKABE_ITO};
 use crate::sim::TraceSample;
+use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};
@@ -258,6 +259,48 @@ where
         entries.push((label.to_string(), Swatch::Line(c, false)));
     }
     entries.rotate_right(1); // |e| first: it decides.
+    let window = Window {
+        t_end,
+        t1,
+        e0,
+        e1,
+        e_fail,
+        e_fail_on_scale,
+    };
+    error_marks(&mut chart, &plot, s, ctx, samples, &window, &mut entries)?;
+    legend(&side, s, &entries)?;
+    Ok(())
+}
+
+/// The plotted ranges of an error figure and where e_fail goes.
+struct Window {
+    /// The trace's last time, and the axis's end (a little beyond it after a failure).
+    t_end: f64,
+    t1: f64,
+    e0: f64,
+    e1: f64,
+    e_fail: Option<f64>,
+    /// e_fail when it is drawn to scale.
+    e_fail_on_scale: Option<f64>,
+}
+
+/// t_skip (grey dashes), e_fail (grey dots from t_skip on) and the failure (a black vertical
+/// under the dashes, and a cross where |e| ended), each with its legend entry.
+fn error_marks<DB: DrawingBackend>(
+    chart: &mut ChartContext<'_, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
+    plot: &DrawingArea<DB, Shift>,
+    s: &Scale,
+    ctx: &TraceContext,
+    samples: &[TraceSample],
+    w: &Window,
+    entries: &mut Vec<(String, Swatch)>,
+) -> DrawResult
+where
+    DB::ErrorType: 'static,
+{
+    let (t_end, t1, e0, e1) = (w.t_end, w.t1, w.e0, w.e1);
+    let (e_fail, e_fail_on_scale) = (w.e_fail, w.e_fail_on_scale);
+    let norm = |p: &TraceSample| p.error[0].hypot(p.error[1]);
     let grey = RGBColor(110, 110, 110);
     // The failure's vertical under t_skip's dashes: where they coincide, both show.
     if let Some(tf) = ctx.failure_time_s {
@@ -313,14 +356,13 @@ where
             .rev()
             .find(|p| p.t <= tf && norm(p).is_finite())
             .map_or(e1, |p| norm(p).min(e1));
-        let px = in_area(&plot, chart.backend_coord(&(tf, at)));
-        marker(&plot, px, Marker::Cross, s.marker() as i32 + 1, BLACK, true)?;
+        let px = in_area(plot, chart.backend_coord(&(tf, at)));
+        marker(plot, px, Marker::Cross, s.marker() as i32 + 1, BLACK, true)?;
         entries.push((
             format!("failed at {tf:.2} s"),
             Swatch::Marker(BLACK, Marker::Cross, true),
         ));
     }
-    legend(&side, s, &entries)?;
     Ok(())
 }
 

@@ -10,16 +10,8 @@ pub(crate) fn plan(a: PlanArgs, reg: &Registry) -> Result<()> {
     check_format(a.format, &[FormatArg::Table, FormatArg::Json], "plan")?;
     let plan = load_plan(a.file.as_deref(), reg)?;
     let threads = resolve_threads(a.threads)?.unwrap_or_else(logical_cpus);
-    // An adaptive sweep's runs depend on its results: estimate the typical case (and say the
-    // worst) instead of the run-id space.
-    let estimate = plan.adaptive.as_ref().map(|d| d.estimate_runs());
-    let total = estimate.map_or_else(|| plan.total_runs(), |e| e.1);
-    let steps = (plan.base.metrics.horizon_s / plan.base.sampling.step_s).round();
-    let calibration = crate::exec::estimate::calibrate(&plan);
-    let est_s = calibration.map_or(0.0, |c| crate::exec::estimate::seconds(&c, total, threads));
-    let traces = plan.traces.len() as u64;
-    let est_bytes =
-        crate::exec::estimate::bytes(&plan, total, crate::exec::DEFAULT_CHUNK_RUNS, traces);
+    let est = Estimate::of(&plan, threads);
+    let (total, steps) = (est.total, est.steps);
     let controllers: Vec<&str> = plan.controllers.iter().map(|c| c.name()).collect();
     let mut axes = Table::new(&["axis", "values"], &[Align::Left, Align::Left]);
     for (k, d) in plan.describe_axes() {
@@ -27,14 +19,6 @@ pub(crate) fn plan(a: PlanArgs, reg: &Registry) -> Result<()> {
     }
     let runs = first_runs(&plan, a.list.min(plan.total_runs()));
     if a.format == FormatArg::Json {
-        let est = Estimate {
-            total,
-            threads,
-            est_s,
-            bytes: est_bytes,
-            steps,
-            estimate,
-        };
         return print_json(&plan_json(&plan, &est, &axes, &runs));
     }
     outln!("experiment  {} ({})", plan.name, plan.source_name)?;
@@ -52,7 +36,7 @@ pub(crate) fn plan(a: PlanArgs, reg: &Registry) -> Result<()> {
         plan.base.sampling.step_s,
         steps
     )?;
-    match (&plan.adaptive, estimate) {
+    match (&plan.adaptive, est.estimate) {
         (Some(d), Some((worst, typical))) => print_adaptive(&plan, d, worst, typical)?,
         _ if plan.rare_event.is_some() => print_rare_event(&plan, total)?,
         _ if plan.worst_case.is_some() => print_worst_case(&plan, total)?,
@@ -80,20 +64,28 @@ pub(crate) fn plan(a: PlanArgs, reg: &Registry) -> Result<()> {
             plan.design_kind.name()
         )?;
     }
-    outln!(
-        "estimate    {} on {threads} thread(s) (measured on {} of its runs here, release build), about {} of Parquet",
-        human_duration(est_s),
-        calibration.map_or(0, |c| c.sampled),
-        human_bytes(est_bytes)
-    )?;
-    if est_bytes > WARN_BYTES {
-        eprintln!(
-            "warning: this sweep writes about {} (rows, parts and {traces} trace(s)); check the disk, or trace fewer runs",
-            human_bytes(est_bytes)
-        );
-    }
+    print_estimate(&est, plan.traces.len() as u64)?;
     if !runs.rows.is_empty() {
         out!("{}", runs.to_aligned())?;
+    }
+    Ok(())
+}
+
+/// The estimate line, and a warning when the sweep would write more than [`WARN_BYTES`].
+fn print_estimate(e: &Estimate, traces: u64) -> Result<()> {
+    let bytes = e.bytes;
+    outln!(
+        "estimate    {} on {} thread(s) (measured on {} of its runs here, release build), about {} of Parquet",
+        human_duration(e.est_s),
+        e.threads,
+        e.sampled,
+        human_bytes(bytes)
+    )?;
+    if bytes > WARN_BYTES {
+        eprintln!(
+            "warning: this sweep writes about {} (rows, parts and {traces} trace(s)); check the disk, or trace fewer runs",
+            human_bytes(bytes)
+        );
     }
     Ok(())
 }
@@ -111,6 +103,29 @@ struct Estimate {
     steps: f64,
     /// An adaptive plan's (worst, typical) runs.
     estimate: Option<(u64, u64)>,
+    /// Runs timed for `est_s`.
+    sampled: u64,
+}
+
+impl Estimate {
+    /// `plan`'s runs (an adaptive sweep's depend on its results: the typical case, with the
+    /// worst beside), their time from a timed sample here and their size.
+    fn of(plan: &crate::experiment::Plan, threads: usize) -> Estimate {
+        use crate::exec::estimate;
+        let adaptive = plan.adaptive.as_ref().map(|d| d.estimate_runs());
+        let total = adaptive.map_or_else(|| plan.total_runs(), |e| e.1);
+        let calibration = estimate::calibrate(plan);
+        let traces = plan.traces.len() as u64;
+        Estimate {
+            total,
+            threads,
+            est_s: calibration.map_or(0.0, |c| estimate::seconds(&c, total, threads)),
+            bytes: estimate::bytes(plan, total, crate::exec::DEFAULT_CHUNK_RUNS, traces),
+            steps: (plan.base.metrics.horizon_s / plan.base.sampling.step_s).round(),
+            estimate: adaptive,
+            sampled: calibration.map_or(0, |c| c.sampled),
+        }
+    }
 }
 
 /// `plan --format json`.
@@ -213,8 +228,9 @@ fn first_runs(plan: &crate::experiment::Plan, n: u64) -> Table {
             "noise_scale",
             "hold_s",
             "delay_s",
-            "mass_kg",
+            "plant_mass_kg",
             "valid",
+            "invalid_reason",
         ],
         &[
             Align::Right,
@@ -224,6 +240,7 @@ fn first_runs(plan: &crate::experiment::Plan, n: u64) -> Table {
             Align::Right,
             Align::Right,
             Align::Right,
+            Align::Left,
             Align::Left,
         ],
     );
@@ -238,7 +255,8 @@ fn first_runs(plan: &crate::experiment::Plan, n: u64) -> Table {
             format!("{}", c.sampling.hold_s),
             format!("{}", c.sampling.delay_s),
             format!("{:.3}", c.plant.mass_kg),
-            r.invalid.clone().unwrap_or_else(|| "yes".into()),
+            r.invalid.is_none().to_string(),
+            r.invalid.clone().unwrap_or_default(),
         ]);
     }
     runs
