@@ -50,7 +50,7 @@ pub fn new_manifest(
         experiment_source: plan.source_name.clone(),
         experiment_hash: plan.hash.clone(),
         experiment_text_hash: Some(plan.text_hash.clone()),
-        experiment_identity: Some(plan.identity()),
+        experiment_identity: crate::experiment::identity::for_storage(plan),
         experiment_toml: plan.source.clone(),
         master_seed: plan.seed,
         total_runs: total,

@@ -546,7 +546,7 @@ where
             format: kind.format.into(),
             experiment_name: plan.name.clone(),
             experiment_hash: plan.hash.clone(),
-            experiment_identity: Some(plan.identity()),
+            experiment_identity: crate::experiment::identity::for_storage(plan),
             experiment_toml: plan.source.clone(),
             master_seed: plan.seed.to_string(),
             skidlab_version: env!("CARGO_PKG_VERSION").into(),

@@ -71,6 +71,16 @@ pub fn identity(plan: &Plan) -> Value {
     })
 }
 
+/// The identity to store beside a sweep (manifests, search states) so that a later mismatch can
+/// name the fields that differ: `None` when its JSON exceeds 64 KiB (a grid of 10⁶ values),
+/// which would otherwise be rewritten with every manifest update; the hash still decides.
+pub fn for_storage(plan: &Plan) -> Option<Value> {
+    const MAX_BYTES: usize = 64 * 1024;
+    let v = identity(plan);
+    let len = serde_json::to_string(&v).map_or(usize::MAX, |t| t.len());
+    (len <= MAX_BYTES).then_some(v)
+}
+
 /// A number, or `"inf"`/`"-inf"`/`"NaN"` (JSON has none of them; serde_json would write null).
 fn number(v: f64) -> Value {
     serde_json::Number::from_f64(v).map_or_else(|| Value::String(format!("{v}")), Value::Number)
@@ -241,6 +251,15 @@ mod tests {
             inf.identity()["axes"]["torque_limit_nm"]["choice"][1],
             "inf"
         );
+    }
+
+    #[test]
+    fn a_huge_identity_is_not_stored_but_still_hashed() {
+        assert!(for_storage(&plan(A)).is_some());
+        let big =
+            plan("name = 'b'\nseed = 1\n[axes]\nnoise_scale = { linspace = [0.0, 1.0, 100000] }\n");
+        assert!(for_storage(&big).is_none());
+        assert_eq!(big.hash.len(), 16);
     }
 
     /// The built-in default's identity, pinned: a change here breaks `--resume` of every sweep
