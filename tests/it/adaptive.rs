@@ -313,10 +313,9 @@ fn adaptive_flags_and_keys_are_checked() {
     }
 }
 
-/// Off a terminal, an adaptive sweep logs each round's start and finish once, and no empty
-/// "finished: 0/0 runs" line when the search is decided; its stdout has one line per round.
-#[test]
-fn each_round_is_logged_once_and_nothing_after_the_search_is_decided() {
+/// The adaptive sweep run off a terminal with start and end lines only: (its temporary
+/// directory, the output directory, the finished process).
+fn logged_run() -> (tempfile::TempDir, PathBuf, std::process::Output) {
     let (t, f) = setup();
     let out = t.path().join("out");
     let o = skidlab()
@@ -325,6 +324,14 @@ fn each_round_is_logged_once_and_nothing_after_the_search_is_decided() {
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", text(&o));
+    (t, out, o)
+}
+
+/// Off a terminal, an adaptive sweep logs each round's start and finish once, and no empty
+/// "finished: 0/0 runs" line when the search is decided; its stdout has one line per round.
+#[test]
+fn each_round_is_logged_once_and_nothing_after_the_search_is_decided() {
+    let (_t, _out, o) = logged_run();
     let (stdout, stderr) = (
         String::from_utf8_lossy(&o.stdout),
         String::from_utf8_lossy(&o.stderr),
@@ -409,14 +416,7 @@ fn an_unfinished_adaptive_sweep_is_not_reported_complete() {
 /// line names the round (issue 22 item 13).
 #[test]
 fn adaptive_log_lines_say_where_the_search_stands() {
-    let (t, f) = setup();
-    let out = t.path().join("o");
-    let o = skidlab()
-        .args(["run", f.to_str().unwrap(), "--log-every", "0", "--out"])
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", text(&o));
+    let (_t, out, o) = logged_run();
     let err = String::from_utf8_lossy(&o.stderr);
     let starts: Vec<&str> = err.lines().filter(|l| l.contains(" start: ")).collect();
     let ends: Vec<&str> = err
