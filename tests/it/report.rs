@@ -123,7 +123,7 @@ fn a_sweep_where_every_run_failed_still_reports() {
         "the rates should show every run failed"
     );
     assert!(
-        a.contains("every run failed"),
+        a.contains("all failed"),
         "all-failed groups must be shown, not dropped"
     );
     assert!(a.matches("<svg").count() >= 3);

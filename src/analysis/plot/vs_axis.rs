@@ -4,7 +4,7 @@
 use super::figure::DrawResult;
 use super::figure::*;
 use super::labels::{axis_label, factor};
-use super::style::{controller_style, Marker, Scale};
+use super::style::{controller_style, Scale};
 use crate::analysis::group::{GroupRow, Summary};
 use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
@@ -57,8 +57,9 @@ pub(super) fn series(sm: &Summary, stat: impl Fn(&GroupRow) -> (f64, f64, f64)) 
 }
 
 /// A statistic against an axis, per controller: line and markers, its interval as a band,
-/// groups where every run failed marked at the top, and optional horizontal and vertical
-/// reference lines.
+/// groups where every run failed marked in a strip above the data area (never at a data
+/// height; the line and band break there), and optional horizontal and vertical reference
+/// lines.
 #[allow(clippy::too_many_arguments)]
 pub(super) fn statistic_vs_axis<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
@@ -70,7 +71,7 @@ pub(super) fn statistic_vs_axis<DB: DrawingBackend>(
     y_scale: f64,
     stat: impl Fn(&GroupRow) -> (f64, f64, f64),
     threshold: Option<f64>,
-    marks: &[(String, f64)],
+    marks: &[(String, f64, f64)],
 ) -> DrawResult
 where
     DB::ErrorType: 'static,
@@ -82,6 +83,11 @@ where
         let (v, lo, hi) = stat(r);
         (v * y_scale, lo * y_scale, hi * y_scale)
     });
+    // The strip of "every run failed" marks, above the chart (outside its value range): one
+    // row per law that has such a group, so that marks at one value do not overlap.
+    let failed_rows = all.iter().filter(|l| !l.all_failed.is_empty()).count();
+    let any_failed = failed_rows > 0;
+    let (strip, plot) = plot.split_vertically(s.px(STRIP_ROW_PT * failed_rows as f64) as u32);
     let (x0, x1) = bounds(all.iter().flat_map(|l| {
         l.points
             .iter()
@@ -90,7 +96,8 @@ where
     }));
     let (_, y1) = bounds(
         all.iter()
-            .flat_map(|l| l.points.iter().map(|p| p.3))
+            // A point without an interval (too few runs) still sets the range by its value.
+            .flat_map(|l| l.points.iter().flat_map(|p| [p.1, p.3]))
             .chain(threshold.map(|t| t * y_scale)),
     );
     // A failure rate (the plot with a threshold) runs over exactly 0–100 %, integer ticks.
@@ -119,45 +126,20 @@ where
         .draw()?;
     let names: Vec<String> = all.iter().map(|l| l.controller.clone()).collect();
     let mut entries = vec![];
-    let mut any_failed = false;
     for l in &all {
         let (c, m) = controller_style(&l.controller, &names);
-        if l.points.len() > 1 {
-            let band: Vec<(f64, f64)> = l
-                .points
-                .iter()
-                .map(|p| (p.0, p.3.min(y1)))
-                .chain(l.points.iter().rev().map(|p| (p.0, p.2.max(0.0))))
-                .collect();
-            chart.draw_series(std::iter::once(Polygon::new(band, c.mix(0.18).filled())))?;
-            chart.draw_series(std::iter::once(PathElement::new(
-                l.points.iter().map(|p| (p.0, p.1)).collect::<Vec<_>>(),
-                c.stroke_width(s.line()),
-            )))?;
+        for seg in segments(&l.points, &l.all_failed) {
+            draw_segment(&mut chart, s, seg, c, y1)?;
         }
         for p in &l.points {
             let at = in_area(&plot, chart.backend_coord(&(p.0, p.1)));
             marker(&plot, at, m, s.marker() as i32, c, true)?;
-            // Error bar (also where a single group has no band).
-            let (a, b) = (
-                in_area(&plot, chart.backend_coord(&(p.0, p.2.max(0.0)))),
-                in_area(&plot, chart.backend_coord(&(p.0, p.3.min(y1)))),
-            );
-            plot.draw(&PathElement::new(vec![a, b], c.stroke_width(s.px(0.8))))?;
-        }
-        for &x in &l.all_failed {
-            any_failed = true;
-            let at = in_area(&plot, chart.backend_coord(&(x, y1 * 0.97)));
-            marker(&plot, at, m, s.marker() as i32, c, false)?;
         }
         entries.push((l.controller.clone(), Swatch::Marker(c, m, true)));
     }
     entries.push(("95 % interval".into(), Swatch::Band(RGBColor(90, 90, 90))));
     if any_failed {
-        entries.push((
-            "every run failed".into(),
-            Swatch::Marker(RGBColor(90, 90, 90), Marker::Circle, false),
-        ));
+        failed_strip(&strip, &chart, s, &all, &names, &mut entries)?;
     }
     let t = threshold.map(|t| t * y_scale);
     threshold_and_boundaries(&mut chart, s, t, marks, &names, (x0, x1, y1), &mut entries)?;
@@ -165,14 +147,119 @@ where
     Ok(())
 }
 
-/// The threshold line (at `t`, in the plot's unit) and each law's boundary as a short mark on
-/// it (not a full-height line, which reads as an error bar), in the law's colour, as its
-/// legend entry shows.
+/// Height of one law's row in the strip of "every run failed" marks [pt].
+const STRIP_ROW_PT: f64 = 16.0;
+
+/// The runs of consecutive points not separated by a group where every run failed: a line
+/// or band drawn across such a group would show values where there are none.
+fn segments<'a>(
+    points: &'a [(f64, f64, f64, f64)],
+    all_failed: &[f64],
+) -> Vec<&'a [(f64, f64, f64, f64)]> {
+    let mut out = vec![];
+    let mut start = 0;
+    for i in 1..=points.len() {
+        let cut = i == points.len()
+            || all_failed
+                .iter()
+                .any(|&x| x > points[i - 1].0 && x < points[i].0);
+        if cut {
+            out.push(&points[start..i]);
+            start = i;
+        }
+    }
+    out
+}
+
+/// One unbroken run of points: its band and line (two points or more), and an error bar at
+/// each point (also where a lone point has no band).
+fn draw_segment<DB: DrawingBackend>(
+    chart: &mut ChartContext<'_, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
+    s: &Scale,
+    seg: &[(f64, f64, f64, f64)],
+    c: RGBColor,
+    y1: f64,
+) -> DrawResult
+where
+    DB::ErrorType: 'static,
+{
+    if seg.len() > 1 {
+        // A point without an interval (too few runs) pinches the band to its value.
+        let or_value = |b: f64, p: &(f64, f64, f64, f64)| if b.is_finite() { b } else { p.1 };
+        let band: Vec<(f64, f64)> = seg
+            .iter()
+            .map(|p| (p.0, or_value(p.3, p).min(y1)))
+            .chain(seg.iter().rev().map(|p| (p.0, or_value(p.2, p).max(0.0))))
+            .collect();
+        chart.draw_series(std::iter::once(Polygon::new(band, c.mix(0.18).filled())))?;
+        chart.draw_series(std::iter::once(PathElement::new(
+            seg.iter().map(|p| (p.0, p.1)).collect::<Vec<_>>(),
+            c.stroke_width(s.line()),
+        )))?;
+    }
+    for p in seg.iter().filter(|p| p.2.is_finite() && p.3.is_finite()) {
+        chart.draw_series(std::iter::once(PathElement::new(
+            vec![(p.0, p.2.max(0.0)), (p.0, p.3.min(y1))],
+            c.stroke_width(s.px(0.8)),
+        )))?;
+    }
+    Ok(())
+}
+
+/// The strip above the chart: a hollow marker of the law's shape and colour at each axis
+/// value where every run failed, under the label "all failed"; one legend entry per law
+/// drawn as the strip draws it.
+fn failed_strip<DB: DrawingBackend>(
+    strip: &DrawingArea<DB, Shift>,
+    chart: &ChartContext<'_, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
+    s: &Scale,
+    all: &[Series],
+    names: &[String],
+    entries: &mut Vec<(String, Swatch)>,
+) -> DrawResult
+where
+    DB::ErrorType: 'static,
+{
+    let (_, h) = strip.dim_in_pixel();
+    let grey = RGBColor(90, 90, 90);
+    strip.draw(&Text::new(
+        "all failed",
+        (s.px(4.0) as i32, h as i32 / 2 - s.text() as i32 / 2),
+        ("sans-serif", s.text()).into_font().color(&grey),
+    ))?;
+    let row = s.px(STRIP_ROW_PT) as f64;
+    for (k, l) in all.iter().filter(|l| !l.all_failed.is_empty()).enumerate() {
+        let (c, m) = controller_style(&l.controller, names);
+        let y = strip.get_base_pixel().1 + ((k as f64 + 0.5) * row) as i32;
+        for &x in &l.all_failed {
+            let px = chart.backend_coord(&(x, 0.0)).0;
+            marker(
+                strip,
+                in_area(strip, (px, y)),
+                m,
+                s.marker() as i32,
+                c,
+                false,
+            )?;
+        }
+        entries.push((
+            format!("{}: all failed", l.controller),
+            Swatch::Marker(c, m, false),
+        ));
+    }
+    Ok(())
+}
+
+/// The threshold line (at `t`, in the plot's unit) and each law's boundary as the bracket
+/// the table prints: a thick segment on the threshold line from the last value below the
+/// threshold to the first at or above it, with end ticks, in the law's colour and in the
+/// legend's style (not a full-height line, which reads as an error bar).
+#[allow(clippy::too_many_arguments)]
 fn threshold_and_boundaries<DB: DrawingBackend>(
     chart: &mut ChartContext<'_, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
     s: &Scale,
     t: Option<f64>,
-    marks: &[(String, f64)],
+    marks: &[(String, f64, f64)],
     names: &[String],
     (x0, x1, y1): (f64, f64, f64),
     entries: &mut Vec<(String, Swatch)>,
@@ -191,15 +278,22 @@ where
         ));
     }
     let on = t.unwrap_or(0.0);
-    for (label, x) in marks {
+    for (label, lo, hi) in marks {
         let (c, _) = controller_style(label, names);
-        chart.draw_series(std::iter::once(PathElement::new(
-            vec![
-                (*x, (on - 0.04 * y1).max(0.0)),
-                (*x, (on + 0.04 * y1).min(y1)),
-            ],
-            c.stroke_width(s.px(3.0)),
-        )))?;
+        let tick = |x: f64| {
+            PathElement::new(
+                vec![
+                    (x, (on - 0.03 * y1).max(0.0)),
+                    (x, (on + 0.03 * y1).min(y1)),
+                ],
+                c.stroke_width(s.px(1.5)),
+            )
+        };
+        chart.draw_series([
+            PathElement::new(vec![(*lo, on), (*hi, on)], c.stroke_width(s.px(3.0))),
+            tick(*lo),
+            tick(*hi),
+        ])?;
         entries.push((format!("{label} boundary"), Swatch::Line(c, false)));
     }
     Ok(())
@@ -249,8 +343,9 @@ pub struct FailureVsAxis<'a> {
     pub summary: &'a Summary,
     pub pooled: Vec<String>,
     pub threshold: f64,
-    /// (controller, boundary value in the axis's column unit).
-    pub boundaries: Vec<(String, f64)>,
+    /// (controller, last value below the threshold, first value at or above it), in the
+    /// axis's column unit: the bracket the boundary table prints.
+    pub boundaries: Vec<(String, f64, f64)>,
 }
 
 impl Figure for FailureVsAxis<'_> {
@@ -263,10 +358,10 @@ impl Figure for FailureVsAxis<'_> {
         DB::ErrorType: 'static,
     {
         let col = &self.summary.by[1];
-        let marks: Vec<(String, f64)> = self
+        let marks: Vec<(String, f64, f64)> = self
             .boundaries
             .iter()
-            .map(|(c, v)| (c.clone(), v * factor(col)))
+            .map(|(c, lo, hi)| (c.clone(), lo * factor(col), hi * factor(col)))
             .collect();
         statistic_vs_axis(
             root,
@@ -280,5 +375,108 @@ impl Figure for FailureVsAxis<'_> {
             Some(self.threshold),
             &marks,
         )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::analysis::group::Key;
+    use crate::analysis::plot::figure::render_svg;
+
+    /// A group of `runs` runs of which `failures` failed, with a mean RMS error `rms`.
+    fn group(ctrl: &str, delay_s: f64, runs: u64, failures: u64, rms: f64) -> GroupRow {
+        GroupRow {
+            key: vec![Key::Str(ctrl.into()), Key::F64(delay_s)],
+            runs,
+            failures,
+            failure_rate: failures as f64 / runs as f64,
+            failure_rate_lo: 0.0,
+            failure_rate_hi: 1.0,
+            rms_mean: rms,
+            rms_mean_lo: rms * 0.9,
+            rms_mean_hi: rms * 1.1,
+            rms_median: rms,
+            rms_p25: rms,
+            rms_p75: rms,
+            rms_p95: rms,
+            max_error_max: rms,
+            peak_torque_mean_nm: 0.0,
+            mean_abs_torque_mean_nm: 0.0,
+            saturated_fraction_mean: 0.0,
+        }
+    }
+
+    /// Numbers of an SVG attribute (`name="…"`) in every element that starts with `tag`.
+    fn attrs<'a>(svg: &'a str, tag: &str, name: &str) -> Vec<(&'a str, Vec<f64>)> {
+        svg.split(&format!("<{tag}"))
+            .skip(1)
+            .map(|e| {
+                let e = e.split('>').next().unwrap_or("");
+                let v = e
+                    .split(&format!(" {name}=\""))
+                    .nth(1)
+                    .and_then(|r| r.split('"').next())
+                    .unwrap_or("");
+                let nums = v
+                    .split(|c: char| c == ' ' || c == ',')
+                    .filter_map(|t| t.parse().ok())
+                    .collect();
+                (e, nums)
+            })
+            .collect()
+    }
+
+    #[test]
+    fn groups_where_every_run_failed_sit_in_a_strip_and_break_the_line() {
+        let mut rows = vec![];
+        for (d, fails, rms) in [
+            (0.0, 0, 0.1),
+            (0.01, 1, 0.2),
+            (0.02, 5, f64::NAN),
+            (0.03, 0, 0.3),
+        ] {
+            rows.push(group("lyapunov", d, 5, fails, rms));
+        }
+        let sm = Summary {
+            by: vec!["controller".into(), "delay_s".into()],
+            rows,
+        };
+        let fig = RmsVsAxis {
+            summary: &sm,
+            pooled: vec![],
+        };
+        let svg = render_svg(&fig, &Scale { dpi: 100.0 }).unwrap();
+        let blue = "#0072B2";
+        // The chart's top: the upper end of its vertical axis line (black).
+        let top = attrs(&svg, "polyline", "points")
+            .into_iter()
+            .filter(|(e, p)| e.contains("#000000") && p.len() == 4 && p[0] == p[2])
+            .map(|(_, p)| p[1].min(p[3]))
+            .fold(f64::INFINITY, f64::min);
+        assert!(top.is_finite(), "no axis line found");
+        // The all-failed mark is hollow, in the law's colour, above the chart.
+        let hollow: Vec<f64> = attrs(&svg, "circle", "cy")
+            .into_iter()
+            .filter(|(e, _)| {
+                e.contains(&format!("stroke=\"{blue}\"")) && e.contains("fill=\"none\"")
+            })
+            .map(|(_, v)| v[0])
+            .collect();
+        assert!(!hollow.is_empty(), "no hollow marker");
+        // (The legend's swatch sits beside the chart; the data's mark is the highest.)
+        let mark = hollow.iter().copied().fold(f64::INFINITY, f64::min);
+        assert!(
+            mark < top,
+            "all-failed mark at y {mark}, inside the chart (top {top})"
+        );
+        assert!(svg.contains("all failed") && svg.contains("lyapunov: all failed"));
+        // The band spans only the first two delays (4 vertices), not across 20 ms.
+        let bands: Vec<usize> = attrs(&svg, "polygon", "points")
+            .into_iter()
+            .filter(|(e, _)| e.contains(blue))
+            .map(|(_, p)| p.len() / 2)
+            .collect();
+        assert_eq!(bands, vec![4], "bands {bands:?}");
     }
 }

@@ -32,6 +32,8 @@ pub(crate) struct Resolved {
     heat: Option<(String, String)>,
     /// The axis of the RMS figure, if one is drawn.
     rms_axis: Option<String>,
+    /// Boundaries scan from the largest value down (`--descending`), in tables and figures.
+    descending: bool,
 }
 
 pub(crate) fn summarize(a: SummarizeArgs, reg: &Registry) -> Result<()> {
@@ -163,7 +165,12 @@ pub(crate) fn resolve(
         }
         None => varied.iter().find(|c| *c != "reference").cloned(),
     };
-    Ok(Resolved { by, heat, rms_axis })
+    Ok(Resolved {
+        by,
+        heat,
+        rms_axis,
+        descending: a.descending,
+    })
 }
 
 /// The most distinct values a heatmap axis shows (a cell each).
@@ -375,7 +382,7 @@ pub(crate) enum SweepFigure {
         crate::analysis::group::Summary,
         Vec<String>,
         f64,
-        Vec<(String, f64)>,
+        Vec<(String, f64, f64)>,
     ),
     Cdf(figures::RmsCdf),
 }
@@ -509,12 +516,17 @@ pub(crate) fn sweep_figures(
     if let Some(x) = &r.rms_axis {
         let by = vec!["controller".to_string(), x.clone()];
         let s = summarize(set, &by)?;
-        let bs: Vec<(String, f64)> = crate::analysis::group::boundaries(&s, threshold, false)
-            .into_iter()
-            // Only where the axis has a failing value beyond it: a boundary, not the range's end.
-            .filter(|b| b.first_failing.is_some())
-            .filter_map(|b| Some((b.controller.clone(), b.last_ok.as_ref()?.as_f64()?)))
-            .collect();
+        // The bracket the table prints; only where the axis has a failing value beyond it (a
+        // boundary, not the range's end).
+        let bs: Vec<(String, f64, f64)> =
+            crate::analysis::group::boundaries(&s, threshold, r.descending)
+                .into_iter()
+                .filter_map(|b| {
+                    let lo = b.last_ok.as_ref()?.as_f64()?;
+                    let hi = b.first_failing.as_ref()?.as_f64()?;
+                    Some((b.controller.clone(), lo, hi))
+                })
+                .collect();
         out.push((
             format!("failure_vs_{x}"),
             SweepFigure::Failure(s.clone(), pooled(set, &by), threshold, bs),
