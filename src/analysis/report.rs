@@ -325,10 +325,17 @@ pub fn to_batch(s: &Summary) -> Result<RecordBatch, ArrowError> {
     RecordBatch::try_new(Arc::new(Schema::new(fields)), arrays)
 }
 
-/// Robustness boundaries as a table.
-pub fn boundary_table(bs: &[Boundary]) -> Table {
+/// Robustness boundaries as a table: values as stored, under the column's name (`delay_s`,
+/// seconds), or with `in_label_units` in the unit of the axis's label (`delay [ms]`, ms), as
+/// the report shows them beside its figures.
+pub fn boundary_table(bs: &[Boundary], in_label_units: bool) -> Table {
     let thr = bs.first().map(|b| b.threshold).unwrap_or(0.05);
-    let axis = bs.first().map(|b| b.axis.clone()).unwrap_or_default();
+    let column = bs.first().map(|b| b.axis.clone()).unwrap_or_default();
+    let axis = if in_label_units {
+        crate::analysis::plot::labels::axis_label(&column)
+    } else {
+        column.clone()
+    };
     let word = if bs.first().is_some_and(|b| b.descending) {
         "smallest"
     } else {
@@ -341,13 +348,17 @@ pub fn boundary_table(bs: &[Boundary]) -> Table {
         &["controller", &h1, &h3, &h4],
         &[Align::Left, Align::Right, Align::Left, Align::Right],
     );
-    let show = |k: &Option<Key>| {
-        k.as_ref()
-            .map(|k| k.to_string())
-            .unwrap_or_else(|| "-".into())
+    let value = |k: &Key| match k {
+        Key::F64(v) if in_label_units => crate::analysis::plot::labels::show(&column, *v),
+        k => k.to_string(),
     };
+    let show = |k: &Option<Key>| k.as_ref().map(value).unwrap_or_else(|| "-".into());
     for b in bs {
-        let interval = match (&b.last_ok, &b.first_failing, b.descending) {
+        let (a, c) = (
+            b.last_ok.as_ref().map(value),
+            b.first_failing.as_ref().map(value),
+        );
+        let interval = match (a, c, b.descending) {
             (Some(a), Some(c), false) => format!("[{a}, {c})"),
             (Some(a), Some(c), true) => format!("({c}, {a}]"),
             (Some(a), None, false) => format!("≥ {a} (no tested value fails)"),
@@ -402,4 +413,41 @@ pub fn boundary_json(bs: &[Boundary]) -> serde_json::Value {
             })
             .collect(),
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn boundary_values_are_in_the_unit_their_heading_names() {
+        let b = Boundary {
+            controller: "dfl".into(),
+            axis: "delay_s".into(),
+            last_ok: Some(Key::F64(0.04)),
+            first_failing: Some(Key::F64(0.05)),
+            last_confident: Some(Key::F64(0.02)),
+            threshold: 0.05,
+            descending: false,
+        };
+        let raw = boundary_table(std::slice::from_ref(&b), false).to_aligned();
+        assert!(
+            raw.contains("largest delay_s with failure rate < 5%"),
+            "{raw}"
+        );
+        assert!(
+            raw.contains("[0.04, 0.05)") && raw.contains("0.02"),
+            "{raw}"
+        );
+        let shown = boundary_table(&[b], true).to_aligned();
+        assert!(
+            shown.contains("largest delay [ms] with failure rate < 5%"),
+            "{shown}"
+        );
+        assert!(
+            shown.contains("[40, 50)") && shown.contains(" 20"),
+            "{shown}"
+        );
+        assert!(!shown.contains("0.04"), "{shown}");
+    }
 }

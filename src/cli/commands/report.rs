@@ -198,7 +198,7 @@ fn boundaries(
                 escape(&crate::analysis::plot::labels::axis_label(axis)),
                 100.0 * a.view.threshold
             );
-            out.push_str(&table(&tables::boundary_table(&bs), "boundary"));
+            out.push_str(&table(&tables::boundary_table(&bs, true), "boundary"));
         }
     }
     // An adaptive sweep's rounds: its brackets and every cell's decision.

@@ -251,7 +251,7 @@ fn boundary(a: &SummarizeArgs, set: &SweepSet, text: &mut String) -> Result<serd
     };
     let s = crate::analysis::group::summarize(set, &["controller".to_string(), axis.clone()])?;
     let bs = crate::analysis::group::boundaries(&s, a.view.threshold, a.view.descending);
-    let t = report::boundary_table(&bs);
+    let t = report::boundary_table(&bs, false);
     if a.format != FormatArg::Json {
         text.push_str(&format!(
             "\nRobustness boundary along {axis} (failure rate < {}%):\n",
