@@ -350,3 +350,22 @@ pub fn pooled_note(pooled: &[String]) -> Option<String> {
         )
     })
 }
+
+/// Numbers of an SVG attribute (`name="…"`) in every element that starts with `<tag`, beside
+/// the element's text up to its `>`: for tests that check a figure's structure.
+#[cfg(test)]
+pub(super) fn svg_attrs<'a>(svg: &'a str, tag: &str, name: &str) -> Vec<(&'a str, Vec<f64>)> {
+    svg.split(&format!("<{tag}"))
+        .skip(1)
+        .map(|e| {
+            let e = e.split('>').next().unwrap_or("");
+            let v = e
+                .split(&format!(" {name}=\""))
+                .nth(1)
+                .and_then(|r| r.split('"').next())
+                .unwrap_or("");
+            let nums = v.split([' ', ',']).filter_map(|t| t.parse().ok()).collect();
+            (e, nums)
+        })
+        .collect()
+}

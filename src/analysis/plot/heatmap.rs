@@ -20,9 +20,12 @@ pub struct FailureHeatmap<'a> {
 
 impl Figure for FailureHeatmap<'_> {
     fn size_in(&self) -> (f64, f64) {
-        let panels =
-            uniq(self.summary, 0).len().max(1) + (uniq(self.summary, 0).len() == 2) as usize;
-        (3.4 * panels as f64 + 1.0, 3.6)
+        let diff = uniq(self.summary, 0).len() == 2;
+        let panels = uniq(self.summary, 0).len().max(1) + diff as usize;
+        (
+            3.4 * panels as f64 + BAR_IN * (1 + diff as usize) as f64,
+            3.6,
+        )
     }
 
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>, s: &Scale) -> DrawResult
@@ -42,9 +45,11 @@ impl Figure for FailureHeatmap<'_> {
             pooled_note(&self.pooled).as_deref(),
         )?;
         let (w, _) = area.dim_in_pixel();
-        let (panels_area, bar) = area.split_horizontally(w - s.size(1.0, 0.0).0);
         let (ctrls, xs, ys) = (uniq(sm, 0), uniq(sm, 1), uniq(sm, 2));
         let diff = ctrls.len() == 2;
+        let bars_w = s.size(BAR_IN * (1 + diff as usize) as f64, 0.0).0;
+        let (panels_area, bars) = area.split_horizontally(w - bars_w);
+        let (x_desc, y_desc) = (spaced_label(xc, &xs), spaced_label(yc, &ys));
         let panels = panels_area.split_evenly((1, ctrls.len().max(1) + diff as usize));
         let rate = |c: &Key, x: &Key, y: &Key| -> Option<&GroupRow> {
             sm.rows
@@ -77,8 +82,8 @@ impl Figure for FailureHeatmap<'_> {
                 .configure_mesh()
                 .disable_mesh()
                 .label_style(("sans-serif", s.text()))
-                .x_desc(axis_label(xc))
-                .y_desc(axis_label(yc))
+                .x_desc(x_desc.as_str())
+                .y_desc(y_desc.as_str())
                 .x_labels(xs.len() * 2 + 1)
                 .y_labels(ys.len() * 2 + 1)
                 .x_label_formatter(&|v| at(v, &xs, xc))
@@ -101,8 +106,7 @@ impl Figure for FailureHeatmap<'_> {
                         }
                     };
                     let bg = if is_diff {
-                        let c = colorous::RED_BLUE.eval_continuous(1.0 - value.clamp(0.0, 1.0));
-                        RGBColor(c.r, c.g, c.b)
+                        diverging(value)
                     } else {
                         viridis(value)
                     };
@@ -125,13 +129,63 @@ impl Figure for FailureHeatmap<'_> {
                 }
             }
         }
-        colour_bar(&bar, s)?;
+        let rate_ticks: Vec<(f64, String)> = [0, 25, 50, 75, 100]
+            .map(|p| (p as f64 / 100.0, format!("{p}%")))
+            .into();
+        if diff {
+            let (rate_bar, diff_bar) = bars.split_horizontally(s.size(BAR_IN, 0.0).0);
+            colour_bar(&rate_bar, s, viridis, &rate_ticks, "failure rate")?;
+            // The difference panel's own bar: −100 … +100 points, centred on 0 (white).
+            let diff_ticks: Vec<(f64, String)> = [-100, -50, 0, 50, 100]
+                .map(|p: i32| {
+                    let text = if p == 0 { "0".into() } else { format!("{p:+}") };
+                    (0.5 + p as f64 / 200.0, text)
+                })
+                .into();
+            colour_bar(&diff_bar, s, diverging, &diff_ticks, "difference")?;
+        } else {
+            colour_bar(&bars, s, viridis, &rate_ticks, "failure rate")?;
+        }
         Ok(())
     }
 }
 
-/// The viridis colour bar, 0–100 %.
-fn colour_bar<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, s: &Scale) -> DrawResult
+/// Width of one colour bar's strip [in].
+const BAR_IN: f64 = 1.0;
+
+/// The paired difference's colour at `value` = 0.5 + d/2 for a difference d in [−1, 1]: blue
+/// below 0 (the second law fails more), white at 0, red above.
+fn diverging(value: f64) -> RGBColor {
+    let c = colorous::RED_BLUE.eval_continuous(1.0 - value.clamp(0.0, 1.0));
+    RGBColor(c.r, c.g, c.b)
+}
+
+/// An axis's label, saying so when its values are drawn one cell each although they are not
+/// evenly spaced (0, 10, 20, 50 ms): the cells are then not to scale.
+fn spaced_label(column: &str, keys: &[Key]) -> String {
+    let v: Vec<f64> = keys.iter().filter_map(|k| k.as_f64()).collect();
+    let even = v.len() < 3 || v.len() != keys.len() || {
+        let step = (v[v.len() - 1] - v[0]) / (v.len() - 1) as f64;
+        v.windows(2)
+            .all(|w| ((w[1] - w[0]) - step).abs() <= 1e-9 * step.abs().max(1e-300))
+    };
+    if even {
+        axis_label(column)
+    } else {
+        format!("{} (uneven steps, one cell each)", axis_label(column))
+    }
+}
+
+/// A colour bar: `colour` over [0, 1] bottom to top, `ticks` at fractions of its height, and
+/// its `label` below. Each band overlaps the next by a pixel, so that no anti-aliased seam
+/// shows between them in an SVG.
+fn colour_bar<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    s: &Scale,
+    colour: impl Fn(f64) -> RGBColor,
+    ticks: &[(f64, String)],
+    label: &str,
+) -> DrawResult
 where
     DB::ErrorType: 'static,
 {
@@ -144,27 +198,105 @@ where
             bottom - (bottom - top) * k / n,
             bottom - (bottom - top) * (k + 1) / n,
         );
+        let b = if k + 1 < n { b - 1 } else { b };
         area.draw(&Rectangle::new(
             [(x0, b), (x1, a)],
-            viridis((k as f64 + 0.5) / n as f64).filled(),
+            colour((k as f64 + 0.5) / n as f64).filled(),
         ))?;
     }
     area.draw(&Rectangle::new(
         [(x0, top), (x1, bottom)],
         BLACK.stroke_width(1),
     ))?;
-    for pct in [0, 25, 50, 75, 100] {
-        let y = bottom - (bottom - top) * pct / 100;
+    for (at, text) in ticks {
+        let y = bottom - ((bottom - top) as f64 * at).round() as i32;
         area.draw(&Text::new(
-            format!("{pct}%"),
+            text.clone(),
             (x1 + s.px(3.0) as i32, y - s.text() as i32 / 2),
             ("sans-serif", s.text()).into_font(),
         ))?;
     }
     area.draw(&Text::new(
-        "failure rate".to_string(),
+        label.to_string(),
         (x0, bottom + s.px(6.0) as i32),
         ("sans-serif", s.text()).into_font(),
     ))?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::analysis::plot::figure::{render_svg, svg_attrs};
+
+    fn row(ctrl: &str, x: f64, y: f64, rate: f64) -> GroupRow {
+        GroupRow {
+            key: vec![Key::Str(ctrl.into()), Key::F64(x), Key::F64(y)],
+            runs: 10,
+            failures: (rate * 10.0) as u64,
+            failure_rate: rate,
+            failure_rate_lo: 0.0,
+            failure_rate_hi: 1.0,
+            rms_mean: 0.1,
+            rms_mean_lo: 0.09,
+            rms_mean_hi: 0.11,
+            rms_median: 0.1,
+            rms_p25: 0.1,
+            rms_p75: 0.1,
+            rms_p95: 0.1,
+            max_error_max: 0.1,
+            peak_torque_mean_nm: 0.0,
+            mean_abs_torque_mean_nm: 0.0,
+            saturated_fraction_mean: 0.0,
+        }
+    }
+
+    #[test]
+    fn the_difference_panel_has_its_own_bar_and_uneven_axes_say_so() {
+        let mut rows = vec![];
+        for (i, x) in [0.0, 0.01, 0.05].into_iter().enumerate() {
+            for y in [0.005, 0.01] {
+                rows.push(row("dfl", x, y, 0.3 * i as f64));
+                rows.push(row("lyapunov", x, y, 0.0));
+            }
+        }
+        let sm = Summary {
+            by: vec!["controller".into(), "delay_s".into(), "hold_s".into()],
+            rows,
+        };
+        let fig = FailureHeatmap {
+            summary: &sm,
+            pooled: vec![],
+        };
+        let svg = render_svg(&fig, &Scale { dpi: 100.0 }).unwrap();
+        let texts: Vec<&str> = svg
+            .split("<text")
+            .skip(1)
+            .filter_map(|t| Some(t.split_once('>')?.1.split("</text>").next()?.trim()))
+            .collect();
+        let has = |t: &str| texts.contains(&t);
+        // Two bars: the rate's (0–100 %) and the difference's (−100…+100 points).
+        assert!(has("failure rate") && has("difference"), "{texts:?}");
+        assert!(has("+100") && has("-100") && has("100%"), "{texts:?}");
+        // delay (0, 10, 50 ms) is uneven and says so; hold (5, 10 ms) is not.
+        assert!(has("delay [ms] (uneven steps, one cell each)"), "{texts:?}");
+        assert!(has("hold [ms]"), "{texts:?}");
+        // No seam: each band of a bar reaches the next one (64 bands per bar).
+        let mut bands: Vec<(f64, f64, f64)> = svg_attrs(&svg, "rect", "x")
+            .into_iter()
+            .zip(svg_attrs(&svg, "rect", "y"))
+            .zip(svg_attrs(&svg, "rect", "height"))
+            .filter_map(|(((_, x), (_, y)), (_, h))| Some((*x.first()?, *y.first()?, *h.first()?)))
+            .filter(|&(_, _, h)| h < 10.0)
+            .collect();
+        bands.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
+        assert_eq!(bands.len(), 128, "two bars of 64 bands");
+        for w in bands.windows(2).filter(|w| w[0].0 == w[1].0) {
+            assert!(
+                w[0].1 + w[0].2 > w[1].1,
+                "a seam between bands at y {}",
+                w[0].1
+            );
+        }
+    }
 }

@@ -382,7 +382,7 @@ impl Figure for FailureVsAxis<'_> {
 mod tests {
     use super::*;
     use crate::analysis::group::Key;
-    use crate::analysis::plot::figure::render_svg;
+    use crate::analysis::plot::figure::{render_svg, svg_attrs as attrs};
 
     /// A group of `runs` runs of which `failures` failed, with a mean RMS error `rms`.
     fn group(ctrl: &str, delay_s: f64, runs: u64, failures: u64, rms: f64) -> GroupRow {
@@ -405,26 +405,6 @@ mod tests {
             mean_abs_torque_mean_nm: 0.0,
             saturated_fraction_mean: 0.0,
         }
-    }
-
-    /// Numbers of an SVG attribute (`name="…"`) in every element that starts with `tag`.
-    fn attrs<'a>(svg: &'a str, tag: &str, name: &str) -> Vec<(&'a str, Vec<f64>)> {
-        svg.split(&format!("<{tag}"))
-            .skip(1)
-            .map(|e| {
-                let e = e.split('>').next().unwrap_or("");
-                let v = e
-                    .split(&format!(" {name}=\""))
-                    .nth(1)
-                    .and_then(|r| r.split('"').next())
-                    .unwrap_or("");
-                let nums = v
-                    .split(|c: char| c == ' ' || c == ',')
-                    .filter_map(|t| t.parse().ok())
-                    .collect();
-                (e, nums)
-            })
-            .collect()
     }
 
     #[test]
