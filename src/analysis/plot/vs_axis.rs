@@ -87,7 +87,7 @@ where
     // row per law that has such a group, so that marks at one value do not overlap.
     let failed_rows = all.iter().filter(|l| !l.all_failed.is_empty()).count();
     let any_failed = failed_rows > 0;
-    let (strip, plot) = plot.split_vertically(s.px(STRIP_ROW_PT * failed_rows as f64) as u32);
+    let (strip, plot) = plot.split_vertically(s.px(STRIP_ROW_PT * failed_rows as f64));
     let (x0, x1) = bounds(all.iter().flat_map(|l| {
         l.points
             .iter()
