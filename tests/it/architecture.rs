@@ -194,7 +194,6 @@ const MAX_FUNCTION_LINES: usize = 80;
 const LONG_FUNCTIONS: &[(&str, &str, usize)] = &[
     ("src/sim/sampled_loop.rs", "simulate", 210),
     ("src/analysis/plot/vs_axis.rs", "statistic_vs_axis", 112),
-    ("src/analysis/plot/heatmap.rs", "draw", 103),
     ("src/analysis/plot/trace.rs", "tracking_xy", 94),
     // Six tables of published coefficients (AS 241), one polynomial each: splitting them from
     // the three lines that use them would only scatter the algorithm.

@@ -51,11 +51,6 @@ impl Figure for FailureHeatmap<'_> {
         let (panels_area, bars) = area.split_horizontally(w - bars_w);
         let (x_desc, y_desc) = (spaced_label(xc, &xs), spaced_label(yc, &ys));
         let panels = panels_area.split_evenly((1, ctrls.len().max(1) + diff as usize));
-        let rate = |c: &Key, x: &Key, y: &Key| -> Option<&GroupRow> {
-            sm.rows
-                .iter()
-                .find(|r| &r.key[0] == c && &r.key[1] == x && &r.key[2] == y)
-        };
         for (pi, panel) in panels.iter().enumerate() {
             let is_diff = pi == ctrls.len();
             let title = if is_diff {
@@ -69,15 +64,6 @@ impl Figure for FailureHeatmap<'_> {
                 .x_label_area_size(s.px(28.0))
                 .y_label_area_size(s.px(36.0))
                 .build_cartesian_2d(0f64..xs.len() as f64, 0f64..ys.len() as f64)?;
-            let at = |v: &f64, keys: &[Key], col: &str| {
-                if (v.fract() - 0.5).abs() < 1e-6 {
-                    keys.get(v.floor() as usize)
-                        .map(|k| show_key(col, k))
-                        .unwrap_or_default()
-                } else {
-                    String::new()
-                }
-            };
             chart
                 .configure_mesh()
                 .disable_mesh()
@@ -86,29 +72,13 @@ impl Figure for FailureHeatmap<'_> {
                 .y_desc(y_desc.as_str())
                 .x_labels(xs.len() * 2 + 1)
                 .y_labels(ys.len() * 2 + 1)
-                .x_label_formatter(&|v| at(v, &xs, xc))
-                .y_label_formatter(&|v| at(v, &ys, yc))
+                .x_label_formatter(&|v| tick_label(*v, &xs, xc))
+                .y_label_formatter(&|v| tick_label(*v, &ys, yc))
                 .draw()?;
             for (i, x) in xs.iter().enumerate() {
                 for (j, y) in ys.iter().enumerate() {
-                    let (value, label) = if is_diff {
-                        match (rate(&ctrls[0], x, y), rate(&ctrls[1], x, y)) {
-                            (Some(a), Some(b)) => {
-                                let d = a.failure_rate - b.failure_rate;
-                                (0.5 + 0.5 * d, format!("{:+.0}", 100.0 * d))
-                            }
-                            _ => continue,
-                        }
-                    } else {
-                        match rate(&ctrls[pi], x, y) {
-                            Some(r) => (r.failure_rate, format!("{:.0}%", 100.0 * r.failure_rate)),
-                            None => continue,
-                        }
-                    };
-                    let bg = if is_diff {
-                        diverging(value)
-                    } else {
-                        viridis(value)
+                    let Some((label, bg)) = cell(sm, &ctrls, pi, x, y) else {
+                        continue;
                     };
                     let (i, j) = (i as f64, j as f64);
                     chart.draw_series(std::iter::once(Rectangle::new(
@@ -129,24 +99,65 @@ impl Figure for FailureHeatmap<'_> {
                 }
             }
         }
-        let rate_ticks: Vec<(f64, String)> = [0, 25, 50, 75, 100]
-            .map(|p| (p as f64 / 100.0, format!("{p}%")))
-            .into();
-        if diff {
-            let (rate_bar, diff_bar) = bars.split_horizontally(s.size(BAR_IN, 0.0).0);
-            colour_bar(&rate_bar, s, viridis, &rate_ticks, "failure rate")?;
-            // The difference panel's own bar: −100 … +100 points, centred on 0 (white).
-            let diff_ticks: Vec<(f64, String)> = [-100, -50, 0, 50, 100]
-                .map(|p: i32| {
-                    let text = if p == 0 { "0".into() } else { format!("{p:+}") };
-                    (0.5 + p as f64 / 200.0, text)
-                })
-                .into();
-            colour_bar(&diff_bar, s, diverging, &diff_ticks, "difference")?;
-        } else {
-            colour_bar(&bars, s, viridis, &rate_ticks, "failure rate")?;
-        }
+        colour_bars(&bars, s, diff)?;
         Ok(())
+    }
+}
+
+/// One cell of panel `pi`: its label and colour, the failure rate of law `pi`, or past the
+/// laws the paired difference of the two laws' rates (points); `None` where a law has no
+/// group there.
+fn cell(sm: &Summary, ctrls: &[Key], pi: usize, x: &Key, y: &Key) -> Option<(String, RGBColor)> {
+    let rate = |c: &Key| {
+        sm.rows
+            .iter()
+            .find(|r| &r.key[0] == c && &r.key[1] == x && &r.key[2] == y)
+            .map(|r: &GroupRow| r.failure_rate)
+    };
+    if pi == ctrls.len() {
+        let d = rate(&ctrls[0])? - rate(&ctrls[1])?;
+        Some((format!("{:+.0}", 100.0 * d), diverging(0.5 + 0.5 * d)))
+    } else {
+        let r = rate(&ctrls[pi])?;
+        Some((format!("{:.0}%", 100.0 * r), viridis(r)))
+    }
+}
+
+/// The failure rate's bar (viridis, 0–100 %) and, with a difference panel, the difference's
+/// own bar beside it (−100 … +100 points, white at 0).
+fn colour_bars<DB: DrawingBackend>(
+    bars: &DrawingArea<DB, Shift>,
+    s: &Scale,
+    diff: bool,
+) -> DrawResult
+where
+    DB::ErrorType: 'static,
+{
+    let rate_ticks: Vec<(f64, String)> = [0, 25, 50, 75, 100]
+        .map(|p| (p as f64 / 100.0, format!("{p}%")))
+        .into();
+    if !diff {
+        return colour_bar(bars, s, viridis, &rate_ticks, "failure rate");
+    }
+    let (rate_bar, diff_bar) = bars.split_horizontally(s.size(BAR_IN, 0.0).0);
+    colour_bar(&rate_bar, s, viridis, &rate_ticks, "failure rate")?;
+    let diff_ticks: Vec<(f64, String)> = [-100, -50, 0, 50, 100]
+        .map(|p: i32| {
+            let text = if p == 0 { "0".into() } else { format!("{p:+}") };
+            (0.5 + p as f64 / 200.0, text)
+        })
+        .into();
+    colour_bar(&diff_bar, s, diverging, &diff_ticks, "difference")
+}
+
+/// A cell axis's tick at `v`: the value of the cell whose middle `v` is, nothing between cells.
+fn tick_label(v: f64, keys: &[Key], column: &str) -> String {
+    if (v.fract() - 0.5).abs() < 1e-6 {
+        keys.get(v.floor() as usize)
+            .map(|k| show_key(column, k))
+            .unwrap_or_default()
+    } else {
+        String::new()
     }
 }
 
