@@ -160,7 +160,7 @@ def check(binary: str, tmp: str) -> int:
     if len(theirs) != len(ours):
         failures.append(f"group count: skidlab {len(theirs)} vs python {len(ours)}")
     theirs = theirs.sort_values(by).reset_index(drop=True)
-    for col in ["runs", "failures", "failure_rate", "failure_rate_lo", "failure_rate_hi", "rms_mean", "rms_mean_lo", "rms_mean_hi", "rms_median", "rms_p95", "max_error_max"]:
+    for col in ["runs", "failures", "failure_rate", "failure_rate_lo", "failure_rate_hi", "rms_mean_m", "rms_mean_lo_m", "rms_mean_hi_m", "rms_median_m", "rms_p95_m", "max_error_max_m"]:
         for i in range(len(ours)):
             a, b = float(theirs[col][i]), float(ours[col][i])
             if not ((math.isnan(a) and math.isnan(b)) or math.isclose(a, b, rel_tol=1e-9, abs_tol=1e-12)):

@@ -112,12 +112,12 @@ def summary(df: pl.DataFrame, by: list[str]) -> pd.DataFrame:
                 "failure_rate": k / n,
                 "failure_rate_lo": lo,
                 "failure_rate_hi": hi,
-                "rms_mean": mean,
-                "rms_mean_lo": max(mean - half, 0.0) if not math.isnan(half) else math.nan,
-                "rms_mean_hi": mean + half,
-                "rms_median": float(np.quantile(rms, 0.5)) if len(rms) else math.nan,
-                "rms_p95": float(np.quantile(rms, 0.95)) if len(rms) else math.nan,
-                "max_error_max": float(ok["max_error_m"].max()) if ok.height else math.nan,
+                "rms_mean_m": mean,
+                "rms_mean_lo_m": max(mean - half, 0.0) if not math.isnan(half) else math.nan,
+                "rms_mean_hi_m": mean + half,
+                "rms_median_m": float(np.quantile(rms, 0.5)) if len(rms) else math.nan,
+                "rms_p95_m": float(np.quantile(rms, 0.95)) if len(rms) else math.nan,
+                "max_error_max_m": float(ok["max_error_m"].max()) if ok.height else math.nan,
             }
         )
     return pd.DataFrame(rows).sort_values(by).reset_index(drop=True)

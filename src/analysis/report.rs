@@ -9,21 +9,22 @@ use arrow_array::{ArrayRef, RecordBatch};
 use arrow_schema::{ArrowError, DataType, Field, Schema};
 use std::sync::Arc;
 
-/// Names of the statistics columns, in order.
+/// Names of the statistics columns, in order; error statistics end in their unit (`_m`), as
+/// the rows' `rms_error_m` and `max_error_m` do.
 pub const STAT_COLUMNS: [&str; 17] = [
     "runs",
     "failures",
     "failure_rate",
     "failure_rate_lo",
     "failure_rate_hi",
-    "rms_mean",
-    "rms_mean_lo",
-    "rms_mean_hi",
-    "rms_median",
-    "rms_p25",
-    "rms_p75",
-    "rms_p95",
-    "max_error_max",
+    "rms_mean_m",
+    "rms_mean_lo_m",
+    "rms_mean_hi_m",
+    "rms_median_m",
+    "rms_p25_m",
+    "rms_p75_m",
+    "rms_p95_m",
+    "max_error_max_m",
     "peak_torque_mean_nm",
     "mean_abs_torque_mean_nm",
     "saturated_fraction_mean",

@@ -341,12 +341,12 @@ fn cli_formats_figures_and_check() {
         "failure_rate",
         "failure_rate_lo",
         "failure_rate_hi",
-        "rms_mean",
-        "rms_median",
-        "rms_p95",
-        "rms_mean_lo",
-        "rms_mean_hi",
-        "max_error_max",
+        "rms_mean_m",
+        "rms_median_m",
+        "rms_p95_m",
+        "rms_mean_lo_m",
+        "rms_mean_hi_m",
+        "max_error_max_m",
     ] {
         assert!(
             header.split(',').any(|h| h == c),

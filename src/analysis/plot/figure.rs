@@ -251,6 +251,8 @@ pub(super) enum Swatch {
     Band(RGBColor),
     /// A bar: filled, or its outline.
     Bar(RGBColor, bool),
+    /// No mark: a note (its text says what it explains).
+    Blank,
 }
 
 /// A legend in its own strip beside the data (never over it).
@@ -307,6 +309,7 @@ where
                     c.stroke_width(s.line())
                 },
             ))?,
+            Swatch::Blank => {}
         }
         area.draw(&Text::new(
             label.clone(),

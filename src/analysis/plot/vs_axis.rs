@@ -15,6 +15,8 @@ pub(super) struct Series {
     controller: String,
     /// (x, value, lo, hi) per group that has the statistic.
     points: Vec<(f64, f64, f64, f64)>,
+    /// The runs that did not fail behind each point (parallel to `points`).
+    survivors: Vec<u64>,
     /// x of groups where every run failed (no RMS to show).
     all_failed: Vec<f64>,
 }
@@ -37,12 +39,14 @@ pub(super) fn series(sm: &Summary, stat: impl Fn(&GroupRow) -> (f64, f64, f64)) 
             });
             let f = factor(&sm.by[1]);
             let mut points = vec![];
+            let mut survivors = vec![];
             let mut all_failed = vec![];
             for r in rows {
                 let x = r.key[1].as_f64().expect("filtered") * f;
                 let (v, lo, hi) = stat(r);
                 if v.is_finite() {
                     points.push((x, v, lo, hi));
+                    survivors.push(r.runs - r.failures);
                 } else if r.runs > 0 && r.failures == r.runs {
                     all_failed.push(x);
                 }
@@ -50,6 +54,7 @@ pub(super) fn series(sm: &Summary, stat: impl Fn(&GroupRow) -> (f64, f64, f64)) 
             Series {
                 controller: c.clone(),
                 points,
+                survivors,
                 all_failed,
             }
         })
@@ -126,18 +131,37 @@ where
         .draw()?;
     let names: Vec<String> = all.iter().map(|l| l.controller.clone()).collect();
     let mut entries = vec![];
+    let mut no_interval = false;
     for l in &all {
         let (c, m) = controller_style(&l.controller, &names);
         for seg in segments(&l.points, &l.all_failed) {
             draw_segment(&mut chart, s, seg, c, y1)?;
         }
-        for p in &l.points {
+        for (p, &n) in l.points.iter().zip(&l.survivors) {
             let at = in_area(&plot, chart.backend_coord(&(p.0, p.1)));
             marker(&plot, at, m, s.marker() as i32, c, true)?;
+            if !(p.2.is_finite() && p.3.is_finite()) {
+                // No interval (too few runs): say how many runs the point stands on.
+                no_interval = true;
+                plot.draw(&Text::new(
+                    format!("n={n}"),
+                    (
+                        at.0 + s.marker() as i32 + s.px(2.0) as i32,
+                        at.1 - s.text() as i32,
+                    ),
+                    ("sans-serif", s.text()).into_font().color(&c),
+                ))?;
+            }
         }
         entries.push((l.controller.clone(), Swatch::Marker(c, m, true)));
     }
     entries.push(("95 % interval".into(), Swatch::Band(RGBColor(90, 90, 90))));
+    if no_interval {
+        entries.push((
+            format!("n<{}: no interval", crate::stats::MIN_VALUES_FOR_INTERVAL),
+            Swatch::Blank,
+        ));
+    }
     if any_failed {
         failed_strip(&strip, &chart, s, &all, &names, &mut entries)?;
     }
@@ -418,6 +442,9 @@ mod tests {
         ] {
             rows.push(group("lyapunov", d, 5, fails, rms));
         }
+        // Two survivors at 30 ms: a mean without an interval, which says how many runs it is.
+        rows[3].failures = 3;
+        (rows[3].rms_mean_lo, rows[3].rms_mean_hi) = (f64::NAN, f64::NAN);
         let sm = Summary {
             by: vec!["controller".into(), "delay_s".into()],
             rows,
@@ -451,6 +478,15 @@ mod tests {
             "all-failed mark at y {mark}, inside the chart (top {top})"
         );
         assert!(svg.contains("all failed") && svg.contains("lyapunov: all failed"));
+        assert!(
+            svg.contains("n=2") && svg.contains("n&lt;3: no interval"),
+            "{svg}"
+        );
+        assert_eq!(
+            svg.matches("n=").count(),
+            1,
+            "only the point without an interval"
+        );
         // The band spans only the first two delays (4 vertices), not across 20 ms.
         let bands: Vec<usize> = attrs(&svg, "polygon", "points")
             .into_iter()
