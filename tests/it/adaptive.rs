@@ -465,3 +465,58 @@ fn adaptive_log_lines_say_where_the_search_stands() {
         );
     }
 }
+
+/// The failure figure of an adaptive sweep draws the intervals its decisions were made with
+/// (the confidence sequence at the experiment's level), and says so; the table's boundary
+/// bracket is the figure's.
+#[test]
+fn the_failure_figure_draws_the_decisions_anytime_intervals() {
+    let (t, f) = setup();
+    let a = t.path().join("a");
+    run(&f, &a, &[]);
+    let plots = t.path().join("plots");
+    let o = skidlab()
+        .arg("summarize")
+        .arg(&a)
+        .arg("--plots")
+        .arg(&plots)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let svg = std::fs::read_to_string(plots.join("failure_vs_delay_s.svg")).unwrap();
+    assert!(svg.contains("90 % anytime-valid"), "legend: {svg}");
+    assert!(
+        !svg.contains("95 % interval"),
+        "a fixed-n Wilson band is drawn"
+    );
+    // The search's threshold and brackets, as its table prints them: DFL's two brackets (one
+    // legend entry), none for Lyapunov, whose last value stays undecided.
+    let o = skidlab()
+        .args(["summarize", "--format", "json"])
+        .arg(&a)
+        .output()
+        .unwrap();
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let brackets: Vec<&str> = v["adaptive"]["boundaries"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|b| {
+            // Both ends decided ("last delay_s below 20.0%", "first delay_s above 20.0%").
+            let end = |p: &str| {
+                b.as_object()
+                    .unwrap()
+                    .iter()
+                    .any(|(k, v)| k.starts_with(p) && !v.is_null())
+            };
+            end("last ") && end("first ")
+        })
+        .map(|b| b["controller"].as_str().unwrap())
+        .collect();
+    assert!(svg.contains("threshold 20 %"), "the search's threshold");
+    for law in ["dfl", "lyapunov"] {
+        let drawn = svg.matches(&format!("{law} boundary")).count();
+        let found = brackets.contains(&law) as usize;
+        assert_eq!(drawn, found, "{law}: brackets {brackets:?}");
+    }
+}

@@ -77,6 +77,7 @@ pub(super) fn statistic_vs_axis<DB: DrawingBackend>(
     stat: impl Fn(&GroupRow) -> (f64, f64, f64),
     threshold: Option<f64>,
     marks: &[(String, f64, f64)],
+    interval: &str,
 ) -> DrawResult
 where
     DB::ErrorType: 'static,
@@ -155,7 +156,7 @@ where
         }
         entries.push((l.controller.clone(), Swatch::Marker(c, m, true)));
     }
-    entries.push(("95 % interval".into(), Swatch::Band(RGBColor(90, 90, 90))));
+    entries.push((interval.to_string(), Swatch::Band(RGBColor(90, 90, 90))));
     if no_interval {
         entries.push((
             format!("n<{}: no interval", crate::stats::MIN_VALUES_FOR_INTERVAL),
@@ -318,7 +319,10 @@ where
             tick(*lo),
             tick(*hi),
         ])?;
-        entries.push((format!("{label} boundary"), Swatch::Line(c, false)));
+        let entry = format!("{label} boundary");
+        if !entries.iter().any(|(e, _)| *e == entry) {
+            entries.push((entry, Swatch::Line(c, false)));
+        }
     }
     Ok(())
 }
@@ -356,6 +360,7 @@ impl Figure for RmsVsAxis<'_> {
             |r| (r.rms_mean, r.rms_mean_lo, r.rms_mean_hi),
             None,
             &[],
+            "95 % interval",
         )
     }
 }
@@ -370,6 +375,10 @@ pub struct FailureVsAxis<'a> {
     /// (controller, last value below the threshold, first value at or above it), in the
     /// axis's column unit: the bracket the boundary table prints.
     pub boundaries: Vec<(String, f64, f64)>,
+    /// The legend's name of the interval in `summary`'s `failure_rate_lo`/`_hi`: "95 %
+    /// interval" (Wilson), or for an adaptive sweep's cells the anytime-valid one its
+    /// decisions were made with.
+    pub interval: String,
 }
 
 impl Figure for FailureVsAxis<'_> {
@@ -398,6 +407,7 @@ impl Figure for FailureVsAxis<'_> {
             |r| (r.failure_rate, r.failure_rate_lo, r.failure_rate_hi),
             Some(self.threshold),
             &marks,
+            &self.interval,
         )
     }
 }

@@ -34,6 +34,20 @@ pub(crate) struct Resolved {
     rms_axis: Option<String>,
     /// Boundaries scan from the largest value down (`--descending`), in tables and figures.
     descending: bool,
+    /// An adaptive sweep whose only varied grid axis is the figure's: each group is one cell
+    /// the search decided, and the failure figure draws what it decided with.
+    decided: Option<Decided>,
+}
+
+/// What an adaptive search decided its cells with, and the brackets it found: the failure
+/// figure draws these (the intervals, threshold and boundaries its tables print), not a
+/// fixed-n Wilson interval and a boundary scanned at `--threshold`.
+pub(crate) struct Decided {
+    sequence: crate::stats::sequential::ConfidenceSequence,
+    confidence: f64,
+    threshold: f64,
+    /// (controller, one end, the other end) of every bracket, in the axis's column unit.
+    brackets: Vec<(String, f64, f64)>,
 }
 
 pub(crate) fn summarize(a: SummarizeArgs, reg: &Registry) -> Result<()> {
@@ -165,12 +179,63 @@ pub(crate) fn resolve(
         }
         None => varied.iter().find(|c| *c != "reference").cloned(),
     };
+    let decided = decided(set, m, reg, rms_axis.as_deref())?;
     Ok(Resolved {
         by,
         heat,
         rms_axis,
         descending: a.descending,
+        decided,
     })
+}
+
+/// What an adaptive sweep (with a threshold rule) decided its cells with, when the figure's
+/// axis `x` is its only grid axis with more than one value (so that each group of the figure
+/// is one cell).
+fn decided(
+    set: &SweepSet,
+    m: &crate::store::manifest::Manifest,
+    reg: &Registry,
+    x: Option<&str>,
+) -> Result<Option<Decided>> {
+    use crate::adaptive::{BoundaryKind, StopRule};
+    let (Some(x), Some(_)) = (x, &m.round) else {
+        return Ok(None);
+    };
+    let plan = Plan::from_toml_with(&m.experiment_toml, &m.experiment_source, reg)?;
+    let Some(d) = &plan.adaptive else {
+        return Ok(None);
+    };
+    let StopRule::Decide {
+        threshold,
+        confidence,
+    } = d.settings.rule
+    else {
+        return Ok(None);
+    };
+    let one_axis = plan
+        .grid
+        .iter()
+        .all(|g| crate::columns::of_axis(g.axis) == x || g.values.len() <= 1);
+    if !one_axis {
+        return Ok(None);
+    }
+    let tallies = crate::exec::adaptive::tallies(&plan, &set.dirs[0], u64::MAX)?;
+    let brackets = d
+        .boundaries(&tallies)
+        .into_iter()
+        .filter(|b| b.kind == BoundaryKind::Bracket)
+        .filter_map(|b| {
+            let name = plan.controllers[b.controller as usize].name().to_string();
+            Some((name, b.lo?, b.hi?))
+        })
+        .collect();
+    Ok(Some(Decided {
+        sequence: d.settings.sequence(),
+        confidence,
+        threshold,
+        brackets,
+    }))
 }
 
 /// The most distinct values a heatmap axis shows (a cell each).
@@ -383,6 +448,8 @@ pub(crate) enum SweepFigure {
         Vec<String>,
         f64,
         Vec<(String, f64, f64)>,
+        /// The legend's name of the failure rate's interval.
+        String,
     ),
     Cdf(figures::RmsCdf),
 }
@@ -406,12 +473,13 @@ macro_rules! with_figure {
                 };
                 $body
             }
-            SweepFigure::Failure(s, p, t, b) => {
+            SweepFigure::Failure(s, p, t, b, i) => {
                 let $f = &figures::FailureVsAxis {
                     summary: s,
                     pooled: p.clone(),
                     threshold: *t,
                     boundaries: b.clone(),
+                    interval: i.clone(),
                 };
                 $body
             }
@@ -450,9 +518,9 @@ impl SweepFigure {
                 ),
                 p,
             ),
-            SweepFigure::Failure(s, p, t, _) => (
+            SweepFigure::Failure(s, p, t, _, i) => (
                 format!(
-                    "Failure rate against {} with 95 % intervals, the {} % threshold and each law's boundary",
+                    "Failure rate against {} with {i} intervals, the {} % threshold and each law's boundary",
                     axis(s, 1),
                     crate::text::shortest(100.0 * t)
                 ),
@@ -527,9 +595,23 @@ pub(crate) fn sweep_figures(
                     Some((b.controller.clone(), lo, hi))
                 })
                 .collect();
+        let mut rates = s.clone();
+        let (mut threshold, mut bs, mut interval) = (threshold, bs, "95 % interval".to_string());
+        if let Some(d) = &r.decided {
+            // An adaptive sweep's cells: what its decisions were made with.
+            for row in &mut rates.rows {
+                (row.failure_rate_lo, row.failure_rate_hi) =
+                    d.sequence.interval(row.failures, row.runs);
+            }
+            interval = format!(
+                "{} % anytime-valid",
+                crate::text::tidy(100.0 * d.confidence)
+            );
+            (threshold, bs) = (d.threshold, d.brackets.clone());
+        }
         out.push((
             format!("failure_vs_{x}"),
-            SweepFigure::Failure(s.clone(), pooled(set, &by), threshold, bs),
+            SweepFigure::Failure(rates, pooled(set, &by), threshold, bs, interval),
         ));
         out.push((format!("rms_vs_{x}"), SweepFigure::Rms(s, pooled(set, &by))));
     }
