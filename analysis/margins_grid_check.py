@@ -30,7 +30,7 @@ def main():
         elif lo > threshold and last_below is not None and grid is None:
             grid = (last_below, float(r["delay_s"]))
     search = [
-        (b[f"last delay_s below {pct}"], b[f"first delay_s above {pct}"], b["runs"])
+        (b["below"], b["above"], b["runs"])
         for b in summary["boundaries"]
         if b["controller"] == controller and float(b["hold_s"]) == float(hold)
     ]

@@ -67,6 +67,60 @@ pub fn cell_table(plan: &Plan, tallies: &Tallies) -> Table {
     t
 }
 
+/// The search's boundaries with fixed keys (the table's headers name the threshold, its cells
+/// are prose), one object per boundary: `controller`, the other grid axes' values under their
+/// column names, `axis` (the refined column), `threshold`, `kind` (`"bracket"`, `"all_below"`,
+/// `"all_above"`, `"no_decision"` or `"running"`), `rising` (for a bracket: below, then above,
+/// going up the axis; `false` for a falling one), `below` and `above` (the decided ends, in the
+/// axis's column unit; for `all_below` the last value decided below, for `all_above` the first
+/// decided above), `undecided_between`, `runs` and `uniform_grid_runs`.
+pub fn boundary_json(plan: &Plan, boundaries: &[Boundary]) -> serde_json::Value {
+    use serde_json::{json, Value};
+    let d = plan.adaptive.as_ref().expect("an adaptive plan");
+    let r = d.refine.as_ref().expect("a refined plan");
+    let threshold = match d.settings.rule {
+        StopRule::Decide { threshold, .. } => Some(threshold),
+        StopRule::Halfwidth { .. } => None,
+    };
+    let rows = boundaries.iter().map(|b| {
+        let coords = d.coords(b.line_base);
+        let mut o = serde_json::Map::new();
+        o.insert(
+            "controller".into(),
+            plan.controllers[b.controller as usize].name().into(),
+        );
+        for k in (0..plan.grid.len()).filter(|&k| k != r.index) {
+            let v = serde_json::to_value(&plan.grid[k].values[coords[k]]).unwrap_or(Value::Null);
+            o.insert(column_of_axis(plan.grid[k].axis).into(), v);
+        }
+        let rising = b.from_state == CellState::Below;
+        let (kind, below, above) = match b.kind {
+            BoundaryKind::Bracket if rising => ("bracket", b.lo, b.hi),
+            BoundaryKind::Bracket => ("bracket", b.hi, b.lo),
+            BoundaryKind::AllBelow => ("all_below", b.hi, None),
+            BoundaryKind::AllAbove => ("all_above", None, b.lo),
+            BoundaryKind::NoDecision => ("no_decision", None, None),
+            BoundaryKind::Running => ("running", None, None),
+        };
+        let fixed = json!({
+            "axis": column_of_axis(plan.grid[r.index].axis),
+            "threshold": threshold,
+            "kind": kind,
+            "rising": (b.kind == BoundaryKind::Bracket).then_some(rising),
+            "below": below,
+            "above": above,
+            "undecided_between": b.undecided_between,
+            "runs": b.line_runs,
+            "uniform_grid_runs": uniform_grid_runs(plan, b),
+        });
+        if let Value::Object(f) = fixed {
+            o.extend(f);
+        }
+        Value::Object(o)
+    });
+    Value::Array(rows.collect())
+}
+
 /// The probability with which the uniform grid of [`uniform_grid_runs`] decides each
 /// bracket end (a design's power).
 pub const GRID_POWER: f64 = 0.9;

@@ -258,6 +258,22 @@ fn summarize_counts_each_cell_over_its_rounds_and_shows_its_decision() {
     assert_eq!(total, rows.len() as u64);
     let b = v["adaptive"]["boundaries"].as_array().unwrap();
     assert!(!b.is_empty());
+    // Fixed keys, numbers for the ends (not the table's headers, which name the threshold).
+    let kinds = [
+        "bracket",
+        "all_below",
+        "all_above",
+        "no_decision",
+        "running",
+    ];
+    for x in b {
+        assert!(kinds.contains(&x["kind"].as_str().unwrap()), "{x}");
+        assert_eq!(x["threshold"], 0.2, "{x}");
+        assert_eq!(x["axis"], "delay_s", "{x}");
+        if x["kind"] == "bracket" {
+            assert!(x["below"].is_f64() && x["above"].is_f64() && x["rising"].is_boolean());
+        }
+    }
 }
 
 #[test]
@@ -501,16 +517,7 @@ fn the_failure_figure_draws_the_decisions_anytime_intervals() {
         .as_array()
         .unwrap()
         .iter()
-        .filter(|b| {
-            // Both ends decided ("last delay_s below 20.0%", "first delay_s above 20.0%").
-            let end = |p: &str| {
-                b.as_object()
-                    .unwrap()
-                    .iter()
-                    .any(|(k, v)| k.starts_with(p) && !v.is_null())
-            };
-            end("last ") && end("first ")
-        })
+        .filter(|b| b["kind"] == "bracket")
         .map(|b| b["controller"].as_str().unwrap())
         .collect();
     assert!(svg.contains("threshold 20 %"), "the search's threshold");

@@ -402,7 +402,7 @@ pub(crate) fn adaptive_tables(
         "settings": d.settings,
         "rounds": state.map(|s| s.rounds),
         "cells": cells.to_json(),
-        "boundaries": bounds.map(|b| b.to_json()),
+        "boundaries": bounds.map(|_| crate::analysis::adaptive::boundary_json(&plan, &found)),
         "search_runs": search,
         "uniform_grid_runs": grid,
     }))
