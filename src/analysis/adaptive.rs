@@ -16,11 +16,45 @@ fn grid_value(plan: &Plan, k: usize, c: usize) -> String {
     plan.grid[k].values[c].to_string()
 }
 
+/// One cell with runs: its controller, grid values, tally, the anytime-valid interval of its
+/// failure rate (the one the stopping rule used) and its state.
+struct CellRow {
+    controller: String,
+    coords: Vec<usize>,
+    runs: u64,
+    failures: u64,
+    lo: f64,
+    hi: f64,
+    decision: &'static str,
+}
+
+/// Every cell with runs, by controller then grid index.
+fn cell_rows(plan: &Plan, tallies: &Tallies) -> Vec<CellRow> {
+    let d = plan.adaptive.as_ref().expect("an adaptive plan");
+    let cs = d.settings.sequence();
+    let mut keys: Vec<&(u64, u64)> = tallies.keys().collect();
+    keys.sort_by_key(|(g, c)| (*c, *g));
+    keys.into_iter()
+        .map(|&(g, c)| {
+            let tl = tallies[&(g, c)];
+            let (lo, hi) = cs.interval(tl.failures, tl.runs);
+            CellRow {
+                controller: plan.controllers[c as usize].name().to_string(),
+                coords: d.coords(g),
+                runs: tl.runs,
+                failures: tl.failures,
+                lo,
+                hi,
+                decision: d.state(tl).label(),
+            }
+        })
+        .collect()
+}
+
 /// One row per cell with runs: its grid values, runs, failures, the failure rate with its
 /// anytime-valid interval (the one the stopping rule used) and its state.
 pub fn cell_table(plan: &Plan, tallies: &Tallies) -> Table {
     let d = plan.adaptive.as_ref().expect("an adaptive plan");
-    let cs = d.settings.sequence();
     let conf = pct(d.settings.rule.confidence());
     let mut headers: Vec<String> = vec!["controller".into()];
     headers.extend(plan.grid.iter().map(|g| column_of_axis(g.axis).to_string()));
@@ -42,29 +76,54 @@ pub fn cell_table(plan: &Plan, tallies: &Tallies) -> Table {
     align.push(Align::Left);
     let h: Vec<&str> = headers.iter().map(|s| s.as_str()).collect();
     let mut t = Table::new(&h, &align);
-    let mut keys: Vec<&(u64, u64)> = tallies.keys().collect();
-    keys.sort_by_key(|(g, c)| (*c, *g));
-    for &(g, c) in keys {
-        let tl = tallies[&(g, c)];
-        let (lo, hi) = cs.interval(tl.failures, tl.runs);
-        let mut row = vec![plan.controllers[c as usize].name().to_string()];
+    for c in cell_rows(plan, tallies) {
+        let mut row = vec![c.controller];
         row.extend(
-            d.coords(g)
+            c.coords
                 .iter()
                 .enumerate()
                 .map(|(k, &i)| grid_value(plan, k, i)),
         );
         row.extend([
-            tl.runs.to_string(),
-            tl.failures.to_string(),
-            pct(tl.failures as f64 / tl.runs.max(1) as f64),
-            pct(lo),
-            pct(hi),
-            d.state(tl).label().to_string(),
+            c.runs.to_string(),
+            c.failures.to_string(),
+            pct(c.failures as f64 / c.runs.max(1) as f64),
+            pct(c.lo),
+            pct(c.hi),
+            c.decision.to_string(),
         ]);
         t.push(row);
     }
     t
+}
+
+/// The cells with fixed keys (the table's headers name the confidence): `controller`, each
+/// grid axis's value under its column name, `runs`, `failures`, `failure_rate`, `anytime_lo`
+/// and `anytime_hi` (fractions, at level `confidence`) and `decision`.
+pub fn cell_json(plan: &Plan, tallies: &Tallies) -> serde_json::Value {
+    let d = plan.adaptive.as_ref().expect("an adaptive plan");
+    let confidence = d.settings.rule.confidence();
+    let rows = cell_rows(plan, tallies).into_iter().map(|c| {
+        let mut o = serde_json::Map::new();
+        o.insert("controller".into(), c.controller.into());
+        for (k, &i) in c.coords.iter().enumerate() {
+            let v = serde_json::to_value(&plan.grid[k].values[i]).unwrap_or_default();
+            o.insert(column_of_axis(plan.grid[k].axis).into(), v);
+        }
+        if let serde_json::Value::Object(f) = serde_json::json!({
+            "runs": c.runs,
+            "failures": c.failures,
+            "failure_rate": c.failures as f64 / c.runs.max(1) as f64,
+            "anytime_lo": c.lo,
+            "anytime_hi": c.hi,
+            "confidence": confidence,
+            "decision": c.decision,
+        }) {
+            o.extend(f);
+        }
+        serde_json::Value::Object(o)
+    });
+    serde_json::Value::Array(rows.collect())
 }
 
 /// The search's boundaries with fixed keys (the table's headers name the threshold, its cells

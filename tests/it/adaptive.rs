@@ -250,6 +250,14 @@ fn summarize_counts_each_cell_over_its_rounds_and_shows_its_decision() {
         counts.insert(runs);
         let d = c["decision"].as_str().unwrap();
         assert!(["below", "above", "undecided"].contains(&d), "{d}");
+        // Fixed keys: fractions, the interval around the rate, at the experiment's level.
+        let (lo, hi) = (
+            c["anytime_lo"].as_f64().unwrap(),
+            c["anytime_hi"].as_f64().unwrap(),
+        );
+        let p = c["failure_rate"].as_f64().unwrap();
+        assert!(0.0 <= lo && lo <= p && p <= hi && hi <= 1.0, "{c}");
+        assert_eq!(c["confidence"], 0.9);
     }
     assert!(counts.len() >= 3, "cells should differ in runs: {counts:?}");
     // The grouped table counts the same runs (it pools rounds by cell).

@@ -401,7 +401,7 @@ pub(crate) fn adaptive_tables(
         "progress": progress,
         "settings": d.settings,
         "rounds": state.map(|s| s.rounds),
-        "cells": cells.to_json(),
+        "cells": crate::analysis::adaptive::cell_json(&plan, &tallies),
         "boundaries": bounds.map(|_| crate::analysis::adaptive::boundary_json(&plan, &found)),
         "search_runs": search,
         "uniform_grid_runs": grid,
