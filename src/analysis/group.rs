@@ -128,6 +128,33 @@ pub struct GroupRow {
     pub saturated_fraction_mean: f64,
 }
 
+impl GroupRow {
+    /// A group of `runs` runs of which `failures` failed, whose survivors' RMS error is `rms`
+    /// (interval ±10 %, every other statistic `rms` or 0): for tests that draw summaries.
+    #[cfg(test)]
+    pub(crate) fn for_test(key: Vec<Key>, runs: u64, failures: u64, rms: f64) -> GroupRow {
+        GroupRow {
+            key,
+            runs,
+            failures,
+            failure_rate: failures as f64 / runs as f64,
+            failure_rate_lo: 0.0,
+            failure_rate_hi: 1.0,
+            rms_mean: rms,
+            rms_mean_lo: rms * 0.9,
+            rms_mean_hi: rms * 1.1,
+            rms_median: rms,
+            rms_p25: rms,
+            rms_p75: rms,
+            rms_p95: rms,
+            max_error_max: rms,
+            peak_torque_mean_nm: 0.0,
+            mean_abs_torque_mean_nm: 0.0,
+            saturated_fraction_mean: 0.0,
+        }
+    }
+}
+
 /// A grouped summary.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Summary {

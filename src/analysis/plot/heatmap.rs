@@ -241,25 +241,8 @@ mod tests {
     use crate::analysis::plot::figure::{render_svg, svg_attrs};
 
     fn row(ctrl: &str, x: f64, y: f64, rate: f64) -> GroupRow {
-        GroupRow {
-            key: vec![Key::Str(ctrl.into()), Key::F64(x), Key::F64(y)],
-            runs: 10,
-            failures: (rate * 10.0) as u64,
-            failure_rate: rate,
-            failure_rate_lo: 0.0,
-            failure_rate_hi: 1.0,
-            rms_mean: 0.1,
-            rms_mean_lo: 0.09,
-            rms_mean_hi: 0.11,
-            rms_median: 0.1,
-            rms_p25: 0.1,
-            rms_p75: 0.1,
-            rms_p95: 0.1,
-            max_error_max: 0.1,
-            peak_torque_mean_nm: 0.0,
-            mean_abs_torque_mean_nm: 0.0,
-            saturated_fraction_mean: 0.0,
-        }
+        let key = vec![Key::Str(ctrl.into()), Key::F64(x), Key::F64(y)];
+        GroupRow::for_test(key, 10, (rate * 10.0).round() as u64, 0.1)
     }
 
     #[test]

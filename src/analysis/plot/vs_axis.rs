@@ -418,27 +418,13 @@ mod tests {
     use crate::analysis::group::Key;
     use crate::analysis::plot::figure::{render_svg, svg_attrs as attrs};
 
-    /// A group of `runs` runs of which `failures` failed, with a mean RMS error `rms`.
     fn group(ctrl: &str, delay_s: f64, runs: u64, failures: u64, rms: f64) -> GroupRow {
-        GroupRow {
-            key: vec![Key::Str(ctrl.into()), Key::F64(delay_s)],
+        GroupRow::for_test(
+            vec![Key::Str(ctrl.into()), Key::F64(delay_s)],
             runs,
             failures,
-            failure_rate: failures as f64 / runs as f64,
-            failure_rate_lo: 0.0,
-            failure_rate_hi: 1.0,
-            rms_mean: rms,
-            rms_mean_lo: rms * 0.9,
-            rms_mean_hi: rms * 1.1,
-            rms_median: rms,
-            rms_p25: rms,
-            rms_p75: rms,
-            rms_p95: rms,
-            max_error_max: rms,
-            peak_torque_mean_nm: 0.0,
-            mean_abs_torque_mean_nm: 0.0,
-            saturated_fraction_mean: 0.0,
-        }
+            rms,
+        )
     }
 
     #[test]
