@@ -712,9 +712,13 @@ pub fn legacy_name_of(name: &str) -> Option<&'static str> {
     legacy_names().find(|(n, _)| *n == name).map(|(_, old)| old)
 }
 
-/// The column an axis's values appear in (every axis has one).
+/// The column an axis's values appear in (every axis has one): its key, or for a gain axis
+/// `gains_<law>_<key>` ([`crate::experiment::GainAxis::column`]).
 pub fn of_axis(axis: AxisName) -> &'static str {
-    axis.key()
+    match axis {
+        AxisName::Gain(g) => g.column(),
+        a => a.key(),
+    }
 }
 
 #[cfg(test)]

@@ -47,7 +47,7 @@ pub fn calibrate(plan: &Plan) -> Option<Calibration> {
     let n = total.min(SAMPLE_RUNS);
     // Evenly spread ids, so every grid region (and every controller) is in the sample.
     let ids: Vec<u64> = (0..n).map(|i| i * total / n).collect();
-    let counters = plan.counter_columns();
+    let counters = plan.plan_columns();
     let none = Default::default();
     // Warm-up: one batch, not timed (page faults, first-touch allocations).
     let warm = ids.len().min(crate::sim::BATCH_LANES);

@@ -409,7 +409,7 @@ pub(super) struct Pending {
 /// manifest counting it. Returns the manifest and the runs completed (including `skipped`).
 pub(super) fn write_chunks(
     rx: std::sync::mpsc::Receiver<Pending>,
-    counters: &[record::CounterColumn],
+    counters: &[record::PlanColumn],
     mut manifest: Manifest,
     skipped: u64,
     dir: &Path,

@@ -3,7 +3,8 @@
 
 use crate::columns::{Get, RUN_COLUMNS};
 pub use crate::columns::{RunRecord, SCHEMA_VERSION};
-use crate::experiment::Plan;
+pub use crate::experiment::plan::PlanColumn;
+use crate::experiment::{AxisName, Plan};
 use arrow_array::builder::{
     BooleanBuilder, Float64Builder, StringBuilder, StringDictionaryBuilder, UInt64Builder,
 };
@@ -12,16 +13,11 @@ use arrow_array::{ArrayRef, RecordBatch};
 use arrow_schema::{ArrowError, DataType, Field, Schema, SchemaRef};
 use std::sync::Arc;
 
-/// Where a column's values come from: the catalogue, or counter `index` of law `law` (0 in
-/// rows of other laws).
+/// Where a column's values come from: the catalogue, or a column of the plan's.
 enum Source {
     Fixed(Get),
-    Counter { law: &'static str, index: usize },
+    Plan(PlanColumn),
 }
-
-/// A law's per-run counter column: `(column name, law, counter index)`, as
-/// [`Plan::counter_columns`] lists them.
-pub type CounterColumn = (String, &'static str, usize);
 
 /// The Arrow type of category columns: dictionary-encoded strings with 32-bit keys (what
 /// pandas, polars and DuckDB read as categorical).
@@ -29,9 +25,10 @@ pub fn category_type() -> DataType {
     DataType::Dictionary(Box::new(DataType::Int32), Box::new(DataType::Utf8))
 }
 
-/// (column name, source), in order: the catalogue's columns with the laws' counters
-/// (`dfl_guard_hits`, …) before `simulated_s` and `wall_time_s`.
-fn columns(counters: &[CounterColumn]) -> Vec<(String, Source)> {
+/// (column name, source), in order: the catalogue's columns with the plan's (the laws'
+/// counters, `dfl_guard_hits`, …, then the gain axes') before `simulated_s` and
+/// `wall_time_s`.
+fn columns(extra: &[PlanColumn]) -> Vec<(String, Source)> {
     let mut cols: Vec<(String, Source)> = RUN_COLUMNS
         .iter()
         .map(|c| (c.name.to_string(), Source::Fixed(c.get)))
@@ -42,9 +39,9 @@ fn columns(counters: &[CounterColumn]) -> Vec<(String, Source)> {
         .expect("simulated_s is a column");
     let tail = cols.split_off(at);
     cols.extend(
-        counters
+        extra
             .iter()
-            .map(|(name, law, index)| (name.clone(), Source::Counter { law, index: *index })),
+            .map(|c| (c.name().to_string(), Source::Plan(c.clone()))),
     );
     cols.extend(tail);
     cols
@@ -52,15 +49,16 @@ fn columns(counters: &[CounterColumn]) -> Vec<(String, Source)> {
 
 /// The Arrow schema of the run table of `plan`.
 pub fn schema_of(plan: &Plan) -> SchemaRef {
-    schema(&plan.counter_columns())
+    schema(&plan.plan_columns())
 }
 
-/// The Arrow schema of the run table, with the given laws' counter columns.
-pub fn schema(counters: &[CounterColumn]) -> SchemaRef {
-    let fields: Vec<Field> = columns(counters)
+/// The Arrow schema of the run table, with the given plan columns.
+pub fn schema(extra: &[PlanColumn]) -> SchemaRef {
+    let fields: Vec<Field> = columns(extra)
         .into_iter()
         .map(|(name, g)| match g {
-            Source::Counter { .. } => Field::new(name, DataType::UInt64, false),
+            Source::Plan(PlanColumn::Counter { .. }) => Field::new(name, DataType::UInt64, false),
+            Source::Plan(PlanColumn::Gain(_)) => Field::new(name, DataType::Float64, false),
             Source::Fixed(g) => match g {
                 Get::U64(_) => Field::new(name, DataType::UInt64, false),
                 Get::F64(_) => Field::new(name, DataType::Float64, false),
@@ -76,17 +74,14 @@ pub fn schema(counters: &[CounterColumn]) -> SchemaRef {
     Arc::new(Schema::new(fields))
 }
 
-/// Records as one Arrow batch, with the given laws' counter columns.
-pub fn to_batch(
-    counters: &[CounterColumn],
-    records: &[RunRecord],
-) -> Result<RecordBatch, ArrowError> {
+/// Records as one Arrow batch, with the given plan columns.
+pub fn to_batch(extra: &[PlanColumn], records: &[RunRecord]) -> Result<RecordBatch, ArrowError> {
     let n = records.len();
-    let arrays: Vec<ArrayRef> = columns(counters)
+    let arrays: Vec<ArrayRef> = columns(extra)
         .into_iter()
         .map(|(_, g)| -> ArrayRef {
             match g {
-                Source::Counter { law, index } => {
+                Source::Plan(PlanColumn::Counter { law, index, .. }) => {
                     let mut b = UInt64Builder::with_capacity(n);
                     records.iter().for_each(|r| {
                         let own = r.spec.config.controller.name() == law;
@@ -94,11 +89,19 @@ pub fn to_batch(
                     });
                     Arc::new(b.finish())
                 }
+                Source::Plan(PlanColumn::Gain(g)) => {
+                    let mut b = Float64Builder::with_capacity(n);
+                    records.iter().for_each(|r| {
+                        let v = r.spec.axis_number(AxisName::Gain(g));
+                        b.append_value(v.expect("every run of the plan has its gain axes"))
+                    });
+                    Arc::new(b.finish())
+                }
                 Source::Fixed(g) => fixed_array(g, records),
             }
         })
         .collect();
-    RecordBatch::try_new(schema(counters), arrays)
+    RecordBatch::try_new(schema(extra), arrays)
 }
 
 /// One catalogue column of `records` as an Arrow array.

@@ -298,7 +298,7 @@ fn locate<'m>(
 
 /// Each column of the replayed record beside the stored row's (but the wall time).
 fn compare(plan: &Plan, rec: &RunRecord, stored: &[(String, Cell)]) -> Vec<ColumnReplay> {
-    let batch = record::to_batch(&plan.counter_columns(), std::slice::from_ref(rec))
+    let batch = record::to_batch(&plan.plan_columns(), std::slice::from_ref(rec))
         .expect("one record makes a batch");
     let mut columns = vec![];
     for (i, field) in batch.schema().fields().iter().enumerate() {

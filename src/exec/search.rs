@@ -344,7 +344,7 @@ where
     let mut state = open_state(plan, kind, method, opts, &cells)?;
     let skipped = replay_parts(plan, dir, &state.parts, &mut cells)?;
     let pool = super::sweep::thread_pool_of(opts.threads)?;
-    let counters = plan.counter_columns();
+    let counters = plan.plan_columns();
     let mut report = SearchReport {
         skipped,
         ..Default::default()
@@ -619,7 +619,7 @@ fn write_part(
     kind: &Kind,
     dir: &Path,
     step: u64,
-    counters: &[record::CounterColumn],
+    counters: &[record::PlanColumn],
     records: &[RunRecord],
 ) -> Result<PartEntry, SearchError> {
     let batch = record::to_batch(counters, records).map_err(|source| RunnerError::Batch {

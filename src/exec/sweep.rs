@@ -244,7 +244,7 @@ pub fn run_sweep(
     // Simulation and output overlap: a writer thread writes chunk c (traces, part file, then
     // the manifest that counts it) while the pool simulates chunk c + 1. At most one finished
     // chunk waits in the channel, so memory stays bounded by two chunks.
-    let counters = plan.counter_columns();
+    let counters = plan.plan_columns();
     manifest.threads = Some(pool.current_num_threads() as u64);
     let (manifest_out, written) = std::thread::scope(|scope| {
         let (tx, rx) = std::sync::mpsc::sync_channel::<Pending>(1);

@@ -3,6 +3,7 @@
 //! Axes are applied in the order of [`AxisName`]'s declaration (not the file's order), so a run
 //! is the same whatever order the file lists its axes in.
 
+use super::gain_axes::GainAxis;
 use crate::reference::ReferenceSpec;
 use crate::sim::RunConfig;
 use rand::RngExt;
@@ -11,18 +12,25 @@ use serde::Serialize;
 
 macro_rules! axis_names {
     ($( $(#[$doc:meta])* $variant:ident = $name:literal, stream $stream:literal; )*) => {
-        /// Every axis an experiment can vary.
+        /// Every axis an experiment can vary: the model's, then the laws' gains.
         #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize)]
-        pub enum AxisName { $( $(#[$doc])* $variant ),* }
+        pub enum AxisName {
+            $( $(#[$doc])* $variant, )*
+            /// A number of `[gains]`, `gains.<law>.<key>…` (see [`super::gain_axes`]): applied
+            /// last, by rebuilding the run's law if the gain is its own.
+            Gain(GainAxis),
+        }
 
         impl AxisName {
-            /// All axes in application order.
+            /// Every model axis in application order (gain axes, named by the registry's laws,
+            /// come after them, by key).
             pub const ALL: &'static [AxisName] = &[$(AxisName::$variant),*];
-            /// The key in `[axes]`, also the name of its output column where it has one.
+            /// The key in `[axes]`, also the name of its output column (but for a gain axis,
+            /// whose column is [`GainAxis::column`]).
             pub fn key(self) -> &'static str {
-                match self { $(AxisName::$variant => $name),* }
+                match self { $(AxisName::$variant => $name,)* AxisName::Gain(g) => g.key() }
             }
-            /// The axis with key `s`.
+            /// The model axis with key `s` (gain axes: [`GainAxis::parse`]).
             pub fn from_key(s: &str) -> Option<AxisName> {
                 match s { $($name => Some(AxisName::$variant),)* _ => None }
             }
@@ -31,7 +39,7 @@ macro_rules! axis_names {
             /// from the declaration order, so that a new axis anywhere in the list changes no
             /// other axis's draws. An id, once given, is never changed or reused.
             pub const fn stream_id(self) -> u64 {
-                match self { $(AxisName::$variant => $stream),* }
+                match self { $(AxisName::$variant => $stream,)* AxisName::Gain(g) => g.stream_id() }
             }
         }
     };
@@ -229,6 +237,8 @@ impl AxisName {
             Y0Offset => &["initial_state[1]"],
             Theta0Offset => &["initial_state[2]"],
             Reference => &["reference"],
+            // Gains write into their law; two that set one number: `GainAxis::overlaps`.
+            Gain(_) => &[],
         }
     }
 
@@ -254,7 +264,8 @@ impl AxisName {
 
     /// Apply `value` to `cfg`; `unit_sigma` is the σ vector `noise_scale` multiplies, and
     /// `noise_scale` records the effective scale; `references` are the names a `reference`
-    /// value may take. Errors say what was wrong with the value.
+    /// value may take. Errors say what was wrong with the value. A gain axis is not applied
+    /// here: it rebuilds the run's law, which the plan does ([`super::gain_axes::GainSet`]).
     pub fn apply(
         self,
         value: &AxisValue,
@@ -275,6 +286,12 @@ impl AxisName {
             return Err(format!("expects a number, got \"{value}\""));
         };
         match self {
+            Gain(g) => {
+                return Err(format!(
+                    "{} changes the law; the plan applies it with the law's other gains",
+                    g.key()
+                ))
+            }
             NoiseScale => {
                 *noise_scale = v;
                 cfg.sampling.noise_sigma = unit_sigma.map(|s| s * v);

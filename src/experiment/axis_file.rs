@@ -24,6 +24,7 @@ pub(super) enum AxisKind {
 /// Where an axis's errors point: the file and `axes.<name>`.
 struct AxisSite<'a> {
     name: &'a str,
+    axis: AxisName,
     file: &'a str,
 }
 
@@ -50,11 +51,11 @@ impl AxisSite<'_> {
 }
 
 pub(super) fn resolve_axis(
-    name: &str,
+    (name, axis): (&str, AxisName),
     a: &AxisFile,
     file: &str,
 ) -> Result<AxisKind, ExperimentError> {
-    let site = AxisSite { name, file };
+    let site = AxisSite { name, axis, file };
     let set = [
         a.values.is_some(),
         a.linspace.is_some(),
@@ -129,8 +130,7 @@ fn random_axis(site: &AxisSite, a: &AxisFile) -> Result<Distribution, Experiment
         }
         return Ok(Distribution::Choice(to_values(c)));
     }
-    let name = site.name;
-    let axis = AxisName::from_key(name).expect("checked by caller");
+    let (name, axis) = (site.name, site.axis);
     if !axis.allows_continuous() {
         return Err(site.err(format!("`{name}` takes only values, linspace, logspace or choice (hold and delay must be multiples of the step; references are names)")));
     }

@@ -27,6 +27,7 @@
 //! [axes]       # name = [...] | { values = [...] } | { linspace = [a, b, n] } | { logspace = [a, b, n] }
 //!              #      | { uniform = [a, b] } | { normal = [mean, sd] } | { log_uniform = [a, b] }
 //!              #      | { choice = [...] }
+//!              # gains.<law>.<key> = ... : a gain as an axis (skidlab::experiment::gain_axes)
 //! [adaptive]   # round_replicates, max_replicates, decide = { threshold, confidence } | halfwidth,
 //!              # refine = { axis, tolerance }  (see skidlab::adaptive::settings)
 //! ```
@@ -68,7 +69,7 @@ pub struct ExperimentFile {
     #[serde(default)]
     pub references: BTreeMap<String, toml::Table>,
     #[serde(default)]
-    pub axes: BTreeMap<String, AxisFile>,
+    pub axes: AxesFile,
     /// `[adaptive]`: run the grid in rounds, stopping each cell when decided (see
     /// [`crate::adaptive::settings`]).
     pub adaptive: Option<crate::adaptive::AdaptiveFile>,
@@ -182,5 +183,96 @@ impl<'de> Deserialize<'de> for AxisFile {
             }
         }
         d.deserialize_any(V)
+    }
+}
+
+/// `[axes]`: each axis by its key. Gain axes may be written nested under `gains`
+/// (`[axes.gains.lyapunov]` with `k1 = [2, 3]`, or `gains.dfl.kp.0 = [...]`) or as one quoted
+/// key (`"gains.lyapunov.k1" = [...]`); both are read as the dotted key `gains.lyapunov.k1`.
+#[derive(Clone, Debug, Default)]
+pub struct AxesFile(pub BTreeMap<String, AxisFile>);
+
+/// The keys that make a table an axis (rather than a level of nested gain keys).
+const AXIS_KEYS: [&str; 7] = [
+    "values",
+    "linspace",
+    "logspace",
+    "uniform",
+    "normal",
+    "log_uniform",
+    "choice",
+];
+
+impl<'de> Deserialize<'de> for AxesFile {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> serde::de::Visitor<'de> for V {
+            type Value = AxesFile;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a table of axes, e.g. [axes] with delay_s = [0.0, 0.01]")
+            }
+            fn visit_map<A: serde::de::MapAccess<'de>>(
+                self,
+                mut map: A,
+            ) -> Result<AxesFile, A::Error> {
+                let mut out = BTreeMap::new();
+                while let Some(key) = map.next_key::<String>()? {
+                    let entries = if key == "gains" {
+                        let t = map.next_value::<toml::Table>()?;
+                        let mut flat = Vec::new();
+                        flatten_gains("gains", toml::Value::Table(t), &mut flat)
+                            .map_err(serde::de::Error::custom)?;
+                        flat
+                    } else {
+                        vec![(key, map.next_value::<AxisFile>()?)]
+                    };
+                    for (k, a) in entries {
+                        if out.insert(k.clone(), a).is_some() {
+                            return Err(serde::de::Error::custom(format!(
+                                "axis `{k}` is given twice (nested and as a quoted key)"
+                            )));
+                        }
+                    }
+                }
+                Ok(AxesFile(out))
+            }
+        }
+        d.deserialize_map(V)
+    }
+}
+
+/// The gain axes under `prefix` (a dotted key), each leaf an axis.
+fn flatten_gains(
+    prefix: &str,
+    v: toml::Value,
+    out: &mut Vec<(String, AxisFile)>,
+) -> Result<(), String> {
+    let is_axis = match &v {
+        toml::Value::Array(_) => true,
+        toml::Value::Table(t) => t.keys().any(|k| AXIS_KEYS.contains(&k.as_str())),
+        _ => false,
+    };
+    if is_axis {
+        let a = <AxisFile as Deserialize>::deserialize(v)
+            .map_err(|e| format!("axes.{prefix}: {}", e.message()))?;
+        out.push((prefix.to_string(), a));
+        return Ok(());
+    }
+    let toml::Value::Table(t) = v else {
+        return Err(format!(
+            "axes.{prefix}: an axis is a list of values or a table such as {{ values = [...] }}; got {}",
+            v.type_str()
+        ));
+    };
+    for (k, child) in t {
+        flatten_gains(&format!("{prefix}.{k}"), child, out)?;
+    }
+    Ok(())
+}
+
+impl AxesFile {
+    /// The axes by key (gain axes by their dotted key).
+    pub fn iter(&self) -> impl Iterator<Item = (&String, &AxisFile)> {
+        self.0.iter()
     }
 }

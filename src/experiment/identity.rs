@@ -10,7 +10,7 @@
 //! with their parameters, every axis with its values or distribution (keyed by the axis's
 //! file key, in the plan's application order), the replicates, the traced run ids, every
 //! reference a run can name, and the adaptive, design, sensitivity, rare-event and
-//! worst-case layouts. A non-finite axis value (an unlimited torque, `inf`) is written as the
+//! worst-case layouts; with gain axes, the file's `[gains]` table too. A non-finite axis value (an unlimited torque, `inf`) is written as the
 //! string `"inf"`, so that it neither vanishes nor collides.
 //!
 //! The hash ([`identity_hash`]) is FNV-1a 64 of the value's compact JSON text (object keys
@@ -48,7 +48,7 @@ pub fn identity(plan: &Plan) -> Value {
         .chain(plan.random.iter().map(|r| r.axis.key()))
         .collect();
     let debug = |v: Option<String>| v.map_or(Value::Null, Value::String);
-    json!({
+    let mut id = json!({
         "name": plan.name,
         "seed": plan.seed.to_string(),
         "base": plan.base,
@@ -68,7 +68,16 @@ pub fn identity(plan: &Plan) -> Value {
         "sensitivity": debug(plan.sensitivity.as_ref().map(|s| format!("{s:?}"))),
         "rare_event": debug(plan.rare_event.as_ref().map(|r| format!("{r:?}"))),
         "worst_case": debug(plan.worst_case.as_ref().map(|w| format!("{w:?}"))),
-    })
+    });
+    // A gain axis rebuilds its law from `[gains]` as written (e.g. the poles it places): with
+    // one, that table decides rows too. (Absent otherwise, so older identities stand.)
+    let has_gains = order
+        .iter()
+        .any(|k| k.starts_with(super::gain_axes::PREFIX));
+    if has_gains {
+        id["gains"] = serde_json::to_value(plan.gains.table()).unwrap_or(Value::Null);
+    }
+    id
 }
 
 /// The identity to store beside a sweep (manifests, search states) so that a later mismatch can

@@ -4,6 +4,7 @@
 pub mod axes;
 mod axis_file;
 pub mod file;
+pub mod gain_axes;
 pub mod identity;
 pub mod plan;
 pub mod rare_event;
@@ -13,6 +14,7 @@ pub mod worst_case;
 
 pub use axes::{AxisName, AxisValue, Distribution};
 pub use file::ExperimentFile;
+pub use gain_axes::GainAxis;
 pub use plan::{ExperimentError, Plan, RunSpec};
 
 /// The built-in default experiment (`skidlab run` with no file): small enough for a quick start.

@@ -78,6 +78,31 @@ pub struct RandomAxis {
     pub dist: Distribution,
 }
 
+/// A column a plan adds to the catalogue's, as [`Plan::plan_columns`] lists them.
+#[derive(Clone, Debug, PartialEq)]
+pub enum PlanColumn {
+    /// Counter `index` of law `law`, column `<law>_<counter>` (UInt64; 0 in rows of other
+    /// laws).
+    Counter {
+        name: String,
+        law: &'static str,
+        index: usize,
+    },
+    /// A gain axis's value at the run's grid point or draw, column [`super::GainAxis::column`]
+    /// (Float64, in every row: see [`crate::experiment::gain_axes`]).
+    Gain(super::GainAxis),
+}
+
+impl PlanColumn {
+    /// The column's name.
+    pub fn name(&self) -> &str {
+        match self {
+            PlanColumn::Counter { name, .. } => name,
+            PlanColumn::Gain(g) => g.column(),
+        }
+    }
+}
+
 /// The validated experiment.
 #[derive(Clone, Debug)]
 pub struct Plan {
@@ -129,6 +154,8 @@ pub struct Plan {
     /// `[worst_case]`: a search per cell; `replicates` is then its budget (the run-id layout),
     /// while the search decides which runs happen.
     pub worst_case: Option<super::worst_case::WorstCase>,
+    /// The file's `[gains]`, from which a gain axis's law is rebuilt per run.
+    pub gains: super::gain_axes::GainSet,
     /// Assumption 1 for every reference a run can have, checked once with the base horizon,
     /// step and δr.
     pub(super) reference_checks: Vec<(ReferenceSpec, Result<(), ParamError>)>,
@@ -209,18 +236,29 @@ impl Plan {
         super::resolve::resolve(raw, text, file, registry)
     }
 
-    /// The per-run counter columns of the plan's laws: `(column, law, index)`, with column
-    /// `<law>_<counter>`, in the order of `controllers`.
-    pub fn counter_columns(&self) -> Vec<(String, &'static str, usize)> {
-        self.controllers
+    /// The columns this plan adds to the catalogue's: its laws' counters (`<law>_<counter>`,
+    /// in the order of `controllers`), then its gain axes' (grid, then random, each by key).
+    pub fn plan_columns(&self) -> Vec<PlanColumn> {
+        let counters = self.controllers.iter().flat_map(|c| {
+            c.counters()
+                .iter()
+                .enumerate()
+                .map(|(index, k)| PlanColumn::Counter {
+                    name: format!("{}_{k}", c.name()),
+                    law: c.name(),
+                    index,
+                })
+        });
+        let gains = self
+            .grid
             .iter()
-            .flat_map(|c| {
-                c.counters()
-                    .iter()
-                    .enumerate()
-                    .map(|(i, k)| (format!("{}_{k}", c.name()), c.name(), i))
-            })
-            .collect()
+            .map(|g| g.axis)
+            .chain(self.random.iter().map(|r| r.axis))
+            .filter_map(|a| match a {
+                AxisName::Gain(g) => Some(PlanColumn::Gain(g)),
+                _ => None,
+            });
+        counters.chain(gains).collect()
     }
 
     /// The built-in default experiment.
@@ -242,15 +280,16 @@ impl Plan {
     /// The run with id `run_id` (< `total_runs()`).
     pub fn run_spec(&self, run_id: u64) -> RunSpec {
         let (grid_index, replicate, _) = self.place(run_id);
-        let sample_id = run_id / self.controllers.len() as u64;
+        // Gain axes do not enter the seed: runs at different gains are paired.
+        let seed_grid = self.seed_grid_index(grid_index);
         let saltelli = self.sensitivity.as_ref().map(|s| (s, s.cell(replicate)));
         let seed = match saltelli {
             // A and B rows draw their noise from two seeds per grid point and base row.
             Some((s, (m, j))) if s.noise => seeds::run_seed(
                 self.seed,
-                ((grid_index * s.base_samples + j) << 1) | s.noise_from_b(m) as u64,
+                ((seed_grid * s.base_samples + j) << 1) | s.noise_from_b(m) as u64,
             ),
-            _ => seeds::run_seed(self.seed, sample_id),
+            _ => seeds::run_seed(self.seed, seed_grid * self.replicates + replicate),
         };
         let values = self.axis_values(grid_index, replicate, seed);
         let saltelli = saltelli.map(|(s, (m, j))| (s.matrix_name(m), j));
@@ -291,6 +330,70 @@ impl Plan {
         self.spec_from(run_id, seed, values, None, None)
     }
 
+    /// The grid index that keys a sample's seed: `grid_index` in mixed radix over the grid
+    /// axes that are not gains (so equal to it in a plan without gain axes, and the same for
+    /// every value of a gain axis).
+    pub fn seed_grid_index(&self, grid_index: u64) -> u64 {
+        if !self
+            .grid
+            .iter()
+            .any(|g| matches!(g.axis, AxisName::Gain(_)))
+        {
+            return grid_index;
+        }
+        let (mut rest, mut index, mut radix) = (grid_index, 0, 1);
+        for g in self.grid.iter().rev() {
+            let n = g.values.len() as u64;
+            if !matches!(g.axis, AxisName::Gain(_)) {
+                index += (rest % n) * radix;
+                radix *= n;
+            }
+            rest /= n;
+        }
+        index
+    }
+
+    /// The run of controller `controller` with axis `values` applied to the base (model axes
+    /// in order, then the gains, rebuilding the law): the configuration and the effective
+    /// noise scale, or the first axis whose value could not be applied, with why.
+    pub fn configure(
+        &self,
+        controller: usize,
+        values: &[(AxisName, AxisValue)],
+    ) -> Result<(RunConfig, f64), (AxisName, String)> {
+        let mut cfg = self.base.clone();
+        cfg.controller = self.controllers[controller].clone();
+        let mut noise_scale = self.base_noise_scale;
+        let mut gains = Vec::new();
+        for (axis, v) in values {
+            match (axis, v) {
+                (AxisName::Gain(g), AxisValue::Num(x)) => gains.push((*g, *x)),
+                (AxisName::Gain(_), AxisValue::Str(_)) => {
+                    return Err((*axis, format!("expects a number, got \"{v}\"")))
+                }
+                _ => axis
+                    .apply(
+                        v,
+                        &mut cfg,
+                        &self.unit_sigma,
+                        &mut noise_scale,
+                        &self.references,
+                    )
+                    .map_err(|e| (*axis, e))?,
+            }
+        }
+        if !gains.is_empty() {
+            cfg.controller = self
+                .gains
+                .controller(&cfg.controller, &gains)
+                .map_err(|e| {
+                    let first = gains.iter().find(|(g, _)| g.law() == cfg.controller.name());
+                    (AxisName::Gain(first.expect("a gain of this law").0), e)
+                })?;
+        }
+        Ok((cfg, noise_scale))
+    }
+
     /// (grid index, replicate, controller index) of `run_id` (see the module doc).
     pub fn place(&self, run_id: u64) -> (u64, u64, usize) {
         let nc = self.controllers.len() as u64;
@@ -312,21 +415,16 @@ impl Plan {
         subset: Option<SubsetTag>,
     ) -> RunSpec {
         let (grid_index, replicate, controller) = self.place(run_id);
-        let mut cfg = self.base.clone();
-        cfg.controller = self.controllers[controller].clone();
-        let mut noise_scale = self.base_noise_scale;
-        let mut invalid = None;
-        for (axis, v) in &values {
-            if let Err(e) = axis.apply(
-                v,
-                &mut cfg,
-                &self.unit_sigma,
-                &mut noise_scale,
-                &self.references,
-            ) {
-                invalid = Some(format!("axes.{}: {e}", axis.key()));
+        let (cfg, noise_scale, mut invalid) = match self.configure(controller, &values) {
+            Ok((cfg, ns)) => (cfg, ns, None),
+            Err((axis, e)) => {
+                // The base run, recorded as invalid: which value, and why.
+                let mut cfg = self.base.clone();
+                cfg.controller = self.controllers[controller].clone();
+                let why = format!("axes.{}: {e}", axis.key());
+                (cfg, self.base_noise_scale, Some(why))
             }
-        }
+        };
         let mut prepared = None;
         if invalid.is_none() {
             match cfg.prepare_with(&|c| self.check_reference(c)) {

@@ -100,7 +100,7 @@ pub(super) fn resolve(
     if replicates == 0 {
         return Err(invalid(file, "replicates", "must be at least 1"));
     }
-    let (mut grid, random) = resolve_axes(&raw, base.plant_model, file)?;
+    let (mut grid, random) = resolve_axes(&raw, base.plant_model, (registry, &controllers), file)?;
     // The base run must be valid for every controller ...
     for c in &controllers {
         let mut cfg = base.clone();
@@ -153,6 +153,10 @@ pub(super) fn resolve(
         sensitivity,
         rare_event,
         worst_case,
+        gains: super::gain_axes::GainSet::new(
+            raw.gains.clone().unwrap_or_default(),
+            registry.clone(),
+        ),
     };
     // The size first: it is cheap, and checking every value of a huge grid is not.
     check_size(&plan, file)?;
@@ -444,20 +448,14 @@ fn resolve_loop(
 fn resolve_axes(
     raw: &ExperimentFile,
     plant_model: PlantModel,
+    (registry, controllers): (&Registry, &[ControllerSpec]),
     file: &str,
 ) -> Result<(Vec<GridAxis>, Vec<RandomAxis>), ExperimentError> {
     let mut grid = Vec::new();
     let mut random = Vec::new();
-    for (name, a) in &raw.axes {
-        let Some(axis) = AxisName::from_key(name) else {
-            let allowed: Vec<&str> = AxisName::ALL.iter().map(|a| a.key()).collect();
-            return Err(invalid(
-                file,
-                format!("axes.{name}"),
-                format!("unknown axis; allowed: {}", allowed.join(", ")),
-            ));
-        };
-        match resolve_axis(name, a, file)? {
+    for (name, a) in raw.axes.iter() {
+        let axis = axis_of_key(name, registry, controllers, file)?;
+        match resolve_axis((name, axis), a, file)? {
             AxisKind::Grid(values) => grid.push(GridAxis { axis, values }),
             AxisKind::Random(dist) => random.push(RandomAxis { axis, dist }),
         }
@@ -466,6 +464,46 @@ fn resolve_axes(
     random.sort_by_key(|r| r.axis);
     check_axes_independent(&grid, &random, plant_model, file)?;
     Ok((grid, random))
+}
+
+/// The axis of `[axes]` key `name`: a model axis, or a gain of a law the plan runs.
+fn axis_of_key(
+    name: &str,
+    registry: &Registry,
+    controllers: &[ControllerSpec],
+    file: &str,
+) -> Result<AxisName, ExperimentError> {
+    if let Some(axis) = AxisName::from_key(name) {
+        return Ok(axis);
+    }
+    if !name.starts_with(super::gain_axes::PREFIX) {
+        let allowed: Vec<&str> = AxisName::ALL.iter().map(|a| a.key()).collect();
+        return Err(invalid(
+            file,
+            format!("axes.{name}"),
+            format!(
+                "unknown axis; allowed: {}, and gains.<law>.<key> (a gain, e.g. gains.lyapunov.k1)",
+                allowed.join(", ")
+            ),
+        ));
+    }
+    let key = format!("axes.{name}");
+    let g =
+        super::gain_axes::GainAxis::parse(name, registry).map_err(|m| invalid(file, &key, m))?;
+    if !controllers.iter().any(|c| c.name() == g.law()) {
+        let names: Vec<&str> = controllers.iter().map(|c| c.name()).collect();
+        return Err(invalid(
+            file,
+            key,
+            format!(
+                "varies a gain of {}, which this experiment does not run (controllers = [{}]); add \"{}\" to controllers or remove the axis",
+                g.law(),
+                names.join(", "),
+                g.law()
+            ),
+        ));
+    }
+    Ok(AxisName::Gain(g))
 }
 
 /// Each axis value must make a valid run on its own, for every controller (random axes: their
@@ -484,13 +522,12 @@ fn check_axis_values(plan: &Plan, file: &str) -> Result<(), ExperimentError> {
         .chain(plan.random.iter().map(|r| (r.axis, r.dist.extremes())))
     {
         for v in vals {
-            for c in &plan.controllers {
-                let mut cfg = plan.base.clone();
-                cfg.controller = c.clone();
-                let mut ns = plan.base_noise_scale;
+            for c in 0..plan.controllers.len() {
                 let key = format!("axes.{}", axis.key());
-                axis.apply(&v, &mut cfg, &plan.unit_sigma, &mut ns, &plan.references)
-                    .map_err(|e| invalid(file, key.clone(), e))?;
+                let values = [(axis, v.clone())];
+                let (cfg, _) = plan
+                    .configure(c, &values)
+                    .map_err(|(_, e)| invalid(file, key.clone(), format!("value {v}: {e}")))?;
                 // Assumption 1 from the plan's cache: a 10⁶-value axis is then checked in
                 // seconds, not re-sampling the reference a thousand times per value.
                 cfg.prepare_with(&|c| plan.check_reference(c)).map_err(|e| match refined_axis {
@@ -632,6 +669,15 @@ fn check_axes_independent(
             ));
         }
         for b in &axes[i + 1..] {
+            if let (AxisName::Gain(ga), AxisName::Gain(gb)) = (a, b) {
+                if ga.overlaps(*gb) {
+                    return Err(invalid(
+                        file,
+                        format!("axes.{}", b.key()),
+                        format!("sets a number that axes.{} also sets; one would silently override the other while rows record both; keep one of them", a.key()),
+                    ));
+                }
+            }
             if let Some(p) = a.writes().iter().find(|p| b.writes().contains(p)) {
                 return Err(invalid(
                     file,

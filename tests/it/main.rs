@@ -18,6 +18,7 @@ mod example_law;
 mod experiment_errors;
 mod formats;
 mod fuzz_experiment;
+mod gain_axes;
 mod hostile_inputs;
 mod integrity;
 mod overnight;

@@ -340,16 +340,24 @@ pub(super) fn show_key(column: &str, k: &Key) -> String {
     }
 }
 
-/// "pooled over …" for a subtitle: what a grouped figure averages over.
+/// "pooled over …" for a subtitle: what a grouped figure averages over. Runs at different
+/// values of a gain axis (a `gains_*` column) share their seeds, so pooling over one pools
+/// paired, not independent, runs: the note says so.
 pub fn pooled_note(pooled: &[String]) -> Option<String> {
+    let paired = pooled.iter().any(|c| c.starts_with("gains_"));
     (!pooled.is_empty()).then(|| {
         format!(
-            "pooled over {}",
+            "pooled over {}{}",
             pooled
                 .iter()
                 .map(|c| super::labels::name(c).to_string())
                 .collect::<Vec<_>>()
-                .join(", ")
+                .join(", "),
+            if paired {
+                " (gain values share seeds: intervals treat paired runs as independent, too narrow)"
+            } else {
+                ""
+            }
         )
     })
 }
