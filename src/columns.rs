@@ -34,6 +34,10 @@ use crate::sim::RunMetrics;
 ///   chain and step in subset simulation and the run id its chain moved from (null in other
 ///   sweeps and, for `ss_parent`, at level 0); such a sweep keeps `_rare_event.json` (settings,
 ///   parts with their SHA-256, each cell's estimate) instead of manifests.
+///
+/// Beside these, a plan adds its own columns ([`crate::experiment::plan::PlanColumn`]): its
+/// laws' counters (`<law>_<counter>`) and its gain axes' values (`gains_<law>_<key>`). They are
+/// present exactly when the plan has them, so they need no version of their own.
 pub const SCHEMA_VERSION: u32 = 5;
 // torque_limit_nm: +inf when unlimited (sorts above every finite limit; no nulls).
 

@@ -244,10 +244,12 @@ fn set_number(
                 let n = a.len();
                 match seg.parse::<usize>() {
                     Ok(i) if i < n => &mut a[i],
-                    _ => return Err(format!(
+                    _ => {
+                        return Err(format!(
                         "gains.{walked} is a list of {n}; address a component by its index 0…{}",
                         n.saturating_sub(1)
-                    )),
+                    ))
+                    }
                 }
             }
             other => {

@@ -9,7 +9,22 @@ use skidlab::experiment::{AxisName, ExperimentError, Plan};
 use skidlab::store::dataset::{read_rows, Cell};
 use skidlab::Registry;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::AtomicBool;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+
+/// Stops a sweep (as Ctrl-C does) once `after` runs have finished.
+struct StopAfter<'a> {
+    after: u64,
+    seen: AtomicU64,
+    flag: &'a AtomicBool,
+}
+
+impl skidlab::exec::SweepObserver for StopAfter<'_> {
+    fn on_run(&self, _controller: &str, _failed: bool) {
+        if self.seen.fetch_add(1, Ordering::SeqCst) + 1 >= self.after {
+            self.flag.store(true, Ordering::SeqCst);
+        }
+    }
+}
 
 /// Lyapunov's k1 on a grid, DFL's kp_x random, a delay grid, noise: 2 × 2 × 3 × 2 = 24 runs.
 const GAINS: &str = r#"
@@ -117,9 +132,24 @@ fn gain_sweeps_write_their_values_and_split_bit_identically() {
             d
         })
         .collect();
+    // Interrupted after 7 runs, then resumed.
+    let part = t.path().join("resumed");
+    let flag = AtomicBool::new(false);
+    let mut o = SweepOptions::new(&part);
+    (o.chunk_runs, o.threads) = (5, Some(2));
+    let stop = StopAfter {
+        after: 7,
+        seen: AtomicU64::new(0),
+        flag: &flag,
+    };
+    assert!(run_sweep(&p, &o, &stop, &flag).unwrap().interrupted);
+    o.resume = true;
+    let r = run_sweep(&p, &o, &Quiet, &AtomicBool::new(false)).unwrap();
+    assert!(r.complete && r.skipped > 0, "{r:?}");
     let (names, a) = rows(&[one]);
     assert!(a == rows(&[two]).1, "1 vs 2 threads differ");
     assert!(a == rows(&shards).1, "shards differ");
+    assert!(a == rows(&[part]).1, "the resumed sweep differs");
     let col = |n: &str| names.iter().position(|x| x == n).unwrap();
     let (k1, kp, rms, id) = (
         col("gains_lyapunov_k1"),
@@ -286,4 +316,57 @@ fn a_registered_laws_gain_is_an_axis() {
         k == "controllers" || k.starts_with("axes.gains"),
         "{k}: {m}"
     );
+}
+
+/// The sensitivity of a law's error to its gains is one experiment file: random gain axes
+/// are factors of a `[sensitivity]` design like any other, named by their key.
+#[test]
+fn gains_are_factors_of_a_sensitivity_design() {
+    let text = r#"
+name = "sa-gains"
+seed = 5
+horizon_s = 6.0
+controllers = ["lyapunov"]
+[loop]
+noise_scale = 1.0
+hold_s = 0.01
+[metrics]
+t_skip_s = 2.0
+[axes]
+mass_error = { uniform = [-0.2, 0.2] }
+gains.lyapunov.k1 = { uniform = [1.0, 5.0] }
+[sensitivity]
+base_samples = 16
+"#;
+    let t = tempfile::tempdir().unwrap();
+    let (file, out) = (t.path().join("sa.toml"), t.path().join("sa"));
+    std::fs::write(&file, text).unwrap();
+    let s = |p: &Path| p.to_str().unwrap().to_string();
+    let o = crate::common::skidlab()
+        .args(["run", &s(&file), "--quiet", "--out", &s(&out)])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", crate::common::text(&o));
+    let o = crate::common::skidlab()
+        .args(["sensitivity", "--format", "json", &s(&out)])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", crate::common::text(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let text = v.to_string();
+    assert!(text.contains("\"gains.lyapunov.k1\""), "{text}");
+    // The k1 draws are in their column, inside the axis's range, and differ per base row.
+    let (names, rows) = read_rows(&[out]).unwrap();
+    let k = names.iter().position(|n| n == "gains_lyapunov_k1").unwrap();
+    let k1: Vec<f64> = rows
+        .iter()
+        .map(|r| match r[k] {
+            Cell::F64(v) => v,
+            ref other => panic!("{other:?}"),
+        })
+        .collect();
+    // N(d + 2) runs: the factors are mass_error, k1 and the noise.
+    assert_eq!(k1.len(), 16 * (3 + 2));
+    assert!(k1.iter().all(|v| (1.0..=5.0).contains(v)));
+    assert!(k1.iter().any(|v| *v != k1[0]));
 }
