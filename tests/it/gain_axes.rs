@@ -370,3 +370,58 @@ base_samples = 16
     assert!(k1.iter().all(|v| (1.0..=5.0).contains(v)));
     assert!(k1.iter().any(|v| *v != k1[0]));
 }
+
+/// The independent check of what a gain axis does: its rows at k1 = v are exactly the rows of
+/// the experiment that writes `k1 = v` in `[gains.lyapunov]` and has no gain axis (same seeds,
+/// because gain axes do not enter them; same law, because both go through the registry).
+#[test]
+fn a_gain_value_gives_the_runs_of_the_file_that_writes_it() {
+    let head = "name = 'pair'\nseed = 21\nhorizon_s = 6.0\nreplicates = 3\n[loop]\nnoise_scale = 1.0\nhold_s = 0.01\n[metrics]\nt_skip_s = 2.0\n";
+    let swept = plan(&format!(
+        "{head}[axes]\ndelay_s = [0.0, 0.02]\ngains.lyapunov.k1 = [2.5, 4.0]\n"
+    ))
+    .unwrap();
+    let t = tempfile::tempdir().unwrap();
+    sweep(&swept, &t.path().join("swept"), Shard::ALL, 2);
+    let (names, all) = rows(&[t.path().join("swept")]);
+    let k1 = names.iter().position(|x| x == "gains_lyapunov_k1").unwrap();
+    let compared = [
+        "seed",
+        "controller",
+        "delay_s",
+        "replicate",
+        "rms_error_m",
+        "max_error_m",
+        "final_error_m",
+        "failed",
+        "margin_m",
+        "peak_torque_nm",
+    ];
+    // The compared columns of a row, by name.
+    let pick = |names: &[String], r: &[Cell]| -> Vec<Cell> {
+        compared
+            .iter()
+            .map(|n| r[names.iter().position(|x| x == n).unwrap()].clone())
+            .collect()
+    };
+    for v in [2.5, 4.0] {
+        let fixed = plan(&format!(
+            "{head}[gains.lyapunov]\nk1 = {v:?}\n[axes]\ndelay_s = [0.0, 0.02]\n"
+        ))
+        .unwrap();
+        let dir = t.path().join(format!("fixed-{v}"));
+        sweep(&fixed, &dir, Shard::ALL, 1);
+        let (fixed_names, fixed_rows) = rows(&[dir]);
+        let ours: Vec<Vec<Cell>> = all
+            .iter()
+            .filter(|r| r[k1] == Cell::F64(v))
+            .map(|r| pick(&names, r))
+            .collect();
+        let theirs: Vec<Vec<Cell>> = fixed_rows.iter().map(|r| pick(&fixed_names, r)).collect();
+        assert_eq!(ours.len(), 12);
+        assert!(
+            ours == theirs,
+            "k1 = {v}: the swept rows differ from the file's"
+        );
+    }
+}
