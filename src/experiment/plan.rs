@@ -394,6 +394,37 @@ impl Plan {
         Ok((cfg, noise_scale))
     }
 
+    /// What a reader of this plan should know about its gain grid axes: each changes only its
+    /// own law's runs, so the plan's other laws repeat their runs (same seeds, same rows) at
+    /// each of its values.
+    pub fn gain_notes(&self) -> Vec<String> {
+        self.grid
+            .iter()
+            .filter(|g| g.values.len() > 1)
+            .filter_map(|g| match g.axis {
+                AxisName::Gain(a) => Some((g, a)),
+                _ => None,
+            })
+            .filter_map(|(g, a)| {
+                let others: Vec<&str> = self
+                    .controllers
+                    .iter()
+                    .map(|c| c.name())
+                    .filter(|n| *n != a.law())
+                    .collect();
+                let n = g.values.len();
+                (!others.is_empty()).then(|| {
+                    format!(
+                        "{} changes only {}'s runs: the runs of {} repeat at each of its {n} values (same seeds, same rows)",
+                        a.key(),
+                        a.law(),
+                        others.join(", "),
+                    )
+                })
+            })
+            .collect()
+    }
+
     /// (grid index, replicate, controller index) of `run_id` (see the module doc).
     pub fn place(&self, run_id: u64) -> (u64, u64, usize) {
         let nc = self.controllers.len() as u64;

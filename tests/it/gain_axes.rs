@@ -114,6 +114,11 @@ fn a_gain_axis_rebuilds_its_law_and_pairs_the_seeds() {
     }
     // The delay grid is not a gain: its points have their own seeds, as before.
     assert_ne!(p.run_spec(0).seed, p.run_spec(12).seed);
+    // `plan` says that DFL's runs repeat across Lyapunov's k1 (the random kp draw is no grid).
+    assert_eq!(
+        p.gain_notes(),
+        ["gains.lyapunov.k1 changes only lyapunov's runs: the runs of dfl repeat at each of its 2 values (same seeds, same rows)"]
+    );
 }
 
 /// The rows: the same for one thread, two, and three shards; a column per gain axis; DFL's

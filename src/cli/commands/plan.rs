@@ -51,6 +51,9 @@ pub(crate) fn plan(a: PlanArgs, reg: &Registry) -> Result<()> {
     if !axes.rows.is_empty() {
         out!("{}", axes.to_aligned())?;
     }
+    for note in plan.gain_notes() {
+        outln!("note        {note}")?;
+    }
     if let Some(s) = &plan.sensitivity {
         outln!(
             "sensitivity Saltelli design: {} base rows × {} matrices (A, B, one AB per factor) per grid point and law; factors {}",
@@ -153,6 +156,7 @@ fn plan_json(
         "replicates": plan.replicates,
         "total_runs": total,
         "axes": axes.to_json(),
+        "notes": plan.gain_notes(),
         "threads": threads,
         "estimate_s": est_s,
         "estimate_bytes": e.bytes,
