@@ -73,7 +73,10 @@ impl GainAxis {
     pub fn parse(key: &str, registry: &Registry) -> Result<GainAxis, String> {
         let path = key.strip_prefix(PREFIX).unwrap_or(key);
         let segments: Vec<&str> = path.split('.').collect();
-        if segments.len() < 2 || segments.iter().any(|s| s.is_empty()) {
+        // A law's name needs a key below it (`lyapunov.k1`); a law's other keys may be numbers
+        // themselves (`eta_min_mps`).
+        let bare_law = segments.len() == 1 && registry.controller_names().contains(&segments[0]);
+        if bare_law || segments.iter().any(|s| s.is_empty()) {
             return Err(format!(
                 "a gain axis names a number of [gains] by its path, gains.<law>.<key> (e.g. gains.lyapunov.k1, gains.dfl.kp.0); [gains] holds {}",
                 registry.describe_gain_keys()
@@ -205,7 +208,7 @@ fn set_number(
     if !table.contains_key(*head) {
         let Some(d) = defaults else {
             return Err(format!(
-                "varies a key of [gains.{head}], which the file does not give; write [gains.{head}] in full (its other values stay fixed while the axis varies this one)"
+                "varies gains.{head}, which the file does not give and which has no default to start from; write [gains.{head}] in full (its other values stay fixed while the axis varies this one)"
             ));
         };
         table.insert(head.to_string(), toml::Value::Table(toml::Table::new()));
@@ -332,7 +335,7 @@ mod tests {
             )
         );
         assert_eq!(axis("gains.lyapunov_poles.long").law(), "lyapunov");
-        assert_eq!(axis("gains.eta_min_mps.x").law(), "dfl");
+        assert_eq!(axis("gains.eta_min_mps").law(), "dfl");
         // Interned: parsing again gives the same strings, and the stream is the name's.
         assert!(std::ptr::eq(k1.key(), axis("gains.lyapunov.k1").key()));
         // Pinned: a gain axis's draws are part of what a seed means.
@@ -342,6 +345,7 @@ mod tests {
         assert!(!axis("gains.dfl.kp").overlaps(axis("gains.dfl.kpx")));
         for (bad, says) in [
             ("gains.lyapunov", "gains.<law>.<key>"),
+            ("gains.", "gains.<law>.<key>"),
             ("gains.pid.kp", "`pid` is not a key of [gains]"),
             ("gains.dfl..kp", "gains.<law>.<key>"),
             ("gains.dfl.k-p", "`k-p`"),
@@ -380,6 +384,16 @@ mod tests {
             .controller(&base, &[(axis("gains.lyapunov.k1"), -1.0)])
             .unwrap_err();
         assert!(e.contains("gains.lyapunov.k1") && e.contains("-1"), "{e}");
+        // A law's key outside its table: a number of [gains] itself, with no default.
+        let eta = axis("gains.eta_min_mps");
+        let e = set.controller(&dfl, &[(eta, 0.01)]).unwrap_err();
+        assert!(
+            e.contains("varies gains.eta_min_mps, which the file does not give"),
+            "{e}"
+        );
+        let legacy = GainSet::new(gains("eta_min_mps = 0.002"), Registry::builtin());
+        let c = legacy.controller(&dfl, &[(eta, 0.01)]).unwrap();
+        assert_eq!(c.params::<Dfl>().unwrap().eta_min_mps, 0.01);
         for (key, says) in [
             (
                 "gains.lyapunov.k9",
