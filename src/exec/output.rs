@@ -380,12 +380,18 @@ pub(super) fn verified_chunks(
     candidates.sort();
     let ledger = integrity::read_ledger(dir, &me).map_err(io)?;
     let mut done = std::collections::BTreeMap::new();
+    let mut relisted = vec![];
     for (c, path) in candidates {
         if interrupt.load(Ordering::SeqCst) {
             return Ok(None);
         }
         match integrity::verify_part(&path, m, c, &ledger, Verify::Full) {
             Ok(rows) => {
+                if m.schema_version >= 2 && !ledger.contains_key(&c) {
+                    // Verified by its own row checksum (the ledger was gone): recorded again
+                    // below, so that the shard's ledger covers every part it keeps.
+                    relisted.push((c, path.clone(), rows));
+                }
                 let tallies = tallies_of_part(&path)?;
                 done.insert(c, DoneChunk { rows, tallies });
             }
@@ -395,7 +401,37 @@ pub(super) fn verified_chunks(
             }
         }
     }
+    // After the walk: a ledger that exists again would make the walk's next part look
+    // unlisted.
+    for (c, path, rows) in relisted {
+        relist(dir, &me, c, &path, rows).map_err(io)?;
+    }
     Ok(Some(done))
+}
+
+/// Append part `path` (chunk `chunk`, `rows` rows, already verified) to shard `shard`'s
+/// ledger in `dir`.
+fn relist(
+    dir: &Path,
+    shard: &crate::store::manifest::ShardName,
+    chunk: u64,
+    path: &Path,
+    rows: u64,
+) -> std::io::Result<()> {
+    let (sha256, bytes) = integrity::sha256_file(path)?;
+    let file = path
+        .file_name()
+        .unwrap_or_default()
+        .to_string_lossy()
+        .into_owned();
+    let entry = LedgerEntry {
+        chunk,
+        file,
+        sha256,
+        bytes,
+        rows,
+    };
+    integrity::append_ledger(dir, shard, &entry)
 }
 
 /// A simulated chunk on its way to disk.
@@ -438,7 +474,8 @@ pub(super) fn write_chunks(
         let id = PartIdentity::expected(&manifest, p.chunk)
             .expect("the runner writes only its own chunks");
         debug_assert_eq!(id.rows, p.records.len() as u64);
-        let kv = id.to_key_values(&manifest.experiment_toml, manifest.git_revision.as_deref());
+        let mut kv = id.to_key_values(&manifest.experiment_toml, manifest.git_revision.as_deref());
+        kv.push(integrity::RowHasher::key_value(&batch, &kv));
         let tmp = sink::TempPart::write(&path, dir, &batch, kv)?;
         let entry = LedgerEntry {
             chunk: p.chunk,

@@ -1000,19 +1000,53 @@ fn the_master_seed_is_a_string_in_the_manifest_and_a_number_still_reads() {
     ok(&run(&f, &out, &["--resume"]));
 }
 
-/// A deleted ledger: every part's checksum is gone, and a part without one cannot be told from
-/// one with a flipped float, so each is moved aside (kept) and redone; the message says the
-/// ledger is missing rather than that the sweep's writer did not write the part (issue 21
-/// item 15).
+/// A deleted ledger (issue 21 item 15): each part still records its own rows' checksum, so
+/// `check` and `summarize` verify every part by it, and `--resume` keeps them all and writes
+/// their checksums into a new ledger; a part whose bytes were flipped as well is still found
+/// (in its data, its page headers or its footer) and redone. A part that records no checksum
+/// of its own (older builds) is named, with the missing ledger as the reason.
 #[test]
-fn a_deleted_ledger_is_named_and_its_parts_are_redone() {
+fn a_deleted_ledger_keeps_the_parts_that_verify_by_their_own_checksum() {
     let t = tempfile::tempdir().unwrap();
     let a = experiment(t.path(), "a", 1);
     let pristine = t.path().join("pristine");
     ok(&run(&a, &pristine, &[]));
+    let ledger = "_checksums-s0001of0001.jsonl";
     let dir = t.path().join("no-ledger");
     copy_dir(&pristine, &dir);
-    std::fs::remove_file(dir.join("_checksums-s0001of0001.jsonl")).unwrap();
+    std::fs::remove_file(dir.join(ledger)).unwrap();
+    ok(&skidlab().args(["check", s(&dir)]).output().unwrap());
+    ok(&skidlab().args(["summarize", s(&dir)]).output().unwrap());
+    let r = ok(&run(&a, &dir, &["--resume"])).clone();
+    assert!(!text(&r).contains("moved to"), "{}", text(&r));
+    assert!(!dir.join("_corrupt").exists());
+    let relisted = std::fs::read_to_string(dir.join(ledger)).unwrap();
+    assert_eq!(
+        relisted,
+        std::fs::read_to_string(pristine.join(ledger)).unwrap(),
+        "the new ledger lists every part as the writer did"
+    );
+    assert!(rows(&dir) == rows(&pristine));
+
+    // Ledger gone and a byte flipped: found wherever it is.
+    for (label, at) in offsets(&part(&pristine, 1)) {
+        let dir = t
+            .path()
+            .join(format!("no-ledger-{}", label.replace(' ', "_")));
+        copy_dir(&pristine, &dir);
+        std::fs::remove_file(dir.join(ledger)).unwrap();
+        let p = part(&dir, 1);
+        let mut bytes = std::fs::read(&p).unwrap();
+        bytes[at as usize] ^= 0x5a;
+        std::fs::write(&p, bytes).unwrap();
+        assert_detected_and_repaired(&a, &dir, &p, &pristine, &format!("no ledger, {label}"));
+    }
+
+    // A part without its own checksum (as older builds wrote them) cannot be checked.
+    let dir = t.path().join("no-ledger-old-part");
+    copy_dir(&pristine, &dir);
+    std::fs::remove_file(dir.join(ledger)).unwrap();
+    strip_own_checksum(&part(&dir, 0));
     let c = skidlab().args(["check", s(&dir)]).output().unwrap();
     assert!(
         text(&c).contains("checksum ledger _checksums-s0001of0001.jsonl is missing"),
@@ -1020,5 +1054,34 @@ fn a_deleted_ledger_is_named_and_its_parts_are_redone() {
         text(&c)
     );
     assert!(!text(&c).contains("did not write it"), "{}", text(&c));
-    assert_detected_and_repaired(&a, &dir, &part(&dir, 0), &pristine, "deleted ledger");
+    assert_detected_and_repaired(&a, &dir, &part(&dir, 0), &pristine, "old part, no ledger");
+}
+
+/// Rewrite part `p` with the same rows and metadata but without `skidlab.rows_sha256`.
+fn strip_own_checksum(p: &Path) {
+    use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+    use parquet::arrow::ArrowWriter;
+    use parquet::file::properties::WriterProperties;
+    let builder =
+        ParquetRecordBatchReaderBuilder::try_new(std::fs::File::open(p).unwrap()).unwrap();
+    let kvs: Vec<_> = builder
+        .metadata()
+        .file_metadata()
+        .key_value_metadata()
+        .unwrap()
+        .iter()
+        .filter(|kv| kv.key != "skidlab.rows_sha256")
+        .cloned()
+        .collect();
+    let schema = builder.schema().clone();
+    let batches: Vec<_> = builder.build().unwrap().map(|b| b.unwrap()).collect();
+    let props = WriterProperties::builder()
+        .set_key_value_metadata(Some(kvs))
+        .build();
+    let mut w =
+        ArrowWriter::try_new(std::fs::File::create(p).unwrap(), schema, Some(props)).unwrap();
+    for b in &batches {
+        w.write(b).unwrap();
+    }
+    w.close().unwrap();
 }
