@@ -6,7 +6,9 @@
 //! [`AxisName`] order (the first axis varies slowest). The pair (grid point, replicate) is a
 //! *sample*, `sample_id = grid_index × replicates + replicate`; all controllers of a sample share
 //! its seed, so they see the same noise and the same random-axis draws (common random numbers:
-//! controller comparisons are paired). Seeds derive only from `(master seed, sample_id)`.
+//! controller comparisons are paired). Seeds derive only from `(master seed, sample_id)`,
+//! where a plan with gain axes counts its samples over the other grid axes
+//! ([`Plan::seed_grid_index`]), so that runs at different gains are paired too.
 
 use super::axes::{AxisName, AxisValue, Distribution};
 use super::file::ExperimentFile;

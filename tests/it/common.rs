@@ -1,9 +1,12 @@
 //! Helpers shared by the tests that drive the `skidlab` binary.
 #![allow(dead_code)] // each test file uses its own subset
 
+use skidlab::exec::{run_sweep, Quiet, Shard, SweepObserver, SweepOptions};
+use skidlab::experiment::Plan;
 use skidlab::store::dataset::{read_rows, Cell};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
 /// The binary under test.
@@ -127,3 +130,48 @@ ssize_t write(int fd, const void *buf, size_t n) {
     return real(fd, buf, n);
 }
 "#;
+
+/// Sweep `plan` into `dir` in-process (shard, threads, runs per part), to completion.
+pub fn sweep(plan: &Plan, dir: &Path, shard: Shard, threads: usize, chunk: u64) {
+    let mut o = SweepOptions::new(dir);
+    o.shard = shard;
+    o.threads = Some(threads);
+    o.chunk_runs = chunk;
+    let r = run_sweep(plan, &o, &Quiet, &AtomicBool::new(false)).unwrap();
+    assert!(r.complete);
+}
+
+/// The column names and every row of `dirs`, by run id, with the wall time blanked.
+pub fn rows_without_wall_time(dirs: &[PathBuf]) -> (Vec<String>, Vec<Vec<Cell>>) {
+    let (names, mut rows) = read_rows(dirs).unwrap();
+    let w = names.iter().position(|n| n == "wall_time_s").unwrap();
+    for r in &mut rows {
+        r[w] = Cell::Null;
+    }
+    (names, rows)
+}
+
+/// Stops a sweep (as Ctrl-C does) once `after` runs have finished.
+pub struct StopAfter<'a> {
+    pub after: u64,
+    pub seen: AtomicU64,
+    pub flag: &'a AtomicBool,
+}
+
+impl<'a> StopAfter<'a> {
+    pub fn new(after: u64, flag: &'a AtomicBool) -> Self {
+        StopAfter {
+            after,
+            seen: AtomicU64::new(0),
+            flag,
+        }
+    }
+}
+
+impl SweepObserver for StopAfter<'_> {
+    fn on_run(&self, _controller: &str, _failed: bool) {
+        if self.seen.fetch_add(1, Ordering::SeqCst) + 1 >= self.after {
+            self.flag.store(true, Ordering::SeqCst);
+        }
+    }
+}

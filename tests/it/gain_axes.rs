@@ -9,22 +9,7 @@ use skidlab::experiment::{AxisName, ExperimentError, Plan};
 use skidlab::store::dataset::{read_rows, Cell};
 use skidlab::Registry;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
-
-/// Stops a sweep (as Ctrl-C does) once `after` runs have finished.
-struct StopAfter<'a> {
-    after: u64,
-    seen: AtomicU64,
-    flag: &'a AtomicBool,
-}
-
-impl skidlab::exec::SweepObserver for StopAfter<'_> {
-    fn on_run(&self, _controller: &str, _failed: bool) {
-        if self.seen.fetch_add(1, Ordering::SeqCst) + 1 >= self.after {
-            self.flag.store(true, Ordering::SeqCst);
-        }
-    }
-}
+use std::sync::atomic::AtomicBool;
 
 /// Lyapunov's k1 on a grid, DFL's kp_x random, a delay grid, noise: 2 × 2 × 3 × 2 = 24 runs.
 const GAINS: &str = r#"
@@ -49,23 +34,13 @@ fn plan(text: &str) -> Result<Plan, ExperimentError> {
     Plan::from_toml(text, "gains.toml")
 }
 
+/// A complete in-process sweep in parts of 5 runs.
 fn sweep(plan: &Plan, dir: &Path, shard: Shard, threads: usize) {
-    let mut o = SweepOptions::new(dir);
-    o.shard = shard;
-    o.threads = Some(threads);
-    o.chunk_runs = 5;
-    assert!(
-        run_sweep(plan, &o, &Quiet, &AtomicBool::new(false))
-            .unwrap()
-            .complete
-    );
+    crate::common::sweep(plan, dir, shard, threads, 5)
 }
 
 fn rows(dirs: &[PathBuf]) -> (Vec<String>, Vec<Vec<Cell>>) {
-    let (names, mut rows) = read_rows(dirs).unwrap();
-    let w = names.iter().position(|n| n == "wall_time_s").unwrap();
-    rows.iter_mut().for_each(|r| r[w] = Cell::Null);
-    (names, rows)
+    crate::common::rows_without_wall_time(dirs)
 }
 
 fn invalid(text: &str) -> (String, String) {
@@ -142,11 +117,7 @@ fn gain_sweeps_write_their_values_and_split_bit_identically() {
     let flag = AtomicBool::new(false);
     let mut o = SweepOptions::new(&part);
     (o.chunk_runs, o.threads) = (5, Some(2));
-    let stop = StopAfter {
-        after: 7,
-        seen: AtomicU64::new(0),
-        flag: &flag,
-    };
+    let stop = crate::common::StopAfter::new(7, &flag);
     assert!(run_sweep(&p, &o, &stop, &flag).unwrap().interrupted);
     o.resume = true;
     let r = run_sweep(&p, &o, &Quiet, &AtomicBool::new(false)).unwrap();

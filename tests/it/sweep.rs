@@ -1,10 +1,11 @@
 //! The runner: expansion, determinism across threads and shards, resume, output schema.
 
-use skidlab::exec::{run_sweep, Quiet, Shard, SweepObserver, SweepOptions};
+use crate::common::{rows_without_wall_time, sweep, StopAfter};
+use skidlab::exec::{run_sweep, Quiet, Shard, SweepOptions};
 use skidlab::experiment::{AxisValue, Plan};
 use skidlab::store::dataset::{read_rows, Cell};
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64};
 
 /// A small but real sweep: short horizon, grid × random × replicates × both controllers.
 const SMALL: &str = r#"
@@ -25,24 +26,6 @@ mass_error = { uniform = [-0.2, 0.2] }
 
 fn small() -> Plan {
     Plan::from_toml(SMALL, "small.toml").unwrap()
-}
-
-fn rows_without_wall_time(dirs: &[PathBuf]) -> (Vec<String>, Vec<Vec<Cell>>) {
-    let (names, mut rows) = read_rows(dirs).unwrap();
-    let w = names.iter().position(|n| n == "wall_time_s").unwrap();
-    for r in &mut rows {
-        r[w] = Cell::Null;
-    }
-    (names, rows)
-}
-
-fn sweep(plan: &Plan, dir: &std::path::Path, shard: Shard, threads: usize, chunk: u64) {
-    let mut o = SweepOptions::new(dir);
-    o.shard = shard;
-    o.threads = Some(threads);
-    o.chunk_runs = chunk;
-    let r = run_sweep(plan, &o, &Quiet, &AtomicBool::new(false)).unwrap();
-    assert!(r.complete);
 }
 
 #[test]
@@ -178,21 +161,6 @@ fn same_rows_for_one_and_two_threads_and_three_shards() {
         sweep(&p, &shared, Shard::new(k, 3).unwrap(), 1, 3);
     }
     assert!(rows_without_wall_time(&[shared]).1 == a.1);
-}
-
-/// Stops the sweep (as Ctrl-C does) once `after` runs have finished.
-struct StopAfter<'a> {
-    after: u64,
-    seen: AtomicU64,
-    flag: &'a AtomicBool,
-}
-
-impl SweepObserver for StopAfter<'_> {
-    fn on_run(&self, _controller: &str, _failed: bool) {
-        if self.seen.fetch_add(1, Ordering::SeqCst) + 1 >= self.after {
-            self.flag.store(true, Ordering::SeqCst);
-        }
-    }
 }
 
 #[test]
