@@ -191,7 +191,7 @@ pub(crate) fn verified(set: &mut SweepSet) -> Result<crate::store::sweep_set::Co
     if c.is_over_complete() {
         return Err(UsageError(c.problems().remove(0)).into());
     }
-    for note in c.dedupe_notes() {
+    for note in c.notes() {
         errln!("note: {note}");
     }
     Ok(c)

@@ -58,6 +58,7 @@ pub fn new_manifest(
         shard_count: shard.count,
         shard_runs: shard.runs(total),
         chunk_runs,
+        chunk_runs_in_file: None,
         varied_columns: varied,
         grid_columns: grid,
         controllers: plan
@@ -184,7 +185,11 @@ pub(super) fn open_output(
         source,
     })?;
     let m = if mine_registered {
-        let m = Manifest::read(&mine)?;
+        // As read with the directory's parts (an edited chunk size is the parts').
+        let m = match manifests.iter().find(|(p, _)| *p == mine) {
+            Some((_, m)) => m.clone(),
+            None => Manifest::read(&mine)?,
+        };
         if !opts.resume {
             return Err(RunnerError::Exists {
                 dir: dir.clone(),

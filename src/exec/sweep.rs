@@ -149,6 +149,9 @@ pub struct SweepReport {
     /// Parts that failed verification on resume and were moved aside (then redone): (from,
     /// to, why).
     pub moved_aside: Vec<(PathBuf, PathBuf, String)>,
+    /// What was repaired in the shard's manifest on resume (see
+    /// [`Manifest::chunk_runs_note`](crate::store::manifest::Manifest::chunk_runs_note)).
+    pub manifest_notes: Vec<String>,
 }
 
 /// Running totals for one controller.
@@ -215,6 +218,10 @@ pub fn run_sweep(
     let round_index = opts.round.as_ref().map_or(0, |r| r.round);
     let id_at = shard_run_ids(opts);
 
+    let manifest_notes: Vec<String> = manifest
+        .chunk_runs_note(&dir.join(opts.shard_name().manifest_file()))
+        .into_iter()
+        .collect();
     let mut moved_aside = vec![];
     let Some(done) = verified_chunks(dir, &manifest, interrupt, &mut moved_aside)? else {
         // Stopped while verifying the parts already there.
@@ -224,6 +231,7 @@ pub fn run_sweep(
             shard_runs,
             interrupted,
             moved_aside,
+            manifest_notes,
             wall_s,
             ..Default::default()
         });
@@ -237,6 +245,7 @@ pub fn run_sweep(
         shard_runs,
         skipped,
         moved_aside,
+        manifest_notes,
         by_controller: ControllerTally::for_plan(plan),
         on_disk,
         ..Default::default()
@@ -324,7 +333,8 @@ fn record_end(manifest: Manifest, path: &Path, report: &SweepReport) -> Result<(
 /// Record the shard's state in its manifest: `complete` (every run on disk) or `interrupted`
 /// (stopped by a signal before its end).
 fn mark_status(mut manifest: Manifest, path: &Path, status: &str) -> Result<(), RunnerError> {
-    if manifest.status != status {
+    // A chunk size repaired from the parts is written back too.
+    if manifest.status != status || manifest.chunk_runs_in_file.is_some() {
         manifest.status = status.into();
         manifest.updated_unix_s = now_unix_s();
         sink::write_bytes_atomic(

@@ -142,7 +142,7 @@ pub fn check(
         shards_to_resubmit: c.shards_with_missing.clone(),
         shards: shard_states(&set, &c),
         adaptive,
-        problems: problems.into_iter().chain(c.dedupe_notes()).collect(),
+        problems: problems.into_iter().chain(c.notes()).collect(),
         manifests: set.manifests.len(),
     })
 }

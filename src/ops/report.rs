@@ -61,7 +61,7 @@ pub fn report(
         .chain(unfinished.map(|p| {
             format!("{}. Every table and figure below is provisional: cells still open will get more runs.", p.describe())
         }))
-        .chain(c.dedupe_notes())
+        .chain(c.notes())
         .collect();
     if !warnings.is_empty() {
         html.push_str("<h2>Warnings</h2>\n<ul>\n");

@@ -73,7 +73,12 @@ impl PartIdentity {
     /// The identity chunk `chunk` of `m`'s shard must have, or `None` if the shard has no such
     /// chunk.
     pub fn expected(m: &Manifest, chunk: u64) -> Option<PartIdentity> {
-        let chunk_runs = m.chunk_runs.max(1);
+        Self::expected_at(m, chunk, m.chunk_runs)
+    }
+
+    /// [`PartIdentity::expected`] had the shard been written in chunks of `chunk_runs`.
+    pub fn expected_at(m: &Manifest, chunk: u64, chunk_runs: u64) -> Option<PartIdentity> {
+        let chunk_runs = chunk_runs.max(1);
         let lo = chunk.checked_mul(chunk_runs)?;
         if lo >= m.shard_runs {
             return None;
@@ -557,6 +562,39 @@ pub fn verify_part(
         check_run_ids(path, m, chunk)?;
     }
     Ok(rows)
+}
+
+/// The chunk size `m`'s shard was written with, by its parts (among `parts`, any shard's),
+/// where that is not `m.chunk_runs`: an edited manifest would otherwise make every valid part
+/// look foreign. `Some` only when no part of the shard carries the manifest's value, at least
+/// one carries an identity, and every identity there is exactly the one the manifest implies
+/// at one other chunk size (the verifier still checks each part's bytes). Reads footers only,
+/// and in a consistent shard only the first.
+pub fn chunk_runs_of_parts(m: &Manifest, parts: &[PathBuf]) -> Option<u64> {
+    if m.schema_version < 2 {
+        return None;
+    }
+    let me = m.shard_name();
+    let mut found = None;
+    for path in parts {
+        let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("");
+        let Some((_, chunk)) = parse_part_name(name).filter(|(sn, _)| *sn == me) else {
+            continue;
+        };
+        let Ok((kvs, _, _)) = read_footer(path) else {
+            continue;
+        };
+        let Ok(Some(id)) = PartIdentity::from_key_values(kvs.as_ref()) else {
+            continue;
+        };
+        let fits = PartIdentity::expected_at(m, chunk, id.chunk_runs)
+            .is_some_and(|w| id.differences(&w).is_empty());
+        if id.chunk_runs == m.chunk_runs || !fits || found.is_some_and(|c| c != id.chunk_runs) {
+            return None;
+        }
+        found = Some(id.chunk_runs);
+    }
+    found
 }
 
 /// The part's bytes against its ledger entry.

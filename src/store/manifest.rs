@@ -53,6 +53,12 @@ pub struct Manifest {
     pub shard_runs: u64,
     /// Runs per part file (resume keeps it).
     pub chunk_runs: u64,
+    /// Set by [`Manifest::read_all`] when the file's `chunk_runs` was contradicted by every
+    /// part of the shard (the manifest was edited, and the parts, which record the chunk size
+    /// they were written with, agree on another): the file's value, while `chunk_runs` holds
+    /// the parts'. Never written; `--resume` writes the parts' value back.
+    #[serde(skip)]
+    pub chunk_runs_in_file: Option<u64>,
     /// Columns of every axis this experiment varies (grid and random).
     pub varied_columns: Vec<String>,
     /// Columns of its grid axes: what summaries group by by default (random axes take a new
@@ -102,7 +108,8 @@ impl Manifest {
         }
     }
 
-    /// Every manifest in `dir`, sorted by file name.
+    /// Every manifest in `dir`, sorted by file name, each with its chunk size checked against
+    /// its parts ([`Manifest::chunk_runs_in_file`]).
     pub fn read_all(dir: &Path) -> Result<Vec<(PathBuf, Manifest)>, ManifestError> {
         let mut out = vec![];
         let entries = std::fs::read_dir(dir).map_err(|source| ManifestError::Io {
@@ -121,7 +128,30 @@ impl Manifest {
             }
         }
         out.sort_by(|a, b| a.0.cmp(&b.0));
+        if !out.is_empty() {
+            // Unlistable parts are the verifier's to report; the manifests read as written.
+            let parts = super::dataset::part_files(dir).unwrap_or_default();
+            for (_, m) in &mut out {
+                if let Some(c) = super::integrity::chunk_runs_of_parts(m, &parts) {
+                    m.chunk_runs_in_file = Some(m.chunk_runs);
+                    m.chunk_runs = c;
+                }
+            }
+        }
         Ok(out)
+    }
+
+    /// What [`Manifest::chunk_runs_in_file`] means for the user, if set: one sentence.
+    pub fn chunk_runs_note(&self, path: &Path) -> Option<String> {
+        let file = self.chunk_runs_in_file?;
+        Some(format!(
+            "{}: it says chunk_runs = {file}, but every part of shard {} was written with {} runs per part (the manifest was edited): its parts are verified as chunks of {}, and `skidlab run … --resume` writes {} back",
+            path.display(),
+            self.shard_name().describe(),
+            self.chunk_runs,
+            self.chunk_runs,
+            self.chunk_runs
+        ))
     }
 
     /// Read one manifest.

@@ -157,8 +157,15 @@ impl SweepSet {
         }
         verified.sort();
         self.verified = Some(verified);
+        let manifest_notes: Vec<String> = self
+            .manifests
+            .iter()
+            .filter_map(|(p, m)| m.chunk_runs_note(p))
+            .collect();
         if parts.len() == 1 && parts[0].0.is_none() {
-            return Ok(parts.pop().expect("one").1);
+            let mut c = parts.pop().expect("one").1;
+            c.manifest_notes = manifest_notes;
+            return Ok(c);
         }
         // An adaptive sweep: the rounds' counts add up; problems are listed per round.
         let mut all = Completeness {
@@ -176,6 +183,7 @@ impl SweepSet {
             incomplete_shards: vec![],
             shards_with_missing: vec![],
             by_round: vec![],
+            manifest_notes: vec![],
         };
         for (round, c) in parts {
             all.total_runs += c.total_runs;
@@ -191,6 +199,7 @@ impl SweepSet {
         }
         all.missing_examples.sort();
         all.missing_examples.truncate(10);
+        all.manifest_notes = manifest_notes;
         Ok(all)
     }
 
@@ -443,6 +452,7 @@ impl Walk {
             incomplete_shards: vec![],
             shards_with_missing: shards_with_missing.into_iter().collect(),
             by_round: vec![],
+            manifest_notes: vec![],
         }
     }
 }
@@ -488,6 +498,9 @@ pub struct Completeness {
     /// In an adaptive sweep, each round's own account (the shard fields above are then empty
     /// and the counts the rounds' sums).
     pub by_round: Vec<(u64, Completeness)>,
+    /// Manifests whose chunk size was taken from their parts (edited), one sentence each
+    /// ([`Manifest::chunk_runs_note`]).
+    pub manifest_notes: Vec<String>,
 }
 
 impl Completeness {
@@ -525,11 +538,18 @@ impl Completeness {
         v
     }
 
-    /// What `--dedupe` left out, one line per pair of directories (empty without it).
-    pub fn dedupe_notes(&self) -> Vec<String> {
-        if !self.deduplicated {
-            return vec![];
+    /// What the reader should know of a set that verified: manifests repaired from their
+    /// parts, and what `--dedupe` left out (one line per pair of directories).
+    pub fn notes(&self) -> Vec<String> {
+        let mut notes = self.manifest_notes.clone();
+        if self.deduplicated {
+            notes.extend(self.dedupe_notes());
         }
+        notes
+    }
+
+    /// What `--dedupe` left out, one line per pair of directories.
+    fn dedupe_notes(&self) -> Vec<String> {
         self.overlapping_dirs()
             .into_iter()
             .map(|(a, b, n)| {

@@ -1085,3 +1085,82 @@ fn strip_own_checksum(p: &Path) {
     }
     w.close().unwrap();
 }
+
+/// An edited `chunk_runs` in a manifest (issue 21 item 15): the parts record the chunk size
+/// they were written with and all agree, so they are verified by it, named in a note, kept by
+/// `--resume` (which writes the parts' value back), never quarantined.
+#[test]
+fn an_edited_chunk_size_keeps_the_parts_written_at_the_real_one() {
+    let t = tempfile::tempdir().unwrap();
+    let a = experiment(t.path(), "a", 1);
+    let pristine = t.path().join("pristine");
+    ok(&run(&a, &pristine, &[]));
+    let manifest = "_manifest-s0001of0001.json";
+    let original = std::fs::read_to_string(pristine.join(manifest)).unwrap();
+    assert!(original.contains("\"chunk_runs\": 16"), "{original}");
+    for edited in ["10", "0", "64"] {
+        let dir = t.path().join(format!("edited-{edited}"));
+        copy_dir(&pristine, &dir);
+        std::fs::write(
+            dir.join(manifest),
+            original.replace("\"chunk_runs\": 16", &format!("\"chunk_runs\": {edited}")),
+        )
+        .unwrap();
+        let c = ok(&skidlab().args(["check", s(&dir)]).output().unwrap()).clone();
+        assert!(text(&c).contains("complete: every run id"), "{}", text(&c));
+        let note = format!("it says chunk_runs = {edited}, but every part of shard 1/1 was written with 16 runs per part");
+        assert!(text(&c).contains(&note), "{edited}: {}", text(&c));
+        let summary = ok(&skidlab().args(["summarize", s(&dir)]).output().unwrap()).clone();
+        assert!(text(&summary).contains(&note), "{}", text(&summary));
+        let r = ok(&run(&a, &dir, &["--resume"])).clone();
+        assert!(text(&r).contains(&note), "{}", text(&r));
+        assert!(!text(&r).contains("moved to"), "{}", text(&r));
+        assert!(
+            !dir.join("_corrupt").exists(),
+            "{edited}: nothing quarantined"
+        );
+        let written: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join(manifest)).unwrap()).unwrap();
+        assert_eq!(
+            written["chunk_runs"], 16,
+            "{edited}: the parts' value written back"
+        );
+        assert!(rows(&dir) == rows(&pristine));
+        for chunk in 0..2 {
+            assert_eq!(
+                std::fs::read(part(&dir, chunk)).unwrap(),
+                std::fs::read(part(&pristine, chunk)).unwrap(),
+                "{edited}: part {chunk} kept as it was"
+            );
+        }
+        let again = ok(&skidlab().args(["check", s(&dir)]).output().unwrap()).clone();
+        assert!(!text(&again).contains("was edited"), "{}", text(&again));
+    }
+
+    // Parts that disagree among themselves are not a repair: one written at 16, one at 8.
+    let mixed = t.path().join("mixed");
+    copy_dir(&pristine, &mixed);
+    let eight = t.path().join("eight");
+    ok(&skidlab()
+        .args([
+            "run",
+            s(&a),
+            "--quiet",
+            "--chunk-runs",
+            "8",
+            "--out",
+            s(&eight),
+        ])
+        .output()
+        .unwrap());
+    std::fs::copy(part(&eight, 3), part(&mixed, 3)).unwrap();
+    std::fs::write(
+        mixed.join(manifest),
+        original.replace("\"chunk_runs\": 16", "\"chunk_runs\": 10"),
+    )
+    .unwrap();
+    let c = skidlab().args(["check", s(&mixed)]).output().unwrap();
+    assert_eq!(c.status.code(), Some(1), "{}", text(&c));
+    assert!(!text(&c).contains("was edited"), "{}", text(&c));
+    assert!(text(&c).contains("identity differs"), "{}", text(&c));
+}

@@ -248,11 +248,7 @@ fn merging_shards_equals_the_unsharded_summary() {
     let mut set = SweepSet::open(&dirs).unwrap().dedupe(true);
     let e = set.verify(Verify::Full).unwrap();
     assert!(e.is_complete() && !e.is_over_complete());
-    assert!(
-        e.dedupe_notes()[0].contains("s1copy"),
-        "{:?}",
-        e.dedupe_notes()
-    );
+    assert!(e.notes()[0].contains("s1copy"), "{:?}", e.notes());
     let b2 = summarize(&set, &by).unwrap();
     assert_eq!(
         report::long_table(&a).to_csv(),

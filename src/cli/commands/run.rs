@@ -257,13 +257,7 @@ impl crate::exec::SweepObserver for RoundProgress {
     }
     fn on_round(&self, rp: &crate::adaptive::RoundPlan, report: &crate::exec::SweepReport) {
         self.progress.finish();
-        for (from, to, why) in &report.moved_aside {
-            errln!(
-                "warning: {}: {why}; moved to {} and its runs redone",
-                from.display(),
-                to.display()
-            );
-        }
+        warn_repairs(report);
         if !self.quiet {
             // A full or closed stdout must not stop the sweep: the rows are what matters.
             let _ = outln!(
@@ -358,13 +352,11 @@ fn options(a: &RunArgs, plan: &crate::experiment::Plan) -> Result<SweepOptions> 
     Ok(opts)
 }
 
-/// What the sweep did: parts moved aside, runs and rate, and each law's failures.
-fn print_report(
-    plan: &crate::experiment::Plan,
-    report: &crate::exec::SweepReport,
-    out: &Path,
-    shard: Shard,
-) -> Result<()> {
+/// What resuming repaired: a manifest's edited chunk size, parts moved aside.
+fn warn_repairs(report: &crate::exec::SweepReport) {
+    for note in &report.manifest_notes {
+        errln!("warning: {note}");
+    }
     for (from, to, why) in &report.moved_aside {
         errln!(
             "warning: {}: {why}; moved to {} and its runs redone",
@@ -372,6 +364,16 @@ fn print_report(
             to.display()
         );
     }
+}
+
+/// What the sweep did: parts moved aside, runs and rate, and each law's failures.
+fn print_report(
+    plan: &crate::experiment::Plan,
+    report: &crate::exec::SweepReport,
+    out: &Path,
+    shard: Shard,
+) -> Result<()> {
+    warn_repairs(report);
     let shard_txt = if shard == Shard::ALL {
         String::new()
     } else {
