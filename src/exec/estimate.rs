@@ -78,13 +78,13 @@ pub fn seconds(c: &Calibration, runs: u64, threads: usize) -> f64 {
 
 /// Bytes a sweep of `runs` runs in parts of `chunk_runs` writes: rows, each part's fixed
 /// overhead and its copy of the experiment text (up to
-/// [`crate::store::integrity::MAX_TEXT_IN_PART`]), and `traces` traces of the plan's length.
+/// [`crate::store::identity::MAX_TEXT_IN_PART`]), and `traces` traces of the plan's length.
 pub fn bytes(plan: &Plan, runs: u64, chunk_runs: u64, traces: u64) -> f64 {
     let parts = runs.div_ceil(chunk_runs.max(1)) as f64;
     let text = plan
         .source
         .len()
-        .min(crate::store::integrity::MAX_TEXT_IN_PART) as f64;
+        .min(crate::store::identity::MAX_TEXT_IN_PART) as f64;
     let steps = (plan.base.metrics.horizon_s / plan.base.sampling.step_s).round();
     runs as f64 * ROW_BYTES
         + parts * (PART_BYTES + text)

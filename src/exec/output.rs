@@ -7,8 +7,11 @@ use super::record::{self, RunRecord};
 use super::sweep::{SweepObserver, SweepOptions};
 use crate::experiment::Plan;
 use crate::sim;
-use crate::store::integrity::{self, FileLock, LedgerEntry, LockAttempt, PartIdentity, Verify};
+use crate::store::identity::PartIdentity;
+use crate::store::integrity::{self, Verify};
 use crate::store::layout::{part_path, shard_lock_path};
+use crate::store::ledger::LedgerEntry;
+use crate::store::lock::{FileLock, LockAttempt};
 use crate::store::manifest::{self, now_unix_s, Manifest, ShardName};
 use crate::store::sink;
 use crate::store::Shard;
@@ -383,7 +386,7 @@ pub(super) fn verified_chunks(
         }
     }
     candidates.sort();
-    let ledger = integrity::read_ledger(dir, &me).map_err(io)?;
+    let ledger = crate::store::ledger::read_ledger(dir, &me).map_err(io)?;
     let mut done = std::collections::BTreeMap::new();
     let mut relisted = vec![];
     for (c, path) in candidates {
@@ -423,7 +426,7 @@ fn relist(
     path: &Path,
     rows: u64,
 ) -> std::io::Result<()> {
-    let (sha256, bytes) = integrity::sha256_file(path)?;
+    let (sha256, bytes) = crate::store::ledger::sha256_file(path)?;
     let file = path
         .file_name()
         .unwrap_or_default()
@@ -436,7 +439,7 @@ fn relist(
         bytes,
         rows,
     };
-    integrity::append_ledger(dir, shard, &entry)
+    crate::store::ledger::append_ledger(dir, shard, &entry)
 }
 
 /// A simulated chunk on its way to disk.
@@ -480,7 +483,9 @@ pub(super) fn write_chunks(
             .expect("the runner writes only its own chunks");
         debug_assert_eq!(id.rows, p.records.len() as u64);
         let mut kv = id.to_key_values(&manifest.experiment_toml, manifest.git_revision.as_deref());
-        kv.push(integrity::RowHasher::key_value(&batch, &kv));
+        kv.push(crate::store::row_checksum::RowHasher::key_value(
+            &batch, &kv,
+        ));
         let tmp = sink::TempPart::write(&path, dir, &batch, kv)?;
         let entry = LedgerEntry {
             chunk: p.chunk,
@@ -493,10 +498,12 @@ pub(super) fn write_chunks(
             bytes: tmp.bytes,
             rows: id.rows,
         };
-        integrity::append_ledger(dir, &shard, &entry).map_err(|source| RunnerError::Io {
-            what: "appending to the ledger",
-            path: dir.join(shard.ledger_file()),
-            source,
+        crate::store::ledger::append_ledger(dir, &shard, &entry).map_err(|source| {
+            RunnerError::Io {
+                what: "appending to the ledger",
+                path: dir.join(shard.ledger_file()),
+                source,
+            }
         })?;
         tmp.commit(&path)?;
         obs.on_part(p.chunk, id.rows);

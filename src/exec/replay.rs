@@ -109,11 +109,12 @@ pub fn replay(
             message: e.to_string(),
         })?;
     let (m, part, chunk) = locate(dir, &manifests, run_id)?;
-    let ledger =
-        integrity::read_ledger(dir, &m.shard_name()).map_err(|e| ReplayError::NotOnDisk {
+    let ledger = crate::store::ledger::read_ledger(dir, &m.shard_name()).map_err(|e| {
+        ReplayError::NotOnDisk {
             run_id,
             why: e.to_string(),
-        })?;
+        }
+    })?;
     integrity::verify_part(&part, m, chunk, &ledger, Verify::Full).map_err(|why| {
         ReplayError::NotOnDisk {
             run_id,

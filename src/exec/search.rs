@@ -640,9 +640,9 @@ fn write_part(
         ),
         kv("skidlab.version", env!("CARGO_PKG_VERSION")),
     ];
-    for (k, v) in crate::store::integrity::experiment_text(&plan.source) {
+    for (k, v) in crate::store::identity::experiment_text(&plan.source) {
         meta.push(kv(
-            &format!("{}{k}", crate::store::integrity::KEY_PREFIX),
+            &format!("{}{k}", crate::store::identity::KEY_PREFIX),
             &v,
         ));
     }
@@ -678,7 +678,7 @@ fn replay_parts<A: Algorithm>(
             path: path.clone(),
             message,
         };
-        let (sha, _) = crate::store::integrity::sha256_file(&path)
+        let (sha, _) = crate::store::ledger::sha256_file(&path)
             .map_err(|e| corrupt(format!("cannot read it: {e}")))?;
         if sha != entry.sha256 {
             return Err(corrupt(format!(
@@ -802,7 +802,7 @@ pub fn check(dir: &Path, kind: &Kind) -> Result<Option<SearchCheck>, SearchError
     let mut bad = vec![];
     for e in &state.parts {
         let path = dir.join(crate::store::layout::RUNS_DIR).join(&e.file);
-        match crate::store::integrity::sha256_file(&path) {
+        match crate::store::ledger::sha256_file(&path) {
             Err(err) => bad.push((e.file.clone(), format!("cannot read it: {err}"))),
             Ok((sha, _)) if sha != e.sha256 => bad.push((
                 e.file.clone(),

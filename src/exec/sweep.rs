@@ -218,38 +218,28 @@ pub fn run_sweep(
     let round_index = opts.round.as_ref().map_or(0, |r| r.round);
     let id_at = shard_run_ids(opts);
 
-    let manifest_notes: Vec<String> = manifest
-        .chunk_runs_note(&dir.join(opts.shard_name().manifest_file()))
-        .into_iter()
-        .collect();
-    let mut moved_aside = vec![];
-    let Some(done) = verified_chunks(dir, &manifest, interrupt, &mut moved_aside)? else {
-        // Stopped while verifying the parts already there.
-        let wall_s = t0.elapsed().as_secs_f64();
-        let interrupted = true;
-        return Ok(SweepReport {
-            shard_runs,
-            interrupted,
-            moved_aside,
-            manifest_notes,
-            wall_s,
-            ..Default::default()
-        });
-    };
-    let skipped: u64 = done.values().map(|d| d.rows).sum();
-    let on_disk = tallies_on_disk(plan, &done);
-    obs.on_start(&StartInfo::of(shard_runs, skipped, &on_disk));
-    let trace_ids = trace_ids(plan, opts)?;
-    let pool = thread_pool(opts)?;
+    let manifest_path = dir.join(opts.shard_name().manifest_file());
     let mut report = SweepReport {
         shard_runs,
-        skipped,
-        moved_aside,
-        manifest_notes,
+        manifest_notes: manifest
+            .chunk_runs_note(&manifest_path)
+            .into_iter()
+            .collect(),
         by_controller: ControllerTally::for_plan(plan),
-        on_disk,
         ..Default::default()
     };
+    let Some(done) = verified_chunks(dir, &manifest, interrupt, &mut report.moved_aside)? else {
+        // Stopped while verifying the parts already there.
+        report.interrupted = true;
+        report.wall_s = t0.elapsed().as_secs_f64();
+        return Ok(report);
+    };
+    report.skipped = done.values().map(|d| d.rows).sum();
+    report.on_disk = tallies_on_disk(plan, &done);
+    let skipped = report.skipped;
+    obs.on_start(&StartInfo::of(shard_runs, skipped, &report.on_disk));
+    let trace_ids = trace_ids(plan, opts)?;
+    let pool = thread_pool(opts)?;
     // Simulation and output overlap: a writer thread writes chunk c (traces, part file, then
     // the manifest that counts it) while the pool simulates chunk c + 1. At most one finished
     // chunk waits in the channel, so memory stays bounded by two chunks.
@@ -280,11 +270,7 @@ pub fn run_sweep(
     })?;
     report.simulated = written - skipped;
     report.complete = written == shard_runs;
-    record_end(
-        manifest_out,
-        &dir.join(opts.shard_name().manifest_file()),
-        &report,
-    )?;
+    record_end(manifest_out, &manifest_path, &report)?;
     report.wall_s = t0.elapsed().as_secs_f64();
     Ok(report)
 }

@@ -189,9 +189,10 @@ pub fn shard_states(set: &SweepSet, c: &Completeness) -> Vec<ShardState> {
         .iter()
         .map(|(path, m)| {
             let dir = path.parent().unwrap_or(Path::new("."));
-            let writer = crate::store::integrity::lock_holder(
-                &crate::store::layout::shard_lock_path(dir, &m.shard_name()),
-            );
+            let writer = crate::store::lock::lock_holder(&crate::store::layout::shard_lock_path(
+                dir,
+                &m.shard_name(),
+            ));
             // An adaptive sweep accounts for each round's shards apart.
             let c = match m.shard_name().round {
                 Some(r) => c

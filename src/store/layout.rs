@@ -229,3 +229,44 @@ pub fn open_regular(path: &std::path::Path) -> std::io::Result<std::fs::File> {
         format!("not a regular file ({what})"),
     ))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn part_names_parse_and_reject_lookalikes() {
+        assert_eq!(
+            parse_part_name("part-s0002of0016-c000031.parquet"),
+            Some((ShardName::plain(2, 16), 31))
+        );
+        assert_eq!(
+            parse_part_name("part-s12345of20000-c1234567.parquet"),
+            Some((ShardName::plain(12345, 20000), 1234567))
+        );
+        let in_round = ShardName {
+            round: Some(7),
+            index: 1,
+            count: 3,
+        };
+        assert_eq!(
+            parse_part_name("part-r0007-s0001of0003-c000002.parquet"),
+            Some((in_round, 2))
+        );
+        assert_eq!(
+            parse_part_name(&format!("{}000002.parquet", in_round.part_prefix())),
+            Some((in_round, 2))
+        );
+        for bad in [
+            "part-s1of2-c3.parq",
+            "part-sXof0002-c000001.parquet",
+            "part-s0001of0002.parquet",
+            "part-r-s0001of0002-c000001.parquet",
+            "part-rx1-s0001of0002-c000001.parquet",
+            "part-r0001s0001of0002-c000001.parquet",
+            "x.parquet",
+        ] {
+            assert_eq!(parse_part_name(bad), None, "{bad}");
+        }
+    }
+}

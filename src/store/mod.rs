@@ -3,9 +3,13 @@
 //! trace files. It knows the plan (to name what a directory must hold) but not how runs are made.
 
 pub mod dataset;
+pub mod identity;
 pub mod integrity;
 pub mod layout;
+pub mod ledger;
+pub mod lock;
 pub mod manifest;
+pub mod row_checksum;
 pub mod shard;
 pub mod sink;
 pub mod sweep_set;

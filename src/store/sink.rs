@@ -110,7 +110,7 @@ impl TempPart {
             source,
         };
         let mut w = ArrowWriter::try_new(
-            crate::store::integrity::HashingWriter::new(file),
+            crate::store::ledger::HashingWriter::new(file),
             batch.schema(),
             Some(props),
         )

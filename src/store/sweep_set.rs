@@ -307,11 +307,12 @@ impl Walk {
             .collect();
         let mut ledgers = BTreeMap::new();
         for m in &here {
-            let l =
-                integrity::read_ledger(dir, &m.shard_name()).map_err(|e| DatasetError::Read {
+            let l = crate::store::ledger::read_ledger(dir, &m.shard_name()).map_err(|e| {
+                DatasetError::Read {
                     path: dir.join(m.shard_name().ledger_file()),
                     source: Box::new(e),
-                })?;
+                }
+            })?;
             ledgers.insert(m.shard_index, l);
         }
         for f in dataset::part_files(dir)? {
@@ -389,7 +390,7 @@ impl Walk {
             .or_insert_with(|| ((*pm).clone(), BTreeMap::new()));
         // The runs it must hold by its own manifest's chunk size (`None`: no such chunk, which
         // verification reports).
-        let span = integrity::PartIdentity::expected(pm, c).map(|id| {
+        let span = crate::store::identity::PartIdentity::expected(pm, c).map(|id| {
             let lo = c * id.chunk_runs;
             (lo, lo + id.rows)
         });
