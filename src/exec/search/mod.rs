@@ -12,15 +12,21 @@
 //! (killed between the two) is redone and replaced. [`find_job`] rebuilds any run's input the
 //! same way, for `replay`.
 
+mod set;
+mod state;
+
+pub use set::{check, check_set, read_set, SearchCheck};
+pub use state::{read_state, CellState, PartEntry, SearchState};
+use state::{open_state, read_margins, write_part, write_state};
+
 use super::error::RunnerError;
-use super::record::{self, RunRecord};
+use super::record::RunRecord;
 use crate::experiment::{Plan, RunSpec};
 use crate::seeds;
 use crate::sim;
-use crate::store::sink;
 use rayon::prelude::*;
 use serde::de::DeserializeOwned;
-use serde::{Deserialize, Serialize};
+use serde::Serialize;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -41,74 +47,6 @@ pub struct Kind {
     pub part_tag: &'static str,
     /// Seeds of the cells' algorithms come from this purpose's stream.
     pub purpose: seeds::Purpose,
-}
-
-/// What a state file holds: `M` the method's settings (flattened into the top level), `E` a
-/// cell's result.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct SearchState<M, E> {
-    pub format: String,
-    pub experiment_name: String,
-    /// The experiment's identity ([`crate::experiment::Plan::hash`]).
-    pub experiment_hash: String,
-    /// What `experiment_hash` hashes: lets a mismatch name the fields that differ.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub experiment_identity: Option<serde_json::Value>,
-    pub experiment_toml: String,
-    /// As a string: JSON readers outside Rust lose integers above 2⁵³.
-    pub master_seed: String,
-    pub skidlab_version: String,
-    pub schema_version: u32,
-    /// "running", "interrupted" or "complete".
-    pub status: String,
-    /// The shard `K/N` of the cells this directory holds (cell `c` belongs to shard
-    /// `c mod N + 1`); "1/1" for all.
-    #[serde(default = "whole")]
-    pub shard: String,
-    #[serde(flatten)]
-    pub method: M,
-    /// Every part, in the order written (batch step 0, 1, …).
-    pub parts: Vec<PartEntry>,
-    pub cells: Vec<CellState<E>>,
-    /// Runs in the parts.
-    pub runs: u64,
-    /// Wall time of the runs, s, summed over sessions.
-    pub wall_s: f64,
-}
-
-fn whole() -> String {
-    "1/1".into()
-}
-
-/// One part: all cells' points of one batch step.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct PartEntry {
-    pub step: u64,
-    pub file: String,
-    pub rows: u64,
-    pub sha256: String,
-    pub bytes: u64,
-}
-
-/// One cell.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct CellState<E> {
-    /// Its index among the plan's cells (grid-major), which decides its shard.
-    #[serde(default)]
-    pub cell: u64,
-    pub grid_index: u64,
-    pub controller: String,
-    /// Its grid axis values, `key=value`.
-    pub grid: Vec<String>,
-    /// The algorithm's inputs per point.
-    pub dims: u64,
-    /// The seed its algorithm draws from (a string, as `master_seed`).
-    pub seed: String,
-    /// The result, once final.
-    pub result: Option<E>,
-    /// The directory it was read from (set by [`read_set`]; not stored).
-    #[serde(skip)]
-    pub dir: Option<PathBuf>,
 }
 
 /// Errors of a search run.
@@ -455,125 +393,6 @@ fn simulate_task(task: &[Job]) -> Vec<sim::RunMetrics> {
     }
 }
 
-/// The part file of batch step `step`.
-fn part_path(dir: &Path, kind: &Kind, step: u64) -> PathBuf {
-    dir.join(crate::store::layout::RUNS_DIR)
-        .join(format!("part-{}-b{step:06}.parquet", kind.part_tag))
-}
-
-/// Read `kind`'s state file, if `dir` has one.
-pub fn read_state<M: DeserializeOwned, E: DeserializeOwned>(
-    dir: &Path,
-    kind: &Kind,
-) -> Result<Option<SearchState<M, E>>, SearchError> {
-    let path = dir.join(kind.state_file);
-    let mut text = String::new();
-    match crate::store::layout::open_regular(&path)
-        .and_then(|mut f| std::io::Read::read_to_string(&mut f, &mut text))
-    {
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
-        Err(source) => {
-            return Err(RunnerError::Io {
-                what: "cannot read the search's state",
-                path,
-                source,
-            }
-            .into())
-        }
-        Ok(_) => {}
-    }
-    serde_json::from_str(&text)
-        .map(Some)
-        .map_err(|e| SearchError::Corrupt {
-            path,
-            message: format!("not a {} state file: {e}", kind.name),
-        })
-}
-
-fn write_state<M: Serialize, E: Serialize>(
-    dir: &Path,
-    kind: &Kind,
-    state: &SearchState<M, E>,
-) -> Result<(), SearchError> {
-    sink::write_bytes_atomic(
-        &dir.join(kind.state_file),
-        &serde_json::to_vec_pretty(state).expect("the state serialises"),
-    )
-    .map_err(|e| SearchError::Runner(e.into()))
-}
-
-/// The state in `opts.out_dir`: this experiment's (with `--resume`), or a fresh one.
-fn open_state<A: Algorithm, M, E>(
-    plan: &Plan,
-    kind: &Kind,
-    method: M,
-    opts: &SearchOptions,
-    cells: &[Cell<A>],
-) -> Result<SearchState<M, E>, SearchError>
-where
-    M: DeserializeOwned,
-    E: DeserializeOwned,
-{
-    let dir = &opts.out_dir;
-    match read_state::<M, E>(dir, kind)? {
-        Some(s) if s.skidlab_version != env!("CARGO_PKG_VERSION") => Err(SearchError::Version {
-            dir: dir.clone(),
-            found: s.skidlab_version,
-            ours: env!("CARGO_PKG_VERSION"),
-        }),
-        Some(s) if s.experiment_hash != plan.hash => Err(SearchError::Mismatch {
-            dir: dir.clone(),
-            differences: crate::experiment::identity::describe_differences(
-                s.experiment_identity.as_ref(),
-                Some(&plan.identity()),
-            ),
-            found: s.experiment_hash,
-            ours: plan.hash.clone(),
-        }),
-        Some(s) if s.shard != opts.shard.describe() => Err(SearchError::OtherShard {
-            dir: dir.clone(),
-            found: s.shard,
-            ours: opts.shard.describe(),
-        }),
-        Some(s) if !opts.resume => Err(SearchError::Exists {
-            kind: kind.name,
-            dir: dir.clone(),
-            name: s.experiment_name,
-            status: s.status,
-        }),
-        Some(s) => Ok(s),
-        None => Ok(SearchState {
-            format: kind.format.into(),
-            experiment_name: plan.name.clone(),
-            experiment_hash: plan.hash.clone(),
-            experiment_identity: crate::experiment::identity::for_storage(plan),
-            experiment_toml: plan.source.clone(),
-            master_seed: plan.seed.to_string(),
-            skidlab_version: env!("CARGO_PKG_VERSION").into(),
-            schema_version: record::SCHEMA_VERSION,
-            status: "running".into(),
-            shard: opts.shard.describe(),
-            method,
-            parts: vec![],
-            cells: cells
-                .iter()
-                .map(|c| CellState {
-                    cell: c.place.index(plan),
-                    grid_index: c.place.grid_index,
-                    controller: plan.controllers[c.place.controller].name().into(),
-                    grid: grid_labels(plan, c.place.grid_index),
-                    dims: c.algo.dims() as u64,
-                    seed: c.algo.seed().to_string(),
-                    result: None,
-                    dir: None,
-                })
-                .collect(),
-            runs: 0,
-            wall_s: 0.0,
-        }),
-    }
-}
-
 /// Give each open cell its points' `g` (jobs were laid out cell by cell, in `open`'s order).
 fn feed<A: Algorithm>(
     plan: &Plan,
@@ -611,55 +430,6 @@ fn record_results<A: Algorithm, M>(
             s.result = Some(c.algo.result(plan, c.place));
         }
     }
-}
-
-/// Write one step's rows as a part (temporary, synced, renamed) and return its entry.
-fn write_part(
-    plan: &Plan,
-    kind: &Kind,
-    dir: &Path,
-    step: u64,
-    counters: &[record::PlanColumn],
-    records: &[RunRecord],
-) -> Result<PartEntry, SearchError> {
-    let batch = record::to_batch(counters, records).map_err(|source| RunnerError::Batch {
-        path: dir.to_path_buf(),
-        source,
-    })?;
-    let path = part_path(dir, kind, step);
-    let kv =
-        |k: &str, v: &str| parquet::file::metadata::KeyValue::new(k.to_string(), v.to_string());
-    let mut meta = vec![
-        kv("skidlab.experiment_hash", &plan.hash),
-        kv("skidlab.experiment_name", &plan.name),
-        kv("skidlab.master_seed", &plan.seed.to_string()),
-        kv(&format!("skidlab.{}_step", kind.section), &step.to_string()),
-        kv(
-            "skidlab.schema_version",
-            &record::SCHEMA_VERSION.to_string(),
-        ),
-        kv("skidlab.version", env!("CARGO_PKG_VERSION")),
-    ];
-    for (k, v) in crate::store::identity::experiment_text(&plan.source) {
-        meta.push(kv(
-            &format!("{}{k}", crate::store::identity::KEY_PREFIX),
-            &v,
-        ));
-    }
-    let tmp = sink::TempPart::write(&path, dir, &batch, meta).map_err(RunnerError::from)?;
-    let entry = PartEntry {
-        step,
-        file: path
-            .file_name()
-            .unwrap_or_default()
-            .to_string_lossy()
-            .into_owned(),
-        rows: records.len() as u64,
-        sha256: tmp.sha256.clone(),
-        bytes: tmp.bytes,
-    };
-    tmp.commit(&path).map_err(RunnerError::from)?;
-    Ok(entry)
 }
 
 /// Feed the parts `parts` on disk back into the cells, in order: each part's hash must match
@@ -723,26 +493,6 @@ fn replay_parts<A: Algorithm>(
     Ok(runs)
 }
 
-/// (run_id, margin_m) of a part, sorted by run id.
-fn read_margins(path: &Path) -> Result<Vec<(u64, f64)>, crate::store::dataset::DatasetError> {
-    use crate::store::dataset::{cell, for_each_batch, Cell};
-    let mut out = vec![];
-    for_each_batch(path, Some(&["run_id", "margin_m"]), |b| {
-        let (id, m) = (
-            b.column_by_name("run_id").expect("projected"),
-            b.column_by_name("margin_m").expect("projected"),
-        );
-        for r in 0..b.num_rows() {
-            if let (Cell::U64(i), Cell::F64(g)) = (cell(id.as_ref(), r), cell(m.as_ref(), r)) {
-                out.push((i, g));
-            }
-        }
-        Ok(())
-    })?;
-    out.sort_by_key(|r| r.0);
-    Ok(out)
-}
-
 /// The run `wanted` of the search in `dir` with its input, rebuilt by replaying the cells'
 /// algorithms on the parts on disk up to it. `None` if no part holds that run.
 pub fn find_job<A: Algorithm>(
@@ -772,212 +522,4 @@ pub fn find_job<A: Algorithm>(
         replay_parts(plan, dir, &parts[k..k + 1], &mut cells)?;
     }
     Ok(None)
-}
-
-/// What `check` reports of a search directory.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct SearchCheck {
-    /// "rare-event" or "worst-case".
-    pub kind: String,
-    pub experiment_name: String,
-    /// The state file's status ("running", "interrupted", "complete").
-    pub status: String,
-    pub parts: u64,
-    /// Parts whose bytes differ from their record, with why.
-    pub bad_parts: Vec<(String, String)>,
-    pub runs: u64,
-    pub cells: u64,
-    /// Cells whose result is final.
-    pub cells_done: u64,
-    /// Every part intact and every cell's result final.
-    pub complete: bool,
-}
-
-/// Verify every part of the search in `dir` against its recorded SHA-256. `None` if `dir`
-/// holds no search of `kind`.
-pub fn check(dir: &Path, kind: &Kind) -> Result<Option<SearchCheck>, SearchError> {
-    let Some(state) = read_state::<serde::de::IgnoredAny, serde::de::IgnoredAny>(dir, kind)? else {
-        return Ok(None);
-    };
-    let mut bad = vec![];
-    for e in &state.parts {
-        let path = dir.join(crate::store::layout::RUNS_DIR).join(&e.file);
-        match crate::store::ledger::sha256_file(&path) {
-            Err(err) => bad.push((e.file.clone(), format!("cannot read it: {err}"))),
-            Ok((sha, _)) if sha != e.sha256 => bad.push((
-                e.file.clone(),
-                format!("SHA-256 {sha}, recorded {}", e.sha256),
-            )),
-            Ok(_) => {}
-        }
-    }
-    let cells_done = state.cells.iter().filter(|c| c.result.is_some()).count() as u64;
-    let cells = state.cells.len() as u64;
-    Ok(Some(SearchCheck {
-        kind: kind.name.into(),
-        experiment_name: state.experiment_name.clone(),
-        complete: bad.is_empty() && cells_done == cells && state.status == "complete",
-        status: state.status,
-        parts: state.parts.len() as u64,
-        bad_parts: bad,
-        runs: state.runs,
-        cells,
-        cells_done,
-    }))
-}
-
-/// The search directories `dirs` (one per shard, or one for all) read as one: their cells in
-/// plan order, runs and wall time summed. `Ok(None)` if the first holds no search of `kind`.
-/// All must be shards of one experiment, each shard once; the merged status is "complete"
-/// only when every shard is there and complete, and names the missing shards otherwise.
-pub fn read_set<M, E>(
-    dirs: &[PathBuf],
-    kind: &Kind,
-) -> Result<Option<SearchState<M, E>>, SearchError>
-where
-    M: DeserializeOwned,
-    E: DeserializeOwned,
-{
-    let mut states = vec![];
-    for (k, dir) in dirs.iter().enumerate() {
-        match read_state::<M, E>(dir, kind)? {
-            Some(mut s) => {
-                for c in &mut s.cells {
-                    c.dir = Some(dir.clone());
-                }
-                states.push((dir, s))
-            }
-            None if k == 0 => return Ok(None),
-            None => {
-                return Err(SearchError::NotInSet {
-                    dir: dir.clone(),
-                    kind: kind.name,
-                })
-            }
-        }
-    }
-    let (first_dir, mut merged) = states.remove(0);
-    if states.is_empty() && merged.shard == "1/1" {
-        return Ok(Some(merged));
-    }
-    let several = !states.is_empty();
-    let shard_of = |dir: &Path, s: &str| {
-        crate::store::Shard::parse(s).map_err(|e| SearchError::Corrupt {
-            path: dir.join(kind.state_file),
-            message: format!("its shard: {e}"),
-        })
-    };
-    let count = shard_of(first_dir, &merged.shard)?.count;
-    let mut seen = vec![None::<&Path>; count as usize];
-    seen[shard_of(first_dir, &merged.shard)?.index as usize - 1] = Some(first_dir);
-    let mut complete = merged.status == "complete";
-    for (dir, s) in states {
-        let sh = shard_of(dir, &s.shard)?;
-        check_member(first_dir, &merged, dir, &s, sh, &mut seen)?;
-        complete &= s.status == "complete";
-        merged.runs += s.runs;
-        merged.wall_s += s.wall_s;
-        merged.cells.extend(s.cells);
-    }
-    merged.cells.sort_by_key(|c| c.cell);
-    let missing: Vec<String> = (0..count)
-        .filter(|k| seen[*k as usize].is_none())
-        .map(|k| format!("{}/{count}", k + 1))
-        .collect();
-    if several {
-        // The merged state stands for no one directory's parts.
-        merged.parts.clear();
-    }
-    if missing.is_empty() {
-        merged.shard = "1/1".into();
-    }
-    merged.status = match (missing.is_empty(), complete) {
-        (true, true) => "complete".into(),
-        (true, false) => "running".into(),
-        (false, _) => format!("incomplete: shard(s) {} missing", missing.join(", ")),
-    };
-    Ok(Some(merged))
-}
-
-/// Whether state `s` (shard `sh`, from `dir`) belongs in the set that `first` (from
-/// `first_dir`) opened: the same experiment and N, a shard not yet seen (marked in `seen`).
-fn check_member<'a, M, E>(
-    first_dir: &Path,
-    first: &SearchState<M, E>,
-    dir: &'a Path,
-    s: &SearchState<M, E>,
-    sh: crate::store::Shard,
-    seen: &mut [Option<&'a Path>],
-) -> Result<(), SearchError> {
-    if s.experiment_hash != first.experiment_hash {
-        return Err(SearchError::Mismatch {
-            dir: dir.to_path_buf(),
-            found: s.experiment_hash.clone(),
-            ours: first.experiment_hash.clone(),
-            differences: crate::experiment::identity::describe_differences(
-                s.experiment_identity.as_ref(),
-                first.experiment_identity.as_ref(),
-            ),
-        });
-    }
-    if sh.count != seen.len() as u64 {
-        return Err(SearchError::SetShards {
-            message: format!(
-                "{} holds shard {} but {} holds shard {}: the shards of one run share their N",
-                dir.display(),
-                s.shard,
-                first_dir.display(),
-                first.shard
-            ),
-        });
-    }
-    if let Some(other) = seen[sh.index as usize - 1] {
-        return Err(SearchError::SetShards {
-            message: format!(
-                "{} and {} both hold shard {}: name each shard's directory once",
-                other.display(),
-                dir.display(),
-                s.shard
-            ),
-        });
-    }
-    seen[sh.index as usize - 1] = Some(dir);
-    Ok(())
-}
-
-/// [`check`] over the shards `dirs` of one search: every part of each, and whether the set
-/// holds every shard once. `None` if the first holds no search of `kind`.
-pub fn check_set(dirs: &[PathBuf], kind: &Kind) -> Result<Option<SearchCheck>, SearchError> {
-    let Some(merged) = read_set::<serde::de::IgnoredAny, serde::de::IgnoredAny>(dirs, kind)? else {
-        return Ok(None);
-    };
-    let mut all: Option<SearchCheck> = None;
-    for dir in dirs {
-        let mut c = check(dir, kind)?.expect("read_set read it");
-        if dirs.len() > 1 {
-            for (f, _) in &mut c.bad_parts {
-                *f = dir
-                    .join(crate::store::layout::RUNS_DIR)
-                    .join(&*f)
-                    .display()
-                    .to_string();
-            }
-        }
-        all = Some(match all {
-            None => c,
-            Some(mut a) => {
-                a.parts += c.parts;
-                a.runs += c.runs;
-                a.cells += c.cells;
-                a.cells_done += c.cells_done;
-                a.bad_parts.extend(c.bad_parts);
-                a.complete &= c.complete;
-                a
-            }
-        });
-    }
-    let mut all = all.expect("at least one directory");
-    all.status = merged.status;
-    all.complete &= all.status == "complete";
-    Ok(Some(all))
 }

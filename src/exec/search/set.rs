@@ -1,0 +1,216 @@
+//! The shards of one search read as one (their cells merged in plan order), and `check` of a
+//! search directory or set: every part against its recorded SHA-256.
+
+use super::state::{read_state, SearchState};
+use super::{Kind, SearchError};
+use serde::de::DeserializeOwned;
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+
+/// What `check` reports of a search directory.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct SearchCheck {
+    /// "rare-event" or "worst-case".
+    pub kind: String,
+    pub experiment_name: String,
+    /// The state file's status ("running", "interrupted", "complete").
+    pub status: String,
+    pub parts: u64,
+    /// Parts whose bytes differ from their record, with why.
+    pub bad_parts: Vec<(String, String)>,
+    pub runs: u64,
+    pub cells: u64,
+    /// Cells whose result is final.
+    pub cells_done: u64,
+    /// Every part intact and every cell's result final.
+    pub complete: bool,
+}
+
+/// Verify every part of the search in `dir` against its recorded SHA-256. `None` if `dir`
+/// holds no search of `kind`.
+pub fn check(dir: &Path, kind: &Kind) -> Result<Option<SearchCheck>, SearchError> {
+    let Some(state) = read_state::<serde::de::IgnoredAny, serde::de::IgnoredAny>(dir, kind)? else {
+        return Ok(None);
+    };
+    let mut bad = vec![];
+    for e in &state.parts {
+        let path = dir.join(crate::store::layout::RUNS_DIR).join(&e.file);
+        match crate::store::ledger::sha256_file(&path) {
+            Err(err) => bad.push((e.file.clone(), format!("cannot read it: {err}"))),
+            Ok((sha, _)) if sha != e.sha256 => bad.push((
+                e.file.clone(),
+                format!("SHA-256 {sha}, recorded {}", e.sha256),
+            )),
+            Ok(_) => {}
+        }
+    }
+    let cells_done = state.cells.iter().filter(|c| c.result.is_some()).count() as u64;
+    let cells = state.cells.len() as u64;
+    Ok(Some(SearchCheck {
+        kind: kind.name.into(),
+        experiment_name: state.experiment_name.clone(),
+        complete: bad.is_empty() && cells_done == cells && state.status == "complete",
+        status: state.status,
+        parts: state.parts.len() as u64,
+        bad_parts: bad,
+        runs: state.runs,
+        cells,
+        cells_done,
+    }))
+}
+
+/// The search directories `dirs` (one per shard, or one for all) read as one: their cells in
+/// plan order, runs and wall time summed. `Ok(None)` if the first holds no search of `kind`.
+/// All must be shards of one experiment, each shard once; the merged status is "complete"
+/// only when every shard is there and complete, and names the missing shards otherwise.
+pub fn read_set<M, E>(
+    dirs: &[PathBuf],
+    kind: &Kind,
+) -> Result<Option<SearchState<M, E>>, SearchError>
+where
+    M: DeserializeOwned,
+    E: DeserializeOwned,
+{
+    let mut states = vec![];
+    for (k, dir) in dirs.iter().enumerate() {
+        match read_state::<M, E>(dir, kind)? {
+            Some(mut s) => {
+                for c in &mut s.cells {
+                    c.dir = Some(dir.clone());
+                }
+                states.push((dir, s))
+            }
+            None if k == 0 => return Ok(None),
+            None => {
+                return Err(SearchError::NotInSet {
+                    dir: dir.clone(),
+                    kind: kind.name,
+                })
+            }
+        }
+    }
+    let (first_dir, mut merged) = states.remove(0);
+    if states.is_empty() && merged.shard == "1/1" {
+        return Ok(Some(merged));
+    }
+    let several = !states.is_empty();
+    let shard_of = |dir: &Path, s: &str| {
+        crate::store::Shard::parse(s).map_err(|e| SearchError::Corrupt {
+            path: dir.join(kind.state_file),
+            message: format!("its shard: {e}"),
+        })
+    };
+    let count = shard_of(first_dir, &merged.shard)?.count;
+    let mut seen = vec![None::<&Path>; count as usize];
+    seen[shard_of(first_dir, &merged.shard)?.index as usize - 1] = Some(first_dir);
+    let mut complete = merged.status == "complete";
+    for (dir, s) in states {
+        let sh = shard_of(dir, &s.shard)?;
+        check_member(first_dir, &merged, dir, &s, sh, &mut seen)?;
+        complete &= s.status == "complete";
+        merged.runs += s.runs;
+        merged.wall_s += s.wall_s;
+        merged.cells.extend(s.cells);
+    }
+    merged.cells.sort_by_key(|c| c.cell);
+    let missing: Vec<String> = (0..count)
+        .filter(|k| seen[*k as usize].is_none())
+        .map(|k| format!("{}/{count}", k + 1))
+        .collect();
+    if several {
+        // The merged state stands for no one directory's parts.
+        merged.parts.clear();
+    }
+    if missing.is_empty() {
+        merged.shard = "1/1".into();
+    }
+    merged.status = match (missing.is_empty(), complete) {
+        (true, true) => "complete".into(),
+        (true, false) => "running".into(),
+        (false, _) => format!("incomplete: shard(s) {} missing", missing.join(", ")),
+    };
+    Ok(Some(merged))
+}
+
+/// Whether state `s` (shard `sh`, from `dir`) belongs in the set that `first` (from
+/// `first_dir`) opened: the same experiment and N, a shard not yet seen (marked in `seen`).
+fn check_member<'a, M, E>(
+    first_dir: &Path,
+    first: &SearchState<M, E>,
+    dir: &'a Path,
+    s: &SearchState<M, E>,
+    sh: crate::store::Shard,
+    seen: &mut [Option<&'a Path>],
+) -> Result<(), SearchError> {
+    if s.experiment_hash != first.experiment_hash {
+        return Err(SearchError::Mismatch {
+            dir: dir.to_path_buf(),
+            found: s.experiment_hash.clone(),
+            ours: first.experiment_hash.clone(),
+            differences: crate::experiment::identity::describe_differences(
+                s.experiment_identity.as_ref(),
+                first.experiment_identity.as_ref(),
+            ),
+        });
+    }
+    if sh.count != seen.len() as u64 {
+        return Err(SearchError::SetShards {
+            message: format!(
+                "{} holds shard {} but {} holds shard {}: the shards of one run share their N",
+                dir.display(),
+                s.shard,
+                first_dir.display(),
+                first.shard
+            ),
+        });
+    }
+    if let Some(other) = seen[sh.index as usize - 1] {
+        return Err(SearchError::SetShards {
+            message: format!(
+                "{} and {} both hold shard {}: name each shard's directory once",
+                other.display(),
+                dir.display(),
+                s.shard
+            ),
+        });
+    }
+    seen[sh.index as usize - 1] = Some(dir);
+    Ok(())
+}
+
+/// [`check`] over the shards `dirs` of one search: every part of each, and whether the set
+/// holds every shard once. `None` if the first holds no search of `kind`.
+pub fn check_set(dirs: &[PathBuf], kind: &Kind) -> Result<Option<SearchCheck>, SearchError> {
+    let Some(merged) = read_set::<serde::de::IgnoredAny, serde::de::IgnoredAny>(dirs, kind)? else {
+        return Ok(None);
+    };
+    let mut all: Option<SearchCheck> = None;
+    for dir in dirs {
+        let mut c = check(dir, kind)?.expect("read_set read it");
+        if dirs.len() > 1 {
+            for (f, _) in &mut c.bad_parts {
+                *f = dir
+                    .join(crate::store::layout::RUNS_DIR)
+                    .join(&*f)
+                    .display()
+                    .to_string();
+            }
+        }
+        all = Some(match all {
+            None => c,
+            Some(mut a) => {
+                a.parts += c.parts;
+                a.runs += c.runs;
+                a.cells += c.cells;
+                a.cells_done += c.cells_done;
+                a.bad_parts.extend(c.bad_parts);
+                a.complete &= c.complete;
+                a
+            }
+        });
+    }
+    let mut all = all.expect("at least one directory");
+    all.status = merged.status;
+    all.complete &= all.status == "complete";
+    Ok(Some(all))
+}

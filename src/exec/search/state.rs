@@ -1,0 +1,268 @@
+//! A search directory on disk: its state file (settings, every part with its SHA-256, each
+//! cell's result once final) and its parts of ordinary run rows, one per batch step.
+
+use super::{grid_labels, Algorithm, Cell, Kind, SearchError, SearchOptions};
+use crate::exec::error::RunnerError;
+use crate::exec::record::{self, RunRecord};
+use crate::experiment::Plan;
+use crate::store::sink;
+use serde::de::DeserializeOwned;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// What a state file holds: `M` the method's settings (flattened into the top level), `E` a
+/// cell's result.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SearchState<M, E> {
+    pub format: String,
+    pub experiment_name: String,
+    /// The experiment's identity ([`crate::experiment::Plan::hash`]).
+    pub experiment_hash: String,
+    /// What `experiment_hash` hashes: lets a mismatch name the fields that differ.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub experiment_identity: Option<serde_json::Value>,
+    pub experiment_toml: String,
+    /// As a string: JSON readers outside Rust lose integers above 2⁵³.
+    pub master_seed: String,
+    pub skidlab_version: String,
+    pub schema_version: u32,
+    /// "running", "interrupted" or "complete".
+    pub status: String,
+    /// The shard `K/N` of the cells this directory holds (cell `c` belongs to shard
+    /// `c mod N + 1`); "1/1" for all.
+    #[serde(default = "whole")]
+    pub shard: String,
+    #[serde(flatten)]
+    pub method: M,
+    /// Every part, in the order written (batch step 0, 1, …).
+    pub parts: Vec<PartEntry>,
+    pub cells: Vec<CellState<E>>,
+    /// Runs in the parts.
+    pub runs: u64,
+    /// Wall time of the runs, s, summed over sessions.
+    pub wall_s: f64,
+}
+
+pub(super) fn whole() -> String {
+    "1/1".into()
+}
+
+/// One part: all cells' points of one batch step.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PartEntry {
+    pub step: u64,
+    pub file: String,
+    pub rows: u64,
+    pub sha256: String,
+    pub bytes: u64,
+}
+
+/// One cell.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CellState<E> {
+    /// Its index among the plan's cells (grid-major), which decides its shard.
+    #[serde(default)]
+    pub cell: u64,
+    pub grid_index: u64,
+    pub controller: String,
+    /// Its grid axis values, `key=value`.
+    pub grid: Vec<String>,
+    /// The algorithm's inputs per point.
+    pub dims: u64,
+    /// The seed its algorithm draws from (a string, as `master_seed`).
+    pub seed: String,
+    /// The result, once final.
+    pub result: Option<E>,
+    /// The directory it was read from (set by [`read_set`]; not stored).
+    #[serde(skip)]
+    pub dir: Option<PathBuf>,
+}
+
+/// The part file of batch step `step`.
+pub(super) fn part_path(dir: &Path, kind: &Kind, step: u64) -> PathBuf {
+    dir.join(crate::store::layout::RUNS_DIR)
+        .join(format!("part-{}-b{step:06}.parquet", kind.part_tag))
+}
+
+/// Read `kind`'s state file, if `dir` has one.
+pub fn read_state<M: DeserializeOwned, E: DeserializeOwned>(
+    dir: &Path,
+    kind: &Kind,
+) -> Result<Option<SearchState<M, E>>, SearchError> {
+    let path = dir.join(kind.state_file);
+    let mut text = String::new();
+    match crate::store::layout::open_regular(&path)
+        .and_then(|mut f| std::io::Read::read_to_string(&mut f, &mut text))
+    {
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+        Err(source) => {
+            return Err(RunnerError::Io {
+                what: "cannot read the search's state",
+                path,
+                source,
+            }
+            .into())
+        }
+        Ok(_) => {}
+    }
+    serde_json::from_str(&text)
+        .map(Some)
+        .map_err(|e| SearchError::Corrupt {
+            path,
+            message: format!("not a {} state file: {e}", kind.name),
+        })
+}
+
+pub(super) fn write_state<M: Serialize, E: Serialize>(
+    dir: &Path,
+    kind: &Kind,
+    state: &SearchState<M, E>,
+) -> Result<(), SearchError> {
+    sink::write_bytes_atomic(
+        &dir.join(kind.state_file),
+        &serde_json::to_vec_pretty(state).expect("the state serialises"),
+    )
+    .map_err(|e| SearchError::Runner(e.into()))
+}
+
+/// The state in `opts.out_dir`: this experiment's (with `--resume`), or a fresh one.
+pub(super) fn open_state<A: Algorithm, M, E>(
+    plan: &Plan,
+    kind: &Kind,
+    method: M,
+    opts: &SearchOptions,
+    cells: &[Cell<A>],
+) -> Result<SearchState<M, E>, SearchError>
+where
+    M: DeserializeOwned,
+    E: DeserializeOwned,
+{
+    let dir = &opts.out_dir;
+    match read_state::<M, E>(dir, kind)? {
+        Some(s) if s.skidlab_version != env!("CARGO_PKG_VERSION") => Err(SearchError::Version {
+            dir: dir.clone(),
+            found: s.skidlab_version,
+            ours: env!("CARGO_PKG_VERSION"),
+        }),
+        Some(s) if s.experiment_hash != plan.hash => Err(SearchError::Mismatch {
+            dir: dir.clone(),
+            differences: crate::experiment::identity::describe_differences(
+                s.experiment_identity.as_ref(),
+                Some(&plan.identity()),
+            ),
+            found: s.experiment_hash,
+            ours: plan.hash.clone(),
+        }),
+        Some(s) if s.shard != opts.shard.describe() => Err(SearchError::OtherShard {
+            dir: dir.clone(),
+            found: s.shard,
+            ours: opts.shard.describe(),
+        }),
+        Some(s) if !opts.resume => Err(SearchError::Exists {
+            kind: kind.name,
+            dir: dir.clone(),
+            name: s.experiment_name,
+            status: s.status,
+        }),
+        Some(s) => Ok(s),
+        None => Ok(SearchState {
+            format: kind.format.into(),
+            experiment_name: plan.name.clone(),
+            experiment_hash: plan.hash.clone(),
+            experiment_identity: crate::experiment::identity::for_storage(plan),
+            experiment_toml: plan.source.clone(),
+            master_seed: plan.seed.to_string(),
+            skidlab_version: env!("CARGO_PKG_VERSION").into(),
+            schema_version: record::SCHEMA_VERSION,
+            status: "running".into(),
+            shard: opts.shard.describe(),
+            method,
+            parts: vec![],
+            cells: cells
+                .iter()
+                .map(|c| CellState {
+                    cell: c.place.index(plan),
+                    grid_index: c.place.grid_index,
+                    controller: plan.controllers[c.place.controller].name().into(),
+                    grid: grid_labels(plan, c.place.grid_index),
+                    dims: c.algo.dims() as u64,
+                    seed: c.algo.seed().to_string(),
+                    result: None,
+                    dir: None,
+                })
+                .collect(),
+            runs: 0,
+            wall_s: 0.0,
+        }),
+    }
+}
+
+/// Write one step's rows as a part (temporary, synced, renamed) and return its entry.
+pub(super) fn write_part(
+    plan: &Plan,
+    kind: &Kind,
+    dir: &Path,
+    step: u64,
+    counters: &[record::PlanColumn],
+    records: &[RunRecord],
+) -> Result<PartEntry, SearchError> {
+    let batch = record::to_batch(counters, records).map_err(|source| RunnerError::Batch {
+        path: dir.to_path_buf(),
+        source,
+    })?;
+    let path = part_path(dir, kind, step);
+    let kv =
+        |k: &str, v: &str| parquet::file::metadata::KeyValue::new(k.to_string(), v.to_string());
+    let mut meta = vec![
+        kv("skidlab.experiment_hash", &plan.hash),
+        kv("skidlab.experiment_name", &plan.name),
+        kv("skidlab.master_seed", &plan.seed.to_string()),
+        kv(&format!("skidlab.{}_step", kind.section), &step.to_string()),
+        kv(
+            "skidlab.schema_version",
+            &record::SCHEMA_VERSION.to_string(),
+        ),
+        kv("skidlab.version", env!("CARGO_PKG_VERSION")),
+    ];
+    for (k, v) in crate::store::identity::experiment_text(&plan.source) {
+        meta.push(kv(
+            &format!("{}{k}", crate::store::identity::KEY_PREFIX),
+            &v,
+        ));
+    }
+    let tmp = sink::TempPart::write(&path, dir, &batch, meta).map_err(RunnerError::from)?;
+    let entry = PartEntry {
+        step,
+        file: path
+            .file_name()
+            .unwrap_or_default()
+            .to_string_lossy()
+            .into_owned(),
+        rows: records.len() as u64,
+        sha256: tmp.sha256.clone(),
+        bytes: tmp.bytes,
+    };
+    tmp.commit(&path).map_err(RunnerError::from)?;
+    Ok(entry)
+}
+
+/// (run_id, margin_m) of a part, sorted by run id.
+pub(super) fn read_margins(path: &Path) -> Result<Vec<(u64, f64)>, crate::store::dataset::DatasetError> {
+    use crate::store::dataset::{cell, for_each_batch, Cell};
+    let mut out = vec![];
+    for_each_batch(path, Some(&["run_id", "margin_m"]), |b| {
+        let (id, m) = (
+            b.column_by_name("run_id").expect("projected"),
+            b.column_by_name("margin_m").expect("projected"),
+        );
+        for r in 0..b.num_rows() {
+            if let (Cell::U64(i), Cell::F64(g)) = (cell(id.as_ref(), r), cell(m.as_ref(), r)) {
+                out.push((i, g));
+            }
+        }
+        Ok(())
+    })?;
+    out.sort_by_key(|r| r.0);
+    Ok(out)
+}
+
