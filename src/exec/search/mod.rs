@@ -16,8 +16,8 @@ mod set;
 mod state;
 
 pub use set::{check, check_set, read_set, SearchCheck};
-pub use state::{read_state, CellState, PartEntry, SearchState};
 use state::{open_state, read_margins, write_part, write_state};
+pub use state::{read_state, CellState, PartEntry, SearchState};
 
 use super::error::RunnerError;
 use super::record::RunRecord;

@@ -247,7 +247,9 @@ pub(super) fn write_part(
 }
 
 /// (run_id, margin_m) of a part, sorted by run id.
-pub(super) fn read_margins(path: &Path) -> Result<Vec<(u64, f64)>, crate::store::dataset::DatasetError> {
+pub(super) fn read_margins(
+    path: &Path,
+) -> Result<Vec<(u64, f64)>, crate::store::dataset::DatasetError> {
     use crate::store::dataset::{cell, for_each_batch, Cell};
     let mut out = vec![];
     for_each_batch(path, Some(&["run_id", "margin_m"]), |b| {
@@ -265,4 +267,3 @@ pub(super) fn read_margins(path: &Path) -> Result<Vec<(u64, f64)>, crate::store:
     out.sort_by_key(|r| r.0);
     Ok(out)
 }
-
