@@ -73,7 +73,7 @@ pub struct CellState<E> {
     pub seed: String,
     /// The result, once final.
     pub result: Option<E>,
-    /// The directory it was read from (set by [`read_set`]; not stored).
+    /// The directory it was read from (set by [`read_set`](super::read_set); not stored).
     #[serde(skip)]
     pub dir: Option<PathBuf>,
 }
