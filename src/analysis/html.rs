@@ -70,7 +70,7 @@ th{background:#f3f3f3}td.num{text-align:right;font-variant-numeric:tabular-nums}
 pre{background:#f6f6f6;padding:0.8em;overflow-x:auto;font-size:0.85em}figure{margin:1.5em 0}figure svg{max-width:100%;height:auto;border:1px solid #eee}
 figcaption{font-size:0.9em;color:#555}.meta td:first-child{font-weight:600}details{margin:0.6em 0}.note{color:#555;font-size:0.9em}.provisional{color:#b35900;font-weight:600;font-size:0.8em}
 table.summary td{white-space:nowrap}.wide{overflow-x:auto}
-@media print{body{max-width:none;margin:0;font-size:10pt}h2{break-after:avoid}table{font-size:8pt;break-inside:auto}tr{break-inside:avoid}figure{break-inside:avoid;margin:0.6em 0}figure svg{max-height:42vh;width:auto;border:none}pre{white-space:pre-wrap}}";
+@media print{body{max-width:none;margin:0;font-size:10pt}h2{break-after:avoid}table{font-size:8pt;break-inside:auto}.wide{overflow:visible}table.summary{font-size:6.5pt;width:100%}table.summary td,table.summary th{white-space:normal;padding:0.15em 0.3em}tr{break-inside:avoid}figure{break-inside:avoid;margin:0.6em 0}figure svg{max-height:42vh;width:auto;border:none}pre{white-space:pre-wrap}}";
 
 #[cfg(test)]
 mod tests {

@@ -5,11 +5,14 @@
   neither: no scripts, nothing fetched);
 - every figure is present and non-empty (each inline SVG has a size and drawn elements);
 - the screenshot shows the page (enough non-background pixels), and the PDF was written;
-- the report's statistics table equals `skidlab summarize DIR --format csv`, cell for cell.
+- the report's statistics table equals `skidlab summarize DIR --format csv`, cell for cell;
+- the PDF holds every cell of the summary table (a table cut at the page's edge loses its
+  right-hand columns from the print).
 
 Usage: check_report.py SKIDLAB REPORT.html SWEEP_DIR [--expect-figures N]
        check_report.py --self-test SKIDLAB   (a page with a fetch and a console error must fail)
-Standard library only, plus Debian's chromium (`apt-get install -y chromium`)."""
+Standard library, Debian's chromium (`apt-get install -y chromium`) and, for the PDF's text,
+PyMuPDF (analysis/requirements-checks.txt)."""
 import csv
 import html.parser
 import io
@@ -148,6 +151,16 @@ def png_ink(path):
     return ink / max(total, 1)
 
 
+def pdf_missing_cells(pdf, rows):
+    """The cells of `rows` with a word the PDF's text lacks (brackets and commas aside)."""
+    import pymupdf
+    strip = lambda t: t.strip("[](),")
+    words = set()
+    for p in pymupdf.open(pdf):
+        words.update(strip(t) for t in p.get_text().split())
+    return [c for row in rows for c in row if any(strip(t) and strip(t) not in words for t in c.split())]
+
+
 def check(skidlab, page, sweep, expect_figures):
     work = tempfile.mkdtemp()
     problems = []
@@ -173,6 +186,13 @@ def check(skidlab, page, sweep, expect_figures):
         if ink < 0.03:
             problems.append(f"the screenshot is nearly blank ({100 * ink:.1f} % ink)")
         print(f"screenshot: {100 * ink:.1f} % of pixels drawn")
+    if os.path.exists(pdf) and f.tables.get("summary"):
+        missing = pdf_missing_cells(pdf, f.tables["summary"])
+        if missing:
+            problems.append(f"the PDF lacks {len(missing)} cell(s) of the summary table (cut at the page edge?), "
+                            f"first {missing[:3]}")
+        else:
+            print(f"pdf: every cell of the summary table ({len(f.tables['summary'])} rows) is printed")
     if sweep:
         want = list(csv.reader(io.StringIO(subprocess.run(
             [skidlab, "summarize", sweep, "--format", "csv"], capture_output=True, text=True, check=True).stdout)))
