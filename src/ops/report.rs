@@ -149,7 +149,15 @@ fn provenance(set: &SweepSet, c: &Completeness) -> String {
         ),
         (
             "wall time",
-            format!("{busy} s summed over shards (from first start to last write of each)"),
+            // The manifests keep whole seconds: a quick sweep's span reads as 0.
+            format!(
+                "{} summed over shards (from first start to last write of each, to the second)",
+                if busy == 0 {
+                    "under 1 s".to_string()
+                } else {
+                    format!("{busy} s")
+                }
+            ),
         ),
     ];
     let mut out = String::from("<h2>Provenance</h2>\n<table class=\"meta\">\n");

@@ -72,6 +72,11 @@ fn the_report_is_self_contained_deterministic_and_complete() {
     ] {
         assert!(a.contains(section), "no {section:?}");
     }
+    // Manifests keep whole seconds: a sweep quicker than one is not "0 s".
+    assert!(
+        !a.contains("<td>0 s summed") && a.contains(" summed over shards"),
+        "wall time"
+    );
     // Heatmaps (with the colour bar), failure rate and RMS against an axis, the CDF, and two
     // figures per stored trace: 4 + 2 × 2 inline SVGs.
     assert_eq!(a.matches("<svg").count(), 8, "figures");
