@@ -6,12 +6,13 @@
 //! differences (over pairs where neither run failed). Otherwise they are independent:
 //! Newcombe's hybrid score interval, and Welch's t interval for the RMS means.
 
+use super::group::Key;
 use crate::stats::two_sample::{mcnemar_difference, newcombe_difference};
 use crate::stats::{mean_interval, t975, Z95};
 use crate::store::dataset::{self, Cell};
 use crate::store::sweep_set::{SweepSet, SweepSetError};
 use serde::Serialize;
-use std::collections::{BTreeMap, HashMap};
+use std::collections::BTreeMap;
 
 /// One cell of the comparison.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -49,17 +50,18 @@ struct Run {
     rms: f64,
 }
 
-/// A run's identity across two sweeps: its cell's values, its replicate and its seed.
-type RunKey = (Vec<String>, u64, u64);
+/// A run's identity across two sweeps: its cell's values, its replicate and its seed. Cells
+/// order as `summarize`'s groups do (numbers numerically).
+type RunKey = (Vec<Key>, u64, u64);
 
 /// One cell's runs in A, in B, and the pairs (A's run, B's run with the same key).
 type CellRuns = (Vec<Run>, Vec<Run>, Vec<(Run, Run)>);
 
 /// (cell values, replicate, seed) → run, for every verified part of `set`.
-fn runs(set: &SweepSet, by: &[String]) -> Result<HashMap<RunKey, Run>, SweepSetError> {
+fn runs(set: &SweepSet, by: &[String]) -> Result<BTreeMap<RunKey, Run>, SweepSetError> {
     let mut cols: Vec<&str> = by.iter().map(|s| s.as_str()).collect();
     cols.extend(["replicate", "seed", "failed", "rms_error_m"]);
-    let mut out = HashMap::new();
+    let mut out = BTreeMap::new();
     for f in set.part_files()? {
         dataset::for_each_batch(&f, Some(&cols), |b| {
             let arrays: Vec<_> = cols
@@ -69,9 +71,7 @@ fn runs(set: &SweepSet, by: &[String]) -> Result<HashMap<RunKey, Run>, SweepSetE
             let nb = by.len();
             for r in 0..b.num_rows() {
                 let get = |i: usize| dataset::cell(arrays[i].as_ref(), r);
-                let key: Vec<String> = (0..nb)
-                    .map(|i| super::group::Key::from_cell(get(i)).to_string())
-                    .collect();
+                let key: Vec<Key> = (0..nb).map(|i| Key::from_cell(get(i))).collect();
                 let (Cell::U64(rep), Cell::U64(seed), Cell::Bool(failed)) =
                     (get(nb), get(nb + 1), get(nb + 2))
                 else {
@@ -96,7 +96,7 @@ pub fn compare(
     by: &[String],
 ) -> Result<Vec<CompareRow>, SweepSetError> {
     let (ra, rb) = (runs(a, by)?, runs(b, by)?);
-    let mut cells: BTreeMap<Vec<String>, CellRuns> = BTreeMap::new();
+    let mut cells: BTreeMap<Vec<Key>, CellRuns> = BTreeMap::new();
     for (k, r) in &ra {
         let e = cells.entry(k.0.clone()).or_default();
         e.0.push(*r);
@@ -114,13 +114,7 @@ pub fn compare(
 }
 
 /// One cell's comparison.
-fn row(
-    by: &[String],
-    key: Vec<String>,
-    xa: &[Run],
-    xb: &[Run],
-    pairs: &[(Run, Run)],
-) -> CompareRow {
+fn row(by: &[String], key: Vec<Key>, xa: &[Run], xb: &[Run], pairs: &[(Run, Run)]) -> CompareRow {
     let rate = |x: &[Run]| x.iter().filter(|r| r.failed).count() as f64 / x.len().max(1) as f64;
     let ok_rms = |x: &[Run]| -> Vec<f64> {
         x.iter()
@@ -153,7 +147,11 @@ fn row(
         )
     };
     CompareRow {
-        cell: by.iter().cloned().zip(key).collect(),
+        cell: by
+            .iter()
+            .cloned()
+            .zip(key.iter().map(Key::to_string))
+            .collect(),
         method: if paired { "paired" } else { "independent" },
         runs_a: xa.len() as u64,
         runs_b: xb.len() as u64,

@@ -569,3 +569,53 @@ fn failure_axis_is_0_to_100_and_the_cdf_is_unconditional() {
         cdf.len()
     );
 }
+
+/// `compare` lists its cells in `summarize`'s order: numbers numerically (2 before 10), not as
+/// text, and the same table for the same sweeps every time.
+#[test]
+fn compare_orders_cells_as_summarize_does() {
+    use crate::common::{skidlab, text};
+    let t = tempfile::tempdir().unwrap();
+    let a = t.path().join("a");
+    let toml = TINY
+        .replace("horizon_s = 8.0", "horizon_s = 3.0")
+        .replace("replicates = 4", "replicates = 2")
+        .replace(
+            "delay_s = { values = [0.0, 0.01] }",
+            "noise_scale = [2.0, 10.0, 0.5]",
+        );
+    let p = Plan::from_toml(&toml, "tiny.toml").unwrap();
+    assert!(
+        run_sweep(&p, &SweepOptions::new(&a), &Quiet, &AtomicBool::new(false))
+            .unwrap()
+            .complete
+    );
+    let json = |args: &[&str]| -> serde_json::Value {
+        let o = skidlab().args(args).arg(&a).arg(&a).output().unwrap();
+        assert!(o.status.success(), "{}", text(&o));
+        serde_json::from_slice(&o.stdout).unwrap()
+    };
+    let cells = json(&["compare", "--format", "json"]);
+    let order: Vec<String> = cells["cells"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c["cell"].to_string())
+        .collect();
+    let noise: Vec<&str> = order
+        .iter()
+        .filter(|c| c.contains("lyapunov"))
+        .map(|c| {
+            ["0.5", "10", "2"]
+                .into_iter()
+                .find(|v| c.contains(&format!("\"{v}\"")))
+                .unwrap_or_else(|| panic!("{c}"))
+        })
+        .collect();
+    assert_eq!(noise, ["0.5", "2", "10"], "{order:?}");
+    assert_eq!(
+        json(&["compare", "--format", "json"]),
+        cells,
+        "the same table every time"
+    );
+}
