@@ -47,6 +47,8 @@ pub enum PartProblem {
         found_prefix: String,
         recorded_prefix: String,
     },
+    #[error("the shard's checksum ledger {ledger} is missing, and its bytes differ from what its own rows and metadata encode to from byte {offset} (corrupt: a column's statistics or the file's layout changed)")]
+    EncodingMismatch { ledger: String, offset: u64 },
     #[error("its content does not match the SHA-256 recorded when it was written (corrupt or replaced: {bytes} bytes hash to {sha_prefix}…, the ledger has {ledger_bytes} bytes, {ledger_sha_prefix}…)")]
     ContentMismatch {
         bytes: u64,

@@ -16,9 +16,9 @@ pub const ROWS_SHA256_KEY: &str = "rows_sha256";
 /// batches or encodes them; then the footer's key-value metadata and writer name. A part
 /// records it (`skidlab.rows_sha256`) so that it can still be checked on its own when its
 /// shard's ledger is gone: a flipped byte in its data changes a value (or stops the decoding),
-/// one in its metadata a text, and so the checksum. (Weaker than the ledger's SHA-256 of every
-/// byte in one way: bytes that change neither a value nor the metadata, such as a column's
-/// min/max statistics, are not covered; the ledger remains what `--resume` checks first.)
+/// one in its metadata a text, and so the checksum. Bytes that change neither (a column's
+/// min/max statistics, the page layout) are checked apart: a part written by this Parquet
+/// writer must be byte for byte what its rows and metadata encode to (see `check_own_rows`).
 #[derive(Debug, Default)]
 pub struct RowHasher {
     h: Sha256,
@@ -94,7 +94,8 @@ impl RowHasher {
 }
 
 /// A part whose shard ledger is gone, checked by the row checksum it records: `Ok` when its
-/// rows still hash to it, [`PartProblem::NoLedger`] when it records none (older parts).
+/// rows still hash to it and (written by this Parquet writer) its bytes are those its rows and
+/// metadata encode to; [`PartProblem::NoLedger`] when it records none (older parts).
 pub(super) fn check_own_rows(
     path: &Path,
     (kvs, created_by): (Option<&Vec<KeyValue>>, &str),
@@ -110,8 +111,10 @@ pub(super) fn check_own_rows(
         return Err(PartProblem::NoLedger { ledger });
     };
     let mut h = RowHasher::default();
+    let mut batches = vec![];
     crate::store::dataset::for_each_batch(path, None, |b| {
         h.update(b);
+        batches.push(b.clone());
         Ok(())
     })
     .map_err(|e| PartProblem::NotParquet {
@@ -124,6 +127,51 @@ pub(super) fn check_own_rows(
             ledger,
             found_prefix: found[..12].to_string(),
             recorded_prefix: recorded.chars().take(12).collect(),
+        });
+    }
+    if created_by == parquet::file::properties::DEFAULT_CREATED_BY {
+        same_bytes_as_encoded(path, &batches, kvs, ledger)?;
+    }
+    Ok(())
+}
+
+/// The rest of the file, which values and metadata do not show (a column's min/max
+/// statistics, page layout): this writer encodes the same rows and metadata to the same
+/// bytes, so a part it wrote must be exactly that encoding.
+fn same_bytes_as_encoded(
+    path: &Path,
+    batches: &[arrow_array::RecordBatch],
+    kvs: Option<&Vec<KeyValue>>,
+    ledger: String,
+) -> Result<(), PartProblem> {
+    // The writer adds the Arrow schema itself.
+    let metadata: Vec<KeyValue> = kvs
+        .into_iter()
+        .flatten()
+        .filter(|kv| kv.key != "ARROW:schema")
+        .cloned()
+        .collect();
+    let encoded = super::sink::encode_part(Vec::new(), batches, metadata).map_err(|e| {
+        PartProblem::NotParquet {
+            detail: e.to_string(),
+        }
+    })?;
+    let mut bytes = vec![];
+    super::layout::open_regular(path)
+        .and_then(|mut f| std::io::Read::read_to_end(&mut f, &mut bytes))
+        .map_err(|e| PartProblem::Unreadable {
+            what: "read",
+            detail: e.to_string(),
+        })?;
+    if bytes != encoded {
+        let at = bytes
+            .iter()
+            .zip(&encoded)
+            .position(|(a, b)| a != b)
+            .unwrap_or(bytes.len().min(encoded.len()));
+        return Err(PartProblem::EncodingMismatch {
+            ledger,
+            offset: at as u64,
         });
     }
     Ok(())

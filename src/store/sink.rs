@@ -97,26 +97,15 @@ impl TempPart {
         batch: &RecordBatch,
         metadata: Vec<parquet::file::metadata::KeyValue>,
     ) -> Result<(String, u64), SinkError> {
-        let props = properties_builder()
-            .set_key_value_metadata(Some(metadata))
-            .set_sorting_columns(Some(vec![parquet::file::metadata::SortingColumn {
-                column_idx: 0,
-                descending: false,
-                nulls_first: false,
-            }]))
-            .build();
-        let pq = |source| SinkError::Parquet {
+        let hw = encode_part(
+            crate::store::ledger::HashingWriter::new(file),
+            std::slice::from_ref(batch),
+            metadata,
+        )
+        .map_err(|source| SinkError::Parquet {
             path: tmp.to_path_buf(),
             source,
-        };
-        let mut w = ArrowWriter::try_new(
-            crate::store::ledger::HashingWriter::new(file),
-            batch.schema(),
-            Some(props),
-        )
-        .map_err(pq)?;
-        w.write(batch).map_err(pq)?;
-        let hw = w.into_inner().map_err(pq)?;
+        })?;
         let (file, sha256, bytes) = hw.finish();
         file.sync_all().map_err(|source| SinkError::Io {
             path: tmp.to_path_buf(),
@@ -133,6 +122,35 @@ impl TempPart {
         })?;
         sync_dir(path)
     }
+}
+
+/// A part's bytes: `batch` with key-value `metadata`, sorted by its first column (`run_id`),
+/// in skidlab's writer properties. Deterministic: the same rows and metadata encode to the
+/// same bytes, which is how a part is checked without its ledger
+/// ([`super::row_checksum`]).
+pub fn encode_part<W: std::io::Write + Send>(
+    out: W,
+    batches: &[RecordBatch],
+    metadata: Vec<parquet::file::metadata::KeyValue>,
+) -> Result<W, parquet::errors::ParquetError> {
+    let Some(first) = batches.first() else {
+        return Err(parquet::errors::ParquetError::General(
+            "a part holds at least one batch".into(),
+        ));
+    };
+    let props = properties_builder()
+        .set_key_value_metadata(Some(metadata))
+        .set_sorting_columns(Some(vec![parquet::file::metadata::SortingColumn {
+            column_idx: 0,
+            descending: false,
+            nulls_first: false,
+        }]))
+        .build();
+    let mut w = ArrowWriter::try_new(out, first.schema(), Some(props))?;
+    for b in batches {
+        w.write(b)?;
+    }
+    w.into_inner()
 }
 
 /// Write `batch` to `path` atomically: temp file, fsync, rename, fsync of the directory.

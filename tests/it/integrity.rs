@@ -1042,6 +1042,36 @@ fn a_deleted_ledger_keeps_the_parts_that_verify_by_their_own_checksum() {
         assert_detected_and_repaired(&a, &dir, &p, &pristine, &format!("no ledger, {label}"));
     }
 
+    // Ledger gone and the statistics changed while every value and key stays (what a lying
+    // min/max would do to a reader that prunes by them): found by re-encoding.
+    let dir = t.path().join("no-ledger-statistics");
+    copy_dir(&pristine, &dir);
+    std::fs::remove_file(dir.join(ledger)).unwrap();
+    let p = part(&dir, 2);
+    let mut bytes = std::fs::read(&p).unwrap();
+    let n = bytes.len();
+    let footer_len = u32::from_le_bytes(bytes[n - 8..n - 4].try_into().unwrap()) as usize;
+    let footer = n - 8 - footer_len..n - 8;
+    // Chunk 2 holds delay 0.01 only: its statistics say min = max = 0.01; make them say 0.02.
+    let (was, lie) = (0.01f64.to_le_bytes(), 0.02f64.to_le_bytes());
+    let mut lies = 0;
+    for i in footer.start..footer.end - 8 {
+        if bytes[i..i + 8] == was {
+            bytes[i..i + 8].copy_from_slice(&lie);
+            lies += 1;
+        }
+    }
+    assert!(lies >= 2, "{lies} statistics of delay_s found");
+    std::fs::write(&p, bytes).unwrap();
+    assert!(rows(&dir) == rows(&pristine), "the values are untouched");
+    let c = skidlab().args(["check", s(&dir)]).output().unwrap();
+    assert!(
+        text(&c).contains("differ from what its own rows and metadata encode to"),
+        "{}",
+        text(&c)
+    );
+    assert_detected_and_repaired(&a, &dir, &p, &pristine, "no ledger, statistics");
+
     // A part without its own checksum (as older builds wrote them) cannot be checked.
     let dir = t.path().join("no-ledger-old-part");
     copy_dir(&pristine, &dir);
@@ -1064,13 +1094,14 @@ fn strip_own_checksum(p: &Path) {
     use parquet::file::properties::WriterProperties;
     let builder =
         ParquetRecordBatchReaderBuilder::try_new(std::fs::File::open(p).unwrap()).unwrap();
+    // The writer adds the Arrow schema again itself.
     let kvs: Vec<_> = builder
         .metadata()
         .file_metadata()
         .key_value_metadata()
         .unwrap()
         .iter()
-        .filter(|kv| kv.key != "skidlab.rows_sha256")
+        .filter(|kv| kv.key != "skidlab.rows_sha256" && kv.key != "ARROW:schema")
         .cloned()
         .collect();
     let schema = builder.schema().clone();
