@@ -362,9 +362,10 @@ pub struct RunArgs {
     /// last line stay).
     #[arg(long, default_value_t = 60.0, value_name = "SECONDS")]
     pub log_every: f64,
-    /// Runs per Parquet part file (a new sweep only; resume keeps the manifest's).
-    #[arg(long, default_value_t = crate::exec::DEFAULT_CHUNK_RUNS, value_name = "N")]
-    pub chunk_runs: u64,
+    /// Runs per Parquet part file [default: 2048] (a new sweep only; resume keeps the
+    /// manifest's, and says so if N differs).
+    #[arg(long, value_name = "N")]
+    pub chunk_runs: Option<u64>,
     /// Also write the time series of these run ids (comma-separated) to DIR/traces/.
     #[arg(long, value_delimiter = ',', value_name = "IDS")]
     pub traces: Vec<u64>,

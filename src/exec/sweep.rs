@@ -130,6 +130,8 @@ impl SweepObserver for Quiet {}
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct SweepReport {
     pub shard_runs: u64,
+    /// Runs per part file of the shard (a resume keeps the one it began with).
+    pub chunk_runs: u64,
     /// Runs found already on disk (resume).
     pub skipped: u64,
     /// Runs simulated now.
@@ -221,6 +223,7 @@ pub fn run_sweep(
     let manifest_path = dir.join(opts.shard_name().manifest_file());
     let mut report = SweepReport {
         shard_runs,
+        chunk_runs: chunk,
         manifest_notes: manifest
             .chunk_runs_note(&manifest_path)
             .into_iter()

@@ -89,6 +89,21 @@ pub fn report(
 }
 
 /// What produced the rows: the experiment, the builds, the counts, the shards, the time.
+/// The shards' busy time, summed: each from its start to its last write.
+fn wall_time(ms: &[(std::path::PathBuf, Manifest)]) -> String {
+    let busy: u64 = ms
+        .iter()
+        .map(|(_, m)| m.updated_unix_s.saturating_sub(m.started_unix_s))
+        .sum();
+    // The manifests keep whole seconds: a quick sweep's span reads as 0.
+    let busy = if busy == 0 {
+        "under 1 s".to_string()
+    } else {
+        format!("{busy} s")
+    };
+    format!("{busy} summed over shards (from first start to last write of each, to the second)")
+}
+
 fn provenance(set: &SweepSet, c: &Completeness) -> String {
     let m = set.manifest();
     let ms = &set.manifests;
@@ -104,10 +119,6 @@ fn provenance(set: &SweepSet, c: &Completeness) -> String {
     };
     let started = ms.iter().map(|(_, m)| m.started_unix_s).min().unwrap_or(0);
     let updated = ms.iter().map(|(_, m)| m.updated_unix_s).max().unwrap_or(0);
-    let busy: u64 = ms
-        .iter()
-        .map(|(_, m)| m.updated_unix_s.saturating_sub(m.started_unix_s))
-        .sum();
     let time = |s: u64| {
         chrono::DateTime::from_timestamp(s as i64, 0)
             .map(|t| t.to_rfc3339_opts(chrono::SecondsFormat::Secs, true))
@@ -147,18 +158,7 @@ fn provenance(set: &SweepSet, c: &Completeness) -> String {
             "started, last write",
             format!("{}, {}", time(started), time(updated)),
         ),
-        (
-            "wall time",
-            // The manifests keep whole seconds: a quick sweep's span reads as 0.
-            format!(
-                "{} summed over shards (from first start to last write of each, to the second)",
-                if busy == 0 {
-                    "under 1 s".to_string()
-                } else {
-                    format!("{busy} s")
-                }
-            ),
-        ),
+        ("wall time", wall_time(ms)),
     ];
     let mut out = String::from("<h2>Provenance</h2>\n<table class=\"meta\">\n");
     for (k, v) in rows {

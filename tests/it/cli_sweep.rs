@@ -207,3 +207,34 @@ fn a_closed_stderr_pipe_does_not_stop_a_sweep() {
     assert!(o.status.success(), "{}", common::text(&o));
     assert_eq!(rows(&out).len(), 2 * 2 * 20);
 }
+
+/// A resume keeps the shard's chunk size; a different `--chunk-runs` is named as not used
+/// (and an unchanged or absent one is not), and `--help` states the real default.
+#[test]
+fn a_resume_says_when_it_keeps_the_chunk_size_over_the_flag() {
+    let t = tempfile::tempdir().unwrap();
+    let file = t.path().join("small.toml");
+    std::fs::write(&file, SWEEP.replace("replicates = 200", "replicates = 10")).unwrap();
+    let out = t.path().join("out");
+    assert!(run_sweep(&file, &out, &["--chunk-runs", "16"])
+        .status
+        .success());
+    let last = out.join("runs/part-s0001of0001-c000002.parquet");
+    let o = |extra: &[&str]| {
+        std::fs::remove_file(&last).unwrap();
+        let o = run_sweep(&file, &out, &[&["--resume"], extra].concat());
+        assert!(o.status.success(), "{}", common::text(&o));
+        common::text(&o)
+    };
+    let note = "note: --chunk-runs 8 not used: this shard was begun in parts of 16 runs";
+    assert!(o(&["--chunk-runs", "8"]).contains(note));
+    assert!(!o(&["--chunk-runs", "16"]).contains("not used"));
+    assert!(!o(&[]).contains("not used"));
+    let help = skidlab().args(["run", "--help"]).output().unwrap();
+    let default = format!("[default: {}]", skidlab::exec::DEFAULT_CHUNK_RUNS);
+    assert!(
+        common::text(&help).contains(&default),
+        "{}",
+        common::text(&help)
+    );
+}

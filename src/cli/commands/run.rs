@@ -44,6 +44,7 @@ pub(crate) fn run_experiment(a: RunArgs, reg: &Registry) -> Result<()> {
     });
     let report = crate::exec::run_sweep(&plan, &opts, &progress, &interrupt.flag)?;
     progress.finish();
+    warn_repairs(&report, a.chunk_runs);
     print_report(&plan, &report, &out, shard)?;
     if report.interrupted {
         return Err(Interrupted {
@@ -257,7 +258,7 @@ impl crate::exec::SweepObserver for RoundProgress {
     }
     fn on_round(&self, rp: &crate::adaptive::RoundPlan, report: &crate::exec::SweepReport) {
         self.progress.finish();
-        warn_repairs(report);
+        warn_repairs(report, None);
         if !self.quiet {
             // A full or closed stdout must not stop the sweep: the rows are what matters.
             let _ = outln!(
@@ -328,7 +329,7 @@ fn log_every(a: &RunArgs) -> Result<Option<std::time::Duration>> {
 fn options(a: &RunArgs, plan: &crate::experiment::Plan) -> Result<SweepOptions> {
     let shard = resolve_shard(a.shard.as_deref())?;
     let threads = resolve_threads(a.threads)?;
-    if a.chunk_runs == 0 {
+    if a.chunk_runs == Some(0) {
         return Err(UsageError("--chunk-runs: needs at least 1".into()).into());
     }
     if let Some(&bad) = a.traces.iter().find(|&&t| t >= plan.total_runs()) {
@@ -347,13 +348,20 @@ fn options(a: &RunArgs, plan: &crate::experiment::Plan) -> Result<SweepOptions> 
     opts.shard = shard;
     opts.threads = threads;
     opts.resume = a.resume;
-    opts.chunk_runs = a.chunk_runs;
+    opts.chunk_runs = a.chunk_runs.unwrap_or(crate::exec::DEFAULT_CHUNK_RUNS);
     opts.traces = a.traces.clone();
     Ok(opts)
 }
 
-/// What resuming repaired: a manifest's edited chunk size, parts moved aside.
-fn warn_repairs(report: &crate::exec::SweepReport) {
+/// What resuming repaired (a manifest's edited chunk size, parts moved aside) or kept (the
+/// shard's chunk size over `--chunk-runs`).
+fn warn_repairs(report: &crate::exec::SweepReport, chunk_runs: Option<u64>) {
+    if let Some(n) = chunk_runs.filter(|&n| report.skipped > 0 && n != report.chunk_runs) {
+        errln!(
+            "note: --chunk-runs {n} not used: this shard was begun in parts of {} runs, which a resume keeps",
+            report.chunk_runs
+        );
+    }
     for note in &report.manifest_notes {
         errln!("warning: {note}");
     }
@@ -366,14 +374,13 @@ fn warn_repairs(report: &crate::exec::SweepReport) {
     }
 }
 
-/// What the sweep did: parts moved aside, runs and rate, and each law's failures.
+/// What the sweep did: runs and rate, and each law's failures.
 fn print_report(
     plan: &crate::experiment::Plan,
     report: &crate::exec::SweepReport,
     out: &Path,
     shard: Shard,
 ) -> Result<()> {
-    warn_repairs(report);
     let shard_txt = if shard == Shard::ALL {
         String::new()
     } else {
