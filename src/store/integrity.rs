@@ -147,30 +147,25 @@ pub fn verify_part(
     Ok(rows)
 }
 
-/// The chunk size `m`'s shard was written with, by its parts (among `parts`, any shard's),
-/// where that is not `m.chunk_runs`: an edited manifest would otherwise make every valid part
-/// look foreign. `Some` only when no part of the shard carries the manifest's value, at least
-/// one carries an identity, and every identity there is exactly the one the manifest implies
-/// at one other chunk size (the verifier still checks each part's bytes). Reads footers only,
-/// and in a consistent shard only the first.
-pub fn chunk_runs_of_parts(m: &Manifest, parts: &[PathBuf]) -> Option<u64> {
+/// The chunk size `m`'s shard was written with, by its `parts` ((chunk, path) of the files
+/// named as this shard's), where that is not `m.chunk_runs`: an edited manifest would otherwise
+/// make every valid part look foreign. `Some` only when no part carries the manifest's value,
+/// at least one carries an identity, and every identity there is exactly the one the manifest
+/// implies at one other chunk size (the verifier still checks each part's bytes). Reads footers
+/// only, and in a consistent shard only the first.
+pub fn chunk_runs_of_parts(m: &Manifest, parts: &[(u64, PathBuf)]) -> Option<u64> {
     if m.schema_version < 2 {
         return None;
     }
-    let me = m.shard_name();
     let mut found = None;
-    for path in parts {
-        let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("");
-        let Some((_, chunk)) = parse_part_name(name).filter(|(sn, _)| *sn == me) else {
-            continue;
-        };
+    for (chunk, path) in parts {
         let Ok((kvs, _, _)) = read_footer(path) else {
             continue;
         };
         let Ok(Some(id)) = PartIdentity::from_key_values(kvs.as_ref()) else {
             continue;
         };
-        let fits = PartIdentity::expected_at(m, chunk, id.chunk_runs)
+        let fits = PartIdentity::expected_at(m, *chunk, id.chunk_runs)
             .is_some_and(|w| id.differences(&w).is_empty());
         if id.chunk_runs == m.chunk_runs || !fits || found.is_some_and(|c| c != id.chunk_runs) {
             return None;

@@ -130,9 +130,17 @@ impl Manifest {
         out.sort_by(|a, b| a.0.cmp(&b.0));
         if !out.is_empty() {
             // Unlistable parts are the verifier's to report; the manifests read as written.
-            let parts = super::dataset::part_files(dir).unwrap_or_default();
+            let mut by_shard: std::collections::BTreeMap<ShardName, Vec<(u64, PathBuf)>> =
+                Default::default();
+            for p in super::dataset::part_files(dir).unwrap_or_default() {
+                let name = p.file_name().and_then(|n| n.to_str()).unwrap_or("");
+                if let Some((sn, chunk)) = super::layout::parse_part_name(name) {
+                    by_shard.entry(sn).or_default().push((chunk, p));
+                }
+            }
             for (_, m) in &mut out {
-                if let Some(c) = super::integrity::chunk_runs_of_parts(m, &parts) {
+                let parts = by_shard.get(&m.shard_name()).map_or(&[][..], |v| &v[..]);
+                if let Some(c) = super::integrity::chunk_runs_of_parts(m, parts) {
                     m.chunk_runs_in_file = Some(m.chunk_runs);
                     m.chunk_runs = c;
                 }
