@@ -189,12 +189,10 @@ fn the_scanner_sees_grouped_and_plain_paths() {
 const MAX_FUNCTION_LINES: usize = 80;
 
 /// Functions allowed to be longer, with the most lines each may have: the hot loop (one
-/// function on purpose: the compiler keeps its state in registers), and those still to be
-/// split, which may shrink but never grow. Remove an entry when its function is split.
+/// function on purpose: the compiler keeps its state in registers) and a table of published
+/// coefficients. Nothing else may exceed the limit: split it.
 const LONG_FUNCTIONS: &[(&str, &str, usize)] = &[
     ("src/sim/sampled_loop.rs", "simulate", 210),
-    ("src/analysis/plot/vs_axis.rs", "statistic_vs_axis", 112),
-    ("src/analysis/plot/trace.rs", "tracking_xy", 94),
     // Six tables of published coefficients (AS 241), one polynomial each: splitting them from
     // the three lines that use them would only scatter the algorithm.
     ("src/stats/intervals.rs", "normal_quantile", 90),

@@ -128,6 +128,38 @@ where
         .y_desc("Y [m]")
         .draw()?;
     let (blue, black) = (OKABE_ITO[0], BLACK);
+    draw_paths(&mut chart, &plot, s, samples, blue, black)?;
+    let (px, py) = chart.plotting_area().get_pixel_range();
+    let ratio =
+        ((x.1 - x.0) / (px.end - px.start) as f64) / ((y.1 - y.0) / (py.end - py.start) as f64);
+    legend(
+        &side,
+        s,
+        &[
+            ("reference ξr".into(), Swatch::Line(black, true)),
+            ("robot ξ".into(), Swatch::Line(blue, false)),
+            (
+                "start".into(),
+                Swatch::Marker(OKABE_ITO[1], Marker::Circle, true),
+            ),
+        ],
+    )?;
+    Ok(ratio)
+}
+
+/// The robot's path (solid, under), the reference (dashed, over it, so both stay visible where
+/// they meet) and the start marker.
+fn draw_paths<DB: DrawingBackend>(
+    chart: &mut ChartContext<'_, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
+    plot: &DrawingArea<DB, Shift>,
+    s: &Scale,
+    samples: &[TraceSample],
+    blue: RGBColor,
+    black: RGBColor,
+) -> DrawResult
+where
+    DB::ErrorType: 'static,
+{
     // The reference dashed: short segments every few samples.
     let refs: Vec<(f64, f64)> = samples
         .iter()
@@ -154,11 +186,11 @@ where
     }
     if let Some(p0) = samples.first() {
         let at = in_area(
-            &plot,
+            plot,
             chart.backend_coord(&(p0.control_point[0], p0.control_point[1])),
         );
         marker(
-            &plot,
+            plot,
             at,
             Marker::Circle,
             s.marker() as i32 + 1,
@@ -166,22 +198,7 @@ where
             true,
         )?;
     }
-    let (px, py) = chart.plotting_area().get_pixel_range();
-    let ratio =
-        ((x.1 - x.0) / (px.end - px.start) as f64) / ((y.1 - y.0) / (py.end - py.start) as f64);
-    legend(
-        &side,
-        s,
-        &[
-            ("reference ξr".into(), Swatch::Line(black, true)),
-            ("robot ξ".into(), Swatch::Line(blue, false)),
-            (
-                "start".into(),
-                Swatch::Marker(OKABE_ITO[1], Marker::Circle, true),
-            ),
-        ],
-    )?;
-    Ok(ratio)
+    Ok(())
 }
 
 /// The tracking error against time: its norm |e| (what fails the run: |e| > e_fail at any

@@ -114,46 +114,13 @@ where
         .x_label_area_size(s.px(28.0))
         .y_label_area_size(s.px(44.0))
         .build_cartesian_2d(x0..x1, 0.0..y1)?;
-    let tick = |v: &f64| {
-        if rate {
-            format!("{v:.0}")
-        } else {
-            crate::text::shortest(crate::text::tidy(*v))
-        }
-    };
-    chart
-        .configure_mesh()
-        .light_line_style(RGBColor(235, 235, 235))
-        .label_style(("sans-serif", s.text()))
-        .y_labels(if rate { 11 } else { 10 })
-        .y_label_formatter(&tick)
-        .x_desc(axis_label(&sm.by[1]))
-        .y_desc(y_label)
-        .draw()?;
+    mesh(&mut chart, s, rate, &axis_label(&sm.by[1]), y_label)?;
     let names: Vec<String> = all.iter().map(|l| l.controller.clone()).collect();
     let mut entries = vec![];
     let mut no_interval = false;
     for l in &all {
+        no_interval |= draw_law(&mut chart, &plot, s, l, &names, y1)?;
         let (c, m) = controller_style(&l.controller, &names);
-        for seg in segments(&l.points, &l.all_failed) {
-            draw_segment(&mut chart, s, seg, c, y1)?;
-        }
-        for (p, &n) in l.points.iter().zip(&l.survivors) {
-            let at = in_area(&plot, chart.backend_coord(&(p.0, p.1)));
-            marker(&plot, at, m, s.marker() as i32, c, true)?;
-            if !(p.2.is_finite() && p.3.is_finite()) {
-                // No interval (too few runs): say how many runs the point stands on.
-                no_interval = true;
-                plot.draw(&Text::new(
-                    format!("n={n}"),
-                    (
-                        at.0 + s.marker() as i32 + s.px(2.0) as i32,
-                        at.1 - s.text() as i32,
-                    ),
-                    ("sans-serif", s.text()).into_font().color(&c),
-                ))?;
-            }
-        }
         entries.push((l.controller.clone(), Swatch::Marker(c, m, true)));
     }
     entries.push((interval.to_string(), Swatch::Band(RGBColor(90, 90, 90))));
@@ -170,6 +137,73 @@ where
     threshold_and_boundaries(&mut chart, s, t, marks, &names, (x0, x1, y1), &mut entries)?;
     legend(&side, s, &entries)?;
     Ok(())
+}
+
+/// The grid, ticks and axis titles: a failure rate (`rate`) gets integer percent ticks over
+/// 0–100, any other statistic its shortest tidy decimals.
+fn mesh<DB: DrawingBackend>(
+    chart: &mut ChartContext<'_, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
+    s: &Scale,
+    rate: bool,
+    x_label: &str,
+    y_label: &str,
+) -> DrawResult
+where
+    DB::ErrorType: 'static,
+{
+    let tick = |v: &f64| {
+        if rate {
+            format!("{v:.0}")
+        } else {
+            crate::text::shortest(crate::text::tidy(*v))
+        }
+    };
+    chart
+        .configure_mesh()
+        .light_line_style(RGBColor(235, 235, 235))
+        .label_style(("sans-serif", s.text()))
+        .y_labels(if rate { 11 } else { 10 })
+        .y_label_formatter(&tick)
+        .x_desc(x_label)
+        .y_desc(y_label)
+        .draw()?;
+    Ok(())
+}
+
+/// One law's line, band and markers; a point without an interval (too few runs) is annotated
+/// with the runs it stands on. Returns whether any point lacked an interval.
+fn draw_law<DB: DrawingBackend>(
+    chart: &mut ChartContext<'_, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
+    plot: &DrawingArea<DB, Shift>,
+    s: &Scale,
+    l: &Series,
+    names: &[String],
+    y1: f64,
+) -> Result<bool, Box<dyn std::error::Error>>
+where
+    DB::ErrorType: 'static,
+{
+    let (c, m) = controller_style(&l.controller, names);
+    for seg in segments(&l.points, &l.all_failed) {
+        draw_segment(chart, s, seg, c, y1)?;
+    }
+    let mut no_interval = false;
+    for (p, &n) in l.points.iter().zip(&l.survivors) {
+        let at = in_area(plot, chart.backend_coord(&(p.0, p.1)));
+        marker(plot, at, m, s.marker() as i32, c, true)?;
+        if !(p.2.is_finite() && p.3.is_finite()) {
+            no_interval = true;
+            plot.draw(&Text::new(
+                format!("n={n}"),
+                (
+                    at.0 + s.marker() as i32 + s.px(2.0) as i32,
+                    at.1 - s.text() as i32,
+                ),
+                ("sans-serif", s.text()).into_font().color(&c),
+            ))?;
+        }
+    }
+    Ok(no_interval)
 }
 
 /// Height of one law's row in the strip of "every run failed" marks [pt].
