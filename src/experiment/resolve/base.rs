@@ -1,0 +1,183 @@
+//! The base run of an experiment file: robot parameters, plant model, horizon, step, initial
+//! state, `[loop]` and `[metrics]`.
+
+use super::invalid;
+use crate::experiment::file::{ExperimentFile, NumOrStr, RobotOverrides};
+use crate::experiment::plan::ExperimentError;
+use crate::integrate::Integrator;
+use crate::model::{FrictionLaw, RobotParams};
+use crate::reference::ReferenceSpec;
+use crate::sim::ControllerSpec;
+use crate::sim::{PlantModel, RunConfig, PAPER_SIGMA};
+
+pub(super) fn apply_robot(
+    base: RobotParams,
+    o: &RobotOverrides,
+    file: &str,
+    table: &str,
+) -> Result<RobotParams, ExperimentError> {
+    let mut p = match o.set.as_deref() {
+        None => base,
+        Some("default") => RobotParams {
+            friction_law: base.friction_law,
+            ..RobotParams::atrv2()
+        },
+        Some("alternative") => RobotParams {
+            friction_law: base.friction_law,
+            ..RobotParams::atrv2_alternative()
+        },
+        Some(other) => {
+            return Err(invalid(
+                file,
+                format!("{table}.set"),
+                format!("unknown set \"{other}\"; allowed: \"default\", \"alternative\""),
+            ))
+        }
+    };
+    macro_rules! set {
+        ($($f:ident),*) => { $( if let Some(v) = o.$f { p.$f = v; } )* };
+    }
+    set!(
+        mass_kg,
+        inertia_kgm2,
+        a_m,
+        b_m,
+        t_m,
+        wheel_radius_m,
+        d0_m,
+        gravity_mps2,
+        rolling_friction,
+        lateral_friction
+    );
+    if let Some(f) = &o.friction {
+        p.friction_law =
+            FrictionLaw::parse(f).map_err(|e| invalid(file, format!("{table}.friction"), e))?;
+    }
+    match &o.torque_limit_nm {
+        None => {}
+        Some(NumOrStr::Num(v)) => p.torque_limit_nm = Some(*v),
+        Some(NumOrStr::Str(s)) if s == "none" => p.torque_limit_nm = None,
+        Some(NumOrStr::Str(s)) => {
+            return Err(invalid(
+                file,
+                format!("{table}.torque_limit_nm"),
+                format!("\"{s}\" is neither a number of N·m nor \"none\""),
+            ))
+        }
+    }
+    p.validate()
+        .map_err(|e| invalid(file, format!("{table}.{}", e.param), e.message))?;
+    Ok(p)
+}
+
+/// The base run of the file: robot, plant model, horizon, step, initial state, the loop and
+/// the metrics. Returns it with the unit σ vector and the base noise scale.
+pub(super) fn resolve_base(
+    raw: &ExperimentFile,
+    references: &[ReferenceSpec],
+    file: &str,
+) -> Result<(RunConfig, [f64; 6], f64), ExperimentError> {
+    let base_name = raw.reference.as_deref().unwrap_or("lissajous");
+    let reference = crate::reference::find_named(references, base_name)
+        .map_err(|e| invalid(file, "reference", e))?
+        .clone();
+    let plant = apply_robot(
+        RobotParams::default(),
+        raw.plant.as_ref().unwrap_or(&RobotOverrides::default()),
+        file,
+        "plant",
+    )?;
+    let nominal = apply_robot(
+        plant,
+        raw.nominal.as_ref().unwrap_or(&RobotOverrides::default()),
+        file,
+        "nominal",
+    )?;
+    let mut base = RunConfig::paper(ControllerSpec::lyapunov(), reference);
+    base.plant = plant;
+    base.nominal = nominal;
+    base.plant_model = match raw.plant_model.as_deref() {
+        None | Some("full") => PlantModel::Full,
+        Some("reduced") => PlantModel::Reduced,
+        Some(o) => {
+            return Err(invalid(
+                file,
+                "plant_model",
+                format!("unknown model \"{o}\"; allowed: \"full\", \"reduced\""),
+            ))
+        }
+    };
+    if let Some(h) = raw.horizon_s {
+        base.metrics.horizon_s = h;
+    }
+    if let Some(s) = raw.step_s {
+        base.sampling.step_s = s;
+    }
+    if let Some(x0) = raw.initial_state {
+        base.initial_state = x0;
+    }
+    let (unit_sigma, base_noise_scale) = resolve_loop(&mut base, raw, file)?;
+    if let Some(m) = &raw.metrics {
+        macro_rules! set {
+            ($($f:ident),*) => { $( if let Some(v) = m.$f { base.metrics.$f = v; } )* };
+        }
+        set!(
+            t_skip_s,
+            e_fail_m,
+            stop_on_failure,
+            icr_min_rate_radps,
+            reference_min_speed_mps
+        );
+    }
+    Ok((base, unit_sigma, base_noise_scale))
+}
+
+/// `[loop]` onto `base`: noise (unit σ and scale), hold, delay, integrator.
+pub(super) fn resolve_loop(
+    base: &mut RunConfig,
+    raw: &ExperimentFile,
+    file: &str,
+) -> Result<([f64; 6], f64), ExperimentError> {
+    let lp = raw.loop_.clone().unwrap_or_default();
+    let unit_sigma = lp.noise_sigma.unwrap_or(PAPER_SIGMA);
+    if let Some((i, s)) = unit_sigma
+        .iter()
+        .enumerate()
+        .find(|(_, s)| !(s.is_finite() && **s >= 0.0))
+    {
+        return Err(invalid(
+            file,
+            format!("loop.noise_sigma[{i}]"),
+            format!("a standard deviation must be finite and ≥ 0, got {s}"),
+        ));
+    }
+    let base_noise_scale = lp.noise_scale.unwrap_or(0.0);
+    if !(base_noise_scale >= 0.0 && base_noise_scale.is_finite()) {
+        return Err(invalid(
+            file,
+            "loop.noise_scale",
+            format!("must be finite and ≥ 0, got {base_noise_scale}"),
+        ));
+    }
+    base.sampling.noise_sigma = unit_sigma.map(|s| s * base_noise_scale);
+    if let Some(h) = lp.hold_s {
+        base.sampling.hold_s = h;
+    }
+    if let Some(d) = lp.delay_s {
+        base.sampling.delay_s = d;
+    }
+    if let Some(i) = lp.integrator.as_deref() {
+        base.sampling.integrator = match i {
+            "dp5" => Integrator::DormandPrince5,
+            "rk4" => Integrator::Rk4,
+            o => {
+                return Err(invalid(
+                    file,
+                    "loop.integrator",
+                    format!("unknown integrator \"{o}\"; allowed: \"dp5\", \"rk4\""),
+                ))
+            }
+        };
+    }
+    Ok((unit_sigma, base_noise_scale))
+}

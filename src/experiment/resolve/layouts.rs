@@ -1,0 +1,238 @@
+//! How an experiment's runs are laid out over replicates: the sampling `design`, and the
+//! `[adaptive]`, `[sensitivity]`, `[rare_event]` and `[worst_case]` layouts, each of which
+//! fixes the replicates itself.
+
+use super::invalid;
+use crate::experiment::axes::{AxisName, AxisValue, Distribution};
+use crate::experiment::file::ExperimentFile;
+use crate::experiment::plan::{ExperimentError, GridAxis, RandomAxis};
+use crate::experiment::rare_event::RareEvent;
+use crate::experiment::saltelli::Saltelli;
+use crate::experiment::worst_case::WorstCase;
+use crate::text::tidy;
+
+/// `design`: how the random axes are sampled (refused with `[adaptive]`, which adds replicates
+/// round by round).
+pub(super) fn resolve_design(
+    raw: &ExperimentFile,
+    adaptive: bool,
+    dims: usize,
+    replicates: u64,
+    file: &str,
+) -> Result<(crate::design::DesignKind, crate::design::RandomDesign), ExperimentError> {
+    let design_kind = raw.design.unwrap_or_default();
+    if adaptive && design_kind != crate::design::DesignKind::Iid {
+        return Err(invalid(
+            file,
+            "design",
+            format!("`{}` fixes the replicates in advance, while [adaptive] adds them round by round; use design = \"iid\" (the default) with [adaptive]", design_kind.name()),
+        ));
+    }
+    let design = crate::design::RandomDesign::new(design_kind, dims, replicates, raw.seed)
+        .map_err(|e| {
+            let key = match e {
+                crate::design::DesignError::NotPowerOfTwo { .. }
+                | crate::design::DesignError::TooManyPoints(_) => "replicates",
+                _ => "design",
+            };
+            invalid(file, key, e.to_string())
+        })?;
+    Ok((design_kind, design))
+}
+
+/// What `[sensitivity]` or `[rare_event]` resolve to, with the replicates they set.
+pub(super) type Layouts = (Option<Saltelli>, Option<RareEvent>, u64);
+
+/// `[sensitivity]` and `[rare_event]`, each of which sets the replicates (the run-id layout)
+/// itself.
+pub(super) fn resolve_layouts(
+    raw: &ExperimentFile,
+    random: &[RandomAxis],
+    adaptive: bool,
+    replicates: u64,
+    file: &str,
+) -> Result<Layouts, ExperimentError> {
+    let sensitivity = resolve_sensitivity(raw, random, adaptive, file)?;
+    let replicates = sensitivity.as_ref().map_or(replicates, |s| s.replicates());
+    let rare_event = resolve_rare_event(raw, random, adaptive || sensitivity.is_some(), file)?;
+    let replicates = rare_event.as_ref().map_or(replicates, |r| r.replicates());
+    Ok((sensitivity, rare_event, replicates))
+}
+
+/// `[rare_event]`: subset simulation per cell, which sets the run-id layout itself.
+pub(super) fn resolve_rare_event(
+    raw: &ExperimentFile,
+    random: &[RandomAxis],
+    other_design: bool,
+    file: &str,
+) -> Result<Option<RareEvent>, ExperimentError> {
+    let Some(r) = &raw.rare_event else {
+        return Ok(None);
+    };
+    if random.iter().any(|r| r.axis == AxisName::HoldS) {
+        return Err(invalid(file, "axes.hold_s", "cannot be random with [rare_event]: the hold sets how many noise normals a run reads, which must be the same for every point of a cell; make it a grid axis"));
+    }
+    if other_design {
+        return Err(invalid(file, "rare_event", "cannot be combined with [adaptive] or [sensitivity] (each decides which runs happen); run them as separate experiments"));
+    }
+    if raw.replicates.is_some() {
+        return Err(invalid(file, "replicates", "[rare_event] decides the runs per cell itself (samples_per_level per level); remove `replicates`"));
+    }
+    if raw
+        .design
+        .is_some_and(|d| d != crate::design::DesignKind::Iid)
+    {
+        return Err(invalid(
+            file,
+            "design",
+            "[rare_event] moves its random inputs in standard normal space itself; remove `design`",
+        ));
+    }
+    RareEvent::new(r)
+        .map(Some)
+        .map_err(|(key, message)| invalid(file, &key, message))
+}
+
+/// `[worst_case]`: a search per cell over the box the random axes span, which sets the run-id
+/// layout itself.
+pub(super) fn resolve_worst_case(
+    raw: &ExperimentFile,
+    random: &[RandomAxis],
+    other_design: bool,
+    file: &str,
+) -> Result<Option<WorstCase>, ExperimentError> {
+    let Some(w) = &raw.worst_case else {
+        return Ok(None);
+    };
+    if other_design {
+        return Err(invalid(file, "worst_case", "cannot be combined with [adaptive], [sensitivity] or [rare_event] (each decides which runs happen); run them as separate experiments"));
+    }
+    if raw.replicates.is_some() {
+        return Err(invalid(
+            file,
+            "replicates",
+            "[worst_case] decides the runs per cell itself (budget_runs); remove `replicates`",
+        ));
+    }
+    if raw
+        .design
+        .is_some_and(|d| d != crate::design::DesignKind::Iid)
+    {
+        return Err(invalid(
+            file,
+            "design",
+            "[worst_case] places its points itself; remove `design`",
+        ));
+    }
+    if random.is_empty() {
+        return Err(invalid(file, "axes", "[worst_case] searches the box its random axes span, and there is none: give e.g. mass_error = { uniform = [-0.2, 0.2] }"));
+    }
+    for r in random {
+        if !matches!(
+            r.dist,
+            Distribution::Uniform(..) | Distribution::LogUniform(..)
+        ) {
+            return Err(invalid(
+                file,
+                format!("axes.{}", r.axis.key()),
+                format!("is {}, which has no box to search; give its bounds as uniform = [lo, hi] (or log_uniform), or make it a grid axis", r.dist.describe()),
+            ));
+        }
+    }
+    WorstCase::new(w, raw.seed)
+        .map(Some)
+        .map_err(|(key, message)| invalid(file, &key, message))
+}
+
+/// `[sensitivity]`: a Saltelli design over the random axes (and the noise), which fixes the
+/// replicates itself.
+pub(super) fn resolve_sensitivity(
+    raw: &ExperimentFile,
+    random: &[RandomAxis],
+    adaptive: bool,
+    file: &str,
+) -> Result<Option<Saltelli>, ExperimentError> {
+    let Some(s) = &raw.sensitivity else {
+        return Ok(None);
+    };
+    if adaptive {
+        return Err(invalid(file, "sensitivity", "cannot be combined with [adaptive] (rounds add replicates; a Saltelli design fixes them); run them as two experiments"));
+    }
+    if raw.replicates.is_some() {
+        return Err(invalid(file, "replicates", "[sensitivity] sets the runs per grid point itself (base_samples × (factors + 2)); remove `replicates`"));
+    }
+    if raw
+        .design
+        .is_some_and(|d| d != crate::design::DesignKind::Iid)
+    {
+        return Err(invalid(file, "design", "[sensitivity] samples its own Saltelli design on a scrambled Sobol' sequence; remove `design`"));
+    }
+    let axes = random.iter().map(|r| r.axis.key().to_string()).collect();
+    Saltelli::new(s, axes, raw.seed)
+        .map(Some)
+        .map_err(|(key, message)| invalid(file, key, message))
+}
+
+/// Validate `[adaptive]` and, for a boundary search, put the refined axis on its lattice.
+pub(super) fn resolve_adaptive(
+    a: &crate::adaptive::AdaptiveFile,
+    raw: &ExperimentFile,
+    grid: &mut [GridAxis],
+    controllers: usize,
+    file: &str,
+) -> Result<crate::adaptive::Design, ExperimentError> {
+    use crate::adaptive::{AdaptiveSettings, Design, RefinedAxis};
+    let settings = AdaptiveSettings::resolve(a).map_err(|(k, m)| invalid(file, k, m))?;
+    if raw.replicates.is_some() {
+        return Err(invalid(
+            file,
+            "replicates",
+            "an [adaptive] sweep sets its replicates with adaptive.round_replicates and adaptive.max_replicates; remove `replicates`",
+        ));
+    }
+    let mut refined = None;
+    if let Some(r) = &settings.refine {
+        let key = "adaptive.refine.axis";
+        let Some(index) = grid.iter().position(|g| g.axis.key() == r.axis) else {
+            let names: Vec<&str> = grid.iter().map(|g| g.axis.key()).collect();
+            return Err(invalid(
+                file,
+                key,
+                format!(
+                    "\"{}\" is not a grid axis of [axes] (grid axes: {}); refine one of them",
+                    r.axis,
+                    if names.is_empty() {
+                        "none".to_string()
+                    } else {
+                        names.join(", ")
+                    }
+                ),
+            ));
+        };
+        let coarse: Vec<f64> = grid[index]
+            .values
+            .iter()
+            .map(|v| match v {
+                AxisValue::Num(x) => Ok(*x),
+                AxisValue::Str(_) => Err(invalid(
+                    file,
+                    key,
+                    format!(
+                        "axis \"{}\" has named values; refine a numeric axis",
+                        r.axis
+                    ),
+                )),
+            })
+            .collect::<Result<_, _>>()?;
+        let lattice = RefinedAxis::new(index, coarse, r.tolerance, tidy)
+            .map_err(|m| invalid(file, format!("axes.{}", r.axis), m))?;
+        grid[index].values = lattice.values.iter().map(|&v| AxisValue::Num(v)).collect();
+        refined = Some(lattice);
+    }
+    Ok(Design {
+        settings,
+        controllers: controllers as u64,
+        axis_lengths: grid.iter().map(|g| g.values.len() as u64).collect(),
+        refine: refined,
+    })
+}

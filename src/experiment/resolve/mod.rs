@@ -1,0 +1,126 @@
+//! An experiment file resolved into a [`Plan`]: the base run, the laws, the axes and the
+//! layouts (adaptive, sensitivity, rare-event, worst-case designs), every value checked, every
+//! error naming the file and the key. One file per part of the file: `base.rs` (robot, loop,
+//! metrics), `laws.rs` (controllers and references), `axes.rs` (grid and random axes and the
+//! checks across them), `layouts.rs` (how runs are laid out over replicates).
+
+mod axes;
+mod base;
+mod laws;
+mod layouts;
+
+use crate::experiment::file::ExperimentFile;
+use crate::experiment::plan::{check_name, ExperimentError, Plan};
+use crate::registry::Registry;
+use axes::{check_axis_values, check_size, resolve_axes};
+use base::resolve_base;
+use laws::{reference_checks, resolve_controllers, resolve_references};
+use layouts::{resolve_adaptive, resolve_design, resolve_layouts, resolve_worst_case};
+
+pub(super) fn invalid(
+    file: &str,
+    key: impl Into<String>,
+    message: impl Into<String>,
+) -> ExperimentError {
+    ExperimentError::Invalid {
+        file: file.into(),
+        key: key.into(),
+        message: message.into(),
+    }
+}
+
+pub(super) fn resolve(
+    raw: ExperimentFile,
+    text: &str,
+    file: &str,
+    registry: &Registry,
+) -> Result<Plan, ExperimentError> {
+    check_name(&raw.name).map_err(|e| invalid(file, "name", e))?;
+    let references = resolve_references(&raw, registry, file)?;
+    let (base, unit_sigma, base_noise_scale) = resolve_base(&raw, &references, file)?;
+    let controllers = resolve_controllers(&raw, registry, file)?;
+    let replicates = raw.replicates.unwrap_or(1);
+    if replicates == 0 {
+        return Err(invalid(file, "replicates", "must be at least 1"));
+    }
+    let (mut grid, random) = resolve_axes(&raw, base.plant_model, (registry, &controllers), file)?;
+    // The base run must be valid for every controller ...
+    for c in &controllers {
+        let mut cfg = base.clone();
+        cfg.controller = c.clone();
+        cfg.prepare()
+            .map_err(|e| invalid(file, file_key_for(&e.param), e.message))?;
+    }
+    let adaptive = match &raw.adaptive {
+        None => None,
+        Some(a) => Some(resolve_adaptive(
+            a,
+            &raw,
+            &mut grid,
+            controllers.len(),
+            file,
+        )?),
+    };
+    let replicates = adaptive
+        .as_ref()
+        .map_or(replicates, |d| d.settings.max_replicates);
+    let (sensitivity, rare_event, replicates) =
+        resolve_layouts(&raw, &random, adaptive.is_some(), replicates, file)?;
+    let other = adaptive.is_some() || sensitivity.is_some() || rare_event.is_some();
+    let worst_case = resolve_worst_case(&raw, &random, other, file)?;
+    let replicates = worst_case
+        .as_ref()
+        .map_or(replicates, |w| w.settings.budget_runs);
+    let (design_kind, design) =
+        resolve_design(&raw, adaptive.is_some(), random.len(), replicates, file)?;
+    let mut plan = Plan {
+        name: raw.name.clone(),
+        seed: raw.seed,
+        source: text.to_string(),
+        source_name: file.to_string(),
+        hash: String::new(),
+        text_hash: format!("{:016x}", crate::experiment::fnv1a64(text.as_bytes())),
+        reference_checks: reference_checks(&base, &references),
+        references,
+        base,
+        unit_sigma,
+        base_noise_scale,
+        controllers,
+        grid,
+        random,
+        replicates,
+        traces: raw.traces.clone().unwrap_or_default(),
+        adaptive,
+        design,
+        design_kind,
+        sensitivity,
+        rare_event,
+        worst_case,
+        gains: crate::experiment::gain_axes::GainSet::new(
+            raw.gains.clone().unwrap_or_default(),
+            registry.clone(),
+        ),
+    };
+    // The size first: it is cheap, and checking every value of a huge grid is not.
+    check_size(&plan, file)?;
+    check_axis_values(&plan, file)?;
+    plan.hash = crate::experiment::identity::identity_hash(&plan, &plan.identity());
+    Ok(plan)
+}
+
+/// The file key for a run parameter named by `RunConfig::prepare`.
+fn file_key_for(param: &str) -> String {
+    if let Some(rest) = param.strip_prefix("sampling.") {
+        if rest == "step_s" {
+            return "step_s".into();
+        }
+        return format!("loop.{rest}");
+    }
+    if param == "metrics.horizon_s" {
+        return "horizon_s".into();
+    }
+    if let Some(rest) = param.strip_prefix("controller.") {
+        return format!("gains.{rest}");
+    }
+    param.to_string()
+}
