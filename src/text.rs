@@ -19,6 +19,17 @@ pub fn shortest(v: f64) -> String {
     }
 }
 
+/// A number in a message as [`shortest`] writes it (`got 1e300`, not 301 digits): wrap an
+/// `f64` in it inside `format!`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Num(pub f64);
+
+impl std::fmt::Display for Num {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&shortest(self.0))
+    }
+}
+
 /// The candidate closest to `word`, if it is close enough to be what was meant (Jaro–Winkler
 /// similarity ≥ 0.8, the threshold clap uses for its own suggestions; ties: the first).
 pub fn did_you_mean<'a, I>(word: &str, candidates: I) -> Option<&'a str>
@@ -66,6 +77,31 @@ pub fn and_list(items: &[String]) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn numbers_in_messages_are_short_and_read_back() {
+        for v in [
+            5e-324,
+            -1e308,
+            1e300,
+            0.1,
+            8.0,
+            -0.0,
+            std::f64::consts::FRAC_PI_2,
+            1e16,
+            1e-5,
+        ] {
+            let shown = Num(v).to_string();
+            assert!(shown.len() <= 24, "{shown}");
+            assert_eq!(
+                shown.parse::<f64>().unwrap().to_bits(),
+                v.to_bits(),
+                "{shown}"
+            );
+        }
+        assert_eq!(Num(1e300).to_string(), "1e300");
+        assert_eq!(Num(8.0).to_string(), "8");
+    }
 
     #[test]
     fn and_list_reads_as_english() {

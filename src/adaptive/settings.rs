@@ -11,6 +11,7 @@
 //! # prior = [0.5, 9.5]         # Beta prior of the confidence sequence (see `prior`)
 //! ```
 
+use crate::text::Num;
 use serde::{Deserialize, Serialize};
 
 /// `[adaptive]` exactly as written.
@@ -149,7 +150,10 @@ fn stop_rule(raw: &AdaptiveFile) -> Result<StopRule, (String, String)> {
         } else {
             Err((
                 format!("adaptive.{k}"),
-                format!("must lie strictly between 0 and 1 (e.g. 0.95), got {c}"),
+                format!(
+                    "must lie strictly between 0 and 1 (e.g. 0.95), got {}",
+                    Num(c)
+                ),
             ))
         }
     };
@@ -178,7 +182,7 @@ fn stop_rule(raw: &AdaptiveFile) -> Result<StopRule, (String, String)> {
                     "decide.threshold",
                     format!(
                         "a failure-rate threshold must lie strictly between 0 and 1 (e.g. 0.05), got {}",
-                        d.threshold
+                        Num(d.threshold)
                     ),
                 );
             }
@@ -191,7 +195,7 @@ fn stop_rule(raw: &AdaptiveFile) -> Result<StopRule, (String, String)> {
             if !(h > 0.0 && h < 0.5) {
                 return err(
                     "halfwidth",
-                    format!("must lie strictly between 0 and 0.5 (e.g. 0.02), got {h}"),
+                    format!("must lie strictly between 0 and 0.5 (e.g. 0.02), got {}", Num(h)),
                 );
             }
             StopRule::Halfwidth {
@@ -218,7 +222,7 @@ fn refine(raw: &AdaptiveFile, rule: StopRule) -> Result<Option<Refine>, (String,
                     "refine.tolerance",
                     format!(
                         "must be a positive width in the axis's unit, got {}",
-                        r.tolerance
+                        Num(r.tolerance)
                     ),
                 );
             }

@@ -1,5 +1,6 @@
 //! Command-line arguments (clap derive only; resolution and validation live in `app`).
 
+use crate::text::Num;
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use std::path::PathBuf;
 
@@ -545,7 +546,7 @@ fn parse_noise(s: &str) -> Result<f64, String> {
                 format!("'{s}' is not none, paper or a number (a multiple of the paper's σ)")
             })?;
             if !(x.is_finite() && x >= 0.0) {
-                return Err(format!("the noise scale must be finite and ≥ 0 (it multiplies standard deviations), got {x}"));
+                return Err(format!("the noise scale must be finite and ≥ 0 (it multiplies standard deviations), got {}", Num(x)));
             }
             Ok(x)
         }
@@ -562,7 +563,8 @@ fn parse_torque_limit(s: &str) -> Result<TorqueLimit, String> {
         .map_err(|_| format!("'{s}' is not a number of N·m or none"))?;
     if !(x.is_finite() && x > 0.0) {
         return Err(format!(
-            "the torque limit must be a positive number of N·m or none, got {x}"
+            "the torque limit must be a positive number of N·m or none, got {}",
+            Num(x)
         ));
     }
     Ok(TorqueLimit(Some(x)))

@@ -18,6 +18,7 @@ use crate::model::matrices::{rotate, rotate_back};
 use crate::model::{body_velocity, Kinematics};
 use crate::numeric::{gather_lanes, Real};
 use crate::reference::RefSample;
+use crate::text::Num;
 use crate::ParamError;
 use serde::{Deserialize, Serialize};
 
@@ -124,7 +125,7 @@ impl Controller for Dfl {
         if !(p.eta_min_mps > 0.0 && p.eta_min_mps.is_finite()) {
             return Err(ParamError::new(
                 "eta_min_mps",
-                format!("must be positive, got {}", p.eta_min_mps),
+                format!("must be positive, got {}", Num(p.eta_min_mps)),
             ));
         }
         Ok(())

@@ -1,5 +1,6 @@
 //! Controller gains and their tuning by pole placement (paper §III-B, MODEL.md §6–§7).
 
+use crate::text::Num;
 use crate::ParamError;
 use nalgebra::{Complex, DMatrix};
 use serde::{Deserialize, Serialize};
@@ -110,7 +111,7 @@ impl LyapunovGains {
             if !(v.is_finite() && v > 0.0) {
                 return Err(ParamError::new(
                     name,
-                    format!("Lyapunov gain must be positive and finite, got {v}"),
+                    format!("Lyapunov gain must be positive and finite, got {}", Num(v)),
                 ));
             }
         }
@@ -132,7 +133,11 @@ pub fn tune_longitudinal(poles: [f64; 2], k1: f64) -> Result<(f64, f64), ParamEr
     if !(k1 > 0.0 && k1 < bound) {
         return Err(ParamError::new(
             "k1",
-            format!("needs 0 < k1 < −max(λ1, λ2) = {bound}, got {k1}"),
+            format!(
+                "needs 0 < k1 < −max(λ1, λ2) = {}, got {}",
+                Num(bound),
+                Num(k1)
+            ),
         ));
     }
     Ok(((k1 + l1) * (k1 + l2), -l1 - l2 - k1))
@@ -150,7 +155,10 @@ pub fn tune_yaw(poles: [f64; 3], k2: f64) -> Result<(f64, f64, f64), ParamError>
         ));
     }
     if !(k2 > 0.0 && k2.is_finite()) {
-        return Err(ParamError::new("k2", format!("must be positive, got {k2}")));
+        return Err(ParamError::new(
+            "k2",
+            format!("must be positive, got {}", Num(k2)),
+        ));
     }
     let kappa7 = -a * b * c / k2;
     let kappa3 = -(a + b + c) - kappa7;

@@ -6,6 +6,7 @@ use super::file::{AxisFile, NumOrStr};
 use super::plan::{ExperimentError, MAX_GRID_VALUES};
 use super::resolve::invalid;
 use crate::text::tidy;
+use crate::text::Num;
 
 fn to_values(v: &[NumOrStr]) -> Vec<AxisValue> {
     v.iter()
@@ -37,7 +38,7 @@ impl AxisSite<'_> {
         if v.is_finite() {
             Ok(())
         } else {
-            Err(self.err(format!("{what} must be finite, got {v}")))
+            Err(self.err(format!("{what} must be finite, got {}", Num(v))))
         }
     }
 
@@ -147,7 +148,7 @@ fn random_axis(site: &AxisSite, a: &AxisFile) -> Result<Distribution, Experiment
     if let Some((m, s)) = a.normal {
         site.finite(m, "normal mean")?;
         if !(s > 0.0 && s.is_finite()) {
-            return Err(site.err(format!("normal = [mean, sd] needs sd > 0, got {s}")));
+            return Err(site.err(format!("normal = [mean, sd] needs sd > 0, got {}", Num(s))));
         }
         return Ok(Distribution::Normal(m, s));
     }

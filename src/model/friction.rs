@@ -2,6 +2,7 @@
 //! `tanh(v/ε)` regularisation for smooth-ODE checks and studies (never the silent default).
 
 use crate::numeric::Real;
+use crate::text::Num;
 use serde::{Deserialize, Serialize};
 
 /// Which `sgn` the friction forces use (MODEL.md §1).
@@ -37,7 +38,8 @@ impl FrictionLaw {
             })?;
             if !(e.is_finite() && e > 0.0) {
                 return Err(format!(
-                    "epsilon must be a positive finite number of m/s, got {e}"
+                    "epsilon must be a positive finite number of m/s, got {}",
+                    Num(e)
                 ));
             }
             return Ok(FrictionLaw::Smooth { epsilon_mps: e });

@@ -3,6 +3,7 @@
 
 use super::friction::FrictionLaw;
 use crate::numeric::{gather_lanes, Real};
+use crate::text::Num;
 use serde::{Deserialize, Serialize};
 
 /// Physical parameters of the four-wheel skid-steering robot (MODEL.md §1).
@@ -86,7 +87,7 @@ impl RobotParams {
             } else {
                 Err(E::new(
                     name,
-                    format!("must be a positive finite number, got {v}"),
+                    format!("must be a positive finite number, got {}", Num(v)),
                 ))
             }
         };
@@ -96,7 +97,7 @@ impl RobotParams {
             } else {
                 Err(E::new(
                     name,
-                    format!("must be a finite number ≥ 0, got {v}"),
+                    format!("must be a finite number ≥ 0, got {}", Num(v)),
                 ))
             }
         };

@@ -6,6 +6,7 @@ use super::{plan_of, OpError};
 use crate::registry::Registry;
 use crate::store::manifest::Manifest;
 use crate::store::sweep_set::SweepSet;
+use crate::text::Num;
 
 /// The options as given (the command line's `ViewArgs`), not yet checked.
 #[derive(Clone, Debug, Default)]
@@ -83,7 +84,7 @@ pub fn check_threshold(t: f64) -> Result<(), OpError> {
     }
     Err(OpError::option(
         "--threshold",
-        format!("needs a failure rate in (0, 1), got {t}"),
+        format!("needs a failure rate in (0, 1), got {}", Num(t)),
     ))
 }
 

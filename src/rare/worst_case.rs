@@ -22,6 +22,7 @@
 
 use super::cmaes::{default_population, ranking, CmaEs};
 use crate::seeds::{self, run_seed, splitmix64};
+use crate::text::Num;
 use crate::ParamError;
 use rand::RngExt;
 use serde::{Deserialize, Serialize};
@@ -125,7 +126,7 @@ impl WorstCaseSettings {
         if !(self.sigma0 > 0.0 && self.sigma0 <= 1.0) {
             return Err(ParamError::new(
                 "sigma0",
-                format!("must be in (0, 1] (box widths), got {}", self.sigma0),
+                format!("must be in (0, 1] (box widths), got {}", Num(self.sigma0)),
             ));
         }
         if self.initial_samples > self.budget_runs {
@@ -140,13 +141,13 @@ impl WorstCaseSettings {
         if !(self.tol_g >= 0.0 && self.tol_g.is_finite()) {
             return Err(ParamError::new(
                 "tol_g",
-                format!("must be finite and ≥ 0 (m), got {}", self.tol_g),
+                format!("must be finite and ≥ 0 (m), got {}", Num(self.tol_g)),
             ));
         }
         if !(self.tol_x > 0.0 && self.tol_x < 1.0) {
             return Err(ParamError::new(
                 "tol_x",
-                format!("must be in (0, 1) (box widths), got {}", self.tol_x),
+                format!("must be in (0, 1) (box widths), got {}", Num(self.tol_x)),
             ));
         }
         Ok(())

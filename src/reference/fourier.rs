@@ -12,6 +12,7 @@
 
 use super::{RefSample, Reference};
 use crate::numeric::sincos::sin_cos;
+use crate::text::Num;
 use crate::ParamError;
 use serde::{Deserialize, Serialize};
 
@@ -97,7 +98,7 @@ impl Fourier {
         if !(self.base_freq_radps.is_finite() && self.base_freq_radps > 0.0) {
             return Err(ParamError::new(
                 "base_freq_radps",
-                format!("must be positive, got {}", self.base_freq_radps),
+                format!("must be positive, got {}", Num(self.base_freq_radps)),
             ));
         }
         if !self.center_m.iter().all(|c| c.is_finite()) {
@@ -115,7 +116,7 @@ impl Fourier {
                 if let Some(c) = coeffs.iter().find(|c| !c.is_finite()) {
                     return Err(ParamError::new(
                         format!("{name}.{kind}"),
-                        format!("coefficients must be finite, got {c}"),
+                        format!("coefficients must be finite, got {}", Num(*c)),
                     ));
                 }
             }

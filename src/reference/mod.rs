@@ -15,6 +15,7 @@ pub use fourier::{Fourier, FourierAxis};
 pub use lissajous::Lissajous;
 
 use crate::numeric::Real;
+use crate::text::Num;
 use serde::de::DeserializeOwned;
 use serde::Serialize;
 use std::sync::Arc;
@@ -140,7 +141,7 @@ fn finite_params(v: &[(&str, f64)]) -> Result<(), crate::ParamError> {
     match v.iter().find(|(_, x)| !x.is_finite()) {
         Some((name, x)) => Err(crate::ParamError::new(
             *name,
-            format!("must be finite, got {x}"),
+            format!("must be finite, got {}", Num(*x)),
         )),
         None => Ok(()),
     }

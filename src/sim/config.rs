@@ -5,6 +5,7 @@ use super::ControllerSpec;
 use crate::integrate::Integrator;
 use crate::model::RobotParams;
 use crate::reference::{check_min_speed, ReferenceSpec};
+use crate::text::Num;
 use crate::ParamError;
 use serde::{Deserialize, Serialize};
 
@@ -212,7 +213,10 @@ impl RunConfig {
         if !(l.step_s.is_finite() && l.step_s > 0.0) {
             return Err(ParamError::new(
                 "sampling.step_s",
-                format!("must be a positive number of seconds, got {}", l.step_s),
+                format!(
+                    "must be a positive number of seconds, got {}",
+                    Num(l.step_s)
+                ),
             ));
         }
         // Bounds that keep a run finite in time and memory, checked before anything is sized
@@ -220,7 +224,10 @@ impl RunConfig {
         if !(m.horizon_s.is_finite() && m.horizon_s > 0.0) {
             return Err(ParamError::new(
                 "metrics.horizon_s",
-                format!("must be a positive number of seconds, got {}", m.horizon_s),
+                format!(
+                    "must be a positive number of seconds, got {}",
+                    Num(m.horizon_s)
+                ),
             ));
         }
         let step_count = m.horizon_s / l.step_s;
@@ -250,7 +257,8 @@ impl RunConfig {
                 "sampling.hold_s",
                 format!(
                     "must be at least one step ({} s), got {}",
-                    l.step_s, l.hold_s
+                    Num(l.step_s),
+                    Num(l.hold_s)
                 ),
             ));
         }
@@ -270,7 +278,10 @@ impl RunConfig {
             if !(s.is_finite() && *s >= 0.0) {
                 return Err(ParamError::new(
                     format!("sampling.noise_sigma[{i}]"),
-                    format!("a standard deviation must be finite and ≥ 0, got {s}"),
+                    format!(
+                        "a standard deviation must be finite and ≥ 0, got {}",
+                        Num(*s)
+                    ),
                 ));
             }
         }
@@ -290,20 +301,21 @@ impl RunConfig {
                 "metrics.t_skip_s",
                 format!(
                     "must lie in [0, horizon_s = {}], got {}",
-                    m.horizon_s, m.t_skip_s
+                    Num(m.horizon_s),
+                    Num(m.t_skip_s)
                 ),
             ));
         }
         if !(m.e_fail_m.is_finite() && m.e_fail_m > 0.0) {
             return Err(ParamError::new(
                 "metrics.e_fail_m",
-                format!("must be positive, got {}", m.e_fail_m),
+                format!("must be positive, got {}", Num(m.e_fail_m)),
             ));
         }
         if !(m.icr_min_rate_radps >= 0.0 && m.icr_min_rate_radps.is_finite()) {
             return Err(ParamError::new(
                 "metrics.icr_min_rate_radps",
-                format!("must be ≥ 0, got {}", m.icr_min_rate_radps),
+                format!("must be ≥ 0, got {}", Num(m.icr_min_rate_radps)),
             ));
         }
         Ok(steps)
@@ -316,7 +328,7 @@ fn multiple_of_step(param: &str, value: f64, step: f64) -> Result<u64, ParamErro
     if !(value.is_finite() && value >= 0.0) {
         return Err(ParamError::new(
             param,
-            format!("must be a finite number of seconds ≥ 0, got {value}"),
+            format!("must be a finite number of seconds ≥ 0, got {}", Num(value)),
         ));
     }
     let k = (value / step).round();

@@ -19,6 +19,7 @@
 //! below or above a threshold, decides wrongly with probability at most `α` however the looks
 //! are scheduled. A fixed-n interval (Wilson) used the same way does not (tested below).
 
+use crate::text::Num;
 use crate::ParamError;
 
 /// Whether a cell's failure rate is shown to lie below or above a threshold.
@@ -54,12 +55,15 @@ impl ConfidenceSequence {
         if !(confidence > 0.0 && confidence < 1.0) {
             return Err(ParamError::new(
                 "confidence",
-                format!("must lie in (0, 1), got {confidence}"),
+                format!("must lie in (0, 1), got {}", Num(confidence)),
             ));
         }
         for (name, v) in [("a", a), ("b", b)] {
             if !(v > 0.0 && v.is_finite()) {
-                return Err(ParamError::new(name, format!("must be positive, got {v}")));
+                return Err(ParamError::new(
+                    name,
+                    format!("must be positive, got {}", Num(v)),
+                ));
             }
         }
         Ok(ConfidenceSequence {

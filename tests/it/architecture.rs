@@ -10,7 +10,9 @@ use std::path::{Path, PathBuf};
 
 /// Bottom to top. A module may use modules of lower layers only (not its own layer's).
 const LAYERS: &[(&str, &[&str])] = &[
-    ("leaves", &["numeric", "seeds", "stats", "text"]),
+    // How numbers and names are written for people; every layer's messages use it.
+    ("text", &["text"]),
+    ("leaves", &["numeric", "seeds", "stats"]),
     (
         "model",
         &["model", "reference", "integrate", "adaptive", "design"],

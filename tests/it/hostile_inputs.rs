@@ -285,6 +285,48 @@ fn every_hostile_input_is_a_clear_usage_error() {
         .success());
 }
 
+/// Issue 21 item 15: an extreme number the user wrote is echoed short in the error that refuses
+/// it, from every layer that checks values (the run's loop and metrics, the plant, gains, the
+/// command line), never as hundreds of digits.
+#[test]
+fn extreme_numbers_in_errors_print_short() {
+    let t = tempfile::tempdir().unwrap();
+    let base = "name = 'n'\nseed = 1\nhorizon_s = 10.0\n";
+    let cases: &[(&str, &str)] = &[
+        ("horizon_s = -1e308\nname = 'n'\nseed = 1\n", "-1e308"),
+        ("[metrics]\ne_fail_m = -5e-324\n", "-5e-324"),
+        ("[plant]\nmass_kg = -1e300\n", "-1e300"),
+        ("[gains.lyapunov]\nk2 = -1e300\n", "-1e300"),
+        ("step_s = -1e300\n", "-1e300"),
+    ];
+    for (i, (body, shown)) in cases.iter().enumerate() {
+        let text = if body.starts_with("horizon_s") {
+            body.to_string()
+        } else {
+            format!("{base}{body}")
+        };
+        let f = file(t.path(), &format!("e{i}.toml"), &text);
+        let o = skidlab().args(["plan", &f]).output().unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{text}: {err}");
+        assert!(err.contains(&format!("got {shown}")), "{text}: {err}");
+        assert!(err.lines().all(|l| l.len() < 300), "{text}: {err}");
+    }
+    for args in [
+        &["simulate", "--noise", "-1e300"][..],
+        &["run", "--log-every", "1e300", "--quiet"][..],
+    ] {
+        let o = skidlab().args(args).current_dir(t.path()).output().unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(
+            err.contains("got 1e300") || err.contains("got -1e300"),
+            "{args:?}: {err}"
+        );
+        assert!(err.lines().all(|l| l.len() < 300), "{args:?}: {err}");
+    }
+}
+
 /// Issue 21 item 15 (part): extreme numbers print short (shortest round trip, exponent form
 /// outside [1e-5, 1e16)), control characters in a name or path never reach the terminal raw,
 /// and `_corrupt` being a file is named, with the fix.

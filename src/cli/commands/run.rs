@@ -5,6 +5,7 @@ use super::super::common::*;
 use super::super::progress::SweepProgress;
 use crate::exec::{Shard, SweepOptions};
 use crate::registry::Registry;
+use crate::text::Num;
 use anyhow::Result;
 use std::path::Path;
 
@@ -318,7 +319,7 @@ fn log_every(a: &RunArgs) -> Result<Option<std::time::Duration>> {
     if !(a.log_every.is_finite() && (0.0..=MAX_S).contains(&a.log_every)) {
         return Err(UsageError(format!(
             "--log-every: needs a number of seconds from 0 (no periodic lines) to {MAX_S} (a year), got {}",
-            a.log_every
+            Num(a.log_every)
         ))
         .into());
     }

@@ -4,6 +4,7 @@ use super::super::args::*;
 use super::super::common::*;
 use crate::analysis::sensitivity::Options;
 use crate::registry::Registry;
+use crate::text::Num;
 use anyhow::Result;
 
 pub(crate) fn sensitivity(a: SensitivityArgs, reg: &Registry) -> Result<()> {
@@ -20,7 +21,7 @@ pub(crate) fn sensitivity(a: SensitivityArgs, reg: &Registry) -> Result<()> {
     if !(a.confidence > 0.0 && a.confidence < 1.0) {
         return Err(UsageError(format!(
             "--confidence: needs a level in (0, 1), e.g. 0.95; got {}",
-            a.confidence
+            Num(a.confidence)
         ))
         .into());
     }

@@ -9,6 +9,7 @@ use crate::model::{FrictionLaw, RobotParams};
 use crate::reference::ReferenceSpec;
 use crate::sim::ControllerSpec;
 use crate::sim::{PlantModel, RunConfig, PAPER_SIGMA};
+use crate::text::Num;
 
 pub(super) fn apply_robot(
     base: RobotParams,
@@ -148,7 +149,10 @@ pub(super) fn resolve_loop(
         return Err(invalid(
             file,
             format!("loop.noise_sigma[{i}]"),
-            format!("a standard deviation must be finite and ≥ 0, got {s}"),
+            format!(
+                "a standard deviation must be finite and ≥ 0, got {}",
+                Num(*s)
+            ),
         ));
     }
     let base_noise_scale = lp.noise_scale.unwrap_or(0.0);
@@ -156,7 +160,7 @@ pub(super) fn resolve_loop(
         return Err(invalid(
             file,
             "loop.noise_scale",
-            format!("must be finite and ≥ 0, got {base_noise_scale}"),
+            format!("must be finite and ≥ 0, got {}", Num(base_noise_scale)),
         ));
     }
     base.sampling.noise_sigma = unit_sigma.map(|s| s * base_noise_scale);
