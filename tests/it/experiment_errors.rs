@@ -62,6 +62,13 @@ const CASES: &[(&str, &str, &str)] = &[
     ("name='x'\nseed=1\nplant_model = 'kinematic'\n", "plant_model", "reduced"),
     ("name='x'\nseed=1\nreplicates = 9223372036854775807\n", "replicates", "2^53"),
     ("name='x'\nseed=1\nreplicates = 9000000000000000000\n[axes]\ndelay_s = { values = [0.0, 0.005, 0.01] }\n", "replicates", "2^53"),
+    // A section that lays out its own runs refuses `replicates` and `design`, naming its reason.
+    ("name='x'\nseed=1\nreplicates = 4\n[axes]\nmass_error = { uniform = [-0.2, 0.2] }\n[sensitivity]\nbase_samples = 8\n", "replicates", "[sensitivity] sets the runs per grid point itself (base_samples × (factors + 2)); remove `replicates`"),
+    ("name='x'\nseed=1\ndesign = 'lhs'\n[axes]\nmass_error = { uniform = [-0.2, 0.2] }\n[sensitivity]\nbase_samples = 8\n", "design", "Saltelli design on a scrambled Sobol' sequence; remove `design`"),
+    ("name='x'\nseed=1\nreplicates = 4\n[rare_event]\nmethod = 'subset'\nsamples_per_level = 100\n", "replicates", "[rare_event] decides the runs per cell itself (samples_per_level per level); remove `replicates`"),
+    ("name='x'\nseed=1\ndesign = 'sobol'\n[rare_event]\nmethod = 'subset'\nsamples_per_level = 100\n", "design", "standard normal space itself; remove `design`"),
+    ("name='x'\nseed=1\nreplicates = 4\n[axes]\nmass_error = { uniform = [-0.2, 0.2] }\n[worst_case]\nmethod = 'cmaes'\nbudget_runs = 40\n", "replicates", "[worst_case] decides the runs per cell itself (budget_runs); remove `replicates`"),
+    ("name='x'\nseed=1\ndesign = 'lhs'\n[axes]\nmass_error = { uniform = [-0.2, 0.2] }\n[worst_case]\nmethod = 'cmaes'\nbudget_runs = 40\n", "design", "[worst_case] places its points itself; remove `design`"),
 ];
 
 #[test]

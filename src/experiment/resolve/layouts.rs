@@ -59,6 +59,34 @@ pub(super) fn resolve_layouts(
     Ok((sensitivity, rare_event, replicates))
 }
 
+/// A section that lays out its own runs refuses `replicates` and a sampling `design` (either
+/// would silently be ignored), each with the section's reason and the fix.
+fn lays_out_its_own_runs(
+    raw: &ExperimentFile,
+    file: &str,
+    why_replicates: &str,
+    why_design: &str,
+) -> Result<(), ExperimentError> {
+    if raw.replicates.is_some() {
+        return Err(invalid(
+            file,
+            "replicates",
+            format!("{why_replicates}; remove `replicates`"),
+        ));
+    }
+    if raw
+        .design
+        .is_some_and(|d| d != crate::design::DesignKind::Iid)
+    {
+        return Err(invalid(
+            file,
+            "design",
+            format!("{why_design}; remove `design`"),
+        ));
+    }
+    Ok(())
+}
+
 /// `[rare_event]`: subset simulation per cell, which sets the run-id layout itself.
 pub(super) fn resolve_rare_event(
     raw: &ExperimentFile,
@@ -75,19 +103,12 @@ pub(super) fn resolve_rare_event(
     if other_design {
         return Err(invalid(file, "rare_event", "cannot be combined with [adaptive] or [sensitivity] (each decides which runs happen); run them as separate experiments"));
     }
-    if raw.replicates.is_some() {
-        return Err(invalid(file, "replicates", "[rare_event] decides the runs per cell itself (samples_per_level per level); remove `replicates`"));
-    }
-    if raw
-        .design
-        .is_some_and(|d| d != crate::design::DesignKind::Iid)
-    {
-        return Err(invalid(
-            file,
-            "design",
-            "[rare_event] moves its random inputs in standard normal space itself; remove `design`",
-        ));
-    }
+    lays_out_its_own_runs(
+        raw,
+        file,
+        "[rare_event] decides the runs per cell itself (samples_per_level per level)",
+        "[rare_event] moves its random inputs in standard normal space itself",
+    )?;
     RareEvent::new(r)
         .map(Some)
         .map_err(|(key, message)| invalid(file, &key, message))
@@ -107,23 +128,12 @@ pub(super) fn resolve_worst_case(
     if other_design {
         return Err(invalid(file, "worst_case", "cannot be combined with [adaptive], [sensitivity] or [rare_event] (each decides which runs happen); run them as separate experiments"));
     }
-    if raw.replicates.is_some() {
-        return Err(invalid(
-            file,
-            "replicates",
-            "[worst_case] decides the runs per cell itself (budget_runs); remove `replicates`",
-        ));
-    }
-    if raw
-        .design
-        .is_some_and(|d| d != crate::design::DesignKind::Iid)
-    {
-        return Err(invalid(
-            file,
-            "design",
-            "[worst_case] places its points itself; remove `design`",
-        ));
-    }
+    lays_out_its_own_runs(
+        raw,
+        file,
+        "[worst_case] decides the runs per cell itself (budget_runs)",
+        "[worst_case] places its points itself",
+    )?;
     if random.is_empty() {
         return Err(invalid(file, "axes", "[worst_case] searches the box its random axes span, and there is none: give e.g. mass_error = { uniform = [-0.2, 0.2] }"));
     }
@@ -158,15 +168,12 @@ pub(super) fn resolve_sensitivity(
     if adaptive {
         return Err(invalid(file, "sensitivity", "cannot be combined with [adaptive] (rounds add replicates; a Saltelli design fixes them); run them as two experiments"));
     }
-    if raw.replicates.is_some() {
-        return Err(invalid(file, "replicates", "[sensitivity] sets the runs per grid point itself (base_samples × (factors + 2)); remove `replicates`"));
-    }
-    if raw
-        .design
-        .is_some_and(|d| d != crate::design::DesignKind::Iid)
-    {
-        return Err(invalid(file, "design", "[sensitivity] samples its own Saltelli design on a scrambled Sobol' sequence; remove `design`"));
-    }
+    lays_out_its_own_runs(
+        raw,
+        file,
+        "[sensitivity] sets the runs per grid point itself (base_samples × (factors + 2))",
+        "[sensitivity] samples its own Saltelli design on a scrambled Sobol' sequence",
+    )?;
     let axes = random.iter().map(|r| r.axis.key().to_string()).collect();
     Saltelli::new(s, axes, raw.seed)
         .map(Some)
