@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Regenerate the README's rare-event numbers (analysis/study/rare_event_vs_mc.md, rare_event_lyapunov.md): the 10^6-run Monte Carlo reference (about
-# 16 min on 2 cores), 50 independent subset estimates of the same cell (about 4 min), and the
-# Lyapunov headline (about 1 min).
+# 16 min on 2 cores), 130 independent subset estimates of the same cell at N = 1000, 2000 and
+# 4000 (about 15 min), and the Lyapunov headline (about 1 min).
 #   bash analysis/rare_event_study.sh [OUT_ROOT]
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -13,13 +13,21 @@ mkdir -p "$root"
 [ -f "$root/mc/_manifest-s0001of0001.json" ] && grep -q '"status": "complete"' "$root/mc/_manifest-s0001of0001.json" \
   || $S run experiments/rare_event_dfl_mc.toml --quiet --out "$root/mc" --resume
 $S summarize "$root/mc" --format json > "$root/mc.json"
-for s in $(seq 1 50); do
-  sed "s/^seed = 1$/seed = $s/" experiments/rare_event_dfl.toml > "$root/rep_$s.toml"
-  [ -f "$root/rep_$s/_rare_event.json" ] && grep -q '"status": "complete"' "$root/rep_$s/_rare_event.json" \
-    || $S run "$root/rep_$s.toml" --quiet --out "$root/rep_$s" --resume
-  $S summarize "$root/rep_$s" --format json > "$root/rep_$s.json"
+# Subset estimates of the same cell at three sample sizes per level (N = 1000, 2000, 4000;
+# 50, 50 and 30 seeds): the estimator's O(1/N) bias shows as a mean that closes on the Monte
+# Carlo value as N grows.
+: > "$o/rare_event_vs_mc.md"
+for nk in 1000:50 2000:50 4000:30; do
+  n=${nk%%:*} k=${nk##*:}
+  for s in $(seq 1 "$k"); do
+    d="$root/n${n}_$s"
+    sed "s/^seed = 1$/seed = $s/; s/^samples_per_level = 1000$/samples_per_level = $n/" experiments/rare_event_dfl.toml > "$d.toml"
+    [ -f "$d/_rare_event.json" ] && grep -q '"status": "complete"' "$d/_rare_event.json" \
+      || $S run "$d.toml" --quiet --out "$d" --resume
+    $S summarize "$d" --format json > "$d.json"
+  done
+  { echo "## N = $n runs per level"; echo; python3 analysis/rare_event_vs_mc.py "$root/mc.json" "$root"/n${n}_*.json; echo; } >> "$o/rare_event_vs_mc.md"
 done
-python3 analysis/rare_event_vs_mc.py "$root/mc.json" "$root"/rep_*.json > "$o/rare_event_vs_mc.md"
 [ -f "$root/lyapunov/_rare_event.json" ] && grep -q '"status": "complete"' "$root/lyapunov/_rare_event.json" \
   || $S run experiments/rare_event_lyapunov.toml --quiet --out "$root/lyapunov" --resume
 $S summarize "$root/lyapunov" --format markdown > "$o/rare_event_lyapunov.md"
