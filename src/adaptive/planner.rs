@@ -19,6 +19,7 @@
 
 use super::settings::{AdaptiveSettings, StopRule};
 use crate::stats::sequential::Decision;
+use crate::text::Num;
 use serde::{Deserialize, Serialize};
 use std::collections::{BTreeMap, BTreeSet};
 
@@ -69,7 +70,9 @@ impl RefinedAxis {
             depth += 1;
             if depth > 20 {
                 return Err(format!(
-                    "a tolerance of {tolerance} splits the widest interval ({widest}) more than 2^20 times; use a coarser tolerance or a finer grid"
+                    "a tolerance of {} splits the widest interval ({}) more than 2^20 times; use a coarser tolerance or a finer grid",
+                    Num(tolerance),
+                    Num(widest)
                 ));
             }
         }

@@ -140,7 +140,9 @@ fn random_axis(site: &AxisSite, a: &AxisFile) -> Result<Distribution, Experiment
         site.finite(hi, "uniform high")?;
         if !(lo < hi) {
             return Err(site.err(format!(
-                "uniform = [low, high] needs low < high, got [{lo}, {hi}]"
+                "uniform = [low, high] needs low < high, got [{}, {}]",
+                Num(lo),
+                Num(hi)
             )));
         }
         return Ok(Distribution::Uniform(lo, hi));
@@ -155,7 +157,9 @@ fn random_axis(site: &AxisSite, a: &AxisFile) -> Result<Distribution, Experiment
     let (lo, hi) = a.log_uniform.expect("one key is set");
     if !(lo > 0.0 && lo < hi && hi.is_finite()) {
         return Err(site.err(format!(
-            "log_uniform = [low, high] needs 0 < low < high, got [{lo}, {hi}]"
+            "log_uniform = [low, high] needs 0 < low < high, got [{}, {}]",
+            Num(lo),
+            Num(hi)
         )));
     }
     Ok(Distribution::LogUniform(lo, hi))

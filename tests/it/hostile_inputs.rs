@@ -298,6 +298,14 @@ fn extreme_numbers_in_errors_print_short() {
         ("[plant]\nmass_kg = -1e300\n", "-1e300"),
         ("[gains.lyapunov]\nk2 = -1e300\n", "-1e300"),
         ("step_s = -1e300\n", "-1e300"),
+        (
+            "[axes]\nmass_error = { uniform = [1e300, -1e300] }\n",
+            "[1e300, -1e300]",
+        ),
+        (
+            "[axes]\nd0_m = { log_uniform = [1e-300, 5e-324] }\n",
+            "[1e-300, 5e-324]",
+        ),
     ];
     for (i, (body, shown)) in cases.iter().enumerate() {
         let text = if body.starts_with("horizon_s") {
