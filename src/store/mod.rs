@@ -2,6 +2,7 @@
 //! (atomic writes, identity, reading), the ledger, locks, verification, multi-directory sets and
 //! trace files. It knows the plan (to name what a directory must hold) but not how runs are made.
 
+pub mod completeness;
 pub mod dataset;
 pub mod identity;
 pub mod integrity;
