@@ -5,8 +5,7 @@ use super::axes::{AxisName, AxisValue, Distribution};
 use super::file::{AxisFile, NumOrStr};
 use super::plan::{ExperimentError, MAX_GRID_VALUES};
 use super::resolve::invalid;
-use crate::text::tidy;
-use crate::text::Num;
+use crate::text::{tidy, Num};
 
 fn to_values(v: &[NumOrStr]) -> Vec<AxisValue> {
     v.iter()

@@ -318,7 +318,7 @@ fn bad_rare_event_tables_name_their_key() {
     );
 }
 
-/// The simulator against brute force (the CI-sized version of analysis/study/rare_event.md):
+/// The simulator against brute force (the CI-sized version of analysis/study/rare_event_vs_mc.md):
 /// DFL with the paper's noise, 5 ms hold, 50 ms delay, where 10⁶ plain Monte Carlo runs gave
 /// 4154 failures (p = 4.154·10⁻³, Wilson 95 % [4.030, 4.282]·10⁻³). Four independent subset
 /// estimates at N = 1000: their mean lies within 3 standard errors of it, the standard error
