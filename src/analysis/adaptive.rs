@@ -30,7 +30,7 @@ struct CellRow {
 
 /// Every cell with runs, by controller then grid index.
 fn cell_rows(plan: &Plan, tallies: &Tallies) -> Vec<CellRow> {
-    let d = plan.adaptive.as_ref().expect("an adaptive plan");
+    let d = plan.layout.adaptive().expect("an adaptive plan");
     let cs = d.settings.sequence();
     let mut keys: Vec<&(u64, u64)> = tallies.keys().collect();
     keys.sort_by_key(|(g, c)| (*c, *g));
@@ -54,7 +54,7 @@ fn cell_rows(plan: &Plan, tallies: &Tallies) -> Vec<CellRow> {
 /// One row per cell with runs: its grid values, runs, failures, the failure rate with its
 /// anytime-valid interval (the one the stopping rule used) and its state.
 pub fn cell_table(plan: &Plan, tallies: &Tallies) -> Table {
-    let d = plan.adaptive.as_ref().expect("an adaptive plan");
+    let d = plan.layout.adaptive().expect("an adaptive plan");
     let conf = pct(d.settings.rule.confidence());
     let mut headers: Vec<String> = vec!["controller".into()];
     headers.extend(plan.grid.iter().map(|g| column_of_axis(g.axis).to_string()));
@@ -101,7 +101,7 @@ pub fn cell_table(plan: &Plan, tallies: &Tallies) -> Table {
 /// grid axis's value under its column name, `runs`, `failures`, `failure_rate`, `anytime_lo`
 /// and `anytime_hi` (fractions, at level `confidence`) and `decision`.
 pub fn cell_json(plan: &Plan, tallies: &Tallies) -> serde_json::Value {
-    let d = plan.adaptive.as_ref().expect("an adaptive plan");
+    let d = plan.layout.adaptive().expect("an adaptive plan");
     let confidence = d.settings.rule.confidence();
     let rows = cell_rows(plan, tallies).into_iter().map(|c| {
         let mut o = serde_json::Map::new();
@@ -135,7 +135,7 @@ pub fn cell_json(plan: &Plan, tallies: &Tallies) -> serde_json::Value {
 /// decided above), `undecided_between`, `runs` and `uniform_grid_runs`.
 pub fn boundary_json(plan: &Plan, boundaries: &[Boundary]) -> serde_json::Value {
     use serde_json::{json, Value};
-    let d = plan.adaptive.as_ref().expect("an adaptive plan");
+    let d = plan.layout.adaptive().expect("an adaptive plan");
     let r = d.refine.as_ref().expect("a refined plan");
     let threshold = match d.settings.rule {
         StopRule::Decide { threshold, .. } => Some(threshold),
@@ -190,7 +190,7 @@ pub const GRID_POWER: f64 = 0.9;
 /// confidence with probability [`GRID_POWER`], at the rates the search estimated there (the
 /// grid holds both ends as neighbours). `None` for a line without a decided cell.
 pub fn uniform_grid_runs(plan: &Plan, b: &Boundary) -> Option<u64> {
-    let d = plan.adaptive.as_ref()?;
+    let d = plan.layout.adaptive()?;
     let r = d.refine.as_ref()?;
     let tol = d.settings.refine.as_ref()?.tolerance;
     let StopRule::Decide {
@@ -216,7 +216,7 @@ pub fn uniform_grid_runs(plan: &Plan, b: &Boundary) -> Option<u64> {
 /// The boundary search's result: per controller and combination of the other grid axes, the
 /// bracket on the refined axis and the runs spent, beside a uniform grid's cost.
 pub fn boundary_table(plan: &Plan, boundaries: &[Boundary]) -> Table {
-    let d = plan.adaptive.as_ref().expect("an adaptive plan");
+    let d = plan.layout.adaptive().expect("an adaptive plan");
     let r = d.refine.as_ref().expect("a refined plan");
     let axis = column_of_axis(plan.grid[r.index].axis);
     let threshold = match d.settings.rule {

@@ -8,6 +8,7 @@ pub mod group;
 pub mod html;
 pub mod plot;
 pub mod rare_event;
+pub mod records;
 pub mod render;
 pub mod report;
 pub mod search_report;

@@ -62,9 +62,9 @@ fn row(c: &crate::exec::rare_event::CellState) -> Vec<String> {
     } else {
         "-".into()
     };
-    let state = match (&e.stopped, e.reached) {
+    let state = match (e.stopped, e.reached) {
         (_, true) => "reached g ≤ 0".to_string(),
-        (Some(why), false) => format!("not reached: {why}"),
+        (Some(why), false) => format!("not reached: {}", why.describe()),
         (None, false) => "not reached".into(),
     };
     vec![

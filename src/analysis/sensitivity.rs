@@ -91,8 +91,8 @@ type Cells = BTreeMap<(String, u64), Vec<Vec<[f64; 3]>>>;
 /// Every cell's rows, read from the verified parts of `set`.
 fn read_cells(set: &SweepSet, plan: &Plan) -> Result<Cells, SensitivityError> {
     let s = plan
-        .sensitivity
-        .as_ref()
+        .layout
+        .sensitivity()
         .ok_or(SensitivityError::NotADesign)?;
     let names: Vec<String> = (0..s.matrices()).map(|m| s.matrix_name(m)).collect();
     let n = s.base_samples as usize;
@@ -145,8 +145,8 @@ pub fn sensitivity(
     opts: Options,
 ) -> Result<Vec<CellIndices>, SensitivityError> {
     let s = plan
-        .sensitivity
-        .as_ref()
+        .layout
+        .sensitivity()
         .ok_or(SensitivityError::NotADesign)?;
     let cells = read_cells(set, plan)?;
     let mut out = vec![];
@@ -235,14 +235,10 @@ pub fn given_data(
     opts: Options,
 ) -> Result<Vec<GivenDataCell>, SensitivityError> {
     use super::binned_indices::{null_level, salib_bins, with_interval};
-    if plan.sensitivity.is_some() {
-        return Err(SensitivityError::IsADesign);
-    }
-    if plan.rare_event.is_some() {
-        return Err(SensitivityError::NotDrawn("rare_event"));
-    }
-    if plan.worst_case.is_some() {
-        return Err(SensitivityError::NotDrawn("worst_case"));
+    match &plan.layout {
+        crate::experiment::Layout::Sensitivity(_) => return Err(SensitivityError::IsADesign),
+        l if l.is_search() => return Err(SensitivityError::NotDrawn(l.section())),
+        _ => {}
     }
     if plan.random.is_empty() {
         return Err(SensitivityError::NoRandomAxes);

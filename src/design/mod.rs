@@ -70,6 +70,15 @@ pub enum DesignError {
 }
 
 impl RandomDesign {
+    /// The kind the experiment file named (`design = "…"`).
+    pub fn kind(&self) -> DesignKind {
+        match self {
+            RandomDesign::Iid => DesignKind::Iid,
+            RandomDesign::Lhs { .. } => DesignKind::Lhs,
+            RandomDesign::Sobol(_) => DesignKind::Sobol,
+        }
+    }
+
     /// The design `kind` for `dims` random axes and `points` replicates under `master_seed`.
     pub fn new(
         kind: DesignKind,

@@ -15,6 +15,7 @@ use crate::store::dataset::{cell, for_each_batch, Cell};
 use crate::store::integrity::Verify;
 use crate::store::manifest::Manifest;
 use crate::store::sweep_set::SweepSet;
+use crate::store::Status;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
@@ -36,7 +37,7 @@ pub struct AdaptiveState {
     /// Every round planned so far.
     pub rounds: Vec<RoundSummary>,
     /// "running" or "complete" (no round is needed).
-    pub status: String,
+    pub status: Status,
     /// Runs over all rounds planned so far.
     pub planned_runs: u64,
     /// The boundaries found, once complete (refined sweeps only).
@@ -94,7 +95,7 @@ impl AdaptiveError {
 }
 
 fn design(plan: &Plan) -> Result<&Design, AdaptiveError> {
-    plan.adaptive.as_ref().ok_or(AdaptiveError::NotAdaptive)
+    plan.layout.adaptive().ok_or(AdaptiveError::NotAdaptive)
 }
 
 /// What a directory holds of an adaptive sweep: each round with a manifest, whether it is
@@ -294,7 +295,11 @@ pub fn write_state(
         experiment_hash: plan.hash.clone(),
         settings: d.settings.clone(),
         rounds,
-        status: if done { "complete" } else { "running" }.into(),
+        status: if done {
+            Status::Complete
+        } else {
+            Status::Running
+        },
         planned_runs: planned,
         boundaries: if done {
             d.boundaries(&s.before(current))
@@ -418,7 +423,7 @@ pub fn check_fresh(plan: &Plan, opts: &SweepOptions) -> Result<(), AdaptiveError
             dir: dir.clone(),
             shard: m.shard_name().describe(),
             name: plan.name.clone(),
-            status: m.status.clone(),
+            status: m.status,
         }
         .into());
     }

@@ -12,7 +12,7 @@ pub enum RunnerError {
         dir: PathBuf,
         shard: String,
         name: String,
-        status: String,
+        status: crate::store::Status,
     },
     #[error("{dir} holds results of a different experiment (\"{name}\", hash {found}; this one is {expected}){differences}; choose another --out, or restore those values to resume (the text it was run with is in its manifests, `experiment_toml`)")]
     Mismatch {

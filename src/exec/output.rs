@@ -15,6 +15,7 @@ use crate::store::lock::{FileLock, LockAttempt};
 use crate::store::manifest::{self, now_unix_s, Manifest, ShardName};
 use crate::store::sink;
 use crate::store::Shard;
+use crate::store::Status;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -69,13 +70,13 @@ pub fn new_manifest(
             .iter()
             .map(|c| c.name().to_string())
             .collect(),
-        status: "running".into(),
+        status: Status::Running,
         completed_runs: 0,
         started_unix_s: now,
         updated_unix_s: now,
         round: round.cloned(),
         adaptive: round
-            .and(plan.adaptive.as_ref())
+            .and(plan.layout.adaptive())
             .map(|d| d.settings.clone()),
         threads: None,
     }
@@ -203,9 +204,9 @@ pub(super) fn open_output(
         }
         check_manifest(&m, &mine, plan, opts)?;
         let mut m = m;
-        if m.status != "complete" {
+        if m.status != Status::Complete {
             // Resumed: running again (an `interrupted` shard's writer is back).
-            m.status = "running".into();
+            m.status = Status::Running;
         }
         m
     } else {

@@ -122,8 +122,8 @@ pub fn cell_seed(master: u64, cell: u64) -> u64 {
 /// The cells' algorithms, fresh.
 fn cells(plan: &Plan) -> Result<Vec<Cell<SubsetCell>>, RareEventError> {
     let re = plan
-        .rare_event
-        .as_ref()
+        .layout
+        .rare_event()
         .ok_or(RareEventError::NoSection(KIND.section))?;
     let nc = plan.controllers.len() as u64;
     Place::all(plan)
@@ -178,8 +178,8 @@ pub fn run_rare_event(
     interrupt: &AtomicBool,
 ) -> Result<RareEventReport, RareEventError> {
     let re = plan
-        .rare_event
-        .as_ref()
+        .layout
+        .rare_event()
         .ok_or(RareEventError::NoSection(KIND.section))?;
     let method = RareEventMethod {
         settings: re.settings.clone(),

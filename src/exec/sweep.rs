@@ -10,6 +10,7 @@ use crate::sim;
 use crate::store::manifest::{now_unix_s, Manifest, ShardName};
 use crate::store::sink;
 use crate::store::Shard;
+use crate::store::Status;
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -311,9 +312,9 @@ fn trace_ids(
 /// writer will come back on its own; `--resume` finishes it); a failed write leaves it.
 fn record_end(manifest: Manifest, path: &Path, report: &SweepReport) -> Result<(), RunnerError> {
     if report.complete {
-        mark_status(manifest, path, "complete")
+        mark_status(manifest, path, Status::Complete)
     } else if report.interrupted {
-        mark_status(manifest, path, "interrupted")
+        mark_status(manifest, path, Status::Interrupted)
     } else {
         Ok(())
     }
@@ -321,10 +322,10 @@ fn record_end(manifest: Manifest, path: &Path, report: &SweepReport) -> Result<(
 
 /// Record the shard's state in its manifest: `complete` (every run on disk) or `interrupted`
 /// (stopped by a signal before its end).
-fn mark_status(mut manifest: Manifest, path: &Path, status: &str) -> Result<(), RunnerError> {
+fn mark_status(mut manifest: Manifest, path: &Path, status: Status) -> Result<(), RunnerError> {
     // A chunk size repaired from the parts is written back too.
     if manifest.status != status || manifest.chunk_runs_in_file.is_some() {
-        manifest.status = status.into();
+        manifest.status = status;
         manifest.updated_unix_s = now_unix_s();
         sink::write_bytes_atomic(
             path,

@@ -150,8 +150,8 @@ pub fn cell_seed(master: u64, cell: u64) -> u64 {
 }
 
 fn section(plan: &Plan) -> Result<&crate::experiment::worst_case::WorstCase, WorstCaseError> {
-    plan.worst_case
-        .as_ref()
+    plan.layout
+        .worst_case()
         .ok_or(WorstCaseError::NoSection(KIND.section))
 }
 

@@ -62,12 +62,12 @@ pub fn identity(plan: &Plan) -> Value {
         "references": plan.references,
         // These layouts are compared by their full debug text: every number in them, and no
         // serialisation format to keep in step.
-        "adaptive": debug(plan.adaptive.as_ref().map(|a| format!("{a:?}"))),
-        "design": format!("{:?}", plan.design),
-        "design_kind": plan.design_kind,
-        "sensitivity": debug(plan.sensitivity.as_ref().map(|s| format!("{s:?}"))),
-        "rare_event": debug(plan.rare_event.as_ref().map(|r| format!("{r:?}"))),
-        "worst_case": debug(plan.worst_case.as_ref().map(|w| format!("{w:?}"))),
+        "adaptive": debug(plan.layout.adaptive().map(|a| format!("{a:?}"))),
+        "design": format!("{:?}", plan.sampling),
+        "design_kind": plan.sampling.kind(),
+        "sensitivity": debug(plan.layout.sensitivity().map(|s| format!("{s:?}"))),
+        "rare_event": debug(plan.layout.rare_event().map(|r| format!("{r:?}"))),
+        "worst_case": debug(plan.layout.worst_case().map(|w| format!("{w:?}"))),
     });
     // A gain axis rebuilds its law from `[gains]` as written (e.g. the poles it places): with
     // one, that table decides rows too. (Absent otherwise, so older identities stand.)

@@ -6,6 +6,7 @@ mod axis_file;
 pub mod file;
 pub mod gain_axes;
 pub mod identity;
+mod layout;
 pub mod plan;
 pub mod rare_event;
 mod resolve;
@@ -15,6 +16,7 @@ pub mod worst_case;
 pub use axes::{AxisName, AxisValue, Distribution};
 pub use file::ExperimentFile;
 pub use gain_axes::GainAxis;
+pub use layout::Layout;
 pub use plan::{ExperimentError, Plan, RunSpec};
 
 /// The built-in default experiment (`skidlab run` with no file): small enough for a quick start.

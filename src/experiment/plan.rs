@@ -140,22 +140,11 @@ pub struct Plan {
     /// Every reference a run can name: each registered kind with its defaults (under the
     /// kind's name), then the file's `[references]`.
     pub references: Vec<ReferenceSpec>,
-    /// The adaptive design, if the file has an `[adaptive]` section: its grid's refined axis
-    /// then holds the whole lattice, and `replicates` is `max_replicates` (the run-id layout),
-    /// while rounds decide which of those runs happen.
-    pub adaptive: Option<crate::adaptive::Design>,
+    /// How the runs are laid out over the replicates, and who decides which happen: a plain
+    /// grid, or exactly one of `[adaptive]`, `[sensitivity]`, `[rare_event]`, `[worst_case]`.
+    pub layout: super::Layout,
     /// How the random axes are sampled (`design` in the file; i.i.d. by default).
-    pub design: crate::design::RandomDesign,
-    /// The design's name as the file gave it.
-    pub design_kind: crate::design::DesignKind,
-    /// `[sensitivity]`: the replicates are a Saltelli design's matrices.
-    pub sensitivity: Option<super::saltelli::Saltelli>,
-    /// `[rare_event]`: subset simulation per cell; `replicates` is then every point index a
-    /// cell can use (the run-id layout), while the algorithm decides which runs happen.
-    pub rare_event: Option<super::rare_event::RareEvent>,
-    /// `[worst_case]`: a search per cell; `replicates` is then its budget (the run-id layout),
-    /// while the search decides which runs happen.
-    pub worst_case: Option<super::worst_case::WorstCase>,
+    pub sampling: crate::design::RandomDesign,
     /// The file's `[gains]`, from which a gain axis's law is rebuilt per run.
     pub gains: super::gain_axes::GainSet,
     /// Assumption 1 for every reference a run can have, checked once with the base horizon,
@@ -284,7 +273,7 @@ impl Plan {
         let (grid_index, replicate, _) = self.place(run_id);
         // Gain axes do not enter the seed: runs at different gains are paired.
         let seed_grid = self.seed_grid_index(grid_index);
-        let saltelli = self.sensitivity.as_ref().map(|s| (s, s.cell(replicate)));
+        let saltelli = self.layout.sensitivity().map(|s| (s, s.cell(replicate)));
         let seed = match saltelli {
             // A and B rows draw their noise from two seeds per grid point and base row.
             Some((s, (m, j))) if s.noise => seeds::run_seed(
@@ -500,7 +489,7 @@ impl Plan {
         seed: u64,
     ) -> Vec<(AxisName, AxisValue)> {
         let mut values = self.grid_values(grid_index);
-        let saltelli = self.sensitivity.as_ref().map(|s| (s, s.cell(replicate)));
+        let saltelli = self.layout.sensitivity().map(|s| (s, s.cell(replicate)));
         for (k, r) in self.random.iter().enumerate() {
             let mut rng = seeds::stream(
                 seeds::run_seed(seed, seeds::splitmix64(r.axis.stream_id())),
@@ -508,7 +497,9 @@ impl Plan {
             );
             let unit = match saltelli {
                 Some((s, (m, j))) => Some(s.unit(m, j, k)),
-                None => self.design.unit(replicate, k, r.axis.stream_id(), &mut rng),
+                None => self
+                    .sampling
+                    .unit(replicate, k, r.axis.stream_id(), &mut rng),
             };
             let v = match unit {
                 None => r.dist.sample(&mut rng),
@@ -557,8 +548,8 @@ impl Plan {
     /// The (axis, value) pairs of the grid, for listing.
     pub fn describe_axes(&self) -> Vec<(String, String)> {
         let refined = self
-            .adaptive
-            .as_ref()
+            .layout
+            .adaptive()
             .and_then(|d| d.refine.as_ref())
             .map(|r| (r.index, r));
         let mut out: Vec<(AxisName, String)> = self

@@ -3,6 +3,7 @@
 
 use crate::store::integrity::Verify;
 use crate::store::sweep_set::{Completeness, SweepSet, SweepSetError};
+use crate::store::Status;
 use serde::Serialize;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -79,7 +80,7 @@ pub struct ShardState {
     pub directory: String,
     pub runs: u64,
     pub verified_runs: u64,
-    pub status: String,
+    pub status: Status,
     /// RFC 3339, UTC.
     pub last_write: Option<String>,
     pub last_write_unix_s: u64,
@@ -177,7 +178,7 @@ pub fn adaptive_progress(
                 source_name: m.experiment_source.clone(),
                 source,
             })?;
-    if plan.adaptive.is_none() {
+    if plan.layout.adaptive().is_none() {
         return Ok(None);
     }
     Ok(Some(crate::exec::adaptive::progress(&plan, &set.dirs[0])?))
@@ -214,7 +215,7 @@ pub fn shard_states(set: &SweepSet, c: &Completeness) -> Vec<ShardState> {
                 directory: dir.display().to_string(),
                 runs: m.shard_runs,
                 verified_runs,
-                status: m.status.clone(),
+                status: m.status,
                 last_write: chrono::DateTime::from_timestamp(m.updated_unix_s as i64, 0)
                     .map(|t| t.to_rfc3339_opts(chrono::SecondsFormat::Secs, true)),
                 last_write_unix_s: m.updated_unix_s,

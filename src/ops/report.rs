@@ -202,7 +202,7 @@ fn boundaries(set: &SweepSet, r: &Resolved, reg: &Registry) -> Result<String, Op
     // An adaptive sweep's rounds: its brackets and every cell's decision.
     if m.round.is_some() {
         let plan = plan_of(m, reg)?;
-        if let Some(d) = &plan.adaptive {
+        if let Some(d) = plan.layout.adaptive() {
             let t = crate::exec::adaptive::tallies(&plan, &set.dirs[0], u64::MAX)?;
             let found = d.boundaries(&t);
             if d.refine.is_some() {

@@ -45,8 +45,8 @@ pub fn sensitivity(
 ) -> Result<SensitivityReport, SensitivityOpError> {
     let plan = plan_of(set, reg)?;
     let s = plan
-        .sensitivity
-        .as_ref()
+        .layout
+        .sensitivity()
         .ok_or(SensitivityError::NotADesign)?;
     Ok(SensitivityReport {
         experiment: plan.name.clone(),
@@ -92,7 +92,7 @@ pub fn given_data(
             .iter()
             .map(|r| crate::columns::of_axis(r.axis).to_string())
             .collect(),
-        design: plan.design_kind.name().to_string(),
+        design: plan.sampling.kind().name().to_string(),
         resamples: opts.resamples,
         confidence: opts.confidence,
         first_order: "equal-frequency binned correlation ratio (SALib delta's S1; Plischke 2010)",

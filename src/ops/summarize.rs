@@ -9,6 +9,7 @@ use crate::analysis::render::{Table, TextFormat};
 use crate::analysis::report;
 use crate::registry::Registry;
 use crate::store::sweep_set::SweepSet;
+use crate::store::Status;
 use serde::Serialize;
 
 /// What `summarize` found.
@@ -48,7 +49,7 @@ pub struct BoundaryReport {
 #[derive(Clone, Debug, Serialize)]
 pub struct AdaptiveSummary {
     /// "complete" or "running".
-    pub status: &'static str,
+    pub status: Status,
     pub progress: crate::exec::adaptive::Progress,
     pub settings: crate::adaptive::AdaptiveSettings,
     pub rounds: Option<Vec<crate::exec::adaptive::RoundSummary>>,
@@ -113,7 +114,7 @@ pub fn adaptive(set: &SweepSet, reg: &Registry) -> Result<Option<AdaptiveSummary
         return Ok(None);
     }
     let plan = plan_of(m, reg)?;
-    let Some(d) = &plan.adaptive else {
+    let Some(d) = plan.layout.adaptive() else {
         return Ok(None);
     };
     let dir = &set.dirs[0];
@@ -123,7 +124,11 @@ pub fn adaptive(set: &SweepSet, reg: &Registry) -> Result<Option<AdaptiveSummary
     let found = d.boundaries(&tallies);
     let (search_runs, uniform_grid_runs) = tables::search_vs_grid(&plan, &found);
     Ok(Some(AdaptiveSummary {
-        status: if progress.done { "complete" } else { "running" },
+        status: if progress.done {
+            Status::Complete
+        } else {
+            Status::Running
+        },
         progress,
         settings: d.settings.clone(),
         rounds: state.map(|s| s.rounds),
@@ -158,7 +163,7 @@ impl SummarizeReport {
             ));
             text.push_str(&report::boundary_table(&b.boundaries, false).to_text(f));
         }
-        if let Some(a) = &self.adaptive {
+        if let Some(a) = self.adaptive.as_ref() {
             text.push_str(&a.to_text(f));
         }
         text

@@ -187,7 +187,7 @@ fn decided(set: &SweepSet, reg: &Registry, x: Option<&str>) -> Result<Option<Dec
         return Ok(None);
     };
     let plan = plan_of(m, reg)?;
-    let Some(d) = &plan.adaptive else {
+    let Some(d) = plan.layout.adaptive() else {
         return Ok(None);
     };
     let StopRule::Decide {

@@ -15,10 +15,12 @@
 pub mod cmaes;
 pub mod estimate;
 pub mod json;
+mod stop;
 pub mod subset;
 pub mod worst_case;
 
 pub use estimate::{level_cov, LevelCov};
+pub use stop::StopReason;
 pub use subset::{Point, Subset, SubsetError, SubsetEstimate, SubsetLevel, SubsetSettings};
 pub use worst_case::{
     Candidate, SearchMethod, WorstCase, WorstCaseError, WorstCaseResult, WorstCaseSettings,

@@ -30,6 +30,7 @@
 //! the chains' states, the batch in flight, and the N_c best samples of the level so far.
 
 use super::estimate::level_cov;
+use super::stop::StopReason;
 use crate::seeds::run_seed;
 use crate::sim::noise::stream_normals;
 use crate::ParamError;
@@ -221,8 +222,9 @@ pub struct SubsetEstimate {
     /// Whether a level reached `g ≤ 0` with at least N_c samples (the estimate is then
     /// complete); false when `max_levels` ran out or the thresholds stopped falling.
     pub reached: bool,
-    /// Why the search stopped without reaching the target, if it did.
-    pub stopped: Option<String>,
+    /// Why the search stopped (`None` while it runs): [`StopReason::Reached`] exactly when
+    /// `reached`, else [`StopReason::MaxLevels`] or [`StopReason::Stalled`].
+    pub stopped: Option<StopReason>,
     pub levels: Vec<SubsetLevel>,
     pub runs: u64,
     /// Runs plain Monte Carlo needs for the same δ: (1 − p̂)/(p̂ δ²).
@@ -261,7 +263,7 @@ pub struct Subset {
     rho_sum: f64,
     pending: Option<Vec<Point>>,
     levels: Vec<SubsetLevel>,
-    stopped: Option<(bool, Option<String>)>,
+    stopped: Option<StopReason>,
 }
 
 impl Subset {
@@ -440,19 +442,11 @@ impl Subset {
         let last_level = self.level + 1 == self.settings.max_levels;
         let candidate = 0.5 * (sorted[nc - 1] + sorted[nc]);
         let (next_threshold, stop) = if failures >= nc {
-            (0.0, Some((true, None)))
+            (0.0, Some(StopReason::Reached))
         } else if last_level {
-            let why = format!(
-                "max_levels = {} reached before g ≤ 0",
-                self.settings.max_levels
-            );
-            (0.0, Some((false, Some(why))))
+            (0.0, Some(StopReason::MaxLevels))
         } else if !(candidate < self.threshold) {
-            let why = format!(
-                "the threshold stopped falling at level {} (b = {candidate}): g does not vary in the event",
-                self.level
-            );
-            (0.0, Some((false, Some(why))))
+            (0.0, Some(StopReason::Stalled))
         } else {
             (candidate, None)
         };
@@ -502,7 +496,7 @@ impl Subset {
             .map(|l| l.cov * l.cov)
             .sum::<f64>()
             .sqrt();
-        let (reached, stopped) = self.stopped.clone().unwrap_or((false, None));
+        let (reached, stopped) = (self.stopped == Some(StopReason::Reached), self.stopped);
         let runs = self.levels.iter().map(|l| l.runs).sum();
         SubsetEstimate {
             probability,
@@ -684,7 +678,7 @@ mod tests {
             ..Default::default()
         };
         let e = run(&s, 2, 1, |z| 10.0 - z[0]);
-        assert!(!e.reached && e.stopped.as_deref().unwrap().contains("max_levels"));
+        assert!(!e.reached && e.stopped == Some(StopReason::MaxLevels));
         assert_eq!(e.probability, 0.0);
         let e = run(&SubsetSettings::default(), 2, 1, |z| {
             if z[0] > 1.0 {
@@ -694,7 +688,7 @@ mod tests {
             }
         });
         assert!(!e.reached, "{e:?}");
-        assert!(e.stopped.unwrap().contains("stopped falling"));
+        assert_eq!(e.stopped, Some(StopReason::Stalled));
     }
 
     /// Bad settings and misuse are errors naming the parameter.

@@ -21,6 +21,7 @@
 //! the search exactly.
 
 use super::cmaes::{default_population, ranking, CmaEs};
+use super::stop::StopReason;
 use crate::seeds::{self, run_seed, splitmix64};
 use crate::text::Num;
 use crate::ParamError;
@@ -194,8 +195,9 @@ pub struct WorstCaseResult {
     pub runs_to_failure: Option<u64>,
     /// CMA-ES restarts (0 for random search).
     pub restarts: u32,
-    /// Why it stopped: "budget" or "non-finite state".
-    pub stopped: String,
+    /// Why it stopped ([`StopReason::Budget`] or [`StopReason::NonFinite`]); `None` while it
+    /// runs.
+    pub stopped: Option<StopReason>,
     /// The best `g` after each batch.
     pub history: Vec<BestSoFar>,
 }
@@ -227,7 +229,7 @@ pub struct WorstCase {
     best: Option<(f64, u64, Arc<[f64]>)>,
     runs_to_failure: Option<u64>,
     history: Vec<BestSoFar>,
-    stopped: Option<String>,
+    stopped: Option<StopReason>,
 }
 
 /// `x` folded into [0, 1] by reflection at 0 and 1.
@@ -382,9 +384,9 @@ impl WorstCase {
             g: best_g,
         });
         if best_g == f64::NEG_INFINITY {
-            self.stopped = Some("non-finite state".into());
+            self.stopped = Some(StopReason::NonFinite);
         } else if self.spent >= self.settings.budget_runs {
-            self.stopped = Some("budget".into());
+            self.stopped = Some(StopReason::Budget);
         } else if self.cma.is_some() && !raw.is_empty() {
             self.tell(g);
         }
@@ -446,7 +448,7 @@ impl WorstCase {
             runs: self.spent,
             runs_to_failure: self.runs_to_failure,
             restarts: self.restarts,
-            stopped: self.stopped.clone().unwrap_or_else(|| "running".into()),
+            stopped: self.stopped,
             history: self.history.clone(),
         }
     }
@@ -560,7 +562,7 @@ mod tests {
         };
         let c = run(SearchMethod::Cmaes, 2000, 1, f);
         assert_eq!(c.best_g, f64::NEG_INFINITY);
-        assert_eq!(c.stopped, "non-finite state");
+        assert_eq!(c.stopped, Some(StopReason::NonFinite));
         assert!(c.runs < 2000);
         // g ≤ 0 first happens at the first −∞ here (g > 0.1 elsewhere).
         assert!(c.runs_to_failure.unwrap() <= c.runs);

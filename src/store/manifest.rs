@@ -67,7 +67,7 @@ pub struct Manifest {
     pub grid_columns: Vec<String>,
     pub controllers: Vec<String>,
     /// "running", "interrupted" (stopped by a signal; finish with `--resume`) or "complete".
-    pub status: String,
+    pub status: super::status::Status,
     /// Rows written so far by this shard.
     pub completed_runs: u64,
     /// Unix time the shard started and last updated, s.

@@ -13,7 +13,9 @@ pub mod manifest;
 pub mod row_checksum;
 pub mod shard;
 pub mod sink;
+pub mod status;
 pub mod sweep_set;
 pub mod trace_file;
 
 pub use shard::{Shard, ShardError};
+pub use status::Status;

@@ -237,7 +237,7 @@ impl SweepSet {
             .collect();
         let incomplete: BTreeSet<u64> = ours
             .iter()
-            .filter(|(_, m)| m.status != "complete")
+            .filter(|(_, m)| m.status != super::status::Status::Complete)
             .map(|(_, m)| m.shard_index)
             .collect();
         c.incomplete_shards = incomplete.into_iter().collect();

@@ -65,7 +65,7 @@ fn rows(dir: &Path) -> Vec<Vec<Cell>> {
 /// What must not depend on how the run went: the estimates and the parts' rows.
 fn outcome(dir: &Path) -> (Vec<String>, Vec<Vec<Cell>>) {
     let s: RareEventState = read_state(dir).unwrap().unwrap();
-    assert_eq!(s.status, "complete");
+    assert_eq!(s.status, skidlab::store::Status::Complete);
     let est = s
         .cells
         .iter()
@@ -113,7 +113,10 @@ fn rare_event_runs_are_deterministic_and_resume_bit_identically() {
         let obs = StopAfter(n - 4 * (n > 4) as usize, &flag, AtomicUsize::new(0));
         let r = run_rare_event(&plan, &opts(&stopped, 2, n > 4), &obs, &flag).unwrap();
         assert!(r.interrupted && !r.complete, "stopped after {n}");
-        assert_eq!(read_state(&stopped).unwrap().unwrap().status, "interrupted");
+        assert_eq!(
+            read_state(&stopped).unwrap().unwrap().status,
+            skidlab::store::Status::Interrupted
+        );
     }
     // Without --resume an existing run is refused.
     let e = run_rare_event(&plan, &opts(&stopped, 1, false), &Quiet, &never).unwrap_err();

@@ -22,7 +22,7 @@ fn handmade(dir: &Path) {
     )
     .unwrap();
     let mut m = skidlab::exec::new_manifest(&plan, Shard::ALL, 100, None);
-    m.status = "complete".into();
+    m.status = skidlab::store::Status::Complete;
     m.varied_columns = vec!["delay_s".into()];
     std::fs::write(
         dir.join("_manifest-s0001of0001.json"),

@@ -65,7 +65,7 @@ fn results(dirs: &[&Path]) -> Vec<String> {
         skidlab::exec::search::read_set(&dirs, &skidlab::exec::worst_case::KIND)
             .unwrap()
             .unwrap();
-    assert_eq!(s.status, "complete");
+    assert_eq!(s.status, skidlab::store::Status::Complete);
     s.cells
         .iter()
         .map(|c| serde_json::to_string(&c.result).unwrap())

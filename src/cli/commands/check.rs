@@ -50,7 +50,7 @@ fn search(a: &CheckArgs, r: &crate::exec::search::SearchCheck) -> Result<()> {
             "{} run of \"{}\" ({}): {} parts, {} runs; {} of {} cells final",
             r.kind,
             r.experiment_name,
-            r.status,
+            crate::exec::search::status_text(r.status, &r.missing_shards),
             r.parts,
             r.runs,
             r.cells_done,

@@ -36,10 +36,11 @@ pub(crate) fn plan(a: PlanArgs, reg: &Registry) -> Result<()> {
         plan.base.sampling.step_s,
         steps
     )?;
-    match (&plan.adaptive, est.estimate) {
-        (Some(d), Some((worst, typical))) => print_adaptive(&plan, d, worst, typical)?,
-        _ if plan.rare_event.is_some() => print_rare_event(&plan, total)?,
-        _ if plan.worst_case.is_some() => print_worst_case(&plan, total)?,
+    use crate::experiment::Layout;
+    match (&plan.layout, est.estimate) {
+        (Layout::Adaptive(d), Some((worst, typical))) => print_adaptive(&plan, d, worst, typical)?,
+        (Layout::RareEvent(r), _) => print_rare_event(&plan, r, total)?,
+        (Layout::WorstCase(w), _) => print_worst_case(&plan, w, total)?,
         _ => outln!(
             "grid points {}  × replicates {}  × controllers {}  = {} runs",
             plan.grid_points(),
@@ -54,17 +55,17 @@ pub(crate) fn plan(a: PlanArgs, reg: &Registry) -> Result<()> {
     for note in plan.gain_notes() {
         outln!("note        {note}")?;
     }
-    if let Some(s) = &plan.sensitivity {
+    if let Layout::Sensitivity(s) = &plan.layout {
         outln!(
             "sensitivity Saltelli design: {} base rows × {} matrices (A, B, one AB per factor) per grid point and law; factors {}",
             s.base_samples,
             s.matrices(),
             s.factors.join(", ")
         )?;
-    } else if plan.design_kind != crate::design::DesignKind::Iid {
+    } else if plan.sampling.kind() != crate::design::DesignKind::Iid {
         outln!(
             "design      {}: the replicates of each grid point are the design's points",
-            plan.design_kind.name()
+            plan.sampling.kind().name()
         )?;
     }
     print_estimate(&est, plan.traces.len() as u64)?;
@@ -115,7 +116,7 @@ impl Estimate {
     /// worst beside), their time from a timed sample here and their size.
     fn of(plan: &crate::experiment::Plan, threads: usize) -> Estimate {
         use crate::exec::estimate;
-        let adaptive = plan.adaptive.as_ref().map(|d| d.estimate_runs());
+        let adaptive = plan.layout.adaptive().map(|d| d.estimate_runs());
         let total = adaptive.map_or_else(|| plan.total_runs(), |e| e.1);
         let calibration = estimate::calibrate(plan);
         let traces = plan.traces.len() as u64;
@@ -161,14 +162,14 @@ fn plan_json(
         "estimate_s": est_s,
         "estimate_bytes": e.bytes,
         "runs": runs.to_json(),
-        "adaptive": plan.adaptive.as_ref().zip(estimate).map(|(d, (worst, typical))| serde_json::json!({
+        "adaptive": plan.layout.adaptive().zip(estimate).map(|(d, (worst, typical))| serde_json::json!({
             "settings": d.settings,
             "worst_case_runs": worst,
             "typical_runs": typical,
             "clear_cell_runs": d.clear_runs(),
         })),
-        "design": plan.design_kind.name(),
-        "sensitivity": plan.sensitivity.as_ref().map(|s| serde_json::json!({
+        "design": plan.sampling.kind().name(),
+        "sensitivity": plan.layout.sensitivity().map(|s| serde_json::json!({
             "base_samples": s.base_samples,
             "factors": s.factors,
             "matrices": s.matrices(),
@@ -267,8 +268,11 @@ fn first_runs(plan: &crate::experiment::Plan, n: u64) -> Table {
 }
 
 /// A `[rare_event]` plan: the cells, N, p0 and the most runs a cell can use.
-fn print_rare_event(plan: &crate::experiment::Plan, total: u64) -> Result<()> {
-    let r = plan.rare_event.as_ref().expect("a [rare_event] plan");
+fn print_rare_event(
+    plan: &crate::experiment::Plan,
+    r: &crate::experiment::rare_event::RareEvent,
+    total: u64,
+) -> Result<()> {
     let cells = plan.grid_points() * plan.controllers.len() as u64;
     outln!(
         "rare event  subset simulation per cell ({cells} cells): N = {} runs per level, p0 = {}, at most {} levels; a cell uses about N·(1 + log(p)/log(p0)) runs, at most {} ({} in all, the bound the estimate below assumes)",
@@ -282,8 +286,11 @@ fn print_rare_event(plan: &crate::experiment::Plan, total: u64) -> Result<()> {
 }
 
 /// A `[worst_case]` plan: the cells, the method, the budget and the box.
-fn print_worst_case(plan: &crate::experiment::Plan, total: u64) -> Result<()> {
-    let w = plan.worst_case.as_ref().expect("a [worst_case] plan");
+fn print_worst_case(
+    plan: &crate::experiment::Plan,
+    w: &crate::experiment::worst_case::WorstCase,
+    total: u64,
+) -> Result<()> {
     let cells = plan.grid_points() * plan.controllers.len() as u64;
     let dims = plan.random.len();
     outln!(

@@ -4,6 +4,7 @@ use super::super::args::*;
 use super::super::common::*;
 use super::super::progress::SweepProgress;
 use crate::exec::{Shard, SweepOptions};
+use crate::experiment::Layout;
 use crate::registry::Registry;
 use crate::text::Num;
 use anyhow::Result;
@@ -13,11 +14,10 @@ pub(crate) fn run_experiment(a: RunArgs, reg: &Registry) -> Result<()> {
     // Signals first, so that Ctrl-C or a scheduler's SIGTERM works at every stage.
     let interrupt = super::super::interrupt::Interrupt::install();
     let plan = load_plan(a.file.as_deref(), reg)?;
-    if plan.adaptive.is_some() {
-        return run_adaptive(a, &plan, &interrupt);
-    }
-    if plan.rare_event.is_some() || plan.worst_case.is_some() {
-        return run_search(a, &plan, &interrupt);
+    match &plan.layout {
+        Layout::Adaptive(_) => return run_adaptive(a, &plan, &interrupt),
+        Layout::RareEvent(_) | Layout::WorstCase(_) => return run_search(a, &plan, &interrupt),
+        Layout::Grid | Layout::Sensitivity(_) => {}
     }
     if a.round.is_some() || a.plan_next {
         return Err(UsageError(format!(
@@ -57,25 +57,19 @@ pub(crate) fn run_experiment(a: RunArgs, reg: &Registry) -> Result<()> {
     Ok(())
 }
 
-/// A search's section and the headline's description of it.
-fn search_headline(plan: &crate::experiment::Plan) -> (&'static str, String) {
-    match (&plan.rare_event, &plan.worst_case) {
-        (Some(re), _) => (
-            "rare_event",
-            format!(
-                "subset simulation, N = {} per level, p0 = {}",
-                re.settings.samples_per_level, re.settings.level_probability
-            ),
-        ),
-        (None, Some(wc)) => (
-            "worst_case",
-            format!(
-                "worst-case search by {}, {} runs per cell",
-                wc.settings.method.name(),
-                wc.settings.budget_runs
-            ),
-        ),
-        (None, None) => unreachable!("dispatched on a search section"),
+/// A search's description for the headline (`None` for a layout that is not a search).
+fn search_headline(layout: &Layout) -> Option<String> {
+    match layout {
+        Layout::RareEvent(re) => Some(format!(
+            "subset simulation, N = {} per level, p0 = {}",
+            re.settings.samples_per_level, re.settings.level_probability
+        )),
+        Layout::WorstCase(wc) => Some(format!(
+            "worst-case search by {}, {} runs per cell",
+            wc.settings.method.name(),
+            wc.settings.budget_runs
+        )),
+        Layout::Grid | Layout::Adaptive(_) | Layout::Sensitivity(_) => None,
     }
 }
 
@@ -87,7 +81,8 @@ fn run_search(
     interrupt: &super::super::interrupt::Interrupt,
 ) -> Result<()> {
     use crate::exec::search::{SearchObserver, SearchOptions};
-    let (section, what) = search_headline(plan);
+    let section = plan.layout.section();
+    let what = search_headline(&plan.layout).unwrap_or_default();
     if a.round.is_some() || a.plan_next {
         return Err(UsageError(format!(
             "--round/--plan-next: {} has a [{section}] section, not [adaptive]; shard its cells with --shard K/N",
@@ -128,10 +123,11 @@ fn run_search(
         opts.threads.unwrap_or_else(logical_cpus)
     );
     let log = Log(a.quiet, std::time::Instant::now());
-    let report = if plan.rare_event.is_some() {
-        crate::exec::rare_event::run_rare_event(plan, &opts, &log, &interrupt.flag)?
-    } else {
-        crate::exec::worst_case::run_worst_case(plan, &opts, &log, &interrupt.flag)?
+    let report = match &plan.layout {
+        Layout::RareEvent(_) => {
+            crate::exec::rare_event::run_rare_event(plan, &opts, &log, &interrupt.flag)?
+        }
+        _ => crate::exec::worst_case::run_worst_case(plan, &opts, &log, &interrupt.flag)?,
     };
     outln!(
         "{}: {} runs simulated now ({} on disk before) in {:.1} s; summarize with: skidlab summarize {}",
@@ -303,7 +299,7 @@ fn print_adaptive_done(
         state.planned_runs,
         out.display()
     )?;
-    if plan.adaptive.as_ref().is_some_and(|d| d.refine.is_some()) {
+    if plan.layout.adaptive().is_some_and(|d| d.refine.is_some()) {
         out!(
             "{}",
             crate::analysis::adaptive::boundary_table(plan, &state.boundaries).to_aligned()

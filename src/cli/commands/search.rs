@@ -9,6 +9,7 @@ use crate::exec::rare_event::RareEventState;
 use crate::exec::search::{read_set, SearchState};
 use crate::exec::worst_case::WorstCaseState;
 use crate::registry::Registry;
+use crate::store::Status;
 use anyhow::{Context, Result};
 
 /// `summarize` of a search directory set; `false` if `a.dirs` holds none.
@@ -56,7 +57,7 @@ pub(super) fn rare_event(
                 s.correlation,
                 state.runs,
                 state.wall_s,
-                state.status,
+                state.status_text(),
                 t.to_aligned(),
                 l.to_aligned()
             )
@@ -67,10 +68,10 @@ pub(super) fn rare_event(
         let figs = crate::analysis::rare_event::levels_figures(state, &names, &rows);
         search_figures(dir, a.dpi, figs)?;
     }
-    if state.status != "complete" {
+    if state.status != Status::Complete {
         errln!(
             "warning: the rare-event run is {}: cells without an estimate are still running; finish with `skidlab run … --resume`",
-            state.status
+            state.status_text()
         );
     }
     match &a.out {
@@ -139,7 +140,7 @@ pub(super) fn worst_case(
             m.noise_seed,
             state.runs,
             state.wall_s,
-            state.status,
+            state.status_text(),
             t.to_aligned(),
             replays.join("\n")
         ),
@@ -148,10 +149,10 @@ pub(super) fn worst_case(
         let fig = crate::analysis::worst_case::best_so_far_figure(state);
         search_figures(dir, a.dpi, vec![("best_so_far".to_string(), fig)])?;
     }
-    if state.status != "complete" {
+    if state.status != Status::Complete {
         errln!(
             "warning: the worst-case search is {}: cells without a result are still running; finish with `skidlab run … --resume`",
-            state.status
+            state.status_text()
         );
     }
     match &a.out {
@@ -221,7 +222,7 @@ fn report_frame<M, E>(a: &ReportArgs, state: &SearchState<M, E>, kind: &str) -> 
             ("master seed".into(), state.master_seed.clone()),
             ("skidlab".into(), state.skidlab_version.clone()),
             ("schema".into(), state.schema_version.to_string()),
-            ("status".into(), state.status.clone()),
+            ("status".into(), state.status_text()),
             ("directories".into(), dirs.join(", ")),
             ("runs".into(), state.runs.to_string()),
             (
@@ -233,10 +234,10 @@ fn report_frame<M, E>(a: &ReportArgs, state: &SearchState<M, E>, kind: &str) -> 
             ),
         ],
         experiment_toml: state.experiment_toml.clone(),
-        warnings: if state.status == "complete" {
+        warnings: if state.status == Status::Complete {
             vec![]
         } else {
-            vec![format!("The {kind} run is {}: cells without a result are still running; every table below is partial.", state.status)]
+            vec![format!("The {kind} run is {}: cells without a result are still running; every table below is partial.", state.status_text())]
         },
         reproduce: vec![
             format!("# save the experiment file above as {file}"),

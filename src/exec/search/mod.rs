@@ -15,9 +15,10 @@
 mod set;
 mod state;
 
+use crate::store::Status;
 pub use set::{check, check_set, read_set, SearchCheck};
 use state::{open_state, read_margins, write_part, write_state};
-pub use state::{read_state, CellState, PartEntry, SearchState};
+pub use state::{read_state, status_text, CellState, PartEntry, SearchState};
 
 use super::error::RunnerError;
 use super::record::RunRecord;
@@ -59,7 +60,7 @@ pub enum SearchError {
         kind: &'static str,
         dir: PathBuf,
         name: String,
-        status: String,
+        status: crate::store::Status,
     },
     #[error("{dir} holds a run of another experiment (hash {found}, this file's is {ours}){differences}; choose another --out")]
     Mismatch {
@@ -317,11 +318,10 @@ where
         obs.on_step(state.runs, open.len());
     }
     state.status = if report.complete {
-        "complete"
+        Status::Complete
     } else {
-        "interrupted"
-    }
-    .into();
+        Status::Interrupted
+    };
     write_state(dir, kind, &state)?;
     report.wall_s = t0.elapsed().as_secs_f64();
     Ok(report)

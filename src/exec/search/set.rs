@@ -3,6 +3,7 @@
 
 use super::state::{read_state, SearchState};
 use super::{Kind, SearchError};
+use crate::store::Status;
 use serde::de::DeserializeOwned;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
@@ -13,8 +14,11 @@ pub struct SearchCheck {
     /// "rare-event" or "worst-case".
     pub kind: String,
     pub experiment_name: String,
-    /// The state file's status ("running", "interrupted", "complete").
-    pub status: String,
+    /// The state file's status (of a set: complete only when every shard is there and
+    /// complete).
+    pub status: Status,
+    /// Of a set of shards: the shards `K/N` not among them.
+    pub missing_shards: Vec<String>,
     pub parts: u64,
     /// Parts whose bytes differ from their record, with why.
     pub bad_parts: Vec<(String, String)>,
@@ -49,8 +53,9 @@ pub fn check(dir: &Path, kind: &Kind) -> Result<Option<SearchCheck>, SearchError
     Ok(Some(SearchCheck {
         kind: kind.name.into(),
         experiment_name: state.experiment_name.clone(),
-        complete: bad.is_empty() && cells_done == cells && state.status == "complete",
+        complete: bad.is_empty() && cells_done == cells && state.status == Status::Complete,
         status: state.status,
+        missing_shards: vec![],
         parts: state.parts.len() as u64,
         bad_parts: bad,
         runs: state.runs,
@@ -103,11 +108,11 @@ where
     let count = shard_of(first_dir, &merged.shard)?.count;
     let mut seen = vec![None::<&Path>; count as usize];
     seen[shard_of(first_dir, &merged.shard)?.index as usize - 1] = Some(first_dir);
-    let mut complete = merged.status == "complete";
+    let mut complete = merged.status == Status::Complete;
     for (dir, s) in states {
         let sh = shard_of(dir, &s.shard)?;
         check_member(first_dir, &merged, dir, &s, sh, &mut seen)?;
-        complete &= s.status == "complete";
+        complete &= s.status == Status::Complete;
         merged.runs += s.runs;
         merged.wall_s += s.wall_s;
         merged.cells.extend(s.cells);
@@ -124,11 +129,12 @@ where
     if missing.is_empty() {
         merged.shard = "1/1".into();
     }
-    merged.status = match (missing.is_empty(), complete) {
-        (true, true) => "complete".into(),
-        (true, false) => "running".into(),
-        (false, _) => format!("incomplete: shard(s) {} missing", missing.join(", ")),
+    merged.status = if missing.is_empty() && complete {
+        Status::Complete
+    } else {
+        Status::Running
     };
+    merged.missing_shards = missing;
     Ok(Some(merged))
 }
 
@@ -211,6 +217,7 @@ pub fn check_set(dirs: &[PathBuf], kind: &Kind) -> Result<Option<SearchCheck>, S
     }
     let mut all = all.expect("at least one directory");
     all.status = merged.status;
-    all.complete &= all.status == "complete";
+    all.missing_shards = merged.missing_shards;
+    all.complete &= all.status == Status::Complete;
     Ok(Some(all))
 }

@@ -6,6 +6,7 @@ use crate::exec::error::RunnerError;
 use crate::exec::record::{self, RunRecord};
 use crate::experiment::Plan;
 use crate::store::sink;
+use crate::store::Status;
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -26,8 +27,13 @@ pub struct SearchState<M, E> {
     pub master_seed: String,
     pub skidlab_version: String,
     pub schema_version: u32,
-    /// "running", "interrupted" or "complete".
-    pub status: String,
+    /// Where the writer stands; for a set of shards read as one, complete only when every shard
+    /// is there and complete.
+    pub status: Status,
+    /// For a set of shards read as one ([`super::set::read_set`]): the shards `K/N` not among
+    /// them. Never in a state file.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub missing_shards: Vec<String>,
     /// The shard `K/N` of the cells this directory holds (cell `c` belongs to shard
     /// `c mod N + 1`); "1/1" for all.
     #[serde(default = "whole")]
@@ -41,6 +47,22 @@ pub struct SearchState<M, E> {
     pub runs: u64,
     /// Wall time of the runs, s, summed over sessions.
     pub wall_s: f64,
+}
+
+impl<M, E> SearchState<M, E> {
+    /// The status for people: the word, or the shards a set lacks.
+    pub fn status_text(&self) -> String {
+        status_text(self.status, &self.missing_shards)
+    }
+}
+
+/// A status for people: the word, or the shards `K/N` a set lacks.
+pub fn status_text(status: Status, missing_shards: &[String]) -> String {
+    if missing_shards.is_empty() {
+        status.to_string()
+    } else {
+        format!("incomplete: shard(s) {} missing", missing_shards.join(", "))
+    }
 }
 
 pub(super) fn whole() -> String {
@@ -174,7 +196,8 @@ where
             master_seed: plan.seed.to_string(),
             skidlab_version: env!("CARGO_PKG_VERSION").into(),
             schema_version: record::SCHEMA_VERSION,
-            status: "running".into(),
+            status: Status::Running,
+            missing_shards: vec![],
             shard: opts.shard.describe(),
             method,
             parts: vec![],

@@ -77,8 +77,8 @@ pub(super) fn axis_of_key(
 /// invalid run).
 pub(super) fn check_axis_values(plan: &Plan, file: &str) -> Result<(), ExperimentError> {
     let refined_axis = plan
-        .adaptive
-        .as_ref()
+        .layout
+        .adaptive()
         .and_then(|d| d.refine.as_ref())
         .map(|r| plan.grid[r.index].axis);
     for (axis, vals) in plan

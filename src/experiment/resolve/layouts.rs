@@ -9,6 +9,7 @@ use crate::experiment::plan::{ExperimentError, GridAxis, RandomAxis};
 use crate::experiment::rare_event::RareEvent;
 use crate::experiment::saltelli::Saltelli;
 use crate::experiment::worst_case::WorstCase;
+use crate::experiment::Layout;
 use crate::text::tidy;
 
 /// `design`: how the random axes are sampled (refused with `[adaptive]`, which adds replicates
@@ -19,7 +20,7 @@ pub(super) fn resolve_design(
     dims: usize,
     replicates: u64,
     file: &str,
-) -> Result<(crate::design::DesignKind, crate::design::RandomDesign), ExperimentError> {
+) -> Result<crate::design::RandomDesign, ExperimentError> {
     let design_kind = raw.design.unwrap_or_default();
     if adaptive && design_kind != crate::design::DesignKind::Iid {
         return Err(invalid(
@@ -37,26 +38,56 @@ pub(super) fn resolve_design(
             };
             invalid(file, key, e.to_string())
         })?;
-    Ok((design_kind, design))
+    Ok(design)
 }
 
-/// What `[sensitivity]` or `[rare_event]` resolve to, with the replicates they set.
-pub(super) type Layouts = (Option<Saltelli>, Option<RareEvent>, u64);
-
-/// `[sensitivity]` and `[rare_event]`, each of which sets the replicates (the run-id layout)
-/// itself.
-pub(super) fn resolve_layouts(
+/// The file's layout section, at most one of `[adaptive]`, `[sensitivity]`, `[rare_event]` and
+/// `[worst_case]` (each decides which runs happen), resolved with the replicates it sets (the
+/// run-id layout); without one, a plain grid of `replicates` (default 1).
+pub(super) fn resolve_layout(
     raw: &ExperimentFile,
     random: &[RandomAxis],
-    adaptive: bool,
-    replicates: u64,
+    grid: &mut [GridAxis],
+    controllers: usize,
     file: &str,
-) -> Result<Layouts, ExperimentError> {
-    let sensitivity = resolve_sensitivity(raw, random, adaptive, file)?;
-    let replicates = sensitivity.as_ref().map_or(replicates, |s| s.replicates());
-    let rare_event = resolve_rare_event(raw, random, adaptive || sensitivity.is_some(), file)?;
-    let replicates = rare_event.as_ref().map_or(replicates, |r| r.replicates());
-    Ok((sensitivity, rare_event, replicates))
+) -> Result<(Layout, u64), ExperimentError> {
+    let present: Vec<&str> = [
+        ("adaptive", raw.adaptive.is_some()),
+        ("sensitivity", raw.sensitivity.is_some()),
+        ("rare_event", raw.rare_event.is_some()),
+        ("worst_case", raw.worst_case.is_some()),
+    ]
+    .into_iter()
+    .filter_map(|(section, here)| here.then_some(section))
+    .collect();
+    if let [first, second, ..] = present[..] {
+        return Err(invalid(
+            file,
+            second,
+            format!("cannot be combined with [{first}] (each decides which runs happen); run them as separate experiments"),
+        ));
+    }
+    if let Some(a) = &raw.adaptive {
+        let d = resolve_adaptive(a, raw, grid, controllers, file)?;
+        let replicates = d.settings.max_replicates;
+        return Ok((Layout::Adaptive(d), replicates));
+    }
+    if let Some(s) = &raw.sensitivity {
+        let s = resolve_sensitivity(s, raw, random, file)?;
+        let replicates = s.replicates();
+        return Ok((Layout::Sensitivity(s), replicates));
+    }
+    if let Some(r) = &raw.rare_event {
+        let r = resolve_rare_event(r, raw, random, file)?;
+        let replicates = r.replicates();
+        return Ok((Layout::RareEvent(r), replicates));
+    }
+    if let Some(w) = &raw.worst_case {
+        let w = resolve_worst_case(w, raw, random, file)?;
+        let replicates = w.settings.budget_runs;
+        return Ok((Layout::WorstCase(w), replicates));
+    }
+    Ok((Layout::Grid, raw.replicates.unwrap_or(1)))
 }
 
 /// A section that lays out its own runs refuses `replicates` and a sampling `design` (either
@@ -88,20 +119,14 @@ fn lays_out_its_own_runs(
 }
 
 /// `[rare_event]`: subset simulation per cell, which sets the run-id layout itself.
-pub(super) fn resolve_rare_event(
+fn resolve_rare_event(
+    r: &crate::experiment::rare_event::RareEventFile,
     raw: &ExperimentFile,
     random: &[RandomAxis],
-    other_design: bool,
     file: &str,
-) -> Result<Option<RareEvent>, ExperimentError> {
-    let Some(r) = &raw.rare_event else {
-        return Ok(None);
-    };
+) -> Result<RareEvent, ExperimentError> {
     if random.iter().any(|r| r.axis == AxisName::HoldS) {
         return Err(invalid(file, "axes.hold_s", "cannot be random with [rare_event]: the hold sets how many noise normals a run reads, which must be the same for every point of a cell; make it a grid axis"));
-    }
-    if other_design {
-        return Err(invalid(file, "rare_event", "cannot be combined with [adaptive] or [sensitivity] (each decides which runs happen); run them as separate experiments"));
     }
     lays_out_its_own_runs(
         raw,
@@ -109,25 +134,17 @@ pub(super) fn resolve_rare_event(
         "[rare_event] decides the runs per cell itself (samples_per_level per level)",
         "[rare_event] moves its random inputs in standard normal space itself",
     )?;
-    RareEvent::new(r)
-        .map(Some)
-        .map_err(|(key, message)| invalid(file, &key, message))
+    RareEvent::new(r).map_err(|(key, message)| invalid(file, &key, message))
 }
 
 /// `[worst_case]`: a search per cell over the box the random axes span, which sets the run-id
 /// layout itself.
-pub(super) fn resolve_worst_case(
+fn resolve_worst_case(
+    w: &crate::experiment::worst_case::WorstCaseFile,
     raw: &ExperimentFile,
     random: &[RandomAxis],
-    other_design: bool,
     file: &str,
-) -> Result<Option<WorstCase>, ExperimentError> {
-    let Some(w) = &raw.worst_case else {
-        return Ok(None);
-    };
-    if other_design {
-        return Err(invalid(file, "worst_case", "cannot be combined with [adaptive], [sensitivity] or [rare_event] (each decides which runs happen); run them as separate experiments"));
-    }
+) -> Result<WorstCase, ExperimentError> {
     lays_out_its_own_runs(
         raw,
         file,
@@ -149,25 +166,17 @@ pub(super) fn resolve_worst_case(
             ));
         }
     }
-    WorstCase::new(w, raw.seed)
-        .map(Some)
-        .map_err(|(key, message)| invalid(file, &key, message))
+    WorstCase::new(w, raw.seed).map_err(|(key, message)| invalid(file, &key, message))
 }
 
 /// `[sensitivity]`: a Saltelli design over the random axes (and the noise), which fixes the
 /// replicates itself.
-pub(super) fn resolve_sensitivity(
+fn resolve_sensitivity(
+    s: &crate::experiment::saltelli::SensitivityFile,
     raw: &ExperimentFile,
     random: &[RandomAxis],
-    adaptive: bool,
     file: &str,
-) -> Result<Option<Saltelli>, ExperimentError> {
-    let Some(s) = &raw.sensitivity else {
-        return Ok(None);
-    };
-    if adaptive {
-        return Err(invalid(file, "sensitivity", "cannot be combined with [adaptive] (rounds add replicates; a Saltelli design fixes them); run them as two experiments"));
-    }
+) -> Result<Saltelli, ExperimentError> {
     lays_out_its_own_runs(
         raw,
         file,
@@ -175,13 +184,11 @@ pub(super) fn resolve_sensitivity(
         "[sensitivity] samples its own Saltelli design on a scrambled Sobol' sequence",
     )?;
     let axes = random.iter().map(|r| r.axis.key().to_string()).collect();
-    Saltelli::new(s, axes, raw.seed)
-        .map(Some)
-        .map_err(|(key, message)| invalid(file, key, message))
+    Saltelli::new(s, axes, raw.seed).map_err(|(key, message)| invalid(file, key, message))
 }
 
 /// Validate `[adaptive]` and, for a boundary search, put the refined axis on its lattice.
-pub(super) fn resolve_adaptive(
+fn resolve_adaptive(
     a: &crate::adaptive::AdaptiveFile,
     raw: &ExperimentFile,
     grid: &mut [GridAxis],

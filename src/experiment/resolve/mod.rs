@@ -11,11 +11,12 @@ mod layouts;
 
 use crate::experiment::file::ExperimentFile;
 use crate::experiment::plan::{check_name, ExperimentError, Plan};
+use crate::experiment::Layout;
 use crate::registry::Registry;
 use axes::{check_axis_values, check_size, resolve_axes};
 use base::resolve_base;
 use laws::{reference_checks, resolve_controllers, resolve_references};
-use layouts::{resolve_adaptive, resolve_design, resolve_layouts, resolve_worst_case};
+use layouts::{resolve_design, resolve_layout};
 
 pub(super) fn invalid(
     file: &str,
@@ -39,8 +40,7 @@ pub(super) fn resolve(
     let references = resolve_references(&raw, registry, file)?;
     let (base, unit_sigma, base_noise_scale) = resolve_base(&raw, &references, file)?;
     let controllers = resolve_controllers(&raw, registry, file)?;
-    let replicates = raw.replicates.unwrap_or(1);
-    if replicates == 0 {
+    if raw.replicates == Some(0) {
         return Err(invalid(file, "replicates", "must be at least 1"));
     }
     let (mut grid, random) = resolve_axes(&raw, base.plant_model, (registry, &controllers), file)?;
@@ -51,28 +51,9 @@ pub(super) fn resolve(
         cfg.prepare()
             .map_err(|e| invalid(file, file_key_for(&e.param), e.message))?;
     }
-    let adaptive = match &raw.adaptive {
-        None => None,
-        Some(a) => Some(resolve_adaptive(
-            a,
-            &raw,
-            &mut grid,
-            controllers.len(),
-            file,
-        )?),
-    };
-    let replicates = adaptive
-        .as_ref()
-        .map_or(replicates, |d| d.settings.max_replicates);
-    let (sensitivity, rare_event, replicates) =
-        resolve_layouts(&raw, &random, adaptive.is_some(), replicates, file)?;
-    let other = adaptive.is_some() || sensitivity.is_some() || rare_event.is_some();
-    let worst_case = resolve_worst_case(&raw, &random, other, file)?;
-    let replicates = worst_case
-        .as_ref()
-        .map_or(replicates, |w| w.settings.budget_runs);
-    let (design_kind, design) =
-        resolve_design(&raw, adaptive.is_some(), random.len(), replicates, file)?;
+    let (layout, replicates) = resolve_layout(&raw, &random, &mut grid, controllers.len(), file)?;
+    let adaptive = matches!(layout, Layout::Adaptive(_));
+    let sampling = resolve_design(&raw, adaptive, random.len(), replicates, file)?;
     let mut plan = Plan {
         name: raw.name.clone(),
         seed: raw.seed,
@@ -90,12 +71,8 @@ pub(super) fn resolve(
         random,
         replicates,
         traces: raw.traces.clone().unwrap_or_default(),
-        adaptive,
-        design,
-        design_kind,
-        sensitivity,
-        rare_event,
-        worst_case,
+        layout,
+        sampling,
         gains: crate::experiment::gain_axes::GainSet::new(
             raw.gains.clone().unwrap_or_default(),
             registry.clone(),
