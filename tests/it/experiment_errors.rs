@@ -69,6 +69,9 @@ const CASES: &[(&str, &str, &str)] = &[
     ("name='x'\nseed=1\ndesign = 'sobol'\n[rare_event]\nmethod = 'subset'\nsamples_per_level = 100\n", "design", "standard normal space itself; remove `design`"),
     ("name='x'\nseed=1\nreplicates = 4\n[axes]\nmass_error = { uniform = [-0.2, 0.2] }\n[worst_case]\nmethod = 'cmaes'\nbudget_runs = 40\n", "replicates", "[worst_case] decides the runs per cell itself (budget_runs); remove `replicates`"),
     ("name='x'\nseed=1\ndesign = 'lhs'\n[axes]\nmass_error = { uniform = [-0.2, 0.2] }\n[worst_case]\nmethod = 'cmaes'\nbudget_runs = 40\n", "design", "[worst_case] places its points itself; remove `design`"),
+    // At most one section decides which runs happen; the second is named, with the first.
+    ("name='x'\nseed=1\n[axes]\nmass_error = { uniform = [-0.2, 0.2] }\n[sensitivity]\nbase_samples = 8\n[worst_case]\nmethod = 'cmaes'\nbudget_runs = 40\n", "worst_case", "cannot be combined with [sensitivity] (each decides which runs happen)"),
+    ("name='x'\nseed=1\n[adaptive]\n[rare_event]\nmethod = 'subset'\nsamples_per_level = 100\n", "rare_event", "cannot be combined with [adaptive]"),
 ];
 
 #[test]

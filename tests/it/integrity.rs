@@ -1195,3 +1195,34 @@ fn an_edited_chunk_size_keeps_the_parts_written_at_the_real_one() {
     assert!(!text(&c).contains("was edited"), "{}", text(&c));
     assert!(text(&c).contains("identity differs"), "{}", text(&c));
 }
+
+/// A manifest whose status was edited to a word skidlab never writes is refused, naming the
+/// file and the allowed words, by `check` and by `--resume`; it used to be read as unfinished.
+#[test]
+fn a_manifest_status_skidlab_never_writes_is_refused() {
+    let t = tempfile::tempdir().unwrap();
+    let exp = experiment(t.path(), "a", 1);
+    let dir = t.path().join("d");
+    ok(&run(&exp, &dir, &[]));
+    let manifest = dir.join("_manifest-s0001of0001.json");
+    let text = std::fs::read_to_string(&manifest).unwrap();
+    assert!(text.contains("\"status\": \"complete\""));
+    std::fs::write(
+        &manifest,
+        text.replace("\"status\": \"complete\"", "\"status\": \"bogus\""),
+    )
+    .unwrap();
+    for o in [
+        skidlab().args(["check", s(&dir)]).output().unwrap(),
+        run(&exp, &dir, &["--resume"]),
+    ] {
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "{err}");
+        assert!(
+            err.contains("_manifest-s0001of0001.json")
+                && err.contains("unknown variant `bogus`")
+                && err.contains("`running`, `interrupted`, `complete`"),
+            "{err}"
+        );
+    }
+}
