@@ -16,7 +16,10 @@ import sys
 def main(mc_path, subset_paths):
     mc = json.load(open(mc_path))["groups"][0]
     p_mc, lo, hi = mc["failure_rate"], mc["failure_rate_lo"], mc["failure_rate_hi"]
-    est = [json.load(open(p))["cells"][0]["result"] for p in subset_paths]
+    est = [json.load(open(p))["cells"][0] for p in subset_paths]
+    unreached = [path for path, e in zip(subset_paths, est) if not e["reached"]]
+    if unreached:
+        sys.exit(f"no failure probability (g <= 0 not reached) in: {', '.join(unreached)}")
     p = [e["probability"] for e in est]
     k = len(p)
     mean, sd = statistics.mean(p), statistics.stdev(p)

@@ -99,7 +99,7 @@ def worst_case_cells(s: dict, df: pl.DataFrame) -> pl.DataFrame:
         worst = cell.sort("margin_m").head(1)
         out.append({
             "controller": c["controller"], "grid_index": c["grid_index"], "runs": cell.height,
-            "best_g": r["best_g"], "min_margin_of_rows": worst["margin_m"][0],
+            "best_g": number(r["best_g"]), "min_margin_of_rows": worst["margin_m"][0],
             "best_run_id": r["best_run_id"], "run_id_of_min": worst["run_id"][0],
             "runs_to_failure": r.get("runs_to_failure"),
         })

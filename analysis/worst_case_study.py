@@ -29,11 +29,12 @@ def search(text, method, seed, budget, extra, tmp):
     wall = time.time() - t0
     s = json.loads(subprocess.run([EXE, "summarize", out, "--format", "json"], check=True,
                                   capture_output=True, text=True).stdout)
-    return {c["controller"]: c["result"] for c in s["cells"]}, wall
+    return {c["controller"]: c for c in s["cells"]}, wall
 
 
 def g(v):
-    return float(v) if not isinstance(v, str) else float(v.replace("inf", "inf"))
+    """A margin from the summary: null is a state that became non-finite (g = -inf)."""
+    return float("-inf") if v is None else float(v)
 
 
 def main():
@@ -57,8 +58,8 @@ def main():
                     res[method].append(r)
                     walls.append(wall)
         for law in res["cmaes"][0]:
-            c = [g(r[law]["best_g"]) for r in res["cmaes"]]
-            r = [g(x[law]["best_g"]) for x in res["random"]]
+            c = [g(r[law]["best_g_m"]) for r in res["cmaes"]]
+            r = [g(x[law]["best_g_m"]) for x in res["random"]]
             wins = sum(x < y for x, y in zip(c, r))
             ties = sum(x == y for x, y in zip(c, r))
             fc = [x[law]["runs_to_failure"] for x in res["cmaes"]]

@@ -12,6 +12,7 @@ pub mod records;
 pub mod render;
 pub mod report;
 pub mod search_report;
+pub mod search_summary;
 pub mod sensitivity;
 pub mod sobol_indices;
 pub mod worst_case;

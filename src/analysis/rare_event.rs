@@ -5,8 +5,9 @@ use super::render::{Align, Table};
 use crate::exec::rare_event::RareEventState;
 
 /// One row per cell: controller, grid values, p̂ with δ and an approximate 95 % interval
-/// (p̂·exp(±1.96 δ), the log-normal interval that stays positive), levels, runs spent, the
-/// Monte Carlo equivalent, and the state.
+/// (p̂·exp(±z δ), the log-normal interval that stays positive) — or, for a cell that did not
+/// reach `g ≤ 0`, the bound "≤ P(g ≤ b)" — levels, runs spent, the Monte Carlo equivalent, and
+/// the state. The numbers are [`super::search_summary::rare_event`]'s, rounded.
 pub fn table(state: &RareEventState) -> Table {
     let mut t = Table::new(
         &[
@@ -32,62 +33,62 @@ pub fn table(state: &RareEventState) -> Table {
             Align::Left,
         ],
     );
-    for c in &state.cells {
+    for c in &super::search_summary::rare_event(state).cells {
         t.push(row(c));
     }
     t
 }
 
 /// One cell's row of [`table`].
-fn row(c: &crate::exec::rare_event::CellState) -> Vec<String> {
+fn row(c: &super::search_summary::RareEventCell) -> Vec<String> {
     let grid = if c.grid.is_empty() {
         "-".to_string()
     } else {
-        c.grid.join(", ")
+        c.grid
+            .iter()
+            .map(|(k, v)| match v {
+                serde_json::Value::String(s) => format!("{k}={s}"),
+                v => format!(
+                    "{k}={}",
+                    crate::text::shortest(v.as_f64().unwrap_or(f64::INFINITY))
+                ),
+            })
+            .collect::<Vec<_>>()
+            .join(", ")
     };
-    let Some(e) = &c.result else {
+    let dash = || "-".to_string();
+    let Some(stopped) = c.stopped else {
         let mut r = vec![c.controller.clone(), grid];
-        r.extend(std::iter::repeat_n("-".to_string(), 6));
+        r.extend(std::iter::repeat_n(dash(), 6));
         r.push("running".into());
         return r;
     };
-    let (p, d) = (e.probability, e.cov);
-    let finite = p > 0.0 && d.is_finite();
-    let interval = if finite {
-        format!(
-            "[{:.2e}, {:.2e}]",
-            p * (-1.96 * d).exp(),
-            p * (1.96 * d).exp()
-        )
-    } else {
-        "-".into()
+    let p = match (c.probability, c.upper_bound) {
+        (Some(p), _) => format!("{p:.3e}"),
+        (None, Some(b)) => format!("≤ {b:.1e}"),
+        (None, None) => dash(),
     };
-    let state = match (e.stopped, e.reached) {
-        (_, true) => "reached g ≤ 0".to_string(),
-        (Some(why), false) => format!("not reached: {}", why.describe()),
-        (None, false) => "not reached".into(),
+    let interval = match (c.probability_lo, c.probability_hi) {
+        (Some(lo), Some(hi)) => format!("[{lo:.2e}, {hi:.2e}]"),
+        _ => dash(),
+    };
+    let state = if c.reached {
+        "reached g ≤ 0".to_string()
+    } else {
+        let at = c
+            .upper_bound_threshold_m
+            .map_or(String::new(), |b| format!("; the bound is P(g ≤ {b:.3} m)"));
+        format!("not reached: {}{at}", stopped.describe())
     };
     vec![
         c.controller.clone(),
         grid,
-        if e.reached || p > 0.0 {
-            format!("{p:.3e}")
-        } else {
-            format!("≤ {:.1e}", bound(e))
-        },
-        if finite {
-            format!("{d:.3}")
-        } else {
-            "-".into()
-        },
+        p,
+        c.cov.map_or_else(dash, |d| format!("{d:.3}")),
         interval,
-        e.levels.len().to_string(),
-        e.runs.to_string(),
-        if finite && e.monte_carlo_runs.is_finite() {
-            format!("{:.2e}", e.monte_carlo_runs)
-        } else {
-            "-".into()
-        },
+        c.levels.map_or_else(dash, |n| n.to_string()),
+        c.runs.map_or_else(dash, |n| n.to_string()),
+        c.monte_carlo_runs.map_or_else(dash, |n| format!("{n:.2e}")),
         state,
     ]
 }

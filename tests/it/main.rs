@@ -26,6 +26,7 @@ mod rare_event;
 mod references;
 mod replay;
 mod report;
+mod search_formats;
 mod sensitivity;
 mod summary;
 mod sweep;

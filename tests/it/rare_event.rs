@@ -213,7 +213,22 @@ fn run_summarize_and_replay_through_the_cli() {
         .unwrap();
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(v["status"], "complete");
-    assert_eq!(v["cells"][0]["result"]["levels"][0]["threshold"], "inf");
+    assert_eq!(v["schema"], "skidlab.summarize.rare_event/1");
+    // Level 0 is drawn in g ≤ +∞: null, never a string in a numeric field.
+    assert_eq!(v["levels"][0]["level"], 0);
+    assert!(v["levels"][0]["threshold_m"].is_null());
+    assert!(v["levels"][0]["acceptance"].is_null());
+    let c = &v["cells"][0];
+    assert_eq!(c["grid"]["noise_scale"], 2.5);
+    if c["reached"] == true {
+        let (p, lo, hi) = (
+            c["probability"].as_f64().unwrap(),
+            c["probability_lo"].as_f64().unwrap(),
+            c["probability_hi"].as_f64().unwrap(),
+        );
+        assert!(lo < p && p < hi && c["upper_bound"].is_null(), "{c}");
+        assert_eq!(c["stopped"], "reached");
+    }
     // A run of the first cell's level 2, from its rows.
     let (names, all) = read_rows(std::slice::from_ref(&dir)).unwrap();
     let col = |n: &str| names.iter().position(|x| x == n).unwrap();

@@ -209,7 +209,8 @@ fn run_summarize_check_and_replay_through_the_cli() {
         text(&o)
     );
     for cell in v["cells"].as_array().unwrap() {
-        let id = cell["result"]["best_run_id"].as_u64().unwrap().to_string();
+        let id = cell["best_run_id"].as_u64().unwrap().to_string();
+        assert!(cell["worst_point"]["mass_error"].is_f64(), "{cell}");
         assert!(t.contains(&format!("skidlab replay {d} {id}")), "{t}");
         let o = skidlab().args(["replay", d, &id]).output().unwrap();
         assert!(

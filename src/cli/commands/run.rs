@@ -80,7 +80,7 @@ fn run_search(
     plan: &crate::experiment::Plan,
     interrupt: &super::super::interrupt::Interrupt,
 ) -> Result<()> {
-    use crate::exec::search::{SearchObserver, SearchOptions};
+    use crate::exec::search::SearchOptions;
     let section = plan.layout.section();
     let what = search_headline(&plan.layout).unwrap_or_default();
     if a.round.is_some() || a.plan_next {
@@ -101,28 +101,18 @@ fn run_search(
     let out = sweep.out_dir.clone();
     let mut opts = SearchOptions::new(&out);
     (opts.threads, opts.resume, opts.shard) = (sweep.threads, a.resume, sweep.shard);
-    struct Log(bool, std::time::Instant);
-    impl SearchObserver for Log {
-        fn on_step(&self, runs: u64, open: usize) {
-            if !self.0 {
-                errln!(
-                    "{} search: {runs} runs, {open} cell(s) running, elapsed {:.1} s",
-                    crate::cli::progress::timestamp(),
-                    self.1.elapsed().as_secs_f64()
-                );
-            }
-        }
-    }
     let cells = plan.grid_points() * plan.controllers.len() as u64;
-    errln!(
-        "{} start: skidlab run {} → {} ({what}; shard {} of {cells} cells), {} thread(s)",
-        crate::cli::progress::timestamp(),
-        plan.name,
-        out.display(),
-        opts.shard.describe(),
-        opts.threads.unwrap_or_else(logical_cpus)
-    );
-    let log = Log(a.quiet, std::time::Instant::now());
+    if !a.quiet {
+        errln!(
+            "{} start: skidlab run {} → {} ({what}; shard {} of {cells} cells), {} thread(s)",
+            crate::cli::progress::timestamp(),
+            plan.name,
+            out.display(),
+            opts.shard.describe(),
+            opts.threads.unwrap_or_else(logical_cpus)
+        );
+    }
+    let log = SearchLog::new(if a.quiet { None } else { log_every(&a)? });
     let report = match &plan.layout {
         Layout::RareEvent(_) => {
             crate::exec::rare_event::run_rare_event(plan, &opts, &log, &interrupt.flag)?
@@ -306,6 +296,41 @@ fn print_adaptive_done(
         )?;
     }
     Ok(())
+}
+
+/// A search's progress lines: at most one per `--log-every` period (none with `-q` or
+/// `--log-every 0`), as a sweep's are; a step is often a fraction of a second.
+struct SearchLog {
+    every: Option<std::time::Duration>,
+    start: std::time::Instant,
+    last: std::sync::Mutex<std::time::Instant>,
+}
+
+impl SearchLog {
+    fn new(every: Option<std::time::Duration>) -> SearchLog {
+        let now = std::time::Instant::now();
+        SearchLog {
+            every,
+            start: now,
+            last: std::sync::Mutex::new(now),
+        }
+    }
+}
+
+impl crate::exec::search::SearchObserver for SearchLog {
+    fn on_step(&self, runs: u64, open: usize) {
+        let Some(every) = self.every else { return };
+        let mut last = self.last.lock().unwrap_or_else(|e| e.into_inner());
+        if last.elapsed() < every {
+            return;
+        }
+        *last = std::time::Instant::now();
+        errln!(
+            "{} search: {runs} runs, {open} cell(s) running, elapsed {:.1} s",
+            crate::cli::progress::timestamp(),
+            self.start.elapsed().as_secs_f64()
+        );
+    }
 }
 
 /// `--log-every` as a period (`None` for 0: no periodic lines), checked: finite, ≥ 0 and at

@@ -31,22 +31,14 @@ pub(super) fn rare_event(
     state: &crate::exec::rare_event::RareEventState,
 ) -> Result<()> {
     use crate::analysis::rare_event::{levels_table, table};
+    check_parquet_out(a)?;
     let (t, l) = (table(state), levels_table(state));
+    let summary = crate::analysis::search_summary::rare_event(state);
     let text = match a.format {
-        FormatArg::Json => {
-            serde_json::to_string_pretty(&serde_json::json!({
-                "experiment": {"name": state.experiment_name, "hash": state.experiment_hash},
-                "status": state.status,
-                "settings": state.method.settings,
-                "runs": state.runs,
-                "wall_s": state.wall_s,
-                "cells": state.cells,
-            }))
-            .expect("JSON serialises")
-                + "\n"
-        }
+        FormatArg::Json => json_text(&summary),
+        FormatArg::Csv => summary.cell_records().to_csv(),
+        FormatArg::Parquet => String::new(),
         FormatArg::Markdown => format!("{}\n{}", t.to_markdown(), l.to_markdown()),
-        FormatArg::Csv => t.to_csv(),
         _ => {
             let s = &state.method.settings;
             format!(
@@ -74,11 +66,7 @@ pub(super) fn rare_event(
             state.status_text()
         );
     }
-    match &a.out {
-        Some(out) => write_out(out, text.as_bytes(), "--out")?,
-        None => write_stdout(&text)?,
-    }
-    Ok(())
+    emit(a, text, &summary.cell_records())
 }
 
 /// A `[worst_case]` directory (or its shards): each cell's worst point (table, Markdown, CSV
@@ -89,6 +77,7 @@ pub(super) fn worst_case(
     state: &crate::exec::worst_case::WorstCaseState,
 ) -> Result<()> {
     use crate::analysis::worst_case::table;
+    check_parquet_out(a)?;
     let t = table(state);
     let replays: Vec<String> = state
         .cells
@@ -110,23 +99,12 @@ pub(super) fn worst_case(
         })
         .collect();
     let m = &state.method;
+    let summary = crate::analysis::search_summary::worst_case(state);
     let text = match a.format {
-        FormatArg::Json => {
-            serde_json::to_string_pretty(&serde_json::json!({
-                "experiment": {"name": state.experiment_name, "hash": state.experiment_hash},
-                "status": state.status,
-                "settings": m.settings,
-                "noise_seed": m.noise_seed,
-                "box": m.bounds,
-                "runs": state.runs,
-                "wall_s": state.wall_s,
-                "cells": state.cells,
-            }))
-            .expect("JSON serialises")
-                + "\n"
-        }
+        FormatArg::Json => json_text(&summary),
+        FormatArg::Csv => summary.cell_records().to_csv(),
+        FormatArg::Parquet => String::new(),
         FormatArg::Markdown => t.to_markdown(),
-        FormatArg::Csv => t.to_csv(),
         _ => format!(
             "worst-case search of \"{}\" by {}: {} runs per cell over {}; noise seed {}; {} runs in {:.1} s ({})\ng: the margin e_fail − max error after t_skip, m (≤ 0: the run fails)\n{}\nreplay the worst runs:\n{}\n",
             state.experiment_name,
@@ -155,11 +133,39 @@ pub(super) fn worst_case(
             state.status_text()
         );
     }
-    match &a.out {
-        Some(out) => write_out(out, text.as_bytes(), "--out")?,
-        None => write_stdout(&text)?,
+    emit(a, text, &summary.cell_records())
+}
+
+/// A typed result as pretty JSON, one value and a newline.
+fn json_text<T: serde::Serialize>(value: &T) -> String {
+    serde_json::to_string_pretty(value).expect("JSON serialises") + "\n"
+}
+
+/// Refuse `--format parquet` without `--out` before any work: Parquet is binary.
+fn check_parquet_out(a: &SummarizeArgs) -> Result<()> {
+    if a.format == FormatArg::Parquet && a.out.is_none() {
+        return Err(UsageError("--format parquet needs --out FILE".into()).into());
     }
     Ok(())
+}
+
+/// Write `text` to `--out` or standard output; with `--format parquet`, `records` as Parquet
+/// into `--out` instead.
+fn emit(
+    a: &SummarizeArgs,
+    text: String,
+    records: &crate::analysis::records::Records,
+) -> Result<()> {
+    match (&a.out, a.format) {
+        (Some(out), FormatArg::Parquet) => {
+            let bytes = records
+                .to_parquet()
+                .with_context(|| format!("encoding --out {} as Parquet", out.display()))?;
+            write_out(out, &bytes, "--out")
+        }
+        (Some(out), _) => write_out(out, text.as_bytes(), "--out"),
+        (None, _) => write_stdout(&text),
+    }
 }
 
 /// Write a search's figures (PNG and SVG) into `dir`.

@@ -1,0 +1,543 @@
+//! What `summarize` says of a search directory (`[rare_event]`, `[worst_case]`, or their
+//! shards), as typed data: the JSON is this serialised, and CSV and Parquet are its cell table
+//! ([`super::records`]). The text tables ([`super::rare_event::table`],
+//! [`super::worst_case::table`]) are for people and print the same numbers.
+//!
+//! A rare-event cell says what its number is: `probability` (with `probability_lo`/`_hi`)
+//! only when a level reached `g ≤ 0`; otherwise `probability` is null and `upper_bound` is the
+//! estimated P(g ≤ b) of the deepest event reached, `g ≤ upper_bound_threshold_m`, which holds
+//! the failure event. Every non-finite value is null, never a string.
+
+use super::records::{f64_cell, finite, opt_f64, Kind, Records};
+use crate::exec::rare_event::RareEventState;
+use crate::exec::worst_case::WorstCaseState;
+use crate::rare::{StopReason, SubsetSettings, WorstCaseSettings};
+use crate::store::dataset::Cell;
+use crate::store::Status;
+use serde::Serialize;
+use serde_json::{Map, Value};
+
+/// The JSON schema names of the two summaries (`schemas/<name>.json` describes each).
+pub const RARE_EVENT_SCHEMA: &str = "skidlab.summarize.rare_event/1";
+pub const WORST_CASE_SCHEMA: &str = "skidlab.summarize.worst_case/1";
+
+/// The level of the printed log-normal interval p̂·exp(±z δ).
+pub const CONFIDENCE: f64 = 0.95;
+
+/// Which experiment a summary is of.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ExperimentRef {
+    pub name: String,
+    pub hash: String,
+}
+
+/// A `[rare_event]` directory's summary.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct RareEventSummary {
+    pub schema: &'static str,
+    pub experiment: ExperimentRef,
+    pub status: Status,
+    /// Of a set of shards: the shards `K/N` not among them.
+    pub missing_shards: Vec<String>,
+    pub settings: SubsetSettings,
+    pub runs: u64,
+    pub wall_s: f64,
+    /// The level of every `_lo`/`_hi` interval.
+    pub confidence: f64,
+    /// The grid axes, in the plan's order (each cell's `grid` has these keys).
+    pub grid_axes: Vec<String>,
+    pub cells: Vec<RareEventCell>,
+    /// Every level of every cell with a result, cell by cell.
+    pub levels: Vec<RareEventLevel>,
+}
+
+/// One cell's estimate (every number null while the cell runs).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct RareEventCell {
+    pub cell: u64,
+    pub controller: String,
+    pub grid_index: u64,
+    /// The grid point, axis → value (a number, or a name such as a reference).
+    pub grid: Map<String, Value>,
+    /// Why the search stopped; null while it runs.
+    pub stopped: Option<StopReason>,
+    pub reached: bool,
+    /// p̂ = Π P̂_ℓ, when a level reached `g ≤ 0`.
+    pub probability: Option<f64>,
+    pub probability_lo: Option<f64>,
+    pub probability_hi: Option<f64>,
+    /// Au & Beck's δ of p̂ (or of the bound), when finite.
+    pub cov: Option<f64>,
+    /// Unreached: the estimated P(g ≤ b) of the deepest event reached, which holds `g ≤ 0`.
+    pub upper_bound: Option<f64>,
+    /// Unreached: that event's threshold b, m (null at level 0, b = +∞).
+    pub upper_bound_threshold_m: Option<f64>,
+    pub levels: Option<u64>,
+    pub runs: Option<u64>,
+    /// Runs plain Monte Carlo needs for the same δ, (1 − p̂)/(p̂ δ²), when reached.
+    pub monte_carlo_runs: Option<f64>,
+}
+
+/// One level of one cell.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct RareEventLevel {
+    pub cell: u64,
+    pub controller: String,
+    pub grid: Map<String, Value>,
+    pub level: u32,
+    /// The event its samples were drawn in, `g ≤ threshold_m` (null at level 0: +∞).
+    pub threshold_m: Option<f64>,
+    /// The threshold its samples estimate the probability of (0 at the last level), m.
+    pub next_threshold_m: Option<f64>,
+    pub conditional_probability: f64,
+    pub cov: Option<f64>,
+    pub gamma: Option<f64>,
+    /// Fraction of chain moves accepted (null at level 0, which has no moves).
+    pub acceptance: Option<f64>,
+    /// ρ of the move, averaged over the level (null at level 0).
+    pub correlation: Option<f64>,
+    pub failures: u64,
+    pub runs: u64,
+    pub g_p05_m: Option<f64>,
+    pub g_p25_m: Option<f64>,
+    pub g_p50_m: Option<f64>,
+    pub g_p75_m: Option<f64>,
+    pub g_p95_m: Option<f64>,
+}
+
+/// A `[worst_case]` directory's summary.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct WorstCaseSummary {
+    pub schema: &'static str,
+    pub experiment: ExperimentRef,
+    pub status: Status,
+    pub missing_shards: Vec<String>,
+    pub settings: WorstCaseSettings,
+    /// The seed of the noise realisation every run shares (a string: JSON readers outside
+    /// Rust lose integers above 2⁵³).
+    pub noise_seed: String,
+    /// The searched box: axis and its distribution as the file gave it.
+    #[serde(rename = "box")]
+    pub bounds: Vec<crate::exec::worst_case::BoxAxis>,
+    pub runs: u64,
+    pub wall_s: f64,
+    pub grid_axes: Vec<String>,
+    pub cells: Vec<WorstCaseCell>,
+}
+
+/// One cell's worst point (every number null while the cell runs).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct WorstCaseCell {
+    pub cell: u64,
+    pub controller: String,
+    pub grid_index: u64,
+    pub grid: Map<String, Value>,
+    pub stopped: Option<StopReason>,
+    pub method: Option<String>,
+    /// The smallest margin found, m (null: a state became non-finite, `g = −∞`, see
+    /// `stopped`).
+    pub best_g_m: Option<f64>,
+    /// Whether the worst point fails (`g ≤ 0`).
+    pub fails: Option<bool>,
+    pub runs_to_failure: Option<u64>,
+    pub runs: Option<u64>,
+    pub restarts: Option<u32>,
+    /// The worst point's run id (`skidlab replay DIR ID` re-simulates it).
+    pub best_run_id: Option<u64>,
+    /// The worst point in the searched box, axis → value.
+    pub worst_point: Map<String, Value>,
+    /// The best margin after each batch.
+    pub history: Vec<BestSoFar>,
+}
+
+/// The best margin after some runs.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct BestSoFar {
+    pub runs: u64,
+    pub best_g_m: Option<f64>,
+}
+
+/// `key=value` labels as an object: a value that reads as a number is one (the labels print
+/// the shortest round-trip form, so it is the same number), the rest stay names. A
+/// non-finite number (a torque limit of `inf`) is null.
+pub fn labels_to_object(labels: &[String]) -> Map<String, Value> {
+    labels
+        .iter()
+        .filter_map(|l| l.split_once('='))
+        .map(|(k, v)| {
+            let value = match v.parse::<f64>() {
+                Ok(x) => serde_json::Number::from_f64(x).map_or(Value::Null, Value::Number),
+                Err(_) => Value::String(v.to_string()),
+            };
+            (k.to_string(), value)
+        })
+        .collect()
+}
+
+fn axes_of(labels: Option<&Vec<String>>) -> Vec<String> {
+    labels
+        .map(|l| {
+            l.iter()
+                .filter_map(|x| x.split_once('=').map(|(k, _)| k.to_string()))
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
+/// The log-normal interval p̂·exp(±z δ) at [`CONFIDENCE`] (it stays positive), when p̂ > 0 and
+/// δ is finite.
+pub fn lognormal_interval(p: f64, cov: f64) -> Option<(f64, f64)> {
+    let z = crate::stats::normal_quantile(0.5 + CONFIDENCE / 2.0);
+    (p > 0.0 && cov.is_finite()).then(|| (p * (-z * cov).exp(), p * (z * cov).exp()))
+}
+
+/// The typed summary of a rare-event state (one directory, or shards read as one).
+pub fn rare_event(state: &RareEventState) -> RareEventSummary {
+    let mut cells = vec![];
+    let mut levels = vec![];
+    for c in &state.cells {
+        let grid = labels_to_object(&c.grid);
+        let mut cell = RareEventCell {
+            cell: c.cell,
+            controller: c.controller.clone(),
+            grid_index: c.grid_index,
+            grid: grid.clone(),
+            stopped: None,
+            reached: false,
+            probability: None,
+            probability_lo: None,
+            probability_hi: None,
+            cov: None,
+            upper_bound: None,
+            upper_bound_threshold_m: None,
+            levels: None,
+            runs: None,
+            monte_carlo_runs: None,
+        };
+        if let Some(e) = &c.result {
+            cell.stopped = e.stopped;
+            cell.reached = e.reached;
+            cell.cov = finite(e.cov);
+            cell.levels = Some(e.levels.len() as u64);
+            cell.runs = Some(e.runs);
+            if e.reached {
+                cell.probability = Some(e.probability);
+                if let Some((lo, hi)) = lognormal_interval(e.probability, e.cov) {
+                    (cell.probability_lo, cell.probability_hi) = (Some(lo), Some(hi));
+                }
+                cell.monte_carlo_runs = finite(e.monte_carlo_runs);
+            } else {
+                cell.upper_bound = Some(super::rare_event::bound(e));
+                cell.upper_bound_threshold_m = e.levels.last().and_then(|l| finite(l.threshold));
+                // The bound's δ: the levels before the last, whose product it is.
+                let n = e.levels.len().saturating_sub(1);
+                cell.cov = finite(
+                    e.levels[..n]
+                        .iter()
+                        .map(|l| l.cov * l.cov)
+                        .sum::<f64>()
+                        .sqrt(),
+                );
+            }
+            for l in &e.levels {
+                let q = l.g_quantiles;
+                levels.push(RareEventLevel {
+                    cell: c.cell,
+                    controller: c.controller.clone(),
+                    grid: grid.clone(),
+                    level: l.level,
+                    threshold_m: finite(l.threshold),
+                    next_threshold_m: finite(l.next_threshold),
+                    conditional_probability: l.conditional_probability,
+                    cov: finite(l.cov),
+                    gamma: finite(l.gamma),
+                    acceptance: finite(l.acceptance),
+                    correlation: finite(l.correlation),
+                    failures: l.failures,
+                    runs: l.runs,
+                    g_p05_m: finite(q[0]),
+                    g_p25_m: finite(q[1]),
+                    g_p50_m: finite(q[2]),
+                    g_p75_m: finite(q[3]),
+                    g_p95_m: finite(q[4]),
+                });
+            }
+        }
+        cells.push(cell);
+    }
+    RareEventSummary {
+        schema: RARE_EVENT_SCHEMA,
+        experiment: ExperimentRef {
+            name: state.experiment_name.clone(),
+            hash: state.experiment_hash.clone(),
+        },
+        status: state.status,
+        missing_shards: state.missing_shards.clone(),
+        settings: state.method.settings.clone(),
+        runs: state.runs,
+        wall_s: state.wall_s,
+        confidence: CONFIDENCE,
+        grid_axes: axes_of(state.cells.first().map(|c| &c.grid)),
+        cells,
+        levels,
+    }
+}
+
+/// The typed summary of a worst-case state (one directory, or shards read as one).
+pub fn worst_case(state: &WorstCaseState) -> WorstCaseSummary {
+    let boxed: Vec<&str> = state
+        .method
+        .bounds
+        .iter()
+        .map(|b| b.axis.as_str())
+        .collect();
+    let cells = state
+        .cells
+        .iter()
+        .map(|c| {
+            let r = c.result.as_ref();
+            let s = r.map(|r| &r.search);
+            let worst: Vec<String> = r
+                .map(|r| {
+                    r.best_values
+                        .iter()
+                        .filter(|v| v.split_once('=').is_some_and(|(k, _)| boxed.contains(&k)))
+                        .cloned()
+                        .collect()
+                })
+                .unwrap_or_default();
+            WorstCaseCell {
+                cell: c.cell,
+                controller: c.controller.clone(),
+                grid_index: c.grid_index,
+                grid: labels_to_object(&c.grid),
+                stopped: s.and_then(|s| s.stopped),
+                method: s.map(|s| s.method.name().to_string()),
+                best_g_m: s.and_then(|s| finite(s.best_g)),
+                fails: s.map(|s| s.best_g <= 0.0),
+                runs_to_failure: s.and_then(|s| s.runs_to_failure),
+                runs: s.map(|s| s.runs),
+                restarts: s.map(|s| s.restarts),
+                best_run_id: r.map(|r| r.best_run_id),
+                worst_point: labels_to_object(&worst),
+                history: s
+                    .map(|s| {
+                        s.history
+                            .iter()
+                            .map(|h| BestSoFar {
+                                runs: h.runs,
+                                best_g_m: finite(h.g),
+                            })
+                            .collect()
+                    })
+                    .unwrap_or_default(),
+            }
+        })
+        .collect();
+    WorstCaseSummary {
+        schema: WORST_CASE_SCHEMA,
+        experiment: ExperimentRef {
+            name: state.experiment_name.clone(),
+            hash: state.experiment_hash.clone(),
+        },
+        status: state.status,
+        missing_shards: state.missing_shards.clone(),
+        settings: state.method.settings.clone(),
+        noise_seed: state.method.noise_seed.clone(),
+        bounds: state.method.bounds.clone(),
+        runs: state.runs,
+        wall_s: state.wall_s,
+        grid_axes: axes_of(state.cells.first().map(|c| &c.grid)),
+        cells,
+    }
+}
+
+/// A JSON value as a cell of a column of `kind`.
+fn value_cell(v: Option<&Value>) -> Cell {
+    match v {
+        Some(Value::Number(n)) => n.as_f64().map_or(Cell::Null, f64_cell),
+        Some(Value::String(s)) => Cell::Str(s.clone()),
+        _ => Cell::Null,
+    }
+}
+
+/// The kind of an axis's column: numbers unless some cell names a value.
+fn axis_kind<'a>(values: impl Iterator<Item = Option<&'a Value>>) -> Kind {
+    let mut kind = Kind::F64;
+    for v in values {
+        if matches!(v, Some(Value::String(_))) {
+            kind = Kind::Str;
+        }
+    }
+    kind
+}
+
+/// Axis columns, named `prefix + axis`, typed by their values.
+fn axis_columns<'a>(
+    axes: &[String],
+    prefix: &str,
+    objects: impl Iterator<Item = &'a Map<String, Value>> + Clone,
+) -> Vec<(String, Kind)> {
+    axes.iter()
+        .map(|a| {
+            let kind = axis_kind(objects.clone().map(|o| o.get(a)));
+            (format!("{prefix}{a}"), kind)
+        })
+        .collect()
+}
+
+fn cells_of(axes: &[String], o: &Map<String, Value>, kinds: &[(String, Kind)]) -> Vec<Cell> {
+    axes.iter()
+        .zip(kinds)
+        .map(|(a, (_, k))| match (value_cell(o.get(a)), k) {
+            (Cell::F64(x), Kind::Str) => Cell::Str(crate::text::shortest(x)),
+            (c, _) => c,
+        })
+        .collect()
+}
+
+fn stop_cell(s: Option<StopReason>) -> Cell {
+    s.map_or(Cell::Null, |s| Cell::Str(s.name().into()))
+}
+
+impl RareEventSummary {
+    /// One row per cell: its identity, one column per grid axis, the estimate or the bound.
+    pub fn cell_records(&self) -> Records {
+        let axes = axis_columns(&self.grid_axes, "", self.cells.iter().map(|c| &c.grid));
+        let mut columns: Vec<(String, Kind)> = vec![
+            ("cell".into(), Kind::U64),
+            ("controller".into(), Kind::Str),
+            ("grid_index".into(), Kind::U64),
+        ];
+        columns.extend(axes.iter().cloned());
+        for (n, k) in [
+            ("stopped", Kind::Str),
+            ("reached", Kind::Bool),
+            ("probability", Kind::F64),
+            ("probability_lo", Kind::F64),
+            ("probability_hi", Kind::F64),
+            ("cov", Kind::F64),
+            ("upper_bound", Kind::F64),
+            ("upper_bound_threshold_m", Kind::F64),
+            ("levels", Kind::U64),
+            ("runs", Kind::U64),
+            ("monte_carlo_runs", Kind::F64),
+        ] {
+            columns.push((n.into(), k));
+        }
+        let mut r = Records {
+            columns,
+            rows: vec![],
+        };
+        for c in &self.cells {
+            let mut row = vec![
+                Cell::U64(c.cell),
+                Cell::Str(c.controller.clone()),
+                Cell::U64(c.grid_index),
+            ];
+            row.extend(cells_of(&self.grid_axes, &c.grid, &axes));
+            row.extend([
+                stop_cell(c.stopped),
+                if c.stopped.is_some() {
+                    Cell::Bool(c.reached)
+                } else {
+                    Cell::Null
+                },
+                opt_f64(c.probability),
+                opt_f64(c.probability_lo),
+                opt_f64(c.probability_hi),
+                opt_f64(c.cov),
+                opt_f64(c.upper_bound),
+                opt_f64(c.upper_bound_threshold_m),
+                c.levels.map_or(Cell::Null, Cell::U64),
+                c.runs.map_or(Cell::Null, Cell::U64),
+                opt_f64(c.monte_carlo_runs),
+            ]);
+            r.push(row);
+        }
+        r
+    }
+}
+
+impl WorstCaseSummary {
+    /// One row per cell: its identity, one column per grid axis, the worst margin and one
+    /// column per searched axis (`worst_<axis>`).
+    pub fn cell_records(&self) -> Records {
+        let axes = axis_columns(&self.grid_axes, "", self.cells.iter().map(|c| &c.grid));
+        let boxed: Vec<String> = self.bounds.iter().map(|b| b.axis.clone()).collect();
+        let worst = axis_columns(&boxed, "worst_", self.cells.iter().map(|c| &c.worst_point));
+        let mut columns: Vec<(String, Kind)> = vec![
+            ("cell".into(), Kind::U64),
+            ("controller".into(), Kind::Str),
+            ("grid_index".into(), Kind::U64),
+        ];
+        columns.extend(axes.iter().cloned());
+        for (n, k) in [
+            ("stopped", Kind::Str),
+            ("method", Kind::Str),
+            ("best_g_m", Kind::F64),
+            ("fails", Kind::Bool),
+            ("runs_to_failure", Kind::U64),
+            ("runs", Kind::U64),
+            ("restarts", Kind::U64),
+            ("best_run_id", Kind::U64),
+        ] {
+            columns.push((n.into(), k));
+        }
+        columns.extend(worst.iter().cloned());
+        let mut r = Records {
+            columns,
+            rows: vec![],
+        };
+        for c in &self.cells {
+            let mut row = vec![
+                Cell::U64(c.cell),
+                Cell::Str(c.controller.clone()),
+                Cell::U64(c.grid_index),
+            ];
+            row.extend(cells_of(&self.grid_axes, &c.grid, &axes));
+            row.extend([
+                stop_cell(c.stopped),
+                c.method.clone().map_or(Cell::Null, Cell::Str),
+                opt_f64(c.best_g_m),
+                c.fails.map_or(Cell::Null, Cell::Bool),
+                c.runs_to_failure.map_or(Cell::Null, Cell::U64),
+                c.runs.map_or(Cell::Null, Cell::U64),
+                c.restarts.map_or(Cell::Null, |n| Cell::U64(n as u64)),
+                c.best_run_id.map_or(Cell::Null, Cell::U64),
+            ]);
+            row.extend(cells_of(&boxed, &c.worst_point, &worst));
+            r.push(row);
+        }
+        r
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Labels become typed values: numbers at their exact bits, names as text, ∞ as null.
+    #[test]
+    fn labels_become_typed_objects() {
+        let x = 0.1 + 0.2;
+        let o = labels_to_object(&[
+            format!("mass_error={}", crate::text::shortest(x)),
+            "reference=circle".into(),
+            "torque_limit_nm=inf".into(),
+        ]);
+        assert_eq!(o["mass_error"].as_f64().unwrap().to_bits(), x.to_bits());
+        assert_eq!(o["reference"], Value::String("circle".into()));
+        assert_eq!(o["torque_limit_nm"], Value::Null);
+    }
+
+    /// The interval is p̂·exp(±1.959964 δ): at δ = 0.5 its ends are p̂/2.66 and p̂·2.66.
+    #[test]
+    fn the_lognormal_interval_uses_the_exact_quantile() {
+        let (lo, hi) = lognormal_interval(1e-4, 0.5).unwrap();
+        let f = (1.959_963_984_540_054_f64 * 0.5).exp();
+        assert!((hi / 1e-4 - f).abs() < 1e-12 && (1e-4 / lo - f).abs() < 1e-12);
+        assert!(lognormal_interval(0.0, 0.5).is_none());
+        assert!(lognormal_interval(1e-4, f64::INFINITY).is_none());
+    }
+}
