@@ -19,6 +19,46 @@ pub fn shortest(v: f64) -> String {
     }
 }
 
+/// A proportion in [0, 1] as a percentage for people, without the `%` sign: one decimal from
+/// 1 % to 99 % (`12.5`), and two significant figures of the rate below 1 % (`0.013` for
+/// 1/8000, which one decimal would print as `0.0`) or of its complement above 99 % (`99.987`
+/// for 7999/8000, not `100.0`). 0 and 1 print `0.0` and `100.0`; a non-finite value `-`.
+pub fn percent(x: f64) -> String {
+    if !x.is_finite() {
+        return "-".into();
+    }
+    let p = 100.0 * x;
+    // Decimals for two significant figures of a small magnitude m (< 1).
+    let decimals = |m: f64| (1 - m.log10().floor() as i64).clamp(1, 17) as usize;
+    let d = if p == 0.0 || p == 100.0 || (1.0..=99.0).contains(&p.abs()) {
+        1
+    } else if p.abs() < 1.0 {
+        decimals(p.abs())
+    } else if p < 100.0 {
+        decimals(100.0 - p)
+    } else {
+        1
+    };
+    format!("{p:.d$}")
+}
+
+/// A difference of proportions in percentage points, signed, with [`percent`]'s precision
+/// for its magnitude (`-0.013`, `+4.2` is printed `4.2`).
+pub fn percent_points(d: f64) -> String {
+    if !d.is_finite() {
+        return "-".into();
+    }
+    let m = percent(d.abs().min(1.0));
+    if d < 0.0
+        && m.chars()
+            .any(|c| c.is_ascii_digit() && c != '0' && c != '.')
+    {
+        format!("-{m}")
+    } else {
+        m
+    }
+}
+
 /// A number in a message as [`shortest`] writes it (`got 1e300`, not 301 digits): wrap an
 /// `f64` in it inside `format!`.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -77,6 +117,34 @@ pub fn and_list(items: &[String]) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Rates keep two significant figures where one decimal would print 0.0 or 100.0; the
+    /// usual range keeps one decimal; the printed text reads back within half its last digit.
+    #[test]
+    fn percentages_keep_their_significant_figures() {
+        assert_eq!(percent(1.0 / 8000.0), "0.013");
+        assert_eq!(percent(7999.0 / 8000.0), "99.987");
+        assert_eq!(percent(0.0), "0.0");
+        assert_eq!(percent(1.0), "100.0");
+        assert_eq!(percent(31.0 / 32.0), "96.9");
+        assert_eq!(percent(0.125), "12.5");
+        assert_eq!(percent(0.005), "0.50");
+        assert_eq!(percent(1e-9), "0.00000010");
+        assert_eq!(percent(f64::NAN), "-");
+        for x in [1.0 / 8000.0, 3e-5, 0.0042, 0.3, 0.9991, 0.999_999] {
+            let t = percent(x);
+            let decimals = t.split('.').nth(1).unwrap().len() as i32;
+            let back: f64 = t.parse().unwrap();
+            assert!(
+                (back - 100.0 * x).abs() <= 0.5 * 10f64.powi(-decimals) + 1e-12,
+                "{x}: {t}"
+            );
+            assert!(back != 0.0 && back != 100.0, "{x}: {t}");
+        }
+        assert_eq!(percent_points(-1.0 / 8000.0), "-0.013");
+        assert_eq!(percent_points(0.042), "4.2");
+        assert_eq!(percent_points(-0.0), "0.0");
+    }
 
     #[test]
     fn numbers_in_messages_are_short_and_read_back() {

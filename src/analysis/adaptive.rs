@@ -6,9 +6,9 @@ use crate::adaptive::{fixed_n_to_decide, Boundary, BoundaryKind, CellState, Stop
 use crate::columns::of_axis as column_of_axis;
 use crate::experiment::Plan;
 
-/// Rates as percentages with one decimal.
+/// Rates as percentages, with significant figures for small ones ([`crate::text::percent`]).
 fn pct(x: f64) -> String {
-    format!("{:.1}", 100.0 * x)
+    crate::text::percent(x)
 }
 
 /// The value of grid axis `k` at coordinate `c`, as written.

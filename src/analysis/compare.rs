@@ -218,13 +218,8 @@ pub fn table(rows: &[CompareRow]) -> super::render::Table {
     align.extend(std::iter::repeat_n(Align::Right, 8));
     let h: Vec<&str> = headers.iter().map(|s| s.as_str()).collect();
     let mut t = Table::new(&h, &align);
-    let pct = |v: f64| {
-        if v.is_finite() {
-            format!("{:.1}", 100.0 * v)
-        } else {
-            "-".into()
-        }
-    };
+    let pct = crate::text::percent;
+    let pp = crate::text::percent_points;
     let m = |v: f64| {
         if v.is_finite() {
             format!("{v:.4}")
@@ -242,9 +237,9 @@ pub fn table(rows: &[CompareRow]) -> super::render::Table {
             pct(r.failure_rate_b),
             format!(
                 "{} [{}, {}]",
-                pct(r.failure_rate_diff),
-                pct(r.failure_rate_diff_lo),
-                pct(r.failure_rate_diff_hi)
+                pp(r.failure_rate_diff),
+                pp(r.failure_rate_diff_lo),
+                pp(r.failure_rate_diff_hi)
             ),
             m(r.rms_mean_a_m),
             m(r.rms_mean_b_m),

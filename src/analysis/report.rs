@@ -110,12 +110,9 @@ pub fn long_table(s: &Summary) -> Table {
     t
 }
 
+/// A rate in percent, with significant figures for small ones ([`crate::text::percent`]).
 fn pct(v: f64) -> String {
-    if v.is_nan() {
-        "-".into()
-    } else {
-        format!("{:.1}", 100.0 * v)
-    }
+    crate::text::percent(v)
 }
 
 fn m4(v: f64) -> String {

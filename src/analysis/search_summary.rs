@@ -239,29 +239,7 @@ pub fn rare_event(state: &RareEventState) -> RareEventSummary {
                         .sqrt(),
                 );
             }
-            for l in &e.levels {
-                let q = l.g_quantiles;
-                levels.push(RareEventLevel {
-                    cell: c.cell,
-                    controller: c.controller.clone(),
-                    grid: grid.clone(),
-                    level: l.level,
-                    threshold_m: finite(l.threshold),
-                    next_threshold_m: finite(l.next_threshold),
-                    conditional_probability: l.conditional_probability,
-                    cov: finite(l.cov),
-                    gamma: finite(l.gamma),
-                    acceptance: finite(l.acceptance),
-                    correlation: finite(l.correlation),
-                    failures: l.failures,
-                    runs: l.runs,
-                    g_p05_m: finite(q[0]),
-                    g_p25_m: finite(q[1]),
-                    g_p50_m: finite(q[2]),
-                    g_p75_m: finite(q[3]),
-                    g_p95_m: finite(q[4]),
-                });
-            }
+            levels.extend(e.levels.iter().map(|l| level_row(c, &grid, l)));
         }
         cells.push(cell);
     }
@@ -280,6 +258,35 @@ pub fn rare_event(state: &RareEventState) -> RareEventSummary {
         grid_axes: axes_of(state.cells.first().map(|c| &c.grid)),
         cells,
         levels,
+    }
+}
+
+/// One level of cell `c` (whose grid point is `grid`).
+fn level_row(
+    c: &crate::exec::rare_event::CellState,
+    grid: &Map<String, Value>,
+    l: &crate::rare::SubsetLevel,
+) -> RareEventLevel {
+    let q = l.g_quantiles;
+    RareEventLevel {
+        cell: c.cell,
+        controller: c.controller.clone(),
+        grid: grid.clone(),
+        level: l.level,
+        threshold_m: finite(l.threshold),
+        next_threshold_m: finite(l.next_threshold),
+        conditional_probability: l.conditional_probability,
+        cov: finite(l.cov),
+        gamma: finite(l.gamma),
+        acceptance: finite(l.acceptance),
+        correlation: finite(l.correlation),
+        failures: l.failures,
+        runs: l.runs,
+        g_p05_m: finite(q[0]),
+        g_p25_m: finite(q[1]),
+        g_p50_m: finite(q[2]),
+        g_p75_m: finite(q[3]),
+        g_p95_m: finite(q[4]),
     }
 }
 

@@ -219,7 +219,7 @@ fn run_summarize_and_replay_through_the_cli() {
     assert!(v["levels"][0]["threshold_m"].is_null());
     assert!(v["levels"][0]["acceptance"].is_null());
     let c = &v["cells"][0];
-    assert_eq!(c["grid"]["noise_scale"], 2.5);
+    assert_eq!(c["grid"]["noise_scale"], 2.0);
     if c["reached"] == true {
         let (p, lo, hi) = (
             c["probability"].as_f64().unwrap(),

@@ -119,7 +119,14 @@ fn cell(sm: &Summary, ctrls: &[Key], pi: usize, x: &Key, y: &Key) -> Option<(Str
         Some((format!("{:+.0}", 100.0 * d), diverging(0.5 + 0.5 * d)))
     } else {
         let r = rate(&ctrls[pi])?;
-        Some((format!("{:.0}%", 100.0 * r), viridis(r)))
+        // Whole percent where that is exact enough; a rare rate keeps its figures (a 1/8000
+        // rate is "0.013%", not "0%").
+        let label = if (0.01..=0.99).contains(&r) || r == 0.0 || r == 1.0 {
+            format!("{:.0}%", 100.0 * r)
+        } else {
+            format!("{}%", crate::text::percent(r))
+        };
+        Some((label, viridis(r)))
     }
 }
 

@@ -448,10 +448,10 @@ fn print_report(
             String::new()
         };
         outln!(
-            "  {:<9} {:>7} runs  {:>6.1}% failed  mean RMS error of the rest {} m{share}",
+            "  {:<9} {:>7} runs  {:>6}% failed  mean RMS error of the rest {} m{share}",
             t.controller,
             t.runs,
-            100.0 * t.failures as f64 / t.runs as f64,
+            crate::text::percent(t.failures as f64 / t.runs as f64),
             fmt_m(t.mean_rms())
         )?;
     }
