@@ -29,6 +29,8 @@ pub enum RunnerError {
         found: u64,
         example: String,
     },
+    #[error("{dir} holds {what}: another run's, which this one never writes into (nothing was changed); choose another --out")]
+    Claimed { dir: PathBuf, what: String },
     #[error("{dir} holds part files that no manifest accounts for (e.g. {example}); they may be another sweep's rows and are never adopted: move them away, or choose another --out")]
     Orphans { dir: PathBuf, example: String },
     #[error("{path}: the manifest's `{field}` is {found}, but the experiment and --shard give {expected}; the manifest does not describe this sweep (nothing was changed): restore it, or choose another --out")]
@@ -82,6 +84,7 @@ impl RunnerError {
                 | RunnerError::Mismatch { .. }
                 | RunnerError::ShardCount { .. }
                 | RunnerError::Orphans { .. }
+                | RunnerError::Claimed { .. }
                 | RunnerError::ManifestDisagrees { .. }
                 | RunnerError::Version { .. }
                 | RunnerError::Locked { .. }

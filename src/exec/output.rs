@@ -167,6 +167,7 @@ pub(super) fn open_output(
     opts: &SweepOptions,
 ) -> Result<(Manifest, FileLock), RunnerError> {
     let dir = &opts.out_dir;
+    refuse_searches(dir)?;
     std::fs::create_dir_all(dir).map_err(|source| RunnerError::Io {
         what: "cannot create the output directory",
         path: dir.clone(),
@@ -240,6 +241,23 @@ fn lock_dir(dir: &Path) -> Result<std::fs::File, RunnerError> {
             path,
             source,
         })
+}
+
+/// A search's directory is never a sweep's: refused before a lock or folder is made in it.
+fn refuse_searches(dir: &Path) -> Result<(), RunnerError> {
+    let h = crate::store::layout::holdings(dir).map_err(|source| RunnerError::Io {
+        what: "cannot read the output directory",
+        path: dir.to_path_buf(),
+        source,
+    })?;
+    let searches = h.search_kinds();
+    if searches.is_empty() {
+        return Ok(());
+    }
+    Err(RunnerError::Claimed {
+        dir: dir.to_path_buf(),
+        what: searches.join(" and "),
+    })
 }
 
 /// What `opts.out_dir` already holds must be this sweep's, from this version, with this

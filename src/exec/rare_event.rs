@@ -28,7 +28,7 @@ pub use super::search::{
 };
 
 /// The state file in a rare-event directory.
-pub const STATE_FILE: &str = "_rare_event.json";
+pub const STATE_FILE: &str = crate::store::layout::RARE_EVENT_STATE_FILE;
 
 /// Format tag of [`STATE_FILE`] (2: a cell's `estimate` became `result`).
 pub const STATE_FORMAT: &str = "skidlab-rare-event/2";

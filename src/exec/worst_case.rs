@@ -24,7 +24,7 @@ pub use super::search::{
 };
 
 /// The state file in a worst-case directory.
-pub const STATE_FILE: &str = "_worst_case.json";
+pub const STATE_FILE: &str = crate::store::layout::WORST_CASE_STATE_FILE;
 
 /// Format tag of [`STATE_FILE`].
 pub const STATE_FORMAT: &str = "skidlab-worst-case/1";

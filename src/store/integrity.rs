@@ -192,6 +192,14 @@ fn check_sha(path: &Path, entry: &LedgerEntry) -> Result<(), PartProblem> {
     Ok(())
 }
 
+/// The value of `skidlab.<key>` in a Parquet file's footer; `None` if the file is no
+/// readable Parquet file or does not carry the key.
+pub fn footer_value(path: &Path, key: &str) -> Option<String> {
+    let (kv, _, _) = read_footer(path).ok()?;
+    let full = format!("{}{key}", super::identity::KEY_PREFIX);
+    kv?.into_iter().find(|e| e.key == full)?.value
+}
+
 /// Key-value metadata, row count and `created_by` of a Parquet file's footer.
 fn read_footer(path: &Path) -> Result<(Option<Vec<KeyValue>>, u64, String), PartProblem> {
     use parquet::file::reader::{FileReader, SerializedFileReader};

@@ -6,8 +6,12 @@
 //!   _manifest-sKKKKofNNNN.json          one per shard (rRRRR-sKKKKofNNNN in an adaptive round)
 //!   _checksums-sKKKKofNNNN.jsonl        the shard's ledger of part hashes
 //!   _adaptive.json                      an adaptive sweep's settings and rounds
+//!   _rare_event.json, _rare_event.lock  a [rare_event] run's state and its writer's lock
+//!   _worst_case.json, _worst_case.lock  a [worst_case] run's state and its writer's lock
 //!   .lock, .lock-sKKKKofNNNN            the directory's and the shard's advisory locks
 //!   runs/part-sKKKKofNNNN-cCCCCCC.parquet   run rows, one file per chunk (only these)
+//!   runs/part-ss-bSSSSSS.parquet        a [rare_event] run's rows, one file per batch step
+//!   runs/part-wc-bSSSSSS.parquet        a [worst_case] run's rows, one file per batch step
 //!   traces/run-IIIIIIII.parquet         one trace per traced run
 //!   _corrupt/                           parts that failed verification, moved aside
 //!   .<name>.<pid>-<n>.tmp               a file being written (renamed into place when whole)
@@ -34,6 +38,79 @@ pub const CORRUPT_DIR: &str = "_corrupt";
 
 /// An adaptive sweep's state: its settings and every round's plan.
 pub const ADAPTIVE_STATE_FILE: &str = "_adaptive.json";
+
+/// A `[rare_event]` run's state: settings, every part with its SHA-256, each cell's result.
+pub const RARE_EVENT_STATE_FILE: &str = "_rare_event.json";
+
+/// A `[worst_case]` run's state, as [`RARE_EVENT_STATE_FILE`].
+pub const WORST_CASE_STATE_FILE: &str = "_worst_case.json";
+
+/// What a directory already holds, as far as deciding who may write into it goes: each kind
+/// of run leaves its own marker (manifests, or a state file), and its rows in `runs/`.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct Holdings {
+    /// `_manifest-*.json` files: a plain or adaptive sweep's shards.
+    pub manifests: usize,
+    pub adaptive: bool,
+    pub rare_event: bool,
+    pub worst_case: bool,
+    /// Files in `runs/` other than temporaries being written (`.…tmp`), sorted.
+    pub run_files: Vec<PathBuf>,
+}
+
+impl Holdings {
+    /// The kinds of run whose markers are here, in words (`"a plain sweep"`, …).
+    pub fn kinds(&self) -> Vec<&'static str> {
+        let mut v = vec![];
+        if self.adaptive {
+            v.push("an adaptive sweep (_adaptive.json)");
+        } else if self.manifests > 0 {
+            v.push("a sweep (_manifest-*.json)");
+        }
+        v.extend(self.search_kinds());
+        v
+    }
+
+    /// The searches whose state files are here, in words.
+    pub fn search_kinds(&self) -> Vec<&'static str> {
+        let mut v = vec![];
+        if self.rare_event {
+            v.push("a [rare_event] run (_rare_event.json)");
+        }
+        if self.worst_case {
+            v.push("a [worst_case] run (_worst_case.json)");
+        }
+        v
+    }
+}
+
+/// Read what `dir` holds (nothing, for a directory that does not exist).
+pub fn holdings(dir: &Path) -> std::io::Result<Holdings> {
+    let mut h = Holdings::default();
+    if !dir.is_dir() {
+        return Ok(h);
+    }
+    for e in std::fs::read_dir(dir)? {
+        let name = e?.file_name().to_string_lossy().into_owned();
+        if name.starts_with("_manifest-") && name.ends_with(".json") {
+            h.manifests += 1;
+        }
+        h.adaptive |= name == ADAPTIVE_STATE_FILE;
+        h.rare_event |= name == RARE_EVENT_STATE_FILE;
+        h.worst_case |= name == WORST_CASE_STATE_FILE;
+    }
+    let runs = dir.join(RUNS_DIR);
+    if runs.is_dir() {
+        for e in std::fs::read_dir(&runs)? {
+            let name = e?.file_name().to_string_lossy().into_owned();
+            if !(name.starts_with('.') && name.ends_with(".tmp")) {
+                h.run_files.push(runs.join(name));
+            }
+        }
+        h.run_files.sort();
+    }
+    Ok(h)
+}
 
 /// The directory lock, held while a process opens or creates shards in it.
 pub const DIR_LOCK_FILE: &str = ".lock";

@@ -27,6 +27,7 @@ mod references;
 mod replay;
 mod report;
 mod search_formats;
+mod search_integrity;
 mod sensitivity;
 mod summary;
 mod sweep;

@@ -187,7 +187,72 @@ where
             status: s.status,
         }),
         Some(s) => Ok(s),
-        None => Ok(SearchState {
+        None => {
+            check_unclaimed(plan, kind, dir)?;
+            Ok(fresh_state(plan, kind, method, opts, cells))
+        }
+    }
+}
+
+/// A directory with no state file of `kind` may still hold another run: a sweep's manifests,
+/// another search's state, or parts in `runs/` (of another experiment, or of this one from a
+/// run stopped before its first state write). Refuse all of them but the last, whose parts the
+/// run rewrites bit for bit.
+fn check_unclaimed(plan: &Plan, kind: &Kind, dir: &Path) -> Result<(), SearchError> {
+    let h = crate::store::layout::holdings(dir).map_err(|source| RunnerError::Io {
+        what: "cannot read the output directory",
+        path: dir.to_path_buf(),
+        source,
+    })?;
+    let step_key = format!("{}_step", kind.section);
+    let prefix = format!("part-{}-b", kind.part_tag);
+    let foreign: Vec<&PathBuf> = h
+        .run_files
+        .iter()
+        .filter(|p| {
+            let name = p.file_name().unwrap_or_default().to_string_lossy();
+            let ours = name.starts_with(&prefix)
+                && name.ends_with(".parquet")
+                && p.is_file()
+                && crate::store::integrity::footer_value(p, "experiment_hash").as_deref()
+                    == Some(plan.hash.as_str())
+                && crate::store::integrity::footer_value(p, &step_key).is_some();
+            !ours
+        })
+        .collect();
+    let kinds = h.kinds();
+    if kinds.is_empty() && foreign.is_empty() {
+        return Ok(());
+    }
+    let what = if kinds.is_empty() {
+        format!(
+            "{} file(s) in {} that are not this experiment's [{}] parts (e.g. {}), and no {} says whose they are",
+            foreign.len(),
+            dir.join(crate::store::layout::RUNS_DIR).display(),
+            kind.section,
+            foreign[0].file_name().unwrap_or_default().to_string_lossy(),
+            kind.state_file
+        )
+    } else {
+        kinds.join(" and ")
+    };
+    Err(RunnerError::Claimed {
+        dir: dir.to_path_buf(),
+        what,
+    }
+    .into())
+}
+
+/// A new state for `cells`, nothing run yet.
+fn fresh_state<A: Algorithm, M, E>(
+    plan: &Plan,
+    kind: &Kind,
+    method: M,
+    opts: &SearchOptions,
+    cells: &[Cell<A>],
+) -> SearchState<M, E> {
+    {
+        SearchState {
             format: kind.format.into(),
             experiment_name: plan.name.clone(),
             experiment_hash: plan.hash.clone(),
@@ -216,7 +281,7 @@ where
                 .collect(),
             runs: 0,
             wall_s: 0.0,
-        }),
+        }
     }
 }
 
