@@ -34,11 +34,14 @@ use crate::sim::RunMetrics;
 ///   chain and step in subset simulation and the run id its chain moved from (null in other
 ///   sweeps and, for `ss_parent`, at level 0); such a sweep keeps `_rare_event.json` (settings,
 ///   parts with their SHA-256, each cell's estimate) instead of manifests.
+/// - 6: `failure_rule` (`exceed`, `persist` or `window`: which excursions of the error fail
+///   a run, [`crate::sim::failure`]) and `failed_at_start` (the failing window began at the
+///   rule's first scored instant: a start-up transient?); `margin_m` is the rule's margin.
 ///
 /// Beside these, a plan adds its own columns ([`crate::experiment::plan::PlanColumn`]): its
 /// laws' counters (`<law>_<counter>`) and its gain axes' values (`gains_<law>_<key>`). They are
 /// present exactly when the plan has them, so they need no version of their own.
-pub const SCHEMA_VERSION: u32 = 5;
+pub const SCHEMA_VERSION: u32 = 6;
 // torque_limit_nm: +inf when unlimited (sorts above every finite limit; no nulls).
 
 /// The outcome of one run with everything needed to write its row.
@@ -78,19 +81,17 @@ impl RunRecord {
     }
 }
 
-/// The failure margin g = e_fail − max_{t ≥ t_skip} e(t), positive when safe: the failure
-/// event is g ≤ 0 (for the default rule, `e > e_fail`, g < 0 exactly when the run failed).
+/// The failure margin g of the run's failure rule ([`crate::sim::failure`]), positive when
+/// safe: the failure event is g ≤ 0 (g < 0 exactly when the run failed, but for an error
+/// exactly at e_fail). For the default rule, `exceed`, g = e_fail − max_{t ≥ t_skip} e(t).
 /// A run that stops on failure records the margin at the step it stopped (its first
-/// exceedance, not how far it would have gone); a non-finite state gives −∞; a run never
+/// failure, not how far it would have gone); a non-finite state gives −∞; a run never
 /// simulated (invalid parameters) NaN.
 pub fn margin(r: &RunRecord) -> f64 {
     if r.spec.invalid.is_some() {
         return f64::NAN;
     }
-    if r.metrics.failure_reason == Some(crate::sim::FailureReason::NonFiniteState) {
-        return f64::NEG_INFINITY;
-    }
-    r.spec.config.metrics.e_fail_m - r.metrics.max_error
+    r.metrics.margin_m
 }
 
 /// A relative axis (mass error, offsets) as the value written in the experiment, so that
@@ -639,6 +640,20 @@ pub static RUN_COLUMNS: &[Column] = &[
         label: None,
         legacy: None,
         since: 1,
+    },
+    Column {
+        name: "failure_rule",
+        get: Get::OptCat(|r| Some(r.spec.config.metrics.failure.name().to_string())),
+        label: None,
+        legacy: None,
+        since: 6,
+    },
+    Column {
+        name: "failed_at_start",
+        get: Get::Bool(|r| r.metrics.failed_at_start),
+        label: None,
+        legacy: None,
+        since: 6,
     },
     Column {
         name: "failure_detail",

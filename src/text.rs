@@ -59,6 +59,24 @@ pub fn percent_points(d: f64) -> String {
     }
 }
 
+/// A word for a POSIX shell: as it is when it holds only characters no shell treats
+/// specially (letters, digits, `_ - . / , : = + @ %`), else in single quotes (a `'` inside
+/// as `'\''`). Every path in a command skidlab prints goes through it, so that pasting the
+/// command runs what it says and nothing else (`r/wc;touch PWNED` stays one argument).
+pub fn shell_quote(word: &str) -> String {
+    let plain = |c: char| c.is_ascii_alphanumeric() || "_-./,:=+@%".contains(c);
+    if !word.is_empty() && word.chars().all(plain) {
+        word.to_string()
+    } else {
+        format!("'{}'", word.replace('\'', "'\\''"))
+    }
+}
+
+/// [`shell_quote`] of a path (lossy for a name that is not UTF-8).
+pub fn shell_path(p: &std::path::Path) -> String {
+    shell_quote(&p.to_string_lossy())
+}
+
 /// A number in a message as [`shortest`] writes it (`got 1e300`, not 301 digits): wrap an
 /// `f64` in it inside `format!`.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -120,6 +138,32 @@ mod tests {
 
     /// Rates keep two significant figures where one decimal would print 0.0 or 100.0; the
     /// usual range keeps one decimal; the printed text reads back within half its last digit.
+    /// Quoted words read back, through a real shell, as the one argument they were.
+    #[test]
+    fn shell_quoting_keeps_each_word_one_argument() {
+        assert_eq!(shell_quote("out/delay_hold"), "out/delay_hold");
+        assert_eq!(shell_quote("r/wc;touch PWNED"), "'r/wc;touch PWNED'");
+        assert_eq!(shell_quote("it's"), "'it'\\''s'");
+        assert_eq!(shell_quote(""), "''");
+        for w in [
+            "r/wc;touch PWNED",
+            "a b",
+            "$(id)",
+            "it's",
+            "`x`",
+            "\\n",
+            "*",
+            "~",
+        ] {
+            let out = std::process::Command::new("sh")
+                .arg("-c")
+                .arg(format!("printf %s {}", shell_quote(w)))
+                .output()
+                .unwrap();
+            assert_eq!(String::from_utf8(out.stdout).unwrap(), w);
+        }
+    }
+
     #[test]
     fn percentages_keep_their_significant_figures() {
         assert_eq!(percent(1.0 / 8000.0), "0.013");

@@ -477,6 +477,15 @@ pub struct SimulateArgs {
     /// other run flags are ignored).
     #[arg(long, value_name = "FILE")]
     pub from_json: Option<std::path::PathBuf>,
+    /// Simulate to the horizon past a failure (the metrics, margin and trace then cover the
+    /// whole run; by default a run stops at its first failure).
+    #[arg(long)]
+    pub no_stop: bool,
+    /// The failure rule: exceed (e > e_fail at any t ≥ t_skip; the default), persist:SECONDS
+    /// (e > e_fail for that long without a break) or window:FROM:TO (e > e_fail within
+    /// [FROM, TO] s).
+    #[arg(long, value_parser = parse_failure, value_name = "RULE")]
+    pub failure: Option<crate::sim::FailureRule>,
     /// Write the per-step trace to FILE (.parquet or .csv).
     #[arg(long, value_name = "FILE")]
     pub trace: Option<PathBuf>,
@@ -550,6 +559,26 @@ fn parse_noise(s: &str) -> Result<f64, String> {
             }
             Ok(x)
         }
+    }
+}
+
+fn parse_failure(s: &str) -> Result<crate::sim::FailureRule, String> {
+    use crate::sim::FailureRule;
+    let parts: Vec<&str> = s.trim().split(':').collect();
+    let num = |v: &str| {
+        v.parse::<f64>()
+            .map_err(|_| format!("'{v}' in '{s}' is not a number of seconds"))
+    };
+    match parts[..] {
+        ["exceed"] => Ok(FailureRule::Exceed),
+        ["persist", p] => Ok(FailureRule::Persist { persist_s: num(p)? }),
+        ["window", a, b] => Ok(FailureRule::Window {
+            t_from_s: num(a)?,
+            t_to_s: num(b)?,
+        }),
+        _ => Err(format!(
+            "'{s}' is not exceed, persist:SECONDS or window:FROM:TO (e.g. persist:2)"
+        )),
     }
 }
 

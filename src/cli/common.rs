@@ -428,6 +428,9 @@ pub(crate) fn metrics_json(
         "failure_time_s".into(),
         m.failure_time_s.map(f).unwrap_or(serde_json::Value::Null),
     );
+    o.insert("failed_at_start".into(), m.failed_at_start.into());
+    // null for −∞ (a non-finite state) as for NaN: JSON has neither.
+    o.insert("margin_m".into(), f(m.margin_m));
     o.insert("peak_torque_nm".into(), f(m.peak_torque_nm));
     o.insert("mean_abs_torque_nm".into(), f(m.mean_abs_torque_nm));
     o.insert("saturated_fraction".into(), f(m.saturated_fraction));

@@ -35,7 +35,9 @@ pub fn main_with(registry: Registry) -> ExitCode {
     // `--version` names the revision, compiler and instruction set (known only at run time).
     let long: &'static str = Box::leak(crate::build_info::long_version().into_boxed_str());
     // `--color` must reach clap before it parses (its own errors are coloured too).
-    let color = color_choice(std::env::args());
+    // `args_os`: an argument that is not UTF-8 (a file name) must reach clap, which names it,
+    // not panic here.
+    let color = color_choice(std::env::args_os().map(|a| a.to_string_lossy().into_owned()));
     let matches = command(&registry)
         .long_version(long)
         .color(color)

@@ -230,11 +230,7 @@ pub(super) fn open_output(
 /// The directory lock of `dir` (blocking until it is free).
 fn lock_dir(dir: &Path) -> Result<std::fs::File, RunnerError> {
     let path = crate::store::layout::dir_lock_path(dir);
-    std::fs::OpenOptions::new()
-        .create(true)
-        .truncate(false)
-        .write(true)
-        .open(&path)
+    crate::store::lock::open_lock_file(&path)
         .and_then(|f| f.lock().map(|()| f))
         .map_err(|source| RunnerError::Io {
             what: "cannot take the directory lock",

@@ -64,6 +64,8 @@ pub(super) fn invalid_metrics() -> sim::RunMetrics {
         failed: true,
         failure_reason: None,
         failure_time_s: None,
+        failed_at_start: false,
+        margin_m: f64::NAN,
         peak_torque_nm: f64::NAN,
         mean_abs_torque_nm: f64::NAN,
         saturated_fraction: f64::NAN,

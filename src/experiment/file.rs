@@ -18,7 +18,8 @@
 //! [nominal]    # overrides of the controllers' model; starts equal to the plant
 //! [loop]       # noise_scale (default 0), noise_sigma (default the paper's), hold_s, delay_s,
 //!              # integrator = "dp5" | "rk4"
-//! [metrics]    # t_skip_s, e_fail_m, stop_on_failure, icr_min_rate_radps, reference_min_speed_mps
+//! [metrics]    # t_skip_s, e_fail_m, stop_on_failure, icr_min_rate_radps, reference_min_speed_mps,
+//!              # failure = "exceed" | "persist" (with persist_s) | "window" (t_from_s, t_to_s)
 //! [gains.lyapunov]        # k1, k2, kappa3, k4, kappa5, k6, kappa7
 //! [gains.lyapunov_poles]  # long = [l1, l2], k1, yaw = [l1, l2, l3], k2 (instead of the above)
 //! [gains.dfl]             # kp, kv, ka (each [x, y]), eta_min_mps
@@ -132,6 +133,13 @@ pub struct LoopOverrides {
     expecting = "a table, e.g. [metrics] with t_skip_s = 5.0"
 )]
 pub struct MetricOverrides {
+    /// The failure rule (see [`crate::sim::failure`]): "exceed" (default), "persist", "window".
+    pub failure: Option<String>,
+    /// `persist`: how long an excursion above e_fail must last, s.
+    pub persist_s: Option<f64>,
+    /// `window`: the interval in which an excursion fails the run, s.
+    pub t_from_s: Option<f64>,
+    pub t_to_s: Option<f64>,
     pub t_skip_s: Option<f64>,
     pub e_fail_m: Option<f64>,
     pub stop_on_failure: Option<bool>,

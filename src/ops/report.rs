@@ -385,12 +385,12 @@ fn reproduce(opts: &ReportOptions, m: &Manifest) -> String {
     let dir = opts
         .dirs
         .first()
-        .map_or_else(|| ".".to_string(), |d| d.display().to_string());
+        .map_or_else(|| ".".to_string(), |d| crate::text::shell_path(d));
     let rev = m
         .git_revision
         .clone()
         .unwrap_or_else(|| "the same version".into());
-    let file = format!("{}.toml", m.experiment_name);
+    let file = crate::text::shell_quote(&format!("{}.toml", m.experiment_name));
     let run = if m.shard_count > 1 {
         format!(
             "experiments/slurm/submit.sh {file} {dir} {}   # or: skidlab run {file} --out {dir} --shard K/{} for K = 1..{}",
@@ -399,11 +399,14 @@ fn reproduce(opts: &ReportOptions, m: &Manifest) -> String {
     } else {
         format!("skidlab run {file} --out {dir}")
     };
+    let commands = format!(
+        "{run}\nskidlab check {dir}\nskidlab summarize {dir}\nskidlab report {dir} --out report.html"
+    );
     format!(
-        "<h2>How to reproduce</h2>\n<p>Same experiment file and seed, same rows, bit for bit, on any thread count or split. With skidlab at revision {} (<code>git checkout {}</code>, <code>cargo build --release</code>), save the experiment file above as <code>{}</code>, then:</p>\n<pre>{}\nskidlab check {dir}\nskidlab summarize {dir}\nskidlab report {dir} --out report.html</pre>\n",
+        "<h2>How to reproduce</h2>\n<p>Same experiment file and seed, same rows, bit for bit, on any thread count or split. With skidlab at revision {} (<code>git checkout {}</code>, <code>cargo build --release</code>), save the experiment file above as <code>{}</code>, then:</p>\n<pre>{}</pre>\n",
         escape(&rev),
         escape(rev.trim_end_matches("-dirty")),
         escape(&file),
-        escape(&run),
+        escape(&commands),
     )
 }

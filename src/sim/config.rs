@@ -71,7 +71,7 @@ impl Default for LoopParams {
 }
 
 /// How a run is scored (MODEL.md §8).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct MetricParams {
     /// Simulated horizon `T`, s; a multiple of the step. Default 40.
@@ -83,12 +83,37 @@ pub struct MetricParams {
     /// Stop a run at its first failure (saves time in sweeps); metrics then cover what was
     /// simulated. Default true.
     pub stop_on_failure: bool,
+    /// Which excursions of the error fail a run, and the margin `g` of that rule
+    /// ([`super::failure`]). Default `exceed`: e > e_fail at any t ≥ t_skip (the paper's).
+    /// Absent from the serialised form when it is the default, so that the identity of every
+    /// experiment written before the rules existed is unchanged.
+    #[serde(skip_serializing_if = "super::failure::FailureRule::is_exceed")]
+    pub failure: super::failure::FailureRule,
     /// Yaw rate below which the ICR `x_ICR = −ẏ/θ̇` is not evaluated (counts as inside), rad/s.
     /// Default 1e-3.
     pub icr_min_rate_radps: f64,
     /// `δr` of Assumption 1: the Lyapunov controller rejects references slower than this, m/s.
     /// Default 1e-3.
     pub reference_min_speed_mps: f64,
+}
+
+/// As derived, but without `failure` when it is the default: an experiment's identity hashes
+/// this text ([`crate::experiment::identity::identity_hash`]), and every identity minted
+/// before the failure rules existed must stand.
+impl std::fmt::Debug for MetricParams {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let mut d = f.debug_struct("MetricParams");
+        d.field("horizon_s", &self.horizon_s)
+            .field("t_skip_s", &self.t_skip_s)
+            .field("e_fail_m", &self.e_fail_m)
+            .field("stop_on_failure", &self.stop_on_failure);
+        if !self.failure.is_exceed() {
+            d.field("failure", &self.failure);
+        }
+        d.field("icr_min_rate_radps", &self.icr_min_rate_radps)
+            .field("reference_min_speed_mps", &self.reference_min_speed_mps)
+            .finish()
+    }
 }
 
 impl Default for MetricParams {
@@ -98,6 +123,7 @@ impl Default for MetricParams {
             t_skip_s: 5.0,
             e_fail_m: 1.0,
             stop_on_failure: true,
+            failure: super::failure::FailureRule::Exceed,
             icr_min_rate_radps: 1e-3,
             reference_min_speed_mps: 1e-3,
         }
@@ -196,12 +222,16 @@ impl RunConfig {
         let (l, m) = (&self.sampling, &self.metrics);
         check_reference(self)?;
         let skip_steps = ((m.t_skip_s / l.step_s) - 1e-9).ceil().max(0.0) as u64;
+        let rule = m
+            .failure
+            .steps(l.step_s, steps, skip_steps, m.horizon_s, m.t_skip_s)?;
         Ok(PreparedRun {
             config: self.clone(),
             steps,
             hold_steps,
             delay_steps,
             skip_steps,
+            rule,
         })
     }
 
@@ -365,6 +395,8 @@ pub struct PreparedRun {
     pub delay_steps: u64,
     /// First step index of the scoring window.
     pub skip_steps: u64,
+    /// The failure rule in steps.
+    pub rule: super::failure::RuleSteps,
 }
 
 impl PreparedRun {

@@ -38,8 +38,18 @@ pub struct RunMetrics {
     pub failed: bool,
     /// Why, if it failed.
     pub failure_reason: Option<FailureReason>,
-    /// When the failure was detected, s.
+    /// When the failure was detected, s (for `persist`, the end of the first failing window).
     pub failure_time_s: Option<f64>,
+    /// Whether the failure's first failing window began at the rule's first scored instant
+    /// (t_skip for `exceed` and `persist`): a start-up transient rather than a loss of
+    /// tracking, perhaps. False for a run that did not fail by its error.
+    #[serde(default)]
+    pub failed_at_start: bool,
+    /// The failure margin `g` of the run's rule ([`super::failure`]), m: ≤ 0 when it fails;
+    /// for a run stopped at its failure, the margin then; −∞ for a non-finite state; NaN when
+    /// no scored instant was reached.
+    #[serde(default = "nan")]
+    pub margin_m: f64,
     /// Peak applied |τi| over the run (after saturation), N·m; NaN on the reduced plant.
     pub peak_torque_nm: f64,
     /// Time average of (|τ1| + |τ2|)/2 applied, over the simulated steps, N·m; NaN on the
@@ -54,6 +64,19 @@ pub struct RunMetrics {
     pub counters: [u64; crate::control::MAX_COUNTERS],
     /// Simulated time, s (T unless the run stopped early).
     pub simulated_s: f64,
+}
+
+fn nan() -> f64 {
+    f64::NAN
+}
+
+/// How the loop judged a run: its failure (if any, with the time it was detected), whether the
+/// failing window began at the rule's first instant, and the margin of the rule.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Verdict {
+    pub failure: Option<(FailureReason, f64)>,
+    pub at_start: bool,
+    pub margin_m: f64,
 }
 
 /// The on-the-fly accumulator behind [`RunMetrics`], for one run (`T = f64`) or a batch's
@@ -137,15 +160,21 @@ impl<T: Real> MetricsAccumulator<T> {
         self.saturated += T::select(saturated, T::splat(1.0), T::splat(0.0));
     }
 
+    /// Lane `lane`'s largest scored error so far (NaN before the window).
+    pub(crate) fn max_error(&self, lane: usize) -> f64 {
+        self.max_e.lane(lane)
+    }
+
     /// Lane `lane`'s metrics now.
     pub(crate) fn finish(
         &self,
         lane: usize,
         torque_applies: bool,
-        failure: Option<(FailureReason, f64)>,
+        verdict: Verdict,
         counters: [u64; crate::control::MAX_COUNTERS],
         simulated_s: f64,
     ) -> RunMetrics {
+        let failure = verdict.failure;
         let frac = |a: f64, b: u64| {
             if b == 0 {
                 f64::NAN
@@ -160,6 +189,8 @@ impl<T: Real> MetricsAccumulator<T> {
             failed: failure.is_some(),
             failure_reason: failure.map(|f| f.0),
             failure_time_s: failure.map(|f| f.1),
+            failed_at_start: verdict.at_start && failure.is_some(),
+            margin_m: verdict.margin_m,
             peak_torque_nm: if torque_applies {
                 self.peak_tau.lane(lane)
             } else {
@@ -182,13 +213,21 @@ impl<T: Real> MetricsAccumulator<T> {
 mod tests {
     use super::*;
 
+    fn pass() -> Verdict {
+        Verdict {
+            failure: None,
+            at_start: false,
+            margin_m: 0.5,
+        }
+    }
+
     #[test]
     fn rms_and_max_use_only_the_window() {
         let mut m = MetricsAccumulator::<f64>::new(0.37, 0.55, 1e-3);
         m.error(10.0, false, 0.0, 0.0);
         m.error(3.0, true, 0.0, 0.0);
         m.error(4.0, true, 0.0, 0.0);
-        let r = m.finish(0, true, None, [0; 4], 1.0);
+        let r = m.finish(0, true, pass(), [0; 4], 1.0);
         assert!((r.rms_error - (12.5f64).sqrt()).abs() < 1e-15);
         assert_eq!(r.max_error, 4.0);
         assert_eq!(r.final_error, 4.0);
@@ -202,7 +241,7 @@ mod tests {
         m.error(0.0, true, -0.5, 1.0); // x_ICR = 0.5 > a: outside
         m.error(0.0, true, 1.0, 1e-6); // not turning
         m.error(0.0, true, 0.6, 1.0); // x_ICR = -0.6 < -b: outside
-        let r = m.finish(0, true, None, [0; 4], 1.0);
+        let r = m.finish(0, true, pass(), [0; 4], 1.0);
         assert_eq!(r.icr_outside_fraction, 0.5);
     }
 
@@ -216,7 +255,11 @@ mod tests {
         let r = m.finish(
             0,
             true,
-            Some((FailureReason::ErrorExceeded, 7.0)),
+            Verdict {
+                failure: Some((FailureReason::ErrorExceeded, 7.0)),
+                at_start: false,
+                margin_m: -1.0,
+            },
             [3, 0, 0, 0],
             7.0,
         );
@@ -225,7 +268,7 @@ mod tests {
         assert_eq!(r.saturated_fraction, 0.5);
         assert!(r.failed && r.failure_reason == Some(FailureReason::ErrorExceeded));
         assert!(m
-            .finish(0, false, None, [0; 4], 1.0)
+            .finish(0, false, pass(), [0; 4], 1.0)
             .peak_torque_nm
             .is_nan());
     }

@@ -6,6 +6,7 @@
 pub mod batch;
 pub mod config;
 mod controller_spec;
+pub mod failure;
 mod lanes;
 pub mod metrics;
 pub mod noise;
@@ -19,6 +20,7 @@ pub use config::{
 };
 pub(crate) use controller_spec::spec_from_json;
 pub use controller_spec::ControllerSpec;
+pub use failure::FailureRule;
 pub use lanes::{instruction_set, BatchKey, Simd};
 pub use metrics::{FailureReason, RunMetrics};
 pub use noise::Noise;

@@ -17,7 +17,8 @@
 //! input (so it stays finite and cheap) until the last lane finishes; its metrics are frozen.
 
 use super::config::PreparedRun;
-use super::metrics::{FailureReason, MetricsAccumulator, RunMetrics};
+use super::failure::Judge;
+use super::metrics::{MetricsAccumulator, RunMetrics};
 use super::noise::{LaneNormals, Source};
 use super::trace::{Observer, TraceSample};
 use crate::control::{ControllerLanes, TorqueMap};
@@ -95,14 +96,13 @@ pub(crate) fn simulate<
     // The tracked point is the controller's control point (nominal d0): on the full plant d0 is a
     // design choice, not a physical parameter.
     let d0 = lane(&|r| r.config.nominal.d0_m);
-    let e_fail: Vec<f64> = runs.iter().map(|r| r.config.metrics.e_fail_m).collect();
 
     let mut acc = MetricsAccumulator::<T>::new(
         lane(&|r| r.config.plant.a_m),
         lane(&|r| r.config.plant.b_m),
         lane(&|r| r.config.metrics.icr_min_rate_radps),
     );
-    let mut failure: Vec<Option<(FailureReason, f64)>> = vec![None; lanes];
+    let mut judge = Judge::<T>::new(runs, first.skip_steps);
     let mut out: Vec<Option<RunMetrics>> = vec![None; lanes];
     let mut live = lanes;
     let zero = T::splat(0.0);
@@ -132,16 +132,14 @@ pub(crate) fn simulate<
         let in_window = i >= skip;
         let (_, vy) = body_velocity(cs, sn, kin[3], kin[4]);
         acc.error(e, in_window, vy, kin[5]);
+        judge.observe(i, in_window, e, t, |l| out[l].is_none());
         for l in 0..lanes {
             if out[l].is_some() {
                 continue;
             }
-            if failure[l].is_none() && in_window && !(e.lane(l) <= e_fail[l]) {
-                failure[l] = Some((FailureReason::ErrorExceeded, t));
-            }
-            if i == steps || (failure[l].is_some() && stop_on_failure) {
-                out[l] =
-                    Some(acc.finish(l, P::TAKES_TORQUE, failure[l], controller.counters(l), t));
+            if i == steps || (judge.failed(l) && stop_on_failure) {
+                let verdict = judge.verdict(l, acc.max_error(l));
+                out[l] = Some(acc.finish(l, P::TAKES_TORQUE, verdict, controller.counters(l), t));
                 live -= 1;
             }
         }
@@ -218,13 +216,12 @@ pub(crate) fn simulate<
         }
         for l in 0..lanes {
             if out[l].is_none() && !T::mask_lane(finite, l) {
-                if failure[l].is_none() {
-                    failure[l] = Some((FailureReason::NonFiniteState, i as f64 * h));
-                }
+                judge.non_finite(l, i as f64 * h);
+                let verdict = judge.verdict(l, acc.max_error(l));
                 out[l] = Some(acc.finish(
                     l,
                     P::TAKES_TORQUE,
-                    failure[l],
+                    verdict,
                     controller.counters(l),
                     i as f64 * h,
                 ));

@@ -224,7 +224,7 @@ fn version_names_revision_compiler_and_instruction_set() {
     assert!(out.status.success());
     let v = String::from_utf8_lossy(&out.stdout);
     for field in [
-        "skidlab 0.3.0",
+        "skidlab 0.4.0",
         "revision: ",
         "rustc: rustc 1.",
         "target: ",

@@ -69,6 +69,13 @@ const CASES: &[(&str, &str, &str)] = &[
     ("name='x'\nseed=1\ndesign = 'sobol'\n[rare_event]\nmethod = 'subset'\nsamples_per_level = 100\n", "design", "standard normal space itself; remove `design`"),
     ("name='x'\nseed=1\nreplicates = 4\n[axes]\nmass_error = { uniform = [-0.2, 0.2] }\n[worst_case]\nmethod = 'cmaes'\nbudget_runs = 40\n", "replicates", "[worst_case] decides the runs per cell itself (budget_runs); remove `replicates`"),
     ("name='x'\nseed=1\ndesign = 'lhs'\n[axes]\nmass_error = { uniform = [-0.2, 0.2] }\n[worst_case]\nmethod = 'cmaes'\nbudget_runs = 40\n", "design", "[worst_case] places its points itself; remove `design`"),
+    // Failure rules: each rule's keys, and only those.
+    ("name='x'\nseed=1\n[metrics]\nfailure = 'persist'\n", "metrics.persist_s", "failure = \"persist\" needs `persist_s`"),
+    ("name='x'\nseed=1\n[metrics]\nfailure = 'last'\n", "metrics.failure", "allowed: \"exceed\""),
+    ("name='x'\nseed=1\n[metrics]\npersist_s = 2.0\n", "metrics.persist_s", "is not used by failure = \"exceed\""),
+    ("name='x'\nseed=1\n[metrics]\nfailure = 'persist'\npersist_s = 36.0\n", "metrics.persist_s", "fit in the scoring window"),
+    ("name='x'\nseed=1\n[metrics]\nfailure = 'window'\nt_from_s = 10.0\n", "metrics.t_to_s", "needs `t_to_s`"),
+    ("name='x'\nseed=1\n[metrics]\nfailure = 'window'\nt_from_s = 10.0\nt_to_s = 5.0\n", "metrics.t_from_s", "0 ≤ t_from_s ≤ t_to_s"),
     // At most one section decides which runs happen; the second is named, with the first.
     ("name='x'\nseed=1\n[axes]\nmass_error = { uniform = [-0.2, 0.2] }\n[sensitivity]\nbase_samples = 8\n[worst_case]\nmethod = 'cmaes'\nbudget_runs = 40\n", "worst_case", "cannot be combined with [sensitivity] (each decides which runs happen)"),
     ("name='x'\nseed=1\n[adaptive]\n[rare_event]\nmethod = 'subset'\nsamples_per_level = 100\n", "rare_event", "cannot be combined with [adaptive]"),

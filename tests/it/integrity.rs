@@ -837,6 +837,36 @@ fn fifos_named_like_sweep_files_never_hang() {
         "{}",
         text(&o)
     );
+    // A FIFO in place of a lock (the directory's or the shard's): `run` used to block opening
+    // it, deaf to SIGTERM; now it is refused at once, naming it.
+    std::fs::remove_file(a.join("_manifest-s0002of0002.json")).unwrap();
+    std::fs::rename(&t.path().join("ledger"), &ledger).unwrap();
+    for lock in [".lock", ".lock-s0001of0001"] {
+        let p = a.join(lock);
+        let _ = std::fs::remove_file(&p);
+        mkfifo(&p);
+        for extra in [&["--resume"][..], &[][..]] {
+            let mut args = vec![
+                "run",
+                s(&exp),
+                "--quiet",
+                "--chunk-runs",
+                "16",
+                "--out",
+                s(&a),
+            ];
+            args.extend(extra);
+            let o = within(&args);
+            assert_ne!(o.status.code(), Some(0), "{lock}: {}", text(&o));
+            assert!(
+                text(&o).contains(lock) && text(&o).contains("not a regular file"),
+                "{}",
+                text(&o)
+            );
+        }
+        std::fs::remove_file(&p).unwrap();
+    }
+    assert!(rows(&a) == clean, "rows changed");
 }
 
 /// Issue 21 item 12: a figure axis with more distinct values than the figure can show (a run

@@ -16,6 +16,7 @@ mod determinism;
 #[path = "../../examples/custom_controller.rs"]
 mod example_law;
 mod experiment_errors;
+mod failure_rules;
 mod formats;
 mod fuzz_experiment;
 mod gain_axes;

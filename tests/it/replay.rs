@@ -52,7 +52,7 @@ fn every_kind_of_row_replays_bit_for_bit() {
             .unwrap();
         assert!(o.status.success(), "run {id}: {}", text(&o));
         assert!(
-            text(&o).contains(&format!("run {id}: all 66 columns equal the stored row")),
+            text(&o).contains(&format!("run {id}: all 68 columns equal the stored row")),
             "{}",
             text(&o)
         );

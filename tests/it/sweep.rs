@@ -438,6 +438,8 @@ fn output_schema_is_pinned() {
     }
     want.push(("failed".into(), Boolean, false));
     want.push(("failure_reason".into(), cat.clone(), true));
+    want.push(("failure_rule".into(), cat.clone(), true));
+    want.push(("failed_at_start".into(), Boolean, false));
     want.push(("failure_detail".into(), Utf8, true));
     want.push(("failure_time_s".into(), Float64, true));
     for n in [

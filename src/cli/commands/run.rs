@@ -125,14 +125,14 @@ fn run_search(
         report.simulated,
         report.skipped,
         report.wall_s,
-        out.display()
+        crate::text::shell_path(&out)
     )?;
     if report.interrupted {
         return Err(Interrupted {
             hint: format!(
                 "stopped between steps, every finished step is on disk; finish with: skidlab run {} --out {}{} --resume",
-                a.file.as_ref().map(|p| p.display().to_string()).unwrap_or_default(),
-                out.display(),
+                a.file.as_ref().map(|p| crate::text::shell_path(p)).unwrap_or_default(),
+                crate::text::shell_path(&out),
                 a.shard.as_ref().map(|s| format!(" --shard {s}")).unwrap_or_default(),
             ),
             code: interrupt.exit_code(),
@@ -480,9 +480,9 @@ fn resume_command(a: &RunArgs, out: &Path) -> String {
         "skidlab run {} --out {} --resume{}",
         a.file
             .as_ref()
-            .map(|p| p.display().to_string())
+            .map(|p| crate::text::shell_path(p))
             .unwrap_or_default(),
-        out.display(),
+        crate::text::shell_path(out),
         a.shard
             .as_ref()
             .map(|s| format!(" --shard {s}"))

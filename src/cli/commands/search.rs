@@ -88,7 +88,7 @@ pub(super) fn worst_case(
             let id = r.best_run_id;
             Some(format!(
                 "skidlab replay {} {id} --plots worst-{id}   # {}{}",
-                dir.display(),
+                crate::text::shell_path(dir),
                 c.controller,
                 if c.grid.is_empty() {
                     String::new()
@@ -207,8 +207,8 @@ pub(crate) fn report(a: &ReportArgs, reg: &Registry) -> Result<bool> {
 
 /// The parts every search report shares: title, provenance, experiment, warning, commands.
 fn report_frame<M, E>(a: &ReportArgs, state: &SearchState<M, E>, kind: &str) -> SearchReport {
-    let dirs: Vec<String> = a.dirs.iter().map(|d| d.display().to_string()).collect();
-    let file = format!("{}.toml", state.experiment_name);
+    let dirs: Vec<String> = a.dirs.iter().map(|d| crate::text::shell_path(d)).collect();
+    let file = crate::text::shell_quote(&format!("{}.toml", state.experiment_name));
     let run = if dirs.len() > 1 {
         format!(
             "skidlab run {file} --out DIR_K --shard K/{n}   # for K = 1..{n}",

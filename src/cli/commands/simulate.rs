@@ -11,10 +11,16 @@ use anyhow::{Context, Result};
 pub(crate) fn simulate(a: SimulateArgs, reg: &Registry) -> Result<()> {
     let format = if a.json { FormatArg::Json } else { a.format };
     check_format(format, &[FormatArg::Table, FormatArg::Json], "simulate")?;
-    let (cfg, seed) = match &a.from_json {
+    let (mut cfg, seed) = match &a.from_json {
         Some(path) => from_json(path, reg)?,
         None => (from_flags(&a, reg)?, a.seed),
     };
+    if a.no_stop {
+        cfg.metrics.stop_on_failure = false;
+    }
+    if let Some(rule) = a.failure {
+        cfg.metrics.failure = rule;
+    }
     let prepared = match &a.from_json {
         // The parameters came from the file, not from flags: name its key.
         Some(path) => cfg.prepare().map_err(|e| {

@@ -129,8 +129,62 @@ pub(super) fn resolve_base(
             icr_min_rate_radps,
             reference_min_speed_mps
         );
+        base.metrics.failure = failure_rule(m, file)?;
     }
     Ok((base, unit_sigma, base_noise_scale))
+}
+
+/// `failure` with the keys its rule takes; a key of another rule is an error, not ignored.
+fn failure_rule(
+    m: &crate::experiment::file::MetricOverrides,
+    file: &str,
+) -> Result<crate::sim::FailureRule, ExperimentError> {
+    use crate::sim::FailureRule;
+    let rule = m.failure.as_deref().unwrap_or("exceed");
+    let need = |key: &str, v: Option<f64>| {
+        v.ok_or_else(|| {
+            invalid(
+                file,
+                format!("metrics.{key}"),
+                format!("failure = \"{rule}\" needs `{key}` (seconds)"),
+            )
+        })
+    };
+    let unused = |key: &str, v: Option<f64>| {
+        match v {
+        Some(_) => Err(invalid(
+            file,
+            format!("metrics.{key}"),
+            format!("is not used by failure = \"{rule}\"; remove it, or choose the rule that takes it (persist_s: \"persist\"; t_from_s, t_to_s: \"window\")"),
+        )),
+        None => Ok(()),
+    }
+    };
+    let r = match rule {
+        "exceed" => FailureRule::Exceed,
+        "persist" => FailureRule::Persist {
+            persist_s: need("persist_s", m.persist_s)?,
+        },
+        "window" => FailureRule::Window {
+            t_from_s: need("t_from_s", m.t_from_s)?,
+            t_to_s: need("t_to_s", m.t_to_s)?,
+        },
+        other => {
+            return Err(invalid(
+                file,
+                "metrics.failure",
+                format!("unknown rule \"{other}\"; allowed: \"exceed\" (the default: e > e_fail at any t ≥ t_skip), \"persist\" (for persist_s seconds), \"window\" (within [t_from_s, t_to_s])"),
+            ))
+        }
+    };
+    if !matches!(r, FailureRule::Persist { .. }) {
+        unused("persist_s", m.persist_s)?;
+    }
+    if !matches!(r, FailureRule::Window { .. }) {
+        unused("t_from_s", m.t_from_s)?;
+        unused("t_to_s", m.t_to_s)?;
+    }
+    Ok(r)
 }
 
 /// `[loop]` onto `base`: noise (unit σ and scale), hold, delay, integrator.
