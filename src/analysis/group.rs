@@ -283,10 +283,13 @@ pub fn summarize(set: &SweepSet, by: &[String]) -> Result<Summary, SweepSetError
     })
 }
 
-/// The robustness boundary of one controller along one axis.
+/// The robustness boundary of one controller along one axis, at one condition (one value of
+/// each other axis the boundary is computed per).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Boundary {
     pub controller: String,
+    /// The other axes' values this boundary holds at (empty when they are pooled).
+    pub condition: Vec<(String, Key)>,
     pub axis: String,
     /// Largest axis value such that it and every smaller value have failure rate < threshold
     /// (scanning up from the smallest value; the smallest such value when `descending`);
@@ -297,30 +300,49 @@ pub struct Boundary {
     /// Like `last_ok` but requiring the Wilson upper bound below the threshold: the value up to
     /// which the failure rate is known, at 95 %, to be below it.
     pub last_confident: Option<Key>,
+    /// Every run of consecutive tested values with failure rate < threshold, as (first, last)
+    /// in ascending order of the axis: one interval from the easy end for a monotone response,
+    /// several where the rate crosses the threshold more than once.
+    pub safe: Vec<(Key, Key)>,
+    /// Times the rate crosses the threshold between neighbouring tested values.
+    pub crossings: usize,
     pub threshold: f64,
     /// Scanned from the largest value down.
     pub descending: bool,
 }
 
-/// Robustness boundaries along `axis` per controller, from a summary grouped by exactly
-/// `[controller, axis]`. The scan starts at the easiest end: the smallest value (delay, noise,
-/// model error), or with `descending` the largest (torque limit, where `inf` = unlimited); the
-/// boundary is then the last value, going towards the hard end, whose failure rate stays below
-/// the threshold with every easier value also below it.
-pub fn boundaries(summary: &Summary, threshold: f64, descending: bool) -> Vec<Boundary> {
-    assert_eq!(
-        summary.by.len(),
-        2,
-        "boundaries need a summary by [controller, axis]"
-    );
-    let mut by_ctrl: BTreeMap<String, Vec<&GroupRow>> = BTreeMap::new();
-    for r in &summary.rows {
-        by_ctrl.entry(r.key[0].to_string()).or_default().push(r);
+impl Boundary {
+    /// Whether the response is monotone in the sense a single boundary needs: safe up to a
+    /// value and failing beyond it (one crossing, the easy end safe), or one of the two
+    /// throughout. A rate that falls as the axis gets harder, or crosses more than once, is not.
+    pub fn monotone(&self) -> bool {
+        self.crossings == 0 || (self.crossings == 1 && self.last_ok.is_some())
     }
-    by_ctrl
+}
+
+/// Robustness boundaries along the summary's last grouping column per controller and per
+/// value of the columns between (the conditions), from a summary grouped by
+/// `[controller, conditions…, axis]`. The scan starts at the easiest end: the smallest value
+/// (delay, noise, model error), or with `descending` the largest (torque limit, where `inf` =
+/// unlimited); the boundary is then the last value, going towards the hard end, whose failure
+/// rate stays below the threshold with every easier value also below it. Every crossing of the
+/// threshold is kept too ([`Boundary::safe`]), so a response that is not monotone shows.
+pub fn boundaries(summary: &Summary, threshold: f64, descending: bool) -> Vec<Boundary> {
+    let n = summary.by.len();
+    assert!(n >= 2, "boundaries need a summary by [controller, …, axis]");
+    let mut groups: BTreeMap<Vec<Key>, Vec<&GroupRow>> = BTreeMap::new();
+    for r in &summary.rows {
+        groups.entry(r.key[..n - 1].to_vec()).or_default().push(r);
+    }
+    groups
         .into_iter()
-        .map(|(controller, mut rows)| {
-            rows.sort_by(|a, b| a.key[1].cmp(&b.key[1]));
+        .map(|(key, mut rows)| {
+            rows.sort_by(|a, b| a.key[n - 1].cmp(&b.key[n - 1]));
+            let safe = safe_runs(&rows, n - 1, threshold);
+            let crossings = rows
+                .windows(2)
+                .filter(|w| (w[0].failure_rate < threshold) != (w[1].failure_rate < threshold))
+                .count();
             if descending {
                 rows.reverse();
             }
@@ -328,31 +350,57 @@ pub fn boundaries(summary: &Summary, threshold: f64, descending: bool) -> Vec<Bo
             let mut first_failing = None;
             for r in &rows {
                 if r.failure_rate < threshold {
-                    last_ok = Some(r.key[1].clone());
+                    last_ok = Some(r.key[n - 1].clone());
                 } else {
-                    first_failing = Some(r.key[1].clone());
+                    first_failing = Some(r.key[n - 1].clone());
                     break;
                 }
             }
             let mut last_confident = None;
             for r in &rows {
                 if r.failure_rate_hi < threshold {
-                    last_confident = Some(r.key[1].clone());
+                    last_confident = Some(r.key[n - 1].clone());
                 } else {
                     break;
                 }
             }
             Boundary {
-                controller,
-                axis: summary.by[1].clone(),
+                controller: key[0].to_string(),
+                condition: summary.by[1..n - 1]
+                    .iter()
+                    .cloned()
+                    .zip(key[1..].iter().cloned())
+                    .collect(),
+                axis: summary.by[n - 1].clone(),
                 last_ok,
                 first_failing,
                 last_confident,
+                safe,
+                crossings,
                 threshold,
                 descending,
             }
         })
         .collect()
+}
+
+/// The maximal runs of consecutive rows (sorted by column `k`) whose rate is below the
+/// threshold, as (first, last) values.
+fn safe_runs(rows: &[&GroupRow], k: usize, threshold: f64) -> Vec<(Key, Key)> {
+    let mut out: Vec<(Key, Key)> = vec![];
+    let mut open = false;
+    for r in rows {
+        if r.failure_rate < threshold {
+            match out.last_mut() {
+                Some(last) if open => last.1 = r.key[k].clone(),
+                _ => out.push((r.key[k].clone(), r.key[k].clone())),
+            }
+            open = true;
+        } else {
+            open = false;
+        }
+    }
+    out
 }
 
 /// The distinct values of `column` over the verified parts of `set`, counted up to `cap + 1`
@@ -375,4 +423,83 @@ pub fn count_distinct(set: &SweepSet, column: &str, cap: usize) -> Result<usize,
         }
     }
     Ok(seen.len())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A summary by [controller, noise_scale, delay_s] of the given failure counts (of 20 runs).
+    fn summary(rows: &[(&str, f64, f64, u64)]) -> Summary {
+        Summary {
+            by: vec!["controller".into(), "noise_scale".into(), "delay_s".into()],
+            rows: rows
+                .iter()
+                .map(|&(c, n, d, f)| {
+                    GroupRow::for_test(
+                        vec![Key::Str(c.into()), Key::F64(n), Key::F64(d)],
+                        20,
+                        f,
+                        0.1,
+                    )
+                })
+                .collect(),
+        }
+    }
+
+    /// One boundary per condition: at noise 0 the law is safe up to 10 ms, at noise 1 nowhere;
+    /// pooling them would say "nowhere".
+    #[test]
+    fn boundaries_are_per_condition() {
+        let s = summary(&[
+            ("dfl", 0.0, 0.0, 0),
+            ("dfl", 0.0, 0.01, 0),
+            ("dfl", 0.0, 0.02, 10),
+            ("dfl", 1.0, 0.0, 8),
+            ("dfl", 1.0, 0.01, 20),
+            ("dfl", 1.0, 0.02, 20),
+        ]);
+        let b = boundaries(&s, 0.05, false);
+        assert_eq!(b.len(), 2);
+        assert_eq!(
+            b[0].condition,
+            vec![("noise_scale".to_string(), Key::F64(0.0))]
+        );
+        assert_eq!(b[0].last_ok, Some(Key::F64(0.01)));
+        assert_eq!(b[0].first_failing, Some(Key::F64(0.02)));
+        assert_eq!(b[1].last_ok, None);
+        assert!(b[0].monotone() && b[1].monotone());
+        // Failing at no delay and safe at more: one crossing, the wrong way round.
+        let s = summary(&[("dfl", 0.0, 0.0, 9), ("dfl", 0.0, 0.01, 0)]);
+        let b = &boundaries(&s, 0.05, false)[0];
+        assert_eq!((b.crossings, b.monotone()), (1, false));
+    }
+
+    /// A rate that crosses the threshold three times (fails at 10–30 ms, safe at 40–60 ms, fails
+    /// at 70 ms, as DFL's against delay does) keeps every safe interval and says it is not
+    /// monotone; the scan from the easy end alone would report only [0, 10).
+    #[test]
+    fn every_crossing_is_reported() {
+        let f = [0, 12, 15, 11, 0, 0, 0, 14];
+        let rows: Vec<(&str, f64, f64, u64)> = f
+            .iter()
+            .enumerate()
+            .map(|(k, &n)| ("dfl", 0.0, k as f64 * 0.01, n))
+            .collect();
+        let b = &boundaries(&summary(&rows), 0.05, false)[0];
+        assert_eq!(b.crossings, 3);
+        assert!(!b.monotone());
+        assert_eq!(
+            b.safe,
+            vec![
+                (Key::F64(0.0), Key::F64(0.0)),
+                (Key::F64(0.04), Key::F64(0.06))
+            ]
+        );
+        assert_eq!(b.last_ok, Some(Key::F64(0.0)));
+        // Descending scans from the other end; the safe intervals are the same.
+        let d = &boundaries(&summary(&rows), 0.05, true)[0];
+        assert_eq!((d.safe.clone(), d.crossings), (b.safe.clone(), 3));
+        assert_eq!(d.first_failing, Some(Key::F64(0.07)));
+    }
 }

@@ -329,6 +329,10 @@ pub fn to_batch(s: &Summary) -> Result<RecordBatch, ArrowError> {
 pub fn boundary_table(bs: &[Boundary], in_label_units: bool) -> Table {
     let thr = bs.first().map(|b| b.threshold).unwrap_or(0.05);
     let column = bs.first().map(|b| b.axis.clone()).unwrap_or_default();
+    let conditions: Vec<String> = bs
+        .first()
+        .map(|b| b.condition.iter().map(|c| c.0.clone()).collect())
+        .unwrap_or_default();
     let axis = if in_label_units {
         crate::analysis::plot::labels::axis_label(&column)
     } else {
@@ -339,13 +343,17 @@ pub fn boundary_table(bs: &[Boundary], in_label_units: bool) -> Table {
     } else {
         "largest"
     };
-    let h1 = format!("{word} {axis} with failure rate < {}%", 100.0 * thr);
+    let pct = 100.0 * thr;
+    let h1 = format!("{word} {axis} with failure rate < {pct}%");
     let h3 = "boundary lies in".to_string();
-    let h4 = format!("{word} {axis} with 95% upper bound < {}%", 100.0 * thr);
-    let mut t = Table::new(
-        &["controller", &h1, &h3, &h4],
-        &[Align::Left, Align::Right, Align::Left, Align::Right],
-    );
+    let h4 = format!("{word} {axis} with 95% upper bound < {pct}%");
+    let h5 = format!("safe (rate < {pct}%) at");
+    let mut headers: Vec<&str> = vec!["controller"];
+    headers.extend(conditions.iter().map(String::as_str));
+    headers.extend([h1.as_str(), &h3, &h4, &h5]);
+    let mut align = vec![Align::Left; 1 + conditions.len()];
+    align.extend([Align::Right, Align::Left, Align::Right, Align::Left]);
+    let mut t = Table::new(&headers, &align);
     let value = |k: &Key| match k {
         Key::F64(v) if in_label_units => crate::analysis::plot::labels::show(&column, *v),
         k => k.to_string(),
@@ -357,6 +365,11 @@ pub fn boundary_table(bs: &[Boundary], in_label_units: bool) -> Table {
             b.first_failing.as_ref().map(value),
         );
         let interval = match (a, c, b.descending) {
+            _ if !b.monotone() => format!(
+                "not monotone ({} crossing{}): see where it is safe",
+                b.crossings,
+                if b.crossings == 1 { "" } else { "s" }
+            ),
             (Some(a), Some(c), false) => format!("[{a}, {c})"),
             (Some(a), Some(c), true) => format!("({c}, {a}]"),
             (Some(a), None, false) => format!("≥ {a} (no tested value fails)"),
@@ -365,22 +378,38 @@ pub fn boundary_table(bs: &[Boundary], in_label_units: bool) -> Table {
             (None, Some(c), true) => format!("> {c} (the largest tested value fails)"),
             (None, None, _) => "-".into(),
         };
-        t.push(vec![
-            b.controller.clone(),
-            show(&b.last_ok),
-            interval,
-            show(&b.last_confident),
-        ]);
+        let safe = if b.safe.is_empty() {
+            "nowhere".to_string()
+        } else {
+            b.safe
+                .iter()
+                .map(|(lo, hi)| {
+                    if lo == hi {
+                        value(lo)
+                    } else {
+                        format!("[{}, {}]", value(lo), value(hi))
+                    }
+                })
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        let mut row = vec![b.controller.clone()];
+        row.extend(b.condition.iter().map(|(_, k)| k.to_string()));
+        row.extend([show(&b.last_ok), interval, show(&b.last_confident), safe]);
+        t.push(row);
     }
     t
 }
 
 /// Robustness boundaries as JSON with fixed keys (the table's headers change with the
-/// threshold and its cells are prose): per controller `last_ok`, `first_failing` and
-/// `last_confident` as axis values (numbers, or strings for a text axis; null when absent) and
-/// `bracket`, one of `"between"` (the boundary lies between `last_ok` and `first_failing`),
-/// `"none_fails"` (no tested value fails), `"all_fail"` (even the easiest value fails) or
-/// `"empty"`.
+/// threshold and its cells are prose): per controller and `condition` (the other axes' values,
+/// an object; empty when pooled) `last_ok`, `first_failing` and `last_confident` as axis values
+/// (numbers, or strings for a text axis; null when absent), `safe` (every run of tested values
+/// below the threshold, as `[first, last]` pairs), `crossings`, `monotone` (at most one
+/// crossing) and `bracket`, one of `"between"` (the boundary lies between `last_ok` and
+/// `first_failing`), `"none_fails"` (no tested value fails), `"all_fail"` (even the easiest
+/// value fails), `"not_monotone"` (the rate crosses the threshold more than once: read `safe`)
+/// or `"empty"`.
 pub fn boundary_json(bs: &[Boundary]) -> serde_json::Value {
     let value = |k: &Option<Key>| match k {
         None | Some(Key::Null) => serde_json::Value::Null,
@@ -393,13 +422,30 @@ pub fn boundary_json(bs: &[Boundary]) -> serde_json::Value {
         bs.iter()
             .map(|b| {
                 let bracket = match (&b.last_ok, &b.first_failing) {
+                    _ if !b.monotone() => "not_monotone",
                     (Some(_), Some(_)) => "between",
                     (Some(_), None) => "none_fails",
                     (None, Some(_)) => "all_fail",
                     (None, None) => "empty",
                 };
+                let condition: serde_json::Map<String, serde_json::Value> = b
+                    .condition
+                    .iter()
+                    .map(|(c, k)| (c.clone(), value(&Some(k.clone()))))
+                    .collect();
+                let safe: Vec<serde_json::Value> = b
+                    .safe
+                    .iter()
+                    .map(|(lo, hi)| {
+                        serde_json::json!([value(&Some(lo.clone())), value(&Some(hi.clone()))])
+                    })
+                    .collect();
                 serde_json::json!({
                     "controller": b.controller,
+                    "condition": condition,
+                    "safe": safe,
+                    "monotone": b.monotone(),
+                    "crossings": b.crossings,
                     "axis": b.axis,
                     "threshold": b.threshold,
                     "descending": b.descending,
@@ -425,6 +471,9 @@ mod tests {
             last_ok: Some(Key::F64(0.04)),
             first_failing: Some(Key::F64(0.05)),
             last_confident: Some(Key::F64(0.02)),
+            safe: vec![(Key::F64(0.0), Key::F64(0.04))],
+            crossings: 1,
+            condition: vec![],
             threshold: 0.05,
             descending: false,
         };

@@ -270,6 +270,10 @@ pub struct ViewArgs {
     /// largest value down and report the smallest value that stays under the threshold.
     #[arg(long)]
     pub descending: bool,
+    /// Pool the boundary over the other grid axes (one boundary per controller) instead of one
+    /// per value of each of them (or of the `--by` columns); the output says what it pooled.
+    #[arg(long)]
+    pub pool: bool,
     /// Axes of the heatmap, X,Y (default: the first two grid axes).
     #[arg(long, value_name = "X,Y")]
     pub heatmap: Option<String>,
@@ -286,6 +290,7 @@ impl ViewArgs {
             boundary: self.boundary.clone(),
             threshold: self.threshold,
             descending: self.descending,
+            pool: self.pool,
             heatmap: self.heatmap.clone(),
             rms_vs: self.rms_vs.clone(),
         }

@@ -164,6 +164,23 @@ fn spec_of(plan: &Plan, place: Place, cell_seed: u64, axes: usize, p: &Point) ->
     plan.rare_event_spec(place.run_id(plan, p.index), &p.z[..axes], seed, tag)
 }
 
+/// The search in `dir` (if any) verified against its parts ([`search::verify`]): the stray
+/// files in its `runs/`, or the first problem.
+pub fn verify(
+    dir: &Path,
+    registry: &crate::Registry,
+) -> Result<Option<Vec<String>>, RareEventError> {
+    let Some(state) = read_state(dir)? else {
+        return Ok(None);
+    };
+    let plan = Plan::from_toml_with(&state.experiment_toml, &state.experiment_name, registry)
+        .map_err(|e| search::SearchError::Corrupt {
+            path: dir.join(STATE_FILE),
+            message: format!("its experiment_toml: {e}"),
+        })?;
+    search::verify(&plan, &KIND, dir, &state, cells(&plan)?).map(Some)
+}
+
 /// Read `_rare_event.json`, if `dir` has one.
 pub fn read_state(dir: &Path) -> Result<Option<RareEventState>, RareEventError> {
     search::read_state(dir, &KIND)

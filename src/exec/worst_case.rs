@@ -180,6 +180,23 @@ fn cells(plan: &Plan) -> Result<Vec<Cell<BoxSearch>>, WorstCaseError> {
         .collect()
 }
 
+/// The search in `dir` (if any) verified against its parts ([`search::verify`]): the stray
+/// files in its `runs/`, or the first problem.
+pub fn verify(
+    dir: &Path,
+    registry: &crate::Registry,
+) -> Result<Option<Vec<String>>, WorstCaseError> {
+    let Some(state) = read_state(dir)? else {
+        return Ok(None);
+    };
+    let plan = Plan::from_toml_with(&state.experiment_toml, &state.experiment_name, registry)
+        .map_err(|e| search::SearchError::Corrupt {
+            path: dir.join(STATE_FILE),
+            message: format!("its experiment_toml: {e}"),
+        })?;
+    search::verify(&plan, &KIND, dir, &state, cells(&plan)?).map(Some)
+}
+
 /// Read `_worst_case.json`, if `dir` has one.
 pub fn read_state(dir: &Path) -> Result<Option<WorstCaseState>, WorstCaseError> {
     search::read_state(dir, &KIND)

@@ -186,12 +186,22 @@ fn boundaries(set: &SweepSet, r: &Resolved, reg: &Registry) -> Result<String, Op
     let mut out = String::from("<h2>Robustness boundaries</h2>\n");
     if m.round.is_none() {
         for axis in axes.iter().filter(|x| *x != "reference") {
-            let b = super::summarize::boundary(set, axis, r.threshold, r.descending)?;
+            let varied: Vec<String> = m
+                .grid_columns
+                .iter()
+                .filter(|c| *c != "controller")
+                .cloned()
+                .collect();
+            let (by, pooled) =
+                crate::ops::view::boundary_conditions(axis, &varied, &r.by_given, r.pool);
+            let b =
+                super::summarize::boundary(set, axis, (r.threshold, r.descending), &by, &pooled)?;
             let _ = writeln!(
                 out,
-                "<p>Along {} (failure rate &lt; {} %; other axes pooled):</p>",
+                "<p>Along {} (failure rate &lt; {} %{}):</p>",
                 escape(&crate::analysis::plot::labels::axis_label(axis)),
-                100.0 * r.threshold
+                100.0 * r.threshold,
+                escape(&b.scope())
             );
             out.push_str(&table(
                 &tables::boundary_table(&b.boundaries, true),

@@ -34,12 +34,16 @@ pub struct ExperimentId {
     pub hash: String,
 }
 
-/// Each controller's boundary along one axis.
+/// Each controller's boundary along one axis, per condition.
 #[derive(Clone, Debug, Serialize)]
 pub struct BoundaryReport {
     pub axis: String,
     pub threshold: f64,
     pub descending: bool,
+    /// The columns a boundary is computed per (each row's `condition` has their values).
+    pub conditions: Vec<String>,
+    /// The grid axes pooled over: a boundary holds averaged over their tested values.
+    pub pooled_over: Vec<String>,
     pub rows: serde_json::Value,
     #[serde(skip)]
     pub boundaries: Vec<Boundary>,
@@ -70,7 +74,13 @@ pub fn summarize(set: &SweepSet, r: &Resolved, reg: &Registry) -> Result<Summari
     let m = set.manifest();
     let summary = crate::analysis::group::summarize(set, &r.by)?;
     let boundary = match &r.boundary {
-        Some(axis) => Some(boundary(set, axis, r.threshold, r.descending)?),
+        Some(axis) => Some(boundary(
+            set,
+            axis,
+            (r.threshold, r.descending),
+            &r.boundary_by,
+            &r.boundary_pooled,
+        )?),
         None => None,
     };
     Ok(SummarizeReport {
@@ -86,19 +96,27 @@ pub fn summarize(set: &SweepSet, r: &Resolved, reg: &Registry) -> Result<Summari
     })
 }
 
-/// Each controller's boundary along `axis`, the other axes pooled.
+/// Each controller's boundary along `axis` at every combination of the `conditions`' values
+/// (the axes `pooled` are averaged over), at (threshold, descending).
 pub fn boundary(
     set: &SweepSet,
     axis: &str,
-    threshold: f64,
-    descending: bool,
+    (threshold, descending): (f64, bool),
+    conditions: &[String],
+    pooled: &[String],
 ) -> Result<BoundaryReport, OpError> {
-    let s = crate::analysis::group::summarize(set, &["controller".to_string(), axis.to_string()])?;
+    let by: Vec<String> = std::iter::once("controller".to_string())
+        .chain(conditions.iter().cloned())
+        .chain(std::iter::once(axis.to_string()))
+        .collect();
+    let s = crate::analysis::group::summarize(set, &by)?;
     let bs = crate::analysis::group::boundaries(&s, threshold, descending);
     Ok(BoundaryReport {
         axis: axis.to_string(),
         threshold,
         descending,
+        conditions: conditions.to_vec(),
+        pooled_over: pooled.to_vec(),
         rows: report::boundary_json(&bs),
         boundaries: bs,
     })
@@ -147,6 +165,25 @@ pub fn adaptive(set: &SweepSet, reg: &Registry) -> Result<Option<AdaptiveSummary
     }))
 }
 
+impl BoundaryReport {
+    /// ", per noise_scale", ", pooled over mass_error", or nothing: what the boundaries hold
+    /// at, said wherever they are printed.
+    pub fn scope(&self) -> String {
+        let mut parts = vec![];
+        if !self.conditions.is_empty() {
+            parts.push(format!("per {}", self.conditions.join(" × ")));
+        }
+        if !self.pooled_over.is_empty() {
+            parts.push(format!("pooled over {}", self.pooled_over.join(", ")));
+        }
+        if parts.is_empty() {
+            String::new()
+        } else {
+            format!(", {}", parts.join(", "))
+        }
+    }
+}
+
 impl SummarizeReport {
     /// The report as text in format `f`: the summary table (controllers side by side when
     /// aligned or Markdown, the long table as CSV), then the boundary and adaptive tables.
@@ -157,9 +194,10 @@ impl SummarizeReport {
         };
         if let Some(b) = &self.boundary {
             text.push_str(&format!(
-                "\nRobustness boundary along {} (failure rate < {}%):\n",
+                "\nRobustness boundary along {} (failure rate < {}%){}:\n",
                 b.axis,
-                100.0 * b.threshold
+                100.0 * b.threshold,
+                b.scope()
             ));
             text.push_str(&report::boundary_table(&b.boundaries, false).to_text(f));
         }

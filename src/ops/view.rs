@@ -19,6 +19,8 @@ pub struct View {
     pub threshold: f64,
     /// Boundaries scan from the largest value down.
     pub descending: bool,
+    /// One boundary per controller, pooled over the other axes, instead of one per condition.
+    pub pool: bool,
     /// Heatmap axes as `X,Y`; `None` for the first two varied grid axes.
     pub heatmap: Option<String>,
     /// The axis of the failure-rate and RMS figures; `None` for the first numeric grid axis.
@@ -40,6 +42,15 @@ pub struct Resolved {
     pub threshold: f64,
     /// Boundaries scan from the largest value down (`--descending`), in tables and figures.
     pub descending: bool,
+    /// The columns a boundary is computed per (one per combination of their values): the
+    /// `--by` columns, or every other grid axis; none with `--pool`.
+    pub boundary_by: Vec<String>,
+    /// The grid axes a boundary pools over (said in every output).
+    pub boundary_pooled: Vec<String>,
+    /// `--by` as given (empty for the default) and `--pool`: what a boundary along another
+    /// axis (the report's, one per grid axis) is computed per.
+    pub by_given: Vec<String>,
+    pub pool: bool,
     /// An adaptive sweep whose only varied grid axis is the figure's: each group is one cell
     /// the search decided, and the failure figure draws what it decided with.
     pub decided: Option<Decided>,
@@ -130,7 +141,15 @@ pub fn resolve(v: &View, set: &SweepSet, reg: &Registry) -> Result<Resolved, OpE
         None => varied.iter().find(|c| *c != "reference").cloned(),
     };
     let decided = decided(set, reg, rms_axis.as_deref())?;
+    let (boundary_by, boundary_pooled) = match &v.boundary {
+        Some(axis) => boundary_conditions(axis, &varied, &v.by, v.pool),
+        None => (vec![], vec![]),
+    };
     Ok(Resolved {
+        boundary_by,
+        boundary_pooled,
+        by_given: v.by.clone(),
+        pool: v.pool,
         by,
         heat,
         rms_axis,
@@ -139,6 +158,33 @@ pub fn resolve(v: &View, set: &SweepSet, reg: &Registry) -> Result<Resolved, OpE
         descending: v.descending,
         decided,
     })
+}
+
+/// What a boundary along `axis` is computed per, and what it pools over: every other grid
+/// axis of `varied` (or the `--by` columns `by`, when given) as conditions, or, with `pool`,
+/// none; the grid axes that are not conditions are pooled.
+pub fn boundary_conditions(
+    axis: &str,
+    varied: &[String],
+    by: &[String],
+    pool: bool,
+) -> (Vec<String>, Vec<String>) {
+    let conditions: Vec<String> = if pool {
+        vec![]
+    } else if by.is_empty() {
+        varied.iter().filter(|c| *c != axis).cloned().collect()
+    } else {
+        by.iter()
+            .filter(|c| *c != axis && *c != "controller")
+            .cloned()
+            .collect()
+    };
+    let pooled = varied
+        .iter()
+        .filter(|c| *c != axis && !conditions.contains(c))
+        .cloned()
+        .collect();
+    (conditions, pooled)
 }
 
 /// `name` is one of the run table's columns `names`, or an error for `flag` with a hint.

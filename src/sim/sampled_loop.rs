@@ -133,13 +133,13 @@ pub(crate) fn simulate<
         let (_, vy) = body_velocity(cs, sn, kin[3], kin[4]);
         acc.error(e, in_window, vy, kin[5]);
         judge.observe(i, in_window, e, t, |l| out[l].is_none());
-        for l in 0..lanes {
-            if out[l].is_some() {
+        for (l, slot) in out.iter_mut().enumerate() {
+            if slot.is_some() {
                 continue;
             }
             if i == steps || (judge.failed(l) && stop_on_failure) {
                 let verdict = judge.verdict(l, acc.max_error(l));
-                out[l] = Some(acc.finish(l, P::TAKES_TORQUE, verdict, controller.counters(l), t));
+                *slot = Some(acc.finish(l, P::TAKES_TORQUE, verdict, controller.counters(l), t));
                 live -= 1;
             }
         }
@@ -214,11 +214,11 @@ pub(crate) fn simulate<
         for v in &x[1..] {
             finite = finite & v.finite();
         }
-        for l in 0..lanes {
-            if out[l].is_none() && !T::mask_lane(finite, l) {
+        for (l, slot) in out.iter_mut().enumerate() {
+            if slot.is_none() && !T::mask_lane(finite, l) {
                 judge.non_finite(l, i as f64 * h);
                 let verdict = judge.verdict(l, acc.max_error(l));
-                out[l] = Some(acc.finish(
+                *slot = Some(acc.finish(
                     l,
                     P::TAKES_TORQUE,
                     verdict,

@@ -101,6 +101,27 @@ pub fn hostname() -> String {
         .unwrap_or_else(|| "unknown".into())
 }
 
+/// Open (or create) a lock file for reading and writing, refusing anything but a regular file:
+/// opened without `O_NONBLOCK`, a FIFO put in its place would block the run before it could
+/// take a signal, and a device would be written to.
+pub fn open_lock_file(path: &Path) -> std::io::Result<std::fs::File> {
+    use std::os::unix::fs::OpenOptionsExt;
+    let f = std::fs::OpenOptions::new()
+        .create(true)
+        .truncate(false)
+        .read(true)
+        .write(true)
+        .custom_flags(libc::O_NONBLOCK)
+        .open(path)?;
+    if f.metadata()?.file_type().is_file() {
+        return Ok(f);
+    }
+    Err(std::io::Error::new(
+        std::io::ErrorKind::InvalidInput,
+        "not a regular file (a lock must be one: move it away)",
+    ))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -123,25 +144,4 @@ mod tests {
         assert_eq!(lock_holder(&p), None);
         assert!(FileLock::try_acquire(&p).is_ok());
     }
-}
-
-/// Open (or create) a lock file for reading and writing, refusing anything but a regular file:
-/// opened without `O_NONBLOCK`, a FIFO put in its place would block the run before it could
-/// take a signal, and a device would be written to.
-pub fn open_lock_file(path: &Path) -> std::io::Result<std::fs::File> {
-    use std::os::unix::fs::OpenOptionsExt;
-    let f = std::fs::OpenOptions::new()
-        .create(true)
-        .truncate(false)
-        .read(true)
-        .write(true)
-        .custom_flags(libc::O_NONBLOCK)
-        .open(path)?;
-    if f.metadata()?.file_type().is_file() {
-        return Ok(f);
-    }
-    Err(std::io::Error::new(
-        std::io::ErrorKind::InvalidInput,
-        "not a regular file (a lock must be one: move it away)",
-    ))
 }

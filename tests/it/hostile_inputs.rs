@@ -385,3 +385,68 @@ fn numbers_print_short_controls_are_escaped_and_a_file_named_corrupt_is_explaine
         "{msg}"
     );
 }
+
+/// An argument that is not UTF-8 (a file name from another locale) is an ordinary usage error
+/// naming it, not a panic at start-up (exit 101).
+#[test]
+fn a_non_utf8_argument_is_a_usage_error_not_a_panic() {
+    use std::os::unix::ffi::OsStrExt;
+    let bad = std::ffi::OsStr::from_bytes(b"exp\xff.toml");
+    for args in [vec!["plan".as_ref(), bad], vec!["check".as_ref(), bad]] {
+        let o = skidlab().args(&args).output().unwrap();
+        assert_eq!(o.status.code(), Some(2), "{}", common::text(&o));
+        assert!(
+            !common::text(&o).contains("panicked"),
+            "{}",
+            common::text(&o)
+        );
+    }
+}
+
+/// Commands that `summarize` and `run` print for pasting quote their paths: a directory named
+/// `w c;touch PWNED` stays one argument (the command used to run the injected `touch`).
+#[test]
+fn printed_commands_quote_their_paths() {
+    let t = tempfile::tempdir().unwrap();
+    let f = file(
+        t.path(),
+        "wc.toml",
+        "name = 'wc'\nseed = 3\nhorizon_s = 3.0\ncontrollers = ['lyapunov']\n[metrics]\nt_skip_s = 1.0\n[axes]\nmass_error = { uniform = [-0.3, 0.3] }\n[worst_case]\nbudget_runs = 8\n",
+    );
+    let dir = t.path().join("w c;touch PWNED");
+    let o = skidlab()
+        .args(["run", &f, "--out"])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", common::text(&o));
+    let quoted = format!("'{}'", dir.display());
+    assert!(String::from_utf8_lossy(&o.stdout).contains(&format!("skidlab summarize {quoted}")));
+    let o = skidlab().arg("summarize").arg(&dir).output().unwrap();
+    let out = String::from_utf8_lossy(&o.stdout);
+    let line = out
+        .lines()
+        .find(|l| l.starts_with("skidlab replay "))
+        .unwrap();
+    assert!(
+        line.starts_with(&format!("skidlab replay {quoted} ")),
+        "{line}"
+    );
+    // Pasted into a shell, it names the directory and runs nothing else.
+    let cmd = line
+        .split("  #")
+        .next()
+        .unwrap()
+        .replace("skidlab replay", "printf '%s\\n'");
+    let sh = std::process::Command::new("sh")
+        .arg("-c")
+        .arg(&cmd)
+        .current_dir(t.path())
+        .output()
+        .unwrap();
+    assert_eq!(
+        String::from_utf8_lossy(&sh.stdout).lines().next(),
+        Some(dir.to_str().unwrap())
+    );
+    assert!(!t.path().join("PWNED").exists());
+}

@@ -840,7 +840,7 @@ fn fifos_named_like_sweep_files_never_hang() {
     // A FIFO in place of a lock (the directory's or the shard's): `run` used to block opening
     // it, deaf to SIGTERM; now it is refused at once, naming it.
     std::fs::remove_file(a.join("_manifest-s0002of0002.json")).unwrap();
-    std::fs::rename(&t.path().join("ledger"), &ledger).unwrap();
+    std::fs::rename(t.path().join("ledger"), &ledger).unwrap();
     for lock in [".lock", ".lock-s0001of0001"] {
         let p = a.join(lock);
         let _ = std::fs::remove_file(&p);

@@ -162,9 +162,11 @@ fn rare_event_runs_are_deterministic_and_resume_bit_identically() {
     }
 }
 
-/// A part whose bytes changed is refused on resume, naming the file; nothing is rewritten.
+/// A part whose bytes changed is found on resume, named, and moved (bytes intact) into
+/// `_corrupt/` with every later part; their steps are redone, and the rows then equal an
+/// uninterrupted run's (it used to be refused with advice that did not help).
 #[test]
-fn a_corrupted_part_is_refused_on_resume() {
+fn a_corrupted_part_is_redone_on_resume() {
     let plan = plan();
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path().join("r");
@@ -176,14 +178,27 @@ fn a_corrupted_part_is_refused_on_resume() {
     let mid = bytes.len() / 2;
     bytes[mid] ^= 0x40;
     std::fs::write(&part, &bytes).unwrap();
-    let e = run_rare_event(&plan, &opts(&dir, 1, true), &Quiet, &AtomicBool::new(false))
-        .unwrap_err()
-        .to_string();
+    let report =
+        run_rare_event(&plan, &opts(&dir, 1, true), &Quiet, &AtomicBool::new(false)).unwrap();
+    let (file, why) = report.redone_from.expect("the corrupt part is reported");
     assert!(
-        e.contains("part-ss-b000001.parquet") && e.contains("SHA-256"),
-        "{e}"
+        file == "part-ss-b000001.parquet" && why.contains("SHA-256"),
+        "{file}: {why}"
     );
-    assert_eq!(std::fs::read(&part).unwrap(), bytes);
+    let kept: Vec<Vec<u8>> = std::fs::read_dir(dir.join("_corrupt"))
+        .unwrap()
+        .map(|e| std::fs::read(e.unwrap().path()).unwrap())
+        .collect();
+    assert!(kept.contains(&bytes), "the corrupt part is kept as it was");
+    let clean = tmp.path().join("clean");
+    run_rare_event(
+        &plan,
+        &opts(&clean, 1, false),
+        &Quiet,
+        &AtomicBool::new(false),
+    )
+    .unwrap();
+    assert!(rows(&dir) == rows(&clean), "redone rows differ");
 }
 
 /// Through the binary: `run` on a `[rare_event]` file, `summarize` (table and JSON) and

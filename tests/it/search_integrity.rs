@@ -156,3 +156,203 @@ fn no_run_writes_into_another_kinds_directory() {
         assert!(o.status.success(), "{}", text(&o));
     }
 }
+
+/// Numbers printed of a search come from verified files: an edited result, a flipped byte, a
+/// missing part are refused by `summarize`, `report` and `check` (they used to print the edited
+/// p̂, or "no failure found", and say "complete"); a stray copy of a part or a note in `runs/`
+/// is named by `check` (a reader of `runs/` would read it).
+#[test]
+fn search_results_are_printed_only_from_verified_files() {
+    let t = tempfile::tempdir().unwrap();
+    let (r, w) = (
+        file(t.path(), "r.toml", RARE_A),
+        file(t.path(), "w.toml", WORST_A),
+    );
+    let (dr, dw) = (t.path().join("dr"), t.path().join("dw"));
+    for (f, d) in [(&r, &dr), (&w, &dw)] {
+        assert!(run(f, d, &[]).status.success());
+    }
+    let copy = |d: &Path, name: &str| {
+        let to = t.path().join(name);
+        let _ = std::fs::remove_dir_all(&to);
+        std::fs::create_dir_all(to.join("runs")).unwrap();
+        for e in std::fs::read_dir(d)
+            .unwrap()
+            .chain(std::fs::read_dir(d.join("runs")).unwrap())
+        {
+            let p = e.unwrap().path();
+            if p.is_file() {
+                let rel = p.strip_prefix(d).unwrap();
+                std::fs::copy(&p, to.join(rel)).unwrap();
+            }
+        }
+        to
+    };
+    let refused_everywhere = |d: &Path, why: &str| {
+        for args in [
+            vec!["summarize"],
+            vec!["summarize", "--format", "json"],
+            vec!["check"],
+        ] {
+            let o = skidlab().args(&args).arg(d).output().unwrap();
+            assert!(!o.status.success(), "{args:?} {why}: {}", text(&o));
+            assert_ne!(o.status.code(), Some(3), "{args:?} {why}: {}", text(&o));
+        }
+        let o = skidlab()
+            .arg("report")
+            .arg(d)
+            .arg("--out")
+            .arg(t.path().join("r.html"))
+            .output()
+            .unwrap();
+        assert!(!o.status.success(), "report {why}: {}", text(&o));
+    };
+    // An edited estimate, an edited worst margin.
+    let edit = |d: &Path, state: &str, from: &str, to: &str| {
+        let p = d.join(state);
+        let s = std::fs::read_to_string(&p).unwrap();
+        assert!(s.contains(from), "{from} in {state}");
+        std::fs::write(&p, s.replacen(from, to, 1)).unwrap();
+    };
+    let e = copy(&dr, "edited-p");
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(e.join("_rare_event.json")).unwrap())
+            .unwrap();
+    let p = v["cells"][0]["result"]["probability"].to_string();
+    edit(
+        &e,
+        "_rare_event.json",
+        &format!("\"probability\": {p}"),
+        "\"probability\": 0.9",
+    );
+    refused_everywhere(&e, "edited probability");
+    let o = skidlab().arg("summarize").arg(&e).output().unwrap();
+    assert!(
+        text(&o).contains("_rare_event.json") && text(&o).contains("recorded result is not what"),
+        "{}",
+        text(&o)
+    );
+    let e = copy(&dw, "edited-g");
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(e.join("_worst_case.json")).unwrap())
+            .unwrap();
+    let g = v["cells"][0]["result"]["best_g"].to_string();
+    edit(
+        &e,
+        "_worst_case.json",
+        &format!("\"best_g\": {g}"),
+        "\"best_g\": 0.5",
+    );
+    refused_everywhere(&e, "edited best_g");
+    // A flipped byte in a part, and a deleted part.
+    let e = copy(&dr, "flipped");
+    let part = e.join("runs/part-ss-b000001.parquet");
+    let mut b = std::fs::read(&part).unwrap();
+    let k = b.len() / 2;
+    b[k] ^= 0x40;
+    std::fs::write(&part, b).unwrap();
+    refused_everywhere(&e, "flipped byte");
+    let e = copy(&dr, "deleted");
+    std::fs::remove_file(e.join("runs/part-ss-b000001.parquet")).unwrap();
+    refused_everywhere(&e, "deleted part");
+    // Strays: named by check (exit 1), warned of by summarize.
+    for (name, stray) in [
+        ("copied", "part-ss-b000070.parquet"),
+        ("notes", "notes.txt"),
+    ] {
+        let e = copy(&dr, name);
+        std::fs::copy(
+            e.join("runs/part-ss-b000001.parquet"),
+            e.join("runs").join(stray),
+        )
+        .unwrap();
+        let o = skidlab().arg("check").arg(&e).output().unwrap();
+        assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+        assert!(
+            text(&o).contains(stray) && text(&o).contains("not a part the state file lists"),
+            "{}",
+            text(&o)
+        );
+        let o = skidlab().arg("summarize").arg(&e).output().unwrap();
+        assert!(
+            o.status.success()
+                && text(&o).contains(&format!(
+                    "warning: {}",
+                    e.join("runs").join(stray).display()
+                )),
+            "{}",
+            text(&o)
+        );
+    }
+    // The originals still pass.
+    for d in [&dr, &dw] {
+        let o = skidlab().arg("check").arg(d).output().unwrap();
+        assert!(o.status.success(), "{}", text(&o));
+    }
+}
+
+/// `--resume` repairs what verification finds: a damaged part is moved into `_corrupt/` with
+/// every later one and their steps redone, an edited result is rewritten from the parts, and
+/// the directory then equals an untouched run row for row.
+#[test]
+fn resume_redoes_damaged_steps_and_rewrites_edited_results() {
+    let t = tempfile::tempdir().unwrap();
+    let r = file(t.path(), "r.toml", RARE_A);
+    let pristine = t.path().join("pristine");
+    assert!(run(&r, &pristine, &[]).status.success());
+    let rows = |dir: &Path| {
+        let (names, mut rows) = read_rows(&[dir.join("runs")]).unwrap();
+        let w = names.iter().position(|n| n == "wall_time_s").unwrap();
+        rows.iter_mut().for_each(|r| r[w] = Cell::Null);
+        rows
+    };
+    // A flipped byte in step 2's part.
+    let d = t.path().join("flipped");
+    assert!(run(&r, &d, &[]).status.success());
+    let part = d.join("runs/part-ss-b000002.parquet");
+    let mut b = std::fs::read(&part).unwrap();
+    let k = b.len() / 3;
+    b[k] ^= 0x10;
+    std::fs::write(&part, b).unwrap();
+    let o = run(&r, &d, &["--resume"]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(
+        text(&o).contains("part-ss-b000002.parquet failed verification"),
+        "{}",
+        text(&o)
+    );
+    assert!(d.join("_corrupt").read_dir().unwrap().count() >= 1);
+    assert!(rows(&d) == rows(&pristine), "redone rows differ");
+    let o = skidlab().arg("check").arg(&d).output().unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    // An edited result.
+    let d = t.path().join("edited");
+    assert!(run(&r, &d, &[]).status.success());
+    let p = d.join("_rare_event.json");
+    let mut v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&p).unwrap()).unwrap();
+    v["cells"][0]["result"]["probability"] = serde_json::json!(0.9);
+    std::fs::write(&p, serde_json::to_string_pretty(&v).unwrap()).unwrap();
+    let o = skidlab().arg("summarize").arg(&d).output().unwrap();
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert!(
+        text(&o).contains("rewrites the results from them"),
+        "{}",
+        text(&o)
+    );
+    assert!(run(&r, &d, &["--resume"]).status.success());
+    let a = skidlab()
+        .args(["summarize", "--format", "json"])
+        .arg(&d)
+        .output()
+        .unwrap();
+    let b = skidlab()
+        .args(["summarize", "--format", "json"])
+        .arg(&pristine)
+        .output()
+        .unwrap();
+    let cells = |o: &std::process::Output| {
+        serde_json::from_slice::<serde_json::Value>(&o.stdout).unwrap()["cells"].clone()
+    };
+    assert_eq!(cells(&a), cells(&b));
+}

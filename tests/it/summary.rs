@@ -1,5 +1,6 @@
 //! `summarize` and `check`: grouping and statistics, snapshots, shard merging, figures.
 
+use crate::common;
 use arrow_array::{ArrayRef, BooleanArray, Float64Array, RecordBatch, StringArray, UInt64Array};
 use arrow_schema::{DataType, Field, Schema};
 use skidlab::analysis::group::{boundaries, summarize, Key};
@@ -617,5 +618,67 @@ fn compare_orders_cells_as_summarize_does() {
         json(&["compare", "--format", "json"]),
         cells,
         "the same table every time"
+    );
+}
+
+/// `--boundary` holds per condition: on the built-in default, DFL's boundary along the delay at
+/// noise 0 is [0, 10 ms) (it fails 0 of 25 runs at no delay), not the pooled "< 0" that
+/// averaging over the noise gave; `--pool` pools and says so.
+#[test]
+fn boundaries_are_per_condition_unless_pooled() {
+    let t = tempfile::tempdir().unwrap();
+    let d = t.path().join("d");
+    let o = common::skidlab()
+        .args(["run", "--quiet", "--out"])
+        .arg(&d)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", common::text(&o));
+    let json = |extra: &[&str]| -> serde_json::Value {
+        let o = common::skidlab()
+            .arg("summarize")
+            .arg(&d)
+            .args(["--boundary", "delay_s", "--format", "json"])
+            .args(extra)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", common::text(&o));
+        serde_json::from_slice(&o.stdout).unwrap()
+    };
+    let v = json(&[]);
+    let b = &v["boundary"];
+    assert_eq!(b["conditions"], serde_json::json!(["noise_scale"]));
+    assert_eq!(b["pooled_over"], serde_json::json!([]));
+    let rows = b["rows"].as_array().unwrap();
+    let dfl0 = rows
+        .iter()
+        .find(|r| r["controller"] == "dfl" && r["condition"]["noise_scale"] == 0.0)
+        .unwrap();
+    assert_eq!(dfl0["last_ok"], 0.0);
+    assert_eq!(dfl0["bracket"], "between");
+    assert_eq!(dfl0["safe"], serde_json::json!([[0.0, 0.0]]));
+    let v = json(&["--pool"]);
+    assert_eq!(
+        v["boundary"]["pooled_over"],
+        serde_json::json!(["noise_scale"])
+    );
+    let dfl = v["boundary"]["rows"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|r| r["controller"] == "dfl")
+        .unwrap();
+    assert_eq!(dfl["bracket"], "all_fail");
+    assert_eq!(dfl["condition"], serde_json::json!({}));
+    let o = common::skidlab()
+        .arg("summarize")
+        .arg(&d)
+        .args(["--boundary", "delay_s", "--pool"])
+        .output()
+        .unwrap();
+    assert!(
+        common::text(&o).contains("pooled over noise_scale"),
+        "{}",
+        common::text(&o)
     );
 }

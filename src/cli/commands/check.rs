@@ -12,7 +12,19 @@ pub(crate) fn check(a: CheckArgs, reg: &Registry) -> Result<()> {
         &crate::exec::rare_event::KIND,
         &crate::exec::worst_case::KIND,
     ] {
-        if let Some(r) = crate::exec::search::check_set(&a.dirs, kind)? {
+        if let Some(mut r) = crate::exec::search::check_set(&a.dirs, kind)? {
+            // The parts' hashes first; with all of them intact, the results they give.
+            if r.bad_parts.is_empty() {
+                match super::search::verify_dirs(&a.dirs, reg) {
+                    Ok(strays) => r.bad_parts.extend(
+                        strays
+                            .into_iter()
+                            .map(|s| (s, super::search::STRAY.to_string())),
+                    ),
+                    Err(e) => r.bad_parts.push((kind.state_file.into(), format!("{e:#}"))),
+                }
+                r.complete &= r.bad_parts.is_empty();
+            }
             return search(&a, &r);
         }
     }
@@ -68,7 +80,10 @@ fn search(a: &CheckArgs, r: &crate::exec::search::SearchCheck) -> Result<()> {
     if r.complete {
         Ok(())
     } else if !r.bad_parts.is_empty() {
-        Err(CorruptParts(r.bad_parts.len()).into())
+        Err(anyhow::anyhow!(
+            "{} problem(s) found (see above): a damaged part, an edited state file or a stray file; `skidlab run … --resume` redoes damaged steps and rewrites edited results, a stray file must be moved out of runs/",
+            r.bad_parts.len()
+        ))
     } else {
         Err(Incomplete.into())
     }

@@ -119,6 +119,9 @@ fn run_search(
         }
         _ => crate::exec::worst_case::run_worst_case(plan, &opts, &log, &interrupt.flag)?,
     };
+    if let Some((file, why)) = &report.redone_from {
+        errln!("warning: {file} failed verification ({why}); it and every later part were moved into _corrupt/ and their steps redone");
+    }
     outln!(
         "{}: {} runs simulated now ({} on disk before) in {:.1} s; summarize with: skidlab summarize {}",
         plan.name,

@@ -13,17 +13,44 @@ use crate::store::Status;
 use anyhow::{Context, Result};
 
 /// `summarize` of a search directory set; `false` if `a.dirs` holds none.
-pub(crate) fn summarize(a: &SummarizeArgs) -> Result<bool> {
+pub(crate) fn summarize(a: &SummarizeArgs, reg: &Registry) -> Result<bool> {
     if let Some(state) = read_set(&a.dirs, &crate::exec::rare_event::KIND)? {
+        warn_strays(&verify_dirs(&a.dirs, reg)?);
         rare_event(a, &state)?;
         return Ok(true);
     }
     if let Some(state) = read_set(&a.dirs, &crate::exec::worst_case::KIND)? {
+        warn_strays(&verify_dirs(&a.dirs, reg)?);
         worst_case(a, &state)?;
         return Ok(true);
     }
     Ok(false)
 }
+
+/// Every search directory of `dirs` verified against its parts before a number of it is
+/// printed (`exec::search::verify`): an error for a damaged part or an edited result, and the
+/// stray files of their `runs/`.
+pub(crate) fn verify_dirs(dirs: &[std::path::PathBuf], reg: &Registry) -> Result<Vec<String>> {
+    let mut strays = vec![];
+    for d in dirs {
+        if let Some(s) = crate::exec::rare_event::verify(d, reg)? {
+            strays.extend(s);
+        } else if let Some(s) = crate::exec::worst_case::verify(d, reg)? {
+            strays.extend(s);
+        }
+    }
+    Ok(strays)
+}
+
+fn warn_strays(strays: &[String]) {
+    for s in strays {
+        errln!("warning: {s}: {STRAY}");
+    }
+}
+
+/// What a stray file in a search's `runs/` is.
+pub(crate) const STRAY: &str =
+    "not a part the state file lists; a reader of runs/ would read it too: move it out of runs/";
 
 /// A `[rare_event]` directory: its estimates and levels (table, Markdown, CSV or JSON).
 pub(super) fn rare_event(
@@ -189,13 +216,19 @@ fn search_figures<F: crate::analysis::plot::figure::Figure>(
 /// `report` of a search directory set; `false` if `a.dirs` holds none.
 pub(crate) fn report(a: &ReportArgs, reg: &Registry) -> Result<bool> {
     let sc = crate::analysis::plot::style::Scale::default();
-    let r = if let Some(state) = read_set::<_, _>(&a.dirs, &crate::exec::rare_event::KIND)? {
-        rare_event_report(a, &state, &sc)?
+    let mut r = if let Some(state) = read_set::<_, _>(&a.dirs, &crate::exec::rare_event::KIND)? {
+        let strays = verify_dirs(&a.dirs, reg)?;
+        (rare_event_report(a, &state, &sc)?, strays)
     } else if let Some(state) = read_set::<_, _>(&a.dirs, &crate::exec::worst_case::KIND)? {
-        worst_case_report(a, &state, &sc, reg)?
+        let strays = verify_dirs(&a.dirs, reg)?;
+        (worst_case_report(a, &state, &sc, reg)?, strays)
     } else {
         return Ok(false);
     };
+    warn_strays(&r.1);
+    r.0.warnings
+        .extend(r.1.iter().map(|s| format!("{s}: {STRAY}")));
+    let r = r.0;
     let now = chrono::Utc::now().to_rfc3339_opts(chrono::SecondsFormat::Secs, true);
     let html = crate::analysis::search_report::html(&r, (!a.no_timestamp).then_some(now.as_str()));
     write_out(&a.out, html.as_bytes(), "--out")?;

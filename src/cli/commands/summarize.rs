@@ -8,7 +8,7 @@ use crate::registry::Registry;
 use anyhow::{Context, Result};
 
 pub(crate) fn summarize(a: SummarizeArgs, reg: &Registry) -> Result<()> {
-    if super::search::summarize(&a)? {
+    if super::search::summarize(&a, reg)? {
         return Ok(());
     }
     let mut set = open_set(&a.dirs, a.view.dedupe)?;

@@ -90,8 +90,10 @@ pub enum SearchError {
     NotInSet { dir: PathBuf, kind: &'static str },
     #[error("{message}")]
     SetShards { message: String },
-    #[error("{path}: {message}; the directory cannot be resumed as it is (move the file away to redo that step)")]
+    #[error("{path}: {message}")]
     Corrupt { path: PathBuf, message: String },
+    #[error("{path}: {message}; the parts are intact: `skidlab run … --resume` rewrites the results from them")]
+    Edited { path: PathBuf, message: String },
     #[error("cell {cell}: {message}")]
     Cell { cell: String, message: String },
     #[error(transparent)]
@@ -110,7 +112,9 @@ impl SearchError {
             | SearchError::OtherShard { .. }
             | SearchError::NotInSet { .. }
             | SearchError::SetShards { .. } => true,
-            SearchError::Corrupt { .. } | SearchError::Cell { .. } => false,
+            SearchError::Corrupt { .. } | SearchError::Edited { .. } | SearchError::Cell { .. } => {
+                false
+            }
             SearchError::Runner(e) => e.is_usage(),
         }
     }
@@ -215,6 +219,9 @@ pub struct SearchReport {
     pub interrupted: bool,
     pub complete: bool,
     pub wall_s: f64,
+    /// With `--resume`: the first part that failed verification (its file, why), moved with
+    /// every later part into `_corrupt/`, whose steps were then redone.
+    pub redone_from: Option<(String, String)>,
 }
 
 /// Progress callbacks, no-op by default.
@@ -281,11 +288,21 @@ where
     })?;
     let _lock = super::output::lock(dir.join(kind.lock_file))?;
     let mut state = open_state(plan, kind, method, opts, &cells)?;
-    let skipped = replay_parts(plan, dir, &state.parts, &mut cells)?;
+    let (skipped, bad) = replay_prefix(plan, dir, &state.parts, &mut cells);
+    let redone_from = match bad {
+        None => None,
+        Some((k, e)) if opts.resume => Some(redo_from(dir, kind, &mut state, k, e)?),
+        Some((_, e)) => return Err(e),
+    };
+    // What the parts give, not what the file says (an edited result is rewritten).
+    for (s, c) in state.cells.iter_mut().zip(&cells) {
+        s.result = c.algo.is_done().then(|| c.algo.result(plan, c.place));
+    }
     let pool = super::sweep::thread_pool_of(opts.threads)?;
     let counters = plan.plan_columns();
     let mut report = SearchReport {
         skipped,
+        redone_from,
         ..Default::default()
     };
     let mut step = state.parts.len() as u64;
@@ -432,6 +449,51 @@ fn record_results<A: Algorithm, M>(
     }
 }
 
+/// [`replay_parts`] part by part: the runs of the parts that replayed, and the first that did
+/// not (its index and why); the cells stand after the parts before it.
+fn replay_prefix<A: Algorithm>(
+    plan: &Plan,
+    dir: &Path,
+    parts: &[PartEntry],
+    cells: &mut [Cell<A>],
+) -> (u64, Option<(usize, SearchError)>) {
+    let mut runs = 0;
+    for k in 0..parts.len() {
+        match replay_parts(plan, dir, &parts[k..k + 1], cells) {
+            Ok(n) => runs += n,
+            Err(e) => return (runs, Some((k, e))),
+        }
+    }
+    (runs, None)
+}
+
+/// `--resume` past a part that failed verification: that part and every later one (each step
+/// depends on the ones before) are moved into `_corrupt/` (never deleted), the state keeps the
+/// parts before it, and their steps are redone.
+fn redo_from<M: Serialize, E: Serialize>(
+    dir: &Path,
+    kind: &Kind,
+    state: &mut SearchState<M, E>,
+    k: usize,
+    why: SearchError,
+) -> Result<(String, String), SearchError> {
+    let first = state.parts[k].file.clone();
+    for e in state.parts.drain(k..) {
+        let path = dir.join(crate::store::layout::RUNS_DIR).join(&e.file);
+        if path.exists() {
+            crate::store::integrity::move_aside(&path, dir).map_err(|source| RunnerError::Io {
+                what: "cannot move a corrupt part aside",
+                path: path.clone(),
+                source,
+            })?;
+        }
+    }
+    state.runs = state.parts.iter().map(|p| p.rows).sum();
+    state.cells.iter_mut().for_each(|c| c.result = None);
+    write_state(dir, kind, state)?;
+    Ok((first, why.to_string()))
+}
+
 /// Feed the parts `parts` on disk back into the cells, in order: each part's hash must match
 /// its entry and its rows must be exactly the points the algorithms ask for. Returns their
 /// runs.
@@ -444,9 +506,11 @@ fn replay_parts<A: Algorithm>(
     let mut runs = 0;
     for entry in parts {
         let path = dir.join(crate::store::layout::RUNS_DIR).join(&entry.file);
-        let corrupt = |message: String| SearchError::Corrupt {
+        let corrupt = |message: String| {
+            SearchError::Corrupt {
             path: path.clone(),
-            message,
+            message: format!("{message}; `skidlab run … --resume` moves this part and the later ones into _corrupt/ and redoes their steps"),
+        }
         };
         let (sha, _) = crate::store::ledger::sha256_file(&path)
             .map_err(|e| corrupt(format!("cannot read it: {e}")))?;
@@ -491,6 +555,72 @@ fn replay_parts<A: Algorithm>(
         runs += rows.len() as u64;
     }
     Ok(runs)
+}
+
+/// The state file in `dir` checked against its parts, as `check`, `summarize` and `report`
+/// must before they print a number of it: every part's SHA-256 and rows replayed through fresh
+/// algorithms (so a flipped byte, a missing part or one copied under another step's name is
+/// found), and every cell's recorded result equal to what its parts give (so an edited
+/// probability or margin is found). Files in `runs/` that the state does not list (a stray
+/// copy, notes, a folder), which a reader of `runs/` would also read, are returned as
+/// `Ok(strays)`.
+pub fn verify<A, M>(
+    plan: &Plan,
+    kind: &Kind,
+    dir: &Path,
+    state: &SearchState<M, A::Result>,
+    mut cells: Vec<Cell<A>>,
+) -> Result<Vec<String>, SearchError>
+where
+    A: Algorithm,
+    A::Result: Serialize,
+{
+    let state_path = dir.join(kind.state_file);
+    let shard = crate::store::Shard::parse(&state.shard).map_err(|e| SearchError::Corrupt {
+        path: state_path.clone(),
+        message: format!("its shard: {e}"),
+    })?;
+    cells.retain(|c| owns(plan, shard, &c.place));
+    if cells.len() != state.cells.len() {
+        return Err(SearchError::Corrupt {
+            path: state_path,
+            message: format!(
+                "it lists {} cells, the experiment's shard {} has {}",
+                state.cells.len(),
+                state.shard,
+                cells.len()
+            ),
+        });
+    }
+    replay_parts(plan, dir, &state.parts, &mut cells)?;
+    for (s, c) in state.cells.iter().zip(&cells) {
+        let given = c.algo.is_done().then(|| c.algo.result(plan, c.place));
+        let json = |v: &Option<A::Result>| serde_json::to_value(v).unwrap_or_default();
+        if json(&given) != json(&s.result) {
+            return Err(SearchError::Edited {
+                path: state_path,
+                message: format!(
+                    "cell {} ({}): its recorded result is not what its {} part(s) give (the state file was edited or damaged)",
+                    s.cell,
+                    c.place.name(plan),
+                    state.parts.len()
+                ),
+            });
+        }
+    }
+    let listed: std::collections::BTreeSet<&str> =
+        state.parts.iter().map(|p| p.file.as_str()).collect();
+    let holdings = crate::store::layout::holdings(dir).map_err(|source| RunnerError::Io {
+        what: "cannot read the directory",
+        path: dir.to_path_buf(),
+        source,
+    })?;
+    Ok(holdings
+        .run_files
+        .iter()
+        .filter(|p| !listed.contains(p.file_name().unwrap_or_default().to_string_lossy().as_ref()))
+        .map(|p| p.display().to_string())
+        .collect())
 }
 
 /// The run `wanted` of the search in `dir` with its input, rebuilt by replaying the cells'
