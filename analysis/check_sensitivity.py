@@ -100,8 +100,13 @@ def check_given_data(exe, tmp):
         np.random.seed(1)
         s1 = np.array([salib_delta.sobol_first(y, x[:, i], edges) for i in range(len(factors))])
         conf = np.array([salib_delta.sobol_first_conf(y, x[:, i], edges, 1000, 0.95, n) for i in range(len(factors))])
-        ours = np.array([f["first"] for f in cell["factors"]])
+        ours = np.array([np.nan if f["first"] is None else f["first"] for f in cell["factors"]], dtype=float)
         half = np.array([(f["first_hi"] - f["first_lo"]) / 2 for f in cell["factors"]])
+        if np.ptp(y) == 0:  # no variance: SALib says 0, skidlab undefined (null)
+            if not np.all(np.isnan(ours)):
+                sys.exit(f"{cell['controller']} {cell['metric']}: an output with no variance must have undefined indices, got {ours}")
+            checked += 1
+            continue
         if not np.allclose(ours, s1, rtol=0, atol=1e-12):
             sys.exit(f"{cell['controller']} {cell['metric']}: given-data S1 {ours} vs SALib's sobol_first {s1}")
         if not np.all(np.abs(half - conf) <= 0.25 * conf + 1e-12):
@@ -151,8 +156,14 @@ def main():
                 func={"f_A": f_a[None, :].copy(), "f_B": f_b[None, :].copy(), "f_AB": f_ab[:, None, :].copy()},
                 n=n, method="saltelli_2010",
             )
-            ours_s1 = np.array([x["first"] for x in cell["factors"]])
-            ours_st = np.array([x["total"] for x in cell["factors"]])
+            # null (undefined: the output has no variance; scipy and SALib return 0 there) as NaN.
+            ours_s1 = np.array([np.nan if x["first"] is None else x["first"] for x in cell["factors"]], dtype=float)
+            ours_st = np.array([np.nan if x["total"] is None else x["total"] for x in cell["factors"]], dtype=float)
+            if np.var(np.r_[f_a, f_b]) == 0:
+                if not (np.all(np.isnan(ours_s1)) and np.all(np.isnan(ours_st))):
+                    sys.exit(f"{law} {metric}: an output with no variance must have undefined indices, got {ours_s1} {ours_st}")
+                checked += 1
+                continue
             if not (np.allclose(ours_s1, res.first_order, rtol=0, atol=1e-12)
                     and np.allclose(ours_st, res.total_order, rtol=0, atol=1e-12)):
                 sys.exit(f"{law} {metric}: skidlab {ours_s1} {ours_st} vs scipy {res.first_order} {res.total_order}")
@@ -168,8 +179,7 @@ def main():
                 if not (np.allclose(si["ST"], ours_st, rtol=0, atol=1e-10)
                         and np.allclose(si["S1"], ours_s1 + shift, rtol=0, atol=1e-10)):
                     sys.exit(f"{law} {metric}: SALib S1 {si['S1']} ST {si['ST']} vs skidlab {ours_s1 + shift} {ours_st}")
-            elif np.any(si["S1"]) or np.any(ours_s1):
-                sys.exit(f"{law} {metric}: a constant output must have zero indices")
+
             checked += 1
     if checked < 4:
         sys.exit(f"only {checked} cells could be compared")

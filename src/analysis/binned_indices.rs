@@ -96,9 +96,13 @@ fn first_order_of(x: &[f64], y: &[f64], bins: usize, rows: &[usize], ranked: &Ra
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &r| {
             (a.min(x[r]), b.max(x[r]))
         });
-    // A constant output, or an input that took one value: nothing to explain, or no
-    // information (SALib's ordinal ranks would bin a constant input by row order instead).
-    if lo == hi || xlo == xhi {
+    // A constant output has nothing to explain: its index is undefined (NaN; SALib returns 0,
+    // which would read as "no effect"). An input that took one value carries no
+    // information: 0 (SALib's ordinal ranks would bin a constant input by row order instead).
+    if lo == hi {
+        return f64::NAN;
+    }
+    if xlo == xhi {
         return 0.0;
     }
     let order = ranked.order(rows);
@@ -153,6 +157,11 @@ pub fn with_interval(
         }
         v.push(first_order_of(x, y, bins, &rows, &ranked));
     }
+    // A resample whose output happens to be constant has no index: left out.
+    v.retain(|x| !x.is_nan());
+    if v.is_empty() {
+        return (s, f64::NAN, f64::NAN);
+    }
     let mean = v.iter().sum::<f64>() / v.len() as f64;
     let sd =
         (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (v.len().max(2) - 1) as f64).sqrt();
@@ -184,7 +193,8 @@ mod tests {
         let x = [0.3, 0.1, 0.9, 0.7];
         assert_eq!(first_order(&x, &[0.0, 0.0, 2.0, 2.0], 2), 1.0);
         assert_eq!(first_order(&x, &[2.0, 0.0, 0.0, 2.0], 2), 0.0);
-        assert_eq!(first_order(&x, &[5.0; 4], 2), 0.0);
+        // A constant output: undefined, not "no effect".
+        assert!(first_order(&x, &[5.0; 4], 2).is_nan());
         assert_eq!(first_order(&[0.5; 4], &[0.0, 0.0, 2.0, 2.0], 2), 0.0);
         // Three rows in two bins: ranks 1 in (0, 1.5], ranks 2, 3 in (1.5, 3].
         let s = first_order(&[1.0, 2.0, 3.0], &[0.0, 3.0, 3.0], 2);

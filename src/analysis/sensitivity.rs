@@ -379,7 +379,11 @@ pub fn given_data_table(cells: &[GivenDataCell], confidence: f64) -> Table {
             row.extend([
                 c.metric.to_string(),
                 x.factor.clone(),
-                three(x.first),
+                if x.first.is_nan() && x.first_lo.is_nan() {
+                    NO_VARIANCE.into()
+                } else {
+                    three(x.first)
+                },
                 format!("[{}, {}]", three(x.first_lo), three(x.first_hi)),
                 three(c.null_level),
                 c.rows.to_string(),
@@ -390,6 +394,9 @@ pub fn given_data_table(cells: &[GivenDataCell], confidence: f64) -> Table {
     }
     t
 }
+
+/// What the tables print for the indices of an output with no variance.
+const NO_VARIANCE: &str = "undefined (no variance)";
 
 /// A number to three decimals, `-` where there is none.
 fn three(v: f64) -> String {
@@ -491,16 +498,32 @@ pub fn table(cells: &[CellIndices], confidence: f64) -> Table {
     let mut t = Table::new(&h, &align);
     let f = three;
     for c in cells {
+        let undefined = !(c.variance > 0.0);
         for x in &c.factors {
             let mut row = vec![c.controller.clone()];
             row.extend(c.grid.iter().map(|(_, v)| v.clone()));
+            let (s1, s1_ci, st, st_ci) = if undefined {
+                (
+                    NO_VARIANCE.into(),
+                    "-".into(),
+                    NO_VARIANCE.into(),
+                    "-".into(),
+                )
+            } else {
+                (
+                    f(x.first),
+                    format!("[{}, {}]", f(x.first_lo), f(x.first_hi)),
+                    f(x.total),
+                    format!("[{}, {}]", f(x.total_lo), f(x.total_hi)),
+                )
+            };
             row.extend([
                 c.metric.to_string(),
                 x.factor.clone(),
-                f(x.first),
-                format!("[{}, {}]", f(x.first_lo), f(x.first_hi)),
-                f(x.total),
-                format!("[{}, {}]", f(x.total_lo), f(x.total_hi)),
+                s1,
+                s1_ci,
+                st,
+                st_ci,
                 c.base_rows.to_string(),
             ]);
             t.push(row);

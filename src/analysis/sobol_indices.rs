@@ -13,7 +13,9 @@
 //! These are scipy's `saltelli_2010` to the last bits. SALib's `sobol.analyze` centres on the
 //! mean of every output (A, B and AB) and scales to unit variance first: its S_Ti is the same,
 //! its S_i differs by the centring term, which CI's cross-check reconciles exactly. An output
-//! with zero variance gets zero indices (as both libraries return).
+//! with zero variance (a failure indicator where no run fails) has no indices: they are NaN,
+//! undefined (printed so, null in JSON), where scipy and SALib return 0, which reads as
+//! "no effect" of every factor on an output that never varied.
 
 use rand::RngExt;
 
@@ -58,8 +60,8 @@ impl SaltelliOutputs {
                 st += (a - c) * (a - c);
             }
             if zero {
-                first.push(0.0);
-                total.push(0.0);
+                first.push(f64::NAN);
+                total.push(f64::NAN);
             } else {
                 first.push(s / n / var);
                 total.push(0.5 * st / n / var);
@@ -99,7 +101,12 @@ impl SaltelliOutputs {
             }
         }
         let tail = (1.0 - confidence) / 2.0;
+        // A resample whose output happens to be constant has no indices: left out.
         let interval = |mut v: Vec<f64>| {
+            v.retain(|x| !x.is_nan());
+            if v.is_empty() {
+                return (f64::NAN, f64::NAN);
+            }
             v.sort_by(f64::total_cmp);
             (
                 crate::stats::quantile_sorted(&v, tail),
@@ -217,20 +224,21 @@ mod tests {
         }
     }
 
-    /// A constant output has zero variance and zero indices, as scipy and SALib return.
+    /// A constant output has zero variance and no indices (NaN) and no intervals; it used to
+    /// print 0.000 [0.000, 0.000], "no effect".
     #[test]
-    fn a_constant_output_has_zero_indices() {
+    fn a_constant_output_has_undefined_indices() {
         let o = SaltelliOutputs {
             f_a: vec![2.0; 8],
             f_b: vec![2.0; 8],
             f_ab: vec![vec![2.0; 8]; 2],
         };
-        assert_eq!(
-            o.indices(),
-            Indices {
-                first: vec![0.0; 2],
-                total: vec![0.0; 2]
-            }
+        let ix = o.indices();
+        assert!(
+            ix.first.iter().chain(&ix.total).all(|v| v.is_nan()),
+            "{ix:?}"
         );
+        let ci = o.bootstrap(50, 0.95, 1);
+        assert!(ci.first.iter().all(|(a, b)| a.is_nan() && b.is_nan()));
     }
 }

@@ -136,6 +136,15 @@ fn check_manifest(
             });
         }
     }
+    // Every part carries the name too: an edited one would have them all taken for foreign.
+    if m.experiment_name != plan.name {
+        return Err(RunnerError::ManifestDisagrees {
+            path: path.to_path_buf(),
+            field: "experiment_name",
+            found: format!("\"{}\"", m.experiment_name),
+            expected: format!("\"{}\"", plan.name),
+        });
+    }
     if m.round != opts.round {
         return Err(RunnerError::ManifestDisagrees {
             path: path.to_path_buf(),

@@ -82,14 +82,7 @@ fn grid_axis(site: &AxisSite, a: &AxisFile) -> Result<Option<Vec<AxisValue>>, Ex
             return Err(site.err("empty grid: give at least one value"));
         }
         let values = to_values(v);
-        // A value twice would make two grid points of one setting, each with its own seeds:
-        // twice the runs, and groups that pool them.
-        if let Some(i) = (1..values.len()).find(|&i| values[..i].contains(&values[i])) {
-            return Err(site.err(format!(
-                "the value {} is listed twice; list each value once (use more replicates for more runs)",
-                values[i]
-            )));
-        }
+        check_distinct(site, &values, "is listed twice; list each value once")?;
         return Ok(Some(values));
     }
     if let Some((lo, hi, n)) = a.linspace {
@@ -100,10 +93,11 @@ fn grid_axis(site: &AxisSite, a: &AxisFile) -> Result<Option<Vec<AxisValue>>, Ex
         }
         site.bounded(n, "linspace")?;
         let at = |i: u64| lo + (hi - lo) * i as f64 / (n - 1) as f64;
-        let vals = (0..n)
+        let vals: Vec<AxisValue> = (0..n)
             .map(|i| if n == 1 { lo } else { at(i) })
             .map(|v| AxisValue::Num(tidy(v)))
             .collect();
+        check_distinct(site, &vals, "comes out of linspace twice (to 12 significant digits); widen the range or take fewer points")?;
         return Ok(Some(vals));
     }
     if let Some((lo, hi, n)) = a.logspace {
@@ -112,13 +106,49 @@ fn grid_axis(site: &AxisSite, a: &AxisFile) -> Result<Option<Vec<AxisValue>>, Ex
         }
         site.bounded(n, "logspace")?;
         let at = |i: u64| (lo.ln() + (hi.ln() - lo.ln()) * i as f64 / (n - 1) as f64).exp();
-        let vals = (0..n)
+        let vals: Vec<AxisValue> = (0..n)
             .map(|i| if n == 1 { lo } else { at(i) })
             .map(|v| AxisValue::Num(tidy(v)))
             .collect();
+        check_distinct(site, &vals, "comes out of logspace twice (to 12 significant digits); widen the range or take fewer points")?;
         return Ok(Some(vals));
     }
     Ok(None)
+}
+
+/// A value twice would make two grid points of one setting, each with its own seeds: twice the
+/// runs, and groups that pool them. Numbers are compared at the 12 significant digits that
+/// generated grids round to (so `0.01` and `0.010000000000000002` are one value); one pass
+/// over a hash set, so a list of 10⁶ values is checked at once (a pairwise scan took minutes).
+fn check_distinct(
+    site: &AxisSite,
+    values: &[AxisValue],
+    what: &str,
+) -> Result<(), ExperimentError> {
+    let mut seen: std::collections::HashMap<AxisKey, &AxisValue> =
+        std::collections::HashMap::with_capacity(values.len());
+    for v in values {
+        let key = match v {
+            // −0 is 0.
+            AxisValue::Num(x) => AxisKey::Num(if *x == 0.0 { 0 } else { tidy(*x).to_bits() }),
+            AxisValue::Str(s) => AxisKey::Str(s),
+        };
+        if let Some(first) = seen.insert(key, v) {
+            let same = if first.to_string() == v.to_string() {
+                format!("the value {v}")
+            } else {
+                format!("the value {v} (the same as {first})")
+            };
+            return Err(site.err(format!("{same} {what} (use more replicates for more runs)")));
+        }
+    }
+    Ok(())
+}
+
+#[derive(Hash, PartialEq, Eq)]
+enum AxisKey<'a> {
+    Num(u64),
+    Str(&'a str),
 }
 
 /// The distribution of a random axis (`choice`, `uniform`, `normal`, `log_uniform`).

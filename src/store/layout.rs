@@ -112,6 +112,16 @@ pub fn holdings(dir: &Path) -> std::io::Result<Holdings> {
     Ok(h)
 }
 
+/// `dirs` with every directory once, in the order first named: `A` and `./A`, or a symbolic
+/// link and its target, are one directory (compared by their canonical paths).
+pub fn distinct_dirs(dirs: &[PathBuf]) -> Vec<PathBuf> {
+    let mut seen = std::collections::BTreeSet::new();
+    dirs.iter()
+        .filter(|d| seen.insert(std::fs::canonicalize(d).unwrap_or_else(|_| (*d).clone())))
+        .cloned()
+        .collect()
+}
+
 /// The directory lock, held while a process opens or creates shards in it.
 pub const DIR_LOCK_FILE: &str = ".lock";
 

@@ -43,12 +43,7 @@ impl SweepSet {
     /// A directory named twice (`A` and `./A`, or through a symlink) is read once.
     pub fn open(dirs: &[PathBuf]) -> Result<SweepSet, SweepSetError> {
         let mut manifests = vec![];
-        let mut canonical = BTreeSet::new();
-        let dirs: Vec<PathBuf> = dirs
-            .iter()
-            .filter(|d| canonical.insert(std::fs::canonicalize(d).unwrap_or_else(|_| (*d).clone())))
-            .cloned()
-            .collect();
+        let dirs = super::layout::distinct_dirs(dirs);
         for d in &dirs {
             let m = Manifest::read_all(d)?;
             if m.is_empty() {

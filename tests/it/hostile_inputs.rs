@@ -101,6 +101,11 @@ fn every_hostile_input_is_a_clear_usage_error() {
         // A column or a grid value given twice is refused (issue 21, item 15).
         case("by twice", &["summarize", &s(&sweep), "--by", "controller,controller"], &["--by", "`controller` is given twice"]),
         plan_file(d, "grid value twice", "name = 'x'\n[axes]\ndelay_s = { values = [0.0, 0.01, 0.0] }\n", &["axes.delay_s", "listed twice"]),
+        case("shard count beyond the runs", &["run", &file(d, "ok.toml", OK), "--out", &s(&d.join("many")), "--shard", "1/18446744073709551615"], &["--shard 1/18446744073709551615", "shards for 2 runs", "at most 2"]),
+        plan_file(d, "grid value twice at 12 digits", "name = 'x'\n[axes]\ndelay_s = [0.0, 0.01, 0.010000000000000002]\n", &["axes.delay_s", "(the same as 0.01) is listed twice"]),
+        plan_file(d, "minus zero twice", "name = 'x'\n[axes]\nmass_error = [0.0, -0.0]\n", &["axes.mass_error", "listed twice"]),
+        plan_file(d, "collapsed linspace", "name = 'x'\n[axes]\nnoise_scale = { linspace = [1.0, 1.0, 3] }\n", &["axes.noise_scale", "comes out of linspace twice"]),
+        plan_file(d, "collapsed logspace", "name = 'x'\n[axes]\nnoise_scale = { logspace = [1.0, 1.0000000000001, 3] }\n", &["axes.noise_scale", "comes out of logspace twice"]),
         // Grids stay bounded (item 7).
         plan_file(d, "linspace 1e12", "name = 'x'\n[axes]\nnoise_scale = { linspace = [0.0, 1.0, 1000000000000] }\n", &["axes.noise_scale", "at most 1000000"]),
         plan_file(d, "logspace 1e9", "name = 'x'\n[axes]\nd0_m = { logspace = [0.1, 0.3, 1000000000] }\n", &["axes.d0_m", "at most"]),
@@ -449,4 +454,27 @@ fn printed_commands_quote_their_paths() {
         Some(dir.to_str().unwrap())
     );
     assert!(!t.path().join("PWNED").exists());
+}
+
+/// A long explicit list is checked for repeats in one pass: 10⁵ values plan at once (the
+/// pairwise check took 3.3 s at 10⁵ values and over a minute at 10⁶).
+#[test]
+fn a_long_value_list_plans_at_once() {
+    let t = tempfile::tempdir().unwrap();
+    let values: Vec<String> = (0..100_000).map(|i| format!("{}.5", i)).collect();
+    let f = file(
+        t.path(),
+        "long.toml",
+        &format!(
+            "name = 'long'\nseed = 1\n[axes]\nmass_error_kg = [{}]\n",
+            values.join(", ")
+        ),
+    );
+    let o = skidlab()
+        .args(["plan", &f, "--format", "json"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", common::text(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["total_runs"], 200_000);
 }

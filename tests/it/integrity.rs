@@ -231,6 +231,11 @@ fn a_manifest_that_disagrees_is_an_error_and_deletes_nothing() {
             "\"master_seed\": \"1\",",
             "\"master_seed\": \"9\",",
         ),
+        (
+            "experiment_name",
+            "\"experiment_name\": \"a\",",
+            "\"experiment_name\": \"renamed\",",
+        ),
     ] {
         assert!(text0.contains(from), "{from}");
         std::fs::write(&m, text0.replace(from, to)).unwrap();

@@ -356,3 +356,40 @@ fn resume_redoes_damaged_steps_and_rewrites_edited_results() {
     };
     assert_eq!(cells(&a), cells(&b));
 }
+
+/// Search shards named twice (`S1 S1 S2`, or `S1 ./S1`) are read once, as a sweep's are; the
+/// set used to be refused as holding shard 1 twice.
+#[test]
+fn a_search_shard_named_twice_is_read_once() {
+    let t = tempfile::tempdir().unwrap();
+    let f = file(
+        t.path(),
+        "w.toml",
+        &WORST_A.replace(
+            "controllers = ['lyapunov']",
+            "controllers = ['lyapunov', 'dfl']",
+        ),
+    );
+    let (s1, s2) = (t.path().join("s1"), t.path().join("s2"));
+    assert!(run(&f, &s1, &["--shard", "1/2"]).status.success());
+    assert!(run(&f, &s2, &["--shard", "2/2"]).status.success());
+    let dotted = t.path().join(".").join("s1");
+    let summary = |dirs: &[&Path]| {
+        let o = skidlab()
+            .arg("summarize")
+            .args(dirs)
+            .args(["--format", "json"])
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", text(&o));
+        serde_json::from_slice::<serde_json::Value>(&o.stdout).unwrap()["cells"].clone()
+    };
+    assert_eq!(summary(&[&s1, &s1, &s2]), summary(&[&s1, &s2]));
+    assert_eq!(summary(&[&s1, &dotted, &s2]), summary(&[&s1, &s2]));
+    let o = skidlab()
+        .arg("check")
+        .args([&s1, &s1, &s2])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+}

@@ -117,6 +117,13 @@ fn a_sensitivity_sweep_is_a_saltelli_design_and_its_indices_are_reproducible() {
     let cells = v["cells"].as_array().unwrap();
     assert_eq!(cells.len(), 2 * 3, "two laws × three outputs");
     for c in cells {
+        // An output with no variance (no run of the law fails): every index undefined, null.
+        if c["variance"] == 0.0 {
+            for x in c["factors"].as_array().unwrap() {
+                assert!(x["first"].is_null() && x["total"].is_null(), "{c}");
+            }
+            continue;
+        }
         // The zero-width factor: its AB matrix's outputs equal A's exactly.
         let tl = &c["factors"][2];
         assert_eq!(
@@ -263,6 +270,9 @@ fn given_data_indices_of_a_plain_sweep() {
         let n = c["rows"].as_u64().unwrap() as usize;
         assert_eq!(c["bins"].as_u64().unwrap() as usize, salib_bins(n));
         let f = c["factors"].as_array().unwrap();
+        if f.iter().all(|x| x["first"].is_null()) {
+            continue; // an output with no variance: undefined
+        }
         for x in f {
             let (s1, lo, hi) = (
                 x["first"].as_f64().unwrap(),

@@ -353,6 +353,23 @@ fn log_every(a: &RunArgs) -> Result<Option<std::time::Duration>> {
 /// The flags as the runner's options, checked.
 fn options(a: &RunArgs, plan: &crate::experiment::Plan) -> Result<SweepOptions> {
     let shard = resolve_shard(a.shard.as_deref())?;
+    // A shard per run at most (per cell for a search, which shards its cells): a count beyond
+    // that is a typo, and every reader's walk over the shards would grow with it.
+    let (units, what) = if plan.layout.is_search() {
+        (plan.grid_points() * plan.controllers.len() as u64, "cells")
+    } else {
+        (plan.total_runs(), "runs")
+    };
+    if shard.count > units {
+        return Err(UsageError(format!(
+            "--shard {}/{}: {} shards for {units} {what}; split into at most {units} (one shard per {})",
+            shard.index,
+            shard.count,
+            shard.count,
+            what.trim_end_matches('s')
+        ))
+        .into());
+    }
     let threads = resolve_threads(a.threads)?;
     if a.chunk_runs == Some(0) {
         return Err(UsageError("--chunk-runs: needs at least 1".into()).into());

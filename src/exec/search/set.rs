@@ -76,6 +76,7 @@ where
     M: DeserializeOwned,
     E: DeserializeOwned,
 {
+    let dirs = &crate::store::layout::distinct_dirs(dirs);
     let mut states = vec![];
     for (k, dir) in dirs.iter().enumerate() {
         match read_state::<M, E>(dir, kind)? {
@@ -187,6 +188,7 @@ fn check_member<'a, M, E>(
 /// [`check`] over the shards `dirs` of one search: every part of each, and whether the set
 /// holds every shard once. `None` if the first holds no search of `kind`.
 pub fn check_set(dirs: &[PathBuf], kind: &Kind) -> Result<Option<SearchCheck>, SearchError> {
+    let dirs = &crate::store::layout::distinct_dirs(dirs);
     let Some(merged) = read_set::<serde::de::IgnoredAny, serde::de::IgnoredAny>(dirs, kind)? else {
         return Ok(None);
     };
