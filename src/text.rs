@@ -42,6 +42,12 @@ pub fn percent(x: f64) -> String {
     format!("{p:.d$}")
 }
 
+/// A confidence level as a percentage for a label: `95`, `99.9`, `99.9999999` (never `100`
+/// for a level below 1), at 12 significant digits.
+pub fn level_percent(confidence: f64) -> String {
+    shortest(tidy(100.0 * confidence))
+}
+
 /// A difference of proportions in percentage points, signed, with [`percent`]'s precision
 /// for its magnitude (`-0.013`, `+4.2` is printed `4.2`).
 pub fn percent_points(d: f64) -> String {

@@ -353,7 +353,7 @@ pub fn given_data_table(cells: &[GivenDataCell], confidence: f64) -> Table {
         .unwrap_or_default();
     let mut headers: Vec<String> = vec!["controller".into()];
     headers.extend(grid_cols.iter().cloned());
-    let ci = format!("S1 {:.0}% CI", 100.0 * confidence);
+    let ci = format!("S1 {}% CI", crate::text::level_percent(confidence));
     headers.extend(
         [
             "output",
@@ -476,7 +476,7 @@ pub fn table(cells: &[CellIndices], confidence: f64) -> Table {
         .first()
         .map(|c| c.grid.iter().map(|(k, _)| k.clone()).collect())
         .unwrap_or_default();
-    let pct = format!("{:.0}%", 100.0 * confidence);
+    let pct = format!("{}%", crate::text::level_percent(confidence));
     let mut headers: Vec<String> = vec!["controller".into()];
     headers.extend(grid_cols.iter().cloned());
     for h in [

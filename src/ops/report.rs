@@ -254,10 +254,10 @@ fn sensitivity_section(set: &SweepSet, reg: &Registry) -> Result<String, OpError
     let mut out = String::from("<h2>Sensitivity: Sobol' indices</h2>\n");
     let _ = writeln!(
         out,
-        "<p class=\"note\">Saltelli design with {} base rows × ({} factors + 2) runs per law and grid point; first-order indices S1 (Saltelli 2010), total-order ST (Jansen 1999), {:.0} % bootstrap intervals over {} resamples of the base rows — the table <code>skidlab sensitivity</code> prints.</p>",
+        "<p class=\"note\">Saltelli design with {} base rows × ({} factors + 2) runs per law and grid point; first-order indices S1 (Saltelli 2010), total-order ST (Jansen 1999), {} % bootstrap intervals over {} resamples of the base rows — the table <code>skidlab sensitivity</code> prints.</p>",
         r.base_samples,
         r.factors.len(),
-        100.0 * r.confidence,
+        crate::text::level_percent(r.confidence),
         r.resamples
     );
     out.push_str(&table(
@@ -326,9 +326,9 @@ fn given_data_section(set: &SweepSet, reg: &Registry) -> Result<String, OpError>
     }
     let _ = writeln!(
         out,
-        "<p class=\"note\">From the rows as they are ({} design, no Saltelli matrices): equal-frequency bins of each random axis (SALib delta's S1), {:.0} % bootstrap intervals (± z·sd over {} resamples of the rows). An axis without effect reads about the no-effect level (bins − 1)/(rows − 1); no total-order indices — the table <code>skidlab sensitivity --given-data</code> prints.</p>",
+        "<p class=\"note\">From the rows as they are ({} design, no Saltelli matrices): equal-frequency bins of each random axis (SALib delta's S1), {} % bootstrap intervals (± z·sd over {} resamples of the rows). An axis without effect reads about the no-effect level (bins − 1)/(rows − 1); no total-order indices — the table <code>skidlab sensitivity --given-data</code> prints.</p>",
         escape(&r.design),
-        100.0 * r.confidence,
+        crate::text::level_percent(r.confidence),
         r.resamples
     );
     out.push_str(&table(

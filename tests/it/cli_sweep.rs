@@ -192,7 +192,7 @@ fn a_closed_stderr_pipe_does_not_stop_a_sweep() {
     let out = t.path().join("out");
     let mut child = skidlab()
         .args(["run", f.to_str().unwrap(), "--out", out.to_str().unwrap()])
-        .args(["--log-every", "0.001"])
+        .args(["--log-every", "0.01"])
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
         .spawn()

@@ -180,6 +180,44 @@ fn every_hostile_input_is_a_clear_usage_error() {
     c.absent = vec![d.join("figs1"), d.join("table1.txt")];
     cases.push(c);
     let mut c = case(
+        "a bad dpi before anything is written",
+        &[
+            "summarize",
+            &s(&sweep),
+            "--out",
+            &nd("table3.csv"),
+            "--dpi",
+            "0",
+            "--plots",
+            &nd("figs3"),
+        ],
+        &["--dpi"],
+    );
+    c.absent = vec![d.join("figs3"), d.join("table3.csv")];
+    cases.push(c);
+    cases.push(case(
+        "log lines too often",
+        &["run", &tiny, "--out", &nd("logs"), "--log-every", "1e-9"],
+        &["--log-every", "from 0.01"],
+    ));
+    let a_file = file(d, "a_file.txt", "not a directory");
+    cases.push(case(
+        "out is a file",
+        &["run", &tiny, "--out", &a_file],
+        &["--out", "is a file, not a directory"],
+    ));
+    cases.push(case(
+        "too few resamples",
+        &[
+            "sensitivity",
+            &s(&sweep),
+            "--given-data",
+            "--resamples",
+            "1",
+        ],
+        &["--resamples", "at least 100"],
+    ));
+    let mut c = case(
         "rms-vs column unknown",
         &[
             "summarize",

@@ -261,6 +261,12 @@ fn worst_case_summaries_are_data() {
     let pq = t.path().join("wc.parquet");
     summarize(&[&d, "--format", "parquet", "--out", pq.to_str().unwrap()]);
     assert_tables_equal_json(&csv, &pq, cells);
+    // A sweep's flags are refused by name, not ignored.
+    for flag in [&["--by", "controller"][..], &["--boundary", "delay_s"], &["--pool"]] {
+        let o = skidlab().arg("summarize").arg(&d).args(flag).output().unwrap();
+        assert_eq!(o.status.code(), Some(2), "{flag:?}: {}", text(&o));
+        assert!(text(&o).contains(flag[0]), "{}", text(&o));
+    }
 }
 
 /// A search honours `--log-every` as a sweep does (it printed a line per step, 61 for a 3 s
@@ -284,7 +290,7 @@ fn searches_log_once_per_period_and_quiet_means_quiet() {
     let lines: Vec<&str> = err.lines().collect();
     assert_eq!(lines.len(), 1, "{err}");
     assert!(lines[0].contains(" start: skidlab run rare-f"), "{err}");
-    let err = go("b", &["--log-every", "0.000001"]);
+    let err = go("b", &["--log-every", "0.01"]);
     assert!(
         err.lines().filter(|l| l.contains(" search: ")).count() >= 3,
         "{err}"

@@ -106,8 +106,8 @@ impl Figure for SobolBars {
             m => crate::analysis::plot::labels::axis_label(m),
         };
         let sub = format!(
-            "filled: first order S1 (Saltelli 2010); outlined: total order ST (Jansen 1999); whiskers: {:.0} % bootstrap intervals{}",
-            100.0 * self.confidence,
+            "filled: first order S1 (Saltelli 2010); outlined: total order ST (Jansen 1999); whiskers: {} % bootstrap intervals{}",
+            crate::text::level_percent(self.confidence),
             if self.point.is_empty() { String::new() } else { format!("; at {}", self.point) }
         );
         let area = titled(root, s, &format!("Sobol' indices of {what}"), Some(&sub))?;

@@ -340,9 +340,12 @@ impl crate::exec::search::SearchObserver for SearchLog {
 /// most a year (beyond that no line would ever be printed; a `Duration` cannot hold 1e300 s).
 fn log_every(a: &RunArgs) -> Result<Option<std::time::Duration>> {
     const MAX_S: f64 = 366.0 * 86_400.0;
-    if !(a.log_every.is_finite() && (0.0..=MAX_S).contains(&a.log_every)) {
+    // At most a hundred lines a second: 1e-9 wrote 20 MB of stderr in 2 s.
+    const MIN_S: f64 = 0.01;
+    let ok = a.log_every == 0.0 || (MIN_S..=MAX_S).contains(&a.log_every);
+    if !(a.log_every.is_finite() && ok) {
         return Err(UsageError(format!(
-            "--log-every: needs a number of seconds from 0 (no periodic lines) to {MAX_S} (a year), got {}",
+            "--log-every: needs 0 (no periodic lines) or a number of seconds from {MIN_S} to {MAX_S} (a year), got {}",
             Num(a.log_every)
         ))
         .into());
@@ -386,6 +389,13 @@ fn options(a: &RunArgs, plan: &crate::experiment::Plan) -> Result<SweepOptions> 
         .out
         .clone()
         .unwrap_or_else(|| Path::new("out").join(&plan.name));
+    if out.exists() && !out.is_dir() {
+        return Err(UsageError(format!(
+            "--out {}: is a file, not a directory; give a directory (a new one is made)",
+            out.display()
+        ))
+        .into());
+    }
     let mut opts = SweepOptions::new(&out);
     opts.shard = shard;
     opts.threads = threads;

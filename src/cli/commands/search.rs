@@ -14,17 +14,45 @@ use anyhow::{Context, Result};
 
 /// `summarize` of a search directory set; `false` if `a.dirs` holds none.
 pub(crate) fn summarize(a: &SummarizeArgs, reg: &Registry) -> Result<bool> {
-    if let Some(state) = read_set(&a.dirs, &crate::exec::rare_event::KIND)? {
+    let rare = read_set(&a.dirs, &crate::exec::rare_event::KIND)?;
+    let worst = match rare {
+        Some(_) => None,
+        None => read_set(&a.dirs, &crate::exec::worst_case::KIND)?,
+    };
+    if rare.is_none() && worst.is_none() {
+        return Ok(false);
+    }
+    refuse_sweep_flags(&a.view)?;
+    if let Some(state) = rare {
         warn_strays(&verify_dirs(&a.dirs, reg)?);
         rare_event(a, &state)?;
         return Ok(true);
     }
-    if let Some(state) = read_set(&a.dirs, &crate::exec::worst_case::KIND)? {
+    if let Some(state) = worst {
         warn_strays(&verify_dirs(&a.dirs, reg)?);
         worst_case(a, &state)?;
-        return Ok(true);
     }
-    Ok(false)
+    Ok(true)
+}
+
+/// The flags that shape a sweep's tables and figures mean nothing for a search's: refused by
+/// name rather than ignored.
+fn refuse_sweep_flags(v: &ViewArgs) -> Result<()> {
+    let given = [
+        ("--by", !v.by.is_empty()),
+        ("--boundary", v.boundary.is_some()),
+        ("--heatmap", v.heatmap.is_some()),
+        ("--rms-vs", v.rms_vs.is_some()),
+        ("--pool", v.pool),
+        ("--descending", v.descending),
+    ];
+    match given.iter().find(|g| g.1) {
+        Some((flag, _)) => Err(UsageError(format!(
+            "{flag}: shapes a sweep's tables and figures; a [rare_event] or [worst_case] directory has its own (drop {flag})"
+        ))
+        .into()),
+        None => Ok(()),
+    }
 }
 
 /// Every search directory of `dirs` verified against its parts before a number of it is

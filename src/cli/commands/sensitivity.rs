@@ -25,6 +25,13 @@ pub(crate) fn sensitivity(a: SensitivityArgs, reg: &Registry) -> Result<()> {
         ))
         .into());
     }
+    if (1..100).contains(&a.resamples) {
+        return Err(UsageError(format!(
+            "--resamples: 0 (no intervals) or at least 100 (a percentile interval of fewer resamples can exclude its own estimate); got {}",
+            a.resamples
+        ))
+        .into());
+    }
     if a.resamples > 100_000 {
         return Err(UsageError(format!(
             "--resamples: at most 100000 (1000 give intervals to about ±0.01); got {}",
@@ -51,11 +58,11 @@ pub(crate) fn sensitivity(a: SensitivityArgs, reg: &Registry) -> Result<()> {
         FormatArg::Csv => t.to_csv(),
         FormatArg::Markdown => t.to_markdown(),
         _ => format!(
-            "Sobol' indices of \"{}\": {} base rows × ({} factors + 2) runs per cell; S1 Saltelli 2010, ST Jansen 1999, {:.0} % bootstrap intervals over {} resamples of the base rows\n{}",
+            "Sobol' indices of \"{}\": {} base rows × ({} factors + 2) runs per cell; S1 Saltelli 2010, ST Jansen 1999, {} % bootstrap intervals over {} resamples of the base rows\n{}",
             r.experiment,
             r.base_samples,
             r.factors.len(),
-            100.0 * r.confidence,
+            crate::text::level_percent(r.confidence),
             r.resamples,
             t.to_aligned()
         ),
@@ -112,10 +119,10 @@ fn given_data(
         FormatArg::Csv => t.to_csv(),
         FormatArg::Markdown => t.to_markdown(),
         _ => format!(
-            "First-order indices of \"{}\" from its rows as they are ({} design; no Saltelli matrices): equal-frequency bins of each random axis (SALib delta's S1), {:.0} % bootstrap intervals (± z·sd over {} resamples of the rows, as SALib's S1_conf). An axis without effect reads about the no-effect level (bins − 1)/(rows − 1); the noise and any interaction are in the remainder. Total-order indices need a [sensitivity] design.\n{}",
+            "First-order indices of \"{}\" from its rows as they are ({} design; no Saltelli matrices): equal-frequency bins of each random axis (SALib delta's S1), {} % bootstrap intervals (± z·sd over {} resamples of the rows, as SALib's S1_conf). An axis without effect reads about the no-effect level (bins − 1)/(rows − 1); the noise and any interaction are in the remainder. Total-order indices need a [sensitivity] design.\n{}",
             r.experiment,
             r.design,
-            100.0 * r.confidence,
+            crate::text::level_percent(r.confidence),
             r.resamples,
             t.to_aligned()
         ),

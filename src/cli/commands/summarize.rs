@@ -11,6 +11,10 @@ pub(crate) fn summarize(a: SummarizeArgs, reg: &Registry) -> Result<()> {
     if super::search::summarize(&a, reg)? {
         return Ok(());
     }
+    // Flags checked before anything is written (a bad --dpi used to fail after --out).
+    if a.plots.is_some() {
+        scale(a.dpi)?;
+    }
     let mut set = open_set(&a.dirs, a.view.dedupe)?;
     let r = view::resolve(&a.view.view(), &set, reg)?;
     if a.format == FormatArg::Parquet && a.out.is_none() {
