@@ -182,7 +182,7 @@ fn kill_9_mid_sweep_then_resume_equals_an_uninterrupted_run() {
 }
 
 /// Ctrl-C after some rounds: the message says how many rounds finished and where the stopped
-/// one stood (issue 21 item 15: it said "stopped during start-up, before any run" after many
+/// one stood (it said "stopped during start-up, before any run" after many
 /// rounds), exit 130, and `--resume` finishes with the rows of an uninterrupted run.
 #[test]
 fn sigint_between_rounds_says_what_finished() {
@@ -409,7 +409,7 @@ fn each_round_is_logged_once_and_nothing_after_the_search_is_decided() {
     assert!(!stderr.contains("finished: 0/0"), "{stderr}");
 }
 
-/// Issue 21 item 2: after round 0 only, the sweep is not complete: `check` says where the
+/// After round 0 only, the sweep is not complete: `check` says where the
 /// search stands and exits 3, its JSON says `"complete": false` with the next round, and
 /// `report` marks its tables and figures provisional. Finished, `check` passes and says done.
 #[test]
@@ -474,7 +474,7 @@ fn an_unfinished_adaptive_sweep_is_not_reported_complete() {
 
 /// Off a terminal, each round's start line names the round, its cells and runs, how many of
 /// the cells seen so far are decided and the most runs the search can still take; its end
-/// line names the round (issue 22 item 13).
+/// line names the round.
 #[test]
 fn adaptive_log_lines_say_where_the_search_stands() {
     let (_t, out, o) = logged_run();

@@ -295,7 +295,7 @@ fn function_lengths_count_signature_to_brace() {
 }
 
 /// The repository carries what Cargo.toml declares and what a citation needs, and keeps build
-/// and example outputs out (issue 22 item 17).
+/// and example outputs out.
 #[test]
 fn licences_citation_and_ignored_outputs() {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));

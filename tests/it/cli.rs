@@ -73,7 +73,7 @@ fn json_output_has_the_model_metric_names() {
         String::from_utf8_lossy(&out.stderr)
     );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON object");
-    // Named as the run rows name them (issue 22 item 8).
+    // Named as the run rows name them.
     for k in [
         "rms_error_m",
         "max_error_m",
@@ -321,7 +321,7 @@ fn short_flags_completions_and_colour() {
             "{shell}: {text}"
         );
     }
-    // `simulate --controller` completes the registered laws, not file names (issue 22 item 14).
+    // `simulate --controller` completes the registered laws, not file names.
     let bash = String::from_utf8_lossy(&skidlab(&["completions", "bash"]).stdout).to_string();
     let at = bash.find("--controller)").expect("a --controller case");
     let case = &bash[at..at + bash[at..].find(";;").unwrap()];
@@ -418,7 +418,7 @@ fn simulate_json_is_enough_to_rerun_the_run() {
         "parameters",
     );
     // A file's parameter that does not hold is named as the file's key, not as a flag the
-    // user never passed (issue 21 item 15).
+    // user never passed.
     let mut bad = v.clone();
     bad["parameters"]["metrics"]["t_skip_s"] = 100.0.into();
     std::fs::write(&f, serde_json::to_vec(&bad).unwrap()).unwrap();
@@ -465,8 +465,7 @@ fn a_closed_pipe_ends_quietly() {
 }
 
 /// A grid of 10⁶ values is planned from the plan's Assumption-1 cache (not by re-sampling the
-/// reference per value: that took 40 s), and listed in a line, not a 16 MB one (issue 21
-/// item 11).
+/// reference per value: that took 40 s), and listed in a line, not a 16 MB one.
 #[test]
 fn a_million_value_axis_is_listed_briefly() {
     let t = tempfile::tempdir().unwrap();

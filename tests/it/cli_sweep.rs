@@ -181,8 +181,8 @@ fn sighup_stops_cleanly_and_resume_completes() {
 }
 
 /// A sweep whose log pipe closes (`skidlab run … 2>&1 | head -1`, a scheduler's log reader
-/// gone) keeps running and finishes: logging stops, the rows do not (issue 21 item 15; it
-/// died of SIGPIPE before writing a run).
+/// gone) keeps running and finishes: logging stops, the rows do not (it died of SIGPIPE
+/// before writing a run).
 #[test]
 fn a_closed_stderr_pipe_does_not_stop_a_sweep() {
     use std::process::Stdio;

@@ -41,7 +41,7 @@ const CASES: &[(&str, &str, &str)] = &[
     ("name='x'\nseed=1\n[gains.lyapunov_poles]\nlong = [-4, -4]\nk1 = 3\nyaw = [-4, -4, -4]\nk2 = 20\n", "gains.lyapunov_poles.kappa5", "not positive"),
     ("name='x'\nseed=1\n[gains.dfl]\nkp = [325, 580]\nkv = [131, 1]\nka = [20, 67]\n", "gains.dfl", "Hurwitz"),
     ("name='x'\nseed=1\ntraces = [5]\n", "traces", "out of range"),
-    // Each key [gains] takes, said as what it is (issue 21 item 15: eta_min_mps was listed as
+    // Each key [gains] takes, said as what it is (eta_min_mps was listed as
     // a controller's table).
     ("name='x'\nseed=1\n[gains.pid]\nkp = 1\n", "gains.pid", "[gains] holds a table per registered controller (lyapunov, dfl) and the laws' own keys lyapunov_poles (lyapunov), eta_min_mps (dfl)"),
     ("name='x'\nseed=1\n[gains.dfl]\nkq = [1, 2]\n", "gains.dfl", "unknown field `kq`"),

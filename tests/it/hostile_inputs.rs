@@ -95,10 +95,10 @@ fn every_hostile_input_is_a_clear_usage_error() {
         plan_file(d, "name with space", "name = 'my sweep'\n", &["key `name`"]),
         plan_file(d, "name empty", "name = ''\n", &["key `name`"]),
         plan_file(d, "name dotdot", "name = '..'\n", &["key `name`"]),
-        // A log period a Duration cannot hold is a usage error, not a panic (issue 21, item 9).
+        // A log period a Duration cannot hold is a usage error, not a panic.
         case("log every 1e300", &["run", &tiny, "--out", &nd("log1e300"), "--log-every", "1e300"], &["--log-every", "a year"]),
         case("log every inf", &["run", &tiny, "--out", &nd("loginf"), "--log-every", "inf"], &["--log-every"]),
-        // A column or a grid value given twice is refused (issue 21, item 15).
+        // A column or a grid value given twice is refused.
         case("by twice", &["summarize", &s(&sweep), "--by", "controller,controller"], &["--by", "`controller` is given twice"]),
         plan_file(d, "grid value twice", "name = 'x'\n[axes]\ndelay_s = { values = [0.0, 0.01, 0.0] }\n", &["axes.delay_s", "listed twice"]),
         case("shard count beyond the runs", &["run", &file(d, "ok.toml", OK), "--out", &s(&d.join("many")), "--shard", "1/18446744073709551615"], &["--shard 1/18446744073709551615", "shards for 2 runs", "at most 2"]),
@@ -133,7 +133,7 @@ fn every_hostile_input_is_a_clear_usage_error() {
         case("simulate delay 1e9", &["simulate", "--delay", "1e9"], &["--delay", "longer than the horizon"]),
         case("simulate hold 1e9", &["simulate", "--hold", "1e9"], &["--hold"]),
         case("simulate step 1e-300", &["simulate", "--step", "1e-300"], &["--step", "steps per run"]),
-        // The default t_skip past a short horizon is said as the flag given (issue 21 item 15).
+        // The default t_skip past a short horizon is said as the flag given.
         case("simulate short horizon", &["simulate", "--horizon", "2"], &["--horizon", "default start (5 s)", "--t-skip below 2"]),
         case("simulate t-skip past horizon", &["simulate", "--horizon", "2", "--t-skip", "3"], &["--t-skip", "[0, horizon_s = 2]"]),
         case("simulate zero horizon", &["simulate", "--horizon", "0"], &["--horizon"]),
@@ -240,8 +240,7 @@ fn every_hostile_input_is_a_clear_usage_error() {
     );
     c.env = vec![("SKIDLAB_MAX_THREADS", "2")];
     cases.push(c);
-    // A bound that is set but not a positive whole number is an error, not ignored (issue 21,
-    // item 15).
+    // A bound that is set but not a positive whole number is an error, not ignored.
     for bad in ["abc", "0", "-1", ""] {
         let mut c = case(
             "bad max threads",
@@ -251,7 +250,7 @@ fn every_hostile_input_is_a_clear_usage_error() {
         c.env = vec![("SKIDLAB_MAX_THREADS", bad)];
         cases.push(c);
     }
-    // Past the ceiling a pool's start-up is quadratic in its size (issue 21, item 13): -j 5000
+    // Past the ceiling a pool's start-up is quadratic in its size: -j 5000
     // once took minutes to start a 4-run sweep.
     let mut c = case(
         "max threads past the ceiling",
@@ -328,7 +327,7 @@ fn every_hostile_input_is_a_clear_usage_error() {
         .success());
 }
 
-/// Issue 21 item 15: an extreme number the user wrote is echoed short in the error that refuses
+/// An extreme number the user wrote is echoed short in the error that refuses
 /// it, from every layer that checks values (the run's loop and metrics, the plant, gains, the
 /// command line), never as hundreds of digits.
 #[test]
@@ -378,7 +377,7 @@ fn extreme_numbers_in_errors_print_short() {
     }
 }
 
-/// Issue 21 item 15 (part): extreme numbers print short (shortest round trip, exponent form
+/// (part): extreme numbers print short (shortest round trip, exponent form
 /// outside [1e-5, 1e16)), control characters in a name or path never reach the terminal raw,
 /// and `_corrupt` being a file is named, with the fix.
 #[test]

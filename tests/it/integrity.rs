@@ -486,7 +486,7 @@ fn a_huge_plan_starts_at_once_and_stops_on_ctrl_c() {
         "{}",
         text(&c)
     );
-    // The manifest records the stop (issue 22 item 10): not "running" with no writer.
+    // The manifest records the stop: not "running" with no writer.
     let m = std::fs::read_to_string(dir.join("_manifest-s0001of0001.json")).unwrap();
     assert!(m.contains(r#""status": "interrupted""#), "{m}");
     assert!(
@@ -520,7 +520,7 @@ fn a_foreign_snappy_file_in_a_schema_1_directory_is_named_not_a_part() {
     );
 }
 
-/// Issue 21 item 1: the same shard written at two chunk sizes holds its runs twice in parts
+/// The same shard written at two chunk sizes holds its runs twice in parts
 /// whose chunk indices differ. Duplicates are found by run, not chunk index: `summarize`,
 /// `report` and `check` refuse the set (exit 2, naming the directories), and `--dedupe` keeps
 /// the first directory's copy, with every cell's count as in the plain set.
@@ -611,7 +611,7 @@ fn a_shard_written_at_two_chunk_sizes_is_not_counted_twice() {
     assert_eq!(v["verified_runs"], 64);
 }
 
-/// Issue 21 item 3: an EIO on the fsync of `runs/` after a part's rename, or of the sweep
+/// An EIO on the fsync of `runs/` after a part's rename, or of the sweep
 /// directory after the manifest's, is an error naming the directory (it was ignored), and
 /// `--resume` then finishes with the rows of an uninterrupted run.
 #[test]
@@ -648,7 +648,7 @@ fn a_failed_directory_fsync_is_an_error_and_resumable() {
     }
 }
 
-/// Issue 21 items 4, 5, 6 and 8: user-named outputs. A full disk while writing
+///, 5, 6 and 8: user-named outputs. A full disk while writing
 /// `summarize --out` leaves the old summary whole and no temporary behind; `report --out`
 /// through a symlink keeps the link, into a FIFO writes through it, `-` is stdout; a path in a
 /// sweep's own `runs/` is refused (exit 2); a full stdout is an error (exit 1), not a panic.
@@ -770,7 +770,7 @@ fn user_named_outputs_are_atomic_write_through_and_never_inside_a_sweep() {
     }
 }
 
-/// Issue 21 item 10: a FIFO named like a part, a ledger or a manifest never hangs `check`,
+/// a FIFO named like a part, a ledger or a manifest never hangs `check`,
 /// `summarize` or `--resume`: a FIFO part is a bad part (moved aside by `--resume`, its runs
 /// redone), a FIFO ledger or manifest an error naming it.
 #[test]
@@ -874,7 +874,7 @@ fn fifos_named_like_sweep_files_never_hang() {
     assert!(rows(&a) == clean, "rows changed");
 }
 
-/// Issue 21 item 12: a figure axis with more distinct values than the figure can show (a run
+/// a figure axis with more distinct values than the figure can show (a run
 /// id, a seed) is refused at once with the flag, the column and what to do, before anything is
 /// drawn; a grid axis is accepted.
 #[test]
@@ -914,7 +914,7 @@ fn high_cardinality_figure_axes_are_refused() {
         .unwrap());
 }
 
-/// Issue 21 item 15 (part): shards of one experiment split two ways are a usage error (exit
+/// (part): shards of one experiment split two ways are a usage error (exit
 /// 2) that says so, not "different experiments".
 #[test]
 fn mixed_shard_counts_say_what_differs() {
@@ -952,7 +952,7 @@ fn footer(path: &Path) -> Vec<(String, Option<String>)> {
 }
 
 /// The experiment text is copied into a part only when short: a file with a long comment is
-/// kept once, in the manifest, and the parts say so (issue 21 item 14). Both sweeps check and
+/// kept once, in the manifest, and the parts say so. Both sweeps check and
 /// replay.
 #[test]
 fn a_long_experiment_text_is_kept_once_not_in_every_part() {
@@ -1035,7 +1035,7 @@ fn the_master_seed_is_a_string_in_the_manifest_and_a_number_still_reads() {
     ok(&run(&f, &out, &["--resume"]));
 }
 
-/// A deleted ledger (issue 21 item 15): each part still records its own rows' checksum, so
+/// A deleted ledger: each part still records its own rows' checksum, so
 /// `check` and `summarize` verify every part by it, and `--resume` keeps them all and writes
 /// their checksums into a new ledger; a part whose bytes were flipped as well is still found
 /// (in its data, its page headers or its footer) and redone. A part that records no checksum
@@ -1152,7 +1152,7 @@ fn strip_own_checksum(p: &Path) {
     w.close().unwrap();
 }
 
-/// An edited `chunk_runs` in a manifest (issue 21 item 15): the parts record the chunk size
+/// An edited `chunk_runs` in a manifest: the parts record the chunk size
 /// they were written with and all agree, so they are verified by it, named in a note, kept by
 /// `--resume` (which writes the parts' value back), never quarantined.
 #[test]

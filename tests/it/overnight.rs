@@ -159,7 +159,7 @@ fn off_a_terminal_run_prints_timestamped_progress_lines() {
         .unwrap();
     assert!(o.status.success());
     assert_eq!(String::from_utf8_lossy(&o.stderr), "");
-    // A resume estimates what is left to do, not the whole shard (issue 22 item 12).
+    // A resume estimates what is left to do, not the whole shard.
     let o = skidlab()
         .args([
             "run",
@@ -181,7 +181,7 @@ fn off_a_terminal_run_prints_timestamped_progress_lines() {
 }
 
 /// The size estimate counts rows, each part's fixed overhead and the traces: within 2× of what
-/// a sweep with one run per part and two traces writes (issue 21 item 14).
+/// a sweep with one run per part and two traces writes.
 #[test]
 fn the_size_estimate_counts_parts_and_traces() {
     let t = tempfile::tempdir().unwrap();

@@ -212,7 +212,7 @@ fn report_and_summarize_take_the_same_view_flags() {
 }
 
 /// A sweep with a manifest and no parts yet (a Slurm shard that has just started): `report`
-/// and `summarize --plots` say there are no rows, they do not panic (issue 21, item 7).
+/// and `summarize --plots` say there are no rows, they do not panic.
 #[test]
 fn a_sweep_without_rows_yet_has_no_figures_and_no_panic() {
     let dir = tempfile::tempdir().unwrap();

@@ -262,8 +262,17 @@ fn worst_case_summaries_are_data() {
     summarize(&[&d, "--format", "parquet", "--out", pq.to_str().unwrap()]);
     assert_tables_equal_json(&csv, &pq, cells);
     // A sweep's flags are refused by name, not ignored.
-    for flag in [&["--by", "controller"][..], &["--boundary", "delay_s"], &["--pool"]] {
-        let o = skidlab().arg("summarize").arg(&d).args(flag).output().unwrap();
+    for flag in [
+        &["--by", "controller"][..],
+        &["--boundary", "delay_s"],
+        &["--pool"],
+    ] {
+        let o = skidlab()
+            .arg("summarize")
+            .arg(&d)
+            .args(flag)
+            .output()
+            .unwrap();
         assert_eq!(o.status.code(), Some(2), "{flag:?}: {}", text(&o));
         assert!(text(&o).contains(flag[0]), "{}", text(&o));
     }

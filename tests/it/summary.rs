@@ -168,8 +168,8 @@ fn tiny_sweep(dir: &Path, shard: Shard) {
 }
 
 /// Snapshot of the Markdown table of a small fixed sweep. Deterministic to the bit; re-mint only
-/// when the model, loop, seeds or table layout change on purpose (last: the noise generator,
-/// issue 14; then no RMS interval from fewer than 3 surviving runs, issue 22).
+/// when the model, loop, seeds or table layout change on purpose (last: the noise generator;
+/// then no RMS interval from fewer than 3 surviving runs).
 #[test]
 fn markdown_snapshot_of_a_small_sweep() {
     let t = tempfile::tempdir().unwrap();
@@ -368,7 +368,7 @@ fn cli_formats_figures_and_check() {
     let out = skidlab(&["summarize", ds, "--by", "controller,massive"]);
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("--by"));
-    // A near miss is named (issue 22 item 14); a far one is not guessed at.
+    // A near miss is named; a far one is not guessed at.
     let out = skidlab(&["summarize", ds, "--by", "controler"]);
     let err = String::from_utf8_lossy(&out.stderr).to_string();
     assert_eq!(out.status.code(), Some(2));
@@ -436,7 +436,7 @@ fn cli_formats_figures_and_check() {
     );
 }
 
-/// `compare` (issue 23 item 4): a sweep against a rerun of itself is paired run for run and
+/// `compare`: a sweep against a rerun of itself is paired run for run and
 /// differs by exactly 0; against another master seed its runs are independent (Newcombe).
 #[test]
 fn compare_pairs_runs_by_seed_and_finds_no_difference_in_a_rerun() {
@@ -535,7 +535,7 @@ fn compare_pairs_runs_by_seed_and_finds_no_difference_in_a_rerun() {
     assert!(svg.contains("independent"));
 }
 
-/// Issue 22 items 3 and 4, as the SVGs say: the failure-rate axis runs 0–100 % in integer
+/// and 4, as the SVGs say: the failure-rate axis runs 0–100 % in integer
 /// ticks (never 110, never "100.0"); the RMS CDF counts failed runs, so DFL's curve ends at
 /// its survival fraction, labelled.
 #[test]

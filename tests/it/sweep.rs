@@ -230,7 +230,7 @@ fn a_different_experiment_is_refused_in_the_same_directory() {
     o.resume = true;
     let err = run_sweep(&other, &o, &Quiet, &AtomicBool::new(false)).unwrap_err();
     assert!(err.to_string().contains("different experiment"), "{err}");
-    // The message names what differs (issue 22 item 11).
+    // The message names what differs.
     assert!(err.to_string().contains("they differ in `seed`"), "{err}");
     let other = SMALL
         .replace("replicates = 3", "replicates = 2")
@@ -245,7 +245,7 @@ fn a_different_experiment_is_refused_in_the_same_directory() {
 }
 
 /// The identity is the resolved plan's, not the text's: a comment, a reordered key or a
-/// default spelt out does not block `--resume` (issue 22 item 11), and the rows are those of
+/// default spelt out does not block `--resume`, and the rows are those of
 /// the uninterrupted sweep; the manifest keeps the text the shard started with.
 #[test]
 fn an_edited_but_equivalent_file_resumes() {
@@ -280,7 +280,7 @@ fn an_edited_but_equivalent_file_resumes() {
     let r = run_sweep(&edited, &o, &Quiet, &AtomicBool::new(false)).unwrap();
     assert!(r.complete && r.skipped > 0, "{r:?}");
     // The closing tallies cover the whole shard: the runs on disk before, and this process's
-    // (issue 22 item 10), equal to an uninterrupted sweep's.
+    //, equal to an uninterrupted sweep's.
     let whole = skidlab::exec::ControllerTally::sum(&r.on_disk, &r.by_controller);
     let fresh = run_sweep(
         &small(),
@@ -487,7 +487,7 @@ fn batched_records_equal_runs_simulated_alone() {
     }
 }
 
-/// Designs (issue 23 item 1): a Sobol' or Latin hypercube sweep gives the same rows on one and
+/// Designs: a Sobol' or Latin hypercube sweep gives the same rows on one and
 /// two threads, in three shards and after an interrupted run is resumed; and each grid point's
 /// replicates are the design's points (one per stratum of every random axis).
 #[test]
@@ -570,7 +570,7 @@ fn designed_sweeps_are_deterministic_and_stratified() {
     );
 }
 
-/// Issue 24 item 1: the failure margin g = e_fail − max error is a column, negative exactly
+/// the failure margin g = e_fail − max error is a column, negative exactly
 /// for the runs that failed by their error, −∞ for a non-finite state, NaN for a run never
 /// simulated; positive for every run that did not fail.
 #[test]

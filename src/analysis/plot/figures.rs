@@ -91,7 +91,7 @@ mod tests {
         }
     }
 
-    /// Issue 22 item 5: |e| (what fails a run) and e_fail are drawn, the failure mark differs
+    /// |e| (what fails a run) and e_fail are drawn, the failure mark differs
     /// from t_skip even where they coincide, and no component wears a law's colour.
     #[test]
     fn the_error_figure_marks_t_skip_e_fail_and_the_failure() {
