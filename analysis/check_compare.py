@@ -5,9 +5,9 @@ Runs one experiment twice (delay 0 vs 20 ms: the same seeds, so paired) and once
 another master seed (independent), and checks every cell of `skidlab compare --format json`:
 
 - the cell counts and rates equal those computed from the rows with pyarrow;
-- paired cells: the discordant counts from the rows, and the interval equal to McNemar's exact
-  conditional interval built from scipy's Clopper-Pearson (`binomtest(...).proportion_ci(
-  method='exact')`) on the discordant pairs, to 1e-9; the paired RMS interval equal to scipy's
+- paired cells: the discordant counts from the rows, and the interval equal to Newcombe's
+  (1998b) method 10 for paired data, written out here on statsmodels' Wilson intervals, to
+  1e-9; the paired RMS interval equal to scipy's
   t interval of the differences;
 - independent cells: Newcombe's interval equal to statsmodels'
   `confint_proportions_2indep(method='newcomb')`, to 1e-9.
@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 import pyarrow.dataset as ds
 from scipy import stats
-from statsmodels.stats.proportion import confint_proportions_2indep
+from statsmodels.stats.proportion import confint_proportions_2indep, proportion_confint
 
 EXP = """
 name = "cmp"
@@ -76,12 +76,20 @@ def main():
                 a_only, b_only = int((fa & ~fb).sum()), int((~fa & fb).sum())
                 if (cell["failed_a_only"], cell["failed_b_only"]) != (a_only, b_only):
                     sys.exit(f"{law}: discordant pairs {cell['failed_a_only']},{cell['failed_b_only']} vs rows {a_only},{b_only}")
-                m = a_only + b_only
-                if m:
-                    ci = stats.binomtest(b_only, m).proportion_ci(confidence_level=0.95, method="exact")
-                    lo, hi = (m / n) * (2 * ci.low - 1), (m / n) * (2 * ci.high - 1)
-                else:
-                    lo = hi = 0.0
+                # Newcombe (1998b) method 10, written out here from the paper (Altman et al. 2000,
+                # p. 52) on statsmodels' Wilson intervals: B's rate first, A's second.
+                both, neither = int((fa & fb).sum()), int((~fa & ~fb).sum())
+                lb, ub = proportion_confint(both + b_only, n, alpha=0.05, method="wilson")
+                la, ua = proportion_confint(both + a_only, n, alpha=0.05, method="wilson")
+                pb, pa = (both + b_only) / n, (both + a_only) / n
+                cross = both * neither - b_only * a_only
+                c = cross - n / 2 if cross > n / 2 else (cross if cross < 0 else 0.0)
+                margins = (both + b_only) * (a_only + neither) * (both + a_only) * (b_only + neither)
+                phi = c / np.sqrt(margins) if margins > 0 else 0.0
+                lo = max(-1.0, (pb - pa) - np.sqrt(max(0.0, (pb - lb) ** 2 - 2 * phi * (pb - lb) * (ua - pa) + (ua - pa) ** 2)))
+                hi = min(1.0, (pb - pa) + np.sqrt(max(0.0, (pa - la) ** 2 - 2 * phi * (pa - la) * (ub - pb) + (ub - pb) ** 2)))
+                if a_only + b_only == 0 and not hi > lo:
+                    sys.exit(f"{law}: no discordant pair, and the paired interval collapsed to [{lo}, {hi}]")
                 ok = ~fa & ~fb
                 d = (rb.rms_error_m.to_numpy() - ra.rms_error_m.to_numpy())[ok]
                 if len(d) >= 2:
@@ -93,7 +101,7 @@ def main():
             if not (close(cell["failure_rate_diff_lo"], lo) and close(cell["failure_rate_diff_hi"], hi)):
                 sys.exit(f"{law} a vs {other} ({method}): interval [{cell['failure_rate_diff_lo']}, {cell['failure_rate_diff_hi']}] vs [{lo}, {hi}]")
             checked += 1
-    print(f"compare: {checked} cells equal scipy's exact McNemar interval and statsmodels' Newcombe interval (1e-9)")
+    print(f"compare: {checked} cells equal Newcombe's paired interval (on statsmodels' Wilson) and statsmodels' Newcombe interval (1e-9)")
 
 
 if __name__ == "__main__":

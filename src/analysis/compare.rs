@@ -1,13 +1,15 @@
 //! Two sweeps side by side: per cell (the `by` columns' values), each sweep's failure rate and
 //! mean RMS error and their difference B − A. Where every run of a cell in one sweep has a
 //! partner in the other with the same cell, replicate and seed (two gain sets, two plant
-//! models or two skidlab versions of one experiment), the runs are paired: McNemar's exact
-//! conditional interval for the failure-rate difference, a t interval of the paired RMS
+//! models or two skidlab versions of one experiment), the runs are paired: Newcombe's hybrid
+//! score interval for paired data (method 10; it keeps its width when no pair is discordant,
+//! where McNemar's conditional interval collapsed to [0, 0]) for the failure-rate difference,
+//! a t interval of the paired RMS
 //! differences (over pairs where neither run failed). Otherwise they are independent:
 //! Newcombe's hybrid score interval, and Welch's t interval for the RMS means.
 
 use super::group::Key;
-use crate::stats::two_sample::{mcnemar_difference, newcombe_difference};
+use crate::stats::two_sample::{newcombe_difference, newcombe_paired_difference};
 use crate::stats::{mean_interval, t975, Z95};
 use crate::store::dataset::{self, Cell};
 use crate::store::sweep_set::{SweepSet, SweepSetError};
@@ -19,7 +21,7 @@ use std::collections::BTreeMap;
 pub struct CompareRow {
     /// The `by` columns and the cell's values.
     pub cell: Vec<(String, String)>,
-    /// "paired" (McNemar exact, paired t) or "independent" (Newcombe, Welch).
+    /// "paired" (Newcombe's paired score interval, paired t) or "independent" (Newcombe, Welch).
     pub method: &'static str,
     pub runs_a: u64,
     pub runs_b: u64,
@@ -136,8 +138,10 @@ fn row(by: &[String], key: Vec<Key>, xa: &[Run], xb: &[Run], pairs: &[(Run, Run)
             .filter(|(p, q)| !p.failed && !q.failed && p.rms.is_finite() && q.rms.is_finite())
             .map(|(p, q)| q.rms - p.rms)
             .collect();
+        let both = pairs.iter().filter(|(p, q)| p.failed && q.failed).count() as u64;
+        let neither = pairs.len() as u64 - both - a_only - b_only;
         (
-            mcnemar_difference(a_only, b_only, pairs.len() as u64, 0.95),
+            newcombe_paired_difference(both, b_only, a_only, neither, Z95),
             mean_interval(&diffs),
         )
     } else {

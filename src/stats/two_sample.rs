@@ -1,80 +1,58 @@
-//! Intervals for the difference of two failure rates: exact (Clopper–Pearson) intervals for
-//! a binomial proportion, McNemar's exact conditional interval for paired runs, and Newcombe's
-//! hybrid score interval for independent ones.
+//! Intervals for the difference of two failure rates from Wilson score intervals: Newcombe's
+//! hybrid score intervals for paired runs (method 10 of Newcombe 1998b) and for independent
+//! ones (method 10 of Newcombe 1998a).
 
-/// P(X ≤ k) for X ~ Bin(n, p), its terms built by the ratio of neighbours in log space
-/// (no underflow for large n, O(k)).
-fn binom_cdf(k: u64, n: u64, p: f64) -> f64 {
-    if p <= 0.0 {
-        return 1.0;
-    }
-    if p >= 1.0 {
-        return if k >= n { 1.0 } else { 0.0 };
-    }
-    let odds = (p / (1.0 - p)).ln();
-    let mut ln_t = n as f64 * (1.0 - p).ln();
-    let mut logs = Vec::with_capacity(k.min(n) as usize + 1);
-    for j in 0..=k.min(n) {
-        logs.push(ln_t);
-        ln_t += ((n - j) as f64 / (j + 1) as f64).ln() + odds;
-    }
-    let m = logs.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-    (m + logs.iter().map(|l| (l - m).exp()).sum::<f64>().ln())
-        .min(0.0)
-        .exp()
-}
-
-/// The p in (0, 1) where the decreasing function `f` crosses `target`, by bisection.
-fn solve_decreasing(f: impl Fn(f64) -> f64, target: f64) -> f64 {
-    let (mut lo, mut hi) = (0.0f64, 1.0f64);
-    for _ in 0..100 {
-        let mid = 0.5 * (lo + hi);
-        if f(mid) > target {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-    }
-    0.5 * (lo + hi)
-}
-
-/// The exact (Clopper–Pearson) interval for a proportion, `k` of `n`, at `confidence`: the p
-/// where P(X ≥ k) = α/2 and where P(X ≤ k) = α/2. `(NaN, NaN)` for n = 0.
-pub fn clopper_pearson(k: u64, n: u64, confidence: f64) -> (f64, f64) {
-    if n == 0 {
-        return (f64::NAN, f64::NAN);
-    }
-    let a = (1.0 - confidence) / 2.0;
-    let lo = if k == 0 {
-        0.0
-    } else {
-        // P(X ≥ k) = 1 − P(X ≤ k − 1) increases in p.
-        solve_decreasing(|p| binom_cdf(k - 1, n, p), 1.0 - a)
-    };
-    let hi = if k == n {
-        1.0
-    } else {
-        solve_decreasing(|p| binom_cdf(k, n, p), a)
-    };
-    (lo, hi)
-}
-
-/// The difference p_B − p_A of paired failure rates over `n` pairs, with McNemar's exact
-/// conditional interval: of the m = `a_only` + `b_only` discordant pairs (A failed and B did
-/// not, or the reverse), `b_only` ~ Bin(m, π) given m, and p_B − p_A = (m/n)(2π − 1); the
-/// Clopper–Pearson interval for π maps to one for the difference (conditional on m).
-pub fn mcnemar_difference(a_only: u64, b_only: u64, n: u64, confidence: f64) -> (f64, f64, f64) {
-    let m = a_only + b_only;
+/// The difference p_B − p_A of paired failure rates over `n` pairs, with Newcombe's hybrid
+/// score interval for paired data (Newcombe 1998b, method 10; Altman et al., *Statistics with
+/// Confidence*, 2000, p. 52): the two marginal rates' Wilson intervals at `z`, combined with
+/// the correlation φ of the pairs' failures. With `both` pairs that fail under A and B,
+/// `b_only`, `a_only` and `neither` the rest (n = the four):
+///
+/// φ = C / √((both + b_only)(a_only + neither)(both + a_only)(b_only + neither)), where
+/// C = ad − bc − n/2 if ad − bc > n/2, ad − bc if it is negative, else 0 (a, d the concordant
+/// counts), and 0 when a margin is empty;
+/// L = D − √((p_B − l_B)² − 2φ(p_B − l_B)(u_A − p_A) + (u_A − p_A)²),
+/// U = D + √((p_A − l_A)² − 2φ(p_A − l_A)(u_B − p_B) + (u_B − p_B)²).
+///
+/// Unlike McNemar's conditional interval it does not collapse to [0, 0] when no pair is
+/// discordant: it still says how large a difference n pairs could hide.
+pub fn newcombe_paired_difference(
+    both: u64,
+    b_only: u64,
+    a_only: u64,
+    neither: u64,
+    z: f64,
+) -> (f64, f64, f64) {
+    let n = both + b_only + a_only + neither;
     if n == 0 {
         return (f64::NAN, f64::NAN, f64::NAN);
     }
-    let d = (b_only as f64 - a_only as f64) / n as f64;
-    if m == 0 {
-        return (0.0, 0.0, 0.0);
-    }
-    let (lo, hi) = clopper_pearson(b_only, m, confidence);
-    let scale = m as f64 / n as f64;
-    (d, scale * (2.0 * lo - 1.0), scale * (2.0 * hi - 1.0))
+    let nf = n as f64;
+    let (kb, ka) = (both + b_only, both + a_only);
+    let (pb, pa) = (kb as f64 / nf, ka as f64 / nf);
+    let (lb, ub) = super::wilson(kb, n, z);
+    let (la, ua) = super::wilson(ka, n, z);
+    let margins =
+        (kb as f64) * ((a_only + neither) as f64) * (ka as f64) * ((b_only + neither) as f64);
+    let cross = both as f64 * neither as f64 - b_only as f64 * a_only as f64;
+    let c = if cross > nf / 2.0 {
+        cross - nf / 2.0
+    } else if cross < 0.0 {
+        cross
+    } else {
+        0.0
+    };
+    let phi = if margins > 0.0 {
+        c / margins.sqrt()
+    } else {
+        0.0
+    };
+    let d = pb - pa;
+    let (db, ea) = (pb - lb, ua - pa);
+    let (da, eb) = (pa - la, ub - pb);
+    let lo = d - (db * db - 2.0 * phi * db * ea + ea * ea).max(0.0).sqrt();
+    let hi = d + (da * da - 2.0 * phi * da * eb + eb * eb).max(0.0).sqrt();
+    (d, lo.max(-1.0), hi.min(1.0))
 }
 
 /// The difference p_B − p_A of independent failure rates, with Newcombe's hybrid score
@@ -96,37 +74,26 @@ pub fn newcombe_difference(ka: u64, na: u64, kb: u64, nb: u64, z: f64) -> (f64, 
 mod tests {
     use super::*;
 
-    /// Clopper–Pearson limits are Beta quantiles: for k = 0 the upper limit has the closed form
-    /// 1 − (α/2)^(1/n); for k = n the lower one (α/2)^(1/n); and the interval is exact (its
-    /// tail probabilities are α/2 at its ends).
+    /// Newcombe's paired interval: with no discordant pair it keeps a width (McNemar's
+    /// collapsed to [0, 0]); it contains its estimate; swapping A and B mirrors it; and for
+    /// uncorrelated pairs (φ = 0) it is the independent square-and-add of the two Wilson
+    /// intervals.
     #[test]
-    fn clopper_pearson_is_exact() {
-        let (lo, hi) = clopper_pearson(0, 20, 0.95);
-        assert_eq!(lo, 0.0);
-        assert!(
-            (hi - (1.0 - 0.025f64.powf(1.0 / 20.0))).abs() < 1e-12,
-            "{hi}"
-        );
-        let (lo, hi) = clopper_pearson(20, 20, 0.95);
-        assert!((lo - 0.025f64.powf(1.0 / 20.0)).abs() < 1e-12 && hi == 1.0);
-        let (lo, hi) = clopper_pearson(7, 50, 0.95);
-        assert!((1.0 - binom_cdf(6, 50, lo) - 0.025).abs() < 1e-10);
-        assert!((binom_cdf(7, 50, hi) - 0.025).abs() < 1e-10);
-        // A large n stays finite (log-space sums).
-        let (lo, hi) = clopper_pearson(5_000, 100_000, 0.95);
-        assert!(lo < 0.05 && hi > 0.05 && hi - lo < 0.003, "{lo} {hi}");
-    }
-
-    /// McNemar: symmetric discordance gives a difference of 0 with a symmetric interval;
-    /// no discordant pair gives exactly 0.
-    #[test]
-    fn mcnemar_is_symmetric_and_zero_without_discordance() {
-        let (d, lo, hi) = mcnemar_difference(10, 10, 200, 0.95);
+    fn the_paired_newcombe_interval_does_not_collapse() {
+        let z = 1.959_963_984_540_054;
+        let (d, lo, hi) = newcombe_paired_difference(5, 0, 0, 95, z);
         assert_eq!(d, 0.0);
-        assert!((lo + hi).abs() < 1e-12 && lo < 0.0);
-        assert_eq!(mcnemar_difference(0, 0, 50, 0.95), (0.0, 0.0, 0.0));
-        let (d, lo, hi) = mcnemar_difference(2, 30, 100, 0.95);
-        assert!((d - 0.28).abs() < 1e-12 && lo > 0.0 && hi < 0.32);
+        assert!(lo < -0.005 && hi > 0.005, "[{lo}, {hi}]");
+        let (d, lo, hi) = newcombe_paired_difference(3, 12, 4, 81, z);
+        assert!(lo < d && d < hi);
+        let (d2, lo2, hi2) = newcombe_paired_difference(3, 4, 12, 81, z);
+        assert!((d2 + d).abs() < 1e-15 && (lo2 + hi).abs() < 1e-12 && (hi2 + lo).abs() < 1e-12);
+        // ad − bc = 0 exactly: φ = 0.
+        let (d, lo, hi) = newcombe_paired_difference(1, 4, 4, 16, z);
+        let (la, ua) = crate::stats::wilson(5, 25, z);
+        assert_eq!(d, 0.0);
+        let half = ((0.2 - la).powi(2) + (ua - 0.2).powi(2)).sqrt();
+        assert!((lo + half).abs() < 1e-15 && (hi - half).abs() < 1e-15);
     }
 
     /// Newcombe's interval contains the difference and lies in [−1, 1]; it is the known value

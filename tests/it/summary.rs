@@ -469,13 +469,14 @@ fn compare_pairs_runs_by_seed_and_finds_no_difference_in_a_rerun() {
     for cell in &same {
         assert_eq!(cell["method"], "paired", "{cell}");
         assert_eq!(cell["pairs"], cell["runs_a"]);
-        for k in [
-            "failure_rate_diff",
-            "failure_rate_diff_lo",
-            "failure_rate_diff_hi",
-        ] {
-            assert_eq!(cell[k].as_f64(), Some(0.0), "{k}: {cell}");
-        }
+        // The same runs: no difference, and an interval that still says how large a difference
+        // these pairs could hide (McNemar's collapsed to [0, 0]); symmetric, as A and B are.
+        assert_eq!(cell["failure_rate_diff"].as_f64(), Some(0.0), "{cell}");
+        let (lo, hi) = (
+            cell["failure_rate_diff_lo"].as_f64().unwrap(),
+            cell["failure_rate_diff_hi"].as_f64().unwrap(),
+        );
+        assert!(lo < 0.0 && hi > 0.0 && (lo + hi).abs() < 1e-15, "{cell}");
         assert_eq!(
             (
                 cell["failed_a_only"].as_u64(),

@@ -1,7 +1,7 @@
 //! Two sweeps' differences cell by cell, as a forest plot: per cell (a row), the failure-rate
 //! difference B − A in percentage points and the mean RMS error's difference in metres, each
 //! with its 95 % interval as a whisker, beside a line at zero. Filled markers are paired cells
-//! (McNemar's exact interval, a paired t interval), hollow ones independent (Newcombe's, Welch's).
+//! (Newcombe's paired score interval, a paired t interval), hollow ones independent (Newcombe's, Welch's).
 
 use super::figure::DrawResult;
 use super::figure::*;
@@ -107,7 +107,7 @@ impl Figure for CompareForest {
         DB::ErrorType: 'static,
     {
         let sub = format!(
-            "B = {}, A = {}; whiskers: 95 % intervals; filled: paired runs (McNemar exact, paired t), hollow: independent (Newcombe, Welch)",
+            "B = {}, A = {}; whiskers: 95 % intervals; filled: paired runs (Newcombe paired, paired t), hollow: independent (Newcombe, Welch)",
             self.b, self.a
         );
         let area = titled(root, s, "Differences B − A, cell by cell", Some(&sub))?;

@@ -66,7 +66,7 @@ pub(crate) fn compare(a: CompareArgs) -> Result<()> {
         FormatArg::Csv => t.to_csv(),
         FormatArg::Markdown => t.to_markdown(),
         _ => format!(
-            "B = {} vs A = {}; differences B − A with 95 % intervals: paired runs (same cell, replicate and seed in both) by McNemar's exact interval and a paired t interval, independent ones by Newcombe's and Welch's\n{}",
+            "B = {} vs A = {}; differences B − A with 95 % intervals: paired runs (same cell, replicate and seed in both) by Newcombe's paired score interval and a paired t interval, independent ones by Newcombe's and Welch's\n{}",
             a.b.display(),
             a.a.display(),
             t.to_aligned()
