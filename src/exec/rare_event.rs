@@ -170,15 +170,7 @@ pub fn verify(
     dir: &Path,
     registry: &crate::Registry,
 ) -> Result<Option<Vec<String>>, RareEventError> {
-    let Some(state) = read_state(dir)? else {
-        return Ok(None);
-    };
-    let plan = Plan::from_toml_with(&state.experiment_toml, &state.experiment_name, registry)
-        .map_err(|e| search::SearchError::Corrupt {
-            path: dir.join(STATE_FILE),
-            message: format!("its experiment_toml: {e}"),
-        })?;
-    search::verify(&plan, &KIND, dir, &state, cells(&plan)?).map(Some)
+    search::verify_dir::<_, RareEventMethod>(dir, &KIND, registry, cells)
 }
 
 /// Read `_rare_event.json`, if `dir` has one.

@@ -186,12 +186,7 @@ fn boundaries(set: &SweepSet, r: &Resolved, reg: &Registry) -> Result<String, Op
     let mut out = String::from("<h2>Robustness boundaries</h2>\n");
     if m.round.is_none() {
         for axis in axes.iter().filter(|x| *x != "reference") {
-            let varied: Vec<String> = m
-                .grid_columns
-                .iter()
-                .filter(|c| *c != "controller")
-                .cloned()
-                .collect();
+            let varied = crate::ops::view::varied_axes(m);
             let (by, pooled) =
                 crate::ops::view::boundary_conditions(axis, &varied, &r.by_given, r.pool);
             let b =

@@ -103,12 +103,7 @@ pub fn check_threshold(t: f64) -> Result<(), OpError> {
 pub fn resolve(v: &View, set: &SweepSet, reg: &Registry) -> Result<Resolved, OpError> {
     let m = set.manifest();
     let names = column_names(set)?;
-    let varied: Vec<String> = m
-        .grid_columns
-        .iter()
-        .filter(|c| *c != "controller")
-        .cloned()
-        .collect();
+    let varied = varied_axes(m);
     let by: Vec<String> = if v.by.is_empty() {
         std::iter::once("controller".to_string())
             .chain(varied.iter().cloned())
@@ -158,6 +153,15 @@ pub fn resolve(v: &View, set: &SweepSet, reg: &Registry) -> Result<Resolved, OpE
         descending: v.descending,
         decided,
     })
+}
+
+/// The grid axes a sweep varies (its manifest's grid columns but the controller).
+pub fn varied_axes(m: &Manifest) -> Vec<String> {
+    m.grid_columns
+        .iter()
+        .filter(|c| *c != "controller")
+        .cloned()
+        .collect()
 }
 
 /// What a boundary along `axis` is computed per, and what it pools over: every other grid

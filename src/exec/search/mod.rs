@@ -557,6 +557,31 @@ fn replay_parts<A: Algorithm>(
     Ok(runs)
 }
 
+/// [`verify`] of the search of `kind` in `dir`, if it holds one: its plan rebuilt from the
+/// state file's experiment text (with `registry`'s laws) and its cells from `cells`.
+pub fn verify_dir<A, M>(
+    dir: &Path,
+    kind: &Kind,
+    registry: &crate::Registry,
+    cells: impl FnOnce(&Plan) -> Result<Vec<Cell<A>>, SearchError>,
+) -> Result<Option<Vec<String>>, SearchError>
+where
+    A: Algorithm,
+    A::Result: Serialize + DeserializeOwned,
+    M: DeserializeOwned,
+{
+    let Some(state) = read_state::<M, A::Result>(dir, kind)? else {
+        return Ok(None);
+    };
+    let plan = Plan::from_toml_with(&state.experiment_toml, &state.experiment_name, registry)
+        .map_err(|e| SearchError::Corrupt {
+            path: dir.join(kind.state_file),
+            message: format!("its experiment_toml: {e}"),
+        })?;
+    let cells = cells(&plan)?;
+    verify(&plan, kind, dir, &state, cells).map(Some)
+}
+
 /// The state file in `dir` checked against its parts, as `check`, `summarize` and `report`
 /// must before they print a number of it: every part's SHA-256 and rows replayed through fresh
 /// algorithms (so a flipped byte, a missing part or one copied under another step's name is
