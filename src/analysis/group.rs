@@ -160,6 +160,9 @@ impl GroupRow {
 pub struct Summary {
     pub by: Vec<String>,
     pub rows: Vec<GroupRow>,
+    /// `Some(level)` when the rows' failure-rate intervals are an adaptive sweep's
+    /// anytime-valid ones (the intervals its decisions used) rather than fixed-n Wilson ones.
+    pub anytime: Option<f64>,
 }
 
 /// Columns read besides the group columns.
@@ -280,6 +283,7 @@ pub fn summarize(set: &SweepSet, by: &[String]) -> Result<Summary, SweepSetError
     Ok(Summary {
         by: by.to_vec(),
         rows,
+        anytime: None,
     })
 }
 
@@ -444,6 +448,7 @@ mod tests {
                     )
                 })
                 .collect(),
+            anytime: None,
         }
     }
 

@@ -174,9 +174,10 @@ fn side_by_side(s: &Summary, ci: usize, controllers: &[String]) -> Table {
             .collect();
     let mut headers: Vec<String> = others.iter().map(|s| s.to_string()).collect();
     let mut align: Vec<Align> = others.iter().map(|_| Align::Left).collect();
+    let ci_label = failed_label(s);
     for c in controllers {
         headers.extend([
-            format!("{c} failed (%, 95% CI)"),
+            format!("{c} {ci_label}"),
             format!("{c} RMS median [m]"),
             format!("{c} RMS mean [95% CI]"),
         ]);
@@ -213,11 +214,23 @@ fn side_by_side(s: &Summary, ci: usize, controllers: &[String]) -> Table {
     t
 }
 
+/// The failure column's header: which interval it shows.
+fn failed_label(s: &Summary) -> String {
+    match s.anytime {
+        Some(c) => format!(
+            "failed (%, {}% anytime-valid CI)",
+            crate::text::level_percent(c)
+        ),
+        None => "failed (%, 95% CI)".into(),
+    }
+}
+
 /// The readable table with one row per group.
 fn one_row_per_group(s: &Summary) -> Table {
+    let label = failed_label(s);
     let mut headers: Vec<&str> = s.by.iter().map(|b| b.as_str()).collect();
     headers.extend([
-        "failed (%, 95% CI)",
+        label.as_str(),
         "RMS median [m]",
         "RMS mean [95% CI]",
         "RMS p95 [m]",

@@ -21,6 +21,10 @@ pub struct SummarizeReport {
     pub groups: serde_json::Value,
     /// `--boundary`'s table (null without one).
     pub boundary: Option<BoundaryReport>,
+    /// Which interval `failure_rate_lo`/`_hi` are: "wilson" (95 %, fixed n) or, for an
+    /// adaptive sweep grouped by its cells, "anytime" (the confidence sequence its decisions
+    /// used, at its level).
+    pub failure_rate_interval: &'static str,
     /// An adaptive sweep's search (null for a plain sweep).
     pub adaptive: Option<AdaptiveSummary>,
     #[serde(skip)]
@@ -72,7 +76,18 @@ pub struct AdaptiveSummary {
 /// The summary of `set`'s verified rows under the resolved view `r`.
 pub fn summarize(set: &SweepSet, r: &Resolved, reg: &Registry) -> Result<SummarizeReport, OpError> {
     let m = set.manifest();
-    let summary = crate::analysis::group::summarize(set, &r.by)?;
+    let mut summary = crate::analysis::group::summarize(set, &r.by)?;
+    let adaptive = adaptive(set, reg)?;
+    // Grouped by the cells (the default), an adaptive sweep's rates carry the anytime-valid
+    // intervals that decided them: a cell that stopped early has too few runs for a fixed-n
+    // interval to mean what it says.
+    if let (Some(a), true) = (&adaptive, r.by_given.is_empty()) {
+        let cs = a.settings.sequence();
+        for row in &mut summary.rows {
+            (row.failure_rate_lo, row.failure_rate_hi) = cs.interval(row.failures, row.runs);
+        }
+        summary.anytime = Some(a.settings.rule.confidence());
+    }
     let boundary = match &r.boundary {
         Some(axis) => Some(boundary(
             set,
@@ -91,7 +106,12 @@ pub fn summarize(set: &SweepSet, r: &Resolved, reg: &Registry) -> Result<Summari
         by: r.by.clone(),
         groups: report::long_table(&summary).to_json(),
         boundary,
-        adaptive: adaptive(set, reg)?,
+        failure_rate_interval: if summary.anytime.is_some() {
+            "anytime"
+        } else {
+            "wilson"
+        },
+        adaptive,
         summary,
     })
 }

@@ -301,6 +301,22 @@ fn summarize_counts_each_cell_over_its_rounds_and_shows_its_decision() {
     let groups = v["groups"].as_array().unwrap();
     let total: u64 = groups.iter().map(|g| g["runs"].as_u64().unwrap()).sum();
     assert_eq!(total, rows.len() as u64);
+    // …and prints, for each cell, the anytime-valid interval that decided it (it printed a
+    // fixed-n Wilson interval beside it), labelled so.
+    assert_eq!(v["failure_rate_interval"], "anytime");
+    for c in cells {
+        let g = groups
+            .iter()
+            .find(|g| g["controller"] == c["controller"] && g["delay_s"] == c["delay_s"])
+            .unwrap();
+        assert_eq!(
+            (&g["failure_rate_lo"], &g["failure_rate_hi"]),
+            (&c["anytime_lo"], &c["anytime_hi"]),
+            "{g} vs {c}"
+        );
+    }
+    let o = skidlab().arg("summarize").arg(&a).output().unwrap();
+    assert!(text(&o).contains("failed (%, 90% anytime-valid CI)"), "{}", text(&o));
     let b = v["adaptive"]["boundaries"].as_array().unwrap();
     assert!(!b.is_empty());
     // Fixed keys, numbers for the ends (not the table's headers, which name the threshold).

@@ -264,6 +264,7 @@ mod tests {
         let sm = Summary {
             by: vec!["controller".into(), "delay_s".into(), "hold_s".into()],
             rows,
+            anytime: None,
         };
         let fig = FailureHeatmap {
             summary: &sm,

@@ -478,6 +478,7 @@ mod tests {
         let sm = Summary {
             by: vec!["controller".into(), "delay_s".into()],
             rows,
+            anytime: None,
         };
         let fig = RmsVsAxis {
             summary: &sm,
