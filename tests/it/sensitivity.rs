@@ -162,7 +162,7 @@ fn a_sensitivity_sweep_is_a_saltelli_design_and_its_indices_are_reproducible() {
             "sensitivity",
             s(&whole),
             "--resamples",
-            "50",
+            "100",
             "--plots",
             s(&figs),
         ])
