@@ -342,9 +342,11 @@ fn tallies_of_part(
 ) -> Result<Vec<super::ControllerTally>, crate::store::dataset::DatasetError> {
     use crate::store::dataset::{cell, for_each_batch, Cell};
     let mut out: Vec<super::ControllerTally> = vec![];
-    for_each_batch(path, Some(&["controller", "failed", "rms_error_m"]), |b| {
+    let columns = ["controller", "failed", "rms_error_m", "failed_at_start"];
+    for_each_batch(path, Some(&columns), |b| {
         let col = |n: &str| b.column_by_name(n).expect("projected");
         let (c, f, rms) = (col("controller"), col("failed"), col("rms_error_m"));
+        let at_start = col("failed_at_start");
         for r in 0..b.num_rows() {
             let Cell::Str(name) = cell(c.as_ref(), r) else {
                 continue;
@@ -362,6 +364,7 @@ fn tallies_of_part(
             };
             t.runs += 1;
             t.failures += failed as u64;
+            t.failed_at_start += matches!(cell(at_start.as_ref(), r), Cell::Bool(true)) as u64;
             if let (false, Cell::F64(v)) = (failed, cell(rms.as_ref(), r)) {
                 t.rms_sum += v;
             }

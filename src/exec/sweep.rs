@@ -163,6 +163,9 @@ pub struct ControllerTally {
     pub controller: String,
     pub runs: u64,
     pub failures: u64,
+    /// Failures whose failing window began at the rule's first scored instant (start-up
+    /// transients, perhaps: `failed_at_start` in the rows).
+    pub failed_at_start: u64,
     pub rms_sum: f64,
 }
 
@@ -175,6 +178,7 @@ impl ControllerTally {
                 Some(o) => {
                     o.runs += t.runs;
                     o.failures += t.failures;
+                    o.failed_at_start += t.failed_at_start;
                     o.rms_sum += t.rms_sum;
                 }
                 None => out.push(t.clone()),
@@ -346,6 +350,7 @@ fn tallies_on_disk(
             if let Some(a) = all.iter_mut().find(|a| a.controller == t.controller) {
                 a.runs += t.runs;
                 a.failures += t.failures;
+                a.failed_at_start += t.failed_at_start;
                 a.rms_sum += t.rms_sum;
             }
         }
@@ -418,6 +423,7 @@ fn tally_chunk(
         {
             t.runs += 1;
             t.failures += failed as u64;
+            t.failed_at_start += rec.metrics.failed_at_start as u64;
             if !failed {
                 t.rms_sum += rec.metrics.rms_error;
             }

@@ -316,7 +316,11 @@ fn summarize_counts_each_cell_over_its_rounds_and_shows_its_decision() {
         );
     }
     let o = skidlab().arg("summarize").arg(&a).output().unwrap();
-    assert!(text(&o).contains("failed (%, 90% anytime-valid CI)"), "{}", text(&o));
+    assert!(
+        text(&o).contains("failed (%, 90% anytime-valid CI)"),
+        "{}",
+        text(&o)
+    );
     let b = v["adaptive"]["boundaries"].as_array().unwrap();
     assert!(!b.is_empty());
     // Fixed keys, numbers for the ends (not the table's headers, which name the threshold).

@@ -53,3 +53,30 @@ fn persist_fails_a_subset_of_exceed_with_larger_margins() {
     // The experiment is hard enough that both rules fail some runs and differ on others.
     assert!(fe > fp && fp > 0, "exceed failed {fe} runs, persist {fp}");
 }
+
+/// A sweep whose failures all begin at the first scored instant says so in its closing
+/// summary (a start-up transient, not a loss of tracking), and its rows flag them.
+#[test]
+fn failures_at_the_scoring_start_are_said() {
+    let t = tempfile::tempdir().unwrap();
+    let f = t.path().join("s.toml");
+    std::fs::write(&f, "name = 'start'\nseed = 1\nhorizon_s = 3.0\nreplicates = 2\ncontrollers = ['lyapunov']\n[metrics]\nt_skip_s = 0.5\n").unwrap();
+    let d = t.path().join("d");
+    let o = crate::common::skidlab()
+        .arg("run")
+        .arg(&f)
+        .arg("--out")
+        .arg(&d)
+        .output()
+        .unwrap();
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success() && out.contains("2 of the failures at the scoring start"),
+        "{out}"
+    );
+    let (names, rows) = skidlab::store::dataset::read_rows(&[d]).unwrap();
+    let k = names.iter().position(|n| n == "failed_at_start").unwrap();
+    assert!(rows
+        .iter()
+        .all(|r| r[k] == skidlab::store::dataset::Cell::Bool(true)));
+}

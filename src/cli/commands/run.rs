@@ -477,8 +477,18 @@ fn print_report(
         } else {
             String::new()
         };
+        // Failures at the first scored instant are often a start-up transient, not a loss of
+        // tracking: said, so that a rate is not read as more than it is.
+        let at_start = if t.failed_at_start > 0 {
+            format!(
+                " ({} of the failures at the scoring start: a start-up transient? see failure = \"persist\")",
+                t.failed_at_start
+            )
+        } else {
+            String::new()
+        };
         outln!(
-            "  {:<9} {:>7} runs  {:>6}% failed  mean RMS error of the rest {} m{share}",
+            "  {:<9} {:>7} runs  {:>6}% failed  mean RMS error of the rest {} m{share}{at_start}",
             t.controller,
             t.runs,
             crate::text::percent(t.failures as f64 / t.runs as f64),
