@@ -169,6 +169,10 @@ pub struct ReplayArgs {
     /// The run id (the row's `run_id`).
     pub run_id: u64,
     /// Also write the replayed run's time series to FILE (.parquet or .csv).
+    /// Trace and draw the run simulated past its failure, to the horizon (the columns are still
+    /// compared with the stored run, which stopped there).
+    #[arg(long)]
+    pub no_stop: bool,
     #[arg(long, value_name = "FILE")]
     pub trace: Option<PathBuf>,
     /// Also write its tracking and error figures (PNG and SVG) into DIR.

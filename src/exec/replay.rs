@@ -69,6 +69,25 @@ pub struct Replay {
     /// The replayed run's record and, if asked for, its trace.
     pub record: RunRecord,
     pub trace: Option<sim::Trace>,
+    /// The explicit noise normals the run read (a `[rare_event]` run), if not its seed's.
+    pub normals: Option<Vec<f64>>,
+}
+
+impl Replay {
+    /// The run simulated again to the horizon, past its failure (as `stop_on_failure =
+    /// false`), with its trace: what it would have done had the sweep not stopped it. `None`
+    /// for a run whose parameters were invalid.
+    pub fn past_failure(&self) -> Option<Result<(sim::RunMetrics, sim::Trace), ReplayError>> {
+        let mut p = self.record.spec.prepared.clone()?;
+        p.config.metrics.stop_on_failure = false;
+        Some(match &self.normals {
+            Some(z) => sim::run_traced_with_normals(&p, z).map_err(|e| ReplayError::NotOnDisk {
+                run_id: self.run_id,
+                why: e.to_string(),
+            }),
+            None => Ok(sim::run_traced(&p, self.record.spec.seed)),
+        })
+    }
 }
 
 impl Replay {
@@ -131,6 +150,7 @@ pub fn replay(
         columns,
         record: rec,
         trace: tr,
+        normals: None,
     })
 }
 
@@ -239,6 +259,7 @@ fn replay_search(
                 columns,
                 record: rec,
                 trace: tr,
+                normals: normals.map(<[f64]>::to_vec),
             });
         }
     }

@@ -21,14 +21,36 @@ pub(crate) fn replay(a: ReplayArgs, reg: &Registry) -> Result<()> {
     let format = if a.json { FormatArg::Json } else { a.format };
     check_format(format, &[FormatArg::Table, FormatArg::Json], "replay")?;
     let want_trace = a.trace.is_some() || a.plots.is_some();
+    if a.no_stop && !want_trace {
+        return Err(UsageError(
+            "--no-stop: changes what is traced and drawn; give --trace FILE or --plots DIR".into(),
+        )
+        .into());
+    }
     let r = replay::replay(&a.dir, a.run_id, want_trace, reg).map_err(|e| match e {
         ReplayError::NotASweep(_) | ReplayError::OutOfRange { .. } => {
             anyhow::Error::new(UsageError(e.to_string()))
         }
         other => anyhow::Error::new(other),
     })?;
-    if let Some(t) = &r.trace {
-        write_trace_outputs(&a, &r, t)?;
+    match (&r.trace, a.no_stop) {
+        (Some(_), true) => match r.past_failure() {
+            Some(past) => {
+                let (m, t) = past?;
+                if let Some(at) = r.record.metrics.failure_time_s {
+                    errln!(
+                        "--no-stop: the trace goes on past the failure at {} s to {} s (final error {} m); the columns below are the stored run's",
+                        crate::text::Num(at),
+                        crate::text::Num(m.simulated_s),
+                        crate::text::Num(m.final_error)
+                    );
+                }
+                write_trace_outputs(&a, &r, &t)?;
+            }
+            None => write_trace_outputs(&a, &r, r.trace.as_ref().expect("traced"))?,
+        },
+        (Some(t), false) => write_trace_outputs(&a, &r, t)?,
+        (None, _) => {}
     }
     if format == FormatArg::Json {
         print_json(&replay_json(&r))?;
