@@ -130,7 +130,7 @@ impl ErrorKind {
                     e,
                     SweepSetError::Different(_)
                         | SweepSetError::ShardCounts(_)
-                        | SweepSetError::NotASweep(_)
+                        | SweepSetError::NotASweep(..)
                 ) {
                     return ErrorKind::Usage;
                 }

@@ -17,8 +17,9 @@ use std::path::{Path, PathBuf};
 /// Errors of a replay, naming the file or the run.
 #[derive(Debug, thiserror::Error)]
 pub enum ReplayError {
-    #[error("{0}: no skidlab manifest (_manifest-*.json) here; is this a `skidlab run` output directory?")]
-    NotASweep(PathBuf),
+    /// The directory, and what it holds instead ([`crate::store::layout::describe_without_manifest`]).
+    #[error("{0}: no skidlab manifest (_manifest-*.json) here; {1}")]
+    NotASweep(PathBuf, String),
     #[error("run id {run_id} is out of range: the sweep has {total} runs (ids 0..{total})")]
     OutOfRange { run_id: u64, total: u64 },
     #[error("{path}: the manifest's experiment no longer parses with this skidlab: {message}")]
@@ -114,7 +115,10 @@ pub fn replay(
     }
     let manifests = Manifest::read_all(dir)?;
     let Some((mpath, any)) = manifests.first() else {
-        return Err(ReplayError::NotASweep(dir.to_path_buf()));
+        return Err(ReplayError::NotASweep(
+            dir.to_path_buf(),
+            crate::store::layout::describe_without_manifest(dir),
+        ));
     };
     if any.round.is_none() && run_id >= any.total_runs {
         return Err(ReplayError::OutOfRange {

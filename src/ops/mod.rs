@@ -51,7 +51,7 @@ impl OpError {
         match self {
             OpError::Option { .. } => true,
             OpError::Set(e) | OpError::Check(check::CheckError::Set(e)) => {
-                matches!(e, S::Different(_) | S::ShardCounts(_) | S::NotASweep(_))
+                matches!(e, S::Different(_) | S::ShardCounts(_) | S::NotASweep(..))
             }
             OpError::Adaptive(e) => e.is_usage(),
             _ => false,

@@ -84,6 +84,29 @@ impl Holdings {
     }
 }
 
+/// What a directory that has no manifest holds, said for the error that refuses it: a
+/// search (read by `summarize`, `report`, `check` and `replay`, not by the sweep commands),
+/// parts without any state file (moved away?), or nothing skidlab wrote.
+pub fn describe_without_manifest(dir: &Path) -> String {
+    let Ok(h) = holdings(dir) else {
+        return "is this a `skidlab run` output directory?".into();
+    };
+    let searches = h.search_kinds();
+    if !searches.is_empty() {
+        return format!(
+            "it holds {}, which `summarize`, `report`, `check` and `replay` read (this command reads sweeps)",
+            searches.join(" and ")
+        );
+    }
+    if !h.run_files.is_empty() {
+        return format!(
+            "it holds {} file(s) in runs/ but no manifest and no search state file ({RARE_EVENT_STATE_FILE}, {WORST_CASE_STATE_FILE}): was the state moved away? Restore it, or rerun into another --out",
+            h.run_files.len()
+        );
+    }
+    "is this a `skidlab run` output directory?".into()
+}
+
 /// Read what `dir` holds (nothing, for a directory that does not exist).
 pub fn holdings(dir: &Path) -> std::io::Result<Holdings> {
     let mut h = Holdings::default();

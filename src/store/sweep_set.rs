@@ -13,8 +13,9 @@ pub use super::completeness::{Completeness, Overlap};
 /// Errors opening a set of sweep outputs.
 #[derive(Debug, thiserror::Error)]
 pub enum SweepSetError {
-    #[error("{0}: no skidlab manifest (_manifest-*.json) here; is this a `skidlab run` output directory?")]
-    NotASweep(PathBuf),
+    /// The directory, and what it holds instead ([`crate::store::layout::describe_without_manifest`]).
+    #[error("{0}: no skidlab manifest (_manifest-*.json) here; {1}")]
+    NotASweep(PathBuf, String),
     #[error("these outputs are of different experiments and cannot be merged: {0}")]
     Different(String),
     /// The same experiment split two ways: its shards cannot be put together.
@@ -47,7 +48,10 @@ impl SweepSet {
         for d in &dirs {
             let m = Manifest::read_all(d)?;
             if m.is_empty() {
-                return Err(SweepSetError::NotASweep(d.clone()));
+                return Err(SweepSetError::NotASweep(
+                    d.clone(),
+                    super::layout::describe_without_manifest(d),
+                ));
             }
             manifests.extend(m);
         }

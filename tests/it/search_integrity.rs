@@ -393,3 +393,35 @@ fn a_search_shard_named_twice_is_read_once() {
         .unwrap();
     assert!(o.status.success(), "{}", text(&o));
 }
+
+/// A directory the sweep commands cannot read says what it holds instead: a search (and who
+/// reads it), or parts whose state file is gone; it said only "no skidlab manifest here".
+#[test]
+fn a_directory_without_a_manifest_says_what_it_holds() {
+    let t = tempfile::tempdir().unwrap();
+    let w = file(t.path(), "w.toml", WORST_A);
+    let d = t.path().join("w");
+    assert!(run(&w, &d, &[]).status.success());
+    let o = skidlab().arg("compare").arg(&d).arg(&d).output().unwrap();
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(
+        text(&o).contains("it holds a [worst_case] run (_worst_case.json), which `summarize`"),
+        "{}",
+        text(&o)
+    );
+    std::fs::rename(d.join("_worst_case.json"), t.path().join("moved.json")).unwrap();
+    for cmd in ["check", "summarize", "replay"] {
+        let mut c = skidlab();
+        c.arg(cmd).arg(&d);
+        if cmd == "replay" {
+            c.arg("0");
+        }
+        let o = c.output().unwrap();
+        assert_eq!(o.status.code(), Some(2), "{cmd}: {}", text(&o));
+        assert!(
+            text(&o).contains("file(s) in runs/ but no manifest and no search state file"),
+            "{cmd}: {}",
+            text(&o)
+        );
+    }
+}

@@ -28,7 +28,7 @@ pub(crate) fn replay(a: ReplayArgs, reg: &Registry) -> Result<()> {
         .into());
     }
     let r = replay::replay(&a.dir, a.run_id, want_trace, reg).map_err(|e| match e {
-        ReplayError::NotASweep(_) | ReplayError::OutOfRange { .. } => {
+        ReplayError::NotASweep(..) | ReplayError::OutOfRange { .. } => {
             anyhow::Error::new(UsageError(e.to_string()))
         }
         other => anyhow::Error::new(other),
