@@ -18,15 +18,20 @@ pub const SAMPLE_RUNS: u64 = 64;
 /// Measurement budget: sampling stops after the first batch past it.
 pub const BUDGET: Duration = Duration::from_millis(400);
 
-/// Bytes of a run row in a zstd Parquet part (measured on the shipped experiments: 120–170).
-pub const ROW_BYTES: f64 = 150.0;
+/// Bytes of a run row in a zstd Parquet part of the default 2 048 runs. Measured: 73 for a
+/// 20 000-run sweep with paper noise and a random axis (10 parts of 1.67 MB in all), 23 for a
+/// 10⁷-run noiseless sweep; rows with more varied columns compress less. The estimate is a
+/// round figure in between, within a factor of 2 of both.
+pub const ROW_BYTES: f64 = 100.0;
 
 /// Fixed bytes of a part (footer, schema, identity and statistics; measured: about 20 kB with
 /// `--chunk-runs 1`), besides the experiment text it may carry.
 pub const PART_BYTES: f64 = 20e3;
 
-/// Bytes per step of a trace (about 20 columns of f64, zstd; measured: 67 kB for 8 000 steps).
-pub const TRACE_BYTES_PER_STEP: f64 = 8.5;
+/// Bytes per step of a trace (27 columns of f64 with zstd, which noisy measurements defeat;
+/// measured: 1.56 MB for 8 000 steps at the paper's noise, 195 bytes a step; the figure was
+/// 8.5, which put 2 such traces at 156 kB).
+pub const TRACE_BYTES_PER_STEP: f64 = 195.0;
 
 /// The measured cost of one run.
 #[derive(Clone, Copy, Debug, PartialEq)]

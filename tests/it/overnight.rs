@@ -374,3 +374,36 @@ fn check_reports_a_running_sweep_and_its_writer_as_json() {
     assert_eq!(v["verified_runs"], 800);
     assert!(v["shards"][0]["writer"].is_null());
 }
+
+/// Two full-length traces (8 000 steps at the paper's noise) dominate what a small sweep
+/// writes, and the estimate says so: within 2× of the bytes on disk (it said 156 kB for
+/// 3.1 MB).
+#[test]
+fn the_size_estimate_counts_long_traces() {
+    let t = tempfile::tempdir().unwrap();
+    let e = t.path().join("tr.toml");
+    let toml =
+        "name = 'tr'\nseed = 1\nreplicates = 1\ntraces = [0, 1]\n[loop]\nnoise_scale = 1.0\n";
+    std::fs::write(&e, toml).unwrap();
+    let plan = skidlab::experiment::Plan::from_toml(toml, "tr.toml").unwrap();
+    let dir = t.path().join("out");
+    let o = skidlab()
+        .args(["run", s(&e), "--quiet", "--out", s(&dir)])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let size = |d: &Path| -> u64 {
+        std::fs::read_dir(d)
+            .map(|r| {
+                r.map(|e| std::fs::metadata(e.unwrap().path()).unwrap().len())
+                    .sum()
+            })
+            .unwrap_or(0)
+    };
+    let actual = (size(&dir.join("runs")) + size(&dir.join("_traces"))) as f64;
+    let est = skidlab::exec::estimate::bytes(&plan, plan.total_runs(), 2048, 2);
+    assert!(
+        est / actual < 2.0 && actual / est < 2.0,
+        "estimate {est} B, actual {actual} B"
+    );
+}
