@@ -263,6 +263,60 @@ pub fn write_user_file(path: &Path, bytes: &[u8]) -> Result<(), SinkError> {
     }
 }
 
+/// Whether `d` holds a run of any kind: a sweep's manifests or a search's state file.
+fn is_run_dir(d: &Path) -> bool {
+    super::layout::holdings(d).is_ok_and(|h| h.manifests > 0 || !h.search_kinds().is_empty())
+}
+
+/// Refuse a directory to write into (a run's `--out`, a `--plots` folder) that lies, at any
+/// depth, inside a run directory's own `runs/`, `_traces/`, `traces/` or `_corrupt/`: readers
+/// of those folders would take its files for the run's.
+pub fn refuse_dir_inside_sweep(dir: &Path) -> Result<(), SinkError> {
+    use super::layout;
+    let own = [
+        layout::RUNS_DIR,
+        layout::TRACES_DIR,
+        layout::SCHEMA2_TRACES_DIR,
+        layout::CORRUPT_DIR,
+    ];
+    // The nearest part of the path that exists, made absolute; the rest is appended as given.
+    let mut existing = dir.to_path_buf();
+    let mut rest = vec![];
+    while !existing.exists() {
+        match (
+            existing.file_name().map(|n| n.to_owned()),
+            existing.parent(),
+        ) {
+            (Some(n), Some(p)) => {
+                rest.push(n);
+                existing = if p.as_os_str().is_empty() {
+                    Path::new(".").to_path_buf()
+                } else {
+                    p.to_path_buf()
+                };
+            }
+            _ => return Ok(()),
+        }
+    }
+    let mut full = std::fs::canonicalize(&existing).unwrap_or(existing);
+    full.extend(rest.iter().rev());
+    for a in full.ancestors() {
+        let named_own = a
+            .file_name()
+            .is_some_and(|n| own.contains(&n.to_string_lossy().as_ref()));
+        if named_own && a.parent().is_some_and(is_run_dir) {
+            return Err(SinkError::Refused {
+                path: dir.to_path_buf(),
+                why: format!(
+                    "lies inside {}, a run directory's own folder, which holds only its files; choose a directory outside it",
+                    a.display()
+                ),
+            });
+        }
+    }
+    Ok(())
+}
+
 /// Refuse an output path that lies in a sweep directory's own subdirectories, or that takes
 /// a name a sweep directory reserves (a manifest, ledger, part, lock or state file): writing
 /// there would make `check` fail or be taken for the sweep's own files.
@@ -277,7 +331,7 @@ pub fn refuse_inside_sweep(path: &Path) -> Result<(), SinkError> {
         parent
     };
     let parent = std::fs::canonicalize(parent).unwrap_or_else(|_| parent.to_path_buf());
-    let is_sweep = |d: &Path| super::manifest::Manifest::read_all(d).is_ok_and(|m| !m.is_empty());
+    let is_sweep = is_run_dir;
     let name = path
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())

@@ -425,3 +425,50 @@ fn a_directory_without_a_manifest_says_what_it_holds() {
         );
     }
 }
+
+/// No run writes its directory, and no command its figures, inside a run directory's own
+/// folders, at any depth (`-o D/runs/sub` was accepted, and `--plots D/runs` wrote there).
+#[test]
+fn nothing_is_written_inside_a_run_directorys_own_folders() {
+    let t = tempfile::tempdir().unwrap();
+    let (w, p) = (
+        file(t.path(), "w.toml", WORST_A),
+        file(t.path(), "p.toml", PLAIN),
+    );
+    let (dw, dp) = (t.path().join("dw"), t.path().join("dp"));
+    assert!(run(&w, &dw, &[]).status.success());
+    assert!(run(&p, &dp, &[]).status.success());
+    let before = (snapshot(&dw), snapshot(&dp));
+    for out in [
+        dp.join("runs"),
+        dp.join("runs/sub"),
+        dp.join("_corrupt/x"),
+        dw.join("runs"),
+        dw.join("runs/a/b"),
+    ] {
+        refused(
+            &run(&p, &out, &[]),
+            &["--out", "a run directory's own folder"],
+        );
+    }
+    for (d, plots) in [(&dp, dp.join("runs")), (&dw, dw.join("runs/figs"))] {
+        let o = skidlab()
+            .arg("summarize")
+            .arg(d)
+            .arg("--plots")
+            .arg(&plots)
+            .output()
+            .unwrap();
+        refused(&o, &["--plots", "a run directory's own folder"]);
+        let o = skidlab()
+            .arg("replay")
+            .arg(d)
+            .arg("0")
+            .arg("--plots")
+            .arg(&plots)
+            .output()
+            .unwrap();
+        refused(&o, &["--plots", "a run directory's own folder"]);
+    }
+    assert_eq!((snapshot(&dw), snapshot(&dp)), before, "files changed");
+}

@@ -21,6 +21,10 @@ pub(crate) fn replay(a: ReplayArgs, reg: &Registry) -> Result<()> {
     let format = if a.json { FormatArg::Json } else { a.format };
     check_format(format, &[FormatArg::Table, FormatArg::Json], "replay")?;
     let want_trace = a.trace.is_some() || a.plots.is_some();
+    if let Some(dir) = &a.plots {
+        crate::store::sink::refuse_dir_inside_sweep(dir)
+            .map_err(|e| UsageError(format!("--plots: {e}")))?;
+    }
     if a.no_stop && !want_trace {
         return Err(UsageError(
             "--no-stop: changes what is traced and drawn; give --trace FILE or --plots DIR".into(),

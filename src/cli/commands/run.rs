@@ -389,6 +389,8 @@ fn options(a: &RunArgs, plan: &crate::experiment::Plan) -> Result<SweepOptions> 
         .out
         .clone()
         .unwrap_or_else(|| Path::new("out").join(&plan.name));
+    crate::store::sink::refuse_dir_inside_sweep(&out)
+        .map_err(|e| UsageError(format!("--out: {e}")))?;
     if out.exists() && !out.is_dir() {
         return Err(UsageError(format!(
             "--out {}: is a file, not a directory; give a directory (a new one is made)",

@@ -23,6 +23,11 @@ pub(crate) fn summarize(a: &SummarizeArgs, reg: &Registry) -> Result<bool> {
         return Ok(false);
     }
     refuse_sweep_flags(&a.view)?;
+    if let Some(dir) = &a.plots {
+        scale(a.dpi)?;
+        crate::store::sink::refuse_dir_inside_sweep(dir)
+            .map_err(|e| UsageError(format!("--plots: {e}")))?;
+    }
     if let Some(state) = rare {
         warn_strays(&verify_dirs(&a.dirs, reg)?);
         rare_event(a, &state)?;

@@ -12,8 +12,10 @@ pub(crate) fn summarize(a: SummarizeArgs, reg: &Registry) -> Result<()> {
         return Ok(());
     }
     // Flags checked before anything is written (a bad --dpi used to fail after --out).
-    if a.plots.is_some() {
+    if let Some(dir) = &a.plots {
         scale(a.dpi)?;
+        crate::store::sink::refuse_dir_inside_sweep(dir)
+            .map_err(|e| UsageError(format!("--plots: {e}")))?;
     }
     let mut set = open_set(&a.dirs, a.view.dedupe)?;
     let r = view::resolve(&a.view.view(), &set, reg)?;
