@@ -7,8 +7,9 @@ use crate::exec::rare_event::RareEventState;
 /// One row per cell: controller, grid values, p̂ with δ and an approximate 95 % interval
 /// (p̂·exp(±z δ), the log-normal interval that stays positive) — or, for a cell that did not
 /// reach `g ≤ 0`, the bound "≤ P(g ≤ b)" — levels, runs spent, the Monte Carlo equivalent, and
-/// the state. The numbers are [`super::search_summary::rare_event`]'s, rounded.
-pub fn table(state: &RareEventState) -> Table {
+/// the state. The numbers are the typed summary's ([`super::search_summary::rare_event`]),
+/// rounded.
+pub fn table(summary: &super::search_summary::RareEventSummary) -> Table {
     let mut t = Table::new(
         &[
             "controller",
@@ -33,7 +34,7 @@ pub fn table(state: &RareEventState) -> Table {
             Align::Left,
         ],
     );
-    for c in &super::search_summary::rare_event(state).cells {
+    for c in &summary.cells {
         t.push(row(c));
     }
     t

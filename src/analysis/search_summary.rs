@@ -292,12 +292,6 @@ fn level_row(
 
 /// The typed summary of a worst-case state (one directory, or shards read as one).
 pub fn worst_case(state: &WorstCaseState) -> WorstCaseSummary {
-    let boxed: Vec<&str> = state
-        .method
-        .bounds
-        .iter()
-        .map(|b| b.axis.as_str())
-        .collect();
     let cells = state
         .cells
         .iter()
@@ -306,10 +300,9 @@ pub fn worst_case(state: &WorstCaseState) -> WorstCaseSummary {
             let s = r.map(|r| &r.search);
             let worst: Vec<String> = r
                 .map(|r| {
-                    r.best_values
-                        .iter()
-                        .filter(|v| v.split_once('=').is_some_and(|(k, _)| boxed.contains(&k)))
-                        .cloned()
+                    r.box_values(&state.method)
+                        .into_iter()
+                        .map(String::from)
                         .collect()
                 })
                 .unwrap_or_default();

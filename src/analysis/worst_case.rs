@@ -29,19 +29,13 @@ pub fn table(state: &WorstCaseState) -> Table {
     ]);
     align.extend([Align::Left, Align::Right]);
     let mut t = Table::new(&headers, &align);
-    let boxed: Vec<&str> = state
-        .method
-        .bounds
-        .iter()
-        .map(|b| b.axis.as_str())
-        .collect();
     for c in &state.cells {
-        t.push(row(c, &boxed));
+        t.push(row(c, &state.method));
     }
     t
 }
 
-fn row(c: &CellState, boxed: &[&str]) -> Vec<String> {
+fn row(c: &CellState, method: &crate::exec::worst_case::WorstCaseMethod) -> Vec<String> {
     let grid = if c.grid.is_empty() {
         "-".to_string()
     } else {
@@ -59,12 +53,7 @@ fn row(c: &CellState, boxed: &[&str]) -> Vec<String> {
         "no failure found"
     };
     // Only the searched parameters: the grid's are in their own column.
-    let point: Vec<&str> = r
-        .best_values
-        .iter()
-        .filter(|v| boxed.iter().any(|b| v.split('=').next() == Some(b)))
-        .map(String::as_str)
-        .collect();
+    let point = r.box_values(method);
     vec![
         c.controller.clone(),
         grid,

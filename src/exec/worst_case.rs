@@ -70,6 +70,21 @@ pub struct WorstCaseOutcome {
     pub best_values: Vec<String>,
 }
 
+impl WorstCaseOutcome {
+    /// The worst point's values of the searched axes of `method`'s box only (`key=value`): the
+    /// grid's are the cell's own.
+    pub fn box_values<'a>(&'a self, method: &WorstCaseMethod) -> Vec<&'a str> {
+        self.best_values
+            .iter()
+            .filter(|v| {
+                v.split_once('=')
+                    .is_some_and(|(k, _)| method.bounds.iter().any(|b| b.axis == k))
+            })
+            .map(String::as_str)
+            .collect()
+    }
+}
+
 /// What `_worst_case.json` holds.
 pub type WorstCaseState = search::SearchState<WorstCaseMethod, WorstCaseOutcome>;
 

@@ -96,6 +96,52 @@ mod tests {
         assert!((lo + half).abs() < 1e-15 && (hi - half).abs() < 1e-15);
     }
 
+    /// Coverage measured, not assumed: pairs drawn with correlated failures (a shared cause
+    /// fails both with probability `both`, each alone with `a`, `b`), 4 000 samples of n pairs
+    /// per case. Newcombe (1998b) reports method 10's coverage close to nominal, a little
+    /// conservative; every case here, the sparse ones where discordant pairs are rare
+    /// included, covers the true difference at least 93 % of the time at 95 % (the standard
+    /// error of each measured coverage is 0.35 points).
+    #[test]
+    fn the_paired_newcombe_interval_covers() {
+        use rand::{RngExt, SeedableRng};
+        let z = crate::stats::Z95;
+        let cases = [
+            (50, 0.05, 0.02, 0.02),
+            (50, 0.20, 0.05, 0.15),
+            (100, 0.01, 0.01, 0.03),
+            (200, 0.30, 0.10, 0.10),
+            (30, 0.40, 0.02, 0.10),
+        ];
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        for (n, both, a, b) in cases {
+            let truth = (both + b) - (both + a);
+            let reps = 4000;
+            let mut covered = 0;
+            for _ in 0..reps {
+                let mut k = [0u64; 4]; // both, b only, a only, neither
+                for _ in 0..n {
+                    let u: f64 = rng.random();
+                    let i = if u < both {
+                        0
+                    } else if u < both + b {
+                        1
+                    } else if u < both + b + a {
+                        2
+                    } else {
+                        3
+                    };
+                    k[i] += 1;
+                }
+                let (_, lo, hi) = newcombe_paired_difference(k[0], k[1], k[2], k[3], z);
+                covered += (lo <= truth && truth <= hi) as u32;
+            }
+            let c = covered as f64 / reps as f64;
+            eprintln!("paired Newcombe, n = {n}, (both, a, b) = ({both}, {a}, {b}): coverage {c}");
+            assert!(c >= 0.93, "n = {n}, ({both}, {a}, {b}): coverage {c}");
+        }
+    }
+
     /// Newcombe's interval contains the difference and lies in [−1, 1]; it is the known value
     /// of Newcombe (1998), Table II, example (a): 56/70 vs 48/80 → [0.0524, 0.3339].
     #[test]

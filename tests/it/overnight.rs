@@ -204,15 +204,7 @@ fn the_size_estimate_counts_parts_and_traces() {
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", text(&o));
-    let size = |d: &Path| -> u64 {
-        std::fs::read_dir(d)
-            .map(|r| {
-                r.map(|e| std::fs::metadata(e.unwrap().path()).unwrap().len())
-                    .sum()
-            })
-            .unwrap_or(0)
-    };
-    let actual = (size(&dir.join("runs")) + size(&dir.join("_traces"))) as f64;
+    let actual = written_bytes(&dir);
     let est = skidlab::exec::estimate::bytes(&plan, plan.total_runs(), 20, 2);
     assert!(
         est / actual < 2.0 && actual / est < 2.0,
@@ -375,6 +367,19 @@ fn check_reports_a_running_sweep_and_its_writer_as_json() {
     assert!(v["shards"][0]["writer"].is_null());
 }
 
+/// Bytes of a sweep's parts and traces on disk.
+fn written_bytes(dir: &Path) -> f64 {
+    let size = |d: &Path| -> u64 {
+        std::fs::read_dir(d)
+            .map(|r| {
+                r.map(|e| std::fs::metadata(e.unwrap().path()).unwrap().len())
+                    .sum()
+            })
+            .unwrap_or(0)
+    };
+    (size(&dir.join("runs")) + size(&dir.join("_traces"))) as f64
+}
+
 /// Two full-length traces (8 000 steps at the paper's noise) dominate what a small sweep
 /// writes, and the estimate says so: within 2× of the bytes on disk (it said 156 kB for
 /// 3.1 MB).
@@ -392,15 +397,7 @@ fn the_size_estimate_counts_long_traces() {
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", text(&o));
-    let size = |d: &Path| -> u64 {
-        std::fs::read_dir(d)
-            .map(|r| {
-                r.map(|e| std::fs::metadata(e.unwrap().path()).unwrap().len())
-                    .sum()
-            })
-            .unwrap_or(0)
-    };
-    let actual = (size(&dir.join("runs")) + size(&dir.join("_traces"))) as f64;
+    let actual = written_bytes(&dir);
     let est = skidlab::exec::estimate::bytes(&plan, plan.total_runs(), 2048, 2);
     assert!(
         est / actual < 2.0 && actual / est < 2.0,

@@ -92,8 +92,8 @@ pub(super) fn rare_event(
 ) -> Result<()> {
     use crate::analysis::rare_event::{levels_table, table};
     check_parquet_out(a)?;
-    let (t, l) = (table(state), levels_table(state));
     let summary = crate::analysis::search_summary::rare_event(state);
+    let (t, l) = (table(&summary), levels_table(state));
     let text = match a.format {
         FormatArg::Json => json_text(&summary),
         FormatArg::Csv => summary.cell_records().to_csv(),
@@ -249,19 +249,19 @@ fn search_figures<F: crate::analysis::plot::figure::Figure>(
 /// `report` of a search directory set; `false` if `a.dirs` holds none.
 pub(crate) fn report(a: &ReportArgs, reg: &Registry) -> Result<bool> {
     let sc = crate::analysis::plot::style::Scale::default();
-    let mut r = if let Some(state) = read_set::<_, _>(&a.dirs, &crate::exec::rare_event::KIND)? {
-        let strays = verify_dirs(&a.dirs, reg)?;
-        (rare_event_report(a, &state, &sc)?, strays)
-    } else if let Some(state) = read_set::<_, _>(&a.dirs, &crate::exec::worst_case::KIND)? {
-        let strays = verify_dirs(&a.dirs, reg)?;
-        (worst_case_report(a, &state, &sc, reg)?, strays)
-    } else {
-        return Ok(false);
-    };
-    warn_strays(&r.1);
-    r.0.warnings
-        .extend(r.1.iter().map(|s| format!("{s}: {STRAY}")));
-    let r = r.0;
+    let (mut r, strays) =
+        if let Some(state) = read_set::<_, _>(&a.dirs, &crate::exec::rare_event::KIND)? {
+            let strays = verify_dirs(&a.dirs, reg)?;
+            (rare_event_report(a, &state, &sc)?, strays)
+        } else if let Some(state) = read_set::<_, _>(&a.dirs, &crate::exec::worst_case::KIND)? {
+            let strays = verify_dirs(&a.dirs, reg)?;
+            (worst_case_report(a, &state, &sc, reg)?, strays)
+        } else {
+            return Ok(false);
+        };
+    warn_strays(&strays);
+    r.warnings
+        .extend(strays.iter().map(|s| format!("{s}: {STRAY}")));
     let now = chrono::Utc::now().to_rfc3339_opts(chrono::SecondsFormat::Secs, true);
     let html = crate::analysis::search_report::html(&r, (!a.no_timestamp).then_some(now.as_str()));
     write_out(&a.out, html.as_bytes(), "--out")?;
@@ -336,7 +336,7 @@ fn rare_event_report(
     r.tables.push((
         "Failure probabilities".into(),
         "Subset simulation per cell: p̂ with Au & Beck's coefficient of variation δ, the interval p̂·exp(±1.96δ), and the plain Monte Carlo runs the same δ would need.".into(),
-        table(state),
+        table(&crate::analysis::search_summary::rare_event(state)),
     ));
     r.tables.push((
         "Levels".into(),
