@@ -63,7 +63,7 @@ def main():
     checked = 0
     for other, method in (("b", "paired"), ("c", "independent")):
         for cell in compare(exe, tmp, "a", other):
-            law = dict(cell["cell"])["controller"] if isinstance(cell["cell"], list) and cell["cell"] and isinstance(cell["cell"][0], list) else cell["cell"][0][1]
+            law = cell["cell"]["controller"]
             ra = rows["a"][rows["a"].controller == law].sort_values(["replicate", "seed"])
             rb = rows[other][rows[other].controller == law].sort_values(["replicate", "seed"])
             if cell["method"] != method:

@@ -136,7 +136,7 @@ def main():
         mats = {m: d.sort_values("sa_base") for m, d in g.groupby("sa_matrix")}
         a, b = mats["A"], mats["B"]
         for i, f in enumerate(factors):
-            ab = mats[f"AB:{f}"]
+            ab = mats[report["factor_matrices"][i]]
             for k in axes:
                 src = b if k == f else a
                 if not np.array_equal(ab[k].to_numpy(), src[k].to_numpy()):
@@ -151,7 +151,7 @@ def main():
             if keep.sum() != n:
                 continue  # scipy needs all N rows (a power of two); such cells are skipped
             f_a, f_b = val(a), val(b)
-            f_ab = np.array([val(mats[f"AB:{f}"]) for f in factors])
+            f_ab = np.array([val(mats[m]) for m in report["factor_matrices"]])
             res = sobol_indices(
                 func={"f_A": f_a[None, :].copy(), "f_B": f_b[None, :].copy(), "f_AB": f_ab[:, None, :].copy()},
                 n=n, method="saltelli_2010",

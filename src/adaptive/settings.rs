@@ -12,6 +12,7 @@
 //! ```
 
 use crate::text::Num;
+use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
 /// `[adaptive]` exactly as written.
@@ -45,7 +46,7 @@ pub struct RefineFile {
 }
 
 /// When a cell (grid point × controller) stops.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum StopRule {
     /// Stop when the anytime-valid interval on the failure rate lies wholly below or above
@@ -68,14 +69,14 @@ impl StopRule {
 
 /// The boundary search: refine the grid axis `axis` (its `[axes]` key) until every bracket is
 /// at most `tolerance` wide, in the axis's unit.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct Refine {
     pub axis: String,
     pub tolerance: f64,
 }
 
 /// Validated adaptive settings.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct AdaptiveSettings {
     /// Runs an undecided cell gets in each round.
     pub round_replicates: u64,

@@ -9,39 +9,54 @@
 //! Newcombe's hybrid score interval, and Welch's t interval for the RMS means.
 
 use super::group::Key;
+use super::records::Point;
 use crate::stats::two_sample::{newcombe_difference, newcombe_paired_difference};
 use crate::stats::{mean_interval, t975, Z95};
 use crate::store::dataset::{self, Cell};
 use crate::store::sweep_set::{SweepSet, SweepSetError};
+use schemars::JsonSchema;
 use serde::Serialize;
 use std::collections::BTreeMap;
 
 /// One cell of the comparison.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+///
+/// Every fraction is in [0, 1]; an interval a cell's runs cannot give (fewer than two
+/// surviving runs) is null in JSON.
+#[derive(Clone, Debug, PartialEq, Serialize, JsonSchema)]
 pub struct CompareRow {
-    /// The `by` columns and the cell's values.
-    pub cell: Vec<(String, String)>,
+    /// The cell: each `by` column's value.
+    pub cell: Point,
     /// "paired" (Newcombe's paired score interval, paired t) or "independent" (Newcombe, Welch).
     pub method: &'static str,
     pub runs_a: u64,
     pub runs_b: u64,
     /// Runs with a partner (same cell, replicate and seed) in the other sweep.
     pub pairs: u64,
+    #[schemars(with = "Option<f64>")]
     pub failure_rate_a: f64,
+    #[schemars(with = "Option<f64>")]
     pub failure_rate_b: f64,
     /// p_B − p_A and its 95 % interval.
+    #[schemars(with = "Option<f64>")]
     pub failure_rate_diff: f64,
+    #[schemars(with = "Option<f64>")]
     pub failure_rate_diff_lo: f64,
+    #[schemars(with = "Option<f64>")]
     pub failure_rate_diff_hi: f64,
     /// Paired: pairs where only A's run failed, and only B's.
     pub failed_a_only: u64,
     pub failed_b_only: u64,
     /// Mean RMS error of the runs that did not fail.
+    #[schemars(with = "Option<f64>")]
     pub rms_mean_a_m: f64,
+    #[schemars(with = "Option<f64>")]
     pub rms_mean_b_m: f64,
     /// Mean of B − A (paired: over pairs where neither failed) and its 95 % interval.
+    #[schemars(with = "Option<f64>")]
     pub rms_diff_m: f64,
+    #[schemars(with = "Option<f64>")]
     pub rms_diff_lo_m: f64,
+    #[schemars(with = "Option<f64>")]
     pub rms_diff_hi_m: f64,
 }
 
@@ -151,11 +166,7 @@ fn row(by: &[String], key: Vec<Key>, xa: &[Run], xb: &[Run], pairs: &[(Run, Run)
         )
     };
     CompareRow {
-        cell: by
-            .iter()
-            .cloned()
-            .zip(key.iter().map(Key::to_string))
-            .collect(),
+        cell: Point(by.iter().cloned().zip(key).collect()),
         method: if paired { "paired" } else { "independent" },
         runs_a: xa.len() as u64,
         runs_b: xb.len() as u64,
@@ -201,7 +212,7 @@ pub fn table(rows: &[CompareRow]) -> super::render::Table {
     use super::render::{Align, Table};
     let by: Vec<String> = rows
         .first()
-        .map(|r| r.cell.iter().map(|c| c.0.clone()).collect())
+        .map(|r| r.cell.0.iter().map(|c| c.0.clone()).collect())
         .unwrap_or_default();
     let mut headers: Vec<String> = by.clone();
     for h in [
@@ -232,7 +243,7 @@ pub fn table(rows: &[CompareRow]) -> super::render::Table {
         }
     };
     for r in rows {
-        let mut row: Vec<String> = r.cell.iter().map(|c| c.1.clone()).collect();
+        let mut row: Vec<String> = r.cell.0.iter().map(|c| c.1.to_string()).collect();
         row.extend([
             r.method.to_string(),
             r.runs_a.to_string(),

@@ -37,6 +37,15 @@ impl Key {
         }
     }
 
+    /// A value printed as a label (`0.05`, `inf`, `circle`): a number if it reads as one
+    /// (labels print the shortest round-trip form, so it is the same number), else a name.
+    pub fn from_label(s: &str) -> Key {
+        match s.parse::<f64>() {
+            Ok(v) => Key::F64(v),
+            Err(_) => Key::Str(s.to_string()),
+        }
+    }
+
     /// The value as a number, if it is one.
     pub fn as_f64(&self) -> Option<f64> {
         match self {

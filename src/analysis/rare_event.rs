@@ -40,23 +40,27 @@ pub fn table(summary: &super::search_summary::RareEventSummary) -> Table {
     t
 }
 
+/// A grid point (or worst point) for people: `key=value, …`, `-` when empty (a null number
+/// is a non-finite one, an `inf` torque limit).
+pub fn point_label(grid: &serde_json::Map<String, serde_json::Value>) -> String {
+    if grid.is_empty() {
+        return "-".to_string();
+    }
+    grid.iter()
+        .map(|(k, v)| match v {
+            serde_json::Value::String(s) => format!("{k}={s}"),
+            v => format!(
+                "{k}={}",
+                crate::text::shortest(v.as_f64().unwrap_or(f64::INFINITY))
+            ),
+        })
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
 /// One cell's row of [`table`].
 fn row(c: &super::search_summary::RareEventCell) -> Vec<String> {
-    let grid = if c.grid.is_empty() {
-        "-".to_string()
-    } else {
-        c.grid
-            .iter()
-            .map(|(k, v)| match v {
-                serde_json::Value::String(s) => format!("{k}={s}"),
-                v => format!(
-                    "{k}={}",
-                    crate::text::shortest(v.as_f64().unwrap_or(f64::INFINITY))
-                ),
-            })
-            .collect::<Vec<_>>()
-            .join(", ")
-    };
+    let grid = point_label(&c.grid);
     let dash = || "-".to_string();
     let Some(stopped) = c.stopped else {
         let mut r = vec![c.controller.clone(), grid];
@@ -107,8 +111,8 @@ pub fn bound(e: &crate::rare::SubsetEstimate) -> f64 {
         .product()
 }
 
-/// Per level of each cell: threshold, P̂, δ, γ, acceptance and the `g` quantiles.
-pub fn levels_table(state: &RareEventState) -> Table {
+/// Per level of each cell: threshold, P̂, δ, γ, acceptance and the median `g`.
+pub fn levels_table(levels: &[super::search_summary::RareEventLevel]) -> Table {
     let mut t = Table::new(
         &[
             "controller",
@@ -139,40 +143,22 @@ pub fn levels_table(state: &RareEventState) -> Table {
             Align::Right,
         ],
     );
-    for c in &state.cells {
-        let Some(e) = &c.result else { continue };
-        for l in &e.levels {
-            t.push(vec![
-                c.controller.clone(),
-                if c.grid.is_empty() {
-                    "-".into()
-                } else {
-                    c.grid.join(", ")
-                },
-                l.level.to_string(),
-                if l.threshold.is_finite() {
-                    format!("{:.4}", l.threshold)
-                } else {
-                    "∞".into()
-                },
-                format!("{:.4}", l.next_threshold),
-                format!("{:.4}", l.conditional_probability),
-                format!("{:.3}", l.cov),
-                format!("{:.2}", l.gamma),
-                if l.acceptance.is_finite() {
-                    format!("{:.2}", l.acceptance)
-                } else {
-                    "-".into()
-                },
-                if l.correlation.is_finite() {
-                    format!("{:.3}", l.correlation)
-                } else {
-                    "-".into()
-                },
-                format!("{:.4}", l.g_quantiles[2]),
-                l.failures.to_string(),
-            ]);
-        }
+    let fixed = |v: Option<f64>, digits: usize| v.map_or("-".into(), |v| format!("{v:.digits$}"));
+    for l in levels {
+        t.push(vec![
+            l.controller.clone(),
+            point_label(&l.grid),
+            l.level.to_string(),
+            l.threshold_m.map_or("∞".into(), |b| format!("{b:.4}")),
+            fixed(l.next_threshold_m, 4),
+            format!("{:.4}", l.conditional_probability),
+            fixed(l.cov, 3),
+            fixed(l.gamma, 2),
+            fixed(l.acceptance, 2),
+            fixed(l.correlation, 3),
+            fixed(l.g_p50_m, 4),
+            l.failures.to_string(),
+        ]);
     }
     t
 }

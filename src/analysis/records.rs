@@ -9,6 +9,7 @@
 //! - missing, undefined or non-finite values as null (an empty CSV field, a Parquet null),
 //!   never a string in a numeric column.
 
+use super::group::Key;
 use crate::store::dataset::Cell;
 use arrow_array::builder::{BooleanBuilder, Float64Builder, StringBuilder, UInt64Builder};
 use arrow_array::{ArrayRef, RecordBatch};
@@ -151,6 +152,158 @@ impl Records {
         let mut bytes = vec![];
         crate::store::sink::write_single_batch(&mut bytes, &batch)?;
         Ok(bytes)
+    }
+}
+
+/// A point of a grid (a cell's coordinates, a worst point): column → value, in the order the
+/// columns were given. JSON renders it as one object with typed values (`{"delay_s": 0.05,
+/// "controller": "dfl"}`; a non-finite number is null), CSV and Parquet as one column per
+/// axis ([`Records::with_point_columns`]).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Point(pub Vec<(String, Key)>);
+
+impl From<Vec<(String, Key)>> for Point {
+    fn from(v: Vec<(String, Key)>) -> Point {
+        Point(v)
+    }
+}
+
+impl Point {
+    /// The value of `column`, if the point has it.
+    pub fn get(&self, column: &str) -> Option<&Key> {
+        self.0.iter().find(|(c, _)| c == column).map(|(_, k)| k)
+    }
+
+    /// `column=value, …` for people.
+    pub fn label(&self) -> String {
+        self.0
+            .iter()
+            .map(|(c, k)| format!("{c}={k}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    }
+}
+
+/// A key as a cell of a machine table (a non-finite number null).
+pub fn key_cell(k: &Key) -> Cell {
+    match k {
+        Key::Null => Cell::Null,
+        Key::Bool(b) => Cell::Bool(*b),
+        Key::U64(v) => Cell::U64(*v),
+        Key::F64(v) => f64_cell(*v),
+        Key::Str(s) => Cell::Str(s.clone()),
+    }
+}
+
+/// A key as a JSON value (a non-finite number null).
+pub fn key_json(k: &Key) -> serde_json::Value {
+    use serde_json::Value;
+    match k {
+        Key::Null => Value::Null,
+        Key::Bool(b) => Value::Bool(*b),
+        Key::U64(v) => Value::from(*v),
+        Key::F64(v) => serde_json::Number::from_f64(*v).map_or(Value::Null, Value::Number),
+        Key::Str(s) => Value::String(s.clone()),
+    }
+}
+
+impl serde::Serialize for Point {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap;
+        let mut m = s.serialize_map(Some(self.0.len()))?;
+        for (c, k) in &self.0 {
+            m.serialize_entry(c, &key_json(k))?;
+        }
+        m.end()
+    }
+}
+
+impl schemars::JsonSchema for Point {
+    fn schema_name() -> std::borrow::Cow<'static, str> {
+        "Point".into()
+    }
+
+    fn json_schema(_: &mut schemars::SchemaGenerator) -> schemars::Schema {
+        schemars::json_schema!({
+            "description": "Column → value: a number, a name, a boolean, or null (a non-finite number).",
+            "type": "object",
+            "additionalProperties": {"type": ["number", "string", "boolean", "null"]}
+        })
+    }
+}
+
+/// The kind of a column that holds `keys` (numbers of both kinds are floats, anything mixed
+/// is text).
+fn kind_of<'a>(keys: impl Iterator<Item = &'a Key>) -> Kind {
+    let mut kind: Option<Kind> = None;
+    for k in keys {
+        let this = match k {
+            Key::Null => continue,
+            Key::Bool(_) => Kind::Bool,
+            Key::U64(_) => Kind::U64,
+            Key::F64(_) => Kind::F64,
+            Key::Str(_) => Kind::Str,
+        };
+        kind = Some(match (kind, this) {
+            (None, t) => t,
+            (Some(a), b) if a == b => a,
+            (Some(Kind::U64), Kind::F64) | (Some(Kind::F64), Kind::U64) => Kind::F64,
+            _ => Kind::Str,
+        });
+    }
+    kind.unwrap_or(Kind::Str)
+}
+
+/// A key as a cell of a column of `kind` (an integer in a float column widened, anything in
+/// a text column as its text).
+fn key_cell_as(k: &Key, kind: Kind) -> Cell {
+    match (k, kind) {
+        (Key::Null, _) => Cell::Null,
+        (Key::U64(v), Kind::F64) => Cell::F64(*v as f64),
+        (k, Kind::Str) if !matches!(k, Key::Str(_)) => Cell::Str(k.to_string()),
+        (k, _) => key_cell(k),
+    }
+}
+
+impl Records {
+    /// An empty table whose first columns are the axes of `points` (one column per axis, in
+    /// first-seen order, typed by their values), then `rest`; fill it with
+    /// [`Records::push_point`].
+    pub fn with_point_columns<'a>(
+        points: impl Iterator<Item = &'a Point> + Clone,
+        rest: &[(&str, Kind)],
+    ) -> Records {
+        let mut names: Vec<String> = vec![];
+        for p in points.clone() {
+            for (c, _) in &p.0 {
+                if !names.contains(c) {
+                    names.push(c.clone());
+                }
+            }
+        }
+        let mut columns: Vec<(String, Kind)> = names
+            .into_iter()
+            .map(|n| {
+                let kind = kind_of(points.clone().filter_map(|p| p.get(&n)));
+                (n, kind)
+            })
+            .collect();
+        columns.extend(rest.iter().map(|(n, k)| (n.to_string(), *k)));
+        Records {
+            columns,
+            rows: vec![],
+        }
+    }
+
+    /// Append a row: the point's value of each axis column (null where it has none), then
+    /// `rest`. `axes` is how many of the first columns are axes.
+    pub fn push_point(&mut self, axes: usize, p: &Point, rest: Vec<Cell>) {
+        let mut row: Vec<Cell> = self.columns[..axes]
+            .iter()
+            .map(|(c, kind)| p.get(c).map_or(Cell::Null, |k| key_cell_as(k, *kind)))
+            .collect();
+        row.extend(rest);
+        self.push(row);
     }
 }
 

@@ -56,6 +56,74 @@ fn stats_of(r: &super::group::GroupRow) -> [f64; 17] {
     ]
 }
 
+/// One group of a summary as machines read it: the `by` columns' values (typed; a
+/// non-finite number null), then every statistic of [`STAT_COLUMNS`] under its column name
+/// (null where it is undefined: no surviving run, too few for an interval).
+#[derive(Clone, Debug, PartialEq, serde::Serialize, schemars::JsonSchema)]
+pub struct SummaryGroup {
+    /// The group: each `by` column's value.
+    #[serde(flatten)]
+    pub key: super::records::Point,
+    pub runs: u64,
+    pub failures: u64,
+    /// Runs that did not fail (runs − failures).
+    pub successes: u64,
+    pub failure_rate: f64,
+    /// The failure rate's interval (see `failure_rate_interval`).
+    pub failure_rate_lo: f64,
+    pub failure_rate_hi: f64,
+    /// Mean RMS error of the runs that did not fail, with its 95 % t interval, m.
+    #[schemars(with = "Option<f64>")]
+    pub rms_mean_m: f64,
+    #[schemars(with = "Option<f64>")]
+    pub rms_mean_lo_m: f64,
+    #[schemars(with = "Option<f64>")]
+    pub rms_mean_hi_m: f64,
+    #[schemars(with = "Option<f64>")]
+    pub rms_median_m: f64,
+    #[schemars(with = "Option<f64>")]
+    pub rms_p25_m: f64,
+    #[schemars(with = "Option<f64>")]
+    pub rms_p75_m: f64,
+    #[schemars(with = "Option<f64>")]
+    pub rms_p95_m: f64,
+    #[schemars(with = "Option<f64>")]
+    pub max_error_max_m: f64,
+    #[schemars(with = "Option<f64>")]
+    pub peak_torque_mean_nm: f64,
+    #[schemars(with = "Option<f64>")]
+    pub mean_abs_torque_mean_nm: f64,
+    #[schemars(with = "Option<f64>")]
+    pub saturated_fraction_mean: f64,
+}
+
+/// The summary's groups as typed values.
+pub fn groups(s: &Summary) -> Vec<SummaryGroup> {
+    s.rows
+        .iter()
+        .map(|r| SummaryGroup {
+            key: super::records::Point(s.by.iter().cloned().zip(r.key.iter().cloned()).collect()),
+            runs: r.runs,
+            failures: r.failures,
+            successes: r.runs - r.failures,
+            failure_rate: r.failure_rate,
+            failure_rate_lo: r.failure_rate_lo,
+            failure_rate_hi: r.failure_rate_hi,
+            rms_mean_m: r.rms_mean,
+            rms_mean_lo_m: r.rms_mean_lo,
+            rms_mean_hi_m: r.rms_mean_hi,
+            rms_median_m: r.rms_median,
+            rms_p25_m: r.rms_p25,
+            rms_p75_m: r.rms_p75,
+            rms_p95_m: r.rms_p95,
+            max_error_max_m: r.max_error_max,
+            peak_torque_mean_nm: r.peak_torque_mean_nm,
+            mean_abs_torque_mean_nm: r.mean_abs_torque_mean_nm,
+            saturated_fraction_mean: r.saturated_fraction_mean,
+        })
+        .collect()
+}
+
 /// Full precision, empty for NaN (what CSV readers take as missing).
 /// A statistic for CSV: full precision, always with a decimal point or exponent (`0.0`, not `0`,
 /// so that readers infer a float column); a missing value (NaN inside skidlab) is empty, as it

@@ -14,27 +14,23 @@ use crate::exec::worst_case::WorstCaseState;
 use crate::rare::{StopReason, SubsetSettings, WorstCaseSettings};
 use crate::store::dataset::Cell;
 use crate::store::Status;
+use schemars::JsonSchema;
 use serde::Serialize;
 use serde_json::{Map, Value};
-
-/// The JSON schema names of the two summaries (`schemas/<name>.json` describes each).
-pub const RARE_EVENT_SCHEMA: &str = "skidlab.summarize.rare_event/1";
-pub const WORST_CASE_SCHEMA: &str = "skidlab.summarize.worst_case/1";
 
 /// The level of the printed log-normal interval p̂·exp(±z δ).
 pub const CONFIDENCE: f64 = 0.95;
 
 /// Which experiment a summary is of.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, JsonSchema)]
 pub struct ExperimentRef {
     pub name: String,
     pub hash: String,
 }
 
 /// A `[rare_event]` directory's summary.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, JsonSchema)]
 pub struct RareEventSummary {
-    pub schema: &'static str,
     pub experiment: ExperimentRef,
     pub status: Status,
     /// Of a set of shards: the shards `K/N` not among them.
@@ -52,7 +48,7 @@ pub struct RareEventSummary {
 }
 
 /// One cell's estimate (every number null while the cell runs).
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, JsonSchema)]
 pub struct RareEventCell {
     pub cell: u64,
     pub controller: String,
@@ -79,7 +75,7 @@ pub struct RareEventCell {
 }
 
 /// One level of one cell.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, JsonSchema)]
 pub struct RareEventLevel {
     pub cell: u64,
     pub controller: String,
@@ -106,9 +102,8 @@ pub struct RareEventLevel {
 }
 
 /// A `[worst_case]` directory's summary.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, JsonSchema)]
 pub struct WorstCaseSummary {
-    pub schema: &'static str,
     pub experiment: ExperimentRef,
     pub status: Status,
     pub missing_shards: Vec<String>,
@@ -126,7 +121,7 @@ pub struct WorstCaseSummary {
 }
 
 /// One cell's worst point (every number null while the cell runs).
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, JsonSchema)]
 pub struct WorstCaseCell {
     pub cell: u64,
     pub controller: String,
@@ -146,12 +141,14 @@ pub struct WorstCaseCell {
     pub best_run_id: Option<u64>,
     /// The worst point in the searched box, axis → value.
     pub worst_point: Map<String, Value>,
+    /// The command that re-simulates the worst run and draws it.
+    pub replay: Option<String>,
     /// The best margin after each batch.
     pub history: Vec<BestSoFar>,
 }
 
 /// The best margin after some runs.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, JsonSchema)]
 pub struct BestSoFar {
     pub runs: u64,
     pub best_g_m: Option<f64>,
@@ -244,7 +241,6 @@ pub fn rare_event(state: &RareEventState) -> RareEventSummary {
         cells.push(cell);
     }
     RareEventSummary {
-        schema: RARE_EVENT_SCHEMA,
         experiment: ExperimentRef {
             name: state.experiment_name.clone(),
             hash: state.experiment_hash.clone(),
@@ -290,8 +286,9 @@ fn level_row(
     }
 }
 
-/// The typed summary of a worst-case state (one directory, or shards read as one).
-pub fn worst_case(state: &WorstCaseState) -> WorstCaseSummary {
+/// The typed summary of a worst-case state (one directory, or shards read as one, each cell
+/// in its shard's directory; `dir` where a cell names none).
+pub fn worst_case(state: &WorstCaseState, dir: &std::path::Path) -> WorstCaseSummary {
     let cells = state
         .cells
         .iter()
@@ -320,6 +317,13 @@ pub fn worst_case(state: &WorstCaseState) -> WorstCaseSummary {
                 restarts: s.map(|s| s.restarts),
                 best_run_id: r.map(|r| r.best_run_id),
                 worst_point: labels_to_object(&worst),
+                replay: r.map(|r| {
+                    let id = r.best_run_id;
+                    format!(
+                        "skidlab replay {} {id} --plots worst-{id}",
+                        crate::text::shell_path(c.dir.as_deref().unwrap_or(dir))
+                    )
+                }),
                 history: s
                     .map(|s| {
                         s.history
@@ -335,7 +339,6 @@ pub fn worst_case(state: &WorstCaseState) -> WorstCaseSummary {
         })
         .collect();
     WorstCaseSummary {
-        schema: WORST_CASE_SCHEMA,
         experiment: ExperimentRef {
             name: state.experiment_name.clone(),
             hash: state.experiment_hash.clone(),

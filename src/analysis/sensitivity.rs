@@ -8,12 +8,15 @@
 //! left out of that metric's indices, and the rows used are reported. The failure indicator
 //! (0 or 1) uses every row.
 
+use super::group::Key;
+use super::records::Point;
 use super::render::{Align, Table};
 use super::sobol_indices::SaltelliOutputs;
 use crate::experiment::Plan;
 use crate::store::dataset::{self, Cell};
 use crate::store::sweep_set::{SweepSet, SweepSetError};
 use rayon::prelude::*;
+use schemars::JsonSchema;
 use serde::Serialize;
 use std::collections::BTreeMap;
 
@@ -21,31 +24,39 @@ use std::collections::BTreeMap;
 pub const METRICS: [&str; 3] = ["rms_error_m", "max_error_m", "failed"];
 
 /// One factor's indices in one cell.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, JsonSchema)]
 pub struct FactorIndices {
     pub factor: String,
     /// First-order index S_i (Saltelli 2010).
+    #[schemars(with = "Option<f64>")]
     pub first: f64,
+    #[schemars(with = "Option<f64>")]
     pub first_lo: f64,
+    #[schemars(with = "Option<f64>")]
     pub first_hi: f64,
     /// Total-order index S_Ti (Jansen 1999).
+    #[schemars(with = "Option<f64>")]
     pub total: f64,
+    #[schemars(with = "Option<f64>")]
     pub total_lo: f64,
+    #[schemars(with = "Option<f64>")]
     pub total_hi: f64,
 }
 
 /// The indices of one metric for one controller at one grid point.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, JsonSchema)]
 pub struct CellIndices {
     pub controller: String,
-    /// The grid point's axis values (column, value as text).
-    pub grid: Vec<(String, String)>,
+    /// The grid point: each grid column's value.
+    pub grid: Point,
     pub grid_index: u64,
     pub metric: &'static str,
     /// Base rows used (of `base_samples`).
     pub base_rows: u64,
     /// Mean and variance of the output over A and B.
+    #[schemars(with = "Option<f64>")]
     pub mean: f64,
+    #[schemars(with = "Option<f64>")]
     pub variance: f64,
     pub factors: Vec<FactorIndices>,
 }
@@ -149,6 +160,7 @@ pub fn sensitivity(
         .sensitivity()
         .ok_or(SensitivityError::NotADesign)?;
     let cells = read_cells(set, plan)?;
+    let columns = factor_columns(plan);
     let mut out = vec![];
     for ((controller, g), m) in &cells {
         let grid = grid_labels(plan, *g);
@@ -163,7 +175,7 @@ pub fn sensitivity(
                 f_ab: m[2..].iter().map(pick).collect(),
             };
             out.push(cell_indices(
-                s,
+                &columns,
                 controller,
                 *g,
                 grid.clone(),
@@ -178,8 +190,25 @@ pub fn sensitivity(
     Ok(out)
 }
 
-/// Grid point `g`'s axis values (column, value as text).
-fn grid_labels(plan: &Plan, g: u64) -> Vec<(String, String)> {
+/// The Saltelli factors of `plan` named as the rows name them: each random axis by its
+/// column (`gains_dfl_kp_0`, where the design and `sa_matrix` say `gains.dfl.kp.0`), then
+/// `noise`.
+pub fn factor_columns(plan: &Plan) -> Vec<String> {
+    let Some(s) = plan.layout.sensitivity() else {
+        return vec![];
+    };
+    s.factors
+        .iter()
+        .enumerate()
+        .map(|(i, f)| match plan.random.get(i) {
+            Some(r) if i < s.axes => crate::columns::of_axis(r.axis).to_string(),
+            _ => f.clone(),
+        })
+        .collect()
+}
+
+/// Grid point `g`'s axis values, by column.
+fn grid_labels(plan: &Plan, g: u64) -> Point {
     let spec = plan.run_spec(g * plan.replicates * plan.controllers.len() as u64);
     plan.grid
         .iter()
@@ -187,9 +216,13 @@ fn grid_labels(plan: &Plan, g: u64) -> Vec<(String, String)> {
             spec.axis_values
                 .iter()
                 .find(|(a, _)| *a == ax.axis)
-                .map(|(a, v)| (a.key().to_string(), v.to_string()))
+                .map(|(a, v)| {
+                    let v = v.to_string();
+                    (crate::columns::of_axis(*a).to_string(), Key::from_label(&v))
+                })
         })
-        .collect()
+        .collect::<Vec<_>>()
+        .into()
 }
 
 /// The plan's controller order, then grid points (the metrics stay in METRICS order).
@@ -202,10 +235,11 @@ fn sort_cells<T>(plan: &Plan, cells: &mut [T], key: impl Fn(&T) -> (&str, u64)) 
 
 /// One metric's given-data first-order indices (see [`super::binned_indices`]) for one
 /// controller at one grid point.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, JsonSchema)]
 pub struct GivenDataCell {
     pub controller: String,
-    pub grid: Vec<(String, String)>,
+    /// The grid point: each grid column's value.
+    pub grid: Point,
     pub grid_index: u64,
     pub metric: &'static str,
     /// Rows used (those whose metric is finite).
@@ -213,17 +247,21 @@ pub struct GivenDataCell {
     /// Equal-frequency bins (SALib's rule for this many rows).
     pub bins: usize,
     /// What an input without effect reads on average, (bins − 1)/(rows − 1).
+    #[schemars(with = "Option<f64>")]
     pub null_level: f64,
     /// Per random axis: (factor, Ŝ, interval low, interval high).
     pub factors: Vec<GivenDataFactor>,
 }
 
 /// One random axis's given-data first-order index.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, JsonSchema)]
 pub struct GivenDataFactor {
     pub factor: String,
+    #[schemars(with = "Option<f64>")]
     pub first: f64,
+    #[schemars(with = "Option<f64>")]
     pub first_lo: f64,
+    #[schemars(with = "Option<f64>")]
     pub first_hi: f64,
 }
 
@@ -349,23 +387,12 @@ fn read_rows(set: &SweepSet, factors: &[&str]) -> Result<Rows, SensitivityError>
 pub fn given_data_table(cells: &[GivenDataCell], confidence: f64) -> Table {
     let grid_cols: Vec<String> = cells
         .first()
-        .map(|c| c.grid.iter().map(|(k, _)| k.clone()).collect())
+        .map(|c| c.grid.0.iter().map(|(k, _)| k.clone()).collect())
         .unwrap_or_default();
     let mut headers: Vec<String> = vec!["controller".into()];
     headers.extend(grid_cols.iter().cloned());
     let ci = format!("S1 {}% CI", crate::text::level_percent(confidence));
-    headers.extend(
-        [
-            "output",
-            "factor",
-            "S1",
-            &ci,
-            "no-effect level",
-            "rows",
-            "bins",
-        ]
-        .map(String::from),
-    );
+    headers.extend(["metric", "factor", "S1", &ci, "null level", "rows", "bins"].map(String::from));
     let mut align = vec![Align::Left];
     align.extend(grid_cols.iter().map(|_| Align::Right));
     align.extend([Align::Left, Align::Left]);
@@ -375,7 +402,7 @@ pub fn given_data_table(cells: &[GivenDataCell], confidence: f64) -> Table {
     for c in cells {
         for x in &c.factors {
             let mut row = vec![c.controller.clone()];
-            row.extend(c.grid.iter().map(|(_, v)| v.clone()));
+            row.extend(c.grid.0.iter().map(|(_, v)| v.to_string()));
             row.extend([
                 c.metric.to_string(),
                 x.factor.clone(),
@@ -410,10 +437,10 @@ fn three(v: f64) -> String {
 /// The indices and intervals of one cell's outputs.
 #[allow(clippy::too_many_arguments)]
 fn cell_indices(
-    s: &crate::experiment::saltelli::Saltelli,
+    factors: &[String],
     controller: &str,
     grid_index: u64,
-    grid: Vec<(String, String)>,
+    grid: Point,
     metric: &'static str,
     o: &SaltelliOutputs,
     opts: Options,
@@ -436,8 +463,7 @@ fn cell_indices(
         (None, None)
     };
     let nan = f64::NAN;
-    let factors = s
-        .factors
+    let factors = factors
         .iter()
         .enumerate()
         .map(|(i, f)| {
@@ -474,13 +500,13 @@ fn cell_indices(
 pub fn table(cells: &[CellIndices], confidence: f64) -> Table {
     let grid_cols: Vec<String> = cells
         .first()
-        .map(|c| c.grid.iter().map(|(k, _)| k.clone()).collect())
+        .map(|c| c.grid.0.iter().map(|(k, _)| k.clone()).collect())
         .unwrap_or_default();
     let pct = format!("{}%", crate::text::level_percent(confidence));
     let mut headers: Vec<String> = vec!["controller".into()];
     headers.extend(grid_cols.iter().cloned());
     for h in [
-        "output",
+        "metric",
         "factor",
         "S1",
         &format!("S1 {pct} CI"),
@@ -501,7 +527,7 @@ pub fn table(cells: &[CellIndices], confidence: f64) -> Table {
         let undefined = !(c.variance > 0.0);
         for x in &c.factors {
             let mut row = vec![c.controller.clone()];
-            row.extend(c.grid.iter().map(|(_, v)| v.clone()));
+            row.extend(c.grid.0.iter().map(|(_, v)| v.to_string()));
             let (s1, s1_ci, st, st_ci) = if undefined {
                 (
                     NO_VARIANCE.into(),

@@ -2,11 +2,11 @@
 //! the command that re-simulates it.
 
 use super::render::{Align, Table};
-use crate::exec::worst_case::{CellState, WorstCaseState};
+use crate::exec::worst_case::WorstCaseState;
 
 /// One row per cell: controller, grid values, method, the worst `g` with its verdict, the runs
 /// to the first failure, runs and restarts spent, the worst point's box values, and its run id.
-pub fn table(state: &WorstCaseState) -> Table {
+pub fn table(summary: &super::search_summary::WorstCaseSummary) -> Table {
     let headers = [
         "controller",
         "grid",
@@ -29,45 +29,32 @@ pub fn table(state: &WorstCaseState) -> Table {
     ]);
     align.extend([Align::Left, Align::Right]);
     let mut t = Table::new(&headers, &align);
-    for c in &state.cells {
-        t.push(row(c, &state.method));
+    let label = super::rare_event::point_label;
+    for c in &summary.cells {
+        let grid = label(&c.grid);
+        let (Some(method), Some(fails)) = (&c.method, c.fails) else {
+            let mut row = vec![c.controller.clone(), grid];
+            row.extend(std::iter::repeat_n("-".to_string(), 7));
+            row.push("running".into());
+            t.push(row);
+            continue;
+        };
+        let dash = || "-".to_string();
+        t.push(vec![
+            c.controller.clone(),
+            grid,
+            method.clone(),
+            c.best_g_m
+                .map_or("-inf (diverged)".into(), |g| format!("{g:.4}")),
+            if fails { "fails" } else { "no failure found" }.into(),
+            c.runs_to_failure.map_or_else(dash, |n| n.to_string()),
+            c.runs.map_or_else(dash, |n| n.to_string()),
+            c.restarts.map_or_else(dash, |n| n.to_string()),
+            label(&c.worst_point),
+            c.best_run_id.map_or_else(dash, |n| n.to_string()),
+        ]);
     }
     t
-}
-
-fn row(c: &CellState, method: &crate::exec::worst_case::WorstCaseMethod) -> Vec<String> {
-    let grid = if c.grid.is_empty() {
-        "-".to_string()
-    } else {
-        c.grid.join(", ")
-    };
-    let Some(r) = &c.result else {
-        let mut row = vec![c.controller.clone(), grid];
-        row.extend(std::iter::repeat_n("-".to_string(), 7));
-        row.push("running".into());
-        return row;
-    };
-    let verdict = if r.search.best_g <= 0.0 {
-        "fails"
-    } else {
-        "no failure found"
-    };
-    // Only the searched parameters: the grid's are in their own column.
-    let point = r.box_values(method);
-    vec![
-        c.controller.clone(),
-        grid,
-        r.search.method.name().into(),
-        metres(r.search.best_g),
-        verdict.into(),
-        r.search
-            .runs_to_failure
-            .map_or("-".into(), |n| n.to_string()),
-        r.search.runs.to_string(),
-        r.search.restarts.to_string(),
-        point.join(", "),
-        r.best_run_id.to_string(),
-    ]
 }
 
 /// Per cell, the best `g` after each batch: (runs spent, best g) rows for a figure or a CSV.
@@ -88,15 +75,6 @@ pub fn history_table(state: &WorstCaseState) -> Table {
         }
     }
     t
-}
-
-/// A margin for the table: four decimals (0.1 mm), `-inf` for a state that became non-finite.
-fn metres(g: f64) -> String {
-    if g == f64::NEG_INFINITY {
-        "-inf (diverged)".into()
-    } else {
-        format!("{g:.4}")
-    }
 }
 
 /// The best-so-far figure of all cells.

@@ -95,8 +95,8 @@ pub struct SensitivityArgs {
     /// Confidence of the bootstrap intervals.
     #[arg(long, default_value_t = 0.95)]
     pub confidence: f64,
-    /// Output format: table, markdown, csv or json.
-    #[arg(long, value_parser = formats(&["table", "markdown", "csv", "json"]), default_value = "table")]
+    /// Output format: table, markdown, csv, json or parquet (needs --out).
+    #[arg(long, value_parser = formats(&["table", "markdown", "csv", "json", "parquet"]), default_value = "table")]
     pub format: FormatArg,
     /// Write the table to FILE instead of standard output (`-`: standard output).
     #[arg(short, long, value_name = "FILE")]
@@ -121,8 +121,8 @@ pub struct CompareArgs {
     /// sweeps share.
     #[arg(long, value_delimiter = ',')]
     pub by: Vec<String>,
-    /// Output format: table, markdown, csv or json.
-    #[arg(long, value_parser = formats(&["table", "markdown", "csv", "json"]), default_value = "table")]
+    /// Output format: table, markdown, csv, json or parquet (needs --out).
+    #[arg(long, value_parser = formats(&["table", "markdown", "csv", "json", "parquet"]), default_value = "table")]
     pub format: FormatArg,
     /// Write the table to FILE instead of standard output (`-`: standard output).
     #[arg(short, long, value_name = "FILE")]
@@ -515,8 +515,8 @@ pub struct PaperArgs {
     /// Seed of the measurement-noise streams (the same seed for every scenario).
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Output format: table, markdown, csv or json.
-    #[arg(long, value_parser = formats(&["table", "markdown", "csv", "json"]), default_value = "table")]
+    /// Output format: table, markdown, csv, json or parquet (needs --out).
+    #[arg(long, value_parser = formats(&["table", "markdown", "csv", "json", "parquet"]), default_value = "table")]
     pub format: FormatArg,
     /// The same as --format markdown.
     #[arg(long)]

@@ -8,6 +8,7 @@
 pub mod args;
 mod commands;
 mod common;
+mod export;
 mod interrupt;
 mod progress;
 

@@ -16,6 +16,7 @@ use crate::store::integrity::Verify;
 use crate::store::manifest::Manifest;
 use crate::store::sweep_set::SweepSet;
 use crate::store::Status;
+use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
@@ -46,7 +47,7 @@ pub struct AdaptiveState {
 }
 
 /// One round in [`AdaptiveState`].
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct RoundSummary {
     pub round: u64,
     /// Cells given runs.
@@ -322,7 +323,7 @@ pub fn write_state(
 /// Where an adaptive sweep stands, worked out from the verified rows on disk (not from
 /// `_adaptive.json`, which a kill between rounds leaves behind): what `check` reports and
 /// what marks `summarize`'s and `report`'s tables provisional.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, JsonSchema)]
 pub struct Progress {
     /// Rounds whose every run is present in verified parts.
     pub rounds_complete: u64,
@@ -338,7 +339,7 @@ pub struct Progress {
 }
 
 /// The round an unfinished adaptive sweep runs next.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, JsonSchema)]
 pub struct NextRound {
     pub round: u64,
     /// Cells given runs in it.

@@ -13,6 +13,7 @@ use super::search::{self, Algorithm, Cell, Job, Kind, Place};
 use crate::experiment::{Plan, RunSpec};
 use crate::rare::{WorstCase, WorstCaseResult, WorstCaseSettings};
 use crate::seeds;
+use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 use std::sync::atomic::AtomicBool;
@@ -41,7 +42,7 @@ pub const KIND: Kind = Kind {
 };
 
 /// One side of the box.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct BoxAxis {
     pub axis: String,
     /// The distribution as the file gave it, e.g. `uniform [-0.2, 0.2]`.

@@ -4,12 +4,13 @@
 use crate::store::integrity::Verify;
 use crate::store::sweep_set::{Completeness, SweepSet, SweepSetError};
 use crate::store::Status;
+use schemars::JsonSchema;
 use serde::Serialize;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 /// What `check` found.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, JsonSchema)]
 pub struct CheckReport {
     pub experiment: Experiment,
     pub schema_version: u32,
@@ -49,7 +50,7 @@ pub struct CheckReport {
 }
 
 /// The experiment a sweep belongs to.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, JsonSchema)]
 pub struct Experiment {
     pub name: String,
     pub hash: String,
@@ -57,14 +58,14 @@ pub struct Experiment {
 }
 
 /// A part that failed verification, and why.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, JsonSchema)]
 pub struct BadPart {
     pub file: String,
     pub problem: String,
 }
 
 /// A part holding runs that a kept part holds too.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, JsonSchema)]
 pub struct OverlappingPart {
     pub file: String,
     /// The kept part it overlaps.
@@ -72,7 +73,7 @@ pub struct OverlappingPart {
 }
 
 /// One shard's state: what its manifest says and whether a writer holds it now.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, JsonSchema)]
 pub struct ShardState {
     pub index: u64,
     pub count: u64,
@@ -272,6 +273,40 @@ impl CheckReport {
         }
         for p in &self.problems {
             let _ = writeln!(s, "  {p}");
+        }
+        s
+    }
+}
+
+impl super::output::Output for CheckReport {
+    const SCHEMA: &'static str = "skidlab.check/1";
+
+    fn to_text(&self, _markdown: bool) -> String {
+        CheckReport::to_text(self)
+    }
+}
+
+impl super::output::Output for crate::exec::search::SearchCheck {
+    const SCHEMA: &'static str = "skidlab.check.search/1";
+
+    fn to_text(&self, _markdown: bool) -> String {
+        let mut s = format!(
+            "{} run of \"{}\" ({}): {} parts, {} runs; {} of {} cells final\n",
+            self.kind,
+            self.experiment_name,
+            crate::exec::search::status_text(self.status, &self.missing_shards),
+            self.parts,
+            self.runs,
+            self.cells_done,
+            self.cells
+        );
+        for b in &self.bad_parts {
+            let _ = writeln!(s, "corrupt: {}: {}", b.file, b.problem);
+        }
+        if self.complete {
+            s.push_str(
+                "complete: every part matches its recorded SHA-256 and every cell has its result\n",
+            );
         }
         s
     }

@@ -4,7 +4,9 @@
 //! once, in the type.
 
 pub mod check;
+pub mod compare;
 pub mod figures;
+pub mod output;
 pub mod report;
 pub mod sensitivity;
 pub mod summarize;

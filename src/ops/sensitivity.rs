@@ -1,19 +1,26 @@
 //! `sensitivity`: Sobol' indices of a `[sensitivity]` sweep (see
 //! [`crate::analysis::sensitivity`]), with what the estimate rests on.
 
+use super::output::Output;
+use crate::analysis::records::{f64_cell, Kind, Point, Records};
 use crate::analysis::sensitivity::{self, CellIndices, Options, SensitivityError};
 use crate::experiment::Plan;
+use crate::store::dataset::Cell;
 use crate::store::sweep_set::SweepSet;
+use schemars::JsonSchema;
 use serde::Serialize;
 
 /// What `sensitivity` found.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, JsonSchema)]
 pub struct SensitivityReport {
     pub experiment: String,
     /// N, the Saltelli design's base rows.
     pub base_samples: u64,
-    /// The factors, in the design's order.
+    /// The factors, in the design's order, named as the rows' columns (`noise`: the
+    /// measurement noise).
     pub factors: Vec<String>,
+    /// Each factor's `AB` matrix as the rows' `sa_matrix` names it (`AB:<axis key>`).
+    pub factor_matrices: Vec<String>,
     /// Whether the measurement noise is a factor (its seed, grouped).
     pub noise_factor: bool,
     pub resamples: usize,
@@ -51,7 +58,8 @@ pub fn sensitivity(
     Ok(SensitivityReport {
         experiment: plan.name.clone(),
         base_samples: s.base_samples,
-        factors: s.factors.clone(),
+        factors: sensitivity::factor_columns(&plan),
+        factor_matrices: s.factors.iter().map(|f| format!("AB:{f}")).collect(),
         noise_factor: s.noise,
         resamples: opts.resamples,
         confidence: opts.confidence,
@@ -62,7 +70,7 @@ pub fn sensitivity(
 }
 
 /// What `sensitivity --given-data` found.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, JsonSchema)]
 pub struct GivenDataReport {
     pub experiment: String,
     /// The random axes, in the experiment's order.
@@ -109,4 +117,143 @@ fn plan_of(set: &SweepSet, reg: &crate::registry::Registry) -> Result<Plan, Sens
             source,
         }
     })
+}
+
+impl Output for SensitivityReport {
+    const SCHEMA: &'static str = "skidlab.sensitivity/1";
+
+    fn to_text(&self, markdown: bool) -> String {
+        let t = sensitivity::table(&self.cells, self.confidence);
+        if markdown {
+            return t.to_markdown();
+        }
+        format!(
+            "Sobol' indices of \"{}\": {} base rows × ({} factors + 2) runs per cell; S1 Saltelli 2010, ST Jansen 1999, {} % bootstrap intervals over {} resamples of the base rows\n{}",
+            self.experiment,
+            self.base_samples,
+            self.factors.len(),
+            crate::text::level_percent(self.confidence),
+            self.resamples,
+            t.to_aligned()
+        )
+    }
+
+    /// A row per controller, grid point, metric and factor.
+    fn records(&self) -> Option<Records> {
+        let rest = [
+            ("grid_index", Kind::U64),
+            ("metric", Kind::Str),
+            ("factor", Kind::Str),
+            ("first", Kind::F64),
+            ("first_lo", Kind::F64),
+            ("first_hi", Kind::F64),
+            ("total", Kind::F64),
+            ("total_lo", Kind::F64),
+            ("total_hi", Kind::F64),
+            ("base_rows", Kind::U64),
+            ("mean", Kind::F64),
+            ("variance", Kind::F64),
+        ];
+        let points: Vec<Point> = self
+            .cells
+            .iter()
+            .map(|c| with_controller(&c.controller, &c.grid))
+            .collect();
+        let mut r = Records::with_point_columns(points.iter(), &rest);
+        let axes = r.columns.len() - rest.len();
+        for (c, p) in self.cells.iter().zip(&points) {
+            for f in &c.factors {
+                r.push_point(
+                    axes,
+                    p,
+                    vec![
+                        Cell::U64(c.grid_index),
+                        Cell::Str(c.metric.into()),
+                        Cell::Str(f.factor.clone()),
+                        f64_cell(f.first),
+                        f64_cell(f.first_lo),
+                        f64_cell(f.first_hi),
+                        f64_cell(f.total),
+                        f64_cell(f.total_lo),
+                        f64_cell(f.total_hi),
+                        Cell::U64(c.base_rows),
+                        f64_cell(c.mean),
+                        f64_cell(c.variance),
+                    ],
+                );
+            }
+        }
+        Some(r)
+    }
+}
+
+impl Output for GivenDataReport {
+    const SCHEMA: &'static str = "skidlab.sensitivity.given_data/1";
+
+    fn to_text(&self, markdown: bool) -> String {
+        let t = sensitivity::given_data_table(&self.cells, self.confidence);
+        if markdown {
+            return t.to_markdown();
+        }
+        format!(
+            "First-order indices of \"{}\" from its rows as they are ({} design; no Saltelli matrices): equal-frequency bins of each random axis (SALib delta's S1), {} % bootstrap intervals (± z·sd over {} resamples of the rows, as SALib's S1_conf). An axis without effect reads about the null level (bins − 1)/(rows − 1); the noise and any interaction are in the remainder. Total-order indices need a [sensitivity] design.\n{}",
+            self.experiment,
+            self.design,
+            crate::text::level_percent(self.confidence),
+            self.resamples,
+            t.to_aligned()
+        )
+    }
+
+    /// A row per controller, grid point, metric and factor.
+    fn records(&self) -> Option<Records> {
+        let rest = [
+            ("grid_index", Kind::U64),
+            ("metric", Kind::Str),
+            ("factor", Kind::Str),
+            ("first", Kind::F64),
+            ("first_lo", Kind::F64),
+            ("first_hi", Kind::F64),
+            ("null_level", Kind::F64),
+            ("rows", Kind::U64),
+            ("bins", Kind::U64),
+        ];
+        let points: Vec<Point> = self
+            .cells
+            .iter()
+            .map(|c| with_controller(&c.controller, &c.grid))
+            .collect();
+        let mut r = Records::with_point_columns(points.iter(), &rest);
+        let axes = r.columns.len() - rest.len();
+        for (c, p) in self.cells.iter().zip(&points) {
+            for f in &c.factors {
+                r.push_point(
+                    axes,
+                    p,
+                    vec![
+                        Cell::U64(c.grid_index),
+                        Cell::Str(c.metric.into()),
+                        Cell::Str(f.factor.clone()),
+                        f64_cell(f.first),
+                        f64_cell(f.first_lo),
+                        f64_cell(f.first_hi),
+                        f64_cell(c.null_level),
+                        Cell::U64(c.rows),
+                        Cell::U64(c.bins as u64),
+                    ],
+                );
+            }
+        }
+        Some(r)
+    }
+}
+
+/// A cell's controller and grid point as one point (the first columns of a machine table).
+fn with_controller(controller: &str, grid: &Point) -> Point {
+    let mut p = vec![(
+        "controller".to_string(),
+        crate::analysis::group::Key::Str(controller.into()),
+    )];
+    p.extend(grid.0.iter().cloned());
+    Point(p)
 }

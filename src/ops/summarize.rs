@@ -2,23 +2,27 @@
 //! table, and an adaptive sweep's cells and brackets; one typed result that renders as text
 //! (aligned, Markdown, CSV), JSON (its fields, keys sorted) or Parquet (the long table).
 
+use super::output::Output;
 use super::view::Resolved;
 use super::{plan_of, OpError};
 use crate::analysis::group::{Boundary, Summary};
+use crate::analysis::records::Records;
 use crate::analysis::render::{Table, TextFormat};
 use crate::analysis::report;
+use crate::analysis::search_summary::{RareEventSummary, WorstCaseSummary};
 use crate::registry::Registry;
 use crate::store::sweep_set::SweepSet;
 use crate::store::Status;
+use schemars::JsonSchema;
 use serde::Serialize;
 
 /// What `summarize` found.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, JsonSchema)]
 pub struct SummarizeReport {
     pub experiment: ExperimentId,
     pub by: Vec<String>,
-    /// The long table (one object per group and statistic set).
-    pub groups: serde_json::Value,
+    /// One object per group: the `by` columns' values, then its statistics.
+    pub groups: Vec<report::SummaryGroup>,
     /// `--boundary`'s table (null without one).
     pub boundary: Option<BoundaryReport>,
     /// Which interval `failure_rate_lo`/`_hi` are: "wilson" (95 %, fixed n) or, for an
@@ -32,14 +36,14 @@ pub struct SummarizeReport {
 }
 
 /// The experiment a result belongs to.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, JsonSchema)]
 pub struct ExperimentId {
     pub name: String,
     pub hash: String,
 }
 
 /// Each controller's boundary along one axis, per condition.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, JsonSchema)]
 pub struct BoundaryReport {
     pub axis: String,
     pub threshold: f64,
@@ -54,7 +58,7 @@ pub struct BoundaryReport {
 }
 
 /// An adaptive sweep's state, cells and (for a boundary search) brackets.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, JsonSchema)]
 pub struct AdaptiveSummary {
     /// "complete" or "running".
     pub status: Status,
@@ -104,7 +108,7 @@ pub fn summarize(set: &SweepSet, r: &Resolved, reg: &Registry) -> Result<Summari
             hash: m.experiment_hash.clone(),
         },
         by: r.by.clone(),
-        groups: report::long_table(&summary).to_json(),
+        groups: report::groups(&summary),
         boundary,
         failure_rate_interval: if summary.anytime.is_some() {
             "anytime"
@@ -255,5 +259,139 @@ impl AdaptiveSummary {
             }
         }
         text
+    }
+}
+
+impl Output for SummarizeReport {
+    const SCHEMA: &'static str = "skidlab.summarize/2";
+
+    fn to_text(&self, markdown: bool) -> String {
+        SummarizeReport::to_text(
+            self,
+            if markdown {
+                TextFormat::Markdown
+            } else {
+                TextFormat::Aligned
+            },
+        )
+    }
+
+    /// The long table: one row per group, full precision (the boundary and adaptive tables
+    /// are in the JSON).
+    fn records(&self) -> Option<Records> {
+        use crate::analysis::records::{f64_cell, Kind};
+        use crate::store::dataset::Cell;
+        let kinds: Vec<(&str, Kind)> = report::STAT_COLUMNS
+            .iter()
+            .map(|&c| {
+                let integer = matches!(c, "runs" | "failures" | "successes");
+                (c, if integer { Kind::U64 } else { Kind::F64 })
+            })
+            .collect();
+        let mut r = Records::with_point_columns(self.groups.iter().map(|g| &g.key), &kinds);
+        let axes = r.columns.len() - kinds.len();
+        for g in &self.groups {
+            let f = f64_cell;
+            r.push_point(
+                axes,
+                &g.key,
+                vec![
+                    Cell::U64(g.runs),
+                    Cell::U64(g.failures),
+                    f(g.failure_rate),
+                    f(g.failure_rate_lo),
+                    f(g.failure_rate_hi),
+                    f(g.rms_mean_m),
+                    f(g.rms_mean_lo_m),
+                    f(g.rms_mean_hi_m),
+                    f(g.rms_median_m),
+                    f(g.rms_p25_m),
+                    f(g.rms_p75_m),
+                    f(g.rms_p95_m),
+                    f(g.max_error_max_m),
+                    f(g.peak_torque_mean_nm),
+                    f(g.mean_abs_torque_mean_nm),
+                    f(g.saturated_fraction_mean),
+                    Cell::U64(g.successes),
+                ],
+            );
+        }
+        Some(r)
+    }
+}
+
+impl Output for RareEventSummary {
+    const SCHEMA: &'static str = "skidlab.summarize.rare_event/1";
+
+    fn to_text(&self, markdown: bool) -> String {
+        use crate::analysis::rare_event::{levels_table, table};
+        let (t, l) = (table(self), levels_table(&self.levels));
+        if markdown {
+            return format!("{}\n{}", t.to_markdown(), l.to_markdown());
+        }
+        let s = &self.settings;
+        format!(
+            "subset simulation of \"{}\": N = {} per level, p0 = {}, ρ = {}, {} runs in {:.1} s ({})\nδ: Au & Beck's coefficient of variation from the chains' correlation; interval p̂·exp(±1.96δ)\n{}\nlevels:\n{}",
+            self.experiment.name,
+            s.samples_per_level,
+            s.level_probability,
+            s.correlation,
+            self.runs,
+            self.wall_s,
+            crate::exec::search::status_text(self.status, &self.missing_shards),
+            t.to_aligned(),
+            l.to_aligned()
+        )
+    }
+
+    /// One row per cell.
+    fn records(&self) -> Option<Records> {
+        Some(self.cell_records())
+    }
+}
+
+impl Output for WorstCaseSummary {
+    const SCHEMA: &'static str = "skidlab.summarize.worst_case/1";
+
+    fn to_text(&self, markdown: bool) -> String {
+        let t = crate::analysis::worst_case::table(self);
+        if markdown {
+            return t.to_markdown();
+        }
+        let replays: Vec<String> = self
+            .cells
+            .iter()
+            .filter_map(|c| {
+                let grid = crate::analysis::rare_event::point_label(&c.grid);
+                let at = if c.grid.is_empty() {
+                    String::new()
+                } else {
+                    format!(" at {grid}")
+                };
+                Some(format!("{}   # {}{at}", c.replay.as_ref()?, c.controller))
+            })
+            .collect();
+        format!(
+            "worst-case search of \"{}\" by {}: {} runs per cell over {}; noise seed {}; {} runs in {:.1} s ({})\ng: the margin e_fail − max error after t_skip, m (≤ 0: the run fails)\n{}\nreplay the worst runs:\n{}\n",
+            self.experiment.name,
+            self.settings.method.name(),
+            self.settings.budget_runs,
+            self.bounds
+                .iter()
+                .map(|b| format!("{} {}", b.axis, b.bounds))
+                .collect::<Vec<_>>()
+                .join(", "),
+            self.noise_seed,
+            self.runs,
+            self.wall_s,
+            crate::exec::search::status_text(self.status, &self.missing_shards),
+            t.to_aligned(),
+            replays.join("\n")
+        )
+    }
+
+    /// One row per cell.
+    fn records(&self) -> Option<Records> {
+        Some(self.cell_records())
     }
 }

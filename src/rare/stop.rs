@@ -1,10 +1,11 @@
 //! Why a search stopped, as a fixed set of reasons (argmin's `TerminationReason`): what a
 //! reader branches on, serialised in snake case (`"max_levels"`), never prose.
 
+use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
 /// Why a subset simulation or a worst-case search stopped.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "snake_case", try_from = "String")]
 pub enum StopReason {
     /// Subset simulation: a level held at least N_c samples with `g ≤ 0`; the estimate is

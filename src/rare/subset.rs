@@ -34,11 +34,12 @@ use super::stop::StopReason;
 use crate::seeds::run_seed;
 use crate::sim::noise::stream_normals;
 use crate::ParamError;
+use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 
 /// The algorithm's parameters (`[rare_event]` in an experiment file).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SubsetSettings {
     /// p₀: the conditional probability of each intermediate level. Default 0.1; in (0, 0.5].

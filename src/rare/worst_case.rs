@@ -26,11 +26,12 @@ use crate::seeds::{self, run_seed, splitmix64};
 use crate::text::Num;
 use crate::ParamError;
 use rand::RngExt;
+use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 
 /// How to search.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "lowercase")]
 pub enum SearchMethod {
     /// CMA-ES with reflection at the box's faces and IPOP restarts.
@@ -49,7 +50,7 @@ impl SearchMethod {
 }
 
 /// The search's parameters (`[worst_case]` in an experiment file).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct WorstCaseSettings {
     /// Default CMA-ES.
     pub method: SearchMethod,

@@ -1,9 +1,10 @@
 //! Where a writer of a directory stands, as the manifests and state files record it.
 
+use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
 /// A shard's, search's or adaptive sweep's status on disk, serialised in lowercase.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "lowercase")]
 pub enum Status {
     /// Being written, or stopped by a crash (a writer that holds the lock is still at it).

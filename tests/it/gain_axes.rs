@@ -329,8 +329,13 @@ base_samples = 16
         .unwrap();
     assert!(o.status.success(), "{}", crate::common::text(&o));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
-    let text = v.to_string();
-    assert!(text.contains("\"gains.lyapunov.k1\""), "{text}");
+    // Named as the rows name the factor, with its AB matrix as `sa_matrix` names it.
+    assert_eq!(
+        v["factors"],
+        serde_json::json!(["mass_error", "gains_lyapunov_k1", "noise"]),
+        "{v}"
+    );
+    assert_eq!(v["factor_matrices"][1], "AB:gains.lyapunov.k1", "{v}");
     // The k1 draws are in their column, inside the axis's range, and differ per base row.
     let (names, rows) = read_rows(&[out]).unwrap();
     let k = names.iter().position(|n| n == "gains_lyapunov_k1").unwrap();

@@ -528,8 +528,8 @@ fn compare_pairs_runs_by_seed_and_finds_no_difference_in_a_rerun() {
     for cell in cells(&a, &c) {
         let label = format!(
             "{}, delay_s = {}",
-            cell["cell"][0][1].as_str().unwrap(),
-            cell["cell"][1][1].as_str().unwrap()
+            cell["cell"]["controller"].as_str().unwrap(),
+            cell["cell"]["delay_s"].as_f64().unwrap()
         );
         assert!(svg.contains(&label), "{label}");
     }
@@ -598,23 +598,18 @@ fn compare_orders_cells_as_summarize_does() {
         serde_json::from_slice(&o.stdout).unwrap()
     };
     let cells = json(&["compare", "--format", "json"]);
-    let order: Vec<String> = cells["cells"]
+    let order: Vec<&serde_json::Value> = cells["cells"]
         .as_array()
         .unwrap()
         .iter()
-        .map(|c| c["cell"].to_string())
+        .map(|c| &c["cell"])
         .collect();
-    let noise: Vec<&str> = order
+    let noise: Vec<f64> = order
         .iter()
-        .filter(|c| c.contains("lyapunov"))
-        .map(|c| {
-            ["0.5", "10", "2"]
-                .into_iter()
-                .find(|v| c.contains(&format!("\"{v}\"")))
-                .unwrap_or_else(|| panic!("{c}"))
-        })
+        .filter(|c| c["controller"] == "lyapunov")
+        .map(|c| c["noise_scale"].as_f64().unwrap_or_else(|| panic!("{c}")))
         .collect();
-    assert_eq!(noise, ["0.5", "2", "10"], "{order:?}");
+    assert_eq!(noise, [0.5, 2.0, 10.0], "{order:?}");
     assert_eq!(
         json(&["compare", "--format", "json"]),
         cells,

@@ -32,10 +32,11 @@ impl CompareForest {
     /// A row's label: its cell's values (`lyapunov, delay_s = 0.01`).
     fn label(r: &CompareRow) -> String {
         r.cell
+            .0
             .iter()
             .map(|(k, v)| {
                 if k == "controller" {
-                    v.clone()
+                    v.to_string()
                 } else {
                     format!("{k} = {v}")
                 }
@@ -77,9 +78,8 @@ impl CompareForest {
             .iter()
             .map(|r| {
                 r.cell
-                    .iter()
-                    .find(|(k, _)| k == "controller")
-                    .map_or_else(String::new, |(_, v)| v.clone())
+                    .get("controller")
+                    .map_or_else(String::new, |v| v.to_string())
             })
             .collect()
     }
@@ -186,13 +186,15 @@ impl Figure for CompareForest {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::analysis::group::Key;
+    use crate::analysis::records::Point;
 
     fn row(law: &str, delay: &str, method: &'static str, d: f64) -> CompareRow {
         CompareRow {
-            cell: vec![
-                ("controller".into(), law.into()),
-                ("delay_s".into(), delay.into()),
-            ],
+            cell: Point(vec![
+                ("controller".into(), Key::Str(law.into())),
+                ("delay_s".into(), Key::Str(delay.into())),
+            ]),
             method,
             runs_a: 20,
             runs_b: 20,

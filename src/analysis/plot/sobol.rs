@@ -46,6 +46,7 @@ impl SobolBars {
                     .collect();
                 let point = these[0]
                     .grid
+                    .0
                     .iter()
                     .map(|(k, v)| format!("{k} = {v}"))
                     .collect::<Vec<_>>()
@@ -224,7 +225,7 @@ mod tests {
         };
         CellIndices {
             controller: law.into(),
-            grid: vec![],
+            grid: crate::analysis::records::Point::default(),
             grid_index: 0,
             metric: "failed",
             base_rows: 64,

@@ -2,12 +2,13 @@
 
 use super::super::args::*;
 use super::super::common::*;
+use super::super::export::emit;
+use crate::exec::search::BadFile;
 use crate::registry::Registry;
 use crate::store::integrity::Verify;
 use anyhow::Result;
 
 pub(crate) fn check(a: CheckArgs, reg: &Registry) -> Result<()> {
-    check_format(a.format, &[FormatArg::Table, FormatArg::Json], "check")?;
     for kind in [
         &crate::exec::rare_event::KIND,
         &crate::exec::worst_case::KIND,
@@ -19,9 +20,11 @@ pub(crate) fn check(a: CheckArgs, reg: &Registry) -> Result<()> {
                     Ok(strays) => r.bad_parts.extend(
                         strays
                             .into_iter()
-                            .map(|s| (s, super::search::STRAY.to_string())),
+                            .map(|s| BadFile::new(s, super::search::STRAY)),
                     ),
-                    Err(e) => r.bad_parts.push((kind.state_file.into(), format!("{e:#}"))),
+                    Err(e) => r
+                        .bad_parts
+                        .push(BadFile::new(kind.state_file, format!("{e:#}"))),
                 }
                 r.complete &= r.bad_parts.is_empty();
             }
@@ -30,14 +33,7 @@ pub(crate) fn check(a: CheckArgs, reg: &Registry) -> Result<()> {
     }
     let mode = if a.fast { Verify::Fast } else { Verify::Full };
     let r = crate::ops::check::check(&a.dirs, mode, a.dedupe, reg)?;
-    if a.format == FormatArg::Json {
-        outln!(
-            "{}",
-            serde_json::to_string_pretty(&r).expect("JSON serialises")
-        )?;
-    } else {
-        out!("{}", r.to_text())?;
-    }
+    emit(&r, a.format, None, "check")?;
     if r.complete {
         Ok(())
     } else if r.over_complete {
@@ -52,31 +48,7 @@ pub(crate) fn check(a: CheckArgs, reg: &Registry) -> Result<()> {
 /// A `[rare_event]` or `[worst_case]` directory (or its shards): every part against its
 /// recorded hash, and the cells' state.
 fn search(a: &CheckArgs, r: &crate::exec::search::SearchCheck) -> Result<()> {
-    if a.format == FormatArg::Json {
-        outln!(
-            "{}",
-            serde_json::to_string_pretty(r).expect("JSON serialises")
-        )?;
-    } else {
-        outln!(
-            "{} run of \"{}\" ({}): {} parts, {} runs; {} of {} cells final",
-            r.kind,
-            r.experiment_name,
-            crate::exec::search::status_text(r.status, &r.missing_shards),
-            r.parts,
-            r.runs,
-            r.cells_done,
-            r.cells
-        )?;
-        for (f, why) in &r.bad_parts {
-            outln!("corrupt: {f}: {why}")?;
-        }
-        if r.complete {
-            outln!(
-                "complete: every part matches its recorded SHA-256 and every cell has its result"
-            )?;
-        }
-    }
+    emit(r, a.format, None, "check")?;
     if r.complete {
         Ok(())
     } else if !r.bad_parts.is_empty() {

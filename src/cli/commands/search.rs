@@ -3,6 +3,7 @@
 
 use super::super::args::*;
 use super::super::common::*;
+use super::super::export::{check_parquet_out, emit};
 use crate::analysis::plot::figure::{render_svg, Figure};
 use crate::analysis::search_report::SearchReport;
 use crate::exec::rare_event::RareEventState;
@@ -85,36 +86,13 @@ fn warn_strays(strays: &[String]) {
 pub(crate) const STRAY: &str =
     "not a part the state file lists; a reader of runs/ would read it too: move it out of runs/";
 
-/// A `[rare_event]` directory: its estimates and levels (table, Markdown, CSV or JSON).
+/// A `[rare_event]` directory: its estimates and levels, in any format.
 pub(super) fn rare_event(
     a: &SummarizeArgs,
     state: &crate::exec::rare_event::RareEventState,
 ) -> Result<()> {
-    use crate::analysis::rare_event::{levels_table, table};
-    check_parquet_out(a)?;
+    check_parquet_out(a.format, a.out.as_deref())?;
     let summary = crate::analysis::search_summary::rare_event(state);
-    let (t, l) = (table(&summary), levels_table(state));
-    let text = match a.format {
-        FormatArg::Json => json_text(&summary),
-        FormatArg::Csv => summary.cell_records().to_csv(),
-        FormatArg::Parquet => String::new(),
-        FormatArg::Markdown => format!("{}\n{}", t.to_markdown(), l.to_markdown()),
-        _ => {
-            let s = &state.method.settings;
-            format!(
-                "subset simulation of \"{}\": N = {} per level, p0 = {}, ρ = {}, {} runs in {:.1} s ({})\nδ: Au & Beck's coefficient of variation from the chains' correlation; interval p̂·exp(±1.96δ)\n{}\nlevels:\n{}",
-                state.experiment_name,
-                s.samples_per_level,
-                s.level_probability,
-                s.correlation,
-                state.runs,
-                state.wall_s,
-                state.status_text(),
-                t.to_aligned(),
-                l.to_aligned()
-            )
-        }
-    };
     if let Some(dir) = &a.plots {
         let (names, rows) = crate::store::dataset::read_rows(&a.dirs)?;
         let figs = crate::analysis::rare_event::levels_figures(state, &names, &rows);
@@ -126,63 +104,18 @@ pub(super) fn rare_event(
             state.status_text()
         );
     }
-    emit(a, text, &summary.cell_records())
+    emit(&summary, a.format, a.out.as_deref(), "summarize")
 }
 
-/// A `[worst_case]` directory (or its shards): each cell's worst point (table, Markdown, CSV
-/// or JSON, which also holds the best `g` after every batch), with the commands that replay
-/// the worst runs.
+/// A `[worst_case]` directory (or its shards): each cell's worst point, in any format (the
+/// JSON also holds the best `g` after every batch), with the commands that replay the worst
+/// runs.
 pub(super) fn worst_case(
     a: &SummarizeArgs,
     state: &crate::exec::worst_case::WorstCaseState,
 ) -> Result<()> {
-    use crate::analysis::worst_case::table;
-    check_parquet_out(a)?;
-    let t = table(state);
-    let replays: Vec<String> = state
-        .cells
-        .iter()
-        .filter_map(|c| {
-            let r = c.result.as_ref()?;
-            let dir = c.dir.as_ref().unwrap_or(&a.dirs[0]);
-            let id = r.best_run_id;
-            Some(format!(
-                "skidlab replay {} {id} --plots worst-{id}   # {}{}",
-                crate::text::shell_path(dir),
-                c.controller,
-                if c.grid.is_empty() {
-                    String::new()
-                } else {
-                    format!(" at {}", c.grid.join(", "))
-                }
-            ))
-        })
-        .collect();
-    let m = &state.method;
-    let summary = crate::analysis::search_summary::worst_case(state);
-    let text = match a.format {
-        FormatArg::Json => json_text(&summary),
-        FormatArg::Csv => summary.cell_records().to_csv(),
-        FormatArg::Parquet => String::new(),
-        FormatArg::Markdown => t.to_markdown(),
-        _ => format!(
-            "worst-case search of \"{}\" by {}: {} runs per cell over {}; noise seed {}; {} runs in {:.1} s ({})\ng: the margin e_fail − max error after t_skip, m (≤ 0: the run fails)\n{}\nreplay the worst runs:\n{}\n",
-            state.experiment_name,
-            m.settings.method.name(),
-            m.settings.budget_runs,
-            m.bounds
-                .iter()
-                .map(|b| format!("{} {}", b.axis, b.bounds))
-                .collect::<Vec<_>>()
-                .join(", "),
-            m.noise_seed,
-            state.runs,
-            state.wall_s,
-            state.status_text(),
-            t.to_aligned(),
-            replays.join("\n")
-        ),
-    };
+    check_parquet_out(a.format, a.out.as_deref())?;
+    let summary = crate::analysis::search_summary::worst_case(state, &a.dirs[0]);
     if let Some(dir) = &a.plots {
         let fig = crate::analysis::worst_case::best_so_far_figure(state);
         search_figures(dir, a.dpi, vec![("best_so_far".to_string(), fig)])?;
@@ -193,39 +126,7 @@ pub(super) fn worst_case(
             state.status_text()
         );
     }
-    emit(a, text, &summary.cell_records())
-}
-
-/// A typed result as pretty JSON, one value and a newline.
-fn json_text<T: serde::Serialize>(value: &T) -> String {
-    serde_json::to_string_pretty(value).expect("JSON serialises") + "\n"
-}
-
-/// Refuse `--format parquet` without `--out` before any work: Parquet is binary.
-fn check_parquet_out(a: &SummarizeArgs) -> Result<()> {
-    if a.format == FormatArg::Parquet && a.out.is_none() {
-        return Err(UsageError("--format parquet needs --out FILE".into()).into());
-    }
-    Ok(())
-}
-
-/// Write `text` to `--out` or standard output; with `--format parquet`, `records` as Parquet
-/// into `--out` instead.
-fn emit(
-    a: &SummarizeArgs,
-    text: String,
-    records: &crate::analysis::records::Records,
-) -> Result<()> {
-    match (&a.out, a.format) {
-        (Some(out), FormatArg::Parquet) => {
-            let bytes = records
-                .to_parquet()
-                .with_context(|| format!("encoding --out {} as Parquet", out.display()))?;
-            write_out(out, &bytes, "--out")
-        }
-        (Some(out), _) => write_out(out, text.as_bytes(), "--out"),
-        (None, _) => write_stdout(&text),
-    }
+    emit(&summary, a.format, a.out.as_deref(), "summarize")
 }
 
 /// Write a search's figures (PNG and SVG) into `dir`.
@@ -333,15 +234,16 @@ fn rare_event_report(
 ) -> Result<SearchReport> {
     use crate::analysis::rare_event::{levels_figures, levels_table, table};
     let mut r = report_frame(a, state, "subset simulation");
+    let summary = crate::analysis::search_summary::rare_event(state);
     r.tables.push((
         "Failure probabilities".into(),
         "Subset simulation per cell: p̂ with Au & Beck's coefficient of variation δ, the interval p̂·exp(±1.96δ), and the plain Monte Carlo runs the same δ would need.".into(),
-        table(&crate::analysis::search_summary::rare_event(state)),
+        table(&summary),
     ));
     r.tables.push((
         "Levels".into(),
         "Each level's threshold, conditional probability and margin quantiles.".into(),
-        levels_table(state),
+        levels_table(&summary.levels),
     ));
     let (names, rows) = crate::store::dataset::read_rows(&a.dirs)?;
     for (_, fig) in levels_figures(state, &names, &rows) {
@@ -365,7 +267,10 @@ fn worst_case_report(
     r.tables.push((
         "Worst cases".into(),
         "The smallest margin g = e_fail − max error found per cell (g ≤ 0: the run fails), the runs to the first failure, and the worst point.".into(),
-        crate::analysis::worst_case::table(state),
+        crate::analysis::worst_case::table(&crate::analysis::search_summary::worst_case(
+            state,
+            &a.dirs[0],
+        )),
     ));
     let fig = crate::analysis::worst_case::best_so_far_figure(state);
     r.figures.push((

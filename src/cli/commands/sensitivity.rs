@@ -2,22 +2,14 @@
 
 use super::super::args::*;
 use super::super::common::*;
+use super::super::export::{check_parquet_out, emit};
 use crate::analysis::sensitivity::Options;
 use crate::registry::Registry;
 use crate::text::Num;
 use anyhow::Result;
 
 pub(crate) fn sensitivity(a: SensitivityArgs, reg: &Registry) -> Result<()> {
-    check_format(
-        a.format,
-        &[
-            FormatArg::Table,
-            FormatArg::Markdown,
-            FormatArg::Csv,
-            FormatArg::Json,
-        ],
-        "sensitivity",
-    )?;
+    check_parquet_out(a.format, a.out.as_deref())?;
     if !(a.confidence > 0.0 && a.confidence < 1.0) {
         return Err(UsageError(format!(
             "--confidence: needs a level in (0, 1), e.g. 0.95; got {}",
@@ -52,22 +44,7 @@ pub(crate) fn sensitivity(a: SensitivityArgs, reg: &Registry) -> Result<()> {
         return given_data(&a, &set, reg, opts);
     }
     let r = crate::ops::sensitivity::sensitivity(&set, reg, opts).map_err(usage_if_input)?;
-    let t = crate::analysis::sensitivity::table(&r.cells, a.confidence);
-    let text = match a.format {
-        FormatArg::Json => serde_json::to_string_pretty(&r).expect("JSON serialises") + "\n",
-        FormatArg::Csv => t.to_csv(),
-        FormatArg::Markdown => t.to_markdown(),
-        _ => format!(
-            "Sobol' indices of \"{}\": {} base rows × ({} factors + 2) runs per cell; S1 Saltelli 2010, ST Jansen 1999, {} % bootstrap intervals over {} resamples of the base rows\n{}",
-            r.experiment,
-            r.base_samples,
-            r.factors.len(),
-            crate::text::level_percent(r.confidence),
-            r.resamples,
-            t.to_aligned()
-        ),
-    };
-    emit(&a, &text)?;
+    emit(&r, a.format, a.out.as_deref(), "sensitivity")?;
     if let Some(dir) = &a.plots {
         let sc = scale(a.dpi)?;
         crate::store::sink::refuse_inside_sweep(&dir.join("x"))
@@ -113,28 +90,5 @@ fn given_data(
         .into());
     }
     let r = crate::ops::sensitivity::given_data(set, reg, opts).map_err(usage_if_input)?;
-    let t = crate::analysis::sensitivity::given_data_table(&r.cells, a.confidence);
-    let text = match a.format {
-        FormatArg::Json => serde_json::to_string_pretty(&r).expect("JSON serialises") + "\n",
-        FormatArg::Csv => t.to_csv(),
-        FormatArg::Markdown => t.to_markdown(),
-        _ => format!(
-            "First-order indices of \"{}\" from its rows as they are ({} design; no Saltelli matrices): equal-frequency bins of each random axis (SALib delta's S1), {} % bootstrap intervals (± z·sd over {} resamples of the rows, as SALib's S1_conf). An axis without effect reads about the no-effect level (bins − 1)/(rows − 1); the noise and any interaction are in the remainder. Total-order indices need a [sensitivity] design.\n{}",
-            r.experiment,
-            r.design,
-            crate::text::level_percent(r.confidence),
-            r.resamples,
-            t.to_aligned()
-        ),
-    };
-    emit(a, &text)?;
-    Ok(())
-}
-
-/// The result to `--out` or standard output.
-fn emit(a: &SensitivityArgs, text: &str) -> Result<()> {
-    match &a.out {
-        Some(out) => write_out(out, text.as_bytes(), "--out"),
-        None => write_stdout(text),
-    }
+    emit(&r, a.format, a.out.as_deref(), "sensitivity")
 }

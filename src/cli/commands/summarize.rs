@@ -3,6 +3,7 @@
 
 use super::super::args::*;
 use super::super::common::*;
+use super::super::export::{check_parquet_out, emit};
 use crate::ops::{figures, summarize as op, view};
 use crate::registry::Registry;
 use anyhow::{Context, Result};
@@ -19,9 +20,7 @@ pub(crate) fn summarize(a: SummarizeArgs, reg: &Registry) -> Result<()> {
     }
     let mut set = open_set(&a.dirs, a.view.dedupe)?;
     let r = view::resolve(&a.view.view(), &set, reg)?;
-    if a.format == FormatArg::Parquet && a.out.is_none() {
-        return Err(UsageError("--format parquet needs --out FILE".into()).into());
-    }
+    check_parquet_out(a.format, a.out.as_deref())?;
     let c = verified(&mut set)?;
     for p in c.problems() {
         errln!("warning: {p}");
@@ -34,25 +33,7 @@ pub(crate) fn summarize(a: SummarizeArgs, reg: &Registry) -> Result<()> {
             p.describe()
         );
     }
-    match (a.format.text(), a.format, &a.out) {
-        (_, FormatArg::Parquet, Some(out)) => {
-            let batch = crate::analysis::report::to_batch(&s.summary)?;
-            let mut bytes = vec![];
-            crate::store::sink::write_single_batch(&mut bytes, &batch)
-                .with_context(|| format!("encoding --out {} as Parquet", out.display()))?;
-            write_out(out, &bytes, "--out")?;
-        }
-        (text, _, out) => {
-            let text = match text {
-                Some(f) => s.to_text(f),
-                None => serde_json::to_string_pretty(&s.to_json()).expect("JSON serialises") + "\n",
-            };
-            match out {
-                Some(out) => write_out(out, text.as_bytes(), "--out")?,
-                None => out!("{text}")?,
-            }
-        }
-    }
+    emit(&s, a.format, a.out.as_deref(), "summarize")?;
     if let Some(dir) = &a.plots {
         std::fs::create_dir_all(dir)
             .with_context(|| format!("creating --plots directory {}", dir.display()))?;

@@ -4,12 +4,13 @@
 use super::state::{read_state, SearchState};
 use super::{Kind, SearchError};
 use crate::store::Status;
+use schemars::JsonSchema;
 use serde::de::DeserializeOwned;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 
 /// What `check` reports of a search directory.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, JsonSchema)]
 pub struct SearchCheck {
     /// "rare-event" or "worst-case".
     pub kind: String,
@@ -20,14 +21,31 @@ pub struct SearchCheck {
     /// Of a set of shards: the shards `K/N` not among them.
     pub missing_shards: Vec<String>,
     pub parts: u64,
-    /// Parts whose bytes differ from their record, with why.
-    pub bad_parts: Vec<(String, String)>,
+    /// Parts whose bytes differ from their record (or files that should not be there), with
+    /// why.
+    pub bad_parts: Vec<BadFile>,
     pub runs: u64,
     pub cells: u64,
     /// Cells whose result is final.
     pub cells_done: u64,
     /// Every part intact and every cell's result final.
     pub complete: bool,
+}
+
+/// A file of a search directory that is not what its record says, and why.
+#[derive(Clone, Debug, PartialEq, Serialize, JsonSchema)]
+pub struct BadFile {
+    pub file: String,
+    pub problem: String,
+}
+
+impl BadFile {
+    pub fn new(file: impl Into<String>, problem: impl Into<String>) -> BadFile {
+        BadFile {
+            file: file.into(),
+            problem: problem.into(),
+        }
+    }
 }
 
 /// Verify every part of the search in `dir` against its recorded SHA-256. `None` if `dir`
@@ -40,9 +58,9 @@ pub fn check(dir: &Path, kind: &Kind) -> Result<Option<SearchCheck>, SearchError
     for e in &state.parts {
         let path = dir.join(crate::store::layout::RUNS_DIR).join(&e.file);
         match crate::store::ledger::sha256_file(&path) {
-            Err(err) => bad.push((e.file.clone(), format!("cannot read it: {err}"))),
-            Ok((sha, _)) if sha != e.sha256 => bad.push((
-                e.file.clone(),
+            Err(err) => bad.push(BadFile::new(&e.file, format!("cannot read it: {err}"))),
+            Ok((sha, _)) if sha != e.sha256 => bad.push(BadFile::new(
+                &e.file,
                 format!("SHA-256 {sha}, recorded {}", e.sha256),
             )),
             Ok(_) => {}
@@ -196,7 +214,7 @@ pub fn check_set(dirs: &[PathBuf], kind: &Kind) -> Result<Option<SearchCheck>, S
     for dir in dirs {
         let mut c = check(dir, kind)?.expect("read_set read it");
         if dirs.len() > 1 {
-            for (f, _) in &mut c.bad_parts {
+            for BadFile { file: f, .. } in &mut c.bad_parts {
                 *f = dir
                     .join(crate::store::layout::RUNS_DIR)
                     .join(&*f)

@@ -1,7 +1,7 @@
-//! `summarize` of search directories in the machine formats: JSON with numbers or null (never a
-//! string in a numeric field), CSV that a standard reader parses to the same numbers, and
-//! Parquet that is Parquet — for a rare-event run with a cell that did not reach `g ≤ 0`, and a
-//! worst-case search.
+//! Results in the machine formats: JSON with numbers or null (never a string in a numeric
+//! field), CSV that a standard reader parses to the same numbers, and Parquet that is Parquet,
+//! equal value for value — for `summarize` of a sweep, of a rare-event run with a cell that did
+//! not reach `g ≤ 0` and of a worst-case search, for `compare` and for both `sensitivity`s.
 
 use crate::common::{skidlab, text};
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
@@ -112,6 +112,7 @@ fn assert_tables_equal_json(csv: &str, parquet: &Path, cells: &[Value]) {
             let v = c
                 .get(name)
                 .or_else(|| c["grid"].get(name))
+                .or_else(|| c["cell"].get(name))
                 .or_else(|| {
                     name.strip_prefix("worst_")
                         .and_then(|a| c["worst_point"].get(a))
@@ -158,6 +159,17 @@ fn assert_no_string_numbers(v: &Value, path: &str) {
         "missing_shards",
         "grid_axes",
         "reference",
+        "replay",
+        "dir",
+        "experiment",
+        "metric",
+        "factor",
+        "design",
+        "first_order",
+        "total_order",
+        "failure_rate_interval",
+        "problem",
+        "file",
     ];
     match v {
         Value::Object(m) => {
@@ -305,4 +317,117 @@ fn searches_log_once_per_period_and_quiet_means_quiet() {
         "{err}"
     );
     assert_eq!(go("c", &["-q"]), "");
+}
+
+/// A plain sweep with an unlimited torque (`inf`: null in every machine format) and a random
+/// axis, a second seed of it, and a `[sensitivity]` design.
+const PLAIN: &str = r#"
+name = "mf"
+seed = 1
+horizon_s = 4.0
+controllers = ["lyapunov", "dfl"]
+replicates = 4
+[metrics]
+t_skip_s = 1.0
+[axes]
+torque_limit_nm = [50.0, inf]
+mass_error = { uniform = [-0.2, 0.2] }
+"#;
+
+const SENS: &str = r#"
+name = "mf-sa"
+seed = 3
+horizon_s = 4.0
+controllers = ["lyapunov"]
+[metrics]
+t_skip_s = 1.0
+[axes]
+mass_error = { uniform = [-0.2, 0.2] }
+d0_m = { uniform = [0.05, 0.25] }
+[sensitivity]
+base_samples = 16
+"#;
+
+/// `command args…` in JSON, CSV and Parquet: the JSON carries its schema name and no string
+/// numbers, and the tables equal `records(json)` value for value.
+fn machine_formats(
+    t: &Path,
+    args: &[&str],
+    schema: &str,
+    records: impl Fn(&Value) -> Vec<Value>,
+) -> Value {
+    let out = |extra: &[&str]| {
+        let o = skidlab().args(args).args(extra).output().unwrap();
+        assert!(o.status.success(), "{args:?} {extra:?}: {}", text(&o));
+        o.stdout
+    };
+    let v: Value = serde_json::from_slice(&out(&["--format", "json"])).unwrap();
+    assert_eq!(v["schema"], schema, "{args:?}");
+    assert_no_string_numbers(&v, "");
+    let csv = String::from_utf8(out(&["--format", "csv"])).unwrap();
+    let pq = t.join(format!("{}.parquet", args[0]));
+    out(&["--format", "parquet", "--out", pq.to_str().unwrap()]);
+    assert_tables_equal_json(&csv, &pq, &records(&v));
+    v
+}
+
+#[test]
+fn sweep_results_are_data() {
+    let t = tempfile::tempdir().unwrap();
+    let a = run(t.path(), "a", PLAIN);
+    let b = run(t.path(), "b", &PLAIN.replace("seed = 1", "seed = 2"));
+    let sa = run(t.path(), "sa", SENS);
+    let list = |key: &'static str| move |v: &Value| v[key].as_array().unwrap().clone();
+    let s = machine_formats(
+        t.path(),
+        &["summarize", &a],
+        "skidlab.summarize/2",
+        list("groups"),
+    );
+    let g = s["groups"].as_array().unwrap();
+    assert_eq!(g.len(), 4);
+    // The unlimited torque is null, not the string "inf"; its groups still count their runs.
+    assert!(g
+        .iter()
+        .any(|g| g["torque_limit_nm"].is_null() && g["runs"] == 4));
+    let c = machine_formats(
+        t.path(),
+        &["compare", &a, &b],
+        "skidlab.compare/1",
+        list("cells"),
+    );
+    assert_eq!(
+        c["by"],
+        serde_json::json!(["controller", "torque_limit_nm"])
+    );
+    assert!(c["cells"][0]["cell"]["torque_limit_nm"].is_f64());
+    // One record per cell and factor: the cell's keys and the factor's.
+    let per_factor = |v: &Value| {
+        let mut out = vec![];
+        for c in v["cells"].as_array().unwrap() {
+            for f in c["factors"].as_array().unwrap() {
+                let mut o = c.as_object().unwrap().clone();
+                o.remove("factors");
+                o.extend(f.as_object().unwrap().clone());
+                out.push(Value::Object(o));
+            }
+        }
+        out
+    };
+    let si = machine_formats(
+        t.path(),
+        &["sensitivity", &sa, "--resamples", "100"],
+        "skidlab.sensitivity/1",
+        per_factor,
+    );
+    assert_eq!(
+        si["factors"],
+        serde_json::json!(["d0_m", "mass_error", "noise"])
+    );
+    machine_formats(
+        t.path(),
+        &["sensitivity", &a, "--given-data", "--resamples", "100"],
+        "skidlab.sensitivity.given_data/1",
+        per_factor,
+    );
 }
