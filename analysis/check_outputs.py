@@ -152,6 +152,8 @@ def main():
             ("sensitivity --given-data", ["sensitivity", dirs["a"], "--given-data", "--resamples", "100"], True),
             ("check", ["check", dirs["a"]], False),
             ("check search", ["check", dirs["re"]], False),
+            ("simulate", ["simulate", "--horizon", "3", "--t-skip", "1"], False),
+            ("replay", ["replay", dirs["a"], "3"], False),
         ]:
             validate(run(*args, "--format", "json"), name)
             n = tables_agree(args, tmp, name) if tables else 0

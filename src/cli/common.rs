@@ -5,7 +5,7 @@ use super::args::*;
 use crate::experiment::Plan;
 use crate::model::RobotParams;
 use crate::registry::Registry;
-use crate::sim::{self, ControllerSpec, RunConfig, RunMetrics};
+use crate::sim::{self, RunConfig};
 use crate::store::sweep_set::{SweepSet, SweepSetError};
 use crate::store::Shard;
 use anyhow::Result;
@@ -400,48 +400,6 @@ pub(crate) fn prepare_cli(cfg: &RunConfig) -> Result<sim::PreparedRun> {
     })
 }
 
-/// The metrics as (name, value) pairs, named as the run rows name them (`rms_error_m`, with
-/// its unit); NaN becomes null.
-pub(crate) fn metrics_json(
-    m: &RunMetrics,
-    law: &ControllerSpec,
-) -> serde_json::Map<String, serde_json::Value> {
-    let f = |v: f64| {
-        if v.is_finite() {
-            serde_json::Value::from(v)
-        } else {
-            serde_json::Value::Null
-        }
-    };
-    let mut o = serde_json::Map::new();
-    o.insert("rms_error_m".into(), f(m.rms_error));
-    o.insert("max_error_m".into(), f(m.max_error));
-    o.insert("final_error_m".into(), f(m.final_error));
-    o.insert("failed".into(), m.failed.into());
-    o.insert(
-        "failure_reason".into(),
-        m.failure_reason
-            .map(|r| serde_json::Value::from(r.as_str()))
-            .unwrap_or(serde_json::Value::Null),
-    );
-    o.insert(
-        "failure_time_s".into(),
-        m.failure_time_s.map(f).unwrap_or(serde_json::Value::Null),
-    );
-    o.insert("failed_at_start".into(), m.failed_at_start.into());
-    // null for −∞ (a non-finite state) as for NaN: JSON has neither.
-    o.insert("margin_m".into(), f(m.margin_m));
-    o.insert("peak_torque_nm".into(), f(m.peak_torque_nm));
-    o.insert("mean_abs_torque_nm".into(), f(m.mean_abs_torque_nm));
-    o.insert("saturated_fraction".into(), f(m.saturated_fraction));
-    o.insert("icr_outside_fraction".into(), f(m.icr_outside_fraction));
-    for (i, name) in law.counters().iter().enumerate() {
-        o.insert(format!("{}_{name}", law.name()), m.counters[i].into());
-    }
-    o.insert("simulated_s".into(), f(m.simulated_s));
-    o
-}
-
 pub(crate) fn fmt_m(v: f64) -> String {
     if v.is_finite() {
         format!("{v:.4}")
@@ -454,22 +412,6 @@ pub(crate) fn fmt_m(v: f64) -> String {
 pub(crate) fn median(v: &mut [f64]) -> f64 {
     v.sort_by(f64::total_cmp);
     crate::stats::quantile_sorted(v, 0.5)
-}
-
-/// A cell as JSON: non-finite floats as strings ("NaN", "inf"), since JSON has no such number,
-/// and whole numbers above 2⁵³ (run seeds, mostly) as strings, which JSON readers outside Rust
-/// would round.
-pub(crate) fn cell_json(c: &crate::store::dataset::Cell) -> serde_json::Value {
-    use crate::store::dataset::Cell;
-    match c {
-        Cell::Null => serde_json::Value::Null,
-        Cell::U64(v) if *v > 1 << 53 => v.to_string().into(),
-        Cell::U64(v) => (*v).into(),
-        Cell::F64(v) if v.is_finite() => (*v).into(),
-        Cell::F64(v) => v.to_string().into(),
-        Cell::Str(s) => s.clone().into(),
-        Cell::Bool(b) => (*b).into(),
-    }
 }
 
 /// `--trace FILE`: the time series in the format its extension names (an unknown extension is

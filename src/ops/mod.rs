@@ -9,6 +9,7 @@ pub mod figures;
 pub mod output;
 pub mod report;
 pub mod sensitivity;
+pub mod simulate;
 pub mod summarize;
 pub mod view;
 

@@ -97,6 +97,8 @@ pub fn schemas() -> Vec<(&'static str, serde_json::Value)> {
         one::<crate::ops::compare::CompareReport>(),
         one::<crate::ops::sensitivity::SensitivityReport>(),
         one::<crate::ops::sensitivity::GivenDataReport>(),
+        one::<crate::ops::simulate::SimulateResult>(),
+        one::<crate::ops::simulate::ReplayResult>(),
     ]
 }
 

@@ -2,8 +2,8 @@
 
 use super::super::args::*;
 use super::super::common::*;
+use super::super::export::emit;
 use crate::analysis::plot::figures;
-use crate::analysis::render::{Align, Table};
 use crate::registry::Registry;
 use anyhow::{Context, Result};
 
@@ -19,7 +19,6 @@ pub struct ReplayMismatch {
 pub(crate) fn replay(a: ReplayArgs, reg: &Registry) -> Result<()> {
     use crate::exec::replay::{self, ReplayError};
     let format = if a.json { FormatArg::Json } else { a.format };
-    check_format(format, &[FormatArg::Table, FormatArg::Json], "replay")?;
     let want_trace = a.trace.is_some() || a.plots.is_some();
     if let Some(dir) = &a.plots {
         crate::store::sink::refuse_dir_inside_sweep(dir)
@@ -56,11 +55,12 @@ pub(crate) fn replay(a: ReplayArgs, reg: &Registry) -> Result<()> {
         (Some(t), false) => write_trace_outputs(&a, &r, t)?,
         (None, _) => {}
     }
-    if format == FormatArg::Json {
-        print_json(&replay_json(&r))?;
-    } else {
-        print_table(&r)?;
-    }
+    emit(
+        &crate::ops::simulate::ReplayResult::of(&r),
+        format,
+        None,
+        "replay",
+    )?;
     let bad = r.mismatches();
     if !bad.is_empty() {
         return Err(ReplayMismatch {
@@ -100,67 +100,6 @@ fn write_trace_outputs(
             &figures::TraceContext::of(cfg, Some(r.run_id), r.record.metrics.failure_time_s),
             &t.samples,
             &scale(a.dpi)?,
-        )?;
-    }
-    Ok(())
-}
-
-/// Every column, stored against replayed, as JSON.
-fn replay_json(r: &crate::exec::replay::Replay) -> serde_json::Value {
-    let bad = r.mismatches();
-    let cols: Vec<serde_json::Value> = r
-        .columns
-        .iter()
-        .map(|c| {
-            serde_json::json!({
-                "column": c.column,
-                "stored": cell_json(&c.stored),
-                "replayed": cell_json(&c.replayed),
-                "match": c.matches(),
-                "difference": c.difference().filter(|d| d.is_finite()),
-            })
-        })
-        .collect();
-    serde_json::json!({
-        "run_id": r.run_id,
-        "part": r.part.display().to_string(),
-        "matches": bad.is_empty(),
-        "mismatched": bad.iter().map(|c| c.column.clone()).collect::<Vec<_>>(),
-        "columns": cols,
-    })
-}
-
-/// Every column, stored against replayed, as an aligned table.
-fn print_table(r: &crate::exec::replay::Replay) -> Result<()> {
-    let mut t = Table::new(
-        &["column", "stored", "replayed", ""],
-        &[Align::Left, Align::Right, Align::Right, Align::Left],
-    );
-    let show = |c: &crate::store::dataset::Cell| match cell_json(c) {
-        serde_json::Value::Null => "-".to_string(),
-        serde_json::Value::String(s) => s,
-        v => v.to_string(),
-    };
-    for c in &r.columns {
-        let mark = match (c.matches(), c.difference()) {
-            (true, _) => "=".to_string(),
-            (false, Some(d)) => format!("differs by {d:e}"),
-            (false, None) => "differs".to_string(),
-        };
-        t.push(vec![
-            c.column.clone(),
-            show(&c.stored),
-            show(&c.replayed),
-            mark,
-        ]);
-    }
-    out!("{}", t.to_aligned())?;
-    if r.mismatches().is_empty() {
-        outln!(
-            "run {}: all {} columns equal the stored row in {} bit for bit (wall_time_s aside)",
-            r.run_id,
-            r.columns.len(),
-            r.part.display()
         )?;
     }
     Ok(())

@@ -2,7 +2,7 @@
 
 use super::super::args::*;
 use super::super::common::*;
-use crate::analysis::render::{Align, Table};
+use super::super::export::emit;
 use crate::integrate::Integrator;
 use crate::registry::Registry;
 use crate::sim::{self, PlantModel, RunConfig, PAPER_SIGMA};
@@ -10,7 +10,6 @@ use anyhow::{Context, Result};
 
 pub(crate) fn simulate(a: SimulateArgs, reg: &Registry) -> Result<()> {
     let format = if a.json { FormatArg::Json } else { a.format };
-    check_format(format, &[FormatArg::Table, FormatArg::Json], "simulate")?;
     let (mut cfg, seed) = match &a.from_json {
         Some(path) => from_json(path, reg)?,
         None => (from_flags(&a, reg)?, a.seed),
@@ -43,43 +42,8 @@ pub(crate) fn simulate(a: SimulateArgs, reg: &Registry) -> Result<()> {
     if let Some(t) = &trace {
         write_trace_outputs(&a, &cfg, t, m.failure_time_s)?;
     }
-    let header = [
-        ("controller", serde_json::Value::from(cfg.controller.name())),
-        ("reference", cfg.reference.name().into()),
-        // As a string: JSON readers outside Rust (JavaScript, jq) lose integers above 2⁵³.
-        ("seed", seed.to_string().into()),
-    ];
-    if format == FormatArg::Json {
-        let mut obj = serde_json::Map::new();
-        for (k, v) in header {
-            obj.insert(k.into(), v);
-        }
-        // The effective parameters: with the seed, enough to rerun it
-        // (`skidlab simulate --from-json FILE`).
-        obj.insert(
-            "parameters".into(),
-            serde_json::to_value(&cfg).expect("a run's parameters serialise"),
-        );
-        obj.extend(metrics_json(&m, &cfg.controller));
-        outln!("{}", serde_json::Value::Object(obj))?;
-        return Ok(());
-    }
-    let mut t = Table::new(&["metric", "value"], &[Align::Left, Align::Right]);
-    for (k, v) in header
-        .into_iter()
-        .map(|(k, v)| (k.to_string(), v))
-        .chain(metrics_json(&m, &cfg.controller))
-    {
-        let s = match v {
-            serde_json::Value::String(s) => s,
-            serde_json::Value::Null => "-".into(),
-            serde_json::Value::Number(n) if n.is_f64() => format!("{:.6}", n.as_f64().unwrap()),
-            other => other.to_string(),
-        };
-        t.push(vec![k, s]);
-    }
-    out!("{}", t.to_aligned())?;
-    Ok(())
+    let r = crate::ops::simulate::SimulateResult::new(&cfg, seed, &m);
+    emit(&r, format, None, "simulate")
 }
 
 /// The run the flags describe: the law and reference with their defaults, the robot, noise,
