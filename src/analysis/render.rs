@@ -17,6 +17,12 @@ pub enum TextFormat {
     Csv,
 }
 
+/// The columns `s` takes in a terminal: a combining mark (the hat of `p̂`) takes none, a wide
+/// character two.
+fn display_width(s: &str) -> usize {
+    unicode_width::UnicodeWidthStr::width(s)
+}
+
 /// A table of already-formatted cells.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Table {
@@ -47,8 +53,8 @@ impl Table {
             .map(|j| {
                 self.rows
                     .iter()
-                    .map(|r| r[j].chars().count())
-                    .chain([self.headers[j].chars().count()])
+                    .map(|r| display_width(&r[j]))
+                    .chain([display_width(&self.headers[j])])
                     .max()
                     .unwrap_or(0)
             })
@@ -56,7 +62,7 @@ impl Table {
     }
 
     fn pad(cell: &str, w: usize, a: Align) -> String {
-        let n = cell.chars().count();
+        let n = display_width(cell);
         let fill = " ".repeat(w.saturating_sub(n));
         match a {
             Align::Left => format!("{cell}{fill}"),
@@ -196,6 +202,15 @@ mod tests {
         t.push(vec!["lyapunov".into(), "0.0750".into()]);
         t.push(vec!["dfl".into(), "22.6843".into()]);
         t
+    }
+
+    /// A header with a combining mark (`p̂`, two chars, one column) lines up with its cells:
+    /// counted in chars, the column after it sat one to the left.
+    #[test]
+    fn combining_marks_take_no_column() {
+        let mut t = Table::new(&["p̂", "δ"], &[Align::Right, Align::Right]);
+        t.push(vec!["1.0e-3".into(), "0.25".into()]);
+        assert_eq!(t.to_aligned(), "     p̂     δ\n------  ----\n1.0e-3  0.25\n");
     }
 
     #[test]
