@@ -143,6 +143,9 @@ def main():
             dirs[name] = tmp / name
         checked = 0
         for name, args, tables in [
+            ("plan", ["plan", tmp / "a.toml", "--list", "5", "-j", "2"], True),
+            ("plan adaptive", ["plan", ROOT / "experiments" / "margins_delay.toml", "-j", "2"], False),
+            ("plan worst_case", ["plan", tmp / "wc.toml", "-j", "2"], False),
             ("summarize", ["summarize", dirs["a"]], True),
             ("summarize --boundary", ["summarize", dirs["a"], "--boundary", "torque_limit_nm"], True),
             ("summarize rare_event", ["summarize", dirs["re"]], True),

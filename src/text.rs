@@ -138,6 +138,30 @@ pub fn and_list(items: &[String]) -> String {
     }
 }
 
+/// "4.2 s", "12.5 min", "3.1 h" ("-" when unknown).
+pub fn human_duration(s: f64) -> String {
+    if !s.is_finite() {
+        "-".into()
+    } else if s < 120.0 {
+        format!("{s:.1} s")
+    } else if s < 7200.0 {
+        format!("{:.1} min", s / 60.0)
+    } else {
+        format!("{:.1} h", s / 3600.0)
+    }
+}
+
+/// "12 kB", "3.4 MB", "1.25 GB" (decimal units).
+pub fn human_bytes(b: f64) -> String {
+    if b < 1e6 {
+        format!("{:.0} kB", b / 1e3)
+    } else if b < 1e9 {
+        format!("{:.1} MB", b / 1e6)
+    } else {
+        format!("{:.2} GB", b / 1e9)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

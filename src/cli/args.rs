@@ -400,9 +400,12 @@ pub struct PlanArgs {
     /// Also list the first N runs.
     #[arg(long, default_value_t = 0, value_name = "N")]
     pub list: u64,
-    /// Output format: table or json.
-    #[arg(long, value_parser = formats(&["table", "json"]), default_value = "table")]
+    /// Output format: table, json, or csv or parquet (needs --out) for the --list runs.
+    #[arg(long, value_parser = formats(&["table", "json", "csv", "parquet"]), default_value = "table")]
     pub format: FormatArg,
+    /// Write the result to FILE instead of standard output (`-`: standard output).
+    #[arg(short, long, value_name = "FILE")]
+    pub out: Option<PathBuf>,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]

@@ -342,28 +342,7 @@ pub(crate) fn print_json(v: &serde_json::Value) -> Result<()> {
     )
 }
 
-/// "4.2 s", "12.5 min", "3.1 h" ("-" when unknown).
-pub(crate) fn human_duration(s: f64) -> String {
-    if !s.is_finite() {
-        "-".into()
-    } else if s < 120.0 {
-        format!("{s:.1} s")
-    } else if s < 7200.0 {
-        format!("{:.1} min", s / 60.0)
-    } else {
-        format!("{:.1} h", s / 3600.0)
-    }
-}
-
-pub(crate) fn human_bytes(b: f64) -> String {
-    if b < 1e6 {
-        format!("{:.0} kB", b / 1e3)
-    } else if b < 1e9 {
-        format!("{:.1} MB", b / 1e6)
-    } else {
-        format!("{:.2} GB", b / 1e9)
-    }
-}
+pub(crate) use crate::text::{human_bytes, human_duration};
 
 pub(crate) fn robot(r: RobotArg) -> RobotParams {
     match r {

@@ -7,6 +7,7 @@ pub mod check;
 pub mod compare;
 pub mod figures;
 pub mod output;
+pub mod plan;
 pub mod report;
 pub mod sensitivity;
 pub mod simulate;

@@ -89,6 +89,7 @@ pub fn schemas() -> Vec<(&'static str, serde_json::Value)> {
         (T::SCHEMA, schema_of::<T>())
     }
     vec![
+        one::<crate::ops::plan::PlanReport>(),
         one::<crate::ops::summarize::SummarizeReport>(),
         one::<crate::analysis::search_summary::RareEventSummary>(),
         one::<crate::analysis::search_summary::WorstCaseSummary>(),

@@ -125,7 +125,7 @@ fn every_command_prints_json_with_stable_keys() {
     // A format a command does not print is refused by the parser, which lists those it does,
     // as --help does.
     for (args, name) in [
-        (vec!["plan", fs, "--format", "parquet"], "plan"),
+        (vec!["replay", ds, "0", "--format", "parquet"], "replay"),
         (vec!["simulate", "--format", "csv"], "simulate"),
         (vec!["check", ds, "--format", "markdown"], "check"),
     ] {
@@ -143,4 +143,15 @@ fn every_command_prints_json_with_stable_keys() {
             text(&help)
         );
     }
+    // Parquet is binary: refused without --out, by name, before any work.
+    let o = skidlab()
+        .args(["plan", fs, "--format", "parquet"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        text(&o).contains("--format parquet needs --out FILE"),
+        "{}",
+        text(&o)
+    );
 }
