@@ -156,6 +156,8 @@ def main():
             ("check", ["check", dirs["a"]], False),
             ("check search", ["check", dirs["re"]], False),
             ("simulate", ["simulate", "--horizon", "3", "--t-skip", "1"], False),
+            ("paper", ["paper"], True),
+            ("bench", ["bench", "--runs", "2", "--sweep-runs", "4", "--repeat", "1", "-j", "2"], False),
             ("replay", ["replay", dirs["a"], "3"], False),
         ]:
             validate(run(*args, "--format", "json"), name)

@@ -521,6 +521,9 @@ pub struct PaperArgs {
     /// Output format: table, markdown, csv, json or parquet (needs --out).
     #[arg(long, value_parser = formats(&["table", "markdown", "csv", "json", "parquet"]), default_value = "table")]
     pub format: FormatArg,
+    /// Write the result to FILE instead of standard output (`-`: standard output).
+    #[arg(short, long, value_name = "FILE")]
+    pub out: Option<PathBuf>,
     /// The same as --format markdown.
     #[arg(long)]
     pub markdown: bool,

@@ -317,31 +317,6 @@ pub(crate) fn resolve_threads(arg: Option<usize>) -> Result<Option<usize>> {
     }
 }
 
-/// `--format` for `command`, one of `allowed`, or a usage error listing them.
-pub(crate) fn check_format(f: FormatArg, allowed: &[FormatArg], command: &str) -> Result<()> {
-    if allowed.contains(&f) {
-        return Ok(());
-    }
-    Err(UsageError(format!(
-        "--format: `{command}` prints {}, not {}",
-        allowed
-            .iter()
-            .map(|f| f.name())
-            .collect::<Vec<_>>()
-            .join(", "),
-        f.name()
-    ))
-    .into())
-}
-
-/// Print `v` as pretty JSON.
-pub(crate) fn print_json(v: &serde_json::Value) -> Result<()> {
-    outln!(
-        "{}",
-        serde_json::to_string_pretty(v).expect("JSON serialises")
-    )
-}
-
 pub(crate) use crate::text::{human_bytes, human_duration};
 
 pub(crate) fn robot(r: RobotArg) -> RobotParams {
@@ -385,12 +360,6 @@ pub(crate) fn fmt_m(v: f64) -> String {
     } else {
         "-".into()
     }
-}
-
-/// Median of a non-empty sample (sorts it).
-pub(crate) fn median(v: &mut [f64]) -> f64 {
-    v.sort_by(f64::total_cmp);
-    crate::stats::quantile_sorted(v, 0.5)
 }
 
 /// `--trace FILE`: the time series in the format its extension names (an unknown extension is

@@ -3,10 +3,12 @@
 //! as text or JSON. Results are `Serialize` structs, so every JSON output has its keys written
 //! once, in the type.
 
+pub mod bench;
 pub mod check;
 pub mod compare;
 pub mod figures;
 pub mod output;
+pub mod paper;
 pub mod plan;
 pub mod report;
 pub mod sensitivity;

@@ -100,6 +100,8 @@ pub fn schemas() -> Vec<(&'static str, serde_json::Value)> {
         one::<crate::ops::sensitivity::GivenDataReport>(),
         one::<crate::ops::simulate::SimulateResult>(),
         one::<crate::ops::simulate::ReplayResult>(),
+        one::<crate::ops::paper::PaperReport>(),
+        one::<crate::ops::bench::BenchReport>(),
     ]
 }
 
