@@ -65,6 +65,22 @@ samples_per_level = 100
 max_levels = 2
 """
 
+ADAPTIVE = """
+name = "out-ad"
+seed = 5
+horizon_s = 4.0
+controllers = ["lyapunov"]
+[metrics]
+t_skip_s = 1.0
+[axes]
+delay_s = [0.0, 0.04, 0.08]
+[adaptive]
+decide = { threshold = 0.5, confidence = 0.9 }
+round_replicates = 4
+max_replicates = 8
+refine = { axis = "delay_s", tolerance = 0.02 }
+"""
+
 WORST = """
 name = "out-wc"
 seed = 3
@@ -137,7 +153,7 @@ def main():
         tmp = Path(d)
         dirs = {}
         for name, text in [("a", PLAIN), ("b", PLAIN.replace("seed = 1", "seed = 2")),
-                           ("sa", SENS), ("re", RARE), ("wc", WORST)]:
+                           ("sa", SENS), ("re", RARE), ("wc", WORST), ("ad", ADAPTIVE)]:
             (tmp / f"{name}.toml").write_text(text)
             run("run", tmp / f"{name}.toml", "--out", tmp / name, "-q")
             dirs[name] = tmp / name
@@ -148,6 +164,7 @@ def main():
             ("plan worst_case", ["plan", tmp / "wc.toml", "-j", "2"], False),
             ("summarize", ["summarize", dirs["a"]], True),
             ("summarize --boundary", ["summarize", dirs["a"], "--boundary", "torque_limit_nm"], True),
+            ("summarize adaptive", ["summarize", dirs["ad"]], True),
             ("summarize rare_event", ["summarize", dirs["re"]], True),
             ("summarize worst_case", ["summarize", dirs["wc"]], True),
             ("compare", ["compare", dirs["a"], dirs["b"]], True),

@@ -97,87 +97,145 @@ pub fn cell_table(plan: &Plan, tallies: &Tallies) -> Table {
     t
 }
 
-/// The cells with fixed keys (the table's headers name the confidence): `controller`, each
-/// grid axis's value under its column name, `runs`, `failures`, `failure_rate`, `anytime_lo`
-/// and `anytime_hi` (fractions, at level `confidence`) and `decision`.
-pub fn cell_json(plan: &Plan, tallies: &Tallies) -> serde_json::Value {
-    let d = plan.layout.adaptive().expect("an adaptive plan");
-    let confidence = d.settings.rule.confidence();
-    let rows = cell_rows(plan, tallies).into_iter().map(|c| {
-        let mut o = serde_json::Map::new();
-        o.insert("controller".into(), c.controller.into());
-        for (k, &i) in c.coords.iter().enumerate() {
-            let v = serde_json::to_value(&plan.grid[k].values[i]).unwrap_or_default();
-            o.insert(column_of_axis(plan.grid[k].axis).into(), v);
-        }
-        if let serde_json::Value::Object(f) = serde_json::json!({
-            "runs": c.runs,
-            "failures": c.failures,
-            "failure_rate": c.failures as f64 / c.runs.max(1) as f64,
-            "anytime_lo": c.lo,
-            "anytime_hi": c.hi,
-            "confidence": confidence,
-            "decision": c.decision,
-        }) {
-            o.extend(f);
-        }
-        serde_json::Value::Object(o)
-    });
-    serde_json::Value::Array(rows.collect())
+/// One adaptive cell as machines read it (the table's headers name the confidence).
+#[derive(Clone, Debug, PartialEq, serde::Serialize, schemars::JsonSchema)]
+pub struct AdaptiveCell {
+    pub controller: String,
+    /// Each grid axis's value under its column name.
+    #[serde(flatten)]
+    pub point: super::records::Point,
+    pub runs: u64,
+    pub failures: u64,
+    pub failure_rate: f64,
+    /// The anytime-valid interval of the failure rate, at `confidence`.
+    pub anytime_lo: f64,
+    pub anytime_hi: f64,
+    pub confidence: f64,
+    /// The cell's state (`below`, `above`, `open`, …).
+    pub decision: &'static str,
 }
 
-/// The search's boundaries with fixed keys (the table's headers name the threshold, its cells
-/// are prose), one object per boundary: `controller`, the other grid axes' values under their
-/// column names, `axis` (the refined column), `threshold`, `kind` (`"bracket"`, `"all_below"`,
-/// `"all_above"`, `"no_decision"` or `"running"`), `rising` (for a bracket: below, then above,
-/// going up the axis; `false` for a falling one), `below` and `above` (the decided ends, in the
-/// axis's column unit; for `all_below` the last value decided below, for `all_above` the first
-/// decided above), `undecided_between`, `runs` and `uniform_grid_runs`.
-pub fn boundary_json(plan: &Plan, boundaries: &[Boundary]) -> serde_json::Value {
-    use serde_json::{json, Value};
+/// An axis value as a typed key (a number, or a name).
+fn axis_key(v: &crate::experiment::AxisValue) -> super::group::Key {
+    match v {
+        crate::experiment::AxisValue::Num(x) => super::group::Key::F64(*x),
+        crate::experiment::AxisValue::Str(s) => super::group::Key::Str(s.clone()),
+    }
+}
+
+/// The cells, typed.
+pub fn cells(plan: &Plan, tallies: &Tallies) -> Vec<AdaptiveCell> {
+    let d = plan.layout.adaptive().expect("an adaptive plan");
+    let confidence = d.settings.rule.confidence();
+    cell_rows(plan, tallies)
+        .into_iter()
+        .map(|c| AdaptiveCell {
+            controller: c.controller,
+            point: super::records::Point(
+                c.coords
+                    .iter()
+                    .enumerate()
+                    .map(|(k, &i)| {
+                        (
+                            column_of_axis(plan.grid[k].axis).to_string(),
+                            axis_key(&plan.grid[k].values[i]),
+                        )
+                    })
+                    .collect(),
+            ),
+            runs: c.runs,
+            failures: c.failures,
+            failure_rate: c.failures as f64 / c.runs.max(1) as f64,
+            anytime_lo: c.lo,
+            anytime_hi: c.hi,
+            confidence,
+            decision: c.decision,
+        })
+        .collect()
+}
+
+/// What a boundary search found on one line of cells.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, schemars::JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum AdaptiveBoundaryKind {
+    Bracket,
+    AllBelow,
+    AllAbove,
+    NoDecision,
+    Running,
+}
+
+/// One boundary of a search (the table's headers name the threshold, its cells are prose).
+#[derive(Clone, Debug, PartialEq, serde::Serialize, schemars::JsonSchema)]
+pub struct AdaptiveBoundary {
+    pub controller: String,
+    /// The other grid axes' values under their column names.
+    #[serde(flatten)]
+    pub point: super::records::Point,
+    /// The refined column.
+    pub axis: String,
+    pub threshold: Option<f64>,
+    pub kind: AdaptiveBoundaryKind,
+    /// For a bracket: below, then above, going up the axis (`false` for a falling one).
+    pub rising: Option<bool>,
+    /// The decided ends, in the axis's column unit (for `all_below` the last value decided
+    /// below, for `all_above` the first decided above).
+    pub below: Option<f64>,
+    pub above: Option<f64>,
+    /// Axis values between the ends still undecided.
+    pub undecided_between: Vec<f64>,
+    pub runs: u64,
+    /// Runs a uniform grid needs for the same bracket.
+    pub uniform_grid_runs: Option<u64>,
+}
+
+/// The search's boundaries, typed.
+pub fn boundaries(plan: &Plan, boundaries: &[Boundary]) -> Vec<AdaptiveBoundary> {
     let d = plan.layout.adaptive().expect("an adaptive plan");
     let r = d.refine.as_ref().expect("a refined plan");
     let threshold = match d.settings.rule {
         StopRule::Decide { threshold, .. } => Some(threshold),
         StopRule::Halfwidth { .. } => None,
     };
-    let rows = boundaries.iter().map(|b| {
-        let coords = d.coords(b.line_base);
-        let mut o = serde_json::Map::new();
-        o.insert(
-            "controller".into(),
-            plan.controllers[b.controller as usize].name().into(),
-        );
-        for k in (0..plan.grid.len()).filter(|&k| k != r.index) {
-            let v = serde_json::to_value(&plan.grid[k].values[coords[k]]).unwrap_or(Value::Null);
-            o.insert(column_of_axis(plan.grid[k].axis).into(), v);
-        }
-        let rising = b.from_state == CellState::Below;
-        let (kind, below, above) = match b.kind {
-            BoundaryKind::Bracket if rising => ("bracket", b.lo, b.hi),
-            BoundaryKind::Bracket => ("bracket", b.hi, b.lo),
-            BoundaryKind::AllBelow => ("all_below", b.hi, None),
-            BoundaryKind::AllAbove => ("all_above", None, b.lo),
-            BoundaryKind::NoDecision => ("no_decision", None, None),
-            BoundaryKind::Running => ("running", None, None),
-        };
-        let fixed = json!({
-            "axis": column_of_axis(plan.grid[r.index].axis),
-            "threshold": threshold,
-            "kind": kind,
-            "rising": (b.kind == BoundaryKind::Bracket).then_some(rising),
-            "below": below,
-            "above": above,
-            "undecided_between": b.undecided_between,
-            "runs": b.line_runs,
-            "uniform_grid_runs": uniform_grid_runs(plan, b),
-        });
-        if let Value::Object(f) = fixed {
-            o.extend(f);
-        }
-        Value::Object(o)
-    });
-    Value::Array(rows.collect())
+    boundaries
+        .iter()
+        .map(|b| {
+            let coords = d.coords(b.line_base);
+            let rising = b.from_state == CellState::Below;
+            use AdaptiveBoundaryKind as K;
+            let (kind, below, above) = match b.kind {
+                BoundaryKind::Bracket if rising => (K::Bracket, b.lo, b.hi),
+                BoundaryKind::Bracket => (K::Bracket, b.hi, b.lo),
+                BoundaryKind::AllBelow => (K::AllBelow, b.hi, None),
+                BoundaryKind::AllAbove => (K::AllAbove, None, b.lo),
+                BoundaryKind::NoDecision => (K::NoDecision, None, None),
+                BoundaryKind::Running => (K::Running, None, None),
+            };
+            AdaptiveBoundary {
+                controller: plan.controllers[b.controller as usize].name().to_string(),
+                point: super::records::Point(
+                    (0..plan.grid.len())
+                        .filter(|&k| k != r.index)
+                        .map(|k| {
+                            (
+                                column_of_axis(plan.grid[k].axis).to_string(),
+                                axis_key(&plan.grid[k].values[coords[k]]),
+                            )
+                        })
+                        .collect(),
+                ),
+                axis: column_of_axis(plan.grid[r.index].axis).to_string(),
+                threshold,
+                kind,
+                rising: (b.kind == BoundaryKind::Bracket).then_some(rising),
+                below,
+                above,
+                undecided_between: b.undecided_between.clone(),
+                runs: b.line_runs,
+                uniform_grid_runs: uniform_grid_runs(plan, b),
+            }
+        })
+        .collect()
 }
 
 /// The probability with which the uniform grid of [`uniform_grid_runs`] decides each

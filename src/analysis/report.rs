@@ -482,62 +482,82 @@ pub fn boundary_table(bs: &[Boundary], in_label_units: bool) -> Table {
     t
 }
 
-/// Robustness boundaries as JSON with fixed keys (the table's headers change with the
-/// threshold and its cells are prose): per controller and `condition` (the other axes' values,
-/// an object; empty when pooled) `last_ok`, `first_failing` and `last_confident` as axis values
-/// (numbers, or strings for a text axis; null when absent), `safe` (every run of tested values
-/// below the threshold, as `[first, last]` pairs), `crossings`, `monotone` (at most one
-/// crossing) and `bracket`, one of `"between"` (the boundary lies between `last_ok` and
-/// `first_failing`), `"none_fails"` (no tested value fails), `"all_fail"` (even the easiest
-/// value fails), `"not_monotone"` (the rate crosses the threshold more than once: read `safe`)
-/// or `"empty"`.
-pub fn boundary_json(bs: &[Boundary]) -> serde_json::Value {
-    let value = |k: &Option<Key>| match k {
-        None | Some(Key::Null) => serde_json::Value::Null,
-        Some(Key::Bool(b)) => serde_json::Value::Bool(*b),
-        Some(Key::U64(v)) => serde_json::json!(v),
-        Some(Key::F64(v)) if v.is_finite() => serde_json::json!(v),
-        Some(k) => serde_json::Value::String(k.to_string()),
-    };
-    serde_json::Value::Array(
-        bs.iter()
-            .map(|b| {
-                let bracket = match (&b.last_ok, &b.first_failing) {
-                    _ if !b.monotone() => "not_monotone",
-                    (Some(_), Some(_)) => "between",
-                    (Some(_), None) => "none_fails",
-                    (None, Some(_)) => "all_fail",
-                    (None, None) => "empty",
-                };
-                let condition: serde_json::Map<String, serde_json::Value> = b
-                    .condition
-                    .iter()
-                    .map(|(c, k)| (c.clone(), value(&Some(k.clone()))))
-                    .collect();
-                let safe: Vec<serde_json::Value> = b
-                    .safe
-                    .iter()
-                    .map(|(lo, hi)| {
-                        serde_json::json!([value(&Some(lo.clone())), value(&Some(hi.clone()))])
-                    })
-                    .collect();
-                serde_json::json!({
-                    "controller": b.controller,
-                    "condition": condition,
-                    "safe": safe,
-                    "monotone": b.monotone(),
-                    "crossings": b.crossings,
-                    "axis": b.axis,
-                    "threshold": b.threshold,
-                    "descending": b.descending,
-                    "last_ok": value(&b.last_ok),
-                    "first_failing": value(&b.first_failing),
-                    "last_confident": value(&b.last_confident),
-                    "bracket": bracket,
-                })
-            })
-            .collect(),
-    )
+/// Where a boundary lies among the tested values.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, schemars::JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum Bracket {
+    /// Between `last_ok` and `first_failing`.
+    Between,
+    /// No tested value fails.
+    NoneFails,
+    /// Even the easiest value fails.
+    AllFail,
+    /// The rate crosses the threshold more than once: read `safe`.
+    NotMonotone,
+    /// No tested value.
+    Empty,
+}
+
+/// One robustness boundary with fixed keys (the table's headers change with the threshold and
+/// its cells are prose). Axis values are numbers, or names for a text axis; null when absent
+/// or not finite.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, schemars::JsonSchema)]
+pub struct BoundaryRow {
+    pub controller: String,
+    /// The other axes' values this boundary holds at (empty when they are pooled).
+    pub condition: super::records::Point,
+    /// Every run of tested values below the threshold, as `[first, last]` pairs.
+    #[schemars(with = "Vec<[serde_json::Value; 2]>")]
+    pub safe: Vec<[serde_json::Value; 2]>,
+    /// At most one crossing, the easy end safe.
+    pub monotone: bool,
+    /// Times the rate crosses the threshold between neighbouring tested values.
+    pub crossings: u64,
+    pub axis: String,
+    pub threshold: f64,
+    pub descending: bool,
+    /// The last value (from the easy end) with every value up to it below the threshold.
+    #[schemars(with = "serde_json::Value")]
+    pub last_ok: serde_json::Value,
+    /// The next value, where the rate first reaches the threshold.
+    #[schemars(with = "serde_json::Value")]
+    pub first_failing: serde_json::Value,
+    /// Like `last_ok`, with the Wilson upper bound below the threshold (95 %).
+    #[schemars(with = "serde_json::Value")]
+    pub last_confident: serde_json::Value,
+    pub bracket: Bracket,
+}
+
+/// The boundaries as typed rows.
+pub fn boundary_rows(bs: &[Boundary]) -> Vec<BoundaryRow> {
+    use super::records::key_json;
+    let value = |k: &Option<Key>| k.as_ref().map_or(serde_json::Value::Null, key_json);
+    bs.iter()
+        .map(|b| BoundaryRow {
+            controller: b.controller.clone(),
+            condition: super::records::Point(b.condition.clone()),
+            safe: b
+                .safe
+                .iter()
+                .map(|(lo, hi)| [key_json(lo), key_json(hi)])
+                .collect(),
+            monotone: b.monotone(),
+            crossings: b.crossings as u64,
+            axis: b.axis.clone(),
+            threshold: b.threshold,
+            descending: b.descending,
+            last_ok: value(&b.last_ok),
+            first_failing: value(&b.first_failing),
+            last_confident: value(&b.last_confident),
+            bracket: match (&b.last_ok, &b.first_failing) {
+                _ if !b.monotone() => Bracket::NotMonotone,
+                (Some(_), Some(_)) => Bracket::Between,
+                (Some(_), None) => Bracket::NoneFails,
+                (None, Some(_)) => Bracket::AllFail,
+                (None, None) => Bracket::Empty,
+            },
+        })
+        .collect()
 }
 
 #[cfg(test)]

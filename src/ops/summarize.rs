@@ -52,7 +52,7 @@ pub struct BoundaryReport {
     pub conditions: Vec<String>,
     /// The grid axes pooled over: a boundary holds averaged over their tested values.
     pub pooled_over: Vec<String>,
-    pub rows: serde_json::Value,
+    pub rows: Vec<report::BoundaryRow>,
     #[serde(skip)]
     pub boundaries: Vec<Boundary>,
 }
@@ -65,8 +65,8 @@ pub struct AdaptiveSummary {
     pub progress: crate::exec::adaptive::Progress,
     pub settings: crate::adaptive::AdaptiveSettings,
     pub rounds: Option<Vec<crate::exec::adaptive::RoundSummary>>,
-    pub cells: serde_json::Value,
-    pub boundaries: Option<serde_json::Value>,
+    pub cells: Vec<crate::analysis::adaptive::AdaptiveCell>,
+    pub boundaries: Option<Vec<crate::analysis::adaptive::AdaptiveBoundary>>,
     pub search_runs: u64,
     pub uniform_grid_runs: u64,
     /// Every cell and its decision, as printed.
@@ -141,7 +141,7 @@ pub fn boundary(
         descending,
         conditions: conditions.to_vec(),
         pooled_over: pooled.to_vec(),
-        rows: report::boundary_json(&bs),
+        rows: report::boundary_rows(&bs),
         boundaries: bs,
     })
 }
@@ -174,11 +174,8 @@ pub fn adaptive(set: &SweepSet, reg: &Registry) -> Result<Option<AdaptiveSummary
         progress,
         settings: d.settings.clone(),
         rounds: state.map(|s| s.rounds),
-        cells: tables::cell_json(&plan, &tallies),
-        boundaries: d
-            .refine
-            .as_ref()
-            .map(|_| tables::boundary_json(&plan, &found)),
+        cells: tables::cells(&plan, &tallies),
+        boundaries: d.refine.as_ref().map(|_| tables::boundaries(&plan, &found)),
         search_runs,
         uniform_grid_runs,
         cell_table: tables::cell_table(&plan, &tallies),
