@@ -190,6 +190,13 @@ pub struct ReplayArgs {
     pub json: bool,
 }
 
+/// How progress lines are written.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum LogFormat {
+    Text,
+    Json,
+}
+
 /// The output format of every command that prints a result (each accepts those that make
 /// sense for it and names them otherwise).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -372,6 +379,10 @@ pub struct RunArgs {
     /// last line stay).
     #[arg(long, default_value_t = 60.0, value_name = "SECONDS")]
     pub log_every: f64,
+    /// Progress lines as text, or as JSON objects one per line (start, progress, part,
+    /// finished, interrupted; on a terminal too) for schedulers and dashboards.
+    #[arg(long, value_enum, default_value = "text")]
+    pub log_format: LogFormat,
     /// Runs per Parquet part file [default: 2048] (a new sweep only; resume keeps the
     /// manifest's, and says so if N differs).
     #[arg(long, value_name = "N")]

@@ -42,6 +42,7 @@ pub const KIND: Kind = Kind {
     lock_file: "_rare_event.lock",
     part_tag: "ss",
     purpose: seeds::Purpose::RareEvent,
+    stage_name: "level",
 };
 
 /// The method's part of `_rare_event.json`.
@@ -102,6 +103,14 @@ impl Algorithm for SubsetCell {
 
     fn seed(&self) -> u64 {
         self.subset.seed()
+    }
+
+    fn stage(&self) -> u64 {
+        self.subset.level() as u64
+    }
+
+    fn max_runs(&self) -> u64 {
+        self.subset.settings().max_runs()
     }
 }
 

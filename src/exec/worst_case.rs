@@ -39,6 +39,7 @@ pub const KIND: Kind = Kind {
     lock_file: "_worst_case.lock",
     part_tag: "wc",
     purpose: seeds::Purpose::WorstCase,
+    stage_name: "batch",
 };
 
 /// One side of the box.
@@ -157,6 +158,15 @@ impl Algorithm for BoxSearch {
 
     fn seed(&self) -> u64 {
         self.search.seed()
+    }
+
+    fn stage(&self) -> u64 {
+        let s = self.search.settings();
+        self.search.spent() / s.population_for(self.search.dims()).max(1)
+    }
+
+    fn max_runs(&self) -> u64 {
+        self.search.settings().budget_runs
     }
 }
 

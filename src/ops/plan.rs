@@ -134,34 +134,6 @@ pub fn plan(plan: &Plan, threads: usize, list: u64) -> PlanReport {
     let calibration = estimate::calibrate(plan);
     let traces = plan.traces.len() as u64;
     let cells = plan.grid_points() * plan.controllers.len() as u64;
-    let describe: Vec<(String, String)> = plan.describe_axes();
-    let description = |column: &str| {
-        describe
-            .iter()
-            .find(|(k, _)| k == column)
-            .map_or_else(String::new, |(_, d)| d.clone())
-    };
-    let mut axes: Vec<PlanAxis> = plan
-        .grid
-        .iter()
-        .map(|g| {
-            let column = crate::columns::of_axis(g.axis).to_string();
-            PlanAxis {
-                description: description(g.axis.key()),
-                kind: "grid",
-                values: g.values.iter().map(axis_value_json).collect(),
-                distribution: None,
-                column,
-            }
-        })
-        .collect();
-    axes.extend(plan.random.iter().map(|r| PlanAxis {
-        column: crate::columns::of_axis(r.axis).to_string(),
-        kind: "random",
-        values: vec![],
-        distribution: serde_json::to_value(&r.dist).ok(),
-        description: description(r.axis.key()),
-    }));
     PlanReport {
         experiment: plan.name.clone(),
         source: plan.source_name.clone(),
@@ -181,7 +153,7 @@ pub fn plan(plan: &Plan, threads: usize, list: u64) -> PlanReport {
         grid_points: plan.grid_points(),
         replicates: plan.replicates,
         total_runs: total,
-        axes,
+        axes: axes(plan),
         notes: plan.gain_notes(),
         design: plan.sampling.kind().name().to_string(),
         threads: threads as u64,
@@ -221,6 +193,39 @@ pub fn plan(plan: &Plan, threads: usize, list: u64) -> PlanReport {
             noise_seed: w.noise_seed.to_string(),
         }),
     }
+}
+
+/// Every axis of `plan`: grid axes with their values, random ones with their distribution.
+fn axes(plan: &Plan) -> Vec<PlanAxis> {
+    let describe: Vec<(String, String)> = plan.describe_axes();
+    let description = |column: &str| {
+        describe
+            .iter()
+            .find(|(k, _)| k == column)
+            .map_or_else(String::new, |(_, d)| d.clone())
+    };
+    let mut axes: Vec<PlanAxis> = plan
+        .grid
+        .iter()
+        .map(|g| {
+            let column = crate::columns::of_axis(g.axis).to_string();
+            PlanAxis {
+                description: description(g.axis.key()),
+                kind: "grid",
+                values: g.values.iter().map(axis_value_json).collect(),
+                distribution: None,
+                column,
+            }
+        })
+        .collect();
+    axes.extend(plan.random.iter().map(|r| PlanAxis {
+        column: crate::columns::of_axis(r.axis).to_string(),
+        kind: "random",
+        values: vec![],
+        distribution: serde_json::to_value(&r.dist).ok(),
+        description: description(r.axis.key()),
+    }));
+    axes
 }
 
 fn axis_value_json(v: &crate::experiment::AxisValue) -> serde_json::Value {

@@ -309,6 +309,11 @@ impl Subset {
     }
 
     /// Whether the estimate is final.
+    /// The level in flight (0: plain Monte Carlo).
+    pub fn level(&self) -> u32 {
+        self.level
+    }
+
     pub fn is_done(&self) -> bool {
         self.stopped.is_some()
     }

@@ -299,6 +299,11 @@ impl WorstCase {
         self.stopped.is_some()
     }
 
+    /// Runs spent so far.
+    pub fn spent(&self) -> u64 {
+        self.spent
+    }
+
     /// The next points (the same batch again until observed); `None` once done. The last
     /// batch is cut to the budget.
     pub fn next_batch(&mut self) -> Option<&[Candidate]> {

@@ -170,6 +170,9 @@ fn assert_no_string_numbers(v: &Value, path: &str) {
         "failure_rate_interval",
         "problem",
         "file",
+        "event",
+        "time",
+        "headline",
     ];
     match v {
         Value::Object(m) => {
@@ -430,4 +433,43 @@ fn sweep_results_are_data() {
         "skidlab.sensitivity.given_data/1",
         per_factor,
     );
+}
+
+/// `--log-format json`: every progress line on stderr is one JSON object, the first a
+/// `start`, the last `finished`, with numbers where the text lines have them; for a sweep
+/// (with its failures per controller) and a search (with its cells and level).
+#[test]
+fn log_format_json_is_one_event_per_line() {
+    let t = tempfile::tempdir().unwrap();
+    for (name, toml, extra) in [("lj", PLAIN, "failed"), ("rj", RARE, "level")] {
+        let f = t.path().join(format!("{name}.toml"));
+        std::fs::write(&f, toml).unwrap();
+        let o = skidlab()
+            .args([
+                "run",
+                f.to_str().unwrap(),
+                "--log-format",
+                "json",
+                "--log-every",
+                "0.01",
+            ])
+            .arg("--out")
+            .arg(t.path().join(name))
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", text(&o));
+        let events: Vec<Value> = String::from_utf8(o.stderr)
+            .unwrap()
+            .lines()
+            .map(|l| serde_json::from_str(l).unwrap_or_else(|e| panic!("{l}: {e}")))
+            .collect();
+        assert_eq!(events.first().unwrap()["event"], "start", "{events:?}");
+        let last = events.last().unwrap();
+        assert_eq!(last["event"], "finished", "{events:?}");
+        assert!(last["done"].as_u64().unwrap() > 0 && last["runs_per_s"].is_f64());
+        assert!(!last[extra].is_null(), "{extra}: {last}");
+        for e in &events {
+            assert_no_string_numbers(e, "");
+        }
+    }
 }

@@ -77,7 +77,7 @@ fn outcome(dir: &Path) -> (Vec<String>, Vec<Vec<Cell>>) {
 /// Stops the run after `n` steps.
 struct StopAfter<'a>(usize, &'a AtomicBool, AtomicUsize);
 impl RareEventObserver for StopAfter<'_> {
-    fn on_step(&self, _runs: u64, _open: usize) {
+    fn on_step(&self, _p: &skidlab::exec::search::SearchProgress) {
         if self.2.fetch_add(1, Ordering::SeqCst) + 1 == self.0 {
             self.1.store(true, Ordering::SeqCst);
         }

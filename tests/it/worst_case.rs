@@ -74,7 +74,7 @@ fn results(dirs: &[&Path]) -> Vec<String> {
 
 struct StopAfter<'a>(usize, &'a AtomicBool, AtomicUsize);
 impl WorstCaseObserver for StopAfter<'_> {
-    fn on_step(&self, _runs: u64, _open: usize) {
+    fn on_step(&self, _p: &skidlab::exec::search::SearchProgress) {
         if self.2.fetch_add(1, Ordering::SeqCst) + 1 == self.0 {
             self.1.store(true, Ordering::SeqCst);
         }

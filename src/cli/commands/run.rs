@@ -32,6 +32,7 @@ pub(crate) fn run_experiment(a: RunArgs, reg: &Registry) -> Result<()> {
     let (shard, out) = (opts.shard, opts.out_dir.clone());
     let progress = SweepProgress::new(super::super::progress::ProgressOptions {
         quiet: a.quiet,
+        json: a.log_format == LogFormat::Json,
         log_every: log_every(&a)?,
         headline: format!(
             "skidlab run {} → {} (shard {}/{} of {} runs), {threads_used} thread(s)",
@@ -44,7 +45,7 @@ pub(crate) fn run_experiment(a: RunArgs, reg: &Registry) -> Result<()> {
         rate: crate::exec::estimate::calibrate(&plan).map(|c| (c.per_run_s, threads_used)),
     });
     let report = crate::exec::run_sweep(&plan, &opts, &progress, &interrupt.flag)?;
-    progress.finish();
+    progress.finish_as(report.interrupted);
     warn_repairs(&report, a.chunk_runs);
     print_report(&plan, &report, &out, shard)?;
     if report.interrupted {
@@ -102,23 +103,25 @@ fn run_search(
     let mut opts = SearchOptions::new(&out);
     (opts.threads, opts.resume, opts.shard) = (sweep.threads, a.resume, sweep.shard);
     let cells = plan.grid_points() * plan.controllers.len() as u64;
-    if !a.quiet {
-        errln!(
-            "{} start: skidlab run {} → {} ({what}; shard {} of {cells} cells), {} thread(s)",
-            crate::cli::progress::timestamp(),
+    let log = super::super::progress::SearchLog::start(
+        a.quiet,
+        a.log_format == LogFormat::Json,
+        log_every(&a)?,
+        format!(
+            "skidlab run {} → {} ({what}; shard {} of {cells} cells), {} thread(s)",
             plan.name,
             out.display(),
             opts.shard.describe(),
             opts.threads.unwrap_or_else(logical_cpus)
-        );
-    }
-    let log = SearchLog::new(if a.quiet { None } else { log_every(&a)? });
+        ),
+    );
     let report = match &plan.layout {
         Layout::RareEvent(_) => {
             crate::exec::rare_event::run_rare_event(plan, &opts, &log, &interrupt.flag)?
         }
         _ => crate::exec::worst_case::run_worst_case(plan, &opts, &log, &interrupt.flag)?,
     };
+    log.finish(report.last.as_ref(), report.interrupted);
     if let Some((file, why)) = &report.redone_from {
         errln!("warning: {file} failed verification ({why}); it and every later part were moved into _corrupt/ and their steps redone");
     }
@@ -171,6 +174,7 @@ fn run_adaptive(
     let progress = RoundProgress {
         progress: SweepProgress::new(super::super::progress::ProgressOptions {
             quiet: a.quiet,
+            json: a.log_format == LogFormat::Json,
             log_every: log_every(&a)?,
             headline: format!(
                 "skidlab run {} → {} (adaptive, shard {}/{}), {threads_used} thread(s)",
@@ -184,7 +188,7 @@ fn run_adaptive(
         quiet: a.quiet,
     };
     let done = adaptive::run_adaptive(plan, &opts, a.round, &progress, &interrupt.flag)?;
-    progress.progress.finish();
+    progress.progress.finish_as(done.interrupted());
     if let Some((rp, last)) = done.rounds.last().filter(|_| done.interrupted()) {
         // The rounds finished before the one stopped, and how far that one got.
         let finished = done.rounds.len() - 1;
@@ -299,41 +303,6 @@ fn print_adaptive_done(
         )?;
     }
     Ok(())
-}
-
-/// A search's progress lines: at most one per `--log-every` period (none with `-q` or
-/// `--log-every 0`), as a sweep's are; a step is often a fraction of a second.
-struct SearchLog {
-    every: Option<std::time::Duration>,
-    start: std::time::Instant,
-    last: std::sync::Mutex<std::time::Instant>,
-}
-
-impl SearchLog {
-    fn new(every: Option<std::time::Duration>) -> SearchLog {
-        let now = std::time::Instant::now();
-        SearchLog {
-            every,
-            start: now,
-            last: std::sync::Mutex::new(now),
-        }
-    }
-}
-
-impl crate::exec::search::SearchObserver for SearchLog {
-    fn on_step(&self, runs: u64, open: usize) {
-        let Some(every) = self.every else { return };
-        let mut last = self.last.lock().unwrap_or_else(|e| e.into_inner());
-        if last.elapsed() < every {
-            return;
-        }
-        *last = std::time::Instant::now();
-        errln!(
-            "{} search: {runs} runs, {open} cell(s) running, elapsed {:.1} s",
-            crate::cli::progress::timestamp(),
-            self.start.elapsed().as_secs_f64()
-        );
-    }
 }
 
 /// `--log-every` as a period (`None` for 0: no periodic lines), checked: finite, ≥ 0 and at

@@ -48,6 +48,8 @@ pub struct Kind {
     pub part_tag: &'static str,
     /// Seeds of the cells' algorithms come from this purpose's stream.
     pub purpose: seeds::Purpose,
+    /// What a cell's [`Algorithm::stage`] counts, in progress lines: "level", "batch".
+    pub stage_name: &'static str,
 }
 
 /// Errors of a search run.
@@ -200,6 +202,10 @@ pub trait Algorithm {
     /// Inputs per point, and the seed it draws from.
     fn dims(&self) -> usize;
     fn seed(&self) -> u64;
+    /// How far the cell has got: a subset simulation's level, a worst-case search's batches.
+    fn stage(&self) -> u64;
+    /// The most runs the cell can use (its budget).
+    fn max_runs(&self) -> u64;
 }
 
 /// A cell: where, and its algorithm.
@@ -222,12 +228,31 @@ pub struct SearchReport {
     /// With `--resume`: the first part that failed verification (its file, why), moved with
     /// every later part into `_corrupt/`, whose steps were then redone.
     pub redone_from: Option<(String, String)>,
+    /// Where the search stood after its last step (none if no step ran).
+    pub last: Option<SearchProgress>,
+}
+
+/// Where a search stands after a step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SearchProgress {
+    /// Runs on disk (this process's and a resumed run's).
+    pub runs: u64,
+    /// The most runs the shard's cells can use (their budgets): `runs` cannot pass it.
+    pub max_runs: u64,
+    /// Runs simulated by this process, and its seconds doing so (the rate's clock).
+    pub runs_now: u64,
+    pub elapsed_s: f64,
+    pub cells: usize,
+    pub open_cells: usize,
+    /// The furthest stage of any cell (a level, or a batch; see `stage_name`).
+    pub stage: u64,
+    pub stage_name: &'static str,
 }
 
 /// Progress callbacks, no-op by default.
 pub trait SearchObserver: Sync {
-    /// After each part: the runs so far and the cells still running.
-    fn on_step(&self, _runs: u64, _open_cells: usize) {}
+    /// After each part.
+    fn on_step(&self, _p: &SearchProgress) {}
 }
 
 impl SearchObserver for super::Quiet {}
@@ -280,12 +305,7 @@ where
     let t0 = Instant::now();
     cells.retain(|c| owns(plan, opts.shard, &c.place));
     let dir = &opts.out_dir;
-    let runs_dir = dir.join(crate::store::layout::RUNS_DIR);
-    std::fs::create_dir_all(&runs_dir).map_err(|source| RunnerError::Io {
-        what: "cannot create the output directory",
-        path: runs_dir.clone(),
-        source,
-    })?;
+    create_runs_dir(dir)?;
     let _lock = super::output::lock(dir.join(kind.lock_file))?;
     let mut state = open_state(plan, kind, method, opts, &cells)?;
     let (skipped, bad) = replay_prefix(plan, dir, &state.parts, &mut cells);
@@ -332,7 +352,9 @@ where
         write_state(dir, kind, &state)?;
         report.simulated += records.len() as u64;
         step += 1;
-        obs.on_step(state.runs, open.len());
+        let progress = progress_of(kind, &cells, state.runs, report.simulated, t0);
+        obs.on_step(&progress);
+        report.last = Some(progress);
     }
     state.status = if report.complete {
         Status::Complete
@@ -348,6 +370,36 @@ fn open_cells<A: Algorithm>(cells: &[Cell<A>]) -> Vec<usize> {
     (0..cells.len())
         .filter(|&i| !cells[i].algo.is_done())
         .collect()
+}
+
+/// `dir/runs/`, made if missing.
+fn create_runs_dir(dir: &Path) -> Result<(), RunnerError> {
+    let runs_dir = dir.join(crate::store::layout::RUNS_DIR);
+    std::fs::create_dir_all(&runs_dir).map_err(|source| RunnerError::Io {
+        what: "cannot create the output directory",
+        path: runs_dir,
+        source,
+    })
+}
+
+/// Where the search stands: `runs` on disk, `simulated` of them by this process since `t0`.
+fn progress_of<A: Algorithm>(
+    kind: &Kind,
+    cells: &[Cell<A>],
+    runs: u64,
+    simulated: u64,
+    t0: Instant,
+) -> SearchProgress {
+    SearchProgress {
+        runs,
+        max_runs: cells.iter().map(|c| c.algo.max_runs()).sum(),
+        runs_now: simulated,
+        elapsed_s: t0.elapsed().as_secs_f64(),
+        cells: cells.len(),
+        open_cells: open_cells(cells).len(),
+        stage: cells.iter().map(|c| c.algo.stage()).max().unwrap_or(0),
+        stage_name: kind.stage_name,
+    }
 }
 
 /// The runs of one step: each open cell's next batch, cell by cell, with the cell of each.
