@@ -159,6 +159,8 @@ def main():
             dirs[name] = tmp / name
         checked = 0
         for name, args, tables in [
+            ("run", ["run", tmp / "a.toml", "--out", tmp / "a-json", "-q"], False),
+            ("run search", ["run", tmp / "wc.toml", "--out", tmp / "wc-json", "-q"], False),
             ("plan", ["plan", tmp / "a.toml", "--list", "5", "-j", "2"], True),
             ("plan adaptive", ["plan", ROOT / "experiments" / "margins_delay.toml", "-j", "2"], False),
             ("plan worst_case", ["plan", tmp / "wc.toml", "-j", "2"], False),

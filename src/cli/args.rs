@@ -379,6 +379,10 @@ pub struct RunArgs {
     /// last line stay).
     #[arg(long, default_value_t = 60.0, value_name = "SECONDS")]
     pub log_every: f64,
+    /// The closing report: table, or json (one object, schema skidlab.run/1; not for an
+    /// adaptive run, whose result is `summarize`'s).
+    #[arg(long, value_parser = formats(&["table", "json"]), default_value = "table")]
+    pub format: FormatArg,
     /// Progress lines as text, or as JSON objects one per line (start, progress, part,
     /// finished, interrupted; on a terminal too) for schedulers and dashboards.
     #[arg(long, value_enum, default_value = "text")]

@@ -354,14 +354,6 @@ pub(crate) fn prepare_cli(cfg: &RunConfig) -> Result<sim::PreparedRun> {
     })
 }
 
-pub(crate) fn fmt_m(v: f64) -> String {
-    if v.is_finite() {
-        format!("{v:.4}")
-    } else {
-        "-".into()
-    }
-}
-
 /// `--trace FILE`: the time series in the format its extension names (an unknown extension is
 /// a usage error).
 pub(crate) fn write_trace_file(

@@ -11,6 +11,7 @@ pub mod output;
 pub mod paper;
 pub mod plan;
 pub mod report;
+pub mod run;
 pub mod sensitivity;
 pub mod simulate;
 pub mod summarize;

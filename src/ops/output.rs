@@ -90,6 +90,7 @@ pub fn schemas() -> Vec<(&'static str, serde_json::Value)> {
     }
     vec![
         one::<crate::ops::plan::PlanReport>(),
+        one::<crate::ops::run::RunResult>(),
         one::<crate::ops::summarize::SummarizeReport>(),
         one::<crate::analysis::search_summary::RareEventSummary>(),
         one::<crate::analysis::search_summary::WorstCaseSummary>(),

@@ -2,8 +2,9 @@
 
 use super::super::args::*;
 use super::super::common::*;
+use super::super::export::emit;
 use super::super::progress::SweepProgress;
-use crate::exec::{Shard, SweepOptions};
+use crate::exec::SweepOptions;
 use crate::experiment::Layout;
 use crate::registry::Registry;
 use crate::text::Num;
@@ -47,7 +48,8 @@ pub(crate) fn run_experiment(a: RunArgs, reg: &Registry) -> Result<()> {
     let report = crate::exec::run_sweep(&plan, &opts, &progress, &interrupt.flag)?;
     progress.finish_as(report.interrupted);
     warn_repairs(&report, a.chunk_runs);
-    print_report(&plan, &report, &out, shard)?;
+    let r = crate::ops::run::RunResult::sweep(&plan, &report, &out, shard);
+    emit(&r, a.format, None, "run")?;
     if report.interrupted {
         return Err(Interrupted {
             hint: resume_hint(&a, &report, &out),
@@ -125,14 +127,8 @@ fn run_search(
     if let Some((file, why)) = &report.redone_from {
         errln!("warning: {file} failed verification ({why}); it and every later part were moved into _corrupt/ and their steps redone");
     }
-    outln!(
-        "{}: {} runs simulated now ({} on disk before) in {:.1} s; summarize with: skidlab summarize {}",
-        plan.name,
-        report.simulated,
-        report.skipped,
-        report.wall_s,
-        crate::text::shell_path(&out)
-    )?;
+    let r = crate::ops::run::RunResult::search(plan, &report, &out, opts.shard);
+    emit(&r, a.format, None, "run")?;
     if report.interrupted {
         return Err(Interrupted {
             hint: format!(
@@ -156,6 +152,14 @@ fn run_adaptive(
     interrupt: &super::super::interrupt::Interrupt,
 ) -> Result<()> {
     use crate::exec::adaptive;
+    if a.format != FormatArg::Table {
+        return Err(UsageError(format!(
+            "--format {}: an adaptive run prints a line per round; its result is `skidlab summarize DIR --format {}`",
+            a.format.name(),
+            a.format.name()
+        ))
+        .into());
+    }
     let opts = options(&a, plan)?;
     let out = opts.out_dir.clone();
     if a.plan_next {
@@ -395,78 +399,6 @@ fn warn_repairs(report: &crate::exec::SweepReport, chunk_runs: Option<u64>) {
             to.display()
         );
     }
-}
-
-/// What the sweep did: runs and rate, and each law's failures.
-fn print_report(
-    plan: &crate::experiment::Plan,
-    report: &crate::exec::SweepReport,
-    out: &Path,
-    shard: Shard,
-) -> Result<()> {
-    let shard_txt = if shard == Shard::ALL {
-        String::new()
-    } else {
-        format!(" (shard {}/{})", shard.index, shard.count)
-    };
-    if report.simulated == 0 && report.complete {
-        outln!(
-            "{}: already complete{shard_txt}, {} runs; nothing to do",
-            out.display(),
-            report.shard_runs
-        )?;
-        return Ok(());
-    }
-    outln!(
-        "{}: {} runs simulated{shard_txt} ({} failed) in {:.1} s, {:.0} runs/s{}{}",
-        plan.name,
-        report.simulated,
-        report.failed,
-        report.wall_s,
-        report.simulated as f64 / report.wall_s.max(1e-9),
-        if report.skipped > 0 {
-            format!(", {} already done", report.skipped)
-        } else {
-            String::new()
-        },
-        if report.complete {
-            format!(" → {}", out.display())
-        } else {
-            String::new()
-        },
-    )?;
-    // The whole shard on disk (a resume's earlier runs too), with this process's share beside.
-    let whole = crate::exec::ControllerTally::sum(&report.on_disk, &report.by_controller);
-    for t in whole.iter().filter(|t| t.runs > 0) {
-        let now = report
-            .by_controller
-            .iter()
-            .find(|n| n.controller == t.controller)
-            .map_or(0, |n| n.runs);
-        let share = if report.skipped > 0 {
-            format!(" ({now} this run)")
-        } else {
-            String::new()
-        };
-        // Failures at the first scored instant are often a start-up transient, not a loss of
-        // tracking: said, so that a rate is not read as more than it is.
-        let at_start = if t.failed_at_start > 0 {
-            format!(
-                " ({} of the failures at the scoring start: a start-up transient? see failure = \"persist\")",
-                t.failed_at_start
-            )
-        } else {
-            String::new()
-        };
-        outln!(
-            "  {:<9} {:>7} runs  {:>6}% failed  mean RMS error of the rest {} m{share}{at_start}",
-            t.controller,
-            t.runs,
-            crate::text::percent(t.failures as f64 / t.runs as f64),
-            fmt_m(t.mean_rms())
-        )?;
-    }
-    Ok(())
 }
 
 /// How far an interrupted sweep got, and the command that finishes it.
