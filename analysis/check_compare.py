@@ -14,6 +14,7 @@ another master seed (independent), and checks every cell of `skidlab compare --f
 
 usage: check_compare.py path/to/skidlab
 """
+import itertools
 import json
 import subprocess
 import sys
@@ -47,8 +48,9 @@ def run(exe, tmp, name, seed, delay):
     return ds.dataset(tmp / name / "runs", format="parquet").to_table().to_pandas()
 
 
-def compare(exe, tmp, a, b):
-    out = subprocess.run([exe, "compare", str(tmp / a), str(tmp / b), "--format", "json"], check=True, capture_output=True, text=True).stdout
+def compare(exe, tmp, a, b, level):
+    out = subprocess.run([exe, "compare", str(tmp / a), str(tmp / b), "--format", "json", "--confidence", str(level)],
+                         check=True, capture_output=True, text=True).stdout
     return json.loads(out)["cells"]
 
 
@@ -61,8 +63,8 @@ def main():
     tmp = Path(tempfile.mkdtemp())
     rows = {"a": run(exe, tmp, "a", 5, 0.0), "b": run(exe, tmp, "b", 5, 0.02), "c": run(exe, tmp, "c", 6, 0.02)}
     checked = 0
-    for other, method in (("b", "paired"), ("c", "independent")):
-        for cell in compare(exe, tmp, "a", other):
+    for (other, method), level in itertools.product((("b", "paired"), ("c", "independent")), (0.95, 0.9)):
+        for cell in compare(exe, tmp, "a", other, level):
             law = cell["cell"]["controller"]
             ra = rows["a"][rows["a"].controller == law].sort_values(["replicate", "seed"])
             rb = rows[other][rows[other].controller == law].sort_values(["replicate", "seed"])
@@ -79,8 +81,8 @@ def main():
                 # Newcombe (1998b) method 10, written out here from the paper (Altman et al. 2000,
                 # p. 52) on statsmodels' Wilson intervals: B's rate first, A's second.
                 both, neither = int((fa & fb).sum()), int((~fa & ~fb).sum())
-                lb, ub = proportion_confint(both + b_only, n, alpha=0.05, method="wilson")
-                la, ua = proportion_confint(both + a_only, n, alpha=0.05, method="wilson")
+                lb, ub = proportion_confint(both + b_only, n, alpha=1 - level, method="wilson")
+                la, ua = proportion_confint(both + a_only, n, alpha=1 - level, method="wilson")
                 pb, pa = (both + b_only) / n, (both + a_only) / n
                 cross = both * neither - b_only * a_only
                 c = cross - n / 2 if cross > n / 2 else (cross if cross < 0 else 0.0)
@@ -93,15 +95,22 @@ def main():
                 ok = ~fa & ~fb
                 d = (rb.rms_error_m.to_numpy() - ra.rms_error_m.to_numpy())[ok]
                 if len(d) >= 2:
-                    t = stats.t.ppf(0.975, len(d) - 1) * d.std(ddof=1) / np.sqrt(len(d))
+                    t = stats.t.ppf(0.5 + level / 2, len(d) - 1) * d.std(ddof=1) / np.sqrt(len(d))
                     if not (close(cell["rms_diff_lo_m"], d.mean() - t) and close(cell["rms_diff_hi_m"], d.mean() + t)):
                         sys.exit(f"{law}: paired RMS interval differs from scipy's t interval")
             else:
-                lo, hi = confint_proportions_2indep(kb, len(rb), ka, n, method="newcomb", compare="diff")
+                lo, hi = confint_proportions_2indep(kb, len(rb), ka, n, method="newcomb", compare="diff", alpha=1 - level)
+                # Welch's interval with fractional degrees of freedom, as scipy computes it.
+                xa = ra.rms_error_m.to_numpy()[~ra.failed.to_numpy()]
+                xb = rb.rms_error_m.to_numpy()[~rb.failed.to_numpy()]
+                if len(xa) >= 2 and len(xb) >= 2:
+                    ci = stats.ttest_ind(xb, xa, equal_var=False).confidence_interval(level)
+                    if not (close(cell["rms_diff_lo_m"], ci.low) and close(cell["rms_diff_hi_m"], ci.high)):
+                        sys.exit(f"{law} a vs {other}: Welch interval [{cell['rms_diff_lo_m']}, {cell['rms_diff_hi_m']}] vs scipy's [{ci.low}, {ci.high}]")
             if not (close(cell["failure_rate_diff_lo"], lo) and close(cell["failure_rate_diff_hi"], hi)):
                 sys.exit(f"{law} a vs {other} ({method}): interval [{cell['failure_rate_diff_lo']}, {cell['failure_rate_diff_hi']}] vs [{lo}, {hi}]")
             checked += 1
-    print(f"compare: {checked} cells equal Newcombe's paired interval (on statsmodels' Wilson) and statsmodels' Newcombe interval (1e-9)")
+    print(f"compare: {checked} cells at 95 % and 90 % equal Newcombe's paired interval (on statsmodels' Wilson), statsmodels' Newcombe interval and scipy's t and Welch intervals (1e-9)")
 
 
 if __name__ == "__main__":

@@ -11,7 +11,7 @@
 use super::group::Key;
 use super::records::Point;
 use crate::stats::two_sample::{newcombe_difference, newcombe_paired_difference};
-use crate::stats::{mean_interval, t975, Z95};
+use crate::stats::{mean_interval_at, normal_quantile, t_quantile};
 use crate::store::dataset::{self, Cell};
 use crate::store::sweep_set::{SweepSet, SweepSetError};
 use schemars::JsonSchema;
@@ -107,10 +107,12 @@ fn runs(set: &SweepSet, by: &[String]) -> Result<BTreeMap<RunKey, Run>, SweepSet
 }
 
 /// Compare sweep `b` with sweep `a`, cell by cell over the `by` columns (both must have them).
+/// Intervals at level `confidence` (0.95: the 95 % ones).
 pub fn compare(
     a: &SweepSet,
     b: &SweepSet,
     by: &[String],
+    confidence: f64,
 ) -> Result<Vec<CompareRow>, SweepSetError> {
     let (ra, rb) = (runs(a, by)?, runs(b, by)?);
     let mut cells: BTreeMap<Vec<Key>, CellRuns> = BTreeMap::new();
@@ -126,12 +128,18 @@ pub fn compare(
     }
     Ok(cells
         .into_iter()
-        .map(|(key, (xa, xb, pairs))| row(by, key, &xa, &xb, &pairs))
+        .map(|(key, (xa, xb, pairs))| row(by, key, (&xa, &xb, &pairs), confidence))
         .collect())
 }
 
 /// One cell's comparison.
-fn row(by: &[String], key: Vec<Key>, xa: &[Run], xb: &[Run], pairs: &[(Run, Run)]) -> CompareRow {
+fn row(
+    by: &[String],
+    key: Vec<Key>,
+    (xa, xb, pairs): (&[Run], &[Run], &[(Run, Run)]),
+    confidence: f64,
+) -> CompareRow {
+    let z = normal_quantile(0.5 + confidence / 2.0);
     let rate = |x: &[Run]| x.iter().filter(|r| r.failed).count() as f64 / x.len().max(1) as f64;
     let ok_rms = |x: &[Run]| -> Vec<f64> {
         x.iter()
@@ -140,7 +148,7 @@ fn row(by: &[String], key: Vec<Key>, xa: &[Run], xb: &[Run], pairs: &[(Run, Run)
             .collect()
     };
     let (rms_a, rms_b) = (ok_rms(xa), ok_rms(xb));
-    let mean = |v: &[f64]| mean_interval(v).0;
+    let mean = |v: &[f64]| mean_interval_at(v, confidence).0;
     let paired = !pairs.is_empty() && pairs.len() == xa.len() && pairs.len() == xb.len();
     let fails = |x: &[Run]| x.iter().filter(|r| r.failed).count() as u64;
     let (a_only, b_only) = (
@@ -156,13 +164,13 @@ fn row(by: &[String], key: Vec<Key>, xa: &[Run], xb: &[Run], pairs: &[(Run, Run)
         let both = pairs.iter().filter(|(p, q)| p.failed && q.failed).count() as u64;
         let neither = pairs.len() as u64 - both - a_only - b_only;
         (
-            newcombe_paired_difference(both, b_only, a_only, neither, Z95),
-            mean_interval(&diffs),
+            newcombe_paired_difference(both, b_only, a_only, neither, z),
+            mean_interval_at(&diffs, confidence),
         )
     } else {
         (
-            newcombe_difference(fails(xa), xa.len() as u64, fails(xb), xb.len() as u64, Z95),
-            welch(&rms_a, &rms_b),
+            newcombe_difference(fails(xa), xa.len() as u64, fails(xb), xb.len() as u64, z),
+            welch(&rms_a, &rms_b, confidence),
         )
     };
     CompareRow {
@@ -186,9 +194,10 @@ fn row(by: &[String], key: Vec<Key>, xa: &[Run], xb: &[Run], pairs: &[(Run, Run)
     }
 }
 
-/// Welch's 95 % interval for mean(b) − mean(a), with the Welch–Satterthwaite degrees of
-/// freedom rounded down (a slightly wider interval).
-fn welch(a: &[f64], b: &[f64]) -> (f64, f64, f64) {
+/// Welch's interval at level `confidence` for mean(b) − mean(a), with the
+/// Welch–Satterthwaite degrees of freedom as they are (fractional, as scipy's
+/// `ttest_ind(equal_var=False)` uses them).
+fn welch(a: &[f64], b: &[f64], confidence: f64) -> (f64, f64, f64) {
     let stats = |v: &[f64]| {
         let n = v.len() as f64;
         let m = v.iter().sum::<f64>() / n;
@@ -196,37 +205,38 @@ fn welch(a: &[f64], b: &[f64]) -> (f64, f64, f64) {
         (n, m, s2)
     };
     if a.len() < 2 || b.len() < 2 {
-        let d = mean_interval(b).0 - mean_interval(a).0;
+        let d = mean_interval_at(b, confidence).0 - mean_interval_at(a, confidence).0;
         return (d, f64::NAN, f64::NAN);
     }
     let ((na, ma, va), (nb, mb, vb)) = (stats(a), stats(b));
     let se2 = va / na + vb / nb;
     let dof = se2 * se2 / ((va / na).powi(2) / (na - 1.0) + (vb / nb).powi(2) / (nb - 1.0));
-    let half = t975(dof.floor().max(1.0) as u64) * se2.sqrt();
+    let half = t_quantile(0.5 + confidence / 2.0, dof) * se2.sqrt();
     let d = mb - ma;
     (d, d - half, d + half)
 }
 
-/// The comparison as a table.
-pub fn table(rows: &[CompareRow]) -> super::render::Table {
+/// The comparison as a table, its intervals at level `confidence`.
+pub fn table(rows: &[CompareRow], confidence: f64) -> super::render::Table {
     use super::render::{Align, Table};
     let by: Vec<String> = rows
         .first()
         .map(|r| r.cell.0.iter().map(|c| c.0.clone()).collect())
         .unwrap_or_default();
     let mut headers: Vec<String> = by.clone();
+    let pct = crate::text::level_percent(confidence);
     for h in [
-        "method",
-        "runs A",
-        "runs B",
-        "failed A [%]",
-        "failed B [%]",
-        "B − A [%, 95% CI]",
-        "RMS A [m]",
-        "RMS B [m]",
-        "RMS B − A [m, 95% CI]",
+        "method".to_string(),
+        "runs A".into(),
+        "runs B".into(),
+        "failed A [%]".into(),
+        "failed B [%]".into(),
+        format!("B − A [%, {pct}% CI]"),
+        "RMS A [m]".into(),
+        "RMS B [m]".into(),
+        format!("RMS B − A [m, {pct}% CI]"),
     ] {
-        headers.push(h.into());
+        headers.push(h);
     }
     let mut align: Vec<Align> = by.iter().map(|_| Align::Left).collect();
     align.push(Align::Left);

@@ -121,6 +121,9 @@ pub struct CompareArgs {
     /// sweeps share.
     #[arg(long, value_delimiter = ',')]
     pub by: Vec<String>,
+    /// Level of every interval (Newcombe's, t and Welch's).
+    #[arg(long, default_value_t = 0.95)]
+    pub confidence: f64,
     /// Output format: table, markdown, csv, json or parquet (needs --out).
     #[arg(long, value_parser = formats(&["table", "markdown", "csv", "json", "parquet"]), default_value = "table")]
     pub format: FormatArg,

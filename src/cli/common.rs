@@ -319,6 +319,18 @@ pub(crate) fn resolve_threads(arg: Option<usize>) -> Result<Option<usize>> {
 
 pub(crate) use crate::text::{human_bytes, human_duration};
 
+/// `--confidence`: a level in (0, 1).
+pub(crate) fn check_confidence(c: f64) -> Result<()> {
+    if c > 0.0 && c < 1.0 {
+        return Ok(());
+    }
+    Err(UsageError(format!(
+        "--confidence: needs a level in (0, 1), e.g. 0.95; got {}",
+        crate::text::Num(c)
+    ))
+    .into())
+}
+
 pub(crate) fn robot(r: RobotArg) -> RobotParams {
     match r {
         RobotArg::Default => RobotParams::atrv2(),

@@ -49,6 +49,7 @@ pub fn compare(
     (dir_a, a): (&Path, &SweepSet),
     (dir_b, b): (&Path, &SweepSet),
     by: &[String],
+    confidence: f64,
 ) -> Result<CompareReport, OpError> {
     let by: Vec<String> = if by.is_empty() {
         let gb = &b.manifest().grid_columns;
@@ -83,9 +84,9 @@ pub fn compare(
     Ok(CompareReport {
         a: SweepRef::of(dir_a, a),
         b: SweepRef::of(dir_b, b),
-        cells: compare::compare(a, b, &by)?,
+        cells: compare::compare(a, b, &by, confidence)?,
         by,
-        confidence: 0.95,
+        confidence,
     })
 }
 
@@ -93,14 +94,15 @@ impl Output for CompareReport {
     const SCHEMA: &'static str = "skidlab.compare/1";
 
     fn to_text(&self, markdown: bool) -> String {
-        let t = compare::table(&self.cells);
+        let t = compare::table(&self.cells, self.confidence);
         if markdown {
             return t.to_markdown();
         }
         format!(
-            "B = {} vs A = {}; differences B − A with 95 % intervals: paired runs (same cell, replicate and seed in both) by Newcombe's paired score interval and a paired t interval, independent ones by Newcombe's and Welch's\n{}",
+            "B = {} vs A = {}; differences B − A with {} % intervals: paired runs (same cell, replicate and seed in both) by Newcombe's paired score interval and a paired t interval, independent ones by Newcombe's and Welch's\n{}",
             self.b.dir,
             self.a.dir,
+            crate::text::level_percent(self.confidence),
             t.to_aligned()
         )
     }

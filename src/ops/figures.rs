@@ -254,6 +254,7 @@ pub fn trace_figures(set: &SweepSet, reg: &Registry) -> Result<Vec<TraceFigures>
                     let end = samples.last().map_or(horizon, |s| s.t);
                     let failed = (end < horizon - spec.config.sampling.step_s).then_some(end);
                     figures::TraceContext::of(&spec.config, Some(id), failed)
+                        .with_axis_values(&spec.axis_values)
                 }
                 _ => figures::TraceContext {
                     title: stem.clone(),

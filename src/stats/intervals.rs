@@ -146,57 +146,25 @@ pub fn quantile_sorted(sorted: &[f64], q: f64) -> f64 {
     }
 }
 
-/// Two-sided 97.5 % quantile of Student's t with `dof` degrees of freedom: exact table to 30,
-/// Cornish–Fisher expansion beyond (error < 1e-4 there).
-pub fn t975(dof: u64) -> f64 {
-    const TABLE: [f64; 30] = [
-        12.706_204_736,
-        4.302_652_730,
-        3.182_446_305,
-        2.776_445_105,
-        2.570_581_836,
-        2.446_911_851,
-        2.364_624_252,
-        2.306_004_135,
-        2.262_157_163,
-        2.228_138_852,
-        2.200_985_160,
-        2.178_812_830,
-        2.160_368_656,
-        2.144_786_688,
-        2.131_449_546,
-        2.119_905_299,
-        2.109_815_578,
-        2.100_922_040,
-        2.093_024_054,
-        2.085_963_447,
-        2.079_613_845,
-        2.073_873_068,
-        2.068_657_610,
-        2.063_898_562,
-        2.059_538_553,
-        2.055_529_439,
-        2.051_830_516,
-        2.048_407_142,
-        2.045_229_642,
-        2.042_272_456,
-    ];
-    match dof {
-        0 => f64::NAN,
-        1..=30 => TABLE[dof as usize - 1],
-        _ => {
-            let z = Z95;
-            let v = dof as f64;
-            let (z3, z5, z7) = (z.powi(3), z.powi(5), z.powi(7));
-            z + (z3 + z) / (4.0 * v)
-                + (5.0 * z5 + 16.0 * z3 + 3.0 * z) / (96.0 * v * v)
-                + (3.0 * z7 + 19.0 * z5 + 17.0 * z3 - 15.0 * z) / (384.0 * v * v * v)
-        }
+/// The `p` quantile of Student's t with `dof` degrees of freedom (> 0; fractional, as
+/// Welch's are), by statrs' inverse of the regularised incomplete beta function; NaN for
+/// `dof` ≤ 0 or not finite.
+pub fn t_quantile(p: f64, dof: f64) -> f64 {
+    use statrs::distribution::{ContinuousCDF, StudentsT};
+    match StudentsT::new(0.0, 1.0, dof) {
+        Ok(t) if dof.is_finite() => t.inverse_cdf(p),
+        _ => f64::NAN,
     }
 }
 
-/// Mean and its 95 % t interval `(mean, lo, hi)`; the interval is NaN for fewer than 2 values.
-pub fn mean_interval(values: &[f64]) -> (f64, f64, f64) {
+/// Two-sided 97.5 % quantile of Student's t with `dof` degrees of freedom.
+pub fn t975(dof: u64) -> f64 {
+    t_quantile(0.975, dof as f64)
+}
+
+/// Mean and its t interval at level `confidence`, `(mean, lo, hi)`; the interval is NaN for
+/// fewer than 2 values.
+pub fn mean_interval_at(values: &[f64], confidence: f64) -> (f64, f64, f64) {
     let n = values.len();
     if n == 0 {
         return (f64::NAN, f64::NAN, f64::NAN);
@@ -206,8 +174,13 @@ pub fn mean_interval(values: &[f64]) -> (f64, f64, f64) {
         return (mean, f64::NAN, f64::NAN);
     }
     let var = values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1) as f64;
-    let half = t975(n as u64 - 1) * (var / n as f64).sqrt();
+    let half = t_quantile(0.5 + confidence / 2.0, (n - 1) as f64) * (var / n as f64).sqrt();
     (mean, mean - half, mean + half)
+}
+
+/// Mean and its 95 % t interval `(mean, lo, hi)`; the interval is NaN for fewer than 2 values.
+pub fn mean_interval(values: &[f64]) -> (f64, f64, f64) {
+    mean_interval_at(values, 0.95)
 }
 
 /// The fewest values [`positive_mean_interval`] gives an interval for: with two, the t
@@ -228,6 +201,65 @@ pub fn positive_mean_interval(values: &[f64]) -> (f64, f64, f64) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The 97.5 % quantiles to 30 degrees of freedom (scipy.stats.t.ppf, 10 digits), and three
+    /// at other levels and fractional degrees of freedom (scipy, all digits): statrs' inverse
+    /// agrees to 1e-9, relative.
+    #[test]
+    fn t_quantiles_are_scipys() {
+        const TABLE: [f64; 30] = [
+            12.706_204_736,
+            4.302_652_730,
+            3.182_446_305,
+            2.776_445_105,
+            2.570_581_836,
+            2.446_911_851,
+            2.364_624_252,
+            2.306_004_135,
+            2.262_157_163,
+            2.228_138_852,
+            2.200_985_160,
+            2.178_812_830,
+            2.160_368_656,
+            2.144_786_688,
+            2.131_449_546,
+            2.119_905_299,
+            2.109_815_578,
+            2.100_922_040,
+            2.093_024_054,
+            2.085_963_447,
+            2.079_613_845,
+            2.073_873_068,
+            2.068_657_610,
+            2.063_898_562,
+            2.059_538_553,
+            2.055_529_439,
+            2.051_830_516,
+            2.048_407_142,
+            2.045_229_642,
+            2.042_272_456,
+        ];
+        for (k, want) in TABLE.iter().enumerate() {
+            let got = t975(k as u64 + 1);
+            assert!(
+                ((got - want) / want).abs() < 1e-9,
+                "dof {}: {got} vs {want}",
+                k + 1
+            );
+        }
+        for (p, dof, want) in [
+            (0.975, 7.5, 2.333039626864974),
+            (0.95, 3.0, 2.3533634348018233),
+            (0.995, 120.25, 2.617333373218468),
+        ] {
+            let got = t_quantile(p, dof);
+            assert!(
+                ((got - want) / want).abs() < 1e-9,
+                "t({p}, {dof}) = {got}, scipy {want}"
+            );
+        }
+        assert!(t_quantile(0.975, 0.0).is_nan() && t_quantile(0.975, f64::NAN).is_nan());
+    }
 
     /// Two values give no interval; a skewed sample's lower bound stops at 0, the upper is the
     /// t interval's.

@@ -1,6 +1,6 @@
 //! Two sweeps' differences cell by cell, as a forest plot: per cell (a row), the failure-rate
 //! difference B − A in percentage points and the mean RMS error's difference in metres, each
-//! with its 95 % interval as a whisker, beside a line at zero. Filled markers are paired cells
+//! with its interval (95 % by default) as a whisker, beside a line at zero. Filled markers are paired cells
 //! (Newcombe's paired score interval, a paired t interval), hollow ones independent (Newcombe's, Welch's).
 
 use super::figure::DrawResult;
@@ -20,6 +20,8 @@ pub struct CompareForest {
     /// How A and B are named in the subtitle (their directories).
     pub a: String,
     pub b: String,
+    /// The intervals' level.
+    pub confidence: f64,
 }
 
 /// One panel: a difference and its interval per row, in display units.
@@ -29,6 +31,15 @@ struct Panel {
 }
 
 impl CompareForest {
+    fn subtitle(&self) -> String {
+        format!(
+            "B = {}, A = {}; whiskers: {} % intervals; filled: paired runs (Newcombe paired, paired t), hollow: independent (Newcombe, Welch)",
+            self.b,
+            self.a,
+            crate::text::level_percent(self.confidence)
+        )
+    }
+
     /// A row's label: its cell's values (`lyapunov, delay_s = 0.01`).
     fn label(r: &CompareRow) -> String {
         r.cell
@@ -106,11 +117,12 @@ impl Figure for CompareForest {
     where
         DB::ErrorType: 'static,
     {
-        let sub = format!(
-            "B = {}, A = {}; whiskers: 95 % intervals; filled: paired runs (Newcombe paired, paired t), hollow: independent (Newcombe, Welch)",
-            self.b, self.a
-        );
-        let area = titled(root, s, "Differences B − A, cell by cell", Some(&sub))?;
+        let area = titled(
+            root,
+            s,
+            "Differences B − A, cell by cell",
+            Some(&self.subtitle()),
+        )?;
         let (w, _) = area.dim_in_pixel();
         let (plots, side) = area.split_horizontally(w - s.size(LEGEND_IN, 0.0).0);
         let (pw, _) = plots.dim_in_pixel();
@@ -233,8 +245,11 @@ mod tests {
             ],
             a: "A".into(),
             b: "B".into(),
+            confidence: 0.9,
         };
         let svg = render_svg(&fig, &Scale::default()).unwrap();
+        // The subtitle names the level the intervals are at.
+        assert!(svg.contains("whiskers: 90 % intervals"));
         for label in [
             "lyapunov, delay_s = 0",
             "lyapunov, delay_s = 0.02",

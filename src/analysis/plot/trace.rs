@@ -51,6 +51,34 @@ impl TraceContext {
     }
 }
 
+impl TraceContext {
+    /// The title with the run's other axis values (a worst point's mass error, d0, friction,
+    /// …) after the noise, hold and delay it already names, to 4 significant digits: a figure
+    /// of a searched run says where in the box it is.
+    pub fn with_axis_values(
+        mut self,
+        values: &[(crate::experiment::AxisName, crate::experiment::AxisValue)],
+    ) -> TraceContext {
+        let named = ["noise_scale", "hold_s", "delay_s"];
+        let more: Vec<String> = values
+            .iter()
+            .map(|(a, v)| (crate::columns::of_axis(*a), v))
+            .filter(|(c, _)| !named.contains(c))
+            .map(|(c, v)| match v {
+                crate::experiment::AxisValue::Num(x) if x.is_finite() => {
+                    let x: f64 = format!("{x:.3e}").parse().unwrap_or(*x);
+                    format!("{c} = {}", crate::text::shortest(x))
+                }
+                v => format!("{c} = {v}"),
+            })
+            .collect();
+        if !more.is_empty() {
+            self.title.push_str(&format!("; {}", more.join(", ")));
+        }
+        self
+    }
+}
+
 /// Which of the paper's trace figures.
 #[derive(Clone, Copy, Debug)]
 pub enum TraceFigureKind {
@@ -409,4 +437,29 @@ pub fn paper_figures(
         )?);
     }
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::experiment::{AxisName, AxisValue};
+
+    /// A searched run's figure names where in the box it is, and not twice what the title
+    /// already says.
+    #[test]
+    fn the_title_names_the_other_axis_values() {
+        let ctx = TraceContext {
+            title: "lyapunov, lissajous, noise 1 × σ, hold 10 ms, delay 0 ms — run 738".into(),
+            ..Default::default()
+        }
+        .with_axis_values(&[
+            (AxisName::DelayS, AxisValue::Num(0.0)),
+            (AxisName::MassError, AxisValue::Num(0.19283746)),
+            (AxisName::from_key("d0_m").unwrap(), AxisValue::Num(0.3)),
+        ]);
+        assert_eq!(
+            ctx.title,
+            "lyapunov, lissajous, noise 1 × σ, hold 10 ms, delay 0 ms — run 738; mass_error = 0.1928, d0_m = 0.3"
+        );
+    }
 }

@@ -7,6 +7,7 @@ use anyhow::Result;
 
 pub(crate) fn compare(a: CompareArgs) -> Result<()> {
     check_parquet_out(a.format, a.out.as_deref())?;
+    check_confidence(a.confidence)?;
     let mut sa = open_set(std::slice::from_ref(&a.a), false)?;
     let mut sb = open_set(std::slice::from_ref(&a.b), false)?;
     for set in [&mut sa, &mut sb] {
@@ -15,7 +16,7 @@ pub(crate) fn compare(a: CompareArgs) -> Result<()> {
             errln!("warning: {p}");
         }
     }
-    let r = crate::ops::compare::compare((&a.a, &sa), (&a.b, &sb), &a.by)?;
+    let r = crate::ops::compare::compare((&a.a, &sa), (&a.b, &sb), &a.by, a.confidence)?;
     emit(&r, a.format, a.out.as_deref(), "compare")?;
     if let Some(dir) = &a.plots {
         plot(dir, r.cells, &a)?;
@@ -44,6 +45,7 @@ fn plot(
         .map_err(|e| anyhow::anyhow!("creating --plots directory {}: {e}", dir.display()))?;
     let fig = CompareForest {
         rows,
+        confidence: a.confidence,
         a: a.a.display().to_string(),
         b: a.b.display().to_string(),
     };

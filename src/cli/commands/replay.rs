@@ -97,7 +97,8 @@ fn write_trace_outputs(
         figures::paper_figures(
             dir,
             &crate::store::layout::trace_file_stem(r.run_id),
-            &figures::TraceContext::of(cfg, Some(r.run_id), r.record.metrics.failure_time_s),
+            &figures::TraceContext::of(cfg, Some(r.run_id), r.record.metrics.failure_time_s)
+                .with_axis_values(&r.record.spec.axis_values),
             &t.samples,
             &scale(a.dpi)?,
         )?;

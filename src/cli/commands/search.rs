@@ -291,7 +291,8 @@ fn worst_case_report(
         }
         let trace = rep.trace.context("a replay with a trace")?;
         let failed = rep.record.metrics.failure_time_s;
-        let ctx = TraceContext::of(&rep.record.spec.config, Some(id), failed);
+        let ctx = TraceContext::of(&rep.record.spec.config, Some(id), failed)
+            .with_axis_values(&rep.record.spec.axis_values);
         for kind in [TraceFigureKind::Tracking, TraceFigureKind::Error] {
             let fig = TraceFigure {
                 kind,

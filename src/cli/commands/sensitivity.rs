@@ -5,18 +5,11 @@ use super::super::common::*;
 use super::super::export::{check_parquet_out, emit};
 use crate::analysis::sensitivity::Options;
 use crate::registry::Registry;
-use crate::text::Num;
 use anyhow::Result;
 
 pub(crate) fn sensitivity(a: SensitivityArgs, reg: &Registry) -> Result<()> {
     check_parquet_out(a.format, a.out.as_deref())?;
-    if !(a.confidence > 0.0 && a.confidence < 1.0) {
-        return Err(UsageError(format!(
-            "--confidence: needs a level in (0, 1), e.g. 0.95; got {}",
-            Num(a.confidence)
-        ))
-        .into());
-    }
+    check_confidence(a.confidence)?;
     if (1..100).contains(&a.resamples) {
         return Err(UsageError(format!(
             "--resamples: 0 (no intervals) or at least 100 (a percentile interval of fewer resamples can exclude its own estimate); got {}",
