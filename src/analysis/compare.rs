@@ -11,7 +11,7 @@
 use super::group::Key;
 use super::records::Point;
 use crate::stats::two_sample::{newcombe_difference, newcombe_paired_difference};
-use crate::stats::{mean_interval_at, normal_quantile, t_quantile};
+use crate::stats::{mean_interval_at, t_quantile, z_of};
 use crate::store::dataset::{self, Cell};
 use crate::store::sweep_set::{SweepSet, SweepSetError};
 use schemars::JsonSchema;
@@ -139,7 +139,7 @@ fn row(
     (xa, xb, pairs): (&[Run], &[Run], &[(Run, Run)]),
     confidence: f64,
 ) -> CompareRow {
-    let z = normal_quantile(0.5 + confidence / 2.0);
+    let z = z_of(confidence);
     let rate = |x: &[Run]| x.iter().filter(|r| r.failed).count() as f64 / x.len().max(1) as f64;
     let ok_rms = |x: &[Run]| -> Vec<f64> {
         x.iter()

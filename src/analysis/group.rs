@@ -1,7 +1,7 @@
 //! Grouping a sweep's rows and computing each group's statistics, streaming over the part files
 //! (memory: the group keys plus one f64 per non-failed run for the quantiles).
 
-use crate::stats::{positive_mean_interval, quantile_sorted, wilson, Z95};
+use crate::stats::{positive_mean_interval_at, quantile_sorted, wilson, z_of};
 use crate::store::dataset::{self, Cell};
 use crate::store::sweep_set::{SweepSet, SweepSetError};
 use std::collections::BTreeMap;
@@ -119,11 +119,12 @@ pub struct GroupRow {
     pub runs: u64,
     pub failures: u64,
     pub failure_rate: f64,
-    /// 95 % Wilson interval of the failure rate.
+    /// Wilson interval of the failure rate at the summary's confidence.
     pub failure_rate_lo: f64,
     pub failure_rate_hi: f64,
     pub rms_mean: f64,
-    /// 95 % t interval of the mean RMS error, intersected with [0, ∞); NaN for fewer than 3
+    /// t interval of the mean RMS error at the summary's confidence, intersected with [0, ∞);
+    /// NaN for fewer than 3
     /// surviving runs ([`crate::stats::positive_mean_interval`]).
     pub rms_mean_lo: f64,
     pub rms_mean_hi: f64,
@@ -172,6 +173,8 @@ pub struct Summary {
     /// `Some(level)` when the rows' failure-rate intervals are an adaptive sweep's
     /// anytime-valid ones (the intervals its decisions used) rather than fixed-n Wilson ones.
     pub anytime: Option<f64>,
+    /// The level of the rows' intervals (Wilson and t).
+    pub confidence: f64,
 }
 
 /// Columns read besides the group columns.
@@ -208,10 +211,11 @@ impl Acc {
     }
 
     /// The group's row of the summary.
-    fn row(mut self, key: Vec<Key>) -> GroupRow {
-        let (lo, hi) = wilson(self.failures, self.runs, Z95);
+    fn row(mut self, key: Vec<Key>, confidence: f64) -> GroupRow {
+        let z = z_of(confidence);
+        let (lo, hi) = wilson(self.failures, self.runs, z);
         self.rms.sort_by(f64::total_cmp);
-        let (mean, mlo, mhi) = positive_mean_interval(&self.rms);
+        let (mean, mlo, mhi) = positive_mean_interval_at(&self.rms, confidence);
         GroupRow {
             key,
             runs: self.runs,
@@ -238,8 +242,9 @@ impl Acc {
     }
 }
 
-/// Group every row of `set` by the columns `by` and summarise each group.
-pub fn summarize(set: &SweepSet, by: &[String]) -> Result<Summary, SweepSetError> {
+/// Group every row of `set` by the columns `by` and summarise each group, its intervals at
+/// level `confidence`.
+pub fn summarize(set: &SweepSet, by: &[String], confidence: f64) -> Result<Summary, SweepSetError> {
     let mut cols: Vec<&str> = by.iter().map(|s| s.as_str()).collect();
     for m in METRIC_COLUMNS {
         if !cols.contains(&m) {
@@ -288,11 +293,15 @@ pub fn summarize(set: &SweepSet, by: &[String]) -> Result<Summary, SweepSetError
             Ok(())
         })?;
     }
-    let rows = groups.into_iter().map(|(key, a)| a.row(key)).collect();
+    let rows = groups
+        .into_iter()
+        .map(|(key, a)| a.row(key, confidence))
+        .collect();
     Ok(Summary {
         by: by.to_vec(),
         rows,
         anytime: None,
+        confidence,
     })
 }
 
@@ -311,8 +320,10 @@ pub struct Boundary {
     /// The next axis value (where the rate first reaches the threshold); `None` if none does.
     pub first_failing: Option<Key>,
     /// Like `last_ok` but requiring the Wilson upper bound below the threshold: the value up to
-    /// which the failure rate is known, at 95 %, to be below it.
+    /// which the failure rate is known, at `confidence`, to be below it.
     pub last_confident: Option<Key>,
+    /// The level of that upper bound (the summary's).
+    pub confidence: f64,
     /// Every run of consecutive tested values with failure rate < threshold, as (first, last)
     /// in ascending order of the axis: one interval from the easy end for a monotone response,
     /// several where the rate crosses the threshold more than once.
@@ -392,6 +403,7 @@ pub fn boundaries(summary: &Summary, threshold: f64, descending: bool) -> Vec<Bo
                 crossings,
                 threshold,
                 descending,
+                confidence: summary.confidence,
             }
         })
         .collect()
@@ -458,6 +470,7 @@ mod tests {
                 })
                 .collect(),
             anytime: None,
+            confidence: 0.95,
         }
     }
 

@@ -247,7 +247,10 @@ fn side_by_side(s: &Summary, ci: usize, controllers: &[String]) -> Table {
         headers.extend([
             format!("{c} {ci_label}"),
             format!("{c} RMS median [m]"),
-            format!("{c} RMS mean [95% CI]"),
+            format!(
+                "{c} RMS mean [{}% CI]",
+                crate::text::level_percent(s.confidence)
+            ),
         ]);
         align.extend([Align::Right, Align::Right, Align::Right]);
     }
@@ -289,18 +292,25 @@ fn failed_label(s: &Summary) -> String {
             "failed (%, {}% anytime-valid CI)",
             crate::text::level_percent(c)
         ),
-        None => "failed (%, 95% CI)".into(),
+        None => format!(
+            "failed (%, {}% CI)",
+            crate::text::level_percent(s.confidence)
+        ),
     }
 }
 
 /// The readable table with one row per group.
 fn one_row_per_group(s: &Summary) -> Table {
     let label = failed_label(s);
+    let rms = format!(
+        "RMS mean [{}% CI]",
+        crate::text::level_percent(s.confidence)
+    );
     let mut headers: Vec<&str> = s.by.iter().map(|b| b.as_str()).collect();
     headers.extend([
         label.as_str(),
         "RMS median [m]",
-        "RMS mean [95% CI]",
+        &rms,
         "RMS p95 [m]",
         "max error [m]",
     ]);
@@ -427,7 +437,10 @@ pub fn boundary_table(bs: &[Boundary], in_label_units: bool) -> Table {
     let pct = 100.0 * thr;
     let h1 = format!("{word} {axis} with failure rate < {pct}%");
     let h3 = "boundary lies in".to_string();
-    let h4 = format!("{word} {axis} with 95% upper bound < {pct}%");
+    let level = bs
+        .first()
+        .map_or("95".into(), |b| crate::text::level_percent(b.confidence));
+    let h4 = format!("{word} {axis} with {level}% upper bound < {pct}%");
     let h5 = format!("safe (rate < {pct}%) at");
     let mut headers: Vec<&str> = vec!["controller"];
     headers.extend(conditions.iter().map(String::as_str));
@@ -577,6 +590,7 @@ mod tests {
             condition: vec![],
             threshold: 0.05,
             descending: false,
+            confidence: 0.95,
         };
         let raw = boundary_table(std::slice::from_ref(&b), false).to_aligned();
         assert!(

@@ -294,6 +294,10 @@ pub struct ViewArgs {
     /// Axis of the failure-rate and RMS figures (default: the first numeric grid axis).
     #[arg(long, value_name = "AXIS")]
     pub rms_vs: Option<String>,
+    /// Level of every interval: the failure rates' Wilson intervals, the RMS means' t
+    /// intervals, and the upper bound a boundary's `last_confident` uses.
+    #[arg(long, default_value_t = 0.95)]
+    pub confidence: f64,
 }
 
 impl ViewArgs {
@@ -307,6 +311,7 @@ impl ViewArgs {
             pool: self.pool,
             heatmap: self.heatmap.clone(),
             rms_vs: self.rms_vs.clone(),
+            confidence: self.confidence,
         }
     }
 }

@@ -141,7 +141,7 @@ pub fn sweep_figures(set: &SweepSet, r: &Resolved) -> Result<Vec<(String, SweepF
     }
     if let Some((x, y)) = &r.heat {
         let by = vec!["controller".to_string(), x.clone(), y.clone()];
-        let s = summarize(set, &by)?;
+        let s = summarize(set, &by, r.confidence)?;
         out.push((
             format!("failure_heatmap_{x}_{y}"),
             SweepFigure::Heatmap(s, pooled(set, &by)),
@@ -149,7 +149,7 @@ pub fn sweep_figures(set: &SweepSet, r: &Resolved) -> Result<Vec<(String, SweepF
     }
     if let Some(x) = &r.rms_axis {
         let by = vec!["controller".to_string(), x.clone()];
-        let s = summarize(set, &by)?;
+        let s = summarize(set, &by, r.confidence)?;
         out.push((format!("failure_vs_{x}"), failure_vs(set, r, &s, &by)));
         out.push((format!("rms_vs_{x}"), SweepFigure::Rms(s, pooled(set, &by))));
     }

@@ -34,7 +34,7 @@ pub fn report(
     opts: &ReportOptions,
 ) -> Result<String, OpError> {
     let m = set.manifest();
-    let summary = crate::analysis::group::summarize(set, &r.by)?;
+    let summary = crate::analysis::group::summarize(set, &r.by, r.confidence)?;
     let mut html = String::new();
     let title = format!("skidlab report — {}", m.experiment_name);
     let _ = write!(
@@ -189,8 +189,13 @@ fn boundaries(set: &SweepSet, r: &Resolved, reg: &Registry) -> Result<String, Op
             let varied = crate::ops::view::varied_axes(m);
             let (by, pooled) =
                 crate::ops::view::boundary_conditions(axis, &varied, &r.by_given, r.pool);
-            let b =
-                super::summarize::boundary(set, axis, (r.threshold, r.descending), &by, &pooled)?;
+            let b = super::summarize::boundary(
+                set,
+                axis,
+                (r.threshold, r.descending, r.confidence),
+                &by,
+                &pooled,
+            )?;
             let _ = writeln!(
                 out,
                 "<p>Along {} (failure rate &lt; {} %{}):</p>",

@@ -21,6 +21,9 @@ use serde::Serialize;
 pub struct SummarizeReport {
     pub experiment: ExperimentId,
     pub by: Vec<String>,
+    /// The level of the groups' intervals (`failure_rate_lo`/`_hi` when Wilson, `rms_mean_lo_m`
+    /// /`_hi_m`) and of the boundaries' `last_confident`.
+    pub confidence: f64,
     /// One object per group: the `by` columns' values, then its statistics.
     pub groups: Vec<report::SummaryGroup>,
     /// `--boundary`'s table (null without one).
@@ -80,7 +83,7 @@ pub struct AdaptiveSummary {
 /// The summary of `set`'s verified rows under the resolved view `r`.
 pub fn summarize(set: &SweepSet, r: &Resolved, reg: &Registry) -> Result<SummarizeReport, OpError> {
     let m = set.manifest();
-    let mut summary = crate::analysis::group::summarize(set, &r.by)?;
+    let mut summary = crate::analysis::group::summarize(set, &r.by, r.confidence)?;
     let adaptive = adaptive(set, reg)?;
     // Grouped by the cells (the default), an adaptive sweep's rates carry the anytime-valid
     // intervals that decided them: a cell that stopped early has too few runs for a fixed-n
@@ -96,7 +99,7 @@ pub fn summarize(set: &SweepSet, r: &Resolved, reg: &Registry) -> Result<Summari
         Some(axis) => Some(boundary(
             set,
             axis,
-            (r.threshold, r.descending),
+            (r.threshold, r.descending, r.confidence),
             &r.boundary_by,
             &r.boundary_pooled,
         )?),
@@ -108,6 +111,7 @@ pub fn summarize(set: &SweepSet, r: &Resolved, reg: &Registry) -> Result<Summari
             hash: m.experiment_hash.clone(),
         },
         by: r.by.clone(),
+        confidence: r.confidence,
         groups: report::groups(&summary),
         boundary,
         failure_rate_interval: if summary.anytime.is_some() {
@@ -121,11 +125,12 @@ pub fn summarize(set: &SweepSet, r: &Resolved, reg: &Registry) -> Result<Summari
 }
 
 /// Each controller's boundary along `axis` at every combination of the `conditions`' values
-/// (the axes `pooled` are averaged over), at (threshold, descending).
+/// (the axes `pooled` are averaged over), at (threshold, descending, the confidence of the
+/// upper bounds `last_confident` uses).
 pub fn boundary(
     set: &SweepSet,
     axis: &str,
-    (threshold, descending): (f64, bool),
+    (threshold, descending, confidence): (f64, bool, f64),
     conditions: &[String],
     pooled: &[String],
 ) -> Result<BoundaryReport, OpError> {
@@ -133,7 +138,7 @@ pub fn boundary(
         .chain(conditions.iter().cloned())
         .chain(std::iter::once(axis.to_string()))
         .collect();
-    let s = crate::analysis::group::summarize(set, &by)?;
+    let s = crate::analysis::group::summarize(set, &by, confidence)?;
     let bs = crate::analysis::group::boundaries(&s, threshold, descending);
     Ok(BoundaryReport {
         axis: axis.to_string(),

@@ -25,6 +25,8 @@ pub struct View {
     pub heatmap: Option<String>,
     /// The axis of the failure-rate and RMS figures; `None` for the first numeric grid axis.
     pub rms_vs: Option<String>,
+    /// Level of the intervals (Wilson, t), in (0, 1).
+    pub confidence: f64,
 }
 
 /// What the options resolve to, all checked.
@@ -40,6 +42,8 @@ pub struct Resolved {
     pub boundary: Option<String>,
     /// Failure-rate threshold, in (0, 1).
     pub threshold: f64,
+    /// Level of the intervals (Wilson, t) and of the boundaries' confident bound.
+    pub confidence: f64,
     /// Boundaries scan from the largest value down (`--descending`), in tables and figures.
     pub descending: bool,
     /// The columns a boundary is computed per (one per combination of their values): the
@@ -101,6 +105,15 @@ pub fn check_threshold(t: f64) -> Result<(), OpError> {
 
 /// Check every option of `v` against `set`'s columns and grid, and fill in the defaults.
 pub fn resolve(v: &View, set: &SweepSet, reg: &Registry) -> Result<Resolved, OpError> {
+    if !(v.confidence > 0.0 && v.confidence < 1.0) {
+        return Err(OpError::option(
+            "--confidence",
+            format!(
+                "needs a level in (0, 1), e.g. 0.95; got {}",
+                crate::text::Num(v.confidence)
+            ),
+        ));
+    }
     let m = set.manifest();
     let names = column_names(set)?;
     let varied = varied_axes(m);
@@ -150,6 +163,7 @@ pub fn resolve(v: &View, set: &SweepSet, reg: &Registry) -> Result<Resolved, OpE
         rms_axis,
         boundary: v.boundary.clone(),
         threshold: v.threshold,
+        confidence: v.confidence,
         descending: v.descending,
         decided,
     })

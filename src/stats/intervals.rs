@@ -4,6 +4,16 @@
 /// z for a two-sided 95 % interval.
 pub const Z95: f64 = 1.959_963_984_540_054;
 
+/// The two-sided normal quantile of level `confidence`, z = Φ⁻¹(1/2 + confidence/2):
+/// [`Z95`] itself at 0.95 (so 95 % intervals keep their bits), [`normal_quantile`] otherwise.
+pub fn z_of(confidence: f64) -> f64 {
+    if confidence == 0.95 {
+        Z95
+    } else {
+        normal_quantile(0.5 + confidence / 2.0)
+    }
+}
+
 /// Wilson score interval for `k` successes in `n` trials at normal quantile `z`.
 /// Returns `(NaN, NaN)` for `n = 0`.
 pub fn wilson(k: u64, n: u64, z: f64) -> (f64, f64) {
@@ -191,7 +201,12 @@ pub const MIN_VALUES_FOR_INTERVAL: usize = 3;
 /// where the mean must lie: the intersection keeps the interval's coverage and never shows a
 /// negative error. The interval is NaN for fewer than [`MIN_VALUES_FOR_INTERVAL`] values.
 pub fn positive_mean_interval(values: &[f64]) -> (f64, f64, f64) {
-    let (mean, lo, hi) = mean_interval(values);
+    positive_mean_interval_at(values, 0.95)
+}
+
+/// [`positive_mean_interval`] at level `confidence`.
+pub fn positive_mean_interval_at(values: &[f64], confidence: f64) -> (f64, f64, f64) {
+    let (mean, lo, hi) = mean_interval_at(values, confidence);
     if values.len() < MIN_VALUES_FOR_INTERVAL {
         return (mean, f64::NAN, f64::NAN);
     }

@@ -473,3 +473,58 @@ fn log_format_json_is_one_event_per_line() {
         }
     }
 }
+
+/// `summarize --confidence 0.9`: every group's Wilson interval is the one at z = Φ⁻¹(0.95)
+/// (computed here from the counts), the RMS t interval narrower than at 95 %, the table's
+/// headers say 90 %, and a level outside (0, 1) is refused by name.
+#[test]
+fn summarize_honours_the_confidence() {
+    let t = tempfile::tempdir().unwrap();
+    let a = run(t.path(), "c", PLAIN);
+    let at = |level: &str| -> Value {
+        let o = skidlab()
+            .args(["summarize", &a, "--format", "json", "--confidence", level])
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", text(&o));
+        serde_json::from_slice(&o.stdout).unwrap()
+    };
+    let (s90, s95) = (at("0.9"), at("0.95"));
+    assert_eq!(s90["confidence"], 0.9);
+    let z: f64 = 1.6448536269514722;
+    for (g, g95) in s90["groups"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .zip(s95["groups"].as_array().unwrap())
+    {
+        let (k, n) = (g["failures"].as_f64().unwrap(), g["runs"].as_f64().unwrap());
+        let centre = (k + z * z / 2.0) / (n + z * z);
+        let half = z / (n + z * z) * (k * (n - k) / n + z * z / 4.0).sqrt();
+        for (key, want) in [
+            ("failure_rate_lo", centre - half),
+            ("failure_rate_hi", centre + half),
+        ] {
+            let got = g[key].as_f64().unwrap();
+            assert!(
+                (got - want.clamp(0.0, 1.0)).abs() < 1e-12,
+                "{key}: {got} vs {want}"
+            );
+        }
+        if let (Some(lo), Some(lo95)) = (g["rms_mean_lo_m"].as_f64(), g95["rms_mean_lo_m"].as_f64())
+        {
+            assert!(lo > lo95, "the 90 % t interval is inside the 95 % one");
+        }
+    }
+    let o = skidlab()
+        .args(["summarize", &a, "--confidence", "0.9"])
+        .output()
+        .unwrap();
+    assert!(text(&o).contains("90% CI"), "{}", text(&o));
+    let o = skidlab()
+        .args(["summarize", &a, "--confidence", "1.5"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(text(&o).contains("--confidence"), "{}", text(&o));
+}

@@ -90,7 +90,7 @@ fn grouping_a_hand_made_table() {
     let t = tempfile::tempdir().unwrap();
     handmade(t.path());
     let set = SweepSet::open(&[t.path().to_path_buf()]).unwrap();
-    let s = summarize(&set, &["controller".into(), "delay_s".into()]).unwrap();
+    let s = summarize(&set, &["controller".into(), "delay_s".into()], 0.95).unwrap();
     assert_eq!(s.rows.len(), 4);
     // Sorted by key: dfl before lyapunov, delays ascending.
     let r = &s.rows[0];
@@ -112,7 +112,7 @@ fn grouping_a_hand_made_table() {
     assert_eq!(r.peak_torque_mean_nm, 110.0);
     assert!((r.saturated_fraction_mean - 0.1).abs() < 1e-15);
     // Grouping by controller alone pools the delays.
-    let s = summarize(&set, &["controller".into()]).unwrap();
+    let s = summarize(&set, &["controller".into()], 0.95).unwrap();
     assert_eq!(
         s.rows
             .iter()
@@ -121,7 +121,7 @@ fn grouping_a_hand_made_table() {
         vec![(4, 3), (4, 0)]
     );
     // Boundaries: lyapunov never fails; dfl fails at the smallest delay already (50% ≥ 5%).
-    let s = summarize(&set, &["controller".into(), "delay_s".into()]).unwrap();
+    let s = summarize(&set, &["controller".into(), "delay_s".into()], 0.95).unwrap();
     let b = boundaries(&s, 0.05, false);
     assert_eq!(
         (
@@ -175,7 +175,7 @@ fn markdown_snapshot_of_a_small_sweep() {
     let t = tempfile::tempdir().unwrap();
     tiny_sweep(t.path(), Shard::ALL);
     let set = SweepSet::open(&[t.path().to_path_buf()]).unwrap();
-    let s = summarize(&set, &["controller".into(), "delay_s".into()]).unwrap();
+    let s = summarize(&set, &["controller".into(), "delay_s".into()], 0.95).unwrap();
     let md = report::readable_table(&s).to_markdown();
     println!("{md}");
     assert_eq!(md, SNAPSHOT);
@@ -201,10 +201,10 @@ fn merging_shards_equals_the_unsharded_summary() {
         })
         .collect();
     let by = ["controller".to_string(), "delay_s".to_string()];
-    let a = summarize(&SweepSet::open(&[whole]).unwrap(), &by).unwrap();
+    let a = summarize(&SweepSet::open(&[whole]).unwrap(), &by, 0.95).unwrap();
     let mut set = SweepSet::open(&shards).unwrap();
     assert!(set.verify(Verify::Full).unwrap().is_complete());
-    let b = summarize(&set, &by).unwrap();
+    let b = summarize(&set, &by, 0.95).unwrap();
     assert_eq!(
         report::long_table(&a).to_csv(),
         report::long_table(&b).to_csv()
@@ -250,7 +250,7 @@ fn merging_shards_equals_the_unsharded_summary() {
     let e = set.verify(Verify::Full).unwrap();
     assert!(e.is_complete() && !e.is_over_complete());
     assert!(e.notes()[0].contains("s1copy"), "{:?}", e.notes());
-    let b2 = summarize(&set, &by).unwrap();
+    let b2 = summarize(&set, &by, 0.95).unwrap();
     assert_eq!(
         report::long_table(&a).to_csv(),
         report::long_table(&b2).to_csv()

@@ -265,6 +265,7 @@ mod tests {
             by: vec!["controller".into(), "delay_s".into(), "hold_s".into()],
             rows,
             anytime: None,
+            confidence: 0.95,
         };
         let fig = FailureHeatmap {
             summary: &sm,

@@ -479,6 +479,7 @@ mod tests {
             by: vec!["controller".into(), "delay_s".into()],
             rows,
             anytime: None,
+            confidence: 0.95,
         };
         let fig = RmsVsAxis {
             summary: &sm,
