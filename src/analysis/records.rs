@@ -267,9 +267,9 @@ fn key_cell_as(k: &Key, kind: Kind) -> Cell {
 
 impl Records {
     /// An empty table whose first columns are the axes of `points` (one column per axis, in
-    /// first-seen order, typed by their values), then `rest`; fill it with
+    /// first-seen order, typed by their values), then `rest`; filled by
     /// [`Records::push_point`].
-    pub fn with_point_columns<'a>(
+    fn with_point_columns<'a>(
         points: impl Iterator<Item = &'a Point> + Clone,
         rest: &[(&str, Kind)],
     ) -> Records {
@@ -295,9 +295,20 @@ impl Records {
         }
     }
 
+    /// A table of `rows`, each a point and its other cells: one column per axis of the points
+    /// (typed by their values, null where a point has none), then the columns `rest`.
+    pub fn of_points(rest: &[(&str, Kind)], rows: Vec<(Point, Vec<Cell>)>) -> Records {
+        let mut r = Records::with_point_columns(rows.iter().map(|(p, _)| p), rest);
+        let axes = r.columns.len() - rest.len();
+        for (p, cells) in rows {
+            r.push_point(axes, &p, cells);
+        }
+        r
+    }
+
     /// Append a row: the point's value of each axis column (null where it has none), then
     /// `rest`. `axes` is how many of the first columns are axes.
-    pub fn push_point(&mut self, axes: usize, p: &Point, rest: Vec<Cell>) {
+    fn push_point(&mut self, axes: usize, p: &Point, rest: Vec<Cell>) {
         let mut row: Vec<Cell> = self.columns[..axes]
             .iter()
             .map(|(c, kind)| p.get(c).map_or(Cell::Null, |k| key_cell_as(k, *kind)))

@@ -126,12 +126,9 @@ impl Output for CompareReport {
             ("rms_diff_lo_m", Kind::F64),
             ("rms_diff_hi_m", Kind::F64),
         ];
-        let mut r = Records::with_point_columns(self.cells.iter().map(|c| &c.cell), &rest);
-        let axes = r.columns.len() - rest.len();
-        for c in &self.cells {
-            r.push_point(
-                axes,
-                &c.cell,
+        let rows = self.cells.iter().map(|c| {
+            (
+                c.cell.clone(),
                 vec![
                     Cell::Str(c.method.into()),
                     Cell::U64(c.runs_a),
@@ -150,8 +147,8 @@ impl Output for CompareReport {
                     f64_cell(c.rms_diff_lo_m),
                     f64_cell(c.rms_diff_hi_m),
                 ],
-            );
-        }
-        Some(r)
+            )
+        });
+        Some(Records::of_points(&rest, rows.collect()))
     }
 }

@@ -154,18 +154,11 @@ impl Output for SensitivityReport {
             ("mean", Kind::F64),
             ("variance", Kind::F64),
         ];
-        let points: Vec<Point> = self
-            .cells
-            .iter()
-            .map(|c| with_controller(&c.controller, &c.grid))
-            .collect();
-        let mut r = Records::with_point_columns(points.iter(), &rest);
-        let axes = r.columns.len() - rest.len();
-        for (c, p) in self.cells.iter().zip(&points) {
+        let mut rows = vec![];
+        for c in &self.cells {
             for f in &c.factors {
-                r.push_point(
-                    axes,
-                    p,
+                rows.push((
+                    with_controller(&c.controller, &c.grid),
                     vec![
                         Cell::U64(c.grid_index),
                         Cell::Str(c.metric.into()),
@@ -180,10 +173,10 @@ impl Output for SensitivityReport {
                         f64_cell(c.mean),
                         f64_cell(c.variance),
                     ],
-                );
+                ));
             }
         }
-        Some(r)
+        Some(Records::of_points(&rest, rows))
     }
 }
 
@@ -218,18 +211,11 @@ impl Output for GivenDataReport {
             ("rows", Kind::U64),
             ("bins", Kind::U64),
         ];
-        let points: Vec<Point> = self
-            .cells
-            .iter()
-            .map(|c| with_controller(&c.controller, &c.grid))
-            .collect();
-        let mut r = Records::with_point_columns(points.iter(), &rest);
-        let axes = r.columns.len() - rest.len();
-        for (c, p) in self.cells.iter().zip(&points) {
+        let mut rows = vec![];
+        for c in &self.cells {
             for f in &c.factors {
-                r.push_point(
-                    axes,
-                    p,
+                rows.push((
+                    with_controller(&c.controller, &c.grid),
                     vec![
                         Cell::U64(c.grid_index),
                         Cell::Str(c.metric.into()),
@@ -241,10 +227,10 @@ impl Output for GivenDataReport {
                         Cell::U64(c.rows),
                         Cell::U64(c.bins as u64),
                     ],
-                );
+                ));
             }
         }
-        Some(r)
+        Some(Records::of_points(&rest, rows))
     }
 }
 

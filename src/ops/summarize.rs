@@ -290,13 +290,10 @@ impl Output for SummarizeReport {
                 (c, if integer { Kind::U64 } else { Kind::F64 })
             })
             .collect();
-        let mut r = Records::with_point_columns(self.groups.iter().map(|g| &g.key), &kinds);
-        let axes = r.columns.len() - kinds.len();
-        for g in &self.groups {
-            let f = f64_cell;
-            r.push_point(
-                axes,
-                &g.key,
+        let f = f64_cell;
+        let rows = self.groups.iter().map(|g| {
+            (
+                g.key.clone(),
                 vec![
                     Cell::U64(g.runs),
                     Cell::U64(g.failures),
@@ -316,9 +313,9 @@ impl Output for SummarizeReport {
                     f(g.saturated_fraction_mean),
                     Cell::U64(g.successes),
                 ],
-            );
-        }
-        Some(r)
+            )
+        });
+        Some(Records::of_points(&kinds, rows.collect()))
     }
 }
 
