@@ -158,7 +158,7 @@ impl Records {
 /// A point of a grid (a cell's coordinates, a worst point): column → value, in the order the
 /// columns were given. JSON renders it as one object with typed values (`{"delay_s": 0.05,
 /// "controller": "dfl"}`; a non-finite number is null), CSV and Parquet as one column per
-/// axis ([`Records::with_point_columns`]).
+/// axis ([`Records::of_points`]).
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Point(pub Vec<(String, Key)>);
 
