@@ -116,7 +116,7 @@ impl AdaptiveSettings {
         }
         let rule = stop_rule(raw)?;
         let refine = refine(raw, rule)?;
-        let prior = prior(raw, rule)?;
+        let prior = prior(raw, rule, max)?;
         Ok(AdaptiveSettings {
             round_replicates: rr,
             max_replicates: max,
@@ -236,14 +236,28 @@ fn refine(raw: &AdaptiveFile, rule: StopRule) -> Result<Option<Refine>, (String,
 }
 
 /// The Beta prior: given, or by default one worth ten runs centred on the threshold (a
-/// uniform one for the halfwidth rule).
-fn prior(raw: &AdaptiveFile, rule: StopRule) -> Result<[f64; 2], (String, String)> {
+/// uniform one for the halfwidth rule). A given prior is worth a + b runs; one worth more
+/// than a cell can ever get (`max_replicates`) swamps the data (its intervals shrink by
+/// the prior alone, and at 10¹⁷ the mixture's log-Beta difference loses every digit, so a
+/// cell was decided after one round with a zero-width interval): refused.
+fn prior(raw: &AdaptiveFile, rule: StopRule, max: u64) -> Result<[f64; 2], (String, String)> {
     Ok(match (raw.prior, rule) {
         (Some(p), _) => {
             if !p.iter().all(|v| *v > 0.0 && v.is_finite()) {
                 return err(
                     "prior",
                     format!("a Beta prior needs two positive numbers [a, b], got {p:?}"),
+                );
+            }
+            if p[0] + p[1] > max as f64 {
+                return err(
+                    "prior",
+                    format!(
+                        "[{}, {}] is worth a + b = {} runs, more than a cell can get (max_replicates = {max}): it would decide cells by the prior, not the runs; keep a + b at most {max} (the default prior is worth 10)",
+                        crate::text::Num(p[0]),
+                        crate::text::Num(p[1]),
+                        crate::text::Num(p[0] + p[1])
+                    ),
                 );
             }
             p

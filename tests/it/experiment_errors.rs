@@ -79,6 +79,10 @@ const CASES: &[(&str, &str, &str)] = &[
     // At most one section decides which runs happen; the second is named, with the first.
     ("name='x'\nseed=1\n[axes]\nmass_error = { uniform = [-0.2, 0.2] }\n[sensitivity]\nbase_samples = 8\n[worst_case]\nmethod = 'cmaes'\nbudget_runs = 40\n", "worst_case", "cannot be combined with [sensitivity] (each decides which runs happen)"),
     ("name='x'\nseed=1\n[adaptive]\n[rare_event]\nmethod = 'subset'\nsamples_per_level = 100\n", "rare_event", "cannot be combined with [adaptive]"),
+    // A prior worth more runs than a cell can get decided cells after one round by the prior
+    // alone (1e17: zero-width intervals).
+    ("name='x'\nseed=1\n[axes]\ndelay_s = [0.0, 0.02]\n[adaptive]\ndecide = { threshold = 0.05, confidence = 0.95 }\nprior = [1e17, 1e17]\n", "adaptive.prior", "more than a cell can get (max_replicates = 1024)"),
+    ("name='x'\nseed=1\n[axes]\ndelay_s = [0.0, 0.02]\n[adaptive]\ndecide = { threshold = 0.05, confidence = 0.95 }\nmax_replicates = 64\nprior = [10.0, 60.0]\n", "adaptive.prior", "keep a + b at most 64"),
 ];
 
 #[test]
