@@ -56,11 +56,13 @@ pub fn bench_plan(runs: u64) -> crate::experiment::Plan {
 }
 
 /// End-to-end runs per second of [`bench_plan`] with `threads` workers, Parquet parts written
-/// to a fresh temporary directory (removed afterwards).
+/// to a fresh temporary directory (removed afterwards, also when `stop` interrupts it, which
+/// gives `None`).
 pub fn sweep_runs_per_sec(
     runs: u64,
     threads: Option<usize>,
-) -> Result<f64, crate::exec::RunnerError> {
+    stop: &std::sync::atomic::AtomicBool,
+) -> Result<Option<f64>, crate::exec::RunnerError> {
     let plan = bench_plan(runs);
     let dir = std::env::temp_dir().join(format!(
         "skidlab-bench-{}-{}",
@@ -70,11 +72,10 @@ pub fn sweep_runs_per_sec(
     let _ = std::fs::remove_dir_all(&dir);
     let mut opts = crate::exec::SweepOptions::new(&dir);
     opts.threads = threads;
-    let stop = std::sync::atomic::AtomicBool::new(false);
     let t0 = Instant::now();
-    let report = crate::exec::run_sweep(&plan, &opts, &crate::exec::Quiet, &stop);
+    let report = crate::exec::run_sweep(&plan, &opts, &crate::exec::Quiet, stop);
     let dt = t0.elapsed().as_secs_f64();
     let _ = std::fs::remove_dir_all(&dir);
     let report = report?;
-    Ok(report.simulated as f64 / dt)
+    Ok((!report.interrupted).then(|| report.simulated as f64 / dt))
 }

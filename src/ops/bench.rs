@@ -73,13 +73,13 @@ pub struct BenchReport {
 }
 
 /// `runs` single-threaded runs per law and path; then, unless `sweep_runs` is 0, `repeat`
-/// alternations of a `sweep_runs`-run sweep on one thread and on `threads`.
+/// alternations of a `sweep_runs`-run sweep on one thread and on `threads`. `None` when
+/// `stop` interrupted a sweep (its temporary directory is removed).
 pub fn bench(
     runs: u64,
-    sweep_runs: u64,
-    repeat: u64,
-    threads: usize,
-) -> Result<BenchReport, crate::exec::RunnerError> {
+    (sweep_runs, repeat, threads): (u64, u64, usize),
+    stop: &std::sync::atomic::AtomicBool,
+) -> Result<Option<BenchReport>, crate::exec::RunnerError> {
     let mut single = vec![];
     for law in [ControllerSpec::lyapunov(), ControllerSpec::dfl()] {
         for (mode, path) in [
@@ -99,9 +99,16 @@ pub fn bench(
     let end_to_end = if sweep_runs > 0 {
         let (mut one, mut all) = (vec![], vec![]);
         for _ in 0..repeat.max(1) {
-            one.push(crate::perf::sweep_runs_per_sec(sweep_runs, Some(1))?);
+            let Some(r) = crate::perf::sweep_runs_per_sec(sweep_runs, Some(1), stop)? else {
+                return Ok(None);
+            };
+            one.push(r);
             if threads > 1 {
-                all.push(crate::perf::sweep_runs_per_sec(sweep_runs, Some(threads))?);
+                let Some(r) = crate::perf::sweep_runs_per_sec(sweep_runs, Some(threads), stop)?
+                else {
+                    return Ok(None);
+                };
+                all.push(r);
             }
         }
         let one = Samples::of(one);
@@ -118,12 +125,12 @@ pub fn bench(
     } else {
         None
     };
-    Ok(BenchReport {
+    Ok(Some(BenchReport {
         release_build: !cfg!(debug_assertions),
         simd: crate::build_info::simd().to_string(),
         single_thread: single,
         end_to_end,
-    })
+    }))
 }
 
 impl Output for BenchReport {

@@ -238,3 +238,60 @@ fn a_resume_says_when_it_keeps_the_chunk_size_over_the_flag() {
         common::text(&help)
     );
 }
+
+/// Ctrl-C during `bench`'s end-to-end sweep stops it with the interrupt's exit code and removes
+/// its temporary directory (it was left behind).
+#[test]
+fn an_interrupted_bench_leaves_no_temporary_directory() {
+    let tmp = tempfile::tempdir().unwrap();
+    let child = crate::common::skidlab()
+        .env("TMPDIR", tmp.path())
+        .args([
+            "bench",
+            "--runs",
+            "1",
+            "--sweep-runs",
+            "1000000",
+            "--repeat",
+            "1",
+            "-j",
+            "1",
+        ])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let bench_dir = || {
+        std::fs::read_dir(tmp.path())
+            .unwrap()
+            .filter_map(Result::ok)
+            .any(|e| {
+                e.file_name()
+                    .to_string_lossy()
+                    .starts_with("skidlab-bench-")
+            })
+    };
+    let t0 = std::time::Instant::now();
+    while !bench_dir() {
+        assert!(
+            t0.elapsed().as_secs() < 120,
+            "bench never started its sweep"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    std::process::Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    let out = child.wait_with_output().unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(130),
+        "{}",
+        crate::common::text(&out)
+    );
+    assert!(
+        !bench_dir(),
+        "the bench's temporary directory is still there"
+    );
+}
