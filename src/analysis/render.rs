@@ -131,41 +131,6 @@ impl Table {
         out
     }
 
-    /// RFC 4180 CSV (cells quoted when they hold a comma, quote or newline).
-    /// The rows as a JSON array of objects keyed by the headers: numbers as numbers (`inf`
-    /// as the string "inf"), empty cells and "-" as null, everything else as strings.
-    pub fn to_json(&self) -> serde_json::Value {
-        let cell = |c: &str| -> serde_json::Value {
-            if c.is_empty() || c == "-" {
-                return serde_json::Value::Null;
-            }
-            match c.parse::<f64>() {
-                Ok(v) if v.is_finite() && !c.starts_with('+') => {
-                    if let Ok(u) = c.parse::<u64>() {
-                        u.into()
-                    } else {
-                        v.into()
-                    }
-                }
-                _ => c.into(),
-            }
-        };
-        serde_json::Value::Array(
-            self.rows
-                .iter()
-                .map(|r| {
-                    serde_json::Value::Object(
-                        self.headers
-                            .iter()
-                            .zip(r)
-                            .map(|(h, c)| (h.clone(), cell(c)))
-                            .collect(),
-                    )
-                })
-                .collect(),
-        )
-    }
-
     /// The table in format `f`.
     pub fn to_text(&self, f: TextFormat) -> String {
         match f {

@@ -4,10 +4,6 @@
 
 use super::group::{Boundary, GroupRow, Key, Summary};
 use super::render::{Align, Table};
-use arrow_array::builder::{BooleanBuilder, Float64Builder, StringBuilder, UInt64Builder};
-use arrow_array::{ArrayRef, RecordBatch};
-use arrow_schema::{ArrowError, DataType, Field, Schema};
-use std::sync::Arc;
 
 /// Names of the statistics columns, in order; error statistics end in their unit (`_m`), as
 /// the rows' `rms_error_m` and `max_error_m` do.
@@ -332,86 +328,6 @@ fn one_row_per_group(s: &Summary) -> Table {
         t.push(row);
     }
     t
-}
-
-/// The long table as an Arrow batch: group columns typed as in the runs table, statistics as
-/// UInt64 (`runs`, `failures`, `successes`) and Float64.
-pub fn to_batch(s: &Summary) -> Result<RecordBatch, ArrowError> {
-    let mut fields = vec![];
-    let mut arrays: Vec<ArrayRef> = vec![];
-    for (i, name) in s.by.iter().enumerate() {
-        let kind = s
-            .rows
-            .iter()
-            .map(|r| &r.key[i])
-            .find(|k| !matches!(k, Key::Null));
-        match kind {
-            Some(Key::F64(_)) | None => {
-                let mut b = Float64Builder::new();
-                s.rows
-                    .iter()
-                    .for_each(|r| b.append_option(r.key[i].as_f64()));
-                fields.push(Field::new(name, DataType::Float64, true));
-                arrays.push(Arc::new(b.finish()));
-            }
-            Some(Key::U64(_)) => {
-                let mut b = UInt64Builder::new();
-                s.rows.iter().for_each(|r| {
-                    b.append_option(if let Key::U64(v) = r.key[i] {
-                        Some(v)
-                    } else {
-                        None
-                    })
-                });
-                fields.push(Field::new(name, DataType::UInt64, true));
-                arrays.push(Arc::new(b.finish()));
-            }
-            Some(Key::Bool(_)) => {
-                let mut b = BooleanBuilder::new();
-                s.rows.iter().for_each(|r| {
-                    b.append_option(if let Key::Bool(v) = r.key[i] {
-                        Some(v)
-                    } else {
-                        None
-                    })
-                });
-                fields.push(Field::new(name, DataType::Boolean, true));
-                arrays.push(Arc::new(b.finish()));
-            }
-            Some(Key::Str(_)) | Some(Key::Null) => {
-                let mut b = StringBuilder::new();
-                s.rows.iter().for_each(|r| {
-                    b.append_option(if let Key::Str(v) = &r.key[i] {
-                        Some(v.clone())
-                    } else {
-                        None
-                    })
-                });
-                fields.push(Field::new(name, DataType::Utf8, true));
-                arrays.push(Arc::new(b.finish()));
-            }
-        }
-    }
-    for (j, name) in STAT_COLUMNS.iter().enumerate() {
-        if INTEGER_STATS.contains(&j) {
-            let mut b = UInt64Builder::new();
-            s.rows
-                .iter()
-                .for_each(|r| b.append_value(stats_of(r)[j] as u64));
-            fields.push(Field::new(*name, DataType::UInt64, false));
-            arrays.push(Arc::new(b.finish()));
-        } else {
-            // Missing (NaN inside skidlab, e.g. the RMS of a group where every run failed) is
-            // null, as it is empty in CSV.
-            let mut b = Float64Builder::new();
-            s.rows
-                .iter()
-                .for_each(|r| b.append_option(Some(stats_of(r)[j]).filter(|v| !v.is_nan())));
-            fields.push(Field::new(*name, DataType::Float64, true));
-            arrays.push(Arc::new(b.finish()));
-        }
-    }
-    RecordBatch::try_new(Arc::new(Schema::new(fields)), arrays)
 }
 
 /// Robustness boundaries as a table: values as stored, under the column's name (`delay_s`,

@@ -57,26 +57,6 @@ pub fn table(summary: &super::search_summary::WorstCaseSummary) -> Table {
     t
 }
 
-/// Per cell, the best `g` after each batch: (runs spent, best g) rows for a figure or a CSV.
-pub fn history_table(state: &WorstCaseState) -> Table {
-    let mut t = Table::new(
-        &["controller", "grid", "runs", "best g [m]"],
-        &[Align::Left, Align::Left, Align::Right, Align::Right],
-    );
-    for c in &state.cells {
-        let Some(r) = &c.result else { continue };
-        for h in &r.search.history {
-            t.push(vec![
-                c.controller.clone(),
-                c.grid.join(", "),
-                h.runs.to_string(),
-                crate::text::shortest(h.g),
-            ]);
-        }
-    }
-    t
-}
-
 /// The best-so-far figure of all cells.
 pub fn best_so_far_figure(state: &WorstCaseState) -> super::plot::search::BestSoFar {
     super::plot::search::BestSoFar {

@@ -232,11 +232,6 @@ impl SummarizeReport {
         }
         text
     }
-
-    /// The report as one JSON value, keys sorted.
-    pub fn to_json(&self) -> serde_json::Value {
-        serde_json::to_value(self).expect("a summary serialises")
-    }
 }
 
 impl AdaptiveSummary {
