@@ -115,14 +115,6 @@ pub struct AdaptiveCell {
     pub decision: &'static str,
 }
 
-/// An axis value as a typed key (a number, or a name).
-fn axis_key(v: &crate::experiment::AxisValue) -> super::group::Key {
-    match v {
-        crate::experiment::AxisValue::Num(x) => super::group::Key::F64(*x),
-        crate::experiment::AxisValue::Str(s) => super::group::Key::Str(s.clone()),
-    }
-}
-
 /// The cells, typed.
 pub fn cells(plan: &Plan, tallies: &Tallies) -> Vec<AdaptiveCell> {
     let d = plan.layout.adaptive().expect("an adaptive plan");
@@ -138,7 +130,7 @@ pub fn cells(plan: &Plan, tallies: &Tallies) -> Vec<AdaptiveCell> {
                     .map(|(k, &i)| {
                         (
                             column_of_axis(plan.grid[k].axis).to_string(),
-                            axis_key(&plan.grid[k].values[i]),
+                            super::group::Key::from(&plan.grid[k].values[i]),
                         )
                     })
                     .collect(),
@@ -219,7 +211,7 @@ pub fn boundaries(plan: &Plan, boundaries: &[Boundary]) -> Vec<AdaptiveBoundary>
                         .map(|k| {
                             (
                                 column_of_axis(plan.grid[k].axis).to_string(),
-                                axis_key(&plan.grid[k].values[coords[k]]),
+                                super::group::Key::from(&plan.grid[k].values[coords[k]]),
                             )
                         })
                         .collect(),

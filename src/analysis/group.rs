@@ -56,6 +56,16 @@ impl Key {
     }
 }
 
+impl From<&crate::experiment::AxisValue> for Key {
+    /// An axis value as a key: a number, or a name.
+    fn from(v: &crate::experiment::AxisValue) -> Key {
+        match v {
+            crate::experiment::AxisValue::Num(x) => Key::F64(*x),
+            crate::experiment::AxisValue::Str(s) => Key::Str(s.clone()),
+        }
+    }
+}
+
 impl Eq for Key {}
 
 impl Ord for Key {

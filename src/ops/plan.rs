@@ -212,7 +212,11 @@ fn axes(plan: &Plan) -> Vec<PlanAxis> {
             PlanAxis {
                 description: description(g.axis.key()),
                 kind: "grid",
-                values: g.values.iter().map(axis_value_json).collect(),
+                values: g
+                    .values
+                    .iter()
+                    .map(|v| crate::analysis::records::key_json(&v.into()))
+                    .collect(),
                 distribution: None,
                 column,
             }
@@ -226,14 +230,6 @@ fn axes(plan: &Plan) -> Vec<PlanAxis> {
         description: description(r.axis.key()),
     }));
     axes
-}
-
-fn axis_value_json(v: &crate::experiment::AxisValue) -> serde_json::Value {
-    match v {
-        crate::experiment::AxisValue::Num(x) => crate::analysis::records::finite(*x)
-            .map_or(serde_json::Value::Null, serde_json::Value::from),
-        crate::experiment::AxisValue::Str(s) => s.clone().into(),
-    }
 }
 
 fn planned_run(plan: &Plan, id: u64) -> PlannedRun {
