@@ -585,39 +585,11 @@ pub struct BenchArgs {
 pub struct TorqueLimit(pub Option<f64>);
 
 fn parse_noise(s: &str) -> Result<f64, String> {
-    match s.trim().to_ascii_lowercase().as_str() {
-        "none" => Ok(0.0),
-        "paper" => Ok(1.0),
-        v => {
-            let x: f64 = v.parse().map_err(|_| {
-                format!("'{s}' is not none, paper or a number (a multiple of the paper's σ)")
-            })?;
-            if !(x.is_finite() && x >= 0.0) {
-                return Err(format!("the noise scale must be finite and ≥ 0 (it multiplies standard deviations), got {}", Num(x)));
-            }
-            Ok(x)
-        }
-    }
+    crate::ops::simulate::parse_noise(s)
 }
 
 fn parse_failure(s: &str) -> Result<crate::sim::FailureRule, String> {
-    use crate::sim::FailureRule;
-    let parts: Vec<&str> = s.trim().split(':').collect();
-    let num = |v: &str| {
-        v.parse::<f64>()
-            .map_err(|_| format!("'{v}' in '{s}' is not a number of seconds"))
-    };
-    match parts[..] {
-        ["exceed"] => Ok(FailureRule::Exceed),
-        ["persist", p] => Ok(FailureRule::Persist { persist_s: num(p)? }),
-        ["window", a, b] => Ok(FailureRule::Window {
-            t_from_s: num(a)?,
-            t_to_s: num(b)?,
-        }),
-        _ => Err(format!(
-            "'{s}' is not exceed, persist:SECONDS or window:FROM:TO (e.g. persist:2)"
-        )),
-    }
+    crate::ops::simulate::parse_failure(s)
 }
 
 fn parse_torque_limit(s: &str) -> Result<TorqueLimit, String> {

@@ -27,7 +27,7 @@ pub use crate::store::layout::{part_path, shard_lock_path};
 pub use crate::store::Shard;
 pub use error::RunnerError;
 pub use output::new_manifest;
-pub use simulate::{simulate_run, simulate_runs};
+pub use simulate::{simulate_run, simulate_runs, simulate_specs};
 pub use sweep::{
     run_sweep, ControllerTally, Quiet, RoundOutlook, StartInfo, SweepObserver, SweepOptions,
     SweepReport, DEFAULT_CHUNK_RUNS,

@@ -7,8 +7,12 @@ use std::time::Instant;
 
 /// Simulate one run of the plan on its own (the path traced runs take).
 pub fn simulate_run(plan: &Plan, run_id: u64, trace: bool) -> (RunRecord, Option<sim::Trace>) {
+    simulate_spec(plan, plan.run_spec(run_id), trace)
+}
+
+/// [`simulate_run`] of a run already specified.
+fn simulate_spec(plan: &Plan, spec: RunSpec, trace: bool) -> (RunRecord, Option<sim::Trace>) {
     let t0 = Instant::now();
-    let spec = plan.run_spec(run_id);
     let (metrics, tr) = match &spec.prepared {
         None => (invalid_metrics(), None),
         Some(prepared) if trace => {
@@ -35,6 +39,16 @@ pub fn simulate_runs(
     traced: &std::collections::BTreeSet<u64>,
 ) -> Vec<(RunRecord, Option<sim::Trace>)> {
     let specs: Vec<RunSpec> = run_ids.iter().map(|&id| plan.run_spec(id)).collect();
+    simulate_specs(plan, specs, traced)
+}
+
+/// [`simulate_runs`] of runs already specified (a sweep's by id, or the points of
+/// [`Plan::point_spec`]): batched into SIMD lanes but for those in `traced`, in `specs`' order.
+pub fn simulate_specs(
+    plan: &Plan,
+    specs: Vec<RunSpec>,
+    traced: &std::collections::BTreeSet<u64>,
+) -> Vec<(RunRecord, Option<sim::Trace>)> {
     let batched: Vec<usize> = (0..specs.len())
         .filter(|&i| specs[i].prepared.is_some() && !traced.contains(&specs[i].run_id))
         .collect();
@@ -51,7 +65,10 @@ pub fn simulate_runs(
         .zip(by_index)
         .map(|(spec, m)| match m {
             Some((m, wall)) => (RunRecord::new(plan, spec, m, wall), None),
-            None => simulate_run(plan, spec.run_id, traced.contains(&spec.run_id)),
+            None => {
+                let trace = traced.contains(&spec.run_id);
+                simulate_spec(plan, spec, trace)
+            }
         })
         .collect()
 }

@@ -321,6 +321,22 @@ impl Plan {
         self.spec_from(run_id, seed, values, None, None)
     }
 
+    /// A run at a point of the caller's choosing (the Python package's `Model`): run
+    /// `run_id`'s grid point and controller, with the axes of `values` set to theirs (replacing
+    /// a grid axis's value or adding the axis) and the noise of `seed`. The same values and
+    /// seed as a sweep's row give that row's run.
+    pub fn point_spec(&self, run_id: u64, values: &[(AxisName, AxisValue)], seed: u64) -> RunSpec {
+        let (grid_index, _, _) = self.place(run_id);
+        let mut all: Vec<(AxisName, AxisValue)> = self
+            .grid_values(grid_index)
+            .into_iter()
+            .filter(|(a, _)| !values.iter().any(|(b, _)| b == a))
+            .collect();
+        all.extend(values.iter().cloned());
+        all.sort_by_key(|(a, _)| *a);
+        self.spec_from(run_id, seed, all, None, None)
+    }
+
     /// The grid index that keys a sample's seed: `grid_index` in mixed radix over the grid
     /// axes that are not gains (so equal to it in a plan without gain axes, and the same for
     /// every value of a gain axis).

@@ -3,7 +3,12 @@
 
 use super::output::Output;
 use crate::analysis::render::{Align, Table};
-use crate::sim::{ControllerSpec, RunConfig, RunMetrics};
+use crate::integrate::Integrator;
+use crate::model::{FrictionLaw, RobotParams};
+use crate::registry::Registry;
+use crate::sim::{ControllerSpec, FailureRule, PlantModel, RunConfig, RunMetrics, PAPER_SIGMA};
+use crate::text::{shortest, Num};
+use crate::ParamError;
 use crate::store::dataset::Cell;
 use schemars::JsonSchema;
 use serde::Serialize;
@@ -136,6 +141,161 @@ impl Output for SimulateResult {
         } else {
             t.to_aligned()
         }
+    }
+}
+
+/// One run described as `simulate`'s flags (and the Python package's `simulate`'s keywords)
+/// describe it: a law and a reference with their defaults, the paper's robot and loop, and the
+/// changes asked for. [`SimulateSpec::config`] turns it into the run; both front ends build
+/// the same [`RunConfig`] from the same values, so their results are the same bits.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SimulateSpec {
+    /// A registered controller's name, with its default parameters. Default `lyapunov`.
+    pub controller: String,
+    /// A registered reference kind, with its defaults. Default `lissajous`.
+    pub reference: String,
+    /// Multiple of the paper's σ (0: no noise, 1: the paper's). Default 0.
+    pub noise_scale: f64,
+    /// Control delay, s (a multiple of `step_s`). Default 0.
+    pub delay_s: f64,
+    /// Zero-order-hold period, s (a multiple of `step_s`). Default 0.005.
+    pub hold_s: f64,
+    /// The robot's friction coefficients and torque limit. Default the ATRV-2's.
+    pub robot: RobotParams,
+    /// Per-side torque limit, N·m: `None` keeps the robot's, `Some(None)` removes it.
+    pub torque_limit_nm: Option<Option<f64>>,
+    /// Friction law of plant and controller. Default Coulomb.
+    pub friction: FrictionLaw,
+    /// Which model is the plant. Default the full one.
+    pub plant: PlantModel,
+    /// Default Dormand–Prince 5.
+    pub integrator: Integrator,
+    /// Simulated horizon, s. Default 40.
+    pub horizon_s: f64,
+    /// Integration step, s. Default 0.005.
+    pub step_s: f64,
+    /// Start of the scoring window, s; `None`: the paper's 5 s (which needs a horizon of 5 s
+    /// or more).
+    pub t_skip_s: Option<f64>,
+    /// The failure rule; `None`: the default's (exceed).
+    pub failure: Option<FailureRule>,
+    /// Stop at the first failure (the default), or simulate to the horizon.
+    pub stop_on_failure: bool,
+}
+
+/// The start of the scoring window unless told otherwise, s (the paper's: the first 5 s are
+/// the transient).
+pub const DEFAULT_T_SKIP_S: f64 = 5.0;
+
+impl Default for SimulateSpec {
+    fn default() -> Self {
+        SimulateSpec {
+            controller: "lyapunov".into(),
+            reference: "lissajous".into(),
+            noise_scale: 0.0,
+            delay_s: 0.0,
+            hold_s: 0.005,
+            robot: RobotParams::atrv2(),
+            torque_limit_nm: None,
+            friction: FrictionLaw::Coulomb,
+            plant: PlantModel::Full,
+            integrator: Integrator::DormandPrince5,
+            horizon_s: 40.0,
+            step_s: 0.005,
+            t_skip_s: None,
+            failure: None,
+            stop_on_failure: true,
+        }
+    }
+}
+
+impl SimulateSpec {
+    /// The run these values describe, not yet prepared (`RunConfig::prepare` checks the
+    /// ranges and names the parameter). Errors name the field: `reference`, `controller`,
+    /// `noise_scale`, `horizon_s`.
+    pub fn config(&self, reg: &Registry) -> Result<RunConfig, ParamError> {
+        let reference = reg
+            .default_reference(&self.reference)
+            .map_err(|e| ParamError::new("reference", e.message))?;
+        let controller = reg
+            .controller(&self.controller, &toml::Table::new())
+            .map_err(|e| ParamError::new("controller", e.message))?;
+        check_noise_scale(self.noise_scale).map_err(|m| ParamError::new("noise_scale", m))?;
+        let mut plant = self.robot;
+        plant.friction_law = self.friction;
+        if let Some(l) = self.torque_limit_nm {
+            plant.torque_limit_nm = l;
+        }
+        let mut cfg = RunConfig::paper(controller, reference);
+        cfg.plant = plant;
+        cfg.nominal = plant;
+        cfg.plant_model = self.plant;
+        cfg.sampling.integrator = self.integrator;
+        cfg.sampling.noise_sigma = PAPER_SIGMA.map(|s| s * self.noise_scale);
+        cfg.sampling.hold_s = self.hold_s;
+        cfg.sampling.delay_s = self.delay_s;
+        cfg.sampling.step_s = self.step_s;
+        cfg.metrics.horizon_s = self.horizon_s;
+        cfg.metrics.t_skip_s = match self.t_skip_s {
+            Some(t) => t,
+            // The default start of the scoring window must not read as a value the user gave.
+            None if self.horizon_s < DEFAULT_T_SKIP_S => {
+                let h = shortest(self.horizon_s);
+                return Err(ParamError::new(
+                    "horizon_s",
+                    format!("{h} s ends before the scoring window's default start ({DEFAULT_T_SKIP_S} s); give t_skip_s below {h} too (e.g. {})", shortest(self.horizon_s / 2.0)),
+                ));
+            }
+            None => DEFAULT_T_SKIP_S,
+        };
+        if let Some(rule) = self.failure {
+            cfg.metrics.failure = rule;
+        }
+        if !self.stop_on_failure {
+            cfg.metrics.stop_on_failure = false;
+        }
+        Ok(cfg)
+    }
+}
+
+/// A noise scale multiplies standard deviations: finite and ≥ 0.
+fn check_noise_scale(x: f64) -> Result<(), String> {
+    if x.is_finite() && x >= 0.0 {
+        Ok(())
+    } else {
+        Err(format!("the noise scale must be finite and ≥ 0 (it multiplies standard deviations), got {}", Num(x)))
+    }
+}
+
+/// A noise level as text: `none`, `paper` (the paper's σ) or a multiple of the paper's σ.
+pub fn parse_noise(s: &str) -> Result<f64, String> {
+    let x = match s.trim().to_ascii_lowercase().as_str() {
+        "none" => 0.0,
+        "paper" => 1.0,
+        v => v.parse().map_err(|_| {
+            format!("'{s}' is not none, paper or a number (a multiple of the paper's σ)")
+        })?,
+    };
+    check_noise_scale(x).map(|()| x)
+}
+
+/// A failure rule as text: `exceed`, `persist:SECONDS` or `window:FROM:TO`.
+pub fn parse_failure(s: &str) -> Result<FailureRule, String> {
+    let parts: Vec<&str> = s.trim().split(':').collect();
+    let num = |v: &str| {
+        v.parse::<f64>()
+            .map_err(|_| format!("'{v}' in '{s}' is not a number of seconds"))
+    };
+    match parts[..] {
+        ["exceed"] => Ok(FailureRule::Exceed),
+        ["persist", p] => Ok(FailureRule::Persist { persist_s: num(p)? }),
+        ["window", a, b] => Ok(FailureRule::Window {
+            t_from_s: num(a)?,
+            t_to_s: num(b)?,
+        }),
+        _ => Err(format!(
+            "'{s}' is not exceed, persist:SECONDS or window:FROM:TO (e.g. persist:2)"
+        )),
     }
 }
 

@@ -61,19 +61,10 @@ fn refuse_sweep_flags(v: &ViewArgs) -> Result<()> {
     }
 }
 
-/// Every search directory of `dirs` verified against its parts before a number of it is
-/// printed (`exec::search::verify`): an error for a damaged part or an edited result, and the
-/// stray files of their `runs/`.
+/// Every search directory of `dirs` verified against its parts (see
+/// [`crate::ops::search::verify_dirs`]).
 pub(crate) fn verify_dirs(dirs: &[std::path::PathBuf], reg: &Registry) -> Result<Vec<String>> {
-    let mut strays = vec![];
-    for d in dirs {
-        if let Some(s) = crate::exec::rare_event::verify(d, reg)? {
-            strays.extend(s);
-        } else if let Some(s) = crate::exec::worst_case::verify(d, reg)? {
-            strays.extend(s);
-        }
-    }
-    Ok(strays)
+    Ok(crate::ops::search::verify_dirs(dirs, reg)?)
 }
 
 fn warn_strays(strays: &[String]) {
@@ -83,8 +74,7 @@ fn warn_strays(strays: &[String]) {
 }
 
 /// What a stray file in a search's `runs/` is.
-pub(crate) const STRAY: &str =
-    "not a part the state file lists; a reader of runs/ would read it too: move it out of runs/";
+pub(crate) const STRAY: &str = crate::ops::search::STRAY;
 
 /// A `[rare_event]` directory: its estimates and levels, in any format.
 pub(super) fn rare_event(

@@ -5,7 +5,7 @@ use super::super::common::*;
 use super::super::export::emit;
 use crate::integrate::Integrator;
 use crate::registry::Registry;
-use crate::sim::{self, PlantModel, RunConfig, PAPER_SIGMA};
+use crate::sim::{self, PlantModel, RunConfig};
 use anyhow::{Context, Result};
 
 pub(crate) fn simulate(a: SimulateArgs, reg: &Registry) -> Result<()> {
@@ -14,11 +14,14 @@ pub(crate) fn simulate(a: SimulateArgs, reg: &Registry) -> Result<()> {
         Some(path) => from_json(path, reg)?,
         None => (from_flags(&a, reg)?, a.seed),
     };
-    if a.no_stop {
-        cfg.metrics.stop_on_failure = false;
-    }
-    if let Some(rule) = a.failure {
-        cfg.metrics.failure = rule;
+    if a.from_json.is_some() {
+        // From a file, the flags still say how to stop and what fails.
+        if a.no_stop {
+            cfg.metrics.stop_on_failure = false;
+        }
+        if let Some(rule) = a.failure {
+            cfg.metrics.failure = rule;
+        }
     }
     let prepared = match &a.from_json {
         // The parameters came from the file, not from flags: name its key.
@@ -46,55 +49,45 @@ pub(crate) fn simulate(a: SimulateArgs, reg: &Registry) -> Result<()> {
     emit(&r, format, None, "simulate")
 }
 
-/// The run the flags describe: the law and reference with their defaults, the robot, noise,
-/// hold, delay, step and horizon.
+/// The run the flags describe (the law and reference with their defaults, the robot, noise,
+/// hold, delay, step and horizon), as the Python package's `simulate` builds it.
 fn from_flags(a: &SimulateArgs, reg: &Registry) -> Result<RunConfig> {
-    let reference = reg
-        .default_reference(&a.reference)
-        .map_err(|e| UsageError(format!("--reference: {}", e.message)))?;
-    let controller = reg
-        .controller(&a.controller, &toml::Table::new())
-        .map_err(|e| UsageError(format!("--controller: {}", e.message)))?;
-    let mut plant = robot(a.robot);
-    plant.friction_law = a.friction;
-    if let Some(TorqueLimit(l)) = a.torque_limit {
-        plant.torque_limit_nm = l;
-    }
-    let mut cfg = RunConfig::paper(controller, reference);
-    cfg.plant = plant;
-    cfg.nominal = plant;
-    cfg.plant_model = match a.plant {
-        PlantArg::Full => PlantModel::Full,
-        PlantArg::Reduced => PlantModel::Reduced,
+    let spec = crate::ops::simulate::SimulateSpec {
+        controller: a.controller.clone(),
+        reference: a.reference.clone(),
+        noise_scale: a.noise,
+        delay_s: a.delay,
+        hold_s: a.hold,
+        robot: robot(a.robot),
+        torque_limit_nm: a.torque_limit.map(|TorqueLimit(l)| l),
+        friction: a.friction,
+        plant: match a.plant {
+            PlantArg::Full => PlantModel::Full,
+            PlantArg::Reduced => PlantModel::Reduced,
+        },
+        integrator: match a.integrator {
+            IntegratorArg::Dp5 => Integrator::DormandPrince5,
+            IntegratorArg::Rk4 => Integrator::Rk4,
+        },
+        horizon_s: a.horizon,
+        step_s: a.step,
+        t_skip_s: a.t_skip,
+        failure: a.failure,
+        stop_on_failure: !a.no_stop,
     };
-    cfg.sampling.integrator = match a.integrator {
-        IntegratorArg::Dp5 => Integrator::DormandPrince5,
-        IntegratorArg::Rk4 => Integrator::Rk4,
-    };
-    cfg.sampling.noise_sigma = PAPER_SIGMA.map(|s| s * a.noise);
-    cfg.sampling.hold_s = a.hold;
-    cfg.sampling.delay_s = a.delay;
-    cfg.sampling.step_s = a.step;
-    cfg.metrics.horizon_s = a.horizon;
-    cfg.metrics.t_skip_s = match a.t_skip {
-        Some(t) => t,
-        // The default start of the scoring window must not read as a flag the user passed.
-        None if a.horizon < DEFAULT_T_SKIP_S => {
-            return Err(UsageError(format!(
-                "--horizon: {} s ends before the scoring window's default start ({DEFAULT_T_SKIP_S} s); pass --t-skip below {} too (e.g. --t-skip {})",
-                crate::text::shortest(a.horizon),
-                crate::text::shortest(a.horizon),
-                crate::text::shortest(a.horizon / 2.0)
-            ))
-            .into())
-        }
-        None => DEFAULT_T_SKIP_S,
-    };
-    Ok(cfg)
+    spec.config(reg).map_err(|e| {
+        let flag = match e.param.as_str() {
+            "horizon_s" => "horizon",
+            p => p,
+        };
+        // The message names the library's field; the command line's user knows its flag.
+        let message = e
+            .message
+            .replace("give t_skip_s below", "pass --t-skip below")
+            .replace("(e.g. ", "(e.g. --t-skip ");
+        UsageError(format!("--{flag}: {message}")).into()
+    })
 }
-
-/// `--t-skip`'s default, s (the paper's: the first 5 s are the transient).
-const DEFAULT_T_SKIP_S: f64 = 5.0;
 
 /// Everything from a `simulate --json` object: the run's parameters and seed.
 fn from_json(path: &std::path::Path, reg: &Registry) -> Result<(RunConfig, u64)> {
