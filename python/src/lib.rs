@@ -93,7 +93,11 @@ fn output<T: Output>(py: Python<'_>, r: &T) -> PyResult<(String, Option<Py<PyAny
                 .to_batch()
                 .map_err(|e| SkidlabError::new_err(e.to_string()))?;
             let schema = batch.schema();
-            Some(PyTable::try_new(vec![batch], schema)?.into_pyarrow(py)?.unbind())
+            Some(
+                PyTable::try_new(vec![batch], schema)?
+                    .into_pyarrow(py)?
+                    .unbind(),
+            )
         }
         None => None,
     };
@@ -172,7 +176,11 @@ fn simulate(
             let b = skidlab::store::trace_file::to_record_batch(&t.samples, info)
                 .map_err(|e| SkidlabError::new_err(e.to_string()))?;
             let schema = b.schema();
-            Some(PyTable::try_new(vec![b], schema)?.into_pyarrow(py)?.unbind())
+            Some(
+                PyTable::try_new(vec![b], schema)?
+                    .into_pyarrow(py)?
+                    .unbind(),
+            )
         }
         None => None,
     };
@@ -345,7 +353,9 @@ fn run(
 ) -> PyResult<String> {
     let plan = plan_of(text, source)?;
     if threads == Some(0) {
-        return Err(UsageError::new_err("threads: needs at least 1 (or None for all cores)"));
+        return Err(UsageError::new_err(
+            "threads: needs at least 1 (or None for all cores)",
+        ));
     }
     if chunk_runs == Some(0) {
         return Err(UsageError::new_err("chunk_runs: needs at least 1"));
@@ -370,14 +380,20 @@ fn run(
             })?
             .map_err(|e| err(Kind::Other, &e))?;
             interrupted = rep.interrupted;
-            to_json_text(&skidlab::ops::run::RunResult::sweep(plan, &rep, &out, shard))
+            to_json_text(&skidlab::ops::run::RunResult::sweep(
+                plan, &rep, &out, shard,
+            ))
         }
         Layout::Adaptive(_) => {
             let done = interruptible(py, progress.as_ref(), counter, |stop| {
                 skidlab::exec::adaptive::run_adaptive(plan, &opts, None, counter, stop)
             })?
             .map_err(|e| {
-                let kind = if e.is_usage() { Kind::Usage } else { Kind::Other };
+                let kind = if e.is_usage() {
+                    Kind::Usage
+                } else {
+                    Kind::Other
+                };
                 err(kind, &e)
             })?;
             interrupted = done.interrupted();
@@ -403,7 +419,9 @@ fn run(
             })?
             .map_err(SkidlabError::new_err)?;
             interrupted = rep.interrupted;
-            to_json_text(&skidlab::ops::run::RunResult::search(plan, &rep, &out, shard))
+            to_json_text(&skidlab::ops::run::RunResult::search(
+                plan, &rep, &out, shard,
+            ))
         }
     };
     if interrupted {
@@ -429,9 +447,7 @@ fn verified_set(dirs: &[PathBuf], dedupe: bool) -> PyResult<(SweepSet, Vec<Strin
     let mut set = SweepSet::open(dirs)
         .map_err(|e| err(Kind::Usage, &e))?
         .dedupe(dedupe);
-    let c = set
-        .verify(Verify::Full)
-        .map_err(|e| err(Kind::Other, &e))?;
+    let c = set.verify(Verify::Full).map_err(|e| err(Kind::Other, &e))?;
     if c.is_corrupt() {
         let list: Vec<String> = c
             .bad_parts
@@ -483,7 +499,9 @@ fn runs(py: Python<'_>, dirs: Vec<PathBuf>, dedupe: bool) -> PyResult<(Py<PyAny>
         Some(b) => b.schema(),
         None => std::sync::Arc::new(arrow_schema::Schema::empty()),
     };
-    let table = PyTable::try_new(batches, schema)?.into_pyarrow(py)?.unbind();
+    let table = PyTable::try_new(batches, schema)?
+        .into_pyarrow(py)?
+        .unbind();
     Ok((table, notes))
 }
 
@@ -570,7 +588,9 @@ fn search_check(dirs: &[PathBuf], reg: &Registry) -> PyResult<Option<String>> {
                         .into_iter()
                         .map(|s| BadFile::new(s, skidlab::ops::search::STRAY)),
                 ),
-                Err(e) => r.bad_parts.push(BadFile::new(kind.state_file, e.to_string())),
+                Err(e) => r
+                    .bad_parts
+                    .push(BadFile::new(kind.state_file, e.to_string())),
             }
             r.complete &= r.bad_parts.is_empty();
         }
@@ -646,10 +666,12 @@ fn sensitivity(
     let (set, _) = py.detach(|| verified_set(&dirs, false))?;
     let kind = |e: skidlab::ops::sensitivity::SensitivityOpError| err(Kind::Usage, &e);
     if given_data {
-        let r = py.detach(|| skidlab::ops::sensitivity::given_data(&set, &reg, opts).map_err(kind))?;
+        let r =
+            py.detach(|| skidlab::ops::sensitivity::given_data(&set, &reg, opts).map_err(kind))?;
         output(py, &r)
     } else {
-        let r = py.detach(|| skidlab::ops::sensitivity::sensitivity(&set, &reg, opts).map_err(kind))?;
+        let r =
+            py.detach(|| skidlab::ops::sensitivity::sensitivity(&set, &reg, opts).map_err(kind))?;
         output(py, &r)
     }
 }
@@ -710,7 +732,11 @@ fn model<'py>(
             .ok_or_else(|| {
                 PyValueError::new_err(format!(
                     "controller: '{c}' is not one of the experiment's laws ({})",
-                    plan.controllers.iter().map(|k| k.name()).collect::<Vec<_>>().join(", ")
+                    plan.controllers
+                        .iter()
+                        .map(|k| k.name())
+                        .collect::<Vec<_>>()
+                        .join(", ")
                 ))
             })?,
     };

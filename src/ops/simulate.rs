@@ -7,9 +7,9 @@ use crate::integrate::Integrator;
 use crate::model::{FrictionLaw, RobotParams};
 use crate::registry::Registry;
 use crate::sim::{ControllerSpec, FailureRule, PlantModel, RunConfig, RunMetrics, PAPER_SIGMA};
+use crate::store::dataset::Cell;
 use crate::text::{shortest, Num};
 use crate::ParamError;
-use crate::store::dataset::Cell;
 use schemars::JsonSchema;
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -263,7 +263,10 @@ fn check_noise_scale(x: f64) -> Result<(), String> {
     if x.is_finite() && x >= 0.0 {
         Ok(())
     } else {
-        Err(format!("the noise scale must be finite and ≥ 0 (it multiplies standard deviations), got {}", Num(x)))
+        Err(format!(
+            "the noise scale must be finite and ≥ 0 (it multiplies standard deviations), got {}",
+            Num(x)
+        ))
     }
 }
 
