@@ -295,8 +295,16 @@ def _experiment(e: Union[Experiment, PathLike, Dict[str, Any], None]) -> Experim
     return e if isinstance(e, Experiment) else Experiment(e)
 
 
+def _in_notebook() -> bool:
+    """Running in a Jupyter kernel (not a plain IPython terminal or a script)."""
+    ip = _sys.modules.get("IPython")
+    shell = ip.get_ipython() if ip is not None and hasattr(ip, "get_ipython") else None
+    return shell is not None and type(shell).__name__ == "ZMQInteractiveShell"
+
+
 def _progress_callback(progress: bool, what: str):
-    """A bar in Jupyter and terminals (tqdm, if installed), else log lines every 10 %."""
+    """A live bar in Jupyter (tqdm's if installed, else an HTML progress element), tqdm's bar
+    in a terminal, or a log line (logger ``skidlab``) every 10 % in scripts."""
     if not progress:
         return None
     try:
@@ -317,13 +325,35 @@ def _progress_callback(progress: bool, what: str):
                 b.close()
 
         return tick
-    state = {"next": 0.0, "t0": _time.monotonic()}
+    t0 = _time.monotonic()
+    if _in_notebook():
+        from IPython.display import HTML, display  # type: ignore
+
+        def html(done: int, total: int) -> "HTML":
+            rate = done / max(_time.monotonic() - t0, 1e-9)
+            return HTML(
+                f"<progress value='{done}' max='{max(total, 1)}' style='width:40em'></progress> "
+                f"<code>{what}: {done} / {total} runs, {rate:.0f} runs/s</code>"
+            )
+
+        handle = {"h": None, "last": 0.0}
+
+        def show(done: int, total: int) -> None:
+            now = _time.monotonic()
+            if handle["h"] is None:
+                handle["h"] = display(html(done, total), display_id=True)
+            elif now - handle["last"] > 0.25 or done >= total:
+                handle["h"].update(html(done, total))
+            handle["last"] = now
+
+        return show
+    state = {"next": 0.0}
 
     def log(done: int, total: int) -> None:
         if total and done / total >= state["next"]:
-            rate = done / max(_time.monotonic() - state["t0"], 1e-9)
+            rate = done / max(_time.monotonic() - t0, 1e-9)
             _log.info("%s: %d of %d runs (%.0f %%), %.0f runs/s", what, done, total, 100 * done / total, rate)
-            state["next"] += 0.1
+            state["next"] = (int(10 * done / total) + 1) / 10
 
     return log
 

@@ -599,13 +599,14 @@ fn search_check(dirs: &[PathBuf], reg: &Registry) -> PyResult<Option<String>> {
     Ok(None)
 }
 
+/// A search's summary: its JSON, its table, its kind (`rare_event`, `worst_case`) and the stray
+/// files of its `runs/`.
+type SearchSummary = (String, Option<Py<PyAny>>, String, Vec<String>);
+
 /// `skidlab summarize --format json` of a search directory set (`[rare_event]` or
 /// `[worst_case]`), verified against its parts; `None` if it is not one.
 #[pyfunction]
-fn search_summary(
-    py: Python<'_>,
-    dirs: Vec<PathBuf>,
-) -> PyResult<Option<(String, Option<Py<PyAny>>, String, Vec<String>)>> {
+fn search_summary(py: Python<'_>, dirs: Vec<PathBuf>) -> PyResult<Option<SearchSummary>> {
     let dirs = dirs_of(dirs)?;
     let reg = registry();
     let found = py.detach(|| {
@@ -741,7 +742,7 @@ fn model<'py>(
             })?,
     };
     if noise_free {
-        if axes.iter().any(|a| *a == AxisName::NoiseScale) {
+        if axes.contains(&AxisName::NoiseScale) {
             return Err(PyValueError::new_err(
                 "factors: noise_scale with noise=None (no noise); give noise a seed or \"column\"",
             ));
