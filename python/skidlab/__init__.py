@@ -256,7 +256,10 @@ class Experiment:
         elif isinstance(source, dict):
             text, where = _core.toml_of_json(_json.dumps(source)), name or "<dict>"
         elif isinstance(source, _os.PathLike) or (
-            isinstance(source, str) and "\n" not in source and source.strip().endswith(".toml")
+            isinstance(source, str)
+            and "\n" not in source
+            and "=" not in source
+            and (source.strip().endswith(".toml") or _Path(source).is_file())
         ):
             path = _Path(source)
             try:
