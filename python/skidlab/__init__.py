@@ -495,7 +495,9 @@ class Model:
     axis values; ``Y`` (``n × k``) holds its ``outputs`` columns, named as the run rows name
     them (``rms_error_m``, ``max_error_m``, ``margin_m``, ``failed`` as 0/1, …). The n runs are
     simulated on all cores in lock-step SIMD batches, as a sweep's are; a row's result does not
-    depend on the others, on ``n`` or on the threads.
+    depend on the others, on ``n`` or on the threads. A row with a value no run can take (a
+    negative d0, say) raises ``ValueError`` naming the row; a run that fails or diverges is
+    data (``failed`` = 1, its margin, NaN metrics where a state became non-finite).
 
     ``noise`` says where each run's measurement noise comes from:
 

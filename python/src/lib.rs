@@ -473,9 +473,24 @@ fn verified_set(dirs: &[PathBuf], dedupe: bool) -> PyResult<(SweepSet, Vec<Strin
 #[pyo3(signature = (dirs, dedupe=false))]
 fn runs(py: Python<'_>, dirs: Vec<PathBuf>, dedupe: bool) -> PyResult<(Py<PyAny>, Vec<String>)> {
     let dirs = dirs_of(dirs)?;
+    let reg = registry();
     let (batches, notes) = py.detach(|| -> PyResult<_> {
-        let (set, notes) = verified_set(&dirs, dedupe)?;
-        let files = set.part_files().map_err(|e| err(Kind::Other, &e))?;
+        // A search's parts are verified against its state file; a sweep's against its ledger.
+        let (files, notes) = match skidlab::ops::search::verified_parts(&dirs, &reg)
+            .map_err(|e| err(Kind::Integrity, &e))?
+        {
+            Some((files, strays)) => {
+                let notes = strays
+                    .into_iter()
+                    .map(|s| format!("{s}: {}", skidlab::ops::search::STRAY))
+                    .collect();
+                (files, notes)
+            }
+            None => {
+                let (set, notes) = verified_set(&dirs, dedupe)?;
+                (set.part_files().map_err(|e| err(Kind::Other, &e))?, notes)
+            }
+        };
         use rayon::prelude::*;
         let per_file: Result<Vec<Vec<arrow_array::RecordBatch>>, _> = files
             .par_iter()
@@ -787,7 +802,7 @@ fn model<'py>(
             .map_err(|e| e.to_string())?;
         pool.install(|| points(plan, law as u64, &axes, &rows, &seeds, &cols))
     })?
-    .map_err(SkidlabError::new_err)?;
+    .map_err(PyValueError::new_err)?;
     let k = cols.len();
     let arr = numpy::ndarray::Array2::from_shape_vec((n, k), values)
         .map_err(|e| SkidlabError::new_err(e.to_string()))?;
@@ -809,19 +824,22 @@ fn points(
     let per_task: Vec<Vec<f64>> = rows
         .par_chunks(CHUNK)
         .zip(seeds.par_chunks(CHUNK))
-        .map(|(rows, seeds)| -> Result<Vec<f64>, String> {
-            let specs = rows
-                .iter()
-                .zip(seeds)
-                .map(|(r, &seed)| {
-                    let values: Vec<(AxisName, AxisValue)> = axes
-                        .iter()
-                        .zip(r)
-                        .map(|(a, v)| (*a, AxisValue::Num(*v)))
-                        .collect();
-                    plan.point_spec(run_id, &values, seed)
-                })
-                .collect();
+        .enumerate()
+        .map(|(task, (rows, seeds))| -> Result<Vec<f64>, String> {
+            let mut specs = Vec::with_capacity(rows.len());
+            for (j, (r, &seed)) in rows.iter().zip(seeds).enumerate() {
+                let values: Vec<(AxisName, AxisValue)> = axes
+                    .iter()
+                    .zip(r)
+                    .map(|(a, v)| (*a, AxisValue::Num(*v)))
+                    .collect();
+                let spec = plan.point_spec(run_id, &values, seed);
+                // A value the run cannot take is the caller's mistake, not a failed run.
+                if let Some(why) = &spec.invalid {
+                    return Err(format!("X row {}: {why}", task * CHUNK + j));
+                }
+                specs.push(spec);
+            }
             let records: Vec<_> = skidlab::exec::simulate_specs(plan, specs, &none)
                 .into_iter()
                 .map(|(r, _)| r)

@@ -222,6 +222,9 @@ def test_model_noise_modes():
         skidlab.Model(base, factors=["mass_error"], outputs=["rms"])(X)
     with pytest.raises(ValueError, match="columns"):
         skidlab.Model(base, factors=["mass_error", "d0_m"])(X)
+    # A value a run cannot take is an error naming the row, not a silent NaN.
+    with pytest.raises(ValueError, match="X row 1: .*d0"):
+        skidlab.Model(base, factors=["d0_m"])(np.array([[0.2], [-0.1]]))
 
 
 def _salib_order(rows, factors):
@@ -312,3 +315,100 @@ def test_keyboard_interrupt_leaves_a_directory_that_resume_completes(tmp_path):
     a, b = skidlab.open(out).runs(), skidlab.open(tmp_path / "whole").runs()
     assert a.num_rows == 1600
     same_rows(a, b)
+
+
+# --- searches, adaptive sweeps, progress ---------------------------------------------------------
+
+WORST = """
+name = "py-wc"
+seed = 1
+horizon_s = 6.0
+controllers = ["lyapunov", "dfl"]
+[loop]
+hold_s = 0.005
+delay_s = 0.03
+[metrics]
+t_skip_s = 2.0
+[axes]
+mass_error = { uniform = [-0.3, 0.3] }
+inertia_error = { uniform = [-0.3, 0.3] }
+[worst_case]
+method = "cmaes"
+budget_runs = 40
+"""
+
+RARE = """
+name = "py-re"
+seed = 5
+horizon_s = 8.0
+controllers = ["lyapunov"]
+[loop]
+hold_s = 0.02
+delay_s = 0.05
+noise_scale = 3.0
+[metrics]
+t_skip_s = 2.0
+[rare_event]
+method = "subset"
+samples_per_level = 100
+level_probability = 0.1
+max_levels = 3
+"""
+
+
+@pytest.mark.parametrize("text, kind", [(WORST, "worst_case"), (RARE, "rare_event")])
+def test_a_search_run_from_python_is_the_cli_search(tmp_path, text, kind):
+    f = tmp_path / "s.toml"
+    f.write_text(text)
+    cli("run", f, "--out", tmp_path / "cli", "--quiet")
+    r = skidlab.run(f, tmp_path / "py", progress=False)
+    assert r.complete
+    same_rows(skidlab.open(tmp_path / "py").runs(), pads.dataset(tmp_path / "cli" / "runs").to_table())
+    got = getattr(skidlab.open(tmp_path / "py"), kind)().to_dict()
+    want = cli_json("summarize", tmp_path / "py", "--format", "json")
+    assert got == want
+    assert skidlab.open(tmp_path / "py").summarize().to_dict() == want
+    assert skidlab.open(tmp_path / "py").check().to_dict() == cli_json("check", tmp_path / "py", "--format", "json")
+    other = "rare_event" if kind == "worst_case" else "worst_case"
+    with pytest.raises(skidlab.UsageError, match=other):
+        getattr(skidlab.open(tmp_path / "py"), other)()
+
+
+def test_an_adaptive_run_from_python_equals_the_cli(tmp_path):
+    text = """
+name = "py-adaptive"
+seed = 3
+horizon_s = 6.0
+controllers = ["dfl"]
+[loop]
+noise_scale = 1.0
+[metrics]
+t_skip_s = 2.0
+[axes]
+delay_s = { values = [0.0, 0.02, 0.04, 0.06] }
+[adaptive]
+round_replicates = 8
+max_replicates = 24
+decide = { threshold = 0.5, confidence = 0.9 }
+"""
+    f = tmp_path / "a.toml"
+    f.write_text(text)
+    cli("run", f, "--out", tmp_path / "cli", "--quiet")
+    r = skidlab.run(f, tmp_path / "py", progress=False)
+    assert r.rounds >= 1
+    same_rows(skidlab.open(tmp_path / "py").runs(), skidlab.open(tmp_path / "cli").runs())
+    assert skidlab.open(tmp_path / "py").summarize().to_dict() == cli_json("summarize", tmp_path / "py", "--format", "json")
+
+
+def test_run_logs_progress_in_scripts_and_refuses_a_foreign_directory(small, tmp_path, caplog):
+    f, cli_dir = small
+    with caplog.at_level("INFO", logger="skidlab"):
+        skidlab.run(f, tmp_path / "py")
+    lines = [r.getMessage() for r in caplog.records if r.name == "skidlab"]
+    assert lines and "24 of 24 runs" in lines[-1], lines
+    other = tmp_path / "other.toml"
+    other.write_text(SMALL.replace('name = "py-small"', 'name = "someone-else"'))
+    with pytest.raises(skidlab.SkidlabError) as e:
+        skidlab.run(other, tmp_path / "py", progress=False)
+    p = cli("run", other, "--out", tmp_path / "py", check=False)
+    assert p.returncode != 0 and str(e.value).split(":")[0] in p.stderr

@@ -50,3 +50,37 @@ pub fn summary(
     }
     Ok(None)
 }
+
+/// The part files of the search in `dirs`, verified (the state against its parts, as
+/// [`summary`] verifies it), without the stray files of `runs/`, which are returned beside
+/// them; `None` if `dirs` hold no search.
+pub fn verified_parts(
+    dirs: &[PathBuf],
+    reg: &Registry,
+) -> Result<Option<(Vec<PathBuf>, Vec<String>)>, SearchError> {
+    let rare =
+        read_set::<serde_json::Value, serde_json::Value>(dirs, &crate::exec::rare_event::KIND)?;
+    let worst = match rare {
+        Some(_) => None,
+        None => {
+            read_set::<serde_json::Value, serde_json::Value>(dirs, &crate::exec::worst_case::KIND)?
+        }
+    };
+    if rare.is_none() && worst.is_none() {
+        return Ok(None);
+    }
+    let strays = verify_dirs(dirs, reg)?;
+    let mut parts = vec![];
+    for d in dirs {
+        let files = crate::store::dataset::part_files(d).map_err(|e| SearchError::Corrupt {
+            path: d.clone(),
+            message: e.to_string(),
+        })?;
+        parts.extend(
+            files
+                .into_iter()
+                .filter(|p| !strays.contains(&p.display().to_string())),
+        );
+    }
+    Ok(Some((parts, strays)))
+}
