@@ -51,13 +51,16 @@ pub fn summary(
     Ok(None)
 }
 
+/// A search's part files to read, and the stray files of its `runs/` left out.
+pub type VerifiedParts = (Vec<PathBuf>, Vec<String>);
+
 /// The part files of the search in `dirs`, verified (the state against its parts, as
 /// [`summary`] verifies it), without the stray files of `runs/`, which are returned beside
 /// them; `None` if `dirs` hold no search.
 pub fn verified_parts(
     dirs: &[PathBuf],
     reg: &Registry,
-) -> Result<Option<(Vec<PathBuf>, Vec<String>)>, SearchError> {
+) -> Result<Option<VerifiedParts>, SearchError> {
     let rare =
         read_set::<serde_json::Value, serde_json::Value>(dirs, &crate::exec::rare_event::KIND)?;
     let worst = match rare {
