@@ -85,20 +85,22 @@ fn registry() -> Registry {
     Registry::builtin()
 }
 
+/// One Arrow batch (or an Arrow error) as a pyarrow table, through the PyCapsule interface.
+fn pyarrow_table(
+    py: Python<'_>,
+    batch: Result<arrow_array::RecordBatch, arrow_schema::ArrowError>,
+) -> PyResult<Py<PyAny>> {
+    let batch = batch.map_err(|e| SkidlabError::new_err(e.to_string()))?;
+    let schema = batch.schema();
+    Ok(PyTable::try_new(vec![batch], schema)?
+        .into_pyarrow(py)?
+        .unbind())
+}
+
 /// JSON text and the machine table of a typed result.
 fn output<T: Output>(py: Python<'_>, r: &T) -> PyResult<(String, Option<Py<PyAny>>)> {
     let table = match r.records() {
-        Some(rec) => {
-            let batch = rec
-                .to_batch()
-                .map_err(|e| SkidlabError::new_err(e.to_string()))?;
-            let schema = batch.schema();
-            Some(
-                PyTable::try_new(vec![batch], schema)?
-                    .into_pyarrow(py)?
-                    .unbind(),
-            )
-        }
+        Some(rec) => Some(pyarrow_table(py, rec.to_batch())?),
         None => None,
     };
     Ok((to_json_text(r), table))
@@ -167,21 +169,15 @@ fn simulate(
             (skidlab::sim::run(&prepared, seed), None)
         }
     });
+    let info = skidlab::store::trace_file::TraceInfo {
+        run_id: None,
+        plant: cfg.plant_model,
+    };
     let table = match t {
-        Some(t) => {
-            let info = skidlab::store::trace_file::TraceInfo {
-                run_id: None,
-                plant: cfg.plant_model,
-            };
-            let b = skidlab::store::trace_file::to_record_batch(&t.samples, info)
-                .map_err(|e| SkidlabError::new_err(e.to_string()))?;
-            let schema = b.schema();
-            Some(
-                PyTable::try_new(vec![b], schema)?
-                    .into_pyarrow(py)?
-                    .unbind(),
-            )
-        }
+        Some(t) => Some(pyarrow_table(
+            py,
+            skidlab::store::trace_file::to_record_batch(&t.samples, info),
+        )?),
         None => None,
     };
     let r = skidlab::ops::simulate::SimulateResult::new(&cfg, seed, &m);
