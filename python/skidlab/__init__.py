@@ -376,7 +376,9 @@ def run(
     DuckDB read. The GIL is released while simulating. A KeyboardInterrupt (Ctrl-C) stops the
     run between parts -- every finished part stays on disk -- and is raised again;
     ``run(..., resume=True)`` finishes it, bit for bit as an uninterrupted run. Returns
-    ``skidlab run --format json``'s result.
+    ``skidlab run --format json``'s result; for an ``[adaptive]`` experiment (whose command
+    prints a line per round instead) ``{"experiment", "out", "rounds", "decided"}``, and
+    :meth:`Sweep.summarize` then gives its cells.
     """
     e = _experiment(experiment)
     out = _Path(out) if out is not None else _Path("out") / e.name

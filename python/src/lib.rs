@@ -358,31 +358,46 @@ fn run(
     }
     skidlab::store::sink::refuse_dir_inside_sweep(&out)
         .map_err(|e| UsageError::new_err(format!("out: {e}")))?;
-    let counter = Counter {
-        done: AtomicU64::new(0),
-        total: AtomicU64::new(plan.total_runs()),
-    };
     let mut opts = SweepOptions::new(&out);
     opts.threads = threads;
     opts.resume = resume;
     opts.chunk_runs = chunk_runs.unwrap_or(skidlab::exec::DEFAULT_CHUNK_RUNS);
-    let shard = opts.shard;
-    let (plan, counter) = (&plan, &counter);
-    let interrupted;
-    let json = match &plan.layout {
+    let (json, interrupted) = run_layout(py, &plan, &opts, progress.as_ref())?;
+    if interrupted {
+        // A stop flag set by something other than this thread's KeyboardInterrupt (never
+        // today): say so as the command line would.
+        return Err(PyKeyboardInterrupt::new_err(
+            "stopped; every finished part is on disk: run again with resume=True",
+        ));
+    }
+    Ok(json)
+}
+
+/// `plan` run as its layout asks, as the command line dispatches it: its result as JSON, and
+/// whether it stopped early.
+fn run_layout(
+    py: Python<'_>,
+    plan: &Plan,
+    opts: &SweepOptions,
+    progress: Option<&Bound<'_, PyAny>>,
+) -> PyResult<(String, bool)> {
+    let counter = &Counter {
+        done: AtomicU64::new(0),
+        total: AtomicU64::new(plan.total_runs()),
+    };
+    let (out, shard) = (&opts.out_dir, opts.shard);
+    Ok(match &plan.layout {
         Layout::Grid | Layout::Sensitivity(_) => {
-            let rep = interruptible(py, progress.as_ref(), counter, |stop| {
-                skidlab::exec::run_sweep(plan, &opts, counter, stop)
+            let rep = interruptible(py, progress, counter, |stop| {
+                skidlab::exec::run_sweep(plan, opts, counter, stop)
             })?
             .map_err(|e| err(Kind::Other, &e))?;
-            interrupted = rep.interrupted;
-            to_json_text(&skidlab::ops::run::RunResult::sweep(
-                plan, &rep, &out, shard,
-            ))
+            let r = skidlab::ops::run::RunResult::sweep(plan, &rep, out, shard);
+            (to_json_text(&r), rep.interrupted)
         }
         Layout::Adaptive(_) => {
-            let done = interruptible(py, progress.as_ref(), counter, |stop| {
-                skidlab::exec::adaptive::run_adaptive(plan, &opts, None, counter, stop)
+            let done = interruptible(py, progress, counter, |stop| {
+                skidlab::exec::adaptive::run_adaptive(plan, opts, None, counter, stop)
             })?
             .map_err(|e| {
                 let kind = if e.is_usage() {
@@ -392,42 +407,29 @@ fn run(
                 };
                 err(kind, &e)
             })?;
-            interrupted = done.interrupted();
-            serde_json::json!({
-                "schema": "skidlab.run.adaptive/1",
+            // The command line prints a line per round here, not a typed result: no schema.
+            let json = serde_json::json!({
                 "experiment": plan.name,
                 "out": out.display().to_string(),
                 "rounds": done.rounds.len(),
                 "decided": done.decided,
-            })
-            .to_string()
+            });
+            (json.to_string(), done.interrupted())
         }
         Layout::RareEvent(_) | Layout::WorstCase(_) => {
-            let mut so = skidlab::exec::search::SearchOptions::new(&out);
-            (so.threads, so.resume) = (threads, resume);
-            let rep = interruptible(py, progress.as_ref(), counter, |stop| match &plan.layout {
+            let mut so = skidlab::exec::search::SearchOptions::new(out);
+            (so.threads, so.resume) = (opts.threads, opts.resume);
+            let rep = interruptible(py, progress, counter, |stop| match &plan.layout {
                 Layout::RareEvent(_) => {
                     skidlab::exec::rare_event::run_rare_event(plan, &so, counter, stop)
-                        .map_err(|e| e.to_string())
                 }
-                _ => skidlab::exec::worst_case::run_worst_case(plan, &so, counter, stop)
-                    .map_err(|e| e.to_string()),
+                _ => skidlab::exec::worst_case::run_worst_case(plan, &so, counter, stop),
             })?
-            .map_err(SkidlabError::new_err)?;
-            interrupted = rep.interrupted;
-            to_json_text(&skidlab::ops::run::RunResult::search(
-                plan, &rep, &out, shard,
-            ))
+            .map_err(|e| err(Kind::Other, &e))?;
+            let r = skidlab::ops::run::RunResult::search(plan, &rep, out, shard);
+            (to_json_text(&r), rep.interrupted)
         }
-    };
-    if interrupted {
-        // A stop flag set by something other than this thread's KeyboardInterrupt (never
-        // today): say so as the command line would.
-        return Err(PyKeyboardInterrupt::new_err(
-            "stopped; every finished part is on disk: run again with resume=True",
-        ));
-    }
-    Ok(json)
+    })
 }
 
 fn dirs_of(dirs: Vec<PathBuf>) -> PyResult<Vec<PathBuf>> {
@@ -719,39 +721,8 @@ fn model<'py>(
             factors.join(", ")
         )));
     }
-    let axes: Vec<AxisName> = factors
-        .iter()
-        .map(|f| {
-            AxisName::from_key(f)
-                .or_else(|| {
-                    skidlab::experiment::GainAxis::parse(f, &reg)
-                        .ok()
-                        .map(AxisName::Gain)
-                })
-                .ok_or_else(|| {
-                    PyValueError::new_err(format!(
-                        "factors: '{f}' is not an axis (an [axes] key such as mass_error, d0_m, noise_scale, or gains.<law>.<key>)"
-                    ))
-                })
-        })
-        .collect::<PyResult<_>>()?;
-    let law = match &controller {
-        None => 0,
-        Some(c) => plan
-            .controllers
-            .iter()
-            .position(|k| k.name() == c)
-            .ok_or_else(|| {
-                PyValueError::new_err(format!(
-                    "controller: '{c}' is not one of the experiment's laws ({})",
-                    plan.controllers
-                        .iter()
-                        .map(|k| k.name())
-                        .collect::<Vec<_>>()
-                        .join(", ")
-                ))
-            })?,
-    };
+    let axes = factor_axes(&factors, &reg)?;
+    let law = law_index(&plan, controller.as_deref())?;
     if noise_free {
         if axes.contains(&AxisName::NoiseScale) {
             return Err(PyValueError::new_err(
@@ -774,17 +745,7 @@ fn model<'py>(
         }
         None => vec![plan.seed; n],
     };
-    let schema = skidlab::exec::record::schema_of(&plan);
-    let cols: Vec<usize> = outputs
-        .iter()
-        .map(|o| {
-            schema.index_of(o).map_err(|_| {
-                PyValueError::new_err(format!(
-                    "outputs: '{o}' is not a column of the run rows (e.g. rms_error_m, max_error_m, margin_m, failed)"
-                ))
-            })
-        })
-        .collect::<PyResult<_>>()?;
+    let cols = output_columns(&plan, &outputs)?;
     let rows: Vec<Vec<f64>> = (0..n).map(|i| x.row(i).to_vec()).collect();
     let counter = Counter {
         done: AtomicU64::new(0),
@@ -803,6 +764,56 @@ fn model<'py>(
     let arr = numpy::ndarray::Array2::from_shape_vec((n, k), values)
         .map_err(|e| SkidlabError::new_err(e.to_string()))?;
     Ok(arr.into_pyarray(py))
+}
+
+/// The axes `factors` name: model axes by their `[axes]` key, gains as `gains.<law>.<key>`.
+fn factor_axes(factors: &[String], reg: &Registry) -> PyResult<Vec<AxisName>> {
+    factors
+        .iter()
+        .map(|f| {
+            AxisName::from_key(f)
+                .or_else(|| {
+                    skidlab::experiment::GainAxis::parse(f, reg)
+                        .ok()
+                        .map(AxisName::Gain)
+                })
+                .ok_or_else(|| {
+                    PyValueError::new_err(format!(
+                        "factors: '{f}' is not an axis (an [axes] key such as mass_error, d0_m, noise_scale, or gains.<law>.<key>)"
+                    ))
+                })
+        })
+        .collect()
+}
+
+/// The index of law `controller` among the plan's (its first for `None`).
+fn law_index(plan: &Plan, controller: Option<&str>) -> PyResult<usize> {
+    let Some(c) = controller else { return Ok(0) };
+    plan.controllers
+        .iter()
+        .position(|k| k.name() == c)
+        .ok_or_else(|| {
+            let laws: Vec<&str> = plan.controllers.iter().map(|k| k.name()).collect();
+            PyValueError::new_err(format!(
+                "controller: '{c}' is not one of the experiment's laws ({})",
+                laws.join(", ")
+            ))
+        })
+}
+
+/// The indices of `outputs` among the plan's run columns.
+fn output_columns(plan: &Plan, outputs: &[String]) -> PyResult<Vec<usize>> {
+    let schema = skidlab::exec::record::schema_of(plan);
+    outputs
+        .iter()
+        .map(|o| {
+            schema.index_of(o).map_err(|_| {
+                PyValueError::new_err(format!(
+                    "outputs: '{o}' is not a column of the run rows (e.g. rms_error_m, max_error_m, margin_m, failed)"
+                ))
+            })
+        })
+        .collect()
 }
 
 /// The runs at `rows` (in lock-step batches, on the current rayon pool), as the `cols`

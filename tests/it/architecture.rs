@@ -187,7 +187,7 @@ fn the_scanner_sees_grouped_and_plain_paths() {
     assert_eq!(names, ["store", "exec", "stats", "analysis", "text"]);
 }
 
-/// The longest a function in `src/` may be, in lines (signature to closing brace).
+/// The longest a function in `src/` (or `python/src/`) may be, in lines (signature to closing brace).
 const MAX_FUNCTION_LINES: usize = 80;
 
 /// Functions allowed to be longer, with the most lines each may have: the hot loop (one
@@ -250,19 +250,19 @@ fn function_lengths(file: &str, text: &str) -> Vec<(String, String, usize)> {
 
 #[test]
 fn no_function_grows_past_the_limit() {
-    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
+    // The library, and the Python package's Rust half (python/src), under the same rule.
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let mut files = Vec::new();
-    rust_files(&src, &mut files);
+    rust_files(&root.join("src"), &mut files);
+    rust_files(&root.join("python").join("src"), &mut files);
     let mut too_long = Vec::new();
     for f in files {
-        let rel = format!(
-            "src/{}",
-            f.strip_prefix(&src)
-                .unwrap()
-                .display()
-                .to_string()
-                .replace('\\', "/")
-        );
+        let rel = f
+            .strip_prefix(root)
+            .unwrap()
+            .display()
+            .to_string()
+            .replace('\\', "/");
         let text = std::fs::read_to_string(&f).unwrap();
         for (file, name, n) in function_lengths(&rel, &text) {
             let allowed = LONG_FUNCTIONS
