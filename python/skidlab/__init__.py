@@ -171,6 +171,25 @@ class Simulation(Result):
         )
 
 
+def _number(name: str, v: Any) -> float:
+    """A float argument, or a ValueError naming it."""
+    if isinstance(v, bool):
+        raise ValueError(f"{name}: a number, got {v!r}")
+    try:
+        return float(v)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}: a number, got {v!r}") from None
+
+
+def _seed(v: Any) -> int:
+    """A seed: a whole number from 0 to 2^64 - 1 (numpy's too), or a ValueError naming it."""
+    import numbers
+
+    if isinstance(v, bool) or not isinstance(v, numbers.Integral) or not 0 <= int(v) < 2**64:
+        raise ValueError(f"seed: a whole number from 0 to 2^64 - 1, got {v!r}")
+    return int(v)
+
+
 def simulate(
     controller: str = "lyapunov",
     reference: str = "lissajous",
@@ -222,12 +241,12 @@ def simulate(
     spec: Dict[str, Any] = {
         "controller": controller,
         "reference": reference,
-        "noise": noise,
-        "delay_s": float(delay_s),
-        "hold_s": float(hold_s),
-        "horizon_s": float(horizon_s),
-        "step_s": float(step_s),
-        "t_skip_s": None if t_skip_s is None else float(t_skip_s),
+        "noise": noise if noise is None or isinstance(noise, str) else _number("noise", noise),
+        "delay_s": _number("delay_s", delay_s),
+        "hold_s": _number("hold_s", hold_s),
+        "horizon_s": _number("horizon_s", horizon_s),
+        "step_s": _number("step_s", step_s),
+        "t_skip_s": None if t_skip_s is None else _number("t_skip_s", t_skip_s),
         "friction": friction,
         "robot": robot,
         "plant": plant,
@@ -236,9 +255,9 @@ def simulate(
         "stop_on_failure": bool(stop_on_failure),
     }
     if torque_limit_nm != "robot":
-        spec["torque_limit_nm"] = None if torque_limit_nm is None else float(torque_limit_nm)
+        spec["torque_limit_nm"] = None if torque_limit_nm is None else _number("torque_limit_nm", torque_limit_nm)
     params = None if parameters is None else _json.dumps(parameters)
-    text, table = _core.simulate(spec, int(seed), bool(trace), params)
+    text, table = _core.simulate(spec, _seed(seed), bool(trace), params)
     return Simulation(_json.loads(text), table)
 
 
@@ -530,6 +549,8 @@ class Model:
             raise ValueError(f"noise: None, a seed, or \"column\"; got {noise!r}")
         if isinstance(noise, bool) or not (noise is None or isinstance(noise, (int, str))):
             raise ValueError(f"noise: None, a seed, or \"column\"; got {noise!r}")
+        if isinstance(noise, int):
+            _seed(noise)
         self.noise = noise
         self.controller = controller
         self.threads = threads

@@ -752,12 +752,17 @@ fn model<'py>(
         total: AtomicU64::new(n as u64),
     };
     let plan = &plan;
-    let values = interruptible(py, None, &counter, |_stop| {
+    if threads == Some(0) {
+        return Err(PyValueError::new_err(
+            "threads: needs at least 1 (or None for all cores)",
+        ));
+    }
+    let values = interruptible(py, None, &counter, |stop| {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads.unwrap_or(0))
             .build()
             .map_err(|e| e.to_string())?;
-        pool.install(|| points(plan, law as u64, &axes, &rows, &seeds, &cols))
+        pool.install(|| points(plan, law as u64, &axes, &rows, &seeds, &cols, stop))
     })?
     .map_err(PyValueError::new_err)?;
     let k = cols.len();
@@ -817,7 +822,7 @@ fn output_columns(plan: &Plan, outputs: &[String]) -> PyResult<Vec<usize>> {
 }
 
 /// The runs at `rows` (in lock-step batches, on the current rayon pool), as the `cols`
-/// columns of their rows, row-major.
+/// columns of their rows, row-major; tasks not begun when `stop` is set are skipped.
 fn points(
     plan: &Plan,
     run_id: u64,
@@ -825,6 +830,7 @@ fn points(
     rows: &[Vec<f64>],
     seeds: &[u64],
     cols: &[usize],
+    stop: &AtomicBool,
 ) -> Result<Vec<f64>, String> {
     use rayon::prelude::*;
     let none = std::collections::BTreeSet::new();
@@ -833,6 +839,10 @@ fn points(
         .zip(seeds.par_chunks(CHUNK))
         .enumerate()
         .map(|(task, (rows, seeds))| -> Result<Vec<f64>, String> {
+            // Ctrl-C: the remaining tasks return at once (the KeyboardInterrupt is raised).
+            if stop.load(Ordering::Relaxed) {
+                return Err("interrupted".into());
+            }
             let mut specs = Vec::with_capacity(rows.len());
             for (j, (r, &seed)) in rows.iter().zip(seeds).enumerate() {
                 let values: Vec<(AxisName, AxisValue)> = axes

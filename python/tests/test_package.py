@@ -93,6 +93,11 @@ def test_simulate_bad_argument_names_it():
         skidlab.simulate(horizon_s=3)
     with pytest.raises(ValueError, match="hold_s"):
         skidlab.simulate(hold_s=0.0071)
+    with pytest.raises(ValueError, match="seed"):
+        skidlab.simulate(seed=-1)
+    with pytest.raises(ValueError, match="delay_s"):
+        skidlab.simulate(delay_s="soon")
+    assert skidlab.simulate(seed=np.uint64(2**64 - 1), horizon_s=6, t_skip_s=1).seed == 2**64 - 1
 
 
 # --- experiments and errors -------------------------------------------------------------------
@@ -225,6 +230,11 @@ def test_model_noise_modes():
     # A value a run cannot take is an error naming the row, not a silent NaN.
     with pytest.raises(ValueError, match="X row 1: .*d0"):
         skidlab.Model(base, factors=["d0_m"])(np.array([[0.2], [-0.1]]))
+    with pytest.raises(ValueError, match="X row 0"):
+        skidlab.Model(base, factors=["mass_error"])(np.array([[np.nan]]))
+    with pytest.raises(ValueError, match="threads"):
+        skidlab.Model(base, factors=["mass_error"], threads=0)(X)
+    assert skidlab.Model(base, factors=["mass_error"])(np.empty((0, 1))).shape == (0, 1)
 
 
 def _salib_order(rows, factors):
