@@ -593,6 +593,34 @@ class Model:
             self.base.text, self.base.source, self.controller, self.factors, self.outputs, X, seeds, self.noise is None, self.threads
         )
 
+    def simulate(self, x, seed: Optional[int] = None, *, index: Optional[int] = None, trace: bool = False) -> Simulation:
+        """One point alone, as :func:`simulate` returns a run: its metrics (the same bits as its
+        row of ``model(X)``), its trace if asked, and the ``parameters`` and ``seed`` that
+        ``skidlab simulate --from-json`` reruns it from.
+
+        The point's noise: ``noise=None`` has none; ``noise=s`` takes point ``index``'s seed
+        (``model.seeds``); ``noise="column"`` takes ``seed``.
+        """
+        import numpy as np
+
+        x = [float(v) for v in np.asarray(x, dtype=np.float64).ravel()]
+        if self.noise is None:
+            if seed is not None or index is not None:
+                raise ValueError("seed/index: a model with noise=None has no noise to seed")
+            run_seed = 0
+        elif self.noise == "column":
+            if seed is None or index is not None:
+                raise ValueError("seed: noise=\"column\" takes the point's seed (and no index)")
+            run_seed = _seed(seed)
+        else:
+            if index is None or seed is not None:
+                raise ValueError("index: noise=<seed> takes the point's index in X (and no seed)")
+            run_seed = int(self.seeds(1, start=int(index))[0])
+        text, table = _core.model_point(
+            self.base.text, self.base.source, self.controller, self.factors, x, run_seed, self.noise is None, bool(trace)
+        )
+        return Simulation(_json.loads(text), table)
+
     def __repr__(self) -> str:
         return f"<skidlab.Model of {self.base.name!r}: ({', '.join(self.factors)}) → ({', '.join(self.outputs)}), noise={self.noise!r}>"
 

@@ -161,12 +161,24 @@ fn simulate(
     let prepared = cfg
         .prepare()
         .map_err(|e| PyValueError::new_err(format!("{}: {}", e.param, e.message)))?;
+    simulated(py, &cfg, &prepared, seed, trace)
+}
+
+/// Simulate one prepared run (the GIL released): `simulate --json`'s object, and the trace as a
+/// pyarrow table if asked.
+fn simulated(
+    py: Python<'_>,
+    cfg: &skidlab::sim::RunConfig,
+    prepared: &skidlab::sim::PreparedRun,
+    seed: u64,
+    trace: bool,
+) -> PyResult<(String, Option<Py<PyAny>>)> {
     let (m, t) = py.detach(|| {
         if trace {
-            let (m, t) = skidlab::sim::run_traced(&prepared, seed);
+            let (m, t) = skidlab::sim::run_traced(prepared, seed);
             (m, Some(t))
         } else {
-            (skidlab::sim::run(&prepared, seed), None)
+            (skidlab::sim::run(prepared, seed), None)
         }
     });
     let info = skidlab::store::trace_file::TraceInfo {
@@ -180,7 +192,7 @@ fn simulate(
         )?),
         None => None,
     };
-    let r = skidlab::ops::simulate::SimulateResult::new(&cfg, seed, &m);
+    let r = skidlab::ops::simulate::SimulateResult::new(cfg, seed, &m);
     Ok((to_json_text(&r), table))
 }
 
@@ -711,27 +723,10 @@ fn model<'py>(
     threads: Option<usize>,
 ) -> PyResult<Bound<'py, PyArray2<f64>>> {
     let reg = registry();
-    let mut plan = plan_of(text, source)?;
     let x = x.as_array();
     let (n, d) = (x.nrows(), x.ncols());
-    if d != factors.len() {
-        return Err(PyValueError::new_err(format!(
-            "X has {d} columns for {} factors ({}); give one column per factor, in that order",
-            factors.len(),
-            factors.join(", ")
-        )));
-    }
-    let axes = factor_axes(&factors, &reg)?;
+    let (plan, axes) = model_plan(text, source, &factors, d, noise_free, &reg)?;
     let law = law_index(&plan, controller.as_deref())?;
-    if noise_free {
-        if axes.contains(&AxisName::NoiseScale) {
-            return Err(PyValueError::new_err(
-                "factors: noise_scale with noise=None (no noise); give noise a seed or \"column\"",
-            ));
-        }
-        plan.base_noise_scale = 0.0;
-        plan.base.sampling.noise_sigma = [0.0; 6];
-    }
     let seeds: Vec<u64> = match &seeds {
         Some(s) => {
             let s = s.as_array();
@@ -769,6 +764,72 @@ fn model<'py>(
     let arr = numpy::ndarray::Array2::from_shape_vec((n, k), values)
         .map_err(|e| SkidlabError::new_err(e.to_string()))?;
     Ok(arr.into_pyarray(py))
+}
+
+/// A model's plan and factor axes: the experiment, without measurement noise if `noise_free`,
+/// checked against `d` columns of X.
+fn model_plan(
+    text: &str,
+    source: &str,
+    factors: &[String],
+    d: usize,
+    noise_free: bool,
+    reg: &Registry,
+) -> PyResult<(Plan, Vec<AxisName>)> {
+    let mut plan = plan_of(text, source)?;
+    if d != factors.len() {
+        return Err(PyValueError::new_err(format!(
+            "X has {d} columns for {} factors ({}); give one column per factor, in that order",
+            factors.len(),
+            factors.join(", ")
+        )));
+    }
+    let axes = factor_axes(factors, reg)?;
+    if noise_free {
+        if axes.contains(&AxisName::NoiseScale) {
+            return Err(PyValueError::new_err(
+                "factors: noise_scale with noise=None (no noise); give noise a seed or \"column\"",
+            ));
+        }
+        plan.base_noise_scale = 0.0;
+        plan.base.sampling.noise_sigma = [0.0; 6];
+    }
+    Ok((plan, axes))
+}
+
+/// One point of a model, alone: `simulate --json`'s object (its `parameters` and `seed` rerun
+/// it with `skidlab simulate --from-json`), and its trace if asked. The same numbers as the
+/// point's row of `model`.
+#[pyfunction]
+#[pyo3(signature = (text, source, controller, factors, x, seed, noise_free, trace))]
+#[allow(clippy::too_many_arguments)]
+fn model_point(
+    py: Python<'_>,
+    text: &str,
+    source: &str,
+    controller: Option<String>,
+    factors: Vec<String>,
+    x: Vec<f64>,
+    seed: u64,
+    noise_free: bool,
+    trace: bool,
+) -> PyResult<(String, Option<Py<PyAny>>)> {
+    let reg = registry();
+    let (plan, axes) = model_plan(text, source, &factors, x.len(), noise_free, &reg)?;
+    let law = law_index(&plan, controller.as_deref())?;
+    let values: Vec<(AxisName, AxisValue)> = axes
+        .iter()
+        .zip(&x)
+        .map(|(a, v)| (*a, AxisValue::Num(*v)))
+        .collect();
+    let spec = plan.point_spec(law as u64, &values, seed);
+    match (&spec.prepared, &spec.invalid) {
+        (Some(prepared), None) => simulated(py, &spec.config, prepared, seed, trace),
+        (_, why) => Err(PyValueError::new_err(format!(
+            "x: {}",
+            why.as_deref().unwrap_or("not a valid run")
+        ))),
+    }
 }
 
 /// The axes `factors` name: model axes by their `[axes]` key, gains as `gains.<law>.<key>`.
@@ -941,6 +1002,7 @@ fn _skidlab(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(compare, m)?)?;
     m.add_function(wrap_pyfunction!(sensitivity, m)?)?;
     m.add_function(wrap_pyfunction!(model, m)?)?;
+    m.add_function(wrap_pyfunction!(model_point, m)?)?;
     m.add_function(wrap_pyfunction!(version, m)?)?;
     m.add_function(wrap_pyfunction!(default_experiment, m)?)?;
     m.add_function(wrap_pyfunction!(point_seeds, m)?)?;

@@ -203,6 +203,12 @@ def test_model_outputs_equal_a_sweep_of_the_same_points(sa):
     for j, c in enumerate(outputs):
         want = rows.column(c).to_numpy(zero_copy_only=False).astype(np.float64)
         assert same_bits(Y[:, j], want), c
+    # Any point alone, with its trace, is its row; its parameters rerun it in the CLI.
+    alone = m.simulate(X[5], seed=int(seeds[5]), trace=True)
+    assert same_bits(alone.rms_error_m, Y[5, 0]) and alone.trace.num_rows > 100
+    j = Path(f).parent / "point5.json"
+    j.write_text(json.dumps(alone.to_dict()))
+    assert cli_json("simulate", "--from-json", j, "--json") == alone.to_dict()
     # A point's result depends on nothing but the point: not on n, its neighbours or threads.
     one = skidlab.Model(f, factors=factors, outputs=outputs, noise="column", threads=1)
     assert same_bits(one(X[7:20], seeds[7:20]), Y[7:20])
@@ -221,6 +227,8 @@ def test_model_noise_modes():
     y = noisy(X)
     assert not same_bits(y[0], y[2])  # points 0 and 2 draw their own noise
     assert same_bits(noisy(X), y)  # deterministic by index and seed
+    assert same_bits(noisy.simulate(X[2], index=2).rms_error_m, y[2, 0])
+    assert same_bits(skidlab.Model(base, factors=["mass_error"]).simulate([0.1]).rms_error_m, quiet[1, 0])
     with pytest.raises(ValueError, match="factors"):
         skidlab.Model(base, factors=["mass_eror"])(X)
     with pytest.raises(ValueError, match="outputs"):
