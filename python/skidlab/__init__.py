@@ -593,6 +593,13 @@ class Model:
             self.base.text, self.base.source, self.controller, self.factors, self.outputs, X, seeds, self.noise is None, self.threads
         )
 
+    def scipy(self, x):
+        """The model in scipy's layout, ``(d, n) → (k, n)``: ``scipy.stats.sobol_indices(
+        func=model.scipy, n=…, dists=…)`` takes it as it is (scipy passes points as columns)."""
+        import numpy as np
+
+        return self(np.asarray(x).T).T
+
     def simulate(self, x, seed: Optional[int] = None, *, index: Optional[int] = None, trace: bool = False) -> Simulation:
         """One point alone, as :func:`simulate` returns a run: its metrics (the same bits as its
         row of ``model(X)``), its trace if asked, and the ``parameters`` and ``seed`` that

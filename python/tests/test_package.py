@@ -430,3 +430,18 @@ def test_run_logs_progress_in_scripts_and_refuses_a_foreign_directory(small, tmp
         skidlab.run(other, tmp_path / "py", progress=False)
     p = cli("run", other, "--out", tmp_path / "py", check=False)
     assert p.returncode != 0 and str(e.value).split(":")[0] in p.stderr
+
+
+def test_scipy_sobol_indices_take_the_model_as_it_is():
+    from scipy import stats
+
+    base = {"name": "sp", "seed": 2, "horizon_s": 8.0, "metrics": {"t_skip_s": 2.0}, "controllers": ["lyapunov"],
+            "loop": {"hold_s": 0.01}}
+    m = skidlab.Model(base, factors=["mass_error", "d0_m"], outputs=["rms_error_m"], noise=None)
+    dists = [stats.uniform(loc=-0.3, scale=0.6), stats.uniform(loc=0.06, scale=0.3)]
+    res = stats.sobol_indices(func=m.scipy, n=64, dists=dists, rng=np.random.default_rng(4))
+    # The vectorised model inside scipy's machinery is the model point by point.
+    one_by_one = lambda x: np.array([[m.simulate(x[:, i]).rms_error_m for i in range(x.shape[1])]])
+    ref = stats.sobol_indices(func=one_by_one, n=64, dists=dists, rng=np.random.default_rng(4))
+    assert same_bits(res.first_order, ref.first_order) and same_bits(res.total_order, ref.total_order)
+    assert res.first_order.shape == (2,) and np.all(np.isfinite(res.total_order))
