@@ -103,6 +103,8 @@ impl std::fmt::Display for Key {
 struct Acc {
     runs: u64,
     failures: u64,
+    /// Failures whose first exceedance is at the first scored instant.
+    failed_at_start: u64,
     rms: Vec<f64>,
     max_error_max: f64,
     // Kept (not summed on the fly) so that sums are taken in sorted order: the summary of a
@@ -128,6 +130,9 @@ pub struct GroupRow {
     pub key: Vec<Key>,
     pub runs: u64,
     pub failures: u64,
+    /// Failures whose first exceedance is at the first scored instant (a start-up
+    /// transient?); `None` when a part predates the column (schema < 6).
+    pub failed_at_start: Option<u64>,
     pub failure_rate: f64,
     /// Wilson interval of the failure rate at the summary's confidence.
     pub failure_rate_lo: f64,
@@ -157,6 +162,7 @@ impl GroupRow {
             key,
             runs,
             failures,
+            failed_at_start: Some(0),
             failure_rate: failures as f64 / runs as f64,
             failure_rate_lo: 0.0,
             failure_rate_hi: 1.0,
@@ -186,6 +192,9 @@ pub struct Summary {
     /// The level of the rows' intervals (Wilson and t).
     pub confidence: f64,
 }
+
+/// The column that says a failure is at the scoring start (schema 6 on).
+const AT_START: &str = "failed_at_start";
 
 /// Columns read besides the group columns.
 const METRIC_COLUMNS: [&str; 6] = [
@@ -221,7 +230,7 @@ impl Acc {
     }
 
     /// The group's row of the summary.
-    fn row(mut self, key: Vec<Key>, confidence: f64) -> GroupRow {
+    fn row(mut self, key: Vec<Key>, confidence: f64, at_start_known: bool) -> GroupRow {
         let z = z_of(confidence);
         let (lo, hi) = wilson(self.failures, self.runs, z);
         self.rms.sort_by(f64::total_cmp);
@@ -230,6 +239,7 @@ impl Acc {
             key,
             runs: self.runs,
             failures: self.failures,
+            failed_at_start: at_start_known.then_some(self.failed_at_start),
             failure_rate: self.failures as f64 / self.runs as f64,
             failure_rate_lo: lo,
             failure_rate_hi: hi,
@@ -275,7 +285,15 @@ pub fn summarize(set: &SweepSet, by: &[String], confidence: f64) -> Result<Summa
         pos("saturated_fraction"),
     );
     let mut groups: BTreeMap<Vec<Key>, Acc> = BTreeMap::new();
+    // `failed_at_start` (schema 6 on): counted where every part has it.
+    let mut at_start_known = true;
     for f in set.part_files()? {
+        let has_at_start = dataset::column_names(&f)?.iter().any(|c| c == AT_START);
+        at_start_known &= has_at_start;
+        let mut cols = cols.clone();
+        if has_at_start {
+            cols.push(AT_START);
+        }
         dataset::for_each_batch(&f, Some(&cols), |b| {
             // The projection keeps file order; find each requested column by name.
             let arrays: Vec<_> = cols
@@ -298,14 +316,20 @@ pub fn summarize(set: &SweepSet, by: &[String], confidence: f64) -> Result<Summa
                 // A failed run's metrics are not read: they count only towards the rate.
                 let metrics =
                     (!failed).then(|| [i_rms, i_max, i_peak, i_mean, i_sat].map(|i| num(i, r)));
-                groups.entry(key).or_default().add(metrics);
+                let acc = groups.entry(key).or_default();
+                acc.add(metrics);
+                if failed && has_at_start {
+                    let at = b.column_by_name(AT_START).expect("projected");
+                    acc.failed_at_start +=
+                        matches!(dataset::cell(at.as_ref(), r), Cell::Bool(true)) as u64;
+                }
             }
             Ok(())
         })?;
     }
     let rows = groups
         .into_iter()
-        .map(|(key, a)| a.row(key, confidence))
+        .map(|(key, a)| a.row(key, confidence, at_start_known))
         .collect();
     Ok(Summary {
         by: by.to_vec(),

@@ -62,6 +62,10 @@ pub struct SummaryGroup {
     pub key: super::records::Point,
     pub runs: u64,
     pub failures: u64,
+    /// Failures whose first exceedance is at the first scored instant (`t_skip_s`): a
+    /// start-up transient rather than a loss of tracking? (`failure = "persist"` tells them
+    /// apart). Null for a sweep written before the column (schema < 6).
+    pub failed_at_start: Option<u64>,
     /// Runs that did not fail (runs − failures).
     pub successes: u64,
     pub failure_rate: f64,
@@ -101,6 +105,7 @@ pub fn groups(s: &Summary) -> Vec<SummaryGroup> {
             key: super::records::Point(s.by.iter().cloned().zip(r.key.iter().cloned()).collect()),
             runs: r.runs,
             failures: r.failures,
+            failed_at_start: r.failed_at_start,
             successes: r.runs - r.failures,
             failure_rate: r.failure_rate,
             failure_rate_lo: r.failure_rate_lo,
@@ -118,6 +123,21 @@ pub fn groups(s: &Summary) -> Vec<SummaryGroup> {
             saturated_fraction_mean: r.saturated_fraction_mean,
         })
         .collect()
+}
+
+/// The note under a summary for people: how many failures are at the scoring start, per
+/// group key, where any are (`None` if none is, or the sweep predates the column).
+pub fn at_start_note(s: &Summary) -> Option<String> {
+    let (at, all): (u64, u64) = s
+        .rows
+        .iter()
+        .map(|r| (r.failed_at_start.unwrap_or(0), r.failures))
+        .fold((0, 0), |(a, b), (x, y)| (a + x, b + y));
+    (at > 0).then(|| {
+        format!(
+            "\nnote: {at} of the {all} failures are at the scoring start (t = t_skip_s): start-up transients? `failure = \"persist\"` in [metrics] counts only a sustained loss of tracking\n"
+        )
+    })
 }
 
 /// Full precision, empty for NaN (what CSV readers take as missing).

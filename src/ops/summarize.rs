@@ -216,7 +216,11 @@ impl SummarizeReport {
     pub fn to_text(&self, f: TextFormat) -> String {
         let mut text = match f {
             TextFormat::Csv => report::long_table(&self.summary).to_csv(),
-            _ => report::readable_table(&self.summary).to_text(f),
+            _ => {
+                let mut t = report::readable_table(&self.summary).to_text(f);
+                t.extend(report::at_start_note(&self.summary));
+                t
+            }
         };
         if let Some(b) = &self.boundary {
             text.push_str(&format!(

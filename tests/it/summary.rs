@@ -678,3 +678,56 @@ fn boundaries_are_per_condition_unless_pooled() {
         common::text(&o)
     );
 }
+
+#[test]
+fn failures_at_the_scoring_start_are_counted_per_group_and_null_for_old_sweeps() {
+    // The built-in default: DFL's failures are mostly at t = t_skip (start-up transients).
+    let t = tempfile::tempdir().unwrap();
+    let plan = Plan::builtin_default();
+    let stop = AtomicBool::new(false);
+    run_sweep(&plan, &SweepOptions::new(t.path()), &Quiet, &stop).unwrap();
+    let mut set = SweepSet::open(&[t.path().to_path_buf()]).unwrap();
+    set.verify(Verify::Full).unwrap();
+    let by = vec!["controller".to_string(), "delay_s".to_string()];
+    let sm = summarize(&set, &by, 0.95).unwrap();
+    // Recounted from the rows themselves.
+    let (cols, rows) = skidlab::store::dataset::read_rows(&[t.path().to_path_buf()]).unwrap();
+    let col = |n: &str| cols.iter().position(|c| c == n).unwrap();
+    let (law, delay, failed, at) = (
+        col("controller"),
+        col("delay_s"),
+        col("failed"),
+        col("failed_at_start"),
+    );
+    use skidlab::store::dataset::Cell;
+    let mut total = 0;
+    for r in &sm.rows {
+        let same = |c: &Cell, k: &Key| match (c, k) {
+            (Cell::Str(a), Key::Str(b)) => a == b,
+            (Cell::F64(a), Key::F64(b)) => a.to_bits() == b.to_bits(),
+            _ => false,
+        };
+        let n = rows
+            .iter()
+            .filter(|x| same(&x[law], &r.key[0]) && same(&x[delay], &r.key[1]))
+            .filter(|x| x[failed] == Cell::Bool(true) && x[at] == Cell::Bool(true))
+            .count() as u64;
+        assert_eq!(r.failed_at_start, Some(n), "{:?}", r.key);
+        assert!(n <= r.failures);
+        total += n;
+    }
+    assert!(total > 0, "the default has failures at the scoring start");
+    let note = report::at_start_note(&sm).unwrap();
+    assert!(note.contains(&format!("{total} of the")), "{note}");
+    // A sweep written before the column (schema 2): unknown, not zero.
+    let fixtures = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/schema2");
+    let o = Command::new(env!("CARGO_BIN_EXE_skidlab"))
+        .args(["summarize", fixtures.to_str().unwrap(), "--format", "json"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let groups = v["groups"].as_array().unwrap();
+    assert!(!groups.is_empty());
+    assert!(groups.iter().all(|g| g["failed_at_start"].is_null()), "{v}");
+}
