@@ -155,7 +155,7 @@ fn simulate(
             })?
         }
         None => spec_of(spec)?
-            .config(&reg)
+            .config(&reg, "t_skip_s")
             .map_err(|e| PyValueError::new_err(format!("{}: {}", e.param, e.message)))?,
     };
     let prepared = cfg
@@ -895,6 +895,7 @@ fn points(
 ) -> Result<Vec<f64>, String> {
     use rayon::prelude::*;
     let none = std::collections::BTreeSet::new();
+    let plan_columns = plan.plan_columns();
     let per_task: Vec<Vec<f64>> = rows
         .par_chunks(CHUNK)
         .zip(seeds.par_chunks(CHUNK))
@@ -922,7 +923,7 @@ fn points(
                 .into_iter()
                 .map(|(r, _)| r)
                 .collect();
-            let batch = skidlab::exec::record::to_batch(&plan.plan_columns(), &records)
+            let batch = skidlab::exec::record::to_batch(&plan_columns, &records)
                 .map_err(|e| e.to_string())?;
             let arrays: Vec<Vec<f64>> = cols
                 .iter()

@@ -300,6 +300,8 @@ pub fn summarize(set: &SweepSet, by: &[String], confidence: f64) -> Result<Summa
                 .iter()
                 .map(|c| b.column_by_name(c).expect("projected").clone())
                 .collect();
+            // The last column requested, where the part has it.
+            let at_start = has_at_start.then(|| arrays.last().expect("a column"));
             let num = |i: usize, r: usize| match dataset::cell(arrays[i].as_ref(), r) {
                 Cell::F64(v) => v,
                 Cell::U64(v) => v as f64,
@@ -318,8 +320,7 @@ pub fn summarize(set: &SweepSet, by: &[String], confidence: f64) -> Result<Summa
                     (!failed).then(|| [i_rms, i_max, i_peak, i_mean, i_sat].map(|i| num(i, r)));
                 let acc = groups.entry(key).or_default();
                 acc.add(metrics);
-                if failed && has_at_start {
-                    let at = b.column_by_name(AT_START).expect("projected");
+                if let Some(at) = at_start.filter(|_| failed) {
                     acc.failed_at_start +=
                         matches!(dataset::cell(at.as_ref(), r), Cell::Bool(true)) as u64;
                 }

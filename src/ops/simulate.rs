@@ -213,7 +213,11 @@ impl SimulateSpec {
     /// The run these values describe, not yet prepared (`RunConfig::prepare` checks the
     /// ranges and names the parameter). Errors name the field: `reference`, `controller`,
     /// `noise_scale`, `horizon_s`.
-    pub fn config(&self, reg: &Registry) -> Result<RunConfig, ParamError> {
+    ///
+    /// `t_skip_name` is how the caller's users spell the start of the scoring window (`--t-skip`
+    /// on the command line, `t_skip_s` in Python), which the horizon's message advises them to
+    /// set.
+    pub fn config(&self, reg: &Registry, t_skip_name: &str) -> Result<RunConfig, ParamError> {
         let reference = reg
             .default_reference(&self.reference)
             .map_err(|e| ParamError::new("reference", e.message))?;
@@ -243,7 +247,7 @@ impl SimulateSpec {
                 let h = shortest(self.horizon_s);
                 return Err(ParamError::new(
                     "horizon_s",
-                    format!("{h} s ends before the scoring window's default start ({DEFAULT_T_SKIP_S} s); give t_skip_s below {h} too (e.g. {})", shortest(self.horizon_s / 2.0)),
+                    format!("{h} s ends before the scoring window's default start ({DEFAULT_T_SKIP_S} s); pass {t_skip_name} below {h} too (e.g. {t_skip_name} {})", shortest(self.horizon_s / 2.0)),
                 ));
             }
             None => DEFAULT_T_SKIP_S,

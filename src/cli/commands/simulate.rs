@@ -75,17 +75,12 @@ fn from_flags(a: &SimulateArgs, reg: &Registry) -> Result<RunConfig> {
         failure: a.failure,
         stop_on_failure: !a.no_stop,
     };
-    spec.config(reg).map_err(|e| {
+    spec.config(reg, "--t-skip").map_err(|e| {
         let flag = match e.param.as_str() {
             "horizon_s" => "horizon",
             p => p,
         };
-        // The message names the library's field; the command line's user knows its flag.
-        let message = e
-            .message
-            .replace("give t_skip_s below", "pass --t-skip below")
-            .replace("(e.g. ", "(e.g. --t-skip ");
-        UsageError(format!("--{flag}: {message}")).into()
+        UsageError(format!("--{flag}: {}", e.message)).into()
     })
 }
 
