@@ -4,38 +4,114 @@
 use super::render::{Align, Table};
 use crate::exec::rare_event::RareEventState;
 
-/// One row per cell: controller, grid values, p̂ with δ and an approximate 95 % interval
-/// (p̂·exp(±z δ), the log-normal interval that stays positive) — or, for a cell that did not
-/// reach `g ≤ 0`, the bound "≤ P(g ≤ b)" — levels, runs spent, the Monte Carlo equivalent, and
-/// the state. The numbers are the typed summary's ([`super::search_summary::rare_event`]),
+/// One row per cell: controller, grid values (and repetition, with repetitions), p̂ with the
+/// genealogy's δ, Au & Beck's δ beside it, the lines of descent it rests on and its interval
+/// ([`super::search_summary::genealogy_interval`]) — or, for a cell that did not reach
+/// `g ≤ 0`, the bound "≤ P(g ≤ b)" — levels, runs spent, the Monte Carlo equivalent, and the
+/// state. The numbers are the typed summary's ([`super::search_summary::rare_event`]),
 /// rounded.
 pub fn table(summary: &super::search_summary::RareEventSummary) -> Table {
-    let mut t = Table::new(
-        &[
-            "controller",
-            "grid",
-            "p̂",
-            "δ (CoV)",
-            "≈95% interval",
-            "levels",
-            "runs",
-            "plain MC runs for δ",
-            "state",
-        ],
-        &[
-            Align::Left,
-            Align::Left,
-            Align::Right,
-            Align::Right,
-            Align::Right,
-            Align::Right,
-            Align::Right,
-            Align::Right,
-            Align::Left,
-        ],
-    );
+    let reps = summary.repetitions > 1;
+    let mut head = vec!["controller", "grid"];
+    if reps {
+        head.push("rep.");
+    }
+    head.extend([
+        "p̂",
+        "δ (CoV)",
+        "Au & Beck δ",
+        "lines",
+        "≈95% interval",
+        "levels",
+        "runs",
+        "plain MC runs for δ",
+        "state",
+    ]);
+    let mut align = vec![Align::Left; 2 + reps as usize];
+    align.extend(std::iter::repeat_n(
+        Align::Right,
+        head.len() - align.len() - 1,
+    ));
+    align.push(Align::Left);
+    let mut t = Table::new(&head, &align);
     for c in &summary.cells {
-        t.push(row(c));
+        let mut r = row(c);
+        if reps {
+            r.insert(2, (c.repetition + 1).to_string());
+        }
+        t.push(r);
+    }
+    t
+}
+
+/// With repetitions: one row per grid point × controller, the K estimates pooled: their mean
+/// with its t interval, the empirical δ of one estimate with its interval beside the mean δ
+/// the estimates printed (the genealogy's and Au & Beck's), how many printed intervals hold
+/// the pooled mean, the runs, and the plain Monte Carlo runs for the empirical δ. Where a
+/// repetition did not reach `g ≤ 0`: the deepest threshold reached and the spread of the
+/// bounds.
+pub fn pooled_table(summary: &super::search_summary::RareEventSummary) -> Table {
+    let head = [
+        "controller",
+        "grid",
+        "K",
+        "mean p̂",
+        "95% interval of the mean",
+        "δ empirical [95%]",
+        "mean δ printed",
+        "mean Au & Beck δ",
+        "intervals holding the mean",
+        "runs per estimate",
+        "plain MC runs for δ empirical",
+    ];
+    let mut align = vec![Align::Left, Align::Left];
+    align.extend(std::iter::repeat_n(Align::Right, head.len() - 2));
+    let mut t = Table::new(&head, &align);
+    let dash = || "-".to_string();
+    let fixed = |x: Option<f64>| x.map_or_else(dash, |d| format!("{d:.3}"));
+    for p in &summary.pooled {
+        let (mean, interval, spread, covered) = match (p.probability, p.empirical_cov) {
+            (Some(m), Some(d)) => (
+                format!("{m:.3e}"),
+                format!(
+                    "[{:.2e}, {:.2e}]",
+                    p.probability_lo.unwrap_or(f64::NAN),
+                    p.probability_hi.unwrap_or(f64::NAN)
+                ),
+                format!(
+                    "{d:.3} [{:.2}, {:.2}]",
+                    p.empirical_cov_lo.unwrap_or(f64::NAN),
+                    p.empirical_cov_hi.unwrap_or(f64::NAN)
+                ),
+                p.covered
+                    .map_or_else(dash, |k| format!("{k} of {}", p.repetitions)),
+            ),
+            _ => (
+                format!("{} of {} reached", p.reached, p.repetitions),
+                match (p.upper_bound_mean, p.deepest_threshold_m) {
+                    (Some(b), Some(th)) => format!(
+                        "bounds: mean ≤ {b:.1e}, spread {} (deepest b = {th:.3} m)",
+                        fixed(p.upper_bound_cov)
+                    ),
+                    _ => dash(),
+                },
+                dash(),
+                dash(),
+            ),
+        };
+        t.push(vec![
+            p.controller.clone(),
+            point_label(&p.grid),
+            p.repetitions.to_string(),
+            mean,
+            interval,
+            spread,
+            fixed(p.mean_cov),
+            fixed(p.mean_cov_au_beck),
+            covered,
+            format!("{:.0}", p.runs_per_estimate),
+            p.monte_carlo_runs.map_or_else(dash, |n| format!("{n:.2e}")),
+        ]);
     }
     t
 }
@@ -64,7 +140,7 @@ fn row(c: &super::search_summary::RareEventCell) -> Vec<String> {
     let dash = || "-".to_string();
     let Some(stopped) = c.stopped else {
         let mut r = vec![c.controller.clone(), grid];
-        r.extend(std::iter::repeat_n(dash(), 6));
+        r.extend(std::iter::repeat_n(dash(), 8));
         r.push("running".into());
         return r;
     };
@@ -90,6 +166,8 @@ fn row(c: &super::search_summary::RareEventCell) -> Vec<String> {
         grid,
         p,
         c.cov.map_or_else(dash, |d| format!("{d:.3}")),
+        c.cov_au_beck.map_or_else(dash, |d| format!("{d:.3}")),
+        c.ancestors.map_or_else(dash, |n| n.to_string()),
         interval,
         c.levels.map_or_else(dash, |n| n.to_string()),
         c.runs.map_or_else(dash, |n| n.to_string()),
@@ -163,6 +241,19 @@ pub fn levels_table(levels: &[super::search_summary::RareEventLevel]) -> Table {
     t
 }
 
+/// "controller at key=value, …", and ", repetition r" with repetitions.
+fn cell_label(state: &RareEventState, c: &crate::exec::rare_event::CellState) -> String {
+    let mut label = if c.grid.is_empty() {
+        c.controller.clone()
+    } else {
+        format!("{} at {}", c.controller, c.grid.join(", "))
+    };
+    if state.cells.iter().any(|x| x.repetition > 0) {
+        label += &format!(", repetition {}", c.repetition + 1);
+    }
+    label
+}
+
 /// The levels figure of each cell that has an estimate, from the rows of its directories
 /// (`names`, `rows` as [`crate::store::dataset::read_rows`] gives them). A level's samples
 /// are the chains' states, not the rows: a row of level ℓ ≥ 1 is a proposal, which became the
@@ -182,7 +273,10 @@ pub fn levels_figures(
         "margin_m",
         "run_id",
         "ss_parent",
+        "replicate",
     ];
+    // A repetition's block of replicates (see `crate::experiment::rare_event`).
+    let block = state.method.settings.max_runs();
     let Some(k) = cols.iter().map(|c| col(c)).collect::<Option<Vec<usize>>>() else {
         return vec![];
     };
@@ -192,7 +286,9 @@ pub fn levels_figures(
         let mine: Vec<&Vec<Cell>> = rows
             .iter()
             .filter(|r| {
-                r[k[0]] == Cell::U64(c.grid_index) && r[k[1]] == Cell::Str(c.controller.clone())
+                r[k[0]] == Cell::U64(c.grid_index)
+                    && r[k[1]] == Cell::Str(c.controller.clone())
+                    && matches!(r[k[6]], Cell::U64(rep) if rep / block == c.repetition)
             })
             .collect();
         let g_of: std::collections::HashMap<u64, f64> = mine
@@ -221,18 +317,17 @@ pub fn levels_figures(
             };
             level.2.extend(sample);
         }
-        let label = if c.grid.is_empty() {
-            c.controller.clone()
-        } else {
-            format!("{} at {}", c.controller, c.grid.join(", "))
-        };
+        let label = cell_label(state, c);
         let stem = format!("levels_cell{:03}_{}", c.cell, c.controller);
         out.push((
             stem,
             super::plot::search::Levels {
                 cell: label,
                 levels,
-                estimate: e.reached.then_some((e.probability, e.cov)),
+                estimate: e
+                    .reached
+                    .then(|| e.genealogy.map(|g| (e.probability, g.cov)))
+                    .flatten(),
             },
         ));
     }

@@ -45,6 +45,48 @@ pub struct RareEventSummary {
     pub cells: Vec<RareEventCell>,
     /// Every level of every cell with a result, cell by cell.
     pub levels: Vec<RareEventLevel>,
+    /// `repetitions` of the experiment: independent estimates per grid point × controller.
+    pub repetitions: u64,
+    /// With repetitions (K > 1): one row per grid point × controller, the K estimates pooled.
+    pub pooled: Vec<RareEventPooled>,
+}
+
+/// K independent estimates of one grid point × controller, pooled: what their spread says
+/// beside what each one printed.
+#[derive(Clone, Debug, PartialEq, Serialize, JsonSchema)]
+pub struct RareEventPooled {
+    pub controller: String,
+    pub grid_index: u64,
+    pub grid: Map<String, Value>,
+    /// Repetitions with a result.
+    pub repetitions: u64,
+    /// Of them, those that reached `g ≤ 0` (the pooled estimate needs all of them).
+    pub reached: u64,
+    /// The mean of the K estimates (all reached), with its t interval.
+    pub probability: Option<f64>,
+    pub probability_lo: Option<f64>,
+    pub probability_hi: Option<f64>,
+    /// The spread of one estimate: the K estimates' standard deviation over their mean, with
+    /// the χ²_{K−1} interval of the standard deviation (exact for normal estimates; the right
+    /// skew of subset estimates makes the true interval wider).
+    pub empirical_cov: Option<f64>,
+    pub empirical_cov_lo: Option<f64>,
+    pub empirical_cov_hi: Option<f64>,
+    /// The mean of the δ each estimate printed (its genealogy's), and of Au & Beck's.
+    pub mean_cov: Option<f64>,
+    pub mean_cov_au_beck: Option<f64>,
+    /// Estimates whose printed interval holds the pooled mean.
+    pub covered: Option<u64>,
+    /// Runs of one estimate (the mean over the repetitions) and of all of them.
+    pub runs_per_estimate: f64,
+    pub runs: u64,
+    /// Runs plain Monte Carlo needs for one estimate's empirical δ, (1 − p̄)/(p̄ δ²).
+    pub monte_carlo_runs: Option<f64>,
+    /// Some repetition did not reach `g ≤ 0`: the deepest threshold any reached, m, and the
+    /// mean and spread (standard deviation over mean) of their bounds P(g ≤ b_last).
+    pub deepest_threshold_m: Option<f64>,
+    pub upper_bound_mean: Option<f64>,
+    pub upper_bound_cov: Option<f64>,
 }
 
 /// One cell's estimate (every number null while the cell runs).
@@ -55,6 +97,8 @@ pub struct RareEventCell {
     pub grid_index: u64,
     /// The grid point, axis → value (a number, or a name such as a reference).
     pub grid: Map<String, Value>,
+    /// Which repetition of the grid point × controller (0 without repetitions).
+    pub repetition: u64,
     /// Why the search stopped; null while it runs.
     pub stopped: Option<StopReason>,
     pub reached: bool,
@@ -62,8 +106,16 @@ pub struct RareEventCell {
     pub probability: Option<f64>,
     pub probability_lo: Option<f64>,
     pub probability_hi: Option<f64>,
-    /// Au & Beck's δ of p̂ (or of the bound), when finite.
+    /// δ of p̂ (or of the bound) from the genealogy of the estimate, when finite: the δ the
+    /// interval uses (null for a state written before 0.5, which recorded no genealogy).
     pub cov: Option<f64>,
+    /// Au & Beck's δ, √(Σ δ_ℓ²), which treats the levels as uncorrelated: below `cov` where
+    /// the chains mix slowly.
+    pub cov_au_beck: Option<f64>,
+    /// Distinct level-0 ancestors the estimate rests on: `cov` lies between about
+    /// 1/√ancestors and 1, so an estimate resting on a handful has a spread that no δ read
+    /// from it bounds (repetitions measure it).
+    pub ancestors: Option<u64>,
     /// Unreached: the estimated P(g ≤ b) of the deepest event reached, which holds `g ≤ 0`.
     pub upper_bound: Option<f64>,
     /// Unreached: that event's threshold b, m (null at level 0, b = +∞).
@@ -181,65 +233,32 @@ fn axes_of(labels: Option<&Vec<String>>) -> Vec<String> {
         .unwrap_or_default()
 }
 
-/// The log-normal interval p̂·exp(±z δ) at [`CONFIDENCE`] (it stays positive), when p̂ > 0 and
-/// δ is finite.
-pub fn lognormal_interval(p: f64, cov: f64) -> Option<(f64, f64)> {
-    let z = crate::stats::normal_quantile(0.5 + CONFIDENCE / 2.0);
-    (p > 0.0 && cov.is_finite()).then(|| (p * (-z * cov).exp(), p * (z * cov).exp()))
-}
-
 /// The typed summary of a rare-event state (one directory, or shards read as one).
 pub fn rare_event(state: &RareEventState) -> RareEventSummary {
     let mut cells = vec![];
     let mut levels = vec![];
     for c in &state.cells {
         let grid = labels_to_object(&c.grid);
-        let mut cell = RareEventCell {
-            cell: c.cell,
-            controller: c.controller.clone(),
-            grid_index: c.grid_index,
-            grid: grid.clone(),
-            stopped: None,
-            reached: false,
-            probability: None,
-            probability_lo: None,
-            probability_hi: None,
-            cov: None,
-            upper_bound: None,
-            upper_bound_threshold_m: None,
-            levels: None,
-            runs: None,
-            monte_carlo_runs: None,
-        };
+        cells.push(rare_event_cell(
+            c,
+            &grid,
+            state.method.settings.samples_per_level,
+        ));
         if let Some(e) = &c.result {
-            cell.stopped = e.stopped;
-            cell.reached = e.reached;
-            cell.cov = finite(e.cov);
-            cell.levels = Some(e.levels.len() as u64);
-            cell.runs = Some(e.runs);
-            if e.reached {
-                cell.probability = Some(e.probability);
-                if let Some((lo, hi)) = lognormal_interval(e.probability, e.cov) {
-                    (cell.probability_lo, cell.probability_hi) = (Some(lo), Some(hi));
-                }
-                cell.monte_carlo_runs = finite(e.monte_carlo_runs);
-            } else {
-                cell.upper_bound = Some(super::rare_event::bound(e));
-                cell.upper_bound_threshold_m = e.levels.last().and_then(|l| finite(l.threshold));
-                // The bound's δ: the levels before the last, whose product it is.
-                let n = e.levels.len().saturating_sub(1);
-                cell.cov = finite(
-                    e.levels[..n]
-                        .iter()
-                        .map(|l| l.cov * l.cov)
-                        .sum::<f64>()
-                        .sqrt(),
-                );
-            }
             levels.extend(e.levels.iter().map(|l| level_row(c, &grid, l)));
         }
-        cells.push(cell);
     }
+    let repetitions = state
+        .cells
+        .iter()
+        .map(|c| c.repetition + 1)
+        .max()
+        .unwrap_or(1);
+    let pooled = if repetitions > 1 {
+        pooled(&cells)
+    } else {
+        vec![]
+    };
     RareEventSummary {
         experiment: ExperimentRef {
             name: state.experiment_name.clone(),
@@ -254,6 +273,139 @@ pub fn rare_event(state: &RareEventState) -> RareEventSummary {
         grid_axes: axes_of(state.cells.first().map(|c| &c.grid)),
         cells,
         levels,
+        repetitions,
+        pooled,
+    }
+}
+
+/// One cell's row: its estimate with the genealogy's δ and [`crate::rare::genealogy_interval`] (or the
+/// bound it reached).
+fn rare_event_cell(
+    c: &crate::exec::rare_event::CellState,
+    grid: &Map<String, Value>,
+    samples_per_level: u64,
+) -> RareEventCell {
+    let mut cell = RareEventCell {
+        cell: c.cell,
+        controller: c.controller.clone(),
+        grid_index: c.grid_index,
+        grid: grid.clone(),
+        repetition: c.repetition,
+        stopped: None,
+        reached: false,
+        probability: None,
+        probability_lo: None,
+        probability_hi: None,
+        cov: None,
+        cov_au_beck: None,
+        ancestors: None,
+        upper_bound: None,
+        upper_bound_threshold_m: None,
+        levels: None,
+        runs: None,
+        monte_carlo_runs: None,
+    };
+    let Some(e) = &c.result else {
+        return cell;
+    };
+    cell.stopped = e.stopped;
+    cell.reached = e.reached;
+    cell.levels = Some(e.levels.len() as u64);
+    cell.runs = Some(e.runs);
+    if e.reached {
+        cell.probability = Some(e.probability);
+        cell.cov_au_beck = finite(e.cov);
+        cell.ancestors = e.genealogy.map(|g| g.ancestors);
+        cell.cov = e.genealogy.and_then(|g| finite(g.cov));
+        let interval = cell.cov.and_then(|d| {
+            crate::rare::genealogy_interval(e.probability, d, samples_per_level, CONFIDENCE)
+        });
+        if let Some((lo, hi)) = interval {
+            (cell.probability_lo, cell.probability_hi) = (Some(lo), Some(hi));
+        }
+        cell.monte_carlo_runs = cell
+            .cov
+            .map(|d| (1.0 - e.probability) / (e.probability * d * d));
+    } else {
+        cell.upper_bound = Some(super::rare_event::bound(e));
+        cell.upper_bound_threshold_m = e.levels.last().and_then(|l| finite(l.threshold));
+        // The bound's δ: of the levels before the last, whose product it is.
+        let n = e.levels.len().saturating_sub(1);
+        let before = &e.levels[..n];
+        cell.cov_au_beck = finite(before.iter().map(|l| l.cov * l.cov).sum::<f64>().sqrt());
+        let g = before.last().and_then(|l| l.genealogy);
+        cell.ancestors = g.map(|g| g.ancestors);
+        cell.cov = g.and_then(|g| finite(g.cov));
+    }
+    cell
+}
+
+/// The repetitions of each grid point × controller pooled ([`RareEventPooled`]), in the
+/// cells' order.
+fn pooled(cells: &[RareEventCell]) -> Vec<RareEventPooled> {
+    let mut groups: Vec<Vec<&RareEventCell>> = vec![];
+    for c in cells {
+        match groups
+            .iter_mut()
+            .find(|g| g[0].grid_index == c.grid_index && g[0].controller == c.controller)
+        {
+            Some(g) => g.push(c),
+            None => groups.push(vec![c]),
+        }
+    }
+    groups.iter().map(|g| pool(g)).collect()
+}
+
+/// One group of repetitions pooled.
+fn pool(reps: &[&RareEventCell]) -> RareEventPooled {
+    let done: Vec<&&RareEventCell> = reps.iter().filter(|c| c.stopped.is_some()).collect();
+    let estimates: Vec<f64> = done.iter().filter_map(|c| c.probability).collect();
+    let all_reached = !done.is_empty() && estimates.len() == done.len();
+    let spread = all_reached
+        .then(|| crate::stats::spread::spread(&estimates, CONFIDENCE))
+        .flatten();
+    let mean_of = |f: fn(&RareEventCell) -> Option<f64>| {
+        let v: Vec<f64> = done.iter().filter_map(|c| f(c)).collect();
+        (v.len() == done.len() && !v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
+    };
+    let runs: u64 = done.iter().filter_map(|c| c.runs).sum();
+    let bounds: Vec<f64> = done.iter().filter_map(|c| c.upper_bound).collect();
+    let bound_spread = crate::stats::spread::spread(&bounds, CONFIDENCE);
+    let first = reps[0];
+    RareEventPooled {
+        controller: first.controller.clone(),
+        grid_index: first.grid_index,
+        grid: first.grid.clone(),
+        repetitions: done.len() as u64,
+        reached: estimates.len() as u64,
+        probability: spread.map(|s| s.mean),
+        probability_lo: spread.map(|s| s.mean_lo),
+        probability_hi: spread.map(|s| s.mean_hi),
+        empirical_cov: spread.map(|s| s.cov),
+        empirical_cov_lo: spread.map(|s| s.cov_lo),
+        empirical_cov_hi: spread.map(|s| s.cov_hi),
+        mean_cov: mean_of(|c| c.cov),
+        mean_cov_au_beck: mean_of(|c| c.cov_au_beck),
+        covered: spread.map(|s| {
+            done.iter()
+                .filter(|c| matches!((c.probability_lo, c.probability_hi), (Some(lo), Some(hi)) if (lo..=hi).contains(&s.mean)))
+                .count() as u64
+        }),
+        runs_per_estimate: runs as f64 / done.len().max(1) as f64,
+        runs,
+        monte_carlo_runs: spread
+            .map(|s| (1.0 - s.mean) / (s.mean * s.cov * s.cov))
+            .and_then(finite),
+        deepest_threshold_m: (!bounds.is_empty())
+            .then(|| {
+                done.iter()
+                    .filter_map(|c| c.upper_bound_threshold_m)
+                    .fold(f64::INFINITY, f64::min)
+            })
+            .and_then(finite),
+        upper_bound_mean: (!bounds.is_empty())
+            .then(|| bounds.iter().sum::<f64>() / bounds.len() as f64),
+        upper_bound_cov: bound_spread.map(|s| s.cov),
     }
 }
 
@@ -414,12 +566,15 @@ impl RareEventSummary {
         ];
         columns.extend(axes.iter().cloned());
         for (n, k) in [
+            ("repetition", Kind::U64),
             ("stopped", Kind::Str),
             ("reached", Kind::Bool),
             ("probability", Kind::F64),
             ("probability_lo", Kind::F64),
             ("probability_hi", Kind::F64),
             ("cov", Kind::F64),
+            ("cov_au_beck", Kind::F64),
+            ("ancestors", Kind::U64),
             ("upper_bound", Kind::F64),
             ("upper_bound_threshold_m", Kind::F64),
             ("levels", Kind::U64),
@@ -440,6 +595,7 @@ impl RareEventSummary {
             ];
             row.extend(cells_of(&self.grid_axes, &c.grid, &axes));
             row.extend([
+                Cell::U64(c.repetition),
                 stop_cell(c.stopped),
                 if c.stopped.is_some() {
                     Cell::Bool(c.reached)
@@ -450,6 +606,8 @@ impl RareEventSummary {
                 opt_f64(c.probability_lo),
                 opt_f64(c.probability_hi),
                 opt_f64(c.cov),
+                opt_f64(c.cov_au_beck),
+                c.ancestors.map_or(Cell::Null, Cell::U64),
                 opt_f64(c.upper_bound),
                 opt_f64(c.upper_bound_threshold_m),
                 c.levels.map_or(Cell::Null, Cell::U64),
@@ -534,13 +692,20 @@ mod tests {
         assert_eq!(o["torque_limit_nm"], Value::Null);
     }
 
-    /// The interval is p̂·exp(±1.959964 δ): at δ = 0.5 its ends are p̂/2.66 and p̂·2.66.
+    /// With many lines of descent the interval is p̂·exp(±1.959964 δ) (at δ = 0.01 and
+    /// N = 10⁸, k_eff ≈ 10⁴: t within 2·10⁻⁴ of z); at δ = 0.5, N = 1000, k_eff = 1/0.251 and t
+    /// has 2.984 degrees of freedom (3.192, scipy's `t.ppf(0.975, 2.98406)`); below two lines,
+    /// none.
     #[test]
-    fn the_lognormal_interval_uses_the_exact_quantile() {
-        let (lo, hi) = lognormal_interval(1e-4, 0.5).unwrap();
-        let f = (1.959_963_984_540_054_f64 * 0.5).exp();
-        assert!((hi / 1e-4 - f).abs() < 1e-12 && (1e-4 / lo - f).abs() < 1e-12);
-        assert!(lognormal_interval(0.0, 0.5).is_none());
-        assert!(lognormal_interval(1e-4, f64::INFINITY).is_none());
+    fn the_genealogy_interval_uses_t_with_the_effective_lines() {
+        let (lo, hi) = crate::rare::genealogy_interval(1e-4, 0.01, 100_000_000, 0.95).unwrap();
+        let f = (1.959_963_984_540_054_f64 * 0.01).exp();
+        assert!((hi / 1e-4 - f).abs() < 1e-5 && (1e-4 / lo - f).abs() < 1e-5);
+        let (_, hi) = crate::rare::genealogy_interval(1e-4, 0.5, 1000, 0.95).unwrap();
+        let t = (hi / 1e-4).ln() / 0.5;
+        assert!((t - 3.192_083).abs() < 1e-5, "{t}");
+        assert!(crate::rare::genealogy_interval(0.0, 0.5, 1000, 0.95).is_none());
+        assert!(crate::rare::genealogy_interval(1e-4, f64::INFINITY, 1000, 0.95).is_none());
+        assert!(crate::rare::genealogy_interval(1e-4, 0.9, 1000, 0.95).is_none());
     }
 }

@@ -30,8 +30,10 @@ pub use super::search::{
 /// The state file in a rare-event directory.
 pub const STATE_FILE: &str = crate::store::layout::RARE_EVENT_STATE_FILE;
 
-/// Format tag of [`STATE_FILE`] (2: a cell's `estimate` became `result`).
-pub const STATE_FORMAT: &str = "skidlab-rare-event/2";
+/// Format tag of [`STATE_FILE`] (2: a cell's `estimate` became `result`; 3: estimates and
+/// levels carry their `genealogy`, cells their `repetition`). Older files still read and
+/// verify, on the keys they have.
+pub const STATE_FORMAT: &str = "skidlab-rare-event/3";
 
 /// A rare-event directory.
 pub const KIND: Kind = Kind {

@@ -66,9 +66,17 @@ pub fn identity(plan: &Plan) -> Value {
         "design": format!("{:?}", plan.sampling),
         "design_kind": plan.sampling.kind(),
         "sensitivity": debug(plan.layout.sensitivity().map(|s| format!("{s:?}"))),
-        "rare_event": debug(plan.layout.rare_event().map(|r| format!("{r:?}"))),
+        // As written before `repetitions` existed (which `replicates` carries, and the key
+        // below when it is not 1), so that older identities stand.
+        "rare_event": debug(plan.layout.rare_event().map(|r| format!(
+            "RareEvent {{ settings: {:?}, noise: {:?} }}",
+            r.settings, r.noise
+        ))),
         "worst_case": debug(plan.layout.worst_case().map(|w| format!("{w:?}"))),
     });
+    if let Some(r) = plan.layout.rare_event().filter(|r| r.repetitions != 1) {
+        id["rare_event_repetitions"] = Value::from(r.repetitions);
+    }
     // A gain axis rebuilds its law from `[gains]` as written (e.g. the poles it places): with
     // one, that table decides rows too. (Absent otherwise, so older identities stand.)
     let has_gains = order

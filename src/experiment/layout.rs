@@ -45,6 +45,14 @@ impl Layout {
         matches!(self, Layout::RareEvent(_) | Layout::WorstCase(_))
     }
 
+    /// Independent searches per grid point × controller: `[rare_event]`'s `repetitions`, else 1.
+    pub fn repetitions(&self) -> u64 {
+        match self {
+            Layout::RareEvent(r) => r.repetitions,
+            _ => 1,
+        }
+    }
+
     /// The adaptive design, for code that only applies to one.
     pub fn adaptive(&self) -> Option<&crate::adaptive::Design> {
         match self {

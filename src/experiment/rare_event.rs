@@ -8,10 +8,15 @@
 //! (`e_fail − max error`, −∞ for a non-finite state, an invalid run as a failure) is the `g`
 //! the levels condition on; the failure event is `g ≤ 0`, the sweep's own failure rule.
 //!
-//! Run ids keep the plain layout with `replicate` = the point's index in its cell
-//! (`level · N + k`) and `replicates = N · max_levels`, so a row's `grid_index`, `controller`
-//! and axis columns read as in any sweep; `ss_level`, `ss_chain`, `ss_step` and `ss_parent`
-//! place it in the algorithm.
+//! `repetitions = K` runs K independent estimates per grid point × controller, each a cell of
+//! its own with its own seed (sharded like any cell), so that the spread of the estimates can
+//! be measured beside what each one prints.
+//!
+//! Run ids keep the plain layout with `replicate` = `r · N · max_levels + level · N + k` for
+//! the point `level · N + k` of repetition `r`, and `replicates = K · N · max_levels`, so a
+//! row's `grid_index`, `controller` and axis columns read as in any sweep (its repetition is
+//! `replicate div (N · max_levels)`); `ss_level`, `ss_chain`, `ss_step` and `ss_parent` place
+//! it in the algorithm.
 
 use crate::rare::SubsetSettings;
 use serde::Deserialize;
@@ -32,7 +37,12 @@ pub struct RareEventFile {
     pub target_acceptance: Option<f64>,
     /// Whether the measurement noise is a random input (default true).
     pub noise: Option<bool>,
+    /// Independent estimates per grid point × controller (default 1).
+    pub repetitions: Option<u64>,
 }
+
+/// The most repetitions a `[rare_event]` may ask for.
+pub const MAX_REPETITIONS: u64 = 10_000;
 
 /// A resolved `[rare_event]`.
 #[derive(Clone, Debug, PartialEq)]
@@ -40,6 +50,8 @@ pub struct RareEvent {
     pub settings: SubsetSettings,
     /// The measurement noise is part of the input (after the random axes' coordinates).
     pub noise: bool,
+    /// K: independent estimates per grid point × controller, each its own cell (1: one).
+    pub repetitions: u64,
 }
 
 /// Why a `[rare_event]` table is refused: the key and the message.
@@ -68,14 +80,22 @@ impl RareEvent {
         settings
             .validate()
             .map_err(|e| (format!("rare_event.{}", e.param), e.message))?;
+        let repetitions = raw.repetitions.unwrap_or(1);
+        if !(1..=MAX_REPETITIONS).contains(&repetitions) {
+            return Err((
+                "rare_event.repetitions".into(),
+                format!("{repetitions} is outside 1..={MAX_REPETITIONS}; 20 independent estimates measure a spread to about ±16 %"),
+            ));
+        }
         Ok(RareEvent {
             settings,
             noise: raw.noise.unwrap_or(true),
+            repetitions,
         })
     }
 
-    /// Replicates in the run-id layout: every index a cell can use.
+    /// Replicates in the run-id layout: every index the repetitions of a cell can use.
     pub fn replicates(&self) -> u64 {
-        self.settings.max_runs()
+        self.repetitions * self.settings.max_runs()
     }
 }

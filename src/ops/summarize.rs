@@ -319,17 +319,26 @@ impl Output for SummarizeReport {
 }
 
 impl Output for RareEventSummary {
-    const SCHEMA: &'static str = "skidlab.summarize.rare_event/1";
+    const SCHEMA: &'static str = "skidlab.summarize.rare_event/2";
 
     fn to_text(&self, markdown: bool) -> String {
-        use crate::analysis::rare_event::{levels_table, table};
+        use crate::analysis::rare_event::{levels_table, pooled_table, table};
         let (t, l) = (table(self), levels_table(&self.levels));
+        let pooled = (!self.pooled.is_empty()).then(|| pooled_table(self));
         if markdown {
-            return format!("{}\n{}", t.to_markdown(), l.to_markdown());
+            let p = pooled.map_or(String::new(), |p| format!("{}\n", p.to_markdown()));
+            return format!("{p}{}\n{}", t.to_markdown(), l.to_markdown());
         }
         let s = &self.settings;
+        let p = pooled.map_or(String::new(), |p| {
+            format!(
+                "{} independent estimates per cell, pooled (δ empirical: their spread, the δ of one estimate):\n{}\n",
+                self.repetitions,
+                p.to_aligned()
+            )
+        });
         format!(
-            "subset simulation of \"{}\": N = {} per level, p0 = {}, ρ = {}, {} runs in {:.1} s ({})\nδ: Au & Beck's coefficient of variation from the chains' correlation; interval p̂·exp(±1.96δ)\n{}\nlevels:\n{}",
+            "subset simulation of \"{}\": N = {} per level, p0 = {}, ρ = {}, {} runs in {:.1} s ({})\n{p}δ: from the estimate's genealogy (the concentration of its failures over their level-0 ancestors, which counts the correlation between levels); Au & Beck's, which leaves that out, beside it; lines: the distinct ancestors it rests on; interval p̂·exp(±t δ), t with the effective lines − 1 degrees of freedom\n{}\nlevels:\n{}",
             self.experiment.name,
             s.samples_per_level,
             s.level_probability,

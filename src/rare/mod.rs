@@ -19,7 +19,7 @@ mod stop;
 pub mod subset;
 pub mod worst_case;
 
-pub use estimate::{level_cov, LevelCov};
+pub use estimate::{genealogy_cov, genealogy_interval, level_cov, GenealogyCov, LevelCov};
 pub use stop::StopReason;
 pub use subset::{Point, Subset, SubsetError, SubsetEstimate, SubsetLevel, SubsetSettings};
 pub use worst_case::{

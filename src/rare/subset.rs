@@ -29,7 +29,9 @@
 //! exactly (resume, replay of one run). Memory is bounded by 3·N_c vectors of `dims` normals:
 //! the chains' states, the batch in flight, and the N_c best samples of the level so far.
 
-use super::estimate::level_cov;
+#[cfg(test)]
+use super::estimate::genealogy_interval;
+use super::estimate::{genealogy_cov, level_cov, GenealogyCov};
 use super::stop::StopReason;
 use crate::seeds::run_seed;
 use crate::sim::noise::stream_normals;
@@ -209,6 +211,11 @@ pub struct SubsetLevel {
     /// `g` quantiles of the level's samples: 5 %, 25 %, 50 %, 75 %, 95 %.
     #[serde(with = "super::json::floats")]
     pub g_quantiles: [f64; 5],
+    /// δ of p̂ up to this level from the genealogy of the level's samples below
+    /// `next_threshold`, and how many distinct level-0 ancestors they have
+    /// ([`super::estimate::genealogy_cov`]). Absent in state files written before 0.5.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub genealogy: Option<GenealogyCov>,
 }
 
 /// The estimate so far (final once [`Subset::is_done`]).
@@ -220,6 +227,12 @@ pub struct SubsetEstimate {
     /// δ = √(Σ δ_ℓ²).
     #[serde(with = "super::json::float")]
     pub cov: f64,
+    /// δ of p̂ from the genealogy of the last level, and the distinct level-0 ancestors it
+    /// rests on ([`super::estimate::genealogy_cov`]): the δ to print, since it also counts
+    /// the correlation between levels that `cov` leaves out. Absent in state files written
+    /// before 0.5.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub genealogy: Option<GenealogyCov>,
     /// Whether a level reached `g ≤ 0` with at least N_c samples (the estimate is then
     /// complete); false when `max_levels` ran out or the thresholds stopped falling.
     pub reached: bool,
@@ -233,11 +246,13 @@ pub struct SubsetEstimate {
     pub monte_carlo_runs: f64,
 }
 
-/// A level's sample: its `g`, the index of the state, its vector.
+/// A level's sample: its `g`, the index of the state, its level-0 ancestor, its vector.
 #[derive(Clone, Debug)]
 struct Sample {
     g: f64,
     index: u64,
+    /// The level-0 point the sample descends from (its own index at level 0).
+    root: u64,
     z: Arc<[f64]>,
 }
 
@@ -256,6 +271,8 @@ pub struct Subset {
     chains: Vec<Sample>,
     /// The level's samples' `g`, step-major.
     level_g: Vec<f64>,
+    /// The level's samples' level-0 ancestors, as `level_g`.
+    level_root: Vec<u64>,
     /// The level's N_c smallest samples so far, ascending by (g, index).
     best: Vec<Sample>,
     accepted: u64,
@@ -287,6 +304,7 @@ impl Subset {
             batch: 0,
             chains: vec![],
             level_g: vec![],
+            level_root: vec![],
             accepted: 0,
             pending: None,
             levels: vec![],
@@ -390,9 +408,11 @@ impl Subset {
         }
         for (c, (p, &g)) in points.into_iter().zip(g).enumerate() {
             let g = if g.is_nan() { f64::NEG_INFINITY } else { g };
+            let root = self.chains.get(c).map_or(p.index, |s| s.root);
             let candidate = Sample {
                 g,
                 index: p.index,
+                root,
                 z: p.z,
             };
             let state = match self.chains.get_mut(c) {
@@ -406,6 +426,7 @@ impl Subset {
                 }
             };
             self.level_g.push(state.g);
+            self.level_root.push(state.root);
             self.keep_best(state);
         }
         self.batch += 1;
@@ -459,6 +480,7 @@ impl Subset {
         let indicators: Vec<bool> = self.level_g.iter().map(|g| *g <= next_threshold).collect();
         let chains = if self.level == 0 { n } else { nc };
         let est = level_cov(&indicators, chains);
+        let genealogy = genealogy_cov(&indicators, &self.level_root, n);
         let q = |p: f64| crate::stats::quantile_sorted(&sorted, p);
         let moves = (n - if self.level == 0 { n } else { 0 }) as f64;
         self.levels.push(SubsetLevel {
@@ -473,8 +495,10 @@ impl Subset {
             failures: failures as u64,
             runs: n as u64,
             g_quantiles: [q(0.05), q(0.25), q(0.5), q(0.75), q(0.95)],
+            genealogy: Some(genealogy),
         });
         self.level_g.clear();
+        self.level_root.clear();
         self.accepted = 0;
         self.rho_sum = 0.0;
         self.batch = 0;
@@ -504,9 +528,11 @@ impl Subset {
             .sqrt();
         let (reached, stopped) = (self.stopped == Some(StopReason::Reached), self.stopped);
         let runs = self.levels.iter().map(|l| l.runs).sum();
+        let last = self.levels.last();
         SubsetEstimate {
             probability,
             cov,
+            genealogy: last.and_then(|l| l.genealogy),
             reached,
             stopped,
             levels: self.levels.clone(),
@@ -563,10 +589,15 @@ mod tests {
         let sd = (p.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (reps - 1.0)).sqrt();
         let empirical_cov = sd / truth;
         let estimated_cov = estimates.iter().map(|e| e.cov).sum::<f64>() / reps;
+        let genealogy = estimates
+            .iter()
+            .map(|e| e.genealogy.unwrap().cov)
+            .sum::<f64>()
+            / reps;
         let bias_se = (mean - truth) / (sd / reps.sqrt());
         let runs = estimates.iter().map(|e| e.runs).sum::<u64>() as f64 / reps;
         println!(
-            "{name}: truth {truth:.4e}, mean {mean:.4e} ({bias_se:+.2} se), δ empirical {empirical_cov:.3} vs estimated {estimated_cov:.3}, {runs:.0} runs (plain MC for that δ: {:.2e})",
+            "{name}: truth {truth:.4e}, mean {mean:.4e} ({bias_se:+.2} se), δ empirical {empirical_cov:.3} vs estimated {estimated_cov:.3} (genealogy {genealogy:.3}), {runs:.0} runs (plain MC for that δ: {:.2e})",
             (1.0 - truth) / (truth * empirical_cov * empirical_cov)
         );
         assert!(
@@ -581,6 +612,11 @@ mod tests {
         assert!(
             (0.7..=1.3).contains(&ratio),
             "{name}: δ empirical/estimated = {ratio:.3}"
+        );
+        let ratio = empirical_cov / genealogy;
+        assert!(
+            (0.7..=1.3).contains(&ratio),
+            "{name}: δ empirical/genealogy = {ratio:.3}"
         );
     }
 
@@ -616,6 +652,78 @@ mod tests {
             })
             .collect();
         validate("χ²₁₀ > 40", chi2_sf_even(c, d), &estimates);
+    }
+
+    /// Chains made to mix slowly (ρ fixed at 0.97, no adaptation) on β = 4 in 100 dimensions,
+    /// 400 runs: the lines of descent merge fast. The genealogy's variance, (δ̂ p̂)², averaged
+    /// over the runs, is the real variance of p̂ within ±30 % (it is unbiased there, as the
+    /// SMC theory it comes from says: 0.830 against 0.766); Au & Beck's falls more than 30 %
+    /// short (0.478). Its 95 % interval (t with the effective lines) holds the truth in 88 % of
+    /// the runs, Au & Beck's z interval in 75 %. (The mean of δ̂ itself reads lower than the
+    /// spread for such skewed estimates: a low p̂ comes with a low δ̂ p̂.)
+    #[test]
+    fn slow_chains_genealogy_variance_follows_the_spread() {
+        let settings = SubsetSettings {
+            correlation: 0.97,
+            target_acceptance: 0.0,
+            ..Default::default()
+        };
+        let (d, beta, reps) = (100, 4.0, 400);
+        let estimates: Vec<SubsetEstimate> = (0..reps)
+            .map(|r| {
+                run(&settings, d, 7000 + r, |z| {
+                    beta - z.iter().sum::<f64>() / (d as f64).sqrt()
+                })
+            })
+            .collect();
+        let k = reps as f64;
+        let truth = tail(beta);
+        let mean = estimates.iter().map(|e| e.probability).sum::<f64>() / k;
+        let sd = (estimates
+            .iter()
+            .map(|e| (e.probability - mean).powi(2))
+            .sum::<f64>()
+            / (k - 1.0))
+            .sqrt();
+        let rms = |f: fn(&SubsetEstimate) -> f64| {
+            (estimates
+                .iter()
+                .map(|e| (f(e) * e.probability).powi(2))
+                .sum::<f64>()
+                / k)
+                .sqrt()
+                / mean
+        };
+        let genealogy = rms(|e| e.genealogy.unwrap().cov);
+        let au_beck = rms(|e| e.cov);
+        let covered = |f: &dyn Fn(&SubsetEstimate) -> Option<(f64, f64)>| {
+            estimates
+                .iter()
+                .filter(|e| f(e).is_some_and(|(lo, hi)| (lo..=hi).contains(&truth)))
+                .count() as f64
+                / k
+        };
+        let g_cover =
+            covered(&|e| genealogy_interval(e.probability, e.genealogy.unwrap().cov, 1000, 0.95));
+        let z = 1.959_963_984_540_054;
+        let ab_cover = covered(&|e| {
+            Some((
+                e.probability * (-z * e.cov).exp(),
+                e.probability * (z * e.cov).exp(),
+            ))
+        });
+        println!("slow chains: mean {mean:.3e} (truth {truth:.3e}), δ empirical {:.3}, rms genealogy {genealogy:.3}, rms Au & Beck {au_beck:.3}; truth covered: genealogy {g_cover:.3}, Au & Beck {ab_cover:.3}", sd / mean);
+        assert!((mean - truth).abs() < 4.0 * sd / k.sqrt(), "{mean:e}");
+        let empirical = sd / mean;
+        assert!(
+            (0.7..=1.3).contains(&(genealogy / empirical)),
+            "genealogy {genealogy}"
+        );
+        assert!(au_beck / empirical < 0.7, "Au & Beck {au_beck}");
+        assert!(
+            g_cover >= 0.85 && g_cover >= ab_cover + 0.1,
+            "{g_cover} vs {ab_cover}"
+        );
     }
 
     /// The checks can fail: a probability off by 30 % is rejected.

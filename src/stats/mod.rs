@@ -4,6 +4,7 @@
 
 pub mod intervals;
 pub mod sequential;
+pub mod spread;
 pub mod two_sample;
 
 pub use intervals::*;

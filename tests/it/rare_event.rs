@@ -228,21 +228,29 @@ fn run_summarize_and_replay_through_the_cli() {
         .unwrap();
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(v["status"], "complete");
-    assert_eq!(v["schema"], "skidlab.summarize.rare_event/1");
+    assert_eq!(v["schema"], "skidlab.summarize.rare_event/2");
     // Level 0 is drawn in g ≤ +∞: null, never a string in a numeric field.
     assert_eq!(v["levels"][0]["level"], 0);
     assert!(v["levels"][0]["threshold_m"].is_null());
     assert!(v["levels"][0]["acceptance"].is_null());
     let c = &v["cells"][0];
     assert_eq!(c["grid"]["noise_scale"], 2.0);
-    if c["reached"] == true {
-        let (p, lo, hi) = (
-            c["probability"].as_f64().unwrap(),
-            c["probability_lo"].as_f64().unwrap(),
-            c["probability_hi"].as_f64().unwrap(),
-        );
-        assert!(lo < p && p < hi && c["upper_bound"].is_null(), "{c}");
+    for c in v["cells"].as_array().unwrap() {
+        assert_eq!(c["reached"], true, "{c}");
         assert_eq!(c["stopped"], "reached");
+        let (p, d) = (
+            c["probability"].as_f64().unwrap(),
+            c["cov"].as_f64().unwrap(),
+        );
+        assert!(
+            c["upper_bound"].is_null() && c["ancestors"].as_u64().unwrap() >= 1,
+            "{c}"
+        );
+        // An interval only from two effective lines of descent on: 1/(δ² + 1/N) ≥ 2.
+        match (c["probability_lo"].as_f64(), c["probability_hi"].as_f64()) {
+            (Some(lo), Some(hi)) => assert!(lo < p && p < hi && 1.0 / (d * d + 0.01) >= 2.0),
+            _ => assert!(1.0 / (d * d + 0.01) < 2.0, "{c}"),
+        }
     }
     // A run of the first cell's level 2, from its rows.
     let (names, all) = read_rows(std::slice::from_ref(&dir)).unwrap();
@@ -393,4 +401,145 @@ fn subset_simulation_agrees_with_a_million_monte_carlo_runs() {
         (mean - p_mc).abs() < 3.0 * se,
         "mean {mean:e} vs {p_mc:e} (se {se:e})"
     );
+}
+
+/// `repetitions = 3`: three independent estimates per grid point, each a cell with its own
+/// seed. Shards split them like cells and give the same estimates and pooled table bit for
+/// bit; the pooled mean and empirical δ are the estimates' own (recomputed here); a run of the
+/// last repetition replays bit for bit; its levels figures are one per repetition; and
+/// `repetitions = 1` is the experiment without the key (same identity, same cells).
+#[test]
+fn repetitions_are_independent_cells_pooled_and_sharded() {
+    let tmp = tempfile::tempdir().unwrap();
+    let file = tmp.path().join("reps.toml");
+    std::fs::write(
+        &file,
+        EXP.replace("max_levels = 6", "max_levels = 6\nrepetitions = 3"),
+    )
+    .unwrap();
+    let f = file.to_str().unwrap();
+    let run = |out: &str, shard: Option<&str>| {
+        let mut args = vec!["run", f, "--out", out, "-q"];
+        if let Some(s) = shard {
+            args.extend(["--shard", s]);
+        }
+        let o = skidlab().args(&args).output().unwrap();
+        assert!(o.status.success(), "{}", text(&o));
+    };
+    let dir = tmp.path().join("all");
+    let d = dir.to_str().unwrap();
+    run(d, None);
+    let s: RareEventState = read_state(&dir).unwrap().unwrap();
+    assert_eq!(s.cells.len(), 6);
+    let reps: Vec<(u64, u64)> = s
+        .cells
+        .iter()
+        .map(|c| (c.grid_index, c.repetition))
+        .collect();
+    assert_eq!(reps, [(0, 0), (0, 1), (0, 2), (1, 0), (1, 1), (1, 2)]);
+    let seeds: std::collections::BTreeSet<&str> = s.cells.iter().map(|c| c.seed.as_str()).collect();
+    assert_eq!(seeds.len(), 6, "a seed per repetition");
+
+    let json = |dirs: &[&str]| -> serde_json::Value {
+        let mut args = vec!["summarize"];
+        args.extend(dirs);
+        args.extend(["--format", "json"]);
+        let o = skidlab().args(&args).output().unwrap();
+        assert!(o.status.success(), "{}", text(&o));
+        serde_json::from_slice(&o.stdout).unwrap()
+    };
+    let whole = json(&[d]);
+    assert_eq!(whole["repetitions"], 3);
+    let pooled = whole["pooled"].as_array().unwrap();
+    assert_eq!(pooled.len(), 2);
+    for (g, p) in pooled.iter().enumerate() {
+        let est: Vec<f64> = s.cells[3 * g..3 * g + 3]
+            .iter()
+            .map(|c| c.result.as_ref().unwrap().probability)
+            .collect();
+        assert_eq!(p["repetitions"], 3);
+        assert_eq!(p["reached"], 3);
+        let mean = est.iter().sum::<f64>() / 3.0;
+        let sd = (est.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / 2.0).sqrt();
+        let close = |key: &str, want: f64| {
+            let got = p[key].as_f64().unwrap();
+            assert!(
+                (got - want).abs() <= 1e-12 * want.abs(),
+                "{key}: {got} vs {want}"
+            );
+        };
+        close("probability", mean);
+        close("empirical_cov", sd / mean);
+        assert!(p["empirical_cov_lo"].as_f64().unwrap() < sd / mean);
+        assert!(p["empirical_cov_hi"].as_f64().unwrap() > sd / mean);
+    }
+    let t = text(&skidlab().args(["summarize", d]).output().unwrap());
+    assert!(
+        t.contains("3 independent estimates per cell, pooled"),
+        "{t}"
+    );
+
+    let shards: Vec<String> = (1..=2)
+        .map(|k| tmp.path().join(format!("s{k}")).display().to_string())
+        .collect();
+    for (k, s) in shards.iter().enumerate() {
+        run(s, Some(&format!("{}/2", k + 1)));
+    }
+    let split = json(&[&shards[0], &shards[1]]);
+    assert_eq!(whole["cells"], split["cells"]);
+    assert_eq!(whole["pooled"], split["pooled"]);
+
+    // A run of the last repetition (its replicate in the third block of N · max_levels).
+    let (names, all) = read_rows(std::slice::from_ref(&dir)).unwrap();
+    let col = |n: &str| names.iter().position(|x| x == n).unwrap();
+    let id = all
+        .iter()
+        .find(|r| {
+            matches!(r[col("replicate")], Cell::U64(k) if k / 600 == 2)
+                && r[col("ss_level")] == Cell::U64(1)
+        })
+        .map(|r| match r[col("run_id")] {
+            Cell::U64(i) => i,
+            _ => unreachable!(),
+        })
+        .unwrap();
+    let o = skidlab()
+        .args(["replay", d, &id.to_string()])
+        .output()
+        .unwrap();
+    let t = text(&o);
+    assert!(o.status.success() && t.contains("bit for bit"), "{t}");
+    let plots = tmp.path().join("plots");
+    let o = skidlab()
+        .args(["summarize", d, "--plots", plots.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let figures = std::fs::read_dir(&plots)
+        .unwrap()
+        .filter(|e| {
+            let n = e.as_ref().unwrap().file_name();
+            let n = n.to_string_lossy();
+            n.starts_with("levels_cell") && n.ends_with(".svg")
+        })
+        .count();
+    assert_eq!(figures, 6, "a levels figure per repetition");
+
+    let one = Plan::from_toml(
+        &EXP.replace("max_levels = 6", "max_levels = 6\nrepetitions = 1"),
+        "rare.toml",
+    )
+    .unwrap();
+    assert_eq!(
+        one.hash,
+        plan().hash,
+        "repetitions = 1 is the file without it"
+    );
+    let bad = Plan::from_toml(
+        &EXP.replace("max_levels = 6", "max_levels = 6\nrepetitions = 0"),
+        "rare.toml",
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(bad.contains("rare_event.repetitions"), "{bad}");
 }

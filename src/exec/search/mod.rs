@@ -127,38 +127,56 @@ impl SearchError {
 pub struct Place {
     pub grid_index: u64,
     pub controller: usize,
+    /// Which of the layout's independent repetitions of the cell ([`Layout::repetitions`]).
+    ///
+    /// [`Layout::repetitions`]: crate::experiment::Layout::repetitions
+    pub repetition: u64,
 }
 
 impl Place {
-    /// The run id of the cell's point `index` (the plain layout, `replicate` = `index`).
+    /// The run id of the cell's point `index` (the plain layout, `replicate` = the
+    /// repetition's block of `replicates / repetitions` indices, then `index`).
     pub fn run_id(&self, plan: &Plan, index: u64) -> u64 {
-        (self.grid_index * plan.replicates + index) * plan.controllers.len() as u64
+        let block = plan.replicates / plan.layout.repetitions();
+        (self.grid_index * plan.replicates + self.repetition * block + index)
+            * plan.controllers.len() as u64
             + self.controller as u64
     }
 
-    /// "controller at key=value, …".
+    /// "controller at key=value, …" (", repetition r of K" with repetitions).
     pub fn name(&self, plan: &Plan) -> String {
         let grid = grid_labels(plan, self.grid_index);
         let name = plan.controllers[self.controller].name();
-        if grid.is_empty() {
+        let mut s = if grid.is_empty() {
             name.to_string()
         } else {
             format!("{name} at {}", grid.join(", "))
+        };
+        let k = plan.layout.repetitions();
+        if k > 1 {
+            s += &format!(", repetition {} of {k}", self.repetition + 1);
         }
+        s
     }
 
-    /// The cell's index among all cells (grid-major).
+    /// The cell's index among all cells (grid-major, then controller, then repetition).
     pub fn index(&self, plan: &Plan) -> u64 {
-        self.grid_index * plan.controllers.len() as u64 + self.controller as u64
+        (self.grid_index * plan.controllers.len() as u64 + self.controller as u64)
+            * plan.layout.repetitions()
+            + self.repetition
     }
 
-    /// Every cell of `plan`, grid-major.
+    /// Every cell of `plan`, in [`Place::index`] order.
     pub fn all(plan: &Plan) -> Vec<Place> {
+        let k = plan.layout.repetitions();
         (0..plan.grid_points())
             .flat_map(|grid_index| {
-                (0..plan.controllers.len()).map(move |controller| Place {
-                    grid_index,
-                    controller,
+                (0..plan.controllers.len()).flat_map(move |controller| {
+                    (0..k).map(move |repetition| Place {
+                        grid_index,
+                        controller,
+                        repetition,
+                    })
                 })
             })
             .collect()
@@ -673,7 +691,12 @@ where
     for (s, c) in state.cells.iter().zip(&cells) {
         let given = c.algo.is_done().then(|| c.algo.result(plan, c.place));
         let json = |v: &Option<A::Result>| serde_json::to_value(v).unwrap_or_default();
-        if json(&given) != json(&s.result) {
+        let (mut given, recorded) = (json(&given), json(&s.result));
+        if state.format != kind.format {
+            // An older writer did not know the keys added since; compare the ones it wrote.
+            prune_to(&mut given, &recorded);
+        }
+        if given != recorded {
             return Err(SearchError::Edited {
                 path: state_path,
                 message: format!(
@@ -698,6 +721,26 @@ where
         .filter(|p| !listed.contains(p.file_name().unwrap_or_default().to_string_lossy().as_ref()))
         .map(|p| p.display().to_string())
         .collect())
+}
+
+/// Drop from `given` every object key that `recorded` lacks, at any depth (arrays element by
+/// element): what a state file of an older format can be compared on.
+fn prune_to(given: &mut serde_json::Value, recorded: &serde_json::Value) {
+    use serde_json::Value;
+    match (given, recorded) {
+        (Value::Object(g), Value::Object(r)) => {
+            g.retain(|k, _| r.contains_key(k));
+            for (k, v) in g.iter_mut() {
+                prune_to(v, &r[k]);
+            }
+        }
+        (Value::Array(g), Value::Array(r)) => {
+            for (v, w) in g.iter_mut().zip(r) {
+                prune_to(v, w);
+            }
+        }
+        _ => {}
+    }
 }
 
 /// The run `wanted` of the search in `dir` with its input, rebuilt by replaying the cells'

@@ -65,6 +65,10 @@ pub fn status_text(status: Status, missing_shards: &[String]) -> String {
     }
 }
 
+fn is_zero(x: &u64) -> bool {
+    *x == 0
+}
+
 pub(super) fn whole() -> String {
     "1/1".into()
 }
@@ -89,6 +93,10 @@ pub struct CellState<E> {
     pub controller: String,
     /// Its grid axis values, `key=value`.
     pub grid: Vec<String>,
+    /// Which repetition of its grid point × controller it is (0 without repetitions; not
+    /// written then, so that such a state file reads as before).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub repetition: u64,
     /// The algorithm's inputs per point.
     pub dims: u64,
     /// The seed its algorithm draws from (a string, as `master_seed`).
@@ -273,6 +281,7 @@ fn fresh_state<A: Algorithm, M, E>(
                     grid_index: c.place.grid_index,
                     controller: plan.controllers[c.place.controller].name().into(),
                     grid: grid_labels(plan, c.place.grid_index),
+                    repetition: c.place.repetition,
                     dims: c.algo.dims() as u64,
                     seed: c.algo.seed().to_string(),
                     result: None,
