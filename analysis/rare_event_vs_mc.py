@@ -24,7 +24,11 @@ def main(mc_path, subset_paths):
     k = len(p)
     mean, sd = statistics.mean(p), statistics.stdev(p)
     se = sd / math.sqrt(k)
+    # `cov` is the genealogy's δ since summarize.rare_event/2 (Au & Beck's in `cov_au_beck`);
+    # before, `cov` was Au & Beck's.
     cov_hat = statistics.mean(e["cov"] for e in est)
+    au_beck = [e.get("cov_au_beck", e["cov"]) for e in est]
+    cov_ab = statistics.mean(au_beck)
     runs = statistics.mean(e["runs"] for e in est)
     emp_cov = sd / mean
     mc_equiv = (1 - mean) / (mean * emp_cov**2)
@@ -37,7 +41,7 @@ def main(mc_path, subset_paths):
     print()
     print(f"- difference: {(mean - p_mc) / math.sqrt(se**2 + ((hi - lo) / 3.92) ** 2):+.2f} combined standard errors")
     print(f"- mean inside the Monte Carlo interval: {'yes' if lo <= mean <= hi else 'no'}; Monte Carlo value inside the subset mean's interval: {'yes' if abs(mean - p_mc) <= 1.96 * se else 'no'}")
-    print(f"- coefficient of variation of one estimate: empirical {emp_cov:.3f}, Au & Beck's estimate {cov_hat:.3f} (ratio {emp_cov / cov_hat:.2f})")
+    print(f"- coefficient of variation of one estimate: empirical {emp_cov:.3f}; mean printed δ {cov_hat:.3f} (ratio {emp_cov / cov_hat:.2f}); Au & Beck's {cov_ab:.3f} (ratio {emp_cov / cov_ab:.2f})")
     print(f"- plain Monte Carlo runs for that coefficient of variation: {mc_equiv:.0f} (subset simulation: {runs:.0f})")
     print(f"- range of the {k} estimates: [{min(p):.4e}, {max(p):.4e}]")
 

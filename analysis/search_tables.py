@@ -39,6 +39,16 @@ def rows(d: str) -> pl.DataFrame:
     return st.load_polars([d])
 
 
+def cell_rows(s: dict, c: dict, df: pl.DataFrame) -> pl.DataFrame:
+    """A cell's rows: its controller and grid point, and with `[rare_event]` repetitions its
+    repetition (`replicate div (N · max_levels)`)."""
+    cell = df.filter((pl.col("controller") == c["controller"]) & (pl.col("grid_index") == c["grid_index"]))
+    if "settings" in s and "samples_per_level" in s["settings"]:
+        block = s["settings"]["samples_per_level"] * s["settings"]["max_levels"]
+        cell = cell.filter(pl.col("replicate") // block == c.get("repetition", 0))
+    return cell
+
+
 def level_samples(level: dict, cell: pl.DataFrame) -> list[float]:
     """A level's N samples as the algorithm saw them, rebuilt from the rows: at level 0 the
     rows' margins; at level ℓ ≥ 1 each chain's state after each step, where a step's row (the
@@ -47,22 +57,7 @@ def level_samples(level: dict, cell: pl.DataFrame) -> list[float]:
     first step names as `ss_parent`. Checks on the way that each step's `ss_parent` is the
     chain's state before it. A NaN margin counts as −∞ (a run that could not be scored fails)."""
     g_of = {r: (-math.inf if math.isnan(g) else g) for r, g in zip(cell["run_id"], cell["margin_m"])}
-    rows = cell.filter(pl.col("ss_level") == level["level"]).sort(["ss_chain", "ss_step"])
-    if level["level"] == 0:
-        return [g_of[r] for r in rows["run_id"]]
-    b = number(level["threshold"])
-    out = []
-    for _, chain in rows.group_by("ss_chain", maintain_order=True):
-        state = None
-        for run, parent in zip(chain["run_id"], chain["ss_parent"]):
-            if state is None:
-                state = parent
-            elif parent != state:
-                raise AssertionError(f"run {run}: ss_parent {parent}, but the chain's state is run {state}")
-            if g_of[run] <= b:
-                state = run
-            out.append(g_of[state])
-    return out
+    return [g_of[r] for r in sample_runs(level, cell)]
 
 
 def rare_event_levels(s: dict, df: pl.DataFrame) -> pl.DataFrame:
@@ -71,7 +66,7 @@ def rare_event_levels(s: dict, df: pl.DataFrame) -> pl.DataFrame:
     the last level), and, on each cell's last level, p̂ beside the product of the counts."""
     out = []
     for c in s["cells"]:
-        cell = df.filter((pl.col("controller") == c["controller"]) & (pl.col("grid_index") == c["grid_index"]))
+        cell = cell_rows(s, c, df)
         p = 1.0
         for lv in c["result"]["levels"]:
             g = level_samples(lv, cell)
@@ -87,6 +82,69 @@ def rare_event_levels(s: dict, df: pl.DataFrame) -> pl.DataFrame:
         out[-1]["probability"] = c["result"]["probability"]
         out[-1]["product_of_counted"] = p
     return pl.DataFrame(out)
+
+
+def ancestors(cell: pl.DataFrame) -> dict[int, int]:
+    """Each row's level-0 ancestor: itself at level 0, else its `ss_parent`'s (a move's row
+    descends from the state it moved from, and a chain's states all descend from its seed)."""
+    parent = dict(zip(cell["run_id"], cell["ss_parent"]))
+    root: dict[int, int] = {}
+    for run in cell.sort("ss_level")["run_id"]:
+        p = parent[run]
+        root[run] = run if p is None else root[p]
+    return root
+
+
+def rare_event_genealogy(s: dict, df: pl.DataFrame) -> pl.DataFrame:
+    """Per cell: the genealogy's δ of its estimate recomputed from the rows, beside the state
+    file's. The last level's samples (rebuilt as in `level_samples`) with `g ≤ next threshold`
+    are counted per level-0 ancestor, c_j, and δ̂ = √(Σ (c_j/C)² − 1/N), N the samples per
+    level (src/rare/estimate.rs)."""
+    n = s["settings"]["samples_per_level"]
+    out = []
+    for c in s["cells"]:
+        r = c["result"]
+        if r is None or "genealogy" not in r:
+            continue
+        cell = cell_rows(s, c, df)
+        root = ancestors(cell)
+        last = r["levels"][-1]
+        b = number(last["next_threshold"])
+        g_of = {x: (-math.inf if math.isnan(g) else g) for x, g in zip(cell["run_id"], cell["margin_m"])}
+        counts: dict[int, int] = {}
+        for run in sample_runs(last, cell):
+            if g_of[run] <= b:
+                counts[root[run]] = counts.get(root[run], 0) + 1
+        total = sum(counts.values())
+        delta = math.sqrt(max(sum((k / total) ** 2 for k in counts.values()) - 1 / n, 0.0)) if total else math.inf
+        out.append({
+            "controller": c["controller"], "grid_index": c["grid_index"], "repetition": c.get("repetition", 0),
+            "genealogy_cov": number(r["genealogy"]["cov"]), "recomputed_cov": delta,
+            "ancestors": r["genealogy"]["ancestors"], "recomputed_ancestors": len(counts),
+        })
+    return pl.DataFrame(out)
+
+
+def sample_runs(level: dict, cell: pl.DataFrame) -> list[int]:
+    """The run ids of a level's N samples (the chain states after each step; see
+    `level_samples`)."""
+    g_of = {r: (-math.inf if math.isnan(g) else g) for r, g in zip(cell["run_id"], cell["margin_m"])}
+    rows = cell.filter(pl.col("ss_level") == level["level"]).sort(["ss_chain", "ss_step"])
+    if level["level"] == 0:
+        return list(rows["run_id"])
+    b = number(level["threshold"])
+    out = []
+    for _, chain in rows.group_by("ss_chain", maintain_order=True):
+        state = None
+        for run, parent in zip(chain["run_id"], chain["ss_parent"]):
+            if state is None:
+                state = parent
+            elif parent != state:
+                raise AssertionError(f"run {run}: ss_parent {parent}, but the chain's state is run {state}")
+            if g_of[run] <= b:
+                state = run
+            out.append(state)
+    return out
 
 
 def worst_case_cells(s: dict, df: pl.DataFrame) -> pl.DataFrame:

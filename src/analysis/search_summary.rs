@@ -695,7 +695,7 @@ mod tests {
     /// With many lines of descent the interval is p̂·exp(±1.959964 δ) (at δ = 0.01 and
     /// N = 10⁸, k_eff ≈ 10⁴: t within 2·10⁻⁴ of z); at δ = 0.5, N = 1000, k_eff = 1/0.251 and t
     /// has 2.984 degrees of freedom (3.192, scipy's `t.ppf(0.975, 2.98406)`); below two lines,
-    /// none.
+    /// one (12.706).
     #[test]
     fn the_genealogy_interval_uses_t_with_the_effective_lines() {
         let (lo, hi) = crate::rare::genealogy_interval(1e-4, 0.01, 100_000_000, 0.95).unwrap();
@@ -706,6 +706,10 @@ mod tests {
         assert!((t - 3.192_083).abs() < 1e-5, "{t}");
         assert!(crate::rare::genealogy_interval(0.0, 0.5, 1000, 0.95).is_none());
         assert!(crate::rare::genealogy_interval(1e-4, f64::INFINITY, 1000, 0.95).is_none());
-        assert!(crate::rare::genealogy_interval(1e-4, 0.9, 1000, 0.95).is_none());
+        let (lo, _) = crate::rare::genealogy_interval(1e-4, 0.9, 1000, 0.95).unwrap();
+        assert!(
+            (1e-4 / lo).ln() / 0.9 > 12.7,
+            "one degree of freedom at least"
+        );
     }
 }

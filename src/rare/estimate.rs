@@ -126,8 +126,9 @@ pub fn genealogy_cov(indicators: &[bool], roots: &[u64], n: usize) -> GenealogyC
 /// lines, so it carries about k_eff − 1 degrees of freedom: with many (chains that mix)
 /// t → z, the log-normal interval p̂·exp(±z δ) that stays positive; with a handful it widens,
 /// as it must (on the Lyapunov law at twice the paper's noise, z covered the mean of 20
-/// repetitions 15 times, t 17 times). `None` below two effective lines (k_eff < 2: the spread
-/// is not estimable from one run).
+/// repetitions 15 times, t 17 times). Below two effective lines the degrees of freedom stay
+/// at 1 (t = 12.7 at 95 %): an interval that wide says that one run cannot tell its spread.
+/// `None` when p̂ = 0 or δ is not finite.
 pub fn genealogy_interval(
     p: f64,
     cov: f64,
@@ -135,10 +136,10 @@ pub fn genealogy_interval(
     confidence: f64,
 ) -> Option<(f64, f64)> {
     let k_eff = 1.0 / (cov * cov + 1.0 / samples_per_level as f64);
-    if !(p > 0.0 && cov.is_finite() && k_eff >= 2.0) {
+    if !(p > 0.0 && cov.is_finite()) {
         return None;
     }
-    let t = crate::stats::t_quantile(0.5 + confidence / 2.0, k_eff - 1.0);
+    let t = crate::stats::t_quantile(0.5 + confidence / 2.0, (k_eff - 1.0).max(1.0));
     Some((p * (-t * cov).exp(), p * (t * cov).exp()))
 }
 

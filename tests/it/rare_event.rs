@@ -246,11 +246,17 @@ fn run_summarize_and_replay_through_the_cli() {
             c["upper_bound"].is_null() && c["ancestors"].as_u64().unwrap() >= 1,
             "{c}"
         );
-        // An interval only from two effective lines of descent on: 1/(δ² + 1/N) ≥ 2.
-        match (c["probability_lo"].as_f64(), c["probability_hi"].as_f64()) {
-            (Some(lo), Some(hi)) => assert!(lo < p && p < hi && 1.0 / (d * d + 0.01) >= 2.0),
-            _ => assert!(1.0 / (d * d + 0.01) < 2.0, "{c}"),
-        }
+        // p̂·exp(±t δ), t with 1/(δ² + 1/N) − 1 degrees of freedom, at least 1.
+        let (lo, hi) = (
+            c["probability_lo"].as_f64().unwrap(),
+            c["probability_hi"].as_f64().unwrap(),
+        );
+        let t = (hi / p).ln() / d;
+        assert!(
+            lo < p && p < hi && (t - (p / lo).ln() / d).abs() < 1e-9,
+            "{c}"
+        );
+        assert!(t > 1.96 && t <= 12.71, "{c}");
     }
     // A run of the first cell's level 2, from its rows.
     let (names, all) = read_rows(std::slice::from_ref(&dir)).unwrap();
