@@ -87,7 +87,10 @@ pub fn pooled_table(summary: &super::search_summary::RareEventSummary) -> Table 
                     .map_or_else(dash, |k| format!("{k} of {}", p.repetitions)),
             ),
             _ => (
-                format!("{} of {} reached", p.reached, p.repetitions),
+                match p.stalled {
+                    0 => format!("{} of {} reached", p.reached, p.repetitions),
+                    k => format!("{} of {} reached, {k} stalled", p.reached, p.repetitions),
+                },
                 match (p.upper_bound_mean, p.deepest_threshold_m) {
                     (Some(b), Some(th)) => format!(
                         "bounds: mean ≤ {b:.1e}, spread {} (deepest b = {th:.3} m)",
@@ -153,7 +156,7 @@ fn row(c: &super::search_summary::RareEventCell) -> Vec<String> {
         (Some(lo), Some(hi)) => format!("[{lo:.2e}, {hi:.2e}]"),
         _ => dash(),
     };
-    let state = if c.reached {
+    let mut state = if c.reached {
         "reached g ≤ 0".to_string()
     } else {
         let at = c
@@ -161,6 +164,12 @@ fn row(c: &super::search_summary::RareEventCell) -> Vec<String> {
             .map_or(String::new(), |b| format!("; the bound is P(g ≤ {b:.3} m)"));
         format!("not reached: {}{at}", stopped.describe())
     };
+    if c.stalled && stopped != crate::rare::StopReason::Stalled {
+        state += &format!(
+            "; stalled: the chains stopped moving ({} line(s) of descent), so this number is good to an order of magnitude at best",
+            c.ancestors.unwrap_or(0)
+        );
+    }
     vec![
         c.controller.clone(),
         grid,

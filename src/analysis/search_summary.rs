@@ -21,6 +21,11 @@ use serde_json::{Map, Value};
 /// The level of the printed log-normal interval p̂·exp(±z δ).
 pub const CONFIDENCE: f64 = 0.95;
 
+/// A last level that accepted fewer of its moves than this has chains that stopped moving
+/// ([`RareEventCell::stalled`]): on the Lyapunov law at the paper's noise the last levels
+/// accept 0.2–2 % with ρ → 1, where a level that still moves accepts 20–40 %.
+pub const STALLED_ACCEPTANCE: f64 = 0.01;
+
 /// Which experiment a summary is of.
 #[derive(Clone, Debug, PartialEq, Serialize, JsonSchema)]
 pub struct ExperimentRef {
@@ -62,6 +67,8 @@ pub struct RareEventPooled {
     pub repetitions: u64,
     /// Of them, those that reached `g ≤ 0` (the pooled estimate needs all of them).
     pub reached: u64,
+    /// Of them, those whose chains stopped moving ([`RareEventCell::stalled`]).
+    pub stalled: u64,
     /// The mean of the K estimates (all reached), with its t interval.
     pub probability: Option<f64>,
     pub probability_lo: Option<f64>,
@@ -112,6 +119,11 @@ pub struct RareEventCell {
     /// Au & Beck's δ, √(Σ δ_ℓ²), which treats the levels as uncorrelated: below `cov` where
     /// the chains mix slowly.
     pub cov_au_beck: Option<f64>,
+    /// The chains stopped moving: the search stopped as `stalled`, or its last level accepted
+    /// under [`STALLED_ACCEPTANCE`] of its moves, or every sample of its last level descends
+    /// from one level-0 point. Its number (estimate or bound) then rests on a line of
+    /// descent or two and is not to be read as more than an order of magnitude.
+    pub stalled: bool,
     /// Distinct level-0 ancestors the estimate rests on: `cov` lies between about
     /// 1/√ancestors and 1, so an estimate resting on a handful has a spread that no δ read
     /// from it bounds (repetitions measure it).
@@ -298,6 +310,7 @@ fn rare_event_cell(
         probability_hi: None,
         cov: None,
         cov_au_beck: None,
+        stalled: false,
         ancestors: None,
         upper_bound: None,
         upper_bound_threshold_m: None,
@@ -311,6 +324,7 @@ fn rare_event_cell(
     cell.stopped = e.stopped;
     cell.reached = e.reached;
     cell.levels = Some(e.levels.len() as u64);
+
     cell.runs = Some(e.runs);
     if e.reached {
         cell.probability = Some(e.probability);
@@ -337,6 +351,10 @@ fn rare_event_cell(
         cell.ancestors = g.map(|g| g.ancestors);
         cell.cov = g.and_then(|g| finite(g.cov));
     }
+    let last = e.levels.last();
+    cell.stalled = e.stopped == Some(StopReason::Stalled)
+        || last.is_some_and(|l| l.level > 0 && l.acceptance < STALLED_ACCEPTANCE)
+        || (e.levels.len() > 1 && cell.ancestors == Some(1));
     cell
 }
 
@@ -378,6 +396,7 @@ fn pool(reps: &[&RareEventCell]) -> RareEventPooled {
         grid: first.grid.clone(),
         repetitions: done.len() as u64,
         reached: estimates.len() as u64,
+        stalled: done.iter().filter(|c| c.stalled).count() as u64,
         probability: spread.map(|s| s.mean),
         probability_lo: spread.map(|s| s.mean_lo),
         probability_hi: spread.map(|s| s.mean_hi),
@@ -575,6 +594,7 @@ impl RareEventSummary {
             ("cov", Kind::F64),
             ("cov_au_beck", Kind::F64),
             ("ancestors", Kind::U64),
+            ("stalled", Kind::Bool),
             ("upper_bound", Kind::F64),
             ("upper_bound_threshold_m", Kind::F64),
             ("levels", Kind::U64),
@@ -608,6 +628,7 @@ impl RareEventSummary {
                 opt_f64(c.cov),
                 opt_f64(c.cov_au_beck),
                 c.ancestors.map_or(Cell::Null, Cell::U64),
+                Cell::Bool(c.stalled),
                 opt_f64(c.upper_bound),
                 opt_f64(c.upper_bound_threshold_m),
                 c.levels.map_or(Cell::Null, Cell::U64),
@@ -711,5 +732,51 @@ mod tests {
             (1e-4 / lo).ln() / 0.9 > 12.7,
             "one degree of freedom at least"
         );
+    }
+
+    /// A cell whose last level accepted under 1 % of its moves, or whose samples all descend
+    /// from one level-0 point, is flagged stalled; one that moves is not.
+    #[test]
+    fn chains_that_stopped_moving_are_flagged() {
+        use crate::rare::{Subset, SubsetSettings};
+        let mut algo = Subset::new(
+            SubsetSettings {
+                max_levels: 3,
+                ..Default::default()
+            },
+            2,
+            1,
+        )
+        .unwrap();
+        while let Some(batch) = algo.next_batch() {
+            let g: Vec<f64> = batch.iter().map(|p| 9.0 - p.z[0]).collect();
+            algo.observe(&g).unwrap();
+        }
+        let moving = algo.estimate();
+        assert!(
+            !moving.reached && moving.levels[2].acceptance > 0.05,
+            "{moving:?}"
+        );
+        let cell = |e: &crate::rare::SubsetEstimate| {
+            let c = crate::exec::rare_event::CellState {
+                cell: 0,
+                grid_index: 0,
+                controller: "lyapunov".into(),
+                grid: vec![],
+                repetition: 0,
+                dims: 2,
+                seed: "1".into(),
+                result: Some(e.clone()),
+                dir: None,
+            };
+            rare_event_cell(&c, &Map::new(), 1000)
+        };
+        assert!(!cell(&moving).stalled);
+        let mut stuck = moving.clone();
+        stuck.levels[2].acceptance = 0.005;
+        assert!(cell(&stuck).stalled);
+        let mut one_line = moving.clone();
+        one_line.levels[1].genealogy.as_mut().unwrap().ancestors = 1;
+        assert!(cell(&one_line).stalled);
     }
 }
