@@ -125,8 +125,9 @@ pub fn genealogy_cov(indicators: &[bool], roots: &[u64], n: usize) -> GenealogyC
 /// effective sample size, of its ancestors). δ is a variance estimated from those k_eff
 /// lines, so it carries about k_eff − 1 degrees of freedom: with many (chains that mix)
 /// t → z, the log-normal interval p̂·exp(±z δ) that stays positive; with a handful it widens,
-/// as it must (on the Lyapunov law at twice the paper's noise, z covered the mean of 20
-/// repetitions 15 times, t 17 times). Below two effective lines the degrees of freedom stay
+/// as it must (on the Lyapunov law at twice the paper's noise, N = 3000, the mean of 20
+/// repetitions was held by 18 of their t intervals, 13 of their z intervals, and 5 of Au &
+/// Beck's). Below two effective lines the degrees of freedom stay
 /// at 1 (t = 12.7 at 95 %): an interval that wide says that one run cannot tell its spread.
 /// `None` when p̂ = 0 or δ is not finite.
 pub fn genealogy_interval(
