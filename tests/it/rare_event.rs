@@ -74,6 +74,27 @@ fn outcome(dir: &Path) -> (Vec<String>, Vec<Vec<Cell>>) {
     (est, rows(dir))
 }
 
+/// `skidlab replay DIR ID` of the first row that `pick` chooses (given the row and the index
+/// of a column by name) re-simulates it bit for bit.
+fn replays_bit_for_bit(dir: &Path, pick: impl Fn(&[Cell], &dyn Fn(&str) -> usize) -> bool) {
+    let (names, all) = read_rows(&[dir.to_path_buf()]).unwrap();
+    let col = |n: &str| names.iter().position(|x| x == n).unwrap();
+    let id = all
+        .iter()
+        .find(|r| pick(r, &col))
+        .map(|r| match r[col("run_id")] {
+            Cell::U64(i) => i,
+            _ => unreachable!(),
+        })
+        .expect("a row to replay");
+    let o = skidlab()
+        .args(["replay", dir.to_str().unwrap(), &id.to_string()])
+        .output()
+        .unwrap();
+    let t = text(&o);
+    assert!(o.status.success() && t.contains("bit for bit"), "{t}");
+}
+
 /// Stops the run after `n` steps.
 struct StopAfter<'a>(usize, &'a AtomicBool, AtomicUsize);
 impl RareEventObserver for StopAfter<'_> {
@@ -259,22 +280,7 @@ fn run_summarize_and_replay_through_the_cli() {
         assert!(t > 1.96 && t <= 12.71, "{c}");
     }
     // A run of the first cell's level 2, from its rows.
-    let (names, all) = read_rows(std::slice::from_ref(&dir)).unwrap();
-    let col = |n: &str| names.iter().position(|x| x == n).unwrap();
-    let id = all
-        .iter()
-        .find(|r| r[col("ss_level")] == Cell::U64(2))
-        .map(|r| match r[col("run_id")] {
-            Cell::U64(i) => i,
-            _ => unreachable!(),
-        })
-        .unwrap();
-    let o = skidlab()
-        .args(["replay", d, &id.to_string()])
-        .output()
-        .unwrap();
-    let t = text(&o);
-    assert!(o.status.success() && t.contains("bit for bit"), "{t}");
+    replays_bit_for_bit(&dir, |r, col| r[col("ss_level")] == Cell::U64(2));
     // The report and the levels figures: one per cell.
     let html = tmp.path().join("r.html");
     let o = skidlab()
@@ -496,25 +502,10 @@ fn repetitions_are_independent_cells_pooled_and_sharded() {
     assert_eq!(whole["pooled"], split["pooled"]);
 
     // A run of the last repetition (its replicate in the third block of N · max_levels).
-    let (names, all) = read_rows(std::slice::from_ref(&dir)).unwrap();
-    let col = |n: &str| names.iter().position(|x| x == n).unwrap();
-    let id = all
-        .iter()
-        .find(|r| {
-            matches!(r[col("replicate")], Cell::U64(k) if k / 600 == 2)
-                && r[col("ss_level")] == Cell::U64(1)
-        })
-        .map(|r| match r[col("run_id")] {
-            Cell::U64(i) => i,
-            _ => unreachable!(),
-        })
-        .unwrap();
-    let o = skidlab()
-        .args(["replay", d, &id.to_string()])
-        .output()
-        .unwrap();
-    let t = text(&o);
-    assert!(o.status.success() && t.contains("bit for bit"), "{t}");
+    replays_bit_for_bit(&dir, |r, col| {
+        matches!(r[col("replicate")], Cell::U64(k) if k / 600 == 2)
+            && r[col("ss_level")] == Cell::U64(1)
+    });
     let plots = tmp.path().join("plots");
     let o = skidlab()
         .args(["summarize", d, "--plots", plots.to_str().unwrap()])
@@ -548,4 +539,52 @@ fn repetitions_are_independent_cells_pooled_and_sharded() {
     .unwrap_err()
     .to_string();
     assert!(bad.contains("rare_event.repetitions"), "{bad}");
+}
+
+/// A state file written before the genealogy (format 2: no `genealogy` in its estimates and
+/// levels) still verifies on the keys it has and summarizes, with the genealogy's δ and its
+/// interval null and Au & Beck's δ given; an edited probability in it is still refused.
+#[test]
+fn a_state_file_of_format_2_still_reads() {
+    let tmp = tempfile::tempdir().unwrap();
+    let file = tmp.path().join("rare.toml");
+    std::fs::write(&file, EXP).unwrap();
+    let dir = tmp.path().join("out");
+    let d = dir.to_str().unwrap();
+    let o = skidlab()
+        .args(["run", file.to_str().unwrap(), "--out", d, "-q"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let path = dir.join("_rare_event.json");
+    let mut v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    v["format"] = "skidlab-rare-event/2".into();
+    for c in v["cells"].as_array_mut().unwrap() {
+        let r = c["result"].as_object_mut().unwrap();
+        r.remove("genealogy");
+        for l in r["levels"].as_array_mut().unwrap() {
+            l.as_object_mut().unwrap().remove("genealogy");
+        }
+    }
+    std::fs::write(&path, serde_json::to_string_pretty(&v).unwrap()).unwrap();
+    let o = skidlab()
+        .args(["summarize", d, "--format", "json"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let s: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    for c in s["cells"].as_array().unwrap() {
+        assert!(c["cov"].is_null() && c["probability_lo"].is_null(), "{c}");
+        assert!(c["cov_au_beck"].as_f64().unwrap() > 0.0, "{c}");
+    }
+    v["cells"][0]["result"]["probability"] = 0.9.into();
+    std::fs::write(&path, serde_json::to_string_pretty(&v).unwrap()).unwrap();
+    let o = skidlab().args(["summarize", d]).output().unwrap();
+    assert!(!o.status.success(), "{}", text(&o));
+    assert!(
+        text(&o).contains("recorded result is not what"),
+        "{}",
+        text(&o)
+    );
 }
