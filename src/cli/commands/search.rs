@@ -222,12 +222,19 @@ fn rare_event_report(
     state: &RareEventState,
     sc: &crate::analysis::plot::style::Scale,
 ) -> Result<SearchReport> {
-    use crate::analysis::rare_event::{levels_figures, levels_table, table};
+    use crate::analysis::rare_event::{levels_figures, levels_table, pooled_table, table};
     let mut r = report_frame(a, state, "subset simulation");
     let summary = crate::analysis::search_summary::rare_event(state);
+    if !summary.pooled.is_empty() {
+        r.tables.push((
+            "Repetitions pooled".into(),
+            format!("{} independent estimates per cell: their mean with its t interval, the spread of one estimate (δ empirical, with the χ² interval of the standard deviation) beside the mean δ the estimates printed, how many printed intervals hold the mean, and the plain Monte Carlo runs for the empirical δ.", summary.repetitions),
+            pooled_table(&summary),
+        ));
+    }
     r.tables.push((
         "Failure probabilities".into(),
-        "Subset simulation per cell: p̂ with Au & Beck's coefficient of variation δ, the interval p̂·exp(±1.96δ), and the plain Monte Carlo runs the same δ would need.".into(),
+        "Subset simulation per cell: p̂ with the genealogy's coefficient of variation δ (which counts the correlation between levels), Au & Beck's beside it, the lines of descent it rests on, the interval p̂·exp(±t δ) (t with the effective lines − 1 degrees of freedom), and the plain Monte Carlo runs the same δ would need.".into(),
         table(&summary),
     ));
     r.tables.push((
