@@ -6,7 +6,7 @@ use crate::exec::rare_event::RareEventState;
 
 /// One row per cell: controller, grid values (and repetition, with repetitions), p̂ with the
 /// genealogy's δ, Au & Beck's δ beside it, the lines of descent it rests on and its interval
-/// ([`super::search_summary::genealogy_interval`]) — or, for a cell that did not reach
+/// ([`crate::rare::genealogy_interval`]) — or, for a cell that did not reach
 /// `g ≤ 0`, the bound "≤ P(g ≤ b)" — levels, runs spent, the Monte Carlo equivalent, and the
 /// state. The numbers are the typed summary's ([`super::search_summary::rare_event`]),
 /// rounded.

@@ -35,7 +35,8 @@
 //! selection merges lines at rate about 1/N_c); with chains that do not move, the lines merge
 //! fast and δ̂ grows with them, which is the spread the formula above leaves out. It is bounded
 //! by √(1 − 1/N): an estimate resting on one line of descent reads δ̂ ≈ 1 whatever its true
-//! spread, which is why [`super::SubsetLevel::ancestors`] is reported beside it.
+//! spread, which is why the number of ancestors ([`GenealogyCov::ancestors`]) is reported
+//! beside it.
 
 /// One level's estimate.
 #[derive(Clone, Copy, Debug, PartialEq)]
