@@ -95,6 +95,26 @@ fn replays_bit_for_bit(dir: &Path, pick: impl Fn(&[Cell], &dyn Fn(&str) -> usize
     assert!(o.status.success() && t.contains("bit for bit"), "{t}");
 }
 
+/// `skidlab summarize DIRS --format json`, which must succeed.
+fn summarize_json(dirs: &[&str]) -> serde_json::Value {
+    let mut args = vec!["summarize"];
+    args.extend(dirs);
+    args.extend(["--format", "json"]);
+    let o = skidlab().args(&args).output().unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    serde_json::from_slice(&o.stdout).unwrap()
+}
+
+/// `skidlab summarize DIR --plots PLOTS`, which must succeed; returns PLOTS.
+fn summarize_plots(dir: &str, plots: &Path) -> std::path::PathBuf {
+    let o = skidlab()
+        .args(["summarize", dir, "--plots", plots.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    plots.to_path_buf()
+}
+
 /// Stops the run after `n` steps.
 struct StopAfter<'a>(usize, &'a AtomicBool, AtomicUsize);
 impl RareEventObserver for StopAfter<'_> {
@@ -297,12 +317,7 @@ fn run_summarize_and_replay_through_the_cli() {
     let h = std::fs::read_to_string(&html).unwrap();
     assert!(h.contains("<h2>Failure probabilities</h2>") && h.contains("noise_scale=2.5"));
     assert_eq!(h.matches("<figure>").count(), 2, "a levels figure per cell");
-    let plots = tmp.path().join("plots");
-    let o = skidlab()
-        .args(["summarize", d, "--plots", plots.to_str().unwrap()])
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", text(&o));
+    let plots = summarize_plots(d, &tmp.path().join("plots"));
     assert!(
         plots.join("levels_cell000_lyapunov.svg").exists()
             && plots.join("levels_cell001_lyapunov.svg").exists()
@@ -327,14 +342,8 @@ fn run_summarize_and_replay_through_the_cli() {
             .unwrap();
         assert!(o.status.success(), "{}", text(&o));
     }
-    let json = |dirs: &[&str]| -> serde_json::Value {
-        let mut args = vec!["summarize"];
-        args.extend(dirs);
-        args.extend(["--format", "json"]);
-        serde_json::from_slice(&skidlab().args(&args).output().unwrap().stdout).unwrap()
-    };
-    let whole = json(&[d]);
-    let split = json(&[&shards[0], &shards[1]]);
+    let whole = summarize_json(&[d]);
+    let split = summarize_json(&[&shards[0], &shards[1]]);
     assert_eq!(whole["cells"], split["cells"]);
     assert_eq!(split["status"], "complete");
     let o = skidlab().args(["check", &shards[1]]).output().unwrap();
@@ -452,15 +461,7 @@ fn repetitions_are_independent_cells_pooled_and_sharded() {
     let seeds: std::collections::BTreeSet<&str> = s.cells.iter().map(|c| c.seed.as_str()).collect();
     assert_eq!(seeds.len(), 6, "a seed per repetition");
 
-    let json = |dirs: &[&str]| -> serde_json::Value {
-        let mut args = vec!["summarize"];
-        args.extend(dirs);
-        args.extend(["--format", "json"]);
-        let o = skidlab().args(&args).output().unwrap();
-        assert!(o.status.success(), "{}", text(&o));
-        serde_json::from_slice(&o.stdout).unwrap()
-    };
-    let whole = json(&[d]);
+    let whole = summarize_json(&[d]);
     assert_eq!(whole["repetitions"], 3);
     let pooled = whole["pooled"].as_array().unwrap();
     assert_eq!(pooled.len(), 2);
@@ -497,7 +498,7 @@ fn repetitions_are_independent_cells_pooled_and_sharded() {
     for (k, s) in shards.iter().enumerate() {
         run(s, Some(&format!("{}/2", k + 1)));
     }
-    let split = json(&[&shards[0], &shards[1]]);
+    let split = summarize_json(&[&shards[0], &shards[1]]);
     assert_eq!(whole["cells"], split["cells"]);
     assert_eq!(whole["pooled"], split["pooled"]);
 
@@ -506,12 +507,7 @@ fn repetitions_are_independent_cells_pooled_and_sharded() {
         matches!(r[col("replicate")], Cell::U64(k) if k / 600 == 2)
             && r[col("ss_level")] == Cell::U64(1)
     });
-    let plots = tmp.path().join("plots");
-    let o = skidlab()
-        .args(["summarize", d, "--plots", plots.to_str().unwrap()])
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", text(&o));
+    let plots = summarize_plots(d, &tmp.path().join("plots"));
     let figures = std::fs::read_dir(&plots)
         .unwrap()
         .filter(|e| {
