@@ -199,7 +199,7 @@ pub(crate) fn verified(set: &mut SweepSet) -> Result<crate::store::sweep_set::Co
 
 /// Some part files failed verification (exit code 1: corrupt output).
 #[derive(Debug, thiserror::Error)]
-#[error("{0} part file(s) failed verification (corrupt, foreign or not skidlab's; see above): `skidlab run … --resume` moves them aside into _corrupt/ and redoes their runs")]
+#[error("{0} part or trace file(s) failed verification (corrupt, foreign or not skidlab's; see above): `skidlab run … --resume` moves them aside into _corrupt/ and redoes their runs or traces")]
 pub(crate) struct CorruptParts(pub(crate) usize);
 
 /// Read and validate an experiment file (or the built-in default).

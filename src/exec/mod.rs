@@ -21,6 +21,7 @@ pub mod replay;
 pub mod search;
 mod simulate;
 mod sweep;
+mod traces;
 pub mod worst_case;
 
 pub use crate::store::layout::{part_path, shard_lock_path};

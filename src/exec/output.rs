@@ -42,7 +42,7 @@ pub fn new_manifest(
         .map(|g| crate::columns::of_axis(g.axis).to_string())
         .collect();
     let now = now_unix_s();
-    Manifest {
+    let mut m = Manifest {
         format: manifest::FORMAT.into(),
         skidlab_version: env!("CARGO_PKG_VERSION").into(),
         git_revision: crate::build_info::GIT_REVISION.map(String::from),
@@ -79,7 +79,22 @@ pub fn new_manifest(
             .and(plan.layout.adaptive())
             .map(|d| d.settings.clone()),
         threads: None,
-    }
+        traces: None,
+    };
+    m.traces = Some(shard_traces(&m, &plan.traces, &[]));
+    m
+}
+
+/// The runs of `m`'s shard among `listed` and `extra` (ascending, once each): the traces it
+/// writes.
+fn shard_traces(m: &Manifest, listed: &[u64], extra: &[u64]) -> Vec<u64> {
+    let ids: std::collections::BTreeSet<u64> = listed
+        .iter()
+        .chain(extra)
+        .copied()
+        .filter(|&id| m.local_index(id).is_some())
+        .collect();
+    ids.into_iter().collect()
 }
 
 /// Take the lock at `path`, or say who holds it.
@@ -218,14 +233,16 @@ pub(super) fn open_output(
             // Resumed: running again (an `interrupted` shard's writer is back).
             m.status = Status::Running;
         }
+        list_traces(&mut m, plan, opts, &mine)?;
         m
     } else {
-        let m = new_manifest(
+        let mut m = new_manifest(
             plan,
             opts.shard,
             opts.chunk_runs.max(1),
             opts.round.as_ref(),
         );
+        m.traces = Some(shard_traces(&m, &plan.traces, &opts.traces));
         sink::write_bytes_atomic(
             &mine,
             &serde_json::to_vec_pretty(&m).expect("manifest serialises"),
@@ -234,6 +251,33 @@ pub(super) fn open_output(
     };
     drop(dir_lock);
     Ok((m, shard_lock))
+}
+
+/// On resume: the traces asked for now join those `m` lists, and the manifest at `path` is
+/// rewritten if that changes the list. A manifest older than trace checksums lists none: the
+/// experiment's and those on disk then join (and are rewritten with checksums).
+fn list_traces(
+    m: &mut Manifest,
+    plan: &Plan,
+    opts: &SweepOptions,
+    path: &Path,
+) -> Result<(), RunnerError> {
+    let listed = m.traces.clone().unwrap_or_else(|| {
+        let on_disk = crate::store::dataset::trace_files(&opts.out_dir)
+            .into_iter()
+            .filter_map(|f| crate::store::trace_check::parse_trace_name(f.file_name()?.to_str()?));
+        plan.traces.iter().copied().chain(on_disk).collect()
+    });
+    let traces = Some(shard_traces(m, &listed, &opts.traces));
+    if traces != m.traces {
+        m.traces = traces;
+        m.updated_unix_s = now_unix_s();
+        sink::write_bytes_atomic(
+            path,
+            &serde_json::to_vec_pretty(m).expect("manifest serialises"),
+        )?;
+    }
+    Ok(())
 }
 
 /// The directory lock of `dir` (blocking until it is free).
@@ -491,12 +535,7 @@ pub(super) fn write_chunks(
     let mut completed = skipped;
     for p in rx {
         for (id, plant, t) in &p.traces {
-            let path = crate::store::layout::trace_path(dir, *id);
-            let info = crate::store::trace_file::TraceInfo {
-                run_id: Some(*id),
-                plant: *plant,
-            };
-            crate::store::trace_file::write_trace(&path, &t.samples, info)?;
+            super::traces::write_trace(dir, &shard, *id, *plant, t)?;
         }
         let batch =
             record::to_batch(counters, &p.records).map_err(|source| RunnerError::Batch {

@@ -152,6 +152,12 @@ pub struct SweepReport {
     /// Parts that failed verification on resume and were moved aside (then redone): (from,
     /// to, why).
     pub moved_aside: Vec<(PathBuf, PathBuf, String)>,
+    /// Traces of runs already on disk that were missing or failed verification on resume (or
+    /// newly asked for with `--trace`), simulated and written again, by run id.
+    pub traces_rewritten: Vec<u64>,
+    /// Trace files that failed verification on resume and were moved aside (then rewritten):
+    /// (from, to, why).
+    pub traces_moved_aside: Vec<(PathBuf, PathBuf, String)>,
     /// What was repaired in the shard's manifest on resume (see
     /// [`Manifest::chunk_runs_note`](crate::store::manifest::Manifest::chunk_runs_note)).
     pub manifest_notes: Vec<String>,
@@ -242,11 +248,13 @@ pub fn run_sweep(
         report.wall_s = t0.elapsed().as_secs_f64();
         return Ok(report);
     };
+    report.traces_rewritten =
+        super::traces::repair_traces(plan, dir, &manifest, &done, &mut report.traces_moved_aside)?;
     report.skipped = done.values().map(|d| d.rows).sum();
     report.on_disk = tallies_on_disk(plan, &done);
     let skipped = report.skipped;
     obs.on_start(&StartInfo::of(shard_runs, skipped, &report.on_disk));
-    let trace_ids = trace_ids(plan, opts)?;
+    let trace_ids = trace_ids(&manifest, dir)?;
     let pool = thread_pool(opts)?;
     // Simulation and output overlap: a writer thread writes chunk c (traces, part file, then
     // the manifest that counts it) while the pool simulates chunk c + 1. At most one finished
@@ -294,21 +302,14 @@ fn shard_run_ids(opts: &SweepOptions) -> impl Fn(u64) -> u64 + '_ {
     }
 }
 
-/// The runs to trace (the plan's and `--trace`'s), with the traces directory made for them.
+/// The runs to trace: those the shard's manifest lists (the plan's and every `--trace` it
+/// was run with), with the traces directory made for them.
 fn trace_ids(
-    plan: &Plan,
-    opts: &SweepOptions,
+    manifest: &Manifest,
+    dir: &Path,
 ) -> Result<std::collections::BTreeSet<u64>, RunnerError> {
-    let ids: std::collections::BTreeSet<u64> =
-        plan.traces.iter().chain(&opts.traces).copied().collect();
-    if !ids.is_empty() {
-        let trace_dir = opts.out_dir.join(crate::store::layout::TRACES_DIR);
-        std::fs::create_dir_all(&trace_dir).map_err(|source| RunnerError::Io {
-            what: "cannot create the traces directory",
-            path: trace_dir,
-            source,
-        })?;
-    }
+    let ids: std::collections::BTreeSet<u64> = manifest.traces.iter().flatten().copied().collect();
+    super::traces::make_traces_dir(dir, &ids)?;
     Ok(ids)
 }
 

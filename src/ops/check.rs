@@ -34,6 +34,14 @@ pub struct CheckReport {
     pub deduplicated: bool,
     /// Schema-1 parts, written before checksums (their run ids were checked instead).
     pub unhashed_parts: u64,
+    /// Trace files that matched their recorded SHA-256.
+    pub verified_traces: u64,
+    /// Trace files that failed verification (corrupt, replaced, or not this sweep's), and why.
+    pub bad_traces: Vec<BadPart>,
+    /// Run ids whose trace a manifest lists and whose run is on disk, but whose file is gone.
+    pub missing_traces: Vec<u64>,
+    /// Trace files of directories written before trace checksums (read unverified).
+    pub unverified_traces: u64,
     pub shard_count: u64,
     pub missing_shards: Vec<u64>,
     pub shards_to_resubmit: Vec<u64>,
@@ -116,7 +124,7 @@ pub fn check(
         total_runs: c.total_runs,
         verified_runs: c.rows,
         complete: c.is_complete() && problems.is_empty(),
-        corrupt: c.is_corrupt(),
+        corrupt: c.is_corrupt() || !c.traces.bad.is_empty(),
         hashed: mode == Verify::Full,
         missing_runs: c.missing_runs,
         missing_run_ids_first: c.missing_examples.clone(),
@@ -139,6 +147,18 @@ pub fn check(
             .collect(),
         deduplicated: c.deduplicated,
         unhashed_parts: c.unhashed_parts,
+        verified_traces: c.traces.verified.len() as u64,
+        bad_traces: c
+            .traces
+            .bad
+            .iter()
+            .map(|(f, why)| BadPart {
+                file: f.display().to_string(),
+                problem: why.clone(),
+            })
+            .collect(),
+        missing_traces: c.traces.missing.iter().map(|(id, _)| *id).collect(),
+        unverified_traces: c.traces.unverified.len() as u64,
         shard_count: c.shard_count,
         missing_shards: c.missing_shards.clone(),
         shards_to_resubmit: c.shards_with_missing.clone(),
@@ -262,6 +282,13 @@ impl CheckReport {
         }
         if !self.hashed {
             s.push_str("note: --fast: footers and identities were checked, contents not hashed\n");
+        }
+        if self.verified_traces > 0 {
+            let _ = writeln!(
+                s,
+                "{} trace file(s) match their recorded SHA-256",
+                self.verified_traces
+            );
         }
         if let Some(p) = self.adaptive.as_ref().filter(|p| p.done) {
             let _ = writeln!(s, "{}", p.describe());

@@ -236,37 +236,35 @@ pub struct TraceFigures {
 pub fn trace_figures(set: &SweepSet, reg: &Registry) -> Result<Vec<TraceFigures>, OpError> {
     let plan = super::plan_of(set.manifest(), reg).ok();
     let mut out = vec![];
-    for d in &set.dirs {
-        for f in crate::store::dataset::trace_files(d) {
-            let samples = crate::store::trace_file::read_trace(&f)?;
-            let stem = f
-                .file_stem()
-                .and_then(|s| s.to_str())
-                .unwrap_or("trace")
-                .to_string();
-            let id = stem
-                .strip_prefix("run-")
-                .and_then(|n| n.parse::<u64>().ok());
-            let context = match (&plan, id) {
-                (Some(p), Some(id)) => {
-                    let spec = p.run_spec(id);
-                    let horizon = spec.config.metrics.horizon_s;
-                    let end = samples.last().map_or(horizon, |s| s.t);
-                    let failed = (end < horizon - spec.config.sampling.step_s).then_some(end);
-                    figures::TraceContext::of(&spec.config, Some(id), failed)
-                        .with_axis_values(&spec.axis_values)
-                }
-                _ => figures::TraceContext {
-                    title: stem.clone(),
-                    ..Default::default()
-                },
-            };
-            out.push(TraceFigures {
-                stem,
-                context,
-                samples,
-            });
-        }
+    for f in set.trace_files() {
+        let samples = crate::store::trace_file::read_trace(&f)?;
+        let stem = f
+            .file_stem()
+            .and_then(|s| s.to_str())
+            .unwrap_or("trace")
+            .to_string();
+        let id = stem
+            .strip_prefix("run-")
+            .and_then(|n| n.parse::<u64>().ok());
+        let context = match (&plan, id) {
+            (Some(p), Some(id)) => {
+                let spec = p.run_spec(id);
+                let horizon = spec.config.metrics.horizon_s;
+                let end = samples.last().map_or(horizon, |s| s.t);
+                let failed = (end < horizon - spec.config.sampling.step_s).then_some(end);
+                figures::TraceContext::of(&spec.config, Some(id), failed)
+                    .with_axis_values(&spec.axis_values)
+            }
+            _ => figures::TraceContext {
+                title: stem.clone(),
+                ..Default::default()
+            },
+        };
+        out.push(TraceFigures {
+            stem,
+            context,
+            samples,
+        });
     }
     Ok(out)
 }

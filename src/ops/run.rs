@@ -44,6 +44,9 @@ pub struct RunResult {
     pub runs_per_s: Option<f64>,
     /// Sweeps: per controller over the whole shard.
     pub controllers: Vec<ControllerRuns>,
+    /// Sweeps, on resume: runs already on disk whose traces were written now (missing, failed
+    /// verification, or newly asked for with `--traces`).
+    pub traces_written: Vec<u64>,
 }
 
 impl RunResult {
@@ -85,6 +88,7 @@ impl RunResult {
                     rms_mean_m: crate::analysis::records::finite(t.mean_rms()),
                 })
                 .collect(),
+            traces_written: r.traces_rewritten.clone(),
         }
     }
 
@@ -109,59 +113,14 @@ impl RunResult {
             wall_s: r.wall_s,
             runs_per_s: (r.simulated > 0).then(|| r.simulated as f64 / r.wall_s.max(1e-9)),
             controllers: vec![],
+            traces_written: vec![],
         }
     }
 }
 
-impl Output for RunResult {
-    const SCHEMA: &'static str = "skidlab.run/1";
-
-    fn to_text(&self, _markdown: bool) -> String {
-        let mut s = String::new();
-        let shard = if self.shard == "1/1" {
-            String::new()
-        } else {
-            format!(" (shard {})", self.shard)
-        };
-        if matches!(self.layout, "rare_event" | "worst_case") {
-            let _ = writeln!(
-                s,
-                "{}: {} runs simulated now ({} on disk before) in {:.1} s; summarize with: skidlab summarize {}",
-                self.experiment,
-                self.simulated,
-                self.skipped,
-                self.wall_s,
-                crate::text::shell_path(std::path::Path::new(&self.out))
-            );
-            return s;
-        }
-        if self.simulated == 0 && self.complete {
-            let _ = writeln!(
-                s,
-                "{}: already complete{shard}, {} runs; nothing to do",
-                self.out, self.shard_runs
-            );
-            return s;
-        }
-        let _ = writeln!(
-            s,
-            "{}: {} runs simulated{shard} ({} failed) in {:.1} s, {:.0} runs/s{}{}",
-            self.experiment,
-            self.simulated,
-            self.failed.unwrap_or(0),
-            self.wall_s,
-            self.runs_per_s.unwrap_or(0.0),
-            if self.skipped > 0 {
-                format!(", {} already done", self.skipped)
-            } else {
-                String::new()
-            },
-            if self.complete {
-                format!(" → {}", self.out)
-            } else {
-                String::new()
-            },
-        );
+impl RunResult {
+    /// One line per controller over the whole shard.
+    fn controller_lines(&self, s: &mut String) {
         for t in &self.controllers {
             let share = if self.skipped > 0 {
                 format!(" ({} this run)", t.runs_now)
@@ -187,6 +146,77 @@ impl Output for RunResult {
                 t.rms_mean_m.map_or("-".into(), |v| format!("{v:.4}"))
             );
         }
+    }
+
+    /// `; wrote the traces of run(s) …` when a resume wrote traces, else empty.
+    fn traces_note(&self) -> String {
+        if self.traces_written.is_empty() {
+            return String::new();
+        }
+        let ids: Vec<String> = self.traces_written.iter().map(u64::to_string).collect();
+        format!("; wrote the traces of run(s) {}", ids.join(", "))
+    }
+}
+
+impl Output for RunResult {
+    const SCHEMA: &'static str = "skidlab.run/1";
+
+    fn to_text(&self, _markdown: bool) -> String {
+        let mut s = String::new();
+        let shard = if self.shard == "1/1" {
+            String::new()
+        } else {
+            format!(" (shard {})", self.shard)
+        };
+        if matches!(self.layout, "rare_event" | "worst_case") {
+            let _ = writeln!(
+                s,
+                "{}: {} runs simulated now ({} on disk before) in {:.1} s; summarize with: skidlab summarize {}",
+                self.experiment,
+                self.simulated,
+                self.skipped,
+                self.wall_s,
+                crate::text::shell_path(std::path::Path::new(&self.out))
+            );
+            return s;
+        }
+        let traces = self.traces_note();
+        if self.simulated == 0 && self.complete {
+            let what = if traces.is_empty() {
+                "; nothing to do".to_string()
+            } else {
+                traces
+            };
+            let _ = writeln!(
+                s,
+                "{}: already complete{shard}, {} runs{what}",
+                self.out, self.shard_runs
+            );
+            return s;
+        }
+        let _ = writeln!(
+            s,
+            "{}: {} runs simulated{shard} ({} failed) in {:.1} s, {:.0} runs/s{}{}",
+            self.experiment,
+            self.simulated,
+            self.failed.unwrap_or(0),
+            self.wall_s,
+            self.runs_per_s.unwrap_or(0.0),
+            if self.skipped > 0 {
+                format!(", {} already done", self.skipped)
+            } else {
+                String::new()
+            },
+            if self.complete {
+                format!(" → {}", self.out)
+            } else {
+                String::new()
+            },
+        );
+        if !traces.is_empty() {
+            let _ = writeln!(s, "  {}", traces.trim_start_matches("; "));
+        }
+        self.controller_lines(&mut s);
         s
     }
 }

@@ -50,13 +50,18 @@ pub struct Completeness {
     /// Manifests whose chunk size was taken from their parts (edited), one sentence each
     /// ([`Manifest::chunk_runs_note`](crate::store::manifest::Manifest::chunk_runs_note)).
     pub manifest_notes: Vec<String>,
+    /// The traces of every directory (of the whole set, not per round).
+    pub traces: crate::store::trace_check::TraceAccount,
 }
 
 impl Completeness {
     /// Every run exactly once, in parts that passed verification, and nothing else (or, with
     /// [`SweepSet::dedupe`](super::sweep_set::SweepSet::dedupe), one chosen copy of each).
     pub fn is_complete(&self) -> bool {
-        self.missing_runs == 0 && !self.is_over_complete() && self.bad_parts.is_empty()
+        self.missing_runs == 0
+            && !self.is_over_complete()
+            && self.bad_parts.is_empty()
+            && self.traces.is_intact()
     }
 
     /// Some run is held more than once and no copy was chosen ([`SweepSet::dedupe`](super::sweep_set::SweepSet::dedupe)): the
@@ -91,6 +96,7 @@ impl Completeness {
     /// parts, and what `--dedupe` left out (one line per pair of directories).
     pub fn notes(&self) -> Vec<String> {
         let mut notes = self.manifest_notes.clone();
+        notes.extend(self.traces.notes());
         if self.deduplicated {
             notes.extend(self.dedupe_notes());
         }
@@ -116,8 +122,16 @@ impl Completeness {
         !self.bad_parts.is_empty()
     }
 
-    /// Human-readable problems, one per line (empty when complete).
+    /// Human-readable problems, one per line (empty when complete): the runs', then the
+    /// traces'.
     pub fn problems(&self) -> Vec<String> {
+        let mut p = self.run_problems();
+        p.extend(self.traces.problems());
+        p
+    }
+
+    /// What is wrong with the runs (per round in an adaptive sweep).
+    fn run_problems(&self) -> Vec<String> {
         let ids = |v: &[u64]| {
             let head: Vec<String> = v.iter().take(10).map(|i| i.to_string()).collect();
             if v.len() > 10 {
@@ -129,7 +143,11 @@ impl Completeness {
         let mut p = vec![];
         if !self.by_round.is_empty() {
             for (r, c) in &self.by_round {
-                p.extend(c.problems().into_iter().map(|x| format!("round {r}: {x}")));
+                p.extend(
+                    c.run_problems()
+                        .into_iter()
+                        .map(|x| format!("round {r}: {x}")),
+                );
             }
             return p;
         }

@@ -5,6 +5,7 @@
 //! DIR/
 //!   _manifest-sKKKKofNNNN.json          one per shard (rRRRR-sKKKKofNNNN in an adaptive round)
 //!   _checksums-sKKKKofNNNN.jsonl        the shard's ledger of part hashes
+//!   _trace-checksums-sKKKKofNNNN.jsonl  the shard's ledger of trace hashes
 //!   _adaptive.json                      an adaptive sweep's settings and rounds
 //!   _rare_event.json, _rare_event.lock  a [rare_event] run's state and its writer's lock
 //!   _worst_case.json, _worst_case.lock  a [worst_case] run's state and its writer's lock
@@ -12,11 +13,11 @@
 //!   runs/part-sKKKKofNNNN-cCCCCCC.parquet   run rows, one file per chunk (only these)
 //!   runs/part-ss-bSSSSSS.parquet        a [rare_event] run's rows, one file per batch step
 //!   runs/part-wc-bSSSSSS.parquet        a [worst_case] run's rows, one file per batch step
-//!   traces/run-IIIIIIII.parquet         one trace per traced run
+//!   _traces/run-IIIIIIII.parquet        one trace per traced run (schemas 2 and 3: traces/)
 //!   _corrupt/                           parts that failed verification, moved aside
 //!   .<name>.<pid>-<n>.tmp               a file being written (renamed into place when whole)
 //! ```
-//! Schema 1 wrote parts directly in `DIR` and traces in `_traces/`; readers still find them.
+//! Schema 1 wrote parts directly in `DIR`; readers still find them.
 
 use std::path::{Path, PathBuf};
 
@@ -199,6 +200,11 @@ impl ShardName {
         format!("_checksums-{}.jsonl", self.stem())
     }
 
+    /// The trace checksum ledger's file name.
+    pub fn trace_ledger_file(&self) -> String {
+        format!("_trace-checksums-{}.jsonl", self.stem())
+    }
+
     /// The shard lock's file name.
     pub fn lock_file(&self) -> String {
         format!(".lock-{}", self.stem())
@@ -260,7 +266,7 @@ pub fn is_part_file_name(name: &str) -> bool {
     name.starts_with("part-") && name.ends_with(".parquet")
 }
 
-/// The trace file of run `run_id`: `DIR/traces/run-IIIIIIII.parquet`.
+/// The trace file of run `run_id`: `DIR/_traces/run-IIIIIIII.parquet`.
 pub fn trace_path(dir: &Path, run_id: u64) -> PathBuf {
     dir.join(TRACES_DIR)
         .join(trace_file_stem(run_id) + ".parquet")

@@ -1,6 +1,7 @@
-//! A shard's checksum ledger (`_checksums-sKKKKofNNNN.jsonl`): one line per part written, with
-//! the SHA-256 of its bytes, appended and synced before the part takes its name; and the
-//! hashing the writer and the verifier share.
+//! A shard's checksum ledgers: `_checksums-sKKKKofNNNN.jsonl`, one line per part written, and
+//! `_trace-checksums-sKKKKofNNNN.jsonl`, one line per trace written, each with the SHA-256 of
+//! the file's bytes, appended and synced before the file takes its name; and the hashing the
+//! writer and the verifier share.
 
 use super::manifest::ShardName;
 use sha2::{Digest, Sha256};
@@ -19,10 +20,62 @@ pub struct LedgerEntry {
     pub rows: u64,
 }
 
-/// The ledger of a shard, by chunk (a later line for the same chunk replaces an earlier one: a
-/// redone chunk). A missing ledger is empty; a torn last line (a crash mid-append) is ignored.
+/// One line of a shard's trace ledger: the trace of run `run_id`.
+#[derive(Clone, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct TraceEntry {
+    pub run_id: u64,
+    pub file: String,
+    /// SHA-256 of the whole file, lowercase hex.
+    pub sha256: String,
+    pub bytes: u64,
+    /// Time samples in the trace.
+    pub rows: u64,
+}
+
+/// A line of a ledger: what it is keyed by, and which file of the shard holds the ledger.
+pub trait LedgerLine: serde::Serialize + serde::de::DeserializeOwned {
+    /// The chunk (parts) or run id (traces) the line is about.
+    fn key(&self) -> u64;
+    /// The ledger's file name for `shard`.
+    fn ledger_file(shard: &ShardName) -> String;
+}
+
+impl LedgerLine for LedgerEntry {
+    fn key(&self) -> u64 {
+        self.chunk
+    }
+    fn ledger_file(shard: &ShardName) -> String {
+        shard.ledger_file()
+    }
+}
+
+impl LedgerLine for TraceEntry {
+    fn key(&self) -> u64 {
+        self.run_id
+    }
+    fn ledger_file(shard: &ShardName) -> String {
+        shard.trace_ledger_file()
+    }
+}
+
+/// The part ledger of a shard, by chunk (see [`read`]).
 pub fn read_ledger(dir: &Path, shard: &ShardName) -> std::io::Result<BTreeMap<u64, LedgerEntry>> {
-    let path = dir.join(shard.ledger_file());
+    read(dir, shard)
+}
+
+/// The trace ledger of a shard, by run id (see [`read`]).
+pub fn read_trace_ledger(
+    dir: &Path,
+    shard: &ShardName,
+) -> std::io::Result<BTreeMap<u64, TraceEntry>> {
+    read(dir, shard)
+}
+
+/// A ledger of a shard, by key (a later line for the same key replaces an earlier one: a
+/// redone chunk or trace). A missing ledger is empty; a torn last line (a crash mid-append) is
+/// ignored.
+pub fn read<L: LedgerLine>(dir: &Path, shard: &ShardName) -> std::io::Result<BTreeMap<u64, L>> {
+    let path = dir.join(L::ledger_file(shard));
     let f = match super::layout::open_regular(&path) {
         Ok(f) => f,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(BTreeMap::new()),
@@ -31,19 +84,23 @@ pub fn read_ledger(dir: &Path, shard: &ShardName) -> std::io::Result<BTreeMap<u6
     let mut out = BTreeMap::new();
     for line in std::io::BufReader::new(f).lines() {
         let line = line?;
-        if let Ok(e) = serde_json::from_str::<LedgerEntry>(&line) {
-            out.insert(e.chunk, e);
+        if let Ok(e) = serde_json::from_str::<L>(&line) {
+            out.insert(e.key(), e);
         }
     }
     Ok(out)
 }
 
-/// Append `entry` to the shard's ledger and sync it to disk.
-pub fn append_ledger(dir: &Path, shard: &ShardName, entry: &LedgerEntry) -> std::io::Result<()> {
+/// Append `entry` to the shard's ledger of its kind and sync it to disk.
+pub fn append_ledger<L: LedgerLine>(
+    dir: &Path,
+    shard: &ShardName,
+    entry: &L,
+) -> std::io::Result<()> {
     let mut f = std::fs::OpenOptions::new()
         .create(true)
         .append(true)
-        .open(dir.join(shard.ledger_file()))?;
+        .open(dir.join(L::ledger_file(shard)))?;
     let mut line = serde_json::to_string(entry).expect("ledger entries serialise");
     line.push('\n');
     f.write_all(line.as_bytes())?;
@@ -88,6 +145,11 @@ impl<W: Write> Write for HashingWriter<W> {
 
 pub(super) fn hex(bytes: &[u8]) -> String {
     bytes.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// SHA-256 (hex) of `bytes`.
+pub fn sha256_bytes(bytes: &[u8]) -> String {
+    hex(&Sha256::digest(bytes))
 }
 
 /// SHA-256 (hex) and length of a file.

@@ -84,6 +84,13 @@ pub struct Manifest {
     /// Worker threads of the last process that wrote this shard.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub threads: Option<u64>,
+    /// The runs of this shard whose traces it writes (the experiment's `traces` and `--trace`'s
+    /// that fall in the shard), ascending. Each trace's SHA-256 goes to the shard's trace
+    /// ledger before the file takes its name, and `check` and every reader verify it.
+    /// `None` in manifests written before trace checksums (0.4.0 before this field): their
+    /// traces are read unverified, and `check` says so.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub traces: Option<Vec<u64>>,
 }
 
 pub use super::layout::ShardName;
@@ -106,6 +113,19 @@ impl Manifest {
             None => Some(shard.run_id(j)),
             Some(r) => r.run_id(shard.run_id(j)),
         }
+    }
+
+    /// The shard-local index of run `run_id`, if this shard owns it (the inverse of
+    /// [`Manifest::run_id`]).
+    pub fn local_index(&self, run_id: u64) -> Option<u64> {
+        let n = self.shard_count.max(1);
+        // Run j of a shard is j·N + (an offset below N): j = position / N.
+        let position = match &self.round {
+            None => run_id,
+            Some(r) => r.run_ids().binary_search(&run_id).ok()? as u64,
+        };
+        (super::Shard::owner(position, n) == self.shard_index && position / n < self.shard_runs)
+            .then_some(position / n)
     }
 
     /// Every manifest in `dir`, sorted by file name, each with its chunk size checked against

@@ -15,6 +15,7 @@ pub mod shard;
 pub mod sink;
 pub mod status;
 pub mod sweep_set;
+pub mod trace_check;
 pub mod trace_file;
 
 pub use shard::{Shard, ShardError};

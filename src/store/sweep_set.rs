@@ -35,6 +35,8 @@ pub struct SweepSet {
     pub manifests: Vec<(PathBuf, Manifest)>,
     /// The parts that passed [`SweepSet::verify`], once it has run.
     verified: Option<Vec<PathBuf>>,
+    /// The trace files a reader may draw, once [`SweepSet::verify`] has run.
+    readable_traces: Option<Vec<PathBuf>>,
     /// Keep one copy of runs held twice (see [`SweepSet::dedupe`]).
     dedupe: bool,
 }
@@ -91,6 +93,7 @@ impl SweepSet {
             dirs,
             manifests,
             verified: None,
+            readable_traces: None,
             dedupe: false,
         })
     }
@@ -157,6 +160,8 @@ impl SweepSet {
             parts.push((round, c));
         }
         verified.sort();
+        let traces = self.account_traces(&verified)?;
+        self.readable_traces = Some(traces.readable());
         self.verified = Some(verified);
         let manifest_notes: Vec<String> = self
             .manifests
@@ -166,6 +171,7 @@ impl SweepSet {
         if parts.len() == 1 && parts[0].0.is_none() {
             let mut c = parts.pop().expect("one").1;
             c.manifest_notes = manifest_notes;
+            c.traces = traces;
             return Ok(c);
         }
         // An adaptive sweep: the rounds' counts add up; problems are listed per round.
@@ -185,6 +191,7 @@ impl SweepSet {
             shards_with_missing: vec![],
             by_round: vec![],
             manifest_notes: vec![],
+            traces: Default::default(),
         };
         for (round, c) in parts {
             all.total_runs += c.total_runs;
@@ -201,7 +208,50 @@ impl SweepSet {
         all.missing_examples.sort();
         all.missing_examples.truncate(10);
         all.manifest_notes = manifest_notes;
+        all.traces = traces;
         Ok(all)
+    }
+
+    /// The trace files of every directory: verified, bad, missing (a listed trace of a run held
+    /// by one of the `verified` parts) or, in directories older than trace checksums,
+    /// unverified.
+    fn account_traces(
+        &self,
+        verified: &[PathBuf],
+    ) -> Result<crate::store::trace_check::TraceAccount, SweepSetError> {
+        let mut out = crate::store::trace_check::TraceAccount::default();
+        for dir in &self.dirs {
+            let here: Vec<&Manifest> = self
+                .manifests
+                .iter()
+                .filter(|(p, _)| p.parent() == Some(dir.as_path()))
+                .map(|(_, m)| m)
+                .collect();
+            let on_disk = |m: &Manifest, j: u64| {
+                let part = super::layout::part_path(dir, &m.shard_name(), j / m.chunk_runs.max(1));
+                verified.binary_search(&part).is_ok()
+            };
+            crate::store::trace_check::account_dir(dir, &here, on_disk, &mut out).map_err(|e| {
+                DatasetError::Read {
+                    path: dir.clone(),
+                    source: Box::new(e),
+                }
+            })?;
+        }
+        Ok(out)
+    }
+
+    /// The trace files a reader may draw: after [`SweepSet::verify`], those that passed (and
+    /// those of directories older than trace checksums); before it, every trace file.
+    pub fn trace_files(&self) -> Vec<PathBuf> {
+        match &self.readable_traces {
+            Some(v) => v.clone(),
+            None => self
+                .dirs
+                .iter()
+                .flat_map(|d| dataset::trace_files(d))
+                .collect(),
+        }
     }
 
     /// [`SweepSet::verify`] for the shards of one round (`None`: a plain sweep). Parts of an
@@ -446,6 +496,7 @@ impl Walk {
             shards_with_missing: shards_with_missing.into_iter().collect(),
             by_round: vec![],
             manifest_notes: vec![],
+            traces: Default::default(),
         }
     }
 }

@@ -33,4 +33,5 @@ mod search_integrity;
 mod sensitivity;
 mod summary;
 mod sweep;
+mod trace_integrity;
 mod worst_case;

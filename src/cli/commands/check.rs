@@ -39,7 +39,7 @@ pub(crate) fn check(a: CheckArgs, reg: &Registry) -> Result<()> {
     } else if r.over_complete {
         Err(UsageError("over-complete: some runs are held twice (see above); name each shard's directory once, or pass --dedupe".into()).into())
     } else if r.corrupt {
-        Err(CorruptParts(r.bad_parts.len()).into())
+        Err(CorruptParts(r.bad_parts.len() + r.bad_traces.len()).into())
     } else {
         Err(Incomplete.into())
     }

@@ -399,6 +399,13 @@ fn warn_repairs(report: &crate::exec::SweepReport, chunk_runs: Option<u64>) {
             to.display()
         );
     }
+    for (from, to, why) in &report.traces_moved_aside {
+        errln!(
+            "warning: trace {}: {why}; moved to {} and written again",
+            from.display(),
+            to.display()
+        );
+    }
 }
 
 /// How far an interrupted sweep got, and the command that finishes it.
