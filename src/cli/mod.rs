@@ -39,10 +39,14 @@ pub fn main_with(registry: Registry) -> ExitCode {
     // `args_os`: an argument that is not UTF-8 (a file name) must reach clap, which names it,
     // not panic here.
     let color = color_choice(std::env::args_os().map(|a| a.to_string_lossy().into_owned()));
-    let matches = command(&registry)
+    let matches = match command(&registry)
         .long_version(long)
         .color(color)
-        .get_matches();
+        .try_get_matches()
+    {
+        Ok(m) => m,
+        Err(e) => return clap_exit(&e),
+    };
     let cli = match Cli::from_arg_matches(&matches) {
         Ok(c) => c,
         Err(e) => e.exit(),
@@ -73,6 +77,20 @@ pub fn main_with(registry: Registry) -> ExitCode {
             }
             ExitCode::from(kind.exit_code())
         }
+    }
+}
+
+/// What clap's own exit does, but with a failed write of `--help` or `--version` (a full
+/// device) an error, exit 1: clap's `exit` ignores it and exits 0.
+fn clap_exit(e: &clap::Error) -> ExitCode {
+    use std::io::Write;
+    let printed = e.print().and_then(|()| std::io::stdout().flush());
+    match printed {
+        Err(err) if !e.use_stderr() => {
+            errln!("error: writing to standard output: {err}");
+            ExitCode::from(1)
+        }
+        _ => ExitCode::from(u8::try_from(e.exit_code()).unwrap_or(2)),
     }
 }
 

@@ -78,6 +78,13 @@ pub enum AdaptiveError {
         missing: u64,
         why: String,
     },
+    /// `--round R` past the last round: the search ended at `rounds` rounds.
+    #[error("{dir}: the adaptive search is done after {rounds} round(s): every cell is final and no bracket needs a midpoint, so there is no round {round} to run; summarize with: skidlab summarize {shown}", shown = crate::text::shell_path(dir))]
+    SearchDone {
+        dir: PathBuf,
+        round: u64,
+        rounds: u64,
+    },
     #[error("{dir}: {message}")]
     Read { dir: PathBuf, message: String },
     #[error(transparent)]
@@ -89,7 +96,9 @@ impl AdaptiveError {
     pub fn is_usage(&self) -> bool {
         match self {
             AdaptiveError::Runner(e) => e.is_usage(),
-            AdaptiveError::NotAdaptive | AdaptiveError::EarlierRound { .. } => true,
+            AdaptiveError::NotAdaptive
+            | AdaptiveError::EarlierRound { .. }
+            | AdaptiveError::SearchDone { .. } => true,
             AdaptiveError::Read { .. } => false,
         }
     }
@@ -217,6 +226,14 @@ fn plan_from(plan: &Plan, dir: &Path, s: &Scan, round: u64) -> Result<Next, Adap
     let d = design(plan)?;
     for k in 0..round {
         let why = match s.rounds.iter().find(|(r, _)| *r == k) {
+            // Rounds 0..k are complete: if round k needs no runs, the search ended there.
+            None if d.plan_round(k, &s.before(k)).cells.is_empty() => {
+                return Err(AdaptiveError::SearchDone {
+                    dir: dir.to_path_buf(),
+                    round,
+                    rounds: k,
+                });
+            }
             None => "it has not started".to_string(),
             Some((_, Err(why))) => why.clone(),
             Some((_, Ok(()))) => continue,

@@ -140,26 +140,61 @@ fn cells(plan: &Plan) -> Result<Vec<Cell<SubsetCell>>, RareEventError> {
     Place::all(plan)
         .into_iter()
         .map(|place| {
-            let template =
-                plan.run_spec((place.grid_index * plan.replicates) * nc + place.controller as u64);
-            let noise_len = match (&template.prepared, re.noise) {
-                (Some(p), true) => p.noise_normals(),
-                _ => 0,
-            };
             let axes = plan.random.len();
             let seed = cell_seed(plan.seed, place.index(plan));
-            let subset = Subset::new(re.settings.clone(), axes + noise_len, seed).map_err(|e| {
-                RareEventError::Cell {
+            let dims = cell_dims(plan, re, nc, place);
+            let subset =
+                Subset::new(re.settings.clone(), dims, seed).map_err(|e| RareEventError::Cell {
                     cell: place.name(plan),
                     message: format!("{e} (give it random axes or noise)"),
-                }
-            })?;
+                })?;
             Ok(Cell {
                 place,
                 algo: SubsetCell { subset, axes },
             })
         })
         .collect()
+}
+
+/// The inputs of `place`'s cell: its random axes' coordinates, then (with `re.noise`) the
+/// noise's normals of its run.
+fn cell_dims(
+    plan: &Plan,
+    re: &crate::experiment::rare_event::RareEvent,
+    nc: u64,
+    place: Place,
+) -> usize {
+    let template =
+        plan.run_spec((place.grid_index * plan.replicates) * nc + place.controller as u64);
+    let noise_len = match (&template.prepared, re.noise) {
+        (Some(p), true) => p.noise_normals(),
+        _ => 0,
+    };
+    plan.random.len() + noise_len
+}
+
+/// The most memory the cells' samples take in a process that runs every cell (`None` without
+/// a `[rare_event]`): each cell holds at most 3·N·p0 vectors of its inputs (the chains' states,
+/// the batch in flight, and the level's best samples so far; see [`Subset`]), 8 bytes a
+/// number, and every cell of a shard is in flight together. A shard of K holds about 1/K of it.
+pub fn memory_bound_bytes(plan: &Plan) -> Option<u64> {
+    let re = plan.layout.rare_event()?;
+    let nc = plan.controllers.len() as u64;
+    let chains = (re.settings.samples_per_level as f64 * re.settings.level_probability).round();
+    let vectors = 3 * chains as u64;
+    // Repetitions of a grid point × controller share its inputs' count.
+    let mut dims = std::collections::BTreeMap::new();
+    Some(
+        Place::all(plan)
+            .into_iter()
+            .map(|place| {
+                let d = *dims
+                    .entry((place.grid_index, place.controller))
+                    .or_insert_with(|| cell_dims(plan, re, nc, place));
+                vectors * d as u64 * 8
+            })
+            .sum(),
+    )
 }
 
 /// The run of one point.

@@ -39,6 +39,18 @@ impl Layout {
         }
     }
 
+    /// The experiment file's key that sets the runs per grid point and controller in this
+    /// layout (what an error about the sweep's size names).
+    pub fn replicates_key(&self) -> &'static str {
+        match self {
+            Layout::Grid => "replicates",
+            Layout::Adaptive(_) => "adaptive.max_replicates",
+            Layout::Sensitivity(_) => "sensitivity.base_samples",
+            Layout::RareEvent(_) => "rare_event.samples_per_level",
+            Layout::WorstCase(_) => "worst_case.budget_runs",
+        }
+    }
+
     /// Whether a search ([`Layout::RareEvent`] or [`Layout::WorstCase`]) decides the runs as it
     /// goes, cell by cell.
     pub fn is_search(&self) -> bool {

@@ -330,6 +330,11 @@ impl super::output::Output for crate::exec::search::SearchCheck {
         for b in &self.bad_parts {
             let _ = writeln!(s, "corrupt: {}: {}", b.file, b.problem);
         }
+        if !self.shards_to_resubmit.is_empty() {
+            let ids: Vec<String> = self.shards_to_resubmit.iter().map(u64::to_string).collect();
+            let count = self.shards.first().map_or(1, |sh| sh.count);
+            let _ = writeln!(s, "resubmit shards (of {count}): {}", ids.join(", "));
+        }
         if self.complete {
             s.push_str(
                 "complete: every part matches its recorded SHA-256 and every cell has its result\n",

@@ -109,9 +109,40 @@ pub struct PlanSensitivity {
 #[derive(Clone, Debug, Serialize, JsonSchema)]
 pub struct PlanRareEvent {
     pub cells: u64,
+    /// Independent estimates per cell (each its own search).
+    pub repetitions: u64,
     pub settings: crate::rare::SubsetSettings,
     /// The most runs a cell can use.
     pub max_runs_per_cell: u64,
+    /// The most memory the searches' samples take in one process running every cell, bytes
+    /// (a shard of K: about 1/K of it).
+    pub memory_bytes: u64,
+}
+
+impl PlanRareEvent {
+    /// `plan`'s lines of a `[rare_event]`: the cells and levels, and the memory bound.
+    fn lines(&self, total_runs: u64, s: &mut String) {
+        let reps = if self.repetitions > 1 {
+            format!(" × {} repetitions", self.repetitions)
+        } else {
+            String::new()
+        };
+        let _ = writeln!(
+            s,
+            "rare event  subset simulation per cell ({} cells{reps}): N = {} runs per level, p0 = {}, at most {} levels; a cell uses about N·(1 + log(p)/log(p0)) runs, at most {} ({} in all, the bound the estimate below assumes)",
+            self.cells,
+            self.settings.samples_per_level,
+            self.settings.level_probability,
+            self.settings.max_levels,
+            self.max_runs_per_cell,
+            total_runs
+        );
+        let _ = writeln!(
+            s,
+            "memory      at most about {} for the searches' samples (3·N·p0 input vectors per cell, every cell of a shard at once; --shard K/N holds about 1/N of it)",
+            crate::text::human_bytes(self.memory_bytes as f64)
+        );
+    }
 }
 
 /// A worst-case search per cell.
@@ -182,8 +213,10 @@ pub fn plan(plan: &Plan, threads: usize, list: u64) -> PlanReport {
         }),
         rare_event: plan.layout.rare_event().map(|r| PlanRareEvent {
             cells,
+            repetitions: r.repetitions,
             settings: r.settings.clone(),
             max_runs_per_cell: r.settings.max_runs(),
+            memory_bytes: crate::exec::rare_event::memory_bound_bytes(plan).unwrap_or(0),
         }),
         worst_case: plan.layout.worst_case().map(|w| PlanWorstCase {
             cells,
@@ -296,16 +329,7 @@ impl PlanReport {
                 self.controllers.len()
             );
         } else if let Some(r) = &self.rare_event {
-            let _ = writeln!(
-                s,
-                "rare event  subset simulation per cell ({} cells): N = {} runs per level, p0 = {}, at most {} levels; a cell uses about N·(1 + log(p)/log(p0)) runs, at most {} ({} in all, the bound the estimate below assumes)",
-                r.cells,
-                r.settings.samples_per_level,
-                r.settings.level_probability,
-                r.settings.max_levels,
-                r.max_runs_per_cell,
-                self.total_runs
-            );
+            r.lines(self.total_runs, s);
         } else if let Some(w) = &self.worst_case {
             let _ = writeln!(
                 s,

@@ -242,6 +242,9 @@ impl SimulateSpec {
         cfg.metrics.horizon_s = self.horizon_s;
         cfg.metrics.t_skip_s = match self.t_skip_s {
             Some(t) => t,
+            // A horizon that is no time at all is refused as itself (the metrics' own check
+            // says so), not with advice to score from a negative time.
+            None if self.horizon_s.is_nan() || self.horizon_s <= 0.0 => 0.0,
             // The default start of the scoring window must not read as a value the user gave.
             None if self.horizon_s < DEFAULT_T_SKIP_S => {
                 let h = shortest(self.horizon_s);

@@ -110,9 +110,12 @@ impl SubsetSettings {
         let n = self.samples_per_level;
         let chains = n as f64 * p0;
         if chains.fract().abs() > 1e-9 || chains < 2.0 || !n.is_multiple_of(chains.round() as u64) {
+            // Numbers as the user would write them (1e-300, not 300 zeros; 0.3, not
+            // 0.30000000000000004).
+            let short = |v: f64| crate::text::shortest(crate::text::tidy(v));
             return Err(ParamError::new(
                 "samples_per_level",
-                format!("{n} × level_probability {p0} = {chains} chains; it must be a whole number of at least 2 that divides {n} (e.g. 1000 with 0.1)"),
+                format!("{n} × level_probability {} = {} chains; it must be a whole number of at least 2 that divides {n} (e.g. 1000 with 0.1)", short(p0), short(chains)),
             ));
         }
         if self.max_levels < 1 || self.max_levels > 64 {

@@ -247,6 +247,22 @@ fn rounds_run_shard_by_shard_equal_a_local_run() {
         .unwrap();
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     assert!(text(&o).contains("round 0 is not complete"), "{}", text(&o));
+    // A round past the end of a finished search says the search is done (it said "round 5 is
+    // not complete (it has not started)", X23).
+    let o = skidlab()
+        .args(["run", f.to_str().unwrap(), "--quiet", "--out"])
+        .arg(&split)
+        .args(["--round", "99"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(
+        text(&o).contains("the adaptive search is done after")
+            && text(&o).contains("there is no round 99")
+            && !text(&o).contains("not complete"),
+        "{}",
+        text(&o)
+    );
 }
 
 #[test]

@@ -136,7 +136,7 @@ fn every_hostile_input_is_a_clear_usage_error() {
         // The default t_skip past a short horizon is said as the flag given.
         case("simulate short horizon", &["simulate", "--horizon", "2"], &["--horizon", "default start (5 s)", "--t-skip below 2"]),
         case("simulate t-skip past horizon", &["simulate", "--horizon", "2", "--t-skip", "3"], &["--t-skip", "[0, horizon_s = 2]"]),
-        case("simulate zero horizon", &["simulate", "--horizon", "0"], &["--horizon"]),
+        case("simulate zero horizon", &["simulate", "--horizon", "0"], &["--horizon", "must be a positive number"]),
         case("simulate t-skip negative", &["simulate", "--t-skip", "-1"], &["--t-skip"]),
         case("run threads 100000", &["run", &ok, "--threads", "100000", "--out", &nd("t1")], &["--threads", "is more than", "SKIDLAB_MAX_THREADS"]),
         case("run threads 0", &["run", &ok, "--threads", "0", "--out", &nd("t0")], &["--threads", "at least 1"]),
@@ -267,6 +267,34 @@ fn every_hostile_input_is_a_clear_usage_error() {
     );
     c.forbid = vec!["0.005 or 0.005"];
     cases.push(c);
+    // A horizon of no time is refused as itself, not with advice to score from t < 0 (X35).
+    let mut c = case(
+        "simulate zero horizon, no advice",
+        &["simulate", "--horizon", "0"],
+        &["--horizon"],
+    );
+    c.forbid = vec!["--t-skip below 0"];
+    cases.push(c);
+    // Numbers in a message as the user wrote them, not 300 zeros (E2, E3).
+    let mut c = plan_file(
+        d,
+        "level probability 1e-300",
+        "name = 'x'\n[rare_event]\nlevel_probability = 1e-300\n",
+        &[
+            "rare_event.samples_per_level",
+            "level_probability 1e-300 = 1e-297 chains",
+        ],
+    );
+    c.forbid = vec!["0.0000000000"];
+    cases.push(c);
+    cases.push(plan_file(
+        d,
+        "three samples per level",
+        "name = 'x'\n[rare_event]\nsamples_per_level = 3\n",
+        &["3 × level_probability 0.1 = 0.3 chains"],
+    ));
+    // A search's size is named by its own key, not `replicates` (W6).
+    cases.push(plan_file(d, "budget beyond 2^53", "name = 'x'\ncontrollers = ['lyapunov']\n[axes]\nmass_error = { uniform = [-0.3, 0.3] }\n[worst_case]\nbudget_runs = 9007199254740993\n", &["key `worst_case.budget_runs`", "grid points × budget_runs"]));
     for c in &mut cases {
         c.forbid
             .extend(["panicked", "RUST_BACKTRACE", "struct ", "Overrides"]);

@@ -754,6 +754,10 @@ fn user_named_outputs_are_atomic_write_through_and_never_inside_a_sweep() {
         vec!["check", s(&a)],
         vec!["plan"],
         vec!["completions", "bash"],
+        // clap prints these itself, and its own exit ignored a failed write (R6).
+        vec!["--help"],
+        vec!["--version"],
+        vec!["run", "--help"],
     ] {
         let full = std::fs::OpenOptions::new()
             .write(true)

@@ -584,3 +584,47 @@ fn a_state_file_of_format_2_still_reads() {
         text(&o)
     );
 }
+
+/// `plan` bounds a search's memory by what its cells hold: 3·N·p0 input vectors of each
+/// cell's inputs (random axes + noise normals), 8 bytes a number. The inputs per cell are the
+/// ones the search itself records in its state file (`dims`), so the bound follows the cells
+/// the search really runs. (The README's 20-repetition headline run: bound 6.9 GB, 5.4 GB RSS.)
+#[test]
+fn plan_bounds_a_searchs_memory_by_the_inputs_its_cells_use() {
+    let tmp = tempfile::tempdir().unwrap();
+    let file = tmp.path().join("rare.toml");
+    std::fs::write(
+        &file,
+        EXP.replace("max_levels = 6", "max_levels = 1\nrepetitions = 2"),
+    )
+    .unwrap();
+    let (f, d) = (file.to_str().unwrap(), tmp.path().join("out"));
+    let o = skidlab()
+        .args(["plan", f, "--format", "json"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let p: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let o = skidlab()
+        .args(["run", f, "-q", "--out", d.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let state: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(d.join("_rare_event.json")).unwrap()).unwrap();
+    let cells = state["cells"].as_array().unwrap();
+    assert_eq!(cells.len(), 4, "2 grid points × 2 repetitions");
+    let chains = (100.0_f64 * 0.1).round() as u64;
+    let want: u64 = cells
+        .iter()
+        .map(|c| 3 * chains * c["dims"].as_u64().unwrap() * 8)
+        .sum();
+    assert_eq!(p["rare_event"]["memory_bytes"], want, "{}", p["rare_event"]);
+    assert_eq!(p["rare_event"]["repetitions"], 2);
+    let o = skidlab().args(["plan", f]).output().unwrap();
+    assert!(
+        text(&o).contains("× 2 repetitions") && text(&o).contains("memory      at most about"),
+        "{}",
+        text(&o)
+    );
+}

@@ -392,6 +392,27 @@ fn a_search_shard_named_twice_is_read_once() {
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", text(&o));
+    // One shard missing: check's JSON names the shard to resubmit as a sweep's does, with
+    // `corrupt` and each shard's state (it had only a status string, Y3).
+    let o = skidlab()
+        .arg("check")
+        .arg(&s2)
+        .args(["--format", "json"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(3), "{}", text(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["complete"], false);
+    assert_eq!(v["corrupt"], false);
+    assert_eq!(v["shards_to_resubmit"], serde_json::json!([1]), "{v}");
+    assert_eq!(v["shards"][0]["index"], 2, "{v}");
+    assert_eq!(v["shards"][0]["status"], "complete", "{v}");
+    let o = skidlab().arg("check").arg(&s2).output().unwrap();
+    assert!(
+        text(&o).contains("resubmit shards (of 2): 1"),
+        "{}",
+        text(&o)
+    );
 }
 
 /// A directory the sweep commands cannot read says what it holds instead: a search (and who

@@ -27,6 +27,7 @@ pub(crate) fn check(a: CheckArgs, reg: &Registry) -> Result<()> {
                         .push(BadFile::new(kind.state_file, format!("{e:#}"))),
                 }
                 r.complete &= r.bad_parts.is_empty();
+                r.corrupt = !r.bad_parts.is_empty();
             }
             return search(&a, &r);
         }

@@ -30,6 +30,25 @@ pub struct SearchCheck {
     pub cells_done: u64,
     /// Every part intact and every cell's result final.
     pub complete: bool,
+    /// Some part (or a file beside them) is not what its record says.
+    pub corrupt: bool,
+    /// The shards (1-based) to run again: those missing and those not complete (their cells
+    /// unfinished, or their state not `complete`). A search decides its runs as it goes, so
+    /// there is no count of missing runs as a sweep has.
+    pub shards_to_resubmit: Vec<u64>,
+    /// Each shard's state, in the order of the directories named.
+    pub shards: Vec<SearchShard>,
+}
+
+/// One shard of a search as `check` found it.
+#[derive(Clone, Debug, PartialEq, Serialize, JsonSchema)]
+pub struct SearchShard {
+    pub index: u64,
+    pub count: u64,
+    pub directory: String,
+    pub status: Status,
+    pub cells: u64,
+    pub cells_done: u64,
 }
 
 /// A file of a search directory that is not what its record says, and why.
@@ -68,12 +87,27 @@ pub fn check(dir: &Path, kind: &Kind) -> Result<Option<SearchCheck>, SearchError
     }
     let cells_done = state.cells.iter().filter(|c| c.result.is_some()).count() as u64;
     let cells = state.cells.len() as u64;
+    let shard = crate::store::Shard::parse(&state.shard).map_err(|e| SearchError::Corrupt {
+        path: dir.join(kind.state_file),
+        message: format!("its shard: {e}"),
+    })?;
+    let complete = cells_done == cells && state.status == Status::Complete;
     Ok(Some(SearchCheck {
         kind: kind.name.into(),
         experiment_name: state.experiment_name.clone(),
-        complete: bad.is_empty() && cells_done == cells && state.status == Status::Complete,
+        complete: bad.is_empty() && complete,
+        corrupt: !bad.is_empty(),
         status: state.status,
         missing_shards: vec![],
+        shards_to_resubmit: if complete { vec![] } else { vec![shard.index] },
+        shards: vec![SearchShard {
+            index: shard.index,
+            count: shard.count,
+            directory: dir.display().to_string(),
+            status: state.status,
+            cells,
+            cells_done,
+        }],
         parts: state.parts.len() as u64,
         bad_parts: bad,
         runs: state.runs,
@@ -231,12 +265,25 @@ pub fn check_set(dirs: &[PathBuf], kind: &Kind) -> Result<Option<SearchCheck>, S
                 a.cells_done += c.cells_done;
                 a.bad_parts.extend(c.bad_parts);
                 a.complete &= c.complete;
+                a.corrupt |= c.corrupt;
+                a.shards_to_resubmit.extend(c.shards_to_resubmit);
+                a.shards.extend(c.shards);
                 a
             }
         });
     }
     let mut all = all.expect("at least one directory");
     all.status = merged.status;
+    // "K/N" of the shards missing, as indices to resubmit.
+    all.shards_to_resubmit.extend(
+        merged
+            .missing_shards
+            .iter()
+            .filter_map(|k| crate::store::Shard::parse(k).ok())
+            .map(|s| s.index),
+    );
+    all.shards_to_resubmit.sort_unstable();
+    all.shards_to_resubmit.dedup();
     all.missing_shards = merged.missing_shards;
     all.complete &= all.status == Status::Complete;
     Ok(Some(all))

@@ -124,10 +124,11 @@ pub(super) fn check_size(plan: &Plan, file: &str) -> Result<(), ExperimentError>
         })
         .and_then(|n| n.checked_mul(plan.controllers.len() as u64));
     if total.is_none_or(|n| n > 1 << 53) {
+        let key = plan.layout.replicates_key();
         return Err(invalid(
             file,
-            "replicates",
-            "grid points × replicates × controllers exceeds 2^53 runs; split the sweep into smaller experiments",
+            key,
+            format!("grid points × {} × controllers exceeds 2^53 runs; split the sweep into smaller experiments", key.rsplit('.').next().unwrap_or(key)),
         ));
     }
     if let Some(&bad) = plan.traces.iter().find(|&&t| t >= plan.total_runs()) {
