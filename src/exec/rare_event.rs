@@ -173,11 +173,11 @@ fn cell_dims(
     plan.random.len() + noise_len
 }
 
-/// The most memory the cells' samples take in a process that runs every cell (`None` without
-/// a `[rare_event]`): each cell holds at most 3·N·p0 vectors of its inputs (the chains' states,
-/// the batch in flight, and the level's best samples so far; see [`Subset`]), 8 bytes a
-/// number, and every cell of a shard is in flight together. A shard of K holds about 1/K of it.
-pub fn memory_bound_bytes(plan: &Plan) -> Option<u64> {
+/// The most memory the cells' samples take in a process that runs shard `shard`'s cells
+/// (`None` without a `[rare_event]`): each cell holds at most 3·N·p0 vectors of its inputs (the
+/// chains' states, the batch in flight, and the level's best samples so far; see [`Subset`]),
+/// 8 bytes a number, and every cell of a shard is in flight together.
+pub fn memory_bound_bytes(plan: &Plan, shard: crate::store::Shard) -> Option<u64> {
     let re = plan.layout.rare_event()?;
     let nc = plan.controllers.len() as u64;
     let chains = (re.settings.samples_per_level as f64 * re.settings.level_probability).round();
@@ -187,6 +187,7 @@ pub fn memory_bound_bytes(plan: &Plan) -> Option<u64> {
     Some(
         Place::all(plan)
             .into_iter()
+            .filter(|place| place.index(plan) % shard.count == shard.index - 1)
             .map(|place| {
                 let d = *dims
                     .entry((place.grid_index, place.controller))

@@ -216,7 +216,11 @@ pub fn plan(plan: &Plan, threads: usize, list: u64) -> PlanReport {
             repetitions: r.repetitions,
             settings: r.settings.clone(),
             max_runs_per_cell: r.settings.max_runs(),
-            memory_bytes: crate::exec::rare_event::memory_bound_bytes(plan).unwrap_or(0),
+            memory_bytes: crate::exec::rare_event::memory_bound_bytes(
+                plan,
+                crate::store::Shard::ALL,
+            )
+            .unwrap_or(0),
         }),
         worst_case: plan.layout.worst_case().map(|w| PlanWorstCase {
             cells,

@@ -628,3 +628,44 @@ fn plan_bounds_a_searchs_memory_by_the_inputs_its_cells_use() {
         text(&o)
     );
 }
+
+/// A search whose samples may not fit says so before it starts: under `ulimit -v`, a shard
+/// whose bound exceeds the limit is warned of (it used to abort with only "memory allocation
+/// failed", E4). The run is stopped once the warning is out.
+#[test]
+fn a_search_that_may_not_fit_in_memory_is_warned_of() {
+    use std::io::BufRead;
+    let tmp = tempfile::tempdir().unwrap();
+    let file = tmp.path().join("m.toml");
+    // 10 000 cells × 3·2 vectors × 2 400 inputs × 8 B = 1.15 GB, over a 800 MB limit.
+    std::fs::write(
+        &file,
+        "name='m'\nseed=1\nhorizon_s=4.0\ncontrollers=['lyapunov']\n[loop]\nhold_s=0.01\n[metrics]\nt_skip_s=1.0\n[axes]\nmass_error={uniform=[-0.2,0.2]}\n[rare_event]\nsamples_per_level=20\nmax_levels=2\nrepetitions=10000\n",
+    )
+    .unwrap();
+    let cmd = format!(
+        "ulimit -v 800000 && exec '{}' run '{}' -q -j 1 --out '{}'",
+        env!("CARGO_BIN_EXE_skidlab"),
+        file.display(),
+        tmp.path().join("out").display()
+    );
+    let mut child = std::process::Command::new("sh")
+        .args(["-c", &cmd])
+        .stderr(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let first = std::io::BufReader::new(child.stderr.take().unwrap())
+        .lines()
+        .next()
+        .and_then(Result::ok)
+        .unwrap_or_default();
+    let _ = child.kill();
+    let _ = child.wait();
+    assert!(
+        first.starts_with("warning: this shard's searches may hold up to 1.15 GB")
+            && first.contains("of its address-space limit (ulimit -v)")
+            && first.contains("--shard K/N"),
+        "{first}"
+    );
+}

@@ -493,3 +493,24 @@ fn nothing_is_written_inside_a_run_directorys_own_folders() {
     }
     assert_eq!((snapshot(&dw), snapshot(&dp)), before, "files changed");
 }
+
+/// A writer killed mid-step leaves its part's temporary in the directory; the next run of the
+/// search (which holds its lock) removes it, and only its own kind's (X15: it stayed forever).
+#[test]
+fn a_killed_search_writers_temporary_is_removed_on_resume() {
+    let t = tempfile::tempdir().unwrap();
+    let r = file(t.path(), "r.toml", RARE_A);
+    let d = t.path().join("r");
+    assert!(run(&r, &d, &[]).status.success());
+    let ours = d.join(".part-ss-b000001.parquet.4242-0.tmp");
+    let other = d.join(".part-wc-b000001.parquet.4242-0.tmp");
+    std::fs::write(&ours, b"half a part").unwrap();
+    std::fs::write(&other, b"not ours").unwrap();
+    let o = run(&r, &d, &["--resume"]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(!ours.exists(), "the rare-event temporary is removed");
+    assert!(other.exists(), "another kind's is left alone");
+    std::fs::remove_file(&other).unwrap();
+    let o = skidlab().arg("check").arg(&d).output().unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+}

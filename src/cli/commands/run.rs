@@ -105,6 +105,7 @@ fn run_search(
     let mut opts = SearchOptions::new(&out);
     (opts.threads, opts.resume, opts.shard) = (sweep.threads, a.resume, sweep.shard);
     let cells = plan.grid_points() * plan.controllers.len() as u64;
+    warn_memory(plan, opts.shard);
     let log = super::super::progress::SearchLog::start(
         a.quiet,
         a.log_format == LogFormat::Json,
@@ -142,6 +143,48 @@ fn run_search(
         .into());
     }
     Ok(())
+}
+
+/// Warn when a rare-event shard's samples may need more memory than this process may have
+/// (an allocation that fails aborts the process; `plan` prints the bound).
+fn warn_memory(plan: &crate::experiment::Plan, shard: crate::store::Shard) {
+    let Some(need) = crate::exec::rare_event::memory_bound_bytes(plan, shard) else {
+        return;
+    };
+    if let Some((limit, what)) = memory_limit().filter(|(l, _)| need > *l) {
+        errln!(
+            "warning: this shard's searches may hold up to {} of samples, more than the {} of {what}; an allocation that fails stops the run (resume it with --resume). Split the cells with --shard K/N, or lower rare_event.samples_per_level",
+            crate::text::human_bytes(need as f64),
+            crate::text::human_bytes(limit as f64)
+        );
+    }
+}
+
+/// The memory this process may use: its address-space limit (`ulimit -v`) or the machine's
+/// memory, whichever is smaller, and what it is.
+fn memory_limit() -> Option<(u64, &'static str)> {
+    let total = std::fs::read_to_string("/proc/meminfo").ok().and_then(|m| {
+        let kb = m.lines().find(|l| l.starts_with("MemTotal:"))?;
+        kb.split_whitespace()
+            .nth(1)?
+            .parse::<u64>()
+            .ok()
+            .map(|k| k * 1024)
+    });
+    let mut lim = libc::rlimit {
+        rlim_cur: 0,
+        rlim_max: 0,
+    };
+    // SAFETY: getrlimit writes one rlimit into the struct it is given.
+    let address_space = (unsafe { libc::getrlimit(libc::RLIMIT_AS, &mut lim) } == 0
+        && lim.rlim_cur != libc::RLIM_INFINITY)
+        .then_some(lim.rlim_cur);
+    match (address_space, total) {
+        (Some(a), Some(t)) if a < t => Some((a, "its address-space limit (ulimit -v)")),
+        (_, Some(t)) => Some((t, "this machine's memory")),
+        (Some(a), None) => Some((a, "its address-space limit (ulimit -v)")),
+        (None, None) => None,
+    }
 }
 
 /// An adaptive sweep: round after round until decided (or one round's shard, `--round`, or

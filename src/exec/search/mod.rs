@@ -299,6 +299,24 @@ impl SearchOptions {
     }
 }
 
+/// Remove the temporaries of this kind's parts (`.part-ss-b….tmp`) a killed writer left in
+/// `dir`: with the search's lock held no one else writes them, and the step is redone.
+fn remove_temporaries(dir: &Path, kind: &Kind) -> Result<(), SearchError> {
+    let prefix = format!("part-{}-b", kind.part_tag);
+    let io = |source| RunnerError::Io {
+        what: "removing a temporary in",
+        path: dir.to_path_buf(),
+        source,
+    };
+    for e in std::fs::read_dir(dir).map_err(io)? {
+        let e = e.map_err(io)?;
+        if crate::store::sink::is_temp_for(&e.file_name().to_string_lossy(), &prefix) {
+            std::fs::remove_file(e.path()).map_err(io)?;
+        }
+    }
+    Ok(())
+}
+
 /// Whether `opts`'s shard holds `place`.
 fn owns(plan: &Plan, shard: crate::store::Shard, place: &Place) -> bool {
     place.index(plan) % shard.count == shard.index - 1
@@ -325,6 +343,7 @@ where
     let dir = &opts.out_dir;
     create_runs_dir(dir)?;
     let _lock = super::output::lock(dir.join(kind.lock_file))?;
+    remove_temporaries(dir, kind)?;
     let mut state = open_state(plan, kind, method, opts, &cells)?;
     let (skipped, bad) = replay_prefix(plan, dir, &state.parts, &mut cells);
     let redone_from = match bad {
