@@ -32,8 +32,10 @@ pub struct CompareRow {
     pub runs_b: u64,
     /// Runs with a partner (same cell, replicate and seed) in the other sweep.
     pub pairs: u64,
+    /// A's failure rate in the cell (null when A has no run there).
     #[schemars(with = "Option<f64>")]
     pub failure_rate_a: f64,
+    /// B's failure rate in the cell (null when B has no run there).
     #[schemars(with = "Option<f64>")]
     pub failure_rate_b: f64,
     /// p_B − p_A and its 95 % interval.
@@ -140,7 +142,14 @@ fn row(
     confidence: f64,
 ) -> CompareRow {
     let z = z_of(confidence);
-    let rate = |x: &[Run]| x.iter().filter(|r| r.failed).count() as f64 / x.len().max(1) as f64;
+    // A side with no runs in the cell has no rate (null, "-"), not 0 % (C2).
+    let rate = |x: &[Run]| {
+        if x.is_empty() {
+            f64::NAN
+        } else {
+            x.iter().filter(|r| r.failed).count() as f64 / x.len() as f64
+        }
+    };
     let ok_rms = |x: &[Run]| -> Vec<f64> {
         x.iter()
             .filter(|r| !r.failed && r.rms.is_finite())

@@ -42,6 +42,8 @@ pub struct CheckReport {
     pub missing_traces: Vec<u64>,
     /// Trace files of directories written before trace checksums (read unverified).
     pub unverified_traces: u64,
+    /// Files in `runs/` not named as parts: `DIR/runs` readers would take them as rows.
+    pub stray_files: Vec<String>,
     pub shard_count: u64,
     pub missing_shards: Vec<u64>,
     pub shards_to_resubmit: Vec<u64>,
@@ -159,6 +161,11 @@ pub fn check(
             .collect(),
         missing_traces: c.traces.missing.iter().map(|(id, _)| *id).collect(),
         unverified_traces: c.traces.unverified.len() as u64,
+        stray_files: c
+            .stray_files
+            .iter()
+            .map(|f| f.display().to_string())
+            .collect(),
         shard_count: c.shard_count,
         missing_shards: c.missing_shards.clone(),
         shards_to_resubmit: c.shards_with_missing.clone(),

@@ -52,6 +52,9 @@ pub struct Completeness {
     pub manifest_notes: Vec<String>,
     /// The traces of every directory (of the whole set, not per round).
     pub traces: crate::store::trace_check::TraceAccount,
+    /// Files in a directory's `runs/` that are not named as parts (a copy, notes, a folder):
+    /// skidlab's readers skip them, but `DIR/runs` readers (pandas, DuckDB) take them too.
+    pub stray_files: Vec<PathBuf>,
 }
 
 impl Completeness {
@@ -62,6 +65,7 @@ impl Completeness {
             && !self.is_over_complete()
             && self.bad_parts.is_empty()
             && self.traces.is_intact()
+            && self.stray_files.is_empty()
     }
 
     /// Some run is held more than once and no copy was chosen ([`SweepSet::dedupe`](super::sweep_set::SweepSet::dedupe)): the
@@ -127,6 +131,12 @@ impl Completeness {
     pub fn problems(&self) -> Vec<String> {
         let mut p = self.run_problems();
         p.extend(self.traces.problems());
+        p.extend(self.stray_files.iter().map(|f| {
+            format!(
+                "{}: not a part of this sweep (pandas, polars or DuckDB reading DIR/runs would take it as rows): move it out of runs/",
+                f.display()
+            )
+        }));
         p
     }
 

@@ -161,6 +161,7 @@ impl SweepSet {
         }
         verified.sort();
         let traces = self.account_traces(&verified)?;
+        let stray_files = self.stray_files()?;
         self.readable_traces = Some(traces.readable());
         self.verified = Some(verified);
         let manifest_notes: Vec<String> = self
@@ -172,6 +173,7 @@ impl SweepSet {
             let mut c = parts.pop().expect("one").1;
             c.manifest_notes = manifest_notes;
             c.traces = traces;
+            c.stray_files = stray_files;
             return Ok(c);
         }
         // An adaptive sweep: the rounds' counts add up; problems are listed per round.
@@ -192,6 +194,7 @@ impl SweepSet {
             by_round: vec![],
             manifest_notes: vec![],
             traces: Default::default(),
+            stray_files: vec![],
         };
         for (round, c) in parts {
             all.total_runs += c.total_runs;
@@ -209,7 +212,26 @@ impl SweepSet {
         all.missing_examples.truncate(10);
         all.manifest_notes = manifest_notes;
         all.traces = traces;
+        all.stray_files = stray_files;
         Ok(all)
+    }
+
+    /// Files in the directories' `runs/` not named as parts (`part-*.parquet`, which the walk
+    /// verifies); temporaries (hidden, `.…tmp`) are never there.
+    fn stray_files(&self) -> Result<Vec<PathBuf>, SweepSetError> {
+        let mut v = vec![];
+        for dir in &self.dirs {
+            let h = super::layout::holdings(dir).map_err(|e| DatasetError::Read {
+                path: dir.clone(),
+                source: Box::new(e),
+            })?;
+            v.extend(h.run_files.into_iter().filter(|p| {
+                !p.file_name()
+                    .and_then(|n| n.to_str())
+                    .is_some_and(super::layout::is_part_file_name)
+            }));
+        }
+        Ok(v)
     }
 
     /// The trace files of every directory: verified, bad, missing (a listed trace of a run held
@@ -497,6 +519,7 @@ impl Walk {
             by_round: vec![],
             manifest_notes: vec![],
             traces: Default::default(),
+            stray_files: vec![],
         }
     }
 }

@@ -21,6 +21,8 @@ mod formats;
 mod fuzz_experiment;
 mod gain_axes;
 mod hostile_inputs;
+mod hostile_regressions;
+mod hostile_verdicts;
 mod integrity;
 mod machine_formats;
 mod overnight;

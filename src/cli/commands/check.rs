@@ -41,6 +41,11 @@ pub(crate) fn check(a: CheckArgs, reg: &Registry) -> Result<()> {
         Err(UsageError("over-complete: some runs are held twice (see above); name each shard's directory once, or pass --dedupe".into()).into())
     } else if r.corrupt {
         Err(CorruptParts(r.bad_parts.len() + r.bad_traces.len()).into())
+    } else if !r.stray_files.is_empty() {
+        Err(anyhow::anyhow!(
+            "{} file(s) in runs/ that are not parts of this sweep (see above): move them out, since readers of DIR/runs take every file",
+            r.stray_files.len()
+        ))
     } else {
         Err(Incomplete.into())
     }
