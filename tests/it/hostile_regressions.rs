@@ -200,3 +200,32 @@ fn replay_of_an_edited_manifest_names_it() {
         text(&o)
     );
 }
+
+/// S18: `sensitivity --plots DIR/runs` is refused before any table is printed, naming the
+/// directory given (it printed the table, then named `DIR/runs/x`, a path never given).
+#[test]
+fn sensitivity_plots_inside_a_sweep_are_refused_first_naming_the_directory() {
+    let t = tempfile::tempdir().unwrap();
+    let f = file(
+        t.path(),
+        "se.toml",
+        "name='se'\nseed=1\nhorizon_s=2.0\n[metrics]\nt_skip_s=1.0\n[axes]\nmass_error={uniform=[-0.2,0.2]}\nd0_m={uniform=[0.1,0.3]}\n[sensitivity]\nbase_samples=4\n",
+    );
+    let d = t.path().join("se");
+    ok(sk(&["run", s(&f), "-q", "--out", s(&d)]));
+    let runs = d.join("runs");
+    let o = sk(&["sensitivity", s(&d), "--plots", s(&runs)]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(o.stdout.is_empty(), "{}", text(&o));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains(&format!("--plots: {}:", runs.display())),
+        "{err}"
+    );
+    assert!(!err.contains("runs/x"), "{err}");
+    assert_eq!(
+        std::fs::read_dir(&runs).unwrap().count(),
+        1,
+        "only the part"
+    );
+}

@@ -386,6 +386,45 @@ fn a_search_shard_named_twice_is_read_once() {
     };
     assert_eq!(summary(&[&s1, &s1, &s2]), summary(&[&s1, &s2]));
     assert_eq!(summary(&[&s1, &dotted, &s2]), summary(&[&s1, &s2]));
+    // A copy of a shard is refused, and with --dedupe the first named is kept, said (E26: it
+    // was refused even with --dedupe).
+    let copy = t.path().join("s1copy");
+    assert!(std::process::Command::new("cp")
+        .arg("-a")
+        .arg(&s1)
+        .arg(&copy)
+        .status()
+        .unwrap()
+        .success());
+    let o = skidlab()
+        .arg("summarize")
+        .args([&s1, &copy, &s2])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    let o = skidlab()
+        .arg("summarize")
+        .args([&s1, &copy, &s2])
+        .args(["--dedupe", "--format", "json"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(
+        text(&o).contains("--dedupe: left out") && text(&o).contains("s1copy"),
+        "{}",
+        text(&o)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["cells"], summary(&[&s1, &s2]));
+    for cmd in ["check", "report"] {
+        let mut c = skidlab();
+        c.arg(cmd).args([&s1, &copy, &s2]).arg("--dedupe");
+        if cmd == "report" {
+            c.arg("--out").arg(t.path().join("r.html"));
+        }
+        let o = c.output().unwrap();
+        assert!(o.status.success(), "{cmd}: {}", text(&o));
+    }
     let o = skidlab()
         .arg("check")
         .args([&s1, &s1, &s2])

@@ -8,7 +8,8 @@ use crate::registry::Registry;
 use crate::store::integrity::Verify;
 use anyhow::Result;
 
-pub(crate) fn check(a: CheckArgs, reg: &Registry) -> Result<()> {
+pub(crate) fn check(mut a: CheckArgs, reg: &Registry) -> Result<()> {
+    a.dirs = super::search::dedupe_searches(&a.dirs, a.dedupe)?;
     for kind in [
         &crate::exec::rare_event::KIND,
         &crate::exec::worst_case::KIND,

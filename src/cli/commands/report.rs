@@ -6,8 +6,9 @@ use crate::ops::{report as op, view};
 use crate::registry::Registry;
 use anyhow::Result;
 
-pub(crate) fn report(a: ReportArgs, reg: &Registry) -> Result<()> {
+pub(crate) fn report(mut a: ReportArgs, reg: &Registry) -> Result<()> {
     view::check_threshold(a.view.threshold)?;
+    a.dirs = super::search::dedupe_searches(&a.dirs, a.view.dedupe)?;
     if super::search::report(&a, reg)? {
         return Ok(());
     }

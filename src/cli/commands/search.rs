@@ -13,6 +13,26 @@ use crate::registry::Registry;
 use crate::store::Status;
 use anyhow::{Context, Result};
 
+/// `dirs`, and with `dedupe` without the later copies of a search's shard (each left out
+/// named on stderr); plain sweeps' directories are left to their own `--dedupe`.
+pub(crate) fn dedupe_searches(
+    dirs: &[std::path::PathBuf],
+    dedupe: bool,
+) -> Result<Vec<std::path::PathBuf>> {
+    if !dedupe {
+        return Ok(dirs.to_vec());
+    }
+    let kinds = [
+        &crate::exec::rare_event::KIND,
+        &crate::exec::worst_case::KIND,
+    ];
+    let (kept, notes) = crate::exec::search::dedupe_dirs(dirs, &kinds)?;
+    for n in notes {
+        errln!("note: {n}");
+    }
+    Ok(kept)
+}
+
 /// `summarize` of a search directory set; `false` if `a.dirs` holds none.
 pub(crate) fn summarize(a: &SummarizeArgs, reg: &Registry) -> Result<bool> {
     let rare = read_set(&a.dirs, &crate::exec::rare_event::KIND)?;

@@ -24,6 +24,12 @@ pub(crate) fn sensitivity(a: SensitivityArgs, reg: &Registry) -> Result<()> {
         ))
         .into());
     }
+    // --plots checked before anything is printed, naming the directory given (S18).
+    if let Some(dir) = a.plots.as_ref().filter(|_| !a.given_data) {
+        scale(a.dpi)?;
+        crate::store::sink::refuse_dir_inside_sweep(dir)
+            .map_err(|e| UsageError(format!("--plots: {e}")))?;
+    }
     let mut set = open_set(&a.dirs, a.dedupe)?;
     let c = verified(&mut set)?;
     for p in c.problems() {
@@ -40,8 +46,6 @@ pub(crate) fn sensitivity(a: SensitivityArgs, reg: &Registry) -> Result<()> {
     emit(&r, a.format, a.out.as_deref(), "sensitivity")?;
     if let Some(dir) = &a.plots {
         let sc = scale(a.dpi)?;
-        crate::store::sink::refuse_inside_sweep(&dir.join("x"))
-            .map_err(|e| UsageError(format!("--plots: {e}")))?;
         std::fs::create_dir_all(dir)
             .map_err(|e| anyhow::anyhow!("creating --plots directory {}: {e}", dir.display()))?;
         let figs = crate::analysis::plot::sobol::SobolBars::all(

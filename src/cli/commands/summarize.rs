@@ -8,7 +8,8 @@ use crate::ops::{figures, summarize as op, view};
 use crate::registry::Registry;
 use anyhow::{Context, Result};
 
-pub(crate) fn summarize(a: SummarizeArgs, reg: &Registry) -> Result<()> {
+pub(crate) fn summarize(mut a: SummarizeArgs, reg: &Registry) -> Result<()> {
+    a.dirs = super::search::dedupe_searches(&a.dirs, a.view.dedupe)?;
     if super::search::summarize(&a, reg)? {
         return Ok(());
     }

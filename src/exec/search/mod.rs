@@ -16,7 +16,7 @@ mod set;
 mod state;
 
 use crate::store::Status;
-pub use set::{check, check_set, read_set, BadFile, SearchCheck};
+pub use set::{check, check_set, dedupe_dirs, read_set, BadFile, SearchCheck};
 use state::{open_state, read_margins, write_part, write_state};
 pub use state::{read_state, status_text, CellState, PartEntry, SearchState};
 

@@ -116,6 +116,47 @@ pub fn check(dir: &Path, kind: &Kind) -> Result<Option<SearchCheck>, SearchError
     }))
 }
 
+/// `--dedupe` for searches: `dirs` without each later directory that holds a shard of a search
+/// of one of `kinds` an earlier one holds too (a copy, or the shard run twice: the same rows,
+/// by determinism), and a note naming each left out (the first directory named wins).
+/// Directories that hold no such search are kept as they are.
+pub fn dedupe_dirs(
+    dirs: &[PathBuf],
+    kinds: &[&Kind],
+) -> Result<(Vec<PathBuf>, Vec<String>), SearchError> {
+    let mut kept = vec![];
+    let mut seen: Vec<((String, String), PathBuf)> = vec![];
+    let mut notes = vec![];
+    for d in crate::store::layout::distinct_dirs(dirs) {
+        let mut key = None;
+        for kind in kinds {
+            if let Some(st) = read_state::<serde::de::IgnoredAny, serde::de::IgnoredAny>(&d, kind)?
+            {
+                key = Some((st.experiment_hash, st.shard));
+                break;
+            }
+        }
+        let first = key
+            .as_ref()
+            .and_then(|k| seen.iter().find(|(s, _)| s == k))
+            .map(|(k, p)| (k.1.clone(), p.clone()));
+        match (first, key) {
+            (Some((shard, first)), _) => notes.push(format!(
+                "--dedupe: left out {}, which holds shard {shard} as {} does (first directory named wins)",
+                d.display(),
+                first.display()
+            )),
+            (None, key) => {
+                if let Some(k) = key {
+                    seen.push((k, d.clone()));
+                }
+                kept.push(d);
+            }
+        }
+    }
+    Ok((kept, notes))
+}
+
 /// The search directories `dirs` (one per shard, or one for all) read as one: their cells in
 /// plan order, runs and wall time summed. `Ok(None)` if the first holds no search of `kind`.
 /// All must be shards of one experiment, each shard once; the merged status is "complete"
