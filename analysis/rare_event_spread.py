@@ -1,5 +1,5 @@
 """The spread of single subset estimates against the δ each one prints, from a `[rare_event]`
-run with repetitions, as a Markdown table (issue 40's criterion).
+run with repetitions, as a Markdown table (the criterion: within ±30 % of the mean printed δ, and 17 of 20 intervals holding the pooled mean).
 
     skidlab summarize DIR --format json | python3 analysis/rare_event_spread.py
 

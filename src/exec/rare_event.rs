@@ -15,16 +15,15 @@
 use super::search::{self, Algorithm, Cell, Job, Kind, Place};
 use crate::experiment::plan::SubsetTag;
 use crate::experiment::{Plan, RunSpec};
-use crate::rare::{Point, Subset, SubsetEstimate, SubsetSettings};
+use crate::rare::{Point, Subset, SubsetError, SubsetEstimate, SubsetSettings};
 use crate::seeds;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 use std::sync::atomic::AtomicBool;
 
 pub use super::search::{
-    PartEntry, SearchCheck as RareEventCheck, SearchError as RareEventError,
-    SearchObserver as RareEventObserver, SearchOptions as RareEventOptions,
-    SearchReport as RareEventReport,
+    PartEntry, SearchCheck as RareEventCheck, SearchError, SearchObserver as RareEventObserver,
+    SearchOptions as RareEventOptions, SearchReport as RareEventReport,
 };
 
 /// The state file in a rare-event directory.
@@ -71,6 +70,7 @@ pub struct SubsetCell {
 
 impl Algorithm for SubsetCell {
     type Result = SubsetEstimate;
+    type Error = SubsetError;
 
     fn is_done(&self) -> bool {
         self.subset.is_done()
@@ -91,8 +91,8 @@ impl Algorithm for SubsetCell {
             .collect()
     }
 
-    fn observe(&mut self, g: &[f64]) -> Result<(), String> {
-        self.subset.observe(g).map_err(|e| e.to_string())
+    fn observe(&mut self, g: &[f64]) -> Result<(), SubsetError> {
+        self.subset.observe(g)
     }
 
     fn result(&self, _: &Plan, _: Place) -> SubsetEstimate {
@@ -131,11 +131,11 @@ pub fn cell_seed(master: u64, cell: u64) -> u64 {
 }
 
 /// The cells' algorithms, fresh.
-fn cells(plan: &Plan) -> Result<Vec<Cell<SubsetCell>>, RareEventError> {
+fn cells(plan: &Plan) -> Result<Vec<Cell<SubsetCell>>, SearchError> {
     let re = plan
         .layout
         .rare_event()
-        .ok_or(RareEventError::NoSection(KIND.section))?;
+        .ok_or(SearchError::NoSection(KIND.section))?;
     let nc = plan.controllers.len() as u64;
     Place::all(plan)
         .into_iter()
@@ -144,7 +144,7 @@ fn cells(plan: &Plan) -> Result<Vec<Cell<SubsetCell>>, RareEventError> {
             let seed = cell_seed(plan.seed, place.index(plan));
             let dims = cell_dims(plan, re, nc, place);
             let subset =
-                Subset::new(re.settings.clone(), dims, seed).map_err(|e| RareEventError::Cell {
+                Subset::new(re.settings.clone(), dims, seed).map_err(|e| SearchError::Cell {
                     cell: place.name(plan),
                     message: format!("{e} (give it random axes or noise)"),
                 })?;
@@ -213,15 +213,12 @@ fn spec_of(plan: &Plan, place: Place, cell_seed: u64, axes: usize, p: &Point) ->
 
 /// The search in `dir` (if any) verified against its parts ([`search::verify`]): the stray
 /// files in its `runs/`, or the first problem.
-pub fn verify(
-    dir: &Path,
-    registry: &crate::Registry,
-) -> Result<Option<Vec<String>>, RareEventError> {
+pub fn verify(dir: &Path, registry: &crate::Registry) -> Result<Option<Vec<String>>, SearchError> {
     search::verify_dir::<_, RareEventMethod>(dir, &KIND, registry, cells)
 }
 
 /// Read `_rare_event.json`, if `dir` has one.
-pub fn read_state(dir: &Path) -> Result<Option<RareEventState>, RareEventError> {
+pub fn read_state(dir: &Path) -> Result<Option<RareEventState>, SearchError> {
     search::read_state(dir, &KIND)
 }
 
@@ -232,11 +229,11 @@ pub fn run_rare_event(
     opts: &RareEventOptions,
     obs: &dyn RareEventObserver,
     interrupt: &AtomicBool,
-) -> Result<RareEventReport, RareEventError> {
+) -> Result<RareEventReport, SearchError> {
     let re = plan
         .layout
         .rare_event()
-        .ok_or(RareEventError::NoSection(KIND.section))?;
+        .ok_or(SearchError::NoSection(KIND.section))?;
     let method = RareEventMethod {
         settings: re.settings.clone(),
         noise: re.noise,
@@ -254,7 +251,7 @@ pub fn point_normals(
     plan: &Plan,
     dir: &Path,
     wanted: u64,
-) -> Result<Option<PointRun>, RareEventError> {
+) -> Result<Option<PointRun>, SearchError> {
     let Some(state) = read_state(dir)? else {
         return Ok(None);
     };
@@ -264,6 +261,6 @@ pub fn point_normals(
 
 /// Verify every part of the rare-event run in `dir` against its recorded SHA-256. `None` if
 /// `dir` holds no rare-event run.
-pub fn check(dir: &Path) -> Result<Option<RareEventCheck>, RareEventError> {
+pub fn check(dir: &Path) -> Result<Option<RareEventCheck>, SearchError> {
     search::check(dir, &KIND)
 }

@@ -31,7 +31,7 @@ pub enum ReplayError {
     #[error(transparent)]
     Dataset(#[from] dataset::DatasetError),
     #[error(transparent)]
-    RareEvent(#[from] super::rare_event::RareEventError),
+    Search(#[from] super::search::SearchError),
 }
 
 /// One column of a replayed row.

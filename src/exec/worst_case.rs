@@ -19,9 +19,8 @@ use std::path::Path;
 use std::sync::atomic::AtomicBool;
 
 pub use super::search::{
-    SearchCheck as WorstCaseCheck, SearchError as WorstCaseError,
-    SearchObserver as WorstCaseObserver, SearchOptions as WorstCaseOptions,
-    SearchReport as WorstCaseReport,
+    SearchCheck as WorstCaseCheck, SearchError, SearchObserver as WorstCaseObserver,
+    SearchOptions as WorstCaseOptions, SearchReport as WorstCaseReport,
 };
 
 /// The state file in a worst-case directory.
@@ -108,6 +107,7 @@ impl BoxSearch {
 
 impl Algorithm for BoxSearch {
     type Result = WorstCaseOutcome;
+    type Error = crate::rare::WorstCaseError;
 
     fn is_done(&self) -> bool {
         self.search.is_done()
@@ -129,8 +129,8 @@ impl Algorithm for BoxSearch {
             .collect()
     }
 
-    fn observe(&mut self, g: &[f64]) -> Result<(), String> {
-        self.search.observe(g).map_err(|e| e.to_string())
+    fn observe(&mut self, g: &[f64]) -> Result<(), crate::rare::WorstCaseError> {
+        self.search.observe(g)
     }
 
     fn result(&self, plan: &Plan, place: Place) -> WorstCaseOutcome {
@@ -175,14 +175,14 @@ pub fn cell_seed(master: u64, cell: u64) -> u64 {
     search::cell_seed(master, KIND.purpose, cell)
 }
 
-fn section(plan: &Plan) -> Result<&crate::experiment::worst_case::WorstCase, WorstCaseError> {
+fn section(plan: &Plan) -> Result<&crate::experiment::worst_case::WorstCase, SearchError> {
     plan.layout
         .worst_case()
-        .ok_or(WorstCaseError::NoSection(KIND.section))
+        .ok_or(SearchError::NoSection(KIND.section))
 }
 
 /// The cells' searches, fresh.
-fn cells(plan: &Plan) -> Result<Vec<Cell<BoxSearch>>, WorstCaseError> {
+fn cells(plan: &Plan) -> Result<Vec<Cell<BoxSearch>>, SearchError> {
     let wc = section(plan)?;
     Place::all(plan)
         .into_iter()
@@ -190,7 +190,7 @@ fn cells(plan: &Plan) -> Result<Vec<Cell<BoxSearch>>, WorstCaseError> {
             let seed = cell_seed(plan.seed, place.index(plan));
             let search =
                 WorstCase::new(wc.settings.clone(), plan.random.len(), seed).map_err(|e| {
-                    WorstCaseError::Cell {
+                    SearchError::Cell {
                         cell: place.name(plan),
                         message: e.to_string(),
                     }
@@ -208,15 +208,12 @@ fn cells(plan: &Plan) -> Result<Vec<Cell<BoxSearch>>, WorstCaseError> {
 
 /// The search in `dir` (if any) verified against its parts ([`search::verify`]): the stray
 /// files in its `runs/`, or the first problem.
-pub fn verify(
-    dir: &Path,
-    registry: &crate::Registry,
-) -> Result<Option<Vec<String>>, WorstCaseError> {
+pub fn verify(dir: &Path, registry: &crate::Registry) -> Result<Option<Vec<String>>, SearchError> {
     search::verify_dir::<_, WorstCaseMethod>(dir, &KIND, registry, cells)
 }
 
 /// Read `_worst_case.json`, if `dir` has one.
-pub fn read_state(dir: &Path) -> Result<Option<WorstCaseState>, WorstCaseError> {
+pub fn read_state(dir: &Path) -> Result<Option<WorstCaseState>, SearchError> {
     search::read_state(dir, &KIND)
 }
 
@@ -227,7 +224,7 @@ pub fn run_worst_case(
     opts: &WorstCaseOptions,
     obs: &dyn WorstCaseObserver,
     interrupt: &AtomicBool,
-) -> Result<WorstCaseReport, WorstCaseError> {
+) -> Result<WorstCaseReport, SearchError> {
     let wc = section(plan)?;
     let method = WorstCaseMethod {
         settings: wc.settings.clone(),
@@ -246,7 +243,7 @@ pub fn run_worst_case(
 
 /// The spec of run `wanted` of the worst-case search in `dir`, rebuilt by replaying the
 /// searches on the rows on disk up to it. `None` if no part holds that run.
-pub fn find_run(plan: &Plan, dir: &Path, wanted: u64) -> Result<Option<RunSpec>, WorstCaseError> {
+pub fn find_run(plan: &Plan, dir: &Path, wanted: u64) -> Result<Option<RunSpec>, SearchError> {
     let Some(state) = read_state(dir)? else {
         return Ok(None);
     };
@@ -256,6 +253,6 @@ pub fn find_run(plan: &Plan, dir: &Path, wanted: u64) -> Result<Option<RunSpec>,
 
 /// Verify every part of the worst-case search in `dir` against its recorded SHA-256. `None`
 /// if `dir` holds none.
-pub fn check(dir: &Path) -> Result<Option<WorstCaseCheck>, WorstCaseError> {
+pub fn check(dir: &Path) -> Result<Option<WorstCaseCheck>, SearchError> {
     search::check(dir, &KIND)
 }

@@ -54,17 +54,14 @@ pub struct RareEvent {
     pub repetitions: u64,
 }
 
-/// Why a `[rare_event]` table is refused: the key and the message.
-pub type RareEventError = (String, String);
-
 impl RareEvent {
     /// Validate the table (the error names the key under `rare_event.`).
-    pub fn new(raw: &RareEventFile) -> Result<RareEvent, RareEventError> {
+    pub fn new(raw: &RareEventFile) -> Result<RareEvent, crate::ParamError> {
         match raw.method.as_deref() {
             None | Some("subset") => {}
             Some(m) => {
-                return Err((
-                    "rare_event.method".into(),
+                return Err(crate::ParamError::new(
+                    "rare_event.method",
                     format!("\"{m}\" is not a method; use \"subset\" (subset simulation)"),
                 ))
             }
@@ -77,13 +74,11 @@ impl RareEvent {
             correlation: raw.correlation.unwrap_or(d.correlation),
             target_acceptance: raw.target_acceptance.unwrap_or(d.target_acceptance),
         };
-        settings
-            .validate()
-            .map_err(|e| (format!("rare_event.{}", e.param), e.message))?;
+        settings.validate().map_err(|e| e.prefixed("rare_event"))?;
         let repetitions = raw.repetitions.unwrap_or(1);
         if !(1..=MAX_REPETITIONS).contains(&repetitions) {
-            return Err((
-                "rare_event.repetitions".into(),
+            return Err(crate::ParamError::new(
+                "rare_event.repetitions",
                 format!("{repetitions} is outside 1..={MAX_REPETITIONS}; 20 independent estimates measure a spread to about ±16 %"),
             ));
         }

@@ -49,19 +49,16 @@ pub struct Saltelli {
     sobol: Option<Arc<Sobol>>,
 }
 
-/// Why a `[sensitivity]` table is refused: the key and the message.
-pub type SaltelliError = (&'static str, String);
-
 impl Saltelli {
     /// The design for `axes` (random axis column names) under `master_seed`.
     pub fn new(
         raw: &SensitivityFile,
         axes: Vec<String>,
         master_seed: u64,
-    ) -> Result<Saltelli, SaltelliError> {
+    ) -> Result<Saltelli, crate::ParamError> {
         let n = raw.base_samples;
         if !(2..=1 << 20).contains(&n) || !n.is_power_of_two() {
-            return Err((
+            return Err(crate::ParamError::new(
                 "sensitivity.base_samples",
                 format!("needs a power of two from 2 to 2^20 (Sobol' points are balanced in blocks of 2^m), got {n}"),
             ));
@@ -73,9 +70,9 @@ impl Saltelli {
             factors.push(NOISE_FACTOR.to_string());
         }
         if factors.is_empty() {
-            return Err((
+            return Err(crate::ParamError::new(
                 "sensitivity",
-                "has no factor: give the experiment random axes (e.g. mass_error = { uniform = [-0.2, 0.2] }) or keep noise = true".into(),
+                "has no factor: give the experiment random axes (e.g. mass_error = { uniform = [-0.2, 0.2] }) or keep noise = true",
             ));
         }
         let sobol = if d == 0 {
@@ -83,7 +80,7 @@ impl Saltelli {
         } else {
             let key = crate::seeds::splitmix64(master_seed ^ 0x7361_6c74_656c_6c69); // "saltelli"
             Some(Arc::new(Sobol::new(2 * d, Some(key)).map_err(|e| {
-                (
+                crate::ParamError::new(
                     "axes",
                     format!("{e} ([sensitivity] takes two dimensions per random axis)"),
                 )
@@ -144,7 +141,7 @@ impl Saltelli {
 mod tests {
     use super::*;
 
-    fn design(n: u64, axes: &[&str], noise: bool) -> Result<Saltelli, SaltelliError> {
+    fn design(n: u64, axes: &[&str], noise: bool) -> Result<Saltelli, crate::ParamError> {
         Saltelli::new(
             &SensitivityFile {
                 base_samples: n,
@@ -183,10 +180,10 @@ mod tests {
     #[test]
     fn bad_tables_name_the_key() {
         assert_eq!(
-            design(100, &["a"], true).unwrap_err().0,
+            design(100, &["a"], true).unwrap_err().param,
             "sensitivity.base_samples"
         );
-        assert_eq!(design(8, &[], false).unwrap_err().0, "sensitivity");
+        assert_eq!(design(8, &[], false).unwrap_err().param, "sensitivity");
         assert!(design(8, &[], true).is_ok());
     }
 }

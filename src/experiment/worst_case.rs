@@ -41,18 +41,15 @@ pub struct WorstCase {
     pub noise_seed: u64,
 }
 
-/// Why a `[worst_case]` table is refused: the key and the message.
-pub type WorstCaseError = (String, String);
-
 impl WorstCase {
     /// Validate the table (the error names the key under `worst_case.`).
-    pub fn new(raw: &WorstCaseFile, master_seed: u64) -> Result<WorstCase, WorstCaseError> {
+    pub fn new(raw: &WorstCaseFile, master_seed: u64) -> Result<WorstCase, crate::ParamError> {
         let method = match raw.method.as_deref() {
             None | Some("cmaes") => SearchMethod::Cmaes,
             Some("random") => SearchMethod::Random,
             Some(m) => {
-                return Err((
-                    "worst_case.method".into(),
+                return Err(crate::ParamError::new(
+                    "worst_case.method",
                     format!("\"{m}\" is not a method; use \"cmaes\" or \"random\""),
                 ))
             }
@@ -67,9 +64,7 @@ impl WorstCase {
             initial_samples: raw.initial_samples.unwrap_or(d.initial_samples),
             tol_g: raw.tol_g.unwrap_or(d.tol_g),
         };
-        settings
-            .validate()
-            .map_err(|e| (format!("worst_case.{}", e.param), e.message))?;
+        settings.validate().map_err(|e| e.prefixed("worst_case"))?;
         Ok(WorstCase {
             settings,
             noise_seed: raw.noise_seed.unwrap_or(master_seed),

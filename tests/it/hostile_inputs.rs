@@ -89,7 +89,7 @@ fn every_hostile_input_is_a_clear_usage_error() {
     let nd = |n: &str| s(&d.join(n));
 
     let mut cases = vec![
-        // Experiment names are one safe path component (item 12).
+        // Experiment names are one safe path component.
         plan_file(d, "name traversal", "name = '../../etc/evil'\n", &["key `name`", "out/<name>"]),
         plan_file(d, "name absolute", "name = '/tmp/evil'\n", &["key `name`"]),
         plan_file(d, "name with space", "name = 'my sweep'\n", &["key `name`"]),
@@ -106,30 +106,30 @@ fn every_hostile_input_is_a_clear_usage_error() {
         plan_file(d, "minus zero twice", "name = 'x'\n[axes]\nmass_error = [0.0, -0.0]\n", &["axes.mass_error", "listed twice"]),
         plan_file(d, "collapsed linspace", "name = 'x'\n[axes]\nnoise_scale = { linspace = [1.0, 1.0, 3] }\n", &["axes.noise_scale", "comes out of linspace twice"]),
         plan_file(d, "collapsed logspace", "name = 'x'\n[axes]\nnoise_scale = { logspace = [1.0, 1.0000000000001, 3] }\n", &["axes.noise_scale", "comes out of logspace twice"]),
-        // Grids stay bounded (item 7).
+        // Grids stay bounded.
         plan_file(d, "linspace 1e12", "name = 'x'\n[axes]\nnoise_scale = { linspace = [0.0, 1.0, 1000000000000] }\n", &["axes.noise_scale", "at most 1000000"]),
         plan_file(d, "logspace 1e9", "name = 'x'\n[axes]\nd0_m = { logspace = [0.1, 0.3, 1000000000] }\n", &["axes.d0_m", "at most"]),
         plan_file(d, "replicates beyond 2^53", "name = 'x'\nreplicates = 9007199254740993\n", &["replicates", "2^53"]),
-        // Delay and hold above the horizon (item 6); plan rejects what run rejects.
+        // Delay and hold above the horizon; plan rejects what run rejects.
         plan_file(d, "loop delay 1e9", "name = 'x'\n[loop]\ndelay_s = 1e9\n", &["loop.delay_s", "longer than the horizon"]),
         plan_file(d, "axis delay 1e9", "name = 'x'\n[axes]\ndelay_s = { values = [0.0, 1e9] }\n", &["axes.delay_s", "longer than the horizon"]),
         plan_file(d, "loop hold 1e9", "name = 'x'\n[loop]\nhold_s = 1e9\n", &["loop.hold_s", "longer than the horizon"]),
-        // Step counts are bounded (item 10).
+        // Step counts are bounded.
         plan_file(d, "step 1e-300", "name = 'x'\nstep_s = 1e-300\n", &["step_s", "steps per run", "1e9"]),
         plan_file(d, "horizon 1e300", "name = 'x'\nhorizon_s = 1e300\n", &["step_s", "shorter horizon"]),
-        // Axes that write the same parameter, or cannot change a run (item 4).
+        // Axes that write the same parameter, or cannot change a run.
         plan_file(d, "mass twice", "name = 'x'\n[axes]\nmass_error = { values = [0.1] }\nmass_error_kg = { values = [5.0] }\n", &["axes.mass_error_kg", "plant.mass_kg", "axes.mass_error"]),
         plan_file(d, "rolling twice", "name = 'x'\n[axes]\nrolling_friction = { values = [0.05] }\nplant_rolling_friction = { values = [0.1] }\n", &["axes.rolling_friction", "plant.rolling_friction"]),
         plan_file(d, "lateral twice", "name = 'x'\n[axes]\nlateral_friction = { values = [0.5] }\nnominal_lateral_friction = { uniform = [0.4, 0.6] }\n", &["nominal.lateral_friction"]),
         plan_file(d, "plant d0 on full", "name = 'x'\n[axes]\nplant_d0_m = { values = [0.1, 0.2] }\n", &["axes.plant_d0_m", "no effect"]),
         plan_file(d, "torque on reduced", "name = 'x'\nplant_model = 'reduced'\n[axes]\ntorque_limit_nm = { values = [100.0, 150.0] }\n", &["axes.torque_limit_nm", "no effect"]),
-        // Messages say what TOML shape was wanted (item 16).
+        // Messages say what TOML shape was wanted.
         plan_file(d, "loop is a number", "name = 'x'\nloop = 5\n", &["expected a table", "[loop]"]),
         plan_file(d, "axis is a number", "name = 'x'\n[axes]\ndelay_s = 5\n", &["axis table"]),
         plan_file(d, "t_skip beyond horizon", "name = 'x'\nhorizon_s = 2.0\n", &["metrics.t_skip_s"]),
         plan_file(d, "unknown controller", "name = 'x'\ncontrollers = ['pid']\n", &["controllers", "lyapunov"]),
         plan_file(d, "hold below one step", "name = 'x'\n[loop]\nhold_s = 0.001\n", &["loop.hold_s", "use e.g. 0.005 s"]),
-        // Flags (items 6, 9, 10, 16, 17).
+        // Flags.
         case("simulate delay 1e9", &["simulate", "--delay", "1e9"], &["--delay", "longer than the horizon"]),
         case("simulate hold 1e9", &["simulate", "--hold", "1e9"], &["--hold"]),
         case("simulate step 1e-300", &["simulate", "--step", "1e-300"], &["--step", "steps per run"]),
@@ -147,7 +147,7 @@ fn every_hostile_input_is_a_clear_usage_error() {
         case("run shard 0/2", &["run", &ok, "--shard", "0/2", "--out", &nd("s0")], &["--shard"]),
         case("run shard 3/2", &["run", &ok, "--shard", "3/2", "--out", &nd("s3")], &["--shard"]),
         case("run traces out of range", &["run", &ok, "--traces", "999999", "--out", &nd("tr")], &["--traces", "out of range"]),
-        // summarize: only grid axes with two or more values have a boundary (item 15).
+        // summarize: only grid axes with two or more values have a boundary.
         case("boundary on controller", &["summarize", &s(&sweep), "--boundary", "controller"], &["--boundary", "delay_s"]),
         case("boundary on failed", &["summarize", &s(&sweep), "--boundary", "failed"], &["--boundary", "use one of: delay_s"]),
         case("boundary on seed", &["summarize", &s(&sweep), "--boundary", "seed"], &["--boundary"]),
@@ -155,7 +155,7 @@ fn every_hostile_input_is_a_clear_usage_error() {
         case("boundary on a random axis", &["summarize", &s(&sweep), "--boundary", "mass_error"], &["--boundary", "use one of: delay_s"]),
         case("boundary on a constant", &["summarize", &s(&sweep), "--boundary", "hold_s"], &["--boundary", "two or more values"]),
         case("threshold 2", &["summarize", &s(&sweep), "--threshold", "2"], &["--threshold"]),
-        // Output directories that do not fit the command (items 1, 3, 5, 13).
+        // Output directories that do not fit the command.
         case("another shard count", &["run", &tiny, "--quiet", "--resume", "--shard", "1/2", "--out", &s(&sweep)], &["--shard K/1", "one shard count"]),
         case("lookalike part, no manifest", &["run", &ok, "--quiet", "--out", &s(&lookalike)], &["no manifest accounts for", "part-s0001of0001-c000000.parquet"]),
         case("manifest edited", &["run", &tiny, "--quiet", "--resume", "--out", &s(&edited)], &["`shard_runs`", "is 4", "8"]),

@@ -1,4 +1,4 @@
-//! Traces as trustworthy as parts (issue 37, item 7): each trace's SHA-256 is in its shard's
+//! Traces as trustworthy as parts : each trace's SHA-256 is in its shard's
 //! trace ledger, `check` verifies every trace and names the bad, the missing and the stray,
 //! `summarize --plots` draws only traces that verify, and `--resume` rewrites a damaged or
 //! deleted trace bit for bit, and writes traces newly asked for with `--traces`.

@@ -98,6 +98,13 @@ pub enum SearchError {
     Edited { path: PathBuf, message: String },
     #[error("cell {cell}: {message}")]
     Cell { cell: String, message: String },
+    /// A cell's algorithm refused the batch's `g` (its own typed error is the source).
+    #[error("cell {cell}: {source}")]
+    Observe {
+        cell: String,
+        #[source]
+        source: Box<dyn std::error::Error + Send + Sync>,
+    },
     #[error(transparent)]
     Runner(#[from] RunnerError),
 }
@@ -114,9 +121,10 @@ impl SearchError {
             | SearchError::OtherShard { .. }
             | SearchError::NotInSet { .. }
             | SearchError::SetShards { .. } => true,
-            SearchError::Corrupt { .. } | SearchError::Edited { .. } | SearchError::Cell { .. } => {
-                false
-            }
+            SearchError::Corrupt { .. }
+            | SearchError::Edited { .. }
+            | SearchError::Cell { .. }
+            | SearchError::Observe { .. } => false,
             SearchError::Runner(e) => e.is_usage(),
         }
     }
@@ -208,13 +216,15 @@ pub struct Job {
 /// One cell's algorithm, as the executor drives it.
 pub trait Algorithm {
     type Result;
+    /// What [`Algorithm::observe`] refuses (the algorithm's own error, kept as the source).
+    type Error: std::error::Error + Send + Sync + 'static;
     fn is_done(&self) -> bool;
     /// The indices (in the cell) of the batch in flight, asking for the next if none is.
     fn batch_indices(&mut self) -> Vec<u64>;
     /// The runs of the batch in flight.
     fn batch_jobs(&mut self, plan: &Plan, place: Place) -> Vec<Job>;
     /// The batch's `g`, in its order.
-    fn observe(&mut self, g: &[f64]) -> Result<(), String>;
+    fn observe(&mut self, g: &[f64]) -> Result<(), Self::Error>;
     /// The result (final once done).
     fn result(&self, plan: &Plan, place: Place) -> Self::Result;
     /// Inputs per point, and the seed it draws from.
@@ -518,9 +528,9 @@ fn feed<A: Algorithm>(
         cells[i]
             .algo
             .observe(&gi)
-            .map_err(|message| SearchError::Cell {
+            .map_err(|e| SearchError::Observe {
                 cell: place.name(plan),
-                message,
+                source: Box::new(e),
             })?;
     }
     Ok(())

@@ -134,7 +134,7 @@ fn resolve_rare_event(
         "[rare_event] decides the runs per cell itself (samples_per_level per level)",
         "[rare_event] moves its random inputs in standard normal space itself",
     )?;
-    RareEvent::new(r).map_err(|(key, message)| invalid(file, &key, message))
+    RareEvent::new(r).map_err(|e| invalid(file, &e.param, e.message))
 }
 
 /// `[worst_case]`: a search per cell over the box the random axes span, which sets the run-id
@@ -166,7 +166,7 @@ fn resolve_worst_case(
             ));
         }
     }
-    WorstCase::new(w, raw.seed).map_err(|(key, message)| invalid(file, &key, message))
+    WorstCase::new(w, raw.seed).map_err(|e| invalid(file, &e.param, e.message))
 }
 
 /// `[sensitivity]`: a Saltelli design over the random axes (and the noise), which fixes the
@@ -184,7 +184,7 @@ fn resolve_sensitivity(
         "[sensitivity] samples its own Saltelli design on a scrambled Sobol' sequence",
     )?;
     let axes = random.iter().map(|r| r.axis.key().to_string()).collect();
-    Saltelli::new(s, axes, raw.seed).map_err(|(key, message)| invalid(file, key, message))
+    Saltelli::new(s, axes, raw.seed).map_err(|e| invalid(file, &e.param, e.message))
 }
 
 /// Validate `[adaptive]` and, for a boundary search, put the refined axis on its lattice.
@@ -196,7 +196,7 @@ fn resolve_adaptive(
     file: &str,
 ) -> Result<crate::adaptive::Design, ExperimentError> {
     use crate::adaptive::{AdaptiveSettings, Design, RefinedAxis};
-    let settings = AdaptiveSettings::resolve(a).map_err(|(k, m)| invalid(file, k, m))?;
+    let settings = AdaptiveSettings::resolve(a).map_err(|e| invalid(file, &e.param, e.message))?;
     if raw.replicates.is_some() {
         return Err(invalid(
             file,
