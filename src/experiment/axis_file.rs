@@ -2,8 +2,9 @@
 //! axis (its distribution), with errors naming `axes.<name>`.
 
 use super::axes::{AxisName, AxisValue, Distribution};
+use super::error::ExperimentError;
 use super::file::{AxisFile, NumOrStr};
-use super::plan::{ExperimentError, MAX_GRID_VALUES};
+use super::limits::MAX_GRID_VALUES;
 use super::resolve::invalid;
 use crate::text::{tidy, Num};
 

@@ -3,10 +3,12 @@
 
 pub mod axes;
 mod axis_file;
+mod error;
 pub mod file;
 pub mod gain_axes;
 pub mod identity;
 mod layout;
+pub mod limits;
 pub mod plan;
 pub mod rare_event;
 mod resolve;
@@ -14,10 +16,11 @@ pub mod saltelli;
 pub mod worst_case;
 
 pub use axes::{AxisName, AxisValue, Distribution};
+pub use error::ExperimentError;
 pub use file::ExperimentFile;
 pub use gain_axes::GainAxis;
 pub use layout::Layout;
-pub use plan::{ExperimentError, Plan, RunSpec};
+pub use plan::{Plan, RunSpec};
 
 /// The built-in default experiment (`skidlab run` with no file): small enough for a quick start.
 pub const DEFAULT_EXPERIMENT: &str = include_str!("../../experiments/default.toml");

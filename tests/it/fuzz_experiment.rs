@@ -16,7 +16,7 @@
 use proptest::prelude::*;
 use proptest::strategy::ValueTree;
 use proptest::test_runner::{Config, TestRng, TestRunner};
-use skidlab::experiment::plan::MAX_GRID_VALUES;
+use skidlab::experiment::limits::MAX_GRID_VALUES;
 use skidlab::experiment::Plan;
 use skidlab::sim::config::MAX_STEPS_PER_RUN;
 use std::path::Path;

@@ -4,9 +4,10 @@
 use super::invalid;
 use crate::experiment::axes::AxisName;
 use crate::experiment::axis_file::{resolve_axis, AxisKind};
+use crate::experiment::error::ExperimentError;
 use crate::experiment::file::ExperimentFile;
 use crate::experiment::gain_axes;
-use crate::experiment::plan::{ExperimentError, GridAxis, Plan, RandomAxis};
+use crate::experiment::plan::{GridAxis, Plan, RandomAxis};
 use crate::registry::Registry;
 use crate::sim::ControllerSpec;
 use crate::sim::PlantModel;

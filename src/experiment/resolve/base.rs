@@ -2,8 +2,8 @@
 //! state, `[loop]` and `[metrics]`.
 
 use super::invalid;
+use crate::experiment::error::ExperimentError;
 use crate::experiment::file::{ExperimentFile, NumOrStr, RobotOverrides};
-use crate::experiment::plan::ExperimentError;
 use crate::integrate::Integrator;
 use crate::model::{FrictionLaw, RobotParams};
 use crate::reference::ReferenceSpec;

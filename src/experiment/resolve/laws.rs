@@ -2,8 +2,9 @@
 //! experiment file.
 
 use super::invalid;
+use crate::experiment::error::ExperimentError;
 use crate::experiment::file::ExperimentFile;
-use crate::experiment::plan::{check_name, ExperimentError};
+use crate::experiment::limits::check_name;
 use crate::reference::ReferenceSpec;
 use crate::registry::Registry;
 use crate::sim::ControllerSpec;

@@ -4,8 +4,9 @@
 
 use super::invalid;
 use crate::experiment::axes::{AxisName, AxisValue, Distribution};
+use crate::experiment::error::ExperimentError;
 use crate::experiment::file::ExperimentFile;
-use crate::experiment::plan::{ExperimentError, GridAxis, RandomAxis};
+use crate::experiment::plan::{GridAxis, RandomAxis};
 use crate::experiment::rare_event::RareEvent;
 use crate::experiment::saltelli::Saltelli;
 use crate::experiment::worst_case::WorstCase;

@@ -9,8 +9,10 @@ mod base;
 mod laws;
 mod layouts;
 
+use crate::experiment::error::ExperimentError;
 use crate::experiment::file::ExperimentFile;
-use crate::experiment::plan::{check_name, ExperimentError, Plan};
+use crate::experiment::limits::check_name;
+use crate::experiment::plan::Plan;
 use crate::experiment::Layout;
 use crate::registry::Registry;
 use axes::{check_axis_values, check_size, resolve_axes};
