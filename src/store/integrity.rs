@@ -18,7 +18,7 @@
 //! CRCs, so the file hash is the only checksum.
 
 use super::identity::{PartIdentity, KEY_PREFIX};
-use super::ledger::{sha256_file, LedgerEntry};
+use super::ledger::LedgerEntry;
 use super::manifest::Manifest;
 use parquet::file::metadata::KeyValue;
 use std::collections::BTreeMap;
@@ -177,19 +177,21 @@ pub fn chunk_runs_of_parts(m: &Manifest, parts: &[(u64, PathBuf)]) -> Option<u64
 
 /// The part's bytes against its ledger entry.
 fn check_sha(path: &Path, entry: &LedgerEntry) -> Result<(), PartProblem> {
-    let (sha, bytes) = sha256_file(path).map_err(|e| PartProblem::Unreadable {
-        what: "read",
-        detail: e.to_string(),
+    let m = super::ledger::recorded_mismatch(path, &entry.sha256, entry.bytes).map_err(|e| {
+        PartProblem::Unreadable {
+            what: "read",
+            detail: e.to_string(),
+        }
     })?;
-    if sha != entry.sha256 || bytes != entry.bytes {
-        return Err(PartProblem::ContentMismatch {
-            bytes,
-            sha_prefix: sha[..12].to_string(),
-            ledger_bytes: entry.bytes,
-            ledger_sha_prefix: entry.sha256[..entry.sha256.len().min(12)].to_string(),
-        });
+    match m {
+        None => Ok(()),
+        Some(m) => Err(PartProblem::ContentMismatch {
+            bytes: m.bytes,
+            sha_prefix: m.sha_prefix,
+            ledger_bytes: m.ledger_bytes,
+            ledger_sha_prefix: m.ledger_sha_prefix,
+        }),
     }
-    Ok(())
 }
 
 /// The value of `skidlab.<key>` in a Parquet file's footer; `None` if the file is no

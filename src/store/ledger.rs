@@ -147,6 +147,31 @@ pub(super) fn hex(bytes: &[u8]) -> String {
     bytes.iter().map(|b| format!("{b:02x}")).collect()
 }
 
+/// A file whose bytes are not what its ledger line recorded (the hashes' first 12 digits).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct HashMismatch {
+    pub bytes: u64,
+    pub sha_prefix: String,
+    pub ledger_bytes: u64,
+    pub ledger_sha_prefix: String,
+}
+
+/// Hash `path` and compare it with the `sha256` and length `bytes` a ledger recorded: `None`
+/// when they match.
+pub fn recorded_mismatch(
+    path: &Path,
+    sha256: &str,
+    bytes: u64,
+) -> std::io::Result<Option<HashMismatch>> {
+    let (sha, n) = sha256_file(path)?;
+    Ok((sha != sha256 || n != bytes).then(|| HashMismatch {
+        bytes: n,
+        sha_prefix: sha[..12].to_string(),
+        ledger_bytes: bytes,
+        ledger_sha_prefix: sha256[..sha256.len().min(12)].to_string(),
+    }))
+}
+
 /// SHA-256 (hex) of `bytes`.
 pub fn sha256_bytes(bytes: &[u8]) -> String {
     hex(&Sha256::digest(bytes))

@@ -115,17 +115,17 @@ pub fn verify_trace(
             ledger: ledger_file.to_string(),
         });
     };
-    let (sha, bytes) =
-        super::ledger::sha256_file(path).map_err(|e| TraceProblem::Unreadable(e.to_string()))?;
-    if sha != entry.sha256 || bytes != entry.bytes {
-        return Err(TraceProblem::ContentMismatch {
-            bytes,
-            sha_prefix: sha[..12].to_string(),
-            ledger_bytes: entry.bytes,
-            ledger_sha_prefix: entry.sha256[..entry.sha256.len().min(12)].to_string(),
-        });
+    let m = super::ledger::recorded_mismatch(path, &entry.sha256, entry.bytes)
+        .map_err(|e| TraceProblem::Unreadable(e.to_string()))?;
+    match m {
+        None => Ok(()),
+        Some(m) => Err(TraceProblem::ContentMismatch {
+            bytes: m.bytes,
+            sha_prefix: m.sha_prefix,
+            ledger_bytes: m.ledger_bytes,
+            ledger_sha_prefix: m.ledger_sha_prefix,
+        }),
     }
-    Ok(())
 }
 
 /// A listed trace: its shard's manifest, ledger entry and ledger file.

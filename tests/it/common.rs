@@ -35,6 +35,17 @@ pub fn rows(dir: &Path) -> Vec<Vec<Cell>> {
     rows
 }
 
+/// `o`, after asserting that it exited 0 (its exit code and output otherwise).
+pub fn ok(o: Output) -> Output {
+    assert!(
+        o.status.success(),
+        "exit {:?}: {}",
+        o.status.code(),
+        text(&o)
+    );
+    o
+}
+
 /// Standard output and error of a finished command, together.
 pub fn text(o: &Output) -> String {
     format!(

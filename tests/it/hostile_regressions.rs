@@ -1,7 +1,7 @@
 //! Cases of the last hostile pass (`tests/hostile/verdicts.md`) that no other file tests: each
 //! fails on the build the pass was made on.
 
-use crate::common::{skidlab, text};
+use crate::common::{ok, skidlab, text};
 use std::path::{Path, PathBuf};
 use std::process::Output;
 
@@ -13,16 +13,6 @@ fn file(dir: &Path, name: &str, body: &str) -> PathBuf {
     let p = dir.join(name);
     std::fs::write(&p, body).unwrap();
     p
-}
-
-fn ok(o: Output) -> Output {
-    assert!(
-        o.status.success(),
-        "exit {:?}: {}",
-        o.status.code(),
-        text(&o)
-    );
-    o
 }
 
 fn sk(args: &[&str]) -> Output {

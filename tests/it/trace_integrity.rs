@@ -3,7 +3,7 @@
 //! `summarize --plots` draws only traces that verify, and `--resume` rewrites a damaged or
 //! deleted trace bit for bit, and writes traces newly asked for with `--traces`.
 
-use crate::common::{skidlab, text};
+use crate::common::{ok, skidlab, text};
 use std::path::{Path, PathBuf};
 use std::process::Output;
 
@@ -36,16 +36,6 @@ fn run(file: &Path, out: &Path, extra: &[&str]) -> Output {
         .args(extra)
         .output()
         .unwrap()
-}
-
-fn ok(o: Output) -> Output {
-    assert!(
-        o.status.success(),
-        "exit {:?}: {}",
-        o.status.code(),
-        text(&o)
-    );
-    o
 }
 
 fn check(dir: &Path) -> Output {
