@@ -559,6 +559,7 @@ fn summarize(
             pool,
             heatmap: None,
             rms_vs: None,
+            hue: None,
             confidence,
         };
         let resolved = skidlab::ops::view::resolve(&view, &set, &reg).map_err(op_err)?;

@@ -3,52 +3,58 @@
 //! controllers side by side (terminal and Markdown).
 
 use super::group::{Boundary, GroupRow, Key, Summary};
+use super::records::{f64_cell, Kind};
 use super::render::{Align, Table};
+use crate::store::dataset::Cell;
 
-/// Names of the statistics columns, in order; error statistics end in their unit (`_m`), as
-/// the rows' `rms_error_m` and `max_error_m` do.
-pub const STAT_COLUMNS: [&str; 17] = [
-    "runs",
-    "failures",
-    "failure_rate",
-    "failure_rate_lo",
-    "failure_rate_hi",
-    "rms_mean_m",
-    "rms_mean_lo_m",
-    "rms_mean_hi_m",
-    "rms_median_m",
-    "rms_p25_m",
-    "rms_p75_m",
-    "rms_p95_m",
-    "max_error_max_m",
-    "peak_torque_mean_nm",
-    "mean_abs_torque_mean_nm",
-    "saturated_fraction_mean",
-    "successes",
+/// The statistics columns, in order, with their kinds; error statistics end in their unit
+/// (`_m`), as the rows' `rms_error_m` and `max_error_m` do. CSV, Parquet and the report's
+/// table of every statistic all take their columns from here, and their cells from
+/// [`stat_cells`].
+pub const STAT_COLUMNS: [(&str, Kind); 18] = [
+    ("runs", Kind::U64),
+    ("failures", Kind::U64),
+    ("failed_at_start", Kind::U64),
+    ("failure_rate", Kind::F64),
+    ("failure_rate_lo", Kind::F64),
+    ("failure_rate_hi", Kind::F64),
+    ("rms_mean_m", Kind::F64),
+    ("rms_mean_lo_m", Kind::F64),
+    ("rms_mean_hi_m", Kind::F64),
+    ("rms_median_m", Kind::F64),
+    ("rms_p25_m", Kind::F64),
+    ("rms_p75_m", Kind::F64),
+    ("rms_p95_m", Kind::F64),
+    ("max_error_max_m", Kind::F64),
+    ("peak_torque_mean_nm", Kind::F64),
+    ("mean_abs_torque_mean_nm", Kind::F64),
+    ("saturated_fraction_mean", Kind::F64),
+    ("successes", Kind::U64),
 ];
 
-/// Indices of the integer statistics in [`STAT_COLUMNS`].
-const INTEGER_STATS: [usize; 3] = [0, 1, 16];
-
-fn stats_of(r: &super::group::GroupRow) -> [f64; 17] {
-    [
-        r.runs as f64,
-        r.failures as f64,
-        r.failure_rate,
-        r.failure_rate_lo,
-        r.failure_rate_hi,
-        r.rms_mean,
-        r.rms_mean_lo,
-        r.rms_mean_hi,
-        r.rms_median,
-        r.rms_p25,
-        r.rms_p75,
-        r.rms_p95,
-        r.max_error_max,
-        r.peak_torque_mean_nm,
-        r.mean_abs_torque_mean_nm,
-        r.saturated_fraction_mean,
-        (r.runs - r.failures) as f64,
+/// A group's statistics as cells, in the order of [`STAT_COLUMNS`]: null where a statistic is
+/// undefined (no surviving run, too few for an interval, a column older than the sweep).
+pub fn stat_cells(g: &SummaryGroup) -> Vec<Cell> {
+    let f = f64_cell;
+    vec![
+        Cell::U64(g.runs),
+        Cell::U64(g.failures),
+        g.failed_at_start.map_or(Cell::Null, Cell::U64),
+        f(g.failure_rate),
+        f(g.failure_rate_lo),
+        f(g.failure_rate_hi),
+        f(g.rms_mean_m),
+        f(g.rms_mean_lo_m),
+        f(g.rms_mean_hi_m),
+        f(g.rms_median_m),
+        f(g.rms_p25_m),
+        f(g.rms_p75_m),
+        f(g.rms_p95_m),
+        f(g.max_error_max_m),
+        f(g.peak_torque_mean_nm),
+        f(g.mean_abs_torque_mean_nm),
+        f(g.saturated_fraction_mean),
+        Cell::U64(g.successes),
     ]
 }
 
@@ -172,7 +178,7 @@ pub fn long_table(s: &Summary) -> Table {
     let headers: Vec<&str> =
         s.by.iter()
             .map(|b| b.as_str())
-            .chain(STAT_COLUMNS)
+            .chain(STAT_COLUMNS.iter().map(|c| c.0))
             .collect();
     let align: Vec<Align> =
         s.by.iter()
@@ -180,14 +186,12 @@ pub fn long_table(s: &Summary) -> Table {
             .chain(STAT_COLUMNS.iter().map(|_| Align::Right))
             .collect();
     let mut t = Table::new(&headers, &align);
-    for r in &s.rows {
+    for (r, g) in s.rows.iter().zip(groups(s)) {
         let mut row: Vec<String> = r.key.iter().map(csv_key).collect();
-        row.extend(stats_of(r).iter().enumerate().map(|(i, v)| {
-            if INTEGER_STATS.contains(&i) {
-                format!("{}", *v as u64)
-            } else {
-                precise(*v)
-            }
+        row.extend(stat_cells(&g).into_iter().map(|c| match c {
+            Cell::U64(v) => v.to_string(),
+            Cell::F64(v) => precise(v),
+            _ => String::new(),
         }));
         t.push(row);
     }

@@ -294,6 +294,10 @@ pub struct ViewArgs {
     /// Axis of the failure-rate and RMS figures (default: the first numeric grid axis).
     #[arg(long, value_name = "AXIS")]
     pub rms_vs: Option<String>,
+    /// Draw the failure-rate and RMS figures with one line per controller and value of this
+    /// column (a second grid axis, at most 7 values) instead of pooling over it.
+    #[arg(long, value_name = "AXIS")]
+    pub hue: Option<String>,
     /// Level of every interval: the failure rates' Wilson intervals, the RMS means' t
     /// intervals, and the upper bound a boundary's `last_confident` uses.
     #[arg(long, default_value_t = 0.95)]
@@ -311,6 +315,7 @@ impl ViewArgs {
             pool: self.pool,
             heatmap: self.heatmap.clone(),
             rms_vs: self.rms_vs.clone(),
+            hue: self.hue.clone(),
             confidence: self.confidence,
         }
     }

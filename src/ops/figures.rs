@@ -76,6 +76,14 @@ impl SweepFigure {
         use crate::analysis::plot::figure::pooled_note;
         use crate::analysis::plot::labels::axis_label;
         let axis = |s: &Summary, k: usize| s.by.get(k).map_or_else(String::new, |c| axis_label(c));
+        // A figure against an axis: the axis is the last grouping column, a hue the middle one.
+        let along = |s: &Summary| {
+            let x = axis(s, s.by.len() - 1);
+            match s.by.len() {
+                3 => format!("{x}, one line per {}", axis(s, 1)),
+                _ => x,
+            }
+        };
         let (text, pooled) = match self {
             SweepFigure::Heatmap(s, p) => (
                 format!(
@@ -87,16 +95,17 @@ impl SweepFigure {
             ),
             SweepFigure::Failure(s, p, t, _, i) => (
                 format!(
-                    "Failure rate against {} with {i} intervals, the {} % threshold and each law's boundary",
-                    axis(s, 1),
+                    "Failure rate against {} with {i} intervals, the {} % threshold and each line's boundary",
+                    along(s),
                     crate::text::shortest(100.0 * t)
                 ),
                 p,
             ),
             SweepFigure::Rms(s, p) => (
                 format!(
-                    "RMS error of the surviving runs against {}, with 95 % intervals",
-                    axis(s, 1)
+                    "RMS error of the surviving runs against {}, with {} % intervals",
+                    along(s),
+                    crate::text::tidy(100.0 * s.confidence)
                 ),
                 p,
             ),
@@ -148,7 +157,11 @@ pub fn sweep_figures(set: &SweepSet, r: &Resolved) -> Result<Vec<(String, SweepF
         ));
     }
     if let Some(x) = &r.rms_axis {
-        let by = vec!["controller".to_string(), x.clone()];
+        let by: Vec<String> = std::iter::once("controller")
+            .chain(r.hue.as_deref())
+            .chain([x.as_str()])
+            .map(String::from)
+            .collect();
         let s = summarize(set, &by, r.confidence)?;
         out.push((format!("failure_vs_{x}"), failure_vs(set, r, &s, &by)));
         out.push((format!("rms_vs_{x}"), SweepFigure::Rms(s, pooled(set, &by))));
@@ -161,19 +174,25 @@ pub fn sweep_figures(set: &SweepSet, r: &Resolved) -> Result<Vec<(String, SweepF
 /// `--threshold` and 95 % Wilson intervals, or, for an adaptive sweep's cells, with what the
 /// search decided with.
 fn failure_vs(set: &SweepSet, r: &Resolved, s: &Summary, by: &[String]) -> SweepFigure {
-    // The bracket the table prints; only where the axis has a failing value beyond it (a
-    // boundary, not the range's end).
+    use crate::analysis::plot::vs_axis::series_label;
+    // The bracket the table prints, per line (controller, and hue value); only where the axis
+    // has a failing value beyond it (a boundary, not the range's end).
     let bs: Vec<(String, f64, f64)> =
         crate::analysis::group::boundaries(s, r.threshold, r.descending)
             .into_iter()
             .filter_map(|b| {
                 let lo = b.last_ok.as_ref()?.as_f64()?;
                 let hi = b.first_failing.as_ref()?.as_f64()?;
-                Some((b.controller.clone(), lo, hi))
+                let hue = b.condition.first().map(|(c, k)| (c.as_str(), k));
+                Some((series_label(&b.controller, hue), lo, hi))
             })
             .collect();
     let mut rates = s.clone();
-    let (mut threshold, mut bs, mut interval) = (r.threshold, bs, "95 % interval".to_string());
+    let (mut threshold, mut bs, mut interval) = (
+        r.threshold,
+        bs,
+        format!("{} % interval", crate::text::tidy(100.0 * r.confidence)),
+    );
     if let Some(d) = &r.decided {
         for row in &mut rates.rows {
             (row.failure_rate_lo, row.failure_rate_hi) =

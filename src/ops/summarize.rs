@@ -280,41 +280,11 @@ impl Output for SummarizeReport {
     /// The long table: one row per group, full precision (the boundary and adaptive tables
     /// are in the JSON).
     fn records(&self) -> Option<Records> {
-        use crate::analysis::records::{f64_cell, Kind};
-        use crate::store::dataset::Cell;
-        let kinds: Vec<(&str, Kind)> = report::STAT_COLUMNS
+        let rows = self
+            .groups
             .iter()
-            .map(|&c| {
-                let integer = matches!(c, "runs" | "failures" | "successes");
-                (c, if integer { Kind::U64 } else { Kind::F64 })
-            })
-            .collect();
-        let f = f64_cell;
-        let rows = self.groups.iter().map(|g| {
-            (
-                g.key.clone(),
-                vec![
-                    Cell::U64(g.runs),
-                    Cell::U64(g.failures),
-                    f(g.failure_rate),
-                    f(g.failure_rate_lo),
-                    f(g.failure_rate_hi),
-                    f(g.rms_mean_m),
-                    f(g.rms_mean_lo_m),
-                    f(g.rms_mean_hi_m),
-                    f(g.rms_median_m),
-                    f(g.rms_p25_m),
-                    f(g.rms_p75_m),
-                    f(g.rms_p95_m),
-                    f(g.max_error_max_m),
-                    f(g.peak_torque_mean_nm),
-                    f(g.mean_abs_torque_mean_nm),
-                    f(g.saturated_fraction_mean),
-                    Cell::U64(g.successes),
-                ],
-            )
-        });
-        Some(Records::of_points(&kinds, rows.collect()))
+            .map(|g| (g.key.clone(), report::stat_cells(g)));
+        Some(Records::of_points(&report::STAT_COLUMNS, rows.collect()))
     }
 }
 

@@ -25,6 +25,9 @@ pub struct View {
     pub heatmap: Option<String>,
     /// The axis of the failure-rate and RMS figures; `None` for the first numeric grid axis.
     pub rms_vs: Option<String>,
+    /// A second column of those figures: one line per controller and value of it, instead of
+    /// pooling over it; `None` pools (and the figure says over what).
+    pub hue: Option<String>,
     /// Level of the intervals (Wilson, t), in (0, 1).
     pub confidence: f64,
 }
@@ -38,6 +41,8 @@ pub struct Resolved {
     pub heat: Option<(String, String)>,
     /// The axis of the RMS and failure figures, if they are drawn.
     pub rms_axis: Option<String>,
+    /// The column those figures draw one line per value of (`--hue`), checked.
+    pub hue: Option<String>,
     /// The boundary axis asked for, checked to be a grid axis with two or more values.
     pub boundary: Option<String>,
     /// Failure-rate threshold, in (0, 1).
@@ -77,6 +82,9 @@ pub const MAX_HEATMAP_VALUES: usize = 60;
 
 /// The most distinct values the x axis of a figure against a column shows (a point each).
 pub const MAX_AXIS_VALUES: usize = 200;
+
+/// The most distinct values `--hue` draws a line each for: the palette's distinct colours.
+pub const MAX_HUE_VALUES: usize = 7;
 
 /// The columns a boundary may run along: grid axes with at least two values, read from the
 /// experiment text the manifest carries (falling back to the manifest's grid columns).
@@ -146,9 +154,22 @@ pub fn resolve(v: &View, set: &SweepSet, reg: &Registry) -> Result<Resolved, OpE
             check_cardinality(set, x, "--rms-vs", MAX_AXIS_VALUES)?;
             Some(x.clone())
         }
-        None => varied.iter().find(|c| *c != "reference").cloned(),
+        // The first numeric grid axis that is not the hue.
+        None => varied
+            .iter()
+            .find(|c| *c != "reference" && Some(*c) != v.hue.as_ref())
+            .cloned(),
     };
-    let decided = decided(set, reg, rms_axis.as_deref())?;
+    let hue = match &v.hue {
+        Some(h) => Some(hue_column(h, rms_axis.as_deref(), set, &names)?),
+        None => None,
+    };
+    // An adaptive search's decisions are per controller and cell; with a hue the figure's
+    // lines are not its cells.
+    let decided = match hue {
+        Some(_) => None,
+        None => decided(set, reg, rms_axis.as_deref())?,
+    };
     let (boundary_by, boundary_pooled) = match &v.boundary {
         Some(axis) => boundary_conditions(axis, &varied, &v.by, v.pool),
         None => (vec![], vec![]),
@@ -161,6 +182,7 @@ pub fn resolve(v: &View, set: &SweepSet, reg: &Registry) -> Result<Resolved, OpE
         by,
         heat,
         rms_axis,
+        hue,
         boundary: v.boundary.clone(),
         threshold: v.threshold,
         confidence: v.confidence,
@@ -241,6 +263,33 @@ fn heatmap_axes(s: &str, set: &SweepSet, names: &[String]) -> Result<(String, St
     Ok((x.to_string(), y.to_string()))
 }
 
+/// `--hue COLUMN`: a column of the rows other than the figure's axis `x` and the controller
+/// (which every figure already draws apart), with few enough values for a colour each.
+fn hue_column(
+    h: &str,
+    x: Option<&str>,
+    set: &SweepSet,
+    names: &[String],
+) -> Result<String, OpError> {
+    check_column(names, h, "--hue")?;
+    let Some(x) = x else {
+        return Err(OpError::option(
+            "--hue",
+            "this sweep draws no figure against an axis (it has no numeric grid axis); name one with --rms-vs".to_string(),
+        ));
+    };
+    if h == x || h == "controller" {
+        return Err(OpError::option(
+            "--hue",
+            format!(
+                "`{h}` is already drawn apart (the figure's axis is `{x}`, and each controller has its marker); name another column, e.g. a second grid axis"
+            ),
+        ));
+    }
+    check_cardinality(set, h, "--hue", MAX_HUE_VALUES)?;
+    Ok(h.to_string())
+}
+
 /// What an adaptive sweep (with a threshold rule) decided its cells with, when the figure's
 /// axis `x` is its only grid axis with more than one value (so that each group of the figure
 /// is one cell).
@@ -300,7 +349,11 @@ fn check_cardinality(
             flag,
             format!(
                 "`{column}` has more than {cap} distinct values, more than the figure can show (one {} each); choose a grid axis, or bin the column in a notebook",
-                if flag == "--heatmap" { "cell" } else { "point" }
+                match flag {
+                    "--heatmap" => "cell",
+                    "--hue" => "colour",
+                    _ => "point",
+                }
             ),
         ));
     }

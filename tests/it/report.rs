@@ -2,7 +2,7 @@
 //! sweep where every run failed, whose figures have the structure asked of them.
 
 use crate::common;
-use common::{skidlab, text};
+use common::{ok, skidlab, text};
 use std::path::Path;
 
 fn sweep(dir: &Path, toml: &str) -> std::path::PathBuf {
@@ -183,6 +183,75 @@ fn figures_have_their_series_labels_and_colour_bar() {
     assert!(r.contains("RMS error [m]") && r.contains("runs that did not fail"));
     let tr = svg("run-00000000_tracking.svg");
     assert!(tr.contains("X [m]") && tr.contains("start") && tr.contains("run 0"));
+}
+
+/// `--hue hold_s`: one line per controller and hold time instead of one pooled over the
+/// holds. Each hold gets its colour, each law keeps its marker, each line its boundary
+/// bracket, and the figure no longer says it pooled. A hue that is the axis itself, no column,
+/// or a column with more values than colours is refused by name.
+#[test]
+fn hue_draws_one_line_per_value_of_a_second_axis() {
+    let t = tempfile::tempdir().unwrap();
+    let out = sweep(t.path(), GRID);
+    let plots = t.path().join("plots");
+    let summarize = |extra: &[&str]| {
+        skidlab()
+            .arg("summarize")
+            .arg(&out)
+            .args(["--rms-vs", "delay_s", "--plots"])
+            .arg(&plots)
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    ok(summarize(&["--hue", "hold_s"]));
+    let svg = |n: &str| std::fs::read_to_string(plots.join(n)).unwrap();
+    let f = svg("failure_vs_delay_s.svg");
+    for label in [
+        "lyapunov, hold 5 ms",
+        "lyapunov, hold 10 ms",
+        "dfl, hold 5 ms",
+        "dfl, hold 10 ms",
+    ] {
+        assert!(f.contains(label), "failure_vs_delay_s.svg lacks {label:?}");
+        assert!(svg("rms_vs_delay_s.svg").contains(label), "rms figure lacks {label:?}");
+    }
+    assert!(!f.contains("pooled over"), "nothing is pooled any more");
+    // Lyapunov keeps its circle; the first hold is blue, the second vermillion: three delays
+    // each, plus the legend's swatch.
+    let circles = |colour: &str| {
+        f.split("<circle")
+            .skip(1)
+            .filter(|c| {
+                let c = c.split("/>").next().unwrap_or("");
+                c.contains(colour) && !c.contains("fill=\"none\"")
+            })
+            .count()
+    };
+    assert_eq!(circles("#0072B2"), 3 + 1, "Lyapunov at a 5 ms hold");
+    assert_eq!(circles("#D55E00"), 3 + 1, "Lyapunov at a 10 ms hold");
+    // The line's rates are the per-hold table's: each group of 6 runs has its own point.
+    let table = text(&ok(skidlab()
+        .arg("summarize")
+        .arg(&out)
+        .args(["--format", "json", "--by", "controller,hold_s,delay_s"])
+        .output()
+        .unwrap()));
+    let v: serde_json::Value = serde_json::from_str(&table).unwrap();
+    assert_eq!(v["groups"].as_array().unwrap().len(), 2 * 2 * 3);
+    for (hue, why) in [
+        ("delay_s", "already drawn apart"),
+        ("hodl_s", "did you mean `hold_s`"),
+        ("seed", "more than 7 distinct values"),
+    ] {
+        let o = summarize(&["--hue", hue]);
+        assert_eq!(o.status.code(), Some(2), "{hue}: {}", text(&o));
+        assert!(
+            text(&o).contains("--hue") && text(&o).contains(why),
+            "{hue}: {}",
+            text(&o)
+        );
+    }
 }
 
 /// `report` and `summarize` share one flag group (`--by`, `--boundary`, `--threshold`,

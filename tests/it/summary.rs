@@ -717,6 +717,21 @@ fn failures_at_the_scoring_start_are_counted_per_group_and_null_for_old_sweeps()
         total += n;
     }
     assert!(total > 0, "the default has failures at the scoring start");
+    // The CSV (and so Parquet and the report, which share its columns) carries the count.
+    let csv = report::long_table(&sm).to_csv();
+    let mut reader = csv::Reader::from_reader(csv.as_bytes());
+    let k = reader
+        .headers()
+        .unwrap()
+        .iter()
+        .position(|h| h == "failed_at_start")
+        .expect("a failed_at_start column");
+    let counts: Vec<Option<u64>> = reader
+        .records()
+        .map(|r| r.unwrap()[k].parse().ok())
+        .collect();
+    let want: Vec<Option<u64>> = sm.rows.iter().map(|r| r.failed_at_start).collect();
+    assert_eq!(counts, want);
     let note = report::at_start_note(&sm).unwrap();
     assert!(note.contains(&format!("{total} of the")), "{note}");
     // A sweep written before the column (schema 2): unknown, not zero.
@@ -730,4 +745,20 @@ fn failures_at_the_scoring_start_are_counted_per_group_and_null_for_old_sweeps()
     let groups = v["groups"].as_array().unwrap();
     assert!(!groups.is_empty());
     assert!(groups.iter().all(|g| g["failed_at_start"].is_null()), "{v}");
+    let o = Command::new(env!("CARGO_BIN_EXE_skidlab"))
+        .args(["summarize", fixtures.to_str().unwrap(), "--format", "csv"])
+        .output()
+        .unwrap();
+    let csv = String::from_utf8(o.stdout).unwrap();
+    let mut reader = csv::Reader::from_reader(csv.as_bytes());
+    let k = reader
+        .headers()
+        .unwrap()
+        .iter()
+        .position(|h| h == "failed_at_start")
+        .unwrap();
+    assert!(
+        reader.records().all(|r| r.unwrap()[k].is_empty()),
+        "unknown is an empty field, not 0: {csv}"
+    );
 }

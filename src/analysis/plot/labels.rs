@@ -56,6 +56,17 @@ pub fn axis_label(column: &str) -> String {
     }
 }
 
+/// A column with a value as shown in its label's unit (`v`, from [`show`]): "hold 5 ms",
+/// "noise scale 2 (× paper σ)", "lateral friction 0.5".
+pub fn with_value(column: &str, v: &str) -> String {
+    match find(column) {
+        None => format!("{column} = {v}"),
+        Some(Label { text, unit: "", .. }) => format!("{text} {v}"),
+        Some(Label { text, unit, .. }) if unit.starts_with('×') => format!("{text} {v} ({unit})"),
+        Some(Label { text, unit, .. }) => format!("{text} {v} {unit}"),
+    }
+}
+
 /// The factor that turns a value of `column` into the unit of its label.
 pub fn factor(column: &str) -> f64 {
     find(column).map_or(1.0, |l| l.factor)
@@ -91,5 +102,8 @@ mod tests {
         assert_eq!(show("hold_s", 0.0125), "12.5");
         assert_eq!(show("failure_rate", 0.07), "7");
         assert_eq!(show("torque_limit_nm", f64::INFINITY), "none");
+        assert_eq!(with_value("hold_s", &show("hold_s", 0.005)), "hold 5 ms");
+        assert_eq!(with_value("lateral_friction", "0.5"), "lateral friction 0.5");
+        assert_eq!(with_value("something_new", "3"), "something_new = 3");
     }
 }

@@ -4,15 +4,20 @@
 use super::figure::DrawResult;
 use super::figure::*;
 use super::labels::{axis_label, factor};
-use super::style::{controller_style, Scale};
-use crate::analysis::group::{GroupRow, Summary};
+use super::style::{controller_style, Marker, Scale};
+use crate::analysis::group::{GroupRow, Key, Summary};
 use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
-/// One statistic of a controller's groups along an axis, with its interval.
+/// One statistic of a controller's groups along an axis (and, with a hue, at one value of the
+/// hue column), with its interval.
 pub(super) struct Series {
+    /// The legend's name: the controller, and the hue's value when there is one.
+    label: String,
     controller: String,
+    colour: RGBColor,
+    marker: Marker,
     /// (x, value, lo, hi) per group that has the statistic.
     points: Vec<(f64, f64, f64, f64)>,
     /// The runs that did not fail behind each point (parallel to `points`).
@@ -21,28 +26,65 @@ pub(super) struct Series {
     all_failed: Vec<f64>,
 }
 
+/// The legend's name of the line of `controller` at hue value `hue` (of column `hue_col`):
+/// "lyapunov, hold 5 ms"; the controller alone without a hue.
+pub fn series_label(controller: &str, hue: Option<(&str, &Key)>) -> String {
+    let Some((col, k)) = hue else {
+        return controller.to_string();
+    };
+    format!(
+        "{controller}, {}",
+        super::labels::with_value(col, &show_key(col, k))
+    )
+}
+
+/// Extra width of a figure with a hue, for its longer legend names [in].
+const HUE_LEGEND_IN: f64 = 0.9;
+
+/// The figure's size: wider with a hue (longer legend names).
+fn size_of(sm: &Summary) -> (f64, f64) {
+    match sm.by.len() {
+        3 => (7.0 + HUE_LEGEND_IN, 4.0),
+        _ => (7.0, 4.0),
+    }
+}
+
+/// The series of a summary grouped by `[controller, x]`, or by `[controller, hue, x]`: one
+/// per controller (and hue value). The axis is the last key. Without a hue each controller
+/// has its colour and marker; with one the hue's value picks the colour and the controller
+/// keeps its marker (so print in grey still tells the laws apart).
 pub(super) fn series(sm: &Summary, stat: impl Fn(&GroupRow) -> (f64, f64, f64)) -> Vec<Series> {
+    let xi = sm.by.len() - 1;
+    let hue_col = (xi == 2).then(|| sm.by[1].as_str());
     let ctrls: Vec<String> = uniq(sm, 0).iter().map(|k| k.to_string()).collect();
-    ctrls
-        .iter()
-        .map(|c| {
+    let hues: Vec<Option<Key>> = match hue_col {
+        Some(_) => uniq(sm, 1).into_iter().map(Some).collect(),
+        None => vec![None],
+    };
+    let f = factor(&sm.by[xi]);
+    let mut out = vec![];
+    for c in &ctrls {
+        for (hi, h) in hues.iter().enumerate() {
             let mut rows: Vec<&GroupRow> = sm
                 .rows
                 .iter()
-                .filter(|r| &r.key[0].to_string() == c && r.key[1].as_f64().is_some())
+                .filter(|r| &r.key[0].to_string() == c && r.key[xi].as_f64().is_some())
+                .filter(|r| h.as_ref().is_none_or(|h| &r.key[1] == h))
                 .collect();
+            if rows.is_empty() {
+                continue;
+            }
             rows.sort_by(|a, b| {
-                a.key[1]
+                a.key[xi]
                     .as_f64()
                     .unwrap()
-                    .total_cmp(&b.key[1].as_f64().unwrap())
+                    .total_cmp(&b.key[xi].as_f64().unwrap())
             });
-            let f = factor(&sm.by[1]);
             let mut points = vec![];
             let mut survivors = vec![];
             let mut all_failed = vec![];
             for r in rows {
-                let x = r.key[1].as_f64().expect("filtered") * f;
+                let x = r.key[xi].as_f64().expect("filtered") * f;
                 let (v, lo, hi) = stat(r);
                 if v.is_finite() {
                     points.push((x, v, lo, hi));
@@ -51,14 +93,22 @@ pub(super) fn series(sm: &Summary, stat: impl Fn(&GroupRow) -> (f64, f64, f64)) 
                     all_failed.push(x);
                 }
             }
-            Series {
+            let (mut colour, marker) = controller_style(c, &ctrls);
+            if hue_col.is_some() {
+                colour = super::style::OKABE_ITO[hi % 7];
+            }
+            out.push(Series {
+                label: series_label(c, hue_col.zip(h.as_ref())),
                 controller: c.clone(),
+                colour,
+                marker,
                 points,
                 survivors,
                 all_failed,
-            }
-        })
-        .collect()
+            });
+        }
+    }
+    out
 }
 
 /// A statistic against an axis, per controller: line and markers, its interval as a band,
@@ -84,7 +134,8 @@ where
 {
     let area = titled(root, s, title, subtitle)?;
     let (w, _) = area.dim_in_pixel();
-    let (plot, side) = area.split_horizontally(w - s.size(LEGEND_IN, 0.0).0);
+    let legend_in = LEGEND_IN + if sm.by.len() == 3 { HUE_LEGEND_IN } else { 0.0 };
+    let (plot, side) = area.split_horizontally(w - s.size(legend_in, 0.0).0);
     let all = series(sm, |r| {
         let (v, lo, hi) = stat(r);
         (v * y_scale, lo * y_scale, hi * y_scale)
@@ -114,14 +165,12 @@ where
         .x_label_area_size(s.px(28.0))
         .y_label_area_size(s.px(44.0))
         .build_cartesian_2d(x0..x1, 0.0..y1)?;
-    mesh(&mut chart, s, rate, &axis_label(&sm.by[1]), y_label)?;
-    let names: Vec<String> = all.iter().map(|l| l.controller.clone()).collect();
+    mesh(&mut chart, s, rate, &axis_label(&sm.by[sm.by.len() - 1]), y_label)?;
     let mut entries = vec![];
     let mut no_interval = false;
     for l in &all {
-        no_interval |= draw_law(&mut chart, &plot, s, l, &names, y1)?;
-        let (c, m) = controller_style(&l.controller, &names);
-        entries.push((l.controller.clone(), Swatch::Marker(c, m, true)));
+        no_interval |= draw_law(&mut chart, &plot, s, l, y1)?;
+        entries.push((l.label.clone(), Swatch::Marker(l.colour, l.marker, true)));
     }
     entries.push((interval.to_string(), Swatch::Band(RGBColor(90, 90, 90))));
     if no_interval {
@@ -131,10 +180,10 @@ where
         ));
     }
     if any_failed {
-        failed_strip(&strip, &chart, s, &all, &names, &mut entries)?;
+        failed_strip(&strip, &chart, s, &all, &mut entries)?;
     }
     let t = threshold.map(|t| t * y_scale);
-    threshold_and_boundaries(&mut chart, s, t, marks, &names, (x0, x1, y1), &mut entries)?;
+    threshold_and_boundaries(&mut chart, s, t, marks, &all, (x0, x1, y1), &mut entries)?;
     legend(&side, s, &entries)?;
     Ok(())
 }
@@ -177,13 +226,12 @@ fn draw_law<DB: DrawingBackend>(
     plot: &DrawingArea<DB, Shift>,
     s: &Scale,
     l: &Series,
-    names: &[String],
     y1: f64,
 ) -> Result<bool, Box<dyn std::error::Error>>
 where
     DB::ErrorType: 'static,
 {
-    let (c, m) = controller_style(&l.controller, names);
+    let (c, m) = (l.colour, l.marker);
     for seg in segments(&l.points, &l.all_failed) {
         draw_segment(chart, s, seg, c, y1)?;
     }
@@ -273,7 +321,6 @@ fn failed_strip<DB: DrawingBackend>(
     chart: &ChartContext<'_, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
     s: &Scale,
     all: &[Series],
-    names: &[String],
     entries: &mut Vec<(String, Swatch)>,
 ) -> DrawResult
 where
@@ -288,7 +335,7 @@ where
     ))?;
     let row = s.px(STRIP_ROW_PT) as f64;
     for (k, l) in all.iter().filter(|l| !l.all_failed.is_empty()).enumerate() {
-        let (c, m) = controller_style(&l.controller, names);
+        let (c, m) = (l.colour, l.marker);
         let y = strip.get_base_pixel().1 + ((k as f64 + 0.5) * row) as i32;
         for &x in &l.all_failed {
             let px = chart.backend_coord(&(x, 0.0)).0;
@@ -302,24 +349,26 @@ where
             )?;
         }
         entries.push((
-            format!("{}: all failed", l.controller),
+            format!("{}: all failed", l.label),
             Swatch::Marker(c, m, false),
         ));
     }
     Ok(())
 }
 
-/// The threshold line (at `t`, in the plot's unit) and each law's boundary as the bracket
+/// The threshold line (at `t`, in the plot's unit) and each line's boundary as the bracket
 /// the table prints: a thick segment on the threshold line from the last value below the
-/// threshold to the first at or above it, with end ticks, in the law's colour and in the
-/// legend's style (not a full-height line, which reads as an error bar).
+/// threshold to the first at or above it, with end ticks, in the line's colour and in the
+/// legend's style (not a full-height line, which reads as an error bar). A mark is named by
+/// its series' label; brackets of several lines are stacked just below the threshold line, so
+/// that one does not hide another.
 #[allow(clippy::too_many_arguments)]
 fn threshold_and_boundaries<DB: DrawingBackend>(
     chart: &mut ChartContext<'_, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
     s: &Scale,
     t: Option<f64>,
     marks: &[(String, f64, f64)],
-    names: &[String],
+    all: &[Series],
     (x0, x1, y1): (f64, f64, f64),
     entries: &mut Vec<(String, Swatch)>,
 ) -> DrawResult
@@ -336,9 +385,24 @@ where
             Swatch::Line(BLACK, false),
         ));
     }
-    let on = t.unwrap_or(0.0);
+    let t0 = t.unwrap_or(0.0);
+    let lines: Vec<&str> = {
+        let mut v: Vec<&str> = marks.iter().map(|m| m.0.as_str()).collect();
+        v.dedup();
+        v
+    };
+    let names: Vec<String> = all.iter().map(|l| l.controller.clone()).collect();
     for (label, lo, hi) in marks {
-        let (c, _) = controller_style(label, names);
+        let c = all
+            .iter()
+            .find(|l| l.label == *label)
+            .map_or_else(|| controller_style(label, &names).0, |l| l.colour);
+        let k = lines.iter().position(|l| l == label).unwrap_or(0);
+        let on = if lines.len() > 1 {
+            (t0 - 0.02 * y1 * k as f64).max(0.0)
+        } else {
+            t0
+        };
         let tick = |x: f64| {
             PathElement::new(
                 vec![
@@ -353,12 +417,24 @@ where
             tick(*lo),
             tick(*hi),
         ])?;
-        let entry = format!("{label} boundary");
+        // One entry per law; with a hue, one for all (the bracket has its line's colour).
+        let (entry, swatch) = match all.iter().any(|l| l.label != l.controller) {
+            true => (
+                "boundary, in its line's colour".to_string(),
+                RGBColor(90, 90, 90),
+            ),
+            false => (format!("{label} boundary"), c),
+        };
         if !entries.iter().any(|(e, _)| *e == entry) {
-            entries.push((entry, Swatch::Line(c, false)));
+            entries.push((entry, Swatch::Line(swatch, false)));
         }
     }
     Ok(())
+}
+
+/// The column a figure against an axis draws along: the summary's last grouping column.
+fn axis_of(sm: &Summary) -> &str {
+    &sm.by[sm.by.len() - 1]
 }
 
 /// Mean RMS error against one axis, per controller, with its 95 % t interval (the table's),
@@ -371,14 +447,14 @@ pub struct RmsVsAxis<'a> {
 
 impl Figure for RmsVsAxis<'_> {
     fn size_in(&self) -> (f64, f64) {
-        (7.0, 4.0)
+        size_of(self.summary)
     }
 
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>, s: &Scale) -> DrawResult
     where
         DB::ErrorType: 'static,
     {
-        let axis = super::labels::name(&self.summary.by[1]).to_string();
+        let axis = super::labels::name(axis_of(self.summary)).to_string();
         let sub = match pooled_note(&self.pooled) {
             Some(p) => format!("runs that did not fail; {p}"),
             None => "runs that did not fail".to_string(),
@@ -394,7 +470,10 @@ impl Figure for RmsVsAxis<'_> {
             |r| (r.rms_mean, r.rms_mean_lo, r.rms_mean_hi),
             None,
             &[],
-            "95 % interval",
+            &format!(
+                "{} % interval",
+                crate::text::tidy(100.0 * self.summary.confidence)
+            ),
         )
     }
 }
@@ -417,14 +496,14 @@ pub struct FailureVsAxis<'a> {
 
 impl Figure for FailureVsAxis<'_> {
     fn size_in(&self) -> (f64, f64) {
-        (7.0, 4.0)
+        size_of(self.summary)
     }
 
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>, s: &Scale) -> DrawResult
     where
         DB::ErrorType: 'static,
     {
-        let col = &self.summary.by[1];
+        let col = axis_of(self.summary);
         let marks: Vec<(String, f64, f64)> = self
             .boundaries
             .iter()

@@ -69,6 +69,7 @@ fn refuse_sweep_flags(v: &ViewArgs) -> Result<()> {
         ("--boundary", v.boundary.is_some()),
         ("--heatmap", v.heatmap.is_some()),
         ("--rms-vs", v.rms_vs.is_some()),
+        ("--hue", v.hue.is_some()),
         ("--pool", v.pool),
         ("--descending", v.descending),
     ];
