@@ -628,6 +628,37 @@ mod tests {
         assert_eq!(unique.len(), ids.len());
     }
 
+    /// A response that is not monotone (DFL against delay: fails, is safe, fails again) is
+    /// refined at every crossing the coarse values see, each bracket within the tolerance,
+    /// in order along the line, alternating in direction.
+    #[test]
+    fn every_crossing_of_a_response_that_is_not_monotone_is_refined() {
+        let d = design(0.01, 1024, 1);
+        let fails = |x: f64| (0.1234..0.3456).contains(&x) || x >= 0.6789;
+        let (t, _) = drive(&d, |x, _, _| fails(x));
+        let b = d.boundaries(&t);
+        let edges = [0.1234, 0.3456, 0.6789];
+        assert_eq!(b.len(), edges.len(), "{b:?}");
+        for (bd, e) in b.iter().zip(edges) {
+            assert_eq!(bd.kind, BoundaryKind::Bracket);
+            let (lo, hi) = (bd.lo.unwrap(), bd.hi.unwrap());
+            let (a, z) = (lo.min(hi), lo.max(hi));
+            assert!(a < e && e <= z, "[{a}, {z}] misses {e}");
+            assert!(z - a <= 0.01 + 1e-12, "[{a}, {z}] wider than the tolerance");
+            // The side at `lo` is the one the boundary leaves.
+            let want = if fails(lo) {
+                CellState::Above
+            } else {
+                CellState::Below
+            };
+            assert_eq!(bd.from_state, want, "{bd:?}");
+        }
+        assert_eq!(
+            b.iter().map(|x| x.from_state).collect::<Vec<_>>(),
+            vec![CellState::Below, CellState::Above, CellState::Below]
+        );
+    }
+
     #[test]
     fn a_rate_at_the_threshold_stays_undecided_and_is_never_guessed() {
         // Failure rate exactly 5 % (every 20th replicate) on [0.3, 0.5), 0 below, 100 % above.

@@ -176,6 +176,12 @@ pub struct AdaptiveBoundary {
     pub above: Option<f64>,
     /// Axis values between the ends still undecided.
     pub undecided_between: Vec<f64>,
+    /// Brackets on this boundary's line (controller and other axes' values): more than one
+    /// where the failure rate crosses the threshold more than once.
+    pub crossings: usize,
+    /// At most one crossing on the line. A line that is not monotone is refined at every
+    /// crossing its coarse values show; a window narrower than their spacing can be missed.
+    pub monotone: bool,
     pub runs: u64,
     /// Runs a uniform grid needs for the same bracket.
     pub uniform_grid_runs: Option<u64>,
@@ -189,11 +195,16 @@ pub fn boundaries(plan: &Plan, boundaries: &[Boundary]) -> Vec<AdaptiveBoundary>
         StopRule::Decide { threshold, .. } => Some(threshold),
         StopRule::Halfwidth { .. } => None,
     };
+    let crossings = line_crossings(boundaries);
     boundaries
         .iter()
         .map(|b| {
             let coords = d.coords(b.line_base);
             let rising = b.from_state == CellState::Below;
+            let n = crossings
+                .get(&(b.controller, b.line_base))
+                .copied()
+                .unwrap_or(0);
             use AdaptiveBoundaryKind as K;
             let (kind, below, above) = match b.kind {
                 BoundaryKind::Bracket if rising => (K::Bracket, b.lo, b.hi),
@@ -223,11 +234,40 @@ pub fn boundaries(plan: &Plan, boundaries: &[Boundary]) -> Vec<AdaptiveBoundary>
                 below,
                 above,
                 undecided_between: b.undecided_between.clone(),
+                crossings: n,
+                monotone: n <= 1,
                 runs: b.line_runs,
                 uniform_grid_runs: uniform_grid_runs(plan, b),
             }
         })
         .collect()
+}
+
+/// The brackets on each line, `(controller, line base) → count`.
+fn line_crossings(boundaries: &[Boundary]) -> std::collections::BTreeMap<(u64, u64), usize> {
+    let mut n = std::collections::BTreeMap::new();
+    for b in boundaries
+        .iter()
+        .filter(|b| b.kind == BoundaryKind::Bracket)
+    {
+        *n.entry((b.controller, b.line_base)).or_insert(0) += 1;
+    }
+    n
+}
+
+/// The note under a boundary search's table when some line crosses the threshold more than
+/// once (`None` when every line is monotone): the search refined every crossing, and what it
+/// cannot see.
+pub fn monotone_note(boundaries: &[Boundary]) -> Option<String> {
+    let lines = line_crossings(boundaries)
+        .into_values()
+        .filter(|&n| n > 1)
+        .count();
+    (lines > 0).then(|| {
+        format!(
+            "note: {lines} line(s) are not monotone (the failure rate crosses the threshold more than once): the search refined every crossing its coarse values show, each as its own bracket; a safe or failing window narrower than the coarse spacing would be missed, so add coarse values where one may hide"
+        )
+    })
 }
 
 /// The probability with which the uniform grid of [`uniform_grid_runs`] decides each
@@ -298,6 +338,8 @@ pub fn boundary_table(plan: &Plan, boundaries: &[Boundary]) -> Table {
     let h: Vec<&str> = headers.iter().map(|s| s.as_str()).collect();
     let mut t = Table::new(&h, &align);
     let num = |v: Option<f64>| v.map_or("-".to_string(), crate::text::shortest);
+    let crossings = line_crossings(boundaries);
+    let mut seen: std::collections::BTreeMap<(u64, u64), usize> = Default::default();
     for b in boundaries {
         let coords = d.coords(b.line_base);
         let mut row = vec![plan.controllers[b.controller as usize].name().to_string()];
@@ -328,6 +370,15 @@ pub fn boundary_table(plan: &Plan, boundaries: &[Boundary]) -> Table {
             ),
             BoundaryKind::NoDecision => ("-".into(), "-".into(), "no cell decided".to_string()),
             BoundaryKind::Running => ("-".into(), "-".into(), "still running".to_string()),
+        };
+        let line = (b.controller, b.line_base);
+        let bracket = match crossings.get(&line) {
+            Some(&n) if n > 1 && b.kind == BoundaryKind::Bracket => {
+                let k = seen.entry(line).or_insert(0);
+                *k += 1;
+                format!("{bracket}; crossing {k} of {n}, not monotone")
+            }
+            _ => bracket,
         };
         row.extend([below, above, bracket]);
         row.push(if b.undecided_between.is_empty() {
@@ -362,4 +413,70 @@ pub fn search_vs_grid(plan: &Plan, boundaries: &[Boundary]) -> (u64, u64) {
     lines
         .values()
         .fold((0, 0), |(s, g), (ls, lg)| (s + ls, g + lg))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::adaptive::Tallies;
+
+    /// A boundary search whose DFL line crosses the threshold three times (fails, is safe,
+    /// fails again) and whose Lyapunov line once: every DFL bracket says it is one crossing
+    /// of three on a line that is not monotone, the note says so once, and Lyapunov's bracket
+    /// is monotone.
+    #[test]
+    fn a_line_that_crosses_more_than_once_is_named_not_monotone() {
+        let toml = "name = 'nm'\nseed = 1\ncontrollers = ['lyapunov', 'dfl']\nstep_s = 0.001\n[axes]\ndelay_s = { values = [0.0, 0.032, 0.064, 0.096, 0.128] }\n[adaptive]\nround_replicates = 32\nmax_replicates = 256\ndecide = { threshold = 0.05, confidence = 0.95 }\nrefine = { axis = \"delay_s\", tolerance = 0.004 }\n";
+        let plan = Plan::from_toml(toml, "nm.toml").unwrap();
+        let d = plan.layout.adaptive().unwrap();
+        let r = d.refine.as_ref().unwrap();
+        let fails = |x: f64, c: u64| match c {
+            0 => x >= 0.1,
+            _ => (0.01..0.05).contains(&x) || x >= 0.07,
+        };
+        let mut t = Tallies::new();
+        for k in 0.. {
+            let p = d.plan_round(k, &t);
+            if p.cells.is_empty() {
+                break;
+            }
+            for c in &p.cells {
+                let x = r.values[d.coords(c.grid_index)[r.index]];
+                let e = t.entry((c.grid_index, c.controller)).or_default();
+                e.runs = c.to;
+                e.failures = if fails(x, c.controller) { c.to } else { 0 };
+            }
+        }
+        let found = d.boundaries(&t);
+        let typed = boundaries(&plan, &found);
+        let dfl: Vec<&AdaptiveBoundary> = typed.iter().filter(|b| b.controller == "dfl").collect();
+        assert_eq!(dfl.len(), 3, "{typed:?}");
+        assert!(dfl.iter().all(|b| b.crossings == 3 && !b.monotone));
+        let lyap: Vec<&AdaptiveBoundary> = typed
+            .iter()
+            .filter(|b| b.controller == "lyapunov")
+            .collect();
+        assert_eq!(lyap.len(), 1);
+        assert!(lyap[0].crossings == 1 && lyap[0].monotone);
+        let text = boundary_table(&plan, &found).to_aligned();
+        for k in 1..=3 {
+            assert!(
+                text.contains(&format!("crossing {k} of 3, not monotone")),
+                "{text}"
+            );
+        }
+        assert_eq!(text.matches("not monotone").count(), 3, "{text}");
+        let note = monotone_note(&found).unwrap();
+        assert!(
+            note.starts_with("note: 1 line(s) are not monotone"),
+            "{note}"
+        );
+        // Each crossing is bracketed within the tolerance.
+        for b in &dfl {
+            let (lo, hi) = (b.below.unwrap(), b.above.unwrap());
+            assert!((hi - lo).abs() <= 0.004 + 1e-12, "{b:?}");
+        }
+        let monotone: Vec<Boundary> = found.into_iter().filter(|b| b.controller == 0).collect();
+        assert_eq!(monotone_note(&monotone), None);
+    }
 }

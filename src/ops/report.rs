@@ -221,6 +221,9 @@ fn boundaries(set: &SweepSet, r: &Resolved, reg: &Registry) -> Result<String, Op
                     &crate::analysis::adaptive::boundary_table(&plan, &found),
                     "adaptive-boundary",
                 ));
+                if let Some(n) = crate::analysis::adaptive::monotone_note(&found) {
+                    let _ = writeln!(out, "<p class=\"note\">{}</p>", escape(&n));
+                }
                 let (search, grid) = crate::analysis::adaptive::search_vs_grid(&plan, &found);
                 if grid > 0 {
                     let _ = writeln!(

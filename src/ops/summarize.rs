@@ -78,6 +78,9 @@ pub struct AdaptiveSummary {
     /// The brackets, as printed (a boundary search only).
     #[serde(skip)]
     pub boundary_table: Option<Table>,
+    /// The note when some line is not monotone (crosses the threshold more than once).
+    #[serde(skip)]
+    pub monotone_note: Option<String>,
 }
 
 /// The summary of `set`'s verified rows under the resolved view `r`.
@@ -188,6 +191,7 @@ pub fn adaptive(set: &SweepSet, reg: &Registry) -> Result<Option<AdaptiveSummary
             .refine
             .as_ref()
             .map(|_| tables::boundary_table(&plan, &found)),
+        monotone_note: tables::monotone_note(&found),
     }))
 }
 
@@ -250,6 +254,9 @@ impl AdaptiveSummary {
         if let Some(b) = &self.boundary_table {
             text.push_str("\nBoundaries found by the search:\n");
             text.push_str(&b.to_text(f));
+            if let Some(n) = &self.monotone_note {
+                text.push_str(&format!("\n{n}\n"));
+            }
             let (search, grid) = (self.search_runs, self.uniform_grid_runs);
             if grid > 0 {
                 text.push_str(&format!(

@@ -214,7 +214,10 @@ fn hue_draws_one_line_per_value_of_a_second_axis() {
         "dfl, hold 10 ms",
     ] {
         assert!(f.contains(label), "failure_vs_delay_s.svg lacks {label:?}");
-        assert!(svg("rms_vs_delay_s.svg").contains(label), "rms figure lacks {label:?}");
+        assert!(
+            svg("rms_vs_delay_s.svg").contains(label),
+            "rms figure lacks {label:?}"
+        );
     }
     assert!(!f.contains("pooled over"), "nothing is pooled any more");
     // Lyapunov keeps its circle; the first hold is blue, the second vermillion: three delays

@@ -103,7 +103,10 @@ mod tests {
         assert_eq!(show("failure_rate", 0.07), "7");
         assert_eq!(show("torque_limit_nm", f64::INFINITY), "none");
         assert_eq!(with_value("hold_s", &show("hold_s", 0.005)), "hold 5 ms");
-        assert_eq!(with_value("lateral_friction", "0.5"), "lateral friction 0.5");
+        assert_eq!(
+            with_value("lateral_friction", "0.5"),
+            "lateral friction 0.5"
+        );
         assert_eq!(with_value("something_new", "3"), "something_new = 3");
     }
 }

@@ -165,7 +165,13 @@ where
         .x_label_area_size(s.px(28.0))
         .y_label_area_size(s.px(44.0))
         .build_cartesian_2d(x0..x1, 0.0..y1)?;
-    mesh(&mut chart, s, rate, &axis_label(&sm.by[sm.by.len() - 1]), y_label)?;
+    mesh(
+        &mut chart,
+        s,
+        rate,
+        &axis_label(&sm.by[sm.by.len() - 1]),
+        y_label,
+    )?;
     let mut entries = vec![];
     let mut no_interval = false;
     for l in &all {

@@ -348,6 +348,9 @@ fn print_adaptive_done(
             "{}",
             crate::analysis::adaptive::boundary_table(plan, &state.boundaries).to_aligned()
         )?;
+        if let Some(n) = crate::analysis::adaptive::monotone_note(&state.boundaries) {
+            out!("{n}")?;
+        }
     }
     Ok(())
 }
