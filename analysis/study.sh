@@ -21,15 +21,16 @@ $S summarize "$root/torque_limit" --format markdown --boundary torque_limit_nm -
 $S summarize "$root/friction" --format markdown > "$o/friction.md"
 $S summarize "$root/mass_error" --format markdown --boundary mass_error > "$o/mass_error.md"
 $S summarize "$root/d0_error" --format markdown > "$o/d0_error.md"
-rm -f "$o"/figures/*
-$S summarize "$root/delay_hold" --plots "$o/figures" --heatmap delay_s,hold_s --rms-vs delay_s > /dev/null
+# The generated figures only (the report's screenshot is kept).
+find "$o/figures" -type f \( -name "*.svg" -o -name "*.png" \) ! -name report_screenshot.png -delete
+$S summarize "$root/delay_hold" --plots "$o/figures" --heatmap delay_s,hold_s --rms-vs delay_s --hue hold_s > /dev/null
 $S report "$root/delay_hold" --out "$o/report.html"
 # Which uncertainty matters: the Sobol' indices of experiments/sensitivity.toml (147 456 runs).
 [ -f "$root/sensitivity/_manifest-s0001of0001.json" ] && grep -q '"status": "complete"' "$root/sensitivity/_manifest-s0001of0001.json" \
   || $S run experiments/sensitivity.toml --quiet --out "$root/sensitivity" --resume
 $S sensitivity "$root/sensitivity" --format markdown > "$o/sensitivity.md"
-$S sensitivity "$root/sensitivity" --plots "$o/sobol_figures" > /dev/null
-cp "$o/sobol_figures/sobol_failed.png" "$o/figures/sobol_failed.png"
+$S sensitivity "$root/sensitivity" --plots "$root/sobol_figures" > /dev/null
+cp "$root/sobol_figures/sobol_failed.png" "$o/figures/sobol_failed.png"
 # Adaptive sweeps: the noise and delay margins found by the boundary search, and the uniform
 # grid that gives one of them the same resolution (analysis/margins_grid_check.py compares).
 for f in margins_noise margins_delay; do

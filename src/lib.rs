@@ -152,6 +152,7 @@ pub mod model;
 pub mod numeric;
 pub mod ops;
 pub mod paper;
+pub mod param;
 pub mod perf;
 pub mod rare;
 pub mod reference;
@@ -162,32 +163,5 @@ pub mod stats;
 pub mod store;
 pub mod text;
 
+pub use param::ParamError;
 pub use registry::Registry;
-
-/// A parameter that is out of range, with the parameter's name and what is allowed.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("{param}: {message}")]
-pub struct ParamError {
-    /// Dotted name of the parameter, e.g. `sampling.hold_s`.
-    pub param: String,
-    /// What is wrong and what is allowed.
-    pub message: String,
-}
-
-impl ParamError {
-    /// A new error for `param`.
-    pub fn new(param: impl Into<String>, message: impl Into<String>) -> Self {
-        ParamError {
-            param: param.into(),
-            message: message.into(),
-        }
-    }
-
-    /// The same error, with `prefix.` in front of the parameter name.
-    pub fn prefixed(self, prefix: &str) -> Self {
-        ParamError {
-            param: format!("{prefix}.{}", self.param),
-            message: self.message,
-        }
-    }
-}

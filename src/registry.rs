@@ -14,9 +14,9 @@
 //! ```
 
 use crate::control::{Controller, Dfl, Lyapunov};
+use crate::param::ParamError;
 use crate::reference::{Circle, Fourier, Lissajous, ReferenceKind, ReferenceSpec};
 use crate::sim::{spec_from_json, ControllerSpec, RunConfig};
-use crate::ParamError;
 
 /// One registered law, type-erased.
 #[derive(Clone, Copy)]

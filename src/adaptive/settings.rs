@@ -99,7 +99,7 @@ pub const DEFAULT_MAX_REPLICATES: u64 = 1024;
 
 impl AdaptiveSettings {
     /// Validate `[adaptive]`; an error is `(key under adaptive., message)`.
-    pub fn resolve(raw: &AdaptiveFile) -> Result<AdaptiveSettings, crate::ParamError> {
+    pub fn resolve(raw: &AdaptiveFile) -> Result<AdaptiveSettings, crate::param::ParamError> {
         let rr = raw.round_replicates.unwrap_or(DEFAULT_ROUND_REPLICATES);
         let max = raw.max_replicates.unwrap_or(DEFAULT_MAX_REPLICATES.max(rr));
         if rr == 0 {
@@ -138,18 +138,18 @@ impl AdaptiveSettings {
 }
 
 /// An error at `adaptive.<k>`.
-fn err<T>(k: &str, m: String) -> Result<T, crate::ParamError> {
-    Err(crate::ParamError::new(format!("adaptive.{k}"), m))
+fn err<T>(k: &str, m: String) -> Result<T, crate::param::ParamError> {
+    Err(crate::param::ParamError::new(format!("adaptive.{k}"), m))
 }
 
 /// The stopping rule: `decide` or `halfwidth`, exactly one.
-fn stop_rule(raw: &AdaptiveFile) -> Result<StopRule, crate::ParamError> {
-    let level = |k: &str, c: Option<f64>| -> Result<f64, crate::ParamError> {
+fn stop_rule(raw: &AdaptiveFile) -> Result<StopRule, crate::param::ParamError> {
+    let level = |k: &str, c: Option<f64>| -> Result<f64, crate::param::ParamError> {
         let c = c.unwrap_or(0.95);
         if c > 0.0 && c < 1.0 {
             Ok(c)
         } else {
-            Err(crate::ParamError::new(
+            Err(crate::param::ParamError::new(
                 format!("adaptive.{k}"),
                 format!(
                     "must lie strictly between 0 and 1 (e.g. 0.95), got {}",
@@ -208,7 +208,7 @@ fn stop_rule(raw: &AdaptiveFile) -> Result<StopRule, crate::ParamError> {
 }
 
 /// A boundary search's refinement, checked against the rule.
-fn refine(raw: &AdaptiveFile, rule: StopRule) -> Result<Option<Refine>, crate::ParamError> {
+fn refine(raw: &AdaptiveFile, rule: StopRule) -> Result<Option<Refine>, crate::param::ParamError> {
     Ok(match &raw.refine {
         None => None,
         Some(r) => {
@@ -240,7 +240,11 @@ fn refine(raw: &AdaptiveFile, rule: StopRule) -> Result<Option<Refine>, crate::P
 /// than a cell can ever get (`max_replicates`) swamps the data (its intervals shrink by
 /// the prior alone, and at 10¹⁷ the mixture's log-Beta difference loses every digit, so a
 /// cell was decided after one round with a zero-width interval): refused.
-fn prior(raw: &AdaptiveFile, rule: StopRule, max: u64) -> Result<[f64; 2], crate::ParamError> {
+fn prior(
+    raw: &AdaptiveFile,
+    rule: StopRule,
+    max: u64,
+) -> Result<[f64; 2], crate::param::ParamError> {
     Ok(match (raw.prior, rule) {
         (Some(p), _) => {
             if !p.iter().all(|v| *v > 0.0 && v.is_finite()) {

@@ -337,40 +337,13 @@ pub fn boundary_table(plan: &Plan, boundaries: &[Boundary]) -> Table {
     align.extend([Align::Right, Align::Right]);
     let h: Vec<&str> = headers.iter().map(|s| s.as_str()).collect();
     let mut t = Table::new(&h, &align);
-    let num = |v: Option<f64>| v.map_or("-".to_string(), crate::text::shortest);
     let crossings = line_crossings(boundaries);
     let mut seen: std::collections::BTreeMap<(u64, u64), usize> = Default::default();
     for b in boundaries {
         let coords = d.coords(b.line_base);
         let mut row = vec![plan.controllers[b.controller as usize].name().to_string()];
         row.extend(others.iter().map(|&k| grid_value(plan, k, coords[k])));
-        let (below, above, bracket) = match b.kind {
-            BoundaryKind::Bracket if b.from_state == CellState::Below => (
-                num(b.lo),
-                num(b.hi),
-                format!(
-                    "width {}",
-                    num(b.hi.zip(b.lo).map(|(h, l)| crate::text::tidy(h - l)))
-                ),
-            ),
-            BoundaryKind::Bracket => (
-                num(b.hi),
-                num(b.lo),
-                "falling: above, then below".to_string(),
-            ),
-            BoundaryKind::AllBelow => (
-                num(b.hi),
-                "-".into(),
-                "none found: every decided value is below".to_string(),
-            ),
-            BoundaryKind::AllAbove => (
-                "-".into(),
-                num(b.lo),
-                "none found: every decided value is above (none safe)".to_string(),
-            ),
-            BoundaryKind::NoDecision => ("-".into(), "-".into(), "no cell decided".to_string()),
-            BoundaryKind::Running => ("-".into(), "-".into(), "still running".to_string()),
-        };
+        let (below, above, bracket) = bracket_cells(b);
         let line = (b.controller, b.line_base);
         let bracket = match crossings.get(&line) {
             Some(&n) if n > 1 && b.kind == BoundaryKind::Bracket => {
@@ -395,6 +368,38 @@ pub fn boundary_table(plan: &Plan, boundaries: &[Boundary]) -> Table {
         t.push(row);
     }
     t
+}
+
+/// The "last below", "first above" and "bracket" cells of boundary `b`'s row.
+fn bracket_cells(b: &Boundary) -> (String, String, String) {
+    let num = |v: Option<f64>| v.map_or("-".to_string(), crate::text::shortest);
+    match b.kind {
+        BoundaryKind::Bracket if b.from_state == CellState::Below => (
+            num(b.lo),
+            num(b.hi),
+            format!(
+                "width {}",
+                num(b.hi.zip(b.lo).map(|(h, l)| crate::text::tidy(h - l)))
+            ),
+        ),
+        BoundaryKind::Bracket => (
+            num(b.hi),
+            num(b.lo),
+            "falling: above, then below".to_string(),
+        ),
+        BoundaryKind::AllBelow => (
+            num(b.hi),
+            "-".into(),
+            "none found: every decided value is below".to_string(),
+        ),
+        BoundaryKind::AllAbove => (
+            "-".into(),
+            num(b.lo),
+            "none found: every decided value is above (none safe)".to_string(),
+        ),
+        BoundaryKind::NoDecision => ("-".into(), "-".into(), "no cell decided".to_string()),
+        BoundaryKind::Running => ("-".into(), "-".into(), "still running".to_string()),
+    }
 }
 
 /// The search's runs against the uniform grid's, over every line with a decided cell: each

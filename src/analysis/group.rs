@@ -535,6 +535,14 @@ mod tests {
         let s = summary(&[("dfl", 0.0, 0.0, 9), ("dfl", 0.0, 0.01, 0)]);
         let b = &boundaries(&s, 0.05, false)[0];
         assert_eq!((b.crossings, b.monotone()), (1, false));
+        // Said as what it is, not as "not monotone (1 crossing)".
+        let t =
+            crate::analysis::report::boundary_table(std::slice::from_ref(b), false).to_aligned();
+        assert!(
+            t.contains("reversed (fails at the easy end, safe beyond)"),
+            "{t}"
+        );
+        assert!(!t.contains("1 crossing"), "{t}");
     }
 
     /// A rate that crosses the threshold three times (fails at 10–30 ms, safe at 40–60 ms, fails

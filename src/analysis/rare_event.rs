@@ -185,19 +185,6 @@ fn row(c: &super::search_summary::RareEventCell) -> Vec<String> {
     ]
 }
 
-/// With no failure in the last level: the estimated probability of the last event reached,
-/// P(g ≤ b) = Π of the levels' conditional probabilities before the last. The failure event
-/// g ≤ 0 lies inside it, so p is at most that (an estimate of a bound, with the levels' δ; no
-/// factor for the last level's zero count is claimed, because a search that stalled had chains
-/// that stopped moving, whose zero is not N independent draws).
-pub fn bound(e: &crate::rare::SubsetEstimate) -> f64 {
-    let levels = &e.levels;
-    levels[..levels.len().saturating_sub(1)]
-        .iter()
-        .map(|l| l.conditional_probability)
-        .product()
-}
-
 /// Per level of each cell: threshold, P̂, δ, γ, acceptance and the median `g`.
 pub fn levels_table(levels: &[super::search_summary::RareEventLevel]) -> Table {
     let mut t = Table::new(

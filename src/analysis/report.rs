@@ -399,6 +399,10 @@ pub fn boundary_table(bs: &[Boundary], in_label_units: bool) -> Table {
             b.first_failing.as_ref().map(value),
         );
         let interval = match (a, c, b.descending) {
+            // One crossing, from failing to safe: the rate falls along the axis.
+            _ if !b.monotone() && b.crossings == 1 => {
+                "reversed (fails at the easy end, safe beyond): see where it is safe".to_string()
+            }
             _ if !b.monotone() => format!(
                 "not monotone ({} crossing{}): see where it is safe",
                 b.crossings,
@@ -412,27 +416,32 @@ pub fn boundary_table(bs: &[Boundary], in_label_units: bool) -> Table {
             (None, Some(c), true) => format!("> {c} (the largest tested value fails)"),
             (None, None, _) => "-".into(),
         };
-        let safe = if b.safe.is_empty() {
-            "nowhere".to_string()
-        } else {
-            b.safe
-                .iter()
-                .map(|(lo, hi)| {
-                    if lo == hi {
-                        value(lo)
-                    } else {
-                        format!("[{}, {}]", value(lo), value(hi))
-                    }
-                })
-                .collect::<Vec<_>>()
-                .join(", ")
-        };
+        let safe = safe_text(b, &value);
         let mut row = vec![b.controller.clone()];
         row.extend(b.condition.iter().map(|(_, k)| k.to_string()));
         row.extend([show(&b.last_ok), interval, show(&b.last_confident), safe]);
         t.push(row);
     }
     t
+}
+
+/// Where boundary `b` is safe, as its table cell: "nowhere", or its intervals of tested
+/// values (`value` shows one), a single value alone.
+fn safe_text(b: &Boundary, value: &dyn Fn(&Key) -> String) -> String {
+    if b.safe.is_empty() {
+        return "nowhere".to_string();
+    }
+    b.safe
+        .iter()
+        .map(|(lo, hi)| {
+            if lo == hi {
+                value(lo)
+            } else {
+                format!("[{}, {}]", value(lo), value(hi))
+            }
+        })
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 /// Where a boundary lies among the tested values.

@@ -341,7 +341,7 @@ fn rare_event_cell(
             .cov
             .map(|d| (1.0 - e.probability) / (e.probability * d * d));
     } else {
-        cell.upper_bound = Some(super::rare_event::bound(e));
+        cell.upper_bound = Some(e.last_event_probability());
         cell.upper_bound_threshold_m = e.levels.last().and_then(|l| finite(l.threshold));
         // The bound's δ: of the levels before the last, whose product it is.
         let n = e.levels.len().saturating_sub(1);

@@ -17,9 +17,9 @@ use super::law::{params_from_table, Controller, ControllerLanes, LaneSetup, MAX_
 use crate::model::matrices::{rotate, rotate_back};
 use crate::model::{body_velocity, Kinematics};
 use crate::numeric::{gather_lanes, Real};
+use crate::param::ParamError;
 use crate::reference::RefSample;
 use crate::text::Num;
-use crate::ParamError;
 use serde::{Deserialize, Serialize};
 
 /// The DFL law's parameters, `[gains.dfl]`: the paper's gains and the singularity guard.

@@ -1,7 +1,7 @@
 //! Controller gains and their tuning by pole placement (paper §III-B, MODEL.md §6–§7).
 
+use crate::param::ParamError;
 use crate::text::Num;
-use crate::ParamError;
 use nalgebra::{Complex, DMatrix};
 use serde::{Deserialize, Serialize};
 

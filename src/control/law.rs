@@ -58,8 +58,8 @@
 
 use crate::model::{Kinematics, RobotParams};
 use crate::numeric::Real;
+use crate::param::ParamError;
 use crate::reference::RefSample;
-use crate::ParamError;
 use serde::de::DeserializeOwned;
 use serde::Serialize;
 use std::fmt::Debug;
@@ -79,7 +79,7 @@ pub struct LaneSetup<'a, P> {
 
 /// A tracking law: its name, parameters and constructor. Implement it on the law's `f64`
 /// instance (`MyLaw` for `MyLaw<f64>`), with `Lanes<T> = MyLaw<T>`, and register it with
-/// [`crate::Registry::with_controller`].
+/// [`crate::registry::Registry::with_controller`].
 pub trait Controller: 'static {
     /// Name in experiment files (`controllers = [...]`, `[gains.<NAME>]`), in the `controller`
     /// column and on the command line. Lower case, `[a-z0-9_]`.

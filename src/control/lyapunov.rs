@@ -16,8 +16,8 @@ use super::law::{params_from_table, Controller, ControllerLanes, LaneSetup};
 use crate::model::matrices::rotate_back;
 use crate::model::{body_velocity, Kinematics};
 use crate::numeric::{gather_lanes, Real};
+use crate::param::ParamError;
 use crate::reference::RefSample;
-use crate::ParamError;
 
 /// The Lyapunov controller; stateless between updates. `T`: one run or a batch's lanes.
 #[derive(Clone, Copy, Debug)]

@@ -21,6 +21,7 @@ pub mod replay;
 pub mod search;
 mod simulate;
 mod sweep;
+mod sweep_options;
 mod traces;
 pub mod worst_case;
 
@@ -29,7 +30,8 @@ pub use crate::store::Shard;
 pub use error::RunnerError;
 pub use output::new_manifest;
 pub use simulate::{simulate_run, simulate_runs, simulate_specs};
-pub use sweep::{
-    run_sweep, ControllerTally, Quiet, RoundOutlook, StartInfo, SweepObserver, SweepOptions,
-    SweepReport, DEFAULT_CHUNK_RUNS,
+pub use sweep::run_sweep;
+pub use sweep_options::{
+    ControllerTally, Quiet, RoundOutlook, StartInfo, SweepObserver, SweepOptions, SweepReport,
+    DEFAULT_CHUNK_RUNS,
 };

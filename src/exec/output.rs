@@ -4,7 +4,7 @@
 
 use super::error::RunnerError;
 use super::record::{self, RunRecord};
-use super::sweep::{SweepObserver, SweepOptions};
+use super::sweep_options::{ControllerTally, DoneChunk, SweepObserver, SweepOptions};
 use crate::experiment::Plan;
 use crate::sim;
 use crate::store::identity::PartIdentity;
@@ -372,20 +372,13 @@ fn check_directory(
     Ok(registered)
 }
 
-/// A chunk already on disk.
-pub(super) struct DoneChunk {
-    pub(super) rows: u64,
-    /// Its runs, failures and RMS sums, per controller.
-    pub(super) tallies: Vec<super::ControllerTally>,
-}
-
 /// Runs, failures and the RMS sum of the runs that did not fail, per controller, of a part
 /// (so that progress and the closing summary cover the whole shard on resume).
 fn tallies_of_part(
     path: &Path,
-) -> Result<Vec<super::ControllerTally>, crate::store::dataset::DatasetError> {
+) -> Result<Vec<ControllerTally>, crate::store::dataset::DatasetError> {
     use crate::store::dataset::{cell, for_each_batch, Cell};
-    let mut out: Vec<super::ControllerTally> = vec![];
+    let mut out: Vec<ControllerTally> = vec![];
     let columns = ["controller", "failed", "rms_error_m", "failed_at_start"];
     for_each_batch(path, Some(&columns), |b| {
         let col = |n: &str| b.column_by_name(n).expect("projected");
@@ -399,7 +392,7 @@ fn tallies_of_part(
             let t = match out.iter().position(|t| t.controller == name) {
                 Some(i) => &mut out[i],
                 None => {
-                    out.push(super::ControllerTally {
+                    out.push(ControllerTally {
                         controller: name,
                         ..Default::default()
                     });

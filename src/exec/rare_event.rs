@@ -213,7 +213,10 @@ fn spec_of(plan: &Plan, place: Place, cell_seed: u64, axes: usize, p: &Point) ->
 
 /// The search in `dir` (if any) verified against its parts ([`search::verify`]): the stray
 /// files in its `runs/`, or the first problem.
-pub fn verify(dir: &Path, registry: &crate::Registry) -> Result<Option<Vec<String>>, SearchError> {
+pub fn verify(
+    dir: &Path,
+    registry: &crate::registry::Registry,
+) -> Result<Option<Vec<String>>, SearchError> {
     search::verify_dir::<_, RareEventMethod>(dir, &KIND, registry, cells)
 }
 

@@ -105,7 +105,7 @@ pub fn replay(
     dir: &Path,
     run_id: u64,
     trace: bool,
-    registry: &crate::Registry,
+    registry: &crate::registry::Registry,
 ) -> Result<Replay, ReplayError> {
     if let Some(state) = super::rare_event::read_state(dir)? {
         return replay_rare_event(dir, &state, run_id, trace, registry);
@@ -165,7 +165,7 @@ fn replay_rare_event(
     state: &super::rare_event::RareEventState,
     run_id: u64,
     trace: bool,
-    registry: &crate::Registry,
+    registry: &crate::registry::Registry,
 ) -> Result<Replay, ReplayError> {
     let plan = search_plan(
         dir,
@@ -187,7 +187,7 @@ fn replay_worst_case(
     state: &super::worst_case::WorstCaseState,
     run_id: u64,
     trace: bool,
-    registry: &crate::Registry,
+    registry: &crate::registry::Registry,
 ) -> Result<Replay, ReplayError> {
     let plan = search_plan(
         dir,
@@ -206,7 +206,7 @@ fn search_plan(
     state_file: &str,
     toml: &str,
     name: &str,
-    registry: &crate::Registry,
+    registry: &crate::registry::Registry,
 ) -> Result<Plan, ReplayError> {
     Plan::from_toml_with(toml, name, registry).map_err(|e| ReplayError::Experiment {
         path: dir.join(state_file),

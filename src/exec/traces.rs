@@ -5,7 +5,7 @@
 //! the one first written.
 
 use super::error::RunnerError;
-use super::output::DoneChunk;
+use super::sweep_options::DoneChunk;
 use crate::experiment::Plan;
 use crate::sim;
 use crate::store::layout::{trace_path, TRACES_DIR};

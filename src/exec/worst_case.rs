@@ -208,7 +208,10 @@ fn cells(plan: &Plan) -> Result<Vec<Cell<BoxSearch>>, SearchError> {
 
 /// The search in `dir` (if any) verified against its parts ([`search::verify`]): the stray
 /// files in its `runs/`, or the first problem.
-pub fn verify(dir: &Path, registry: &crate::Registry) -> Result<Option<Vec<String>>, SearchError> {
+pub fn verify(
+    dir: &Path,
+    registry: &crate::registry::Registry,
+) -> Result<Option<Vec<String>>, SearchError> {
     search::verify_dir::<_, WorstCaseMethod>(dir, &KIND, registry, cells)
 }
 

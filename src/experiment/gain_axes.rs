@@ -366,7 +366,7 @@ mod tests {
         let d = crate::control::LyapunovGains::default();
         assert_eq!((p.k1, p.k2, p.k6), (2.5, d.k2, d.k6));
         // Another law's axis leaves this law alone (the same shared spec).
-        let dfl = crate::Registry::builtin().default_controllers()[1].clone();
+        let dfl = crate::registry::Registry::builtin().default_controllers()[1].clone();
         let same = set
             .controller(&dfl, &[(axis("gains.lyapunov.k1"), 2.5)])
             .unwrap();

@@ -13,12 +13,12 @@
 use super::axes::{AxisName, AxisValue, Distribution};
 use super::error::ExperimentError;
 use super::file::ExperimentFile;
+use crate::param::ParamError;
 use crate::reference::ReferenceSpec;
 use crate::registry::Registry;
 use crate::seeds;
 use crate::sim::ControllerSpec;
 use crate::sim::RunConfig;
-use crate::ParamError;
 use serde::Serialize;
 
 /// A grid axis.

@@ -56,11 +56,11 @@ pub struct RareEvent {
 
 impl RareEvent {
     /// Validate the table (the error names the key under `rare_event.`).
-    pub fn new(raw: &RareEventFile) -> Result<RareEvent, crate::ParamError> {
+    pub fn new(raw: &RareEventFile) -> Result<RareEvent, crate::param::ParamError> {
         match raw.method.as_deref() {
             None | Some("subset") => {}
             Some(m) => {
-                return Err(crate::ParamError::new(
+                return Err(crate::param::ParamError::new(
                     "rare_event.method",
                     format!("\"{m}\" is not a method; use \"subset\" (subset simulation)"),
                 ))
@@ -77,7 +77,7 @@ impl RareEvent {
         settings.validate().map_err(|e| e.prefixed("rare_event"))?;
         let repetitions = raw.repetitions.unwrap_or(1);
         if !(1..=MAX_REPETITIONS).contains(&repetitions) {
-            return Err(crate::ParamError::new(
+            return Err(crate::param::ParamError::new(
                 "rare_event.repetitions",
                 format!("{repetitions} is outside 1..={MAX_REPETITIONS}; 20 independent estimates measure a spread to about ±16 %"),
             ));

@@ -55,10 +55,10 @@ impl Saltelli {
         raw: &SensitivityFile,
         axes: Vec<String>,
         master_seed: u64,
-    ) -> Result<Saltelli, crate::ParamError> {
+    ) -> Result<Saltelli, crate::param::ParamError> {
         let n = raw.base_samples;
         if !(2..=1 << 20).contains(&n) || !n.is_power_of_two() {
-            return Err(crate::ParamError::new(
+            return Err(crate::param::ParamError::new(
                 "sensitivity.base_samples",
                 format!("needs a power of two from 2 to 2^20 (Sobol' points are balanced in blocks of 2^m), got {n}"),
             ));
@@ -70,7 +70,7 @@ impl Saltelli {
             factors.push(NOISE_FACTOR.to_string());
         }
         if factors.is_empty() {
-            return Err(crate::ParamError::new(
+            return Err(crate::param::ParamError::new(
                 "sensitivity",
                 "has no factor: give the experiment random axes (e.g. mass_error = { uniform = [-0.2, 0.2] }) or keep noise = true",
             ));
@@ -80,7 +80,7 @@ impl Saltelli {
         } else {
             let key = crate::seeds::splitmix64(master_seed ^ 0x7361_6c74_656c_6c69); // "saltelli"
             Some(Arc::new(Sobol::new(2 * d, Some(key)).map_err(|e| {
-                crate::ParamError::new(
+                crate::param::ParamError::new(
                     "axes",
                     format!("{e} ([sensitivity] takes two dimensions per random axis)"),
                 )
@@ -141,7 +141,7 @@ impl Saltelli {
 mod tests {
     use super::*;
 
-    fn design(n: u64, axes: &[&str], noise: bool) -> Result<Saltelli, crate::ParamError> {
+    fn design(n: u64, axes: &[&str], noise: bool) -> Result<Saltelli, crate::param::ParamError> {
         Saltelli::new(
             &SensitivityFile {
                 base_samples: n,

@@ -43,12 +43,15 @@ pub struct WorstCase {
 
 impl WorstCase {
     /// Validate the table (the error names the key under `worst_case.`).
-    pub fn new(raw: &WorstCaseFile, master_seed: u64) -> Result<WorstCase, crate::ParamError> {
+    pub fn new(
+        raw: &WorstCaseFile,
+        master_seed: u64,
+    ) -> Result<WorstCase, crate::param::ParamError> {
         let method = match raw.method.as_deref() {
             None | Some("cmaes") => SearchMethod::Cmaes,
             Some("random") => SearchMethod::Random,
             Some(m) => {
-                return Err(crate::ParamError::new(
+                return Err(crate::param::ParamError::new(
                     "worst_case.method",
                     format!("\"{m}\" is not a method; use \"cmaes\" or \"random\""),
                 ))

@@ -79,8 +79,8 @@ impl RobotParams {
     }
 
     /// Check every field; the error names the field and what is allowed.
-    pub fn validate(&self) -> Result<(), crate::ParamError> {
-        use crate::ParamError as E;
+    pub fn validate(&self) -> Result<(), crate::param::ParamError> {
+        use crate::param::ParamError as E;
         let pos = |name: &'static str, v: f64| {
             if v.is_finite() && v > 0.0 {
                 Ok(())

@@ -12,6 +12,7 @@ pub mod paper;
 pub mod plan;
 pub mod report;
 pub mod run;
+pub mod schemas;
 pub mod search;
 pub mod sensitivity;
 pub mod simulate;

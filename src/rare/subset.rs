@@ -33,9 +33,9 @@
 use super::estimate::genealogy_interval;
 use super::estimate::{genealogy_cov, level_cov, GenealogyCov};
 use super::stop::StopReason;
+use crate::param::ParamError;
 use crate::seeds::run_seed;
 use crate::sim::noise::stream_normals;
-use crate::ParamError;
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
@@ -247,6 +247,21 @@ pub struct SubsetEstimate {
     /// Runs plain Monte Carlo needs for the same δ: (1 − p̂)/(p̂ δ²).
     #[serde(with = "super::json::float")]
     pub monte_carlo_runs: f64,
+}
+
+impl SubsetEstimate {
+    /// With no failure in the last level: the estimated probability of the last event
+    /// reached, P(g ≤ b) = Π of the levels' conditional probabilities before the last. The
+    /// failure event g ≤ 0 lies inside it, so p is at most that (an estimate of a bound, with
+    /// the levels' δ; no factor for the last level's zero count is claimed, because a search
+    /// that stalled had chains that stopped moving, whose zero is not N independent draws).
+    pub fn last_event_probability(&self) -> f64 {
+        let levels = &self.levels;
+        levels[..levels.len().saturating_sub(1)]
+            .iter()
+            .map(|l| l.conditional_probability)
+            .product()
+    }
 }
 
 /// A level's sample: its `g`, the index of the state, its level-0 ancestor, its vector.

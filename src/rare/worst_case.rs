@@ -22,9 +22,9 @@
 
 use super::cmaes::{default_population, ranking, CmaEs};
 use super::stop::StopReason;
+use crate::param::ParamError;
 use crate::seeds::{self, run_seed, splitmix64};
 use crate::text::Num;
-use crate::ParamError;
 use rand::RngExt;
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};

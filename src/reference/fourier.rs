@@ -12,8 +12,8 @@
 
 use super::{RefSample, Reference};
 use crate::numeric::sincos::sin_cos;
+use crate::param::ParamError;
 use crate::text::Num;
-use crate::ParamError;
 use serde::{Deserialize, Serialize};
 
 /// One axis: cosine and sine coefficients of harmonics 1, 2, …, m.

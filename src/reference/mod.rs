@@ -3,7 +3,7 @@
 //!
 //! Built in: the paper's [`Circle`] and [`Lissajous`], and a general [`Fourier`] series that
 //! an experiment file can define (`[references.<name>]`). Users add their own kind by
-//! implementing [`ReferenceKind`] and registering it ([`crate::Registry::with_reference`]).
+//! implementing [`ReferenceKind`] and registering it ([`crate::registry::Registry::with_reference`]).
 //! A run holds its reference as a [`ReferenceSpec`].
 
 pub mod circle;
@@ -64,7 +64,7 @@ pub fn check_min_speed<R: Reference + ?Sized>(
     horizon_s: f64,
     dt_s: f64,
     delta_r_mps: f64,
-) -> Result<f64, crate::ParamError> {
+) -> Result<f64, crate::param::ParamError> {
     let n = (horizon_s / dt_s).ceil() as usize;
     let mut min = f64::INFINITY;
     for k in 0..=n {
@@ -72,7 +72,7 @@ pub fn check_min_speed<R: Reference + ?Sized>(
         let v = r.sample(t).v;
         let s = v[0].hypot(v[1]);
         if !(s >= delta_r_mps) {
-            return Err(crate::ParamError::new(
+            return Err(crate::param::ParamError::new(
                 "reference",
                 format!(
                     "reference speed |ξ̇r| = {s:.3e} m/s at t = {t:.3} s is below δr = {delta_r_mps:e} m/s; the Lyapunov controller needs a reference that never stops (paper Assumption 1)"
@@ -87,7 +87,7 @@ pub fn check_min_speed<R: Reference + ?Sized>(
 /// A reference kind a user can add: the struct is its own parameter set (read from
 /// `[references.<name>]` with `kind = "<KIND>"`, or used with its defaults when a file names the
 /// kind itself) and evaluates the path with analytic derivatives up to the third
-/// ([`Reference`]). Register it with [`crate::Registry::with_reference`].
+/// ([`Reference`]). Register it with [`crate::registry::Registry::with_reference`].
 pub trait ReferenceKind:
     Reference
     + Clone
@@ -103,14 +103,14 @@ pub trait ReferenceKind:
     /// The `kind` key's value; the default instance is also available under this name.
     const KIND: &'static str;
     /// Check the parameters (and precompute what evaluation needs); the error names the key.
-    fn validate(&mut self) -> Result<(), crate::ParamError> {
+    fn validate(&mut self) -> Result<(), crate::param::ParamError> {
         Ok(())
     }
 }
 
 impl ReferenceKind for Circle {
     const KIND: &'static str = "circle";
-    fn validate(&mut self) -> Result<(), crate::ParamError> {
+    fn validate(&mut self) -> Result<(), crate::param::ParamError> {
         finite_params(&[("radius_m", self.radius_m), ("rate_radps", self.rate_radps)])?;
         finite_params(&[
             ("center_m", self.center_m[0]),
@@ -121,7 +121,7 @@ impl ReferenceKind for Circle {
 
 impl ReferenceKind for Lissajous {
     const KIND: &'static str = "lissajous";
-    fn validate(&mut self) -> Result<(), crate::ParamError> {
+    fn validate(&mut self) -> Result<(), crate::param::ParamError> {
         let v = [self.center_m, self.amplitude_m, self.freq_radps];
         for (name, pair) in ["center_m", "amplitude_m", "freq_radps"].iter().zip(v) {
             finite_params(&[(name, pair[0]), (name, pair[1])])?;
@@ -132,14 +132,14 @@ impl ReferenceKind for Lissajous {
 
 impl ReferenceKind for Fourier {
     const KIND: &'static str = "fourier";
-    fn validate(&mut self) -> Result<(), crate::ParamError> {
+    fn validate(&mut self) -> Result<(), crate::param::ParamError> {
         Fourier::validate(self)
     }
 }
 
-fn finite_params(v: &[(&str, f64)]) -> Result<(), crate::ParamError> {
+fn finite_params(v: &[(&str, f64)]) -> Result<(), crate::param::ParamError> {
     match v.iter().find(|(_, x)| !x.is_finite()) {
-        Some((name, x)) => Err(crate::ParamError::new(
+        Some((name, x)) => Err(crate::param::ParamError::new(
             *name,
             format!("must be finite, got {}", Num(*x)),
         )),
@@ -190,7 +190,10 @@ impl<R: ReferenceKind> DynReference for Erased<R> {
 
 impl ReferenceSpec {
     /// Reference `path`, named `name` in outputs (the `reference` column).
-    pub fn new<R: ReferenceKind>(name: &str, mut path: R) -> Result<Self, crate::ParamError> {
+    pub fn new<R: ReferenceKind>(
+        name: &str,
+        mut path: R,
+    ) -> Result<Self, crate::param::ParamError> {
         path.validate()?;
         let any: &dyn std::any::Any = &path;
         let path = if let Some(c) = any.downcast_ref::<Circle>() {

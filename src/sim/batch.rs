@@ -11,7 +11,7 @@ pub use super::lanes::BATCH_LANES;
 use super::lanes::{BatchKey, Simd};
 use super::metrics::RunMetrics;
 use super::noise::Noise;
-use crate::ParamError;
+use crate::param::ParamError;
 use std::time::Instant;
 
 /// Simulate every `(run, noise seed)` of `jobs`, batching runs that share a [`BatchKey`] (in

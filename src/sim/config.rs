@@ -4,9 +4,9 @@
 use super::ControllerSpec;
 use crate::integrate::Integrator;
 use crate::model::RobotParams;
+use crate::param::ParamError;
 use crate::reference::{check_min_speed, ReferenceSpec};
 use crate::text::Num;
-use crate::ParamError;
 use serde::{Deserialize, Serialize};
 
 /// The most integration steps one run may take (horizon / step). At about 0.1 µs per step in a
@@ -133,7 +133,7 @@ impl Default for MetricParams {
 /// One closed-loop run, completely specified (with a seed for the noise).
 ///
 /// Serialises completely; deserialising needs the registry that knows the law
-/// ([`crate::Registry::run_config_from_json`]), since plain serde cannot name a user's law.
+/// ([`crate::registry::Registry::run_config_from_json`]), since plain serde cannot name a user's law.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RunConfig {
     /// The simulated robot.
@@ -144,11 +144,11 @@ pub struct RunConfig {
     /// Which model is the plant.
     pub plant_model: PlantModel,
     /// The law and its parameters. Plain serde leaves the Lyapunov law here; use
-    /// [`crate::Registry::run_config_from_json`], which reads it.
+    /// [`crate::registry::Registry::run_config_from_json`], which reads it.
     #[serde(skip_deserializing, default = "ControllerSpec::lyapunov")]
     pub controller: ControllerSpec,
     /// The reference path. Plain serde leaves the Lissajous here; use
-    /// [`crate::Registry::run_config_from_json`], which reads it.
+    /// [`crate::registry::Registry::run_config_from_json`], which reads it.
     #[serde(skip_deserializing, default = "ReferenceSpec::lissajous")]
     pub reference: ReferenceSpec,
     pub sampling: LoopParams,

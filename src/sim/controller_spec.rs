@@ -9,7 +9,7 @@ use super::noise::Noise;
 use super::trace::{Observer, TraceSample};
 use super::Simd;
 use crate::control::{Controller, Dfl, Lyapunov};
-use crate::ParamError;
+use crate::param::ParamError;
 use serde::Serialize;
 use std::any::{Any, TypeId};
 use std::fmt;
@@ -191,8 +191,8 @@ impl Serialize for ControllerSpec {
 /// Parameters of law `C` from JSON (as [`ControllerSpec`] serialises them).
 pub(crate) fn spec_from_json<C: Controller>(
     params: serde_json::Value,
-) -> Result<ControllerSpec, crate::ParamError> {
+) -> Result<ControllerSpec, crate::param::ParamError> {
     let p: C::Params = serde_json::from_value(params)
-        .map_err(|e| crate::ParamError::new("params", e.to_string()))?;
+        .map_err(|e| crate::param::ParamError::new("params", e.to_string()))?;
     ControllerSpec::new::<C>(p).map_err(|e| e.prefixed("params"))
 }

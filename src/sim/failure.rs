@@ -19,8 +19,8 @@
 
 use super::metrics::{FailureReason, Verdict};
 use crate::numeric::Real;
+use crate::param::ParamError;
 use crate::text::Num;
-use crate::ParamError;
 use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;
 

@@ -4,7 +4,7 @@ use super::config::PreparedRun;
 use super::metrics::RunMetrics;
 use super::noise::Noise;
 use super::trace::{Observer, Trace};
-use crate::ParamError;
+use crate::param::ParamError;
 
 /// Simulate `run` with measurement noise from `seed`'s noise stream. Deterministic: the same
 /// `(run, seed)` gives bit-identical metrics on any machine, thread or split.

@@ -1,4 +1,4 @@
-//! Statistics, a leaf of the crate (it imports nothing of skidlab but [`crate::ParamError`]):
+//! Statistics, a leaf of the crate (it imports nothing of skidlab but [`crate::param::ParamError`]):
 //! fixed-n intervals and quantiles ([`intervals`]) for the summary tables, and the anytime-valid
 //! confidence sequence ([`sequential`]) that adaptive sweeps decide with.
 

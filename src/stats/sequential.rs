@@ -19,8 +19,8 @@
 //! below or above a threshold, decides wrongly with probability at most `α` however the looks
 //! are scheduled. A fixed-n interval (Wilson) used the same way does not (tested below).
 
+use crate::param::ParamError;
 use crate::text::Num;
-use crate::ParamError;
 
 /// Whether a cell's failure rate is shown to lie below or above a threshold.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

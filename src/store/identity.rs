@@ -1,13 +1,12 @@
 //! What a part file says it is: its identity in the Parquet key-value metadata (`skidlab.*`),
 //! written with it and read back by the verifier, and the experiment text it carries.
 
-use super::integrity::PartProblem;
 use super::manifest::Manifest;
+use super::part_problem::PartProblem;
 use parquet::file::metadata::KeyValue;
 use std::collections::BTreeMap;
 
-/// Prefix of every key skidlab writes into a part's key-value metadata.
-pub const KEY_PREFIX: &str = "skidlab.";
+pub use super::layout::KEY_PREFIX;
 
 /// The longest experiment text a part carries in its metadata, bytes. A longer one (a file
 /// with a long comment) would be copied into every part; the shard's manifest keeps it once.

@@ -17,64 +17,61 @@
 //! which only means the chunk is redone. The Parquet writer (parquet-rs 60) does not write page
 //! CRCs, so the file hash is the only checksum.
 
-use super::identity::{PartIdentity, KEY_PREFIX};
+use super::identity::PartIdentity;
 use super::ledger::LedgerEntry;
-use super::manifest::Manifest;
+use super::manifest::{Manifest, ManifestError};
 use parquet::file::metadata::KeyValue;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 pub use super::layout::parse_part_name;
+pub use super::part_problem::PartProblem;
 
-/// Why a part file cannot be trusted: the verdict of [`verify_part`], one sentence each, in
-/// the words `check`, `summarize` and `--resume` print.
-#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
-pub enum PartProblem {
-    #[error("chunk {chunk} does not exist in shard {shard} ({shard_runs} runs in chunks of {chunk_runs})")]
-    NoSuchChunk {
-        chunk: u64,
-        shard: String,
-        shard_runs: u64,
-        chunk_runs: u64,
-    },
-    #[error("no checksum is recorded for it in {ledger}: this sweep's writer did not write it")]
-    NoChecksum { ledger: String },
-    #[error("the shard's checksum ledger {ledger} is missing, so its bytes cannot be checked (a part without a recorded checksum cannot be told from a corrupt one)")]
-    NoLedger { ledger: String },
-    #[error("the shard's checksum ledger {ledger} is missing, and its rows do not match the checksum it recorded when it was written (corrupt: they hash to {found_prefix}…, it recorded {recorded_prefix}…)")]
-    RowsMismatch {
-        ledger: String,
-        found_prefix: String,
-        recorded_prefix: String,
-    },
-    #[error("the shard's checksum ledger {ledger} is missing, and its bytes differ from what its own rows and metadata encode to from byte {offset} (corrupt: a column's statistics or the file's layout changed)")]
-    EncodingMismatch { ledger: String, offset: u64 },
-    #[error("its content does not match the SHA-256 recorded when it was written (corrupt or replaced: {bytes} bytes hash to {sha_prefix}…, the ledger has {ledger_bytes} bytes, {ledger_sha_prefix}…)")]
-    ContentMismatch {
-        bytes: u64,
-        sha_prefix: String,
-        ledger_bytes: u64,
-        ledger_sha_prefix: String,
-    },
-    /// It cannot be opened or read (the OS's or the reader's words).
-    #[error("cannot {what} it: {detail}")]
-    Unreadable { what: &'static str, detail: String },
-    #[error("not a readable Parquet file (torn, corrupt or not Parquet): {detail}")]
-    NotParquet { detail: String },
-    #[error("not a skidlab part file: it uses a Parquet feature skidlab never writes ({feature} compression)")]
-    ForeignFeature { feature: String },
-    #[error("not a skidlab part file: it carries no skidlab identity (written by {created_by})")]
-    NoIdentity { created_by: String },
-    #[error("its metadata lacks `{KEY_PREFIX}{key}`")]
-    IdentityKeyMissing { key: String },
-    #[error("its metadata `{KEY_PREFIX}{key}` is not a whole number")]
-    IdentityKeyNotANumber { key: String },
-    #[error("its identity differs from the manifest's: {}", .differences.join("; "))]
-    IdentityDiffers { differences: Vec<String> },
-    #[error("it holds {rows} rows; chunk {chunk} has {want}")]
-    WrongRows { rows: u64, chunk: u64, want: u64 },
-    #[error("row {row} has run id {got}; expected {want}")]
-    WrongRunId { row: usize, got: String, want: u64 },
+/// Reading a directory's manifests is the verifier's: a manifest's chunk size is checked
+/// against the identities its parts carry ([`chunk_runs_of_parts`]).
+impl Manifest {
+    /// Every manifest in `dir`, sorted by file name, each with its chunk size checked against
+    /// its parts ([`Manifest::chunk_runs_in_file`]).
+    pub fn read_all(dir: &Path) -> Result<Vec<(PathBuf, Manifest)>, ManifestError> {
+        let mut out = vec![];
+        let entries = std::fs::read_dir(dir).map_err(|source| ManifestError::Io {
+            path: dir.to_path_buf(),
+            source,
+        })?;
+        for e in entries {
+            let e = e.map_err(|source| ManifestError::Io {
+                path: dir.to_path_buf(),
+                source,
+            })?;
+            let name = e.file_name().to_string_lossy().to_string();
+            if name.starts_with("_manifest-") && name.ends_with(".json") {
+                let p = e.path();
+                out.push((p.clone(), Manifest::read(&p)?));
+            }
+        }
+        out.sort_by(|a, b| a.0.cmp(&b.0));
+        if !out.is_empty() {
+            // Unlistable parts are the verifier's to report; the manifests read as written.
+            let mut by_shard: std::collections::BTreeMap<
+                super::layout::ShardName,
+                Vec<(u64, PathBuf)>,
+            > = Default::default();
+            for p in super::dataset::part_files(dir).unwrap_or_default() {
+                let name = p.file_name().and_then(|n| n.to_str()).unwrap_or("");
+                if let Some((sn, chunk)) = super::layout::parse_part_name(name) {
+                    by_shard.entry(sn).or_default().push((chunk, p));
+                }
+            }
+            for (_, m) in &mut out {
+                let parts = by_shard.get(&m.shard_name()).map_or(&[][..], |v| &v[..]);
+                if let Some(c) = chunk_runs_of_parts(m, parts) {
+                    m.chunk_runs_in_file = Some(m.chunk_runs);
+                    m.chunk_runs = c;
+                }
+            }
+        }
+        Ok(out)
+    }
 }
 
 /// How thoroughly to verify parts.

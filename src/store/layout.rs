@@ -21,6 +21,9 @@
 
 use std::path::{Path, PathBuf};
 
+/// Prefix of every key skidlab writes into a part's key-value metadata.
+pub const KEY_PREFIX: &str = "skidlab.";
+
 /// The subdirectory of a sweep directory that holds its run parts (schema ≥ 2), and nothing
 /// else, so that every reader can open it as a directory of run rows.
 pub const RUNS_DIR: &str = "runs";

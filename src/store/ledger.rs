@@ -3,7 +3,7 @@
 //! the file's bytes, appended and synced before the file takes its name; and the hashing the
 //! writer and the verifier share.
 
-use super::manifest::ShardName;
+use super::layout::ShardName;
 use sha2::{Digest, Sha256};
 use std::collections::BTreeMap;
 use std::io::{BufRead, Read, Write};

@@ -128,47 +128,6 @@ impl Manifest {
             .then_some(position / n)
     }
 
-    /// Every manifest in `dir`, sorted by file name, each with its chunk size checked against
-    /// its parts ([`Manifest::chunk_runs_in_file`]).
-    pub fn read_all(dir: &Path) -> Result<Vec<(PathBuf, Manifest)>, ManifestError> {
-        let mut out = vec![];
-        let entries = std::fs::read_dir(dir).map_err(|source| ManifestError::Io {
-            path: dir.to_path_buf(),
-            source,
-        })?;
-        for e in entries {
-            let e = e.map_err(|source| ManifestError::Io {
-                path: dir.to_path_buf(),
-                source,
-            })?;
-            let name = e.file_name().to_string_lossy().to_string();
-            if name.starts_with("_manifest-") && name.ends_with(".json") {
-                let p = e.path();
-                out.push((p.clone(), Manifest::read(&p)?));
-            }
-        }
-        out.sort_by(|a, b| a.0.cmp(&b.0));
-        if !out.is_empty() {
-            // Unlistable parts are the verifier's to report; the manifests read as written.
-            let mut by_shard: std::collections::BTreeMap<ShardName, Vec<(u64, PathBuf)>> =
-                Default::default();
-            for p in super::dataset::part_files(dir).unwrap_or_default() {
-                let name = p.file_name().and_then(|n| n.to_str()).unwrap_or("");
-                if let Some((sn, chunk)) = super::layout::parse_part_name(name) {
-                    by_shard.entry(sn).or_default().push((chunk, p));
-                }
-            }
-            for (_, m) in &mut out {
-                let parts = by_shard.get(&m.shard_name()).map_or(&[][..], |v| &v[..]);
-                if let Some(c) = super::integrity::chunk_runs_of_parts(m, parts) {
-                    m.chunk_runs_in_file = Some(m.chunk_runs);
-                    m.chunk_runs = c;
-                }
-            }
-        }
-        Ok(out)
-    }
-
     /// What [`Manifest::chunk_runs_in_file`] means for the user, if set: one sentence.
     pub fn chunk_runs_note(&self, path: &Path) -> Option<String> {
         let file = self.chunk_runs_in_file?;

@@ -10,6 +10,7 @@ pub mod layout;
 pub mod ledger;
 pub mod lock;
 pub mod manifest;
+pub mod part_problem;
 pub mod row_checksum;
 pub mod shard;
 pub mod sink;

@@ -1,9 +1,9 @@
 //! A part's own checksum (`skidlab.rows_sha256`): the SHA-256 of its rows as values and of its
 //! metadata, so that it can be verified when its shard's ledger is gone.
 
-use super::identity::KEY_PREFIX;
-use super::integrity::PartProblem;
+use super::layout::KEY_PREFIX;
 use super::ledger::hex;
+use super::part_problem::PartProblem;
 use parquet::file::metadata::KeyValue;
 use sha2::{Digest, Sha256};
 use std::path::Path;

@@ -10,6 +10,8 @@ use std::path::{Path, PathBuf};
 
 /// Bottom to top. A module may use modules of lower layers only (not its own layer's).
 const LAYERS: &[(&str, &[&str])] = &[
+    // A parameter's error, which every layer's constructors return.
+    ("parameter errors", &["param"]),
     // How numbers and names are written for people; every layer's messages use it.
     ("text", &["text"]),
     ("leaves", &["numeric", "seeds", "stats"]),
@@ -323,4 +325,325 @@ fn licences_citation_and_ignored_outputs() {
     }
     let req = std::fs::read_to_string(root.join("analysis/requirements.txt")).unwrap();
     assert!(req.contains("ipykernel") && req.contains("nbclient"));
+}
+
+/// The identifiers named right after `prefix` in `text` (comments out): `prefix::a`, and each
+/// item of a group `prefix::{a, b::c}`. A prefix counts only where a path starts (not inside
+/// `x::prefix::`), so `super::` does not match the second half of `super::super::`.
+fn names_after(text: &str, prefix: &str) -> Vec<String> {
+    let ident = |s: &str| -> String {
+        s.trim_start()
+            .chars()
+            .take_while(|c| c.is_alphanumeric() || *c == '_')
+            .collect()
+    };
+    let mut out = Vec::new();
+    for (i, _) in text.match_indices(prefix) {
+        let before = text[..i].chars().next_back();
+        if before.is_some_and(|c| c.is_alphanumeric() || c == '_' || c == ':') {
+            continue;
+        }
+        let after = &text[i + prefix.len()..];
+        match after.strip_prefix('{') {
+            None => out.push(ident(after)),
+            Some(group) => {
+                let (mut depth, mut start) = (0usize, 0usize);
+                for (j, c) in group.char_indices() {
+                    match c {
+                        '{' => depth += 1,
+                        '}' if depth == 0 => {
+                            out.push(ident(&group[start..j]));
+                            break;
+                        }
+                        '}' => depth -= 1,
+                        ',' if depth == 0 => {
+                            out.push(ident(&group[start..j]));
+                            start = j + 1;
+                        }
+                        _ => {}
+                    }
+                }
+            }
+        }
+    }
+    out.retain(|n| !n.is_empty());
+    out
+}
+
+/// A file's code without comments and without its test module (whose `super::` is the file
+/// itself), its lines joined (a path or group may span lines).
+fn code_of(path: &Path) -> String {
+    std::fs::read_to_string(path)
+        .unwrap()
+        .lines()
+        .take_while(|l| l.trim() != "#[cfg(test)]")
+        .map(code)
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+/// The `use` statements of `code` that re-export (`pub use …;`, `pub(crate) use …;`), each
+/// as its text after `use`.
+fn reexport_statements(code: &str) -> Vec<&str> {
+    let mut out = Vec::new();
+    for (i, _) in code.match_indices("use ") {
+        let head = code[..i].trim_end();
+        if !(head.ends_with("pub") || head.ends_with(')')) {
+            continue;
+        }
+        if let Some(end) = code[i..].find(';') {
+            out.push(&code[i + 4..i + end]);
+        }
+    }
+    out
+}
+
+/// The file-level import graph of one folder of `src/` (`module` its path, `a::b`): its
+/// files and subfolders as units, and its `mod.rs` as the unit `mod`. A unit uses another
+/// when it names it (`super::x`, `crate::a::b::x`), or an item `mod.rs` re-exports from it;
+/// any other item named there belongs to `mod`. `mod.rs`'s own `mod x;` declarations and
+/// re-exports are not uses.
+fn folder_graph(dir: &Path, module: &str) -> BTreeMap<String, BTreeSet<String>> {
+    let mut units = BTreeSet::new();
+    for e in std::fs::read_dir(dir).unwrap() {
+        let p = e.unwrap().path();
+        let name = p.file_stem().unwrap().to_string_lossy().into_owned();
+        if p.is_dir() || (p.extension().is_some_and(|x| x == "rs") && name != "mod") {
+            units.insert(name);
+        }
+    }
+    let mod_code = code_of(&dir.join("mod.rs"));
+    // Re-exported item → the unit it comes from.
+    let mut from: BTreeMap<String, String> = BTreeMap::new();
+    for stmt in reexport_statements(&mod_code) {
+        let stmt = stmt.trim().trim_start_matches("self::");
+        let head: String = stmt
+            .chars()
+            .take_while(|c| c.is_alphanumeric() || *c == '_')
+            .collect();
+        if !units.contains(&head) {
+            continue;
+        }
+        for word in stmt[head.len()..].split(|c: char| !(c.is_alphanumeric() || c == '_')) {
+            if !word.is_empty() {
+                from.insert(word.to_string(), head.clone());
+            }
+        }
+    }
+    let resolve = |name: &str| -> Option<String> {
+        match name {
+            "self" | "super" | "crate" => None,
+            n if units.contains(n) => Some(n.to_string()),
+            n => Some(from.get(n).cloned().unwrap_or_else(|| "mod".to_string())),
+        }
+    };
+    let abs = format!("crate::{module}::");
+    let mut g: BTreeMap<String, BTreeSet<String>> = BTreeMap::new();
+    // mod.rs: without its declarations and re-exports.
+    let mut own = mod_code.clone();
+    for stmt in reexport_statements(&mod_code) {
+        own = own.replace(stmt, "");
+    }
+    let mut names = names_after(&own, &abs);
+    names.extend(names_after(&own, "self::"));
+    for u in &units {
+        if !names_after(&own, &format!("{u}::")).is_empty() {
+            names.push(u.clone());
+        }
+    }
+    g.insert(
+        "mod".into(),
+        names.iter().filter_map(|n| resolve(n)).collect(),
+    );
+    for u in &units {
+        let mut files = vec![];
+        let single = dir.join(format!("{u}.rs"));
+        if single.is_file() {
+            files.push((single, 0));
+        }
+        if dir.join(u).is_dir() {
+            let mut inner = vec![];
+            rust_files(&dir.join(u), &mut inner);
+            for f in inner {
+                let rel = f.strip_prefix(dir.join(u)).unwrap();
+                let mut depth = rel.components().count();
+                if f.file_name().unwrap() == "mod.rs" {
+                    depth -= 1;
+                }
+                files.push((f, depth));
+            }
+        }
+        let mut uses = BTreeSet::new();
+        for (f, depth) in files {
+            let text = code_of(&f);
+            let mut names = names_after(&text, &abs);
+            names.extend(names_after(&text, &"super::".repeat(depth + 1)));
+            uses.extend(names.iter().filter_map(|n| resolve(n)));
+        }
+        uses.remove(u);
+        g.insert(u.clone(), uses);
+    }
+    for uses in g.values_mut() {
+        uses.retain(|v| v == "mod" || units.contains(v));
+    }
+    g
+}
+
+/// The groups of units of `g` that reach one another (the cycles), each sorted.
+fn cycles(g: &BTreeMap<String, BTreeSet<String>>) -> Vec<Vec<String>> {
+    let reach = |from: &str| -> BTreeSet<String> {
+        let mut seen = BTreeSet::new();
+        let mut stack = vec![from.to_string()];
+        while let Some(u) = stack.pop() {
+            for v in g.get(&u).into_iter().flatten() {
+                if seen.insert(v.clone()) {
+                    stack.push(v.clone());
+                }
+            }
+        }
+        seen
+    };
+    let reaches: BTreeMap<&String, BTreeSet<String>> = g.keys().map(|u| (u, reach(u))).collect();
+    let mut out: Vec<Vec<String>> = vec![];
+    for u in g.keys() {
+        if !reaches[u].contains(u) || out.iter().any(|c| c.contains(u)) {
+            continue;
+        }
+        let c: Vec<String> = g
+            .keys()
+            .filter(|v| reaches[u].contains(*v) && reaches[*v].contains(u))
+            .cloned()
+            .collect();
+        out.push(c);
+    }
+    out
+}
+
+/// Every folder of `src/` with a `mod.rs`, as `(directory, module path)`.
+fn folders() -> Vec<(PathBuf, String)> {
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
+    let mut files = vec![];
+    rust_files(&src, &mut files);
+    let mut out: Vec<(PathBuf, String)> = files
+        .iter()
+        .filter(|f| f.file_name().unwrap() == "mod.rs")
+        .map(|f| {
+            let dir = f.parent().unwrap().to_path_buf();
+            let module = dir
+                .strip_prefix(&src)
+                .unwrap()
+                .components()
+                .map(|c| c.as_os_str().to_string_lossy().into_owned())
+                .collect::<Vec<_>>()
+                .join("::");
+            (dir, module)
+        })
+        .collect();
+    out.sort();
+    out
+}
+
+/// Folders whose files still import one another around a loop: debt, each to be untied. The
+/// list may only shrink: a new loop fails the test, and so does a listed one that is gone
+/// (take it off the list).
+const KNOWN_FOLDER_CYCLES: &[(&str, &[&str])] = &[
+    ("experiment", &["axis_file", "identity", "plan", "resolve"]),
+    ("experiment::resolve", &["axes", "base", "laws", "layouts", "mod"]),
+    ("numeric", &["mod", "sincos"]),
+    ("sim", &["config", "controller_spec", "failure", "lanes", "sampled_loop"]),
+];
+
+/// Inside each folder too, the files form layers: no two files import each other, directly
+/// or around a loop (`mod.rs` counts as a file; an item it re-exports counts as the file it
+/// comes from).
+#[test]
+fn the_files_of_each_folder_form_layers() {
+    let mut found: Vec<(String, Vec<String>)> = vec![];
+    for (dir, module) in folders() {
+        for c in cycles(&folder_graph(&dir, &module)) {
+            found.push((module.clone(), c));
+        }
+    }
+    let known: Vec<(String, Vec<String>)> = KNOWN_FOLDER_CYCLES
+        .iter()
+        .map(|(m, c)| (m.to_string(), c.iter().map(|s| s.to_string()).collect()))
+        .collect();
+    let new: Vec<String> = found
+        .iter()
+        .filter(|f| !known.contains(f))
+        .map(|(m, c)| format!("src/{}: {}", m.replace("::", "/"), c.join(" ↔ ")))
+        .collect();
+    let gone: Vec<String> = known
+        .iter()
+        .filter(|k| !found.contains(k))
+        .map(|(m, c)| format!("{m}: {}", c.join(", ")))
+        .collect();
+    assert!(
+        new.is_empty() && gone.is_empty(),
+        "files that import each other (move what both need into a file both use):\n  {}\nuntied, so take them off KNOWN_FOLDER_CYCLES:\n  {}",
+        new.join("\n  "),
+        gone.join("\n  ")
+    );
+}
+
+/// The folder scanner on a known folder: the planted loop through a re-export is seen, the
+/// one-way file is not in it.
+#[test]
+fn the_folder_scanner_sees_loops_through_reexports() {
+    let t = tempfile::tempdir().unwrap();
+    let d = t.path();
+    std::fs::write(
+        d.join("mod.rs"),
+        "mod a;\nmod b;\nmod c;\npub use a::Alpha;\n// b::nothing in a comment\nfn f() -> c::Gamma { todo!() }\n",
+    )
+    .unwrap();
+    std::fs::write(d.join("a.rs"), "use super::b::Beta;\npub struct Alpha;\n").unwrap();
+    std::fs::write(
+        d.join("b.rs"),
+        "use crate::m::Alpha;\nuse super::super::other::X;\npub struct Beta;\n",
+    )
+    .unwrap();
+    std::fs::write(d.join("c.rs"), "pub struct Gamma;\n").unwrap();
+    let g = folder_graph(d, "m");
+    assert_eq!(g["a"], BTreeSet::from(["b".to_string()]));
+    assert_eq!(g["b"], BTreeSet::from(["a".to_string()]));
+    assert_eq!(g["mod"], BTreeSet::from(["c".to_string()]));
+    assert_eq!(cycles(&g), vec![vec!["a".to_string(), "b".to_string()]]);
+}
+
+/// Inside the crate, paths name an item where it lives: an import through a root re-export
+/// (`crate::Registry`) would hide which layer it comes from from
+/// [`dependencies_run_one_way`].
+#[test]
+fn no_import_goes_through_a_root_reexport() {
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
+    let lib = code_of(&src.join("lib.rs"));
+    let mut exported = BTreeSet::new();
+    for stmt in reexport_statements(&lib) {
+        for word in stmt.split(|c: char| !(c.is_alphanumeric() || c == '_')) {
+            if word.chars().next().is_some_and(char::is_uppercase) {
+                exported.insert(word.to_string());
+            }
+        }
+    }
+    let mut files = vec![];
+    rust_files(&src, &mut files);
+    let mut through = vec![];
+    for f in files.iter().filter(|f| !f.ends_with("lib.rs")) {
+        for name in names_after(&code_of(f), "crate::") {
+            if exported.contains(&name) {
+                through.push(format!(
+                    "{}: crate::{name}",
+                    f.strip_prefix(&src).unwrap().display()
+                ));
+            }
+        }
+    }
+    through.sort();
+    through.dedup();
+    assert!(
+        through.is_empty(),
+        "name these items by the module they live in:\n  {}",
+        through.join("\n  ")
+    );
 }

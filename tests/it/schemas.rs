@@ -3,7 +3,7 @@
 //! files are re-minted on purpose (`SKIDLAB_BLESS=1 cargo test --test it schemas::`), and the
 //! schema's version is bumped where a reader would break.
 
-use skidlab::ops::output::{schema_file_name, schema_keys_markdown, schemas};
+use skidlab::ops::schemas::{schema_file_name, schema_keys_markdown, schemas};
 use std::path::Path;
 
 fn bless() -> bool {

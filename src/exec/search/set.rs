@@ -1,8 +1,8 @@
 //! The shards of one search read as one (their cells merged in plan order), and `check` of a
 //! search directory or set: every part against its recorded SHA-256.
 
+use super::algorithm::{Kind, SearchError};
 use super::state::{read_state, SearchState};
-use super::{Kind, SearchError};
 use crate::store::Status;
 use schemars::JsonSchema;
 use serde::de::DeserializeOwned;

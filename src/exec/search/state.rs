@@ -1,7 +1,7 @@
 //! A search directory on disk: its state file (settings, every part with its SHA-256, each
 //! cell's result once final) and its parts of ordinary run rows, one per batch step.
 
-use super::{grid_labels, Algorithm, Cell, Kind, SearchError, SearchOptions};
+use super::algorithm::{grid_labels, Algorithm, Cell, Kind, SearchError, SearchOptions};
 use crate::exec::error::RunnerError;
 use crate::exec::record::{self, RunRecord};
 use crate::experiment::Plan;

@@ -5,11 +5,11 @@ use super::invalid;
 use crate::experiment::error::ExperimentError;
 use crate::experiment::file::ExperimentFile;
 use crate::experiment::limits::check_name;
+use crate::param::ParamError;
 use crate::reference::ReferenceSpec;
 use crate::registry::Registry;
 use crate::sim::ControllerSpec;
 use crate::sim::RunConfig;
-use crate::ParamError;
 
 /// The laws of `controllers = [...]` (default: the built-in two), with their parameters from
 /// `[gains]`. Every key of `[gains]` must belong to a registered law, and each law's table is
