@@ -2,10 +2,10 @@
 //! axis (its distribution), with errors naming `axes.<name>`.
 
 use super::axes::{AxisName, AxisValue, Distribution};
+use super::error::invalid;
 use super::error::ExperimentError;
 use super::file::{AxisFile, NumOrStr};
 use super::limits::MAX_GRID_VALUES;
-use super::resolve::invalid;
 use crate::text::{tidy, Num};
 
 fn to_values(v: &[NumOrStr]) -> Vec<AxisValue> {

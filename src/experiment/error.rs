@@ -15,3 +15,16 @@ pub enum ExperimentError {
         message: String,
     },
 }
+
+/// An [`ExperimentError::Invalid`] for `key` of `file`.
+pub(crate) fn invalid(
+    file: &str,
+    key: impl Into<String>,
+    message: impl Into<String>,
+) -> ExperimentError {
+    ExperimentError::Invalid {
+        file: file.into(),
+        key: key.into(),
+        message: message.into(),
+    }
+}

@@ -23,6 +23,13 @@ use super::axes::{AxisValue, Distribution};
 use super::plan::Plan;
 use serde_json::{json, Map, Value};
 
+impl Plan {
+    /// What determines this plan's rows, as JSON (see [this module](self)); `hash` is its hash.
+    pub fn identity(&self) -> serde_json::Value {
+        identity(self)
+    }
+}
+
 /// The identity of `plan` (see the module docs).
 pub fn identity(plan: &Plan) -> Value {
     let mut axes = Map::new();

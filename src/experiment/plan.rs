@@ -11,11 +11,8 @@
 //! ([`Plan::seed_grid_index`]), so that runs at different gains are paired too.
 
 use super::axes::{AxisName, AxisValue, Distribution};
-use super::error::ExperimentError;
-use super::file::ExperimentFile;
 use crate::param::ParamError;
 use crate::reference::ReferenceSpec;
-use crate::registry::Registry;
 use crate::seeds;
 use crate::sim::ControllerSpec;
 use crate::sim::RunConfig;
@@ -156,32 +153,6 @@ impl RunSpec {
 }
 
 impl Plan {
-    /// What determines this plan's rows, as JSON (see [`super::identity`]); `hash` is its hash.
-    pub fn identity(&self) -> serde_json::Value {
-        super::identity::identity(self)
-    }
-
-    /// Parse and validate an experiment's text with the built-in laws. `file` names it in
-    /// errors.
-    pub fn from_toml(text: &str, file: &str) -> Result<Plan, ExperimentError> {
-        Plan::from_toml_with(text, file, &Registry::builtin())
-    }
-
-    /// [`Plan::from_toml`], resolving controller names through `registry`.
-    pub fn from_toml_with(
-        text: &str,
-        file: &str,
-        registry: &Registry,
-    ) -> Result<Plan, ExperimentError> {
-        let raw: ExperimentFile = toml::from_str(text).map_err(|e| ExperimentError::Parse {
-            file: file.into(),
-            // Each file type names the TOML shape it wants (`#[serde(expecting)]`), not its Rust
-            // name.
-            message: crate::text::with_suggestion(e.to_string().trim_end()),
-        })?;
-        super::resolve::resolve(raw, text, file, registry)
-    }
-
     /// The columns this plan adds to the catalogue's: its laws' counters (`<law>_<counter>`,
     /// in the order of `controllers`), then its gain axes' (grid, then random, each by key).
     pub fn plan_columns(&self) -> Vec<PlanColumn> {
@@ -205,12 +176,6 @@ impl Plan {
                 _ => None,
             });
         counters.chain(gains).collect()
-    }
-
-    /// The built-in default experiment.
-    pub fn builtin_default() -> Plan {
-        Plan::from_toml(super::DEFAULT_EXPERIMENT, "<built-in default>")
-            .expect("the built-in experiment is valid")
     }
 
     /// Number of grid points (1 with no grid axes).
@@ -568,6 +533,7 @@ impl Plan {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::experiment::ExperimentError;
 
     const GRID: &str = "name = 'ids'\nseed = 3\nreplicates = 2\nhorizon_s = 2.0\n[metrics]\nt_skip_s = 1.0\n[axes]\ndelay_s = { values = [0.0, 0.01, 0.02] }\nhold_s = { values = [0.005, 0.01] }\nmass_error = { uniform = [-0.1, 0.1] }\n";
 

@@ -547,10 +547,17 @@ fn folders() -> Vec<(PathBuf, String)> {
 /// list may only shrink: a new loop fails the test, and so does a listed one that is gone
 /// (take it off the list).
 const KNOWN_FOLDER_CYCLES: &[(&str, &[&str])] = &[
-    ("experiment", &["axis_file", "identity", "plan", "resolve"]),
-    ("experiment::resolve", &["axes", "base", "laws", "layouts", "mod"]),
     ("numeric", &["mod", "sincos"]),
-    ("sim", &["config", "controller_spec", "failure", "lanes", "sampled_loop"]),
+    (
+        "sim",
+        &[
+            "config",
+            "controller_spec",
+            "failure",
+            "lanes",
+            "sampled_loop",
+        ],
+    ),
 ];
 
 /// Inside each folder too, the files form layers: no two files import each other, directly

@@ -1,9 +1,9 @@
 //! `[axes]`: grid and random axes, and the checks across them (independence, size, every
 //! value a valid run).
 
-use super::invalid;
 use crate::experiment::axes::AxisName;
 use crate::experiment::axis_file::{resolve_axis, AxisKind};
+use crate::experiment::error::invalid;
 use crate::experiment::error::ExperimentError;
 use crate::experiment::file::ExperimentFile;
 use crate::experiment::gain_axes;

@@ -1,7 +1,7 @@
 //! The base run of an experiment file: robot parameters, plant model, horizon, step, initial
 //! state, `[loop]` and `[metrics]`.
 
-use super::invalid;
+use crate::experiment::error::invalid;
 use crate::experiment::error::ExperimentError;
 use crate::experiment::file::{ExperimentFile, NumOrStr, RobotOverrides};
 use crate::integrate::Integrator;

@@ -1,7 +1,7 @@
 //! The laws (`controllers`, `[gains]`) and the references (`[references.<name>]`) of an
 //! experiment file.
 
-use super::invalid;
+use crate::experiment::error::invalid;
 use crate::experiment::error::ExperimentError;
 use crate::experiment::file::ExperimentFile;
 use crate::experiment::limits::check_name;

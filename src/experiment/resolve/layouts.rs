@@ -2,8 +2,8 @@
 //! `[adaptive]`, `[sensitivity]`, `[rare_event]` and `[worst_case]` layouts, each of which
 //! fixes the replicates itself.
 
-use super::invalid;
 use crate::experiment::axes::{AxisName, AxisValue, Distribution};
+use crate::experiment::error::invalid;
 use crate::experiment::error::ExperimentError;
 use crate::experiment::file::ExperimentFile;
 use crate::experiment::plan::{GridAxis, RandomAxis};

@@ -9,7 +9,7 @@ mod base;
 mod laws;
 mod layouts;
 
-use crate::experiment::error::ExperimentError;
+use crate::experiment::error::{invalid, ExperimentError};
 use crate::experiment::file::ExperimentFile;
 use crate::experiment::limits::check_name;
 use crate::experiment::plan::Plan;
@@ -20,15 +20,34 @@ use base::resolve_base;
 use laws::{reference_checks, resolve_controllers, resolve_references};
 use layouts::{resolve_design, resolve_layout};
 
-pub(super) fn invalid(
-    file: &str,
-    key: impl Into<String>,
-    message: impl Into<String>,
-) -> ExperimentError {
-    ExperimentError::Invalid {
-        file: file.into(),
-        key: key.into(),
-        message: message.into(),
+/// Reading an experiment file is resolving it: the parsers live beside the resolver, so that
+/// [`Plan`]'s own file needs neither.
+impl Plan {
+    /// Parse and validate an experiment's text with the built-in laws. `file` names it in
+    /// errors.
+    pub fn from_toml(text: &str, file: &str) -> Result<Plan, ExperimentError> {
+        Plan::from_toml_with(text, file, &Registry::builtin())
+    }
+
+    /// [`Plan::from_toml`], resolving controller names through `registry`.
+    pub fn from_toml_with(
+        text: &str,
+        file: &str,
+        registry: &Registry,
+    ) -> Result<Plan, ExperimentError> {
+        let raw: ExperimentFile = toml::from_str(text).map_err(|e| ExperimentError::Parse {
+            file: file.into(),
+            // Each file type names the TOML shape it wants (`#[serde(expecting)]`), not its Rust
+            // name.
+            message: crate::text::with_suggestion(e.to_string().trim_end()),
+        })?;
+        resolve(raw, text, file, registry)
+    }
+
+    /// The built-in default experiment.
+    pub fn builtin_default() -> Plan {
+        Plan::from_toml(crate::experiment::DEFAULT_EXPERIMENT, "<built-in default>")
+            .expect("the built-in experiment is valid")
     }
 }
 
