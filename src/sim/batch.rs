@@ -7,8 +7,9 @@
 //! do not depend on whether, or with which other runs, it was batched.
 
 use super::config::PreparedRun;
+use super::config::Simd;
+use super::lanes::BatchKey;
 pub use super::lanes::BATCH_LANES;
-use super::lanes::{BatchKey, Simd};
 use super::metrics::RunMetrics;
 use super::noise::Noise;
 use crate::param::ParamError;

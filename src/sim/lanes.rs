@@ -4,17 +4,71 @@
 //! Dependencies point one way: [`super::run`] and [`super::batch`] call into this module (through
 //! [`super::ControllerSpec`], which knows the law's type); this module calls only the loop.
 
-use super::config::{PlantModel, PreparedRun};
+use super::config::{Configured, DynController, PlantModel, PreparedRun, Simd};
 use super::metrics::RunMetrics;
 use super::noise::{Noise, Source};
 use super::sampled_loop::{simulate, LoopParts};
 use super::trace::Observer;
+use super::trace::TraceSample;
 use crate::control::{Controller, ControllerLanes, LaneSetup, TorqueMap};
 use crate::integrate::{DormandPrince5, Integrator, Rk4};
 use crate::model::{FrictionLaw, Plant, ReducedPlant, SkidSteerPlant};
 use crate::numeric::{gather, Lanes, Real};
 use crate::reference::ReferenceSpec;
+use std::any::Any;
 use std::any::TypeId;
+
+/// The loop behind a type-erased law ([`super::ControllerSpec`]): each law's configured
+/// parameters simulate through the loop monomorphised for its type.
+/// Forwards steps to a closure (observers of single runs, not the batched path).
+struct DynObserver<'a>(&'a mut dyn FnMut(&TraceSample));
+
+impl Observer for DynObserver<'_> {
+    const ACTIVE: bool = true;
+    fn on_step(&mut self, s: &TraceSample) {
+        (self.0)(s)
+    }
+}
+
+impl<C: Controller> DynController for Configured<C> {
+    fn name(&self) -> &'static str {
+        C::NAME
+    }
+    fn counters(&self) -> &'static [&'static str] {
+        C::COUNTERS
+    }
+    fn needs_moving_reference(&self) -> bool {
+        C::NEEDS_MOVING_REFERENCE
+    }
+    fn law(&self) -> TypeId {
+        TypeId::of::<C>()
+    }
+    fn params_json(&self) -> serde_json::Value {
+        serde_json::to_value(&self.params).unwrap_or(serde_json::Value::Null)
+    }
+    fn as_any(&self) -> &dyn Any {
+        self
+    }
+    fn simulate_batch(
+        &self,
+        runs: &[&PreparedRun],
+        noise: &[Noise<'_>],
+        simd: Simd,
+    ) -> Vec<RunMetrics> {
+        simulate_batch::<C>(runs, noise, simd)
+    }
+    fn simulate_one(
+        &self,
+        run: &PreparedRun,
+        noise: Noise<'_>,
+        obs: Option<&mut dyn FnMut(&TraceSample)>,
+    ) -> RunMetrics {
+        match obs {
+            None => run_lanes::<f64, C, ()>(&[run], &[noise], &mut ())[0],
+            Some(f) => run_lanes::<f64, C, _>(&[run], &[noise], &mut DynObserver(f))[0],
+        }
+    }
+}
 
 /// Runs per batch: two AVX2 registers of four `f64` lanes (two independent chains: see
 /// [`crate::numeric::pair`]); without AVX2, eight lanes of the baseline.
@@ -66,15 +120,6 @@ impl BatchKey {
             stop_on_failure: c.metrics.stop_on_failure,
         }
     }
-}
-
-/// Which instruction set a batch may use.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Simd {
-    /// AVX2 where the CPU has it, else the baseline (SSE2 on x86-64).
-    Best,
-    /// The target's baseline only (for tests that compare the two).
-    Baseline,
 }
 
 /// Simulate `runs` (with their noise) in lock-step under law `C`, `T::LANES` of them: the

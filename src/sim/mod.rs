@@ -5,8 +5,8 @@
 
 pub mod batch;
 pub mod config;
-mod controller_spec;
 pub mod failure;
+mod judge;
 mod lanes;
 pub mod metrics;
 pub mod noise;
@@ -15,13 +15,14 @@ mod sampled_loop;
 pub mod trace;
 
 pub use batch::{run_batch, run_batch_normals, run_batch_timed, run_batch_with, BATCH_LANES};
+pub(crate) use config::spec_from_json;
+pub use config::ControllerSpec;
+pub use config::Simd;
 pub use config::{
     LoopParams, MetricParams, PlantModel, PreparedRun, RunConfig, PAPER_INITIAL_STATE, PAPER_SIGMA,
 };
-pub(crate) use controller_spec::spec_from_json;
-pub use controller_spec::ControllerSpec;
 pub use failure::FailureRule;
-pub use lanes::{instruction_set, BatchKey, Simd};
+pub use lanes::{instruction_set, BatchKey};
 pub use metrics::{FailureReason, RunMetrics};
 pub use noise::Noise;
 pub use run::{run, run_observed, run_traced, run_traced_with_normals, run_with_normals};

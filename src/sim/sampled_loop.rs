@@ -17,7 +17,7 @@
 //! input (so it stays finite and cheap) until the last lane finishes; its metrics are frozen.
 
 use super::config::PreparedRun;
-use super::failure::Judge;
+use super::judge::Judge;
 use super::metrics::{MetricsAccumulator, RunMetrics};
 use super::noise::{LaneNormals, Source};
 use super::trace::{Observer, TraceSample};

@@ -453,7 +453,11 @@ fn folder_graph(dir: &Path, module: &str) -> BTreeMap<String, BTreeSet<String>> 
     }
     g.insert(
         "mod".into(),
-        names.iter().filter_map(|n| resolve(n)).collect(),
+        names
+            .iter()
+            .filter_map(|n| resolve(n))
+            .filter(|u| u != "mod")
+            .collect(),
     );
     for u in &units {
         let mut files = vec![];
@@ -546,19 +550,7 @@ fn folders() -> Vec<(PathBuf, String)> {
 /// Folders whose files still import one another around a loop: debt, each to be untied. The
 /// list may only shrink: a new loop fails the test, and so does a listed one that is gone
 /// (take it off the list).
-const KNOWN_FOLDER_CYCLES: &[(&str, &[&str])] = &[
-    ("numeric", &["mod", "sincos"]),
-    (
-        "sim",
-        &[
-            "config",
-            "controller_spec",
-            "failure",
-            "lanes",
-            "sampled_loop",
-        ],
-    ),
-];
+const KNOWN_FOLDER_CYCLES: &[(&str, &[&str])] = &[];
 
 /// Inside each folder too, the files form layers: no two files import each other, directly
 /// or around a loop (`mod.rs` counts as a file; an item it re-exports counts as the file it
