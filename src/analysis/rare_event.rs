@@ -2,7 +2,7 @@
 //! Monte Carlo would have needed for the same coefficient of variation.
 
 use super::render::{Align, Table};
-use crate::exec::rare_event::RareEventState;
+use crate::store::search_state::RareEventState;
 
 /// One row per cell: controller, grid values (and repetition, with repetitions), p̂ with the
 /// genealogy's δ, Au & Beck's δ beside it, the lines of descent it rests on and its interval
@@ -238,7 +238,10 @@ pub fn levels_table(levels: &[super::search_summary::RareEventLevel]) -> Table {
 }
 
 /// "controller at key=value, …", and ", repetition r" with repetitions.
-fn cell_label(state: &RareEventState, c: &crate::exec::rare_event::CellState) -> String {
+fn cell_label(
+    state: &RareEventState,
+    c: &crate::store::search_state::RareEventCellState,
+) -> String {
     let mut label = if c.grid.is_empty() {
         c.controller.clone()
     } else {

@@ -9,10 +9,10 @@
 //! the failure event. Every non-finite value is null, never a string.
 
 use super::records::{f64_cell, finite, opt_f64, Kind, Records};
-use crate::exec::rare_event::RareEventState;
-use crate::exec::worst_case::WorstCaseState;
 use crate::rare::{StopReason, SubsetSettings, WorstCaseSettings};
 use crate::store::dataset::Cell;
+use crate::store::search_state::RareEventState;
+use crate::store::search_state::WorstCaseState;
 use crate::store::Status;
 use schemars::JsonSchema;
 use serde::Serialize;
@@ -177,7 +177,7 @@ pub struct WorstCaseSummary {
     pub noise_seed: String,
     /// The searched box: axis and its distribution as the file gave it.
     #[serde(rename = "box")]
-    pub bounds: Vec<crate::exec::worst_case::BoxAxis>,
+    pub bounds: Vec<crate::store::search_state::BoxAxis>,
     pub runs: u64,
     pub wall_s: f64,
     pub grid_axes: Vec<String>,
@@ -293,7 +293,7 @@ pub fn rare_event(state: &RareEventState) -> RareEventSummary {
 /// One cell's row: its estimate with the genealogy's δ and [`crate::rare::genealogy_interval`] (or the
 /// bound it reached).
 fn rare_event_cell(
-    c: &crate::exec::rare_event::CellState,
+    c: &crate::store::search_state::RareEventCellState,
     grid: &Map<String, Value>,
     samples_per_level: u64,
 ) -> RareEventCell {
@@ -430,7 +430,7 @@ fn pool(reps: &[&RareEventCell]) -> RareEventPooled {
 
 /// One level of cell `c` (whose grid point is `grid`).
 fn level_row(
-    c: &crate::exec::rare_event::CellState,
+    c: &crate::store::search_state::RareEventCellState,
     grid: &Map<String, Value>,
     l: &crate::rare::SubsetLevel,
 ) -> RareEventLevel {
@@ -758,7 +758,7 @@ mod tests {
             "{moving:?}"
         );
         let cell = |e: &crate::rare::SubsetEstimate| {
-            let c = crate::exec::rare_event::CellState {
+            let c = crate::store::search_state::RareEventCellState {
                 cell: 0,
                 grid_index: 0,
                 controller: "lyapunov".into(),

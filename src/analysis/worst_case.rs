@@ -2,7 +2,7 @@
 //! the command that re-simulates it.
 
 use super::render::{Align, Table};
-use crate::exec::worst_case::WorstCaseState;
+use crate::store::search_state::WorstCaseState;
 
 /// One row per cell: controller, grid values, method, the worst `g` with its verdict, the runs
 /// to the first failure, runs and restarts spent, the worst point's box values, and its run id.

@@ -15,9 +15,8 @@
 use super::search::{self, Algorithm, Cell, Job, Kind, Place};
 use crate::experiment::plan::SubsetTag;
 use crate::experiment::{Plan, RunSpec};
-use crate::rare::{Point, Subset, SubsetError, SubsetEstimate, SubsetSettings};
+use crate::rare::{Point, Subset, SubsetError, SubsetEstimate};
 use crate::seeds;
-use serde::{Deserialize, Serialize};
 use std::path::Path;
 use std::sync::atomic::AtomicBool;
 
@@ -25,14 +24,15 @@ pub use super::search::{
     PartEntry, SearchCheck as RareEventCheck, SearchError, SearchObserver as RareEventObserver,
     SearchOptions as RareEventOptions, SearchReport as RareEventReport,
 };
+pub use crate::store::search_state::{
+    RareEventCellState as CellState, RareEventMethod, RareEventState,
+};
 
 /// The state file in a rare-event directory.
 pub const STATE_FILE: &str = crate::store::layout::RARE_EVENT_STATE_FILE;
 
-/// Format tag of [`STATE_FILE`] (2: a cell's `estimate` became `result`; 3: estimates and
-/// levels carry their `genealogy`, cells their `repetition`). Older files still read and
-/// verify, on the keys they have.
-pub const STATE_FORMAT: &str = "skidlab-rare-event/3";
+/// Format tag of [`STATE_FILE`].
+pub const STATE_FORMAT: &str = crate::store::layout::RARE_EVENT_STATE_FORMAT;
 
 /// A rare-event directory.
 pub const KIND: Kind = Kind {
@@ -40,25 +40,11 @@ pub const KIND: Kind = Kind {
     section: "rare_event",
     state_file: STATE_FILE,
     format: STATE_FORMAT,
-    lock_file: "_rare_event.lock",
-    part_tag: "ss",
+    lock_file: crate::store::layout::RARE_EVENT_LOCK_FILE,
+    part_tag: crate::store::layout::RARE_EVENT_PART_TAG,
     purpose: seeds::Purpose::RareEvent,
     stage_name: "level",
 };
-
-/// The method's part of `_rare_event.json`.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct RareEventMethod {
-    pub settings: SubsetSettings,
-    /// The measurement noise is part of the input.
-    pub noise: bool,
-}
-
-/// What `_rare_event.json` holds.
-pub type RareEventState = search::SearchState<RareEventMethod, SubsetEstimate>;
-
-/// One cell of it.
-pub type CellState = search::CellState<SubsetEstimate>;
 
 /// Subset simulation in one cell: the algorithm and how many of a point's coordinates are
 /// random axes (the rest are the noise's normals).

@@ -11,10 +11,8 @@
 
 use super::search::{self, Algorithm, Cell, Job, Kind, Place};
 use crate::experiment::{Plan, RunSpec};
-use crate::rare::{WorstCase, WorstCaseResult, WorstCaseSettings};
+use crate::rare::WorstCase;
 use crate::seeds;
-use schemars::JsonSchema;
-use serde::{Deserialize, Serialize};
 use std::path::Path;
 use std::sync::atomic::AtomicBool;
 
@@ -22,12 +20,15 @@ pub use super::search::{
     SearchCheck as WorstCaseCheck, SearchError, SearchObserver as WorstCaseObserver,
     SearchOptions as WorstCaseOptions, SearchReport as WorstCaseReport,
 };
+pub use crate::store::search_state::{
+    BoxAxis, WorstCaseCellState as CellState, WorstCaseMethod, WorstCaseOutcome, WorstCaseState,
+};
 
 /// The state file in a worst-case directory.
 pub const STATE_FILE: &str = crate::store::layout::WORST_CASE_STATE_FILE;
 
 /// Format tag of [`STATE_FILE`].
-pub const STATE_FORMAT: &str = "skidlab-worst-case/1";
+pub const STATE_FORMAT: &str = crate::store::layout::WORST_CASE_STATE_FORMAT;
 
 /// A worst-case directory.
 pub const KIND: Kind = Kind {
@@ -35,62 +36,11 @@ pub const KIND: Kind = Kind {
     section: "worst_case",
     state_file: STATE_FILE,
     format: STATE_FORMAT,
-    lock_file: "_worst_case.lock",
-    part_tag: "wc",
+    lock_file: crate::store::layout::WORST_CASE_LOCK_FILE,
+    part_tag: crate::store::layout::WORST_CASE_PART_TAG,
     purpose: seeds::Purpose::WorstCase,
     stage_name: "batch",
 };
-
-/// One side of the box.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
-pub struct BoxAxis {
-    pub axis: String,
-    /// The distribution as the file gave it, e.g. `uniform [-0.2, 0.2]`.
-    pub bounds: String,
-}
-
-/// The method's part of `_worst_case.json`.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct WorstCaseMethod {
-    pub settings: WorstCaseSettings,
-    /// The seed of the noise realisation every run shares (a string, as `master_seed`).
-    pub noise_seed: String,
-    /// The searched box, in the order of a point's coordinates.
-    #[serde(rename = "box")]
-    pub bounds: Vec<BoxAxis>,
-}
-
-/// A cell's result: the search's, with the worst point as a run.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct WorstCaseOutcome {
-    #[serde(flatten)]
-    pub search: WorstCaseResult,
-    /// The run id of the worst point (`skidlab replay DIR ID` re-simulates it).
-    pub best_run_id: u64,
-    /// Its axis values, `key=value`, grid axes included.
-    pub best_values: Vec<String>,
-}
-
-impl WorstCaseOutcome {
-    /// The worst point's values of the searched axes of `method`'s box only (`key=value`): the
-    /// grid's are the cell's own.
-    pub fn box_values<'a>(&'a self, method: &WorstCaseMethod) -> Vec<&'a str> {
-        self.best_values
-            .iter()
-            .filter(|v| {
-                v.split_once('=')
-                    .is_some_and(|(k, _)| method.bounds.iter().any(|b| b.axis == k))
-            })
-            .map(String::as_str)
-            .collect()
-    }
-}
-
-/// What `_worst_case.json` holds.
-pub type WorstCaseState = search::SearchState<WorstCaseMethod, WorstCaseOutcome>;
-
-/// One cell of it.
-pub type CellState = search::CellState<WorstCaseOutcome>;
 
 /// The search in one cell, and the noise seed its runs share.
 #[derive(Debug)]

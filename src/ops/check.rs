@@ -320,7 +320,7 @@ impl super::output::Output for CheckReport {
     }
 }
 
-impl super::output::Output for crate::exec::search::SearchCheck {
+impl super::output::Output for crate::store::search_state::SearchCheck {
     const SCHEMA: &'static str = "skidlab.check.search/1";
 
     fn to_text(&self, _markdown: bool) -> String {
@@ -328,7 +328,7 @@ impl super::output::Output for crate::exec::search::SearchCheck {
             "{} run of \"{}\" ({}): {} parts, {} runs; {} of {} cells final\n",
             self.kind,
             self.experiment_name,
-            crate::exec::search::status_text(self.status, &self.missing_shards),
+            crate::store::search_state::status_text(self.status, &self.missing_shards),
             self.parts,
             self.runs,
             self.cells_done,

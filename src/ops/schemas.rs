@@ -55,7 +55,7 @@ pub fn schemas() -> Vec<(&'static str, serde_json::Value)> {
         one::<crate::analysis::search_summary::RareEventSummary>(),
         one::<crate::analysis::search_summary::WorstCaseSummary>(),
         one::<crate::ops::check::CheckReport>(),
-        one::<crate::exec::search::SearchCheck>(),
+        one::<crate::store::search_state::SearchCheck>(),
         one::<crate::ops::compare::CompareReport>(),
         one::<crate::ops::sensitivity::SensitivityReport>(),
         one::<crate::ops::sensitivity::GivenDataReport>(),

@@ -49,6 +49,32 @@ pub const RARE_EVENT_STATE_FILE: &str = "_rare_event.json";
 /// A `[worst_case]` run's state, as [`RARE_EVENT_STATE_FILE`].
 pub const WORST_CASE_STATE_FILE: &str = "_worst_case.json";
 
+/// Format tag of [`RARE_EVENT_STATE_FILE`] (2: a cell's `estimate` became `result`; 3:
+/// estimates and levels carry their `genealogy`, cells their `repetition`). Older files still
+/// read and verify, on the keys they have.
+pub const RARE_EVENT_STATE_FORMAT: &str = "skidlab-rare-event/3";
+
+/// Format tag of [`WORST_CASE_STATE_FILE`].
+pub const WORST_CASE_STATE_FORMAT: &str = "skidlab-worst-case/1";
+
+/// The lock a `[rare_event]` run's writer holds.
+pub const RARE_EVENT_LOCK_FILE: &str = "_rare_event.lock";
+
+/// The lock a `[worst_case]` run's writer holds.
+pub const WORST_CASE_LOCK_FILE: &str = "_worst_case.lock";
+
+/// The tag in a `[rare_event]` run's part names, `runs/part-ss-bSSSSSS.parquet`.
+pub const RARE_EVENT_PART_TAG: &str = "ss";
+
+/// The tag in a `[worst_case]` run's part names, `runs/part-wc-bSSSSSS.parquet`.
+pub const WORST_CASE_PART_TAG: &str = "wc";
+
+/// A search's part of batch step `step`, `runs/part-<tag>-bSSSSSS.parquet`.
+pub fn search_part_path(dir: &Path, tag: &str, step: u64) -> PathBuf {
+    dir.join(RUNS_DIR)
+        .join(format!("part-{tag}-b{step:06}.parquet"))
+}
+
 /// What a directory already holds, as far as deciding who may write into it goes: each kind
 /// of run leaves its own marker (manifests, or a state file), and its rows in `runs/`.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]

@@ -12,6 +12,7 @@ pub mod lock;
 pub mod manifest;
 pub mod part_problem;
 pub mod row_checksum;
+pub mod search_state;
 pub mod shard;
 pub mod sink;
 pub mod status;

@@ -646,3 +646,16 @@ fn no_import_goes_through_a_root_reexport() {
         through.join("\n  ")
     );
 }
+
+/// Readers of a directory take its format from `store`, not from the code that writes it:
+/// `analysis` (tables, figures, reports of what is on disk) never names `exec`.
+#[test]
+fn readers_take_the_format_from_store() {
+    let g = graph();
+    let uses = g.get("analysis").cloned().unwrap_or_default();
+    assert!(
+        !uses.contains_key("exec"),
+        "analysis uses exec at {}: read the on-disk types from store",
+        uses.get("exec").map_or("", String::as_str)
+    );
+}

@@ -21,10 +21,13 @@ pub use algorithm::{
     SearchOptions, SearchProgress, SearchReport,
 };
 
+pub use crate::store::search_state::{
+    status_text, BadFile, CellState, PartEntry, SearchCheck, SearchShard, SearchState,
+};
 use crate::store::Status;
-pub use set::{check, check_set, dedupe_dirs, read_set, BadFile, SearchCheck};
+pub use set::{check, check_set, dedupe_dirs, read_set};
+pub use state::read_state;
 use state::{open_state, read_margins, write_part, write_state};
-pub use state::{read_state, status_text, CellState, PartEntry, SearchState};
 
 use super::error::RunnerError;
 use super::record::RunRecord;

@@ -2,70 +2,11 @@
 //! search directory or set: every part against its recorded SHA-256.
 
 use super::algorithm::{Kind, SearchError};
-use super::state::{read_state, SearchState};
+use super::state::read_state;
+use crate::store::search_state::{BadFile, SearchCheck, SearchShard, SearchState};
 use crate::store::Status;
-use schemars::JsonSchema;
 use serde::de::DeserializeOwned;
-use serde::Serialize;
 use std::path::{Path, PathBuf};
-
-/// What `check` reports of a search directory.
-#[derive(Clone, Debug, PartialEq, Serialize, JsonSchema)]
-pub struct SearchCheck {
-    /// "rare-event" or "worst-case".
-    pub kind: String,
-    pub experiment_name: String,
-    /// The state file's status (of a set: complete only when every shard is there and
-    /// complete).
-    pub status: Status,
-    /// Of a set of shards: the shards `K/N` not among them.
-    pub missing_shards: Vec<String>,
-    pub parts: u64,
-    /// Parts whose bytes differ from their record (or files that should not be there), with
-    /// why.
-    pub bad_parts: Vec<BadFile>,
-    pub runs: u64,
-    pub cells: u64,
-    /// Cells whose result is final.
-    pub cells_done: u64,
-    /// Every part intact and every cell's result final.
-    pub complete: bool,
-    /// Some part (or a file beside them) is not what its record says.
-    pub corrupt: bool,
-    /// The shards (1-based) to run again: those missing and those not complete (their cells
-    /// unfinished, or their state not `complete`). A search decides its runs as it goes, so
-    /// there is no count of missing runs as a sweep has.
-    pub shards_to_resubmit: Vec<u64>,
-    /// Each shard's state, in the order of the directories named.
-    pub shards: Vec<SearchShard>,
-}
-
-/// One shard of a search as `check` found it.
-#[derive(Clone, Debug, PartialEq, Serialize, JsonSchema)]
-pub struct SearchShard {
-    pub index: u64,
-    pub count: u64,
-    pub directory: String,
-    pub status: Status,
-    pub cells: u64,
-    pub cells_done: u64,
-}
-
-/// A file of a search directory that is not what its record says, and why.
-#[derive(Clone, Debug, PartialEq, Serialize, JsonSchema)]
-pub struct BadFile {
-    pub file: String,
-    pub problem: String,
-}
-
-impl BadFile {
-    pub fn new(file: impl Into<String>, problem: impl Into<String>) -> BadFile {
-        BadFile {
-            file: file.into(),
-            problem: problem.into(),
-        }
-    }
-}
 
 /// Verify every part of the search in `dir` against its recorded SHA-256. `None` if `dir`
 /// holds no search of `kind`.

@@ -5,113 +5,16 @@ use super::algorithm::{grid_labels, Algorithm, Cell, Kind, SearchError, SearchOp
 use crate::exec::error::RunnerError;
 use crate::exec::record::{self, RunRecord};
 use crate::experiment::Plan;
+use crate::store::search_state::{CellState, PartEntry, SearchState};
 use crate::store::sink;
 use crate::store::Status;
 use serde::de::DeserializeOwned;
-use serde::{Deserialize, Serialize};
+use serde::Serialize;
 use std::path::{Path, PathBuf};
-
-/// What a state file holds: `M` the method's settings (flattened into the top level), `E` a
-/// cell's result.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct SearchState<M, E> {
-    pub format: String,
-    pub experiment_name: String,
-    /// The experiment's identity ([`crate::experiment::Plan::hash`]).
-    pub experiment_hash: String,
-    /// What `experiment_hash` hashes: lets a mismatch name the fields that differ.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub experiment_identity: Option<serde_json::Value>,
-    pub experiment_toml: String,
-    /// As a string: JSON readers outside Rust lose integers above 2⁵³.
-    pub master_seed: String,
-    pub skidlab_version: String,
-    pub schema_version: u32,
-    /// Where the writer stands; for a set of shards read as one, complete only when every shard
-    /// is there and complete.
-    pub status: Status,
-    /// For a set of shards read as one ([`super::set::read_set`]): the shards `K/N` not among
-    /// them. Never in a state file.
-    #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub missing_shards: Vec<String>,
-    /// The shard `K/N` of the cells this directory holds (cell `c` belongs to shard
-    /// `c mod N + 1`); "1/1" for all.
-    #[serde(default = "whole")]
-    pub shard: String,
-    #[serde(flatten)]
-    pub method: M,
-    /// Every part, in the order written (batch step 0, 1, …).
-    pub parts: Vec<PartEntry>,
-    pub cells: Vec<CellState<E>>,
-    /// Runs in the parts.
-    pub runs: u64,
-    /// Wall time of the runs, s, summed over sessions.
-    pub wall_s: f64,
-}
-
-impl<M, E> SearchState<M, E> {
-    /// The status for people: the word, or the shards a set lacks.
-    pub fn status_text(&self) -> String {
-        status_text(self.status, &self.missing_shards)
-    }
-}
-
-/// A status for people: the word, or the shards `K/N` a set lacks.
-pub fn status_text(status: Status, missing_shards: &[String]) -> String {
-    if missing_shards.is_empty() {
-        status.to_string()
-    } else {
-        format!("incomplete: shard(s) {} missing", missing_shards.join(", "))
-    }
-}
-
-fn is_zero(x: &u64) -> bool {
-    *x == 0
-}
-
-pub(super) fn whole() -> String {
-    "1/1".into()
-}
-
-/// One part: all cells' points of one batch step.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct PartEntry {
-    pub step: u64,
-    pub file: String,
-    pub rows: u64,
-    pub sha256: String,
-    pub bytes: u64,
-}
-
-/// One cell.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct CellState<E> {
-    /// Its index among the plan's cells (grid-major), which decides its shard.
-    #[serde(default)]
-    pub cell: u64,
-    pub grid_index: u64,
-    pub controller: String,
-    /// Its grid axis values, `key=value`.
-    pub grid: Vec<String>,
-    /// Which repetition of its grid point × controller it is (0 without repetitions; not
-    /// written then, so that such a state file reads as before).
-    #[serde(default, skip_serializing_if = "is_zero")]
-    pub repetition: u64,
-    /// The algorithm's inputs per point.
-    pub dims: u64,
-    /// The seed its algorithm draws from (a string, as `master_seed`).
-    pub seed: String,
-    /// The result, once final.
-    pub result: Option<E>,
-    /// The directory it was read from (set by [`read_set`](super::read_set); not stored).
-    #[serde(skip)]
-    pub dir: Option<PathBuf>,
-}
 
 /// The part file of batch step `step`.
 pub(super) fn part_path(dir: &Path, kind: &Kind, step: u64) -> PathBuf {
-    dir.join(crate::store::layout::RUNS_DIR)
-        .join(format!("part-{}-b{step:06}.parquet", kind.part_tag))
+    crate::store::layout::search_part_path(dir, kind.part_tag, step)
 }
 
 /// Read `kind`'s state file, if `dir` has one.
