@@ -1,176 +1,18 @@
-//! What several commands share: error kinds and exit codes, resolving flags (shard, threads,
-//! formats), loading plans, and number formatting.
+//! What several commands share: opening sweep sets, loading plans, resolving flags (shard,
+//! threads, robot, dpi), preparing a run. Errors and exit codes are in `error.rs`, writing to
+//! standard output in `output.rs`; a command file takes all of them from `prelude.rs`.
 
 use super::args::*;
+use super::error::UsageError;
+use super::output::{errln, write_out};
 use crate::experiment::Plan;
 use crate::model::RobotParams;
 use crate::registry::Registry;
 use crate::sim::{self, RunConfig};
-use crate::store::sweep_set::{SweepSet, SweepSetError};
+use crate::store::sweep_set::SweepSet;
 use crate::store::Shard;
 use anyhow::Result;
 use std::path::Path;
-
-/// Write `text` to standard output, flushed: a full device or a closed descriptor is an
-/// error naming standard output (exit code 1), never a panic.
-pub(crate) fn write_stdout(text: &str) -> Result<()> {
-    write_stdout_bytes(text.as_bytes())
-}
-
-/// [`write_stdout`] for bytes (a Parquet table sent to `--out -`).
-fn write_stdout_bytes(bytes: &[u8]) -> Result<()> {
-    use std::io::Write;
-    let mut o = std::io::stdout().lock();
-    match o.write_all(bytes).and_then(|()| o.flush()) {
-        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => die_of_sigpipe(),
-        r => r.map_err(|e| anyhow::Error::new(e).context("writing to standard output")),
-    }
-}
-
-/// Standard output's reader has gone (`skidlab summarize … | head`): end quietly, by SIGPIPE,
-/// as Unix tools do. Only here: SIGPIPE stays ignored otherwise, so that a sweep whose stderr
-/// pipe closes keeps running ([`errln`]). Nothing is lost: a command prints after its files
-/// are written.
-fn die_of_sigpipe() -> ! {
-    #[cfg(unix)]
-    // SAFETY: restoring SIGPIPE's default disposition and raising it ends the process at once;
-    // no other thread's state is read or written.
-    unsafe {
-        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
-        libc::raise(libc::SIGPIPE);
-    }
-    std::process::exit(141)
-}
-
-/// Write a file the user named with `flag` (`--out`, `--trace`): `-` is standard output; a
-/// regular or new file is replaced atomically, a device or FIFO written through, and a path
-/// inside a sweep's own files refused (a usage error). See [`crate::store::sink::write_user_file`].
-pub(crate) fn write_out(path: &Path, bytes: &[u8], flag: &str) -> Result<()> {
-    use crate::store::sink::{write_user_file, SinkError};
-    if path.as_os_str() == "-" {
-        return write_stdout_bytes(bytes);
-    }
-    write_user_file(path, bytes).map_err(|e| match e {
-        SinkError::Refused { .. } => UsageError(format!("{flag}: {e}")).into(),
-        other => anyhow::Error::new(other).context(format!("writing {flag} {}", path.display())),
-    })
-}
-
-/// `print!` that returns an error instead of panicking (see [`write_stdout`]).
-macro_rules! out {
-    ($($t:tt)*) => { $crate::cli::common::write_stdout(&format!($($t)*)) };
-}
-
-/// `println!` that returns an error instead of panicking (see [`write_stdout`]).
-macro_rules! outln {
-    () => { $crate::cli::common::write_stdout("\n") };
-    ($($t:tt)*) => { $crate::cli::common::write_stdout(&format!("{}\n", format_args!($($t)*))) };
-}
-/// `eprintln!` that never panics nor stops the work: a closed or full standard error drops the
-/// line (a sweep whose log pipe has gone keeps running; its rows are what matters).
-macro_rules! errln {
-    ($($t:tt)*) => {{
-        use std::io::Write as _;
-        let _ = writeln!(std::io::stderr(), $($t)*);
-    }};
-}
-pub(crate) use {errln, out, outln};
-
-/// Invalid input from the user (exit code 2).
-#[derive(Debug, thiserror::Error)]
-#[error("{0}")]
-pub struct UsageError(pub String);
-
-/// A signal stopped a sweep before its end: what is on disk and the command that finishes it
-/// (printed as it is, not as an error), and the exit code, 128 + the signal.
-#[derive(Debug, thiserror::Error)]
-#[error("{hint}")]
-pub struct Interrupted {
-    pub hint: String,
-    pub code: i32,
-}
-
-/// What kind of failure an error is: the one table from errors to exit codes (see [`Cli`]'s
-/// documentation for the codes).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub(crate) enum ErrorKind {
-    /// A run-time failure: I/O, corrupt output (1).
-    Failure,
-    /// Invalid input: a flag, an experiment file, an output directory in use (2).
-    Usage,
-    /// `check` found the sweep incomplete (3).
-    Incomplete,
-    /// Stopped by a signal (128 + the signal).
-    Interrupted(i32),
-}
-
-impl ErrorKind {
-    /// The kind of `e`, from the first cause in its chain that has one.
-    pub(crate) fn of(e: &anyhow::Error) -> ErrorKind {
-        for c in e.chain() {
-            if let Some(i) = c.downcast_ref::<Interrupted>() {
-                return ErrorKind::Interrupted(i.code);
-            }
-            if c.is::<Incomplete>() {
-                return ErrorKind::Incomplete;
-            }
-            if c.is::<UsageError>() {
-                return ErrorKind::Usage;
-            }
-            // Library errors that are the user's input (a directory in use, sweeps that do
-            // not belong together), wherever in the chain they are.
-            let set_error = c.downcast_ref::<SweepSetError>().or_else(|| {
-                match c.downcast_ref::<crate::ops::check::CheckError>() {
-                    Some(crate::ops::check::CheckError::Set(e)) => Some(e),
-                    _ => None,
-                }
-            });
-            if let Some(e) = set_error {
-                if matches!(
-                    e,
-                    SweepSetError::Different(_)
-                        | SweepSetError::ShardCounts(_)
-                        | SweepSetError::NotASweep(..)
-                ) {
-                    return ErrorKind::Usage;
-                }
-            }
-            if c.downcast_ref::<crate::ops::OpError>()
-                .is_some_and(|e| e.is_usage())
-            {
-                return ErrorKind::Usage;
-            }
-            if c.downcast_ref::<crate::exec::search::SearchError>()
-                .is_some_and(|e| e.is_usage())
-            {
-                return ErrorKind::Usage;
-            }
-            if c.downcast_ref::<crate::exec::RunnerError>()
-                .is_some_and(|e| e.is_usage())
-                || c.downcast_ref::<crate::exec::adaptive::AdaptiveError>()
-                    .is_some_and(|e| e.is_usage())
-            {
-                return ErrorKind::Usage;
-            }
-        }
-        ErrorKind::Failure
-    }
-
-    /// The process's exit code.
-    pub(crate) fn exit_code(self) -> u8 {
-        match self {
-            ErrorKind::Failure => 1,
-            ErrorKind::Usage => 2,
-            ErrorKind::Incomplete => 3,
-            ErrorKind::Interrupted(code) => u8::try_from(code).unwrap_or(1),
-        }
-    }
-}
-
-/// `check` found the sweep incomplete (exit code 3).
-#[derive(Debug, thiserror::Error)]
-#[error("the sweep is incomplete")]
-pub struct Incomplete;
 
 /// The sweep set of `dirs` (a set of different sweeps is a usage error, see [`ErrorKind`]),
 /// keeping one copy of runs held twice if `dedupe`.

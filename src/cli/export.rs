@@ -2,7 +2,8 @@
 //! standard output or `--out FILE` (hyperfine's exporters, one per format, are the model).
 
 use super::args::FormatArg;
-use super::common::{write_out, write_stdout, UsageError};
+use super::error::UsageError;
+use super::output::{write_out, write_stdout};
 use crate::ops::output::{to_json_text, Output};
 use anyhow::{Context, Result};
 use std::path::Path;

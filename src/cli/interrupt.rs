@@ -5,7 +5,7 @@
 //! (whatever is on disk stays valid, and `--resume` redoes the unfinished chunk), except that a
 //! SIGTERM or SIGHUP repeated within 3 s counts as the first (schedulers deliver them twice).
 
-use super::common::errln;
+use super::output::errln;
 use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM};
 use std::sync::atomic::{AtomicBool, AtomicI32, Ordering};
 use std::sync::Arc;

@@ -8,17 +8,20 @@
 pub mod args;
 mod commands;
 mod common;
+mod error;
 mod export;
 mod interrupt;
+mod output;
+mod prelude;
 mod progress;
 
 pub use args::Cli;
-pub use common::UsageError;
+pub use error::UsageError;
 
 use crate::registry::Registry;
 use args::Command;
 use clap::{CommandFactory, FromArgMatches};
-use common::errln;
+use output::errln;
 use std::process::ExitCode;
 
 /// The complete skidlab command line with the laws of `registry`: what the `skidlab` binary
@@ -54,8 +57,8 @@ pub fn main_with(registry: Registry) -> ExitCode {
     match dispatch(cli, &registry) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            let kind = common::ErrorKind::of(&e);
-            if let common::ErrorKind::Interrupted(_) = kind {
+            let kind = error::ErrorKind::of(&e);
+            if let error::ErrorKind::Interrupted(_) = kind {
                 // Not a failure: what is on disk and how to finish, as it is.
                 errln!("{e}");
                 return ExitCode::from(kind.exit_code());
@@ -177,7 +180,7 @@ fn dispatch(cli: Cli, reg: &Registry) -> anyhow::Result<()> {
         Command::Completions(a) => {
             let mut script = vec![];
             clap_complete::generate(a.shell, &mut command(reg), "skidlab", &mut script);
-            common::write_stdout(&String::from_utf8_lossy(&script))
+            output::write_stdout(&String::from_utf8_lossy(&script))
         }
     }
 }

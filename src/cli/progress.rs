@@ -16,7 +16,8 @@
 //! before the first batch has finished. Failure counts cover the whole shard, resumed runs
 //! included. `--quiet` silences both.
 
-use super::common::{errln, human_duration};
+use super::common::human_duration;
+use super::output::errln;
 use crate::exec::{StartInfo, SweepObserver};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::io::IsTerminal;

@@ -1,11 +1,7 @@
 //! `skidlab bench`: throughput of the paper's hardest scenario, alone, batched and end to end
 //! (see [`crate::ops::bench`]).
 
-use super::super::args::*;
-use super::super::common::*;
-use super::super::export::emit;
-use crate::registry::Registry;
-use anyhow::Result;
+use super::super::prelude::*;
 
 pub(crate) fn bench(a: BenchArgs, _reg: &Registry) -> Result<()> {
     // Ctrl-C stops the sweep in flight, whose temporary directory is then removed.

@@ -1,12 +1,8 @@
 //! `skidlab check`: is a sweep complete and intact?
 
-use super::super::args::*;
-use super::super::common::*;
-use super::super::export::emit;
+use super::super::prelude::*;
 use crate::exec::search::BadFile;
-use crate::registry::Registry;
 use crate::store::integrity::Verify;
-use anyhow::Result;
 
 pub(crate) fn check(mut a: CheckArgs, reg: &Registry) -> Result<()> {
     a.dirs = super::search::dedupe_searches(&a.dirs, a.dedupe)?;

@@ -1,9 +1,7 @@
 //! `skidlab compare A B`: two sweeps cell by cell (see [`crate::analysis::compare`]).
 
-use super::super::args::*;
-use super::super::common::*;
 use super::super::export::{check_parquet_out, emit};
-use anyhow::Result;
+use super::super::prelude::*;
 
 pub(crate) fn compare(a: CompareArgs) -> Result<()> {
     check_parquet_out(a.format, a.out.as_deref())?;

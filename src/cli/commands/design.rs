@@ -1,9 +1,7 @@
 //! `skidlab design`: the points of a sampling design, as CSV.
 
-use super::super::args::*;
-use super::super::common::*;
+use super::super::prelude::*;
 use crate::design::{sobol::Sobol, DesignKind, RandomDesign};
-use anyhow::Result;
 
 pub(crate) fn design(a: DesignArgs) -> Result<()> {
     if a.dims == 0 || a.dims > crate::design::joe_kuo::DIMS {

@@ -1,9 +1,7 @@
 //! `skidlab paper`: the paper's four scenarios with every law, against its numbers.
 
-use super::super::args::*;
-use super::super::common::*;
 use super::super::export::{check_parquet_out, emit};
-use crate::registry::Registry;
+use super::super::prelude::*;
 use anyhow::{Context, Result};
 
 pub(crate) fn paper(a: PaperArgs, reg: &Registry) -> Result<()> {

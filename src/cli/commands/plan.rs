@@ -1,10 +1,7 @@
 //! `skidlab plan`: what an experiment file will run, and what it will cost.
 
-use super::super::args::*;
-use super::super::common::*;
 use super::super::export::{check_parquet_out, emit};
-use crate::registry::Registry;
-use anyhow::Result;
+use super::super::prelude::*;
 
 pub(crate) fn plan(a: PlanArgs, reg: &Registry) -> Result<()> {
     check_parquet_out(a.format, a.out.as_deref())?;

@@ -1,10 +1,7 @@
 //! `skidlab replay`: re-simulate one stored run and compare it with its row.
 
-use super::super::args::*;
-use super::super::common::*;
-use super::super::export::emit;
+use super::super::prelude::*;
 use crate::analysis::plot::figures;
-use crate::registry::Registry;
 use anyhow::{Context, Result};
 
 /// A replayed run differs from its stored row (exit code 1).

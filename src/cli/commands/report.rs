@@ -1,10 +1,7 @@
 //! `skidlab report`: one self-contained HTML file of a sweep (see [`crate::ops::report`]).
 
-use super::super::args::*;
-use super::super::common::*;
+use super::super::prelude::*;
 use crate::ops::{report as op, view};
-use crate::registry::Registry;
-use anyhow::Result;
 
 pub(crate) fn report(mut a: ReportArgs, reg: &Registry) -> Result<()> {
     view::check_threshold(a.view.threshold)?;

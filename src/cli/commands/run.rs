@@ -1,14 +1,10 @@
 //! `skidlab run`: a sweep (or one shard of it) to Parquet, resumable.
 
-use super::super::args::*;
-use super::super::common::*;
-use super::super::export::emit;
+use super::super::prelude::*;
 use super::super::progress::SweepProgress;
 use crate::exec::SweepOptions;
 use crate::experiment::Layout;
-use crate::registry::Registry;
 use crate::text::Num;
-use anyhow::Result;
 use std::path::Path;
 
 pub(crate) fn run_experiment(a: RunArgs, reg: &Registry) -> Result<()> {

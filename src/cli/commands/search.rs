@@ -1,15 +1,13 @@
 //! Search directories (`[rare_event]`, `[worst_case]`, or their shards) for `summarize` and
 //! `report`: their tables, figures and HTML report.
 
-use super::super::args::*;
-use super::super::common::*;
 use super::super::export::{check_parquet_out, emit};
+use super::super::prelude::*;
 use crate::analysis::plot::figure::{render_svg, Figure};
 use crate::analysis::search_report::SearchReport;
 use crate::exec::rare_event::RareEventState;
 use crate::exec::search::{read_set, SearchState};
 use crate::exec::worst_case::WorstCaseState;
-use crate::registry::Registry;
 use crate::store::Status;
 use anyhow::{Context, Result};
 

@@ -1,11 +1,8 @@
 //! `skidlab sensitivity`: Sobol' indices of a `[sensitivity]` sweep.
 
-use super::super::args::*;
-use super::super::common::*;
 use super::super::export::{check_parquet_out, emit};
+use super::super::prelude::*;
 use crate::analysis::sensitivity::Options;
-use crate::registry::Registry;
-use anyhow::Result;
 
 pub(crate) fn sensitivity(a: SensitivityArgs, reg: &Registry) -> Result<()> {
     check_parquet_out(a.format, a.out.as_deref())?;

@@ -1,10 +1,7 @@
 //! `skidlab simulate`: one run from flags, or from a `simulate --json` object.
 
-use super::super::args::*;
-use super::super::common::*;
-use super::super::export::emit;
+use super::super::prelude::*;
 use crate::integrate::Integrator;
-use crate::registry::Registry;
 use crate::sim::{self, PlantModel, RunConfig};
 use anyhow::{Context, Result};
 

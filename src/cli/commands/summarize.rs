@@ -1,11 +1,9 @@
 //! `skidlab summarize`: tables, boundaries and figures of one or more sweep directories (see
 //! [`crate::ops::summarize`]).
 
-use super::super::args::*;
-use super::super::common::*;
 use super::super::export::{check_parquet_out, emit};
+use super::super::prelude::*;
 use crate::ops::{figures, summarize as op, view};
-use crate::registry::Registry;
 use anyhow::{Context, Result};
 
 pub(crate) fn summarize(mut a: SummarizeArgs, reg: &Registry) -> Result<()> {
