@@ -182,12 +182,7 @@ fn check_sha(path: &Path, entry: &LedgerEntry) -> Result<(), PartProblem> {
     })?;
     match m {
         None => Ok(()),
-        Some(m) => Err(PartProblem::ContentMismatch {
-            bytes: m.bytes,
-            sha_prefix: m.sha_prefix,
-            ledger_bytes: m.ledger_bytes,
-            ledger_sha_prefix: m.ledger_sha_prefix,
-        }),
+        Some(m) => Err(PartProblem::ContentMismatch(m)),
     }
 }
 

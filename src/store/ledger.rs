@@ -148,7 +148,8 @@ pub(super) fn hex(bytes: &[u8]) -> String {
 }
 
 /// A file whose bytes are not what its ledger line recorded (the hashes' first 12 digits).
-#[derive(Clone, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("its content does not match the SHA-256 recorded when it was written (corrupt or replaced: {bytes} bytes hash to {sha_prefix}…, the ledger has {ledger_bytes} bytes, {ledger_sha_prefix}…)")]
 pub struct HashMismatch {
     pub bytes: u64,
     pub sha_prefix: String,

@@ -27,13 +27,8 @@ pub enum PartProblem {
     },
     #[error("the shard's checksum ledger {ledger} is missing, and its bytes differ from what its own rows and metadata encode to from byte {offset} (corrupt: a column's statistics or the file's layout changed)")]
     EncodingMismatch { ledger: String, offset: u64 },
-    #[error("its content does not match the SHA-256 recorded when it was written (corrupt or replaced: {bytes} bytes hash to {sha_prefix}…, the ledger has {ledger_bytes} bytes, {ledger_sha_prefix}…)")]
-    ContentMismatch {
-        bytes: u64,
-        sha_prefix: String,
-        ledger_bytes: u64,
-        ledger_sha_prefix: String,
-    },
+    #[error(transparent)]
+    ContentMismatch(super::ledger::HashMismatch),
     /// It cannot be opened or read (the OS's or the reader's words).
     #[error("cannot {what} it: {detail}")]
     Unreadable { what: &'static str, detail: String },

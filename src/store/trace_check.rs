@@ -24,13 +24,8 @@ pub enum TraceProblem {
     NotListed { run_id: u64 },
     #[error("no checksum is recorded for it in {ledger} (a trace without a recorded checksum cannot be told from a corrupt one)")]
     NoChecksum { ledger: String },
-    #[error("its content does not match the SHA-256 recorded when it was written (corrupt or replaced: {bytes} bytes hash to {sha_prefix}…, the ledger has {ledger_bytes} bytes, {ledger_sha_prefix}…)")]
-    ContentMismatch {
-        bytes: u64,
-        sha_prefix: String,
-        ledger_bytes: u64,
-        ledger_sha_prefix: String,
-    },
+    #[error(transparent)]
+    ContentMismatch(super::ledger::HashMismatch),
     #[error("cannot read it: {0}")]
     Unreadable(String),
 }
@@ -119,12 +114,7 @@ pub fn verify_trace(
         .map_err(|e| TraceProblem::Unreadable(e.to_string()))?;
     match m {
         None => Ok(()),
-        Some(m) => Err(TraceProblem::ContentMismatch {
-            bytes: m.bytes,
-            sha_prefix: m.sha_prefix,
-            ledger_bytes: m.ledger_bytes,
-            ledger_sha_prefix: m.ledger_sha_prefix,
-        }),
+        Some(m) => Err(TraceProblem::ContentMismatch(m)),
     }
 }
 
@@ -234,7 +224,7 @@ mod tests {
         std::fs::write(&p, b"trace bytez").unwrap();
         assert!(matches!(
             verify_trace(&p, Some(&entry), "L"),
-            Err(TraceProblem::ContentMismatch { .. })
+            Err(TraceProblem::ContentMismatch(_))
         ));
     }
 }

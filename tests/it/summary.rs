@@ -719,16 +719,9 @@ fn failures_at_the_scoring_start_are_counted_per_group_and_null_for_old_sweeps()
     assert!(total > 0, "the default has failures at the scoring start");
     // The CSV (and so Parquet and the report, which share its columns) carries the count.
     let csv = report::long_table(&sm).to_csv();
-    let mut reader = csv::Reader::from_reader(csv.as_bytes());
-    let k = reader
-        .headers()
-        .unwrap()
+    let counts: Vec<Option<u64>> = csv_column(&csv, "failed_at_start")
         .iter()
-        .position(|h| h == "failed_at_start")
-        .expect("a failed_at_start column");
-    let counts: Vec<Option<u64>> = reader
-        .records()
-        .map(|r| r.unwrap()[k].parse().ok())
+        .map(|v| v.parse().ok())
         .collect();
     let want: Vec<Option<u64>> = sm.rows.iter().map(|r| r.failed_at_start).collect();
     assert_eq!(counts, want);
@@ -750,15 +743,25 @@ fn failures_at_the_scoring_start_are_counted_per_group_and_null_for_old_sweeps()
         .output()
         .unwrap();
     let csv = String::from_utf8(o.stdout).unwrap();
+    assert!(
+        csv_column(&csv, "failed_at_start")
+            .iter()
+            .all(String::is_empty),
+        "unknown is an empty field, not 0: {csv}"
+    );
+}
+
+/// The fields of column `name` of a CSV table (which must have it).
+fn csv_column(csv: &str, name: &str) -> Vec<String> {
     let mut reader = csv::Reader::from_reader(csv.as_bytes());
     let k = reader
         .headers()
         .unwrap()
         .iter()
-        .position(|h| h == "failed_at_start")
-        .unwrap();
-    assert!(
-        reader.records().all(|r| r.unwrap()[k].is_empty()),
-        "unknown is an empty field, not 0: {csv}"
-    );
+        .position(|h| h == name)
+        .unwrap_or_else(|| panic!("no column {name}"));
+    reader
+        .records()
+        .map(|r| r.unwrap()[k].to_string())
+        .collect()
 }
