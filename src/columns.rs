@@ -142,11 +142,54 @@ pub struct Column {
     pub since: u32,
 }
 
+/// Handles of the columns readers project (tables, figures, `compare`, `sensitivity`, resume's
+/// tallies, a search's margins): the catalogue's names as constants that [`RUN_COLUMNS`] itself
+/// is written with, so that a column renamed or removed fails to compile where it is read
+/// instead of at run time.
+pub mod col {
+    pub const RUN_ID: &str = "run_id";
+    pub const GRID_INDEX: &str = "grid_index";
+    pub const REPLICATE: &str = "replicate";
+    pub const ROUND: &str = "round";
+    pub const SA_MATRIX: &str = "sa_matrix";
+    pub const SA_BASE: &str = "sa_base";
+    pub const SEED: &str = "seed";
+    pub const CONTROLLER: &str = "controller";
+    pub const RMS_ERROR_M: &str = "rms_error_m";
+    pub const MAX_ERROR_M: &str = "max_error_m";
+    pub const MARGIN_M: &str = "margin_m";
+    pub const FAILED: &str = "failed";
+    pub const FAILED_AT_START: &str = "failed_at_start";
+    pub const PEAK_TORQUE_NM: &str = "peak_torque_nm";
+    pub const MEAN_ABS_TORQUE_NM: &str = "mean_abs_torque_nm";
+    pub const SATURATED_FRACTION: &str = "saturated_fraction";
+
+    /// Every handle (each must name a column of the catalogue; a test checks).
+    pub const ALL: &[&str] = &[
+        RUN_ID,
+        GRID_INDEX,
+        REPLICATE,
+        ROUND,
+        SA_MATRIX,
+        SA_BASE,
+        SEED,
+        CONTROLLER,
+        RMS_ERROR_M,
+        MAX_ERROR_M,
+        MARGIN_M,
+        FAILED,
+        FAILED_AT_START,
+        PEAK_TORQUE_NM,
+        MEAN_ABS_TORQUE_NM,
+        SATURATED_FRACTION,
+    ];
+}
+
 /// The run table's fixed columns, in order. The laws' counters (`dfl_guard_hits`, …) are
 /// inserted before `simulated_s` (see [`crate::exec::record`]).
 pub static RUN_COLUMNS: &[Column] = &[
     Column {
-        name: "run_id",
+        name: col::RUN_ID,
         get: Get::U64(|r| r.spec.run_id),
         label: None,
         legacy: None,
@@ -160,35 +203,35 @@ pub static RUN_COLUMNS: &[Column] = &[
         since: 1,
     },
     Column {
-        name: "grid_index",
+        name: col::GRID_INDEX,
         get: Get::U64(|r| r.spec.grid_index),
         label: None,
         legacy: None,
         since: 1,
     },
     Column {
-        name: "replicate",
+        name: col::REPLICATE,
         get: Get::U64(|r| r.spec.replicate),
         label: None,
         legacy: None,
         since: 1,
     },
     Column {
-        name: "round",
+        name: col::ROUND,
         get: Get::U64(|r| r.round),
         label: None,
         legacy: None,
         since: 3,
     },
     Column {
-        name: "sa_matrix",
+        name: col::SA_MATRIX,
         get: Get::OptCat(|r| r.spec.saltelli.as_ref().map(|s| s.0.clone())),
         label: None,
         legacy: None,
         since: 4,
     },
     Column {
-        name: "sa_base",
+        name: col::SA_BASE,
         get: Get::OptU64(|r| r.spec.saltelli.as_ref().map(|s| s.1)),
         label: None,
         legacy: None,
@@ -223,14 +266,14 @@ pub static RUN_COLUMNS: &[Column] = &[
         since: 5,
     },
     Column {
-        name: "seed",
+        name: col::SEED,
         get: Get::U64(|r| r.spec.seed),
         label: None,
         legacy: None,
         since: 1,
     },
     Column {
-        name: "controller",
+        name: col::CONTROLLER,
         get: Get::Cat(|r| r.spec.config.controller.name().into()),
         label: None,
         legacy: None,
@@ -588,7 +631,7 @@ pub static RUN_COLUMNS: &[Column] = &[
         since: 1,
     },
     Column {
-        name: "rms_error_m",
+        name: col::RMS_ERROR_M,
         get: Get::F64(|r| r.metrics.rms_error),
         label: Some(Label {
             text: "RMS error",
@@ -599,7 +642,7 @@ pub static RUN_COLUMNS: &[Column] = &[
         since: 2,
     },
     Column {
-        name: "max_error_m",
+        name: col::MAX_ERROR_M,
         get: Get::F64(|r| r.metrics.max_error),
         label: Some(Label {
             text: "max error",
@@ -617,7 +660,7 @@ pub static RUN_COLUMNS: &[Column] = &[
         since: 2,
     },
     Column {
-        name: "margin_m",
+        name: col::MARGIN_M,
         get: Get::F64(margin),
         label: Some(Label {
             text: "failure margin",
@@ -628,7 +671,7 @@ pub static RUN_COLUMNS: &[Column] = &[
         since: 4,
     },
     Column {
-        name: "failed",
+        name: col::FAILED,
         get: Get::Bool(|r| r.metrics.failed || r.spec.invalid.is_some()),
         label: None,
         legacy: None,
@@ -649,7 +692,7 @@ pub static RUN_COLUMNS: &[Column] = &[
         since: 6,
     },
     Column {
-        name: "failed_at_start",
+        name: col::FAILED_AT_START,
         get: Get::Bool(|r| r.metrics.failed_at_start),
         label: None,
         legacy: None,
@@ -670,21 +713,21 @@ pub static RUN_COLUMNS: &[Column] = &[
         since: 1,
     },
     Column {
-        name: "peak_torque_nm",
+        name: col::PEAK_TORQUE_NM,
         get: Get::F64(|r| r.metrics.peak_torque_nm),
         label: None,
         legacy: None,
         since: 1,
     },
     Column {
-        name: "mean_abs_torque_nm",
+        name: col::MEAN_ABS_TORQUE_NM,
         get: Get::F64(|r| r.metrics.mean_abs_torque_nm),
         label: None,
         legacy: None,
         since: 1,
     },
     Column {
-        name: "saturated_fraction",
+        name: col::SATURATED_FRACTION,
         get: Get::F64(|r| r.metrics.saturated_fraction),
         label: None,
         legacy: None,
@@ -743,6 +786,13 @@ pub fn of_axis(axis: AxisName) -> &'static str {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn every_handle_names_a_column() {
+        for h in col::ALL {
+            assert!(find(h).is_some(), "col handle {h} names no column");
+        }
+    }
 
     #[test]
     fn every_axis_has_a_column() {

@@ -10,6 +10,7 @@
 
 use super::group::Key;
 use super::records::Point;
+use crate::columns::col;
 use crate::stats::two_sample::{newcombe_difference, newcombe_paired_difference};
 use crate::stats::{mean_interval_at, t_quantile, z_of};
 use crate::store::dataset::{self, Cell};
@@ -79,7 +80,7 @@ type CellRuns = (Vec<Run>, Vec<Run>, Vec<(Run, Run)>);
 /// (cell values, replicate, seed) → run, for every verified part of `set`.
 fn runs(set: &SweepSet, by: &[String]) -> Result<BTreeMap<RunKey, Run>, SweepSetError> {
     let mut cols: Vec<&str> = by.iter().map(|s| s.as_str()).collect();
-    cols.extend(["replicate", "seed", "failed", "rms_error_m"]);
+    cols.extend([col::REPLICATE, col::SEED, col::FAILED, col::RMS_ERROR_M]);
     let mut out = BTreeMap::new();
     for f in set.part_files()? {
         dataset::for_each_batch(&f, Some(&cols), |b| {

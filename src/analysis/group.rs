@@ -1,6 +1,7 @@
 //! Grouping a sweep's rows and computing each group's statistics, streaming over the part files
 //! (memory: the group keys plus one f64 per non-failed run for the quantiles).
 
+use crate::columns::col;
 use crate::stats::{positive_mean_interval_at, quantile_sorted, wilson, z_of};
 use crate::store::dataset::{self, Cell};
 use crate::store::sweep_set::{SweepSet, SweepSetError};
@@ -194,16 +195,16 @@ pub struct Summary {
 }
 
 /// The column that says a failure is at the scoring start (schema 6 on).
-const AT_START: &str = "failed_at_start";
+const AT_START: &str = col::FAILED_AT_START;
 
 /// Columns read besides the group columns.
 const METRIC_COLUMNS: [&str; 6] = [
-    "failed",
-    "rms_error_m",
-    "max_error_m",
-    "peak_torque_nm",
-    "mean_abs_torque_nm",
-    "saturated_fraction",
+    col::FAILED,
+    col::RMS_ERROR_M,
+    col::MAX_ERROR_M,
+    col::PEAK_TORQUE_NM,
+    col::MEAN_ABS_TORQUE_NM,
+    col::SATURATED_FRACTION,
 ];
 
 impl Acc {
@@ -277,12 +278,12 @@ pub fn summarize(set: &SweepSet, by: &[String], confidence: f64) -> Result<Summa
             .expect("requested column")
     };
     let (i_failed, i_rms, i_max, i_peak, i_mean, i_sat) = (
-        pos("failed"),
-        pos("rms_error_m"),
-        pos("max_error_m"),
-        pos("peak_torque_nm"),
-        pos("mean_abs_torque_nm"),
-        pos("saturated_fraction"),
+        pos(col::FAILED),
+        pos(col::RMS_ERROR_M),
+        pos(col::MAX_ERROR_M),
+        pos(col::PEAK_TORQUE_NM),
+        pos(col::MEAN_ABS_TORQUE_NM),
+        pos(col::SATURATED_FRACTION),
     );
     let mut groups: BTreeMap<Vec<Key>, Acc> = BTreeMap::new();
     // `failed_at_start` (schema 6 on): counted where every part has it.

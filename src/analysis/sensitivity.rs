@@ -12,6 +12,7 @@ use super::group::Key;
 use super::records::Point;
 use super::render::{Align, Table};
 use super::sobol_indices::SaltelliOutputs;
+use crate::columns::col;
 use crate::experiment::Plan;
 use crate::store::dataset::{self, Cell};
 use crate::store::sweep_set::{SweepSet, SweepSetError};
@@ -21,7 +22,7 @@ use serde::Serialize;
 use std::collections::BTreeMap;
 
 /// The outputs whose indices are estimated.
-pub const METRICS: [&str; 3] = ["rms_error_m", "max_error_m", "failed"];
+pub const METRICS: [&str; 3] = [col::RMS_ERROR_M, col::MAX_ERROR_M, col::FAILED];
 
 /// One factor's indices in one cell.
 #[derive(Clone, Debug, PartialEq, Serialize, JsonSchema)]
@@ -109,10 +110,10 @@ fn read_cells(set: &SweepSet, plan: &Plan) -> Result<Cells, SensitivityError> {
     let n = s.base_samples as usize;
     let mut cells: Cells = BTreeMap::new();
     let cols = [
-        "controller",
-        "grid_index",
-        "sa_matrix",
-        "sa_base",
+        col::CONTROLLER,
+        col::GRID_INDEX,
+        col::SA_MATRIX,
+        col::SA_BASE,
         METRICS[0],
         METRICS[1],
         METRICS[2],
@@ -343,7 +344,7 @@ type Rows = BTreeMap<(String, u64), (Vec<Vec<f64>>, Vec<[f64; 3]>)>;
 
 /// The factor columns and metrics of every verified row of `set`.
 fn read_rows(set: &SweepSet, factors: &[&str]) -> Result<Rows, SensitivityError> {
-    let mut cols = vec!["controller", "grid_index", "run_id"];
+    let mut cols = vec![col::CONTROLLER, col::GRID_INDEX, col::RUN_ID];
     cols.extend(METRICS);
     cols.extend(factors);
     /// (run id, factor values, metrics) of one row.

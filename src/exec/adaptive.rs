@@ -10,8 +10,9 @@
 
 use super::{run_sweep, RunnerError, SweepObserver, SweepOptions, SweepReport};
 use crate::adaptive::{AdaptiveSettings, Boundary, Design, RoundPlan, Tallies};
+use crate::columns::col;
 use crate::experiment::Plan;
-use crate::store::dataset::{cell, for_each_batch, Cell};
+use crate::store::dataset::{for_each_row, Cell};
 use crate::store::integrity::Verify;
 use crate::store::manifest::Manifest;
 use crate::store::sweep_set::SweepSet;
@@ -181,28 +182,17 @@ fn scan(plan: &Plan, dir: &Path, cache: &mut ScanCache) -> Result<Scan, Adaptive
             continue;
         };
         let t = out.tallies.entry(round).or_default();
-        let cols = ["grid_index", "controller", "failed"];
-        for_each_batch(&part, Some(&cols), |b| {
-            let (g, c, f) = (
-                b.column_by_name("grid_index").expect("projected"),
-                b.column_by_name("controller").expect("projected"),
-                b.column_by_name("failed").expect("projected"),
-            );
-            for r in 0..b.num_rows() {
-                let (Cell::U64(g), Cell::Str(c), Cell::Bool(f)) = (
-                    cell(g.as_ref(), r),
-                    cell(c.as_ref(), r),
-                    cell(f.as_ref(), r),
-                ) else {
-                    continue;
-                };
-                let Some(ci) = names.iter().position(|n| *n == c) else {
-                    continue;
-                };
-                let e = t.entry((g, ci as u64)).or_default();
-                e.runs += 1;
-                e.failures += f as u64;
-            }
+        let cols = [col::GRID_INDEX, col::CONTROLLER, col::FAILED];
+        for_each_row(&part, &cols, |row| {
+            let [Cell::U64(g), Cell::Str(c), Cell::Bool(f)] = row else {
+                return Ok(());
+            };
+            let Some(ci) = names.iter().position(|n| n == c) else {
+                return Ok(());
+            };
+            let e = t.entry((*g, ci as u64)).or_default();
+            e.runs += 1;
+            e.failures += *f as u64;
             Ok(())
         })
         .map_err(|e| read(&e))?;

@@ -377,34 +377,35 @@ fn check_directory(
 fn tallies_of_part(
     path: &Path,
 ) -> Result<Vec<ControllerTally>, crate::store::dataset::DatasetError> {
-    use crate::store::dataset::{cell, for_each_batch, Cell};
+    use crate::columns::col;
+    use crate::store::dataset::{for_each_row, Cell};
     let mut out: Vec<ControllerTally> = vec![];
-    let columns = ["controller", "failed", "rms_error_m", "failed_at_start"];
-    for_each_batch(path, Some(&columns), |b| {
-        let col = |n: &str| b.column_by_name(n).expect("projected");
-        let (c, f, rms) = (col("controller"), col("failed"), col("rms_error_m"));
-        let at_start = col("failed_at_start");
-        for r in 0..b.num_rows() {
-            let Cell::Str(name) = cell(c.as_ref(), r) else {
-                continue;
-            };
-            let failed = matches!(cell(f.as_ref(), r), Cell::Bool(true));
-            let t = match out.iter().position(|t| t.controller == name) {
-                Some(i) => &mut out[i],
-                None => {
-                    out.push(ControllerTally {
-                        controller: name,
-                        ..Default::default()
-                    });
-                    out.last_mut().expect("just pushed")
-                }
-            };
-            t.runs += 1;
-            t.failures += failed as u64;
-            t.failed_at_start += matches!(cell(at_start.as_ref(), r), Cell::Bool(true)) as u64;
-            if let (false, Cell::F64(v)) = (failed, cell(rms.as_ref(), r)) {
-                t.rms_sum += v;
+    let columns = [
+        col::CONTROLLER,
+        col::FAILED,
+        col::RMS_ERROR_M,
+        col::FAILED_AT_START,
+    ];
+    for_each_row(path, &columns, |row| {
+        let [Cell::Str(name), failed, rms, at_start] = row else {
+            return Ok(());
+        };
+        let failed = matches!(failed, Cell::Bool(true));
+        let t = match out.iter().position(|t| t.controller == *name) {
+            Some(i) => &mut out[i],
+            None => {
+                out.push(ControllerTally {
+                    controller: name.clone(),
+                    ..Default::default()
+                });
+                out.last_mut().expect("just pushed")
             }
+        };
+        t.runs += 1;
+        t.failures += failed as u64;
+        t.failed_at_start += matches!(at_start, Cell::Bool(true)) as u64;
+        if let (false, Cell::F64(v)) = (failed, rms) {
+            t.rms_sum += v;
         }
         Ok(())
     })?;

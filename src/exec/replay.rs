@@ -357,7 +357,9 @@ fn compare(plan: &Plan, rec: &RunRecord, stored: &[(String, Cell)]) -> Vec<Colum
 fn stored_row(part: &Path, run_id: u64) -> Result<Vec<(String, Cell)>, ReplayError> {
     let mut found = None;
     dataset::for_each_batch(part, None, |b| {
-        let ids = b.column_by_name("run_id").expect("every part has run_id");
+        let ids = b
+            .column_by_name(crate::columns::col::RUN_ID)
+            .expect("every part has run_id");
         for r in 0..b.num_rows() {
             if dataset::cell(ids.as_ref(), r) == Cell::U64(run_id) {
                 found = Some(

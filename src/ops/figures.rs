@@ -209,26 +209,24 @@ fn failure_vs(set: &SweepSet, r: &Resolved, s: &Summary, by: &[String]) -> Sweep
 
 /// Every non-failed run's RMS error, per controller, sorted; and each one's failed runs.
 fn rms_cdf(set: &SweepSet) -> Result<figures::RmsCdf, OpError> {
-    use crate::store::dataset::{cell, for_each_batch, Cell};
+    use crate::columns::col;
+    use crate::store::dataset::{for_each_row, Cell};
     let mut by: std::collections::BTreeMap<String, (Vec<f64>, u64)> = Default::default();
     for part in set.part_files()? {
-        for_each_batch(&part, Some(&["controller", "rms_error_m", "failed"]), |b| {
-            let (c, r, f) = (
-                b.column_by_name("controller").expect("projected"),
-                b.column_by_name("rms_error_m").expect("projected"),
-                b.column_by_name("failed").expect("projected"),
-            );
-            for i in 0..b.num_rows() {
-                if let Cell::Str(name) = cell(c.as_ref(), i) {
-                    let e = by.entry(name).or_default();
-                    match (cell(f.as_ref(), i), cell(r.as_ref(), i)) {
-                        (Cell::Bool(false), Cell::F64(v)) if v.is_finite() => e.0.push(v),
+        for_each_row(
+            &part,
+            &[col::CONTROLLER, col::RMS_ERROR_M, col::FAILED],
+            |row| {
+                if let [Cell::Str(name), rms, failed] = row {
+                    let e = by.entry(name.clone()).or_default();
+                    match (failed, rms) {
+                        (Cell::Bool(false), Cell::F64(v)) if v.is_finite() => e.0.push(*v),
                         _ => e.1 += 1,
                     }
                 }
-            }
-            Ok(())
-        })?;
+                Ok(())
+            },
+        )?;
     }
     Ok(figures::RmsCdf {
         series: by

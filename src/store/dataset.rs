@@ -183,6 +183,29 @@ impl PartialEq for Cell {
     }
 }
 
+/// Each row of `file`'s `columns`, in that order, as cells: `f(&row)`. The projection and the
+/// column lookups that every reader of a few columns needs, written once (renamed schema-1
+/// columns are read under their new names, as [`for_each_batch`] reads them).
+pub fn for_each_row(
+    file: &Path,
+    columns: &[&str],
+    mut f: impl FnMut(&[Cell]) -> Result<(), DatasetError>,
+) -> Result<(), DatasetError> {
+    let mut row = Vec::with_capacity(columns.len());
+    for_each_batch(file, Some(columns), |b| {
+        let arrays: Vec<&dyn Array> = columns
+            .iter()
+            .map(|c| b.column_by_name(c).expect("projected").as_ref())
+            .collect();
+        for r in 0..b.num_rows() {
+            row.clear();
+            row.extend(arrays.iter().map(|a| cell(*a, r)));
+            f(&row)?;
+        }
+        Ok(())
+    })
+}
+
 /// Cell `row` of `col`.
 pub fn cell(col: &dyn Array, row: usize) -> Cell {
     if col.is_null(row) {

@@ -216,7 +216,7 @@ fn read_footer(path: &Path) -> Result<(Option<Vec<KeyValue>>, u64, String), Part
 fn check_run_ids(path: &Path, m: &Manifest, chunk: u64) -> Result<(), PartProblem> {
     let mut j = chunk * m.chunk_runs.max(1);
     let mut bad = None;
-    crate::store::dataset::for_each_batch(path, Some(&["run_id"]), |b| {
+    crate::store::dataset::for_each_batch(path, Some(&[crate::columns::col::RUN_ID]), |b| {
         for r in 0..b.num_rows() {
             let got = crate::store::dataset::cell(b.column(0).as_ref(), r);
             let want = m.run_id(j).unwrap_or(u64::MAX);

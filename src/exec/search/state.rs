@@ -250,17 +250,12 @@ pub(super) fn write_part(
 pub(super) fn read_margins(
     path: &Path,
 ) -> Result<Vec<(u64, f64)>, crate::store::dataset::DatasetError> {
-    use crate::store::dataset::{cell, for_each_batch, Cell};
+    use crate::columns::col;
+    use crate::store::dataset::{for_each_row, Cell};
     let mut out = vec![];
-    for_each_batch(path, Some(&["run_id", "margin_m"]), |b| {
-        let (id, m) = (
-            b.column_by_name("run_id").expect("projected"),
-            b.column_by_name("margin_m").expect("projected"),
-        );
-        for r in 0..b.num_rows() {
-            if let (Cell::U64(i), Cell::F64(g)) = (cell(id.as_ref(), r), cell(m.as_ref(), r)) {
-                out.push((i, g));
-            }
+    for_each_row(path, &[col::RUN_ID, col::MARGIN_M], |row| {
+        if let [Cell::U64(i), Cell::F64(g)] = row {
+            out.push((*i, *g));
         }
         Ok(())
     })?;
