@@ -83,18 +83,17 @@ pub(crate) fn resolve_shard(arg: Option<&str>) -> Result<Shard> {
         .and_then(|v| v.trim().parse::<u64>().ok())
         .unwrap_or(0);
     let count = var("SLURM_ARRAY_TASK_COUNT")?;
-    if id < min {
-        return Err(UsageError(format!(
-            "--shard slurm: SLURM_ARRAY_TASK_ID = {id} is below SLURM_ARRAY_TASK_MIN = {min}"
-        ))
-        .into());
-    }
-    Shard::new(id - min + 1, count).map_err(|e| {
-        UsageError(format!(
-            "--shard slurm: {e} (use a contiguous array such as --array=0-{})",
-            count.saturating_sub(1)
-        ))
-        .into()
+    Shard::of_array_task(id, min, count).map_err(|e| {
+        let advice = match e {
+            crate::store::ShardError::BelowArray { .. } => {
+                "SLURM_ARRAY_TASK_ID is below SLURM_ARRAY_TASK_MIN".to_string()
+            }
+            _ => format!(
+                "use a contiguous array such as --array=0-{}",
+                count.saturating_sub(1)
+            ),
+        };
+        UsageError(format!("--shard slurm: {e} ({advice})")).into()
     })
 }
 

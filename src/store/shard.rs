@@ -10,6 +10,8 @@ pub enum ShardError {
     NotANumber { part: String, text: String },
     #[error("shard {index}/{count}: needs 1 ≤ K ≤ N")]
     OutOfRange { index: u64, count: u64 },
+    #[error("task {task} is below the array's first index {first}")]
+    BelowArray { task: u64, first: u64 },
 }
 
 /// Which part of a sweep to run: shard `index` (1-based) of `count`.
@@ -51,6 +53,16 @@ impl Shard {
     }
 
     /// Runs of a `total`-run sweep in this shard.
+    /// The shard of task `task` of a job array whose first index is `first` and which has
+    /// `count` tasks (Slurm's `SLURM_ARRAY_TASK_ID`, `_MIN`, `_COUNT`): task `first` is shard 1.
+    /// A contiguous array maps its tasks onto shards 1..=count one to one.
+    pub fn of_array_task(task: u64, first: u64, count: u64) -> Result<Shard, ShardError> {
+        if task < first {
+            return Err(ShardError::BelowArray { task, first });
+        }
+        Shard::new(task - first + 1, count)
+    }
+
     pub fn runs(&self, total: u64) -> u64 {
         let (n, k) = (self.count, self.index - 1);
         let (full, rem) = (total / n, total % n);
@@ -113,5 +125,27 @@ mod tests {
         assert!(Shard::parse("0/8").is_err());
         assert!(Shard::parse("9/8").is_err());
         assert!(Shard::parse("3").is_err());
+    }
+
+    /// A job array's tasks map onto shards 1..=count from its first index, whatever that is;
+    /// a task before it, or past the count, is refused.
+    #[test]
+    fn array_tasks_are_shards_from_the_first_index() {
+        assert_eq!(
+            Shard::of_array_task(10, 10, 4).unwrap(),
+            Shard { index: 1, count: 4 }
+        );
+        assert_eq!(
+            Shard::of_array_task(13, 10, 4).unwrap(),
+            Shard { index: 4, count: 4 }
+        );
+        assert_eq!(
+            Shard::of_array_task(9, 10, 4),
+            Err(ShardError::BelowArray { task: 9, first: 10 })
+        );
+        assert!(matches!(
+            Shard::of_array_task(14, 10, 4),
+            Err(ShardError::OutOfRange { index: 5, count: 4 })
+        ));
     }
 }
