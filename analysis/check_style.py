@@ -35,12 +35,15 @@ if [want[n] for n in names] != sty.MARKERS:
 
 labels = {}
 columns = (repo / "src/columns.rs").read_text()
+# A catalogue row names its column by a string, or by a handle of `columns::col`.
+handles = dict(re.findall(r'pub const (\w+): &str = "([^"]+)";', columns))
 for block in columns.split("Column {")[1:]:
-    name = re.search(r'name:\s*"([^"]+)"', block)
+    name = re.search(r'name:\s*(?:"([^"]+)"|col::(\w+))', block)
     label = re.search(r'label:\s*Some\(Label \{\s*text:\s*"([^"]*)",\s*unit:\s*"([^"]*)",'
                       r'\s*factor:\s*([0-9.e+-]+),', block)
     if name and label:
-        labels[name.group(1)] = (label.group(1), label.group(2), float(label.group(3)))
+        column = name.group(1) or handles[name.group(2)]
+        labels[column] = (label.group(1), label.group(2), float(label.group(3)))
 derived = (repo / "src/analysis/plot/labels.rs").read_text()
 for m in re.finditer(r'\(\s*"([^"]+)",\s*Label \{\s*text:\s*"([^"]*)",\s*unit:\s*"([^"]*)",'
                      r'\s*factor:\s*([0-9.e+-]+),', derived):
