@@ -22,8 +22,13 @@ fn sk(args: &[&str]) -> Output {
 const TINY: &str = "name='t'\nseed=3\nhorizon_s=2.0\nreplicates=2\n[metrics]\nt_skip_s=1.0\n[axes]\ndelay_s={values=[0.0,0.01]}\n";
 
 fn tiny(root: &Path) -> PathBuf {
-    let f = file(root, "t.toml", TINY);
-    let d = root.join("d");
+    run_exp(root, "d", TINY)
+}
+
+/// Run the experiment `toml` (written as `root/<name>.toml`) into `root/<name>`.
+fn run_exp(root: &Path, name: &str, toml: &str) -> PathBuf {
+    let f = file(root, &format!("{name}.toml"), toml);
+    let d = root.join(name);
     ok(sk(&["run", s(&f), "-q", "--out", s(&d)]));
     d
 }
@@ -128,13 +133,11 @@ fn a_confidence_near_one_is_labelled_as_given() {
 #[test]
 fn sweep_only_flags_are_refused_for_a_search() {
     let t = tempfile::tempdir().unwrap();
-    let f = file(
+    let d = run_exp(
         t.path(),
-        "w.toml",
+        "w",
         "name = 'wa'\nseed = 3\nhorizon_s = 4.0\ncontrollers = ['lyapunov']\n[metrics]\nt_skip_s = 1.0\n[axes]\nmass_error = { uniform = [-0.3, 0.3] }\n[worst_case]\nbudget_runs = 12\n",
     );
-    let d = t.path().join("w");
-    ok(sk(&["run", s(&f), "-q", "--out", s(&d)]));
     for flags in [
         &["--by", "controller"][..],
         &["--boundary", "delay_s"],
@@ -153,13 +156,11 @@ fn sweep_only_flags_are_refused_for_a_search() {
 #[test]
 fn an_adaptive_sweeps_csv_is_one_table() {
     let t = tempfile::tempdir().unwrap();
-    let f = file(
+    let d = run_exp(
         t.path(),
-        "ad.toml",
+        "ad",
         "name='ad'\nseed=3\nhorizon_s=2.0\n[metrics]\nt_skip_s=1.0\n[axes]\ndelay_s={values=[0.0,0.05]}\n[adaptive]\nround_replicates=8\nmax_replicates=16\ndecide = { threshold = 0.05, confidence = 0.95 }\n",
     );
-    let d = t.path().join("ad");
-    ok(sk(&["run", s(&f), "-q", "--out", s(&d)]));
     let o = ok(sk(&["summarize", s(&d), "--format", "csv"]));
     let out = String::from_utf8_lossy(&o.stdout);
     let lines: Vec<&str> = out.lines().collect();
@@ -196,13 +197,11 @@ fn replay_of_an_edited_manifest_names_it() {
 #[test]
 fn sensitivity_plots_inside_a_sweep_are_refused_first_naming_the_directory() {
     let t = tempfile::tempdir().unwrap();
-    let f = file(
+    let d = run_exp(
         t.path(),
-        "se.toml",
+        "se",
         "name='se'\nseed=1\nhorizon_s=2.0\n[metrics]\nt_skip_s=1.0\n[axes]\nmass_error={uniform=[-0.2,0.2]}\nd0_m={uniform=[0.1,0.3]}\n[sensitivity]\nbase_samples=4\n",
     );
-    let d = t.path().join("se");
-    ok(sk(&["run", s(&f), "-q", "--out", s(&d)]));
     let runs = d.join("runs");
     let o = sk(&["sensitivity", s(&d), "--plots", s(&runs)]);
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
