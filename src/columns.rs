@@ -9,38 +9,9 @@
 use crate::experiment::{AxisName, Plan, RunSpec};
 use crate::sim::RunMetrics;
 
-/// Version of the output format, recorded in manifests and in every part's metadata.
-///
-/// - 1: the columns below, manifests.
-/// - 2: run parts in `DIR/runs/`, traces in `DIR/traces/` (so every reader opens `DIR/runs` as
-///   a directory of run rows); the error metrics carry their unit (`rms_error_m`,
-///   `max_error_m`, `final_error_m`); categorical strings (`controller`, `reference`,
-///   `plant_model`, `integrator`, `friction_law`, `failure_reason`) are dictionary columns;
-///   every part carries its identity and provenance in its key-value metadata (`skidlab.*`:
-///   experiment hash, name and TOML text, master seed, shard, chunk, run-id range, rows,
-///   skidlab version and revision, schema version) and declares `run_id` as its sort order;
-///   each shard keeps a ledger of its parts' SHA-256 (`_checksums-sKKKKofNNNN.jsonl`).
-///   `check` and `summarize` read both versions ([`legacy_names`] maps the renamed ones).
-/// - 3: a `round` column (the round of an adaptive sweep that ran the row; 0 in a plain
-///   sweep); an adaptive sweep's shards are named per round (`_manifest-rRRRR-sKKKKofNNNN.json`,
-///   `part-rRRRR-sKKKKofNNNN-cCCCCCC.parquet`), their manifests carry the round's plan and
-///   their parts `skidlab.round`; `_adaptive.json` records the settings and every round.
-///   Readers take schema 2 parts as round 0.
-/// - 4: `sa_matrix` and `sa_base`, the Saltelli matrix (`A`, `B`, `AB:<factor>`) and base row
-///   of a `[sensitivity]` sweep's run (null in other sweeps); `margin_m`, the failure margin
-///   e_fail − max error (positive when safe; −∞ for a non-finite state); traces in `DIR/_traces/` (skipped by pyarrow's
-///   discovery, so `pd.read_parquet(DIR)` reads only run rows; schema 2 and 3 wrote `traces/`).
-/// - 5: `ss_level`, `ss_chain`, `ss_step` and `ss_parent`: a `[rare_event]` run's level,
-///   chain and step in subset simulation and the run id its chain moved from (null in other
-///   sweeps and, for `ss_parent`, at level 0); such a sweep keeps `_rare_event.json` (settings,
-///   parts with their SHA-256, each cell's estimate) instead of manifests.
-/// - 6: `failure_rule` (`exceed`, `persist` or `window`: which excursions of the error fail
-///   a run, [`crate::sim::failure`]) and `failed_at_start` (the failing window began at the
-///   rule's first scored instant: a start-up transient?); `margin_m` is the rule's margin.
-///
-/// Beside these, a plan adds its own columns ([`crate::experiment::plan::PlanColumn`]): its
-/// laws' counters (`<law>_<counter>`) and its gain axes' values (`gains_<law>_<key>`). They are
-/// present exactly when the plan has them, so they need no version of their own.
+/// Version of the output format, recorded in manifests and in every part's metadata. What
+/// each version changed, columns and files alike, is the schema history in
+/// [`crate::store::layout`]; a column's own version is its catalogue row's `since`.
 pub const SCHEMA_VERSION: u32 = 6;
 // torque_limit_nm: +inf when unlimited (sorts above every finite limit; no nulls).
 

@@ -599,11 +599,9 @@ fn check(py: Python<'_>, dirs: Vec<PathBuf>, fast: bool, dedupe: bool) -> PyResu
 
 /// `check` of a search directory set, if it is one.
 fn search_check(dirs: &[PathBuf], reg: &Registry) -> PyResult<Option<String>> {
-    use skidlab::exec::search::{check_set, BadFile};
-    for kind in [
-        &skidlab::exec::rare_event::KIND,
-        &skidlab::exec::worst_case::KIND,
-    ] {
+    use skidlab::store::search_dir::check_set;
+    use skidlab::store::search_state::BadFile;
+    for kind in &skidlab::store::layout::SEARCH_FILES {
         let Some(mut r) = check_set(dirs, kind).map_err(|e| err(Kind::Usage, &e))? else {
             continue;
         };

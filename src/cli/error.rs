@@ -68,6 +68,8 @@ impl ErrorKind {
             }
             if c.downcast_ref::<crate::exec::search::SearchError>()
                 .is_some_and(|e| e.is_usage())
+                || c.downcast_ref::<crate::store::search_dir::SearchDirError>()
+                    .is_some_and(|e| e.is_usage())
             {
                 return ErrorKind::Usage;
             }

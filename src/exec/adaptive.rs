@@ -9,54 +9,26 @@
 //! size, and — once no round is needed — the boundary table.
 
 use super::{run_sweep, RunnerError, SweepObserver, SweepOptions, SweepReport};
-use crate::adaptive::{AdaptiveSettings, Boundary, Design, RoundPlan, Tallies};
+use crate::adaptive::{Design, RoundPlan, Tallies};
 use crate::columns::col;
 use crate::experiment::Plan;
+use crate::store::adaptive_state::AdaptiveStateError;
 use crate::store::dataset::{for_each_row, Cell};
 use crate::store::integrity::Verify;
 use crate::store::manifest::Manifest;
 use crate::store::sweep_set::SweepSet;
 use crate::store::Status;
 use schemars::JsonSchema;
-use serde::{Deserialize, Serialize};
+use serde::Serialize;
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 
+pub use crate::store::adaptive_state::{AdaptiveState, RoundSummary};
 /// The adaptive state file in a sweep directory.
 pub use crate::store::layout::ADAPTIVE_STATE_FILE as STATE_FILE;
-
 /// Format tag of [`STATE_FILE`].
-pub const STATE_FORMAT: &str = "skidlab-adaptive/1";
-
-/// What `_adaptive.json` holds.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct AdaptiveState {
-    pub format: String,
-    pub experiment_name: String,
-    pub experiment_hash: String,
-    pub settings: AdaptiveSettings,
-    /// Every round planned so far.
-    pub rounds: Vec<RoundSummary>,
-    /// "running" or "complete" (no round is needed).
-    pub status: Status,
-    /// Runs over all rounds planned so far.
-    pub planned_runs: u64,
-    /// The boundaries found, once complete (refined sweeps only).
-    #[serde(default)]
-    pub boundaries: Vec<Boundary>,
-}
-
-/// One round in [`AdaptiveState`].
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
-pub struct RoundSummary {
-    pub round: u64,
-    /// Cells given runs.
-    pub cells: u64,
-    /// Cells new in this round (coarse points in round 0, midpoints after).
-    pub new_cells: u64,
-    pub runs: u64,
-}
+pub use crate::store::layout::ADAPTIVE_STATE_FORMAT as STATE_FORMAT;
 
 /// What comes next in a directory.
 #[derive(Clone, Debug, PartialEq)]
@@ -315,15 +287,13 @@ pub fn write_state(
             vec![]
         },
     };
-    std::fs::create_dir_all(dir).map_err(|e| AdaptiveError::Read {
-        dir: dir.to_path_buf(),
-        message: e.to_string(),
+    crate::store::adaptive_state::write(dir, &state).map_err(|e| match e {
+        AdaptiveStateError::Write(w) => AdaptiveError::Runner(w.into()),
+        e => AdaptiveError::Read {
+            dir: dir.to_path_buf(),
+            message: e.to_string(),
+        },
     })?;
-    crate::store::sink::write_bytes_atomic(
-        &crate::store::layout::adaptive_state_path(dir),
-        &serde_json::to_vec_pretty(&state).expect("the state serialises"),
-    )
-    .map_err(RunnerError::from)?;
     Ok((state, next))
 }
 
@@ -398,25 +368,10 @@ pub fn progress(plan: &Plan, dir: &Path) -> Result<Progress, AdaptiveError> {
 
 /// Read `_adaptive.json`, if the directory has one.
 pub fn read_state(dir: &Path) -> Result<Option<AdaptiveState>, AdaptiveError> {
-    let path = crate::store::layout::adaptive_state_path(dir);
-    let read = |p: &Path| -> std::io::Result<String> {
-        let mut s = String::new();
-        std::io::Read::read_to_string(&mut crate::store::layout::open_regular(p)?, &mut s)?;
-        Ok(s)
-    };
-    match read(&path) {
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
-        Err(e) => Err(AdaptiveError::Read {
-            dir: dir.to_path_buf(),
-            message: format!("{}: {e}", path.display()),
-        }),
-        Ok(text) => serde_json::from_str(&text)
-            .map(Some)
-            .map_err(|e| AdaptiveError::Read {
-                dir: dir.to_path_buf(),
-                message: format!("{}: not an adaptive state file: {e}", path.display()),
-            }),
-    }
+    crate::store::adaptive_state::read(dir).map_err(|e| AdaptiveError::Read {
+        dir: dir.to_path_buf(),
+        message: e.to_string(),
+    })
 }
 
 /// Refuse, unless `--resume`, a directory that holds a sweep already.

@@ -36,12 +36,7 @@ pub const STATE_FORMAT: &str = crate::store::layout::RARE_EVENT_STATE_FORMAT;
 
 /// A rare-event directory.
 pub const KIND: Kind = Kind {
-    name: "rare-event",
-    section: "rare_event",
-    state_file: STATE_FILE,
-    format: STATE_FORMAT,
-    lock_file: crate::store::layout::RARE_EVENT_LOCK_FILE,
-    part_tag: crate::store::layout::RARE_EVENT_PART_TAG,
+    files: crate::store::layout::RARE_EVENT_FILES,
     purpose: seeds::Purpose::RareEvent,
     stage_name: "level",
 };
@@ -121,7 +116,7 @@ fn cells(plan: &Plan) -> Result<Vec<Cell<SubsetCell>>, SearchError> {
     let re = plan
         .layout
         .rare_event()
-        .ok_or(SearchError::NoSection(KIND.section))?;
+        .ok_or(SearchError::NoSection(KIND.files.section))?;
     let nc = plan.controllers.len() as u64;
     Place::all(plan)
         .into_iter()
@@ -208,7 +203,7 @@ pub fn verify(
 
 /// Read `_rare_event.json`, if `dir` has one.
 pub fn read_state(dir: &Path) -> Result<Option<RareEventState>, SearchError> {
-    search::read_state(dir, &KIND)
+    Ok(search::read_state(dir, &KIND.files)?)
 }
 
 /// Run (or resume) `plan`'s `[rare_event]` into `opts.out_dir`, stopping cleanly after the
@@ -222,7 +217,7 @@ pub fn run_rare_event(
     let re = plan
         .layout
         .rare_event()
-        .ok_or(SearchError::NoSection(KIND.section))?;
+        .ok_or(SearchError::NoSection(KIND.files.section))?;
     let method = RareEventMethod {
         settings: re.settings.clone(),
         noise: re.noise,
@@ -251,5 +246,5 @@ pub fn point_normals(
 /// Verify every part of the rare-event run in `dir` against its recorded SHA-256. `None` if
 /// `dir` holds no rare-event run.
 pub fn check(dir: &Path) -> Result<Option<RareEventCheck>, SearchError> {
-    search::check(dir, &KIND)
+    Ok(search::check(dir, &KIND.files)?)
 }

@@ -32,12 +32,7 @@ pub const STATE_FORMAT: &str = crate::store::layout::WORST_CASE_STATE_FORMAT;
 
 /// A worst-case directory.
 pub const KIND: Kind = Kind {
-    name: "worst-case",
-    section: "worst_case",
-    state_file: STATE_FILE,
-    format: STATE_FORMAT,
-    lock_file: crate::store::layout::WORST_CASE_LOCK_FILE,
-    part_tag: crate::store::layout::WORST_CASE_PART_TAG,
+    files: crate::store::layout::WORST_CASE_FILES,
     purpose: seeds::Purpose::WorstCase,
     stage_name: "batch",
 };
@@ -128,7 +123,7 @@ pub fn cell_seed(master: u64, cell: u64) -> u64 {
 fn section(plan: &Plan) -> Result<&crate::experiment::worst_case::WorstCase, SearchError> {
     plan.layout
         .worst_case()
-        .ok_or(SearchError::NoSection(KIND.section))
+        .ok_or(SearchError::NoSection(KIND.files.section))
 }
 
 /// The cells' searches, fresh.
@@ -167,7 +162,7 @@ pub fn verify(
 
 /// Read `_worst_case.json`, if `dir` has one.
 pub fn read_state(dir: &Path) -> Result<Option<WorstCaseState>, SearchError> {
-    search::read_state(dir, &KIND)
+    Ok(search::read_state(dir, &KIND.files)?)
 }
 
 /// Run (or resume) `plan`'s `[worst_case]` into `opts.out_dir`, stopping cleanly after the
@@ -207,5 +202,5 @@ pub fn find_run(plan: &Plan, dir: &Path, wanted: u64) -> Result<Option<RunSpec>,
 /// Verify every part of the worst-case search in `dir` against its recorded SHA-256. `None`
 /// if `dir` holds none.
 pub fn check(dir: &Path) -> Result<Option<WorstCaseCheck>, SearchError> {
-    search::check(dir, &KIND)
+    Ok(search::check(dir, &KIND.files)?)
 }

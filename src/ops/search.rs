@@ -38,12 +38,12 @@ pub fn summary(
     dirs: &[PathBuf],
     reg: &Registry,
 ) -> Result<Option<(Summary, Vec<String>)>, SearchError> {
-    if let Some(state) = read_set(dirs, &crate::exec::rare_event::KIND)? {
+    if let Some(state) = read_set(dirs, &crate::store::layout::RARE_EVENT_FILES)? {
         let strays = verify_dirs(dirs, reg)?;
         let s = crate::analysis::search_summary::rare_event(&state);
         return Ok(Some((Summary::RareEvent(s), strays)));
     }
-    if let Some(state) = read_set(dirs, &crate::exec::worst_case::KIND)? {
+    if let Some(state) = read_set(dirs, &crate::store::layout::WORST_CASE_FILES)? {
         let strays = verify_dirs(dirs, reg)?;
         let s = crate::analysis::search_summary::worst_case(&state, &dirs[0]);
         return Ok(Some((Summary::WorstCase(s), strays)));
@@ -61,13 +61,16 @@ pub fn verified_parts(
     dirs: &[PathBuf],
     reg: &Registry,
 ) -> Result<Option<VerifiedParts>, SearchError> {
-    let rare =
-        read_set::<serde_json::Value, serde_json::Value>(dirs, &crate::exec::rare_event::KIND)?;
+    let rare = read_set::<serde_json::Value, serde_json::Value>(
+        dirs,
+        &crate::store::layout::RARE_EVENT_FILES,
+    )?;
     let worst = match rare {
         Some(_) => None,
-        None => {
-            read_set::<serde_json::Value, serde_json::Value>(dirs, &crate::exec::worst_case::KIND)?
-        }
+        None => read_set::<serde_json::Value, serde_json::Value>(
+            dirs,
+            &crate::store::layout::WORST_CASE_FILES,
+        )?,
     };
     if rare.is_none() && worst.is_none() {
         return Ok(None);

@@ -67,7 +67,7 @@ pub struct AdaptiveSummary {
     pub status: Status,
     pub progress: crate::exec::adaptive::Progress,
     pub settings: crate::adaptive::AdaptiveSettings,
-    pub rounds: Option<Vec<crate::exec::adaptive::RoundSummary>>,
+    pub rounds: Option<Vec<crate::store::adaptive_state::RoundSummary>>,
     pub cells: Vec<crate::analysis::adaptive::AdaptiveCell>,
     pub boundaries: Option<Vec<crate::analysis::adaptive::AdaptiveBoundary>>,
     pub search_runs: u64,
@@ -322,7 +322,7 @@ impl Output for RareEventSummary {
             s.correlation,
             self.runs,
             self.wall_s,
-            crate::exec::search::status_text(self.status, &self.missing_shards),
+            crate::store::search_state::status_text(self.status, &self.missing_shards),
             t.to_aligned(),
             l.to_aligned()
         )
@@ -368,7 +368,7 @@ impl Output for WorstCaseSummary {
             self.noise_seed,
             self.runs,
             self.wall_s,
-            crate::exec::search::status_text(self.status, &self.missing_shards),
+            crate::store::search_state::status_text(self.status, &self.missing_shards),
             t.to_aligned(),
             replays.join("\n")
         )

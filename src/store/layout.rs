@@ -18,6 +18,42 @@
 //!   .<name>.<pid>-<n>.tmp               a file being written (renamed into place when whole)
 //! ```
 //! Schema 1 wrote parts directly in `DIR`; readers still find them.
+//!
+//! ## Schema history
+//!
+//! The version ([`crate::columns::SCHEMA_VERSION`]) is recorded in manifests, state files and
+//! every part's metadata; readers take every version below.
+//!
+//! - 1: the columns of [`crate::columns::RUN_COLUMNS`] with `since = 1`, manifests.
+//! - 2: run parts in `DIR/runs/`, traces in `DIR/traces/` (so every reader opens `DIR/runs` as
+//!   a directory of run rows); the error metrics carry their unit (`rms_error_m`,
+//!   `max_error_m`, `final_error_m`); categorical strings (`controller`, `reference`,
+//!   `plant_model`, `integrator`, `friction_law`, `failure_reason`) are dictionary columns;
+//!   every part carries its identity and provenance in its key-value metadata (`skidlab.*`:
+//!   experiment hash, name and TOML text, master seed, shard, chunk, run-id range, rows,
+//!   skidlab version and revision, schema version) and declares `run_id` as its sort order;
+//!   each shard keeps a ledger of its parts' SHA-256 (`_checksums-sKKKKofNNNN.jsonl`).
+//!   `check` and `summarize` read both versions ([`crate::columns::legacy_names`] maps the renamed ones).
+//! - 3: a `round` column (the round of an adaptive sweep that ran the row; 0 in a plain
+//!   sweep); an adaptive sweep's shards are named per round (`_manifest-rRRRR-sKKKKofNNNN.json`,
+//!   `part-rRRRR-sKKKKofNNNN-cCCCCCC.parquet`), their manifests carry the round's plan and
+//!   their parts `skidlab.round`; `_adaptive.json` records the settings and every round.
+//!   Readers take schema 2 parts as round 0.
+//! - 4: `sa_matrix` and `sa_base`, the Saltelli matrix (`A`, `B`, `AB:<factor>`) and base row
+//!   of a `[sensitivity]` sweep's run (null in other sweeps); `margin_m`, the failure margin
+//!   e_fail − max error (positive when safe; −∞ for a non-finite state); traces in `DIR/_traces/` (skipped by pyarrow's
+//!   discovery, so `pd.read_parquet(DIR)` reads only run rows; schema 2 and 3 wrote `traces/`).
+//! - 5: `ss_level`, `ss_chain`, `ss_step` and `ss_parent`: a `[rare_event]` run's level,
+//!   chain and step in subset simulation and the run id its chain moved from (null in other
+//!   sweeps and, for `ss_parent`, at level 0); such a sweep keeps `_rare_event.json` (settings,
+//!   parts with their SHA-256, each cell's estimate) instead of manifests.
+//! - 6: `failure_rule` (`exceed`, `persist` or `window`: which excursions of the error fail
+//!   a run, [`crate::sim::failure`]) and `failed_at_start` (the failing window began at the
+//!   rule's first scored instant: a start-up transient?); `margin_m` is the rule's margin.
+//!
+//! Beside these, a plan adds its own columns ([`crate::experiment::plan::PlanColumn`]): its
+//! laws' counters (`<law>_<counter>`) and its gain axes' values (`gains_<law>_<key>`). They are
+//! present exactly when the plan has them, so they need no version of their own.
 
 use std::path::{Path, PathBuf};
 
@@ -68,6 +104,60 @@ pub const RARE_EVENT_PART_TAG: &str = "ss";
 
 /// The tag in a `[worst_case]` run's part names, `runs/part-wc-bSSSSSS.parquet`.
 pub const WORST_CASE_PART_TAG: &str = "wc";
+
+/// Format tag of [`ADAPTIVE_STATE_FILE`].
+pub const ADAPTIVE_STATE_FORMAT: &str = "skidlab-adaptive/1";
+
+/// What tells one kind of search directory from another on disk: its state file and the
+/// file's format tag, its writer's lock and the tag in its parts' names, with the names
+/// messages and experiment files use for it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct SearchFiles {
+    /// In messages: "rare-event", "worst-case".
+    pub name: &'static str,
+    /// The experiment file's section: "rare_event", "worst_case".
+    pub section: &'static str,
+    pub state_file: &'static str,
+    /// The state file's format tag (the current one; older ones still read).
+    pub format: &'static str,
+    pub lock_file: &'static str,
+    /// Part files are `runs/part-<tag>-bSSSSSS.parquet`.
+    pub part_tag: &'static str,
+}
+
+/// A `[rare_event]` directory's files.
+pub const RARE_EVENT_FILES: SearchFiles = SearchFiles {
+    name: "rare-event",
+    section: "rare_event",
+    state_file: RARE_EVENT_STATE_FILE,
+    format: RARE_EVENT_STATE_FORMAT,
+    lock_file: RARE_EVENT_LOCK_FILE,
+    part_tag: RARE_EVENT_PART_TAG,
+};
+
+/// A `[worst_case]` directory's files.
+pub const WORST_CASE_FILES: SearchFiles = SearchFiles {
+    name: "worst-case",
+    section: "worst_case",
+    state_file: WORST_CASE_STATE_FILE,
+    format: WORST_CASE_STATE_FORMAT,
+    lock_file: WORST_CASE_LOCK_FILE,
+    part_tag: WORST_CASE_PART_TAG,
+};
+
+/// Every kind of search directory, in the order readers try them.
+pub const SEARCH_FILES: [SearchFiles; 2] = [RARE_EVENT_FILES, WORST_CASE_FILES];
+
+/// The text of the state file `path`, or `None` if there is none (a directory with no run of
+/// that kind). Read with [`open_regular`], so a FIFO in its place is refused, not waited on.
+pub fn read_state_text(path: &Path) -> std::io::Result<Option<String>> {
+    let mut text = String::new();
+    match open_regular(path).and_then(|mut f| std::io::Read::read_to_string(&mut f, &mut text)) {
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
+        Err(e) => Err(e),
+        Ok(_) => Ok(Some(text)),
+    }
+}
 
 /// A search's part of batch step `step`, `runs/part-<tag>-bSSSSSS.parquet`.
 pub fn search_part_path(dir: &Path, tag: &str, step: u64) -> PathBuf {

@@ -2,6 +2,7 @@
 //! (atomic writes, identity, reading), the ledger, locks, verification, multi-directory sets and
 //! trace files. It knows the plan (to name what a directory must hold) but not how runs are made.
 
+pub mod adaptive_state;
 pub mod completeness;
 pub mod dataset;
 pub mod identity;
@@ -12,6 +13,7 @@ pub mod lock;
 pub mod manifest;
 pub mod part_problem;
 pub mod row_checksum;
+pub mod search_dir;
 pub mod search_state;
 pub mod shard;
 pub mod sink;

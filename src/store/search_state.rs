@@ -28,7 +28,7 @@ pub struct SearchState<M, E> {
     /// Where the writer stands; for a set of shards read as one, complete only when every shard
     /// is there and complete.
     pub status: Status,
-    /// For a set of shards read as one ([`crate::exec::search::read_set`]): the shards `K/N` not among
+    /// For a set of shards read as one ([`crate::store::search_dir::read_set`]): the shards `K/N` not among
     /// them. Never in a state file.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub missing_shards: Vec<String>,
@@ -101,7 +101,7 @@ pub struct CellState<E> {
     pub seed: String,
     /// The result, once final.
     pub result: Option<E>,
-    /// The directory it was read from (set by [`read_set`](crate::exec::search::read_set); not stored).
+    /// The directory it was read from (set by [`read_set`](crate::store::search_dir::read_set); not stored).
     #[serde(skip)]
     pub dir: Option<PathBuf>,
 }

@@ -62,7 +62,7 @@ fn rows(dirs: &[&Path]) -> Vec<Vec<Cell>> {
 fn results(dirs: &[&Path]) -> Vec<String> {
     let dirs: Vec<_> = dirs.iter().map(|d| d.to_path_buf()).collect();
     let s: skidlab::exec::worst_case::WorstCaseState =
-        skidlab::exec::search::read_set(&dirs, &skidlab::exec::worst_case::KIND)
+        skidlab::store::search_dir::read_set(&dirs, &skidlab::store::layout::WORST_CASE_FILES)
             .unwrap()
             .unwrap();
     assert_eq!(s.status, skidlab::store::Status::Complete);

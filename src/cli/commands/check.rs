@@ -1,16 +1,13 @@
 //! `skidlab check`: is a sweep complete and intact?
 
 use super::super::prelude::*;
-use crate::exec::search::BadFile;
 use crate::store::integrity::Verify;
+use crate::store::search_state::BadFile;
 
 pub(crate) fn check(mut a: CheckArgs, reg: &Registry) -> Result<()> {
     a.dirs = super::search::dedupe_searches(&a.dirs, a.dedupe)?;
-    for kind in [
-        &crate::exec::rare_event::KIND,
-        &crate::exec::worst_case::KIND,
-    ] {
-        if let Some(mut r) = crate::exec::search::check_set(&a.dirs, kind)? {
+    for kind in &crate::store::layout::SEARCH_FILES {
+        if let Some(mut r) = crate::store::search_dir::check_set(&a.dirs, kind)? {
             // The parts' hashes first; with all of them intact, the results they give.
             if r.bad_parts.is_empty() {
                 match super::search::verify_dirs(&a.dirs, reg) {
@@ -50,7 +47,7 @@ pub(crate) fn check(mut a: CheckArgs, reg: &Registry) -> Result<()> {
 
 /// A `[rare_event]` or `[worst_case]` directory (or its shards): every part against its
 /// recorded hash, and the cells' state.
-fn search(a: &CheckArgs, r: &crate::exec::search::SearchCheck) -> Result<()> {
+fn search(a: &CheckArgs, r: &crate::store::search_state::SearchCheck) -> Result<()> {
     emit(r, a.format, None, "check")?;
     if r.complete {
         Ok(())

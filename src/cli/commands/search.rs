@@ -5,9 +5,10 @@ use super::super::export::{check_parquet_out, emit};
 use super::super::prelude::*;
 use crate::analysis::plot::figure::{render_svg, Figure};
 use crate::analysis::search_report::SearchReport;
-use crate::exec::rare_event::RareEventState;
-use crate::exec::search::{read_set, SearchState};
-use crate::exec::worst_case::WorstCaseState;
+use crate::store::search_dir::read_set;
+use crate::store::search_state::RareEventState;
+use crate::store::search_state::SearchState;
+use crate::store::search_state::WorstCaseState;
 use crate::store::Status;
 use anyhow::{Context, Result};
 
@@ -20,11 +21,8 @@ pub(crate) fn dedupe_searches(
     if !dedupe {
         return Ok(dirs.to_vec());
     }
-    let kinds = [
-        &crate::exec::rare_event::KIND,
-        &crate::exec::worst_case::KIND,
-    ];
-    let (kept, notes) = crate::exec::search::dedupe_dirs(dirs, &kinds)?;
+    let kinds: Vec<_> = crate::store::layout::SEARCH_FILES.iter().collect();
+    let (kept, notes) = crate::store::search_dir::dedupe_dirs(dirs, &kinds)?;
     for n in notes {
         errln!("note: {n}");
     }
@@ -33,10 +31,10 @@ pub(crate) fn dedupe_searches(
 
 /// `summarize` of a search directory set; `false` if `a.dirs` holds none.
 pub(crate) fn summarize(a: &SummarizeArgs, reg: &Registry) -> Result<bool> {
-    let rare = read_set(&a.dirs, &crate::exec::rare_event::KIND)?;
+    let rare = read_set(&a.dirs, &crate::store::layout::RARE_EVENT_FILES)?;
     let worst = match rare {
         Some(_) => None,
-        None => read_set(&a.dirs, &crate::exec::worst_case::KIND)?,
+        None => read_set(&a.dirs, &crate::store::layout::WORST_CASE_FILES)?,
     };
     if rare.is_none() && worst.is_none() {
         return Ok(false);
@@ -96,10 +94,7 @@ fn warn_strays(strays: &[String]) {
 pub(crate) const STRAY: &str = crate::ops::search::STRAY;
 
 /// A `[rare_event]` directory: its estimates and levels, in any format.
-pub(super) fn rare_event(
-    a: &SummarizeArgs,
-    state: &crate::exec::rare_event::RareEventState,
-) -> Result<()> {
+pub(super) fn rare_event(a: &SummarizeArgs, state: &RareEventState) -> Result<()> {
     check_parquet_out(a.format, a.out.as_deref())?;
     let summary = crate::analysis::search_summary::rare_event(state);
     if let Some(dir) = &a.plots {
@@ -119,10 +114,7 @@ pub(super) fn rare_event(
 /// A `[worst_case]` directory (or its shards): each cell's worst point, in any format (the
 /// JSON also holds the best `g` after every batch), with the commands that replay the worst
 /// runs.
-pub(super) fn worst_case(
-    a: &SummarizeArgs,
-    state: &crate::exec::worst_case::WorstCaseState,
-) -> Result<()> {
+pub(super) fn worst_case(a: &SummarizeArgs, state: &WorstCaseState) -> Result<()> {
     check_parquet_out(a.format, a.out.as_deref())?;
     let summary = crate::analysis::search_summary::worst_case(state, &a.dirs[0]);
     if let Some(dir) = &a.plots {
@@ -159,16 +151,18 @@ fn search_figures<F: crate::analysis::plot::figure::Figure>(
 /// `report` of a search directory set; `false` if `a.dirs` holds none.
 pub(crate) fn report(a: &ReportArgs, reg: &Registry) -> Result<bool> {
     let sc = crate::analysis::plot::style::Scale::default();
-    let (mut r, strays) =
-        if let Some(state) = read_set::<_, _>(&a.dirs, &crate::exec::rare_event::KIND)? {
-            let strays = verify_dirs(&a.dirs, reg)?;
-            (rare_event_report(a, &state, &sc)?, strays)
-        } else if let Some(state) = read_set::<_, _>(&a.dirs, &crate::exec::worst_case::KIND)? {
-            let strays = verify_dirs(&a.dirs, reg)?;
-            (worst_case_report(a, &state, &sc, reg)?, strays)
-        } else {
-            return Ok(false);
-        };
+    let (mut r, strays) = if let Some(state) =
+        read_set::<_, _>(&a.dirs, &crate::store::layout::RARE_EVENT_FILES)?
+    {
+        let strays = verify_dirs(&a.dirs, reg)?;
+        (rare_event_report(a, &state, &sc)?, strays)
+    } else if let Some(state) = read_set::<_, _>(&a.dirs, &crate::store::layout::WORST_CASE_FILES)?
+    {
+        let strays = verify_dirs(&a.dirs, reg)?;
+        (worst_case_report(a, &state, &sc, reg)?, strays)
+    } else {
+        return Ok(false);
+    };
     warn_strays(&strays);
     r.warnings
         .extend(strays.iter().map(|s| format!("{s}: {STRAY}")));

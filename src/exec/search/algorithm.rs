@@ -1,7 +1,7 @@
 //! The vocabulary of a search: what tells its kinds of directory apart, its errors, a cell's
 //! place and seed, the [`Algorithm`] trait every method implements, and the options and
 //! progress the driver ([`super::run`]) reports. Apart from the driver, so that the state file
-//! ([`super::state`]) and the set of shards ([`super::set`]) use these without using it.
+//! ([`super::state`]) uses these without using it.
 
 use crate::exec::error::RunnerError;
 use crate::experiment::{Plan, RunSpec};
@@ -9,19 +9,11 @@ use crate::seeds;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-/// What tells one kind of search directory from another.
+/// What tells one kind of search from another: its files on disk, and what its cells run.
 #[derive(Clone, Copy, Debug)]
 pub struct Kind {
-    /// In messages: "rare-event", "worst-case".
-    pub name: &'static str,
-    /// The experiment file's section.
-    pub section: &'static str,
-    pub state_file: &'static str,
-    /// The state file's format tag.
-    pub format: &'static str,
-    pub lock_file: &'static str,
-    /// Part files are `runs/part-<tag>-bSSSSSS.parquet`.
-    pub part_tag: &'static str,
+    /// The state file, lock and part names ([`crate::store::layout::SearchFiles`]).
+    pub files: crate::store::layout::SearchFiles,
     /// Seeds of the cells' algorithms come from this purpose's stream.
     pub purpose: seeds::Purpose,
     /// What a cell's [`Algorithm::stage`] counts, in progress lines: "level", "batch".
@@ -40,14 +32,6 @@ pub enum SearchError {
         name: String,
         status: crate::store::Status,
     },
-    #[error("{dir} holds a run of another experiment (hash {found}, this file's is {ours}){differences}; choose another --out")]
-    Mismatch {
-        dir: PathBuf,
-        found: String,
-        ours: String,
-        /// ": they differ in …" (empty when the state does not say).
-        differences: String,
-    },
     #[error("{dir} was written by skidlab {found}; this is {ours}, which resumes only its own runs (they stay readable); finish it with skidlab {found}, or choose another --out")]
     Version {
         dir: PathBuf,
@@ -62,12 +46,6 @@ pub enum SearchError {
         found: String,
         ours: String,
     },
-    #[error(
-        "{dir} holds no {kind} run, unlike the first directory named; name the shards of one run"
-    )]
-    NotInSet { dir: PathBuf, kind: &'static str },
-    #[error("{message}")]
-    SetShards { message: String },
     #[error("{path}: {message}")]
     Corrupt { path: PathBuf, message: String },
     #[error("{path}: {message}; the parts are intact: `skidlab run … --resume` rewrites the results from them")]
@@ -81,6 +59,9 @@ pub enum SearchError {
         #[source]
         source: Box<dyn std::error::Error + Send + Sync>,
     },
+    /// Reading the directory's state (or a set of shards' states) failed.
+    #[error(transparent)]
+    Dir(#[from] crate::store::search_dir::SearchDirError),
     #[error(transparent)]
     Runner(#[from] RunnerError),
 }
@@ -92,15 +73,13 @@ impl SearchError {
         match self {
             SearchError::NoSection(_)
             | SearchError::Exists { .. }
-            | SearchError::Mismatch { .. }
             | SearchError::Version { .. }
-            | SearchError::OtherShard { .. }
-            | SearchError::NotInSet { .. }
-            | SearchError::SetShards { .. } => true,
+            | SearchError::OtherShard { .. } => true,
             SearchError::Corrupt { .. }
             | SearchError::Edited { .. }
             | SearchError::Cell { .. }
             | SearchError::Observe { .. } => false,
+            SearchError::Dir(e) => e.is_usage(),
             SearchError::Runner(e) => e.is_usage(),
         }
     }

@@ -13,7 +13,6 @@
 //! same way, for `replay`.
 
 mod algorithm;
-mod set;
 mod state;
 
 pub use algorithm::{
@@ -21,12 +20,13 @@ pub use algorithm::{
     SearchOptions, SearchProgress, SearchReport,
 };
 
+pub use crate::store::search_dir::{
+    check, check_set, dedupe_dirs, read_set, read_state, SearchDirError,
+};
 pub use crate::store::search_state::{
     status_text, BadFile, CellState, PartEntry, SearchCheck, SearchShard, SearchState,
 };
 use crate::store::Status;
-pub use set::{check, check_set, dedupe_dirs, read_set};
-pub use state::read_state;
 use state::{open_state, read_margins, write_part, write_state};
 
 use super::error::RunnerError;
@@ -43,7 +43,7 @@ use std::time::Instant;
 /// Remove the temporaries of this kind's parts (`.part-ss-b….tmp`) a killed writer left in
 /// `dir`: with the search's lock held no one else writes them, and the step is redone.
 fn remove_temporaries(dir: &Path, kind: &Kind) -> Result<(), SearchError> {
-    let prefix = format!("part-{}-b", kind.part_tag);
+    let prefix = format!("part-{}-b", kind.files.part_tag);
     let io = |source| RunnerError::Io {
         what: "removing a temporary in",
         path: dir.to_path_buf(),
@@ -83,7 +83,7 @@ where
     cells.retain(|c| owns(plan, opts.shard, &c.place));
     let dir = &opts.out_dir;
     create_runs_dir(dir)?;
-    let _lock = super::output::lock(dir.join(kind.lock_file))?;
+    let _lock = super::output::lock(dir.join(kind.files.lock_file))?;
     remove_temporaries(dir, kind)?;
     let mut state = open_state(plan, kind, method, opts, &cells)?;
     let (skipped, bad) = replay_prefix(plan, dir, &state.parts, &mut cells);
@@ -400,12 +400,12 @@ where
     A::Result: Serialize + DeserializeOwned,
     M: DeserializeOwned,
 {
-    let Some(state) = read_state::<M, A::Result>(dir, kind)? else {
+    let Some(state) = read_state::<M, A::Result>(dir, &kind.files)? else {
         return Ok(None);
     };
     let plan = Plan::from_toml_with(&state.experiment_toml, &state.experiment_name, registry)
         .map_err(|e| SearchError::Corrupt {
-            path: dir.join(kind.state_file),
+            path: dir.join(kind.files.state_file),
             message: format!("its experiment_toml: {e}"),
         })?;
     let cells = cells(&plan)?;
@@ -430,7 +430,7 @@ where
     A: Algorithm,
     A::Result: Serialize,
 {
-    let state_path = dir.join(kind.state_file);
+    let state_path = dir.join(kind.files.state_file);
     let shard = crate::store::Shard::parse(&state.shard).map_err(|e| SearchError::Corrupt {
         path: state_path.clone(),
         message: format!("its shard: {e}"),
@@ -452,7 +452,7 @@ where
         let given = c.algo.is_done().then(|| c.algo.result(plan, c.place));
         let json = |v: &Option<A::Result>| serde_json::to_value(v).unwrap_or_default();
         let (mut given, recorded) = (json(&given), json(&s.result));
-        if state.format != kind.format {
+        if state.format != kind.files.format {
             // An older writer did not know the keys added since; compare the ones it wrote.
             prune_to(&mut given, &recorded);
         }

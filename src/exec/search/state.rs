@@ -5,6 +5,7 @@ use super::algorithm::{grid_labels, Algorithm, Cell, Kind, SearchError, SearchOp
 use crate::exec::error::RunnerError;
 use crate::exec::record::{self, RunRecord};
 use crate::experiment::Plan;
+use crate::store::search_dir::{read_state, SearchDirError};
 use crate::store::search_state::{CellState, PartEntry, SearchState};
 use crate::store::sink;
 use crate::store::Status;
@@ -14,36 +15,7 @@ use std::path::{Path, PathBuf};
 
 /// The part file of batch step `step`.
 pub(super) fn part_path(dir: &Path, kind: &Kind, step: u64) -> PathBuf {
-    crate::store::layout::search_part_path(dir, kind.part_tag, step)
-}
-
-/// Read `kind`'s state file, if `dir` has one.
-pub fn read_state<M: DeserializeOwned, E: DeserializeOwned>(
-    dir: &Path,
-    kind: &Kind,
-) -> Result<Option<SearchState<M, E>>, SearchError> {
-    let path = dir.join(kind.state_file);
-    let mut text = String::new();
-    match crate::store::layout::open_regular(&path)
-        .and_then(|mut f| std::io::Read::read_to_string(&mut f, &mut text))
-    {
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
-        Err(source) => {
-            return Err(RunnerError::Io {
-                what: "cannot read the search's state",
-                path,
-                source,
-            }
-            .into())
-        }
-        Ok(_) => {}
-    }
-    serde_json::from_str(&text)
-        .map(Some)
-        .map_err(|e| SearchError::Corrupt {
-            path,
-            message: format!("not a {} state file: {e}", kind.name),
-        })
+    crate::store::layout::search_part_path(dir, kind.files.part_tag, step)
 }
 
 pub(super) fn write_state<M: Serialize, E: Serialize>(
@@ -52,7 +24,7 @@ pub(super) fn write_state<M: Serialize, E: Serialize>(
     state: &SearchState<M, E>,
 ) -> Result<(), SearchError> {
     sink::write_bytes_atomic(
-        &dir.join(kind.state_file),
+        &dir.join(kind.files.state_file),
         &serde_json::to_vec_pretty(state).expect("the state serialises"),
     )
     .map_err(|e| SearchError::Runner(e.into()))
@@ -71,13 +43,13 @@ where
     E: DeserializeOwned,
 {
     let dir = &opts.out_dir;
-    match read_state::<M, E>(dir, kind)? {
+    match read_state::<M, E>(dir, &kind.files)? {
         Some(s) if s.skidlab_version != env!("CARGO_PKG_VERSION") => Err(SearchError::Version {
             dir: dir.clone(),
             found: s.skidlab_version,
             ours: env!("CARGO_PKG_VERSION"),
         }),
-        Some(s) if s.experiment_hash != plan.hash => Err(SearchError::Mismatch {
+        Some(s) if s.experiment_hash != plan.hash => Err(SearchDirError::Mismatch {
             dir: dir.clone(),
             differences: crate::experiment::identity::describe_differences(
                 s.experiment_identity.as_ref(),
@@ -85,14 +57,15 @@ where
             ),
             found: s.experiment_hash,
             ours: plan.hash.clone(),
-        }),
+        }
+        .into()),
         Some(s) if s.shard != opts.shard.describe() => Err(SearchError::OtherShard {
             dir: dir.clone(),
             found: s.shard,
             ours: opts.shard.describe(),
         }),
         Some(s) if !opts.resume => Err(SearchError::Exists {
-            kind: kind.name,
+            kind: kind.files.name,
             dir: dir.clone(),
             name: s.experiment_name,
             status: s.status,
@@ -115,8 +88,8 @@ fn check_unclaimed(plan: &Plan, kind: &Kind, dir: &Path) -> Result<(), SearchErr
         path: dir.to_path_buf(),
         source,
     })?;
-    let step_key = format!("{}_step", kind.section);
-    let prefix = format!("part-{}-b", kind.part_tag);
+    let step_key = format!("{}_step", kind.files.section);
+    let prefix = format!("part-{}-b", kind.files.part_tag);
     let foreign: Vec<&PathBuf> = h
         .run_files
         .iter()
@@ -140,9 +113,9 @@ fn check_unclaimed(plan: &Plan, kind: &Kind, dir: &Path) -> Result<(), SearchErr
             "{} file(s) in {} that are not this experiment's [{}] parts (e.g. {}), and no {} says whose they are",
             foreign.len(),
             dir.join(crate::store::layout::RUNS_DIR).display(),
-            kind.section,
+            kind.files.section,
             foreign[0].file_name().unwrap_or_default().to_string_lossy(),
-            kind.state_file
+            kind.files.state_file
         )
     } else {
         kinds.join(" and ")
@@ -164,7 +137,7 @@ fn fresh_state<A: Algorithm, M, E>(
 ) -> SearchState<M, E> {
     {
         SearchState {
-            format: kind.format.into(),
+            format: kind.files.format.into(),
             experiment_name: plan.name.clone(),
             experiment_hash: plan.hash.clone(),
             experiment_identity: crate::experiment::identity::for_storage(plan),
@@ -217,7 +190,10 @@ pub(super) fn write_part(
         kv("skidlab.experiment_hash", &plan.hash),
         kv("skidlab.experiment_name", &plan.name),
         kv("skidlab.master_seed", &plan.seed.to_string()),
-        kv(&format!("skidlab.{}_step", kind.section), &step.to_string()),
+        kv(
+            &format!("skidlab.{}_step", kind.files.section),
+            &step.to_string(),
+        ),
         kv(
             "skidlab.schema_version",
             &record::SCHEMA_VERSION.to_string(),

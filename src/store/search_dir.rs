@@ -1,23 +1,92 @@
-//! The shards of one search read as one (their cells merged in plan order), and `check` of a
-//! search directory or set: every part against its recorded SHA-256.
+//! A search directory read from disk (`_rare_event.json`, `_worst_case.json` and the parts
+//! they list): one directory's state file, the shards of one search read as one (their cells
+//! merged in plan order), `check` (every part against its recorded SHA-256) and `--dedupe`.
+//! Everything here reads; the executor that writes these files is `crate::exec::search`.
 
-use super::algorithm::{Kind, SearchError};
-use super::state::read_state;
-use crate::store::search_state::{BadFile, SearchCheck, SearchShard, SearchState};
-use crate::store::Status;
+use super::layout::{distinct_dirs, read_state_text, SearchFiles, RUNS_DIR};
+use super::search_state::{BadFile, SearchCheck, SearchShard, SearchState};
+use super::{Shard, Status};
 use serde::de::DeserializeOwned;
 use std::path::{Path, PathBuf};
 
+/// Errors reading a search directory or a set of them.
+#[derive(Debug, thiserror::Error)]
+pub enum SearchDirError {
+    #[error("cannot read the search's state {path}")]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("{path}: {message}")]
+    Corrupt { path: PathBuf, message: String },
+    #[error("{dir} holds a run of another experiment (hash {found}, this file's is {ours}){differences}; choose another --out")]
+    Mismatch {
+        dir: PathBuf,
+        found: String,
+        ours: String,
+        /// ": they differ in …" (empty when the state does not say).
+        differences: String,
+    },
+    #[error(
+        "{dir} holds no {kind} run, unlike the first directory named; name the shards of one run"
+    )]
+    NotInSet { dir: PathBuf, kind: &'static str },
+    #[error("{message}")]
+    SetShards { message: String },
+}
+
+impl SearchDirError {
+    /// Whether the error is the user's input (directories that do not belong together), not
+    /// damage on disk.
+    pub fn is_usage(&self) -> bool {
+        match self {
+            SearchDirError::Mismatch { .. }
+            | SearchDirError::NotInSet { .. }
+            | SearchDirError::SetShards { .. } => true,
+            SearchDirError::Io { .. } | SearchDirError::Corrupt { .. } => false,
+        }
+    }
+}
+
+/// Read `kind`'s state file, if `dir` has one.
+pub fn read_state<M: DeserializeOwned, E: DeserializeOwned>(
+    dir: &Path,
+    kind: &SearchFiles,
+) -> Result<Option<SearchState<M, E>>, SearchDirError> {
+    let path = dir.join(kind.state_file);
+    let Some(text) = read_state_text(&path).map_err(|source| SearchDirError::Io {
+        path: path.clone(),
+        source,
+    })?
+    else {
+        return Ok(None);
+    };
+    serde_json::from_str(&text)
+        .map(Some)
+        .map_err(|e| SearchDirError::Corrupt {
+            path,
+            message: format!("not a {} state file: {e}", kind.name),
+        })
+}
+
+/// The shard `K/N` a state file records.
+fn shard_of(dir: &Path, kind: &SearchFiles, shard: &str) -> Result<Shard, SearchDirError> {
+    Shard::parse(shard).map_err(|e| SearchDirError::Corrupt {
+        path: dir.join(kind.state_file),
+        message: format!("its shard: {e}"),
+    })
+}
+
 /// Verify every part of the search in `dir` against its recorded SHA-256. `None` if `dir`
 /// holds no search of `kind`.
-pub fn check(dir: &Path, kind: &Kind) -> Result<Option<SearchCheck>, SearchError> {
+pub fn check(dir: &Path, kind: &SearchFiles) -> Result<Option<SearchCheck>, SearchDirError> {
     let Some(state) = read_state::<serde::de::IgnoredAny, serde::de::IgnoredAny>(dir, kind)? else {
         return Ok(None);
     };
     let mut bad = vec![];
     for e in &state.parts {
-        let path = dir.join(crate::store::layout::RUNS_DIR).join(&e.file);
-        match crate::store::ledger::sha256_file(&path) {
+        let path = dir.join(RUNS_DIR).join(&e.file);
+        match super::ledger::sha256_file(&path) {
             Err(err) => bad.push(BadFile::new(&e.file, format!("cannot read it: {err}"))),
             Ok((sha, _)) if sha != e.sha256 => bad.push(BadFile::new(
                 &e.file,
@@ -28,10 +97,7 @@ pub fn check(dir: &Path, kind: &Kind) -> Result<Option<SearchCheck>, SearchError
     }
     let cells_done = state.cells.iter().filter(|c| c.result.is_some()).count() as u64;
     let cells = state.cells.len() as u64;
-    let shard = crate::store::Shard::parse(&state.shard).map_err(|e| SearchError::Corrupt {
-        path: dir.join(kind.state_file),
-        message: format!("its shard: {e}"),
-    })?;
+    let shard = shard_of(dir, kind, &state.shard)?;
     let complete = cells_done == cells && state.status == Status::Complete;
     Ok(Some(SearchCheck {
         kind: kind.name.into(),
@@ -63,12 +129,12 @@ pub fn check(dir: &Path, kind: &Kind) -> Result<Option<SearchCheck>, SearchError
 /// Directories that hold no such search are kept as they are.
 pub fn dedupe_dirs(
     dirs: &[PathBuf],
-    kinds: &[&Kind],
-) -> Result<(Vec<PathBuf>, Vec<String>), SearchError> {
+    kinds: &[&SearchFiles],
+) -> Result<(Vec<PathBuf>, Vec<String>), SearchDirError> {
     let mut kept = vec![];
     let mut seen: Vec<((String, String), PathBuf)> = vec![];
     let mut notes = vec![];
-    for d in crate::store::layout::distinct_dirs(dirs) {
+    for d in distinct_dirs(dirs) {
         let mut key = None;
         for kind in kinds {
             if let Some(st) = read_state::<serde::de::IgnoredAny, serde::de::IgnoredAny>(&d, kind)?
@@ -104,13 +170,13 @@ pub fn dedupe_dirs(
 /// only when every shard is there and complete, and names the missing shards otherwise.
 pub fn read_set<M, E>(
     dirs: &[PathBuf],
-    kind: &Kind,
-) -> Result<Option<SearchState<M, E>>, SearchError>
+    kind: &SearchFiles,
+) -> Result<Option<SearchState<M, E>>, SearchDirError>
 where
     M: DeserializeOwned,
     E: DeserializeOwned,
 {
-    let dirs = &crate::store::layout::distinct_dirs(dirs);
+    let dirs = &distinct_dirs(dirs);
     let mut states = vec![];
     for (k, dir) in dirs.iter().enumerate() {
         match read_state::<M, E>(dir, kind)? {
@@ -122,7 +188,7 @@ where
             }
             None if k == 0 => return Ok(None),
             None => {
-                return Err(SearchError::NotInSet {
+                return Err(SearchDirError::NotInSet {
                     dir: dir.clone(),
                     kind: kind.name,
                 })
@@ -134,18 +200,12 @@ where
         return Ok(Some(merged));
     }
     let several = !states.is_empty();
-    let shard_of = |dir: &Path, s: &str| {
-        crate::store::Shard::parse(s).map_err(|e| SearchError::Corrupt {
-            path: dir.join(kind.state_file),
-            message: format!("its shard: {e}"),
-        })
-    };
-    let count = shard_of(first_dir, &merged.shard)?.count;
+    let count = shard_of(first_dir, kind, &merged.shard)?.count;
     let mut seen = vec![None::<&Path>; count as usize];
-    seen[shard_of(first_dir, &merged.shard)?.index as usize - 1] = Some(first_dir);
+    seen[shard_of(first_dir, kind, &merged.shard)?.index as usize - 1] = Some(first_dir);
     let mut complete = merged.status == Status::Complete;
     for (dir, s) in states {
-        let sh = shard_of(dir, &s.shard)?;
+        let sh = shard_of(dir, kind, &s.shard)?;
         check_member(first_dir, &merged, dir, &s, sh, &mut seen)?;
         complete &= s.status == Status::Complete;
         merged.runs += s.runs;
@@ -180,11 +240,11 @@ fn check_member<'a, M, E>(
     first: &SearchState<M, E>,
     dir: &'a Path,
     s: &SearchState<M, E>,
-    sh: crate::store::Shard,
+    sh: Shard,
     seen: &mut [Option<&'a Path>],
-) -> Result<(), SearchError> {
+) -> Result<(), SearchDirError> {
     if s.experiment_hash != first.experiment_hash {
-        return Err(SearchError::Mismatch {
+        return Err(SearchDirError::Mismatch {
             dir: dir.to_path_buf(),
             found: s.experiment_hash.clone(),
             ours: first.experiment_hash.clone(),
@@ -195,7 +255,7 @@ fn check_member<'a, M, E>(
         });
     }
     if sh.count != seen.len() as u64 {
-        return Err(SearchError::SetShards {
+        return Err(SearchDirError::SetShards {
             message: format!(
                 "{} holds shard {} but {} holds shard {}: the shards of one run share their N",
                 dir.display(),
@@ -206,7 +266,7 @@ fn check_member<'a, M, E>(
         });
     }
     if let Some(other) = seen[sh.index as usize - 1] {
-        return Err(SearchError::SetShards {
+        return Err(SearchDirError::SetShards {
             message: format!(
                 "{} and {} both hold shard {}: name each shard's directory once",
                 other.display(),
@@ -221,8 +281,11 @@ fn check_member<'a, M, E>(
 
 /// [`check`] over the shards `dirs` of one search: every part of each, and whether the set
 /// holds every shard once. `None` if the first holds no search of `kind`.
-pub fn check_set(dirs: &[PathBuf], kind: &Kind) -> Result<Option<SearchCheck>, SearchError> {
-    let dirs = &crate::store::layout::distinct_dirs(dirs);
+pub fn check_set(
+    dirs: &[PathBuf],
+    kind: &SearchFiles,
+) -> Result<Option<SearchCheck>, SearchDirError> {
+    let dirs = &distinct_dirs(dirs);
     let Some(merged) = read_set::<serde::de::IgnoredAny, serde::de::IgnoredAny>(dirs, kind)? else {
         return Ok(None);
     };
@@ -231,11 +294,7 @@ pub fn check_set(dirs: &[PathBuf], kind: &Kind) -> Result<Option<SearchCheck>, S
         let mut c = check(dir, kind)?.expect("read_set read it");
         if dirs.len() > 1 {
             for BadFile { file: f, .. } in &mut c.bad_parts {
-                *f = dir
-                    .join(crate::store::layout::RUNS_DIR)
-                    .join(&*f)
-                    .display()
-                    .to_string();
+                *f = dir.join(RUNS_DIR).join(&*f).display().to_string();
             }
         }
         all = Some(match all {
@@ -261,7 +320,7 @@ pub fn check_set(dirs: &[PathBuf], kind: &Kind) -> Result<Option<SearchCheck>, S
         merged
             .missing_shards
             .iter()
-            .filter_map(|k| crate::store::Shard::parse(k).ok())
+            .filter_map(|k| Shard::parse(k).ok())
             .map(|s| s.index),
     );
     all.shards_to_resubmit.sort_unstable();
