@@ -43,14 +43,21 @@ pub struct CompletionsArgs {
 #[derive(Debug, Subcommand)]
 pub enum Command {
     /// Simulate one closed-loop run and print its metrics.
+    ///
+    /// --plots DIR: the tracking and error figures.
     Simulate(SimulateArgs),
     /// Reproduce the paper's comparison: four scenarios × both controllers.
+    ///
+    /// --plots DIR: the paper's figures.
     Paper(PaperArgs),
     /// Run an experiment: thousands of seeded runs across all cores, one Parquet row per run.
     Run(RunArgs),
     /// Show what an experiment would run (counts, axes, time and size estimates) without running.
     Plan(PlanArgs),
     /// Tables (and figures) of failure rates and RMS errors from one or more sweep outputs.
+    ///
+    /// --plots DIR: the failure heatmap, RMS against an axis, and the paper's figures of every
+    /// trace the outputs hold.
     Summarize(SummarizeArgs),
     /// Check that a set of output directories (e.g. a sweep's shards) is one complete sweep.
     Check(CheckArgs),
@@ -58,20 +65,50 @@ pub enum Command {
     /// how to reproduce) that opens offline.
     Report(ReportArgs),
     /// Re-simulate one row of a sweep from its manifest alone and check it bit for bit.
+    ///
+    /// --plots DIR: the run's tracking and error figures.
     Replay(ReplayArgs),
     /// Measure simulation throughput (use a --release build).
     Bench(BenchArgs),
     /// Sobol' sensitivity indices (first and total order, with bootstrap intervals) of a sweep
     /// whose experiment has a `[sensitivity]` section.
+    ///
+    /// --plots DIR: bar figures of the indices, one per output and grid point.
     Sensitivity(SensitivityArgs),
     /// Two sweeps side by side, cell by cell: failure rates and RMS errors with their
     /// differences (paired by seed where both hold the same runs, else independent).
+    ///
+    /// --plots DIR: the differences (compare.png, compare.svg): per cell, B − A of the failure
+    /// rate and of the mean RMS error with their intervals.
     Compare(CompareArgs),
     /// Print the points of a sampling design in the unit hypercube as CSV (one row per point),
     /// e.g. to compare with scipy.stats.qmc or to look at a design before a sweep uses it.
     Design(DesignArgs),
     /// Print a shell completion script (e.g. `skidlab completions bash > ~/.local/share/bash-completion/completions/skidlab`).
     Completions(CompletionsArgs),
+}
+
+/// `--format` and `--out` of a command whose result is a table: every format, one flag group.
+#[derive(Debug, Args)]
+pub struct TableOutputArgs {
+    /// Output format: table, markdown, csv, json or parquet (needs --out).
+    #[arg(long, value_enum, default_value = "table")]
+    pub format: FormatArg,
+    /// Write the result to FILE instead of standard output (`-`: standard output).
+    #[arg(short, long, value_name = "FILE")]
+    pub out: Option<PathBuf>,
+}
+
+/// `--plots` and `--dpi`: a command's figures (its `--help` says which it draws).
+#[derive(Debug, Args)]
+pub struct FigureArgs {
+    /// Write the command's figures (PNG and SVG) into DIR (see the command's --help for which).
+    #[arg(long, value_name = "DIR")]
+    pub plots: Option<PathBuf>,
+    /// Resolution of the PNG figures, dots per inch (recorded in the file; sizes and line
+    /// widths scale with it): 150 for screens, 300 for print. SVGs stay vector.
+    #[arg(long, default_value_t = 150.0, value_name = "DPI")]
+    pub dpi: f64,
 }
 
 #[derive(Debug, Args)]
@@ -95,18 +132,10 @@ pub struct SensitivityArgs {
     /// Confidence of the bootstrap intervals.
     #[arg(long, default_value_t = 0.95)]
     pub confidence: f64,
-    /// Output format: table, markdown, csv, json or parquet (needs --out).
-    #[arg(long, value_parser = formats(&["table", "markdown", "csv", "json", "parquet"]), default_value = "table")]
-    pub format: FormatArg,
-    /// Write the table to FILE instead of standard output (`-`: standard output).
-    #[arg(short, long, value_name = "FILE")]
-    pub out: Option<PathBuf>,
-    /// Write bar figures of the indices (PNG and SVG) into DIR: one per output and grid point.
-    #[arg(long, value_name = "DIR")]
-    pub plots: Option<PathBuf>,
-    /// Resolution of the PNG figures, dots per inch.
-    #[arg(long, default_value_t = 150.0, value_name = "DPI")]
-    pub dpi: f64,
+    #[command(flatten)]
+    pub output: TableOutputArgs,
+    #[command(flatten)]
+    pub figures: FigureArgs,
 }
 
 #[derive(Debug, Args)]
@@ -124,19 +153,10 @@ pub struct CompareArgs {
     /// Level of every interval (Newcombe's, t and Welch's).
     #[arg(long, default_value_t = 0.95)]
     pub confidence: f64,
-    /// Output format: table, markdown, csv, json or parquet (needs --out).
-    #[arg(long, value_parser = formats(&["table", "markdown", "csv", "json", "parquet"]), default_value = "table")]
-    pub format: FormatArg,
-    /// Write the table to FILE instead of standard output (`-`: standard output).
-    #[arg(short, long, value_name = "FILE")]
-    pub out: Option<PathBuf>,
-    /// Write the differences as a figure (compare.png and compare.svg) into DIR: per cell,
-    /// B − A of the failure rate and of the mean RMS error with their intervals.
-    #[arg(long, value_name = "DIR")]
-    pub plots: Option<PathBuf>,
-    /// Resolution of the PNG figure, dots per inch.
-    #[arg(long, default_value_t = 150.0, value_name = "DPI")]
-    pub dpi: f64,
+    #[command(flatten)]
+    pub output: TableOutputArgs,
+    #[command(flatten)]
+    pub figures: FigureArgs,
 }
 
 #[derive(Debug, Args)]
@@ -178,13 +198,8 @@ pub struct ReplayArgs {
     pub no_stop: bool,
     #[arg(long, value_name = "FILE")]
     pub trace: Option<PathBuf>,
-    /// Also write its tracking and error figures (PNG and SVG) into DIR.
-    #[arg(long, value_name = "DIR")]
-    pub plots: Option<PathBuf>,
-    /// Resolution of the PNG figures, dots per inch (recorded in the file; sizes and line
-    /// widths scale with it): 150 for screens, 300 for print. SVGs stay vector.
-    #[arg(long, default_value_t = 150.0, value_name = "DPI")]
-    pub dpi: f64,
+    #[command(flatten)]
+    pub figures: FigureArgs,
     /// Output format: table or json.
     #[arg(long, value_parser = formats(&["table", "json"]), default_value = "table")]
     pub format: FormatArg,
@@ -245,20 +260,10 @@ pub struct SummarizeArgs {
     pub dirs: Vec<PathBuf>,
     #[command(flatten)]
     pub view: ViewArgs,
-    /// Output format: table, markdown, csv, json or parquet (needs --out).
-    #[arg(long, value_enum, default_value = "table")]
-    pub format: FormatArg,
-    /// Write the table to FILE instead of standard output.
-    #[arg(short, long, value_name = "FILE")]
-    pub out: Option<PathBuf>,
-    /// Write figures (PNG and SVG) into DIR: failure heatmap, RMS vs axis, and the paper's
-    /// figures for every trace in the outputs' traces/.
-    #[arg(long, value_name = "DIR")]
-    pub plots: Option<PathBuf>,
-    /// Resolution of the PNG figures, dots per inch (recorded in the file; sizes and line
-    /// widths scale with it): 150 for screens, 300 for print. SVGs stay vector.
-    #[arg(long, default_value_t = 150.0, value_name = "DPI")]
-    pub dpi: f64,
+    #[command(flatten)]
+    pub output: TableOutputArgs,
+    #[command(flatten)]
+    pub figures: FigureArgs,
 }
 
 /// How `summarize` and `report` look at a sweep: grouping, boundaries and the figures' axes
@@ -529,13 +534,8 @@ pub struct SimulateArgs {
     /// Write the per-step trace to FILE (.parquet or .csv).
     #[arg(long, value_name = "FILE")]
     pub trace: Option<PathBuf>,
-    /// Write the tracking and error figures (PNG and SVG) into DIR.
-    #[arg(long, value_name = "DIR")]
-    pub plots: Option<PathBuf>,
-    /// Resolution of the PNG figures, dots per inch (recorded in the file; sizes and line
-    /// widths scale with it): 150 for screens, 300 for print. SVGs stay vector.
-    #[arg(long, default_value_t = 150.0, value_name = "DPI")]
-    pub dpi: f64,
+    #[command(flatten)]
+    pub figures: FigureArgs,
 }
 
 #[derive(Debug, Args)]
@@ -546,22 +546,13 @@ pub struct PaperArgs {
     /// Seed of the measurement-noise streams (the same seed for every scenario).
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Output format: table, markdown, csv, json or parquet (needs --out).
-    #[arg(long, value_parser = formats(&["table", "markdown", "csv", "json", "parquet"]), default_value = "table")]
-    pub format: FormatArg,
-    /// Write the result to FILE instead of standard output (`-`: standard output).
-    #[arg(short, long, value_name = "FILE")]
-    pub out: Option<PathBuf>,
+    #[command(flatten)]
+    pub output: TableOutputArgs,
     /// The same as --format markdown.
     #[arg(long)]
     pub markdown: bool,
-    /// Write the paper's figures (PNG and SVG) into DIR.
-    #[arg(long, value_name = "DIR")]
-    pub plots: Option<PathBuf>,
-    /// Resolution of the PNG figures, dots per inch (recorded in the file; sizes and line
-    /// widths scale with it): 150 for screens, 300 for print. SVGs stay vector.
-    #[arg(long, default_value_t = 150.0, value_name = "DPI")]
-    pub dpi: f64,
+    #[command(flatten)]
+    pub figures: FigureArgs,
 }
 
 #[derive(Debug, Args)]

@@ -2,10 +2,9 @@
 //! axis (its distribution), with errors naming `axes.<name>`.
 
 use super::axes::{AxisName, AxisValue, Distribution};
-use super::error::invalid;
-use super::error::ExperimentError;
 use super::file::{AxisFile, NumOrStr};
 use super::limits::MAX_GRID_VALUES;
+use crate::param::ParamError;
 use crate::text::{tidy, Num};
 
 fn to_values(v: &[NumOrStr]) -> Vec<AxisValue> {
@@ -22,19 +21,18 @@ pub(super) enum AxisKind {
     Random(Distribution),
 }
 
-/// Where an axis's errors point: the file and `axes.<name>`.
+/// Where an axis's errors point: `axes.<name>`.
 struct AxisSite<'a> {
     name: &'a str,
     axis: AxisName,
-    file: &'a str,
 }
 
 impl AxisSite<'_> {
-    fn err(&self, message: impl Into<String>) -> ExperimentError {
-        invalid(self.file, format!("axes.{}", self.name), message)
+    fn err(&self, message: impl Into<String>) -> ParamError {
+        ParamError::new(format!("axes.{}", self.name), message)
     }
 
-    fn finite(&self, v: f64, what: &str) -> Result<(), ExperimentError> {
+    fn finite(&self, v: f64, what: &str) -> Result<(), ParamError> {
         if v.is_finite() {
             Ok(())
         } else {
@@ -42,7 +40,7 @@ impl AxisSite<'_> {
         }
     }
 
-    fn bounded(&self, n: u64, what: &str) -> Result<(), ExperimentError> {
+    fn bounded(&self, n: u64, what: &str) -> Result<(), ParamError> {
         if n > MAX_GRID_VALUES {
             Err(self.err(format!("{what} asks for {n} values; a grid axis takes at most {MAX_GRID_VALUES} (use a random axis, e.g. uniform = [a, b], for dense sampling)")))
         } else {
@@ -54,9 +52,8 @@ impl AxisSite<'_> {
 pub(super) fn resolve_axis(
     (name, axis): (&str, AxisName),
     a: &AxisFile,
-    file: &str,
-) -> Result<AxisKind, ExperimentError> {
-    let site = AxisSite { name, axis, file };
+) -> Result<AxisKind, ParamError> {
+    let site = AxisSite { name, axis };
     let set = [
         a.values.is_some(),
         a.linspace.is_some(),
@@ -77,7 +74,7 @@ pub(super) fn resolve_axis(
 }
 
 /// The values of a grid axis (`values`, `linspace`, `logspace`), or `None` for a random one.
-fn grid_axis(site: &AxisSite, a: &AxisFile) -> Result<Option<Vec<AxisValue>>, ExperimentError> {
+fn grid_axis(site: &AxisSite, a: &AxisFile) -> Result<Option<Vec<AxisValue>>, ParamError> {
     if let Some(v) = &a.values {
         if v.is_empty() {
             return Err(site.err("empty grid: give at least one value"));
@@ -121,11 +118,7 @@ fn grid_axis(site: &AxisSite, a: &AxisFile) -> Result<Option<Vec<AxisValue>>, Ex
 /// runs, and groups that pool them. Numbers are compared at the 12 significant digits that
 /// generated grids round to (so `0.01` and `0.010000000000000002` are one value); one pass
 /// over a hash set, so a list of 10⁶ values is checked at once (a pairwise scan took minutes).
-fn check_distinct(
-    site: &AxisSite,
-    values: &[AxisValue],
-    what: &str,
-) -> Result<(), ExperimentError> {
+fn check_distinct(site: &AxisSite, values: &[AxisValue], what: &str) -> Result<(), ParamError> {
     let mut seen: std::collections::HashMap<AxisKey, &AxisValue> =
         std::collections::HashMap::with_capacity(values.len());
     for v in values {
@@ -153,7 +146,7 @@ enum AxisKey<'a> {
 }
 
 /// The distribution of a random axis (`choice`, `uniform`, `normal`, `log_uniform`).
-fn random_axis(site: &AxisSite, a: &AxisFile) -> Result<Distribution, ExperimentError> {
+fn random_axis(site: &AxisSite, a: &AxisFile) -> Result<Distribution, ParamError> {
     if let Some(c) = &a.choice {
         site.bounded(c.len() as u64, "the list")?;
         if c.is_empty() {

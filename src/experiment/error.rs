@@ -1,4 +1,10 @@
 //! What is wrong with an experiment file: which file, which key, what is allowed.
+//!
+//! The resolvers (`resolve/`) return a [`crate::ParamError`] that names the key; the file is
+//! attached once, where the text is read ([`crate::experiment::Plan::from_toml_with`]). A
+//! function that checks one value without knowing which key holds it (as `FromStr` does: a
+//! friction law, a reference or an experiment name, which the command line parses too)
+//! returns the message alone, and its caller, which knows the key, makes it a `ParamError`.
 
 /// A problem with an experiment file: which file, which key, what is allowed.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -14,17 +20,4 @@ pub enum ExperimentError {
         key: String,
         message: String,
     },
-}
-
-/// An [`ExperimentError::Invalid`] for `key` of `file`.
-pub(crate) fn invalid(
-    file: &str,
-    key: impl Into<String>,
-    message: impl Into<String>,
-) -> ExperimentError {
-    ExperimentError::Invalid {
-        file: file.into(),
-        key: key.into(),
-        message: message.into(),
-    }
 }

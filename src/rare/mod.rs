@@ -20,7 +20,7 @@ pub mod subset;
 pub mod worst_case;
 
 pub use estimate::{genealogy_cov, genealogy_interval, level_cov, GenealogyCov, LevelCov};
-pub use stop::StopReason;
+pub use stop::{StopReason, UnknownStopReason};
 pub use subset::{Point, Subset, SubsetError, SubsetEstimate, SubsetLevel, SubsetSettings};
 pub use worst_case::{
     Candidate, SearchMethod, WorstCase, WorstCaseError, WorstCaseResult, WorstCaseSettings,

@@ -55,9 +55,9 @@ impl std::fmt::Display for StopReason {
 /// The names, and the sentences that state files written before 0.4 held in their place (so
 /// that such a directory still reads and resumes).
 impl TryFrom<String> for StopReason {
-    type Error = String;
+    type Error = UnknownStopReason;
 
-    fn try_from(s: String) -> Result<StopReason, String> {
+    fn try_from(s: String) -> Result<StopReason, UnknownStopReason> {
         Ok(match s.as_str() {
             "reached" => StopReason::Reached,
             "max_levels" => StopReason::MaxLevels,
@@ -66,14 +66,15 @@ impl TryFrom<String> for StopReason {
             "non_finite" | "non-finite state" => StopReason::NonFinite,
             _ if s.starts_with("max_levels = ") => StopReason::MaxLevels,
             _ if s.starts_with("the threshold stopped falling") => StopReason::Stalled,
-            _ => {
-                return Err(format!(
-                    "unknown stop reason \"{s}\" (one of reached, max_levels, stalled, budget, non_finite)"
-                ))
-            }
+            _ => return Err(UnknownStopReason(s)),
         })
     }
 }
+
+/// A stop reason in a state file that is none of [`StopReason`]'s names or older sentences.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("unknown stop reason \"{0}\" (one of reached, max_levels, stalled, budget, non_finite)")]
+pub struct UnknownStopReason(pub String);
 
 #[cfg(test)]
 mod tests {

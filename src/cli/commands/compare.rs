@@ -4,7 +4,7 @@ use super::super::export::{check_parquet_out, emit};
 use super::super::prelude::*;
 
 pub(crate) fn compare(a: CompareArgs) -> Result<()> {
-    check_parquet_out(a.format, a.out.as_deref())?;
+    check_parquet_out(a.output.format, a.output.out.as_deref())?;
     check_confidence(a.confidence)?;
     let mut sa = open_set(std::slice::from_ref(&a.a), false)?;
     let mut sb = open_set(std::slice::from_ref(&a.b), false)?;
@@ -15,8 +15,8 @@ pub(crate) fn compare(a: CompareArgs) -> Result<()> {
         }
     }
     let r = crate::ops::compare::compare((&a.a, &sa), (&a.b, &sb), &a.by, a.confidence)?;
-    emit(&r, a.format, a.out.as_deref(), "compare")?;
-    if let Some(dir) = &a.plots {
+    emit(&r, a.output.format, a.output.out.as_deref(), "compare")?;
+    if let Some(dir) = &a.figures.plots {
         plot(dir, r.cells, &a)?;
     }
     Ok(())
@@ -29,7 +29,7 @@ fn plot(
     a: &CompareArgs,
 ) -> Result<()> {
     use crate::analysis::plot::compare::{CompareForest, MAX_ROWS};
-    let sc = scale(a.dpi)?;
+    let sc = scale(a.figures.dpi)?;
     if rows.len() > MAX_ROWS {
         return Err(UsageError(format!(
             "--plots: {} cells, more than the {MAX_ROWS} one figure shows (a row each); group by fewer columns with --by",

@@ -8,11 +8,11 @@ pub(crate) fn paper(a: PaperArgs, reg: &Registry) -> Result<()> {
     let format = if a.markdown {
         FormatArg::Markdown
     } else {
-        a.format
+        a.output.format
     };
-    check_parquet_out(format, a.out.as_deref())?;
-    let sc = scale(a.dpi)?;
-    if let Some(dir) = &a.plots {
+    check_parquet_out(format, a.output.out.as_deref())?;
+    let sc = scale(a.figures.dpi)?;
+    if let Some(dir) = &a.figures.plots {
         std::fs::create_dir_all(dir)
             .with_context(|| format!("creating --plots directory {}", dir.display()))?;
     }
@@ -26,15 +26,17 @@ pub(crate) fn paper(a: PaperArgs, reg: &Registry) -> Result<()> {
                        m: &crate::sim::RunMetrics,
                        trace: &crate::sim::Trace|
      -> Result<(), crate::ops::OpError> {
-        let Some(dir) = &a.plots else { return Ok(()) };
+        let Some(dir) = &a.figures.plots else {
+            return Ok(());
+        };
         let mut ctx = crate::analysis::plot::figures::TraceContext::of(cfg, None, m.failure_time_s);
         ctx.title = title.to_string();
         crate::analysis::plot::figures::paper_figures(dir, stem, &ctx, &trace.samples, &sc)?;
         Ok(())
     };
     let r = crate::ops::paper::paper(robot(a.robot), title, a.seed, reg, &mut figures)?;
-    emit(&r, format, a.out.as_deref(), "paper")?;
-    if let Some(dir) = &a.plots {
+    emit(&r, format, a.output.out.as_deref(), "paper")?;
+    if let Some(dir) = &a.figures.plots {
         errln!("figures written to {}", dir.display());
     }
     Ok(())

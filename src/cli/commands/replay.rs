@@ -16,8 +16,8 @@ pub struct ReplayMismatch {
 pub(crate) fn replay(a: ReplayArgs, reg: &Registry) -> Result<()> {
     use crate::exec::replay::{self, ReplayError};
     let format = if a.json { FormatArg::Json } else { a.format };
-    let want_trace = a.trace.is_some() || a.plots.is_some();
-    if let Some(dir) = &a.plots {
+    let want_trace = a.trace.is_some() || a.figures.plots.is_some();
+    if let Some(dir) = &a.figures.plots {
         crate::store::sink::refuse_dir_inside_sweep(dir)
             .map_err(|e| UsageError(format!("--plots: {e}")))?;
     }
@@ -88,7 +88,7 @@ fn write_trace_outputs(
         };
         write_trace_file(path, &t.samples, info)?;
     }
-    if let Some(dir) = &a.plots {
+    if let Some(dir) = &a.figures.plots {
         std::fs::create_dir_all(dir)
             .with_context(|| format!("creating --plots directory {}", dir.display()))?;
         figures::paper_figures(
@@ -97,7 +97,7 @@ fn write_trace_outputs(
             &figures::TraceContext::of(cfg, Some(r.run_id), r.record.metrics.failure_time_s)
                 .with_axis_values(&r.record.spec.axis_values),
             &t.samples,
-            &scale(a.dpi)?,
+            &scale(a.figures.dpi)?,
         )?;
     }
     Ok(())

@@ -40,8 +40,8 @@ pub(crate) fn summarize(a: &SummarizeArgs, reg: &Registry) -> Result<bool> {
         return Ok(false);
     }
     refuse_sweep_flags(&a.view)?;
-    if let Some(dir) = &a.plots {
-        scale(a.dpi)?;
+    if let Some(dir) = &a.figures.plots {
+        scale(a.figures.dpi)?;
         crate::store::sink::refuse_dir_inside_sweep(dir)
             .map_err(|e| UsageError(format!("--plots: {e}")))?;
     }
@@ -95,12 +95,12 @@ pub(crate) const STRAY: &str = crate::ops::search::STRAY;
 
 /// A `[rare_event]` directory: its estimates and levels, in any format.
 pub(super) fn rare_event(a: &SummarizeArgs, state: &RareEventState) -> Result<()> {
-    check_parquet_out(a.format, a.out.as_deref())?;
+    check_parquet_out(a.output.format, a.output.out.as_deref())?;
     let summary = crate::analysis::search_summary::rare_event(state);
-    if let Some(dir) = &a.plots {
+    if let Some(dir) = &a.figures.plots {
         let (names, rows) = crate::store::dataset::read_rows(&a.dirs)?;
         let figs = crate::analysis::rare_event::levels_figures(state, &names, &rows);
-        search_figures(dir, a.dpi, figs)?;
+        search_figures(dir, a.figures.dpi, figs)?;
     }
     if state.status != Status::Complete {
         errln!(
@@ -108,18 +108,23 @@ pub(super) fn rare_event(a: &SummarizeArgs, state: &RareEventState) -> Result<()
             state.status_text()
         );
     }
-    emit(&summary, a.format, a.out.as_deref(), "summarize")
+    emit(
+        &summary,
+        a.output.format,
+        a.output.out.as_deref(),
+        "summarize",
+    )
 }
 
 /// A `[worst_case]` directory (or its shards): each cell's worst point, in any format (the
 /// JSON also holds the best `g` after every batch), with the commands that replay the worst
 /// runs.
 pub(super) fn worst_case(a: &SummarizeArgs, state: &WorstCaseState) -> Result<()> {
-    check_parquet_out(a.format, a.out.as_deref())?;
+    check_parquet_out(a.output.format, a.output.out.as_deref())?;
     let summary = crate::analysis::search_summary::worst_case(state, &a.dirs[0]);
-    if let Some(dir) = &a.plots {
+    if let Some(dir) = &a.figures.plots {
         let fig = crate::analysis::worst_case::best_so_far_figure(state);
-        search_figures(dir, a.dpi, vec![("best_so_far".to_string(), fig)])?;
+        search_figures(dir, a.figures.dpi, vec![("best_so_far".to_string(), fig)])?;
     }
     if state.status != Status::Complete {
         errln!(
@@ -127,7 +132,12 @@ pub(super) fn worst_case(a: &SummarizeArgs, state: &WorstCaseState) -> Result<()
             state.status_text()
         );
     }
-    emit(&summary, a.format, a.out.as_deref(), "summarize")
+    emit(
+        &summary,
+        a.output.format,
+        a.output.out.as_deref(),
+        "summarize",
+    )
 }
 
 /// Write a search's figures (PNG and SVG) into `dir`.

@@ -5,7 +5,7 @@ use super::super::prelude::*;
 use crate::analysis::sensitivity::Options;
 
 pub(crate) fn sensitivity(a: SensitivityArgs, reg: &Registry) -> Result<()> {
-    check_parquet_out(a.format, a.out.as_deref())?;
+    check_parquet_out(a.output.format, a.output.out.as_deref())?;
     check_confidence(a.confidence)?;
     if (1..100).contains(&a.resamples) {
         return Err(UsageError(format!(
@@ -22,8 +22,8 @@ pub(crate) fn sensitivity(a: SensitivityArgs, reg: &Registry) -> Result<()> {
         .into());
     }
     // --plots checked before anything is printed, naming the directory given (S18).
-    if let Some(dir) = a.plots.as_ref().filter(|_| !a.given_data) {
-        scale(a.dpi)?;
+    if let Some(dir) = a.figures.plots.as_ref().filter(|_| !a.given_data) {
+        scale(a.figures.dpi)?;
         crate::store::sink::refuse_dir_inside_sweep(dir)
             .map_err(|e| UsageError(format!("--plots: {e}")))?;
     }
@@ -40,9 +40,9 @@ pub(crate) fn sensitivity(a: SensitivityArgs, reg: &Registry) -> Result<()> {
         return given_data(&a, &set, reg, opts);
     }
     let r = crate::ops::sensitivity::sensitivity(&set, reg, opts).map_err(usage_if_input)?;
-    emit(&r, a.format, a.out.as_deref(), "sensitivity")?;
-    if let Some(dir) = &a.plots {
-        let sc = scale(a.dpi)?;
+    emit(&r, a.output.format, a.output.out.as_deref(), "sensitivity")?;
+    if let Some(dir) = &a.figures.plots {
+        let sc = scale(a.figures.dpi)?;
         std::fs::create_dir_all(dir)
             .map_err(|e| anyhow::anyhow!("creating --plots directory {}: {e}", dir.display()))?;
         let figs = crate::analysis::plot::sobol::SobolBars::all(
@@ -76,7 +76,7 @@ fn given_data(
     reg: &Registry,
     opts: Options,
 ) -> Result<()> {
-    if a.plots.is_some() {
+    if a.figures.plots.is_some() {
         return Err(UsageError(
             "--plots: the bar figures show first- and total-order indices of a [sensitivity] design; with --given-data use --format json or csv and plot the first-order column"
                 .into(),
@@ -84,5 +84,5 @@ fn given_data(
         .into());
     }
     let r = crate::ops::sensitivity::given_data(set, reg, opts).map_err(usage_if_input)?;
-    emit(&r, a.format, a.out.as_deref(), "sensitivity")
+    emit(&r, a.output.format, a.output.out.as_deref(), "sensitivity")
 }

@@ -32,7 +32,7 @@ pub(crate) fn simulate(a: SimulateArgs, reg: &Registry) -> Result<()> {
         })?,
         None => prepare_cli(&cfg)?,
     };
-    let want_trace = a.trace.is_some() || a.plots.is_some();
+    let want_trace = a.trace.is_some() || a.figures.plots.is_some();
     let (m, trace) = if want_trace {
         let (m, t) = sim::run_traced(&prepared, seed);
         (m, Some(t))
@@ -127,7 +127,7 @@ fn write_trace_outputs(
         };
         write_trace_file(path, &t.samples, info)?;
     }
-    if let Some(dir) = &a.plots {
+    if let Some(dir) = &a.figures.plots {
         std::fs::create_dir_all(dir)
             .with_context(|| format!("creating --plots directory {}", dir.display()))?;
         let (k, r) = (cfg.controller.name(), cfg.reference.name());
@@ -136,7 +136,7 @@ fn write_trace_outputs(
             &format!("{r}_{k}"),
             &crate::analysis::plot::figures::TraceContext::of(cfg, None, failure_time_s),
             &t.samples,
-            &scale(a.dpi)?,
+            &scale(a.figures.dpi)?,
         )?;
     }
     Ok(())

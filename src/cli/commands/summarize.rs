@@ -12,14 +12,14 @@ pub(crate) fn summarize(mut a: SummarizeArgs, reg: &Registry) -> Result<()> {
         return Ok(());
     }
     // Flags checked before anything is written (a bad --dpi used to fail after --out).
-    if let Some(dir) = &a.plots {
-        scale(a.dpi)?;
+    if let Some(dir) = &a.figures.plots {
+        scale(a.figures.dpi)?;
         crate::store::sink::refuse_dir_inside_sweep(dir)
             .map_err(|e| UsageError(format!("--plots: {e}")))?;
     }
     let mut set = open_set(&a.dirs, a.view.dedupe)?;
     let r = view::resolve(&a.view.view(), &set, reg)?;
-    check_parquet_out(a.format, a.out.as_deref())?;
+    check_parquet_out(a.output.format, a.output.out.as_deref())?;
     let c = verified(&mut set)?;
     for p in c.problems() {
         errln!("warning: {p}");
@@ -32,14 +32,14 @@ pub(crate) fn summarize(mut a: SummarizeArgs, reg: &Registry) -> Result<()> {
             p.describe()
         );
     }
-    emit(&s, a.format, a.out.as_deref(), "summarize")?;
-    if let Some(dir) = &a.plots {
+    emit(&s, a.output.format, a.output.out.as_deref(), "summarize")?;
+    if let Some(dir) = &a.figures.plots {
         std::fs::create_dir_all(dir)
             .with_context(|| format!("creating --plots directory {}", dir.display()))?;
         if set.part_files()?.is_empty() {
             errln!("note: no sweep figures: the sweep has no rows yet");
         }
-        let written = figures::write_figures(dir, &set, &r, reg, &scale(a.dpi)?)?;
+        let written = figures::write_figures(dir, &set, &r, reg, &scale(a.figures.dpi)?)?;
         errln!(
             "{} figure files written to {}",
             written.len(),

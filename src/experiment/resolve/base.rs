@@ -1,11 +1,10 @@
 //! The base run of an experiment file: robot parameters, plant model, horizon, step, initial
 //! state, `[loop]` and `[metrics]`.
 
-use crate::experiment::error::invalid;
-use crate::experiment::error::ExperimentError;
 use crate::experiment::file::{ExperimentFile, NumOrStr, RobotOverrides};
 use crate::integrate::Integrator;
 use crate::model::{FrictionLaw, RobotParams};
+use crate::param::ParamError;
 use crate::reference::ReferenceSpec;
 use crate::sim::ControllerSpec;
 use crate::sim::{PlantModel, RunConfig, PAPER_SIGMA};
@@ -14,9 +13,8 @@ use crate::text::Num;
 pub(super) fn apply_robot(
     base: RobotParams,
     o: &RobotOverrides,
-    file: &str,
     table: &str,
-) -> Result<RobotParams, ExperimentError> {
+) -> Result<RobotParams, ParamError> {
     let mut p = match o.set.as_deref() {
         None => base,
         Some("default") => RobotParams {
@@ -28,8 +26,7 @@ pub(super) fn apply_robot(
             ..RobotParams::atrv2_alternative()
         },
         Some(other) => {
-            return Err(invalid(
-                file,
+            return Err(ParamError::new(
                 format!("{table}.set"),
                 format!("unknown set \"{other}\"; allowed: \"default\", \"alternative\""),
             ))
@@ -52,22 +49,21 @@ pub(super) fn apply_robot(
     );
     if let Some(f) = &o.friction {
         p.friction_law =
-            FrictionLaw::parse(f).map_err(|e| invalid(file, format!("{table}.friction"), e))?;
+            FrictionLaw::parse(f).map_err(|e| ParamError::new(format!("{table}.friction"), e))?;
     }
     match &o.torque_limit_nm {
         None => {}
         Some(NumOrStr::Num(v)) => p.torque_limit_nm = Some(*v),
         Some(NumOrStr::Str(s)) if s == "none" => p.torque_limit_nm = None,
         Some(NumOrStr::Str(s)) => {
-            return Err(invalid(
-                file,
+            return Err(ParamError::new(
                 format!("{table}.torque_limit_nm"),
                 format!("\"{s}\" is neither a number of N·m nor \"none\""),
             ))
         }
     }
     p.validate()
-        .map_err(|e| invalid(file, format!("{table}.{}", e.param), e.message))?;
+        .map_err(|e| ParamError::new(format!("{table}.{}", e.param), e.message))?;
     Ok(p)
 }
 
@@ -76,22 +72,19 @@ pub(super) fn apply_robot(
 pub(super) fn resolve_base(
     raw: &ExperimentFile,
     references: &[ReferenceSpec],
-    file: &str,
-) -> Result<(RunConfig, [f64; 6], f64), ExperimentError> {
+) -> Result<(RunConfig, [f64; 6], f64), ParamError> {
     let base_name = raw.reference.as_deref().unwrap_or("lissajous");
     let reference = crate::reference::find_named(references, base_name)
-        .map_err(|e| invalid(file, "reference", e))?
+        .map_err(|e| ParamError::new("reference", e))?
         .clone();
     let plant = apply_robot(
         RobotParams::default(),
         raw.plant.as_ref().unwrap_or(&RobotOverrides::default()),
-        file,
         "plant",
     )?;
     let nominal = apply_robot(
         plant,
         raw.nominal.as_ref().unwrap_or(&RobotOverrides::default()),
-        file,
         "nominal",
     )?;
     let mut base = RunConfig::paper(ControllerSpec::lyapunov(), reference);
@@ -101,8 +94,7 @@ pub(super) fn resolve_base(
         None | Some("full") => PlantModel::Full,
         Some("reduced") => PlantModel::Reduced,
         Some(o) => {
-            return Err(invalid(
-                file,
+            return Err(ParamError::new(
                 "plant_model",
                 format!("unknown model \"{o}\"; allowed: \"full\", \"reduced\""),
             ))
@@ -117,7 +109,7 @@ pub(super) fn resolve_base(
     if let Some(x0) = raw.initial_state {
         base.initial_state = x0;
     }
-    let (unit_sigma, base_noise_scale) = resolve_loop(&mut base, raw, file)?;
+    let (unit_sigma, base_noise_scale) = resolve_loop(&mut base, raw)?;
     if let Some(m) = &raw.metrics {
         macro_rules! set {
             ($($f:ident),*) => { $( if let Some(v) = m.$f { base.metrics.$f = v; } )* };
@@ -129,7 +121,7 @@ pub(super) fn resolve_base(
             icr_min_rate_radps,
             reference_min_speed_mps
         );
-        base.metrics.failure = failure_rule(m, file)?;
+        base.metrics.failure = failure_rule(m)?;
     }
     Ok((base, unit_sigma, base_noise_scale))
 }
@@ -137,14 +129,12 @@ pub(super) fn resolve_base(
 /// `failure` with the keys its rule takes; a key of another rule is an error, not ignored.
 fn failure_rule(
     m: &crate::experiment::file::MetricOverrides,
-    file: &str,
-) -> Result<crate::sim::FailureRule, ExperimentError> {
+) -> Result<crate::sim::FailureRule, ParamError> {
     use crate::sim::FailureRule;
     let rule = m.failure.as_deref().unwrap_or("exceed");
     let need = |key: &str, v: Option<f64>| {
         v.ok_or_else(|| {
-            invalid(
-                file,
+            ParamError::new(
                 format!("metrics.{key}"),
                 format!("failure = \"{rule}\" needs `{key}` (seconds)"),
             )
@@ -152,9 +142,7 @@ fn failure_rule(
     };
     let unused = |key: &str, v: Option<f64>| {
         match v {
-        Some(_) => Err(invalid(
-            file,
-            format!("metrics.{key}"),
+        Some(_) => Err(ParamError::new(format!("metrics.{key}"),
             format!("is not used by failure = \"{rule}\"; remove it, or choose the rule that takes it (persist_s: \"persist\"; t_from_s, t_to_s: \"window\")"),
         )),
         None => Ok(()),
@@ -170,9 +158,7 @@ fn failure_rule(
             t_to_s: need("t_to_s", m.t_to_s)?,
         },
         other => {
-            return Err(invalid(
-                file,
-                "metrics.failure",
+            return Err(ParamError::new("metrics.failure",
                 format!("unknown rule \"{other}\"; allowed: \"exceed\" (the default: e > e_fail at any t ≥ t_skip), \"persist\" (for persist_s seconds), \"window\" (within [t_from_s, t_to_s])"),
             ))
         }
@@ -191,8 +177,7 @@ fn failure_rule(
 pub(super) fn resolve_loop(
     base: &mut RunConfig,
     raw: &ExperimentFile,
-    file: &str,
-) -> Result<([f64; 6], f64), ExperimentError> {
+) -> Result<([f64; 6], f64), ParamError> {
     let lp = raw.loop_.clone().unwrap_or_default();
     let unit_sigma = lp.noise_sigma.unwrap_or(PAPER_SIGMA);
     if let Some((i, s)) = unit_sigma
@@ -200,8 +185,7 @@ pub(super) fn resolve_loop(
         .enumerate()
         .find(|(_, s)| !(s.is_finite() && **s >= 0.0))
     {
-        return Err(invalid(
-            file,
+        return Err(ParamError::new(
             format!("loop.noise_sigma[{i}]"),
             format!(
                 "a standard deviation must be finite and ≥ 0, got {}",
@@ -211,8 +195,7 @@ pub(super) fn resolve_loop(
     }
     let base_noise_scale = lp.noise_scale.unwrap_or(0.0);
     if !(base_noise_scale >= 0.0 && base_noise_scale.is_finite()) {
-        return Err(invalid(
-            file,
+        return Err(ParamError::new(
             "loop.noise_scale",
             format!("must be finite and ≥ 0, got {}", Num(base_noise_scale)),
         ));
@@ -229,8 +212,7 @@ pub(super) fn resolve_loop(
             "dp5" => Integrator::DormandPrince5,
             "rk4" => Integrator::Rk4,
             o => {
-                return Err(invalid(
-                    file,
+                return Err(ParamError::new(
                     "loop.integrator",
                     format!("unknown integrator \"{o}\"; allowed: \"dp5\", \"rk4\""),
                 ))

@@ -1,8 +1,6 @@
 //! The laws (`controllers`, `[gains]`) and the references (`[references.<name>]`) of an
 //! experiment file.
 
-use crate::experiment::error::invalid;
-use crate::experiment::error::ExperimentError;
 use crate::experiment::file::ExperimentFile;
 use crate::experiment::limits::check_name;
 use crate::param::ParamError;
@@ -17,12 +15,11 @@ use crate::sim::RunConfig;
 pub(super) fn resolve_controllers(
     raw: &ExperimentFile,
     registry: &Registry,
-    file: &str,
-) -> Result<Vec<ControllerSpec>, ExperimentError> {
+) -> Result<Vec<ControllerSpec>, ParamError> {
     let gains = raw.gains.clone().unwrap_or_default();
     let gains_error = |e: ParamError| {
         let message = crate::text::with_suggestion(&e.message);
-        invalid(file, format!("gains.{}", e.param), message)
+        ParamError::new(format!("gains.{}", e.param), message)
     };
     let mut laws_with_gains: Vec<&'static str> = Vec::new();
     for key in gains.keys() {
@@ -30,8 +27,7 @@ pub(super) fn resolve_controllers(
             Some(law) if !laws_with_gains.contains(&law) => laws_with_gains.push(law),
             Some(_) => {}
             None => {
-                return Err(invalid(
-                    file,
+                return Err(ParamError::new(
                     format!("gains.{key}"),
                     format!(
                         "unknown key; [gains] holds {}",
@@ -54,8 +50,7 @@ pub(super) fn resolve_controllers(
         .clone()
         .unwrap_or_else(|| vec!["lyapunov".into(), "dfl".into()]);
     if names.is_empty() {
-        return Err(invalid(
-            file,
+        return Err(ParamError::new(
             "controllers",
             format!(
                 "needs at least one of {}",
@@ -72,8 +67,7 @@ pub(super) fn resolve_controllers(
     for n in &names {
         let name = n.trim().to_ascii_lowercase();
         if controllers.iter().any(|c| c.name() == name) {
-            return Err(invalid(
-                file,
+            return Err(ParamError::new(
                 "controllers",
                 format!("\"{n}\" is listed twice"),
             ));
@@ -83,7 +77,9 @@ pub(super) fn resolve_controllers(
             None => registry
                 .controller_from_gains(&name, &gains)
                 .map_err(gains_error)?
-                .ok_or_else(|| invalid(file, "controllers", registry.unknown_controller(&name)))?,
+                .ok_or_else(|| {
+                    ParamError::new("controllers", registry.unknown_controller(&name))
+                })?,
         };
         controllers.push(spec);
     }
@@ -111,8 +107,7 @@ pub(super) fn reference_checks(
 pub(super) fn resolve_references(
     raw: &ExperimentFile,
     registry: &Registry,
-    file: &str,
-) -> Result<Vec<ReferenceSpec>, ExperimentError> {
+) -> Result<Vec<ReferenceSpec>, ParamError> {
     let mut out: Vec<ReferenceSpec> = registry
         .reference_kinds()
         .iter()
@@ -124,10 +119,9 @@ pub(super) fn resolve_references(
         .collect();
     for (name, table) in &raw.references {
         let key = format!("references.{name}");
-        check_name(name).map_err(|e| invalid(file, key.clone(), e))?;
+        check_name(name).map_err(|e| ParamError::new(key.clone(), e))?;
         if out.iter().any(|r| r.name() == name) {
-            return Err(invalid(
-                file,
+            return Err(ParamError::new(
                 key,
                 format!("`{name}` is a built-in reference kind; give the path another name"),
             ));
@@ -138,7 +132,7 @@ pub(super) fn resolve_references(
             } else {
                 format!("{key}.{}", e.param)
             };
-            invalid(file, k, e.message)
+            ParamError::new(k, e.message)
         })?;
         out.push(r);
     }

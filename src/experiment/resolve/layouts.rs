@@ -3,14 +3,13 @@
 //! fixes the replicates itself.
 
 use crate::experiment::axes::{AxisName, AxisValue, Distribution};
-use crate::experiment::error::invalid;
-use crate::experiment::error::ExperimentError;
 use crate::experiment::file::ExperimentFile;
 use crate::experiment::plan::{GridAxis, RandomAxis};
 use crate::experiment::rare_event::RareEvent;
 use crate::experiment::saltelli::Saltelli;
 use crate::experiment::worst_case::WorstCase;
 use crate::experiment::Layout;
+use crate::param::ParamError;
 use crate::text::tidy;
 
 /// `design`: how the random axes are sampled (refused with `[adaptive]`, which adds replicates
@@ -20,13 +19,10 @@ pub(super) fn resolve_design(
     adaptive: bool,
     dims: usize,
     replicates: u64,
-    file: &str,
-) -> Result<crate::design::RandomDesign, ExperimentError> {
+) -> Result<crate::design::RandomDesign, ParamError> {
     let design_kind = raw.design.unwrap_or_default();
     if adaptive && design_kind != crate::design::DesignKind::Iid {
-        return Err(invalid(
-            file,
-            "design",
+        return Err(ParamError::new("design",
             format!("`{}` fixes the replicates in advance, while [adaptive] adds them round by round; use design = \"iid\" (the default) with [adaptive]", design_kind.name()),
         ));
     }
@@ -37,7 +33,7 @@ pub(super) fn resolve_design(
                 | crate::design::DesignError::TooManyPoints(_) => "replicates",
                 _ => "design",
             };
-            invalid(file, key, e.to_string())
+            ParamError::new(key, e.to_string())
         })?;
     Ok(design)
 }
@@ -50,8 +46,7 @@ pub(super) fn resolve_layout(
     random: &[RandomAxis],
     grid: &mut [GridAxis],
     controllers: usize,
-    file: &str,
-) -> Result<(Layout, u64), ExperimentError> {
+) -> Result<(Layout, u64), ParamError> {
     let present: Vec<&str> = [
         ("adaptive", raw.adaptive.is_some()),
         ("sensitivity", raw.sensitivity.is_some()),
@@ -62,29 +57,27 @@ pub(super) fn resolve_layout(
     .filter_map(|(section, here)| here.then_some(section))
     .collect();
     if let [first, second, ..] = present[..] {
-        return Err(invalid(
-            file,
-            second,
+        return Err(ParamError::new(second,
             format!("cannot be combined with [{first}] (each decides which runs happen); run them as separate experiments"),
         ));
     }
     if let Some(a) = &raw.adaptive {
-        let d = resolve_adaptive(a, raw, grid, controllers, file)?;
+        let d = resolve_adaptive(a, raw, grid, controllers)?;
         let replicates = d.settings.max_replicates;
         return Ok((Layout::Adaptive(d), replicates));
     }
     if let Some(s) = &raw.sensitivity {
-        let s = resolve_sensitivity(s, raw, random, file)?;
+        let s = resolve_sensitivity(s, raw, random)?;
         let replicates = s.replicates();
         return Ok((Layout::Sensitivity(s), replicates));
     }
     if let Some(r) = &raw.rare_event {
-        let r = resolve_rare_event(r, raw, random, file)?;
+        let r = resolve_rare_event(r, raw, random)?;
         let replicates = r.replicates();
         return Ok((Layout::RareEvent(r), replicates));
     }
     if let Some(w) = &raw.worst_case {
-        let w = resolve_worst_case(w, raw, random, file)?;
+        let w = resolve_worst_case(w, raw, random)?;
         let replicates = w.settings.budget_runs;
         return Ok((Layout::WorstCase(w), replicates));
     }
@@ -95,13 +88,11 @@ pub(super) fn resolve_layout(
 /// would silently be ignored), each with the section's reason and the fix.
 fn lays_out_its_own_runs(
     raw: &ExperimentFile,
-    file: &str,
     why_replicates: &str,
     why_design: &str,
-) -> Result<(), ExperimentError> {
+) -> Result<(), ParamError> {
     if raw.replicates.is_some() {
-        return Err(invalid(
-            file,
+        return Err(ParamError::new(
             "replicates",
             format!("{why_replicates}; remove `replicates`"),
         ));
@@ -110,8 +101,7 @@ fn lays_out_its_own_runs(
         .design
         .is_some_and(|d| d != crate::design::DesignKind::Iid)
     {
-        return Err(invalid(
-            file,
+        return Err(ParamError::new(
             "design",
             format!("{why_design}; remove `design`"),
         ));
@@ -124,18 +114,16 @@ fn resolve_rare_event(
     r: &crate::experiment::rare_event::RareEventFile,
     raw: &ExperimentFile,
     random: &[RandomAxis],
-    file: &str,
-) -> Result<RareEvent, ExperimentError> {
+) -> Result<RareEvent, ParamError> {
     if random.iter().any(|r| r.axis == AxisName::HoldS) {
-        return Err(invalid(file, "axes.hold_s", "cannot be random with [rare_event]: the hold sets how many noise normals a run reads, which must be the same for every point of a cell; make it a grid axis"));
+        return Err(ParamError::new("axes.hold_s", "cannot be random with [rare_event]: the hold sets how many noise normals a run reads, which must be the same for every point of a cell; make it a grid axis"));
     }
     lays_out_its_own_runs(
         raw,
-        file,
         "[rare_event] decides the runs per cell itself (samples_per_level per level)",
         "[rare_event] moves its random inputs in standard normal space itself",
     )?;
-    RareEvent::new(r).map_err(|e| invalid(file, &e.param, e.message))
+    RareEvent::new(r).map_err(|e| ParamError::new(&e.param, e.message))
 }
 
 /// `[worst_case]`: a search per cell over the box the random axes span, which sets the run-id
@@ -144,30 +132,26 @@ fn resolve_worst_case(
     w: &crate::experiment::worst_case::WorstCaseFile,
     raw: &ExperimentFile,
     random: &[RandomAxis],
-    file: &str,
-) -> Result<WorstCase, ExperimentError> {
+) -> Result<WorstCase, ParamError> {
     lays_out_its_own_runs(
         raw,
-        file,
         "[worst_case] decides the runs per cell itself (budget_runs)",
         "[worst_case] places its points itself",
     )?;
     if random.is_empty() {
-        return Err(invalid(file, "axes", "[worst_case] searches the box its random axes span, and there is none: give e.g. mass_error = { uniform = [-0.2, 0.2] }"));
+        return Err(ParamError::new("axes", "[worst_case] searches the box its random axes span, and there is none: give e.g. mass_error = { uniform = [-0.2, 0.2] }"));
     }
     for r in random {
         if !matches!(
             r.dist,
             Distribution::Uniform(..) | Distribution::LogUniform(..)
         ) {
-            return Err(invalid(
-                file,
-                format!("axes.{}", r.axis.key()),
+            return Err(ParamError::new(format!("axes.{}", r.axis.key()),
                 format!("is {}, which has no box to search; give its bounds as uniform = [lo, hi] (or log_uniform), or make it a grid axis", r.dist.describe()),
             ));
         }
     }
-    WorstCase::new(w, raw.seed).map_err(|e| invalid(file, &e.param, e.message))
+    WorstCase::new(w, raw.seed).map_err(|e| ParamError::new(&e.param, e.message))
 }
 
 /// `[sensitivity]`: a Saltelli design over the random axes (and the noise), which fixes the
@@ -176,16 +160,14 @@ fn resolve_sensitivity(
     s: &crate::experiment::saltelli::SensitivityFile,
     raw: &ExperimentFile,
     random: &[RandomAxis],
-    file: &str,
-) -> Result<Saltelli, ExperimentError> {
+) -> Result<Saltelli, ParamError> {
     lays_out_its_own_runs(
         raw,
-        file,
         "[sensitivity] sets the runs per grid point itself (base_samples × (factors + 2))",
         "[sensitivity] samples its own Saltelli design on a scrambled Sobol' sequence",
     )?;
     let axes = random.iter().map(|r| r.axis.key().to_string()).collect();
-    Saltelli::new(s, axes, raw.seed).map_err(|e| invalid(file, &e.param, e.message))
+    Saltelli::new(s, axes, raw.seed).map_err(|e| ParamError::new(&e.param, e.message))
 }
 
 /// Validate `[adaptive]` and, for a boundary search, put the refined axis on its lattice.
@@ -194,14 +176,12 @@ fn resolve_adaptive(
     raw: &ExperimentFile,
     grid: &mut [GridAxis],
     controllers: usize,
-    file: &str,
-) -> Result<crate::adaptive::Design, ExperimentError> {
+) -> Result<crate::adaptive::Design, ParamError> {
     use crate::adaptive::{AdaptiveSettings, Design, RefinedAxis};
-    let settings = AdaptiveSettings::resolve(a).map_err(|e| invalid(file, &e.param, e.message))?;
+    let settings =
+        AdaptiveSettings::resolve(a).map_err(|e| ParamError::new(&e.param, e.message))?;
     if raw.replicates.is_some() {
-        return Err(invalid(
-            file,
-            "replicates",
+        return Err(ParamError::new("replicates",
             "an [adaptive] sweep sets its replicates with adaptive.round_replicates and adaptive.max_replicates; remove `replicates`",
         ));
     }
@@ -210,8 +190,7 @@ fn resolve_adaptive(
         let key = "adaptive.refine.axis";
         let Some(index) = grid.iter().position(|g| g.axis.key() == r.axis) else {
             let names: Vec<&str> = grid.iter().map(|g| g.axis.key()).collect();
-            return Err(invalid(
-                file,
+            return Err(ParamError::new(
                 key,
                 format!(
                     "\"{}\" is not a grid axis of [axes] (grid axes: {}); refine one of them",
@@ -229,8 +208,7 @@ fn resolve_adaptive(
             .iter()
             .map(|v| match v {
                 AxisValue::Num(x) => Ok(*x),
-                AxisValue::Str(_) => Err(invalid(
-                    file,
+                AxisValue::Str(_) => Err(ParamError::new(
                     key,
                     format!(
                         "axis \"{}\" has named values; refine a numeric axis",
@@ -240,7 +218,7 @@ fn resolve_adaptive(
             })
             .collect::<Result<_, _>>()?;
         let lattice = RefinedAxis::new(index, coarse, r.tolerance, tidy)
-            .map_err(|m| invalid(file, format!("axes.{}", r.axis), m))?;
+            .map_err(|m| ParamError::new(format!("axes.{}", r.axis), m))?;
         grid[index].values = lattice.values.iter().map(|&v| AxisValue::Num(v)).collect();
         refined = Some(lattice);
     }

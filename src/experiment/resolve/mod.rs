@@ -9,11 +9,12 @@ mod base;
 mod laws;
 mod layouts;
 
-use crate::experiment::error::{invalid, ExperimentError};
+use crate::experiment::error::ExperimentError;
 use crate::experiment::file::ExperimentFile;
 use crate::experiment::limits::check_name;
 use crate::experiment::plan::Plan;
 use crate::experiment::Layout;
+use crate::param::ParamError;
 use crate::registry::Registry;
 use axes::{check_axis_values, check_size, resolve_axes};
 use base::resolve_base;
@@ -41,7 +42,14 @@ impl Plan {
             // name.
             message: crate::text::with_suggestion(e.to_string().trim_end()),
         })?;
-        resolve(raw, text, file, registry)
+        // The resolvers name the key; the file is attached here, once.
+        let mut plan = resolve(raw, text, registry).map_err(|e| ExperimentError::Invalid {
+            file: file.into(),
+            key: e.param,
+            message: e.message,
+        })?;
+        plan.source_name = file.into();
+        Ok(plan)
     }
 
     /// The built-in default experiment.
@@ -51,35 +59,31 @@ impl Plan {
     }
 }
 
-pub(super) fn resolve(
-    raw: ExperimentFile,
-    text: &str,
-    file: &str,
-    registry: &Registry,
-) -> Result<Plan, ExperimentError> {
-    check_name(&raw.name).map_err(|e| invalid(file, "name", e))?;
-    let references = resolve_references(&raw, registry, file)?;
-    let (base, unit_sigma, base_noise_scale) = resolve_base(&raw, &references, file)?;
-    let controllers = resolve_controllers(&raw, registry, file)?;
+/// The plan `raw` describes (its `source_name` left empty); an error names the key.
+fn resolve(raw: ExperimentFile, text: &str, registry: &Registry) -> Result<Plan, ParamError> {
+    check_name(&raw.name).map_err(|e| ParamError::new("name", e))?;
+    let references = resolve_references(&raw, registry)?;
+    let (base, unit_sigma, base_noise_scale) = resolve_base(&raw, &references)?;
+    let controllers = resolve_controllers(&raw, registry)?;
     if raw.replicates == Some(0) {
-        return Err(invalid(file, "replicates", "must be at least 1"));
+        return Err(ParamError::new("replicates", "must be at least 1"));
     }
-    let (mut grid, random) = resolve_axes(&raw, base.plant_model, (registry, &controllers), file)?;
+    let (mut grid, random) = resolve_axes(&raw, base.plant_model, (registry, &controllers))?;
     // The base run must be valid for every controller ...
     for c in &controllers {
         let mut cfg = base.clone();
         cfg.controller = c.clone();
         cfg.prepare()
-            .map_err(|e| invalid(file, file_key_for(&e.param), e.message))?;
+            .map_err(|e| ParamError::new(file_key_for(&e.param), e.message))?;
     }
-    let (layout, replicates) = resolve_layout(&raw, &random, &mut grid, controllers.len(), file)?;
+    let (layout, replicates) = resolve_layout(&raw, &random, &mut grid, controllers.len())?;
     let adaptive = matches!(layout, Layout::Adaptive(_));
-    let sampling = resolve_design(&raw, adaptive, random.len(), replicates, file)?;
+    let sampling = resolve_design(&raw, adaptive, random.len(), replicates)?;
     let mut plan = Plan {
         name: raw.name.clone(),
         seed: raw.seed,
         source: text.to_string(),
-        source_name: file.to_string(),
+        source_name: String::new(),
         hash: String::new(),
         text_hash: format!("{:016x}", crate::experiment::fnv1a64(text.as_bytes())),
         reference_checks: reference_checks(&base, &references),
@@ -100,8 +104,8 @@ pub(super) fn resolve(
         ),
     };
     // The size first: it is cheap, and checking every value of a huge grid is not.
-    check_size(&plan, file)?;
-    check_axis_values(&plan, file)?;
+    check_size(&plan)?;
+    check_axis_values(&plan)?;
     plan.hash = crate::experiment::identity::identity_hash(&plan, &plan.identity());
     Ok(plan)
 }
