@@ -23,11 +23,10 @@
 //! `u = (η̇1, η̇2)` of the reduced model (MODEL.md §4, η2 = −d0 θ̇). High `kv`, `kw` give tight
 //! tracking and, the paper argues, amplify noise, hold and delay: exactly what a sweep measures.
 
-use skidlab::control::{Controller, ControllerLanes, LaneSetup, MAX_COUNTERS};
-use skidlab::model::{body_velocity, Kinematics};
-use skidlab::numeric::Real;
-use skidlab::reference::RefSample;
-use skidlab::{ParamError, Registry};
+use skidlab::control::MAX_COUNTERS;
+use skidlab::model::body_velocity;
+use skidlab::Registry;
+use skidlab::{Controller, ControllerLanes, Kinematics, LaneSetup, ParamError, Real, RefSample};
 
 /// The cascade, one run per lane of `T`.
 #[derive(Clone, Copy, Debug)]
@@ -142,5 +141,5 @@ impl<T: Real> ControllerLanes<T> for Kanayama<T> {
 }
 
 fn main() -> std::process::ExitCode {
-    skidlab::cli::main_with(Registry::builtin().with_controller::<Kanayama>())
+    skidlab::main_with(Registry::builtin().with_controller::<Kanayama>())
 }

@@ -25,8 +25,7 @@
 //! MODEL.md §8. The same configuration and seed give the same bits, alone or in a batch.
 //!
 //! ```
-//! use skidlab::reference::ReferenceSpec;
-//! use skidlab::sim::{self, ControllerSpec, RunConfig, PAPER_SIGMA};
+//! use skidlab::{sim, ControllerSpec, ReferenceSpec, RunConfig, PAPER_SIGMA};
 //!
 //! let mut cfg = RunConfig::paper(ControllerSpec::lyapunov(), ReferenceSpec::lissajous());
 //! cfg.sampling.noise_sigma = PAPER_SIGMA; // the paper's measurement noise
@@ -45,8 +44,7 @@
 //!
 //! ```
 //! use skidlab::store::dataset::{read_rows, Cell};
-//! use skidlab::experiment::Plan;
-//! use skidlab::exec::{run_sweep, Quiet, SweepOptions};
+//! use skidlab::{run_sweep, Plan, Quiet, SweepOptions};
 //!
 //! let plan = Plan::from_toml(
 //!     r#"
@@ -83,11 +81,7 @@
 //! [`cli::main_with`]. `examples/custom_controller.rs` is a complete law from the literature.
 //!
 //! ```
-//! use skidlab::control::{Controller, ControllerLanes, LaneSetup};
-//! use skidlab::experiment::Plan;
-//! use skidlab::model::Kinematics;
-//! use skidlab::numeric::Real;
-//! use skidlab::reference::RefSample;
+//! use skidlab::{Controller, ControllerLanes, Kinematics, LaneSetup, Plan, Real, RefSample};
 //!
 //! /// A PD law on the control point's error, in the inertial frame, rotated into the body.
 //! #[derive(Clone, Copy, Debug)]
@@ -130,8 +124,30 @@
 //! // The plain registry names the laws it has instead.
 //! let e = Plan::from_toml(text, "pd.toml").unwrap_err().to_string();
 //! assert!(e.contains("gains.pd"), "{e}");
-//! # Ok::<(), skidlab::experiment::ExperimentError>(())
+//! # Ok::<(), skidlab::ExperimentError>(())
 //! ```
+
+//!
+//! ## What is public
+//!
+//! Three tiers, so that a downstream crate knows what it may lean on:
+//!
+//! - **The root's re-exports** are the supported surface: [`Plan`] and [`ExperimentError`],
+//!   [`run_sweep`] with [`SweepOptions`], [`SweepObserver`], [`Quiet`], [`SweepReport`] and
+//!   [`Shard`]; one run ([`RunConfig`], [`ControllerSpec`], [`PreparedRun`], [`RunMetrics`],
+//!   [`PAPER_SIGMA`], [`ReferenceSpec`], [`RobotParams`]); a law of one's own ([`Controller`],
+//!   [`ControllerLanes`], [`LaneSetup`], [`Real`], [`Kinematics`], [`RefSample`], registered in
+//!   a [`Registry`]); [`ParamError`], which every constructor returns; and [`main_with`], the
+//!   whole command line over a registry. Their paths do not move when a module is split.
+//! - **The `pub` modules** are the layers themselves (`tests/it/architecture.rs` lists them
+//!   bottom to top). They are public because the integration tests, the benchmarks and the
+//!   Python package (separate crates) read a sweep's files and a search's state through them,
+//!   and because the types of a plan and of a result (a subset estimate, a boundary, a
+//!   confidence sequence) must be nameable by whoever holds one. Before 1.0 a path inside them
+//!   may move in a minor release; the root's re-exports will not.
+//! - **Crate-private**: `text` (how numbers are written for people), `paper` (the paper's
+//!   scenarios, reached through `skidlab paper`), and `param` and `registry`, whose one type
+//!   each is re-exported above.
 
 #![warn(missing_debug_implementations)]
 #![deny(clippy::undocumented_unsafe_blocks)]
@@ -151,17 +167,28 @@ pub mod integrate;
 pub mod model;
 pub mod numeric;
 pub mod ops;
-pub mod paper;
-pub mod param;
+pub(crate) mod paper;
+pub(crate) mod param;
 pub mod perf;
 pub mod rare;
 pub mod reference;
-pub mod registry;
+pub(crate) mod registry;
 pub mod seeds;
 pub mod sim;
 pub mod stats;
 pub mod store;
-pub mod text;
+pub(crate) mod text;
 
+// The supported surface (see "What is public" above): what a law of one's own, a sweep run from
+// Rust and the Python package build on. Its paths stay put when a module is split or moved.
+pub use cli::main_with;
+pub use control::{Controller, ControllerLanes, LaneSetup};
+pub use exec::{run_sweep, Quiet, SweepObserver, SweepOptions, SweepReport};
+pub use experiment::{ExperimentError, Plan};
+pub use model::{Kinematics, RobotParams};
+pub use numeric::Real;
 pub use param::ParamError;
+pub use reference::{RefSample, ReferenceSpec};
 pub use registry::Registry;
+pub use sim::{ControllerSpec, PreparedRun, RunConfig, RunMetrics, PAPER_SIGMA};
+pub use store::Shard;

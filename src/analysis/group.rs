@@ -141,7 +141,7 @@ pub struct GroupRow {
     pub rms_mean: f64,
     /// t interval of the mean RMS error at the summary's confidence, intersected with [0, ∞);
     /// NaN for fewer than 3
-    /// surviving runs ([`crate::stats::positive_mean_interval`]).
+    /// surviving runs ([`crate::stats::positive_mean_interval_at`]).
     pub rms_mean_lo: f64,
     pub rms_mean_hi: f64,
     pub rms_median: f64,

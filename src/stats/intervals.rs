@@ -168,6 +168,7 @@ pub fn t_quantile(p: f64, dof: f64) -> f64 {
 }
 
 /// Two-sided 97.5 % quantile of Student's t with `dof` degrees of freedom.
+#[cfg(test)]
 pub fn t975(dof: u64) -> f64 {
     t_quantile(0.975, dof as f64)
 }
@@ -189,22 +190,27 @@ pub fn mean_interval_at(values: &[f64], confidence: f64) -> (f64, f64, f64) {
 }
 
 /// Mean and its 95 % t interval `(mean, lo, hi)`; the interval is NaN for fewer than 2 values.
+#[cfg(test)]
 pub fn mean_interval(values: &[f64]) -> (f64, f64, f64) {
     mean_interval_at(values, 0.95)
 }
 
-/// The fewest values [`positive_mean_interval`] gives an interval for: with two, the t
+/// The fewest values [`positive_mean_interval_at`] gives an interval for: with two, the t
 /// interval's 12.7 standard errors span far beyond any plot and say nothing.
 pub const MIN_VALUES_FOR_INTERVAL: usize = 3;
 
 /// Mean of positive values (an RMS error) and its 95 % t interval intersected with [0, ∞),
 /// where the mean must lie: the intersection keeps the interval's coverage and never shows a
 /// negative error. The interval is NaN for fewer than [`MIN_VALUES_FOR_INTERVAL`] values.
+#[cfg(test)]
 pub fn positive_mean_interval(values: &[f64]) -> (f64, f64, f64) {
     positive_mean_interval_at(values, 0.95)
 }
 
-/// [`positive_mean_interval`] at level `confidence`.
+/// Mean of positive values (an RMS error) and its t interval at level `confidence`,
+/// intersected with [0, ∞), where the mean must lie: the intersection keeps the interval's
+/// coverage and never shows a negative error. NaN for fewer than [`MIN_VALUES_FOR_INTERVAL`]
+/// values.
 pub fn positive_mean_interval_at(values: &[f64], confidence: f64) -> (f64, f64, f64) {
     let (mean, lo, hi) = mean_interval_at(values, confidence);
     if values.len() < MIN_VALUES_FOR_INTERVAL {

@@ -114,7 +114,7 @@ pub fn write_trace(
 }
 
 /// `samples` in the format `path`'s extension names (`.parquet` or `.csv`). CSV numbers are
-/// the shortest decimals that read back to the same `f64` ([`crate::text::shortest`]).
+/// the shortest decimals that read back to the same `f64` (`text::shortest`).
 pub fn encode_trace(
     path: &Path,
     samples: &[TraceSample],
