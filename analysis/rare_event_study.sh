@@ -4,12 +4,15 @@
 # 16 min on 2 cores), 130 independent subset estimates of the same cell at N = 1000, 2000 and
 # 4000 (about 15 min), the Lyapunov headline with 20 repetitions per noise level (1.5 M runs,
 # about 10 min) and the spread of single estimates at two more Lyapunov cells (20 repetitions
-# each, about 4 min). `--lyapunov` runs only the last two.
-#   bash analysis/rare_event_study.sh [OUT_ROOT]
+# each, about 4 min). `--lyapunov` runs only the last two. `--samplers` runs only the sampler
+# settings tried at the headline's 2σ cell (analysis/study/rare_event_samplers.md, 20
+# repetitions each, about 12 min).
+#   bash analysis/rare_event_study.sh [--lyapunov | --samplers] [OUT_ROOT]
 set -euo pipefail
 cd "$(dirname "$0")/.."
-only_lyapunov=0
+only_lyapunov=0 only_samplers=0
 if [ "${1:-}" = "--lyapunov" ]; then only_lyapunov=1; shift; fi
+if [ "${1:-}" = "--samplers" ]; then only_samplers=1; shift; fi
 root=${1:-out/rare_event_study}
 cargo build --release --locked --quiet
 S=target/release/skidlab
@@ -20,6 +23,25 @@ search() { # FILE DIR
   [ -f "$2/_rare_event.json" ] && grep -q '"status": "complete"' "$2/_rare_event.json" \
     || $S run "$1" --quiet --out "$2" --resume
 }
+if [ "$only_samplers" = 1 ]; then
+  # The headline's 2σ cell (Lissajous, 20 ms hold, 50 ms delay) under each sampler setting,
+  # 20 repetitions each: "N:p0:max_levels:extra [rare_event] lines (\n-separated)".
+  : > "$o/rare_event_samplers.md"
+  for v in "3000:0.1:12:" "1000:0.1:12:" "1000:0.1:12:target_acceptance = 0.2" \
+           "1000:0.1:12:target_acceptance = 0.1" "1000:0.1:12:correlation = 0.95\ntarget_acceptance = 0.0" \
+           "1000:0.25:16:" "1000:0.5:30:" "3000:0.1:12:block_fraction = 0.1"; do
+    IFS=: read -r n p0 ml extra <<< "$v"
+    tag="n${n}_p${p0}_$(printf '%s' "$extra" | tr -c 'a-z0-9.' '_')"
+    f="$root/samplers_$tag.toml"
+    sed "s/^noise_scale = .*/noise_scale = { values = [2.0] }/; s/^samples_per_level = 3000/samples_per_level = $n/; s/^level_probability = 0.1/level_probability = $p0/; s/^max_levels = 12/max_levels = $ml/; s/^repetitions = 20/repetitions = 20\n$extra/" \
+      experiments/rare_event_lyapunov.toml > "$f"
+    search "$f" "$root/samplers_$tag"
+    { echo "## N = $n, p0 = $p0, max_levels = $ml${extra:+, $(printf '%b' "$extra" | tr '\n' ',' | sed 's/,$//; s/,/, /g')}"; echo
+      $S summarize "$root/samplers_$tag" --format json | python3 analysis/rare_event_spread.py; echo; } >> "$o/rare_event_samplers.md"
+  done
+  echo "table in $o/rare_event_samplers.md"
+  exit 0
+fi
 if [ "$only_lyapunov" = 0 ]; then
 [ -f "$root/mc/_manifest-s0001of0001.json" ] && grep -q '"status": "complete"' "$root/mc/_manifest-s0001of0001.json" \
   || $S run experiments/rare_event_dfl_mc.toml --quiet --out "$root/mc" --resume

@@ -124,11 +124,12 @@ fn cells(plan: &Plan) -> Result<Vec<Cell<SubsetCell>>, SearchError> {
             let axes = plan.random.len();
             let seed = cell_seed(plan.seed, place.index(plan));
             let dims = cell_dims(plan, re, nc, place);
-            let subset =
-                Subset::new(re.settings.clone(), dims, seed).map_err(|e| SearchError::Cell {
+            let subset = Subset::new(re.settings.clone(), dims, seed)
+                .map_err(|e| SearchError::Cell {
                     cell: place.name(plan),
                     message: format!("{e} (give it random axes or noise)"),
-                })?;
+                })?
+                .always_moving(axes);
             Ok(Cell {
                 place,
                 algo: SubsetCell { subset, axes },

@@ -35,6 +35,7 @@ pub struct RareEventFile {
     pub max_levels: Option<u32>,
     pub correlation: Option<f64>,
     pub target_acceptance: Option<f64>,
+    pub block_fraction: Option<f64>,
     /// Whether the measurement noise is a random input (default true).
     pub noise: Option<bool>,
     /// Independent estimates per grid point × controller (default 1).
@@ -73,6 +74,7 @@ impl RareEvent {
             max_levels: raw.max_levels.unwrap_or(d.max_levels),
             correlation: raw.correlation.unwrap_or(d.correlation),
             target_acceptance: raw.target_acceptance.unwrap_or(d.target_acceptance),
+            block_fraction: raw.block_fraction.unwrap_or(d.block_fraction),
         };
         settings.validate().map_err(|e| e.prefixed("rare_event"))?;
         let repetitions = raw.repetitions.unwrap_or(1);

@@ -40,8 +40,10 @@ use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 
-/// The algorithm's parameters (`[rare_event]` in an experiment file).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+/// The algorithm's parameters (`[rare_event]` in an experiment file). Its `Debug` text is part
+/// of an experiment's identity, so it leaves out `block_fraction` at its default (as the text
+/// read before that setting existed).
+#[derive(Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SubsetSettings {
     /// p₀: the conditional probability of each intermediate level. Default 0.1; in (0, 0.5].
@@ -67,6 +69,43 @@ pub struct SubsetSettings {
     /// 0.44; 0 keeps ρ = `correlation` fixed.
     #[serde(default = "default_target_acceptance")]
     pub target_acceptance: f64,
+    /// The share of the time-ordered inputs (the noise's normals) one move changes, in
+    /// (0, 1]. Default 1: every coordinate, the whole-vector pCN move. Below 1, each chain step
+    /// moves one contiguous window of that share (a stretch of the run, its start drawn afresh
+    /// each step) and the random axes' coordinates; the rest stay (block-wise conditional
+    /// sampling). Each such move leaves the restricted N(0, I) invariant, so only the mixing
+    /// changes: on the simulator's 2σ cell, 0.1 mixed worse than 1
+    /// (`analysis/study/rare_event_samplers.md`).
+    #[serde(
+        default = "default_block_fraction",
+        skip_serializing_if = "is_whole_block"
+    )]
+    pub block_fraction: f64,
+}
+
+impl std::fmt::Debug for SubsetSettings {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let mut d = f.debug_struct("SubsetSettings");
+        d.field("level_probability", &self.level_probability)
+            .field("samples_per_level", &self.samples_per_level)
+            .field("max_levels", &self.max_levels)
+            .field("correlation", &self.correlation)
+            .field("target_acceptance", &self.target_acceptance);
+        if !is_whole_block(&self.block_fraction) {
+            d.field("block_fraction", &self.block_fraction);
+        }
+        d.finish()
+    }
+}
+
+fn default_block_fraction() -> f64 {
+    1.0
+}
+
+/// Whether the move is the whole-vector default (kept out of identities and state files, so
+/// that experiments written before the setting existed keep their hash).
+fn is_whole_block(f: &f64) -> bool {
+    *f == 1.0
 }
 
 fn default_level_probability() -> f64 {
@@ -93,6 +132,7 @@ impl Default for SubsetSettings {
             max_levels: default_max_levels(),
             correlation: default_correlation(),
             target_acceptance: default_target_acceptance(),
+            block_fraction: default_block_fraction(),
         }
     }
 }
@@ -136,6 +176,15 @@ impl SubsetSettings {
                 format!(
                     "{} is outside [0, 1); 0.44 is the usual target, 0 turns adaptation off",
                     self.target_acceptance
+                ),
+            ));
+        }
+        if !(self.block_fraction > 0.0 && self.block_fraction <= 1.0) {
+            return Err(ParamError::new(
+                "block_fraction",
+                format!(
+                    "{} is outside (0, 1]; 1 moves every input, 0.1 a tenth of the run at a time",
+                    self.block_fraction
                 ),
             ));
         }
@@ -300,6 +349,8 @@ pub struct Subset {
     pending: Option<Vec<Point>>,
     levels: Vec<SubsetLevel>,
     stopped: Option<StopReason>,
+    /// Leading coordinates every move changes, whatever the block ([`Subset::always_moving`]).
+    always_moved: usize,
 }
 
 impl Subset {
@@ -327,7 +378,31 @@ impl Subset {
             pending: None,
             levels: vec![],
             stopped: None,
+            always_moved: 0,
         })
+    }
+
+    /// The same algorithm with its first `n` coordinates moved at every step (the random axes,
+    /// which are few and not ordered in time), the block move windowing only the rest.
+    pub fn always_moving(mut self, n: usize) -> Subset {
+        self.always_moved = n.min(self.dims);
+        self
+    }
+
+    /// The coordinates `[lo, hi)` that point `index`'s move windows (besides the always-moved
+    /// ones): all of them for the whole-vector move, else a window of `block_fraction` of the
+    /// rest at a start drawn from the point's seed (a stream apart from its normals').
+    fn window(&self, index: u64) -> (usize, usize) {
+        let (fixed, f) = (self.always_moved, self.settings.block_fraction);
+        let n = self.dims - fixed;
+        if f >= 1.0 || n == 0 {
+            return (fixed, self.dims);
+        }
+        let w = ((f * n as f64).ceil() as usize).clamp(1, n);
+        const WINDOW_STREAM: u64 = 0x5EED_B10C_0000_0001;
+        let draw = crate::seeds::splitmix64(run_seed(self.seed, index) ^ WINDOW_STREAM);
+        let start = fixed + (draw % (n - w + 1) as u64) as usize;
+        (start, start + w)
     }
 
     pub fn settings(&self) -> &SubsetSettings {
@@ -376,15 +451,18 @@ impl Subset {
                     let xi = stream_normals(run_seed(self.seed, index), self.dims);
                     let (z, parent) = match self.chains.get(c) {
                         None => (xi, None),
-                        Some(state) => (
-                            state
-                                .z
-                                .iter()
-                                .zip(&xi)
-                                .map(|(z, x)| rho * z + s * x)
-                                .collect(),
-                            Some(state.index),
-                        ),
+                        Some(state) => {
+                            let (lo, hi) = self.window(index);
+                            let moved = |j: usize| j < self.always_moved || (lo..hi).contains(&j);
+                            let z = state.z.iter().zip(&xi).enumerate().map(|(j, (z, x))| {
+                                if moved(j) {
+                                    rho * z + s * x
+                                } else {
+                                    *z
+                                }
+                            });
+                            (z.collect(), Some(state.index))
+                        }
                     };
                     Point {
                         index,
@@ -601,6 +679,12 @@ mod tests {
     /// δ within ±30 % of the mean estimated δ (the criterion; the estimate of δ itself
     /// has a sampling error of about 1/√(2·reps) = 5 %).
     fn validate(name: &str, truth: f64, estimates: &[SubsetEstimate]) {
+        validate_with(name, truth, estimates, true);
+    }
+
+    /// [`validate`], with Au & Beck's δ held to the criterion only if `au_beck` (where the
+    /// chains mix slowly it treats correlated levels as independent and falls short by design).
+    fn validate_with(name: &str, truth: f64, estimates: &[SubsetEstimate], au_beck: bool) {
         let reps = estimates.len() as f64;
         let p: Vec<f64> = estimates.iter().map(|e| e.probability).collect();
         let mean = p.iter().sum::<f64>() / reps;
@@ -628,7 +712,7 @@ mod tests {
         );
         let ratio = empirical_cov / estimated_cov;
         assert!(
-            (0.7..=1.3).contains(&ratio),
+            !au_beck || (0.7..=1.3).contains(&ratio),
             "{name}: δ empirical/estimated = {ratio:.3}"
         );
         let ratio = empirical_cov / genealogy;
@@ -654,6 +738,60 @@ mod tests {
                 .collect();
             validate(&format!("linear β = {beta}"), tail(beta), &estimates);
         }
+    }
+
+    /// The block move (a window of a fifth of the coordinates per step) keeps the estimator
+    /// unbiased and the genealogy's δ honest on the linear limit state in 100 dimensions,
+    /// β = 4, 200 runs: each block move leaves the restricted N(0, I) invariant, so only the
+    /// mixing changes. Here, where every coordinate matters alike, it mixes worse than the
+    /// whole-vector move (δ 0.40 against 0.31 at the same runs: +2.7 se of O(1/N) bias, and Au &
+    /// Beck's δ 0.30 falls short while the genealogy's 0.35 holds): it is for inputs ordered
+    /// in time, not for these.
+    #[test]
+    fn block_moves_keep_the_linear_estimate_unbiased() {
+        let settings = SubsetSettings {
+            block_fraction: 0.2,
+            ..Default::default()
+        };
+        let (d, beta) = (100, 4.0);
+        let estimates: Vec<SubsetEstimate> = (0..200)
+            .map(|r| {
+                run(&settings, d, 3000 + r, |z| {
+                    beta - z.iter().sum::<f64>() / (d as f64).sqrt()
+                })
+            })
+            .collect();
+        validate_with("linear β = 4, block 0.2", tail(beta), &estimates, false);
+    }
+
+    /// A block move changes the always-moved prefix and one window of `ceil(f·n)` contiguous
+    /// coordinates of the rest, at a start that varies from step to step, and nothing else.
+    #[test]
+    fn a_block_move_changes_its_window_and_the_prefix_only() {
+        let settings = SubsetSettings {
+            samples_per_level: 100,
+            block_fraction: 0.1,
+            ..Default::default()
+        };
+        let (d, fixed) = (53, 3);
+        let mut s = Subset::new(settings, d, 9).unwrap().always_moving(fixed);
+        let g = |z: &[f64]| 2.0 - z.iter().sum::<f64>() / (d as f64).sqrt();
+        while s.level() == 0 {
+            let values: Vec<f64> = s.next_batch().unwrap().iter().map(|p| g(&p.z)).collect();
+            s.observe(&values).unwrap();
+        }
+        let parents: Vec<Arc<[f64]>> = s.chains.iter().map(|c| c.z.clone()).collect();
+        let batch = s.next_batch().unwrap().to_vec();
+        let mut starts = std::collections::BTreeSet::new();
+        for (p, parent) in batch.iter().zip(&parents) {
+            let changed: Vec<usize> = (0..d).filter(|&j| p.z[j] != parent[j]).collect();
+            assert!((0..fixed).all(|j| changed.contains(&j)), "{changed:?}");
+            let window: Vec<usize> = changed.iter().copied().filter(|&j| j >= fixed).collect();
+            assert_eq!(window.len(), 5, "ceil(0.1 · 50) coordinates: {window:?}");
+            assert_eq!(window[4] - window[0], 4, "contiguous: {window:?}");
+            starts.insert(window[0]);
+        }
+        assert!(starts.len() > 3, "the window moves: {starts:?}");
     }
 
     /// A non-linear one: outside a hypersphere, g = c − Σz² in 10 dimensions, p = P(χ²₁₀ > c),
