@@ -42,6 +42,9 @@ def main(mc_path, subset_paths):
     print(f"- difference: {(mean - p_mc) / math.sqrt(se**2 + ((hi - lo) / 3.92) ** 2):+.2f} combined standard errors")
     print(f"- mean inside the Monte Carlo interval: {'yes' if lo <= mean <= hi else 'no'}; Monte Carlo value inside the subset mean's interval: {'yes' if abs(mean - p_mc) <= 1.96 * se else 'no'}")
     print(f"- coefficient of variation of one estimate: empirical {emp_cov:.3f}; mean printed δ {cov_hat:.3f} (ratio {emp_cov / cov_hat:.2f}); Au & Beck's {cov_ab:.3f} (ratio {emp_cov / cov_ab:.2f})")
+    # The printed interval against the known answer: how many hold the Monte Carlo value.
+    held = sum(e["probability_lo"] <= p_mc <= e["probability_hi"] for e in est if e.get("probability_lo") is not None)
+    print(f"- printed 95 % intervals holding the Monte Carlo value: {held} of {k}")
     print(f"- plain Monte Carlo runs for that coefficient of variation: {mc_equiv:.0f} (subset simulation: {runs:.0f})")
     print(f"- range of the {k} estimates: [{min(p):.4e}, {max(p):.4e}]")
 

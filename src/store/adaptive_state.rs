@@ -3,7 +3,7 @@
 //! plans the rounds and computes this state is `crate::exec::adaptive`; readers (`summarize`,
 //! `check`) take it from here.
 
-use super::layout::{adaptive_state_path, read_state_text};
+use super::layout::{adaptive_state_path, read_state_json, StateFileRead};
 use super::sink::{write_bytes_atomic, SinkError};
 use super::Status;
 use crate::adaptive::{AdaptiveSettings, Boundary};
@@ -61,19 +61,13 @@ pub enum AdaptiveStateError {
 /// Read `_adaptive.json`, if `dir` has one.
 pub fn read(dir: &Path) -> Result<Option<AdaptiveState>, AdaptiveStateError> {
     let path = adaptive_state_path(dir);
-    let Some(text) = read_state_text(&path).map_err(|source| AdaptiveStateError::Io {
-        path: path.clone(),
-        source,
-    })?
-    else {
-        return Ok(None);
-    };
-    serde_json::from_str(&text)
-        .map(Some)
-        .map_err(|e| AdaptiveStateError::Corrupt {
+    read_state_json(&path).map_err(|e| match e {
+        StateFileRead::Io(source) => AdaptiveStateError::Io { path, source },
+        StateFileRead::Json(e) => AdaptiveStateError::Corrupt {
             path,
             message: e.to_string(),
-        })
+        },
+    })
 }
 
 /// Write `state` as `dir`'s `_adaptive.json` (atomically: a reader sees the old file or the

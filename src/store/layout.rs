@@ -148,14 +148,25 @@ pub const WORST_CASE_FILES: SearchFiles = SearchFiles {
 /// Every kind of search directory, in the order readers try them.
 pub const SEARCH_FILES: [SearchFiles; 2] = [RARE_EVENT_FILES, WORST_CASE_FILES];
 
-/// The text of the state file `path`, or `None` if there is none (a directory with no run of
-/// that kind). Read with [`open_regular`], so a FIFO in its place is refused, not waited on.
-pub fn read_state_text(path: &Path) -> std::io::Result<Option<String>> {
+/// Why a state file could not be read: the file itself, or its JSON.
+#[derive(Debug)]
+pub enum StateFileRead {
+    Io(std::io::Error),
+    Json(serde_json::Error),
+}
+
+/// The state file `path` parsed, or `None` if there is none (a directory with no run of that
+/// kind). Read with [`open_regular`], so a FIFO in its place is refused, not waited on.
+pub fn read_state_json<T: serde::de::DeserializeOwned>(
+    path: &Path,
+) -> Result<Option<T>, StateFileRead> {
     let mut text = String::new();
     match open_regular(path).and_then(|mut f| std::io::Read::read_to_string(&mut f, &mut text)) {
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
-        Err(e) => Err(e),
-        Ok(_) => Ok(Some(text)),
+        Err(e) => Err(StateFileRead::Io(e)),
+        Ok(_) => serde_json::from_str(&text)
+            .map(Some)
+            .map_err(StateFileRead::Json),
     }
 }
 

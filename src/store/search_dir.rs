@@ -3,7 +3,7 @@
 //! merged in plan order), `check` (every part against its recorded SHA-256) and `--dedupe`.
 //! Everything here reads; the executor that writes these files is `crate::exec::search`.
 
-use super::layout::{distinct_dirs, read_state_text, SearchFiles, RUNS_DIR};
+use super::layout::{distinct_dirs, read_state_json, SearchFiles, StateFileRead, RUNS_DIR};
 use super::search_state::{BadFile, SearchCheck, SearchShard, SearchState};
 use super::{Shard, Status};
 use serde::de::DeserializeOwned;
@@ -54,19 +54,13 @@ pub fn read_state<M: DeserializeOwned, E: DeserializeOwned>(
     kind: &SearchFiles,
 ) -> Result<Option<SearchState<M, E>>, SearchDirError> {
     let path = dir.join(kind.state_file);
-    let Some(text) = read_state_text(&path).map_err(|source| SearchDirError::Io {
-        path: path.clone(),
-        source,
-    })?
-    else {
-        return Ok(None);
-    };
-    serde_json::from_str(&text)
-        .map(Some)
-        .map_err(|e| SearchDirError::Corrupt {
+    read_state_json(&path).map_err(|e| match e {
+        StateFileRead::Io(source) => SearchDirError::Io { path, source },
+        StateFileRead::Json(e) => SearchDirError::Corrupt {
             path,
             message: format!("not a {} state file: {e}", kind.name),
-        })
+        },
+    })
 }
 
 /// The shard `K/N` a state file records.
