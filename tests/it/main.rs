@@ -20,6 +20,7 @@ mod failure_rules;
 mod formats;
 mod fuzz_experiment;
 mod gain_axes;
+mod hostile_handled;
 mod hostile_inputs;
 mod hostile_regressions;
 mod hostile_verdicts;
