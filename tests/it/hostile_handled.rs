@@ -247,3 +247,78 @@ refine = { axis = "delay_s", tolerance = 0.02 }
     ok(sk(d, &["run", "a.toml", "-q", "--out", "a", "--resume"]));
     assert_eq!(std::fs::read(&state).unwrap(), good);
 }
+
+/// S4: `sensitivity --resamples 0` gives the indices without intervals ("[-, -]"), a count
+/// past 100 000 is refused naming the bound, and a negative one is clap's refusal.
+#[test]
+fn sensitivity_resamples_are_bounded() {
+    let t = tempfile::tempdir().unwrap();
+    let d = t.path();
+    let body = "name='sens'\nseed=1\nhorizon_s=2.0\n[metrics]\nt_skip_s=1.0\n[axes]\nmass_error={uniform=[-0.1,0.1]}\nd0_m={uniform=[0.14,0.16]}\n[sensitivity]\nbase_samples=4\n";
+    run(d, "sens", body);
+    let none = ok(sk(d, &["sensitivity", "sens", "--resamples", "0"]));
+    assert!(text(&none).contains("[-, -]"), "{}", text(&none));
+    refused(
+        d,
+        &["sensitivity", "sens", "--resamples", "100000000"],
+        2,
+        "at most 100000",
+    );
+    refused(
+        d,
+        &["sensitivity", "sens", "--resamples", "-1"],
+        2,
+        "unexpected argument '-1'",
+    );
+}
+
+/// C6: `compare` of a sweep with a corrupt part against a good one fails (exit 1) naming the
+/// part and its hash, instead of comparing what is left.
+#[test]
+fn compare_names_a_corrupt_part() {
+    let t = tempfile::tempdir().unwrap();
+    let d = t.path();
+    let good = run(d, "d", TINY);
+    let bad = d.join("dc");
+    std::fs::create_dir_all(bad.join("runs")).unwrap();
+    for e in std::fs::read_dir(&good).unwrap() {
+        let p = e.unwrap().path();
+        if p.is_file() {
+            std::fs::copy(&p, bad.join(p.file_name().unwrap())).unwrap();
+        }
+    }
+    let part = "part-s0001of0001-c000000.parquet";
+    let mut bytes = std::fs::read(good.join("runs").join(part)).unwrap();
+    bytes[100] ^= 0xff;
+    std::fs::write(bad.join("runs").join(part), bytes).unwrap();
+    refused(d, &["compare", "dc", "d"], 1, part);
+    refused(d, &["compare", "dc", "d"], 1, "SHA-256");
+}
+
+/// G6: a gain axis whose draws go negative runs; those runs are rows that failed for
+/// `invalid_parameters`, the others simulated.
+#[test]
+fn negative_gain_draws_are_invalid_rows_not_errors() {
+    use skidlab::store::dataset::{read_rows, Cell};
+    let t = tempfile::tempdir().unwrap();
+    let d = t.path();
+    let body = "name='g'\nseed=3\nhorizon_s=2.0\nreplicates=4\ncontrollers=['lyapunov']\n[metrics]\nt_skip_s=1.0\n[axes]\n\"gains.lyapunov.k1\"={normal=[1.0,3.0]}\n";
+    let dir = run(d, "g", body);
+    let (cols, rows) = read_rows(&[dir]).unwrap();
+    let at = |name: &str| cols.iter().position(|c| c == name).unwrap();
+    let (k1, reason) = (at("gains_lyapunov_k1"), at("failure_reason"));
+    let mut negative = 0;
+    for r in &rows {
+        let Cell::F64(k) = r[k1] else {
+            panic!("{:?}", r[k1])
+        };
+        let invalid = r[reason] == Cell::Str("invalid_parameters".into());
+        assert_eq!(k < 0.0, invalid, "k1 {k}: {:?}", r[reason]);
+        negative += (k < 0.0) as usize;
+    }
+    assert!(
+        negative > 0 && negative < rows.len(),
+        "{negative} of {}",
+        rows.len()
+    );
+}
