@@ -123,7 +123,7 @@ pub fn check(dir: &Path, kind: &SearchFiles) -> Result<Option<SearchCheck>, Sear
 /// Directories that hold no such search are kept as they are.
 pub fn dedupe_dirs(
     dirs: &[PathBuf],
-    kinds: &[&SearchFiles],
+    kinds: &[SearchFiles],
 ) -> Result<(Vec<PathBuf>, Vec<String>), SearchDirError> {
     let mut kept = vec![];
     let mut seen: Vec<((String, String), PathBuf)> = vec![];

@@ -6,9 +6,7 @@ use super::super::prelude::*;
 use crate::analysis::plot::figure::{render_svg, Figure};
 use crate::analysis::search_report::SearchReport;
 use crate::store::search_dir::read_set;
-use crate::store::search_state::RareEventState;
-use crate::store::search_state::SearchState;
-use crate::store::search_state::WorstCaseState;
+use crate::store::search_state::{RareEventState, SearchState, WorstCaseState};
 use crate::store::Status;
 use anyhow::{Context, Result};
 
@@ -21,8 +19,8 @@ pub(crate) fn dedupe_searches(
     if !dedupe {
         return Ok(dirs.to_vec());
     }
-    let kinds: Vec<_> = crate::store::layout::SEARCH_FILES.iter().collect();
-    let (kept, notes) = crate::store::search_dir::dedupe_dirs(dirs, &kinds)?;
+    let (kept, notes) =
+        crate::store::search_dir::dedupe_dirs(dirs, &crate::store::layout::SEARCH_FILES)?;
     for n in notes {
         errln!("note: {n}");
     }
