@@ -29,7 +29,9 @@ if [ "$only_samplers" = 1 ]; then
   : > "$o/rare_event_samplers.md"
   for v in "3000:0.1:12:" "1000:0.1:12:" "1000:0.1:12:target_acceptance = 0.2" \
            "1000:0.1:12:target_acceptance = 0.1" "1000:0.1:12:correlation = 0.95\ntarget_acceptance = 0.0" \
-           "1000:0.25:16:" "1000:0.5:30:" "3000:0.1:12:block_fraction = 0.1"; do
+           "1000:0.25:16:" "1000:0.5:30:" "3000:0.1:12:block_fraction = 0.1" \
+           "1000:0.1:12:moves_per_sample = 3" "1000:0.1:12:moves_per_sample = 5" \
+           "1000:0.1:12:moves_per_sample = 10"; do
     IFS=: read -r n p0 ml extra <<< "$v"
     tag="n${n}_p${p0}_$(printf '%s' "$extra" | tr -c 'a-z0-9.' '_')"
     f="$root/samplers_$tag.toml"

@@ -44,20 +44,33 @@ def cell_rows(s: dict, c: dict, df: pl.DataFrame) -> pl.DataFrame:
     repetition (`replicate div (N · max_levels)`)."""
     cell = df.filter((pl.col("controller") == c["controller"]) & (pl.col("grid_index") == c["grid_index"]))
     if "settings" in s and "samples_per_level" in s["settings"]:
-        block = s["settings"]["samples_per_level"] * s["settings"]["max_levels"]
+        block = max_runs(s["settings"])
         cell = cell.filter(pl.col("replicate") // block == c.get("repetition", 0))
     return cell
 
 
-def level_samples(level: dict, cell: pl.DataFrame) -> list[float]:
+def moves_per_sample(settings: dict) -> int:
+    """K: chain moves per recorded sample (1, and absent from the state file, unless thinned)."""
+    return settings.get("moves_per_sample", 1)
+
+
+def max_runs(settings: dict) -> int:
+    """The runs one estimate can use, its block of `replicate`: N at level 0 and N·K at each
+    later level (src/rare/subset.rs, `SubsetSettings::max_runs`)."""
+    n, k = settings["samples_per_level"], moves_per_sample(settings)
+    return n + (settings["max_levels"] - 1) * n * k
+
+
+def level_samples(level: dict, cell: pl.DataFrame, k: int = 1) -> list[float]:
     """A level's N samples as the algorithm saw them, rebuilt from the rows: at level 0 the
-    rows' margins; at level ℓ ≥ 1 each chain's state after each step, where a step's row (the
+    rows' margins; at level ℓ ≥ 1 each chain's state after each K-th step (K =
+    `moves_per_sample`, 1 unless thinned), where a step's row (the
     proposed move) becomes the state if its margin is within the level's event
     (`g ≤ threshold`) and a rejected step repeats the state, the chain starting at the row its
     first step names as `ss_parent`. Checks on the way that each step's `ss_parent` is the
     chain's state before it. A NaN margin counts as −∞ (a run that could not be scored fails)."""
     g_of = {r: (-math.inf if math.isnan(g) else g) for r, g in zip(cell["run_id"], cell["margin_m"])}
-    return [g_of[r] for r in sample_runs(level, cell)]
+    return [g_of[r] for r in sample_runs(level, cell, k)]
 
 
 def rare_event_levels(s: dict, df: pl.DataFrame) -> pl.DataFrame:
@@ -69,7 +82,7 @@ def rare_event_levels(s: dict, df: pl.DataFrame) -> pl.DataFrame:
         cell = cell_rows(s, c, df)
         p = 1.0
         for lv in c["result"]["levels"]:
-            g = level_samples(lv, cell)
+            g = level_samples(lv, cell, moves_per_sample(s["settings"]))
             b = number(lv["next_threshold"])
             frac = sum(1 for x in g if x <= b) / len(g) if g else math.nan
             p *= frac
@@ -112,7 +125,7 @@ def rare_event_genealogy(s: dict, df: pl.DataFrame) -> pl.DataFrame:
         b = number(last["next_threshold"])
         g_of = {x: (-math.inf if math.isnan(g) else g) for x, g in zip(cell["run_id"], cell["margin_m"])}
         counts: dict[int, int] = {}
-        for run in sample_runs(last, cell):
+        for run in sample_runs(last, cell, moves_per_sample(s["settings"])):
             if g_of[run] <= b:
                 counts[root[run]] = counts.get(root[run], 0) + 1
         total = sum(counts.values())
@@ -125,8 +138,8 @@ def rare_event_genealogy(s: dict, df: pl.DataFrame) -> pl.DataFrame:
     return pl.DataFrame(out)
 
 
-def sample_runs(level: dict, cell: pl.DataFrame) -> list[int]:
-    """The run ids of a level's N samples (the chain states after each step; see
+def sample_runs(level: dict, cell: pl.DataFrame, k: int = 1) -> list[int]:
+    """The run ids of a level's N samples (the chain states after each K-th step; see
     `level_samples`)."""
     g_of = {r: (-math.inf if math.isnan(g) else g) for r, g in zip(cell["run_id"], cell["margin_m"])}
     rows = cell.filter(pl.col("ss_level") == level["level"]).sort(["ss_chain", "ss_step"])
@@ -136,14 +149,15 @@ def sample_runs(level: dict, cell: pl.DataFrame) -> list[int]:
     out = []
     for _, chain in rows.group_by("ss_chain", maintain_order=True):
         state = None
-        for run, parent in zip(chain["run_id"], chain["ss_parent"]):
+        for run, parent, step in zip(chain["run_id"], chain["ss_parent"], chain["ss_step"]):
             if state is None:
                 state = parent
             elif parent != state:
                 raise AssertionError(f"run {run}: ss_parent {parent}, but the chain's state is run {state}")
             if g_of[run] <= b:
                 state = run
-            out.append(state)
+            if (step + 1) % k == 0:
+                out.append(state)
     return out
 
 

@@ -12,10 +12,11 @@
 //! its own with its own seed (sharded like any cell), so that the spread of the estimates can
 //! be measured beside what each one prints.
 //!
-//! Run ids keep the plain layout with `replicate` = `r · N · max_levels + level · N + k` for
-//! the point `level · N + k` of repetition `r`, and `replicates = K · N · max_levels`, so a
-//! row's `grid_index`, `controller` and axis columns read as in any sweep (its repetition is
-//! `replicate div (N · max_levels)`); `ss_level`, `ss_chain`, `ss_step` and `ss_parent` place
+//! Run ids keep the plain layout with `replicate` = `r · M + i` for the point of index `i`
+//! ([`crate::rare::Point::index`]: `level · N + k` when every move is recorded) of repetition
+//! `r`, `M` = [`SubsetSettings::max_runs`] (`N · max_levels`, or `N + (max_levels − 1) · N · K`
+//! with `moves_per_sample = K`), and `replicates = repetitions · M`, so a row's `grid_index`,
+//! `controller` and axis columns read as in any sweep (its repetition is `replicate div M`); `ss_level`, `ss_chain`, `ss_step` and `ss_parent` place
 //! it in the algorithm.
 
 use crate::rare::SubsetSettings;
@@ -36,6 +37,7 @@ pub struct RareEventFile {
     pub correlation: Option<f64>,
     pub target_acceptance: Option<f64>,
     pub block_fraction: Option<f64>,
+    pub moves_per_sample: Option<u32>,
     /// Whether the measurement noise is a random input (default true).
     pub noise: Option<bool>,
     /// Independent estimates per grid point × controller (default 1).
@@ -75,6 +77,7 @@ impl RareEvent {
             correlation: raw.correlation.unwrap_or(d.correlation),
             target_acceptance: raw.target_acceptance.unwrap_or(d.target_acceptance),
             block_fraction: raw.block_fraction.unwrap_or(d.block_fraction),
+            moves_per_sample: raw.moves_per_sample.unwrap_or(d.moves_per_sample),
         };
         settings.validate().map_err(|e| e.prefixed("rare_event"))?;
         let repetitions = raw.repetitions.unwrap_or(1);

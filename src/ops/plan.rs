@@ -127,9 +127,17 @@ impl PlanRareEvent {
         } else {
             String::new()
         };
+        let k = self.settings.moves_per_sample;
+        let (thinned, runs) = match k {
+            1 => (String::new(), "N·(1 + log(p)/log(p0))".to_string()),
+            _ => (
+                format!(", {k} chain moves per sample"),
+                format!("N·(1 + {k}·log(p)/log(p0))"),
+            ),
+        };
         let _ = writeln!(
             s,
-            "rare event  subset simulation per cell ({} cells{reps}): N = {} runs per level, p0 = {}, at most {} levels; a cell uses about N·(1 + log(p)/log(p0)) runs, at most {} ({} in all, the bound the estimate below assumes)",
+            "rare event  subset simulation per cell ({} cells{reps}): N = {} samples per level, p0 = {}{thinned}, at most {} levels; a cell uses about {runs} runs, at most {} ({} in all, the bound the estimate below assumes)",
             self.cells,
             self.settings.samples_per_level,
             self.settings.level_probability,

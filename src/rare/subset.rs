@@ -13,7 +13,9 @@
 //! which leaves N(0, I) restricted to `g ≤ b_ℓ` invariant (the pCN proposal is reversible with
 //! respect to N(0, I), so the Metropolis–Hastings ratio is the indicator alone; the move works
 //! in any dimension, which the measurement noise's tens of thousands of normals need). A level's
-//! N samples are the chains' states after each step (a rejected step repeats its state). When at
+//! N samples are the chains' states after each step (a rejected step repeats its state); with
+//! `moves_per_sample = K` > 1 each chain makes N_s·K steps and its states after every K-th are
+//! the samples (thinning: N·K runs for N samples). When at
 //! least N_c of a level's samples have `g ≤ 0`, the last conditional probability is their
 //! fraction and
 //!
@@ -25,7 +27,7 @@
 //!
 //! Every number is a pure function of the seed and the `g` values observed: point `k` of a
 //! level draws its normals (a level-0 point, or a chain step's ξ) from the noise stream of
-//! `run_seed(seed, ℓ·N + k)`, so feeding back the `g` of rows on disk replays the algorithm
+//! `run_seed(seed, s_ℓ + k)`, `s_ℓ` = [`SubsetSettings::level_start`] (ℓ·N when K = 1), so feeding back the `g` of rows on disk replays the algorithm
 //! exactly (resume, replay of one run). Memory is bounded by 3·N_c vectors of `dims` normals:
 //! the chains' states, the batch in flight, and the N_c best samples of the level so far.
 
@@ -81,6 +83,16 @@ pub struct SubsetSettings {
         skip_serializing_if = "is_whole_block"
     )]
     pub block_fraction: f64,
+    /// K: chain moves per recorded sample on the levels ≥ 1 (thinning), ≥ 1. Default 1: every
+    /// move's state is a sample. With K > 1 each chain makes N_s·K moves and a level's samples
+    /// are its states after every K-th, so the samples a chain gives are K moves apart and less
+    /// correlated, the lines of descent more varied, for K times the runs of those levels. The
+    /// unrecorded moves are runs like any other (rows on disk, in `runs`).
+    #[serde(
+        default = "default_moves_per_sample",
+        skip_serializing_if = "is_one_move"
+    )]
+    pub moves_per_sample: u32,
 }
 
 impl std::fmt::Debug for SubsetSettings {
@@ -94,6 +106,9 @@ impl std::fmt::Debug for SubsetSettings {
         if !is_whole_block(&self.block_fraction) {
             d.field("block_fraction", &self.block_fraction);
         }
+        if !is_one_move(&self.moves_per_sample) {
+            d.field("moves_per_sample", &self.moves_per_sample);
+        }
         d.finish()
     }
 }
@@ -106,6 +121,16 @@ fn default_block_fraction() -> f64 {
 /// that experiments written before the setting existed keep their hash).
 fn is_whole_block(f: &f64) -> bool {
     *f == 1.0
+}
+
+fn default_moves_per_sample() -> u32 {
+    1
+}
+
+/// Whether every move is recorded (the default, kept out of identities and state files as
+/// `block_fraction`'s).
+fn is_one_move(k: &u32) -> bool {
+    *k == 1
 }
 
 fn default_level_probability() -> f64 {
@@ -133,6 +158,7 @@ impl Default for SubsetSettings {
             correlation: default_correlation(),
             target_acceptance: default_target_acceptance(),
             block_fraction: default_block_fraction(),
+            moves_per_sample: default_moves_per_sample(),
         }
     }
 }
@@ -188,6 +214,15 @@ impl SubsetSettings {
                 ),
             ));
         }
+        if !(1..=MAX_MOVES_PER_SAMPLE).contains(&self.moves_per_sample) {
+            return Err(ParamError::new(
+                "moves_per_sample",
+                format!(
+                    "{} is outside 1..={MAX_MOVES_PER_SAMPLE}; 1 records every move, 5 every fifth",
+                    self.moves_per_sample
+                ),
+            ));
+        }
         Ok(())
     }
 
@@ -201,11 +236,31 @@ impl SubsetSettings {
         self.samples_per_level as usize / self.chains()
     }
 
-    /// The most points one cell can use: N per level.
+    /// Runs of level `level`: N at level 0, N·K above (K = `moves_per_sample`).
+    pub fn level_runs(&self, level: u32) -> u64 {
+        match level {
+            0 => self.samples_per_level,
+            _ => self.samples_per_level * self.moves_per_sample as u64,
+        }
+    }
+
+    /// The index of level `level`'s first point: the runs of the levels below.
+    pub fn level_start(&self, level: u32) -> u64 {
+        match level {
+            0 => 0,
+            _ => self.level_runs(0) + (level as u64 - 1) * self.level_runs(1),
+        }
+    }
+
+    /// The most points one cell can use: its `max_levels` levels' runs (N per level when
+    /// every move is recorded).
     pub fn max_runs(&self) -> u64 {
-        self.samples_per_level * self.max_levels as u64
+        self.level_start(self.max_levels)
     }
 }
+
+/// The most moves per recorded sample `moves_per_sample` may ask for.
+pub const MAX_MOVES_PER_SAMPLE: u32 = 100;
 
 /// Errors of the state machine (a caller's misuse, reported rather than panicking).
 #[derive(Debug, thiserror::Error, PartialEq)]
@@ -221,7 +276,8 @@ pub enum SubsetError {
 /// A point to evaluate.
 #[derive(Clone, Debug)]
 pub struct Point {
-    /// Index within the cell: `level · N + k` (the `run_seed` index of its normals).
+    /// Index within the cell: `level_start(level) + k` (`level · N + k` when every move is
+    /// recorded; the `run_seed` index of its normals).
     pub index: u64,
     pub level: u32,
     /// The chain (level ≥ 1) or, at level 0, the point's batch slot.
@@ -443,7 +499,7 @@ impl Subset {
         }
         if self.pending.is_none() {
             let nc = self.settings.chains();
-            let base = self.level as u64 * self.settings.samples_per_level;
+            let base = self.settings.level_start(self.level);
             let (rho, s) = self.step_coefficients();
             let points = (0..nc)
                 .map(|c| {
@@ -498,6 +554,8 @@ impl Subset {
             });
         }
         let moved = !self.chains.is_empty();
+        let k = self.settings.moves_per_sample as usize;
+        let recorded = !moved || (self.batch + 1).is_multiple_of(k);
         let accepted_before = self.accepted;
         if moved {
             self.rho_sum += self.step_coefficients().0;
@@ -521,9 +579,11 @@ impl Subset {
                     state.clone()
                 }
             };
-            self.level_g.push(state.g);
-            self.level_root.push(state.root);
-            self.keep_best(state);
+            if recorded {
+                self.level_g.push(state.g);
+                self.level_root.push(state.root);
+                self.keep_best(state);
+            }
         }
         self.batch += 1;
         let target = self.settings.target_acceptance;
@@ -578,7 +638,8 @@ impl Subset {
         let est = level_cov(&indicators, chains);
         let genealogy = genealogy_cov(&indicators, &self.level_root, n);
         let q = |p: f64| crate::stats::quantile_sorted(&sorted, p);
-        let moves = (n - if self.level == 0 { n } else { 0 }) as f64;
+        let runs = self.settings.level_runs(self.level);
+        let moves = if self.level == 0 { 0.0 } else { runs as f64 };
         self.levels.push(SubsetLevel {
             level: self.level,
             threshold: self.threshold,
@@ -589,7 +650,7 @@ impl Subset {
             acceptance: self.accepted as f64 / moves,
             correlation: self.rho_sum / (moves / nc as f64),
             failures: failures as u64,
-            runs: n as u64,
+            runs,
             g_quantiles: [q(0.05), q(0.25), q(0.5), q(0.75), q(0.95)],
             genealogy: Some(genealogy),
         });
@@ -882,6 +943,92 @@ mod tests {
         );
     }
 
+    /// Thinning on the slow chains of the test above (ρ fixed at 0.97, β = 4, 100 dimensions),
+    /// 200 runs each: recording every fourth move keeps the estimate unbiased, narrows its
+    /// spread, and brings the mean printed δ itself (not only its variance) within ±30 % of the
+    /// spread, which every-move recording misses there.
+    #[test]
+    fn thinning_narrows_slow_chains_and_their_printed_spread_follows() {
+        let (d, beta, reps) = (100, 4.0, 200);
+        let spread = |k: u32| {
+            let settings = SubsetSettings {
+                correlation: 0.97,
+                target_acceptance: 0.0,
+                moves_per_sample: k,
+                ..Default::default()
+            };
+            let estimates: Vec<SubsetEstimate> = (0..reps)
+                .map(|r| {
+                    run(&settings, d, 11_000 + r, |z| {
+                        beta - z.iter().sum::<f64>() / (d as f64).sqrt()
+                    })
+                })
+                .collect();
+            let n = reps as f64;
+            let mean = estimates.iter().map(|e| e.probability).sum::<f64>() / n;
+            let sd = (estimates
+                .iter()
+                .map(|e| (e.probability - mean).powi(2))
+                .sum::<f64>()
+                / (n - 1.0))
+                .sqrt();
+            let printed = estimates
+                .iter()
+                .map(|e| e.genealogy.unwrap().cov)
+                .sum::<f64>()
+                / n;
+            println!(
+                "K = {k}: mean {mean:.3e}, δ empirical {:.3}, mean printed {printed:.3}",
+                sd / mean
+            );
+            assert!(
+                (mean - tail(beta)).abs() < 4.0 * sd / n.sqrt(),
+                "K = {k}: {mean:e}"
+            );
+            (sd / mean, printed)
+        };
+        let (every, every_printed) = spread(1);
+        let (thinned, thinned_printed) = spread(4);
+        assert!(thinned < 0.8 * every, "{thinned} vs {every}");
+        assert!(
+            (0.7..=1.3).contains(&(thinned / thinned_printed)),
+            "{thinned} vs {thinned_printed}"
+        );
+        println!("ratio every move {:.3}", every / every_printed);
+    }
+
+    /// With K moves per sample, levels ≥ 1 spend N·K runs in N_s·K steps, the indices run
+    /// without gaps from 0 to the runs spent (below `max_runs`), and K = 1 is the index layout
+    /// `level · N + k`.
+    #[test]
+    fn thinned_levels_count_every_move() {
+        let s = SubsetSettings {
+            samples_per_level: 100,
+            moves_per_sample: 3,
+            ..Default::default()
+        };
+        assert_eq!(s.max_runs(), 100 + 11 * 300);
+        assert_eq!(SubsetSettings::default().level_start(5), 5000);
+        let mut m = Subset::new(s.clone(), 4, 2).unwrap();
+        let mut indices = vec![];
+        while let Some(batch) = m.next_batch() {
+            indices.extend(batch.iter().map(|p| (p.index, p.level, p.step)));
+            let g: Vec<f64> = batch.iter().map(|p| 3.0 - p.z[0]).collect();
+            m.observe(&g).unwrap();
+        }
+        let e = m.estimate();
+        assert!(e.reached && e.levels.len() >= 2, "{e:?}");
+        assert_eq!(e.levels[0].runs, 100);
+        assert!(e.levels[1..].iter().all(|l| l.runs == 300));
+        assert_eq!(e.runs, indices.len() as u64);
+        assert!(indices.iter().enumerate().all(|(i, p)| p.0 == i as u64));
+        let steps = indices.iter().filter(|p| p.1 == 1).map(|p| p.2).max();
+        assert_eq!(steps, Some(3 * 10 - 1), "N_s·K steps per chain");
+        assert!(e.levels[1..]
+            .iter()
+            .all(|l| l.acceptance > 0.0 && l.acceptance < 1.0));
+    }
+
     /// The checks can fail: a probability off by 30 % is rejected.
     #[test]
     fn validation_rejects_a_biased_estimate() {
@@ -977,6 +1124,8 @@ mod tests {
         assert_eq!(bad(|s| s.samples_per_level = 10), "samples_per_level");
         assert_eq!(bad(|s| s.correlation = 1.0), "correlation");
         assert_eq!(bad(|s| s.max_levels = 0), "max_levels");
+        assert_eq!(bad(|s| s.moves_per_sample = 0), "moves_per_sample");
+        assert_eq!(bad(|s| s.moves_per_sample = 101), "moves_per_sample");
         let mut m = Subset::new(SubsetSettings::default(), 1, 1).unwrap();
         assert_eq!(m.observe(&[1.0]), Err(SubsetError::NoBatch));
         m.next_batch();

@@ -368,6 +368,10 @@ fn bad_rare_event_tables_name_their_key() {
     );
     bad("[rare_event]\nmethod = \"importance\"", "rare_event.method");
     bad("[rare_event]\ncorrelation = 1.5", "rare_event.correlation");
+    bad(
+        "[rare_event]\nmoves_per_sample = 0",
+        "rare_event.moves_per_sample",
+    );
     bad("[rare_event]\nbogus = 1", "bogus");
     bad("replicates = 10\n[rare_event]", "replicates");
     bad(
@@ -668,4 +672,89 @@ fn a_search_that_may_not_fit_in_memory_is_warned_of() {
             && first.contains("--shard K/N"),
         "{first}"
     );
+}
+
+/// Thinning (`moves_per_sample = 2`, two repetitions): levels ≥ 1 spend 2·N runs, each row
+/// on disk once, the repetitions' blocks of `replicate` are `max_runs` = N + 5·2N wide; the
+/// search resumes after a stop and splits into shards with the same estimates, and a row of
+/// the second repetition's first level (an unrecorded move among them) replays bit for bit.
+/// `moves_per_sample = 1` is the file without it; 2 is another experiment.
+#[test]
+fn thinned_searches_resume_shard_and_replay_bit_for_bit() {
+    let thinned = EXP.replace(
+        "max_levels = 6",
+        "max_levels = 6\nmoves_per_sample = 2\nrepetitions = 2",
+    );
+    let thin = Plan::from_toml(&thinned, "thin.toml").unwrap();
+    let re = thin.layout.rare_event().unwrap();
+    assert_eq!(re.settings.max_runs(), 100 + 5 * 200);
+    let tmp = tempfile::tempdir().unwrap();
+    let never = AtomicBool::new(false);
+    let one = tmp.path().join("one");
+    run_rare_event(&thin, &opts(&one, 2, false), &Quiet, &never).unwrap();
+    let want = outcome(&one);
+    let s: RareEventState = read_state(&one).unwrap().unwrap();
+    let mut total = 0;
+    for c in &s.cells {
+        let e = c.result.as_ref().unwrap();
+        assert!(e.reached && e.levels.len() >= 2, "{e:?}");
+        assert_eq!(e.levels[0].runs, 100);
+        assert!(e.levels[1..].iter().all(|l| l.runs == 200), "{e:?}");
+        total += e.runs;
+    }
+    assert_eq!(
+        want.1.len() as u64,
+        total,
+        "a row per run, unrecorded moves too"
+    );
+
+    let stopped = tmp.path().join("stopped");
+    let flag = AtomicBool::new(false);
+    let obs = StopAfter(7, &flag, AtomicUsize::new(0));
+    run_rare_event(&thin, &opts(&stopped, 1, false), &obs, &flag).unwrap();
+    run_rare_event(&thin, &opts(&stopped, 1, true), &Quiet, &never).unwrap();
+    assert_eq!(outcome(&stopped), want, "stopped and resumed");
+
+    let file = tmp.path().join("thin.toml");
+    std::fs::write(&file, &thinned).unwrap();
+    let shards: Vec<String> = (1..=2)
+        .map(|k| tmp.path().join(format!("s{k}")).display().to_string())
+        .collect();
+    for (k, out) in shards.iter().enumerate() {
+        let shard = format!("{}/2", k + 1);
+        let args = [
+            "run",
+            file.to_str().unwrap(),
+            "--out",
+            out,
+            "-q",
+            "--shard",
+            &shard,
+        ];
+        let o = skidlab().args(args).output().unwrap();
+        assert!(o.status.success(), "{}", text(&o));
+    }
+    let whole = summarize_json(&[one.to_str().unwrap()]);
+    let split = summarize_json(&[&shards[0], &shards[1]]);
+    assert_eq!(whole["cells"], split["cells"]);
+    assert_eq!(whole["pooled"], split["pooled"]);
+
+    replays_bit_for_bit(&one, |r, col| {
+        matches!(r[col("replicate")], Cell::U64(k) if k / 1100 == 1)
+            && r[col("ss_level")] == Cell::U64(1)
+            && r[col("ss_step")] == Cell::U64(0)
+    });
+    let with = |k: u32| {
+        Plan::from_toml(
+            &EXP.replace(
+                "max_levels = 6",
+                &format!("max_levels = 6\nmoves_per_sample = {k}"),
+            ),
+            "rare.toml",
+        )
+        .unwrap()
+        .hash
+    };
+    assert_eq!(with(1), plan().hash, "moves_per_sample = 1 is the default");
+    assert_ne!(with(2), plan().hash);
 }
