@@ -111,8 +111,9 @@ pub fn cell_seed(master: u64, cell: u64) -> u64 {
     search::cell_seed(master, KIND.purpose, cell)
 }
 
-/// The cells' algorithms, fresh.
-fn cells(plan: &Plan) -> Result<Vec<Cell<SubsetCell>>, SearchError> {
+/// The cells' algorithms, fresh; with `vectors` false their points carry no vectors
+/// ([`Subset::without_vectors`]: enough to replay recorded margins, not to simulate).
+fn cells(plan: &Plan, vectors: bool) -> Result<Vec<Cell<SubsetCell>>, SearchError> {
     let re = plan
         .layout
         .rare_event()
@@ -130,6 +131,11 @@ fn cells(plan: &Plan) -> Result<Vec<Cell<SubsetCell>>, SearchError> {
                     message: format!("{e} (give it random axes or noise)"),
                 })?
                 .always_moving(axes);
+            let subset = if vectors {
+                subset
+            } else {
+                subset.without_vectors()
+            };
             Ok(Cell {
                 place,
                 algo: SubsetCell { subset, axes },
@@ -199,7 +205,11 @@ pub fn verify(
     dir: &Path,
     registry: &crate::registry::Registry,
 ) -> Result<Option<Vec<String>>, SearchError> {
-    search::verify_dir::<_, RareEventMethod>(dir, &KIND, registry, cells)
+    // Verification feeds the rows' margins back and never simulates, so its points need no
+    // vectors: that skips drawing `dims` normals per run on disk, most of the time a
+    // `summarize` or `check` of a large search took.
+    let bare = |plan: &Plan| cells(plan, false);
+    search::verify_dir::<_, RareEventMethod>(dir, &KIND, registry, bare)
 }
 
 /// Read `_rare_event.json`, if `dir` has one.
@@ -223,7 +233,15 @@ pub fn run_rare_event(
         settings: re.settings.clone(),
         noise: re.noise,
     };
-    search::run(plan, &KIND, method, cells(plan)?, opts, obs, interrupt)
+    search::run(
+        plan,
+        &KIND,
+        method,
+        cells(plan, true)?,
+        opts,
+        obs,
+        interrupt,
+    )
 }
 
 /// A run's spec and its point in standard normal space.
@@ -240,7 +258,14 @@ pub fn point_normals(
     let Some(state) = read_state(dir)? else {
         return Ok(None);
     };
-    let job = search::find_job(plan, dir, &state.shard, &state.parts, cells(plan)?, wanted)?;
+    let job = search::find_job(
+        plan,
+        dir,
+        &state.shard,
+        &state.parts,
+        cells(plan, true)?,
+        wanted,
+    )?;
     Ok(job.map(|j| (j.spec, j.normals.expect("subset runs carry normals").0)))
 }
 

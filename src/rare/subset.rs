@@ -407,6 +407,8 @@ pub struct Subset {
     stopped: Option<StopReason>,
     /// Leading coordinates every move changes, whatever the block ([`Subset::always_moving`]).
     always_moved: usize,
+    /// Whether points carry their vectors (false: [`Subset::without_vectors`]).
+    vectors: bool,
 }
 
 impl Subset {
@@ -435,7 +437,17 @@ impl Subset {
             levels: vec![],
             stopped: None,
             always_moved: 0,
+            vectors: true,
         })
+    }
+
+    /// The same algorithm, its points without their vectors (an empty `z`): for replaying
+    /// recorded `g` values only, as verification does. Every decision (acceptance, the levels'
+    /// best samples, the lines of descent, the indices) depends on the `g` values and indices
+    /// alone, so the estimate is the same to the bit, without drawing `dims` normals per point.
+    pub fn without_vectors(mut self) -> Subset {
+        self.vectors = false;
+        self
     }
 
     /// The same algorithm with its first `n` coordinates moved at every step (the random axes,
@@ -504,9 +516,14 @@ impl Subset {
             let points = (0..nc)
                 .map(|c| {
                     let index = base + (self.batch * nc + c) as u64;
+                    let parent = self.chains.get(c).map(|state| state.index);
+                    if !self.vectors {
+                        let z: Arc<[f64]> = Arc::from([]);
+                        return self.point(index, c, parent, z);
+                    }
                     let xi = stream_normals(run_seed(self.seed, index), self.dims);
-                    let (z, parent) = match self.chains.get(c) {
-                        None => (xi, None),
+                    let z = match self.chains.get(c) {
+                        None => xi,
                         Some(state) => {
                             let (lo, hi) = self.window(index);
                             let moved = |j: usize| j < self.always_moved || (lo..hi).contains(&j);
@@ -517,22 +534,27 @@ impl Subset {
                                     *z
                                 }
                             });
-                            (z.collect(), Some(state.index))
+                            z.collect()
                         }
                     };
-                    Point {
-                        index,
-                        level: self.level,
-                        chain: c as u32,
-                        step: self.batch as u32,
-                        parent,
-                        z: z.into(),
-                    }
+                    self.point(index, c, parent, z.into())
                 })
                 .collect();
             self.pending = Some(points);
         }
         self.pending.as_deref()
+    }
+
+    /// Point `index` of chain (or slot) `c` in the batch being made.
+    fn point(&self, index: u64, c: usize, parent: Option<u64>, z: Arc<[f64]>) -> Point {
+        Point {
+            index,
+            level: self.level,
+            chain: c as u32,
+            step: self.batch as u32,
+            parent,
+            z,
+        }
     }
 
     /// (ρ, σ = √(1 − ρ²)) of the next move.
@@ -1027,6 +1049,38 @@ mod tests {
         assert!(e.levels[1..]
             .iter()
             .all(|l| l.acceptance > 0.0 && l.acceptance < 1.0));
+    }
+
+    /// A replay without vectors, fed the `g` values a run with them saw, makes the same points
+    /// (indices, chains, steps, parents) and the same estimate to the bit, thinned or not.
+    #[test]
+    fn a_replay_without_vectors_is_the_same_algorithm() {
+        for k in [1, 2] {
+            let settings = SubsetSettings {
+                samples_per_level: 100,
+                moves_per_sample: k,
+                ..Default::default()
+            };
+            let mut full = Subset::new(settings.clone(), 6, 4).unwrap();
+            let mut bare = Subset::new(settings, 6, 4).unwrap().without_vectors();
+            let key = |p: &Point| (p.index, p.level, p.chain, p.step, p.parent);
+            while let Some(batch) = full.next_batch() {
+                let want: Vec<_> = batch.iter().map(key).collect();
+                let g: Vec<f64> = batch.iter().map(|p| 3.0 - p.z[0] - p.z[5]).collect();
+                let got = bare.next_batch().expect("the replay is not done early");
+                assert!(got.iter().all(|p| p.z.is_empty()));
+                assert_eq!(got.iter().map(key).collect::<Vec<_>>(), want);
+                full.observe(&g).unwrap();
+                bare.observe(&g).unwrap();
+            }
+            assert!(bare.next_batch().is_none());
+            let (a, b) = (full.estimate(), bare.estimate());
+            assert!(a.reached && a.levels.len() >= 2, "{a:?}");
+            assert_eq!(
+                serde_json::to_string(&a).unwrap(),
+                serde_json::to_string(&b).unwrap()
+            );
+        }
     }
 
     /// The checks can fail: a probability off by 30 % is rejected.
