@@ -4,9 +4,10 @@
 # 16 min on 2 cores), 130 independent subset estimates of the same cell at N = 1000, 2000 and
 # 4000 (about 15 min), the Lyapunov headline with 20 repetitions per noise level (1.5 M runs,
 # about 10 min) and the spread of single estimates at two more Lyapunov cells (20 repetitions
-# each, about 4 min). `--lyapunov` runs only the last two. `--samplers` runs only the sampler
-# settings tried at the headline's 2σ cell (analysis/study/rare_event_samplers.md, 20
-# repetitions each, about 12 min).
+# each, about 4 min), and the thinned sampler (moves_per_sample = 10) at four of those cells
+# (20 repetitions each, about 30 min). `--lyapunov` runs only the last three. `--samplers`
+# runs only the sampler settings tried at the headline's 2σ cell
+# (analysis/study/rare_event_samplers.md, 20 repetitions each, about 30 min).
 #   bash analysis/rare_event_study.sh [--lyapunov | --samplers] [OUT_ROOT]
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -70,10 +71,15 @@ search experiments/rare_event_lyapunov.toml "$root/lyapunov"
 $S summarize "$root/lyapunov" --format markdown > "$o/rare_event_lyapunov.md"
 # The spread of one estimate against the δ it prints, at the headline's cells and two more.
 : > "$o/rare_event_spread.md"
-for f in rare_event_lyapunov_n500 rare_event_lyapunov_fast_loop; do
+for f in rare_event_lyapunov_n500 rare_event_lyapunov_fast_loop rare_event_lyapunov_thinned; do
   search "experiments/$f.toml" "$root/$f"
 done
-for f in lyapunov rare_event_lyapunov_n500 rare_event_lyapunov_fast_loop; do
+# The fast-loop cell under the thinned sampler of rare_event_lyapunov_thinned.toml (N = 1000,
+# ten moves per sample).
+sed 's/^samples_per_level = 2000/samples_per_level = 1000\nmoves_per_sample = 10/; s/^name = "rare-event-lyapunov-fast-loop"/name = "rare-event-lyapunov-fast-loop-thinned"/' \
+  experiments/rare_event_lyapunov_fast_loop.toml > "$root/rare_event_lyapunov_fast_loop_thinned.toml"
+search "$root/rare_event_lyapunov_fast_loop_thinned.toml" "$root/rare_event_lyapunov_fast_loop_thinned"
+for f in lyapunov rare_event_lyapunov_n500 rare_event_lyapunov_fast_loop rare_event_lyapunov_thinned rare_event_lyapunov_fast_loop_thinned; do
   { echo "## $f"; echo; $S summarize "$root/$f" --format json | python3 analysis/rare_event_spread.py; echo; } >> "$o/rare_event_spread.md"
 done
 echo "tables in $o/"

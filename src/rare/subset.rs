@@ -174,6 +174,14 @@ impl SubsetSettings {
             ));
         }
         let n = self.samples_per_level;
+        if n > MAX_SAMPLES_PER_LEVEL {
+            return Err(ParamError::new(
+                "samples_per_level",
+                format!(
+                    "{n} is more than {MAX_SAMPLES_PER_LEVEL}; 1000 to 10 000 is the usual range"
+                ),
+            ));
+        }
         let chains = n as f64 * p0;
         if chains.fract().abs() > 1e-9 || chains < 2.0 || !n.is_multiple_of(chains.round() as u64) {
             // Numbers as the user would write them (1e-300, not 300 zeros; 0.3, not
@@ -258,6 +266,10 @@ impl SubsetSettings {
         self.level_start(self.max_levels)
     }
 }
+
+/// The most samples per level `samples_per_level` may ask for (so that a cell's run count,
+/// at most this × `MAX_MOVES_PER_SAMPLE` × 64 levels, and its repetitions' fit in a run id).
+pub const MAX_SAMPLES_PER_LEVEL: u64 = 1_000_000_000;
 
 /// The most moves per recorded sample `moves_per_sample` may ask for.
 pub const MAX_MOVES_PER_SAMPLE: u32 = 100;
@@ -745,6 +757,34 @@ mod tests {
         0.5 * libm::erfc(beta / std::f64::consts::SQRT_2)
     }
 
+    /// `reps` runs on the linear limit state g = β − Σz/√d in `d` dimensions (p = Φ(−β)), the
+    /// r-th seeded `first_seed + r`.
+    fn linear_runs(
+        settings: &SubsetSettings,
+        (d, beta): (usize, f64),
+        first_seed: u64,
+        reps: u64,
+    ) -> Vec<SubsetEstimate> {
+        (0..reps)
+            .map(|r| {
+                run(settings, d, first_seed + r, |z| {
+                    beta - z.iter().sum::<f64>() / (d as f64).sqrt()
+                })
+            })
+            .collect()
+    }
+
+    /// The mean of the estimates' p̂ and their standard deviation (n − 1).
+    fn mean_sd(estimates: &[SubsetEstimate]) -> (f64, f64) {
+        let n = estimates.len() as f64;
+        let mean = estimates.iter().map(|e| e.probability).sum::<f64>() / n;
+        let ss: f64 = estimates
+            .iter()
+            .map(|e| (e.probability - mean).powi(2))
+            .sum();
+        (mean, (ss / (n - 1.0)).sqrt())
+    }
+
     /// P(χ²_d > c) for even d: e^{−c/2} Σ_{k<d/2} (c/2)^k / k!.
     fn chi2_sf_even(c: f64, d: usize) -> f64 {
         let x = c / 2.0;
@@ -769,9 +809,7 @@ mod tests {
     /// chains mix slowly it treats correlated levels as independent and falls short by design).
     fn validate_with(name: &str, truth: f64, estimates: &[SubsetEstimate], au_beck: bool) {
         let reps = estimates.len() as f64;
-        let p: Vec<f64> = estimates.iter().map(|e| e.probability).collect();
-        let mean = p.iter().sum::<f64>() / reps;
-        let sd = (p.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (reps - 1.0)).sqrt();
+        let (mean, sd) = mean_sd(estimates);
         let empirical_cov = sd / truth;
         let estimated_cov = estimates.iter().map(|e| e.cov).sum::<f64>() / reps;
         let genealogy = estimates
@@ -812,13 +850,7 @@ mod tests {
         let settings = SubsetSettings::default();
         let d = 100;
         for beta in [3.0, 4.0, 5.0] {
-            let estimates: Vec<SubsetEstimate> = (0..200)
-                .map(|r| {
-                    run(&settings, d, 1000 + r, |z| {
-                        beta - z.iter().sum::<f64>() / (d as f64).sqrt()
-                    })
-                })
-                .collect();
+            let estimates = linear_runs(&settings, (d, beta), 1000, 200);
             validate(&format!("linear β = {beta}"), tail(beta), &estimates);
         }
     }
@@ -837,13 +869,7 @@ mod tests {
             ..Default::default()
         };
         let (d, beta) = (100, 4.0);
-        let estimates: Vec<SubsetEstimate> = (0..200)
-            .map(|r| {
-                run(&settings, d, 3000 + r, |z| {
-                    beta - z.iter().sum::<f64>() / (d as f64).sqrt()
-                })
-            })
-            .collect();
+        let estimates = linear_runs(&settings, (d, beta), 3000, 200);
         validate_with("linear β = 4, block 0.2", tail(beta), &estimates, false);
     }
 
@@ -908,22 +934,10 @@ mod tests {
             ..Default::default()
         };
         let (d, beta, reps) = (100, 4.0, 400);
-        let estimates: Vec<SubsetEstimate> = (0..reps)
-            .map(|r| {
-                run(&settings, d, 7000 + r, |z| {
-                    beta - z.iter().sum::<f64>() / (d as f64).sqrt()
-                })
-            })
-            .collect();
+        let estimates = linear_runs(&settings, (d, beta), 7000, reps);
         let k = reps as f64;
         let truth = tail(beta);
-        let mean = estimates.iter().map(|e| e.probability).sum::<f64>() / k;
-        let sd = (estimates
-            .iter()
-            .map(|e| (e.probability - mean).powi(2))
-            .sum::<f64>()
-            / (k - 1.0))
-            .sqrt();
+        let (mean, sd) = mean_sd(&estimates);
         let rms = |f: fn(&SubsetEstimate) -> f64| {
             (estimates
                 .iter()
@@ -979,21 +993,9 @@ mod tests {
                 moves_per_sample: k,
                 ..Default::default()
             };
-            let estimates: Vec<SubsetEstimate> = (0..reps)
-                .map(|r| {
-                    run(&settings, d, 11_000 + r, |z| {
-                        beta - z.iter().sum::<f64>() / (d as f64).sqrt()
-                    })
-                })
-                .collect();
+            let estimates = linear_runs(&settings, (d, beta), 11_000, reps);
             let n = reps as f64;
-            let mean = estimates.iter().map(|e| e.probability).sum::<f64>() / n;
-            let sd = (estimates
-                .iter()
-                .map(|e| (e.probability - mean).powi(2))
-                .sum::<f64>()
-                / (n - 1.0))
-                .sqrt();
+            let (mean, sd) = mean_sd(&estimates);
             let printed = estimates
                 .iter()
                 .map(|e| e.genealogy.unwrap().cov)
@@ -1180,6 +1182,10 @@ mod tests {
         assert_eq!(bad(|s| s.max_levels = 0), "max_levels");
         assert_eq!(bad(|s| s.moves_per_sample = 0), "moves_per_sample");
         assert_eq!(bad(|s| s.moves_per_sample = 101), "moves_per_sample");
+        assert_eq!(
+            bad(|s| s.samples_per_level = 2_000_000_000_000_000_000),
+            "samples_per_level"
+        );
         let mut m = Subset::new(SubsetSettings::default(), 1, 1).unwrap();
         assert_eq!(m.observe(&[1.0]), Err(SubsetError::NoBatch));
         m.next_batch();
