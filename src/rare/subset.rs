@@ -27,8 +27,9 @@
 //!
 //! Every number is a pure function of the seed and the `g` values observed: point `k` of a
 //! level draws its normals (a level-0 point, or a chain step's ξ) from the noise stream of
-//! `run_seed(seed, s_ℓ + k)`, `s_ℓ` = [`SubsetSettings::level_start`] (ℓ·N when K = 1), so feeding back the `g` of rows on disk replays the algorithm
-//! exactly (resume, replay of one run). Memory is bounded by 3·N_c vectors of `dims` normals:
+//! `run_seed(seed, s_ℓ + k)`, `s_ℓ` = [`SubsetSettings::level_start`] (ℓ·N when K = 1), so
+//! feeding back the `g` of rows on disk replays the algorithm exactly (resume, replay of one
+//! run). Memory is bounded by 3·N_c vectors of `dims` normals:
 //! the chains' states, the batch in flight, and the N_c best samples of the level so far.
 
 #[cfg(test)]
@@ -83,11 +84,12 @@ pub struct SubsetSettings {
         skip_serializing_if = "is_whole_block"
     )]
     pub block_fraction: f64,
-    /// K: chain moves per recorded sample on the levels ≥ 1 (thinning), ≥ 1. Default 1: every
-    /// move's state is a sample. With K > 1 each chain makes N_s·K moves and a level's samples
-    /// are its states after every K-th, so the samples a chain gives are K moves apart and less
-    /// correlated, the lines of descent more varied, for K times the runs of those levels. The
-    /// unrecorded moves are runs like any other (rows on disk, in `runs`).
+    /// K: chain moves per recorded sample on the levels ≥ 1 (thinning), in 1..=100. Default
+    /// 1: every move's state is a sample. With K > 1 each chain makes N_s·K moves and a level's
+    /// samples are its states after every K-th, so a chain's samples are K moves apart and the
+    /// lines of descent more varied, for K times the runs of those levels. The unrecorded moves
+    /// are runs like any other (rows on disk, in `runs`). On the simulator's slowly mixing
+    /// cells, 10 made the printed δ the real spread (`analysis/study/rare_event_spread.md`).
     #[serde(
         default = "default_moves_per_sample",
         skip_serializing_if = "is_one_move"
