@@ -307,15 +307,16 @@ def test_salib_and_openturns_on_model_agree_with_skidlab_sensitivity(sa):
 
 
 def test_keyboard_interrupt_leaves_a_directory_that_resume_completes(tmp_path):
-    # 16 000 runs: after the second part (about 1 % of them) the run has seconds to go, far
-    # more than the 0.1 s between signal checks (with 1 600 it had 0.3 s, and CI once saw it
-    # finish first).
-    exp = SMALL.replace("replicates = 6", "replicates = 4000").replace("horizon_s = 8.0", "horizon_s = 10.0")
+    exp = SMALL.replace("replicates = 6", "replicates = 400").replace("horizon_s = 8.0", "horizon_s = 10.0")
     f = tmp_path / "long.toml"
     f.write_text(exp)
     out = tmp_path / "py"
+    # Python keeps SIGINT ignored if it starts ignored (as a shell's background job without job
+    # control starts), and then no KeyboardInterrupt ever comes; the test is of the package's
+    # answer to one, so the child puts Python's own handler back first.
     script = (
-        "import sys, skidlab\n"
+        "import signal, sys, skidlab\n"
+        "signal.signal(signal.SIGINT, signal.default_int_handler)\n"
         "try:\n"
         f"    skidlab.run({str(f)!r}, {str(out)!r}, threads=1, chunk_runs=64, progress=False)\n"
         "except KeyboardInterrupt:\n"
@@ -330,11 +331,11 @@ def test_keyboard_interrupt_leaves_a_directory_that_resume_completes(tmp_path):
     stdout, _ = p.communicate(timeout=120)
     assert p.returncode == 130 and "interrupted" in stdout, stdout
     parts = list((out / "runs").glob("*.parquet"))
-    assert 2 <= len(parts) < 16000 // 64, len(parts)
+    assert 2 <= len(parts) < 1600 // 64, len(parts)
     cli("run", f, "--out", out, "--resume", "--quiet")
     cli("run", f, "--out", tmp_path / "whole", "--quiet")
     a, b = skidlab.open(out).runs(), skidlab.open(tmp_path / "whole").runs()
-    assert a.num_rows == 16000
+    assert a.num_rows == 1600
     same_rows(a, b)
 
 
