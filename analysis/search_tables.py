@@ -41,7 +41,7 @@ def rows(d: str) -> pl.DataFrame:
 
 def cell_rows(s: dict, c: dict, df: pl.DataFrame) -> pl.DataFrame:
     """A cell's rows: its controller and grid point, and with `[rare_event]` repetitions its
-    repetition (`replicate div (N · max_levels)`)."""
+    repetition (`replicate div max_runs`, N · max_levels unless thinned)."""
     cell = df.filter((pl.col("controller") == c["controller"]) & (pl.col("grid_index") == c["grid_index"]))
     if "settings" in s and "samples_per_level" in s["settings"]:
         block = max_runs(s["settings"])

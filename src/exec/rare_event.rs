@@ -168,8 +168,7 @@ fn cell_dims(
 pub fn memory_bound_bytes(plan: &Plan, shard: crate::store::Shard) -> Option<u64> {
     let re = plan.layout.rare_event()?;
     let nc = plan.controllers.len() as u64;
-    let chains = (re.settings.samples_per_level as f64 * re.settings.level_probability).round();
-    let vectors = 3 * chains as u64;
+    let vectors = 3 * re.settings.chains() as u64;
     // Repetitions of a grid point × controller share its inputs' count.
     let mut dims = std::collections::BTreeMap::new();
     Some(
